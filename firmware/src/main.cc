@@ -1,0 +1,66 @@
+// aclm: the one binary. Subcommands register themselves (command_registry.h); main builds
+// the CLI from the registry, parses, and runs the chosen command.
+#include <cstdio>
+#include <map>
+#include <memory>
+
+#include "aclm/firmware/command_registry.h"
+
+int main(int argc, char** argv) {
+  using aclm::firmware::RunFn;
+  CLI::App app{
+      "aclm — ADMM-based distributed MPC and whole-body control for a team of quadruped "
+      "manipulators (Unitree B1 + Z1) carrying one payload.",
+      "aclm"};
+  // At most one subcommand; "none" is reported after parsing, so that an unknown flag is
+  // named in the error instead of CLI11's "A subcommand is required".
+  app.require_subcommand(0, 1);
+  app.set_version_flag("--version", "aclm 0.1.0");
+  app.footer("Run 'aclm <command> --help' for a command's options. Docs: docs/README.md");
+
+  std::map<std::string, CLI::App*> parents;
+  std::vector<std::pair<CLI::App*, RunFn>> runs;
+  auto parent_app = [&](const std::string& name) -> CLI::App* {
+    if (name.empty()) return &app;
+    auto it = parents.find(name);
+    if (it != parents.end()) return it->second;
+    CLI::App* p = app.add_subcommand(name, name == "bench" ? "Benchmarks (Release builds); "
+                                                             "results in DESIGN.md's JSON format"
+                                                           : name);
+    p->require_subcommand(0, 1);
+    parents[name] = p;
+    return p;
+  };
+  parent_app("bench");  // always present, even before any bench registers
+  for (const auto& spec : aclm::firmware::RegisteredCommands()) {
+    CLI::App* parent = parent_app(spec.parent);
+    CLI::App* sub = parent->add_subcommand(spec.name, spec.help);
+    runs.emplace_back(sub, spec.setup(*sub));
+  }
+
+  try {
+    app.parse(argc, argv);
+  } catch (const CLI::ParseError& e) {
+    return app.exit(e);
+  }
+  for (auto& [sub, run] : runs) {
+    if (sub->parsed()) {
+      try {
+        return run();
+      } catch (const std::exception& e) {
+        std::fprintf(stderr, "aclm: error: %s\n", e.what());
+        return 1;
+      }
+    }
+  }
+  // No leaf command chosen: say which level needs one.
+  for (const auto& [name, parent] : parents) {
+    if (parent->parsed()) {
+      std::fprintf(stderr, "aclm %s: a subcommand is required\n%s", name.c_str(),
+                   parent->help().c_str());
+      return 1;
+    }
+  }
+  std::fprintf(stderr, "aclm: a command is required\n%s", app.help().c_str());
+  return 1;
+}

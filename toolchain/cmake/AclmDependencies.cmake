@@ -1,0 +1,36 @@
+# Every dependency is a Debian 12 package (toolchain/install-deps.sh installs them).
+find_package(Eigen3 3.4 REQUIRED NO_MODULE)
+find_package(Threads REQUIRED)
+
+if(NOT ACLM_CROSS_SUBSET)
+  find_package(mujoco 2.2.2 REQUIRED)
+  find_package(CLI11 REQUIRED)
+  find_package(tomlplusplus REQUIRED)
+  find_package(nlohmann_json 3.11 REQUIRED)
+
+  # LCM 1.3 ships no CMake config and its pkg-config file needs glib: find it directly.
+  find_path(LCM_INCLUDE_DIR lcm/lcm-cpp.hpp REQUIRED)
+  find_library(LCM_LIBRARY lcm REQUIRED)
+  find_program(LCM_GEN lcm-gen REQUIRED)
+  add_library(aclm_lcm INTERFACE)
+  target_include_directories(aclm_lcm SYSTEM INTERFACE ${LCM_INCLUDE_DIR})
+  target_link_libraries(aclm_lcm INTERFACE ${LCM_LIBRARY})
+endif()
+
+if(ACLM_BUILD_TESTS)
+  if(ACLM_CROSS_SUBSET)
+    # No aarch64 libgtest in Debian's amd64 world: build GoogleTest from the sources that
+    # libgtest-dev ships.
+    set(INSTALL_GTEST OFF CACHE BOOL "" FORCE)
+    set(BUILD_GMOCK OFF CACHE BOOL "" FORCE)
+    add_subdirectory(/usr/src/googletest ${CMAKE_BINARY_DIR}/googletest EXCLUDE_FROM_ALL)
+    add_library(GTest::gtest ALIAS gtest)
+    add_library(GTest::gtest_main ALIAS gtest_main)
+  else()
+    find_package(GTest REQUIRED)
+    find_package(benchmark REQUIRED)
+    find_package(PkgConfig REQUIRED)
+    pkg_check_modules(IPOPT IMPORTED_TARGET ipopt)
+  endif()
+  include(GoogleTest)
+endif()
