@@ -1,0 +1,171 @@
+#pragma once
+// The configuration files of firmware/config/ — robots, payloads, terrains, scenarios — and
+// their loaders. These files are the one description that the planner, the WBC and the
+// simulator all read (docs/configuration.md lists every key with its range and unit).
+// Start-up code: loaders allocate and throw ConfigError with file, line, key and range.
+
+#include <array>
+#include <string>
+#include <vector>
+
+#include "aclm/firmware/toml_reader.h"
+
+namespace aclm::firmware {
+
+using Vec2 = std::array<double, 2>;
+using Vec3 = std::array<double, 3>;
+using Mat3 = std::array<Vec3, 3>;
+
+// robots/<name>.toml — one team member: B1 legs + Z1 arm.
+struct RobotConfig {
+  std::string name;
+  std::string description;
+  std::string mjcf;             // model file under sim_hal/models/, e.g. "b1_z1.xml"
+  // Combined B1 + Z1 rigid body for the planner (FACTS.md: the authors' configuration).
+  double mass = 0;              // kg
+  Mat3 inertia{};               // kg·m², about the combined CoM, trunk axes
+  double com_height = 0;        // m, nominal standing height of the CoM above the ground
+  std::array<Vec3, 4> hip_offsets{};   // m, trunk frame, LF RF LH RH
+  std::array<Vec2, 4> nominal_feet{};  // m, (x, y) in the trunk frame, LF RF LH RH
+  Vec3 arm_base{};              // m, Z1 base on the trunk
+  double arm_reach = 0;         // m, shoulder to grasp point at full extension
+  double friction_coeff = 0.5;  // foot–ground
+  double collision_radius = 0;  // m, sphere for CBF obstacle avoidance
+};
+
+struct HandleConfig {
+  Vec3 offset{};  // m, payload frame
+  double yaw = 0; // rad, handle frame about the payload z axis
+};
+
+// payloads/<name>.toml — the carried object.
+struct PayloadConfig {
+  std::string name;
+  std::string description;
+  std::string shape;     // "box" | "table" | "stretcher" | "frame" (geometry for the sim)
+  Vec3 size{};           // m, bounding box of the body
+  double mass = 0;       // kg
+  Mat3 inertia{};        // kg·m², about the CoM, payload axes
+  std::vector<HandleConfig> handles;  // one per robot, robot i holds handle i
+  double collision_radius = 0;        // m, sphere for CBF obstacle avoidance
+};
+
+// terrains/<name>.toml — ground as primitives; the planner's height map and the sim's
+// geometry are both built from these.
+// Heights compose as: base plane, then each primitive in file order overrides the height
+// inside its footprint (box/annulus: top surface; slope: the ramp; gap: base − depth).
+struct TerrainPrimitive {
+  std::string type;      // "box" (platform/step/wall), "slope", "gap", "annulus"
+  Vec3 center{};         // m. box: centre of the top face's footprint at z = base (x, y, base);
+                         // slope: middle of the ramp's lower edge; gap: centre; annulus: centre
+  Vec3 size{};           // m. box: length, width, height; slope: length (run), width, —;
+                         // gap: length, width, depth; annulus: inner radius, outer radius, height
+  double yaw = 0;        // rad
+  double angle = 0;      // rad, slope inclination (slope only)
+};
+struct ObstacleConfig {
+  std::string type;      // "cylinder" (vertical, infinite for the CBF) | "sphere"
+  Vec3 center{};         // m (cylinder: x, y, base z)
+  double radius = 0;     // m
+  double height = 0;     // m (cylinder, for the sim geometry)
+};
+struct TerrainConfig {
+  std::string name;
+  std::string description;
+  double ground_height = 0;          // m, the base plane
+  double friction_coeff = 0.5;
+  std::vector<TerrainPrimitive> primitives;
+  std::vector<ObstacleConfig> obstacles;
+  bool perceptive = false;           // use convex foothold regions (the paper's perceptive mode)
+};
+
+struct WaypointConfig {
+  Vec3 position{};  // m, payload CoM in world
+  double yaw = 0;   // rad, unwrapped
+};
+
+struct MpcConfig {
+  double horizon = 1.0;          // s
+  double dt = 0.01;              // s (N = horizon / dt)
+  double rate_hz = 100;          // MPC solve rate
+  int admm_iterations = 2;
+  int sqp_iterations = 1;
+  double rho = 1.0;
+  double tolerance = 5e-3;       // consensus residual ε
+  double latency = 0.005;        // s, modelled compute latency under --clock sim
+};
+
+struct GaitConfig {
+  std::string type = "trot";     // "stand" | "trot"
+  double cycle = 1.0;            // s
+  double swing = 0.4;            // s per diagonal pair
+  double phase_offset = 0.0;     // s, shifts the schedule
+  double swing_apex = 0.10;      // m, clearance above the highest terrain under the swing
+  double liftoff_velocity = 0.1;     // m/s
+  double touchdown_velocity = -0.2;  // m/s
+};
+
+// scenarios/<name>.toml — a whole run: team, payload, terrain, goal, durations.
+struct ScenarioConfig {
+  std::string name;
+  std::string description;
+  std::string robot;       // robots/<robot>.toml
+  int robots = 2;          // team size 1..8 (≥ 2 for a carry)
+  std::string payload;     // payloads/<payload>.toml ("" for no payload)
+  std::string terrain;     // terrains/<terrain>.toml
+  double duration = 10;    // s
+  Vec3 start_position{};   // m, payload CoM at start
+  double start_yaw = 0;    // rad
+  // Each robot's CoM pose in the payload frame: x, y, z (m) and yaw (rad); robot i holds
+  // handle i.
+  std::vector<std::array<double, 4>> formation;
+  std::vector<WaypointConfig> waypoints;
+  double speed = 0.3;      // m/s command speed
+  double yaw_rate = 0.3;   // rad/s
+  MpcConfig mpc;
+  GaitConfig gait;
+};
+
+// Where configuration files are found, in order: the directories given with --config-dir,
+// then `config/` next to the aclm binary, then `../share/aclm/config` relative to it.
+class ConfigSearchPath {
+ public:
+  // `exe_path`: argv[0] or /proc/self/exe; `extra_dirs` are searched first.
+  ConfigSearchPath(std::vector<std::string> extra_dirs, const std::string& exe_path);
+  static ConfigSearchPath ForThisProcess(std::vector<std::string> extra_dirs = {});
+  // Full path of `<kind>/<name>.toml` (kind: robots, payloads, terrains, scenarios);
+  // ConfigError listing the places searched if absent.
+  std::string Find(const std::string& kind, const std::string& name) const;
+  // Names (file stems) of every `<kind>/*.toml` found, sorted, first occurrence wins.
+  std::vector<std::string> List(const std::string& kind) const;
+  const std::vector<std::string>& dirs() const { return dirs_; }
+
+ private:
+  std::vector<std::string> dirs_;
+};
+
+RobotConfig LoadRobot(const std::string& path);
+PayloadConfig LoadPayload(const std::string& path);
+TerrainConfig LoadTerrain(const std::string& path);
+ScenarioConfig LoadScenario(const std::string& path);
+
+// Parsers from an already opened table (used by the loaders and by tests).
+RobotConfig ParseRobot(TomlTable root);
+PayloadConfig ParsePayload(TomlTable root);
+TerrainConfig ParseTerrain(TomlTable root);
+ScenarioConfig ParseScenario(TomlTable root);
+
+// A scenario with everything it names, loaded and cross-checked (team size vs handles and
+// formation entries, …).
+struct ResolvedScenario {
+  ScenarioConfig scenario;
+  RobotConfig robot;
+  PayloadConfig payload;  // name empty when the scenario has none
+  TerrainConfig terrain;
+  std::string scenario_file;
+};
+ResolvedScenario ResolveScenario(const ConfigSearchPath& search, const std::string& name);
+// From a file path instead of a name (`--config FILE`).
+ResolvedScenario ResolveScenarioFile(const ConfigSearchPath& search, const std::string& path);
+
+}  // namespace aclm::firmware

@@ -1,0 +1,282 @@
+#include "aclm/firmware/config.h"
+
+#include <unistd.h>
+
+#include <algorithm>
+#include <cmath>
+#include <filesystem>
+#include <set>
+
+namespace aclm::firmware {
+
+namespace fs = std::filesystem;
+
+namespace {
+
+constexpr double kPi = 3.14159265358979323846;
+
+Mat3 ReadInertia(TomlTable& t, const char* key) {
+  const auto rows = t.Vectors<3>(key, 3, 3, -1e4, 1e4);
+  Mat3 m{};
+  for (int r = 0; r < 3; ++r) m[r] = rows[r];
+  for (int r = 0; r < 3; ++r) {
+    for (int c = 0; c < 3; ++c) {
+      if (std::abs(m[r][c] - m[c][r]) > 1e-9) t.Fail(key, "inertia must be symmetric");
+    }
+    if (m[r][r] <= 0) t.Fail(key, "inertia diagonal must be positive");
+  }
+  // Positive definite (Sylvester) and the triangle inequality of principal moments is
+  // implied for physical bodies; check definiteness only.
+  const double d2 = m[0][0] * m[1][1] - m[0][1] * m[1][0];
+  const double d3 = m[0][0] * (m[1][1] * m[2][2] - m[1][2] * m[2][1]) -
+                    m[0][1] * (m[1][0] * m[2][2] - m[1][2] * m[2][0]) +
+                    m[0][2] * (m[1][0] * m[2][1] - m[1][1] * m[2][0]);
+  if (d2 <= 0 || d3 <= 0) t.Fail(key, "inertia must be positive definite");
+  return m;
+}
+
+}  // namespace
+
+RobotConfig ParseRobot(TomlTable root) {
+  RobotConfig r;
+  r.name = root.String("name");
+  r.description = root.String("description", "");
+  r.mjcf = root.String("mjcf", "b1_z1.xml");
+
+  TomlTable body = root.Table("body");
+  r.mass = body.Number("mass", 1.0, 500.0);
+  r.inertia = ReadInertia(body, "inertia");
+  r.com_height = body.Number("com_height", 0.1, 2.0);
+  r.collision_radius = body.Number("collision_radius", 0.0, 2.0, 0.45);
+  body.Finish();
+
+  TomlTable legs = root.Table("legs");
+  const auto hips = legs.Vectors<3>("hip_offsets", 4, 4, -2.0, 2.0);
+  const auto feet = legs.Vectors<2>("nominal_feet", 4, 4, -2.0, 2.0);
+  for (int i = 0; i < 4; ++i) {
+    r.hip_offsets[i] = hips[i];
+    r.nominal_feet[i] = feet[i];
+  }
+  r.friction_coeff = legs.Number("friction_coeff", 0.05, 2.0, 0.5);
+  legs.Finish();
+  // Feet in LF, RF, LH, RH order: front feet ahead, left feet on the left.
+  if (!(hips[0][0] > 0 && hips[1][0] > 0 && hips[2][0] < 0 && hips[3][0] < 0 && hips[0][1] > 0 &&
+        hips[2][1] > 0 && hips[1][1] < 0 && hips[3][1] < 0)) {
+    legs.Fail("hip_offsets", "must be in LF, RF, LH, RH order (x > 0 front, y > 0 left)");
+  }
+
+  TomlTable arm = root.Table("arm");
+  r.arm_base = arm.Vector<3>("base", -2.0, 2.0);
+  r.arm_reach = arm.Number("reach", 0.1, 3.0);
+  arm.Finish();
+  root.Finish();
+  return r;
+}
+
+PayloadConfig ParsePayload(TomlTable root) {
+  PayloadConfig p;
+  p.name = root.String("name");
+  p.description = root.String("description", "");
+  p.shape = root.String("shape", {"box", "table", "stretcher", "frame"});
+  p.size = root.Vector<3>("size", 0.01, 10.0);
+  p.mass = root.Number("mass", 0.01, 500.0);
+  p.inertia = ReadInertia(root, "inertia");
+  p.collision_radius = root.Number("collision_radius", 0.0, 5.0, 0.5);
+  for (TomlTable h : root.Tables("handles", 1, 8)) {
+    HandleConfig hc;
+    hc.offset = h.Vector<3>("offset", -10.0, 10.0);
+    hc.yaw = h.Number("yaw", -2 * kPi, 2 * kPi, 0.0);
+    h.Finish();
+    p.handles.push_back(hc);
+  }
+  root.Finish();
+  return p;
+}
+
+TerrainConfig ParseTerrain(TomlTable root) {
+  TerrainConfig t;
+  t.name = root.String("name");
+  t.description = root.String("description", "");
+  t.ground_height = root.Number("ground_height", -10.0, 10.0, 0.0);
+  t.friction_coeff = root.Number("friction_coeff", 0.05, 2.0, 0.5);
+  t.perceptive = root.Bool("perceptive", false);
+  for (TomlTable p : root.Tables("primitives", 0, 64)) {
+    TerrainPrimitive tp;
+    tp.type = p.String("type", {"box", "slope", "gap", "annulus"});
+    tp.center = p.Vector<3>("center", -100.0, 100.0);
+    tp.size = p.Vector<3>("size", 0.0, 100.0);
+    tp.yaw = p.Number("yaw", -2 * kPi, 2 * kPi, 0.0);
+    tp.angle = p.Number("angle", -0.6, 0.6, 0.0);
+    if (tp.type == "slope" && tp.angle == 0.0) p.Fail("angle", "a slope needs a non-zero angle");
+    p.Finish();
+    t.primitives.push_back(tp);
+  }
+  for (TomlTable o : root.Tables("obstacles", 0, 64)) {
+    ObstacleConfig oc;
+    oc.type = o.String("type", {"cylinder", "sphere"});
+    oc.center = o.Vector<3>("center", -100.0, 100.0);
+    oc.radius = o.Number("radius", 0.01, 10.0);
+    oc.height = o.Number("height", 0.0, 10.0, 1.0);
+    o.Finish();
+    t.obstacles.push_back(oc);
+  }
+  root.Finish();
+  return t;
+}
+
+ScenarioConfig ParseScenario(TomlTable root) {
+  ScenarioConfig s;
+  s.name = root.String("name");
+  s.description = root.String("description", "");
+  s.robot = root.String("robot", "b1-z1");
+  s.robots = static_cast<int>(root.Integer("robots", 1, 8));
+  s.payload = root.String("payload", "");
+  s.terrain = root.String("terrain", "flat");
+  s.duration = root.Number("duration", 0.01, 3600.0);
+  s.speed = root.Number("speed", 0.0, 2.0, 0.3);
+  s.yaw_rate = root.Number("yaw_rate", 0.0, 2.0, 0.3);
+
+  TomlTable start = root.Table("start");
+  s.start_position = start.Vector<3>("position", -100.0, 100.0);
+  s.start_yaw = start.Number("yaw", -2 * kPi, 2 * kPi, 0.0);
+  const auto formation = start.Vectors<4>("formation", 1, 8, -10.0, 10.0);
+  s.formation.assign(formation.begin(), formation.end());
+  start.Finish();
+  if (static_cast<int>(s.formation.size()) != s.robots) {
+    root.Fail("robots", "the team has " + std::to_string(s.robots) + " robots but start.formation has " +
+                            std::to_string(s.formation.size()) + " entries");
+  }
+
+  for (TomlTable w : root.Tables("waypoints", 1, 64)) {
+    WaypointConfig wc;
+    wc.position = w.Vector<3>("position", -100.0, 100.0);
+    wc.yaw = w.Number("yaw", -8 * kPi, 8 * kPi, 0.0);
+    w.Finish();
+    s.waypoints.push_back(wc);
+  }
+
+  if (root.Has("mpc")) {
+    TomlTable m = root.Table("mpc");
+    s.mpc.horizon = m.Number("horizon", 0.1, 5.0, s.mpc.horizon);
+    s.mpc.dt = m.Number("dt", 0.001, 0.1, s.mpc.dt);
+    s.mpc.rate_hz = m.Number("rate_hz", 1.0, 500.0, s.mpc.rate_hz);
+    s.mpc.admm_iterations = static_cast<int>(m.Integer("admm_iterations", 1, 100, s.mpc.admm_iterations));
+    s.mpc.sqp_iterations = static_cast<int>(m.Integer("sqp_iterations", 1, 100, s.mpc.sqp_iterations));
+    s.mpc.rho = m.Number("rho", 1e-6, 1e6, s.mpc.rho);
+    s.mpc.tolerance = m.Number("tolerance", 1e-9, 1.0, s.mpc.tolerance);
+    s.mpc.latency = m.Number("latency", 0.0, 1.0, s.mpc.latency);
+    const double nodes = s.mpc.horizon / s.mpc.dt;
+    if (std::abs(nodes - std::round(nodes)) > 1e-6) {
+      m.Fail("dt", "horizon / dt must be a whole number of nodes");
+    }
+    m.Finish();
+  }
+  if (root.Has("gait")) {
+    TomlTable g = root.Table("gait");
+    s.gait.type = g.String("type", s.gait.type, {"stand", "trot"});
+    s.gait.cycle = g.Number("cycle", 0.2, 5.0, s.gait.cycle);
+    s.gait.swing = g.Number("swing", 0.05, 2.5, s.gait.swing);
+    s.gait.phase_offset = g.Number("phase_offset", -5.0, 5.0, s.gait.phase_offset);
+    s.gait.swing_apex = g.Number("swing_apex", 0.0, 0.5, s.gait.swing_apex);
+    s.gait.liftoff_velocity = g.Number("liftoff_velocity", 0.0, 2.0, s.gait.liftoff_velocity);
+    s.gait.touchdown_velocity = g.Number("touchdown_velocity", -2.0, 0.0, s.gait.touchdown_velocity);
+    if (2 * s.gait.swing >= s.gait.cycle) g.Fail("swing", "two swing phases must fit in one cycle");
+    g.Finish();
+  }
+  root.Finish();
+  return s;
+}
+
+namespace {
+template <typename T, typename F>
+T LoadWith(const std::string& path, F parse) {
+  TomlDocument doc = TomlDocument::Load(path);
+  return parse(doc.Root());
+}
+}  // namespace
+
+RobotConfig LoadRobot(const std::string& path) { return LoadWith<RobotConfig>(path, ParseRobot); }
+PayloadConfig LoadPayload(const std::string& path) {
+  return LoadWith<PayloadConfig>(path, ParsePayload);
+}
+TerrainConfig LoadTerrain(const std::string& path) {
+  return LoadWith<TerrainConfig>(path, ParseTerrain);
+}
+ScenarioConfig LoadScenario(const std::string& path) {
+  return LoadWith<ScenarioConfig>(path, ParseScenario);
+}
+
+ConfigSearchPath::ConfigSearchPath(std::vector<std::string> extra_dirs, const std::string& exe_path)
+    : dirs_(std::move(extra_dirs)) {
+  if (!exe_path.empty()) {
+    const fs::path exe_dir = fs::path(exe_path).parent_path();
+    dirs_.push_back((exe_dir / "config").string());
+    dirs_.push_back((exe_dir / ".." / "share" / "aclm" / "config").lexically_normal().string());
+  }
+}
+
+ConfigSearchPath ConfigSearchPath::ForThisProcess(std::vector<std::string> extra_dirs) {
+  std::error_code ec;
+  const fs::path exe = fs::read_symlink("/proc/self/exe", ec);
+  return ConfigSearchPath(std::move(extra_dirs), ec ? std::string() : exe.string());
+}
+
+std::string ConfigSearchPath::Find(const std::string& kind, const std::string& name) const {
+  if (name.empty() || name.find('/') != std::string::npos || name.find("..") != std::string::npos) {
+    throw ConfigError("invalid " + kind + " name '" + name + "' (a file stem, no '/')");
+  }
+  std::string searched;
+  for (const std::string& d : dirs_) {
+    const fs::path p = fs::path(d) / kind / (name + ".toml");
+    if (fs::is_regular_file(p)) return p.string();
+    searched += "\n  " + p.string();
+  }
+  std::string known;
+  for (const std::string& n : List(kind)) known += (known.empty() ? "" : ", ") + n;
+  throw ConfigError("no " + kind + " named '" + name + "'; searched:" + searched +
+                    "\n  available: " + (known.empty() ? std::string("none") : known));
+}
+
+std::vector<std::string> ConfigSearchPath::List(const std::string& kind) const {
+  std::set<std::string> names;
+  for (const std::string& d : dirs_) {
+    std::error_code ec;
+    const fs::path dir = fs::path(d) / kind;
+    if (!fs::is_directory(dir, ec)) continue;
+    for (const auto& entry : fs::directory_iterator(dir, ec)) {
+      if (entry.path().extension() == ".toml") names.insert(entry.path().stem().string());
+    }
+  }
+  return {names.begin(), names.end()};
+}
+
+namespace {
+ResolvedScenario Resolve(const ConfigSearchPath& search, ScenarioConfig scenario, std::string file) {
+  ResolvedScenario r;
+  r.scenario_file = std::move(file);
+  r.robot = LoadRobot(search.Find("robots", scenario.robot));
+  r.terrain = LoadTerrain(search.Find("terrains", scenario.terrain));
+  if (!scenario.payload.empty()) {
+    r.payload = LoadPayload(search.Find("payloads", scenario.payload));
+    if (static_cast<int>(r.payload.handles.size()) != scenario.robots) {
+      throw ConfigError(r.scenario_file + ": robots = " + std::to_string(scenario.robots) +
+                        " but payload '" + r.payload.name + "' has " +
+                        std::to_string(r.payload.handles.size()) +
+                        " handles (one robot per handle)");
+    }
+  }
+  r.scenario = std::move(scenario);
+  return r;
+}
+}  // namespace
+
+ResolvedScenario ResolveScenario(const ConfigSearchPath& search, const std::string& name) {
+  const std::string file = search.Find("scenarios", name);
+  return Resolve(search, LoadScenario(file), file);
+}
+
+ResolvedScenario ResolveScenarioFile(const ConfigSearchPath& search, const std::string& path) {
+  return Resolve(search, LoadScenario(path), path);
+}
+
+}  // namespace aclm::firmware

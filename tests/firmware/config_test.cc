@@ -1,0 +1,188 @@
+#include "aclm/firmware/config.h"
+
+#include <gtest/gtest.h>
+
+#include <cstdlib>
+#include <filesystem>
+#include <string>
+
+namespace aclm::firmware {
+namespace {
+
+// Expects parsing `text` with `parse` to fail with a message containing every `needle`.
+template <typename F>
+void ExpectError(const std::string& text, F parse, std::initializer_list<const char*> needles) {
+  try {
+    TomlDocument doc = TomlDocument::Parse(text, "test.toml");
+    parse(doc.Root());
+    ADD_FAILURE() << "no error for:\n" << text;
+  } catch (const ConfigError& e) {
+    const std::string msg = e.what();
+    for (const char* n : needles) {
+      EXPECT_NE(msg.find(n), std::string::npos) << "message '" << msg << "' lacks '" << n << "'";
+    }
+  }
+}
+
+const char* kRobot = R"(
+name = "r"
+[body]
+mass = 60.91
+inertia = [[1.8, 0.0, -0.5], [0.0, 5.9, 0.0], [-0.5, 0.0, 5.7]]
+com_height = 0.49
+[legs]
+hip_offsets = [[0.3, 0.07, 0.0], [0.3, -0.07, 0.0], [-0.3, 0.07, 0.0], [-0.3, -0.07, 0.0]]
+nominal_feet = [[0.3, 0.2], [0.3, -0.2], [-0.3, 0.2], [-0.3, -0.2]]
+[arm]
+base = [0.35, 0.0, 0.085]
+reach = 0.74
+)";
+
+std::string Replace(std::string s, const std::string& from, const std::string& to) {
+  const auto pos = s.find(from);
+  if (pos == std::string::npos) {
+    ADD_FAILURE() << "test bug: '" << from << "' not in text";
+    return s;
+  }
+  return s.replace(pos, from.size(), to);
+}
+
+TEST(Config, ValidRobotParses) {
+  TomlDocument doc = TomlDocument::Parse(kRobot, "robot.toml");
+  const RobotConfig r = ParseRobot(doc.Root());
+  EXPECT_EQ(r.name, "r");
+  EXPECT_DOUBLE_EQ(r.mass, 60.91);
+  EXPECT_DOUBLE_EQ(r.inertia[0][2], -0.5);
+  EXPECT_DOUBLE_EQ(r.hip_offsets[3][1], -0.07);
+  EXPECT_DOUBLE_EQ(r.friction_coeff, 0.5);  // default
+  EXPECT_EQ(r.mjcf, "b1_z1.xml");           // default
+}
+
+TEST(Config, MissingKeyNamesTableKeyAndRange) {
+  ExpectError(Replace(kRobot, "mass = 60.91\n", ""), ParseRobot,
+              {"test.toml:", "[body]", "missing required key 'mass'", "[1, 500]"});
+}
+
+TEST(Config, WrongTypeNamesKeyAndLine) {
+  ExpectError(Replace(kRobot, "mass = 60.91", "mass = \"heavy\""), ParseRobot,
+              {"test.toml:4:", "body.mass", "expected number", "got a string"});
+}
+
+TEST(Config, OutOfRangeNamesValueAndRange) {
+  ExpectError(Replace(kRobot, "mass = 60.91", "mass = 0.0"), ParseRobot,
+              {"test.toml:4:", "body.mass", "0 is out of range [1, 500]"});
+}
+
+TEST(Config, UnknownKeyIsRejectedWithKnownKeys) {
+  ExpectError(Replace(kRobot, "mass = 60.91", "mass = 60.91\nmasss = 1.0"), ParseRobot,
+              {"test.toml:5:", "unknown key 'body.masss'", "known here:", "mass"});
+}
+
+TEST(Config, WrongArrayLengthAndElement) {
+  ExpectError(Replace(kRobot, "base = [0.35, 0.0, 0.085]", "base = [0.35, 0.0]"), ParseRobot,
+              {"arm.base", "has 2 elements, expected 3"});
+  ExpectError(Replace(kRobot, "base = [0.35, 0.0, 0.085]", "base = [0.35, \"x\", 0.085]"),
+              ParseRobot, {"arm.base", "element 1", "expected a number"});
+  ExpectError(Replace(kRobot, "[[0.3, 0.2], [0.3, -0.2], [-0.3, 0.2], [-0.3, -0.2]]",
+                      "[[0.3, 0.2], [0.3, -0.2], [-0.3, 0.2]]"),
+              ParseRobot, {"legs.nominal_feet", "has 3 rows"});
+}
+
+TEST(Config, PhysicalChecks) {
+  ExpectError(Replace(kRobot, "[[1.8, 0.0, -0.5]", "[[1.8, 0.1, -0.5]"), ParseRobot,
+              {"body.inertia", "symmetric"});
+  ExpectError(Replace(kRobot, "[[0.3, 0.07, 0.0], [0.3, -0.07, 0.0]",
+                      "[[0.3, -0.07, 0.0], [0.3, 0.07, 0.0]"),
+              ParseRobot, {"legs.hip_offsets", "LF, RF, LH, RH"});
+}
+
+TEST(Config, SyntaxErrorHasLineAndColumn) {
+  try {
+    TomlDocument::Parse("name = \"x\"\nmass = = 3\n", "bad.toml");
+    ADD_FAILURE() << "no error";
+  } catch (const ConfigError& e) {
+    EXPECT_NE(std::string(e.what()).find("bad.toml:2:"), std::string::npos) << e.what();
+  }
+}
+
+TEST(Config, EnumStringsAreChecked) {
+  const char* payload = R"(
+name = "p"
+shape = "sphere"
+size = [1, 1, 1]
+mass = 3
+inertia = [[0.5, 0, 0], [0, 0.5, 0], [0, 0, 0.5]]
+[[handles]]
+offset = [0.6, 0, 0.35]
+)";
+  ExpectError(payload, ParsePayload, {"shape", "'sphere' is not one of", "'box'"});
+}
+
+TEST(Config, ScenarioTeamMustMatchFormation) {
+  const char* scenario = R"(
+name = "s"
+robots = 3
+payload = "cargo-box"
+duration = 5
+[start]
+position = [0, 0, 0.8]
+formation = [[1.4, 0, -0.3, 3.14], [-1.4, 0, -0.3, 0]]
+[[waypoints]]
+position = [1, 0, 0.8]
+)";
+  ExpectError(scenario, ParseScenario, {"robots", "3 robots but start.formation has 2"});
+}
+
+TEST(Config, ScenarioHorizonMustBeWholeNodes) {
+  const char* scenario = R"(
+name = "s"
+robots = 1
+duration = 5
+[start]
+position = [0, 0, 0.8]
+formation = [[1.4, 0, -0.3, 3.14]]
+[[waypoints]]
+position = [1, 0, 0.8]
+[mpc]
+horizon = 1.0
+dt = 0.03
+)";
+  ExpectError(scenario, ParseScenario, {"mpc.dt", "whole number of nodes"});
+}
+
+// Every shipped file loads, and every scenario resolves (team size = handles, names exist).
+TEST(Config, EveryShippedScenarioResolves) {
+  const char* src = std::getenv("ACLM_SOURCE_DIR");
+  ASSERT_NE(src, nullptr) << "ACLM_SOURCE_DIR not set (run through ctest)";
+  const ConfigSearchPath search({std::string(src) + "/firmware/config"}, "");
+  const auto scenarios = search.List("scenarios");
+  ASSERT_GE(scenarios.size(), 12u);
+  for (const std::string& name : scenarios) {
+    SCOPED_TRACE(name);
+    const ResolvedScenario r = ResolveScenario(search, name);
+    EXPECT_EQ(r.scenario.name, name);
+    EXPECT_EQ(static_cast<int>(r.scenario.formation.size()), r.scenario.robots);
+    if (!r.payload.name.empty()) {
+      EXPECT_EQ(static_cast<int>(r.payload.handles.size()), r.scenario.robots);
+    }
+  }
+  EXPECT_NO_THROW(ResolveScenario(search, "two-robots-flat-box"));
+}
+
+TEST(Config, UnknownScenarioListsSearchedPlacesAndAvailable) {
+  const char* src = std::getenv("ACLM_SOURCE_DIR");
+  ASSERT_NE(src, nullptr);
+  const ConfigSearchPath search({std::string(src) + "/firmware/config"}, "");
+  try {
+    ResolveScenario(search, "no-such-scenario");
+    ADD_FAILURE() << "no error";
+  } catch (const ConfigError& e) {
+    const std::string msg = e.what();
+    EXPECT_NE(msg.find("no scenarios named 'no-such-scenario'"), std::string::npos) << msg;
+    EXPECT_NE(msg.find("two-robots-flat-box"), std::string::npos) << msg;
+  }
+  EXPECT_THROW(search.Find("scenarios", "../etc/passwd"), ConfigError);
+}
+
+}  // namespace
+}  // namespace aclm::firmware

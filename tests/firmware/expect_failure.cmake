@@ -1,0 +1,10 @@
+# Runs CMD (a ;-list), requires a non-zero exit and EXPECT_OUTPUT in stdout+stderr.
+execute_process(COMMAND ${CMD} RESULT_VARIABLE rc OUTPUT_VARIABLE out ERROR_VARIABLE err)
+if(rc EQUAL 0)
+  message(FATAL_ERROR "expected a non-zero exit from '${CMD}', got 0\n${out}${err}")
+endif()
+string(FIND "${out}${err}" "${EXPECT_OUTPUT}" pos)
+if(pos EQUAL -1)
+  message(FATAL_ERROR "output of '${CMD}' lacks '${EXPECT_OUTPUT}':\n${out}${err}")
+endif()
+message(STATUS "exit ${rc}, output names '${EXPECT_OUTPUT}'")
