@@ -38,6 +38,25 @@ int main(int argc, char** argv) {
     runs.emplace_back(sub, spec.setup(*sub));
   }
 
+  // An unknown command word is an error even with --help after it (CLI11 would otherwise
+  // print the parent's help and exit 0).
+  CLI::App* level = &app;
+  for (int i = 1; i < argc && level != nullptr; ++i) {
+    const std::string word = argv[i];
+    if (word.empty() || word[0] == '-') break;
+    if (level->get_subcommands({}).empty()) break;  // a leaf: the rest are its arguments
+    CLI::App* next = nullptr;
+    for (CLI::App* sub : level->get_subcommands({})) {
+      if (sub->get_name() == word) next = sub;
+    }
+    if (next == nullptr) {
+      std::fprintf(stderr, "aclm: unknown command '%s'; run '%s --help' for the list\n",
+                   word.c_str(), level == &app ? "aclm" : ("aclm " + level->get_name()).c_str());
+      return 109;
+    }
+    level = next;
+  }
+
   try {
     app.parse(argc, argv);
   } catch (const CLI::ParseError& e) {
