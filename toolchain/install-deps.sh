@@ -8,6 +8,7 @@ packages=(
   build-essential cmake ninja-build pkg-config git
   # libraries
   libeigen3-dev liblcm-dev liblcm-bin libglib2.0-dev libmujoco-dev
+  libqhull-dev  # mujoco::mujoco lists /usr/include/libqhull_r in its interface includes
   libcli11-dev libtomlplusplus-dev nlohmann-json3-dev libosmesa6-dev
   # tests and benchmarks
   libgtest-dev libgmock-dev googletest libbenchmark-dev coinor-libipopt-dev
