@@ -10,7 +10,10 @@
 
 #if defined(__SANITIZE_ADDRESS__)
 #define ACLM_ALLOC_GUARD_ASAN 1
-#include <sanitizer/allocator_interface.h>
+// From the sanitizer runtime's public interface (GCC does not ship the header).
+extern "C" int __sanitizer_install_malloc_and_free_hooks(
+    void (*malloc_hook)(const volatile void*, std::size_t),
+    void (*free_hook)(const volatile void*));
 #endif
 
 namespace aclm::testing {
