@@ -1,0 +1,15 @@
+# Real SocketCAN tests (label vcan): under qemu on Debian's kernel where the host has no
+# CAN, natively where it has vcan. How it works and how to add a test: docs/vcan.md.
+include(${CMAKE_CURRENT_SOURCE_DIR}/AclmVcan.cmake)
+
+# The kernel's raw CAN sockets as the backend uses them. Not an aclm_gtest: its cases must
+# not run on the host (no AF_CAN); the harness runs them in the VM.
+add_executable(vcan_raw_socket_test raw_socket_test.cc)
+target_link_libraries(vcan_raw_socket_test PRIVATE aclm_alloc_guard GTest::gtest_main aclm_warnings)
+
+# ---- Registrations: one line per test (or per GoogleTest binary). -------------------------
+aclm_vcan_test(NAME candump_sees_cansend TIMEOUT 90
+  COMMAND sh ${CMAKE_CURRENT_SOURCE_DIR}/scripts/candump_sees_cansend.sh vcan0)
+aclm_vcan_gtest(TARGET vcan_raw_socket_test NAME raw_socket TIMEOUT 60)
+
+aclm_vcan_finalize()
