@@ -32,7 +32,8 @@ int main(int argc, char** argv) {
     return p;
   };
   parent_app("bench");  // always present, even before any bench registers
-  for (const auto& spec : aclm::firmware::RegisteredCommands()) {
+  const std::vector<aclm::firmware::CommandSpec> commands = aclm::firmware::RegisteredCommands();
+  for (const auto& spec : commands) {
     CLI::App* parent = parent_app(spec.parent);
     CLI::App* sub = parent->add_subcommand(spec.name, spec.help);
     runs.emplace_back(sub, spec.setup(*sub));

@@ -1,6 +1,6 @@
 // Subcommands whose implementation belongs to an open issue. Each one says so and exits
-// with status 2, so no script mistakes it for a working command. Each is removed from this
-// file when its issue lands.
+// with status 2, so no script mistakes it for a working command. A real command with the
+// same name replaces its placeholder automatically; remove the line here when it lands.
 #include <cstdio>
 
 #include "aclm/firmware/command_registry.h"
@@ -16,12 +16,18 @@ aclm::firmware::RunFn NotYet(CLI::App& cmd, const char* what) {
   };
 }
 
+aclm::firmware::RunFn SetupRun(CLI::App& cmd) { return NotYet(cmd, "run"); }
+aclm::firmware::RunFn SetupPlan(CLI::App& cmd) { return NotYet(cmd, "plan"); }
 aclm::firmware::RunFn SetupProfile(CLI::App& cmd) { return NotYet(cmd, "profile"); }
 aclm::firmware::RunFn SetupDoctor(CLI::App& cmd) { return NotYet(cmd, "doctor"); }
 
-ACLM_REGISTER_COMMAND("", "profile", "Worst-case latency profiler of the real loops (planned)",
-                      SetupProfile);
-ACLM_REGISTER_COMMAND("", "doctor", "Bring-up checks with the motors passive (planned)",
-                      SetupDoctor);
+[[maybe_unused]] const bool kRun = aclm::firmware::RegisterPlaceholder(
+    "", "run", "Run the team on a HAL (planned)", SetupRun);
+[[maybe_unused]] const bool kPlan = aclm::firmware::RegisterPlaceholder(
+    "", "plan", "Run the distributed MPC on the kinematic simulator (planned)", SetupPlan);
+[[maybe_unused]] const bool kProfile = aclm::firmware::RegisterPlaceholder(
+    "", "profile", "Worst-case latency profiler of the real loops (planned)", SetupProfile);
+[[maybe_unused]] const bool kDoctor = aclm::firmware::RegisterPlaceholder(
+    "", "doctor", "Bring-up checks with the motors passive (planned)", SetupDoctor);
 
 }  // namespace

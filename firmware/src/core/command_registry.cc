@@ -14,6 +14,24 @@ bool RegisterCommand(const char* parent, const char* name, const char* help, Set
   return true;
 }
 
-const std::vector<CommandSpec>& RegisteredCommands() { return Registry(); }
+bool RegisterPlaceholder(const char* parent, const char* name, const char* help, SetupFn setup) {
+  Registry().push_back(CommandSpec{parent, name, help, setup, true});
+  return true;
+}
+
+std::vector<CommandSpec> RegisteredCommands() {
+  std::vector<CommandSpec> out;
+  for (const CommandSpec& c : Registry()) {
+    bool replaced = false;
+    if (c.placeholder) {
+      for (const CommandSpec& other : Registry()) {
+        replaced = replaced ||
+                   (!other.placeholder && other.parent == c.parent && other.name == c.name);
+      }
+    }
+    if (!replaced) out.push_back(c);
+  }
+  return out;
+}
 
 }  // namespace aclm::firmware

@@ -29,11 +29,16 @@ struct CommandSpec {
   std::string name;
   std::string help;
   SetupFn setup;
+  bool placeholder = false;  // stands in until the real command registers (it then wins)
 };
 
 // Returns true so it can initialise a namespace-scope constant.
 bool RegisterCommand(const char* parent, const char* name, const char* help, SetupFn setup);
-const std::vector<CommandSpec>& RegisteredCommands();
+// A command of an open issue: it says so and exits 2. Dropped when a real command of the
+// same parent and name registers, whatever the static-initialisation order.
+bool RegisterPlaceholder(const char* parent, const char* name, const char* help, SetupFn setup);
+// Real commands, plus placeholders that no real command replaces, in registration order.
+std::vector<CommandSpec> RegisteredCommands();
 
 }  // namespace aclm::firmware
 
