@@ -1,0 +1,6 @@
+# sim_hal tests: the robot model against FACTS.md, the scene builder, the simulated HAL
+# (motor law, grasp weld, lockstep determinism, faults, allocation), offscreen rendering.
+aclm_gtest(NAME sim_hal_model_tests
+  SOURCES model_test.cc scene_builder_test.cc
+  LIBS aclm_sim_hal
+  LABELS unit)
