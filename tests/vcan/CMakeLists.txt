@@ -7,6 +7,12 @@ include(${CMAKE_CURRENT_SOURCE_DIR}/AclmVcan.cmake)
 add_executable(vcan_raw_socket_test raw_socket_test.cc)
 target_link_libraries(vcan_raw_socket_test PRIVATE aclm_alloc_guard GTest::gtest_main aclm_warnings)
 
+# The harness itself, without a VM (cpio writer, path mirroring, gtest listing, verdicts).
+find_package(Python3 REQUIRED COMPONENTS Interpreter)
+add_test(NAME vcan_harness_selftest
+  COMMAND ${Python3_EXECUTABLE} ${CMAKE_CURRENT_SOURCE_DIR}/harness_selftest.py)
+set_tests_properties(vcan_harness_selftest PROPERTIES LABELS unit TIMEOUT 60)
+
 # ---- Registrations: one line per test (or per GoogleTest binary). -------------------------
 aclm_vcan_test(NAME candump_sees_cansend TIMEOUT 90
   COMMAND sh ${CMAKE_CURRENT_SOURCE_DIR}/scripts/candump_sees_cansend.sh vcan0)

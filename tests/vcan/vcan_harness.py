@@ -307,7 +307,7 @@ class Archive:
         return sorted(dirs)
 
     def write(self, out_path):
-        tmp = out_path + ".tmp"
+        tmp = f"{out_path}.{os.getpid()}.tmp"  # groups may build in parallel
         with open(tmp, "wb") as raw, gzip.GzipFile(fileobj=raw, mode="wb", compresslevel=1,
                                                     mtime=0) as z:
             ino = 1
@@ -379,8 +379,10 @@ def build_base(cache_dir):
             "lib_dirs": arc.library_dirs(), "size": arc.unpacked_size()}
     os.makedirs(cache_dir, exist_ok=True)
     arc.write(out)
-    with open(meta_path, "w", encoding="utf-8") as f:
+    tmp = f"{meta_path}.{os.getpid()}.tmp"
+    with open(tmp, "w", encoding="utf-8") as f:
         json.dump(meta, f)
+    os.replace(tmp, meta_path)
     log(f"built base initramfs {os.path.basename(out)} (kernel {ver}, modules "
         f"{' '.join(names)}, {len(progs)} can-utils programs)")
     return vmlinuz, out, meta
@@ -597,11 +599,12 @@ def prepare_vm(cache_dir, tests, ifaces, nonce, shell=False, extra_files=()):
     initrd = os.path.join(cache_dir, f"initrd-{os.path.basename(payload)[8:-8]}"
                           f"-{os.path.basename(base)[5:-8]}.img")
     if not os.path.exists(initrd):
-        with open(initrd + ".tmp", "wb") as out:
+        tmp = f"{initrd}.{os.getpid()}.tmp"
+        with open(tmp, "wb") as out:
             for seg in (base, payload):
                 with open(seg, "rb") as f:
                     shutil.copyfileobj(f, out)
-        os.replace(initrd + ".tmp", initrd)
+        os.replace(tmp, initrd)
     else:
         os.utime(initrd)
     unpacked_mb = (payload_size + base_meta.get("size", 0)) / 2**20
@@ -613,7 +616,8 @@ def prepare_vm(cache_dir, tests, ifaces, nonce, shell=False, extra_files=()):
 def _prune_cache(cache_dir, keep=12):
     """Keep the cache bounded: the newest few payloads/initrds stay."""
     for prefix in ("payload-", "initrd-"):
-        files = sorted((f for f in os.listdir(cache_dir) if f.startswith(prefix)),
+        files = sorted((f for f in os.listdir(cache_dir)
+                        if f.startswith(prefix) and not f.endswith(".tmp")),
                        key=lambda f: os.path.getmtime(os.path.join(cache_dir, f)))
         for f in files[:-keep]:
             try:
@@ -627,7 +631,6 @@ def run_in_vm(tests, ifaces, cache_dir, console_path, deadline_s, on_result):
     nonce = secrets.token_hex(6)
     os.makedirs(cache_dir, exist_ok=True)
     cmd, base_meta = prepare_vm(cache_dir, tests, ifaces, nonce)
-    _prune_cache(cache_dir)
     log(f"booting {base_meta['kernel']} under qemu ({' '.join(cmd[-4:])}, -m "
         f"{cmd[cmd.index('-m') + 1]} MiB), {sum(1 for t in tests if not t.get('error'))} tests,"
         f" console: {console_path}")
@@ -687,6 +690,7 @@ def run_in_vm(tests, ifaces, cache_dir, console_path, deadline_s, on_result):
         proc.kill()
     proc.wait()
     elapsed = time.monotonic() - start
+    _prune_cache(cache_dir)
     tail = ""
     try:
         with open(console_path, encoding="utf-8", errors="replace") as f:
