@@ -141,6 +141,11 @@ class InitTest(unittest.TestCase):
                          "cd /x || exit 126\nexport K='v w'\nexec /x/a_test --flag\n")
         self.assertIn("poweroff -f", init)
 
+    def test_metrics_are_parsed_not_judged(self):
+        out = "x\n[vcan-metric] rtt_median 123.5 us\n[vcan-metric] bad nan? us\n"
+        self.assertEqual(vh.parse_metrics(out)[0], {"name": "rtt_median", "value": 123.5,
+                                                    "unit": "us"})
+
     def test_file_arguments(self):
         me = os.path.abspath(__file__)
         self.assertEqual(vh._file_arguments(["sh", me, f"--config={me}", "/nonexistent", "rel"]),

@@ -27,6 +27,7 @@
 #include <array>
 #include <cerrno>
 #include <cstdint>
+#include <cstdio>
 #include <cstdlib>
 #include <cstring>
 #include <ctime>
@@ -352,6 +353,8 @@ TEST(RawSocket, SoTimestampDeliversKernelReceiveTime) {
   constexpr double kSlackS = 1e-3;
   EXPECT_GE(stamp, t0 - kSlackS);
   EXPECT_LE(stamp, t1 + kSlackS);
+  // Reported, not asserted (docs/vcan.md): send call to kernel receive stamp.
+  std::printf("[vcan-metric] raw_socket_send_to_rx_stamp %.1f us\n", 1e6 * (stamp - t0));
 }
 
 TEST(RawSocket, EmptyNonBlockingReadSaysEagain) {

@@ -445,6 +445,21 @@ def expand_plan(plan):
     return tests
 
 
+METRIC_RE = re.compile(r"^\[vcan-metric\] (\S+) (\S+) (\S+)\s*$", re.M)
+
+
+def parse_metrics(output):
+    """Numbers a test reports, not asserts: lines `[vcan-metric] <name> <value> <unit>`
+    (e.g. a round-trip time per tick). Collected into the result and metrics.json."""
+    metrics = []
+    for name, value, unit in METRIC_RE.findall(output):
+        try:
+            metrics.append({"name": name, "value": float(value), "unit": unit})
+        except ValueError:
+            pass
+    return metrics
+
+
 def result_file(results_dir, name):
     safe = re.sub(r"[^A-Za-z0-9._-]", "_", name)
     digest = hashlib.sha1(name.encode()).hexdigest()[:8]
@@ -837,9 +852,12 @@ def cmd_run(args):
     summary = []
 
     def on_result(t, rc, output, seconds):
+        if rc in (124, 137, 143) and seconds >= t["timeout"] - 0.5:
+            output += f"[vcan] timed out after {t['timeout']} s (rc {rc})\n"
         status, code = judge(t, rc, output)
         rec = {"name": t["name"], "status": status, "exit_code": code, "rc": rc,
-               "seconds": round(seconds, 3), "mode": mode, "argv": t["argv"]}
+               "seconds": round(seconds, 3), "mode": mode, "argv": t["argv"],
+               "metrics": parse_metrics(output)}
         base = result_file(results_dir, t["name"])
         with open(base + ".log", "w", encoding="utf-8") as f:
             f.write(output)
@@ -863,6 +881,11 @@ def cmd_run(args):
                   os.path.join(results_dir, "console.log"), deadline, on_result)
     with open(os.path.join(results_dir, "summary.json"), "w", encoding="utf-8") as f:
         json.dump({"group": plan["group"], "mode": mode, "tests": summary}, f, indent=1)
+    metrics = [dict(m, test=r["name"]) for r in summary for m in r["metrics"]]
+    with open(os.path.join(results_dir, "metrics.json"), "w", encoding="utf-8") as f:
+        json.dump({"group": plan["group"], "mode": mode, "metrics": metrics}, f, indent=1)
+    for m in metrics:
+        log(f"metric {m['test']}: {m['name']} = {m['value']:g} {m['unit']} ({mode})")
     failed = [r for r in summary if r["status"] == "failed"]
     log(f"{len(summary) - len(failed)}/{len(summary)} passed")
     if args.split_results:
