@@ -1,0 +1,168 @@
+#pragma once
+// Hierarchical quadratic program (HQP) with strict priorities, equalities and inequalities at
+// every level. Our own solver: fixed capacities, no heap after construction, warm-started from
+// the previous solve (docs/wbc.md "HQP solver").
+//
+// Level k (k = 0 first, highest priority) solves, over the optimal set of levels 0..k-1,
+//
+//   min_x  ½‖A_k x − b_k‖² + ½‖w_k‖²   s.t.  l_k − w_k ≤ C_k x ≤ u_k + w_k,
+//
+// i.e. equalities in the least-squares sense and inequalities with least-squares slacks
+// (w eliminated: ½ Σ dist(C_k x, [l_k, u_k])²). An infeasible level therefore returns slacks,
+// never fails. The optimal set is then fixed for the lower levels: A_k x is frozen through a
+// null-space basis Z (rank-revealing, so rank-deficient levels are normal), and every
+// inequality row of level k becomes a hard constraint with its bounds relaxed by its slack.
+// Each level is solved by a primal active-set method in the null-space coordinates v
+// (x = x_{k−1} + Z v); v = 0 is always feasible for the hard rows, so no phase 1 is needed.
+// A level with no freedom left (nz = 0) is "exhausted": its slacks are reported at the
+// current x and nothing else happens.
+//
+// A tiny Tikhonov term ½ε‖v‖² (ε = settings.regularization × scale) makes each level's
+// problem strictly convex; among a level's optimal points it picks the one closest to the
+// higher levels' solution.
+//
+// Problem data: rows of all levels are stored back to back; level k owns equality rows
+// [eq_begin[k], eq_begin[k+1]) and inequality rows [ineq_begin[k], ineq_begin[k+1]).
+// Infinite bounds (±inf) are allowed.
+
+#include <Eigen/Core>
+#include <array>
+#include <cstdint>
+
+namespace aclm::control {
+
+inline constexpr int kHqpMaxVars = 48;
+inline constexpr int kHqpMaxLevels = 6;
+inline constexpr int kHqpMaxEqRows = 96;     // all levels together
+inline constexpr int kHqpMaxIneqRows = 128;  // all levels together
+
+enum class [[nodiscard]] HqpStatus : std::int32_t {
+  kOk = 0,
+  kIterationLimit = 1,  // the active-set cap was hit; x is feasible for the hard rows but
+                        // not optimal (callers fall back to their last good output)
+  kNonFinite = 2,       // NaN/inf in the data (other than infinite bounds) or in the result
+  kInvalidProblem = 3,  // dimensions beyond capacity or inconsistent level offsets
+};
+
+constexpr const char* ToString(HqpStatus s) noexcept {
+  switch (s) {
+    case HqpStatus::kOk: return "ok";
+    case HqpStatus::kIterationLimit: return "iteration limit";
+    case HqpStatus::kNonFinite: return "non-finite";
+    case HqpStatus::kInvalidProblem: return "invalid problem";
+  }
+  return "unknown";
+}
+
+using HqpRowMatrix = Eigen::Matrix<double, kHqpMaxEqRows, kHqpMaxVars>;
+using HqpIneqMatrix = Eigen::Matrix<double, kHqpMaxIneqRows, kHqpMaxVars>;
+
+// The problem (constant during a solve). Large: hold it in static storage or on the heap.
+struct HqpProblem {
+  int n = 0;       // variables
+  int levels = 0;  // number of levels
+  std::array<int, kHqpMaxLevels + 1> eq_begin{};    // row offsets into A, b
+  std::array<int, kHqpMaxLevels + 1> ineq_begin{};  // row offsets into C, l, u
+  HqpRowMatrix A;                                    // (Σ m_eq × n) equality rows
+  Eigen::Matrix<double, kHqpMaxEqRows, 1> b;         // (Σ m_eq)
+  HqpIneqMatrix C;                                   // (Σ m_in × n) inequality rows
+  Eigen::Matrix<double, kHqpMaxIneqRows, 1> l;       // (Σ m_in) lower bounds (may be −inf)
+  Eigen::Matrix<double, kHqpMaxIneqRows, 1> u;       // (Σ m_in) upper bounds (may be +inf)
+
+  // Builder (allocation-free): Reset(n), then per level BeginLevel() and rows.
+  void Reset(int num_vars) noexcept;
+  // Starts a new level; returns false beyond kHqpMaxLevels.
+  bool BeginLevel() noexcept;
+  // Appends rows to the current level; return the first row index, or −1 beyond capacity.
+  // The caller fills A.row(i) / C.row(i) (columns 0..n−1; the rest stay zero).
+  int AddEqRows(int count) noexcept;
+  int AddIneqRows(int count) noexcept;
+  int EqRows(int level) const noexcept { return eq_begin[level + 1] - eq_begin[level]; }
+  int IneqRows(int level) const noexcept { return ineq_begin[level + 1] - ineq_begin[level]; }
+  int TotalEqRows() const noexcept { return eq_begin[levels]; }
+  int TotalIneqRows() const noexcept { return ineq_begin[levels]; }
+};
+
+struct HqpSettings {
+  int max_iterations = 100;       // active-set iterations over all levels
+  double regularization = 1e-10;  // ε relative to the largest diagonal of the level Hessian
+  int refinements = 2;  // proximal passes removing ε's bias (reuse the factorisation)
+  double rank_tolerance = 1e-9;   // relative: a row is dependent below this residual norm
+  double feasibility_tolerance = 1e-9;  // absolute, on a hard row's bound
+  double multiplier_tolerance = 1e-10;  // relative to the gradient scale
+  bool warm_start = true;
+};
+
+struct HqpLevelInfo {
+  int iterations = 0;      // active-set iterations of this level
+  int rank = 0;            // rank of the level's equality rows in the free space
+  int free_dims = 0;       // nz before the level (0: exhausted)
+  int active_hard = 0;     // hard rows in the working set at the end
+  double eq_residual = 0;  // ‖A_k x − b_k‖
+  double ineq_violation = 0;  // ‖w_k‖
+};
+
+// The result of a solve.
+struct HqpSolution {
+  int n = 0;
+  Eigen::Matrix<double, kHqpMaxVars, 1> x;           // (n)
+  Eigen::Matrix<double, kHqpMaxEqRows, 1> eq_slack;    // (Σ m_eq) A x − b, per level rows
+  Eigen::Matrix<double, kHqpMaxIneqRows, 1> ineq_slack;  // (Σ m_in) C x − clamp(C x, l, u)
+  std::array<HqpLevelInfo, kHqpMaxLevels> level{};
+  int iterations = 0;  // total
+  HqpStatus status = HqpStatus::kOk;
+};
+
+// Mutable workspace (≈ 0.3 MB): create once at start-up (heap or static), reuse every solve.
+// Holds the warm start: the previous solution and each level's final working set.
+struct HqpWorkspace {
+  using Square = Eigen::Matrix<double, kHqpMaxVars, kHqpMaxVars>;
+  using Vec = Eigen::Matrix<double, kHqpMaxVars, 1>;
+  Square Z, Znew;  // (n × nz) orthonormal basis of the remaining freedom
+  Square H_task;   // (nz × nz) level Hessian without the soft rows, + ε I
+  Square H;        // (nz × nz) with the soft rows of the current regime
+  Square Q;        // (nz × nz) Householder basis of the working set (Q1 | Q2)
+  Square R;        // (r × r) upper triangular factor of the working set
+  Square HQ2;      // (nz × nf)
+  Square Hred;     // (nf × nf) reduced Hessian, then its Cholesky factor
+  HqpRowMatrix At;  // (m_eq × nz) A_k Z
+  HqpIneqMatrix S;  // (m_in × nz) C_k Z (soft rows of the level)
+  HqpIneqMatrix G;  // (m_hard × nz) C_j Z for the hard rows (levels < k)
+  HqpIneqMatrix E;  // (|W| × nz) working-set rows (scratch)
+  Eigen::Matrix<double, kHqpMaxEqRows, 1> r;        // (m_eq) b − A x
+  Eigen::Matrix<double, kHqpMaxIneqRows, 1> s_lo, s_hi, s_val, s_dir;  // soft rows
+  Eigen::Matrix<double, kHqpMaxIneqRows, 1> g_lo, g_hi, g_val, g_dir;  // hard rows
+  Eigen::Matrix<double, kHqpMaxIneqRows, 1> hard_lo, hard_hi;  // relaxed bounds in x-space
+  Eigen::Matrix<double, kHqpMaxIneqRows, 1> e;                  // (|W|) working-set rhs
+  Eigen::Matrix<double, 2 * kHqpMaxIneqRows, 1> breaks;         // line-search breakpoints
+  HqpIneqMatrix Sr;  // (n_regime × nz) soft rows in the least-squares model
+  Eigen::Matrix<double, kHqpMaxIneqRows, 1> sr_target;
+  Vec x, v, vhat, vc, p, c_task, c_soft, c, grad, tmp, tmp2, y, mu;
+  std::array<std::int8_t, kHqpMaxIneqRows> regime{};  // soft row side in the model
+  std::array<std::int8_t, kHqpMaxIneqRows> in_w{};    // hard row in the working set
+  int eqp_rank = 0;                                    // rank of the factorised working set
+  std::array<int, kHqpMaxIneqRows> hard_row{};  // problem row of hard row j
+  int hard_count = 0;
+  // Working set: hard row index j and side (+1 upper, −1 lower, 0 pinned equality).
+  std::array<int, kHqpMaxIneqRows> w_row{};
+  std::array<int, kHqpMaxIneqRows> w_side{};
+  int w_count = 0;
+  std::array<int, kHqpMaxVars> kept{};  // working-set entries kept by the QR
+
+  // Warm start.
+  bool have_previous = false;
+  int previous_n = 0;
+  Vec x_prev;
+  // Per level: problem inequality row and side of each working-set entry at the end.
+  std::array<std::array<int, kHqpMaxVars>, kHqpMaxLevels> prev_w_row{};
+  std::array<std::array<int, kHqpMaxVars>, kHqpMaxLevels> prev_w_side{};
+  std::array<int, kHqpMaxLevels> prev_w_count{};
+
+  void ClearWarmStart() noexcept { have_previous = false; }
+};
+
+// Solves `problem`. No allocation, no exceptions. `solution` is fully written.
+HqpStatus SolveHqp(const HqpProblem& problem, const HqpSettings& settings, HqpWorkspace* ws,
+                   HqpSolution* solution) noexcept;
+
+}  // namespace aclm::control

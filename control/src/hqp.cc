@@ -1,0 +1,570 @@
+// HQP solver: sequential levels, null-space projection of the equality rows, a primal
+// active-set method per level on the piecewise-quadratic level cost (docs/wbc.md).
+// No allocation: every matrix is a block of a fixed-capacity workspace member.
+#include "aclm/control/hqp.h"
+
+#include <Eigen/Cholesky>
+#include <algorithm>
+#include <cmath>
+#include <limits>
+
+namespace aclm::control {
+
+namespace {
+
+constexpr double kInf = std::numeric_limits<double>::infinity();
+using Square = HqpWorkspace::Square;
+using Vec = HqpWorkspace::Vec;
+using RefMat = Eigen::Ref<Eigen::MatrixXd>;
+
+// Sequential Householder QR of the rows of `rows` (count × nz, given by row) taken as columns:
+// rowsᵀ(kept) = Q1 R. Rows whose part orthogonal to the rows kept so far is below
+// tol × (row norm) are dropped (rank-revealing without pivoting). Writes the full orthogonal
+// Q (nz × nz; first `rank` columns span the kept rows, the rest their orthogonal complement),
+// R (rank × rank) and the kept row indices. V and beta hold the reflectors (scratch).
+template <typename Rows>
+int RowQr(const Rows& rows, int count, int nz, double tol, Square* Q, Square* R, Square* V,
+          Vec* beta, Vec* a, int* kept) noexcept {
+  int rank = 0;
+  for (int i = 0; i < count && rank < nz; ++i) {
+    a->head(nz) = rows.row(i).head(nz).transpose();
+    const double row_norm = a->head(nz).norm();
+    if (!(row_norm > 0.0)) continue;
+    for (int j = 0; j < rank; ++j) {
+      const int len = nz - j;
+      const double d = V->col(j).segment(j, len).dot(a->segment(j, len));
+      a->segment(j, len).noalias() -= ((*beta)(j) * d) * V->col(j).segment(j, len);
+    }
+    const int len = nz - rank;
+    const double tail = a->segment(rank, len).norm();
+    if (tail <= tol * row_norm) continue;
+    // Reflector mapping a[rank:] to alpha e1.
+    const double x0 = (*a)(rank);
+    const double alpha = x0 >= 0.0 ? -tail : tail;
+    V->col(rank).segment(rank, len) = a->segment(rank, len);
+    (*V)(rank, rank) -= alpha;
+    const double vnorm2 = V->col(rank).segment(rank, len).squaredNorm();
+    (*beta)(rank) = vnorm2 > 0.0 ? 2.0 / vnorm2 : 0.0;
+    R->col(rank).head(rank) = a->head(rank);
+    R->col(rank).segment(rank, nz - rank).setZero();
+    (*R)(rank, rank) = alpha;
+    kept[rank] = i;
+    ++rank;
+  }
+  // Q = H_0 H_1 … H_{rank−1} applied to the identity.
+  Q->topLeftCorner(nz, nz).setIdentity();
+  for (int j = rank - 1; j >= 0; --j) {
+    const int len = nz - j;
+    for (int col = 0; col < nz; ++col) {
+      const double d = V->col(j).segment(j, len).dot(Q->col(col).segment(j, len));
+      if (d != 0.0) Q->col(col).segment(j, len).noalias() -= ((*beta)(j) * d) * V->col(j).segment(j, len);
+    }
+  }
+  return rank;
+}
+
+bool AllFinite(const Eigen::Ref<const Eigen::MatrixXd>& m) noexcept { return m.allFinite(); }
+
+}  // namespace
+
+void HqpProblem::Reset(int num_vars) noexcept {
+  n = num_vars;
+  levels = 0;
+  eq_begin.fill(0);
+  ineq_begin.fill(0);
+  A.setZero();
+  b.setZero();
+  C.setZero();
+  l.setConstant(-kInf);
+  u.setConstant(kInf);
+}
+
+bool HqpProblem::BeginLevel() noexcept {
+  if (levels >= kHqpMaxLevels) return false;
+  eq_begin[levels + 1] = eq_begin[levels];
+  ineq_begin[levels + 1] = ineq_begin[levels];
+  ++levels;
+  return true;
+}
+
+int HqpProblem::AddEqRows(int count) noexcept {
+  if (levels == 0 || eq_begin[levels] + count > kHqpMaxEqRows) return -1;
+  const int first = eq_begin[levels];
+  eq_begin[levels] += count;
+  return first;
+}
+
+int HqpProblem::AddIneqRows(int count) noexcept {
+  if (levels == 0 || ineq_begin[levels] + count > kHqpMaxIneqRows) return -1;
+  const int first = ineq_begin[levels];
+  ineq_begin[levels] += count;
+  return first;
+}
+
+namespace {
+
+// One level's working-set QP: minimise the regime model ½vᵀHv + cᵀv subject to the working
+// set as equalities. Writes ws->vhat and ws->mu (per kept working-set entry; dependent
+// entries are dropped from the working set). With `refactor` false the QR of the working
+// set and the Cholesky factor of the reduced Hessian from the previous call are reused
+// (same working set and regime, new linear term: the proximal passes). Returns false if the
+// reduced Hessian is not positive definite (numerically).
+bool SolveEqp(int nz, bool refactor, const HqpSettings& settings, HqpWorkspace* ws) noexcept {
+  if (refactor) {
+    const int wc = ws->w_count;
+    int rank = 0;
+    if (wc > 0) {
+      for (int i = 0; i < wc; ++i) {
+        const int j = ws->w_row[static_cast<std::size_t>(i)];
+        ws->E.row(i).head(nz) = ws->G.row(j).head(nz);
+      }
+      rank = RowQr(ws->E, wc, nz, settings.rank_tolerance, &ws->Q, &ws->R, &ws->Znew,
+                   &ws->tmp2, &ws->tmp, ws->kept.data());
+      if (rank < wc) {
+        for (int i = 0; i < rank; ++i) {
+          const int src = ws->kept[static_cast<std::size_t>(i)];
+          ws->w_row[static_cast<std::size_t>(i)] = ws->w_row[static_cast<std::size_t>(src)];
+          ws->w_side[static_cast<std::size_t>(i)] = ws->w_side[static_cast<std::size_t>(src)];
+        }
+        ws->w_count = rank;
+      }
+    }
+    ws->eqp_rank = rank;
+    const int nf = nz - rank;
+    if (rank == 0) {
+      ws->Hred.topLeftCorner(nz, nz) = ws->H.topLeftCorner(nz, nz);
+    } else if (nf > 0) {
+      ws->HQ2.topLeftCorner(nz, nf).noalias() =
+          ws->H.topLeftCorner(nz, nz) * ws->Q.block(0, rank, nz, nf);
+      ws->Hred.topLeftCorner(nf, nf).noalias() =
+          ws->Q.block(0, rank, nz, nf).transpose() * ws->HQ2.topLeftCorner(nz, nf);
+    }
+    if (nf > 0) {
+      RefMat hr(ws->Hred.topLeftCorner(nf, nf));
+      Eigen::LLT<RefMat> llt(hr);
+      if (llt.info() != Eigen::Success) return false;
+    }
+  }
+  const int rank = ws->eqp_rank;
+  const int nf = nz - rank;
+  // v_p = Q1 R^{-T} e (the working set's rows met exactly).
+  if (rank > 0) {
+    for (int i = 0; i < rank; ++i) {
+      const int j = ws->w_row[static_cast<std::size_t>(i)];
+      ws->y(i) = ws->w_side[static_cast<std::size_t>(i)] < 0 ? ws->g_lo(j) : ws->g_hi(j);
+    }
+    ws->R.topLeftCorner(rank, rank).transpose().triangularView<Eigen::Lower>().solveInPlace(
+        ws->y.head(rank));
+    ws->vhat.head(nz).noalias() = ws->Q.topLeftCorner(nz, rank) * ws->y.head(rank);
+  } else {
+    ws->vhat.head(nz).setZero();
+  }
+  if (nf > 0) {
+    // The factor L is in the lower triangle of Hred: solve L Lᵀ y = rhs.
+    if (rank == 0) {
+      ws->vhat.head(nz) = -ws->c.head(nz);
+      ws->Hred.topLeftCorner(nf, nf).triangularView<Eigen::Lower>().solveInPlace(ws->vhat.head(nz));
+      ws->Hred.topLeftCorner(nf, nf).transpose().triangularView<Eigen::Upper>().solveInPlace(
+          ws->vhat.head(nz));
+    } else {
+      ws->p.head(nz) = ws->c.head(nz);
+      ws->p.head(nz).noalias() += ws->H.topLeftCorner(nz, nz) * ws->vhat.head(nz);
+      ws->y.head(nf).noalias() = -(ws->Q.block(0, rank, nz, nf).transpose() * ws->p.head(nz));
+      ws->Hred.topLeftCorner(nf, nf).triangularView<Eigen::Lower>().solveInPlace(ws->y.head(nf));
+      ws->Hred.topLeftCorner(nf, nf).transpose().triangularView<Eigen::Upper>().solveInPlace(
+          ws->y.head(nf));
+      ws->vhat.head(nz).noalias() += ws->Q.block(0, rank, nz, nf) * ws->y.head(nf);
+    }
+  }
+  // Multipliers: grad + E_keptᵀ μ = 0  →  μ = −R^{-1} Q1ᵀ grad.
+  if (rank > 0) {
+    ws->grad.head(nz) = ws->c.head(nz);
+    ws->grad.head(nz).noalias() += ws->H.topLeftCorner(nz, nz) * ws->vhat.head(nz);
+    ws->mu.head(rank).noalias() = -(ws->Q.topLeftCorner(nz, rank).transpose() * ws->grad.head(nz));
+    ws->R.topLeftCorner(rank, rank).triangularView<Eigen::Upper>().solveInPlace(ws->mu.head(rank));
+  }
+  return true;
+}
+
+// φ'(α) of the level cost along p (convex piecewise linear in α).
+double LineDerivative(double alpha, double a_task, double b_task, int ms,
+                      const HqpWorkspace& ws) noexcept {
+  double d = a_task + alpha * b_task;
+  for (int i = 0; i < ms; ++i) {
+    const double di = ws.s_dir(i);
+    if (di == 0.0) continue;
+    const double val = ws.s_val(i) + alpha * di;
+    if (val > ws.s_hi(i)) {
+      d += di * (val - ws.s_hi(i));
+    } else if (val < ws.s_lo(i)) {
+      d += di * (val - ws.s_lo(i));
+    }
+  }
+  return d;
+}
+
+// Exact minimiser of the convex piecewise quadratic φ on [0, alpha_max].
+double LineSearch(double alpha_max, double a_task, double b_task, int ms,
+                  HqpWorkspace* ws) noexcept {
+  if (LineDerivative(alpha_max, a_task, b_task, ms, *ws) <= 0.0) return alpha_max;
+  int nb = 0;
+  for (int i = 0; i < ms; ++i) {
+    const double di = ws->s_dir(i);
+    if (di == 0.0) continue;
+    const double t_hi = (ws->s_hi(i) - ws->s_val(i)) / di;
+    const double t_lo = (ws->s_lo(i) - ws->s_val(i)) / di;
+    if (t_hi > 0.0 && t_hi < alpha_max) ws->breaks(nb++) = t_hi;
+    if (t_lo > 0.0 && t_lo < alpha_max) ws->breaks(nb++) = t_lo;
+  }
+  std::sort(ws->breaks.data(), ws->breaks.data() + nb);
+  double lo = 0.0;
+  double d_lo = LineDerivative(0.0, a_task, b_task, ms, *ws);
+  for (int k = 0; k <= nb; ++k) {
+    const double hi = k < nb ? ws->breaks(k) : alpha_max;
+    const double d_hi = LineDerivative(hi, a_task, b_task, ms, *ws);
+    if (d_hi >= 0.0) {
+      // φ' is linear on [lo, hi]: interpolate its root.
+      if (d_hi - d_lo <= 0.0) return lo;
+      return lo + (hi - lo) * (-d_lo) / (d_hi - d_lo);
+    }
+    lo = hi;
+    d_lo = d_hi;
+  }
+  return alpha_max;
+}
+
+}  // namespace
+
+HqpStatus SolveHqp(const HqpProblem& pb, const HqpSettings& settings, HqpWorkspace* ws,
+                   HqpSolution* sol) noexcept {
+  const int n = pb.n;
+  sol->n = n;
+  sol->iterations = 0;
+  sol->status = HqpStatus::kOk;
+  for (HqpLevelInfo& li : sol->level) li = HqpLevelInfo{};
+  sol->x.setZero();
+  // Validate.
+  if (n <= 0 || n > kHqpMaxVars || pb.levels < 0 || pb.levels > kHqpMaxLevels ||
+      pb.eq_begin[0] != 0 || pb.ineq_begin[0] != 0) {
+    sol->status = HqpStatus::kInvalidProblem;
+    return sol->status;
+  }
+  for (int k = 0; k < pb.levels; ++k) {
+    if (pb.eq_begin[k + 1] < pb.eq_begin[k] || pb.ineq_begin[k + 1] < pb.ineq_begin[k] ||
+        pb.eq_begin[k + 1] > kHqpMaxEqRows || pb.ineq_begin[k + 1] > kHqpMaxIneqRows) {
+      sol->status = HqpStatus::kInvalidProblem;
+      return sol->status;
+    }
+  }
+  const int me_all = pb.TotalEqRows();
+  const int mi_all = pb.TotalIneqRows();
+  if (!AllFinite(pb.A.topLeftCorner(me_all, n)) || !AllFinite(pb.b.head(me_all)) ||
+      !AllFinite(pb.C.topLeftCorner(mi_all, n))) {
+    sol->status = HqpStatus::kNonFinite;
+    return sol->status;
+  }
+  for (int i = 0; i < mi_all; ++i) {
+    if (std::isnan(pb.l(i)) || std::isnan(pb.u(i)) || pb.l(i) > pb.u(i) ||
+        pb.l(i) == kInf || pb.u(i) == -kInf) {
+      sol->status = HqpStatus::kInvalidProblem;
+      return sol->status;
+    }
+  }
+
+  const bool warm = settings.warm_start && ws->have_previous && ws->previous_n == n;
+  ws->x.head(n).setZero();
+  ws->Z.topLeftCorner(n, n).setIdentity();
+  int nz = n;
+  HqpStatus status = HqpStatus::kOk;
+
+  for (int k = 0; k < pb.levels; ++k) {
+    const int e0 = pb.eq_begin[k];
+    const int me = pb.EqRows(k);
+    const int i0 = pb.ineq_begin[k];
+    const int ms = pb.IneqRows(k);
+    const int mh = i0;  // hard rows: every inequality row of the levels above
+    HqpLevelInfo& info = sol->level[static_cast<std::size_t>(k)];
+    info.free_dims = nz;
+    ws->w_count = 0;
+
+    if (nz > 0 && (me > 0 || ms > 0) && status == HqpStatus::kOk) {
+      // Level data in null-space coordinates.
+      ws->At.topLeftCorner(me, nz).noalias() = pb.A.block(e0, 0, me, n) * ws->Z.topLeftCorner(n, nz);
+      ws->r.head(me) = pb.b.segment(e0, me);
+      ws->r.head(me).noalias() -= pb.A.block(e0, 0, me, n) * ws->x.head(n);
+      ws->S.topLeftCorner(ms, nz).noalias() = pb.C.block(i0, 0, ms, n) * ws->Z.topLeftCorner(n, nz);
+      ws->s_val.head(ms).noalias() = pb.C.block(i0, 0, ms, n) * ws->x.head(n);
+      ws->s_lo.head(ms) = pb.l.segment(i0, ms) - ws->s_val.head(ms);
+      ws->s_hi.head(ms) = pb.u.segment(i0, ms) - ws->s_val.head(ms);
+      if (mh > 0) {
+        ws->G.topLeftCorner(mh, nz).noalias() = pb.C.topLeftCorner(mh, n) * ws->Z.topLeftCorner(n, nz);
+        ws->g_val.head(mh).noalias() = pb.C.topLeftCorner(mh, n) * ws->x.head(n);
+        for (int j = 0; j < mh; ++j) {
+          // v = 0 is feasible by construction; clamp round-off so that it stays so.
+          ws->g_lo(j) = std::min(ws->hard_lo(j) - ws->g_val(j), 0.0);
+          ws->g_hi(j) = std::max(ws->hard_hi(j) - ws->g_val(j), 0.0);
+        }
+      }
+      ws->H_task.topLeftCorner(nz, nz).noalias() =
+          ws->At.topLeftCorner(me, nz).transpose() * ws->At.topLeftCorner(me, nz);
+      double scale = 1.0;
+      for (int i = 0; i < nz; ++i) scale = std::max(scale, ws->H_task(i, i));
+      for (int i = 0; i < nz; ++i) scale = std::max(scale, ws->S.col(i).head(ms).squaredNorm());
+      const double eps = settings.regularization * scale;
+      ws->H_task.topLeftCorner(nz, nz).diagonal().array() += eps;
+      ws->c_task.head(nz).noalias() = -(ws->At.topLeftCorner(me, nz).transpose() * ws->r.head(me));
+      const double tol_feas = settings.feasibility_tolerance;
+
+      // Start point: towards the previous solution as far as the hard rows allow.
+      ws->v.head(nz).setZero();
+      if (warm) {
+        ws->tmp.head(n) = ws->x_prev.head(n) - ws->x.head(n);
+        ws->p.head(nz).noalias() = ws->Z.topLeftCorner(n, nz).transpose() * ws->tmp.head(n);
+        double alpha = 1.0;
+        if (mh > 0) {
+          ws->g_dir.head(mh).noalias() = ws->G.topLeftCorner(mh, nz) * ws->p.head(nz);
+          for (int j = 0; j < mh; ++j) {
+            const double gd = ws->g_dir(j);
+            if (gd > 0.0) alpha = std::min(alpha, ws->g_hi(j) / gd);
+            if (gd < 0.0) alpha = std::min(alpha, ws->g_lo(j) / gd);
+          }
+        }
+        alpha = std::max(alpha, 0.0);
+        ws->v.head(nz) = alpha * ws->p.head(nz);
+        const int pc = ws->prev_w_count[static_cast<std::size_t>(k)];
+        for (int i = 0; i < pc && ws->w_count < nz; ++i) {
+          const int row = ws->prev_w_row[static_cast<std::size_t>(k)][static_cast<std::size_t>(i)];
+          if (row < 0 || row >= mh) continue;
+          ws->w_row[static_cast<std::size_t>(ws->w_count)] = row;
+          ws->w_side[static_cast<std::size_t>(ws->w_count)] =
+              ws->prev_w_side[static_cast<std::size_t>(k)][static_cast<std::size_t>(i)];
+          ++ws->w_count;
+        }
+      }
+      ws->s_val.head(ms).noalias() = ws->S.topLeftCorner(ms, nz) * ws->v.head(nz);
+      if (mh > 0) ws->g_val.head(mh).noalias() = ws->G.topLeftCorner(mh, nz) * ws->v.head(nz);
+      for (int i = 0; i < ws->w_count; ++i) {
+        const int j = ws->w_row[static_cast<std::size_t>(i)];
+        if (ws->g_hi(j) - ws->g_lo(j) <= tol_feas) ws->w_side[static_cast<std::size_t>(i)] = 0;
+      }
+
+      // Proximal passes: pass 0 centres the Tikhonov term at v_c = 0 (the higher levels'
+      // solution), each further pass at the previous optimum, removing the ε bias. Within a
+      // pass the objective F(v) = f(v) + ½ε‖v − v_c‖² is fixed, so every accepted step
+      // decreases it (exact line search) and the method terminates.
+      ws->vc.head(nz).setZero();
+      bool refactor = true;
+      for (int pass = 0; pass <= settings.refinements && status == HqpStatus::kOk; ++pass) {
+        if (pass > 0) ws->vc.head(nz) = ws->v.head(nz);
+        int stalls = 0;
+        for (;;) {
+          if (sol->iterations >= settings.max_iterations) {
+            status = HqpStatus::kIterationLimit;
+            break;
+          }
+          ++sol->iterations;
+          ++info.iterations;
+          // Regime of the soft rows at v (rows on their bound count as violated: at a kink
+          // the model then carries the row, and its gradient equals the true one).
+          bool regime_changed = false;
+          int nr = 0;
+          for (int i = 0; i < ms; ++i) {
+            const double tol_i = 1e-12 * (1.0 + std::abs(ws->s_val(i)));
+            std::int8_t side = 0;
+            if (ws->s_val(i) >= ws->s_hi(i) - tol_i) {
+              side = 1;
+            } else if (ws->s_val(i) <= ws->s_lo(i) + tol_i) {
+              side = -1;
+            }
+            if (ws->regime[static_cast<std::size_t>(i)] != side) regime_changed = true;
+            ws->regime[static_cast<std::size_t>(i)] = side;
+            if (side != 0) ++nr;
+          }
+          if (regime_changed || refactor) {
+            ws->H.topLeftCorner(nz, nz) = ws->H_task.topLeftCorner(nz, nz);
+            ws->c_soft.head(nz).setZero();
+            int row = 0;
+            for (int i = 0; i < ms; ++i) {
+              const std::int8_t side = ws->regime[static_cast<std::size_t>(i)];
+              if (side == 0) continue;
+              ws->Sr.row(row).head(nz) = ws->S.row(i).head(nz);
+              ws->sr_target(row) = side > 0 ? ws->s_hi(i) : ws->s_lo(i);
+              ++row;
+            }
+            if (nr > 0) {
+              ws->H.topLeftCorner(nz, nz).noalias() +=
+                  ws->Sr.topLeftCorner(nr, nz).transpose() * ws->Sr.topLeftCorner(nr, nz);
+              ws->c_soft.head(nz).noalias() =
+                  -(ws->Sr.topLeftCorner(nr, nz).transpose() * ws->sr_target.head(nr));
+            }
+            refactor = true;
+          }
+          ws->c.head(nz) = ws->c_task.head(nz) + ws->c_soft.head(nz) - eps * ws->vc.head(nz);
+          const int w_before = ws->w_count;
+          if (!SolveEqp(nz, refactor, settings, ws)) {
+            status = HqpStatus::kNonFinite;
+            break;
+          }
+          refactor = ws->w_count != w_before;  // dependent entries dropped: refactor next time
+          ws->p.head(nz) = ws->vhat.head(nz) - ws->v.head(nz);
+          const double pnorm = ws->p.head(nz).lpNorm<Eigen::Infinity>();
+          const double vscale = 1.0 + ws->vhat.head(nz).lpNorm<Eigen::Infinity>();
+          bool stationary = !(pnorm > 1e-13 * vscale);
+          double a_task = 0.0, b_task = 0.0;
+          if (!stationary) {
+            ws->tmp.head(nz).noalias() = ws->H_task.topLeftCorner(nz, nz) * ws->p.head(nz);
+            b_task = ws->p.head(nz).dot(ws->tmp.head(nz));
+            a_task = ws->v.head(nz).dot(ws->tmp.head(nz)) +
+                     (ws->c_task.head(nz) - eps * ws->vc.head(nz)).dot(ws->p.head(nz));
+            ws->s_dir.head(ms).noalias() = ws->S.topLeftCorner(ms, nz) * ws->p.head(nz);
+            const double d0 = LineDerivative(0.0, a_task, b_task, ms, *ws);
+            if (!(d0 < 0.0)) {
+              // Not a descent direction: working-set entries not yet active at v (warm
+              // start) pull the wrong way; drop them. Otherwise p is round-off.
+              int keep = 0;
+              for (int i = 0; i < ws->w_count; ++i) {
+                const int j = ws->w_row[static_cast<std::size_t>(i)];
+                const int side = ws->w_side[static_cast<std::size_t>(i)];
+                const double bound = side < 0 ? ws->g_lo(j) : ws->g_hi(j);
+                if (std::abs(ws->g_val(j) - bound) <= tol_feas) {
+                  ws->w_row[static_cast<std::size_t>(keep)] = j;
+                  ws->w_side[static_cast<std::size_t>(keep)] = side;
+                  ++keep;
+                }
+              }
+              if (keep < ws->w_count) {
+                ws->w_count = keep;
+                refactor = true;
+                continue;
+              }
+              stationary = true;
+            }
+          }
+          if (stationary) {
+            // KKT point of the working set: check the multipliers' signs.
+            const double mtol =
+                settings.multiplier_tolerance * (1.0 + ws->c.head(nz).lpNorm<Eigen::Infinity>());
+            int worst = -1;
+            double worst_val = -mtol;
+            for (int i = 0; i < ws->w_count; ++i) {
+              const int side = ws->w_side[static_cast<std::size_t>(i)];
+              if (side == 0) continue;
+              const double signed_mu = side * ws->mu(i);
+              if (signed_mu < worst_val) {
+                worst_val = signed_mu;
+                worst = i;
+              }
+            }
+            if (worst < 0) break;  // optimal for this pass
+            for (int i = worst; i + 1 < ws->w_count; ++i) {
+              ws->w_row[static_cast<std::size_t>(i)] = ws->w_row[static_cast<std::size_t>(i + 1)];
+              ws->w_side[static_cast<std::size_t>(i)] = ws->w_side[static_cast<std::size_t>(i + 1)];
+            }
+            --ws->w_count;
+            refactor = true;
+            continue;
+          }
+          // Ratio test over the hard rows outside the working set.
+          double alpha_block = kInf;
+          int block_row = -1, block_side = 0;
+          if (mh > 0) {
+            for (int j = 0; j < mh; ++j) ws->in_w[static_cast<std::size_t>(j)] = 0;
+            for (int i = 0; i < ws->w_count; ++i) ws->in_w[static_cast<std::size_t>(ws->w_row[static_cast<std::size_t>(i)])] = 1;
+            ws->g_dir.head(mh).noalias() = ws->G.topLeftCorner(mh, nz) * ws->p.head(nz);
+            for (int j = 0; j < mh; ++j) {
+              if (ws->in_w[static_cast<std::size_t>(j)] != 0) continue;
+              const double gd = ws->g_dir(j);
+              const double gscale = 1e-13 * ws->G.row(j).head(nz).lpNorm<Eigen::Infinity>() * pnorm;
+              if (gd > gscale) {
+                const double t = std::max(0.0, (ws->g_hi(j) - ws->g_val(j)) / gd);
+                if (t < alpha_block) {
+                  alpha_block = t;
+                  block_row = j;
+                  block_side = +1;
+                }
+              } else if (gd < -gscale) {
+                const double t = std::max(0.0, (ws->g_lo(j) - ws->g_val(j)) / gd);
+                if (t < alpha_block) {
+                  alpha_block = t;
+                  block_row = j;
+                  block_side = -1;
+                }
+              }
+            }
+          }
+          const double alpha_max = std::min(1.0, alpha_block);
+          const double alpha = LineSearch(alpha_max, a_task, b_task, ms, ws);
+          ws->v.head(nz).noalias() += alpha * ws->p.head(nz);
+          ws->s_val.head(ms).noalias() += alpha * ws->s_dir.head(ms);
+          if (mh > 0) ws->g_val.head(mh).noalias() += alpha * ws->g_dir.head(mh);
+          if (block_row >= 0 && alpha >= alpha_block && alpha_block < 1.0 && ws->w_count < nz) {
+            const bool pinned = ws->g_hi(block_row) - ws->g_lo(block_row) <= tol_feas;
+            ws->w_row[static_cast<std::size_t>(ws->w_count)] = block_row;
+            ws->w_side[static_cast<std::size_t>(ws->w_count)] = pinned ? 0 : block_side;
+            ++ws->w_count;
+            refactor = true;
+          } else if (alpha * pnorm <= 1e-13 * vscale) {
+            // No progress (a kink of the soft cost right at v): after a few such steps the
+            // point is optimal to round-off.
+            if (++stalls >= 3) break;
+          }
+        }
+      }
+      // x ← x + Z v.
+      ws->x.head(n).noalias() += ws->Z.topLeftCorner(n, nz) * ws->v.head(nz);
+    }
+    info.active_hard = ws->w_count;
+    ws->prev_w_count[static_cast<std::size_t>(k)] = std::min(ws->w_count, kHqpMaxVars);
+    for (int i = 0; i < ws->prev_w_count[static_cast<std::size_t>(k)]; ++i) {
+      ws->prev_w_row[static_cast<std::size_t>(k)][static_cast<std::size_t>(i)] =
+          ws->w_row[static_cast<std::size_t>(i)];
+      ws->prev_w_side[static_cast<std::size_t>(k)][static_cast<std::size_t>(i)] =
+          ws->w_side[static_cast<std::size_t>(i)];
+    }
+
+    // Slacks of this level at x, and its rows become hard with relaxed bounds.
+    sol->eq_slack.segment(e0, me).noalias() = pb.A.block(e0, 0, me, n) * ws->x.head(n);
+    sol->eq_slack.segment(e0, me) -= pb.b.segment(e0, me);
+    for (int i = 0; i < ms; ++i) {
+      const int row = i0 + i;
+      const double cx = pb.C.row(row).head(n).dot(ws->x.head(n));
+      const double w = cx - std::clamp(cx, pb.l(row), pb.u(row));
+      sol->ineq_slack(row) = w;
+      ws->hard_lo(row) = std::min(pb.l(row), cx);
+      ws->hard_hi(row) = std::max(pb.u(row), cx);
+    }
+    info.eq_residual = sol->eq_slack.segment(e0, me).norm();
+    info.ineq_violation = sol->ineq_slack.segment(i0, ms).norm();
+
+    // Freeze A_k x: the remaining freedom is the null space of A_k Z.
+    if (nz > 0 && me > 0) {
+      if (status != HqpStatus::kOk) {
+        // Not solved: At is stale only if the level was skipped; recompute it.
+        ws->At.topLeftCorner(me, nz).noalias() = pb.A.block(e0, 0, me, n) * ws->Z.topLeftCorner(n, nz);
+      }
+      const int rank = RowQr(ws->At, me, nz, settings.rank_tolerance, &ws->Q, &ws->R, &ws->Znew,
+                             &ws->tmp2, &ws->tmp, ws->kept.data());
+      info.rank = rank;
+      const int nf = nz - rank;
+      if (nf > 0) {
+        ws->HQ2.topLeftCorner(n, nf).noalias() = ws->Z.topLeftCorner(n, nz) * ws->Q.block(0, rank, nz, nf);
+        ws->Z.topLeftCorner(n, nf) = ws->HQ2.topLeftCorner(n, nf);
+      }
+      nz = nf;
+    }
+  }
+
+  sol->x.head(n) = ws->x.head(n);
+  if (status == HqpStatus::kOk && !sol->x.head(n).allFinite()) status = HqpStatus::kNonFinite;
+  sol->status = status;
+  if (status == HqpStatus::kOk) {
+    ws->x_prev.head(n) = ws->x.head(n);
+    ws->have_previous = true;
+    ws->previous_n = n;
+  } else {
+    ws->have_previous = false;
+  }
+  return status;
+}
+
+}  // namespace aclm::control

@@ -1,0 +1,17 @@
+# control/: HQP solver, robot model, WBC. The HQP reference test runs python3 + cvxopt
+# (tests/control/hqp_reference.py); the interpreter that imports cvxopt is found here.
+set(aclm_cvxopt_python "")
+foreach(py IN ITEMS /usr/bin/python3 python3)
+  execute_process(COMMAND ${py} -c "import cvxopt, numpy" RESULT_VARIABLE rc OUTPUT_QUIET ERROR_QUIET)
+  if(rc EQUAL 0)
+    set(aclm_cvxopt_python ${py})
+    break()
+  endif()
+endforeach()
+
+aclm_gtest(NAME control_hqp_tests
+  SOURCES hqp_test.cc hqp_json.cc
+  LIBS aclm_control nlohmann_json::nlohmann_json)
+target_compile_definitions(control_hqp_tests PRIVATE
+  ACLM_CVXOPT_PYTHON="${aclm_cvxopt_python}"
+  ACLM_HQP_REFERENCE_SCRIPT="${CMAKE_CURRENT_SOURCE_DIR}/hqp_reference.py")

@@ -1,0 +1,274 @@
+// HQP solver tests: hand-made hierarchies with known answers, random hierarchies against an
+// independent sequential-QP solution (python3-cvxopt, hqp_reference.py), warm start and the
+// allocation guard.
+#include "aclm/control/hqp.h"
+
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <cstdio>
+#include <cstdlib>
+#include <fstream>
+#include <limits>
+#include <memory>
+#include <random>
+#include <string>
+
+#include "aclm/testing/alloc_guard.h"
+#include "hqp_json.h"
+
+namespace aclm::control {
+namespace {
+
+constexpr double kInf = std::numeric_limits<double>::infinity();
+
+struct Fixture {
+  std::unique_ptr<HqpProblem> pb = std::make_unique<HqpProblem>();
+  std::unique_ptr<HqpWorkspace> ws = std::make_unique<HqpWorkspace>();
+  std::unique_ptr<HqpSolution> sol = std::make_unique<HqpSolution>();
+  HqpSettings settings;
+};
+
+TEST(Hqp, StrictPriorityBetweenConflictingEqualities) {
+  Fixture f;
+  f.pb->Reset(2);
+  ASSERT_TRUE(f.pb->BeginLevel());
+  int r = f.pb->AddEqRows(1);
+  f.pb->A.row(r) << 1.0, 1.0;  // x0 + x1 = 1
+  f.pb->b(r) = 1.0;
+  ASSERT_TRUE(f.pb->BeginLevel());
+  r = f.pb->AddEqRows(2);
+  f.pb->A.row(r) << 1.0, 0.0;  // x0 = 3   (conflicts with level 0 together with x1 = 3)
+  f.pb->b(r) = 3.0;
+  f.pb->A.row(r + 1) << 0.0, 1.0;
+  f.pb->b(r + 1) = 3.0;
+  ASSERT_EQ(SolveHqp(*f.pb, f.settings, f.ws.get(), f.sol.get()), HqpStatus::kOk);
+  EXPECT_NEAR(f.sol->x(0) + f.sol->x(1), 1.0, 1e-12);  // level 0 exact
+  EXPECT_NEAR(f.sol->x(0), 0.5, 1e-9);                 // level 1 least squares on the rest
+  EXPECT_NEAR(f.sol->x(1), 0.5, 1e-9);
+  EXPECT_NEAR(f.sol->eq_slack(1), -2.5, 1e-9);
+  EXPECT_EQ(f.sol->level[0].rank, 1);
+  EXPECT_EQ(f.sol->level[1].free_dims, 1);
+}
+
+TEST(Hqp, ActiveInequalityOfHigherLevelBlocksLowerLevel) {
+  Fixture f;
+  f.pb->Reset(2);
+  ASSERT_TRUE(f.pb->BeginLevel());
+  int r = f.pb->AddIneqRows(1);
+  f.pb->C.row(r) << 1.0, 1.0;  // x0 + x1 ≤ 1
+  f.pb->u(r) = 1.0;
+  ASSERT_TRUE(f.pb->BeginLevel());
+  r = f.pb->AddEqRows(2);
+  f.pb->A.row(r) << 1.0, 0.0;
+  f.pb->b(r) = 2.0;
+  f.pb->A.row(r + 1) << 0.0, 1.0;
+  f.pb->b(r + 1) = 1.0;
+  ASSERT_EQ(SolveHqp(*f.pb, f.settings, f.ws.get(), f.sol.get()), HqpStatus::kOk);
+  // Projection of (2, 1) onto x0 + x1 ≤ 1: (1, 0).
+  EXPECT_NEAR(f.sol->x(0), 1.0, 1e-9);
+  EXPECT_NEAR(f.sol->x(1), 0.0, 1e-9);
+  EXPECT_NEAR(f.sol->ineq_slack(0), 0.0, 1e-12);
+  EXPECT_EQ(f.sol->level[1].active_hard, 1);
+}
+
+TEST(Hqp, InfeasibleLevelReturnsLeastSquaresSlacks) {
+  Fixture f;
+  f.pb->Reset(3);
+  ASSERT_TRUE(f.pb->BeginLevel());
+  int r = f.pb->AddIneqRows(2);
+  f.pb->C.row(r) << 1.0, 0.0, 0.0;  // x0 ≥ 1
+  f.pb->l(r) = 1.0;
+  f.pb->C.row(r + 1) << 1.0, 0.0, 0.0;  // x0 ≤ −1
+  f.pb->u(r + 1) = -1.0;
+  ASSERT_TRUE(f.pb->BeginLevel());
+  r = f.pb->AddEqRows(3);
+  f.pb->A.topRows<3>().setIdentity();
+  f.pb->b.head<3>() << 5.0, 2.0, -3.0;
+  ASSERT_EQ(SolveHqp(*f.pb, f.settings, f.ws.get(), f.sol.get()), HqpStatus::kOk);
+  EXPECT_NEAR(f.sol->x(0), 0.0, 1e-9);  // the least-squares compromise of the two rows
+  EXPECT_NEAR(f.sol->ineq_slack(0), -1.0, 1e-9);
+  EXPECT_NEAR(f.sol->ineq_slack(1), 1.0, 1e-9);
+  // The lower level may not move x0 (its slacks are fixed) but gets the rest.
+  EXPECT_NEAR(f.sol->x(1), 2.0, 1e-9);
+  EXPECT_NEAR(f.sol->x(2), -3.0, 1e-9);
+}
+
+TEST(Hqp, ExhaustedLevelsAreNormal) {
+  Fixture f;
+  f.pb->Reset(3);
+  ASSERT_TRUE(f.pb->BeginLevel());
+  int r = f.pb->AddEqRows(4);  // rank 3 (one dependent row), consistent
+  f.pb->A.row(r) << 1, 0, 0;
+  f.pb->A.row(r + 1) << 0, 1, 0;
+  f.pb->A.row(r + 2) << 1, 1, 0;
+  f.pb->A.row(r + 3) << 0, 0, 1;
+  f.pb->b.head<4>() << 1, 2, 3, 4;
+  ASSERT_TRUE(f.pb->BeginLevel());
+  r = f.pb->AddEqRows(3);
+  f.pb->A.block(r, 0, 3, 3).setIdentity();
+  f.pb->b.segment<3>(r).setZero();
+  ASSERT_TRUE(f.pb->BeginLevel());
+  r = f.pb->AddIneqRows(1);
+  f.pb->C.row(r) << 1, 0, 0;
+  f.pb->u(r) = 0.0;  // violated, but no freedom left
+  ASSERT_EQ(SolveHqp(*f.pb, f.settings, f.ws.get(), f.sol.get()), HqpStatus::kOk);
+  EXPECT_EQ(f.sol->level[0].rank, 3);
+  EXPECT_EQ(f.sol->level[1].free_dims, 0);
+  EXPECT_EQ(f.sol->level[2].free_dims, 0);
+  EXPECT_NEAR(f.sol->x(0), 1.0, 1e-12);
+  EXPECT_NEAR(f.sol->x(1), 2.0, 1e-12);
+  EXPECT_NEAR(f.sol->x(2), 4.0, 1e-12);
+  EXPECT_NEAR(f.sol->ineq_slack(0), 1.0, 1e-12);
+}
+
+TEST(Hqp, RejectsNonFiniteAndBadBounds) {
+  Fixture f;
+  f.pb->Reset(2);
+  ASSERT_TRUE(f.pb->BeginLevel());
+  int r = f.pb->AddEqRows(1);
+  f.pb->A.row(r) << std::nan(""), 1.0;
+  EXPECT_EQ(SolveHqp(*f.pb, f.settings, f.ws.get(), f.sol.get()), HqpStatus::kNonFinite);
+  f.pb->A.row(r) << 1.0, 1.0;
+  r = f.pb->AddIneqRows(1);
+  f.pb->C.row(r) << 1.0, 0.0;
+  f.pb->l(r) = 2.0;
+  f.pb->u(r) = 1.0;  // l > u
+  EXPECT_EQ(SolveHqp(*f.pb, f.settings, f.ws.get(), f.sol.get()), HqpStatus::kInvalidProblem);
+  f.pb->n = kHqpMaxVars + 1;
+  EXPECT_EQ(SolveHqp(*f.pb, f.settings, f.ws.get(), f.sol.get()), HqpStatus::kInvalidProblem);
+}
+
+TEST(Hqp, IterationCapIsReported) {
+  Fixture f;
+  f.settings.max_iterations = 1;
+  f.pb->Reset(2);
+  ASSERT_TRUE(f.pb->BeginLevel());
+  int r = f.pb->AddIneqRows(2);
+  f.pb->C.row(r) << 1.0, 0.0;
+  f.pb->u(r) = 0.0;
+  f.pb->C.row(r + 1) << 0.0, 1.0;
+  f.pb->u(r + 1) = 0.0;
+  ASSERT_TRUE(f.pb->BeginLevel());
+  r = f.pb->AddEqRows(2);
+  f.pb->A.topRows<2>().setIdentity();
+  f.pb->b.head<2>() << 1.0, 1.0;
+  EXPECT_EQ(SolveHqp(*f.pb, f.settings, f.ws.get(), f.sol.get()), HqpStatus::kIterationLimit);
+  // Still feasible for the hard rows.
+  EXPECT_LE(f.sol->x(0), 1e-12);
+  EXPECT_LE(f.sol->x(1), 1e-12);
+}
+
+struct Reference {
+  nlohmann::json cases;
+};
+
+nlohmann::json LoadReference(int seed, int cases) {
+  const std::string python = ACLM_CVXOPT_PYTHON;
+  if (python.empty()) {
+    ADD_FAILURE() << "no python3 with cvxopt and numpy was found at configure time "
+                     "(toolchain/install-deps.sh installs python3-cvxopt)";
+    return {};
+  }
+  const char* bin = std::getenv("ACLM_BINARY_DIR");
+  const std::string out = std::string(bin ? bin : ".") + "/hqp_reference_" +
+                          std::to_string(seed) + ".json";
+  const std::string cmd = python + " " + ACLM_HQP_REFERENCE_SCRIPT + " --seed " +
+                          std::to_string(seed) + " --cases " + std::to_string(cases) +
+                          " --out " + out;
+  const int rc = std::system(cmd.c_str());
+  if (rc != 0) {
+    ADD_FAILURE() << "reference script failed: " << cmd;
+    return {};
+  }
+  std::ifstream in(out);
+  return nlohmann::json::parse(in);
+}
+
+// Random hierarchies (strict priority, active inequalities, infeasible and rank-deficient
+// levels) against cvxopt's sequential QPs: every level's slacks agree, and x where unique.
+TEST(Hqp, MatchesSequentialQpReferenceOnRandomHierarchies) {
+  const nlohmann::json cases = LoadReference(11, 60);
+  ASSERT_EQ(cases.size(), 60u);
+  Fixture f;
+  int infeasible_levels = 0, rank_deficient_levels = 0, active_rows = 0;
+  for (std::size_t c = 0; c < cases.size(); ++c) {
+    const auto& cs = cases[c];
+    testing::ProblemFromJson(cs.at("problem"), f.pb.get());
+    f.ws->ClearWarmStart();
+    ASSERT_EQ(SolveHqp(*f.pb, f.settings, f.ws.get(), f.sol.get()), HqpStatus::kOk) << "case " << c;
+    const auto& ref = cs.at("reference");
+    for (int k = 0; k < f.pb->levels; ++k) {
+      const auto& rl = ref.at("levels")[static_cast<std::size_t>(k)];
+      const auto& es = rl.at("eq_slack");
+      const auto& is = rl.at("ineq_slack");
+      for (int i = 0; i < f.pb->EqRows(k); ++i) {
+        EXPECT_NEAR(f.sol->eq_slack(f.pb->eq_begin[k] + i), es[static_cast<std::size_t>(i)].get<double>(), 2e-5)
+            << "case " << c << " (" << cs.at("kind") << ") level " << k << " eq row " << i;
+      }
+      for (int i = 0; i < f.pb->IneqRows(k); ++i) {
+        const double w = f.sol->ineq_slack(f.pb->ineq_begin[k] + i);
+        EXPECT_NEAR(w, is[static_cast<std::size_t>(i)].get<double>(), 2e-5)
+            << "case " << c << " (" << cs.at("kind") << ") level " << k << " ineq row " << i;
+        if (std::abs(w) > 1e-6) ++infeasible_levels;
+      }
+      if (f.sol->level[static_cast<std::size_t>(k)].free_dims > 0 &&
+          f.sol->level[static_cast<std::size_t>(k)].rank <
+              std::min(f.pb->EqRows(k), f.sol->level[static_cast<std::size_t>(k)].free_dims)) {
+        ++rank_deficient_levels;
+      }
+      active_rows += f.sol->level[static_cast<std::size_t>(k)].active_hard;
+    }
+    if (cs.at("x_unique").get<bool>()) {
+      for (int i = 0; i < f.pb->n; ++i) {
+        EXPECT_NEAR(f.sol->x(i), ref.at("x")[static_cast<std::size_t>(i)].get<double>(), 2e-5)
+            << "case " << c << " x " << i;
+      }
+    }
+  }
+  // The set must exercise what it claims to.
+  EXPECT_GT(infeasible_levels, 10);
+  EXPECT_GT(rank_deficient_levels, 5);
+  EXPECT_GT(active_rows, 10);
+}
+
+// Warm start: re-solving a perturbed problem from the previous solution gives the cold
+// answer, and the solve allocates nothing.
+TEST(Hqp, WarmStartAgreesWithColdAndDoesNotAllocate) {
+  const nlohmann::json cases = LoadReference(5, 12);
+  ASSERT_EQ(cases.size(), 12u);
+  Fixture warm, cold;
+  std::mt19937 rng(3);
+  std::normal_distribution<double> noise(0.0, 1e-3);
+  for (const auto& cs : cases) {
+    testing::ProblemFromJson(cs.at("problem"), warm.pb.get());
+    warm.ws->ClearWarmStart();
+    ASSERT_EQ(SolveHqp(*warm.pb, warm.settings, warm.ws.get(), warm.sol.get()), HqpStatus::kOk);
+    const int first_iterations = warm.sol->iterations;
+    for (int i = 0; i < warm.pb->TotalEqRows(); ++i) warm.pb->b(i) += noise(rng);
+    *cold.pb = *warm.pb;
+    cold.ws->ClearWarmStart();
+    ASSERT_EQ(SolveHqp(*cold.pb, cold.settings, cold.ws.get(), cold.sol.get()), HqpStatus::kOk);
+    HqpStatus st;
+    {
+      aclm::testing::AllocGuard guard;
+      st = SolveHqp(*warm.pb, warm.settings, warm.ws.get(), warm.sol.get());
+      EXPECT_EQ(guard.allocations(), 0);
+    }
+    ASSERT_EQ(st, HqpStatus::kOk);
+    EXPECT_GT(warm.sol->iterations, 0);  // it did the work
+    EXPECT_GT(first_iterations, 0);
+    // Slacks are unique; x only where the hierarchy ends with a full-rank level (elsewhere
+    // the flat directions are fixed only by the ε term, to ≈ cond·1e-16).
+    for (int i = 0; i < warm.pb->TotalEqRows(); ++i)
+      EXPECT_NEAR(warm.sol->eq_slack(i), cold.sol->eq_slack(i), 1e-7);
+    for (int i = 0; i < warm.pb->TotalIneqRows(); ++i)
+      EXPECT_NEAR(warm.sol->ineq_slack(i), cold.sol->ineq_slack(i), 1e-7);
+    if (cs.at("x_unique").get<bool>()) {
+      for (int i = 0; i < warm.pb->n; ++i) EXPECT_NEAR(warm.sol->x(i), cold.sol->x(i), 1e-7);
+    }
+  }
+}
+
+}  // namespace
+}  // namespace aclm::control
