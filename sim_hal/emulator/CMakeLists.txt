@@ -1,0 +1,15 @@
+# The motor-driver emulator: a core library (the per-frame responder with a motor-and-inertia
+# model and fault injection, usable over any CanTransport — SocketCAN or the socketpair test
+# transport) and the `aclm-motor-emulator` binary that serves it on (v)CAN interfaces.
+# No MuJoCo, no LCM: the binary is copied into the qemu initramfs for the vcan tests.
+add_library(aclm_motor_emulator_core STATIC src/motor_emulator.cc)
+target_include_directories(aclm_motor_emulator_core PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
+target_link_libraries(aclm_motor_emulator_core PUBLIC aclm_hal_can PRIVATE aclm_warnings)
+
+if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/src/main.cc)
+  add_executable(aclm-motor-emulator src/main.cc ${PROJECT_SOURCE_DIR}/firmware/src/core/can_config.cc)
+  target_include_directories(aclm-motor-emulator PRIVATE ${PROJECT_SOURCE_DIR}/firmware/include)
+  target_link_libraries(aclm-motor-emulator PRIVATE aclm_motor_emulator_core tomlplusplus::tomlplusplus
+                        CLI11::CLI11 aclm_warnings)
+  set_target_properties(aclm-motor-emulator PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${PROJECT_BINARY_DIR})
+endif()
