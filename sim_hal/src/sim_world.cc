@@ -149,6 +149,7 @@ void SimWorld::ApplyMotorLaw() noexcept {
       r.active = r.queue[static_cast<size_t>(r.queue_head)].cmd;
       r.has_command = true;
       r.last_command_step = steps_;
+      r.watchdog_tripped = false;
       r.queue_head = (r.queue_head + 1) % static_cast<int>(r.queue.size());
       --r.queue_size;
     }
@@ -156,7 +157,8 @@ void SimWorld::ApplyMotorLaw() noexcept {
     bool damping = life == hal::Lifecycle::kFault;
     const bool drive = life == hal::Lifecycle::kActive && r.has_command;
     if (drive && steps_ - r.last_command_step > watchdog_steps_) {
-      if (!damping) ++r.watchdog_trips;
+      if (!r.watchdog_tripped) ++r.watchdog_trips;
+      r.watchdog_tripped = true;
       damping = true;
     }
     for (int j = 0; j < hal::kJoints; ++j) {

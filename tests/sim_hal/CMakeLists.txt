@@ -4,3 +4,8 @@ aclm_gtest(NAME sim_hal_model_tests
   SOURCES model_test.cc scene_builder_test.cc
   LIBS aclm_sim_hal
   LABELS unit)
+aclm_gtest(NAME sim_hal_world_tests
+  SOURCES sim_world_test.cc render_test.cc
+  LIBS aclm_sim_hal
+  LABELS sim
+  TIMEOUT 600)

@@ -179,6 +179,7 @@ class SimWorld {
     bool has_command = false;
     std::int64_t last_command_step = 0;
     std::int64_t watchdog_trips = 0;
+    bool watchdog_tripped = false;     // latched until the next command arrives
     std::array<double, hal::kJoints> tau_applied{};
     std::uint64_t state_seq = 0;
     std::uint32_t imu_seq = 0;
