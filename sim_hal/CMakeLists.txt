@@ -27,3 +27,9 @@ endif()
 if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/emulator/CMakeLists.txt)
   add_subdirectory(emulator)
 endif()
+
+# aclm-sim-scene: write a scene's MJCF, render it to PNG, time the physics step.
+if(TARGET aclm_sim_hal AND EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/tools/sim_scene_tool.cc)
+  add_executable(aclm-sim-scene tools/sim_scene_tool.cc)
+  target_link_libraries(aclm-sim-scene PRIVATE aclm_sim_hal aclm_warnings)
+endif()
