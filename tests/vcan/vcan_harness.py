@@ -825,6 +825,9 @@ def _default_cache(plan_path):
 def _test_env(plan, t, mode, ifaces):
     env = {"ACLM_VCAN": "1", "ACLM_VCAN_MODE": mode,
            "ACLM_VCAN_IFACES": " ".join(f"vcan{i}" for i in range(ifaces))}
+    # Sanitizer settings of the calling ctest (the asan preset) reach the tests in the VM.
+    env.update({k: v for k, v in os.environ.items()
+                if re.match(r"^(ASAN|UBSAN|LSAN|MSAN|TSAN)_OPTIONS$", k)})
     env.update(plan.get("env", {}))
     env.update(t.get("env", {}))
     return env
