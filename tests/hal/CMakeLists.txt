@@ -6,3 +6,11 @@ aclm_gtest(NAME can_codec_test
 aclm_gtest(NAME can_backend_test
   SOURCES can_backend_test.cc
   LIBS aclm_hal_can aclm_motor_emulator_core)
+
+# The TOML loader of firmware/config/can (compiled in directly: no need for the whole
+# aclm_firmware library and its MuJoCo/LCM dependencies).
+aclm_gtest(NAME can_config_test
+  SOURCES can_config_test.cc ${PROJECT_SOURCE_DIR}/firmware/src/core/can_config.cc
+          ${PROJECT_SOURCE_DIR}/firmware/src/core/toml_reader.cc
+  LIBS aclm_hal_can tomlplusplus::tomlplusplus)
+target_include_directories(can_config_test PRIVATE ${PROJECT_SOURCE_DIR}/firmware/include)
