@@ -1,0 +1,128 @@
+#pragma once
+// The safety state machine, per robot and for the team (docs/firmware.md "State machine").
+//
+//   boot ──hal active──► passive ──enable──► damping ──stand──► stand-up ──done──► ready
+//                                              ▲                                   │ ▲
+//                                              │ stop (any state)          carry   │ │ hold, stale plan,
+//                                              │                                   ▼ │ MPC overruns
+//   fault ◄── NaN, joint limit, base tilt, CAN fault ladder, HAL fault ───────── carry
+//     └──reset (causes cleared)──► damping
+//
+// Team rules: `carry` is entered by every robot together and only when every robot is
+// ready and the plan is fresh; a stale plan or too many MPC overruns sends the whole team
+// to `ready` (hold stance) — never one robot alone, which would tear the grasp; a fault of
+// any robot puts every other robot into `damping` (a teammate that collapses must not be
+// fought against) while the faulted robot stays latched in `fault` until reset.
+// Step() is an RT entry point: no allocation, no locks; transitions go into a fixed ring.
+
+#include <array>
+#include <cstdint>
+
+#include "aclm/base/spsc_ring.h"
+#include "aclm/hal/types.h"
+
+namespace aclm::firmware {
+
+enum class Mode : std::uint8_t {
+  kBoot = 0,
+  kPassive = 1,  // motors in motor mode, zero gains: nothing commanded
+  kDamping = 2,  // kp = 0, safe kd, τ = 0
+  kStandUp = 3,  // interpolating to the standing pose
+  kReady = 4,    // holding stance (WBC, stance-only plan)
+  kCarry = 5,    // following the MPC plan
+  kFault = 6,    // damping, latched until reset
+};
+const char* ToString(Mode m) noexcept;
+
+enum class Trigger : std::uint8_t {
+  kNone = 0,
+  kHalActive = 1,
+  kOperatorEnable = 2,
+  kOperatorStand = 3,
+  kStandUpDone = 4,
+  kOperatorCarry = 5,
+  kOperatorHold = 6,
+  kOperatorStop = 7,
+  kOperatorReset = 8,
+  kStalePlan = 9,
+  kMpcOverruns = 10,
+  kNaN = 11,
+  kJointLimit = 12,
+  kBaseTilt = 13,
+  kCanFault = 14,
+  kHalFault = 15,
+  kTeammateFault = 16,
+};
+const char* ToString(Trigger t) noexcept;
+
+enum class OperatorRequest : std::uint8_t {
+  kNone = 0, kEnable = 1, kStand = 2, kCarry = 3, kHold = 4, kStop = 5, kReset = 6,
+};
+
+struct SafetyConfig {
+  double max_tilt = 0.8;           // rad, |roll| or |pitch| beyond this is a fault
+  double plan_stale_after = 0.1;   // s, a plan older than this holds the team
+  int mpc_overrun_limit = 5;       // consecutive MPC overruns that hold the team
+};
+
+// What one robot's WBC cycle reports.
+struct RobotSafetyInputs {
+  bool hal_active = false;        // HAL lifecycle is active
+  bool hal_fault = false;         // HAL lifecycle is fault
+  bool can_damping = false;       // the CAN fault ladder latched damping
+  bool finite = true;             // state, estimate and command are all finite
+  bool joint_limit_exceeded = false;
+  double roll = 0.0, pitch = 0.0; // rad, base attitude (estimate)
+  bool stand_up_done = false;
+};
+
+struct TeamSafetyInputs {
+  double plan_age = 0.0;          // s since the state the newest plan was computed from
+  bool plan_valid = false;        // a plan has been received at all
+  int mpc_consecutive_overruns = 0;
+  OperatorRequest request = OperatorRequest::kNone;
+};
+
+struct Transition {
+  std::int64_t t_ns = 0;
+  std::int8_t robot = -1;  // robot index
+  Mode from = Mode::kBoot;
+  Mode to = Mode::kBoot;
+  Trigger why = Trigger::kNone;
+};
+
+class TeamSafety {
+ public:
+  TeamSafety(int robots, const SafetyConfig& config) noexcept;
+
+  // One step at time t for the whole team: updates every robot's mode. RT-safe.
+  void Step(std::int64_t t_ns, const TeamSafetyInputs& team,
+            const std::array<RobotSafetyInputs, hal::kMaxRobots>& robots) noexcept;
+
+  Mode mode(int robot) const noexcept { return modes_[static_cast<std::size_t>(robot)]; }
+  Trigger last_trigger(int robot) const noexcept { return last_[static_cast<std::size_t>(robot)]; }
+  int robots() const noexcept { return robots_; }
+  // Every robot in `m`.
+  bool AllIn(Mode m) const noexcept;
+
+  // Transitions since the last drain, for the log and LCM (consumer: a non-RT thread).
+  base::SpscRing<Transition, 256>& transitions() noexcept { return transitions_; }
+  std::uint64_t transition_count() const noexcept { return transition_count_; }
+
+ private:
+  void Set(std::int64_t t_ns, int robot, Mode to, Trigger why) noexcept;
+  static Trigger FaultCause(const RobotSafetyInputs& in, const SafetyConfig& cfg) noexcept;
+
+  int robots_;
+  SafetyConfig config_;
+  std::array<Mode, hal::kMaxRobots> modes_{};
+  std::array<Trigger, hal::kMaxRobots> last_{};
+  base::SpscRing<Transition, 256> transitions_;
+  std::uint64_t transition_count_ = 0;
+};
+
+// The joint command for a robot in a mode that does not run the WBC (boot, passive,
+// damping, fault). Returns false for the modes that need the controller's command.
+bool SafetyCommand(Mode m, double damping_kd, hal::RobotCommand* out) noexcept;
+
+}  // namespace aclm::firmware

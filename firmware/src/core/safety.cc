@@ -1,0 +1,181 @@
+#include "aclm/firmware/safety.h"
+
+#include <cmath>
+
+namespace aclm::firmware {
+
+const char* ToString(Mode m) noexcept {
+  switch (m) {
+    case Mode::kBoot: return "boot";
+    case Mode::kPassive: return "passive";
+    case Mode::kDamping: return "damping";
+    case Mode::kStandUp: return "stand-up";
+    case Mode::kReady: return "ready";
+    case Mode::kCarry: return "carry";
+    case Mode::kFault: return "fault";
+  }
+  return "unknown";
+}
+
+const char* ToString(Trigger t) noexcept {
+  switch (t) {
+    case Trigger::kNone: return "none";
+    case Trigger::kHalActive: return "HAL active";
+    case Trigger::kOperatorEnable: return "operator enable";
+    case Trigger::kOperatorStand: return "operator stand";
+    case Trigger::kStandUpDone: return "stand-up done";
+    case Trigger::kOperatorCarry: return "operator carry";
+    case Trigger::kOperatorHold: return "operator hold";
+    case Trigger::kOperatorStop: return "operator stop";
+    case Trigger::kOperatorReset: return "operator reset";
+    case Trigger::kStalePlan: return "stale plan";
+    case Trigger::kMpcOverruns: return "MPC overruns";
+    case Trigger::kNaN: return "NaN";
+    case Trigger::kJointLimit: return "joint limit";
+    case Trigger::kBaseTilt: return "base tilt";
+    case Trigger::kCanFault: return "CAN fault ladder";
+    case Trigger::kHalFault: return "HAL fault";
+    case Trigger::kTeammateFault: return "teammate fault";
+  }
+  return "unknown";
+}
+
+TeamSafety::TeamSafety(int robots, const SafetyConfig& config) noexcept
+    : robots_(robots < 1 ? 1 : (robots > hal::kMaxRobots ? hal::kMaxRobots : robots)),
+      config_(config) {
+  modes_.fill(Mode::kBoot);
+  last_.fill(Trigger::kNone);
+}
+
+bool TeamSafety::AllIn(Mode m) const noexcept {
+  for (int i = 0; i < robots_; ++i) {
+    if (modes_[static_cast<std::size_t>(i)] != m) return false;
+  }
+  return true;
+}
+
+void TeamSafety::Set(std::int64_t t_ns, int robot, Mode to, Trigger why) noexcept {
+  const auto i = static_cast<std::size_t>(robot);
+  if (modes_[i] == to) return;
+  (void)transitions_.Push(Transition{t_ns, static_cast<std::int8_t>(robot), modes_[i], to, why});
+  ++transition_count_;
+  modes_[i] = to;
+  last_[i] = why;
+}
+
+Trigger TeamSafety::FaultCause(const RobotSafetyInputs& in, const SafetyConfig& cfg) noexcept {
+  if (!in.finite || !std::isfinite(in.roll) || !std::isfinite(in.pitch)) return Trigger::kNaN;
+  if (in.hal_fault) return Trigger::kHalFault;
+  if (in.can_damping) return Trigger::kCanFault;
+  if (in.joint_limit_exceeded) return Trigger::kJointLimit;
+  if (std::abs(in.roll) > cfg.max_tilt || std::abs(in.pitch) > cfg.max_tilt) {
+    return Trigger::kBaseTilt;
+  }
+  return Trigger::kNone;
+}
+
+void TeamSafety::Step(std::int64_t t, const TeamSafetyInputs& team,
+                      const std::array<RobotSafetyInputs, hal::kMaxRobots>& in) noexcept {
+  // 1. Faults, per robot. Tilt, joint limits and the CAN ladder matter only once the robot
+  //    is commanded (a robot lying in boot/passive is not a fault); NaN and HAL faults
+  //    matter always.
+  bool any_new_fault = false;
+  for (int i = 0; i < robots_; ++i) {
+    const auto k = static_cast<std::size_t>(i);
+    if (modes_[k] == Mode::kFault) continue;
+    const Trigger cause = FaultCause(in[k], config_);
+    const bool commanded = modes_[k] == Mode::kStandUp || modes_[k] == Mode::kReady ||
+                           modes_[k] == Mode::kCarry;
+    const bool always = cause == Trigger::kNaN || cause == Trigger::kHalFault ||
+                        cause == Trigger::kCanFault;
+    if (cause != Trigger::kNone && (commanded || always)) {
+      Set(t, i, Mode::kFault, cause);
+      any_new_fault = true;
+    }
+  }
+  // 2. A fault anywhere: every other commanded robot goes to damping.
+  bool any_fault = false;
+  for (int i = 0; i < robots_; ++i) any_fault = any_fault || modes_[static_cast<std::size_t>(i)] == Mode::kFault;
+  if (any_new_fault) {
+    for (int i = 0; i < robots_; ++i) {
+      const Mode m = modes_[static_cast<std::size_t>(i)];
+      if (m == Mode::kStandUp || m == Mode::kReady || m == Mode::kCarry) {
+        Set(t, i, Mode::kDamping, Trigger::kTeammateFault);
+      }
+    }
+  }
+
+  // 3. Operator stop: everyone not in fault (and past boot) to damping.
+  if (team.request == OperatorRequest::kStop) {
+    for (int i = 0; i < robots_; ++i) {
+      const Mode m = modes_[static_cast<std::size_t>(i)];
+      if (m != Mode::kFault && m != Mode::kBoot) Set(t, i, Mode::kDamping, Trigger::kOperatorStop);
+    }
+    return;
+  }
+
+  // 4. Team-level carry / hold.
+  const bool plan_fresh = team.plan_valid && team.plan_age <= config_.plan_stale_after;
+  const bool overrun = team.mpc_consecutive_overruns >= config_.mpc_overrun_limit;
+  if (AllIn(Mode::kCarry)) {
+    Trigger hold = Trigger::kNone;
+    if (!plan_fresh) hold = Trigger::kStalePlan;
+    else if (overrun) hold = Trigger::kMpcOverruns;
+    else if (team.request == OperatorRequest::kHold) hold = Trigger::kOperatorHold;
+    if (hold != Trigger::kNone) {
+      for (int i = 0; i < robots_; ++i) Set(t, i, Mode::kReady, hold);
+    }
+  } else if (team.request == OperatorRequest::kCarry && AllIn(Mode::kReady) && plan_fresh &&
+             !overrun && !any_fault) {
+    for (int i = 0; i < robots_; ++i) Set(t, i, Mode::kCarry, Trigger::kOperatorCarry);
+  }
+
+  // 5. Per-robot progress.
+  for (int i = 0; i < robots_; ++i) {
+    const auto k = static_cast<std::size_t>(i);
+    switch (modes_[k]) {
+      case Mode::kBoot:
+        if (in[k].hal_active) Set(t, i, Mode::kPassive, Trigger::kHalActive);
+        break;
+      case Mode::kPassive:
+        if (team.request == OperatorRequest::kEnable && !any_fault) {
+          Set(t, i, Mode::kDamping, Trigger::kOperatorEnable);
+        }
+        break;
+      case Mode::kDamping:
+        if (team.request == OperatorRequest::kStand && !any_fault) {
+          Set(t, i, Mode::kStandUp, Trigger::kOperatorStand);
+        }
+        break;
+      case Mode::kStandUp:
+        if (in[k].stand_up_done) Set(t, i, Mode::kReady, Trigger::kStandUpDone);
+        break;
+      case Mode::kFault:
+        if (team.request == OperatorRequest::kReset &&
+            FaultCause(in[k], config_) == Trigger::kNone) {
+          Set(t, i, Mode::kDamping, Trigger::kOperatorReset);
+        }
+        break;
+      case Mode::kReady:
+      case Mode::kCarry:
+        break;
+    }
+  }
+}
+
+bool SafetyCommand(Mode m, double damping_kd, hal::RobotCommand* out) noexcept {
+  switch (m) {
+    case Mode::kBoot:
+    case Mode::kPassive:
+      *out = hal::DampingCommand(0.0);  // zero gains, zero torque
+      return true;
+    case Mode::kDamping:
+    case Mode::kFault:
+      *out = hal::DampingCommand(damping_kd);
+      return true;
+    default:
+      return false;
+  }
+}
+
+}  // namespace aclm::firmware
