@@ -262,6 +262,9 @@ TEST(SimWorld, HeldFiveKgPayloadDriftsLessThan2mmOver60s) {
   const std::array<double, 3> g1 = PayloadInGripper(w.get(), 1);
   HoldFor(w.get(), &hals, &q, 60.0);
   w->CalcPayloadTruth(&p1);
+  std::printf("60 s hold, 5 kg: payload drift %.3g mm (world), %.3g / %.3g mm (grippers)\n",
+              1e3 * Dist(p0.p_W0, p1.p_W0), 1e3 * Dist(g0, PayloadInGripper(w.get(), 0)),
+              1e3 * Dist(g1, PayloadInGripper(w.get(), 1)));
   EXPECT_LT(Dist(p0.p_W0, p1.p_W0), 2e-3);                    // in the world
   EXPECT_LT(Dist(g0, PayloadInGripper(w.get(), 0)), 2e-3);    // in each gripper (weld slip)
   EXPECT_LT(Dist(g1, PayloadInGripper(w.get(), 1)), 2e-3);
