@@ -1,6 +1,6 @@
-# firmware/: the `aclm` binary. aclm_firmware holds what tests also need (config, bench
-# report, LCM helpers); the commands and main are compiled into the executable itself so
-# that their self-registration is never dropped by the linker.
+# firmware/: the `aclm` binary. Libraries aclm_firmware_core and aclm_firmware hold what
+# tests also need; the commands and main are compiled into the executable itself so that
+# their self-registration is never dropped by the linker.
 
 execute_process(COMMAND git -C ${PROJECT_SOURCE_DIR} rev-parse --short=12 HEAD
                 OUTPUT_VARIABLE aclm_git_rev OUTPUT_STRIP_TRAILING_WHITESPACE
@@ -11,18 +11,37 @@ endif()
 
 include(${CMAKE_CURRENT_SOURCE_DIR}/lcm/LcmTypes.cmake)
 
-file(GLOB_RECURSE aclm_firmware_sources CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/src/core/*.cc)
-add_library(aclm_firmware STATIC ${aclm_firmware_sources})
-target_include_directories(aclm_firmware PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
-target_link_libraries(aclm_firmware
-  PUBLIC aclm_planning aclm_control aclm_hal aclm_sim_hal aclm_lcm_types aclm_lcm
-         CLI11::CLI11 tomlplusplus::tomlplusplus nlohmann_json::nlohmann_json Eigen3::Eigen
+# aclm_firmware_core (src/core/): config, bench report, safety state machine, command
+# validation, the command registry — what unit tests need, without the solver, WBC or
+# simulator libraries, so its tests build fast and alone.
+file(GLOB_RECURSE aclm_firmware_core_sources CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/src/core/*.cc)
+add_library(aclm_firmware_core STATIC ${aclm_firmware_core_sources})
+target_include_directories(aclm_firmware_core PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
+target_link_libraries(aclm_firmware_core
+  PUBLIC aclm_hal aclm_lcm_types aclm_lcm CLI11::CLI11 tomlplusplus::tomlplusplus
+         nlohmann_json::nlohmann_json Threads::Threads
   PRIVATE aclm_warnings)
 if(TARGET aclm_hal_can)
-  target_link_libraries(aclm_firmware PUBLIC aclm_hal_can)
+  target_link_libraries(aclm_firmware_core PUBLIC aclm_hal_can)
 endif()
-target_compile_definitions(aclm_firmware PRIVATE
+target_compile_definitions(aclm_firmware_core PRIVATE
   ACLM_BUILD_TYPE="${CMAKE_BUILD_TYPE}" ACLM_GIT_REVISION="${aclm_git_rev}")
+
+# aclm_firmware (src/app/): the integration — RT loops, plan hand-off, telemetry, estimator
+# wiring — on top of every library.
+file(GLOB_RECURSE aclm_firmware_app_sources CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/src/app/*.cc)
+if(aclm_firmware_app_sources)
+  add_library(aclm_firmware STATIC ${aclm_firmware_app_sources})
+  set(aclm_firmware_scope PUBLIC)
+else()
+  add_library(aclm_firmware INTERFACE)
+  set(aclm_firmware_scope INTERFACE)
+endif()
+target_link_libraries(aclm_firmware ${aclm_firmware_scope}
+  aclm_firmware_core aclm_planning aclm_control aclm_sim_hal Eigen3::Eigen)
+if(aclm_firmware_app_sources)
+  target_link_libraries(aclm_firmware PRIVATE aclm_warnings)
+endif()
 
 file(GLOB_RECURSE aclm_command_sources CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/src/commands/*.cc)
 add_executable(aclm src/main.cc ${aclm_command_sources})

@@ -1,0 +1,106 @@
+#include "aclm/firmware/command_validation.h"
+
+#include <cmath>
+#include <cstdarg>
+#include <cstdio>
+
+namespace aclm::firmware {
+
+const char* ToString(CommandRefusal r) noexcept {
+  switch (r) {
+    case CommandRefusal::kAccepted: return "accepted";
+    case CommandRefusal::kNonFinite: return "non-finite value";
+    case CommandRefusal::kOutOfWorkspace: return "outside the workspace";
+    case CommandRefusal::kSpeedOutOfRange: return "speed out of range";
+    case CommandRefusal::kUnknownRobot: return "unknown robot";
+    case CommandRefusal::kUnknownRequest: return "unknown request";
+    case CommandRefusal::kRateLimited: return "rate limited";
+    case CommandRefusal::kDuplicate: return "duplicate or out-of-order";
+    case CommandRefusal::kWrongMode: return "not allowed in this mode";
+  }
+  return "unknown";
+}
+
+namespace {
+__attribute__((format(printf, 2, 3))) ValidationResult Refuse(CommandRefusal r, const char* fmt,
+                                                              ...) noexcept {
+  ValidationResult v;
+  v.refusal = r;
+  va_list args;
+  va_start(args, fmt);
+  std::vsnprintf(v.text, sizeof(v.text), fmt, args);
+  va_end(args);
+  return v;
+}
+}  // namespace
+
+ValidationResult CommandValidator::RateAndOrder(KindState* k, std::int64_t seq,
+                                                double now_s) noexcept {
+  if (k->any && seq <= k->last_seq) {
+    return Refuse(CommandRefusal::kDuplicate, "seq %lld is not newer than %lld",
+                  static_cast<long long>(seq), static_cast<long long>(k->last_seq));
+  }
+  if (k->any && now_s - k->last_time < limits_.min_interval) {
+    return Refuse(CommandRefusal::kRateLimited, "%.3f s after the last accepted command (min %.3f s)",
+                  now_s - k->last_time, limits_.min_interval);
+  }
+  return {};
+}
+
+ValidationResult CommandValidator::ValidateGoal(const GoalCommand& g, double now_s,
+                                                double current_yaw) noexcept {
+  static const char* kAxis[3] = {"x", "y", "z"};
+  for (int i = 0; i < 3; ++i) {
+    if (!std::isfinite(g.position[i])) {
+      return Refuse(CommandRefusal::kNonFinite, "position.%s is not finite", kAxis[i]);
+    }
+  }
+  if (!std::isfinite(g.yaw)) return Refuse(CommandRefusal::kNonFinite, "yaw is not finite");
+  if (!std::isfinite(g.max_speed)) {
+    return Refuse(CommandRefusal::kNonFinite, "max_speed is not finite");
+  }
+  for (int i = 0; i < 3; ++i) {
+    if (g.position[i] < limits_.workspace_min[i] || g.position[i] > limits_.workspace_max[i]) {
+      return Refuse(CommandRefusal::kOutOfWorkspace, "position.%s = %.3f m outside [%.3f, %.3f]",
+                    kAxis[i], g.position[i], limits_.workspace_min[i], limits_.workspace_max[i]);
+    }
+  }
+  if (std::abs(g.yaw - current_yaw) > limits_.max_yaw_change) {
+    return Refuse(CommandRefusal::kOutOfWorkspace, "yaw change %.3f rad exceeds %.3f rad",
+                  g.yaw - current_yaw, limits_.max_yaw_change);
+  }
+  if (g.max_speed < 0.0 || g.max_speed > limits_.max_speed) {
+    return Refuse(CommandRefusal::kSpeedOutOfRange, "max_speed %.3f m/s outside [0, %.3f]",
+                  g.max_speed, limits_.max_speed);
+  }
+  ValidationResult r = RateAndOrder(&goal_, g.seq, now_s);
+  if (!r.ok()) return r;
+  goal_ = {true, now_s, g.seq};
+  return r;
+}
+
+ValidationResult CommandValidator::ValidateMode(const ModeCommand& m, double now_s) noexcept {
+  if (m.robot < -1 || m.robot >= limits_.robots) {
+    return Refuse(CommandRefusal::kUnknownRobot, "robot %d is not in the team (0..%d, or -1)",
+                  m.robot, limits_.robots - 1);
+  }
+  if (m.request < static_cast<int>(OperatorRequest::kEnable) ||
+      m.request > static_cast<int>(OperatorRequest::kReset)) {
+    return Refuse(CommandRefusal::kUnknownRequest, "request %d is not one of 1..6", m.request);
+  }
+  // The safety state machine acts on the team; a per-robot id is accepted only for stop
+  // (which stops everyone: one robot stopping alone would tear the grasp).
+  if (m.robot != -1 && m.request != static_cast<int>(OperatorRequest::kStop)) {
+    return Refuse(CommandRefusal::kWrongMode,
+                  "request %d applies to the whole team: send robot = -1", m.request);
+  }
+  // Stop is never rate limited.
+  if (m.request != static_cast<int>(OperatorRequest::kStop)) {
+    ValidationResult r = RateAndOrder(&mode_, m.seq, now_s);
+    if (!r.ok()) return r;
+  }
+  mode_ = {true, now_s, m.seq};
+  return {};
+}
+
+}  // namespace aclm::firmware
