@@ -14,3 +14,9 @@ aclm_gtest(NAME can_config_test
           ${PROJECT_SOURCE_DIR}/firmware/src/core/toml_reader.cc
   LIBS aclm_hal_can tomlplusplus::tomlplusplus)
 target_include_directories(can_config_test PRIVATE ${PROJECT_SOURCE_DIR}/firmware/include)
+
+# Real SocketCAN (vcan) cases: a plain executable (not discovered on the host, which has no
+# AF_CAN); tests/vcan runs it inside the qemu VM. Every case skips cleanly without AF_CAN.
+add_executable(can_vcan_test can_vcan_test.cc)
+target_link_libraries(can_vcan_test PRIVATE aclm_hal_can aclm_motor_emulator_core aclm_alloc_guard
+                      GTest::gtest_main aclm_warnings)

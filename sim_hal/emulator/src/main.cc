@@ -1,0 +1,187 @@
+// aclm-motor-emulator: answers on (v)CAN interfaces as the MIT-Cheetah motor drivers and the
+// project's CAN IMU of one robot would (docs/can.md "Emulator").
+//
+//   aclm-motor-emulator --bus vcan0,vcan1,vcan2,vcan3,vcan4,vcan5,vcan6 --robot b1-z1
+//                       [--drop 0.05] [--delay-us 300] [--garbage-every 50]
+//                       [--bus-off-at-ms 2000 --bus-off-bus 0 --bus-off-ms 100]
+//                       [--silent-after-ms 3000 --silent-for-ms 50 --silent-bus 2]
+//                       [--dual-skew 0.05] [--seed 1] [--duration-s 10]
+//
+// Prints "aclm-motor-emulator: ready ..." on stdout once every socket is bound, runs until
+// SIGTERM/SIGINT or --duration-s, then prints its counters on stderr.
+#include <poll.h>
+#include <sys/epoll.h>
+#include <unistd.h>
+
+#include <CLI/CLI.hpp>
+#include <cstdio>
+#include <filesystem>
+#include <limits>
+#include <memory>
+#include <string>
+#include <vector>
+
+#include "aclm/firmware/can_config.h"
+#include "aclm/firmware/toml_reader.h"
+#include "aclm/hal/can/shutdown_signal.h"
+#include "aclm/sim_hal/motor_emulator.h"
+
+namespace {
+
+namespace hcan = ::aclm::hal::can;
+
+struct Options {
+  std::string buses;
+  std::string robot = "b1-z1";
+  double drop = 0.0;
+  double delay_us = 0.0;
+  int garbage_every = 0;
+  double bus_off_at_ms = -1.0;
+  int bus_off_bus = 0;
+  double bus_off_ms = 100.0;
+  double silent_after_ms = -1.0;
+  double silent_for_ms = -1.0;  // < 0: for ever
+  int silent_bus = -1;
+  double dual_skew = 0.0;
+  std::uint64_t seed = 1;
+  double duration_s = 0.0;
+};
+
+std::string ResolveRobot(const std::string& robot, const char* argv0) {
+  namespace fs = std::filesystem;
+  if (fs::exists(robot)) return robot;
+  std::error_code ec;
+  const fs::path exe = fs::read_symlink("/proc/self/exe", ec);
+  const fs::path dir = ec ? fs::path(argv0).parent_path() : exe.parent_path();
+  for (const fs::path& p : {dir / "config" / "can" / (robot + ".toml"), dir / ".." / "share" / "aclm" / "config" / "can" / (robot + ".toml")}) {
+    if (fs::exists(p)) return p.string();
+  }
+  throw aclm::firmware::ConfigError("--robot '" + robot + "': no such file, and no config/can/" + robot +
+                                    ".toml next to the binary");
+}
+
+std::int64_t MonoNs() {
+  hcan::MonotonicCanClock c;
+  return c.NowNs();
+}
+
+int Run(const Options& o, const char* argv0) {
+  hcan::CanBackendConfig cfg = aclm::firmware::LoadCanConfig(ResolveRobot(o.robot, argv0));
+  aclm::firmware::OverrideCanInterfaces(&cfg.map, aclm::firmware::SplitInterfaceList(o.buses));
+  if (o.bus_off_bus < 0 || o.bus_off_bus >= static_cast<int>(cfg.map.buses.size())) {
+    throw aclm::firmware::ConfigError("--bus-off-bus: allowed 0.." + std::to_string(cfg.map.buses.size() - 1));
+  }
+  std::vector<std::unique_ptr<hcan::FdCanTransport>> owned;
+  std::vector<hcan::CanTransport*> raw;
+  for (std::size_t b = 0; b < cfg.map.buses.size(); ++b) {
+    std::vector<std::uint32_t> ids;
+    for (const hcan::MotorConfig& m : cfg.map.motors) {
+      if (m.bus == static_cast<int>(b)) ids.push_back(m.can_id);
+    }
+    if (cfg.map.imu.enabled && cfg.map.imu.bus == static_cast<int>(b)) ids.push_back(cfg.map.imu.request_id);
+    std::string err;
+    auto t = hcan::OpenSocketCan(cfg.map.buses[b].interface, ids.data(), static_cast<int>(ids.size()), 0, &err);
+    if (t == nullptr) {
+      std::fprintf(stderr, "aclm-motor-emulator: %s\n", err.c_str());
+      return 1;
+    }
+    raw.push_back(t.get());
+    owned.push_back(std::move(t));
+  }
+  aclm::sim_hal::EmulatorConfig ecfg;
+  ecfg.map = cfg.map;
+  ecfg.faults.drop_fraction = o.drop;
+  ecfg.faults.delay_ns = static_cast<std::int64_t>(o.delay_us * 1e3);
+  ecfg.faults.garbage_every = o.garbage_every;
+  ecfg.faults.dual_skew_rad = o.dual_skew;
+  ecfg.faults.seed = o.seed;
+  ecfg.faults.silent_bus = o.silent_bus;
+  aclm::sim_hal::MotorEmulator emu(ecfg, raw.data(), static_cast<int>(raw.size()));
+
+  const int ep = epoll_create1(EPOLL_CLOEXEC);
+  for (std::size_t b = 0; b < raw.size(); ++b) {
+    epoll_event ev{};
+    ev.events = EPOLLIN;
+    ev.data.u32 = static_cast<std::uint32_t>(b);
+    if (epoll_ctl(ep, EPOLL_CTL_ADD, raw[b]->fd(), &ev) != 0) {
+      std::perror("epoll_ctl");
+      return 1;
+    }
+  }
+  hcan::InstallShutdownSignalHandlers();
+  std::printf("aclm-motor-emulator: ready on %s (%zu motors, %zu buses%s)\n", o.buses.c_str(),
+              cfg.map.motors.size(), cfg.map.buses.size(), cfg.map.imu.enabled ? ", IMU" : "");
+  std::fflush(stdout);
+
+  const std::int64_t t0 = MonoNs();
+  const std::int64_t end = o.duration_s > 0 ? t0 + static_cast<std::int64_t>(o.duration_s * 1e9)
+                                            : std::numeric_limits<std::int64_t>::max();
+  const std::int64_t bus_off_at = o.bus_off_at_ms >= 0 ? t0 + static_cast<std::int64_t>(o.bus_off_at_ms * 1e6) : -1;
+  const std::int64_t silent_at = o.silent_after_ms >= 0 ? t0 + static_cast<std::int64_t>(o.silent_after_ms * 1e6) : -1;
+  const std::int64_t silent_end = (silent_at >= 0 && o.silent_for_ms >= 0)
+                                      ? silent_at + static_cast<std::int64_t>(o.silent_for_ms * 1e6)
+                                      : std::numeric_limits<std::int64_t>::max();
+  bool bus_off_done = false;
+  while (!hcan::ShutdownRequested()) {
+    const std::int64_t now = MonoNs();
+    if (now >= end) break;
+    if (bus_off_at >= 0 && !bus_off_done && now >= bus_off_at) {
+      emu.InjectBusOff(o.bus_off_bus, now, static_cast<std::int64_t>(o.bus_off_ms * 1e6));
+      bus_off_done = true;
+    }
+    emu.faults().silent = silent_at >= 0 && now >= silent_at && now < silent_end;
+    const std::int64_t next = emu.Pump(now);
+    std::int64_t wait = 1'000'000;  // 1 ms: physics and the fault schedule stay fresh
+    if (next - now < wait) wait = next - now > 0 ? next - now : 0;
+    pollfd p{ep, POLLIN, 0};
+    const timespec ts{0, static_cast<long>(wait)};
+    (void)ppoll(&p, 1, &ts, nullptr);
+  }
+  close(ep);
+  std::uint64_t replies = 0, dropped = 0, rx = 0;
+  for (int m = 0; m < emu.motor_count(); ++m) {
+    replies += emu.motor(m).replies;
+    dropped += emu.motor(m).dropped;
+    rx += emu.motor(m).rx_frames;
+  }
+  const aclm::sim_hal::EmulatorCounters& c = emu.counters();
+  std::fprintf(stderr,
+               "aclm-motor-emulator: motor frames %llu, replies %llu, dropped %llu, imu requests %llu, "
+               "garbage %llu, error frames %llu, unknown %llu, tx failures %llu\n",
+               static_cast<unsigned long long>(rx), static_cast<unsigned long long>(replies),
+               static_cast<unsigned long long>(dropped), static_cast<unsigned long long>(c.imu_requests),
+               static_cast<unsigned long long>(c.garbage_sent), static_cast<unsigned long long>(c.error_frames_sent),
+               static_cast<unsigned long long>(c.unknown_id), static_cast<unsigned long long>(c.tx_failures));
+  return 0;
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  Options o;
+  CLI::App app{"Emulates the MIT-Cheetah motor drivers and the CAN IMU of one robot on (v)CAN"};
+  app.add_option("--bus", o.buses, "interfaces in bus-map order, comma separated (vcan0,vcan1,...)")->required();
+  app.add_option("--robot", o.robot, "CAN config: a path, or a name under config/can/ next to the binary")
+      ->capture_default_str();
+  app.add_option("--drop", o.drop, "fraction of replies dropped")->check(CLI::Range(0.0, 1.0));
+  app.add_option("--delay-us", o.delay_us, "delay of every reply, µs")->check(CLI::Range(0.0, 1e6));
+  app.add_option("--garbage-every", o.garbage_every, "one garbage frame after every N replies per bus (0: off)")
+      ->check(CLI::Range(0, 1000000));
+  app.add_option("--bus-off-at-ms", o.bus_off_at_ms, "inject a bus-off error frame this long after start");
+  app.add_option("--bus-off-bus", o.bus_off_bus, "bus index for --bus-off-at-ms")->capture_default_str();
+  app.add_option("--bus-off-ms", o.bus_off_ms, "silence after the bus-off (the restart-ms)")->capture_default_str()
+      ->check(CLI::Range(0.0, 60000.0));
+  app.add_option("--silent-after-ms", o.silent_after_ms, "stop answering this long after start");
+  app.add_option("--silent-for-ms", o.silent_for_ms, "answer again after this long (default: never)");
+  app.add_option("--silent-bus", o.silent_bus, "only this bus goes silent (default: all)");
+  app.add_option("--dual-skew", o.dual_skew, "rad added to the second motor of a dual-motor joint");
+  app.add_option("--seed", o.seed, "seed of the drop PRNG")->capture_default_str();
+  app.add_option("--duration-s", o.duration_s, "stop after this long (0: until SIGTERM)");
+  CLI11_PARSE(app, argc, argv);
+  try {
+    return Run(o, argv[0]);
+  } catch (const std::exception& e) {
+    std::fprintf(stderr, "aclm-motor-emulator: %s\n", e.what());
+    return 1;
+  }
+}
