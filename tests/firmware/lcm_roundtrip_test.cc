@@ -1,9 +1,12 @@
 // Every LCM type published and received over memq:// (in-process provider).
 #include <gtest/gtest.h>
 
+#include <aclmlcm/lcmt_command_ack.hpp>
 #include <aclmlcm/lcmt_goal_command.hpp>
 #include <aclmlcm/lcmt_joint_command.hpp>
 #include <aclmlcm/lcmt_loop_timing.hpp>
+#include <aclmlcm/lcmt_mode_request.hpp>
+#include <aclmlcm/lcmt_mode_transition.hpp>
 #include <aclmlcm/lcmt_robot_state.hpp>
 #include <aclmlcm/lcmt_team_plan_summary.hpp>
 #include <lcm/lcm-cpp.hpp>
@@ -101,6 +104,46 @@ TEST(Lcm, GoalCommand) {
   EXPECT_DOUBLE_EQ(r.position[0], 5.0);
   EXPECT_DOUBLE_EQ(r.yaw, 0.5);
   EXPECT_EQ(r.seq, 100);
+}
+
+TEST(Lcm, ModeRequest) {
+  aclmlcm::lcmt_mode_request m{};
+  m.utime = 3;
+  m.seq = 4;
+  m.robot = -1;
+  m.request = 5;
+  const auto r = RoundTrip(m, "ACLM_MODE_REQUEST");
+  EXPECT_EQ(r.robot, -1);
+  EXPECT_EQ(r.request, 5);
+}
+
+TEST(Lcm, CommandAck) {
+  aclmlcm::lcmt_command_ack m{};
+  m.utime = 8;
+  m.seq = 9;
+  m.command_seq = 41;
+  m.accepted = false;
+  m.reason = 6;
+  const char text[] = "rate limited";
+  for (std::size_t i = 0; i < sizeof(text); ++i) m.text[i] = static_cast<std::int8_t>(text[i]);
+  const auto r = RoundTrip(m, "ACLM_COMMAND_ACK");
+  EXPECT_EQ(r.command_seq, 41);
+  EXPECT_FALSE(r.accepted);
+  EXPECT_STREQ(reinterpret_cast<const char*>(r.text), "rate limited");
+}
+
+TEST(Lcm, ModeTransition) {
+  aclmlcm::lcmt_mode_transition m{};
+  m.utime = 12;
+  m.seq = 13;
+  m.robot = 1;
+  m.from_mode = 5;
+  m.to_mode = 4;
+  m.trigger = 9;
+  const auto r = RoundTrip(m, "ACLM_MODE_TRANSITION");
+  EXPECT_EQ(r.from_mode, 5);
+  EXPECT_EQ(r.to_mode, 4);
+  EXPECT_EQ(r.trigger, 9);
 }
 
 TEST(Lcm, TruncatedMessageIsRejectedByDecode) {
