@@ -9,6 +9,13 @@
 #include "aclm/sim_hal/render.h"
 #include "aclm/sim_hal/sim_world.h"
 
+#if defined(__SANITIZE_ADDRESS__)
+// Mesa's OSMesa keeps ~480 bytes of one-time global state that it never frees (seen with
+// LeakSanitizer on Debian 12's libOSMesa.so.8); not ours to fix, so suppress only that
+// library's leaks in this binary.
+extern "C" const char* __lsan_default_suppressions() { return "leak:libOSMesa.so\n"; }
+#endif
+
 namespace aclm::sim_hal {
 namespace {
 
