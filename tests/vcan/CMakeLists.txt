@@ -13,9 +13,19 @@ add_test(NAME vcan_harness_selftest
   COMMAND ${Python3_EXECUTABLE} ${CMAKE_CURRENT_SOURCE_DIR}/harness_selftest.py)
 set_tests_properties(vcan_harness_selftest PROPERTIES LABELS unit TIMEOUT 60)
 
+# The SocketCAN backend against the emulator core on vcan0..vcan6, candump/cansend as peers.
+if(TARGET aclm_hal_can AND TARGET aclm_motor_emulator_core)
+  add_executable(vcan_can_backend_test can_backend_vcan_test.cc)
+  target_link_libraries(vcan_can_backend_test PRIVATE aclm_hal_can aclm_motor_emulator_core
+                        aclm_alloc_guard GTest::gtest_main aclm_warnings)
+endif()
+
 # ---- Registrations: one line per test (or per GoogleTest binary). -------------------------
 aclm_vcan_test(NAME candump_sees_cansend TIMEOUT 90
   COMMAND sh ${CMAKE_CURRENT_SOURCE_DIR}/scripts/candump_sees_cansend.sh vcan0)
 aclm_vcan_gtest(TARGET vcan_raw_socket_test NAME raw_socket TIMEOUT 60)
+if(TARGET vcan_can_backend_test)
+  aclm_vcan_gtest(TARGET vcan_can_backend_test NAME can_backend TIMEOUT 180)
+endif()
 
 aclm_vcan_finalize()
