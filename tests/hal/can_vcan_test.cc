@@ -2,8 +2,9 @@
 // on a host with vcan). Every case skips cleanly where AF_CAN or the interface is missing.
 //
 // Environment:
-//   ACLM_CAN_IFACES       comma-separated interfaces (default "vcan0"); the first is used by
-//                         the one-bus cases, seven are needed by the full-robot case
+//   ACLM_CAN_IFACES       interfaces, comma or space separated (default: the harness's
+//                         ACLM_VCAN_IFACES, else "vcan0"); the first is used by the one-bus
+//                         cases, seven are needed by the full-robot case
 //   ACLM_MOTOR_EMULATOR   path of aclm-motor-emulator (full-robot case against the process)
 //   ACLM_CAN_CONFIG       path of firmware/config/can/b1-z1.toml (same case)
 // can-utils (candump, cansend) must be on PATH for the cases that use them.
@@ -45,15 +46,16 @@ using hal::Lifecycle;
 using hal::RobotCommand;
 using hal::RobotState;
 
+// ACLM_CAN_IFACES, else the harness's ACLM_VCAN_IFACES, else "vcan0" (comma or space separated).
 std::vector<std::string> Interfaces() {
   const char* env = std::getenv("ACLM_CAN_IFACES");
+  if (env == nullptr || *env == '\0') env = std::getenv("ACLM_VCAN_IFACES");
   std::string s = env != nullptr && *env != '\0' ? env : "vcan0";
+  std::replace(s.begin(), s.end(), ',', ' ');
   std::vector<std::string> out;
   std::stringstream ss(s);
   std::string item;
-  while (std::getline(ss, item, ',')) {
-    if (!item.empty()) out.push_back(item);
-  }
+  while (ss >> item) out.push_back(item);
   return out;
 }
 
@@ -146,6 +148,7 @@ class EmulatorThread {
     }
     sim_hal::EmulatorConfig ec;
     ec.map = map;
+    ec.watchdog_ns = 1'000'000'000;  // the VM's scheduling gaps exceed the drivers' 25 ms
     emu_ = std::make_unique<sim_hal::MotorEmulator>(ec, raw.data(), static_cast<int>(raw.size()));
     thread_ = std::thread([this] { Loop(); });
   }
@@ -220,6 +223,8 @@ TEST(CanVcan, BackendAgainstEmulatorHandshake1000TicksStop) {
   for (int m = 0; m < 3; ++m) EXPECT_GE(c.motor[static_cast<std::size_t>(m)].replies, 990u) << m;
   RobotState s;
   (void)hal->Read(&s);
+  EXPECT_NEAR(s.joints[static_cast<std::size_t>(hal::ArmJoint(0))].q, 0.25, 0.02);
+  EXPECT_NEAR(s.joints[static_cast<std::size_t>(hal::ArmJoint(1))].q, 0.25, 0.02);
   EXPECT_TRUE(s.imu.valid);
   EXPECT_NEAR(s.imu.accel[2], 9.81, 5e-3);
   EXPECT_GT(c.imu_samples, 990u);
@@ -446,7 +451,7 @@ TEST(CanVcan, FullRobotAgainstTheEmulatorProcess) {
   const int fd = mkstemp(tmpl);
   ASSERT_GE(fd, 0);
   close(fd);
-  const pid_t pid = Spawn({emu_path, "--bus", list, "--robot", cfg_path}, tmpl);
+  const pid_t pid = Spawn({emu_path, "--bus", list, "--robot", cfg_path, "--watchdog-ms", "1000"}, tmpl);
   ASSERT_GT(pid, 0);
   // Wait for its "ready" line.
   bool ready = false;

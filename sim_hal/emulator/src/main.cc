@@ -5,7 +5,7 @@
 //                       [--drop 0.05] [--delay-us 300] [--garbage-every 50]
 //                       [--bus-off-at-ms 2000 --bus-off-bus 0 --bus-off-ms 100]
 //                       [--silent-after-ms 3000 --silent-for-ms 50 --silent-bus 2]
-//                       [--dual-skew 0.05] [--seed 1] [--duration-s 10]
+//                       [--dual-skew 0.05] [--seed 1] [--duration-s 10] [--watchdog-ms 25]
 //
 // Prints "aclm-motor-emulator: ready ..." on stdout once every socket is bound, runs until
 // SIGTERM/SIGINT or --duration-s, then prints its counters on stderr.
@@ -45,6 +45,7 @@ struct Options {
   double dual_skew = 0.0;
   std::uint64_t seed = 1;
   double duration_s = 0.0;
+  double watchdog_ms = 25.0;
 };
 
 std::string ResolveRobot(const std::string& robot, const char* argv0) {
@@ -90,6 +91,7 @@ int Run(const Options& o, const char* argv0) {
   }
   aclm::sim_hal::EmulatorConfig ecfg;
   ecfg.map = cfg.map;
+  ecfg.watchdog_ns = static_cast<std::int64_t>(o.watchdog_ms * 1e6);
   ecfg.faults.drop_fraction = o.drop;
   ecfg.faults.delay_ns = static_cast<std::int64_t>(o.delay_us * 1e3);
   ecfg.faults.garbage_every = o.garbage_every;
@@ -177,6 +179,8 @@ int main(int argc, char** argv) {
   app.add_option("--dual-skew", o.dual_skew, "rad added to the second motor of a dual-motor joint");
   app.add_option("--seed", o.seed, "seed of the drop PRNG")->capture_default_str();
   app.add_option("--duration-s", o.duration_s, "stop after this long (0: until SIGTERM)");
+  app.add_option("--watchdog-ms", o.watchdog_ms, "driver watchdog: rest mode after this long without a frame")
+      ->capture_default_str()->check(CLI::Range(1.0, 60000.0));
   CLI11_PARSE(app, argc, argv);
   try {
     return Run(o, argv[0]);
