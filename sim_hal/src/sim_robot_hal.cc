@@ -35,10 +35,13 @@ Lifecycle SimRobotHal::lifecycle() const noexcept {
 
 HalStatus SimRobotHal::Read(hal::RobotState* out) noexcept {
   if (robot_ < 0 || robot_ >= world_->robots()) return HalStatus::kInvalidRobot;
-  (void)world_->LatestState(robot_, out);
+  const bool fresh = world_->LatestState(robot_, out);
+  out->seq = ++read_seq_;  // HAL contract: counts Read() calls
   const Lifecycle l = world_->lifecycle(robot_);
   if (l == Lifecycle::kFault) return HalStatus::kFault;
-  return HalStatus::kOk;
+  // Nothing published since the previous Read (wall clock, WBC faster than the stepper):
+  // the same readings again, flagged.
+  return fresh ? HalStatus::kOk : HalStatus::kStale;
 }
 
 HalStatus SimRobotHal::Write(const hal::RobotCommand& cmd) noexcept {

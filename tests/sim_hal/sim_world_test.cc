@@ -119,7 +119,12 @@ TEST(SimWorld, MotorLawAppliesPdAndClampsToTheTorqueLimitAtPhysicsRate) {
   EXPECT_NE(w->applied_torque(0)[4], tau_first);
   ASSERT_EQ(w->StepControlPeriod(), SimStatus::kOk);
   ASSERT_EQ(hal.Read(&s), HalStatus::kOk);
+  const std::uint64_t seq = s.seq;
   EXPECT_DOUBLE_EQ(s.joints[2].tau_est, 140.0);
+  hal::RobotState again;
+  EXPECT_EQ(hal.Read(&again), HalStatus::kStale);  // nothing new published
+  EXPECT_EQ(again.seq, seq + 1);
+  EXPECT_EQ(again.stamp_ns, s.stamp_ns);
   EXPECT_TRUE(s.imu.valid);
   EXPECT_EQ(s.stamp_ns, w->time_ns());
 }

@@ -1,6 +1,7 @@
 #pragma once
 // One robot's RobotHal view of a SimWorld: what a WBC thread holds in a simulated run.
-// Read() copies the newest state the stepper published; Write() hands the command to the
+// Read() copies the newest state the stepper published (kStale if nothing new was published
+// since the previous Read; stamp_ns is the simulated time of the reading); Write() hands the command to the
 // stepper (which plays it through the motor-driver law at physics rate) and, in lockstep,
 // counts as this robot's arrival for the period. RT entry points: no allocation, no lock.
 
@@ -30,6 +31,7 @@ class SimRobotHal final : public hal::RobotHal {
  private:
   SimWorld* world_;
   int robot_;
+  std::uint64_t read_seq_ = 0;
 };
 
 }  // namespace aclm::sim_hal
