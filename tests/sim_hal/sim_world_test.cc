@@ -129,6 +129,21 @@ TEST(SimWorld, MotorLawAppliesPdAndClampsToTheTorqueLimitAtPhysicsRate) {
   EXPECT_EQ(s.stamp_ns, w->time_ns());
 }
 
+TEST(SimWorld, OneRobotStandsOnJointPdAtPhysicsRate) {
+  // The model's armature keeps the explicit motor law stable at 1 kHz with these gains.
+  std::unique_ptr<SimWorld> w = MakeWorld("one-robot-flat");
+  ASSERT_NE(w, nullptr);
+  std::vector<SimRobotHal> hals = Hals(w.get());
+  std::vector<std::array<double, hal::kJoints>> q;
+  HoldFor(w.get(), &hals, &q, 5.0);
+  RobotTruth t;
+  w->CalcRobotTruth(0, &t);
+  EXPECT_GT(t.p_WB[2], 0.44);   // stand height 0.484 m minus the PD sag
+  EXPECT_LT(t.p_WB[2], 0.50);
+  EXPECT_LT(std::hypot(t.w_WB[0], t.w_WB[1]), 1e-2);  // at rest, not oscillating
+  for (int f = 0; f < hal::kFeet; ++f) EXPECT_TRUE(t.foot_contact[static_cast<size_t>(f)]);
+}
+
 TEST(SimWorld, InvalidCommandIsRefusedAndThePreviousOneStays) {
   std::unique_ptr<SimWorld> w = MakeWorld("one-robot-flat");
   ASSERT_NE(w, nullptr);
