@@ -2,15 +2,18 @@
 #
 #   aclm_vcan_test(NAME <name> COMMAND <program> [<arg>...]
 #                  [FILES <path>...] [TIMEOUT <s>] [GROUP <group>]
-#                  [WORKING_DIRECTORY <dir>] [ENV <KEY=VALUE>...])
+#                  [WORKING_DIRECTORY <dir>] [ENV <KEY=VALUE>...] [ALLOW_SKIP])
 #     One command: ctest entry vcan.<name>. Absolute paths of regular files among the
 #     arguments are copied into the VM automatically; FILES adds more (files or whole
 #     directories, e.g. a config folder, or $<TARGET_FILE:...> of a helper binary).
 #
 #   aclm_vcan_gtest(TARGET <gtest target> [NAME <name>] [ARGS <arg>...]
-#                   [FILES <path>...] [TIMEOUT <s per case>] [GROUP <group>] [ENV ...])
+#                   [FILES <path>...] [TIMEOUT <s per case>] [GROUP <group>] [ENV ...]
+#                   [ALLOW_SKIP])
 #     Every case of a GoogleTest binary: ctest entries vcan.<name>.<Suite>.<Case> (cases are
-#     listed with --gtest_list_tests at ctest time; each runs as its own process).
+#     listed with --gtest_list_tests at ctest time; each runs as its own process). A case
+#     that GTEST_SKIPs is a failure here (AF_CAN, vcan and can-utils exist inside the
+#     harness) unless ALLOW_SKIP is given.
 #
 #   aclm_vcan_finalize()   (once, after the last registration)
 #
@@ -59,7 +62,7 @@ function(_aclm_vcan_json_env out)
   set(${out} "{${joined}}" PARENT_SCOPE)
 endfunction()
 
-function(_aclm_vcan_add group name kind argv files timeout cwd env)
+function(_aclm_vcan_add group name kind argv files timeout cwd env allow_skip)
   if(NOT group)
     set(group vcan)
   endif()
@@ -83,7 +86,12 @@ function(_aclm_vcan_add group name kind argv files timeout cwd env)
   _aclm_vcan_json_array(j_files ${files})
   _aclm_vcan_json_string(j_cwd "${cwd}")
   _aclm_vcan_json_env(j_env ${env})
-  set(entry "{\"name\": ${j_name}, \"kind\": ${j_kind}, \"argv\": ${j_argv}, \"files\": ${j_files}, \"timeout\": ${timeout}, \"cwd\": ${j_cwd}, \"env\": ${j_env}}")
+  if(allow_skip)
+    set(j_skip true)
+  else()
+    set(j_skip false)
+  endif()
+  set(entry "{\"name\": ${j_name}, \"kind\": ${j_kind}, \"argv\": ${j_argv}, \"files\": ${j_files}, \"timeout\": ${timeout}, \"cwd\": ${j_cwd}, \"env\": ${j_env}, \"allow_skip\": ${j_skip}}")
   get_property(groups GLOBAL PROPERTY ACLM_VCAN_GROUPS)
   if(NOT group IN_LIST groups)
     set_property(GLOBAL APPEND PROPERTY ACLM_VCAN_GROUPS ${group})
@@ -93,16 +101,16 @@ function(_aclm_vcan_add group name kind argv files timeout cwd env)
 endfunction()
 
 function(aclm_vcan_test)
-  cmake_parse_arguments(ARG "" "NAME;TIMEOUT;GROUP;WORKING_DIRECTORY" "COMMAND;FILES;ENV" ${ARGN})
+  cmake_parse_arguments(ARG "ALLOW_SKIP" "NAME;TIMEOUT;GROUP;WORKING_DIRECTORY" "COMMAND;FILES;ENV" ${ARGN})
   if(NOT ARG_NAME OR NOT ARG_COMMAND)
     message(FATAL_ERROR "aclm_vcan_test needs NAME and COMMAND")
   endif()
   _aclm_vcan_add("${ARG_GROUP}" "${ARG_NAME}" command "${ARG_COMMAND}" "${ARG_FILES}"
-                 "${ARG_TIMEOUT}" "${ARG_WORKING_DIRECTORY}" "${ARG_ENV}")
+                 "${ARG_TIMEOUT}" "${ARG_WORKING_DIRECTORY}" "${ARG_ENV}" "${ARG_ALLOW_SKIP}")
 endfunction()
 
 function(aclm_vcan_gtest)
-  cmake_parse_arguments(ARG "" "TARGET;NAME;TIMEOUT;GROUP;WORKING_DIRECTORY" "ARGS;FILES;ENV" ${ARGN})
+  cmake_parse_arguments(ARG "ALLOW_SKIP" "TARGET;NAME;TIMEOUT;GROUP;WORKING_DIRECTORY" "ARGS;FILES;ENV" ${ARGN})
   if(NOT ARG_TARGET)
     message(FATAL_ERROR "aclm_vcan_gtest needs TARGET")
   endif()
@@ -110,7 +118,8 @@ function(aclm_vcan_gtest)
     set(ARG_NAME ${ARG_TARGET})
   endif()
   _aclm_vcan_add("${ARG_GROUP}" "${ARG_NAME}" gtest "$<TARGET_FILE:${ARG_TARGET}>;${ARG_ARGS}"
-                 "${ARG_FILES}" "${ARG_TIMEOUT}" "${ARG_WORKING_DIRECTORY}" "${ARG_ENV}")
+                 "${ARG_FILES}" "${ARG_TIMEOUT}" "${ARG_WORKING_DIRECTORY}" "${ARG_ENV}"
+                 "${ARG_ALLOW_SKIP}")
 endfunction()
 
 # Writes one plan per group and hooks the ctest entries in: at ctest time, CTestTestfile

@@ -27,5 +27,14 @@ aclm_vcan_gtest(TARGET vcan_raw_socket_test NAME raw_socket TIMEOUT 60)
 if(TARGET vcan_can_backend_test)
   aclm_vcan_gtest(TARGET vcan_can_backend_test NAME can_backend TIMEOUT 180)
 endif()
+# The SocketCAN engineer's vcan binary (tests/hal/can_vcan_test.cc): real-time backend and
+# emulator thread on one bus, and the full robot against the aclm-motor-emulator process.
+if(TARGET can_vcan_test AND TARGET aclm-motor-emulator)
+  aclm_vcan_gtest(TARGET can_vcan_test NAME can_vcan TIMEOUT 300
+    FILES $<TARGET_FILE:aclm-motor-emulator> ${PROJECT_SOURCE_DIR}/firmware/config/can
+    ENV ACLM_CAN_IFACES=vcan0,vcan1,vcan2,vcan3,vcan4,vcan5,vcan6
+        ACLM_MOTOR_EMULATOR=$<TARGET_FILE:aclm-motor-emulator>
+        ACLM_CAN_CONFIG=${PROJECT_SOURCE_DIR}/firmware/config/can/b1-z1.toml)
+endif()
 
 aclm_vcan_finalize()

@@ -120,8 +120,9 @@ class GtestTest(unittest.TestCase):
         self.assertEqual(vh.judge(case, 1, ok), ("failed", 1))
         # rc 0 but the case never ran (filter matched nothing): a failure.
         self.assertEqual(vh.judge(case, 0, "[  PASSED  ] 0 tests.\n"), ("failed", 1))
-        self.assertEqual(vh.judge(case, 0, "[ RUN      ] S.C\n[  SKIPPED ] S.C (0 ms)\n"),
-                         ("skipped", vh.SKIP_RC))
+        skipped = "[ RUN      ] S.C\n[  SKIPPED ] S.C (0 ms)\n"
+        self.assertEqual(vh.judge(case, 0, skipped), ("failed", 1))  # prerequisites exist here
+        self.assertEqual(vh.judge(dict(case, allow_skip=True), 0, skipped), ("skipped", vh.SKIP_RC))
         self.assertEqual(vh.judge({}, 0, ""), ("passed", 0))
         self.assertEqual(vh.judge({}, 3, ""), ("failed", 1))
 
@@ -142,9 +143,13 @@ class InitTest(unittest.TestCase):
         self.assertIn("poweroff -f", init)
 
     def test_metrics_are_parsed_not_judged(self):
-        out = "x\n[vcan-metric] rtt_median 123.5 us\n[vcan-metric] bad nan? us\n"
-        self.assertEqual(vh.parse_metrics(out)[0], {"name": "rtt_median", "value": 123.5,
-                                                    "unit": "us"})
+        out = ("x\n[vcan-metric] rtt_median 123.5 us\n[vcan-metric] bad nan us\n"
+               "[vcan-metric] tick median_us=7.5 max_us=9 n=3\n")
+        self.assertEqual(vh.parse_metrics(out), [
+            {"name": "rtt_median", "value": 123.5, "unit": "us"},
+            {"name": "tick.median_us", "value": 7.5, "unit": "us"},
+            {"name": "tick.max_us", "value": 9.0, "unit": "us"},
+            {"name": "tick.n", "value": 3.0, "unit": ""}])
 
     def test_file_arguments(self):
         me = os.path.abspath(__file__)

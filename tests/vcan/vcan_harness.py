@@ -427,7 +427,8 @@ def expand_plan(plan):
     tests = []
     for t in plan["tests"]:
         base = {"files": t.get("files", []), "timeout": int(t.get("timeout") or DEFAULT_TIMEOUT_S),
-                "cwd": t.get("cwd") or "/tmp", "env": t.get("env", {})}
+                "cwd": t.get("cwd") or "/tmp", "env": t.get("env", {}),
+                "allow_skip": bool(t.get("allow_skip", False))}
         if t["kind"] == "gtest":
             try:
                 cases = list_gtest_cases(t["argv"][0])
@@ -445,18 +446,41 @@ def expand_plan(plan):
     return tests
 
 
-METRIC_RE = re.compile(r"^\[vcan-metric\] (\S+) (\S+) (\S+)\s*$", re.M)
+METRIC_RE = re.compile(r"^\[vcan-metric\] (\S+)((?: \S+)+?)\s*$", re.M)
+
+
+UNIT_SUFFIXES = {"ns", "us", "ms", "s", "hz", "pct", "bytes", "frames"}
+
+
+def _number(text):
+    try:
+        value = float(text)
+    except ValueError:
+        return None
+    return value if value == value else None  # NaN is not a measurement
 
 
 def parse_metrics(output):
-    """Numbers a test reports, not asserts: lines `[vcan-metric] <name> <value> <unit>`
-    (e.g. a round-trip time per tick). Collected into the result and metrics.json."""
+    """Numbers a test reports, not asserts (e.g. a round-trip time per tick), from lines
+      [vcan-metric] <name> <value> <unit>                    one number
+      [vcan-metric] <name> <key>=<value> <key>=<value> ...   several: <name>.<key>, the unit
+                                                             from the key's suffix (median_us: us)
+    Collected into the test's result and the group's metrics.json."""
     metrics = []
-    for name, value, unit in METRIC_RE.findall(output):
-        try:
-            metrics.append({"name": name, "value": float(value), "unit": unit})
-        except ValueError:
-            pass
+    for name, rest in METRIC_RE.findall(output):
+        words = rest.split()
+        if all("=" in w for w in words):
+            for w in words:
+                key, text = w.split("=", 1)
+                value = _number(text)
+                suffix = key.rsplit("_", 1)[-1]
+                unit = suffix if "_" in key and suffix in UNIT_SUFFIXES else ""
+                if value is not None:
+                    metrics.append({"name": f"{name}.{key}", "value": value, "unit": unit})
+        elif len(words) == 2:
+            value = _number(words[0])
+            if value is not None:
+                metrics.append({"name": name, "value": value, "unit": words[1]})
     return metrics
 
 
@@ -471,7 +495,11 @@ def judge(test, rc, output):
     if test.get("gtest_case"):
         case = re.escape(test["gtest_case"])
         if rc == 0 and re.search(r"^\[  SKIPPED \] " + case + r"\b", output, re.M):
-            return "skipped", SKIP_RC
+            if test.get("allow_skip"):
+                return "skipped", SKIP_RC
+            # Inside the harness AF_CAN, the vcan interfaces and can-utils exist: a case that
+            # skips has missed a prerequisite the harness should give it (env, file).
+            return "failed", 1
         if rc == 0 and not re.search(r"^\[       OK \] " + case + r"\b", output, re.M):
             return "failed", 1  # the filter matched nothing, or output was lost
     if rc == 0:
@@ -858,6 +886,10 @@ def cmd_run(args):
         if rc in (124, 137, 143) and seconds >= t["timeout"] - 0.5:
             output += f"[vcan] timed out after {t['timeout']} s (rc {rc})\n"
         status, code = judge(t, rc, output)
+        if status == "failed" and rc == 0 and "[  SKIPPED ]" in output:
+            output += ("[vcan] the case skipped inside the vcan harness, where AF_CAN, the vcan "
+                       "interfaces and can-utils exist: a failure (ALLOW_SKIP in its "
+                       "registration permits skips)\n")
         rec = {"name": t["name"], "status": status, "exit_code": code, "rc": rc,
                "seconds": round(seconds, 3), "mode": mode, "argv": t["argv"],
                "metrics": parse_metrics(output)}
