@@ -1,0 +1,312 @@
+#pragma once
+// The payload subproblem (paper eqs. raw_payload_dynamics with the copies ū, and
+// primal-a): state x0 = [r0, ṙ0, θ0, l0] (12), input u0 = [f̄_ih, τ̄_ih]_i (6R), the wrench ON
+// the payload at handle i (DESIGN.md "Conventions"; τ̄ inside the sum):
+//   r̈0 = Σ f̄_ih/m0 + g,  l̇0 = Σ [(p_ih − r0) × f̄_ih + τ̄_ih],  p_ih − r0 = R(θ0) o_i.
+// Backward Euler as for the robot; the 6×6 attitude/momentum block of (I − dt F_x) is
+// inverted per node. Header-only (templated on the team size R). Allocation-free.
+
+#include <Eigen/Core>
+#include <Eigen/LU>
+#include <array>
+#include <initializer_list>
+
+#include "aclm/planning/params.h"
+#include "aclm/planning/riccati.h"
+#include "aclm/planning/sparse_row.h"
+#include "aclm/planning/terrain.h"
+
+namespace aclm::planning {
+
+struct PayloadDims {
+  static constexpr int kNx = 12;
+  static constexpr int kR = 0, kV = 3, kTheta = 6, kL = 9;
+};
+using PayloadState = Eigen::Matrix<double, 12, 1>;
+
+template <int R>
+using PayloadInput = Eigen::Matrix<double, 6 * R, 1>;
+
+// Continuous payload flow.
+template <int R>
+PayloadState PayloadFlow(const PayloadParams& p, const PayloadState& x, const PayloadInput<R>& u) {
+  PayloadState dx;
+  const Mat3 rot = RotationFromZyx(x.segment<3>(6));
+  Vec3 f = Vec3::Zero(), t = Vec3::Zero();
+  for (int i = 0; i < R; ++i) {
+    const Vec3 fi = u.template segment<3>(6 * i);
+    f += fi;
+    t += (rot * p.handle_B[static_cast<std::size_t>(i)]).cross(fi) + u.template segment<3>(6 * i + 3);
+  }
+  dx.segment<3>(0) = x.segment<3>(3);
+  dx.segment<3>(3) = f / p.mass + Vec3(0, 0, -kGravity);
+  dx.segment<3>(6) = CalcEulerRatesFromMomentum(x.segment<3>(6), x.segment<3>(9), p.inertia_B.inverse(), nullptr,
+                                                nullptr);
+  dx.segment<3>(9) = t;
+  return dx;
+}
+
+// Handle i's position and frame for a payload state.
+inline Vec3 HandlePosition(const PayloadParams& p, const PayloadState& x, int i) {
+  return x.segment<3>(0) + RotationFromZyx(x.segment<3>(6)) * p.handle_B[static_cast<std::size_t>(i)];
+}
+inline Mat3 HandleFrame(const PayloadParams& p, const PayloadState& x, int i) {
+  return RotationFromZyx(x.segment<3>(6)) * RotZ(p.handle_yaw[static_cast<std::size_t>(i)]);
+}
+
+template <int R>
+double LinearizePayloadStep(const PayloadParams& p, double dt, const PayloadState& x_k, const PayloadInput<R>& u,
+                            const PayloadState& x1, LqStage<12, 6 * R>* lq) {
+  RotationZyx rot;
+  const Vec3 theta = x1.segment<3>(6);
+  CalcRotationZyx(theta, &rot);
+  Mat3 t_theta, t_l;
+  const Vec3 theta_dot = CalcEulerRatesFromMomentum(theta, x1.segment<3>(9), p.inertia_B.inverse(), &t_theta, &t_l);
+  Vec3 f = Vec3::Zero(), t = Vec3::Zero();
+  Mat3 l_theta = Mat3::Zero();
+  for (int i = 0; i < R; ++i) {
+    const auto ui = static_cast<std::size_t>(i);
+    const Vec3 fi = u.template segment<3>(6 * i);
+    f += fi;
+    t += (rot.R * p.handle_B[ui]).cross(fi) + u.template segment<3>(6 * i + 3);
+    for (int b = 0; b < 3; ++b) l_theta.col(b) += (rot.dR[b] * p.handle_B[ui]).cross(fi);
+  }
+  PayloadState flow;
+  flow << x1.segment<3>(3), f / p.mass + Vec3(0, 0, -kGravity), theta_dot, t;
+  const PayloadState d = x1 - x_k - dt * flow;
+  Eigen::Matrix<double, 6, 6> m6;
+  m6 << Mat3::Identity() - dt * t_theta, -dt * t_l, -dt * l_theta, Mat3::Identity();
+  const Eigen::Matrix<double, 6, 6> w = m6.inverse();
+  auto& A = lq->A;
+  A.setZero();
+  A.template block<3, 3>(0, 0).setIdentity();
+  A.template block<3, 3>(0, 3) = dt * Mat3::Identity();
+  A.template block<3, 3>(3, 3).setIdentity();
+  A.template block<6, 6>(6, 6) = w;
+  auto& B = lq->B;
+  B.setZero();
+  const double dtm = dt / p.mass;
+  Eigen::Matrix<double, 3, 6 * R> yl;
+  yl.setZero();
+  for (int i = 0; i < R; ++i) {
+    const Vec3 arm = rot.R * p.handle_B[static_cast<std::size_t>(i)];
+    for (int a = 0; a < 3; ++a) {
+      B(3 + a, 6 * i + a) = dtm;
+      B(a, 6 * i + a) = dt * dtm;
+      Vec3 e = Vec3::Zero();
+      e(a) = 1.0;
+      yl.col(6 * i + a) = dt * arm.cross(e);
+      yl(a, 6 * i + 3 + a) = dt;
+    }
+  }
+  B.template block<6, 6 * R>(6, 0).noalias() = w.template rightCols<3>() * yl;
+  auto& b = lq->b;
+  b = -d;
+  b.template segment<3>(0) += dt * b.template segment<3>(3);
+  const Eigen::Matrix<double, 6, 1> y6 = b.template segment<6>(6);
+  b.template segment<6>(6).noalias() = w * y6;
+  lq->nu = 6 * R;
+  return d.template lpNorm<1>();
+}
+
+struct PayloadOcpModel {
+  PayloadParams payload{};
+  PayloadWeights weights{};
+  ConstraintParams constraints{};
+  double dt = 0.01;
+  double rho = 1.0;
+  std::array<Vec3, kMaxRobots> arm_nominal_B{};        // per robot (robot body frame)
+  std::array<Vec3, kMaxRobots> formation_offset_P{};   // per robot (payload frame)
+  double robot_collision_radius = 0.45;
+  const Terrain* terrain = nullptr;
+};
+
+template <int R>
+struct PayloadNodeContext {
+  PayloadState x_ref = PayloadState::Zero();
+  PayloadInput<R> u_ref = PayloadInput<R>::Zero();
+  PayloadInput<R> al_target = PayloadInput<R>::Zero();  // −(u_h,i + w_i) per robot
+  bool al_active = false;
+  double terrain_height = 0.0;  // under the payload's reference
+  // Robots' latest iterates (constants for the inter-system terms).
+  std::array<Vec3, R> robot_r{};
+  std::array<Mat3, R> robot_R{};
+};
+
+template <int R>
+class PayloadProblem {
+ public:
+  static constexpr int kNx = 12;
+  static constexpr int kNu = 6 * R;
+  using State = PayloadState;
+  using Input = PayloadInput<R>;
+  using Lq = LqStage<kNx, kNu>;
+
+  PayloadProblem(const PayloadOcpModel* m, const PayloadNodeContext<R>* c, int n, const State* x_init)
+      : m_(m), c_(c), n_(n), x_init_(x_init) {}
+
+  template <class Sink>
+  void Barriers(const PayloadNodeContext<R>& c, const State& x, Sink& sink) const {
+    const ConstraintParams& cp = m_->constraints;
+    SparseRow row;
+    const double hz = x(2) - c.terrain_height;
+    row.Clear();
+    if constexpr (Sink::kNeedsGradient) row.Add(2, 1.0);
+    sink.Barrier(hz - cp.payload_height_min, row, cp.payload_height);
+    row.Clear();
+    if constexpr (Sink::kNeedsGradient) row.Add(2, -1.0);
+    sink.Barrier(cp.payload_height_max - hz, row, cp.payload_height);
+    for (int a = 1; a < 3; ++a) {
+      for (const double sgn : {-1.0, 1.0}) {
+        row.Clear();
+        if constexpr (Sink::kNeedsGradient) row.Add(6 + a, -sgn);
+        sink.Barrier(cp.payload_tilt_max - sgn * x(6 + a), row, cp.orientation);
+      }
+    }
+    const Vec3 r = x.segment<3>(0), v = x.segment<3>(3);
+    if (m_->terrain != nullptr) {
+      for (int o = 0; o < m_->terrain->obstacle_count(); ++o) {
+        const Obstacle& ob = m_->terrain->obstacle(o);
+        Vec3 d = r - ob.center, vv = v;
+        if (ob.kind == ObstacleKind::kCylinder) {
+          d.z() = 0.0;
+          vv.z() = 0.0;
+        }
+        const double rad = ob.radius + m_->payload.collision_radius;
+        row.Clear();
+        if constexpr (Sink::kNeedsGradient) {
+          row.Add3(0, Vec3(2.0 * vv + 2.0 * cp.cbf_alpha * d));
+          row.Add3(3, Vec3(2.0 * d));
+        }
+        sink.Barrier(2.0 * d.dot(vv) + cp.cbf_alpha * (d.squaredNorm() - rad * rad), row, cp.cbf);
+      }
+    }
+    if (!cp.inter_system) return;
+    RotationZyx rot;
+    CalcRotationZyx(x.segment<3>(6), &rot);
+    for (int i = 0; i < R; ++i) {
+      const auto ui = static_cast<std::size_t>(i);
+      // Arm box with the robot's latest iterate constant: p_rel = R_iᵀ(r0 + R0 o_i − r_i) − nom.
+      const Vec3 o = m_->payload.handle_B[ui];
+      const Vec3 p_rel = c.robot_R[ui].transpose() * (r + rot.R * o - c.robot_r[ui]) - m_->arm_nominal_B[ui];
+      for (int a = 0; a < 3; ++a) {
+        const Vec3 ra = c.robot_R[ui].col(a);
+        for (const double sgn : {-1.0, 1.0}) {
+          row.Clear();
+          if constexpr (Sink::kNeedsGradient) {
+            row.Add3(0, -sgn * ra);
+            row.Add3(6, Vec3(-sgn * ra.dot(rot.dR[0] * o), -sgn * ra.dot(rot.dR[1] * o), -sgn * ra.dot(rot.dR[2] * o)));
+          }
+          sink.Barrier(cp.arm_box_half(a) - sgn * p_rel(a), row, cp.arm_box);
+        }
+      }
+      // Formation with the robot constant: p = R0ᵀ(r_i − r0) − offset (x-y).
+      const Vec3 dr = c.robot_r[ui] - r;
+      const Vec3 pf = rot.R.transpose() * dr - m_->formation_offset_P[ui];
+      for (int a = 0; a < 2; ++a) {
+        for (const double sgn : {-1.0, 1.0}) {
+          row.Clear();
+          if constexpr (Sink::kNeedsGradient) {
+            row.Add3(0, sgn * rot.R.col(a));
+            row.Add3(6, Vec3(-sgn * rot.dR[0].col(a).dot(dr), -sgn * rot.dR[1].col(a).dot(dr),
+                             -sgn * rot.dR[2].col(a).dot(dr)));
+          }
+          sink.Barrier(cp.formation_half - sgn * pf(a), row, cp.formation);
+        }
+      }
+    }
+  }
+
+  struct QuadSink {
+    static constexpr bool kNeedsGradient = true;
+    Lq* lq;
+    double weight;
+    double merit = 0.0;
+    void Barrier(double h, const SparseRow& row, const BarrierParams& bp) {
+      const BarrierValue b = RelaxedBarrier(h, bp);
+      merit += weight * b.value;
+      for (int i = 0; i < row.n; ++i) {
+        const int ri = row.idx[static_cast<std::size_t>(i)];
+        const double vi = row.val[static_cast<std::size_t>(i)];
+        lq->q(ri) += weight * b.d1 * vi;
+        for (int j = 0; j < row.n; ++j)
+          lq->Q(ri, row.idx[static_cast<std::size_t>(j)]) += weight * b.d2 * vi * row.val[static_cast<std::size_t>(j)];
+      }
+    }
+  };
+
+  Eigen::Matrix<double, 12, 1> StateWeights() const {
+    Eigen::Matrix<double, 12, 1> q;
+    const PayloadWeights& w = m_->weights;
+    q << w.q_pos, w.q_vel, w.q_theta, w.q_momentum;
+    return q;
+  }
+
+  double StageCost(int k, const State& x, const Input& u) const {
+    const PayloadNodeContext<R>& c = c_[k];
+    const auto qw = StateWeights();
+    double cost = 0.5 * (qw.array() * (x - c.x_ref).array().square()).sum() +
+                  0.5 * m_->weights.r_wrench * (u - c.u_ref).squaredNorm();
+    if (c.al_active) cost += 0.5 * m_->rho * (u - c.al_target).squaredNorm();
+    return m_->dt * cost;
+  }
+  double BarrierSum(int k, const State& x) const {
+    ValueSink s;
+    s.weight = m_->dt;
+    Barriers(c_[k], x, s);
+    return s.merit;
+  }
+
+  double LinearizeStage(int k, const State& x_k, const Input& u_k, const State& x_k1, Lq* lq, double* defect) const {
+    const PayloadNodeContext<R>& c = c_[k];
+    const double dt = m_->dt;
+    *defect = LinearizePayloadStep<R>(m_->payload, dt, x_k, u_k, x_k1, lq);
+    const auto qw = StateWeights();
+    lq->Q.setZero();
+    lq->Q.diagonal() = dt * qw;
+    lq->q = dt * qw.cwiseProduct(x_k - c.x_ref);
+    lq->S.setZero();
+    double rw = m_->weights.r_wrench;
+    lq->r = dt * rw * (u_k - c.u_ref);
+    if (c.al_active) {
+      rw += m_->rho;
+      lq->r += dt * m_->rho * (u_k - c.al_target);
+    }
+    lq->R.setZero();
+    lq->R.diagonal().setConstant(dt * rw);
+    QuadSink sink{lq, dt};
+    Barriers(c, x_k, sink);
+    return StageCost(k, x_k, u_k) + sink.merit;
+  }
+  double LinearizeTerminal(const State& x_n, Lq* lq) const {
+    const auto qw = StateWeights();
+    const State dx = x_n - c_[n_].x_ref;
+    lq->Q.setZero();
+    lq->Q.diagonal() = qw;
+    lq->q = qw.cwiseProduct(dx);
+    return 0.5 * (qw.array() * dx.array().square()).sum();
+  }
+  double EvalStage(int k, const State& x_k, const Input& u_k, const State& x_k1, double* defect) const {
+    *defect = (x_k1 - x_k - m_->dt * PayloadFlow<R>(m_->payload, x_k1, u_k)).template lpNorm<1>();
+    return StageCost(k, x_k, u_k) + BarrierSum(k, x_k);
+  }
+  double EvalTerminal(const State& x_n) const {
+    const auto qw = StateWeights();
+    return 0.5 * (qw.array() * (x_n - c_[n_].x_ref).array().square()).sum();
+  }
+  void ApplyStep(int, const State&, const Eigen::Matrix<double, kNu, 1>& du, double alpha, Input* u) const {
+    *u += alpha * du;
+  }
+  const State& InitialState() const { return *x_init_; }
+  const PayloadNodeContext<R>& context(int k) const { return c_[k]; }
+  const PayloadOcpModel& model() const { return *m_; }
+  int nodes() const { return n_; }
+
+ private:
+  const PayloadOcpModel* m_;
+  const PayloadNodeContext<R>* c_;
+  int n_;
+  const State* x_init_;
+};
+
+}  // namespace aclm::planning

@@ -1,0 +1,87 @@
+#pragma once
+// References from waypoints (payload pose, yaw unwrapped, at the commanded speeds), robot
+// CoM poses from formation offsets, nominal feet on the terrain, gravity-sharing forces; and
+// the per-node contexts of the robot and payload subproblems built from them, the gait, the
+// terrain (normals, foothold regions, adaptive swing apex) and the other side's latest
+// trajectory. Setup allocates nothing beyond fixed arrays; Fill* are allocation-free.
+
+#include <array>
+
+#include "aclm/planning/gait.h"
+#include "aclm/planning/payload_ocp.h"
+#include "aclm/planning/robot_ocp.h"
+#include "aclm/planning/terrain.h"
+
+namespace aclm::planning {
+
+struct PayloadPose {
+  Vec3 position = Vec3::Zero();  // payload CoM (z is set from the terrain + CoM height)
+  double yaw = 0.0;              // unwrapped
+};
+
+class WaypointReference {
+ public:
+  static constexpr int kMaxWaypoints = 16;
+  WaypointReference() = default;
+  // Waypoints are visited in order from t_start; yaw is unwrapped (consecutive yaws are taken
+  // as given, so a path may turn by more than π). Returns false when there are too many.
+  bool Set(const PayloadPose* waypoints, int count, double t_start, const ReferenceParams& p);
+  // Pose and its rate at time t (holds the last waypoint after the end).
+  void Eval(double t, PayloadPose* pose, Vec3* velocity, double* yaw_rate) const;
+  double end_time() const { return t_end_[static_cast<std::size_t>(count_ > 0 ? count_ - 1 : 0)]; }
+  const PayloadPose& goal() const { return wp_[static_cast<std::size_t>(count_ > 0 ? count_ - 1 : 0)]; }
+
+ private:
+  std::array<PayloadPose, kMaxWaypoints> wp_{};
+  std::array<double, kMaxWaypoints> t_end_{};  // arrival time at waypoint i
+  int count_ = 0;
+};
+
+// Team description for the references.
+struct TeamGeometry {
+  int robots = 2;
+  RobotParams robot{};
+  PayloadParams payload{};
+  FormationParams formation{};
+  // Nominal handle position of robot i in its body frame (for the arm workspace box).
+  Vec3 ArmNominal(int i) const;
+  // Robot i's nominal CoM relative to the payload CoM, payload frame (x-y offset and the
+  // CoM height difference).
+  Vec3 RobotOffset(int i) const;
+};
+
+// Payload reference state and gravity-sharing input at time t.
+void PayloadReferenceAt(const TeamGeometry& team, const WaypointReference& ref, const Terrain& terrain, double t,
+                        PayloadState* x_ref);
+// Robot i's reference state (feet on the terrain below their nominal positions) at time t.
+void RobotReferenceAt(const TeamGeometry& team, int i, const WaypointReference& ref, const Terrain& terrain, double t,
+                      RobotState* x_ref);
+// Gravity-sharing robot input for a contact mode: stance feet carry the robot's weight
+// plus its share of the payload's; the handle pulls the robot down by that share.
+void RobotGravityInput(const TeamGeometry& team, ContactMode mode, RobotInput* u_ref);
+
+// Fills ctx[0..n] of robot i for the window starting at t0. payload_x[0..n] is the
+// payload's latest trajectory (handle positions and frames come from it).
+void FillRobotContexts(const TeamGeometry& team, int i, const GaitSchedule& gait, const Terrain& terrain,
+                       const WaypointReference& ref, bool perceptive, double t0, double dt, int n,
+                       const PayloadState* payload_x, RobotNodeContext* ctx);
+
+template <int R>
+void FillPayloadContexts(const TeamGeometry& team, const WaypointReference& ref, const Terrain& terrain, double t0,
+                         double dt, int n, PayloadNodeContext<R>* ctx) {
+  for (int k = 0; k <= n; ++k) {
+    PayloadNodeContext<R>& c = ctx[k];
+    PayloadReferenceAt(team, ref, terrain, t0 + k * dt, &c.x_ref);
+    for (int i = 0; i < R; ++i) {
+      c.u_ref.template segment<3>(6 * i) = Vec3(0, 0, team.payload.mass * kGravity / R);
+      c.u_ref.template segment<3>(6 * i + 3).setZero();
+    }
+    c.terrain_height = terrain.Height(c.x_ref(0), c.x_ref(1));
+  }
+}
+
+// Initializes the robot-side constant fields of a model from the team geometry.
+void InitRobotModel(const TeamGeometry& team, int i, RobotOcpModel* m);
+void InitPayloadModel(const TeamGeometry& team, PayloadOcpModel* m);
+
+}  // namespace aclm::planning

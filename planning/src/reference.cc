@@ -1,0 +1,188 @@
+#include "aclm/planning/reference.h"
+
+#include <algorithm>
+#include <cmath>
+
+namespace aclm::planning {
+
+bool WaypointReference::Set(const PayloadPose* waypoints, int count, double t_start, const ReferenceParams& p) {
+  if (count < 1 || count > kMaxWaypoints) return false;
+  count_ = count;
+  double t = t_start;
+  for (int i = 0; i < count; ++i) {
+    const auto ui = static_cast<std::size_t>(i);
+    wp_[ui] = waypoints[i];
+    if (i > 0) {
+      const PayloadPose& a = wp_[ui - 1];
+      const double dist = (wp_[ui].position - a.position).head<2>().norm();
+      const double dyaw = std::abs(wp_[ui].yaw - a.yaw);
+      t += std::max({dist / p.linear_speed, dyaw / p.angular_speed, 1e-6});
+    }
+    t_end_[ui] = t;
+  }
+  return true;
+}
+
+void WaypointReference::Eval(double t, PayloadPose* pose, Vec3* velocity, double* yaw_rate) const {
+  *velocity = Vec3::Zero();
+  *yaw_rate = 0.0;
+  if (count_ == 0) {
+    *pose = PayloadPose{};
+    return;
+  }
+  if (t <= t_end_[0] || count_ == 1) {
+    *pose = wp_[0];
+    if (t > t_end_[0]) *pose = wp_[static_cast<std::size_t>(count_ - 1)];
+    return;
+  }
+  for (int i = 1; i < count_; ++i) {
+    const auto ui = static_cast<std::size_t>(i);
+    if (t <= t_end_[ui]) {
+      const double T = t_end_[ui] - t_end_[ui - 1];
+      const double s = (t - t_end_[ui - 1]) / T;
+      pose->position = wp_[ui - 1].position + s * (wp_[ui].position - wp_[ui - 1].position);
+      pose->yaw = wp_[ui - 1].yaw + s * (wp_[ui].yaw - wp_[ui - 1].yaw);
+      *velocity = (wp_[ui].position - wp_[ui - 1].position) / T;
+      velocity->z() = 0.0;
+      *yaw_rate = (wp_[ui].yaw - wp_[ui - 1].yaw) / T;
+      return;
+    }
+  }
+  *pose = wp_[static_cast<std::size_t>(count_ - 1)];
+}
+
+Vec3 TeamGeometry::RobotOffset(int i) const {
+  const Vec3 o = formation.robot_offset_P[static_cast<std::size_t>(i)];
+  return Vec3(o.x(), o.y(), robot.com_height - payload.com_height);
+}
+
+Vec3 TeamGeometry::ArmNominal(int i) const {
+  const Vec3 rel = payload.handle_B[static_cast<std::size_t>(i)] - RobotOffset(i);
+  return RotZ(formation.robot_yaw_P[static_cast<std::size_t>(i)]).transpose() * rel;
+}
+
+void PayloadReferenceAt(const TeamGeometry& team, const WaypointReference& ref, const Terrain& terrain, double t,
+                        PayloadState* x_ref) {
+  PayloadPose pose;
+  Vec3 vel;
+  double yaw_rate;
+  ref.Eval(t, &pose, &vel, &yaw_rate);
+  const double z = terrain.Height(pose.position.x(), pose.position.y()) + team.payload.com_height;
+  x_ref->setZero();
+  x_ref->segment<3>(0) = Vec3(pose.position.x(), pose.position.y(), z);
+  x_ref->segment<3>(3) = vel;
+  (*x_ref)(6) = pose.yaw;
+}
+
+void RobotReferenceAt(const TeamGeometry& team, int i, const WaypointReference& ref, const Terrain& terrain, double t,
+                      RobotState* x_ref) {
+  PayloadPose pose;
+  Vec3 vel;
+  double yaw_rate;
+  ref.Eval(t, &pose, &vel, &yaw_rate);
+  const Mat3 rz = RotZ(pose.yaw);
+  const Vec3 off = team.RobotOffset(i);
+  Vec3 r = pose.position + rz * Vec3(off.x(), off.y(), 0.0);
+  r.z() = terrain.Height(r.x(), r.y()) + team.robot.com_height;
+  const double yaw_i = pose.yaw + team.formation.robot_yaw_P[static_cast<std::size_t>(i)];
+  x_ref->setZero();
+  x_ref->segment<3>(RobotDims::kR) = r;
+  x_ref->segment<3>(RobotDims::kV) = vel + Vec3(0, 0, yaw_rate).cross(rz * Vec3(off.x(), off.y(), 0.0));
+  (*x_ref)(RobotDims::kV + 2) = 0.0;
+  (*x_ref)(RobotDims::kTheta) = yaw_i;
+  const Mat3 rzi = RotZ(yaw_i);
+  for (int j = 0; j < kFeet; ++j) {
+    Vec3 p = r + rzi * team.robot.nominal_foot_B[static_cast<std::size_t>(j)];
+    p.z() = terrain.Height(p.x(), p.y());
+    x_ref->segment<3>(RobotDims::kP + 3 * j) = p;
+  }
+}
+
+void RobotGravityInput(const TeamGeometry& team, ContactMode mode, RobotInput* u_ref) {
+  u_ref->setZero();
+  const double share = team.payload.mass * kGravity / team.robots;
+  const int n = StanceCount(mode);
+  for (int j = 0; j < kFeet; ++j) {
+    if (InStance(mode, j) && n > 0) (*u_ref)(RobotDims::kF + 3 * j + 2) = (team.robot.mass * kGravity + share) / n;
+  }
+  (*u_ref)(RobotDims::kFh + 2) = -share;
+}
+
+void FillRobotContexts(const TeamGeometry& team, int i, const GaitSchedule& gait, const Terrain& terrain,
+                       const WaypointReference& ref, bool perceptive, double t0, double dt, int n,
+                       const PayloadState* payload_x, RobotNodeContext* ctx) {
+  const GaitParams& gp = gait.params();
+  for (int k = 0; k <= n; ++k) {
+    RobotNodeContext& c = ctx[k];
+    const double t = t0 + k * dt;
+    c.t = t;
+    c.mode = gait.NodeMode(t, dt);
+    BuildRobotInputMap(c.mode, &c.map);
+    RobotReferenceAt(team, i, ref, terrain, t, &c.x_ref);
+    RobotGravityInput(team, c.mode, &c.u_ref);
+    const PayloadState& x0 = payload_x[k];
+    c.p_handle = HandlePosition(team.payload, x0, i);
+    c.R_handle = HandleFrame(team.payload, x0, i);
+    c.r0 = x0.segment<3>(0);
+    c.R0 = RotationFromZyx(x0.segment<3>(6));
+    for (int j = 0; j < kFeet; ++j) {
+      const auto uj = static_cast<std::size_t>(j);
+      c.region[uj] = -1;
+      const SwingPhase sw = gait.SnappedSwingAt(j, t, dt, t0);
+      // Foothold of the current (stance) or next (swing) contact: the reference foot at
+      // touch-down time.
+      const double t_td = sw.swing ? sw.touchdown : t;
+      RobotState xr_td;
+      RobotReferenceAt(team, i, ref, terrain, t_td, &xr_td);
+      const Vec2 foothold = xr_td.segment<2>(RobotDims::kP + 3 * j);
+      double z_td = terrain.Height(foothold.x(), foothold.y());
+      c.foot_normal[uj] = terrain.Normal(foothold.x(), foothold.y());
+      if (perceptive && terrain.region_count() > 0) {
+        const int reg = terrain.NearestRegion(foothold);
+        c.region[uj] = reg;
+        if (reg >= 0) {
+          const ConvexRegion& cr = terrain.region(reg);
+          const Vec2 q = cr.Project(foothold);
+          z_td = cr.HeightAt(q.x(), q.y());
+          c.foot_normal[uj] = cr.normal;
+        }
+      }
+      if (sw.swing) {
+        RobotState xr_lo;
+        RobotReferenceAt(team, i, ref, terrain, sw.liftoff, &xr_lo);
+        const Vec2 lo = xr_lo.segment<2>(RobotDims::kP + 3 * j);
+        SwingProfile prof;
+        prof.t0 = sw.liftoff;
+        prof.t1 = sw.touchdown;
+        prof.z0 = terrain.Height(lo.x(), lo.y());
+        prof.z1 = z_td;
+        prof.z_apex = std::max(terrain.MaxHeightAlong(lo, foothold), std::max(prof.z0, prof.z1)) + gp.swing_clearance;
+        prof.v_liftoff = gp.liftoff_velocity;
+        prof.v_touchdown = gp.touchdown_velocity;
+        prof.Eval(t, &c.swing.z[uj], &c.swing.vz[uj]);
+      } else {
+        c.swing.z[uj] = z_td;
+        c.swing.vz[uj] = 0.0;
+      }
+    }
+  }
+}
+
+void InitRobotModel(const TeamGeometry& team, int i, RobotOcpModel* m) {
+  m->robot = team.robot;
+  m->arm_nominal_B = team.ArmNominal(i);
+  const Vec3 off = team.RobotOffset(i);
+  m->formation_offset_P = Vec3(off.x(), off.y(), 0.0);
+}
+
+void InitPayloadModel(const TeamGeometry& team, PayloadOcpModel* m) {
+  m->payload = team.payload;
+  m->robot_collision_radius = team.robot.collision_radius;
+  for (int i = 0; i < team.robots; ++i) {
+    m->arm_nominal_B[static_cast<std::size_t>(i)] = team.ArmNominal(i);
+    const Vec3 off = team.RobotOffset(i);
+    m->formation_offset_P[static_cast<std::size_t>(i)] = Vec3(off.x(), off.y(), 0.0);
+  }
+}
+
+}  // namespace aclm::planning

@@ -1,0 +1,89 @@
+#include <gtest/gtest.h>
+
+#include "aclm/testing/alloc_guard.h"
+#include "fixtures.h"
+
+namespace aclm::planning {
+namespace {
+
+using testing::PayloadSetup;
+using testing::RobotSetup;
+
+TEST(Sqp, TrottingRobotWithConstantHandleWrenchConverges) {
+  RobotSetup<50> s(GaitType::kTrot, 0.02, 1.0, true);
+  // Start away from the reference.
+  s.x_init.segment<3>(0) += Vec3(-0.05, 0.03, 0.02);
+  s.x_init(6) += 0.05;
+  SqpSettings st;
+  SqpStatus status = SqpStatus::kMaxIterations;
+  std::string trace;
+  for (int it = 0; it < 60 && status == SqpStatus::kMaxIterations; ++it) {
+    status = s.sqp->Iterate(s.problem(), st);
+    trace += std::to_string(s.sqp->stats.step_inf) + "/" + std::to_string(s.sqp->stats.alpha) + " ";
+  }
+
+  EXPECT_EQ(status, SqpStatus::kConverged) << ToString(status) << ", steps/alphas: " << trace;
+  EXPECT_LT(s.sqp->stats.defect, 1e-6);
+  // Handle wrench close to its consensus target; feet forces carry the weight.
+  const RobotInput& u0 = s.sqp->u[10];
+  EXPECT_NEAR(u0(RobotDims::kFh + 2), -s.team.payload.mass * kGravity / 2, 1.0);
+  double fz = 0;
+  for (int j = 0; j < 4; ++j) fz += u0(3 * j + 2);
+  EXPECT_NEAR(fz + u0(RobotDims::kFh + 2), s.team.robot.mass * kGravity, 0.05 * s.team.robot.mass * kGravity);
+  // The robot walked: its CoM at the end of the horizon has moved forward.
+  EXPECT_GT(s.sqp->x[50](0), s.x_init(0) + 0.1);
+}
+
+TEST(Sqp, PayloadWithGivenWrenchesConverges) {
+  PayloadSetup<2, 50> s(0.02, 1.0, true);
+  s.x_init.segment<3>(0) += Vec3(0.02, -0.02, 0.01);
+  SqpSettings st;
+  SqpStatus status = SqpStatus::kMaxIterations;
+  std::string trace;
+  for (int it = 0; it < 40 && status == SqpStatus::kMaxIterations; ++it) {
+    status = s.sqp->Iterate(s.problem(), st);
+    trace += std::to_string(s.sqp->stats.step_inf) + "/" + std::to_string(s.sqp->stats.alpha) + " ";
+  }
+
+  EXPECT_EQ(status, SqpStatus::kConverged) << ToString(status) << ", steps/alphas: " << trace;
+  EXPECT_LT(s.sqp->stats.defect, 1e-8);
+  // Vertical copies carry the weight.
+  const auto& u = s.sqp->u[25];
+  EXPECT_NEAR(u(2) + u(8), s.team.payload.mass * kGravity, 0.5);
+}
+
+TEST(Sqp, FullIterationAllocatesNothing) {
+  RobotSetup<50> s(GaitType::kTrot, 0.02, 1.0, true);
+  PayloadSetup<4, 50> p(0.02, 1.0, true);
+  SqpSettings st;
+  const RobotProblem rp = s.problem();
+  const PayloadProblem<4> pp = p.problem();
+  (void)s.sqp->Iterate(rp, st);  // first touch outside the guard
+  SqpStatus rs, ps;
+  {
+    aclm::testing::AllocGuard guard;
+    rs = s.sqp->Iterate(rp, st);
+    ps = p.sqp->Iterate(pp, st);
+    EXPECT_EQ(guard.allocations(), 0);
+  }
+  EXPECT_TRUE(aclm::testing::HooksInstalled());
+  EXPECT_TRUE(SqpUsable(rs)) << ToString(rs);
+  EXPECT_TRUE(SqpUsable(ps)) << ToString(ps);
+  EXPECT_EQ(s.sqp->stats.iterations, 2);
+  EXPECT_EQ(p.sqp->stats.iterations, 1);
+  EXPECT_GT(s.sqp->stats.alpha, 0.0);
+  EXPECT_GT(s.sqp->stats.riccati_ns, 0);
+}
+
+TEST(Sqp, NanIsDetectedAndNeverReturned) {
+  RobotSetup<20> s(GaitType::kStand, 0.05, 0.0, false);
+  const auto x_before = s.sqp->x;
+  s.x_init(3) = std::numeric_limits<double>::quiet_NaN();
+  const SqpStatus st = s.sqp->Iterate(s.problem(), SqpSettings{});
+  EXPECT_EQ(st, SqpStatus::kNanDetected);
+  for (int k = 0; k <= 20; ++k) EXPECT_TRUE(s.sqp->x[static_cast<std::size_t>(k)].allFinite());
+  EXPECT_EQ((s.sqp->x[5] - x_before[5]).norm(), 0.0);
+}
+
+}  // namespace
+}  // namespace aclm::planning
