@@ -19,7 +19,6 @@ aclm::firmware::RunFn NotYet(CLI::App& cmd, const char* what) {
 aclm::firmware::RunFn SetupRun(CLI::App& cmd) { return NotYet(cmd, "run"); }
 aclm::firmware::RunFn SetupPlan(CLI::App& cmd) { return NotYet(cmd, "plan"); }
 aclm::firmware::RunFn SetupProfile(CLI::App& cmd) { return NotYet(cmd, "profile"); }
-aclm::firmware::RunFn SetupDoctor(CLI::App& cmd) { return NotYet(cmd, "doctor"); }
 
 [[maybe_unused]] const bool kRun = aclm::firmware::RegisterPlaceholder(
     "", "run", "Run the team on a HAL (planned)", SetupRun);
@@ -27,7 +26,6 @@ aclm::firmware::RunFn SetupDoctor(CLI::App& cmd) { return NotYet(cmd, "doctor");
     "", "plan", "Run the distributed MPC on the kinematic simulator (planned)", SetupPlan);
 [[maybe_unused]] const bool kProfile = aclm::firmware::RegisterPlaceholder(
     "", "profile", "Worst-case latency profiler of the real loops (planned)", SetupProfile);
-[[maybe_unused]] const bool kDoctor = aclm::firmware::RegisterPlaceholder(
-    "", "doctor", "Bring-up checks with the motors passive (planned)", SetupDoctor);
+
 
 }  // namespace
