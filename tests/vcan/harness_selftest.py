@@ -157,5 +157,51 @@ class InitTest(unittest.TestCase):
                          [me, me])
 
 
+class NativeTest(unittest.TestCase):
+    """The native runner (used where the host has vcan) with plain commands."""
+
+    def test_exit_codes_timeouts_and_leftovers(self):
+        with tempfile.TemporaryDirectory() as tmp:
+            marker = os.path.join(tmp, "leftover")
+            tests = [
+                {"name": "ok", "argv": ["sh", "-c", "echo hi"], "cwd": tmp, "timeout": 10,
+                 "env": {"K": "v"}},
+                {"name": "rc3", "argv": ["sh", "-c", "exit 3"], "cwd": tmp, "timeout": 10, "env": {}},
+                {"name": "hang", "argv": ["sleep", "30"], "cwd": tmp, "timeout": 1, "env": {}},
+                # A child left running is killed with the test's process group.
+                {"name": "bg", "argv": ["sh", "-c", f"(sleep 2; touch {marker}) & exit 0"],
+                 "cwd": tmp, "timeout": 10, "env": {}},
+                {"name": "env", "argv": ["sh", "-c", '[ "$K" = v ]'], "cwd": tmp, "timeout": 10,
+                 "env": {"K": "v"}},
+            ]
+            got = {}
+            vh.run_native(tests, os.path.join(tmp, "native.lock"),
+                          lambda t, rc, out, s: got.__setitem__(t["name"], (rc, out)))
+            self.assertEqual(got["ok"], (0, "hi\n"))
+            self.assertEqual(got["rc3"][0], 3)
+            self.assertEqual(got["hang"][0], 124)
+            self.assertIn("timed out", got["hang"][1])
+            self.assertEqual(got["env"][0], 0)
+            import time  # noqa: PLC0415
+            time.sleep(2.5)
+            self.assertFalse(os.path.exists(marker), "a test's leftover child survived")
+
+    def test_native_mode_refused_without_af_can(self):
+        if vh.host_vcan(1, create=False):
+            self.skipTest("this host has vcan")
+        if not hasattr(vh.socket, "AF_CAN"):
+            self.skipTest("no AF_CAN constant")
+        try:
+            s = vh.socket.socket(vh.socket.AF_CAN, vh.socket.SOCK_RAW, vh.socket.CAN_RAW)
+            s.close()
+            self.skipTest("AF_CAN works here (interfaces missing)")
+        except OSError:
+            pass
+        with self.assertRaises(vh.HarnessError):
+            vh.choose_mode("native", 1)
+        self.assertEqual(vh.choose_mode("qemu", 1), "qemu")
+        self.assertEqual(vh.choose_mode("auto", 1), "qemu")
+
+
 if __name__ == "__main__":
     unittest.main()

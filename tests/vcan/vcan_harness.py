@@ -31,10 +31,12 @@ import secrets
 import select
 import shlex
 import shutil
+import signal
 import socket
 import stat
 import subprocess
 import sys
+import tempfile
 import time
 
 HARNESS_VERSION = "1"  # bump when the initramfs layout changes (invalidates caches)
@@ -805,25 +807,30 @@ def run_native(tests, lock_path, on_result):
             env = dict(os.environ)
             env.update({k: str(v) for k, v in t["env"].items()})
             t0 = time.monotonic()
-            proc = subprocess.Popen(t["argv"], cwd=t["cwd"], env=env, stdin=subprocess.DEVNULL,
-                                    stdout=subprocess.PIPE, stderr=subprocess.STDOUT,
-                                    start_new_session=True)
-            try:
-                out, _ = proc.communicate(timeout=t["timeout"])
-                rc = proc.returncode
-            except subprocess.TimeoutExpired:
-                os.killpg(proc.pid, 15)
+            # Output to a file, not a pipe: a child the test leaves running must not keep
+            # the harness waiting for EOF; it is killed with the test's process group.
+            with tempfile.TemporaryFile() as out_file:
+                proc = subprocess.Popen(t["argv"], cwd=t["cwd"], env=env,
+                                        stdin=subprocess.DEVNULL, stdout=out_file,
+                                        stderr=subprocess.STDOUT, start_new_session=True)
+                note = b""
                 try:
-                    out, _ = proc.communicate(timeout=5)
+                    rc = proc.wait(timeout=t["timeout"])
                 except subprocess.TimeoutExpired:
-                    os.killpg(proc.pid, 9)
-                    out, _ = proc.communicate()
-                out += f"\n[vcan] timed out after {t['timeout']} s\n".encode()
-                rc = 124
-            try:
-                os.killpg(proc.pid, 9)  # whatever the test left running
-            except ProcessLookupError:
-                pass
+                    os.killpg(proc.pid, signal.SIGTERM)
+                    try:
+                        proc.wait(timeout=5)
+                    except subprocess.TimeoutExpired:
+                        os.killpg(proc.pid, signal.SIGKILL)
+                        proc.wait()
+                    note = f"\n[vcan] timed out after {t['timeout']} s\n".encode()
+                    rc = 124
+                try:
+                    os.killpg(proc.pid, signal.SIGKILL)  # whatever the test left running
+                except ProcessLookupError:
+                    pass
+                out_file.seek(0)
+                out = out_file.read() + note
             on_result(t, rc if rc >= 0 else 128 - rc, out.decode("utf-8", "replace"),
                       time.monotonic() - t0)
 
