@@ -72,11 +72,6 @@ void HqpProblem::Reset(int num_vars) noexcept {
   levels = 0;
   eq_begin.fill(0);
   ineq_begin.fill(0);
-  A.setZero();
-  b.setZero();
-  C.setZero();
-  l.setConstant(-kInf);
-  u.setConstant(kInf);
 }
 
 bool HqpProblem::BeginLevel() noexcept {
@@ -91,6 +86,8 @@ int HqpProblem::AddEqRows(int count) noexcept {
   if (levels == 0 || eq_begin[levels] + count > kHqpMaxEqRows) return -1;
   const int first = eq_begin[levels];
   eq_begin[levels] += count;
+  A.middleRows(first, count).setZero();
+  b.segment(first, count).setZero();
   return first;
 }
 
@@ -98,6 +95,9 @@ int HqpProblem::AddIneqRows(int count) noexcept {
   if (levels == 0 || ineq_begin[levels] + count > kHqpMaxIneqRows) return -1;
   const int first = ineq_begin[levels];
   ineq_begin[levels] += count;
+  C.middleRows(first, count).setZero();
+  l.segment(first, count).setConstant(-kInf);
+  u.segment(first, count).setConstant(kInf);
   return first;
 }
 
@@ -341,6 +341,19 @@ HqpStatus SolveHqp(const HqpProblem& pb, const HqpSettings& settings, HqpWorkspa
           ++ws->w_count;
         }
       }
+      // Pinned hard rows (violated at their own level) join the working set as equalities
+      // (if not already there; RowQr drops the dependent ones).
+      for (int j = 0; j < mh && ws->w_count < kHqpMaxIneqRows; ++j) {
+        if (ws->hard_hi(j) - ws->hard_lo(j) > tol_feas) continue;
+        bool present = false;
+        for (int i = 0; i < ws->w_count; ++i) {
+          if (ws->w_row[static_cast<std::size_t>(i)] == j) present = true;
+        }
+        if (present) continue;
+        ws->w_row[static_cast<std::size_t>(ws->w_count)] = j;
+        ws->w_side[static_cast<std::size_t>(ws->w_count)] = 0;
+        ++ws->w_count;
+      }
       ws->s_val.head(ms).noalias() = ws->S.topLeftCorner(ms, nz) * ws->v.head(nz);
       if (mh > 0) ws->g_val.head(mh).noalias() = ws->G.topLeftCorner(mh, nz) * ws->v.head(nz);
       for (int i = 0; i < ws->w_count; ++i) {
@@ -473,6 +486,9 @@ HqpStatus SolveHqp(const HqpProblem& pb, const HqpSettings& settings, HqpWorkspa
             ws->g_dir.head(mh).noalias() = ws->G.topLeftCorner(mh, nz) * ws->p.head(nz);
             for (int j = 0; j < mh; ++j) {
               if (ws->in_w[static_cast<std::size_t>(j)] != 0) continue;
+              // Pinned rows are all put in W at the level start; those the QR dropped are
+              // implied by the kept ones.
+              if (ws->g_hi(j) - ws->g_lo(j) <= tol_feas) continue;
               const double gd = ws->g_dir(j);
               const double gscale = 1e-13 * ws->G.row(j).head(nz).lpNorm<Eigen::Infinity>() * pnorm;
               if (gd > gscale) {
@@ -530,8 +546,15 @@ HqpStatus SolveHqp(const HqpProblem& pb, const HqpSettings& settings, HqpWorkspa
       const double cx = pb.C.row(row).head(n).dot(ws->x.head(n));
       const double w = cx - std::clamp(cx, pb.l(row), pb.u(row));
       sol->ineq_slack(row) = w;
-      ws->hard_lo(row) = std::min(pb.l(row), cx);
-      ws->hard_hi(row) = std::max(pb.u(row), cx);
+      if (std::abs(w) > settings.feasibility_tolerance) {
+        // A violated row is pinned: every optimal point of this level has C x = u + w (or
+        // l − w), else a smaller slack would exist. The lower levels get it as an equality.
+        ws->hard_lo(row) = cx;
+        ws->hard_hi(row) = cx;
+      } else {
+        ws->hard_lo(row) = std::min(pb.l(row), cx);
+        ws->hard_hi(row) = std::max(pb.u(row), cx);
+      }
     }
     info.eq_residual = sol->eq_slack.segment(e0, me).norm();
     info.ineq_violation = sol->ineq_slack.segment(i0, ms).norm();

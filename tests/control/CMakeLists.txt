@@ -15,3 +15,11 @@ aclm_gtest(NAME control_hqp_tests
 target_compile_definitions(control_hqp_tests PRIVATE
   ACLM_CVXOPT_PYTHON="${aclm_cvxopt_python}"
   ACLM_HQP_REFERENCE_SCRIPT="${CMAKE_CURRENT_SOURCE_DIR}/hqp_reference.py")
+
+aclm_gtest(NAME control_model_tests
+  SOURCES robot_model_test.cc
+  LIBS aclm_control mujoco::mujoco)
+
+aclm_gtest(NAME control_wbc_tests
+  SOURCES wbc_test.cc
+  LIBS aclm_control)

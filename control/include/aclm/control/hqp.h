@@ -69,7 +69,8 @@ struct HqpProblem {
   Eigen::Matrix<double, kHqpMaxIneqRows, 1> l;       // (Σ m_in) lower bounds (may be −inf)
   Eigen::Matrix<double, kHqpMaxIneqRows, 1> u;       // (Σ m_in) upper bounds (may be +inf)
 
-  // Builder (allocation-free): Reset(n), then per level BeginLevel() and rows.
+  // Builder (allocation-free): Reset(n), then per level BeginLevel() and rows. Added rows
+  // start zero (A, b, C) with infinite bounds.
   void Reset(int num_vars) noexcept;
   // Starts a new level; returns false beyond kHqpMaxLevels.
   bool BeginLevel() noexcept;
