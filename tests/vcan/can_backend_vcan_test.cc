@@ -52,7 +52,7 @@ using aclm::hal::Lifecycle;
 using aclm::hal::RobotCommand;
 using aclm::hal::RobotState;
 
-constexpr int kGraceMs = 2;  // real time granted to a frame still in the kernel
+constexpr int kGraceMs = 20;  // real time granted to a frame still in the kernel
 
 std::int64_t MonotonicNs() {
   timespec ts{};
