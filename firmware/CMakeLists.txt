@@ -54,3 +54,8 @@ add_custom_target(aclm_config ALL
           ${PROJECT_BINARY_DIR}/config
   COMMENT "Copying firmware/config next to the aclm binary")
 add_dependencies(aclm aclm_config)
+
+# `aclm bench can` runs the motor-driver emulator core against the CAN backend (SocketCAN issue).
+if(TARGET aclm_motor_emulator_core)
+  target_link_libraries(aclm PRIVATE aclm_motor_emulator_core)
+endif()

@@ -20,3 +20,11 @@ target_include_directories(can_config_test PRIVATE ${PROJECT_SOURCE_DIR}/firmwar
 add_executable(can_vcan_test can_vcan_test.cc)
 target_link_libraries(can_vcan_test PRIVATE aclm_hal_can aclm_motor_emulator_core aclm_alloc_guard
                       GTest::gtest_main aclm_warnings)
+
+# Smoke run of `aclm bench can` (Release only; times nothing, checks the rows appear).
+if(ACLM_RELEASE_BUILD AND NOT ACLM_CROSS_SUBSET)
+  add_test(NAME bench_can_smoke
+    COMMAND $<TARGET_FILE:aclm> bench can --ticks 200 --json ${CMAKE_CURRENT_BINARY_DIR}/bench_can.json)
+  set_tests_properties(bench_can_smoke PROPERTIES LABELS bench TIMEOUT 120
+    PASS_REGULAR_EXPRESSION "can_send.*\n.*can_collect.*\n.*can_tick")
+endif()
