@@ -27,6 +27,12 @@ aclm_vcan_gtest(TARGET vcan_raw_socket_test NAME raw_socket TIMEOUT 60)
 if(TARGET vcan_can_backend_test)
   aclm_vcan_gtest(TARGET vcan_can_backend_test NAME can_backend TIMEOUT 180)
 endif()
+# The emulator binary against can-utils only (no project code on the checking side).
+if(TARGET aclm-motor-emulator)
+  aclm_vcan_test(NAME emulator_protocol TIMEOUT 90
+    COMMAND sh ${CMAKE_CURRENT_SOURCE_DIR}/scripts/emulator_protocol.sh
+            $<TARGET_FILE:aclm-motor-emulator> ${PROJECT_SOURCE_DIR}/firmware/config/can/b1-z1.toml)
+endif()
 # The SocketCAN engineer's vcan binary (tests/hal/can_vcan_test.cc): real-time backend and
 # emulator thread on one bus, and the full robot against the aclm-motor-emulator process.
 if(TARGET can_vcan_test AND TARGET aclm-motor-emulator)
