@@ -39,7 +39,7 @@ import sys
 import tempfile
 import time
 
-HARNESS_VERSION = "1"  # bump when the initramfs layout changes (invalidates caches)
+HARNESS_VERSION = "2"  # bump when the initramfs layout changes (invalidates caches)
 INSTALL_HINT = ("install the missing Debian packages with toolchain/install-deps.sh "
                 "(qemu-system-x86, linux-image-amd64, busybox-static, can-utils)")
 REQUIRED_MODULES = ["can", "can-raw", "can-dev", "vcan"]  # insmod order; deps resolved too
@@ -353,15 +353,22 @@ BASE_REAL_DIRS = ["/bin", "/sbin", "/usr/bin", "/usr/sbin", "/proc", "/sys", "/d
                   "/run", "/root", "/etc", "/aclm-vcan/modules"]
 
 
+def _is_busybox(path):
+    return os.path.realpath(path).endswith("busybox")
+
+
 def build_base(cache_dir):
     """busybox, the CAN modules and can-utils with their libraries: cached by content key."""
     ver, vmlinuz, modules = find_kernel()
     busybox = find_tool("busybox", "busybox-static")
     progs = can_utils_binaries()
-    key = _files_key([busybox] + progs + modules, ver)
+    iproute = next((p for p in ("/usr/sbin/ip", "/sbin/ip", "/usr/bin/ip", "/bin/ip")
+                    if os.path.isfile(p) and is_elf(p) and not _is_busybox(p)), None)
+    key = _files_key([busybox] + progs + modules + ([iproute] if iproute else []), ver)
     out = os.path.join(cache_dir, f"base-{key}.cpio.gz")
     meta_path = out + ".json"
     if os.path.exists(out) and os.path.exists(meta_path):
+        os.utime(out)  # most recently used, for _prune_cache
         with open(meta_path, encoding="utf-8") as f:
             return vmlinuz, out, json.load(f)
     arc = Archive(BASE_REAL_DIRS)
@@ -371,6 +378,13 @@ def build_base(cache_dir):
         arc.mirror(lib)
     for prog in progs:
         arc.mirror_with_libraries(prog)
+    # Debian's iproute2 `ip` as a fallback, for a busybox whose `ip` lacks `type vcan`
+    # (Debian 12's has it). Stored under its own name so busybox's applet links stay.
+    if iproute:
+        with open(iproute, "rb") as f:
+            arc.add_data("/aclm-vcan/ip-full", f.read(), 0o755)
+        for lib in shared_libraries(iproute):
+            arc.mirror(lib)
     names = []
     for mod in modules:
         name = re.sub(r"\.ko(\.(xz|zst|gz))?$", "", os.path.basename(mod))
@@ -532,8 +546,10 @@ def _init_script(ifaces, tests, lib_dirs, shell=False):
         "done",
         "ip link set up lo",
         f"i=0; while [ $i -lt {int(ifaces)} ]; do",
-        "  ip link add dev vcan$i type vcan || infra \"ip link add dev vcan$i type vcan failed"
-        " (busybox ip without vcan support?)\"",
+        "  if ! ip link add dev vcan$i type vcan 2>/dev/null; then",
+        "    [ -x /aclm-vcan/ip-full ] && /aclm-vcan/ip-full link add dev vcan$i type vcan ||"
+        " infra \"ip link add dev vcan$i type vcan failed (busybox ip and iproute2 ip)\"",
+        "  fi",
         "  ip link set up vcan$i || infra \"ip link set up vcan$i failed\"",
         "  i=$((i + 1))",
         "done",
@@ -658,13 +674,18 @@ def prepare_vm(cache_dir, tests, ifaces, nonce, shell=False, extra_files=()):
     return qemu_command(vmlinuz, initrd, mem_mb, nonce), base_meta
 
 
-def _prune_cache(cache_dir, keep=12):
+def _prune_cache(cache_dir, keep=6):
     """Keep the cache bounded: the newest few payloads/initrds stay."""
-    for prefix in ("payload-", "initrd-"):
+    for prefix, n in (("payload-", keep), ("initrd-", keep), ("base-", 2)):
         files = sorted((f for f in os.listdir(cache_dir)
-                        if f.startswith(prefix) and not f.endswith(".tmp")),
+                        if f.startswith(prefix) and f.endswith((".gz", ".img"))),
                        key=lambda f: os.path.getmtime(os.path.join(cache_dir, f)))
-        for f in files[:-keep]:
+        for f in files[:-n]:
+            if prefix == "base-":
+                try:
+                    os.remove(os.path.join(cache_dir, f + ".json"))
+                except OSError:
+                    pass
             try:
                 os.remove(os.path.join(cache_dir, f))
             except OSError:
