@@ -46,6 +46,7 @@ REQUIRED_MODULES = ["can", "can-raw", "can-dev", "vcan"]  # insmod order; deps r
 DEFAULT_IFACES = 8
 DEFAULT_TIMEOUT_S = 120
 BOOT_ALLOWANCE_S = 180  # kernel boot + module load + vcan set-up on a loaded 2-core machine
+BETWEEN_TESTS_S = 60  # most the VM may be silent between two tests before it counts as hung
 OUTPUT_CAP_BYTES = 512 * 1024  # per test, what comes back over the serial console
 SKIP_RC = 77  # a gtest case that reported GTEST_SKIP (ctest SKIP_RETURN_CODE)
 
@@ -710,9 +711,13 @@ def run_in_vm(tests, ifaces, cache_dir, console_path, deadline_s, on_result):
     finished = set()
     pending = b""
     timed_out = False
+    # Besides the overall deadline, each phase has its own: the boot, each test (its
+    # timeout + 30 s; the guest's `timeout` should have ended it), the gap between tests.
+    phase_deadline = start + BOOT_ALLOWANCE_S
     with open(console_path, "w", encoding="utf-8", errors="replace") as console:
         while True:
-            remaining = deadline_s - (time.monotonic() - start)
+            now = time.monotonic()
+            remaining = min(deadline_s - (now - start), phase_deadline - now)
             if remaining <= 0:
                 timed_out = True
                 break
@@ -735,6 +740,8 @@ def run_in_vm(tests, ifaces, cache_dir, console_path, deadline_s, on_result):
                         captured.append(line)
                     continue
                 kind, arg = mm.group(1), mm.group(2) or ""
+                if kind in ("READY", "END"):
+                    phase_deadline = time.monotonic() + BETWEEN_TESTS_S
                 if kind == "READY":
                     ready = True
                     log(f"VM ready after {time.monotonic() - start:.1f} s (kernel {arg})")
@@ -742,6 +749,7 @@ def run_in_vm(tests, ifaces, cache_dir, console_path, deadline_s, on_result):
                     infra_msg = arg
                 elif kind == "BEGIN":
                     current, captured = int(arg), []
+                    phase_deadline = time.monotonic() + tests[current]["timeout"] + 30
                 elif kind == "END":
                     idx, rc, t0, t1 = arg.split(":")
                     idx = int(idx)
@@ -766,18 +774,18 @@ def run_in_vm(tests, ifaces, cache_dir, console_path, deadline_s, on_result):
     if infra_msg:
         raise HarnessError(f"VM set-up failed: {infra_msg}\n--- console tail ---\n{tail}")
     if not ready:
-        why = f"no READY marker within {deadline_s:.0f} s" if timed_out else \
+        why = f"no READY marker within {min(deadline_s, BOOT_ALLOWANCE_S):.0f} s" if timed_out else \
             f"qemu exited ({proc.returncode}) before the VM was ready"
         raise HarnessError(f"VM did not boot: {why}\n--- console tail ---\n{tail}")
     for idx, t in enumerate(tests):
         if idx in finished or t.get("error"):
             continue
         if current == idx:
-            why = "the VM's overall deadline passed during this test" if timed_out else \
+            why = "the VM hung (its deadline passed) during this test" if timed_out else \
                 "the VM stopped during this test (kernel panic or poweroff?)"
             on_result(t, 1, "\n".join(captured) + f"\n[vcan] {why}\n", 0.0)
         else:
-            why = "overall deadline passed" if timed_out else "VM stopped early"
+            why = "the VM hung before this test" if timed_out else "VM stopped early"
             on_result(t, 1, f"[vcan] not run: {why}; see {console_path}\n", 0.0)
     log(f"VM finished in {elapsed:.1f} s" + ("" if done else " (incomplete)"))
     return elapsed
