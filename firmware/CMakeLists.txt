@@ -55,6 +55,15 @@ add_custom_target(aclm_config ALL
   COMMENT "Copying firmware/config next to the aclm binary")
 add_dependencies(aclm aclm_config)
 
+# Robot models travel next to the binary too (models/<file>, looked up by the robot config's
+# `mjcf`).
+add_custom_target(aclm_models ALL
+  COMMAND ${CMAKE_COMMAND} -E make_directory ${PROJECT_BINARY_DIR}/models
+  COMMAND ${CMAKE_COMMAND} -E copy_if_different ${PROJECT_SOURCE_DIR}/sim_hal/models/b1_z1.xml
+          ${PROJECT_BINARY_DIR}/models/b1_z1.xml
+  COMMENT "Copying robot models next to the aclm binary")
+add_dependencies(aclm aclm_models)
+
 # `aclm bench can` runs the motor-driver emulator core against the CAN backend (SocketCAN issue).
 if(TARGET aclm_motor_emulator_core)
   target_link_libraries(aclm PRIVATE aclm_motor_emulator_core)

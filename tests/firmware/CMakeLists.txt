@@ -26,3 +26,6 @@ add_test(NAME cli.doctor_bad_scenario COMMAND ${CMAKE_COMMAND}
          -DCMD=${aclm_bin}$<SEMICOLON>doctor$<SEMICOLON>--scenario$<SEMICOLON>no-such$<SEMICOLON>--lcm-url$<SEMICOLON>memq://
          -DEXPECT_RC_NONZERO=1 "-DEXPECT_OUTPUT=FAIL config" -P ${CMAKE_CURRENT_SOURCE_DIR}/expect_failure.cmake)
 set_tests_properties(cli.doctor_can_missing_config cli.doctor_bad_scenario PROPERTIES LABELS unit)
+
+# Scenario files → simulator scene (needs MuJoCo and sim_hal).
+aclm_gtest(NAME firmware_scene_tests SOURCES scene_setup_test.cc LIBS aclm_firmware)
