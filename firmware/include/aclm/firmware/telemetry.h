@@ -1,0 +1,140 @@
+#pragma once
+// LCM telemetry and commands (docs/firmware.md "LCM"). RT threads never touch LCM: they
+// write fixed-size records into lock-free slots (latest-value triple buffers for states,
+// timing and the plan summary; an SPSC ring for state-machine transitions, where every one
+// counts), and the `telemetry` thread publishes them at a fixed rate with per-channel
+// sequence numbers. A failed publish is counted and never stops control. The `command`
+// thread receives goals and mode requests, validates them (command_validation.h), answers
+// every one on ACLM_COMMAND_ACK, and hands accepted ones to the control side through SPSC
+// rings.
+
+#include <atomic>
+#include <cstdint>
+#include <memory>
+#include <string>
+#include <thread>
+
+#include "aclm/base/spsc_ring.h"
+#include "aclm/base/triple_buffer.h"
+#include "aclm/firmware/command_validation.h"
+#include "aclm/firmware/safety.h"
+#include "aclm/hal/types.h"
+
+namespace lcm {
+class LCM;
+}
+
+namespace aclm::firmware {
+
+// Channel names (docs/firmware.md lists them with their types).
+inline constexpr const char* kChannelRobotState = "ACLM_ROBOT_STATE_";  // + robot index
+inline constexpr const char* kChannelPlan = "ACLM_PLAN";
+inline constexpr const char* kChannelTiming = "ACLM_TIMING_";           // + loop id
+inline constexpr const char* kChannelTransition = "ACLM_MODE_TRANSITION";
+inline constexpr const char* kChannelGoal = "ACLM_GOAL";
+inline constexpr const char* kChannelModeRequest = "ACLM_MODE_REQUEST";
+inline constexpr const char* kChannelAck = "ACLM_COMMAND_ACK";
+
+// What a WBC thread publishes about its robot (trivially copyable).
+struct RobotTelemetry {
+  std::int64_t t_ns = 0;
+  Mode mode = Mode::kBoot;
+  hal::RobotState state{};
+  std::array<double, 3> base_position{};
+  std::array<double, 3> base_rpy{};
+  std::array<double, 3> base_velocity{};
+  std::array<double, 3> base_omega{};
+  std::array<std::int8_t, hal::kFeet> contact{};
+};
+
+struct PlanTelemetry {
+  std::int64_t t_ns = 0;
+  std::int64_t plan_t0_ns = 0;
+  std::int64_t state_ns = 0;
+  std::int32_t solve_index = 0;
+  std::int8_t robots = 0, admm_iterations = 0, sqp_iterations = 0, status = 0;
+  double residual = 0, solve_ms = 0, critical_path_ms = 0;
+  std::array<double, 3> payload_position{}, payload_rpy{}, goal_position{};
+  double goal_yaw = 0;
+};
+
+struct LoopTelemetry {
+  std::int64_t t_ns = 0;
+  std::int64_t iterations = 0, overruns = 0;
+  double period_us = 0, wake_latency_us_max = 0, compute_us_last = 0, compute_us_max = 0;
+};
+
+inline constexpr int kMaxLoops = 2 * hal::kMaxRobots + 2;  // wbc-i, mpc, mpc-robot-i
+
+struct TelemetryCounters {
+  std::atomic<std::uint64_t> published{0};
+  std::atomic<std::uint64_t> publish_failures{0};
+  std::atomic<std::uint64_t> commands_received{0};
+  std::atomic<std::uint64_t> commands_refused{0};
+  std::atomic<std::uint64_t> decode_failures{0};
+};
+
+// The slots between RT producers and the telemetry thread. Create once at start-up.
+struct TelemetrySlots {
+  std::array<base::TripleBuffer<RobotTelemetry>, hal::kMaxRobots> robot;
+  base::TripleBuffer<PlanTelemetry> plan;
+  std::array<base::TripleBuffer<LoopTelemetry>, kMaxLoops> loop;
+  // The safety state machine's transition ring (TeamSafety::transitions()); its consumer is
+  // the telemetry thread. May be null.
+  base::SpscRing<Transition, 256>* transitions = nullptr;
+  // Accepted commands, consumer: the MPC / safety side.
+  base::SpscRing<GoalCommand, 16> goals;
+  base::SpscRing<ModeCommand, 16> mode_requests;
+};
+
+struct TelemetryConfig {
+  std::string lcm_url = "udpm://239.255.76.67:7667?ttl=0";
+  double rate_hz = 100.0;
+  int robots = 2;
+  int loops = 0;  // loop slots in use (0..kMaxLoops)
+  CommandLimits limits;
+};
+
+// Owns the LCM instance and the two non-RT threads.
+class TelemetryService {
+ public:
+  TelemetryService(const TelemetryConfig& config, TelemetrySlots* slots);
+  ~TelemetryService();
+  TelemetryService(const TelemetryService&) = delete;
+  TelemetryService& operator=(const TelemetryService&) = delete;
+
+  // Opens LCM and starts `telemetry` and `command`. False (with *error) if LCM cannot open.
+  bool Start(std::string* error);
+  void Stop();
+  // Publishes everything fresh once (what the telemetry thread does each period). Public for
+  // tests and for a final flush at shutdown.
+  void PublishOnce(std::int64_t now_ns);
+  // The payload yaw the goal validator compares against (written by the MPC side).
+  void SetCurrentPayloadYaw(double yaw) { payload_yaw_.store(yaw, std::memory_order_relaxed); }
+
+  const TelemetryCounters& counters() const { return counters_; }
+
+ private:
+  void TelemetryLoop();
+  void CommandLoop();
+
+  TelemetryConfig config_;
+  TelemetrySlots* slots_;
+  std::unique_ptr<lcm::LCM> lcm_pub_;
+  std::unique_ptr<lcm::LCM> lcm_sub_;
+  std::thread telemetry_thread_;
+  std::thread command_thread_;
+  std::atomic<bool> running_{false};
+  std::atomic<double> payload_yaw_{0.0};
+  TelemetryCounters counters_;
+  // Per-channel sequence numbers (telemetry thread only, except ack_seq_: command thread).
+  std::array<std::int64_t, hal::kMaxRobots> robot_seq_{};
+  std::array<std::int64_t, kMaxLoops> loop_seq_{};
+  std::int64_t plan_seq_ = 0, transition_seq_ = 0, ack_seq_ = 0;
+  CommandValidator validator_;
+
+  struct Handler;
+  std::unique_ptr<Handler> handler_;
+};
+
+}  // namespace aclm::firmware

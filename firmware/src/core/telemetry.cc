@@ -1,0 +1,237 @@
+#include "aclm/firmware/telemetry.h"
+
+#include <pthread.h>
+
+#include <chrono>
+#include <cmath>
+#include <cstring>
+#include <lcm/lcm-cpp.hpp>
+
+#include <aclmlcm/lcmt_command_ack.hpp>
+#include <aclmlcm/lcmt_goal_command.hpp>
+#include <aclmlcm/lcmt_loop_timing.hpp>
+#include <aclmlcm/lcmt_mode_request.hpp>
+#include <aclmlcm/lcmt_mode_transition.hpp>
+#include <aclmlcm/lcmt_robot_state.hpp>
+#include <aclmlcm/lcmt_team_plan_summary.hpp>
+
+#include "aclm/base/periodic_timer.h"
+#include "aclm/base/thread_setup.h"
+
+namespace aclm::firmware {
+
+namespace {
+std::int64_t Micros(std::int64_t ns) { return ns / 1000; }
+}  // namespace
+
+// Raw-buffer handlers, so a message that fails to decode is counted and answered instead of
+// silently dropped by LCM's typed dispatch.
+struct TelemetryService::Handler {
+  TelemetryService* self;
+
+  void Ack(std::int64_t command_seq, std::int8_t type, const ValidationResult& r) {
+    aclmlcm::lcmt_command_ack ack{};
+    ack.utime = Micros(base::MonotonicNowNs());
+    ack.seq = ++self->ack_seq_;
+    ack.command_seq = command_seq;
+    ack.command_type = type;
+    ack.accepted = r.ok();
+    ack.reason = static_cast<std::int8_t>(r.refusal);
+    std::size_t n = std::strlen(r.text);
+    if (n >= sizeof(ack.text)) n = sizeof(ack.text) - 1;
+    for (std::size_t i = 0; i < n; ++i) ack.text[i] = static_cast<std::int8_t>(r.text[i]);
+    if (self->lcm_sub_->publish(kChannelAck, &ack) == 0) {
+      self->counters_.published.fetch_add(1);
+    } else {
+      self->counters_.publish_failures.fetch_add(1);
+    }
+  }
+
+  void Refuse(std::int8_t type, std::int64_t seq, const char* why) {
+    ValidationResult r;
+    r.refusal = CommandRefusal::kNonFinite;
+    std::snprintf(r.text, sizeof(r.text), "%s", why);
+    self->counters_.commands_refused.fetch_add(1);
+    Ack(seq, type, r);
+  }
+
+  void OnGoal(const lcm::ReceiveBuffer* rbuf, const std::string&) {
+    self->counters_.commands_received.fetch_add(1);
+    aclmlcm::lcmt_goal_command msg;
+    if (msg.decode(rbuf->data, 0, static_cast<int>(rbuf->data_size)) < 0) {
+      self->counters_.decode_failures.fetch_add(1);
+      Refuse(1, -1, "goal message does not decode as lcmt_goal_command");
+      return;
+    }
+    GoalCommand g;
+    g.utime = msg.utime;
+    g.seq = msg.seq;
+    for (int i = 0; i < 3; ++i) g.position[i] = msg.position[i];
+    g.yaw = msg.yaw;
+    g.max_speed = msg.max_speed;
+    const double now = static_cast<double>(base::MonotonicNowNs()) * 1e-9;
+    const ValidationResult r =
+        self->validator_.ValidateGoal(g, now, self->payload_yaw_.load(std::memory_order_relaxed));
+    if (r.ok() && self->slots_->goals.Push(g) != base::RtStatus::kOk) {
+      ValidationResult full;
+      full.refusal = CommandRefusal::kRateLimited;
+      std::snprintf(full.text, sizeof(full.text), "goal queue full");
+      self->counters_.commands_refused.fetch_add(1);
+      Ack(g.seq, 1, full);
+      return;
+    }
+    if (!r.ok()) self->counters_.commands_refused.fetch_add(1);
+    Ack(g.seq, 1, r);
+  }
+
+  void OnModeRequest(const lcm::ReceiveBuffer* rbuf, const std::string&) {
+    self->counters_.commands_received.fetch_add(1);
+    aclmlcm::lcmt_mode_request msg;
+    if (msg.decode(rbuf->data, 0, static_cast<int>(rbuf->data_size)) < 0) {
+      self->counters_.decode_failures.fetch_add(1);
+      Refuse(2, -1, "mode request does not decode as lcmt_mode_request");
+      return;
+    }
+    ModeCommand m{msg.utime, msg.seq, msg.robot, msg.request};
+    const double now = static_cast<double>(base::MonotonicNowNs()) * 1e-9;
+    const ValidationResult r = self->validator_.ValidateMode(m, now);
+    if (r.ok()) (void)self->slots_->mode_requests.Push(m);
+    else self->counters_.commands_refused.fetch_add(1);
+    Ack(m.seq, 2, r);
+  }
+};
+
+TelemetryService::TelemetryService(const TelemetryConfig& config, TelemetrySlots* slots)
+    : config_(config), slots_(slots), validator_(config.limits) {}
+
+TelemetryService::~TelemetryService() { Stop(); }
+
+bool TelemetryService::Start(std::string* error) {
+  lcm_pub_ = std::make_unique<lcm::LCM>(config_.lcm_url);
+  lcm_sub_ = std::make_unique<lcm::LCM>(config_.lcm_url);
+  if (!lcm_pub_->good() || !lcm_sub_->good()) {
+    *error = "cannot open LCM provider '" + config_.lcm_url + "' (aclm doctor checks the route)";
+    lcm_pub_.reset();
+    lcm_sub_.reset();
+    return false;
+  }
+  handler_ = std::make_unique<Handler>(Handler{this});
+  lcm_sub_->subscribe(kChannelGoal, &Handler::OnGoal, handler_.get());
+  lcm_sub_->subscribe(kChannelModeRequest, &Handler::OnModeRequest, handler_.get());
+  running_.store(true);
+  telemetry_thread_ = std::thread([this] { TelemetryLoop(); });
+  command_thread_ = std::thread([this] { CommandLoop(); });
+  return true;
+}
+
+void TelemetryService::Stop() {
+  if (!running_.exchange(false)) return;
+  if (telemetry_thread_.joinable()) telemetry_thread_.join();
+  if (command_thread_.joinable()) command_thread_.join();
+}
+
+void TelemetryService::TelemetryLoop() {
+  (void)base::ApplyToCurrentThread({"telemetry", -1, false, 0});
+  base::PeriodicTimer timer(static_cast<std::int64_t>(1e9 / config_.rate_hz));
+  timer.Start();
+  while (running_.load()) {
+    PublishOnce(base::MonotonicNowNs());
+    (void)timer.WaitNext();
+  }
+  PublishOnce(base::MonotonicNowNs());  // final flush (e.g. the shutdown transitions)
+}
+
+void TelemetryService::CommandLoop() {
+  (void)base::ApplyToCurrentThread({"command", -1, false, 0});
+  while (running_.load()) lcm_sub_->handleTimeout(50);
+}
+
+void TelemetryService::PublishOnce(std::int64_t now_ns) {
+  auto publish = [this](const std::string& channel, const auto& msg) {
+    if (lcm_pub_ && lcm_pub_->publish(channel, &msg) == 0) {
+      counters_.published.fetch_add(1, std::memory_order_relaxed);
+    } else {
+      counters_.publish_failures.fetch_add(1, std::memory_order_relaxed);
+    }
+  };
+  for (int i = 0; i < config_.robots; ++i) {
+    auto& slot = slots_->robot[static_cast<std::size_t>(i)];
+    if (!slot.Update()) continue;
+    const RobotTelemetry& r = slot.Read();
+    aclmlcm::lcmt_robot_state m{};
+    m.utime = Micros(r.t_ns);
+    m.seq = ++robot_seq_[static_cast<std::size_t>(i)];
+    m.robot = static_cast<std::int8_t>(i);
+    m.mode = static_cast<std::int8_t>(r.mode);
+    for (int j = 0; j < hal::kJoints; ++j) {
+      const hal::JointState& js = r.state.joints[static_cast<std::size_t>(j)];
+      m.q[j] = js.q;
+      m.dq[j] = js.dq;
+      m.tau_est[j] = js.tau_est;
+      m.joint_status[j] = static_cast<std::int32_t>(js.status);
+    }
+    for (int k = 0; k < 3; ++k) {
+      m.base_position[k] = r.base_position[static_cast<std::size_t>(k)];
+      m.base_rpy[k] = r.base_rpy[static_cast<std::size_t>(k)];
+      m.base_velocity[k] = r.base_velocity[static_cast<std::size_t>(k)];
+      m.base_omega[k] = r.base_omega[static_cast<std::size_t>(k)];
+    }
+    for (int f = 0; f < hal::kFeet; ++f) m.contact[f] = r.contact[static_cast<std::size_t>(f)];
+    publish(kChannelRobotState + std::to_string(i), m);
+  }
+  if (slots_->plan.Update()) {
+    const PlanTelemetry& p = slots_->plan.Read();
+    aclmlcm::lcmt_team_plan_summary m{};
+    m.utime = Micros(p.t_ns);
+    m.seq = ++plan_seq_;
+    m.plan_t0_utime = Micros(p.plan_t0_ns);
+    m.state_utime = Micros(p.state_ns);
+    m.solve_index = p.solve_index;
+    m.robots = p.robots;
+    m.admm_iterations = p.admm_iterations;
+    m.sqp_iterations = p.sqp_iterations;
+    m.status = p.status;
+    m.residual = p.residual;
+    m.solve_ms = p.solve_ms;
+    m.critical_path_ms = p.critical_path_ms;
+    for (int k = 0; k < 3; ++k) {
+      m.payload_position[k] = p.payload_position[static_cast<std::size_t>(k)];
+      m.payload_rpy[k] = p.payload_rpy[static_cast<std::size_t>(k)];
+      m.goal_position[k] = p.goal_position[static_cast<std::size_t>(k)];
+    }
+    m.goal_yaw = p.goal_yaw;
+    publish(kChannelPlan, m);
+  }
+  for (int l = 0; l < config_.loops; ++l) {
+    auto& slot = slots_->loop[static_cast<std::size_t>(l)];
+    if (!slot.Update()) continue;
+    const LoopTelemetry& t = slot.Read();
+    aclmlcm::lcmt_loop_timing m{};
+    m.utime = Micros(t.t_ns);
+    m.seq = ++loop_seq_[static_cast<std::size_t>(l)];
+    m.loop_id = static_cast<std::int8_t>(l);
+    m.iterations = t.iterations;
+    m.overruns = t.overruns;
+    m.period_us = t.period_us;
+    m.wake_latency_us_max = t.wake_latency_us_max;
+    m.compute_us_last = t.compute_us_last;
+    m.compute_us_max = t.compute_us_max;
+    publish(kChannelTiming + std::to_string(l), m);
+  }
+  if (slots_->transitions != nullptr) {
+    Transition tr;
+    while (slots_->transitions->Pop(&tr) == base::RtStatus::kOk) {
+      aclmlcm::lcmt_mode_transition m{};
+      m.utime = Micros(tr.t_ns);
+      m.seq = ++transition_seq_;
+      m.robot = tr.robot;
+      m.from_mode = static_cast<std::int8_t>(tr.from);
+      m.to_mode = static_cast<std::int8_t>(tr.to);
+      m.trigger = static_cast<std::int8_t>(tr.why);
+      publish(kChannelTransition, m);
+    }
+  }
+  (void)now_ns;
+}
+
+}  // namespace aclm::firmware
