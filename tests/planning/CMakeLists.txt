@@ -5,3 +5,18 @@ aclm_gtest(NAME planning_tests
           constraints_test.cc sqp_test.cc
   LIBS aclm_planning Eigen3::Eigen
   TIMEOUT 120)
+
+# The Ipopt oracle (test-only dependency, not in the cross subset).
+if(NOT ACLM_CROSS_SUBSET AND IPOPT_FOUND)
+  aclm_gtest(NAME planning_ipopt_tests
+    SOURCES ipopt_oracle_test.cc
+    LIBS aclm_planning Eigen3::Eigen PkgConfig::IPOPT
+    TIMEOUT 300)
+endif()
+
+# Bench smoke test: `aclm bench sqp` runs and writes its JSON (never gates on time).
+if(ACLM_RELEASE_BUILD AND NOT ACLM_CROSS_SUBSET AND TARGET aclm)
+  add_test(NAME planning_bench_sqp_smoke
+           COMMAND aclm bench sqp --repeats 20 --json ${CMAKE_CURRENT_BINARY_DIR}/bench_sqp_smoke.json)
+  set_tests_properties(planning_bench_sqp_smoke PROPERTIES LABELS bench TIMEOUT 120)
+endif()

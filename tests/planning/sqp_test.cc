@@ -75,6 +75,25 @@ TEST(Sqp, FullIterationAllocatesNothing) {
   EXPECT_GT(s.sqp->stats.riccati_ns, 0);
 }
 
+// The structured robot sweep equals the dense one on a real trot linearization.
+TEST(Riccati, RobotStructuredSweepEqualsDense) {
+  RobotSetup<50> s(GaitType::kTrot, 0.02, 1.0, true);
+  const RobotProblem rp = s.problem();
+  ASSERT_EQ(s.sqp->Linearize(rp), RiccatiStatus::kOk);
+  auto lq = std::make_unique<std::array<LqStage<24, 18>, 51>>(s.sqp->lq());
+  auto a = std::make_unique<std::array<RiccatiStage<24, 18>, 51>>();
+  auto b = std::make_unique<std::array<RiccatiStage<24, 18>, 51>>();
+  ASSERT_EQ((RiccatiBackward<24, 18>(lq->data(), a->data(), 50, 1e-8)), RiccatiStatus::kOk);
+  ASSERT_EQ(RiccatiBackwardRobot(lq->data(), b->data(), 50, 1e-8), RiccatiStatus::kOk);
+  for (int k : {0, 13, 37, 49}) {
+    const double scale = (*a)[k].P.cwiseAbs().maxCoeff();
+    EXPECT_LT(((*a)[k].P - (*b)[k].P).cwiseAbs().maxCoeff(), 1e-10 * scale) << k;
+    EXPECT_LT(((*a)[k].Y - (*b)[k].Y).cwiseAbs().maxCoeff(), 1e-8 * (1 + (*a)[k].Y.cwiseAbs().maxCoeff())) << k;
+    EXPECT_LT(((*a)[k].p - (*b)[k].p).cwiseAbs().maxCoeff(), 1e-9 * (1 + (*a)[k].p.cwiseAbs().maxCoeff())) << k;
+  }
+  EXPECT_LT(s.sqp->RiccatiFlops(), 50 * RiccatiStageFlops(24, 18));
+}
+
 TEST(Sqp, NanIsDetectedAndNeverReturned) {
   RobotSetup<20> s(GaitType::kStand, 0.05, 0.0, false);
   const auto x_before = s.sqp->x;

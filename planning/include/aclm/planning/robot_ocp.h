@@ -55,6 +55,7 @@ class RobotProblem {
  public:
   static constexpr int kNx = RobotDims::kNx;
   static constexpr int kNu = RobotDims::kNu;
+  static constexpr bool kRobotStructure = true;  // SqpSolver uses RiccatiBackwardRobot
   using State = RobotState;
   using Input = RobotInput;
   using Lq = LqStage<kNx, kNu>;

@@ -26,6 +26,7 @@
 #include "aclm/base/periodic_timer.h"
 #include "aclm/planning/params.h"
 #include "aclm/planning/riccati.h"
+#include "aclm/planning/riccati_robot.h"
 
 namespace aclm::planning {
 
@@ -92,7 +93,12 @@ class SqpSolver {
   }
 
   RiccatiStatus SolveLq(const Problem& prob, const SqpSettings& st) {
-    const RiccatiStatus s = RiccatiBackward<kNx, kNu>(lq_.data(), rs_.data(), N, st.hessian_regularization);
+    RiccatiStatus s;
+    if constexpr (requires { Problem::kRobotStructure; }) {
+      s = RiccatiBackwardRobot(lq_.data(), rs_.data(), N, st.hessian_regularization);
+    } else {
+      s = RiccatiBackward<kNx, kNu>(lq_.data(), rs_.data(), N, st.hessian_regularization);
+    }
     if (s != RiccatiStatus::kOk) return s;
     return RiccatiForward<kNx, kNu>(lq_.data(), rs_.data(), N, State(prob.InitialState() - x[0]), dx_.data(),
                                     du_.data());
@@ -187,6 +193,25 @@ class SqpSolver {
   }
 
   double merit() const { return merit_; }
+  // The last Riccati step (tests, diagnostics).
+  const std::array<State, N + 1>& step_x() const { return dx_; }
+  const std::array<FreeInput, N>& step_u() const { return du_; }
+  // Flops of the last backward sweep for the algorithm used, at each stage's effective nu.
+  double RiccatiFlops() const {
+    double f = 0.0;
+    for (int k = 0; k < N; ++k) {
+      const auto& s = lq_[Uz(k)];
+      if constexpr (requires { Problem::kRobotStructure; }) {
+        int sparse = 0;
+        for (int c = 0; c < kNu; ++c)
+          for (int r = 12; r < kNx; ++r) sparse += s.B(r, c) != 0.0 ? 1 : 0;
+        f += RobotRiccatiStageFlops(s.nu, sparse);
+      } else {
+        f += RiccatiStageFlops(kNx, s.nu);
+      }
+    }
+    return f;
+  }
   const std::array<LqStage<kNx, kNu>, N + 1>& lq() const { return lq_; }
 
  private:

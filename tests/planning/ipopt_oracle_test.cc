@@ -1,0 +1,279 @@
+// Independent check of the SQP (issue 3): the same discretized, barrier-relaxed OCP solved
+// by Ipopt, whose derivatives come from central finite differences of the problem's values
+// (objective: stage cost + barriers; constraints: x_0 = x_init and the backward-Euler
+// defects), with a limited-memory Hessian. Only values are shared with the SQP's code.
+#include <gtest/gtest.h>
+
+#include <coin/IpIpoptApplication.hpp>
+#include <coin/IpTNLP.hpp>
+#include <functional>
+#include <vector>
+
+#include "aclm/planning/standard_problems.h"
+
+namespace aclm::planning {
+namespace {
+
+using Vec = std::vector<double>;
+
+// A generic multiple-shooting OCP in variables [x_0..x_N, v_0..v_{N-1}] (v_k the free inputs).
+struct OcpSpec {
+  int nx = 0;
+  int n = 0;
+  std::vector<int> nv;  // free inputs per node
+  // Stage objective φ_k(x_k, v_k), terminal φ_N(x_N), defect d_k(x_k, v_k, x_{k+1}).
+  std::function<double(int, const double*, const double*)> stage;
+  std::function<double(const double*)> terminal;
+  std::function<void(int, const double*, const double*, const double*, double*)> defect;
+  Vec x_init;
+  Vec start;  // initial guess (same layout as the variables)
+};
+
+class Oracle : public Ipopt::TNLP {
+ public:
+  explicit Oracle(const OcpSpec& s) : s_(s) {
+    int off = (s.n + 1) * s.nx;
+    for (int k = 0; k < s.n; ++k) {
+      voff_.push_back(off);
+      off += s.nv[static_cast<std::size_t>(k)];
+    }
+    nvar_ = off;
+    nnz_ = s.nx;  // x_0 = x_init
+    for (int k = 0; k < s.n; ++k) nnz_ += s.nx * (2 * s.nx + s.nv[static_cast<std::size_t>(k)]);
+  }
+  Vec solution;
+  double objective = 0.0;
+  Ipopt::SolverReturn status = Ipopt::INTERNAL_ERROR;
+
+  bool get_nlp_info(Ipopt::Index& n, Ipopt::Index& m, Ipopt::Index& nnz_jac, Ipopt::Index& nnz_h,
+                    IndexStyleEnum& style) override {
+    n = nvar_;
+    m = (s_.n + 1) * s_.nx;
+    nnz_jac = nnz_;
+    nnz_h = 0;
+    style = C_STYLE;
+    return true;
+  }
+  bool get_bounds_info(Ipopt::Index n, Ipopt::Number* xl, Ipopt::Number* xu, Ipopt::Index m, Ipopt::Number* gl,
+                       Ipopt::Number* gu) override {
+    for (int i = 0; i < n; ++i) {
+      xl[i] = -1e19;
+      xu[i] = 1e19;
+    }
+    for (int i = 0; i < m; ++i) gl[i] = gu[i] = 0.0;
+    return true;
+  }
+  bool get_starting_point(Ipopt::Index n, bool, Ipopt::Number* x, bool, Ipopt::Number*, Ipopt::Number*,
+                          Ipopt::Index, bool, Ipopt::Number*) override {
+    for (int i = 0; i < n; ++i) x[i] = s_.start[static_cast<std::size_t>(i)];
+    return true;
+  }
+  double F(const double* x) const {
+    double f = s_.terminal(x + s_.n * s_.nx);
+    for (int k = 0; k < s_.n; ++k) f += s_.stage(k, x + k * s_.nx, x + voff_[static_cast<std::size_t>(k)]);
+    return f;
+  }
+  bool eval_f(Ipopt::Index, const Ipopt::Number* x, bool, Ipopt::Number& f) override {
+    f = F(x);
+    return true;
+  }
+  bool eval_grad_f(Ipopt::Index n, const Ipopt::Number* x, bool, Ipopt::Number* g) override {
+    Vec w(x, x + n);
+    const double e = 1e-6;
+    for (int k = 0; k <= s_.n; ++k) {
+      // Separable: perturb node k's own variables, evaluate its own term only.
+      auto term = [&]() {
+        return k == s_.n ? s_.terminal(w.data() + k * s_.nx)
+                         : s_.stage(k, w.data() + k * s_.nx, w.data() + voff_[static_cast<std::size_t>(k)]);
+      };
+      std::vector<int> idx;
+      for (int i = 0; i < s_.nx; ++i) idx.push_back(k * s_.nx + i);
+      if (k < s_.n)
+        for (int i = 0; i < s_.nv[static_cast<std::size_t>(k)]; ++i) idx.push_back(voff_[static_cast<std::size_t>(k)] + i);
+      for (int id : idx) {
+        const double v = w[static_cast<std::size_t>(id)];
+        w[static_cast<std::size_t>(id)] = v + e;
+        const double fp = term();
+        w[static_cast<std::size_t>(id)] = v - e;
+        const double fm = term();
+        w[static_cast<std::size_t>(id)] = v;
+        g[id] = (fp - fm) / (2 * e);
+      }
+    }
+    return true;
+  }
+  void G(const double* x, double* g) const {
+    for (int i = 0; i < s_.nx; ++i) g[i] = x[i] - s_.x_init[static_cast<std::size_t>(i)];
+    for (int k = 0; k < s_.n; ++k)
+      s_.defect(k, x + k * s_.nx, x + voff_[static_cast<std::size_t>(k)], x + (k + 1) * s_.nx, g + (k + 1) * s_.nx);
+  }
+  bool eval_g(Ipopt::Index, const Ipopt::Number* x, bool, Ipopt::Index, Ipopt::Number* g) override {
+    G(x, g);
+    return true;
+  }
+  bool eval_jac_g(Ipopt::Index n, const Ipopt::Number* x, bool, Ipopt::Index, Ipopt::Index, Ipopt::Index* irow,
+                  Ipopt::Index* jcol, Ipopt::Number* values) override {
+    int z = 0;
+    if (values == nullptr) {
+      for (int i = 0; i < s_.nx; ++i, ++z) {
+        irow[z] = i;
+        jcol[z] = i;
+      }
+      for (int k = 0; k < s_.n; ++k) {
+        for (int c : Cols(k)) {
+          for (int r = 0; r < s_.nx; ++r, ++z) {
+            irow[z] = (k + 1) * s_.nx + r;
+            jcol[z] = c;
+          }
+        }
+      }
+      return true;
+    }
+    Vec w(x, x + n);
+    Vec dp(static_cast<std::size_t>(s_.nx)), dm(static_cast<std::size_t>(s_.nx));
+    for (int i = 0; i < s_.nx; ++i, ++z) values[z] = 1.0;
+    const double e = 1e-7;
+    for (int k = 0; k < s_.n; ++k) {
+      for (int c : Cols(k)) {
+        const double v = w[static_cast<std::size_t>(c)];
+        w[static_cast<std::size_t>(c)] = v + e;
+        s_.defect(k, w.data() + k * s_.nx, w.data() + voff_[static_cast<std::size_t>(k)], w.data() + (k + 1) * s_.nx,
+                  dp.data());
+        w[static_cast<std::size_t>(c)] = v - e;
+        s_.defect(k, w.data() + k * s_.nx, w.data() + voff_[static_cast<std::size_t>(k)], w.data() + (k + 1) * s_.nx,
+                  dm.data());
+        w[static_cast<std::size_t>(c)] = v;
+        for (int r = 0; r < s_.nx; ++r, ++z) values[z] = (dp[static_cast<std::size_t>(r)] - dm[static_cast<std::size_t>(r)]) / (2 * e);
+      }
+    }
+    return true;
+  }
+  void finalize_solution(Ipopt::SolverReturn st, Ipopt::Index n, const Ipopt::Number* x, const Ipopt::Number*,
+                         const Ipopt::Number*, Ipopt::Index, const Ipopt::Number*, const Ipopt::Number*,
+                         Ipopt::Number obj, const Ipopt::IpoptData*, Ipopt::IpoptCalculatedQuantities*) override {
+    status = st;
+    solution.assign(x, x + n);
+    objective = obj;
+  }
+  int VOffset(int k) const { return voff_[static_cast<std::size_t>(k)]; }
+
+ private:
+  std::vector<int> Cols(int k) const {
+    std::vector<int> c;
+    for (int i = 0; i < s_.nx; ++i) c.push_back(k * s_.nx + i);
+    for (int i = 0; i < s_.nx; ++i) c.push_back((k + 1) * s_.nx + i);
+    for (int i = 0; i < s_.nv[static_cast<std::size_t>(k)]; ++i) c.push_back(voff_[static_cast<std::size_t>(k)] + i);
+    return c;
+  }
+  OcpSpec s_;
+  std::vector<int> voff_;
+  int nvar_ = 0;
+  int nnz_ = 0;
+};
+
+Ipopt::SmartPtr<Oracle> SolveWithIpopt(const OcpSpec& spec) {
+  Ipopt::SmartPtr<Oracle> nlp = new Oracle(spec);
+  Ipopt::SmartPtr<Ipopt::IpoptApplication> app = IpoptApplicationFactory();
+  app->Options()->SetIntegerValue("print_level", 0);
+  app->Options()->SetStringValue("sb", "yes");
+  app->Options()->SetStringValue("hessian_approximation", "limited-memory");
+  app->Options()->SetIntegerValue("limited_memory_max_history", 50);
+  app->Options()->SetNumericValue("tol", 1e-10);
+  app->Options()->SetNumericValue("acceptable_tol", 1e-8);
+  app->Options()->SetIntegerValue("max_iter", 3000);
+  EXPECT_EQ(app->Initialize(), Ipopt::Solve_Succeeded);
+  const Ipopt::ApplicationReturnStatus st = app->OptimizeTNLP(Ipopt::GetRawPtr(nlp));
+  EXPECT_TRUE(st == Ipopt::Solve_Succeeded || st == Ipopt::Solved_To_Acceptable_Level) << static_cast<int>(st);
+  return nlp;
+}
+
+constexpr int kN = 10;
+constexpr double kDt = 0.05;
+
+TEST(IpoptOracle, RobotWithGivenHandleWrenchMatchesSqp) {
+  StandardRobotProblem<kN> s(GaitType::kTrot, kDt, 0.6, true);
+  s.x_init.segment<3>(0) += Vec3(-0.03, 0.02, 0.01);
+  const RobotProblem prob = s.problem();
+  // Ipopt first, from the SQP's initial guess.
+  OcpSpec spec;
+  spec.nx = 24;
+  spec.n = kN;
+  for (int k = 0; k < kN; ++k) spec.nv.push_back(prob.context(k).map.n_free);
+  auto full = [&](int k, const double* x, const double* v) {
+    RobotInput u = s.sqp->u[static_cast<std::size_t>(k)];
+    const InputMap& m = prob.context(k).map;
+    for (int c = 0; c < m.n_free; ++c) u(m.full_of_free[static_cast<std::size_t>(c)]) = v[c];
+    prob.Project(k, Eigen::Map<const RobotState>(x), &u);
+    return u;
+  };
+  spec.stage = [&](int k, const double* x, const double* v) {
+    const RobotState xs = Eigen::Map<const RobotState>(x);
+    const RobotInput u = full(k, x, v);
+    return prob.StageCost(k, xs, u) + prob.BarrierSum(k, xs, u);
+  };
+  spec.terminal = [&](const double* x) { return prob.EvalTerminal(Eigen::Map<const RobotState>(x)); };
+  spec.defect = [&](int k, const double* x, const double* v, const double* x1, double* d) {
+    Eigen::Map<RobotState>(d) = RobotDefect(s.model.robot, kDt, Eigen::Map<const RobotState>(x), full(k, x, v),
+                                            Eigen::Map<const RobotState>(x1), prob.context(k + 1).p_handle);
+  };
+  spec.x_init.assign(s.x_init.data(), s.x_init.data() + 24);
+  for (int k = 0; k <= kN; ++k) spec.start.insert(spec.start.end(), s.sqp->x[k].data(), s.sqp->x[k].data() + 24);
+  for (int k = 0; k < kN; ++k) {
+    const InputMap& m = prob.context(k).map;
+    for (int c = 0; c < m.n_free; ++c) spec.start.push_back(s.sqp->u[k](m.full_of_free[static_cast<std::size_t>(c)]));
+  }
+  const auto ip = SolveWithIpopt(spec);
+  // SQP to convergence.
+  SqpSettings st;
+  st.max_iterations = 300;
+  const SqpStatus ss = s.sqp->Solve(prob, st);
+  ASSERT_EQ(ss, SqpStatus::kConverged) << ToString(ss);
+  double cost = prob.EvalTerminal(s.sqp->x[kN]);
+  for (int k = 0; k < kN; ++k) cost += prob.StageCost(k, s.sqp->x[k], s.sqp->u[k]) + prob.BarrierSum(k, s.sqp->x[k], s.sqp->u[k]);
+  EXPECT_NEAR(cost, ip->objective, 1e-4 * std::abs(ip->objective));
+  double dx = 0.0;
+  for (int k = 0; k <= kN; ++k)
+    for (int i = 0; i < 24; ++i) dx = std::max(dx, std::abs(s.sqp->x[k](i) - ip->solution[static_cast<std::size_t>(24 * k + i)]));
+  EXPECT_LT(dx, 1e-3);
+}
+
+TEST(IpoptOracle, PayloadWithGivenWrenchesMatchesSqp) {
+  constexpr int R = 2;
+  StandardPayloadProblem<R, kN> s(kDt, 0.6, true);
+  s.x_init.segment<3>(0) += Vec3(0.03, -0.02, 0.02);
+  s.x_init(6) += 0.05;
+  const PayloadProblem<R> prob = s.problem();
+  OcpSpec spec;
+  spec.nx = 12;
+  spec.n = kN;
+  spec.nv.assign(kN, 6 * R);
+  spec.stage = [&](int k, const double* x, const double* v) {
+    const PayloadState xs = Eigen::Map<const PayloadState>(x);
+    const PayloadInput<R> u = Eigen::Map<const PayloadInput<R>>(v);
+    return prob.StageCost(k, xs, u) + prob.BarrierSum(k, xs);
+  };
+  spec.terminal = [&](const double* x) { return prob.EvalTerminal(Eigen::Map<const PayloadState>(x)); };
+  spec.defect = [&](int, const double* x, const double* v, const double* x1, double* d) {
+    const PayloadState b = Eigen::Map<const PayloadState>(x1);
+    Eigen::Map<PayloadState>(d) =
+        b - Eigen::Map<const PayloadState>(x) - kDt * PayloadFlow<R>(s.model.payload, b, Eigen::Map<const PayloadInput<R>>(v));
+  };
+  spec.x_init.assign(s.x_init.data(), s.x_init.data() + 12);
+  for (int k = 0; k <= kN; ++k) spec.start.insert(spec.start.end(), s.sqp->x[k].data(), s.sqp->x[k].data() + 12);
+  for (int k = 0; k < kN; ++k) spec.start.insert(spec.start.end(), s.sqp->u[k].data(), s.sqp->u[k].data() + 6 * R);
+  const auto ip = SolveWithIpopt(spec);
+  SqpSettings st;
+  st.max_iterations = 300;
+  const SqpStatus ss = s.sqp->Solve(prob, st);
+  ASSERT_EQ(ss, SqpStatus::kConverged) << ToString(ss);
+  double cost = prob.EvalTerminal(s.sqp->x[kN]);
+  for (int k = 0; k < kN; ++k) cost += prob.StageCost(k, s.sqp->x[k], s.sqp->u[k]) + prob.BarrierSum(k, s.sqp->x[k]);
+  EXPECT_NEAR(cost, ip->objective, 1e-4 * std::abs(ip->objective));
+  double dx = 0.0;
+  for (int k = 0; k <= kN; ++k)
+    for (int i = 0; i < 12; ++i) dx = std::max(dx, std::abs(s.sqp->x[k](i) - ip->solution[static_cast<std::size_t>(12 * k + i)]));
+  EXPECT_LT(dx, 1e-3);
+}
+
+}  // namespace
+}  // namespace aclm::planning
