@@ -1,0 +1,148 @@
+#include "aclm/control/estimation/base_kf.h"
+
+#include <Eigen/Cholesky>
+#include <algorithm>
+#include <cmath>
+
+namespace aclm::control::estimation {
+
+namespace {
+
+constexpr int kP = 0;   // p_WB
+constexpr int kV = 3;   // v_WB
+constexpr int kF = 6;   // p_WF0 (foot f at kF + 3 f)
+constexpr int kRowPos = 0;                   // 3 f: p_WF − p_WB
+constexpr int kRowVel = 3 * hal::kFeet;      // 12 + 3 f: −v_WB
+constexpr int kRowHeight = 6 * hal::kFeet;   // 24 + f: p_WF,z
+
+// The measurement matrix does not depend on the data: built once per step (cheap, constant).
+void BuildC(bool ground_rows, Eigen::Matrix<double, kKfMeasurements, kKfStates>* C) noexcept {
+  C->setZero();
+  for (int f = 0; f < hal::kFeet; ++f) {
+    C->block<3, 3>(kRowPos + 3 * f, kP) = -Eigen::Matrix3d::Identity();
+    C->block<3, 3>(kRowPos + 3 * f, kF + 3 * f) = Eigen::Matrix3d::Identity();
+    C->block<3, 3>(kRowVel + 3 * f, kV) = -Eigen::Matrix3d::Identity();
+    if (ground_rows) (*C)(kRowHeight + f, kF + 3 * f + 2) = 1.0;
+  }
+}
+
+// Cholesky factorization S = L Lᵀ in place (L in the lower triangle of S): no copy, no heap.
+bool CholeskyInPlace(Eigen::Matrix<double, kKfMeasurements, kKfMeasurements>* S) noexcept {
+  Eigen::LLT<Eigen::Ref<Eigen::Matrix<double, kKfMeasurements, kKfMeasurements>>> llt(*S);
+  return llt.info() == Eigen::Success;
+}
+
+}  // namespace
+
+void InitializeBaseKf(const BaseKfParams& params, const Eigen::Vector3d& p_WB,
+                      const Eigen::Vector3d& v_WB, const LegOdometry& legs, BaseKf* kf) noexcept {
+  kf->x.segment<3>(kP) = p_WB;
+  kf->x.segment<3>(kV) = v_WB;
+  for (int f = 0; f < hal::kFeet; ++f) {
+    kf->x.segment<3>(kF + 3 * f) = p_WB + legs.r_F[static_cast<std::size_t>(f)];
+  }
+  kf->P.setZero();
+  const double sp = params.initial_position_std, sv = params.initial_velocity_std,
+               sf = params.initial_foot_std;
+  for (int i = 0; i < 3; ++i) {
+    kf->P(kP + i, kP + i) = sp * sp;
+    kf->P(kV + i, kV + i) = sv * sv;
+  }
+  for (int i = kF; i < kKfStates; ++i) kf->P(i, i) = sf * sf + sp * sp;
+  // Feet and base share the initial position uncertainty (the feet were placed from p_WB).
+  for (int f = 0; f < hal::kFeet; ++f) {
+    for (int i = 0; i < 3; ++i) {
+      kf->P(kP + i, kF + 3 * f + i) = sp * sp;
+      kf->P(kF + 3 * f + i, kP + i) = sp * sp;
+      for (int g = 0; g < hal::kFeet; ++g) {
+        if (g != f) kf->P(kF + 3 * f + i, kF + 3 * g + i) = sp * sp;
+      }
+    }
+  }
+  kf->initialized = true;
+}
+
+EstimatorStatus StepBaseKf(const BaseKfParams& params, double dt, const Eigen::Vector3d& a_W,
+                           const LegOdometry& legs, BaseKf* kf) noexcept {
+  if (!kf->initialized) return EstimatorStatus::kNotInitialized;
+  if (!(dt > 0.0) || !std::isfinite(dt) || !a_W.allFinite()) return EstimatorStatus::kInvalidInput;
+  for (int f = 0; f < hal::kFeet; ++f) {
+    const std::size_t fi = static_cast<std::size_t>(f);
+    if (!legs.r_F[fi].allFinite() || !legs.rdot_F[fi].allFinite() ||
+        !std::isfinite(legs.stance_weight[fi])) {
+      return EstimatorStatus::kInvalidInput;
+    }
+  }
+  kf->x_saved = kf->x;
+  kf->P_saved = kf->P;
+
+  // ---- predict: x ← A x + B a,  P ← A P Aᵀ + Q -------------------------------------------
+  kf->x.segment<3>(kP) += dt * kf->x.segment<3>(kV) + (0.5 * dt * dt) * a_W;
+  kf->x.segment<3>(kV) += dt * a_W;
+  // A = I + dt E (E maps v into p): A P Aᵀ = P + dt (E P + P Eᵀ) + dt² E P Eᵀ, done by blocks.
+  kf->Ptmp = kf->P;
+  kf->P.middleRows<3>(kP) += dt * kf->Ptmp.middleRows<3>(kV);
+  kf->Ptmp = kf->P;
+  kf->P.middleCols<3>(kP) += dt * kf->Ptmp.middleCols<3>(kV);
+  const double q_a = params.accel_noise * params.accel_noise * dt;
+  const double q_p = params.position_noise * params.position_noise * dt;
+  for (int i = 0; i < 3; ++i) {
+    kf->P(kP + i, kP + i) += q_p + q_a * dt * dt / 3.0;
+    kf->P(kP + i, kV + i) += q_a * dt / 2.0;
+    kf->P(kV + i, kP + i) += q_a * dt / 2.0;
+    kf->P(kV + i, kV + i) += q_a;
+  }
+  for (int f = 0; f < hal::kFeet; ++f) {
+    const double w = std::clamp(legs.stance_weight[static_cast<std::size_t>(f)], 0.0, 1.0);
+    const double q_f = (params.foot_stance_noise * params.foot_stance_noise +
+                        (1.0 - w) * params.foot_swing_noise * params.foot_swing_noise) *
+                       dt;
+    for (int i = 0; i < 3; ++i) kf->P(kF + 3 * f + i, kF + 3 * f + i) += q_f;
+  }
+
+  // ---- correct ----------------------------------------------------------------------------
+  BuildC(params.ground_height_measurement, &kf->C);
+  const double vp = params.foot_position_noise * params.foot_position_noise;
+  const double vv = params.foot_velocity_noise * params.foot_velocity_noise;
+  const double vh = params.ground_height_noise * params.ground_height_noise;
+  for (int f = 0; f < hal::kFeet; ++f) {
+    const std::size_t fi = static_cast<std::size_t>(f);
+    const double w = std::clamp(legs.stance_weight[fi], 0.0, 1.0);
+    const double inflate = 1.0 + (1.0 - w) * params.swing_inflation;
+    kf->y.segment<3>(kRowPos + 3 * f) = legs.r_F[fi];
+    kf->y.segment<3>(kRowVel + 3 * f) = legs.rdot_F[fi];
+    kf->r_var.segment<3>(kRowPos + 3 * f).setConstant(vp * inflate);
+    kf->r_var.segment<3>(kRowVel + 3 * f).setConstant(vv * inflate);
+    kf->y(kRowHeight + f) = params.ground_z;
+    kf->r_var(kRowHeight + f) = params.ground_height_measurement ? vh * inflate : 1.0;
+  }
+  kf->innov.noalias() = kf->y - kf->C * kf->x;
+  if (!params.ground_height_measurement) kf->innov.tail<hal::kFeet>().setZero();
+  kf->CP.noalias() = kf->C * kf->P;
+  kf->S.noalias() = kf->CP * kf->C.transpose();
+  kf->S.diagonal() += kf->r_var;
+  // S = L Lᵀ in place. With X = L⁻¹ C P and e = L⁻¹ innov:
+  //   P ← P − (C P)ᵀ S⁻¹ (C P) = P − Xᵀ X,   x ← x + (C P)ᵀ S⁻¹ innov = x + Xᵀ e.
+  if (!CholeskyInPlace(&kf->S)) {
+    kf->x = kf->x_saved;
+    kf->P = kf->P_saved;
+    return EstimatorStatus::kNonFinite;
+  }
+  Eigen::Matrix<double, kKfMeasurements, kKfStates>& X = kf->CP;  // C P, overwritten by L⁻¹ C P
+  kf->S.triangularView<Eigen::Lower>().solveInPlace(X);
+  kf->A.noalias() = X.transpose() * X;
+  kf->S.triangularView<Eigen::Lower>().solveInPlace(kf->innov);
+  kf->x.noalias() += X.transpose() * kf->innov;
+  kf->P -= kf->A;
+  kf->Ptmp = kf->P.transpose();
+  kf->P = 0.5 * (kf->P + kf->Ptmp);
+
+  if (!kf->x.allFinite() || !kf->P.allFinite()) {
+    kf->x = kf->x_saved;
+    kf->P = kf->P_saved;
+    return EstimatorStatus::kNonFinite;
+  }
+  return EstimatorStatus::kOk;
+}
+
+}  // namespace aclm::control::estimation
