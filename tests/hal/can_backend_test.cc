@@ -459,3 +459,19 @@ TEST(CanBackend, FullTickAllocatesNothingAndServesEveryMotor) {
 
 }  // namespace
 }  // namespace aclm::testing
+
+namespace aclm::testing {
+namespace {
+
+TEST(CanBackend, DestroyingAnActiveBackendSendsExitFrames) {
+  CanRig rig(DefaultCanConfig());
+  ASSERT_EQ(rig.hal->Activate(), hal::HalStatus::kOk);
+  rig.hal.reset();
+  for (int m = 0; m < rig.emu->motor_count(); ++m) {
+    EXPECT_EQ(rig.emu->motor(m).exits, 1u) << m;
+    EXPECT_FALSE(rig.emu->motor(m).motor_mode) << m;
+  }
+}
+
+}  // namespace
+}  // namespace aclm::testing

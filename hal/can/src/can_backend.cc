@@ -104,6 +104,8 @@ CanRobotHal::CanRobotHal(const CanBackendConfig& config, CanTransport* const* tr
 }
 
 CanRobotHal::~CanRobotHal() {
+  // Shutdown without Deactivate(): the motors still get their exit frames.
+  if (lifecycle_ != Lifecycle::kInactive) (void)Tick(TickKind::kExit, nullptr);
   if (epoll_fd_ >= 0) close(epoll_fd_);
 }
 

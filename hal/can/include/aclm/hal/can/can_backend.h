@@ -111,6 +111,7 @@ class CanRobotHal final : public RobotHal {
  public:
   // `transports[b]` serves map.buses[b] and must outlive the backend; `clock` too. The config
   // must pass ValidateBusMap and ValidateBackendConfig (checked again: ACLM_DEMAND).
+  // The destructor sends exit frames unless the backend is already inactive.
   CanRobotHal(const CanBackendConfig& config, CanTransport* const* transports, int transport_count,
               CanClock* clock, const MotorCodec& codec = DefaultMitCodec());
   ~CanRobotHal() override;
