@@ -132,8 +132,8 @@ class CanRobotHal final : public RobotHal {
   // One tick. Active: sends `cmd` (ramped during a bumpless start). Inactive: a zero-gain
   // poll, returns kNotActive. Fault: damping, returns kFault. kInvalidCommand: nothing sent.
   HalStatus Write(const RobotCommand& cmd) noexcept override;
-  // One zero-gain poll tick in the inactive state (no-op status otherwise: a damping tick in
-  // fault, kNotActive while active — use Write).
+  // Inactive: one zero-gain poll tick, returns the Read status (kOk / kStale). Fault: one
+  // damping tick, kFault. Active: nothing is sent, kInvalidCommand (the command path is Write).
   HalStatus Poll() noexcept;
 
   const CanCounters& counters() const noexcept { return counters_; }
