@@ -20,8 +20,9 @@
 // frame marks that bus's motors stale; the bus is recovered with a fresh handshake. Set-zero
 // is never sent.
 //
-// Memory: everything is sized at construction (fixed arrays); Read, Write, Poll never
-// allocate, lock or throw. Activate/Deactivate/ResetFault are start-up/shutdown calls.
+// Memory: everything is sized at construction (fixed arrays, ≈ 77 KB in all: create it on the
+// heap or in static storage at start-up, not on an RT thread's stack); Read, Write, Poll
+// never allocate, lock or throw. Activate/Deactivate/ResetFault are start-up/shutdown calls.
 
 #include <array>
 #include <cstdint>
