@@ -69,7 +69,8 @@ EstimatorStatus StepBaseKf(const BaseKfParams& params, double dt, const Eigen::V
   for (int f = 0; f < hal::kFeet; ++f) {
     const std::size_t fi = static_cast<std::size_t>(f);
     if (!legs.r_F[fi].allFinite() || !legs.rdot_F[fi].allFinite() ||
-        !std::isfinite(legs.stance_weight[fi])) {
+        !std::isfinite(legs.stance_weight[fi]) || std::isinf(legs.ground_z[fi]) ||
+        !legs.u_F[fi].allFinite()) {
       return EstimatorStatus::kInvalidInput;
     }
   }
@@ -79,6 +80,11 @@ EstimatorStatus StepBaseKf(const BaseKfParams& params, double dt, const Eigen::V
   // ---- predict: x ← A x + B a,  P ← A P Aᵀ + Q -------------------------------------------
   kf->x.segment<3>(kP) += dt * kf->x.segment<3>(kV) + (0.5 * dt * dt) * a_W;
   kf->x.segment<3>(kV) += dt * a_W;
+  for (int f = 0; f < hal::kFeet; ++f) {
+    if (legs.stance_weight[static_cast<std::size_t>(f)] > 0.0) {
+      kf->x.segment<3>(kF + 3 * f) += dt * legs.u_F[static_cast<std::size_t>(f)];
+    }
+  }
   // A = I + dt E (E maps v into p): A P Aᵀ = P + dt (E P + P Eᵀ) + dt² E P Eᵀ, done by blocks.
   kf->Ptmp = kf->P;
   kf->P.middleRows<3>(kP) += dt * kf->Ptmp.middleRows<3>(kV);
@@ -100,6 +106,27 @@ EstimatorStatus StepBaseKf(const BaseKfParams& params, double dt, const Eigen::V
     for (int i = 0; i < 3; ++i) kf->P(kF + 3 * f + i, kF + 3 * f + i) += q_f;
   }
 
+  // ---- slip gate ----------------------------------------------------------------------------
+  std::array<double, hal::kFeet> weight{};
+  int standing = 0, passing = 0;
+  for (int f = 0; f < hal::kFeet; ++f) {
+    const std::size_t fi = static_cast<std::size_t>(f);
+    weight[fi] = std::clamp(legs.stance_weight[fi], 0.0, 1.0);
+    kf->gated[fi] = false;
+    if (weight[fi] <= 0.0 || params.slip_gate <= 0.0) continue;
+    ++standing;
+    const double mismatch = (legs.rdot_F[fi] - legs.u_F[fi] + kf->x.segment<3>(kV)).norm();
+    kf->gated[fi] = mismatch > params.slip_gate;
+    if (!kf->gated[fi]) ++passing;
+  }
+  if (passing == 0 && standing > 0) kf->gated.fill(false);
+  for (std::size_t f = 0; f < hal::kFeet; ++f) {
+    if (kf->gated[f]) {
+      weight[f] = 0.0;
+      ++kf->gated_count;
+    }
+  }
+
   // ---- correct ----------------------------------------------------------------------------
   BuildC(params.ground_height_measurement, &kf->C);
   const double vp = params.foot_position_noise * params.foot_position_noise;
@@ -107,17 +134,20 @@ EstimatorStatus StepBaseKf(const BaseKfParams& params, double dt, const Eigen::V
   const double vh = params.ground_height_noise * params.ground_height_noise;
   for (int f = 0; f < hal::kFeet; ++f) {
     const std::size_t fi = static_cast<std::size_t>(f);
-    const double w = std::clamp(legs.stance_weight[fi], 0.0, 1.0);
+    const double w = weight[fi];
     const double inflate = 1.0 + (1.0 - w) * params.swing_inflation;
     kf->y.segment<3>(kRowPos + 3 * f) = legs.r_F[fi];
-    kf->y.segment<3>(kRowVel + 3 * f) = legs.rdot_F[fi];
+    kf->y.segment<3>(kRowVel + 3 * f) = legs.rdot_F[fi] - legs.u_F[fi];
     kf->r_var.segment<3>(kRowPos + 3 * f).setConstant(vp * inflate);
     kf->r_var.segment<3>(kRowVel + 3 * f).setConstant(vv * inflate);
-    kf->y(kRowHeight + f) = params.ground_z;
-    kf->r_var(kRowHeight + f) = params.ground_height_measurement ? vh * inflate : 1.0;
+    // Only feet that stand are at the ground height (a swing foot's row is dropped entirely).
+    const bool height_row =
+        params.ground_height_measurement && w > 0.0 && !std::isnan(legs.ground_z[fi]);
+    if (!height_row) kf->C(kRowHeight + f, kF + 3 * f + 2) = 0.0;
+    kf->y(kRowHeight + f) = height_row ? legs.ground_z[fi] : 0.0;
+    kf->r_var(kRowHeight + f) = height_row ? vh * inflate : 1.0;
   }
   kf->innov.noalias() = kf->y - kf->C * kf->x;
-  if (!params.ground_height_measurement) kf->innov.tail<hal::kFeet>().setZero();
   kf->CP.noalias() = kf->C * kf->P;
   kf->S.noalias() = kf->CP * kf->C.transpose();
   kf->S.diagonal() += kf->r_var;

@@ -86,10 +86,22 @@ EstimatorStatus StateEstimator::Kinematics(const hal::RobotState& s, const Eigen
     qvel_(6 + j) = s.joints[static_cast<std::size_t>(j)].dq;
   }
   if (model_->Update(qpos_, qvel_, &kin_) != ModelStatus::kOk) return EstimatorStatus::kModelFault;
+  const Eigen::Vector3d w_B = qvel_.segment<3>(3);
   for (int f = 0; f < hal::kFeet; ++f) {
     const std::size_t fi = static_cast<std::size_t>(f);
     legs_.r_F[fi] = kin_.p_foot[fi] - kin_.p_trunk;
     legs_.rdot_F[fi] = kin_.v_foot[fi] - kin_.v_trunk;
+    // Calf angular velocity (B1 leg: hip about the trunk's x, thigh and calf about the hip
+    // frame's y), then the rolling velocity of the foot sphere's centre on level ground.
+    const int j = 3 * f;
+    const double ch = std::cos(qpos_(7 + j)), sh = std::sin(qpos_(7 + j));
+    const Eigen::Vector3d w_calf_B =
+        w_B + Eigen::Vector3d(qvel_(6 + j), 0.0, 0.0) +
+        Eigen::Vector3d(0.0, ch, sh) * (qvel_(6 + j + 1) + qvel_(6 + j + 2));
+    const Eigen::Vector3d w_calf_W = kin_.R_trunk * w_calf_B;
+    legs_.u_F[fi] = params_.rolling_feet
+                        ? Eigen::Vector3d(params_.foot_radius * w_calf_W.cross(Eigen::Vector3d::UnitZ()))
+                        : Eigen::Vector3d::Zero();
   }
   return EstimatorStatus::kOk;
 }
@@ -188,7 +200,8 @@ EstimatorStatus StateEstimator::Fail(EstimatorStatus st, StateEstimate* out) noe
 }
 
 EstimatorStatus StateEstimator::Update(const hal::RobotState& state, const GaitHint& gait,
-                                       StateEstimate* out) noexcept {
+                                       StateEstimate* out,
+                                       const std::array<bool, hal::kFeet>* measured_contact) noexcept {
   if (!kf_->initialized) return Fail(EstimatorStatus::kNotInitialized, out);
   const EstimatorStatus in = CheckInput(state);
   if (in != EstimatorStatus::kOk) return Fail(in, out);
@@ -227,7 +240,12 @@ EstimatorStatus StateEstimator::Update(const hal::RobotState& state, const GaitH
   if (!contact_.Update(cues, gait, dt, nullptr)) return Fail(EstimatorStatus::kInvalidInput, out);
   const ContactEstimate& c = contact_.estimate();
   for (std::size_t f = 0; f < hal::kFeet; ++f) {
-    legs_.stance_weight[f] = c.contact[f] ? c.probability[f] : 0.0;
+    const double trust_force = params_.trust_load_fraction * kin_.mass * params_.kf.gravity;
+    const double load = trust_force > 0.0 ? std::clamp(c.force_n[f] / trust_force, 0.0, 1.0) : 1.0;
+    legs_.stance_weight[f] = c.contact[f] ? c.probability[f] * load : 0.0;
+    if (measured_contact != nullptr) legs_.stance_weight[f] = (*measured_contact)[f] ? 1.0 : 0.0;
+    legs_.ground_z[f] = std::isnan(gait.terrain_z[f]) ? params_.kf.ground_z
+                                                       : gait.terrain_z[f] + params_.foot_radius;
   }
 
   const EstimatorStatus ks2 = StepBaseKf(params_.kf, dt, a_W_, legs_, kf_.get());

@@ -4,10 +4,18 @@
 //
 //   state    x = [p_WB (3), v_WB (3), p_WF foot 0..3 (3 each)]          (18), world frame
 //   input    a_W = R_WB f_B + g                                          IMU specific force
-//   process  p ← p + v dt + ½ a dt²,  v ← v + a dt,  p_WF ← p_WF        (feet fixed in world)
+//   process  p ← p + v dt + ½ a dt²,  v ← v + a dt,  p_WF ← p_WF + u_F dt  (stance feet roll)
+// u_F = r (ω_calf × n̂) is the velocity of the centre of a foot sphere of radius r rolling
+// without slipping on ground of normal n̂ (0 for a point foot): the foot positions are the sphere
+// centres (the model's foot sites), and over a stance the sphere rolls by the calf's pitch
+// change, a few centimetres per step that a fixed-foot model would turn into drift.
+//
 //   measure  p_WF − p_WB = r_F        (12) leg kinematics, r_F = R_WB p_BF
-//            −v_WB       = ṙ_F        (12) foot velocity relative to the trunk (stance: v_WF = 0)
-//            p_WF,z      = z_ground   (4)  optional, flat-ground anchor of the height
+//            −v_WB       = ṙ_F − u_F  (12) foot-centre velocity relative to the trunk; a standing
+//                                          foot's centre moves at its rolling velocity u_F
+//            p_WF,z      = z_ground,F (4)  ground height under each stance foot (terrain map or
+//                                          flat ground); anchors the height, which leg
+//                                          odometry alone lets drift (soft-contact rebound)
 //
 // Contact awareness: each foot carries a stance weight w ∈ [0, 1] (1 = trusted stance, 0 = swing).
 // A foot's process noise becomes σ²_stance + (1 − w) σ²_swing and its measurement variances are
@@ -67,11 +75,16 @@ struct BaseKfParams {
   double foot_swing_noise = 2.0;    // m /√s: a swing foot moves freely
   // Measurement noise.
   double foot_position_noise = 0.003;  // m: encoders, link lengths, foot-sphere rolling
-  double foot_velocity_noise = 0.05;   // m/s: encoder-rate noise, sphere rolling, impacts
+  double foot_velocity_noise = 0.3;    // m/s: encoder-rate noise, impacts, micro-slip (tuned)
   double swing_inflation = 1e4;        // variance multiplier of a swing foot's rows (1 + (1 − w)·this)
-  bool ground_height_measurement = false;  // flat-ground anchor p_WF,z = ground_z (off: terrain)
-  double ground_z = 0.04;                  // m: foot-sphere centre on flat ground (r = 0.04)
-  double ground_height_noise = 0.01;       // m
+  // Slip gate: a standing foot whose implied base velocity −(ṙ_F − u_F) differs from the
+  // predicted v_WB by more than this is treated as swinging for the cycle (a foot dragged at
+  // lift-off, an impact, a slip). If every standing foot fails, none is gated. 0: off.
+  double slip_gate = 0.25;             // m/s
+  bool ground_height_measurement = true;  // stance feet at the ground height (LegOdometry)
+  double ground_z = 0.04;                 // m: default foot-sphere centre height (flat ground at
+                                          // z = 0, foot radius 0.04) when no terrain is given
+  double ground_height_noise = 0.01;      // m: terrain map error, contact penetration
   // Initial standard deviations.
   double initial_position_std = 0.01;  // m
   double initial_velocity_std = 0.1;   // m/s
@@ -80,16 +93,30 @@ struct BaseKfParams {
 
 // One cycle's leg-kinematics measurement, world-frame directions (rotated by the IMU's R_WB).
 struct LegOdometry {
+  LegOdometry() noexcept {  // Eigen vectors are not zeroed by {}: do it here
+    for (std::size_t f = 0; f < hal::kFeet; ++f) {
+      r_F[f].setZero();
+      rdot_F[f].setZero();
+      u_F[f].setZero();
+    }
+  }
   std::array<Eigen::Vector3d, hal::kFeet> r_F{};     // p_WF − p_WB from kinematics, m
   std::array<Eigen::Vector3d, hal::kFeet> rdot_F{};  // d/dt (p_WF − p_WB) if the foot is fixed:
                                                      // ω × r_F + R_WB J_leg q̇_leg, m/s
+  std::array<Eigen::Vector3d, hal::kFeet> u_F{};     // rolling velocity of a standing foot's
+                                                     // centre, world, m/s (0: point foot)
   std::array<double, hal::kFeet> stance_weight{};    // 0 swing … 1 trusted stance
+  // Foot-sphere centre height of a standing foot (ground + foot radius) under each foot, m;
+  // NaN: unknown (that foot's height row is not used).
+  std::array<double, hal::kFeet> ground_z{0.04, 0.04, 0.04, 0.04};
 };
 
 struct BaseKf {
   KfState x = KfState::Zero();  // (18) [p, v, p_F0..3]
   KfCov P = KfCov::Identity();  // (18 × 18)
   bool initialized = false;
+  std::array<bool, hal::kFeet> gated{};  // feet the slip gate dropped in the last step
+  std::int64_t gated_count = 0;          // foot-cycles dropped by the slip gate, total
   // Scratch (fixed size; never stack temporaries on the hot path).
   Eigen::Matrix<double, kKfMeasurements, kKfStates> C;   // (28 × 18) measurement matrix
   Eigen::Matrix<double, kKfMeasurements, 1> y, innov;    // (28)

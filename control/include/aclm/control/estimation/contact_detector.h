@@ -20,6 +20,7 @@
 #include <Eigen/Core>
 #include <array>
 #include <cstdint>
+#include <limits>
 
 #include "aclm/hal/types.h"
 
@@ -34,7 +35,7 @@ struct ContactParams {
   // Force cue: P = ½ erfc((force_mu − f_n) / (√2 force_sigma)); f_n the normal force, N.
   double force_mu = 60.0;
   double force_sigma = 20.0;
-  double force_filter_tau = 0.004;  // s, first-order low-pass on the estimated force
+  double force_filter_tau = 0.002;  // s, first-order low-pass on the estimated force
   double p_floor = 0.02;            // each cue within [p_floor, 1 − p_floor]
   // Hysteresis.
   double on_threshold = 0.6;
@@ -52,6 +53,10 @@ struct GaitHint {
   bool valid = false;  // false: no schedule (standing, recovery): the gait cue is not used
   std::array<bool, hal::kFeet> planned_contact{true, true, true, true};
   std::array<double, hal::kFeet> phase{};
+  // Terrain height under each foot (the planner's height map at the foothold), m; NaN: not
+  // known, the estimator's flat-ground default is used. Independent of `valid`.
+  std::array<double, hal::kFeet> terrain_z{kNoTerrain, kNoTerrain, kNoTerrain, kNoTerrain};
+  static constexpr double kNoTerrain = std::numeric_limits<double>::quiet_NaN();
 };
 
 struct ContactCues {

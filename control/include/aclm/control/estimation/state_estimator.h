@@ -40,9 +40,22 @@ struct StateEstimatorParams {
   double quat_norm_tolerance = 0.05;  // |‖q‖ − 1| above this: invalid IMU sample
   bool force_uses_acceleration = true;  // include M q̈ in the foot-force estimate
   double accel_filter_tau = 0.01;   // s: low-pass on the differenced q̈
+  double foot_radius = 0.04;        // m: foot sphere (terrain height + radius = centre height)
+  bool rolling_feet = true;         // standing foot spheres roll (base_kf.h u_F); false: fixed
+  // A detected stance foot's filter weight is its contact probability times
+  // min(1, f_n / (trust_load_fraction · m g)): a lightly loaded foot (about to lift, just
+  // touching) slips and is dragged, so its kinematics are trusted less (docs/estimation.md:
+  // 0.25 m g ≈ 150 N for the B1 + Z1, half a trot stance foot's peak load). 0: off.
+  double trust_load_fraction = 0.25;
 };
 
 struct StateEstimate {
+  StateEstimate() noexcept {  // Eigen vectors are not zeroed by {}: do it here
+    for (std::size_t f = 0; f < hal::kFeet; ++f) {
+      p_WF[f].setZero();
+      f_WF[f].setZero();
+    }
+  }
   std::int64_t stamp_ns = 0;
   Eigen::Vector3d p_WB{0, 0, 0};         // trunk origin, world, m
   std::array<double, 4> quat_WB{1, 0, 0, 0};  // w x y z
@@ -82,9 +95,11 @@ class StateEstimator {
                                const Eigen::Vector3d& v_WB) noexcept;
 
   // RT: one estimation cycle. `out` (if not null) receives the newest good estimate in every
-  // case; the status says whether this cycle updated it.
-  EstimatorStatus Update(const hal::RobotState& state, const GaitHint& gait,
-                         StateEstimate* out) noexcept;
+  // case; the status says whether this cycle updated it. `measured_contact` (optional) replaces
+  // the detector's flags: foot contact sensors where a robot has them, or the simulator's truth
+  // in ablation tests; the detector still runs (its probabilities are reported).
+  EstimatorStatus Update(const hal::RobotState& state, const GaitHint& gait, StateEstimate* out,
+                         const std::array<bool, hal::kFeet>* measured_contact = nullptr) noexcept;
 
   const StateEstimate& estimate() const noexcept { return est_; }
   const StateEstimatorParams& params() const noexcept { return params_; }
