@@ -14,6 +14,7 @@
 #include <cstdlib>
 #include <memory>
 #include <string>
+#include <vector>
 
 #include "aclm/control/estimation/payload_estimator.h"
 #include "aclm/control/estimation/state_estimator.h"
@@ -292,6 +293,97 @@ TEST(EstimationSim, ScriptedWalkTwoMetresWithNoise) {
   EXPECT_LE(s.max_pos_error, 0.15);
   EXPECT_LE(s.max_att_error, 0.05);
   EXPECT_GE(s.contact.F1(), 0.95);
+}
+
+// Two robots hold the 3 kg box (welded grasps) and crouch together (thigh/calf sine, feet
+// planted, ±2.5 cm of trunk height at 0.5 Hz): the payload pose and twist from the hands
+// through the grasps (nominal offsets from the handle spec), on each robot's own estimate,
+// against the payload's truth.
+TEST(EstimationSim, PayloadFromTheGraspOfTwoRobots) {
+  sim_hal::SimParams sp = Noisy();
+  std::unique_ptr<SimWorld> w = MakeWorld("two-robots-flat-box", sp);
+  ASSERT_NE(w, nullptr);
+  const int robots = w->robots();
+  ASSERT_EQ(robots, 2);
+  std::vector<SimRobotHal> hals;
+  for (int i = 0; i < robots; ++i) hals.emplace_back(w.get(), i);
+  std::vector<std::unique_ptr<StateEstimator>> est;
+  std::vector<std::array<double, hal::kJoints>> q_hold(static_cast<std::size_t>(robots));
+  std::vector<hal::RobotState> s(static_cast<std::size_t>(robots));
+  PayloadEstimator payload;
+  for (int i = 0; i < robots; ++i) {
+    const std::size_t ii = static_cast<std::size_t>(i);
+    ASSERT_EQ(hals[ii].Activate(), hal::HalStatus::kOk);
+    ASSERT_EQ(hals[ii].Read(&s[ii]), hal::HalStatus::kOk);
+    for (int j = 0; j < hal::kJoints; ++j) q_hold[ii][static_cast<std::size_t>(j)] = s[ii].joints[static_cast<std::size_t>(j)].q;
+    est.push_back(MakeEstimator());
+    RobotTruth t;
+    w->CalcRobotTruth(i, &t);
+    ASSERT_EQ(est[ii]->Initialize(s[ii], t.p_WB[0], t.p_WB[1], 0.04), EstimatorStatus::kOk);
+    const sim_hal::HandleSpec& h = w->spec().payload.handles[ii];
+    payload.SetGrasp(i, NominalGraspOffset(Eigen::Vector3d(h.p_PH[0], h.p_PH[1], h.p_PH[2]), h.yaw));
+  }
+  const double dt = w->control_period();
+  const double height = 2 * kLink * std::cos(0.8833);
+  double max_p = 0.0, max_a = 0.0, max_v = 0.0, sum_v2 = 0.0, max_spread = 0.0, z_min = 1e9, z_max = -1e9;
+  const int periods = static_cast<int>(std::lround(6.0 / dt));
+  for (int k = 0; k < periods; ++k) {
+    const double t = (k + 1) * dt;
+    const double dz = t < 1.0 ? 0.0 : 0.025 * std::sin(2 * kPi * 0.5 * (t - 1.0));
+    const double vz = t < 1.0 ? 0.0 : 0.025 * 2 * kPi * 0.5 * std::cos(2 * kPi * 0.5 * (t - 1.0));
+    double th, ca, th2, ca2;
+    LegIk(0.0, -(height - dz), &th, &ca);
+    LegIk(0.0, -(height - dz - vz * dt), &th2, &ca2);
+    for (int i = 0; i < robots; ++i) {
+      const std::size_t ii = static_cast<std::size_t>(i);
+      hal::RobotCommand cmd;
+      for (int f = 0; f < hal::kFeet; ++f) {
+        const std::size_t b = 3 * static_cast<std::size_t>(f);
+        cmd.joints[b] = {q_hold[ii][b], 0.0, 600.0, 10.0, 0.0};
+        cmd.joints[b + 1] = {th, (th - th2) / dt, 600.0, 10.0, 0.0};
+        cmd.joints[b + 2] = {ca, (ca - ca2) / dt, 600.0, 10.0, 0.0};
+      }
+      for (int j = hal::kLegJoints; j < hal::kJoints; ++j) {
+        cmd.joints[static_cast<std::size_t>(j)] = {q_hold[ii][static_cast<std::size_t>(j)], 0.0, 300.0, 5.0, 0.0};
+      }
+      ASSERT_EQ(hals[ii].Write(cmd), hal::HalStatus::kOk);
+    }
+    ASSERT_EQ(w->StepControlPeriod(), SimStatus::kOk);
+    std::array<HandObservation, 2> hands;
+    for (int i = 0; i < robots; ++i) {
+      const std::size_t ii = static_cast<std::size_t>(i);
+      ASSERT_EQ(hals[ii].Read(&s[ii]), hal::HalStatus::kOk);
+      StateEstimate e;
+      ASSERT_EQ(est[ii]->Update(s[ii], GaitHint{}, &e), EstimatorStatus::kOk);
+      hands[ii] = HandObservation{w->grasped(i), e.p_WH, e.R_WH, e.v_WH, e.w_WH};
+    }
+    PayloadEstimate pe;
+    ASSERT_EQ(payload.Update(hands.data(), robots, &pe), PayloadEstimateStatus::kOk);
+    EXPECT_EQ(pe.robots_used, 2);
+    sim_hal::PayloadTruth pt;
+    w->CalcPayloadTruth(&pt);
+    const Eigen::Vector3d p_true = V3(pt.p_W0);
+    z_min = std::min(z_min, p_true.z());
+    z_max = std::max(z_max, p_true.z());
+    max_p = std::max(max_p, (pe.p_W0 - p_true).norm());
+    max_a = std::max(max_a, RotationLog(pe.R_W0 * QuatToRotation(pt.quat_W0).transpose()).norm());
+    max_v = std::max(max_v, (pe.v_W0 - V3(pt.v_W0)).norm());
+    sum_v2 += (pe.v_W0 - V3(pt.v_W0)).squaredNorm();
+    max_spread = std::max(max_spread, pe.position_spread);
+  }
+  std::printf("[estimation-metric] payload.max_position_error_m=%.4f\n", max_p);
+  std::printf("[estimation-metric] payload.max_attitude_error_rad=%.4f\n", max_a);
+  std::printf("[estimation-metric] payload.max_velocity_error_mps=%.4f\n", max_v);
+  const double rms_v = std::sqrt(sum_v2 / periods);
+  std::printf("[estimation-metric] payload.rms_velocity_error_mps=%.4f\n", rms_v);
+  std::printf("[estimation-metric] payload.max_spread_m=%.4f\n", max_spread);
+  std::printf("[estimation-metric] payload.height_range_m=%.4f\n", z_max - z_min);
+  EXPECT_GT(z_max - z_min, 0.03);  // the payload really moved
+  EXPECT_LT(max_p, 0.02);
+  EXPECT_LT(max_a, 0.03);
+  // The twist comes from raw joint rates (0.05 rad/s noise on every arm joint, through a
+  // ≈ 0.6 m lever to the payload origin): its peaks are noise; the RMS is the check.
+  EXPECT_LT(rms_v, 0.1);
 }
 
 TEST(EstimationSim, DISABLED_Experiment) {
