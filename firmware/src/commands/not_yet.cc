@@ -18,14 +18,11 @@ aclm::firmware::RunFn NotYet(CLI::App& cmd, const char* what) {
 
 aclm::firmware::RunFn SetupRun(CLI::App& cmd) { return NotYet(cmd, "run"); }
 aclm::firmware::RunFn SetupPlan(CLI::App& cmd) { return NotYet(cmd, "plan"); }
-aclm::firmware::RunFn SetupProfile(CLI::App& cmd) { return NotYet(cmd, "profile"); }
 
 [[maybe_unused]] const bool kRun = aclm::firmware::RegisterPlaceholder(
     "", "run", "Run the team on a HAL (planned)", SetupRun);
 [[maybe_unused]] const bool kPlan = aclm::firmware::RegisterPlaceholder(
     "", "plan", "Run the distributed MPC on the kinematic simulator (planned)", SetupPlan);
-[[maybe_unused]] const bool kProfile = aclm::firmware::RegisterPlaceholder(
-    "", "profile", "Worst-case latency profiler of the real loops (planned)", SetupProfile);
 
 
 }  // namespace

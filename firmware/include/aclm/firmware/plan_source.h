@@ -1,0 +1,78 @@
+#pragma once
+// What the `mpc` thread runs (docs/firmware.md "Plan source"): one small interface between
+// the runtime and whatever fills the MPC → WBC plan, so that replacing the simple reference
+// source (control/reference.h) by the distributed MPC is one line in MakePlanSource().
+// Compute() is an RT entry point on the mpc thread: no allocation, no lock, no throw.
+
+#include <array>
+#include <cstdint>
+#include <memory>
+
+#include "aclm/control/plan.h"
+#include "aclm/control/reference.h"
+#include "aclm/hal/types.h"
+
+namespace aclm::firmware {
+
+// What the mpc thread saw of the team when a solve starts (from the WBC threads' estimates).
+struct ObservedRobot {
+  std::int64_t stamp_ns = 0;
+  std::array<double, 3> p_WB{};    // trunk, world, m
+  std::array<double, 3> ypr{};     // yaw (unwrapped), pitch, roll
+  std::array<double, 3> v_WB{};
+  std::array<double, 3> p_WCom{};
+  std::array<double, 3> p_WHand{};
+};
+struct PlanObservation {
+  std::int64_t stamp_ns = 0;  // time of the state (the run's clock)
+  double t = 0.0;             // the same on the gait clock, s
+  int robots = 0;
+  std::array<ObservedRobot, hal::kMaxRobots> robot{};
+};
+
+// The payload's planned CoM pose per plan node (x, y, z, yaw), for the log and telemetry.
+struct PayloadPlan {
+  int nodes = 0;
+  std::array<std::array<double, 4>, control::kPlanMaxNodes> pose{};
+};
+
+// Per-solve diagnostics; stage times are thread CPU ns, 0 where the source has no such stage.
+struct PlanSolveInfo {
+  std::int64_t payload_ns = 0;    // ADMM payload subproblem
+  std::int64_t robots_ns = 0;     // ADMM robot subproblems (critical path: the slowest)
+  std::int64_t consensus_ns = 0;  // dual update and residual
+  int admm_iterations = 0, sqp_iterations = 0;
+  double residual = 0.0;
+  std::int32_t status = 0;
+};
+
+enum class [[nodiscard]] PlanSourceStatus : std::int32_t {
+  kOk = 0,
+  kFailed = 1,  // nothing usable was written; the previous plan stays in force
+};
+
+class PlanSource {
+ public:
+  virtual ~PlanSource() = default;
+  virtual const char* name() const noexcept = 0;
+  // Fills `plan` (every robot) and `payload` from the observation.
+  virtual PlanSourceStatus Compute(const PlanObservation& obs, control::Plan* plan,
+                                   PayloadPlan* payload, PlanSolveInfo* info) noexcept = 0;
+  // Planning horizon in nodes and node spacing (for meta data).
+  virtual int nodes() const noexcept = 0;
+  virtual double node_dt() const noexcept = 0;
+};
+
+// The simple reference source (control::SimpleReference): stand, trot in place, then walk
+// from the start to the last waypoint at the scenario's speed; the payload's planned pose
+// moves with the team's travelled distance.
+struct ReferenceSourceSettings {
+  control::SimpleReferenceSettings reference;
+  std::array<double, 3> payload_start{};
+  double payload_yaw = 0.0;
+};
+// Start-up: `robots` nominal poses measured before the run.
+std::unique_ptr<PlanSource> MakeReferencePlanSource(const ReferenceSourceSettings& settings,
+                                                    const control::RobotNominal* robots, int count);
+
+}  // namespace aclm::firmware

@@ -1,0 +1,130 @@
+#pragma once
+// The team runtime (docs/firmware.md): the whole team in one process — one `wbc-<i>` thread
+// per robot (500 Hz: HAL read → estimate → WBC → HAL write, or the safety state machine's
+// command when the WBC does not run), the `mpc` thread filling the time-stamped plan (a
+// PlanSource), the `stepper` thread of the simulated HAL, and the non-RT `telemetry` and
+// `command` threads of TelemetryService. Every workspace is created before the loops start;
+// after start-up no RT thread allocates, locks or blocks except in its periodic wait, its HAL
+// I/O and the lockstep/worker hand-off (futex).
+//
+//   --clock sim   lockstep: simulated time advances only when every loop has finished its
+//                 step; the MPC's compute latency is modelled as the scenario's mpc.latency
+//                 (the plan computed from the state at t becomes visible at t + latency).
+//                 Deterministic for a seed.
+//   --clock wall  absolute-time periodic loops (PeriodicTimer); overruns counted.
+//
+// Start-up and teardown allocate and print; RunTeam is not re-entrant (one run per process
+// at a time: it owns the SIGINT/SIGTERM handlers while it runs).
+
+#include <array>
+#include <cstdint>
+#include <string>
+#include <vector>
+
+#include "aclm/firmware/latency_histogram.h"
+#include "aclm/firmware/safety.h"
+#include "aclm/hal/types.h"
+
+namespace aclm::firmware {
+
+// Exit codes of RunTeam (and `aclm run-team` / `aclm profile`).
+inline constexpr int kExitOk = 0;
+inline constexpr int kExitFailure = 1;      // set-up failed (config, model, HAL, simulator)
+inline constexpr int kExitUsage = 2;        // bad option value
+inline constexpr int kExitRtRefused = 3;    // --hal can and a requested RT setting was refused
+inline constexpr int kExitRobotFault = 4;   // the run ended with a robot in the fault state
+
+// Test instrumentation: called on every RT thread (wbc-i, mpc, stepper) after its set-up and
+// before its loop, and again after the loop, on the same thread. `thread` numbers the RT
+// threads in the --cpus order (wbc-0 … wbc-R−1, mpc, stepper).
+struct RuntimeHooks {
+  void (*rt_thread_started)(void* ctx, int thread) = nullptr;
+  void (*rt_thread_finished)(void* ctx, int thread) = nullptr;
+  void* ctx = nullptr;
+};
+
+struct RunOptions {
+  std::string hal = "sim";                        // sim | can
+  std::string scenario = "two-robots-flat-box";   // scenario name (config search path)
+  std::string config_file;                        // --config FILE: a scenario file instead
+  std::vector<std::string> config_dirs;           // searched before the default places
+  double duration = 0.0;                          // s; 0: the scenario's duration
+  std::string clock = "sim";                      // sim | wall
+  bool rt = false;                                // SCHED_FIFO for the RT threads
+  std::string cpus;                               // CPU list, assigned in the --cpus order
+  bool allow_non_rt = false;                      // --hal can: run even if RT was refused
+  bool ground_truth = false;                      // sim: the WBC uses the simulator's base state
+  std::string log;                                // CSV, one row per WBC cycle
+  std::string render;                             // PNG of the final state (sim)
+  std::uint64_t seed = 1;                         // sensor-noise seed of the simulator
+  double noise = 0.0;                             // scale of the simulator's sensor noise (0: none)
+  std::string lcm_url = "udpm://239.255.76.67:7667?ttl=0";
+  bool telemetry = true;                          // start TelemetryService (LCM)
+  std::string can_config = "b1-z1";               // config/can/<name>.toml or a path
+  std::string can_interfaces;                     // "can0,can1,…" overriding the map's names
+  bool quiet = false;                             // no progress lines
+  bool auto_carry = true;                         // sequence the team boot → … → carry itself
+  // Drill: the MPC stops publishing plans after this many seconds of run time (< 0: never).
+  double mpc_stop_after = -1.0;
+  // After SIGINT/SIGTERM (or the end of a stop): damping for this long before deactivating.
+  double shutdown_damping_s = 0.2;
+  bool print_histograms = false;                  // text histograms in the summary (profile)
+  RuntimeHooks hooks;
+};
+
+struct StageProfile {
+  std::string name;        // "read", "estimate", "wbc", "write", "cycle", "wake", ...
+  std::string unit = "us";
+  LatencyHistogram hist;   // thread CPU time (compute stages) or wall ns (wake, cycle_wall)
+};
+
+struct LoopProfile {
+  std::string name;        // wbc-0, mpc, stepper
+  double period_s = 0.0;
+  std::int64_t iterations = 0;
+  std::int64_t overruns = 0;      // deadline misses (wall clock)
+  std::vector<StageProfile> stages;
+};
+
+struct RobotSummary {
+  std::int64_t wbc_fallbacks = 0, estimator_faults = 0, nan_commands = 0, hal_errors = 0;
+  double base_err_max = 0, base_err_mean = 0;     // m (trunk vs reference), commanded modes
+  double foot_err_max = 0, hand_err_max = 0;      // m
+  double est_pos_err_max = 0, est_att_err_max = 0;  // estimate vs truth (sim), m / rad
+  Mode final_mode = Mode::kBoot;
+};
+
+struct RunResult {
+  int exit_code = kExitOk;
+  double sim_time = 0.0;                      // s of run time covered by the loops
+  int robots = 0;
+  std::array<std::int64_t, hal::kMaxRobots> wbc_iterations{};
+  std::int64_t mpc_solves = 0;
+  std::int64_t plans_published = 0;
+  std::int64_t stepper_steps = 0;
+  std::uint64_t trace_hash = 0;               // FNV-1a over every period's simulator state
+  bool rt_refused = false;
+  bool all_rt_granted = false;
+  bool stopped_by_signal = false;
+  std::vector<std::string> grants;            // FormatGrant lines, one per RT thread
+  std::vector<Transition> transitions;        // every state-machine transition, in order
+  std::array<RobotSummary, hal::kMaxRobots> robot{};
+  double goal_pos_err = -1, goal_yaw_err = -1;  // payload vs last waypoint (sim), m / rad
+  double payload_track_pos_max = 0, payload_track_yaw_max = 0;  // vs planned pose (sim)
+  std::vector<LoopProfile> loops;
+  std::int64_t telemetry_published = 0, telemetry_failures = 0;
+};
+
+// Runs the team; returns one of the exit codes above. Prints progress and a summary unless
+// quiet. `result` (optional) receives what the tests and the profiler read.
+int RunTeam(const RunOptions& options, RunResult* result = nullptr);
+
+// Bytes of each statically sized component (docs/firmware.md "Memory budget").
+struct MemoryItem {
+  std::string component;
+  std::size_t bytes;
+  std::string note;
+};
+std::vector<MemoryItem> MemoryBudget(int robots);
+
+}  // namespace aclm::firmware

@@ -1,0 +1,1592 @@
+// The team runtime: threads, lockstep, plan hand-off, supervisor, log and summary
+// (team_runtime.h; docs/firmware.md).
+#include "aclm/firmware/team_runtime.h"
+
+#include <signal.h>
+#include <time.h>
+
+#include <algorithm>
+#include <atomic>
+#include <cmath>
+#include <cstdio>
+#include <cstring>
+#include <memory>
+#include <string>
+#include <thread>
+#include <vector>
+
+#include "aclm/base/memory_lock.h"
+#include "aclm/base/periodic_timer.h"
+#include "aclm/base/spsc_ring.h"
+#include "aclm/base/thread_setup.h"
+#include "aclm/base/triple_buffer.h"
+#include "aclm/base/wake_event.h"
+#include "aclm/control/estimation/state_estimator.h"
+#include "aclm/control/plan.h"
+#include "aclm/control/reference.h"
+#include "aclm/control/robot_model.h"
+#include "aclm/control/wbc.h"
+#include "aclm/firmware/can_config.h"
+#include "aclm/firmware/config.h"
+#include "aclm/firmware/plan_source.h"
+#include "aclm/firmware/scene_setup.h"
+#include "aclm/firmware/telemetry.h"
+#include "aclm/hal/can/can_backend.h"
+#include "aclm/hal/can/can_clock.h"
+#include "aclm/sim_hal/render.h"
+#include "aclm/sim_hal/sim_robot_hal.h"
+#include "aclm/sim_hal/sim_world.h"
+
+namespace aclm::firmware {
+
+namespace {
+
+namespace est = control::estimation;
+
+// ---- signals -------------------------------------------------------------------------------
+std::atomic<int> g_signal{0};
+extern "C" void OnStopSignal(int sig) { g_signal.store(sig, std::memory_order_relaxed); }
+
+struct SignalScope {
+  struct sigaction old_int {}, old_term {};
+  SignalScope() {
+    g_signal.store(0);
+    struct sigaction sa {};
+    sa.sa_handler = OnStopSignal;
+    sigemptyset(&sa.sa_mask);
+    sigaction(SIGINT, &sa, &old_int);
+    sigaction(SIGTERM, &sa, &old_term);
+  }
+  ~SignalScope() {
+    sigaction(SIGINT, &old_int, nullptr);
+    sigaction(SIGTERM, &old_term, nullptr);
+  }
+};
+
+// ---- records between threads ---------------------------------------------------------------
+constexpr std::size_t kLogRingCapacity = 4096;
+// Telemetry loop ids (lcmt_loop_timing.loop_id): wbc-<i> = i, mpc = 16.
+constexpr std::size_t kMpcLoopId = 16;
+static_assert(kMpcLoopId < static_cast<std::size_t>(kMaxLoops));
+
+// One robot's slice of a plan: what wbc-i needs, published by the plan writer.
+struct RobotPlanMsg {
+  std::int64_t stamp_ns = 0;
+  std::int64_t solve_index = 0;
+  double t0 = 0.0;
+  int nodes = 0;
+  std::array<double, control::kPlanMaxNodes> t{};
+  PayloadPlan payload;
+  control::RobotPlan robot;
+};
+
+struct RobotLogRow {
+  std::int64_t cycle = 0;
+  double t = 0.0;
+  std::array<double, 6> truth{};     // x y z roll pitch yaw (sim; NaN on CAN)
+  std::array<double, 6> estimate{};  // x y z roll pitch yaw
+  std::int32_t mode = 0;
+  std::int32_t wbc_status = 0;
+  std::int32_t est_status = 0;
+  double base_err = 0, base_rot_err = 0;
+  std::array<double, hal::kFeet> foot_err{};
+  double hand_err = 0;
+  std::array<double, 6> wrench_plan{};  // f, τ ON the robot (reference)
+  std::array<double, 6> wrench_act{};   // achieved (weld, sim)
+  std::int64_t overruns = 0;
+  std::array<double, 4> payload_plan{};  // x y z yaw (planned at t)
+};
+
+struct PayloadLogRow {
+  std::int64_t cycle = 0;
+  double t = 0.0;
+  std::array<double, 6> pose{};  // x y z roll pitch yaw
+};
+
+enum WbcStage { kStageRead = 0, kStageEstimate, kStageWbc, kStageWrite, kStageCycle, kStageWake, kWbcStages };
+constexpr const char* kWbcStageNames[kWbcStages] = {"hal_read", "estimate", "wbc", "hal_write",
+                                                    "compute", "wake_latency"};
+enum MpcStage { kMpcSolve = 0, kMpcPayload, kMpcRobots, kMpcConsensus, kMpcWake, kMpcStages };
+constexpr const char* kMpcStageNames[kMpcStages] = {"solve", "payload", "robots", "consensus",
+                                                    "wake_latency"};
+enum StepStage { kStepPhysics = 0, kStepWake, kStepStages };
+constexpr const char* kStepStageNames[kStepStages] = {"physics", "wake_latency"};
+
+std::array<double, 6> PoseOf(const std::array<double, 3>& p, const Eigen::Vector3d& ypr) {
+  return {p[0], p[1], p[2], ypr(2), ypr(1), ypr(0)};
+}
+Eigen::Vector3d YprOfQuat(const std::array<double, 4>& q) {
+  return control::RotationToYawPitchRoll(control::QuatToRotation(q));
+}
+double WrapPi(double a) {
+  while (a > M_PI) a -= 2.0 * M_PI;
+  while (a < -M_PI) a += 2.0 * M_PI;
+  return a;
+}
+bool AllFinite(const hal::RobotState& s) {
+  for (const hal::JointState& j : s.joints) {
+    if (!std::isfinite(j.q) || !std::isfinite(j.dq) || !std::isfinite(j.tau_est)) return false;
+  }
+  for (double v : s.imu.quat_wxyz) if (!std::isfinite(v)) return false;
+  for (double v : s.imu.gyro) if (!std::isfinite(v)) return false;
+  for (double v : s.imu.accel) if (!std::isfinite(v)) return false;
+  return true;
+}
+bool BaseFinite(const control::BaseState& b) {
+  return b.p_WB.allFinite() && b.v_WB.allFinite() && b.w_B.allFinite() &&
+         std::isfinite(b.quat_WB[0]) && std::isfinite(b.quat_WB[1]) &&
+         std::isfinite(b.quat_WB[2]) && std::isfinite(b.quat_WB[3]);
+}
+
+// ---- per-loop state (heap, created once before the loops) ----------------------------------
+struct RobotLoop {
+  int index = 0;
+  hal::RobotHal* hal = nullptr;
+  std::unique_ptr<sim_hal::SimRobotHal> sim_hal;
+  std::unique_ptr<hal::can::CanRobotHal> can_hal;
+  std::unique_ptr<control::Wbc> wbc;
+  std::unique_ptr<est::StateEstimator> estimator;
+
+  base::TripleBuffer<RobotPlanMsg> plan_in;               // plan writer → this loop
+  base::TripleBuffer<sim_hal::RobotTruth> truth_in;       // stepper → this loop (sim)
+  base::TripleBuffer<RobotSafetyInputs> safety_out;       // this loop → supervisor
+  base::TripleBuffer<ObservedRobot> observed_out;         // this loop → mpc
+  std::atomic<std::uint8_t> mode{static_cast<std::uint8_t>(Mode::kBoot)};
+  std::unique_ptr<base::SpscRing<RobotLogRow, kLogRingCapacity>> log;
+
+  // Thread-owned working state.
+  std::unique_ptr<control::Plan> plan;  // this robot's slice at index `index`
+  bool have_plan = false;
+  PayloadPlan payload_plan;
+  hal::RobotState state{};
+  hal::RobotCommand cmd{};
+  control::WbcReference ref{};
+  control::WbcReference hold{};
+  control::BaseState base{};
+  est::StateEstimate estimate{};
+  sim_hal::RobotTruth truth{};
+  control::RobotNominal nominal{};
+  Mode last_mode = Mode::kBoot;
+  std::int64_t mode_since_ns = 0;
+  Eigen::Vector3d standup_from{0, 0, 0};
+  std::array<bool, hal::kFeet> hold_stance{true, true, true, true};
+  double payload_share = 0.0;  // N, this robot's share of the payload weight
+
+  // Statistics (thread-owned; read after join).
+  std::array<LatencyHistogram, kWbcStages> hist{};
+  std::int64_t iterations = 0, overruns = 0;
+  RobotSummary summary{};
+  double base_err_sum = 0.0;
+  std::int64_t base_err_n = 0;
+  base::ThreadGrant grant{};
+  int cpu = -1;
+};
+
+struct MpcLoop {
+  std::unique_ptr<PlanSource> source;
+  std::unique_ptr<control::Plan> plan;  // the solve's output (mpc thread)
+  PayloadPlan payload;
+  PlanSolveInfo info;
+  PlanObservation obs;
+  std::int64_t solve_stamp_ns = 0;
+  base::WakeEvent start;                // lockstep: stepper → mpc
+  base::CompletionCounter observed;     // mpc has read the observation
+  base::CompletionCounter done;         // mpc has finished the solve
+  std::array<LatencyHistogram, kMpcStages> hist{};
+  std::int64_t solves = 0, overruns = 0, failures = 0;
+  std::atomic<int> consecutive_overruns{0};
+  base::ThreadGrant grant{};
+  int cpu = -1;
+  double period_s = 0.01;
+};
+
+struct StepperLoop {
+  std::array<LatencyHistogram, kStepStages> hist{};
+  std::int64_t steps = 0, overruns = 0;
+  base::ThreadGrant grant{};
+  int cpu = -1;
+};
+
+constexpr std::uint64_t kFnvOffset = 1469598103934665603ull;
+constexpr std::uint64_t kFnvPrime = 1099511628211ull;
+std::uint64_t FoldHash(std::uint64_t h, std::uint64_t v) {
+  for (int b = 0; b < 8; ++b) {
+    h ^= (v >> (8 * b)) & 0xffu;
+    h *= kFnvPrime;
+  }
+  return h;
+}
+
+// ---- the runtime ---------------------------------------------------------------------------
+class TeamRuntime {
+ public:
+  explicit TeamRuntime(const RunOptions& o) : o_(o) {}
+  int Run(RunResult* result);
+
+ private:
+  int Setup();
+  int StartThreads();
+  void Teardown();
+  void Summarize(RunResult* r);
+
+  // Thread bodies.
+  void WbcThread(RobotLoop* L, int thread_index);
+  void MpcThread(int thread_index);
+  void StepperThread(int thread_index);
+  // Shared steps.
+  void Supervise(std::int64_t now_ns) noexcept;
+  void PublishPlan() noexcept;
+  void Observe() noexcept;
+  void SolveOnce() noexcept;
+  void RobotCycle(RobotLoop* L) noexcept;
+  void Reference(RobotLoop* L, Mode m, std::int64_t now_ns) noexcept;
+  void Prologue(int thread_index, const base::ThreadRequest& req, base::ThreadGrant* grant);
+  bool WaitGate();
+  void Epilogue(int thread_index);
+  void DrainLogs(bool final_drain);
+  void DrainTransitions();
+
+  RunOptions o_;
+  bool sim_ = true;
+  bool lockstep_ = true;
+  int robots_ = 0;
+  std::int64_t period_ns_ = 2'000'000;
+  std::int64_t end_ns_ = 0;
+  std::int64_t mpc_period_ns_ = 10'000'000;
+  std::int64_t mpc_latency_ns_ = 5'000'000;
+  std::int64_t mpc_stop_ns_ = -1;
+  double damping_kd_ = 5.0;
+
+  ResolvedScenario scenario_;
+  sim_hal::SceneSpec spec_;
+  std::unique_ptr<sim_hal::SimWorld> world_;
+  hal::can::MonotonicCanClock can_clock_;
+  hal::can::CanBackendConfig can_config_;
+  std::int64_t origin_ns_ = 0;  // run time = HAL stamp − origin (CAN: the first reading)
+  std::vector<std::unique_ptr<RobotLoop>> robot_;
+  std::unique_ptr<MpcLoop> mpc_;
+  std::unique_ptr<StepperLoop> stepper_;
+  std::unique_ptr<TeamSafety> safety_;
+  control::PlanSampleSettings sample_;
+  std::array<double, 3> goal_{};
+  double goal_yaw_ = 0.0;
+  bool has_payload_ = false;
+
+  std::unique_ptr<TelemetrySlots> slots_;
+  std::unique_ptr<TelemetryService> telemetry_;
+  base::SpscRing<Transition, 256> telemetry_transitions_;
+  base::SpscRing<Transition, 1024> log_transitions_;
+  std::unique_ptr<base::SpscRing<PayloadLogRow, kLogRingCapacity>> payload_log_;
+  std::FILE* csv_ = nullptr;
+  std::vector<Transition> transitions_;
+
+  // Threads and their hand-off.
+  std::vector<std::thread> threads_;
+  std::vector<base::ThreadRequest> requests_;
+  std::vector<std::string> thread_names_;
+  base::CompletionCounter ready_;       // threads finished their set-up
+  base::WakeEvent gate_;                // main → threads: go (or abort)
+  std::atomic<bool> abort_{false};
+  std::atomic<bool> stop_{false};       // loops end
+  base::WakeEvent tick_;                // lockstep tick of the runtime (after truth, plan)
+  std::atomic<std::int64_t> latest_plan_stamp_{-1};
+  std::atomic<std::int64_t> plans_published_{0};
+  std::atomic<std::int64_t> now_ns_{0};  // newest run time (for the monitor)
+  std::atomic<bool> stopping_{false};    // the stop sequence began (signal or end)
+  std::atomic<std::int64_t> stop_at_ns_{-1};
+  std::int64_t stop_requested_ns_ = -1;  // supervisor-owned
+  bool operator_stop_ = false;           // supervisor-owned
+  bool operator_hold_ = false;           // supervisor-owned
+  std::uint64_t hash_ = kFnvOffset;
+  std::int64_t stepper_cycle_ = 0;
+  std::atomic<bool> sim_fault_{false};
+  sim_hal::SimStatus sim_status_ = sim_hal::SimStatus::kOk;
+  double payload_track_pos_max_ = 0, payload_track_yaw_max_ = 0;
+  std::array<double, 6> payload_final_{};
+};
+
+// ---- set-up --------------------------------------------------------------------------------
+int TeamRuntime::Setup() {
+  if (o_.hal != "sim" && o_.hal != "can") {
+    std::fprintf(stderr, "aclm: --hal must be 'sim' or 'can', got '%s'\n", o_.hal.c_str());
+    return kExitUsage;
+  }
+  if (o_.clock != "sim" && o_.clock != "wall") {
+    std::fprintf(stderr, "aclm: --clock must be 'sim' or 'wall', got '%s'\n", o_.clock.c_str());
+    return kExitUsage;
+  }
+  sim_ = o_.hal == "sim";
+  if (!sim_ && o_.clock == "sim") {
+    std::fprintf(stderr, "aclm: --hal can runs on --clock wall only (the motors keep real time)\n");
+    return kExitUsage;
+  }
+  if (!sim_ && o_.ground_truth) {
+    std::fprintf(stderr, "aclm: --ground-truth needs --hal sim\n");
+    return kExitUsage;
+  }
+  lockstep_ = o_.clock == "sim";
+  if (o_.duration < 0.0 || !std::isfinite(o_.duration)) {
+    std::fprintf(stderr, "aclm: --duration must be ≥ 0 s, got %g\n", o_.duration);
+    return kExitUsage;
+  }
+  try {
+    const ConfigSearchPath search = ConfigSearchPath::ForThisProcess(o_.config_dirs);
+    scenario_ = o_.config_file.empty() ? ResolveScenario(search, o_.scenario)
+                                       : ResolveScenarioFile(search, o_.config_file);
+    spec_ = MakeSceneSpec(scenario_, 0.001);
+  } catch (const std::exception& e) {
+    std::fprintf(stderr, "aclm: %s\n", e.what());
+    return kExitFailure;
+  }
+  const ScenarioConfig& sc = scenario_.scenario;
+  robots_ = sim_ ? static_cast<int>(spec_.robots.size()) : 1;
+  const double duration = o_.duration > 0.0 ? o_.duration : sc.duration;
+  end_ns_ = static_cast<std::int64_t>(std::llround(duration * 1e9));
+  mpc_period_ns_ = static_cast<std::int64_t>(std::llround(1e9 / sc.mpc.rate_hz));
+  mpc_latency_ns_ = static_cast<std::int64_t>(std::llround(sc.mpc.latency * 1e9));
+  if (mpc_latency_ns_ < 0 || mpc_latency_ns_ >= mpc_period_ns_) {
+    std::fprintf(stderr, "aclm: scenario mpc.latency %g s must be in [0, 1/mpc.rate_hz)\n", sc.mpc.latency);
+    return kExitUsage;
+  }
+  mpc_stop_ns_ = o_.mpc_stop_after >= 0.0 ? static_cast<std::int64_t>(std::llround(o_.mpc_stop_after * 1e9)) : -1;
+  has_payload_ = !scenario_.payload.name.empty() && sim_;
+  if (!sc.waypoints.empty()) {
+    goal_ = sc.waypoints.back().position;
+    goal_yaw_ = sc.waypoints.back().yaw;
+  } else {
+    goal_ = sc.start_position;
+    goal_yaw_ = sc.start_yaw;
+  }
+
+  std::string error;
+  if (sim_) {
+    sim_hal::SimParams params;
+    params.seed = o_.seed;
+    params.noise_q = 1e-4 * o_.noise;
+    params.noise_dq = 1e-3 * o_.noise;
+    params.noise_gyro = 1e-3 * o_.noise;
+    params.noise_accel = 1e-2 * o_.noise;
+    world_ = sim_hal::SimWorld::Create(spec_, params, &error);
+    if (!world_) {
+      std::fprintf(stderr, "aclm: scenario '%s': %s\n", sc.name.c_str(), error.c_str());
+      return kExitFailure;
+    }
+    period_ns_ = static_cast<std::int64_t>(std::llround(world_->control_period() * 1e9));
+    damping_kd_ = params.fault_damping_kd;
+  }
+  std::string model_path;
+  try {
+    model_path = ResolveModelPath(scenario_.robot);
+  } catch (const std::exception& e) {
+    std::fprintf(stderr, "aclm: %s\n", e.what());
+    return kExitFailure;
+  }
+
+  hal::can::CanBackendConfig& can_config = can_config_;
+  if (!sim_) {
+    try {
+      std::string path = o_.can_config;
+      if (path.find('/') == std::string::npos && path.find(".toml") == std::string::npos) {
+        path = ConfigSearchPath::ForThisProcess(o_.config_dirs).Find("can", path);
+      }
+      can_config = LoadCanConfig(path);
+      if (!o_.can_interfaces.empty()) {
+        OverrideCanInterfaces(&can_config.map, SplitInterfaceList(o_.can_interfaces));
+      }
+    } catch (const std::exception& e) {
+      std::fprintf(stderr, "aclm: --can-config: %s\n", e.what());
+      return kExitFailure;
+    }
+    // The runtime owns the stop sequence (damping first, then exit frames).
+    can_config.exit_on_signal = false;
+    damping_kd_ = can_config.damping_kd;
+  }
+
+  // Per-robot workspaces.
+  const double payload_weight = has_payload_ ? scenario_.payload.mass * 9.81 : 0.0;
+  double robot_mass = scenario_.robot.mass;
+  control::WbcSettings wbc_settings;
+  wbc_settings.control_period = static_cast<double>(period_ns_) * 1e-9;
+  est::StateEstimatorParams est_params;
+  est_params.nominal_dt = wbc_settings.control_period;
+  for (int i = 0; i < robots_; ++i) {
+    auto L = std::make_unique<RobotLoop>();
+    L->index = i;
+    auto wbc_model = control::RobotModel::Load(model_path, &error);
+    auto est_model = wbc_model ? control::RobotModel::Load(model_path, &error) : nullptr;
+    if (!wbc_model || !est_model) {
+      std::fprintf(stderr, "aclm: robot model: %s\n", error.c_str());
+      return kExitFailure;
+    }
+    robot_mass = wbc_model->total_mass();
+    L->wbc = std::make_unique<control::Wbc>(std::move(wbc_model), wbc_settings);
+    L->estimator = std::make_unique<est::StateEstimator>(std::move(est_model), est_params);
+    L->plan = std::make_unique<control::Plan>();
+    L->payload_share = payload_weight / robots_;
+    if (!o_.log.empty()) L->log = std::make_unique<base::SpscRing<RobotLogRow, kLogRingCapacity>>();
+    if (sim_) {
+      L->sim_hal = std::make_unique<sim_hal::SimRobotHal>(world_.get(), i);
+      L->hal = L->sim_hal.get();
+    }
+    robot_.push_back(std::move(L));
+  }
+  sample_.mass = robot_mass;
+  if (!o_.log.empty() && sim_) payload_log_ = std::make_unique<base::SpscRing<PayloadLogRow, kLogRingCapacity>>();
+
+  // Initial state: estimator initialised at the scenario placement; nominal poses for the
+  // reference from the WBC's kinematics at that state.
+  if (sim_) {
+    for (auto& L : robot_) {
+      (void)L->hal->Read(&L->state);
+      world_->CalcRobotTruth(L->index, &L->truth);
+      const sim_hal::RobotPlacement& pl = spec_.robots[static_cast<std::size_t>(L->index)];
+      if (L->estimator->Initialize(L->state, pl.x, pl.y, pl.ground_z + 0.04) != est::EstimatorStatus::kOk) {
+        std::fprintf(stderr, "aclm: robot %d: estimator initialisation failed\n", L->index);
+        return kExitFailure;
+      }
+      L->estimate = L->estimator->estimate();
+      if (o_.ground_truth) {
+        L->base.p_WB = Eigen::Vector3d(L->truth.p_WB[0], L->truth.p_WB[1], L->truth.p_WB[2]);
+        L->base.quat_WB = L->truth.quat_WB;
+        L->base.v_WB = Eigen::Vector3d(L->truth.v_WB[0], L->truth.v_WB[1], L->truth.v_WB[2]);
+        L->base.w_B = control::QuatToRotation(L->truth.quat_WB).transpose() *
+                      Eigen::Vector3d(L->truth.w_WB[0], L->truth.w_WB[1], L->truth.w_WB[2]);
+      } else {
+        est::ToBaseState(L->estimate, &L->base);
+      }
+      L->truth_in.Write(L->truth);
+    }
+  }
+  mpc_ = std::make_unique<MpcLoop>();
+  mpc_->plan = std::make_unique<control::Plan>();
+  mpc_->period_s = static_cast<double>(mpc_period_ns_) * 1e-9;
+  stepper_ = std::make_unique<StepperLoop>();
+  safety_ = std::make_unique<TeamSafety>(robots_, SafetyConfig{});
+
+  slots_ = std::make_unique<TelemetrySlots>();
+  slots_->transitions = &telemetry_transitions_;
+  return kExitOk;
+}
+
+// Nominal poses and the plan source need the robots' kinematics at the initial state (after
+// the CAN HAL has delivered a first reading on the CAN path).
+void ComputeNominal(RobotLoop* L) {
+  if (L->wbc->UpdateModel(L->state, L->base) != control::ModelStatus::kOk) return;
+  const control::RobotKinematics& k = L->wbc->kinematics();
+  control::RobotNominal& n = L->nominal;
+  n.p_com = k.p_com;
+  n.yaw = control::RotationToYawPitchRoll(k.R_trunk)(0);
+  for (int f = 0; f < hal::kFeet; ++f) n.p_foot[static_cast<std::size_t>(f)] = k.p_foot[static_cast<std::size_t>(f)];
+  n.p_hand = k.p_hand;
+  n.R_hand = k.R_hand;
+  n.q_gripper = L->state.joints[hal::kGripperJoint].q;
+}
+
+// The standing reference at the nominal pose: every foot in stance, the weight split evenly,
+// the hand holding its share of the payload (the handle pulls the hand down).
+void StandReference(const RobotLoop& L, double mass, const Eigen::Vector3d& com, control::WbcReference* r) {
+  const control::RobotNominal& n = L.nominal;
+  *r = control::WbcReference{};
+  r->r = com;
+  r->ypr = Eigen::Vector3d(n.yaw, 0.0, 0.0);
+  const double fz = (mass * 9.81 + L.payload_share) / hal::kFeet;
+  for (int f = 0; f < hal::kFeet; ++f) {
+    const auto k = static_cast<std::size_t>(f);
+    r->stance[k] = true;
+    r->p_foot[k] = n.p_foot[k];
+    r->v_foot[k].setZero();
+    r->a_foot[k].setZero();
+    r->f_foot[k] = Eigen::Vector3d(0.0, 0.0, fz);
+  }
+  r->hand_pose_task = true;
+  r->p_hand = n.p_hand;
+  r->R_hand = n.R_hand;
+  r->f_hand = Eigen::Vector3d(0.0, 0.0, -L.payload_share);
+  r->tau_hand.setZero();
+  r->q_gripper = n.q_gripper;
+}
+
+// ---- thread plumbing -----------------------------------------------------------------------
+void TeamRuntime::Prologue(int thread_index, const base::ThreadRequest& req, base::ThreadGrant* grant) {
+  *grant = base::ApplyToCurrentThread(req);
+  base::PrefaultStack(256 * 1024);
+  (void)thread_index;
+  ready_.Arrive();
+}
+
+bool TeamRuntime::WaitGate() {
+  (void)gate_.WaitForChange(0);
+  return !abort_.load(std::memory_order_acquire);
+}
+
+void TeamRuntime::Epilogue(int thread_index) {
+  if (o_.hooks.rt_thread_finished) o_.hooks.rt_thread_finished(o_.hooks.ctx, thread_index);
+}
+
+int TeamRuntime::StartThreads() {
+  // The --cpus order: wbc-0 … wbc-R−1, mpc, stepper (sim); the list wraps around.
+  std::vector<int> cpus(64, -1);
+  int ncpu = 0;
+  if (!o_.cpus.empty()) {
+    ncpu = base::ParseCpuList(o_.cpus.c_str(), cpus.data(), 64);
+    if (ncpu <= 0) {
+      std::fprintf(stderr, "aclm: --cpus '%s' is not a CPU list such as 0,1 or 0-3\n", o_.cpus.c_str());
+      return kExitUsage;
+    }
+  }
+  const int nthreads = robots_ + 1 + (sim_ ? 1 : 0);
+  auto cpu_of = [&](int t) { return ncpu > 0 ? cpus[static_cast<std::size_t>(t % ncpu)] : -1; };
+  thread_names_.clear();
+  for (int i = 0; i < robots_; ++i) thread_names_.push_back("wbc-" + std::to_string(i));
+  thread_names_.push_back("mpc");
+  if (sim_) thread_names_.push_back("stepper");
+  requests_.assign(static_cast<std::size_t>(nthreads), base::ThreadRequest{});
+  for (int t = 0; t < nthreads; ++t) {
+    base::ThreadRequest& r = requests_[static_cast<std::size_t>(t)];
+    r.name = thread_names_[static_cast<std::size_t>(t)].c_str();
+    r.cpu = cpu_of(t);
+    r.fifo = o_.rt;
+    r.priority = t < robots_ ? 80 : (t == robots_ ? 60 : 85);
+  }
+  for (auto& L : robot_) L->cpu = cpu_of(L->index);
+  mpc_->cpu = cpu_of(robots_);
+  stepper_->cpu = sim_ ? cpu_of(robots_ + 1) : -1;
+
+  ready_.Reset(static_cast<std::uint32_t>(nthreads));
+  threads_.reserve(static_cast<std::size_t>(nthreads));
+  for (int i = 0; i < robots_; ++i) {
+    RobotLoop* L = robot_[static_cast<std::size_t>(i)].get();
+    threads_.emplace_back([this, L, i] { WbcThread(L, i); });
+  }
+  threads_.emplace_back([this] { MpcThread(robots_); });
+  if (sim_) threads_.emplace_back([this] { StepperThread(robots_ + 1); });
+  (void)ready_.Wait();
+  return kExitOk;
+}
+
+// ---- the plan hand-off ---------------------------------------------------------------------
+void TeamRuntime::Observe() noexcept {
+  PlanObservation& obs = mpc_->obs;
+  obs.robots = robots_;
+  std::int64_t stamp = 0;
+  for (int i = 0; i < robots_; ++i) {
+    RobotLoop& L = *robot_[static_cast<std::size_t>(i)];
+    (void)L.observed_out.Update();
+    obs.robot[static_cast<std::size_t>(i)] = L.observed_out.Read();
+    stamp = std::max(stamp, obs.robot[static_cast<std::size_t>(i)].stamp_ns);
+  }
+  obs.stamp_ns = stamp;
+  obs.t = static_cast<double>(stamp) * 1e-9;
+}
+
+void TeamRuntime::SolveOnce() noexcept {
+  const std::int64_t c0 = base::ThreadCpuNowNs();
+  const PlanSourceStatus st = mpc_->source->Compute(mpc_->obs, mpc_->plan.get(), &mpc_->payload, &mpc_->info);
+  const std::int64_t c1 = base::ThreadCpuNowNs();
+  mpc_->solve_stamp_ns = mpc_->obs.stamp_ns;
+  mpc_->hist[kMpcSolve].Record(c1 - c0);
+  if (mpc_->info.payload_ns > 0) mpc_->hist[kMpcPayload].Record(mpc_->info.payload_ns);
+  if (mpc_->info.robots_ns > 0) mpc_->hist[kMpcRobots].Record(mpc_->info.robots_ns);
+  if (mpc_->info.consensus_ns > 0) mpc_->hist[kMpcConsensus].Record(mpc_->info.consensus_ns);
+  ++mpc_->solves;
+  if (st != PlanSourceStatus::kOk) ++mpc_->failures;
+  LoopTelemetry& lt = slots_->loop[kMpcLoopId].WriteSlot();
+  lt.t_ns = mpc_->obs.stamp_ns;
+  lt.iterations = mpc_->solves;
+  lt.overruns = mpc_->overruns;
+  lt.period_us = static_cast<double>(mpc_period_ns_) * 1e-3;
+  lt.wake_latency_us_max = static_cast<double>(mpc_->hist[kMpcWake].max_ns()) * 1e-3;
+  lt.compute_us_last = static_cast<double>(c1 - c0) * 1e-3;
+  lt.compute_us_max = static_cast<double>(mpc_->hist[kMpcSolve].max_ns()) * 1e-3;
+  slots_->loop[kMpcLoopId].Publish();
+}
+
+// Copies the solve's plan into every robot's triple buffer. Called by exactly one thread per
+// run: the stepper under --clock sim (at the modelled release time), the mpc thread under
+// --clock wall.
+void TeamRuntime::PublishPlan() noexcept {
+  const control::Plan& p = *mpc_->plan;
+  if (p.nodes <= 0) return;
+  const std::int64_t index = plans_published_.load(std::memory_order_relaxed) + 1;
+  for (int i = 0; i < robots_; ++i) {
+    RobotPlanMsg& m = robot_[static_cast<std::size_t>(i)]->plan_in.WriteSlot();
+    m.stamp_ns = p.stamp_ns;
+    m.solve_index = index;
+    m.t0 = p.t0;
+    m.nodes = p.nodes;
+    m.t = p.t;
+    m.payload = mpc_->payload;
+    m.robot = p.robot[static_cast<std::size_t>(i)];
+    robot_[static_cast<std::size_t>(i)]->plan_in.Publish();
+  }
+  PlanTelemetry& pt = slots_->plan.WriteSlot();
+  pt.t_ns = now_ns_.load(std::memory_order_relaxed);
+  pt.plan_t0_ns = static_cast<std::int64_t>(std::llround(p.t0 * 1e9));
+  pt.state_ns = p.stamp_ns;
+  pt.solve_index = static_cast<std::int32_t>(index);
+  pt.robots = static_cast<std::int8_t>(robots_);
+  pt.admm_iterations = static_cast<std::int8_t>(mpc_->info.admm_iterations);
+  pt.sqp_iterations = static_cast<std::int8_t>(mpc_->info.sqp_iterations);
+  pt.status = static_cast<std::int8_t>(mpc_->info.status);
+  pt.residual = mpc_->info.residual;
+  const LatencyStats s = mpc_->hist[kMpcSolve].Stats();
+  pt.solve_ms = s.max_us * 1e-3;
+  pt.critical_path_ms = static_cast<double>(mpc_->info.payload_ns + mpc_->info.robots_ns) * 1e-6;
+  if (mpc_->payload.nodes > 0) {
+    const std::array<double, 4>& q = mpc_->payload.pose[0];
+    pt.payload_position = {q[0], q[1], q[2]};
+    pt.payload_rpy = {0.0, 0.0, q[3]};
+  }
+  pt.goal_position = goal_;
+  pt.goal_yaw = goal_yaw_;
+  slots_->plan.Publish();
+  latest_plan_stamp_.store(p.stamp_ns, std::memory_order_release);
+  plans_published_.store(index, std::memory_order_release);
+}
+
+// ---- the supervisor (TeamSafety) -----------------------------------------------------------
+// Runs once per control period in one thread: the stepper with the simulated HAL (so it is
+// deterministic in lockstep), wbc-0 otherwise.
+void TeamRuntime::Supervise(std::int64_t now_ns) noexcept {
+  std::array<RobotSafetyInputs, hal::kMaxRobots> in{};
+  for (int i = 0; i < robots_; ++i) {
+    RobotLoop& L = *robot_[static_cast<std::size_t>(i)];
+    (void)L.safety_out.Update();
+    in[static_cast<std::size_t>(i)] = L.safety_out.Read();
+  }
+  TeamSafetyInputs team;
+  const std::int64_t plan_stamp = latest_plan_stamp_.load(std::memory_order_acquire);
+  team.plan_valid = plan_stamp >= 0;
+  team.plan_age = team.plan_valid ? static_cast<double>(now_ns - plan_stamp) * 1e-9 : 1e9;
+  team.mpc_consecutive_overruns = mpc_->consecutive_overruns.load(std::memory_order_relaxed);
+
+  // Operator requests: the stop sequence, then LCM mode requests, then the autonomous
+  // sequencer (boot → passive → damping → stand-up → ready → carry).
+  OperatorRequest req = OperatorRequest::kNone;
+  if (g_signal.load(std::memory_order_relaxed) != 0 && stop_requested_ns_ < 0) {
+    stop_requested_ns_ = now_ns;
+    stopping_.store(true, std::memory_order_release);
+  }
+  ModeCommand mc;
+  if (slots_->mode_requests.Pop(&mc) == base::RtStatus::kOk) {
+    req = static_cast<OperatorRequest>(mc.request);
+    if (req == OperatorRequest::kStop) operator_stop_ = true;
+    if (req == OperatorRequest::kHold) operator_hold_ = true;
+    if (req == OperatorRequest::kCarry || req == OperatorRequest::kStand) {
+      operator_hold_ = false;
+      operator_stop_ = false;
+    }
+  }
+  if (stop_requested_ns_ >= 0) {
+    req = OperatorRequest::kStop;
+  } else if (req == OperatorRequest::kNone && o_.auto_carry && !operator_stop_) {
+    bool any_passive = false, any_damping = false;
+    for (int i = 0; i < robots_; ++i) {
+      any_passive = any_passive || safety_->mode(i) == Mode::kPassive;
+      any_damping = any_damping || safety_->mode(i) == Mode::kDamping;
+    }
+    if (any_passive) {
+      req = OperatorRequest::kEnable;
+    } else if (any_damping) {
+      req = OperatorRequest::kStand;
+    } else if (safety_->AllIn(Mode::kReady) && !operator_hold_) {
+      req = OperatorRequest::kCarry;
+    }
+  }
+  team.request = req;
+  safety_->Step(now_ns, team, in);
+  Transition tr;
+  while (safety_->transitions().Pop(&tr) == base::RtStatus::kOk) {
+    (void)telemetry_transitions_.Push(tr);
+    (void)log_transitions_.Push(tr);
+  }
+  for (int i = 0; i < robots_; ++i) {
+    robot_[static_cast<std::size_t>(i)]->mode.store(static_cast<std::uint8_t>(safety_->mode(i)),
+                                                    std::memory_order_release);
+  }
+  // End of the stop sequence: damping long enough, then the loops end.
+  if (stop_requested_ns_ >= 0 &&
+      now_ns - stop_requested_ns_ >= static_cast<std::int64_t>(o_.shutdown_damping_s * 1e9)) {
+    stop_at_ns_.store(now_ns, std::memory_order_release);
+  }
+}
+
+// ---- one robot's control cycle -------------------------------------------------------------
+void TeamRuntime::Reference(RobotLoop* L, Mode m, std::int64_t now_ns) noexcept {
+  const double t = static_cast<double>(now_ns) * 1e-9;
+  const double mass = sample_.mass;
+  if (m != L->last_mode) {
+    // Mode entry: fix what the new mode holds.
+    if (m == Mode::kStandUp) {
+      L->standup_from = L->wbc->kinematics().p_com;
+      if (!L->standup_from.allFinite()) L->standup_from = L->nominal.p_com;
+    } else if (m == Mode::kReady) {
+      if (L->last_mode == Mode::kCarry) {
+        // Hold the last carry reference at rest; a foot in swing finishes its step down.
+        L->hold = L->ref;
+        L->hold.dr.setZero();
+        L->hold.ddr.setZero();
+        L->hold.w.setZero();
+        L->hold.dw.setZero();
+        L->hold.v_hand.setZero();
+        L->hold.a_hand.setZero();
+        L->hold.w_hand.setZero();
+        for (int f = 0; f < hal::kFeet; ++f) {
+          const auto k = static_cast<std::size_t>(f);
+          L->hold.v_foot[k].setZero();
+          L->hold.a_foot[k].setZero();
+          L->hold_stance[k] = L->ref.stance[k];
+          if (!L->hold_stance[k]) L->hold.p_foot[k].z() = L->nominal.p_foot[k].z();
+        }
+      } else {
+        StandReference(*L, mass, L->nominal.p_com, &L->hold);
+        L->hold_stance = {true, true, true, true};
+      }
+    }
+    L->last_mode = m;
+    L->mode_since_ns = now_ns;
+  }
+  const double since = static_cast<double>(now_ns - L->mode_since_ns) * 1e-9;
+  switch (m) {
+    case Mode::kStandUp: {
+      constexpr double kStandUpS = 0.5;
+      const double s = std::min(1.0, since / kStandUpS);
+      const double w = s * s * (3.0 - 2.0 * s);
+      const Eigen::Vector3d com = (1.0 - w) * L->standup_from + w * L->nominal.p_com;
+      StandReference(*L, mass, com, &L->ref);
+      break;
+    }
+    case Mode::kReady: {
+      // Feet still in swing touch down where they are (their height reached the ground).
+      const control::RobotKinematics& k = L->wbc->kinematics();
+      int n_stance = 0;
+      for (int f = 0; f < hal::kFeet; ++f) {
+        const auto fi = static_cast<std::size_t>(f);
+        if (!L->hold_stance[fi] && k.p_foot[fi].z() <= L->nominal.p_foot[fi].z() + 0.01) {
+          L->hold_stance[fi] = true;
+          L->hold.p_foot[fi] = k.p_foot[fi];
+        }
+        n_stance += L->hold_stance[fi] ? 1 : 0;
+      }
+      L->ref = L->hold;
+      const double fz = n_stance > 0 ? (mass * 9.81 + L->payload_share) / n_stance : 0.0;
+      for (int f = 0; f < hal::kFeet; ++f) {
+        const auto fi = static_cast<std::size_t>(f);
+        L->ref.stance[fi] = L->hold_stance[fi];
+        L->ref.f_foot[fi] = L->hold_stance[fi] ? Eigen::Vector3d(0.0, 0.0, fz) : Eigen::Vector3d::Zero();
+      }
+      break;
+    }
+    case Mode::kCarry:
+      if (!L->have_plan ||
+          control::SampleRobotPlan(*L->plan, L->index, t, sample_, &L->ref) == control::PlanStatus::kInvalid) {
+        L->ref = L->hold;
+      }
+      break;
+    default:
+      break;
+  }
+}
+
+void TeamRuntime::RobotCycle(RobotLoop* L) noexcept {
+  const std::int64_t c0 = base::ThreadCpuNowNs();
+  const hal::HalStatus hs = L->hal->Read(&L->state);
+  if (hs != hal::HalStatus::kOk && hs != hal::HalStatus::kStale) ++L->summary.hal_errors;
+  L->state.stamp_ns -= origin_ns_;
+  const std::int64_t now_ns = L->state.stamp_ns;
+  const std::int64_t c1 = base::ThreadCpuNowNs();
+
+  // Plan: a fresh one replaces this robot's slice.
+  if (L->plan_in.Update()) {
+    const RobotPlanMsg& m = L->plan_in.Read();
+    control::Plan& p = *L->plan;
+    p.stamp_ns = m.stamp_ns;
+    p.t0 = m.t0;
+    p.nodes = m.nodes;
+    p.t = m.t;
+    p.robots = robots_;
+    p.robot[static_cast<std::size_t>(L->index)] = m.robot;
+    L->payload_plan = m.payload;
+    L->have_plan = true;
+  }
+  if (sim_) {
+    (void)L->truth_in.Update();
+    L->truth = L->truth_in.Read();
+  }
+
+  // Estimate (or the simulator's state with --ground-truth).
+  est::GaitHint hint;
+  const Mode m = static_cast<Mode>(L->mode.load(std::memory_order_acquire));
+  if (m == Mode::kCarry && L->have_plan) {
+    hint.valid = true;
+    hint.planned_contact = L->ref.stance;
+  }
+  const est::EstimatorStatus es = L->estimator->Update(L->state, hint, &L->estimate);
+  // A repeated reading (wall clock: the WBC ran before the next state) is not a fault.
+  if (es != est::EstimatorStatus::kOk && es != est::EstimatorStatus::kStaleInput) ++L->summary.estimator_faults;
+  if (o_.ground_truth) {
+    const sim_hal::RobotTruth& tr = L->truth;
+    L->base.p_WB = Eigen::Vector3d(tr.p_WB[0], tr.p_WB[1], tr.p_WB[2]);
+    L->base.quat_WB = tr.quat_WB;
+    L->base.v_WB = Eigen::Vector3d(tr.v_WB[0], tr.v_WB[1], tr.v_WB[2]);
+    const Eigen::Matrix3d R = control::QuatToRotation(tr.quat_WB);
+    L->base.w_B.noalias() = R.transpose() * Eigen::Vector3d(tr.w_WB[0], tr.w_WB[1], tr.w_WB[2]);
+  } else {
+    est::ToBaseState(L->estimate, &L->base);
+  }
+  const std::int64_t c2 = base::ThreadCpuNowNs();
+
+  // Command: the state machine's own command, or the WBC's.
+  Reference(L, m, now_ns);
+  control::WbcStatus ws = control::WbcStatus::kOk;
+  const bool state_finite = AllFinite(L->state) && BaseFinite(L->base);
+  if (!SafetyCommand(m, damping_kd_, &L->cmd)) {
+    if (state_finite) {
+      ws = L->wbc->Step(L->state, L->base, L->ref, &L->cmd);
+      if (ws != control::WbcStatus::kOk) ++L->summary.wbc_fallbacks;
+    } else {
+      L->cmd = hal::DampingCommand(damping_kd_);
+    }
+  }
+  // A NaN anywhere is a fault, never a command.
+  const bool cmd_ok = hal::IsSendable(L->cmd);
+  if (!cmd_ok) {
+    ++L->summary.nan_commands;
+    L->cmd = hal::DampingCommand(damping_kd_);
+  }
+  L->cmd.stamp_ns = now_ns;
+  const std::int64_t c3 = base::ThreadCpuNowNs();
+
+  // Safety inputs and the observation, published before Write: in lockstep the stepper
+  // reads them after every robot has written.
+  RobotSafetyInputs& si = L->safety_out.WriteSlot();
+  si.hal_active = L->hal->lifecycle() == hal::Lifecycle::kActive;
+  si.hal_fault = L->hal->lifecycle() == hal::Lifecycle::kFault;
+  si.can_damping = false;
+  si.finite = state_finite && cmd_ok && L->estimate.p_WB.allFinite();
+  const control::JointLimits& lim = L->wbc->model().limits();
+  bool beyond = false;
+  constexpr double kLimitMargin = 0.1;  // rad past the model's range
+  for (int j = 0; j < hal::kJoints; ++j) {
+    const auto k = static_cast<std::size_t>(j);
+    const double q = L->state.joints[k].q;
+    beyond = beyond || q < lim.q_min[k] - kLimitMargin || q > lim.q_max[k] + kLimitMargin;
+  }
+  si.joint_limit_exceeded = beyond;
+  const Eigen::Vector3d& ypr = o_.ground_truth ? YprOfQuat(L->truth.quat_WB) : L->estimate.ypr;
+  si.roll = ypr(2);
+  si.pitch = ypr(1);
+  si.stand_up_done = m == Mode::kStandUp && now_ns - L->mode_since_ns >= 500'000'000;
+  L->safety_out.Publish();
+
+  ObservedRobot& ob = L->observed_out.WriteSlot();
+  ob.stamp_ns = now_ns;
+  for (int a = 0; a < 3; ++a) {
+    ob.p_WB[static_cast<std::size_t>(a)] = L->base.p_WB(a);
+    ob.ypr[static_cast<std::size_t>(a)] = L->estimate.ypr(a);
+    ob.v_WB[static_cast<std::size_t>(a)] = L->base.v_WB(a);
+    ob.p_WCom[static_cast<std::size_t>(a)] = L->estimate.p_WCom(a);
+    ob.p_WHand[static_cast<std::size_t>(a)] = L->estimate.p_WH(a);
+  }
+  L->observed_out.Publish();
+
+  const hal::HalStatus ws_hal = L->hal->Write(L->cmd);
+  if (ws_hal != hal::HalStatus::kOk && ws_hal != hal::HalStatus::kNotActive) ++L->summary.hal_errors;
+  const std::int64_t c4 = base::ThreadCpuNowNs();
+
+  L->hist[kStageRead].Record(c1 - c0);
+  L->hist[kStageEstimate].Record(c2 - c1);
+  L->hist[kStageWbc].Record(c3 - c2);
+  L->hist[kStageWrite].Record(c4 - c3);
+  L->hist[kStageCycle].Record(c4 - c0);
+
+  // Tracking statistics, telemetry and the log row.
+  const bool commanded = m == Mode::kStandUp || m == Mode::kReady || m == Mode::kCarry;
+  const control::WbcDiagnostics& d = L->wbc->diagnostics();
+  if (commanded) {
+    RobotSummary& s = L->summary;
+    s.base_err_max = std::max(s.base_err_max, d.base_pos_error);
+    L->base_err_sum += d.base_pos_error;
+    ++L->base_err_n;
+    for (double e : d.foot_error) s.foot_err_max = std::max(s.foot_err_max, e);
+    s.hand_err_max = std::max(s.hand_err_max, d.hand_pos_error);
+  }
+  std::array<double, 6> truth_pose{};
+  if (sim_) {
+    truth_pose = PoseOf(L->truth.p_WB, YprOfQuat(L->truth.quat_WB));
+    const double ep = std::sqrt((L->estimate.p_WB - Eigen::Vector3d(truth_pose[0], truth_pose[1], truth_pose[2])).squaredNorm());
+    const double ea = std::max(std::abs(WrapPi(L->estimate.ypr(2) - truth_pose[3])),
+                               std::max(std::abs(WrapPi(L->estimate.ypr(1) - truth_pose[4])),
+                                        std::abs(WrapPi(L->estimate.ypr(0) - truth_pose[5]))));
+    L->summary.est_pos_err_max = std::max(L->summary.est_pos_err_max, ep);
+    L->summary.est_att_err_max = std::max(L->summary.est_att_err_max, ea);
+  } else {
+    truth_pose.fill(std::nan(""));
+  }
+  RobotTelemetry& rt = slots_->robot[static_cast<std::size_t>(L->index)].WriteSlot();
+  rt.t_ns = now_ns;
+  rt.mode = m;
+  rt.state = L->state;
+  for (int a = 0; a < 3; ++a) {
+    const auto k = static_cast<std::size_t>(a);
+    rt.base_position[k] = L->estimate.p_WB(a);
+    rt.base_rpy[k] = L->estimate.ypr(2 - a);
+    rt.base_velocity[k] = L->estimate.v_WB(a);
+    rt.base_omega[k] = L->estimate.w_WB(a);
+  }
+  for (int f = 0; f < hal::kFeet; ++f) {
+    rt.contact[static_cast<std::size_t>(f)] = L->estimate.contact.contact[static_cast<std::size_t>(f)] ? 1 : 0;
+  }
+  slots_->robot[static_cast<std::size_t>(L->index)].Publish();
+
+  if (L->log) {
+    RobotLogRow row;
+    row.cycle = L->iterations;
+    row.t = static_cast<double>(now_ns) * 1e-9;
+    row.truth = truth_pose;
+    const Eigen::Vector3d& e = L->estimate.ypr;
+    row.estimate = {L->estimate.p_WB.x(), L->estimate.p_WB.y(), L->estimate.p_WB.z(), e(2), e(1), e(0)};
+    row.mode = static_cast<std::int32_t>(m);
+    row.wbc_status = static_cast<std::int32_t>(ws);
+    row.est_status = static_cast<std::int32_t>(es);
+    row.base_err = d.base_pos_error;
+    row.base_rot_err = d.base_rot_error;
+    row.foot_err = d.foot_error;
+    row.hand_err = d.hand_pos_error;
+    row.wrench_plan = {L->ref.f_hand.x(), L->ref.f_hand.y(), L->ref.f_hand.z(),
+                       L->ref.tau_hand.x(), L->ref.tau_hand.y(), L->ref.tau_hand.z()};
+    row.wrench_act = {L->truth.f_handle_W[0], L->truth.f_handle_W[1], L->truth.f_handle_W[2],
+                      L->truth.tau_handle_W[0], L->truth.tau_handle_W[1], L->truth.tau_handle_W[2]};
+    row.overruns = L->overruns;
+    // Planned payload pose at t (linear in the node times).
+    const PayloadPlan& pp = L->payload_plan;
+    row.payload_plan.fill(std::nan(""));
+    if (L->have_plan && pp.nodes > 0) {
+      const control::Plan& p = *L->plan;
+      int k = 0;
+      while (k + 1 < pp.nodes && p.t[static_cast<std::size_t>(k + 1)] <= row.t) ++k;
+      row.payload_plan = pp.pose[static_cast<std::size_t>(k)];
+      if (k + 1 < pp.nodes) {
+        const double t0 = p.t[static_cast<std::size_t>(k)], t1 = p.t[static_cast<std::size_t>(k + 1)];
+        const double a = t1 > t0 ? std::clamp((row.t - t0) / (t1 - t0), 0.0, 1.0) : 0.0;
+        for (int c = 0; c < 4; ++c) {
+          row.payload_plan[static_cast<std::size_t>(c)] =
+              (1.0 - a) * pp.pose[static_cast<std::size_t>(k)][static_cast<std::size_t>(c)] +
+              a * pp.pose[static_cast<std::size_t>(k + 1)][static_cast<std::size_t>(c)];
+        }
+      }
+    }
+    (void)L->log->Push(row);
+  }
+  LoopTelemetry& lt = slots_->loop[static_cast<std::size_t>(L->index)].WriteSlot();
+  lt.t_ns = now_ns;
+  lt.iterations = L->iterations + 1;
+  lt.overruns = L->overruns;
+  lt.period_us = static_cast<double>(period_ns_) * 1e-3;
+  lt.wake_latency_us_max = static_cast<double>(L->hist[kStageWake].max_ns()) * 1e-3;
+  lt.compute_us_last = static_cast<double>(c4 - c0) * 1e-3;
+  lt.compute_us_max = static_cast<double>(L->hist[kStageCycle].max_ns()) * 1e-3;
+  slots_->loop[static_cast<std::size_t>(L->index)].Publish();
+  ++L->iterations;
+  now_ns_.store(now_ns, std::memory_order_relaxed);
+}
+
+// ---- threads -------------------------------------------------------------------------------
+void TeamRuntime::WbcThread(RobotLoop* L, int thread_index) {
+  Prologue(thread_index, requests_[static_cast<std::size_t>(thread_index)], &L->grant);
+  if (!WaitGate()) return;
+  if (o_.hooks.rt_thread_started) o_.hooks.rt_thread_started(o_.hooks.ctx, thread_index);
+  if (lockstep_) {
+    std::uint32_t seen = tick_.generation();
+    while (!stop_.load(std::memory_order_acquire)) {
+      RobotCycle(L);
+      (void)tick_.WaitForChange(seen);
+      seen = tick_.generation();
+    }
+  } else {
+    base::PeriodicTimer timer(period_ns_);
+    timer.Start();
+    while (!stop_.load(std::memory_order_acquire)) {
+      const base::RtStatus ws = timer.WaitNext();
+      (void)ws;
+      if (stop_.load(std::memory_order_acquire)) break;
+      L->hist[kStageWake].Record(timer.last_wake_latency_ns());
+      RobotCycle(L);
+      L->overruns = timer.overruns();
+      if (!sim_ && L->index == 0) {
+        const std::int64_t now = L->state.stamp_ns;
+        Supervise(now);
+        if (now >= end_ns_ && end_ns_ > 0 && stop_requested_ns_ < 0) {
+          stop_at_ns_.store(now, std::memory_order_release);
+        }
+        const std::int64_t s = stop_at_ns_.load(std::memory_order_acquire);
+        if (s >= 0) stop_.store(true, std::memory_order_release);
+      }
+    }
+  }
+  Epilogue(thread_index);
+}
+
+void TeamRuntime::MpcThread(int thread_index) {
+  Prologue(thread_index, requests_[static_cast<std::size_t>(thread_index)], &mpc_->grant);
+  const std::uint32_t gen0 = mpc_->start.generation();
+  if (!WaitGate()) return;
+  if (o_.hooks.rt_thread_started) o_.hooks.rt_thread_started(o_.hooks.ctx, thread_index);
+  if (lockstep_) {
+    std::uint32_t seen = gen0;
+    for (;;) {
+      (void)mpc_->start.WaitForChange(seen);
+      seen = mpc_->start.generation();
+      if (stop_.load(std::memory_order_acquire)) break;
+      Observe();
+      mpc_->observed.Arrive();
+      SolveOnce();
+      mpc_->done.Arrive();
+    }
+  } else {
+    base::PeriodicTimer timer(mpc_period_ns_);
+    timer.Start();
+    std::int64_t prev_overruns = 0;
+    int consecutive = 0;
+    while (!stop_.load(std::memory_order_acquire)) {
+      (void)timer.WaitNext();
+      if (stop_.load(std::memory_order_acquire)) break;
+      mpc_->hist[kMpcWake].Record(timer.last_wake_latency_ns());
+      const std::int64_t ov = timer.overruns();
+      consecutive = ov > prev_overruns ? consecutive + 1 : 0;
+      prev_overruns = ov;
+      mpc_->overruns = ov;
+      mpc_->consecutive_overruns.store(consecutive, std::memory_order_relaxed);
+      Observe();
+      const bool stopped = mpc_stop_ns_ >= 0 && mpc_->obs.stamp_ns >= mpc_stop_ns_;
+      if (stopped) continue;
+      SolveOnce();
+      PublishPlan();
+    }
+  }
+  Epilogue(thread_index);
+}
+
+void TeamRuntime::StepperThread(int thread_index) {
+  Prologue(thread_index, requests_[static_cast<std::size_t>(thread_index)], &stepper_->grant);
+  if (!WaitGate()) return;
+  if (o_.hooks.rt_thread_started) o_.hooks.rt_thread_started(o_.hooks.ctx, thread_index);
+  sim_hal::SimWorld& w = *world_;
+  std::int64_t next_mpc_ns = 0;
+  bool mpc_pending = false;
+  std::int64_t release_ns = 0;
+  base::PeriodicTimer timer(period_ns_);
+  if (!lockstep_) timer.Start();
+  if (has_payload_) {
+    // The payload's row for the initial state (cycle 0), beside the robots' first rows.
+    sim_hal::PayloadTruth pt;
+    w.CalcPayloadTruth(&pt);
+    payload_final_ = PoseOf(pt.p_W0, YprOfQuat(pt.quat_W0));
+    if (payload_log_) {
+      PayloadLogRow row;
+      row.pose = payload_final_;
+      (void)payload_log_->Push(row);
+    }
+  }
+  for (;;) {
+    if (lockstep_) {
+      (void)w.WaitForAllCommands();
+    } else {
+      (void)timer.WaitNext();
+      stepper_->hist[kStepWake].Record(timer.last_wake_latency_ns());
+      stepper_->overruns = timer.overruns();
+    }
+    const std::int64_t t_ns = w.time_ns();
+    Supervise(t_ns);
+    if (lockstep_) {
+      // MPC in simulated time: observe at t, release at t + latency.
+      if (t_ns >= next_mpc_ns) {
+        next_mpc_ns += mpc_period_ns_;
+        const bool stopped = mpc_stop_ns_ >= 0 && t_ns >= mpc_stop_ns_;
+        if (!mpc_pending && !stopped) {
+          mpc_->observed.Reset(1);
+          mpc_->done.Reset(1);
+          mpc_->start.Signal();
+          (void)mpc_->observed.Wait();
+          mpc_pending = true;
+          release_ns = t_ns + mpc_latency_ns_;
+        }
+      }
+      if (mpc_pending && t_ns + period_ns_ >= release_ns) {
+        (void)mpc_->done.Wait();
+        PublishPlan();
+        mpc_pending = false;
+      }
+    }
+    // End of the run: the duration, or the end of the stop sequence.
+    const std::int64_t stop_at = stop_at_ns_.load(std::memory_order_acquire);
+    const bool last = (t_ns + period_ns_ >= end_ns_ && stop_requested_ns_ < 0) || stop_at >= 0 ||
+                      sim_fault_.load(std::memory_order_relaxed);
+    const std::int64_t c0 = base::ThreadCpuNowNs();
+    const sim_hal::SimStatus st = w.StepControlPeriod();
+    stepper_->hist[kStepPhysics].Record(base::ThreadCpuNowNs() - c0);
+    if (st != sim_hal::SimStatus::kOk && sim_status_ == sim_hal::SimStatus::kOk) {
+      sim_status_ = st;
+      sim_fault_.store(true, std::memory_order_relaxed);
+    }
+    for (int i = 0; i < robots_; ++i) {
+      RobotLoop& L = *robot_[static_cast<std::size_t>(i)];
+      w.CalcRobotTruth(i, &L.truth_in.WriteSlot());
+      L.truth_in.Publish();
+    }
+    if (has_payload_) {
+      sim_hal::PayloadTruth pt;
+      w.CalcPayloadTruth(&pt);
+      payload_final_ = PoseOf(pt.p_W0, YprOfQuat(pt.quat_W0));
+      if (payload_log_) {
+        PayloadLogRow row;
+        row.cycle = stepper_cycle_ + 1;
+        row.t = static_cast<double>(w.time_ns()) * 1e-9;
+        row.pose = payload_final_;
+        (void)payload_log_->Push(row);
+      }
+    }
+    hash_ = FoldHash(hash_, w.StateHash());
+    ++stepper_cycle_;
+    ++stepper_->steps;
+    if (last) stop_.store(true, std::memory_order_release);
+    // Lockstep back-pressure on the CSV writer: never drop a row of a deterministic run.
+    if (lockstep_ && robot_[0]->log) {
+      while (robot_[0]->log->size() > kLogRingCapacity / 2 && !last) {
+        const timespec ts{0, 200'000};
+        nanosleep(&ts, nullptr);
+      }
+    }
+    if (lockstep_) tick_.Signal();
+    if (last) break;
+  }
+  if (lockstep_) {
+    // Release the mpc thread.
+    mpc_->start.Signal();
+  }
+  Epilogue(thread_index);
+}
+
+// ---- log -----------------------------------------------------------------------------------
+void WriteCsvHeader(std::FILE* f, int robots, bool payload) {
+  std::fprintf(f, "t");
+  for (int i = 0; i < robots; ++i) {
+    std::fprintf(f,
+                 ",r%d_true_x,r%d_true_y,r%d_true_z,r%d_true_roll,r%d_true_pitch,r%d_true_yaw"
+                 ",r%d_est_x,r%d_est_y,r%d_est_z,r%d_est_roll,r%d_est_pitch,r%d_est_yaw"
+                 ",r%d_mode,r%d_wbc_status,r%d_est_status,r%d_base_err,r%d_base_rot_err",
+                 i, i, i, i, i, i, i, i, i, i, i, i, i, i, i, i, i);
+    for (int f2 = 0; f2 < hal::kFeet; ++f2) std::fprintf(f, ",r%d_foot%d_err", i, f2);
+    std::fprintf(f,
+                 ",r%d_hand_err,r%d_f_plan_x,r%d_f_plan_y,r%d_f_plan_z,r%d_tau_plan_x,r%d_tau_plan_y"
+                 ",r%d_tau_plan_z,r%d_f_act_x,r%d_f_act_y,r%d_f_act_z,r%d_tau_act_x,r%d_tau_act_y"
+                 ",r%d_tau_act_z,r%d_overruns",
+                 i, i, i, i, i, i, i, i, i, i, i, i, i, i);
+  }
+  std::fprintf(f, ",payload_plan_x,payload_plan_y,payload_plan_z,payload_plan_yaw");
+  if (payload) std::fprintf(f, ",payload_x,payload_y,payload_z,payload_roll,payload_pitch,payload_yaw");
+  std::fprintf(f, "\n");
+}
+
+void TeamRuntime::DrainLogs(bool final_drain) {
+  if (!csv_) return;
+  // Merge one row per robot (and the payload's) per cycle, in cycle order.
+  for (;;) {
+    bool all = true;
+    for (auto& L : robot_) all = all && L->log->size() > 0;
+    if (has_payload_ && payload_log_) all = all && payload_log_->size() > 0;
+    if (!all) break;
+    std::array<RobotLogRow, hal::kMaxRobots> rows{};
+    for (auto& L : robot_) (void)L->log->Pop(&rows[static_cast<std::size_t>(L->index)]);
+    PayloadLogRow prow;
+    if (has_payload_ && payload_log_) (void)payload_log_->Pop(&prow);
+    std::fprintf(csv_, "%.4f", rows[0].t);
+    for (int i = 0; i < robots_; ++i) {
+      const RobotLogRow& r = rows[static_cast<std::size_t>(i)];
+      for (double v : r.truth) std::fprintf(csv_, ",%.5f", v);
+      for (double v : r.estimate) std::fprintf(csv_, ",%.5f", v);
+      std::fprintf(csv_, ",%s,%d,%d,%.5f,%.5f", ToString(static_cast<Mode>(r.mode)), r.wbc_status,
+                   r.est_status, r.base_err, r.base_rot_err);
+      for (double v : r.foot_err) std::fprintf(csv_, ",%.5f", v);
+      std::fprintf(csv_, ",%.5f", r.hand_err);
+      for (double v : r.wrench_plan) std::fprintf(csv_, ",%.3f", v);
+      for (double v : r.wrench_act) std::fprintf(csv_, ",%.3f", v);
+      std::fprintf(csv_, ",%lld", static_cast<long long>(r.overruns));
+    }
+    for (double v : rows[0].payload_plan) std::fprintf(csv_, ",%.5f", v);
+    if (has_payload_) {
+      for (double v : prow.pose) std::fprintf(csv_, ",%.5f", v);
+      // Payload tracking error against the plan (position, yaw).
+      if (std::isfinite(rows[0].payload_plan[0])) {
+        const double dx = prow.pose[0] - rows[0].payload_plan[0];
+        const double dy = prow.pose[1] - rows[0].payload_plan[1];
+        const double dz = prow.pose[2] - rows[0].payload_plan[2];
+        payload_track_pos_max_ = std::max(payload_track_pos_max_, std::sqrt(dx * dx + dy * dy + dz * dz));
+        payload_track_yaw_max_ = std::max(payload_track_yaw_max_, std::abs(WrapPi(prow.pose[5] - rows[0].payload_plan[3])));
+      }
+    }
+    std::fprintf(csv_, "\n");
+  }
+  (void)final_drain;
+}
+
+void TeamRuntime::DrainTransitions() {
+  Transition tr;
+  while (log_transitions_.Pop(&tr) == base::RtStatus::kOk) {
+    transitions_.push_back(tr);
+    if (!o_.quiet) {
+      std::printf("  [%8.3f s] robot %d: %s -> %s (%s)\n", static_cast<double>(tr.t_ns) * 1e-9, tr.robot,
+                  ToString(tr.from), ToString(tr.to), ToString(tr.why));
+    }
+  }
+}
+
+// ---- the run -------------------------------------------------------------------------------
+int TeamRuntime::Run(RunResult* result) {
+  SignalScope signals;
+  int rc = Setup();
+  if (rc != kExitOk) return rc;
+  const bool locked = base::LockAllMemory() == base::RtStatus::kOk;
+
+  rc = StartThreads();
+  if (rc != kExitOk) {
+    abort_.store(true);
+    gate_.Signal();
+    for (std::thread& t : threads_) t.join();
+    return rc;
+  }
+  // What the OS granted, per RT thread.
+  bool all_granted = locked;
+  std::vector<std::string> grant_lines;
+  auto add_grant = [&](const base::ThreadGrant& g) {
+    char line[160];
+    base::FormatGrant(g, line, sizeof(line));
+    grant_lines.emplace_back(line);
+    all_granted = all_granted && g.all_granted();
+  };
+  for (auto& L : robot_) add_grant(L->grant);
+  add_grant(mpc_->grant);
+  if (sim_) add_grant(stepper_->grant);
+  if (!o_.quiet) {
+    std::printf("aclm: threads (policy, priority, CPUs as granted):\n");
+    for (const std::string& g : grant_lines) std::printf("  %s\n", g.c_str());
+    std::printf("  memory: %s\n", locked ? "mlockall granted, stacks pre-faulted"
+                                         : "mlockall REFUSED (pages may fault on deadlines)");
+  }
+  if (result) {
+    result->grants = grant_lines;
+    result->all_rt_granted = all_granted;
+  }
+  if (!sim_ && !all_granted && !o_.allow_non_rt) {
+    std::fprintf(stderr,
+                 "aclm: refusing to drive motors: a requested real-time setting was not granted "
+                 "(see the lines above); fix it (root, --cpus, ulimit -l) or pass --allow-non-rt\n");
+    if (result) result->rt_refused = true;
+    abort_.store(true);
+    gate_.Signal();
+    for (std::thread& t : threads_) t.join();
+    return kExitRtRefused;
+  }
+
+  // CAN: open the buses and hand the motors over (motor mode) only now.
+  if (!sim_) {
+    std::string error;
+    RobotLoop& L = *robot_[0];
+    L.can_hal = hal::can::CanRobotHal::OpenSocketCan(can_config_, &can_clock_, &error);
+    if (!L.can_hal) {
+      std::fprintf(stderr, "aclm: --hal can: %s\n", error.c_str());
+      abort_.store(true);
+      gate_.Signal();
+      for (std::thread& t : threads_) t.join();
+      return kExitFailure;
+    }
+    L.hal = L.can_hal.get();
+  }
+  for (auto& L : robot_) {
+    const hal::HalStatus a = L->hal->Activate();
+    if (a != hal::HalStatus::kOk) {
+      std::fprintf(stderr, "aclm: robot %d: HAL activation failed: %s\n", L->index, hal::ToString(a));
+      abort_.store(true);
+      gate_.Signal();
+      for (std::thread& t : threads_) t.join();
+      for (auto& R : robot_) (void)R->hal->Deactivate();
+      return kExitFailure;
+    }
+  }
+  if (!sim_) {
+    RobotLoop& L = *robot_[0];
+    (void)L.hal->Read(&L.state);
+    origin_ns_ = L.state.stamp_ns;
+    L.state.stamp_ns = 0;
+    const sim_hal::RobotPlacement& pl = spec_.robots[0];
+    (void)L.estimator->Initialize(L.state, pl.x, pl.y, pl.ground_z + 0.04);
+    L.estimate = L.estimator->estimate();
+    est::ToBaseState(L.estimate, &L.base);
+  }
+  // Plan source (the one line that picks the MPC).
+  std::vector<control::RobotNominal> nominal;
+  for (auto& L : robot_) {
+    ComputeNominal(L.get());
+    nominal.push_back(L->nominal);
+    StandReference(*L, sample_.mass, L->nominal.p_com, &L->hold);
+    L->ref = L->hold;
+  }
+  {
+    ReferenceSourceSettings rs;
+    const ScenarioConfig& sc = scenario_.scenario;
+    rs.reference.mass = sample_.mass;
+    rs.reference.payload_share = robot_[0]->payload_share;
+    rs.reference.nodes = std::min(control::kPlanMaxNodes, static_cast<int>(std::llround(sc.mpc.horizon / sc.mpc.dt)));
+    rs.reference.node_dt = sc.mpc.dt;
+    rs.reference.walk_speed = sc.speed;
+    rs.reference.swing_s = sc.gait.swing;
+    rs.reference.double_support_s = std::max(0.0, 0.5 * sc.gait.cycle - sc.gait.swing);
+    rs.reference.swing_apex = sc.gait.swing_apex;
+    rs.reference.trot_in_place_s = 1.0;
+    const Eigen::Vector3d d(goal_[0] - sc.start_position[0], goal_[1] - sc.start_position[1], 0.0);
+    rs.reference.walk_distance = d.norm();
+    rs.reference.enable_walk = d.norm() > 1e-3;
+    rs.reference.enable_trot = sc.gait.type == "trot";
+    if (d.norm() > 1e-3) rs.reference.walk_direction = d.normalized();
+    rs.payload_start = sc.start_position;
+    rs.payload_yaw = sc.start_yaw;
+    mpc_->source = MakeReferencePlanSource(rs, nominal.data(), robots_);
+  }
+
+  // Telemetry and commands (non-RT threads). A failure never stops control.
+  if (o_.telemetry) {
+    TelemetryConfig tc;
+    tc.lcm_url = o_.lcm_url;
+    tc.robots = robots_;
+    tc.loops = static_cast<int>(kMpcLoopId) + 1;
+    telemetry_ = std::make_unique<TelemetryService>(tc, slots_.get());
+    std::string error;
+    if (!telemetry_->Start(&error)) {
+      std::fprintf(stderr, "aclm: telemetry disabled: %s\n", error.c_str());
+      telemetry_.reset();
+    }
+  }
+  if (!o_.log.empty()) {
+    csv_ = std::fopen(o_.log.c_str(), "w");
+    if (!csv_) {
+      std::fprintf(stderr, "aclm: cannot write --log '%s'\n", o_.log.c_str());
+    } else {
+      WriteCsvHeader(csv_, robots_, has_payload_);
+    }
+  }
+  if (!o_.quiet) {
+    std::printf("aclm: scenario %s, %d robot(s), hal %s, clock %s, %.1f s, WBC %.0f Hz, MPC %.0f Hz (%s)%s\n",
+                scenario_.scenario.name.c_str(), robots_, o_.hal.c_str(), o_.clock.c_str(),
+                static_cast<double>(end_ns_) * 1e-9, 1e9 / static_cast<double>(period_ns_),
+                1e9 / static_cast<double>(mpc_period_ns_), mpc_->source->name(),
+                o_.ground_truth ? ", ground-truth base state" : "");
+    std::fflush(stdout);
+  }
+
+  // Go.
+  gate_.Signal();
+  std::int64_t next_progress_ns = 1'000'000'000;
+  while (!stop_.load(std::memory_order_acquire)) {
+    const timespec ts{0, 20'000'000};
+    nanosleep(&ts, nullptr);
+    DrainTransitions();
+    DrainLogs(false);
+    const std::int64_t now = now_ns_.load(std::memory_order_relaxed);
+    if (!o_.quiet && now >= next_progress_ns) {
+      next_progress_ns += 1'000'000'000;
+      std::printf("  t = %5.1f s", static_cast<double>(now) * 1e-9);
+      for (auto& L : robot_) {
+        std::printf("  r%d %s x %.2f z %.2f", L->index, ToString(static_cast<Mode>(L->mode.load())),
+                    L->estimate.p_WB.x(), L->estimate.p_WB.z());
+      }
+      if (has_payload_) std::printf("  payload x %.2f", payload_final_[0]);
+      std::printf("\n");
+      std::fflush(stdout);
+    }
+  }
+  // The loops have ended: wake anything still waiting, join.
+  tick_.Signal();
+  mpc_->start.Signal();
+  for (std::thread& t : threads_) t.join();
+  threads_.clear();
+  DrainTransitions();
+  DrainLogs(true);
+
+  // Motors: damping was commanded by the stop sequence; now leave motor mode.
+  for (auto& L : robot_) {
+    const hal::HalStatus d = L->hal->Deactivate();
+    if (!o_.quiet) {
+      std::printf("aclm: robot %d: motors deactivated (exit motor mode): %s\n", L->index, hal::ToString(d));
+    }
+  }
+  if (telemetry_) {
+    telemetry_->PublishOnce(now_ns_.load());
+    telemetry_->Stop();
+  }
+  if (csv_) {
+    std::fclose(csv_);
+    csv_ = nullptr;
+  }
+  if (!o_.render.empty() && sim_) {
+    sim_hal::RenderOptions ro;
+    std::string error;
+    if (!sim_hal::RenderToPng(world_->model(), world_->data(), ro, o_.render, &error)) {
+      std::fprintf(stderr, "aclm: --render: %s\n", error.c_str());
+    } else if (!o_.quiet) {
+      std::printf("aclm: rendered %s\n", o_.render.c_str());
+    }
+  }
+  RunResult local;
+  RunResult* r = result ? result : &local;
+  r->grants = grant_lines;
+  r->all_rt_granted = all_granted;
+  r->stopped_by_signal = stop_requested_ns_ >= 0;
+  Summarize(r);
+  return r->exit_code;
+}
+
+void TeamRuntime::Summarize(RunResult* r) {
+  r->robots = robots_;
+  r->sim_time = static_cast<double>(now_ns_.load()) * 1e-9;
+  r->mpc_solves = mpc_->solves;
+  r->plans_published = plans_published_.load();
+  r->stepper_steps = stepper_->steps;
+  r->trace_hash = hash_;
+  r->transitions = transitions_;
+  bool any_fault = false;
+  for (auto& L : robot_) {
+    RobotSummary s = L->summary;
+    s.base_err_mean = L->base_err_n > 0 ? L->base_err_sum / static_cast<double>(L->base_err_n) : 0.0;
+    s.final_mode = safety_->mode(L->index);
+    any_fault = any_fault || s.final_mode == Mode::kFault;
+    r->robot[static_cast<std::size_t>(L->index)] = s;
+    r->wbc_iterations[static_cast<std::size_t>(L->index)] = L->iterations;
+  }
+  if (has_payload_) {
+    const double dx = payload_final_[0] - goal_[0], dy = payload_final_[1] - goal_[1];
+    r->goal_pos_err = std::sqrt(dx * dx + dy * dy);
+    r->goal_yaw_err = std::abs(WrapPi(payload_final_[5] - goal_yaw_));
+  }
+  r->payload_track_pos_max = payload_track_pos_max_;
+  r->payload_track_yaw_max = payload_track_yaw_max_;
+  if (telemetry_) {
+    r->telemetry_published = static_cast<std::int64_t>(telemetry_->counters().published.load());
+    r->telemetry_failures = static_cast<std::int64_t>(telemetry_->counters().publish_failures.load());
+  }
+  // Loop profiles.
+  r->loops.clear();
+  for (auto& L : robot_) {
+    LoopProfile lp;
+    lp.name = "wbc-" + std::to_string(L->index);
+    lp.period_s = static_cast<double>(period_ns_) * 1e-9;
+    lp.iterations = L->iterations;
+    lp.overruns = L->overruns;
+    for (int s = 0; s < kWbcStages; ++s) {
+      if (L->hist[static_cast<std::size_t>(s)].count() == 0) continue;
+      lp.stages.push_back(StageProfile{kWbcStageNames[s], "us", L->hist[static_cast<std::size_t>(s)]});
+    }
+    r->loops.push_back(std::move(lp));
+  }
+  {
+    LoopProfile lp;
+    lp.name = "mpc";
+    lp.period_s = mpc_->period_s;
+    lp.iterations = mpc_->solves;
+    lp.overruns = mpc_->overruns;
+    for (int s = 0; s < kMpcStages; ++s) {
+      if (mpc_->hist[static_cast<std::size_t>(s)].count() == 0) continue;
+      lp.stages.push_back(StageProfile{kMpcStageNames[s], "us", mpc_->hist[static_cast<std::size_t>(s)]});
+    }
+    r->loops.push_back(std::move(lp));
+  }
+  if (sim_) {
+    LoopProfile lp;
+    lp.name = "stepper";
+    lp.period_s = static_cast<double>(period_ns_) * 1e-9;
+    lp.iterations = stepper_->steps;
+    lp.overruns = stepper_->overruns;
+    for (int s = 0; s < kStepStages; ++s) {
+      if (stepper_->hist[static_cast<std::size_t>(s)].count() == 0) continue;
+      lp.stages.push_back(StageProfile{kStepStageNames[s], "us", stepper_->hist[static_cast<std::size_t>(s)]});
+    }
+    r->loops.push_back(std::move(lp));
+  }
+  r->exit_code = kExitOk;
+  if (sim_status_ != sim_hal::SimStatus::kOk) r->exit_code = kExitFailure;
+  else if (any_fault) r->exit_code = kExitRobotFault;
+
+  if (o_.quiet) return;
+  std::printf("aclm: summary after %.2f s (%lld control periods, %lld plans, source %s)%s\n", r->sim_time,
+              static_cast<long long>(r->wbc_iterations[0]), static_cast<long long>(r->plans_published),
+              mpc_->source ? mpc_->source->name() : "-", r->stopped_by_signal ? ", stopped by signal" : "");
+  if (sim_status_ != sim_hal::SimStatus::kOk) std::printf("  simulator fault: %s\n", sim_hal::ToString(sim_status_));
+  if (has_payload_) {
+    std::printf("  goal: payload at (%.3f, %.3f, %.3f) yaw %.3f; goal error %.3f m, %.2f deg\n", payload_final_[0],
+                payload_final_[1], payload_final_[2], payload_final_[5], r->goal_pos_err, r->goal_yaw_err * 180.0 / M_PI);
+    if (!o_.log.empty()) {
+      std::printf("  payload tracking vs plan: max %.3f m, %.2f deg\n", r->payload_track_pos_max,
+                  r->payload_track_yaw_max * 180.0 / M_PI);
+    }
+  }
+  for (int i = 0; i < robots_; ++i) {
+    const RobotSummary& s = r->robot[static_cast<std::size_t>(i)];
+    std::printf("  robot %d: final mode %s; base err mean %.3f max %.3f m, foot max %.3f m, hand max %.3f m;"
+                " estimate err max %.3f m %.3f rad; WBC fallbacks %lld, estimator faults %lld, NaN commands %lld\n",
+                i, ToString(s.final_mode), s.base_err_mean, s.base_err_max, s.foot_err_max, s.hand_err_max,
+                s.est_pos_err_max, s.est_att_err_max, static_cast<long long>(s.wbc_fallbacks),
+                static_cast<long long>(s.estimator_faults), static_cast<long long>(s.nan_commands));
+  }
+  for (const LoopProfile& lp : r->loops) {
+    std::printf("  %-8s %8lld iterations, %lld deadline misses", lp.name.c_str(), static_cast<long long>(lp.iterations),
+                static_cast<long long>(lp.overruns));
+    for (const StageProfile& sp : lp.stages) {
+      const LatencyStats st = sp.hist.Stats();
+      std::printf("; %s p50 %.0f max %.0f us", sp.name.c_str(), st.p50_us, st.max_us);
+    }
+    std::printf("\n");
+  }
+  if (o_.print_histograms) {
+    for (const LoopProfile& lp : r->loops) {
+      std::printf("%s:\n", lp.name.c_str());
+      for (const StageProfile& sp : lp.stages) sp.hist.Print(stdout, sp.name.c_str());
+    }
+  }
+  if (telemetry_) {
+    std::printf("  telemetry: %lld messages published, %lld failures\n", static_cast<long long>(r->telemetry_published),
+                static_cast<long long>(r->telemetry_failures));
+  }
+  std::fflush(stdout);
+}
+
+}  // namespace
+
+int RunTeam(const RunOptions& options, RunResult* result) {
+  auto runtime = std::make_unique<TeamRuntime>(options);
+  return runtime->Run(result);
+}
+
+std::vector<MemoryItem> MemoryBudget(int robots) {
+  std::vector<MemoryItem> v;
+  const std::size_t r = static_cast<std::size_t>(robots);
+  v.push_back({"control::Plan (mpc output, one)", sizeof(control::Plan), "heap, start-up"});
+  v.push_back({"control::Plan (per robot, WBC's slice)", r * sizeof(control::Plan), "heap, start-up"});
+  v.push_back({"plan triple buffer (per robot)", r * sizeof(base::TripleBuffer<RobotPlanMsg>), "3 x RobotPlanMsg"});
+  v.push_back({"RobotLoop (per robot, incl. histograms)", r * sizeof(RobotLoop), "heap, start-up"});
+  v.push_back({"  of which latency histograms", r * kWbcStages * sizeof(LatencyHistogram), ""});
+  v.push_back({"control::Wbc object (per robot)", r * sizeof(control::Wbc), "+ HQP problem/workspace"});
+  v.push_back({"control::HqpProblem (per robot)", r * sizeof(control::HqpProblem), "heap, WBC constructor"});
+  v.push_back({"control::HqpWorkspace (per robot)", r * sizeof(control::HqpWorkspace), "heap, WBC constructor"});
+  v.push_back({"control::HqpSolution (per robot)", r * sizeof(control::HqpSolution), "heap, WBC constructor"});
+  v.push_back({"estimation::StateEstimator (per robot)", r * sizeof(est::StateEstimator), "+ BaseKf"});
+  v.push_back({"estimation::BaseKf (per robot)", r * sizeof(est::BaseKf), "heap, estimator constructor"});
+  v.push_back({"MpcLoop (incl. histograms)", sizeof(MpcLoop), "heap, start-up"});
+  v.push_back({"TeamSafety", sizeof(TeamSafety), "heap, start-up"});
+  v.push_back({"TelemetrySlots", sizeof(TelemetrySlots), "heap, start-up"});
+  v.push_back({"CSV log ring (per robot, with --log)", r * sizeof(base::SpscRing<RobotLogRow, kLogRingCapacity>),
+               "heap, start-up"});
+  v.push_back({"CSV payload ring (with --log)", sizeof(base::SpscRing<PayloadLogRow, kLogRingCapacity>), "heap"});
+  v.push_back({"hal::can::CanRobotHal (per robot, CAN)", sizeof(hal::can::CanRobotHal), "heap, start-up"});
+  return v;
+}
+
+}  // namespace aclm::firmware

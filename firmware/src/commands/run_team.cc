@@ -1,0 +1,64 @@
+// aclm run-team: the whole team in one process on the simulated or the CAN HAL, with the
+// real RT threads (firmware/include/aclm/firmware/team_runtime.h, docs/firmware.md).
+// `aclm run` will point here once the team runtime replaces the single-loop runner.
+#include <cstdio>
+#include <memory>
+
+#include "aclm/firmware/command_registry.h"
+#include "aclm/firmware/team_runtime.h"
+
+namespace {
+
+using aclm::firmware::RunOptions;
+
+aclm::firmware::RunFn SetupRunTeam(CLI::App& cmd) {
+  auto o = std::make_shared<RunOptions>();
+  cmd.add_option("--hal", o->hal, "HAL backend: sim (MuJoCo) | can (SocketCAN)")
+      ->check(CLI::IsMember({"sim", "can"}))
+      ->capture_default_str();
+  cmd.add_option("--scenario", o->scenario, "scenario name (firmware/config/scenarios)")->capture_default_str();
+  cmd.add_option("--config", o->config_file, "scenario file instead of --scenario");
+  cmd.add_option("--config-dir", o->config_dirs, "extra configuration directory (searched first)");
+  cmd.add_option("--duration", o->duration, "seconds of run time (default: the scenario's)")
+      ->check(CLI::NonNegativeNumber);
+  cmd.add_option("--clock", o->clock, "sim (lockstep, deterministic) | wall (real time)")
+      ->check(CLI::IsMember({"sim", "wall"}))
+      ->capture_default_str();
+  cmd.add_flag("--rt", o->rt, "SCHED_FIFO for the RT threads (wbc 80, stepper 85, mpc 60)");
+  cmd.add_option("--cpus", o->cpus, "CPU list (0,1 or 0-3) for wbc-0..wbc-R-1, mpc, stepper, in this order");
+  cmd.add_flag("--allow-non-rt", o->allow_non_rt, "--hal can: run even when an RT setting was refused");
+  cmd.add_flag("--ground-truth", o->ground_truth, "sim: the WBC uses the simulator's base state");
+  cmd.add_option("--log", o->log, "CSV log, one row per WBC cycle");
+  cmd.add_option("--render", o->render, "PNG of the final state (sim)");
+  cmd.add_option("--seed", o->seed, "simulator sensor-noise seed")->capture_default_str();
+  cmd.add_option("--noise", o->noise, "sensor-noise scale (0: none, 1: the documented levels)")
+      ->check(CLI::NonNegativeNumber);
+  cmd.add_option("--lcm-url", o->lcm_url, "LCM provider for telemetry and commands")->capture_default_str();
+  cmd.add_flag("!--no-telemetry", o->telemetry, "do not start LCM telemetry");
+  cmd.add_option("--can-config", o->can_config, "CAN config name (config/can) or file")->capture_default_str();
+  cmd.add_option("--can-interfaces", o->can_interfaces, "override the bus interfaces: can0,can1,...");
+  cmd.add_flag("!--no-auto", o->auto_carry, "wait for LCM mode requests instead of sequencing to carry");
+  cmd.add_option("--mpc-stop-after", o->mpc_stop_after, "drill: the MPC stops publishing after S seconds");
+  cmd.add_flag("--histograms", o->print_histograms, "print latency histograms in the summary");
+  cmd.add_flag("--quiet", o->quiet, "no progress or summary");
+  auto memory = std::make_shared<int>(0);
+  cmd.add_option("--memory-budget", *memory, "print the static memory budget for R robots and exit");
+  return [o, memory] {
+    if (*memory > 0) {
+      std::size_t total = 0;
+      for (const aclm::firmware::MemoryItem& m : aclm::firmware::MemoryBudget(*memory)) {
+        std::printf("%-45s %10zu  %s\n", m.component.c_str(), m.bytes, m.note.c_str());
+        if (m.component.rfind("  ", 0) != 0) total += m.bytes;
+      }
+      std::printf("%-45s %10zu\n", "total (listed components)", total);
+      return 0;
+    }
+    return aclm::firmware::RunTeam(*o);
+  };
+}
+
+ACLM_REGISTER_COMMAND("", "run-team",
+                      "Run the whole team in one process with the RT threads (sim or CAN HAL)",
+                      SetupRunTeam);
+
+}  // namespace

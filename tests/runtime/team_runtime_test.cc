@@ -1,0 +1,253 @@
+// Whole runs of the team runtime on the simulated HAL (--clock sim, lockstep) and the CAN
+// refusal path. Each run is real: the RT threads, the plan hand-off, the safety supervisor.
+#include "aclm/firmware/team_runtime.h"
+
+#include <signal.h>
+#include <sys/wait.h>
+#include <unistd.h>
+
+#include <gtest/gtest.h>
+
+#include <array>
+#include <atomic>
+#include <chrono>
+#include <cstdio>
+#include <cstdlib>
+#include <fstream>
+#include <sstream>
+#include <string>
+#include <thread>
+
+#include "aclm/testing/alloc_guard.h"
+
+namespace aclm::firmware {
+namespace {
+
+std::string SourceDir() {
+  const char* s = std::getenv("ACLM_SOURCE_DIR");
+  return s ? s : ".";
+}
+std::string BinaryDir() {
+  const char* s = std::getenv("ACLM_BINARY_DIR");
+  return s ? s : ".";
+}
+
+RunOptions SimOptions(double duration) {
+  RunOptions o;
+  o.hal = "sim";
+  o.clock = "sim";
+  o.duration = duration;
+  o.config_dirs = {SourceDir() + "/firmware/config"};
+  o.lcm_url = "memq://";
+  o.quiet = true;
+  return o;
+}
+
+// Allocation counts per RT thread, from the thread itself (CountThisThread after set-up).
+struct ThreadAllocs {
+  static constexpr int kMax = 16;
+  std::array<testing::AllocCounts, kMax> at_start{};
+  std::array<testing::AllocCounts, kMax> at_end{};
+  std::array<std::atomic<int>, kMax> started{};
+  std::array<std::atomic<int>, kMax> finished{};
+  static void Started(void* ctx, int t) {
+    auto* self = static_cast<ThreadAllocs*>(ctx);
+    testing::CountThisThread(true);
+    self->at_start[static_cast<std::size_t>(t)] = testing::ThreadCounts();
+    self->started[static_cast<std::size_t>(t)].store(1);
+  }
+  static void Finished(void* ctx, int t) {
+    auto* self = static_cast<ThreadAllocs*>(ctx);
+    self->at_end[static_cast<std::size_t>(t)] = testing::ThreadCounts();
+    testing::CountThisThread(false);
+    self->finished[static_cast<std::size_t>(t)].store(1);
+  }
+  std::int64_t Delta(int t) const {
+    const auto k = static_cast<std::size_t>(t);
+    return (at_end[k].mallocs - at_start[k].mallocs) + (at_end[k].frees - at_start[k].frees) +
+           (at_end[k].news - at_start[k].news) + (at_end[k].deletes - at_start[k].deletes);
+  }
+};
+
+TEST(TeamRuntime, FiveSecondLockstepRunAllocatesNothingOnRtThreads) {
+  ASSERT_TRUE(testing::HooksInstalled());
+  ThreadAllocs allocs;
+  RunOptions o = SimOptions(5.0);
+  o.hooks.rt_thread_started = &ThreadAllocs::Started;
+  o.hooks.rt_thread_finished = &ThreadAllocs::Finished;
+  o.hooks.ctx = &allocs;
+  RunResult r;
+  const int rc = RunTeam(o, &r);
+  ASSERT_EQ(rc, kExitOk);
+  ASSERT_EQ(r.robots, 2);
+  const int threads = r.robots + 2;  // wbc-0, wbc-1, mpc, stepper
+  for (int t = 0; t < threads; ++t) {
+    EXPECT_EQ(allocs.started[static_cast<std::size_t>(t)].load(), 1) << "thread " << t;
+    EXPECT_EQ(allocs.finished[static_cast<std::size_t>(t)].load(), 1) << "thread " << t;
+    EXPECT_EQ(allocs.Delta(t), 0) << "thread " << t << " allocated after start-up";
+  }
+  // The loops did their full work: 5 s at 500 Hz per robot, 100 Hz plans, every robot carried.
+  for (int i = 0; i < r.robots; ++i) {
+    EXPECT_GE(r.wbc_iterations[static_cast<std::size_t>(i)], 2499) << "robot " << i;
+    EXPECT_EQ(r.robot[static_cast<std::size_t>(i)].final_mode, Mode::kCarry) << "robot " << i;
+    EXPECT_EQ(r.robot[static_cast<std::size_t>(i)].nan_commands, 0);
+  }
+  EXPECT_GE(r.stepper_steps, 2499);
+  EXPECT_GE(r.mpc_solves, 499);
+  EXPECT_GE(r.plans_published, 499);
+  EXPECT_NEAR(r.sim_time, 5.0, 0.01);
+}
+
+TEST(TeamRuntime, LockstepIsDeterministicForASeed) {
+  RunOptions o = SimOptions(1.0);
+  o.noise = 1.0;  // sensor noise on: the seed matters
+  o.seed = 7;
+  RunResult a, b, c;
+  ASSERT_EQ(RunTeam(o, &a), kExitOk);
+  ASSERT_EQ(RunTeam(o, &b), kExitOk);
+  o.seed = 8;
+  ASSERT_EQ(RunTeam(o, &c), kExitOk);
+  EXPECT_GE(a.stepper_steps, 499);
+  EXPECT_EQ(a.stepper_steps, b.stepper_steps);
+  EXPECT_EQ(a.trace_hash, b.trace_hash);
+  EXPECT_NE(a.trace_hash, c.trace_hash);
+  ASSERT_EQ(a.transitions.size(), b.transitions.size());
+  for (std::size_t k = 0; k < a.transitions.size(); ++k) {
+    EXPECT_EQ(a.transitions[k].t_ns, b.transitions[k].t_ns);
+    EXPECT_EQ(a.transitions[k].to, b.transitions[k].to);
+  }
+}
+
+TEST(TeamRuntime, StalePlanHoldsTheWholeTeamAtOnce) {
+  RunOptions o = SimOptions(1.6);
+  o.mpc_stop_after = 1.0;  // the MPC stops publishing at t = 1 s
+  RunResult r;
+  ASSERT_EQ(RunTeam(o, &r), kExitOk);
+  std::array<std::int64_t, hal::kMaxRobots> carry_at{}, hold_at{};
+  carry_at.fill(-1);
+  hold_at.fill(-1);
+  for (const Transition& t : r.transitions) {
+    const auto i = static_cast<std::size_t>(t.robot);
+    if (t.to == Mode::kCarry) carry_at[i] = t.t_ns;
+    if (t.from == Mode::kCarry && t.to == Mode::kReady) {
+      EXPECT_EQ(t.why, Trigger::kStalePlan);
+      hold_at[i] = t.t_ns;
+    }
+    EXPECT_NE(t.to, Mode::kFault) << "robot " << int(t.robot);
+  }
+  for (int i = 0; i < r.robots; ++i) {
+    const auto k = static_cast<std::size_t>(i);
+    ASSERT_GE(carry_at[k], 0) << "robot " << i << " never carried";
+    ASSERT_GE(hold_at[k], 0) << "robot " << i << " never held";
+    EXPECT_EQ(hold_at[k], hold_at[0]) << "robot " << i << " held alone";
+    EXPECT_EQ(r.robot[k].final_mode, Mode::kReady);
+  }
+  // The last plan was computed from the state at ≤ 1.0 s; stale after 0.1 s more (SafetyConfig),
+  // seen by the supervisor within one MPC period plus one control period.
+  const double hold_s = static_cast<double>(hold_at[0]) * 1e-9;
+  EXPECT_GT(hold_s, 1.0 + 0.1 - 0.0105);
+  EXPECT_LT(hold_s, 1.0 + 0.1 + 0.0125);
+}
+
+TEST(TeamRuntime, CanRefusesToRunWhenRtIsRefused) {
+  RunOptions o;
+  o.hal = "can";
+  o.clock = "wall";
+  o.duration = 0.1;
+  o.cpus = "63";  // no such CPU: the affinity request is refused
+  o.config_dirs = {SourceDir() + "/firmware/config"};
+  o.telemetry = false;
+  o.quiet = true;
+  RunResult r;
+  EXPECT_EQ(RunTeam(o, &r), kExitRtRefused);
+  EXPECT_TRUE(r.rt_refused);
+  EXPECT_FALSE(r.all_rt_granted);
+  ASSERT_FALSE(r.grants.empty());
+  // With --allow-non-rt the refusal is waived; what follows (opening the CAN sockets) is
+  // whatever the machine allows, but never the RT refusal.
+  o.allow_non_rt = true;
+  RunResult r2;
+  const int rc2 = RunTeam(o, &r2);
+  EXPECT_NE(rc2, kExitRtRefused);
+  EXPECT_FALSE(r2.rt_refused);
+}
+
+TEST(TeamRuntime, RejectsBadOptions) {
+  RunOptions o = SimOptions(0.1);
+  o.cpus = "0-";
+  EXPECT_EQ(RunTeam(o), kExitUsage);
+  o = SimOptions(0.1);
+  o.clock = "fast";
+  EXPECT_EQ(RunTeam(o), kExitUsage);
+  o = SimOptions(0.1);
+  o.hal = "can";
+  o.clock = "sim";
+  EXPECT_EQ(RunTeam(o), kExitUsage);
+  o = SimOptions(0.1);
+  o.scenario = "no-such-scenario";
+  EXPECT_EQ(RunTeam(o), kExitFailure);
+}
+
+// SIGTERM to a running `aclm run-team`: every robot goes to damping, then the motors leave
+// motor mode, then the process exits 0.
+TEST(TeamRuntime, SigtermDampsThenDeactivatesThenExits) {
+  const std::string exe = BinaryDir() + "/aclm";
+  ASSERT_EQ(access(exe.c_str(), X_OK), 0) << exe;
+  const std::string out_path = BinaryDir() + "/tests/runtime/sigterm_run.out";
+  std::remove(out_path.c_str());  // never read a previous run's output
+  const pid_t pid = fork();
+  ASSERT_GE(pid, 0);
+  if (pid == 0) {
+    std::FILE* f = std::freopen(out_path.c_str(), "w", stdout);
+    (void)f;
+    dup2(fileno(stdout), 2);
+    execl(exe.c_str(), exe.c_str(), "run-team", "--clock", "sim", "--duration", "120", "--no-telemetry",
+          static_cast<char*>(nullptr));
+    _exit(127);
+  }
+  // Wait until the loops run (a progress line), at most 120 s.
+  const auto t0 = std::chrono::steady_clock::now();
+  bool running = false;
+  while (std::chrono::steady_clock::now() - t0 < std::chrono::seconds(120)) {
+    std::ifstream in(out_path);
+    std::stringstream ss;
+    ss << in.rdbuf();
+    if (ss.str().find("t =   1.0 s") != std::string::npos) {
+      running = true;
+      break;
+    }
+    std::this_thread::sleep_for(std::chrono::milliseconds(100));
+  }
+  ASSERT_TRUE(running) << "no progress line from the child";
+  ASSERT_EQ(kill(pid, SIGTERM), 0);
+  int status = 0;
+  pid_t w = 0;
+  const auto t1 = std::chrono::steady_clock::now();
+  while ((w = waitpid(pid, &status, WNOHANG)) == 0 &&
+         std::chrono::steady_clock::now() - t1 < std::chrono::seconds(60)) {
+    std::this_thread::sleep_for(std::chrono::milliseconds(50));
+  }
+  if (w == 0) kill(pid, SIGKILL);
+  ASSERT_EQ(w, pid) << "the child did not exit after SIGTERM";
+  ASSERT_TRUE(WIFEXITED(status));
+  EXPECT_EQ(WEXITSTATUS(status), 0);
+  std::ifstream in(out_path);
+  std::stringstream ss;
+  ss << in.rdbuf();
+  const std::string out = ss.str();
+  const std::size_t damp0 = out.find("robot 0: carry -> damping (operator stop)");
+  const std::size_t damp1 = out.find("robot 1: carry -> damping (operator stop)");
+  const std::size_t deact0 = out.find("robot 0: motors deactivated");
+  const std::size_t deact1 = out.find("robot 1: motors deactivated");
+  ASSERT_NE(damp0, std::string::npos) << out;
+  ASSERT_NE(damp1, std::string::npos) << out;
+  ASSERT_NE(deact0, std::string::npos) << out;
+  ASSERT_NE(deact1, std::string::npos) << out;
+  EXPECT_LT(damp0, deact0);
+  EXPECT_LT(damp1, deact0);
+  EXPECT_LT(deact0, deact1);
+  EXPECT_NE(out.find("stopped by signal"), std::string::npos);
+}
+
+}  // namespace
+}  // namespace aclm::firmware
