@@ -26,10 +26,11 @@ TEST(ContactDetector, CueModels) {
   EXPECT_NEAR(ContactDetector::GaitProbability(true, 0.0, 0.05), 0.5, 1e-9);
   EXPECT_NEAR(ContactDetector::GaitProbability(false, 1.0, 0.05), 0.5, 1e-9);
   EXPECT_GT(ContactDetector::GaitProbability(false, 0.97, 0.05), 0.2);  // late in swing: maybe down
-  // Height: ½ at mu, falling with height.
-  EXPECT_NEAR(ContactDetector::HeightProbability(0.025, 0.025, 0.01), 0.5, 1e-12);
-  EXPECT_GT(ContactDetector::HeightProbability(0.0, 0.025, 0.01), 0.99);
-  EXPECT_LT(ContactDetector::HeightProbability(0.06, 0.025, 0.01), 0.001);
+  // Height, one-sided: neutral (½) up to mu, then falling with height.
+  EXPECT_NEAR(ContactDetector::HeightProbability(0.015, 0.015, 0.01), 0.5, 1e-12);
+  EXPECT_NEAR(ContactDetector::HeightProbability(-0.01, 0.015, 0.01), 0.5, 1e-12);
+  EXPECT_NEAR(ContactDetector::HeightProbability(0.025, 0.015, 0.01), 0.5 * std::erfc(1.0 / std::sqrt(2.0)), 1e-12);
+  EXPECT_LT(ContactDetector::HeightProbability(0.06, 0.015, 0.01), 0.001);
   // Force: ½ at mu, rising with force.
   EXPECT_NEAR(ContactDetector::ForceProbability(60.0, 60.0, 20.0), 0.5, 1e-12);
   EXPECT_GT(ContactDetector::ForceProbability(150.0, 60.0, 20.0), 0.99);
@@ -57,7 +58,7 @@ TEST(ContactDetector, FusionOutvotesOneWrongCue) {
   EXPECT_FALSE(e.contact[1]);
   EXPECT_TRUE(e.contact[2]);
   EXPECT_FALSE(e.contact[3]);
-  EXPECT_LT(e.probability[3], 0.1);
+  EXPECT_LT(e.probability[3], 0.2);
   // The ground reference of a lifted foot stays where it stood.
   EXPECT_NEAR(e.ground_z[1], 0.04, 1e-12);
   EXPECT_NEAR(e.height[1], 0.08, 1e-12);

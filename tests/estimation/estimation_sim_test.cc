@@ -17,6 +17,9 @@
 #include <vector>
 
 #include "aclm/control/estimation/payload_estimator.h"
+#include "aclm/control/plan.h"
+#include "aclm/control/reference.h"
+#include "aclm/control/wbc.h"
 #include "aclm/control/estimation/state_estimator.h"
 #include "aclm/sim_hal/sim_robot_hal.h"
 #include "aclm/sim_hal/sim_world.h"
@@ -191,6 +194,7 @@ RunStats RunScripted(const TrotScript& script, double seconds, const sim_hal::Si
     stats.max_att_error = std::max(stats.max_att_error, ae);
     stats.max_vel_error = std::max(stats.max_vel_error, ve);
     stats.final_pos_error = pe;
+    if (t < 0.1) continue;  // start: the drivers' torque ramps from zero (no load seen yet)
     sum_v2 += ve * ve;
     ++scored;
     for (std::size_t f = 0; f < hal::kFeet; ++f) stats.contact.Add(e.contact.contact[f], truth.foot_contact[f]);
@@ -386,6 +390,192 @@ TEST(EstimationSim, PayloadFromTheGraspOfTwoRobots) {
   EXPECT_LT(rms_v, 0.1);
 }
 
+// ---- the whole-body controller's trot ---------------------------------------------------
+// control/'s SimpleReference (stand-up, trot in place, walk 2 m at 0.3 m/s; 1.0 s cycle,
+// 0.4 s swings) through the plan hand-off and the WBC, on one robot. The gait hint comes from
+// the reference's schedule (planned contact and phase in the segment).
+
+GaitHint HintFromReference(const SimpleReference& ref, double t) {
+  GaitHint g;
+  g.valid = t >= ref.trot_start() && t < ref.trot_end();
+  for (int f = 0; f < hal::kFeet; ++f) {
+    const std::size_t fi = static_cast<std::size_t>(f);
+    const bool c = ref.InStance(f, t);
+    g.planned_contact[fi] = c;
+    // Segment boundaries by search (test code; 2 ms resolution over at most one cycle).
+    double a = t, b = t;
+    while (a > t - 1.0 && ref.InStance(f, a - 0.002) == c) a -= 0.002;
+    while (b < t + 1.0 && ref.InStance(f, b + 0.002) == c) b += 0.002;
+    g.phase[fi] = b > a ? (t - a) / (b - a) : 0.5;
+  }
+  return g;
+}
+
+struct WbcRun {
+  RunStats stats;           // stats.faults: estimator faults
+  std::int64_t wbc_faults = 0;  // WBC fallback cycles (control/'s, reported only)
+  bool ran = false;
+  std::string why;
+};
+
+// estimator_in_loop: the WBC gets the estimate (the product's loop); otherwise the simulator's
+// truth (as `aclm run --ground-truth`), with the estimator running beside it.
+WbcRun RunWbcTrot(bool estimator_in_loop, double trot_seconds, const sim_hal::SimParams& sim_params,
+                  const char* csv) {
+  WbcRun run;
+  std::unique_ptr<SimWorld> w = MakeWorld("one-robot-flat", sim_params);
+  if (w == nullptr) {
+    run.why = "no world";
+    return run;
+  }
+  std::string error;
+  auto model = RobotModel::Load(ModelPath(), &error);
+  if (model == nullptr) {
+    run.why = error;
+    return run;
+  }
+  const double mass = model->total_mass();
+  Wbc wbc(std::move(model), WbcSettings{});
+  SimRobotHal hal(w.get(), 0);
+  EXPECT_EQ(hal.Activate(), hal::HalStatus::kOk);
+  hal::RobotState s;
+  EXPECT_EQ(hal.Read(&s), hal::HalStatus::kOk);
+  RobotTruth truth;
+  w->CalcRobotTruth(0, &truth);
+  auto est = MakeEstimator();
+  EXPECT_EQ(est->Initialize(s, truth.p_WB[0], truth.p_WB[1], 0.04), EstimatorStatus::kOk);
+  BaseState base;
+  ToBaseState(est->estimate(), &base);
+  if (!estimator_in_loop) {
+    base.p_WB = V3(truth.p_WB);
+    base.quat_WB = truth.quat_WB;
+    base.v_WB = V3(truth.v_WB);
+    base.w_B = TruthRotation(truth).transpose() * V3(truth.w_WB);
+  }
+  EXPECT_EQ(wbc.UpdateModel(s, base), ModelStatus::kOk);
+  RobotNominal nominal;
+  {
+    const RobotKinematics& k = wbc.kinematics();
+    nominal.p_com = k.p_com;
+    nominal.yaw = RotationToYawPitchRoll(k.R_trunk)(0);
+    for (std::size_t f = 0; f < hal::kFeet; ++f) nominal.p_foot[f] = k.p_foot[f];
+    nominal.p_hand = k.p_hand;
+    nominal.R_hand = k.R_hand;
+    nominal.q_gripper = s.joints[hal::kGripperJoint].q;
+  }
+  SimpleReferenceSettings rs;
+  rs.mass = mass;
+  rs.trot_in_place_s = 2.0;
+  SimpleReference reference;
+  reference.Init(rs, &nominal, 1);
+  auto plan = std::make_unique<Plan>();
+  PlanSampleSettings sample;
+  sample.mass = mass;
+  const double dt = w->control_period();
+  const double t_end = std::min(reference.trot_end(), reference.trot_start() + trot_seconds);
+  const int periods = static_cast<int>(std::lround(t_end / dt));
+  WbcReference ref;
+  hal::RobotCommand cmd;
+  StateEstimate e = est->estimate();
+  std::FILE* out = csv != nullptr ? std::fopen(csv, "w") : nullptr;
+  if (out) std::fprintf(out, "t,x,y,z,xe,ye,ze,vx,vxe,c0,c1,c2,c3,ce0,ce1,ce2,ce3,plan0,plan1,plan2,plan3,pg0,ph0,pf0,f0,h0,tf0\n");
+  double sum_v2 = 0.0;
+  int scored = 0;
+  const double x0 = truth.p_WB[0], y0 = truth.p_WB[1];
+  for (int k = 0; k < periods; ++k) {
+    const double t = w->time();
+    if (k % 10 == 0) {
+      const RobotKinematics& kk = wbc.kinematics();
+      reference.SetMeasured(0, t, kk.p_com, kk.v_com, kk.p_foot);
+      reference.Fill(t, w->time_ns(), plan.get());
+    }
+    (void)SampleRobotPlan(*plan, 0, t, sample, &ref);
+    if (wbc.Step(s, base, ref, &cmd) != WbcStatus::kOk) ++run.wbc_faults;
+    EXPECT_EQ(hal.Write(cmd), hal::HalStatus::kOk);
+    const SimStatus ss = w->StepControlPeriod();
+    if (ss != SimStatus::kOk) {
+      run.why = sim_hal::ToString(ss);
+      break;
+    }
+    EXPECT_EQ(hal.Read(&s), hal::HalStatus::kOk);
+    w->CalcRobotTruth(0, &truth);
+    const double t_read = w->time();
+    const GaitHint gait = HintFromReference(reference, t_read);
+    if (est->Update(s, gait, &e) != EstimatorStatus::kOk) ++run.stats.faults;
+    if (estimator_in_loop) {
+      ToBaseState(e, &base);
+    } else {
+      base.p_WB = V3(truth.p_WB);
+      base.quat_WB = truth.quat_WB;
+      base.v_WB = V3(truth.v_WB);
+      base.w_B = TruthRotation(truth).transpose() * V3(truth.w_WB);
+    }
+    const Eigen::Vector3d ypr = RotationToYawPitchRoll(TruthRotation(truth));
+    if (truth.p_WB[2] < 0.25 || std::abs(ypr(1)) > 0.8 || std::abs(ypr(2)) > 0.8) {
+      run.stats.fell = true;
+      break;
+    }
+    if (t_read < reference.trot_start()) continue;  // score the trot (after the stand-up)
+    const Eigen::Vector3d p_true = V3(truth.p_WB), v_true = V3(truth.v_WB);
+    const double pe = (e.p_WB - p_true).norm();
+    run.stats.max_pos_error = std::max(run.stats.max_pos_error, pe);
+    run.stats.max_att_error = std::max(run.stats.max_att_error,
+                                       RotationLog(e.R_WB * TruthRotation(truth).transpose()).norm());
+    const double ve = (e.v_WB - v_true).norm();
+    run.stats.max_vel_error = std::max(run.stats.max_vel_error, ve);
+    sum_v2 += ve * ve;
+    ++scored;
+    for (std::size_t f = 0; f < hal::kFeet; ++f) run.stats.contact.Add(e.contact.contact[f], truth.foot_contact[f]);
+    if (out) {
+      std::fprintf(out, "%.4f,%.5f,%.5f,%.5f,%.5f,%.5f,%.5f,%.4f,%.4f,%d,%d,%d,%d,%d,%d,%d,%d,%d,%d,%d,%d", t_read,
+                   p_true.x(), p_true.y(), p_true.z(), e.p_WB.x(), e.p_WB.y(), e.p_WB.z(), v_true.x(), e.v_WB.x(),
+                   truth.foot_contact[0], truth.foot_contact[1], truth.foot_contact[2], truth.foot_contact[3],
+                   e.contact.contact[0], e.contact.contact[1], e.contact.contact[2], e.contact.contact[3],
+                   gait.planned_contact[0], gait.planned_contact[1], gait.planned_contact[2], gait.planned_contact[3]);
+      std::fprintf(out, ",%.3f,%.3f,%.3f,%.1f,%.4f,%.1f\n", e.contact.p_gait[0], e.contact.p_height[0],
+                   e.contact.p_force[0], e.contact.force_n[0], e.contact.height[0], truth.f_foot_W[0][2]);
+    }
+  }
+  if (out) std::fclose(out);
+  run.stats.rms_vel_error = scored > 0 ? std::sqrt(sum_v2 / scored) : 0.0;
+  run.stats.distance = std::hypot(truth.p_WB[0] - x0, truth.p_WB[1] - y0);
+  run.ran = scored > 0;
+  return run;
+}
+
+// The check: 10 s of the WBC's trot (2 s in place, then walking 2 m), estimator beside
+// the controller (the WBC runs on the truth so that an estimator error cannot change the
+// motion being scored): ≤ 5 cm position, ≤ 0.05 rad attitude, contact F1 ≥ 0.95.
+TEST(EstimationSim, WbcTrotTenSeconds) {
+  const WbcRun r = RunWbcTrot(false, 10.0, Noisy(), CsvPath("estimation_wbc_trot.csv"));
+  Report("wbc_trot", r.stats);
+  std::printf("[estimation-metric] wbc_trot.wbc_fallbacks=%lld\n", static_cast<long long>(r.wbc_faults));
+  if (r.stats.fell) GTEST_SKIP() << "the WBC trot fell (control/ not trotting yet): nothing to score";
+  ASSERT_TRUE(r.ran) << r.why;
+  EXPECT_EQ(r.stats.faults, 0);
+  EXPECT_LE(r.stats.max_pos_error, 0.05);
+  EXPECT_LE(r.stats.max_att_error, 0.05);
+  EXPECT_GE(r.stats.contact.F1(), 0.95);
+}
+
+// The product's loop: the WBC runs on the estimate (no ground truth in the loop).
+TEST(EstimationSim, WbcTrotOnTheEstimate) {
+  const WbcRun r = RunWbcTrot(true, 10.0, Noisy(), CsvPath("estimation_wbc_loop.csv"));
+  Report("wbc_trot_estimate_in_loop", r.stats);
+  std::printf("[estimation-metric] wbc_trot_estimate_in_loop.wbc_fallbacks=%lld\n", static_cast<long long>(r.wbc_faults));
+  if (r.stats.fell) {
+    // Only a skip when the truth-driven trot also falls (control/ cannot trot yet).
+    const WbcRun g = RunWbcTrot(false, 10.0, Noisy(), nullptr);
+    if (g.stats.fell) GTEST_SKIP() << "the WBC trot falls even on ground truth: nothing to score";
+    FAIL() << "the robot falls on the estimate but not on the truth";
+  }
+  ASSERT_TRUE(r.ran) << r.why;
+  EXPECT_EQ(r.stats.faults, 0);
+  EXPECT_LE(r.stats.max_pos_error, 0.05);
+  EXPECT_LE(r.stats.max_att_error, 0.05);
+  EXPECT_GE(r.stats.contact.F1(), 0.95);
+}
+
 TEST(EstimationSim, DISABLED_Experiment) {
   // Parameter study: EXP="key=value key=value ..." (docs/estimation.md).
   TrotScript trot;
@@ -414,6 +604,8 @@ TEST(EstimationSim, DISABLED_Experiment) {
     else if (k == "foot_vel") p.kf.foot_velocity_noise = x;
     else if (k == "stance_noise") p.kf.foot_stance_noise = x;
     else if (k == "trust") p.trust_load_fraction = x;
+    else if (k == "trust_p") p.trust_probability = x;
+    else if (k == "gait_floor") p.contact.gait_floor = x;
     else if (k == "force_mu") p.contact.force_mu = x;
     else if (k == "force_sigma") p.contact.force_sigma = x;
     else if (k == "force_tau") p.contact.force_filter_tau = x;

@@ -23,7 +23,7 @@ double ContactDetector::GaitProbability(bool planned_contact, double phase, doub
 }
 
 double ContactDetector::HeightProbability(double height, double mu, double sigma) noexcept {
-  return 0.5 * std::erfc((height - mu) * kInvSqrt2 / std::max(sigma, 1e-9));
+  return std::min(0.5, 0.5 * std::erfc((height - mu) * kInvSqrt2 / std::max(sigma, 1e-9)));
 }
 
 double ContactDetector::ForceProbability(double force_n, double mu, double sigma) noexcept {
@@ -61,12 +61,12 @@ bool ContactDetector::Update(const ContactCues& cues, const GaitHint& gait, doub
     est_.p_gait[f] = 0.5;
     if (p.use_gait && gait.valid) {
       est_.p_gait[f] =
-          Clamp(GaitProbability(gait.planned_contact[f], gait.phase[f], p.gait_sigma), p.p_floor);
+          Clamp(GaitProbability(gait.planned_contact[f], gait.phase[f], p.gait_sigma), p.gait_floor);
       log_odds += LogOdds(est_.p_gait[f]);
     }
-    est_.p_height[f] = Clamp(HeightProbability(est_.height[f], p.height_mu, p.height_sigma), p.p_floor);
+    est_.p_height[f] = Clamp(HeightProbability(est_.height[f], p.height_mu, p.height_sigma), p.height_floor);
     if (p.use_height) log_odds += LogOdds(est_.p_height[f]);
-    est_.p_force[f] = Clamp(ForceProbability(est_.force_n[f], p.force_mu, p.force_sigma), p.p_floor);
+    est_.p_force[f] = Clamp(ForceProbability(est_.force_n[f], p.force_mu, p.force_sigma), p.force_floor);
     if (p.use_force) log_odds += LogOdds(est_.p_force[f]);
     est_.probability[f] = 1.0 / (1.0 + std::exp(-log_odds));
 

@@ -242,7 +242,9 @@ EstimatorStatus StateEstimator::Update(const hal::RobotState& state, const GaitH
   for (std::size_t f = 0; f < hal::kFeet; ++f) {
     const double trust_force = params_.trust_load_fraction * kin_.mass * params_.kf.gravity;
     const double load = trust_force > 0.0 ? std::clamp(c.force_n[f] / trust_force, 0.0, 1.0) : 1.0;
-    legs_.stance_weight[f] = c.contact[f] ? c.probability[f] * load : 0.0;
+    const double sure = std::clamp((c.probability[f] - 0.5) / std::max(params_.trust_probability - 0.5, 1e-6),
+                                   0.0, 1.0);
+    legs_.stance_weight[f] = c.contact[f] ? sure * load : 0.0;
     if (measured_contact != nullptr) legs_.stance_weight[f] = (*measured_contact)[f] ? 1.0 : 0.0;
     legs_.ground_z[f] = std::isnan(gait.terrain_z[f]) ? params_.kf.ground_z
                                                        : gait.terrain_z[f] + params_.foot_radius;

@@ -6,10 +6,11 @@
 //
 //   gait     P(c | planned mode, phase): the schedule says stance or swing; near the ends of a
 //            segment (early/late touchdown or lift-off) it is uncertain (Gaussian edges in phase)
-//   height   P(c | foot height above that foot's ground reference): low when the foot is high
+//   height   P(c | foot height above that foot's ground reference): low when the foot is high,
+//            neutral (½) near the ground, where a hovering foot and a standing one look alike
 //   force    P(c | estimated normal ground force): from J_legᵀ f = M q̈ + h − τ on the leg rows
 //
-// Each cue is clamped to [p_floor, 1 − p_floor] so that no single cue is absolute. The fused
+// Each cue is clamped away from 0 and 1 (its floor) so that no single cue is absolute. The fused
 // probability switches the contact flag on above on_threshold and off below off_threshold, each
 // only after it has held for min_dwell cycles. The ground reference of a foot follows the
 // foot's height while it is in contact (so steps and slopes re-reference at each touchdown).
@@ -28,15 +29,20 @@ namespace aclm::control::estimation {
 
 struct ContactParams {
   // Gait cue: Gaussian edges of width gait_sigma (in phase units) at both ends of a segment.
+  // The schedule is a prior, never certain: kept within [gait_floor, 1 − gait_floor].
   double gait_sigma = 0.05;
-  // Height cue: P = ½ erfc((h − height_mu) / (√2 height_sigma)); h in m above the reference.
-  double height_mu = 0.025;
+  double gait_floor = 0.1;
+  // Height cue, one-sided: a foot well above its ground reference is not in contact, but a
+  // foot at ground height may be hovering or touching lightly (the cue is then neutral):
+  // P = min(½, ½ erfc((h − height_mu) / (√2 height_sigma))), at least height_floor.
+  double height_mu = 0.015;
   double height_sigma = 0.01;
+  double height_floor = 0.02;
   // Force cue: P = ½ erfc((force_mu − f_n) / (√2 force_sigma)); f_n the normal force, N.
-  double force_mu = 60.0;
+  double force_mu = 50.0;
   double force_sigma = 20.0;
+  double force_floor = 0.02;
   double force_filter_tau = 0.002;  // s, first-order low-pass on the estimated force
-  double p_floor = 0.02;            // each cue within [p_floor, 1 − p_floor]
   // Hysteresis.
   double on_threshold = 0.6;
   double off_threshold = 0.4;

@@ -42,10 +42,13 @@ struct StateEstimatorParams {
   double accel_filter_tau = 0.01;   // s: low-pass on the differenced q̈
   double foot_radius = 0.04;        // m: foot sphere (terrain height + radius = centre height)
   bool rolling_feet = true;         // standing foot spheres roll (base_kf.h u_F); false: fixed
-  // A detected stance foot's filter weight is its contact probability times
-  // min(1, f_n / (trust_load_fraction · m g)): a lightly loaded foot (about to lift, just
-  // touching) slips and is dragged, so its kinematics are trusted less (docs/estimation.md:
-  // 0.25 m g ≈ 150 N for the B1 + Z1, half a trot stance foot's peak load). 0: off.
+  // A detected stance foot's filter weight (base_kf.h) is
+  //   clamp((p − ½) / (trust_probability − ½), 0, 1) · min(1, f_n / (trust_load_fraction · m g)):
+  // full from a contact probability of trust_probability up, and a lightly loaded foot (about
+  // to lift, just touching) slips and is dragged, so its kinematics are trusted less
+  // (docs/estimation.md: 0.25 m g ≈ 150 N for the B1 + Z1, half a trot stance foot's peak
+  // load). trust_load_fraction 0: no load weighting.
+  double trust_probability = 0.9;
   double trust_load_fraction = 0.25;
 };
 
