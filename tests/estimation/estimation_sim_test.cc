@@ -9,6 +9,7 @@
 // Metrics are printed as "[estimation-metric] name=value" lines (docs/estimation.md quotes them).
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cmath>
 #include <cstdio>
 #include <cstdlib>
@@ -20,6 +21,7 @@
 #include "aclm/control/plan.h"
 #include "aclm/control/reference.h"
 #include "aclm/control/wbc.h"
+#include "aclm/base/periodic_timer.h"
 #include "aclm/control/estimation/state_estimator.h"
 #include "aclm/sim_hal/sim_robot_hal.h"
 #include "aclm/sim_hal/sim_world.h"
@@ -414,6 +416,7 @@ GaitHint HintFromReference(const SimpleReference& ref, double t) {
 struct WbcRun {
   RunStats stats;           // stats.faults: estimator faults
   std::int64_t wbc_faults = 0;  // WBC fallback cycles (control/'s, reported only)
+  std::vector<std::int64_t> update_ns;  // thread-CPU time of each StateEstimator::Update
   bool ran = false;
   std::string why;
 };
@@ -421,8 +424,9 @@ struct WbcRun {
 // estimator_in_loop: the WBC gets the estimate (the product's loop); otherwise the simulator's
 // truth (as `aclm run --ground-truth`), with the estimator running beside it.
 WbcRun RunWbcTrot(bool estimator_in_loop, double trot_seconds, const sim_hal::SimParams& sim_params,
-                  const char* csv) {
+                  const char* csv, const StateEstimatorParams& est_params = {}) {
   WbcRun run;
+  run.update_ns.reserve(8000);
   std::unique_ptr<SimWorld> w = MakeWorld("one-robot-flat", sim_params);
   if (w == nullptr) {
     run.why = "no world";
@@ -442,7 +446,7 @@ WbcRun RunWbcTrot(bool estimator_in_loop, double trot_seconds, const sim_hal::Si
   EXPECT_EQ(hal.Read(&s), hal::HalStatus::kOk);
   RobotTruth truth;
   w->CalcRobotTruth(0, &truth);
-  auto est = MakeEstimator();
+  auto est = MakeEstimator(est_params);
   EXPECT_EQ(est->Initialize(s, truth.p_WB[0], truth.p_WB[1], 0.04), EstimatorStatus::kOk);
   BaseState base;
   ToBaseState(est->estimate(), &base);
@@ -501,7 +505,9 @@ WbcRun RunWbcTrot(bool estimator_in_loop, double trot_seconds, const sim_hal::Si
     w->CalcRobotTruth(0, &truth);
     const double t_read = w->time();
     const GaitHint gait = HintFromReference(reference, t_read);
+    const std::int64_t c0 = base::ThreadCpuNowNs();
     if (est->Update(s, gait, &e) != EstimatorStatus::kOk) ++run.stats.faults;
+    run.update_ns.push_back(base::ThreadCpuNowNs() - c0);
     if (estimator_in_loop) {
       ToBaseState(e, &base);
     } else {
@@ -550,6 +556,13 @@ TEST(EstimationSim, WbcTrotTenSeconds) {
   const WbcRun r = RunWbcTrot(false, 10.0, Noisy(), CsvPath("estimation_wbc_trot.csv"));
   Report("wbc_trot", r.stats);
   std::printf("[estimation-metric] wbc_trot.wbc_fallbacks=%lld\n", static_cast<long long>(r.wbc_faults));
+  if (!r.update_ns.empty()) {  // reported, never asserted (this build's type is in the log)
+    std::vector<std::int64_t> t = r.update_ns;
+    std::sort(t.begin(), t.end());
+    std::printf("[estimation-metric] wbc_trot.update_thread_cpu_us median=%.1f p99=%.1f max=%.1f (n=%zu)\n",
+                1e-3 * static_cast<double>(t[t.size() / 2]), 1e-3 * static_cast<double>(t[t.size() * 99 / 100]),
+                1e-3 * static_cast<double>(t.back()), t.size());
+  }
   if (r.stats.fell) GTEST_SKIP() << "the WBC trot fell (control/ not trotting yet): nothing to score";
   ASSERT_TRUE(r.ran) << r.why;
   EXPECT_EQ(r.stats.faults, 0);
@@ -582,6 +595,7 @@ TEST(EstimationSim, DISABLED_Experiment) {
   StateEstimatorParams p;
   sim_hal::SimParams sp = Noisy();
   bool truth = false;
+  int wbc = 0;  // 1: the WBC trot with the estimator beside it, 2: in the loop
   const char* v = std::getenv("EXP");
   std::string exp = v ? v : "";
   std::size_t pos = 0;
@@ -596,6 +610,7 @@ TEST(EstimationSim, DISABLED_Experiment) {
     const double x = std::atof(kv.substr(eq + 1).c_str());
     if (k == "clean") sp = sim_hal::SimParams{};
     else if (k == "truth") truth = x != 0;
+    else if (k == "wbc") wbc = static_cast<int>(x);
     else if (k == "accel_noise") p.kf.accel_noise = x;
     else if (k == "ground") p.kf.ground_height_measurement = x != 0;
     else if (k == "ground_z") p.kf.ground_z = x;
@@ -624,6 +639,12 @@ TEST(EstimationSim, DISABLED_Experiment) {
     else if (k == "seed") sp.seed = static_cast<std::uint64_t>(x);
     else if (k == "period") trot.period = x;
     else ADD_FAILURE() << "unknown key " << k;
+  }
+  if (wbc > 0) {
+    const WbcRun r = RunWbcTrot(wbc == 2, 10.0, sp, CsvPath("exp.csv"), p);
+    Report(exp.c_str(), r.stats);
+    EXPECT_FALSE(r.stats.fell);
+    return;
   }
   const RunStats s = RunScripted(trot, 10.5, sp, p, CsvPath("exp.csv"), truth);
   Report(exp.c_str(), s);

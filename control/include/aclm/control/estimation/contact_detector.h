@@ -39,8 +39,8 @@ struct ContactParams {
   double height_sigma = 0.01;
   double height_floor = 0.02;
   // Force cue: P = ½ erfc((force_mu − f_n) / (√2 force_sigma)); f_n the normal force, N.
-  double force_mu = 50.0;
-  double force_sigma = 20.0;
+  double force_mu = 30.0;
+  double force_sigma = 15.0;
   double force_floor = 0.02;
   double force_filter_tau = 0.002;  // s, first-order low-pass on the estimated force
   // Hysteresis.
