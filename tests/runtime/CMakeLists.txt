@@ -8,3 +8,13 @@ aclm_gtest(NAME runtime_tests
   TIMEOUT 900)
 # The SIGTERM test runs the binary.
 add_dependencies(runtime_tests aclm)
+
+# Smoke run of the latency profiler (Release only: timing commands refuse other builds).
+# Reports numbers; passes on a clean exit and a written JSON, never on timing.
+if(ACLM_RELEASE_BUILD AND NOT ACLM_CROSS_SUBSET)
+  add_test(NAME bench.profile_smoke
+           COMMAND $<TARGET_FILE:aclm> profile --hal sim --duration 1 --quiet
+                   --json ${CMAKE_CURRENT_BINARY_DIR}/profile_smoke.json)
+  set_tests_properties(bench.profile_smoke PROPERTIES LABELS bench TIMEOUT 300
+                       PASS_REGULAR_EXPRESSION "wrote .*profile_smoke.json")
+endif()

@@ -149,6 +149,26 @@ TEST(TeamRuntime, StalePlanHoldsTheWholeTeamAtOnce) {
   EXPECT_LT(hold_s, 1.0 + 0.1 + 0.0125);
 }
 
+// The wall-clock path: absolute-time periodic loops on the simulated HAL. Only that the loops
+// ran and were measured is checked — never how fast (machine noise).
+TEST(TeamRuntime, WallClockRunMeasuresEveryLoop) {
+  RunOptions o = SimOptions(1.0);
+  o.clock = "wall";
+  RunResult r;
+  ASSERT_EQ(RunTeam(o, &r), kExitOk);
+  EXPECT_GT(r.stepper_steps, 0);
+  EXPECT_GT(r.plans_published, 0);
+  ASSERT_EQ(r.loops.size(), static_cast<std::size_t>(r.robots + 2));
+  for (const LoopProfile& lp : r.loops) {
+    EXPECT_GT(lp.iterations, 0) << lp.name;
+    bool has_wake = false;
+    for (const StageProfile& sp : lp.stages) {
+      has_wake = has_wake || (sp.name == "wake_latency" && sp.hist.count() > 0);
+    }
+    EXPECT_TRUE(has_wake) << lp.name << " has no wake-up latency samples";
+  }
+}
+
 TEST(TeamRuntime, CanRefusesToRunWhenRtIsRefused) {
   RunOptions o;
   o.hal = "can";

@@ -18,6 +18,18 @@ class ReferencePlanSource final : public PlanSource {
 
   PlanSourceStatus Compute(const PlanObservation& obs, control::Plan* plan, PayloadPlan* payload,
                            PlanSolveInfo* info) noexcept override {
+    // Feedback: where each robot's CoM and feet are (stance feet stay where they stand, future
+    // footholds are corrected), then the nodes from t.
+    for (int i = 0; i < obs.robots; ++i) {
+      const ObservedRobot& r = obs.robot[static_cast<std::size_t>(i)];
+      std::array<Eigen::Vector3d, hal::kFeet> feet;
+      for (int f = 0; f < hal::kFeet; ++f) {
+        const auto k = static_cast<std::size_t>(f);
+        feet[k] = Eigen::Vector3d(r.p_WFoot[k][0], r.p_WFoot[k][1], r.p_WFoot[k][2]);
+      }
+      reference_.SetMeasured(i, obs.t, Eigen::Vector3d(r.p_WCom[0], r.p_WCom[1], r.p_WCom[2]),
+                             Eigen::Vector3d(r.v_WCom[0], r.v_WCom[1], r.v_WCom[2]), feet);
+    }
     reference_.Fill(obs.t, obs.stamp_ns, plan);
     const Eigen::Vector3d& dir = settings_.reference.walk_direction;
     payload->nodes = plan->nodes;

@@ -881,12 +881,16 @@ void TeamRuntime::RobotCycle(RobotLoop* L) noexcept {
 
   ObservedRobot& ob = L->observed_out.WriteSlot();
   ob.stamp_ns = now_ns;
+  const control::RobotKinematics& kin = L->wbc->kinematics();
   for (int a = 0; a < 3; ++a) {
-    ob.p_WB[static_cast<std::size_t>(a)] = L->base.p_WB(a);
-    ob.ypr[static_cast<std::size_t>(a)] = L->estimate.ypr(a);
-    ob.v_WB[static_cast<std::size_t>(a)] = L->base.v_WB(a);
-    ob.p_WCom[static_cast<std::size_t>(a)] = L->estimate.p_WCom(a);
-    ob.p_WHand[static_cast<std::size_t>(a)] = L->estimate.p_WH(a);
+    const auto k = static_cast<std::size_t>(a);
+    ob.p_WB[k] = L->base.p_WB(a);
+    ob.ypr[k] = L->estimate.ypr(a);
+    ob.v_WB[k] = L->base.v_WB(a);
+    ob.p_WCom[k] = kin.p_com(a);
+    ob.v_WCom[k] = kin.v_com(a);
+    ob.p_WHand[k] = kin.p_hand(a);
+    for (int f = 0; f < hal::kFeet; ++f) ob.p_WFoot[static_cast<std::size_t>(f)][k] = kin.p_foot[static_cast<std::size_t>(f)](a);
   }
   L->observed_out.Publish();
 
@@ -1570,7 +1574,7 @@ std::vector<MemoryItem> MemoryBudget(int robots) {
   const std::size_t r = static_cast<std::size_t>(robots);
   v.push_back({"control::Plan (mpc output, one)", sizeof(control::Plan), "heap, start-up"});
   v.push_back({"control::Plan (per robot, WBC's slice)", r * sizeof(control::Plan), "heap, start-up"});
-  v.push_back({"plan triple buffer (per robot)", r * sizeof(base::TripleBuffer<RobotPlanMsg>), "3 x RobotPlanMsg"});
+  v.push_back({"  of which plan triple buffers", r * sizeof(base::TripleBuffer<RobotPlanMsg>), "3 x RobotPlanMsg"});
   v.push_back({"RobotLoop (per robot, incl. histograms)", r * sizeof(RobotLoop), "heap, start-up"});
   v.push_back({"  of which latency histograms", r * kWbcStages * sizeof(LatencyHistogram), ""});
   v.push_back({"control::Wbc object (per robot)", r * sizeof(control::Wbc), "+ HQP problem/workspace"});

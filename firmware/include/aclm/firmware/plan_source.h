@@ -20,7 +20,9 @@ struct ObservedRobot {
   std::array<double, 3> p_WB{};    // trunk, world, m
   std::array<double, 3> ypr{};     // yaw (unwrapped), pitch, roll
   std::array<double, 3> v_WB{};
-  std::array<double, 3> p_WCom{};
+  std::array<double, 3> p_WCom{};   // combined CoM (the WBC's model at the estimated state)
+  std::array<double, 3> v_WCom{};
+  std::array<std::array<double, 3>, hal::kFeet> p_WFoot{};  // foot sphere centres, world
   std::array<double, 3> p_WHand{};
 };
 struct PlanObservation {
