@@ -149,6 +149,32 @@ TEST(TeamRuntime, StalePlanHoldsTheWholeTeamAtOnce) {
   EXPECT_LT(hold_s, 1.0 + 0.1 + 0.0125);
 }
 
+// A NaN in robot 0's WBC output at t = 1 s: it is a fault (robot 0 latches fault, the teammate
+// goes to damping), and what reaches the HAL is the damping command, never the NaN.
+TEST(TeamRuntime, NanIsAFaultNeverACommand) {
+  RunOptions o = SimOptions(1.3);
+  o.nan_drill_at = 1.0;
+  RunResult r;
+  EXPECT_EQ(RunTeam(o, &r), kExitRobotFault);
+  std::int64_t fault_at = -1, damp_at = -1;
+  for (const Transition& t : r.transitions) {
+    if (t.robot == 0 && t.to == Mode::kFault) {
+      EXPECT_EQ(t.why, Trigger::kNaN);
+      fault_at = t.t_ns;
+    }
+    if (t.robot == 1 && t.to == Mode::kDamping && t.why == Trigger::kTeammateFault) damp_at = t.t_ns;
+  }
+  ASSERT_GE(fault_at, 0);
+  EXPECT_EQ(damp_at, fault_at);
+  // Seen within two control periods (2 ms each) of the first NaN.
+  EXPECT_GE(fault_at, 1'000'000'000);
+  EXPECT_LE(fault_at, 1'004'000'000);
+  EXPECT_GE(r.robot[0].nan_commands, 1);
+  EXPECT_EQ(r.robot[0].hal_errors, 0) << "a non-sendable command reached the HAL";
+  EXPECT_EQ(r.robot[0].final_mode, Mode::kFault);
+  EXPECT_EQ(r.robot[1].final_mode, Mode::kDamping);
+}
+
 // The wall-clock path: absolute-time periodic loops on the simulated HAL. Only that the loops
 // ran and were measured is checked — never how fast (machine noise).
 TEST(TeamRuntime, WallClockRunMeasuresEveryLoop) {

@@ -10,6 +10,7 @@
 #include <cmath>
 #include <cstdio>
 #include <cstring>
+#include <limits>
 #include <memory>
 #include <string>
 #include <thread>
@@ -239,6 +240,9 @@ class TeamRuntime {
   void Observe() noexcept;
   void SolveOnce() noexcept;
   void RobotCycle(RobotLoop* L) noexcept;
+  bool t_drill_ok(std::int64_t now_ns) const noexcept {
+    return static_cast<double>(now_ns) * 1e-9 >= o_.nan_drill_at;
+  }
   void Reference(RobotLoop* L, Mode m, std::int64_t now_ns) noexcept;
   void Prologue(int thread_index, const base::ThreadRequest& req, base::ThreadGrant* grant);
   bool WaitGate();
@@ -847,6 +851,9 @@ void TeamRuntime::RobotCycle(RobotLoop* L) noexcept {
     } else {
       L->cmd = hal::DampingCommand(damping_kd_);
     }
+  }
+  if (o_.nan_drill_at >= 0.0 && L->index == 0 && t_drill_ok(now_ns)) {
+    L->cmd.joints[0].tau_ff = std::numeric_limits<double>::quiet_NaN();
   }
   // A NaN anywhere is a fault, never a command.
   const bool cmd_ok = hal::IsSendable(L->cmd);

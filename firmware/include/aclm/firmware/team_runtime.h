@@ -66,6 +66,8 @@ struct RunOptions {
   bool auto_carry = true;                         // sequence the team boot → … → carry itself
   // Drill: the MPC stops publishing plans after this many seconds of run time (< 0: never).
   double mpc_stop_after = -1.0;
+  // Drill: from this run time on, robot 0's WBC output carries a NaN (< 0: never).
+  double nan_drill_at = -1.0;
   // After SIGINT/SIGTERM (or the end of a stop): damping for this long before deactivating.
   double shutdown_damping_s = 0.2;
   bool print_histograms = false;                  // text histograms in the summary (profile)
