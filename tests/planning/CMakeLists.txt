@@ -2,7 +2,7 @@
 # qemu-aarch64-static, so the whole binary stays well under a minute natively).
 aclm_gtest(NAME planning_tests
   SOURCES math_test.cc gait_test.cc terrain_test.cc robot_model_test.cc payload_model_test.cc
-          constraints_test.cc sqp_test.cc
+          constraints_test.cc sqp_test.cc admm_test.cc
   LIBS aclm_planning Eigen3::Eigen
   TIMEOUT 120)
 
@@ -11,7 +11,7 @@ if(NOT ACLM_CROSS_SUBSET AND IPOPT_FOUND)
   aclm_gtest(NAME planning_ipopt_tests
     SOURCES ipopt_oracle_test.cc
     LIBS aclm_planning Eigen3::Eigen PkgConfig::IPOPT
-    TIMEOUT 300)
+    TIMEOUT 900)  # finite-difference Hessians: ~2 min of CPU, ~5 min on a loaded 2-core box
 endif()
 
 # Bench smoke test: `aclm bench sqp` runs and writes its JSON (never gates on time).

@@ -1,11 +1,13 @@
 // Independent check of the SQP (issue 3): the same discretized, barrier-relaxed OCP solved
 // by Ipopt, whose derivatives come from central finite differences of the problem's values
 // (objective: stage cost + barriers; constraints: x_0 = x_init and the backward-Euler
-// defects), with a limited-memory Hessian. Only values are shared with the SQP's code.
+// defects; the Lagrangian's Hessian by second differences, node block by node block).
+// Only values are shared with the SQP's code.
 #include <gtest/gtest.h>
 
 #include <coin/IpIpoptApplication.hpp>
 #include <coin/IpTNLP.hpp>
+#include <algorithm>
 #include <functional>
 #include <vector>
 
@@ -39,6 +41,18 @@ class Oracle : public Ipopt::TNLP {
     }
     nvar_ = off;
     nnz_ = s.nx;  // x_0 = x_init
+    // Hessian of the Lagrangian: lower triangle of each node's block on (x_k, x_k+1, v_k).
+    hmap_.assign(static_cast<std::size_t>(nvar_) * static_cast<std::size_t>(nvar_), -1);
+    for (int k = 0; k < s.n; ++k) {
+      const std::vector<int> v = Cols(k);
+      for (int a : v)
+        for (int b : v)
+          if (a >= b && hmap_[Hi(a, b)] < 0) {
+            hmap_[Hi(a, b)] = static_cast<int>(hrow_.size());
+            hrow_.push_back(a);
+            hcol_.push_back(b);
+          }
+    }
     for (int k = 0; k < s.n; ++k) nnz_ += s.nx * (2 * s.nx + s.nv[static_cast<std::size_t>(k)]);
   }
   Vec solution;
@@ -50,7 +64,7 @@ class Oracle : public Ipopt::TNLP {
     n = nvar_;
     m = (s_.n + 1) * s_.nx;
     nnz_jac = nnz_;
-    nnz_h = 0;
+    nnz_h = static_cast<Ipopt::Index>(hrow_.size());
     style = C_STYLE;
     return true;
   }
@@ -157,6 +171,64 @@ class Oracle : public Ipopt::TNLP {
   }
   int VOffset(int k) const { return voff_[static_cast<std::size_t>(k)]; }
 
+  // Exact-Hessian option: second central differences of the Lagrangian's per-node terms
+  // (node k's objective term and λ_k·d_k), on values only.
+  bool eval_h(Ipopt::Index n, const Ipopt::Number* x, bool, Ipopt::Number obj_factor, Ipopt::Index,
+              const Ipopt::Number* lambda, bool, Ipopt::Index, Ipopt::Index* irow, Ipopt::Index* jcol,
+              Ipopt::Number* values) override {
+    if (values == nullptr) {
+      for (std::size_t z = 0; z < hrow_.size(); ++z) {
+        irow[z] = hrow_[z];
+        jcol[z] = hcol_[z];
+      }
+      return true;
+    }
+    std::fill(values, values + hrow_.size(), 0.0);
+    Vec w(x, x + n);
+    Vec d(static_cast<std::size_t>(s_.nx));
+    for (int k = 0; k < s_.n; ++k) {
+      const double* lam = lambda + (k + 1) * s_.nx;
+      auto term = [&]() {
+        double f = obj_factor * s_.stage(k, w.data() + k * s_.nx, w.data() + voff_[static_cast<std::size_t>(k)]);
+        if (k == s_.n - 1) f += obj_factor * s_.terminal(w.data() + (k + 1) * s_.nx);
+        s_.defect(k, w.data() + k * s_.nx, w.data() + voff_[static_cast<std::size_t>(k)], w.data() + (k + 1) * s_.nx,
+                  d.data());
+        for (int r = 0; r < s_.nx; ++r) f += lam[r] * d[static_cast<std::size_t>(r)];
+        return f;
+      };
+      const std::vector<int> v = Cols(k);
+      const double e = 1e-4;
+      const double f0 = term();
+      for (std::size_t ia = 0; ia < v.size(); ++ia) {
+        const auto a = static_cast<std::size_t>(v[ia]);
+        for (std::size_t ib = 0; ib <= ia; ++ib) {
+          const auto b = static_cast<std::size_t>(v[ib]);
+          const int slot = hmap_[Hi(std::max(v[ia], v[ib]), std::min(v[ia], v[ib]))];
+          if (slot < 0) continue;
+          const double wa = w[a], wb = w[b];
+          double h;
+          if (a == b) {
+            w[a] = wa + e;
+            const double fp = term();
+            w[a] = wa - e;
+            const double fm = term();
+            w[a] = wa;
+            h = (fp - 2 * f0 + fm) / (e * e);
+          } else {
+            w[a] = wa + e; w[b] = wb + e; const double fpp = term();
+            w[b] = wb - e; const double fpm = term();
+            w[a] = wa - e; const double fmm = term();
+            w[b] = wb + e; const double fmp = term();
+            w[a] = wa; w[b] = wb;
+            h = (fpp - fpm - fmp + fmm) / (4 * e * e);
+          }
+          values[slot] += h;
+        }
+      }
+    }
+    return true;
+  }
+
  private:
   std::vector<int> Cols(int k) const {
     std::vector<int> c;
@@ -165,7 +237,11 @@ class Oracle : public Ipopt::TNLP {
     for (int i = 0; i < s_.nv[static_cast<std::size_t>(k)]; ++i) c.push_back(voff_[static_cast<std::size_t>(k)] + i);
     return c;
   }
+  std::size_t Hi(int a, int b) const {
+    return static_cast<std::size_t>(a) * static_cast<std::size_t>(nvar_) + static_cast<std::size_t>(b);
+  }
   OcpSpec s_;
+  std::vector<int> hmap_, hrow_, hcol_;
   std::vector<int> voff_;
   int nvar_ = 0;
   int nnz_ = 0;
@@ -176,8 +252,7 @@ Ipopt::SmartPtr<Oracle> SolveWithIpopt(const OcpSpec& spec) {
   Ipopt::SmartPtr<Ipopt::IpoptApplication> app = IpoptApplicationFactory();
   app->Options()->SetIntegerValue("print_level", 0);
   app->Options()->SetStringValue("sb", "yes");
-  app->Options()->SetStringValue("hessian_approximation", "limited-memory");
-  app->Options()->SetIntegerValue("limited_memory_max_history", 50);
+  app->Options()->SetStringValue("hessian_approximation", "exact");
   app->Options()->SetNumericValue("tol", 1e-10);
   app->Options()->SetNumericValue("acceptable_tol", 1e-8);
   app->Options()->SetIntegerValue("max_iter", 3000);
@@ -213,7 +288,8 @@ TEST(IpoptOracle, RobotWithGivenHandleWrenchMatchesSqp) {
   };
   spec.terminal = [&](const double* x) { return prob.EvalTerminal(Eigen::Map<const RobotState>(x)); };
   spec.defect = [&](int k, const double* x, const double* v, const double* x1, double* d) {
-    Eigen::Map<RobotState>(d) = RobotDefect(s.model.robot, kDt, Eigen::Map<const RobotState>(x), full(k, x, v),
+    Eigen::Map<RobotState> out(d);
+    out = RobotDefect(s.model.robot, kDt, Eigen::Map<const RobotState>(x), full(k, x, v),
                                             Eigen::Map<const RobotState>(x1), prob.context(k + 1).p_handle);
   };
   spec.x_init.assign(s.x_init.data(), s.x_init.data() + 24);
@@ -255,8 +331,8 @@ TEST(IpoptOracle, PayloadWithGivenWrenchesMatchesSqp) {
   spec.terminal = [&](const double* x) { return prob.EvalTerminal(Eigen::Map<const PayloadState>(x)); };
   spec.defect = [&](int, const double* x, const double* v, const double* x1, double* d) {
     const PayloadState b = Eigen::Map<const PayloadState>(x1);
-    Eigen::Map<PayloadState>(d) =
-        b - Eigen::Map<const PayloadState>(x) - kDt * PayloadFlow<R>(s.model.payload, b, Eigen::Map<const PayloadInput<R>>(v));
+    Eigen::Map<PayloadState> out(d);
+    out = b - Eigen::Map<const PayloadState>(x) - kDt * PayloadFlow<R>(s.model.payload, b, Eigen::Map<const PayloadInput<R>>(v));
   };
   spec.x_init.assign(s.x_init.data(), s.x_init.data() + 12);
   for (int k = 0; k <= kN; ++k) spec.start.insert(spec.start.end(), s.sqp->x[k].data(), s.sqp->x[k].data() + 12);

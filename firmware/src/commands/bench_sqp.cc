@@ -2,7 +2,9 @@
 // robot (24 states, ≤ 18 free inputs) and the payload (2 and 4 robots' wrenches), at
 // N = 100 (dt 10 ms, the authors' configuration) and N = 50 (dt 20 ms, suffix _n50).
 // Each timed iteration starts from the same warm iterate (restored outside the timed
-// region), so every sample times the same work.
+// region), so every sample times the same work. Times are the thread's CPU time
+// (CLOCK_THREAD_CPUTIME_ID, DESIGN.md): on a shared 2-core machine wall time mostly measures
+// the other processes.
 #include <malloc.h>
 
 #include <cstdio>
@@ -57,12 +59,6 @@ void ApplyBudget(BenchResult* r) {
 
 double Us(std::int64_t ns) { return static_cast<double>(ns) * 1e-3; }
 
-template <class Solver, class Problem>
-double RiccatiFlops(const Solver& sqp, int n) {
-  double f = 0;
-  for (int k = 0; k < n; ++k) f += RiccatiStageFlops(Problem::kNx, sqp.lq()[static_cast<std::size_t>(k)].nu);
-  return f;
-}
 
 template <int N>
 void BenchRobot(const Options& o, double dt, const std::string& suffix, BenchReport* report) {
@@ -73,25 +69,26 @@ void BenchRobot(const Options& o, double dt, const std::string& suffix, BenchRep
   auto x0 = std::make_unique<std::array<RobotState, N + 1>>(s->sqp->x);
   auto u0 = std::make_unique<std::array<RobotInput, N>>(s->sqp->u);
   std::vector<double> it, lin, ric, ls;
+  for (auto* v : {&it, &lin, &ric, &ls}) v->reserve(static_cast<std::size_t>(o.repeats));
   HeapProbe heap;
   for (int r = 0; r < o.repeats; ++r) {
     s->sqp->x = *x0;
     s->sqp->u = *u0;
-    const std::int64_t t0 = aclm::base::MonotonicNowNs();
+    const std::int64_t t0 = aclm::base::ThreadCpuNowNs();
     (void)s->sqp->Linearize(prob);
-    const std::int64_t t1 = aclm::base::MonotonicNowNs();
+    const std::int64_t t1 = aclm::base::ThreadCpuNowNs();
     (void)s->sqp->SolveLq(prob, st);
-    const std::int64_t t2 = aclm::base::MonotonicNowNs();
+    const std::int64_t t2 = aclm::base::ThreadCpuNowNs();
     (void)s->sqp->LineSearch(prob, st);
-    const std::int64_t t3 = aclm::base::MonotonicNowNs();
+    const std::int64_t t3 = aclm::base::ThreadCpuNowNs();
     lin.push_back(Us(t1 - t0));
     ric.push_back(Us(t2 - t1));
     ls.push_back(Us(t3 - t2));
     s->sqp->x = *x0;
     s->sqp->u = *u0;
-    const std::int64_t a = aclm::base::MonotonicNowNs();
+    const std::int64_t a = aclm::base::ThreadCpuNowNs();
     (void)s->sqp->Iterate(prob, st);
-    it.push_back(Us(aclm::base::MonotonicNowNs() - a));
+    it.push_back(Us(aclm::base::ThreadCpuNowNs() - a));
   }
   const std::int64_t allocs = heap.Changes();
   auto add = [&](const char* name, std::vector<double> v) -> BenchResult& {
@@ -107,7 +104,7 @@ void BenchRobot(const Options& o, double dt, const std::string& suffix, BenchRep
   add("robot_sqp_iteration", it);
   add("robot_linearization", lin);
   BenchResult& rr = add("robot_riccati", ric);
-  rr.flops = RiccatiFlops<SqpSolver<RobotProblem, N>, RobotProblem>(*s->sqp, N);
+  rr.flops = s->sqp->RiccatiFlops();  // structured sweep, effective sizes
   rr.gflops = *rr.flops / (rr.stats.median * 1e3);
   add("robot_line_search", ls);
 }
@@ -121,19 +118,21 @@ void BenchPayload(const Options& o, double dt, const std::string& suffix, bool r
   auto x0 = std::make_unique<std::array<PayloadState, N + 1>>(s->sqp->x);
   auto u0 = std::make_unique<std::array<PayloadInput<R>, N>>(s->sqp->u);
   std::vector<double> it, ric;
+  it.reserve(static_cast<std::size_t>(o.repeats));
+  ric.reserve(static_cast<std::size_t>(o.repeats));
   HeapProbe heap;
   for (int r = 0; r < o.repeats; ++r) {
     s->sqp->x = *x0;
     s->sqp->u = *u0;
     (void)s->sqp->Linearize(prob);
-    const std::int64_t t1 = aclm::base::MonotonicNowNs();
+    const std::int64_t t1 = aclm::base::ThreadCpuNowNs();
     (void)s->sqp->SolveLq(prob, st);
-    ric.push_back(Us(aclm::base::MonotonicNowNs() - t1));
+    ric.push_back(Us(aclm::base::ThreadCpuNowNs() - t1));
     s->sqp->x = *x0;
     s->sqp->u = *u0;
-    const std::int64_t a = aclm::base::MonotonicNowNs();
+    const std::int64_t a = aclm::base::ThreadCpuNowNs();
     (void)s->sqp->Iterate(prob, st);
-    it.push_back(Us(aclm::base::MonotonicNowNs() - a));
+    it.push_back(Us(aclm::base::ThreadCpuNowNs() - a));
   }
   const std::int64_t allocs = heap.Changes();
   const std::string base = "payload_r" + std::to_string(R);
@@ -150,7 +149,7 @@ void BenchPayload(const Options& o, double dt, const std::string& suffix, bool r
     BenchResult c = b;
     c.name = base + "_riccati" + suffix;
     c.stats = Summarize(ric);
-    c.flops = RiccatiFlops<SqpSolver<PayloadProblem<R>, N>, PayloadProblem<R>>(*s->sqp, N);
+    c.flops = s->sqp->RiccatiFlops();
     c.gflops = *c.flops / (c.stats.median * 1e3);
     c.numbers.clear();
     c.tags.erase("budget");
@@ -166,6 +165,7 @@ int RunBenchSqp(const Options& o) {
   meta.dt = 0.01;
   meta.robots = 1;
   meta.threads = 1;
+  meta.clock = "thread_cpu";
   meta.extra["second_configuration"] = "N=50 dt=0.02 (suffix _n50)";
   BenchReport report(meta);
   BenchRobot<100>(o, 0.01, "", &report);

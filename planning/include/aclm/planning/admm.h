@@ -1,0 +1,272 @@
+#pragma once
+// Consensus ADMM over the team (paper eqs. updates, DESIGN.md "Core math"): per iteration
+// m, the payload subproblem with the robots' previous iterate, then every robot subproblem
+// in parallel on the worker pool with the new payload iterate, then the scaled dual update
+// w_i ← w_i + A_i u_i + B_i u0 = w_i + [f_ih + f̄_ih; τ_ih + τ̄_ih]. Residual (after the dual
+// update) = dt·Σ_k ‖s[k]‖₂ with s[k] the stacked consensus violations; stop below ε or at the
+// cap. Inter-system terms use the other side's latest iterate as constants.
+// One AdmmTeam is created at start-up on the heap (it holds every workspace); Solve is
+// allocation-free.
+
+#include <Eigen/Core>
+#include <algorithm>
+#include <array>
+#include <cmath>
+#include <cstdint>
+#include <memory>
+
+#include "aclm/base/periodic_timer.h"
+#include "aclm/planning/reference.h"
+#include "aclm/planning/sqp.h"
+#include "aclm/planning/worker_pool.h"
+
+namespace aclm::planning {
+
+struct AdmmSettings {
+  double rho = 1.0;
+  double tolerance = 5e-3;  // ε on the residual
+  int max_iterations = 2;   // ADMM iterations per solve
+  SqpSettings sqp{};        // sqp.max_iterations SQP iterations per subproblem and ADMM iteration
+};
+
+enum class [[nodiscard]] AdmmStatus : std::int32_t {
+  kConverged = 0,      // residual < ε
+  kMaxIterations = 1,  // cap reached (the normal MPC outcome at 2 × 1)
+  kSubproblemFailed = 2,
+};
+
+struct AdmmStats {
+  int iterations = 0;
+  double residual = 0.0;
+  std::int64_t wall_ns = 0;           // coordinator, whole solve
+  std::int64_t critical_path_ns = 0;  // Σ_m (payload + slowest robot), thread CPU time
+  int subproblem_failures = 0;
+};
+
+// Time-shift warm start of one trajectory (paper sec. "Warm-Start for Distributed MPC"):
+// a[k] ← a(t_k + shift·dt), linearly interpolated when shift is not an integer (exact copy
+// when it is); beyond the end the last element repeats. Allocation-free (in place, forward).
+template <class T, std::size_t M>
+void ShiftTrajectory(std::array<T, M>* a, double shift_nodes) {
+  if (shift_nodes <= 0.0) return;
+  const int last = static_cast<int>(M) - 1;
+  const int s = static_cast<int>(std::floor(shift_nodes));
+  const double frac = shift_nodes - s;
+  for (int k = 0; k <= last; ++k) {
+    const int i0 = std::min(k + s, last);
+    const int i1 = std::min(k + s + 1, last);
+    if (frac == 0.0 || i0 == i1) {
+      (*a)[static_cast<std::size_t>(k)] = (*a)[static_cast<std::size_t>(i0)];
+    } else {
+      (*a)[static_cast<std::size_t>(k)] =
+          (1.0 - frac) * (*a)[static_cast<std::size_t>(i0)] + frac * (*a)[static_cast<std::size_t>(i1)];
+    }
+  }
+}
+
+template <int R, int N>
+class AdmmTeam {
+ public:
+  using Payload = PayloadProblem<R>;
+  using Wrench = Eigen::Matrix<double, 6, 1>;
+
+  struct RobotSlot {
+    RobotOcpModel model;
+    std::array<RobotNodeContext, N + 1> ctx;
+    RobotState x_init;
+    SqpSolver<RobotProblem, N> sqp;
+    std::array<Wrench, N> w;  // scaled duals
+    SqpStatus status = SqpStatus::kMaxIterations;
+    std::int64_t cpu_ns = 0;
+  };
+
+  TeamGeometry team;
+  PayloadOcpModel payload_model;
+  std::array<PayloadNodeContext<R>, N + 1> payload_ctx;
+  PayloadState payload_init;
+  SqpSolver<Payload, N> payload_sqp;
+  std::array<RobotSlot, R> robots;
+  AdmmSettings settings;
+  AdmmStats stats;
+
+  // Start-up: creates R named workers "mpc-robot-<i>".
+  explicit AdmmTeam(const int* cpus = nullptr) : pool_(R, "mpc-robot-", cpus) {}
+
+  // First window: zero duals, references as primal guess (contexts must be filled).
+  void InitFromReference() {
+    for (int k = 0; k <= N; ++k) payload_sqp.x[Uz(k)] = payload_ctx[Uz(k)].x_ref;
+    for (int k = 0; k < N; ++k) payload_sqp.u[Uz(k)] = payload_ctx[Uz(k)].u_ref;
+    for (int i = 0; i < R; ++i) {
+      RobotSlot& r = robots[Uz(i)];
+      const RobotProblem prob(&r.model, r.ctx.data(), N, &r.x_init);
+      for (int k = 0; k <= N; ++k) r.sqp.x[Uz(k)] = r.ctx[Uz(k)].x_ref;
+      for (int k = 0; k < N; ++k) {
+        r.sqp.u[Uz(k)] = r.ctx[Uz(k)].u_ref;
+        prob.Project(k, r.sqp.x[Uz(k)], &r.sqp.u[Uz(k)]);
+        r.w[Uz(k)].setZero();
+      }
+    }
+  }
+
+  // Across MPC periods: shift every primal and dual trajectory by the elapsed time. Call
+  // before refilling the contexts for the new window, then ProjectInputs() so that inputs the
+  // new modes eliminate are re-zeroed (DESIGN.md "Conventions").
+  void ShiftWarmStart(double elapsed_s) {
+    double s = elapsed_s / payload_model.dt;
+    // A period that is a multiple of dt (up to rounding) shifts exactly, without blending.
+    if (std::abs(s - std::round(s)) < 1e-9) s = std::round(s);
+    ShiftTrajectory(&payload_sqp.x, s);
+    ShiftTrajectory(&payload_sqp.u, s);
+    for (int i = 0; i < R; ++i) {
+      RobotSlot& r = robots[Uz(i)];
+      ShiftTrajectory(&r.sqp.x, s);
+      ShiftTrajectory(&r.sqp.u, s);
+      ShiftTrajectory(&r.w, s);
+    }
+  }
+  void ProjectInputs() {
+    for (int i = 0; i < R; ++i) {
+      RobotSlot& r = robots[Uz(i)];
+      const RobotProblem prob(&r.model, r.ctx.data(), N, &r.x_init);
+      for (int k = 0; k < N; ++k) prob.Project(k, r.sqp.x[Uz(k)], &r.sqp.u[Uz(k)]);
+    }
+  }
+
+  // Coupling data of robot i's contexts from the payload's latest iterate and the duals.
+  void UpdateRobotCoupling(int i) {
+    RobotSlot& r = robots[Uz(i)];
+    for (int k = 0; k <= N; ++k) {
+      const PayloadState& x0 = payload_sqp.x[Uz(k)];
+      RobotNodeContext& c = r.ctx[Uz(k)];
+      c.p_handle = HandlePosition(team.payload, x0, i);
+      c.R_handle = HandleFrame(team.payload, x0, i);
+      c.r0 = x0.template segment<3>(0);
+      c.R0 = RotationFromZyx(x0.template segment<3>(6));
+      c.al_active = k < N;
+      if (k < N) c.al_target = -(payload_sqp.u[Uz(k)].template segment<6>(6 * i) + r.w[Uz(k)]);
+    }
+    r.model.rho = settings.rho;
+  }
+
+  // Coupling data of the payload's contexts from the robots' latest iterates and the duals.
+  void UpdatePayloadCoupling() {
+    for (int k = 0; k <= N; ++k) {
+      PayloadNodeContext<R>& c = payload_ctx[Uz(k)];
+      for (int i = 0; i < R; ++i) {
+        const RobotSlot& r = robots[Uz(i)];
+        c.robot_r[Uz(i)] = r.sqp.x[Uz(k)].template segment<3>(0);
+        c.robot_R[Uz(i)] = RotationFromZyx(r.sqp.x[Uz(k)].template segment<3>(6));
+        if (k < N) c.al_target.template segment<6>(6 * i) = -(r.sqp.u[Uz(k)].template segment<6>(24) + r.w[Uz(k)]);
+      }
+      c.al_active = k < N;
+    }
+    payload_model.rho = settings.rho;
+  }
+
+  // Scaled dual update and residual (after the update, DESIGN.md "Conventions").
+  double UpdateDuals() {
+    double res = 0.0;
+    for (int k = 0; k < N; ++k) {
+      double s2 = 0.0;
+      for (int i = 0; i < R; ++i) {
+        RobotSlot& r = robots[Uz(i)];
+        const Wrench s = r.sqp.u[Uz(k)].template segment<6>(24) + payload_sqp.u[Uz(k)].template segment<6>(6 * i);
+        r.w[Uz(k)] += s;
+        s2 += s.squaredNorm();
+      }
+      res += std::sqrt(s2);
+    }
+    return payload_model.dt * res;
+  }
+
+  AdmmStatus Solve() {
+    const std::int64_t t0 = base::MonotonicNowNs();
+    stats.iterations = 0;
+    stats.critical_path_ns = 0;
+    AdmmStatus status = AdmmStatus::kMaxIterations;
+    for (int m = 0; m < settings.max_iterations; ++m) {
+      // (a) payload with the robots' previous iterate.
+      const std::int64_t c0 = base::ThreadCpuNowNs();
+      UpdatePayloadCoupling();
+      const Payload pp(&payload_model, payload_ctx.data(), N, &payload_init);
+      const SqpStatus ps = payload_sqp.Solve(pp, settings.sqp);
+      const std::int64_t payload_ns = base::ThreadCpuNowNs() - c0;
+      // (b) robots in parallel with the new payload iterate.
+      pool_.Run(&AdmmTeam::RobotJob, this, R);
+      std::int64_t slowest = 0;
+      bool ok = SqpUsable(ps) || ps == SqpStatus::kLineSearchFailed;
+      for (int i = 0; i < R; ++i) {
+        slowest = std::max(slowest, robots[Uz(i)].cpu_ns);
+        const SqpStatus rs = robots[Uz(i)].status;
+        if (!(SqpUsable(rs) || rs == SqpStatus::kLineSearchFailed)) ok = false;
+      }
+      stats.critical_path_ns += payload_ns + slowest;
+      // (c) dual update, residual.
+      stats.residual = UpdateDuals();
+      ++stats.iterations;
+      if (!ok) {
+        ++stats.subproblem_failures;
+        status = AdmmStatus::kSubproblemFailed;
+        break;
+      }
+      if (stats.residual < settings.tolerance) {
+        status = AdmmStatus::kConverged;
+        break;
+      }
+    }
+    stats.wall_ns = base::MonotonicNowNs() - t0;
+    return status;
+  }
+
+ private:
+  static constexpr std::size_t Uz(int k) { return static_cast<std::size_t>(k); }
+  static void RobotJob(void* self, int i) {
+    auto* t = static_cast<AdmmTeam*>(self);
+    const std::int64_t c0 = base::ThreadCpuNowNs();
+    t->UpdateRobotCoupling(i);
+    RobotSlot& r = t->robots[Uz(i)];
+    const RobotProblem prob(&r.model, r.ctx.data(), N, &r.x_init);
+    r.status = r.sqp.Solve(prob, t->settings.sqp);
+    r.cpu_ns = base::ThreadCpuNowNs() - c0;
+  }
+  WorkerPool pool_;
+};
+
+// The default team (cargo box, 2 robots) on a terrain, walking from the origin to `goal`:
+// models, contexts and references filled, primal from the references, duals zero.
+template <int R, int N>
+std::unique_ptr<AdmmTeam<R, N>> MakeFlatTeam(const Terrain* terrain, const WaypointReference& ref, const GaitParams& gp,
+                                             double dt) {
+  auto t = std::make_unique<AdmmTeam<R, N>>();
+  t->team.robots = R;
+  if (R != 2) {
+    for (int i = 0; i < R; ++i) {
+      const double a = 2.0 * 3.14159265358979323846 * i / R;
+      t->team.payload.handle_B[static_cast<std::size_t>(i)] = Vec3(0.6 * std::cos(a), 0.6 * std::sin(a), 0.35);
+      t->team.payload.handle_yaw[static_cast<std::size_t>(i)] = a;
+      t->team.formation.robot_offset_P[static_cast<std::size_t>(i)] = Vec3(1.5 * std::cos(a), 1.5 * std::sin(a), 0);
+      t->team.formation.robot_yaw_P[static_cast<std::size_t>(i)] = a + 3.14159265358979323846;
+    }
+  }
+  t->payload_model.dt = dt;
+  t->payload_model.terrain = terrain;
+  InitPayloadModel(t->team, &t->payload_model);
+  FillPayloadContexts<R>(t->team, ref, *terrain, 0.0, dt, N, t->payload_ctx.data());
+  t->payload_init = t->payload_ctx[0].x_ref;
+  std::array<PayloadState, N + 1> px;
+  for (int k = 0; k <= N; ++k) px[static_cast<std::size_t>(k)] = t->payload_ctx[static_cast<std::size_t>(k)].x_ref;
+  GaitSchedule gait(gp);
+  for (int i = 0; i < R; ++i) {
+    auto& r = t->robots[static_cast<std::size_t>(i)];
+    r.model.gait = gp;
+    r.model.dt = dt;
+    r.model.terrain = terrain;
+    InitRobotModel(t->team, i, &r.model);
+    FillRobotContexts(t->team, i, gait, *terrain, ref, false, 0.0, dt, N, px.data(), r.ctx.data());
+    r.x_init = r.ctx[0].x_ref;
+  }
+  t->InitFromReference();
+  return t;
+}
+
+}  // namespace aclm::planning
