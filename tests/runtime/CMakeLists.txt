@@ -18,3 +18,5 @@ if(ACLM_RELEASE_BUILD AND NOT ACLM_CROSS_SUBSET)
   set_tests_properties(bench.profile_smoke PROPERTIES LABELS bench TIMEOUT 300
                        PASS_REGULAR_EXPRESSION "wrote .*profile_smoke.json")
 endif()
+# Where the SIGTERM test finds the binary (the build tree's aclm).
+target_compile_definitions(runtime_tests PRIVATE ACLM_EXE_PATH="$<TARGET_FILE:aclm>")

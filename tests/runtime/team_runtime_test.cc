@@ -27,10 +27,6 @@ std::string SourceDir() {
   const char* s = std::getenv("ACLM_SOURCE_DIR");
   return s ? s : ".";
 }
-std::string BinaryDir() {
-  const char* s = std::getenv("ACLM_BINARY_DIR");
-  return s ? s : ".";
-}
 
 RunOptions SimOptions(double duration) {
   RunOptions o;
@@ -237,9 +233,9 @@ TEST(TeamRuntime, RejectsBadOptions) {
 // SIGTERM to a running `aclm run-team`: every robot goes to damping, then the motors leave
 // motor mode, then the process exits 0.
 TEST(TeamRuntime, SigtermDampsThenDeactivatesThenExits) {
-  const std::string exe = BinaryDir() + "/aclm";
+  const std::string exe = ACLM_EXE_PATH;
   ASSERT_EQ(access(exe.c_str(), X_OK), 0) << exe;
-  const std::string out_path = BinaryDir() + "/tests/runtime/sigterm_run.out";
+  const std::string out_path = exe + ".sigterm_test.out";
   std::remove(out_path.c_str());  // never read a previous run's output
   const pid_t pid = fork();
   ASSERT_GE(pid, 0);
