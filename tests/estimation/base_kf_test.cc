@@ -4,6 +4,7 @@
 // allocate.
 #include "aclm/control/estimation/base_kf.h"
 
+#include <Eigen/LU>
 #include <gtest/gtest.h>
 
 #include <cmath>
@@ -134,6 +135,106 @@ TEST(BaseKf, NonFiniteInputIsRefusedAndTheStateIsUntouched) {
   EXPECT_TRUE(kf->x.allFinite());
   EXPECT_EQ(kf->x, x);
   EXPECT_TRUE(std::isnan(kf->P(4, 4)) && P_bad.hasNaN());
+}
+
+// The filter's sparse, in-place update against the textbook dense Kalman equations
+// (K = P Cᵀ (C P Cᵀ + R)⁻¹, x += K (y − C x), P ← (I − K C) P) on one step from a correlated P.
+TEST(BaseKf, MatchesTheDenseKalmanEquations) {
+  BaseKfParams params;
+  params.slip_gate = 0.0;
+  auto kf = std::make_unique<BaseKf>();
+  const Eigen::Vector3d p(0.05, -0.02, 0.47), v(0.3, -0.1, 0.05);
+  LegOdometry o = Odometry(p, v);
+  o.stance_weight = {1.0, 0.0, 0.6, 1.0};
+  o.ground_z = {0.04, 0.05, 0.04, std::nan("")};
+  for (std::size_t f = 0; f < hal::kFeet; ++f) {
+    o.u_F[f] = Eigen::Vector3d(0.01 * static_cast<double>(f), -0.005, 0.0);
+    o.r_F[f] += Eigen::Vector3d(0.002, -0.001, 0.003) * static_cast<double>(f);
+  }
+  InitializeBaseKf(params, p, v, o, kf.get());
+  // A few steps to build correlations, then the compared step.
+  for (int k = 0; k < 5; ++k) {
+    ASSERT_EQ(StepBaseKf(params, 0.002, Eigen::Vector3d(0.2, 0.1, -0.1), o, kf.get()), EstimatorStatus::kOk);
+  }
+  const double dt = 0.002;
+  const Eigen::Vector3d a(0.4, -0.3, 0.2);
+  // Dense reference: predict.
+  KfState x = kf->x;
+  KfCov P = kf->P;
+  KfCov A = KfCov::Identity();
+  A.block<3, 3>(0, 3) = dt * Eigen::Matrix3d::Identity();
+  x.segment<3>(0) += dt * x.segment<3>(3) + 0.5 * dt * dt * a;
+  x.segment<3>(3) += dt * a;
+  for (int f = 0; f < hal::kFeet; ++f) {
+    if (o.stance_weight[static_cast<std::size_t>(f)] > 0) x.segment<3>(6 + 3 * f) += dt * o.u_F[static_cast<std::size_t>(f)];
+  }
+  KfCov Q = KfCov::Zero();
+  const double qa = params.accel_noise * params.accel_noise, qp = params.position_noise * params.position_noise;
+  for (int i = 0; i < 3; ++i) {
+    Q(i, i) = qp * dt + qa * dt * dt * dt / 3;
+    Q(i, 3 + i) = Q(3 + i, i) = qa * dt * dt / 2;
+    Q(3 + i, 3 + i) = qa * dt;
+  }
+  for (int f = 0; f < hal::kFeet; ++f) {
+    const double w = o.stance_weight[static_cast<std::size_t>(f)];
+    for (int i = 0; i < 3; ++i) {
+      Q(6 + 3 * f + i, 6 + 3 * f + i) = (params.foot_stance_noise * params.foot_stance_noise +
+                                         (1 - w) * params.foot_swing_noise * params.foot_swing_noise) * dt;
+    }
+  }
+  P = A * P * A.transpose() + Q;
+  // Dense reference: correct.
+  Eigen::Matrix<double, kKfMeasurements, kKfStates> C = Eigen::Matrix<double, kKfMeasurements, kKfStates>::Zero();
+  Eigen::Matrix<double, kKfMeasurements, 1> y = Eigen::Matrix<double, kKfMeasurements, 1>::Zero(), r;
+  for (int f = 0; f < hal::kFeet; ++f) {
+    const std::size_t fi = static_cast<std::size_t>(f);
+    const double infl = 1 + (1 - o.stance_weight[fi]) * params.swing_inflation;
+    C.block<3, 3>(3 * f, 0) = -Eigen::Matrix3d::Identity();
+    C.block<3, 3>(3 * f, 6 + 3 * f) = Eigen::Matrix3d::Identity();
+    C.block<3, 3>(12 + 3 * f, 3) = -Eigen::Matrix3d::Identity();
+    y.segment<3>(3 * f) = o.r_F[fi];
+    y.segment<3>(12 + 3 * f) = o.rdot_F[fi] - o.u_F[fi];
+    r.segment<3>(3 * f).setConstant(params.foot_position_noise * params.foot_position_noise * infl);
+    r.segment<3>(12 + 3 * f).setConstant(params.foot_velocity_noise * params.foot_velocity_noise * infl);
+    const bool h = o.stance_weight[fi] > 0 && !std::isnan(o.ground_z[fi]);
+    if (h) {
+      C(24 + f, 6 + 3 * f + 2) = 1.0;
+      y(24 + f) = o.ground_z[fi];
+    }
+    r(24 + f) = h ? params.ground_height_noise * params.ground_height_noise * infl : 1.0;
+  }
+  const Eigen::Matrix<double, kKfMeasurements, kKfMeasurements> S =
+      C * P * C.transpose() + Eigen::Matrix<double, kKfMeasurements, kKfMeasurements>(r.asDiagonal());
+  const Eigen::Matrix<double, kKfStates, kKfMeasurements> K = P * C.transpose() * S.inverse();
+  x += K * (y - C * x);
+  P = (KfCov::Identity() - K * C) * P;
+
+  ASSERT_EQ(StepBaseKf(params, dt, a, o, kf.get()), EstimatorStatus::kOk);
+  EXPECT_LT((kf->x - x).cwiseAbs().maxCoeff(), 1e-10);
+  EXPECT_LT((kf->P - P).cwiseAbs().maxCoeff(), 1e-9 * P.cwiseAbs().maxCoeff());
+}
+
+TEST(BaseKf, SlipGateDropsADraggedFoot) {
+  BaseKfParams params;
+  auto kf = std::make_unique<BaseKf>();
+  const Eigen::Vector3d p(0, 0, 0.48);
+  InitializeBaseKf(params, p, Eigen::Vector3d::Zero(), Odometry(p, Eigen::Vector3d::Zero()), kf.get());
+  // Foot 2 is flagged standing but is dragged backward at 0.6 m/s (lift-off): gated.
+  LegOdometry o = Odometry(p, Eigen::Vector3d::Zero());
+  o.rdot_F[2] = Eigen::Vector3d(-0.6, 0.0, 0.1);
+  for (int k = 0; k < 20; ++k) {
+    ASSERT_EQ(StepBaseKf(params, 0.002, Eigen::Vector3d::Zero(), o, kf.get()), EstimatorStatus::kOk);
+    EXPECT_TRUE(kf->gated[2]);
+    EXPECT_FALSE(kf->gated[0]);
+  }
+  EXPECT_LT(kf->x.segment<3>(3).norm(), 1e-3);  // the base did not pick up the drag
+  EXPECT_EQ(kf->gated_count, 20);
+  // With the gate off, the same foot pulls the velocity estimate.
+  params.slip_gate = 0.0;
+  for (int k = 0; k < 20; ++k) {
+    ASSERT_EQ(StepBaseKf(params, 0.002, Eigen::Vector3d::Zero(), o, kf.get()), EstimatorStatus::kOk);
+  }
+  EXPECT_GT(kf->x(3), 0.05);
 }
 
 TEST(BaseKf, StepDoesNotAllocate) {

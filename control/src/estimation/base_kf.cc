@@ -15,14 +15,20 @@ constexpr int kRowPos = 0;                   // 3 f: p_WF − p_WB
 constexpr int kRowVel = 3 * hal::kFeet;      // 12 + 3 f: −v_WB
 constexpr int kRowHeight = 6 * hal::kFeet;   // 24 + f: p_WF,z
 
-// The measurement matrix does not depend on the data: built once per step (cheap, constant).
-void BuildC(bool ground_rows, Eigen::Matrix<double, kKfMeasurements, kKfStates>* C) noexcept {
-  C->setZero();
+// C is sparse (one or two ±1 per row) and data-independent except for which height rows are
+// used: it is applied by rows instead of being stored. out = C · M for an (18 × n) M.
+template <typename In, typename Out>
+void ApplyC(const std::array<bool, hal::kFeet>& height_row, const In& M, Out* out) noexcept {
   for (int f = 0; f < hal::kFeet; ++f) {
-    C->block<3, 3>(kRowPos + 3 * f, kP) = -Eigen::Matrix3d::Identity();
-    C->block<3, 3>(kRowPos + 3 * f, kF + 3 * f) = Eigen::Matrix3d::Identity();
-    C->block<3, 3>(kRowVel + 3 * f, kV) = -Eigen::Matrix3d::Identity();
-    if (ground_rows) (*C)(kRowHeight + f, kF + 3 * f + 2) = 1.0;
+    for (int i = 0; i < 3; ++i) {
+      out->row(kRowPos + 3 * f + i) = M.row(kF + 3 * f + i) - M.row(kP + i);
+      out->row(kRowVel + 3 * f + i) = -M.row(kV + i);
+    }
+    if (height_row[static_cast<std::size_t>(f)]) {
+      out->row(kRowHeight + f) = M.row(kF + 3 * f + 2);
+    } else {
+      out->row(kRowHeight + f).setZero();
+    }
   }
 }
 
@@ -128,28 +134,27 @@ EstimatorStatus StepBaseKf(const BaseKfParams& params, double dt, const Eigen::V
   }
 
   // ---- correct ----------------------------------------------------------------------------
-  BuildC(params.ground_height_measurement, &kf->C);
   const double vp = params.foot_position_noise * params.foot_position_noise;
   const double vv = params.foot_velocity_noise * params.foot_velocity_noise;
   const double vh = params.ground_height_noise * params.ground_height_noise;
+  std::array<bool, hal::kFeet> height_row{};
   for (int f = 0; f < hal::kFeet; ++f) {
     const std::size_t fi = static_cast<std::size_t>(f);
     const double w = weight[fi];
     const double inflate = 1.0 + (1.0 - w) * params.swing_inflation;
-    kf->y.segment<3>(kRowPos + 3 * f) = legs.r_F[fi];
-    kf->y.segment<3>(kRowVel + 3 * f) = legs.rdot_F[fi] - legs.u_F[fi];
+    // Innovations y − C x, row block by row block.
+    kf->innov.segment<3>(kRowPos + 3 * f) =
+        legs.r_F[fi] - (kf->x.segment<3>(kF + 3 * f) - kf->x.segment<3>(kP));
+    kf->innov.segment<3>(kRowVel + 3 * f) = legs.rdot_F[fi] - legs.u_F[fi] + kf->x.segment<3>(kV);
     kf->r_var.segment<3>(kRowPos + 3 * f).setConstant(vp * inflate);
     kf->r_var.segment<3>(kRowVel + 3 * f).setConstant(vv * inflate);
     // Only feet that stand are at the ground height (a swing foot's row is dropped entirely).
-    const bool height_row =
-        params.ground_height_measurement && w > 0.0 && !std::isnan(legs.ground_z[fi]);
-    if (!height_row) kf->C(kRowHeight + f, kF + 3 * f + 2) = 0.0;
-    kf->y(kRowHeight + f) = height_row ? legs.ground_z[fi] : 0.0;
-    kf->r_var(kRowHeight + f) = height_row ? vh * inflate : 1.0;
+    height_row[fi] = params.ground_height_measurement && w > 0.0 && !std::isnan(legs.ground_z[fi]);
+    kf->innov(kRowHeight + f) = height_row[fi] ? legs.ground_z[fi] - kf->x(kF + 3 * f + 2) : 0.0;
+    kf->r_var(kRowHeight + f) = height_row[fi] ? vh * inflate : 1.0;
   }
-  kf->innov.noalias() = kf->y - kf->C * kf->x;
-  kf->CP.noalias() = kf->C * kf->P;
-  kf->S.noalias() = kf->CP * kf->C.transpose();
+  ApplyC(height_row, kf->P, &kf->CP);                 // C P
+  ApplyC(height_row, kf->CP.transpose(), &kf->S);     // C (C P)ᵀ = C P Cᵀ
   kf->S.diagonal() += kf->r_var;
   // S = L Lᵀ in place. With X = L⁻¹ C P and e = L⁻¹ innov:
   //   P ← P − (C P)ᵀ S⁻¹ (C P) = P − Xᵀ X,   x ← x + (C P)ᵀ S⁻¹ innov = x + Xᵀ e.

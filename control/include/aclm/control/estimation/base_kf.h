@@ -118,8 +118,7 @@ struct BaseKf {
   std::array<bool, hal::kFeet> gated{};  // feet the slip gate dropped in the last step
   std::int64_t gated_count = 0;          // foot-cycles dropped by the slip gate, total
   // Scratch (fixed size; never stack temporaries on the hot path).
-  Eigen::Matrix<double, kKfMeasurements, kKfStates> C;   // (28 × 18) measurement matrix
-  Eigen::Matrix<double, kKfMeasurements, 1> y, innov;    // (28)
+  Eigen::Matrix<double, kKfMeasurements, 1> innov;       // (28) y − C x
   Eigen::Matrix<double, kKfMeasurements, 1> r_var;       // (28) measurement variances
   Eigen::Matrix<double, kKfMeasurements, kKfMeasurements> S;  // (28 × 28) innovation cov.
   Eigen::Matrix<double, kKfMeasurements, kKfStates> CP;  // (28 × 18) C P, then S⁻¹ C P
