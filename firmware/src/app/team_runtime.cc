@@ -153,6 +153,7 @@ struct RobotLoop {
   base::TripleBuffer<RobotSafetyInputs> safety_out;       // this loop → supervisor
   base::TripleBuffer<ObservedRobot> observed_out;         // this loop → mpc
   std::atomic<std::uint8_t> mode{static_cast<std::uint8_t>(Mode::kBoot)};
+  std::atomic<double> progress_x{0.0}, progress_z{0.0};  // for the monitor's progress line
   std::unique_ptr<base::SpscRing<RobotLogRow, kLogRingCapacity>> log;
 
   // Thread-owned working state.
@@ -306,7 +307,8 @@ class TeamRuntime {
   std::atomic<bool> sim_fault_{false};
   sim_hal::SimStatus sim_status_ = sim_hal::SimStatus::kOk;
   double payload_track_pos_max_ = 0, payload_track_yaw_max_ = 0;
-  std::array<double, 6> payload_final_{};
+  std::array<double, 6> payload_final_{};  // stepper-owned; read by main after the join
+  std::atomic<double> payload_x_{0.0};     // for the progress line
 };
 
 // ---- set-up --------------------------------------------------------------------------------
@@ -999,6 +1001,8 @@ void TeamRuntime::RobotCycle(RobotLoop* L) noexcept {
   lt.compute_us_max = static_cast<double>(L->hist[kStageCycle].max_ns()) * 1e-3;
   slots_->loop[static_cast<std::size_t>(L->index)].Publish();
   ++L->iterations;
+  L->progress_x.store(L->estimate.p_WB.x(), std::memory_order_relaxed);
+  L->progress_z.store(L->estimate.p_WB.z(), std::memory_order_relaxed);
   now_ns_.store(now_ns, std::memory_order_relaxed);
 }
 
@@ -1149,6 +1153,7 @@ void TeamRuntime::StepperThread(int thread_index) {
       sim_hal::PayloadTruth pt;
       w.CalcPayloadTruth(&pt);
       payload_final_ = PoseOf(pt.p_W0, YprOfQuat(pt.quat_W0));
+      payload_x_.store(payload_final_[0], std::memory_order_relaxed);
       if (payload_log_) {
         PayloadLogRow row;
         row.cycle = stepper_cycle_ + 1;
@@ -1408,9 +1413,9 @@ int TeamRuntime::Run(RunResult* result) {
       std::printf("  t = %5.1f s", static_cast<double>(now) * 1e-9);
       for (auto& L : robot_) {
         std::printf("  r%d %s x %.2f z %.2f", L->index, ToString(static_cast<Mode>(L->mode.load())),
-                    L->estimate.p_WB.x(), L->estimate.p_WB.z());
+                    L->progress_x.load(std::memory_order_relaxed), L->progress_z.load(std::memory_order_relaxed));
       }
-      if (has_payload_) std::printf("  payload x %.2f", payload_final_[0]);
+      if (has_payload_) std::printf("  payload x %.2f", payload_x_.load(std::memory_order_relaxed));
       std::printf("\n");
       std::fflush(stdout);
     }
