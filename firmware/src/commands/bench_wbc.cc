@@ -1,0 +1,205 @@
+// aclm bench wbc [--json FILE] [--cycles N] [--warmup N]
+// Times one WBC cycle of a robot trotting in place in the MuJoCo scene "one-robot-flat",
+// closed loop (the simulator steps between cycles, untimed). Rows (DESIGN.md format, µs,
+// thread CPU time per stage): wbc_model (MuJoCo kinematics/dynamics/J̇v), wbc_build (task
+// stack + τ recovery and residual check), wbc_hqp (the HQP solve), wbc_ik (IK + command),
+// wbc_total (the four). `allocations`: net heap changes over the timed cycles (glibc
+// mallinfo2; the exact zero-allocation proof is control_wbc_tests' allocation guard).
+#include <malloc.h>
+
+#include <cstdio>
+#include <memory>
+#include <string>
+#include <vector>
+
+#include "aclm/base/periodic_timer.h"
+#include "aclm/control/plan.h"
+#include "aclm/control/reference.h"
+#include "aclm/control/wbc.h"
+#include "aclm/firmware/bench_report.h"
+#include "aclm/firmware/command_registry.h"
+#include "aclm/sim_hal/scene_builder.h"
+#include "aclm/sim_hal/sim_robot_hal.h"
+#include "aclm/sim_hal/sim_world.h"
+
+namespace {
+
+using namespace aclm;
+
+struct Options {
+  std::string json;
+  int cycles = 3000;
+  int warmup = 1000;
+};
+
+struct HeapProbe {
+  struct mallinfo2 a = mallinfo2();
+  std::int64_t Changes() const {
+    const struct mallinfo2 b = mallinfo2();
+    return (b.uordblks != a.uordblks ? 1 : 0) + (b.hblks != a.hblks ? 1 : 0) + (b.arena != a.arena ? 1 : 0);
+  }
+};
+
+control::BaseState BaseFromTruth(const sim_hal::RobotTruth& t) {
+  control::BaseState b;
+  b.p_WB = Eigen::Vector3d(t.p_WB[0], t.p_WB[1], t.p_WB[2]);
+  b.quat_WB = t.quat_WB;
+  b.v_WB = Eigen::Vector3d(t.v_WB[0], t.v_WB[1], t.v_WB[2]);
+  const Eigen::Matrix3d R = control::QuatToRotation(t.quat_WB);
+  b.w_B = R.transpose() * Eigen::Vector3d(t.w_WB[0], t.w_WB[1], t.w_WB[2]);
+  return b;
+}
+
+int RunBenchWbc(const Options& o) {
+  if (!firmware::RequireReleaseBuild("wbc")) return 2;
+  sim_hal::SceneSpec spec;
+  if (!sim_hal::MakeBuiltinScene("one-robot-flat", &spec)) {
+    std::fprintf(stderr, "aclm bench wbc: scene 'one-robot-flat' missing\n");
+    return 1;
+  }
+  std::string error;
+  auto world = sim_hal::SimWorld::Create(spec, sim_hal::SimParams{}, &error);
+  if (!world) {
+    std::fprintf(stderr, "aclm bench wbc: %s\n", error.c_str());
+    return 1;
+  }
+  auto model = control::RobotModel::Load(
+      spec.robot_model_path.empty() ? sim_hal::DefaultRobotModelPath() : spec.robot_model_path, &error);
+  if (!model) {
+    std::fprintf(stderr, "aclm bench wbc: %s\n", error.c_str());
+    return 1;
+  }
+  const double mass = model->total_mass();
+  auto wbc = std::make_unique<control::Wbc>(std::move(model), control::WbcSettings{});
+  sim_hal::SimRobotHal hal(world.get(), 0);
+  if (hal.Activate() != hal::HalStatus::kOk) return 1;
+  hal::RobotState state;
+  hal::RobotCommand cmd;
+  sim_hal::RobotTruth truth;
+  (void)hal.Read(&state);
+  world->CalcRobotTruth(0, &truth);
+  control::BaseState base = BaseFromTruth(truth);
+  if (wbc->UpdateModel(state, base) != control::ModelStatus::kOk) return 1;
+  control::RobotNominal nominal;
+  {
+    const control::RobotKinematics& k = wbc->kinematics();
+    nominal.p_com = k.p_com;
+    nominal.yaw = control::RotationToYawPitchRoll(k.R_trunk)(0);
+    for (int f = 0; f < hal::kFeet; ++f) nominal.p_foot[static_cast<std::size_t>(f)] = k.p_foot[static_cast<std::size_t>(f)];
+    nominal.p_hand = k.p_hand;
+    nominal.R_hand = k.R_hand;
+    nominal.q_gripper = state.joints[hal::kGripperJoint].q;
+  }
+  control::SimpleReferenceSettings rs;
+  rs.mass = mass;
+  rs.enable_walk = false;
+  rs.stand_up_s = 0.2;
+  rs.stand_s = 0.2;
+  rs.trot_in_place_s = 1e6;  // trot for the whole bench
+  control::SimpleReference reference;
+  reference.Init(rs, &nominal, 1);
+  auto plan = std::make_unique<control::Plan>();
+  control::PlanSampleSettings sample;
+  sample.mass = mass;
+  control::WbcReference ref;
+
+  const int total = o.warmup + o.cycles;
+  std::vector<double> t_model, t_build, t_hqp, t_ik, t_total;
+  t_model.reserve(static_cast<std::size_t>(o.cycles));
+  t_build.reserve(static_cast<std::size_t>(o.cycles));
+  t_hqp.reserve(static_cast<std::size_t>(o.cycles));
+  t_ik.reserve(static_cast<std::size_t>(o.cycles));
+  t_total.reserve(static_cast<std::size_t>(o.cycles));
+  std::int64_t failures = 0, stance_changes = 0;
+  int previous_stance = -1;
+  HeapProbe heap;
+  std::int64_t allocs = 0;
+  for (int c = 0; c < total; ++c) {
+    if (c == o.warmup) heap = HeapProbe{};
+    const double t = world->time();
+    (void)hal.Read(&state);
+    world->CalcRobotTruth(0, &truth);
+    base = BaseFromTruth(truth);
+    if (c % 10 == 0) {
+      const control::RobotKinematics& k = wbc->kinematics();
+      reference.SetMeasured(0, t, k.p_com, k.v_com, k.p_foot);
+      reference.Fill(t, world->time_ns(), plan.get());
+    }
+    (void)control::SampleRobotPlan(*plan, 0, t, sample, &ref);
+    const std::int64_t a = base::ThreadCpuNowNs();
+    const bool model_ok = wbc->UpdateModel(state, base) == control::ModelStatus::kOk;
+    const std::int64_t b = base::ThreadCpuNowNs();
+    const bool built = model_ok && wbc->BuildProblem(ref);
+    const std::int64_t c1 = base::ThreadCpuNowNs();
+    const bool solved = built && wbc->SolveProblem() == control::HqpStatus::kOk;
+    const std::int64_t d = base::ThreadCpuNowNs();
+    const bool recovered = solved && wbc->RecoverTorques();
+    const std::int64_t e = base::ThreadCpuNowNs();
+    if (recovered) wbc->Synthesize(ref, &cmd);
+    const std::int64_t f = base::ThreadCpuNowNs();
+    if (!recovered) ++failures;
+    int mask = 0;
+    for (int ft = 0; ft < hal::kFeet; ++ft) mask |= ref.stance[static_cast<std::size_t>(ft)] ? (1 << ft) : 0;
+    if (mask != previous_stance) ++stance_changes;
+    previous_stance = mask;
+    if (c >= o.warmup) {
+      t_model.push_back(static_cast<double>(b - a) * 1e-3);
+      t_build.push_back(static_cast<double>((c1 - b) + (e - d)) * 1e-3);
+      t_hqp.push_back(static_cast<double>(d - c1) * 1e-3);
+      t_ik.push_back(static_cast<double>(f - e) * 1e-3);
+      t_total.push_back(static_cast<double>(f - a) * 1e-3);
+    }
+    (void)hal.Write(cmd);
+    if (world->StepControlPeriod() != sim_hal::SimStatus::kOk) {
+      std::fprintf(stderr, "aclm bench wbc: simulator fault at t = %.2f s\n", world->time());
+      return 1;
+    }
+    if (truth.p_WB[2] < 0.25) {
+      std::fprintf(stderr, "aclm bench wbc: the robot fell at t = %.2f s\n", world->time());
+      return 1;
+    }
+  }
+  allocs = heap.Changes();
+
+  firmware::BenchMeta meta;
+  meta.robots = 1;
+  meta.dt = world->control_period();
+  meta.clock = "sim";
+  meta.extra["scene"] = "one-robot-flat, trot in place";
+  meta.extra["hqp_vars"] = std::to_string(wbc->diagnostics().num_vars) + " (trot), 43 (4 stance)";
+  firmware::BenchReport report(meta);
+  auto add = [&](const char* name, std::vector<double>& v) {
+    firmware::BenchResult r;
+    r.name = name;
+    r.unit = "us";
+    r.stats = firmware::Summarize(v);
+    r.allocations = allocs;
+    r.tags["solver"] = "aclm-hqp";
+    r.tags["metric"] = "thread_cpu";
+    r.numbers["failed_cycles"] = static_cast<double>(failures);
+    report.Add(std::move(r));
+  };
+  add("wbc_model", t_model);
+  add("wbc_build", t_build);
+  add("wbc_hqp", t_hqp);
+  add("wbc_ik", t_ik);
+  add("wbc_total", t_total);
+  report.PrintTable();
+  std::printf("failed cycles (fallback): %lld of %d; stance switches: %lld\n",
+              static_cast<long long>(failures), o.cycles, static_cast<long long>(stance_changes));
+  if (!o.json.empty()) report.WriteJson(o.json);
+  return 0;
+}
+
+aclm::firmware::RunFn SetupBenchWbc(CLI::App& cmd) {
+  auto o = std::make_shared<Options>();
+  cmd.add_option("--json", o->json, "write results (DESIGN.md format)");
+  cmd.add_option("--cycles", o->cycles, "timed WBC cycles")->capture_default_str();
+  cmd.add_option("--warmup", o->warmup, "untimed cycles first (stand-up, first steps)")->capture_default_str();
+  return [o] { return RunBenchWbc(*o); };
+}
+
+ACLM_REGISTER_COMMAND("bench", "wbc", "Time one WBC cycle of a trotting robot (model, HQP, IK)",
+                      SetupBenchWbc);
+
+}  // namespace
