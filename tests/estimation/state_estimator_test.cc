@@ -80,6 +80,31 @@ TEST(StateEstimator, InitializesAtTheStandHeightAndStaysPut) {
   EXPECT_EQ(base.p_WB, e.p_WB);
 }
 
+TEST(StateEstimator, GroundRowsUseTheTerrainHeightUnderTheFeet) {
+  // Standing on a 0.2 m platform: with the terrain height in the hint the height holds; without
+  // it the flat-ground default (feet at 0.04 m) pulls the estimate down to the floor.
+  const double mg4 = 60.909 * 9.81 / 4;
+  hal::RobotState s = Standing(Eigen::Vector3d(0, 0, mg4));
+  const double z_stand = LoadModel()->stand_qpos()(2);
+  for (const bool with_terrain : {true, false}) {
+    StateEstimator est(LoadModel(), StateEstimatorParams{});
+    s.stamp_ns = 0;
+    ASSERT_EQ(est.Initialize(s, 0.0, 0.0, 0.24), EstimatorStatus::kOk);
+    GaitHint hint;
+    if (with_terrain) hint.terrain_z = {0.2, 0.2, 0.2, 0.2};
+    StateEstimate e;
+    for (int k = 0; k < 1500; ++k) {
+      s.stamp_ns = 2000000LL * (k + 1);
+      ASSERT_EQ(est.Update(s, hint, &e), EstimatorStatus::kOk);
+    }
+    if (with_terrain) {
+      EXPECT_NEAR(e.p_WB.z(), z_stand + 0.2, 2e-3);
+    } else {
+      EXPECT_LT(e.p_WB.z(), z_stand + 0.05);  // pulled most of the way to the floor
+    }
+  }
+}
+
 TEST(StateEstimator, FootForceInvertsTheLegEquationsOfMotion) {
   StateEstimatorParams params;
   params.force_uses_acceleration = false;
