@@ -361,7 +361,7 @@ TEST(EstimationSim, PayloadFromTheGraspOfTwoRobots) {
       ASSERT_EQ(hals[ii].Read(&s[ii]), hal::HalStatus::kOk);
       StateEstimate e;
       ASSERT_EQ(est[ii]->Update(s[ii], GaitHint{}, &e), EstimatorStatus::kOk);
-      hands[ii] = HandObservation{w->grasped(i), e.p_WH, e.R_WH, e.v_WH, e.w_WH};
+      hands[ii] = HandFromEstimate(e, w->grasped(i));
     }
     PayloadEstimate pe;
     ASSERT_EQ(payload.Update(hands.data(), robots, &pe), PayloadEstimateStatus::kOk);

@@ -26,6 +26,16 @@ GraspOffset MeasuredGraspOffset(const Eigen::Vector3d& p_WH, const Eigen::Matrix
   return g;
 }
 
+HandObservation HandFromEstimate(const StateEstimate& estimate, bool holding) noexcept {
+  HandObservation h;
+  h.holding = holding;
+  h.p_WH = estimate.p_WH;
+  h.R_WH = estimate.R_WH;
+  h.v_WH = estimate.v_WH;
+  h.w_WH = estimate.w_WH;
+  return h;
+}
+
 void PayloadEstimator::SetGrasp(int robot, const GraspOffset& grasp) noexcept {
   if (robot < 0 || robot >= hal::kMaxRobots) return;
   grasp_[static_cast<std::size_t>(robot)] = grasp;

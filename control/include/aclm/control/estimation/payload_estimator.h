@@ -46,6 +46,10 @@ struct HandObservation {
   Eigen::Vector3d w_WH{0, 0, 0};  // world
 };
 
+struct StateEstimate;
+// Robot i's hand as the payload estimator needs it, from its state estimate.
+HandObservation HandFromEstimate(const StateEstimate& estimate, bool holding) noexcept;
+
 struct PayloadEstimate {
   Eigen::Vector3d p_W0{0, 0, 0};
   Eigen::Matrix3d R_W0 = Eigen::Matrix3d::Identity();
