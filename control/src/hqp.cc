@@ -24,7 +24,7 @@ using RefMat = Eigen::Ref<Eigen::MatrixXd>;
 // R (rank × rank) and the kept row indices. V and beta hold the reflectors (scratch).
 template <typename Rows>
 int RowQr(const Rows& rows, int count, int nz, double tol, Square* Q, Square* R, Square* V,
-          Vec* beta, Vec* a, int* kept) noexcept {
+          Vec* beta, Vec* a, int* kept, bool form_q = true) noexcept {
   int rank = 0;
   for (int i = 0; i < count && rank < nz; ++i) {
     a->head(nz) = rows.row(i).head(nz).transpose();
@@ -51,6 +51,7 @@ int RowQr(const Rows& rows, int count, int nz, double tol, Square* Q, Square* R,
     kept[rank] = i;
     ++rank;
   }
+  if (!form_q) return rank;
   // Q = H_0 H_1 … H_{rank−1} applied to the identity.
   Q->topLeftCorner(nz, nz).setIdentity();
   for (int j = rank - 1; j >= 0; --j) {
@@ -64,6 +65,18 @@ int RowQr(const Rows& rows, int count, int nz, double tol, Square* Q, Square* R,
 }
 
 bool AllFinite(const Eigen::Ref<const Eigen::MatrixXd>& m) noexcept { return m.allFinite(); }
+
+// Z (n × nz) ← Z H_0 H_1 … H_{rank−1}, then its last nz − rank columns moved to the front:
+// the new null-space basis Z Q2 without forming Q (4·n·nz·rank flops).
+void ShrinkNullSpace(int n, int nz, int rank, const Square& V, const Vec& beta, Square* Z,
+                     Vec* tmp) noexcept {
+  for (int j = 0; j < rank; ++j) {
+    const int len = nz - j;
+    tmp->head(n).noalias() = Z->block(0, j, n, len) * V.col(j).segment(j, len);
+    Z->block(0, j, n, len).noalias() -= (beta(j) * tmp->head(n)) * V.col(j).segment(j, len).transpose();
+  }
+  for (int c = 0; c < nz - rank; ++c) Z->col(c).head(n) = Z->col(rank + c).head(n);
+}
 
 }  // namespace
 
@@ -86,7 +99,7 @@ int HqpProblem::AddEqRows(int count) noexcept {
   if (levels == 0 || eq_begin[levels] + count > kHqpMaxEqRows) return -1;
   const int first = eq_begin[levels];
   eq_begin[levels] += count;
-  A.middleRows(first, count).setZero();
+  A.block(first, 0, count, n).setZero();
   b.segment(first, count).setZero();
   return first;
 }
@@ -95,7 +108,7 @@ int HqpProblem::AddIneqRows(int count) noexcept {
   if (levels == 0 || ineq_begin[levels] + count > kHqpMaxIneqRows) return -1;
   const int first = ineq_begin[levels];
   ineq_begin[levels] += count;
-  C.middleRows(first, count).setZero();
+  C.block(first, 0, count, n).setZero();
   l.segment(first, count).setConstant(-kInf);
   u.segment(first, count).setConstant(kInf);
   return first;
@@ -370,6 +383,7 @@ HqpStatus SolveHqp(const HqpProblem& pb, const HqpSettings& settings, HqpWorkspa
       for (int pass = 0; pass <= settings.refinements && status == HqpStatus::kOk; ++pass) {
         if (pass > 0) ws->vc.head(nz) = ws->v.head(nz);
         int stalls = 0;
+        bool full_step = false;  // the last step reached v̂ with nothing blocking
         for (;;) {
           if (sol->iterations >= settings.max_iterations) {
             status = HqpStatus::kIterationLimit;
@@ -412,14 +426,22 @@ HqpStatus SolveHqp(const HqpProblem& pb, const HqpSettings& settings, HqpWorkspa
             }
             refactor = true;
           }
-          ws->c.head(nz) = ws->c_task.head(nz) + ws->c_soft.head(nz) - eps * ws->vc.head(nz);
-          const int w_before = ws->w_count;
-          if (!SolveEqp(nz, refactor, settings, ws)) {
-            status = HqpStatus::kNonFinite;
-            break;
+          // After a full step with the same regime and working set, v = v̂ is the EQP's
+          // solution already (and μ its multipliers): go straight to the KKT check.
+          const bool skip_solve = full_step && !regime_changed && !refactor;
+          full_step = false;
+          if (skip_solve) {
+            ws->p.head(nz).setZero();
+          } else {
+            ws->c.head(nz) = ws->c_task.head(nz) + ws->c_soft.head(nz) - eps * ws->vc.head(nz);
+            const int w_before = ws->w_count;
+            if (!SolveEqp(nz, refactor, settings, ws)) {
+              status = HqpStatus::kNonFinite;
+              break;
+            }
+            refactor = ws->w_count != w_before;  // dependent entries dropped: refactor next time
+            ws->p.head(nz) = ws->vhat.head(nz) - ws->v.head(nz);
           }
-          refactor = ws->w_count != w_before;  // dependent entries dropped: refactor next time
-          ws->p.head(nz) = ws->vhat.head(nz) - ws->v.head(nz);
           const double pnorm = ws->p.head(nz).lpNorm<Eigen::Infinity>();
           const double vscale = 1.0 + ws->vhat.head(nz).lpNorm<Eigen::Infinity>();
           bool stationary = !(pnorm > 1e-13 * vscale);
@@ -509,7 +531,8 @@ HqpStatus SolveHqp(const HqpProblem& pb, const HqpSettings& settings, HqpWorkspa
             }
           }
           const double alpha_max = std::min(1.0, alpha_block);
-          const double alpha = LineSearch(alpha_max, a_task, b_task, ms, ws);
+          double alpha = LineSearch(alpha_max, a_task, b_task, ms, ws);
+          if (alpha_max == 1.0 && alpha > 1.0 - 1e-12) alpha = 1.0;
           ws->v.head(nz).noalias() += alpha * ws->p.head(nz);
           ws->s_val.head(ms).noalias() += alpha * ws->s_dir.head(ms);
           if (mh > 0) ws->g_val.head(mh).noalias() += alpha * ws->g_dir.head(mh);
@@ -519,6 +542,8 @@ HqpStatus SolveHqp(const HqpProblem& pb, const HqpSettings& settings, HqpWorkspa
             ws->w_side[static_cast<std::size_t>(ws->w_count)] = pinned ? 0 : block_side;
             ++ws->w_count;
             refactor = true;
+          } else if (alpha == 1.0) {
+            full_step = true;
           } else if (alpha * pnorm <= 1e-13 * vscale) {
             // No progress (a kink of the soft cost right at v): after a few such steps the
             // point is optimal to round-off.
@@ -566,14 +591,10 @@ HqpStatus SolveHqp(const HqpProblem& pb, const HqpSettings& settings, HqpWorkspa
         ws->At.topLeftCorner(me, nz).noalias() = pb.A.block(e0, 0, me, n) * ws->Z.topLeftCorner(n, nz);
       }
       const int rank = RowQr(ws->At, me, nz, settings.rank_tolerance, &ws->Q, &ws->R, &ws->Znew,
-                             &ws->tmp2, &ws->tmp, ws->kept.data());
+                             &ws->tmp2, &ws->tmp, ws->kept.data(), /*form_q=*/false);
       info.rank = rank;
-      const int nf = nz - rank;
-      if (nf > 0) {
-        ws->HQ2.topLeftCorner(n, nf).noalias() = ws->Z.topLeftCorner(n, nz) * ws->Q.block(0, rank, nz, nf);
-        ws->Z.topLeftCorner(n, nf) = ws->HQ2.topLeftCorner(n, nf);
-      }
-      nz = nf;
+      ShrinkNullSpace(n, nz, rank, ws->Znew, ws->tmp2, &ws->Z, &ws->tmp);
+      nz -= rank;
     }
   }
 

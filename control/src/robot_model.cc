@@ -101,11 +101,6 @@ ModelStatus RobotModel::Update(const VecQ& qpos, const VecV& qvel, RobotKinemati
   mj_integratePos(m_, q_scratch_.data(), qvel.data(), h);
   Kinematics(q_scratch_.data());
   SiteJacobians(&Jf_plus_, &Jh_plus_);
-  q_scratch_ = qpos;
-  mj_integratePos(m_, q_scratch_.data(), qvel.data(), -h);
-  Kinematics(q_scratch_.data());
-  SiteJacobians(&Jf_minus_, &Jh_minus_);
-
   Kinematics(qpos.data());
   std::memcpy(d_->qvel, qvel.data(), sizeof(double) * kNv);
   mj_crb(m_, d_);
@@ -116,14 +111,14 @@ ModelStatus RobotModel::Update(const VecQ& qpos, const VecV& qvel, RobotKinemati
   mj_fullM(m_, out->M.data(), d_->qM);  // symmetric: row/column order does not matter
   for (int i = 0; i < kNv; ++i) out->h(i) = d_->qfrc_bias[i] - d_->qfrc_passive[i];
   SiteJacobians(&out->J_foot, &out->J_hand);
-  const double inv2h = 1.0 / (2.0 * h);
+  const double inv_h = 1.0 / h;
   for (int f = 0; f < hal::kFeet; ++f) {
     const std::size_t fi = static_cast<std::size_t>(f);
-    out->Jdv_foot[fi].noalias() = ((Jf_plus_[fi] - Jf_minus_[fi]) * inv2h) * qvel;
+    out->Jdv_foot[fi].noalias() = ((Jf_plus_[fi] - out->J_foot[fi]) * inv_h) * qvel;
     out->p_foot[fi] = Eigen::Map<const Eigen::Vector3d>(d_->site_xpos + 3 * foot_site_[fi]);
     out->v_foot[fi].noalias() = out->J_foot[fi] * qvel;
   }
-  out->Jdv_hand.noalias() = ((Jh_plus_ - Jh_minus_) * inv2h) * qvel;
+  out->Jdv_hand.noalias() = ((Jh_plus_ - out->J_hand) * inv_h) * qvel;
   out->p_hand = Eigen::Map<const Eigen::Vector3d>(d_->site_xpos + 3 * hand_site_);
   out->R_hand = Eigen::Map<const Eigen::Matrix<double, 3, 3, Eigen::RowMajor>>(d_->site_xmat + 9 * hand_site_);
   out->v_hand.noalias() = out->J_hand * qvel;

@@ -23,3 +23,16 @@ aclm_gtest(NAME control_model_tests
 aclm_gtest(NAME control_wbc_tests
   SOURCES wbc_test.cc
   LIBS aclm_control)
+
+# `aclm bench hqp` is a replay tool (any build): replay the documented example.
+add_test(NAME control_bench_hqp_replay
+  COMMAND $<TARGET_FILE:aclm> bench hqp --problem ${CMAKE_CURRENT_SOURCE_DIR}/hqp_example.json
+          --json ${CMAKE_CURRENT_BINARY_DIR}/hqp_example_out.json)
+set_tests_properties(control_bench_hqp_replay PROPERTIES LABELS unit TIMEOUT 60)
+
+if(ACLM_RELEASE_BUILD AND NOT ACLM_CROSS_SUBSET)
+  add_test(NAME control_bench_wbc_smoke
+    COMMAND $<TARGET_FILE:aclm> bench wbc --warmup 400 --cycles 300
+            --json ${CMAKE_CURRENT_BINARY_DIR}/wbc_bench.json)
+  set_tests_properties(control_bench_wbc_smoke PROPERTIES LABELS bench TIMEOUT 300)
+endif()

@@ -75,7 +75,7 @@ struct HqpProblem {
   // Starts a new level; returns false beyond kHqpMaxLevels.
   bool BeginLevel() noexcept;
   // Appends rows to the current level; return the first row index, or −1 beyond capacity.
-  // The caller fills A.row(i) / C.row(i) (columns 0..n−1; the rest stay zero).
+  // The caller fills A.row(i) / C.row(i), columns 0..n−1 (only those are read).
   int AddEqRows(int count) noexcept;
   int AddIneqRows(int count) noexcept;
   int EqRows(int level) const noexcept { return eq_begin[level + 1] - eq_begin[level]; }

@@ -7,9 +7,10 @@
 // Generalized coordinates (MuJoCo's, fixed joint names, docs/wbc.md):
 //   qpos (26) = [p_WB (3), quat_WB wxyz (4), joints 0..18 in HAL order]
 //   qvel (25) = [v_WB world (3), ω_B trunk frame (3), joint rates 0..18]
-// J̇v: MuJoCo 2.2.2 has no mj_jacDot; we take the central difference of the site Jacobians
-// along the current velocity, J̇v ≈ (J(q ⊕ h v) − J(q ⊖ h v)) v / 2h (two extra kinematics
-// passes; tested against the independent finite difference of the site velocity).
+// J̇v: MuJoCo 2.2.2 has no mj_jacDot; we take the forward difference of the site Jacobians
+// along the current velocity, J̇v ≈ (J(q ⊕ h v) − J(q)) v / h with h = 1e-6 s (one extra
+// kinematics pass; error O(h |v|²); tested against an independent finite difference of the
+// site velocity).
 
 #include <Eigen/Core>
 #include <array>
@@ -103,8 +104,8 @@ class RobotModel {
   double jacdot_h_ = 1e-6;
   // Scratch (fixed size, no heap on the hot path).
   Eigen::Matrix<double, 3, kNv, Eigen::RowMajor> jacp_, jacr_;
-  std::array<Mat3V, hal::kFeet> Jf_plus_, Jf_minus_;
-  Mat6V Jh_plus_, Jh_minus_;
+  std::array<Mat3V, hal::kFeet> Jf_plus_;
+  Mat6V Jh_plus_;
   VecQ q_scratch_;
 };
 

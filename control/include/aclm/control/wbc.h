@@ -72,7 +72,13 @@ struct WbcSettings {
   double ik_max_step = 0.2;     // rad, per joint per cycle
   double ik_damping = 1e-4;     // damped least squares of the arm IK
   double residual_tolerance = 1e-8;  // relative EoM residual
-  HqpSettings hqp;
+  // HQP settings; the iteration cap is raised to 300 for the WBC (a cold, infeasible wrench
+  // request adds its saturated torque rows one by one; warm-started cycles need ≈ 10–30).
+  HqpSettings hqp = [] {
+    HqpSettings h;
+    h.max_iterations = 300;
+    return h;
+  }();
 };
 
 // What the WBC tracks this cycle (interpolated from the plan by the caller). World frame.
