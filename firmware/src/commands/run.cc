@@ -1,5 +1,5 @@
-// aclm run --hal sim --scenario NAME [--duration S] [--clock sim|wall] [--log FILE.csv]
-//          [--render FILE.png] [--motion auto|stand|trot|walk]
+// aclm run-wbc --hal sim --scenario NAME [--duration S] [--clock sim|wall] [--log FILE.csv]
+//              [--render FILE.png] [--motion auto|stand|trot|walk]
 // Runs the team on the MuJoCo HAL with the simple reference source (control/reference.h)
 // feeding each robot's WBC through the plan hand-off, until the distributed MPC is
 // connected. One loop thread: per control period every robot reads its HAL, samples the
@@ -86,16 +86,16 @@ void WriteHeader(std::FILE* f, int robots, bool payload) {
 
 int RunSim(const RunOptions& o) {
   if (o.hal != "sim") {
-    std::fprintf(stderr, "aclm run: --hal %s is not supported yet (only 'sim')\n", o.hal.c_str());
+    std::fprintf(stderr, "aclm run-wbc: --hal %s is not supported yet (only 'sim')\n", o.hal.c_str());
     return 2;
   }
   if (o.clock != "sim" && o.clock != "wall") {
-    std::fprintf(stderr, "aclm run: --clock must be 'sim' or 'wall', got '%s'\n", o.clock.c_str());
+    std::fprintf(stderr, "aclm run-wbc: --clock must be 'sim' or 'wall', got '%s'\n", o.clock.c_str());
     return 2;
   }
   sim_hal::SceneSpec spec;
   if (!sim_hal::MakeBuiltinScene(o.scenario, &spec)) {
-    std::fprintf(stderr, "aclm run: unknown --scenario '%s'; built-in scenarios:", o.scenario.c_str());
+    std::fprintf(stderr, "aclm run-wbc: unknown --scenario '%s'; built-in scenarios:", o.scenario.c_str());
     for (const std::string& n : sim_hal::BuiltinSceneNames()) std::fprintf(stderr, " %s", n.c_str());
     std::fprintf(stderr, "\n");
     return 2;
@@ -104,7 +104,7 @@ int RunSim(const RunOptions& o) {
   std::string error;
   std::unique_ptr<sim_hal::SimWorld> world = sim_hal::SimWorld::Create(spec, params, &error);
   if (!world) {
-    std::fprintf(stderr, "aclm run: scene '%s': %s\n", o.scenario.c_str(), error.c_str());
+    std::fprintf(stderr, "aclm run-wbc: scene '%s': %s\n", o.scenario.c_str(), error.c_str());
     return 1;
   }
   const int robots = world->robots();
@@ -120,21 +120,21 @@ int RunSim(const RunOptions& o) {
     RobotLoop& L = loops[static_cast<std::size_t>(i)];
     auto model = control::RobotModel::Load(model_path, &error);
     if (!model) {
-      std::fprintf(stderr, "aclm run: %s\n", error.c_str());
+      std::fprintf(stderr, "aclm run-wbc: %s\n", error.c_str());
       return 1;
     }
     robot_mass = model->total_mass();
     L.wbc = std::make_unique<control::Wbc>(std::move(model), wbc_settings);
     L.hal = std::make_unique<sim_hal::SimRobotHal>(world.get(), i);
     if (L.hal->Activate() != hal::HalStatus::kOk) {
-      std::fprintf(stderr, "aclm run: robot %d: HAL activation failed\n", i);
+      std::fprintf(stderr, "aclm run-wbc: robot %d: HAL activation failed\n", i);
       return 1;
     }
     (void)L.hal->Read(&L.state);
     world->CalcRobotTruth(i, &L.truth);
     L.base = BaseFromTruth(L.truth);
     if (L.wbc->UpdateModel(L.state, L.base) != control::ModelStatus::kOk) {
-      std::fprintf(stderr, "aclm run: robot %d: non-finite initial state\n", i);
+      std::fprintf(stderr, "aclm run-wbc: robot %d: non-finite initial state\n", i);
       return 1;
     }
     const control::RobotKinematics& k = L.wbc->kinematics();
@@ -158,7 +158,7 @@ int RunSim(const RunOptions& o) {
   } else if (o.motion == "walk") {
     rs.trot_in_place_s = 1.0;
   } else if (o.motion != "auto") {
-    std::fprintf(stderr, "aclm run: --motion must be auto, stand, trot or walk, got '%s'\n", o.motion.c_str());
+    std::fprintf(stderr, "aclm run-wbc: --motion must be auto, stand, trot or walk, got '%s'\n", o.motion.c_str());
     return 2;
   }
   if (payload && o.motion == "auto") rs.trot_in_place_s = 1.0;
@@ -177,13 +177,13 @@ int RunSim(const RunOptions& o) {
   if (!o.log.empty()) {
     log = std::fopen(o.log.c_str(), "w");
     if (!log) {
-      std::fprintf(stderr, "aclm run: cannot write --log '%s'\n", o.log.c_str());
+      std::fprintf(stderr, "aclm run-wbc: cannot write --log '%s'\n", o.log.c_str());
       return 1;
     }
     WriteHeader(log, robots, payload);
   }
   if (!o.quiet) {
-    std::printf("aclm run: scenario %s, %d robot(s), %.1f s at %.0f Hz, clock %s\n",
+    std::printf("aclm run-wbc: scenario %s, %d robot(s), %.1f s at %.0f Hz, clock %s\n",
                 o.scenario.c_str(), robots, duration, 1.0 / period, o.clock.c_str());
   }
 
@@ -288,11 +288,11 @@ int RunSim(const RunOptions& o) {
   if (!o.render.empty()) {
     sim_hal::RenderOptions ro;
     if (!sim_hal::RenderToPng(world->model(), world->data(), ro, o.render, &error)) {
-      std::fprintf(stderr, "aclm run: --render: %s\n", error.c_str());
+      std::fprintf(stderr, "aclm run-wbc: --render: %s\n", error.c_str());
     }
   }
   int rc = 0;
-  std::printf("aclm run: %.2f s simulated (%lld cycles)%s\n", static_cast<double>(done) * period,
+  std::printf("aclm run-wbc: %.2f s simulated (%lld cycles)%s\n", static_cast<double>(done) * period,
               static_cast<long long>(done),
               sim_status != sim_hal::SimStatus::kOk ? ", stopped by a simulator fault" : "");
   if (sim_status != sim_hal::SimStatus::kOk) {
@@ -333,6 +333,10 @@ aclm::firmware::RunFn SetupRun(CLI::App& cmd) {
   return [o] { return RunSim(*o); };
 }
 
-ACLM_REGISTER_COMMAND("", "run", "Run the team on a HAL with the simple reference source", SetupRun);
+// The single-loop WBC bring-up runner (one thread, built-in scenes). `aclm run` is the team
+// runtime (run_team.cc).
+ACLM_REGISTER_COMMAND("", "run-wbc",
+                      "Single-loop WBC bring-up on the sim HAL with the simple reference source",
+                      SetupRun);
 
 }  // namespace
