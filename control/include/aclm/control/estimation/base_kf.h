@@ -26,7 +26,7 @@
 // the IMU's own filter; on the sim HAL it is exact). The filter takes R_WB from the caller.
 //
 // Model/data split: BaseKfParams is the constant description, BaseKf holds the mutable state and
-// every scratch matrix (fixed size, ≈ 16 KB: hold it on the heap, created once). Predict/Correct
+// every scratch matrix (fixed size, ≈ 21 KB: hold it on the heap, created once). Predict/Correct
 // never allocate, throw or lock.
 
 #include <Eigen/Core>
