@@ -1,5 +1,5 @@
 #!/usr/bin/env python3
-"""Plot an `aclm run-team --log FILE.csv` run: payload actual vs planned, per-robot base and
+"""Plot an `aclm run --log FILE.csv` run: payload actual vs planned, per-robot base and
 hand tracking errors, estimate error against the simulator, and the state-machine mode.
 
     python3 docs/results/firmware_run_plot.py run.csv docs/results/firmware_run_team_default_plot.png

@@ -230,7 +230,7 @@ TEST(TeamRuntime, RejectsBadOptions) {
   EXPECT_EQ(RunTeam(o), kExitFailure);
 }
 
-// SIGTERM to a running `aclm run-team`: every robot goes to damping, then the motors leave
+// SIGTERM to a running `aclm run`: every robot goes to damping, then the motors leave
 // motor mode, then the process exits 0.
 TEST(TeamRuntime, SigtermDampsThenDeactivatesThenExits) {
   const std::string exe = ACLM_EXE_PATH;
@@ -243,7 +243,7 @@ TEST(TeamRuntime, SigtermDampsThenDeactivatesThenExits) {
     std::FILE* f = std::freopen(out_path.c_str(), "w", stdout);
     (void)f;
     dup2(fileno(stdout), 2);
-    execl(exe.c_str(), exe.c_str(), "run-team", "--clock", "sim", "--duration", "120", "--no-telemetry",
+    execl(exe.c_str(), exe.c_str(), "run", "--clock", "sim", "--duration", "120", "--no-telemetry",
           static_cast<char*>(nullptr));
     _exit(127);
   }

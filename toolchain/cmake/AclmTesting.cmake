@@ -16,7 +16,7 @@ function(aclm_gtest)
     TEST_PREFIX "${ARG_NAME}."
     DISCOVERY_TIMEOUT 60
     PROPERTIES LABELS "${ARG_LABELS}" TIMEOUT ${ARG_TIMEOUT}
-               ENVIRONMENT "ACLM_SOURCE_DIR=${PROJECT_SOURCE_DIR};ACLM_BINARY_DIR=${PROJECT_BINARY_DIR}")
+               ENVIRONMENT "ACLM_SOURCE_DIR=${PROJECT_SOURCE_DIR}")
 endfunction()
 
 # True in builds whose timing numbers mean something (bench smoke tests register only here).

@@ -1,4 +1,4 @@
-// aclm run-team: the whole team in one process on the simulated or the CAN HAL, with the
+// aclm run: the whole team in one process on the simulated or the CAN HAL, with the
 // real RT threads (firmware/include/aclm/firmware/team_runtime.h, docs/firmware.md).
 // `aclm run` will point here once the team runtime replaces the single-loop runner.
 #include <cstdio>
@@ -58,8 +58,10 @@ aclm::firmware::RunFn SetupRunTeam(CLI::App& cmd) {
   };
 }
 
-ACLM_REGISTER_COMMAND("", "run-team",
-                      "Run the whole team in one process with the RT threads (sim or CAN HAL)",
-                      SetupRunTeam);
+// `aclm run` is the product: it wins over the single-loop WBC runner (firmware/src/commands/run.cc).
+ACLM_REGISTER_COMMAND_PRIORITY("", "run",
+                               "Run the whole team in one process: MPC and WBC in RT threads on "
+                               "the simulated or the CAN HAL",
+                               SetupRunTeam, 10);
 
 }  // namespace
