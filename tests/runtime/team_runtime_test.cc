@@ -247,14 +247,15 @@ TEST(TeamRuntime, SigtermDampsThenDeactivatesThenExits) {
           static_cast<char*>(nullptr));
     _exit(127);
   }
-  // Wait until the loops run (a progress line), at most 120 s.
+  // Wait until the loops run (a progress line with the team carrying; progress is printed
+  // on wall-clock intervals, so its simulated time varies), at most 120 s.
   const auto t0 = std::chrono::steady_clock::now();
   bool running = false;
   while (std::chrono::steady_clock::now() - t0 < std::chrono::seconds(120)) {
     std::ifstream in(out_path);
     std::stringstream ss;
     ss << in.rdbuf();
-    if (ss.str().find("t =   1.0 s") != std::string::npos) {
+    if (ss.str().find(" carry x ") != std::string::npos) {  // a progress line in carry
       running = true;
       break;
     }
