@@ -89,8 +89,19 @@ class AdmmTeam {
   AdmmSettings settings;
   AdmmStats stats;
 
+  static constexpr int kRobots = R;
+  static constexpr int kNodes = N;
+
   // Start-up: creates R named workers "mpc-robot-<i>".
   explicit AdmmTeam(const int* cpus = nullptr) : pool_(R, "mpc-robot-", cpus) {}
+
+  // The solution, the same accessors as CentralTeam (the MPC loop and the commands use
+  // either through these): payload state and its wrench copies ū (ON the payload), robot
+  // state and full input (u_h = the wrench ON the robot).
+  const PayloadState& PayloadX(int k) const { return payload_sqp.x[Uz(k)]; }
+  const PayloadInput<R>& PayloadU(int k) const { return payload_sqp.u[Uz(k)]; }
+  const RobotState& RobotX(int i, int k) const { return robots[Uz(i)].sqp.x[Uz(k)]; }
+  const RobotInput& RobotU(int i, int k) const { return robots[Uz(i)].sqp.u[Uz(k)]; }
 
   // First window: zero duals, references as primal guess (contexts must be filled).
   void InitFromReference() {
