@@ -20,3 +20,12 @@ if(ACLM_RELEASE_BUILD AND NOT ACLM_CROSS_SUBSET AND TARGET aclm)
            COMMAND aclm bench sqp --repeats 20 --json ${CMAKE_CURRENT_BINARY_DIR}/bench_sqp_smoke.json)
   set_tests_properties(planning_bench_sqp_smoke PROPERTIES LABELS bench TIMEOUT 120)
 endif()
+
+# The MPC loop in closed loop with the kinematic simulator (native only: seconds of solves).
+if(NOT ACLM_CROSS_SUBSET)
+  aclm_gtest(NAME mpc_tests
+    SOURCES team_planner_test.cc
+    LIBS aclm_planning Eigen3::Eigen
+    LABELS unit
+    TIMEOUT 600)
+endif()

@@ -39,7 +39,10 @@ struct AdmmStats {
   int iterations = 0;
   double residual = 0.0;
   std::int64_t wall_ns = 0;           // coordinator, whole solve
-  std::int64_t critical_path_ns = 0;  // Σ_m (payload + slowest robot), thread CPU time
+  std::int64_t critical_path_ns = 0;  // Σ_m (payload + slowest robot + consensus), thread CPU time
+  std::int64_t payload_ns = 0;        // Σ_m payload subproblem (thread CPU time)
+  std::int64_t robots_ns = 0;         // Σ_m slowest robot subproblem (thread CPU time)
+  std::int64_t consensus_ns = 0;      // Σ_m dual update and residual (thread CPU time)
   int subproblem_failures = 0;
 };
 
@@ -194,6 +197,9 @@ class AdmmTeam {
     const std::int64_t t0 = base::MonotonicNowNs();
     stats.iterations = 0;
     stats.critical_path_ns = 0;
+    stats.payload_ns = 0;
+    stats.robots_ns = 0;
+    stats.consensus_ns = 0;
     AdmmStatus status = AdmmStatus::kMaxIterations;
     for (int m = 0; m < settings.max_iterations; ++m) {
       // (a) payload with the robots' previous iterate.
@@ -211,9 +217,14 @@ class AdmmTeam {
         const SqpStatus rs = robots[Uz(i)].status;
         if (!(SqpUsable(rs) || rs == SqpStatus::kLineSearchFailed)) ok = false;
       }
-      stats.critical_path_ns += payload_ns + slowest;
       // (c) dual update, residual.
+      const std::int64_t d0 = base::ThreadCpuNowNs();
       stats.residual = UpdateDuals();
+      const std::int64_t consensus_ns = base::ThreadCpuNowNs() - d0;
+      stats.payload_ns += payload_ns;
+      stats.robots_ns += slowest;
+      stats.consensus_ns += consensus_ns;
+      stats.critical_path_ns += payload_ns + slowest + consensus_ns;
       ++stats.iterations;
       if (!ok) {
         ++stats.subproblem_failures;

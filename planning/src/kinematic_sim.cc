@@ -1,0 +1,74 @@
+#include "aclm/planning/kinematic_sim.h"
+
+#include <algorithm>
+#include <cmath>
+
+namespace aclm::planning {
+
+using D = RobotDims;
+
+KinematicSim::KinematicSim(const TeamGeometry& team, const Terrain* terrain, const GaitParams& gait,
+                           const WaypointReference& ref, const Settings& settings)
+    : team_(team), terrain_(terrain), gait_(gait), ref_(ref), st_(settings) {
+  st_.step = std::clamp(st_.step, 1e-5, 1e-3);
+  ResetToReference(0.0);
+}
+
+void KinematicSim::ResetToReference(double t) {
+  t_ = t;
+  PayloadReferenceAt(team_, ref_, *terrain_, t, &x0_);
+  for (int i = 0; i < team_.robots; ++i) {
+    const auto ui = static_cast<std::size_t>(i);
+    RobotReferenceAt(team_, i, ref_, *terrain_, t, &x_[ui]);
+    mode_[ui] = gait_.ModeAt(t);
+    RobotGravityInput(team_, mode_[ui], &held_[ui]);
+    applied_[ui] = held_[ui];
+  }
+}
+
+void KinematicSim::Advance(double duration) {
+  if (!(duration > 0.0)) return;
+  const int steps = std::max(1, static_cast<int>(std::ceil(duration / st_.step - 1e-9)));
+  const double h = duration / steps;
+  for (int s = 0; s < steps; ++s) StepOnce(h);
+}
+
+void KinematicSim::StepOnce(double h) {
+  const PayloadParams& pp = team_.payload;
+  const Mat3 rot0 = RotationFromZyx(x0_.segment<3>(6));
+  Vec3 f0 = Vec3::Zero(), t0 = Vec3::Zero();
+  for (int i = 0; i < team_.robots; ++i) {
+    const auto ui = static_cast<std::size_t>(i);
+    RobotState& x = x_[ui];
+    // The node context of [t, t + h): contact mode and the swing profile's sample.
+    FillRobotContexts(team_, i, gait_, *terrain_, ref_, false, t_, h, 0, &x0_, scratch_.data());
+    const RobotNodeContext& c = scratch_[0];
+    for (int j = 0; j < kFeet; ++j) {
+      if (InStance(c.mode, j) && !InStance(mode_[ui], j)) {  // touch-down: onto the ground
+        const int iz = D::kP + 3 * j;
+        x(iz + 2) = terrain_->Height(x(iz), x(iz + 1));
+      }
+    }
+    mode_[ui] = c.mode;
+    RobotInput u = held_[ui];
+    ApplyRobotElimination(c.mode, c.swing, gait_.params().swing_feedback_kz, x, &u);
+    applied_[ui] = u;
+    const Vec3 p_h = HandlePosition(pp, x0_, i);
+    const RobotState dx = RobotFlow(team_.robot, x, u, p_h);
+    // The same wrench, opposite, on the payload at its handle.
+    const Vec3 fh = -u.segment<3>(D::kFh);
+    f0 += fh;
+    t0 += (rot0 * pp.handle_B[ui]).cross(fh) - u.segment<3>(D::kTauh);
+    x += h * dx;
+  }
+  PayloadState dx0;
+  dx0.segment<3>(0) = x0_.segment<3>(3);
+  dx0.segment<3>(3) = f0 / pp.mass + Vec3(0, 0, -kGravity);
+  dx0.segment<3>(6) =
+      CalcEulerRatesFromMomentum(x0_.segment<3>(6), x0_.segment<3>(9), pp.inertia_B.inverse(), nullptr, nullptr);
+  dx0.segment<3>(9) = t0;
+  x0_ += h * dx0;
+  t_ += h;
+}
+
+}  // namespace aclm::planning

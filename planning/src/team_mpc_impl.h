@@ -1,0 +1,127 @@
+#pragma once
+// TeamMpc<Solver>: the MPC loop of team_planner.h over either AdmmTeam<R, N> or
+// CentralTeam<R, N> (both expose the same set-up members and solution accessors). Included
+// only by the per-size instantiation files, so that each team size compiles in its own TU.
+
+#include <cmath>
+#include <memory>
+#include <type_traits>
+
+#include "aclm/planning/team_planner.h"
+
+namespace aclm::planning {
+
+template <class Solver>
+class TeamMpc final : public TeamPlanner {
+ public:
+  static constexpr int R = Solver::kRobots;
+  static constexpr int N = Solver::kNodes;
+
+  TeamMpc(const TeamSetup& setup, SolverKind kind) : setup_(setup), kind_(kind), gait_(setup.gait) {
+    if constexpr (std::is_constructible_v<Solver, const int*>) {
+      s_ = std::make_unique<Solver>(setup.cpus.data());
+    } else {
+      s_ = std::make_unique<Solver>();
+    }
+    Solver& s = *s_;
+    s.team = setup.team;
+    s.team.robots = R;
+    s.payload_model.dt = setup.dt;
+    s.payload_model.terrain = setup.terrain;
+    s.payload_model.constraints = setup.constraints;
+    s.payload_model.weights = setup.payload_weights;
+    InitPayloadModel(s.team, &s.payload_model);
+    for (int i = 0; i < R; ++i) {
+      auto& r = s.robots[Uz(i)];
+      r.model.gait = setup.gait;
+      r.model.dt = setup.dt;
+      r.model.terrain = setup.terrain;
+      r.model.constraints = setup.constraints;
+      r.model.weights = setup.robot_weights;
+      InitRobotModel(s.team, i, &r.model);
+    }
+    if constexpr (requires { s.settings.rho; }) {
+      s.settings = setup.admm;
+    } else {
+      s.settings.sqp = setup.admm.sqp;
+    }
+    if constexpr (requires { s.PrepareModels(); }) s.PrepareModels();
+  }
+
+  SolverKind solver() const noexcept override { return kind_; }
+  int robots() const noexcept override { return R; }
+  int nodes() const noexcept override { return N; }
+  double dt() const noexcept override { return setup_.dt; }
+
+  AdmmStatus Solve(const TeamMeasurement& m) noexcept override {
+    Solver& s = *s_;
+    const double dt = setup_.dt;
+    if (started_) s.ShiftWarmStart(m.t - t0_);
+    FillPayloadContexts<R>(s.team, setup_.reference, *setup_.terrain, m.t, dt, N, s.payload_ctx.data());
+    // The robots' handle positions come from the payload's latest (shifted) trajectory, or
+    // its reference in the first window.
+    for (int k = 0; k <= N; ++k) px_[Uz(k)] = started_ ? s.PayloadX(k) : s.payload_ctx[Uz(k)].x_ref;
+    for (int i = 0; i < R; ++i) {
+      auto& r = s.robots[Uz(i)];
+      FillRobotContexts(s.team, i, gait_, *setup_.terrain, setup_.reference, setup_.constraints.perceptive, m.t, dt, N,
+                        px_.data(), r.ctx.data());
+      r.x_init = m.robot[Uz(i)];
+    }
+    s.payload_init = m.payload;
+    if (started_) {
+      s.ProjectInputs();
+    } else {
+      s.InitFromReference();
+      started_ = true;
+    }
+    t0_ = m.t;
+    stats_.status = s.Solve();
+    stats_.admm = s.stats;
+    ++stats_.solves;
+    return stats_.status;
+  }
+
+  void SetReference(const WaypointReference& ref) noexcept override { setup_.reference = ref; }
+  void Reset() noexcept override { started_ = false; }
+
+  const TeamPlanStats& stats() const noexcept override { return stats_; }
+  double t0() const noexcept override { return t0_; }
+  const PayloadState& PayloadX(int k) const noexcept override { return s_->PayloadX(k); }
+  Wrench PayloadWrench(int i, int k) const noexcept override {
+    return s_->PayloadU(k).template segment<6>(6 * i);
+  }
+  const RobotState& RobotX(int i, int k) const noexcept override { return s_->RobotX(i, k); }
+  const RobotInput& RobotU(int i, int k) const noexcept override { return s_->RobotU(i, k); }
+  ContactMode RobotMode(int i, int k) const noexcept override { return s_->robots[Uz(i)].ctx[Uz(k)].mode; }
+  const RobotNodeContext& RobotContext(int i, int k) const noexcept override {
+    return s_->robots[Uz(i)].ctx[Uz(k)];
+  }
+  const PayloadState& PayloadReference(int k) const noexcept override { return s_->payload_ctx[Uz(k)].x_ref; }
+  RiccatiReport RobotRiccati() const noexcept override {
+    if constexpr (requires { s_->robots[0].sqp; }) {
+      return {s_->robots[0].sqp.RiccatiFlops(), s_->robots[0].sqp.stats.riccati_ns};
+    } else {
+      return {s_->RiccatiFlops(), s_->RiccatiNs()};
+    }
+  }
+
+  Solver& solver_impl() { return *s_; }
+
+ private:
+  static constexpr std::size_t Uz(int k) { return static_cast<std::size_t>(k); }
+  TeamSetup setup_;
+  SolverKind kind_;
+  GaitSchedule gait_;
+  std::unique_ptr<Solver> s_;
+  std::array<PayloadState, N + 1> px_{};
+  bool started_ = false;
+  double t0_ = 0.0;
+  TeamPlanStats stats_{};
+};
+
+template <int R, int N>
+std::unique_ptr<TeamPlanner> MakeDistributedPlanner(const TeamSetup& setup);
+template <int R, int N>
+std::unique_ptr<TeamPlanner> MakeCentralizedPlanner(const TeamSetup& setup);
+
+}  // namespace aclm::planning
