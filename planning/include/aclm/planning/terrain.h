@@ -94,6 +94,9 @@ class Terrain {
   int nx() const { return nx_; }
   int ny() const { return ny_; }
   double CellHeight(int ix, int iy) const { return h_[static_cast<std::size_t>(iy * nx_ + ix)]; }
+  // Cell (ix, iy) sits at (x_min + ix·resolution, y_min + iy·resolution). Start-up use:
+  // a map sampled from another description of the ground (firmware/terrain_geometry.h).
+  void SetCellHeight(int ix, int iy, double h) { Cell(ix, iy) = h; }
 
  private:
   double& Cell(int ix, int iy) { return h_[static_cast<std::size_t>(iy * nx_ + ix)]; }

@@ -1,0 +1,56 @@
+#pragma once
+// One run of the team MPC against the kinematic simulator (planning/kinematic_sim.h): what
+// `aclm plan`, `aclm bench mpc` and `aclm bench convergence` share. Per MPC period: measure
+// the simulator's state, solve, apply the previous plan's first input during the solve's
+// latency (modelled under --clock sim, measured under --clock wall), then hold the new first
+// input until the next period. Deterministic under --clock sim for a seed.
+
+#include <cstdint>
+#include <cstdio>
+#include <functional>
+#include <string>
+#include <vector>
+
+#include "aclm/firmware/planner_setup.h"
+
+namespace aclm::firmware {
+
+struct PlanRunOptions {
+  double duration = -1.0;          // s; < 0: the scenario's
+  bool wall_clock = false;         // latency = measured wall time of each solve
+  std::uint64_t seed = 0;          // 0: start exactly at the references
+  double start_perturbation = 0.02;  // with a seed: uniform ±a m (x-y) and ±a rad (yaw) on every body
+  bool progress = false;           // a line per simulated second on stdout
+  std::FILE* log = nullptr;        // CSV, one row per simulation step (`aclm plan --log`)
+};
+
+struct PlanRunResult {
+  int robots = 0;
+  int solves = 0;
+  int failures = 0;       // solves whose status was kSubproblemFailed
+  int overruns = 0;       // solves whose latency exceeded the MPC period
+  double goal_position_error = 0.0;  // m, payload CoM x-y-z at the end vs the goal
+  double goal_yaw_error = 0.0;       // rad
+  double max_tracking_error = 0.0;   // m, payload CoM vs its reference over the run (x-y-z)
+  std::vector<double> solve_t;           // gait time of each solve, s
+  std::vector<double> wall_ms;           // per solve
+  std::vector<double> critical_path_ms;  // per solve
+  std::vector<double> residual;          // per solve
+  std::vector<int> admm_iterations;      // per solve
+  double tolerance = 0.0;
+  // Riccati throughput of the last solve (robot 0 for distributed, the stacked team for
+  // centralized).
+  planning::RiccatiReport riccati;
+};
+
+// The CSV header of `aclm plan --log` for a team of R robots (docs/distributed-mpc.md).
+std::string PlanCsvHeader(int robots);
+
+// Runs `scene` (the planner is created here, and destroyed at the end). Throws ConfigError
+// when the planner cannot be built.
+PlanRunResult RunPlan(const PlannerScene& scene, const PlanRunOptions& options);
+
+// Fraction of solves after `skip_s` whose residual is below the tolerance.
+double ResidualWithinTolerance(const PlanRunResult& r, double skip_s);
+
+}  // namespace aclm::firmware

@@ -1,0 +1,181 @@
+#include "aclm/firmware/plan_run.h"
+
+#include <algorithm>
+#include <cmath>
+#include <random>
+
+#include "aclm/base/periodic_timer.h"
+#include "aclm/planning/kinematic_sim.h"
+
+namespace aclm::firmware {
+namespace {
+
+using planning::kFeet;
+using planning::RobotDims;
+
+double Wrap(double a) { return std::atan2(std::sin(a), std::cos(a)); }
+
+void Append(std::string* h, const std::string& s) {
+  if (!h->empty()) h->push_back(',');
+  *h += s;
+}
+
+// roll, pitch, yaw of θ = [yaw, pitch, roll] (ZYX).
+void PrintPose(std::FILE* f, const double* r, const double* theta) {
+  std::fprintf(f, ",%.6f,%.6f,%.6f,%.6f,%.6f,%.6f", r[0], r[1], r[2], theta[2], theta[1], theta[0]);
+}
+
+}  // namespace
+
+std::string PlanCsvHeader(int robots) {
+  std::string h;
+  for (const char* c : {"t", "solve_index", "p0_x", "p0_y", "p0_z", "p0_roll", "p0_pitch", "p0_yaw", "v0_x", "v0_y",
+                        "v0_z", "l0_x", "l0_y", "l0_z"})
+    Append(&h, c);
+  const char* xyz[] = {"x", "y", "z"};
+  for (int i = 1; i <= robots; ++i) {
+    const std::string r = "r" + std::to_string(i);
+    for (const char* c : {"_x", "_y", "_z", "_roll", "_pitch", "_yaw"}) Append(&h, r + c);
+    for (const char* a : xyz) Append(&h, "fh" + std::to_string(i) + "_" + a);
+    for (const char* a : xyz) Append(&h, "th" + std::to_string(i) + "_" + a);
+    for (const char* a : xyz) Append(&h, "fbar" + std::to_string(i) + "_" + a);
+    for (const char* a : xyz) Append(&h, "tbar" + std::to_string(i) + "_" + a);
+    for (int j = 1; j <= kFeet; ++j) {
+      const std::string ij = std::to_string(i) + std::to_string(j);
+      for (const char* a : xyz) Append(&h, "foot" + ij + "_" + a);
+      for (const char* a : xyz) Append(&h, "f" + ij + "_" + a);
+      Append(&h, "contact" + ij);
+    }
+  }
+  for (const char* c : {"residual", "admm_iters", "solve_ms", "critical_path_ms"}) Append(&h, c);
+  return h;
+}
+
+PlanRunResult RunPlan(const PlannerScene& scene, const PlanRunOptions& o) {
+  std::string error;
+  auto planner = planning::MakeTeamPlanner(scene.setup, &error);
+  if (!planner) throw ConfigError("planner: " + error);
+  const planning::TeamSetup& st = scene.setup;
+  const int R = st.team.robots;
+  planning::KinematicSim sim(st.team, st.terrain, st.gait, st.reference, planning::KinematicSim::Settings{});
+  sim.ResetToReference(0.0);
+  if (o.seed != 0) {
+    std::mt19937_64 rng(o.seed);
+    std::uniform_real_distribution<double> u(-o.start_perturbation, o.start_perturbation);
+    planning::PayloadState& x0 = sim.mutable_payload();
+    x0(0) += u(rng);
+    x0(1) += u(rng);
+    x0(6) += u(rng);
+    for (int i = 0; i < R; ++i) {
+      planning::RobotState& x = sim.mutable_robot(i);
+      const double dx = u(rng), dy = u(rng);
+      x(0) += dx;
+      x(1) += dy;
+      x(6) += u(rng);
+      for (int j = 0; j < kFeet; ++j) {  // feet move with the trunk
+        x(RobotDims::kP + 3 * j) += dx;
+        x(RobotDims::kP + 3 * j + 1) += dy;
+      }
+    }
+  }
+  PlanRunResult res;
+  res.robots = R;
+  res.tolerance = st.admm.tolerance;
+  const double duration = o.duration >= 0.0 ? o.duration : scene.duration;
+  const double period = scene.mpc_period;
+  const int steps_per_period = std::max(1, static_cast<int>(std::lround(period / 1e-3)));
+  const double h = period / steps_per_period;
+  const int periods = static_cast<int>(std::ceil(duration / period - 1e-9));
+  res.solve_t.reserve(static_cast<std::size_t>(periods));
+  res.wall_ms.reserve(static_cast<std::size_t>(periods));
+  res.critical_path_ms.reserve(static_cast<std::size_t>(periods));
+  res.residual.reserve(static_cast<std::size_t>(periods));
+  res.admm_iterations.reserve(static_cast<std::size_t>(periods));
+  if (o.log != nullptr) std::fprintf(o.log, "%s\n", PlanCsvHeader(R).c_str());
+  planning::TeamMeasurement m;
+  std::array<planning::RobotInput, planning::kMaxRobots> next{};
+  int solve_index = -1;
+  double next_progress = 1.0;
+  for (int p = 0; p < periods; ++p) {
+    m.t = sim.time();
+    m.payload = sim.payload();
+    for (int i = 0; i < R; ++i) m.robot[static_cast<std::size_t>(i)] = sim.robot(i);
+    const planning::AdmmStatus status = planner->Solve(m);
+    ++solve_index;
+    const planning::AdmmStats& as = planner->stats().admm;
+    res.solve_t.push_back(m.t);
+    res.wall_ms.push_back(static_cast<double>(as.wall_ns) * 1e-6);
+    res.critical_path_ms.push_back(static_cast<double>(as.critical_path_ns) * 1e-6);
+    res.residual.push_back(as.residual);
+    res.admm_iterations.push_back(as.iterations);
+    if (status == planning::AdmmStatus::kSubproblemFailed) ++res.failures;
+    for (int i = 0; i < R; ++i) next[static_cast<std::size_t>(i)] = planner->RobotU(i, 0);
+    double latency = o.wall_clock ? static_cast<double>(as.wall_ns) * 1e-9 : scene.latency;
+    if (latency > period) {
+      ++res.overruns;
+      latency = period;
+    }
+    const int latency_steps = static_cast<int>(std::lround(latency / h));
+    for (int s = 0; s < steps_per_period; ++s) {
+      if (s == latency_steps) {
+        for (int i = 0; i < R; ++i) sim.HoldInput(i, next[static_cast<std::size_t>(i)]);
+      }
+      sim.Advance(h);
+      // Tracking of the payload's reference.
+      planning::PayloadState ref;
+      planning::PayloadReferenceAt(st.team, st.reference, *st.terrain, sim.time(), &ref);
+      res.max_tracking_error =
+          std::max(res.max_tracking_error, (sim.payload().segment<3>(0) - ref.segment<3>(0)).norm());
+      if (o.log != nullptr) {
+        std::FILE* f = o.log;
+        const planning::PayloadState& x0 = sim.payload();
+        std::fprintf(f, "%.4f,%d", sim.time(), solve_index);
+        PrintPose(f, x0.data(), x0.data() + 6);
+        std::fprintf(f, ",%.6f,%.6f,%.6f,%.6f,%.6f,%.6f", x0(3), x0(4), x0(5), x0(9), x0(10), x0(11));
+        for (int i = 0; i < R; ++i) {
+          const planning::RobotState& x = sim.robot(i);
+          const planning::RobotInput& u = sim.applied(i);
+          PrintPose(f, x.data(), x.data() + RobotDims::kTheta);
+          for (int a = 0; a < 6; ++a) std::fprintf(f, ",%.5f", u(RobotDims::kFh + a));
+          const planning::TeamPlanner::Wrench wb = planner->PayloadWrench(i, 0);
+          for (int a = 0; a < 6; ++a) std::fprintf(f, ",%.5f", wb(a));
+          const planning::ContactMode planned = planner->RobotMode(i, 0);
+          for (int j = 0; j < kFeet; ++j) {
+            const int ip = RobotDims::kP + 3 * j, iff = RobotDims::kF + 3 * j;
+            std::fprintf(f, ",%.5f,%.5f,%.5f,%.4f,%.4f,%.4f,%d", x(ip), x(ip + 1), x(ip + 2), u(iff), u(iff + 1),
+                         u(iff + 2), planning::InStance(planned, j) ? 1 : 0);
+          }
+        }
+        std::fprintf(f, ",%.6e,%d,%.4f,%.4f\n", as.residual, as.iterations, static_cast<double>(as.wall_ns) * 1e-6,
+                     static_cast<double>(as.critical_path_ns) * 1e-6);
+      }
+    }
+    if (o.progress && sim.time() + 1e-9 >= next_progress) {
+      next_progress += 1.0;
+      const planning::PayloadState& x0 = sim.payload();
+      std::printf("t = %5.1f s  payload (%6.3f, %6.3f, %5.3f) m yaw %6.1f deg  residual %.2e  solve %.2f ms "
+                  "(critical path %.2f ms)\n",
+                  sim.time(), x0(0), x0(1), x0(2), x0(6) * 180.0 / 3.14159265358979323846, as.residual,
+                  static_cast<double>(as.wall_ns) * 1e-6, static_cast<double>(as.critical_path_ns) * 1e-6);
+      std::fflush(stdout);
+    }
+  }
+  const planning::PayloadState& x0 = sim.payload();
+  res.goal_position_error = (x0.segment<3>(0) - scene.goal.position).norm();
+  res.goal_yaw_error = std::abs(Wrap(x0(6) - scene.goal.yaw));
+  res.solves = solve_index + 1;
+  res.riccati = planner->RobotRiccati();
+  return res;
+}
+
+double ResidualWithinTolerance(const PlanRunResult& r, double skip_s) {
+  int n = 0, ok = 0;
+  for (std::size_t k = 0; k < r.residual.size(); ++k) {
+    if (r.solve_t[k] < skip_s) continue;
+    ++n;
+    ok += r.residual[k] < r.tolerance ? 1 : 0;
+  }
+  return n > 0 ? static_cast<double>(ok) / n : 0.0;
+}
+
+}  // namespace aclm::firmware

@@ -1,0 +1,141 @@
+#include "aclm/firmware/planner_setup.h"
+
+#include <cmath>
+
+#include "aclm/firmware/scene_setup.h"
+
+namespace aclm::firmware {
+namespace {
+
+using EVec3 = planning::Vec3;
+
+EVec3 V(const firmware::Vec3& a) { return EVec3(a[0], a[1], a[2]); }
+planning::Mat3 M(const Mat3& a) {
+  planning::Mat3 m;
+  for (int r = 0; r < 3; ++r)
+    for (int c = 0; c < 3; ++c) m(r, c) = a[static_cast<std::size_t>(r)][static_cast<std::size_t>(c)];
+  return m;
+}
+
+}  // namespace
+
+std::unique_ptr<planning::Terrain> MakePlannerTerrain(const TerrainConfig& terrain,
+                                                      const std::array<double, 4>& extent) {
+  const TerrainGeometry geo = ExpandTerrain(terrain, extent);
+  auto t = std::make_unique<planning::Terrain>(planning::Rect{extent[0], extent[1], extent[2], extent[3]},
+                                               kPlannerTerrainResolution);
+  for (int iy = 0; iy < t->ny(); ++iy) {
+    for (int ix = 0; ix < t->nx(); ++ix) {
+      const double x = extent[0] + ix * t->resolution(), y = extent[2] + iy * t->resolution();
+      double h = SurfaceHeight(geo, x, y);
+      if (!std::isfinite(h)) h = geo.floor_z - 1.0;  // a hole without a floor: deep, never steppable
+      t->SetCellHeight(ix, iy, h);
+    }
+  }
+  for (const ObstacleConfig& o : terrain.obstacles) {
+    planning::Obstacle ob;
+    ob.kind = o.type == "sphere" ? planning::ObstacleKind::kSphere : planning::ObstacleKind::kCylinder;
+    ob.center = V(o.center);
+    ob.radius = o.radius;
+    if (!t->AddObstacle(ob)) {
+      throw ConfigError("terrains/" + terrain.name + ".toml: obstacles: more than " +
+                        std::to_string(planning::Terrain::kMaxObstacles) + " (the planner's capacity)");
+    }
+  }
+  if (terrain.perceptive) (void)t->ExtractRegions(planning::RegionParams{});
+  return t;
+}
+
+PlannerScene MakePlannerScene(const ResolvedScenario& s, planning::SolverKind solver) {
+  const ScenarioConfig& sc = s.scenario;
+  const std::string where = s.scenario_file.empty() ? "scenario " + sc.name : s.scenario_file;
+  if (s.payload.name.empty()) throw ConfigError(where + ": payload: the planner needs a payload to carry");
+  PlannerScene out;
+  out.terrain = MakePlannerTerrain(s.terrain, ScenarioExtent(s, 4.0));
+  const planning::Terrain& terrain = *out.terrain;
+  planning::TeamSetup& st = out.setup;
+  st.terrain = out.terrain.get();
+  st.solver = solver;
+  planning::TeamGeometry& team = st.team;
+  team.robots = sc.robots;
+  // Robot: the combined rigid body.
+  planning::RobotParams& rp = team.robot;
+  rp.mass = s.robot.mass;
+  rp.inertia_B = M(s.robot.inertia);
+  rp.com_height = s.robot.com_height;
+  for (int j = 0; j < 4; ++j) {
+    const auto uj = static_cast<std::size_t>(j);
+    rp.hip_B[uj] = V(s.robot.hip_offsets[uj]);
+    rp.nominal_foot_B[uj] = EVec3(s.robot.nominal_feet[uj][0], s.robot.nominal_feet[uj][1], -s.robot.com_height);
+  }
+  rp.arm_base_B = V(s.robot.arm_base);
+  rp.collision_radius = s.robot.collision_radius;
+  // Payload: CoM height above the ground under the start pose.
+  planning::PayloadParams& pp = team.payload;
+  pp.mass = s.payload.mass;
+  pp.inertia_B = M(s.payload.inertia);
+  pp.handles = static_cast<int>(s.payload.handles.size());
+  for (std::size_t i = 0; i < s.payload.handles.size(); ++i) {
+    pp.handle_B[i] = V(s.payload.handles[i].offset);
+    pp.handle_yaw[i] = s.payload.handles[i].yaw;
+  }
+  pp.collision_radius = s.payload.collision_radius;
+  const double ground0 = terrain.Height(sc.start_position[0], sc.start_position[1]);
+  pp.com_height = sc.start_position[2] - ground0;
+  if (!(pp.com_height > 0.2)) {
+    throw ConfigError(where + ": start.position: the payload CoM must be above the ground (height " +
+                      std::to_string(pp.com_height) + " m)");
+  }
+  for (int i = 0; i < sc.robots; ++i) {
+    const auto& f = sc.formation[static_cast<std::size_t>(i)];
+    team.formation.robot_offset_P[static_cast<std::size_t>(i)] = EVec3(f[0], f[1], 0.0);
+    team.formation.robot_yaw_P[static_cast<std::size_t>(i)] = f[3];
+  }
+  // Reference: the start pose, then every waypoint, at the scenario's speeds.
+  std::array<planning::PayloadPose, planning::WaypointReference::kMaxWaypoints> wp{};
+  const int count = 1 + static_cast<int>(sc.waypoints.size());
+  if (count > planning::WaypointReference::kMaxWaypoints) {
+    throw ConfigError(where + ": waypoints: at most " + std::to_string(planning::WaypointReference::kMaxWaypoints - 1));
+  }
+  wp[0].position = V(sc.start_position);
+  wp[0].yaw = sc.start_yaw;
+  for (std::size_t i = 0; i < sc.waypoints.size(); ++i) {
+    wp[i + 1].position = V(sc.waypoints[i].position);
+    wp[i + 1].yaw = sc.waypoints[i].yaw;
+  }
+  planning::ReferenceParams refp;
+  refp.linear_speed = sc.speed;
+  refp.angular_speed = sc.yaw_rate;
+  (void)st.reference.Set(wp.data(), count, out.walk_start, refp);
+  out.goal = wp[static_cast<std::size_t>(count - 1)];
+  out.goal.position.z() = terrain.Height(out.goal.position.x(), out.goal.position.y()) + pp.com_height;
+  // Gait.
+  planning::GaitParams& gp = st.gait;
+  gp.type = sc.gait.type == "stand" ? planning::GaitType::kStand : planning::GaitType::kTrot;
+  gp.cycle = sc.gait.cycle;
+  gp.swing_duration = sc.gait.swing;
+  gp.phase_offset = sc.gait.phase_offset;
+  gp.swing_clearance = sc.gait.swing_apex;
+  gp.liftoff_velocity = sc.gait.liftoff_velocity;
+  gp.touchdown_velocity = sc.gait.touchdown_velocity;
+  // Constraints and solver settings.
+  st.constraints.perceptive = s.terrain.perceptive;
+  st.constraints.friction_coeff = std::min(s.robot.friction_coeff, s.terrain.friction_coeff);
+  st.dt = sc.mpc.dt;
+  st.nodes = static_cast<int>(std::lround(sc.mpc.horizon / sc.mpc.dt));
+  st.admm.rho = sc.mpc.rho;
+  st.admm.tolerance = sc.mpc.tolerance;
+  st.admm.max_iterations = sc.mpc.admm_iterations;
+  st.admm.sqp.max_iterations = sc.mpc.sqp_iterations;
+  if (!planning::PlannerSizeSupported(solver, sc.robots, st.nodes)) {
+    throw ConfigError(where + ": mpc.horizon / mpc.dt = " + std::to_string(st.nodes) + " nodes with robots = " +
+                      std::to_string(sc.robots) + ": not compiled for the " + planning::ToString(solver) +
+                      " planner (" + planning::PlannerSizesText() + ")");
+  }
+  out.mpc_period = 1.0 / sc.mpc.rate_hz;
+  out.latency = sc.mpc.latency;
+  out.duration = sc.duration;
+  return out;
+}
+
+}  // namespace aclm::firmware
