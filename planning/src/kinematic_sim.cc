@@ -41,14 +41,8 @@ void KinematicSim::StepOnce(double h) {
     const auto ui = static_cast<std::size_t>(i);
     RobotState& x = x_[ui];
     // The node context of [t, t + h): contact mode and the swing profile's sample.
-    FillRobotContexts(team_, i, gait_, *terrain_, ref_, false, t_, h, 0, &x0_, scratch_.data());
+    FillRobotContexts(team_, i, gait_, *terrain_, ref_, st_.perceptive, t_, h, 0, &x0_, scratch_.data());
     const RobotNodeContext& c = scratch_[0];
-    for (int j = 0; j < kFeet; ++j) {
-      if (InStance(c.mode, j) && !InStance(mode_[ui], j)) {  // touch-down: onto the ground
-        const int iz = D::kP + 3 * j;
-        x(iz + 2) = terrain_->Height(x(iz), x(iz + 1));
-      }
-    }
     mode_[ui] = c.mode;
     RobotInput u = held_[ui];
     ApplyRobotElimination(c.mode, c.swing, gait_.params().swing_feedback_kz, x, &u);

@@ -154,7 +154,17 @@ void FillRobotContexts(const TeamGeometry& team, int i, const GaitSchedule& gait
         SwingProfile prof;
         prof.t0 = sw.liftoff;
         prof.t1 = sw.touchdown;
+        // Lift-off from where the previous contact was planned: its region's plane in the
+        // perceptive mode (the raw map would put a foot that stood at a gap's edge into it).
         prof.z0 = terrain.Height(lo.x(), lo.y());
+        if (perceptive && terrain.region_count() > 0) {
+          const int reg_lo = terrain.NearestRegion(lo);
+          if (reg_lo >= 0) {
+            const ConvexRegion& cr = terrain.region(reg_lo);
+            const Vec2 q = cr.Project(lo);
+            prof.z0 = cr.HeightAt(q.x(), q.y());
+          }
+        }
         prof.z1 = z_td;
         prof.z_apex = std::max(terrain.MaxHeightAlong(lo, foothold), std::max(prof.z0, prof.z1)) + gp.swing_clearance;
         prof.v_liftoff = gp.liftoff_velocity;

@@ -81,9 +81,14 @@ double Terrain::Height(double x, double y) const {
 }
 
 Vec3 Terrain::Normal(double x, double y) const {
+  // One-sided differences per axis, the flatter side kept: on a smooth surface both sides
+  // agree (the central difference), at a step or gap edge the side on the walkable top wins —
+  // a central difference across the edge would tilt a stance foot's friction cone by ~80°.
   const double e = res_;
-  const double gx = (Height(x + e, y) - Height(x - e, y)) / (2 * e);
-  const double gy = (Height(x, y + e) - Height(x, y - e)) / (2 * e);
+  const double h0 = Height(x, y);
+  auto flatter = [](double a, double b) { return std::abs(a) <= std::abs(b) ? a : b; };
+  const double gx = flatter((Height(x + e, y) - h0) / e, (h0 - Height(x - e, y)) / e);
+  const double gy = flatter((Height(x, y + e) - h0) / e, (h0 - Height(x, y - e)) / e);
   return Vec3(-gx, -gy, 1.0).normalized();
 }
 

@@ -57,7 +57,9 @@ PlanRunResult RunPlan(const PlannerScene& scene, const PlanRunOptions& o) {
   if (!planner) throw ConfigError("planner: " + error);
   const planning::TeamSetup& st = scene.setup;
   const int R = st.team.robots;
-  planning::KinematicSim sim(st.team, st.terrain, st.gait, st.reference, planning::KinematicSim::Settings{});
+  planning::KinematicSim::Settings sim_settings;
+  sim_settings.perceptive = st.constraints.perceptive;
+  planning::KinematicSim sim(st.team, st.terrain, st.gait, st.reference, sim_settings);
   sim.ResetToReference(0.0);
   if (o.seed != 0) {
     std::mt19937_64 rng(o.seed);
@@ -91,6 +93,7 @@ PlanRunResult RunPlan(const PlannerScene& scene, const PlanRunOptions& o) {
   res.critical_path_ms.reserve(static_cast<std::size_t>(periods));
   res.residual.reserve(static_cast<std::size_t>(periods));
   res.admm_iterations.reserve(static_cast<std::size_t>(periods));
+  res.riccati_gflops.reserve(static_cast<std::size_t>(periods));
   if (o.log != nullptr) std::fprintf(o.log, "%s\n", PlanCsvHeader(R).c_str());
   planning::TeamMeasurement m;
   std::array<planning::RobotInput, planning::kMaxRobots> next{};
@@ -109,6 +112,8 @@ PlanRunResult RunPlan(const PlannerScene& scene, const PlanRunOptions& o) {
     res.residual.push_back(as.residual);
     res.admm_iterations.push_back(as.iterations);
     if (status == planning::AdmmStatus::kSubproblemFailed) ++res.failures;
+    const planning::RiccatiReport rr = planner->RobotRiccati();
+    if (rr.ns > 0) res.riccati_gflops.push_back(rr.flops / static_cast<double>(rr.ns));
     for (int i = 0; i < R; ++i) next[static_cast<std::size_t>(i)] = planner->RobotU(i, 0);
     double latency = o.wall_clock ? static_cast<double>(as.wall_ns) * 1e-9 : scene.latency;
     if (latency > period) {
@@ -164,8 +169,23 @@ PlanRunResult RunPlan(const PlannerScene& scene, const PlanRunOptions& o) {
   res.goal_position_error = (x0.segment<3>(0) - scene.goal.position).norm();
   res.goal_yaw_error = std::abs(Wrap(x0(6) - scene.goal.yaw));
   res.solves = solve_index + 1;
-  res.riccati = planner->RobotRiccati();
   return res;
+}
+
+ResolvedScenario FindScenario(const ConfigSearchPath& search, int robots, const std::string& terrain) {
+  std::vector<ResolvedScenario> found;
+  for (const std::string& name : search.List("scenarios")) {
+    ResolvedScenario s = ResolveScenario(search, name);
+    if (s.scenario.robots == robots && s.scenario.terrain == terrain && !s.payload.name.empty())
+      found.push_back(std::move(s));
+  }
+  if (found.empty()) {
+    throw ConfigError("no scenario with " + std::to_string(robots) + " robots on terrain '" + terrain +
+                      "' (aclm plan --list-scenarios)");
+  }
+  for (ResolvedScenario& s : found)
+    if (s.scenario.name.find("-" + terrain + "-") != std::string::npos) return s;
+  return found.front();
 }
 
 double ResidualWithinTolerance(const PlanRunResult& r, double skip_s) {

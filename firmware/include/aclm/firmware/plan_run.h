@@ -38,9 +38,9 @@ struct PlanRunResult {
   std::vector<double> residual;          // per solve
   std::vector<int> admm_iterations;      // per solve
   double tolerance = 0.0;
-  // Riccati throughput of the last solve (robot 0 for distributed, the stacked team for
-  // centralized).
-  planning::RiccatiReport riccati;
+  // Riccati throughput per solve (robot 0's last sweep for distributed, the stacked team's
+  // for centralized), GFLOP/s.
+  std::vector<double> riccati_gflops;
 };
 
 // The CSV header of `aclm plan --log` for a team of R robots (docs/distributed-mpc.md).
@@ -49,6 +49,10 @@ std::string PlanCsvHeader(int robots);
 // Runs `scene` (the planner is created here, and destroyed at the end). Throws ConfigError
 // when the planner cannot be built.
 PlanRunResult RunPlan(const PlannerScene& scene, const PlanRunOptions& options);
+
+// The scenario with `robots` robots on terrain `terrain` (its name contains "-<terrain>-"
+// when several match); ConfigError naming both when there is none.
+ResolvedScenario FindScenario(const ConfigSearchPath& search, int robots, const std::string& terrain);
 
 // Fraction of solves after `skip_s` whose residual is below the tolerance.
 double ResidualWithinTolerance(const PlanRunResult& r, double skip_s);

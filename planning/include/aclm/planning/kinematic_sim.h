@@ -4,8 +4,9 @@
 // (≤ 1 ms), the MPC's first input held until the next plan arrives, feet moved by their
 // commanded velocities. Contacts follow the gait clock: a swing foot carries no force and
 // follows its commanded x-y velocity and the swing profile's vertical feedback law (the
-// planner's elimination, DESIGN.md "Conventions"); a stance foot is fixed; touch-down snaps
-// the foot onto the terrain. The handle wrench acts on the robot (u_h) and, opposite, on the
+// planner's elimination, DESIGN.md "Conventions"); a stance foot is fixed. Non-physical on
+// purpose (as the paper's): a foot touches down where its commanded motion put it — the
+// swing profile ends at the planned foothold's height — with no ground contact model. The handle wrench acts on the robot (u_h) and, opposite, on the
 // payload: the coupling is exact, there are no copies. Deterministic; allocation-free after
 // construction.
 
@@ -19,6 +20,7 @@ class KinematicSim {
  public:
   struct Settings {
     double step = 1e-3;  // integration step [s], ≤ 1 ms
+    bool perceptive = false;  // swing profiles end on the foothold regions (as the planner's)
   };
 
   KinematicSim(const TeamGeometry& team, const Terrain* terrain, const GaitParams& gait,

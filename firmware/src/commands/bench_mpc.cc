@@ -1,0 +1,182 @@
+// `aclm bench mpc --robots 2,3,4 --terrain flat,gap-slope [--solvers distributed,centralized]
+// [--duration S] --json FILE`: the paper's scalability study on the kinematic simulator
+// (docs/distributed-mpc.md, docs/benchmarks.md). Per (robots, terrain, solver): the solve's
+// wall time (coordinator, median over the run) and critical-path time (payload + slowest
+// robot + consensus per ADMM iteration, thread CPU time: what a team with one computer per
+// robot would see; for the centralized solver its thread CPU time), the Riccati GFLOP/s of
+// the robot subproblem and of the stacked team (the baseline's fairness check), and the
+// speed-ups next to the paper's.
+#include <cstdio>
+#include <map>
+#include <memory>
+#include <sstream>
+#include <string>
+#include <vector>
+
+#include "aclm/firmware/bench_report.h"
+#include "aclm/firmware/command_registry.h"
+#include "aclm/firmware/plan_run.h"
+
+namespace {
+
+using namespace aclm::firmware;
+using aclm::planning::SolverKind;
+
+struct Options {
+  std::string robots = "2,3,4";
+  std::string terrains = "flat,gap-slope";
+  std::string solvers = "distributed,centralized";
+  double duration = 6.0;
+  std::string json;
+  std::vector<std::string> config_dirs;
+};
+
+std::vector<std::string> Split(const std::string& s) {
+  std::vector<std::string> out;
+  std::stringstream ss(s);
+  std::string item;
+  while (std::getline(ss, item, ','))
+    if (!item.empty()) out.push_back(item);
+  return out;
+}
+
+// The paper's medians (FACTS.md): distributed ms and speed-up over centralized.
+struct PaperRow {
+  int robots;
+  const char* terrain;
+  double distributed_ms;  // < 0: not given
+  double speedup;
+};
+constexpr PaperRow kPaper[] = {{2, "flat", 6.73, 3.6},       {3, "flat", -1, 7.1},         {4, "flat", 11.63, 11.4},
+                               {2, "gap-slope", 18.01, 1.7}, {3, "gap-slope", 16.39, 5.0}, {4, "gap-slope", 23.03, 7.3}};
+
+const PaperRow* Paper(int robots, const std::string& terrain) {
+  for (const PaperRow& p : kPaper)
+    if (p.robots == robots && terrain == p.terrain) return &p;
+  return nullptr;
+}
+
+int BenchMpc(const Options& o) {
+  if (!RequireReleaseBuild("mpc")) return 2;
+  std::vector<int> robots;
+  for (const std::string& r : Split(o.robots)) {
+    try {
+      robots.push_back(std::stoi(r));
+    } catch (const std::exception&) {
+      std::fprintf(stderr, "aclm bench mpc: --robots: '%s' is not a team size\n", r.c_str());
+      return 1;
+    }
+  }
+  std::vector<SolverKind> solvers;
+  for (const std::string& s : Split(o.solvers)) {
+    if (s == "distributed") solvers.push_back(SolverKind::kDistributed);
+    else if (s == "centralized") solvers.push_back(SolverKind::kCentralized);
+    else {
+      std::fprintf(stderr, "aclm bench mpc: --solvers: '%s' is not distributed or centralized\n", s.c_str());
+      return 1;
+    }
+  }
+  BenchMeta meta;
+  meta.clock = "sim (kinematic simulator; solve times are thread CPU time / coordinator wall time)";
+  meta.threads = 0;
+  BenchReport report(meta);
+  // (robots, terrain, solver) → critical-path median, for the speed-up table.
+  std::map<std::string, double> crit_median;
+  try {
+    const ConfigSearchPath search = ConfigSearchPath::ForThisProcess(o.config_dirs);
+    for (const std::string& terrain : Split(o.terrains)) {
+      for (int r : robots) {
+        ResolvedScenario s = FindScenario(search, r, terrain);
+        for (SolverKind solver : solvers) {
+          if (!aclm::planning::PlannerSizeSupported(solver, r, 100)) {
+            std::printf("skip: %s solver for %d robots is not compiled\n", aclm::planning::ToString(solver), r);
+            continue;
+          }
+          const PlannerScene scene = MakePlannerScene(s, solver);
+          PlanRunOptions ro;
+          ro.duration = o.duration;
+          std::printf("run: %s, %s solver, %.1f s ...\n", s.scenario.name.c_str(), aclm::planning::ToString(solver),
+                      o.duration);
+          std::fflush(stdout);
+          const PlanRunResult res = RunPlan(scene, ro);
+          const std::string key = std::to_string(r) + "/" + terrain + "/" + aclm::planning::ToString(solver);
+          for (const char* metric : {"wall", "critical_path"}) {
+            BenchResult b;
+            b.name = "mpc_solve";
+            b.unit = "ms";
+            b.stats = Summarize(std::string(metric) == "wall" ? res.wall_ms : res.critical_path_ms);
+            b.tags["robots"] = std::to_string(r);
+            b.tags["terrain"] = terrain;
+            b.tags["solver"] = aclm::planning::ToString(solver);
+            b.tags["metric"] = metric;
+            b.tags["scenario"] = s.scenario.name;
+            b.numbers["nodes"] = scene.setup.nodes;
+            b.numbers["mpc_hz"] = 1.0 / scene.mpc_period;
+            b.numbers["goal_error_m"] = res.goal_position_error;
+            b.numbers["subproblem_failures"] = res.failures;
+            if (solver == SolverKind::kDistributed) b.numbers["residual_within_tol"] = ResidualWithinTolerance(res, 0.5);
+            if (std::string(metric) == "critical_path") crit_median[key] = b.stats.median;
+            report.Add(b);
+          }
+          BenchResult g;
+          g.name = solver == SolverKind::kDistributed ? "riccati_robot" : "riccati_central";
+          g.unit = "GFLOP/s";
+          g.stats = Summarize(res.riccati_gflops);
+          g.gflops = g.stats.median;
+          g.tags["robots"] = std::to_string(r);
+          g.tags["terrain"] = terrain;
+          g.tags["solver"] = aclm::planning::ToString(solver);
+          report.Add(g);
+        }
+      }
+    }
+  } catch (const ConfigError& e) {
+    std::fprintf(stderr, "aclm bench mpc: %s\n", e.what());
+    return 1;
+  }
+  report.PrintTable();
+  std::printf("\nspeed-up of the distributed critical path over the centralized solve (medians)\n");
+  std::printf("%-10s %6s %14s %14s %9s %15s %14s\n", "terrain", "robots", "distributed ms", "centralized ms", "speed-up",
+              "paper distr. ms", "paper speed-up");
+  for (const std::string& terrain : Split(o.terrains)) {
+    for (int r : robots) {
+      const std::string kd = std::to_string(r) + "/" + terrain + "/distributed";
+      const std::string kc = std::to_string(r) + "/" + terrain + "/centralized";
+      if (!crit_median.count(kd)) continue;
+      const PaperRow* p = Paper(r, terrain);
+      const double d = crit_median[kd];
+      const double c = crit_median.count(kc) ? crit_median[kc] : 0.0;
+      std::printf("%-10s %6d %14.2f %14s %9s %15s %14s\n", terrain.c_str(), r, d,
+                  c > 0 ? std::to_string(c).substr(0, 7).c_str() : "-",
+                  c > 0 ? (std::to_string(c / d).substr(0, 5) + "x").c_str() : "-",
+                  p && p->distributed_ms > 0 ? std::to_string(p->distributed_ms).substr(0, 5).c_str() : "-",
+                  p ? (std::to_string(p->speedup).substr(0, 4) + "x").c_str() : "-");
+    }
+  }
+  if (!o.json.empty()) {
+    try {
+      report.WriteJson(o.json);
+    } catch (const std::exception& e) {
+      std::fprintf(stderr, "aclm bench mpc: %s\n", e.what());
+      return 1;
+    }
+    std::printf("wrote %s\n", o.json.c_str());
+  }
+  return 0;
+}
+
+RunFn SetupBenchMpc(CLI::App& cmd) {
+  auto o = std::make_shared<Options>();
+  cmd.add_option("--robots", o->robots, "team sizes, comma-separated")->capture_default_str();
+  cmd.add_option("--terrain", o->terrains, "terrains, comma-separated (flat, gap-slope)")->capture_default_str();
+  cmd.add_option("--solvers", o->solvers, "distributed,centralized")->capture_default_str();
+  cmd.add_option("--duration", o->duration, "simulated seconds per run")->check(CLI::PositiveNumber)->capture_default_str();
+  cmd.add_option("--json", o->json, "write the results (DESIGN.md benchmark format)");
+  cmd.add_option("--config-dir", o->config_dirs, "extra configuration directory (searched first)");
+  return [o] { return BenchMpc(*o); };
+}
+
+ACLM_REGISTER_COMMAND("bench", "mpc", "The scalability study: MPC solve time vs team size, distributed vs centralized",
+                      SetupBenchMpc);
+
+}  // namespace
