@@ -4,7 +4,7 @@ aclm_gtest(NAME can_codec_test
   LIBS aclm_hal_can)
 
 aclm_gtest(NAME can_backend_test
-  SOURCES can_backend_test.cc motor_emulator_test.cc
+  SOURCES can_backend_test.cc motor_emulator_test.cc can_clock_test.cc
   LIBS aclm_hal_can aclm_motor_emulator_core)
 
 # The TOML loader of firmware/config/can (compiled in directly: no need for the whole

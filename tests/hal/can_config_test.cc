@@ -118,5 +118,47 @@ TEST(CanConfig, InterfaceOverride) {
   EXPECT_THROW((void)SplitInterfaceList("vcan0,,vcan1"), ConfigError);
 }
 
+// One map for a team: robot i's buses move up by i × (bus count); robot 0 keeps its names.
+TEST(CanConfig, RenumberedInterfacesForTeamRobots) {
+  hal::can::BusMap m = LoadCanConfig(ShippedPath()).map;
+  ASSERT_EQ(m.buses.size(), 7u);
+  hal::can::BusMap r0 = m;
+  RenumberCanInterfacesForRobot(&r0, 0);
+  EXPECT_EQ(r0.buses[0].interface, "can0");
+  hal::can::BusMap r1 = m;
+  RenumberCanInterfacesForRobot(&r1, 1);
+  EXPECT_EQ(r1.buses[0].interface, "can7");
+  EXPECT_EQ(r1.buses[6].interface, "can13");
+  hal::can::BusMap r2 = m;
+  RenumberCanInterfacesForRobot(&r2, 2);
+  EXPECT_EQ(r2.buses[3].interface, "can17");
+  EXPECT_NO_THROW(CheckDistinctCanInterfaces({r0, r1, r2}));
+
+  // A name without a bus number cannot be shifted: the error names it.
+  hal::can::BusMap bad = m;
+  bad.buses[2].interface = "leftleg";
+  try {
+    RenumberCanInterfacesForRobot(&bad, 1);
+    FAIL() << "expected ConfigError";
+  } catch (const ConfigError& e) {
+    EXPECT_NE(std::string(e.what()).find("'leftleg'"), std::string::npos) << e.what();
+  }
+}
+
+TEST(CanConfig, OneInterfaceForTwoRobotsIsRefused) {
+  const hal::can::BusMap m = LoadCanConfig(ShippedPath()).map;
+  hal::can::BusMap r1 = m;
+  RenumberCanInterfacesForRobot(&r1, 1);
+  r1.buses[4].interface = "can2";  // robot 0's third bus
+  try {
+    CheckDistinctCanInterfaces({m, r1});
+    FAIL() << "expected ConfigError";
+  } catch (const ConfigError& e) {
+    const std::string w = e.what();
+    EXPECT_NE(w.find("'can2'"), std::string::npos) << w;
+    EXPECT_NE(w.find("robot 0 and robot 1"), std::string::npos) << w;
+  }
+}
+
 }  // namespace
 }  // namespace aclm::firmware

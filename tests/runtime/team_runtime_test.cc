@@ -223,8 +223,22 @@ TEST(TeamRuntime, RejectsBadOptions) {
   EXPECT_EQ(RunTeam(o), kExitUsage);
   o = SimOptions(0.1);
   o.hal = "can";
-  o.clock = "sim";
+  o.ground_truth = true;  // the CAN HAL has no ground truth
   EXPECT_EQ(RunTeam(o), kExitUsage);
+  // CAN configs: two for the one-robot scenario, interfaces that do not add up, one
+  // interface for two robots — each refused before any socket is opened.
+  o = SimOptions(0.1);
+  o.hal = "can";
+  o.scenario = "one-robot-flat";
+  o.can_config = "b1-z1,b1-z1";
+  EXPECT_EQ(RunTeam(o), kExitFailure);
+  o.can_config = "b1-z1";
+  o.can_interfaces = "vcan0,vcan1";
+  EXPECT_EQ(RunTeam(o), kExitFailure);
+  o = SimOptions(0.1);
+  o.hal = "can";
+  o.can_config = "b1-z1,b1-z1";  // two robots, both on can0..can6
+  EXPECT_EQ(RunTeam(o), kExitFailure);
   o = SimOptions(0.1);
   o.scenario = "no-such-scenario";
   EXPECT_EQ(RunTeam(o), kExitFailure);

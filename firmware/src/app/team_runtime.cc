@@ -144,6 +144,7 @@ struct RobotLoop {
   int index = 0;
   hal::RobotHal* hal = nullptr;
   std::unique_ptr<sim_hal::SimRobotHal> sim_hal;
+  std::unique_ptr<hal::can::LockstepCanClock> can_lockstep_clock;  // --hal can --clock sim
   std::unique_ptr<hal::can::CanRobotHal> can_hal;
   std::unique_ptr<control::Wbc> wbc;
   std::unique_ptr<est::StateEstimator> estimator;
@@ -219,6 +220,100 @@ std::uint64_t FoldHash(std::uint64_t h, std::uint64_t v) {
   return h;
 }
 
+// ---- CAN set-up ----------------------------------------------------------------------------
+// CAN lockstep clock (--hal can --clock sim): its start, and how long a wait for replies may
+// take in wall time before the simulated time jumps to the bus deadline (a missing reply).
+// Generous, because a reply that comes late in wall time is on time in simulated time: qemu
+// with one virtual CPU shared by aclm's threads and the emulator process needs several ms.
+constexpr std::int64_t kCanLockstepStartNs = 1'000'000'000;
+constexpr std::int64_t kCanLockstepGraceNs = 250'000'000;
+// A peer silent this long in wall time is treated as absent (waits no longer block).
+constexpr std::int64_t kCanLockstepAbsentNs = 2'000'000'000;
+
+// Every robot's CAN config: --can-config "a" (one for all, interfaces renumbered per robot) or
+// "a,b,…" (one per robot); --can-interfaces replaces every robot's names in order. No
+// interface may serve two robots.
+bool LoadTeamCanConfigs(const RunOptions& o, int robots, std::vector<hal::can::CanBackendConfig>* out,
+                        std::string* error) {
+  out->clear();
+  try {
+    const std::vector<std::string> names = SplitInterfaceList(o.can_config);
+    if (names.size() != 1 && static_cast<int>(names.size()) != robots) {
+      *error = "--can-config '" + o.can_config + "': " + std::to_string(names.size()) +
+               " CAN configs for " + std::to_string(robots) + " robots (give one, or one per robot)";
+      return false;
+    }
+    const ConfigSearchPath search = ConfigSearchPath::ForThisProcess(o.config_dirs);
+    for (int i = 0; i < robots; ++i) {
+      std::string path = names.size() == 1 ? names[0] : names[static_cast<std::size_t>(i)];
+      if (path.find('/') == std::string::npos && path.find(".toml") == std::string::npos) {
+        path = search.Find("can", path);
+      }
+      out->push_back(LoadCanConfig(path));
+      if (names.size() == 1 && o.can_interfaces.empty()) RenumberCanInterfacesForRobot(&out->back().map, i);
+    }
+    if (!o.can_interfaces.empty()) {
+      const std::vector<std::string> all = SplitInterfaceList(o.can_interfaces);
+      std::size_t need = 0;
+      for (const hal::can::CanBackendConfig& c : *out) need += c.map.buses.size();
+      if (all.size() != need) {
+        *error = "--can-interfaces: " + std::to_string(all.size()) + " interfaces given, the " +
+                 std::to_string(robots) + " robot(s) have " + std::to_string(need) + " buses in all";
+        return false;
+      }
+      std::size_t k = 0;
+      for (hal::can::CanBackendConfig& c : *out) {
+        const std::vector<std::string> mine(all.begin() + static_cast<std::ptrdiff_t>(k),
+                                            all.begin() + static_cast<std::ptrdiff_t>(k + c.map.buses.size()));
+        k += c.map.buses.size();
+        OverrideCanInterfaces(&c.map, mine);
+      }
+    }
+    std::vector<hal::can::BusMap> maps;
+    for (const hal::can::CanBackendConfig& c : *out) maps.push_back(c.map);
+    CheckDistinctCanInterfaces(maps);
+  } catch (const std::exception& e) {
+    *error = std::string("--can-config: ") + e.what();
+    return false;
+  }
+  return true;
+}
+
+CanRobotSummary SummarizeCan(const hal::can::CanRobotHal& h, const hal::can::LockstepCanClock* clock) {
+  CanRobotSummary s;
+  const hal::can::CanCounters& c = h.counters();
+  s.valid = true;
+  s.motors = h.motor_count();
+  s.buses = h.bus_count();
+  s.ticks = c.ticks;
+  for (int b = 0; b < h.bus_count(); ++b) {
+    const hal::can::CanBusCounters& bc = c.bus[static_cast<std::size_t>(b)];
+    s.tx_frames += bc.tx_frames;
+    s.tx_failures += bc.tx_enobufs + bc.tx_errors;
+    s.rx_frames += bc.rx_frames;
+    s.late += bc.rx_late;
+    s.duplicate += bc.rx_duplicate;
+    s.wrong_length += bc.rx_wrong_length;
+    s.unknown_id += bc.rx_unknown_id;
+    s.bad_frame += bc.rx_bad_frame;
+    s.deadline_misses += bc.deadline_misses;
+    s.error_frames += bc.error_frames;
+    s.bus_off += bc.bus_off_events;
+  }
+  for (int m = 0; m < h.motor_count(); ++m) {
+    s.replies += c.motor[static_cast<std::size_t>(m)].replies;
+    s.missing += c.motor[static_cast<std::size_t>(m)].missing;
+  }
+  s.damping_entries = c.damping_entries;
+  s.handshakes = c.handshakes;
+  s.handshake_timeouts = c.handshake_timeouts;
+  s.invalid_commands = c.invalid_commands;
+  s.imu_samples = c.imu_samples;
+  s.imu_missing = c.imu_missing;
+  s.grace_expiries = clock != nullptr ? clock->grace_expiries() : 0;
+  return s;
+}
+
 // ---- the runtime ---------------------------------------------------------------------------
 class TeamRuntime {
  public:
@@ -235,6 +330,14 @@ class TeamRuntime {
   void WbcThread(RobotLoop* L, int thread_index);
   void MpcThread(int thread_index);
   void StepperThread(int thread_index);
+  void CanStepperThread(int thread_index);
+  // Lockstep MPC schedule (observe at t_k, publish at t_k + latency), one call per period.
+  struct LockstepMpcState {
+    std::int64_t next_mpc_ns = 0;
+    bool pending = false;
+    std::int64_t release_ns = 0;
+  };
+  void LockstepMpc(std::int64_t t_ns, LockstepMpcState* s) noexcept;
   // Shared steps.
   void Supervise(std::int64_t now_ns) noexcept;
   void PublishPlan() noexcept;
@@ -254,6 +357,7 @@ class TeamRuntime {
   RunOptions o_;
   bool sim_ = true;
   bool lockstep_ = true;
+  bool has_stepper_ = true;  // sim HAL, or the CAN HAL in lockstep (--clock sim)
   int robots_ = 0;
   std::int64_t period_ns_ = 2'000'000;
   std::int64_t end_ns_ = 0;
@@ -266,8 +370,9 @@ class TeamRuntime {
   sim_hal::SceneSpec spec_;
   std::unique_ptr<sim_hal::SimWorld> world_;
   hal::can::MonotonicCanClock can_clock_;
-  hal::can::CanBackendConfig can_config_;
-  std::int64_t origin_ns_ = 0;  // run time = HAL stamp − origin (CAN: the first reading)
+  std::vector<hal::can::CanBackendConfig> can_configs_;  // one per robot (--hal can)
+  std::int64_t origin_ns_ = 0;  // run time = HAL stamp − origin (CAN: the newest first reading)
+  base::CompletionCounter cycle_done_;  // CAN lockstep: every wbc-i has written → stepper
   std::vector<std::unique_ptr<RobotLoop>> robot_;
   std::unique_ptr<MpcLoop> mpc_;
   std::unique_ptr<StepperLoop> stepper_;
@@ -322,15 +427,12 @@ int TeamRuntime::Setup() {
     return kExitUsage;
   }
   sim_ = o_.hal == "sim";
-  if (!sim_ && o_.clock == "sim") {
-    std::fprintf(stderr, "aclm: --hal can runs on --clock wall only (the motors keep real time)\n");
-    return kExitUsage;
-  }
   if (!sim_ && o_.ground_truth) {
     std::fprintf(stderr, "aclm: --ground-truth needs --hal sim\n");
     return kExitUsage;
   }
   lockstep_ = o_.clock == "sim";
+  has_stepper_ = sim_ || lockstep_;
   if (o_.duration < 0.0 || !std::isfinite(o_.duration)) {
     std::fprintf(stderr, "aclm: --duration must be ≥ 0 s, got %g\n", o_.duration);
     return kExitUsage;
@@ -345,7 +447,7 @@ int TeamRuntime::Setup() {
     return kExitFailure;
   }
   const ScenarioConfig& sc = scenario_.scenario;
-  robots_ = sim_ ? static_cast<int>(spec_.robots.size()) : 1;
+  robots_ = static_cast<int>(spec_.robots.size());
   const double duration = o_.duration > 0.0 ? o_.duration : sc.duration;
   end_ns_ = static_cast<std::int64_t>(std::llround(duration * 1e9));
   mpc_period_ns_ = static_cast<std::int64_t>(std::llround(1e9 / sc.mpc.rate_hz));
@@ -388,24 +490,16 @@ int TeamRuntime::Setup() {
     return kExitFailure;
   }
 
-  hal::can::CanBackendConfig& can_config = can_config_;
   if (!sim_) {
-    try {
-      std::string path = o_.can_config;
-      if (path.find('/') == std::string::npos && path.find(".toml") == std::string::npos) {
-        path = ConfigSearchPath::ForThisProcess(o_.config_dirs).Find("can", path);
-      }
-      can_config = LoadCanConfig(path);
-      if (!o_.can_interfaces.empty()) {
-        OverrideCanInterfaces(&can_config.map, SplitInterfaceList(o_.can_interfaces));
-      }
-    } catch (const std::exception& e) {
-      std::fprintf(stderr, "aclm: --can-config: %s\n", e.what());
+    std::string can_error;
+    if (!LoadTeamCanConfigs(o_, robots_, &can_configs_, &can_error)) {
+      std::fprintf(stderr, "aclm: %s\n", can_error.c_str());
       return kExitFailure;
     }
-    // The runtime owns the stop sequence (damping first, then exit frames).
-    can_config.exit_on_signal = false;
-    damping_kd_ = can_config.damping_kd;
+    // The runtime owns the stop sequence (damping first, then exit frames). The damping
+    // command of the state machine uses robot 0's setting (one value for the team).
+    for (hal::can::CanBackendConfig& c : can_configs_) c.exit_on_signal = false;
+    damping_kd_ = can_configs_[0].damping_kd;
   }
 
   // Per-robot workspaces.
@@ -530,7 +624,7 @@ void TeamRuntime::Epilogue(int thread_index) {
 }
 
 int TeamRuntime::StartThreads() {
-  // The --cpus order: wbc-0 … wbc-R−1, mpc, stepper (sim); the list wraps around.
+  // The --cpus order: wbc-0 … wbc-R−1, mpc, stepper (sim HAL, or CAN lockstep); the list wraps.
   std::vector<int> cpus(64, -1);
   int ncpu = 0;
   if (!o_.cpus.empty()) {
@@ -540,12 +634,12 @@ int TeamRuntime::StartThreads() {
       return kExitUsage;
     }
   }
-  const int nthreads = robots_ + 1 + (sim_ ? 1 : 0);
+  const int nthreads = robots_ + 1 + (has_stepper_ ? 1 : 0);
   auto cpu_of = [&](int t) { return ncpu > 0 ? cpus[static_cast<std::size_t>(t % ncpu)] : -1; };
   thread_names_.clear();
   for (int i = 0; i < robots_; ++i) thread_names_.push_back("wbc-" + std::to_string(i));
   thread_names_.push_back("mpc");
-  if (sim_) thread_names_.push_back("stepper");
+  if (has_stepper_) thread_names_.push_back("stepper");
   requests_.assign(static_cast<std::size_t>(nthreads), base::ThreadRequest{});
   for (int t = 0; t < nthreads; ++t) {
     base::ThreadRequest& r = requests_[static_cast<std::size_t>(t)];
@@ -556,7 +650,7 @@ int TeamRuntime::StartThreads() {
   }
   for (auto& L : robot_) L->cpu = cpu_of(L->index);
   mpc_->cpu = cpu_of(robots_);
-  stepper_->cpu = sim_ ? cpu_of(robots_ + 1) : -1;
+  stepper_->cpu = has_stepper_ ? cpu_of(robots_ + 1) : -1;
 
   ready_.Reset(static_cast<std::uint32_t>(nthreads));
   threads_.reserve(static_cast<std::size_t>(nthreads));
@@ -565,7 +659,12 @@ int TeamRuntime::StartThreads() {
     threads_.emplace_back([this, L, i] { WbcThread(L, i); });
   }
   threads_.emplace_back([this] { MpcThread(robots_); });
-  if (sim_) threads_.emplace_back([this] { StepperThread(robots_ + 1); });
+  if (sim_) {
+    threads_.emplace_back([this] { StepperThread(robots_ + 1); });
+  } else if (lockstep_) {
+    cycle_done_.Reset(static_cast<std::uint32_t>(robots_));
+    threads_.emplace_back([this] { CanStepperThread(robots_ + 1); });
+  }
   (void)ready_.Wait();
   return kExitOk;
 }
@@ -798,7 +897,8 @@ void TeamRuntime::RobotCycle(RobotLoop* L) noexcept {
   const std::int64_t c0 = base::ThreadCpuNowNs();
   const hal::HalStatus hs = L->hal->Read(&L->state);
   if (hs != hal::HalStatus::kOk && hs != hal::HalStatus::kStale) ++L->summary.hal_errors;
-  L->state.stamp_ns -= origin_ns_;
+  // CAN: a reading older than the common start (a robot's last handshake tick) counts as 0.
+  L->state.stamp_ns = std::max<std::int64_t>(0, L->state.stamp_ns - origin_ns_);
   const std::int64_t now_ns = L->state.stamp_ns;
   const std::int64_t c1 = base::ThreadCpuNowNs();
 
@@ -871,7 +971,8 @@ void TeamRuntime::RobotCycle(RobotLoop* L) noexcept {
   RobotSafetyInputs& si = L->safety_out.WriteSlot();
   si.hal_active = L->hal->lifecycle() == hal::Lifecycle::kActive;
   si.hal_fault = L->hal->lifecycle() == hal::Lifecycle::kFault;
-  si.can_damping = false;
+  // The CAN fault ladder latched damping (the backend is in its fault state).
+  si.can_damping = L->can_hal != nullptr && L->can_hal->lifecycle() == hal::Lifecycle::kFault;
   si.finite = state_finite && cmd_ok && L->estimate.p_WB.allFinite();
   const control::JointLimits& lim = L->wbc->model().limits();
   bool beyond = false;
@@ -1015,6 +1116,7 @@ void TeamRuntime::WbcThread(RobotLoop* L, int thread_index) {
     std::uint32_t seen = tick_.generation();
     while (!stop_.load(std::memory_order_acquire)) {
       RobotCycle(L);
+      if (!sim_) cycle_done_.Arrive();  // CAN: the commands are on the wire (the sim HAL counts its own)
       (void)tick_.WaitForChange(seen);
       seen = tick_.generation();
     }
@@ -1082,14 +1184,65 @@ void TeamRuntime::MpcThread(int thread_index) {
   Epilogue(thread_index);
 }
 
+// MPC in simulated time: observe at t, release at t + latency (the stepper's thread).
+void TeamRuntime::LockstepMpc(std::int64_t t_ns, LockstepMpcState* s) noexcept {
+  if (t_ns >= s->next_mpc_ns) {
+    s->next_mpc_ns += mpc_period_ns_;
+    const bool stopped = mpc_stop_ns_ >= 0 && t_ns >= mpc_stop_ns_;
+    if (!s->pending && !stopped) {
+      mpc_->observed.Reset(1);
+      mpc_->done.Reset(1);
+      mpc_->start.Signal();
+      (void)mpc_->observed.Wait();
+      s->pending = true;
+      s->release_ns = t_ns + mpc_latency_ns_;
+    }
+  }
+  if (s->pending && t_ns + period_ns_ >= s->release_ns) {
+    (void)mpc_->done.Wait();
+    PublishPlan();
+    s->pending = false;
+  }
+}
+
+// --hal can --clock sim: the lockstep of real CAN I/O. Each period every wbc-i reads the
+// state of its last tick, computes and writes (one CAN tick on the robot's LockstepCanClock:
+// frames out through the kernel, replies waited for in real time while simulated time stands
+// still). Once all have written, this thread runs the supervisor and the modelled MPC
+// schedule, moves every robot's clock to the next period and releases the WBC threads. There
+// is no physics: the peer (motor drivers or the emulator) is whatever answers on the buses.
+void TeamRuntime::CanStepperThread(int thread_index) {
+  Prologue(thread_index, requests_[static_cast<std::size_t>(thread_index)], &stepper_->grant);
+  if (!WaitGate()) return;
+  if (o_.hooks.rt_thread_started) o_.hooks.rt_thread_started(o_.hooks.ctx, thread_index);
+  LockstepMpcState mpc_state;
+  std::int64_t t_ns = 0;  // run time of the ticks the robots have just sent
+  for (;;) {
+    (void)cycle_done_.Wait();
+    const std::int64_t c0 = base::ThreadCpuNowNs();
+    Supervise(t_ns);
+    LockstepMpc(t_ns, &mpc_state);
+    const std::int64_t stop_at = stop_at_ns_.load(std::memory_order_acquire);
+    const bool last = (t_ns + period_ns_ >= end_ns_ && stop_requested_ns_ < 0) || stop_at >= 0;
+    t_ns += period_ns_;
+    for (auto& L : robot_) L->can_lockstep_clock->AdvanceTo(origin_ns_ + t_ns);
+    stepper_->hist[kStepPhysics].Record(base::ThreadCpuNowNs() - c0);
+    ++stepper_->steps;
+    if (last) stop_.store(true, std::memory_order_release);
+    cycle_done_.Reset(static_cast<std::uint32_t>(robots_));
+    tick_.Signal();
+    if (last) break;
+  }
+  mpc_->start.Signal();  // release the mpc thread
+  Epilogue(thread_index);
+}
+
 void TeamRuntime::StepperThread(int thread_index) {
   Prologue(thread_index, requests_[static_cast<std::size_t>(thread_index)], &stepper_->grant);
   if (!WaitGate()) return;
   if (o_.hooks.rt_thread_started) o_.hooks.rt_thread_started(o_.hooks.ctx, thread_index);
   sim_hal::SimWorld& w = *world_;
-  std::int64_t next_mpc_ns = 0;
-  bool mpc_pending = false;
-  std::int64_t release_ns = 0;
+  LockstepMpcState mpc_state;
   base::PeriodicTimer timer(period_ns_);
   if (!lockstep_) timer.Start();
   if (has_payload_) {
@@ -1113,26 +1266,7 @@ void TeamRuntime::StepperThread(int thread_index) {
     }
     const std::int64_t t_ns = w.time_ns();
     Supervise(t_ns);
-    if (lockstep_) {
-      // MPC in simulated time: observe at t, release at t + latency.
-      if (t_ns >= next_mpc_ns) {
-        next_mpc_ns += mpc_period_ns_;
-        const bool stopped = mpc_stop_ns_ >= 0 && t_ns >= mpc_stop_ns_;
-        if (!mpc_pending && !stopped) {
-          mpc_->observed.Reset(1);
-          mpc_->done.Reset(1);
-          mpc_->start.Signal();
-          (void)mpc_->observed.Wait();
-          mpc_pending = true;
-          release_ns = t_ns + mpc_latency_ns_;
-        }
-      }
-      if (mpc_pending && t_ns + period_ns_ >= release_ns) {
-        (void)mpc_->done.Wait();
-        PublishPlan();
-        mpc_pending = false;
-      }
-    }
+    if (lockstep_) LockstepMpc(t_ns, &mpc_state);
     // End of the run: the duration, or the end of the stop sequence.
     const std::int64_t stop_at = stop_at_ns_.load(std::memory_order_acquire);
     const bool last = (t_ns + period_ns_ >= end_ns_ && stop_requested_ns_ < 0) || stop_at >= 0 ||
@@ -1282,7 +1416,7 @@ int TeamRuntime::Run(RunResult* result) {
   };
   for (auto& L : robot_) add_grant(L->grant);
   add_grant(mpc_->grant);
-  if (sim_) add_grant(stepper_->grant);
+  if (has_stepper_) add_grant(stepper_->grant);
   if (!o_.quiet) {
     std::printf("aclm: threads (policy, priority, CPUs as granted):\n");
     for (const std::string& g : grant_lines) std::printf("  %s\n", g.c_str());
@@ -1306,17 +1440,24 @@ int TeamRuntime::Run(RunResult* result) {
 
   // CAN: open the buses and hand the motors over (motor mode) only now.
   if (!sim_) {
-    std::string error;
-    RobotLoop& L = *robot_[0];
-    L.can_hal = hal::can::CanRobotHal::OpenSocketCan(can_config_, &can_clock_, &error);
-    if (!L.can_hal) {
-      std::fprintf(stderr, "aclm: --hal can: %s\n", error.c_str());
-      abort_.store(true);
-      gate_.Signal();
-      for (std::thread& t : threads_) t.join();
-      return kExitFailure;
+    for (auto& L : robot_) {
+      std::string error;
+      hal::can::CanClock* clock = &can_clock_;
+      if (lockstep_) {
+        L->can_lockstep_clock = std::make_unique<hal::can::LockstepCanClock>(
+            kCanLockstepStartNs, kCanLockstepGraceNs, kCanLockstepAbsentNs);
+        clock = L->can_lockstep_clock.get();
+      }
+      L->can_hal = hal::can::CanRobotHal::OpenSocketCan(can_configs_[static_cast<std::size_t>(L->index)], clock, &error);
+      if (!L->can_hal) {
+        std::fprintf(stderr, "aclm: --hal can: robot %d: %s\n", L->index, error.c_str());
+        abort_.store(true);
+        gate_.Signal();
+        for (std::thread& t : threads_) t.join();
+        return kExitFailure;
+      }
+      L->hal = L->can_hal.get();
     }
-    L.hal = L.can_hal.get();
   }
   for (auto& L : robot_) {
     const hal::HalStatus a = L->hal->Activate();
@@ -1330,14 +1471,22 @@ int TeamRuntime::Run(RunResult* result) {
     }
   }
   if (!sim_) {
-    RobotLoop& L = *robot_[0];
-    (void)L.hal->Read(&L.state);
-    origin_ns_ = L.state.stamp_ns;
-    L.state.stamp_ns = 0;
-    const sim_hal::RobotPlacement& pl = spec_.robots[0];
-    (void)L.estimator->Initialize(L.state, pl.x, pl.y, pl.ground_z + 0.04);
-    L.estimate = L.estimator->estimate();
-    est::ToBaseState(L.estimate, &L.base);
+    // The common start: the newest first reading (lockstep: every robot's clock moves there).
+    std::int64_t start = std::numeric_limits<std::int64_t>::min();
+    for (auto& L : robot_) {
+      (void)L->hal->Read(&L->state);
+      start = std::max(start, L->state.stamp_ns);
+      if (L->can_lockstep_clock) start = std::max(start, L->can_lockstep_clock->NowNs());
+    }
+    origin_ns_ = start;
+    for (auto& L : robot_) {
+      if (L->can_lockstep_clock) L->can_lockstep_clock->AdvanceTo(start);
+      L->state.stamp_ns = 0;
+      const sim_hal::RobotPlacement& pl = spec_.robots[static_cast<std::size_t>(L->index)];
+      (void)L->estimator->Initialize(L->state, pl.x, pl.y, pl.ground_z + 0.04);
+      L->estimate = L->estimator->estimate();
+      est::ToBaseState(L->estimate, &L->base);
+    }
   }
   // Plan source (the one line that picks the MPC).
   std::vector<control::RobotNominal> nominal;
@@ -1474,6 +1623,7 @@ void TeamRuntime::Summarize(RunResult* r) {
     RobotSummary s = L->summary;
     s.base_err_mean = L->base_err_n > 0 ? L->base_err_sum / static_cast<double>(L->base_err_n) : 0.0;
     s.final_mode = safety_->mode(L->index);
+    if (L->can_hal) s.can = SummarizeCan(*L->can_hal, L->can_lockstep_clock.get());
     any_fault = any_fault || s.final_mode == Mode::kFault;
     r->robot[static_cast<std::size_t>(L->index)] = s;
     r->wbc_iterations[static_cast<std::size_t>(L->index)] = L->iterations;
@@ -1515,7 +1665,7 @@ void TeamRuntime::Summarize(RunResult* r) {
     }
     r->loops.push_back(std::move(lp));
   }
-  if (sim_) {
+  if (has_stepper_) {
     LoopProfile lp;
     lp.name = "stepper";
     lp.period_s = static_cast<double>(period_ns_) * 1e-9;
@@ -1551,6 +1701,27 @@ void TeamRuntime::Summarize(RunResult* r) {
                 i, ToString(s.final_mode), s.base_err_mean, s.base_err_max, s.foot_err_max, s.hand_err_max,
                 s.est_pos_err_max, s.est_att_err_max, static_cast<long long>(s.wbc_fallbacks),
                 static_cast<long long>(s.estimator_faults), static_cast<long long>(s.nan_commands));
+  }
+  for (int i = 0; i < robots_; ++i) {
+    const CanRobotSummary& c = r->robot[static_cast<std::size_t>(i)].can;
+    if (!c.valid) continue;
+    // key=value, one line per robot (tests/vcan/scripts/run_can_sim.sh reads it).
+    std::printf("  can robot %d: motors=%d buses=%d ticks=%llu tx=%llu tx_failures=%llu rx=%llu replies=%llu "
+                "missing=%llu late=%llu duplicate=%llu wrong_length=%llu unknown_id=%llu bad_frame=%llu "
+                "deadline_misses=%llu error_frames=%llu bus_off=%llu damping_entries=%llu handshakes=%llu "
+                "handshake_timeouts=%llu invalid_commands=%llu imu_samples=%llu imu_missing=%llu "
+                "grace_expiries=%llu\n",
+                i, c.motors, c.buses, static_cast<unsigned long long>(c.ticks),
+                static_cast<unsigned long long>(c.tx_frames), static_cast<unsigned long long>(c.tx_failures),
+                static_cast<unsigned long long>(c.rx_frames), static_cast<unsigned long long>(c.replies),
+                static_cast<unsigned long long>(c.missing), static_cast<unsigned long long>(c.late),
+                static_cast<unsigned long long>(c.duplicate), static_cast<unsigned long long>(c.wrong_length),
+                static_cast<unsigned long long>(c.unknown_id), static_cast<unsigned long long>(c.bad_frame),
+                static_cast<unsigned long long>(c.deadline_misses), static_cast<unsigned long long>(c.error_frames),
+                static_cast<unsigned long long>(c.bus_off), static_cast<unsigned long long>(c.damping_entries),
+                static_cast<unsigned long long>(c.handshakes), static_cast<unsigned long long>(c.handshake_timeouts),
+                static_cast<unsigned long long>(c.invalid_commands), static_cast<unsigned long long>(c.imu_samples),
+                static_cast<unsigned long long>(c.imu_missing), static_cast<unsigned long long>(c.grace_expiries));
   }
   for (const LoopProfile& lp : r->loops) {
     std::printf("  %-8s %8lld iterations, %lld deadline misses", lp.name.c_str(), static_cast<long long>(lp.iterations),

@@ -21,7 +21,7 @@ aclm::firmware::RunFn SetupRunTeam(CLI::App& cmd) {
   cmd.add_option("--config-dir", o->config_dirs, "extra configuration directory (searched first)");
   cmd.add_option("--duration", o->duration, "seconds of run time (default: the scenario's)")
       ->check(CLI::NonNegativeNumber);
-  cmd.add_option("--clock", o->clock, "sim (lockstep, deterministic) | wall (real time)")
+  cmd.add_option("--clock", o->clock, "sim (lockstep, deterministic; with --hal can the period is simulated, the frames real) | wall (real time)")
       ->check(CLI::IsMember({"sim", "wall"}))
       ->capture_default_str();
   cmd.add_flag("--rt", o->rt, "SCHED_FIFO for the RT threads (wbc 80, stepper 85, mpc 60)");
@@ -35,8 +35,12 @@ aclm::firmware::RunFn SetupRunTeam(CLI::App& cmd) {
       ->check(CLI::NonNegativeNumber);
   cmd.add_option("--lcm-url", o->lcm_url, "LCM provider for telemetry and commands")->capture_default_str();
   cmd.add_flag("!--no-telemetry", o->telemetry, "do not start LCM telemetry");
-  cmd.add_option("--can-config", o->can_config, "CAN config name (config/can) or file")->capture_default_str();
-  cmd.add_option("--can-interfaces", o->can_interfaces, "override the bus interfaces: can0,can1,...");
+  cmd.add_option("--can-config", o->can_config,
+                 "CAN config name (config/can) or file; a,b,... one per robot (one for all: robot i's "
+                 "interfaces are renumbered by i x its bus count)")
+      ->capture_default_str();
+  cmd.add_option("--can-interfaces", o->can_interfaces,
+                 "override every robot's bus interfaces, robot 0's first: can0,can1,...");
   cmd.add_flag("!--no-auto", o->auto_carry, "wait for LCM mode requests instead of sequencing to carry");
   cmd.add_option("--mpc-stop-after", o->mpc_stop_after, "drill: the MPC stops publishing after S seconds");
   cmd.add_option("--nan-drill-at", o->nan_drill_at, "drill: robot 0's WBC output carries a NaN from S seconds on");

@@ -161,4 +161,38 @@ std::vector<std::string> SplitInterfaceList(const std::string& list) {
   return out;
 }
 
+void RenumberCanInterfacesForRobot(hcan::BusMap* map, int robot) {
+  if (robot <= 0) return;
+  const int buses = static_cast<int>(map->buses.size());
+  for (hcan::BusConfig& b : map->buses) {
+    const std::string& name = b.interface;
+    std::size_t digits = name.size();
+    while (digits > 0 && name[digits - 1] >= '0' && name[digits - 1] <= '9') --digits;
+    if (digits == name.size() || name.size() - digits > 6) {
+      throw ConfigError("CAN interface '" + name + "' has no bus number to shift for robot " + std::to_string(robot) +
+                        " (one CAN config for several robots needs names such as can0); give one CAN config per "
+                        "robot (--can-config a,b,...) or --can-interfaces for every robot's buses");
+    }
+    const int n = std::stoi(name.substr(digits));
+    b.interface = name.substr(0, digits) + std::to_string(n + robot * buses);
+  }
+  std::string why;
+  if (!hcan::ValidateBusMap(*map, &why)) throw ConfigError("robot " + std::to_string(robot) + ": " + why);
+}
+
+void CheckDistinctCanInterfaces(const std::vector<hcan::BusMap>& maps) {
+  for (std::size_t a = 0; a < maps.size(); ++a) {
+    for (std::size_t b = a + 1; b < maps.size(); ++b) {
+      for (const hcan::BusConfig& x : maps[a].buses) {
+        for (const hcan::BusConfig& y : maps[b].buses) {
+          if (x.interface == y.interface) {
+            throw ConfigError("CAN interface '" + x.interface + "' serves robot " + std::to_string(a) + " and robot " +
+                              std::to_string(b) + ": every robot needs its own buses");
+          }
+        }
+      }
+    }
+  }
+}
+
 }  // namespace aclm::firmware

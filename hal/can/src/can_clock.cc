@@ -50,4 +50,31 @@ bool ManualCanClock::WaitReadable(int epoll_fd, std::int64_t deadline_ns) noexce
   }
 }
 
+bool LockstepCanClock::WaitReadable(int epoll_fd, std::int64_t deadline_ns) noexcept {
+  if (ReadyNow(epoll_fd)) {
+    silent_wall_ns_ = 0;
+    return true;
+  }
+  if (NowNs() >= deadline_ns) return false;
+  if (silent_wall_ns_ < absent_after_ns_) {
+    // Real wait of up to the grace (CLOCK_MONOTONIC), simulated time standing still.
+    MonotonicCanClock real;
+    const std::int64_t t0 = real.NowNs();
+    if (real.WaitReadable(epoll_fd, t0 + grace_ns_)) {
+      silent_wall_ns_ = 0;
+      return true;
+    }
+    silent_wall_ns_ += real.NowNs() - t0;
+    grace_expiries_.fetch_add(1, std::memory_order_relaxed);
+  }
+  AdvanceTo(deadline_ns);
+  return false;
+}
+
+void LockstepCanClock::AdvanceTo(std::int64_t t_ns) noexcept {
+  std::int64_t cur = now_ns_.load(std::memory_order_acquire);
+  while (t_ns > cur && !now_ns_.compare_exchange_weak(cur, t_ns, std::memory_order_acq_rel)) {
+  }
+}
+
 }  // namespace aclm::hal::can

@@ -6,6 +6,7 @@
 //                       [--bus-off-at-ms 2000 --bus-off-bus 0 --bus-off-ms 100]
 //                       [--silent-after-ms 3000 --silent-for-ms 50 --silent-bus 2]
 //                       [--dual-skew 0.05] [--seed 1] [--duration-s 10] [--watchdog-ms 25]
+//                       [--q0 a,b,...] [--position-servo]
 //
 // Prints "aclm-motor-emulator: ready ..." on stdout once every socket is bound, runs until
 // SIGTERM/SIGINT or --duration-s, then prints its counters on stderr.
@@ -14,7 +15,10 @@
 #include <unistd.h>
 
 #include <CLI/CLI.hpp>
+#include <array>
+#include <cmath>
 #include <cstdio>
+#include <cstdlib>
 #include <filesystem>
 #include <limits>
 #include <memory>
@@ -46,7 +50,36 @@ struct Options {
   std::uint64_t seed = 1;
   double duration_s = 0.0;
   double watchdog_ms = 25.0;
+  std::string q0;               // 19 initial joint angles, rad, in hal::kJointNames order
+  bool position_servo = false;  // ideal position servo (EmulatorConfig::position_servo)
 };
+
+// "a,b,c" → 19 finite numbers (hal::kJoints), or a ConfigError naming the item.
+std::array<double, aclm::hal::kJoints> ParseQ0(const std::string& list) {
+  std::array<double, aclm::hal::kJoints> q{};
+  std::size_t pos = 0;
+  for (int j = 0; j < aclm::hal::kJoints; ++j) {
+    const std::size_t comma = list.find(',', pos);
+    const std::string item = list.substr(pos, comma == std::string::npos ? std::string::npos : comma - pos);
+    char* end = nullptr;
+    const double v = std::strtod(item.c_str(), &end);
+    if (item.empty() || end == nullptr || *end != '\0' || !std::isfinite(v)) {
+      throw aclm::firmware::ConfigError("--q0: item " + std::to_string(j + 1) + " ('" + item +
+                                        "') is not a finite number (expected " +
+                                        std::to_string(aclm::hal::kJoints) + " joint angles in rad)");
+    }
+    q[static_cast<std::size_t>(j)] = v;
+    if (comma == std::string::npos) {
+      if (j + 1 != aclm::hal::kJoints) {
+        throw aclm::firmware::ConfigError("--q0: " + std::to_string(j + 1) + " values, expected " +
+                                          std::to_string(aclm::hal::kJoints));
+      }
+      return q;
+    }
+    pos = comma + 1;
+  }
+  throw aclm::firmware::ConfigError("--q0: more than " + std::to_string(aclm::hal::kJoints) + " values");
+}
 
 std::string ResolveRobot(const std::string& robot, const char* argv0) {
   namespace fs = std::filesystem;
@@ -98,6 +131,11 @@ int Run(const Options& o, const char* argv0) {
   ecfg.faults.dual_skew_rad = o.dual_skew;
   ecfg.faults.seed = o.seed;
   ecfg.faults.silent_bus = o.silent_bus;
+  ecfg.position_servo = o.position_servo;
+  if (!o.q0.empty()) {
+    const std::array<double, aclm::hal::kJoints> q0 = ParseQ0(o.q0);
+    for (int j = 0; j < aclm::hal::kJoints; ++j) ecfg.joints[static_cast<std::size_t>(j)].q0 = q0[static_cast<std::size_t>(j)];
+  }
   aclm::sim_hal::MotorEmulator emu(ecfg, raw.data(), static_cast<int>(raw.size()));
 
   const int ep = epoll_create1(EPOLL_CLOEXEC);
@@ -146,6 +184,28 @@ int Run(const Options& o, const char* argv0) {
     dropped += emu.motor(m).dropped;
     rx += emu.motor(m).rx_frames;
   }
+  std::uint64_t commands = 0, enters = 0, exits = 0, zeros = 0, trips = 0, wrong = 0;
+  int in_motor_mode = 0;
+  for (int m = 0; m < emu.motor_count(); ++m) {
+    const aclm::sim_hal::EmulatedMotor& mo = emu.motor(m);
+    commands += mo.commands;
+    enters += mo.enters;
+    exits += mo.exits;
+    zeros += mo.zeros;
+    trips += mo.watchdog_trips;
+    wrong += mo.wrong_length;
+    in_motor_mode += mo.motor_mode ? 1 : 0;
+  }
+  // One line with stable keys (key=value) for scripts: tests/vcan/scripts/run_can_sim.sh.
+  std::fprintf(stderr,
+               "aclm-motor-emulator: summary motors=%d in_motor_mode=%d commands=%llu enters=%llu exits=%llu "
+               "zeros=%llu watchdog_trips=%llu wrong_length=%llu unknown_id=%llu imu_requests=%llu\n",
+               emu.motor_count(), in_motor_mode, static_cast<unsigned long long>(commands),
+               static_cast<unsigned long long>(enters), static_cast<unsigned long long>(exits),
+               static_cast<unsigned long long>(zeros), static_cast<unsigned long long>(trips),
+               static_cast<unsigned long long>(wrong),
+               static_cast<unsigned long long>(emu.counters().unknown_id),
+               static_cast<unsigned long long>(emu.counters().imu_requests));
   const aclm::sim_hal::EmulatorCounters& c = emu.counters();
   std::fprintf(stderr,
                "aclm-motor-emulator: motor frames %llu, replies %llu, dropped %llu, imu requests %llu, "
@@ -181,6 +241,9 @@ int main(int argc, char** argv) {
   app.add_option("--duration-s", o.duration_s, "stop after this long (0: until SIGTERM)");
   app.add_option("--watchdog-ms", o.watchdog_ms, "driver watchdog: rest mode after this long without a frame")
       ->capture_default_str()->check(CLI::Range(1.0, 60000.0));
+  app.add_option("--q0", o.q0, "initial joint angles, rad, 19 values in joint order (default: all 0)");
+  app.add_flag("--position-servo", o.position_servo,
+               "ideal position servo: a joint in motor mode with kp > 0 sits at the commanded q_des");
   CLI11_PARSE(app, argc, argv);
   try {
     return Run(o, argv[0]);

@@ -90,7 +90,21 @@ void MotorEmulator::Step(std::int64_t now_ns) noexcept {
       mo.tau = t;
       tau[static_cast<std::size_t>(mc.joint)] += mc.direction * t;
     }
+    std::array<bool, hal::kJoints> servoed{};
+    if (config_.position_servo) {
+      for (int m = 0; m < motor_count_; ++m) {
+        const EmulatedMotor& mo = motor_[static_cast<std::size_t>(m)];
+        const hcan::MotorConfig& mc = config_.map.motors[static_cast<std::size_t>(m)];
+        const auto j = static_cast<std::size_t>(mc.joint);
+        if (!mo.motor_mode || mo.cmd.kp <= 0.0 || servoed[j]) continue;
+        // Inverse of MotorQ / MotorDq for this motor (direction is ±1).
+        q_[j] = (mo.cmd.q_des + mo.zero - mc.offset) * mc.direction;
+        dq_[j] = mo.cmd.dq_des * mc.direction;
+        servoed[j] = true;
+      }
+    }
     for (int j = 0; j < hal::kJoints; ++j) {
+      if (servoed[static_cast<std::size_t>(j)]) continue;
       const EmulatedJoint& ej = config_.joints[static_cast<std::size_t>(j)];
       double& v = dq_[static_cast<std::size_t>(j)];
       // Semi-implicit Euler; the viscous term implicitly (stable for any friction).

@@ -20,6 +20,16 @@ hal::can::CanBackendConfig ParseCanConfig(std::string_view text, const std::stri
 // ConfigError when the count differs from the map's.
 void OverrideCanInterfaces(hal::can::BusMap* map, const std::vector<std::string>& interfaces);
 
+// One map serving robot `robot` of a team (`aclm run --hal can` with one CAN config for several
+// robots): every interface name <prefix><n> becomes <prefix><n + robot·B>, B = the map's bus
+// count (can0..can6 → can7..can13 for robot 1). Robot 0 keeps its names. Throws ConfigError
+// naming the interface when it has no trailing number.
+void RenumberCanInterfacesForRobot(hal::can::BusMap* map, int robot);
+
+// Throws ConfigError naming both robots and the interface when one interface appears in two
+// robots' maps (their motor ids would collide on one bus).
+void CheckDistinctCanInterfaces(const std::vector<hal::can::BusMap>& maps);
+
 // Splits "a,b,c" (no empty items allowed; ConfigError otherwise).
 std::vector<std::string> SplitInterfaceList(const std::string& list);
 

@@ -13,6 +13,12 @@
 //                 Deterministic for a seed.
 //   --clock wall  absolute-time periodic loops (PeriodicTimer); overruns counted.
 //
+// --hal can drives every robot of the scenario, each on its own buses (RunOptions::can_config,
+// can_interfaces). With --clock sim the CAN backends run on a lockstep clock
+// (hal::can::LockstepCanClock): the control period is simulated time, the frames still go
+// through the kernel to the motor drivers (or the emulator), and the `stepper` thread advances
+// the time once every robot has sent its commands.
+//
 // Start-up and teardown allocate and print; RunTeam is not re-entrant (one run per process
 // at a time: it owns the SIGINT/SIGTERM handlers while it runs).
 
@@ -60,8 +66,13 @@ struct RunOptions {
   double noise = 0.0;                             // scale of the simulator's sensor noise (0: none)
   std::string lcm_url = "udpm://239.255.76.67:7667?ttl=0";
   bool telemetry = true;                          // start TelemetryService (LCM)
-  std::string can_config = "b1-z1";               // config/can/<name>.toml or a path
-  std::string can_interfaces;                     // "can0,can1,…" overriding the map's names
+  // config/can/<name>.toml or a path; "a,b,…" gives one per robot (scenario order). One config
+  // for several robots: robot i's interface names <prefix><n> become <prefix><n + i·B> (B: the
+  // map's bus count), so can0..can6 serve robot 0 and can7..can13 robot 1.
+  std::string can_config = "b1-z1";
+  // "can0,can1,…" overriding the maps' names: every robot's buses in order (robot 0's, then
+  // robot 1's, …). No interface may serve two robots.
+  std::string can_interfaces;
   bool quiet = false;                             // no progress lines
   bool auto_carry = true;                         // sequence the team boot → … → carry itself
   // Drill: the MPC stops publishing plans after this many seconds of run time (< 0: never).
@@ -88,12 +99,26 @@ struct LoopProfile {
   std::vector<StageProfile> stages;
 };
 
+// --hal can: one robot's backend counters at the end of the run (after the exit frames).
+struct CanRobotSummary {
+  bool valid = false;
+  std::uint64_t ticks = 0, tx_frames = 0, tx_failures = 0;      // failures: ENOBUFS + other
+  std::uint64_t rx_frames = 0, replies = 0, missing = 0;        // replies/missing: Σ over motors
+  std::uint64_t late = 0, duplicate = 0, wrong_length = 0, unknown_id = 0, bad_frame = 0;
+  std::uint64_t deadline_misses = 0, error_frames = 0, bus_off = 0;
+  std::uint64_t damping_entries = 0, handshakes = 0, handshake_timeouts = 0, invalid_commands = 0;
+  std::uint64_t imu_samples = 0, imu_missing = 0;
+  std::uint64_t grace_expiries = 0;  // --clock sim: waits that hit the lockstep grace
+  int motors = 0, buses = 0;
+};
+
 struct RobotSummary {
   std::int64_t wbc_fallbacks = 0, estimator_faults = 0, nan_commands = 0, hal_errors = 0;
   double base_err_max = 0, base_err_mean = 0;     // m (trunk vs reference), commanded modes
   double foot_err_max = 0, hand_err_max = 0;      // m
   double est_pos_err_max = 0, est_att_err_max = 0;  // estimate vs truth (sim), m / rad
   Mode final_mode = Mode::kBoot;
+  CanRobotSummary can;
 };
 
 struct RunResult {

@@ -51,6 +51,11 @@ struct EmulatorConfig {
   std::int64_t watchdog_ns = 25'000'000;
   std::int64_t physics_dt_ns = 100'000;
   hal::ImuState imu{};  // reported orientation etc. (seq is the emulator's own counter)
+  // An ideal position servo instead of the torque law: a joint whose (first) motor is in
+  // motor mode with kp > 0 sits at the commanded q_des, dq_des. For protocol runs of a whole
+  // controller (`aclm run --hal can`): without gravity or contacts the torque law would let
+  // the WBC's feed-forward torques swing the joints past their limits.
+  bool position_servo = false;
   EmulatorFaults faults{};
   EmulatorConfig() { imu.accel = {0.0, 0.0, 9.81}; }
 };
