@@ -42,5 +42,13 @@ if(TARGET can_vcan_test AND TARGET aclm-motor-emulator)
         ACLM_MOTOR_EMULATOR=$<TARGET_FILE:aclm-motor-emulator>
         ACLM_CAN_CONFIG=${PROJECT_SOURCE_DIR}/firmware/config/can/b1-z1.toml)
 endif()
+# One robot: `aclm run --hal can --clock sim` (lockstep CAN clock) against the emulator
+# process on vcan0..vcan6, 2 s of simulated time; protocol assertions only (docs/vcan.md).
+if(TARGET aclm AND TARGET aclm-motor-emulator)
+  aclm_vcan_test(NAME run_can_sim TIMEOUT 400
+    COMMAND sh ${CMAKE_CURRENT_SOURCE_DIR}/scripts/run_can_sim.sh $<TARGET_FILE:aclm>
+            $<TARGET_FILE:aclm-motor-emulator> ${PROJECT_SOURCE_DIR}/firmware/config 2
+    FILES ${PROJECT_SOURCE_DIR}/firmware/config ${PROJECT_SOURCE_DIR}/sim_hal/models)
+endif()
 
 aclm_vcan_finalize()

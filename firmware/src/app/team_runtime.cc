@@ -311,6 +311,9 @@ CanRobotSummary SummarizeCan(const hal::can::CanRobotHal& h, const hal::can::Loc
   s.imu_samples = c.imu_samples;
   s.imu_missing = c.imu_missing;
   s.grace_expiries = clock != nullptr ? clock->grace_expiries() : 0;
+  s.fault_motor = c.fault_motor;
+  s.fault_reason = c.fault_reason != nullptr ? c.fault_reason : "";
+  std::replace(s.fault_reason.begin(), s.fault_reason.end(), ' ', '_');  // one key=value token
   return s;
 }
 
@@ -1710,7 +1713,7 @@ void TeamRuntime::Summarize(RunResult* r) {
                 "missing=%llu late=%llu duplicate=%llu wrong_length=%llu unknown_id=%llu bad_frame=%llu "
                 "deadline_misses=%llu error_frames=%llu bus_off=%llu damping_entries=%llu handshakes=%llu "
                 "handshake_timeouts=%llu invalid_commands=%llu imu_samples=%llu imu_missing=%llu "
-                "grace_expiries=%llu\n",
+                "grace_expiries=%llu fault_motor=%d fault_reason=%s\n",
                 i, c.motors, c.buses, static_cast<unsigned long long>(c.ticks),
                 static_cast<unsigned long long>(c.tx_frames), static_cast<unsigned long long>(c.tx_failures),
                 static_cast<unsigned long long>(c.rx_frames), static_cast<unsigned long long>(c.replies),
@@ -1721,7 +1724,8 @@ void TeamRuntime::Summarize(RunResult* r) {
                 static_cast<unsigned long long>(c.bus_off), static_cast<unsigned long long>(c.damping_entries),
                 static_cast<unsigned long long>(c.handshakes), static_cast<unsigned long long>(c.handshake_timeouts),
                 static_cast<unsigned long long>(c.invalid_commands), static_cast<unsigned long long>(c.imu_samples),
-                static_cast<unsigned long long>(c.imu_missing), static_cast<unsigned long long>(c.grace_expiries));
+                static_cast<unsigned long long>(c.imu_missing), static_cast<unsigned long long>(c.grace_expiries),
+                c.fault_motor, c.fault_reason.empty() ? "none" : c.fault_reason.c_str());
   }
   for (const LoopProfile& lp : r->loops) {
     std::printf("  %-8s %8lld iterations, %lld deadline misses", lp.name.c_str(), static_cast<long long>(lp.iterations),

@@ -216,6 +216,12 @@ void MotorEmulator::HandleFrame(int bus, const can_frame& f, std::int64_t now_ns
     if (codec_.DecodeCommand(range_[static_cast<std::size_t>(m)], f.data, f.can_dlc, &c) == hcan::CodecStatus::kOk) {
       mo.cmd = c;
       ++mo.commands;
+      if (config_.position_servo && mo.motor_mode && c.kp > 0.0) {
+        // At once, so that both motors of a dual joint report the same (newest) position.
+        const hcan::MotorConfig& mc = config_.map.motors[static_cast<std::size_t>(m)];
+        q_[static_cast<std::size_t>(mc.joint)] = (c.q_des + mo.zero - mc.offset) * mc.direction;
+        dq_[static_cast<std::size_t>(mc.joint)] = c.dq_des * mc.direction;
+      }
     }
   }
   if (Silent(bus, now_ns) || Drop()) {

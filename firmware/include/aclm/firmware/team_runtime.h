@@ -110,6 +110,8 @@ struct CanRobotSummary {
   std::uint64_t imu_samples = 0, imu_missing = 0;
   std::uint64_t grace_expiries = 0;  // --clock sim: waits that hit the lockstep grace
   int motors = 0, buses = 0;
+  int fault_motor = -1;             // motor that latched the last damping (−1: none)
+  std::string fault_reason;         // "missing", "loss", "dual_mismatch" or empty
 };
 
 struct RobotSummary {
