@@ -42,12 +42,17 @@ if(TARGET can_vcan_test AND TARGET aclm-motor-emulator)
         ACLM_MOTOR_EMULATOR=$<TARGET_FILE:aclm-motor-emulator>
         ACLM_CAN_CONFIG=${PROJECT_SOURCE_DIR}/firmware/config/can/b1-z1.toml)
 endif()
-# One robot: `aclm run --hal can --clock sim` (lockstep CAN clock) against the emulator
-# process on vcan0..vcan6, 2 s of simulated time; protocol assertions only (docs/vcan.md).
+# `aclm run --hal can --clock sim` (lockstep CAN clock) against one emulator process per
+# robot; protocol assertions only (docs/vcan.md). One robot on vcan0..vcan6 for 2 s of
+# simulated time; the two-robot team (14 buses, vcan8..vcan13 created by the script) for 1 s.
 if(TARGET aclm AND TARGET aclm-motor-emulator)
   aclm_vcan_test(NAME run_can_sim TIMEOUT 400
     COMMAND sh ${CMAKE_CURRENT_SOURCE_DIR}/scripts/run_can_sim.sh $<TARGET_FILE:aclm>
-            $<TARGET_FILE:aclm-motor-emulator> ${PROJECT_SOURCE_DIR}/firmware/config 2
+            $<TARGET_FILE:aclm-motor-emulator> ${PROJECT_SOURCE_DIR}/firmware/config 2 1
+    FILES ${PROJECT_SOURCE_DIR}/firmware/config ${PROJECT_SOURCE_DIR}/sim_hal/models)
+  aclm_vcan_test(NAME run_can_sim_team TIMEOUT 400
+    COMMAND sh ${CMAKE_CURRENT_SOURCE_DIR}/scripts/run_can_sim.sh $<TARGET_FILE:aclm>
+            $<TARGET_FILE:aclm-motor-emulator> ${PROJECT_SOURCE_DIR}/firmware/config 1 2
     FILES ${PROJECT_SOURCE_DIR}/firmware/config ${PROJECT_SOURCE_DIR}/sim_hal/models)
 endif()
 
