@@ -150,6 +150,57 @@ dt = 0.03
   ExpectError(scenario, ParseScenario, {"mpc.dt", "whole number of nodes"});
 }
 
+const char* kMinimalScenario = R"(
+name = "s"
+robots = 1
+duration = 5
+[start]
+position = [0, 0, 0.8]
+formation = [[0, 0, 0, 0]]
+[[waypoints]]
+position = [1, 0, 0.8]
+)";
+
+TEST(Config, SafetyAndTelemetryTablesParse) {
+  TomlDocument doc0 = TomlDocument::Parse(kMinimalScenario, "s.toml");
+  const ScenarioConfig d = ParseScenario(doc0.Root());
+  EXPECT_DOUBLE_EQ(d.safety.max_tilt, 0.8);  // defaults without the tables
+  EXPECT_DOUBLE_EQ(d.safety.plan_stale_after, 0.1);
+  EXPECT_EQ(d.safety.mpc_overrun_limit, 5);
+  EXPECT_EQ(d.telemetry.lcm_url, "udpm://239.255.76.67:7667?ttl=0");
+  EXPECT_DOUBLE_EQ(d.telemetry.rate_hz, 100.0);
+  const std::string text = std::string(kMinimalScenario) + R"(
+[safety]
+max_tilt = 0.5
+plan_stale_after = 0.05
+mpc_overrun_limit = 3
+[telemetry]
+lcm_url = "memq://"
+rate_hz = 25
+)";
+  TomlDocument doc = TomlDocument::Parse(text, "s.toml");
+  const ScenarioConfig s = ParseScenario(doc.Root());
+  EXPECT_DOUBLE_EQ(s.safety.max_tilt, 0.5);
+  EXPECT_DOUBLE_EQ(s.safety.plan_stale_after, 0.05);
+  EXPECT_EQ(s.safety.mpc_overrun_limit, 3);
+  EXPECT_EQ(s.telemetry.lcm_url, "memq://");
+  EXPECT_DOUBLE_EQ(s.telemetry.rate_hz, 25.0);
+}
+
+TEST(Config, BadSafetyAndTelemetryValuesNameFileLineKeyAndRange) {
+  const std::string base = kMinimalScenario;
+  // The bad key is on line 11 (the text opens with an empty line, its table header is line 10).
+  ExpectError(base + "[safety]\nmax_tilt = 2.0\n", ParseScenario, {"test.toml:11", "safety.max_tilt", "1.5"});
+  ExpectError(base + "[safety]\nmpc_overrun_limit = 0\n", ParseScenario, {"safety.mpc_overrun_limit", "1"});
+  ExpectError(base + "[safety]\nplan_stale_after = 0.012\n", ParseScenario,
+              {"test.toml:11", "safety.plan_stale_after", "must exceed 1/mpc.rate_hz + mpc.latency", "0.015"});
+  ExpectError(base + "[safety]\nmax_tilt = 0.5\ntilt = 0.3\n", ParseScenario, {"safety.tilt"});
+  ExpectError(base + "[telemetry]\nrate_hz = 0\n", ParseScenario, {"test.toml:11", "telemetry.rate_hz", "500"});
+  ExpectError(base + "[telemetry]\nlcm_url = \"http://x\"\n", ParseScenario,
+              {"test.toml:11", "telemetry.lcm_url", "'http://x' is not an LCM URL", "udpm://"});
+  ExpectError(base + "[telemetry]\nrate = 10\n", ParseScenario, {"telemetry.rate"});
+}
+
 // Every shipped file loads, and every scenario resolves (team size = handles, names exist).
 TEST(Config, EveryShippedScenarioResolves) {
   const char* src = std::getenv("ACLM_SOURCE_DIR");

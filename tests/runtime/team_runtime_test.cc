@@ -13,6 +13,7 @@
 #include <chrono>
 #include <cstdio>
 #include <cstdlib>
+#include <filesystem>
 #include <fstream>
 #include <sstream>
 #include <string>
@@ -143,6 +144,34 @@ TEST(TeamRuntime, StalePlanHoldsTheWholeTeamAtOnce) {
   const double hold_s = static_cast<double>(hold_at[0]) * 1e-9;
   EXPECT_GT(hold_s, 1.0 + 0.1 - 0.0105);
   EXPECT_LT(hold_s, 1.0 + 0.1 + 0.0125);
+}
+
+// The stale-plan limit comes from the scenario's [safety] table: 0.05 s instead of 0.1 s.
+TEST(TeamRuntime, StalePlanLimitIsReadFromTheScenario) {
+  const std::string dir = ::testing::TempDir() + "/aclm_stale_cfg";
+  std::filesystem::create_directories(dir + "/scenarios");
+  std::ifstream in(SourceDir() + "/firmware/config/scenarios/one-robot-flat.toml");
+  ASSERT_TRUE(in.good());
+  std::stringstream text;
+  text << in.rdbuf() << "\n[safety]\nplan_stale_after = 0.05\n";
+  const std::string file = dir + "/scenarios/one-robot-stale.toml";
+  {
+    std::ofstream out(file);
+    out << text.str();
+  }
+  RunOptions o = SimOptions(1.3);
+  o.config_file = file;
+  o.mpc_stop_after = 1.0;
+  RunResult r;
+  ASSERT_EQ(RunTeam(o, &r), kExitOk);
+  std::int64_t hold_at = -1;
+  for (const Transition& t : r.transitions) {
+    if (t.from == Mode::kCarry && t.to == Mode::kReady && t.why == Trigger::kStalePlan) hold_at = t.t_ns;
+  }
+  ASSERT_GE(hold_at, 0) << "never held";
+  const double hold_s = static_cast<double>(hold_at) * 1e-9;
+  EXPECT_GT(hold_s, 1.0 + 0.05 - 0.0105);
+  EXPECT_LT(hold_s, 1.0 + 0.05 + 0.0125);
 }
 
 // A NaN in robot 0's WBC output at t = 1 s: it is a fault (robot 0 latches fault, the teammate

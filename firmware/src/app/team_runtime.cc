@@ -564,7 +564,12 @@ int TeamRuntime::Setup() {
   mpc_->plan = std::make_unique<control::Plan>();
   mpc_->period_s = static_cast<double>(mpc_period_ns_) * 1e-9;
   stepper_ = std::make_unique<StepperLoop>();
-  safety_ = std::make_unique<TeamSafety>(robots_, SafetyConfig{});
+  // The state machine's thresholds come from the scenario's [safety] table (config.h).
+  SafetyConfig safety_config;
+  safety_config.max_tilt = sc.safety.max_tilt;
+  safety_config.plan_stale_after = sc.safety.plan_stale_after;
+  safety_config.mpc_overrun_limit = sc.safety.mpc_overrun_limit;
+  safety_ = std::make_unique<TeamSafety>(robots_, safety_config);
 
   slots_ = std::make_unique<TelemetrySlots>();
   slots_->transitions = &telemetry_transitions_;
@@ -1524,7 +1529,9 @@ int TeamRuntime::Run(RunResult* result) {
   // Telemetry and commands (non-RT threads). A failure never stops control.
   if (o_.telemetry) {
     TelemetryConfig tc;
-    tc.lcm_url = o_.lcm_url;
+    // --lcm-url wins over the scenario's [telemetry] lcm_url; the rate is the scenario's.
+    tc.lcm_url = o_.lcm_url.empty() ? scenario_.scenario.telemetry.lcm_url : o_.lcm_url;
+    tc.rate_hz = scenario_.scenario.telemetry.rate_hz;
     tc.robots = robots_;
     tc.loops = static_cast<int>(kMpcLoopId) + 1;
     telemetry_ = std::make_unique<TelemetryService>(tc, slots_.get());

@@ -33,7 +33,9 @@ aclm::firmware::RunFn SetupRunTeam(CLI::App& cmd) {
   cmd.add_option("--seed", o->seed, "simulator sensor-noise seed")->capture_default_str();
   cmd.add_option("--noise", o->noise, "sensor-noise scale (0: none, 1: the documented levels)")
       ->check(CLI::NonNegativeNumber);
-  cmd.add_option("--lcm-url", o->lcm_url, "LCM provider for telemetry and commands")->capture_default_str();
+  cmd.add_option("--lcm-url", o->lcm_url,
+                 "LCM provider for telemetry and commands (default: the scenario's [telemetry] lcm_url, "
+                 "udpm://239.255.76.67:7667?ttl=0 unless set)");
   cmd.add_flag("!--no-telemetry", o->telemetry, "do not start LCM telemetry");
   cmd.add_option("--can-config", o->can_config,
                  "CAN config name (config/can) or file; a,b,... one per robot (one for all: robot i's "

@@ -4,6 +4,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstdio>
 #include <filesystem>
 #include <set>
 
@@ -124,6 +125,14 @@ TerrainConfig ParseTerrain(TomlTable root) {
   return t;
 }
 
+namespace {
+std::string ShortNumber(double v) {
+  char buf[32];
+  std::snprintf(buf, sizeof(buf), "%g", v);
+  return buf;
+}
+}  // namespace
+
 ScenarioConfig ParseScenario(TomlTable root) {
   ScenarioConfig s;
   s.name = root.String("name");
@@ -182,6 +191,36 @@ ScenarioConfig ParseScenario(TomlTable root) {
     s.gait.touchdown_velocity = g.Number("touchdown_velocity", -2.0, 0.0, s.gait.touchdown_velocity);
     if (2 * s.gait.swing >= s.gait.cycle) g.Fail("swing", "two swing phases must fit in one cycle");
     g.Finish();
+  }
+  if (root.Has("safety")) {
+    TomlTable f = root.Table("safety");
+    s.safety.max_tilt = f.Number("max_tilt", 0.05, 1.5, s.safety.max_tilt);
+    s.safety.plan_stale_after = f.Number("plan_stale_after", 0.001, 10.0, s.safety.plan_stale_after);
+    s.safety.mpc_overrun_limit =
+        static_cast<int>(f.Integer("mpc_overrun_limit", 1, 1000, s.safety.mpc_overrun_limit));
+    f.Finish();
+  }
+  // A plan is at most one MPC period plus the modelled latency old when the next one lands: a
+  // shorter stale limit would hold the team between every two plans.
+  const double plan_gap = 1.0 / s.mpc.rate_hz + s.mpc.latency;
+  if (s.safety.plan_stale_after <= plan_gap) {
+    TomlTable f = root.Has("safety") ? root.Table("safety") : root;
+    f.Fail(root.Has("safety") ? "plan_stale_after" : "safety",
+           "plan_stale_after " + ShortNumber(s.safety.plan_stale_after) + " s must exceed 1/mpc.rate_hz + mpc.latency = " +
+               ShortNumber(plan_gap) + " s (else the team holds between two plans)");
+  }
+  if (root.Has("telemetry")) {
+    TomlTable t = root.Table("telemetry");
+    s.telemetry.lcm_url = t.String("lcm_url", s.telemetry.lcm_url);
+    s.telemetry.rate_hz = t.Number("rate_hz", 0.1, 500.0, s.telemetry.rate_hz);
+    bool known = false;
+    for (const char* provider : {"udpm://", "memq://", "file://", "tcpq://"}) {
+      known = known || s.telemetry.lcm_url.rfind(provider, 0) == 0;
+    }
+    if (!known) {
+      t.Fail("lcm_url", "'" + s.telemetry.lcm_url + "' is not an LCM URL: allowed providers udpm://, memq://, file://, tcpq://");
+    }
+    t.Finish();
   }
   root.Finish();
   return s;

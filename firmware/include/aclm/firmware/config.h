@@ -105,6 +105,20 @@ struct GaitConfig {
   double touchdown_velocity = -0.2;  // m/s
 };
 
+// [safety] — the state machine's thresholds (firmware::SafetyConfig, safety.h).
+struct SafetySettings {
+  double max_tilt = 0.8;           // rad, |roll| or |pitch| beyond this is a fault
+  double plan_stale_after = 0.1;   // s, a plan older than this holds the team
+  int mpc_overrun_limit = 5;       // consecutive MPC overruns that hold the team
+};
+
+// [telemetry] — LCM telemetry and commands (TelemetryConfig, telemetry.h). `aclm run
+// --lcm-url` overrides the URL.
+struct TelemetrySettings {
+  std::string lcm_url = "udpm://239.255.76.67:7667?ttl=0";
+  double rate_hz = 100;            // publish rate of the telemetry thread
+};
+
 // scenarios/<name>.toml — a whole run: team, payload, terrain, goal, durations.
 struct ScenarioConfig {
   std::string name;
@@ -124,6 +138,8 @@ struct ScenarioConfig {
   double yaw_rate = 0.3;   // rad/s
   MpcConfig mpc;
   GaitConfig gait;
+  SafetySettings safety;
+  TelemetrySettings telemetry;
 };
 
 // Where configuration files are found, in order: the directories given with --config-dir,

@@ -64,7 +64,7 @@ struct RunOptions {
   std::string render;                             // PNG of the final state (sim)
   std::uint64_t seed = 1;                         // sensor-noise seed of the simulator
   double noise = 0.0;                             // scale of the simulator's sensor noise (0: none)
-  std::string lcm_url = "udpm://239.255.76.67:7667?ttl=0";
+  std::string lcm_url;                            // "" → the scenario's [telemetry] lcm_url
   bool telemetry = true;                          // start TelemetryService (LCM)
   // config/can/<name>.toml or a path; "a,b,…" gives one per robot (scenario order). One config
   // for several robots: robot i's interface names <prefix><n> become <prefix><n + i·B> (B: the
