@@ -503,6 +503,16 @@ int TeamRuntime::Setup() {
     // command of the state machine uses robot 0's setting (one value for the team).
     for (hal::can::CanBackendConfig& c : can_configs_) c.exit_on_signal = false;
     damping_kd_ = can_configs_[0].damping_kd;
+    // The WBC period is the buses' control rate; one rate for the team (one lockstep).
+    const double rate = can_configs_[0].map.control_rate_hz;
+    for (std::size_t i = 1; i < can_configs_.size(); ++i) {
+      if (can_configs_[i].map.control_rate_hz != rate) {
+        std::fprintf(stderr, "aclm: --can-config: robot %zu's control_rate_hz %g differs from robot 0's %g\n", i,
+                     can_configs_[i].map.control_rate_hz, rate);
+        return kExitFailure;
+      }
+    }
+    period_ns_ = static_cast<std::int64_t>(std::llround(1e9 / rate));
   }
 
   // Per-robot workspaces.
@@ -1227,14 +1237,12 @@ void TeamRuntime::CanStepperThread(int thread_index) {
   std::int64_t t_ns = 0;  // run time of the ticks the robots have just sent
   for (;;) {
     (void)cycle_done_.Wait();
-    const std::int64_t c0 = base::ThreadCpuNowNs();
     Supervise(t_ns);
     LockstepMpc(t_ns, &mpc_state);
     const std::int64_t stop_at = stop_at_ns_.load(std::memory_order_acquire);
     const bool last = (t_ns + period_ns_ >= end_ns_ && stop_requested_ns_ < 0) || stop_at >= 0;
     t_ns += period_ns_;
     for (auto& L : robot_) L->can_lockstep_clock->AdvanceTo(origin_ns_ + t_ns);
-    stepper_->hist[kStepPhysics].Record(base::ThreadCpuNowNs() - c0);
     ++stepper_->steps;
     if (last) stop_.store(true, std::memory_order_release);
     cycle_done_.Reset(static_cast<std::uint32_t>(robots_));
