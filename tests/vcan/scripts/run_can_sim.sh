@@ -1,0 +1,136 @@
+#!/bin/sh
+# `aclm run --hal can --clock sim` (the lockstep CAN clock: simulated control period, real
+# frames through the kernel) against one aclm-motor-emulator process per robot: robot 0 on
+# vcan0..vcan6, robot 1 (with $5 = 2) on vcan7..vcan13 (created here: the harness brings up
+# vcan0..vcan7). Every robot's buses are checked. Protocol assertions only — the emulator has no physics, so nothing here says
+# the robot walks:
+#   - the run exits 0, the state machine reaches carry, no robot ever goes to fault;
+#   - aclm's CAN counters: every motor replied on every tick (replies = motors x ticks,
+#     missing 0), nothing late, duplicate, malformed, unknown or failed to send, no deadline
+#     miss, no error frame, no damping entry (no fault-ladder step), one handshake, the IMU
+#     answered every request;
+#   - the emulator's counters: it received exactly the frames aclm sent (motor frames + IMU
+#     requests = aclm's tx), sent exactly the replies aclm counted, saw no unknown id, no wrong
+#     length, no set-zero, no watchdog trip, and at the end no motor is in motor mode (the exit
+#     frames arrived).
+# POSIX sh (busybox ash in the VM). Nothing is timed.
+#   $1 aclm   $2 aclm-motor-emulator   $3 firmware/config   $4 simulated seconds   $5 robots (1, 2)
+set -u
+ACLM=$1
+EMU=$2
+CONFIG=$3
+DURATION=${4:-2}
+ROBOTS=${5:-1}
+TMP=$(mktemp -d)
+EPIDS=""
+fail() {
+  echo "FAIL: $*"
+  for f in "$TMP"/*.log; do echo "--- $f ---"; cat "$f"; done
+  for p in $EPIDS; do kill "$p" 2>/dev/null; done
+  rm -rf "$TMP"
+  exit 1
+}
+# key=value from the first line of $1 that contains $2.
+value() { grep "$2" "$1" | head -n 1 | tr ' ' '\n' | grep "^$3=" | head -n 1 | cut -d= -f2; }
+expect() {  # $1 what $2 got $3 want
+  [ "$2" = "$3" ] || fail "$1: got '$2', want '$3'"
+  echo "ok: $1 = $3"
+}
+
+case $ROBOTS in
+  1) SCENARIO=one-robot-flat ;;
+  2) SCENARIO=two-robots-flat-box ;;
+  *) fail "robots must be 1 or 2, got $ROBOTS" ;;
+esac
+# The B1 + Z1 stand keyframe (sim_hal/models/b1_z1.xml), in joint order; the position servo
+# stands in for the missing physics (docs/can.md "Emulator").
+Q0=0,0.8833,-1.7666,0,0.8833,-1.7666,0,0.8833,-1.7666,0,0.8833,-1.7666,0,2,-1.7,-0.3,0,0,0
+ALL=""
+r=0
+while [ $r -lt "$ROBOTS" ]; do
+  BUSES=""
+  b=0
+  while [ $b -lt 7 ]; do
+    n=$((r * 7 + b))
+    if [ ! -e /sys/class/net/vcan$n ]; then
+      ip link add dev vcan$n type vcan && ip link set up vcan$n || fail "cannot create vcan$n"
+    fi
+    BUSES="$BUSES${BUSES:+,}vcan$n"
+    b=$((b + 1))
+  done
+  ALL="$ALL${ALL:+,}$BUSES"
+  # The VM's scheduling gaps exceed the drivers' 25 ms watchdog in wall time.
+  "$EMU" --bus "$BUSES" --robot "$CONFIG/can/b1-z1.toml" --watchdog-ms 60000 --q0 "$Q0" --position-servo \
+    > "$TMP/emulator$r.log" 2>&1 &
+  EPIDS="$EPIDS $!"
+  i=0
+  until grep -q ready "$TMP/emulator$r.log" 2>/dev/null; do
+    i=$((i + 1)); [ $i -gt 600 ] && fail "emulator $r never reported ready"
+    sleep 0.05
+  done
+  r=$((r + 1))
+done
+
+"$ACLM" run --hal can --clock sim --scenario "$SCENARIO" --config-dir "$CONFIG" --duration "$DURATION" \
+  --can-interfaces "$ALL" --lcm-url memq:// --allow-non-rt > "$TMP/aclm.log" 2>&1
+rc=$?
+ercs=""
+for p in $EPIDS; do
+  kill -TERM "$p"
+  wait "$p"
+  ercs="$ercs$?"
+done
+EPIDS=""
+cat "$TMP/aclm.log"
+cat "$TMP"/emulator*.log
+expect "aclm exit status" "$rc" 0
+zeros=""
+r=0
+while [ $r -lt "$ROBOTS" ]; do zeros="${zeros}0"; r=$((r + 1)); done
+expect "emulator exit statuses" "$ercs" "$zeros"
+A="$TMP/aclm.log"
+grep -q "robot(s), hal can, clock sim" "$A" || fail "no run header"
+expect "robots driven" "$(grep -c "motors deactivated" "$A")" "$ROBOTS"
+if grep -q -- "-> fault" "$A"; then fail "a robot went to fault"; fi
+echo "ok: no fault transition"
+# One period per 2 ms of simulated time, plus the handshake and the exit tick.
+periods=$(awk "BEGIN { print int($DURATION * 500) }")
+r=0
+while [ $r -lt "$ROBOTS" ]; do
+  grep -q "robot $r: ready -> carry" "$A" || fail "robot $r never reached carry"
+  echo "ok: robot $r reached carry"
+  K="can robot $r:"
+  for k in missing late duplicate wrong_length unknown_id bad_frame tx_failures deadline_misses error_frames \
+           bus_off damping_entries handshake_timeouts invalid_commands imu_missing; do
+    expect "robot $r aclm $k" "$(value "$A" "$K" $k)" 0
+  done
+  expect "robot $r aclm handshakes" "$(value "$A" "$K" handshakes)" 1
+  motors=$(value "$A" "$K" motors)
+  ticks=$(value "$A" "$K" ticks)
+  tx=$(value "$A" "$K" tx)
+  replies=$(value "$A" "$K" replies)
+  expect "robot $r aclm motors (19 joints, arm_2 on two)" "$motors" 20
+  [ "$ticks" -ge "$periods" ] || fail "robot $r: aclm ticks $ticks < $periods periods"
+  echo "ok: robot $r: $ticks ticks for $periods periods"
+  expect "robot $r aclm replies (every motor, every tick)" "$replies" $((motors * ticks))
+  expect "robot $r aclm imu samples (every tick)" "$(value "$A" "$K" imu_samples)" "$ticks"
+
+  E="$TMP/emulator$r.log"
+  S="summary"
+  expect "robot $r emulator motors" "$(value "$E" "$S" motors)" 20
+  expect "robot $r emulator motors left in motor mode" "$(value "$E" "$S" in_motor_mode)" 0
+  for k in zeros watchdog_trips wrong_length unknown_id; do
+    expect "robot $r emulator $k" "$(value "$E" "$S" $k)" 0
+  done
+  ecmd=$(value "$E" "$S" commands)
+  eent=$(value "$E" "$S" enters)
+  eexit=$(value "$E" "$S" exits)
+  eimu=$(value "$E" "$S" imu_requests)
+  expect "robot $r emulator frames received = aclm frames sent" $((ecmd + eent + eexit + eimu)) "$tx"
+  erep=$(grep "motor frames" "$E" | sed 's/.*replies \([0-9]*\),.*/\1/')
+  expect "robot $r emulator replies = aclm replies" "$erep" "$replies"
+  [ "$eexit" -ge 20 ] || fail "robot $r: exit frames $eexit < 20"
+  r=$((r + 1))
+done
+rm -rf "$TMP"
+echo "PASS"
