@@ -61,6 +61,11 @@ PlanRunResult RunPlan(const PlannerScene& scene, const PlanRunOptions& o) {
   sim_settings.perceptive = st.constraints.perceptive;
   planning::KinematicSim sim(st.team, st.terrain, st.gait, st.reference, sim_settings);
   sim.ResetToReference(0.0);
+  if (o.start_reference != nullptr) {
+    planning::KinematicSim start(st.team, st.terrain, st.gait, *o.start_reference, sim_settings);
+    sim.mutable_payload() = start.payload();
+    for (int i = 0; i < R; ++i) sim.mutable_robot(i) = start.robot(i);
+  }
   if (o.seed != 0) {
     std::mt19937_64 rng(o.seed);
     std::uniform_real_distribution<double> u(-o.start_perturbation, o.start_perturbation);

@@ -22,6 +22,9 @@ struct PlanRunOptions {
   double start_perturbation = 0.02;  // with a seed: uniform ±a m (x-y) and ±a rad (yaw) on every body
   bool progress = false;           // a line per simulated second on stdout
   std::FILE* log = nullptr;        // CSV, one row per simulation step (`aclm plan --log`)
+  // Start at this reference's t = 0 pose instead of the planner's (a step in the goal: the
+  // convergence study).
+  const planning::WaypointReference* start_reference = nullptr;
 };
 
 struct PlanRunResult {

@@ -1,0 +1,147 @@
+// `aclm bench convergence [--trials 60] [--duration 3] [--seed N] --json FILE`: the paper's
+// convergence study (FACTS.md) on the kinematic simulator — the gap terrain, goals offset
+// uniformly by ±1 m in x-y and ±90° in yaw from the start and given as a step (the reference
+// jumps to the goal at t = 0), trials of 3 s, ADMM × SQP settings 1×1, 2×1, 5×1, 1×2, 2×2.
+// Per setting: the consensus residual over time (distribution over the trials per 0.1 s
+// bin), the per-solve compute time (critical path) of the first 0.5 s, and the fraction of
+// solves within tolerance after 0.5 s (docs/distributed-mpc.md, docs/benchmarks.md).
+#include <cmath>
+#include <cstdio>
+#include <map>
+#include <memory>
+#include <random>
+#include <string>
+#include <vector>
+
+#include "aclm/firmware/bench_report.h"
+#include "aclm/firmware/command_registry.h"
+#include "aclm/firmware/plan_run.h"
+
+namespace {
+
+using namespace aclm::firmware;
+
+struct Options {
+  int trials = 60;
+  double duration = 3.0;
+  std::uint64_t seed = 1;
+  std::string scenario = "two-robots-gap-box";
+  std::string json;
+  std::vector<std::string> config_dirs;
+};
+
+struct Setting {
+  int admm, sqp;
+};
+constexpr Setting kSettings[] = {{1, 1}, {2, 1}, {5, 1}, {1, 2}, {2, 2}};
+constexpr double kBin = 0.1;  // s
+
+int BenchConvergence(const Options& o) {
+  if (!RequireReleaseBuild("convergence")) return 2;
+  BenchMeta meta;
+  meta.clock = "sim (kinematic simulator; compute = critical-path thread CPU time)";
+  meta.extra["scenario"] = o.scenario;
+  meta.extra["trials"] = std::to_string(o.trials);
+  BenchReport report(meta);
+  try {
+    const ConfigSearchPath search = ConfigSearchPath::ForThisProcess(o.config_dirs);
+    const ResolvedScenario base = ResolveScenario(search, o.scenario);
+    // The same goals for every setting.
+    std::mt19937_64 rng(o.seed);
+    std::uniform_real_distribution<double> uxy(-1.0, 1.0), uyaw(-0.5 * M_PI, 0.5 * M_PI);
+    std::vector<std::array<double, 3>> goals(static_cast<std::size_t>(o.trials));
+    for (auto& g : goals) g = {uxy(rng), uxy(rng), uyaw(rng)};
+    std::printf("%-6s %10s %12s %14s %14s %12s\n", "ADMMxSQP", "trials", "within tol", "first 0.5 s ms", "after ms",
+                "goal err m");
+    for (const Setting& set : kSettings) {
+      ResolvedScenario s = base;
+      s.scenario.mpc.admm_iterations = set.admm;
+      s.scenario.mpc.sqp_iterations = set.sqp;
+      PlannerScene scene = MakePlannerScene(s, aclm::planning::SolverKind::kDistributed);
+      const aclm::planning::WaypointReference start_ref = scene.setup.reference;
+      const int bins = static_cast<int>(std::ceil(o.duration / kBin - 1e-9));
+      std::vector<std::vector<double>> curve(static_cast<std::size_t>(bins));
+      std::vector<double> first, after, within, goal_err;
+      for (int trial = 0; trial < o.trials; ++trial) {
+        const auto& g = goals[static_cast<std::size_t>(trial)];
+        aclm::planning::PayloadPose wp;
+        wp.position = aclm::planning::Vec3(s.scenario.start_position[0] + g[0], s.scenario.start_position[1] + g[1],
+                                           s.scenario.start_position[2]);
+        wp.yaw = s.scenario.start_yaw + g[2];
+        (void)scene.setup.reference.Set(&wp, 1, 0.0, aclm::planning::ReferenceParams{});
+        scene.goal = wp;
+        scene.goal.position.z() =
+            scene.terrain->Height(wp.position.x(), wp.position.y()) + scene.setup.team.payload.com_height;
+        PlanRunOptions ro;
+        ro.duration = o.duration;
+        ro.start_reference = &start_ref;
+        const PlanRunResult r = RunPlan(scene, ro);
+        std::vector<double> bin_max(static_cast<std::size_t>(bins), 0.0);
+        for (std::size_t k = 0; k < r.residual.size(); ++k) {
+          const int b = std::min(bins - 1, static_cast<int>(r.solve_t[k] / kBin));
+          bin_max[static_cast<std::size_t>(b)] = std::max(bin_max[static_cast<std::size_t>(b)], r.residual[k]);
+          (r.solve_t[k] < 0.5 ? first : after).push_back(r.critical_path_ms[k]);
+        }
+        for (int b = 0; b < bins; ++b) curve[static_cast<std::size_t>(b)].push_back(bin_max[static_cast<std::size_t>(b)]);
+        within.push_back(ResidualWithinTolerance(r, 0.5));
+        goal_err.push_back(r.goal_position_error);
+      }
+      const std::string tag = std::to_string(set.admm) + "x" + std::to_string(set.sqp);
+      for (int b = 0; b < bins; ++b) {
+        BenchResult br;
+        br.name = "convergence_residual";
+        br.unit = "1";
+        br.stats = Summarize(curve[static_cast<std::size_t>(b)]);
+        br.tags["setting"] = tag;
+        br.tags["solver"] = "distributed";
+        br.numbers["t"] = (b + 0.5) * kBin;  // bin centre; value = the largest residual in the bin, per trial
+        report.Add(br);
+      }
+      BenchResult bf;
+      bf.name = "convergence_compute_first_0.5s";
+      bf.unit = "ms";
+      bf.stats = Summarize(first);
+      bf.tags["setting"] = tag;
+      bf.tags["metric"] = "critical_path";
+      const Summary w = Summarize(within);
+      bf.numbers["residual_within_tol"] = w.mean;
+      report.Add(bf);
+      BenchResult ba = bf;
+      ba.name = "convergence_compute_after_0.5s";
+      ba.stats = Summarize(after);
+      report.Add(ba);
+      std::printf("%-8s %8d %11.1f%% %14.2f %14.2f %12.3f\n", tag.c_str(), o.trials, 100.0 * w.mean,
+                  Summarize(first).median, Summarize(after).median, Summarize(goal_err).median);
+      std::fflush(stdout);
+    }
+  } catch (const ConfigError& e) {
+    std::fprintf(stderr, "aclm bench convergence: %s\n", e.what());
+    return 1;
+  }
+  if (!o.json.empty()) {
+    try {
+      report.WriteJson(o.json);
+    } catch (const std::exception& e) {
+      std::fprintf(stderr, "aclm bench convergence: %s\n", e.what());
+      return 1;
+    }
+    std::printf("wrote %s\n", o.json.c_str());
+  }
+  return 0;
+}
+
+RunFn SetupBenchConvergence(CLI::App& cmd) {
+  auto o = std::make_shared<Options>();
+  cmd.add_option("--trials", o->trials, "random goals per setting")->check(CLI::Range(1, 1000))->capture_default_str();
+  cmd.add_option("--duration", o->duration, "seconds per trial")->check(CLI::PositiveNumber)->capture_default_str();
+  cmd.add_option("--seed", o->seed, "goal sampling seed")->capture_default_str();
+  cmd.add_option("--scenario", o->scenario, "the terrain and team (default: the gap)")->capture_default_str();
+  cmd.add_option("--json", o->json, "write the results (DESIGN.md benchmark format)");
+  cmd.add_option("--config-dir", o->config_dirs, "extra configuration directory (searched first)");
+  return [o] { return BenchConvergence(*o); };
+}
+
+ACLM_REGISTER_COMMAND("bench", "convergence",
+                      "The convergence study: consensus residual over time for ADMM x SQP settings", SetupBenchConvergence);
+
+}  // namespace
