@@ -29,3 +29,29 @@ set_tests_properties(cli.doctor_can_missing_config cli.doctor_bad_scenario PROPE
 
 # Scenario files → simulator scene (needs MuJoCo and sim_hal).
 aclm_gtest(NAME firmware_scene_tests SOURCES scene_setup_test.cc LIBS aclm_firmware)
+
+# Scenario → planner (height map vs the simulated ground, refusals) and the default
+# scenario's MPC run on the kinematic simulator.
+aclm_gtest(NAME firmware_planner_tests SOURCES planner_setup_test.cc LIBS aclm_firmware TIMEOUT 600)
+
+# aclm plan through the binary: the CSV header names the issue's columns; bad input fails
+# naming it.
+add_test(NAME cli.plan_short COMMAND ${CMAKE_COMMAND}
+         -DCMD=${aclm_bin}$<SEMICOLON>plan$<SEMICOLON>--duration$<SEMICOLON>1$<SEMICOLON>--log$<SEMICOLON>${CMAKE_CURRENT_BINARY_DIR}/plan_short.csv
+         -DCSV=${CMAKE_CURRENT_BINARY_DIR}/plan_short.csv -P ${CMAKE_CURRENT_SOURCE_DIR}/expect_plan_csv.cmake)
+add_test(NAME cli.plan_unknown_scenario COMMAND ${CMAKE_COMMAND}
+         -DCMD=${aclm_bin}$<SEMICOLON>plan$<SEMICOLON>--scenario$<SEMICOLON>no-such
+         -DEXPECT_RC_NONZERO=1 -DEXPECT_OUTPUT=no-such -P ${CMAKE_CURRENT_SOURCE_DIR}/expect_failure.cmake)
+add_test(NAME cli.plan_no_payload COMMAND ${CMAKE_COMMAND}
+         -DCMD=${aclm_bin}$<SEMICOLON>plan$<SEMICOLON>--scenario$<SEMICOLON>one-robot-flat
+         -DEXPECT_RC_NONZERO=1 -DEXPECT_OUTPUT=payload -P ${CMAKE_CURRENT_SOURCE_DIR}/expect_failure.cmake)
+add_test(NAME cli.plan_list COMMAND ${aclm_bin} plan --list-scenarios)
+set_tests_properties(cli.plan_list PROPERTIES PASS_REGULAR_EXPRESSION "two-robots-flat-box")
+set_tests_properties(cli.plan_short cli.plan_unknown_scenario cli.plan_no_payload cli.plan_list PROPERTIES LABELS unit)
+if(ACLM_RELEASE_BUILD)
+  add_test(NAME bench.mpc_smoke COMMAND ${aclm_bin} bench mpc --robots 2,3 --terrain flat --duration 0.5
+           --json ${CMAKE_CURRENT_BINARY_DIR}/bench_mpc_smoke.json)
+  add_test(NAME bench.convergence_smoke COMMAND ${aclm_bin} bench convergence --trials 1 --duration 0.5
+           --json ${CMAKE_CURRENT_BINARY_DIR}/bench_convergence_smoke.json)
+  set_tests_properties(bench.mpc_smoke bench.convergence_smoke PROPERTIES LABELS bench TIMEOUT 300)
+endif()
