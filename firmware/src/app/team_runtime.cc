@@ -29,6 +29,7 @@
 #include "aclm/control/wbc.h"
 #include "aclm/firmware/can_config.h"
 #include "aclm/firmware/config.h"
+#include "aclm/firmware/mpc_plan_source.h"
 #include "aclm/firmware/plan_source.h"
 #include "aclm/firmware/scene_setup.h"
 #include "aclm/firmware/telemetry.h"
@@ -1531,7 +1532,14 @@ int TeamRuntime::Run(RunResult* result) {
     if (d.norm() > 1e-3) rs.reference.walk_direction = d.normalized();
     rs.payload_start = sc.start_position;
     rs.payload_yaw = sc.start_yaw;
-    mpc_->source = MakeReferencePlanSource(rs, nominal.data(), robots_);
+    if (o_.planner == "mpc" && !scenario_.payload.name.empty()) {
+      PlannerScene scene = MakePlannerScene(scenario_, planning::SolverKind::kDistributed);
+      std::string error;
+      mpc_->source = MakeMpcPlanSource(std::move(scene), MpcSourceSettings{}, nominal.data(), robots_, &error);
+      if (!mpc_->source) throw ConfigError("planner: " + error);
+    } else {
+      mpc_->source = MakeReferencePlanSource(rs, nominal.data(), robots_);
+    }
   }
 
   // Telemetry and commands (non-RT threads). A failure never stops control.

@@ -21,6 +21,9 @@ aclm::firmware::RunFn SetupRunTeam(CLI::App& cmd) {
   cmd.add_option("--config-dir", o->config_dirs, "extra configuration directory (searched first)");
   cmd.add_option("--duration", o->duration, "seconds of run time (default: the scenario's)")
       ->check(CLI::NonNegativeNumber);
+  cmd.add_option("--planner", o->planner, "plan source: mpc (the distributed MPC) | reference (simple walk reference)")
+      ->check(CLI::IsMember({"mpc", "reference"}))
+      ->capture_default_str();
   cmd.add_option("--clock", o->clock, "sim (lockstep, deterministic; with --hal can the period is simulated, the frames real) | wall (real time)")
       ->check(CLI::IsMember({"sim", "wall"}))
       ->capture_default_str();

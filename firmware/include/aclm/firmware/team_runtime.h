@@ -55,6 +55,7 @@ struct RunOptions {
   std::string config_file;                        // --config FILE: a scenario file instead
   std::vector<std::string> config_dirs;           // searched before the default places
   double duration = 0.0;                          // s; 0: the scenario's duration
+  std::string planner = "mpc";                    // mpc (distributed ADMM) | reference (simple, no payload model)
   std::string clock = "sim";                      // sim | wall
   bool rt = false;                                // SCHED_FIFO for the RT threads
   std::string cpus;                               // CPU list, assigned in the --cpus order

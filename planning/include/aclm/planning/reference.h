@@ -28,6 +28,10 @@ class WaypointReference {
   bool Set(const PayloadPose* waypoints, int count, double t_start, const ReferenceParams& p);
   // Pose and its rate at time t (holds the last waypoint after the end).
   void Eval(double t, PayloadPose* pose, Vec3* velocity, double* yaw_rate) const;
+  // Every waypoint's time moved by dt (a reference prepared at start-up, started later).
+  void ShiftTime(double dt) {
+    for (int i = 0; i < count_; ++i) t_end_[static_cast<std::size_t>(i)] += dt;
+  }
   double end_time() const { return t_end_[static_cast<std::size_t>(count_ > 0 ? count_ - 1 : 0)]; }
   const PayloadPose& goal() const { return wp_[static_cast<std::size_t>(count_ > 0 ? count_ - 1 : 0)]; }
 

@@ -1,0 +1,180 @@
+#include "aclm/firmware/mpc_plan_source.h"
+
+#include <algorithm>
+#include <cmath>
+
+namespace aclm::firmware {
+namespace {
+
+using planning::PayloadState;
+using planning::RobotDims;
+using planning::RobotState;
+
+class MpcPlanSource final : public PlanSource {
+ public:
+  MpcPlanSource(PlannerScene scene, const MpcSourceSettings& s, std::unique_ptr<planning::TeamPlanner> planner,
+                const control::RobotNominal* robots, int count)
+      : scene_(std::move(scene)), s_(s), planner_(std::move(planner)), robots_(count) {
+    for (int i = 0; i < count; ++i) nominal_[static_cast<std::size_t>(i)] = robots[i];
+    base_reference_ = scene_.setup.reference;
+  }
+
+  const char* name() const noexcept override { return "distributed-mpc"; }
+  int nodes() const noexcept override { return std::min(planner_->nodes(), control::kPlanMaxNodes); }
+  double node_dt() const noexcept override { return planner_->dt(); }
+
+  PlanSourceStatus Compute(const PlanObservation& obs, control::Plan* plan, PayloadPlan* payload,
+                           PlanSolveInfo* info) noexcept override {
+    const planning::TeamGeometry& team = scene_.setup.team;
+    if (!started_) {
+      // The reference leaves the start pose trot_in_place_s after the first solve, on the
+      // runtime's gait clock.
+      ShiftReference(obs.t + s_.trot_in_place_s - scene_.walk_start);
+      started_ = true;
+    }
+    planning::TeamMeasurement& m = m_;
+    m.t = obs.t;
+    for (int i = 0; i < robots_; ++i) {
+      const ObservedRobot& r = obs.robot[static_cast<std::size_t>(i)];
+      RobotState& x = m.robot[static_cast<std::size_t>(i)];
+      x.setZero();
+      for (int a = 0; a < 3; ++a) {
+        x(RobotDims::kR + a) = r.p_WCom[static_cast<std::size_t>(a)];
+        x(RobotDims::kV + a) = r.v_WCom[static_cast<std::size_t>(a)];
+        x(RobotDims::kTheta + a) = r.ypr[static_cast<std::size_t>(a)];
+        for (int f = 0; f < hal::kFeet; ++f)
+          x(RobotDims::kP + 3 * f + a) = r.p_WFoot[static_cast<std::size_t>(f)][static_cast<std::size_t>(a)];
+      }
+      for (int f = 0; f < hal::kFeet; ++f) x(RobotDims::kP + 3 * f + 2) -= s_.foot_radius;
+      if (!x.allFinite()) return Fail(info);
+    }
+    EstimatePayload(obs, team, &m.payload);
+    if (!m.payload.allFinite()) return Fail(info);
+    const planning::AdmmStatus st = planner_->Solve(m);
+    const planning::TeamPlanStats& ps = planner_->stats();
+    info->payload_ns = ps.admm.payload_ns;
+    info->robots_ns = ps.admm.robots_ns;
+    info->consensus_ns = ps.admm.consensus_ns;
+    info->admm_iterations = ps.admm.iterations;
+    info->sqp_iterations = ps.admm.iterations * scene_.setup.admm.sqp.max_iterations;
+    info->residual = ps.admm.residual;
+    info->status = static_cast<std::int32_t>(st);
+    if (st == planning::AdmmStatus::kSubproblemFailed) return PlanSourceStatus::kFailed;
+    // The plan.
+    const int n = nodes();
+    plan->stamp_ns = obs.stamp_ns;
+    plan->t0 = obs.t;
+    plan->nodes = n;
+    plan->robots = robots_;
+    const double dt = planner_->dt();
+    for (int k = 0; k < n; ++k) plan->t[static_cast<std::size_t>(k)] = obs.t + k * dt;
+    const double yaw_start = yaw0_start_;
+    for (int i = 0; i < robots_; ++i) {
+      const auto ii = static_cast<std::size_t>(i);
+      control::RobotPlan& rp = plan->robot[ii];
+      rp.hand_task = true;
+      rp.q_gripper = nominal_[ii].q_gripper;
+      for (int k = 0; k < n; ++k) {
+        const auto kk = static_cast<std::size_t>(k);
+        rp.x[kk] = planner_->RobotX(i, k);
+        for (int f = 0; f < hal::kFeet; ++f) rp.x[kk](RobotDims::kP + 3 * f + 2) += s_.foot_radius;
+        rp.u[kk] = planner_->RobotU(i, k);
+        const planning::ContactMode mode = planner_->RobotMode(i, std::min(k, planner_->nodes() - 1));
+        for (int f = 0; f < hal::kFeet; ++f) rp.contact[kk][static_cast<std::size_t>(f)] = planning::InStance(mode, f);
+        const PayloadState& x0 = planner_->PayloadX(k);
+        rp.p_hand[kk] = planning::HandlePosition(team.payload, x0, i);
+        rp.R_hand[kk] = planning::RotZ(x0(6) - yaw_start) * nominal_[ii].R_hand;
+        if (!rp.x[kk].allFinite() || !rp.u[kk].allFinite() || !rp.p_hand[kk].allFinite()) return Fail(info);
+      }
+    }
+    payload->nodes = n;
+    for (int k = 0; k < n; ++k) {
+      const PayloadState& x0 = planner_->PayloadX(k);
+      payload->pose[static_cast<std::size_t>(k)] = {x0(0), x0(1), x0(2), x0(6)};
+    }
+    return PlanSourceStatus::kOk;
+  }
+
+ private:
+  PlanSourceStatus Fail(PlanSolveInfo* info) noexcept {
+    info->status = static_cast<std::int32_t>(planning::AdmmStatus::kSubproblemFailed);
+    return PlanSourceStatus::kFailed;
+  }
+
+  // Every waypoint time moved by `dt` (the reference is rebuilt, allocation-free).
+  void ShiftReference(double dt) noexcept {
+    planning::WaypointReference ref = base_reference_;
+    ref.ShiftTime(dt);
+    scene_.setup.reference = ref;
+    planner_->SetReference(ref);
+  }
+
+  // The payload through the rigid grasp: position and yaw by least squares from the hands
+  // (p_hand,i = r0 + Rz(ψ) o_i, level payload), velocity and yaw rate by differences.
+  void EstimatePayload(const PlanObservation& obs, const planning::TeamGeometry& team, PayloadState* x0) noexcept {
+    planning::Vec3 ph_mean = planning::Vec3::Zero(), o_mean = planning::Vec3::Zero();
+    for (int i = 0; i < robots_; ++i) {
+      const auto ii = static_cast<std::size_t>(i);
+      ph_mean += planning::Vec3(obs.robot[ii].p_WHand[0], obs.robot[ii].p_WHand[1], obs.robot[ii].p_WHand[2]);
+      o_mean += team.payload.handle_B[ii];
+    }
+    ph_mean /= robots_;
+    o_mean /= robots_;
+    double sxy = 0.0, sxx = 0.0;  // Procrustes in x-y
+    for (int i = 0; i < robots_; ++i) {
+      const auto ii = static_cast<std::size_t>(i);
+      const planning::Vec3 p =
+          planning::Vec3(obs.robot[ii].p_WHand[0], obs.robot[ii].p_WHand[1], obs.robot[ii].p_WHand[2]) - ph_mean;
+      const planning::Vec3 o = team.payload.handle_B[ii] - o_mean;
+      sxy += o.x() * p.y() - o.y() * p.x();
+      sxx += o.x() * p.x() + o.y() * p.y();
+    }
+    double yaw = robots_ > 1 ? std::atan2(sxy, sxx) : yaw_prev_;
+    if (have_prev_) yaw = yaw_prev_ + std::remainder(yaw - yaw_prev_, 2.0 * M_PI);  // unwrapped
+    const planning::Vec3 r0 = ph_mean - planning::RotZ(yaw) * o_mean;
+    x0->setZero();
+    x0->segment<3>(0) = r0;
+    x0->segment<3>(6) = planning::Vec3(yaw, 0.0, 0.0);
+    if (have_prev_ && obs.t > t_prev_ + 1e-6) {
+      const double h = obs.t - t_prev_;
+      const double a = 0.3;  // first-order filter on the differences
+      v_ = (1.0 - a) * v_ + a * (r0 - r_prev_) / h;
+      yaw_rate_ = (1.0 - a) * yaw_rate_ + a * (yaw - yaw_prev_) / h;
+    } else {
+      yaw0_start_ = yaw;
+    }
+    x0->segment<3>(3) = v_;
+    x0->segment<3>(9) = team.payload.inertia_B * planning::Vec3(0.0, 0.0, yaw_rate_);
+    r_prev_ = r0;
+    yaw_prev_ = yaw;
+    t_prev_ = obs.t;
+    have_prev_ = true;
+  }
+
+  PlannerScene scene_;
+  MpcSourceSettings s_;
+  std::unique_ptr<planning::TeamPlanner> planner_;
+  int robots_;
+  std::array<control::RobotNominal, hal::kMaxRobots> nominal_{};
+  planning::WaypointReference base_reference_;
+  planning::TeamMeasurement m_;
+  bool started_ = false;
+  bool have_prev_ = false;
+  double t_prev_ = 0.0, yaw_prev_ = 0.0, yaw_rate_ = 0.0, yaw0_start_ = 0.0;
+  planning::Vec3 r_prev_ = planning::Vec3::Zero(), v_ = planning::Vec3::Zero();
+};
+
+}  // namespace
+
+std::unique_ptr<PlanSource> MakeMpcPlanSource(PlannerScene scene, const MpcSourceSettings& settings,
+                                              const control::RobotNominal* robots, int count, std::string* error) {
+  if (count != scene.setup.team.robots) {
+    *error = "the team has " + std::to_string(count) + " robots, the planner " + std::to_string(scene.setup.team.robots);
+    return nullptr;
+  }
+  auto planner = planning::MakeTeamPlanner(scene.setup, error);
+  if (!planner) return nullptr;
+  return std::make_unique<MpcPlanSource>(std::move(scene), settings, std::move(planner), robots, count);
+}
+
+}  // namespace aclm::firmware
