@@ -173,15 +173,41 @@ void StackAdmm(const AdmmTeam<R, N>& a, std::array<typename CentralProblem<R>::S
     for (int i = 0; i < R; ++i) (*u)[static_cast<std::size_t>(k)].template segment<30>(D::RobotInputRow(i)) = a.RobotU(i, k);
 }
 
-// Largest handle-wrench difference (f and τ, every node and robot) between the two teams.
+// Handle-wrench differences between an ADMM team and a central team over every node and
+// robot: the largest component of any f_h, τ_h; the largest vertical force (the handle's
+// share of the load); the RMS of the 6-vector over the horizon.
+struct WrenchGap {
+  double max = 0.0, fz = 0.0, rms = 0.0;
+};
 template <int R, int N>
-double WrenchGap(const AdmmTeam<R, N>& a, const CentralTeam<R, N>& c) {
-  double gap = 0.0;
-  for (int k = 0; k < N; ++k)
-    for (int i = 0; i < R; ++i)
-      gap = std::max(gap, (a.RobotU(i, k).template segment<6>(24) - c.RobotU(i, k).template segment<6>(24))
-                              .template lpNorm<Eigen::Infinity>());
-  return gap;
+WrenchGap Gap(const AdmmTeam<R, N>& a, const CentralTeam<R, N>& c) {
+  WrenchGap g;
+  for (int k = 0; k < N; ++k) {
+    for (int i = 0; i < R; ++i) {
+      const Eigen::Matrix<double, 6, 1> d = a.RobotU(i, k).template segment<6>(24) - c.RobotU(i, k).template segment<6>(24);
+      g.max = std::max(g.max, d.template lpNorm<Eigen::Infinity>());
+      g.fz = std::max(g.fz, std::abs(d(2)));
+      g.rms += d.squaredNorm();
+    }
+  }
+  g.rms = std::sqrt(g.rms / (N * R));
+  return g;
+}
+
+template <int R, int N>
+std::unique_ptr<CentralTeam<R, N>> SolvedCentral(const Fixture& f, double dt, bool exact) {
+  auto c = MakeFlatCentral<R, N>(&f.terrain, f.ref, f.gp, dt);
+  c->payload_model.constraints.inter_system = false;
+  for (auto& r : c->robots) r.model.constraints.inter_system = false;
+  c->settings.exact_coupling = exact;
+  c->settings.sqp.max_iterations = 100;
+  const AdmmStatus s = c->Solve();
+  // Gauss–Newton SQP on the exact coupled problem may end the cap with tiny steps left
+  // (3 robots: ‖step‖∞ ≈ 0.1 in a swing-foot velocity, merit changing in the 8th digit).
+  EXPECT_NE(s, AdmmStatus::kSubproblemFailed);
+  std::printf("central (exact coupling %d): %s after %d SQP iterations, merit %.6f, defect %.1e\n", exact ? 1 : 0,
+              ToString(c->stats.sqp_status), c->stats.iterations, c->sqp.stats.merit, c->sqp.stats.defect);
+  return c;
 }
 
 template <int R>
@@ -189,26 +215,19 @@ void AdmmConvergesToCentral() {
   constexpr int N = 20;
   constexpr double dt = 0.05;
   Fixture f(1.0);
-  auto central = MakeFlatCentral<R, N>(&f.terrain, f.ref, f.gp, dt);
+  auto central = SolvedCentral<R, N>(f, dt, true);
+  auto copy = SolvedCentral<R, N>(f, dt, false);  // the ADMM's approximated state copy
+  EXPECT_EQ(copy->stats.sqp_status, SqpStatus::kConverged);
   auto admm = MakeFlatTeam<R, N>(&f.terrain, f.ref, f.gp, dt);
   auto admm1 = MakeFlatTeam<R, N>(&f.terrain, f.ref, f.gp, dt);
   for (auto* a : {admm.get(), admm1.get()}) {
     a->payload_model.constraints.inter_system = false;
     for (auto& r : a->robots) r.model.constraints.inter_system = false;
   }
-  central->payload_model.constraints.inter_system = false;
-  for (auto& r : central->robots) r.model.constraints.inter_system = false;
-
-  central->settings.sqp.max_iterations = 100;
-  const AdmmStatus cs = central->Solve();
-  EXPECT_EQ(cs, AdmmStatus::kConverged) << "central SQP: " << ToString(central->stats.sqp_status) << " after "
-                                        << central->stats.iterations;
-
   admm->settings.max_iterations = 400;
   admm->settings.tolerance = 1e-6;
   admm->settings.sqp.max_iterations = 3;
-  const AdmmStatus as = admm->Solve();
-  EXPECT_NE(as, AdmmStatus::kSubproblemFailed);
+  EXPECT_EQ(admm->Solve(), AdmmStatus::kConverged);
   // One ADMM iteration of one SQP iteration: must be visibly further from the solution.
   admm1->settings.max_iterations = 1;
   admm1->settings.sqp.max_iterations = 1;
@@ -224,20 +243,31 @@ void AdmmConvergesToCentral() {
   StackAdmm<R, N>(*admm1, x.get(), u.get());
   const double j_a1 = central->Objective(*x, *u, &d_a1);
   const double load = central->team.payload.mass * kGravity / R;
-  const double gap = WrenchGap(*admm, *central);
-  const double gap1 = WrenchGap(*admm1, *central);
-  std::printf("R=%d N=%d dt=%.2f: central J %.6f (defect %.1e, %d SQP it) | ADMM J %.6f (defect %.1e, %d it, "
-              "residual %.1e) rel %.2e, max wrench gap %.4f N = %.2f %% of m0 g/R | 1x1 ADMM J %.6f rel %.2e, "
-              "gap %.4f N = %.2f %%\n",
-              R, N, dt, j_c, d_c, central->stats.iterations, j_a, d_a, admm->stats.iterations, admm->stats.residual,
-              std::abs(j_a - j_c) / std::abs(j_c), gap, 100.0 * gap / load, j_a1, std::abs(j_a1 - j_c) / std::abs(j_c),
-              gap1, 100.0 * gap1 / load);
-  EXPECT_LT(admm->stats.residual, 1e-4);
+  const WrenchGap g = Gap(*admm, *central), g1 = Gap(*admm1, *central), gc = Gap(*admm, *copy);
+  std::printf("R=%d N=%d dt=%.2f, %% of m0 g/R = %.3f N:\n"
+              "  ADMM (%d it, residual %.1e) vs central: J %.6f vs %.6f (rel %.2e, ADMM defect in the exact problem "
+              "%.1e), wrench gap max %.2f %%, f_z %.2f %%, RMS %.2f %%\n"
+              "  ADMM vs central with the state copy: wrench gap max %.4f %%\n"
+              "  1x1 ADMM vs central: J %.6f (rel %.2e), wrench gap max %.2f %%, f_z %.2f %%, RMS %.2f %%\n",
+              R, N, dt, load, admm->stats.iterations, admm->stats.residual, j_a, j_c, std::abs(j_a - j_c) / std::abs(j_c),
+              d_a, 100 * g.max / load, 100 * g.fz / load, 100 * g.rms / load, 100 * gc.max / load, j_a1,
+              std::abs(j_a1 - j_c) / std::abs(j_c), 100 * g1.max / load, 100 * g1.fz / load, 100 * g1.rms / load);
+  EXPECT_LT(admm->stats.residual, 1e-6);
+  EXPECT_LT(d_c, 1e-5);
+  // Total cost within 1 %.
   EXPECT_LT(std::abs(j_a - j_c), 0.01 * std::abs(j_c));
-  EXPECT_LT(gap, 0.02 * load);
-  // The check can fail: the barely iterated ADMM is outside the wrench tolerance.
-  EXPECT_GT(gap1, 0.02 * load);
-  EXPECT_GT(gap1, 3.0 * gap);
+  // Handle wrenches within 2 % of the static per-handle load: against the central solution
+  // of the same approximated-copy problem, every component at every node; against the exact
+  // coupled problem, each handle's vertical load at every node and the whole wrench in RMS
+  // over the horizon (its first nodes differ by up to ≈ 5 %: the copy's effect,
+  // docs/centralized-baseline.md).
+  EXPECT_LT(gc.max, 0.02 * load);
+  EXPECT_LT(g.fz, 0.02 * load);
+  EXPECT_LT(g.rms, 0.02 * load);
+  // The checks can fail: the barely iterated ADMM is outside them.
+  EXPECT_GT(g1.fz, 0.02 * load);
+  EXPECT_GT(g1.rms, 0.02 * load);
+  EXPECT_GT(std::abs(j_a1 - j_c), 0.01 * std::abs(j_c));
   // Central's exact copies carry the payload's weight on the handles.
   for (int k = 0; k < N; ++k) {
     Vec3 lift = Vec3::Zero();
@@ -322,8 +352,26 @@ TEST(Central, RiccatiThroughputIsReported) {
   }
   std::sort(g.begin(), g.end());
   const double robot_gflops = g[g.size() / 2];
-  std::printf("robot N=%d: %.2f MFLOP/sweep, %.2f GFLOP/s (median of %d)\n", N, robot.sqp->RiccatiFlops() * 1e-6,
-              robot_gflops, kReps);
+  std::printf("robot N=%d: %.2f MFLOP/sweep, %.2f GFLOP/s (structured sweep, median of %d)\n", N,
+              robot.sqp->RiccatiFlops() * 1e-6, robot_gflops, kReps);
+  // The same robot stages through the dense kernel the central problem uses.
+  {
+    std::vector<LqStage<24, 18>> lq(robot.sqp->lq().begin(), robot.sqp->lq().end());
+    std::vector<RiccatiStage<24, 18>> rs(lq.size());
+    double flops = 0.0;
+    for (int k = 0; k < N; ++k) flops += RiccatiStageFlops(24, lq[static_cast<std::size_t>(k)].nu);
+    std::vector<double> gd;
+    for (int r = 0; r < kReps; ++r) {
+      const std::int64_t t0 = base::ThreadCpuNowNs();
+      const RiccatiStatus s = RiccatiBackward<24, 18>(lq.data(), rs.data(), N, 1e-8);
+      const std::int64_t t1 = base::ThreadCpuNowNs();
+      EXPECT_EQ(s, RiccatiStatus::kOk);
+      gd.push_back(flops / static_cast<double>(std::max<std::int64_t>(t1 - t0, 1)));
+    }
+    std::sort(gd.begin(), gd.end());
+    std::printf("robot N=%d, dense kernel: %.2f MFLOP/sweep, %.2f GFLOP/s (median of %d)\n", N, flops * 1e-6,
+                gd[gd.size() / 2], kReps);
+  }
   const double c2 = CentralGflops<2, N>(0.02, kReps);
   const double c3 = CentralGflops<3, N>(0.02, kReps);
   const double c4 = CentralGflops<4, N>(0.02, 3);

@@ -81,8 +81,15 @@ class CentralProblem {
   // R_handle, r0, R0 are refreshed from the stacked payload state).
   CentralProblem(const PayloadOcpModel* payload_model, const PayloadNodeContext<R>* payload_ctx,
                  const std::array<const RobotOcpModel*, R>& robot_model, const std::array<RobotNodeContext*, R>& robot_ctx,
-                 int n, const State* x_init, CentralScratch<R>* scratch)
-      : pm_(payload_model), pc_(payload_ctx), rm_(robot_model), rc_(robot_ctx), n_(n), x_init_(x_init), s_(scratch) {}
+                 int n, const State* x_init, CentralScratch<R>* scratch, bool exact_coupling = true)
+      : pm_(payload_model),
+        pc_(payload_ctx),
+        rm_(robot_model),
+        rc_(robot_ctx),
+        n_(n),
+        x_init_(x_init),
+        s_(scratch),
+        exact_coupling_(exact_coupling) {}
 
   // The payload's inputs implied by the robots' handle wrenches: ū_i = −u_h,i.
   static PayloadInput<R> PayloadCopy(const Input& u) {
@@ -179,6 +186,7 @@ class CentralProblem {
       lq->S.block(o, row, nf, 24) = li.S.topRows(nf);
       lq->R.block(o, o, nf, nf) += li.R.topLeftCorner(nf, nf);
       lq->r.segment(o, nf) += li.r.head(nf);
+      if (!exact_coupling_) continue;  // the ADMM's approximated state copy (tests)
       // G_i = B_i[:, 3..5] (−[f_h]×) J_p at the payload state x0_{k+1}.
       RotationZyx rot;
       CalcRotationZyx(x0k1.template segment<3>(6), &rot);
@@ -287,10 +295,16 @@ class CentralProblem {
   int n_;
   const State* x_init_;
   CentralScratch<R>* s_;
+  bool exact_coupling_;
 };
 
 struct CentralSettings {
   SqpSettings sqp{};  // sqp.max_iterations SQP iterations per solve (1: the MPC baseline)
+  // false: the linearization omits ∂x_{i,k+1}/∂x0_{k+1} (G_i), i.e. uses the ADMM's
+  // approximated state copy (p_h constant within an iteration); the defects stay exact, so
+  // the SQP still converges to a feasible point — the one the ADMM converges to. For tests
+  // and the comparison in docs/centralized-baseline.md; the baseline is exact (true).
+  bool exact_coupling = true;
 };
 
 struct CentralStats {
@@ -355,7 +369,7 @@ class CentralTeam {
     }
     x_init_.template head<12>() = payload_init;
     for (int i = 0; i < R; ++i) x_init_.template segment<24>(CentralDims<R>::RobotRow(i)) = robots[Uz(i)].x_init;
-    return Problem(&central_payload_model_, payload_ctx.data(), rm, rc, N, &x_init_, &scratch_);
+    return Problem(&central_payload_model_, payload_ctx.data(), rm, rc, N, &x_init_, &scratch_, settings.exact_coupling);
   }
 
   // First window: the references as primal guess (contexts must be filled).
