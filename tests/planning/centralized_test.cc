@@ -200,10 +200,11 @@ std::unique_ptr<CentralTeam<R, N>> SolvedCentral(const Fixture& f, double dt, bo
   c->payload_model.constraints.inter_system = false;
   for (auto& r : c->robots) r.model.constraints.inter_system = false;
   c->settings.exact_coupling = exact;
-  c->settings.sqp.max_iterations = 100;
+  c->settings.sqp.max_iterations = 50;
   const AdmmStatus s = c->Solve();
-  // Gauss–Newton SQP on the exact coupled problem may end the cap with tiny steps left
-  // (3 robots: ‖step‖∞ ≈ 0.1 in a swing-foot velocity, merit changing in the 8th digit).
+  // Gauss–Newton SQP on the exact coupled problem may end at the cap with small steps left
+  // (3 robots: ‖step‖∞ ≈ 0.1 in a swing-foot velocity with α = 0.25–0.5, the merit changing
+  // in the 7th digit; 2 robots converge in 19 iterations).
   EXPECT_NE(s, AdmmStatus::kSubproblemFailed);
   std::printf("central (exact coupling %d): %s after %d SQP iterations, merit %.6f, defect %.1e\n", exact ? 1 : 0,
               ToString(c->stats.sqp_status), c->stats.iterations, c->sqp.stats.merit, c->sqp.stats.defect);
@@ -335,8 +336,11 @@ double CentralGflops(double dt, int reps) {
   }
   std::sort(g.begin(), g.end());
   const double med = g[g.size() / 2];
-  std::printf("central R=%d N=%d: %.2f MFLOP/sweep, %.1f us, %.2f GFLOP/s (median of %d)\n", R, N,
-              t->RiccatiFlops() * 1e-6, t->RiccatiNs() * 1e-3, med, reps);
+  std::printf("central R=%d N=%d: %.2f MFLOP/sweep, %.1f us, %.2f GFLOP/s (median of %d); last solve (1 SQP "
+              "iteration) %.1f us thread CPU, linearization %.1f us, line search %.1f us\n",
+              R, N, t->RiccatiFlops() * 1e-6, static_cast<double>(t->RiccatiNs()) * 1e-3, med, reps,
+              static_cast<double>(t->stats.critical_path_ns) * 1e-3, static_cast<double>(t->sqp.stats.linearize_ns) * 1e-3,
+              static_cast<double>(t->sqp.stats.line_search_ns) * 1e-3);
   return med;
 }
 
