@@ -76,7 +76,15 @@ class TeamMpc final : public TeamPlanner {
     }
     t0_ = m.t;
     stats_.status = s.Solve();
-    stats_.admm = s.stats;
+    if constexpr (std::is_same_v<std::decay_t<decltype(s.stats)>, AdmmStats>) {
+      stats_.admm = s.stats;
+    } else {  // the centralized baseline: one thread, exact copies
+      stats_.admm = AdmmStats{};
+      stats_.admm.iterations = s.stats.iterations;
+      stats_.admm.wall_ns = s.stats.wall_ns;
+      stats_.admm.critical_path_ns = s.stats.critical_path_ns;
+      stats_.admm.subproblem_failures = s.stats.subproblem_failures;
+    }
     ++stats_.solves;
     return stats_.status;
   }
