@@ -17,6 +17,7 @@ class MpcPlanSource final : public PlanSource {
       : scene_(std::move(scene)), s_(s), planner_(std::move(planner)), robots_(count) {
     for (int i = 0; i < count; ++i) nominal_[static_cast<std::size_t>(i)] = robots[i];
     base_reference_ = scene_.setup.reference;
+    speeds_ = scene_.speeds;
   }
 
   const char* name() const noexcept override { return "distributed-mpc"; }
@@ -95,6 +96,23 @@ class MpcPlanSource final : public PlanSource {
     return PlanSourceStatus::kOk;
   }
 
+  bool SetGoal(const std::array<double, 3>& position, double yaw, double max_speed, double t_now) noexcept override {
+    if (!have_prev_) return false;  // no payload pose yet
+    planning::PayloadPose wp[2];
+    wp[0].position = r_prev_;
+    wp[0].yaw = yaw_prev_;
+    wp[1].position = planning::Vec3(position[0], position[1], position[2]);
+    wp[1].yaw = yaw_prev_ + std::remainder(yaw - yaw_prev_, 2.0 * M_PI);
+    planning::ReferenceParams rp = speeds_;
+    if (max_speed > 0.0) rp.linear_speed = std::min(rp.linear_speed, max_speed);
+    planning::WaypointReference ref;
+    if (!ref.Set(wp, 2, std::max(t_now, started_ ? t_now : 0.0), rp)) return false;
+    scene_.setup.reference = ref;
+    planner_->SetReference(ref);
+    started_ = true;  // the new reference is already on the run's clock
+    return true;
+  }
+
  private:
   PlanSourceStatus Fail(PlanSolveInfo* info) noexcept {
     info->status = static_cast<std::int32_t>(planning::AdmmStatus::kSubproblemFailed);
@@ -157,6 +175,7 @@ class MpcPlanSource final : public PlanSource {
   int robots_;
   std::array<control::RobotNominal, hal::kMaxRobots> nominal_{};
   planning::WaypointReference base_reference_;
+  planning::ReferenceParams speeds_;
   planning::TeamMeasurement m_;
   bool started_ = false;
   bool have_prev_ = false;

@@ -107,6 +107,7 @@ PlannerScene MakePlannerScene(const ResolvedScenario& s, planning::SolverKind so
   refp.linear_speed = sc.speed;
   refp.angular_speed = sc.yaw_rate;
   (void)st.reference.Set(wp.data(), count, out.walk_start, refp);
+  out.speeds = refp;
   out.goal = wp[static_cast<std::size_t>(count - 1)];
   out.goal.position.z() = terrain.Height(out.goal.position.x(), out.goal.position.y()) + pp.com_height;
   // Gait.

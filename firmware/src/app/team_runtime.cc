@@ -197,7 +197,7 @@ struct MpcLoop {
   base::CompletionCounter observed;     // mpc has read the observation
   base::CompletionCounter done;         // mpc has finished the solve
   std::array<LatencyHistogram, kMpcStages> hist{};
-  std::int64_t solves = 0, overruns = 0, failures = 0;
+  std::int64_t solves = 0, overruns = 0, failures = 0, goals_accepted = 0;
   std::atomic<int> consecutive_overruns{0};
   base::ThreadGrant grant{};
   int cpu = -1;
@@ -704,6 +704,16 @@ void TeamRuntime::Observe() noexcept {
 }
 
 void TeamRuntime::SolveOnce() noexcept {
+  // Validated LCM goals (the command thread is the producer, this thread the one consumer).
+  GoalCommand g;
+  while (slots_->goals.Pop(&g) == base::RtStatus::kOk) {
+    const std::array<double, 3> p{g.position[0], g.position[1], g.position[2]};
+    if (mpc_->source->SetGoal(p, g.yaw, g.max_speed, mpc_->obs.t)) {
+      goal_ = p;
+      goal_yaw_ = g.yaw;
+      ++mpc_->goals_accepted;
+    }
+  }
   const std::int64_t c0 = base::ThreadCpuNowNs();
   const PlanSourceStatus st = mpc_->source->Compute(mpc_->obs, mpc_->plan.get(), &mpc_->payload, &mpc_->info);
   const std::int64_t c1 = base::ThreadCpuNowNs();

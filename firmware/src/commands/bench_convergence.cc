@@ -1,7 +1,7 @@
 // `aclm bench convergence [--trials 60] [--duration 3] [--seed N] --json FILE`: the paper's
 // convergence study (FACTS.md) on the kinematic simulator — the gap terrain, goals offset
-// uniformly by ±1 m in x-y and ±90° in yaw from the start and given as a step (the reference
-// jumps to the goal at t = 0), trials of 3 s, ADMM × SQP settings 1×1, 2×1, 5×1, 1×2, 2×2.
+// uniformly by ±1 m in x-y and ±90° in yaw from the start, the reference leaving for the goal
+// at t = 0 at the scenario's speeds, trials of 3 s, ADMM × SQP settings 1×1, 2×1, 5×1, 1×2, 2×2.
 // Per setting: the consensus residual over time (distribution over the trials per 0.1 s
 // bin), the per-solve compute time (critical path) of the first 0.5 s, and the fraction of
 // solves within tolerance after 0.5 s (docs/distributed-mpc.md, docs/benchmarks.md).
@@ -51,30 +51,35 @@ int BenchConvergence(const Options& o) {
     std::uniform_real_distribution<double> uxy(-1.0, 1.0), uyaw(-0.5 * M_PI, 0.5 * M_PI);
     std::vector<std::array<double, 3>> goals(static_cast<std::size_t>(o.trials));
     for (auto& g : goals) g = {uxy(rng), uxy(rng), uyaw(rng)};
-    std::printf("%-6s %10s %12s %14s %14s %12s\n", "ADMMxSQP", "trials", "within tol", "first 0.5 s ms", "after ms",
-                "goal err m");
+    std::printf("%-6s %10s %12s %14s %14s %16s\n", "ADMMxSQP", "trials", "within tol", "first 0.5 s ms", "after ms",
+                "3 s track err m");
     for (const Setting& set : kSettings) {
       ResolvedScenario s = base;
       s.scenario.mpc.admm_iterations = set.admm;
       s.scenario.mpc.sqp_iterations = set.sqp;
       PlannerScene scene = MakePlannerScene(s, aclm::planning::SolverKind::kDistributed);
-      const aclm::planning::WaypointReference start_ref = scene.setup.reference;
       const int bins = static_cast<int>(std::ceil(o.duration / kBin - 1e-9));
       std::vector<std::vector<double>> curve(static_cast<std::size_t>(bins));
       std::vector<double> first, after, within, goal_err;
       for (int trial = 0; trial < o.trials; ++trial) {
         const auto& g = goals[static_cast<std::size_t>(trial)];
-        aclm::planning::PayloadPose wp;
-        wp.position = aclm::planning::Vec3(s.scenario.start_position[0] + g[0], s.scenario.start_position[1] + g[1],
-                                           s.scenario.start_position[2]);
-        wp.yaw = s.scenario.start_yaw + g[2];
-        (void)scene.setup.reference.Set(&wp, 1, 0.0, aclm::planning::ReferenceParams{});
+        // From the start to the goal at the scenario's speeds, leaving at t = 0.
+        aclm::planning::PayloadPose wps[2];
+        wps[0].position = aclm::planning::Vec3(s.scenario.start_position[0], s.scenario.start_position[1],
+                                               s.scenario.start_position[2]);
+        wps[0].yaw = s.scenario.start_yaw;
+        wps[1].position = wps[0].position + aclm::planning::Vec3(g[0], g[1], 0.0);
+        wps[1].yaw = wps[0].yaw + g[2];
+        aclm::planning::ReferenceParams rp;
+        rp.linear_speed = s.scenario.speed;
+        rp.angular_speed = s.scenario.yaw_rate;
+        (void)scene.setup.reference.Set(wps, 2, 0.0, rp);
+        const aclm::planning::PayloadPose& wp = wps[1];
         scene.goal = wp;
         scene.goal.position.z() =
             scene.terrain->Height(wp.position.x(), wp.position.y()) + scene.setup.team.payload.com_height;
         PlanRunOptions ro;
         ro.duration = o.duration;
-        ro.start_reference = &start_ref;
         const PlanRunResult r = RunPlan(scene, ro);
         std::vector<double> bin_max(static_cast<std::size_t>(bins), 0.0);
         for (std::size_t k = 0; k < r.residual.size(); ++k) {
@@ -84,7 +89,7 @@ int BenchConvergence(const Options& o) {
         }
         for (int b = 0; b < bins; ++b) curve[static_cast<std::size_t>(b)].push_back(bin_max[static_cast<std::size_t>(b)]);
         within.push_back(ResidualWithinTolerance(r, 0.5));
-        goal_err.push_back(r.goal_position_error);
+        goal_err.push_back(r.max_tracking_error);
       }
       const std::string tag = std::to_string(set.admm) + "x" + std::to_string(set.sqp);
       for (int b = 0; b < bins; ++b) {
@@ -110,7 +115,7 @@ int BenchConvergence(const Options& o) {
       ba.name = "convergence_compute_after_0.5s";
       ba.stats = Summarize(after);
       report.Add(ba);
-      std::printf("%-8s %8d %11.1f%% %14.2f %14.2f %12.3f\n", tag.c_str(), o.trials, 100.0 * w.mean,
+      std::printf("%-8s %8d %11.1f%% %14.2f %14.2f %16.3f\n", tag.c_str(), o.trials, 100.0 * w.mean,
                   Summarize(first).median, Summarize(after).median, Summarize(goal_err).median);
       std::fflush(stdout);
     }

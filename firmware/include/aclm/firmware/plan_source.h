@@ -60,6 +60,17 @@ class PlanSource {
   // Fills `plan` (every robot) and `payload` from the observation.
   virtual PlanSourceStatus Compute(const PlanObservation& obs, control::Plan* plan,
                                    PayloadPlan* payload, PlanSolveInfo* info) noexcept = 0;
+  // A validated goal (LCM ACLM_GOAL) from the next Compute on: the payload CoM position
+  // (world) and yaw, at up to `max_speed` m/s (≤ 0: the scenario's speed), leaving from the
+  // payload's current pose at gait time `t_now`. False when the source cannot follow goals.
+  // RT-safe (called on the thread that calls Compute).
+  virtual bool SetGoal(const std::array<double, 3>& position, double yaw, double max_speed, double t_now) noexcept {
+    (void)position;
+    (void)yaw;
+    (void)max_speed;
+    (void)t_now;
+    return false;
+  }
   // Planning horizon in nodes and node spacing (for meta data).
   virtual int nodes() const noexcept = 0;
   virtual double node_dt() const noexcept = 0;

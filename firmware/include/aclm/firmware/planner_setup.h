@@ -21,6 +21,7 @@ struct PlannerScene {
   double latency = 0.005;     // modelled solve latency under --clock sim
   double duration = 10.0;     // the scenario's
   double walk_start = 0.5;    // the reference leaves the start pose at this gait time
+  planning::ReferenceParams speeds;  // the scenario's commanded speeds
 };
 
 // Height-map resolution of the planner's terrain [m].
