@@ -3,6 +3,7 @@
 // CentralTeam<R, N> (both expose the same set-up members and solution accessors). Included
 // only by the per-size instantiation files, so that each team size compiles in its own TU.
 
+#include <algorithm>
 #include <cmath>
 #include <memory>
 #include <type_traits>
@@ -18,8 +19,8 @@ class TeamMpc final : public TeamPlanner {
   static constexpr int N = Solver::kNodes;
 
   TeamMpc(const TeamSetup& setup, SolverKind kind) : setup_(setup), kind_(kind), gait_(setup.gait) {
-    if constexpr (std::is_constructible_v<Solver, const int*>) {
-      s_ = std::make_unique<Solver>(setup.cpus.data());
+    if constexpr (std::is_constructible_v<Solver, const int*, bool, int>) {
+      s_ = std::make_unique<Solver>(setup.cpus.data(), setup.worker_fifo, setup.worker_priority);
     } else {
       s_ = std::make_unique<Solver>();
     }
@@ -110,6 +111,18 @@ class TeamMpc final : public TeamPlanner {
       return {s_->robots[0].sqp.RiccatiFlops(), s_->robots[0].sqp.stats.riccati_ns};
     } else {
       return {s_->RiccatiFlops(), s_->RiccatiNs()};
+    }
+  }
+
+  int WorkerGrants(base::ThreadGrant* out, int capacity) const noexcept override {
+    if constexpr (requires { s_->pool(); }) {
+      const int n = std::min(capacity, s_->pool().size());
+      for (int i = 0; i < n; ++i) out[i] = s_->pool().grant(i);
+      return n;
+    } else {
+      (void)out;
+      (void)capacity;
+      return 0;
     }
   }
 

@@ -2,26 +2,30 @@
 
 #include <cstdio>
 
-#include <pthread.h>
-#include <sched.h>
+#include "aclm/base/memory_lock.h"
+
 
 namespace aclm::planning {
 
-WorkerPool::WorkerPool(int workers, const char* prefix, const int* cpus)
+WorkerPool::WorkerPool(int workers, const char* prefix, const int* cpus, bool fifo, int priority)
     : n_(workers < 0 ? 0 : (workers > kMaxWorkers ? kMaxWorkers : workers)) {
+  ready_.Reset(static_cast<std::uint32_t>(n_));
   for (int i = 0; i < n_; ++i) {
-    std::thread& t = threads_[static_cast<std::size_t>(i)];
-    t = std::thread([this, i] { Loop(i); });
-    char name[16];
-    std::snprintf(name, sizeof(name), "%s%d", prefix, i);
-    pthread_setname_np(t.native_handle(), name);
-    if (cpus != nullptr && cpus[i] >= 0) {
-      cpu_set_t set;
-      CPU_ZERO(&set);
-      CPU_SET(cpus[i], &set);
-      pthread_setaffinity_np(t.native_handle(), sizeof(set), &set);  // best effort
-    }
+    const auto ui = static_cast<std::size_t>(i);
+    std::snprintf(names_[ui].data(), names_[ui].size(), "%s%d", prefix, i);
+    requests_[ui].name = names_[ui].data();
+    requests_[ui].cpu = cpus != nullptr ? cpus[i] : -1;
+    requests_[ui].fifo = fifo;
+    requests_[ui].priority = priority;
+    threads_[ui] = std::thread([this, i] {
+      const auto k = static_cast<std::size_t>(i);
+      grants_[k] = base::ApplyToCurrentThread(requests_[k]);
+      base::PrefaultStack(256 * 1024);
+      ready_.Arrive();
+      Loop(i);
+    });
   }
+  if (n_ > 0) (void)ready_.Wait();
 }
 
 WorkerPool::~WorkerPool() {

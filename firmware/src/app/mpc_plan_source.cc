@@ -96,6 +96,10 @@ class MpcPlanSource final : public PlanSource {
     return PlanSourceStatus::kOk;
   }
 
+  int WorkerGrants(base::ThreadGrant* out, int capacity) const noexcept override {
+    return planner_->WorkerGrants(out, capacity);
+  }
+
   bool SetGoal(const std::array<double, 3>& position, double yaw, double max_speed, double t_now) noexcept override {
     if (!have_prev_) return false;  // no payload pose yet
     planning::PayloadPose wp[2];

@@ -643,7 +643,8 @@ void TeamRuntime::Epilogue(int thread_index) {
 }
 
 int TeamRuntime::StartThreads() {
-  // The --cpus order: wbc-0 … wbc-R−1, mpc, stepper (sim HAL, or CAN lockstep); the list wraps.
+  // The --cpus order: wbc-0 … wbc-R−1, mpc, stepper (sim HAL, or CAN lockstep), then the
+  // plan source's mpc-robot-<i> workers (assigned where the plan source is made); the list wraps.
   std::vector<int> cpus(64, -1);
   int ncpu = 0;
   if (!o_.cpus.empty()) {
@@ -1543,10 +1544,43 @@ int TeamRuntime::Run(RunResult* result) {
     rs.payload_start = sc.start_position;
     rs.payload_yaw = sc.start_yaw;
     if (o_.planner == "mpc" && !scenario_.payload.name.empty()) {
-      PlannerScene scene = MakePlannerScene(scenario_, planning::SolverKind::kDistributed);
+      PlannerScene scene;
       std::string error;
-      mpc_->source = MakeMpcPlanSource(std::move(scene), MpcSourceSettings{}, nominal.data(), robots_, &error);
-      if (!mpc_->source) throw ConfigError("planner: " + error);
+      try {
+        scene = MakePlannerScene(scenario_, planning::SolverKind::kDistributed);
+      } catch (const ConfigError& e) {
+        error = e.what();
+      }
+      // mpc-robot-<i> follow wbc-0..R−1, mpc, stepper in the --cpus order (the list wraps);
+      // with --rt they run SCHED_FIFO at the mpc thread's priority (it waits on them).
+      std::vector<int> cpus(64, -1);
+      const int ncpu = o_.cpus.empty() ? 0 : base::ParseCpuList(o_.cpus.c_str(), cpus.data(), 64);
+      const int first = robots_ + 1 + (has_stepper_ ? 1 : 0);
+      for (int i = 0; i < robots_; ++i)
+        scene.setup.cpus[static_cast<std::size_t>(i)] = ncpu > 0 ? cpus[static_cast<std::size_t>((first + i) % ncpu)] : -1;
+      scene.setup.worker_fifo = o_.rt;
+      scene.setup.worker_priority = 60;
+      if (error.empty())
+        mpc_->source = MakeMpcPlanSource(std::move(scene), MpcSourceSettings{}, nominal.data(), robots_, &error);
+      if (!mpc_->source) {
+        std::fprintf(stderr, "aclm: planner: %s\n", error.c_str());
+        abort_.store(true);
+        gate_.Signal();
+        for (std::thread& t : threads_) t.join();
+        return kExitFailure;
+      }
+      // The workers' grants, as for the loops above.
+      std::array<base::ThreadGrant, planning::kMaxRobots> wg{};
+      const int n = mpc_->source->WorkerGrants(wg.data(), static_cast<int>(wg.size()));
+      for (int i = 0; i < n; ++i) {
+        char line[160];
+        base::FormatGrant(wg[static_cast<std::size_t>(i)], line, sizeof(line));
+        if (!o_.quiet) std::printf("  %s\n", line);
+        if (result) {
+          result->grants.emplace_back(line);
+          result->all_rt_granted = result->all_rt_granted && wg[static_cast<std::size_t>(i)].all_granted();
+        }
+      }
     } else {
       mpc_->source = MakeReferencePlanSource(rs, nominal.data(), robots_);
     }

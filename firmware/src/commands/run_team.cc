@@ -28,7 +28,7 @@ aclm::firmware::RunFn SetupRunTeam(CLI::App& cmd) {
       ->check(CLI::IsMember({"sim", "wall"}))
       ->capture_default_str();
   cmd.add_flag("--rt", o->rt, "SCHED_FIFO for the RT threads (wbc 80, stepper 85, mpc 60)");
-  cmd.add_option("--cpus", o->cpus, "CPU list (0,1 or 0-3) for wbc-0..wbc-R-1, mpc, stepper, in this order");
+  cmd.add_option("--cpus", o->cpus, "CPU list (0,1 or 0-3) for wbc-0..wbc-R-1, mpc, stepper, mpc-robot-0..R-1, in this order");
   cmd.add_flag("--allow-non-rt", o->allow_non_rt, "--hal can: run even when an RT setting was refused");
   cmd.add_flag("--ground-truth", o->ground_truth, "sim: the WBC uses the simulator's base state");
   cmd.add_option("--log", o->log, "CSV log, one row per WBC cycle");

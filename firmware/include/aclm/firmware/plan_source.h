@@ -8,6 +8,7 @@
 #include <cstdint>
 #include <memory>
 
+#include "aclm/base/thread_setup.h"
 #include "aclm/control/plan.h"
 #include "aclm/control/reference.h"
 #include "aclm/hal/types.h"
@@ -70,6 +71,12 @@ class PlanSource {
     (void)max_speed;
     (void)t_now;
     return false;
+  }
+  // What the OS granted the source's own worker threads (mpc-robot-<i>); 0 when it has none.
+  virtual int WorkerGrants(base::ThreadGrant* out, int capacity) const noexcept {
+    (void)out;
+    (void)capacity;
+    return 0;
   }
   // Planning horizon in nodes and node spacing (for meta data).
   virtual int nodes() const noexcept = 0;

@@ -96,7 +96,9 @@ class AdmmTeam {
   static constexpr int kNodes = N;
 
   // Start-up: creates R named workers "mpc-robot-<i>".
-  explicit AdmmTeam(const int* cpus = nullptr) : pool_(R, "mpc-robot-", cpus) {}
+  explicit AdmmTeam(const int* cpus = nullptr, bool fifo = false, int priority = 0)
+      : pool_(R, "mpc-robot-", cpus, fifo, priority) {}
+  const WorkerPool& pool() const { return pool_; }
 
   // The solution, the same accessors as CentralTeam (the MPC loop and the commands use
   // either through these): payload state and its wrench copies ū (ON the payload), robot

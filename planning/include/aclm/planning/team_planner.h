@@ -14,6 +14,7 @@
 #include <memory>
 #include <string>
 
+#include "aclm/base/thread_setup.h"
 #include "aclm/planning/admm.h"
 #include "aclm/planning/reference.h"
 
@@ -36,6 +37,8 @@ struct TeamSetup {
   AdmmSettings admm{};
   SolverKind solver = SolverKind::kDistributed;
   std::array<int, kMaxRobots> cpus{-1, -1, -1, -1, -1, -1, -1, -1};  // mpc-robot-<i> pinning
+  bool worker_fifo = false;  // SCHED_FIFO for mpc-robot-<i> (aclm run --rt)
+  int worker_priority = 60;
 };
 
 // Team sizes and horizons compiled into the binary.
@@ -88,6 +91,8 @@ class TeamPlanner {
   virtual const RobotNodeContext& RobotContext(int i, int k) const noexcept = 0;
   virtual const PayloadState& PayloadReference(int k) const noexcept = 0;
   virtual RiccatiReport RobotRiccati() const noexcept = 0;  // robot 0 (distributed) or the stacked team
+  // What the OS granted the mpc-robot-<i> workers (none for the centralized solver).
+  virtual int WorkerGrants(base::ThreadGrant* out, int capacity) const noexcept = 0;
 };
 
 // Start-up (allocates the workspaces, starts the mpc-robot-<i> workers). Returns nullptr and

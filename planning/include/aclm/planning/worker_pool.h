@@ -10,6 +10,7 @@
 #include <cstdint>
 #include <thread>
 
+#include "aclm/base/thread_setup.h"
 #include "aclm/base/wake_event.h"
 
 namespace aclm::planning {
@@ -20,8 +21,9 @@ class WorkerPool {
   using JobFn = void (*)(void* ctx, int slot);
 
   // Start-up: creates `workers` threads named "<prefix><i>" (≤ 15 chars), pinned to
-  // cpus[i] when cpus is non-null and cpus[i] ≥ 0.
-  WorkerPool(int workers, const char* prefix, const int* cpus = nullptr);
+  // cpus[i] when cpus is non-null and cpus[i] ≥ 0, SCHED_FIFO at `priority` when `fifo`;
+  // each pre-faults its stack, records what the OS granted, and is ready on return.
+  WorkerPool(int workers, const char* prefix, const int* cpus = nullptr, bool fifo = false, int priority = 0);
   ~WorkerPool();
   WorkerPool(const WorkerPool&) = delete;
   WorkerPool& operator=(const WorkerPool&) = delete;
@@ -30,6 +32,8 @@ class WorkerPool {
   // no allocation, no lock. jobs ≤ size().
   void Run(JobFn fn, void* ctx, int jobs);
   int size() const { return n_; }
+  // What the OS granted worker i (name, policy, priority, affinity).
+  const base::ThreadGrant& grant(int i) const { return grants_[static_cast<std::size_t>(i)]; }
 
  private:
   void Loop(int slot);
@@ -41,6 +45,10 @@ class WorkerPool {
   JobFn fn_ = nullptr;
   void* ctx_ = nullptr;
   std::array<std::atomic<int>, kMaxWorkers> pending_{};  // one ticket per slot and Run
+  std::array<base::ThreadGrant, kMaxWorkers> grants_{};
+  std::array<base::ThreadRequest, kMaxWorkers> requests_{};
+  std::array<std::array<char, 16>, kMaxWorkers> names_{};
+  base::CompletionCounter ready_;
 };
 
 }  // namespace aclm::planning
