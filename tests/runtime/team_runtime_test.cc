@@ -286,7 +286,7 @@ TEST(TeamRuntime, SigtermDampsThenDeactivatesThenExits) {
     std::FILE* f = std::freopen(out_path.c_str(), "w", stdout);
     (void)f;
     dup2(fileno(stdout), 2);
-    execl(exe.c_str(), exe.c_str(), "run", "--clock", "sim", "--duration", "120", "--no-telemetry",
+    execl(exe.c_str(), exe.c_str(), "run", "--clock", "sim", "--duration", "120", "--no-telemetry", "--no-outputs",
           static_cast<char*>(nullptr));
     _exit(127);
   }

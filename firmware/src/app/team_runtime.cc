@@ -29,6 +29,12 @@
 #include "aclm/control/wbc.h"
 #include "aclm/firmware/can_config.h"
 #include "aclm/firmware/config.h"
+#include <spawn.h>
+#include <sys/wait.h>
+#include <unistd.h>
+
+#include <filesystem>
+
 #include "aclm/firmware/mpc_plan_source.h"
 #include "aclm/firmware/plan_source.h"
 #include "aclm/firmware/scene_setup.h"
@@ -42,6 +48,8 @@
 namespace aclm::firmware {
 
 namespace {
+
+void WritePlot(const std::string& csv, const std::string& png, bool quiet);
 
 namespace est = control::estimation;
 
@@ -1408,6 +1416,35 @@ void TeamRuntime::DrainLogs(bool final_drain) {
   (void)final_drain;
 }
 
+// The run's plot from its CSV by the plot script installed next to the binary
+// (tools/firmware_run_plot.py, Debian's python3-matplotlib). After the loops: not RT.
+void WritePlot(const std::string& csv, const std::string& png, bool quiet) {
+  std::error_code ec;
+  const std::filesystem::path exe = std::filesystem::read_symlink("/proc/self/exe", ec);
+  const std::filesystem::path script = exe.parent_path() / "tools" / "firmware_run_plot.py";
+  if (ec || !std::filesystem::is_regular_file(script)) {
+    std::fprintf(stderr, "aclm: --plot: %s not found (plot skipped)\n", script.c_str());
+    return;
+  }
+  const std::string py = "/usr/bin/python3";
+  std::vector<std::string> args{py, script.string(), csv, png};
+  std::vector<char*> argv;
+  for (std::string& a : args) argv.push_back(a.data());
+  argv.push_back(nullptr);
+  pid_t pid = 0;
+  if (posix_spawn(&pid, py.c_str(), nullptr, nullptr, argv.data(), environ) != 0) {
+    std::fprintf(stderr, "aclm: --plot: cannot start %s (plot skipped)\n", py.c_str());
+    return;
+  }
+  int status = 0;
+  (void)waitpid(pid, &status, 0);
+  if (WIFEXITED(status) && WEXITSTATUS(status) == 0) {
+    if (!quiet) std::printf("aclm: plotted %s\n", png.c_str());
+  } else {
+    std::fprintf(stderr, "aclm: --plot: %s failed (python3-matplotlib installed?)\n", script.c_str());
+  }
+}
+
 void TeamRuntime::DrainTransitions() {
   Transition tr;
   while (log_transitions_.Pop(&tr) == base::RtStatus::kOk) {
@@ -1576,10 +1613,8 @@ int TeamRuntime::Run(RunResult* result) {
         char line[160];
         base::FormatGrant(wg[static_cast<std::size_t>(i)], line, sizeof(line));
         if (!o_.quiet) std::printf("  %s\n", line);
-        if (result) {
-          result->grants.emplace_back(line);
-          result->all_rt_granted = result->all_rt_granted && wg[static_cast<std::size_t>(i)].all_granted();
-        }
+        grant_lines.emplace_back(line);
+        all_granted = all_granted && wg[static_cast<std::size_t>(i)].all_granted();
       }
     } else {
       mpc_->source = MakeReferencePlanSource(rs, nominal.data(), robots_);
@@ -1671,6 +1706,7 @@ int TeamRuntime::Run(RunResult* result) {
       std::printf("aclm: rendered %s\n", o_.render.c_str());
     }
   }
+  if (!o_.plot.empty() && !o_.log.empty()) WritePlot(o_.log, o_.plot, o_.quiet);
   RunResult local;
   RunResult* r = result ? result : &local;
   r->grants = grant_lines;

@@ -33,6 +33,10 @@ aclm::firmware::RunFn SetupRunTeam(CLI::App& cmd) {
   cmd.add_flag("--ground-truth", o->ground_truth, "sim: the WBC uses the simulator's base state");
   cmd.add_option("--log", o->log, "CSV log, one row per WBC cycle");
   cmd.add_option("--render", o->render, "PNG of the final state (sim)");
+  cmd.add_option("--plot", o->plot, "PNG plot of the --log CSV (needs python3-matplotlib)");
+  auto no_outputs = std::make_shared<bool>(false);
+  cmd.add_flag("--no-outputs", *no_outputs,
+               "sim: do not write the default aclm-run.csv, aclm-run.png and aclm-run-plot.png");
   cmd.add_option("--seed", o->seed, "simulator sensor-noise seed")->capture_default_str();
   cmd.add_option("--noise", o->noise, "sensor-noise scale (0: none, 1: the documented levels)")
       ->check(CLI::NonNegativeNumber);
@@ -53,7 +57,14 @@ aclm::firmware::RunFn SetupRunTeam(CLI::App& cmd) {
   cmd.add_flag("--quiet", o->quiet, "no progress or summary");
   auto memory = std::make_shared<int>(0);
   cmd.add_option("--memory-budget", *memory, "print the static memory budget for R robots and exit");
-  return [o, memory] {
+  return [o, memory, no_outputs] {
+    // The main job's outputs: with the simulated HAL and none of --log/--render/--plot given,
+    // the CSV, the rendered final state and the plot go to the working directory.
+    if (o->hal == "sim" && !*no_outputs && o->log.empty() && o->render.empty() && o->plot.empty()) {
+      o->log = "aclm-run.csv";
+      o->render = "aclm-run.png";
+      o->plot = "aclm-run-plot.png";
+    }
     if (*memory > 0) {
       std::size_t total = 0;
       for (const aclm::firmware::MemoryItem& m : aclm::firmware::MemoryBudget(*memory)) {

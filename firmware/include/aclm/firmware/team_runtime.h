@@ -63,6 +63,7 @@ struct RunOptions {
   bool ground_truth = false;                      // sim: the WBC uses the simulator's base state
   std::string log;                                // CSV, one row per WBC cycle
   std::string render;                             // PNG of the final state (sim)
+  std::string plot;                               // PNG plot of the --log CSV (python3-matplotlib)
   std::uint64_t seed = 1;                         // sensor-noise seed of the simulator
   double noise = 0.0;                             // scale of the simulator's sensor noise (0: none)
   std::string lcm_url;                            // "" → the scenario's [telemetry] lcm_url
