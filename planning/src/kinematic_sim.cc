@@ -35,8 +35,7 @@ void KinematicSim::Advance(double duration) {
 
 void KinematicSim::StepOnce(double h) {
   const PayloadParams& pp = team_.payload;
-  const Mat3 rot0 = RotationFromZyx(x0_.segment<3>(6));
-  Vec3 f0 = Vec3::Zero(), t0 = Vec3::Zero();
+  PayloadInput<kMaxRobots> u0 = PayloadInput<kMaxRobots>::Zero();  // unused handles carry nothing
   for (int i = 0; i < team_.robots; ++i) {
     const auto ui = static_cast<std::size_t>(i);
     RobotState& x = x_[ui];
@@ -50,18 +49,10 @@ void KinematicSim::StepOnce(double h) {
     const Vec3 p_h = HandlePosition(pp, x0_, i);
     const RobotState dx = RobotFlow(team_.robot, x, u, p_h);
     // The same wrench, opposite, on the payload at its handle.
-    const Vec3 fh = -u.segment<3>(D::kFh);
-    f0 += fh;
-    t0 += (rot0 * pp.handle_B[ui]).cross(fh) - u.segment<3>(D::kTauh);
+    u0.segment<6>(6 * i) = -u.segment<6>(D::kFh);
     x += h * dx;
   }
-  PayloadState dx0;
-  dx0.segment<3>(0) = x0_.segment<3>(3);
-  dx0.segment<3>(3) = f0 / pp.mass + Vec3(0, 0, -kGravity);
-  dx0.segment<3>(6) =
-      CalcEulerRatesFromMomentum(x0_.segment<3>(6), x0_.segment<3>(9), pp.inertia_B.inverse(), nullptr, nullptr);
-  dx0.segment<3>(9) = t0;
-  x0_ += h * dx0;
+  x0_ += h * PayloadFlow<kMaxRobots>(pp, x0_, u0);
   t_ += h;
 }
 

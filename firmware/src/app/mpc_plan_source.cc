@@ -69,7 +69,6 @@ class MpcPlanSource final : public PlanSource {
     plan->robots = robots_;
     const double dt = planner_->dt();
     for (int k = 0; k < n; ++k) plan->t[static_cast<std::size_t>(k)] = obs.t + k * dt;
-    const double yaw_start = yaw0_start_;
     for (int i = 0; i < robots_; ++i) {
       const auto ii = static_cast<std::size_t>(i);
       control::RobotPlan& rp = plan->robot[ii];
@@ -84,7 +83,7 @@ class MpcPlanSource final : public PlanSource {
         for (int f = 0; f < hal::kFeet; ++f) rp.contact[kk][static_cast<std::size_t>(f)] = planning::InStance(mode, f);
         const PayloadState& x0 = planner_->PayloadX(k);
         rp.p_hand[kk] = planning::HandlePosition(team.payload, x0, i);
-        rp.R_hand[kk] = planning::RotZ(x0(6) - yaw_start) * nominal_[ii].R_hand;
+        rp.R_hand[kk] = planning::RotZ(x0(6) - yaw0_start_) * nominal_[ii].R_hand;
         if (!rp.x[kk].allFinite() || !rp.u[kk].allFinite() || !rp.p_hand[kk].allFinite()) return Fail(info);
       }
     }
@@ -110,8 +109,7 @@ class MpcPlanSource final : public PlanSource {
     planning::ReferenceParams rp = speeds_;
     if (max_speed > 0.0) rp.linear_speed = std::min(rp.linear_speed, max_speed);
     planning::WaypointReference ref;
-    if (!ref.Set(wp, 2, std::max(t_now, started_ ? t_now : 0.0), rp)) return false;
-    scene_.setup.reference = ref;
+    if (!ref.Set(wp, 2, t_now, rp)) return false;
     planner_->SetReference(ref);
     started_ = true;  // the new reference is already on the run's clock
     return true;
@@ -127,7 +125,6 @@ class MpcPlanSource final : public PlanSource {
   void ShiftReference(double dt) noexcept {
     planning::WaypointReference ref = base_reference_;
     ref.ShiftTime(dt);
-    scene_.setup.reference = ref;
     planner_->SetReference(ref);
   }
 

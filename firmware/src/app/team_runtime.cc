@@ -35,6 +35,7 @@
 
 #include <filesystem>
 
+#include "aclm/firmware/ground_truth.h"
 #include "aclm/firmware/mpc_plan_source.h"
 #include "aclm/firmware/plan_source.h"
 #include "aclm/firmware/scene_setup.h"
@@ -395,6 +396,8 @@ class TeamRuntime {
   bool has_payload_ = false;
 
   std::unique_ptr<TelemetrySlots> slots_;
+  std::vector<int> cpu_list_;  // --cpus, parsed once by StartThreads (the loops, then mpc-robot-<i>)
+  int cpu_count_ = 0;
   std::unique_ptr<TelemetryService> telemetry_;
   base::SpscRing<Transition, 256> telemetry_transitions_;
   base::SpscRing<Transition, 1024> log_transitions_;
@@ -568,11 +571,7 @@ int TeamRuntime::Setup() {
       }
       L->estimate = L->estimator->estimate();
       if (o_.ground_truth) {
-        L->base.p_WB = Eigen::Vector3d(L->truth.p_WB[0], L->truth.p_WB[1], L->truth.p_WB[2]);
-        L->base.quat_WB = L->truth.quat_WB;
-        L->base.v_WB = Eigen::Vector3d(L->truth.v_WB[0], L->truth.v_WB[1], L->truth.v_WB[2]);
-        L->base.w_B = control::QuatToRotation(L->truth.quat_WB).transpose() *
-                      Eigen::Vector3d(L->truth.w_WB[0], L->truth.w_WB[1], L->truth.w_WB[2]);
+        BaseFromTruth(L->truth, &L->base);
       } else {
         est::ToBaseState(L->estimate, &L->base);
       }
@@ -653,8 +652,10 @@ void TeamRuntime::Epilogue(int thread_index) {
 int TeamRuntime::StartThreads() {
   // The --cpus order: wbc-0 … wbc-R−1, mpc, stepper (sim HAL, or CAN lockstep), then the
   // plan source's mpc-robot-<i> workers (assigned where the plan source is made); the list wraps.
-  std::vector<int> cpus(64, -1);
-  int ncpu = 0;
+  std::vector<int>& cpus = cpu_list_;
+  cpus.assign(64, -1);
+  int& ncpu = cpu_count_;
+  ncpu = 0;
   if (!o_.cpus.empty()) {
     ncpu = base::ParseCpuList(o_.cpus.c_str(), cpus.data(), 64);
     if (ncpu <= 0) {
@@ -969,12 +970,7 @@ void TeamRuntime::RobotCycle(RobotLoop* L) noexcept {
   // A repeated reading (wall clock: the WBC ran before the next state) is not a fault.
   if (es != est::EstimatorStatus::kOk && es != est::EstimatorStatus::kStaleInput) ++L->summary.estimator_faults;
   if (o_.ground_truth) {
-    const sim_hal::RobotTruth& tr = L->truth;
-    L->base.p_WB = Eigen::Vector3d(tr.p_WB[0], tr.p_WB[1], tr.p_WB[2]);
-    L->base.quat_WB = tr.quat_WB;
-    L->base.v_WB = Eigen::Vector3d(tr.v_WB[0], tr.v_WB[1], tr.v_WB[2]);
-    const Eigen::Matrix3d R = control::QuatToRotation(tr.quat_WB);
-    L->base.w_B.noalias() = R.transpose() * Eigen::Vector3d(tr.w_WB[0], tr.w_WB[1], tr.w_WB[2]);
+    BaseFromTruth(L->truth, &L->base);
   } else {
     est::ToBaseState(L->estimate, &L->base);
   }
@@ -1590,11 +1586,11 @@ int TeamRuntime::Run(RunResult* result) {
       }
       // mpc-robot-<i> follow wbc-0..R−1, mpc, stepper in the --cpus order (the list wraps);
       // with --rt they run SCHED_FIFO at the mpc thread's priority (it waits on them).
-      std::vector<int> cpus(64, -1);
-      const int ncpu = o_.cpus.empty() ? 0 : base::ParseCpuList(o_.cpus.c_str(), cpus.data(), 64);
       const int first = robots_ + 1 + (has_stepper_ ? 1 : 0);
-      for (int i = 0; i < robots_; ++i)
-        scene.setup.cpus[static_cast<std::size_t>(i)] = ncpu > 0 ? cpus[static_cast<std::size_t>((first + i) % ncpu)] : -1;
+      for (int i = 0; i < robots_; ++i) {
+        scene.setup.cpus[static_cast<std::size_t>(i)] =
+            cpu_count_ > 0 ? cpu_list_[static_cast<std::size_t>((first + i) % cpu_count_)] : -1;
+      }
       scene.setup.worker_fifo = o_.rt;
       scene.setup.worker_priority = 60;
       if (error.empty())

@@ -18,6 +18,7 @@
 #include "aclm/control/wbc.h"
 #include "aclm/firmware/bench_report.h"
 #include "aclm/firmware/command_registry.h"
+#include "aclm/firmware/ground_truth.h"
 #include "aclm/sim_hal/scene_builder.h"
 #include "aclm/sim_hal/sim_robot_hal.h"
 #include "aclm/sim_hal/sim_world.h"
@@ -40,15 +41,7 @@ struct HeapProbe {
   }
 };
 
-control::BaseState BaseFromTruth(const sim_hal::RobotTruth& t) {
-  control::BaseState b;
-  b.p_WB = Eigen::Vector3d(t.p_WB[0], t.p_WB[1], t.p_WB[2]);
-  b.quat_WB = t.quat_WB;
-  b.v_WB = Eigen::Vector3d(t.v_WB[0], t.v_WB[1], t.v_WB[2]);
-  const Eigen::Matrix3d R = control::QuatToRotation(t.quat_WB);
-  b.w_B = R.transpose() * Eigen::Vector3d(t.w_WB[0], t.w_WB[1], t.w_WB[2]);
-  return b;
-}
+using aclm::firmware::BaseFromTruth;
 
 int RunBenchWbc(const Options& o) {
   if (!firmware::RequireReleaseBuild("wbc")) return 2;

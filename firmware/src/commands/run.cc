@@ -21,6 +21,7 @@
 #include "aclm/control/reference.h"
 #include "aclm/control/wbc.h"
 #include "aclm/firmware/command_registry.h"
+#include "aclm/firmware/ground_truth.h"
 #include "aclm/sim_hal/render.h"
 #include "aclm/sim_hal/scene_builder.h"
 #include "aclm/sim_hal/scene_spec.h"
@@ -56,15 +57,7 @@ struct RobotLoop {
   double fall_time = -1.0;
 };
 
-control::BaseState BaseFromTruth(const sim_hal::RobotTruth& t) {
-  control::BaseState b;
-  b.p_WB = Eigen::Vector3d(t.p_WB[0], t.p_WB[1], t.p_WB[2]);
-  b.quat_WB = t.quat_WB;
-  b.v_WB = Eigen::Vector3d(t.v_WB[0], t.v_WB[1], t.v_WB[2]);
-  const Eigen::Matrix3d R = control::QuatToRotation(t.quat_WB);
-  b.w_B = R.transpose() * Eigen::Vector3d(t.w_WB[0], t.w_WB[1], t.w_WB[2]);
-  return b;
-}
+using aclm::firmware::BaseFromTruth;
 
 void WriteHeader(std::FILE* f, int robots, bool payload) {
   std::fprintf(f, "t,speed_cmd");

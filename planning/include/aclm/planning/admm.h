@@ -256,20 +256,23 @@ class AdmmTeam {
   WorkerPool pool_;
 };
 
-// The default team (cargo box, 2 robots) on a terrain, walking from the origin to `goal`:
-// models, contexts and references filled, primal from the references, duals zero.
-template <int R, int N>
-std::unique_ptr<AdmmTeam<R, N>> MakeFlatTeam(const Terrain* terrain, const WaypointReference& ref, const GaitParams& gp,
-                                             double dt) {
-  auto t = std::make_unique<AdmmTeam<R, N>>();
+// Geometry, models and contexts of the default flat team (the cargo box for R = 2, handles
+// and robots on a circle otherwise), for either team workspace (AdmmTeam, CentralTeam).
+// Set-up code.
+template <class Team>
+void FillFlatTeamSetup(Team* t, const Terrain* terrain, const WaypointReference& ref, const GaitParams& gp, double dt) {
+  constexpr int R = Team::kRobots;
+  constexpr int N = Team::kNodes;
+  constexpr double kPi = 3.14159265358979323846;
   t->team.robots = R;
   if (R != 2) {
     for (int i = 0; i < R; ++i) {
-      const double a = 2.0 * 3.14159265358979323846 * i / R;
-      t->team.payload.handle_B[static_cast<std::size_t>(i)] = Vec3(0.6 * std::cos(a), 0.6 * std::sin(a), 0.35);
-      t->team.payload.handle_yaw[static_cast<std::size_t>(i)] = a;
-      t->team.formation.robot_offset_P[static_cast<std::size_t>(i)] = Vec3(1.5 * std::cos(a), 1.5 * std::sin(a), 0);
-      t->team.formation.robot_yaw_P[static_cast<std::size_t>(i)] = a + 3.14159265358979323846;
+      const auto ui = static_cast<std::size_t>(i);
+      const double a = 2.0 * kPi * i / R;
+      t->team.payload.handle_B[ui] = Vec3(0.6 * std::cos(a), 0.6 * std::sin(a), 0.35);
+      t->team.payload.handle_yaw[ui] = a;
+      t->team.formation.robot_offset_P[ui] = Vec3(1.5 * std::cos(a), 1.5 * std::sin(a), 0);
+      t->team.formation.robot_yaw_P[ui] = a + kPi;
     }
   }
   t->payload_model.dt = dt;
@@ -289,6 +292,15 @@ std::unique_ptr<AdmmTeam<R, N>> MakeFlatTeam(const Terrain* terrain, const Waypo
     FillRobotContexts(t->team, i, gait, *terrain, ref, false, 0.0, dt, N, px.data(), r.ctx.data());
     r.x_init = r.ctx[0].x_ref;
   }
+}
+
+// The default team (cargo box, 2 robots) on a terrain, walking from the origin to `goal`:
+// models, contexts and references filled, primal from the references, duals zero.
+template <int R, int N>
+std::unique_ptr<AdmmTeam<R, N>> MakeFlatTeam(const Terrain* terrain, const WaypointReference& ref, const GaitParams& gp,
+                                             double dt) {
+  auto t = std::make_unique<AdmmTeam<R, N>>();
+  FillFlatTeamSetup(t.get(), terrain, ref, gp, dt);
   t->InitFromReference();
   return t;
 }

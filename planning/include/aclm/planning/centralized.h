@@ -482,44 +482,6 @@ class CentralTeam {
   std::array<std::array<RobotInput, N>, R> robot_u_;
 };
 
-// Geometry, models and contexts of the default flat team (the same as MakeFlatTeam in
-// admm.h: the cargo box for R = 2, handles and robots on a circle otherwise), for either
-// team workspace. Set-up code.
-template <class Team>
-void FillFlatTeamSetup(Team* t, const Terrain* terrain, const WaypointReference& ref, const GaitParams& gp, double dt) {
-  constexpr int R = Team::kRobots;
-  constexpr int N = Team::kNodes;
-  constexpr double kPi = 3.14159265358979323846;
-  t->team.robots = R;
-  if (R != 2) {
-    for (int i = 0; i < R; ++i) {
-      const auto ui = static_cast<std::size_t>(i);
-      const double a = 2.0 * kPi * i / R;
-      t->team.payload.handle_B[ui] = Vec3(0.6 * std::cos(a), 0.6 * std::sin(a), 0.35);
-      t->team.payload.handle_yaw[ui] = a;
-      t->team.formation.robot_offset_P[ui] = Vec3(1.5 * std::cos(a), 1.5 * std::sin(a), 0);
-      t->team.formation.robot_yaw_P[ui] = a + kPi;
-    }
-  }
-  t->payload_model.dt = dt;
-  t->payload_model.terrain = terrain;
-  InitPayloadModel(t->team, &t->payload_model);
-  FillPayloadContexts<R>(t->team, ref, *terrain, 0.0, dt, N, t->payload_ctx.data());
-  t->payload_init = t->payload_ctx[0].x_ref;
-  std::array<PayloadState, N + 1> px;
-  for (int k = 0; k <= N; ++k) px[static_cast<std::size_t>(k)] = t->payload_ctx[static_cast<std::size_t>(k)].x_ref;
-  GaitSchedule gait(gp);
-  for (int i = 0; i < R; ++i) {
-    auto& r = t->robots[static_cast<std::size_t>(i)];
-    r.model.gait = gp;
-    r.model.dt = dt;
-    r.model.terrain = terrain;
-    InitRobotModel(t->team, i, &r.model);
-    FillRobotContexts(t->team, i, gait, *terrain, ref, false, 0.0, dt, N, px.data(), r.ctx.data());
-    r.x_init = r.ctx[0].x_ref;
-  }
-}
-
 // The default team as one stacked problem (mirrors MakeFlatTeam): primal from the references.
 template <int R, int N>
 std::unique_ptr<CentralTeam<R, N>> MakeFlatCentral(const Terrain* terrain, const WaypointReference& ref,
