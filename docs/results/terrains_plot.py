@@ -23,7 +23,7 @@ FAULT_MARGIN = -0.1  # rad: the safety machine faults this far past a joint's ra
 def read(path):
     with open(path, encoding="utf-8") as f:
         rows = list(csv.DictReader(f))
-    cols = {k: [] for k in ("t", "track_pos_m", "track_yaw_deg", "joint_margin_rad")}
+    cols = {k: [] for k in ("t", "track_pos_m", "track_ang_deg", "joint_margin_rad")}
     for r in rows:
         for k in cols:
             v = r.get(k, "")
@@ -48,7 +48,7 @@ def main() -> int:
     for path in files:
         c = read(path)
         ax[0].plot(c["t"], c["track_pos_m"], label=label(path))
-        ax[1].plot(c["t"], c["track_yaw_deg"], label=label(path))
+        ax[1].plot(c["t"], c["track_ang_deg"], label=label(path))
         ax[2].plot(c["t"], c["joint_margin_rad"], label=label(path))
     ax[0].set_ylabel("payload position\nerror vs plan, m")
     ax[1].set_ylabel("payload |yaw error|\nvs plan, deg")

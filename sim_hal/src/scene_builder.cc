@@ -201,6 +201,15 @@ bool ValidateSceneSpec(const SceneSpec& spec, std::string* error) {
              " s, allowed 0.0002..0.005";
     return false;
   }
+  if (!(spec.impratio >= 1.0 && spec.impratio <= 100.0)) {
+    *error = "scene '" + spec.name + "': impratio = " + Num(spec.impratio) + ", allowed 1..100";
+    return false;
+  }
+  if (spec.noslip_iterations < 0 || spec.noslip_iterations > 100) {
+    *error = "scene '" + spec.name + "': noslip_iterations = " + std::to_string(spec.noslip_iterations) +
+             ", allowed 0..100";
+    return false;
+  }
   const PayloadSpec& p = spec.payload;
   if (p.kind != PayloadKind::kNone) {
     if (!(p.mass > 0.0) || !(p.inertia[0] > 0 && p.inertia[1] > 0 && p.inertia[2] > 0)) {
@@ -267,7 +276,8 @@ bool BuildSceneXml(const SceneSpec& spec, const double* init_qpos, int nq, std::
   x << "<mujoco model=\"" << spec.name << "\">\n";
   x << "  <compiler angle=\"radian\" autolimits=\"true\" inertiafromgeom=\"false\"/>\n";
   x << "  <option timestep=\"" << Num(spec.physics_dt)
-    << "\" integrator=\"Euler\" gravity=\"0 0 -9.81\"/>\n";
+    << "\" integrator=\"Euler\" gravity=\"0 0 -9.81\" cone=\"" << (spec.elliptic_cone ? "elliptic" : "pyramidal")
+    << "\" impratio=\"" << Num(spec.impratio) << "\" noslip_iterations=\"" << spec.noslip_iterations << "\"/>\n";
   x << "  <size nconmax=\"" << nconmax << "\" njmax=\"" << njmax << "\" nstack=\""
     << 400000 + 200000 * r << "\"/>\n";
   x << "  <visual>\n    <global offwidth=\"1280\" offheight=\"720\"/>\n"

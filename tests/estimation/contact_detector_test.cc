@@ -6,6 +6,7 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <limits>
 
 #include "aclm/testing/alloc_guard.h"
 
@@ -97,6 +98,50 @@ TEST(ContactDetector, HysteresisAndDwellStopChatter) {
   EXPECT_TRUE(e.contact[0]);
   ASSERT_TRUE(det.Update(Cues(0.04, 0.0), none, 0.002, &e));
   EXPECT_FALSE(e.contact[0]);
+}
+
+// A foot that steps up 6 cm (a slope, a step) and stands there, loaded, at the gait's
+// stance: without a map the height cue measures it against its last stance height and calls
+// it airborne, and since that reference only follows a foot in contact, it stays "in the air"
+// for good (seen on the slope: every foot of the climbing robot off, the leg odometry gone;
+// docs/terrain-physics.md). With the map's ground under the foot it is in contact again.
+TEST(ContactDetector, AFootThatSteppedUpIsInContactAgainstTheMapsGround) {
+  ContactParams params;
+  params.force_filter_tau = 0.0;
+  params.use_gait = false;  // height and force alone: the gait cue could outvote the height
+  params.min_dwell = 1;
+  for (const bool with_map : {false, true}) {
+    ContactDetector det(params);
+    det.Reset({0.04, 0.04, 0.04, 0.04}, 150.0);
+    GaitHint gait;
+    ContactEstimate e;
+    ContactCues lift = Cues(0.04, 150.0);
+    lift.foot_z[0] = 0.15;  // foot 0 swings up
+    lift.force_n[0] = 0.0;
+    ASSERT_TRUE(det.Update(lift, gait, 0.002, &e));
+    ASSERT_FALSE(e.contact[0]);
+    ContactCues stand = Cues(0.04, 150.0);
+    stand.foot_z[0] = 0.10;   // down onto ground 6 cm higher, loaded
+    stand.force_n[0] = 90.0;
+    if (with_map) stand.ground_z = {0.10, 0.04, 0.04, 0.04};
+    for (int k = 0; k < 50; ++k) ASSERT_TRUE(det.Update(stand, gait, 0.002, &e));
+    EXPECT_EQ(e.contact[0], with_map) << (with_map ? "with" : "without") << " the map";
+    EXPECT_TRUE(e.contact[1]);
+    if (with_map) {
+      EXPECT_NEAR(e.ground_z[0], 0.10, 1e-12);
+    }
+  }
+}
+
+TEST(ContactDetector, AnInfiniteMapGroundIsRefused) {
+  ContactDetector det(ContactParams{});
+  det.Reset({0.04, 0.04, 0.04, 0.04}, 150.0);
+  ContactCues c = Cues(0.04, 150.0);
+  c.ground_z[1] = std::numeric_limits<double>::infinity();
+  GaitHint gait;
+  EXPECT_FALSE(det.Update(c, gait, 0.002, nullptr));
+  c.ground_z[1] = ContactCues::kNoGround;  // NaN: no map, accepted
+  EXPECT_TRUE(det.Update(c, gait, 0.002, nullptr));
 }
 
 TEST(ContactDetector, NonFiniteCuesAreRefused) {

@@ -284,19 +284,19 @@ TEST(EstimationSim, ScriptedTrotTenSecondsWithNoise) {
   EXPECT_GE(s.contact.F1(), 0.95);
 }
 
-// Commanded 0.5 m/s, the robot walks about 2 m in 10 s. Its open-loop stance feet slide (the
-// simulator's foot centres move 4–24 mm per stance, measured), which no leg odometry can
-// see: the position error grows with distance. The bound is the measured slip budget, not
-// the 5 cm (that is the WBC trot's test below).
-TEST(EstimationSim, ScriptedWalkTwoMetresWithNoise) {
+// Commanded 0.5 m/s, the open-loop trot walks about 1 m in 10 s. (With MuJoCo's default soft
+// contacts its stance feet crept 4–24 mm per stance, which no leg odometry can see, and it
+// "walked" 2 m with a 0.15 m position error; the scene's contact model holds the feet:
+// sim_hal/scene_spec.h, docs/simulation.md "Contact creep".)
+TEST(EstimationSim, ScriptedWalkOneMetreWithNoise) {
   TrotScript walk;
   walk.speed = 0.5;
   const RunStats s = RunScripted(walk, 10.5, Noisy(), StateEstimatorParams{}, CsvPath("estimation_walk.csv"));
   Report("scripted_walk", s);
   ASSERT_FALSE(s.fell) << "the scripted walk fell: the test measures nothing";
-  EXPECT_GT(s.distance, 1.5);
+  EXPECT_GT(s.distance, 0.8);
   EXPECT_EQ(s.faults, 0);
-  EXPECT_LE(s.max_pos_error, 0.15);
+  EXPECT_LE(s.max_pos_error, 0.05);
   EXPECT_LE(s.max_att_error, 0.05);
   EXPECT_GE(s.contact.F1(), 0.95);
 }

@@ -25,7 +25,7 @@ RunSeries Flat(std::size_t n, double x) {
   for (std::size_t k = 0; k < n; ++k) {
     s.t.push_back(0.002 * static_cast<double>(k));
     s.track_pos.push_back(0.0);
-    s.track_yaw.push_back(0.0);
+    s.track_ang.push_back(0.0);
     s.payload_x.push_back(x);
     s.payload_y.push_back(0.0);
     s.payload_yaw.push_back(0.0);
@@ -46,7 +46,7 @@ RunResult CleanRun() {
   r.goal_pos_err = 0.01;
   r.goal_yaw_err = 0.5 * kDeg;
   r.payload_track_pos_max = 0.02;
-  r.payload_track_yaw_max = 1.0 * kDeg;
+  r.payload_track_ang_max = 1.0 * kDeg;
   for (std::int8_t i = 0; i < 2; ++i) {
     r.transitions.push_back(Transition{500'000'000, i, Mode::kPassive, Mode::kDamping, Trigger::kOperatorEnable});
     r.transitions.push_back(Transition{1'000'000'000, i, Mode::kReady, Mode::kCarry, Trigger::kOperatorCarry});
@@ -282,7 +282,7 @@ TEST(TerrainExperiment, JsonRoundTripKeepsTheRuns) {
 
 TEST(TerrainExperiment, SeriesCsvHasOneRowPerPeriodInDegrees) {
   RunSeries s = Flat(4, 1.0);
-  s.track_yaw[2] = 2.0 * kDeg;
+  s.track_ang[2] = 2.0 * kDeg;
   s.margin_joint[1] = 18;
   const std::string path = (std::filesystem::temp_directory_path() / "aclm_terrain_series_test.csv").string();
   WriteSeriesCsv(path, s);
@@ -291,7 +291,7 @@ TEST(TerrainExperiment, SeriesCsvHasOneRowPerPeriodInDegrees) {
   std::vector<std::string> lines;
   while (std::getline(in, line)) lines.push_back(line);
   ASSERT_EQ(lines.size(), 5u);
-  EXPECT_EQ(lines[0], "t,track_pos_m,track_yaw_deg,joint_margin_rad,margin_robot,margin_joint");
+  EXPECT_EQ(lines[0], "t,track_pos_m,track_ang_deg,joint_margin_rad,margin_robot,margin_joint");
   EXPECT_NE(lines[2].find(",gripper"), std::string::npos) << lines[2];
   EXPECT_NE(lines[3].find(",2.0000,"), std::string::npos) << lines[3];
   std::filesystem::remove(path);

@@ -28,12 +28,12 @@ struct TerrainCase {
   double min_progress;  // m the payload must have moved from its start by then (chord)
 };
 
-// Bounds. The target for the payload's position tracking is 0.03 m (the paper's
-// obstacle-course maximum 0.018 m); measured today on the gap 0.039 m and on flat ground
-// 0.035 m (docs/terrain-physics.md), so the test holds the 0.05 m that `aclm plan` is held to
-// and the target stays open in the docs. Angular tracking meets its 2° target.
-constexpr double kTrackPosMax = 0.05;              // m, payload vs plan
-constexpr double kTrackYawMax = 2.0 * M_PI / 180;  // rad
+// Bounds: the payload tracking targets against the plan, 0.03 m and 2° (the whole
+// rotation between planned and simulated orientation), and the estimator's position error
+// (its drift on the slope was the cause of the slope's fault: docs/terrain-physics.md).
+constexpr double kTrackPosMax = 0.03;              // m, payload vs plan
+constexpr double kTrackAngMax = 2.0 * M_PI / 180;  // rad
+constexpr double kEstimateErrMax = 0.05;           // m, each robot's trunk estimate vs truth
 constexpr double kJointMarginMin = 0.0;            // rad: never past a joint limit while carrying
 
 void RunCase(const TerrainCase& c) {
@@ -63,6 +63,7 @@ void RunCase(const TerrainCase& c) {
     EXPECT_EQ(s.final_mode, Mode::kCarry) << c.scenario << ": robot " << i;
     EXPECT_EQ(s.wbc_fallbacks, 0) << c.scenario << ": robot " << i;
     EXPECT_EQ(s.nan_commands, 0) << c.scenario << ": robot " << i;
+    EXPECT_LE(s.est_pos_err_max, kEstimateErrMax) << c.scenario << ": robot " << i;
   }
   // Progress: the payload moved at least min_progress (straight line) from its start.
   ResolvedScenario sc = ResolveScenario(ConfigSearchPath::ForThisProcess(o.config_dirs), c.scenario);
@@ -71,7 +72,7 @@ void RunCase(const TerrainCase& c) {
   EXPECT_GE(moved, c.min_progress) << c.scenario << ": payload ended at (" << r.payload_final[0] << ", "
                                    << r.payload_final[1] << ")";
   EXPECT_LE(r.payload_track_pos_max, kTrackPosMax) << c.scenario;
-  EXPECT_LE(r.payload_track_yaw_max, kTrackYawMax) << c.scenario;
+  EXPECT_LE(r.payload_track_ang_max, kTrackAngMax) << c.scenario;
   EXPECT_GE(r.joint_margin_min, kJointMarginMin) << c.scenario;
   EXPECT_GT(r.payload_track_pos_max, 0.0) << c.scenario << ": no tracking samples";  // the statistic ran
 }
@@ -83,11 +84,14 @@ TEST(TerrainPhysics, TwoRobotsCrossTheGap) { RunCase({"two-robots-gap-box", 12.0
 // Around the ring (radius 4 m): 2.5 m of arc is a 2.4 m chord. (Faulted at 0.57 s until the
 // MPC source put the measured yaw on the reference's branch: docs/terrain-physics.md.)
 TEST(TerrainPhysics, TwoRobotsCircleTheAnnularPlatform) { RunCase({"two-robots-annular-circle-box", 12.0, 2.0}); }
-// Disabled: these fail today (docs/terrain-physics.md, "Still failing"): the slope faults at
-// about 6.5 s (the front robot's joint limits while the payload does not tilt with the
-// ground), the steps at about 10.4 s (robot 1's arm_4 at its limit). Run them with --gtest_also_run_disabled_tests.
+// Up the 10° ramp to the plateau (failed with a joint-limit fault at ≈ 6.5 s until the
+// estimator's contact detector used the map's ground and the scene stopped soft-contact
+// creep: docs/terrain-physics.md).
+// Disabled until the rear arm's reach at the ramp's foot and the last WBC fallbacks are fixed
+// (docs/terrain-physics.md "Still failing").
 TEST(TerrainPhysics, DISABLED_TwoRobotsClimbTheSlope) { RunCase({"two-robots-slope-box", 14.0, 2.6}); }
-TEST(TerrainPhysics, DISABLED_FourRobotsClimbTheSteps) { RunCase({"four-robots-steps-stretcher", 10.0, 1.7}); }
+// Four robots and the stretcher up the steps (faulted at 10.4 s, robot 1's arm_4, before).
+TEST(TerrainPhysics, DISABLED_FourRobotsClimbTheSteps) { RunCase({"four-robots-steps-stretcher", 12.0, 2.2}); }
 
 }  // namespace
 }  // namespace aclm::firmware

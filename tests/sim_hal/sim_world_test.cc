@@ -144,6 +144,56 @@ TEST(SimWorld, OneRobotStandsOnJointPdAtPhysicsRate) {
   for (int f = 0; f < hal::kFeet; ++f) EXPECT_TRUE(t.foot_contact[static_cast<size_t>(f)]);
 }
 
+// Foot creep under a steady side load (docs/simulation.md "Contact creep"): a robot held
+// on joint PD is pushed sideways at its trunk with a force far inside the friction cone
+// (0.15 of its weight against μ = 0.8). Rubber on a floor would not move; MuJoCo's soft
+// pyramidal contacts with impratio 1 let the feet creep steadily (this is what made the
+// estimator's leg odometry drift on the slope); the scene's contacts (elliptic cones,
+// impratio 100, 3 noslip iterations) hold. Both models run so the test shows that the load does make the old one creep.
+double FootCreepUnderSideLoad(bool soft_contacts) {
+  SceneSpec spec;
+  EXPECT_TRUE(MakeBuiltinScene("one-robot-flat", &spec));
+  if (soft_contacts) {  // MuJoCo's defaults
+    spec.elliptic_cone = false;
+    spec.impratio = 1.0;
+    spec.noslip_iterations = 0;
+  }
+  std::string error;
+  std::unique_ptr<SimWorld> w = SimWorld::Create(spec, {}, &error);
+  EXPECT_NE(w, nullptr) << error;
+  if (w == nullptr) return -1.0;
+  std::vector<SimRobotHal> hals = Hals(w.get());
+  std::vector<std::array<double, hal::kJoints>> q;
+  HoldFor(w.get(), &hals, &q, 1.0);  // settle
+  const int trunk = w->index().robot[0].trunk_body;
+  double mass = 0.0;
+  for (int b = 0; b < w->model()->nbody; ++b) mass += w->model()->body_mass[b];
+  w->data()->xfrc_applied[6 * trunk + 0] = 0.15 * mass * 9.81;
+  HoldFor(w.get(), &hals, &q, 0.5);  // the PD posture takes the load
+  auto feet_x = [&] {
+    double x = 0.0;
+    for (int f = 0; f < hal::kFeet; ++f) x += w->data()->site_xpos[3 * w->index().robot[0].foot_site[static_cast<size_t>(f)]] / hal::kFeet;
+    return x;
+  };
+  const double x0 = feet_x();
+  HoldFor(w.get(), &hals, &q, 3.0);
+  RobotTruth t1;
+  w->CalcRobotTruth(0, &t1);
+  for (int f = 0; f < hal::kFeet; ++f) EXPECT_TRUE(t1.foot_contact[static_cast<size_t>(f)]);
+  return std::abs(feet_x() - x0);
+}
+
+TEST(SimWorld, FeetDoNotCreepUnderASteadySideLoadInsideTheFrictionCone) {
+  const double creep_scene = FootCreepUnderSideLoad(false);
+  const double creep_soft = FootCreepUnderSideLoad(true);
+  std::printf("foot creep over 3 s under 0.15 m g: scene model %.2f mm, MuJoCo's default contacts %.2f mm\n",
+              1e3 * creep_scene, 1e3 * creep_soft);
+  // The scene's model: under 1.5 mm in 3 s (what is left is the foot spheres rolling as the PD
+  // posture yields); the soft model creeps tens of mm.
+  EXPECT_LT(creep_scene, 1.5e-3);
+  EXPECT_GT(creep_soft, 10.0 * creep_scene);
+}
+
 TEST(SimWorld, InvalidCommandIsRefusedAndThePreviousOneStays) {
   std::unique_ptr<SimWorld> w = MakeWorld("one-robot-flat");
   ASSERT_NE(w, nullptr);
@@ -282,8 +332,8 @@ TEST(SimWorld, HeldFiveKgPayloadDriftsLessThan2mmOver60s) {
   const std::array<double, 3> g1 = PayloadInGripper(w.get(), 1);
   HoldFor(w.get(), &hals, &q, 60.0);
   w->CalcPayloadTruth(&p1);
-  std::printf("60 s hold, 5 kg: payload drift %.3g mm (world), %.3g / %.3g mm (grippers)\n",
-              1e3 * Dist(p0.p_W0, p1.p_W0), 1e3 * Dist(g0, PayloadInGripper(w.get(), 0)),
+  std::printf("60 s hold, 5 kg: payload drift %.3g mm (world; dx dy dz %.3g %.3g %.3g mm), %.3g / %.3g mm (grippers)\n",
+              1e3 * Dist(p0.p_W0, p1.p_W0), 1e3 * (p1.p_W0[0] - p0.p_W0[0]), 1e3 * (p1.p_W0[1] - p0.p_W0[1]), 1e3 * (p1.p_W0[2] - p0.p_W0[2]), 1e3 * Dist(g0, PayloadInGripper(w.get(), 0)),
               1e3 * Dist(g1, PayloadInGripper(w.get(), 1)));
   EXPECT_LT(Dist(p0.p_W0, p1.p_W0), 2e-3);                    // in the world
   EXPECT_LT(Dist(g0, PayloadInGripper(w.get(), 0)), 2e-3);    // in each gripper (weld slip)

@@ -46,7 +46,7 @@ bool ContactDetector::Update(const ContactCues& cues, const GaitHint& gait, doub
                              ContactEstimate* out) noexcept {
   if (!(dt > 0.0) || !std::isfinite(dt)) return false;
   for (std::size_t f = 0; f < hal::kFeet; ++f) {
-    if (!std::isfinite(cues.foot_z[f]) || !std::isfinite(cues.force_n[f]) ||
+    if (!std::isfinite(cues.foot_z[f]) || !std::isfinite(cues.force_n[f]) || std::isinf(cues.ground_z[f]) ||
         (gait.valid && !std::isfinite(gait.phase[f]))) {
       return false;
     }
@@ -56,6 +56,10 @@ bool ContactDetector::Update(const ContactCues& cues, const GaitHint& gait, doub
   const double alpha = p.force_filter_tau > 0.0 ? dt / (dt + p.force_filter_tau) : 1.0;
   for (std::size_t f = 0; f < hal::kFeet; ++f) {
     est_.force_n[f] += alpha * (cues.force_n[f] - est_.force_n[f]);
+    // The height cue against the map's ground where it is known: the memory of the last stance
+    // is wrong for a foot that steps up (a slope, a step), and it is only refreshed while in
+    // contact — a foot that stepped 5 cm up was "in the air" for good (docs/terrain-physics.md).
+    if (!std::isnan(cues.ground_z[f])) est_.ground_z[f] = cues.ground_z[f];
     est_.height[f] = cues.foot_z[f] - est_.ground_z[f];
     double log_odds = 0.0;
     est_.p_gait[f] = 0.5;
@@ -80,7 +84,9 @@ bool ContactDetector::Update(const ContactCues& cues, const GaitHint& gait, doub
     }
     // The ground reference follows the foot while it confidently stands (not on a marginal
     // contact, which would let a lifting foot drag its own reference up).
-    if (est_.contact[f] && est_.probability[f] > p.on_threshold) est_.ground_z[f] = cues.foot_z[f];
+    if (std::isnan(cues.ground_z[f]) && est_.contact[f] && est_.probability[f] > p.on_threshold) {
+      est_.ground_z[f] = cues.foot_z[f];
+    }
   }
   if (out != nullptr) *out = est_;
   return true;

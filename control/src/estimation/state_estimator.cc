@@ -176,6 +176,7 @@ void StateEstimator::FillEstimate(const hal::RobotState& s) noexcept {
   e.w_B = qvel_.segment<3>(3);
   e.w_WB.noalias() = R_WB_ * e.w_B;
   e.a_W = a_W_;
+  for (std::size_t f = 0; f < hal::kFeet; ++f) e.stance_weight[f] = kf_->gated[f] ? 0.0 : legs_.stance_weight[f];
   for (int i = 0; i < 6; ++i) e.std_pv(i) = std::sqrt(std::max(kf_->P(i, i), 0.0));
   for (int f = 0; f < hal::kFeet; ++f) {
     const std::size_t fi = static_cast<std::size_t>(f);
@@ -240,6 +241,7 @@ EstimatorStatus StateEstimator::Update(const hal::RobotState& state, const GaitH
   for (std::size_t f = 0; f < hal::kFeet; ++f) {
     cues.foot_z[f] = kin_.p_foot[f].z();
     cues.force_n[f] = f_WF_[f].z();
+    if (!std::isnan(gait.terrain_z[f])) cues.ground_z[f] = gait.terrain_z[f] + params_.foot_radius;
   }
   contact_.mutable_params() = params_.contact;  // params_ is the one place callers tune
   if (!contact_.Update(cues, gait, dt, nullptr)) return Fail(EstimatorStatus::kInvalidInput, out);

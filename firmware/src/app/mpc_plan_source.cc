@@ -104,7 +104,7 @@ class MpcPlanSource final : public PlanSource {
     payload->nodes = n;
     for (int k = 0; k < n; ++k) {
       const PayloadState& x0 = planner_->PayloadX(k);
-      payload->pose[static_cast<std::size_t>(k)] = {x0(0), x0(1), x0(2), x0(6)};
+      payload->pose[static_cast<std::size_t>(k)] = {x0(0), x0(1), x0(2), x0(6), x0(7), x0(8)};
     }
     return PlanSourceStatus::kOk;
   }

@@ -36,11 +36,13 @@ class ReferencePlanSource final : public PlanSource {
     payload->nodes = plan->nodes;
     for (int k = 0; k < plan->nodes; ++k) {
       const double d = reference_.Distance(plan->t[static_cast<std::size_t>(k)]);
-      std::array<double, 4>& p = payload->pose[static_cast<std::size_t>(k)];
+      std::array<double, 6>& p = payload->pose[static_cast<std::size_t>(k)];
       p[0] = settings_.payload_start[0] + d * dir.x();
       p[1] = settings_.payload_start[1] + d * dir.y();
       p[2] = settings_.payload_start[2] + d * dir.z();
       p[3] = settings_.payload_yaw;
+      p[4] = 0.0;  // the reference source keeps the payload level
+      p[5] = 0.0;
     }
     *info = PlanSolveInfo{};
     return plan->nodes > 0 ? PlanSourceStatus::kOk : PlanSourceStatus::kFailed;

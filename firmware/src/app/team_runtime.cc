@@ -125,10 +125,12 @@ struct RobotLogRow {
   std::array<double, 6> wrench_plan{};  // f, τ ON the robot (reference)
   std::array<double, 6> wrench_act{};   // achieved (weld, sim)
   std::int64_t overruns = 0;
-  std::array<double, 4> payload_plan{};  // x y z yaw (planned at t)
+  std::array<double, 6> payload_plan{};  // x y z yaw pitch roll (planned at t)
   std::array<std::array<double, 3>, hal::kFeet> foot{};  // foot centres, world (the WBC's model)
   std::array<double, hal::kFeet> foot_ref_z{};            // WBC reference foot height
   std::array<std::int8_t, hal::kFeet> stance{};          // WBC reference contact
+  std::array<double, hal::kFeet> est_weight{};           // the estimator's stance weight (0..1)
+  std::array<std::int8_t, hal::kFeet> touch{};           // the simulator's contact (sim; else -1)
   double joint_margin = 0.0;                              // rad to the nearest joint limit (< 0: beyond)
   std::int32_t margin_joint = -1;                         // which joint
 };
@@ -153,6 +155,11 @@ std::array<double, 6> PoseOf(const std::array<double, 3>& p, const Eigen::Vector
 }
 Eigen::Vector3d YprOfQuat(const std::array<double, 4>& q) {
   return control::RotationToYawPitchRoll(control::QuatToRotation(q));
+}
+// The angle of the rotation that takes A to B [rad, 0..π].
+double RotationAngle(const Eigen::Matrix3d& A, const Eigen::Matrix3d& B) {
+  const double c = 0.5 * ((A.transpose() * B).trace() - 1.0);
+  return std::acos(std::clamp(c, -1.0, 1.0));
 }
 double WrapPi(double a) {
   while (a > M_PI) a -= 2.0 * M_PI;
@@ -454,7 +461,7 @@ class TeamRuntime {
   void DrainLogs(bool final_drain);
   void DrainTransitions();
   void AppendSeries(const std::array<RobotLogRow, hal::kMaxRobots>& rows, const PayloadLogRow& prow,
-                    double track_pos, double track_yaw);
+                    double track_pos, double track_ang);
 
   RunOptions o_;
   bool sim_ = true;
@@ -521,7 +528,7 @@ class TeamRuntime {
   std::int64_t stepper_cycle_ = 0;
   std::atomic<bool> sim_fault_{false};
   sim_hal::SimStatus sim_status_ = sim_hal::SimStatus::kOk;
-  double payload_track_pos_max_ = 0, payload_track_yaw_max_ = 0;
+  double payload_track_pos_max_ = 0, payload_track_ang_max_ = 0;
   std::array<double, 6> payload_final_{};  // stepper-owned; read by main after the join
   std::atomic<double> payload_x_{0.0};     // for the progress line
 };
@@ -952,9 +959,9 @@ void TeamRuntime::PublishPlan() noexcept {
   pt.solve_ms = s.max_us * 1e-3;
   pt.critical_path_ms = static_cast<double>(mpc_->info.payload_ns + mpc_->info.robots_ns) * 1e-6;
   if (mpc_->payload.nodes > 0) {
-    const std::array<double, 4>& q = mpc_->payload.pose[0];
+    const std::array<double, 6>& q = mpc_->payload.pose[0];
     pt.payload_position = {q[0], q[1], q[2]};
-    pt.payload_rpy = {0.0, 0.0, q[3]};
+    pt.payload_rpy = {q[5], q[4], q[3]};
   }
   pt.goal_position = goal_;
   pt.goal_yaw = goal_yaw_;
@@ -1332,6 +1339,8 @@ void TeamRuntime::RobotCycle(RobotLoop* L) noexcept {
       for (int a = 0; a < 3; ++a) row.foot[fi][static_cast<std::size_t>(a)] = kin.p_foot[fi](a);
       row.foot_ref_z[fi] = L->ref.p_foot[fi].z();
       row.stance[fi] = L->ref.stance[fi] ? 1 : 0;
+      row.est_weight[fi] = L->estimate.stance_weight[fi];
+      row.touch[fi] = sim_ ? (L->truth.foot_contact[fi] ? 1 : 0) : -1;
     }
     row.joint_margin = margin_joint >= 0 ? margin : std::nan("");
     row.margin_joint = margin_joint;
@@ -1346,7 +1355,7 @@ void TeamRuntime::RobotCycle(RobotLoop* L) noexcept {
       if (k + 1 < pp.nodes) {
         const double t0 = p.t[static_cast<std::size_t>(k)], t1 = p.t[static_cast<std::size_t>(k + 1)];
         const double a = t1 > t0 ? std::clamp((row.t - t0) / (t1 - t0), 0.0, 1.0) : 0.0;
-        for (int c = 0; c < 4; ++c) {
+        for (int c = 0; c < 6; ++c) {
           row.payload_plan[static_cast<std::size_t>(c)] =
               (1.0 - a) * pp.pose[static_cast<std::size_t>(k)][static_cast<std::size_t>(c)] +
               a * pp.pose[static_cast<std::size_t>(k + 1)][static_cast<std::size_t>(c)];
@@ -1609,10 +1618,11 @@ void WriteCsvHeader(std::FILE* f, int robots, bool payload) {
     for (int f2 = 0; f2 < hal::kFeet; ++f2) {
       std::fprintf(f, ",r%d_foot%d_x,r%d_foot%d_y,r%d_foot%d_z,r%d_foot%d_ref_z,r%d_foot%d_stance", i, f2, i, f2, i,
                    f2, i, f2, i, f2);
+      std::fprintf(f, ",r%d_foot%d_est_weight,r%d_foot%d_touch", i, f2, i, f2);
     }
     std::fprintf(f, ",r%d_joint_margin,r%d_margin_joint", i, i);
   }
-  std::fprintf(f, ",payload_plan_x,payload_plan_y,payload_plan_z,payload_plan_yaw");
+  std::fprintf(f, ",payload_plan_x,payload_plan_y,payload_plan_z,payload_plan_yaw,payload_plan_pitch,payload_plan_roll");
   if (payload) std::fprintf(f, ",payload_x,payload_y,payload_z,payload_roll,payload_pitch,payload_yaw");
   std::fprintf(f, "\n");
 }
@@ -1629,15 +1639,19 @@ void TeamRuntime::DrainLogs(bool final_drain) {
     PayloadLogRow prow;
     if (has_payload_ && payload_log_) (void)payload_log_->Pop(&prow);
     // Payload tracking error against the plan (position, yaw).
-    double track_pos = std::nan(""), track_yaw = std::nan("");
+    double track_pos = std::nan(""), track_ang = std::nan("");
     if (has_payload_ && std::isfinite(rows[0].payload_plan[0])) {
       const double dx = prow.pose[0] - rows[0].payload_plan[0];
       const double dy = prow.pose[1] - rows[0].payload_plan[1];
       const double dz = prow.pose[2] - rows[0].payload_plan[2];
       track_pos = std::sqrt(dx * dx + dy * dy + dz * dz);
-      track_yaw = std::abs(WrapPi(prow.pose[5] - rows[0].payload_plan[3]));
+      // The whole rotation between the planned and the simulated orientation (yaw, pitch and
+      // roll: on a slope the payload tilts).
+      const std::array<double, 6>& q = rows[0].payload_plan;
+      track_ang = RotationAngle(control::YawPitchRollToRotation(Eigen::Vector3d(q[3], q[4], q[5])),
+                                control::YawPitchRollToRotation(Eigen::Vector3d(prow.pose[5], prow.pose[4], prow.pose[3])));
       payload_track_pos_max_ = std::max(payload_track_pos_max_, track_pos);
-      payload_track_yaw_max_ = std::max(payload_track_yaw_max_, track_yaw);
+      payload_track_ang_max_ = std::max(payload_track_ang_max_, track_ang);
     }
     for (int i = 0; i < robots_; ++i) {
       const RobotLogRow& r = rows[static_cast<std::size_t>(i)];
@@ -1658,8 +1672,9 @@ void TeamRuntime::DrainLogs(bool final_drain) {
       std::fprintf(csv_, ",%lld", static_cast<long long>(r.overruns));
       for (int f2 = 0; f2 < hal::kFeet; ++f2) {
         const auto fi = static_cast<std::size_t>(f2);
-        std::fprintf(csv_, ",%.5f,%.5f,%.5f,%.5f,%d", r.foot[fi][0], r.foot[fi][1], r.foot[fi][2], r.foot_ref_z[fi],
-                     static_cast<int>(r.stance[fi]));
+        std::fprintf(csv_, ",%.5f,%.5f,%.5f,%.5f,%d,%.2f,%d", r.foot[fi][0], r.foot[fi][1], r.foot[fi][2],
+                     r.foot_ref_z[fi], static_cast<int>(r.stance[fi]), r.est_weight[fi],
+                     static_cast<int>(r.touch[fi]));
       }
       std::fprintf(csv_, ",%.4f,%d", r.joint_margin, r.margin_joint);
     }
@@ -1668,18 +1683,18 @@ void TeamRuntime::DrainLogs(bool final_drain) {
       for (double v : prow.pose) std::fprintf(csv_, ",%.5f", v);
     }
     std::fprintf(csv_, "\n");
-    if (o_.record_series) AppendSeries(rows, prow, track_pos, track_yaw);
+    if (o_.record_series) AppendSeries(rows, prow, track_pos, track_ang);
   }
   (void)final_drain;
 }
 
 // One period of RunResult::series from the merged log rows (main thread, after the CSV row).
 void TeamRuntime::AppendSeries(const std::array<RobotLogRow, hal::kMaxRobots>& rows, const PayloadLogRow& prow,
-                               double track_pos, double track_yaw) {
+                               double track_pos, double track_ang) {
   RunSeries& s = series_;
   s.t.push_back(rows[0].t);
   s.track_pos.push_back(track_pos);
-  s.track_yaw.push_back(track_yaw);
+  s.track_ang.push_back(track_ang);
   const double nan = std::nan("");
   s.payload_x.push_back(has_payload_ ? prow.pose[0] : nan);
   s.payload_y.push_back(has_payload_ ? prow.pose[1] : nan);
@@ -2037,7 +2052,7 @@ void TeamRuntime::Summarize(RunResult* r) {
   r->goal_yaw = goal_yaw_;
   r->payload_track_pos_max = payload_track_pos_max_;
   if (o_.record_series) r->series = std::move(series_);
-  r->payload_track_yaw_max = payload_track_yaw_max_;
+  r->payload_track_ang_max = payload_track_ang_max_;
   r->joint_margin_min = joint_margin_min_;
   r->payload_final = payload_final_;
   if (telemetry_) {
@@ -2096,7 +2111,7 @@ void TeamRuntime::Summarize(RunResult* r) {
                 payload_final_[1], payload_final_[2], payload_final_[5], r->goal_pos_err, r->goal_yaw_err * 180.0 / M_PI);
     if (!o_.log.empty()) {
       std::printf("  payload tracking vs plan: max %.3f m, %.2f deg\n", r->payload_track_pos_max,
-                  r->payload_track_yaw_max * 180.0 / M_PI);
+                  r->payload_track_ang_max * 180.0 / M_PI);
     }
   }
   for (int i = 0; i < robots_; ++i) {

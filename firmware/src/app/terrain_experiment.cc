@@ -124,13 +124,13 @@ TerrainRun EvaluateRun(const std::string& scenario, const std::string& terrain, 
   // series add the p95, the time to goal and the joint margins.
   const RunSeries& s = r.series;
   run.track_pos = FiniteStats(s.track_pos);
-  const SeriesStats yaw = FiniteStats(s.track_yaw, kRadToDeg);
+  const SeriesStats yaw = FiniteStats(s.track_ang, kRadToDeg);
   if (run.payload) {
     run.goal_err_m = r.goal_pos_err;
     run.goal_err_deg = r.goal_yaw_err * kRadToDeg;
     run.track_pos_max_m = r.payload_track_pos_max;
     run.track_pos_p95_m = run.track_pos.p95;
-    run.track_ang_max_deg = r.payload_track_yaw_max * kRadToDeg;
+    run.track_ang_max_deg = r.payload_track_ang_max * kRadToDeg;
     run.track_ang_p95_deg = yaw.p95;
     run.time_to_goal = TimeToGoal(s, r.goal[0], r.goal[1], r.goal_yaw, c);
   } else {
@@ -314,9 +314,9 @@ void PrintTerrainTable(std::FILE* out, const std::vector<TerrainRun>& runs) {
 void WriteSeriesCsv(const std::string& path, const RunSeries& s) {
   std::FILE* f = std::fopen(path.c_str(), "w");
   if (!f) throw std::runtime_error("cannot open '" + path + "' for writing");
-  std::fprintf(f, "t,track_pos_m,track_yaw_deg,joint_margin_rad,margin_robot,margin_joint\n");
+  std::fprintf(f, "t,track_pos_m,track_ang_deg,joint_margin_rad,margin_robot,margin_joint\n");
   for (std::size_t k = 0; k < s.size(); ++k) {
-    std::fprintf(f, "%.4f,%.6f,%.4f,%.5f,%d,%s\n", s.t[k], s.track_pos[k], s.track_yaw[k] * kRadToDeg,
+    std::fprintf(f, "%.4f,%.6f,%.4f,%.5f,%d,%s\n", s.t[k], s.track_pos[k], s.track_ang[k] * kRadToDeg,
                  s.joint_margin[k], s.margin_robot[k],
                  s.margin_joint[k] >= 0 ? hal::kJointNames[static_cast<std::size_t>(s.margin_joint[k])] : "");
   }

@@ -37,7 +37,8 @@ struct PlanObservation {
 // The payload's planned CoM pose per plan node (x, y, z, yaw), for the log and telemetry.
 struct PayloadPlan {
   int nodes = 0;
-  std::array<std::array<double, 4>, control::kPlanMaxNodes> pose{};
+  // Planned payload CoM position and ZYX orientation per node: x y z [m], yaw pitch roll [rad].
+  std::array<std::array<double, 6>, control::kPlanMaxNodes> pose{};
 };
 
 // Per-solve diagnostics; stage times are thread CPU ns, 0 where the source has no such stage.

@@ -14,7 +14,7 @@ struct RunSeries {
   // Payload vs its plan at t (the same numbers as RunResult::payload_track_*): position
   // error m, |yaw error| rad. NaN while no plan has arrived or without a payload.
   std::vector<double> track_pos;
-  std::vector<double> track_yaw;
+  std::vector<double> track_ang;
   // Payload pose (simulator): x, y m and yaw rad. NaN without a payload.
   std::vector<double> payload_x, payload_y, payload_yaw;
   // Smallest margin to a joint limit over the robots in `ready` or `carry`: min over the leg and
@@ -27,7 +27,7 @@ struct RunSeries {
 
   std::size_t size() const { return t.size(); }
   void Reserve(std::size_t n) {
-    for (std::vector<double>* v : {&t, &track_pos, &track_yaw, &payload_x, &payload_y, &payload_yaw, &joint_margin}) {
+    for (std::vector<double>* v : {&t, &track_pos, &track_ang, &payload_x, &payload_y, &payload_yaw, &joint_margin}) {
       v->reserve(n);
     }
     margin_robot.reserve(n);

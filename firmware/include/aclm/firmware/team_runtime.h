@@ -174,7 +174,7 @@ struct RunResult {
   double goal_pos_err = -1, goal_yaw_err = -1;  // payload vs last waypoint (sim), m / rad
   std::array<double, 3> goal{};               // the goal those errors are measured against
   double goal_yaw = 0.0;                      // rad
-  double payload_track_pos_max = 0, payload_track_yaw_max = 0;  // vs planned pose (sim)
+  double payload_track_pos_max = 0, payload_track_ang_max = 0;  // vs planned pose (sim)
   std::array<double, 6> payload_final{};      // x y z roll pitch yaw at the end (sim)
   double joint_margin_min = 0;                // rad to the nearest joint limit over carry (< 0: beyond)
   std::vector<LoopProfile> loops;

@@ -87,7 +87,7 @@ std::vector<TerrainRun> TerrainRunsFromJson(const std::string& text);
 // One row per run.
 void PrintTerrainTable(std::FILE* out, const std::vector<TerrainRun>& runs);
 
-// t, track_pos_m, track_yaw_deg, joint_margin_rad, margin_robot, margin_joint (the plot
+// t, track_pos_m, track_ang_deg, joint_margin_rad, margin_robot, margin_joint (the plot
 // script's input). Throws std::runtime_error naming the file on failure.
 void WriteSeriesCsv(const std::string& path, const RunSeries& s);
 

@@ -100,6 +100,16 @@ struct SceneSpec {
   PayloadSpec payload;
   TerrainSpec terrain;
   double physics_dt = 0.001;        // s (1 kHz; 0.0005 for 2 kHz)
+  // Contact friction model. MuJoCo's contacts are soft: a foot under a steady tangential load
+  // well inside its friction cone creeps (a B1 foot trotting in place on the 10° slope slid
+  // ≈ 3 cm/s with MuJoCo's defaults: pyramidal cone, impratio 1, no noslip), which rubber on a
+  // real floor does not, and the estimator's leg odometry drifts by the creep (0.45 m on the
+  // slope). Elliptic cones with impratio 100 make the friction rows stiffer than the normal
+  // ones, and noslip iterations remove the rest (a PD stance's feet splaying outward); μ is
+  // unchanged. docs/simulation.md "Contact creep".
+  bool elliptic_cone = true;
+  double impratio = 100.0;          // 1..100
+  int noslip_iterations = 3;        // MuJoCo's post-solve slip suppression (0: off), 0..100
   GraspWeldParams weld;
   int nconmax = 0;                  // 0 = sized from the scene (see scene_builder.cc)
   int njmax = 0;                    // 0 = sized from the scene

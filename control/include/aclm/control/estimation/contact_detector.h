@@ -68,6 +68,10 @@ struct GaitHint {
 struct ContactCues {
   std::array<double, hal::kFeet> foot_z{};   // foot (sphere centre) height, world, m
   std::array<double, hal::kFeet> force_n{};  // estimated normal ground force on the foot, N
+  // Foot-centre height when standing on the terrain under the foot (map height + foot radius),
+  // m; NaN: no map, the detector's own memory (the foot's height at its last stance) is used.
+  std::array<double, hal::kFeet> ground_z{kNoGround, kNoGround, kNoGround, kNoGround};
+  static constexpr double kNoGround = std::numeric_limits<double>::quiet_NaN();
 };
 
 struct ContactEstimate {

@@ -72,6 +72,9 @@ struct StateEstimate {
   std::array<Eigen::Vector3d, hal::kFeet> p_WF{};  // filter's foot states, world
   std::array<Eigen::Vector3d, hal::kFeet> f_WF{};  // estimated ground force on each foot, world
   ContactEstimate contact{};
+  // The weight each foot's leg-odometry rows had in the last update (0: swinging or gated by
+  // the slip check, 1: a loaded, certain stance).
+  std::array<double, hal::kFeet> stance_weight{};
   Eigen::Vector3d p_WH{0, 0, 0};         // hand site, world
   Eigen::Matrix3d R_WH = Eigen::Matrix3d::Identity();
   Eigen::Vector3d v_WH{0, 0, 0};         // world
