@@ -205,6 +205,16 @@ bool Wbc::BuildProblem(const WbcReference& ref) noexcept {
   if ((r = pb.AddEqRows(kNv)) < 0) return false;
   pb.A.block<kNv, kNv>(r, 0).setIdentity();
   pb.A.block<kNv, kNv>(r, 0) *= s.w_qdd;
+  bool posture = ref.hand_pose_task;
+  for (int j = 0; j < hal::kArmJoints; ++j) posture = posture && std::isfinite(ref.arm_posture[static_cast<std::size_t>(j)]);
+  if (posture) {
+    for (int j = 0; j < hal::kArmJoints; ++j) {
+      const int d = kArmDof0 + j;
+      pb.b(r + d) = s.w_qdd * (s.kp_arm_posture * (ref.arm_posture[static_cast<std::size_t>(j)] -
+                                                   qpos_(7 + hal::kLegJoints + j)) -
+                               s.kd_arm_posture * qvel_(d));
+    }
+  }
   return true;
 }
 
@@ -297,10 +307,22 @@ void Wbc::Synthesize(const WbcReference& ref, hal::RobotCommand* cmd) noexcept {
       v_rel.tail<3>() = ref.w_hand;
       v_rel.noalias() -= k.J_hand.leftCols<kArmDof0>() * qvel_.head<kArmDof0>();
     }
+    // min |J dq − e|² + λ|dq|² + w|q + dq − q_posture|²: the posture decides only what the
+    // hand pose leaves (nearly) free.
+    Eigen::Matrix<double, 6, 1> pull = Eigen::Matrix<double, 6, 1>::Zero();
+    double w_posture = 0.0;
+    bool posture = true;
+    for (int j = 0; j < hal::kArmJoints; ++j) posture = posture && std::isfinite(ref.arm_posture[static_cast<std::size_t>(j)]);
+    if (posture && ref.hand_pose_task) {
+      w_posture = s.ik_posture_weight;
+      for (int j = 0; j < hal::kArmJoints; ++j) {
+        pull(j) = ref.arm_posture[static_cast<std::size_t>(j)] - qpos_(7 + hal::kLegJoints + j);
+      }
+    }
     Eigen::Matrix<double, 6, 6> JtJ = J_arm.transpose() * J_arm;
-    JtJ.diagonal().array() += s.ik_damping;
+    JtJ.diagonal().array() += s.ik_damping + w_posture;
     const Eigen::Matrix<double, 6, 6> JtJ_inv = JtJ.inverse();
-    const Eigen::Matrix<double, 6, 1> dq = JtJ_inv * (J_arm.transpose() * e);
+    const Eigen::Matrix<double, 6, 1> dq = JtJ_inv * (J_arm.transpose() * e + w_posture * pull);
     const Eigen::Matrix<double, 6, 1> dq_ref = JtJ_inv * (J_arm.transpose() * v_rel);
     for (int j = 0; j < hal::kArmJoints; ++j) {
       const int joint = hal::kLegJoints + j;

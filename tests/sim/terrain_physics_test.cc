@@ -86,12 +86,16 @@ TEST(TerrainPhysics, TwoRobotsCrossTheGap) { RunCase({"two-robots-gap-box", 12.0
 TEST(TerrainPhysics, TwoRobotsCircleTheAnnularPlatform) { RunCase({"two-robots-annular-circle-box", 12.0, 2.0}); }
 // Up the 10° ramp to the plateau (failed with a joint-limit fault at ≈ 6.5 s until the
 // estimator's contact detector used the map's ground and the scene stopped soft-contact
-// creep: docs/terrain-physics.md).
-// Disabled until the rear arm's reach at the ramp's foot and the last WBC fallbacks are fixed
-// (docs/terrain-physics.md "Still failing").
-TEST(TerrainPhysics, DISABLED_TwoRobotsClimbTheSlope) { RunCase({"two-robots-slope-box", 14.0, 2.6}); }
+// creep; then the rear elbow at the ramp's foot, until the payload followed its tilt
+// reference: docs/terrain-physics.md causes 9–10). 14 s: past the ramp's foot at ≈ 11.8 s.
+TEST(TerrainPhysics, TwoRobotsClimbTheSlope) { RunCase({"two-robots-slope-box", 14.0, 2.6}); }
 // Four robots and the stretcher up the steps (faulted at 10.4 s, robot 1's arm_4, before).
+// Disabled: it now reaches its goal (0.021 m, tracking 0.021 m) with every other bound met,
+// but robots 2 and 3 have one WBC fallback each (an HQP iteration cap at a touchdown on a
+// step, not yet found: docs/terrain-physics.md "Still failing").
 TEST(TerrainPhysics, DISABLED_FourRobotsClimbTheSteps) { RunCase({"four-robots-steps-stretcher", 12.0, 2.2}); }
+// Three robots and the table over the gap and up the slope (paper scenario F).
+TEST(TerrainPhysics, ThreeRobotsCrossTheGapAndClimbTheSlope) { RunCase({"three-robots-gap-slope-table", 12.0, 2.2}); }
 
 }  // namespace
 }  // namespace aclm::firmware

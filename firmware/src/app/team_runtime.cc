@@ -250,6 +250,11 @@ struct RobotLoop {
   std::int64_t mode_since_ns = 0;
   Eigen::Vector3d standup_from{0, 0, 0};
   std::array<bool, hal::kFeet> hold_stance{true, true, true, true};
+  // The arm's joint posture when the team first carries (the grasp the stand-up ended in):
+  // the WBC's arm IK falls back on it (WbcReference::arm_posture). NaN until then.
+  std::array<double, hal::kArmJoints> arm_posture{control::WbcReference::kNoPosture, control::WbcReference::kNoPosture,
+                                                  control::WbcReference::kNoPosture, control::WbcReference::kNoPosture,
+                                                  control::WbcReference::kNoPosture, control::WbcReference::kNoPosture};
   double payload_share = 0.0;  // N, this robot's share of the payload weight
   std::array<GroundSupport, hal::kFeet> ground{};  // under each foot, this cycle
 
@@ -1075,6 +1080,11 @@ void TeamRuntime::Reference(RobotLoop* L, Mode m, std::int64_t now_ns) noexcept 
         L->hold_stance = {true, true, true, true};
       }
     }
+    if (m == Mode::kCarry && !std::isfinite(L->arm_posture[0])) {
+      for (int j = 0; j < hal::kArmJoints; ++j) {
+        L->arm_posture[static_cast<std::size_t>(j)] = L->state.joints[static_cast<std::size_t>(hal::kLegJoints + j)].q;
+      }
+    }
     L->last_mode = m;
     L->mode_since_ns = now_ns;
   }
@@ -1186,6 +1196,7 @@ void TeamRuntime::RobotCycle(RobotLoop* L) noexcept {
   // Command: the state machine's own command, or the WBC's.
   Reference(L, m, now_ns);
   for (int f = 0; f < hal::kFeet; ++f) L->ref.n_foot[static_cast<std::size_t>(f)] = L->ground[static_cast<std::size_t>(f)].n;
+  L->ref.arm_posture = L->arm_posture;
   control::WbcStatus ws = control::WbcStatus::kOk;
   const bool state_finite = AllFinite(L->state) && BaseFinite(L->base);
   if (!SafetyCommand(m, damping_kd_, &L->cmd)) {

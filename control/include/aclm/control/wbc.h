@@ -20,6 +20,7 @@
 #include <Eigen/Core>
 #include <array>
 #include <cstdint>
+#include <limits>
 #include <memory>
 
 #include "aclm/control/hqp.h"
@@ -65,12 +66,22 @@ struct WbcSettings {
   // Level 3 weights.
   double w_force = 0.05;   // per N of force error
   double w_qdd = 0.01;     // per rad/s² (and m/s²) of acceleration
+  // The same level's arm rows ask for q̈ = kp (q_posture − q) − kd q̇ instead of 0 when the
+  // reference has an arm posture: in the null space of the hand pose only (docs/wbc.md
+  // "Arm posture").
+  double kp_arm_posture = 25.0, kd_arm_posture = 10.0;
   // Joint command (motor-driver PD around the IK references).
   double kp_leg = 40.0, kd_leg = 2.0;
   double kp_arm = 20.0, kd_arm = 0.8;
   double kp_gripper_joint = 10.0, kd_gripper_joint = 0.3;
   double ik_max_step = 0.2;     // rad, per joint per cycle
   double ik_damping = 1e-4;     // damped least squares of the arm IK
+  // Weight of the arm posture in the arm IK (WbcReference::arm_posture): it decides the
+  // directions the hand pose leaves weakly determined. Without it, carrying through the
+  // narrow 90° turn, robot 0's base yaw (arm_1) and wrist yaw (arm_5) wandered in opposite
+  // directions to ±1.35 rad, past arm_5's limit, with the hand on its target the whole time
+  // (docs/wbc.md "Arm posture").
+  double ik_posture_weight = 1e-3;
   double residual_tolerance = 1e-8;  // relative EoM residual
   // HQP settings; the iteration cap is raised to 300 for the WBC (a cold, infeasible wrench
   // request adds its saturated torque rows one by one; warm-started cycles need ≈ 10–30).
@@ -100,6 +111,11 @@ struct WbcReference {
   Eigen::Vector3d w_hand{0, 0, 0};
   Eigen::Vector3d f_hand{0, 0, 0}, tau_hand{0, 0, 0};  // handle wrench ON the robot
   double q_gripper = 0.0;
+  // Arm joint posture the IK falls back on where the hand pose does not decide (arm_1..arm_6,
+  // rad); NaN: none (plain damped least squares).
+  std::array<double, hal::kArmJoints> arm_posture{kNoPosture, kNoPosture, kNoPosture,
+                                                  kNoPosture, kNoPosture, kNoPosture};
+  static constexpr double kNoPosture = std::numeric_limits<double>::quiet_NaN();
 };
 
 // Floating-base state from the estimator.

@@ -64,7 +64,11 @@ struct RobotWeights {
 struct PayloadWeights {
   Vec3 q_pos{500.0, 500.0, 800.0};
   Vec3 q_vel{30.0, 30.0, 50.0};
-  Vec3 q_theta{300.0, 300.0, 300.0};
+  // Yaw, pitch, roll. Pitch and roll 10× the authors' 300: the payload's tilt reference (the
+  // plane through the ground under the robots) is what keeps every hand inside its arm's reach
+  // on a slope; at 300 the plan kept half of it (−0.072 of −0.15 rad on the ramp) and the rear
+  // robot's elbow straightened past its limit (docs/terrain-physics.md, cause 10).
+  Vec3 q_theta{300.0, 3000.0, 3000.0};
   Vec3 q_momentum{0.0, 0.0, 0.0};
   double r_wrench = 50e-3;
 };
