@@ -444,6 +444,54 @@ TEST(TeamRuntime, ThreadCreationFailureIsACleanSetupError) {
   }
 }
 
+// Issue 13: between motor activation and the first loop tick the motors got no frame while
+// the plan source was made (the MPC's workspaces and worker threads: far longer than the
+// drivers' 25 ms watchdog, so they fell out of motor mode before the first command). The
+// plan source is made before the motors are activated now, and the loops are released right
+// after activation: nothing but the first reading lies between.
+struct SetupSteps {
+  std::array<const char*, 8> step{};
+  int count = 0;
+  static void Record(void* ctx, const char* s) {
+    auto* self = static_cast<SetupSteps*>(ctx);
+    if (self->count < static_cast<int>(self->step.size())) self->step[static_cast<std::size_t>(self->count)] = s;
+    ++self->count;
+  }
+};
+
+TEST(TeamRuntime, MotorsAreActivatedOnlyOnceThePlanSourceExists) {
+  for (const char* planner : {"mpc", "reference"}) {
+    RunOptions o = SimOptions(0.2);
+    o.planner = planner;
+    SetupSteps steps;
+    o.hooks.ctx = &steps;
+    o.hooks.setup_step = &SetupSteps::Record;
+    RunResult r;
+    ASSERT_EQ(RunTeam(o, &r), kExitOk) << planner;
+    ASSERT_EQ(steps.count, 3) << planner;
+    EXPECT_STREQ(steps.step[0], "plan source") << planner;
+    EXPECT_STREQ(steps.step[1], "motors active") << planner;
+    EXPECT_STREQ(steps.step[2], "go") << planner;
+    EXPECT_GT(r.wbc_iterations[0], 0) << planner;  // the run went on to its loops
+  }
+}
+
+// Issue 13: the simulator's own lockstep wait (SimWorld::WaitForAllCommands, the stepper
+// waiting for every robot's command) had no timeout. A hung wbc thread is named by the
+// stepper's wait now (the waits on the stepper get twice the limit, so the loop that waits
+// for the hung one speaks first).
+TEST(TeamRuntimeDeathTest, HungWbcThreadIsNamedByTheStepperWait) {
+  GTEST_FLAG_SET(death_test_style, "threadsafe");
+  EXPECT_DEATH(
+      {
+        RunOptions o = SimOptions(3.0);
+        o.hooks.stall_wbc_after_s = 0.5;
+        o.lockstep_timeout_s = 1.0;
+        (void)RunTeam(o);
+      },
+      "the stepper waited too long for a wbc thread's command");
+}
+
 // Issue 13: the lockstep waits had no timeout, so a hung loop froze the run for ever. Now a
 // wait longer than lockstep_timeout_s ends in ACLM_DEMAND (the safe stop, then abort).
 TEST(TeamRuntimeDeathTest, HungLoopEndsInTheSafeStopInsteadOfWaitingForever) {
@@ -455,7 +503,7 @@ TEST(TeamRuntimeDeathTest, HungLoopEndsInTheSafeStopInsteadOfWaitingForever) {
         o.lockstep_timeout_s = 1.0;
         (void)RunTeam(o);
       },
-      "lockstep wait timed out");
+      "lockstep wait timed out: the stepper waited too long for the MPC solve");
 }
 
 // SIGTERM to a running `aclm run`: every robot goes to damping, then the motors leave

@@ -436,11 +436,13 @@ class TeamRuntime {
   bool WaitGate();
   // The wall-clock deadline of a lockstep wait (RunOptions::lockstep_timeout_s from now): a
   // loop that does not answer by then is hung, and the wait ends in ACLM_DEMAND (the safe
-  // stop: damping on CAN) instead of blocking forever.
-  timespec LockstepDeadline() const noexcept {
+  // stop: damping on CAN) instead of blocking forever. The waits on the stepper take
+  // `factor` 2: the stepper waits for the others with the plain limit, so a hung loop is
+  // named by the wait that depends on it, not by a loop waiting for the stepper.
+  timespec LockstepDeadline(double factor = 1.0) const noexcept {
     timespec t{};
     clock_gettime(CLOCK_MONOTONIC, &t);
-    const double s = std::clamp(o_.lockstep_timeout_s, 0.001, 1e6);
+    const double s = factor * std::clamp(o_.lockstep_timeout_s, 0.001, 1e6);
     const auto whole = static_cast<std::int64_t>(s);
     t.tv_sec += static_cast<time_t>(whole);
     t.tv_nsec += static_cast<long>((s - static_cast<double>(whole)) * 1e9);
@@ -1378,9 +1380,13 @@ void TeamRuntime::WbcThread(RobotLoop* L, int thread_index) {
   if (lockstep_) {
     std::uint32_t seen = tick_.generation();
     while (!stop_.load(std::memory_order_acquire)) {
+      if (o_.hooks.stall_wbc_after_s >= 0.0 && L->index == robots_ - 1 &&
+          static_cast<double>(now_ns_.load(std::memory_order_relaxed)) * 1e-9 >= o_.hooks.stall_wbc_after_s) {
+        for (;;) pause();  // drill: the cycle never ends (ends with the process)
+      }
       RobotCycle(L);
       if (!sim_) cycle_done_.Arrive();  // CAN: the commands are on the wire (the sim HAL counts its own)
-      const timespec dl = LockstepDeadline();
+      const timespec dl = LockstepDeadline(2.0);
       ACLM_DEMAND(tick_.WaitForChange(seen, &dl) == base::RtStatus::kOk,
                   "lockstep wait timed out: a wbc thread waited too long for the stepper");
       seen = tick_.generation();
@@ -1417,7 +1423,7 @@ void TeamRuntime::MpcThread(int thread_index) {
   if (lockstep_) {
     std::uint32_t seen = gen0;
     for (;;) {
-      const timespec dl = LockstepDeadline();
+      const timespec dl = LockstepDeadline(2.0);
       ACLM_DEMAND(mpc_->start.WaitForChange(seen, &dl) == base::RtStatus::kOk,
                   "lockstep wait timed out: the mpc thread waited too long for the stepper");
       seen = mpc_->start.generation();
@@ -1532,7 +1538,9 @@ void TeamRuntime::StepperThread(int thread_index) {
   }
   for (;;) {
     if (lockstep_) {
-      (void)w.WaitForAllCommands();
+      const timespec dl = LockstepDeadline();
+      ACLM_DEMAND(w.WaitForAllCommands(&dl) == base::RtStatus::kOk,
+                  "lockstep wait timed out: the stepper waited too long for a wbc thread's command");
     } else {
       (void)timer.WaitNext();
       stepper_->hist[kStepWake].Record(timer.last_wake_latency_ns());
@@ -1817,29 +1825,13 @@ int TeamRuntime::Run(RunResult* result) {
       L->hal = L->can_hal.get();
     }
   }
-  for (auto& L : robot_) {
-    const hal::HalStatus a = L->hal->Activate();
-    if (a != hal::HalStatus::kOk) {
-      std::fprintf(stderr, "aclm: robot %d: HAL activation failed: %s\n", L->index, hal::ToString(a));
-      abort_.store(true);
-      gate_.Signal();
-      for (std::thread& t : threads_) t.join();
-      for (auto& R : robot_) (void)R->hal->Deactivate();
-      return kExitFailure;
-    }
-  }
-  // A failed ACLM_DEMAND from now on damps every CAN motor before the process ends (the
-  // registration is undone when Run returns, before the backends are destroyed).
-  CanSafeStopScope safe_stop;
-  if (!sim_) {
-    std::array<hal::can::CanRobotHal*, hal::kMaxRobots> hals{};
-    for (auto& L : robot_) hals[static_cast<std::size_t>(L->index)] = L->can_hal.get();
-    hal::can::InstallCanSafeStop(hals.data(), robots_);
-  }
-  if (!sim_) {
-    // The common start: the newest first reading (lockstep: every robot's clock moves there).
+  // CAN: the common start, the newest reading (lockstep: every robot's clock moves there).
+  // Taken twice: from a zero-gain poll before the motors are activated (the nominal pose the
+  // plan source is made from), then from the activation handshake's replies.
+  auto can_start = [&](bool poll) {
     std::int64_t start = std::numeric_limits<std::int64_t>::min();
     for (auto& L : robot_) {
+      if (poll) (void)L->can_hal->Poll();
       (void)L->hal->Read(&L->state);
       start = std::max(start, L->state.stamp_ns);
       if (L->can_lockstep_clock) start = std::max(start, L->can_lockstep_clock->NowNs());
@@ -1853,7 +1845,8 @@ int TeamRuntime::Run(RunResult* result) {
       L->estimate = L->estimator->estimate();
       est::ToBaseState(L->estimate, &L->base);
     }
-  }
+  };
+  if (!sim_) can_start(true);
   // Plan source (the one line that picks the MPC).
   std::vector<control::RobotNominal> nominal;
   for (auto& L : robot_) {
@@ -1927,6 +1920,7 @@ int TeamRuntime::Run(RunResult* result) {
     }
   }
 
+  if (o_.hooks.setup_step) o_.hooks.setup_step(o_.hooks.ctx, "plan source");
   // Goals: the MPC follows them once it has a plan; the reference source never does.
   slots_->goal_state.store(o_.planner == "mpc" && !scenario_.payload.name.empty() ? TelemetrySlots::kGoalsNotYet
                                                                                   : TelemetrySlots::kGoalsUnsupported);
@@ -1939,7 +1933,31 @@ int TeamRuntime::Run(RunResult* result) {
     std::fflush(stdout);
   }
 
+  // The motors are activated only now, once the plan source exists: between the handshake
+  // and the first loop tick nothing slow runs (the drivers' watchdog is ≈ 25 ms).
+  for (auto& L : robot_) {
+    const hal::HalStatus a = L->hal->Activate();
+    if (a != hal::HalStatus::kOk) {
+      std::fprintf(stderr, "aclm: robot %d: HAL activation failed: %s\n", L->index, hal::ToString(a));
+      abort_.store(true);
+      gate_.Signal();
+      for (std::thread& t : threads_) t.join();
+      for (auto& R : robot_) (void)R->hal->Deactivate();
+      return kExitFailure;
+    }
+  }
+  if (o_.hooks.setup_step) o_.hooks.setup_step(o_.hooks.ctx, "motors active");
+  // A failed ACLM_DEMAND from now on damps every CAN motor before the process ends (the
+  // registration is undone when Run returns, before the backends are destroyed).
+  CanSafeStopScope safe_stop;
+  if (!sim_) {
+    std::array<hal::can::CanRobotHal*, hal::kMaxRobots> hals{};
+    for (auto& L : robot_) hals[static_cast<std::size_t>(L->index)] = L->can_hal.get();
+    hal::can::InstallCanSafeStop(hals.data(), robots_);
+  }
+  if (!sim_) can_start(false);
   // Go.
+  if (o_.hooks.setup_step) o_.hooks.setup_step(o_.hooks.ctx, "go");
   gate_.Signal();
   std::int64_t next_progress_ns = 1'000'000'000;
   while (!stop_.load(std::memory_order_acquire)) {

@@ -54,6 +54,13 @@ struct RuntimeHooks {
   // Drill (--clock sim): from this run time on the mpc thread never finishes its solve
   // (a hung loop); < 0: never.
   double stall_mpc_after_s = -1.0;
+  // Drill (--clock sim): from this run time on the last robot's wbc thread never finishes
+  // its cycle (a hung loop: the stepper waits for its command); < 0: never.
+  double stall_wbc_after_s = -1.0;
+  // Called on the main thread at the set-up steps "plan source" (the plan source exists),
+  // "motors active" (every HAL activated) and "go" (the RT loops are released), in the
+  // order they happen.
+  void (*setup_step)(void* ctx, const char* step) = nullptr;
 };
 
 struct RunOptions {
