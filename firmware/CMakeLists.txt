@@ -20,10 +20,16 @@ target_include_directories(aclm_firmware_core PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}
 target_link_libraries(aclm_firmware_core
   PUBLIC aclm_hal aclm_lcm_types aclm_lcm CLI11::CLI11 tomlplusplus::tomlplusplus
          nlohmann_json::nlohmann_json Threads::Threads
-  PRIVATE aclm_warnings)
+  PRIVATE aclm_sodium aclm_warnings)
 if(TARGET aclm_hal_can)
   target_link_libraries(aclm_firmware_core PUBLIC aclm_hal_can)
 endif()
+# LCM 1.4's generated decoders write doubles through int64_t pointers (lcm_coretypes.h,
+# __double_decode_array): undefined under strict aliasing, and GCC -O2 really does read back
+# the zero a value-initialised message held before decode (seen: a decoded signed goal with
+# position 0, 0, 0). The files that decode LCM messages are compiled without that assumption.
+set_source_files_properties(src/core/signed_command.cc src/core/telemetry.cc
+                            PROPERTIES COMPILE_OPTIONS -fno-strict-aliasing)
 target_compile_definitions(aclm_firmware_core PRIVATE
   ACLM_BUILD_TYPE="${CMAKE_BUILD_TYPE}" ACLM_GIT_REVISION="${aclm_git_rev}" ACLM_MARCH="${ACLM_MARCH}")
 

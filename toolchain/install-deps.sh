@@ -22,6 +22,7 @@ run_packages=(
   libeigen3-dev liblcm-dev liblcm-bin libglib2.0-dev libmujoco-dev
   libqhull-dev  # mujoco::mujoco lists /usr/include/libqhull_r in its interface includes
   libcli11-dev libtomlplusplus-dev nlohmann-json3-dev libosmesa6-dev
+  libsodium-dev  # crypto_auth of operator commands (docs/reliability.md)
   # the main job's plot
   python3 python3-matplotlib
   # found when the release tree is configured (the `run` preset shares it; small)

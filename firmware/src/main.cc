@@ -24,9 +24,10 @@ int main(int argc, char** argv) {
     if (name.empty()) return &app;
     auto it = parents.find(name);
     if (it != parents.end()) return it->second;
-    CLI::App* p = app.add_subcommand(name, name == "bench" ? "Benchmarks (Release builds); "
-                                                             "results in DESIGN.md's JSON format"
-                                                           : name);
+    const std::string help = name == "bench"     ? "Benchmarks (Release builds); results in DESIGN.md's JSON format"
+                             : name == "command" ? "Operator commands over LCM: signed goal/stand/carry/reset, unsigned stop"
+                                                 : name;
+    CLI::App* p = app.add_subcommand(name, help);
     p->require_subcommand(0, 1);
     parents[name] = p;
     return p;

@@ -1,6 +1,6 @@
 aclm_gtest(NAME firmware_tests
   SOURCES config_test.cc bench_report_test.cc lcm_roundtrip_test.cc safety_test.cc command_validation_test.cc doctor_test.cc rt_limits_test.cc telemetry_test.cc
-          operator_requests_test.cc
+          operator_requests_test.cc command_auth_test.cc
   LIBS aclm_firmware_core)
 
 # The CLI: --help for every command exits 0; unknown flags and bad values fail naming them.
@@ -59,6 +59,29 @@ if(ACLM_RELEASE_BUILD)
 endif()
 
 # Scenario files → simulator scene (needs MuJoCo and sim_hal).
+# aclm command (issue 13, authenticated commands): the key checks without a controller, then
+# the whole path against a running aclm run.
+foreach(sub IN ITEMS goal stop stand carry reset keygen)
+  add_test(NAME cli.help_command_${sub} COMMAND ${aclm_bin} command ${sub} --help)
+  set_tests_properties(cli.help_command_${sub} PROPERTIES LABELS unit PASS_REGULAR_EXPRESSION "Usage: .*${sub}")
+endforeach()
+file(WRITE ${CMAKE_CURRENT_BINARY_DIR}/open.key "00112233445566778899aabbccddeeff00112233445566778899aabbccddeeff\n")
+file(CHMOD ${CMAKE_CURRENT_BINARY_DIR}/open.key PERMISSIONS OWNER_READ OWNER_WRITE GROUP_READ WORLD_READ)
+add_test(NAME cli.command_key_readable_by_others COMMAND ${CMAKE_COMMAND}
+         -DCMD=${aclm_bin}$<SEMICOLON>command$<SEMICOLON>stand$<SEMICOLON>--key$<SEMICOLON>${CMAKE_CURRENT_BINARY_DIR}/open.key$<SEMICOLON>--lcm-url$<SEMICOLON>memq://$<SEMICOLON>--wait$<SEMICOLON>0
+         "-DEXPECT_OUTPUT=has mode 0644: group or others may read it" -P ${CMAKE_CURRENT_SOURCE_DIR}/expect_failure.cmake)
+add_test(NAME cli.command_goal_without_key COMMAND ${CMAKE_COMMAND}
+         -DCMD=${aclm_bin}$<SEMICOLON>command$<SEMICOLON>goal$<SEMICOLON>1$<SEMICOLON>0$<SEMICOLON>0.8$<SEMICOLON>--lcm-url$<SEMICOLON>memq://
+         "-DEXPECT_OUTPUT=no key: give --key FILE" -P ${CMAKE_CURRENT_SOURCE_DIR}/expect_failure.cmake)
+add_test(NAME cli.command_stop_needs_no_key COMMAND ${aclm_bin} command stop --lcm-url memq:// --wait 0)
+set_tests_properties(cli.command_stop_needs_no_key PROPERTIES PASS_REGULAR_EXPRESSION "sent stop")
+set_tests_properties(cli.command_key_readable_by_others cli.command_goal_without_key cli.command_stop_needs_no_key
+                     PROPERTIES LABELS unit)
+add_test(NAME cli.command_signed_end_to_end
+         COMMAND sh ${CMAKE_CURRENT_SOURCE_DIR}/command_e2e.sh ${aclm_bin} ${PROJECT_SOURCE_DIR}/firmware/config
+                 ${CMAKE_CURRENT_BINARY_DIR}/command_e2e)
+set_tests_properties(cli.command_signed_end_to_end PROPERTIES LABELS sim TIMEOUT 180 PASS_REGULAR_EXPRESSION "PASS: signed stand")
+
 aclm_gtest(NAME firmware_scene_tests SOURCES scene_setup_test.cc LIBS aclm_firmware)
 
 # Scenario → planner (height map vs the simulated ground, refusals) and the default

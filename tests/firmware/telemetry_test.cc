@@ -1,6 +1,8 @@
 #include "aclm/firmware/telemetry.h"
 
+#include <sys/stat.h>
 #include <time.h>
+#include <unistd.h>
 
 #include <gtest/gtest.h>
 
@@ -9,14 +11,17 @@
 #include <aclmlcm/lcmt_mode_request.hpp>
 #include <aclmlcm/lcmt_mode_transition.hpp>
 #include <aclmlcm/lcmt_robot_state.hpp>
+#include <aclmlcm/lcmt_signed_command.hpp>
 #include <cmath>
 #include <cstdio>
 #include <cstring>
+#include <filesystem>
 #include <lcm/lcm-cpp.hpp>
 #include <limits>
 #include <memory>
 
 #include "aclm/base/periodic_timer.h"
+#include "aclm/firmware/signed_command.h"
 
 namespace aclm::firmware {
 namespace {
@@ -231,6 +236,121 @@ TEST_F(TelemetryTest, GoalThatNothingActsOnIsNotAckedAccepted) {
   EXPECT_NE(std::strstr(reinterpret_cast<const char*>(inbox_.acks[1].text), "does not follow goals"), nullptr);
   GoalCommand out;
   EXPECT_EQ(slots_->goals.Pop(&out), base::RtStatus::kEmpty);
+}
+
+// Issue 13, authenticated commands over LCM: with require_signed (--hal can), a movement
+// command without a MAC is refused and a stop without a key is accepted; signed commands are
+// acted on once, a replay and a wrong key are refused, and a signed stop with a bad MAC is
+// still a stop.
+TEST_F(TelemetryTest, SignedCommandsAreVerifiedAndAStopNeedsNoKey) {
+  const std::filesystem::path dir =
+      std::filesystem::temp_directory_path() / ("aclm_telemetry_auth_" + std::to_string(::getpid()));
+  std::filesystem::remove_all(dir);
+  std::filesystem::create_directories(dir);
+  const std::string key_file = (dir / "team.key").string();
+  std::string error;
+  ASSERT_TRUE(CreateCommandKey(key_file, &error)) << error;
+  CommandKey key;
+  ASSERT_TRUE(LoadCommandKey(key_file, &key, &error)) << error;
+  CommandKey wrong = key;
+  wrong.bytes[0] ^= 0x80;
+  config_.key_file = key_file;
+  config_.require_signed = true;
+  config_.limits.min_interval = 0.0;  // the rate limit is not what this test is about
+  TelemetryService service(config_, slots_.get());
+  ASSERT_TRUE(service.Start(&error)) << error;
+  slots_->goal_state.store(TelemetrySlots::kGoalsReady);
+  lcm::LCM tx(TestUrl());
+  auto send_signed = [&](const SignedCommand& c) {
+    aclmlcm::lcmt_signed_command msg{};
+    ToLcm(c, &msg);
+    ASSERT_EQ(tx.publish(kChannelSignedCommand, &msg), 0);
+    Drain(10);
+  };
+  ModeCommand stand{WallMicros(), 5, -1, static_cast<int>(OperatorRequest::kStand)};
+
+  // 0: an unsigned stand is refused.
+  aclmlcm::lcmt_mode_request plain{};
+  plain.utime = stand.utime;
+  plain.seq = 5;
+  plain.robot = -1;
+  plain.request = static_cast<std::int8_t>(OperatorRequest::kStand);
+  ASSERT_EQ(tx.publish(kChannelModeRequest, &plain), 0);
+  Drain(10);
+  // 1: an unsigned stop, from a sender with no key, is accepted.
+  plain.seq = 6;
+  plain.request = static_cast<std::int8_t>(OperatorRequest::kStop);
+  ASSERT_EQ(tx.publish(kChannelModeRequest, &plain), 0);
+  Drain(10);
+  // 2: the signed stand is accepted; 3: the same message again is a replay.
+  SignedCommand c;
+  ASSERT_TRUE(MakeSignedMode(key, "op@laptop", stand, &c));
+  send_signed(c);
+  send_signed(c);
+  // 4: signed with the wrong key.
+  stand.seq = 7;
+  ASSERT_TRUE(MakeSignedMode(wrong, "op@laptop", stand, &c));
+  send_signed(c);
+  // 5: a signed goal is accepted and queued.
+  GoalCommand g;
+  g.utime = WallMicros();
+  g.seq = 8;
+  g.position[0] = 1.0;
+  g.position[2] = 0.8;
+  ASSERT_TRUE(MakeSignedGoal(key, "op@laptop", g, &c));
+  send_signed(c);
+  // 6: a stop with a broken MAC is still a stop.
+  ModeCommand stop{WallMicros(), 9, -1, static_cast<int>(OperatorRequest::kStop)};
+  ASSERT_TRUE(MakeSignedMode(wrong, "stranger", stop, &c));
+  send_signed(c);
+  service.Stop();
+
+  ASSERT_EQ(inbox_.acks.size(), 7u);
+  auto text = [&](int i) { return std::string(reinterpret_cast<const char*>(inbox_.acks[static_cast<std::size_t>(i)].text)); };
+  auto reason = [&](int i) { return static_cast<CommandRefusal>(inbox_.acks[static_cast<std::size_t>(i)].reason); };
+  EXPECT_EQ(reason(0), CommandRefusal::kUnauthenticated) << text(0);
+  EXPECT_TRUE(inbox_.acks[1].accepted) << text(1);
+  EXPECT_TRUE(inbox_.acks[2].accepted) << text(2);
+  EXPECT_EQ(reason(3), CommandRefusal::kDuplicate) << text(3);
+  EXPECT_EQ(reason(4), CommandRefusal::kBadMac) << text(4);
+  EXPECT_TRUE(inbox_.acks[5].accepted) << text(5);
+  EXPECT_EQ(inbox_.acks[5].command_type, 1);
+  EXPECT_TRUE(inbox_.acks[6].accepted) << text(6);
+  EXPECT_EQ(service.counters().auth_failures.load(), 2u);
+  // What reached the control side: stop (1), stand (2), stop (6); the goal (5).
+  int stands = 0, stops = 0;
+  ModeCommand m;
+  while (slots_->mode_requests.Pop(&m) == base::RtStatus::kOk) {
+    stands += m.request == static_cast<int>(OperatorRequest::kStand) ? 1 : 0;
+    stops += m.request == static_cast<int>(OperatorRequest::kStop) ? 1 : 0;
+  }
+  EXPECT_EQ(stands, 1);
+  EXPECT_EQ(stops, 2);
+  GoalCommand out;
+  ASSERT_EQ(slots_->goals.Pop(&out), base::RtStatus::kOk);
+  EXPECT_EQ(out.seq, 8);
+  EXPECT_DOUBLE_EQ(out.position[0], 1.0);
+  EXPECT_EQ(slots_->goals.Pop(&out), base::RtStatus::kEmpty);
+  std::filesystem::remove_all(dir);
+}
+
+// A key file that others may read stops the service from starting (and so `aclm run --hal
+// can`, which refuses to run without its command channel).
+TEST(Telemetry, KeyFileReadableByOthersIsAStartError) {
+  const std::string key_file =
+      (std::filesystem::temp_directory_path() / ("aclm_open_key_" + std::to_string(::getpid()))).string();
+  std::filesystem::remove(key_file);
+  std::string error;
+  ASSERT_TRUE(CreateCommandKey(key_file, &error)) << error;
+  ASSERT_EQ(::chmod(key_file.c_str(), 0644), 0);
+  TelemetrySlots slots;
+  TelemetryConfig config;
+  config.lcm_url = "memq://";
+  config.key_file = key_file;
+  TelemetryService service(config, &slots);
+  EXPECT_FALSE(service.Start(&error));
+  EXPECT_NE(error.find("0644"), std::string::npos) << error;
+  std::filesystem::remove(key_file);
 }
 
 }  // namespace

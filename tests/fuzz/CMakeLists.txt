@@ -22,6 +22,9 @@ set(aclm_fuzz_seeds_command_validation "")
 set(aclm_fuzz_seeds_can_config ${PROJECT_SOURCE_DIR}/firmware/config/can/b1-z1.toml)
 file(GLOB aclm_fuzz_seeds_scenario_config ${PROJECT_SOURCE_DIR}/firmware/config/scenarios/*.toml)
 
+# LCM's generated decoders write doubles through int64_t pointers (firmware/CMakeLists.txt):
+# the harness that decodes them is compiled without the strict-aliasing assumption.
+set_source_files_properties(command_validation_fuzz.cc PROPERTIES COMPILE_OPTIONS -fno-strict-aliasing)
 foreach(name IN ITEMS mit_codec can_config scenario_config command_validation)
   set(target fuzz_${name})
   add_executable(${target} ${name}_fuzz.cc ${aclm_fuzz_sources_${name}})

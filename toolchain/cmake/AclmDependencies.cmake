@@ -15,6 +15,13 @@ if(NOT ACLM_CROSS_SUBSET)
   add_library(aclm_lcm INTERFACE)
   target_include_directories(aclm_lcm SYSTEM INTERFACE ${LCM_INCLUDE_DIR})
   target_link_libraries(aclm_lcm INTERFACE ${LCM_LIBRARY})
+
+  # libsodium (libsodium-dev): crypto_auth of operator commands (command_auth.h).
+  find_path(SODIUM_INCLUDE_DIR sodium.h REQUIRED)
+  find_library(SODIUM_LIBRARY sodium REQUIRED)
+  add_library(aclm_sodium INTERFACE)
+  target_include_directories(aclm_sodium SYSTEM INTERFACE ${SODIUM_INCLUDE_DIR})
+  target_link_libraries(aclm_sodium INTERFACE ${SODIUM_LIBRARY})
 endif()
 
 if(ACLM_BUILD_TESTS)

@@ -32,6 +32,7 @@
 #include "aclm/control/robot_model.h"
 #include "aclm/control/wbc.h"
 #include "aclm/firmware/can_config.h"
+#include "aclm/firmware/command_policy.h"
 #include "aclm/firmware/config.h"
 #include "aclm/firmware/ground_truth.h"
 #include "aclm/firmware/mpc_plan_source.h"
@@ -1787,6 +1788,7 @@ int TeamRuntime::Run(RunResult* result) {
     tc.rate_hz = scenario_.scenario.telemetry.rate_hz;
     tc.robots = robots_;  // the command validator's team size (a stop for robot R−1 is valid)
     tc.loops = static_cast<int>(kMpcLoopId) + 1;
+    ApplyCommandPolicy(scenario_.scenario.commands, !sim_, o_.insecure_commands, &tc);
     telemetry_ = std::make_unique<TelemetryService>(tc, slots_.get());
     std::string error;
     if (!telemetry_->Start(&error)) {

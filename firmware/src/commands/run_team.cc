@@ -54,6 +54,9 @@ aclm::firmware::RunFn SetupRunTeam(CLI::App& cmd) {
   cmd.add_flag("--auto-rearm", o->auto_rearm,
                "after a fault and an operator reset, sequence the team back to carry by itself (off: stand/carry "
                "need an operator request)");
+  cmd.add_flag("--insecure-commands", o->insecure_commands,
+               "--hal can: accept goal/stand/carry/reset over LCM without a MAC (any host on the LAN can "
+               "move the robots; printed loudly)");
   cmd.add_option("--mpc-stop-after", o->mpc_stop_after, "drill: the MPC stops publishing after S seconds");
   cmd.add_option("--nan-drill-at", o->nan_drill_at, "drill: robot 0's WBC output carries a NaN from S seconds on");
   cmd.add_flag("--histograms", o->print_histograms, "print latency histograms in the summary");

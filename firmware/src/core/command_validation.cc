@@ -22,6 +22,10 @@ const char* ToString(CommandRefusal r) noexcept {
     case CommandRefusal::kQueueFull: return "queue full";
     case CommandRefusal::kDecodeFailed: return "does not decode";
     case CommandRefusal::kIgnored: return "not acted on";
+    case CommandRefusal::kBadMac: return "MAC does not verify";
+    case CommandRefusal::kUnauthenticated: return "not authenticated";
+    case CommandRefusal::kBadSender: return "bad sender";
+    case CommandRefusal::kNotPersisted: return "sequence not stored";
   }
   return "unknown";
 }
@@ -39,10 +43,17 @@ __attribute__((format(printf, 2, 3))) ValidationResult Refuse(CommandRefusal r, 
 }
 }  // namespace
 
-ValidationResult CommandValidator::RateAndOrder(KindState* k, std::int64_t seq,
-                                                double now_s) noexcept {
+ValidationResult CommandValidator::RateAndOrder(KindState* k, std::int64_t seq, double now_s,
+                                                bool check_order) noexcept {
   if (seq < 1 || seq > kMaxCommandSeq) {
     return Refuse(CommandRefusal::kBadSequence, "seq %lld outside [1, 2^53]", static_cast<long long>(seq));
+  }
+  if (!check_order) {
+    if (k->any && now_s - k->last_time < limits_.min_interval) {
+      return Refuse(CommandRefusal::kRateLimited, "%.3f s after the last accepted command (min %.3f s)",
+                    now_s - k->last_time, limits_.min_interval);
+    }
+    return {};
   }
   if (k->any && seq <= k->last_seq) {
     return Refuse(CommandRefusal::kDuplicate, "seq %lld is not newer than %lld",
@@ -76,7 +87,7 @@ void CommandValidator::Unaccept(bool goal) noexcept {
 }
 
 ValidationResult CommandValidator::ValidateGoal(const GoalCommand& g, double now_s, std::int64_t wall_utime,
-                                                double current_yaw) noexcept {
+                                                double current_yaw, bool authenticated) noexcept {
   static const char* kAxis[3] = {"x", "y", "z"};
   for (int i = 0; i < 3; ++i) {
     if (!std::isfinite(g.position[i])) {
@@ -103,15 +114,16 @@ ValidationResult CommandValidator::ValidateGoal(const GoalCommand& g, double now
   }
   ValidationResult r = Fresh(g.utime, wall_utime);
   if (!r.ok()) return r;
-  r = RateAndOrder(&goal_, g.seq, now_s);
+  r = RateAndOrder(&goal_, g.seq, now_s, !authenticated);
   if (!r.ok()) return r;
   goal_before_ = goal_;
-  goal_ = {true, now_s, g.seq};
+  // A signed command leaves the unsigned senders' order where it was.
+  goal_ = {true, now_s, authenticated ? goal_.last_seq : g.seq};
   return r;
 }
 
 ValidationResult CommandValidator::ValidateMode(const ModeCommand& m, double now_s,
-                                                std::int64_t wall_utime) noexcept {
+                                                std::int64_t wall_utime, bool authenticated) noexcept {
   if (m.robot < -1 || m.robot >= limits_.robots) {
     return Refuse(CommandRefusal::kUnknownRobot, "robot %d is not in the team (0..%d, or -1)",
                   m.robot, limits_.robots - 1);
@@ -131,10 +143,10 @@ ValidationResult CommandValidator::ValidateMode(const ModeCommand& m, double now
   if (m.request == static_cast<int>(OperatorRequest::kStop)) return {};
   ValidationResult r = Fresh(m.utime, wall_utime);
   if (!r.ok()) return r;
-  r = RateAndOrder(&mode_, m.seq, now_s);
+  r = RateAndOrder(&mode_, m.seq, now_s, !authenticated);
   if (!r.ok()) return r;
   mode_before_ = mode_;
-  mode_ = {true, now_s, m.seq};
+  mode_ = {true, now_s, authenticated ? mode_.last_seq : m.seq};
   return {};
 }
 

@@ -245,6 +245,16 @@ ScenarioConfig ParseScenario(TomlTable root) {
     }
     t.Finish();
   }
+  if (root.Has("commands")) {
+    TomlTable c = root.Table("commands");
+    s.commands.key_file = c.String("key_file", "");
+    s.commands.sequence_file = c.String("sequence_file", "");
+    s.commands.window_s = c.Number("window_s", 0.1, 60.0, s.commands.window_s);
+    if (s.commands.key_file.empty() && !s.commands.sequence_file.empty()) {
+      c.Fail("sequence_file", "is set without a key_file (the sequences belong to a key)");
+    }
+    c.Finish();
+  }
   root.Finish();
   return s;
 }

@@ -15,10 +15,12 @@
 #include <aclmlcm/lcmt_mode_request.hpp>
 #include <aclmlcm/lcmt_mode_transition.hpp>
 #include <aclmlcm/lcmt_robot_state.hpp>
+#include <aclmlcm/lcmt_signed_command.hpp>
 #include <aclmlcm/lcmt_team_plan_summary.hpp>
 
 #include "aclm/base/periodic_timer.h"
 #include "aclm/base/thread_setup.h"
+#include "aclm/firmware/signed_command.h"
 
 namespace aclm::firmware {
 
@@ -81,6 +83,15 @@ struct TelemetryService::Handler {
     for (int i = 0; i < 3; ++i) g.position[i] = msg.position[i];
     g.yaw = msg.yaw;
     g.max_speed = msg.max_speed;
+    if (self->config_.require_signed) {
+      Refuse(1, g.seq, CommandRefusal::kUnauthenticated,
+             "goal without a MAC: send it signed (aclm command goal) or run with --insecure-commands");
+      return;
+    }
+    HandleGoal(g, false);
+  }
+
+  void HandleGoal(const GoalCommand& g, bool authenticated) {
     const double now = static_cast<double>(base::MonotonicNowNs()) * 1e-9;
     const int goal_state = self->slots_->goal_state.load(std::memory_order_acquire);
     if (goal_state != TelemetrySlots::kGoalsReady) {
@@ -91,8 +102,8 @@ struct TelemetryService::Handler {
                  : "no plan computed yet: send the goal again once ACLM_PLAN is published");
       return;
     }
-    const ValidationResult r = self->validator_.ValidateGoal(g, now, WallMicros(),
-                                                             self->payload_yaw_.load(std::memory_order_relaxed));
+    const ValidationResult r = self->validator_.ValidateGoal(
+        g, now, WallMicros(), self->payload_yaw_.load(std::memory_order_relaxed), authenticated);
     if (r.ok() && self->slots_->goals.Push(g) != base::RtStatus::kOk) {
       self->validator_.Unaccept(true);  // dropped: its seq may be sent again
       Refuse(1, g.seq, CommandRefusal::kQueueFull, "goal queue full: dropped, send it again");
@@ -111,8 +122,17 @@ struct TelemetryService::Handler {
       return;
     }
     ModeCommand m{msg.utime, msg.seq, msg.robot, msg.request};
+    if (self->config_.require_signed && m.request != static_cast<int>(OperatorRequest::kStop)) {
+      Refuse(2, m.seq, CommandRefusal::kUnauthenticated,
+             "mode request without a MAC: only a stop is accepted unsigned (aclm command, or --insecure-commands)");
+      return;
+    }
+    HandleMode(m, false);
+  }
+
+  void HandleMode(const ModeCommand& m, bool authenticated) {
     const double now = static_cast<double>(base::MonotonicNowNs()) * 1e-9;
-    const ValidationResult r = self->validator_.ValidateMode(m, now, WallMicros());
+    const ValidationResult r = self->validator_.ValidateMode(m, now, WallMicros(), authenticated);
     if (!r.ok()) {
       self->counters_.commands_refused.fetch_add(1);
       Ack(m.seq, 2, r);
@@ -127,6 +147,52 @@ struct TelemetryService::Handler {
     }
     Ack(m.seq, 2, r);
   }
+
+  // ACLM_SIGNED_COMMAND: a stop inside is a stop (from anyone, MAC or not); anything else
+  // is acted on only when CommandAuthenticator accepts the envelope.
+  void OnSigned(const lcm::ReceiveBuffer* rbuf, const std::string&) {
+    self->counters_.commands_received.fetch_add(1);
+    aclmlcm::lcmt_signed_command msg;
+    if (msg.decode(rbuf->data, 0, static_cast<int>(rbuf->data_size)) < 0) {
+      self->counters_.decode_failures.fetch_add(1);
+      Refuse(2, -1, CommandRefusal::kDecodeFailed, "signed command does not decode as lcmt_signed_command");
+      return;
+    }
+    SignedCommand c;
+    FromLcm(msg, &c);
+    GoalCommand g;
+    ModeCommand m;
+    const bool is_goal = c.kind == kSignedGoal && DecodeSignedGoal(c, &g);
+    const bool is_mode = !is_goal && c.kind == kSignedMode && DecodeSignedMode(c, &m);
+    const std::int8_t type = c.kind == kSignedGoal ? 1 : 2;
+    if (!is_goal && !is_mode) {
+      self->counters_.decode_failures.fetch_add(1);
+      Refuse(type, c.seq, CommandRefusal::kDecodeFailed,
+             "signed command: payload is not its kind's message, or its utime/seq differ from the envelope's");
+      return;
+    }
+    if (is_mode && m.request == static_cast<int>(OperatorRequest::kStop)) {
+      HandleMode(m, true);  // a stop is never refused for its MAC
+      return;
+    }
+    if (!self->auth_) {
+      self->counters_.auth_failures.fetch_add(1);
+      Refuse(type, c.seq, CommandRefusal::kBadMac, "signed command, but this controller has no key ([commands] key_file)");
+      return;
+    }
+    const ValidationResult a = self->auth_->Authenticate(c, WallMicros());
+    if (!a.ok()) {
+      self->counters_.auth_failures.fetch_add(1);
+      self->counters_.commands_refused.fetch_add(1);
+      Ack(c.seq, type, a);
+      return;
+    }
+    if (is_goal) {
+      HandleGoal(g, true);
+    } else {
+      HandleMode(m, true);
+    }
+  }
 };
 
 TelemetryService::TelemetryService(const TelemetryConfig& config, TelemetrySlots* slots)
@@ -135,6 +201,14 @@ TelemetryService::TelemetryService(const TelemetryConfig& config, TelemetrySlots
 TelemetryService::~TelemetryService() { Stop(); }
 
 bool TelemetryService::Start(std::string* error) {
+  if (!config_.key_file.empty()) {
+    auth_ = std::make_unique<CommandAuthenticator>();
+    const std::string seq_file = config_.sequence_file.empty() ? config_.key_file + ".seq" : config_.sequence_file;
+    if (!auth_->Open(config_.key_file, seq_file, config_.auth, error)) {
+      auth_.reset();
+      return false;
+    }
+  }
   lcm_pub_ = std::make_unique<lcm::LCM>(config_.lcm_url);
   lcm_sub_ = std::make_unique<lcm::LCM>(config_.lcm_url);
   if (!lcm_pub_->good() || !lcm_sub_->good()) {
@@ -146,6 +220,7 @@ bool TelemetryService::Start(std::string* error) {
   handler_ = std::make_unique<Handler>(Handler{this});
   lcm_sub_->subscribe(kChannelGoal, &Handler::OnGoal, handler_.get());
   lcm_sub_->subscribe(kChannelModeRequest, &Handler::OnModeRequest, handler_.get());
+  lcm_sub_->subscribe(kChannelSignedCommand, &Handler::OnSigned, handler_.get());
   running_.store(true);
   telemetry_thread_ = std::thread([this] { TelemetryLoop(); });
   command_thread_ = std::thread([this] { CommandLoop(); });

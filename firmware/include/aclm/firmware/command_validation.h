@@ -25,6 +25,10 @@ enum class CommandRefusal : std::int8_t {
   kQueueFull = 11,        // valid, but the control side's queue was full: dropped, not acted on
   kDecodeFailed = 12,     // the bytes do not decode as the channel's LCM type
   kIgnored = 13,          // valid, but the plan source cannot act on it (no goal support, no plan yet)
+  kBadMac = 14,           // signed, but the MAC does not verify with the team's key (command_auth.h)
+  kUnauthenticated = 15,  // a movement command without a MAC where one is required (--hal can)
+  kBadSender = 16,        // signed with a sender name that is not valid, or too many senders
+  kNotPersisted = 17,     // signed and valid, but its seq could not be stored: not acted on
 };
 const char* ToString(CommandRefusal r) noexcept;
 
@@ -75,9 +79,13 @@ class CommandValidator {
   explicit CommandValidator(const CommandLimits& limits) noexcept : limits_(limits) {}
   // `now_s`: receive time on the run's clock (rate limit); `wall_utime`: the controller's
   // CLOCK_REALTIME in µs (freshness of utime); `current_yaw`: the payload's yaw now.
+  // `authenticated`: the command arrived signed and CommandAuthenticator has checked its seq
+  // per sender, so the order rule here (one order per kind, whoever sent it) is skipped; the
+  // value checks, the rate limit and utime still apply.
   ValidationResult ValidateGoal(const GoalCommand& g, double now_s, std::int64_t wall_utime,
-                                double current_yaw) noexcept;
-  ValidationResult ValidateMode(const ModeCommand& m, double now_s, std::int64_t wall_utime) noexcept;
+                                double current_yaw, bool authenticated = false) noexcept;
+  ValidationResult ValidateMode(const ModeCommand& m, double now_s, std::int64_t wall_utime,
+                                bool authenticated = false) noexcept;
   // Stops the order state from advancing for a command validated but then not acted on
   // (queue full): the next command may reuse its seq.
   void Unaccept(bool goal) noexcept;
@@ -88,7 +96,7 @@ class CommandValidator {
     double last_time = 0.0;
     std::int64_t last_seq = 0;
   };
-  ValidationResult RateAndOrder(KindState* k, std::int64_t seq, double now_s) noexcept;
+  ValidationResult RateAndOrder(KindState* k, std::int64_t seq, double now_s, bool check_order) noexcept;
   ValidationResult Fresh(std::int64_t utime, std::int64_t wall_utime) const noexcept;
 
   CommandLimits limits_;

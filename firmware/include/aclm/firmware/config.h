@@ -119,6 +119,14 @@ struct TelemetrySettings {
   double rate_hz = 100;            // publish rate of the telemetry thread
 };
 
+// [commands] — authenticated operator commands (command_auth.h, docs/reliability.md). The
+// paths are used as written (absolute, or relative to the working directory).
+struct CommandSettings {
+  std::string key_file;        // the team's key (64 hex digits, mode 0600); "" = none
+  std::string sequence_file;   // the controller's per-sender seqs; "" → key_file + ".seq"
+  double window_s = 5.0;       // |utime − the controller's clock| allowed for a signed command
+};
+
 // scenarios/<name>.toml — a whole run: team, payload, terrain, goal, durations.
 struct ScenarioConfig {
   std::string name;
@@ -140,6 +148,7 @@ struct ScenarioConfig {
   GaitConfig gait;
   SafetySettings safety;
   TelemetrySettings telemetry;
+  CommandSettings commands;
 };
 
 // Where configuration files are found, in order: the directories given with --config-dir,

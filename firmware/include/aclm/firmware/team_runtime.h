@@ -97,6 +97,8 @@ struct RunOptions {
   // After a fault (and an operator reset), sequence the team back to carry by itself. Off:
   // a reset brings the robot to damping, and stand/carry need an operator request.
   bool auto_rearm = false;
+  // --hal can: accept movement commands without a MAC (command_policy.h; printed loudly).
+  bool insecure_commands = false;
   // Drill: the MPC stops publishing plans after this many seconds of run time (< 0: never).
   double mpc_stop_after = -1.0;
   // Drill: from this run time on, robot 0's WBC output carries a NaN (< 0: never).

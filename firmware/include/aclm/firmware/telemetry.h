@@ -16,6 +16,7 @@
 
 #include "aclm/base/spsc_ring.h"
 #include "aclm/base/triple_buffer.h"
+#include "aclm/firmware/command_auth.h"
 #include "aclm/firmware/command_validation.h"
 #include "aclm/firmware/safety.h"
 #include "aclm/hal/types.h"
@@ -72,6 +73,7 @@ struct TelemetryCounters {
   std::atomic<std::uint64_t> commands_received{0};
   std::atomic<std::uint64_t> commands_refused{0};
   std::atomic<std::uint64_t> decode_failures{0};
+  std::atomic<std::uint64_t> auth_failures{0};  // signed commands refused by CommandAuthenticator
 };
 
 // The slots between RT producers and the telemetry thread. Create once at start-up.
@@ -103,6 +105,14 @@ struct TelemetryConfig {
   int robots = 2;
   int loops = 0;  // loop slots in use (0..kMaxLoops)
   CommandLimits limits;  // limits.robots is replaced by `robots` (the team's size)
+  // Authenticated commands (command_auth.h, docs/reliability.md): with a key file, signed
+  // commands on ACLM_SIGNED_COMMAND are verified; without one they are refused.
+  std::string key_file;
+  std::string sequence_file;  // the controller's per-sender seqs ("" → key_file + ".seq")
+  CommandAuthSettings auth;
+  // Movement commands (everything but stop) without a MAC are refused (--hal can, unless
+  // --insecure-commands). A stop is accepted from anyone, signed or not.
+  bool require_signed = false;
 };
 
 // Owns the LCM instance and the two non-RT threads.
@@ -142,6 +152,7 @@ class TelemetryService {
   std::array<std::int64_t, kMaxLoops> loop_seq_{};
   std::int64_t plan_seq_ = 0, transition_seq_ = 0, ack_seq_ = 0;
   CommandValidator validator_;
+  std::unique_ptr<CommandAuthenticator> auth_;  // null: no key file
 
   struct Handler;
   std::unique_ptr<Handler> handler_;
