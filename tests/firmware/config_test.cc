@@ -216,6 +216,22 @@ TEST(Config, ScenarioNameMustBeAPlainIdentifierAndSpeedPositive) {
   EXPECT_EQ(ParseScenario(ok.Root()).name, "two-robots_v1.2");
 }
 
+// Issue 13, authenticated commands: the scenario's [commands] table names the key file.
+TEST(Config, CommandsTableNamesTheKeyAndItsSequenceFile) {
+  const std::string base = kMinimalScenario;
+  TomlDocument none = TomlDocument::Parse(base, "test.toml");
+  EXPECT_EQ(ParseScenario(none.Root()).commands.key_file, "");
+  TomlDocument ok = TomlDocument::Parse(
+      base + "\n[commands]\nkey_file = \"/etc/aclm/team.key\"\nwindow_s = 2.5\n", "test.toml");
+  const ScenarioConfig s = ParseScenario(ok.Root());
+  EXPECT_EQ(s.commands.key_file, "/etc/aclm/team.key");
+  EXPECT_EQ(s.commands.sequence_file, "");
+  EXPECT_DOUBLE_EQ(s.commands.window_s, 2.5);
+  ExpectError(base + "\n[commands]\nsequence_file = \"/x.seq\"\n", ParseScenario, {"sequence_file", "without a key_file"});
+  ExpectError(base + "\n[commands]\nkey_file = \"/k\"\nwindow_s = 0\n", ParseScenario, {"window_s"});
+  ExpectError(base + "\n[commands]\nkey = \"/k\"\n", ParseScenario, {"key"});
+}
+
 // Issue 13: a robot's `mjcf` is a model file name found next to the binary, never a path.
 TEST(Config, RobotMjcfIsAFileNameNotAPath) {
   ExpectError(Replace(kRobot, "name = \"r\"", "name = \"r\"\nmjcf = \"/etc/passwd\""), ParseRobot,
