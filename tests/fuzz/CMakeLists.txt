@@ -17,7 +17,10 @@ set(aclm_fuzz_sources_can_config ${aclm_fuzz_core}/can_config.cc ${aclm_fuzz_cor
     ${PROJECT_SOURCE_DIR}/hal/can/src/bus_map.cc)
 set(aclm_fuzz_sources_scenario_config ${aclm_fuzz_core}/config.cc ${aclm_fuzz_core}/toml_reader.cc)
 set(aclm_fuzz_sources_command_validation ${aclm_fuzz_core}/command_validation.cc)
+set(aclm_fuzz_sources_can_backend ${PROJECT_SOURCE_DIR}/hal/can/src/can_backend.cc)
+set(aclm_fuzz_libs_can_backend aclm_motor_emulator_core)
 set(aclm_fuzz_seeds_mit_codec "")
+set(aclm_fuzz_seeds_can_backend "")
 set(aclm_fuzz_seeds_command_validation "")
 set(aclm_fuzz_seeds_can_config ${PROJECT_SOURCE_DIR}/firmware/config/can/b1-z1.toml)
 file(GLOB aclm_fuzz_seeds_scenario_config ${PROJECT_SOURCE_DIR}/firmware/config/scenarios/*.toml)
@@ -25,11 +28,12 @@ file(GLOB aclm_fuzz_seeds_scenario_config ${PROJECT_SOURCE_DIR}/firmware/config/
 # LCM's generated decoders write doubles through int64_t pointers (firmware/CMakeLists.txt):
 # the harness that decodes them is compiled without the strict-aliasing assumption.
 set_source_files_properties(command_validation_fuzz.cc PROPERTIES COMPILE_OPTIONS -fno-strict-aliasing)
-foreach(name IN ITEMS mit_codec can_config scenario_config command_validation)
+foreach(name IN ITEMS mit_codec can_config scenario_config command_validation can_backend)
   set(target fuzz_${name})
   add_executable(${target} ${name}_fuzz.cc ${aclm_fuzz_sources_${name}})
   target_include_directories(${target} PRIVATE ${PROJECT_SOURCE_DIR}/firmware/include)
-  target_link_libraries(${target} PRIVATE aclm_hal_can aclm_lcm_types tomlplusplus::tomlplusplus aclm_warnings)
+  target_link_libraries(${target} PRIVATE aclm_hal_can aclm_lcm_types tomlplusplus::tomlplusplus ${aclm_fuzz_libs_${name}}
+                        aclm_warnings)
   file(GLOB seeds ${CMAKE_CURRENT_SOURCE_DIR}/corpus/${name}/*)
   if(ACLM_FUZZ)
     target_compile_options(${target} PRIVATE -fsanitize=fuzzer,address,undefined -fno-sanitize-recover=all)
