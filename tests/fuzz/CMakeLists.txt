@@ -2,9 +2,9 @@
 # corpus in corpus/<name>/. In every build the harness is linked with replay_main.cc and
 # ctest replays the corpus (plus the shipped config files) through it. Configured with clang
 # and -DACLM_FUZZ=ON, the harness links libFuzzer instead and ctest fuzzes each for a bounded
-# time (ACLM_FUZZ_SECONDS, 30 s each, the four ≤ 2.5 min).
+# time (ACLM_FUZZ_SECONDS, 25 s each, the seven ≤ 3 min).
 option(ACLM_FUZZ "Link the fuzz harnesses with libFuzzer (clang only)" OFF)
-set(ACLM_FUZZ_SECONDS 30 CACHE STRING "Seconds each fuzz harness runs under ctest (ACLM_FUZZ)")
+set(ACLM_FUZZ_SECONDS 25 CACHE STRING "Seconds each fuzz harness runs under ctest (ACLM_FUZZ)")
 if(ACLM_FUZZ AND NOT CMAKE_CXX_COMPILER_ID STREQUAL "Clang")
   message(FATAL_ERROR "ACLM_FUZZ=ON needs clang (CC=clang-14 CXX=clang++-14, tests/fuzz/README)")
 endif()
@@ -19,7 +19,14 @@ set(aclm_fuzz_sources_scenario_config ${aclm_fuzz_core}/config.cc ${aclm_fuzz_co
 set(aclm_fuzz_sources_command_validation ${aclm_fuzz_core}/command_validation.cc)
 set(aclm_fuzz_sources_can_backend ${PROJECT_SOURCE_DIR}/hal/can/src/can_backend.cc)
 set(aclm_fuzz_libs_can_backend aclm_motor_emulator_core)
+set(aclm_fuzz_sources_estimator ${PROJECT_SOURCE_DIR}/control/src/estimation/state_estimator.cc
+    ${PROJECT_SOURCE_DIR}/control/src/estimation/base_kf.cc ${PROJECT_SOURCE_DIR}/control/src/estimation/contact_detector.cc)
+set(aclm_fuzz_libs_estimator aclm_control)
+set(aclm_fuzz_sources_mpc_plan_source ${PROJECT_SOURCE_DIR}/firmware/src/app/mpc_plan_source.cc)
+set(aclm_fuzz_libs_mpc_plan_source aclm_firmware)
 set(aclm_fuzz_seeds_mit_codec "")
+set(aclm_fuzz_seeds_mpc_plan_source "")
+set(aclm_fuzz_seeds_estimator "")
 set(aclm_fuzz_seeds_can_backend "")
 set(aclm_fuzz_seeds_command_validation "")
 set(aclm_fuzz_seeds_can_config ${PROJECT_SOURCE_DIR}/firmware/config/can/b1-z1.toml)
@@ -28,12 +35,14 @@ file(GLOB aclm_fuzz_seeds_scenario_config ${PROJECT_SOURCE_DIR}/firmware/config/
 # LCM's generated decoders write doubles through int64_t pointers (firmware/CMakeLists.txt):
 # the harness that decodes them is compiled without the strict-aliasing assumption.
 set_source_files_properties(command_validation_fuzz.cc PROPERTIES COMPILE_OPTIONS -fno-strict-aliasing)
-foreach(name IN ITEMS mit_codec can_config scenario_config command_validation can_backend)
+foreach(name IN ITEMS mit_codec can_config scenario_config command_validation can_backend estimator mpc_plan_source)
   set(target fuzz_${name})
   add_executable(${target} ${name}_fuzz.cc ${aclm_fuzz_sources_${name}})
   target_include_directories(${target} PRIVATE ${PROJECT_SOURCE_DIR}/firmware/include)
   target_link_libraries(${target} PRIVATE aclm_hal_can aclm_lcm_types tomlplusplus::tomlplusplus ${aclm_fuzz_libs_${name}}
                         aclm_warnings)
+  target_compile_definitions(${target} PRIVATE ACLM_FUZZ_ROBOT_MJCF="${PROJECT_SOURCE_DIR}/sim_hal/models/b1_z1.xml"
+                             ACLM_FUZZ_CONFIG_DIR="${PROJECT_SOURCE_DIR}/firmware/config")
   file(GLOB seeds ${CMAKE_CURRENT_SOURCE_DIR}/corpus/${name}/*)
   if(ACLM_FUZZ)
     target_compile_options(${target} PRIVATE -fsanitize=fuzzer,address,undefined -fno-sanitize-recover=all)
