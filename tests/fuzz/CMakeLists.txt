@@ -2,9 +2,9 @@
 # corpus in corpus/<name>/. In every build the harness is linked with replay_main.cc and
 # ctest replays the corpus (plus the shipped config files) through it. Configured with clang
 # and -DACLM_FUZZ=ON, the harness links libFuzzer instead and ctest fuzzes each for a bounded
-# time (ACLM_FUZZ_SECONDS, 25 s each, the seven ≤ 3 min).
+# time (ACLM_FUZZ_SECONDS, 22 s each, the eight ≤ 3 min).
 option(ACLM_FUZZ "Link the fuzz harnesses with libFuzzer (clang only)" OFF)
-set(ACLM_FUZZ_SECONDS 25 CACHE STRING "Seconds each fuzz harness runs under ctest (ACLM_FUZZ)")
+set(ACLM_FUZZ_SECONDS 22 CACHE STRING "Seconds each fuzz harness runs under ctest (ACLM_FUZZ)")
 if(ACLM_FUZZ AND NOT CMAKE_CXX_COMPILER_ID STREQUAL "Clang")
   message(FATAL_ERROR "ACLM_FUZZ=ON needs clang (CC=clang-14 CXX=clang++-14, tests/fuzz/README)")
 endif()
@@ -24,7 +24,11 @@ set(aclm_fuzz_sources_estimator ${PROJECT_SOURCE_DIR}/control/src/estimation/sta
 set(aclm_fuzz_libs_estimator aclm_control)
 set(aclm_fuzz_sources_mpc_plan_source ${PROJECT_SOURCE_DIR}/firmware/src/app/mpc_plan_source.cc)
 set(aclm_fuzz_libs_mpc_plan_source aclm_firmware)
+set(aclm_fuzz_sources_signed_command ${aclm_fuzz_core}/signed_command.cc ${aclm_fuzz_core}/command_auth.cc
+    ${aclm_fuzz_core}/command_validation.cc)
+set(aclm_fuzz_libs_signed_command aclm_sodium)
 set(aclm_fuzz_seeds_mit_codec "")
+set(aclm_fuzz_seeds_signed_command "")
 set(aclm_fuzz_seeds_mpc_plan_source "")
 set(aclm_fuzz_seeds_estimator "")
 set(aclm_fuzz_seeds_can_backend "")
@@ -34,8 +38,10 @@ file(GLOB aclm_fuzz_seeds_scenario_config ${PROJECT_SOURCE_DIR}/firmware/config/
 
 # LCM's generated decoders write doubles through int64_t pointers (firmware/CMakeLists.txt):
 # the harness that decodes them is compiled without the strict-aliasing assumption.
-set_source_files_properties(command_validation_fuzz.cc PROPERTIES COMPILE_OPTIONS -fno-strict-aliasing)
-foreach(name IN ITEMS mit_codec can_config scenario_config command_validation can_backend estimator mpc_plan_source)
+set_source_files_properties(command_validation_fuzz.cc signed_command_fuzz.cc ${aclm_fuzz_core}/signed_command.cc
+                            PROPERTIES COMPILE_OPTIONS -fno-strict-aliasing)
+foreach(name IN ITEMS mit_codec can_config scenario_config command_validation can_backend estimator mpc_plan_source
+                     signed_command)
   set(target fuzz_${name})
   add_executable(${target} ${name}_fuzz.cc ${aclm_fuzz_sources_${name}})
   target_include_directories(${target} PRIVATE ${PROJECT_SOURCE_DIR}/firmware/include)
