@@ -25,6 +25,7 @@
 #include "aclm/base/check.h"
 #include "aclm/hal/can/can_backend.h"
 #include "aclm/sim_hal/motor_emulator.h"
+#include "fuzz_bytes.h"
 #include "fuzz_check.h"
 
 namespace {
@@ -32,20 +33,7 @@ namespace {
 namespace hcan = ::aclm::hal::can;
 namespace hal = ::aclm::hal;
 
-class Bytes {
- public:
-  Bytes(const std::uint8_t* p, std::size_t n) : p_(p), n_(n) {}
-  bool empty() const { return i_ >= n_; }
-  std::uint8_t U8() { return i_ < n_ ? p_[i_++] : 0; }
-  std::uint16_t U16() { return static_cast<std::uint16_t>(U8() | (U8() << 8)); }
-  double Unit() { return static_cast<double>(U8()) / 255.0; }  // 0..1
-  double Signed(double scale) { return (2.0 * Unit() - 1.0) * scale; }
-
- private:
-  const std::uint8_t* p_;
-  std::size_t n_;
-  std::size_t i_ = 0;
-};
+using ::aclm::fuzz::Bytes;
 
 void OnDemand(const char* expr, const char* what, const char* file, int line) {
   std::fprintf(stderr, "fuzz property failed: ACLM_DEMAND fired: %s (%s) at %s:%d\n", expr, what, file, line);

@@ -18,6 +18,7 @@
 #include <string>
 
 #include "aclm/control/estimation/state_estimator.h"
+#include "fuzz_bytes.h"
 #include "fuzz_check.h"
 
 namespace {
@@ -25,18 +26,7 @@ namespace {
 namespace est = ::aclm::control::estimation;
 namespace hal = ::aclm::hal;
 
-class Bytes {
- public:
-  Bytes(const std::uint8_t* p, std::size_t n) : p_(p), n_(n) {}
-  bool empty() const { return i_ >= n_; }
-  std::uint8_t U8() { return i_ < n_ ? p_[i_++] : 0; }
-  double Signed(double scale) { return (2.0 * U8() / 255.0 - 1.0) * scale; }
-
- private:
-  const std::uint8_t* p_;
-  std::size_t n_;
-  std::size_t i_ = 0;
-};
+using ::aclm::fuzz::Bytes;
 
 struct World {
   std::unique_ptr<est::StateEstimator> estimator;

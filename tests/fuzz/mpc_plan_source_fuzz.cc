@@ -17,6 +17,7 @@
 #include <string>
 
 #include "aclm/firmware/mpc_plan_source.h"
+#include "fuzz_bytes.h"
 #include "fuzz_check.h"
 
 namespace {
@@ -25,19 +26,7 @@ using namespace ::aclm::firmware;
 namespace planning = ::aclm::planning;
 namespace control = ::aclm::control;
 
-class Bytes {
- public:
-  Bytes(const std::uint8_t* p, std::size_t n) : p_(p), n_(n) {}
-  bool empty() const { return i_ >= n_; }
-  std::uint8_t U8() { return i_ < n_ ? p_[i_++] : 0; }
-  double Unit() { return U8() / 255.0; }
-  double Signed(double scale) { return (2.0 * Unit() - 1.0) * scale; }
-
- private:
-  const std::uint8_t* p_;
-  std::size_t n_;
-  std::size_t i_ = 0;
-};
+using ::aclm::fuzz::Bytes;
 
 struct World {
   std::unique_ptr<PlanSource> source;
