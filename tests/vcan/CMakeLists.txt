@@ -54,6 +54,12 @@ if(TARGET aclm AND TARGET aclm-motor-emulator)
     COMMAND sh ${CMAKE_CURRENT_SOURCE_DIR}/scripts/run_can_sim.sh $<TARGET_FILE:aclm>
             $<TARGET_FILE:aclm-motor-emulator> ${PROJECT_SOURCE_DIR}/firmware/config 1 2
     FILES ${PROJECT_SOURCE_DIR}/firmware/config ${PROJECT_SOURCE_DIR}/sim_hal/models)
+  # Issue 13: a failed ACLM_DEMAND in `aclm run --hal can` (a hung MPC under the lockstep
+  # timeout) damps every motor before the process aborts (candump sees the damping frames).
+  aclm_vcan_test(NAME run_can_safe_stop TIMEOUT 200
+    COMMAND sh ${CMAKE_CURRENT_SOURCE_DIR}/scripts/run_can_safe_stop.sh $<TARGET_FILE:aclm>
+            $<TARGET_FILE:aclm-motor-emulator> ${PROJECT_SOURCE_DIR}/firmware/config
+    FILES ${PROJECT_SOURCE_DIR}/firmware/config ${PROJECT_SOURCE_DIR}/sim_hal/models)
 endif()
 
 aclm_vcan_finalize()

@@ -59,6 +59,13 @@ aclm::firmware::RunFn SetupRunTeam(CLI::App& cmd) {
                "move the robots; printed loudly)");
   cmd.add_option("--mpc-stop-after", o->mpc_stop_after, "drill: the MPC stops publishing after S seconds");
   cmd.add_option("--nan-drill-at", o->nan_drill_at, "drill: robot 0's WBC output carries a NaN from S seconds on");
+  cmd.add_option("--drill-hang-mpc-at", o->hooks.stall_mpc_after_s,
+                 "drill (--clock sim): the MPC solve never returns from S seconds on (the lockstep timeout ends the "
+                 "run in the safe stop)");
+  cmd.add_option("--lockstep-timeout", o->lockstep_timeout_s,
+                 "--clock sim: a lockstep wait longer than S wall seconds is a hung loop (ACLM_DEMAND, the safe stop)")
+      ->check(CLI::Range(0.001, 1e6))
+      ->capture_default_str();
   cmd.add_flag("--histograms", o->print_histograms, "print latency histograms in the summary");
   cmd.add_flag("--quiet", o->quiet, "no progress or summary");
   auto memory = std::make_shared<int>(0);
