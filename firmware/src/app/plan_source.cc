@@ -92,7 +92,7 @@ bool ObservationFinite(const PlanObservation& obs) noexcept {
   for (int i = 0; i < robots; ++i) {
     const ObservedRobot& r = obs.robot[static_cast<std::size_t>(i)];
     if (!Finite(r.p_WB) || !Finite(r.ypr) || !Finite(r.v_WB) || !Finite(r.p_WCom) || !Finite(r.v_WCom) ||
-        !Finite(r.p_WHand)) {
+        !Finite(r.p_WHand) || !Finite(r.R_WHand)) {  // R_WHand: the payload's orientation estimate
       return false;
     }
     for (const auto& f : r.p_WFoot) {
