@@ -41,3 +41,12 @@ if(ACLM_RELEASE_BUILD AND NOT ACLM_CROSS_SUBSET)
 endif()
 # Where the SIGTERM test finds the binary (the build tree's aclm).
 target_compile_definitions(runtime_tests PRIVATE ACLM_EXE_PATH="$<TARGET_FILE:aclm>")
+
+# The state hash (docs/runtime.md): two `aclm run --clock sim --hash` processes of the
+# default scenario with one seed agree, another seed differs. Its log line is the value a
+# refactoring of the runtime is checked against.
+add_test(NAME cli.run_state_hash_repeatable
+         COMMAND ${CMAKE_COMMAND} -DCMD=$<TARGET_FILE:aclm> -DCONFIG_DIR=${PROJECT_SOURCE_DIR}/firmware/config
+                 -DSCENARIO=two-robots-flat-box -DDURATION=3 -DSEED=3
+                 -P ${CMAKE_CURRENT_SOURCE_DIR}/expect_state_hash.cmake)
+set_tests_properties(cli.run_state_hash_repeatable PROPERTIES LABELS sim TIMEOUT 300)

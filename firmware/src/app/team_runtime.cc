@@ -2091,6 +2091,7 @@ void TeamRuntime::Summarize(RunResult* r) {
               static_cast<long long>(r->wbc_iterations[0]), static_cast<long long>(r->plans_published),
               mpc_->source ? mpc_->source->name() : "-", r->stopped_by_signal ? ", stopped by signal" : "");
   if (sim_status_ != sim_hal::SimStatus::kOk) std::printf("  simulator fault: %s\n", sim_hal::ToString(sim_status_));
+  if (sim_) std::printf("  state hash: %016llx\n", static_cast<unsigned long long>(r->trace_hash));
   if (has_payload_) {
     std::printf("  goal: payload at (%.3f, %.3f, %.3f) yaw %.3f; goal error %.3f m, %.2f deg\n", payload_final_[0],
                 payload_final_[1], payload_final_[2], payload_final_[5], r->goal_pos_err, r->goal_yaw_err * 180.0 / M_PI);

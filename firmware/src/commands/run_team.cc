@@ -58,9 +58,13 @@ aclm::firmware::RunFn SetupRunTeam(CLI::App& cmd) {
   cmd.add_option("--nan-drill-at", o->nan_drill_at, "drill: robot 0's WBC output carries a NaN from S seconds on");
   cmd.add_flag("--histograms", o->print_histograms, "print latency histograms in the summary");
   cmd.add_flag("--quiet", o->quiet, "no progress or summary");
+  auto hash = std::make_shared<bool>(false);
+  cmd.add_flag("--hash", *hash,
+               "print the run's state hash (sim: FNV-1a over every control period's simulator state) as "
+               "'state_hash=<16 hex digits>', also with --quiet");
   auto memory = std::make_shared<int>(0);
   cmd.add_option("--memory-budget", *memory, "print the static memory budget for R robots and exit");
-  return [o, memory, no_outputs] {
+  return [o, memory, no_outputs, hash] {
     // The main job's outputs: with the simulated HAL and none of --log/--render/--plot given,
     // the CSV, the rendered final state and the plot go to the working directory.
     if (o->hal == "sim" && !*no_outputs && o->log.empty() && o->render.empty() && o->plot.empty()) {
@@ -77,7 +81,15 @@ aclm::firmware::RunFn SetupRunTeam(CLI::App& cmd) {
       std::printf("%-45s %10zu\n", "total (listed components)", total);
       return 0;
     }
-    return aclm::firmware::RunTeam(*o);
+    aclm::firmware::RunResult result;
+    const int rc = aclm::firmware::RunTeam(*o, &result);
+    // Printed whatever the exit code once the simulator stepped (two runs that both fault
+    // must still match); never for a run that ended in set-up.
+    if (*hash && o->hal == "sim" && result.stepper_steps > 0) {
+      std::printf("state_hash=%016llx\n", static_cast<unsigned long long>(result.trace_hash));
+      std::fflush(stdout);
+    }
+    return rc;
   };
 }
 
