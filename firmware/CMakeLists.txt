@@ -27,9 +27,10 @@ endif()
 target_compile_definitions(aclm_firmware_core PRIVATE
   ACLM_BUILD_TYPE="${CMAKE_BUILD_TYPE}" ACLM_GIT_REVISION="${aclm_git_rev}" ACLM_MARCH="${ACLM_MARCH}")
 
-# aclm_firmware (src/app/): the integration — RT loops, plan hand-off, telemetry, estimator
-# wiring — on top of every library.
-file(GLOB_RECURSE aclm_firmware_app_sources CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/src/app/*.cc)
+# aclm_firmware (src/app/, src/runtime/): the integration — the runtime's parts (RT loops,
+# plan hand-off, telemetry, estimator wiring; docs/runtime.md) — on top of every library.
+file(GLOB_RECURSE aclm_firmware_app_sources CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/src/app/*.cc
+     ${CMAKE_CURRENT_SOURCE_DIR}/src/runtime/*.cc)
 if(aclm_firmware_app_sources)
   add_library(aclm_firmware STATIC ${aclm_firmware_app_sources})
   set(aclm_firmware_scope PUBLIC)

@@ -39,6 +39,7 @@
 #include "aclm/firmware/output_path.h"
 #include "aclm/firmware/plan_source.h"
 #include "aclm/firmware/planner_setup.h"
+#include "aclm/firmware/runtime/can_team.h"
 #include "aclm/firmware/scene_setup.h"
 #include "aclm/firmware/telemetry.h"
 #include "aclm/firmware/tool_script.h"
@@ -84,14 +85,6 @@ struct SignalScope {
     sigaction(SIGTERM, &old_term, nullptr);
     sigaction(SIGUSR1, &old_usr1, nullptr);
   }
-};
-
-// Unregisters the CAN safe-stop targets (InstallCanSafeStop) when the run ends.
-struct CanSafeStopScope {
-  CanSafeStopScope() = default;
-  CanSafeStopScope(const CanSafeStopScope&) = delete;
-  CanSafeStopScope& operator=(const CanSafeStopScope&) = delete;
-  ~CanSafeStopScope() { hal::can::InstallCanSafeStop(nullptr, 0); }
 };
 
 // ---- records between threads ---------------------------------------------------------------
@@ -213,8 +206,7 @@ struct RobotLoop {
   int index = 0;
   hal::RobotHal* hal = nullptr;
   std::unique_ptr<sim_hal::SimRobotHal> sim_hal;
-  std::unique_ptr<hal::can::LockstepCanClock> can_lockstep_clock;  // --hal can --clock sim
-  std::unique_ptr<hal::can::CanRobotHal> can_hal;
+  hal::can::CanRobotHal* can_hal = nullptr;  // --hal can: the same backend as `hal` (CanTeam owns it)
   std::unique_ptr<control::Wbc> wbc;
   std::unique_ptr<est::StateEstimator> estimator;
 
@@ -296,103 +288,6 @@ std::uint64_t FoldHash(std::uint64_t h, std::uint64_t v) {
   return h;
 }
 
-// ---- CAN set-up ----------------------------------------------------------------------------
-// CAN lockstep clock (--hal can --clock sim): its start, and how long a wait for replies may
-// take in wall time before the simulated time jumps to the bus deadline (a missing reply).
-// Generous, because a reply that comes late in wall time is on time in simulated time: qemu
-// with one virtual CPU shared by aclm's threads and the emulator process needs several ms.
-constexpr std::int64_t kCanLockstepStartNs = 1'000'000'000;
-constexpr std::int64_t kCanLockstepGraceNs = 250'000'000;
-// A peer silent this long in wall time is treated as absent (waits no longer block).
-constexpr std::int64_t kCanLockstepAbsentNs = 2'000'000'000;
-
-// Every robot's CAN config: --can-config "a" (one for all, interfaces renumbered per robot) or
-// "a,b,…" (one per robot); --can-interfaces replaces every robot's names in order. No
-// interface may serve two robots.
-bool LoadTeamCanConfigs(const RunOptions& o, int robots, std::vector<hal::can::CanBackendConfig>* out,
-                        std::string* error) {
-  out->clear();
-  try {
-    const std::vector<std::string> names = SplitInterfaceList(o.can_config);
-    if (names.size() != 1 && static_cast<int>(names.size()) != robots) {
-      *error = "--can-config '" + o.can_config + "': " + std::to_string(names.size()) +
-               " CAN configs for " + std::to_string(robots) + " robots (give one, or one per robot)";
-      return false;
-    }
-    const ConfigSearchPath search = ConfigSearchPath::ForThisProcess(o.config_dirs);
-    for (int i = 0; i < robots; ++i) {
-      std::string path = names.size() == 1 ? names[0] : names[static_cast<std::size_t>(i)];
-      if (path.find('/') == std::string::npos && path.find(".toml") == std::string::npos) {
-        path = search.Find("can", path);
-      }
-      out->push_back(LoadCanConfig(path));
-      if (names.size() == 1 && o.can_interfaces.empty()) RenumberCanInterfacesForRobot(&out->back().map, i);
-    }
-    if (!o.can_interfaces.empty()) {
-      const std::vector<std::string> all = SplitInterfaceList(o.can_interfaces);
-      std::size_t need = 0;
-      for (const hal::can::CanBackendConfig& c : *out) need += c.map.buses.size();
-      if (all.size() != need) {
-        *error = "--can-interfaces: " + std::to_string(all.size()) + " interfaces given, the " +
-                 std::to_string(robots) + " robot(s) have " + std::to_string(need) + " buses in all";
-        return false;
-      }
-      std::size_t k = 0;
-      for (hal::can::CanBackendConfig& c : *out) {
-        const std::vector<std::string> mine(all.begin() + static_cast<std::ptrdiff_t>(k),
-                                            all.begin() + static_cast<std::ptrdiff_t>(k + c.map.buses.size()));
-        k += c.map.buses.size();
-        OverrideCanInterfaces(&c.map, mine);
-      }
-    }
-    std::vector<hal::can::BusMap> maps;
-    for (const hal::can::CanBackendConfig& c : *out) maps.push_back(c.map);
-    CheckDistinctCanInterfaces(maps);
-  } catch (const std::exception& e) {
-    *error = std::string("--can-config: ") + e.what();
-    return false;
-  }
-  return true;
-}
-
-CanRobotSummary SummarizeCan(const hal::can::CanRobotHal& h, const hal::can::LockstepCanClock* clock) {
-  CanRobotSummary s;
-  const hal::can::CanCounters& c = h.counters();
-  s.valid = true;
-  s.motors = h.motor_count();
-  s.buses = h.bus_count();
-  s.ticks = c.ticks;
-  for (int b = 0; b < h.bus_count(); ++b) {
-    const hal::can::CanBusCounters& bc = c.bus[static_cast<std::size_t>(b)];
-    s.tx_frames += bc.tx_frames;
-    s.tx_failures += bc.tx_enobufs + bc.tx_errors;
-    s.rx_frames += bc.rx_frames;
-    s.late += bc.rx_late;
-    s.duplicate += bc.rx_duplicate;
-    s.wrong_length += bc.rx_wrong_length;
-    s.unknown_id += bc.rx_unknown_id;
-    s.bad_frame += bc.rx_bad_frame;
-    s.deadline_misses += bc.deadline_misses;
-    s.error_frames += bc.error_frames;
-    s.bus_off += bc.bus_off_events;
-  }
-  for (int m = 0; m < h.motor_count(); ++m) {
-    s.replies += c.motor[static_cast<std::size_t>(m)].replies;
-    s.missing += c.motor[static_cast<std::size_t>(m)].missing;
-  }
-  s.damping_entries = c.damping_entries;
-  s.handshakes = c.handshakes;
-  s.handshake_timeouts = c.handshake_timeouts;
-  s.invalid_commands = c.invalid_commands;
-  s.imu_samples = c.imu_samples;
-  s.imu_missing = c.imu_missing;
-  s.grace_expiries = clock != nullptr ? clock->grace_expiries() : 0;
-  s.fault_motor = c.fault_motor;
-  s.fault_reason = c.fault_reason != nullptr ? c.fault_reason : "";
-  std::replace(s.fault_reason.begin(), s.fault_reason.end(), ' ', '_');  // one key=value token
-  return s;
-}
-
 // ---- the runtime ---------------------------------------------------------------------------
 class TeamRuntime {
  public:
@@ -471,8 +366,7 @@ class TeamRuntime {
   ResolvedScenario scenario_;
   sim_hal::SceneSpec spec_;
   std::unique_ptr<sim_hal::SimWorld> world_;
-  hal::can::MonotonicCanClock can_clock_;
-  std::vector<hal::can::CanBackendConfig> can_configs_;  // one per robot (--hal can)
+  std::unique_ptr<CanTeam> can_team_;  // --hal can: every robot's buses and clocks
   std::int64_t origin_ns_ = 0;  // run time = HAL stamp − origin (CAN: the newest first reading)
   base::CompletionCounter cycle_done_;  // CAN lockstep: every wbc-i has written → stepper
   std::vector<std::unique_ptr<RobotLoop>> robot_;
@@ -615,20 +509,23 @@ int TeamRuntime::Setup() {
 
   if (!sim_) {
     std::string can_error;
-    if (!LoadTeamCanConfigs(o_, robots_, &can_configs_, &can_error)) {
+    std::vector<hal::can::CanBackendConfig> can_configs;
+    if (!LoadTeamCanConfigs(CanTeamConfig{o_.can_config, o_.can_interfaces, o_.config_dirs}, robots_, &can_configs,
+                            &can_error)) {
       std::fprintf(stderr, "aclm: %s\n", can_error.c_str());
       return kExitFailure;
     }
-    // The runtime owns the stop sequence (damping first, then exit frames). The damping
-    // command of the state machine uses robot 0's setting (one value for the team).
-    for (hal::can::CanBackendConfig& c : can_configs_) c.exit_on_signal = false;
-    damping_kd_ = can_configs_[0].damping_kd;
+    // The runtime owns the stop sequence (damping first, then exit frames: CanTeam turns the
+    // backends' own exit-on-signal off). The damping command of the state machine uses robot
+    // 0's setting (one value for the team).
+    can_team_ = std::make_unique<CanTeam>(std::move(can_configs));
+    damping_kd_ = can_team_->config(0).damping_kd;
     // The WBC period is the buses' control rate; one rate for the team (one lockstep).
-    const double rate = can_configs_[0].map.control_rate_hz;
-    for (std::size_t i = 1; i < can_configs_.size(); ++i) {
-      if (can_configs_[i].map.control_rate_hz != rate) {
-        std::fprintf(stderr, "aclm: --can-config: robot %zu's control_rate_hz %g differs from robot 0's %g\n", i,
-                     can_configs_[i].map.control_rate_hz, rate);
+    const double rate = can_team_->config(0).map.control_rate_hz;
+    for (int i = 1; i < can_team_->robots(); ++i) {
+      if (can_team_->config(i).map.control_rate_hz != rate) {
+        std::fprintf(stderr, "aclm: --can-config: robot %d's control_rate_hz %g differs from robot 0's %g\n", i,
+                     can_team_->config(i).map.control_rate_hz, rate);
         return kExitFailure;
       }
     }
@@ -1500,7 +1397,7 @@ void TeamRuntime::CanStepperThread(int thread_index) {
     const std::int64_t stop_at = stop_at_ns_.load(std::memory_order_acquire);
     const bool last = (t_ns + period_ns_ >= end_ns_ && stop_requested_ns_ < 0) || stop_at >= 0;
     t_ns += period_ns_;
-    for (auto& L : robot_) L->can_lockstep_clock->AdvanceTo(origin_ns_ + t_ns);
+    can_team_->AdvanceTo(origin_ns_ + t_ns);
     ++stepper_->steps;
     if (last) stop_.store(true, std::memory_order_release);
     cycle_done_.Reset(static_cast<std::uint32_t>(robots_));
@@ -1798,23 +1695,17 @@ int TeamRuntime::Run(RunResult* result) {
 
   // CAN: open the buses and hand the motors over (motor mode) only now.
   if (!sim_) {
+    std::string error;
+    if (!can_team_->Open(lockstep_, CanLockstepSettings{}, &error)) {
+      std::fprintf(stderr, "aclm: --hal can: %s\n", error.c_str());
+      abort_.store(true);
+      gate_.Signal();
+      for (std::thread& t : threads_) t.join();
+      return kExitFailure;
+    }
     for (auto& L : robot_) {
-      std::string error;
-      hal::can::CanClock* clock = &can_clock_;
-      if (lockstep_) {
-        L->can_lockstep_clock = std::make_unique<hal::can::LockstepCanClock>(
-            kCanLockstepStartNs, kCanLockstepGraceNs, kCanLockstepAbsentNs);
-        clock = L->can_lockstep_clock.get();
-      }
-      L->can_hal = hal::can::CanRobotHal::OpenSocketCan(can_configs_[static_cast<std::size_t>(L->index)], clock, &error);
-      if (!L->can_hal) {
-        std::fprintf(stderr, "aclm: --hal can: robot %d: %s\n", L->index, error.c_str());
-        abort_.store(true);
-        gate_.Signal();
-        for (std::thread& t : threads_) t.join();
-        return kExitFailure;
-      }
-      L->hal = L->can_hal.get();
+      L->can_hal = can_team_->hal(L->index);
+      L->hal = L->can_hal;
     }
   }
   for (auto& L : robot_) {
@@ -1830,23 +1721,24 @@ int TeamRuntime::Run(RunResult* result) {
   }
   // A failed ACLM_DEMAND from now on damps every CAN motor before the process ends (the
   // registration is undone when Run returns, before the backends are destroyed).
-  CanSafeStopScope safe_stop;
-  if (!sim_) {
-    std::array<hal::can::CanRobotHal*, hal::kMaxRobots> hals{};
-    for (auto& L : robot_) hals[static_cast<std::size_t>(L->index)] = L->can_hal.get();
-    hal::can::InstallCanSafeStop(hals.data(), robots_);
-  }
+  struct SafeStopScope {
+    CanTeam* team;
+    ~SafeStopScope() {
+      if (team) team->ReleaseSafeStop();
+    }
+  } safe_stop{can_team_.get()};
+  if (can_team_) can_team_->InstallSafeStop();
   if (!sim_) {
     // The common start: the newest first reading (lockstep: every robot's clock moves there).
     std::int64_t start = std::numeric_limits<std::int64_t>::min();
     for (auto& L : robot_) {
       (void)L->hal->Read(&L->state);
       start = std::max(start, L->state.stamp_ns);
-      if (L->can_lockstep_clock) start = std::max(start, L->can_lockstep_clock->NowNs());
+      if (hal::can::LockstepCanClock* c = can_team_->lockstep_clock(L->index)) start = std::max(start, c->NowNs());
     }
     origin_ns_ = start;
     for (auto& L : robot_) {
-      if (L->can_lockstep_clock) L->can_lockstep_clock->AdvanceTo(start);
+      if (hal::can::LockstepCanClock* c = can_team_->lockstep_clock(L->index)) c->AdvanceTo(start);
       L->state.stamp_ns = 0;
       const sim_hal::RobotPlacement& pl = spec_.robots[static_cast<std::size_t>(L->index)];
       (void)L->estimator->Initialize(L->state, pl.x, pl.y, pl.ground_z + 0.04);
@@ -2018,7 +1910,7 @@ void TeamRuntime::Summarize(RunResult* r) {
     RobotSummary s = L->summary;
     s.base_err_mean = L->base_err_n > 0 ? L->base_err_sum / static_cast<double>(L->base_err_n) : 0.0;
     s.final_mode = safety_->mode(L->index);
-    if (L->can_hal) s.can = SummarizeCan(*L->can_hal, L->can_lockstep_clock.get());
+    if (can_team_) s.can = can_team_->Summary(L->index);
     for (const Transition& tr : transitions_) {
       if (tr.robot == L->index && (tr.to == Mode::kFault || tr.why == Trigger::kTeammateFault)) {
         s.last_fault = tr.reason.data();
