@@ -40,9 +40,10 @@
 #include "aclm/firmware/plan_source.h"
 #include "aclm/firmware/planner_setup.h"
 #include "aclm/firmware/runtime/can_team.h"
+#include "aclm/firmware/runtime/pose.h"
+#include "aclm/firmware/runtime/run_log.h"
 #include "aclm/firmware/scene_setup.h"
 #include "aclm/firmware/telemetry.h"
-#include "aclm/firmware/tool_script.h"
 #include "aclm/hal/can/can_backend.h"
 #include "aclm/hal/can/can_clock.h"
 #include "aclm/sim_hal/render.h"
@@ -53,8 +54,6 @@ namespace aclm::firmware {
 
 namespace {
 
-void WritePlot(const std::string& csv, const std::string& png, bool quiet);
-void WriteCsvHeader(std::FILE* f, int robots, bool payload);
 
 namespace est = control::estimation;
 
@@ -88,7 +87,6 @@ struct SignalScope {
 };
 
 // ---- records between threads ---------------------------------------------------------------
-constexpr std::size_t kLogRingCapacity = 4096;
 // Telemetry loop ids (lcmt_loop_timing.loop_id): wbc-<i> = i, mpc = 16.
 constexpr std::size_t kMpcLoopId = 16;
 static_assert(kMpcLoopId < static_cast<std::size_t>(kMaxLoops));
@@ -104,34 +102,6 @@ struct RobotPlanMsg {
   control::RobotPlan robot;
 };
 
-struct RobotLogRow {
-  std::int64_t cycle = 0;
-  double t = 0.0;
-  std::array<double, 6> truth{};     // x y z roll pitch yaw (sim; NaN on CAN)
-  std::array<double, 6> estimate{};  // x y z roll pitch yaw
-  std::int32_t mode = 0;
-  std::int32_t wbc_status = 0;
-  std::int32_t est_status = 0;
-  double base_err = 0, base_rot_err = 0;
-  std::array<double, hal::kFeet> foot_err{};
-  double hand_err = 0;
-  std::array<double, 6> wrench_plan{};  // f, τ ON the robot (reference)
-  std::array<double, 6> wrench_act{};   // achieved (weld, sim)
-  std::int64_t overruns = 0;
-  std::array<double, 4> payload_plan{};  // x y z yaw (planned at t)
-  std::array<std::array<double, 3>, hal::kFeet> foot{};  // foot centres, world (the WBC's model)
-  std::array<double, hal::kFeet> foot_ref_z{};            // WBC reference foot height
-  std::array<std::int8_t, hal::kFeet> stance{};          // WBC reference contact
-  double joint_margin = 0.0;                              // rad to the nearest joint limit (< 0: beyond)
-  std::int32_t margin_joint = -1;                         // which joint
-};
-
-struct PayloadLogRow {
-  std::int64_t cycle = 0;
-  double t = 0.0;
-  std::array<double, 6> pose{};  // x y z roll pitch yaw
-};
-
 enum WbcStage { kStageRead = 0, kStageEstimate, kStageWbc, kStageWrite, kStageCycle, kStageWake, kWbcStages };
 constexpr const char* kWbcStageNames[kWbcStages] = {"hal_read", "estimate", "wbc", "hal_write",
                                                     "compute", "wake_latency"};
@@ -141,17 +111,6 @@ constexpr const char* kMpcStageNames[kMpcStages] = {"solve", "payload", "robots"
 enum StepStage { kStepPhysics = 0, kStepWake, kStepStages };
 constexpr const char* kStepStageNames[kStepStages] = {"physics", "wake_latency"};
 
-std::array<double, 6> PoseOf(const std::array<double, 3>& p, const Eigen::Vector3d& ypr) {
-  return {p[0], p[1], p[2], ypr(2), ypr(1), ypr(0)};
-}
-Eigen::Vector3d YprOfQuat(const std::array<double, 4>& q) {
-  return control::RotationToYawPitchRoll(control::QuatToRotation(q));
-}
-double WrapPi(double a) {
-  while (a > M_PI) a -= 2.0 * M_PI;
-  while (a < -M_PI) a += 2.0 * M_PI;
-  return a;
-}
 bool AllFinite(const hal::RobotState& s) {
   for (const hal::JointState& j : s.joints) {
     if (!std::isfinite(j.q) || !std::isfinite(j.dq) || !std::isfinite(j.tau_est)) return false;
@@ -217,7 +176,7 @@ struct RobotLoop {
   std::atomic<std::uint8_t> mode{static_cast<std::uint8_t>(Mode::kBoot)};
   std::atomic<bool> hal_reset{false};  // supervisor → this loop: ResetFault + Activate
   std::atomic<double> progress_x{0.0}, progress_z{0.0};  // for the monitor's progress line
-  std::unique_ptr<base::SpscRing<RobotLogRow, kLogRingCapacity>> log;
+  RobotLogRing* log = nullptr;  // this loop → run log (RunLog owns the ring)
 
   // Thread-owned working state.
   std::unique_ptr<control::Plan> plan;  // this robot's slice at index `index`
@@ -292,9 +251,7 @@ std::uint64_t FoldHash(std::uint64_t h, std::uint64_t v) {
 class TeamRuntime {
  public:
   explicit TeamRuntime(const RunOptions& o) : o_(o) {}
-  ~TeamRuntime() {
-    if (csv_) std::fclose(csv_);  // a run that ended in set-up (the normal path closes it)
-  }
+  ~TeamRuntime() = default;
   TeamRuntime(const TeamRuntime&) = delete;
   TeamRuntime& operator=(const TeamRuntime&) = delete;
   int Run(RunResult* result);
@@ -346,10 +303,6 @@ class TeamRuntime {
     return t;
   }
   void Epilogue(int thread_index);
-  void DrainLogs(bool final_drain);
-  void DrainTransitions();
-  void AppendSeries(const std::array<RobotLogRow, hal::kMaxRobots>& rows, const PayloadLogRow& prow,
-                    double track_pos, double track_yaw);
 
   RunOptions o_;
   bool sim_ = true;
@@ -387,11 +340,8 @@ class TeamRuntime {
   int cpu_count_ = 0;
   std::unique_ptr<TelemetryService> telemetry_;
   base::SpscRing<Transition, 256> telemetry_transitions_;
-  base::SpscRing<Transition, 1024> log_transitions_;
-  std::unique_ptr<base::SpscRing<PayloadLogRow, kLogRingCapacity>> payload_log_;
-  std::FILE* csv_ = nullptr;
-  double joint_margin_min_ = std::numeric_limits<double>::infinity();  // rad, over carry cycles
-  std::vector<Transition> transitions_;
+  RunLog run_log_;  // main-thread owned; the loops push into its rings
+  PayloadLogRing* payload_log_ = nullptr;  // stepper → run log (sim HAL)
 
   // Threads and their hand-off.
   std::vector<std::thread> threads_;
@@ -410,12 +360,10 @@ class TeamRuntime {
   std::int64_t stop_requested_ns_ = -1;  // supervisor-owned
   RequestArbiter arbiter_{RequestArbiterSettings{}};  // supervisor-owned (set in Setup)
   bool stopped_on_fault_ = false;        // supervisor-owned (RunOptions::stop_on_fault)
-  RunSeries series_;                     // main-thread owned (DrainLogs), with record_series
   std::uint64_t hash_ = kFnvOffset;
   std::int64_t stepper_cycle_ = 0;
   std::atomic<bool> sim_fault_{false};
   sim_hal::SimStatus sim_status_ = sim_hal::SimStatus::kOk;
-  double payload_track_pos_max_ = 0, payload_track_yaw_max_ = 0;
   std::array<double, 6> payload_final_{};  // stepper-owned; read by main after the join
   std::atomic<double> payload_x_{0.0};     // for the progress line
 };
@@ -553,9 +501,6 @@ int TeamRuntime::Setup() {
     L->estimator = std::make_unique<est::StateEstimator>(std::move(est_model), est_params);
     L->plan = std::make_unique<control::Plan>();
     L->payload_share = payload_weight / robots_;
-    // The per-cycle rows feed the run's statistics (payload tracking vs plan) with or without
-    // a CSV log.
-    L->log = std::make_unique<base::SpscRing<RobotLogRow, kLogRingCapacity>>();
     if (sim_) {
       L->sim_hal = std::make_unique<sim_hal::SimRobotHal>(world_.get(), i);
       L->hal = L->sim_hal.get();
@@ -563,13 +508,11 @@ int TeamRuntime::Setup() {
     robot_.push_back(std::move(L));
   }
   sample_.mass = robot_mass;
-  if (sim_) payload_log_ = std::make_unique<base::SpscRing<PayloadLogRow, kLogRingCapacity>>();
   if (o_.record_series) {
     if (!sim_ || o_.log.empty()) {
       std::fprintf(stderr, "aclm: record_series needs --hal sim and a --log file (the series come from its rows)\n");
       return kExitUsage;
     }
-    series_.Reserve(static_cast<std::size_t>(end_ns_ / period_ns_) + 2);
   }
 
   // Initial state: estimator initialised at the scenario placement; nominal poses for the
@@ -617,15 +560,20 @@ int TeamRuntime::Setup() {
       return kExitFailure;
     }
   }
-  if (!o_.log.empty()) {
-    csv_ = std::fopen(o_.log.c_str(), "w");
-    if (!csv_) {
-      std::fprintf(stderr, "aclm: --log '%s' cannot be written: %s (refused before the motors are activated)\n",
-                   o_.log.c_str(), std::strerror(errno));
-      return kExitFailure;
-    }
-    WriteCsvHeader(csv_, robots_, has_payload_);
+  RunLogConfig lc;
+  lc.robots = robots_;
+  lc.payload = has_payload_;
+  lc.payload_ring = sim_;
+  lc.csv = o_.log;
+  lc.record_series = o_.record_series;
+  lc.series_periods = static_cast<std::size_t>(end_ns_ / period_ns_) + 2;
+  lc.quiet = o_.quiet;
+  if (!run_log_.Open(lc, &error)) {
+    std::fprintf(stderr, "aclm: %s (refused before the motors are activated)\n", error.c_str());
+    return kExitFailure;
   }
+  for (auto& L : robot_) L->log = run_log_.robot_rows(L->index);
+  payload_log_ = run_log_.payload_rows();
   return kExitOk;
 }
 
@@ -909,7 +857,7 @@ void TeamRuntime::Supervise(std::int64_t now_ns) noexcept {
   Transition tr;
   while (safety_->transitions().Pop(&tr) == base::RtStatus::kOk) {
     (void)telemetry_transitions_.Push(tr);
-    (void)log_transitions_.Push(tr);
+    (void)run_log_.transitions_ring()->Push(tr);
   }
   for (int i = 0; i < robots_; ++i) {
     robot_[static_cast<std::size_t>(i)]->mode.store(static_cast<std::uint8_t>(safety_->mode(i)),
@@ -1488,137 +1436,6 @@ void TeamRuntime::StepperThread(int thread_index) {
   Epilogue(thread_index);
 }
 
-// ---- log -----------------------------------------------------------------------------------
-void WriteCsvHeader(std::FILE* f, int robots, bool payload) {
-  std::fprintf(f, "t");
-  for (int i = 0; i < robots; ++i) {
-    std::fprintf(f,
-                 ",r%d_true_x,r%d_true_y,r%d_true_z,r%d_true_roll,r%d_true_pitch,r%d_true_yaw"
-                 ",r%d_est_x,r%d_est_y,r%d_est_z,r%d_est_roll,r%d_est_pitch,r%d_est_yaw"
-                 ",r%d_mode,r%d_wbc_status,r%d_est_status,r%d_base_err,r%d_base_rot_err",
-                 i, i, i, i, i, i, i, i, i, i, i, i, i, i, i, i, i);
-    for (int f2 = 0; f2 < hal::kFeet; ++f2) std::fprintf(f, ",r%d_foot%d_err", i, f2);
-    std::fprintf(f,
-                 ",r%d_hand_err,r%d_f_plan_x,r%d_f_plan_y,r%d_f_plan_z,r%d_tau_plan_x,r%d_tau_plan_y"
-                 ",r%d_tau_plan_z,r%d_f_act_x,r%d_f_act_y,r%d_f_act_z,r%d_tau_act_x,r%d_tau_act_y"
-                 ",r%d_tau_act_z,r%d_overruns",
-                 i, i, i, i, i, i, i, i, i, i, i, i, i, i);
-    for (int f2 = 0; f2 < hal::kFeet; ++f2) {
-      std::fprintf(f, ",r%d_foot%d_x,r%d_foot%d_y,r%d_foot%d_z,r%d_foot%d_ref_z,r%d_foot%d_stance", i, f2, i, f2, i,
-                   f2, i, f2, i, f2);
-    }
-    std::fprintf(f, ",r%d_joint_margin,r%d_margin_joint", i, i);
-  }
-  std::fprintf(f, ",payload_plan_x,payload_plan_y,payload_plan_z,payload_plan_yaw");
-  if (payload) std::fprintf(f, ",payload_x,payload_y,payload_z,payload_roll,payload_pitch,payload_yaw");
-  std::fprintf(f, "\n");
-}
-
-void TeamRuntime::DrainLogs(bool final_drain) {
-  // Merge one row per robot (and the payload's) per cycle, in cycle order.
-  for (;;) {
-    bool all = true;
-    for (auto& L : robot_) all = all && L->log->size() > 0;
-    if (has_payload_ && payload_log_) all = all && payload_log_->size() > 0;
-    if (!all) break;
-    std::array<RobotLogRow, hal::kMaxRobots> rows{};
-    for (auto& L : robot_) (void)L->log->Pop(&rows[static_cast<std::size_t>(L->index)]);
-    PayloadLogRow prow;
-    if (has_payload_ && payload_log_) (void)payload_log_->Pop(&prow);
-    // Payload tracking error against the plan (position, yaw).
-    double track_pos = std::nan(""), track_yaw = std::nan("");
-    if (has_payload_ && std::isfinite(rows[0].payload_plan[0])) {
-      const double dx = prow.pose[0] - rows[0].payload_plan[0];
-      const double dy = prow.pose[1] - rows[0].payload_plan[1];
-      const double dz = prow.pose[2] - rows[0].payload_plan[2];
-      track_pos = std::sqrt(dx * dx + dy * dy + dz * dz);
-      track_yaw = std::abs(WrapPi(prow.pose[5] - rows[0].payload_plan[3]));
-      payload_track_pos_max_ = std::max(payload_track_pos_max_, track_pos);
-      payload_track_yaw_max_ = std::max(payload_track_yaw_max_, track_yaw);
-    }
-    for (int i = 0; i < robots_; ++i) {
-      const RobotLogRow& r = rows[static_cast<std::size_t>(i)];
-      if (r.mode == static_cast<std::int32_t>(Mode::kCarry)) joint_margin_min_ = std::min(joint_margin_min_, r.joint_margin);
-    }
-    if (!csv_) continue;
-    std::fprintf(csv_, "%.4f", rows[0].t);
-    for (int i = 0; i < robots_; ++i) {
-      const RobotLogRow& r = rows[static_cast<std::size_t>(i)];
-      for (double v : r.truth) std::fprintf(csv_, ",%.5f", v);
-      for (double v : r.estimate) std::fprintf(csv_, ",%.5f", v);
-      std::fprintf(csv_, ",%s,%d,%d,%.5f,%.5f", ToString(static_cast<Mode>(r.mode)), r.wbc_status,
-                   r.est_status, r.base_err, r.base_rot_err);
-      for (double v : r.foot_err) std::fprintf(csv_, ",%.5f", v);
-      std::fprintf(csv_, ",%.5f", r.hand_err);
-      for (double v : r.wrench_plan) std::fprintf(csv_, ",%.3f", v);
-      for (double v : r.wrench_act) std::fprintf(csv_, ",%.3f", v);
-      std::fprintf(csv_, ",%lld", static_cast<long long>(r.overruns));
-      for (int f2 = 0; f2 < hal::kFeet; ++f2) {
-        const auto fi = static_cast<std::size_t>(f2);
-        std::fprintf(csv_, ",%.5f,%.5f,%.5f,%.5f,%d", r.foot[fi][0], r.foot[fi][1], r.foot[fi][2], r.foot_ref_z[fi],
-                     static_cast<int>(r.stance[fi]));
-      }
-      std::fprintf(csv_, ",%.4f,%d", r.joint_margin, r.margin_joint);
-    }
-    for (double v : rows[0].payload_plan) std::fprintf(csv_, ",%.5f", v);
-    if (has_payload_) {
-      for (double v : prow.pose) std::fprintf(csv_, ",%.5f", v);
-    }
-    std::fprintf(csv_, "\n");
-    if (o_.record_series) AppendSeries(rows, prow, track_pos, track_yaw);
-  }
-  (void)final_drain;
-}
-
-// One period of RunResult::series from the merged log rows (main thread, after the CSV row).
-void TeamRuntime::AppendSeries(const std::array<RobotLogRow, hal::kMaxRobots>& rows, const PayloadLogRow& prow,
-                               double track_pos, double track_yaw) {
-  RunSeries& s = series_;
-  s.t.push_back(rows[0].t);
-  s.track_pos.push_back(track_pos);
-  s.track_yaw.push_back(track_yaw);
-  const double nan = std::nan("");
-  s.payload_x.push_back(has_payload_ ? prow.pose[0] : nan);
-  s.payload_y.push_back(has_payload_ ? prow.pose[1] : nan);
-  s.payload_yaw.push_back(has_payload_ ? prow.pose[5] : nan);
-  double margin = nan;
-  std::int8_t robot = -1, joint = -1;
-  for (int i = 0; i < robots_; ++i) {
-    const RobotLogRow& r = rows[static_cast<std::size_t>(i)];
-    const Mode m = static_cast<Mode>(r.mode);
-    if (m != Mode::kReady && m != Mode::kCarry) continue;
-    if (r.margin_joint < 0 || !(std::isnan(margin) || r.joint_margin < margin)) continue;
-    margin = r.joint_margin;
-    robot = static_cast<std::int8_t>(i);
-    joint = static_cast<std::int8_t>(r.margin_joint);
-  }
-  s.joint_margin.push_back(margin);
-  s.margin_robot.push_back(robot);
-  s.margin_joint.push_back(joint);
-}
-
-// The run's plot from its CSV by the plot script installed next to the binary
-// (tools/firmware_run_plot.py, Debian's python3-matplotlib). After the loops: not RT.
-void WritePlot(const std::string& csv, const std::string& png, bool quiet) {
-  std::string error;
-  if (!RunToolScript("firmware_run_plot.py", {csv, png}, &error)) {
-    std::fprintf(stderr, "aclm: --plot: %s (plot skipped)\n", error.c_str());
-    return;
-  }
-  if (!quiet) std::printf("aclm: plotted %s\n", png.c_str());
-}
-
-void TeamRuntime::DrainTransitions() {
-  Transition tr;
-  while (log_transitions_.Pop(&tr) == base::RtStatus::kOk) {
-    transitions_.push_back(tr);
-    if (!o_.quiet) {
-      std::printf("  [%8.3f s] robot %d: %s -> %s (%s)\n", static_cast<double>(tr.t_ns) * 1e-9, tr.robot,
-                  ToString(tr.from), ToString(tr.to), tr.reason[0] != '\0' ? tr.reason.data() : ToString(tr.why));
-    }
-  }
-}
-
 // ---- the run -------------------------------------------------------------------------------
 int TeamRuntime::Run(RunResult* result) {
   SignalScope signals;
@@ -1837,8 +1654,8 @@ int TeamRuntime::Run(RunResult* result) {
   while (!stop_.load(std::memory_order_acquire)) {
     const timespec ts{0, 20'000'000};
     nanosleep(&ts, nullptr);
-    DrainTransitions();
-    DrainLogs(false);
+    run_log_.DrainTransitions();
+    run_log_.Drain();
     const std::int64_t now = now_ns_.load(std::memory_order_relaxed);
     if (!o_.quiet && now >= next_progress_ns) {
       next_progress_ns += 1'000'000'000;
@@ -1857,8 +1674,8 @@ int TeamRuntime::Run(RunResult* result) {
   mpc_->start.Signal();
   for (std::thread& t : threads_) t.join();
   threads_.clear();
-  DrainTransitions();
-  DrainLogs(true);
+  run_log_.DrainTransitions();
+  run_log_.Drain();
 
   // Motors: damping was commanded by the stop sequence; now leave motor mode.
   for (auto& L : robot_) {
@@ -1871,10 +1688,7 @@ int TeamRuntime::Run(RunResult* result) {
     telemetry_->PublishOnce(now_ns_.load());
     telemetry_->Stop();
   }
-  if (csv_) {
-    std::fclose(csv_);
-    csv_ = nullptr;
-  }
+  run_log_.CloseCsv();
   if (!o_.render.empty() && sim_) {
     sim_hal::RenderOptions ro;
     std::string error;
@@ -1884,7 +1698,7 @@ int TeamRuntime::Run(RunResult* result) {
       std::printf("aclm: rendered %s\n", o_.render.c_str());
     }
   }
-  if (!o_.plot.empty() && !o_.log.empty()) WritePlot(o_.log, o_.plot, o_.quiet);
+  if (!o_.plot.empty() && !o_.log.empty()) WriteRunPlot(o_.log, o_.plot, o_.quiet);
   RunResult local;
   RunResult* r = result ? result : &local;
   r->grants = grant_lines;
@@ -1904,14 +1718,14 @@ void TeamRuntime::Summarize(RunResult* r) {
   r->plans_published = plans_published_.load();
   r->stepper_steps = stepper_->steps;
   r->trace_hash = hash_;
-  r->transitions = transitions_;
+  r->transitions = run_log_.transitions();
   bool any_fault = false;
   for (auto& L : robot_) {
     RobotSummary s = L->summary;
     s.base_err_mean = L->base_err_n > 0 ? L->base_err_sum / static_cast<double>(L->base_err_n) : 0.0;
     s.final_mode = safety_->mode(L->index);
     if (can_team_) s.can = can_team_->Summary(L->index);
-    for (const Transition& tr : transitions_) {
+    for (const Transition& tr : run_log_.transitions()) {
       if (tr.robot == L->index && (tr.to == Mode::kFault || tr.why == Trigger::kTeammateFault)) {
         s.last_fault = tr.reason.data();
       }
@@ -1927,10 +1741,10 @@ void TeamRuntime::Summarize(RunResult* r) {
   }
   r->goal = goal_;
   r->goal_yaw = goal_yaw_;
-  r->payload_track_pos_max = payload_track_pos_max_;
-  if (o_.record_series) r->series = std::move(series_);
-  r->payload_track_yaw_max = payload_track_yaw_max_;
-  r->joint_margin_min = joint_margin_min_;
+  r->payload_track_pos_max = run_log_.stats().payload_track_pos_max;
+  if (o_.record_series) r->series = run_log_.TakeSeries();
+  r->payload_track_yaw_max = run_log_.stats().payload_track_yaw_max;
+  r->joint_margin_min = run_log_.stats().joint_margin_min;
   r->payload_final = payload_final_;
   if (telemetry_) {
     r->telemetry_published = static_cast<std::int64_t>(telemetry_->counters().published.load());

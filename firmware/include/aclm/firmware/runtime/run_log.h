@@ -1,0 +1,121 @@
+#pragma once
+// The run log of the runtime (docs/runtime.md): the per-cycle rows the RT loops hand over
+// (one RobotLogRow per robot per control period, one PayloadLogRow per period from the
+// stepper, every state-machine transition), merged in cycle order by the main thread into the
+// CSV (`--log`), the run statistics (payload tracking against the plan, joint margins), the
+// experiment series (RunOptions::record_series) and the printed transition lines.
+//
+// Hand-offs (named, single producer, single consumer): robot i's `wbc-i` pushes into
+// robot_rows(i); the stepper into payload_rows(); the supervisor into transitions(). The
+// main thread is the one consumer and owns everything else here (the FILE, the statistics,
+// the series). Push is RT-safe (no allocation, no lock); Drain allocates (the series) and
+// writes with stdio (main thread only).
+
+#include <cstdint>
+#include <cstdio>
+#include <limits>
+#include <memory>
+#include <string>
+#include <vector>
+
+#include "aclm/base/spsc_ring.h"
+#include "aclm/firmware/run_series.h"
+#include "aclm/firmware/safety.h"
+#include "aclm/hal/types.h"
+
+namespace aclm::firmware {
+
+inline constexpr std::size_t kLogRingCapacity = 4096;
+
+struct RobotLogRow {
+  std::int64_t cycle = 0;
+  double t = 0.0;
+  std::array<double, 6> truth{};     // x y z roll pitch yaw (sim; NaN on CAN)
+  std::array<double, 6> estimate{};  // x y z roll pitch yaw
+  std::int32_t mode = 0;
+  std::int32_t wbc_status = 0;
+  std::int32_t est_status = 0;
+  double base_err = 0, base_rot_err = 0;
+  std::array<double, hal::kFeet> foot_err{};
+  double hand_err = 0;
+  std::array<double, 6> wrench_plan{};  // f, τ ON the robot (reference)
+  std::array<double, 6> wrench_act{};   // achieved (weld, sim)
+  std::int64_t overruns = 0;
+  std::array<double, 4> payload_plan{};  // x y z yaw (planned at t)
+  std::array<std::array<double, 3>, hal::kFeet> foot{};  // foot centres, world (the WBC's model)
+  std::array<double, hal::kFeet> foot_ref_z{};            // WBC reference foot height
+  std::array<std::int8_t, hal::kFeet> stance{};          // WBC reference contact
+  double joint_margin = 0.0;                              // rad to the nearest joint limit (< 0: beyond)
+  std::int32_t margin_joint = -1;                         // which joint
+};
+
+struct PayloadLogRow {
+  std::int64_t cycle = 0;
+  double t = 0.0;
+  std::array<double, 6> pose{};  // x y z roll pitch yaw
+};
+
+using RobotLogRing = base::SpscRing<RobotLogRow, kLogRingCapacity>;
+using PayloadLogRing = base::SpscRing<PayloadLogRow, kLogRingCapacity>;
+using TransitionLogRing = base::SpscRing<Transition, 1024>;
+
+struct RunLogConfig {
+  int robots = 0;
+  bool payload = false;          // the stepper logs the payload's pose (sim HAL with a payload)
+  bool payload_ring = false;     // a payload ring exists (sim HAL)
+  std::string csv;               // --log path; "" → no CSV (the statistics still run)
+  bool record_series = false;    // fill the series (needs a CSV)
+  std::size_t series_periods = 0;  // reserved up front
+  bool quiet = false;            // no printed transition lines
+};
+
+// What the rows gave (main-thread owned; read after the last Drain).
+struct RunLogStats {
+  double payload_track_pos_max = 0.0, payload_track_yaw_max = 0.0;  // m, rad vs the plan
+  double joint_margin_min = std::numeric_limits<double>::infinity();  // rad, over carry rows
+};
+
+class RunLog {
+ public:
+  RunLog() = default;
+  RunLog(const RunLog&) = delete;
+  RunLog& operator=(const RunLog&) = delete;
+  ~RunLog();
+
+  // Creates the rings and opens the CSV (its header written). False with `error` naming the
+  // path when it cannot be written.
+  bool Open(const RunLogConfig& config, std::string* error);
+
+  RobotLogRing* robot_rows(int i) noexcept { return robot_rows_[static_cast<std::size_t>(i)].get(); }
+  PayloadLogRing* payload_rows() noexcept { return payload_rows_.get(); }
+  TransitionLogRing* transitions_ring() noexcept { return &transitions_ring_; }
+
+  // Main thread: merges every complete cycle (one row per robot, and the payload's) into the
+  // CSV, the statistics and the series; prints and keeps the transitions.
+  void Drain();
+  void DrainTransitions();
+  void CloseCsv();
+
+  const RunLogStats& stats() const noexcept { return stats_; }
+  const std::vector<Transition>& transitions() const noexcept { return transitions_; }
+  RunSeries TakeSeries() { return std::move(series_); }
+
+ private:
+  void AppendSeries(const std::array<RobotLogRow, hal::kMaxRobots>& rows, const PayloadLogRow& prow,
+                    double track_pos, double track_yaw);
+
+  RunLogConfig config_;
+  std::vector<std::unique_ptr<RobotLogRing>> robot_rows_;
+  std::unique_ptr<PayloadLogRing> payload_rows_;
+  TransitionLogRing transitions_ring_;
+  std::FILE* csv_ = nullptr;
+  RunLogStats stats_;
+  RunSeries series_;
+  std::vector<Transition> transitions_;
+};
+
+// The run's plot from its CSV by the plot script installed next to the binary
+// (tools/firmware_run_plot.py, Debian's python3-matplotlib). After the loops: not RT.
+void WriteRunPlot(const std::string& csv, const std::string& png, bool quiet);
+
+}  // namespace aclm::firmware

@@ -1,0 +1,173 @@
+// The run log of the runtime (runtime/run_log.h, docs/runtime.md).
+#include "aclm/firmware/runtime/run_log.h"
+
+#include <algorithm>
+#include <cerrno>
+#include <cmath>
+#include <cstring>
+
+#include "aclm/firmware/runtime/pose.h"
+#include "aclm/firmware/tool_script.h"
+
+namespace aclm::firmware {
+
+namespace {
+
+void WriteCsvHeader(std::FILE* f, int robots, bool payload) {
+  std::fprintf(f, "t");
+  for (int i = 0; i < robots; ++i) {
+    std::fprintf(f,
+                 ",r%d_true_x,r%d_true_y,r%d_true_z,r%d_true_roll,r%d_true_pitch,r%d_true_yaw"
+                 ",r%d_est_x,r%d_est_y,r%d_est_z,r%d_est_roll,r%d_est_pitch,r%d_est_yaw"
+                 ",r%d_mode,r%d_wbc_status,r%d_est_status,r%d_base_err,r%d_base_rot_err",
+                 i, i, i, i, i, i, i, i, i, i, i, i, i, i, i, i, i);
+    for (int f2 = 0; f2 < hal::kFeet; ++f2) std::fprintf(f, ",r%d_foot%d_err", i, f2);
+    std::fprintf(f,
+                 ",r%d_hand_err,r%d_f_plan_x,r%d_f_plan_y,r%d_f_plan_z,r%d_tau_plan_x,r%d_tau_plan_y"
+                 ",r%d_tau_plan_z,r%d_f_act_x,r%d_f_act_y,r%d_f_act_z,r%d_tau_act_x,r%d_tau_act_y"
+                 ",r%d_tau_act_z,r%d_overruns",
+                 i, i, i, i, i, i, i, i, i, i, i, i, i, i);
+    for (int f2 = 0; f2 < hal::kFeet; ++f2) {
+      std::fprintf(f, ",r%d_foot%d_x,r%d_foot%d_y,r%d_foot%d_z,r%d_foot%d_ref_z,r%d_foot%d_stance", i, f2, i, f2, i,
+                   f2, i, f2, i, f2);
+    }
+    std::fprintf(f, ",r%d_joint_margin,r%d_margin_joint", i, i);
+  }
+  std::fprintf(f, ",payload_plan_x,payload_plan_y,payload_plan_z,payload_plan_yaw");
+  if (payload) std::fprintf(f, ",payload_x,payload_y,payload_z,payload_roll,payload_pitch,payload_yaw");
+  std::fprintf(f, "\n");
+}
+
+}  // namespace
+
+RunLog::~RunLog() { CloseCsv(); }
+
+bool RunLog::Open(const RunLogConfig& config, std::string* error) {
+  config_ = config;
+  robot_rows_.clear();
+  // The per-cycle rows feed the run's statistics (payload tracking vs plan) with or without
+  // a CSV log.
+  for (int i = 0; i < config_.robots; ++i) robot_rows_.push_back(std::make_unique<RobotLogRing>());
+  if (config_.payload_ring) payload_rows_ = std::make_unique<PayloadLogRing>();
+  if (config_.record_series) series_.Reserve(config_.series_periods);
+  if (!config_.csv.empty()) {
+    csv_ = std::fopen(config_.csv.c_str(), "w");
+    if (!csv_) {
+      *error = "--log '" + config_.csv + "' cannot be written: " + std::strerror(errno);
+      return false;
+    }
+    WriteCsvHeader(csv_, config_.robots, config_.payload);
+  }
+  return true;
+}
+
+void RunLog::CloseCsv() {
+  if (csv_) std::fclose(csv_);
+  csv_ = nullptr;
+}
+
+void RunLog::Drain() {
+  // Merge one row per robot (and the payload's) per cycle, in cycle order.
+  for (;;) {
+    bool all = true;
+    for (auto& ring : robot_rows_) all = all && ring->size() > 0;
+    if (config_.payload && payload_rows_) all = all && payload_rows_->size() > 0;
+    if (!all) break;
+    std::array<RobotLogRow, hal::kMaxRobots> rows{};
+    for (std::size_t i = 0; i < robot_rows_.size(); ++i) (void)robot_rows_[i]->Pop(&rows[i]);
+    PayloadLogRow prow;
+    if (config_.payload && payload_rows_) (void)payload_rows_->Pop(&prow);
+    // Payload tracking error against the plan (position, yaw).
+    double track_pos = std::nan(""), track_yaw = std::nan("");
+    if (config_.payload && std::isfinite(rows[0].payload_plan[0])) {
+      const double dx = prow.pose[0] - rows[0].payload_plan[0];
+      const double dy = prow.pose[1] - rows[0].payload_plan[1];
+      const double dz = prow.pose[2] - rows[0].payload_plan[2];
+      track_pos = std::sqrt(dx * dx + dy * dy + dz * dz);
+      track_yaw = std::abs(WrapPi(prow.pose[5] - rows[0].payload_plan[3]));
+      stats_.payload_track_pos_max = std::max(stats_.payload_track_pos_max, track_pos);
+      stats_.payload_track_yaw_max = std::max(stats_.payload_track_yaw_max, track_yaw);
+    }
+    for (int i = 0; i < config_.robots; ++i) {
+      const RobotLogRow& r = rows[static_cast<std::size_t>(i)];
+      if (r.mode == static_cast<std::int32_t>(Mode::kCarry)) stats_.joint_margin_min = std::min(stats_.joint_margin_min, r.joint_margin);
+    }
+    if (!csv_) continue;
+    std::fprintf(csv_, "%.4f", rows[0].t);
+    for (int i = 0; i < config_.robots; ++i) {
+      const RobotLogRow& r = rows[static_cast<std::size_t>(i)];
+      for (double v : r.truth) std::fprintf(csv_, ",%.5f", v);
+      for (double v : r.estimate) std::fprintf(csv_, ",%.5f", v);
+      std::fprintf(csv_, ",%s,%d,%d,%.5f,%.5f", ToString(static_cast<Mode>(r.mode)), r.wbc_status,
+                   r.est_status, r.base_err, r.base_rot_err);
+      for (double v : r.foot_err) std::fprintf(csv_, ",%.5f", v);
+      std::fprintf(csv_, ",%.5f", r.hand_err);
+      for (double v : r.wrench_plan) std::fprintf(csv_, ",%.3f", v);
+      for (double v : r.wrench_act) std::fprintf(csv_, ",%.3f", v);
+      std::fprintf(csv_, ",%lld", static_cast<long long>(r.overruns));
+      for (int f2 = 0; f2 < hal::kFeet; ++f2) {
+        const auto fi = static_cast<std::size_t>(f2);
+        std::fprintf(csv_, ",%.5f,%.5f,%.5f,%.5f,%d", r.foot[fi][0], r.foot[fi][1], r.foot[fi][2], r.foot_ref_z[fi],
+                     static_cast<int>(r.stance[fi]));
+      }
+      std::fprintf(csv_, ",%.4f,%d", r.joint_margin, r.margin_joint);
+    }
+    for (double v : rows[0].payload_plan) std::fprintf(csv_, ",%.5f", v);
+    if (config_.payload) {
+      for (double v : prow.pose) std::fprintf(csv_, ",%.5f", v);
+    }
+    std::fprintf(csv_, "\n");
+    if (config_.record_series) AppendSeries(rows, prow, track_pos, track_yaw);
+  }
+}
+
+// One period of RunResult::series from the merged log rows (main thread, after the CSV row).
+void RunLog::AppendSeries(const std::array<RobotLogRow, hal::kMaxRobots>& rows, const PayloadLogRow& prow,
+                               double track_pos, double track_yaw) {
+  RunSeries& s = series_;
+  s.t.push_back(rows[0].t);
+  s.track_pos.push_back(track_pos);
+  s.track_yaw.push_back(track_yaw);
+  const double nan = std::nan("");
+  s.payload_x.push_back(config_.payload ? prow.pose[0] : nan);
+  s.payload_y.push_back(config_.payload ? prow.pose[1] : nan);
+  s.payload_yaw.push_back(config_.payload ? prow.pose[5] : nan);
+  double margin = nan;
+  std::int8_t robot = -1, joint = -1;
+  for (int i = 0; i < config_.robots; ++i) {
+    const RobotLogRow& r = rows[static_cast<std::size_t>(i)];
+    const Mode m = static_cast<Mode>(r.mode);
+    if (m != Mode::kReady && m != Mode::kCarry) continue;
+    if (r.margin_joint < 0 || !(std::isnan(margin) || r.joint_margin < margin)) continue;
+    margin = r.joint_margin;
+    robot = static_cast<std::int8_t>(i);
+    joint = static_cast<std::int8_t>(r.margin_joint);
+  }
+  s.joint_margin.push_back(margin);
+  s.margin_robot.push_back(robot);
+  s.margin_joint.push_back(joint);
+}
+
+void RunLog::DrainTransitions() {
+  Transition tr;
+  while (transitions_ring_.Pop(&tr) == base::RtStatus::kOk) {
+    transitions_.push_back(tr);
+    if (!config_.quiet) {
+      std::printf("  [%8.3f s] robot %d: %s -> %s (%s)\n", static_cast<double>(tr.t_ns) * 1e-9, tr.robot,
+                  ToString(tr.from), ToString(tr.to), tr.reason[0] != '\0' ? tr.reason.data() : ToString(tr.why));
+    }
+  }
+}
+
+// The run's plot from its CSV by the plot script installed next to the binary
+// (tools/firmware_run_plot.py, Debian's python3-matplotlib). After the loops: not RT.
+void WriteRunPlot(const std::string& csv, const std::string& png, bool quiet) {
+  std::string error;
+  if (!RunToolScript("firmware_run_plot.py", {csv, png}, &error)) {
+    std::fprintf(stderr, "aclm: --plot: %s (plot skipped)\n", error.c_str());
+    return;
+  }
+  if (!quiet) std::printf("aclm: plotted %s\n", png.c_str());
+}
+
+}  // namespace aclm::firmware
