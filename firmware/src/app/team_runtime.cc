@@ -42,6 +42,7 @@
 #include "aclm/firmware/runtime/can_team.h"
 #include "aclm/firmware/runtime/pose.h"
 #include "aclm/firmware/runtime/run_log.h"
+#include "aclm/firmware/runtime/team_supervisor.h"
 #include "aclm/firmware/scene_setup.h"
 #include "aclm/firmware/telemetry.h"
 #include "aclm/hal/can/can_backend.h"
@@ -275,7 +276,6 @@ class TeamRuntime {
   };
   void LockstepMpc(std::int64_t t_ns, LockstepMpcState* s) noexcept;
   // Shared steps.
-  void Supervise(std::int64_t now_ns) noexcept;
   void PublishPlan() noexcept;
   void Observe() noexcept;
   void SolveOnce() noexcept;
@@ -325,7 +325,7 @@ class TeamRuntime {
   std::vector<std::unique_ptr<RobotLoop>> robot_;
   std::unique_ptr<MpcLoop> mpc_;
   std::unique_ptr<StepperLoop> stepper_;
-  std::unique_ptr<TeamSafety> safety_;
+  std::unique_ptr<TeamSupervisor> supervisor_;  // the safety machine, requests, the stop sequence
   control::PlanSampleSettings sample_;
   // The scenario's ground (the planner's height map and foothold regions, built from the
   // same terrain geometry as the simulated one): the estimator's foot-height rows and the
@@ -339,7 +339,6 @@ class TeamRuntime {
   std::vector<int> cpu_list_;  // --cpus, parsed once by StartThreads (the loops, then mpc-robot-<i>)
   int cpu_count_ = 0;
   std::unique_ptr<TelemetryService> telemetry_;
-  base::SpscRing<Transition, 256> telemetry_transitions_;
   RunLog run_log_;  // main-thread owned; the loops push into its rings
   PayloadLogRing* payload_log_ = nullptr;  // stepper → run log (sim HAL)
 
@@ -355,11 +354,6 @@ class TeamRuntime {
   std::atomic<std::int64_t> latest_plan_stamp_{-1};
   std::atomic<std::int64_t> plans_published_{0};
   std::atomic<std::int64_t> now_ns_{0};  // newest run time (for the monitor)
-  std::atomic<bool> stopping_{false};    // the stop sequence began (signal or end)
-  std::atomic<std::int64_t> stop_at_ns_{-1};
-  std::int64_t stop_requested_ns_ = -1;  // supervisor-owned
-  RequestArbiter arbiter_{RequestArbiterSettings{}};  // supervisor-owned (set in Setup)
-  bool stopped_on_fault_ = false;        // supervisor-owned (RunOptions::stop_on_fault)
   std::uint64_t hash_ = kFnvOffset;
   std::int64_t stepper_cycle_ = 0;
   std::atomic<bool> sim_fault_{false};
@@ -544,11 +538,25 @@ int TeamRuntime::Setup() {
   safety_config.max_tilt = sc.safety.max_tilt;
   safety_config.plan_stale_after = sc.safety.plan_stale_after;
   safety_config.mpc_overrun_limit = sc.safety.mpc_overrun_limit;
-  safety_ = std::make_unique<TeamSafety>(robots_, safety_config);
-  arbiter_ = RequestArbiter(RequestArbiterSettings{o_.auto_carry, o_.auto_rearm});
-
   slots_ = std::make_unique<TelemetrySlots>();
-  slots_->transitions = &telemetry_transitions_;
+  TeamSupervisorConfig sup;
+  sup.robots = robots_;
+  sup.safety = safety_config;
+  sup.requests = RequestArbiterSettings{o_.auto_carry, o_.auto_rearm};
+  sup.stop_on_fault = o_.stop_on_fault;
+  sup.shutdown_damping_s = o_.shutdown_damping_s;
+  SupervisorLinks links;
+  for (auto& L : robot_) {
+    links.robot[static_cast<std::size_t>(L->index)] = SupervisorRobotLink{&L->safety_out, &L->mode, &L->hal_reset};
+  }
+  links.plan_stamp_ns = &latest_plan_stamp_;
+  links.mpc_consecutive_overruns = &mpc_->consecutive_overruns;
+  links.slots = slots_.get();
+  links.stop_signal = &g_signal;
+  links.release_signal = &g_release;
+  links.log_transitions = run_log_.transitions_ring();
+  supervisor_ = std::make_unique<TeamSupervisor>(sup, links);
+  slots_->transitions = supervisor_->telemetry_transitions();
 
   // Outputs: refused now, before any thread starts or any motor is activated.
   // (--render is written only with the simulated HAL, --plot only from a --log.)
@@ -808,76 +816,6 @@ void TeamRuntime::PublishPlan() noexcept {
   plans_published_.store(index, std::memory_order_release);
   int not_yet = TelemetrySlots::kGoalsNotYet;  // the first plan: goals are acted on from now
   (void)slots_->goal_state.compare_exchange_strong(not_yet, TelemetrySlots::kGoalsReady, std::memory_order_acq_rel);
-}
-
-// ---- the supervisor (TeamSafety) -----------------------------------------------------------
-// Runs once per control period in one thread: the stepper with the simulated HAL (so it is
-// deterministic in lockstep), wbc-0 otherwise.
-void TeamRuntime::Supervise(std::int64_t now_ns) noexcept {
-  std::array<RobotSafetyInputs, hal::kMaxRobots> in{};
-  for (int i = 0; i < robots_; ++i) {
-    RobotLoop& L = *robot_[static_cast<std::size_t>(i)];
-    (void)L.safety_out.Update();
-    in[static_cast<std::size_t>(i)] = L.safety_out.Read();
-  }
-  TeamSafetyInputs team;
-  const std::int64_t plan_stamp = latest_plan_stamp_.load(std::memory_order_acquire);
-  team.plan_valid = plan_stamp >= 0;
-  team.plan_age = team.plan_valid ? static_cast<double>(now_ns - plan_stamp) * 1e-9 : 1e9;
-  team.mpc_consecutive_overruns = mpc_->consecutive_overruns.load(std::memory_order_relaxed);
-
-  // Operator requests: the stop sequence, then LCM mode requests, then the autonomous
-  // sequencer (boot → passive → damping → stand-up → ready → carry).
-  OperatorRequest req = OperatorRequest::kNone;
-  if (g_signal.load(std::memory_order_relaxed) != 0 && stop_requested_ns_ < 0) {
-    stop_requested_ns_ = now_ns;
-    stopping_.store(true, std::memory_order_release);
-  }
-  // The LCM request, the latched operator stop (released only locally: SIGUSR1) and the
-  // automatic sequencer, which stays off after a fault unless --auto-rearm (operator_requests.h).
-  ModeCommand mc;
-  const OperatorRequest popped = slots_->mode_requests.Pop(&mc) == base::RtStatus::kOk
-                                     ? static_cast<OperatorRequest>(mc.request)
-                                     : OperatorRequest::kNone;
-  const bool stop_flag = slots_->stop_requested.exchange(false, std::memory_order_acq_rel);
-  const bool release = g_release.exchange(0, std::memory_order_relaxed) != 0;
-  req = arbiter_.Decide(popped, stop_flag, release, *safety_);
-  if (stop_requested_ns_ >= 0) req = OperatorRequest::kStop;
-  // An operator reset also resets the HAL of a robot whose HAL holds the fault (the CAN
-  // ladder latches until ResetFault): its wbc thread does it before its next read.
-  if (popped == OperatorRequest::kReset && req == OperatorRequest::kReset) {
-    for (int i = 0; i < robots_; ++i) {
-      if (NeedsHalReset(safety_->mode(i), in[static_cast<std::size_t>(i)])) {
-        robot_[static_cast<std::size_t>(i)]->hal_reset.store(true, std::memory_order_release);
-      }
-    }
-  }
-  team.request = req;
-  safety_->Step(now_ns, team, in);
-  Transition tr;
-  while (safety_->transitions().Pop(&tr) == base::RtStatus::kOk) {
-    (void)telemetry_transitions_.Push(tr);
-    (void)run_log_.transitions_ring()->Push(tr);
-  }
-  for (int i = 0; i < robots_; ++i) {
-    robot_[static_cast<std::size_t>(i)]->mode.store(static_cast<std::uint8_t>(safety_->mode(i)),
-                                                    std::memory_order_release);
-  }
-  // RunOptions::stop_on_fault: a fault starts the stop sequence (the rest would be damping).
-  if (o_.stop_on_fault && stop_requested_ns_ < 0) {
-    for (int i = 0; i < robots_; ++i) {
-      if (safety_->mode(i) != Mode::kFault) continue;
-      stop_requested_ns_ = now_ns;
-      stopped_on_fault_ = true;
-      stopping_.store(true, std::memory_order_release);
-      break;
-    }
-  }
-  // End of the stop sequence: damping long enough, then the loops end.
-  if (stop_requested_ns_ >= 0 &&
-      now_ns - stop_requested_ns_ >= static_cast<std::int64_t>(o_.shutdown_damping_s * 1e9)) {
-    stop_at_ns_.store(now_ns, std::memory_order_release);
-  }
 }
 
 // ---- one robot's control cycle -------------------------------------------------------------
@@ -1242,12 +1180,9 @@ void TeamRuntime::WbcThread(RobotLoop* L, int thread_index) {
       L->overruns = timer.overruns();
       if (!sim_ && L->index == 0) {
         const std::int64_t now = L->state.stamp_ns;
-        Supervise(now);
-        if (now >= end_ns_ && end_ns_ > 0 && stop_requested_ns_ < 0) {
-          stop_at_ns_.store(now, std::memory_order_release);
-        }
-        const std::int64_t s = stop_at_ns_.load(std::memory_order_acquire);
-        if (s >= 0) stop_.store(true, std::memory_order_release);
+        supervisor_->Step(now);
+        if (now >= end_ns_ && end_ns_ > 0) supervisor_->EndByDuration(now);
+        if (supervisor_->stop_at_ns() >= 0) stop_.store(true, std::memory_order_release);
       }
     }
   }
@@ -1340,10 +1275,10 @@ void TeamRuntime::CanStepperThread(int thread_index) {
     const timespec dl = LockstepDeadline();
     ACLM_DEMAND(cycle_done_.Wait(&dl) == base::RtStatus::kOk,
                 "lockstep wait timed out: the CAN stepper waited too long for a wbc thread");
-    Supervise(t_ns);
+    supervisor_->Step(t_ns);
     LockstepMpc(t_ns, &mpc_state);
-    const std::int64_t stop_at = stop_at_ns_.load(std::memory_order_acquire);
-    const bool last = (t_ns + period_ns_ >= end_ns_ && stop_requested_ns_ < 0) || stop_at >= 0;
+    const std::int64_t stop_at = supervisor_->stop_at_ns();
+    const bool last = (t_ns + period_ns_ >= end_ns_ && !supervisor_->stop_requested()) || stop_at >= 0;
     t_ns += period_ns_;
     can_team_->AdvanceTo(origin_ns_ + t_ns);
     ++stepper_->steps;
@@ -1384,11 +1319,11 @@ void TeamRuntime::StepperThread(int thread_index) {
       stepper_->overruns = timer.overruns();
     }
     const std::int64_t t_ns = w.time_ns();
-    Supervise(t_ns);
+    supervisor_->Step(t_ns);
     if (lockstep_) LockstepMpc(t_ns, &mpc_state);
     // End of the run: the duration, or the end of the stop sequence.
-    const std::int64_t stop_at = stop_at_ns_.load(std::memory_order_acquire);
-    const bool last = (t_ns + period_ns_ >= end_ns_ && stop_requested_ns_ < 0) || stop_at >= 0 ||
+    const std::int64_t stop_at = supervisor_->stop_at_ns();
+    const bool last = (t_ns + period_ns_ >= end_ns_ && !supervisor_->stop_requested()) || stop_at >= 0 ||
                       sim_fault_.load(std::memory_order_relaxed);
     const std::int64_t c0 = base::ThreadCpuNowNs();
     const sim_hal::SimStatus st = w.StepControlPeriod();
@@ -1703,7 +1638,7 @@ int TeamRuntime::Run(RunResult* result) {
   RunResult* r = result ? result : &local;
   r->grants = grant_lines;
   r->all_rt_granted = all_granted;
-  r->stopped_by_signal = stop_requested_ns_ >= 0 && !stopped_on_fault_;
+  r->stopped_by_signal = supervisor_->stop_requested() && !supervisor_->stopped_on_fault();
   Summarize(r);
   return r->exit_code;
 }
@@ -1723,7 +1658,7 @@ void TeamRuntime::Summarize(RunResult* r) {
   for (auto& L : robot_) {
     RobotSummary s = L->summary;
     s.base_err_mean = L->base_err_n > 0 ? L->base_err_sum / static_cast<double>(L->base_err_n) : 0.0;
-    s.final_mode = safety_->mode(L->index);
+    s.final_mode = supervisor_->safety().mode(L->index);
     if (can_team_) s.can = can_team_->Summary(L->index);
     for (const Transition& tr : run_log_.transitions()) {
       if (tr.robot == L->index && (tr.to == Mode::kFault || tr.why == Trigger::kTeammateFault)) {
