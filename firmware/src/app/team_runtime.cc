@@ -41,6 +41,7 @@
 #include "aclm/firmware/planner_setup.h"
 #include "aclm/firmware/runtime/can_team.h"
 #include "aclm/firmware/runtime/pose.h"
+#include "aclm/firmware/runtime/robot_loop.h"
 #include "aclm/firmware/runtime/run_log.h"
 #include "aclm/firmware/runtime/team_supervisor.h"
 #include "aclm/firmware/scene_setup.h"
@@ -92,122 +93,13 @@ struct SignalScope {
 constexpr std::size_t kMpcLoopId = 16;
 static_assert(kMpcLoopId < static_cast<std::size_t>(kMaxLoops));
 
-// One robot's slice of a plan: what wbc-i needs, published by the plan writer.
-struct RobotPlanMsg {
-  std::int64_t stamp_ns = 0;
-  std::int64_t solve_index = 0;
-  double t0 = 0.0;
-  int nodes = 0;
-  std::array<double, control::kPlanMaxNodes> t{};
-  PayloadPlan payload;
-  control::RobotPlan robot;
-};
-
-enum WbcStage { kStageRead = 0, kStageEstimate, kStageWbc, kStageWrite, kStageCycle, kStageWake, kWbcStages };
-constexpr const char* kWbcStageNames[kWbcStages] = {"hal_read", "estimate", "wbc", "hal_write",
-                                                    "compute", "wake_latency"};
 enum MpcStage { kMpcSolve = 0, kMpcPayload, kMpcRobots, kMpcConsensus, kMpcWake, kMpcStages };
 constexpr const char* kMpcStageNames[kMpcStages] = {"solve", "payload", "robots", "consensus",
                                                     "wake_latency"};
 enum StepStage { kStepPhysics = 0, kStepWake, kStepStages };
 constexpr const char* kStepStageNames[kStepStages] = {"physics", "wake_latency"};
 
-bool AllFinite(const hal::RobotState& s) {
-  for (const hal::JointState& j : s.joints) {
-    if (!std::isfinite(j.q) || !std::isfinite(j.dq) || !std::isfinite(j.tau_est)) return false;
-  }
-  for (double v : s.imu.quat_wxyz) if (!std::isfinite(v)) return false;
-  for (double v : s.imu.gyro) if (!std::isfinite(v)) return false;
-  for (double v : s.imu.accel) if (!std::isfinite(v)) return false;
-  return true;
-}
-bool BaseFinite(const control::BaseState& b) {
-  return b.p_WB.allFinite() && b.v_WB.allFinite() && b.w_B.allFinite() &&
-         std::isfinite(b.quat_WB[0]) && std::isfinite(b.quat_WB[1]) &&
-         std::isfinite(b.quat_WB[2]) && std::isfinite(b.quat_WB[3]);
-}
-
-// The ground a foot at p (sphere centre, world) stands on: the plane of the nearest foothold
-// region within kNear of it whose height best matches the foot's (at a step's edge both the
-// upper and the lower region are near), else the height map's cell. No allocation.
-struct GroundSupport {
-  double z = 0.0;                           // surface height under the foot, m
-  Eigen::Vector3d n = Eigen::Vector3d::UnitZ();  // surface normal
-};
-GroundSupport GroundUnder(const planning::Terrain& t, const Eigen::Vector3d& p, double foot_radius) {
-  constexpr double kNear = 0.08;  // m: the regions are eroded 0.04 m off every edge
-  GroundSupport g;
-  int best = -1;
-  double best_dz = std::numeric_limits<double>::infinity();
-  const planning::Vec2 q(p.x(), p.y());
-  for (int r = 0; r < t.region_count(); ++r) {
-    const planning::ConvexRegion& reg = t.region(r);
-    if (reg.Distance(q) > kNear) continue;
-    const double dz = std::abs(reg.HeightAt(p.x(), p.y()) - (p.z() - foot_radius));
-    if (dz < best_dz) {
-      best_dz = dz;
-      best = r;
-    }
-  }
-  if (best >= 0) {
-    const planning::ConvexRegion& reg = t.region(best);
-    g.z = reg.HeightAt(p.x(), p.y());
-    g.n = reg.normal;
-  } else {
-    g.z = t.Height(p.x(), p.y());
-    g.n = t.Normal(p.x(), p.y());
-  }
-  if (!std::isfinite(g.z) || !g.n.allFinite()) g = GroundSupport{};
-  return g;
-}
-
 // ---- per-loop state (heap, created once before the loops) ----------------------------------
-struct RobotLoop {
-  int index = 0;
-  hal::RobotHal* hal = nullptr;
-  std::unique_ptr<sim_hal::SimRobotHal> sim_hal;
-  hal::can::CanRobotHal* can_hal = nullptr;  // --hal can: the same backend as `hal` (CanTeam owns it)
-  std::unique_ptr<control::Wbc> wbc;
-  std::unique_ptr<est::StateEstimator> estimator;
-
-  base::TripleBuffer<RobotPlanMsg> plan_in;               // plan writer → this loop
-  base::TripleBuffer<sim_hal::RobotTruth> truth_in;       // stepper → this loop (sim)
-  base::TripleBuffer<RobotSafetyInputs> safety_out;       // this loop → supervisor
-  base::TripleBuffer<ObservedRobot> observed_out;         // this loop → mpc
-  std::atomic<std::uint8_t> mode{static_cast<std::uint8_t>(Mode::kBoot)};
-  std::atomic<bool> hal_reset{false};  // supervisor → this loop: ResetFault + Activate
-  std::atomic<double> progress_x{0.0}, progress_z{0.0};  // for the monitor's progress line
-  RobotLogRing* log = nullptr;  // this loop → run log (RunLog owns the ring)
-
-  // Thread-owned working state.
-  std::unique_ptr<control::Plan> plan;  // this robot's slice at index `index`
-  bool have_plan = false;
-  PayloadPlan payload_plan;
-  hal::RobotState state{};
-  hal::RobotCommand cmd{};
-  control::WbcReference ref{};
-  control::WbcReference hold{};
-  control::BaseState base{};
-  est::StateEstimate estimate{};
-  sim_hal::RobotTruth truth{};
-  control::RobotNominal nominal{};
-  Mode last_mode = Mode::kBoot;
-  std::int64_t mode_since_ns = 0;
-  Eigen::Vector3d standup_from{0, 0, 0};
-  std::array<bool, hal::kFeet> hold_stance{true, true, true, true};
-  double payload_share = 0.0;  // N, this robot's share of the payload weight
-  std::array<GroundSupport, hal::kFeet> ground{};  // under each foot, this cycle
-
-  // Statistics (thread-owned; read after join).
-  std::array<LatencyHistogram, kWbcStages> hist{};
-  std::int64_t iterations = 0, overruns = 0;
-  RobotSummary summary{};
-  double base_err_sum = 0.0;
-  std::int64_t base_err_n = 0;
-  base::ThreadGrant grant{};
-  int cpu = -1;
-};
-
 struct MpcLoop {
   std::unique_ptr<PlanSource> source;
   std::unique_ptr<control::Plan> plan;  // the solve's output (mpc thread)
@@ -279,11 +171,6 @@ class TeamRuntime {
   void PublishPlan() noexcept;
   void Observe() noexcept;
   void SolveOnce() noexcept;
-  void RobotCycle(RobotLoop* L) noexcept;
-  bool t_drill_ok(std::int64_t now_ns) const noexcept {
-    return static_cast<double>(now_ns) * 1e-9 >= o_.nan_drill_at;
-  }
-  void Reference(RobotLoop* L, Mode m, std::int64_t now_ns) noexcept;
   void Prologue(int thread_index, const base::ThreadRequest& req, base::ThreadGrant* grant);
   bool WaitGate();
   // The wall-clock deadline of a lockstep wait (RunOptions::lockstep_timeout_s from now): a
@@ -483,7 +370,15 @@ int TeamRuntime::Setup() {
   est_params.nominal_dt = wbc_settings.control_period;
   for (int i = 0; i < robots_; ++i) {
     auto L = std::make_unique<RobotLoop>();
-    L->index = i;
+    L->config.index = i;
+    L->config.robots = robots_;
+    L->config.sim = sim_;
+    L->config.ground_truth = o_.ground_truth;
+    L->config.nan_drill_at = o_.nan_drill_at;
+    L->config.damping_kd = damping_kd_;
+    L->config.period_ns = period_ns_;
+    L->config.ground = ground_.get();
+    L->links.now_ns = &now_ns_;
     auto wbc_model = control::RobotModel::Load(model_path, &error);
     auto est_model = wbc_model ? control::RobotModel::Load(model_path, &error) : nullptr;
     if (!wbc_model || !est_model) {
@@ -494,7 +389,7 @@ int TeamRuntime::Setup() {
     L->wbc = std::make_unique<control::Wbc>(std::move(wbc_model), wbc_settings);
     L->estimator = std::make_unique<est::StateEstimator>(std::move(est_model), est_params);
     L->plan = std::make_unique<control::Plan>();
-    L->payload_share = payload_weight / robots_;
+    L->config.payload_share = payload_weight / robots_;
     if (sim_) {
       L->sim_hal = std::make_unique<sim_hal::SimRobotHal>(world_.get(), i);
       L->hal = L->sim_hal.get();
@@ -502,6 +397,7 @@ int TeamRuntime::Setup() {
     robot_.push_back(std::move(L));
   }
   sample_.mass = robot_mass;
+  for (auto& L : robot_) L->config.sample = sample_;
   if (o_.record_series) {
     if (!sim_ || o_.log.empty()) {
       std::fprintf(stderr, "aclm: record_series needs --hal sim and a --log file (the series come from its rows)\n");
@@ -514,10 +410,10 @@ int TeamRuntime::Setup() {
   if (sim_) {
     for (auto& L : robot_) {
       (void)L->hal->Read(&L->state);
-      world_->CalcRobotTruth(L->index, &L->truth);
-      const sim_hal::RobotPlacement& pl = spec_.robots[static_cast<std::size_t>(L->index)];
+      world_->CalcRobotTruth(L->config.index, &L->truth);
+      const sim_hal::RobotPlacement& pl = spec_.robots[static_cast<std::size_t>(L->config.index)];
       if (L->estimator->Initialize(L->state, pl.x, pl.y, pl.ground_z + 0.04) != est::EstimatorStatus::kOk) {
-        std::fprintf(stderr, "aclm: robot %d: estimator initialisation failed\n", L->index);
+        std::fprintf(stderr, "aclm: robot %d: estimator initialisation failed\n", L->config.index);
         return kExitFailure;
       }
       L->estimate = L->estimator->estimate();
@@ -539,6 +435,7 @@ int TeamRuntime::Setup() {
   safety_config.plan_stale_after = sc.safety.plan_stale_after;
   safety_config.mpc_overrun_limit = sc.safety.mpc_overrun_limit;
   slots_ = std::make_unique<TelemetrySlots>();
+  for (auto& L : robot_) L->links.telemetry = slots_.get();
   TeamSupervisorConfig sup;
   sup.robots = robots_;
   sup.safety = safety_config;
@@ -547,7 +444,7 @@ int TeamRuntime::Setup() {
   sup.shutdown_damping_s = o_.shutdown_damping_s;
   SupervisorLinks links;
   for (auto& L : robot_) {
-    links.robot[static_cast<std::size_t>(L->index)] = SupervisorRobotLink{&L->safety_out, &L->mode, &L->hal_reset};
+    links.robot[static_cast<std::size_t>(L->config.index)] = SupervisorRobotLink{&L->safety_out, &L->mode, &L->hal_reset};
   }
   links.plan_stamp_ns = &latest_plan_stamp_;
   links.mpc_consecutive_overruns = &mpc_->consecutive_overruns;
@@ -580,47 +477,9 @@ int TeamRuntime::Setup() {
     std::fprintf(stderr, "aclm: %s (refused before the motors are activated)\n", error.c_str());
     return kExitFailure;
   }
-  for (auto& L : robot_) L->log = run_log_.robot_rows(L->index);
+  for (auto& L : robot_) L->links.log = run_log_.robot_rows(L->config.index);
   payload_log_ = run_log_.payload_rows();
   return kExitOk;
-}
-
-// Nominal poses and the plan source need the robots' kinematics at the initial state (after
-// the CAN HAL has delivered a first reading on the CAN path).
-void ComputeNominal(RobotLoop* L) {
-  if (L->wbc->UpdateModel(L->state, L->base) != control::ModelStatus::kOk) return;
-  const control::RobotKinematics& k = L->wbc->kinematics();
-  control::RobotNominal& n = L->nominal;
-  n.p_com = k.p_com;
-  n.yaw = control::RotationToYawPitchRoll(k.R_trunk)(0);
-  for (int f = 0; f < hal::kFeet; ++f) n.p_foot[static_cast<std::size_t>(f)] = k.p_foot[static_cast<std::size_t>(f)];
-  n.p_hand = k.p_hand;
-  n.R_hand = k.R_hand;
-  n.q_gripper = L->state.joints[hal::kGripperJoint].q;
-}
-
-// The standing reference at the nominal pose: every foot in stance, the weight split evenly,
-// the hand holding its share of the payload (the handle pulls the hand down).
-void StandReference(const RobotLoop& L, double mass, const Eigen::Vector3d& com, control::WbcReference* r) {
-  const control::RobotNominal& n = L.nominal;
-  *r = control::WbcReference{};
-  r->r = com;
-  r->ypr = Eigen::Vector3d(n.yaw, 0.0, 0.0);
-  const double fz = (mass * 9.81 + L.payload_share) / hal::kFeet;
-  for (int f = 0; f < hal::kFeet; ++f) {
-    const auto k = static_cast<std::size_t>(f);
-    r->stance[k] = true;
-    r->p_foot[k] = n.p_foot[k];
-    r->v_foot[k].setZero();
-    r->a_foot[k].setZero();
-    r->f_foot[k] = Eigen::Vector3d(0.0, 0.0, fz);
-  }
-  r->hand_pose_task = true;
-  r->p_hand = n.p_hand;
-  r->R_hand = n.R_hand;
-  r->f_hand = Eigen::Vector3d(0.0, 0.0, -L.payload_share);
-  r->tau_hand.setZero();
-  r->q_gripper = n.q_gripper;
 }
 
 // ---- thread plumbing -----------------------------------------------------------------------
@@ -668,7 +527,7 @@ int TeamRuntime::StartThreads() {
     r.fifo = o_.rt;
     r.priority = t < robots_ ? 80 : (t == robots_ ? 60 : 85);
   }
-  for (auto& L : robot_) L->cpu = cpu_of(L->index);
+  for (auto& L : robot_) L->cpu = cpu_of(L->config.index);
   mpc_->cpu = cpu_of(robots_);
   stepper_->cpu = has_stepper_ ? cpu_of(robots_ + 1) : -1;
 
@@ -818,341 +677,6 @@ void TeamRuntime::PublishPlan() noexcept {
   (void)slots_->goal_state.compare_exchange_strong(not_yet, TelemetrySlots::kGoalsReady, std::memory_order_acq_rel);
 }
 
-// ---- one robot's control cycle -------------------------------------------------------------
-void TeamRuntime::Reference(RobotLoop* L, Mode m, std::int64_t now_ns) noexcept {
-  const double t = static_cast<double>(now_ns) * 1e-9;
-  const double mass = sample_.mass;
-  if (m != L->last_mode) {
-    // Mode entry: fix what the new mode holds.
-    if (m == Mode::kStandUp) {
-      L->standup_from = L->wbc->kinematics().p_com;
-      if (!L->standup_from.allFinite()) L->standup_from = L->nominal.p_com;
-    } else if (m == Mode::kReady) {
-      if (L->last_mode == Mode::kCarry) {
-        // Hold the last carry reference at rest; a foot in swing finishes its step down.
-        L->hold = L->ref;
-        L->hold.dr.setZero();
-        L->hold.ddr.setZero();
-        L->hold.w.setZero();
-        L->hold.dw.setZero();
-        L->hold.v_hand.setZero();
-        L->hold.a_hand.setZero();
-        L->hold.w_hand.setZero();
-        for (int f = 0; f < hal::kFeet; ++f) {
-          const auto k = static_cast<std::size_t>(f);
-          L->hold.v_foot[k].setZero();
-          L->hold.a_foot[k].setZero();
-          L->hold_stance[k] = L->ref.stance[k];
-          // A swing foot comes down onto the ground under it (not the start pose's floor).
-          if (!L->hold_stance[k]) L->hold.p_foot[k].z() = L->ground[k].z + L->estimator->params().foot_radius;
-        }
-      } else {
-        StandReference(*L, mass, L->nominal.p_com, &L->hold);
-        L->hold_stance = {true, true, true, true};
-      }
-    }
-    L->last_mode = m;
-    L->mode_since_ns = now_ns;
-  }
-  const double since = static_cast<double>(now_ns - L->mode_since_ns) * 1e-9;
-  switch (m) {
-    case Mode::kStandUp: {
-      constexpr double kStandUpS = 0.5;
-      const double s = std::min(1.0, since / kStandUpS);
-      const double w = s * s * (3.0 - 2.0 * s);
-      const Eigen::Vector3d com = (1.0 - w) * L->standup_from + w * L->nominal.p_com;
-      StandReference(*L, mass, com, &L->ref);
-      break;
-    }
-    case Mode::kReady: {
-      // Feet still in swing touch down where they are (their height reached the ground).
-      const control::RobotKinematics& k = L->wbc->kinematics();
-      int n_stance = 0;
-      for (int f = 0; f < hal::kFeet; ++f) {
-        const auto fi = static_cast<std::size_t>(f);
-        if (!L->hold_stance[fi] &&
-            k.p_foot[fi].z() <= L->ground[fi].z + L->estimator->params().foot_radius + 0.01) {
-          L->hold_stance[fi] = true;
-          L->hold.p_foot[fi] = k.p_foot[fi];
-        }
-        n_stance += L->hold_stance[fi] ? 1 : 0;
-      }
-      L->ref = L->hold;
-      const double fz = n_stance > 0 ? (mass * 9.81 + L->payload_share) / n_stance : 0.0;
-      for (int f = 0; f < hal::kFeet; ++f) {
-        const auto fi = static_cast<std::size_t>(f);
-        L->ref.stance[fi] = L->hold_stance[fi];
-        L->ref.f_foot[fi] = L->hold_stance[fi] ? Eigen::Vector3d(0.0, 0.0, fz) : Eigen::Vector3d::Zero();
-      }
-      break;
-    }
-    case Mode::kCarry:
-      if (!L->have_plan ||
-          control::SampleRobotPlan(*L->plan, L->index, t, sample_, &L->ref) == control::PlanStatus::kInvalid) {
-        L->ref = L->hold;
-      }
-      break;
-    default:
-      break;
-  }
-}
-
-void TeamRuntime::RobotCycle(RobotLoop* L) noexcept {
-  const std::int64_t c0 = base::ThreadCpuNowNs();
-  if (L->hal_reset.exchange(false, std::memory_order_acq_rel)) {
-    // The operator's reset of a HAL fault: clear it and hand the motors back (CAN: exit frames,
-    // then the enter-motor-mode handshake — a few periods; the robot is in fault, damping).
-    ++L->summary.hal_resets;
-    const hal::HalStatus r = L->hal->ResetFault();
-    if (r != hal::HalStatus::kOk || L->hal->Activate() != hal::HalStatus::kOk) ++L->summary.hal_errors;
-  }
-  const hal::HalStatus hs = L->hal->Read(&L->state);
-  if (hs != hal::HalStatus::kOk && hs != hal::HalStatus::kStale) ++L->summary.hal_errors;
-  // CAN: a reading older than the common start (a robot's last handshake tick) counts as 0.
-  L->state.stamp_ns = std::max<std::int64_t>(0, L->state.stamp_ns - origin_ns_);
-  const std::int64_t now_ns = L->state.stamp_ns;
-  const std::int64_t c1 = base::ThreadCpuNowNs();
-
-  // Plan: a fresh one replaces this robot's slice.
-  if (L->plan_in.Update()) {
-    const RobotPlanMsg& m = L->plan_in.Read();
-    control::Plan& p = *L->plan;
-    p.stamp_ns = m.stamp_ns;
-    p.t0 = m.t0;
-    p.nodes = m.nodes;
-    p.t = m.t;
-    p.robots = robots_;
-    p.robot[static_cast<std::size_t>(L->index)] = m.robot;
-    L->payload_plan = m.payload;
-    L->have_plan = true;
-  }
-  if (sim_) {
-    (void)L->truth_in.Update();
-    L->truth = L->truth_in.Read();
-  }
-
-  // Estimate (or the simulator's state with --ground-truth).
-  est::GaitHint hint;
-  const Mode m = static_cast<Mode>(L->mode.load(std::memory_order_acquire));
-  if (m == Mode::kCarry && L->have_plan) {
-    hint.valid = true;
-    hint.planned_contact = L->ref.stance;
-  }
-  // The ground under each foot (at last cycle's foot positions): the estimator's stance-foot
-  // height rows use it instead of a flat floor — on a slope or a step a flat floor makes the
-  // estimate sink by the terrain's height and the WBC lifts the body until a knee is straight.
-  {
-    const control::RobotKinematics& k = L->wbc->kinematics();
-    for (int f = 0; f < hal::kFeet; ++f) {
-      const auto fi = static_cast<std::size_t>(f);
-      L->ground[fi] = GroundUnder(*ground_, k.p_foot[fi], L->estimator->params().foot_radius);
-      hint.terrain_z[fi] = L->ground[fi].z;
-    }
-  }
-  const est::EstimatorStatus es = L->estimator->Update(L->state, hint, &L->estimate);
-  // A repeated reading (wall clock: the WBC ran before the next state) is not a fault.
-  if (es != est::EstimatorStatus::kOk && es != est::EstimatorStatus::kStaleInput) ++L->summary.estimator_faults;
-  if (o_.ground_truth) {
-    BaseFromTruth(L->truth, &L->base);
-  } else {
-    est::ToBaseState(L->estimate, &L->base);
-  }
-  const std::int64_t c2 = base::ThreadCpuNowNs();
-
-  // Command: the state machine's own command, or the WBC's.
-  Reference(L, m, now_ns);
-  for (int f = 0; f < hal::kFeet; ++f) L->ref.n_foot[static_cast<std::size_t>(f)] = L->ground[static_cast<std::size_t>(f)].n;
-  control::WbcStatus ws = control::WbcStatus::kOk;
-  const bool state_finite = AllFinite(L->state) && BaseFinite(L->base);
-  if (!SafetyCommand(m, damping_kd_, &L->cmd)) {
-    if (state_finite) {
-      ws = L->wbc->Step(L->state, L->base, L->ref, &L->cmd);
-      if (ws != control::WbcStatus::kOk) ++L->summary.wbc_fallbacks;
-    } else {
-      L->cmd = hal::DampingCommand(damping_kd_);
-    }
-  }
-  if (o_.nan_drill_at >= 0.0 && L->index == 0 && t_drill_ok(now_ns)) {
-    L->cmd.joints[0].tau_ff = std::numeric_limits<double>::quiet_NaN();
-  }
-  // A NaN anywhere is a fault, never a command.
-  const bool cmd_ok = hal::IsSendable(L->cmd);
-  if (!cmd_ok) {
-    ++L->summary.nan_commands;
-    L->cmd = hal::DampingCommand(damping_kd_);
-  }
-  L->cmd.stamp_ns = now_ns;
-  const std::int64_t c3 = base::ThreadCpuNowNs();
-
-  // Safety inputs and the observation, published before Write: in lockstep the stepper
-  // reads them after every robot has written.
-  RobotSafetyInputs& si = L->safety_out.WriteSlot();
-  si.hal_active = L->hal->lifecycle() == hal::Lifecycle::kActive;
-  si.hal_fault = L->hal->lifecycle() == hal::Lifecycle::kFault;
-  // The CAN fault ladder latched damping (the backend is in its fault state); the reason
-  // names its rung (CanCounters::fault_detail).
-  si.can_damping = L->can_hal != nullptr && L->can_hal->lifecycle() == hal::Lifecycle::kFault;
-  si.hal_detail[0] = '\0';
-  if (si.can_damping) {
-    std::snprintf(si.hal_detail.data(), si.hal_detail.size(), "%s", L->can_hal->counters().fault_detail.data());
-  } else if (si.hal_fault) {
-    std::snprintf(si.hal_detail.data(), si.hal_detail.size(), "lifecycle fault (last status %s)", hal::ToString(hs));
-  }
-  const bool est_finite = L->estimate.p_WB.allFinite();
-  si.finite = state_finite && cmd_ok && est_finite;
-  si.nonfinite_what = !AllFinite(L->state) ? "state" : !BaseFinite(L->base) ? "base state" : !cmd_ok ? "command"
-                      : !est_finite ? "estimate" : nullptr;
-  const control::JointLimits& lim = L->wbc->model().limits();
-  constexpr double kLimitMargin = 0.1;  // rad past the model's range
-  si.limit_joint = FirstJointBeyondLimits(L->state, lim.q_min.data(), lim.q_max.data(), kLimitMargin,
-                                          &si.limit_q, &si.limit_bound);
-  si.joint_limit_exceeded = si.limit_joint >= 0;
-  // The nearest joint limit (log and run statistics; the gripper rests on its closing stop by
-  // design and is not a margin).
-  double margin = std::numeric_limits<double>::infinity();
-  int margin_joint = -1;
-  for (int j = 0; j < hal::kJoints; ++j) {
-    const auto k = static_cast<std::size_t>(j);
-    const double q = L->state.joints[k].q;
-    const double mj = std::min(q - lim.q_min[k], lim.q_max[k] - q);
-    if (j != hal::kGripperJoint && mj < margin) {
-      margin = mj;
-      margin_joint = j;
-    }
-  }
-  const Eigen::Vector3d& ypr = o_.ground_truth ? YprOfQuat(L->truth.quat_WB) : L->estimate.ypr;
-  si.roll = ypr(2);
-  si.pitch = ypr(1);
-  si.stand_up_done = m == Mode::kStandUp && now_ns - L->mode_since_ns >= 500'000'000;
-  L->safety_out.Publish();
-
-  ObservedRobot& ob = L->observed_out.WriteSlot();
-  ob.stamp_ns = now_ns;
-  const control::RobotKinematics& kin = L->wbc->kinematics();
-  for (int a = 0; a < 3; ++a) {
-    const auto k = static_cast<std::size_t>(a);
-    ob.p_WB[k] = L->base.p_WB(a);
-    ob.ypr[k] = L->estimate.ypr(a);
-    ob.v_WB[k] = L->base.v_WB(a);
-    ob.p_WCom[k] = kin.p_com(a);
-    ob.v_WCom[k] = kin.v_com(a);
-    ob.p_WHand[k] = kin.p_hand(a);
-    for (int b = 0; b < 3; ++b) ob.R_WHand[static_cast<std::size_t>(3 * a + b)] = kin.R_hand(a, b);
-    for (int f = 0; f < hal::kFeet; ++f) ob.p_WFoot[static_cast<std::size_t>(f)][k] = kin.p_foot[static_cast<std::size_t>(f)](a);
-  }
-  L->observed_out.Publish();
-
-  const hal::HalStatus ws_hal = L->hal->Write(L->cmd);
-  if (ws_hal != hal::HalStatus::kOk && ws_hal != hal::HalStatus::kNotActive) ++L->summary.hal_errors;
-  const std::int64_t c4 = base::ThreadCpuNowNs();
-
-  L->hist[kStageRead].Record(c1 - c0);
-  L->hist[kStageEstimate].Record(c2 - c1);
-  L->hist[kStageWbc].Record(c3 - c2);
-  L->hist[kStageWrite].Record(c4 - c3);
-  L->hist[kStageCycle].Record(c4 - c0);
-
-  // Tracking statistics, telemetry and the log row.
-  const bool commanded = m == Mode::kStandUp || m == Mode::kReady || m == Mode::kCarry;
-  const control::WbcDiagnostics& d = L->wbc->diagnostics();
-  if (commanded) {
-    RobotSummary& s = L->summary;
-    s.base_err_max = std::max(s.base_err_max, d.base_pos_error);
-    L->base_err_sum += d.base_pos_error;
-    ++L->base_err_n;
-    for (double e : d.foot_error) s.foot_err_max = std::max(s.foot_err_max, e);
-    s.hand_err_max = std::max(s.hand_err_max, d.hand_pos_error);
-  }
-  std::array<double, 6> truth_pose{};
-  if (sim_) {
-    truth_pose = PoseOf(L->truth.p_WB, YprOfQuat(L->truth.quat_WB));
-    const double ep = std::sqrt((L->estimate.p_WB - Eigen::Vector3d(truth_pose[0], truth_pose[1], truth_pose[2])).squaredNorm());
-    const double ea = std::max(std::abs(WrapPi(L->estimate.ypr(2) - truth_pose[3])),
-                               std::max(std::abs(WrapPi(L->estimate.ypr(1) - truth_pose[4])),
-                                        std::abs(WrapPi(L->estimate.ypr(0) - truth_pose[5]))));
-    L->summary.est_pos_err_max = std::max(L->summary.est_pos_err_max, ep);
-    L->summary.est_att_err_max = std::max(L->summary.est_att_err_max, ea);
-  } else {
-    truth_pose.fill(std::nan(""));
-  }
-  RobotTelemetry& rt = slots_->robot[static_cast<std::size_t>(L->index)].WriteSlot();
-  rt.t_ns = now_ns;
-  rt.mode = m;
-  rt.state = L->state;
-  for (int a = 0; a < 3; ++a) {
-    const auto k = static_cast<std::size_t>(a);
-    rt.base_position[k] = L->estimate.p_WB(a);
-    rt.base_rpy[k] = L->estimate.ypr(2 - a);
-    rt.base_velocity[k] = L->estimate.v_WB(a);
-    rt.base_omega[k] = L->estimate.w_WB(a);
-  }
-  for (int f = 0; f < hal::kFeet; ++f) {
-    rt.contact[static_cast<std::size_t>(f)] = L->estimate.contact.contact[static_cast<std::size_t>(f)] ? 1 : 0;
-  }
-  slots_->robot[static_cast<std::size_t>(L->index)].Publish();
-
-  if (L->log) {
-    RobotLogRow row;
-    row.cycle = L->iterations;
-    row.t = static_cast<double>(now_ns) * 1e-9;
-    row.truth = truth_pose;
-    const Eigen::Vector3d& e = L->estimate.ypr;
-    row.estimate = {L->estimate.p_WB.x(), L->estimate.p_WB.y(), L->estimate.p_WB.z(), e(2), e(1), e(0)};
-    row.mode = static_cast<std::int32_t>(m);
-    row.wbc_status = static_cast<std::int32_t>(ws);
-    row.est_status = static_cast<std::int32_t>(es);
-    row.base_err = d.base_pos_error;
-    row.base_rot_err = d.base_rot_error;
-    row.foot_err = d.foot_error;
-    row.hand_err = d.hand_pos_error;
-    row.wrench_plan = {L->ref.f_hand.x(), L->ref.f_hand.y(), L->ref.f_hand.z(),
-                       L->ref.tau_hand.x(), L->ref.tau_hand.y(), L->ref.tau_hand.z()};
-    row.wrench_act = {L->truth.f_handle_W[0], L->truth.f_handle_W[1], L->truth.f_handle_W[2],
-                      L->truth.tau_handle_W[0], L->truth.tau_handle_W[1], L->truth.tau_handle_W[2]};
-    row.overruns = L->overruns;
-    for (int f = 0; f < hal::kFeet; ++f) {
-      const auto fi = static_cast<std::size_t>(f);
-      for (int a = 0; a < 3; ++a) row.foot[fi][static_cast<std::size_t>(a)] = kin.p_foot[fi](a);
-      row.foot_ref_z[fi] = L->ref.p_foot[fi].z();
-      row.stance[fi] = L->ref.stance[fi] ? 1 : 0;
-    }
-    row.joint_margin = margin_joint >= 0 ? margin : std::nan("");
-    row.margin_joint = margin_joint;
-    // Planned payload pose at t (linear in the node times).
-    const PayloadPlan& pp = L->payload_plan;
-    row.payload_plan.fill(std::nan(""));
-    if (L->have_plan && pp.nodes > 0) {
-      const control::Plan& p = *L->plan;
-      int k = 0;
-      while (k + 1 < pp.nodes && p.t[static_cast<std::size_t>(k + 1)] <= row.t) ++k;
-      row.payload_plan = pp.pose[static_cast<std::size_t>(k)];
-      if (k + 1 < pp.nodes) {
-        const double t0 = p.t[static_cast<std::size_t>(k)], t1 = p.t[static_cast<std::size_t>(k + 1)];
-        const double a = t1 > t0 ? std::clamp((row.t - t0) / (t1 - t0), 0.0, 1.0) : 0.0;
-        for (int c = 0; c < 4; ++c) {
-          row.payload_plan[static_cast<std::size_t>(c)] =
-              (1.0 - a) * pp.pose[static_cast<std::size_t>(k)][static_cast<std::size_t>(c)] +
-              a * pp.pose[static_cast<std::size_t>(k + 1)][static_cast<std::size_t>(c)];
-        }
-      }
-    }
-    (void)L->log->Push(row);
-  }
-  LoopTelemetry& lt = slots_->loop[static_cast<std::size_t>(L->index)].WriteSlot();
-  lt.t_ns = now_ns;
-  lt.iterations = L->iterations + 1;
-  lt.overruns = L->overruns;
-  lt.period_us = static_cast<double>(period_ns_) * 1e-3;
-  lt.wake_latency_us_max = static_cast<double>(L->hist[kStageWake].max_ns()) * 1e-3;
-  lt.compute_us_last = static_cast<double>(c4 - c0) * 1e-3;
-  lt.compute_us_max = static_cast<double>(L->hist[kStageCycle].max_ns()) * 1e-3;
-  slots_->loop[static_cast<std::size_t>(L->index)].Publish();
-  ++L->iterations;
-  L->progress_x.store(L->estimate.p_WB.x(), std::memory_order_relaxed);
-  L->progress_z.store(L->estimate.p_WB.z(), std::memory_order_relaxed);
-  now_ns_.store(now_ns, std::memory_order_relaxed);
-}
-
 // ---- threads -------------------------------------------------------------------------------
 void TeamRuntime::WbcThread(RobotLoop* L, int thread_index) {
   Prologue(thread_index, requests_[static_cast<std::size_t>(thread_index)], &L->grant);
@@ -1161,7 +685,7 @@ void TeamRuntime::WbcThread(RobotLoop* L, int thread_index) {
   if (lockstep_) {
     std::uint32_t seen = tick_.generation();
     while (!stop_.load(std::memory_order_acquire)) {
-      RobotCycle(L);
+      RunRobotCycle(L);
       if (!sim_) cycle_done_.Arrive();  // CAN: the commands are on the wire (the sim HAL counts its own)
       const timespec dl = LockstepDeadline();
       ACLM_DEMAND(tick_.WaitForChange(seen, &dl) == base::RtStatus::kOk,
@@ -1176,9 +700,9 @@ void TeamRuntime::WbcThread(RobotLoop* L, int thread_index) {
       (void)ws;
       if (stop_.load(std::memory_order_acquire)) break;
       L->hist[kStageWake].Record(timer.last_wake_latency_ns());
-      RobotCycle(L);
+      RunRobotCycle(L);
       L->overruns = timer.overruns();
-      if (!sim_ && L->index == 0) {
+      if (!sim_ && L->config.index == 0) {
         const std::int64_t now = L->state.stamp_ns;
         supervisor_->Step(now);
         if (now >= end_ns_ && end_ns_ > 0) supervisor_->EndByDuration(now);
@@ -1355,8 +879,8 @@ void TeamRuntime::StepperThread(int thread_index) {
     ++stepper_->steps;
     if (last) stop_.store(true, std::memory_order_release);
     // Lockstep back-pressure on the CSV writer: never drop a row of a deterministic run.
-    if (lockstep_ && robot_[0]->log) {
-      while (robot_[0]->log->size() > kLogRingCapacity / 2 && !last) {
+    if (lockstep_ && robot_[0]->links.log) {
+      while (robot_[0]->links.log->size() > kLogRingCapacity / 2 && !last) {
         const timespec ts{0, 200'000};
         nanosleep(&ts, nullptr);
       }
@@ -1456,14 +980,14 @@ int TeamRuntime::Run(RunResult* result) {
       return kExitFailure;
     }
     for (auto& L : robot_) {
-      L->can_hal = can_team_->hal(L->index);
+      L->can_hal = can_team_->hal(L->config.index);
       L->hal = L->can_hal;
     }
   }
   for (auto& L : robot_) {
     const hal::HalStatus a = L->hal->Activate();
     if (a != hal::HalStatus::kOk) {
-      std::fprintf(stderr, "aclm: robot %d: HAL activation failed: %s\n", L->index, hal::ToString(a));
+      std::fprintf(stderr, "aclm: robot %d: HAL activation failed: %s\n", L->config.index, hal::ToString(a));
       abort_.store(true);
       gate_.Signal();
       for (std::thread& t : threads_) t.join();
@@ -1486,13 +1010,14 @@ int TeamRuntime::Run(RunResult* result) {
     for (auto& L : robot_) {
       (void)L->hal->Read(&L->state);
       start = std::max(start, L->state.stamp_ns);
-      if (hal::can::LockstepCanClock* c = can_team_->lockstep_clock(L->index)) start = std::max(start, c->NowNs());
+      if (hal::can::LockstepCanClock* c = can_team_->lockstep_clock(L->config.index)) start = std::max(start, c->NowNs());
     }
     origin_ns_ = start;
+    for (auto& L : robot_) L->config.origin_ns = start;
     for (auto& L : robot_) {
-      if (hal::can::LockstepCanClock* c = can_team_->lockstep_clock(L->index)) c->AdvanceTo(start);
+      if (hal::can::LockstepCanClock* c = can_team_->lockstep_clock(L->config.index)) c->AdvanceTo(start);
       L->state.stamp_ns = 0;
-      const sim_hal::RobotPlacement& pl = spec_.robots[static_cast<std::size_t>(L->index)];
+      const sim_hal::RobotPlacement& pl = spec_.robots[static_cast<std::size_t>(L->config.index)];
       (void)L->estimator->Initialize(L->state, pl.x, pl.y, pl.ground_z + 0.04);
       L->estimate = L->estimator->estimate();
       est::ToBaseState(L->estimate, &L->base);
@@ -1510,7 +1035,7 @@ int TeamRuntime::Run(RunResult* result) {
     ReferenceSourceSettings rs;
     const ScenarioConfig& sc = scenario_.scenario;
     rs.reference.mass = sample_.mass;
-    rs.reference.payload_share = robot_[0]->payload_share;
+    rs.reference.payload_share = robot_[0]->config.payload_share;
     rs.reference.nodes = std::min(control::kPlanMaxNodes, static_cast<int>(std::llround(sc.mpc.horizon / sc.mpc.dt)));
     rs.reference.node_dt = sc.mpc.dt;
     rs.reference.walk_speed = sc.speed;
@@ -1596,7 +1121,7 @@ int TeamRuntime::Run(RunResult* result) {
       next_progress_ns += 1'000'000'000;
       std::printf("  t = %5.1f s", static_cast<double>(now) * 1e-9);
       for (auto& L : robot_) {
-        std::printf("  r%d %s x %.2f z %.2f", L->index, ToString(static_cast<Mode>(L->mode.load())),
+        std::printf("  r%d %s x %.2f z %.2f", L->config.index, ToString(static_cast<Mode>(L->mode.load())),
                     L->progress_x.load(std::memory_order_relaxed), L->progress_z.load(std::memory_order_relaxed));
       }
       if (has_payload_) std::printf("  payload x %.2f", payload_x_.load(std::memory_order_relaxed));
@@ -1616,7 +1141,7 @@ int TeamRuntime::Run(RunResult* result) {
   for (auto& L : robot_) {
     const hal::HalStatus d = L->hal->Deactivate();
     if (!o_.quiet) {
-      std::printf("aclm: robot %d: motors deactivated (exit motor mode): %s\n", L->index, hal::ToString(d));
+      std::printf("aclm: robot %d: motors deactivated (exit motor mode): %s\n", L->config.index, hal::ToString(d));
     }
   }
   if (telemetry_) {
@@ -1658,16 +1183,16 @@ void TeamRuntime::Summarize(RunResult* r) {
   for (auto& L : robot_) {
     RobotSummary s = L->summary;
     s.base_err_mean = L->base_err_n > 0 ? L->base_err_sum / static_cast<double>(L->base_err_n) : 0.0;
-    s.final_mode = supervisor_->safety().mode(L->index);
-    if (can_team_) s.can = can_team_->Summary(L->index);
+    s.final_mode = supervisor_->safety().mode(L->config.index);
+    if (can_team_) s.can = can_team_->Summary(L->config.index);
     for (const Transition& tr : run_log_.transitions()) {
-      if (tr.robot == L->index && (tr.to == Mode::kFault || tr.why == Trigger::kTeammateFault)) {
+      if (tr.robot == L->config.index && (tr.to == Mode::kFault || tr.why == Trigger::kTeammateFault)) {
         s.last_fault = tr.reason.data();
       }
     }
     any_fault = any_fault || s.final_mode == Mode::kFault;
-    r->robot[static_cast<std::size_t>(L->index)] = s;
-    r->wbc_iterations[static_cast<std::size_t>(L->index)] = L->iterations;
+    r->robot[static_cast<std::size_t>(L->config.index)] = s;
+    r->wbc_iterations[static_cast<std::size_t>(L->config.index)] = L->iterations;
   }
   if (has_payload_) {
     const double dx = payload_final_[0] - goal_[0], dy = payload_final_[1] - goal_[1];
@@ -1689,7 +1214,7 @@ void TeamRuntime::Summarize(RunResult* r) {
   r->loops.clear();
   for (auto& L : robot_) {
     LoopProfile lp;
-    lp.name = "wbc-" + std::to_string(L->index);
+    lp.name = "wbc-" + std::to_string(L->config.index);
     lp.period_s = static_cast<double>(period_ns_) * 1e-9;
     lp.iterations = L->iterations;
     lp.overruns = L->overruns;

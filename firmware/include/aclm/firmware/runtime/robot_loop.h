@@ -1,0 +1,141 @@
+#pragma once
+// The robot loop of the runtime (docs/runtime.md): one robot's control cycle — HAL read →
+// plan update → estimate (or the simulator's base state with --ground-truth) → reference for
+// the mode → WBC (or the safety state machine's own command) → NaN check → HAL write — and
+// what it hands on: its safety inputs, its observation for the MPC, telemetry, a log row.
+// One RobotLoop per robot, owned by its `wbc-<i>` thread once the loops start; RunRobotCycle
+// is its RT entry point (no allocation, no lock, no throw).
+
+#include <atomic>
+#include <cstdint>
+#include <memory>
+
+#include <Eigen/Core>
+
+#include "aclm/base/thread_setup.h"
+#include "aclm/base/triple_buffer.h"
+#include "aclm/control/estimation/state_estimator.h"
+#include "aclm/control/plan.h"
+#include "aclm/control/reference.h"
+#include "aclm/control/wbc.h"
+#include "aclm/firmware/latency_histogram.h"
+#include "aclm/firmware/plan_source.h"
+#include "aclm/firmware/runtime/run_log.h"
+#include "aclm/firmware/safety.h"
+#include "aclm/firmware/team_runtime.h"
+#include "aclm/firmware/telemetry.h"
+#include "aclm/hal/can/can_backend.h"
+#include "aclm/hal/robot_hal.h"
+#include "aclm/planning/terrain.h"
+#include "aclm/sim_hal/sim_robot_hal.h"
+#include "aclm/sim_hal/sim_world.h"
+
+namespace aclm::firmware {
+
+// One robot's slice of a plan: what wbc-i needs, published by the plan writer.
+struct RobotPlanMsg {
+  std::int64_t stamp_ns = 0;
+  std::int64_t solve_index = 0;
+  double t0 = 0.0;
+  int nodes = 0;
+  std::array<double, control::kPlanMaxNodes> t{};
+  PayloadPlan payload;
+  control::RobotPlan robot;
+};
+
+
+// Stages of the WBC cycle's latency histograms (RobotLoop::hist, the profile's stage names).
+enum WbcStage { kStageRead = 0, kStageEstimate, kStageWbc, kStageWrite, kStageCycle, kStageWake, kWbcStages };
+constexpr const char* kWbcStageNames[kWbcStages] = {"hal_read", "estimate", "wbc", "hal_write",
+                                                    "compute", "wake_latency"};
+
+// The ground under a foot, this cycle (the estimator's foot-height rows, the WBC's normals).
+struct GroundSupport {
+  double z = 0.0;                           // surface height under the foot, m
+  Eigen::Vector3d n = Eigen::Vector3d::UnitZ();  // surface normal
+};
+
+// Constant once the loops start.
+struct RobotLoopConfig {
+  int index = 0;                      // robot index (scenario order)
+  int robots = 0;                     // team size
+  bool sim = true;                    // simulated HAL (ground truth available)
+  bool ground_truth = false;          // --ground-truth: the WBC uses the simulator's base state
+  double nan_drill_at = -1.0;         // drill: robot 0's WBC output carries a NaN from then on
+  double damping_kd = 5.0;            // the state machine's damping command
+  std::int64_t period_ns = 2'000'000; // control period
+  std::int64_t origin_ns = 0;         // run time = HAL stamp − origin (CAN: the newest first reading)
+  control::PlanSampleSettings sample; // how the plan is sampled (mass: the robot model's)
+  double payload_share = 0.0;         // N, this robot's share of the payload weight
+  // The scenario's ground (the planner's height map and foothold regions), shared read-only.
+  const planning::Terrain* ground = nullptr;
+};
+
+// Where the loop's outputs to shared consumers go.
+struct RobotLoopLinks {
+  TelemetrySlots* telemetry = nullptr;         // this loop → telemetry (robot state, loop timing)
+  std::atomic<std::int64_t>* now_ns = nullptr; // newest run time, for the monitor
+  RobotLogRing* log = nullptr;                 // this loop → run log (RunLog owns the ring)
+};
+
+struct RobotLoop {
+  RobotLoopConfig config;  // set-up (main thread); constant once the loops start
+  RobotLoopLinks links;    // where this loop's outputs go; constant once the loops start
+
+  // Resources, created in set-up, used by this loop's thread only.
+  hal::RobotHal* hal = nullptr;
+  std::unique_ptr<sim_hal::SimRobotHal> sim_hal;
+  hal::can::CanRobotHal* can_hal = nullptr;  // --hal can: the same backend as `hal` (CanTeam owns it)
+  std::unique_ptr<control::Wbc> wbc;
+  std::unique_ptr<control::estimation::StateEstimator> estimator;
+
+  // Hand-offs into and out of this loop (the other side named).
+  base::TripleBuffer<RobotPlanMsg> plan_in;               // plan writer → this loop
+  base::TripleBuffer<sim_hal::RobotTruth> truth_in;       // stepper → this loop (sim)
+  base::TripleBuffer<RobotSafetyInputs> safety_out;       // this loop → supervisor
+  base::TripleBuffer<ObservedRobot> observed_out;         // this loop → mpc
+  std::atomic<std::uint8_t> mode{static_cast<std::uint8_t>(Mode::kBoot)};
+  std::atomic<bool> hal_reset{false};  // supervisor → this loop: ResetFault + Activate
+  std::atomic<double> progress_x{0.0}, progress_z{0.0};  // for the monitor's progress line
+
+  // Thread-owned working state.
+  std::unique_ptr<control::Plan> plan;  // this robot's slice at index config.index
+  bool have_plan = false;
+  PayloadPlan payload_plan;
+  hal::RobotState state{};
+  hal::RobotCommand cmd{};
+  control::WbcReference ref{};
+  control::WbcReference hold{};
+  control::BaseState base{};
+  control::estimation::StateEstimate estimate{};
+  sim_hal::RobotTruth truth{};
+  control::RobotNominal nominal{};
+  Mode last_mode = Mode::kBoot;
+  std::int64_t mode_since_ns = 0;
+  Eigen::Vector3d standup_from{0, 0, 0};
+  std::array<bool, hal::kFeet> hold_stance{true, true, true, true};
+  std::array<GroundSupport, hal::kFeet> ground{};  // under each foot, this cycle
+
+  // Statistics (thread-owned; read after join).
+  std::array<LatencyHistogram, kWbcStages> hist{};
+  std::int64_t iterations = 0, overruns = 0;
+  RobotSummary summary{};
+  double base_err_sum = 0.0;
+  std::int64_t base_err_n = 0;
+  base::ThreadGrant grant{};
+  int cpu = -1;
+};
+
+
+// One control period of the robot (its wbc thread). RT entry point.
+void RunRobotCycle(RobotLoop* L) noexcept;
+
+// Nominal poses (and the plan source's start) from the robot's kinematics at its current
+// state (after the CAN HAL's first reading on the CAN path). Set-up.
+void ComputeNominal(RobotLoop* L);
+
+// The standing reference at the nominal pose: every foot in stance, the weight split evenly,
+// the hand holding its share of the payload (the handle pulls the hand down).
+void StandReference(const RobotLoop& L, double mass, const Eigen::Vector3d& com, control::WbcReference* r);
+
+}  // namespace aclm::firmware

@@ -1,0 +1,115 @@
+// The robot loop (firmware/src/runtime/robot_loop.cc) alone: one robot of one-robot-flat on
+// the simulated HAL, its cycle driven by the test (no threads, no supervisor, no MPC): the
+// mode is set by hand, the test steps the physics. Every RunRobotCycle runs under the
+// allocation guard, and the loop must do its work: stand up, publish its safety inputs and
+// observation, log one row per cycle, never send a NaN.
+#include "aclm/firmware/runtime/robot_loop.h"
+
+#include <gtest/gtest.h>
+
+#include <cstdlib>
+#include <memory>
+#include <string>
+
+#include "aclm/firmware/config.h"
+#include "aclm/firmware/planner_setup.h"
+#include "aclm/firmware/scene_setup.h"
+#include "aclm/testing/alloc_guard.h"
+
+namespace aclm::firmware {
+namespace {
+
+namespace est = control::estimation;
+
+std::string SourceDir() {
+  const char* s = std::getenv("ACLM_SOURCE_DIR");
+  return s ? s : ".";
+}
+
+TEST(RobotLoop, StandsUpAloneWithoutAllocating) {
+  const ConfigSearchPath search = ConfigSearchPath::ForThisProcess({SourceDir() + "/firmware/config"});
+  const ResolvedScenario scenario = ResolveScenario(search, "one-robot-flat");
+  const sim_hal::SceneSpec spec = MakeSceneSpec(scenario, 0.001);
+  const std::unique_ptr<planning::Terrain> ground =
+      MakePlannerTerrain(scenario.terrain, ScenarioExtent(scenario, 4.0));
+  std::string error;
+  std::unique_ptr<sim_hal::SimWorld> world = sim_hal::SimWorld::Create(spec, sim_hal::SimParams{}, &error);
+  ASSERT_TRUE(world) << error;
+  const std::string model_path = ResolveModelPath(scenario.robot);
+  auto wbc_model = control::RobotModel::Load(model_path, &error);
+  ASSERT_TRUE(wbc_model) << error;
+  auto est_model = control::RobotModel::Load(model_path, &error);
+  ASSERT_TRUE(est_model) << error;
+
+  TelemetrySlots slots;
+  std::atomic<std::int64_t> now_ns{-1};
+  RobotLogRing log;
+  auto L = std::make_unique<RobotLoop>();
+  L->config.index = 0;
+  L->config.robots = 1;
+  L->config.sim = true;
+  L->config.period_ns = static_cast<std::int64_t>(std::llround(world->control_period() * 1e9));
+  L->config.sample.mass = wbc_model->total_mass();
+  L->config.ground = ground.get();
+  L->links = RobotLoopLinks{&slots, &now_ns, &log};
+  control::WbcSettings ws;
+  ws.control_period = static_cast<double>(L->config.period_ns) * 1e-9;
+  est::StateEstimatorParams ep;
+  ep.nominal_dt = ws.control_period;
+  L->wbc = std::make_unique<control::Wbc>(std::move(wbc_model), ws);
+  L->estimator = std::make_unique<est::StateEstimator>(std::move(est_model), ep);
+  L->plan = std::make_unique<control::Plan>();
+  L->sim_hal = std::make_unique<sim_hal::SimRobotHal>(world.get(), 0);
+  L->hal = L->sim_hal.get();
+  ASSERT_EQ(L->hal->Activate(), hal::HalStatus::kOk);
+  (void)L->hal->Read(&L->state);
+  world->CalcRobotTruth(0, &L->truth);
+  const sim_hal::RobotPlacement& pl = spec.robots[0];
+  ASSERT_EQ(L->estimator->Initialize(L->state, pl.x, pl.y, pl.ground_z + 0.04), est::EstimatorStatus::kOk);
+  L->estimate = L->estimator->estimate();
+  est::ToBaseState(L->estimate, &L->base);
+  L->truth_in.Write(L->truth);
+  ComputeNominal(L.get());
+  StandReference(*L, L->config.sample.mass, L->nominal.p_com, &L->hold);
+  L->ref = L->hold;
+
+  // 0.1 s of damping, then stand up (0.5 s ramp) and stay 0.2 s.
+  constexpr int kCycles = 400;
+  std::int64_t allocations = 0;
+  bool stood_up = false;
+  for (int k = 0; k < kCycles; ++k) {
+    const Mode m = k < 50 ? Mode::kDamping : Mode::kStandUp;
+    L->mode.store(static_cast<std::uint8_t>(m));
+    {
+      testing::AllocGuard guard;
+      RunRobotCycle(L.get());
+      allocations += guard.allocations();
+    }
+    (void)L->safety_out.Update();
+    const RobotSafetyInputs& si = L->safety_out.Read();
+    EXPECT_TRUE(si.finite) << "cycle " << k;
+    EXPECT_TRUE(si.hal_active) << "cycle " << k;
+    stood_up = stood_up || si.stand_up_done;
+    ASSERT_EQ(world->StepControlPeriod(), sim_hal::SimStatus::kOk) << "cycle " << k;
+    world->CalcRobotTruth(0, &L->truth_in.WriteSlot());
+    L->truth_in.Publish();
+  }
+  EXPECT_EQ(allocations, 0);
+  EXPECT_EQ(L->iterations, kCycles);
+  EXPECT_TRUE(stood_up);
+  EXPECT_EQ(L->summary.nan_commands, 0);
+  EXPECT_EQ(L->summary.wbc_fallbacks, 0);
+  EXPECT_EQ(L->summary.hal_errors, 0);
+  EXPECT_EQ(now_ns.load(), (kCycles - 1) * L->config.period_ns);
+  EXPECT_EQ(log.size(), static_cast<std::size_t>(kCycles));
+  // Standing: the trunk is up near its nominal height and level, tracked by the estimate.
+  world->CalcRobotTruth(0, &L->truth);
+  EXPECT_NEAR(L->truth.p_WB[2], L->estimate.p_WB.z(), 0.02);
+  EXPECT_GT(L->truth.p_WB[2], 0.35);
+  (void)L->observed_out.Update();
+  EXPECT_EQ(L->observed_out.Read().stamp_ns, now_ns.load());
+  EXPECT_NEAR(L->observed_out.Read().p_WB[2], L->base.p_WB.z(), 1e-12);
+}
+
+}  // namespace
+}  // namespace aclm::firmware
