@@ -40,6 +40,8 @@
 #include "aclm/firmware/plan_source.h"
 #include "aclm/firmware/planner_setup.h"
 #include "aclm/firmware/runtime/can_team.h"
+#include "aclm/firmware/runtime/lockstep.h"
+#include "aclm/firmware/runtime/mpc_loop.h"
 #include "aclm/firmware/runtime/pose.h"
 #include "aclm/firmware/runtime/robot_loop.h"
 #include "aclm/firmware/runtime/run_log.h"
@@ -89,37 +91,10 @@ struct SignalScope {
 };
 
 // ---- records between threads ---------------------------------------------------------------
-// Telemetry loop ids (lcmt_loop_timing.loop_id): wbc-<i> = i, mpc = 16.
-constexpr std::size_t kMpcLoopId = 16;
-static_assert(kMpcLoopId < static_cast<std::size_t>(kMaxLoops));
-
-enum MpcStage { kMpcSolve = 0, kMpcPayload, kMpcRobots, kMpcConsensus, kMpcWake, kMpcStages };
-constexpr const char* kMpcStageNames[kMpcStages] = {"solve", "payload", "robots", "consensus",
-                                                    "wake_latency"};
 enum StepStage { kStepPhysics = 0, kStepWake, kStepStages };
 constexpr const char* kStepStageNames[kStepStages] = {"physics", "wake_latency"};
 
 // ---- per-loop state (heap, created once before the loops) ----------------------------------
-struct MpcLoop {
-  std::unique_ptr<PlanSource> source;
-  std::unique_ptr<control::Plan> plan;  // the solve's output (mpc thread)
-  PayloadPlan payload;
-  PlanSolveInfo info;
-  PlanObservation obs;
-  std::int64_t solve_stamp_ns = 0;
-  base::WakeEvent start;                // lockstep: stepper → mpc
-  base::CompletionCounter observed;     // mpc has read the observation
-  base::CompletionCounter done;         // mpc has finished the solve
-  std::array<LatencyHistogram, kMpcStages> hist{};
-  std::int64_t solves = 0, overruns = 0, failures = 0, goals_accepted = 0;
-  std::int64_t rejected_observations = 0, rejected_plans = 0;  // non-finite, never handed on
-  bool publishable = false;     // the last solve's plan may be published (set by SolveOnce)
-  std::atomic<int> consecutive_overruns{0};
-  base::ThreadGrant grant{};
-  int cpu = -1;
-  double period_s = 0.01;
-};
-
 struct StepperLoop {
   std::array<LatencyHistogram, kStepStages> hist{};
   std::int64_t steps = 0, overruns = 0;
@@ -160,35 +135,9 @@ class TeamRuntime {
   void MpcThread(int thread_index);
   void StepperThread(int thread_index);
   void CanStepperThread(int thread_index);
-  // Lockstep MPC schedule (observe at t_k, publish at t_k + latency), one call per period.
-  struct LockstepMpcState {
-    std::int64_t next_mpc_ns = 0;
-    bool pending = false;
-    std::int64_t release_ns = 0;
-  };
-  void LockstepMpc(std::int64_t t_ns, LockstepMpcState* s) noexcept;
-  // Shared steps.
-  void PublishPlan() noexcept;
-  void Observe() noexcept;
-  void SolveOnce() noexcept;
   void Prologue(int thread_index, const base::ThreadRequest& req, base::ThreadGrant* grant);
   bool WaitGate();
-  // The wall-clock deadline of a lockstep wait (RunOptions::lockstep_timeout_s from now): a
-  // loop that does not answer by then is hung, and the wait ends in ACLM_DEMAND (the safe
-  // stop: damping on CAN) instead of blocking forever.
-  timespec LockstepDeadline() const noexcept {
-    timespec t{};
-    clock_gettime(CLOCK_MONOTONIC, &t);
-    const double s = std::clamp(o_.lockstep_timeout_s, 0.001, 1e6);
-    const auto whole = static_cast<std::int64_t>(s);
-    t.tv_sec += static_cast<time_t>(whole);
-    t.tv_nsec += static_cast<long>((s - static_cast<double>(whole)) * 1e9);
-    if (t.tv_nsec >= 1'000'000'000L) {
-      t.tv_nsec -= 1'000'000'000L;
-      ++t.tv_sec;
-    }
-    return t;
-  }
+  timespec LockstepDeadline() const noexcept { return firmware::LockstepDeadline(o_.lockstep_timeout_s); }
   void Epilogue(int thread_index);
 
   RunOptions o_;
@@ -218,7 +167,7 @@ class TeamRuntime {
   // same terrain geometry as the simulated one): the estimator's foot-height rows and the
   // WBC's contact normals read it. Constant after Setup(), shared read-only by the loops.
   std::unique_ptr<planning::Terrain> ground_;
-  std::array<double, 3> goal_{};
+  std::array<double, 3> goal_{};  // the scenario's goal (set-up); MpcLoop::goal is the live one
   double goal_yaw_ = 0.0;
   bool has_payload_ = false;
 
@@ -238,8 +187,6 @@ class TeamRuntime {
   std::atomic<bool> abort_{false};
   std::atomic<bool> stop_{false};       // loops end
   base::WakeEvent tick_;                // lockstep tick of the runtime (after truth, plan)
-  std::atomic<std::int64_t> latest_plan_stamp_{-1};
-  std::atomic<std::int64_t> plans_published_{0};
   std::atomic<std::int64_t> now_ns_{0};  // newest run time (for the monitor)
   std::uint64_t hash_ = kFnvOffset;
   std::int64_t stepper_cycle_ = 0;
@@ -428,6 +375,22 @@ int TeamRuntime::Setup() {
   mpc_ = std::make_unique<MpcLoop>();
   mpc_->plan = std::make_unique<control::Plan>();
   mpc_->period_s = static_cast<double>(mpc_period_ns_) * 1e-9;
+  mpc_->config.robots = robots_;
+  mpc_->config.period_ns = mpc_period_ns_;
+  mpc_->config.latency_ns = mpc_latency_ns_;
+  mpc_->config.stop_ns = mpc_stop_ns_;
+  mpc_->config.control_period_ns = period_ns_;
+  mpc_->config.observe_nan_drill_at = o_.observe_nan_drill_at;
+  mpc_->config.plan_nan_drill_at = o_.plan_nan_drill_at;
+  mpc_->config.stall_after_s = o_.hooks.stall_mpc_after_s;
+  mpc_->config.lockstep_timeout_s = o_.lockstep_timeout_s;
+  for (auto& L : robot_) {
+    mpc_->links.observed_in[static_cast<std::size_t>(L->config.index)] = &L->observed_out;
+    mpc_->links.plan_out[static_cast<std::size_t>(L->config.index)] = &L->plan_in;
+  }
+  mpc_->links.now_ns = &now_ns_;
+  mpc_->goal = goal_;
+  mpc_->goal_yaw = goal_yaw_;
   stepper_ = std::make_unique<StepperLoop>();
   // The state machine's thresholds come from the scenario's [safety] table (config.h).
   SafetyConfig safety_config;
@@ -436,6 +399,7 @@ int TeamRuntime::Setup() {
   safety_config.mpc_overrun_limit = sc.safety.mpc_overrun_limit;
   slots_ = std::make_unique<TelemetrySlots>();
   for (auto& L : robot_) L->links.telemetry = slots_.get();
+  mpc_->links.telemetry = slots_.get();
   TeamSupervisorConfig sup;
   sup.robots = robots_;
   sup.safety = safety_config;
@@ -446,7 +410,7 @@ int TeamRuntime::Setup() {
   for (auto& L : robot_) {
     links.robot[static_cast<std::size_t>(L->config.index)] = SupervisorRobotLink{&L->safety_out, &L->mode, &L->hal_reset};
   }
-  links.plan_stamp_ns = &latest_plan_stamp_;
+  links.plan_stamp_ns = &mpc_->plan_stamp_ns;
   links.mpc_consecutive_overruns = &mpc_->consecutive_overruns;
   links.slots = slots_.get();
   links.stop_signal = &g_signal;
@@ -563,120 +527,6 @@ int TeamRuntime::StartThreads() {
   return kExitOk;
 }
 
-// ---- the plan hand-off ---------------------------------------------------------------------
-void TeamRuntime::Observe() noexcept {
-  PlanObservation& obs = mpc_->obs;
-  obs.robots = robots_;
-  std::int64_t stamp = 0;
-  for (int i = 0; i < robots_; ++i) {
-    RobotLoop& L = *robot_[static_cast<std::size_t>(i)];
-    (void)L.observed_out.Update();
-    obs.robot[static_cast<std::size_t>(i)] = L.observed_out.Read();
-    stamp = std::max(stamp, obs.robot[static_cast<std::size_t>(i)].stamp_ns);
-  }
-  obs.stamp_ns = stamp;
-  obs.t = static_cast<double>(stamp) * 1e-9;
-  if (o_.observe_nan_drill_at >= 0.0 && obs.t >= o_.observe_nan_drill_at && obs.t < o_.observe_nan_drill_at + 0.1) {
-    obs.robot[0].p_WHand[0] = std::numeric_limits<double>::quiet_NaN();  // drill: 0.1 s of NaN hand
-  }
-}
-
-void TeamRuntime::SolveOnce() noexcept {
-  // Validated LCM goals (the command thread is the producer, this thread the one consumer).
-  GoalCommand g;
-  while (slots_->goals.Pop(&g) == base::RtStatus::kOk) {
-    const std::array<double, 3> p{g.position[0], g.position[1], g.position[2]};
-    if (mpc_->source->SetGoal(p, g.yaw, g.max_speed, mpc_->obs.t)) {
-      goal_ = p;
-      goal_yaw_ = g.yaw;
-      ++mpc_->goals_accepted;
-    }
-  }
-  // A non-finite observation never reaches the plan source (it would poison its filters for
-  // every later solve); the solve is skipped and counted, the last good plan keeps aging.
-  mpc_->publishable = false;
-  if (!ObservationFinite(mpc_->obs)) {
-    ++mpc_->solves;
-    ++mpc_->failures;
-    ++mpc_->rejected_observations;
-    return;
-  }
-  const std::int64_t c0 = base::ThreadCpuNowNs();
-  PlanSourceStatus st = mpc_->source->Compute(mpc_->obs, mpc_->plan.get(), &mpc_->payload, &mpc_->info);
-  const std::int64_t c1 = base::ThreadCpuNowNs();
-  if (o_.plan_nan_drill_at >= 0.0 && mpc_->obs.t >= o_.plan_nan_drill_at && mpc_->plan->nodes > 1) {
-    mpc_->plan->robot[0].x[1](0) = std::numeric_limits<double>::quiet_NaN();  // drill: a NaN mid-plan
-  }
-  // Published only when the solve succeeded and every number is finite: a plan whose stamp
-  // was written before a NaN was found must not reset the stale-plan clock.
-  mpc_->publishable = st == PlanSourceStatus::kOk && PlanFinite(*mpc_->plan, mpc_->payload);
-  if (st == PlanSourceStatus::kOk && !mpc_->publishable) {
-    st = PlanSourceStatus::kFailed;
-    ++mpc_->rejected_plans;
-  }
-  mpc_->solve_stamp_ns = mpc_->obs.stamp_ns;
-  mpc_->hist[kMpcSolve].Record(c1 - c0);
-  if (mpc_->info.payload_ns > 0) mpc_->hist[kMpcPayload].Record(mpc_->info.payload_ns);
-  if (mpc_->info.robots_ns > 0) mpc_->hist[kMpcRobots].Record(mpc_->info.robots_ns);
-  if (mpc_->info.consensus_ns > 0) mpc_->hist[kMpcConsensus].Record(mpc_->info.consensus_ns);
-  ++mpc_->solves;
-  if (st != PlanSourceStatus::kOk) ++mpc_->failures;
-  LoopTelemetry& lt = slots_->loop[kMpcLoopId].WriteSlot();
-  lt.t_ns = mpc_->obs.stamp_ns;
-  lt.iterations = mpc_->solves;
-  lt.overruns = mpc_->overruns;
-  lt.period_us = static_cast<double>(mpc_period_ns_) * 1e-3;
-  lt.wake_latency_us_max = static_cast<double>(mpc_->hist[kMpcWake].max_ns()) * 1e-3;
-  lt.compute_us_last = static_cast<double>(c1 - c0) * 1e-3;
-  lt.compute_us_max = static_cast<double>(mpc_->hist[kMpcSolve].max_ns()) * 1e-3;
-  slots_->loop[kMpcLoopId].Publish();
-}
-
-// Copies the solve's plan into every robot's triple buffer. Called by exactly one thread per
-// run: the stepper under --clock sim (at the modelled release time), the mpc thread under
-// --clock wall.
-void TeamRuntime::PublishPlan() noexcept {
-  const control::Plan& p = *mpc_->plan;
-  if (p.nodes <= 0 || !mpc_->publishable) return;
-  const std::int64_t index = plans_published_.load(std::memory_order_relaxed) + 1;
-  for (int i = 0; i < robots_; ++i) {
-    RobotPlanMsg& m = robot_[static_cast<std::size_t>(i)]->plan_in.WriteSlot();
-    m.stamp_ns = p.stamp_ns;
-    m.solve_index = index;
-    m.t0 = p.t0;
-    m.nodes = p.nodes;
-    m.t = p.t;
-    m.payload = mpc_->payload;
-    m.robot = p.robot[static_cast<std::size_t>(i)];
-    robot_[static_cast<std::size_t>(i)]->plan_in.Publish();
-  }
-  PlanTelemetry& pt = slots_->plan.WriteSlot();
-  pt.t_ns = now_ns_.load(std::memory_order_relaxed);
-  pt.plan_t0_ns = static_cast<std::int64_t>(std::llround(p.t0 * 1e9));
-  pt.state_ns = p.stamp_ns;
-  pt.solve_index = static_cast<std::int32_t>(index);
-  pt.robots = static_cast<std::int8_t>(robots_);
-  pt.admm_iterations = static_cast<std::int8_t>(mpc_->info.admm_iterations);
-  pt.sqp_iterations = static_cast<std::int8_t>(mpc_->info.sqp_iterations);
-  pt.status = static_cast<std::int8_t>(mpc_->info.status);
-  pt.residual = mpc_->info.residual;
-  const LatencyStats s = mpc_->hist[kMpcSolve].Stats();
-  pt.solve_ms = s.max_us * 1e-3;
-  pt.critical_path_ms = static_cast<double>(mpc_->info.payload_ns + mpc_->info.robots_ns) * 1e-6;
-  if (mpc_->payload.nodes > 0) {
-    const std::array<double, 4>& q = mpc_->payload.pose[0];
-    pt.payload_position = {q[0], q[1], q[2]};
-    pt.payload_rpy = {0.0, 0.0, q[3]};
-  }
-  pt.goal_position = goal_;
-  pt.goal_yaw = goal_yaw_;
-  slots_->plan.Publish();
-  latest_plan_stamp_.store(p.stamp_ns, std::memory_order_release);
-  plans_published_.store(index, std::memory_order_release);
-  int not_yet = TelemetrySlots::kGoalsNotYet;  // the first plan: goals are acted on from now
-  (void)slots_->goal_state.compare_exchange_strong(not_yet, TelemetrySlots::kGoalsReady, std::memory_order_acq_rel);
-}
-
 // ---- threads -------------------------------------------------------------------------------
 void TeamRuntime::WbcThread(RobotLoop* L, int thread_index) {
   Prologue(thread_index, requests_[static_cast<std::size_t>(thread_index)], &L->grant);
@@ -719,68 +569,11 @@ void TeamRuntime::MpcThread(int thread_index) {
   if (!WaitGate()) return;
   if (o_.hooks.rt_thread_started) o_.hooks.rt_thread_started(o_.hooks.ctx, thread_index);
   if (lockstep_) {
-    std::uint32_t seen = gen0;
-    for (;;) {
-      const timespec dl = LockstepDeadline();
-      ACLM_DEMAND(mpc_->start.WaitForChange(seen, &dl) == base::RtStatus::kOk,
-                  "lockstep wait timed out: the mpc thread waited too long for the stepper");
-      seen = mpc_->start.generation();
-      if (stop_.load(std::memory_order_acquire)) break;
-      Observe();
-      mpc_->observed.Arrive();
-      SolveOnce();
-      if (o_.hooks.stall_mpc_after_s >= 0.0 && mpc_->obs.t >= o_.hooks.stall_mpc_after_s) {
-        for (;;) pause();  // drill: the solve never returns (ends with the process)
-      }
-      mpc_->done.Arrive();
-    }
+    RunMpcLockstep(mpc_.get(), gen0, stop_);
   } else {
-    base::PeriodicTimer timer(mpc_period_ns_);
-    timer.Start();
-    std::int64_t prev_overruns = 0;
-    int consecutive = 0;
-    while (!stop_.load(std::memory_order_acquire)) {
-      (void)timer.WaitNext();
-      if (stop_.load(std::memory_order_acquire)) break;
-      mpc_->hist[kMpcWake].Record(timer.last_wake_latency_ns());
-      const std::int64_t ov = timer.overruns();
-      consecutive = ov > prev_overruns ? consecutive + 1 : 0;
-      prev_overruns = ov;
-      mpc_->overruns = ov;
-      mpc_->consecutive_overruns.store(consecutive, std::memory_order_relaxed);
-      Observe();
-      const bool stopped = mpc_stop_ns_ >= 0 && mpc_->obs.stamp_ns >= mpc_stop_ns_;
-      if (stopped) continue;
-      SolveOnce();
-      PublishPlan();
-    }
+    RunMpcPeriodic(mpc_.get(), stop_);
   }
   Epilogue(thread_index);
-}
-
-// MPC in simulated time: observe at t, release at t + latency (the stepper's thread).
-void TeamRuntime::LockstepMpc(std::int64_t t_ns, LockstepMpcState* s) noexcept {
-  if (t_ns >= s->next_mpc_ns) {
-    s->next_mpc_ns += mpc_period_ns_;
-    const bool stopped = mpc_stop_ns_ >= 0 && t_ns >= mpc_stop_ns_;
-    if (!s->pending && !stopped) {
-      mpc_->observed.Reset(1);
-      mpc_->done.Reset(1);
-      mpc_->start.Signal();
-      const timespec dl = LockstepDeadline();
-      ACLM_DEMAND(mpc_->observed.Wait(&dl) == base::RtStatus::kOk,
-                  "lockstep wait timed out: the stepper waited too long for the mpc thread's observation");
-      s->pending = true;
-      s->release_ns = t_ns + mpc_latency_ns_;
-    }
-  }
-  if (s->pending && t_ns + period_ns_ >= s->release_ns) {
-    const timespec dl = LockstepDeadline();
-    ACLM_DEMAND(mpc_->done.Wait(&dl) == base::RtStatus::kOk,
-                "lockstep wait timed out: the stepper waited too long for the MPC solve");
-    PublishPlan();
-    s->pending = false;
-  }
 }
 
 // --hal can --clock sim: the lockstep of real CAN I/O. Each period every wbc-i reads the
@@ -800,7 +593,7 @@ void TeamRuntime::CanStepperThread(int thread_index) {
     ACLM_DEMAND(cycle_done_.Wait(&dl) == base::RtStatus::kOk,
                 "lockstep wait timed out: the CAN stepper waited too long for a wbc thread");
     supervisor_->Step(t_ns);
-    LockstepMpc(t_ns, &mpc_state);
+    LockstepMpcTick(mpc_.get(), t_ns, &mpc_state);
     const std::int64_t stop_at = supervisor_->stop_at_ns();
     const bool last = (t_ns + period_ns_ >= end_ns_ && !supervisor_->stop_requested()) || stop_at >= 0;
     t_ns += period_ns_;
@@ -844,7 +637,7 @@ void TeamRuntime::StepperThread(int thread_index) {
     }
     const std::int64_t t_ns = w.time_ns();
     supervisor_->Step(t_ns);
-    if (lockstep_) LockstepMpc(t_ns, &mpc_state);
+    if (lockstep_) LockstepMpcTick(mpc_.get(), t_ns, &mpc_state);
     // End of the run: the duration, or the end of the stop sequence.
     const std::int64_t stop_at = supervisor_->stop_at_ns();
     const bool last = (t_ns + period_ns_ >= end_ns_ && !supervisor_->stop_requested()) || stop_at >= 0 ||
@@ -1175,7 +968,7 @@ void TeamRuntime::Summarize(RunResult* r) {
   r->mpc_failures = mpc_->failures;
   r->mpc_rejected_observations = mpc_->rejected_observations;
   r->mpc_rejected_plans = mpc_->rejected_plans;
-  r->plans_published = plans_published_.load();
+  r->plans_published = mpc_->plans_published.load();
   r->stepper_steps = stepper_->steps;
   r->trace_hash = hash_;
   r->transitions = run_log_.transitions();
@@ -1195,12 +988,12 @@ void TeamRuntime::Summarize(RunResult* r) {
     r->wbc_iterations[static_cast<std::size_t>(L->config.index)] = L->iterations;
   }
   if (has_payload_) {
-    const double dx = payload_final_[0] - goal_[0], dy = payload_final_[1] - goal_[1];
+    const double dx = payload_final_[0] - mpc_->goal[0], dy = payload_final_[1] - mpc_->goal[1];
     r->goal_pos_err = std::sqrt(dx * dx + dy * dy);
-    r->goal_yaw_err = std::abs(WrapPi(payload_final_[5] - goal_yaw_));
+    r->goal_yaw_err = std::abs(WrapPi(payload_final_[5] - mpc_->goal_yaw));
   }
-  r->goal = goal_;
-  r->goal_yaw = goal_yaw_;
+  r->goal = mpc_->goal;
+  r->goal_yaw = mpc_->goal_yaw;
   r->payload_track_pos_max = run_log_.stats().payload_track_pos_max;
   if (o_.record_series) r->series = run_log_.TakeSeries();
   r->payload_track_yaw_max = run_log_.stats().payload_track_yaw_max;

@@ -1,0 +1,117 @@
+#pragma once
+// The MPC loop of the runtime (docs/runtime.md): the coordinator side of the plan — it
+// observes the team (every robot's latest ObservedRobot), runs the plan source (the
+// distributed ADMM MPC: payload subproblem, consensus and dual update on this thread, the
+// robot subproblems on the plan source's mpc-robot-<i> workers behind planning's worker
+// pool; or the simple reference), checks the result and publishes one slice per robot.
+//
+//   --clock sim   the stepper drives it (LockstepMpcTick): the mpc thread observes at t_k,
+//                 solves, and the stepper publishes at t_k + mpc.latency (RunMpcLockstep).
+//   --clock wall  the mpc thread runs on its own absolute-time period and publishes itself
+//                 (RunMpcPeriodic); its consecutive overruns feed the supervisor.
+//
+// MpcObserve/MpcSolveOnce/MpcPublishPlan, the run functions and LockstepMpcTick are RT entry
+// points: no allocation, no lock (the lockstep waits are futexes with a deadline).
+
+#include <atomic>
+#include <cstdint>
+#include <memory>
+
+#include "aclm/base/thread_setup.h"
+#include "aclm/base/triple_buffer.h"
+#include "aclm/base/wake_event.h"
+#include "aclm/control/plan.h"
+#include "aclm/firmware/latency_histogram.h"
+#include "aclm/firmware/plan_source.h"
+#include "aclm/firmware/runtime/robot_loop.h"
+#include "aclm/firmware/telemetry.h"
+
+namespace aclm::firmware {
+
+// Telemetry loop ids (lcmt_loop_timing.loop_id): wbc-<i> = i, mpc = 16.
+constexpr std::size_t kMpcLoopId = 16;
+static_assert(kMpcLoopId < static_cast<std::size_t>(kMaxLoops));
+
+
+enum MpcStage { kMpcSolve = 0, kMpcPayload, kMpcRobots, kMpcConsensus, kMpcWake, kMpcStages };
+constexpr const char* kMpcStageNames[kMpcStages] = {"solve", "payload", "robots", "consensus",
+                                                    "wake_latency"};
+
+struct MpcLoopConfig {
+  int robots = 0;
+  std::int64_t period_ns = 10'000'000;        // 1 / mpc.rate_hz
+  std::int64_t latency_ns = 5'000'000;        // --clock sim: modelled compute latency (mpc.latency)
+  std::int64_t stop_ns = -1;                  // drill --mpc-stop-after (−1: never)
+  std::int64_t control_period_ns = 2'000'000; // the WBC period (the lockstep's step)
+  double observe_nan_drill_at = -1.0;         // drill: robot 0's observed hand NaN for 0.1 s
+  double plan_nan_drill_at = -1.0;            // drill: every solve from then on gets a NaN
+  double stall_after_s = -1.0;                // drill (lockstep): the solve never returns
+  double lockstep_timeout_s = 30.0;           // a lockstep wait longer than this is a hung loop
+};
+
+struct MpcLoopLinks {
+  std::array<base::TripleBuffer<ObservedRobot>*, hal::kMaxRobots> observed_in{};  // robot i → mpc
+  std::array<base::TripleBuffer<RobotPlanMsg>*, hal::kMaxRobots> plan_out{};      // plan writer → robot i
+  TelemetrySlots* telemetry = nullptr;                                             // loop timing, plan summary, goals
+  const std::atomic<std::int64_t>* now_ns = nullptr;                               // newest run time
+};
+
+struct MpcLoop {
+  MpcLoopConfig config;  // set-up; constant once the loops start
+  MpcLoopLinks links;    // the robots' observations in, their plan slices out
+
+  // Resources and thread-owned working state (the mpc thread; the plan writer reads the
+  // solve's output only between a solve's end and the next start: lockstep, or the mpc
+  // thread itself on the wall clock).
+  std::unique_ptr<PlanSource> source;
+  std::unique_ptr<control::Plan> plan;  // the solve's output (mpc thread)
+  PayloadPlan payload;
+  PlanSolveInfo info;
+  PlanObservation obs;
+  std::int64_t solve_stamp_ns = 0;
+  base::WakeEvent start;                // lockstep: stepper → mpc
+  base::CompletionCounter observed;     // mpc has read the observation
+  base::CompletionCounter done;         // mpc has finished the solve
+  std::array<LatencyHistogram, kMpcStages> hist{};
+  std::int64_t solves = 0, overruns = 0, failures = 0, goals_accepted = 0;
+  std::int64_t rejected_observations = 0, rejected_plans = 0;  // non-finite, never handed on
+  bool publishable = false;     // the last solve's plan may be published (set by SolveOnce)
+  std::atomic<int> consecutive_overruns{0};
+  base::ThreadGrant grant{};
+  int cpu = -1;
+  double period_s = 0.01;
+  // The goal the plans aim at (the scenario's last waypoint, then accepted LCM goals); written
+  // by the mpc thread, read by the plan writer and, after the join, the summary.
+  std::array<double, 3> goal{};
+  double goal_yaw = 0.0;
+  // Hand-offs out: the newest published plan's stamp (−1: none; the supervisor's plan age)
+  // and how many plans were published.
+  std::atomic<std::int64_t> plan_stamp_ns{-1};
+  std::atomic<std::int64_t> plans_published{0};
+};
+
+
+// The lockstep MPC schedule, kept by the stepper (one LockstepMpcTick per control period).
+struct LockstepMpcState {
+  std::int64_t next_mpc_ns = 0;
+  bool pending = false;
+  std::int64_t release_ns = 0;
+};
+
+// The team's observation from every robot's latest ObservedRobot (mpc thread).
+void MpcObserve(MpcLoop* L) noexcept;
+// Accepted LCM goals, then one solve; decides whether its plan may be published.
+void MpcSolveOnce(MpcLoop* L) noexcept;
+// Copies the solve's plan into every robot's triple buffer. Called by exactly one thread per
+// run: the stepper under --clock sim (at the modelled release time), the mpc thread under
+// --clock wall.
+void MpcPublishPlan(MpcLoop* L) noexcept;
+// The mpc thread's loops until `stop` (lockstep: woken by the stepper; `gen0` is the start
+// event's generation read before the start gate).
+void RunMpcLockstep(MpcLoop* L, std::uint32_t gen0, const std::atomic<bool>& stop) noexcept;
+void RunMpcPeriodic(MpcLoop* L, const std::atomic<bool>& stop) noexcept;
+// The stepper's side of the lockstep MPC at run time t_ns: observe at t_k, publish at
+// t_k + latency (waits for the solve if it is not done: simulated time stops).
+void LockstepMpcTick(MpcLoop* L, std::int64_t t_ns, LockstepMpcState* s) noexcept;
+
+}  // namespace aclm::firmware

@@ -1,0 +1,192 @@
+// The MPC loop of the runtime (runtime/mpc_loop.h, docs/runtime.md).
+#include "aclm/firmware/runtime/mpc_loop.h"
+
+#include <unistd.h>
+
+#include <algorithm>
+#include <cmath>
+#include <limits>
+
+#include "aclm/base/check.h"
+#include "aclm/base/periodic_timer.h"
+#include "aclm/firmware/runtime/lockstep.h"
+
+namespace aclm::firmware {
+
+void MpcObserve(MpcLoop* L) noexcept {
+  PlanObservation& obs = L->obs;
+  obs.robots = L->config.robots;
+  std::int64_t stamp = 0;
+  for (int i = 0; i < L->config.robots; ++i) {
+    base::TripleBuffer<ObservedRobot>& in = *L->links.observed_in[static_cast<std::size_t>(i)];
+    (void)in.Update();
+    obs.robot[static_cast<std::size_t>(i)] = in.Read();
+    stamp = std::max(stamp, obs.robot[static_cast<std::size_t>(i)].stamp_ns);
+  }
+  obs.stamp_ns = stamp;
+  obs.t = static_cast<double>(stamp) * 1e-9;
+  if (L->config.observe_nan_drill_at >= 0.0 && obs.t >= L->config.observe_nan_drill_at && obs.t < L->config.observe_nan_drill_at + 0.1) {
+    obs.robot[0].p_WHand[0] = std::numeric_limits<double>::quiet_NaN();  // drill: 0.1 s of NaN hand
+  }
+}
+
+void MpcSolveOnce(MpcLoop* L) noexcept {
+  // Validated LCM goals (the command thread is the producer, this thread the one consumer).
+  GoalCommand g;
+  while (L->links.telemetry->goals.Pop(&g) == base::RtStatus::kOk) {
+    const std::array<double, 3> p{g.position[0], g.position[1], g.position[2]};
+    if (L->source->SetGoal(p, g.yaw, g.max_speed, L->obs.t)) {
+      L->goal = p;
+      L->goal_yaw = g.yaw;
+      ++L->goals_accepted;
+    }
+  }
+  // A non-finite observation never reaches the plan source (it would poison its filters for
+  // every later solve); the solve is skipped and counted, the last good plan keeps aging.
+  L->publishable = false;
+  if (!ObservationFinite(L->obs)) {
+    ++L->solves;
+    ++L->failures;
+    ++L->rejected_observations;
+    return;
+  }
+  const std::int64_t c0 = base::ThreadCpuNowNs();
+  PlanSourceStatus st = L->source->Compute(L->obs, L->plan.get(), &L->payload, &L->info);
+  const std::int64_t c1 = base::ThreadCpuNowNs();
+  if (L->config.plan_nan_drill_at >= 0.0 && L->obs.t >= L->config.plan_nan_drill_at && L->plan->nodes > 1) {
+    L->plan->robot[0].x[1](0) = std::numeric_limits<double>::quiet_NaN();  // drill: a NaN mid-plan
+  }
+  // Published only when the solve succeeded and every number is finite: a plan whose stamp
+  // was written before a NaN was found must not reset the stale-plan clock.
+  L->publishable = st == PlanSourceStatus::kOk && PlanFinite(*L->plan, L->payload);
+  if (st == PlanSourceStatus::kOk && !L->publishable) {
+    st = PlanSourceStatus::kFailed;
+    ++L->rejected_plans;
+  }
+  L->solve_stamp_ns = L->obs.stamp_ns;
+  L->hist[kMpcSolve].Record(c1 - c0);
+  if (L->info.payload_ns > 0) L->hist[kMpcPayload].Record(L->info.payload_ns);
+  if (L->info.robots_ns > 0) L->hist[kMpcRobots].Record(L->info.robots_ns);
+  if (L->info.consensus_ns > 0) L->hist[kMpcConsensus].Record(L->info.consensus_ns);
+  ++L->solves;
+  if (st != PlanSourceStatus::kOk) ++L->failures;
+  LoopTelemetry& lt = L->links.telemetry->loop[kMpcLoopId].WriteSlot();
+  lt.t_ns = L->obs.stamp_ns;
+  lt.iterations = L->solves;
+  lt.overruns = L->overruns;
+  lt.period_us = static_cast<double>(L->config.period_ns) * 1e-3;
+  lt.wake_latency_us_max = static_cast<double>(L->hist[kMpcWake].max_ns()) * 1e-3;
+  lt.compute_us_last = static_cast<double>(c1 - c0) * 1e-3;
+  lt.compute_us_max = static_cast<double>(L->hist[kMpcSolve].max_ns()) * 1e-3;
+  L->links.telemetry->loop[kMpcLoopId].Publish();
+}
+
+void MpcPublishPlan(MpcLoop* L) noexcept {
+  const control::Plan& p = *L->plan;
+  if (p.nodes <= 0 || !L->publishable) return;
+  const std::int64_t index = L->plans_published.load(std::memory_order_relaxed) + 1;
+  for (int i = 0; i < L->config.robots; ++i) {
+    base::TripleBuffer<RobotPlanMsg>& out = *L->links.plan_out[static_cast<std::size_t>(i)];
+    RobotPlanMsg& m = out.WriteSlot();
+    m.stamp_ns = p.stamp_ns;
+    m.solve_index = index;
+    m.t0 = p.t0;
+    m.nodes = p.nodes;
+    m.t = p.t;
+    m.payload = L->payload;
+    m.robot = p.robot[static_cast<std::size_t>(i)];
+    out.Publish();
+  }
+  PlanTelemetry& pt = L->links.telemetry->plan.WriteSlot();
+  pt.t_ns = L->links.now_ns->load(std::memory_order_relaxed);
+  pt.plan_t0_ns = static_cast<std::int64_t>(std::llround(p.t0 * 1e9));
+  pt.state_ns = p.stamp_ns;
+  pt.solve_index = static_cast<std::int32_t>(index);
+  pt.robots = static_cast<std::int8_t>(L->config.robots);
+  pt.admm_iterations = static_cast<std::int8_t>(L->info.admm_iterations);
+  pt.sqp_iterations = static_cast<std::int8_t>(L->info.sqp_iterations);
+  pt.status = static_cast<std::int8_t>(L->info.status);
+  pt.residual = L->info.residual;
+  const LatencyStats s = L->hist[kMpcSolve].Stats();
+  pt.solve_ms = s.max_us * 1e-3;
+  pt.critical_path_ms = static_cast<double>(L->info.payload_ns + L->info.robots_ns) * 1e-6;
+  if (L->payload.nodes > 0) {
+    const std::array<double, 4>& q = L->payload.pose[0];
+    pt.payload_position = {q[0], q[1], q[2]};
+    pt.payload_rpy = {0.0, 0.0, q[3]};
+  }
+  pt.goal_position = L->goal;
+  pt.goal_yaw = L->goal_yaw;
+  L->links.telemetry->plan.Publish();
+  L->plan_stamp_ns.store(p.stamp_ns, std::memory_order_release);
+  L->plans_published.store(index, std::memory_order_release);
+  int not_yet = TelemetrySlots::kGoalsNotYet;  // the first plan: goals are acted on from now
+  (void)L->links.telemetry->goal_state.compare_exchange_strong(not_yet, TelemetrySlots::kGoalsReady, std::memory_order_acq_rel);
+}
+
+void RunMpcLockstep(MpcLoop* L, std::uint32_t gen0, const std::atomic<bool>& stop) noexcept {
+  std::uint32_t seen = gen0;
+  for (;;) {
+    const timespec dl = LockstepDeadline(L->config.lockstep_timeout_s);
+    ACLM_DEMAND(L->start.WaitForChange(seen, &dl) == base::RtStatus::kOk,
+                "lockstep wait timed out: the mpc thread waited too long for the stepper");
+    seen = L->start.generation();
+    if (stop.load(std::memory_order_acquire)) break;
+    MpcObserve(L);
+    L->observed.Arrive();
+    MpcSolveOnce(L);
+    if (L->config.stall_after_s >= 0.0 && L->obs.t >= L->config.stall_after_s) {
+      for (;;) pause();  // drill: the solve never returns (ends with the process)
+    }
+    L->done.Arrive();
+  }
+}
+
+void RunMpcPeriodic(MpcLoop* L, const std::atomic<bool>& stop) noexcept {
+  base::PeriodicTimer timer(L->config.period_ns);
+  timer.Start();
+  std::int64_t prev_overruns = 0;
+  int consecutive = 0;
+  while (!stop.load(std::memory_order_acquire)) {
+    (void)timer.WaitNext();
+    if (stop.load(std::memory_order_acquire)) break;
+    L->hist[kMpcWake].Record(timer.last_wake_latency_ns());
+    const std::int64_t ov = timer.overruns();
+    consecutive = ov > prev_overruns ? consecutive + 1 : 0;
+    prev_overruns = ov;
+    L->overruns = ov;
+    L->consecutive_overruns.store(consecutive, std::memory_order_relaxed);
+    MpcObserve(L);
+    const bool stopped = L->config.stop_ns >= 0 && L->obs.stamp_ns >= L->config.stop_ns;
+    if (stopped) continue;
+    MpcSolveOnce(L);
+    MpcPublishPlan(L);
+  }
+}
+
+// MPC in simulated time: observe at t, release at t + latency (the stepper's thread).
+void LockstepMpcTick(MpcLoop* L, std::int64_t t_ns, LockstepMpcState* s) noexcept {
+  if (t_ns >= s->next_mpc_ns) {
+    s->next_mpc_ns += L->config.period_ns;
+    const bool stopped = L->config.stop_ns >= 0 && t_ns >= L->config.stop_ns;
+    if (!s->pending && !stopped) {
+      L->observed.Reset(1);
+      L->done.Reset(1);
+      L->start.Signal();
+      const timespec dl = LockstepDeadline(L->config.lockstep_timeout_s);
+      ACLM_DEMAND(L->observed.Wait(&dl) == base::RtStatus::kOk,
+                  "lockstep wait timed out: the stepper waited too long for the mpc thread's observation");
+      s->pending = true;
+      s->release_ns = t_ns + L->config.latency_ns;
+    }
+  }
+  if (s->pending && t_ns + L->config.control_period_ns >= s->release_ns) {
+    const timespec dl = LockstepDeadline(L->config.lockstep_timeout_s);
+    ACLM_DEMAND(L->done.Wait(&dl) == base::RtStatus::kOk,
+                "lockstep wait timed out: the stepper waited too long for the MPC solve");
+    MpcPublishPlan(L);
+    s->pending = false;
+  }
+}
+
+}  // namespace aclm::firmware
