@@ -45,6 +45,7 @@
 #include "aclm/firmware/runtime/pose.h"
 #include "aclm/firmware/runtime/robot_loop.h"
 #include "aclm/firmware/runtime/run_log.h"
+#include "aclm/firmware/runtime/stepper.h"
 #include "aclm/firmware/runtime/team_supervisor.h"
 #include "aclm/firmware/scene_setup.h"
 #include "aclm/firmware/telemetry.h"
@@ -91,29 +92,9 @@ struct SignalScope {
 };
 
 // ---- records between threads ---------------------------------------------------------------
-enum StepStage { kStepPhysics = 0, kStepWake, kStepStages };
-constexpr const char* kStepStageNames[kStepStages] = {"physics", "wake_latency"};
-
 // ---- per-loop state (heap, created once before the loops) ----------------------------------
-struct StepperLoop {
-  std::array<LatencyHistogram, kStepStages> hist{};
-  std::int64_t steps = 0, overruns = 0;
-  base::ThreadGrant grant{};
-  int cpu = -1;
-};
-
 // The longest run: 1e9 s (about 31 years) is 1e18 ns, an int64 with room for t + period.
 constexpr double kMaxRunSeconds = 1e9;
-
-constexpr std::uint64_t kFnvOffset = 1469598103934665603ull;
-constexpr std::uint64_t kFnvPrime = 1099511628211ull;
-std::uint64_t FoldHash(std::uint64_t h, std::uint64_t v) {
-  for (int b = 0; b < 8; ++b) {
-    h ^= (v >> (8 * b)) & 0xffu;
-    h *= kFnvPrime;
-  }
-  return h;
-}
 
 // ---- the runtime ---------------------------------------------------------------------------
 class TeamRuntime {
@@ -176,7 +157,6 @@ class TeamRuntime {
   int cpu_count_ = 0;
   std::unique_ptr<TelemetryService> telemetry_;
   RunLog run_log_;  // main-thread owned; the loops push into its rings
-  PayloadLogRing* payload_log_ = nullptr;  // stepper → run log (sim HAL)
 
   // Threads and their hand-off.
   std::vector<std::thread> threads_;
@@ -188,12 +168,6 @@ class TeamRuntime {
   std::atomic<bool> stop_{false};       // loops end
   base::WakeEvent tick_;                // lockstep tick of the runtime (after truth, plan)
   std::atomic<std::int64_t> now_ns_{0};  // newest run time (for the monitor)
-  std::uint64_t hash_ = kFnvOffset;
-  std::int64_t stepper_cycle_ = 0;
-  std::atomic<bool> sim_fault_{false};
-  sim_hal::SimStatus sim_status_ = sim_hal::SimStatus::kOk;
-  std::array<double, 6> payload_final_{};  // stepper-owned; read by main after the join
-  std::atomic<double> payload_x_{0.0};     // for the progress line
 };
 
 // ---- set-up --------------------------------------------------------------------------------
@@ -442,7 +416,25 @@ int TeamRuntime::Setup() {
     return kExitFailure;
   }
   for (auto& L : robot_) L->links.log = run_log_.robot_rows(L->config.index);
-  payload_log_ = run_log_.payload_rows();
+  // The stepper's configuration and hand-offs (every part exists now).
+  StepperConfig& stc = stepper_->config;
+  stc.robots = robots_;
+  stc.lockstep = lockstep_;
+  stc.payload = has_payload_;
+  stc.period_ns = period_ns_;
+  stc.end_ns = end_ns_;
+  stc.lockstep_timeout_s = o_.lockstep_timeout_s;
+  StepperLinks& stl = stepper_->links;
+  stl.world = world_.get();
+  stl.can_team = can_team_.get();
+  stl.supervisor = supervisor_.get();
+  stl.mpc = mpc_.get();
+  for (auto& L : robot_) stl.truth_out[static_cast<std::size_t>(L->config.index)] = &L->truth_in;
+  stl.payload_log = run_log_.payload_rows();
+  stl.backpressure = robot_[0]->links.log;
+  stl.cycle_done = &cycle_done_;
+  stl.tick = &tick_;
+  stl.stop = &stop_;
   return kExitOk;
 }
 
@@ -576,115 +568,19 @@ void TeamRuntime::MpcThread(int thread_index) {
   Epilogue(thread_index);
 }
 
-// --hal can --clock sim: the lockstep of real CAN I/O. Each period every wbc-i reads the
-// state of its last tick, computes and writes (one CAN tick on the robot's LockstepCanClock:
-// frames out through the kernel, replies waited for in real time while simulated time stands
-// still). Once all have written, this thread runs the supervisor and the modelled MPC
-// schedule, moves every robot's clock to the next period and releases the WBC threads. There
-// is no physics: the peer (motor drivers or the emulator) is whatever answers on the buses.
-void TeamRuntime::CanStepperThread(int thread_index) {
-  Prologue(thread_index, requests_[static_cast<std::size_t>(thread_index)], &stepper_->grant);
-  if (!WaitGate()) return;
-  if (o_.hooks.rt_thread_started) o_.hooks.rt_thread_started(o_.hooks.ctx, thread_index);
-  LockstepMpcState mpc_state;
-  std::int64_t t_ns = 0;  // run time of the ticks the robots have just sent
-  for (;;) {
-    const timespec dl = LockstepDeadline();
-    ACLM_DEMAND(cycle_done_.Wait(&dl) == base::RtStatus::kOk,
-                "lockstep wait timed out: the CAN stepper waited too long for a wbc thread");
-    supervisor_->Step(t_ns);
-    LockstepMpcTick(mpc_.get(), t_ns, &mpc_state);
-    const std::int64_t stop_at = supervisor_->stop_at_ns();
-    const bool last = (t_ns + period_ns_ >= end_ns_ && !supervisor_->stop_requested()) || stop_at >= 0;
-    t_ns += period_ns_;
-    can_team_->AdvanceTo(origin_ns_ + t_ns);
-    ++stepper_->steps;
-    if (last) stop_.store(true, std::memory_order_release);
-    cycle_done_.Reset(static_cast<std::uint32_t>(robots_));
-    tick_.Signal();
-    if (last) break;
-  }
-  mpc_->start.Signal();  // release the mpc thread
-  Epilogue(thread_index);
-}
-
 void TeamRuntime::StepperThread(int thread_index) {
   Prologue(thread_index, requests_[static_cast<std::size_t>(thread_index)], &stepper_->grant);
   if (!WaitGate()) return;
   if (o_.hooks.rt_thread_started) o_.hooks.rt_thread_started(o_.hooks.ctx, thread_index);
-  sim_hal::SimWorld& w = *world_;
-  LockstepMpcState mpc_state;
-  base::PeriodicTimer timer(period_ns_);
-  if (!lockstep_) timer.Start();
-  if (has_payload_) {
-    // The payload's row for the initial state (cycle 0), beside the robots' first rows.
-    sim_hal::PayloadTruth pt;
-    w.CalcPayloadTruth(&pt);
-    payload_final_ = PoseOf(pt.p_W0, YprOfQuat(pt.quat_W0));
-    if (payload_log_) {
-      PayloadLogRow row;
-      row.pose = payload_final_;
-      (void)payload_log_->Push(row);
-    }
-  }
-  for (;;) {
-    if (lockstep_) {
-      (void)w.WaitForAllCommands();
-    } else {
-      (void)timer.WaitNext();
-      stepper_->hist[kStepWake].Record(timer.last_wake_latency_ns());
-      stepper_->overruns = timer.overruns();
-    }
-    const std::int64_t t_ns = w.time_ns();
-    supervisor_->Step(t_ns);
-    if (lockstep_) LockstepMpcTick(mpc_.get(), t_ns, &mpc_state);
-    // End of the run: the duration, or the end of the stop sequence.
-    const std::int64_t stop_at = supervisor_->stop_at_ns();
-    const bool last = (t_ns + period_ns_ >= end_ns_ && !supervisor_->stop_requested()) || stop_at >= 0 ||
-                      sim_fault_.load(std::memory_order_relaxed);
-    const std::int64_t c0 = base::ThreadCpuNowNs();
-    const sim_hal::SimStatus st = w.StepControlPeriod();
-    stepper_->hist[kStepPhysics].Record(base::ThreadCpuNowNs() - c0);
-    if (st != sim_hal::SimStatus::kOk && sim_status_ == sim_hal::SimStatus::kOk) {
-      sim_status_ = st;
-      sim_fault_.store(true, std::memory_order_relaxed);
-    }
-    for (int i = 0; i < robots_; ++i) {
-      RobotLoop& L = *robot_[static_cast<std::size_t>(i)];
-      w.CalcRobotTruth(i, &L.truth_in.WriteSlot());
-      L.truth_in.Publish();
-    }
-    if (has_payload_) {
-      sim_hal::PayloadTruth pt;
-      w.CalcPayloadTruth(&pt);
-      payload_final_ = PoseOf(pt.p_W0, YprOfQuat(pt.quat_W0));
-      payload_x_.store(payload_final_[0], std::memory_order_relaxed);
-      if (payload_log_) {
-        PayloadLogRow row;
-        row.cycle = stepper_cycle_ + 1;
-        row.t = static_cast<double>(w.time_ns()) * 1e-9;
-        row.pose = payload_final_;
-        (void)payload_log_->Push(row);
-      }
-    }
-    hash_ = FoldHash(hash_, w.StateHash());
-    ++stepper_cycle_;
-    ++stepper_->steps;
-    if (last) stop_.store(true, std::memory_order_release);
-    // Lockstep back-pressure on the CSV writer: never drop a row of a deterministic run.
-    if (lockstep_ && robot_[0]->links.log) {
-      while (robot_[0]->links.log->size() > kLogRingCapacity / 2 && !last) {
-        const timespec ts{0, 200'000};
-        nanosleep(&ts, nullptr);
-      }
-    }
-    if (lockstep_) tick_.Signal();
-    if (last) break;
-  }
-  if (lockstep_) {
-    // Release the mpc thread.
-    mpc_->start.Signal();
-  }
+  RunSimStepper(stepper_.get());
+  Epilogue(thread_index);
+}
+
+void TeamRuntime::CanStepperThread(int thread_index) {
+  Prologue(thread_index, requests_[static_cast<std::size_t>(thread_index)], &stepper_->grant);
+  if (!WaitGate()) return;
+  if (o_.hooks.rt_thread_started) o_.hooks.rt_thread_started(o_.hooks.ctx, thread_index);
+  RunCanLockstepStepper(stepper_.get());
   Epilogue(thread_index);
 }
 
@@ -807,6 +703,7 @@ int TeamRuntime::Run(RunResult* result) {
     }
     origin_ns_ = start;
     for (auto& L : robot_) L->config.origin_ns = start;
+    stepper_->config.origin_ns = start;
     for (auto& L : robot_) {
       if (hal::can::LockstepCanClock* c = can_team_->lockstep_clock(L->config.index)) c->AdvanceTo(start);
       L->state.stamp_ns = 0;
@@ -917,7 +814,7 @@ int TeamRuntime::Run(RunResult* result) {
         std::printf("  r%d %s x %.2f z %.2f", L->config.index, ToString(static_cast<Mode>(L->mode.load())),
                     L->progress_x.load(std::memory_order_relaxed), L->progress_z.load(std::memory_order_relaxed));
       }
-      if (has_payload_) std::printf("  payload x %.2f", payload_x_.load(std::memory_order_relaxed));
+      if (has_payload_) std::printf("  payload x %.2f", stepper_->payload_x.load(std::memory_order_relaxed));
       std::printf("\n");
       std::fflush(stdout);
     }
@@ -970,7 +867,7 @@ void TeamRuntime::Summarize(RunResult* r) {
   r->mpc_rejected_plans = mpc_->rejected_plans;
   r->plans_published = mpc_->plans_published.load();
   r->stepper_steps = stepper_->steps;
-  r->trace_hash = hash_;
+  r->trace_hash = stepper_->hash;
   r->transitions = run_log_.transitions();
   bool any_fault = false;
   for (auto& L : robot_) {
@@ -988,9 +885,9 @@ void TeamRuntime::Summarize(RunResult* r) {
     r->wbc_iterations[static_cast<std::size_t>(L->config.index)] = L->iterations;
   }
   if (has_payload_) {
-    const double dx = payload_final_[0] - mpc_->goal[0], dy = payload_final_[1] - mpc_->goal[1];
+    const double dx = stepper_->payload_final[0] - mpc_->goal[0], dy = stepper_->payload_final[1] - mpc_->goal[1];
     r->goal_pos_err = std::sqrt(dx * dx + dy * dy);
-    r->goal_yaw_err = std::abs(WrapPi(payload_final_[5] - mpc_->goal_yaw));
+    r->goal_yaw_err = std::abs(WrapPi(stepper_->payload_final[5] - mpc_->goal_yaw));
   }
   r->goal = mpc_->goal;
   r->goal_yaw = mpc_->goal_yaw;
@@ -998,7 +895,7 @@ void TeamRuntime::Summarize(RunResult* r) {
   if (o_.record_series) r->series = run_log_.TakeSeries();
   r->payload_track_yaw_max = run_log_.stats().payload_track_yaw_max;
   r->joint_margin_min = run_log_.stats().joint_margin_min;
-  r->payload_final = payload_final_;
+  r->payload_final = stepper_->payload_final;
   if (telemetry_) {
     r->telemetry_published = static_cast<std::int64_t>(telemetry_->counters().published.load());
     r->telemetry_failures = static_cast<std::int64_t>(telemetry_->counters().publish_failures.load());
@@ -1042,18 +939,18 @@ void TeamRuntime::Summarize(RunResult* r) {
     r->loops.push_back(std::move(lp));
   }
   r->exit_code = kExitOk;
-  if (sim_status_ != sim_hal::SimStatus::kOk) r->exit_code = kExitFailure;
+  if (stepper_->sim_status != sim_hal::SimStatus::kOk) r->exit_code = kExitFailure;
   else if (any_fault) r->exit_code = kExitRobotFault;
 
   if (o_.quiet) return;
   std::printf("aclm: summary after %.2f s (%lld control periods, %lld plans, source %s)%s\n", r->sim_time,
               static_cast<long long>(r->wbc_iterations[0]), static_cast<long long>(r->plans_published),
               mpc_->source ? mpc_->source->name() : "-", r->stopped_by_signal ? ", stopped by signal" : "");
-  if (sim_status_ != sim_hal::SimStatus::kOk) std::printf("  simulator fault: %s\n", sim_hal::ToString(sim_status_));
+  if (stepper_->sim_status != sim_hal::SimStatus::kOk) std::printf("  simulator fault: %s\n", sim_hal::ToString(stepper_->sim_status));
   if (sim_) std::printf("  state hash: %016llx\n", static_cast<unsigned long long>(r->trace_hash));
   if (has_payload_) {
-    std::printf("  goal: payload at (%.3f, %.3f, %.3f) yaw %.3f; goal error %.3f m, %.2f deg\n", payload_final_[0],
-                payload_final_[1], payload_final_[2], payload_final_[5], r->goal_pos_err, r->goal_yaw_err * 180.0 / M_PI);
+    std::printf("  goal: payload at (%.3f, %.3f, %.3f) yaw %.3f; goal error %.3f m, %.2f deg\n", stepper_->payload_final[0],
+                stepper_->payload_final[1], stepper_->payload_final[2], stepper_->payload_final[5], r->goal_pos_err, r->goal_yaw_err * 180.0 / M_PI);
     if (!o_.log.empty()) {
       std::printf("  payload tracking vs plan: max %.3f m, %.2f deg\n", r->payload_track_pos_max,
                   r->payload_track_yaw_max * 180.0 / M_PI);

@@ -29,12 +29,12 @@
 namespace aclm::firmware {
 
 // Telemetry loop ids (lcmt_loop_timing.loop_id): wbc-<i> = i, mpc = 16.
-constexpr std::size_t kMpcLoopId = 16;
+inline constexpr std::size_t kMpcLoopId = 16;
 static_assert(kMpcLoopId < static_cast<std::size_t>(kMaxLoops));
 
 
 enum MpcStage { kMpcSolve = 0, kMpcPayload, kMpcRobots, kMpcConsensus, kMpcWake, kMpcStages };
-constexpr const char* kMpcStageNames[kMpcStages] = {"solve", "payload", "robots", "consensus",
+inline constexpr const char* kMpcStageNames[kMpcStages] = {"solve", "payload", "robots", "consensus",
                                                     "wake_latency"};
 
 struct MpcLoopConfig {

@@ -46,7 +46,7 @@ struct RobotPlanMsg {
 
 // Stages of the WBC cycle's latency histograms (RobotLoop::hist, the profile's stage names).
 enum WbcStage { kStageRead = 0, kStageEstimate, kStageWbc, kStageWrite, kStageCycle, kStageWake, kWbcStages };
-constexpr const char* kWbcStageNames[kWbcStages] = {"hal_read", "estimate", "wbc", "hal_write",
+inline constexpr const char* kWbcStageNames[kWbcStages] = {"hal_read", "estimate", "wbc", "hal_write",
                                                     "compute", "wake_latency"};
 
 // The ground under a foot, this cycle (the estimator's foot-height rows, the WBC's normals).

@@ -1,0 +1,89 @@
+#pragma once
+// The stepper of the runtime (docs/runtime.md): the loop that owns simulated time.
+//
+//   RunSimStepper (simulated HAL): owns the MuJoCo scene. Each period (lockstep: once every
+//     robot has written its command; wall clock: on its own absolute-time period) it runs
+//     the supervisor and, in lockstep, the modelled MPC schedule, steps the physics one
+//     control period, publishes every robot's ground truth and the payload's pose, folds the
+//     state hash and releases the robot loops (the tick).
+//   RunCanLockstepStepper (--hal can --clock sim): no physics; once every robot has sent its
+//     CAN tick it runs the supervisor and the MPC schedule and moves every robot's CAN clock
+//     one period on.
+//
+// Both are RT entry points (no allocation, no lock; the lockstep waits are futexes, the CAN
+// one with a deadline).
+
+#include <atomic>
+#include <cstdint>
+
+#include "aclm/base/thread_setup.h"
+#include "aclm/base/triple_buffer.h"
+#include "aclm/base/wake_event.h"
+#include "aclm/firmware/latency_histogram.h"
+#include "aclm/firmware/runtime/can_team.h"
+#include "aclm/firmware/runtime/mpc_loop.h"
+#include "aclm/firmware/runtime/run_log.h"
+#include "aclm/firmware/runtime/team_supervisor.h"
+#include "aclm/sim_hal/sim_world.h"
+
+namespace aclm::firmware {
+
+// Stages of the stepper's latency histograms.
+enum StepStage { kStepPhysics = 0, kStepWake, kStepStages };
+inline constexpr const char* kStepStageNames[kStepStages] = {"physics", "wake_latency"};
+
+inline constexpr std::uint64_t kFnvOffset = 1469598103934665603ull;
+inline constexpr std::uint64_t kFnvPrime = 1099511628211ull;
+inline std::uint64_t FoldHash(std::uint64_t h, std::uint64_t v) noexcept {
+  for (int b = 0; b < 8; ++b) {
+    h ^= (v >> (8 * b)) & 0xffu;
+    h *= kFnvPrime;
+  }
+  return h;
+}
+
+struct StepperConfig {
+  int robots = 0;
+  bool lockstep = true;               // --clock sim
+  bool payload = false;               // the scene has a payload (its pose is logged)
+  std::int64_t period_ns = 2'000'000; // control period
+  std::int64_t end_ns = 0;            // the run's duration
+  std::int64_t origin_ns = 0;         // CAN: HAL time of run time 0
+  double lockstep_timeout_s = 30.0;   // a lockstep wait longer than this is a hung loop
+};
+
+struct StepperLinks {
+  sim_hal::SimWorld* world = nullptr;       // sim: the scene (owned by the runtime)
+  CanTeam* can_team = nullptr;              // CAN lockstep: the robots' clocks
+  TeamSupervisor* supervisor = nullptr;     // stepped here each period
+  MpcLoop* mpc = nullptr;                   // lockstep MPC schedule
+  std::array<base::TripleBuffer<sim_hal::RobotTruth>*, hal::kMaxRobots> truth_out{};  // stepper → robot i
+  PayloadLogRing* payload_log = nullptr;    // stepper → run log
+  const RobotLogRing* backpressure = nullptr;  // lockstep: pause while robot 0's log ring is half full
+  base::CompletionCounter* cycle_done = nullptr;  // CAN lockstep: every wbc-i has written
+  base::WakeEvent* tick = nullptr;          // stepper → robot loops: the next period
+  std::atomic<bool>* stop = nullptr;        // stepper → every loop: the run ends
+};
+
+struct StepperLoop {
+  StepperConfig config;  // set-up; constant once the loops start
+  StepperLinks links;
+
+  // Thread-owned (the stepper); the statistics, hash, status and final payload pose are read
+  // by the main thread after the join.
+  std::array<LatencyHistogram, kStepStages> hist{};
+  std::int64_t steps = 0, overruns = 0;
+  base::ThreadGrant grant{};
+  int cpu = -1;
+  std::uint64_t hash = kFnvOffset;  // RunResult::trace_hash: FNV-1a over every period's SimWorld::StateHash
+  std::int64_t cycle = 0;           // control periods stepped (the payload row's cycle)
+  std::atomic<bool> sim_fault{false};
+  sim_hal::SimStatus sim_status = sim_hal::SimStatus::kOk;  // the first physics fault
+  std::array<double, 6> payload_final{};                    // x y z roll pitch yaw
+  std::atomic<double> payload_x{0.0};                        // for the progress line
+};
+
+void RunSimStepper(StepperLoop* S) noexcept;
+void RunCanLockstepStepper(StepperLoop* S) noexcept;
+
+}  // namespace aclm::firmware

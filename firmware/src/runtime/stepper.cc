@@ -1,0 +1,117 @@
+// The stepper of the runtime (runtime/stepper.h, docs/runtime.md).
+#include "aclm/firmware/runtime/stepper.h"
+
+#include <time.h>
+
+#include "aclm/base/check.h"
+#include "aclm/base/periodic_timer.h"
+#include "aclm/firmware/runtime/lockstep.h"
+#include "aclm/firmware/runtime/pose.h"
+
+namespace aclm::firmware {
+
+void RunSimStepper(StepperLoop* S) noexcept {
+  sim_hal::SimWorld& w = *S->links.world;
+  LockstepMpcState mpc_state;
+  base::PeriodicTimer timer(S->config.period_ns);
+  if (!S->config.lockstep) timer.Start();
+  if (S->config.payload) {
+    // The payload's row for the initial state (cycle 0), beside the robots' first rows.
+    sim_hal::PayloadTruth pt;
+    w.CalcPayloadTruth(&pt);
+    S->payload_final = PoseOf(pt.p_W0, YprOfQuat(pt.quat_W0));
+    if (S->links.payload_log) {
+      PayloadLogRow row;
+      row.pose = S->payload_final;
+      (void)S->links.payload_log->Push(row);
+    }
+  }
+  for (;;) {
+    if (S->config.lockstep) {
+      (void)w.WaitForAllCommands();
+    } else {
+      (void)timer.WaitNext();
+      S->hist[kStepWake].Record(timer.last_wake_latency_ns());
+      S->overruns = timer.overruns();
+    }
+    const std::int64_t t_ns = w.time_ns();
+    S->links.supervisor->Step(t_ns);
+    if (S->config.lockstep) LockstepMpcTick(S->links.mpc, t_ns, &mpc_state);
+    // End of the run: the duration, or the end of the stop sequence.
+    const std::int64_t stop_at = S->links.supervisor->stop_at_ns();
+    const bool last = (t_ns + S->config.period_ns >= S->config.end_ns && !S->links.supervisor->stop_requested()) || stop_at >= 0 ||
+                      S->sim_fault.load(std::memory_order_relaxed);
+    const std::int64_t c0 = base::ThreadCpuNowNs();
+    const sim_hal::SimStatus st = w.StepControlPeriod();
+    S->hist[kStepPhysics].Record(base::ThreadCpuNowNs() - c0);
+    if (st != sim_hal::SimStatus::kOk && S->sim_status == sim_hal::SimStatus::kOk) {
+      S->sim_status = st;
+      S->sim_fault.store(true, std::memory_order_relaxed);
+    }
+    for (int i = 0; i < S->config.robots; ++i) {
+      base::TripleBuffer<sim_hal::RobotTruth>& out = *S->links.truth_out[static_cast<std::size_t>(i)];
+      w.CalcRobotTruth(i, &out.WriteSlot());
+      out.Publish();
+    }
+    if (S->config.payload) {
+      sim_hal::PayloadTruth pt;
+      w.CalcPayloadTruth(&pt);
+      S->payload_final = PoseOf(pt.p_W0, YprOfQuat(pt.quat_W0));
+      S->payload_x.store(S->payload_final[0], std::memory_order_relaxed);
+      if (S->links.payload_log) {
+        PayloadLogRow row;
+        row.cycle = S->cycle + 1;
+        row.t = static_cast<double>(w.time_ns()) * 1e-9;
+        row.pose = S->payload_final;
+        (void)S->links.payload_log->Push(row);
+      }
+    }
+    S->hash = FoldHash(S->hash, w.StateHash());
+    ++S->cycle;
+    ++S->steps;
+    if (last) S->links.stop->store(true, std::memory_order_release);
+    // Lockstep back-pressure on the CSV writer: never drop a row of a deterministic run.
+    if (S->config.lockstep && S->links.backpressure) {
+      while (S->links.backpressure->size() > kLogRingCapacity / 2 && !last) {
+        const timespec ts{0, 200'000};
+        nanosleep(&ts, nullptr);
+      }
+    }
+    if (S->config.lockstep) S->links.tick->Signal();
+    if (last) break;
+  }
+  if (S->config.lockstep) {
+    // Release the mpc thread.
+    S->links.mpc->start.Signal();
+  }
+}
+
+// --hal can --clock sim: the lockstep of real CAN I/O. Each period every wbc-i reads the
+// state of its last tick, computes and writes (one CAN tick on the robot's LockstepCanClock:
+// frames out through the kernel, replies waited for in real time while simulated time stands
+// still). Once all have written, this thread runs the supervisor and the modelled MPC
+// schedule, moves every robot's clock to the next period and releases the WBC threads. There
+// is no physics: the peer (motor drivers or the emulator) is whatever answers on the buses.
+void RunCanLockstepStepper(StepperLoop* S) noexcept {
+  LockstepMpcState mpc_state;
+  std::int64_t t_ns = 0;  // run time of the ticks the robots have just sent
+  for (;;) {
+    const timespec dl = LockstepDeadline(S->config.lockstep_timeout_s);
+    ACLM_DEMAND(S->links.cycle_done->Wait(&dl) == base::RtStatus::kOk,
+                "lockstep wait timed out: the CAN stepper waited too long for a wbc thread");
+    S->links.supervisor->Step(t_ns);
+    LockstepMpcTick(S->links.mpc, t_ns, &mpc_state);
+    const std::int64_t stop_at = S->links.supervisor->stop_at_ns();
+    const bool last = (t_ns + S->config.period_ns >= S->config.end_ns && !S->links.supervisor->stop_requested()) || stop_at >= 0;
+    t_ns += S->config.period_ns;
+    S->links.can_team->AdvanceTo(S->config.origin_ns + t_ns);
+    ++S->steps;
+    if (last) S->links.stop->store(true, std::memory_order_release);
+    S->links.cycle_done->Reset(static_cast<std::uint32_t>(S->config.robots));
+    S->links.tick->Signal();
+    if (last) break;
+  }
+  S->links.mpc->start.Signal();  // release the mpc thread
+}
+
+}  // namespace aclm::firmware
