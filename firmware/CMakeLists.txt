@@ -11,6 +11,16 @@ endif()
 
 include(${CMAKE_CURRENT_SOURCE_DIR}/lcm/LcmTypes.cmake)
 
+# aclm_config (src/config/): the file-backed configuration — the TOML reader, robot, payload,
+# terrain and scenario files, CAN configs, terrain geometry — with no MuJoCo, LCM or solver:
+# what the motor-driver emulator, the config tests and aclm_firmware_core link (never its
+# files by path). The planner and scene set-up (src/config/*_setup.cc) need planning/ and
+# sim_hal/ and are part of aclm_firmware.
+add_library(aclm_config STATIC src/config/toml_reader.cc src/config/config.cc src/config/can_config.cc
+                               src/config/terrain_geometry.cc)
+target_include_directories(aclm_config PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
+target_link_libraries(aclm_config PUBLIC aclm_hal_can aclm_base tomlplusplus::tomlplusplus PRIVATE aclm_warnings)
+
 # aclm_firmware_core (src/core/): config, bench report, safety state machine, command
 # validation, the command registry — what unit tests need, without the solver, WBC or
 # simulator libraries, so its tests build fast and alone.
@@ -18,7 +28,7 @@ file(GLOB_RECURSE aclm_firmware_core_sources CONFIGURE_DEPENDS ${CMAKE_CURRENT_S
 add_library(aclm_firmware_core STATIC ${aclm_firmware_core_sources})
 target_include_directories(aclm_firmware_core PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
 target_link_libraries(aclm_firmware_core
-  PUBLIC aclm_hal aclm_lcm_types aclm_lcm CLI11::CLI11 tomlplusplus::tomlplusplus
+  PUBLIC aclm_config aclm_hal aclm_lcm_types aclm_lcm CLI11::CLI11 tomlplusplus::tomlplusplus
          nlohmann_json::nlohmann_json Threads::Threads
   PRIVATE aclm_warnings)
 if(TARGET aclm_hal_can)
@@ -30,7 +40,7 @@ target_compile_definitions(aclm_firmware_core PRIVATE
 # aclm_firmware (src/app/, src/runtime/): the integration — the runtime's parts (RT loops,
 # plan hand-off, telemetry, estimator wiring; docs/runtime.md) — on top of every library.
 file(GLOB_RECURSE aclm_firmware_app_sources CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/src/app/*.cc
-     ${CMAKE_CURRENT_SOURCE_DIR}/src/runtime/*.cc)
+     ${CMAKE_CURRENT_SOURCE_DIR}/src/runtime/*.cc ${CMAKE_CURRENT_SOURCE_DIR}/src/config/*_setup.cc)
 if(aclm_firmware_app_sources)
   add_library(aclm_firmware STATIC ${aclm_firmware_app_sources})
   set(aclm_firmware_scope PUBLIC)
@@ -59,11 +69,11 @@ endif()
 set_target_properties(aclm PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${PROJECT_BINARY_DIR})
 
 # Configuration files travel next to the binary (the first place the search path looks).
-add_custom_target(aclm_config ALL
+add_custom_target(aclm_config_files ALL
   COMMAND ${CMAKE_COMMAND} -E copy_directory ${CMAKE_CURRENT_SOURCE_DIR}/config
           ${PROJECT_BINARY_DIR}/config
   COMMENT "Copying firmware/config next to the aclm binary")
-add_dependencies(aclm aclm_config)
+add_dependencies(aclm aclm_config_files)
 
 # The plot scripts travel next to the binary too (aclm run --plot, aclm experiment terrains;
 # firmware/src/app/tool_script.cc finds them there).

@@ -7,11 +7,9 @@ target_include_directories(aclm_motor_emulator_core PUBLIC ${CMAKE_CURRENT_SOURC
 target_link_libraries(aclm_motor_emulator_core PUBLIC aclm_hal_can PRIVATE aclm_warnings)
 
 if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/src/main.cc)
-  add_executable(aclm-motor-emulator src/main.cc ${PROJECT_SOURCE_DIR}/firmware/src/core/can_config.cc
-                 ${PROJECT_SOURCE_DIR}/firmware/src/core/toml_reader.cc)
-  target_include_directories(aclm-motor-emulator PRIVATE ${PROJECT_SOURCE_DIR}/firmware/include)
-  target_link_libraries(aclm-motor-emulator PRIVATE aclm_motor_emulator_core tomlplusplus::tomlplusplus
-                        CLI11::CLI11 aclm_warnings)
+  # The CAN config loader comes from aclm_config (firmware/src/config; no MuJoCo, no LCM).
+  add_executable(aclm-motor-emulator src/main.cc)
+  target_link_libraries(aclm-motor-emulator PRIVATE aclm_motor_emulator_core aclm_config CLI11::CLI11 aclm_warnings)
   set_target_properties(aclm-motor-emulator PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${PROJECT_BINARY_DIR})
   # --robot NAME looks in config/can/ next to the binary.
   add_custom_command(TARGET aclm-motor-emulator POST_BUILD

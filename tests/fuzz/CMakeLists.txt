@@ -10,12 +10,13 @@ if(ACLM_FUZZ AND NOT CMAKE_CXX_COMPILER_ID STREQUAL "Clang")
 endif()
 
 set(aclm_fuzz_core ${PROJECT_SOURCE_DIR}/firmware/src/core)
+set(aclm_fuzz_config ${PROJECT_SOURCE_DIR}/firmware/src/config)
 # The code under test is compiled into the harness (instrumented for coverage under ACLM_FUZZ;
 # the static library then supplies only the rest).
 set(aclm_fuzz_sources_mit_codec ${PROJECT_SOURCE_DIR}/hal/can/src/mit_codec.cc)
-set(aclm_fuzz_sources_can_config ${aclm_fuzz_core}/can_config.cc ${aclm_fuzz_core}/toml_reader.cc
+set(aclm_fuzz_sources_can_config ${aclm_fuzz_config}/can_config.cc ${aclm_fuzz_config}/toml_reader.cc
     ${PROJECT_SOURCE_DIR}/hal/can/src/bus_map.cc)
-set(aclm_fuzz_sources_scenario_config ${aclm_fuzz_core}/config.cc ${aclm_fuzz_core}/toml_reader.cc)
+set(aclm_fuzz_sources_scenario_config ${aclm_fuzz_config}/config.cc ${aclm_fuzz_config}/toml_reader.cc)
 set(aclm_fuzz_sources_command_validation ${aclm_fuzz_core}/command_validation.cc)
 set(aclm_fuzz_seeds_mit_codec "")
 set(aclm_fuzz_seeds_command_validation "")

@@ -1,4 +1,4 @@
-// libFuzzer harness: the CAN configuration loader (firmware/src/core/can_config.cc) on
+// libFuzzer harness: the CAN configuration loader (firmware/src/config/can_config.cc) on
 // arbitrary text. Properties: only ConfigError escapes (anything else is a crash: libFuzzer
 // reports the uncaught exception); an accepted config passes the checks the backend's
 // constructor demands (ValidateBusMap, ValidateBackendConfig), so it constructs a backend.

@@ -1,4 +1,4 @@
-// libFuzzer harness: the scenario loader (firmware/src/core/config.cc, ParseScenario) on
+// libFuzzer harness: the scenario loader (firmware/src/config/config.cc, ParseScenario) on
 // arbitrary text. Properties: only ConfigError escapes; an accepted scenario has a plain
 // identifier as its name (it goes into the generated MJCF), a positive speed, a duration the
 // run clock can represent, and finite start and waypoint coordinates.

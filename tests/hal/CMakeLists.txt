@@ -7,13 +7,11 @@ aclm_gtest(NAME can_backend_test
   SOURCES can_backend_test.cc motor_emulator_test.cc can_clock_test.cc
   LIBS aclm_hal_can aclm_motor_emulator_core)
 
-# The TOML loader of firmware/config/can (compiled in directly: no need for the whole
-# aclm_firmware library and its MuJoCo/LCM dependencies).
+# The TOML loader of firmware/config/can (aclm_config: no need for the whole aclm_firmware
+# library and its MuJoCo/LCM dependencies).
 aclm_gtest(NAME can_config_test
-  SOURCES can_config_test.cc ${PROJECT_SOURCE_DIR}/firmware/src/core/can_config.cc
-          ${PROJECT_SOURCE_DIR}/firmware/src/core/toml_reader.cc
-  LIBS aclm_hal_can tomlplusplus::tomlplusplus)
-target_include_directories(can_config_test PRIVATE ${PROJECT_SOURCE_DIR}/firmware/include)
+  SOURCES can_config_test.cc
+  LIBS aclm_config)
 
 # Real SocketCAN (vcan) cases: a plain executable (not discovered on the host, which has no
 # AF_CAN); tests/vcan runs it inside the qemu VM. Every case skips cleanly without AF_CAN.
