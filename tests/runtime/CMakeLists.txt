@@ -1,4 +1,4 @@
-# The team runtime (firmware/src/app/team_runtime.cc): whole runs on the simulated HAL in
+# The team runtime (firmware/src/runtime/team_runtime.cc and its parts): whole runs on the simulated HAL in
 # lockstep (allocation guard on every RT thread, determinism, stale-plan hold), the CAN RT
 # refusal, and SIGTERM handling of the `aclm run` binary.
 aclm_gtest(NAME runtime_tests

@@ -1,5 +1,7 @@
-// The team runtime: threads, lockstep, plan hand-off, supervisor, log and summary
-// (team_runtime.h; docs/firmware.md).
+// The team runtime's composition (team_runtime.h; docs/firmware.md, docs/runtime.md): set-up
+// of every part (runtime/*.h), the RT threads and their start gate, the start of the motors,
+// the monitor, teardown and the summary. The loops' work lives in the parts: robot_loop,
+// mpc_loop, stepper, team_supervisor, run_log, can_team.
 #include "aclm/firmware/team_runtime.h"
 
 #include <signal.h>
