@@ -21,8 +21,8 @@ add_library(aclm_config STATIC src/config/toml_reader.cc src/config/config.cc sr
 target_include_directories(aclm_config PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
 target_link_libraries(aclm_config PUBLIC aclm_hal_can aclm_base tomlplusplus::tomlplusplus PRIVATE aclm_warnings)
 
-# aclm_firmware_core (src/core/): config, bench report, safety state machine, command
-# validation, the command registry — what unit tests need, without the solver, WBC or
+# aclm_firmware_core (src/core/): bench report, safety state machine, command
+# validation — what unit tests need, without the solver, WBC or
 # simulator libraries, so its tests build fast and alone.
 file(GLOB_RECURSE aclm_firmware_core_sources CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/src/core/*.cc)
 add_library(aclm_firmware_core STATIC ${aclm_firmware_core_sources})
@@ -54,12 +54,32 @@ if(aclm_firmware_app_sources)
   target_link_libraries(aclm_firmware PRIVATE aclm_warnings)
 endif()
 
-file(GLOB_RECURSE aclm_command_sources CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/src/commands/*.cc)
-add_executable(aclm src/main.cc ${aclm_command_sources})
+# src/cli/: main, the command registry and one file per command; src/bench/: the bench and
+# profiler commands (docs/runtime.md "Source layout").
+file(GLOB aclm_command_sources CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/src/cli/*.cc
+     ${CMAKE_CURRENT_SOURCE_DIR}/src/bench/*.cc)
+# A command file still in the old src/commands/ (a branch from before the move) is built
+# too, never silently dropped, and named so that it can be moved.
+file(GLOB aclm_legacy_command_sources CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/src/commands/*.cc)
+if(aclm_legacy_command_sources)
+  message(WARNING "firmware/src/commands/ is gone (commands live in src/cli/ and src/bench/); "
+                  "still built from there: ${aclm_legacy_command_sources}")
+endif()
+# Commands register in static-initialisation order, which follows the link order: sorted by
+# file name across the folders, `aclm --help` lists them as before the move (bench, doctor,
+# experiment, plan, profile, run-wbc, run).
+set(aclm_keyed_sources "")
+foreach(f IN LISTS aclm_command_sources aclm_legacy_command_sources)
+  get_filename_component(n ${f} NAME)
+  list(APPEND aclm_keyed_sources "${n}|${f}")
+endforeach()
+list(SORT aclm_keyed_sources)
+list(TRANSFORM aclm_keyed_sources REPLACE "^[^|]*\\|" "")
+add_executable(aclm ${aclm_keyed_sources})
 # GCC 12 false positive: -Wnull-dereference inside CLI11's CLI::detail::split
 # (/usr/include/CLI/StringTools.hpp → std::string's destructor in vector::_M_realloc_insert),
 # reported only in this translation unit's inlining context. Nothing of ours is involved.
-set_source_files_properties(src/commands/bench_sqp.cc PROPERTIES COMPILE_OPTIONS -Wno-null-dereference)
+set_source_files_properties(src/bench/bench_sqp.cc PROPERTIES COMPILE_OPTIONS -Wno-null-dereference)
 target_link_libraries(aclm PRIVATE aclm_firmware aclm_warnings)
 # Benches count allocations per timed call with the test suite's allocation guard
 # (tests/support, defined whenever tests are built; without it the rows carry no count).

@@ -93,7 +93,7 @@ aclm::firmware::RunFn SetupRunTeam(CLI::App& cmd) {
   };
 }
 
-// `aclm run` is the product: it wins over the single-loop WBC runner (firmware/src/commands/run.cc).
+// `aclm run` is the product: it wins over the single-loop WBC runner (firmware/src/cli/run.cc).
 ACLM_REGISTER_COMMAND_PRIORITY("", "run",
                                "Run the whole team in one process: MPC and WBC in RT threads on "
                                "the simulated or the CAN HAL",
