@@ -1,7 +1,7 @@
 // Scenario → planner: the planner's height map equals the reference surface that the
 // simulator is built from, scenarios that cannot be planned are refused naming why, and the
 // default scenario's MPC run on the kinematic simulator reaches its goal.
-#include "aclm/firmware/planner_setup.h"
+#include "aclm/firmware/config/planner_setup.h"
 
 #include <gtest/gtest.h>
 
@@ -10,7 +10,7 @@
 #include <random>
 
 #include "aclm/firmware/plan_run.h"
-#include "aclm/firmware/scene_setup.h"
+#include "aclm/firmware/config/scene_setup.h"
 
 namespace aclm::firmware {
 namespace {

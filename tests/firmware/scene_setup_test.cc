@@ -1,7 +1,7 @@
 // Scenario files → simulator scene: the planner's reference surface (SurfaceHeight of the
 // expanded terrain) and the simulated ground agree, and robots stand where the formation
 // says.
-#include "aclm/firmware/scene_setup.h"
+#include "aclm/firmware/config/scene_setup.h"
 
 #include <gtest/gtest.h>
 #include <mujoco/mujoco.h>

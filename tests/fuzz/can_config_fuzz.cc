@@ -6,8 +6,8 @@
 #include <string>
 #include <string_view>
 
-#include "aclm/firmware/can_config.h"
-#include "aclm/firmware/toml_reader.h"
+#include "aclm/firmware/config/can_config.h"
+#include "aclm/firmware/config/toml_reader.h"
 #include "fuzz_check.h"
 
 extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size) {

@@ -6,7 +6,7 @@
 #include <cstdint>
 #include <string>
 
-#include "aclm/firmware/config.h"
+#include "aclm/firmware/config/config.h"
 #include "fuzz_check.h"
 
 namespace {

@@ -1,6 +1,6 @@
 // The CAN configuration files: the shipped map loads and equals the built-in default; bad
 // files fail with file, line, key and range.
-#include "aclm/firmware/can_config.h"
+#include "aclm/firmware/config/can_config.h"
 
 #include <gtest/gtest.h>
 
@@ -8,7 +8,7 @@
 #include <fstream>
 #include <sstream>
 
-#include "aclm/firmware/toml_reader.h"
+#include "aclm/firmware/config/toml_reader.h"
 
 namespace aclm::firmware {
 namespace {

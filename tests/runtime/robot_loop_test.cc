@@ -11,9 +11,9 @@
 #include <memory>
 #include <string>
 
-#include "aclm/firmware/config.h"
-#include "aclm/firmware/planner_setup.h"
-#include "aclm/firmware/scene_setup.h"
+#include "aclm/firmware/config/config.h"
+#include "aclm/firmware/config/planner_setup.h"
+#include "aclm/firmware/config/scene_setup.h"
 #include "aclm/testing/alloc_guard.h"
 
 namespace aclm::firmware {

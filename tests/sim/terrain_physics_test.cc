@@ -11,7 +11,7 @@
 #include <cstdlib>
 #include <string>
 
-#include "aclm/firmware/config.h"
+#include "aclm/firmware/config/config.h"
 #include "aclm/firmware/team_runtime.h"
 
 namespace aclm::firmware {

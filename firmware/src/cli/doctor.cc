@@ -4,7 +4,7 @@
 #include <vector>
 
 #include "aclm/firmware/command_registry.h"
-#include "aclm/firmware/config.h"
+#include "aclm/firmware/config/config.h"
 #include "aclm/firmware/doctor.h"
 #include "aclm/firmware/rt_limits.h"
 

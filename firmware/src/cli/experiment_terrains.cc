@@ -26,7 +26,7 @@
 
 #include "aclm/firmware/bench_report.h"
 #include "aclm/firmware/command_registry.h"
-#include "aclm/firmware/config.h"
+#include "aclm/firmware/config/config.h"
 #include "aclm/firmware/team_runtime.h"
 #include "aclm/firmware/terrain_experiment.h"
 #include "aclm/firmware/tool_script.h"

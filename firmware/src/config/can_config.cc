@@ -1,8 +1,8 @@
-#include "aclm/firmware/can_config.h"
+#include "aclm/firmware/config/can_config.h"
 
 #include <string>
 
-#include "aclm/firmware/toml_reader.h"
+#include "aclm/firmware/config/toml_reader.h"
 
 namespace aclm::firmware {
 

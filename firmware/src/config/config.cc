@@ -1,4 +1,4 @@
-#include "aclm/firmware/config.h"
+#include "aclm/firmware/config/config.h"
 
 #include <unistd.h>
 

@@ -1,8 +1,8 @@
-#include "aclm/firmware/planner_setup.h"
+#include "aclm/firmware/config/planner_setup.h"
 
 #include <cmath>
 
-#include "aclm/firmware/scene_setup.h"
+#include "aclm/firmware/config/scene_setup.h"
 
 namespace aclm::firmware {
 namespace {

@@ -1,4 +1,4 @@
-#include "aclm/firmware/scene_setup.h"
+#include "aclm/firmware/config/scene_setup.h"
 
 #include <unistd.h>
 

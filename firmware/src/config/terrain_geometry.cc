@@ -1,4 +1,4 @@
-#include "aclm/firmware/terrain_geometry.h"
+#include "aclm/firmware/config/terrain_geometry.h"
 
 #include <algorithm>
 #include <cmath>

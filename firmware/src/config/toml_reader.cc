@@ -1,4 +1,4 @@
-#include "aclm/firmware/toml_reader.h"
+#include "aclm/firmware/config/toml_reader.h"
 
 #include <cmath>
 #include <sstream>

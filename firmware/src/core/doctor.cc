@@ -12,10 +12,10 @@
 #include <aclmlcm/lcmt_loop_timing.hpp>
 
 #include "aclm/base/thread_setup.h"
-#include "aclm/firmware/config.h"
+#include "aclm/firmware/config/config.h"
 
-#if __has_include("aclm/firmware/can_config.h")
-#include "aclm/firmware/can_config.h"
+#if __has_include("aclm/firmware/config/can_config.h")
+#include "aclm/firmware/config/can_config.h"
 #include "aclm/hal/can/can_backend.h"
 #define ACLM_DOCTOR_HAS_CAN 1
 #endif

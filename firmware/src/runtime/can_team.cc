@@ -5,8 +5,8 @@
 #include <exception>
 #include <utility>
 
-#include "aclm/firmware/can_config.h"
-#include "aclm/firmware/config.h"
+#include "aclm/firmware/config/can_config.h"
+#include "aclm/firmware/config/config.h"
 
 namespace aclm::firmware {
 

@@ -26,8 +26,8 @@
 #include <vector>
 
 #include "aclm/base/install_dirs.h"
-#include "aclm/firmware/can_config.h"
-#include "aclm/firmware/toml_reader.h"
+#include "aclm/firmware/config/can_config.h"
+#include "aclm/firmware/config/toml_reader.h"
 #include "aclm/hal/can/shutdown_signal.h"
 #include "aclm/sim_hal/motor_emulator.h"
 

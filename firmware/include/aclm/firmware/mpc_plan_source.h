@@ -11,7 +11,7 @@
 
 #include "aclm/control/reference.h"
 #include "aclm/firmware/plan_source.h"
-#include "aclm/firmware/planner_setup.h"
+#include "aclm/firmware/config/planner_setup.h"
 
 namespace aclm::firmware {
 

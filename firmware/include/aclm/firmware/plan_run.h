@@ -11,7 +11,7 @@
 #include <string>
 #include <vector>
 
-#include "aclm/firmware/planner_setup.h"
+#include "aclm/firmware/config/planner_setup.h"
 
 namespace aclm::firmware {
 

@@ -7,8 +7,8 @@
 
 #include <memory>
 
-#include "aclm/firmware/config.h"
-#include "aclm/firmware/terrain_geometry.h"
+#include "aclm/firmware/config/config.h"
+#include "aclm/firmware/config/terrain_geometry.h"
 #include "aclm/planning/team_planner.h"
 
 namespace aclm::firmware {

@@ -8,7 +8,7 @@
 
 #include <vector>
 
-#include "aclm/firmware/config.h"
+#include "aclm/firmware/config/config.h"
 
 namespace aclm::firmware {
 

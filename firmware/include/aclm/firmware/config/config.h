@@ -8,7 +8,7 @@
 #include <string>
 #include <vector>
 
-#include "aclm/firmware/toml_reader.h"
+#include "aclm/firmware/config/toml_reader.h"
 
 namespace aclm::firmware {
 

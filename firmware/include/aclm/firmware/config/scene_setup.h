@@ -5,8 +5,8 @@
 
 #include <string>
 
-#include "aclm/firmware/config.h"
-#include "aclm/firmware/terrain_geometry.h"
+#include "aclm/firmware/config/config.h"
+#include "aclm/firmware/config/terrain_geometry.h"
 #include "aclm/sim_hal/scene_spec.h"
 
 namespace aclm::firmware {
