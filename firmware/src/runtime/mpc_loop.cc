@@ -111,9 +111,9 @@ void MpcPublishPlan(MpcLoop* L) noexcept {
   pt.solve_ms = s.max_us * 1e-3;
   pt.critical_path_ms = static_cast<double>(L->info.payload_ns + L->info.robots_ns) * 1e-6;
   if (L->payload.nodes > 0) {
-    const std::array<double, 4>& q = L->payload.pose[0];
+    const std::array<double, 6>& q = L->payload.pose[0];
     pt.payload_position = {q[0], q[1], q[2]};
-    pt.payload_rpy = {0.0, 0.0, q[3]};
+    pt.payload_rpy = {q[5], q[4], q[3]};
   }
   pt.goal_position = L->goal;
   pt.goal_yaw = L->goal_yaw;

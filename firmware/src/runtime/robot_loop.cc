@@ -395,6 +395,8 @@ void RunRobotCycle(RobotLoop* L) noexcept {
       for (int a = 0; a < 3; ++a) row.foot[fi][static_cast<std::size_t>(a)] = kin.p_foot[fi](a);
       row.foot_ref_z[fi] = L->ref.p_foot[fi].z();
       row.stance[fi] = L->ref.stance[fi] ? 1 : 0;
+      row.est_weight[fi] = L->estimate.stance_weight[fi];
+      row.touch[fi] = L->config.sim ? (L->truth.foot_contact[fi] ? 1 : 0) : -1;
     }
     row.joint_margin = margin_joint >= 0 ? margin : std::nan("");
     row.margin_joint = margin_joint;
@@ -409,7 +411,7 @@ void RunRobotCycle(RobotLoop* L) noexcept {
       if (k + 1 < pp.nodes) {
         const double t0 = p.t[static_cast<std::size_t>(k)], t1 = p.t[static_cast<std::size_t>(k + 1)];
         const double a = t1 > t0 ? std::clamp((row.t - t0) / (t1 - t0), 0.0, 1.0) : 0.0;
-        for (int c = 0; c < 4; ++c) {
+        for (int c = 0; c < 6; ++c) {
           row.payload_plan[static_cast<std::size_t>(c)] =
               (1.0 - a) * pp.pose[static_cast<std::size_t>(k)][static_cast<std::size_t>(c)] +
               a * pp.pose[static_cast<std::size_t>(k + 1)][static_cast<std::size_t>(c)];

@@ -30,10 +30,11 @@ void WriteCsvHeader(std::FILE* f, int robots, bool payload) {
     for (int f2 = 0; f2 < hal::kFeet; ++f2) {
       std::fprintf(f, ",r%d_foot%d_x,r%d_foot%d_y,r%d_foot%d_z,r%d_foot%d_ref_z,r%d_foot%d_stance", i, f2, i, f2, i,
                    f2, i, f2, i, f2);
+      std::fprintf(f, ",r%d_foot%d_est_weight,r%d_foot%d_touch", i, f2, i, f2);
     }
     std::fprintf(f, ",r%d_joint_margin,r%d_margin_joint", i, i);
   }
-  std::fprintf(f, ",payload_plan_x,payload_plan_y,payload_plan_z,payload_plan_yaw");
+  std::fprintf(f, ",payload_plan_x,payload_plan_y,payload_plan_z,payload_plan_yaw,payload_plan_pitch,payload_plan_roll");
   if (payload) std::fprintf(f, ",payload_x,payload_y,payload_z,payload_roll,payload_pitch,payload_yaw");
   std::fprintf(f, "\n");
 }
@@ -78,15 +79,19 @@ void RunLog::Drain() {
     PayloadLogRow prow;
     if (config_.payload && payload_rows_) (void)payload_rows_->Pop(&prow);
     // Payload tracking error against the plan (position, yaw).
-    double track_pos = std::nan(""), track_yaw = std::nan("");
+    double track_pos = std::nan(""), track_ang = std::nan("");
     if (config_.payload && std::isfinite(rows[0].payload_plan[0])) {
       const double dx = prow.pose[0] - rows[0].payload_plan[0];
       const double dy = prow.pose[1] - rows[0].payload_plan[1];
       const double dz = prow.pose[2] - rows[0].payload_plan[2];
       track_pos = std::sqrt(dx * dx + dy * dy + dz * dz);
-      track_yaw = std::abs(WrapPi(prow.pose[5] - rows[0].payload_plan[3]));
+      // The whole rotation between the planned and the simulated orientation (yaw, pitch and
+      // roll: on a slope the payload tilts).
+      const std::array<double, 6>& q = rows[0].payload_plan;
+      track_ang = RotationAngle(control::YawPitchRollToRotation(Eigen::Vector3d(q[3], q[4], q[5])),
+                                control::YawPitchRollToRotation(Eigen::Vector3d(prow.pose[5], prow.pose[4], prow.pose[3])));
       stats_.payload_track_pos_max = std::max(stats_.payload_track_pos_max, track_pos);
-      stats_.payload_track_yaw_max = std::max(stats_.payload_track_yaw_max, track_yaw);
+      stats_.payload_track_ang_max = std::max(stats_.payload_track_ang_max, track_ang);
     }
     for (int i = 0; i < config_.robots; ++i) {
       const RobotLogRow& r = rows[static_cast<std::size_t>(i)];
@@ -107,8 +112,9 @@ void RunLog::Drain() {
       std::fprintf(csv_, ",%lld", static_cast<long long>(r.overruns));
       for (int f2 = 0; f2 < hal::kFeet; ++f2) {
         const auto fi = static_cast<std::size_t>(f2);
-        std::fprintf(csv_, ",%.5f,%.5f,%.5f,%.5f,%d", r.foot[fi][0], r.foot[fi][1], r.foot[fi][2], r.foot_ref_z[fi],
-                     static_cast<int>(r.stance[fi]));
+        std::fprintf(csv_, ",%.5f,%.5f,%.5f,%.5f,%d,%.2f,%d", r.foot[fi][0], r.foot[fi][1], r.foot[fi][2],
+                     r.foot_ref_z[fi], static_cast<int>(r.stance[fi]), r.est_weight[fi],
+                     static_cast<int>(r.touch[fi]));
       }
       std::fprintf(csv_, ",%.4f,%d", r.joint_margin, r.margin_joint);
     }
@@ -117,17 +123,17 @@ void RunLog::Drain() {
       for (double v : prow.pose) std::fprintf(csv_, ",%.5f", v);
     }
     std::fprintf(csv_, "\n");
-    if (config_.record_series) AppendSeries(rows, prow, track_pos, track_yaw);
+    if (config_.record_series) AppendSeries(rows, prow, track_pos, track_ang);
   }
 }
 
 // One period of RunResult::series from the merged log rows (main thread, after the CSV row).
 void RunLog::AppendSeries(const std::array<RobotLogRow, hal::kMaxRobots>& rows, const PayloadLogRow& prow,
-                               double track_pos, double track_yaw) {
+                               double track_pos, double track_ang) {
   RunSeries& s = series_;
   s.t.push_back(rows[0].t);
   s.track_pos.push_back(track_pos);
-  s.track_yaw.push_back(track_yaw);
+  s.track_ang.push_back(track_ang);
   const double nan = std::nan("");
   s.payload_x.push_back(config_.payload ? prow.pose[0] : nan);
   s.payload_y.push_back(config_.payload ? prow.pose[1] : nan);

@@ -895,7 +895,7 @@ void TeamRuntime::Summarize(RunResult* r) {
   r->goal_yaw = mpc_->goal_yaw;
   r->payload_track_pos_max = run_log_.stats().payload_track_pos_max;
   if (o_.record_series) r->series = run_log_.TakeSeries();
-  r->payload_track_yaw_max = run_log_.stats().payload_track_yaw_max;
+  r->payload_track_ang_max = run_log_.stats().payload_track_ang_max;
   r->joint_margin_min = run_log_.stats().joint_margin_min;
   r->payload_final = stepper_->payload_final;
   if (telemetry_) {
@@ -955,7 +955,7 @@ void TeamRuntime::Summarize(RunResult* r) {
                 stepper_->payload_final[1], stepper_->payload_final[2], stepper_->payload_final[5], r->goal_pos_err, r->goal_yaw_err * 180.0 / M_PI);
     if (!o_.log.empty()) {
       std::printf("  payload tracking vs plan: max %.3f m, %.2f deg\n", r->payload_track_pos_max,
-                  r->payload_track_yaw_max * 180.0 / M_PI);
+                  r->payload_track_ang_max * 180.0 / M_PI);
     }
   }
   for (int i = 0; i < robots_; ++i) {

@@ -3,6 +3,7 @@
 
 #include <cmath>
 
+#include <algorithm>
 #include <array>
 
 #include <Eigen/Core>
@@ -18,6 +19,11 @@ inline std::array<double, 6> PoseOf(const std::array<double, 3>& p, const Eigen:
 // [yaw, pitch, roll] of a unit quaternion (w, x, y, z).
 inline Eigen::Vector3d YprOfQuat(const std::array<double, 4>& q) {
   return control::RotationToYawPitchRoll(control::QuatToRotation(q));
+}
+// The angle of the rotation that takes A to B [rad, 0..π].
+inline double RotationAngle(const Eigen::Matrix3d& A, const Eigen::Matrix3d& B) {
+  const double c = 0.5 * ((A.transpose() * B).trace() - 1.0);
+  return std::acos(std::clamp(c, -1.0, 1.0));
 }
 // An angle in [−π, π].
 inline double WrapPi(double a) {

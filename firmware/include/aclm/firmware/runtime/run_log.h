@@ -41,10 +41,12 @@ struct RobotLogRow {
   std::array<double, 6> wrench_plan{};  // f, τ ON the robot (reference)
   std::array<double, 6> wrench_act{};   // achieved (weld, sim)
   std::int64_t overruns = 0;
-  std::array<double, 4> payload_plan{};  // x y z yaw (planned at t)
+  std::array<double, 6> payload_plan{};  // x y z yaw pitch roll (planned at t)
   std::array<std::array<double, 3>, hal::kFeet> foot{};  // foot centres, world (the WBC's model)
   std::array<double, hal::kFeet> foot_ref_z{};            // WBC reference foot height
   std::array<std::int8_t, hal::kFeet> stance{};          // WBC reference contact
+  std::array<double, hal::kFeet> est_weight{};           // the estimator's stance weight (0..1)
+  std::array<std::int8_t, hal::kFeet> touch{};           // the simulator's contact (sim; else -1)
   double joint_margin = 0.0;                              // rad to the nearest joint limit (< 0: beyond)
   std::int32_t margin_joint = -1;                         // which joint
 };
@@ -71,7 +73,7 @@ struct RunLogConfig {
 
 // What the rows gave (main-thread owned; read after the last Drain).
 struct RunLogStats {
-  double payload_track_pos_max = 0.0, payload_track_yaw_max = 0.0;  // m, rad vs the plan
+  double payload_track_pos_max = 0.0, payload_track_ang_max = 0.0;  // m, rad (whole rotation) vs the plan
   double joint_margin_min = std::numeric_limits<double>::infinity();  // rad, over carry rows
 };
 
@@ -102,7 +104,7 @@ class RunLog {
 
  private:
   void AppendSeries(const std::array<RobotLogRow, hal::kMaxRobots>& rows, const PayloadLogRow& prow,
-                    double track_pos, double track_yaw);
+                    double track_pos, double track_ang);
 
   RunLogConfig config_;
   std::vector<std::unique_ptr<RobotLogRing>> robot_rows_;
