@@ -368,17 +368,12 @@ int TeamRuntime::Setup() {
   mpc_->goal = goal_;
   mpc_->goal_yaw = goal_yaw_;
   stepper_ = std::make_unique<StepperLoop>();
-  // The state machine's thresholds come from the scenario's [safety] table (config.h).
-  SafetyConfig safety_config;
-  safety_config.max_tilt = sc.safety.max_tilt;
-  safety_config.plan_stale_after = sc.safety.plan_stale_after;
-  safety_config.mpc_overrun_limit = sc.safety.mpc_overrun_limit;
   slots_ = std::make_unique<TelemetrySlots>();
   for (auto& L : robot_) L->links.telemetry = slots_.get();
   mpc_->links.telemetry = slots_.get();
   TeamSupervisorConfig sup;
   sup.robots = robots_;
-  sup.safety = safety_config;
+  sup.safety = sc.safety;  // the scenario's [safety] table, as read
   sup.requests = RequestArbiterSettings{o_.auto_carry, o_.auto_rearm};
   sup.stop_on_fault = o_.stop_on_fault;
   sup.shutdown_damping_s = o_.shutdown_damping_s;

@@ -22,6 +22,7 @@
 #include <cstdint>
 
 #include "aclm/base/spsc_ring.h"
+#include "aclm/firmware/config/safety_config.h"
 #include "aclm/hal/types.h"
 
 namespace aclm::firmware {
@@ -67,11 +68,7 @@ inline constexpr int kReasonChars = 192;
 // Characters of a HAL's account of its fault, NUL included.
 inline constexpr int kHalDetailChars = 160;
 
-struct SafetyConfig {
-  double max_tilt = 0.8;           // rad, |roll| or |pitch| beyond this is a fault
-  double plan_stale_after = 0.1;   // s, a plan older than this holds the team
-  int mpc_overrun_limit = 5;       // consecutive MPC overruns that hold the team
-};
+// The thresholds: SafetyConfig (config/safety_config.h), the scenario's [safety] table.
 
 // What one robot's WBC cycle reports.
 struct RobotSafetyInputs {

@@ -8,6 +8,7 @@
 #include <string>
 #include <vector>
 
+#include "aclm/firmware/config/safety_config.h"
 #include "aclm/firmware/config/toml_reader.h"
 
 namespace aclm::firmware {
@@ -105,12 +106,7 @@ struct GaitConfig {
   double touchdown_velocity = -0.2;  // m/s
 };
 
-// [safety] — the state machine's thresholds (firmware::SafetyConfig, safety.h).
-struct SafetySettings {
-  double max_tilt = 0.8;           // rad, |roll| or |pitch| beyond this is a fault
-  double plan_stale_after = 0.1;   // s, a plan older than this holds the team
-  int mpc_overrun_limit = 5;       // consecutive MPC overruns that hold the team
-};
+// [safety] — the state machine's thresholds: SafetyConfig (config/safety_config.h).
 
 // [telemetry] — LCM telemetry and commands (TelemetryConfig, telemetry.h). `aclm run
 // --lcm-url` overrides the URL.
@@ -138,7 +134,7 @@ struct ScenarioConfig {
   double yaw_rate = 0.3;   // rad/s
   MpcConfig mpc;
   GaitConfig gait;
-  SafetySettings safety;
+  SafetyConfig safety;
   TelemetrySettings telemetry;
 };
 
