@@ -11,14 +11,24 @@ endif()
 
 include(${CMAKE_CURRENT_SOURCE_DIR}/lcm/LcmTypes.cmake)
 
-# aclm_firmware_core (src/core/): config, bench report, safety state machine, command
-# validation, the command registry — what unit tests need, without the solver, WBC or
+# aclm_config (src/config/): the file-backed configuration — the TOML reader, robot, payload,
+# terrain and scenario files, CAN configs, terrain geometry — with no MuJoCo, LCM or solver:
+# what the motor-driver emulator, the config tests and aclm_firmware_core link (never its
+# files by path). The planner and scene set-up (src/config/*_setup.cc) need planning/ and
+# sim_hal/ and are part of aclm_firmware.
+add_library(aclm_config STATIC src/config/toml_reader.cc src/config/config.cc src/config/can_config.cc
+                               src/config/terrain_geometry.cc)
+target_include_directories(aclm_config PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
+target_link_libraries(aclm_config PUBLIC aclm_hal_can aclm_base tomlplusplus::tomlplusplus PRIVATE aclm_warnings)
+
+# aclm_firmware_core (src/core/): bench report, safety state machine, command
+# validation — what unit tests need, without the solver, WBC or
 # simulator libraries, so its tests build fast and alone.
 file(GLOB_RECURSE aclm_firmware_core_sources CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/src/core/*.cc)
 add_library(aclm_firmware_core STATIC ${aclm_firmware_core_sources})
 target_include_directories(aclm_firmware_core PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
 target_link_libraries(aclm_firmware_core
-  PUBLIC aclm_hal aclm_lcm_types aclm_lcm CLI11::CLI11 tomlplusplus::tomlplusplus
+  PUBLIC aclm_config aclm_hal aclm_lcm_types aclm_lcm CLI11::CLI11 tomlplusplus::tomlplusplus
          nlohmann_json::nlohmann_json Threads::Threads
   PRIVATE aclm_sodium aclm_warnings)
 if(TARGET aclm_hal_can)
@@ -33,9 +43,10 @@ set_source_files_properties(src/core/signed_command.cc src/core/telemetry.cc
 target_compile_definitions(aclm_firmware_core PRIVATE
   ACLM_BUILD_TYPE="${CMAKE_BUILD_TYPE}" ACLM_GIT_REVISION="${aclm_git_rev}" ACLM_MARCH="${ACLM_MARCH}")
 
-# aclm_firmware (src/app/): the integration — RT loops, plan hand-off, telemetry, estimator
-# wiring — on top of every library.
-file(GLOB_RECURSE aclm_firmware_app_sources CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/src/app/*.cc)
+# aclm_firmware (src/app/, src/runtime/): the integration — the runtime's parts (RT loops,
+# plan hand-off, telemetry, estimator wiring; docs/runtime.md) — on top of every library.
+file(GLOB_RECURSE aclm_firmware_app_sources CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/src/app/*.cc
+     ${CMAKE_CURRENT_SOURCE_DIR}/src/runtime/*.cc ${CMAKE_CURRENT_SOURCE_DIR}/src/config/*_setup.cc)
 if(aclm_firmware_app_sources)
   add_library(aclm_firmware STATIC ${aclm_firmware_app_sources})
   set(aclm_firmware_scope PUBLIC)
@@ -49,12 +60,32 @@ if(aclm_firmware_app_sources)
   target_link_libraries(aclm_firmware PRIVATE aclm_warnings)
 endif()
 
-file(GLOB_RECURSE aclm_command_sources CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/src/commands/*.cc)
-add_executable(aclm src/main.cc ${aclm_command_sources})
+# src/cli/: main, the command registry and one file per command; src/bench/: the bench and
+# profiler commands (docs/runtime.md "Source layout").
+file(GLOB aclm_command_sources CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/src/cli/*.cc
+     ${CMAKE_CURRENT_SOURCE_DIR}/src/bench/*.cc)
+# A command file still in the old src/commands/ (a branch from before the move) is built
+# too, never silently dropped, and named so that it can be moved.
+file(GLOB aclm_legacy_command_sources CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/src/commands/*.cc)
+if(aclm_legacy_command_sources)
+  message(WARNING "firmware/src/commands/ is gone (commands live in src/cli/ and src/bench/); "
+                  "still built from there: ${aclm_legacy_command_sources}")
+endif()
+# Commands register in static-initialisation order, which follows the link order: sorted by
+# file name across the folders, `aclm --help` lists them as before the move (bench, doctor,
+# experiment, plan, profile, run-wbc, run).
+set(aclm_keyed_sources "")
+foreach(f IN LISTS aclm_command_sources aclm_legacy_command_sources)
+  get_filename_component(n ${f} NAME)
+  list(APPEND aclm_keyed_sources "${n}|${f}")
+endforeach()
+list(SORT aclm_keyed_sources)
+list(TRANSFORM aclm_keyed_sources REPLACE "^[^|]*\\|" "")
+add_executable(aclm ${aclm_keyed_sources})
 # GCC 12 false positive: -Wnull-dereference inside CLI11's CLI::detail::split
 # (/usr/include/CLI/StringTools.hpp → std::string's destructor in vector::_M_realloc_insert),
 # reported only in this translation unit's inlining context. Nothing of ours is involved.
-set_source_files_properties(src/commands/bench_sqp.cc PROPERTIES COMPILE_OPTIONS -Wno-null-dereference)
+set_source_files_properties(src/bench/bench_sqp.cc PROPERTIES COMPILE_OPTIONS -Wno-null-dereference)
 target_link_libraries(aclm PRIVATE aclm_firmware aclm_warnings)
 # Benches count allocations per timed call with the test suite's allocation guard
 # (tests/support, defined whenever tests are built; without it the rows carry no count).
@@ -64,11 +95,11 @@ endif()
 set_target_properties(aclm PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${PROJECT_BINARY_DIR})
 
 # Configuration files travel next to the binary (the first place the search path looks).
-add_custom_target(aclm_config ALL
+add_custom_target(aclm_config_files ALL
   COMMAND ${CMAKE_COMMAND} -E copy_directory ${CMAKE_CURRENT_SOURCE_DIR}/config
           ${PROJECT_BINARY_DIR}/config
   COMMENT "Copying firmware/config next to the aclm binary")
-add_dependencies(aclm aclm_config)
+add_dependencies(aclm aclm_config_files)
 
 # The plot scripts travel next to the binary too (aclm run --plot, aclm experiment terrains;
 # firmware/src/app/tool_script.cc finds them there).

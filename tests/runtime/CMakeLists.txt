@@ -1,8 +1,9 @@
-# The team runtime (firmware/src/app/team_runtime.cc): whole runs on the simulated HAL in
+# The team runtime (firmware/src/runtime/team_runtime.cc and its parts): whole runs on the simulated HAL in
 # lockstep (allocation guard on every RT thread, determinism, stale-plan hold), the CAN RT
 # refusal, and SIGTERM handling of the `aclm run` binary.
 aclm_gtest(NAME runtime_tests
-  SOURCES team_runtime_test.cc latency_histogram_test.cc mpc_plan_source_test.cc
+  SOURCES team_runtime_test.cc latency_histogram_test.cc mpc_plan_source_test.cc team_supervisor_test.cc
+          robot_loop_test.cc mpc_loop_test.cc
   LIBS aclm_firmware
   LABELS sim
   TIMEOUT 900)
@@ -41,3 +42,12 @@ if(ACLM_RELEASE_BUILD AND NOT ACLM_CROSS_SUBSET)
 endif()
 # Where the SIGTERM test finds the binary (the build tree's aclm).
 target_compile_definitions(runtime_tests PRIVATE ACLM_EXE_PATH="$<TARGET_FILE:aclm>")
+
+# The state hash (docs/runtime.md): two `aclm run --clock sim --hash` processes of the
+# default scenario with one seed agree, another seed differs. Its log line is the value a
+# refactoring of the runtime is checked against.
+add_test(NAME cli.run_state_hash_repeatable
+         COMMAND ${CMAKE_COMMAND} -DCMD=$<TARGET_FILE:aclm> -DCONFIG_DIR=${PROJECT_SOURCE_DIR}/firmware/config
+                 -DSCENARIO=two-robots-flat-box -DDURATION=3 -DSEED=3
+                 -P ${CMAKE_CURRENT_SOURCE_DIR}/expect_state_hash.cmake)
+set_tests_properties(cli.run_state_hash_repeatable PROPERTIES LABELS sim TIMEOUT 300)

@@ -4,7 +4,7 @@
 // the simulated HAL every command, signed or not. Signed commands need the scenario's
 // [commands] key_file. Set-up code.
 
-#include "aclm/firmware/config.h"
+#include "aclm/firmware/config/config.h"
 #include "aclm/firmware/telemetry.h"
 
 namespace aclm::firmware {

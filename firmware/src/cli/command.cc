@@ -25,7 +25,7 @@
 
 #include "aclm/firmware/command_auth.h"
 #include "aclm/firmware/command_registry.h"
-#include "aclm/firmware/config.h"
+#include "aclm/firmware/config/config.h"
 #include "aclm/firmware/safety.h"
 #include "aclm/firmware/signed_command.h"
 #include "aclm/firmware/telemetry.h"
