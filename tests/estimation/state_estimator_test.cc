@@ -163,6 +163,8 @@ TEST(StateEstimator, BadInputIsACountedFaultAndNeverAnOutput) {
       {"quat NaN", [](hal::RobotState* r) { r->imu.quat_wxyz[0] = std::nan(""); }},
       {"quat not unit", [](hal::RobotState* r) { r->imu.quat_wxyz = {0.5, 0.0, 0.0, 0.0}; }},
       {"imu invalid", [](hal::RobotState* r) { r->imu.valid = false; }},
+      {"joint q 2^30 rad", [](hal::RobotState* r) { r->joints[2].q = 1073741824.0; }},
+      {"joint q past its range", [](hal::RobotState* r) { r->joints[14].q = 1.0; }},  // arm_3: [-2.88, 0]
   };
   int n = 0;
   for (const Case& c : cases) {

@@ -65,8 +65,17 @@ EstimatorStatus StateEstimator::CheckInput(const hal::RobotState& s) const noexc
       return EstimatorStatus::kInvalidInput;
     }
   }
-  for (const hal::JointState& j : s.joints) {
+  // A joint reading beyond its mechanical range is not a state the robot can be in (a finite
+  // but absurd q, e.g. 2^30 rad, put the trunk 17.7 m under the floor for good: the fuzz
+  // harness of issue 13). kJointRangeSlack covers the soft joint stops.
+  constexpr double kJointRangeSlack = 0.5;  // rad
+  const JointLimits& lim = model_->limits();
+  for (std::size_t i = 0; i < s.joints.size(); ++i) {
+    const hal::JointState& j = s.joints[i];
     if (!std::isfinite(j.q) || !std::isfinite(j.dq) || !std::isfinite(j.tau_est)) {
+      return EstimatorStatus::kInvalidInput;
+    }
+    if (j.q < lim.q_min[i] - kJointRangeSlack || j.q > lim.q_max[i] + kJointRangeSlack) {
       return EstimatorStatus::kInvalidInput;
     }
   }
