@@ -31,10 +31,13 @@ struct CanTeamConfig {
 // for replies may take in wall time before the simulated time jumps to the bus deadline (a
 // missing reply). Generous, because a reply that comes late in wall time is on time in
 // simulated time: qemu with one virtual CPU shared by aclm's threads and the emulator process
-// needs several ms. A peer silent for `absent_ns` of wall time is treated as absent.
+// needs several ms, and on a loaded 2-core host it stalled past 250 ms (a fresh-clone CI
+// run: 3 replies of robot 1 counted missing, then duplicate). This clock serves tests and
+// simulation only (a robot runs on the wall clock), so the grace is 1 s. A peer silent for
+// `absent_ns` of wall time is treated as absent.
 struct CanLockstepSettings {
   std::int64_t start_ns = 1'000'000'000;
-  std::int64_t grace_ns = 250'000'000;
+  std::int64_t grace_ns = 1'000'000'000;
   std::int64_t absent_ns = 2'000'000'000;
 };
 
