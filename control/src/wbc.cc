@@ -23,6 +23,15 @@ Eigen::Vector3d GroundNormalOrUp(const Eigen::Vector3d& n) noexcept {
 constexpr int kLegDof0 = 6;                      // first leg dof in qvel
 constexpr int kArmDof0 = 6 + hal::kLegJoints;    // 18
 constexpr int kGripperDof = 6 + hal::kGripperJoint;  // 24
+
+// The reference's arm posture is in force: a hand pose to leave it to, every joint given.
+bool UsesArmPosture(const WbcReference& ref) noexcept {
+  if (!ref.hand_pose_task) return false;
+  for (double q : ref.arm_posture) {
+    if (!std::isfinite(q)) return false;
+  }
+  return true;
+}
 }  // namespace
 
 Wbc::Wbc(std::unique_ptr<RobotModel> model, const WbcSettings& settings)
@@ -205,9 +214,7 @@ bool Wbc::BuildProblem(const WbcReference& ref) noexcept {
   if ((r = pb.AddEqRows(kNv)) < 0) return false;
   pb.A.block<kNv, kNv>(r, 0).setIdentity();
   pb.A.block<kNv, kNv>(r, 0) *= s.w_qdd;
-  bool posture = ref.hand_pose_task;
-  for (int j = 0; j < hal::kArmJoints; ++j) posture = posture && std::isfinite(ref.arm_posture[static_cast<std::size_t>(j)]);
-  if (posture) {
+  if (UsesArmPosture(ref)) {
     for (int j = 0; j < hal::kArmJoints; ++j) {
       const int d = kArmDof0 + j;
       pb.b(r + d) = s.w_qdd * (s.kp_arm_posture * (ref.arm_posture[static_cast<std::size_t>(j)] -
@@ -311,9 +318,7 @@ void Wbc::Synthesize(const WbcReference& ref, hal::RobotCommand* cmd) noexcept {
     // hand pose leaves (nearly) free.
     Eigen::Matrix<double, 6, 1> pull = Eigen::Matrix<double, 6, 1>::Zero();
     double w_posture = 0.0;
-    bool posture = true;
-    for (int j = 0; j < hal::kArmJoints; ++j) posture = posture && std::isfinite(ref.arm_posture[static_cast<std::size_t>(j)]);
-    if (posture && ref.hand_pose_task) {
+    if (UsesArmPosture(ref)) {
       w_posture = s.ik_posture_weight;
       for (int j = 0; j < hal::kArmJoints; ++j) {
         pull(j) = ref.arm_posture[static_cast<std::size_t>(j)] - qpos_(7 + hal::kLegJoints + j);

@@ -88,8 +88,9 @@ void RunLog::Drain() {
       // The whole rotation between the planned and the simulated orientation (yaw, pitch and
       // roll: on a slope the payload tilts).
       const std::array<double, 6>& q = rows[0].payload_plan;
-      track_ang = RotationAngle(control::YawPitchRollToRotation(Eigen::Vector3d(q[3], q[4], q[5])),
-                                control::YawPitchRollToRotation(Eigen::Vector3d(prow.pose[5], prow.pose[4], prow.pose[3])));
+      const Eigen::Matrix3d R_plan = control::YawPitchRollToRotation(Eigen::Vector3d(q[3], q[4], q[5]));
+      const Eigen::Matrix3d R_sim = control::YawPitchRollToRotation(Eigen::Vector3d(prow.pose[5], prow.pose[4], prow.pose[3]));
+      track_ang = control::RotationLog(R_plan.transpose() * R_sim).norm();
       stats_.payload_track_pos_max = std::max(stats_.payload_track_pos_max, track_pos);
       stats_.payload_track_ang_max = std::max(stats_.payload_track_ang_max, track_ang);
     }

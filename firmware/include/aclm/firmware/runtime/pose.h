@@ -20,11 +20,6 @@ inline std::array<double, 6> PoseOf(const std::array<double, 3>& p, const Eigen:
 inline Eigen::Vector3d YprOfQuat(const std::array<double, 4>& q) {
   return control::RotationToYawPitchRoll(control::QuatToRotation(q));
 }
-// The angle of the rotation that takes A to B [rad, 0..π].
-inline double RotationAngle(const Eigen::Matrix3d& A, const Eigen::Matrix3d& B) {
-  const double c = 0.5 * ((A.transpose() * B).trace() - 1.0);
-  return std::acos(std::clamp(c, -1.0, 1.0));
-}
 // An angle in [−π, π].
 inline double WrapPi(double a) {
   while (a > M_PI) a -= 2.0 * M_PI;

@@ -116,9 +116,7 @@ struct RobotLoop {
   std::array<bool, hal::kFeet> hold_stance{true, true, true, true};
   // The arm's joint posture when the team first carries (the grasp the stand-up ended in):
   // the WBC's arm IK falls back on it (WbcReference::arm_posture). NaN until then.
-  std::array<double, hal::kArmJoints> arm_posture{control::WbcReference::kNoPosture, control::WbcReference::kNoPosture,
-                                                  control::WbcReference::kNoPosture, control::WbcReference::kNoPosture,
-                                                  control::WbcReference::kNoPosture, control::WbcReference::kNoPosture};
+  std::array<double, hal::kArmJoints> arm_posture = control::WbcReference{}.arm_posture;
   std::array<GroundSupport, hal::kFeet> ground{};  // under each foot, this cycle
 
   // Statistics (thread-owned; read after join).
