@@ -51,3 +51,12 @@ add_test(NAME cli.run_state_hash_repeatable
                  -DSCENARIO=two-robots-flat-box -DDURATION=3 -DSEED=3
                  -P ${CMAKE_CURRENT_SOURCE_DIR}/expect_state_hash.cmake)
 set_tests_properties(cli.run_state_hash_repeatable PROPERTIES LABELS sim TIMEOUT 300)
+
+# The black-box recorder: the ring, the dump and its reader (unit), and a physics run with the
+# NaN drill that writes the box, read back by `aclm blackbox` with the fault visible (sim).
+aclm_gtest(NAME black_box_tests SOURCES black_box_test.cc LIBS aclm_firmware)
+add_test(NAME cli.run_black_box_on_fault
+         COMMAND ${CMAKE_COMMAND} -DCMD=$<TARGET_FILE:aclm> -DCONFIG_DIR=${PROJECT_SOURCE_DIR}/firmware/config
+                 -DOUT_DIR=${CMAKE_CURRENT_BINARY_DIR}/run_black_box_on_fault
+                 -P ${CMAKE_CURRENT_SOURCE_DIR}/expect_black_box.cmake)
+set_tests_properties(cli.run_black_box_on_fault PROPERTIES LABELS sim TIMEOUT 300)

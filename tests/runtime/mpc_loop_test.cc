@@ -9,6 +9,7 @@
 #include <cmath>
 #include <limits>
 #include <memory>
+#include <vector>
 
 #include "aclm/testing/alloc_guard.h"
 
@@ -54,7 +55,15 @@ class MpcLoopTest : public ::testing::Test {
     }
     L_->links.telemetry = &slots_;
     L_->links.now_ns = &now_ns_;
+    L_->links.black_box = &box_;
   }
+  // The one record the black box holds (ASSERTs that there is exactly one).
+  MpcRecord OnlyRecord() {
+    std::vector<MpcRecord> recs(box_.capacity());
+    EXPECT_EQ(box_.Snapshot(recs.data()), 1u);
+    return recs[0];
+  }
+  BlackBoxRing<MpcRecord> box_{BlackBox::CapacityFor(10'000'000)};
   std::array<base::TripleBuffer<ObservedRobot>, kRobots> observed_{};
   std::array<base::TripleBuffer<RobotPlanMsg>, kRobots> plan_in_{};
   TelemetrySlots slots_;
@@ -92,6 +101,11 @@ TEST_F(MpcLoopTest, ObservesSolvesAndPublishesASliceToEachRobotWithoutAllocating
     EXPECT_EQ(m.robot.x[0], L_->plan->robot[k].x[0]);
   }
   EXPECT_NE(plan_in_[0].Read().robot.x[0], plan_in_[1].Read().robot.x[0]);
+  const MpcRecord r = OnlyRecord();
+  EXPECT_EQ(r.t_ns, 20'000'000);
+  EXPECT_EQ(r.solve, 1);
+  EXPECT_EQ(r.outcome, kMpcPublishable);
+  EXPECT_GT(r.solve_ns, 0);
 }
 
 TEST_F(MpcLoopTest, NonFiniteObservationIsCountedNeverSolvedOrPublished) {
@@ -112,6 +126,10 @@ TEST_F(MpcLoopTest, NonFiniteObservationIsCountedNeverSolvedOrPublished) {
   EXPECT_EQ(L_->plans_published.load(), 0);
   EXPECT_EQ(L_->plan_stamp_ns.load(), -1);
   EXPECT_FALSE(plan_in_[0].Update());
+  const MpcRecord r = OnlyRecord();
+  EXPECT_EQ(r.t_ns, 22'000'000);
+  EXPECT_EQ(r.outcome, kMpcRejectedObservation);
+  EXPECT_TRUE(std::isnan(r.residual));
 }
 
 }  // namespace

@@ -10,6 +10,7 @@
 #include <cstdlib>
 #include <memory>
 #include <string>
+#include <vector>
 
 #include "aclm/firmware/config/config.h"
 #include "aclm/firmware/config/planner_setup.h"
@@ -51,7 +52,8 @@ TEST(RobotLoop, StandsUpAloneWithoutAllocating) {
   L->config.period_ns = static_cast<std::int64_t>(std::llround(world->control_period() * 1e9));
   L->config.sample.mass = wbc_model->total_mass();
   L->config.ground = ground.get();
-  L->links = RobotLoopLinks{&slots, &now_ns, &log};
+  BlackBoxRing<WbcRecord> box(BlackBox::CapacityFor(2'000'000));
+  L->links = RobotLoopLinks{&slots, &now_ns, &log, &box};
   control::WbcSettings ws;
   ws.control_period = static_cast<double>(L->config.period_ns) * 1e-9;
   est::StateEstimatorParams ep;
@@ -102,6 +104,21 @@ TEST(RobotLoop, StandsUpAloneWithoutAllocating) {
   EXPECT_EQ(L->summary.hal_errors, 0);
   EXPECT_EQ(now_ns.load(), (kCycles - 1) * L->config.period_ns);
   EXPECT_EQ(log.size(), static_cast<std::size_t>(kCycles));
+  // The black box holds every cycle (its ring covers 10 s), in order, the last one with this
+  // cycle's reading, a finite command and no fault bit.
+  std::vector<WbcRecord> recs(box.capacity());
+  ASSERT_EQ(box.Snapshot(recs.data()), static_cast<std::size_t>(kCycles));
+  for (int k = 0; k < kCycles; ++k) {
+    EXPECT_EQ(recs[static_cast<std::size_t>(k)].cycle, k);
+    EXPECT_EQ(recs[static_cast<std::size_t>(k)].t_ns, k * L->config.period_ns);
+  }
+  const WbcRecord& last = recs[kCycles - 1];
+  EXPECT_EQ(last.mode, static_cast<std::int32_t>(Mode::kStandUp));
+  EXPECT_EQ(last.faults, 0u);
+  EXPECT_FLOAT_EQ(last.q[2], static_cast<float>(L->state.joints[2].q));
+  EXPECT_FLOAT_EQ(last.cmd_tau[2], static_cast<float>(L->cmd.joints[2].tau_ff));
+  EXPECT_NEAR(last.est_p[2], L->estimate.p_WB.z(), 1e-6);
+  EXPECT_EQ(recs[0].mode, static_cast<std::int32_t>(Mode::kDamping));
   // Standing: the trunk is up near its nominal height and level, tracked by the estimate.
   world->CalcRobotTruth(0, &L->truth);
   EXPECT_NEAR(L->truth.p_WB[2], L->estimate.p_WB.z(), 0.02);

@@ -58,6 +58,7 @@ const char* RequestName(OperatorRequest r) {
     case OperatorRequest::kHold: return "hold";
     case OperatorRequest::kStop: return "stop";
     case OperatorRequest::kReset: return "reset";
+    case OperatorRequest::kBlackBox: return "blackbox";
     case OperatorRequest::kNone: break;
   }
   return "none";
@@ -292,6 +293,8 @@ ACLM_REGISTER_COMMAND("command", "stand", "Signed request: stand up", SetupMode<
 ACLM_REGISTER_COMMAND("command", "carry", "Signed request: carry", SetupMode<OperatorRequest::kCarry>);
 ACLM_REGISTER_COMMAND("command", "hold", "Signed request: hold", SetupMode<OperatorRequest::kHold>);
 ACLM_REGISTER_COMMAND("command", "reset", "Signed request: reset a fault", SetupMode<OperatorRequest::kReset>);
+ACLM_REGISTER_COMMAND("command", "blackbox", "Signed request: write the black box now (aclm run --blackbox)",
+                      SetupMode<OperatorRequest::kBlackBox>);
 ACLM_REGISTER_COMMAND("command", "keygen", "Write a new random team key file (mode 0600)", SetupKeygen);
 
 }  // namespace

@@ -32,11 +32,16 @@ aclm::firmware::RunFn SetupRunTeam(CLI::App& cmd) {
   cmd.add_flag("--allow-non-rt", o->allow_non_rt, "--hal can: run even when an RT setting was refused");
   cmd.add_flag("--ground-truth", o->ground_truth, "sim: the WBC uses the simulator's base state");
   cmd.add_option("--log", o->log, "CSV log, one row per WBC cycle");
+  cmd.add_option("--blackbox", o->black_box,
+                 "Black-box file: the last 10 s of every loop, written on a fault, SIGINT/SIGTERM, a failed "
+                 "ACLM_DEMAND, a non-zero exit or an LCM request (default: off with --hal sim, "
+                 "aclm-blackbox.bin with --hal can); read it with aclm blackbox FILE");
   cmd.add_option("--render", o->render, "PNG of the final state (sim)");
   cmd.add_option("--plot", o->plot, "PNG plot of the --log CSV (needs python3-matplotlib)");
   auto no_outputs = std::make_shared<bool>(false);
   cmd.add_flag("--no-outputs", *no_outputs,
-               "sim: do not write the default aclm-run.csv, aclm-run.png and aclm-run-plot.png");
+               "sim: do not write the default aclm-run.csv, aclm-run.png and aclm-run-plot.png (nor the black box "
+               "aclm-run-blackbox.bin on a fault)");
   cmd.add_option("--seed", o->seed, "simulator sensor-noise seed")->capture_default_str();
   cmd.add_option("--noise", o->noise, "sensor-noise scale (0: none, 1: the documented levels)")
       ->check(CLI::NonNegativeNumber);
@@ -81,6 +86,7 @@ aclm::firmware::RunFn SetupRunTeam(CLI::App& cmd) {
       o->log = "aclm-run.csv";
       o->render = "aclm-run.png";
       o->plot = "aclm-run-plot.png";
+      if (o->black_box.empty()) o->black_box = "aclm-run-blackbox.bin";  // written only on an event
     }
     if (*memory > 0) {
       std::size_t total = 0;

@@ -129,8 +129,8 @@ ValidationResult CommandValidator::ValidateMode(const ModeCommand& m, double now
                   m.robot, limits_.robots - 1);
   }
   if (m.request < static_cast<int>(OperatorRequest::kEnable) ||
-      m.request > static_cast<int>(OperatorRequest::kReset)) {
-    return Refuse(CommandRefusal::kUnknownRequest, "request %d is not one of 1..6", m.request);
+      m.request > static_cast<int>(OperatorRequest::kBlackBox)) {
+    return Refuse(CommandRefusal::kUnknownRequest, "request %d is not one of 1..7", m.request);
   }
   // The safety state machine acts on the team; a per-robot id is accepted only for stop
   // (which stops everyone: one robot stopping alone would tear the grasp).

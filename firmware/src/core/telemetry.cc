@@ -138,6 +138,11 @@ struct TelemetryService::Handler {
       Ack(m.seq, 2, r);
       return;
     }
+    if (m.request == static_cast<int>(OperatorRequest::kBlackBox)) {
+      self->slots_->black_box_requested.store(true, std::memory_order_release);
+      Ack(m.seq, 2, r);
+      return;
+    }
     const bool stop = m.request == static_cast<int>(OperatorRequest::kStop);
     if (stop) self->slots_->stop_requested.store(true, std::memory_order_release);
     if (self->slots_->mode_requests.Push(m) != base::RtStatus::kOk && !stop) {

@@ -30,6 +30,27 @@ void MpcObserve(MpcLoop* L) noexcept {
   }
 }
 
+namespace {
+// One black-box record of the solve just finished (or skipped).
+void RecordSolve(MpcLoop* L, std::int64_t solve_ns, MpcOutcome outcome) noexcept {
+  if (!L->links.black_box) return;
+  MpcRecord r;
+  r.t_ns = L->obs.stamp_ns;
+  r.solve = L->solves;
+  r.solve_ns = solve_ns;
+  const bool solved = outcome != kMpcRejectedObservation;
+  r.payload_ns = solved ? L->info.payload_ns : 0;
+  r.robots_ns = solved ? L->info.robots_ns : 0;
+  r.consensus_ns = solved ? L->info.consensus_ns : 0;
+  r.residual = solved ? L->info.residual : std::numeric_limits<double>::quiet_NaN();
+  r.admm_iterations = solved ? L->info.admm_iterations : 0;
+  r.sqp_iterations = solved ? L->info.sqp_iterations : 0;
+  r.status = solved ? L->info.status : 0;
+  r.outcome = outcome;
+  L->links.black_box->Push(r);
+}
+}  // namespace
+
 void MpcSolveOnce(MpcLoop* L) noexcept {
   // Validated LCM goals (the command thread is the producer, this thread the one consumer).
   GoalCommand g;
@@ -48,8 +69,10 @@ void MpcSolveOnce(MpcLoop* L) noexcept {
     ++L->solves;
     ++L->failures;
     ++L->rejected_observations;
+    RecordSolve(L, 0, kMpcRejectedObservation);
     return;
   }
+  const std::int64_t rejected_before = L->rejected_plans;
   const std::int64_t c0 = base::ThreadCpuNowNs();
   PlanSourceStatus st = L->source->Compute(L->obs, L->plan.get(), &L->payload, &L->info);
   const std::int64_t c1 = base::ThreadCpuNowNs();
@@ -68,8 +91,10 @@ void MpcSolveOnce(MpcLoop* L) noexcept {
   if (L->info.payload_ns > 0) L->hist[kMpcPayload].Record(L->info.payload_ns);
   if (L->info.robots_ns > 0) L->hist[kMpcRobots].Record(L->info.robots_ns);
   if (L->info.consensus_ns > 0) L->hist[kMpcConsensus].Record(L->info.consensus_ns);
+  const bool rejected_plan = rejected_before != L->rejected_plans;
   ++L->solves;
   if (st != PlanSourceStatus::kOk) ++L->failures;
+  RecordSolve(L, c1 - c0, L->publishable ? kMpcPublishable : rejected_plan ? kMpcRejectedPlan : kMpcSolveFailed);
   LoopTelemetry& lt = L->links.telemetry->loop[kMpcLoopId].WriteSlot();
   lt.t_ns = L->obs.stamp_ns;
   lt.iterations = L->solves;

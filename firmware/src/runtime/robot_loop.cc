@@ -179,6 +179,24 @@ void RobotReference(RobotLoop* L, Mode m, std::int64_t now_ns) noexcept {
   }
 }
 
+// One black-box record of this cycle (the command as sent: damping where a NaN was found).
+void RecordBlackBox(const RobotLoop& L, Mode m, control::WbcStatus ws, est::EstimatorStatus es, hal::HalStatus hs,
+                    hal::HalStatus ws_hal, std::uint32_t faults) noexcept {
+  WbcRecord r;
+  r.t_ns = L.state.stamp_ns;
+  r.cycle = L.iterations;
+  r.plan_stamp_ns = L.have_plan ? L.plan->stamp_ns : -1;
+  r.mode = static_cast<std::int32_t>(m);
+  r.faults = faults;
+  r.wbc_status = static_cast<std::int16_t>(ws);
+  r.est_status = static_cast<std::int16_t>(es);
+  r.hal_read = static_cast<std::int16_t>(hs);
+  r.hal_write = static_cast<std::int16_t>(ws_hal);
+  const double rpy[3] = {L.estimate.ypr(2), L.estimate.ypr(1), L.estimate.ypr(0)};
+  FillWbcRecord(L.state, L.estimate.p_WB.data(), L.estimate.v_WB.data(), rpy, L.cmd, &r);
+  L.links.black_box->Push(r);
+}
+
 }  // namespace
 
 void RunRobotCycle(RobotLoop* L) noexcept {
@@ -310,6 +328,13 @@ void RunRobotCycle(RobotLoop* L) noexcept {
   si.roll = ypr(2);
   si.pitch = ypr(1);
   si.stand_up_done = m == Mode::kStandUp && now_ns - L->mode_since_ns >= 500'000'000;
+  std::uint32_t faults = (AllFinite(L->state) ? 0u : kBbStateNonFinite) | (BaseFinite(L->base) ? 0u : kBbBaseNonFinite) |
+                         (cmd_ok ? 0u : kBbCommandNonFinite) | (est_finite ? 0u : kBbEstimateNonFinite) |
+                         (si.hal_fault ? kBbHalFault : 0u) | (si.can_damping ? kBbCanDamping : 0u) |
+                         (si.joint_limit_exceeded ? kBbJointLimit : 0u) |
+                         (ws != control::WbcStatus::kOk ? kBbWbcFallback : 0u) |
+                         (es != est::EstimatorStatus::kOk && es != est::EstimatorStatus::kStaleInput ? kBbEstimatorFault : 0u) |
+                         (hs != hal::HalStatus::kOk && hs != hal::HalStatus::kStale ? kBbHalError : 0u);
   L->safety_out.Publish();
 
   ObservedRobot& ob = L->observed_out.WriteSlot();
@@ -329,7 +354,11 @@ void RunRobotCycle(RobotLoop* L) noexcept {
   L->observed_out.Publish();
 
   const hal::HalStatus ws_hal = L->hal->Write(L->cmd);
-  if (ws_hal != hal::HalStatus::kOk && ws_hal != hal::HalStatus::kNotActive) ++L->summary.hal_errors;
+  if (ws_hal != hal::HalStatus::kOk && ws_hal != hal::HalStatus::kNotActive) {
+    ++L->summary.hal_errors;
+    faults |= kBbHalError;
+  }
+  if (L->links.black_box) RecordBlackBox(*L, m, ws, es, hs, ws_hal, faults);
   const std::int64_t c4 = base::ThreadCpuNowNs();
 
   L->hist[kStageRead].Record(c1 - c0);

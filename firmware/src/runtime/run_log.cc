@@ -67,6 +67,10 @@ void RunLog::CloseCsv() {
   csv_ = nullptr;
 }
 
+void RunLog::Flush() {
+  if (csv_) std::fflush(csv_);
+}
+
 void RunLog::Drain() {
   // Merge one row per robot (and the payload's) per cycle, in cycle order.
   for (;;) {

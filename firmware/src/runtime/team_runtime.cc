@@ -42,6 +42,7 @@
 #include "aclm/firmware/output_path.h"
 #include "aclm/firmware/plan_source.h"
 #include "aclm/firmware/config/planner_setup.h"
+#include "aclm/firmware/runtime/black_box.h"
 #include "aclm/firmware/runtime/can_team.h"
 #include "aclm/firmware/runtime/lockstep.h"
 #include "aclm/firmware/runtime/mpc_loop.h"
@@ -165,6 +166,9 @@ class TeamRuntime {
   int cpu_count_ = 0;
   std::unique_ptr<TelemetryService> telemetry_;
   RunLog run_log_;  // main-thread owned; the loops push into its rings
+  std::unique_ptr<BlackBox> black_box_;  // the loops push; main (or the demand path) dumps
+  std::string black_box_path_;
+  void DumpBlackBox(bool force);  // main thread: writes a pending dump (runtime/black_box.h) and says so
 
   // Threads and their hand-off.
   std::vector<std::thread> threads_;
@@ -393,6 +397,19 @@ int TeamRuntime::Setup() {
   links.stop_signal = &g_signal;
   links.release_signal = &g_release;
   links.log_transitions = run_log_.transitions_ring();
+  // The black box: its rings exist before any loop runs (a dump needs no allocation).
+  black_box_path_ = !o_.black_box.empty() ? o_.black_box : (sim_ ? std::string() : std::string("aclm-blackbox.bin"));
+  if (!black_box_path_.empty()) {
+    BlackBoxConfig bc;
+    bc.robots = robots_;
+    bc.period_ns = period_ns_;
+    bc.mpc_period_ns = mpc_period_ns_;
+    bc.path = black_box_path_;
+    black_box_ = std::make_unique<BlackBox>(bc);
+    for (auto& L : robot_) L->links.black_box = black_box_->wbc(L->config.index);
+    mpc_->links.black_box = black_box_->mpc();
+    links.black_box = black_box_.get();
+  }
   supervisor_ = std::make_unique<TeamSupervisor>(sup, links);
   slots_->transitions = supervisor_->telemetry_transitions();
 
@@ -400,7 +417,8 @@ int TeamRuntime::Setup() {
   // (--render is written only with the simulated HAL, --plot only from a --log.)
   const std::string none;
   for (const auto& [flag, path] : {std::pair<const char*, const std::string*>{"--render", sim_ ? &o_.render : &none},
-                                   {"--plot", o_.log.empty() ? &none : &o_.plot}, {"--json", &o_.json}}) {
+                                   {"--plot", o_.log.empty() ? &none : &o_.plot}, {"--json", &o_.json},
+                                   {"--blackbox", &black_box_path_}}) {
     if (!CheckOutputWritable(flag, *path, &error)) {
       std::fprintf(stderr, "aclm: %s (refused before the motors are activated)\n", error.c_str());
       return kExitFailure;
@@ -802,6 +820,14 @@ int TeamRuntime::Run(RunResult* result) {
     }
   } safe_stop{can_team_.get()};
   if (can_team_) can_team_->InstallSafeStop();
+  // A failed ACLM_DEMAND writes the black box after the safe stop's damping.
+  struct DemandRecorderScope {
+    BlackBox* box;
+    ~DemandRecorderScope() {
+      if (box) box->ReleaseDemandRecorder();
+    }
+  } demand_recorder{black_box_.get()};
+  if (black_box_) black_box_->InstallDemandRecorder();
   if (!sim_) can_start(false);
 
   // Goals: the MPC follows them once it has a plan; the reference source never does.
@@ -820,11 +846,32 @@ int TeamRuntime::Run(RunResult* result) {
   if (o_.hooks.setup_step) o_.hooks.setup_step(o_.hooks.ctx, "go");
   gate_.Signal();
   std::int64_t next_progress_ns = 1'000'000'000;
+  std::int64_t next_flush_ns = base::MonotonicNowNs() + 1'000'000'000;
+  bool signal_dumped = false;
   while (!stop_.load(std::memory_order_acquire)) {
     const timespec ts{0, 20'000'000};
     nanosleep(&ts, nullptr);
+    // The CSV is flushed on every mode change and once a second (a killed run loses at most
+    // its last second).
+    const std::size_t seen = run_log_.transitions().size();
     run_log_.DrainTransitions();
     run_log_.Drain();
+    if (run_log_.transitions().size() != seen || base::MonotonicNowNs() >= next_flush_ns) {
+      run_log_.Flush();
+      next_flush_ns = base::MonotonicNowNs() + 1'000'000'000;
+    }
+    if (black_box_) {
+      if (!signal_dumped && g_signal.load(std::memory_order_relaxed) != 0) {
+        signal_dumped = true;
+        black_box_->Trigger(BlackBoxReason::kSignal, -1, now_ns_.load(std::memory_order_relaxed),
+                            g_signal.load() == SIGINT ? "SIGINT" : "SIGTERM");
+      }
+      if (slots_->black_box_requested.exchange(false, std::memory_order_acq_rel)) {
+        black_box_->Trigger(BlackBoxReason::kRequest, -1, now_ns_.load(std::memory_order_relaxed),
+                            "operator request over LCM (lcmt_mode_request 7)");
+      }
+      DumpBlackBox(false);
+    }
     const std::int64_t now = now_ns_.load(std::memory_order_relaxed);
     if (!o_.quiet && now >= next_progress_ns) {
       next_progress_ns += 1'000'000'000;
@@ -845,6 +892,8 @@ int TeamRuntime::Run(RunResult* result) {
   threads_.clear();
   run_log_.DrainTransitions();
   run_log_.Drain();
+  run_log_.Flush();
+  if (black_box_) DumpBlackBox(true);
 
   // Motors: damping was commanded by the stop sequence; now leave motor mode.
   for (auto& L : robot_) {
@@ -874,7 +923,26 @@ int TeamRuntime::Run(RunResult* result) {
   r->all_rt_granted = all_granted;
   r->stopped_by_signal = supervisor_->stop_requested() && !supervisor_->stopped_on_fault();
   Summarize(r);
+  // A run that ends with a non-zero status leaves its black box (unless a dump was written).
+  if (black_box_ && r->exit_code != kExitOk && black_box_->dumps() == 0) {
+    char cause[96];
+    std::snprintf(cause, sizeof(cause), "the run ended with exit status %d", r->exit_code);
+    black_box_->Trigger(BlackBoxReason::kExit, -1, now_ns_.load(), cause);
+    DumpBlackBox(true);
+  }
+  if (black_box_) r->black_box_dumps = black_box_->dumps();
   return r->exit_code;
+}
+
+void TeamRuntime::DumpBlackBox(bool force) {
+  std::string error;
+  const std::string path = black_box_->DumpPending(now_ns_.load(std::memory_order_relaxed), force, &error);
+  if (!error.empty()) std::fprintf(stderr, "aclm: %s\n", error.c_str());
+  if (!path.empty()) {
+    // Always printed (also with --quiet): an operator must find the file.
+    std::printf("aclm: black box written: %s\n", path.c_str());
+    std::fflush(stdout);
+  }
 }
 
 void TeamRuntime::Summarize(RunResult* r) {

@@ -52,6 +52,10 @@ void TeamSupervisor::Step(std::int64_t now_ns) noexcept {
   while (safety_.transitions().Pop(&tr) == base::RtStatus::kOk) {
     (void)telemetry_transitions_.Push(tr);
     if (links_.log_transitions) (void)links_.log_transitions->Push(tr);
+    if (links_.black_box && tr.to == Mode::kFault && tr.from != Mode::kFault) {
+      links_.black_box->Trigger(BlackBoxReason::kFault, tr.robot, tr.t_ns,
+                                tr.reason[0] != '\0' ? tr.reason.data() : ToString(tr.why));
+    }
   }
   for (int i = 0; i < robots; ++i) {
     links_.robot[static_cast<std::size_t>(i)].mode_out->store(static_cast<std::uint8_t>(safety_.mode(i)),

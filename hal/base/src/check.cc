@@ -19,6 +19,8 @@ void WriteAll(const char* s) noexcept {
   }
 }
 
+std::atomic<DemandRecorder> g_recorder{nullptr};
+
 void DefaultHandler(const char* expr, const char* what, const char* file, int line) {
   char line_text[16];
   int v = line < 0 ? 0 : line;
@@ -37,6 +39,8 @@ void DefaultHandler(const char* expr, const char* what, const char* file, int li
   WriteAll(":");
   WriteAll(line_text + i);
   WriteAll("\n");
+  const DemandRecorder recorder = g_recorder.exchange(nullptr);
+  if (recorder != nullptr) recorder(expr, what);
 }
 
 std::atomic<SafeStopHandler> g_handler{&DefaultHandler};
@@ -46,6 +50,8 @@ std::atomic<SafeStopHandler> g_handler{&DefaultHandler};
 SafeStopHandler SetSafeStopHandler(SafeStopHandler handler) noexcept {
   return g_handler.exchange(handler != nullptr ? handler : &DefaultHandler);
 }
+
+DemandRecorder SetDemandRecorder(DemandRecorder recorder) noexcept { return g_recorder.exchange(recorder); }
 
 void DemandFailed(const char* expr, const char* what, const char* file, int line) noexcept {
   g_handler.load()(expr, what, file, line);

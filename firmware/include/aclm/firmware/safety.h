@@ -61,6 +61,7 @@ const char* ToString(Trigger t) noexcept;
 
 enum class OperatorRequest : std::uint8_t {
   kNone = 0, kEnable = 1, kStand = 2, kCarry = 3, kHold = 4, kStop = 5, kReset = 6,
+  kBlackBox = 7,  // write the black box now (telemetry thread; never reaches the state machine)
 };
 
 // Characters of a transition reason, NUL included (the LCM field lcmt_mode_transition.reason).

@@ -78,6 +78,9 @@ struct RunOptions {
   std::string log;                                // CSV, one row per WBC cycle
   std::string render;                             // PNG of the final state (sim)
   std::string plot;                               // PNG plot of the --log CSV (python3-matplotlib)
+  // The black box (runtime/black_box.h): where its dumps go ("" → the recorder is off with
+  // --hal sim; --hal can writes aclm-blackbox.bin in the working directory).
+  std::string black_box;
   // The caller's own output (aclm profile --json): checked writable, with --log/--render/
   // --plot, before any motor is activated (docs/reliability.md); written by the caller.
   std::string json;
@@ -164,6 +167,7 @@ struct RobotSummary {
 
 struct RunResult {
   int exit_code = kExitOk;
+  int black_box_dumps = 0;                    // black-box files written (RunOptions::black_box)
   double sim_time = 0.0;                      // s of run time covered by the loops
   int robots = 0;
   std::array<std::int64_t, hal::kMaxRobots> wbc_iterations{};

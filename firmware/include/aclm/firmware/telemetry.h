@@ -90,6 +90,9 @@ struct TelemetrySlots {
   // An accepted stop, latched here as well as queued: a stop is never lost to a full ring.
   // The supervisor takes it with exchange(false).
   std::atomic<bool> stop_requested{false};
+  // An accepted black-box request (lcmt_mode_request 7); the main thread takes it with
+  // exchange(false) and writes the dump.
+  std::atomic<bool> black_box_requested{false};
   // Whether the plan source acts on goals now (written by the control side): kGoalsUnsupported
   // (e.g. the reference source), kGoalsNotYet (no plan computed yet), kGoalsReady. A goal sent
   // while not ready is refused (CommandRefusal::kIgnored) instead of acked "accepted".

@@ -13,6 +13,7 @@
 // MpcObserve/MpcSolveOnce/MpcPublishPlan, the run functions and LockstepMpcTick are RT entry
 // points: no allocation, no lock (the lockstep waits are futexes with a deadline).
 
+#include "aclm/firmware/runtime/black_box.h"
 #include <atomic>
 #include <cstdint>
 #include <memory>
@@ -54,6 +55,7 @@ struct MpcLoopLinks {
   std::array<base::TripleBuffer<RobotPlanMsg>*, hal::kMaxRobots> plan_out{};      // plan writer → robot i
   TelemetrySlots* telemetry = nullptr;                                             // loop timing, plan summary, goals
   const std::atomic<std::int64_t>* now_ns = nullptr;                               // newest run time
+  BlackBoxRing<MpcRecord>* black_box = nullptr;                                    // mpc → black box (one record per solve)
 };
 
 struct MpcLoop {

@@ -20,6 +20,7 @@
 #include "aclm/control/wbc.h"
 #include "aclm/firmware/latency_histogram.h"
 #include "aclm/firmware/plan_source.h"
+#include "aclm/firmware/runtime/black_box.h"
 #include "aclm/firmware/runtime/run_log.h"
 #include "aclm/firmware/safety.h"
 #include "aclm/firmware/team_runtime.h"
@@ -76,6 +77,7 @@ struct RobotLoopLinks {
   TelemetrySlots* telemetry = nullptr;         // this loop → telemetry (robot state, loop timing)
   std::atomic<std::int64_t>* now_ns = nullptr; // newest run time, for the monitor
   RobotLogRing* log = nullptr;                 // this loop → run log (RunLog owns the ring)
+  BlackBoxRing<WbcRecord>* black_box = nullptr; // this loop → black box (BlackBox owns the ring)
 };
 
 struct RobotLoop {

@@ -97,6 +97,7 @@ class RunLog {
   void Drain();
   void DrainTransitions();
   void CloseCsv();
+  void Flush();  // the CSV's buffered rows to the file (main thread)
 
   const RunLogStats& stats() const noexcept { return stats_; }
   const std::vector<Transition>& transitions() const noexcept { return transitions_; }

@@ -22,6 +22,7 @@
 #include "aclm/base/spsc_ring.h"
 #include "aclm/base/triple_buffer.h"
 #include "aclm/firmware/operator_requests.h"
+#include "aclm/firmware/runtime/black_box.h"
 #include "aclm/firmware/runtime/run_log.h"
 #include "aclm/firmware/safety.h"
 #include "aclm/firmware/telemetry.h"
@@ -52,6 +53,7 @@ struct SupervisorLinks {
   const std::atomic<int>* stop_signal = nullptr;  // ≠ 0: SIGINT/SIGTERM seen
   std::atomic<int>* release_signal = nullptr;     // ≠ 0: SIGUSR1 (consumed here)
   TransitionLogRing* log_transitions = nullptr;
+  BlackBox* black_box = nullptr;  // a transition to fault triggers a dump (main writes it)
 };
 
 class TeamSupervisor {
