@@ -38,7 +38,7 @@ endif()
 # __double_decode_array): undefined under strict aliasing, and GCC -O2 really does read back
 # the zero a value-initialised message held before decode (seen: a decoded signed goal with
 # position 0, 0, 0). The files that decode LCM messages are compiled without that assumption.
-set_source_files_properties(src/core/signed_command.cc src/core/telemetry.cc
+set_source_files_properties(src/core/signed_command.cc src/core/telemetry.cc src/core/fault_listener.cc
                             PROPERTIES COMPILE_OPTIONS -fno-strict-aliasing)
 target_compile_definitions(aclm_firmware_core PRIVATE
   ACLM_BUILD_TYPE="${CMAKE_BUILD_TYPE}" ACLM_GIT_REVISION="${aclm_git_rev}" ACLM_MARCH="${ACLM_MARCH}")

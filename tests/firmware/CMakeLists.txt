@@ -1,6 +1,6 @@
 aclm_gtest(NAME firmware_tests
   SOURCES config_test.cc bench_report_test.cc lcm_roundtrip_test.cc safety_test.cc command_validation_test.cc doctor_test.cc rt_limits_test.cc telemetry_test.cc
-          operator_requests_test.cc command_auth_test.cc
+          operator_requests_test.cc command_auth_test.cc fault_counters_test.cc
   LIBS aclm_firmware_core)
 
 # The CLI: --help for every command exits 0; unknown flags and bad values fail naming them.
@@ -27,6 +27,11 @@ add_test(NAME cli.doctor_bad_scenario COMMAND ${CMAKE_COMMAND}
          -DCMD=${aclm_bin}$<SEMICOLON>doctor$<SEMICOLON>--scenario$<SEMICOLON>no-such$<SEMICOLON>--lcm-url$<SEMICOLON>memq://
          -DEXPECT_RC_NONZERO=1 "-DEXPECT_OUTPUT=FAIL config" -P ${CMAKE_CURRENT_SOURCE_DIR}/expect_failure.cmake)
 set_tests_properties(cli.doctor_can_missing_config cli.doctor_bad_scenario PROPERTIES LABELS unit)
+# aclm doctor --listen with nobody publishing: exit non-zero, saying that nothing came.
+add_test(NAME cli.doctor_listen_nothing COMMAND ${CMAKE_COMMAND}
+         -DCMD=${aclm_bin}$<SEMICOLON>doctor$<SEMICOLON>--listen$<SEMICOLON>0.2$<SEMICOLON>--lcm-url$<SEMICOLON>memq://
+         -DEXPECT_RC_NONZERO=1 "-DEXPECT_OUTPUT=no fault counters on memq://" -P ${CMAKE_CURRENT_SOURCE_DIR}/expect_failure.cmake)
+set_tests_properties(cli.doctor_listen_nothing PROPERTIES LABELS unit)
 
 # Issue 13 (docs/reliability.md): a duration that cannot be represented is refused, and an
 # output that cannot be written is refused before the run starts (no thread, no motor):

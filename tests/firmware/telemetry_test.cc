@@ -8,6 +8,7 @@
 
 #include <aclmlcm/lcmt_command_ack.hpp>
 #include <aclmlcm/lcmt_goal_command.hpp>
+#include <aclmlcm/lcmt_fault_counters.hpp>
 #include <aclmlcm/lcmt_mode_request.hpp>
 #include <aclmlcm/lcmt_mode_transition.hpp>
 #include <aclmlcm/lcmt_robot_state.hpp>
@@ -21,6 +22,8 @@
 #include <memory>
 
 #include "aclm/base/periodic_timer.h"
+#include "aclm/firmware/fault_counters.h"
+#include "aclm/firmware/runtime/black_box.h"
 #include "aclm/firmware/signed_command.h"
 
 namespace aclm::firmware {
@@ -176,6 +179,65 @@ TEST_F(TelemetryTest, StopForTheLastRobotOfALargerTeamIsAccepted) {
   ModeCommand m;
   ASSERT_EQ(slots_->mode_requests.Pop(&m), base::RtStatus::kOk);
   EXPECT_EQ(m.robot, 3);
+}
+
+// Issue 13, fault counters on LCM: a loop's counters in TelemetrySlots::faults are published on
+// ACLM_FAULTS_<loop id> and decode with their count, last time, detail and the last cause.
+struct FaultInbox {
+  int messages = 0;
+  aclmlcm::lcmt_fault_counters last{};
+  void On(const lcm::ReceiveBuffer* rbuf, const std::string&) {
+    if (last.decode(rbuf->data, 0, static_cast<int>(rbuf->data_size)) >= 0) ++messages;
+  }
+};
+
+TEST_F(TelemetryTest, FaultCountersArePublishedWithTheirLastCause) {
+  FaultInbox faults;
+  rx_->subscribe("ACLM_FAULTS_1", &FaultInbox::On, &faults);
+  config_.loops = 17;
+  TelemetryService service(config_, slots_.get());
+  std::string error;
+  ASSERT_TRUE(service.Start(&error)) << error;
+  FaultTelemetry f;
+  WbcFaultDetail d;
+  CountWbcFaults(kBbCommandNonFinite, d, 2'000'000'000, &f);
+  CountWbcFaults(kBbCommandNonFinite, d, 2'002'000'000, &f);
+  slots_->faults[1].Write(f);
+  Drain(10);
+  service.Stop();
+  ASSERT_EQ(faults.messages, 1);  // fresh counters once, not again every period
+  EXPECT_EQ(faults.last.loop_id, 1);
+  EXPECT_EQ(faults.last.kinds, kBlackBoxFaultBits);
+  EXPECT_EQ(faults.last.number[2], 2);  // command_nonfinite
+  EXPECT_EQ(faults.last.last_utime[2], 2'002'000);
+  EXPECT_EQ(faults.last.number[0], 0);
+  EXPECT_EQ(faults.last.last_utime[0], -1);
+  EXPECT_EQ(faults.last.last_cause_utime, 2'002'000);
+  EXPECT_STREQ(reinterpret_cast<const char*>(faults.last.last_cause),
+               "command_nonfinite: the command held a NaN/Inf; damping was sent");
+}
+
+// Issue 13, black box: a black-box request (lcmt_mode_request 7) is acked, raises the flag the
+// runtime's main thread dumps on, and never reaches the safety state machine's queue.
+TEST_F(TelemetryTest, BlackBoxRequestRaisesTheDumpFlagAndIsNotQueued) {
+  TelemetryService service(config_, slots_.get());
+  std::string error;
+  ASSERT_TRUE(service.Start(&error)) << error;
+  lcm::LCM tx(TestUrl());
+  aclmlcm::lcmt_mode_request box{};
+  box.utime = WallMicros();
+  box.seq = 1;
+  box.robot = -1;
+  box.request = static_cast<std::int8_t>(OperatorRequest::kBlackBox);
+  ASSERT_EQ(tx.publish(kChannelModeRequest, &box), 0);
+  Drain(10);
+  service.Stop();
+  ASSERT_EQ(inbox_.acks.size(), 1u);
+  EXPECT_TRUE(inbox_.acks[0].accepted) << reinterpret_cast<const char*>(inbox_.acks[0].text);
+  EXPECT_TRUE(slots_->black_box_requested.load());
+  ModeCommand m;
+  EXPECT_NE(slots_->mode_requests.Pop(&m), base::RtStatus::kOk);
+  EXPECT_FALSE(slots_->stop_requested.load());
 }
 
 // Issue 13, acks that lie: a mode request dropped because the queue is full is refused

@@ -11,6 +11,7 @@
 
 #include <aclmlcm/lcmt_command_ack.hpp>
 #include <aclmlcm/lcmt_goal_command.hpp>
+#include <aclmlcm/lcmt_fault_counters.hpp>
 #include <aclmlcm/lcmt_loop_timing.hpp>
 #include <aclmlcm/lcmt_mode_request.hpp>
 #include <aclmlcm/lcmt_mode_transition.hpp>
@@ -325,6 +326,29 @@ void TelemetryService::PublishOnce(std::int64_t now_ns) {
     m.compute_us_last = t.compute_us_last;
     m.compute_us_max = t.compute_us_max;
     publish(kChannelTiming + std::to_string(l), m);
+  }
+  for (int l = 0; l < config_.loops; ++l) {
+    auto& slot = slots_->faults[static_cast<std::size_t>(l)];
+    if (!slot.Update()) continue;
+    const FaultTelemetry& f = slot.Read();
+    aclmlcm::lcmt_fault_counters m{};
+    static_assert(sizeof(m.number) / sizeof(m.number[0]) == kMaxFaultKinds, "lcmt_fault_counters: 16 kinds");
+    static_assert(sizeof(m.last_cause) == kFaultCauseChars, "lcmt_fault_counters.last_cause = kFaultCauseChars");
+    m.utime = Micros(f.t_ns);
+    m.seq = ++fault_seq_[static_cast<std::size_t>(l)];
+    m.loop_id = static_cast<std::int8_t>(l);
+    m.kinds = f.kinds;
+    for (int k = 0; k < kMaxFaultKinds; ++k) {
+      const auto i = static_cast<std::size_t>(k);
+      m.number[k] = f.number[i];
+      m.last_utime[k] = f.last_t_ns[i] >= 0 ? Micros(f.last_t_ns[i]) : -1;
+      m.last_info[k] = f.last_info[i];
+    }
+    m.last_cause_utime = f.last_cause_t_ns >= 0 ? Micros(f.last_cause_t_ns) : -1;
+    for (std::size_t c = 0; c + 1 < f.last_cause.size() && f.last_cause[c] != '\0'; ++c) {
+      m.last_cause[c] = static_cast<std::int8_t>(f.last_cause[c]);
+    }
+    publish(kChannelFaults + std::to_string(l), m);
   }
   if (slots_->transitions != nullptr) {
     Transition tr;

@@ -4,6 +4,7 @@
 #include <unistd.h>
 
 #include <algorithm>
+#include <cstdio>
 #include <cmath>
 #include <limits>
 
@@ -33,6 +34,28 @@ void MpcObserve(MpcLoop* L) noexcept {
 namespace {
 // One black-box record of the solve just finished (or skipped).
 void RecordSolve(MpcLoop* L, std::int64_t solve_ns, MpcOutcome outcome) noexcept {
+  // Fault counters (published with the telemetry when they change, and after the first solve).
+  FaultTelemetry& fc = L->fault_counters;
+  const std::int64_t t = L->obs.stamp_ns;
+  const std::int64_t overruns_before = fc.number[kMpcFaultOverrun];
+  fc.kinds = kMpcFaultKinds;
+  fc.t_ns = t;
+  char cause[kFaultCauseChars];
+  if (outcome == kMpcSolveFailed) {
+    std::snprintf(cause, sizeof(cause), "solve_failed: the plan source failed (status %d)", L->info.status);
+    CountFault(kMpcFaultSolveFailed, t, L->info.status, cause, &fc);
+  } else if (outcome == kMpcRejectedPlan) {
+    CountFault(kMpcFaultRejectedPlan, t, -1, "rejected_plan: a number of the plan was not finite", &fc);
+  } else if (outcome == kMpcRejectedObservation) {
+    CountFault(kMpcFaultRejectedObservation, t, -1, "rejected_observation: the team's observation was not finite", &fc);
+  }
+  if (L->overruns != overruns_before) {
+    fc.number[kMpcFaultOverrun] = L->overruns;  // counted by the periodic runner
+    fc.last_t_ns[kMpcFaultOverrun] = t;
+  }
+  if (L->links.telemetry && (outcome != kMpcPublishable || L->overruns != overruns_before || L->solves == 1)) {
+    L->links.telemetry->faults[kMpcLoopId].Write(fc);
+  }
   if (!L->links.black_box) return;
   MpcRecord r;
   r.t_ns = L->obs.stamp_ns;

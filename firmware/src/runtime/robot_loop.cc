@@ -335,6 +335,13 @@ void RunRobotCycle(RobotLoop* L) noexcept {
                          (ws != control::WbcStatus::kOk ? kBbWbcFallback : 0u) |
                          (es != est::EstimatorStatus::kOk && es != est::EstimatorStatus::kStaleInput ? kBbEstimatorFault : 0u) |
                          (hs != hal::HalStatus::kOk && hs != hal::HalStatus::kStale ? kBbHalError : 0u);
+  // The fault counters' details, taken before the slot is handed to the supervisor.
+  WbcFaultDetail fd;
+  fd.limit_joint = si.limit_joint;
+  fd.limit_q = si.limit_q;
+  fd.limit_bound = si.limit_bound;
+  std::array<char, kHalDetailChars> hal_detail = si.hal_detail;
+  fd.hal_detail = hal_detail.data();
   L->safety_out.Publish();
 
   ObservedRobot& ob = L->observed_out.WriteSlot();
@@ -359,6 +366,14 @@ void RunRobotCycle(RobotLoop* L) noexcept {
     faults |= kBbHalError;
   }
   if (L->links.black_box) RecordBlackBox(*L, m, ws, es, hs, ws_hal, faults);
+  if (faults != 0 || L->iterations == 0) {
+    fd.wbc_status = static_cast<std::int32_t>(ws);
+    fd.est_status = static_cast<std::int32_t>(es);
+    fd.hal_status = static_cast<std::int32_t>(hs != hal::HalStatus::kOk && hs != hal::HalStatus::kStale ? hs : ws_hal);
+    CountWbcFaults(faults, fd, now_ns, &L->fault_counters);
+    L->fault_counters.t_ns = now_ns;
+    L->links.telemetry->faults[static_cast<std::size_t>(L->config.index)].Write(L->fault_counters);
+  }
   const std::int64_t c4 = base::ThreadCpuNowNs();
 
   L->hist[kStageRead].Record(c1 - c0);

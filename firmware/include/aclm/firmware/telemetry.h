@@ -32,6 +32,7 @@ inline constexpr const char* kChannelRobotState = "ACLM_ROBOT_STATE_";  // + rob
 inline constexpr const char* kChannelPlan = "ACLM_PLAN";
 inline constexpr const char* kChannelTiming = "ACLM_TIMING_";           // + loop id
 inline constexpr const char* kChannelTransition = "ACLM_MODE_TRANSITION";
+inline constexpr const char* kChannelFaults = "ACLM_FAULTS_";           // + loop id
 inline constexpr const char* kChannelGoal = "ACLM_GOAL";
 inline constexpr const char* kChannelModeRequest = "ACLM_MODE_REQUEST";
 inline constexpr const char* kChannelAck = "ACLM_COMMAND_ACK";
@@ -67,6 +68,21 @@ struct LoopTelemetry {
 
 inline constexpr int kMaxLoops = 2 * hal::kMaxRobots + 2;  // wbc-i, mpc, mpc-robot-i
 
+// One loop's fault counters (fault_counters.h; lcmt_fault_counters).
+inline constexpr int kMaxFaultKinds = 16;
+inline constexpr int kFaultCauseChars = 192;
+struct FaultTelemetry {
+  std::int64_t t_ns = 0;                                 // newest cycle counted
+  std::int8_t kinds = 0;                                 // entries in use
+  std::array<std::int64_t, kMaxFaultKinds> number{};     // occurrences per kind
+  std::array<std::int64_t, kMaxFaultKinds> last_t_ns{-1, -1, -1, -1, -1, -1, -1, -1,
+                                                     -1, -1, -1, -1, -1, -1, -1, -1};
+  std::array<std::int32_t, kMaxFaultKinds> last_info{-1, -1, -1, -1, -1, -1, -1, -1,
+                                                     -1, -1, -1, -1, -1, -1, -1, -1};
+  std::int64_t last_cause_t_ns = -1;
+  std::array<char, kFaultCauseChars> last_cause{};       // NUL-terminated
+};
+
 struct TelemetryCounters {
   std::atomic<std::uint64_t> published{0};
   std::atomic<std::uint64_t> publish_failures{0};
@@ -81,6 +97,8 @@ struct TelemetrySlots {
   std::array<base::TripleBuffer<RobotTelemetry>, hal::kMaxRobots> robot;
   base::TripleBuffer<PlanTelemetry> plan;
   std::array<base::TripleBuffer<LoopTelemetry>, kMaxLoops> loop;
+  // Fault counters per loop (same ids as `loop`); the producer is that loop.
+  std::array<base::TripleBuffer<FaultTelemetry>, kMaxLoops> faults;
   // The safety state machine's transition ring (TeamSafety::transitions()); its consumer is
   // the telemetry thread. May be null.
   base::SpscRing<Transition, 256>* transitions = nullptr;
@@ -153,6 +171,7 @@ class TelemetryService {
   // Per-channel sequence numbers (telemetry thread only, except ack_seq_: command thread).
   std::array<std::int64_t, hal::kMaxRobots> robot_seq_{};
   std::array<std::int64_t, kMaxLoops> loop_seq_{};
+  std::array<std::int64_t, kMaxLoops> fault_seq_{};
   std::int64_t plan_seq_ = 0, transition_seq_ = 0, ack_seq_ = 0;
   CommandValidator validator_;
   std::unique_ptr<CommandAuthenticator> auth_;  // null: no key file

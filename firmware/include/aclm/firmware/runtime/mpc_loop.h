@@ -14,6 +14,7 @@
 // points: no allocation, no lock (the lockstep waits are futexes with a deadline).
 
 #include "aclm/firmware/runtime/black_box.h"
+#include "aclm/firmware/fault_counters.h"
 #include <atomic>
 #include <cstdint>
 #include <memory>
@@ -32,6 +33,7 @@ namespace aclm::firmware {
 // Telemetry loop ids (lcmt_loop_timing.loop_id): wbc-<i> = i, mpc = 16.
 inline constexpr std::size_t kMpcLoopId = 16;
 static_assert(kMpcLoopId < static_cast<std::size_t>(kMaxLoops));
+static_assert(kMpcLoopId == static_cast<std::size_t>(kMpcLoopIdForFaults));
 
 
 enum MpcStage { kMpcSolve = 0, kMpcPayload, kMpcRobots, kMpcConsensus, kMpcWake, kMpcStages };
@@ -78,6 +80,7 @@ struct MpcLoop {
   std::int64_t solves = 0, overruns = 0, failures = 0, goals_accepted = 0;
   std::int64_t rejected_observations = 0, rejected_plans = 0;  // non-finite, never handed on
   bool publishable = false;     // the last solve's plan may be published (set by SolveOnce)
+  FaultTelemetry fault_counters{};  // failed / rejected / overrun solves, the last cause
   std::atomic<int> consecutive_overruns{0};
   base::ThreadGrant grant{};
   int cpu = -1;

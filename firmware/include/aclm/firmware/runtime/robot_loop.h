@@ -21,6 +21,7 @@
 #include "aclm/firmware/latency_histogram.h"
 #include "aclm/firmware/plan_source.h"
 #include "aclm/firmware/runtime/black_box.h"
+#include "aclm/firmware/fault_counters.h"
 #include "aclm/firmware/runtime/run_log.h"
 #include "aclm/firmware/safety.h"
 #include "aclm/firmware/team_runtime.h"
@@ -125,6 +126,7 @@ struct RobotLoop {
   std::array<LatencyHistogram, kWbcStages> hist{};
   std::int64_t iterations = 0, overruns = 0;
   RobotSummary summary{};
+  FaultTelemetry fault_counters{};  // per fault kind: count, last time, info; the last cause
   double base_err_sum = 0.0;
   std::int64_t base_err_n = 0;
   base::ThreadGrant grant{};

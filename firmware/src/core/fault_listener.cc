@@ -1,0 +1,56 @@
+// `aclm doctor --listen`: the fault counters from the telemetry (fault_counters.h).
+#include <aclmlcm/lcmt_fault_counters.hpp>
+#include <lcm/lcm-cpp.hpp>
+
+#include <algorithm>
+
+#include "aclm/base/periodic_timer.h"
+#include "aclm/firmware/fault_counters.h"
+
+namespace aclm::firmware {
+
+namespace {
+
+struct FaultReceiver {
+  std::map<int, FaultTelemetry>* latest = nullptr;
+  void Handle(const lcm::ReceiveBuffer* rbuf, const std::string&) {
+    aclmlcm::lcmt_fault_counters m;
+    if (m.decode(rbuf->data, 0, static_cast<int>(rbuf->data_size)) < 0) return;
+    if (m.kinds < 0 || m.kinds > kMaxFaultKinds) return;
+    FaultTelemetry f;
+    f.t_ns = m.utime * 1000;
+    f.kinds = m.kinds;
+    for (int k = 0; k < kMaxFaultKinds; ++k) {
+      const auto i = static_cast<std::size_t>(k);
+      f.number[i] = m.number[k];
+      f.last_t_ns[i] = m.last_utime[k] >= 0 ? m.last_utime[k] * 1000 : -1;
+      f.last_info[i] = m.last_info[k];
+    }
+    f.last_cause_t_ns = m.last_cause_utime >= 0 ? m.last_cause_utime * 1000 : -1;
+    for (std::size_t c = 0; c + 1 < f.last_cause.size() && m.last_cause[c] != 0; ++c) {
+      f.last_cause[c] = static_cast<char>(m.last_cause[c]);
+    }
+    (*latest)[m.loop_id] = f;
+  }
+};
+
+}  // namespace
+
+bool ListenFaultCounters(const std::string& url, double seconds, std::map<int, FaultTelemetry>* latest,
+                         std::string* error) {
+  lcm::LCM lcm(url);
+  if (!lcm.good()) {
+    *error = "LCM provider '" + url + "' did not start";
+    return false;
+  }
+  FaultReceiver rx{latest};
+  lcm.subscribe(std::string(kChannelFaults) + "[0-9]+", &FaultReceiver::Handle, &rx);
+  const std::int64_t end = base::MonotonicNowNs() + static_cast<std::int64_t>(seconds * 1e9);
+  for (std::int64_t now = base::MonotonicNowNs(); now < end; now = base::MonotonicNowNs()) {
+    const int ms = static_cast<int>(std::min<std::int64_t>(100, (end - now) / 1'000'000 + 1));
+    (void)lcm.handleTimeout(ms);
+  }
+  return true;
+}
+
+}  // namespace aclm::firmware
