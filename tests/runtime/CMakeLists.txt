@@ -3,7 +3,7 @@
 # refusal, and SIGTERM handling of the `aclm run` binary.
 aclm_gtest(NAME runtime_tests
   SOURCES team_runtime_test.cc latency_histogram_test.cc mpc_plan_source_test.cc team_supervisor_test.cc
-          robot_loop_test.cc mpc_loop_test.cc fault_record_run_test.cc
+          robot_loop_test.cc mpc_loop_test.cc fault_record_run_test.cc reset_run_test.cc
   LIBS aclm_firmware
   LABELS sim
   TIMEOUT 900)

@@ -64,6 +64,9 @@ aclm::firmware::RunFn SetupRunTeam(CLI::App& cmd) {
                "move the robots; printed loudly)");
   cmd.add_option("--mpc-stop-after", o->mpc_stop_after, "drill: the MPC stops publishing after S seconds");
   cmd.add_option("--nan-drill-at", o->nan_drill_at, "drill: robot 0's WBC output carries a NaN from S seconds on");
+  cmd.add_option("--drill-hal-fault-at", o->hal_fault_drill_at,
+                 "drill (--hal sim): robot 0's simulated drivers latch a fault at S seconds (cleared only by an "
+                 "operator reset: aclm command reset)");
   cmd.add_option("--drill-hang-mpc-at", o->hooks.stall_mpc_after_s,
                  "drill (--clock sim): the MPC solve never returns from S seconds on (the lockstep timeout ends the "
                  "run in the safe stop)");

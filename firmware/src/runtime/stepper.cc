@@ -37,6 +37,11 @@ void RunSimStepper(StepperLoop* S) noexcept {
       S->overruns = timer.overruns();
     }
     const std::int64_t t_ns = w.time_ns();
+    if (S->config.hal_fault_drill_at >= 0.0 && !S->hal_fault_drilled &&
+        static_cast<double>(t_ns) * 1e-9 >= S->config.hal_fault_drill_at) {
+      S->hal_fault_drilled = true;
+      w.SetLifecycle(0, hal::Lifecycle::kFault);  // drill: robot 0's drivers latch a fault
+    }
     S->links.supervisor->Step(t_ns);
     if (S->config.lockstep) LockstepMpcTick(S->links.mpc, t_ns, &mpc_state);
     // End of the run: the duration, or the end of the stop sequence.

@@ -445,6 +445,7 @@ int TeamRuntime::Setup() {
   stc.period_ns = period_ns_;
   stc.end_ns = end_ns_;
   stc.lockstep_timeout_s = o_.lockstep_timeout_s;
+  stc.hal_fault_drill_at = sim_ ? o_.hal_fault_drill_at : -1.0;
   StepperLinks& stl = stepper_->links;
   stl.world = world_.get();
   stl.can_team = can_team_.get();

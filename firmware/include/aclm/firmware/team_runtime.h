@@ -106,6 +106,9 @@ struct RunOptions {
   double mpc_stop_after = -1.0;
   // Drill: from this run time on, robot 0's WBC output carries a NaN (< 0: never).
   double nan_drill_at = -1.0;
+  // Drill (sim HAL): robot 0's simulated drivers latch a fault at this run time, as the CAN
+  // fault ladder does; only an operator reset (RobotHal::ResetFault) clears it (< 0: never).
+  double hal_fault_drill_at = -1.0;
   // Drills (tests): every solve from this run time on gets a NaN mid-plan; robot 0's
   // observed hand position is NaN for 0.1 s from this run time (< 0: never).
   double plan_nan_drill_at = -1.0;

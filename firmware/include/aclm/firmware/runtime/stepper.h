@@ -50,6 +50,9 @@ struct StepperConfig {
   std::int64_t end_ns = 0;            // the run's duration
   std::int64_t origin_ns = 0;         // CAN: HAL time of run time 0
   double lockstep_timeout_s = 30.0;   // a lockstep wait longer than this is a hung loop
+  // Drill (sim HAL): robot 0's simulated drivers latch a fault at this run time, once, as the
+  // CAN fault ladder latches damping (< 0: never). Cleared only by RobotHal::ResetFault.
+  double hal_fault_drill_at = -1.0;
 };
 
 struct StepperLinks {
@@ -81,6 +84,7 @@ struct StepperLoop {
   sim_hal::SimStatus sim_status = sim_hal::SimStatus::kOk;  // the first physics fault
   std::array<double, 6> payload_final{};                    // x y z roll pitch yaw
   std::atomic<double> payload_x{0.0};                        // for the progress line
+  bool hal_fault_drilled = false;                            // StepperConfig::hal_fault_drill_at done
 };
 
 void RunSimStepper(StepperLoop* S) noexcept;
