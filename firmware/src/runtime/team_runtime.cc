@@ -1124,6 +1124,10 @@ std::vector<MemoryItem> MemoryBudget(int robots) {
   v.push_back({"CSV log ring (per robot, with --log)", r * sizeof(base::SpscRing<RobotLogRow, kLogRingCapacity>),
                "heap, start-up"});
   v.push_back({"CSV payload ring (with --log)", sizeof(base::SpscRing<PayloadLogRow, kLogRingCapacity>), "heap"});
+  v.push_back({"black-box rings (per robot, with --blackbox)",
+               r * BlackBox::CapacityFor(2'000'000) * sizeof(BlackBoxSlot<WbcRecord>), "heap, start-up (10 s at 500 Hz)"});
+  v.push_back({"black-box MPC ring (with --blackbox)", BlackBox::CapacityFor(10'000'000) * sizeof(BlackBoxSlot<MpcRecord>),
+               "heap, start-up (10 s at 100 Hz)"});
   v.push_back({"hal::can::CanRobotHal (per robot, CAN)", sizeof(hal::can::CanRobotHal), "heap, start-up"});
   return v;
 }
