@@ -8,7 +8,7 @@
 #include <cstdio>
 #include <cstring>
 
-#include "aclm/base/check.h"
+#include "aclm/base/demand_recorder.h"
 
 namespace aclm::firmware {
 

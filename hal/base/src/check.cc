@@ -1,4 +1,5 @@
 #include "aclm/base/check.h"
+#include "aclm/base/demand_recorder.h"
 
 #include <unistd.h>
 

@@ -15,13 +15,6 @@ using SafeStopHandler = void (*)(const char* expr, const char* what, const char*
 // which writes one line to stderr with write(2) and calls abort().
 SafeStopHandler SetSafeStopHandler(SafeStopHandler handler) noexcept;
 
-// Called by the default handler after its report line, before abort() (the runtime's black-box
-// recorder: runtime/black_box.h). A safe-stop handler that damps the motors ends in the
-// default handler, so the recorder runs after the damping. Called at most once per process.
-// Same rules as the handler: no allocation, only write(2)-class calls. nullptr: none.
-using DemandRecorder = void (*)(const char* expr, const char* what) noexcept;
-DemandRecorder SetDemandRecorder(DemandRecorder recorder) noexcept;
-
 [[noreturn]] void DemandFailed(const char* expr, const char* what, const char* file, int line) noexcept;
 
 }  // namespace aclm::base
