@@ -116,6 +116,30 @@ int HqpProblem::AddIneqRows(int count) noexcept {
 
 namespace {
 
+// Keeps only the working-set entries active at the current point (g_val on the entry's
+// bound); returns whether any was dropped. Pinned entries (side 0) are active by definition.
+bool KeepActiveWorkingSet(double tol_feas, HqpWorkspace* ws) noexcept {
+  int keep = 0;
+  for (int i = 0; i < ws->w_count; ++i) {
+    const int j = ws->w_row[static_cast<std::size_t>(i)];
+    const int side = ws->w_side[static_cast<std::size_t>(i)];
+    const double bound = side < 0 ? ws->g_lo(j) : ws->g_hi(j);
+    if (side == 0 || std::abs(ws->g_val(j) - bound) <= tol_feas) {
+      ws->w_row[static_cast<std::size_t>(keep)] = j;
+      ws->w_side[static_cast<std::size_t>(keep)] = side;
+      ++keep;
+    }
+  }
+  const bool dropped = keep < ws->w_count;
+  ws->w_count = keep;
+  return dropped;
+}
+
+void ClearImplied(int mh, HqpWorkspace* ws) noexcept {
+  std::fill(ws->implied.begin(), ws->implied.begin() + mh, std::int8_t{0});
+  ws->last_added = -1;
+}
+
 // One level's working-set QP: minimise the regime model ½vᵀHv + cᵀv subject to the working
 // set as equalities. Writes ws->vhat and ws->mu (per kept working-set entry; dependent
 // entries are dropped from the working set). With `refactor` false the QR of the working
@@ -384,6 +408,7 @@ HqpStatus SolveHqp(const HqpProblem& pb, const HqpSettings& settings, HqpWorkspa
         if (pass > 0) ws->vc.head(nz) = ws->v.head(nz);
         int stalls = 0;
         bool full_step = false;  // the last step reached v̂ with nothing blocking
+        ClearImplied(mh, ws);
         for (;;) {
           if (sol->iterations >= settings.max_iterations) {
             status = HqpStatus::kIterationLimit;
@@ -440,6 +465,14 @@ HqpStatus SolveHqp(const HqpProblem& pb, const HqpSettings& settings, HqpWorkspa
               break;
             }
             refactor = ws->w_count != w_before;  // dependent entries dropped: refactor next time
+            if (ws->last_added >= 0) {
+              bool kept_it = false;
+              for (int i = 0; i < ws->w_count; ++i) {
+                if (ws->w_row[static_cast<std::size_t>(i)] == ws->last_added) kept_it = true;
+              }
+              if (!kept_it) ws->implied[static_cast<std::size_t>(ws->last_added)] = 1;
+              ws->last_added = -1;
+            }
             ws->p.head(nz) = ws->vhat.head(nz) - ws->v.head(nz);
           }
           const double pnorm = ws->p.head(nz).lpNorm<Eigen::Infinity>();
@@ -456,19 +489,8 @@ HqpStatus SolveHqp(const HqpProblem& pb, const HqpSettings& settings, HqpWorkspa
             if (!(d0 < 0.0)) {
               // Not a descent direction: working-set entries not yet active at v (warm
               // start) pull the wrong way; drop them. Otherwise p is round-off.
-              int keep = 0;
-              for (int i = 0; i < ws->w_count; ++i) {
-                const int j = ws->w_row[static_cast<std::size_t>(i)];
-                const int side = ws->w_side[static_cast<std::size_t>(i)];
-                const double bound = side < 0 ? ws->g_lo(j) : ws->g_hi(j);
-                if (std::abs(ws->g_val(j) - bound) <= tol_feas) {
-                  ws->w_row[static_cast<std::size_t>(keep)] = j;
-                  ws->w_side[static_cast<std::size_t>(keep)] = side;
-                  ++keep;
-                }
-              }
-              if (keep < ws->w_count) {
-                ws->w_count = keep;
+              if (KeepActiveWorkingSet(tol_feas, ws)) {
+                ClearImplied(mh, ws);
                 refactor = true;
                 continue;
               }
@@ -496,6 +518,7 @@ HqpStatus SolveHqp(const HqpProblem& pb, const HqpSettings& settings, HqpWorkspa
               ws->w_side[static_cast<std::size_t>(i)] = ws->w_side[static_cast<std::size_t>(i + 1)];
             }
             --ws->w_count;
+            ClearImplied(mh, ws);
             refactor = true;
             continue;
           }
@@ -508,6 +531,7 @@ HqpStatus SolveHqp(const HqpProblem& pb, const HqpSettings& settings, HqpWorkspa
             ws->g_dir.head(mh).noalias() = ws->G.topLeftCorner(mh, nz) * ws->p.head(nz);
             for (int j = 0; j < mh; ++j) {
               if (ws->in_w[static_cast<std::size_t>(j)] != 0) continue;
+              if (ws->implied[static_cast<std::size_t>(j)] != 0) continue;
               // Pinned rows are all put in W at the level start; those the QR dropped are
               // implied by the kept ones.
               if (ws->g_hi(j) - ws->g_lo(j) <= tol_feas) continue;
@@ -536,8 +560,18 @@ HqpStatus SolveHqp(const HqpProblem& pb, const HqpSettings& settings, HqpWorkspa
           ws->v.head(nz).noalias() += alpha * ws->p.head(nz);
           ws->s_val.head(ms).noalias() += alpha * ws->s_dir.head(ms);
           if (mh > 0) ws->g_val.head(mh).noalias() += alpha * ws->g_dir.head(mh);
-          if (block_row >= 0 && alpha >= alpha_block && alpha_block < 1.0 && ws->w_count < nz) {
+          const bool blocked = block_row >= 0 && alpha >= alpha_block && alpha_block < 1.0;
+          // Before a blocking row joins, the warm start's guesses that are still inactive
+          // at v leave the working set: with them in it, p does not keep the working set's
+          // rows fixed, so a row in their span can block at α = 0, be dropped by the QR as
+          // dependent and block again, forever (seen in the WBC, docs/wbc.md).
+          if (blocked && KeepActiveWorkingSet(tol_feas, ws)) {
+            ClearImplied(mh, ws);
+            refactor = true;
+          }
+          if (blocked && ws->w_count < nz) {
             const bool pinned = ws->g_hi(block_row) - ws->g_lo(block_row) <= tol_feas;
+            ws->last_added = block_row;
             ws->w_row[static_cast<std::size_t>(ws->w_count)] = block_row;
             ws->w_side[static_cast<std::size_t>(ws->w_count)] = pinned ? 0 : block_side;
             ++ws->w_count;

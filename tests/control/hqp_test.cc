@@ -159,6 +159,70 @@ TEST(Hqp, IterationCapIsReported) {
   EXPECT_LE(f.sol->x(1), 1e-12);
 }
 
+// A degenerate vertex: the higher level leaves x0 ≤ 0 and a row nearly parallel to it
+// (x0 + 1e-10 x1 ≤ 0: dependent within the QR's rank tolerance, yet moved by a step along
+// x1) both active at x = 0. The lower level pulls x towards (1, 1). The solver blocks on
+// x0, then the second row blocks the step along x1 at α = 0, joins the working set and is
+// dropped by the QR as dependent. It used to block again every iteration until the cap (the
+// WBC's fallbacks on flat ground and in the narrow turn, docs/wbc.md "HQP degeneracy").
+TEST(Hqp, ADependentRowBlockingAtAZeroStepDoesNotCycle) {
+  Fixture f;
+  f.pb->Reset(2);
+  ASSERT_TRUE(f.pb->BeginLevel());
+  int r = f.pb->AddIneqRows(2);
+  f.pb->C.row(r) << 1.0, 0.0;
+  f.pb->u(r) = 0.0;
+  f.pb->C.row(r + 1) << 1.0, 1e-10;
+  f.pb->u(r + 1) = 0.0;
+  ASSERT_TRUE(f.pb->BeginLevel());
+  r = f.pb->AddEqRows(2);
+  f.pb->A.topRows<2>().setIdentity();
+  f.pb->b.head<2>() << 1.0, 1.0;
+  ASSERT_EQ(SolveHqp(*f.pb, f.settings, f.ws.get(), f.sol.get()), HqpStatus::kOk);
+  EXPECT_LT(f.sol->iterations, 20);
+  EXPECT_NEAR(f.sol->x(0), 0.0, 1e-9);
+  EXPECT_NEAR(f.sol->x(1), 1.0, 1e-6);
+  // The nearly dependent row is violated by round-off at most.
+  EXPECT_LE(f.sol->x(0) + 1e-10 * f.sol->x(1), 1e-9);
+}
+
+// A warm start whose working set holds a row that is no longer active at the start point.
+// First solve: x0 ≤ 1 and x1 ≤ 0 end in the working set, x0 + x1 ≤ 5 is slack. Second
+// solve: that bound tightens to 0, the warm start cannot move (the tightened row blocks at
+// once), and x0 ≤ 1 is still in the working set but inactive. The step towards the working
+// set's solution moves x0 + x1 (in the span of the other two), so it blocks at α = 0, joins,
+// and was dropped by the QR as dependent: forever. The inactive guess now leaves first.
+TEST(Hqp, AnInactiveWarmStartGuessDoesNotCycle) {
+  Fixture f;
+  auto build = [&](double sum_bound) {
+    f.pb->Reset(3);
+    ASSERT_TRUE(f.pb->BeginLevel());
+    int r = f.pb->AddIneqRows(3);
+    f.pb->C.row(r) << 1.0, 0.0, 0.0;  // x0 ≤ 1
+    f.pb->u(r) = 1.0;
+    f.pb->C.row(r + 1) << 0.0, 1.0, 0.0;  // x1 ≤ 0
+    f.pb->u(r + 1) = 0.0;
+    f.pb->C.row(r + 2) << 1.0, 1.0, 0.0;  // x0 + x1 ≤ sum_bound
+    f.pb->u(r + 2) = sum_bound;
+    ASSERT_TRUE(f.pb->BeginLevel());
+    r = f.pb->AddEqRows(3);
+    f.pb->A.topRows<3>().setIdentity();
+    f.pb->b.head<3>() << 2.0, 2.0, 1.0;
+  };
+  build(5.0);
+  ASSERT_EQ(SolveHqp(*f.pb, f.settings, f.ws.get(), f.sol.get()), HqpStatus::kOk);
+  EXPECT_NEAR(f.sol->x(0), 1.0, 1e-9);
+  EXPECT_NEAR(f.sol->x(1), 0.0, 1e-9);
+  EXPECT_EQ(f.sol->level[1].active_hard, 2);
+  build(0.0);
+  ASSERT_EQ(SolveHqp(*f.pb, f.settings, f.ws.get(), f.sol.get()), HqpStatus::kOk);
+  EXPECT_LT(f.sol->iterations, 20);
+  // Projection of (2, 2) onto {x1 ≤ 0, x0 + x1 ≤ 0, x0 ≤ 1}: (0, 0); x2 is free.
+  EXPECT_NEAR(f.sol->x(0), 0.0, 1e-9);
+  EXPECT_NEAR(f.sol->x(1), 0.0, 1e-9);
+  EXPECT_NEAR(f.sol->x(2), 1.0, 1e-9);
+}
+
 struct Reference {
   nlohmann::json cases;
 };

@@ -89,11 +89,11 @@ TEST(TerrainPhysics, TwoRobotsCircleTheAnnularPlatform) { RunCase({"two-robots-a
 // creep; then the rear elbow at the ramp's foot, until the payload followed its tilt
 // reference: docs/terrain-physics.md causes 9–10). 14 s: past the ramp's foot at ≈ 11.8 s.
 TEST(TerrainPhysics, TwoRobotsClimbTheSlope) { RunCase({"two-robots-slope-box", 14.0, 2.6}); }
-// Four robots and the stretcher up the steps (faulted at 10.4 s, robot 1's arm_4, before).
-// Disabled: it now reaches its goal (0.021 m, tracking 0.021 m) with every other bound met,
-// but robots 2 and 3 have one WBC fallback each (an HQP iteration cap at a touchdown on a
-// step, not yet found: docs/terrain-physics.md "Still failing").
-TEST(TerrainPhysics, DISABLED_FourRobotsClimbTheSteps) { RunCase({"four-robots-steps-stretcher", 12.0, 2.2}); }
+// Four robots and the stretcher up the steps (faulted at 10.4 s, robot 1's arm_4, before;
+// then 1–7 WBC fallbacks at touchdowns on the steps: the HQP's active set cycled at a
+// degenerate vertex until the ratio test skipped rows the QR had found dependent,
+// docs/wbc.md "HQP degeneracy").
+TEST(TerrainPhysics, FourRobotsClimbTheSteps) { RunCase({"four-robots-steps-stretcher", 12.0, 2.2}); }
 // Three robots and the table over the gap and up the slope (paper scenario F).
 TEST(TerrainPhysics, ThreeRobotsCrossTheGapAndClimbTheSlope) { RunCase({"three-robots-gap-slope-table", 12.0, 2.2}); }
 

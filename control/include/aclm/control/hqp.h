@@ -141,6 +141,12 @@ struct HqpWorkspace {
   Vec x, v, vhat, vc, p, c_task, c_soft, c, grad, tmp, tmp2, y, mu;
   std::array<std::int8_t, kHqpMaxIneqRows> regime{};  // soft row side in the model
   std::array<std::int8_t, kHqpMaxIneqRows> in_w{};    // hard row in the working set
+  // Hard rows the QR found in the span of the working set when they joined it: they cannot
+  // block (their value moves with the working set's rows, up to round-off) until the
+  // working set loses an entry. Without this, a dependent row blocking at α = 0 joins, is
+  // dropped, and blocks again forever (docs/wbc.md "HQP degeneracy").
+  std::array<std::int8_t, kHqpMaxIneqRows> implied{};
+  int last_added = -1;  // hard row that joined the working set at the last step, or −1
   int eqp_rank = 0;                                    // rank of the factorised working set
   std::array<int, kHqpMaxIneqRows> hard_row{};  // problem row of hard row j
   int hard_count = 0;
