@@ -365,6 +365,8 @@ void RunRobotCycle(RobotLoop* L) noexcept {
     ++L->summary.hal_errors;
     faults |= kBbHalError;
   }
+  const std::int64_t c4 = base::ThreadCpuNowNs();
+  // The black box and the fault counters (outside the timed stages).
   if (L->links.black_box) RecordBlackBox(*L, m, ws, es, hs, ws_hal, faults);
   if (faults != 0 || L->iterations == 0) {
     fd.wbc_status = static_cast<std::int32_t>(ws);
@@ -374,7 +376,6 @@ void RunRobotCycle(RobotLoop* L) noexcept {
     L->fault_counters.t_ns = now_ns;
     L->links.telemetry->faults[static_cast<std::size_t>(L->config.index)].Write(L->fault_counters);
   }
-  const std::int64_t c4 = base::ThreadCpuNowNs();
 
   L->hist[kStageRead].Record(c1 - c0);
   L->hist[kStageEstimate].Record(c2 - c1);
