@@ -7,7 +7,7 @@ aclm_gtest(NAME firmware_tests
 set(aclm_bin $<TARGET_FILE:aclm>)
 add_test(NAME cli.help COMMAND ${aclm_bin} --help)
 set_tests_properties(cli.help PROPERTIES LABELS unit PASS_REGULAR_EXPRESSION "Subcommands:")
-foreach(sub IN ITEMS run plan bench profile doctor)
+foreach(sub IN ITEMS run plan bench profile doctor blackbox)
   add_test(NAME cli.help_${sub} COMMAND ${aclm_bin} ${sub} --help)
   set_tests_properties(cli.help_${sub} PROPERTIES LABELS unit PASS_REGULAR_EXPRESSION "Usage: aclm ${sub}")
 endforeach()
@@ -32,6 +32,11 @@ add_test(NAME cli.doctor_listen_nothing COMMAND ${CMAKE_COMMAND}
          -DCMD=${aclm_bin}$<SEMICOLON>doctor$<SEMICOLON>--listen$<SEMICOLON>0.2$<SEMICOLON>--lcm-url$<SEMICOLON>memq://
          -DEXPECT_RC_NONZERO=1 "-DEXPECT_OUTPUT=no fault counters on memq://" -P ${CMAKE_CURRENT_SOURCE_DIR}/expect_failure.cmake)
 set_tests_properties(cli.doctor_listen_nothing PROPERTIES LABELS unit)
+# aclm blackbox on a file that is not there: exit non-zero, naming the file.
+add_test(NAME cli.blackbox_missing_file COMMAND ${CMAKE_COMMAND}
+         -DCMD=${aclm_bin}$<SEMICOLON>blackbox$<SEMICOLON>/nonexistent/box.bin
+         -DEXPECT_RC_NONZERO=1 "-DEXPECT_OUTPUT=black box '/nonexistent/box.bin' cannot be read" -P ${CMAKE_CURRENT_SOURCE_DIR}/expect_failure.cmake)
+set_tests_properties(cli.blackbox_missing_file PROPERTIES LABELS unit)
 
 # Issue 13 (docs/reliability.md): a duration that cannot be represented is refused, and an
 # output that cannot be written is refused before the run starts (no thread, no motor):
