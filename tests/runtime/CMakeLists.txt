@@ -39,6 +39,12 @@ if(ACLM_RELEASE_BUILD AND NOT ACLM_CROSS_SUBSET)
                    --json ${CMAKE_CURRENT_BINARY_DIR}/profile_smoke.json)
   set_tests_properties(bench.profile_smoke PROPERTIES LABELS bench TIMEOUT 300
                        PASS_REGULAR_EXPRESSION "wrote .*profile_smoke.json")
+  # The black box's cost bench: its three rows printed (never judged on time).
+  add_test(NAME bench.blackbox_smoke
+           COMMAND $<TARGET_FILE:aclm> bench blackbox --samples 10 --dumps 2 --dir ${CMAKE_CURRENT_BINARY_DIR}
+                   --json ${CMAKE_CURRENT_BINARY_DIR}/blackbox_smoke.json)
+  set_tests_properties(bench.blackbox_smoke PROPERTIES LABELS bench TIMEOUT 120
+                       PASS_REGULAR_EXPRESSION "blackbox_push.*fault_count_wbc.*blackbox_dump")
 endif()
 # Where the SIGTERM test finds the binary (the build tree's aclm).
 target_compile_definitions(runtime_tests PRIVATE ACLM_EXE_PATH="$<TARGET_FILE:aclm>")
