@@ -16,10 +16,15 @@ include(${CMAKE_CURRENT_SOURCE_DIR}/lcm/LcmTypes.cmake)
 # what the motor-driver emulator, the config tests and aclm_firmware_core link (never its
 # files by path). The planner and scene set-up (src/config/*_setup.cc) need planning/ and
 # sim_hal/ and are part of aclm_firmware.
+# The tuning tables (src/config/tuning.cc) fill the planner's and the WBC's parameter
+# structs, which are header-only: aclm_config sees planning/ and control/ headers (and
+# Eigen) but links neither library, so it stays quick to build and the emulator links no solver.
 add_library(aclm_config STATIC src/config/toml_reader.cc src/config/config.cc src/config/can_config.cc
-                               src/config/terrain_geometry.cc)
-target_include_directories(aclm_config PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
-target_link_libraries(aclm_config PUBLIC aclm_hal_can aclm_base tomlplusplus::tomlplusplus PRIVATE aclm_warnings)
+                               src/config/terrain_geometry.cc src/config/tuning.cc src/config/scenario_writer.cc)
+target_include_directories(aclm_config PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include
+                           ${PROJECT_SOURCE_DIR}/planning/include ${PROJECT_SOURCE_DIR}/control/include)
+target_link_libraries(aclm_config PUBLIC aclm_hal_can aclm_hal aclm_base Eigen3::Eigen tomlplusplus::tomlplusplus
+                      PRIVATE aclm_warnings)
 
 # aclm_firmware_core (src/core/): bench report, safety state machine, command
 # validation — what unit tests need, without the solver, WBC or

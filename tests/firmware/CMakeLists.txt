@@ -1,6 +1,6 @@
 aclm_gtest(NAME firmware_tests
   SOURCES config_test.cc bench_report_test.cc lcm_roundtrip_test.cc safety_test.cc command_validation_test.cc doctor_test.cc rt_limits_test.cc telemetry_test.cc
-          operator_requests_test.cc command_auth_test.cc
+          operator_requests_test.cc command_auth_test.cc tuning_test.cc
   LIBS aclm_firmware_core)
 
 # The CLI: --help for every command exits 0; unknown flags and bad values fail naming them.
@@ -109,3 +109,18 @@ if(ACLM_RELEASE_BUILD)
            --json ${CMAKE_CURRENT_BINARY_DIR}/bench_convergence_smoke.json)
   set_tests_properties(bench.mpc_smoke bench.convergence_smoke PROPERTIES LABELS bench TIMEOUT 300)
 endif()
+
+# Tuning without recompiling (docs/configuration.md "Tuning"): --print-config round-trips and
+# an out-of-range gain is refused (fast, no run), and the printed file runs to the same state
+# hash while a changed weight or gain changes it (sim).
+add_test(NAME cli.run_print_config_roundtrip
+         COMMAND ${CMAKE_COMMAND} -DCMD=${aclm_bin} -DCONFIG_DIR=${PROJECT_SOURCE_DIR}/firmware/config
+                 -DSCENARIO=two-robots-flat-box -DOUT_DIR=${CMAKE_CURRENT_BINARY_DIR}/print_config
+                 -P ${CMAKE_CURRENT_SOURCE_DIR}/expect_print_config.cmake)
+set_tests_properties(cli.run_print_config_roundtrip PROPERTIES LABELS unit)
+add_test(NAME cli.run_tuning_changes_hash
+         COMMAND ${CMAKE_COMMAND} -DCMD=${aclm_bin} -DCONFIG_DIR=${PROJECT_SOURCE_DIR}/firmware/config
+                 -DSCENARIO=two-robots-flat-box -DDURATION=3 -DSEED=3
+                 -DOUT_DIR=${CMAKE_CURRENT_BINARY_DIR}/tuned_hash
+                 -P ${CMAKE_CURRENT_SOURCE_DIR}/expect_tuned_hash.cmake)
+set_tests_properties(cli.run_tuning_changes_hash PROPERTIES LABELS sim TIMEOUT 600)

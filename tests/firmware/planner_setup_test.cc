@@ -5,6 +5,7 @@
 
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cmath>
 #include <cstdlib>
 #include <random>
@@ -91,6 +92,47 @@ TEST(PlannerSetup, RefusesWhatCannotBePlanned) {
     FAIL() << "a scenario without payload accepted";
   } catch (const ConfigError& e) {
     EXPECT_NE(std::string(e.what()).find("payload"), std::string::npos) << e.what();
+  }
+}
+
+// The scenario's [weights], [barrier] and [gait] tuning reaches the planner's set-up, and the
+// friction coefficient and foothold mode still come from the robot and terrain files.
+TEST(PlannerSetup, TuningTablesReachTheSetup) {
+  ResolvedScenario s = ResolveScenario(Search(), "two-robots-flat-box");
+  s.scenario.tuning.robot_weights.q_pos = planning::Vec3(11.0, 12.0, 13.0);
+  s.scenario.tuning.payload_weights.r_wrench = 0.25;
+  s.scenario.tuning.constraints.cbf_alpha = 3.5;
+  s.scenario.tuning.constraints.formation.mu = 7.0;
+  s.scenario.tuning.constraints.friction_coeff = 1.9;  // not a key: the files' value wins
+  s.scenario.gait.swing_feedback_kz = 12.0;
+  const PlannerScene p = MakePlannerScene(s, planning::SolverKind::kCentralized);
+  EXPECT_EQ(p.setup.robot_weights.q_pos, planning::Vec3(11.0, 12.0, 13.0));
+  EXPECT_EQ(p.setup.payload_weights.r_wrench, 0.25);
+  EXPECT_EQ(p.setup.constraints.cbf_alpha, 3.5);
+  EXPECT_EQ(p.setup.constraints.formation.mu, 7.0);
+  EXPECT_EQ(p.setup.constraints.friction_coeff, std::min(s.robot.friction_coeff, s.terrain.friction_coeff));
+  EXPECT_EQ(p.setup.constraints.perceptive, s.terrain.perceptive);
+  EXPECT_EQ(p.setup.gait.swing_feedback_kz, 12.0);
+}
+
+// A changed weight changes the plan of both planners (the distributed one and the centralized
+// baseline): 0.2 s on the kinematic simulator with the payload's position weight at 1/10.
+TEST(PlannerSetup, ChangedWeightChangesBothPlanners) {
+  const ResolvedScenario base = ResolveScenario(Search(), "two-robots-flat-box");
+  ResolvedScenario tuned = base;
+  tuned.scenario.tuning.payload_weights.q_pos *= 0.1;
+  PlanRunOptions o;
+  o.duration = 0.2;
+  for (const planning::SolverKind solver : {planning::SolverKind::kDistributed, planning::SolverKind::kCentralized}) {
+    SCOPED_TRACE(planning::ToString(solver));
+    const PlanRunResult a = RunPlan(MakePlannerScene(base, solver), o);
+    const PlanRunResult b = RunPlan(MakePlannerScene(tuned, solver), o);
+    ASSERT_EQ(a.solves, 20);
+    ASSERT_EQ(b.solves, 20);
+    EXPECT_EQ(a.failures + b.failures, 0);
+    std::printf("%s: max tracking %.9f m (default) vs %.9f m (q_pos / 10)\n", planning::ToString(solver),
+                a.max_tracking_error, b.max_tracking_error);
+    EXPECT_NE(a.max_tracking_error, b.max_tracking_error);
   }
 }
 

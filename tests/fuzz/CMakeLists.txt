@@ -16,7 +16,10 @@ set(aclm_fuzz_config ${PROJECT_SOURCE_DIR}/firmware/src/config)
 set(aclm_fuzz_sources_mit_codec ${PROJECT_SOURCE_DIR}/hal/can/src/mit_codec.cc)
 set(aclm_fuzz_sources_can_config ${aclm_fuzz_config}/can_config.cc ${aclm_fuzz_config}/toml_reader.cc
     ${PROJECT_SOURCE_DIR}/hal/can/src/bus_map.cc)
-set(aclm_fuzz_sources_scenario_config ${aclm_fuzz_config}/config.cc ${aclm_fuzz_config}/toml_reader.cc)
+set(aclm_fuzz_sources_scenario_config ${aclm_fuzz_config}/config.cc ${aclm_fuzz_config}/toml_reader.cc
+    ${aclm_fuzz_config}/tuning.cc ${aclm_fuzz_config}/scenario_writer.cc)
+# The tuning tables fill planning/ and control/ parameter structs (header-only use).
+set(aclm_fuzz_libs_scenario_config aclm_hal Eigen3::Eigen)
 set(aclm_fuzz_sources_command_validation ${aclm_fuzz_core}/command_validation.cc)
 set(aclm_fuzz_sources_can_backend ${PROJECT_SOURCE_DIR}/hal/can/src/can_backend.cc)
 set(aclm_fuzz_libs_can_backend aclm_motor_emulator_core)
@@ -45,7 +48,8 @@ foreach(name IN ITEMS mit_codec can_config scenario_config command_validation ca
                      signed_command)
   set(target fuzz_${name})
   add_executable(${target} ${name}_fuzz.cc ${aclm_fuzz_sources_${name}})
-  target_include_directories(${target} PRIVATE ${PROJECT_SOURCE_DIR}/firmware/include)
+  target_include_directories(${target} PRIVATE ${PROJECT_SOURCE_DIR}/firmware/include
+                             ${PROJECT_SOURCE_DIR}/planning/include ${PROJECT_SOURCE_DIR}/control/include)
   target_link_libraries(${target} PRIVATE aclm_hal_can aclm_lcm_types tomlplusplus::tomlplusplus ${aclm_fuzz_libs_${name}}
                         aclm_warnings)
   target_compile_definitions(${target} PRIVATE ACLM_FUZZ_ROBOT_MJCF="${PROJECT_SOURCE_DIR}/sim_hal/models/b1_z1.xml"

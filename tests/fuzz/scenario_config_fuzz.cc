@@ -1,7 +1,8 @@
 // libFuzzer harness: the scenario loader (firmware/src/config/config.cc, ParseScenario) on
 // arbitrary text. Properties: only ConfigError escapes; an accepted scenario has a plain
 // identifier as its name (it goes into the generated MJCF), a positive speed, a duration the
-// run clock can represent, and finite start and waypoint coordinates.
+// run clock can represent, and finite start and waypoint coordinates; and what
+// `aclm run --print-config` writes for it (WriteScenario) reads back to the same text.
 #include <cmath>
 #include <cstdint>
 #include <string>
@@ -37,5 +38,14 @@ extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size
   for (const auto& w : s.waypoints) {
     for (const double v : w.position) FUZZ_CHECK(std::isfinite(v), "waypoint %g", v);
   }
+  const std::string written = aclm::firmware::WriteScenario(s);
+  std::string again;
+  try {
+    aclm::firmware::TomlDocument doc = aclm::firmware::TomlDocument::Parse(written, "written.toml");
+    again = aclm::firmware::WriteScenario(aclm::firmware::ParseScenario(doc.Root()));
+  } catch (const aclm::firmware::ConfigError& e) {
+    FUZZ_CHECK(false, "the written scenario is refused: %s", e.what());
+  }
+  FUZZ_CHECK(again == written, "written scenario reads back differently:\n%s\n---\n%s", written.c_str(), again.c_str());
   return 0;
 }

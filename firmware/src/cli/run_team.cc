@@ -2,14 +2,35 @@
 // real RT threads (firmware/include/aclm/firmware/team_runtime.h, docs/firmware.md).
 // `aclm run` will point here once the team runtime replaces the single-loop runner.
 #include <cstdio>
+#include <exception>
 #include <memory>
 
 #include "aclm/firmware/command_registry.h"
+#include "aclm/firmware/config/config.h"
 #include "aclm/firmware/team_runtime.h"
 
 namespace {
 
 using aclm::firmware::RunOptions;
+
+// --print-config: the scenario as the run would load it (every key, the compiled defaults
+// filled in), as TOML that `--config FILE` reads back to the same configuration. The robot,
+// payload and terrain are the files of the names it gives, on the same search path.
+int PrintConfig(const RunOptions& o) {
+  using namespace aclm::firmware;
+  try {
+    const ConfigSearchPath search = ConfigSearchPath::ForThisProcess(o.config_dirs);
+    const ResolvedScenario r =
+        o.config_file.empty() ? ResolveScenario(search, o.scenario) : ResolveScenarioFile(search, o.config_file);
+    std::printf("# aclm run --print-config: scenario '%s' with every key (defaults filled in).\n"
+                "# Feed it back with --config FILE; robot, payload and terrain are found by name.\n%s",
+                r.scenario.name.c_str(), WriteScenario(r.scenario).c_str());
+    return 0;
+  } catch (const std::exception& e) {
+    std::fprintf(stderr, "aclm: %s\n", e.what());
+    return kExitFailure;
+  }
+}
 
 aclm::firmware::RunFn SetupRunTeam(CLI::App& cmd) {
   auto o = std::make_shared<RunOptions>();
@@ -72,9 +93,22 @@ aclm::firmware::RunFn SetupRunTeam(CLI::App& cmd) {
   cmd.add_flag("--hash", *hash,
                "print the run's state hash (sim: FNV-1a over every control period's simulator state) as "
                "'state_hash=<16 hex digits>', also with --quiet");
+  auto print_config = std::make_shared<bool>(false);
+  cmd.add_flag("--print-config", *print_config,
+               "print the resolved scenario (every key, defaults filled in: weights, barriers, WBC gains, gait, "
+               "...) as TOML that --config reads back, and exit");
+  auto print_keys = std::make_shared<bool>(false);
+  cmd.add_flag("--print-config-keys", *print_keys,
+               "print the tuning keys ([weights], [barrier], [wbc], [gait]) as the Markdown table of "
+               "docs/configuration.md, and exit");
   auto memory = std::make_shared<int>(0);
   cmd.add_option("--memory-budget", *memory, "print the static memory budget for R robots and exit");
-  return [o, memory, no_outputs, hash] {
+  return [o, memory, no_outputs, hash, print_config, print_keys] {
+    if (*print_config) return PrintConfig(*o);
+    if (*print_keys) {
+      std::fputs(aclm::firmware::TuningKeysMarkdown().c_str(), stdout);
+      return 0;
+    }
     // The main job's outputs: with the simulated HAL and none of --log/--render/--plot given,
     // the CSV, the rendered final state and the plot go to the working directory.
     if (o->hal == "sim" && !*no_outputs && o->log.empty() && o->render.empty() && o->plot.empty()) {

@@ -206,14 +206,15 @@ ScenarioConfig ParseScenario(TomlTable root) {
   if (root.Has("gait")) {
     TomlTable g = root.Table("gait");
     s.gait.type = g.String("type", s.gait.type, {"stand", "trot"});
-    s.gait.cycle = g.Number("cycle", 0.2, 5.0, s.gait.cycle);
-    s.gait.swing = g.Number("swing", 0.05, 2.5, s.gait.swing);
-    s.gait.phase_offset = g.Number("phase_offset", -5.0, 5.0, s.gait.phase_offset);
-    s.gait.swing_apex = g.Number("swing_apex", 0.0, 0.5, s.gait.swing_apex);
-    s.gait.liftoff_velocity = g.Number("liftoff_velocity", 0.0, 2.0, s.gait.liftoff_velocity);
-    s.gait.touchdown_velocity = g.Number("touchdown_velocity", -2.0, 0.0, s.gait.touchdown_velocity);
-    if (2 * s.gait.swing >= s.gait.cycle) g.Fail("swing", "two swing phases must fit in one cycle");
+    ReadTuningTable(g, "gait", &s);
     g.Finish();
+  }
+  // Tuning (tuning.h): keys, ranges and defaults from TuningKeys().
+  for (const char* table : {"weights", "barrier", "wbc"}) {
+    if (!root.Has(table)) continue;
+    TomlTable t = root.Table(table);
+    ReadTuningTable(t, table, &s);
+    t.Finish();
   }
   if (root.Has("safety")) {
     TomlTable f = root.Table("safety");

@@ -119,6 +119,12 @@ PlannerScene MakePlannerScene(const ResolvedScenario& s, planning::SolverKind so
   gp.swing_clearance = sc.gait.swing_apex;
   gp.liftoff_velocity = sc.gait.liftoff_velocity;
   gp.touchdown_velocity = sc.gait.touchdown_velocity;
+  gp.swing_feedback_kz = sc.gait.swing_feedback_kz;
+  // Weights and barriers from the scenario's [weights] and [barrier] (tuning.h): the one place
+  // both planners (distributed and centralized) get them from.
+  st.robot_weights = sc.tuning.robot_weights;
+  st.payload_weights = sc.tuning.payload_weights;
+  st.constraints = sc.tuning.constraints;
   // Constraints and solver settings.
   st.constraints.perceptive = s.terrain.perceptive;
   st.constraints.friction_coeff = std::min(s.robot.friction_coeff, s.terrain.friction_coeff);

@@ -293,7 +293,7 @@ int TeamRuntime::Setup() {
   // Per-robot workspaces.
   const double payload_weight = has_payload_ ? scenario_.payload.mass * 9.81 : 0.0;
   double robot_mass = scenario_.robot.mass;
-  control::WbcSettings wbc_settings;
+  control::WbcSettings wbc_settings = scenario_.scenario.tuning.wbc;  // the scenario's [wbc]
   wbc_settings.control_period = static_cast<double>(period_ns_) * 1e-9;
   est::StateEstimatorParams est_params;
   est_params.nominal_dt = wbc_settings.control_period;

@@ -10,6 +10,7 @@
 
 #include "aclm/firmware/config/safety_config.h"
 #include "aclm/firmware/config/toml_reader.h"
+#include "aclm/firmware/config/tuning.h"
 
 namespace aclm::firmware {
 
@@ -96,14 +97,17 @@ struct MpcConfig {
   double latency = 0.005;        // s, modelled compute latency under --clock sim
 };
 
+// [gait]: the planner's GaitParams and the WBC reference's swing timing. Defaults are
+// planning::GaitParams's; the keys and ranges are in TuningKeys() (tuning.h).
 struct GaitConfig {
   std::string type = "trot";     // "stand" | "trot"
-  double cycle = 1.0;            // s
-  double swing = 0.4;            // s per diagonal pair
-  double phase_offset = 0.0;     // s, shifts the schedule
-  double swing_apex = 0.10;      // m, clearance above the highest terrain under the swing
-  double liftoff_velocity = 0.1;     // m/s
-  double touchdown_velocity = -0.2;  // m/s
+  double cycle = planning::GaitParams{}.cycle;                    // s
+  double swing = planning::GaitParams{}.swing_duration;           // s per diagonal pair
+  double phase_offset = planning::GaitParams{}.phase_offset;      // s, shifts the schedule
+  double swing_apex = planning::GaitParams{}.swing_clearance;     // m, above the highest terrain
+  double liftoff_velocity = planning::GaitParams{}.liftoff_velocity;      // m/s
+  double touchdown_velocity = planning::GaitParams{}.touchdown_velocity;  // m/s
+  double swing_feedback_kz = planning::GaitParams{}.swing_feedback_kz;    // 1/s
 };
 
 // [safety] — the state machine's thresholds: SafetyConfig (config/safety_config.h).
@@ -145,6 +149,7 @@ struct ScenarioConfig {
   SafetyConfig safety;
   TelemetrySettings telemetry;
   CommandSettings commands;
+  TuningConfig tuning;     // [weights], [barrier], [wbc] (tuning.h)
 };
 
 // Where configuration files are found, in order: the directories given with --config-dir,
@@ -171,6 +176,10 @@ RobotConfig LoadRobot(const std::string& path);
 PayloadConfig LoadPayload(const std::string& path);
 TerrainConfig LoadTerrain(const std::string& path);
 ScenarioConfig LoadScenario(const std::string& path);
+
+// The scenario as a TOML file that ParseScenario reads back to the same config: every key,
+// defaults included (`aclm run --print-config`; scenario_writer.cc).
+std::string WriteScenario(const ScenarioConfig& s);
 
 // Parsers from an already opened table (used by the loaders and by tests).
 RobotConfig ParseRobot(TomlTable root);

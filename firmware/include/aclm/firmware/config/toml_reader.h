@@ -76,6 +76,9 @@ class TomlTable {
   TomlTable Table(std::string_view key);
   std::vector<TomlTable> Tables(std::string_view key, std::size_t min_count, std::size_t max_count);
 
+  // Counts an optional key that is absent as known, so that Finish() lists it among the
+  // keys allowed here (an optional sub-table the file leaves out).
+  void Allow(std::string_view key) { MarkUsed(key); }
   // Rejects keys that were never read. Call once all keys are consumed.
   void Finish() const;
   // Throws ConfigError located at `key` (or at the table if the key is absent).

@@ -1,0 +1,108 @@
+// WriteScenario (config.h): a ScenarioConfig back to TOML, every key written, defaults
+// included, so that `aclm run --print-config` shows what the run uses and can be fed back
+// (`--config FILE`). Numbers are the shortest text that reads back as the same double.
+#include <cstdio>
+#include <string>
+
+#include "aclm/firmware/config/config.h"
+#include "aclm/firmware/config/tuning.h"
+
+namespace aclm::firmware {
+namespace {
+
+// A TOML basic string: quotes, backslashes and control characters escaped.
+std::string Quoted(const std::string& v) {
+  std::string out = "\"";
+  for (const char c : v) {
+    const auto u = static_cast<unsigned char>(c);
+    if (c == '"' || c == '\\') {
+      out += '\\';
+      out += c;
+    } else if (u < 0x20 || u == 0x7f) {
+      char buf[8];
+      std::snprintf(buf, sizeof(buf), "\\u%04x", u);
+      out += buf;
+    } else {
+      out += c;
+    }
+  }
+  return out + "\"";
+}
+
+template <std::size_t N>
+std::string Array(const std::array<double, N>& a) {
+  std::string out = "[";
+  for (std::size_t i = 0; i < N; ++i) out += (i > 0 ? ", " : "") + TomlNumber(a[i]);
+  return out + "]";
+}
+
+void Line(std::string* out, const char* key, const std::string& value) {
+  *out += std::string(key) + " = " + value + "\n";
+}
+
+}  // namespace
+
+std::string WriteScenario(const ScenarioConfig& s) {
+  std::string o;
+  Line(&o, "name", Quoted(s.name));
+  Line(&o, "description", Quoted(s.description));
+  Line(&o, "robot", Quoted(s.robot));
+  Line(&o, "robots", std::to_string(s.robots));
+  Line(&o, "payload", Quoted(s.payload));
+  Line(&o, "terrain", Quoted(s.terrain));
+  Line(&o, "duration", TomlNumber(s.duration));
+  Line(&o, "speed", TomlNumber(s.speed));
+  Line(&o, "yaw_rate", TomlNumber(s.yaw_rate));
+
+  o += "\n[start]\n";
+  Line(&o, "position", Array(s.start_position));
+  Line(&o, "yaw", TomlNumber(s.start_yaw));
+  std::string formation = "[";
+  for (std::size_t i = 0; i < s.formation.size(); ++i) formation += (i > 0 ? ", " : "") + Array(s.formation[i]);
+  Line(&o, "formation", formation + "]");
+
+  for (const WaypointConfig& w : s.waypoints) {
+    o += "\n[[waypoints]]\n";
+    Line(&o, "position", Array(w.position));
+    Line(&o, "yaw", TomlNumber(w.yaw));
+  }
+
+  o += "\n[mpc]\n";
+  Line(&o, "horizon", TomlNumber(s.mpc.horizon));
+  Line(&o, "dt", TomlNumber(s.mpc.dt));
+  Line(&o, "rate_hz", TomlNumber(s.mpc.rate_hz));
+  Line(&o, "admm_iterations", std::to_string(s.mpc.admm_iterations));
+  Line(&o, "sqp_iterations", std::to_string(s.mpc.sqp_iterations));
+  Line(&o, "rho", TomlNumber(s.mpc.rho));
+  Line(&o, "tolerance", TomlNumber(s.mpc.tolerance));
+  Line(&o, "latency", TomlNumber(s.mpc.latency));
+
+  o += "\n[gait]\n";
+  Line(&o, "type", Quoted(s.gait.type));
+  o += WriteTuningKeys("gait", s);
+
+  o += "\n[safety]\n";
+  Line(&o, "max_tilt", TomlNumber(s.safety.max_tilt));
+  Line(&o, "plan_stale_after", TomlNumber(s.safety.plan_stale_after));
+  Line(&o, "mpc_overrun_limit", std::to_string(s.safety.mpc_overrun_limit));
+
+  o += "\n[telemetry]\n";
+  Line(&o, "lcm_url", Quoted(s.telemetry.lcm_url));
+  Line(&o, "rate_hz", TomlNumber(s.telemetry.rate_hz));
+
+  o += "\n[commands]\n";
+  if (!s.commands.key_file.empty()) Line(&o, "key_file", Quoted(s.commands.key_file));
+  if (!s.commands.sequence_file.empty()) Line(&o, "sequence_file", Quoted(s.commands.sequence_file));
+  Line(&o, "window_s", TomlNumber(s.commands.window_s));
+
+  // The tuning tables, each once, in TuningKeys() order.
+  std::string last;
+  for (const TuningKey& k : TuningKeys()) {
+    if (k.table == last || std::string(k.table) == "gait") continue;
+    last = k.table;
+    o += "\n[" + last + "]\n" + WriteTuningKeys(last, s);
+  }
+  return o;
+}
+
+}  // namespace aclm::firmware
