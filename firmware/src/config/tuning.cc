@@ -138,7 +138,7 @@ std::vector<TuningKey> MakeKeys() {
                   [](S& s) { return &s.tuning.constraints.cbf_alpha; }));
   // [wbc]: control::WbcSettings (docs/wbc.md).
   const char* w = "wbc";
-  k.push_back(Num(w, "friction_coeff", 0.05, 2.0, "", "the WBC's stance friction pyramid (per axis)",
+  k.push_back(Num(w, "friction_coeff", 0.05, 2.0, "", "the WBC's stance friction pyramid (per axis); the planner's is the robot and terrain files' friction_coeff",
                   [](S& s) { return &s.tuning.wbc.friction_coeff; }));
   k.push_back(Num(w, "fz_min", 0.0, 1000.0, "N", "stance normal force lower bound (< fz_max)",
                   [](S& s) { return &s.tuning.wbc.fz_min; }));
