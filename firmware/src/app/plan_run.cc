@@ -47,7 +47,8 @@ std::string PlanCsvHeader(int robots) {
       Append(&h, "contact" + ij);
     }
   }
-  for (const char* c : {"residual", "admm_iters", "solve_ms", "critical_path_ms"}) Append(&h, c);
+  for (const char* c : {"residual", "admm_iters", "solve_ms", "critical_path_ms", "ref_x", "ref_y", "ref_z"})
+    Append(&h, c);
   return h;
 }
 
@@ -156,8 +157,9 @@ PlanRunResult RunPlan(const PlannerScene& scene, const PlanRunOptions& o) {
                          u(iff + 2), planning::InStance(planned, j) ? 1 : 0);
           }
         }
-        std::fprintf(f, ",%.6e,%d,%.4f,%.4f\n", as.residual, as.iterations, static_cast<double>(as.wall_ns) * 1e-6,
-                     static_cast<double>(as.critical_path_ns) * 1e-6);
+        std::fprintf(f, ",%.6e,%d,%.4f,%.4f,%.6f,%.6f,%.6f\n", as.residual, as.iterations,
+                     static_cast<double>(as.wall_ns) * 1e-6, static_cast<double>(as.critical_path_ns) * 1e-6,
+                     ref(0), ref(1), ref(2));
       }
     }
     if (o.progress && sim.time() + 1e-9 >= next_progress) {
