@@ -18,9 +18,7 @@
 #include "aclm/firmware/command_registry.h"
 #include "aclm/firmware/fault_counters.h"
 #include "aclm/firmware/runtime/black_box.h"
-#if defined(ACLM_HAVE_ALLOC_COUNTER)
-#include "aclm/testing/alloc_guard.h"
-#endif
+#include "heap_operations.h"
 
 namespace {
 
@@ -32,15 +30,6 @@ struct Options {
   int dumps = 20;
   std::string dir;     // "" → the system's temporary directory
 };
-
-std::int64_t HeapOperations() {
-#if defined(ACLM_HAVE_ALLOC_COUNTER)
-  const aclm::testing::AllocCounts c = aclm::testing::ThreadCounts();
-  return c.mallocs + c.frees + c.news + c.deletes;
-#else
-  return 0;
-#endif
-}
 
 int RunBenchBlackBox(const Options& o) {
   if (!firmware::RequireReleaseBuild("blackbox")) return 2;
@@ -71,7 +60,7 @@ int RunBenchBlackBox(const Options& o) {
   firmware::FaultTelemetry counters;
   firmware::WbcFaultDetail detail;
   for (int s = 0; s < o.samples; ++s) {
-    const std::int64_t h0 = HeapOperations();
+    const std::int64_t h0 = firmware::ThreadHeapOperations();
     const std::int64_t c0 = base::ThreadCpuNowNs();
     for (int k = 0; k < kBatch; ++k, ++cycle) {
       firmware::WbcRecord r;
@@ -81,25 +70,25 @@ int RunBenchBlackBox(const Options& o) {
       box.wbc(static_cast<int>(cycle % 2))->Push(r);
     }
     const std::int64_t c1 = base::ThreadCpuNowNs();
-    const std::int64_t h1 = HeapOperations();
+    const std::int64_t h1 = firmware::ThreadHeapOperations();
     allocs_push += h1 - h0;
     for (int k = 0; k < kBatch; ++k) {
       firmware::CountWbcFaults(firmware::kBbCommandNonFinite, detail, cycle, &counters);
     }
     const std::int64_t c2 = base::ThreadCpuNowNs();
-    allocs_count += HeapOperations() - h1;
+    allocs_count += firmware::ThreadHeapOperations() - h1;
     push_ns.push_back(static_cast<double>(c1 - c0) / kBatch);
     count_ns.push_back(static_cast<double>(c2 - c1) / kBatch);
   }
   for (int d = 0; d < o.dumps; ++d) {
-    const std::int64_t h0 = HeapOperations();
+    const std::int64_t h0 = firmware::ThreadHeapOperations();
     const std::int64_t w0 = base::MonotonicNowNs();
     if (!box.DumpNow(firmware::BlackBoxReason::kRequest, -1, cycle * bc.period_ns, "bench")) {
       std::fprintf(stderr, "aclm bench blackbox: cannot write %s\n", box.last_path());
       return 1;
     }
     dump_ms.push_back(static_cast<double>(base::MonotonicNowNs() - w0) * 1e-6);
-    allocs_dump += HeapOperations() - h0;
+    allocs_dump += firmware::ThreadHeapOperations() - h0;
     std::remove(box.last_path());
   }
 #if defined(ACLM_HAVE_ALLOC_COUNTER)

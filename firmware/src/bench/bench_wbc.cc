@@ -22,9 +22,7 @@
 #include "aclm/sim_hal/scene_builder.h"
 #include "aclm/sim_hal/sim_robot_hal.h"
 #include "aclm/sim_hal/sim_world.h"
-#if defined(ACLM_HAVE_ALLOC_COUNTER)
-#include "aclm/testing/alloc_guard.h"
-#endif
+#include "heap_operations.h"
 
 namespace {
 
@@ -35,16 +33,6 @@ struct Options {
   int cycles = 3000;
   int warmup = 1000;
 };
-
-// Heap operations of the calling thread so far (the allocation guard's counters).
-std::int64_t HeapOperations() {
-#if defined(ACLM_HAVE_ALLOC_COUNTER)
-  const aclm::testing::AllocCounts c = aclm::testing::ThreadCounts();
-  return c.mallocs + c.frees + c.news + c.deletes;
-#else
-  return 0;
-#endif
-}
 
 using aclm::firmware::BaseFromTruth;
 
@@ -127,7 +115,7 @@ int RunBenchWbc(const Options& o) {
       reference.Fill(t, world->time_ns(), plan.get());
     }
     (void)control::SampleRobotPlan(*plan, 0, t, sample, &ref);
-    const std::int64_t heap0 = HeapOperations();
+    const std::int64_t heap0 = firmware::ThreadHeapOperations();
     const std::int64_t wall0 = base::MonotonicNowNs();
     const std::int64_t a = base::ThreadCpuNowNs();
     const bool model_ok = wbc->UpdateModel(state, base) == control::ModelStatus::kOk;
@@ -141,7 +129,7 @@ int RunBenchWbc(const Options& o) {
     if (recovered) wbc->Synthesize(ref, &cmd);
     const std::int64_t f = base::ThreadCpuNowNs();
     const std::int64_t wall1 = base::MonotonicNowNs();
-    if (c >= o.warmup) allocs = std::max(allocs, HeapOperations() - heap0);
+    if (c >= o.warmup) allocs = std::max(allocs, firmware::ThreadHeapOperations() - heap0);
     if (!recovered) ++failures;
     int mask = 0;
     for (int ft = 0; ft < hal::kFeet; ++ft) mask |= ref.stance[static_cast<std::size_t>(ft)] ? (1 << ft) : 0;
