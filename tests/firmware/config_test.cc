@@ -5,6 +5,7 @@
 #include <cstdlib>
 #include <filesystem>
 #include <string>
+#include "minimal_scenario.h"
 
 namespace aclm::firmware {
 namespace {
@@ -150,16 +151,7 @@ dt = 0.03
   ExpectError(scenario, ParseScenario, {"mpc.dt", "whole number of nodes"});
 }
 
-const char* kMinimalScenario = R"(
-name = "s"
-robots = 1
-duration = 5
-[start]
-position = [0, 0, 0.8]
-formation = [[0, 0, 0, 0]]
-[[waypoints]]
-position = [1, 0, 0.8]
-)";
+using testing::kMinimalScenario;
 
 TEST(Config, SafetyAndTelemetryTablesParse) {
   TomlDocument doc0 = TomlDocument::Parse(kMinimalScenario, "s.toml");

@@ -13,22 +13,13 @@
 #include <string>
 
 #include "aclm/firmware/config/config.h"
+#include "minimal_scenario.h"
 
 namespace aclm::firmware {
 namespace {
 
-// Line 1 is empty; the scenario's keys end on line 9, so a table added after it opens on
-// line 10 and its first key is on line 11.
-const char* kScenario = R"(
-name = "s"
-robots = 1
-duration = 5
-[start]
-position = [0, 0, 0.8]
-formation = [[0, 0, 0, 0]]
-[[waypoints]]
-position = [1, 0, 0.8]
-)";
+// Tables appended to it open on line 10, their first key on line 11 (minimal_scenario.h).
+const char* const kScenario = testing::kMinimalScenario;
 
 ScenarioConfig Parse(const std::string& text) {
   TomlDocument doc = TomlDocument::Parse(text, "test.toml");
