@@ -20,35 +20,75 @@ bool WaypointReference::Set(const PayloadPose* waypoints, int count, double t_st
     }
     t_end_[ui] = t;
   }
+  ramp_ = count > 1 ? std::clamp(p.ramp_time, 0.0, t - t_start) : 0.0;
   return true;
 }
 
-void WaypointReference::Eval(double t, PayloadPose* pose, Vec3* velocity, double* yaw_rate) const {
+namespace {
+
+// Piecewise-linear interpolation of the waypoints at their arrival times.
+template <class Poses, class Times>
+void EvalLinear(const Poses& wp, const Times& t_end, int count, double t, PayloadPose* pose, Vec3* velocity,
+                double* yaw_rate) {
   *velocity = Vec3::Zero();
   *yaw_rate = 0.0;
-  if (count_ == 0) {
+  if (count == 0) {
     *pose = PayloadPose{};
     return;
   }
-  if (t <= t_end_[0] || count_ == 1) {
-    *pose = wp_[0];
-    if (t > t_end_[0]) *pose = wp_[static_cast<std::size_t>(count_ - 1)];
+  if (t <= t_end[0] || count == 1) {
+    *pose = wp[0];
+    if (t > t_end[0]) *pose = wp[static_cast<std::size_t>(count - 1)];
     return;
   }
-  for (int i = 1; i < count_; ++i) {
+  for (int i = 1; i < count; ++i) {
     const auto ui = static_cast<std::size_t>(i);
-    if (t <= t_end_[ui]) {
-      const double T = t_end_[ui] - t_end_[ui - 1];
-      const double s = (t - t_end_[ui - 1]) / T;
-      pose->position = wp_[ui - 1].position + s * (wp_[ui].position - wp_[ui - 1].position);
-      pose->yaw = wp_[ui - 1].yaw + s * (wp_[ui].yaw - wp_[ui - 1].yaw);
-      *velocity = (wp_[ui].position - wp_[ui - 1].position) / T;
+    if (t <= t_end[ui]) {
+      const double T = t_end[ui] - t_end[ui - 1];
+      const double s = (t - t_end[ui - 1]) / T;
+      pose->position = wp[ui - 1].position + s * (wp[ui].position - wp[ui - 1].position);
+      pose->yaw = wp[ui - 1].yaw + s * (wp[ui].yaw - wp[ui - 1].yaw);
+      *velocity = (wp[ui].position - wp[ui - 1].position) / T;
       velocity->z() = 0.0;
-      *yaw_rate = (wp_[ui].yaw - wp_[ui - 1].yaw) / T;
+      *yaw_rate = (wp[ui].yaw - wp[ui - 1].yaw) / T;
       return;
     }
   }
-  *pose = wp_[static_cast<std::size_t>(count_ - 1)];
+  *pose = wp[static_cast<std::size_t>(count - 1)];
+}
+
+}  // namespace
+
+void WaypointReference::Eval(double t, PayloadPose* pose, Vec3* velocity, double* yaw_rate) const {
+  if (ramp_ <= 0.0) {
+    EvalLinear(wp_, t_end_, count_, t, pose, velocity, yaw_rate);
+    return;
+  }
+  // Time warp u -> τ(u) of the constant-speed schedule: dτ/du rises linearly from 0 to 1 over
+  // the first ramp_, stays 1, and falls linearly to 0 over the last ramp_ of the D = T + ramp_
+  // seconds (T the constant-speed duration). τ is C¹, so the velocity is continuous.
+  const double t0 = t_end_[0];
+  const double T = t_end_[static_cast<std::size_t>(count_ - 1)] - t0;
+  const double tr = ramp_;
+  const double D = T + tr;
+  const double u = t - t0;
+  double tau = T;
+  double rate = 0.0;
+  if (u <= 0.0) {
+    tau = 0.0;
+  } else if (u < tr) {
+    tau = u * u / (2.0 * tr);
+    rate = u / tr;
+  } else if (u < D - tr) {
+    tau = u - tr / 2.0;
+    rate = 1.0;
+  } else if (u < D) {
+    tau = T - (D - u) * (D - u) / (2.0 * tr);
+    rate = (D - u) / tr;
+  }
+  EvalLinear(wp_, t_end_, count_, t0 + tau, pose, velocity, yaw_rate);
+  *velocity *= rate;
+  *yaw_rate *= rate;
 }
 
 Vec3 TeamGeometry::RobotOffset(int i) const {

@@ -204,6 +204,9 @@ TEST(Config, ScenarioNameMustBeAPlainIdentifierAndSpeedPositive) {
   ExpectError(Replace(base, "name = \"s\"", "name = \"../s\""), ParseScenario, {"name", "not starting with '.'"});
   ExpectError(Replace(base, "name = \"s\"", "name = \"\""), ParseScenario, {"name", "1-64"});
   ExpectError(Replace(base, "duration = 5", "duration = 5\nspeed = 0.0"), ParseScenario, {"speed", "0.01"});
+  ExpectError(Replace(base, "duration = 5", "duration = 5\nspeed_ramp = -0.5"), ParseScenario, {"speed_ramp", "0"});
+  EXPECT_DOUBLE_EQ(ParseScenario(TomlDocument::Parse(Replace(base, "duration = 5", "duration = 5\nspeed_ramp = 2"),
+                                                     "test.toml").Root()).speed_ramp, 2.0);
   TomlDocument ok = TomlDocument::Parse(Replace(base, "name = \"s\"", "name = \"two-robots_v1.2\""), "test.toml");
   EXPECT_EQ(ParseScenario(ok.Root()).name, "two-robots_v1.2");
 }

@@ -74,6 +74,14 @@ TEST(PlannerSetup, SceneCarriesTheScenarioIntoThePlanner) {
   EXPECT_EQ(p.setup.admm.max_iterations, s.scenario.mpc.admm_iterations);
   EXPECT_NEAR(p.mpc_period, 1.0 / s.scenario.mpc.rate_hz, 1e-12);
   EXPECT_NEAR(p.goal.position.x(), s.scenario.waypoints.back().position[0], 1e-12);
+  // `speed_ramp` reaches the reference: the goal is reached ramp seconds later.
+  ResolvedScenario steps = s;
+  steps.scenario.speed_ramp = 0.0;
+  ResolvedScenario ramped = s;
+  ramped.scenario.speed_ramp = 1.25;
+  const PlannerScene p0 = MakePlannerScene(steps, planning::SolverKind::kDistributed);
+  const PlannerScene p1 = MakePlannerScene(ramped, planning::SolverKind::kDistributed);
+  EXPECT_NEAR(p1.setup.reference.end_time() - p0.setup.reference.end_time(), 1.25, 1e-12);
 }
 
 TEST(PlannerSetup, RefusesWhatCannotBePlanned) {

@@ -3,6 +3,7 @@
 aclm_gtest(NAME planning_tests
   SOURCES math_test.cc gait_test.cc terrain_test.cc robot_model_test.cc payload_model_test.cc
           constraints_test.cc sqp_test.cc small_blas_test.cc admm_test.cc centralized_test.cc
+          reference_test.cc
   LIBS aclm_planning Eigen3::Eigen
   TIMEOUT 120)
 
@@ -11,7 +12,7 @@ if(NOT ACLM_CROSS_SUBSET AND IPOPT_FOUND)
   aclm_gtest(NAME planning_ipopt_tests
     SOURCES ipopt_oracle_test.cc
     LIBS aclm_planning Eigen3::Eigen PkgConfig::IPOPT
-    TIMEOUT 900)  # finite-difference Hessians: ~2 min of CPU, ~5 min on a loaded 2-core box
+    TIMEOUT 300)  # finite-difference Hessians: about 1 s of CPU since the tolerances match them
 endif()
 
 # Bench smoke test: `aclm bench sqp` runs and writes its JSON (never gates on time).

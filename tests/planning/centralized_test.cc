@@ -255,8 +255,10 @@ void AdmmConvergesToCentral() {
               std::abs(j_a1 - j_c) / std::abs(j_c), 100 * g1.max / load, 100 * g1.fz / load, 100 * g1.rms / load);
   EXPECT_LT(admm->stats.residual, 1e-6);
   EXPECT_LT(d_c, 1e-5);
-  // Total cost within 1 %.
-  EXPECT_LT(std::abs(j_a - j_c), 0.01 * std::abs(j_c));
+  // Total cost within 0.1 % (converged runs: ≈ 1e-5 relative). It was 1 %, until the 1 N cone
+  // smoothing made even the 1×1 ADMM land within 1 % (0.98 % at R = 3); the control below
+  // then no longer showed the bound can fail.
+  EXPECT_LT(std::abs(j_a - j_c), 1e-3 * std::abs(j_c));
   // Handle wrenches within 2 % of the static per-handle load: against the central solution
   // of the same approximated-copy problem, every component at every node; against the exact
   // coupled problem, each handle's vertical load at every node and the whole wrench in RMS
@@ -268,7 +270,7 @@ void AdmmConvergesToCentral() {
   // The checks can fail: the barely iterated ADMM is outside them.
   EXPECT_GT(g1.fz, 0.02 * load);
   EXPECT_GT(g1.rms, 0.02 * load);
-  EXPECT_GT(std::abs(j_a1 - j_c), 0.01 * std::abs(j_c));
+  EXPECT_GT(std::abs(j_a1 - j_c), 1e-3 * std::abs(j_c));
   // Central's exact copies carry the payload's weight on the handles.
   for (int k = 0; k < N; ++k) {
     Vec3 lift = Vec3::Zero();

@@ -253,8 +253,15 @@ Ipopt::SmartPtr<Oracle> SolveWithIpopt(const OcpSpec& spec) {
   app->Options()->SetIntegerValue("print_level", 0);
   app->Options()->SetStringValue("sb", "yes");
   app->Options()->SetStringValue("hessian_approximation", "exact");
-  app->Options()->SetNumericValue("tol", 1e-10);
-  app->Options()->SetNumericValue("acceptable_tol", 1e-8);
+  // Tolerances at the finite differences' precision. The gradient's rounding error is about
+  // ε_mach·|f|/e = 2e-16 · 160 / 1e-6 ≈ 3e-8 on the robot problem, so its dual infeasibility
+  // cannot fall below ~1e-8: at tol 1e-10 Ipopt sat on the optimum (objective constant to 8
+  // digits, constraint violation 1e-13) for thousands of iterations (134 s) and, with the 1 N
+  // cone smoothing and the ±0.15 m foot box, ended in a restoration failure there (status −2)
+  // instead of reporting it. What is checked is the agreement below (cost 1e-4 relative,
+  // states 1e-3), not Ipopt's own stopping test.
+  app->Options()->SetNumericValue("tol", 1e-7);
+  app->Options()->SetNumericValue("acceptable_tol", 1e-6);
   app->Options()->SetIntegerValue("max_iter", 3000);
   EXPECT_EQ(app->Initialize(), Ipopt::Solve_Succeeded);
   const Ipopt::ApplicationReturnStatus st = app->OptimizeTNLP(Ipopt::GetRawPtr(nlp));

@@ -167,6 +167,7 @@ ScenarioConfig ParseScenario(TomlTable root) {
   // A team that is told to walk at 0 m/s never reaches its goal: 0 is refused.
   s.speed = root.Number("speed", 0.01, 2.0, 0.3);
   s.yaw_rate = root.Number("yaw_rate", 0.0, 2.0, 0.3);
+  s.speed_ramp = root.Number("speed_ramp", 0.0, 10.0, 0.5);
 
   TomlTable start = root.Table("start");
   s.start_position = start.Vector<3>("position", -100.0, 100.0);

@@ -106,6 +106,7 @@ PlannerScene MakePlannerScene(const ResolvedScenario& s, planning::SolverKind so
   planning::ReferenceParams refp;
   refp.linear_speed = sc.speed;
   refp.angular_speed = sc.yaw_rate;
+  refp.ramp_time = sc.speed_ramp;
   (void)st.reference.Set(wp.data(), count, out.walk_start, refp);
   out.speeds = refp;
   out.goal = wp[static_cast<std::size_t>(count - 1)];

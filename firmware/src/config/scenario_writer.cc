@@ -53,6 +53,7 @@ std::string WriteScenario(const ScenarioConfig& s) {
   Line(&o, "duration", TomlNumber(s.duration));
   Line(&o, "speed", TomlNumber(s.speed));
   Line(&o, "yaw_rate", TomlNumber(s.yaw_rate));
+  Line(&o, "speed_ramp", TomlNumber(s.speed_ramp));
 
   o += "\n[start]\n";
   Line(&o, "position", Array(s.start_position));

@@ -77,11 +77,24 @@ struct PayloadWeights {
 struct ConstraintParams {
   double friction_coeff = 0.5;          // feet
   double handle_friction_coeff = 0.5;   // handles
-  double cone_smoothing = 1e-3;         // ε in μ f_n − √(|f_t|² + ε²) [N]
+  // ε in μ f_n − √(|f_t|² + ε²) [N]. 1 N (was 1e-3): at 1e-3 the cone's apex is a kink on
+  // the scale of an SQP step, and a stance foot's lateral force near zero went round a
+  // 2-cycle (±1.16 N, α alternating 1 and 0.5, no convergence in 60 iterations) once the
+  // foot box below was widened; at 1 N the same problem converges in 12 iterations (30 at
+  // the old box and ε). It costs 2 N of normal force at zero tangential force (μ f_n ≥ ε)
+  // and under 0.01 N of tangential force at a 50 N load: docs/planning.md "Box sizes".
+  double cone_smoothing = 1.0;
   BarrierParams friction{0.1, 5.0};     // foot and handle cones and positive normal forces
   Vec3 handle_torque_max{15.0, 15.0, 0.01};  // handle frame
   BarrierParams handle_torque{1e-2, 1e-3};
-  Vec3 foot_box_half{0.15, 0.12, 0.12};  // around the nominal foot, body frame (ours)
+  // Around the nominal foot, body frame (ours). Lateral ±0.15 (was ±0.12): the stretcher's
+  // and the frame's robots walk sideways, and at ±0.12 their stance feet came within 0.025 m
+  // of the box's faces; the μ = 5 barrier held every robot's CoM 0.04 m behind its reference
+  // and the payload 0.029 m (4 robots) behind its own. ±0.15 needs 0.30 rad of the B1's
+  // ±0.75 rad hip abduction at the nominal height and is the widest box at which a left and a
+  // right foot on the inner faces stay apart (2 × (0.19875 − 0.15) = 0.0975 m between centres
+  // > 0.08 m of two foot spheres): docs/planning.md "Box sizes".
+  Vec3 foot_box_half{0.15, 0.15, 0.12};
   BarrierParams foot_box{5.0, 1e-3};
   BarrierParams foot_placement{0.1, 1e-2};
   Vec3 arm_box_half{0.2, 0.2, 0.2};  // handle around its nominal, robot body frame (ours)
@@ -125,6 +138,12 @@ struct FormationParams {
 struct ReferenceParams {
   double linear_speed = 0.3;
   double angular_speed = 0.3;
+  // The reference leaves the start and arrives at the goal at rest: its progress along the
+  // waypoint path accelerates over ramp_time at the start and decelerates over ramp_time at
+  // the goal (constant rate; 0.6 m/s² at 0.3 m/s), and arrives ramp_time later than at the
+  // constant speed. 0: the speed jumps (the MPC then trades the position error against the
+  // velocity error and leaves the reference early at the goal: docs/planning.md "Reference").
+  double ramp_time = 0.5;
 };
 
 // SQP settings.

@@ -26,19 +26,23 @@ class WaypointReference {
   // Waypoints are visited in order from t_start; yaw is unwrapped (consecutive yaws are taken
   // as given, so a path may turn by more than π). Returns false when there are too many.
   bool Set(const PayloadPose* waypoints, int count, double t_start, const ReferenceParams& p);
-  // Pose and its rate at time t (holds the last waypoint after the end).
+  // Pose and its rate at time t (holds the last waypoint after the end). The path is the
+  // piecewise-linear interpolation at the commanded speeds, traversed with the speed ramps of
+  // ReferenceParams::ramp_time at its start and its end (velocity continuous, from rest to rest).
   void Eval(double t, PayloadPose* pose, Vec3* velocity, double* yaw_rate) const;
   // Every waypoint's time moved by dt (a reference prepared at start-up, started later).
   void ShiftTime(double dt) {
     for (int i = 0; i < count_; ++i) t_end_[static_cast<std::size_t>(i)] += dt;
   }
-  double end_time() const { return t_end_[static_cast<std::size_t>(count_ > 0 ? count_ - 1 : 0)]; }
+  // Time of arrival at the goal (the last waypoint), ramps included.
+  double end_time() const { return t_end_[static_cast<std::size_t>(count_ > 0 ? count_ - 1 : 0)] + ramp_; }
   const PayloadPose& goal() const { return wp_[static_cast<std::size_t>(count_ > 0 ? count_ - 1 : 0)]; }
 
  private:
   std::array<PayloadPose, kMaxWaypoints> wp_{};
-  std::array<double, kMaxWaypoints> t_end_{};  // arrival time at waypoint i
+  std::array<double, kMaxWaypoints> t_end_{};  // arrival time at waypoint i at constant speed
   int count_ = 0;
+  double ramp_ = 0.0;  // speed ramp at each end [s] (≤ the constant-speed duration)
 };
 
 // Team description for the references.

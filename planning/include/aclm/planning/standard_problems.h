@@ -33,6 +33,7 @@ struct StandardRobotProblem {
     wp[0].position = Vec3(0, 0, 0);
     wp[1].position = Vec3(goal_x, 0, 0);
     ReferenceParams rp;
+    rp.ramp_time = 0.0;  // the solver tests' problems: constant speed from t = 0
     ref.Set(wp, 2, 0.0, rp);
     GaitParams gp;
     gp.type = gait_type;
@@ -78,7 +79,9 @@ struct StandardPayloadProblem {
     }
     PayloadPose wp[2];
     wp[1].position = Vec3(goal_x, 0, 0);
-    ref.Set(wp, 2, 0.0, ReferenceParams{});
+    ReferenceParams rp;
+    rp.ramp_time = 0.0;  // as the robot problem's
+    ref.Set(wp, 2, 0.0, rp);
     model.dt = dt;
     model.terrain = &terrain;
     InitPayloadModel(team, &model);

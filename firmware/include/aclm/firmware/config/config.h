@@ -144,6 +144,7 @@ struct ScenarioConfig {
   std::vector<WaypointConfig> waypoints;
   double speed = 0.3;      // m/s command speed
   double yaw_rate = 0.3;   // rad/s
+  double speed_ramp = 0.5;  // s: the reference's speed ramps from and to rest (planning::ReferenceParams::ramp_time)
   MpcConfig mpc;
   GaitConfig gait;
   SafetyConfig safety;
