@@ -17,6 +17,9 @@ endif()
 option(ACLM_CROSS_SUBSET "Build only the Eigen-only libraries and their tests" OFF)
 option(ACLM_BUILD_TESTS "Build the test suite" ON)
 option(ACLM_CROSS_AARCH64_TESTS "Cross-build the Eigen-only tests for aarch64 and run them under qemu" ON)
+# ACLM_QEMU_TIER: a whole cross build (the `arm64` preset) whose tests run under
+# CMAKE_CROSSCOMPILING_EMULATOR: only the tier of tests/arm64/ is registered.
+option(ACLM_QEMU_TIER "Register only the tests that make sense under the cross emulator (tests/arm64)" OFF)
 
 list(APPEND CMAKE_MODULE_PATH ${CMAKE_CURRENT_SOURCE_DIR}/toolchain/cmake)
 include(AclmFlags)

@@ -8,7 +8,7 @@ add_subdirectory(support)
 
 # The whole project cross-built (the `arm64` preset): only the tiers that make sense under
 # qemu-aarch64-static, registered by tests/arm64/.
-if(CMAKE_CROSSCOMPILING AND NOT ACLM_CROSS_SUBSET)
+if(ACLM_QEMU_TIER AND NOT ACLM_CROSS_SUBSET)
   set(aclm_arm64_test_dirs base planning hal control estimation sim_hal firmware)
   foreach(dir IN LISTS aclm_arm64_test_dirs)
     add_subdirectory(${dir})

@@ -27,6 +27,11 @@ if(NOT ACLM_ARM64_SYSROOT)
   endif()
 endif()
 set(ACLM_ARM64_SYSROOT "${ACLM_ARM64_SYSROOT}" CACHE PATH "Folder holding Debian's arm64 LCM (toolchain/arm64-sysroot.sh)")
+if(NOT EXISTS "${ACLM_ARM64_SYSROOT}/usr/include/lcm/lcm-cpp.hpp")
+  message(FATAL_ERROR "arm64: no LCM in ${ACLM_ARM64_SYSROOT} (ACLM_ARM64_SYSROOT): run "
+                      "toolchain/arm64-sysroot.sh (or toolchain/install-deps.sh --arm64, as root, "
+                      "for the arm64 libraries too)")
+endif()
 list(PREPEND CMAKE_SYSTEM_PREFIX_PATH "${ACLM_ARM64_SYSROOT}/usr")
 # try_compile projects read this file again: pass the sysroot on.
 list(APPEND CMAKE_TRY_COMPILE_PLATFORM_VARIABLES ACLM_ARM64_SYSROOT)

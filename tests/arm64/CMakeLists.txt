@@ -77,3 +77,15 @@ add_test(NAME arm64.run_sim_short
                  -DMODE=run -DDURATION=3 -P ${CMAKE_CURRENT_SOURCE_DIR}/expect_run.cmake)
 set_tests_properties(arm64.aclm_doctor PROPERTIES LABELS arm64 TIMEOUT 300)
 set_tests_properties(arm64.run_sim_short PROPERTIES LABELS arm64 TIMEOUT 900)
+
+# The arm64 .deb (cpack in this tree): architecture, Depends through dpkg-shlibdeps on the
+# arm64 libraries, the layout, and the packaged programs starting under qemu from an
+# extracted copy (tests/packaging/deb_contents_test.sh, shared with the amd64 check).
+find_program(ACLM_DPKG_DEB dpkg-deb)
+if(ACLM_DPKG_DEB)
+  add_test(NAME arm64.deb_contents
+           COMMAND bash ${PROJECT_SOURCE_DIR}/tests/packaging/deb_contents_test.sh ${PROJECT_BINARY_DIR}
+                   ${CMAKE_CURRENT_BINARY_DIR}/deb_contents arm64 ${CMAKE_CROSSCOMPILING_EMULATOR}
+                   ${ACLM_ARM64_SYSROOT}/usr/lib/aarch64-linux-gnu)
+  set_tests_properties(arm64.deb_contents PROPERTIES LABELS arm64 TIMEOUT 600)
+endif()

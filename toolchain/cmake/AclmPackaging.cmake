@@ -30,7 +30,7 @@ set(CPACK_DEBIAN_PACKAGE_CONTROL_STRICT_PERMISSION ON)
 # resolves the arm64 libraries through multiarch (/usr/lib/aarch64-linux-gnu is in ld.so.conf
 # once libc6:arm64 is installed) and LCM in the sysroot, whose DEBIAN/shlibs (liblcm1's own,
 # toolchain/arm64-sysroot.sh) gives the dependency on liblcm1.
-if(CMAKE_CROSSCOMPILING AND CMAKE_SYSTEM_PROCESSOR STREQUAL "aarch64")
+if(CMAKE_SYSTEM_PROCESSOR STREQUAL "aarch64")
   set(CPACK_DEBIAN_PACKAGE_ARCHITECTURE arm64)
   if(ACLM_ARM64_SYSROOT)
     set(CPACK_DEBIAN_PACKAGE_SHLIBDEPS_PRIVATE_DIRS ${ACLM_ARM64_SYSROOT}/usr/lib/aarch64-linux-gnu)

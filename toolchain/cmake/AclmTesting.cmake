@@ -12,7 +12,7 @@ function(aclm_gtest)
   endif()
   add_executable(${ARG_NAME} ${ARG_SOURCES})
   target_link_libraries(${ARG_NAME} PRIVATE ${ARG_LIBS} aclm_alloc_guard GTest::gtest_main aclm_warnings)
-  if(CMAKE_CROSSCOMPILING AND NOT ACLM_CROSS_SUBSET)
+  if(ACLM_QEMU_TIER AND NOT ACLM_CROSS_SUBSET)
     # The arm64 tree runs whole binaries under qemu, the ones tests/arm64/ chooses.
     return()
   endif()
