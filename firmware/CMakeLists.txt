@@ -25,6 +25,14 @@ target_include_directories(aclm_config PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/includ
                            ${PROJECT_SOURCE_DIR}/planning/include ${PROJECT_SOURCE_DIR}/control/include)
 target_link_libraries(aclm_config PUBLIC aclm_hal_can aclm_hal aclm_base Eigen3::Eigen tomlplusplus::tomlplusplus
                       PRIVATE aclm_warnings)
+# GCC 12 for aarch64 (the `arm64` preset), -O3: -Wnull-dereference inside std::string's
+# destructor (basic_string.h _M_is_local), inlined from std::vector<ObstacleConfig>'s copy
+# assignment in ExpandTerrain. The x86-64 build of the same file does not report it; nothing
+# of ours is dereferenced there.
+if(CMAKE_SYSTEM_PROCESSOR STREQUAL "aarch64" AND CMAKE_CXX_COMPILER_ID STREQUAL "GNU" AND
+   CMAKE_CXX_COMPILER_VERSION VERSION_LESS 13)
+  set_source_files_properties(src/config/terrain_geometry.cc PROPERTIES COMPILE_OPTIONS -Wno-null-dereference)
+endif()
 
 # aclm_firmware_core (src/core/): bench report, safety state machine, command
 # validation — what unit tests need, without the solver, WBC or
