@@ -11,13 +11,15 @@
 #include <aclmlcm/lcmt_team_plan_summary.hpp>
 #include <lcm/lcm-cpp.hpp>
 
+#include "aclm/firmware/lcm_subscription.h"
+
 namespace {
 
 template <typename Msg>
 class Receiver {
  public:
-  void Handle(const lcm::ReceiveBuffer*, const std::string&, const Msg* msg) {
-    last = *msg;
+  void Handle(const Msg& msg) {
+    last = msg;
     ++count;
   }
   Msg last{};
@@ -30,7 +32,8 @@ Msg RoundTrip(const Msg& msg, const std::string& channel) {
   lcm::LCM lcm("memq://");
   EXPECT_TRUE(lcm.good());
   Receiver<Msg> rx;
-  lcm.subscribe(channel, &Receiver<Msg>::Handle, &rx);
+  const aclm::firmware::LcmSubscription<Msg> sub(lcm, channel, &Receiver<Msg>::Handle, &rx);
+  EXPECT_TRUE(sub.ok());
   EXPECT_EQ(lcm.publish(channel, &msg), 0);
   EXPECT_GT(lcm.handleTimeout(1000), 0);
   EXPECT_EQ(rx.count, 1);

@@ -23,6 +23,7 @@
 
 #include "aclm/base/periodic_timer.h"
 #include "aclm/firmware/fault_counters.h"
+#include "aclm/firmware/lcm_subscription.h"
 #include "aclm/firmware/runtime/black_box.h"
 #include "aclm/firmware/signed_command.h"
 
@@ -46,18 +47,17 @@ struct Inbox {
   int transitions = 0;
   std::string last_transition_reason;
   std::vector<aclmlcm::lcmt_command_ack> acks;
-  void OnState(const lcm::ReceiveBuffer*, const std::string&, const aclmlcm::lcmt_robot_state* m) {
+  void OnState(const aclmlcm::lcmt_robot_state& m) {
     ++states;
-    last_state_seq = m->seq;
+    last_state_seq = m.seq;
   }
-  void OnTransition(const lcm::ReceiveBuffer*, const std::string&,
-                    const aclmlcm::lcmt_mode_transition* m) {
+  void OnTransition(const aclmlcm::lcmt_mode_transition& m) {
     ++transitions;
-    last_transition_reason.assign(reinterpret_cast<const char*>(m->reason),
-                                  strnlen(reinterpret_cast<const char*>(m->reason), sizeof(m->reason)));
+    last_transition_reason.assign(reinterpret_cast<const char*>(m.reason),
+                                  strnlen(reinterpret_cast<const char*>(m.reason), sizeof(m.reason)));
   }
-  void OnAck(const lcm::ReceiveBuffer*, const std::string&, const aclmlcm::lcmt_command_ack* m) {
-    acks.push_back(*m);
+  void OnAck(const aclmlcm::lcmt_command_ack& m) {
+    acks.push_back(m);
   }
 };
 
@@ -66,9 +66,11 @@ class TelemetryTest : public ::testing::Test {
   void SetUp() override {
     rx_ = std::make_unique<lcm::LCM>(TestUrl());
     if (!rx_->good()) GTEST_SKIP() << "no UDP multicast route on this machine";
-    rx_->subscribe("ACLM_ROBOT_STATE_0", &Inbox::OnState, &inbox_);
-    rx_->subscribe(kChannelTransition, &Inbox::OnTransition, &inbox_);
-    rx_->subscribe(kChannelAck, &Inbox::OnAck, &inbox_);
+    states_ = std::make_unique<LcmSubscription<aclmlcm::lcmt_robot_state>>(*rx_, "ACLM_ROBOT_STATE_0",
+                                                                           &Inbox::OnState, &inbox_);
+    transitions_ = std::make_unique<LcmSubscription<aclmlcm::lcmt_mode_transition>>(*rx_, kChannelTransition,
+                                                                                    &Inbox::OnTransition, &inbox_);
+    acks_ = std::make_unique<LcmSubscription<aclmlcm::lcmt_command_ack>>(*rx_, kChannelAck, &Inbox::OnAck, &inbox_);
     config_.lcm_url = TestUrl();
     config_.robots = 2;
     config_.rate_hz = 200;
@@ -79,6 +81,10 @@ class TelemetryTest : public ::testing::Test {
   }
   std::unique_ptr<lcm::LCM> rx_;
   Inbox inbox_;
+  // After rx_: unsubscribed before it is destroyed.
+  std::unique_ptr<LcmSubscription<aclmlcm::lcmt_robot_state>> states_;
+  std::unique_ptr<LcmSubscription<aclmlcm::lcmt_mode_transition>> transitions_;
+  std::unique_ptr<LcmSubscription<aclmlcm::lcmt_command_ack>> acks_;
   TelemetryConfig config_;
   std::unique_ptr<TelemetrySlots> slots_;
 };
@@ -186,14 +192,15 @@ TEST_F(TelemetryTest, StopForTheLastRobotOfALargerTeamIsAccepted) {
 struct FaultInbox {
   int messages = 0;
   aclmlcm::lcmt_fault_counters last{};
-  void On(const lcm::ReceiveBuffer* rbuf, const std::string&) {
-    if (last.decode(rbuf->data, 0, static_cast<int>(rbuf->data_size)) >= 0) ++messages;
+  void On(const aclmlcm::lcmt_fault_counters& m) {
+    last = m;
+    ++messages;
   }
 };
 
 TEST_F(TelemetryTest, FaultCountersArePublishedWithTheirLastCause) {
   FaultInbox faults;
-  rx_->subscribe("ACLM_FAULTS_1", &FaultInbox::On, &faults);
+  const LcmSubscription<aclmlcm::lcmt_fault_counters> sub(*rx_, "ACLM_FAULTS_1", &FaultInbox::On, &faults);
   config_.loops = 17;
   TelemetryService service(config_, slots_.get());
   std::string error;

@@ -17,6 +17,7 @@
 #include <string>
 #include <thread>
 
+#include "aclm/firmware/lcm_subscription.h"
 #include "aclm/firmware/team_runtime.h"
 #include "aclm/firmware/telemetry.h"
 
@@ -34,8 +35,8 @@ struct Operator {
   lcm::LCM* lcm = nullptr;
   bool reset_sent = false;
   int acks_accepted = 0;
-  void OnTransition(const lcm::ReceiveBuffer*, const std::string&, const aclmlcm::lcmt_mode_transition* m) {
-    if (reset_sent || m->robot != 0 || m->to_mode != static_cast<std::int8_t>(Mode::kFault)) return;
+  void OnTransition(const aclmlcm::lcmt_mode_transition& m) {
+    if (reset_sent || m.robot != 0 || m.to_mode != static_cast<std::int8_t>(Mode::kFault)) return;
     aclmlcm::lcmt_mode_request r{};
     r.utime = WallMicros();
     r.seq = 1;
@@ -43,8 +44,8 @@ struct Operator {
     r.request = static_cast<std::int8_t>(OperatorRequest::kReset);
     reset_sent = lcm->publish(kChannelModeRequest, &r) == 0;
   }
-  void OnAck(const lcm::ReceiveBuffer*, const std::string&, const aclmlcm::lcmt_command_ack* a) {
-    if (a->accepted) ++acks_accepted;
+  void OnAck(const aclmlcm::lcmt_command_ack& a) {
+    if (a.accepted) ++acks_accepted;
   }
 };
 
@@ -57,8 +58,9 @@ TEST_P(ResetRun, ResetAfterAHalFaultCallsResetFaultAndReArmsOnlyWhenOptedIn) {
   if (!lcm.good()) GTEST_SKIP() << "no UDP multicast route on this machine";
   Operator op;
   op.lcm = &lcm;
-  lcm.subscribe(kChannelTransition, &Operator::OnTransition, &op);
-  lcm.subscribe(kChannelAck, &Operator::OnAck, &op);
+  const LcmSubscription<aclmlcm::lcmt_mode_transition> transitions(lcm, kChannelTransition, &Operator::OnTransition,
+                                                                   &op);
+  const LcmSubscription<aclmlcm::lcmt_command_ack> acks(lcm, kChannelAck, &Operator::OnAck, &op);
   std::atomic<bool> done{false};
   std::thread listener([&] {
     while (!done.load()) (void)lcm.handleTimeout(20);

@@ -26,6 +26,7 @@
 #include "aclm/firmware/command_auth.h"
 #include "aclm/firmware/command_registry.h"
 #include "aclm/firmware/config/config.h"
+#include "aclm/firmware/lcm_subscription.h"
 #include "aclm/firmware/safety.h"
 #include "aclm/firmware/signed_command.h"
 #include "aclm/firmware/telemetry.h"
@@ -113,9 +114,9 @@ struct AckWaiter {
   std::int8_t type = 0;
   bool got = false;
   aclmlcm::lcmt_command_ack ack{};
-  void OnAck(const lcm::ReceiveBuffer*, const std::string&, const aclmlcm::lcmt_command_ack* m) {
-    if (m->command_seq == seq && m->command_type == type && !got) {
-      ack = *m;
+  void OnAck(const aclmlcm::lcmt_command_ack& m) {
+    if (m.command_seq == seq && m.command_type == type && !got) {
+      ack = m;
       got = true;
     }
   }
@@ -133,7 +134,7 @@ int SendAndWait(const Options& o, const std::string& url, std::int64_t seq, std:
   AckWaiter waiter;
   waiter.seq = seq;
   waiter.type = type;
-  lcm.subscribe(kChannelAck, &AckWaiter::OnAck, &waiter);
+  const LcmSubscription<aclmlcm::lcmt_command_ack> acks(lcm, kChannelAck, &AckWaiter::OnAck, &waiter);
   if (publish(lcm) != 0) {
     std::fprintf(stderr, "aclm command: publishing the %s failed\n", what);
     return 1;

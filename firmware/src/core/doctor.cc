@@ -13,6 +13,7 @@
 
 #include "aclm/base/thread_setup.h"
 #include "aclm/firmware/config/config.h"
+#include "aclm/firmware/lcm_subscription.h"
 
 #if __has_include("aclm/firmware/config/can_config.h")
 #include "aclm/firmware/config/can_config.h"
@@ -193,8 +194,8 @@ std::vector<CheckResult> CheckCanMotors(const std::string& can_config_path, int 
 namespace {
 struct LoopbackReceiver {
   int count = 0;
-  void Handle(const lcm::ReceiveBuffer*, const std::string&, const aclmlcm::lcmt_loop_timing* m) {
-    if (m->loop_id == 99) ++count;
+  void Handle(const aclmlcm::lcmt_loop_timing& m) {
+    if (m.loop_id == 99) ++count;
   }
 };
 }  // namespace
@@ -207,7 +208,7 @@ CheckResult CheckLcmRoute(const std::string& url) {
   }
   LoopbackReceiver rx;
   const std::string channel = "ACLM_DOCTOR_" + std::to_string(::getpid());
-  lcm.subscribe(channel, &LoopbackReceiver::Handle, &rx);
+  const LcmSubscription<aclmlcm::lcmt_loop_timing> sub(lcm, channel, &LoopbackReceiver::Handle, &rx);
   aclmlcm::lcmt_loop_timing msg{};
   msg.loop_id = 99;
   if (lcm.publish(channel, &msg) != 0) {

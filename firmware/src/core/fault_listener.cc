@@ -6,6 +6,7 @@
 
 #include "aclm/base/periodic_timer.h"
 #include "aclm/firmware/fault_counters.h"
+#include "aclm/firmware/lcm_subscription.h"
 
 namespace aclm::firmware {
 
@@ -13,9 +14,7 @@ namespace {
 
 struct FaultReceiver {
   std::map<int, FaultTelemetry>* latest = nullptr;
-  void Handle(const lcm::ReceiveBuffer* rbuf, const std::string&) {
-    aclmlcm::lcmt_fault_counters m;
-    if (m.decode(rbuf->data, 0, static_cast<int>(rbuf->data_size)) < 0) return;
+  void Handle(const aclmlcm::lcmt_fault_counters& m) {
     if (m.kinds < 0 || m.kinds > kMaxFaultKinds) return;
     FaultTelemetry f;
     f.t_ns = m.utime * 1000;
@@ -44,7 +43,8 @@ bool ListenFaultCounters(const std::string& url, double seconds, std::map<int, F
     return false;
   }
   FaultReceiver rx{latest};
-  lcm.subscribe(std::string(kChannelFaults) + "[0-9]+", &FaultReceiver::Handle, &rx);
+  const LcmSubscription<aclmlcm::lcmt_fault_counters> sub(lcm, std::string(kChannelFaults) + "[0-9]+",
+                                                          &FaultReceiver::Handle, &rx);
   const std::int64_t end = base::MonotonicNowNs() + static_cast<std::int64_t>(seconds * 1e9);
   for (std::int64_t now = base::MonotonicNowNs(); now < end; now = base::MonotonicNowNs()) {
     const int ms = static_cast<int>(std::min<std::int64_t>(100, (end - now) / 1'000'000 + 1));

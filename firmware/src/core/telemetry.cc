@@ -4,6 +4,7 @@
 
 #include <time.h>
 
+#include <array>
 #include <chrono>
 #include <cmath>
 #include <cstring>
@@ -21,6 +22,7 @@
 
 #include "aclm/base/periodic_timer.h"
 #include "aclm/base/thread_setup.h"
+#include "aclm/firmware/lcm_subscription.h"
 #include "aclm/firmware/signed_command.h"
 
 namespace aclm::firmware {
@@ -42,7 +44,9 @@ CommandLimits WithTeamSize(CommandLimits limits, int robots) {
 // Raw-buffer handlers, so a message that fails to decode is counted and answered instead of
 // silently dropped by LCM's typed dispatch.
 struct TelemetryService::Handler {
-  TelemetryService* self;
+  TelemetryService* self = nullptr;
+  // Goal, mode request, signed command; destroyed before lcm_sub_ (declared after it).
+  std::array<std::unique_ptr<LcmSubscription<LcmBytes>>, 3> subscriptions;
 
   void Ack(std::int64_t command_seq, std::int8_t type, const ValidationResult& r) {
     aclmlcm::lcmt_command_ack ack{};
@@ -70,10 +74,10 @@ struct TelemetryService::Handler {
     Ack(seq, type, r);
   }
 
-  void OnGoal(const lcm::ReceiveBuffer* rbuf, const std::string&) {
+  void OnGoal(const LcmBytes& rbuf) {
     self->counters_.commands_received.fetch_add(1);
     aclmlcm::lcmt_goal_command msg;
-    if (msg.decode(rbuf->data, 0, static_cast<int>(rbuf->data_size)) < 0) {
+    if (msg.decode(rbuf.data, 0, static_cast<int>(rbuf.size)) < 0) {
       self->counters_.decode_failures.fetch_add(1);
       Refuse(1, -1, CommandRefusal::kDecodeFailed, "goal message does not decode as lcmt_goal_command");
       return;
@@ -114,10 +118,10 @@ struct TelemetryService::Handler {
     Ack(g.seq, 1, r);
   }
 
-  void OnModeRequest(const lcm::ReceiveBuffer* rbuf, const std::string&) {
+  void OnModeRequest(const LcmBytes& rbuf) {
     self->counters_.commands_received.fetch_add(1);
     aclmlcm::lcmt_mode_request msg;
-    if (msg.decode(rbuf->data, 0, static_cast<int>(rbuf->data_size)) < 0) {
+    if (msg.decode(rbuf.data, 0, static_cast<int>(rbuf.size)) < 0) {
       self->counters_.decode_failures.fetch_add(1);
       Refuse(2, -1, CommandRefusal::kDecodeFailed, "mode request does not decode as lcmt_mode_request");
       return;
@@ -156,10 +160,10 @@ struct TelemetryService::Handler {
 
   // ACLM_SIGNED_COMMAND: a stop inside is a stop (from anyone, MAC or not); anything else
   // is acted on only when CommandAuthenticator accepts the envelope.
-  void OnSigned(const lcm::ReceiveBuffer* rbuf, const std::string&) {
+  void OnSigned(const LcmBytes& rbuf) {
     self->counters_.commands_received.fetch_add(1);
     aclmlcm::lcmt_signed_command msg;
-    if (msg.decode(rbuf->data, 0, static_cast<int>(rbuf->data_size)) < 0) {
+    if (msg.decode(rbuf.data, 0, static_cast<int>(rbuf.size)) < 0) {
       self->counters_.decode_failures.fetch_add(1);
       Refuse(2, -1, CommandRefusal::kDecodeFailed, "signed command does not decode as lcmt_signed_command");
       return;
@@ -223,10 +227,23 @@ bool TelemetryService::Start(std::string* error) {
     lcm_sub_.reset();
     return false;
   }
-  handler_ = std::make_unique<Handler>(Handler{this});
-  lcm_sub_->subscribe(kChannelGoal, &Handler::OnGoal, handler_.get());
-  lcm_sub_->subscribe(kChannelModeRequest, &Handler::OnModeRequest, handler_.get());
-  lcm_sub_->subscribe(kChannelSignedCommand, &Handler::OnSigned, handler_.get());
+  handler_ = std::make_unique<Handler>();
+  Handler* h = handler_.get();
+  h->self = this;
+  h->subscriptions[0] = std::make_unique<LcmSubscription<LcmBytes>>(*lcm_sub_, kChannelGoal, &Handler::OnGoal, h);
+  h->subscriptions[1] =
+      std::make_unique<LcmSubscription<LcmBytes>>(*lcm_sub_, kChannelModeRequest, &Handler::OnModeRequest, h);
+  h->subscriptions[2] =
+      std::make_unique<LcmSubscription<LcmBytes>>(*lcm_sub_, kChannelSignedCommand, &Handler::OnSigned, h);
+  for (const auto& sub : h->subscriptions) {
+    if (!sub->ok()) {
+      *error = "cannot subscribe to the command channels on '" + config_.lcm_url + "'";
+      handler_.reset();
+      lcm_pub_.reset();
+      lcm_sub_.reset();
+      return false;
+    }
+  }
   running_.store(true);
   telemetry_thread_ = std::thread([this] { TelemetryLoop(); });
   command_thread_ = std::thread([this] { CommandLoop(); });
