@@ -60,6 +60,15 @@ add_test(NAME cli.run_plot_unwritable COMMAND ${CMAKE_COMMAND}
          "-DFORBID_OUTPUT=aclm: threads" -P ${CMAKE_CURRENT_SOURCE_DIR}/expect_failure.cmake)
 set_tests_properties(cli.run_duration_unrepresentable cli.run_log_unwritable cli.run_render_unwritable
                      cli.run_plot_unwritable PROPERTIES LABELS unit)
+# Issue 13, the CSV run log's flush: a whole lockstep run SIGKILLed 1.2 s of wall time after it
+# printed "t = 3.0 s" still has the row of t = 3.0 s in its CSV (docs/reliability.md, "The CSV
+# run log"). It fails when the once-a-second flush is disabled (checked: the CSV then ends at
+# the last mode change, t = 0.52 s).
+find_package(Python3 REQUIRED COMPONENTS Interpreter)
+add_test(NAME cli.run_log_survives_sigkill
+         COMMAND ${Python3_EXECUTABLE} ${CMAKE_CURRENT_SOURCE_DIR}/run_log_kill_test.py ${aclm_bin}
+                 ${PROJECT_SOURCE_DIR}/firmware/config ${CMAKE_CURRENT_BINARY_DIR}/run_log_kill)
+set_tests_properties(cli.run_log_survives_sigkill PROPERTIES LABELS sim TIMEOUT 300 PASS_REGULAR_EXPRESSION "PASS: ")
 if(ACLM_RELEASE_BUILD)
   add_test(NAME cli.profile_json_unwritable COMMAND ${CMAKE_COMMAND}
            -DCMD=${aclm_bin}$<SEMICOLON>profile$<SEMICOLON>--duration$<SEMICOLON>0.1$<SEMICOLON>--json$<SEMICOLON>/nonexistent-dir/x.json

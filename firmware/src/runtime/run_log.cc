@@ -57,6 +57,8 @@ bool RunLog::Open(const RunLogConfig& config, std::string* error) {
       *error = "--log '" + config_.csv + "' cannot be written: " + std::strerror(errno);
       return false;
     }
+    csv_buffer_ = std::make_unique<char[]>(kCsvBufferBytes);
+    (void)std::setvbuf(csv_, csv_buffer_.get(), _IOFBF, kCsvBufferBytes);
     WriteCsvHeader(csv_, config_.robots, config_.payload);
   }
   return true;

@@ -99,6 +99,9 @@ class RunLog {
   void CloseCsv();
   void Flush();  // the CSV's buffered rows to the file (main thread)
 
+  // 4 MiB: about 8 s of the two-robot CSV (500 rows/s of ~1 kB); see csv_buffer_.
+  static constexpr std::size_t kCsvBufferBytes = std::size_t{4} << 20;
+
   const RunLogStats& stats() const noexcept { return stats_; }
   const std::vector<Transition>& transitions() const noexcept { return transitions_; }
   RunSeries TakeSeries() { return std::move(series_); }
@@ -111,6 +114,10 @@ class RunLog {
   std::vector<std::unique_ptr<RobotLogRing>> robot_rows_;
   std::unique_ptr<PayloadLogRing> payload_rows_;
   TransitionLogRing transitions_ring_;
+  // The CSV's stdio buffer (kCsvBufferBytes, allocated in Open): large, so that the main thread
+  // writes the rows in a few big blocks and the once-a-second Flush() (team_runtime.cc) is what
+  // bounds the rows a killed run loses — not the size of a default 4 KiB buffer.
+  std::unique_ptr<char[]> csv_buffer_;
   std::FILE* csv_ = nullptr;
   RunLogStats stats_;
   RunSeries series_;
