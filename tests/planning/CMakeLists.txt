@@ -12,6 +12,12 @@ if(NOT ACLM_CROSS_SUBSET AND IPOPT_FOUND)
     SOURCES ipopt_oracle_test.cc
     LIBS aclm_planning Eigen3::Eigen PkgConfig::IPOPT
     TIMEOUT 900)  # finite-difference Hessians: ~2 min of CPU, ~5 min on a loaded 2-core box
+  # Sanitizer builds solve the same two problems on 5 nodes instead of 10 (ipopt_oracle_test.cc,
+  # kN): the 10-node robot case ran past 900 s under ASan+UBSan. The 10-node cross-check runs in
+  # every other build.
+  if(ACLM_SANITIZE)
+    target_compile_definitions(planning_ipopt_tests PRIVATE ACLM_SANITIZE=1)
+  endif()
 endif()
 
 # Bench smoke test: `aclm bench sqp` runs and writes its JSON (never gates on time).

@@ -262,7 +262,16 @@ Ipopt::SmartPtr<Oracle> SolveWithIpopt(const OcpSpec& spec) {
   return nlp;
 }
 
+// Horizon of both oracle problems. The finite-difference Hessian (eval_h) costs ~4 value
+// evaluations per entry of every node's block, linear in the nodes: in a sanitizer build
+// (tests/planning/CMakeLists.txt defines ACLM_SANITIZE there) the instrumented evaluations
+// made the robot case run past 900 s, so there the same problems (same gait, dt, start offsets,
+// tolerances) have 5 nodes instead of 10.
+#if defined(ACLM_SANITIZE)
+constexpr int kN = 5;
+#else
 constexpr int kN = 10;
+#endif
 constexpr double kDt = 0.05;
 
 TEST(IpoptOracle, RobotWithGivenHandleWrenchMatchesSqp) {

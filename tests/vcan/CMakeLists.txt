@@ -46,11 +46,20 @@ endif()
 # robot; protocol assertions only (docs/vcan.md). One robot on vcan0..vcan6 for 2 s of
 # simulated time; the two-robot team (14 buses, vcan8..vcan13 created by the script) for 1 s.
 if(TARGET aclm AND TARGET aclm-motor-emulator)
-  aclm_vcan_test(NAME run_can_sim TIMEOUT 400
+  # Under the sanitizers (ACLM_SANITIZE: the asan preset) the two whole runs are far slower in
+  # the TCG VM (the team's was killed at 400 s): there they get 1500 s each and a boot of their
+  # own (group vcan_runs), which `ctest -j2` runs beside the other vcan tests' VM. The runs and
+  # their assertions are the same.
+  if(ACLM_SANITIZE)
+    set(aclm_run_can_sim_limits TIMEOUT 1500 GROUP vcan_runs)
+  else()
+    set(aclm_run_can_sim_limits TIMEOUT 400)
+  endif()
+  aclm_vcan_test(NAME run_can_sim ${aclm_run_can_sim_limits}
     COMMAND sh ${CMAKE_CURRENT_SOURCE_DIR}/scripts/run_can_sim.sh $<TARGET_FILE:aclm>
             $<TARGET_FILE:aclm-motor-emulator> ${PROJECT_SOURCE_DIR}/firmware/config 2 1
     FILES ${PROJECT_SOURCE_DIR}/firmware/config ${PROJECT_SOURCE_DIR}/sim_hal/models)
-  aclm_vcan_test(NAME run_can_sim_team TIMEOUT 400
+  aclm_vcan_test(NAME run_can_sim_team ${aclm_run_can_sim_limits}
     COMMAND sh ${CMAKE_CURRENT_SOURCE_DIR}/scripts/run_can_sim.sh $<TARGET_FILE:aclm>
             $<TARGET_FILE:aclm-motor-emulator> ${PROJECT_SOURCE_DIR}/firmware/config 1 2
     FILES ${PROJECT_SOURCE_DIR}/firmware/config ${PROJECT_SOURCE_DIR}/sim_hal/models)
