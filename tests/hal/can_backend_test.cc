@@ -484,6 +484,12 @@ TEST(CanBackend, MotorsReEnterMotorModeAfterAWatchdogGap) {
 class ImuPeer : public hal::can::ManualCanClock::Peer {
  public:
   ImuPeer(CanRig* rig, bool frozen) : rig_(rig), frozen_(frozen) {}
+  // The peer is declared after the rig, so it dies first; the rig's CanRobotHal still ticks
+  // the clock in its destructor (the exit frames). Hand the clock back to the emulator, or that
+  // tick calls a destroyed peer (found by ASan+UBSan: "invalid vptr" in ManualCanClock::WaitReadable).
+  ~ImuPeer() override { rig_->clock.set_peer(rig_->emu.get()); }
+  ImuPeer(const ImuPeer&) = delete;
+  ImuPeer& operator=(const ImuPeer&) = delete;
   std::int64_t Pump(std::int64_t now_ns) noexcept override {
     const std::int64_t next = rig_->emu->Pump(now_ns);
     const std::uint64_t tick = rig_->hal->counters().ticks;  // the tick in progress is tick + 1
@@ -604,6 +610,9 @@ TEST(CanBackendDeathTest, FailedDemandSendsDampingBeforeTheProcessEnds) {
 class SpoofPeer : public hal::can::ManualCanClock::Peer {
  public:
   explicit SpoofPeer(CanRig* rig) : rig_(rig) {}
+  ~SpoofPeer() override { rig_->clock.set_peer(rig_->emu.get()); }  // as ~ImuPeer
+  SpoofPeer(const SpoofPeer&) = delete;
+  SpoofPeer& operator=(const SpoofPeer&) = delete;
   std::int64_t Pump(std::int64_t now_ns) noexcept override {
     const std::int64_t next = rig_->emu->Pump(now_ns);
     if (!armed_) return next;
