@@ -269,6 +269,9 @@ Ipopt::SmartPtr<Oracle> SolveWithIpopt(const OcpSpec& spec) {
   return nlp;
 }
 
+// Horizon of both oracle problems. The 900 s an ASan+UBSan build once took on the robot case
+// were Ipopt iterating on the optimum below its derivatives' precision (see SolveWithIpopt's
+// tolerances); at those tolerances the 10-node problems are the check in every build.
 constexpr int kN = 10;
 constexpr double kDt = 0.05;
 
