@@ -19,7 +19,9 @@ ExternalProject_Add(aclm_aarch64
 foreach(dir IN LISTS aclm_eigen_only_test_dirs)
   if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/${dir}/CMakeLists.txt)
     add_test(NAME aarch64.${dir}_tests
-             COMMAND ${ACLM_QEMU_AARCH64} -L /usr/aarch64-linux-gnu
+             # LD_LIBRARY_PATH: the cross libc before the host's ld.so.cache (which lists the
+             # multiarch arm64 libc once install-deps.sh --arm64 ran: toolchain/aarch64-linux-gnu.cmake).
+             COMMAND ${ACLM_QEMU_AARCH64} -L /usr/aarch64-linux-gnu -E LD_LIBRARY_PATH=/usr/aarch64-linux-gnu/lib
                      ${aclm_cross_dir}/tests/${dir}/${dir}_tests --gtest_brief=1)
     set_tests_properties(aarch64.${dir}_tests PROPERTIES LABELS aarch64 TIMEOUT 900)
   endif()

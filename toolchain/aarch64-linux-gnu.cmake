@@ -15,4 +15,9 @@ set(CMAKE_FIND_ROOT_PATH_MODE_PROGRAM NEVER)
 set(CMAKE_FIND_ROOT_PATH_MODE_LIBRARY ONLY)
 set(CMAKE_FIND_ROOT_PATH_MODE_INCLUDE BOTH)
 set(CMAKE_FIND_ROOT_PATH_MODE_PACKAGE BOTH)
-set(CMAKE_CROSSCOMPILING_EMULATOR qemu-aarch64-static;-L;/usr/aarch64-linux-gnu)
+# LD_LIBRARY_PATH: the cross libraries before the host's /etc/ld.so.cache, which qemu's -L
+# falls back to. Once Debian's multiarch arm64 libc is installed (install-deps.sh --arm64) that
+# cache lists /usr/lib/aarch64-linux-gnu, the cross loader then loaded the multiarch libc.so.6
+# (2.36-9+deb12u15 under the 2.36-8cross1 loader) and the death tests' fork hung (seen:
+# aarch64.base_tests timed out at 900 s; with this it passes 41/41 in 1.4 s).
+set(CMAKE_CROSSCOMPILING_EMULATOR qemu-aarch64-static;-L;/usr/aarch64-linux-gnu;-E;LD_LIBRARY_PATH=/usr/aarch64-linux-gnu/lib)
