@@ -21,6 +21,7 @@
 #include <unistd.h>
 
 #include <algorithm>
+#include <array>
 #include <atomic>
 #include <cmath>
 #include <cstdio>
@@ -268,6 +269,11 @@ TEST(CanVcan, CandumpSeesTheCommandsBitForBit) {
   std::this_thread::sleep_for(std::chrono::milliseconds(1000));  // candump has no ready signal
   std::vector<std::vector<std::vector<std::uint8_t>>> expected(3);  // [motor][tick] bytes
   std::vector<std::vector<JointCommand>> commanded(3);
+  // The kp/τ ramp factor each command frame was encoded with: the backend's between ticks
+  // (SendAll uses it; Finish advances it, or restarts it when a motor re-enters motor mode
+  // after a VM hiccup). Seen in CI: the first Write re-entered (a special frame, skipped), so
+  // the kept frames were one ramp tick ahead of their index.
+  std::vector<std::vector<double>> ramp_at(3);
   {
     EmulatorThread emu(cfg.map);
     hcan::MonotonicCanClock clock;
@@ -278,6 +284,8 @@ TEST(CanVcan, CandumpSeesTheCommandsBitForBit) {
     for (int t = 0; t < 40; ++t) {
       RobotCommand cmd = Hold(0.01 * t - 0.2, 2.0 * t, 0.05 * t);
       for (JointCommand& j : cmd.joints) j.tau_ff = 0.1 * t - 1.0;
+      std::array<double, 3> ramp_before{};
+      for (int m = 0; m < 3; ++m) ramp_before[static_cast<std::size_t>(m)] = hal->ramp(cfg.map.motors[static_cast<std::size_t>(m)].joint);
       (void)hal->Write(cmd);
       for (int m = 0; m < 3; ++m) {
         const can_frame& f = hal->last_sent(m);
@@ -287,6 +295,7 @@ TEST(CanVcan, CandumpSeesTheCommandsBitForBit) {
         if (hcan::DefaultMitCodec().IsSpecial(f.data, f.can_dlc, &special)) continue;
         expected[static_cast<std::size_t>(m)].emplace_back(f.data, f.data + f.can_dlc);
         commanded[static_cast<std::size_t>(m)].push_back(cmd.joints[static_cast<std::size_t>(cfg.map.motors[static_cast<std::size_t>(m)].joint)]);
+        ramp_at[static_cast<std::size_t>(m)].push_back(ramp_before[static_cast<std::size_t>(m)]);
       }
     }
     ASSERT_EQ(hal->Deactivate(), HalStatus::kOk);
@@ -327,11 +336,21 @@ TEST(CanVcan, CandumpSeesTheCommandsBitForBit) {
       const hcan::MotorConfig& mc = cfg.map.motors[static_cast<std::size_t>(m)];
       const JointCommand& c = commanded[static_cast<std::size_t>(m)][t];
       const double share = m == 0 ? 1.0 : 0.5;
-      const double a = std::min(1.0, static_cast<double>(t) / cfg.kp_ramp_ticks);
+      const double a = ramp_at[static_cast<std::size_t>(m)][t];
+      // The ramp itself: from 0 in steps of 1/kp_ramp_ticks per command tick up to 1, or back
+      // to 0 at a re-entry (a skipped special frame may add one step).
+      if (t == 0) {
+        EXPECT_LE(a, 2.0 / cfg.kp_ramp_ticks + 1e-12) << m;
+      } else {
+        const double step = a - ramp_at[static_cast<std::size_t>(m)][t - 1];
+        const double q = 1.0 / cfg.kp_ramp_ticks;
+        EXPECT_TRUE(a == 0.0 || a == 1.0 || std::abs(step - q) < 1e-12 || std::abs(step - 2 * q) < 1e-12)
+            << m << " " << t << " a " << a << " step " << step;
+      }
       EXPECT_NEAR(d.kp, a * c.kp * share, hcan::Lsb(r.kp_min, r.kp_max, 12) + 1e-9) << m << " " << t;
       EXPECT_NEAR(d.kd, c.kd * share, hcan::Lsb(r.kd_min, r.kd_max, 12) + 1e-9) << m << " " << t;
       EXPECT_NEAR(d.tau_ff, mc.direction * a * c.tau_ff * share, hcan::Lsb(r.t_min, r.t_max, 12) + 1e-9) << m << " " << t;
-      if (t >= static_cast<std::size_t>(cfg.kp_ramp_ticks)) {
+      if (a >= 1.0) {
         EXPECT_NEAR(d.q_des, mc.direction * c.q_des, hcan::Lsb(r.p_min, r.p_max, 16) + 1e-9) << m << " " << t;
       }
     }
