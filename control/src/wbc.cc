@@ -156,7 +156,7 @@ bool Wbc::BuildProblem(const WbcReference& ref) noexcept {
     pb.u(r + i) = m;
   }
 
-  // ---- level 2: base pose, swing feet, hand pose, gripper --------------------------------
+  // ---- level 2: base pose, swing feet, hand pose, joint limits, gripper -------------------
   if (!pb.BeginLevel()) return false;
   const Eigen::Matrix3d R_des = YawPitchRollToRotation(ref.ypr);
   const Eigen::Vector3d off_W = R_des * k.com_offset_B;
@@ -195,6 +195,25 @@ bool Wbc::BuildProblem(const WbcReference& ref) noexcept {
                          s.kd_hand * (ref.v_hand - k.v_hand.head<3>()) - k.Jdv_hand.head<3>();
     pb.b.segment<3>(r + 3) = s.kp_hand * e_hand_r + s.kd_hand * (ref.w_hand - k.v_hand.tail<3>()) -
                              k.Jdv_hand.tail<3>();
+  }
+  // Joint position limits of the legs and the arm (the gripper closes onto its stop by
+  // design), as acceleration bounds in the tasks' level: q + q̇ T + ½ q̈ T² stays in
+  // [q_min, q_max] over the horizon T where the tasks allow it. Before them only the IK's
+  // clamped targets stood between a joint and its range, and a hand task's feedforward
+  // torque pushed past it. In level 1 (above the tasks) they tipped the trunk over in the
+  // narrow turn: docs/wbc.md "Joint limits".
+  {
+    constexpr int kLimited = hal::kLegJoints + hal::kArmJoints;
+    if ((r = pb.AddIneqRows(kLimited)) < 0) return false;
+    const double T = s.joint_limit_horizon;
+    const double g = 2.0 / (T * T);
+    for (int j = 0; j < kLimited; ++j) {
+      const std::size_t ji = static_cast<std::size_t>(j);
+      const double q_next = qpos_(7 + j) + qvel_(kLegDof0 + j) * T;
+      pb.C(r + j, kLegDof0 + j) = 1.0;
+      pb.l(r + j) = g * (lim.q_min[ji] - q_next);
+      pb.u(r + j) = g * (lim.q_max[ji] - q_next);
+    }
   }
   if ((r = pb.AddEqRows(1)) < 0) return false;
   pb.A(r, kGripperDof) = 1.0;

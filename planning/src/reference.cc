@@ -225,19 +225,25 @@ void FillRobotContexts(const TeamGeometry& team, int i, const GaitSchedule& gait
       const auto uj = static_cast<std::size_t>(j);
       c.region[uj] = -1;
       const SwingPhase sw = gait.SnappedSwingAt(j, t, dt, t0);
-      // Foothold of the current (stance) or next (swing) contact: the reference foot at that
-      // contact's touch-down time — one time per stance phase. (The reference foot at the
-      // node's own time slides forward with the reference CoM through a stance; at a gap its
-      // nearest region flipped mid-stance and the barriers of both sides pulled the one
-      // foothold into the gap: docs/terrain-physics.md.) A contact that began before t0 is
-      // where the foot was measured.
+      // Foothold of the current (stance) or next (swing) contact: one point per stance
+      // phase. (The reference foot at the node's own time slides forward with the reference
+      // CoM through a stance; at a gap its nearest region flipped mid-stance and the barriers
+      // of both sides pulled the one foothold into the gap: docs/terrain-physics.md.) A
+      // contact that began before t0 is where the foot was measured.
       const double t_td = sw.swing ? sw.touchdown : gait.SnappedStanceTouchdown(j, t, dt, t0);
       Vec2 foothold;
       if (!sw.swing && x_now != nullptr && t_td <= t0 + 1e-9) {
         foothold = x_now->segment<2>(RobotDims::kP + 3 * j);
       } else {
         RobotState xr_td;
-        RobotReferenceAt(team, i, ref, terrain, t_td, &xr_td);
+        // The reference foot at the middle of that stance (trot: stance = cycle − swing),
+        // not at its touch-down: the foot stands still while the reference slides on with
+        // the CoM, so the stance's cost is least there, and the foot box's stroke is spent
+        // half ahead of the hip and half behind it. From the touch-down point the region
+        // choice and the foot box held the feet behind a gap's near edge and the team
+        // behind its reference (docs/terrain-physics.md, cause 14).
+        const double t_mid = gp.type == GaitType::kTrot ? t_td + 0.5 * (gp.cycle - gp.swing_duration) : t_td;
+        RobotReferenceAt(team, i, ref, terrain, t_mid, &xr_td);
         foothold = xr_td.segment<2>(RobotDims::kP + 3 * j);
       }
       double z_td = terrain.Height(foothold.x(), foothold.y());

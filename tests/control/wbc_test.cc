@@ -124,6 +124,34 @@ TEST(Wbc, InfeasibleWrenchGivesSlacksNotFailure) {
   EXPECT_GT(s.wbc->diagnostics().torque_clamped, 0);
 }
 
+// A joint moving into its range's end is braked by the joint-limit rows of level 2 so that
+// q + q̇ T + ½ q̈ T² stays inside, here the wrist yaw (arm_5) at 0.02 rad from its upper
+// bound moving towards it at 0.5 rad/s with no task that asks it to stop (the hand task off:
+// level 3 alone would keep q̈ ≈ 0 and the joint would run past the bound in 40 ms).
+TEST(Wbc, JointLimitRowsBrakeAJointRunningIntoItsBound) {
+  Scene s = MakeStanding();
+  constexpr int kJoint = hal::kLegJoints + 4;  // arm_5
+  const double q_max = s.wbc->model().limits().q_max[kJoint];
+  s.joints.joints[kJoint].q = q_max - 0.02;
+  s.joints.joints[kJoint].dq = 0.5;
+  s.ref.hand_pose_task = false;
+  ASSERT_EQ(s.wbc->Step(s.joints, s.base, s.ref, &s.cmd), WbcStatus::kOk);
+  const double T = s.wbc->settings().joint_limit_horizon;
+  const double qdd_bound = 2.0 / (T * T) * (0.02 - 0.5 * T);  // < 0: it must brake
+  ASSERT_LT(qdd_bound, 0.0);
+  EXPECT_LE(s.wbc->qdd()(6 + kJoint), qdd_bound + 1e-6);
+  EXPECT_LE(s.wbc->diagnostics().eom_residual, 1e-8);
+  // Every other joint at rest inside its range stays unbraked by its rows: the rows are
+  // inactive away from the bounds.
+  for (int j = 0; j < hal::kLegJoints + hal::kArmJoints; ++j) {
+    if (j == kJoint) continue;
+    const auto ji = static_cast<std::size_t>(j);
+    const double q = s.joints.joints[ji].q;
+    EXPECT_LE(s.wbc->qdd()(6 + j), 2.0 / (T * T) * (s.wbc->model().limits().q_max[ji] - q) + 1e-6) << j;
+    EXPECT_GE(s.wbc->qdd()(6 + j), 2.0 / (T * T) * (s.wbc->model().limits().q_min[ji] - q) - 1e-6) << j;
+  }
+}
+
 TEST(Wbc, CycleDoesNotAllocate) {
   Scene s = MakeStanding();
   s.ref.stance = {false, true, true, false};

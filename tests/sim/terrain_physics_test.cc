@@ -1,7 +1,7 @@
 // The team carries its payload over the paper's terrains in MuJoCo (issue: terrains in
 // physics): short lockstep runs of `aclm run` (distributed MPC, WBC, estimator in the loop,
 // the documented sensor noise) on the gap, the slope, the steps with four robots and the
-// annular platform. Each asserts that no robot faults or is damped, that the payload makes
+// annular platform and the narrow turn. Each asserts that no robot faults or is damped, that the payload makes
 // progress along its reference at the planned speed, the payload tracking error against the
 // plan, the joint-limit margin, and zero WBC fallbacks. Each run is sized to stay under two
 // minutes on the 2-core CI machine; the whole scenarios run in `aclm experiment terrains`.
@@ -26,6 +26,7 @@ struct TerrainCase {
   const char* scenario;
   double duration;      // s of run time
   double min_progress;  // m the payload must have moved from its start by then (chord)
+  int seed = 1;
 };
 
 // Bounds: the issue's payload tracking targets against the plan, 0.03 m and 2° (the whole
@@ -46,7 +47,7 @@ void RunCase(const TerrainCase& c) {
   o.telemetry = false;
   o.quiet = true;
   o.noise = 1.0;  // the documented sensor noise (docs/simulation.md)
-  o.seed = 1;
+  o.seed = c.seed;
   RunResult r;
   const int rc = RunTeam(o, &r);
   ASSERT_EQ(rc, kExitOk) << c.scenario;
@@ -94,6 +95,11 @@ TEST(TerrainPhysics, TwoRobotsClimbTheSlope) { RunCase({"two-robots-slope-box", 
 // degenerate vertex until the ratio test skipped rows the QR had found dependent,
 // docs/wbc.md "HQP degeneracy").
 TEST(TerrainPhysics, FourRobotsClimbTheSteps) { RunCase({"four-robots-steps-stretcher", 12.0, 2.2}); }
+// Two robots and the box through the 90° turn (paper scenario C), to the goal (5.19 m chord
+// from the start, reached at 25.5 s). Seed 3 was the worst: robot 0's wrist yaw (arm_5) went
+// 0.091 rad past its range until the WBC held the joint limits in its task level
+// (docs/wbc.md "Joint limits").
+TEST(TerrainPhysics, TwoRobotsTakeTheNarrowTurn) { RunCase({"two-robots-narrow-turn-box", 26.0, 5.0, 3}); }
 // Three robots and the table over the gap and up the slope (paper scenario F).
 TEST(TerrainPhysics, ThreeRobotsCrossTheGapAndClimbTheSlope) { RunCase({"three-robots-gap-slope-table", 12.0, 2.2}); }
 

@@ -188,6 +188,8 @@ std::vector<TuningKey> MakeKeys() {
                   [](S& s) { return &s.tuning.wbc.ik_damping; }));
   k.push_back(Num(w, "ik_posture_weight", 0, 1.0, "", "arm posture weight in the arm IK",
                   [](S& s) { return &s.tuning.wbc.ik_posture_weight; }));
+  k.push_back(Num(w, "joint_limit_horizon", 0.01, 1.0, "s", "horizon of the joint position limits' acceleration bounds",
+                  [](S& s) { return &s.tuning.wbc.joint_limit_horizon; }));
   k.push_back(Num(w, "residual_tolerance", 1e-15, 1e-2, "", "relative equation-of-motion residual accepted",
                   [](S& s) { return &s.tuning.wbc.residual_tolerance; }));
   // [wbc.hqp]: control::HqpSettings of the WBC's solver.

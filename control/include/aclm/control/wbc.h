@@ -82,6 +82,9 @@ struct WbcSettings {
   // directions to ±1.35 rad, past arm_5's limit, with the hand on its target the whole time
   // (docs/wbc.md "Arm posture").
   double ik_posture_weight = 1e-3;
+  // Horizon of the joint position limits' acceleration bounds (level 1): a joint moving
+  // at q̇ towards a bound starts braking T q̇ before it (docs/wbc.md "Joint limits").
+  double joint_limit_horizon = 0.1;  // s
   double residual_tolerance = 1e-8;  // relative EoM residual
   // HQP settings; the iteration cap is raised to 300 for the WBC (a cold, infeasible wrench
   // request adds its saturated torque rows one by one; warm-started cycles need ≈ 10–30).
