@@ -38,16 +38,16 @@ void KinematicSim::StepOnce(double h) {
   PayloadInput<kMaxRobots> u0 = PayloadInput<kMaxRobots>::Zero();  // unused handles carry nothing
   for (int i = 0; i < team_.robots; ++i) {
     const auto ui = static_cast<std::size_t>(i);
-    RobotState& x = x_[ui];
+    RobotOcpState& x = x_[ui];
     // The node context of [t, t + h): contact mode and the swing profile's sample.
     FillRobotContexts(team_, i, gait_, *terrain_, ref_, st_.perceptive, t_, h, 0, &x0_, scratch_.data());
     const RobotNodeContext& c = scratch_[0];
     mode_[ui] = c.mode;
-    RobotInput u = held_[ui];
+    RobotOcpInput u = held_[ui];
     ApplyRobotElimination(c.mode, c.swing, gait_.params().swing_feedback_kz, x, &u);
     applied_[ui] = u;
     const Vec3 p_h = HandlePosition(pp, x0_, i);
-    const RobotState dx = RobotFlow(team_.robot, x, u, p_h);
+    const RobotOcpState dx = RobotFlow(team_.robot, x, u, p_h);
     // The same wrench, opposite, on the payload at its handle.
     u0.segment<6>(6 * i) = -u.segment<6>(D::kFh);
     x += h * dx;

@@ -169,7 +169,7 @@ void PayloadReferenceAt(const TeamGeometry& team, const WaypointReference& ref, 
 }
 
 void RobotReferenceAt(const TeamGeometry& team, int i, const WaypointReference& ref, const Terrain& terrain, double t,
-                      RobotState* x_ref) {
+                      RobotOcpState* x_ref) {
   PayloadPose pose;
   Vec3 vel;
   double yaw_rate;
@@ -194,7 +194,7 @@ void RobotReferenceAt(const TeamGeometry& team, int i, const WaypointReference& 
   }
 }
 
-void RobotGravityInput(const TeamGeometry& team, ContactMode mode, RobotInput* u_ref) {
+void RobotGravityInput(const TeamGeometry& team, ContactMode mode, RobotOcpInput* u_ref) {
   u_ref->setZero();
   const double share = team.payload.mass * kGravity / team.robots;
   const int n = StanceCount(mode);
@@ -206,7 +206,7 @@ void RobotGravityInput(const TeamGeometry& team, ContactMode mode, RobotInput* u
 
 void FillRobotContexts(const TeamGeometry& team, int i, const GaitSchedule& gait, const Terrain& terrain,
                        const WaypointReference& ref, bool perceptive, double t0, double dt, int n,
-                       const PayloadState* payload_x, RobotNodeContext* ctx, const RobotState* x_now) {
+                       const PayloadState* payload_x, RobotNodeContext* ctx, const RobotOcpState* x_now) {
   const GaitParams& gp = gait.params();
   for (int k = 0; k <= n; ++k) {
     RobotNodeContext& c = ctx[k];
@@ -235,7 +235,7 @@ void FillRobotContexts(const TeamGeometry& team, int i, const GaitSchedule& gait
       if (!sw.swing && x_now != nullptr && t_td <= t0 + 1e-9) {
         foothold = x_now->segment<2>(RobotDims::kP + 3 * j);
       } else {
-        RobotState xr_td;
+        RobotOcpState xr_td;
         // The reference foot at the middle of that stance (trot: stance = cycle − swing),
         // not at its touch-down: the foot stands still while the reference slides on with
         // the CoM, so the stance's cost is least there, and the foot box's stroke is spent
@@ -259,7 +259,7 @@ void FillRobotContexts(const TeamGeometry& team, int i, const GaitSchedule& gait
         }
       }
       if (sw.swing) {
-        RobotState xr_lo;
+        RobotOcpState xr_lo;
         RobotReferenceAt(team, i, ref, terrain, sw.liftoff, &xr_lo);
         const Vec2 lo = xr_lo.segment<2>(RobotDims::kP + 3 * j);
         SwingProfile prof;

@@ -25,8 +25,8 @@ void BuildRobotInputMap(ContactMode mode, InputMap* map) {
   map->n_free = n;
 }
 
-RobotState RobotFlow(const RobotParams& p, const RobotState& x, const RobotInput& u, const Vec3& p_h) {
-  RobotState dx;
+RobotOcpState RobotFlow(const RobotParams& p, const RobotOcpState& x, const RobotOcpInput& u, const Vec3& p_h) {
+  RobotOcpState dx;
   const Vec3 r = x.segment<3>(D::kR);
   Vec3 f_sum = u.segment<3>(D::kFh);
   Vec3 torque = (p_h - r).cross(u.segment<3>(D::kFh)) + u.segment<3>(D::kTauh);
@@ -45,8 +45,8 @@ RobotState RobotFlow(const RobotParams& p, const RobotState& x, const RobotInput
   return dx;
 }
 
-void ApplyRobotElimination(ContactMode mode, const SwingRef& swing, double kz, const RobotState& x_k,
-                           RobotInput* u) {
+void ApplyRobotElimination(ContactMode mode, const SwingRef& swing, double kz, const RobotOcpState& x_k,
+                           RobotOcpInput* u) {
   for (int j = 0; j < kFeet; ++j) {
     const auto uj = static_cast<std::size_t>(j);
     if (InStance(mode, j)) {
@@ -58,13 +58,13 @@ void ApplyRobotElimination(ContactMode mode, const SwingRef& swing, double kz, c
   }
 }
 
-RobotState RobotDefect(const RobotParams& p, double dt, const RobotState& x_k, const RobotInput& u_k,
-                       const RobotState& x_k1, const Vec3& p_h_k1) {
+RobotOcpState RobotDefect(const RobotParams& p, double dt, const RobotOcpState& x_k, const RobotOcpInput& u_k,
+                       const RobotOcpState& x_k1, const Vec3& p_h_k1) {
   return x_k1 - x_k - dt * RobotFlow(p, x_k1, u_k, p_h_k1);
 }
 
 double LinearizeRobotStep(const RobotParams& p, double dt, double kz, ContactMode mode, const InputMap& map,
-                          const RobotState& x_k, const RobotInput& u_k, const RobotState& x_k1, const Vec3& p_h_k1,
+                          const RobotOcpState& x_k, const RobotOcpInput& u_k, const RobotOcpState& x_k1, const Vec3& p_h_k1,
                           Eigen::Matrix<double, 24, 24>* A_out, Eigen::Matrix<double, 24, 18>* B_out,
                           Eigen::Matrix<double, 24, 1>* b_out) {
   const Vec3 r = x_k1.segment<3>(D::kR);
@@ -86,13 +86,13 @@ double LinearizeRobotStep(const RobotParams& p, double dt, double kz, ContactMod
     l_r += sf;
     l_p[static_cast<std::size_t>(j)] = -sf;
   }
-  RobotState flow;
+  RobotOcpState flow;
   flow.segment<3>(D::kR) = x_k1.segment<3>(D::kV);
   flow.segment<3>(D::kV) = f_sum / p.mass + Vec3(0, 0, -kGravity);
   flow.segment<3>(D::kTheta) = theta_dot;
   flow.segment<3>(D::kL) = torque;
   flow.segment<12>(D::kP) = u_k.segment<12>(D::kPdot);
-  const RobotState d = x_k1 - x_k - dt * flow;
+  const RobotOcpState d = x_k1 - x_k - dt * flow;
 
   // N = (I − dt T_θ)⁻¹ and dt N T_l.
   const Mat3 n_inv = (Mat3::Identity() - dt * t_theta).inverse();

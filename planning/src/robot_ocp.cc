@@ -108,7 +108,7 @@ void Cone(Sink& sink, int u_index, const Vec3& f, const Vec3& n, double friction
 }  // namespace
 
 template <class Sink>
-void RobotBarrierTerms(const RobotOcpModel& m, const RobotNodeContext& c, const RobotState& x, const RobotInput& u,
+void RobotBarrierTerms(const RobotOcpModel& m, const RobotNodeContext& c, const RobotOcpState& x, const RobotOcpInput& u,
                        Sink& sink) {
   const ConstraintParams& cp = m.constraints;
   const Vec3 r = x.segment<3>(D::kR);
@@ -219,10 +219,10 @@ void RobotBarrierTerms(const RobotOcpModel& m, const RobotNodeContext& c, const 
   }
 }
 
-template void RobotBarrierTerms<ValueSink>(const RobotOcpModel&, const RobotNodeContext&, const RobotState&,
-                                           const RobotInput&, ValueSink&);
-template void RobotBarrierTerms<MarginSink>(const RobotOcpModel&, const RobotNodeContext&, const RobotState&,
-                                            const RobotInput&, MarginSink&);
+template void RobotBarrierTerms<ValueSink>(const RobotOcpModel&, const RobotNodeContext&, const RobotOcpState&,
+                                           const RobotOcpInput&, ValueSink&);
+template void RobotBarrierTerms<MarginSink>(const RobotOcpModel&, const RobotNodeContext&, const RobotOcpState&,
+                                            const RobotOcpInput&, MarginSink&);
 
 double RobotProblem::StageCost(int k, const State& x_k, const Input& u_k) const {
   const RobotNodeContext& c = c_[k];

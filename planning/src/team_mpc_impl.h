@@ -99,8 +99,8 @@ class TeamMpc final : public TeamPlanner {
   Wrench PayloadWrench(int i, int k) const noexcept override {
     return s_->PayloadU(k).template segment<6>(6 * i);
   }
-  const RobotState& RobotX(int i, int k) const noexcept override { return s_->RobotX(i, k); }
-  const RobotInput& RobotU(int i, int k) const noexcept override { return s_->RobotU(i, k); }
+  const RobotOcpState& RobotX(int i, int k) const noexcept override { return s_->RobotX(i, k); }
+  const RobotOcpInput& RobotU(int i, int k) const noexcept override { return s_->RobotU(i, k); }
   ContactMode RobotMode(int i, int k) const noexcept override { return s_->robots[Uz(i)].ctx[Uz(k)].mode; }
   const RobotNodeContext& RobotContext(int i, int k) const noexcept override {
     return s_->robots[Uz(i)].ctx[Uz(k)];

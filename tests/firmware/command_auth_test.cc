@@ -248,16 +248,16 @@ TEST_F(CommandAuthTest, SenderCounterGrowsAcrossRuns) {
 // --hal can refuses unsigned movement commands unless --insecure-commands, which is printed
 // loudly; the simulated HAL accepts them.
 TEST(CommandPolicy, CanRequiresSignedCommandsUnlessInsecure) {
-  CommandSettings cs;
+  CommandConfig cs;
   cs.key_file = "/k";
   cs.window_s = 3.0;
-  TelemetryConfig tc;
+  TelemetryServiceOptions tc;
   ::testing::internal::CaptureStderr();
   ApplyCommandPolicy(cs, /*hal_can=*/true, /*insecure_commands=*/false, &tc);
   EXPECT_EQ(::testing::internal::GetCapturedStderr(), "");
   EXPECT_TRUE(tc.require_signed);
-  EXPECT_EQ(tc.key_file, "/k");
-  EXPECT_DOUBLE_EQ(tc.auth.window_s, 3.0);
+  EXPECT_EQ(tc.commands.key_file, "/k");
+  EXPECT_DOUBLE_EQ(tc.commands.window_s, 3.0);
   ::testing::internal::CaptureStderr();
   ApplyCommandPolicy(cs, true, true, &tc);
   const std::string loud = ::testing::internal::GetCapturedStderr();
@@ -267,7 +267,7 @@ TEST(CommandPolicy, CanRequiresSignedCommandsUnlessInsecure) {
   ApplyCommandPolicy(cs, false, false, &tc);
   EXPECT_FALSE(tc.require_signed);
   ::testing::internal::CaptureStderr();
-  ApplyCommandPolicy(CommandSettings{}, true, false, &tc);
+  ApplyCommandPolicy(CommandConfig{}, true, false, &tc);
   const std::string note = ::testing::internal::GetCapturedStderr();
   EXPECT_TRUE(tc.require_signed);
   EXPECT_NE(note.find("only a stop is accepted"), std::string::npos) << note;

@@ -71,7 +71,7 @@ TEST(PlannerSetup, SceneCarriesTheScenarioIntoThePlanner) {
   EXPECT_DOUBLE_EQ(p.setup.team.formation.robot_yaw_P[2], s.scenario.formation[2][3]);
   EXPECT_DOUBLE_EQ(p.setup.team.payload.handle_B[1].x(), s.payload.handles[1].offset[0]);
   EXPECT_NEAR(p.setup.team.payload.com_height, s.scenario.start_position[2], 1e-12);
-  EXPECT_EQ(p.setup.admm.max_iterations, s.scenario.mpc.admm_iterations);
+  EXPECT_EQ(p.setup.admm.max_iterations, s.scenario.mpc.admm.max_iterations);
   EXPECT_NEAR(p.mpc_period, 1.0 / s.scenario.mpc.rate_hz, 1e-12);
   EXPECT_NEAR(p.goal.position.x(), s.scenario.waypoints.back().position[0], 1e-12);
   // `speed_ramp` reaches the reference: the goal is reached ramp seconds later.

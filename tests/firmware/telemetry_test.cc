@@ -71,9 +71,9 @@ class TelemetryTest : public ::testing::Test {
     transitions_ = std::make_unique<LcmSubscription<aclmlcm::lcmt_mode_transition>>(*rx_, kChannelTransition,
                                                                                     &Inbox::OnTransition, &inbox_);
     acks_ = std::make_unique<LcmSubscription<aclmlcm::lcmt_command_ack>>(*rx_, kChannelAck, &Inbox::OnAck, &inbox_);
-    config_.lcm_url = TestUrl();
+    config_.telemetry.lcm_url = TestUrl();
     config_.robots = 2;
-    config_.rate_hz = 200;
+    config_.telemetry.rate_hz = 200;
     slots_ = std::make_unique<TelemetrySlots>();
   }
   void Drain(int rounds) {
@@ -85,7 +85,7 @@ class TelemetryTest : public ::testing::Test {
   std::unique_ptr<LcmSubscription<aclmlcm::lcmt_robot_state>> states_;
   std::unique_ptr<LcmSubscription<aclmlcm::lcmt_mode_transition>> transitions_;
   std::unique_ptr<LcmSubscription<aclmlcm::lcmt_command_ack>> acks_;
-  TelemetryConfig config_;
+  TelemetryServiceOptions config_;
   std::unique_ptr<TelemetrySlots> slots_;
 };
 
@@ -156,8 +156,8 @@ TEST_F(TelemetryTest, CommandsAreValidatedAndAnswered) {
 
 TEST(Telemetry, BadUrlIsAClearError) {
   TelemetrySlots slots;
-  TelemetryConfig config;
-  config.lcm_url = "nope://";
+  TelemetryServiceOptions config;
+  config.telemetry.lcm_url = "nope://";
   TelemetryService service(config, &slots);
   std::string error;
   EXPECT_FALSE(service.Start(&error));
@@ -323,7 +323,7 @@ TEST_F(TelemetryTest, SignedCommandsAreVerifiedAndAStopNeedsNoKey) {
   ASSERT_TRUE(LoadCommandKey(key_file, &key, &error)) << error;
   CommandKey wrong = key;
   wrong.bytes[0] ^= 0x80;
-  config_.key_file = key_file;
+  config_.commands.key_file = key_file;
   config_.require_signed = true;
   config_.limits.min_interval = 0.0;  // the rate limit is not what this test is about
   TelemetryService service(config_, slots_.get());
@@ -413,9 +413,9 @@ TEST(Telemetry, KeyFileReadableByOthersIsAStartError) {
   ASSERT_TRUE(CreateCommandKey(key_file, &error)) << error;
   ASSERT_EQ(::chmod(key_file.c_str(), 0644), 0);
   TelemetrySlots slots;
-  TelemetryConfig config;
-  config.lcm_url = "memq://";
-  config.key_file = key_file;
+  TelemetryServiceOptions config;
+  config.telemetry.lcm_url = "memq://";
+  config.commands.key_file = key_file;
   TelemetryService service(config, &slots);
   EXPECT_FALSE(service.Start(&error));
   EXPECT_NE(error.find("0644"), std::string::npos) << error;

@@ -84,7 +84,7 @@ TEST(Tuning, DefaultsAreTheCompiledStructs) {
   EXPECT_EQ(s.tuning.wbc.hqp.max_iterations, wbc.hqp.max_iterations);
   EXPECT_EQ(s.tuning.constraints.friction.delta, cp.friction.delta);
   EXPECT_EQ(s.gait.swing_feedback_kz, planning::GaitParams{}.swing_feedback_kz);
-  EXPECT_EQ(s.gait.swing, planning::GaitParams{}.swing_duration);
+  EXPECT_EQ(s.gait.swing_duration, planning::GaitParams{}.swing_duration);
 }
 
 // Every key has its own field: two keys writing one field would make one of them a no-op.
@@ -197,7 +197,7 @@ TEST(Tuning, WrittenScenarioReadsBackToTheSameText) {
   EXPECT_EQ(back.tuning.payload_weights.q_theta.y(), 2500.5);
   EXPECT_EQ(back.tuning.wbc.kp_leg, 42.5);
   EXPECT_FALSE(back.tuning.wbc.hqp.warm_start);
-  EXPECT_EQ(back.gait.type, "stand");
+  EXPECT_EQ(back.gait.type, planning::GaitType::kStand);
   EXPECT_EQ(back.gait.swing_feedback_kz, 15.0);
   EXPECT_NE(first.find("[weights.payload]\n"), std::string::npos) << first;
   EXPECT_NE(first.find("q_theta = [300.0, 2500.5, 2999.0]\n"), std::string::npos) << first;

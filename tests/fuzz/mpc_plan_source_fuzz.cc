@@ -51,7 +51,7 @@ World& TheWorld() {
     planning::PayloadState x0;
     planning::PayloadReferenceAt(st.team, st.reference, *st.terrain, 0.0, &x0);
     for (int i = 0; i < 2; ++i) {
-      planning::RobotState x;
+      planning::RobotOcpState x;
       planning::RobotReferenceAt(st.team, i, st.reference, *st.terrain, 0.0, &x);
       ObservedRobot& r = obs.robot[static_cast<std::size_t>(i)];
       const planning::Vec3 hand = planning::HandlePosition(st.team.payload, x0, i);

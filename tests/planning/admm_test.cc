@@ -87,7 +87,7 @@ TEST(Admm, WarmStartShiftIsExactForMultiplesOfDt) {
   TeamFixture f(1.0);
   auto t = MakeFlatTeam<2, 10>(&f.terrain, f.ref, f.gp, 0.05);
   for (int k = 0; k < 10; ++k) t->robots[1].w[static_cast<std::size_t>(k)].setConstant(k);
-  const RobotState x5 = t->robots[0].sqp.x[5];
+  const RobotOcpState x5 = t->robots[0].sqp.x[5];
   t->ShiftWarmStart(3 * 0.05);
   EXPECT_EQ(t->robots[0].sqp.x[2], x5);
   EXPECT_EQ(t->robots[1].w[0](0), 3.0);

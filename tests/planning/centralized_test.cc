@@ -44,8 +44,8 @@ Eigen::VectorXd StackedResidual(const CentralTeam<R, N>& t, const Eigen::VectorX
   g.head<12>() = y0 - xk.head<12>() - dt * PayloadFlow<R>(t.payload_model.payload, y0, ub);
   for (int i = 0; i < R; ++i) {
     const auto& m = t.robots[static_cast<std::size_t>(i)].model;
-    const RobotState yi = y.segment<24>(D::RobotRow(i));
-    const RobotInput ui = u.segment<30>(D::RobotInputRow(i));
+    const RobotOcpState yi = y.segment<24>(D::RobotRow(i));
+    const RobotOcpInput ui = u.segment<30>(D::RobotInputRow(i));
     const Vec3 ph = HandlePosition(t.payload_model.payload, y0, i);
     g.segment<24>(D::RobotRow(i)) = yi - xk.segment<24>(D::RobotRow(i)) - m.dt * RobotFlow(m.robot, yi, ui, ph);
   }

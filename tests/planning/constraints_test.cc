@@ -10,22 +10,22 @@ using testing::RobotSetup;
 
 // Gradient of the stage merit (cost + every barrier + AL) in reduced coordinates [x; u_free]
 // against central differences of its value; the eliminated swing ṗ_z follows x.
-void CheckRobotGradient(RobotSetup<10>& s, int k, const RobotState& x, const RobotInput& u_in) {
+void CheckRobotGradient(RobotSetup<10>& s, int k, const RobotOcpState& x, const RobotOcpInput& u_in) {
   const RobotProblem prob = s.problem();
-  RobotInput u = u_in;
+  RobotOcpInput u = u_in;
   prob.Project(k, x, &u);
   LqStage<24, 18> lq;
   double defect;
   const double merit = prob.LinearizeStage(k, x, u, s.sqp->x[static_cast<std::size_t>(k + 1)], &lq, &defect);
-  auto value = [&](const RobotState& xx, const RobotInput& uu) {
-    RobotInput v = uu;
+  auto value = [&](const RobotOcpState& xx, const RobotOcpInput& uu) {
+    RobotOcpInput v = uu;
     prob.Project(k, xx, &v);
     return prob.StageCost(k, xx, v) + prob.BarrierSum(k, xx, v);
   };
   EXPECT_NEAR(merit, value(x, u), 1e-9 * std::abs(merit) + 1e-12);
   const double e = 1e-6;
   for (int i = 0; i < 24; ++i) {
-    RobotState a = x, b = x;
+    RobotOcpState a = x, b = x;
     a(i) += e;
     b(i) -= e;
     const double fd = (value(a, u) - value(b, u)) / (2 * e);
@@ -33,7 +33,7 @@ void CheckRobotGradient(RobotSetup<10>& s, int k, const RobotState& x, const Rob
   }
   const InputMap& map = prob.context(k).map;
   for (int c = 0; c < map.n_free; ++c) {
-    RobotInput a = u, b = u;
+    RobotOcpInput a = u, b = u;
     a(map.full_of_free[static_cast<std::size_t>(c)]) += e;
     b(map.full_of_free[static_cast<std::size_t>(c)]) -= e;
     const double fd = (value(x, a) - value(x, b)) / (2 * e);
@@ -54,12 +54,12 @@ TEST(Constraints, RobotStageGradientsMatchFiniteDifferences) {
     c.al_target << 0.5, 0.0, -14.0, 0.0, 0.1, 0.0;
   }
   for (int k : {0, 3, 7}) {
-    RobotState x = s.sqp->x[static_cast<std::size_t>(k)];
+    RobotOcpState x = s.sqp->x[static_cast<std::size_t>(k)];
     x.segment<3>(0) += Vec3(0.03, -0.02, 0.01);
     x.segment<3>(6) += Vec3(0.05, 0.04, -0.03);
     x.segment<3>(3) += Vec3(0.1, 0.05, 0.0);
     x(12) += 0.04;
-    RobotInput u = s.sqp->u[static_cast<std::size_t>(k)];
+    RobotOcpInput u = s.sqp->u[static_cast<std::size_t>(k)];
     for (int j = 0; j < 4; ++j) u.segment<3>(3 * j) += Vec3(20.0 * (j - 1.5), -10.0 + j, 5.0);
     u.segment<3>(24) += Vec3(2.0, -1.0, 3.0);
     u.segment<3>(27) += Vec3(0.5, -0.4, 0.004);

@@ -285,22 +285,22 @@ TEST(IpoptOracle, RobotWithGivenHandleWrenchMatchesSqp) {
   spec.n = kN;
   for (int k = 0; k < kN; ++k) spec.nv.push_back(prob.context(k).map.n_free);
   auto full = [&](int k, const double* x, const double* v) {
-    RobotInput u = s.sqp->u[static_cast<std::size_t>(k)];
+    RobotOcpInput u = s.sqp->u[static_cast<std::size_t>(k)];
     const InputMap& m = prob.context(k).map;
     for (int c = 0; c < m.n_free; ++c) u(m.full_of_free[static_cast<std::size_t>(c)]) = v[c];
-    prob.Project(k, Eigen::Map<const RobotState>(x), &u);
+    prob.Project(k, Eigen::Map<const RobotOcpState>(x), &u);
     return u;
   };
   spec.stage = [&](int k, const double* x, const double* v) {
-    const RobotState xs = Eigen::Map<const RobotState>(x);
-    const RobotInput u = full(k, x, v);
+    const RobotOcpState xs = Eigen::Map<const RobotOcpState>(x);
+    const RobotOcpInput u = full(k, x, v);
     return prob.StageCost(k, xs, u) + prob.BarrierSum(k, xs, u);
   };
-  spec.terminal = [&](const double* x) { return prob.EvalTerminal(Eigen::Map<const RobotState>(x)); };
+  spec.terminal = [&](const double* x) { return prob.EvalTerminal(Eigen::Map<const RobotOcpState>(x)); };
   spec.defect = [&](int k, const double* x, const double* v, const double* x1, double* d) {
-    Eigen::Map<RobotState> out(d);
-    out = RobotDefect(s.model.robot, kDt, Eigen::Map<const RobotState>(x), full(k, x, v),
-                                            Eigen::Map<const RobotState>(x1), prob.context(k + 1).p_handle);
+    Eigen::Map<RobotOcpState> out(d);
+    out = RobotDefect(s.model.robot, kDt, Eigen::Map<const RobotOcpState>(x), full(k, x, v),
+                                            Eigen::Map<const RobotOcpState>(x1), prob.context(k + 1).p_handle);
   };
   spec.x_init.assign(s.x_init.data(), s.x_init.data() + 24);
   for (int k = 0; k <= kN; ++k) spec.start.insert(spec.start.end(), s.sqp->x[k].data(), s.sqp->x[k].data() + 24);

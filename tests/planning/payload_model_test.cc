@@ -62,8 +62,8 @@ TEST(PayloadModel, SplitDynamicsWithCopiesReproduceTheCoupledDynamics) {
   PayloadParams pp;
   RobotParams rp;
   const PayloadState x0 = SamplePayload();
-  RobotState xr[kR];
-  RobotInput ur[kR];
+  RobotOcpState xr[kR];
+  RobotOcpInput ur[kR];
   for (int i = 0; i < kR; ++i) {
     xr[i].setZero();
     xr[i].segment<3>(0) = Vec3(1.5 - 3.0 * i, 0.1, 0.49);
@@ -94,10 +94,10 @@ TEST(PayloadModel, SplitDynamicsWithCopiesReproduceTheCoupledDynamics) {
   Vec3 pdot = pp.mass * (split.segment<3>(3) - Vec3(0, 0, -kGravity));
   Vec3 hdot = split.segment<3>(9) + x0.segment<3>(0).cross(pdot);
   for (int i = 0; i < kR; ++i) {
-    RobotInput u = ur[i];
+    RobotOcpInput u = ur[i];
     u.segment<12>(0).setZero();
     const Vec3 ph = HandlePosition(pp, x0, i);
-    const RobotState dx = RobotFlow(rp, xr[i], u, ph);
+    const RobotOcpState dx = RobotFlow(rp, xr[i], u, ph);
     const Vec3 fi = rp.mass * (dx.segment<3>(3) - Vec3(0, 0, -kGravity));
     pdot += fi;
     hdot += dx.segment<3>(9) + xr[i].segment<3>(0).cross(fi);

@@ -28,8 +28,8 @@ struct Sample {
   ContactMode mode = static_cast<ContactMode>(0b0110);
   InputMap map;
   SwingRef swing;
-  RobotState x0, x1;
-  RobotInput u;
+  RobotOcpState x0, x1;
+  RobotOcpInput u;
   Vec3 ph{1.0, 0.1, 1.1};
   double dt = 0.01, kz = 20.0;
   Sample() {
@@ -50,8 +50,8 @@ struct Sample {
     swing.vz = {0.1, 0.0, 0.0, -0.1};
     ApplyRobotElimination(mode, swing, kz, x0, &u);
   }
-  RobotInput InputFor(const Eigen::Matrix<double, 18, 1>& uf, const RobotState& xk) const {
-    RobotInput v = u;
+  RobotOcpInput InputFor(const Eigen::Matrix<double, 18, 1>& uf, const RobotOcpState& xk) const {
+    RobotOcpInput v = u;
     for (int c = 0; c < map.n_free; ++c) v(map.full_of_free[static_cast<std::size_t>(c)]) = uf(c);
     ApplyRobotElimination(mode, swing, kz, xk, &v);
     return v;
@@ -61,7 +61,7 @@ struct Sample {
     for (int c = 0; c < map.n_free; ++c) f(c) = u(map.full_of_free[static_cast<std::size_t>(c)]);
     return f;
   }
-  RobotState G(const RobotState& a, const Eigen::Matrix<double, 18, 1>& uf, const RobotState& b) const {
+  RobotOcpState G(const RobotOcpState& a, const Eigen::Matrix<double, 18, 1>& uf, const RobotOcpState& b) const {
     return RobotDefect(p, dt, a, InputFor(uf, a), b, ph);
   }
 };
@@ -73,13 +73,13 @@ TEST(RobotModel, BackwardEulerLinearizationMatchesFiniteDifferences) {
   Eigen::Matrix<double, 24, 1> b;
   const double d1 = LinearizeRobotStep(s.p, s.dt, s.kz, s.mode, s.map, s.x0, s.u, s.x1, s.ph, &A, &B, &b);
   const auto uf = s.Free();
-  const RobotState g = s.G(s.x0, uf, s.x1);
+  const RobotOcpState g = s.G(s.x0, uf, s.x1);
   EXPECT_NEAR(d1, g.lpNorm<1>(), 1e-12);
   Eigen::Matrix<double, 24, 24> gx0, gx1;
   Eigen::Matrix<double, 24, 18> gu = Eigen::Matrix<double, 24, 18>::Zero();
   const double e = 1e-6;
   for (int i = 0; i < 24; ++i) {
-    RobotState p = s.x0, m = s.x0;
+    RobotOcpState p = s.x0, m = s.x0;
     p(i) += e;
     m(i) -= e;
     gx0.col(i) = (s.G(p, uf, s.x1) - s.G(m, uf, s.x1)) / (2 * e);

@@ -25,7 +25,7 @@ TEST(Sqp, TrottingRobotWithConstantHandleWrenchConverges) {
   EXPECT_EQ(status, SqpStatus::kConverged) << ToString(status) << ", steps/alphas: " << trace;
   EXPECT_LT(s.sqp->stats.defect, 1e-6);
   // Handle wrench close to its consensus target; feet forces carry the weight.
-  const RobotInput& u0 = s.sqp->u[10];
+  const RobotOcpInput& u0 = s.sqp->u[10];
   EXPECT_NEAR(u0(RobotDims::kFh + 2), -s.team.payload.mass * kGravity / 2, 1.0);
   double fz = 0;
   for (int j = 0; j < 4; ++j) fz += u0(3 * j + 2);

@@ -68,7 +68,7 @@ TEST(KinematicSim, GravitySharingInputHoldsTheTeamLinearly) {
   for (int i = 0; i < 2; ++i) EXPECT_LT(sim.robot(i).segment<3>(RobotDims::kV).norm(), 1e-9) << i;
   // Flip the handle force: the payload now falls at 2 g and each robot is lifted.
   for (int i = 0; i < 2; ++i) {
-    RobotInput u;
+    RobotOcpInput u;
     RobotGravityInput(team, kAllStance, &u);
     u(RobotDims::kFh + 2) = -u(RobotDims::kFh + 2);
     sim.HoldInput(i, u);

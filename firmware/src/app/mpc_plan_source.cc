@@ -10,7 +10,7 @@ namespace {
 
 using planning::PayloadState;
 using planning::RobotDims;
-using planning::RobotState;
+using planning::RobotOcpState;
 
 class MpcPlanSource final : public PlanSource {
  public:
@@ -40,7 +40,7 @@ class MpcPlanSource final : public PlanSource {
     m.t = obs.t;
     for (int i = 0; i < robots_; ++i) {
       const ObservedRobot& r = obs.robot[static_cast<std::size_t>(i)];
-      RobotState& x = m.robot[static_cast<std::size_t>(i)];
+      RobotOcpState& x = m.robot[static_cast<std::size_t>(i)];
       x.setZero();
       for (int a = 0; a < 3; ++a) {
         x(RobotDims::kR + a) = r.p_WCom[static_cast<std::size_t>(a)];
@@ -54,7 +54,7 @@ class MpcPlanSource final : public PlanSource {
       // robot facing −y whose reference yaw is 3π/2 would otherwise be asked to turn a full
       // circle — the annular platform's first plans).
       {
-        RobotState xr;
+        RobotOcpState xr;
         planning::RobotReferenceAt(team, i, ref_now_, *scene_.setup.terrain, obs.t, &xr);
         const double yr = xr(RobotDims::kTheta);
         x(RobotDims::kTheta) = yr + std::remainder(x(RobotDims::kTheta) - yr, 2.0 * M_PI);

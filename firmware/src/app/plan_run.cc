@@ -75,7 +75,7 @@ PlanRunResult RunPlan(const PlannerScene& scene, const PlanRunOptions& o) {
     x0(1) += u(rng);
     x0(6) += u(rng);
     for (int i = 0; i < R; ++i) {
-      planning::RobotState& x = sim.mutable_robot(i);
+      planning::RobotOcpState& x = sim.mutable_robot(i);
       const double dx = u(rng), dy = u(rng);
       x(0) += dx;
       x(1) += dy;
@@ -102,7 +102,7 @@ PlanRunResult RunPlan(const PlannerScene& scene, const PlanRunOptions& o) {
   res.riccati_gflops.reserve(static_cast<std::size_t>(periods));
   if (o.log != nullptr) std::fprintf(o.log, "%s\n", PlanCsvHeader(R).c_str());
   planning::TeamMeasurement m;
-  std::array<planning::RobotInput, planning::kMaxRobots> next{};
+  std::array<planning::RobotOcpInput, planning::kMaxRobots> next{};
   int solve_index = -1;
   double next_progress = 1.0;
   for (int p = 0; p < periods; ++p) {
@@ -144,8 +144,8 @@ PlanRunResult RunPlan(const PlannerScene& scene, const PlanRunOptions& o) {
         PrintPose(f, x0.data(), x0.data() + 6);
         std::fprintf(f, ",%.6f,%.6f,%.6f,%.6f,%.6f,%.6f", x0(3), x0(4), x0(5), x0(9), x0(10), x0(11));
         for (int i = 0; i < R; ++i) {
-          const planning::RobotState& x = sim.robot(i);
-          const planning::RobotInput& u = sim.applied(i);
+          const planning::RobotOcpState& x = sim.robot(i);
+          const planning::RobotOcpInput& u = sim.applied(i);
           PrintPose(f, x.data(), x.data() + RobotDims::kTheta);
           for (int a = 0; a < 6; ++a) std::fprintf(f, ",%.5f", u(RobotDims::kFh + a));
           const planning::TeamPlanner::Wrench wb = planner->PayloadWrench(i, 0);

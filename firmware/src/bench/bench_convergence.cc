@@ -55,8 +55,8 @@ int BenchConvergence(const Options& o) {
                 "3 s track err m");
     for (const Setting& set : kSettings) {
       ResolvedScenario s = base;
-      s.scenario.mpc.admm_iterations = set.admm;
-      s.scenario.mpc.sqp_iterations = set.sqp;
+      s.scenario.mpc.admm.max_iterations = set.admm;
+      s.scenario.mpc.admm.sqp.max_iterations = set.sqp;
       PlannerScene scene = MakePlannerScene(s, aclm::planning::SolverKind::kDistributed);
       const int bins = static_cast<int>(std::ceil(o.duration / kBin - 1e-9));
       std::vector<std::vector<double>> curve(static_cast<std::size_t>(bins));

@@ -108,8 +108,8 @@ void BenchRobot(const Options& o, double dt, const std::string& suffix, BenchRep
   const RobotProblem prob = s->problem();
   SqpSettings st;
   for (int i = 0; i < 3; ++i) (void)s->sqp->Iterate(prob, st);  // a warm iterate
-  auto x0 = std::make_unique<std::array<RobotState, N + 1>>(s->sqp->x);
-  auto u0 = std::make_unique<std::array<RobotInput, N>>(s->sqp->u);
+  auto x0 = std::make_unique<std::array<RobotOcpState, N + 1>>(s->sqp->x);
+  auto u0 = std::make_unique<std::array<RobotOcpInput, N>>(s->sqp->u);
   Samples it(o.repeats), lin(o.repeats), ric(o.repeats), ls(o.repeats);
   for (int r = 0; r < o.repeats; ++r) {
     s->sqp->x = *x0;

@@ -56,8 +56,8 @@ int Plan(const Options& o) {
   try {
     const ConfigSearchPath search = ConfigSearchPath::ForThisProcess(o.config_dirs);
     ResolvedScenario s = o.config_file.empty() ? ResolveScenario(search, o.scenario) : ResolveScenarioFile(search, o.config_file);
-    if (o.admm_iters > 0) s.scenario.mpc.admm_iterations = o.admm_iters;
-    if (o.sqp_iters > 0) s.scenario.mpc.sqp_iterations = o.sqp_iters;
+    if (o.admm_iters > 0) s.scenario.mpc.admm.max_iterations = o.admm_iters;
+    if (o.sqp_iters > 0) s.scenario.mpc.admm.sqp.max_iterations = o.sqp_iters;
     const PlannerScene scene = MakePlannerScene(s, solver);
     PlanRunOptions ro;
     ro.duration = o.duration;

@@ -193,10 +193,11 @@ ScenarioConfig ParseScenario(TomlTable root) {
     s.mpc.horizon = m.Number("horizon", 0.1, 5.0, s.mpc.horizon);
     s.mpc.dt = m.Number("dt", 0.001, 0.1, s.mpc.dt);
     s.mpc.rate_hz = m.Number("rate_hz", 1.0, 500.0, s.mpc.rate_hz);
-    s.mpc.admm_iterations = static_cast<int>(m.Integer("admm_iterations", 1, 100, s.mpc.admm_iterations));
-    s.mpc.sqp_iterations = static_cast<int>(m.Integer("sqp_iterations", 1, 100, s.mpc.sqp_iterations));
-    s.mpc.rho = m.Number("rho", 1e-6, 1e6, s.mpc.rho);
-    s.mpc.tolerance = m.Number("tolerance", 1e-9, 1.0, s.mpc.tolerance);
+    planning::AdmmSettings& admm = s.mpc.admm;
+    admm.max_iterations = static_cast<int>(m.Integer("admm_iterations", 1, 100, admm.max_iterations));
+    admm.sqp.max_iterations = static_cast<int>(m.Integer("sqp_iterations", 1, 100, admm.sqp.max_iterations));
+    admm.rho = m.Number("rho", 1e-6, 1e6, admm.rho);
+    admm.tolerance = m.Number("tolerance", 1e-9, 1.0, admm.tolerance);
     s.mpc.latency = m.Number("latency", 0.0, 1.0, s.mpc.latency);
     const double nodes = s.mpc.horizon / s.mpc.dt;
     if (std::abs(nodes - std::round(nodes)) > 1e-6) {
@@ -206,7 +207,8 @@ ScenarioConfig ParseScenario(TomlTable root) {
   }
   if (root.Has("gait")) {
     TomlTable g = root.Table("gait");
-    s.gait.type = g.String("type", s.gait.type, {"stand", "trot"});
+    const std::string type = g.String("type", ToString(s.gait.type), {"stand", "trot"});
+    s.gait.type = type == "stand" ? planning::GaitType::kStand : planning::GaitType::kTrot;
     ReadTuningTable(g, "gait", &s);
     g.Finish();
   }

@@ -112,15 +112,7 @@ PlannerScene MakePlannerScene(const ResolvedScenario& s, planning::SolverKind so
   out.goal = wp[static_cast<std::size_t>(count - 1)];
   out.goal.position.z() = terrain.Height(out.goal.position.x(), out.goal.position.y()) + pp.com_height;
   // Gait.
-  planning::GaitParams& gp = st.gait;
-  gp.type = sc.gait.type == "stand" ? planning::GaitType::kStand : planning::GaitType::kTrot;
-  gp.cycle = sc.gait.cycle;
-  gp.swing_duration = sc.gait.swing;
-  gp.phase_offset = sc.gait.phase_offset;
-  gp.swing_clearance = sc.gait.swing_apex;
-  gp.liftoff_velocity = sc.gait.liftoff_velocity;
-  gp.touchdown_velocity = sc.gait.touchdown_velocity;
-  gp.swing_feedback_kz = sc.gait.swing_feedback_kz;
+  st.gait = sc.gait;
   // Weights and barriers from the scenario's [weights] and [barrier] (tuning.h): the one place
   // both planners (distributed and centralized) get them from.
   st.robot_weights = sc.tuning.robot_weights;
@@ -131,10 +123,7 @@ PlannerScene MakePlannerScene(const ResolvedScenario& s, planning::SolverKind so
   st.constraints.friction_coeff = std::min(s.robot.friction_coeff, s.terrain.friction_coeff);
   st.dt = sc.mpc.dt;
   st.nodes = static_cast<int>(std::lround(sc.mpc.horizon / sc.mpc.dt));
-  st.admm.rho = sc.mpc.rho;
-  st.admm.tolerance = sc.mpc.tolerance;
-  st.admm.max_iterations = sc.mpc.admm_iterations;
-  st.admm.sqp.max_iterations = sc.mpc.sqp_iterations;
+  st.admm = sc.mpc.admm;
   if (!planning::PlannerSizeSupported(solver, sc.robots, st.nodes)) {
     throw ConfigError(where + ": mpc.horizon / mpc.dt = " + std::to_string(st.nodes) + " nodes with robots = " +
                       std::to_string(sc.robots) + ": not compiled for the " + planning::ToString(solver) +

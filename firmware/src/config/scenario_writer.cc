@@ -72,14 +72,14 @@ std::string WriteScenario(const ScenarioConfig& s) {
   Line(&o, "horizon", TomlNumber(s.mpc.horizon));
   Line(&o, "dt", TomlNumber(s.mpc.dt));
   Line(&o, "rate_hz", TomlNumber(s.mpc.rate_hz));
-  Line(&o, "admm_iterations", std::to_string(s.mpc.admm_iterations));
-  Line(&o, "sqp_iterations", std::to_string(s.mpc.sqp_iterations));
-  Line(&o, "rho", TomlNumber(s.mpc.rho));
-  Line(&o, "tolerance", TomlNumber(s.mpc.tolerance));
+  Line(&o, "admm_iterations", std::to_string(s.mpc.admm.max_iterations));
+  Line(&o, "sqp_iterations", std::to_string(s.mpc.admm.sqp.max_iterations));
+  Line(&o, "rho", TomlNumber(s.mpc.admm.rho));
+  Line(&o, "tolerance", TomlNumber(s.mpc.admm.tolerance));
   Line(&o, "latency", TomlNumber(s.mpc.latency));
 
   o += "\n[gait]\n";
-  Line(&o, "type", Quoted(s.gait.type));
+  Line(&o, "type", Quoted(ToString(s.gait.type)));
   o += WriteTuningKeys("gait", s);
 
   o += "\n[safety]\n";

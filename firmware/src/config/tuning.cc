@@ -208,16 +208,16 @@ std::vector<TuningKey> MakeKeys() {
                   [](S& s) { return &s.tuning.wbc.hqp.multiplier_tolerance; }));
   k.push_back(Flag(h, "warm_start", "start from the previous cycle's working set",
                    [](S& s) { return &s.tuning.wbc.hqp.warm_start; }));
-  // [gait] (its `type` is read by the scenario parser): the planner's GaitParams and the
-  // WBC's reference.
+  // [gait] (its `type` is read by the scenario parser): planning::GaitParams, for the planner
+  // and the WBC's reference.
   const char* g = "gait";
   k.push_back(Num(g, "cycle", 0.2, 5.0, "s", "trot cycle", [](S& s) { return &s.gait.cycle; }));
   k.push_back(Num(g, "swing", 0.05, 2.5, "s", "swing of one diagonal pair; 2·swing < cycle",
-                  [](S& s) { return &s.gait.swing; }));
+                  [](S& s) { return &s.gait.swing_duration; }));
   k.push_back(Num(g, "phase_offset", -5.0, 5.0, "s", "added to the gait clock",
                   [](S& s) { return &s.gait.phase_offset; }));
   k.push_back(Num(g, "swing_apex", 0.0, 0.5, "m", "clearance above the highest terrain under the swing",
-                  [](S& s) { return &s.gait.swing_apex; }));
+                  [](S& s) { return &s.gait.swing_clearance; }));
   k.push_back(Num(g, "liftoff_velocity", 0.0, 2.0, "m/s", "swing foot vertical velocity at liftoff",
                   [](S& s) { return &s.gait.liftoff_velocity; }));
   k.push_back(Num(g, "touchdown_velocity", -2.0, 0.0, "m/s", "swing foot vertical velocity at touchdown",
@@ -262,7 +262,7 @@ void CheckTable(const TomlTable& t, const std::string& path, const ScenarioConfi
     t.Fail("max", "min " + TomlNumber(s.tuning.constraints.payload_height_min) + " m must be below max " +
                       TomlNumber(s.tuning.constraints.payload_height_max) + " m");
   }
-  if (path == "gait" && 2 * s.gait.swing >= s.gait.cycle) t.Fail("swing", "two swing phases must fit in one cycle");
+  if (path == "gait" && 2 * s.gait.swing_duration >= s.gait.cycle) t.Fail("swing", "two swing phases must fit in one cycle");
 }
 
 }  // namespace

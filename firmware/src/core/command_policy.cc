@@ -4,10 +4,9 @@
 
 namespace aclm::firmware {
 
-void ApplyCommandPolicy(const CommandSettings& commands, bool hal_can, bool insecure_commands, TelemetryConfig* tc) {
-  tc->key_file = commands.key_file;
-  tc->sequence_file = commands.sequence_file;
-  tc->auth.window_s = commands.window_s;
+void ApplyCommandPolicy(const CommandConfig& commands, bool hal_can, bool insecure_commands,
+                        TelemetryServiceOptions* tc) {
+  tc->commands = commands;
   tc->require_signed = hal_can && !insecure_commands;
   if (hal_can && insecure_commands) {
     std::fprintf(stderr,

@@ -205,24 +205,24 @@ struct TelemetryService::Handler {
   }
 };
 
-TelemetryService::TelemetryService(const TelemetryConfig& config, TelemetrySlots* slots)
-    : config_(config), slots_(slots), validator_(WithTeamSize(config.limits, config.robots)) {}
+TelemetryService::TelemetryService(const TelemetryServiceOptions& options, TelemetrySlots* slots)
+    : config_(options), slots_(slots), validator_(WithTeamSize(options.limits, options.robots)) {}
 
 TelemetryService::~TelemetryService() { Stop(); }
 
 bool TelemetryService::Start(std::string* error) {
-  if (!config_.key_file.empty()) {
+  if (!config_.commands.key_file.empty()) {
     auth_ = std::make_unique<CommandAuthenticator>();
-    const std::string seq_file = config_.sequence_file.empty() ? config_.key_file + ".seq" : config_.sequence_file;
-    if (!auth_->Open(config_.key_file, seq_file, config_.auth, error)) {
+    const std::string seq_file = config_.commands.sequence_file.empty() ? config_.commands.key_file + ".seq" : config_.commands.sequence_file;
+    if (!auth_->Open(config_.commands.key_file, seq_file, CommandAuthSettings{config_.commands.window_s}, error)) {
       auth_.reset();
       return false;
     }
   }
-  lcm_pub_ = std::make_unique<lcm::LCM>(config_.lcm_url);
-  lcm_sub_ = std::make_unique<lcm::LCM>(config_.lcm_url);
+  lcm_pub_ = std::make_unique<lcm::LCM>(config_.telemetry.lcm_url);
+  lcm_sub_ = std::make_unique<lcm::LCM>(config_.telemetry.lcm_url);
   if (!lcm_pub_->good() || !lcm_sub_->good()) {
-    *error = "cannot open LCM provider '" + config_.lcm_url + "' (aclm doctor checks the route)";
+    *error = "cannot open LCM provider '" + config_.telemetry.lcm_url + "' (aclm doctor checks the route)";
     lcm_pub_.reset();
     lcm_sub_.reset();
     return false;
@@ -237,7 +237,7 @@ bool TelemetryService::Start(std::string* error) {
       std::make_unique<LcmSubscription<LcmBytes>>(*lcm_sub_, kChannelSignedCommand, &Handler::OnSigned, h);
   for (const auto& sub : h->subscriptions) {
     if (!sub->ok()) {
-      *error = "cannot subscribe to the command channels on '" + config_.lcm_url + "'";
+      *error = "cannot subscribe to the command channels on '" + config_.telemetry.lcm_url + "'";
       handler_.reset();
       lcm_pub_.reset();
       lcm_sub_.reset();
@@ -258,7 +258,7 @@ void TelemetryService::Stop() {
 
 void TelemetryService::TelemetryLoop() {
   (void)base::ApplyToCurrentThread({"telemetry", -1, false, 0});
-  base::PeriodicTimer timer(static_cast<std::int64_t>(1e9 / config_.rate_hz));
+  base::PeriodicTimer timer(static_cast<std::int64_t>(1e9 / config_.telemetry.rate_hz));
   timer.Start();
   while (running_.load()) {
     PublishOnce(base::MonotonicNowNs());

@@ -661,10 +661,10 @@ int TeamRuntime::Run(RunResult* result) {
   // simulated HAL a failure only disables them; with --hal can the robots would run with no
   // command channel (no remote stop), so it is refused.
   if (o_.telemetry) {
-    TelemetryConfig tc;
+    TelemetryServiceOptions tc;
     // --lcm-url wins over the scenario's [telemetry] lcm_url; the rate is the scenario's.
-    tc.lcm_url = o_.lcm_url.empty() ? scenario_.scenario.telemetry.lcm_url : o_.lcm_url;
-    tc.rate_hz = scenario_.scenario.telemetry.rate_hz;
+    tc.telemetry = scenario_.scenario.telemetry;
+    if (!o_.lcm_url.empty()) tc.telemetry.lcm_url = o_.lcm_url;
     tc.robots = robots_;  // the command validator's team size (a stop for robot R−1 is valid)
     tc.loops = static_cast<int>(kMpcLoopId) + 1;
     ApplyCommandPolicy(scenario_.scenario.commands, !sim_, o_.insecure_commands, &tc);
@@ -740,14 +740,14 @@ int TeamRuntime::Run(RunResult* result) {
     rs.reference.nodes = std::min(control::kPlanMaxNodes, static_cast<int>(std::llround(sc.mpc.horizon / sc.mpc.dt)));
     rs.reference.node_dt = sc.mpc.dt;
     rs.reference.walk_speed = sc.speed;
-    rs.reference.swing_s = sc.gait.swing;
-    rs.reference.double_support_s = std::max(0.0, 0.5 * sc.gait.cycle - sc.gait.swing);
-    rs.reference.swing_apex = sc.gait.swing_apex;
+    rs.reference.swing_s = sc.gait.swing_duration;
+    rs.reference.double_support_s = std::max(0.0, 0.5 * sc.gait.cycle - sc.gait.swing_duration);
+    rs.reference.swing_apex = sc.gait.swing_clearance;
     rs.reference.trot_in_place_s = 1.0;
     const Eigen::Vector3d d(goal_[0] - sc.start_position[0], goal_[1] - sc.start_position[1], 0.0);
     rs.reference.walk_distance = d.norm();
     rs.reference.enable_walk = d.norm() > 1e-3;
-    rs.reference.enable_trot = sc.gait.type == "trot";
+    rs.reference.enable_trot = sc.gait.type == planning::GaitType::kTrot;
     if (d.norm() > 1e-3) rs.reference.walk_direction = d.normalized();
     rs.payload_start = sc.start_position;
     rs.payload_yaw = sc.start_yaw;

@@ -11,6 +11,7 @@ namespace aclm::firmware {
 
 // Fills the command part of *tc and prints, on stderr, what an operator must know: the
 // insecure mode's warning, or that only a stop is accepted when --hal can has no key.
-void ApplyCommandPolicy(const CommandSettings& commands, bool hal_can, bool insecure_commands, TelemetryConfig* tc);
+void ApplyCommandPolicy(const CommandConfig& commands, bool hal_can, bool insecure_commands,
+                        TelemetryServiceOptions* tc);
 
 }  // namespace aclm::firmware

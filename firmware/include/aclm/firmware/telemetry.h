@@ -18,6 +18,7 @@
 #include "aclm/base/triple_buffer.h"
 #include "aclm/firmware/command_auth.h"
 #include "aclm/firmware/command_validation.h"
+#include "aclm/firmware/config/telemetry_config.h"
 #include "aclm/firmware/safety.h"
 #include "aclm/hal/types.h"
 
@@ -120,17 +121,16 @@ struct TelemetrySlots {
   static constexpr int kGoalsReady = 1;
 };
 
-struct TelemetryConfig {
-  std::string lcm_url = "udpm://239.255.76.67:7667?ttl=0";
-  double rate_hz = 100.0;
+// What the telemetry service is built with: the scenario's [telemetry] and [commands] tables
+// as they are, and what the runtime adds.
+struct TelemetryServiceOptions {
+  TelemetryConfig telemetry;  // LCM URL (after --lcm-url) and publish rate
+  // Authenticated commands (command_auth.h, docs/reliability.md): with a key file, signed
+  // commands on ACLM_SIGNED_COMMAND are verified; without one they are refused.
+  CommandConfig commands;
   int robots = 2;
   int loops = 0;  // loop slots in use (0..kMaxLoops)
   CommandLimits limits;  // limits.robots is replaced by `robots` (the team's size)
-  // Authenticated commands (command_auth.h, docs/reliability.md): with a key file, signed
-  // commands on ACLM_SIGNED_COMMAND are verified; without one they are refused.
-  std::string key_file;
-  std::string sequence_file;  // the controller's per-sender seqs ("" → key_file + ".seq")
-  CommandAuthSettings auth;
   // Movement commands (everything but stop) without a MAC are refused (--hal can, unless
   // --insecure-commands). A stop is accepted from anyone, signed or not.
   bool require_signed = false;
@@ -139,7 +139,7 @@ struct TelemetryConfig {
 // Owns the LCM instance and the two non-RT threads.
 class TelemetryService {
  public:
-  TelemetryService(const TelemetryConfig& config, TelemetrySlots* slots);
+  TelemetryService(const TelemetryServiceOptions& options, TelemetrySlots* slots);
   ~TelemetryService();
   TelemetryService(const TelemetryService&) = delete;
   TelemetryService& operator=(const TelemetryService&) = delete;
@@ -159,7 +159,7 @@ class TelemetryService {
   void TelemetryLoop();
   void CommandLoop();
 
-  TelemetryConfig config_;
+  TelemetryServiceOptions config_;
   TelemetrySlots* slots_;
   std::unique_ptr<lcm::LCM> lcm_pub_;
   std::unique_ptr<lcm::LCM> lcm_sub_;

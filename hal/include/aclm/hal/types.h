@@ -7,6 +7,8 @@
 #include <cmath>
 #include <cstdint>
 
+#include "aclm/base/team_size.h"
+
 namespace aclm::hal {
 
 // Joint order of one robot, fixed across the project (docs/conventions.md):
@@ -17,8 +19,8 @@ inline constexpr int kLegJoints = 12;
 inline constexpr int kArmJoints = 6;
 inline constexpr int kGripperJoint = kLegJoints + kArmJoints;  // index 18
 inline constexpr int kJoints = kLegJoints + kArmJoints + 1;    // 19
-inline constexpr int kFeet = 4;
-inline constexpr int kMaxRobots = 8;
+using aclm::kFeet;
+using aclm::kMaxRobots;
 
 inline constexpr int LegJoint(int foot, int joint_in_leg) { return 3 * foot + joint_in_leg; }
 inline constexpr int ArmJoint(int j) { return kLegJoints + j; }

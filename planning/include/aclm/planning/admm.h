@@ -25,22 +25,7 @@
 
 namespace aclm::planning {
 
-// Which residual the stopping rule compares with ε (DESIGN.md "Residual", issue 14).
-enum class ResidualMetric : std::int32_t {
-  kPaper = 0,           // dt·Σ_k ‖s[k]‖₂ (the paper's formula)
-  kRootSumSquares = 1,  // √(dt·Σ_k ‖s[k]‖₂²) (the authors' released code)
-};
-constexpr const char* ToString(ResidualMetric m) {
-  return m == ResidualMetric::kPaper ? "paper" : "root_sum_squares";
-}
-
-struct AdmmSettings {
-  double rho = 1.0;
-  double tolerance = 5e-3;  // ε on the residual
-  ResidualMetric stopping_metric = ResidualMetric::kPaper;
-  int max_iterations = 2;   // ADMM iterations per solve
-  SqpSettings sqp{};        // sqp.max_iterations SQP iterations per subproblem and ADMM iteration
-};
+// ResidualMetric and AdmmSettings: params.h (plain structs, read by the firmware's config).
 
 enum class [[nodiscard]] AdmmStatus : std::int32_t {
   kConverged = 0,      // residual < ε
@@ -91,7 +76,7 @@ class AdmmTeam {
   struct RobotSlot {
     RobotOcpModel model;
     std::array<RobotNodeContext, N + 1> ctx;
-    RobotState x_init;
+    RobotOcpState x_init;
     SqpSolver<RobotProblem, N> sqp;
     std::array<Wrench, N> w;  // scaled duals
     SqpStatus status = SqpStatus::kMaxIterations;
@@ -120,8 +105,8 @@ class AdmmTeam {
   // state and full input (u_h = the wrench ON the robot).
   const PayloadState& PayloadX(int k) const { return payload_sqp.x[Uz(k)]; }
   const PayloadInput<R>& PayloadU(int k) const { return payload_sqp.u[Uz(k)]; }
-  const RobotState& RobotX(int i, int k) const { return robots[Uz(i)].sqp.x[Uz(k)]; }
-  const RobotInput& RobotU(int i, int k) const { return robots[Uz(i)].sqp.u[Uz(k)]; }
+  const RobotOcpState& RobotX(int i, int k) const { return robots[Uz(i)].sqp.x[Uz(k)]; }
+  const RobotOcpInput& RobotU(int i, int k) const { return robots[Uz(i)].sqp.u[Uz(k)]; }
 
   // First window: zero duals, references as primal guess (contexts must be filled).
   void InitFromReference() {

@@ -168,9 +168,9 @@ class CentralProblem {
     for (int i = 0; i < R; ++i) {
       const int row = Dims::RobotRow(i);
       const int ur = Dims::RobotInputRow(i);
-      const RobotState xi = x_k.template segment<24>(row);
-      const RobotState xi1 = x_k1.template segment<24>(row);
-      const RobotInput ui = u_k.template segment<30>(ur);
+      const RobotOcpState xi = x_k.template segment<24>(row);
+      const RobotOcpState xi1 = x_k1.template segment<24>(row);
+      const RobotOcpInput ui = u_k.template segment<30>(ur);
       auto& li = s_->robot_lq[Uz(i)];
       const RobotProblem rp(rm_[Uz(i)], rc_[Uz(i)], n_, nullptr);
       double di = 0.0;
@@ -236,8 +236,8 @@ class CentralProblem {
     *defect = d0;
     for (int i = 0; i < R; ++i) {
       const int row = Dims::RobotRow(i);
-      const RobotState xi = x_k.template segment<24>(row);
-      const RobotInput ui = u_k.template segment<30>(Dims::RobotInputRow(i));
+      const RobotOcpState xi = x_k.template segment<24>(row);
+      const RobotOcpInput ui = u_k.template segment<30>(Dims::RobotInputRow(i));
       const RobotOcpModel& m = *rm_[Uz(i)];
       const RobotProblem rp(&m, rc_[Uz(i)], n_, nullptr);
       *defect += RobotDefect(m.robot, m.dt, xi, ui, x_k1.template segment<24>(row), HandlePosition(pm_->payload, x0k1, i))
@@ -262,7 +262,7 @@ class CentralProblem {
     for (int i = 0; i < R; ++i) {
       const RobotNodeContext& c = rc_[Uz(i)][k];
       const int ur = Dims::RobotInputRow(i);
-      RobotInput ui = u_k->template segment<30>(ur);
+      RobotOcpInput ui = u_k->template segment<30>(ur);
       for (int f = 0; f < c.map.n_free; ++f) ui(c.map.full_of_free[Uz(f)]) += alpha * du(off + f);
       ApplyRobotElimination(c.mode, c.swing, rm_[Uz(i)]->gait.swing_feedback_kz,
                             x_k_new.template segment<24>(Dims::RobotRow(i)), &ui);
@@ -276,7 +276,7 @@ class CentralProblem {
     for (int i = 0; i < R; ++i) {
       const RobotNodeContext& c = rc_[Uz(i)][k];
       const int ur = Dims::RobotInputRow(i);
-      RobotInput ui = u_k->template segment<30>(ur);
+      RobotOcpInput ui = u_k->template segment<30>(ur);
       ApplyRobotElimination(c.mode, c.swing, rm_[Uz(i)]->gait.swing_feedback_kz,
                             x_k.template segment<24>(Dims::RobotRow(i)), &ui);
       u_k->template segment<30>(ur) = ui;
@@ -331,7 +331,7 @@ class CentralTeam {
   struct RobotSlot {
     RobotOcpModel model;
     std::array<RobotNodeContext, N + 1> ctx;
-    RobotState x_init;
+    RobotOcpState x_init;
   };
 
   TeamGeometry team;
@@ -353,8 +353,8 @@ class CentralTeam {
   // The solution (same accessors as AdmmTeam): PayloadU(k) is ū = −u_h (ON the payload).
   const PayloadState& PayloadX(int k) const { return payload_x_[Uz(k)]; }
   const PayloadInput<R>& PayloadU(int k) const { return payload_u_[Uz(k)]; }
-  const RobotState& RobotX(int i, int k) const { return robot_x_[Uz(i)][Uz(k)]; }
-  const RobotInput& RobotU(int i, int k) const { return robot_u_[Uz(i)][Uz(k)]; }
+  const RobotOcpState& RobotX(int i, int k) const { return robot_x_[Uz(i)][Uz(k)]; }
+  const RobotOcpInput& RobotU(int i, int k) const { return robot_u_[Uz(i)][Uz(k)]; }
 
   // The problem on this workspace's models, contexts and scratch (the central payload model
   // is refreshed from payload_model with its inter-system copy off).
@@ -478,8 +478,8 @@ class CentralTeam {
   State x_init_ = State::Zero();
   std::array<PayloadState, N + 1> payload_x_;
   std::array<PayloadInput<R>, N> payload_u_;
-  std::array<std::array<RobotState, N + 1>, R> robot_x_;
-  std::array<std::array<RobotInput, N>, R> robot_u_;
+  std::array<std::array<RobotOcpState, N + 1>, R> robot_x_;
+  std::array<std::array<RobotOcpInput, N>, R> robot_u_;
 };
 
 // The default team as one stacked problem (mirrors MakeFlatTeam): primal from the references.

@@ -31,18 +31,18 @@ class KinematicSim {
   void ResetToReference(double t);
 
   // The input held from now on (full robot input, u_h ON robot i).
-  void HoldInput(int i, const RobotInput& u) { held_[static_cast<std::size_t>(i)] = u; }
+  void HoldInput(int i, const RobotOcpInput& u) { held_[static_cast<std::size_t>(i)] = u; }
   // Integrates to time t + duration in steps ≤ settings.step.
   void Advance(double duration);
 
   double time() const { return t_; }
   int robots() const { return team_.robots; }
   const PayloadState& payload() const { return x0_; }
-  const RobotState& robot(int i) const { return x_[static_cast<std::size_t>(i)]; }
-  RobotState& mutable_robot(int i) { return x_[static_cast<std::size_t>(i)]; }
+  const RobotOcpState& robot(int i) const { return x_[static_cast<std::size_t>(i)]; }
+  RobotOcpState& mutable_robot(int i) { return x_[static_cast<std::size_t>(i)]; }
   PayloadState& mutable_payload() { return x0_; }
   // The input actually applied in the last step (mode selection applied).
-  const RobotInput& applied(int i) const { return applied_[static_cast<std::size_t>(i)]; }
+  const RobotOcpInput& applied(int i) const { return applied_[static_cast<std::size_t>(i)]; }
   ContactMode contact(int i) const { return mode_[static_cast<std::size_t>(i)]; }
   const TeamGeometry& team() const { return team_; }
 
@@ -55,9 +55,9 @@ class KinematicSim {
   Settings st_;
   double t_ = 0.0;
   PayloadState x0_ = PayloadState::Zero();
-  std::array<RobotState, kMaxRobots> x_{};
-  std::array<RobotInput, kMaxRobots> held_{};
-  std::array<RobotInput, kMaxRobots> applied_{};
+  std::array<RobotOcpState, kMaxRobots> x_{};
+  std::array<RobotOcpInput, kMaxRobots> held_{};
+  std::array<RobotOcpInput, kMaxRobots> applied_{};
   std::array<ContactMode, kMaxRobots> mode_{};
   std::array<RobotNodeContext, 1> scratch_{};
 };

@@ -7,12 +7,13 @@
 #include <array>
 #include <cstdint>
 
+#include "aclm/base/team_size.h"
 #include "aclm/planning/math.h"
 
 namespace aclm::planning {
 
-inline constexpr int kFeet = 4;  // LF, RF, LH, RH
-inline constexpr int kMaxRobots = 8;
+using aclm::kFeet;
+using aclm::kMaxRobots;
 inline constexpr double kGravity = 9.81;
 
 // Horizon: node k covers [t_k, t_k + dt). N is a template parameter of the workspaces; dt
@@ -115,6 +116,7 @@ struct ConstraintParams {
 
 // Gait (stand or the authors' trot) and swing profile.
 enum class GaitType : std::int32_t { kStand = 0, kTrot = 1 };
+constexpr const char* ToString(GaitType t) { return t == GaitType::kStand ? "stand" : "trot"; }
 
 struct GaitParams {
   GaitType type = GaitType::kTrot;
@@ -159,4 +161,20 @@ struct SqpSettings {
   double hessian_regularization = 1e-8;  // added to the Riccati's H diagonal
 };
 
+// ADMM settings (admm.h). Which residual the stopping rule compares with ε (DESIGN.md "Residual", issue 14).
+enum class ResidualMetric : std::int32_t {
+  kPaper = 0,           // dt·Σ_k ‖s[k]‖₂ (the paper's formula)
+  kRootSumSquares = 1,  // √(dt·Σ_k ‖s[k]‖₂²) (the authors' released code)
+};
+constexpr const char* ToString(ResidualMetric m) {
+  return m == ResidualMetric::kPaper ? "paper" : "root_sum_squares";
+}
+
+struct AdmmSettings {
+  double rho = 1.0;
+  double tolerance = 5e-3;  // ε on the residual
+  ResidualMetric stopping_metric = ResidualMetric::kPaper;
+  int max_iterations = 2;   // ADMM iterations per solve
+  SqpSettings sqp{};        // sqp.max_iterations SQP iterations per subproblem and ADMM iteration
+};
 }  // namespace aclm::planning

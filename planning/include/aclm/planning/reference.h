@@ -63,10 +63,10 @@ void PayloadReferenceAt(const TeamGeometry& team, const WaypointReference& ref, 
                         PayloadState* x_ref);
 // Robot i's reference state (feet on the terrain below their nominal positions) at time t.
 void RobotReferenceAt(const TeamGeometry& team, int i, const WaypointReference& ref, const Terrain& terrain, double t,
-                      RobotState* x_ref);
+                      RobotOcpState* x_ref);
 // Gravity-sharing robot input for a contact mode: stance feet carry the robot's weight
 // plus its share of the payload's; the handle pulls the robot down by that share.
-void RobotGravityInput(const TeamGeometry& team, ContactMode mode, RobotInput* u_ref);
+void RobotGravityInput(const TeamGeometry& team, ContactMode mode, RobotOcpInput* u_ref);
 
 // Fills ctx[0..n] of robot i for the window starting at t0. payload_x[0..n] is the
 // payload's latest trajectory (handle positions and frames come from it).
@@ -76,7 +76,7 @@ void RobotGravityInput(const TeamGeometry& team, ContactMode mode, RobotInput* u
 // phase's touchdown time (one region per phase, never a switch inside it).
 void FillRobotContexts(const TeamGeometry& team, int i, const GaitSchedule& gait, const Terrain& terrain,
                        const WaypointReference& ref, bool perceptive, double t0, double dt, int n,
-                       const PayloadState* payload_x, RobotNodeContext* ctx, const RobotState* x_now = nullptr);
+                       const PayloadState* payload_x, RobotNodeContext* ctx, const RobotOcpState* x_now = nullptr);
 
 template <int R>
 void FillPayloadContexts(const TeamGeometry& team, const WaypointReference& ref, const Terrain& terrain, double t0,

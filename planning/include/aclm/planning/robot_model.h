@@ -28,8 +28,8 @@ struct RobotDims {
   static constexpr int kF = 0, kPdot = 12, kFh = 24, kTauh = 27;
 };
 
-using RobotState = Eigen::Matrix<double, RobotDims::kNx, 1>;
-using RobotInput = Eigen::Matrix<double, RobotDims::kNuFull, 1>;
+using RobotOcpState = Eigen::Matrix<double, RobotDims::kNx, 1>;
+using RobotOcpInput = Eigen::Matrix<double, RobotDims::kNuFull, 1>;
 
 // Which full inputs are free at a node, and where they sit in the free vector.
 struct InputMap {
@@ -40,15 +40,15 @@ struct InputMap {
 void BuildRobotInputMap(ContactMode mode, InputMap* map);
 
 // Continuous dynamics ẋ = F(x, u; p_h).
-RobotState RobotFlow(const RobotParams& p, const RobotState& x, const RobotInput& u, const Vec3& p_h);
+RobotOcpState RobotFlow(const RobotParams& p, const RobotOcpState& x, const RobotOcpInput& u, const Vec3& p_h);
 
 // Eliminated inputs of the node: swing f = 0, stance ṗ = 0, swing ṗ_z from the profile.
 struct SwingRef {
   std::array<double, kFeet> z{};
   std::array<double, kFeet> vz{};
 };
-void ApplyRobotElimination(ContactMode mode, const SwingRef& swing, double kz, const RobotState& x_k,
-                           RobotInput* u);
+void ApplyRobotElimination(ContactMode mode, const SwingRef& swing, double kz, const RobotOcpState& x_k,
+                           RobotOcpInput* u);
 
 // Linearized backward-Euler step of node k (DESIGN.md "Core math"): with the defect
 // d = x_{k+1} − x_k − dt·F(x_{k+1}, u_k), the implicit linearization
@@ -56,11 +56,11 @@ void ApplyRobotElimination(ContactMode mode, const SwingRef& swing, double kz, c
 // structure into δx_{k+1} = A δx_k + B δu + b. B has map.n_free meaningful columns, the rest
 // zero. Returns ‖d‖₁. Allocation-free.
 double LinearizeRobotStep(const RobotParams& p, double dt, double kz, ContactMode mode, const InputMap& map,
-                          const RobotState& x_k, const RobotInput& u_k, const RobotState& x_k1, const Vec3& p_h_k1,
+                          const RobotOcpState& x_k, const RobotOcpInput& u_k, const RobotOcpState& x_k1, const Vec3& p_h_k1,
                           Eigen::Matrix<double, 24, 24>* A_out, Eigen::Matrix<double, 24, 18>* B_out,
                           Eigen::Matrix<double, 24, 1>* b_out);
 // The defect alone (line search).
-RobotState RobotDefect(const RobotParams& p, double dt, const RobotState& x_k, const RobotInput& u_k,
-                       const RobotState& x_k1, const Vec3& p_h_k1);
+RobotOcpState RobotDefect(const RobotParams& p, double dt, const RobotOcpState& x_k, const RobotOcpInput& u_k,
+                       const RobotOcpState& x_k1, const Vec3& p_h_k1);
 
 }  // namespace aclm::planning

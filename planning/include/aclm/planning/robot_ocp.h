@@ -33,8 +33,8 @@ struct RobotNodeContext {
   ContactMode mode = kAllStance;
   InputMap map{};
   SwingRef swing{};
-  RobotState x_ref = RobotState::Zero();
-  RobotInput u_ref = RobotInput::Zero();
+  RobotOcpState x_ref = RobotOcpState::Zero();
+  RobotOcpInput u_ref = RobotOcpInput::Zero();
   Vec3 p_handle = Vec3::Zero();         // handle position (payload's latest trajectory)
   Mat3 R_handle = Mat3::Identity();     // handle frame → world
   Vec3 r0 = Vec3::Zero();               // payload CoM (formation)
@@ -48,7 +48,7 @@ struct RobotNodeContext {
 // Barrier terms of one node at (x, u) into `sink` (values; gradients when the sink wants
 // them). Indices address [x (24); u_full (30)].
 template <class Sink>
-void RobotBarrierTerms(const RobotOcpModel& m, const RobotNodeContext& c, const RobotState& x, const RobotInput& u,
+void RobotBarrierTerms(const RobotOcpModel& m, const RobotNodeContext& c, const RobotOcpState& x, const RobotOcpInput& u,
                        Sink& sink);
 
 class RobotProblem {
@@ -56,8 +56,8 @@ class RobotProblem {
   static constexpr int kNx = RobotDims::kNx;
   static constexpr int kNu = RobotDims::kNu;
   static constexpr bool kRobotStructure = true;  // SqpSolver uses RiccatiBackwardRobot
-  using State = RobotState;
-  using Input = RobotInput;
+  using State = RobotOcpState;
+  using Input = RobotOcpInput;
   using Lq = LqStage<kNx, kNu>;
 
   // `ctx` has n + 1 entries (node N's context is used for the terminal cost and for the

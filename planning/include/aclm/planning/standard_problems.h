@@ -25,7 +25,7 @@ struct StandardRobotProblem {
   RobotOcpModel model;
   std::array<PayloadState, N + 1> payload_x;
   std::array<RobotNodeContext, N + 1> ctx;
-  RobotState x_init;
+  RobotOcpState x_init;
   std::unique_ptr<SqpSolver<RobotProblem, N>> sqp = std::make_unique<SqpSolver<RobotProblem, N>>();
 
   StandardRobotProblem(GaitType gait_type, double dt, double goal_x, bool al) {
@@ -89,7 +89,7 @@ struct StandardPayloadProblem {
     for (int k = 0; k <= N; ++k) {
       auto& c = ctx[static_cast<std::size_t>(k)];
       for (int i = 0; i < R; ++i) {
-        RobotState xr;
+        RobotOcpState xr;
         RobotReferenceAt(team, i, ref, terrain, k * dt, &xr);
         c.robot_r[static_cast<std::size_t>(i)] = xr.segment<3>(0);
         c.robot_R[static_cast<std::size_t>(i)] = RotationFromZyx(xr.segment<3>(6));

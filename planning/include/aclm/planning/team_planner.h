@@ -49,7 +49,7 @@ std::string PlannerSizesText();  // for error messages ("distributed: R = 1, 2, 
 struct TeamMeasurement {
   double t = 0.0;  // gait clock, s
   PayloadState payload = PayloadState::Zero();
-  std::array<RobotState, kMaxRobots> robot{};
+  std::array<RobotOcpState, kMaxRobots> robot{};
 };
 
 struct TeamPlanStats {
@@ -85,8 +85,8 @@ class TeamPlanner {
   virtual double t0() const noexcept = 0;  // window start of the last solve
   virtual const PayloadState& PayloadX(int k) const noexcept = 0;
   virtual Wrench PayloadWrench(int i, int k) const noexcept = 0;  // ū_i, ON the payload
-  virtual const RobotState& RobotX(int i, int k) const noexcept = 0;
-  virtual const RobotInput& RobotU(int i, int k) const noexcept = 0;  // u_h ON the robot
+  virtual const RobotOcpState& RobotX(int i, int k) const noexcept = 0;
+  virtual const RobotOcpInput& RobotU(int i, int k) const noexcept = 0;  // u_h ON the robot
   virtual ContactMode RobotMode(int i, int k) const noexcept = 0;
   virtual const RobotNodeContext& RobotContext(int i, int k) const noexcept = 0;
   virtual const PayloadState& PayloadReference(int k) const noexcept = 0;

@@ -9,6 +9,7 @@
 #include <vector>
 
 #include "aclm/firmware/config/safety_config.h"
+#include "aclm/firmware/config/telemetry_config.h"
 #include "aclm/firmware/config/toml_reader.h"
 #include "aclm/firmware/config/tuning.h"
 
@@ -86,46 +87,26 @@ struct WaypointConfig {
   double yaw = 0;   // rad, unwrapped
 };
 
+// [mpc]: the horizon and rate, and the solver's planning::AdmmSettings itself (one struct for
+// the file's keys and the solver): `admm_iterations` is admm.max_iterations,
+// `sqp_iterations` admm.sqp.max_iterations, `rho` and `tolerance` (the consensus residual ε)
+// admm.rho and admm.tolerance.
 struct MpcConfig {
   double horizon = 1.0;          // s
   double dt = 0.01;              // s (N = horizon / dt)
   double rate_hz = 100;          // MPC solve rate
-  int admm_iterations = 2;
-  int sqp_iterations = 1;
-  double rho = 1.0;
-  double tolerance = 5e-3;       // consensus residual ε
   double latency = 0.005;        // s, modelled compute latency under --clock sim
+  planning::AdmmSettings admm{};
 };
 
-// [gait]: the planner's GaitParams and the WBC reference's swing timing. Defaults are
-// planning::GaitParams's; the keys and ranges are in TuningKeys() (tuning.h).
-struct GaitConfig {
-  std::string type = "trot";     // "stand" | "trot"
-  double cycle = planning::GaitParams{}.cycle;                    // s
-  double swing = planning::GaitParams{}.swing_duration;           // s per diagonal pair
-  double phase_offset = planning::GaitParams{}.phase_offset;      // s, shifts the schedule
-  double swing_apex = planning::GaitParams{}.swing_clearance;     // m, above the highest terrain
-  double liftoff_velocity = planning::GaitParams{}.liftoff_velocity;      // m/s
-  double touchdown_velocity = planning::GaitParams{}.touchdown_velocity;  // m/s
-  double swing_feedback_kz = planning::GaitParams{}.swing_feedback_kz;    // 1/s
-};
+// [gait]: planning::GaitParams itself (one struct for the file's table, the planner and the
+// WBC reference's swing timing). Its TOML keys (`type`, `cycle`, `swing`, `phase_offset`,
+// `swing_apex`, …) are in TuningKeys() (tuning.h) and config.cc; `swing` is swing_duration,
+// `swing_apex` is swing_clearance.
 
 // [safety] — the state machine's thresholds: SafetyConfig (config/safety_config.h).
 
-// [telemetry] — LCM telemetry and commands (TelemetryConfig, telemetry.h). `aclm run
-// --lcm-url` overrides the URL.
-struct TelemetrySettings {
-  std::string lcm_url = "udpm://239.255.76.67:7667?ttl=0";
-  double rate_hz = 100;            // publish rate of the telemetry thread
-};
-
-// [commands] — authenticated operator commands (command_auth.h, docs/reliability.md). The
-// paths are used as written (absolute, or relative to the working directory).
-struct CommandSettings {
-  std::string key_file;        // the team's key (64 hex digits, mode 0600); "" = none
-  std::string sequence_file;   // the controller's per-sender seqs; "" → key_file + ".seq"
-  double window_s = 5.0;       // |utime − the controller's clock| allowed for a signed command
-};
+// [telemetry], [commands]: TelemetryConfig, CommandConfig (config/telemetry_config.h).
 
 // scenarios/<name>.toml — a whole run: team, payload, terrain, goal, durations.
 struct ScenarioConfig {
@@ -146,10 +127,10 @@ struct ScenarioConfig {
   double yaw_rate = 0.3;   // rad/s
   double speed_ramp = 0.5;  // s: the reference's speed ramps from and to rest (planning::ReferenceParams::ramp_time)
   MpcConfig mpc;
-  GaitConfig gait;
+  planning::GaitParams gait;
   SafetyConfig safety;
-  TelemetrySettings telemetry;
-  CommandSettings commands;
+  TelemetryConfig telemetry;
+  CommandConfig commands;
   TuningConfig tuning;     // [weights], [barrier], [wbc] (tuning.h)
 };
 
