@@ -6,6 +6,9 @@
 #include <algorithm>
 #include <cmath>
 #include <cstring>
+#include <utility>
+
+#include "aclm/base/check.h"
 
 namespace aclm::control {
 
@@ -14,7 +17,7 @@ constexpr std::array<const char*, hal::kFeet> kFootSites = {"lf_foot", "rf_foot"
                                                             "rh_foot"};
 }  // namespace
 
-std::unique_ptr<RobotModel> RobotModel::Load(const std::string& mjcf_path, std::string* error) {
+std::shared_ptr<const RobotModel> RobotModel::Load(const std::string& mjcf_path, std::string* error) {
   char err[1000] = {0};
   mjModel* m = mj_loadXML(mjcf_path.c_str(), nullptr, err, sizeof(err));
   if (m == nullptr) {
@@ -23,7 +26,7 @@ std::unique_ptr<RobotModel> RobotModel::Load(const std::string& mjcf_path, std::
   }
   std::unique_ptr<RobotModel> rm(new RobotModel());
   rm->m_ = m;
-  auto fail = [&](const std::string& what) -> std::unique_ptr<RobotModel> {
+  auto fail = [&](const std::string& what) -> std::shared_ptr<const RobotModel> {
     if (error) *error = "robot model '" + mjcf_path + "': " + what;
     return nullptr;
   };
@@ -63,8 +66,6 @@ std::unique_ptr<RobotModel> RobotModel::Load(const std::string& mjcf_path, std::
   if (rm->hand_site_ < 0) return fail("no site 'hand'");
   // The WBC's model needs no contacts: its data is only used for smooth dynamics.
   m->opt.disableflags |= mjDSBL_CONTACT;
-  rm->d_ = mj_makeData(m);
-  if (rm->d_ == nullptr) return fail("mj_makeData failed");
   rm->mass_ = 0.0;
   for (int b = 1; b < m->nbody; ++b) rm->mass_ += m->body_mass[b];
   const int key = mj_name2id(m, mjOBJ_KEY, "stand");
@@ -73,29 +74,38 @@ std::unique_ptr<RobotModel> RobotModel::Load(const std::string& mjcf_path, std::
 }
 
 RobotModel::~RobotModel() {
-  if (d_) mj_deleteData(d_);
   if (m_) mj_deleteModel(m_);
 }
 
-void RobotModel::Kinematics(const double* qpos) noexcept {
+RobotModelData::RobotModelData(std::shared_ptr<const RobotModel> model)
+    : model_(std::move(model)), m_(model_->m_), d_(mj_makeData(model_->m_)) {
+  ACLM_DEMAND(d_ != nullptr, "mj_makeData for the robot model (out of memory at set-up)");
+}
+
+RobotModelData::~RobotModelData() {
+  if (d_) mj_deleteData(d_);
+}
+
+void RobotModelData::Kinematics(const double* qpos) noexcept {
   std::memcpy(d_->qpos, qpos, sizeof(double) * kNq);
   mj_kinematics(m_, d_);
   mj_comPos(m_, d_);
 }
 
-void RobotModel::SiteJacobians(std::array<Mat3V, hal::kFeet>* J_foot, Mat6V* J_hand) noexcept {
+void RobotModelData::SiteJacobians(std::array<Mat3V, hal::kFeet>* J_foot, Mat6V* J_hand) noexcept {
   for (int f = 0; f < hal::kFeet; ++f) {
-    mj_jacSite(m_, d_, jacp_.data(), nullptr, foot_site_[static_cast<std::size_t>(f)]);
+    mj_jacSite(m_, d_, jacp_.data(), nullptr, model_->foot_site_[static_cast<std::size_t>(f)]);
     (*J_foot)[static_cast<std::size_t>(f)] = jacp_;
   }
-  mj_jacSite(m_, d_, jacp_.data(), jacr_.data(), hand_site_);
+  mj_jacSite(m_, d_, jacp_.data(), jacr_.data(), model_->hand_site_);
   J_hand->topRows<3>() = jacp_;
   J_hand->bottomRows<3>() = jacr_;
 }
 
-ModelStatus RobotModel::Update(const VecQ& qpos, const VecV& qvel, RobotKinematics* out) noexcept {
+ModelStatus RobotModelData::Update(const VecQ& qpos, const VecV& qvel, RobotKinematics* out) noexcept {
   if (!qpos.allFinite() || !qvel.allFinite()) return ModelStatus::kNonFinite;
   // J̇v: Jacobians at q ⊕ ±h v first (they overwrite the kinematics), then the state itself.
+  const RobotModel& rm = *model_;
   const double h = jacdot_h_;
   q_scratch_ = qpos;
   mj_integratePos(m_, q_scratch_.data(), qvel.data(), h);
@@ -115,22 +125,22 @@ ModelStatus RobotModel::Update(const VecQ& qpos, const VecV& qvel, RobotKinemati
   for (int f = 0; f < hal::kFeet; ++f) {
     const std::size_t fi = static_cast<std::size_t>(f);
     out->Jdv_foot[fi].noalias() = ((Jf_plus_[fi] - out->J_foot[fi]) * inv_h) * qvel;
-    out->p_foot[fi] = Eigen::Map<const Eigen::Vector3d>(d_->site_xpos + 3 * foot_site_[fi]);
+    out->p_foot[fi] = Eigen::Map<const Eigen::Vector3d>(d_->site_xpos + 3 * rm.foot_site_[fi]);
     out->v_foot[fi].noalias() = out->J_foot[fi] * qvel;
   }
   out->Jdv_hand.noalias() = ((Jh_plus_ - out->J_hand) * inv_h) * qvel;
-  out->p_hand = Eigen::Map<const Eigen::Vector3d>(d_->site_xpos + 3 * hand_site_);
-  out->R_hand = Eigen::Map<const Eigen::Matrix<double, 3, 3, Eigen::RowMajor>>(d_->site_xmat + 9 * hand_site_);
+  out->p_hand = Eigen::Map<const Eigen::Vector3d>(d_->site_xpos + 3 * rm.hand_site_);
+  out->R_hand = Eigen::Map<const Eigen::Matrix<double, 3, 3, Eigen::RowMajor>>(d_->site_xmat + 9 * rm.hand_site_);
   out->v_hand.noalias() = out->J_hand * qvel;
-  out->p_trunk = Eigen::Map<const Eigen::Vector3d>(d_->xpos + 3 * trunk_body_);
-  out->R_trunk = Eigen::Map<const Eigen::Matrix<double, 3, 3, Eigen::RowMajor>>(d_->xmat + 9 * trunk_body_);
+  out->p_trunk = Eigen::Map<const Eigen::Vector3d>(d_->xpos + 3 * rm.trunk_body_);
+  out->R_trunk = Eigen::Map<const Eigen::Matrix<double, 3, 3, Eigen::RowMajor>>(d_->xmat + 9 * rm.trunk_body_);
   out->v_trunk = qvel.head<3>();
   out->w_trunk.noalias() = out->R_trunk * qvel.segment<3>(3);
-  out->p_com = Eigen::Map<const Eigen::Vector3d>(d_->subtree_com + 3 * trunk_body_);
-  out->v_com = Eigen::Map<const Eigen::Vector3d>(d_->subtree_linvel + 3 * trunk_body_);
-  out->l_com = Eigen::Map<const Eigen::Vector3d>(d_->subtree_angmom + 3 * trunk_body_);
+  out->p_com = Eigen::Map<const Eigen::Vector3d>(d_->subtree_com + 3 * rm.trunk_body_);
+  out->v_com = Eigen::Map<const Eigen::Vector3d>(d_->subtree_linvel + 3 * rm.trunk_body_);
+  out->l_com = Eigen::Map<const Eigen::Vector3d>(d_->subtree_angmom + 3 * rm.trunk_body_);
   out->com_offset_B.noalias() = out->R_trunk.transpose() * (out->p_com - out->p_trunk);
-  out->mass = mass_;
+  out->mass = rm.mass_;
   if (!out->M.allFinite() || !out->h.allFinite()) return ModelStatus::kNonFinite;
   return ModelStatus::kOk;
 }

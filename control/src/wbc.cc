@@ -34,8 +34,9 @@ bool UsesArmPosture(const WbcReference& ref) noexcept {
 }
 }  // namespace
 
-Wbc::Wbc(std::unique_ptr<RobotModel> model, const WbcSettings& settings)
+Wbc::Wbc(std::shared_ptr<const RobotModel> model, const WbcSettings& settings)
     : model_(std::move(model)),
+      data_(std::make_unique<RobotModelData>(model_)),
       settings_(settings),
       problem_(std::make_unique<HqpProblem>()),
       workspace_(std::make_unique<HqpWorkspace>()),
@@ -62,7 +63,7 @@ ModelStatus Wbc::UpdateModel(const hal::RobotState& joints, const BaseState& bas
     qpos_(7 + j) = joints.joints[static_cast<std::size_t>(j)].q;
     qvel_(6 + j) = joints.joints[static_cast<std::size_t>(j)].dq;
   }
-  return model_->Update(qpos_, qvel_, &kin_);
+  return data_->Update(qpos_, qvel_, &kin_);
 }
 
 bool Wbc::BuildProblem(const WbcReference& ref) noexcept {

@@ -69,13 +69,14 @@ TEST(RobotModel, JacobiansAndJdotVMatchFiniteDifferences) {
   std::string error;
   auto model = RobotModel::Load(ModelPath(), &error);
   ASSERT_NE(model, nullptr) << error;
-  const mjModel* m = model->model();
+  RobotModelData data(model);
+  const mjModel* m = model->mj_model();
   mjData* d = mj_makeData(m);
   std::mt19937 rng(7);
   auto kin = std::make_unique<RobotKinematics>();
   for (int trial = 0; trial < 5; ++trial) {
     const RandomState s = MakeState(*model, &rng);
-    ASSERT_EQ(model->Update(s.qpos, s.qvel, kin.get()), ModelStatus::kOk);
+    ASSERT_EQ(data.Update(s.qpos, s.qvel, kin.get()), ModelStatus::kOk);
     // Jacobians: site velocity J v against the FD of site positions along v.
     const double h = 1e-6;
     VecQ qp = s.qpos, qm = s.qpos;
@@ -133,12 +134,13 @@ TEST(RobotModel, MassMatrixAgreesWithRecursiveNewtonEuler) {
   std::string error;
   auto model = RobotModel::Load(ModelPath(), &error);
   ASSERT_NE(model, nullptr) << error;
-  const mjModel* m = model->model();
+  RobotModelData data(model);
+  const mjModel* m = model->mj_model();
   mjData* d = mj_makeData(m);
   std::mt19937 rng(9);
   auto kin = std::make_unique<RobotKinematics>();
   const RandomState s = MakeState(*model, &rng);
-  ASSERT_EQ(model->Update(s.qpos, s.qvel, kin.get()), ModelStatus::kOk);
+  ASSERT_EQ(data.Update(s.qpos, s.qvel, kin.get()), ModelStatus::kOk);
   for (int i = 0; i < kNq; ++i) d->qpos[i] = s.qpos(i);
   for (int i = 0; i < kNv; ++i) d->qvel[i] = s.qvel(i);
   mj_kinematics(m, d);
@@ -170,6 +172,7 @@ TEST(RobotModel, UpdateDoesNotAllocate) {
   std::string error;
   auto model = RobotModel::Load(ModelPath(), &error);
   ASSERT_NE(model, nullptr) << error;
+  RobotModelData data(model);
   std::mt19937 rng(3);
   const RandomState s = MakeState(*model, &rng);
   auto kin = std::make_unique<RobotKinematics>();
@@ -177,12 +180,36 @@ TEST(RobotModel, UpdateDoesNotAllocate) {
   ModelStatus st;
   {
     aclm::testing::AllocGuard guard;
-    st = model->Update(s.qpos, s.qvel, kin.get());
+    st = data.Update(s.qpos, s.qvel, kin.get());
     EXPECT_EQ(guard.allocations(), 0);
   }
   EXPECT_EQ(st, ModelStatus::kOk);
   EXPECT_TRUE(kin->M.allFinite());
   EXPECT_GT(kin->M(0, 0), 50.0);  // the robot's mass on the base translation
+}
+
+// One model, two data (the WBC and the estimator of a robot share the model): each data's
+// result depends only on its own inputs, computing with the other in between changes nothing.
+TEST(RobotModel, TwoDataOnOneSharedModelComputeIndependently) {
+  std::string error;
+  std::shared_ptr<const RobotModel> model = RobotModel::Load(ModelPath(), &error);
+  ASSERT_NE(model, nullptr) << error;
+  RobotModelData a(model), b(model);
+  std::mt19937 rng(11);
+  const RandomState s1 = MakeState(*model, &rng);
+  const RandomState s2 = MakeState(*model, &rng);
+  auto first = std::make_unique<RobotKinematics>();
+  auto other = std::make_unique<RobotKinematics>();
+  auto again = std::make_unique<RobotKinematics>();
+  ASSERT_EQ(a.Update(s1.qpos, s1.qvel, first.get()), ModelStatus::kOk);
+  ASSERT_EQ(b.Update(s2.qpos, s2.qvel, other.get()), ModelStatus::kOk);
+  ASSERT_EQ(a.Update(s1.qpos, s1.qvel, again.get()), ModelStatus::kOk);
+  EXPECT_EQ(first->M, again->M);
+  EXPECT_EQ(first->h, again->h);
+  EXPECT_EQ(first->J_hand, again->J_hand);
+  EXPECT_EQ(first->Jdv_hand, again->Jdv_hand);
+  EXPECT_NE(first->p_hand, other->p_hand);  // the two states differ
+  EXPECT_EQ(&a.model(), &b.model());
 }
 
 }  // namespace

@@ -21,7 +21,7 @@ std::string ModelPath() {
   return std::string(src ? src : ".") + "/sim_hal/models/b1_z1.xml";
 }
 
-std::unique_ptr<RobotModel> LoadModel() {
+std::shared_ptr<const RobotModel> LoadModel() {
   std::string error;
   auto m = RobotModel::Load(ModelPath(), &error);
   EXPECT_NE(m, nullptr) << error;
@@ -40,7 +40,8 @@ hal::RobotState Standing(const Eigen::Vector3d& f_foot, std::int64_t stamp_ns = 
   s.imu.quat_wxyz = {q(3), q(4), q(5), q(6)};
   s.imu.accel = {0.0, 0.0, 9.81};
   RobotKinematics kin;
-  EXPECT_EQ(model->Update(q, VecV::Zero(), &kin), ModelStatus::kOk);
+  RobotModelData data(model);
+  EXPECT_EQ(data.Update(q, VecV::Zero(), &kin), ModelStatus::kOk);
   for (int f = 0; f < hal::kFeet; ++f) {
     const int col = 6 + 3 * f;
     const Eigen::Vector3d tau =
@@ -125,7 +126,8 @@ TEST(StateEstimator, FootForceInvertsTheLegEquationsOfMotion) {
   {
     auto model = LoadModel();
     RobotKinematics kin;
-    ASSERT_EQ(model->Update(model->stand_qpos(), VecV::Zero(), &kin), ModelStatus::kOk);
+    RobotModelData data(model);
+    ASSERT_EQ(data.Update(model->stand_qpos(), VecV::Zero(), &kin), ModelStatus::kOk);
     h_leg = kin.h.segment<3>(6);
   }
   for (int k = 0; k < 3; ++k) s.joints[static_cast<std::size_t>(k)].tau_est = h_leg(k);

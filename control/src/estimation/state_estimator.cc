@@ -37,8 +37,9 @@ void ToBaseState(const StateEstimate& est, BaseState* base) noexcept {
   base->w_B = est.w_B;
 }
 
-StateEstimator::StateEstimator(std::unique_ptr<RobotModel> model, const StateEstimatorParams& params)
+StateEstimator::StateEstimator(std::shared_ptr<const RobotModel> model, const StateEstimatorParams& params)
     : model_(std::move(model)),
+      data_(std::make_unique<RobotModelData>(model_)),
       params_(params),
       kf_(std::make_unique<BaseKf>()),
       contact_(params.contact) {
@@ -94,7 +95,7 @@ EstimatorStatus StateEstimator::Kinematics(const hal::RobotState& s, const Eigen
     qpos_(7 + j) = s.joints[static_cast<std::size_t>(j)].q;
     qvel_(6 + j) = s.joints[static_cast<std::size_t>(j)].dq;
   }
-  if (model_->Update(qpos_, qvel_, &kin_) != ModelStatus::kOk) return EstimatorStatus::kModelFault;
+  if (data_->Update(qpos_, qvel_, &kin_) != ModelStatus::kOk) return EstimatorStatus::kModelFault;
   const Eigen::Vector3d w_B = qvel_.segment<3>(3);
   for (int f = 0; f < hal::kFeet; ++f) {
     const std::size_t fi = static_cast<std::size_t>(f);

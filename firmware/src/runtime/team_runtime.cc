@@ -312,15 +312,16 @@ int TeamRuntime::Setup() {
     L->config.period_ns = period_ns_;
     L->config.ground = ground_.get();
     L->links.now_ns = &now_ns_;
-    auto wbc_model = control::RobotModel::Load(model_path, &error);
-    auto est_model = wbc_model ? control::RobotModel::Load(model_path, &error) : nullptr;
-    if (!wbc_model || !est_model) {
+    // One model per robot, shared read-only by its WBC and its estimator (each computes with
+    // its own RobotModelData in its own thread).
+    std::shared_ptr<const control::RobotModel> model = control::RobotModel::Load(model_path, &error);
+    if (!model) {
       std::fprintf(stderr, "aclm: robot model: %s\n", error.c_str());
       return kExitFailure;
     }
-    robot_mass = wbc_model->total_mass();
-    L->wbc = std::make_unique<control::Wbc>(std::move(wbc_model), wbc_settings);
-    L->estimator = std::make_unique<est::StateEstimator>(std::move(est_model), est_params);
+    robot_mass = model->total_mass();
+    L->wbc = std::make_unique<control::Wbc>(model, wbc_settings);
+    L->estimator = std::make_unique<est::StateEstimator>(model, est_params);
     L->plan = std::make_unique<control::Plan>();
     L->config.payload_share = payload_weight / robots_;
     if (sim_) {

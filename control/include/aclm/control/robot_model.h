@@ -1,8 +1,9 @@
 #pragma once
 // Kinematics and dynamics of one B1 + Z1 robot for the WBC, from the robot's own MJCF
 // (sim_hal/models/b1_z1.xml) through MuJoCo's model functions into a preallocated mjData.
-// Model (mjModel, indices, limits) and data (mjData, RobotKinematics) apart; Update() is the
-// RT entry point: no allocation (mjData is one buffer), no exceptions.
+// Model (RobotModel: mjModel, indices, limits; shared) and data (RobotModelData: mjData,
+// scratch; one per user) apart; RobotModelData::Update() is the RT entry point: no
+// allocation (mjData is one buffer), no exceptions.
 //
 // Generalized coordinates (MuJoCo's, fixed joint names, docs/wbc.md):
 //   qpos (26) = [p_WB (3), quat_WB wxyz (4), joints 0..18 in HAL order]
@@ -67,40 +68,61 @@ struct JointLimits {
   std::array<double, hal::kJoints> tau_max{};  // symmetric torque limit, N·m
 };
 
+// The robot's model: the compiled MJCF, the frame indices, the joint limits and masses.
+// Loaded once per robot type and shared, read-only, by every user (the WBC and the
+// estimator of each robot; MuJoCo's functions take the model as const). Each user computes
+// with its own RobotModelData (Pinocchio's model/data split).
 class RobotModel {
  public:
   // Setup: loads and compiles the MJCF (allocates). nullptr and *error naming the file or the
   // missing joint/site on failure.
-  static std::unique_ptr<RobotModel> Load(const std::string& mjcf_path, std::string* error);
+  static std::shared_ptr<const RobotModel> Load(const std::string& mjcf_path, std::string* error);
   ~RobotModel();
   RobotModel(const RobotModel&) = delete;
   RobotModel& operator=(const RobotModel&) = delete;
-
-  // RT: kinematics and dynamics at (qpos, qvel).
-  ModelStatus Update(const VecQ& qpos, const VecV& qvel, RobotKinematics* out) noexcept;
 
   const JointLimits& limits() const noexcept { return limits_; }
   double total_mass() const noexcept { return mass_; }
   // qpos of the "stand" keyframe (or the model default).
   const VecQ& stand_qpos() const noexcept { return stand_qpos_; }
-  double jacdot_step() const noexcept { return jacdot_h_; }
-  void set_jacdot_step(double h) noexcept { jacdot_h_ = h; }
-  // Velocity of the sites at the current data (tests): J(q) qvel via the Jacobians.
-  const mjModel_* model() const noexcept { return m_; }
+  const mjModel_* mj_model() const noexcept { return m_; }
 
  private:
+  friend class RobotModelData;
   RobotModel() = default;
-  void Kinematics(const double* qpos) noexcept;
-  void SiteJacobians(std::array<Mat3V, hal::kFeet>* J_foot, Mat6V* J_hand) noexcept;
 
   mjModel_* m_ = nullptr;
-  mjData_* d_ = nullptr;
   int trunk_body_ = -1;
   std::array<int, hal::kFeet> foot_site_{};
   int hand_site_ = -1;
   JointLimits limits_;
   double mass_ = 0.0;
   VecQ stand_qpos_;
+};
+
+// One user's computation on a shared RobotModel: its mjData and scratch, owned by the thread
+// that calls Update. Setup: the constructor allocates the mjData (nothing later does).
+class RobotModelData {
+ public:
+  explicit RobotModelData(std::shared_ptr<const RobotModel> model);
+  ~RobotModelData();
+  RobotModelData(const RobotModelData&) = delete;
+  RobotModelData& operator=(const RobotModelData&) = delete;
+
+  // RT: kinematics and dynamics at (qpos, qvel).
+  ModelStatus Update(const VecQ& qpos, const VecV& qvel, RobotKinematics* out) noexcept;
+
+  const RobotModel& model() const noexcept { return *model_; }
+  double jacdot_step() const noexcept { return jacdot_h_; }
+  void set_jacdot_step(double h) noexcept { jacdot_h_ = h; }
+
+ private:
+  void Kinematics(const double* qpos) noexcept;
+  void SiteJacobians(std::array<Mat3V, hal::kFeet>* J_foot, Mat6V* J_hand) noexcept;
+
+  std::shared_ptr<const RobotModel> model_;
+  const mjModel_* m_ = nullptr;
+  mjData_* d_ = nullptr;
   double jacdot_h_ = 1e-6;
   // Scratch (fixed size, no heap on the hot path).
   Eigen::Matrix<double, 3, kNv, Eigen::RowMajor> jacp_, jacr_;

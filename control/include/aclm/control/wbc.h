@@ -146,8 +146,9 @@ struct WbcDiagnostics {
 
 class Wbc {
  public:
-  // Takes ownership of the model. Allocates the HQP problem/workspace (once).
-  Wbc(std::unique_ptr<RobotModel> model, const WbcSettings& settings);
+  // Shares the robot's model (read-only; the estimator of the same robot may hold it too) and
+  // computes with its own RobotModelData. Allocates that and the HQP problem/workspace (once).
+  Wbc(std::shared_ptr<const RobotModel> model, const WbcSettings& settings);
   ~Wbc();
 
   // RT: one control cycle. Always writes a sendable command (the last good one, or the
@@ -160,7 +161,7 @@ class Wbc {
   const HqpProblem& problem() const noexcept { return *problem_; }
   const HqpSolution& solution() const noexcept { return *solution_; }
   const RobotModel& model() const noexcept { return *model_; }
-  RobotModel& mutable_model() noexcept { return *model_; }
+  RobotModelData& model_data() noexcept { return *data_; }
   const WbcSettings& settings() const noexcept { return settings_; }
   WbcSettings& mutable_settings() noexcept { return settings_; }
   // Results of the last successful cycle.
@@ -180,7 +181,8 @@ class Wbc {
   void Synthesize(const WbcReference& ref, hal::RobotCommand* command) noexcept;  // IK + PD
 
  private:
-  std::unique_ptr<RobotModel> model_;
+  std::shared_ptr<const RobotModel> model_;
+  std::unique_ptr<RobotModelData> data_;
   WbcSettings settings_;
   RobotKinematics kin_;
   std::unique_ptr<HqpProblem> problem_;

@@ -84,9 +84,10 @@ struct StateEstimate {
 
 class StateEstimator {
  public:
-  // Takes ownership of a RobotModel of this robot (its own instance: the WBC's model data must
-  // not be shared across threads). Allocates nothing else after construction.
-  StateEstimator(std::unique_ptr<RobotModel> model, const StateEstimatorParams& params);
+  // Shares the robot's model (read-only, e.g. with the WBC of the same robot) and computes with
+  // its own RobotModelData (a model's data is never shared across threads). Allocates nothing
+  // after construction.
+  StateEstimator(std::shared_ptr<const RobotModel> model, const StateEstimatorParams& params);
   ~StateEstimator();
   StateEstimator(const StateEstimator&) = delete;
   StateEstimator& operator=(const StateEstimator&) = delete;
@@ -127,7 +128,8 @@ class StateEstimator {
   void FillEstimate(const hal::RobotState& s) noexcept;
   EstimatorStatus Fail(EstimatorStatus st, StateEstimate* out) noexcept;
 
-  std::unique_ptr<RobotModel> model_;
+  std::shared_ptr<const RobotModel> model_;
+  std::unique_ptr<RobotModelData> data_;
   StateEstimatorParams params_;
   std::unique_ptr<BaseKf> kf_;
   ContactDetector contact_;
