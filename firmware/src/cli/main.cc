@@ -3,6 +3,8 @@
 #include <cstdio>
 #include <map>
 #include <memory>
+#include <set>
+#include <string>
 
 #include "aclm/firmware/command_registry.h"
 
@@ -26,7 +28,9 @@ int main(int argc, char** argv) {
     if (it != parents.end()) return it->second;
     const std::string help = name == "bench"     ? "Benchmarks (Release builds); results in DESIGN.md's JSON format"
                              : name == "command" ? "Operator commands over LCM: signed goal/stand/carry/reset, unsigned stop"
-                                                 : name;
+                             : name == "experiment"
+                                 ? "Physics experiments in MuJoCo (the paper's): table, JSON, plots, renders"
+                                 : name;
     CLI::App* p = app.add_subcommand(name, help);
     p->require_subcommand(0, 1);
     parents[name] = p;
@@ -34,7 +38,13 @@ int main(int argc, char** argv) {
   };
   parent_app("bench");  // always present, even before any bench registers
   const std::vector<aclm::firmware::CommandSpec> commands = aclm::firmware::RegisteredCommands();
+  std::set<std::string> seen;
   for (const auto& spec : commands) {
+    if (!seen.insert(spec.parent + " " + spec.name).second) {  // a programming error, not input
+      std::fprintf(stderr, "aclm: internal error: command '%s %s' is registered twice\n", spec.parent.c_str(),
+                   spec.name.c_str());
+      return 70;
+    }
     CLI::App* parent = parent_app(spec.parent);
     CLI::App* sub = parent->add_subcommand(spec.name, spec.help);
     runs.emplace_back(sub, spec.setup(*sub));

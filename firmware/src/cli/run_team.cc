@@ -146,10 +146,9 @@ aclm::firmware::RunFn SetupRunTeam(CLI::App& cmd) {
   };
 }
 
-// `aclm run` is the product: it wins over the single-loop WBC runner (firmware/src/cli/run.cc).
-ACLM_REGISTER_COMMAND_PRIORITY("", "run",
-                               "Run the whole team in one process: MPC and WBC in RT threads on "
-                               "the simulated or the CAN HAL",
-                               SetupRunTeam, 10);
+ACLM_REGISTER_COMMAND("", "run",
+                      "Run the whole team in one process: MPC and WBC in RT threads on the simulated "
+                      "or the CAN HAL",
+                      SetupRunTeam);
 
 }  // namespace

@@ -29,18 +29,12 @@ struct CommandSpec {
   std::string name;
   std::string help;
   SetupFn setup;
-  bool placeholder = false;  // stands in until the real command registers (it then wins)
-  int priority = 0;          // of two real commands with one name, the higher one is kept
 };
 
-// Returns true so it can initialise a namespace-scope constant.
-bool RegisterCommand(const char* parent, const char* name, const char* help, SetupFn setup,
-                     int priority = 0);
-// A command of an open issue: it says so and exits 2. Dropped when a real command of the
-// same parent and name registers, whatever the static-initialisation order.
-bool RegisterPlaceholder(const char* parent, const char* name, const char* help, SetupFn setup);
-// Real commands (of duplicates only the highest priority, ties: the first registered), plus
-// placeholders that no real command replaces, in registration order.
+// Returns true so it can initialise a namespace-scope constant. One command per parent and
+// name: a second one is a programming error that CLI11 refuses when main() adds it.
+bool RegisterCommand(const char* parent, const char* name, const char* help, SetupFn setup);
+// Every registered command, in registration order.
 std::vector<CommandSpec> RegisteredCommands();
 
 }  // namespace aclm::firmware
@@ -50,7 +44,3 @@ std::vector<CommandSpec> RegisteredCommands();
 #define ACLM_REGISTER_COMMAND(parent, name, help, setup)                          \
   [[maybe_unused]] const bool ACLM_REGISTER_COMMAND_CAT(aclm_registered_, __LINE__) = \
       ::aclm::firmware::RegisterCommand(parent, name, help, setup)
-// The product's version of a command that a simpler one elsewhere also registers.
-#define ACLM_REGISTER_COMMAND_PRIORITY(parent, name, help, setup, priority)       \
-  [[maybe_unused]] const bool ACLM_REGISTER_COMMAND_CAT(aclm_registered_, __LINE__) = \
-      ::aclm::firmware::RegisterCommand(parent, name, help, setup, priority)
