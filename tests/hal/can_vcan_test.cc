@@ -338,14 +338,16 @@ TEST(CanVcan, CandumpSeesTheCommandsBitForBit) {
       const double share = m == 0 ? 1.0 : 0.5;
       const double a = ramp_at[static_cast<std::size_t>(m)][t];
       // The ramp itself: from 0 in steps of 1/kp_ramp_ticks per command tick up to 1, or back
-      // to 0 at a re-entry (a skipped special frame may add one step).
+      // to the ramp's start at a re-entry into motor mode (0, or one or two steps on when the
+      // re-entry's special frame, skipped here, took a tick: seen in CI's loaded VM).
+      const double q = 1.0 / cfg.kp_ramp_ticks;
       if (t == 0) {
-        EXPECT_LE(a, 2.0 / cfg.kp_ramp_ticks + 1e-12) << m;
+        EXPECT_LE(a, 2.0 * q + 1e-12) << m;
       } else {
         const double step = a - ramp_at[static_cast<std::size_t>(m)][t - 1];
-        const double q = 1.0 / cfg.kp_ramp_ticks;
-        EXPECT_TRUE(a == 0.0 || a == 1.0 || std::abs(step - q) < 1e-12 || std::abs(step - 2 * q) < 1e-12)
-            << m << " " << t << " a " << a << " step " << step;
+        const bool up = std::abs(step - q) < 1e-12 || std::abs(step - 2 * q) < 1e-12;
+        const bool restart = step < 0.0 && a <= 2.0 * q + 1e-12;
+        EXPECT_TRUE(a == 0.0 || a == 1.0 || up || restart) << m << " " << t << " a " << a << " step " << step;
       }
       EXPECT_NEAR(d.kp, a * c.kp * share, hcan::Lsb(r.kp_min, r.kp_max, 12) + 1e-9) << m << " " << t;
       EXPECT_NEAR(d.kd, c.kd * share, hcan::Lsb(r.kd_min, r.kd_max, 12) + 1e-9) << m << " " << t;

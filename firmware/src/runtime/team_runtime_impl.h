@@ -1,0 +1,156 @@
+#pragma once
+// The team runtime's composition, private to firmware/src/runtime: the TeamRuntime class that
+// team_runtime.cc (threads, the run, teardown), team_runtime_setup.cc (the set-up of every
+// part) and team_runtime_summary.cc (the run's summary) define. The public entry point is
+// RunTeam (aclm/firmware/team_runtime.h).
+#include <signal.h>
+#include <time.h>
+
+#include <algorithm>
+#include <atomic>
+#include <cmath>
+#include <cerrno>
+#include <cstdio>
+#include <cstring>
+#include <limits>
+#include <memory>
+#include <string>
+#include <system_error>
+#include <thread>
+#include <vector>
+
+#include "aclm/base/check.h"
+#include "aclm/base/install_dirs.h"
+#include "aclm/base/memory_lock.h"
+#include "aclm/base/periodic_timer.h"
+#include "aclm/base/spsc_ring.h"
+#include "aclm/base/thread_setup.h"
+#include "aclm/base/triple_buffer.h"
+#include "aclm/base/wake_event.h"
+#include "aclm/control/estimation/state_estimator.h"
+#include "aclm/control/plan.h"
+#include "aclm/control/reference.h"
+#include "aclm/control/robot_model.h"
+#include "aclm/control/wbc.h"
+#include "aclm/firmware/config/can_config.h"
+#include "aclm/firmware/config/config.h"
+#include "aclm/firmware/ground_truth.h"
+#include "aclm/firmware/command_policy.h"
+#include "aclm/firmware/mpc_plan_source.h"
+#include "aclm/firmware/operator_requests.h"
+#include "aclm/firmware/output_path.h"
+#include "aclm/firmware/plan_source.h"
+#include "aclm/firmware/config/planner_setup.h"
+#include "aclm/firmware/runtime/black_box.h"
+#include "aclm/firmware/runtime/can_team.h"
+#include "aclm/firmware/runtime/lockstep.h"
+#include "aclm/firmware/runtime/mpc_loop.h"
+#include "aclm/firmware/runtime/pose.h"
+#include "aclm/firmware/runtime/robot_loop.h"
+#include "aclm/firmware/runtime/run_log.h"
+#include "aclm/firmware/runtime/stepper.h"
+#include "aclm/firmware/runtime/team_supervisor.h"
+#include "aclm/firmware/config/scene_setup.h"
+#include "aclm/firmware/telemetry.h"
+#include "aclm/hal/can/can_backend.h"
+#include "aclm/hal/can/can_clock.h"
+#include "aclm/sim_hal/render.h"
+#include "aclm/sim_hal/sim_robot_hal.h"
+#include "aclm/sim_hal/sim_world.h"
+
+namespace aclm::firmware::team_runtime_detail {
+
+namespace est = control::estimation;
+
+// SIGINT/SIGTERM (stop) and SIGUSR1 (the local, explicit release of a latched operator stop),
+// set by the handlers team_runtime.cc installs; the supervisor reads them.
+extern std::atomic<int> g_signal;
+extern std::atomic<int> g_release;
+
+// ---- per-loop state (heap, created once before the loops) ----------------------------------
+// The longest run: 1e9 s (about 31 years) is 1e18 ns, an int64 with room for t + period.
+constexpr double kMaxRunSeconds = 1e9;
+
+// ---- the runtime ---------------------------------------------------------------------------
+class TeamRuntime {
+ public:
+  explicit TeamRuntime(const RunOptions& o) : o_(o) {}
+  ~TeamRuntime() = default;
+  TeamRuntime(const TeamRuntime&) = delete;
+  TeamRuntime& operator=(const TeamRuntime&) = delete;
+  int Run(RunResult* result);
+
+ private:
+  int Setup();
+  int StartThreads();
+  void Teardown();
+  void Summarize(RunResult* r);
+
+  // Thread bodies.
+  void WbcThread(RobotLoop* L, int thread_index);
+  void MpcThread(int thread_index);
+  void StepperThread(int thread_index);
+  void CanStepperThread(int thread_index);
+  void Prologue(int thread_index, const base::ThreadRequest& req, base::ThreadGrant* grant);
+  bool WaitGate();
+  // The waits on the stepper take `factor` 2: the stepper waits for the others with the plain
+  // limit, so a hung loop is named by the wait that depends on it, not by a loop waiting for
+  // the stepper.
+  timespec LockstepDeadline(double factor = 1.0) const noexcept {
+    return firmware::LockstepDeadline(factor * o_.lockstep_timeout_s);
+  }
+  void Epilogue(int thread_index);
+
+  RunOptions o_;
+  bool sim_ = true;
+  bool lockstep_ = true;
+  bool has_stepper_ = true;  // sim HAL, or the CAN HAL in lockstep (--clock sim)
+  int robots_ = 0;
+  std::int64_t period_ns_ = 2'000'000;
+  std::int64_t end_ns_ = 0;
+  std::int64_t mpc_period_ns_ = 10'000'000;
+  std::int64_t mpc_latency_ns_ = 5'000'000;
+  std::int64_t mpc_stop_ns_ = -1;
+  double damping_kd_ = 5.0;
+
+  ResolvedScenario scenario_;
+  sim_hal::SceneSpec spec_;
+  std::unique_ptr<sim_hal::SimWorld> world_;
+  std::unique_ptr<CanTeam> can_team_;  // --hal can: every robot's buses and clocks
+  std::int64_t origin_ns_ = 0;  // run time = HAL stamp − origin (CAN: the newest first reading)
+  base::CompletionCounter cycle_done_;  // CAN lockstep: every wbc-i has written → stepper
+  std::vector<std::unique_ptr<RobotLoop>> robot_;
+  std::unique_ptr<MpcLoop> mpc_;
+  std::unique_ptr<StepperLoop> stepper_;
+  std::unique_ptr<TeamSupervisor> supervisor_;  // the safety machine, requests, the stop sequence
+  control::PlanSampleSettings sample_;
+  // The scenario's ground (the planner's height map and foothold regions, built from the
+  // same terrain geometry as the simulated one): the estimator's foot-height rows and the
+  // WBC's contact normals read it. Constant after Setup(), shared read-only by the loops.
+  std::unique_ptr<planning::Terrain> ground_;
+  std::array<double, 3> goal_{};  // the scenario's goal (set-up); MpcLoop::goal is the live one
+  double goal_yaw_ = 0.0;
+  bool has_payload_ = false;
+
+  std::unique_ptr<TelemetrySlots> slots_;
+  std::vector<int> cpu_list_;  // --cpus, parsed once by StartThreads (the loops, then mpc-robot-<i>)
+  int cpu_count_ = 0;
+  std::unique_ptr<TelemetryService> telemetry_;
+  RunLog run_log_;  // main-thread owned; the loops push into its rings
+  std::unique_ptr<BlackBox> black_box_;  // the loops push; main (or the demand path) dumps
+  std::string black_box_path_;
+  void DumpBlackBox(bool force);  // main thread: writes a pending dump (runtime/black_box.h) and says so
+
+  // Threads and their hand-off.
+  std::vector<std::thread> threads_;
+  std::vector<base::ThreadRequest> requests_;
+  std::vector<std::string> thread_names_;
+  base::CompletionCounter ready_;       // threads finished their set-up
+  base::WakeEvent gate_;                // main → threads: go (or abort)
+  std::atomic<bool> abort_{false};
+  std::atomic<bool> stop_{false};       // loops end
+  base::WakeEvent tick_;                // lockstep tick of the runtime (after truth, plan)
+  std::atomic<std::int64_t> now_ns_{0};  // newest run time (for the monitor)
+};
+
+}  // namespace aclm::firmware::team_runtime_detail

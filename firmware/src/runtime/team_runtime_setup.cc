@@ -1,0 +1,287 @@
+// The team runtime's set-up (team_runtime_impl.h): the scenario, the world or the CAN team,
+// every robot's loop, the MPC loop, the stepper, the supervisor, telemetry, the log and the
+// black box, in that order, before any thread starts.
+#include "team_runtime_impl.h"
+
+namespace aclm::firmware::team_runtime_detail {
+
+// ---- set-up --------------------------------------------------------------------------------
+int TeamRuntime::Setup() {
+  if (o_.hal != "sim" && o_.hal != "can") {
+    std::fprintf(stderr, "aclm: --hal must be 'sim' or 'can', got '%s'\n", o_.hal.c_str());
+    return kExitUsage;
+  }
+  if (o_.clock != "sim" && o_.clock != "wall") {
+    std::fprintf(stderr, "aclm: --clock must be 'sim' or 'wall', got '%s'\n", o_.clock.c_str());
+    return kExitUsage;
+  }
+  sim_ = o_.hal == "sim";
+  if (!sim_ && o_.ground_truth) {
+    std::fprintf(stderr, "aclm: --ground-truth needs --hal sim\n");
+    return kExitUsage;
+  }
+  lockstep_ = o_.clock == "sim";
+  has_stepper_ = sim_ || lockstep_;
+  if (o_.duration < 0.0 || !std::isfinite(o_.duration)) {
+    std::fprintf(stderr, "aclm: --duration must be ≥ 0 s, got %g\n", o_.duration);
+    return kExitUsage;
+  }
+  try {
+    const ConfigSearchPath search = ConfigSearchPath::ForThisProcess(o_.config_dirs);
+    scenario_ = o_.config_file.empty() ? ResolveScenario(search, o_.scenario)
+                                       : ResolveScenarioFile(search, o_.config_file);
+    spec_ = MakeSceneSpec(scenario_, 0.001);
+    ground_ = MakePlannerTerrain(scenario_.terrain, ScenarioExtent(scenario_, 4.0));
+  } catch (const std::exception& e) {
+    std::fprintf(stderr, "aclm: %s\n", e.what());
+    return kExitFailure;
+  }
+  const ScenarioConfig& sc = scenario_.scenario;
+  robots_ = static_cast<int>(spec_.robots.size());
+  const double duration = o_.duration > 0.0 ? o_.duration : sc.duration;
+  // Run times are int64 ns: a duration that does not fit (with room for the loops' sums) is
+  // refused, never wrapped (llround of 1e19 ns overflows).
+  if (!(duration <= kMaxRunSeconds)) {
+    std::fprintf(stderr, "aclm: --duration %g s cannot be represented (at most %g s, about 31 years)\n", duration,
+                 kMaxRunSeconds);
+    return kExitUsage;
+  }
+  if (!(o_.mpc_stop_after <= kMaxRunSeconds)) {
+    std::fprintf(stderr, "aclm: --mpc-stop-after %g s cannot be represented (at most %g s)\n", o_.mpc_stop_after,
+                 kMaxRunSeconds);
+    return kExitUsage;
+  }
+  end_ns_ = static_cast<std::int64_t>(std::llround(duration * 1e9));
+  mpc_period_ns_ = static_cast<std::int64_t>(std::llround(1e9 / sc.mpc.rate_hz));
+  mpc_latency_ns_ = static_cast<std::int64_t>(std::llround(sc.mpc.latency * 1e9));
+  if (mpc_latency_ns_ < 0 || mpc_latency_ns_ >= mpc_period_ns_) {
+    std::fprintf(stderr, "aclm: scenario mpc.latency %g s must be in [0, 1/mpc.rate_hz)\n", sc.mpc.latency);
+    return kExitUsage;
+  }
+  mpc_stop_ns_ = o_.mpc_stop_after >= 0.0 ? static_cast<std::int64_t>(std::llround(o_.mpc_stop_after * 1e9)) : -1;
+  has_payload_ = !scenario_.payload.name.empty() && sim_;
+  if (!sc.waypoints.empty()) {
+    goal_ = sc.waypoints.back().position;
+    goal_yaw_ = sc.waypoints.back().yaw;
+  } else {
+    goal_ = sc.start_position;
+    goal_yaw_ = sc.start_yaw;
+  }
+
+  std::string error;
+  if (sim_) {
+    sim_hal::SimParams params;
+    params.seed = o_.seed;
+    params.noise_q = 1e-4 * o_.noise;
+    params.noise_dq = 1e-3 * o_.noise;
+    params.noise_gyro = 1e-3 * o_.noise;
+    params.noise_accel = 1e-2 * o_.noise;
+    world_ = sim_hal::SimWorld::Create(spec_, params, &error);
+    if (!world_) {
+      std::fprintf(stderr, "aclm: scenario '%s': %s\n", sc.name.c_str(), error.c_str());
+      return kExitFailure;
+    }
+    period_ns_ = static_cast<std::int64_t>(std::llround(world_->control_period() * 1e9));
+    damping_kd_ = params.fault_damping_kd;
+  }
+  std::string model_path;
+  try {
+    model_path = ResolveModelPath(scenario_.robot);
+  } catch (const std::exception& e) {
+    std::fprintf(stderr, "aclm: %s\n", e.what());
+    return kExitFailure;
+  }
+
+  if (!sim_) {
+    std::string can_error;
+    std::vector<hal::can::CanBackendConfig> can_configs;
+    if (!LoadTeamCanConfigs(CanTeamConfig{o_.can_config, o_.can_interfaces, o_.config_dirs}, robots_, &can_configs,
+                            &can_error)) {
+      std::fprintf(stderr, "aclm: %s\n", can_error.c_str());
+      return kExitFailure;
+    }
+    // The runtime owns the stop sequence (damping first, then exit frames: CanTeam turns the
+    // backends' own exit-on-signal off). The damping command of the state machine uses robot
+    // 0's setting (one value for the team).
+    can_team_ = std::make_unique<CanTeam>(std::move(can_configs));
+    damping_kd_ = can_team_->config(0).damping_kd;
+    // The WBC period is the buses' control rate; one rate for the team (one lockstep).
+    const double rate = can_team_->config(0).map.control_rate_hz;
+    for (int i = 1; i < can_team_->robots(); ++i) {
+      if (can_team_->config(i).map.control_rate_hz != rate) {
+        std::fprintf(stderr, "aclm: --can-config: robot %d's control_rate_hz %g differs from robot 0's %g\n", i,
+                     can_team_->config(i).map.control_rate_hz, rate);
+        return kExitFailure;
+      }
+    }
+    period_ns_ = static_cast<std::int64_t>(std::llround(1e9 / rate));
+  }
+
+  // Per-robot workspaces.
+  const double payload_weight = has_payload_ ? scenario_.payload.mass * 9.81 : 0.0;
+  double robot_mass = scenario_.robot.mass;
+  control::WbcSettings wbc_settings = scenario_.scenario.tuning.wbc;  // the scenario's [wbc]
+  wbc_settings.control_period = static_cast<double>(period_ns_) * 1e-9;
+  est::StateEstimatorParams est_params;
+  est_params.nominal_dt = wbc_settings.control_period;
+  for (int i = 0; i < robots_; ++i) {
+    auto L = std::make_unique<RobotLoop>();
+    L->config.index = i;
+    L->config.robots = robots_;
+    L->config.sim = sim_;
+    L->config.ground_truth = o_.ground_truth;
+    L->config.nan_drill_at = o_.nan_drill_at;
+    L->config.damping_kd = damping_kd_;
+    L->config.period_ns = period_ns_;
+    L->config.ground = ground_.get();
+    L->links.now_ns = &now_ns_;
+    // One model per robot, shared read-only by its WBC and its estimator (each computes with
+    // its own RobotModelData in its own thread).
+    std::shared_ptr<const control::RobotModel> model = control::RobotModel::Load(model_path, &error);
+    if (!model) {
+      std::fprintf(stderr, "aclm: robot model: %s\n", error.c_str());
+      return kExitFailure;
+    }
+    robot_mass = model->total_mass();
+    L->wbc = std::make_unique<control::Wbc>(model, wbc_settings);
+    L->estimator = std::make_unique<est::StateEstimator>(model, est_params);
+    L->plan = std::make_unique<control::Plan>();
+    L->config.payload_share = payload_weight / robots_;
+    if (sim_) {
+      L->sim_hal = std::make_unique<sim_hal::SimRobotHal>(world_.get(), i);
+      L->hal = L->sim_hal.get();
+    }
+    robot_.push_back(std::move(L));
+  }
+  sample_.mass = robot_mass;
+  for (auto& L : robot_) L->config.sample = sample_;
+  if (o_.record_series) {
+    if (!sim_ || o_.log.empty()) {
+      std::fprintf(stderr, "aclm: record_series needs --hal sim and a --log file (the series come from its rows)\n");
+      return kExitUsage;
+    }
+  }
+
+  // Initial state: estimator initialised at the scenario placement; nominal poses for the
+  // reference from the WBC's kinematics at that state.
+  if (sim_) {
+    for (auto& L : robot_) {
+      (void)L->hal->Read(&L->state);
+      world_->CalcRobotTruth(L->config.index, &L->truth);
+      const sim_hal::RobotPlacement& pl = spec_.robots[static_cast<std::size_t>(L->config.index)];
+      if (L->estimator->Initialize(L->state, pl.x, pl.y, pl.ground_z + 0.04) != est::EstimatorStatus::kOk) {
+        std::fprintf(stderr, "aclm: robot %d: estimator initialisation failed\n", L->config.index);
+        return kExitFailure;
+      }
+      L->estimate = L->estimator->estimate();
+      if (o_.ground_truth) {
+        BaseFromTruth(L->truth, &L->base);
+      } else {
+        est::ToBaseState(L->estimate, &L->base);
+      }
+      L->truth_in.Write(L->truth);
+    }
+  }
+  mpc_ = std::make_unique<MpcLoop>();
+  mpc_->plan = std::make_unique<control::Plan>();
+  mpc_->period_s = static_cast<double>(mpc_period_ns_) * 1e-9;
+  mpc_->config.robots = robots_;
+  mpc_->config.period_ns = mpc_period_ns_;
+  mpc_->config.latency_ns = mpc_latency_ns_;
+  mpc_->config.stop_ns = mpc_stop_ns_;
+  mpc_->config.control_period_ns = period_ns_;
+  mpc_->config.observe_nan_drill_at = o_.observe_nan_drill_at;
+  mpc_->config.plan_nan_drill_at = o_.plan_nan_drill_at;
+  mpc_->config.stall_after_s = o_.hooks.stall_mpc_after_s;
+  mpc_->config.lockstep_timeout_s = o_.lockstep_timeout_s;
+  for (auto& L : robot_) {
+    mpc_->links.observed_in[static_cast<std::size_t>(L->config.index)] = &L->observed_out;
+    mpc_->links.plan_out[static_cast<std::size_t>(L->config.index)] = &L->plan_in;
+  }
+  mpc_->links.now_ns = &now_ns_;
+  mpc_->goal = goal_;
+  mpc_->goal_yaw = goal_yaw_;
+  stepper_ = std::make_unique<StepperLoop>();
+  slots_ = std::make_unique<TelemetrySlots>();
+  for (auto& L : robot_) L->links.telemetry = slots_.get();
+  mpc_->links.telemetry = slots_.get();
+  TeamSupervisorConfig sup;
+  sup.robots = robots_;
+  sup.safety = sc.safety;  // the scenario's [safety] table, as read
+  sup.requests = RequestArbiterSettings{o_.auto_carry, o_.auto_rearm};
+  sup.stop_on_fault = o_.stop_on_fault;
+  sup.shutdown_damping_s = o_.shutdown_damping_s;
+  SupervisorLinks links;
+  for (auto& L : robot_) {
+    links.robot[static_cast<std::size_t>(L->config.index)] = SupervisorRobotLink{&L->safety_out, &L->mode, &L->hal_reset};
+  }
+  links.plan_stamp_ns = &mpc_->plan_stamp_ns;
+  links.mpc_consecutive_overruns = &mpc_->consecutive_overruns;
+  links.slots = slots_.get();
+  links.stop_signal = &g_signal;
+  links.release_signal = &g_release;
+  links.log_transitions = run_log_.transitions_ring();
+  // The black box: its rings exist before any loop runs (a dump needs no allocation).
+  black_box_path_ = !o_.black_box.empty() ? o_.black_box : (sim_ ? std::string() : std::string("aclm-blackbox.bin"));
+  if (!black_box_path_.empty()) {
+    BlackBoxConfig bc;
+    bc.robots = robots_;
+    bc.period_ns = period_ns_;
+    bc.mpc_period_ns = mpc_period_ns_;
+    bc.path = black_box_path_;
+    black_box_ = std::make_unique<BlackBox>(bc);
+    for (auto& L : robot_) L->links.black_box = black_box_->wbc(L->config.index);
+    mpc_->links.black_box = black_box_->mpc();
+    links.black_box = black_box_.get();
+  }
+  supervisor_ = std::make_unique<TeamSupervisor>(sup, links);
+  slots_->transitions = supervisor_->telemetry_transitions();
+
+  // Outputs: refused now, before any thread starts or any motor is activated.
+  // (--render is written only with the simulated HAL, --plot only from a --log.)
+  const std::string none;
+  for (const auto& [flag, path] : {std::pair<const char*, const std::string*>{"--render", sim_ ? &o_.render : &none},
+                                   {"--plot", o_.log.empty() ? &none : &o_.plot}, {"--json", &o_.json},
+                                   {"--blackbox", &black_box_path_}}) {
+    if (!CheckOutputWritable(flag, *path, &error)) {
+      std::fprintf(stderr, "aclm: %s (refused before the motors are activated)\n", error.c_str());
+      return kExitFailure;
+    }
+  }
+  RunLogConfig lc;
+  lc.robots = robots_;
+  lc.payload = has_payload_;
+  lc.payload_ring = sim_;
+  lc.csv = o_.log;
+  lc.record_series = o_.record_series;
+  lc.series_periods = static_cast<std::size_t>(end_ns_ / period_ns_) + 2;
+  lc.quiet = o_.quiet;
+  if (!run_log_.Open(lc, &error)) {
+    std::fprintf(stderr, "aclm: %s (refused before the motors are activated)\n", error.c_str());
+    return kExitFailure;
+  }
+  for (auto& L : robot_) L->links.log = run_log_.robot_rows(L->config.index);
+  // The stepper's configuration and hand-offs (every part exists now).
+  StepperConfig& stc = stepper_->config;
+  stc.robots = robots_;
+  stc.lockstep = lockstep_;
+  stc.payload = has_payload_;
+  stc.period_ns = period_ns_;
+  stc.end_ns = end_ns_;
+  stc.lockstep_timeout_s = o_.lockstep_timeout_s;
+  stc.hal_fault_drill_at = sim_ ? o_.hal_fault_drill_at : -1.0;
+  StepperLinks& stl = stepper_->links;
+  stl.world = world_.get();
+  stl.can_team = can_team_.get();
+  stl.supervisor = supervisor_.get();
+  stl.mpc = mpc_.get();
+  for (auto& L : robot_) stl.truth_out[static_cast<std::size_t>(L->config.index)] = &L->truth_in;
+  stl.payload_log = run_log_.payload_rows();
+  stl.backpressure = robot_[0]->links.log;
+  stl.cycle_done = &cycle_done_;
+  stl.tick = &tick_;
+  stl.stop = &stop_;
+  return kExitOk;
+}
+
+}  // namespace aclm::firmware::team_runtime_detail

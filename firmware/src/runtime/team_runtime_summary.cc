@@ -1,0 +1,158 @@
+// The team runtime's summary of a run (team_runtime_impl.h): per-robot results, goal and
+// tracking errors, loop profiles, counters — what `aclm run` prints and tests read.
+#include "team_runtime_impl.h"
+
+namespace aclm::firmware::team_runtime_detail {
+
+void TeamRuntime::Summarize(RunResult* r) {
+  r->robots = robots_;
+  r->sim_time = static_cast<double>(now_ns_.load()) * 1e-9;
+  r->mpc_solves = mpc_->solves;
+  r->mpc_failures = mpc_->failures;
+  r->mpc_rejected_observations = mpc_->rejected_observations;
+  r->mpc_rejected_plans = mpc_->rejected_plans;
+  r->plans_published = mpc_->plans_published.load();
+  r->stepper_steps = stepper_->steps;
+  r->trace_hash = stepper_->hash;
+  r->transitions = run_log_.transitions();
+  bool any_fault = false;
+  for (auto& L : robot_) {
+    RobotSummary s = L->summary;
+    s.base_err_mean = L->base_err_n > 0 ? L->base_err_sum / static_cast<double>(L->base_err_n) : 0.0;
+    s.final_mode = supervisor_->safety().mode(L->config.index);
+    if (can_team_) s.can = can_team_->Summary(L->config.index);
+    for (const Transition& tr : run_log_.transitions()) {
+      if (tr.robot == L->config.index && (tr.to == Mode::kFault || tr.why == Trigger::kTeammateFault)) {
+        s.last_fault = tr.reason.data();
+      }
+    }
+    any_fault = any_fault || s.final_mode == Mode::kFault;
+    r->robot[static_cast<std::size_t>(L->config.index)] = s;
+    r->wbc_iterations[static_cast<std::size_t>(L->config.index)] = L->iterations;
+  }
+  if (has_payload_) {
+    const double dx = stepper_->payload_final[0] - mpc_->goal[0], dy = stepper_->payload_final[1] - mpc_->goal[1];
+    r->goal_pos_err = std::sqrt(dx * dx + dy * dy);
+    r->goal_yaw_err = std::abs(WrapPi(stepper_->payload_final[5] - mpc_->goal_yaw));
+  }
+  r->goal = mpc_->goal;
+  r->goal_yaw = mpc_->goal_yaw;
+  r->payload_track_pos_max = run_log_.stats().payload_track_pos_max;
+  if (o_.record_series) r->series = run_log_.TakeSeries();
+  r->payload_track_ang_max = run_log_.stats().payload_track_ang_max;
+  r->joint_margin_min = run_log_.stats().joint_margin_min;
+  r->payload_final = stepper_->payload_final;
+  if (telemetry_) {
+    r->telemetry_published = static_cast<std::int64_t>(telemetry_->counters().published.load());
+    r->telemetry_failures = static_cast<std::int64_t>(telemetry_->counters().publish_failures.load());
+  }
+  // Loop profiles.
+  r->loops.clear();
+  for (auto& L : robot_) {
+    LoopProfile lp;
+    lp.name = "wbc-" + std::to_string(L->config.index);
+    lp.period_s = static_cast<double>(period_ns_) * 1e-9;
+    lp.iterations = L->iterations;
+    lp.overruns = L->overruns;
+    for (int s = 0; s < kWbcStages; ++s) {
+      if (L->hist[static_cast<std::size_t>(s)].count() == 0) continue;
+      lp.stages.push_back(StageProfile{kWbcStageNames[s], "us", L->hist[static_cast<std::size_t>(s)]});
+    }
+    r->loops.push_back(std::move(lp));
+  }
+  {
+    LoopProfile lp;
+    lp.name = "mpc";
+    lp.period_s = mpc_->period_s;
+    lp.iterations = mpc_->solves;
+    lp.overruns = mpc_->overruns;
+    for (int s = 0; s < kMpcStages; ++s) {
+      if (mpc_->hist[static_cast<std::size_t>(s)].count() == 0) continue;
+      lp.stages.push_back(StageProfile{kMpcStageNames[s], "us", mpc_->hist[static_cast<std::size_t>(s)]});
+    }
+    r->loops.push_back(std::move(lp));
+  }
+  if (has_stepper_) {
+    LoopProfile lp;
+    lp.name = "stepper";
+    lp.period_s = static_cast<double>(period_ns_) * 1e-9;
+    lp.iterations = stepper_->steps;
+    lp.overruns = stepper_->overruns;
+    for (int s = 0; s < kStepStages; ++s) {
+      if (stepper_->hist[static_cast<std::size_t>(s)].count() == 0) continue;
+      lp.stages.push_back(StageProfile{kStepStageNames[s], "us", stepper_->hist[static_cast<std::size_t>(s)]});
+    }
+    r->loops.push_back(std::move(lp));
+  }
+  r->exit_code = kExitOk;
+  if (stepper_->sim_status != sim_hal::SimStatus::kOk) r->exit_code = kExitFailure;
+  else if (any_fault) r->exit_code = kExitRobotFault;
+
+  if (o_.quiet) return;
+  std::printf("aclm: summary after %.2f s (%lld control periods, %lld plans, source %s)%s\n", r->sim_time,
+              static_cast<long long>(r->wbc_iterations[0]), static_cast<long long>(r->plans_published),
+              mpc_->source ? mpc_->source->name() : "-", r->stopped_by_signal ? ", stopped by signal" : "");
+  if (stepper_->sim_status != sim_hal::SimStatus::kOk) std::printf("  simulator fault: %s\n", sim_hal::ToString(stepper_->sim_status));
+  if (sim_) std::printf("  state hash: %016llx\n", static_cast<unsigned long long>(r->trace_hash));
+  if (has_payload_) {
+    std::printf("  goal: payload at (%.3f, %.3f, %.3f) yaw %.3f; goal error %.3f m, %.2f deg\n", stepper_->payload_final[0],
+                stepper_->payload_final[1], stepper_->payload_final[2], stepper_->payload_final[5], r->goal_pos_err, r->goal_yaw_err * 180.0 / M_PI);
+    if (!o_.log.empty()) {
+      std::printf("  payload tracking vs plan: max %.3f m, %.2f deg\n", r->payload_track_pos_max,
+                  r->payload_track_ang_max * 180.0 / M_PI);
+    }
+  }
+  for (int i = 0; i < robots_; ++i) {
+    const RobotSummary& s = r->robot[static_cast<std::size_t>(i)];
+    std::printf("  robot %d: final mode %s; base err mean %.3f max %.3f m, foot max %.3f m, hand max %.3f m;"
+                " estimate err max %.3f m %.3f rad; WBC fallbacks %lld, estimator faults %lld, NaN commands %lld\n",
+                i, ToString(s.final_mode), s.base_err_mean, s.base_err_max, s.foot_err_max, s.hand_err_max,
+                s.est_pos_err_max, s.est_att_err_max, static_cast<long long>(s.wbc_fallbacks),
+                static_cast<long long>(s.estimator_faults), static_cast<long long>(s.nan_commands));
+    if (!s.last_fault.empty()) std::printf("  robot %d: fault: %s\n", i, s.last_fault.c_str());
+  }
+  for (int i = 0; i < robots_; ++i) {
+    const CanRobotSummary& c = r->robot[static_cast<std::size_t>(i)].can;
+    if (!c.valid) continue;
+    // key=value, one line per robot (tests/vcan/scripts/run_can_sim.sh reads it).
+    std::printf("  can robot %d: motors=%d buses=%d ticks=%llu tx=%llu tx_failures=%llu rx=%llu replies=%llu "
+                "missing=%llu late=%llu duplicate=%llu wrong_length=%llu unknown_id=%llu bad_frame=%llu "
+                "deadline_misses=%llu error_frames=%llu bus_off=%llu damping_entries=%llu handshakes=%llu "
+                "handshake_timeouts=%llu invalid_commands=%llu imu_samples=%llu imu_missing=%llu "
+                "grace_expiries=%llu fault_motor=%d fault_reason=%s\n",
+                i, c.motors, c.buses, static_cast<unsigned long long>(c.ticks),
+                static_cast<unsigned long long>(c.tx_frames), static_cast<unsigned long long>(c.tx_failures),
+                static_cast<unsigned long long>(c.rx_frames), static_cast<unsigned long long>(c.replies),
+                static_cast<unsigned long long>(c.missing), static_cast<unsigned long long>(c.late),
+                static_cast<unsigned long long>(c.duplicate), static_cast<unsigned long long>(c.wrong_length),
+                static_cast<unsigned long long>(c.unknown_id), static_cast<unsigned long long>(c.bad_frame),
+                static_cast<unsigned long long>(c.deadline_misses), static_cast<unsigned long long>(c.error_frames),
+                static_cast<unsigned long long>(c.bus_off), static_cast<unsigned long long>(c.damping_entries),
+                static_cast<unsigned long long>(c.handshakes), static_cast<unsigned long long>(c.handshake_timeouts),
+                static_cast<unsigned long long>(c.invalid_commands), static_cast<unsigned long long>(c.imu_samples),
+                static_cast<unsigned long long>(c.imu_missing), static_cast<unsigned long long>(c.grace_expiries),
+                c.fault_motor, c.fault_reason.empty() ? "none" : c.fault_reason.c_str());
+  }
+  for (const LoopProfile& lp : r->loops) {
+    std::printf("  %-8s %8lld iterations, %lld deadline misses", lp.name.c_str(), static_cast<long long>(lp.iterations),
+                static_cast<long long>(lp.overruns));
+    for (const StageProfile& sp : lp.stages) {
+      const LatencyStats st = sp.hist.Stats();
+      std::printf("; %s p50 %.0f max %.0f us", sp.name.c_str(), st.p50_us, st.max_us);
+    }
+    std::printf("\n");
+  }
+  if (o_.print_histograms) {
+    for (const LoopProfile& lp : r->loops) {
+      std::printf("%s:\n", lp.name.c_str());
+      for (const StageProfile& sp : lp.stages) sp.hist.Print(stdout, sp.name.c_str());
+    }
+  }
+  if (telemetry_) {
+    std::printf("  telemetry: %lld messages published, %lld failures\n", static_cast<long long>(r->telemetry_published),
+                static_cast<long long>(r->telemetry_failures));
+  }
+  std::fflush(stdout);
+}
+
+}  // namespace aclm::firmware::team_runtime_detail
