@@ -1,5 +1,7 @@
 #include "aclm/planning/robot_ocp.h"
 
+#include "aclm/planning/cbf.h"
+
 #include <cmath>
 #include <initializer_list>
 
@@ -173,22 +175,22 @@ void RobotBarrierTerms(const RobotOcpModel& m, const RobotNodeContext& c, const 
       sink.Barrier(cp.robot_tilt_max - sgn * x(D::kTheta + a), row, cp.orientation);
     }
   }
-  // CBF obstacle avoidance, continuous form ∇h·ẋ + α h ≥ 0 with h = ‖d‖² − (r_o + r_i)².
+  // CBF obstacle avoidance, continuous form ∇h·ẋ + α h ≥ 0 with h = ‖d‖² − (r_o + r_i)², one
+  // row per collision sphere and obstacle (planning/cbf.h).
   if (m.terrain != nullptr) {
     for (int o = 0; o < m.terrain->obstacle_count(); ++o) {
       const Obstacle& ob = m.terrain->obstacle(o);
-      Vec3 d = r - ob.center;
-      if (ob.kind == ObstacleKind::kCylinder) d.z() = 0.0;
-      const double rad = ob.radius + m.robot.collision_radius;
-      const double h = d.squaredNorm() - rad * rad;
-      Vec3 vv = v;
-      if (ob.kind == ObstacleKind::kCylinder) vv.z() = 0.0;
-      row.Clear();
-      if constexpr (Sink::kNeedsGradient) {
-        row.Add3(D::kR, Vec3(2.0 * vv + 2.0 * cp.cbf_alpha * d));
-        row.Add3(D::kV, Vec3(2.0 * d));
+      for (int s = 0; s < m.robot.collision_spheres; ++s) {
+        const CbfRow cb = CalcCbf(ob, r, v, x(D::kTheta), m.robot.collision_offset_B[static_cast<std::size_t>(s)],
+                                  m.robot.collision_radius, cp.cbf_alpha);
+        row.Clear();
+        if constexpr (Sink::kNeedsGradient) {
+          row.Add3(D::kR, cb.db_dr);
+          row.Add3(D::kV, cb.db_dv);
+          row.Add(D::kTheta, cb.db_dyaw);
+        }
+        sink.Barrier(cb.b, row, cp.cbf);
       }
-      sink.Barrier(2.0 * d.dot(vv) + cp.cbf_alpha * h, row, cp.cbf);
     }
   }
   if (cp.inter_system) {

@@ -210,6 +210,7 @@ SimStatus SimWorld::StepPhysics() noexcept {
   ApplyMotorLaw();
   mj_step(model_, data_);
   ++steps_;
+  if (observer_ != nullptr) observer_(observer_context_, model_, data_);
   SimStatus s = CheckWarnings();
   if (s == SimStatus::kOk && !std::isfinite(data_->qpos[0] + data_->qvel[0])) {
     s = SimStatus::kUnstable;

@@ -27,6 +27,7 @@ install(FILES ${PROJECT_SOURCE_DIR}/sim_hal/models/b1_z1.xml DESTINATION ${aclm_
 install(FILES ${PROJECT_SOURCE_DIR}/docs/results/firmware_run_plot.py
               ${PROJECT_SOURCE_DIR}/docs/results/firmware_profile_plot.py
               ${PROJECT_SOURCE_DIR}/docs/results/terrains_plot.py
+              ${PROJECT_SOURCE_DIR}/docs/results/obstacles_plot.py
         DESTINATION ${aclm_share_dir}/tools)
 file(GLOB aclm_lcm_definitions CONFIGURE_DEPENDS ${PROJECT_SOURCE_DIR}/firmware/lcm/*.lcm)
 install(FILES ${aclm_lcm_definitions} DESTINATION ${aclm_share_dir}/lcm)

@@ -4,6 +4,9 @@
 #include <Eigen/SVD>
 #include <algorithm>
 #include <cmath>
+#include <limits>
+
+#include "aclm/planning/cbf.h"
 
 namespace aclm::firmware {
 namespace {
@@ -106,6 +109,7 @@ class MpcPlanSource final : public PlanSource {
       const PayloadState& x0 = planner_->PayloadX(k);
       payload->pose[static_cast<std::size_t>(k)] = {x0(0), x0(1), x0(2), x0(6), x0(7), x0(8)};
     }
+    CalcCbfMinimum(info);
     return PlanSourceStatus::kOk;
   }
 
@@ -131,6 +135,38 @@ class MpcPlanSource final : public PlanSource {
   }
 
  private:
+  // PlanSolveInfo::cbf_min_*: the CBF barrier arguments of the solved trajectories (the
+  // planner's own radii and α), every node of the horizon.
+  void CalcCbfMinimum(PlanSolveInfo* info) const noexcept {
+    info->cbf_min_robot = info->cbf_min_payload = std::numeric_limits<double>::infinity();
+    const planning::Terrain* terrain = scene_.setup.terrain;
+    if (terrain == nullptr) return;
+    const planning::TeamGeometry& team = scene_.setup.team;
+    const double alpha = scene_.setup.constraints.cbf_alpha;
+    for (int o = 0; o < terrain->obstacle_count(); ++o) {
+      const planning::Obstacle& ob = terrain->obstacle(o);
+      for (int k = 0; k < planner_->nodes(); ++k) {
+        for (int i = 0; i < robots_; ++i) {
+          const RobotState& x = planner_->RobotX(i, k);
+          for (int s = 0; s < team.robot.collision_spheres; ++s) {
+            const planning::CbfRow cb = planning::CalcCbf(
+                ob, x.segment<3>(RobotDims::kR), x.segment<3>(RobotDims::kV), x(RobotDims::kTheta),
+                team.robot.collision_offset_B[static_cast<std::size_t>(s)], team.robot.collision_radius, alpha);
+            info->cbf_min_robot = std::min(info->cbf_min_robot, cb.b);
+          }
+        }
+        const PayloadState& x0 = planner_->PayloadX(k);
+        for (int s = 0; s < team.payload.collision_spheres; ++s) {
+          const planning::CbfRow cb =
+              planning::CalcCbf(ob, x0.segment<3>(0), x0.segment<3>(3), x0(6),
+                                team.payload.collision_offset_B[static_cast<std::size_t>(s)],
+                                team.payload.collision_radius, alpha);
+          info->cbf_min_payload = std::min(info->cbf_min_payload, cb.b);
+        }
+      }
+    }
+  }
+
   PlanSourceStatus Fail(PlanSolveInfo* info) noexcept {
     info->status = static_cast<std::int32_t>(planning::AdmmStatus::kSubproblemFailed);
     return PlanSourceStatus::kFailed;

@@ -3,6 +3,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <filesystem>
 #include <limits>
 #include <nlohmann/json.hpp>
 #include <stdexcept>
@@ -63,6 +64,28 @@ double TimeToGoal(const RunSeries& s, double goal_x, double goal_y, double goal_
     first = s.t[k];
   }
   return first;
+}
+
+RunOptions ExperimentRunOptions(const std::string& scenario, const std::vector<std::string>& config_dirs,
+                                double duration, std::uint64_t seed, double noise, const std::string& out_dir,
+                                const std::string& stem, bool run_after_fault) {
+  const std::filesystem::path dir(out_dir);
+  RunOptions ro;
+  ro.hal = "sim";
+  ro.clock = "sim";
+  ro.scenario = scenario;
+  ro.config_dirs = config_dirs;
+  ro.duration = duration;
+  ro.seed = seed;
+  ro.noise = noise;
+  ro.ground_truth = false;  // the estimator in the loop
+  ro.telemetry = false;     // no LCM traffic from a batch of runs (not read by the loops)
+  ro.quiet = true;
+  ro.log = (dir / (stem + ".csv")).string();
+  ro.render = (dir / (stem + ".png")).string();
+  ro.record_series = true;
+  ro.stop_on_fault = !run_after_fault;
+  return ro;
 }
 
 TerrainRun EvaluateRun(const std::string& scenario, const std::string& terrain, std::uint64_t seed, double noise,

@@ -61,21 +61,8 @@ void RunScenario(const ExperimentOptions& o, const std::string& name, const Reso
   std::vector<std::string> series_files;
   for (std::uint64_t seed : o.seeds) {
     const std::string stem = name + "-seed" + std::to_string(seed);
-    RunOptions ro;
-    ro.hal = "sim";
-    ro.clock = "sim";
-    ro.scenario = name;
-    ro.config_dirs = o.config_dirs;
-    ro.duration = o.duration;
-    ro.seed = seed;
-    ro.noise = o.noise;
-    ro.ground_truth = false;  // the estimator in the loop
-    ro.telemetry = false;     // no LCM traffic from a batch of runs (not read by the loops)
-    ro.quiet = true;
-    ro.log = (dir / (stem + ".csv")).string();
-    ro.render = (dir / (stem + ".png")).string();
-    ro.record_series = true;
-    ro.stop_on_fault = !o.run_after_fault;
+    const RunOptions ro =
+        ExperimentRunOptions(name, o.config_dirs, o.duration, seed, o.noise, o.out_dir, stem, o.run_after_fault);
     const auto w0 = std::chrono::steady_clock::now();
     RunResult result;
     const int rc = RunTeam(ro, &result);

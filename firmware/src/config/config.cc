@@ -71,6 +71,7 @@ RobotConfig ParseRobot(TomlTable root) {
   r.inertia = ReadInertia(body, "inertia");
   r.com_height = body.Number("com_height", 0.1, 2.0);
   r.collision_radius = body.Number("collision_radius", 0.0, 2.0, 0.45);
+  if (body.Has("collision_spheres")) r.collision_spheres = body.Vectors<3>("collision_spheres", 1, 4, -2.0, 2.0);
   body.Finish();
 
   TomlTable legs = root.Table("legs");
@@ -105,6 +106,7 @@ PayloadConfig ParsePayload(TomlTable root) {
   p.mass = root.Number("mass", 0.01, 500.0);
   p.inertia = ReadInertia(root, "inertia");
   p.collision_radius = root.Number("collision_radius", 0.0, 5.0, 0.5);
+  if (root.Has("collision_spheres")) p.collision_spheres = root.Vectors<3>("collision_spheres", 1, 4, -5.0, 5.0);
   for (TomlTable h : root.Tables("handles", 1, 8)) {
     HandleConfig hc;
     hc.offset = h.Vector<3>("offset", -10.0, 10.0);

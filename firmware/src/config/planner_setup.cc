@@ -70,6 +70,8 @@ PlannerScene MakePlannerScene(const ResolvedScenario& s, planning::SolverKind so
   }
   rp.arm_base_B = V(s.robot.arm_base);
   rp.collision_radius = s.robot.collision_radius;
+  rp.collision_spheres = static_cast<int>(s.robot.collision_spheres.size());
+  for (std::size_t k = 0; k < s.robot.collision_spheres.size(); ++k) rp.collision_offset_B[k] = V(s.robot.collision_spheres[k]);
   // Payload: CoM height above the ground under the start pose.
   planning::PayloadParams& pp = team.payload;
   pp.mass = s.payload.mass;
@@ -80,6 +82,10 @@ PlannerScene MakePlannerScene(const ResolvedScenario& s, planning::SolverKind so
     pp.handle_yaw[i] = s.payload.handles[i].yaw;
   }
   pp.collision_radius = s.payload.collision_radius;
+  pp.collision_spheres = static_cast<int>(s.payload.collision_spheres.size());
+  for (std::size_t k = 0; k < s.payload.collision_spheres.size(); ++k) {
+    pp.collision_offset_B[k] = V(s.payload.collision_spheres[k]);
+  }
   const double ground0 = terrain.Height(sc.start_position[0], sc.start_position[1]);
   pp.com_height = sc.start_position[2] - ground0;
   if (!(pp.com_height > 0.2)) {

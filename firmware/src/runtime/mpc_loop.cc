@@ -115,6 +115,16 @@ void MpcSolveOnce(MpcLoop* L) noexcept {
   if (L->info.robots_ns > 0) L->hist[kMpcRobots].Record(L->info.robots_ns);
   if (L->info.consensus_ns > 0) L->hist[kMpcConsensus].Record(L->info.consensus_ns);
   const bool rejected_plan = rejected_before != L->rejected_plans;
+  if (st == PlanSourceStatus::kOk && std::isfinite(std::min(L->info.cbf_min_robot, L->info.cbf_min_payload))) {
+    const bool robot = L->info.cbf_min_robot < kCbfActiveArgument;
+    const bool payload = L->info.cbf_min_payload < kCbfActiveArgument;
+    ++L->cbf_solves;
+    L->cbf_active += robot || payload ? 1 : 0;
+    L->cbf_active_robot += robot ? 1 : 0;
+    L->cbf_active_payload += payload ? 1 : 0;
+    L->cbf_min_robot = std::min(L->cbf_min_robot, L->info.cbf_min_robot);
+    L->cbf_min_payload = std::min(L->cbf_min_payload, L->info.cbf_min_payload);
+  }
   ++L->solves;
   if (st != PlanSourceStatus::kOk) ++L->failures;
   RecordSolve(L, c1 - c0, L->publishable ? kMpcPublishable : rejected_plan ? kMpcRejectedPlan : kMpcSolveFailed);

@@ -7,6 +7,7 @@
 #include "aclm/base/periodic_timer.h"
 #include "aclm/firmware/runtime/lockstep.h"
 #include "aclm/firmware/runtime/pose.h"
+#include "aclm/sim_hal/obstacle_monitor.h"
 
 namespace aclm::firmware {
 
@@ -55,6 +56,7 @@ void RunSimStepper(StepperLoop* S) noexcept {
       S->sim_status = st;
       S->sim_fault.store(true, std::memory_order_relaxed);
     }
+    if (S->links.obstacles != nullptr) S->links.obstacles->EndPeriod(static_cast<double>(w.time_ns()) * 1e-9);
     for (int i = 0; i < S->config.robots; ++i) {
       base::TripleBuffer<sim_hal::RobotTruth>& out = *S->links.truth_out[static_cast<std::size_t>(i)];
       w.CalcRobotTruth(i, &out.WriteSlot());

@@ -45,6 +45,7 @@
 #include "aclm/firmware/runtime/black_box.h"
 #include "aclm/firmware/runtime/can_team.h"
 #include "aclm/firmware/runtime/lockstep.h"
+#include "aclm/sim_hal/obstacle_monitor.h"
 #include "aclm/firmware/runtime/mpc_loop.h"
 #include "aclm/firmware/runtime/pose.h"
 #include "aclm/firmware/runtime/robot_loop.h"
@@ -145,6 +146,7 @@ class TeamRuntime {
   ResolvedScenario scenario_;
   sim_hal::SceneSpec spec_;
   std::unique_ptr<sim_hal::SimWorld> world_;
+  std::unique_ptr<sim_hal::ObstacleMonitor> obstacles_;  // RunOptions::monitor_obstacles
   std::unique_ptr<CanTeam> can_team_;  // --hal can: every robot's buses and clocks
   std::int64_t origin_ns_ = 0;  // run time = HAL stamp − origin (CAN: the newest first reading)
   base::CompletionCounter cycle_done_;  // CAN lockstep: every wbc-i has written → stepper
@@ -260,6 +262,17 @@ int TeamRuntime::Setup() {
     }
     period_ns_ = static_cast<std::int64_t>(std::llround(world_->control_period() * 1e9));
     damping_kd_ = params.fault_damping_kd;
+    if (o_.monitor_obstacles) {
+      obstacles_ = std::make_unique<sim_hal::ObstacleMonitor>();
+      const auto periods = static_cast<std::size_t>(duration / world_->control_period()) + 16;
+      if (!obstacles_->Build(world_->model(), world_->index(), periods, &error)) {
+        std::fprintf(stderr, "aclm: scenario '%s': obstacle monitor: %s\n", sc.name.c_str(), error.c_str());
+        return kExitFailure;
+      }
+      world_->SetStepObserver(
+          [](void* ctx, const mjModel* m, const mjData* d) { static_cast<sim_hal::ObstacleMonitor*>(ctx)->Observe(m, d); },
+          obstacles_.get());
+    }
   }
   std::string model_path;
   try {
@@ -457,6 +470,7 @@ int TeamRuntime::Setup() {
   stl.cycle_done = &cycle_done_;
   stl.tick = &tick_;
   stl.stop = &stop_;
+  stl.obstacles = obstacles_.get();
   return kExitOk;
 }
 
@@ -984,6 +998,38 @@ void TeamRuntime::Summarize(RunResult* r) {
   r->payload_track_ang_max = run_log_.stats().payload_track_ang_max;
   r->joint_margin_min = run_log_.stats().joint_margin_min;
   r->payload_final = stepper_->payload_final;
+  if (obstacles_) {
+    ObstacleReport& q = r->obstacles;
+    const sim_hal::ObstacleMonitor& mon = *obstacles_;
+    q.monitored = true;
+    q.robots = mon.robots();
+    q.payload = mon.has_payload();
+    q.obstacles.clear();
+    for (const sim_hal::TerrainCylinder& c : spec_.terrain.cylinders) q.obstacles.push_back({c.x, c.y, c.radius});
+    q.clearance.assign(static_cast<std::size_t>(mon.bodies()), {});
+    q.clearance_t.assign(static_cast<std::size_t>(mon.bodies()), {});
+    q.contact_steps.clear();
+    q.first_contact_t.clear();
+    for (int b = 0; b < mon.bodies(); ++b) {
+      for (int o = 0; o < mon.obstacles(); ++o) {
+        q.clearance[static_cast<std::size_t>(b)].push_back(mon.clearance(b, o).min);
+        q.clearance_t[static_cast<std::size_t>(b)].push_back(mon.clearance(b, o).t_min);
+      }
+      q.contact_steps.push_back(mon.contact_steps(b));
+      q.first_contact_t.push_back(mon.first_contact_t(b));
+    }
+    q.physics_steps = mon.steps();
+    q.t = mon.series_t();
+    q.robots_min = mon.series_robots();
+    q.payload_min = mon.series_payload();
+    q.cbf_solves = mpc_->cbf_solves;
+    q.cbf_active = mpc_->cbf_active;
+    q.cbf_active_robot = mpc_->cbf_active_robot;
+    q.cbf_active_payload = mpc_->cbf_active_payload;
+    q.cbf_min_robot = mpc_->cbf_min_robot;
+    q.cbf_min_payload = mpc_->cbf_min_payload;
+    q.cbf_active_argument = kCbfActiveArgument;
+  }
   if (telemetry_) {
     r->telemetry_published = static_cast<std::int64_t>(telemetry_->counters().published.load());
     r->telemetry_failures = static_cast<std::int64_t>(telemetry_->counters().publish_failures.load());

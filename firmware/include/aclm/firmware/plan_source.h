@@ -6,6 +6,7 @@
 
 #include <array>
 #include <cstdint>
+#include <limits>
 #include <memory>
 
 #include "aclm/base/thread_setup.h"
@@ -49,6 +50,12 @@ struct PlanSolveInfo {
   int admm_iterations = 0, sqp_iterations = 0;
   double residual = 0.0;
   std::int32_t status = 0;
+  // The smallest CBF barrier argument (planning/cbf.h) over the solved horizon's nodes and
+  // the scene's obstacles, of any robot and of the payload; +inf without obstacles (or from
+  // a plan source that has none). `aclm experiment obstacles` counts a solve as CBF-active
+  // when one is below kCbfActiveArgument (mpc_loop.h).
+  double cbf_min_robot = std::numeric_limits<double>::infinity();
+  double cbf_min_payload = std::numeric_limits<double>::infinity();
 };
 
 enum class [[nodiscard]] PlanSourceStatus : std::int32_t {

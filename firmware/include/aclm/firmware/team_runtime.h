@@ -28,6 +28,7 @@
 #include <vector>
 
 #include "aclm/firmware/latency_histogram.h"
+#include "aclm/firmware/obstacle_report.h"
 #include "aclm/firmware/run_series.h"
 #include "aclm/firmware/safety.h"
 #include "aclm/hal/types.h"
@@ -121,6 +122,9 @@ struct RunOptions {
   bool print_histograms = false;                  // text histograms in the summary (profile)
   // Sim with --log: fill RunResult::series from the logged rows (experiment terrains).
   bool record_series = false;
+  // Sim: measure clearance and contacts of every robot and the payload to the scene's obstacle
+  // cylinders after every physics step, and the MPC's CBF activity (RunResult::obstacles).
+  bool monitor_obstacles = false;
   // End the run (the stop sequence: damping, then the loops end) once any robot faults.
   bool stop_on_fault = false;
   RuntimeHooks hooks;
@@ -196,6 +200,7 @@ struct RunResult {
   std::vector<LoopProfile> loops;
   std::int64_t telemetry_published = 0, telemetry_failures = 0;
   RunSeries series;                           // with RunOptions::record_series (and --log)
+  ObstacleReport obstacles;                   // with RunOptions::monitor_obstacles
 };
 
 // Runs the team; returns one of the exit codes above. Prints progress and a summary unless

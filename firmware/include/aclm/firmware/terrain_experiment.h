@@ -68,6 +68,14 @@ struct TerrainRun {
   std::string csv, series_csv, render;  // output files ("" when not written)
 };
 
+// The RunOptions of one experiment run (shared by `aclm experiment terrains` and `aclm
+// experiment obstacles`): sim HAL, sim clock, the estimator in the loop, sensor noise, no LCM,
+// quiet, the CSV log <out_dir>/<stem>.csv, the final render <stem>.png, the per-period series,
+// and (unless run_after_fault) the run ends 0.2 s after its first fault.
+RunOptions ExperimentRunOptions(const std::string& scenario, const std::vector<std::string>& config_dirs,
+                                double duration, std::uint64_t seed, double noise, const std::string& out_dir,
+                                const std::string& stem, bool run_after_fault);
+
 // Everything above from one run. `noise`/`seed` as the run used them.
 TerrainRun EvaluateRun(const std::string& scenario, const std::string& terrain, std::uint64_t seed, double noise,
                        const RunResult& r, const ExperimentCriteria& c);

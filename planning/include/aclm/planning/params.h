@@ -33,7 +33,10 @@ struct RobotParams {
                                          Vec3(-0.3455, 0.19875, -0.4877), Vec3(-0.3455, -0.19875, -0.4877)};
   double com_height = 0.4877;  // nominal CoM height above the terrain
   Vec3 arm_base_B{0.3455, 0.0, 0.085};  // Z1 base on the trunk
-  double collision_radius = 0.45;       // sphere used by the CBF obstacle terms (ours)
+  double collision_radius = 0.45;       // radius of the CBF spheres (ours)
+  // CBF spheres' centres, body frame, from the CoM (planning/cbf.h); default one at the CoM.
+  int collision_spheres = 1;
+  std::array<Vec3, 4> collision_offset_B{Vec3::Zero(), Vec3::Zero(), Vec3::Zero(), Vec3::Zero()};
 };
 
 // Rigid payload; handles are constant offsets in the payload frame, handle i yawed by
@@ -45,7 +48,9 @@ struct PayloadParams {
   std::array<Vec3, kMaxRobots> handle_B{Vec3(0.6, 0.0, 0.35), Vec3(-0.6, 0.0, 0.35)};
   std::array<double, kMaxRobots> handle_yaw{0.0, 3.14159265358979323846};
   double com_height = 0.8;          // nominal CoM height above the terrain
-  double collision_radius = 0.5;    // CBF sphere (ours)
+  double collision_radius = 0.5;    // radius of the CBF spheres (ours)
+  int collision_spheres = 1;        // their centres, payload frame, from the CoM (planning/cbf.h)
+  std::array<Vec3, 4> collision_offset_B{Vec3::Zero(), Vec3::Zero(), Vec3::Zero(), Vec3::Zero()};
 };
 
 // Diagonal weights (state order r, ṙ, θ, l, feet). The stage cost is

@@ -11,6 +11,7 @@
 #include <array>
 #include <initializer_list>
 
+#include "aclm/planning/cbf.h"
 #include "aclm/planning/params.h"
 #include "aclm/planning/riccati.h"
 #include "aclm/planning/sparse_row.h"
@@ -170,18 +171,18 @@ class PayloadProblem {
     if (m_->terrain != nullptr) {
       for (int o = 0; o < m_->terrain->obstacle_count(); ++o) {
         const Obstacle& ob = m_->terrain->obstacle(o);
-        Vec3 d = r - ob.center, vv = v;
-        if (ob.kind == ObstacleKind::kCylinder) {
-          d.z() = 0.0;
-          vv.z() = 0.0;
+        for (int s = 0; s < m_->payload.collision_spheres; ++s) {
+          // One row per collision sphere and obstacle (planning/cbf.h); yaw is x(6).
+          const CbfRow cb = CalcCbf(ob, r, v, x(6), m_->payload.collision_offset_B[static_cast<std::size_t>(s)],
+                                    m_->payload.collision_radius, cp.cbf_alpha);
+          row.Clear();
+          if constexpr (Sink::kNeedsGradient) {
+            row.Add3(0, cb.db_dr);
+            row.Add3(3, cb.db_dv);
+            row.Add(6, cb.db_dyaw);
+          }
+          sink.Barrier(cb.b, row, cp.cbf);
         }
-        const double rad = ob.radius + m_->payload.collision_radius;
-        row.Clear();
-        if constexpr (Sink::kNeedsGradient) {
-          row.Add3(0, Vec3(2.0 * vv + 2.0 * cp.cbf_alpha * d));
-          row.Add3(3, Vec3(2.0 * d));
-        }
-        sink.Barrier(2.0 * d.dot(vv) + cp.cbf_alpha * (d.squaredNorm() - rad * rad), row, cp.cbf);
       }
     }
     if (!cp.inter_system) return;

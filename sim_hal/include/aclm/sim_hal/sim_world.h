@@ -114,6 +114,14 @@ class SimWorld {
     return arrivals_.Wait(abs_deadline);
   }
 
+  // Called after every physics step with the model and data (nullptr: none). Set before the
+  // stepper starts; the observer must not allocate, lock or throw (obstacle_monitor.h).
+  using StepObserver = void (*)(void* context, const mjModel* m, const mjData* d);
+  void SetStepObserver(StepObserver fn, void* context) noexcept {
+    observer_ = fn;
+    observer_context_ = context;
+  }
+
   // ---- robot i's thread -----------------------------------------------------------------
   void SubmitCommand(int i, const hal::RobotCommand& cmd) noexcept;
   // Counts robot i as arrived for this lockstep period without a new command (the drivers
@@ -209,6 +217,8 @@ class SimWorld {
   std::normal_distribution<double> normal_{0.0, 1.0};
   std::unique_ptr<double[]> efc_scratch_;   // (njmax) one weld's constraint forces
   std::unique_ptr<double[]> qfrc_scratch_;  // (nv) their generalized force
+  StepObserver observer_ = nullptr;
+  void* observer_context_ = nullptr;
   base::CompletionCounter arrivals_;
   base::WakeEvent tick_;
 };

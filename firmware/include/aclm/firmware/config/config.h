@@ -32,7 +32,8 @@ struct RobotConfig {
   Vec3 arm_base{};              // m, Z1 base on the trunk
   double arm_reach = 0;         // m, shoulder to grasp point at full extension
   double friction_coeff = 0.5;  // foot–ground
-  double collision_radius = 0;  // m, sphere for CBF obstacle avoidance
+  double collision_radius = 0;  // m, radius of the CBF obstacle-avoidance spheres
+  std::vector<Vec3> collision_spheres{Vec3{0.0, 0.0, 0.0}};  // centres from the CoM, body frame
 };
 
 struct HandleConfig {
@@ -49,7 +50,8 @@ struct PayloadConfig {
   double mass = 0;       // kg
   Mat3 inertia{};        // kg·m², about the CoM, payload axes
   std::vector<HandleConfig> handles;  // one per robot, robot i holds handle i
-  double collision_radius = 0;        // m, sphere for CBF obstacle avoidance
+  double collision_radius = 0;        // m, radius of the CBF obstacle-avoidance spheres
+  std::vector<Vec3> collision_spheres{Vec3{0.0, 0.0, 0.0}};  // centres from the CoM, payload frame
 };
 
 // terrains/<name>.toml — ground as primitives; the planner's height map and the sim's

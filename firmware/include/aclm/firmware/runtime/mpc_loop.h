@@ -16,6 +16,7 @@
 #include "aclm/firmware/runtime/black_box.h"
 #include "aclm/firmware/fault_counters.h"
 #include <atomic>
+#include <limits>
 #include <cstdint>
 #include <memory>
 
@@ -60,6 +61,13 @@ struct MpcLoopLinks {
   BlackBoxRing<MpcRecord>* black_box = nullptr;                                    // mpc → black box (one record per solve)
 };
 
+// A CBF row is "active" in a solve when its barrier argument b = ∇h·ẋ + α h (planning/cbf.h)
+// is below this at some node of the solved horizon (m²/s). With α = 2 and the course's
+// inflated radii (≈ 1.7–2.0 m) a body at rest reaches it ≈ 0.13 m from its inflated radius,
+// one approaching an obstacle head-on at 0.3 m/s ≈ 0.28 m before it: the barrier's gradient
+// μ/b is then ≥ 5 (μ = 5), the order of the tracking terms (docs/results/obstacles.md).
+inline constexpr double kCbfActiveArgument = 1.0;
+
 struct MpcLoop {
   MpcLoopConfig config;  // set-up; constant once the loops start
   MpcLoopLinks links;    // the robots' observations in, their plan slices out
@@ -79,6 +87,12 @@ struct MpcLoop {
   std::array<LatencyHistogram, kMpcStages> hist{};
   std::int64_t solves = 0, overruns = 0, failures = 0, goals_accepted = 0;
   std::int64_t rejected_observations = 0, rejected_plans = 0;  // non-finite, never handed on
+  // CBF activity of the successful solves in a scene with obstacles (PlanSolveInfo::cbf_min_*):
+  // how many were evaluated, how many had a robot's / the payload's / any CBF argument below
+  // kCbfActiveArgument at some node, and the smallest arguments seen.
+  std::int64_t cbf_solves = 0, cbf_active = 0, cbf_active_robot = 0, cbf_active_payload = 0;
+  double cbf_min_robot = std::numeric_limits<double>::infinity();
+  double cbf_min_payload = std::numeric_limits<double>::infinity();
   bool publishable = false;     // the last solve's plan may be published (set by SolveOnce)
   FaultTelemetry fault_counters{};  // failed / rejected / overrun solves, the last cause
   std::atomic<int> consecutive_overruns{0};

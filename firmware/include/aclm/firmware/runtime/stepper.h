@@ -24,6 +24,10 @@
 #include "aclm/firmware/runtime/mpc_loop.h"
 #include "aclm/firmware/runtime/run_log.h"
 #include "aclm/firmware/runtime/team_supervisor.h"
+
+namespace aclm::sim_hal {
+class ObstacleMonitor;
+}  // namespace aclm::sim_hal
 #include "aclm/sim_hal/sim_world.h"
 
 namespace aclm::firmware {
@@ -66,6 +70,7 @@ struct StepperLinks {
   base::CompletionCounter* cycle_done = nullptr;  // CAN lockstep: every wbc-i has written
   base::WakeEvent* tick = nullptr;          // stepper → robot loops: the next period
   std::atomic<bool>* stop = nullptr;        // stepper → every loop: the run ends
+  sim_hal::ObstacleMonitor* obstacles = nullptr;  // sim: EndPeriod after each control period
 };
 
 struct StepperLoop {
