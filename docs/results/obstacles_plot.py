@@ -4,7 +4,10 @@ cylinders, the payload's and the robots' paths, the straight reference), the sma
 clearance of the robots and of the payload to any obstacle over time (MuJoCo geometry), and
 the payload's tracking error against its plan (position, yaw) with the paper's maxima.
 
-    python3 docs/results/obstacles_plot.py OUT.png TITLE LOG.csv SERIES.csv CLEARANCE.csv "x,y,r;x,y,r;..."
+    python3 docs/results/obstacles_plot.py OUT.png TITLE LOG.csv SERIES.csv CLEARANCE.csv \
+        "x,y,r;x,y,r;..." "x0,y0;x1,y1;..."
+
+(the obstacle cylinders, then the reference's start and waypoints).
 
 `aclm experiment obstacles` runs it from tools/ next to the binary for every run.
 """
@@ -38,10 +41,10 @@ def columns(path, names, every=1):
 
 
 def main(argv):
-    if len(argv) != 7:
+    if len(argv) != 8:
         sys.stderr.write(__doc__)
         return 2
-    png, title, log, series, clearance, obstacles = argv[1:]
+    png, title, log, series, clearance, obstacles, reference = argv[1:]
     with open(log, encoding="utf-8") as f:
         header = next(csv.reader(f))
     robots = sorted({int(c[1:c.index("_")]) for c in header if c.startswith("r") and c.endswith("_true_x")})
@@ -57,10 +60,8 @@ def main(argv):
     for o in filter(None, obstacles.split(";")):
         x, y, r = (float(v) for v in o.split(","))
         top.add_patch(Circle((x, y), r, color="0.6", alpha=0.7))
-    xs = [v for v in lg["payload_x"] if math.isfinite(v)]
-    ys = [v for v in lg["payload_y"] if math.isfinite(v)]
-    if xs:
-        top.plot([xs[0], xs[-1]], [ys[0], ys[-1]], "k:", lw=1, label="payload start → end")
+    ref = [tuple(float(v) for v in p.split(",")) for p in filter(None, reference.split(";"))]
+    top.plot([p[0] for p in ref], [p[1] for p in ref], "k:", lw=1, label="reference (payload)")
     top.plot(lg["payload_plan_x"], lg["payload_plan_y"], color="tab:green", lw=1, alpha=0.7, label="payload plan")
     top.plot(lg["payload_x"], lg["payload_y"], color="tab:blue", lw=2, label="payload")
     for i in robots:

@@ -142,13 +142,20 @@ void ObstacleMonitor::Observe(const mjModel* m, const mjData* d) noexcept {
     for (int o = 0; o < obstacles_; ++o) {
       const auto oo = static_cast<std::size_t>(o);
       double c = std::numeric_limits<double>::infinity();
+      int which = -1;
       for (int k = body_begin_[bb]; k < body_begin_[bb + 1]; ++k) {
-        c = std::min(c, GeomClearance(m, d, geoms_[static_cast<std::size_t>(k)], ox_[oo], oy_[oo], orad_[oo]));
+        const int g = geoms_[static_cast<std::size_t>(k)];
+        const double cg = GeomClearance(m, d, g, ox_[oo], oy_[oo], orad_[oo]);
+        if (cg < c) {
+          c = cg;
+          which = g;
+        }
       }
       ObstacleClearance& oc = clear_[bb][oo];
       if (c < oc.min) {
         oc.min = c;
         oc.t_min = d->time;
+        oc.geom = which;
       }
       if (b < robots_) {
         period_robots_ = std::min(period_robots_, c);

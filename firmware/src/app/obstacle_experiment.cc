@@ -28,11 +28,17 @@ WindowStats WorstWindow(const std::vector<double>& t, const std::vector<double>&
   const double t_end = t[n - 1];
   std::vector<double> maxima;
   std::size_t begin = first;
-  for (double t0 = t[first]; t0 <= std::max(t[first], t_end - length) + 1e-9; t0 += step) {
+  // Starts on the step grid, then one window ending at the series' end (so the last samples,
+  // often a run's worst, are in a full-length window).
+  std::vector<double> starts;
+  for (double t0 = t[first]; t0 + length <= t_end + 1e-9; t0 += step) starts.push_back(t0);
+  starts.push_back(std::max(t[first], t_end - length));
+  for (const double t0 : starts) {
+    begin = first;
     while (begin < n && t[begin] < t0) ++begin;
     double mx = -std::numeric_limits<double>::infinity(), sum = 0.0;
     int count = 0;
-    for (std::size_t k = begin; k < n && t[k] < t0 + length; ++k) {
+    for (std::size_t k = begin; k < n && t[k] <= t0 + length; ++k) {
       if (!std::isfinite(v[k])) continue;
       mx = std::max(mx, v[k] * scale);
       sum += v[k] * scale;
@@ -65,16 +71,19 @@ ObstacleRun EvaluateObstacleRun(TerrainRun run, const RunResult& r) {
     o.body.push_back(payload ? std::string("payload") : "robot " + std::to_string(b));
     double best = std::numeric_limits<double>::infinity(), when = kNaN;
     int which = -1;
+    std::string part;
     for (std::size_t k = 0; k < q.clearance[b].size(); ++k) {
       if (q.clearance[b][k] < best) {
         best = q.clearance[b][k];
         when = q.clearance_t[b][k];
         which = static_cast<int>(k);
+        part = b < q.clearance_geom.size() && k < q.clearance_geom[b].size() ? q.clearance_geom[b][k] : "";
       }
     }
     o.clearance_m.push_back(best);
     o.clearance_t.push_back(when);
     o.clearance_obstacle.push_back(which);
+    o.clearance_part.push_back(part);
     o.contact_steps.push_back(q.contact_steps[b]);
     o.first_contact_t.push_back(q.first_contact_t[b]);
     o.contact = o.contact || q.contact_steps[b] > 0;
@@ -156,6 +165,7 @@ std::string ObstacleJson(const BenchMeta& meta, const std::vector<ObstacleRun>& 
       e["clearance_min_m"] = o.clearance_m[b];
       e["clearance_min_t_s"] = o.clearance_t[b];
       e["nearest_obstacle"] = o.clearance_obstacle[b];
+      e["nearest_part"] = o.clearance_part[b];
       e["contact_steps"] = o.contact_steps[b];
       if (std::isfinite(o.first_contact_t[b])) {
         e["first_contact_t_s"] = o.first_contact_t[b];
@@ -193,8 +203,9 @@ void PrintObstacleTable(std::FILE* out, const std::vector<ObstacleRun>& runs) {
   for (const ObstacleRun& o : runs) {
     std::fprintf(out, "  seed %llu:", static_cast<unsigned long long>(o.run.seed));
     for (std::size_t b = 0; b < o.body.size(); ++b) {
-      std::fprintf(out, " %s %.3f m (obstacle %d, %.1f s)%s", o.body[b].c_str(), o.clearance_m[b],
-                   o.clearance_obstacle[b], o.clearance_t[b], b + 1 < o.body.size() ? ";" : "\n");
+      std::fprintf(out, " %s %.3f m (obstacle %d, %s, %.1f s)%s", o.body[b].c_str(), o.clearance_m[b],
+                   o.clearance_obstacle[b], o.clearance_part[b].c_str(), o.clearance_t[b],
+                   b + 1 < o.body.size() ? ";" : "\n");
     }
   }
 }

@@ -58,6 +58,18 @@ std::string ObstacleList(const ObstacleReport& q) {
   return s;
 }
 
+// "x,y;x,y;...": the payload's start and waypoints (the reference's corners).
+std::string Reference(const ScenarioConfig& sc) {
+  char b[64];
+  std::snprintf(b, sizeof(b), "%.3f,%.3f", sc.start_position[0], sc.start_position[1]);
+  std::string s = b;
+  for (const WaypointConfig& w : sc.waypoints) {
+    std::snprintf(b, sizeof(b), ";%.3f,%.3f", w.position[0], w.position[1]);
+    s += b;
+  }
+  return s;
+}
+
 int RunObstacles(const ObstacleOptions& o) {
   if (o.seeds.empty()) {
     std::fprintf(stderr, "aclm experiment obstacles: --seeds needs at least one seed\n");
@@ -125,7 +137,7 @@ int RunObstacles(const ObstacleOptions& o) {
       std::string error;
       if (!RunToolScript("obstacles_plot.py",
                          {png, o.scenario + " seed " + std::to_string(seed), ro.log, run.run.series_csv,
-                          run.clearance_csv, ObstacleList(result.obstacles)},
+                          run.clearance_csv, ObstacleList(result.obstacles), Reference(rs.scenario)},
                          &error)) {
         std::fprintf(stderr, "aclm experiment obstacles: plot: %s (plot skipped)\n", error.c_str());
       }

@@ -1008,12 +1008,16 @@ void TeamRuntime::Summarize(RunResult* r) {
     for (const sim_hal::TerrainCylinder& c : spec_.terrain.cylinders) q.obstacles.push_back({c.x, c.y, c.radius});
     q.clearance.assign(static_cast<std::size_t>(mon.bodies()), {});
     q.clearance_t.assign(static_cast<std::size_t>(mon.bodies()), {});
+    q.clearance_geom.assign(static_cast<std::size_t>(mon.bodies()), {});
     q.contact_steps.clear();
     q.first_contact_t.clear();
     for (int b = 0; b < mon.bodies(); ++b) {
       for (int o = 0; o < mon.obstacles(); ++o) {
         q.clearance[static_cast<std::size_t>(b)].push_back(mon.clearance(b, o).min);
         q.clearance_t[static_cast<std::size_t>(b)].push_back(mon.clearance(b, o).t_min);
+        const int g = mon.clearance(b, o).geom;
+        const char* body = g >= 0 ? mj_id2name(world_->model(), mjOBJ_BODY, world_->model()->geom_bodyid[g]) : nullptr;
+        q.clearance_geom[static_cast<std::size_t>(b)].push_back(body != nullptr ? body : "");
       }
       q.contact_steps.push_back(mon.contact_steps(b));
       q.first_contact_t.push_back(mon.first_contact_t(b));

@@ -41,6 +41,7 @@ struct ObstacleRun {
   std::vector<std::string> body;  // "robot 0", …, "payload"
   std::vector<double> clearance_m, clearance_t;
   std::vector<int> clearance_obstacle;
+  std::vector<std::string> clearance_part;  // the body (MJCF) of the nearest geom
   std::vector<std::int64_t> contact_steps;
   std::vector<double> first_contact_t;
   double robot_clearance_m = 0.0, payload_clearance_m = 0.0;  // the smallest of the robots / payload's

@@ -7,6 +7,7 @@
 #include <array>
 #include <cstdint>
 #include <limits>
+#include <string>
 #include <vector>
 
 namespace aclm::firmware {
@@ -18,6 +19,7 @@ struct ObstacleReport {
   std::vector<std::array<double, 3>> obstacles;  // x, y, radius (the simulated cylinders)
   // [body][obstacle]: body 0 … robots−1, then the payload. Smallest clearance (m) and when.
   std::vector<std::vector<double>> clearance, clearance_t;
+  std::vector<std::vector<std::string>> clearance_geom;  // the geom's body name ("rh_thigh", …)
   std::vector<std::int64_t> contact_steps;  // [body] physics steps with an obstacle contact
   std::vector<double> first_contact_t;      // [body] s, NaN without contact
   std::int64_t physics_steps = 0;

@@ -39,6 +39,7 @@ inline constexpr int kMaxMonitoredBodies = hal::kMaxRobots + 1;
 struct ObstacleClearance {
   double min = std::numeric_limits<double>::infinity();  // m, smallest over the run
   double t_min = 0.0;                                     // s, when
+  int geom = -1;                                          // which geom
 };
 
 class ObstacleMonitor {
