@@ -48,12 +48,12 @@ RunOptions Options(const std::string& scenario, double duration, const std::vect
 }
 
 // Bounds (numbers of this test): the terrain tests' tracking bounds against the plan; the
-// CBF shares are about half of what the passage run shows (robots 0.84, payload 0.30 of the
-// solves by 24 s, docs/results/obstacles.md), so that a course the CBFs no longer shape fails.
+// CBF shares are half of what this run showed (robots 0.80, payload 0.44 of 2400 solves by
+// 24 s, seed 1), so that a course the CBFs no longer shape fails.
 constexpr double kTrackPosMax = 0.03;              // m, payload vs plan
 constexpr double kTrackAngMax = 2.0 * M_PI / 180;  // rad
 constexpr double kRobotCbfShareMin = 0.4;
-constexpr double kPayloadCbfShareMin = 0.15;
+constexpr double kPayloadCbfShareMin = 0.2;
 // The walls' centres are at y = 2; at 24 s the payload must be 1.5 m past them (the rear
 // robot, 1.3 m behind it, is then past their centre line too).
 constexpr double kPayloadPastY = 3.5;  // m
