@@ -44,6 +44,23 @@ double PointHull(double px, double py, const double* x, const double* y, int n) 
   return best;
 }
 
+// A box (centre p, rotation R row-major, half sizes h): the convex hull of its 8 projected
+// corners; the axis inside the footprint reads −r (the box is at least that deep in it).
+double BoxClearance(const mjtNum* p, const mjtNum* R, const double* h, double cx, double cy, double r) noexcept {
+  double x[8], y[8];
+  int k = 0;
+  for (const double a : {-1.0, 1.0}) {
+    for (const double b : {-1.0, 1.0}) {
+      for (const double c : {-1.0, 1.0}) {
+        x[k] = p[0] + R[0] * a * h[0] + R[1] * b * h[1] + R[2] * c * h[2];
+        y[k] = p[1] + R[3] * a * h[0] + R[4] * b * h[1] + R[5] * c * h[2];
+        ++k;
+      }
+    }
+  }
+  return PointHull(cx, cy, x, y, 8) - r;
+}
+
 }  // namespace
 
 double ObstacleMonitor::GeomClearance(const mjModel* m, const mjData* d, int g, double cx, double cy,
@@ -54,27 +71,21 @@ double ObstacleMonitor::GeomClearance(const mjModel* m, const mjData* d, int g, 
   switch (m->geom_type[g]) {
     case mjGEOM_SPHERE:
       return std::hypot(p[0] - cx, p[1] - cy) - s[0] - r;
-    case mjGEOM_CAPSULE:
-    case mjGEOM_CYLINDER: {
-      // Axis = local z; the capsule of the same radius contains the cylinder (a lower bound).
+    case mjGEOM_CAPSULE: {
+      // Axis = local z.
       const double hx = R[2] * s[1], hy = R[5] * s[1];
       return PointSegment(cx, cy, p[0] - hx, p[1] - hy, p[0] + hx, p[1] + hy) - s[0] - r;
     }
-    case mjGEOM_BOX: {
-      double x[8], y[8];
-      int k = 0;
-      for (const double a : {-1.0, 1.0}) {
-        for (const double b : {-1.0, 1.0}) {
-          for (const double c : {-1.0, 1.0}) {
-            x[k] = p[0] + R[0] * a * s[0] + R[1] * b * s[1] + R[2] * c * s[2];
-            y[k] = p[1] + R[3] * a * s[0] + R[4] * b * s[1] + R[5] * c * s[2];
-            ++k;
-          }
-        }
-      }
-      // The axis inside the footprint reads −r (the box is at least that deep in the obstacle).
-      return PointHull(cx, cy, x, y, 8) - r;
+    case mjGEOM_CYLINDER: {
+      // Inside both the capsule of its radius and its bounding box (r, r, half-length): the
+      // larger of the two clearances is a lower bound, exact on the round side and on the caps.
+      const double hx = R[2] * s[1], hy = R[5] * s[1];
+      const double capsule = PointSegment(cx, cy, p[0] - hx, p[1] - hy, p[0] + hx, p[1] + hy) - s[0] - r;
+      const double half[3] = {s[0], s[0], s[1]};
+      return std::max(capsule, BoxClearance(p, R, half, cx, cy, r));
     }
+    case mjGEOM_BOX:
+      return BoxClearance(p, R, s, cx, cy, r);
     default:
       return std::hypot(p[0] - cx, p[1] - cy) - m->geom_rbound[g] - r;
   }

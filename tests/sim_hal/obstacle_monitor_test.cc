@@ -25,6 +25,7 @@ constexpr const char* kGeoms = R"(<mujoco>
     <geom name="crate" type="box" size="0.5 0.2 0.1" pos="0 -2 0.2" euler="0 0 0.5235987755982988"/>
     <geom name="inside" type="box" size="1 1 0.1" pos="0.2 0.1 0.1"/>
     <geom name="drum" type="cylinder" size="0.2 0.3" pos="-2 0 0.3" euler="1.5707963267948966 0 0"/>
+    <geom name="cap" type="cylinder" size="0.2 0.3" pos="0 2.5 0.3" euler="1.5707963267948966 0 0"/>
   </worldbody>
 </mujoco>)";
 
@@ -49,6 +50,9 @@ TEST(ObstacleMonitor, ClearanceOfEachGeomTypeToACylinder) {
   // A cylinder lying along y at x = −2: the exact clearance is 2 − 0.2 − 0.5; the capsule
   // around it gives the same here (the nearest point is on its round side).
   EXPECT_NEAR(clearance("drum"), 2.0 - 0.2 - 0.5, 1e-12);
+  // The same cylinder seen from its flat cap, 2.5 − 0.3 m away: exact through the bounding
+  // box (the capsule alone would read 0.2 m less).
+  EXPECT_NEAR(clearance("cap"), 2.5 - 0.3 - 0.5, 1e-12);
   mj_deleteData(d);
   mj_deleteModel(m);
 }

@@ -10,7 +10,9 @@
 //   sphere   exact (projected centre, radius);
 //   capsule  exact (projected segment, radius);
 //   box      exact (convex hull of the 8 projected corners);
-//   cylinder a lower bound (the capsule around it);
+//   cylinder a lower bound: the larger of the clearances of the capsule of its radius and of
+//            its bounding box, both of which contain it (exact off its round side and off
+//            its caps, at most (√2 − 1) r short near a rim);
 //   other    a lower bound (the geom's bounding sphere, geom_rbound).
 // Only collision geoms count (contype or conaffinity non-zero). A negative clearance is a
 // penetration depth lower bound (a geom's centre inside the obstacle reads −radius).
