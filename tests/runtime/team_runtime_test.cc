@@ -117,6 +117,44 @@ TEST(TeamRuntime, LockstepIsDeterministicForASeed) {
   }
 }
 
+// RunOptions::monitor_obstacles (aclm experiment obstacles): the obstacle monitor runs after
+// every physics step on the stepper thread and the CBF counts on the mpc thread; neither
+// allocates on an RT thread, and the run is the same (trace hash, transitions) as without them.
+TEST(TeamRuntime, ObstacleMonitorChangesNothingAndAllocatesNothingOnRtThreads) {
+  ASSERT_TRUE(testing::HooksInstalled());
+  RunOptions o = SimOptions(3.0);
+  o.scenario = "two-robots-obstacle-course-box";
+  o.noise = 1.0;
+  o.seed = 5;
+  RunResult plain;
+  ASSERT_EQ(RunTeam(o, &plain), kExitOk);
+  EXPECT_FALSE(plain.obstacles.monitored);
+
+  ThreadAllocs allocs;
+  o.monitor_obstacles = true;
+  o.hooks.rt_thread_started = &ThreadAllocs::Started;
+  o.hooks.rt_thread_finished = &ThreadAllocs::Finished;
+  o.hooks.ctx = &allocs;
+  RunResult r;
+  ASSERT_EQ(RunTeam(o, &r), kExitOk);
+  for (int t = 0; t < r.robots + 2; ++t) {
+    EXPECT_EQ(allocs.finished[static_cast<std::size_t>(t)].load(), 1) << "thread " << t;
+    EXPECT_EQ(allocs.Delta(t), 0) << "thread " << t << " allocated after start-up";
+  }
+  EXPECT_EQ(r.trace_hash, plain.trace_hash) << "the obstacle monitor changed the run";
+  EXPECT_EQ(r.transitions.size(), plain.transitions.size());
+  // It did its work: every physics step observed, one sample per period, every solve counted.
+  const ObstacleReport& q = r.obstacles;
+  ASSERT_TRUE(q.monitored);
+  EXPECT_EQ(q.obstacles.size(), 5u);
+  EXPECT_EQ(q.physics_steps, 2 * r.stepper_steps);  // two physics steps per 2-ms period
+  EXPECT_GE(static_cast<std::int64_t>(q.t.size()), r.stepper_steps - 1);
+  EXPECT_EQ(q.cbf_solves, r.mpc_solves - r.mpc_failures);
+  for (std::size_t b = 0; b < q.clearance.size(); ++b) {
+    for (double c : q.clearance[b]) EXPECT_TRUE(std::isfinite(c) && c > 0.0) << "body " << b;
+  }
+}
+
 // RunOptions::record_series (aclm experiment terrains): the series come from the rows the RT
 // loops already log, so the RT threads still allocate nothing and the run is the same
 // (trace hash, transitions) as one without them; the series hold one sample per period with
