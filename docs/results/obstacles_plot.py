@@ -2,7 +2,8 @@
 """Plot one run of `aclm experiment obstacles`: a top view of the course (the obstacle
 cylinders, the payload's and the robots' paths, the straight reference), the smallest
 clearance of the robots and of the payload to any obstacle over time (MuJoCo geometry), and
-the payload's tracking error against its plan (position, yaw) with the paper's maxima.
+the payload's tracking error against its plan (position; orientation: the angle of the whole
+rotation) with the paper's maxima. The robots' paths are their trunk origins.
 
     python3 docs/results/obstacles_plot.py OUT.png TITLE LOG.csv SERIES.csv CLEARANCE.csv \
         "x,y,r;x,y,r;..." "x0,y0;x1,y1;..."
@@ -65,7 +66,7 @@ def main(argv):
     top.plot(lg["payload_plan_x"], lg["payload_plan_y"], color="tab:green", lw=1, alpha=0.7, label="payload plan")
     top.plot(lg["payload_x"], lg["payload_y"], color="tab:blue", lw=2, label="payload")
     for i in robots:
-        top.plot(lg[f"r{i}_true_x"], lg[f"r{i}_true_y"], lw=1, label=f"robot {i} CoM")
+        top.plot(lg[f"r{i}_true_x"], lg[f"r{i}_true_y"], lw=1, label=f"robot {i} trunk")
     top.set_aspect("equal")
     top.set_xlabel("x [m]")
     top.set_ylabel("y [m]")
@@ -91,7 +92,7 @@ def main(argv):
     a = fig.add_subplot(3, 2, 6, sharex=c)
     a.plot(se["t"], se["track_ang_deg"], lw=0.8)
     a.axhline(PAPER_ANG_DEG, color="r", ls="--", lw=1, label=f"paper max {PAPER_ANG_DEG}°")
-    a.set_ylabel("payload yaw err [deg]")
+    a.set_ylabel("payload orient. err [deg]")
     a.set_xlabel("t [s]")
     a.legend(fontsize=8)
 

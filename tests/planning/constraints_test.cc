@@ -46,6 +46,10 @@ TEST(Constraints, RobotStageGradientsMatchFiniteDifferences) {
   // An obstacle so that the CBF term is present, and perceptive footholds.
   s.terrain.AddObstacle(Obstacle{ObstacleKind::kCylinder, Vec3(2.5, 0.8, 0.0), 0.3});
   s.terrain.AddObstacle(Obstacle{ObstacleKind::kSphere, Vec3(1.0, -1.5, 0.5), 0.3});
+  // Two CBF spheres off the CoM (as b1-z1's), so that the rows' yaw derivative is checked too.
+  s.model.robot.collision_spheres = 2;
+  s.model.robot.collision_offset_B[0] = Vec3(0.17, 0.02, 0.0);
+  s.model.robot.collision_offset_B[1] = Vec3(-0.41, -0.03, 0.05);
   s.terrain.ExtractRegions(RegionParams{});
   s.model.constraints.perceptive = true;
   FillRobotContexts(s.team, 0, s.gait, s.terrain, s.ref, true, 0.0, 0.02, 10, s.payload_x.data(), s.ctx.data());
@@ -70,6 +74,9 @@ TEST(Constraints, RobotStageGradientsMatchFiniteDifferences) {
 TEST(Constraints, PayloadStageGradientsMatchFiniteDifferences) {
   PayloadSetup<3, 10> s(0.02, 1.0, true);
   s.terrain.AddObstacle(Obstacle{ObstacleKind::kCylinder, Vec3(2.0, 0.5, 0.0), 0.3});
+  s.model.payload.collision_spheres = 2;  // off the CoM: the yaw derivative is checked too
+  s.model.payload.collision_offset_B[0] = Vec3(0.25, 0.05, 0.0);
+  s.model.payload.collision_offset_B[1] = Vec3(-0.25, 0.0, 0.0);
   const PayloadProblem<3> prob = s.problem();
   const int k = 4;
   PayloadState x = s.sqp->x[k];
