@@ -31,6 +31,19 @@ add_test(NAME cli.experiment_terrains_unknown_scenario COMMAND ${CMAKE_COMMAND}
          -P ${PROJECT_SOURCE_DIR}/tests/firmware/expect_failure.cmake)
 set_tests_properties(cli.experiment_terrains_unknown_scenario PROPERTIES LABELS unit)
 
+# `aclm experiment obstacles` through the binary (6 s of the course), and its refusal of a
+# scenario without obstacles.
+add_test(NAME cli.experiment_obstacles_short
+         COMMAND ${CMAKE_COMMAND} -DCMD=$<TARGET_FILE:aclm>
+                 -DOUT_DIR=${CMAKE_CURRENT_BINARY_DIR}/experiment_obstacles_short
+                 -P ${CMAKE_CURRENT_SOURCE_DIR}/expect_obstacles_json.cmake)
+set_tests_properties(cli.experiment_obstacles_short PROPERTIES LABELS sim TIMEOUT 600)
+add_test(NAME cli.experiment_obstacles_needs_obstacles COMMAND ${CMAKE_COMMAND}
+         -DCMD=$<TARGET_FILE:aclm>$<SEMICOLON>experiment$<SEMICOLON>obstacles$<SEMICOLON>--scenario$<SEMICOLON>two-robots-flat-box
+         -DEXPECT_RC_NONZERO=1 "-DEXPECT_OUTPUT=has no obstacles"
+         -P ${PROJECT_SOURCE_DIR}/tests/firmware/expect_failure.cmake)
+set_tests_properties(cli.experiment_obstacles_needs_obstacles PROPERTIES LABELS unit)
+
 # Smoke run of the latency profiler (Release only: timing commands refuse other builds).
 # Reports numbers; passes on a clean exit and a written JSON, never on timing.
 if(ACLM_RELEASE_BUILD AND NOT ACLM_CROSS_SUBSET)
