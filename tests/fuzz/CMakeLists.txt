@@ -38,7 +38,7 @@ set(aclm_fuzz_seeds_estimator "")
 set(aclm_fuzz_seeds_can_backend "")
 set(aclm_fuzz_seeds_command_validation "")
 set(aclm_fuzz_seeds_can_config ${PROJECT_SOURCE_DIR}/firmware/config/can/b1-z1.toml)
-file(GLOB aclm_fuzz_seeds_scenario_config ${PROJECT_SOURCE_DIR}/firmware/config/scenarios/*.toml)
+file(GLOB aclm_fuzz_seeds_scenario_config CONFIGURE_DEPENDS ${PROJECT_SOURCE_DIR}/firmware/config/scenarios/*.toml)
 
 # LCM's generated decoders write doubles through int64_t pointers (firmware/CMakeLists.txt):
 # the harness that decodes them is compiled without the strict-aliasing assumption.

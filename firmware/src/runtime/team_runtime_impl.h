@@ -44,6 +44,7 @@
 #include "aclm/firmware/runtime/black_box.h"
 #include "aclm/firmware/runtime/can_team.h"
 #include "aclm/firmware/runtime/lockstep.h"
+#include "aclm/sim_hal/obstacle_monitor.h"
 #include "aclm/firmware/runtime/mpc_loop.h"
 #include "aclm/firmware/runtime/pose.h"
 #include "aclm/firmware/runtime/robot_loop.h"
@@ -116,6 +117,7 @@ class TeamRuntime {
   ResolvedScenario scenario_;
   sim_hal::SceneSpec spec_;
   std::unique_ptr<sim_hal::SimWorld> world_;
+  std::unique_ptr<sim_hal::ObstacleMonitor> obstacles_;  // RunOptions::monitor_obstacles
   std::unique_ptr<CanTeam> can_team_;  // --hal can: every robot's buses and clocks
   std::int64_t origin_ns_ = 0;  // run time = HAL stamp − origin (CAN: the newest first reading)
   base::CompletionCounter cycle_done_;  // CAN lockstep: every wbc-i has written → stepper

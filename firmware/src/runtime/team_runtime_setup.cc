@@ -83,6 +83,17 @@ int TeamRuntime::Setup() {
     }
     period_ns_ = static_cast<std::int64_t>(std::llround(world_->control_period() * 1e9));
     damping_kd_ = params.fault_damping_kd;
+    if (o_.monitor_obstacles) {
+      obstacles_ = std::make_unique<sim_hal::ObstacleMonitor>();
+      const auto periods = static_cast<std::size_t>(duration / world_->control_period()) + 16;
+      if (!obstacles_->Build(world_->model(), world_->index(), periods, &error)) {
+        std::fprintf(stderr, "aclm: scenario '%s': obstacle monitor: %s\n", sc.name.c_str(), error.c_str());
+        return kExitFailure;
+      }
+      world_->SetStepObserver(
+          [](void* ctx, const mjModel* m, const mjData* d) { static_cast<sim_hal::ObstacleMonitor*>(ctx)->Observe(m, d); },
+          obstacles_.get());
+    }
   }
   std::string model_path;
   try {
@@ -281,6 +292,7 @@ int TeamRuntime::Setup() {
   stl.cycle_done = &cycle_done_;
   stl.tick = &tick_;
   stl.stop = &stop_;
+  stl.obstacles = obstacles_.get();
   return kExitOk;
 }
 

@@ -42,6 +42,42 @@ void TeamRuntime::Summarize(RunResult* r) {
   r->payload_track_ang_max = run_log_.stats().payload_track_ang_max;
   r->joint_margin_min = run_log_.stats().joint_margin_min;
   r->payload_final = stepper_->payload_final;
+  if (obstacles_) {
+    ObstacleReport& q = r->obstacles;
+    const sim_hal::ObstacleMonitor& mon = *obstacles_;
+    q.monitored = true;
+    q.robots = mon.robots();
+    q.payload = mon.has_payload();
+    q.obstacles.clear();
+    for (const sim_hal::TerrainCylinder& c : spec_.terrain.cylinders) q.obstacles.push_back({c.x, c.y, c.radius});
+    q.clearance.assign(static_cast<std::size_t>(mon.bodies()), {});
+    q.clearance_t.assign(static_cast<std::size_t>(mon.bodies()), {});
+    q.clearance_geom.assign(static_cast<std::size_t>(mon.bodies()), {});
+    q.contact_steps.clear();
+    q.first_contact_t.clear();
+    for (int b = 0; b < mon.bodies(); ++b) {
+      for (int o = 0; o < mon.obstacles(); ++o) {
+        q.clearance[static_cast<std::size_t>(b)].push_back(mon.clearance(b, o).min);
+        q.clearance_t[static_cast<std::size_t>(b)].push_back(mon.clearance(b, o).t_min);
+        const int g = mon.clearance(b, o).geom;
+        const char* body = g >= 0 ? mj_id2name(world_->model(), mjOBJ_BODY, world_->model()->geom_bodyid[g]) : nullptr;
+        q.clearance_geom[static_cast<std::size_t>(b)].push_back(body != nullptr ? body : "");
+      }
+      q.contact_steps.push_back(mon.contact_steps(b));
+      q.first_contact_t.push_back(mon.first_contact_t(b));
+    }
+    q.physics_steps = mon.steps();
+    q.t = mon.series_t();
+    q.robots_min = mon.series_robots();
+    q.payload_min = mon.series_payload();
+    q.cbf_solves = mpc_->cbf_solves;
+    q.cbf_active = mpc_->cbf_active;
+    q.cbf_active_robot = mpc_->cbf_active_robot;
+    q.cbf_active_payload = mpc_->cbf_active_payload;
+    q.cbf_min_robot = mpc_->cbf_min_robot;
+    q.cbf_min_payload = mpc_->cbf_min_payload;
+    q.cbf_active_argument = kCbfActiveArgument;
+  }
   if (telemetry_) {
     r->telemetry_published = static_cast<std::int64_t>(telemetry_->counters().published.load());
     r->telemetry_failures = static_cast<std::int64_t>(telemetry_->counters().publish_failures.load());

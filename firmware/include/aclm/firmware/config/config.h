@@ -33,7 +33,8 @@ struct RobotConfig {
   Vec3 arm_base{};              // m, Z1 base on the trunk
   double arm_reach = 0;         // m, shoulder to grasp point at full extension
   double friction_coeff = 0.5;  // foot–ground
-  double collision_radius = 0;  // m, sphere for CBF obstacle avoidance
+  double collision_radius = 0;  // m, radius of the CBF obstacle-avoidance spheres
+  std::vector<Vec3> collision_spheres{Vec3{0.0, 0.0, 0.0}};  // centres from the CoM, body frame
 };
 
 struct HandleConfig {
@@ -50,7 +51,8 @@ struct PayloadConfig {
   double mass = 0;       // kg
   Mat3 inertia{};        // kg·m², about the CoM, payload axes
   std::vector<HandleConfig> handles;  // one per robot, robot i holds handle i
-  double collision_radius = 0;        // m, sphere for CBF obstacle avoidance
+  double collision_radius = 0;        // m, radius of the CBF obstacle-avoidance spheres
+  std::vector<Vec3> collision_spheres{Vec3{0.0, 0.0, 0.0}};  // centres from the CoM, payload frame
 };
 
 // terrains/<name>.toml — ground as primitives; the planner's height map and the sim's
@@ -143,6 +145,11 @@ class ConfigSearchPath {
   // `exe_path`: argv[0] or /proc/self/exe; `extra_dirs` are searched first.
   ConfigSearchPath(std::vector<std::string> extra_dirs, const std::string& exe_path);
   static ConfigSearchPath ForThisProcess(std::vector<std::string> extra_dirs = {});
+  // `extra_dirs`, then `<d>/experimental` for every directory d of ForThisProcess(extra_dirs):
+  // the search path of a command that also reads the experimental tier (scenarios that do
+  // not yet work in physics, e.g. the whole obstacle course; not listed, not run by `aclm run`
+  // or `aclm experiment terrains` unless its directory is given: docs/configuration.md).
+  static std::vector<std::string> WithExperimental(std::vector<std::string> extra_dirs);
   // Full path of `<kind>/<name>.toml` (kind: robots, payloads, terrains, scenarios);
   // ConfigError listing the places searched if absent.
   std::string Find(const std::string& kind, const std::string& name) const;
