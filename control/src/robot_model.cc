@@ -78,7 +78,7 @@ RobotModel::~RobotModel() {
 }
 
 RobotModelData::RobotModelData(std::shared_ptr<const RobotModel> model)
-    : model_(std::move(model)), m_(model_->m_), d_(mj_makeData(model_->m_)) {
+    : model_(std::move(model)), d_(mj_makeData(model_->m_)) {
   ACLM_DEMAND(d_ != nullptr, "mj_makeData for the robot model (out of memory at set-up)");
 }
 
@@ -88,16 +88,16 @@ RobotModelData::~RobotModelData() {
 
 void RobotModelData::Kinematics(const double* qpos) noexcept {
   std::memcpy(d_->qpos, qpos, sizeof(double) * kNq);
-  mj_kinematics(m_, d_);
-  mj_comPos(m_, d_);
+  mj_kinematics(model_->m_, d_);
+  mj_comPos(model_->m_, d_);
 }
 
 void RobotModelData::SiteJacobians(std::array<Mat3V, hal::kFeet>* J_foot, Mat6V* J_hand) noexcept {
   for (int f = 0; f < hal::kFeet; ++f) {
-    mj_jacSite(m_, d_, jacp_.data(), nullptr, model_->foot_site_[static_cast<std::size_t>(f)]);
+    mj_jacSite(model_->m_, d_, jacp_.data(), nullptr, model_->foot_site_[static_cast<std::size_t>(f)]);
     (*J_foot)[static_cast<std::size_t>(f)] = jacp_;
   }
-  mj_jacSite(m_, d_, jacp_.data(), jacr_.data(), model_->hand_site_);
+  mj_jacSite(model_->m_, d_, jacp_.data(), jacr_.data(), model_->hand_site_);
   J_hand->topRows<3>() = jacp_;
   J_hand->bottomRows<3>() = jacr_;
 }
@@ -108,17 +108,17 @@ ModelStatus RobotModelData::Update(const VecQ& qpos, const VecV& qvel, RobotKine
   const RobotModel& rm = *model_;
   const double h = jacdot_h_;
   q_scratch_ = qpos;
-  mj_integratePos(m_, q_scratch_.data(), qvel.data(), h);
+  mj_integratePos(rm.m_, q_scratch_.data(), qvel.data(), h);
   Kinematics(q_scratch_.data());
   SiteJacobians(&Jf_plus_, &Jh_plus_);
   Kinematics(qpos.data());
   std::memcpy(d_->qvel, qvel.data(), sizeof(double) * kNv);
-  mj_crb(m_, d_);
-  mj_comVel(m_, d_);
-  mj_passive(m_, d_);
-  mj_rne(m_, d_, 0, d_->qfrc_bias);
-  mj_subtreeVel(m_, d_);
-  mj_fullM(m_, out->M.data(), d_->qM);  // symmetric: row/column order does not matter
+  mj_crb(rm.m_, d_);
+  mj_comVel(rm.m_, d_);
+  mj_passive(rm.m_, d_);
+  mj_rne(rm.m_, d_, 0, d_->qfrc_bias);
+  mj_subtreeVel(rm.m_, d_);
+  mj_fullM(rm.m_, out->M.data(), d_->qM);  // symmetric: row/column order does not matter
   for (int i = 0; i < kNv; ++i) out->h(i) = d_->qfrc_bias[i] - d_->qfrc_passive[i];
   SiteJacobians(&out->J_foot, &out->J_hand);
   const double inv_h = 1.0 / h;

@@ -67,25 +67,33 @@ struct ThreadAllocs {
     return (at_end[k].mallocs - at_start[k].mallocs) + (at_end[k].frees - at_start[k].frees) +
            (at_end[k].news - at_start[k].news) + (at_end[k].deletes - at_start[k].deletes);
   }
+  // Counts the RT threads of the run `o` describes.
+  void Install(RunOptions* o) {
+    o->hooks.rt_thread_started = &ThreadAllocs::Started;
+    o->hooks.rt_thread_finished = &ThreadAllocs::Finished;
+    o->hooks.ctx = this;
+  }
+  // Each of the first `threads` RT threads finished and allocated nothing after its set-up.
+  void ExpectFinishedWithoutAllocating(int threads) const {
+    for (int t = 0; t < threads; ++t) {
+      EXPECT_EQ(finished[static_cast<std::size_t>(t)].load(), 1) << "thread " << t;
+      EXPECT_EQ(Delta(t), 0) << "thread " << t << " allocated after start-up";
+    }
+  }
 };
 
 TEST(TeamRuntime, FiveSecondLockstepRunAllocatesNothingOnRtThreads) {
   ASSERT_TRUE(testing::HooksInstalled());
   ThreadAllocs allocs;
   RunOptions o = SimOptions(5.0);
-  o.hooks.rt_thread_started = &ThreadAllocs::Started;
-  o.hooks.rt_thread_finished = &ThreadAllocs::Finished;
-  o.hooks.ctx = &allocs;
+  allocs.Install(&o);
   RunResult r;
   const int rc = RunTeam(o, &r);
   ASSERT_EQ(rc, kExitOk);
   ASSERT_EQ(r.robots, 2);
   const int threads = r.robots + 2;  // wbc-0, wbc-1, mpc, stepper
-  for (int t = 0; t < threads; ++t) {
-    EXPECT_EQ(allocs.started[static_cast<std::size_t>(t)].load(), 1) << "thread " << t;
-    EXPECT_EQ(allocs.finished[static_cast<std::size_t>(t)].load(), 1) << "thread " << t;
-    EXPECT_EQ(allocs.Delta(t), 0) << "thread " << t << " allocated after start-up";
-  }
+  for (int t = 0; t < threads; ++t) EXPECT_EQ(allocs.started[static_cast<std::size_t>(t)].load(), 1) << "thread " << t;
+  allocs.ExpectFinishedWithoutAllocating(threads);
   // The loops did their full work: 5 s at 500 Hz per robot, 100 Hz plans, every robot carried.
   for (int i = 0; i < r.robots; ++i) {
     EXPECT_GE(r.wbc_iterations[static_cast<std::size_t>(i)], 2499) << "robot " << i;
@@ -134,15 +142,10 @@ TEST(TeamRuntime, ObstacleMonitorChangesNothingAndAllocatesNothingOnRtThreads) {
 
   ThreadAllocs allocs;
   o.monitor_obstacles = true;
-  o.hooks.rt_thread_started = &ThreadAllocs::Started;
-  o.hooks.rt_thread_finished = &ThreadAllocs::Finished;
-  o.hooks.ctx = &allocs;
+  allocs.Install(&o);
   RunResult r;
   ASSERT_EQ(RunTeam(o, &r), kExitOk);
-  for (int t = 0; t < r.robots + 2; ++t) {
-    EXPECT_EQ(allocs.finished[static_cast<std::size_t>(t)].load(), 1) << "thread " << t;
-    EXPECT_EQ(allocs.Delta(t), 0) << "thread " << t << " allocated after start-up";
-  }
+  allocs.ExpectFinishedWithoutAllocating(r.robots + 2);
   EXPECT_EQ(r.trace_hash, plain.trace_hash) << "the obstacle monitor changed the run";
   EXPECT_EQ(r.transitions.size(), plain.transitions.size());
   // It did its work: every physics step observed, one sample per period, every solve counted.
@@ -173,15 +176,10 @@ TEST(TeamRuntime, RecordedSeriesChangeNothingAndAllocateNothingOnRtThreads) {
   ThreadAllocs allocs;
   o.log = ::testing::TempDir() + "/aclm_series_test.csv";
   o.record_series = true;
-  o.hooks.rt_thread_started = &ThreadAllocs::Started;
-  o.hooks.rt_thread_finished = &ThreadAllocs::Finished;
-  o.hooks.ctx = &allocs;
+  allocs.Install(&o);
   RunResult r;
   ASSERT_EQ(RunTeam(o, &r), kExitOk);
-  for (int t = 0; t < r.robots + 2; ++t) {
-    EXPECT_EQ(allocs.finished[static_cast<std::size_t>(t)].load(), 1) << "thread " << t;
-    EXPECT_EQ(allocs.Delta(t), 0) << "thread " << t << " allocated after start-up";
-  }
+  allocs.ExpectFinishedWithoutAllocating(r.robots + 2);
   EXPECT_EQ(r.trace_hash, plain.trace_hash) << "recording the series changed the run";
   EXPECT_EQ(r.transitions.size(), plain.transitions.size());
   EXPECT_DOUBLE_EQ(r.goal_pos_err, plain.goal_pos_err);

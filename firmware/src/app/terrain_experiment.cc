@@ -3,6 +3,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstdio>
 #include <filesystem>
 #include <limits>
 #include <nlohmann/json.hpp>
@@ -86,6 +87,38 @@ RunOptions ExperimentRunOptions(const std::string& scenario, const std::vector<s
   ro.record_series = true;
   ro.stop_on_fault = !run_after_fault;
   return ro;
+}
+
+std::string JoinSeeds(const std::vector<std::uint64_t>& seeds) {
+  std::string out;
+  for (std::uint64_t x : seeds) out += (out.empty() ? "" : ",") + std::to_string(x);
+  return out;
+}
+
+BenchMeta ExperimentMeta(const std::string& experiment, double noise, double duration,
+                         const std::vector<std::uint64_t>& seeds) {
+  BenchMeta meta;
+  meta.clock = "sim";
+  meta.threads = 0;
+  meta.extra["experiment"] = experiment;
+  meta.extra["hal"] = "sim";
+  meta.extra["estimator"] = "in the loop";
+  meta.extra["noise"] = std::to_string(noise);
+  meta.extra["duration_override_s"] = std::to_string(duration);
+  meta.extra["seeds"] = JoinSeeds(seeds);
+  return meta;
+}
+
+bool WriteExperimentJson(const char* command, const std::string& path, const std::string& text) {
+  std::FILE* f = std::fopen(path.c_str(), "w");
+  bool written = f != nullptr && std::fwrite(text.data(), 1, text.size(), f) == text.size();
+  if (f != nullptr && std::fclose(f) != 0) written = false;
+  if (!written) {
+    std::fprintf(stderr, "%s: --json '%s': cannot write it\n", command, path.c_str());
+    return false;
+  }
+  std::printf("%s: wrote %s\n", command, path.c_str());
+  return true;
 }
 
 TerrainRun EvaluateRun(const std::string& scenario, const std::string& terrain, std::uint64_t seed, double noise,

@@ -42,12 +42,6 @@ struct ObstacleOptions {
   bool run_after_fault = false;
 };
 
-std::string Join(const std::vector<std::uint64_t>& v) {
-  std::string out;
-  for (std::uint64_t x : v) out += (out.empty() ? "" : ",") + std::to_string(x);
-  return out;
-}
-
 std::string ObstacleList(const ObstacleReport& q) {
   std::string s;
   for (const auto& o : q.obstacles) {
@@ -159,29 +153,13 @@ int RunObstacles(const ObstacleOptions& options) {
               runs.size(), failed, criteria.goal_pos_tol, criteria.goal_yaw_tol * 180.0 / 3.14159265358979323846,
               runs.front().cbf_active_argument, kPaperObstacleTrackPosMax, kPaperObstacleTrackAngMax);
   if (!o.json.empty()) {
-    BenchMeta meta;
-    meta.clock = "sim";
+    BenchMeta meta = ExperimentMeta("obstacles", o.noise, o.duration, o.seeds);
     meta.robots = rs.scenario.robots;
-    meta.threads = 0;
     meta.horizon_nodes = static_cast<int>(std::lround(rs.scenario.mpc.horizon / rs.scenario.mpc.dt));
     meta.dt = rs.scenario.mpc.dt;
-    meta.extra["experiment"] = "obstacles";
     meta.extra["scenario"] = o.scenario;
-    meta.extra["hal"] = "sim";
-    meta.extra["estimator"] = "in the loop";
-    meta.extra["noise"] = std::to_string(o.noise);
-    meta.extra["duration_override_s"] = std::to_string(o.duration);
-    meta.extra["seeds"] = Join(o.seeds);
     meta.extra["clearance"] = "MuJoCo geoms: horizontal distance to each obstacle cylinder (obstacle_monitor.h)";
-    std::FILE* f = std::fopen(o.json.c_str(), "w");
-    const std::string text = ObstacleJson(meta, runs) + "\n";
-    bool written = f != nullptr && std::fwrite(text.data(), 1, text.size(), f) == text.size();
-    if (f != nullptr && std::fclose(f) != 0) written = false;
-    if (!written) {
-      std::fprintf(stderr, "aclm experiment obstacles: --json '%s': cannot write it\n", o.json.c_str());
-      return 1;
-    }
-    std::printf("aclm experiment obstacles: wrote %s\n", o.json.c_str());
+    if (!WriteExperimentJson("aclm experiment obstacles", o.json, ObstacleJson(meta, runs) + "\n")) return 1;
   }
   return failed == 0 ? 0 : 1;
 }

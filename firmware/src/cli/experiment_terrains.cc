@@ -48,12 +48,6 @@ struct ExperimentOptions {
   int jobs = 1;                  // scenarios run as this many child processes at once
 };
 
-std::string Join(const std::vector<std::uint64_t>& v) {
-  std::string out;
-  for (std::uint64_t x : v) out += (out.empty() ? "" : ",") + std::to_string(x);
-  return out;
-}
-
 // Every seed of one scenario in this process, then its plot.
 void RunScenario(const ExperimentOptions& o, const std::string& name, const ResolvedScenario& rs,
                  const ExperimentCriteria& criteria, std::size_t total, std::vector<TerrainRun>* runs) {
@@ -140,7 +134,7 @@ bool RunChildren(const ExperimentOptions& o, const std::vector<std::string>& nam
   while (finished < names.size()) {
     while (running < static_cast<std::size_t>(o.jobs) && next < names.size()) {
       const std::size_t i = next++;
-      std::vector<std::string> args{exe, "experiment", "terrains", "--scenarios", names[i], "--seeds", Join(o.seeds),
+      std::vector<std::string> args{exe, "experiment", "terrains", "--scenarios", names[i], "--seeds", JoinSeeds(o.seeds),
                                     "--noise", std::to_string(o.noise), "--duration", std::to_string(o.duration),
                                     "--out-dir", o.out_dir, "--json", (dir / (names[i] + ".json")).string()};
       for (const std::string& c : o.config_dirs) {
@@ -237,26 +231,9 @@ int RunTerrains(const ExperimentOptions& o) {
               "%.1f deg of the goal)\n",
               runs.size(), failed, criteria.goal_pos_tol, criteria.goal_yaw_tol * 180.0 / 3.14159265358979323846);
   if (!o.json.empty()) {
-    BenchMeta meta;
-    meta.clock = "sim";
-    meta.robots = 0;  // per row (tag robots)
-    meta.threads = 0;
-    meta.extra["experiment"] = "terrains";
-    meta.extra["hal"] = "sim";
-    meta.extra["estimator"] = "in the loop";
-    meta.extra["noise"] = std::to_string(o.noise);
-    meta.extra["duration_override_s"] = std::to_string(o.duration);
-    meta.extra["seeds"] = Join(o.seeds);
+    BenchMeta meta = ExperimentMeta("terrains", o.noise, o.duration, o.seeds);  // robots: per row (tag)
     meta.extra["jobs"] = std::to_string(o.jobs);
-    std::FILE* f = std::fopen(o.json.c_str(), "w");
-    const std::string text = TerrainJson(meta, runs) + "\n";
-    bool written = f != nullptr && std::fwrite(text.data(), 1, text.size(), f) == text.size();
-    if (f != nullptr && std::fclose(f) != 0) written = false;
-    if (!written) {
-      std::fprintf(stderr, "aclm experiment terrains: --json '%s': cannot write it\n", o.json.c_str());
-      return 1;
-    }
-    std::printf("aclm experiment terrains: wrote %s\n", o.json.c_str());
+    if (!WriteExperimentJson("aclm experiment terrains", o.json, TerrainJson(meta, runs) + "\n")) return 1;
   }
   return failed == 0 ? 0 : 1;
 }

@@ -4,6 +4,26 @@
 
 namespace aclm::firmware::team_runtime_detail {
 
+namespace {
+
+// One loop's profile: its stages with samples, in stage order.
+template <typename Hists, typename Names>
+LoopProfile Profile(std::string name, double period_s, std::int64_t iterations, std::int64_t overruns,
+                    const Hists& hist, const Names& stage_names) {
+  LoopProfile lp;
+  lp.name = std::move(name);
+  lp.period_s = period_s;
+  lp.iterations = iterations;
+  lp.overruns = overruns;
+  for (std::size_t s = 0; s < hist.size(); ++s) {
+    if (hist[s].count() == 0) continue;
+    lp.stages.push_back(StageProfile{stage_names[s], "us", hist[s]});
+  }
+  return lp;
+}
+
+}  // namespace
+
 void TeamRuntime::Summarize(RunResult* r) {
   r->robots = robots_;
   r->sim_time = static_cast<double>(now_ns_.load()) * 1e-9;
@@ -85,40 +105,13 @@ void TeamRuntime::Summarize(RunResult* r) {
   // Loop profiles.
   r->loops.clear();
   for (auto& L : robot_) {
-    LoopProfile lp;
-    lp.name = "wbc-" + std::to_string(L->config.index);
-    lp.period_s = static_cast<double>(period_ns_) * 1e-9;
-    lp.iterations = L->iterations;
-    lp.overruns = L->overruns;
-    for (int s = 0; s < kWbcStages; ++s) {
-      if (L->hist[static_cast<std::size_t>(s)].count() == 0) continue;
-      lp.stages.push_back(StageProfile{kWbcStageNames[s], "us", L->hist[static_cast<std::size_t>(s)]});
-    }
-    r->loops.push_back(std::move(lp));
+    r->loops.push_back(Profile("wbc-" + std::to_string(L->config.index), static_cast<double>(period_ns_) * 1e-9,
+                               L->iterations, L->overruns, L->hist, kWbcStageNames));
   }
-  {
-    LoopProfile lp;
-    lp.name = "mpc";
-    lp.period_s = mpc_->period_s;
-    lp.iterations = mpc_->solves;
-    lp.overruns = mpc_->overruns;
-    for (int s = 0; s < kMpcStages; ++s) {
-      if (mpc_->hist[static_cast<std::size_t>(s)].count() == 0) continue;
-      lp.stages.push_back(StageProfile{kMpcStageNames[s], "us", mpc_->hist[static_cast<std::size_t>(s)]});
-    }
-    r->loops.push_back(std::move(lp));
-  }
+  r->loops.push_back(Profile("mpc", mpc_->period_s, mpc_->solves, mpc_->overruns, mpc_->hist, kMpcStageNames));
   if (has_stepper_) {
-    LoopProfile lp;
-    lp.name = "stepper";
-    lp.period_s = static_cast<double>(period_ns_) * 1e-9;
-    lp.iterations = stepper_->steps;
-    lp.overruns = stepper_->overruns;
-    for (int s = 0; s < kStepStages; ++s) {
-      if (stepper_->hist[static_cast<std::size_t>(s)].count() == 0) continue;
-      lp.stages.push_back(StageProfile{kStepStageNames[s], "us", stepper_->hist[static_cast<std::size_t>(s)]});
-    }
-    r->loops.push_back(std::move(lp));
+    r->loops.push_back(Profile("stepper", static_cast<double>(period_ns_) * 1e-9, stepper_->steps, stepper_->overruns,
+                               stepper_->hist, kStepStageNames));
   }
   r->exit_code = kExitOk;
   if (stepper_->sim_status != sim_hal::SimStatus::kOk) r->exit_code = kExitFailure;

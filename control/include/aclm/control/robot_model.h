@@ -121,7 +121,6 @@ class RobotModelData {
   void SiteJacobians(std::array<Mat3V, hal::kFeet>* J_foot, Mat6V* J_hand) noexcept;
 
   std::shared_ptr<const RobotModel> model_;
-  const mjModel_* m_ = nullptr;
   mjData_* d_ = nullptr;
   double jacdot_h_ = 1e-6;
   // Scratch (fixed size, no heap on the hot path).

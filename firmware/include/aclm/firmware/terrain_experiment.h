@@ -76,6 +76,17 @@ RunOptions ExperimentRunOptions(const std::string& scenario, const std::vector<s
                                 double duration, std::uint64_t seed, double noise, const std::string& out_dir,
                                 const std::string& stem, bool run_after_fault);
 
+// "1,2,3": the seeds as `--seeds` takes them.
+std::string JoinSeeds(const std::vector<std::uint64_t>& seeds);
+
+// The JSON meta every experiment writes: clock sim, the experiment's name, the sim HAL with
+// the estimator in the loop, the noise, the `--duration` override and the seeds.
+BenchMeta ExperimentMeta(const std::string& experiment, double noise, double duration,
+                         const std::vector<std::uint64_t>& seeds);
+
+// Writes `text` to `path`; false (and a message naming `command` and the file) on failure.
+bool WriteExperimentJson(const char* command, const std::string& path, const std::string& text);
+
 // Everything above from one run. `noise`/`seed` as the run used them.
 TerrainRun EvaluateRun(const std::string& scenario, const std::string& terrain, std::uint64_t seed, double noise,
                        const RunResult& r, const ExperimentCriteria& c);
