@@ -2,12 +2,15 @@
 # tests also need; the commands and main are compiled into the executable itself so that
 # their self-registration is never dropped by the linker.
 
-execute_process(COMMAND git -C ${PROJECT_SOURCE_DIR} rev-parse --short=12 HEAD
-                OUTPUT_VARIABLE aclm_git_rev OUTPUT_STRIP_TRAILING_WHITESPACE
-                ERROR_QUIET RESULT_VARIABLE aclm_git_rc)
-if(NOT aclm_git_rc EQUAL 0)
-  set(aclm_git_rev "unknown")
-endif()
+# The git revision the bench JSON's meta names, read at build time into one generated file
+# (toolchain/cmake/AclmGitRevision.cmake): always the revision built, and a commit recompiles
+# only that file.
+set(aclm_git_revision_cc ${CMAKE_CURRENT_BINARY_DIR}/generated/git_revision.cc)
+add_custom_target(aclm_git_revision
+  COMMAND ${CMAKE_COMMAND} -DSRC=${PROJECT_SOURCE_DIR} -DOUT=${aclm_git_revision_cc}
+          -P ${PROJECT_SOURCE_DIR}/toolchain/cmake/AclmGitRevision.cmake
+  BYPRODUCTS ${aclm_git_revision_cc}
+  COMMENT "git revision" VERBATIM)
 
 include(${CMAKE_CURRENT_SOURCE_DIR}/lcm/LcmTypes.cmake)
 
@@ -38,7 +41,8 @@ endif()
 # validation — what unit tests need, without the solver, WBC or
 # simulator libraries, so its tests build fast and alone.
 file(GLOB_RECURSE aclm_firmware_core_sources CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/src/core/*.cc)
-add_library(aclm_firmware_core STATIC ${aclm_firmware_core_sources})
+add_library(aclm_firmware_core STATIC ${aclm_firmware_core_sources} ${aclm_git_revision_cc})
+add_dependencies(aclm_firmware_core aclm_git_revision)
 target_include_directories(aclm_firmware_core PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
 target_link_libraries(aclm_firmware_core
   PUBLIC aclm_config aclm_hal aclm_lcm_types aclm_lcm CLI11::CLI11 tomlplusplus::tomlplusplus
@@ -53,8 +57,8 @@ endif()
 # position 0, 0, 0). The files that decode LCM messages are compiled without that assumption.
 set_source_files_properties(src/core/signed_command.cc src/core/telemetry.cc src/core/fault_listener.cc
                             PROPERTIES COMPILE_OPTIONS -fno-strict-aliasing)
-target_compile_definitions(aclm_firmware_core PRIVATE
-  ACLM_BUILD_TYPE="${CMAKE_BUILD_TYPE}" ACLM_GIT_REVISION="${aclm_git_rev}" ACLM_MARCH="${ACLM_MARCH}")
+set_property(SOURCE src/core/bench_report.cc APPEND PROPERTY COMPILE_DEFINITIONS
+  ACLM_BUILD_TYPE="${CMAKE_BUILD_TYPE}" ACLM_MARCH="${ACLM_MARCH}")
 
 # aclm_firmware (src/app/, src/runtime/): the integration — the runtime's parts (RT loops,
 # plan hand-off, telemetry, estimator wiring; docs/runtime.md) — on top of every library.

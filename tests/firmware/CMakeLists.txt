@@ -18,6 +18,10 @@ add_test(NAME cli.no_command COMMAND ${CMAKE_COMMAND} -DCMD=${aclm_bin}
 add_test(NAME cli.unknown_command COMMAND ${CMAKE_COMMAND} -DCMD=${aclm_bin}$<SEMICOLON>fly
          -DEXPECT_RC_NONZERO=1 -DEXPECT_OUTPUT=fly -P ${CMAKE_CURRENT_SOURCE_DIR}/expect_failure.cmake)
 set_tests_properties(cli.unknown_flag cli.no_command cli.unknown_command PROPERTIES LABELS unit)
+# --version names the git revision the binary was built from (and its build type, ISA).
+add_test(NAME cli.version_names_the_built_revision COMMAND ${CMAKE_COMMAND} -DCMD=${aclm_bin}
+         -DSRC=${PROJECT_SOURCE_DIR} -P ${CMAKE_CURRENT_SOURCE_DIR}/expect_version_revision.cmake)
+set_tests_properties(cli.version_names_the_built_revision PROPERTIES LABELS unit)
 
 # aclm doctor's FAIL paths through the binary: exit non-zero, the failing check named.
 add_test(NAME cli.doctor_can_missing_config COMMAND ${CMAKE_COMMAND}

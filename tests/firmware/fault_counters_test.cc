@@ -44,7 +44,60 @@ TEST(FaultCounters, WbcCycleCountsEveryKindWithItsDetailAndTheLastCause) {
   EXPECT_EQ(c.last_t_ns[0], -1);
   EXPECT_EQ(c.last_cause_t_ns, 1'004'000'000);
   EXPECT_EQ(std::string(c.last_cause.data()), std::string("can_damping: ") + detail);
-  EXPECT_STREQ(FaultKindName(false, kLimit), "joint_limit");
+  EXPECT_STREQ(FaultKindName(0, kLimit), "joint_limit");
+}
+
+// The CAN backend's counters as loop can-i: each kind counts what was added since the last
+// count, with the motor or bus that added most as its info; the ladder's rung is the cause of
+// a damping; a counter that restarted (activation resets the ladder) counts its new total.
+TEST(FaultCounters, CanBackendEventsCountAsTheirOwnLoop) {
+  hal::can::CanCounters now;
+  CanFaultTotals totals;
+  FaultTelemetry c;
+  EXPECT_FALSE(CountCanFaults(now, 1, &totals, &c));  // nothing seen yet
+  now.motor[3].missing = 4;
+  now.motor[7].missing = 9;
+  now.bus[2].rx_unknown_id = 1;
+  now.bus[2].rx_conflicting = 2;
+  bool added = false;
+  std::int64_t allocations = 0;
+  {
+    testing::AllocGuard guard;
+    added = CountCanFaults(now, 2'000'000'000, &totals, &c);
+    allocations = guard.allocations();
+  }
+  EXPECT_EQ(allocations, 0);
+  EXPECT_TRUE(added);
+  EXPECT_EQ(c.kinds, kCanFaultKinds);
+  EXPECT_EQ(c.number[kCanFaultMissingReply], 13);
+  EXPECT_EQ(c.last_info[kCanFaultMissingReply], 7);  // motor 7 missed most
+  EXPECT_EQ(c.number[kCanFaultRxMalformed], 1);
+  EXPECT_EQ(c.number[kCanFaultRxConflicting], 2);
+  EXPECT_EQ(c.last_info[kCanFaultRxConflicting], 2);  // bus 2
+  EXPECT_EQ(c.number[kCanFaultDamping], 0);
+  EXPECT_EQ(c.last_t_ns[kCanFaultDamping], -1);
+  // Counted once: the same totals again add nothing.
+  EXPECT_FALSE(CountCanFaults(now, 2'002'000'000, &totals, &c));
+  EXPECT_EQ(c.number[kCanFaultMissingReply], 13);
+  // The ladder latches damping: the cause is its rung.
+  now.motor[7].missing = 19;
+  now.damping_entries = 1;
+  now.fault_motor = 7;
+  std::snprintf(now.fault_detail.data(), now.fault_detail.size(), "rung missing: motor 7 10 consecutive ticks");
+  EXPECT_TRUE(CountCanFaults(now, 2'004'000'000, &totals, &c));
+  EXPECT_EQ(c.number[kCanFaultMissingReply], 23);
+  EXPECT_EQ(c.number[kCanFaultDamping], 1);
+  EXPECT_EQ(c.last_info[kCanFaultDamping], 7);
+  EXPECT_STREQ(c.last_cause.data(), "damping: rung missing: motor 7 10 consecutive ticks");
+  // Re-activation restarts the backend's counters: the new totals are new events.
+  hal::can::CanCounters fresh;
+  fresh.motor[1].missing = 2;
+  EXPECT_TRUE(CountCanFaults(fresh, 3'000'000'000, &totals, &c));
+  EXPECT_EQ(c.number[kCanFaultMissingReply], 25);
+  EXPECT_EQ(c.last_info[kCanFaultMissingReply], 1);
+  EXPECT_EQ(FaultLoopName(kCanLoopIdBase + 1), "can-1");
+  EXPECT_STREQ(FaultKindName(kCanLoopIdBase, kCanFaultRxConflicting), "rx_conflicting");
+  EXPECT_STREQ(FaultKindName(kMpcLoopIdForFaults, kMpcFaultOverrun), "overrun");
 }
 
 TEST(FaultCounters, JointLimitCauseNamesTheJointAndItsValue) {

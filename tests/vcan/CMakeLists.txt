@@ -69,6 +69,20 @@ if(TARGET aclm AND TARGET aclm-motor-emulator)
     COMMAND sh ${CMAKE_CURRENT_SOURCE_DIR}/scripts/run_can_safe_stop.sh $<TARGET_FILE:aclm>
             $<TARGET_FILE:aclm-motor-emulator> ${PROJECT_SOURCE_DIR}/firmware/config
     FILES ${PROJECT_SOURCE_DIR}/firmware/config ${PROJECT_SOURCE_DIR}/sim_hal/models)
+  # Issue 13: a fault-ladder rung (a bus silent for 100 ticks) latches damping; the operator's
+  # signed reset over LCM (UDP multicast on the VM's lo) clears it, and the robot stays in
+  # damping (no automatic re-arming).
+  # Its own VM (group vcan_reset): `ctest -R run_can_reset` boots only it, and `ctest -j2` runs
+  # it beside the main group.
+  if(ACLM_SANITIZE)
+    set(aclm_run_can_reset_limits TIMEOUT 1500 GROUP vcan_reset)
+  else()
+    set(aclm_run_can_reset_limits TIMEOUT 400 GROUP vcan_reset)
+  endif()
+  aclm_vcan_test(NAME run_can_reset ${aclm_run_can_reset_limits}
+    COMMAND sh ${CMAKE_CURRENT_SOURCE_DIR}/scripts/run_can_reset.sh $<TARGET_FILE:aclm>
+            $<TARGET_FILE:aclm-motor-emulator> ${PROJECT_SOURCE_DIR}/firmware/config
+    FILES ${PROJECT_SOURCE_DIR}/firmware/config ${PROJECT_SOURCE_DIR}/sim_hal/models)
 endif()
 
 aclm_vcan_finalize()

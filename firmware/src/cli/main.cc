@@ -6,6 +6,7 @@
 #include <set>
 #include <string>
 
+#include "aclm/firmware/bench_report.h"
 #include "aclm/firmware/command_registry.h"
 
 int main(int argc, char** argv) {
@@ -17,7 +18,10 @@ int main(int argc, char** argv) {
   // At most one subcommand; "none" is reported after parsing, so that an unknown flag is
   // named in the error instead of CLI11's "A subcommand is required".
   app.require_subcommand(0, 1);
-  app.set_version_flag("--version", "aclm 0.1.0");
+  // The version names the revision built (git, at build time), the build type and the ISA,
+  // so that a bug report or a bench result says which binary it came from.
+  app.set_version_flag("--version", std::string("aclm 0.1.0 (git ") + aclm::firmware::GitRevision() + ", " +
+                                        aclm::firmware::BuildType() + ", " + aclm::firmware::Isa() + ")");
   app.footer("Run 'aclm <command> --help' for a command's options. Docs: docs/README.md");
 
   std::map<std::string, CLI::App*> parents;

@@ -11,9 +11,6 @@
 #ifndef ACLM_BUILD_TYPE
 #define ACLM_BUILD_TYPE "unknown"
 #endif
-#ifndef ACLM_GIT_REVISION
-#define ACLM_GIT_REVISION "unknown"
-#endif
 #ifndef ACLM_MARCH
 #define ACLM_MARCH "unknown"
 #endif
@@ -140,7 +137,6 @@ const char* SimdExtensions() {
   return "none";
 #endif
 }
-const char* GitRevision() { return ACLM_GIT_REVISION; }
 bool IsReleaseBuild() { return std::string(ACLM_BUILD_TYPE) == "Release"; }
 
 bool RequireReleaseBuild(const char* bench_name) {

@@ -72,21 +72,103 @@ void CountWbcFaults(std::uint32_t faults, const WbcFaultDetail& d, std::int64_t 
   }
 }
 
-const char* FaultKindName(bool mpc_loop, int kind) noexcept {
-  if (mpc_loop) return kind >= 0 && kind < kMpcFaultKinds ? kMpcFaultNames[kind] : "?";
+namespace {
+
+// Each kind's running total in `c` and the motor or bus that holds the largest share of it
+// (the kind's info: which one is in trouble; -1 for the robot-wide kinds).
+struct CanKindNow {
+  std::uint64_t total = 0;
+  std::int32_t worst = -1;
+  std::uint64_t worst_value = 0;
+  void Add(std::uint64_t v, int who) noexcept {
+    total += v;
+    if (v > worst_value) {
+      worst_value = v;
+      worst = who;
+    }
+  }
+};
+
+}  // namespace
+
+bool CountCanFaults(const hal::can::CanCounters& now, std::int64_t t_ns, CanFaultTotals* previous,
+                    FaultTelemetry* c) noexcept {
+  std::array<CanKindNow, kCanFaultKinds> k{};
+  for (int m = 0; m < hal::can::kMaxMotors; ++m) {
+    const hal::can::CanMotorCounters& mc = now.motor[static_cast<std::size_t>(m)];
+    k[kCanFaultMissingReply].Add(mc.missing, m);
+    k[kCanFaultCommandClamped].Add(mc.clamped, m);
+  }
+  for (int b = 0; b < hal::can::kMaxBuses; ++b) {
+    const hal::can::CanBusCounters& bc = now.bus[static_cast<std::size_t>(b)];
+    k[kCanFaultBusOff].Add(bc.bus_off_events, b);
+    k[kCanFaultDeadlineMiss].Add(bc.deadline_misses, b);
+    k[kCanFaultRxMalformed].Add(bc.rx_wrong_length + bc.rx_unknown_id + bc.rx_bad_frame, b);
+    k[kCanFaultRxLate].Add(bc.rx_late, b);
+    k[kCanFaultRxConflicting].Add(bc.rx_conflicting, b);
+    k[kCanFaultTxFailure].Add(bc.tx_enobufs + bc.tx_errors, b);
+    k[kCanFaultErrorFrame].Add(bc.error_frames, b);
+  }
+  k[kCanFaultDamping].Add(now.damping_entries, now.fault_motor);
+  k[kCanFaultDualMismatch].Add(now.dual_mismatches, -1);
+  k[kCanFaultWatchdogReentry].Add(now.watchdog_reentries, -1);
+  k[kCanFaultImuMissing].Add(now.imu_missing, -1);
+  k[kCanFaultImuRejected].Add(now.imu_seq_mismatch + now.imu_bad_quaternion + now.imu_frozen + now.imu_unrequested,
+                             -1);
+  k[kCanFaultHandshakeTimeout].Add(now.handshake_timeouts, -1);
+  k[kCanFaultInvalidCommand].Add(now.invalid_commands, -1);
+
+  c->kinds = static_cast<std::int8_t>(kCanFaultKinds);
+  c->t_ns = t_ns;
+  bool any = false;
+  for (int i = 0; i < kCanFaultKinds; ++i) {
+    const auto u = static_cast<std::size_t>(i);
+    const std::uint64_t was = previous->total[u];
+    const std::uint64_t is = k[u].total;
+    previous->total[u] = is;
+    // A counter that went down was reset (the ladder's counters restart on activation):
+    // the new total is all new.
+    const std::uint64_t added = is >= was ? is - was : is;
+    if (added == 0) continue;
+    any = true;
+    c->number[u] += static_cast<std::int64_t>(added);
+    c->last_t_ns[u] = t_ns;
+    c->last_info[u] = k[u].worst;
+    c->last_cause_t_ns = t_ns;
+    if (i == kCanFaultDamping && now.fault_detail[0] != '\0') {
+      std::snprintf(c->last_cause.data(), c->last_cause.size(), "damping: %s", now.fault_detail.data());
+    } else {
+      std::snprintf(c->last_cause.data(), c->last_cause.size(), "%s: +%llu (total %llu), info %d", kCanFaultNames[i],
+                    static_cast<unsigned long long>(added), static_cast<unsigned long long>(is), k[u].worst);
+    }
+  }
+  return any;
+}
+
+std::string FaultLoopName(int loop_id) {
+  if (loop_id == kMpcLoopIdForFaults) return "mpc";
+  if (loop_id >= kCanLoopIdBase && loop_id < kCanLoopIdBase + hal::kMaxRobots) {
+    return "can-" + std::to_string(loop_id - kCanLoopIdBase);
+  }
+  return "wbc-" + std::to_string(loop_id);
+}
+
+const char* FaultKindName(int loop_id, int kind) noexcept {
+  if (loop_id == kMpcLoopIdForFaults) return kind >= 0 && kind < kMpcFaultKinds ? kMpcFaultNames[kind] : "?";
+  if (loop_id >= kCanLoopIdBase && loop_id < kCanLoopIdBase + hal::kMaxRobots) {
+    return kind >= 0 && kind < kCanFaultKinds ? kCanFaultNames[kind] : "?";
+  }
   return kind >= 0 && kind < kBlackBoxFaultBits ? kBlackBoxFaultNames[kind] : "?";
 }
 
 void PrintFaultCounters(int loop_id, const FaultTelemetry& c, std::FILE* out) {
-  const bool mpc = loop_id == kMpcLoopIdForFaults;
-  std::fprintf(out, "%s%s: at %.3f s", mpc ? "mpc" : "wbc-", mpc ? "" : std::to_string(loop_id).c_str(),
-               static_cast<double>(c.t_ns) * 1e-9);
+  std::fprintf(out, "%s: at %.3f s", FaultLoopName(loop_id).c_str(), static_cast<double>(c.t_ns) * 1e-9);
   bool any = false;
   for (int k = 0; k < c.kinds && k < kMaxFaultKinds; ++k) {
     const auto i = static_cast<std::size_t>(k);
     if (c.number[i] == 0) continue;
     any = true;
-    std::fprintf(out, "\n  %-20s %10lld  last %.3f s, info %d", FaultKindName(mpc, k),
+    std::fprintf(out, "\n  %-20s %10lld  last %.3f s, info %d", FaultKindName(loop_id, k),
                  static_cast<long long>(c.number[i]), static_cast<double>(c.last_t_ns[i]) * 1e-9, c.last_info[i]);
   }
   if (!any) std::fprintf(out, ", no faults");

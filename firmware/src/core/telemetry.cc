@@ -344,7 +344,8 @@ void TelemetryService::PublishOnce(std::int64_t now_ns) {
     m.compute_us_max = t.compute_us_max;
     publish(kChannelTiming + std::to_string(l), m);
   }
-  for (int l = 0; l < config_.loops; ++l) {
+  // Every slot: the can-i counters (fault_counters.h) lie past the timed loops.
+  for (int l = 0; l < kMaxLoops; ++l) {
     auto& slot = slots_->faults[static_cast<std::size_t>(l)];
     if (!slot.Update()) continue;
     const FaultTelemetry& f = slot.Read();

@@ -376,6 +376,12 @@ void RunRobotCycle(RobotLoop* L) noexcept {
     L->fault_counters.t_ns = now_ns;
     L->links.telemetry->faults[static_cast<std::size_t>(L->config.index)].Write(L->fault_counters);
   }
+  if (L->can_hal != nullptr &&
+      (CountCanFaults(L->can_hal->counters(), now_ns, &L->can_fault_totals, &L->can_fault_counters) ||
+       L->iterations == 0)) {
+    L->links.telemetry->faults[static_cast<std::size_t>(kCanLoopIdBase + L->config.index)].Write(
+        L->can_fault_counters);
+  }
 
   L->hist[kStageRead].Record(c1 - c0);
   L->hist[kStageEstimate].Record(c2 - c1);

@@ -441,11 +441,14 @@ int TeamRuntime::Run(RunResult* result) {
     const timespec ts{0, 20'000'000};
     nanosleep(&ts, nullptr);
     // The CSV is flushed on every mode change and once a second (a killed run loses at most
-    // its last second).
+    // its last second); a printed transition reaches a piped stdout at once (an operator's
+    // script waits for it: tests/vcan/scripts/run_can_reset.sh).
     const std::size_t seen = run_log_.transitions().size();
     run_log_.DrainTransitions();
     run_log_.Drain();
-    if (run_log_.transitions().size() != seen || base::MonotonicNowNs() >= next_flush_ns) {
+    const bool mode_changed = run_log_.transitions().size() != seen;
+    if (mode_changed && !o_.quiet) std::fflush(stdout);
+    if (mode_changed || base::MonotonicNowNs() >= next_flush_ns) {
       run_log_.Flush();
       next_flush_ns = base::MonotonicNowNs() + 1'000'000'000;
     }

@@ -5,8 +5,9 @@
 //                       [--drop 0.05] [--delay-us 300] [--garbage-every 50]
 //                       [--bus-off-at-ms 2000 --bus-off-bus 0 --bus-off-ms 100]
 //                       [--silent-after-ms 3000 --silent-for-ms 50 --silent-bus 2]
+//                       [--silent-after-frames 20000 --silent-for-frames 400 --silent-bus 2]
 //                       [--dual-skew 0.05] [--seed 1] [--duration-s 10] [--watchdog-ms 25]
-//                       [--q0 a,b,...] [--position-servo]
+//                       [--q0 a,b,...] [--position-servo] [--stiction 0.5]
 //
 // Prints "aclm-motor-emulator: ready ..." on stdout once every socket is bound, runs until
 // SIGTERM/SIGINT or --duration-s, then prints its counters on stderr.
@@ -47,12 +48,18 @@ struct Options {
   double silent_after_ms = -1.0;
   double silent_for_ms = -1.0;  // < 0: for ever
   int silent_bus = -1;
+  // The same silence counted in frames received (every bus, IMU requests too), not wall time: a
+  // fault that comes at the same point of the controller's run however slowly it runs (a
+  // lockstep run in an emulated VM; tests/vcan/scripts/run_can_reset.sh).
+  long long silent_after_frames = -1;
+  long long silent_for_frames = -1;  // < 0: for ever
   double dual_skew = 0.0;
   std::uint64_t seed = 1;
   double duration_s = 0.0;
   double watchdog_ms = 25.0;
   std::string q0;               // 19 initial joint angles, rad, in hal::kJointNames order
   bool position_servo = false;  // ideal position servo (EmulatorConfig::position_servo)
+  double stiction = 0.0;        // N·m per joint (EmulatedJoint::stiction)
 };
 
 // "a,b,c" → 19 finite numbers (hal::kJoints), or a ConfigError naming the item.
@@ -134,6 +141,7 @@ int Run(const Options& o) {
   ecfg.faults.seed = o.seed;
   ecfg.faults.silent_bus = o.silent_bus;
   ecfg.position_servo = o.position_servo;
+  for (aclm::sim_hal::EmulatedJoint& j : ecfg.joints) j.stiction = o.stiction;
   if (!o.q0.empty()) {
     const std::array<double, aclm::hal::kJoints> q0 = ParseQ0(o.q0);
     for (int j = 0; j < aclm::hal::kJoints; ++j) ecfg.joints[static_cast<std::size_t>(j)].q0 = q0[static_cast<std::size_t>(j)];
@@ -171,7 +179,13 @@ int Run(const Options& o) {
       emu.InjectBusOff(o.bus_off_bus, now, static_cast<std::int64_t>(o.bus_off_ms * 1e6));
       bus_off_done = true;
     }
-    emu.faults().silent = silent_at >= 0 && now >= silent_at && now < silent_end;
+    bool silent = silent_at >= 0 && now >= silent_at && now < silent_end;
+    if (o.silent_after_frames >= 0) {
+      const auto frames = static_cast<long long>(emu.counters().rx_frames);
+      silent = silent || (frames >= o.silent_after_frames &&
+                          (o.silent_for_frames < 0 || frames < o.silent_after_frames + o.silent_for_frames));
+    }
+    emu.faults().silent = silent;
     const std::int64_t next = emu.Pump(now);
     std::int64_t wait = 1'000'000;  // 1 ms: physics and the fault schedule stay fresh
     if (next - now < wait) wait = next - now > 0 ? next - now : 0;
@@ -208,6 +222,9 @@ int Run(const Options& o) {
                static_cast<unsigned long long>(wrong),
                static_cast<unsigned long long>(emu.counters().unknown_id),
                static_cast<unsigned long long>(emu.counters().imu_requests));
+  std::fprintf(stderr, "aclm-motor-emulator: joint q at the end (rad, joint order):");
+  for (int j = 0; j < aclm::hal::kJoints; ++j) std::fprintf(stderr, " %.3f", emu.joint_q(j));
+  std::fprintf(stderr, "\n");
   const aclm::sim_hal::EmulatorCounters& c = emu.counters();
   std::fprintf(stderr,
                "aclm-motor-emulator: motor frames %llu, replies %llu, dropped %llu, imu requests %llu, "
@@ -237,6 +254,12 @@ int main(int argc, char** argv) {
       ->check(CLI::Range(0.0, 60000.0));
   app.add_option("--silent-after-ms", o.silent_after_ms, "stop answering this long after start");
   app.add_option("--silent-for-ms", o.silent_for_ms, "answer again after this long (default: never)");
+  app.add_option("--silent-after-frames", o.silent_after_frames,
+                 "stop answering once this many frames have arrived (every bus)")
+      ->check(CLI::Range(0LL, 1LL << 50));
+  app.add_option("--silent-for-frames", o.silent_for_frames,
+                 "answer again after this many more frames (default: never)")
+      ->check(CLI::Range(1LL, 1LL << 50));
   app.add_option("--silent-bus", o.silent_bus, "only this bus goes silent (default: all)");
   app.add_option("--dual-skew", o.dual_skew, "rad added to the second motor of a dual-motor joint");
   app.add_option("--seed", o.seed, "seed of the drop PRNG")->capture_default_str();
@@ -244,6 +267,8 @@ int main(int argc, char** argv) {
   app.add_option("--watchdog-ms", o.watchdog_ms, "driver watchdog: rest mode after this long without a frame")
       ->capture_default_str()->check(CLI::Range(1.0, 60000.0));
   app.add_option("--q0", o.q0, "initial joint angles, rad, 19 values in joint order (default: all 0)");
+  app.add_option("--stiction", o.stiction, "N*m of Coulomb friction per joint (default 0)")
+      ->check(CLI::Range(0.0, 100.0));
   app.add_flag("--position-servo", o.position_servo,
                "ideal position servo: a joint in motor mode with kp > 0 sits at the commanded q_des");
   CLI11_PARSE(app, argc, argv);

@@ -109,6 +109,9 @@ void MotorEmulator::Step(std::int64_t now_ns) noexcept {
       double& v = dq_[static_cast<std::size_t>(j)];
       // Semi-implicit Euler; the viscous term implicitly (stable for any friction).
       v = (v + dt * tau[static_cast<std::size_t>(j)] / ej.inertia) / (1.0 + dt * ej.friction / ej.inertia);
+      // Coulomb friction: takes at most dt·stiction/I off |v| per step and never reverses it.
+      const double dv = dt * ej.stiction / ej.inertia;
+      v = std::abs(v) <= dv ? 0.0 : v - std::copysign(dv, v);
       q_[static_cast<std::size_t>(j)] += dt * v;
     }
   }

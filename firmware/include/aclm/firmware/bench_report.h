@@ -66,6 +66,7 @@ const char* BuildType();
 const char* Isa();
 // The vector extensions enabled at compile time, e.g. "avx2 fma", "neon".
 const char* SimdExtensions();
+// The git revision built (generated at build time: toolchain/cmake/AclmGitRevision.cmake).
 const char* GitRevision();
 bool IsReleaseBuild();
 // Timing benches call this first: prints why and returns false outside a Release build.

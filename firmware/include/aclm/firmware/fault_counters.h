@@ -3,8 +3,11 @@
 // was seen, when last and with which detail, and the loop's last cause as text — MuJoCo's
 // warning[i].number / lastinfo. Robot i's wbc loop counts the black box's fault bits
 // (runtime/black_box.h) each cycle; the mpc loop counts its failed, rejected and overrun
-// solves. The counts travel to the telemetry thread in TelemetrySlots::faults (lcmt_fault_counters).
+// solves; with --hal can robot i's wbc loop also counts its CAN backend's events (missing
+// replies, bus-off, malformed or conflicting frames, ...) as loop "can-i". The counts travel
+// to the telemetry thread in TelemetrySlots::faults (lcmt_fault_counters).
 
+#include <array>
 #include <cstdint>
 #include <cstdio>
 
@@ -12,6 +15,7 @@
 #include <string>
 
 #include "aclm/firmware/telemetry.h"
+#include "aclm/hal/can/can_backend.h"
 
 namespace aclm::firmware {
 
@@ -39,9 +43,53 @@ void CountWbcFaults(std::uint32_t faults, const WbcFaultDetail& d, std::int64_t 
 
 // The telemetry loop id of the mpc loop (runtime/mpc_loop.h's kMpcLoopId).
 inline constexpr int kMpcLoopIdForFaults = 16;
+// Robot i's CAN backend counts as loop kCanLoopIdBase + i (fault counters only; it runs in
+// robot i's wbc loop, which counts it after each Write).
+inline constexpr int kCanLoopIdBase = kMpcLoopIdForFaults + 2;
+static_assert(kCanLoopIdBase + hal::kMaxRobots <= kMaxLoops, "telemetry.h kMaxLoops: room for the can-i loops");
 
-// The kind's name for a loop (wbc: the black box's fault names; mpc: kMpcFaultNames).
-const char* FaultKindName(bool mpc_loop, int kind) noexcept;
+// The CAN backend's kinds (CanCounters, docs/can.md "The fault ladder"). Each is a count of
+// events the backend saw; `damping` is the ladder latching (the wbc loop's can_damping).
+enum CanFaultKind : int {
+  kCanFaultMissingReply = 0,  // a motor's reply missing in a tick (Σ CanMotorCounters::missing); info motor
+  kCanFaultDamping,           // the ladder latched damping; cause: its rung (CanCounters::fault_detail)
+  kCanFaultDualMismatch,      // ticks with a dual-motor joint out of tolerance
+  kCanFaultBusOff,            // bus-off error frames; info bus
+  kCanFaultDeadlineMiss,      // ticks that ended at a bus's deadline with replies missing; info bus
+  kCanFaultRxMalformed,       // wrong DLC, unknown id, not a can_frame; info bus
+  kCanFaultRxLate,            // replies after their tick's deadline; info bus
+  kCanFaultRxConflicting,     // a second, different reply from one motor in a tick (spoofed); info bus
+  kCanFaultTxFailure,         // ENOBUFS and other send failures; info bus
+  kCanFaultErrorFrame,        // CAN error frames; info bus
+  kCanFaultWatchdogReentry,   // motors sent enter-motor-mode again after a send gap
+  kCanFaultImuMissing,        // IMU samples missing
+  kCanFaultImuRejected,       // IMU samples rejected: seq mismatch, bad quaternion, frozen, unrequested
+  kCanFaultHandshakeTimeout,  // Activate() timed out
+  kCanFaultInvalidCommand,    // Write() refused a command (non-finite, negative gains)
+  kCanFaultCommandClamped,    // commands clamped to a motor's range; info motor
+  kCanFaultKinds
+};
+static_assert(kCanFaultKinds <= kMaxFaultKinds);
+inline constexpr const char* kCanFaultNames[kCanFaultKinds] = {
+    "missing_reply", "damping",   "dual_mismatch",    "bus_off",     "deadline_miss",     "rx_malformed",
+    "rx_late",       "rx_conflicting", "tx_failure", "error_frame", "watchdog_reentry", "imu_missing",
+    "imu_rejected",  "handshake_timeout", "invalid_command", "command_clamped"};
+
+// The running totals of the kinds above in a CanCounters, and which motor or bus added most
+// since `previous` (the kind's info). CountCanFaults keeps the previous totals.
+struct CanFaultTotals {
+  std::array<std::uint64_t, kCanFaultKinds> total{};
+};
+
+// Counts what robot `robot`'s backend added to its counters since `previous` at `t_ns` and
+// stores the new totals in `previous`; the cause names the kind, the motor or bus and the
+// count (the ladder's rung for damping). True when anything was added. RT-safe: no allocation.
+bool CountCanFaults(const hal::can::CanCounters& now, std::int64_t t_ns, CanFaultTotals* previous,
+                    FaultTelemetry* c) noexcept;
+
+// The loop's name for `aclm doctor` ("wbc-0", "mpc", "can-1") and a kind's name in it.
+std::string FaultLoopName(int loop_id);
+const char* FaultKindName(int loop_id, int kind) noexcept;
 
 // `aclm doctor --listen`'s lines for one loop: every kind seen (count, last time, info) and
 // the last cause. Not RT.

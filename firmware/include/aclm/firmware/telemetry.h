@@ -67,7 +67,9 @@ struct LoopTelemetry {
   double period_us = 0, wake_latency_us_max = 0, compute_us_last = 0, compute_us_max = 0;
 };
 
-inline constexpr int kMaxLoops = 2 * hal::kMaxRobots + 2;  // wbc-i, mpc, mpc-robot-i
+// Loop ids: wbc-i (0..7), mpc (16), and for the fault counters only can-i (18..25: robot i's
+// CAN backend, fault_counters.h kCanLoopIdBase).
+inline constexpr int kMaxLoops = 3 * hal::kMaxRobots + 2;
 
 // One loop's fault counters (fault_counters.h; lcmt_fault_counters).
 inline constexpr int kMaxFaultKinds = 16;

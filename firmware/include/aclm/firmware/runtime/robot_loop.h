@@ -127,6 +127,8 @@ struct RobotLoop {
   std::int64_t iterations = 0, overruns = 0;
   RobotSummary summary{};
   FaultTelemetry fault_counters{};  // per fault kind: count, last time, info; the last cause
+  FaultTelemetry can_fault_counters{};  // --hal can: the backend's events (loop can-i)
+  CanFaultTotals can_fault_totals{};    // its counters' totals at the last count
   double base_err_sum = 0.0;
   std::int64_t base_err_n = 0;
   base::ThreadGrant grant{};

@@ -32,6 +32,12 @@ namespace hcan = ::aclm::hal::can;
 struct EmulatedJoint {
   double inertia = 0.05;   // kg·m² at the joint
   double friction = 0.1;   // N·m·s/rad viscous
+  // N·m Coulomb friction (stiction) of the gearbox: a torque below it does not move a joint at
+  // rest. 0 by default (the unit tests' torque law); `--stiction` of the emulator binary. The
+  // MIT codec cannot send τ = 0 exactly (half an LSB: 0.037 N·m on the calves' ±150 N·m):
+  // without stiction that bias creeps a damped joint at 0.04 rad/s of wall time, radians in a
+  // slow lockstep run under qemu (tests/vcan/scripts/run_can_reset.sh).
+  double stiction = 0.0;
   double q0 = 0.0;         // rad, initial joint angle
 };
 
