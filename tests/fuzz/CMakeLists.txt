@@ -2,9 +2,9 @@
 # corpus in corpus/<name>/. In every build the harness is linked with replay_main.cc and
 # ctest replays the corpus (plus the shipped config files) through it. Configured with clang
 # and -DACLM_FUZZ=ON, the harness links libFuzzer instead and ctest fuzzes each for a bounded
-# time (ACLM_FUZZ_SECONDS, 22 s each, the eight ≤ 3 min).
+# time (ACLM_FUZZ_SECONDS, 20 s each, the nine ≤ 3 min).
 option(ACLM_FUZZ "Link the fuzz harnesses with libFuzzer (clang only)" OFF)
-set(ACLM_FUZZ_SECONDS 22 CACHE STRING "Seconds each fuzz harness runs under ctest (ACLM_FUZZ)")
+set(ACLM_FUZZ_SECONDS 20 CACHE STRING "Seconds each fuzz harness runs under ctest (ACLM_FUZZ)")
 if(ACLM_FUZZ AND NOT CMAKE_CXX_COMPILER_ID STREQUAL "Clang")
   message(FATAL_ERROR "ACLM_FUZZ=ON needs clang (CC=clang-14 CXX=clang++-14, tests/fuzz/README)")
 endif()
@@ -31,6 +31,12 @@ set(aclm_fuzz_libs_mpc_plan_source aclm_firmware)
 set(aclm_fuzz_sources_signed_command ${aclm_fuzz_core}/signed_command.cc ${aclm_fuzz_core}/command_auth.cc
     ${aclm_fuzz_core}/command_validation.cc)
 set(aclm_fuzz_libs_signed_command aclm_sodium)
+# The command thread's handlers (telemetry.cc) with what they call: validation, the signed
+# envelope and its authenticator; LCM itself (memq://) and sodium from their libraries.
+set(aclm_fuzz_sources_telemetry_handlers ${aclm_fuzz_core}/telemetry.cc ${aclm_fuzz_core}/command_validation.cc
+    ${aclm_fuzz_core}/command_auth.cc ${aclm_fuzz_core}/signed_command.cc)
+set(aclm_fuzz_libs_telemetry_handlers aclm_sodium aclm_lcm aclm_base Threads::Threads)
+set(aclm_fuzz_seeds_telemetry_handlers "")
 set(aclm_fuzz_seeds_mit_codec "")
 set(aclm_fuzz_seeds_signed_command "")
 set(aclm_fuzz_seeds_mpc_plan_source "")
@@ -43,9 +49,10 @@ file(GLOB aclm_fuzz_seeds_scenario_config CONFIGURE_DEPENDS ${PROJECT_SOURCE_DIR
 # LCM's generated decoders write doubles through int64_t pointers (firmware/CMakeLists.txt):
 # the harness that decodes them is compiled without the strict-aliasing assumption.
 set_source_files_properties(command_validation_fuzz.cc signed_command_fuzz.cc ${aclm_fuzz_core}/signed_command.cc
+                            telemetry_handlers_fuzz.cc ${aclm_fuzz_core}/telemetry.cc
                             PROPERTIES COMPILE_OPTIONS -fno-strict-aliasing)
 foreach(name IN ITEMS mit_codec can_config scenario_config command_validation can_backend estimator mpc_plan_source
-                     signed_command)
+                     signed_command telemetry_handlers)
   set(target fuzz_${name})
   add_executable(${target} ${name}_fuzz.cc ${aclm_fuzz_sources_${name}})
   target_include_directories(${target} PRIVATE ${PROJECT_SOURCE_DIR}/firmware/include

@@ -8,6 +8,7 @@
 #include <chrono>
 #include <cmath>
 #include <cstring>
+#include <string_view>
 #include <lcm/lcm-cpp.hpp>
 
 #include <aclmlcm/lcmt_command_ack.hpp>
@@ -55,6 +56,7 @@ struct TelemetryService::Handler {
     ack.command_seq = command_seq;
     ack.command_type = type;
     ack.accepted = r.ok();
+    (r.ok() ? self->counters_.acks_accepted : self->counters_.acks_refused).fetch_add(1);
     ack.reason = static_cast<std::int8_t>(r.refusal);
     std::size_t n = std::strlen(r.text);
     if (n >= sizeof(ack.text)) n = sizeof(ack.text) - 1;
@@ -211,6 +213,34 @@ TelemetryService::TelemetryService(const TelemetryServiceOptions& options, Telem
 TelemetryService::~TelemetryService() { Stop(); }
 
 bool TelemetryService::Start(std::string* error) {
+  if (!Open(error)) return false;
+  running_.store(true);
+  telemetry_thread_ = std::thread([this] { TelemetryLoop(); });
+  command_thread_ = std::thread([this] { CommandLoop(); });
+  return true;
+}
+
+bool TelemetryService::HandleCommandBytes(const char* channel, const void* data, std::uint32_t size) {
+  if (!handler_) return false;
+  LcmBytes b;
+  b.data = data;
+  b.size = size;
+  b.channel = channel;
+  const std::string_view c(channel);
+  if (c == kChannelGoal) {
+    handler_->OnGoal(b);
+  } else if (c == kChannelModeRequest) {
+    handler_->OnModeRequest(b);
+  } else if (c == kChannelSignedCommand) {
+    handler_->OnSigned(b);
+  } else {
+    return false;
+  }
+  return true;
+}
+
+bool TelemetryService::Open(std::string* error) {
+  if (handler_) return true;
   if (!config_.commands.key_file.empty()) {
     auth_ = std::make_unique<CommandAuthenticator>();
     const std::string seq_file = config_.commands.sequence_file.empty() ? config_.commands.key_file + ".seq" : config_.commands.sequence_file;
@@ -244,9 +274,6 @@ bool TelemetryService::Start(std::string* error) {
       return false;
     }
   }
-  running_.store(true);
-  telemetry_thread_ = std::thread([this] { TelemetryLoop(); });
-  command_thread_ = std::thread([this] { CommandLoop(); });
   return true;
 }
 

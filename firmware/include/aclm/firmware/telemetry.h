@@ -93,6 +93,9 @@ struct TelemetryCounters {
   std::atomic<std::uint64_t> commands_refused{0};
   std::atomic<std::uint64_t> decode_failures{0};
   std::atomic<std::uint64_t> auth_failures{0};  // signed commands refused by CommandAuthenticator
+  // Every command gets exactly one ack: accepted or refused (with its reason).
+  std::atomic<std::uint64_t> acks_accepted{0};
+  std::atomic<std::uint64_t> acks_refused{0};
 };
 
 // The slots between RT producers and the telemetry thread. Create once at start-up.
@@ -148,6 +151,15 @@ class TelemetryService {
 
   // Opens LCM and starts `telemetry` and `command`. False (with *error) if LCM cannot open.
   bool Start(std::string* error);
+  // What Start does before its threads: the key, both LCM instances, the command
+  // subscriptions. Start calls it; a test or fuzz harness calls it alone and then feeds
+  // HandleCommandBytes itself (tests/fuzz/telemetry_handlers_fuzz.cc).
+  bool Open(std::string* error);
+  // One raw message of a command channel (kChannelGoal, kChannelModeRequest,
+  // kChannelSignedCommand) through its handler on the calling thread, as the command thread
+  // does on receipt: decoded, validated, queued in the slots, acked. Needs Open; not while the
+  // command thread runs. False for any other channel.
+  bool HandleCommandBytes(const char* channel, const void* data, std::uint32_t size);
   void Stop();
   // Publishes everything fresh once (what the telemetry thread does each period). Public for
   // tests and for a final flush at shutdown.
