@@ -11,7 +11,8 @@ endif()
 if(NOT git_rc EQUAL 0)
   set(rev "unknown")  # no git here: the binary must say so rather than name some revision
 endif()
-string(FIND "${out}" "(git ${rev}," pos)
+# "<rev>," or "<rev>-dirty," (built with uncommitted changes).
+string(FIND "${out}" "(git ${rev}" pos)
 if(pos EQUAL -1)
   message(FATAL_ERROR "aclm --version printed '${out}', expected it to name git revision ${rev} "
                       "(rebuild after a commit: the revision is read at build time)")

@@ -24,7 +24,7 @@ deb=$(sed -n 's/^CPack: - package: \(.*\.deb\) generated\.$/\1/p' "$work/cpack.l
 [ "$(dpkg-deb -f "$deb" Package)" = aclm ] || fail "Package"
 [ "$(dpkg-deb -f "$deb" Architecture)" = "$arch" ] || fail "Architecture $(dpkg-deb -f "$deb" Architecture)"
 depends=$(dpkg-deb -f "$deb" Depends)
-for lib in "libc6 (>=" "libstdc++6 (>=" "libmujoco2.2.2" "liblcm1" "libtomlplusplus3" "iproute2"; do
+for lib in "libc6 (>=" "libstdc++6 (>=" "libmujoco2.2.2" "liblcm1" "libtomlplusplus3" "libsodium23" "iproute2"; do
   grep -qF "$lib" <<< "$depends" || fail "Depends lacks '$lib': $depends"
 done
 mkdir "$work/control" "$work/root"
