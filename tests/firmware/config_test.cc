@@ -193,6 +193,63 @@ TEST(Config, BadSafetyAndTelemetryValuesNameFileLineKeyAndRange) {
   ExpectError(base + "[telemetry]\nrate = 10\n", ParseScenario, {"telemetry.rate"});
 }
 
+// [model_error] (issue 12 part 2): relative errors of the payload model, 0 by default,
+// refused out of [−0.9, 4] naming file:line and the key; printed back by WriteScenario.
+TEST(Config, ModelErrorTableParsesAndBadValuesNameFileLineKeyAndRange) {
+  TomlDocument doc0 = TomlDocument::Parse(kMinimalScenario, "s.toml");
+  const ScenarioConfig d = ParseScenario(doc0.Root());
+  EXPECT_EQ(d.model_error.payload_mass, 0.0);
+  EXPECT_EQ(d.model_error.payload_inertia, 0.0);
+  const std::string text = std::string(kMinimalScenario) + "[model_error]\npayload_mass = 0.5\npayload_inertia = -0.3\n";
+  TomlDocument doc = TomlDocument::Parse(text, "s.toml");
+  const ScenarioConfig s = ParseScenario(doc.Root());
+  EXPECT_DOUBLE_EQ(s.model_error.payload_mass, 0.5);
+  EXPECT_DOUBLE_EQ(s.model_error.payload_inertia, -0.3);
+  // The bad key is on line 11 (see minimal_scenario.h).
+  const std::string base = kMinimalScenario;
+  ExpectError(base + "[model_error]\npayload_mass = -1.0\n", ParseScenario,
+              {"test.toml:11", "model_error.payload_mass", "-1 is out of range [-0.9, 4]"});
+  ExpectError(base + "[model_error]\npayload_inertia = 5\n", ParseScenario,
+              {"test.toml:11", "model_error.payload_inertia", "out of range [-0.9, 4]"});
+  ExpectError(base + "[model_error]\npayload_mass = \"big\"\n", ParseScenario,
+              {"test.toml:11", "model_error.payload_mass", "expected number"});
+  ExpectError(base + "[model_error]\nmass = 0.5\n", ParseScenario,
+              {"test.toml:11", "unknown key 'model_error.mass'", "payload_mass"});
+  // WriteScenario (--print-config) writes the table, and it reads back to the same values.
+  const std::string written = WriteScenario(s);
+  EXPECT_NE(written.find("[model_error]"), std::string::npos) << written;
+  TomlDocument back = TomlDocument::Parse(written, "printed.toml");
+  const ScenarioConfig r = ParseScenario(back.Root());
+  EXPECT_DOUBLE_EQ(r.model_error.payload_mass, 0.5);
+  EXPECT_DOUBLE_EQ(r.model_error.payload_inertia, -0.3);
+}
+
+// ModelledPayload is the payload × (1 + error) in mass and in every inertia entry; nothing
+// else changes, and without an error it is the file's payload bit for bit.
+TEST(Config, ModelledPayloadScalesMassAndInertiaOnly) {
+  ResolvedScenario s;
+  s.payload.name = "p";
+  s.payload.mass = 3.0;
+  s.payload.inertia = {Vec3{0.5, 0.01, 0.0}, Vec3{0.01, 0.4, 0.0}, Vec3{0.0, 0.0, 0.3}};
+  s.payload.handles = {HandleConfig{{0.6, 0.0, 0.35}, 0.0}};
+  const PayloadConfig same = ModelledPayload(s);
+  EXPECT_EQ(same.mass, 3.0);
+  EXPECT_EQ(same.inertia, s.payload.inertia);
+  s.scenario.model_error.payload_mass = 0.5;
+  const PayloadConfig heavy = ModelledPayload(s);
+  EXPECT_DOUBLE_EQ(heavy.mass, 4.5);
+  EXPECT_EQ(heavy.inertia, s.payload.inertia);
+  s.scenario.model_error.payload_mass = 0.0;
+  s.scenario.model_error.payload_inertia = -0.5;
+  const PayloadConfig light = ModelledPayload(s);
+  EXPECT_EQ(light.mass, 3.0);
+  EXPECT_DOUBLE_EQ(light.inertia[0][0], 0.25);
+  EXPECT_DOUBLE_EQ(light.inertia[0][1], 0.005);
+  EXPECT_DOUBLE_EQ(light.inertia[2][2], 0.15);
+  EXPECT_EQ(light.handles.size(), 1u);
+  EXPECT_EQ(light.handles[0].offset, s.payload.handles[0].offset);
+}
+
 // Every shipped file loads, and every scenario resolves (team size = handles, names exist).
 // Issue 13: a scenario `name` with MJCF/XML or path characters (it goes into the generated
 // MJCF and file names) is refused naming the key; so is `speed = 0` (the team would never

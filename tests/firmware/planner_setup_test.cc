@@ -12,6 +12,7 @@
 
 #include "aclm/firmware/plan_run.h"
 #include "aclm/firmware/config/scene_setup.h"
+#include "aclm/firmware/team_runtime.h"
 
 namespace aclm::firmware {
 namespace {
@@ -82,6 +83,57 @@ TEST(PlannerSetup, SceneCarriesTheScenarioIntoThePlanner) {
   const PlannerScene p0 = MakePlannerScene(steps, planning::SolverKind::kDistributed);
   const PlannerScene p1 = MakePlannerScene(ramped, planning::SolverKind::kDistributed);
   EXPECT_NEAR(p1.setup.reference.end_time() - p0.setup.reference.end_time(), 1.25, 1e-12);
+}
+
+// The model / true split (issue 12 part 2): with a [model_error] the planner's payload is the
+// modelled one and the simulator's scene the true one; without one both are the file's.
+TEST(PlannerSetup, PlannerGetsTheModelledPayloadAndTheSceneTheTrueOne) {
+  ResolvedScenario s = ResolveScenario(Search(), "two-robots-flat-box");
+  const PlannerScene p0 = MakePlannerScene(s, planning::SolverKind::kDistributed);
+  const sim_hal::SceneSpec spec0 = MakeSceneSpec(s, 0.001);
+  EXPECT_EQ(p0.setup.team.payload.mass, s.payload.mass);
+  EXPECT_EQ(spec0.payload.mass, s.payload.mass);
+  s.scenario.model_error.payload_mass = 0.6;
+  s.scenario.model_error.payload_inertia = -0.4;
+  const PlannerScene p = MakePlannerScene(s, planning::SolverKind::kDistributed);
+  const sim_hal::SceneSpec spec = MakeSceneSpec(s, 0.001);
+  EXPECT_DOUBLE_EQ(p.setup.team.payload.mass, 1.6 * s.payload.mass);
+  EXPECT_DOUBLE_EQ(p.setup.team.payload.inertia_B(0, 0), 0.6 * s.payload.inertia[0][0]);
+  EXPECT_DOUBLE_EQ(p.setup.team.payload.inertia_B(2, 2), 0.6 * s.payload.inertia[2][2]);
+  EXPECT_EQ(spec.payload.mass, s.payload.mass);                  // the simulator: true
+  EXPECT_EQ(spec.payload.inertia[0], s.payload.inertia[0][0]);
+  EXPECT_EQ(spec.payload.inertia[2], s.payload.inertia[2][2]);
+}
+
+// RunOptions' payload overrides (aclm run --payload-mass / --model-error-*): the true mass
+// with its inertia scaled alike, the errors into [model_error]; out of range: refused naming
+// the option.
+TEST(PlannerSetup, PayloadOverridesSetTheTrueMassAndTheErrors) {
+  ResolvedScenario s = ResolveScenario(Search(), "two-robots-flat-box");
+  const double m0 = s.payload.mass, i0 = s.payload.inertia[1][1];
+  RunOptions o;
+  ApplyPayloadOverrides(o, &s);  // all NaN: nothing changes
+  EXPECT_EQ(s.payload.mass, m0);
+  EXPECT_EQ(s.scenario.model_error.payload_mass, 0.0);
+  o.payload_mass = 2.0 * m0;
+  o.model_error_mass = 0.3;
+  o.model_error_inertia = 0.0;
+  ApplyPayloadOverrides(o, &s);
+  EXPECT_DOUBLE_EQ(s.payload.mass, 2.0 * m0);
+  EXPECT_DOUBLE_EQ(s.payload.inertia[1][1], 2.0 * i0);
+  EXPECT_DOUBLE_EQ(s.scenario.model_error.payload_mass, 0.3);
+  EXPECT_DOUBLE_EQ(ModelledPayload(s).mass, 2.6 * m0);
+  RunOptions bad;
+  bad.model_error_mass = -0.95;
+  try {
+    ApplyPayloadOverrides(bad, &s);
+    ADD_FAILURE() << "no error for --model-error-mass -0.95";
+  } catch (const ConfigError& e) {
+    EXPECT_NE(std::string(e.what()).find("--model-error-mass"), std::string::npos) << e.what();
+  }
+  RunOptions zero;
+  zero.payload_mass = 0.0;
+  EXPECT_THROW(ApplyPayloadOverrides(zero, &s), ConfigError);
 }
 
 TEST(PlannerSetup, RefusesWhatCannotBePlanned) {

@@ -20,8 +20,9 @@ int PrintConfig(const RunOptions& o) {
   using namespace aclm::firmware;
   try {
     const ConfigSearchPath search = ConfigSearchPath::ForThisProcess(o.config_dirs);
-    const ResolvedScenario r =
+    ResolvedScenario r =
         o.config_file.empty() ? ResolveScenario(search, o.scenario) : ResolveScenarioFile(search, o.config_file);
+    ApplyPayloadOverrides(o, &r);  // --model-error-* show in [model_error]
     std::printf("# aclm run --print-config: scenario '%s' with every key (defaults filled in).\n"
                 "# Feed it back with --config FILE; robot, payload and terrain are found by name.\n%s",
                 r.scenario.name.c_str(), WriteScenario(r.scenario).c_str());
@@ -63,6 +64,18 @@ aclm::firmware::RunFn SetupRunTeam(CLI::App& cmd) {
   cmd.add_flag("--no-outputs", *no_outputs,
                "sim: do not write the default aclm-run.csv, aclm-run.png and aclm-run-plot.png (nor the black box "
                "aclm-run-blackbox.bin on a fault)");
+  cmd.add_option("--payload-mass", o->payload_mass,
+                 "sim: the TRUE payload mass in kg (its inertia scaled alike); the model follows it unless "
+                 "--model-error-* or [model_error] set an error")
+      ->check(CLI::Range(1e-6, 500.0));
+  cmd.add_option("--model-error-mass", o->model_error_mass,
+                 "relative payload mass error of the planner's and WBC's model: modelled = true x (1 + E) "
+                 "(overrides [model_error] payload_mass)")
+      ->check(CLI::Range(-0.9, 4.0));
+  cmd.add_option("--model-error-inertia", o->model_error_inertia,
+                 "relative payload inertia error of the model, modelled = true x (1 + E) (overrides "
+                 "[model_error] payload_inertia)")
+      ->check(CLI::Range(-0.9, 4.0));
   cmd.add_option("--seed", o->seed, "simulator sensor-noise seed")->capture_default_str();
   cmd.add_option("--noise", o->noise, "sensor-noise scale (0: none, 1: the documented levels)")
       ->check(CLI::NonNegativeNumber);

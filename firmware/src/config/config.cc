@@ -238,6 +238,12 @@ ScenarioConfig ParseScenario(TomlTable root) {
            "plan_stale_after " + ShortNumber(s.safety.plan_stale_after) + " s must exceed 1/mpc.rate_hz + mpc.latency = " +
                ShortNumber(plan_gap) + " s (else the team holds between two plans)");
   }
+  if (root.Has("model_error")) {
+    TomlTable e = root.Table("model_error");
+    s.model_error.payload_mass = e.Number("payload_mass", -0.9, 4.0, s.model_error.payload_mass);
+    s.model_error.payload_inertia = e.Number("payload_inertia", -0.9, 4.0, s.model_error.payload_inertia);
+    e.Finish();
+  }
   if (root.Has("telemetry")) {
     TomlTable t = root.Table("telemetry");
     s.telemetry.lcm_url = t.String("lcm_url", s.telemetry.lcm_url);
@@ -359,6 +365,20 @@ ResolvedScenario ResolveScenario(const ConfigSearchPath& search, const std::stri
 
 ResolvedScenario ResolveScenarioFile(const ConfigSearchPath& search, const std::string& path) {
   return Resolve(search, LoadScenario(path), path);
+}
+
+PayloadConfig ModelledPayload(const ResolvedScenario& s) {
+  PayloadConfig p = s.payload;
+  const ModelErrorConfig& e = s.scenario.model_error;
+  // Scaled only when an error is set, so that a run without one uses the file's numbers
+  // bit for bit (× 1.0 is exact, but the branch says so).
+  if (e.payload_mass != 0.0) p.mass *= 1.0 + e.payload_mass;
+  if (e.payload_inertia != 0.0) {
+    for (Vec3& row : p.inertia) {
+      for (double& v : row) v *= 1.0 + e.payload_inertia;
+    }
+  }
+  return p;
 }
 
 }  // namespace aclm::firmware

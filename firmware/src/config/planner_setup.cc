@@ -73,9 +73,11 @@ PlannerScene MakePlannerScene(const ResolvedScenario& s, planning::SolverKind so
   rp.collision_spheres = static_cast<int>(s.robot.collision_spheres.size());
   for (std::size_t k = 0; k < s.robot.collision_spheres.size(); ++k) rp.collision_offset_B[k] = V(s.robot.collision_spheres[k]);
   // Payload: CoM height above the ground under the start pose.
+  // The planner's payload is the modelled one (ModelledPayload: the scenario's [model_error]).
   planning::PayloadParams& pp = team.payload;
-  pp.mass = s.payload.mass;
-  pp.inertia_B = M(s.payload.inertia);
+  const PayloadConfig model = ModelledPayload(s);
+  pp.mass = model.mass;
+  pp.inertia_B = M(model.inertia);
   pp.handles = static_cast<int>(s.payload.handles.size());
   for (std::size_t i = 0; i < s.payload.handles.size(); ++i) {
     pp.handle_B[i] = V(s.payload.handles[i].offset);

@@ -87,6 +87,10 @@ std::string WriteScenario(const ScenarioConfig& s) {
   Line(&o, "plan_stale_after", TomlNumber(s.safety.plan_stale_after));
   Line(&o, "mpc_overrun_limit", std::to_string(s.safety.mpc_overrun_limit));
 
+  o += "\n[model_error]\n";
+  Line(&o, "payload_mass", TomlNumber(s.model_error.payload_mass));
+  Line(&o, "payload_inertia", TomlNumber(s.model_error.payload_inertia));
+
   o += "\n[telemetry]\n";
   Line(&o, "lcm_url", Quoted(s.telemetry.lcm_url));
   Line(&o, "rate_hz", TomlNumber(s.telemetry.rate_hz));

@@ -3,6 +3,35 @@
 // black box, in that order, before any thread starts.
 #include "team_runtime_impl.h"
 
+namespace aclm::firmware {
+
+void ApplyPayloadOverrides(const RunOptions& o, ResolvedScenario* s) {
+  auto check = [](const char* option, double v, double lo, double hi, bool open_lo) {
+    if (std::isnan(v)) return false;
+    if (!(open_lo ? v > lo : v >= lo) || !(v <= hi)) {
+      throw ConfigError(std::string(option) + " " + std::to_string(v) + " is out of range " + (open_lo ? "(" : "[") +
+                        std::to_string(lo) + ", " + std::to_string(hi) + "]");
+    }
+    return true;
+  };
+  if (check("--payload-mass", o.payload_mass, 0.0, 500.0, true)) {
+    if (s->payload.name.empty()) throw ConfigError("--payload-mass: the scenario carries no payload");
+    const double ratio = o.payload_mass / s->payload.mass;
+    s->payload.mass = o.payload_mass;
+    for (Vec3& row : s->payload.inertia) {
+      for (double& v : row) v *= ratio;
+    }
+  }
+  if (check("--model-error-mass", o.model_error_mass, -0.9, 4.0, false)) {
+    s->scenario.model_error.payload_mass = o.model_error_mass;
+  }
+  if (check("--model-error-inertia", o.model_error_inertia, -0.9, 4.0, false)) {
+    s->scenario.model_error.payload_inertia = o.model_error_inertia;
+  }
+}
+
+}  // namespace aclm::firmware
+
 namespace aclm::firmware::team_runtime_detail {
 
 // ---- set-up --------------------------------------------------------------------------------
@@ -30,6 +59,7 @@ int TeamRuntime::Setup() {
     const ConfigSearchPath search = ConfigSearchPath::ForThisProcess(o_.config_dirs);
     scenario_ = o_.config_file.empty() ? ResolveScenario(search, o_.scenario)
                                        : ResolveScenarioFile(search, o_.config_file);
+    ApplyPayloadOverrides(o_, &scenario_);
     spec_ = MakeSceneSpec(scenario_, 0.001);
     ground_ = MakePlannerTerrain(scenario_.terrain, ScenarioExtent(scenario_, 4.0));
   } catch (const std::exception& e) {
@@ -129,7 +159,9 @@ int TeamRuntime::Setup() {
   }
 
   // Per-robot workspaces.
-  const double payload_weight = has_payload_ ? scenario_.payload.mass * 9.81 : 0.0;
+  // The WBC's share of the payload's weight comes from the modelled payload, as the planner's
+  // (ModelledPayload); the simulator carries the true one (spec_, MakeSceneSpec).
+  const double payload_weight = has_payload_ ? ModelledPayload(scenario_).mass * 9.81 : 0.0;
   double robot_mass = scenario_.robot.mass;
   control::WbcSettings wbc_settings = scenario_.scenario.tuning.wbc;  // the scenario's [wbc]
   wbc_settings.control_period = static_cast<double>(period_ns_) * 1e-9;

@@ -24,6 +24,7 @@
 
 #include <array>
 #include <cstdint>
+#include <limits>
 #include <string>
 #include <vector>
 
@@ -127,8 +128,21 @@ struct RunOptions {
   bool monitor_obstacles = false;
   // End the run (the stop sequence: damping, then the loops end) once any robot faults.
   bool stop_on_fault = false;
+  // Payload overrides (aclm run --payload-mass, --model-error-mass, --model-error-inertia;
+  // aclm experiment robustness). NaN: the files' values. payload_mass is the TRUE mass (kg)
+  // that the simulator carries; the payload file's inertia is scaled by the same ratio (a
+  // denser body of the same shape). The model errors replace the scenario's [model_error].
+  double payload_mass = std::numeric_limits<double>::quiet_NaN();
+  double model_error_mass = std::numeric_limits<double>::quiet_NaN();
+  double model_error_inertia = std::numeric_limits<double>::quiet_NaN();
   RuntimeHooks hooks;
 };
+
+// Applies RunOptions' payload overrides to a resolved scenario (RunTeam and --print-config
+// call it after ResolveScenario). Throws ConfigError naming the option on a value out of range
+// (payload mass (0, 500] kg, errors [−0.9, 4], the ranges of the files' keys).
+struct ResolvedScenario;
+void ApplyPayloadOverrides(const RunOptions& o, ResolvedScenario* s);
 
 struct StageProfile {
   std::string name;        // "read", "estimate", "wbc", "write", "cycle", "wake", ...

@@ -110,6 +110,16 @@ struct MpcConfig {
 
 // [telemetry], [commands]: TelemetryConfig, CommandConfig (config/telemetry_config.h).
 
+// [model_error]: deliberate errors of the payload model that the planner and the WBC use
+// against the payload that the simulator carries (issue 12 part 2, the paper's robustness
+// study). Relative: modelled = true × (1 + error), so 0.5 is a model 50 % heavier (or with
+// 50 % more inertia) than the real payload and −0.3 one 30 % lighter. ModelledPayload()
+// applies them; MakeSceneSpec() reads the true payload. Both 0 (the default): no error.
+struct ModelErrorConfig {
+  double payload_mass = 0.0;     // relative, [−0.9, 4]
+  double payload_inertia = 0.0;  // relative, [−0.9, 4], every entry of the inertia matrix
+};
+
 // scenarios/<name>.toml — a whole run: team, payload, terrain, goal, durations.
 struct ScenarioConfig {
   std::string name;
@@ -134,6 +144,7 @@ struct ScenarioConfig {
   TelemetryConfig telemetry;
   CommandConfig commands;
   TuningConfig tuning;     // [weights], [barrier], [wbc] (tuning.h)
+  ModelErrorConfig model_error;  // [model_error]
 };
 
 // Where configuration files are found, in order: the directories given with --config-dir,
@@ -188,5 +199,12 @@ struct ResolvedScenario {
 ResolvedScenario ResolveScenario(const ConfigSearchPath& search, const std::string& name);
 // From a file path instead of a name (`--config FILE`).
 ResolvedScenario ResolveScenarioFile(const ConfigSearchPath& search, const std::string& path);
+
+// The one place where the model / true payload split is made: the payload as the planner
+// (payload subproblem, references, the estimate of its momentum) and the WBC (the handle
+// wrench feed-forward, the stance forces' share) model it — s.payload with its mass and
+// inertia scaled by (1 + scenario.model_error.*). The simulator's scene (MakeSceneSpec) uses
+// s.payload itself. Handles, size and collision spheres are not changed.
+PayloadConfig ModelledPayload(const ResolvedScenario& s);
 
 }  // namespace aclm::firmware
