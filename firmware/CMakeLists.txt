@@ -115,7 +115,7 @@ add_custom_target(aclm_config_files ALL
 add_dependencies(aclm aclm_config_files)
 
 # The plot scripts travel next to the binary too (aclm run --plot, aclm experiment terrains / obstacles /
-# robustness, aclm blackbox --plot; firmware/src/app/tool_script.cc finds them there).
+# robustness / ablation, aclm blackbox --plot; firmware/src/app/tool_script.cc finds them there).
 add_custom_target(aclm_tools ALL
   COMMAND ${CMAKE_COMMAND} -E make_directory ${PROJECT_BINARY_DIR}/tools
   COMMAND ${CMAKE_COMMAND} -E copy ${PROJECT_SOURCE_DIR}/docs/results/firmware_run_plot.py
@@ -126,6 +126,8 @@ add_custom_target(aclm_tools ALL
           ${PROJECT_BINARY_DIR}/tools/obstacles_plot.py
   COMMAND ${CMAKE_COMMAND} -E copy ${PROJECT_SOURCE_DIR}/docs/results/robustness_plot.py
           ${PROJECT_BINARY_DIR}/tools/robustness_plot.py
+  COMMAND ${CMAKE_COMMAND} -E copy ${PROJECT_SOURCE_DIR}/docs/results/ablation_plot.py
+          ${PROJECT_BINARY_DIR}/tools/ablation_plot.py
   COMMAND ${CMAKE_COMMAND} -E copy ${PROJECT_SOURCE_DIR}/docs/results/blackbox_plot.py
           ${PROJECT_BINARY_DIR}/tools/blackbox_plot.py
   COMMENT "Copying the plot scripts next to the aclm binary")

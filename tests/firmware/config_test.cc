@@ -224,6 +224,26 @@ TEST(Config, ModelErrorTableParsesAndBadValuesNameFileLineKeyAndRange) {
   EXPECT_DOUBLE_EQ(r.model_error.payload_inertia, -0.3);
 }
 
+// [wrench] mode (issue 12 part 3): full by default, force and torque_x accepted, anything
+// else refused naming file:line, the key and the allowed values; printed back.
+TEST(Config, WrenchModeParsesAndUnknownModesAreRefused) {
+  TomlDocument doc0 = TomlDocument::Parse(kMinimalScenario, "s.toml");
+  EXPECT_EQ(ParseScenario(doc0.Root()).wrench_mode, HandleWrenchMode::kFull);
+  for (const char* m : {"full", "force", "torque_x"}) {
+    TomlDocument doc = TomlDocument::Parse(std::string(kMinimalScenario) + "[wrench]\nmode = \"" + m + "\"\n", "s.toml");
+    const ScenarioConfig s = ParseScenario(doc.Root());
+    EXPECT_STREQ(ToString(s.wrench_mode), m);
+    TomlDocument back = TomlDocument::Parse(WriteScenario(s), "printed.toml");
+    EXPECT_EQ(ParseScenario(back.Root()).wrench_mode, s.wrench_mode) << m;
+  }
+  const std::string base = kMinimalScenario;
+  ExpectError(base + "[wrench]\nmode = \"torque\"\n", ParseScenario, {"test.toml:11", "wrench.mode", "torque_x"});
+  ExpectError(base + "[wrench]\nmodes = \"full\"\n", ParseScenario, {"test.toml:11", "wrench.modes"});
+  HandleWrenchMode m = HandleWrenchMode::kForce;
+  EXPECT_FALSE(ParseHandleWrenchMode("Full", &m));
+  EXPECT_EQ(m, HandleWrenchMode::kForce);
+}
+
 // ModelledPayload is the payload × (1 + error) in mass and in every inertia entry; nothing
 // else changes, and without an error it is the file's payload bit for bit.
 TEST(Config, ModelledPayloadScalesMassAndInertiaOnly) {

@@ -105,6 +105,31 @@ TEST(PlannerSetup, PlannerGetsTheModelledPayloadAndTheSceneTheTrueOne) {
   EXPECT_EQ(spec.payload.inertia[2], s.payload.inertia[2][2]);
 }
 
+// [wrench] mode reaches the robot subproblem's handle torque box (handle frame x, y, z):
+// force shrinks every axis to ±kDisabledHandleTorque, torque_x only y and z; full leaves the
+// tuning's box.
+TEST(PlannerSetup, WrenchModeShrinksTheHandleTorqueBox) {
+  ResolvedScenario s = ResolveScenario(Search(), "two-robots-flat-box");
+  const planning::Vec3 full = MakePlannerScene(s, planning::SolverKind::kDistributed).setup.constraints.handle_torque_max;
+  EXPECT_DOUBLE_EQ(full.x(), 15.0);
+  EXPECT_DOUBLE_EQ(full.y(), 15.0);
+  s.scenario.wrench_mode = HandleWrenchMode::kForce;
+  const planning::Vec3 force = MakePlannerScene(s, planning::SolverKind::kDistributed).setup.constraints.handle_torque_max;
+  EXPECT_DOUBLE_EQ(force.x(), kDisabledHandleTorque);
+  EXPECT_DOUBLE_EQ(force.y(), kDisabledHandleTorque);
+  EXPECT_DOUBLE_EQ(force.z(), std::min(full.z(), kDisabledHandleTorque));
+  s.scenario.wrench_mode = HandleWrenchMode::kTorqueX;
+  const planning::Vec3 tx = MakePlannerScene(s, planning::SolverKind::kDistributed).setup.constraints.handle_torque_max;
+  EXPECT_DOUBLE_EQ(tx.x(), 15.0);
+  EXPECT_DOUBLE_EQ(tx.y(), kDisabledHandleTorque);
+  RunOptions o;
+  o.wrench_mode = "sideways";
+  EXPECT_THROW(ApplyPayloadOverrides(o, &s), ConfigError);
+  o.wrench_mode = "full";
+  ApplyPayloadOverrides(o, &s);
+  EXPECT_EQ(s.scenario.wrench_mode, HandleWrenchMode::kFull);
+}
+
 // RunOptions' payload overrides (aclm run --payload-mass / --model-error-*): the true mass
 // with its inertia scaled alike, the errors into [model_error]; out of range: refused naming
 // the option.

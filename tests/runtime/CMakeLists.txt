@@ -12,7 +12,7 @@ add_dependencies(runtime_tests aclm)
 
 # The terrain experiment's result and statistics code on synthetic series (fast), and
 # `aclm experiment terrains` through the binary on a short flat walk (a physics run: label sim).
-aclm_gtest(NAME experiment_tests SOURCES terrain_experiment_test.cc LIBS aclm_firmware)
+aclm_gtest(NAME experiment_tests SOURCES terrain_experiment_test.cc robustness_experiment_test.cc LIBS aclm_firmware)
 add_test(NAME cli.experiment_terrains_flat
          COMMAND ${CMAKE_COMMAND} -DCMD=$<TARGET_FILE:aclm>
                  -DCONFIG_DIR=${CMAKE_CURRENT_SOURCE_DIR}/config
@@ -43,6 +43,26 @@ add_test(NAME cli.experiment_obstacles_needs_obstacles COMMAND ${CMAKE_COMMAND}
          -DEXPECT_RC_NONZERO=1 "-DEXPECT_OUTPUT=has no obstacles"
          -P ${PROJECT_SOURCE_DIR}/tests/firmware/expect_failure.cmake)
 set_tests_properties(cli.experiment_obstacles_needs_obstacles PROPERTIES LABELS unit)
+# aclm experiment robustness / ablation refuse bad values naming them, before any run.
+add_test(NAME cli.experiment_robustness_bad_error COMMAND ${CMAKE_COMMAND}
+         -DCMD=$<TARGET_FILE:aclm>$<SEMICOLON>experiment$<SEMICOLON>robustness$<SEMICOLON>--errors$<SEMICOLON>0,-1
+         -DEXPECT_RC_NONZERO=1 "-DEXPECT_OUTPUT=--errors: -1 is out of range [-0.9, 4]"
+         -DFORBID_OUTPUT=cell
+         -P ${PROJECT_SOURCE_DIR}/tests/firmware/expect_failure.cmake)
+add_test(NAME cli.experiment_robustness_bad_kind COMMAND ${CMAKE_COMMAND}
+         -DCMD=$<TARGET_FILE:aclm>$<SEMICOLON>experiment$<SEMICOLON>robustness$<SEMICOLON>--kinds$<SEMICOLON>mass,shape
+         -DEXPECT_RC_NONZERO=1 "-DEXPECT_OUTPUT=--kinds: 'shape' is not mass or inertia"
+         -P ${PROJECT_SOURCE_DIR}/tests/firmware/expect_failure.cmake)
+add_test(NAME cli.experiment_ablation_bad_mode COMMAND ${CMAKE_COMMAND}
+         -DCMD=$<TARGET_FILE:aclm>$<SEMICOLON>experiment$<SEMICOLON>ablation$<SEMICOLON>--modes$<SEMICOLON>full,torque
+         -DEXPECT_RC_NONZERO=1 "-DEXPECT_OUTPUT=--modes: 'torque' is not full, force or torque_x"
+         -P ${PROJECT_SOURCE_DIR}/tests/firmware/expect_failure.cmake)
+add_test(NAME cli.run_model_error_out_of_range COMMAND ${CMAKE_COMMAND}
+         -DCMD=$<TARGET_FILE:aclm>$<SEMICOLON>run$<SEMICOLON>--model-error-mass$<SEMICOLON>5
+         -DEXPECT_RC_NONZERO=1 "-DEXPECT_OUTPUT=--model-error-mass"
+         -P ${PROJECT_SOURCE_DIR}/tests/firmware/expect_failure.cmake)
+set_tests_properties(cli.experiment_robustness_bad_error cli.experiment_robustness_bad_kind
+                     cli.experiment_ablation_bad_mode cli.run_model_error_out_of_range PROPERTIES LABELS unit)
 
 # Smoke run of the latency profiler (Release only: timing commands refuse other builds).
 # Reports numbers; passes on a clean exit and a written JSON, never on timing.

@@ -106,6 +106,31 @@ TEST(TeamRuntime, FiveSecondLockstepRunAllocatesNothingOnRtThreads) {
   EXPECT_NEAR(r.sim_time, 5.0, 0.01);
 }
 
+// Issue 12 parts 2 and 3: a model error and the force-only wrench mode change the run (the
+// trace hash) but not the RT threads' allocation behaviour (the WBC reference's zeroed torque
+// is on the wbc threads).
+TEST(TeamRuntime, ModelErrorAndForceOnlyModeAllocateNothingOnRtThreads) {
+  ASSERT_TRUE(testing::HooksInstalled());
+  RunOptions base = SimOptions(2.0);
+  RunResult r0;
+  ASSERT_EQ(RunTeam(base, &r0), kExitOk);
+  ThreadAllocs allocs;
+  RunOptions o = SimOptions(2.0);
+  o.model_error_mass = 0.3;
+  o.model_error_inertia = -0.3;
+  o.wrench_mode = "force";
+  allocs.Install(&o);
+  RunResult r;
+  ASSERT_EQ(RunTeam(o, &r), kExitOk);
+  const int threads = r.robots + 2;
+  allocs.ExpectFinishedWithoutAllocating(threads);
+  EXPECT_NE(r.trace_hash, r0.trace_hash);
+  for (int i = 0; i < r.robots; ++i) {
+    EXPECT_GE(r.wbc_iterations[static_cast<std::size_t>(i)], 999) << "robot " << i;
+    EXPECT_EQ(r.robot[static_cast<std::size_t>(i)].final_mode, Mode::kCarry) << "robot " << i;
+  }
+}
+
 TEST(TeamRuntime, LockstepIsDeterministicForASeed) {
   RunOptions o = SimOptions(1.0);
   o.noise = 1.0;  // sensor noise on: the seed matters

@@ -22,3 +22,13 @@ aclm_gtest(NAME obstacle_course_physics_tests
   LIBS aclm_firmware
   LABELS physics
   TIMEOUT 900)
+
+# The robustness and wrench ablation study in physics (issue 12 parts 2 and 3): a 30 % payload
+# mass error survived, 100 % faults (negative control), force-only tilts the payload far more
+# than the full wrench. Label physics; each case ≤ 2 min on the CI machine. The whole studies:
+# `aclm experiment robustness` / `ablation` (docs/results/robustness.md, ablation.md).
+aclm_gtest(NAME payload_model_physics_tests
+  SOURCES payload_model_physics_test.cc
+  LIBS aclm_firmware
+  LABELS physics
+  TIMEOUT 900)

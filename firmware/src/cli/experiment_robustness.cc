@@ -106,7 +106,12 @@ bool RunCell(const RobustnessOptions& o, const ResolvedScenario& rs, const CellS
     }
     cell->seeds.push_back(seed);
     cell->successes += run.success ? 1 : 0;
-    if (!run.success) cell->failures.push_back("seed " + std::to_string(seed) + ": " + run.failure);
+    if (!run.success) {
+      // The first fault says what failed (a joint limit, the tilt, ...), the failure text why
+      // the run is not a success.
+      cell->failures.push_back("seed " + std::to_string(seed) + ": " + run.failure +
+                               (run.faults.empty() ? std::string() : " (" + run.faults.front() + ")"));
+    }
     pos.insert(pos.end(), result.series.track_pos.begin(), result.series.track_pos.end());
     ang.insert(ang.end(), result.series.track_ang.begin(), result.series.track_ang.end());
     const double g = std::isfinite(run.goal_err_m) ? run.goal_err_m : std::nan("");

@@ -22,7 +22,7 @@ int PrintConfig(const RunOptions& o) {
     const ConfigSearchPath search = ConfigSearchPath::ForThisProcess(o.config_dirs);
     ResolvedScenario r =
         o.config_file.empty() ? ResolveScenario(search, o.scenario) : ResolveScenarioFile(search, o.config_file);
-    ApplyPayloadOverrides(o, &r);  // --model-error-* show in [model_error]
+    ApplyPayloadOverrides(o, &r);  // --model-error-* show in [model_error], --wrench-mode in [wrench]
     std::printf("# aclm run --print-config: scenario '%s' with every key (defaults filled in).\n"
                 "# Feed it back with --config FILE; robot, payload and terrain are found by name.\n%s",
                 r.scenario.name.c_str(), WriteScenario(r.scenario).c_str());
@@ -76,6 +76,10 @@ aclm::firmware::RunFn SetupRunTeam(CLI::App& cmd) {
                  "relative payload inertia error of the model, modelled = true x (1 + E) (overrides "
                  "[model_error] payload_inertia)")
       ->check(CLI::Range(-0.9, 4.0));
+  cmd.add_option("--wrench-mode", o->wrench_mode,
+                 "handle wrench the MPC plans and the WBC tracks: full | force (torques held at zero) | torque_x "
+                 "(torque about the handle's x axis only); overrides [wrench] mode")
+      ->check(CLI::IsMember({"full", "force", "torque_x"}));
   cmd.add_option("--seed", o->seed, "simulator sensor-noise seed")->capture_default_str();
   cmd.add_option("--noise", o->noise, "sensor-noise scale (0: none, 1: the documented levels)")
       ->check(CLI::NonNegativeNumber);

@@ -244,6 +244,12 @@ ScenarioConfig ParseScenario(TomlTable root) {
     s.model_error.payload_inertia = e.Number("payload_inertia", -0.9, 4.0, s.model_error.payload_inertia);
     e.Finish();
   }
+  if (root.Has("wrench")) {
+    TomlTable w = root.Table("wrench");
+    const std::string mode = w.String("mode", ToString(s.wrench_mode), {"full", "force", "torque_x"});
+    (void)ParseHandleWrenchMode(mode, &s.wrench_mode);  // String() allowed only these
+    w.Finish();
+  }
   if (root.Has("telemetry")) {
     TomlTable t = root.Table("telemetry");
     s.telemetry.lcm_url = t.String("lcm_url", s.telemetry.lcm_url);
@@ -365,6 +371,25 @@ ResolvedScenario ResolveScenario(const ConfigSearchPath& search, const std::stri
 
 ResolvedScenario ResolveScenarioFile(const ConfigSearchPath& search, const std::string& path) {
   return Resolve(search, LoadScenario(path), path);
+}
+
+const char* ToString(HandleWrenchMode m) {
+  switch (m) {
+    case HandleWrenchMode::kFull: return "full";
+    case HandleWrenchMode::kForce: return "force";
+    case HandleWrenchMode::kTorqueX: return "torque_x";
+  }
+  return "full";
+}
+
+bool ParseHandleWrenchMode(const std::string& text, HandleWrenchMode* mode) {
+  for (HandleWrenchMode m : {HandleWrenchMode::kFull, HandleWrenchMode::kForce, HandleWrenchMode::kTorqueX}) {
+    if (text == ToString(m)) {
+      *mode = m;
+      return true;
+    }
+  }
+  return false;
 }
 
 PayloadConfig ModelledPayload(const ResolvedScenario& s) {

@@ -128,6 +128,14 @@ PlannerScene MakePlannerScene(const ResolvedScenario& s, planning::SolverKind so
   st.constraints = sc.tuning.constraints;
   // Constraints and solver settings.
   st.constraints.perceptive = s.terrain.perceptive;
+  // [wrench] mode: a disabled handle torque axis keeps only a ±kDisabledHandleTorque box (the
+  // robot subproblem's torque box, handle frame: x, y, z).
+  if (sc.wrench_mode != HandleWrenchMode::kFull) {
+    const int first = sc.wrench_mode == HandleWrenchMode::kTorqueX ? 1 : 0;
+    for (int a = first; a < 3; ++a) {
+      st.constraints.handle_torque_max(a) = std::min(st.constraints.handle_torque_max(a), kDisabledHandleTorque);
+    }
+  }
   st.constraints.friction_coeff = std::min(s.robot.friction_coeff, s.terrain.friction_coeff);
   st.dt = sc.mpc.dt;
   st.nodes = static_cast<int>(std::lround(sc.mpc.horizon / sc.mpc.dt));

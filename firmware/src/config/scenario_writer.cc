@@ -91,6 +91,9 @@ std::string WriteScenario(const ScenarioConfig& s) {
   Line(&o, "payload_mass", TomlNumber(s.model_error.payload_mass));
   Line(&o, "payload_inertia", TomlNumber(s.model_error.payload_inertia));
 
+  o += "\n[wrench]\n";
+  Line(&o, "mode", Quoted(ToString(s.wrench_mode)));
+
   o += "\n[telemetry]\n";
   Line(&o, "lcm_url", Quoted(s.telemetry.lcm_url));
   Line(&o, "rate_hz", TomlNumber(s.telemetry.rate_hz));

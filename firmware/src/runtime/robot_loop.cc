@@ -263,6 +263,7 @@ void RunRobotCycle(RobotLoop* L) noexcept {
 
   // Command: the state machine's own command, or the WBC's.
   RobotReference(L, m, now_ns);
+  if (!L->config.track_hand_torque) L->ref.tau_hand.setZero();
   for (int f = 0; f < hal::kFeet; ++f) L->ref.n_foot[static_cast<std::size_t>(f)] = L->ground[static_cast<std::size_t>(f)].n;
   L->ref.arm_posture = L->arm_posture;
   control::WbcStatus ws = control::WbcStatus::kOk;

@@ -28,6 +28,9 @@ void ApplyPayloadOverrides(const RunOptions& o, ResolvedScenario* s) {
   if (check("--model-error-inertia", o.model_error_inertia, -0.9, 4.0, false)) {
     s->scenario.model_error.payload_inertia = o.model_error_inertia;
   }
+  if (!o.wrench_mode.empty() && !ParseHandleWrenchMode(o.wrench_mode, &s->scenario.wrench_mode)) {
+    throw ConfigError("--wrench-mode '" + o.wrench_mode + "' is not full, force or torque_x");
+  }
 }
 
 }  // namespace aclm::firmware
@@ -190,6 +193,7 @@ int TeamRuntime::Setup() {
     L->estimator = std::make_unique<est::StateEstimator>(model, est_params);
     L->plan = std::make_unique<control::Plan>();
     L->config.payload_share = payload_weight / robots_;
+    L->config.track_hand_torque = scenario_.scenario.wrench_mode != HandleWrenchMode::kForce;
     if (sim_) {
       L->sim_hal = std::make_unique<sim_hal::SimRobotHal>(world_.get(), i);
       L->hal = L->sim_hal.get();

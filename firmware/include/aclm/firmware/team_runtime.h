@@ -135,12 +135,16 @@ struct RunOptions {
   double payload_mass = std::numeric_limits<double>::quiet_NaN();
   double model_error_mass = std::numeric_limits<double>::quiet_NaN();
   double model_error_inertia = std::numeric_limits<double>::quiet_NaN();
+  // aclm run --wrench-mode: full | force | torque_x replaces the scenario's [wrench] mode
+  // ("": the scenario's).
+  std::string wrench_mode;
   RuntimeHooks hooks;
 };
 
-// Applies RunOptions' payload overrides to a resolved scenario (RunTeam and --print-config
-// call it after ResolveScenario). Throws ConfigError naming the option on a value out of range
-// (payload mass (0, 500] kg, errors [−0.9, 4], the ranges of the files' keys).
+// Applies RunOptions' payload and wrench-mode overrides to a resolved scenario (RunTeam and
+// --print-config call it after ResolveScenario). Throws ConfigError naming the option on a
+// value out of range (payload mass (0, 500] kg, errors [−0.9, 4], the ranges of the files'
+// keys) or an unknown wrench mode.
 struct ResolvedScenario;
 void ApplyPayloadOverrides(const RunOptions& o, ResolvedScenario* s);
 

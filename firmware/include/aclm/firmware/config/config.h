@@ -120,6 +120,21 @@ struct ModelErrorConfig {
   double payload_inertia = 0.0;  // relative, [−0.9, 4], every entry of the inertia matrix
 };
 
+// [wrench] mode: which part of the handle wrench the team plans and tracks (issue 12 part 3,
+// the paper's "force-only vs full wrench" ablation).
+//   full      the MPC optimises and the WBC tracks force and torque at every handle (default)
+//   force     handle torques held at zero: the robot subproblem's handle torque box shrunk to
+//             ±kDisabledHandleTorque about every handle axis (the authors' own bound on the
+//             handle's z axis, FACTS.md) and the WBC's wrench task asks for zero torque
+//   torque_x  torque only about the handle's x axis (the robot–payload alignment axis): the
+//             box shrunk about y and z; the WBC tracks the planned torque (x only)
+// The payload subproblem has no torque box: its τ̄ follow the robots' through the consensus
+// (docs/results/ablation.md says what that leaves).
+enum class HandleWrenchMode { kFull, kForce, kTorqueX };
+const char* ToString(HandleWrenchMode m);  // "full" | "force" | "torque_x"
+bool ParseHandleWrenchMode(const std::string& text, HandleWrenchMode* mode);  // false if unknown
+inline constexpr double kDisabledHandleTorque = 0.01;  // N·m, the box of a disabled axis
+
 // scenarios/<name>.toml — a whole run: team, payload, terrain, goal, durations.
 struct ScenarioConfig {
   std::string name;
@@ -145,6 +160,7 @@ struct ScenarioConfig {
   CommandConfig commands;
   TuningConfig tuning;     // [weights], [barrier], [wbc] (tuning.h)
   ModelErrorConfig model_error;  // [model_error]
+  HandleWrenchMode wrench_mode = HandleWrenchMode::kFull;  // [wrench] mode
 };
 
 // Where configuration files are found, in order: the directories given with --config-dir,

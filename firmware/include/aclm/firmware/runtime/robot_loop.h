@@ -69,6 +69,9 @@ struct RobotLoopConfig {
   std::int64_t origin_ns = 0;         // run time = HAL stamp − origin (CAN: the newest first reading)
   control::PlanSampleSettings sample; // how the plan is sampled (mass: the robot model's)
   double payload_share = 0.0;         // N, this robot's share of the payload weight
+  // [wrench] mode force: the WBC's wrench task asks for zero handle torque (the plan's torque,
+  // bounded to ±0.01 N·m by the MPC in that mode, is not tracked).
+  bool track_hand_torque = true;
   // The scenario's ground (the planner's height map and foothold regions), shared read-only.
   const planning::Terrain* ground = nullptr;
 };
