@@ -238,6 +238,18 @@ ScenarioConfig ParseScenario(TomlTable root) {
            "plan_stale_after " + ShortNumber(s.safety.plan_stale_after) + " s must exceed 1/mpc.rate_hz + mpc.latency = " +
                ShortNumber(plan_gap) + " s (else the team holds between two plans)");
   }
+  if (root.Has("model_error")) {
+    TomlTable e = root.Table("model_error");
+    s.model_error.payload_mass = e.Number("payload_mass", -0.9, 4.0, s.model_error.payload_mass);
+    s.model_error.payload_inertia = e.Number("payload_inertia", -0.9, 4.0, s.model_error.payload_inertia);
+    e.Finish();
+  }
+  if (root.Has("wrench")) {
+    TomlTable w = root.Table("wrench");
+    const std::string mode = w.String("mode", ToString(s.wrench_mode), {"full", "force", "torque_x"});
+    (void)ParseHandleWrenchMode(mode, &s.wrench_mode);  // String() allowed only these
+    w.Finish();
+  }
   if (root.Has("telemetry")) {
     TomlTable t = root.Table("telemetry");
     s.telemetry.lcm_url = t.String("lcm_url", s.telemetry.lcm_url);
@@ -359,6 +371,39 @@ ResolvedScenario ResolveScenario(const ConfigSearchPath& search, const std::stri
 
 ResolvedScenario ResolveScenarioFile(const ConfigSearchPath& search, const std::string& path) {
   return Resolve(search, LoadScenario(path), path);
+}
+
+const char* ToString(HandleWrenchMode m) {
+  switch (m) {
+    case HandleWrenchMode::kFull: return "full";
+    case HandleWrenchMode::kForce: return "force";
+    case HandleWrenchMode::kTorqueX: return "torque_x";
+  }
+  return "full";
+}
+
+bool ParseHandleWrenchMode(const std::string& text, HandleWrenchMode* mode) {
+  for (HandleWrenchMode m : {HandleWrenchMode::kFull, HandleWrenchMode::kForce, HandleWrenchMode::kTorqueX}) {
+    if (text == ToString(m)) {
+      *mode = m;
+      return true;
+    }
+  }
+  return false;
+}
+
+PayloadConfig ModelledPayload(const ResolvedScenario& s) {
+  PayloadConfig p = s.payload;
+  const ModelErrorConfig& e = s.scenario.model_error;
+  // Scaled only when an error is set, so that a run without one uses the file's numbers
+  // bit for bit (× 1.0 is exact, but the branch says so).
+  if (e.payload_mass != 0.0) p.mass *= 1.0 + e.payload_mass;
+  if (e.payload_inertia != 0.0) {
+    for (Vec3& row : p.inertia) {
+      for (double& v : row) v *= 1.0 + e.payload_inertia;
+    }
+  }
+  return p;
 }
 
 }  // namespace aclm::firmware

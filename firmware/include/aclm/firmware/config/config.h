@@ -110,6 +110,31 @@ struct MpcConfig {
 
 // [telemetry], [commands]: TelemetryConfig, CommandConfig (config/telemetry_config.h).
 
+// [model_error]: deliberate errors of the payload model that the planner and the WBC use
+// against the payload that the simulator carries (issue 12 part 2, the paper's robustness
+// study). Relative: modelled = true × (1 + error), so 0.5 is a model 50 % heavier (or with
+// 50 % more inertia) than the real payload and −0.3 one 30 % lighter. ModelledPayload()
+// applies them; MakeSceneSpec() reads the true payload. Both 0 (the default): no error.
+struct ModelErrorConfig {
+  double payload_mass = 0.0;     // relative, [−0.9, 4]
+  double payload_inertia = 0.0;  // relative, [−0.9, 4], every entry of the inertia matrix
+};
+
+// [wrench] mode: which part of the handle wrench the team plans and tracks (issue 12 part 3,
+// the paper's "force-only vs full wrench" ablation).
+//   full      the MPC optimises and the WBC tracks force and torque at every handle (default)
+//   force     handle torques held at zero: the robot subproblem's handle torque box shrunk to
+//             ±kDisabledHandleTorque about every handle axis (the authors' own bound on the
+//             handle's z axis, FACTS.md) and the WBC's wrench task asks for zero torque
+//   torque_x  torque only about the handle's x axis (the robot–payload alignment axis): the
+//             box shrunk about y and z; the WBC tracks the planned torque (x only)
+// The payload subproblem has no torque box: its τ̄ follow the robots' through the consensus
+// (docs/results/ablation.md says what that leaves).
+enum class HandleWrenchMode { kFull, kForce, kTorqueX };
+const char* ToString(HandleWrenchMode m);  // "full" | "force" | "torque_x"
+bool ParseHandleWrenchMode(const std::string& text, HandleWrenchMode* mode);  // false if unknown
+inline constexpr double kDisabledHandleTorque = 0.01;  // N·m, the box of a disabled axis
+
 // scenarios/<name>.toml — a whole run: team, payload, terrain, goal, durations.
 struct ScenarioConfig {
   std::string name;
@@ -134,6 +159,8 @@ struct ScenarioConfig {
   TelemetryConfig telemetry;
   CommandConfig commands;
   TuningConfig tuning;     // [weights], [barrier], [wbc] (tuning.h)
+  ModelErrorConfig model_error;  // [model_error]
+  HandleWrenchMode wrench_mode = HandleWrenchMode::kFull;  // [wrench] mode
 };
 
 // Where configuration files are found, in order: the directories given with --config-dir,
@@ -188,5 +215,12 @@ struct ResolvedScenario {
 ResolvedScenario ResolveScenario(const ConfigSearchPath& search, const std::string& name);
 // From a file path instead of a name (`--config FILE`).
 ResolvedScenario ResolveScenarioFile(const ConfigSearchPath& search, const std::string& path);
+
+// The one place where the model / true payload split is made: the payload as the planner
+// (payload subproblem, references, the estimate of its momentum) and the WBC (the handle
+// wrench feed-forward, the stance forces' share) model it — s.payload with its mass and
+// inertia scaled by (1 + scenario.model_error.*). The simulator's scene (MakeSceneSpec) uses
+// s.payload itself. Handles, size and collision spheres are not changed.
+PayloadConfig ModelledPayload(const ResolvedScenario& s);
 
 }  // namespace aclm::firmware
