@@ -1,6 +1,14 @@
 // One terrain-experiment run's result, table, JSON row and series CSV (terrain_experiment.h).
 #include "aclm/firmware/terrain_experiment.h"
 
+#include <fcntl.h>
+#include <spawn.h>
+#include <sys/wait.h>
+#include <unistd.h>
+
+#include <cerrno>
+#include <cstring>
+
 #include <algorithm>
 #include <cmath>
 #include <cstdio>
@@ -118,6 +126,75 @@ bool WriteExperimentJson(const char* command, const std::string& path, const std
     return false;
   }
   std::printf("%s: wrote %s\n", command, path.c_str());
+  return true;
+}
+
+bool ResolveExperimentScenario(const char* command, const std::vector<std::string>& config_dirs,
+                               const std::string& scenario, ResolvedScenario* out) {
+  try {
+    *out = ResolveScenario(ConfigSearchPath::ForThisProcess(config_dirs), scenario);
+  } catch (const std::exception& e) {
+    std::fprintf(stderr, "%s: --scenario '%s': %s\n", command, scenario.c_str(), e.what());
+    return false;
+  }
+  return true;
+}
+
+bool MakeOutDir(const char* command, const std::string& dir) {
+  std::error_code ec;
+  std::filesystem::create_directories(dir, ec);
+  if (ec || !std::filesystem::is_directory(dir)) {
+    std::fprintf(stderr, "%s: --out-dir '%s': cannot create it (%s)\n", command, dir.c_str(), ec.message().c_str());
+    return false;
+  }
+  return true;
+}
+
+bool RunChildJobs(const char* command, std::size_t count, int jobs,
+                  const std::function<std::vector<std::string>(std::size_t)>& args_of,
+                  const std::function<std::string(std::size_t)>& log_of,
+                  const std::function<void(std::size_t, int)>& on_done) {
+  const std::string exe = std::filesystem::read_symlink("/proc/self/exe").string();
+  std::vector<pid_t> pid_of(count, -1);
+  std::size_t next = 0, running = 0, finished = 0;
+  while (finished < count) {
+    while (running < static_cast<std::size_t>(jobs) && next < count) {
+      const std::size_t i = next++;
+      std::vector<std::string> args = args_of(i);
+      std::vector<char*> argv;
+      argv.push_back(const_cast<char*>(exe.c_str()));
+      for (std::string& a : args) argv.push_back(a.data());
+      argv.push_back(nullptr);
+      const std::string log = log_of(i);
+      posix_spawn_file_actions_t fa;
+      posix_spawn_file_actions_init(&fa);
+      posix_spawn_file_actions_addopen(&fa, 1, log.c_str(), O_WRONLY | O_CREAT | O_TRUNC, 0644);
+      posix_spawn_file_actions_adddup2(&fa, 1, 2);
+      pid_t pid = -1;
+      const int err = posix_spawn(&pid, exe.c_str(), &fa, nullptr, argv.data(), environ);
+      posix_spawn_file_actions_destroy(&fa);
+      if (err != 0) {
+        std::fprintf(stderr, "%s: --jobs: cannot start %s: %s\n", command, exe.c_str(), std::strerror(err));
+        return false;
+      }
+      pid_of[i] = pid;
+      ++running;
+    }
+    int status = 0;
+    const pid_t done = waitpid(-1, &status, 0);
+    if (done < 0) {
+      if (errno == EINTR) continue;
+      std::fprintf(stderr, "%s: --jobs: waitpid: %s\n", command, std::strerror(errno));
+      return false;
+    }
+    for (std::size_t i = 0; i < count; ++i) {
+      if (pid_of[i] != done) continue;
+      pid_of[i] = -1;
+      --running;
+      ++finished;
+      on_done(i, status);
+    }
+  }
   return true;
 }
 

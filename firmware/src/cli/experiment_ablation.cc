@@ -151,24 +151,13 @@ int RunAblation(const AblationOptions& o) {
     std::fprintf(stderr, "%s: --payload-mass %g kg is out of range (0, 500]\n", cmd, o.payload_mass);
     return 2;
   }
-  const ConfigSearchPath search = ConfigSearchPath::ForThisProcess(o.config_dirs);
   ResolvedScenario rs;
-  try {
-    rs = ResolveScenario(search, o.scenario);
-  } catch (const std::exception& e) {
-    std::fprintf(stderr, "%s: --scenario '%s': %s\n", cmd, o.scenario.c_str(), e.what());
-    return 2;
-  }
+  if (!ResolveExperimentScenario(cmd, o.config_dirs, o.scenario, &rs)) return 2;
   if (rs.payload.name.empty()) {
     std::fprintf(stderr, "%s: --scenario '%s' carries no payload\n", cmd, o.scenario.c_str());
     return 2;
   }
-  std::error_code ec;
-  std::filesystem::create_directories(o.out_dir, ec);
-  if (ec || !std::filesystem::is_directory(o.out_dir)) {
-    std::fprintf(stderr, "%s: --out-dir '%s': cannot create it (%s)\n", cmd, o.out_dir.c_str(), ec.message().c_str());
-    return 2;
-  }
+  if (!MakeOutDir(cmd, o.out_dir)) return 2;
   const double mass = std::isnan(o.payload_mass) ? rs.payload.mass : o.payload_mass;
   std::printf("%s: %s, payload %g kg, modes %zu x %zu seed(s), noise %g, clock sim, outputs in %s\n", cmd,
               o.scenario.c_str(), mass, o.modes.size(), o.seeds.size(), o.noise, o.out_dir.c_str());

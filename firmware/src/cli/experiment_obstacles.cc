@@ -73,26 +73,14 @@ int RunObstacles(const ObstacleOptions& options) {
     std::fprintf(stderr, "aclm experiment obstacles: --seeds needs at least one seed\n");
     return 2;
   }
-  const ConfigSearchPath search = ConfigSearchPath::ForThisProcess(o.config_dirs);
   ResolvedScenario rs;
-  try {
-    rs = ResolveScenario(search, o.scenario);
-  } catch (const std::exception& e) {
-    std::fprintf(stderr, "aclm experiment obstacles: --scenario '%s': %s\n", o.scenario.c_str(), e.what());
-    return 2;
-  }
+  if (!ResolveExperimentScenario("aclm experiment obstacles", o.config_dirs, o.scenario, &rs)) return 2;
   if (rs.terrain.obstacles.empty()) {
     std::fprintf(stderr, "aclm experiment obstacles: --scenario '%s': its terrain '%s' has no obstacles\n",
                  o.scenario.c_str(), rs.terrain.name.c_str());
     return 2;
   }
-  std::error_code ec;
-  std::filesystem::create_directories(o.out_dir, ec);
-  if (ec || !std::filesystem::is_directory(o.out_dir)) {
-    std::fprintf(stderr, "aclm experiment obstacles: --out-dir '%s': cannot create it (%s)\n", o.out_dir.c_str(),
-                 ec.message().c_str());
-    return 2;
-  }
+  if (!MakeOutDir("aclm experiment obstacles", o.out_dir)) return 2;
   std::printf("aclm experiment obstacles: %s, %zu seed(s), noise %g, clock sim, outputs in %s\n", o.scenario.c_str(),
               o.seeds.size(), o.noise, o.out_dir.c_str());
   std::fflush(stdout);

@@ -136,15 +136,27 @@ bool RunCell(const RobustnessOptions& o, const ResolvedScenario& rs, const CellS
 // A child that ends without its JSON is a cell whose every trial failed.
 bool RunChildren(const RobustnessOptions& o, const std::vector<CellSpec>& specs, std::vector<RobustnessCell>* cells) {
   const std::filesystem::path dir(o.out_dir);
-  const std::string exe = std::filesystem::read_symlink("/proc/self/exe").string();
   std::vector<RobustnessCell> per(specs.size());
-  std::vector<pid_t> pid_of(specs.size(), -1);
-  std::size_t next = 0, running = 0, finished = 0;
+  std::size_t finished = 0;
   bool all_started = true;
-  auto collect = [&](std::size_t i) {
+  auto log_of = [&](std::size_t i) { return (dir / (CellStem(o.scenario, specs[i]) + ".log")).string(); };
+  auto args_of = [&](std::size_t i) {
     const std::string stem = CellStem(o.scenario, specs[i]);
-    const std::string json = (dir / (stem + ".json")).string();
-    const std::string log = (dir / (stem + ".log")).string();
+    std::vector<std::string> args{"experiment", "robustness", "--scenario", o.scenario,
+                                  "--masses", Num(specs[i].mass), "--kinds", ToString(specs[i].kind),
+                                  "--errors", Num(specs[i].error), "--trials", std::to_string(o.trials),
+                                  "--noise", Num(o.noise), "--duration", Num(o.duration),
+                                  "--out-dir", o.out_dir, "--json", (dir / (stem + ".json")).string()};
+    for (const std::string& c : o.config_dirs) {
+      args.push_back("--config-dir");
+      args.push_back(c);
+    }
+    std::filesystem::remove(dir / (stem + ".json"));
+    return args;
+  };
+  auto collect = [&](std::size_t i, int /*status*/) {
+    const std::string json = (dir / (CellStem(o.scenario, specs[i]) + ".json")).string();
+    const std::string log = log_of(i);
     std::ifstream in(json);
     std::stringstream text;
     text << in.rdbuf();
@@ -169,53 +181,7 @@ bool RunChildren(const RobustnessOptions& o, const std::vector<CellSpec>& specs,
                 specs[i].mass, ToString(specs[i].kind), specs[i].error, per[i].successes, per[i].trials, log.c_str());
     std::fflush(stdout);
   };
-  while (finished < specs.size()) {
-    while (running < static_cast<std::size_t>(o.jobs) && next < specs.size()) {
-      const std::size_t i = next++;
-      const std::string stem = CellStem(o.scenario, specs[i]);
-      std::vector<std::string> args{exe, "experiment", "robustness", "--scenario", o.scenario,
-                                    "--masses", Num(specs[i].mass), "--kinds", ToString(specs[i].kind),
-                                    "--errors", Num(specs[i].error), "--trials", std::to_string(o.trials),
-                                    "--noise", Num(o.noise), "--duration", Num(o.duration),
-                                    "--out-dir", o.out_dir, "--json", (dir / (stem + ".json")).string()};
-      for (const std::string& c : o.config_dirs) {
-        args.push_back("--config-dir");
-        args.push_back(c);
-      }
-      std::vector<char*> argv;
-      for (std::string& a : args) argv.push_back(a.data());
-      argv.push_back(nullptr);
-      const std::string log = (dir / (stem + ".log")).string();
-      std::filesystem::remove(dir / (stem + ".json"));
-      posix_spawn_file_actions_t fa;
-      posix_spawn_file_actions_init(&fa);
-      posix_spawn_file_actions_addopen(&fa, 1, log.c_str(), O_WRONLY | O_CREAT | O_TRUNC, 0644);
-      posix_spawn_file_actions_adddup2(&fa, 1, 2);
-      pid_t pid = -1;
-      const int err = posix_spawn(&pid, exe.c_str(), &fa, nullptr, argv.data(), environ);
-      posix_spawn_file_actions_destroy(&fa);
-      if (err != 0) {
-        std::fprintf(stderr, "aclm experiment robustness: --jobs: cannot start %s: %s\n", exe.c_str(),
-                     std::strerror(err));
-        return false;
-      }
-      pid_of[i] = pid;
-      ++running;
-    }
-    int status = 0;
-    const pid_t done = waitpid(-1, &status, 0);
-    if (done < 0) {
-      if (errno == EINTR) continue;
-      std::fprintf(stderr, "aclm experiment robustness: --jobs: waitpid: %s\n", std::strerror(errno));
-      return false;
-    }
-    for (std::size_t i = 0; i < specs.size(); ++i) {
-      if (pid_of[i] != done) continue;
-      pid_of[i] = -1;
-      --running;
-      collect(i);
-    }
-  }
+  if (!RunChildJobs("aclm experiment robustness", specs.size(), o.jobs, args_of, log_of, collect)) return false;
   for (RobustnessCell& c : per) cells->push_back(std::move(c));
   return all_started;
 }
@@ -247,24 +213,13 @@ int RunRobustness(const RobustnessOptions& o) {
       return 2;
     }
   }
-  const ConfigSearchPath search = ConfigSearchPath::ForThisProcess(o.config_dirs);
   ResolvedScenario rs;
-  try {
-    rs = ResolveScenario(search, o.scenario);
-  } catch (const std::exception& e) {
-    std::fprintf(stderr, "%s: --scenario '%s': %s\n", cmd, o.scenario.c_str(), e.what());
-    return 2;
-  }
+  if (!ResolveExperimentScenario(cmd, o.config_dirs, o.scenario, &rs)) return 2;
   if (rs.payload.name.empty()) {
     std::fprintf(stderr, "%s: --scenario '%s' carries no payload\n", cmd, o.scenario.c_str());
     return 2;
   }
-  std::error_code ec;
-  std::filesystem::create_directories(o.out_dir, ec);
-  if (ec || !std::filesystem::is_directory(o.out_dir)) {
-    std::fprintf(stderr, "%s: --out-dir '%s': cannot create it (%s)\n", cmd, o.out_dir.c_str(), ec.message().c_str());
-    return 2;
-  }
+  if (!MakeOutDir(cmd, o.out_dir)) return 2;
   // The cells, mass-major; error 0 once per mass (it is the same run for every kind).
   std::vector<CellSpec> specs;
   for (double m : o.masses) {

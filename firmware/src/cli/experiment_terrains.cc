@@ -99,13 +99,25 @@ void RunScenario(const ExperimentOptions& o, const std::string& name, const Reso
 // A child that ends without its JSON is a failed run of every seed.
 bool RunChildren(const ExperimentOptions& o, const std::vector<std::string>& names, std::vector<TerrainRun>* runs) {
   const std::filesystem::path dir(o.out_dir);
-  const std::string exe = std::filesystem::read_symlink("/proc/self/exe").string();
   std::vector<std::vector<TerrainRun>> per(names.size());
-  std::vector<pid_t> pid_of(names.size(), -1);
-  std::size_t next = 0, running = 0, finished = 0;
+  std::size_t finished = 0;
+  auto log_of = [&](std::size_t i) { return (dir / (names[i] + ".log")).string(); };
+  auto args_of = [&](std::size_t i) {
+    std::vector<std::string> args{"experiment", "terrains", "--scenarios", names[i], "--seeds", JoinSeeds(o.seeds),
+                                  "--noise", std::to_string(o.noise), "--duration", std::to_string(o.duration),
+                                  "--out-dir", o.out_dir, "--json", (dir / (names[i] + ".json")).string()};
+    for (const std::string& c : o.config_dirs) {
+      args.push_back("--config-dir");
+      args.push_back(c);
+    }
+    if (!o.plot) args.push_back("--no-plot");
+    if (o.run_after_fault) args.push_back("--run-after-fault");
+    std::filesystem::remove(dir / (names[i] + ".json"));
+    return args;
+  };
   auto collect = [&](std::size_t i, int status) {
     const std::string json = (dir / (names[i] + ".json")).string();
-    const std::string log = (dir / (names[i] + ".log")).string();
+    const std::string log = log_of(i);
     std::ifstream in(json);
     std::stringstream text;
     text << in.rdbuf();
@@ -131,51 +143,7 @@ bool RunChildren(const ExperimentOptions& o, const std::vector<std::string>& nam
                 per[i].size(), log.c_str());
     std::fflush(stdout);
   };
-  while (finished < names.size()) {
-    while (running < static_cast<std::size_t>(o.jobs) && next < names.size()) {
-      const std::size_t i = next++;
-      std::vector<std::string> args{exe, "experiment", "terrains", "--scenarios", names[i], "--seeds", JoinSeeds(o.seeds),
-                                    "--noise", std::to_string(o.noise), "--duration", std::to_string(o.duration),
-                                    "--out-dir", o.out_dir, "--json", (dir / (names[i] + ".json")).string()};
-      for (const std::string& c : o.config_dirs) {
-        args.push_back("--config-dir");
-        args.push_back(c);
-      }
-      if (!o.plot) args.push_back("--no-plot");
-      if (o.run_after_fault) args.push_back("--run-after-fault");
-      std::vector<char*> argv;
-      for (std::string& a : args) argv.push_back(a.data());
-      argv.push_back(nullptr);
-      const std::string log = (dir / (names[i] + ".log")).string();
-      std::filesystem::remove(dir / (names[i] + ".json"));
-      posix_spawn_file_actions_t fa;
-      posix_spawn_file_actions_init(&fa);
-      posix_spawn_file_actions_addopen(&fa, 1, log.c_str(), O_WRONLY | O_CREAT | O_TRUNC, 0644);
-      posix_spawn_file_actions_adddup2(&fa, 1, 2);
-      pid_t pid = -1;
-      const int err = posix_spawn(&pid, exe.c_str(), &fa, nullptr, argv.data(), environ);
-      posix_spawn_file_actions_destroy(&fa);
-      if (err != 0) {
-        std::fprintf(stderr, "aclm experiment terrains: --jobs: cannot start %s: %s\n", exe.c_str(), std::strerror(err));
-        return false;
-      }
-      pid_of[i] = pid;
-      ++running;
-    }
-    int status = 0;
-    const pid_t done = waitpid(-1, &status, 0);
-    if (done < 0) {
-      if (errno == EINTR) continue;
-      std::fprintf(stderr, "aclm experiment terrains: --jobs: waitpid: %s\n", std::strerror(errno));
-      return false;
-    }
-    for (std::size_t i = 0; i < names.size(); ++i) {
-      if (pid_of[i] != done) continue;
-      pid_of[i] = -1;
-      --running;
-      collect(i, status);
-    }
-  }
+  if (!RunChildJobs("aclm experiment terrains", names.size(), o.jobs, args_of, log_of, collect)) return false;
   for (std::vector<TerrainRun>& v : per) {
     for (TerrainRun& r : v) runs->push_back(std::move(r));
   }
@@ -203,13 +171,7 @@ int RunTerrains(const ExperimentOptions& o) {
     std::fprintf(stderr, "aclm experiment terrains: no scenarios found\n");
     return 2;
   }
-  std::error_code ec;
-  std::filesystem::create_directories(o.out_dir, ec);
-  if (ec || !std::filesystem::is_directory(o.out_dir)) {
-    std::fprintf(stderr, "aclm experiment terrains: --out-dir '%s': cannot create it (%s)\n", o.out_dir.c_str(),
-                 ec.message().c_str());
-    return 2;
-  }
+  if (!MakeOutDir("aclm experiment terrains", o.out_dir)) return 2;
   const ExperimentCriteria criteria;
 
   std::vector<TerrainRun> runs;

@@ -6,10 +6,12 @@
 
 #include <cstdint>
 #include <cstdio>
+#include <functional>
 #include <string>
 #include <vector>
 
 #include "aclm/firmware/bench_report.h"
+#include "aclm/firmware/config/config.h"
 #include "aclm/firmware/run_series.h"
 #include "aclm/firmware/team_runtime.h"
 
@@ -86,6 +88,23 @@ BenchMeta ExperimentMeta(const std::string& experiment, double noise, double dur
 
 // Writes `text` to `path`; false (and a message naming `command` and the file) on failure.
 bool WriteExperimentJson(const char* command, const std::string& path, const std::string& text);
+
+// `--scenario` on the search path of `config_dirs`; false (and a message naming `command`, the
+// scenario and the loader's error) when it does not resolve.
+bool ResolveExperimentScenario(const char* command, const std::vector<std::string>& config_dirs,
+                               const std::string& scenario, ResolvedScenario* out);
+
+// Creates `--out-dir` (and its parents); false (and a message naming `command`) when it cannot.
+bool MakeOutDir(const char* command, const std::string& dir);
+
+// `--jobs`: runs `count` children of this very binary, at most `jobs` at a time. Child i gets
+// the arguments `args_of(i)` (without the program) and its stdout and stderr in `log_of(i)`;
+// `on_done(i, status)` runs (in this thread) as each ends, with waitpid's status. False (and a
+// message naming `command`) when a child cannot be started or waited for.
+bool RunChildJobs(const char* command, std::size_t count, int jobs,
+                  const std::function<std::vector<std::string>(std::size_t)>& args_of,
+                  const std::function<std::string(std::size_t)>& log_of,
+                  const std::function<void(std::size_t, int)>& on_done);
 
 // Everything above from one run. `noise`/`seed` as the run used them.
 TerrainRun EvaluateRun(const std::string& scenario, const std::string& terrain, std::uint64_t seed, double noise,
