@@ -91,6 +91,16 @@ class TeamMpc final : public TeamPlanner {
   }
 
   void SetReference(const WaypointReference& ref) noexcept override { setup_.reference = ref; }
+  bool SetPayloadModel(double mass, const Mat3& inertia_B) noexcept override {
+    if (!(mass > 0.0) || !std::isfinite(mass) || !inertia_B.allFinite()) return false;
+    Solver& s = *s_;
+    s.team.payload.mass = mass;
+    s.team.payload.inertia_B = inertia_B;
+    s.payload_model.payload.mass = mass;
+    s.payload_model.payload.inertia_B = inertia_B;
+    return true;
+  }
+  double payload_mass() const noexcept override { return s_->team.payload.mass; }
   void Reset() noexcept override { started_ = false; }
 
   const TeamPlanStats& stats() const noexcept override { return stats_; }

@@ -22,6 +22,7 @@ class MpcPlanSource final : public PlanSource {
       : scene_(std::move(scene)), s_(s), planner_(std::move(planner)), robots_(count) {
     for (int i = 0; i < count; ++i) nominal_[static_cast<std::size_t>(i)] = robots[i];
     base_reference_ = scene_.setup.reference;
+    inertia_B_ = scene_.setup.team.payload.inertia_B;
     ref_now_ = base_reference_;
     speeds_ = scene_.speeds;
   }
@@ -115,6 +116,19 @@ class MpcPlanSource final : public PlanSource {
 
   int WorkerGrants(base::ThreadGrant* out, int capacity) const noexcept override {
     return planner_->WorkerGrants(out, capacity);
+  }
+
+  bool SetPayloadModel(double mass, const Eigen::Matrix3d& inertia_B) noexcept override {
+    if (!planner_->SetPayloadModel(mass, inertia_B)) return false;
+    inertia_B_ = inertia_B;  // the momentum estimate below
+    return true;
+  }
+
+  bool PayloadPose(Eigen::Vector3d* p_W0, Eigen::Matrix3d* R_W0) const noexcept override {
+    if (!have_prev_) return false;
+    *p_W0 = r_prev_;
+    *R_W0 = R_prev_;
+    return true;
   }
 
   bool SetGoal(const std::array<double, 3>& position, double yaw, double max_speed, double t_now) noexcept override {
@@ -255,7 +269,7 @@ class MpcPlanSource final : public PlanSource {
     }
     x0->segment<3>(3) = v_;
     // Angular momentum about the CoM, world: R I_B Rᵀ ω.
-    x0->segment<3>(9) = R0 * team.payload.inertia_B * R0.transpose() * w_;
+    x0->segment<3>(9) = R0 * inertia_B_ * R0.transpose() * w_;
     if (!x0->allFinite()) return;  // the caller refuses the solve; the filters keep their state
     r_prev_ = r0;
     R_prev_ = R0;
@@ -278,6 +292,7 @@ class MpcPlanSource final : public PlanSource {
   double t_prev_ = 0.0, yaw_prev_ = 0.0;
   planning::Vec3 r_prev_ = planning::Vec3::Zero(), v_ = planning::Vec3::Zero(), w_ = planning::Vec3::Zero();
   planning::Mat3 R_prev_ = planning::Mat3::Identity(), R0_start_ = planning::Mat3::Identity();
+  planning::Mat3 inertia_B_ = planning::Mat3::Identity();  // the planner's payload inertia (SetPayloadModel)
   std::array<planning::Mat3, hal::kMaxRobots> hand_R0_{};
 };
 

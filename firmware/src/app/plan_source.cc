@@ -100,6 +100,7 @@ bool ObservationFinite(const PlanObservation& obs) noexcept {
     for (const auto& f : r.p_WFoot) {
       if (!Finite(f)) return false;
     }
+    if (r.wrench_valid && !Finite(r.hand_wrench)) return false;
   }
   return true;
 }

@@ -80,6 +80,9 @@ aclm::firmware::RunFn SetupRunTeam(CLI::App& cmd) {
                  "handle wrench the MPC plans and the WBC tracks: full | force (torques held at zero) | torque_x "
                  "(torque about the handle's x axis only); overrides [wrench] mode")
       ->check(CLI::IsMember({"full", "force", "torque_x"}));
+  cmd.add_flag("--identify-payload", o->identify_payload,
+               "identify the payload's mass, CoM and inertia online from the hands' wrenches and plan with the "
+               "estimate (sets [identification] enabled; docs/estimation.md)");
   cmd.add_option("--seed", o->seed, "simulator sensor-noise seed")->capture_default_str();
   cmd.add_option("--noise", o->noise, "sensor-noise scale (0: none, 1: the documented levels)")
       ->check(CLI::NonNegativeNumber);

@@ -244,6 +244,28 @@ ScenarioConfig ParseScenario(TomlTable root) {
     s.model_error.payload_inertia = e.Number("payload_inertia", -0.9, 4.0, s.model_error.payload_inertia);
     e.Finish();
   }
+  if (root.Has("identification")) {
+    TomlTable t = root.Table("identification");
+    IdentificationConfig& c = s.identification;
+    control::estimation::PayloadIdSettings& p = c.settings;
+    c.enabled = t.Bool("enabled", c.enabled);
+    p.cutoff_hz = t.Number("cutoff_hz", 0.1, 20.0, p.cutoff_hz);  // ≤ a fifth of the 100 Hz sample rate
+    p.forgetting_s = t.Number("forgetting_s", 0.5, 1e4, p.forgetting_s);
+    p.force_std = t.Number("force_std", 1e-3, 1e3, p.force_std);
+    p.torque_std = t.Number("torque_std", 1e-3, 1e3, p.torque_std);
+    p.mass_prior_std = t.Number("mass_prior_std", 1e-3, 1e3, p.mass_prior_std);
+    p.com_prior_std = t.Number("com_prior_std", 1e-4, 10.0, p.com_prior_std);
+    p.inertia_prior_std = t.Number("inertia_prior_std", 1e-3, 1e3, p.inertia_prior_std);
+    p.mass_ratio_min = t.Number("mass_ratio_min", 0.01, 1.0, p.mass_ratio_min);
+    p.mass_ratio_max = t.Number("mass_ratio_max", 1.0, 100.0, p.mass_ratio_max);
+    p.inertia_ratio_min = t.Number("inertia_ratio_min", 0.01, 1.0, p.inertia_ratio_min);
+    p.inertia_ratio_max = t.Number("inertia_ratio_max", 1.0, 100.0, p.inertia_ratio_max);
+    p.com_max = t.Number("com_max", 0.0, 10.0, p.com_max);
+    p.settle_s = t.Number("settle_s", 0.0, 10.0, p.settle_s);
+    p.mass_identified_std = t.Number("mass_identified_std", 1e-4, 1.0, p.mass_identified_std);
+    p.inertia_identified_std = t.Number("inertia_identified_std", 1e-4, 10.0, p.inertia_identified_std);
+    t.Finish();
+  }
   if (root.Has("wrench")) {
     TomlTable w = root.Table("wrench");
     const std::string mode = w.String("mode", ToString(s.wrench_mode), {"full", "force", "torque_x"});

@@ -91,6 +91,27 @@ std::string WriteScenario(const ScenarioConfig& s) {
   Line(&o, "payload_mass", TomlNumber(s.model_error.payload_mass));
   Line(&o, "payload_inertia", TomlNumber(s.model_error.payload_inertia));
 
+  {
+    const control::estimation::PayloadIdSettings& p = s.identification.settings;
+    o += "\n[identification]\n";
+    Line(&o, "enabled", s.identification.enabled ? "true" : "false");
+    Line(&o, "cutoff_hz", TomlNumber(p.cutoff_hz));
+    Line(&o, "forgetting_s", TomlNumber(p.forgetting_s));
+    Line(&o, "force_std", TomlNumber(p.force_std));
+    Line(&o, "torque_std", TomlNumber(p.torque_std));
+    Line(&o, "mass_prior_std", TomlNumber(p.mass_prior_std));
+    Line(&o, "com_prior_std", TomlNumber(p.com_prior_std));
+    Line(&o, "inertia_prior_std", TomlNumber(p.inertia_prior_std));
+    Line(&o, "mass_ratio_min", TomlNumber(p.mass_ratio_min));
+    Line(&o, "mass_ratio_max", TomlNumber(p.mass_ratio_max));
+    Line(&o, "inertia_ratio_min", TomlNumber(p.inertia_ratio_min));
+    Line(&o, "inertia_ratio_max", TomlNumber(p.inertia_ratio_max));
+    Line(&o, "com_max", TomlNumber(p.com_max));
+    Line(&o, "settle_s", TomlNumber(p.settle_s));
+    Line(&o, "mass_identified_std", TomlNumber(p.mass_identified_std));
+    Line(&o, "inertia_identified_std", TomlNumber(p.inertia_identified_std));
+  }
+
   o += "\n[wrench]\n";
   Line(&o, "mode", Quoted(ToString(s.wrench_mode)));
 

@@ -74,6 +74,54 @@ void RecordSolve(MpcLoop* L, std::int64_t solve_ns, MpcOutcome outcome) noexcept
 }
 }  // namespace
 
+namespace {
+// Payload identification, before a solve: the estimate of the samples so far (lockstep: after
+// the last one is processed) becomes the source's payload model once its mass is identified.
+void TakePayloadModel(MpcLoop* L) noexcept {
+  PayloadIdLoop* id = L->links.payload_id;
+  if (id == nullptr) return;
+  if (L->id_pending) {
+    const timespec dl = LockstepDeadline(L->config.lockstep_timeout_s);
+    ACLM_DEMAND(id->done.Wait(&dl) == base::RtStatus::kOk,
+                "lockstep wait timed out: the mpc thread waited too long for the payload-id thread");
+    L->id_pending = false;
+  }
+  if (!id->estimate_out.Update()) return;
+  const control::estimation::PayloadIdEstimate& e = id->estimate_out.Read();
+  if (e.mass_identified && L->source->SetPayloadModel(e.bounded.mass, e.bounded.inertia_B)) {
+    ++L->id_applied;
+    L->id_mass = e.bounded.mass;
+  }
+}
+
+// After a solve: its payload pose and the hands' wrenches go to the payload-id thread.
+void HandPayloadSample(MpcLoop* L) noexcept {
+  PayloadIdLoop* id = L->links.payload_id;
+  if (id == nullptr) return;
+  PayloadIdSampleMsg& s = L->id_sample;
+  s.t = L->obs.t;
+  s.robots = L->config.robots;
+  Eigen::Vector3d p = Eigen::Vector3d::Zero();
+  Eigen::Matrix3d R = Eigen::Matrix3d::Identity();
+  s.valid = L->source->PayloadPose(&p, &R);
+  for (int a = 0; a < 3; ++a) {
+    s.p_W0[static_cast<std::size_t>(a)] = p(a);
+    for (int b = 0; b < 3; ++b) s.R_W0[static_cast<std::size_t>(3 * a + b)] = R(a, b);
+  }
+  for (int i = 0; i < L->config.robots; ++i) {
+    const auto ii = static_cast<std::size_t>(i);
+    const ObservedRobot& r = L->obs.robot[ii];
+    s.valid = s.valid && r.wrench_valid;
+    s.p_WHand[ii] = r.p_WHand;
+    s.wrench_on_robot_W[ii] = r.hand_wrench;
+  }
+  if (id->config.lockstep) id->done.Reset(1);
+  if (id->samples.Push(s) != base::RtStatus::kOk) return;  // full (wall clock): this sample is lost
+  L->id_pending = id->config.lockstep;
+  id->wake.Signal();
+}
+}  // namespace
+
 void MpcSolveOnce(MpcLoop* L) noexcept {
   // Validated LCM goals (the command thread is the producer, this thread the one consumer).
   GoalCommand g;
@@ -96,9 +144,11 @@ void MpcSolveOnce(MpcLoop* L) noexcept {
     return;
   }
   const std::int64_t rejected_before = L->rejected_plans;
+  TakePayloadModel(L);
   const std::int64_t c0 = base::ThreadCpuNowNs();
   PlanSourceStatus st = L->source->Compute(L->obs, L->plan.get(), &L->payload, &L->info);
   const std::int64_t c1 = base::ThreadCpuNowNs();
+  HandPayloadSample(L);
   if (L->config.plan_nan_drill_at >= 0.0 && L->obs.t >= L->config.plan_nan_drill_at && L->plan->nodes > 1) {
     L->plan->robot[0].x[1](0) = std::numeric_limits<double>::quiet_NaN();  // drill: a NaN mid-plan
   }
@@ -153,6 +203,8 @@ void MpcPublishPlan(MpcLoop* L) noexcept {
     m.t = p.t;
     m.payload = L->payload;
     m.robot = p.robot[static_cast<std::size_t>(i)];
+    m.payload_share = std::isfinite(L->id_mass) ? L->id_mass * 9.81 / L->config.robots
+                                                : std::numeric_limits<double>::quiet_NaN();
     out.Publish();
   }
   PlanTelemetry& pt = L->links.telemetry->plan.WriteSlot();

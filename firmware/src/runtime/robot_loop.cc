@@ -31,7 +31,7 @@ void StandReference(const RobotLoop& L, double mass, const Eigen::Vector3d& com,
   *r = control::WbcReference{};
   r->r = com;
   r->ypr = Eigen::Vector3d(n.yaw, 0.0, 0.0);
-  const double fz = (mass * 9.81 + L.config.payload_share) / hal::kFeet;
+  const double fz = (mass * 9.81 + L.payload_share) / hal::kFeet;
   for (int f = 0; f < hal::kFeet; ++f) {
     const auto k = static_cast<std::size_t>(f);
     r->stance[k] = true;
@@ -43,7 +43,7 @@ void StandReference(const RobotLoop& L, double mass, const Eigen::Vector3d& com,
   r->hand_pose_task = true;
   r->p_hand = n.p_hand;
   r->R_hand = n.R_hand;
-  r->f_hand = Eigen::Vector3d(0.0, 0.0, -L.config.payload_share);
+  r->f_hand = Eigen::Vector3d(0.0, 0.0, -L.payload_share);
   r->tau_hand.setZero();
   r->q_gripper = n.q_gripper;
 }
@@ -160,7 +160,7 @@ void RobotReference(RobotLoop* L, Mode m, std::int64_t now_ns) noexcept {
         n_stance += L->hold_stance[fi] ? 1 : 0;
       }
       L->ref = L->hold;
-      const double fz = n_stance > 0 ? (mass * 9.81 + L->config.payload_share) / n_stance : 0.0;
+      const double fz = n_stance > 0 ? (mass * 9.81 + L->payload_share) / n_stance : 0.0;
       for (int f = 0; f < hal::kFeet; ++f) {
         const auto fi = static_cast<std::size_t>(f);
         L->ref.stance[fi] = L->hold_stance[fi];
@@ -226,6 +226,7 @@ void RunRobotCycle(RobotLoop* L) noexcept {
     p.robots = L->config.robots;
     p.robot[static_cast<std::size_t>(L->config.index)] = m.robot;
     L->payload_plan = m.payload;
+    if (std::isfinite(m.payload_share)) L->payload_share = m.payload_share;
     L->have_plan = true;
   }
   if (L->config.sim) {
@@ -268,10 +269,22 @@ void RunRobotCycle(RobotLoop* L) noexcept {
   L->ref.arm_posture = L->arm_posture;
   control::WbcStatus ws = control::WbcStatus::kOk;
   const bool state_finite = AllFinite(L->state) && BaseFinite(L->base);
+  bool wrench_valid = false, wbc_stepped = false;
+  Eigen::Matrix<double, 6, 1> wrench = Eigen::Matrix<double, 6, 1>::Zero();
   if (!SafetyCommand(m, L->config.damping_kd, &L->cmd)) {
     if (state_finite) {
+      wbc_stepped = true;
       ws = L->wbc->Step(L->state, L->base, L->ref, &L->cmd);
       if (ws != control::WbcStatus::kOk) ++L->summary.wbc_fallbacks;
+      // The payload's wrench on the hand from this reading's arm torques, at the state the
+      // WBC's model was just evaluated at (held modes only: the robot grasps the payload).
+      if (L->config.estimate_hand_wrench) {
+        const bool holding = m == Mode::kStandUp || m == Mode::kReady || m == Mode::kCarry;
+        const est::HandWrenchStatus hw =
+            L->hand_wrench.Update(L->wbc->kinematics(), L->wbc->qvel(), L->state,
+                                  static_cast<double>(L->config.period_ns) * 1e-9, &wrench);
+        wrench_valid = holding && ws == control::WbcStatus::kOk && hw == est::HandWrenchStatus::kOk;
+      }
     } else {
       L->cmd = hal::DampingCommand(L->config.damping_kd);
     }
@@ -280,6 +293,7 @@ void RunRobotCycle(RobotLoop* L) noexcept {
       static_cast<double>(now_ns) * 1e-9 >= L->config.nan_drill_at) {
     L->cmd.joints[0].tau_ff = std::numeric_limits<double>::quiet_NaN();
   }
+  if (!wbc_stepped) L->hand_wrench.Reset();  // its velocity difference would span the gap
   // A NaN anywhere is a fault, never a command.
   const bool cmd_ok = hal::IsSendable(L->cmd);
   if (!cmd_ok) {
@@ -359,6 +373,8 @@ void RunRobotCycle(RobotLoop* L) noexcept {
     for (int b = 0; b < 3; ++b) ob.R_WHand[static_cast<std::size_t>(3 * a + b)] = kin.R_hand(a, b);
     for (int f = 0; f < hal::kFeet; ++f) ob.p_WFoot[static_cast<std::size_t>(f)][k] = kin.p_foot[static_cast<std::size_t>(f)](a);
   }
+  for (int a = 0; a < 6; ++a) ob.hand_wrench[static_cast<std::size_t>(a)] = wrench(a);
+  ob.wrench_valid = wrench_valid;
   L->observed_out.Publish();
 
   const hal::HalStatus ws_hal = L->hal->Write(L->cmd);

@@ -431,6 +431,26 @@ int TeamRuntime::Run(RunResult* result) {
     std::fflush(stdout);
   }
 
+  // The payload-id thread (not RT: default policy, no CPU, never waited on by a loop except
+  // through the lockstep hand-off of payload_id_loop.h).
+  if (payload_id_) {
+    try {
+      payload_id_thread_ = std::thread([this] {
+        base::ThreadRequest req;
+        req.name = "payload-id";
+        (void)base::ApplyToCurrentThread(req);
+        RunPayloadId(payload_id_.get());
+      });
+    } catch (const std::system_error& e) {
+      std::fprintf(stderr, "aclm: cannot create the payload-id thread: %s\n", e.what());
+      abort_.store(true);
+      gate_.Signal();
+      for (std::thread& t : threads_) t.join();
+      for (auto& R : robot_) (void)R->hal->Deactivate();
+      return kExitFailure;
+    }
+  }
+
   // Go.
   if (o_.hooks.setup_step) o_.hooks.setup_step(o_.hooks.ctx, "go");
   gate_.Signal();
@@ -482,6 +502,11 @@ int TeamRuntime::Run(RunResult* result) {
   mpc_->start.Signal();
   for (std::thread& t : threads_) t.join();
   threads_.clear();
+  if (payload_id_thread_.joinable()) {  // after the mpc thread: it may wait on this one
+    payload_id_->stop.store(true, std::memory_order_release);
+    payload_id_->wake.Signal();
+    payload_id_thread_.join();
+  }
   run_log_.DrainTransitions();
   run_log_.Drain();
   run_log_.Flush();

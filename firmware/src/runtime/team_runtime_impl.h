@@ -46,6 +46,7 @@
 #include "aclm/firmware/runtime/lockstep.h"
 #include "aclm/sim_hal/obstacle_monitor.h"
 #include "aclm/firmware/runtime/mpc_loop.h"
+#include "aclm/firmware/runtime/payload_id_loop.h"
 #include "aclm/firmware/runtime/pose.h"
 #include "aclm/firmware/runtime/robot_loop.h"
 #include "aclm/firmware/runtime/run_log.h"
@@ -123,6 +124,8 @@ class TeamRuntime {
   base::CompletionCounter cycle_done_;  // CAN lockstep: every wbc-i has written → stepper
   std::vector<std::unique_ptr<RobotLoop>> robot_;
   std::unique_ptr<MpcLoop> mpc_;
+  std::unique_ptr<PayloadIdLoop> payload_id_;  // [identification] enabled: the payload-id thread's loop
+  std::thread payload_id_thread_;
   std::unique_ptr<StepperLoop> stepper_;
   std::unique_ptr<TeamSupervisor> supervisor_;  // the safety machine, requests, the stop sequence
   control::PlanSampleSettings sample_;

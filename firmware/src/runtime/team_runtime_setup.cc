@@ -22,6 +22,7 @@ void ApplyPayloadOverrides(const RunOptions& o, ResolvedScenario* s) {
       for (double& v : row) v *= ratio;
     }
   }
+  if (o.identify_payload) s->scenario.identification.enabled = true;
   if (check("--model-error-mass", o.model_error_mass, -0.9, 4.0, false)) {
     s->scenario.model_error.payload_mass = o.model_error_mass;
   }
@@ -193,6 +194,7 @@ int TeamRuntime::Setup() {
     L->estimator = std::make_unique<est::StateEstimator>(model, est_params);
     L->plan = std::make_unique<control::Plan>();
     L->config.payload_share = payload_weight / robots_;
+    L->payload_share = L->config.payload_share;
     L->config.track_hand_torque = scenario_.scenario.wrench_mode != HandleWrenchMode::kForce;
     if (sim_) {
       L->sim_hal = std::make_unique<sim_hal::SimRobotHal>(world_.get(), i);
@@ -246,6 +248,24 @@ int TeamRuntime::Setup() {
     mpc_->links.plan_out[static_cast<std::size_t>(L->config.index)] = &L->plan_in;
   }
   mpc_->links.now_ns = &now_ns_;
+  // Payload identification (off by default; [identification] enabled or --identify-payload):
+  // the robots estimate their hand wrenches, the payload-id thread (started with the loops)
+  // identifies the payload from them, the mpc thread hands its estimate to the planner. The
+  // prior is the modelled payload: what the planner would use without it.
+  if (sc.identification.enabled && has_payload_ && o_.planner == "mpc") {
+    const PayloadConfig model = ModelledPayload(scenario_);
+    control::estimation::PayloadInertia prior;
+    prior.mass = model.mass;
+    for (int a = 0; a < 3; ++a) {
+      for (int b = 0; b < 3; ++b) prior.inertia_B(a, b) = model.inertia[static_cast<std::size_t>(a)][static_cast<std::size_t>(b)];
+    }
+    payload_id_ = std::make_unique<PayloadIdLoop>();
+    payload_id_->config.lockstep = lockstep_;
+    payload_id_->config.lockstep_timeout_s = o_.lockstep_timeout_s;
+    payload_id_->identifier = std::make_unique<control::estimation::PayloadIdentifier>(sc.identification.settings, prior);
+    mpc_->links.payload_id = payload_id_.get();
+    for (auto& L : robot_) L->config.estimate_hand_wrench = true;
+  }
   mpc_->goal = goal_;
   mpc_->goal_yaw = goal_yaw_;
   stepper_ = std::make_unique<StepperLoop>();

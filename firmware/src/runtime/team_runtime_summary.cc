@@ -62,6 +62,35 @@ void TeamRuntime::Summarize(RunResult* r) {
   r->payload_track_ang_max = run_log_.stats().payload_track_ang_max;
   r->joint_margin_min = run_log_.stats().joint_margin_min;
   r->payload_final = stepper_->payload_final;
+  if (payload_id_) {
+    PayloadIdReport& q = r->identification;
+    const PayloadIdLoop& id = *payload_id_;
+    const control::estimation::PayloadIdEstimate& e = id.identifier->estimate();
+    q.enabled = true;
+    q.true_mass = scenario_.payload.mass;
+    q.model_mass = id.identifier->model().mass;
+    q.mass = e.bounded.mass;
+    q.mass_std = e.mass_std;
+    q.mass_identified = e.mass_identified;
+    q.first_t = id.first_held_t;
+    q.identified_t = id.identified_t;
+    q.have_report = id.have_report;
+    q.report_after_s = id.config.report_after_s;
+    q.mass_at_report = id.at_report.bounded.mass;
+    for (int a = 0; a < 3; ++a) {
+      const auto k = static_cast<std::size_t>(a);
+      q.com[k] = e.bounded.com_B(a);
+      q.inertia_diag[k] = e.bounded.inertia_B(a, a);
+      q.true_inertia_diag[k] = scenario_.payload.inertia[k][k];
+      q.model_inertia_diag[k] = id.identifier->model().inertia_B(a, a);
+      q.inertia_identified[k] = e.inertia_identified[k];
+    }
+    q.samples = id.used;
+    q.invalid = id.invalid;
+    q.refused = id.refused;
+    q.applied = mpc_->id_applied;
+    q.update_ns_max = id.ns_max;
+  }
   if (obstacles_) {
     ObstacleReport& q = r->obstacles;
     const sim_hal::ObstacleMonitor& mon = *obstacles_;
@@ -130,6 +159,25 @@ void TeamRuntime::Summarize(RunResult* r) {
       std::printf("  payload tracking vs plan: max %.3f m, %.2f deg\n", r->payload_track_pos_max,
                   r->payload_track_ang_max * 180.0 / M_PI);
     }
+  }
+  if (r->identification.enabled) {
+    const PayloadIdReport& q = r->identification;
+    std::printf("  payload identification: mass %.3f kg (sigma %.3f, %s; model %.3f, true %.3f)", q.mass, q.mass_std,
+                q.mass_identified ? "identified" : "not identified", q.model_mass, q.true_mass);
+    if (q.have_report) std::printf(", %.3f kg %.0f s after the first sample", q.mass_at_report, q.report_after_s);
+    std::printf("\n    first sample %.2f s, identified at %.2f s, %lld samples (%lld invalid, %lld refused), "
+                "%lld models to the planner; slowest update %.1f us\n",
+                q.first_t, q.identified_t, static_cast<long long>(q.samples), static_cast<long long>(q.invalid),
+                static_cast<long long>(q.refused), static_cast<long long>(q.applied),
+                static_cast<double>(q.update_ns_max) * 1e-3);
+    std::printf("    CoM (%.3f, %.3f, %.3f) m; inertia diag", q.com[0], q.com[1], q.com[2]);
+    for (int a = 0; a < 3; ++a) {
+      const auto k = static_cast<std::size_t>(a);
+      std::printf(" %.3f%s", q.inertia_diag[k], q.inertia_identified[k] ? "" : "*");
+    }
+    std::printf(" kg m^2 (* not excited: the model's; model %.3f %.3f %.3f, true %.3f %.3f %.3f)\n",
+                q.model_inertia_diag[0], q.model_inertia_diag[1], q.model_inertia_diag[2], q.true_inertia_diag[0],
+                q.true_inertia_diag[1], q.true_inertia_diag[2]);
   }
   for (int i = 0; i < robots_; ++i) {
     const RobotSummary& s = r->robot[static_cast<std::size_t>(i)];

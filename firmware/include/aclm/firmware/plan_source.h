@@ -4,6 +4,7 @@
 // source (control/reference.h) by the distributed MPC is one line in MakePlanSource().
 // Compute() is an RT entry point on the mpc thread: no allocation, no lock, no throw.
 
+#include <Eigen/Core>
 #include <array>
 #include <cstdint>
 #include <limits>
@@ -27,6 +28,11 @@ struct ObservedRobot {
   std::array<std::array<double, 3>, hal::kFeet> p_WFoot{};  // foot sphere centres, world
   std::array<double, 3> p_WHand{};
   std::array<double, 9> R_WHand{1, 0, 0, 0, 1, 0, 0, 0, 1};  // hand orientation, row-major
+  // The payload's wrench ON the hand [f; τ] at the hand site, world, from the arm's joint
+  // torques (control/estimation/hand_wrench.h); valid only while the robot carries and the
+  // estimate is good (the payload identification's input).
+  std::array<double, 6> hand_wrench{};
+  bool wrench_valid = false;
 };
 struct PlanObservation {
   std::int64_t stamp_ns = 0;  // time of the state (the run's clock)
@@ -79,6 +85,21 @@ class PlanSource {
     (void)yaw;
     (void)max_speed;
     (void)t_now;
+    return false;
+  }
+  // The payload's mass and inertia (about its CoM, payload frame) the source plans with from
+  // the next Compute on (online identification). False when the source has no payload model.
+  // RT-safe (the thread that calls Compute).
+  virtual bool SetPayloadModel(double mass, const Eigen::Matrix3d& inertia_B) noexcept {
+    (void)mass;
+    (void)inertia_B;
+    return false;
+  }
+  // The payload pose estimate the last Compute planned from (position of the payload frame,
+  // world, and its orientation). False when the source makes none.
+  virtual bool PayloadPose(Eigen::Vector3d* p_W0, Eigen::Matrix3d* R_W0) const noexcept {
+    (void)p_W0;
+    (void)R_W0;
     return false;
   }
   // What the OS granted the source's own worker threads (mpc-robot-<i>); 0 when it has none.

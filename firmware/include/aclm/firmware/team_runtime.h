@@ -138,6 +138,9 @@ struct RunOptions {
   // aclm run --wrench-mode: full | force | torque_x replaces the scenario's [wrench] mode
   // ("": the scenario's).
   std::string wrench_mode;
+  // aclm run --identify-payload: identify the payload online and plan with the estimate
+  // (sets the scenario's [identification] enabled; docs/estimation.md).
+  bool identify_payload = false;
   RuntimeHooks hooks;
 };
 
@@ -190,6 +193,25 @@ struct RobotSummary {
   CanRobotSummary can;
 };
 
+// The payload identification of a run (RunResult::identification).
+struct PayloadIdReport {
+  bool enabled = false;
+  double true_mass = 0.0, model_mass = 0.0;  // kg: the simulated payload and the planner's prior
+  double mass = 0.0, mass_std = 0.0;         // kg: the final estimate (bounded) and its σ
+  bool mass_identified = false;
+  double first_t = -1.0;                     // s: the first sample used (the payload held)
+  double identified_t = -1.0;                // s: the mass first counted as identified
+  bool have_report = false;                  // the estimate report_after_s after first_t:
+  double report_after_s = 5.0;
+  double mass_at_report = 0.0;
+  std::array<double, 3> com{};               // m, payload frame (final, bounded)
+  std::array<double, 3> inertia_diag{};      // kg·m² (final, bounded: the model's where not identified)
+  std::array<double, 3> true_inertia_diag{}, model_inertia_diag{};
+  std::array<bool, 3> inertia_identified{};
+  std::int64_t samples = 0, invalid = 0, refused = 0, applied = 0;
+  std::int64_t update_ns_max = 0;
+};
+
 struct RunResult {
   int exit_code = kExitOk;
   int black_box_dumps = 0;                    // black-box files written (RunOptions::black_box)
@@ -219,6 +241,7 @@ struct RunResult {
   std::int64_t telemetry_published = 0, telemetry_failures = 0;
   RunSeries series;                           // with RunOptions::record_series (and --log)
   ObstacleReport obstacles;                   // with RunOptions::monitor_obstacles
+  PayloadIdReport identification;             // with [identification] enabled (--identify-payload)
 };
 
 // Runs the team; returns one of the exit codes above. Prints progress and a summary unless

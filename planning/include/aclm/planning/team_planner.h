@@ -79,6 +79,12 @@ class TeamPlanner {
   virtual AdmmStatus Solve(const TeamMeasurement& m) noexcept = 0;
   // A new reference (goal) from the next solve on; the warm start is kept.
   virtual void SetReference(const WaypointReference& ref) noexcept = 0;
+  // The payload's mass and inertia (about its CoM, payload frame) from the next solve on: the
+  // payload subproblem's dynamics, the references' gravity share and the robots' handle
+  // references (online identification, docs/estimation.md). Call between solves (the mpc
+  // thread). RT-safe; a non-positive mass or a non-finite inertia is ignored (false).
+  virtual bool SetPayloadModel(double mass, const Mat3& inertia_B) noexcept = 0;
+  virtual double payload_mass() const noexcept = 0;
   virtual void Reset() noexcept = 0;
 
   virtual const TeamPlanStats& stats() const noexcept = 0;

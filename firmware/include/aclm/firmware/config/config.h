@@ -8,6 +8,7 @@
 #include <string>
 #include <vector>
 
+#include "aclm/control/estimation/payload_identifier.h"
 #include "aclm/firmware/config/safety_config.h"
 #include "aclm/firmware/config/telemetry_config.h"
 #include "aclm/firmware/config/toml_reader.h"
@@ -131,6 +132,16 @@ struct ModelErrorConfig {
 // The payload subproblem has no torque box: its τ̄ follow the robots' through the consensus
 // (docs/results/ablation.md says what that leaves).
 enum class HandleWrenchMode { kFull, kForce, kTorqueX };
+
+// [identification]: online identification of the payload's mass, CoM and inertia from the
+// hands' wrenches (issue 12 part 4, docs/estimation.md "Payload identification"); the planner
+// takes the identified mass and inertia once the mass counts as identified. Off unless the
+// scenario enables it or `aclm run --identify-payload`. The other keys are the
+// PayloadIdSettings of control/estimation/payload_identifier.h, by the same names.
+struct IdentificationConfig {
+  bool enabled = false;
+  control::estimation::PayloadIdSettings settings{};
+};
 const char* ToString(HandleWrenchMode m);  // "full" | "force" | "torque_x"
 bool ParseHandleWrenchMode(const std::string& text, HandleWrenchMode* mode);  // false if unknown
 inline constexpr double kDisabledHandleTorque = 0.01;  // N·m, the box of a disabled axis
@@ -161,6 +172,7 @@ struct ScenarioConfig {
   TuningConfig tuning;     // [weights], [barrier], [wbc] (tuning.h)
   ModelErrorConfig model_error;  // [model_error]
   HandleWrenchMode wrench_mode = HandleWrenchMode::kFull;  // [wrench] mode
+  IdentificationConfig identification;  // [identification]
 };
 
 // Where configuration files are found, in order: the directories given with --config-dir,

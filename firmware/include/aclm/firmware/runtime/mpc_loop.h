@@ -26,6 +26,7 @@
 #include "aclm/control/plan.h"
 #include "aclm/firmware/latency_histogram.h"
 #include "aclm/firmware/plan_source.h"
+#include "aclm/firmware/runtime/payload_id_loop.h"
 #include "aclm/firmware/runtime/robot_loop.h"
 #include "aclm/firmware/telemetry.h"
 
@@ -59,6 +60,7 @@ struct MpcLoopLinks {
   TelemetrySlots* telemetry = nullptr;                                             // loop timing, plan summary, goals
   const std::atomic<std::int64_t>* now_ns = nullptr;                               // newest run time
   BlackBoxRing<MpcRecord>* black_box = nullptr;                                    // mpc → black box (one record per solve)
+  PayloadIdLoop* payload_id = nullptr;  // mpc ⇄ payload-id (samples out, estimates in; --identify-payload)
 };
 
 // A CBF row is "active" in a solve when its barrier argument b = ∇h·ẋ + α h (planning/cbf.h)
@@ -107,6 +109,12 @@ struct MpcLoop {
   // and how many plans were published.
   std::atomic<std::int64_t> plan_stamp_ns{-1};
   std::atomic<std::int64_t> plans_published{0};
+  // Payload identification (links.payload_id): a sample of the last solve awaits processing
+  // (lockstep), how many identified models the source took, and the last one's mass.
+  bool id_pending = false;
+  PayloadIdSampleMsg id_sample{};  // the one being filled (mpc thread)
+  std::int64_t id_applied = 0;
+  double id_mass = std::numeric_limits<double>::quiet_NaN();
 };
 
 

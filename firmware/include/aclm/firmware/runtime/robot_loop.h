@@ -14,6 +14,7 @@
 
 #include "aclm/base/thread_setup.h"
 #include "aclm/base/triple_buffer.h"
+#include "aclm/control/estimation/hand_wrench.h"
 #include "aclm/control/estimation/state_estimator.h"
 #include "aclm/control/plan.h"
 #include "aclm/control/reference.h"
@@ -43,6 +44,10 @@ struct RobotPlanMsg {
   std::array<double, control::kPlanMaxNodes> t{};
   PayloadPlan payload;
   control::RobotPlan robot;
+  // This robot's share of the payload weight (N) for the WBC's own references (stand-up,
+  // ready): NaN keeps RobotLoopConfig::payload_share; with payload identification the share
+  // of the identified mass the planner was given.
+  double payload_share = std::numeric_limits<double>::quiet_NaN();
 };
 
 
@@ -72,6 +77,9 @@ struct RobotLoopConfig {
   // [wrench] mode force: the WBC's wrench task asks for zero handle torque (the plan's torque,
   // bounded to ±0.01 N·m by the MPC in that mode, is not tracked).
   bool track_hand_torque = true;
+  // Estimate the payload's wrench on the hand from the arm's torques each cycle and hand it
+  // to the mpc thread in ObservedRobot (the payload identification's input; --identify-payload).
+  bool estimate_hand_wrench = false;
   // The scenario's ground (the planner's height map and foothold regions), shared read-only.
   const planning::Terrain* ground = nullptr;
 };
@@ -94,6 +102,7 @@ struct RobotLoop {
   hal::can::CanRobotHal* can_hal = nullptr;  // --hal can: the same backend as `hal` (CanTeam owns it)
   std::unique_ptr<control::Wbc> wbc;
   std::unique_ptr<control::estimation::StateEstimator> estimator;
+  control::estimation::HandWrenchEstimator hand_wrench;  // config.estimate_hand_wrench
 
   // Hand-offs into and out of this loop (the other side named).
   base::TripleBuffer<RobotPlanMsg> plan_in;               // plan writer → this loop
@@ -108,6 +117,7 @@ struct RobotLoop {
   std::unique_ptr<control::Plan> plan;  // this robot's slice at index config.index
   bool have_plan = false;
   PayloadPlan payload_plan;
+  double payload_share = 0.0;  // N: config.payload_share, then the plans' (RobotPlanMsg::payload_share)
   hal::RobotState state{};
   hal::RobotCommand cmd{};
   control::WbcReference ref{};
