@@ -224,6 +224,39 @@ TEST(Config, ModelErrorTableParsesAndBadValuesNameFileLineKeyAndRange) {
   EXPECT_DOUBLE_EQ(r.model_error.payload_inertia, -0.3);
 }
 
+// [identification] (issue 12 part 4): off by default with the identifier's defaults; enabled and
+// its knobs read; a bad value names file:line, the key and its range; printed back.
+TEST(Config, IdentificationTableParsesAndBadValuesNameFileLineKeyAndRange) {
+  TomlDocument doc0 = TomlDocument::Parse(kMinimalScenario, "s.toml");
+  const ScenarioConfig d = ParseScenario(doc0.Root());
+  EXPECT_FALSE(d.identification.enabled);
+  EXPECT_DOUBLE_EQ(d.identification.settings.cutoff_hz, control::estimation::PayloadIdSettings{}.cutoff_hz);
+  const std::string text = std::string(kMinimalScenario) +
+                           "[identification]\nenabled = true\ncutoff_hz = 3\nforgetting_s = 8\nmass_ratio_max = 2.5\n";
+  TomlDocument doc = TomlDocument::Parse(text, "s.toml");
+  const ScenarioConfig s = ParseScenario(doc.Root());
+  EXPECT_TRUE(s.identification.enabled);
+  EXPECT_DOUBLE_EQ(s.identification.settings.cutoff_hz, 3.0);
+  EXPECT_DOUBLE_EQ(s.identification.settings.forgetting_s, 8.0);
+  EXPECT_DOUBLE_EQ(s.identification.settings.mass_ratio_max, 2.5);
+  const std::string base = kMinimalScenario;
+  ExpectError(base + "[identification]\ncutoff_hz = 50\n", ParseScenario,
+              {"test.toml:11", "identification.cutoff_hz", "out of range [0.1, 20]"});
+  ExpectError(base + "[identification]\nmass_ratio_min = 2\n", ParseScenario,
+              {"test.toml:11", "identification.mass_ratio_min", "out of range [0.01, 1]"});
+  ExpectError(base + "[identification]\nenabled = 1\n", ParseScenario, {"test.toml:11", "identification.enabled"});
+  ExpectError(base + "[identification]\nmass = 9\n", ParseScenario,
+              {"test.toml:11", "unknown key 'identification.mass'"});
+  const std::string written = WriteScenario(s);
+  EXPECT_NE(written.find("[identification]"), std::string::npos) << written;
+  TomlDocument back = TomlDocument::Parse(written, "printed.toml");
+  const ScenarioConfig r = ParseScenario(back.Root());
+  EXPECT_TRUE(r.identification.enabled);
+  EXPECT_DOUBLE_EQ(r.identification.settings.cutoff_hz, 3.0);
+  EXPECT_DOUBLE_EQ(r.identification.settings.forgetting_s, 8.0);
+  EXPECT_DOUBLE_EQ(r.identification.settings.mass_ratio_max, 2.5);
+}
+
 // [wrench] mode (issue 12 part 3): full by default, force and torque_x accepted, anything
 // else refused naming file:line, the key and the allowed values; printed back.
 TEST(Config, WrenchModeParsesAndUnknownModesAreRefused) {

@@ -131,6 +131,38 @@ TEST(TeamRuntime, ModelErrorAndForceOnlyModeAllocateNothingOnRtThreads) {
   }
 }
 
+// Payload identification (--identify-payload): the hand-wrench estimate in every wbc thread
+// and the mpc thread's hand-off to and from the payload-id thread allocate nothing on the RT
+// threads, and the lockstep hand-off keeps a run deterministic: the same seed gives the same
+// state hash twice, and the identified model changes the run (the model is 30 % heavy).
+TEST(TeamRuntime, PayloadIdentificationAllocatesNothingOnRtThreadsAndIsDeterministic) {
+  ASSERT_TRUE(testing::HooksInstalled());
+  RunOptions o = SimOptions(2.0);
+  o.noise = 1.0;
+  o.seed = 5;
+  o.model_error_mass = 0.3;
+  RunResult plain;
+  ASSERT_EQ(RunTeam(o, &plain), kExitOk);
+  EXPECT_FALSE(plain.identification.enabled);
+  o.identify_payload = true;
+  ThreadAllocs allocs;
+  RunOptions g = o;
+  allocs.Install(&g);
+  RunResult a, b;
+  ASSERT_EQ(RunTeam(g, &a), kExitOk);
+  allocs.ExpectFinishedWithoutAllocating(a.robots + 2);
+  ASSERT_EQ(RunTeam(o, &b), kExitOk);
+  EXPECT_EQ(a.trace_hash, b.trace_hash);
+  EXPECT_NE(a.trace_hash, plain.trace_hash);
+  ASSERT_TRUE(a.identification.enabled);
+  EXPECT_TRUE(a.identification.mass_identified);
+  EXPECT_GT(a.identification.applied, 0);
+  EXPECT_NEAR(a.identification.mass, a.identification.true_mass, 0.05 * a.identification.true_mass);
+  for (int i = 0; i < a.robots; ++i) {
+    EXPECT_EQ(a.robot[static_cast<std::size_t>(i)].final_mode, Mode::kCarry) << "robot " << i;
+  }
+}
+
 TEST(TeamRuntime, LockstepIsDeterministicForASeed) {
   RunOptions o = SimOptions(1.0);
   o.noise = 1.0;  // sensor noise on: the seed matters

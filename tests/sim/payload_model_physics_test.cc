@@ -94,6 +94,55 @@ TEST(PayloadModelError, HundredPercentMassErrorFaults) {
   EXPECT_TRUE(Faulted(r, &why)) << "no fault with the model 100 % heavy";
 }
 
+// Payload identification (issue 12 part 4, docs/estimation.md "Payload identification"):
+// 9 kg with the model 50 % heavy faults without it (measured: robot 1 lf_calf past its limit
+// at 2.37 s, seed 1) and is carried through the corner with it, the mass estimate from the
+// hands' wrenches within 5 % of the true 9 kg 5 s after its first sample. The negative control
+// comes first: if the error stopped reaching the controllers, the positive test alone would
+// prove nothing.
+TEST(PayloadIdentification, FiftyPercentMassErrorFaultsWithoutIt) {
+  RunOptions o = Options(4.0);
+  o.payload_mass = kMass;
+  o.model_error_mass = 0.5;
+  RunResult r;
+  (void)RunTeam(o, &r);
+  std::string why;
+  EXPECT_TRUE(Faulted(r, &why)) << "no fault with the model 50 % heavy and no identification";
+  EXPECT_FALSE(r.identification.enabled);
+}
+
+TEST(PayloadIdentification, FiftyPercentMassErrorIsSurvivedWithItAndTheMassConverges) {
+  RunOptions o = Options(14.0);
+  o.payload_mass = kMass;
+  o.model_error_mass = 0.5;
+  o.identify_payload = true;
+  RunResult r;
+  ASSERT_EQ(RunTeam(o, &r), kExitOk);
+  std::string why;
+  EXPECT_FALSE(Faulted(r, &why)) << why;
+  for (int i = 0; i < r.robots; ++i) {
+    EXPECT_EQ(r.robot[static_cast<std::size_t>(i)].final_mode, Mode::kCarry) << "robot " << i;
+    EXPECT_EQ(r.robot[static_cast<std::size_t>(i)].wbc_fallbacks, 0) << "robot " << i;
+  }
+  EXPECT_GE(r.payload_final[0], 2.8) << "payload at (" << r.payload_final[0] << ", " << r.payload_final[1] << ")";
+  EXPECT_LE(r.payload_track_pos_max, kTrackPosMax);
+  EXPECT_LE(r.payload_track_ang_max, kTrackAngMax);
+  const PayloadIdReport& q = r.identification;
+  ASSERT_TRUE(q.enabled);
+  EXPECT_DOUBLE_EQ(q.model_mass, 1.5 * kMass);
+  EXPECT_DOUBLE_EQ(q.true_mass, kMass);
+  ASSERT_TRUE(q.have_report) << "no estimate 5 s after the first sample";
+  EXPECT_NEAR(q.mass_at_report, kMass, 0.05 * kMass);
+  EXPECT_TRUE(q.mass_identified);
+  EXPECT_NEAR(q.mass, kMass, 0.05 * kMass);
+  // Identified before the team starts to walk (the carry begins at 0.51 s): the planner never
+  // walks with the wrong mass for long.
+  EXPECT_GE(q.identified_t, 0.0);
+  EXPECT_LT(q.identified_t, 1.0);
+  EXPECT_GT(q.applied, 0);
+  EXPECT_EQ(q.refused, 0);
+}
+
 // The payload's largest tilt sqrt(roll² + pitch²) (rad) in the run's CSV log.
 double MaxTilt(const std::string& log) {
   std::ifstream in(log);

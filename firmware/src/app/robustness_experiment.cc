@@ -123,6 +123,8 @@ std::string RobustnessJson(const BenchMeta& meta, const std::vector<RobustnessCe
       b.numbers["goal_err_max_m"] = c.goal_err_max_m;
       b.numbers["track_pos_max_m"] = c.track_pos_max_m;
       b.numbers["track_ang_max_deg"] = c.track_ang_max_deg;
+      b.tags["identify_payload"] = c.identify_payload ? "on" : "off";
+      b.numbers["id_mass_err_max"] = c.id_mass_err_max;
       report.Add(std::move(b));
     }
   }
@@ -201,6 +203,9 @@ std::vector<RobustnessCell> RobustnessCellsFromJson(const std::string& text) {
     c.goal_err_max_m = num(j, "goal_err_max_m");
     c.track_pos_max_m = num(j, "track_pos_max_m");
     c.track_ang_max_deg = num(j, "track_ang_max_deg");
+    // Files written before payload identification existed have neither field.
+    c.identify_payload = j.contains("identify_payload") && j.at("identify_payload").get<std::string>() == "on";
+    c.id_mass_err_max = j.contains("id_mass_err_max") ? num(j, "id_mass_err_max") : kNaN;
     c.track_pos = box(j);
     c.track_ang = box(rows[k + 1]);
     cells.push_back(std::move(c));
@@ -218,6 +223,11 @@ void PrintRobustnessTable(std::FILE* out, const std::vector<RobustnessCell>& cel
     std::snprintf(ang, sizeof(ang), "%.3f [%.3f, %.3f] %.3f", c.track_ang.median, c.track_ang.q1, c.track_ang.q3,
                   c.track_ang.whisker_hi);
     std::string why;
+    if (c.identify_payload) {
+      char id[64];
+      std::snprintf(id, sizeof(id), "identified mass err %.1f %% (5 s)", 100.0 * c.id_mass_err_max);
+      why = id;
+    }
     for (const std::string& f : c.failures) why += (why.empty() ? "" : "; ") + f;
     std::fprintf(out, "%8.2f %-8s %6.2f %3d/%-3d  %-33s  %-33s %s\n", c.mass_kg, ToString(c.kind), c.error,
                  c.successes, c.trials, pos, ang, why.c_str());

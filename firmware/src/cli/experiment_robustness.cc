@@ -1,7 +1,7 @@
 // aclm experiment robustness [--scenario NAME] [--masses 3,6] [--kinds mass,inertia]
 //                            [--errors 0,0.2,...,1.0] [--trials N] [--noise 1] [--duration S]
 //                            [--json FILE] [--plot OUT.png] [--out-dir DIR] [--config-dir DIR]
-//                            [--jobs N]
+//                            [--jobs N] [--identify-payload]
 // Issue 12 part 2, the paper's "robustness analysis": the task (two-robots-turn-box: 6.5 m
 // with a sharp 90° turn) run in physics exactly as `aclm experiment terrains` runs a scenario
 // (ExperimentRunOptions: the distributed MPC, the WBC and the estimator in the loop, the
@@ -56,6 +56,7 @@ struct RobustnessOptions {
   std::string out_dir = "experiment-robustness";
   std::vector<std::string> config_dirs;
   int jobs = 1;
+  bool identify_payload = false;  // --identify-payload
 };
 
 struct CellSpec {
@@ -83,6 +84,7 @@ bool RunCell(const RobustnessOptions& o, const ResolvedScenario& rs, const CellS
   cell->kind = spec.kind;
   cell->error = spec.error;
   cell->trials = o.trials;
+  cell->identify_payload = o.identify_payload;
   std::vector<double> pos, ang;
   bool started = true;
   for (int t = 1; t <= o.trials; ++t) {
@@ -94,6 +96,7 @@ bool RunCell(const RobustnessOptions& o, const ResolvedScenario& rs, const CellS
     ro.payload_mass = spec.mass;
     ro.model_error_mass = spec.kind == ModelErrorKind::kMass ? spec.error : 0.0;
     ro.model_error_inertia = spec.kind == ModelErrorKind::kInertia ? spec.error : 0.0;
+    ro.identify_payload = o.identify_payload;
     const auto w0 = std::chrono::steady_clock::now();
     RunResult result;
     const int rc = RunTeam(ro, &result);
@@ -119,6 +122,12 @@ bool RunCell(const RobustnessOptions& o, const ResolvedScenario& rs, const CellS
     if (std::isnan(g)) cell->goal_err_max_m = std::nan("");
     cell->track_pos_max_m = std::max(cell->track_pos_max_m, run.track_pos_max_m);
     cell->track_ang_max_deg = std::max(cell->track_ang_max_deg, run.track_ang_max_deg);
+    if (o.identify_payload) {
+      const PayloadIdReport& q = result.identification;
+      const double err = q.have_report ? std::abs(q.mass_at_report - q.true_mass) / q.true_mass : std::nan("");
+      cell->id_mass_err_max = t == 1 ? err : std::max(cell->id_mass_err_max, err);
+      if (std::isnan(err)) cell->id_mass_err_max = std::nan("");
+    }
     std::printf("  [%zu/%zu] mass %g kg, %s error %+g, seed %llu: %s after %.1f s simulated (%.0f s wall)%s%s\n",
                 index, total, spec.mass, ToString(spec.kind), spec.error, static_cast<unsigned long long>(seed),
                 run.success ? "ok" : "FAIL", run.duration, wall, run.failure.empty() ? "" : ": ",
@@ -151,6 +160,7 @@ bool RunChildren(const RobustnessOptions& o, const std::vector<CellSpec>& specs,
       args.push_back("--config-dir");
       args.push_back(c);
     }
+    if (o.identify_payload) args.push_back("--identify-payload");
     std::filesystem::remove(dir / (stem + ".json"));
     return args;
   };
@@ -312,6 +322,8 @@ aclm::firmware::RunFn SetupRobustness(CLI::App& cmd) {
   cmd.add_option("--out-dir", o->out_dir, "directory for the CSV logs (and the children's JSON and logs)")
       ->capture_default_str();
   cmd.add_option("--config-dir", o->config_dirs, "extra configuration directory (searched first)");
+  cmd.add_flag("--identify-payload", o->identify_payload,
+               "every run identifies the payload online and plans with the estimate (docs/estimation.md)");
   cmd.add_option("--jobs", o->jobs, "cells at once, each in a child process (output in <out-dir>/<cell>.log)")
       ->check(CLI::Range(1, 64))
       ->capture_default_str();

@@ -8,6 +8,7 @@
 
 #include <cstdint>
 #include <cstdio>
+#include <limits>
 #include <string>
 #include <vector>
 
@@ -47,6 +48,11 @@ struct RobustnessCell {
   BoxStats track_ang;          // deg, payload rotation angle vs its plan
   double goal_err_max_m = 0;   // the worst trial's final goal error (NaN if a trial has none)
   double track_pos_max_m = 0, track_ang_max_deg = 0;  // over the trials
+  // --identify-payload: the planner identified the payload online (docs/estimation.md); the
+  // worst trial's relative error |m̂ − m| / m of the mass estimate 5 s after its first sample
+  // (NaN without identification, or if a trial ended before).
+  bool identify_payload = false;
+  double id_mass_err_max = std::numeric_limits<double>::quiet_NaN();
 };
 
 // The smallest error level of (mass, kind) whose cell is not a full success (successes <
