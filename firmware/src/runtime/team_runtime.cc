@@ -199,6 +199,9 @@ void TeamRuntime::CanStepperThread(int thread_index) {
 }
 
 // ---- the run -------------------------------------------------------------------------------
+// The order is the safety argument: threads made and their grants checked, telemetry (the
+// remote stop) up, buses open, plan source made, and only then the motors activated; nothing
+// slow between the activation and the release of the loops.
 int TeamRuntime::Run(RunResult* result) {
   SignalScope signals;
   int rc = Setup();
@@ -206,199 +209,43 @@ int TeamRuntime::Run(RunResult* result) {
   const bool locked = base::LockAllMemory() == base::RtStatus::kOk;
 
   rc = StartThreads();
-  if (rc != kExitOk) {
-    abort_.store(true);
-    gate_.Signal();
-    for (std::thread& t : threads_) t.join();
-    return rc;
-  }
+  if (rc != kExitOk) return AbortStart(rc, /*deactivate=*/false);
   // What the OS granted, per RT thread.
-  bool all_granted = locked;
-  std::vector<std::string> grant_lines;
+  all_granted_ = locked;
+  grant_lines_.clear();
   auto add_grant = [&](const base::ThreadGrant& g) {
     char line[160];
     base::FormatGrant(g, line, sizeof(line));
-    grant_lines.emplace_back(line);
-    all_granted = all_granted && g.all_granted();
+    grant_lines_.emplace_back(line);
+    all_granted_ = all_granted_ && g.all_granted();
   };
   for (auto& L : robot_) add_grant(L->grant);
   add_grant(mpc_->grant);
   if (has_stepper_) add_grant(stepper_->grant);
   if (!o_.quiet) {
     std::printf("aclm: threads (policy, priority, CPUs as granted):\n");
-    for (const std::string& g : grant_lines) std::printf("  %s\n", g.c_str());
+    for (const std::string& g : grant_lines_) std::printf("  %s\n", g.c_str());
     std::printf("  memory: %s\n", locked ? "mlockall granted, stacks pre-faulted"
                                          : "mlockall REFUSED (pages may fault on deadlines)");
   }
   if (result) {
-    result->grants = grant_lines;
-    result->all_rt_granted = all_granted;
+    result->grants = grant_lines_;
+    result->all_rt_granted = all_granted_;
   }
-  if (!sim_ && !all_granted && !o_.allow_non_rt) {
+  if (!sim_ && !all_granted_ && !o_.allow_non_rt) {
     std::fprintf(stderr,
                  "aclm: refusing to drive motors: a requested real-time setting was not granted "
                  "(see the lines above); fix it (root, --cpus, ulimit -l) or pass --allow-non-rt\n");
     if (result) result->rt_refused = true;
-    abort_.store(true);
-    gate_.Signal();
-    for (std::thread& t : threads_) t.join();
-    return kExitRtRefused;
+    return AbortStart(kExitRtRefused, /*deactivate=*/false);
   }
 
-  // Telemetry and commands (non-RT threads), before any motor is activated. With the
-  // simulated HAL a failure only disables them; with --hal can the robots would run with no
-  // command channel (no remote stop), so it is refused.
-  if (o_.telemetry) {
-    TelemetryServiceOptions tc;
-    // --lcm-url wins over the scenario's [telemetry] lcm_url; the rate is the scenario's.
-    tc.telemetry = scenario_.scenario.telemetry;
-    if (!o_.lcm_url.empty()) tc.telemetry.lcm_url = o_.lcm_url;
-    tc.robots = robots_;  // the command validator's team size (a stop for robot R−1 is valid)
-    tc.loops = static_cast<int>(kMpcLoopId) + 1;
-    ApplyCommandPolicy(scenario_.scenario.commands, !sim_, o_.insecure_commands, &tc);
-    telemetry_ = std::make_unique<TelemetryService>(tc, slots_.get());
-    std::string error;
-    if (!telemetry_->Start(&error)) {
-      telemetry_.reset();
-      if (!sim_) {
-        std::fprintf(stderr, "aclm: --hal can: LCM failed to start (%s): refusing to drive motors without a "
-                     "command channel (fix the route, see aclm doctor, or pass --no-telemetry deliberately)\n",
-                     error.c_str());
-        abort_.store(true);
-        gate_.Signal();
-        for (std::thread& t : threads_) t.join();
-        return kExitFailure;
-      }
-      std::fprintf(stderr, "aclm: telemetry disabled: %s\n", error.c_str());
-    }
-  }
-
-  // CAN: open the buses and hand the motors over (motor mode) only now.
-  if (!sim_) {
-    std::string error;
-    if (!can_team_->Open(lockstep_, CanLockstepSettings{}, &error)) {
-      std::fprintf(stderr, "aclm: --hal can: %s\n", error.c_str());
-      abort_.store(true);
-      gate_.Signal();
-      for (std::thread& t : threads_) t.join();
-      return kExitFailure;
-    }
-    for (auto& L : robot_) {
-      L->can_hal = can_team_->hal(L->config.index);
-      L->hal = L->can_hal;
-    }
-  }
-  // CAN: the common start, the newest reading (lockstep: every robot's clock moves there).
-  // Taken twice: from a zero-gain poll before the motors are activated (the nominal pose the
-  // plan source is made from), then from the activation handshake's replies.
-  auto can_start = [&](bool poll) {
-    std::int64_t start = std::numeric_limits<std::int64_t>::min();
-    for (auto& L : robot_) {
-      if (poll) (void)L->can_hal->Poll();
-      (void)L->hal->Read(&L->state);
-      start = std::max(start, L->state.stamp_ns);
-      if (hal::can::LockstepCanClock* c = can_team_->lockstep_clock(L->config.index)) start = std::max(start, c->NowNs());
-    }
-    origin_ns_ = start;
-    for (auto& L : robot_) L->config.origin_ns = start;
-    stepper_->config.origin_ns = start;
-    for (auto& L : robot_) {
-      if (hal::can::LockstepCanClock* c = can_team_->lockstep_clock(L->config.index)) c->AdvanceTo(start);
-      L->state.stamp_ns = 0;
-      const sim_hal::RobotPlacement& pl = spec_.robots[static_cast<std::size_t>(L->config.index)];
-      (void)L->estimator->Initialize(L->state, pl.x, pl.y, pl.ground_z + 0.04);
-      L->estimate = L->estimator->estimate();
-      est::ToBaseState(L->estimate, &L->base);
-    }
-  };
-  if (!sim_) can_start(true);
-  // Plan source (the one line that picks the MPC).
-  std::vector<control::RobotNominal> nominal;
-  for (auto& L : robot_) {
-    ComputeNominal(L.get());
-    nominal.push_back(L->nominal);
-    StandReference(*L, sample_.mass, L->nominal.p_com, &L->hold);
-    L->ref = L->hold;
-  }
-  {
-    ReferenceSourceSettings rs;
-    const ScenarioConfig& sc = scenario_.scenario;
-    rs.reference.mass = sample_.mass;
-    rs.reference.payload_share = robot_[0]->config.payload_share;
-    rs.reference.nodes = std::min(control::kPlanMaxNodes, static_cast<int>(std::llround(sc.mpc.horizon / sc.mpc.dt)));
-    rs.reference.node_dt = sc.mpc.dt;
-    rs.reference.walk_speed = sc.speed;
-    rs.reference.swing_s = sc.gait.swing_duration;
-    rs.reference.double_support_s = std::max(0.0, 0.5 * sc.gait.cycle - sc.gait.swing_duration);
-    rs.reference.swing_apex = sc.gait.swing_clearance;
-    rs.reference.trot_in_place_s = 1.0;
-    const Eigen::Vector3d d(goal_[0] - sc.start_position[0], goal_[1] - sc.start_position[1], 0.0);
-    rs.reference.walk_distance = d.norm();
-    rs.reference.enable_walk = d.norm() > 1e-3;
-    rs.reference.enable_trot = sc.gait.type == planning::GaitType::kTrot;
-    if (d.norm() > 1e-3) rs.reference.walk_direction = d.normalized();
-    rs.payload_start = sc.start_position;
-    rs.payload_yaw = sc.start_yaw;
-    if (o_.planner == "mpc" && !scenario_.payload.name.empty()) {
-      PlannerScene scene;
-      std::string error;
-      try {
-        scene = MakePlannerScene(scenario_, planning::SolverKind::kDistributed);
-      } catch (const ConfigError& e) {
-        error = e.what();
-      }
-      // mpc-robot-<i> follow wbc-0..R−1, mpc, stepper in the --cpus order (the list wraps);
-      // with --rt they run SCHED_FIFO at the mpc thread's priority (it waits on them).
-      const int first = robots_ + 1 + (has_stepper_ ? 1 : 0);
-      for (int i = 0; i < robots_; ++i) {
-        scene.setup.cpus[static_cast<std::size_t>(i)] =
-            cpu_count_ > 0 ? cpu_list_[static_cast<std::size_t>((first + i) % cpu_count_)] : -1;
-      }
-      scene.setup.worker_fifo = o_.rt;
-      scene.setup.worker_priority = 60;
-      if (error.empty()) {
-        try {  // its mpc-robot-<i> workers: a thread that cannot be created is an error here
-          mpc_->source = MakeMpcPlanSource(std::move(scene), MpcSourceSettings{}, nominal.data(), robots_, &error);
-        } catch (const std::system_error& e) {
-          error = std::string("cannot create the MPC worker threads: ") + e.what();
-        }
-      }
-      if (!mpc_->source) {
-        std::fprintf(stderr, "aclm: planner: %s\n", error.c_str());
-        abort_.store(true);
-        gate_.Signal();
-        for (std::thread& t : threads_) t.join();
-        return kExitFailure;
-      }
-      // The workers' grants, as for the loops above.
-      std::array<base::ThreadGrant, planning::kMaxRobots> wg{};
-      const int n = mpc_->source->WorkerGrants(wg.data(), static_cast<int>(wg.size()));
-      for (int i = 0; i < n; ++i) {
-        char line[160];
-        base::FormatGrant(wg[static_cast<std::size_t>(i)], line, sizeof(line));
-        if (!o_.quiet) std::printf("  %s\n", line);
-        grant_lines.emplace_back(line);
-        all_granted = all_granted && wg[static_cast<std::size_t>(i)].all_granted();
-      }
-    } else {
-      mpc_->source = MakeReferencePlanSource(rs, nominal.data(), robots_);
-    }
-  }
-
+  if ((rc = StartTelemetry()) != kExitOk) return rc;
+  if ((rc = OpenCanBuses()) != kExitOk) return rc;
+  if (!sim_) CanStart(true);
+  if ((rc = MakeSource()) != kExitOk) return rc;
   if (o_.hooks.setup_step) o_.hooks.setup_step(o_.hooks.ctx, "plan source");
-  // The motors are activated only now, once the plan source exists: between the handshake
-  // and the first loop tick nothing slow runs (the drivers' watchdog is ≈ 25 ms).
-  for (auto& L : robot_) {
-    const hal::HalStatus a = L->hal->Activate();
-    if (a != hal::HalStatus::kOk) {
-      std::fprintf(stderr, "aclm: robot %d: HAL activation failed: %s\n", L->config.index, hal::ToString(a));
-      abort_.store(true);
-      gate_.Signal();
-      for (std::thread& t : threads_) t.join();
-      for (auto& R : robot_) (void)R->hal->Deactivate();
-      return kExitFailure;
-    }
-  }
+  if ((rc = ActivateMotors()) != kExitOk) return rc;
   if (o_.hooks.setup_step) o_.hooks.setup_step(o_.hooks.ctx, "motors active");
   // A failed ACLM_DEMAND from now on damps every CAN motor before the process ends (the
   // registration is undone when Run returns, before the backends are destroyed).
@@ -417,7 +264,7 @@ int TeamRuntime::Run(RunResult* result) {
     }
   } demand_recorder{black_box_.get()};
   if (black_box_) black_box_->InstallDemandRecorder();
-  if (!sim_) can_start(false);
+  if (!sim_) CanStart(false);
 
   // Goals: the MPC follows them once it has a plan; the reference source never does.
   slots_->goal_state.store(o_.planner == "mpc" && !scenario_.payload.name.empty() ? TelemetrySlots::kGoalsNotYet
@@ -431,29 +278,17 @@ int TeamRuntime::Run(RunResult* result) {
     std::fflush(stdout);
   }
 
-  // The payload-id thread (not RT: default policy, no CPU, never waited on by a loop except
-  // through the lockstep hand-off of payload_id_loop.h).
-  if (payload_id_) {
-    try {
-      payload_id_thread_ = std::thread([this] {
-        base::ThreadRequest req;
-        req.name = "payload-id";
-        (void)base::ApplyToCurrentThread(req);
-        RunPayloadId(payload_id_.get());
-      });
-    } catch (const std::system_error& e) {
-      std::fprintf(stderr, "aclm: cannot create the payload-id thread: %s\n", e.what());
-      abort_.store(true);
-      gate_.Signal();
-      for (std::thread& t : threads_) t.join();
-      for (auto& R : robot_) (void)R->hal->Deactivate();
-      return kExitFailure;
-    }
-  }
+  if ((rc = StartPayloadId()) != kExitOk) return rc;
 
   // Go.
   if (o_.hooks.setup_step) o_.hooks.setup_step(o_.hooks.ctx, "go");
   gate_.Signal();
+  Monitor();
+  return Finish(result);
+}
+
+// The main thread while the loops run: logs, black-box dumps, progress lines.
+void TeamRuntime::Monitor() {
   std::int64_t next_progress_ns = 1'000'000'000;
   std::int64_t next_flush_ns = base::MonotonicNowNs() + 1'000'000'000;
   bool signal_dumped = false;
@@ -497,6 +332,10 @@ int TeamRuntime::Run(RunResult* result) {
       std::fflush(stdout);
     }
   }
+}
+
+// After the loops: join, logs, motors out of motor mode, outputs, the summary.
+int TeamRuntime::Finish(RunResult* result) {
   // The loops have ended: wake anything still waiting, join.
   tick_.Signal();
   mpc_->start.Signal();
@@ -536,8 +375,8 @@ int TeamRuntime::Run(RunResult* result) {
   if (!o_.plot.empty() && !o_.log.empty()) WriteRunPlot(o_.log, o_.plot, o_.quiet);
   RunResult local;
   RunResult* r = result ? result : &local;
-  r->grants = grant_lines;
-  r->all_rt_granted = all_granted;
+  r->grants = grant_lines_;
+  r->all_rt_granted = all_granted_;
   r->stopped_by_signal = supervisor_->stop_requested() && !supervisor_->stopped_on_fault();
   Summarize(r);
   // A run that ends with a non-zero status leaves its black box (unless a dump was written).

@@ -85,6 +85,16 @@ class TeamRuntime {
  private:
   int Setup();
   int StartThreads();
+  // Run's steps (team_runtime_start.cc), in order; each returns an exit code.
+  int AbortStart(int rc, bool deactivate);  // release and join the threads made (and deactivate)
+  int StartTelemetry();
+  int OpenCanBuses();
+  void CanStart(bool poll);
+  int MakeSource();
+  int ActivateMotors();
+  int StartPayloadId();
+  void Monitor();
+  int Finish(RunResult* result);
   void Teardown();
   void Summarize(RunResult* r);
 
@@ -150,6 +160,8 @@ class TeamRuntime {
   std::vector<std::thread> threads_;
   std::vector<base::ThreadRequest> requests_;
   std::vector<std::string> thread_names_;
+  std::vector<std::string> grant_lines_;  // FormatGrant lines: the loops', then the MPC workers'
+  bool all_granted_ = false;
   base::CompletionCounter ready_;       // threads finished their set-up
   base::WakeEvent gate_;                // main → threads: go (or abort)
   std::atomic<bool> abort_{false};
