@@ -76,8 +76,10 @@ def main():
             ax.grid(axis="y", alpha=0.3)
             if r_i == 0 and c_i == 0:
                 ax.legend(title="true mass", fontsize=8)
-    fig.suptitle("aclm experiment robustness: %s (paper: failure near %d %% error)"
-                 % (doc["meta"].get("scenario", ""), round(100 * PAPER_FAILURE)))
+    identified = any(r.get("identify_payload") == "on" for r in rows)
+    fig.suptitle("aclm experiment robustness: %s%s (paper: failure near %d %% error)"
+                 % (doc["meta"].get("scenario", ""), ", payload identified online" if identified else "",
+                    round(100 * PAPER_FAILURE)))
     fig.tight_layout()
     fig.savefig(out, dpi=110)
 
