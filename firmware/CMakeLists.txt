@@ -60,10 +60,12 @@ set_source_files_properties(src/core/signed_command.cc src/core/telemetry.cc src
 set_property(SOURCE src/core/bench_report.cc APPEND PROPERTY COMPILE_DEFINITIONS
   ACLM_BUILD_TYPE="${CMAKE_BUILD_TYPE}" ACLM_MARCH="${ACLM_MARCH}")
 
-# aclm_firmware (src/app/, src/runtime/): the integration — the runtime's parts (RT loops,
-# plan hand-off, telemetry, estimator wiring; docs/runtime.md) — on top of every library.
-file(GLOB_RECURSE aclm_firmware_app_sources CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/src/app/*.cc
-     ${CMAKE_CURRENT_SOURCE_DIR}/src/runtime/*.cc ${CMAKE_CURRENT_SOURCE_DIR}/src/config/*_setup.cc)
+# aclm_firmware (src/runtime/, src/plan/, src/experiment/): the integration — the runtime's
+# parts (RT loops, plan hand-off, telemetry, estimator wiring; docs/runtime.md), the plan
+# sources and plan runs, the physics experiments — on top of every library.
+file(GLOB_RECURSE aclm_firmware_app_sources CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/src/plan/*.cc
+     ${CMAKE_CURRENT_SOURCE_DIR}/src/experiment/*.cc ${CMAKE_CURRENT_SOURCE_DIR}/src/runtime/*.cc
+     ${CMAKE_CURRENT_SOURCE_DIR}/src/config/*_setup.cc)
 if(aclm_firmware_app_sources)
   add_library(aclm_firmware STATIC ${aclm_firmware_app_sources})
   set(aclm_firmware_scope PUBLIC)
@@ -119,7 +121,7 @@ add_custom_target(aclm_config_files ALL
 add_dependencies(aclm aclm_config_files)
 
 # The plot scripts travel next to the binary too (aclm run --plot, aclm experiment terrains / obstacles /
-# robustness / ablation, aclm blackbox --plot; firmware/src/app/tool_script.cc finds them there).
+# robustness / ablation, aclm blackbox --plot; firmware/src/experiment/tool_script.cc finds them there).
 add_custom_target(aclm_tools ALL
   COMMAND ${CMAKE_COMMAND} -E make_directory ${PROJECT_BINARY_DIR}/tools
   COMMAND ${CMAKE_COMMAND} -E copy ${PROJECT_SOURCE_DIR}/docs/results/firmware_run_plot.py

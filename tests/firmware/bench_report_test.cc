@@ -1,4 +1,4 @@
-#include "aclm/firmware/bench_report.h"
+#include "aclm/firmware/core/bench_report.h"
 
 #include <gtest/gtest.h>
 #include <nlohmann/json.hpp>

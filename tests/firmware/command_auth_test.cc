@@ -1,7 +1,7 @@
 // Authenticated commands (issue 13): the key file's checks, the MAC, the per-sender sequence
 // kept across restarts, the time window — CommandAuthenticator and the lcmt_signed_command
 // envelope, without LCM transport.
-#include "aclm/firmware/command_auth.h"
+#include "aclm/firmware/core/command_auth.h"
 
 #include <sys/stat.h>
 #include <time.h>
@@ -15,8 +15,8 @@
 #include <fstream>
 #include <string>
 
-#include "aclm/firmware/command_policy.h"
-#include "aclm/firmware/signed_command.h"
+#include "aclm/firmware/core/command_policy.h"
+#include "aclm/firmware/core/signed_command.h"
 #include "aclm/testing/alloc_guard.h"
 
 namespace aclm::firmware {

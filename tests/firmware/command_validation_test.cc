@@ -1,4 +1,4 @@
-#include "aclm/firmware/command_validation.h"
+#include "aclm/firmware/core/command_validation.h"
 
 #include <gtest/gtest.h>
 

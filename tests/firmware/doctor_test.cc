@@ -1,4 +1,4 @@
-#include "aclm/firmware/doctor.h"
+#include "aclm/firmware/core/doctor.h"
 
 #include <gtest/gtest.h>
 

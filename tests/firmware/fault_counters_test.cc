@@ -1,7 +1,7 @@
 // Fault counters (firmware/src/core/fault_counters.cc): every kind of a wbc cycle is counted
 // with its last time, its detail and the last cause, without allocating; the mpc kinds count
 // on their own; the printed lines name each kind seen.
-#include "aclm/firmware/fault_counters.h"
+#include "aclm/firmware/core/fault_counters.h"
 
 #include <gtest/gtest.h>
 

@@ -11,7 +11,7 @@
 #include <aclmlcm/lcmt_team_plan_summary.hpp>
 #include <lcm/lcm-cpp.hpp>
 
-#include "aclm/firmware/lcm_subscription.h"
+#include "aclm/firmware/core/lcm_subscription.h"
 
 namespace {
 

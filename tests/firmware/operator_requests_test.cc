@@ -1,7 +1,7 @@
-// The supervisor's request arbiter (firmware/include/aclm/firmware/operator_requests.h) driving
+// The supervisor's request arbiter (firmware/include/aclm/firmware/core/operator_requests.h) driving
 // the real state machine: the operator stop latches until a local release, and re-arming after
 // a fault is opt-in (issue 13).
-#include "aclm/firmware/operator_requests.h"
+#include "aclm/firmware/core/operator_requests.h"
 
 #include <gtest/gtest.h>
 

@@ -10,9 +10,9 @@
 #include <cstdlib>
 #include <random>
 
-#include "aclm/firmware/plan_run.h"
+#include "aclm/firmware/plan/plan_run.h"
 #include "aclm/firmware/config/scene_setup.h"
-#include "aclm/firmware/team_runtime.h"
+#include "aclm/firmware/runtime/team_runtime.h"
 
 namespace aclm::firmware {
 namespace {

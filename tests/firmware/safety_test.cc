@@ -1,4 +1,4 @@
-#include "aclm/firmware/safety.h"
+#include "aclm/firmware/core/safety.h"
 
 #include <gtest/gtest.h>
 

@@ -1,4 +1,4 @@
-#include "aclm/firmware/telemetry.h"
+#include "aclm/firmware/core/telemetry.h"
 
 #include <sys/stat.h>
 #include <time.h>
@@ -22,10 +22,10 @@
 #include <memory>
 
 #include "aclm/base/periodic_timer.h"
-#include "aclm/firmware/fault_counters.h"
-#include "aclm/firmware/lcm_subscription.h"
+#include "aclm/firmware/core/fault_counters.h"
+#include "aclm/firmware/core/lcm_subscription.h"
 #include "aclm/firmware/runtime/black_box.h"
-#include "aclm/firmware/signed_command.h"
+#include "aclm/firmware/core/signed_command.h"
 
 namespace aclm::firmware {
 namespace {

@@ -26,7 +26,7 @@ set(aclm_fuzz_libs_can_backend aclm_motor_emulator_core)
 set(aclm_fuzz_sources_estimator ${PROJECT_SOURCE_DIR}/control/src/estimation/state_estimator.cc
     ${PROJECT_SOURCE_DIR}/control/src/estimation/base_kf.cc ${PROJECT_SOURCE_DIR}/control/src/estimation/contact_detector.cc)
 set(aclm_fuzz_libs_estimator aclm_control)
-set(aclm_fuzz_sources_mpc_plan_source ${PROJECT_SOURCE_DIR}/firmware/src/app/mpc_plan_source.cc)
+set(aclm_fuzz_sources_mpc_plan_source ${PROJECT_SOURCE_DIR}/firmware/src/plan/mpc_plan_source.cc)
 set(aclm_fuzz_libs_mpc_plan_source aclm_firmware)
 set(aclm_fuzz_sources_signed_command ${aclm_fuzz_core}/signed_command.cc ${aclm_fuzz_core}/command_auth.cc
     ${aclm_fuzz_core}/command_validation.cc)

@@ -12,7 +12,7 @@
 #include <aclmlcm/lcmt_goal_command.hpp>
 #include <aclmlcm/lcmt_mode_request.hpp>
 
-#include "aclm/firmware/command_validation.h"
+#include "aclm/firmware/core/command_validation.h"
 #include "fuzz_check.h"
 
 namespace fw = aclm::firmware;

@@ -1,4 +1,4 @@
-// The distributed MPC plan source (firmware/src/app/mpc_plan_source.cc) on fuzzed
+// The distributed MPC plan source (firmware/src/plan/mpc_plan_source.cc) on fuzzed
 // observations and goals, for the two-robots-flat-box scenario. The source (its workspaces
 // and mpc-robot-<i> workers) is made once per process: every input continues from the state
 // the previous one left, so a failure is replayed with the inputs before it (libFuzzer keeps
@@ -18,7 +18,7 @@
 #include <memory>
 #include <string>
 
-#include "aclm/firmware/mpc_plan_source.h"
+#include "aclm/firmware/plan/mpc_plan_source.h"
 #include "fuzz_bytes.h"
 #include "fuzz_check.h"
 

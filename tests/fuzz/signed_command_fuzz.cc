@@ -17,8 +17,8 @@
 
 #include <aclmlcm/lcmt_signed_command.hpp>
 
-#include "aclm/firmware/command_auth.h"
-#include "aclm/firmware/signed_command.h"
+#include "aclm/firmware/core/command_auth.h"
+#include "aclm/firmware/core/signed_command.h"
 #include "fuzz_check.h"
 
 namespace {

@@ -25,8 +25,8 @@
 
 #include <aclmlcm/lcmt_mode_request.hpp>
 
-#include "aclm/firmware/signed_command.h"
-#include "aclm/firmware/telemetry.h"
+#include "aclm/firmware/core/signed_command.h"
+#include "aclm/firmware/core/telemetry.h"
 #include "fuzz_check.h"
 
 namespace fw = aclm::firmware;

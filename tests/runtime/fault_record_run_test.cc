@@ -17,9 +17,9 @@
 
 #include <lcm/lcm-cpp.hpp>
 
-#include "aclm/firmware/fault_counters.h"
+#include "aclm/firmware/core/fault_counters.h"
 #include "aclm/firmware/runtime/black_box_file.h"
-#include "aclm/firmware/team_runtime.h"
+#include "aclm/firmware/runtime/team_runtime.h"
 
 namespace aclm::firmware {
 namespace {

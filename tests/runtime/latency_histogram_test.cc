@@ -1,4 +1,4 @@
-#include "aclm/firmware/latency_histogram.h"
+#include "aclm/firmware/runtime/latency_histogram.h"
 
 #include <gtest/gtest.h>
 

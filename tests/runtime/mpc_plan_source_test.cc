@@ -2,7 +2,7 @@
 // its formation gives a plan for every robot (finite, hands on the planned handles, contacts
 // from the gait); Compute allocates nothing on the calling thread; a NaN observation is a
 // failure, never a plan; an LCM goal re-plans towards it.
-#include "aclm/firmware/mpc_plan_source.h"
+#include "aclm/firmware/plan/mpc_plan_source.h"
 
 #include <gtest/gtest.h>
 

@@ -17,9 +17,9 @@
 #include <string>
 #include <thread>
 
-#include "aclm/firmware/lcm_subscription.h"
-#include "aclm/firmware/team_runtime.h"
-#include "aclm/firmware/telemetry.h"
+#include "aclm/firmware/core/lcm_subscription.h"
+#include "aclm/firmware/runtime/team_runtime.h"
+#include "aclm/firmware/core/telemetry.h"
 
 namespace aclm::firmware {
 namespace {

@@ -1,7 +1,7 @@
 // The robustness experiment's statistics and JSON (robustness_experiment.h): Tukey boxes
 // against hand-computed values (numpy's linear quartiles), NaN skipped, the first failing
 // error level, and the JSON read back to the same cells.
-#include "aclm/firmware/robustness_experiment.h"
+#include "aclm/firmware/experiment/robustness_experiment.h"
 
 #include <gtest/gtest.h>
 

@@ -1,7 +1,7 @@
 // Whole runs of the team runtime on the simulated HAL (--clock sim, lockstep) and the CAN
 // refusal path. Each run is real: the RT threads, the plan hand-off, the safety supervisor.
 #include "aclm/firmware/config/config.h"
-#include "aclm/firmware/team_runtime.h"
+#include "aclm/firmware/runtime/team_runtime.h"
 
 #include <signal.h>
 #include <sys/wait.h>

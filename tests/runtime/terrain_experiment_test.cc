@@ -1,7 +1,7 @@
 // The terrain experiment's result and statistics code (terrain_experiment.h) on synthetic
 // series and run results: nearest-rank p95 and max over finite samples, the joint-margin
 // minimum and where it was, the time to goal, the success rule, the JSON row and the CSV.
-#include "aclm/firmware/terrain_experiment.h"
+#include "aclm/firmware/experiment/terrain_experiment.h"
 
 #include <gtest/gtest.h>
 

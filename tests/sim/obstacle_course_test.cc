@@ -20,7 +20,7 @@
 #include <string>
 
 #include "aclm/firmware/config/config.h"
-#include "aclm/firmware/team_runtime.h"
+#include "aclm/firmware/runtime/team_runtime.h"
 
 namespace aclm::firmware {
 namespace {

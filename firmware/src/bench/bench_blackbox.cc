@@ -14,9 +14,9 @@
 #include <vector>
 
 #include "aclm/base/periodic_timer.h"
-#include "aclm/firmware/bench_report.h"
-#include "aclm/firmware/command_registry.h"
-#include "aclm/firmware/fault_counters.h"
+#include "aclm/firmware/core/bench_report.h"
+#include "aclm/firmware/cli/command_registry.h"
+#include "aclm/firmware/core/fault_counters.h"
 #include "aclm/firmware/runtime/black_box.h"
 #include "heap_operations.h"
 

@@ -19,9 +19,9 @@
 #include <thread>
 #include <vector>
 
-#include "aclm/firmware/bench_report.h"
+#include "aclm/firmware/core/bench_report.h"
 #include "aclm/firmware/config/can_config.h"
-#include "aclm/firmware/command_registry.h"
+#include "aclm/firmware/cli/command_registry.h"
 #include "aclm/hal/can/can_backend.h"
 #include "aclm/sim_hal/motor_emulator.h"
 

@@ -13,9 +13,9 @@
 #include <string>
 #include <vector>
 
-#include "aclm/firmware/bench_report.h"
-#include "aclm/firmware/command_registry.h"
-#include "aclm/firmware/plan_run.h"
+#include "aclm/firmware/core/bench_report.h"
+#include "aclm/firmware/cli/command_registry.h"
+#include "aclm/firmware/plan/plan_run.h"
 
 namespace {
 

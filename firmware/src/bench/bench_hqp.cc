@@ -16,8 +16,8 @@
 
 #include "aclm/base/periodic_timer.h"
 #include "aclm/control/hqp.h"
-#include "aclm/firmware/bench_report.h"
-#include "aclm/firmware/command_registry.h"
+#include "aclm/firmware/core/bench_report.h"
+#include "aclm/firmware/cli/command_registry.h"
 
 namespace {
 

@@ -14,8 +14,8 @@
 #include <vector>
 
 #include "aclm/base/periodic_timer.h"
-#include "aclm/firmware/bench_report.h"
-#include "aclm/firmware/command_registry.h"
+#include "aclm/firmware/core/bench_report.h"
+#include "aclm/firmware/cli/command_registry.h"
 #include "aclm/planning/standard_problems.h"
 #if defined(ACLM_HAVE_ALLOC_COUNTER)
 #include "aclm/testing/alloc_guard.h"

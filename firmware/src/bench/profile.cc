@@ -15,9 +15,9 @@
 #include <vector>
 
 #include "aclm/base/thread_setup.h"
-#include "aclm/firmware/bench_report.h"
-#include "aclm/firmware/command_registry.h"
-#include "aclm/firmware/team_runtime.h"
+#include "aclm/firmware/core/bench_report.h"
+#include "aclm/firmware/cli/command_registry.h"
+#include "aclm/firmware/runtime/team_runtime.h"
 
 namespace {
 

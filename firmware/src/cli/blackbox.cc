@@ -4,9 +4,9 @@
 #include <memory>
 #include <string>
 
-#include "aclm/firmware/command_registry.h"
+#include "aclm/firmware/cli/command_registry.h"
 #include "aclm/firmware/runtime/black_box_file.h"
-#include "aclm/firmware/tool_script.h"
+#include "aclm/firmware/experiment/tool_script.h"
 
 namespace {
 

@@ -23,13 +23,13 @@
 #include <aclmlcm/lcmt_mode_request.hpp>
 #include <aclmlcm/lcmt_signed_command.hpp>
 
-#include "aclm/firmware/command_auth.h"
-#include "aclm/firmware/command_registry.h"
+#include "aclm/firmware/core/command_auth.h"
+#include "aclm/firmware/cli/command_registry.h"
 #include "aclm/firmware/config/config.h"
-#include "aclm/firmware/lcm_subscription.h"
-#include "aclm/firmware/safety.h"
-#include "aclm/firmware/signed_command.h"
-#include "aclm/firmware/telemetry.h"
+#include "aclm/firmware/core/lcm_subscription.h"
+#include "aclm/firmware/core/safety.h"
+#include "aclm/firmware/core/signed_command.h"
+#include "aclm/firmware/core/telemetry.h"
 
 namespace {
 

@@ -1,4 +1,4 @@
-#include "aclm/firmware/command_registry.h"
+#include "aclm/firmware/cli/command_registry.h"
 
 namespace aclm::firmware {
 

@@ -5,11 +5,11 @@
 #include <string>
 #include <vector>
 
-#include "aclm/firmware/command_registry.h"
+#include "aclm/firmware/cli/command_registry.h"
 #include "aclm/firmware/config/config.h"
-#include "aclm/firmware/doctor.h"
-#include "aclm/firmware/fault_counters.h"
-#include "aclm/firmware/rt_limits.h"
+#include "aclm/firmware/core/doctor.h"
+#include "aclm/firmware/core/fault_counters.h"
+#include "aclm/firmware/core/rt_limits.h"
 
 namespace {
 

@@ -18,13 +18,13 @@
 #include <string>
 #include <vector>
 
-#include "aclm/firmware/bench_report.h"
-#include "aclm/firmware/command_registry.h"
+#include "aclm/firmware/core/bench_report.h"
+#include "aclm/firmware/cli/command_registry.h"
 #include "aclm/firmware/config/config.h"
-#include "aclm/firmware/obstacle_experiment.h"
-#include "aclm/firmware/team_runtime.h"
-#include "aclm/firmware/terrain_experiment.h"
-#include "aclm/firmware/tool_script.h"
+#include "aclm/firmware/experiment/obstacle_experiment.h"
+#include "aclm/firmware/runtime/team_runtime.h"
+#include "aclm/firmware/experiment/terrain_experiment.h"
+#include "aclm/firmware/experiment/tool_script.h"
 
 namespace {
 

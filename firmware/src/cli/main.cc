@@ -6,8 +6,8 @@
 #include <set>
 #include <string>
 
-#include "aclm/firmware/bench_report.h"
-#include "aclm/firmware/command_registry.h"
+#include "aclm/firmware/core/bench_report.h"
+#include "aclm/firmware/cli/command_registry.h"
 
 int main(int argc, char** argv) {
   using aclm::firmware::RunFn;

@@ -1,13 +1,13 @@
 // aclm run: the whole team in one process on the simulated or the CAN HAL, with the
-// real RT threads (firmware/include/aclm/firmware/team_runtime.h, docs/firmware.md).
+// real RT threads (firmware/include/aclm/firmware/runtime/team_runtime.h, docs/firmware.md).
 // `aclm run` will point here once the team runtime replaces the single-loop runner.
 #include <cstdio>
 #include <exception>
 #include <memory>
 
-#include "aclm/firmware/command_registry.h"
+#include "aclm/firmware/cli/command_registry.h"
 #include "aclm/firmware/config/config.h"
-#include "aclm/firmware/team_runtime.h"
+#include "aclm/firmware/runtime/team_runtime.h"
 
 namespace {
 

@@ -1,4 +1,4 @@
-#include "aclm/firmware/command_auth.h"
+#include "aclm/firmware/core/command_auth.h"
 
 #include <fcntl.h>
 #include <sodium.h>

@@ -1,4 +1,4 @@
-#include "aclm/firmware/command_policy.h"
+#include "aclm/firmware/core/command_policy.h"
 
 #include <cstdio>
 

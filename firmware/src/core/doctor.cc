@@ -1,4 +1,4 @@
-#include "aclm/firmware/doctor.h"
+#include "aclm/firmware/core/doctor.h"
 
 #include <sys/mman.h>
 #include <sys/resource.h>
@@ -13,7 +13,7 @@
 
 #include "aclm/base/thread_setup.h"
 #include "aclm/firmware/config/config.h"
-#include "aclm/firmware/lcm_subscription.h"
+#include "aclm/firmware/core/lcm_subscription.h"
 
 #if __has_include("aclm/firmware/config/can_config.h")
 #include "aclm/firmware/config/can_config.h"

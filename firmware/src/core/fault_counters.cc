@@ -1,5 +1,5 @@
 // Fault counters of an RT loop (fault_counters.h, docs/reliability.md).
-#include "aclm/firmware/fault_counters.h"
+#include "aclm/firmware/core/fault_counters.h"
 
 #include <array>
 #include <cstdio>

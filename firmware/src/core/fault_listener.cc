@@ -5,8 +5,8 @@
 #include <algorithm>
 
 #include "aclm/base/periodic_timer.h"
-#include "aclm/firmware/fault_counters.h"
-#include "aclm/firmware/lcm_subscription.h"
+#include "aclm/firmware/core/fault_counters.h"
+#include "aclm/firmware/core/lcm_subscription.h"
 
 namespace aclm::firmware {
 

@@ -1,4 +1,4 @@
-#include "aclm/firmware/operator_requests.h"
+#include "aclm/firmware/core/operator_requests.h"
 
 namespace aclm::firmware {
 

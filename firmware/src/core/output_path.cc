@@ -1,4 +1,4 @@
-#include "aclm/firmware/output_path.h"
+#include "aclm/firmware/core/output_path.h"
 
 #include <fcntl.h>
 #include <sys/stat.h>

@@ -1,4 +1,4 @@
-#include "aclm/firmware/rt_limits.h"
+#include "aclm/firmware/core/rt_limits.h"
 
 #include <sys/resource.h>
 

@@ -1,4 +1,4 @@
-#include "aclm/firmware/signed_command.h"
+#include "aclm/firmware/core/signed_command.h"
 
 #include <cstring>
 

@@ -1,4 +1,4 @@
-#include "aclm/firmware/telemetry.h"
+#include "aclm/firmware/core/telemetry.h"
 
 #include <pthread.h>
 
@@ -23,8 +23,8 @@
 
 #include "aclm/base/periodic_timer.h"
 #include "aclm/base/thread_setup.h"
-#include "aclm/firmware/lcm_subscription.h"
-#include "aclm/firmware/signed_command.h"
+#include "aclm/firmware/core/lcm_subscription.h"
+#include "aclm/firmware/core/signed_command.h"
 
 namespace aclm::firmware {
 

@@ -7,7 +7,7 @@
 #include <limits>
 
 #include "aclm/base/periodic_timer.h"
-#include "aclm/firmware/ground_truth.h"
+#include "aclm/firmware/runtime/ground_truth.h"
 #include "aclm/firmware/runtime/pose.h"
 
 namespace aclm::firmware {

@@ -7,7 +7,7 @@
 #include <cstring>
 
 #include "aclm/firmware/runtime/pose.h"
-#include "aclm/firmware/tool_script.h"
+#include "aclm/firmware/experiment/tool_script.h"
 
 namespace aclm::firmware {
 

@@ -3,7 +3,7 @@
 // teardown. The set-up of every part is team_runtime_setup.cc, the summary
 // team_runtime_summary.cc (the class: team_runtime_impl.h). The loops' work lives in the
 // parts: robot_loop, mpc_loop, stepper, team_supervisor, run_log, can_team.
-#include "aclm/firmware/team_runtime.h"
+#include "aclm/firmware/runtime/team_runtime.h"
 
 #include "team_runtime_impl.h"
 

@@ -2,7 +2,7 @@
 // The team runtime's composition, private to firmware/src/runtime: the TeamRuntime class that
 // team_runtime.cc (threads, the run, teardown), team_runtime_setup.cc (the set-up of every
 // part) and team_runtime_summary.cc (the run's summary) define. The public entry point is
-// RunTeam (aclm/firmware/team_runtime.h).
+// RunTeam (aclm/firmware/runtime/team_runtime.h).
 #include <signal.h>
 #include <time.h>
 
@@ -34,12 +34,12 @@
 #include "aclm/control/wbc.h"
 #include "aclm/firmware/config/can_config.h"
 #include "aclm/firmware/config/config.h"
-#include "aclm/firmware/ground_truth.h"
-#include "aclm/firmware/command_policy.h"
-#include "aclm/firmware/mpc_plan_source.h"
-#include "aclm/firmware/operator_requests.h"
-#include "aclm/firmware/output_path.h"
-#include "aclm/firmware/plan_source.h"
+#include "aclm/firmware/runtime/ground_truth.h"
+#include "aclm/firmware/core/command_policy.h"
+#include "aclm/firmware/plan/mpc_plan_source.h"
+#include "aclm/firmware/core/operator_requests.h"
+#include "aclm/firmware/core/output_path.h"
+#include "aclm/firmware/plan/plan_source.h"
 #include "aclm/firmware/config/planner_setup.h"
 #include "aclm/firmware/runtime/black_box.h"
 #include "aclm/firmware/runtime/can_team.h"
@@ -53,7 +53,7 @@
 #include "aclm/firmware/runtime/stepper.h"
 #include "aclm/firmware/runtime/team_supervisor.h"
 #include "aclm/firmware/config/scene_setup.h"
-#include "aclm/firmware/telemetry.h"
+#include "aclm/firmware/core/telemetry.h"
 #include "aclm/hal/can/can_backend.h"
 #include "aclm/hal/can/can_clock.h"
 #include "aclm/sim_hal/render.h"

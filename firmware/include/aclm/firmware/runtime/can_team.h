@@ -14,7 +14,7 @@
 #include <string>
 #include <vector>
 
-#include "aclm/firmware/team_runtime.h"
+#include "aclm/firmware/runtime/team_runtime.h"
 #include "aclm/hal/can/can_backend.h"
 #include "aclm/hal/can/can_clock.h"
 

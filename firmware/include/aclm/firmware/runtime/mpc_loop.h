@@ -14,7 +14,7 @@
 // points: no allocation, no lock (the lockstep waits are futexes with a deadline).
 
 #include "aclm/firmware/runtime/black_box.h"
-#include "aclm/firmware/fault_counters.h"
+#include "aclm/firmware/core/fault_counters.h"
 #include <atomic>
 #include <limits>
 #include <cstdint>
@@ -24,11 +24,11 @@
 #include "aclm/base/triple_buffer.h"
 #include "aclm/base/wake_event.h"
 #include "aclm/control/plan.h"
-#include "aclm/firmware/latency_histogram.h"
-#include "aclm/firmware/plan_source.h"
+#include "aclm/firmware/runtime/latency_histogram.h"
+#include "aclm/firmware/plan/plan_source.h"
 #include "aclm/firmware/runtime/payload_id_loop.h"
 #include "aclm/firmware/runtime/robot_loop.h"
-#include "aclm/firmware/telemetry.h"
+#include "aclm/firmware/core/telemetry.h"
 
 namespace aclm::firmware {
 

@@ -19,8 +19,8 @@
 #include <vector>
 
 #include "aclm/base/spsc_ring.h"
-#include "aclm/firmware/run_series.h"
-#include "aclm/firmware/safety.h"
+#include "aclm/firmware/runtime/run_series.h"
+#include "aclm/firmware/core/safety.h"
 #include "aclm/hal/types.h"
 
 namespace aclm::firmware {

@@ -19,7 +19,7 @@
 #include "aclm/base/thread_setup.h"
 #include "aclm/base/triple_buffer.h"
 #include "aclm/base/wake_event.h"
-#include "aclm/firmware/latency_histogram.h"
+#include "aclm/firmware/runtime/latency_histogram.h"
 #include "aclm/firmware/runtime/can_team.h"
 #include "aclm/firmware/runtime/mpc_loop.h"
 #include "aclm/firmware/runtime/run_log.h"

@@ -21,11 +21,11 @@
 
 #include "aclm/base/spsc_ring.h"
 #include "aclm/base/triple_buffer.h"
-#include "aclm/firmware/operator_requests.h"
+#include "aclm/firmware/core/operator_requests.h"
 #include "aclm/firmware/runtime/black_box.h"
 #include "aclm/firmware/runtime/run_log.h"
-#include "aclm/firmware/safety.h"
-#include "aclm/firmware/telemetry.h"
+#include "aclm/firmware/core/safety.h"
+#include "aclm/firmware/core/telemetry.h"
 
 namespace aclm::firmware {
 

@@ -1,5 +1,5 @@
 // The robustness experiment's statistics, JSON and table (robustness_experiment.h).
-#include "aclm/firmware/robustness_experiment.h"
+#include "aclm/firmware/experiment/robustness_experiment.h"
 
 #include <algorithm>
 #include <cmath>

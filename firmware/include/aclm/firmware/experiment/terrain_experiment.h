@@ -10,10 +10,10 @@
 #include <string>
 #include <vector>
 
-#include "aclm/firmware/bench_report.h"
+#include "aclm/firmware/core/bench_report.h"
 #include "aclm/firmware/config/config.h"
-#include "aclm/firmware/run_series.h"
-#include "aclm/firmware/team_runtime.h"
+#include "aclm/firmware/runtime/run_series.h"
+#include "aclm/firmware/runtime/team_runtime.h"
 
 namespace aclm::firmware {
 

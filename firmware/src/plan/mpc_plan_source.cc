@@ -1,4 +1,4 @@
-#include "aclm/firmware/mpc_plan_source.h"
+#include "aclm/firmware/plan/mpc_plan_source.h"
 
 #include <Eigen/Geometry>
 #include <Eigen/SVD>

@@ -6,7 +6,7 @@
 
 #include <cstdint>
 
-#include "aclm/firmware/safety.h"
+#include "aclm/firmware/core/safety.h"
 
 namespace aclm::firmware {
 

@@ -9,9 +9,9 @@
 #include <string>
 #include <vector>
 
-#include "aclm/firmware/bench_report.h"
-#include "aclm/firmware/obstacle_report.h"
-#include "aclm/firmware/terrain_experiment.h"
+#include "aclm/firmware/core/bench_report.h"
+#include "aclm/firmware/runtime/obstacle_report.h"
+#include "aclm/firmware/experiment/terrain_experiment.h"
 
 namespace aclm::firmware {
 

@@ -8,7 +8,7 @@
 #include <cstdint>
 #include <vector>
 
-#include "aclm/firmware/doctor.h"
+#include "aclm/firmware/core/doctor.h"
 
 namespace aclm::firmware {
 

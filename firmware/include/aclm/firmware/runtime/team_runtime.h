@@ -28,10 +28,10 @@
 #include <string>
 #include <vector>
 
-#include "aclm/firmware/latency_histogram.h"
-#include "aclm/firmware/obstacle_report.h"
-#include "aclm/firmware/run_series.h"
-#include "aclm/firmware/safety.h"
+#include "aclm/firmware/runtime/latency_histogram.h"
+#include "aclm/firmware/runtime/obstacle_report.h"
+#include "aclm/firmware/runtime/run_series.h"
+#include "aclm/firmware/core/safety.h"
 #include "aclm/hal/types.h"
 
 namespace aclm::firmware {

@@ -16,10 +16,10 @@
 
 #include "aclm/base/spsc_ring.h"
 #include "aclm/base/triple_buffer.h"
-#include "aclm/firmware/command_auth.h"
-#include "aclm/firmware/command_validation.h"
+#include "aclm/firmware/core/command_auth.h"
+#include "aclm/firmware/core/command_validation.h"
 #include "aclm/firmware/config/telemetry_config.h"
-#include "aclm/firmware/safety.h"
+#include "aclm/firmware/core/safety.h"
 #include "aclm/hal/types.h"
 
 namespace lcm {

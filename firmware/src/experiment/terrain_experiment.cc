@@ -1,5 +1,5 @@
 // One terrain-experiment run's result, table, JSON row and series CSV (terrain_experiment.h).
-#include "aclm/firmware/terrain_experiment.h"
+#include "aclm/firmware/experiment/terrain_experiment.h"
 
 #include <fcntl.h>
 #include <spawn.h>

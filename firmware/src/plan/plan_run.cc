@@ -1,4 +1,4 @@
-#include "aclm/firmware/plan_run.h"
+#include "aclm/firmware/plan/plan_run.h"
 
 #include <algorithm>
 #include <cmath>

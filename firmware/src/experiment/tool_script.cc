@@ -1,5 +1,5 @@
 // Python tools shipped with the binary: next to it or in the share tree (tool_script.h).
-#include "aclm/firmware/tool_script.h"
+#include "aclm/firmware/experiment/tool_script.h"
 
 #include <spawn.h>
 #include <sys/wait.h>

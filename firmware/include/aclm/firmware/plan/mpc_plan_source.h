@@ -10,7 +10,7 @@
 #include <memory>
 
 #include "aclm/control/reference.h"
-#include "aclm/firmware/plan_source.h"
+#include "aclm/firmware/plan/plan_source.h"
 #include "aclm/firmware/config/planner_setup.h"
 
 namespace aclm::firmware {

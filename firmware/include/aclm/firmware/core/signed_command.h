@@ -3,8 +3,8 @@
 // carries an unchanged lcmt_goal_command or lcmt_mode_request with a MAC (command_auth.h).
 // Used by the controller's command thread and by `aclm command`. No allocation.
 
-#include "aclm/firmware/command_auth.h"
-#include "aclm/firmware/command_validation.h"
+#include "aclm/firmware/core/command_auth.h"
+#include "aclm/firmware/core/command_validation.h"
 
 namespace aclmlcm {
 class lcmt_signed_command;

@@ -1,5 +1,5 @@
 // aclm experiment obstacles: one run's evaluation, table and JSON (obstacle_experiment.h).
-#include "aclm/firmware/obstacle_experiment.h"
+#include "aclm/firmware/experiment/obstacle_experiment.h"
 
 #include <algorithm>
 #include <cmath>

@@ -14,7 +14,7 @@
 #include <map>
 #include <string>
 
-#include "aclm/firmware/telemetry.h"
+#include "aclm/firmware/core/telemetry.h"
 #include "aclm/hal/can/can_backend.h"
 
 namespace aclm::firmware {

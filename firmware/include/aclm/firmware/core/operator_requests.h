@@ -13,7 +13,7 @@
 //     periods after the request, and the state machine's reset needs the cause cleared.
 // Decide() is an RT entry point: no allocation, no locks.
 
-#include "aclm/firmware/safety.h"
+#include "aclm/firmware/core/safety.h"
 
 namespace aclm::firmware {
 

@@ -12,7 +12,7 @@
 #include <string>
 #include <vector>
 
-#include "aclm/firmware/bench_report.h"
+#include "aclm/firmware/core/bench_report.h"
 
 namespace aclm::firmware {
 

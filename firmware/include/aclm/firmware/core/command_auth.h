@@ -14,7 +14,7 @@
 #include <cstdint>
 #include <string>
 
-#include "aclm/firmware/command_validation.h"
+#include "aclm/firmware/core/command_validation.h"
 
 namespace aclm::firmware {
 

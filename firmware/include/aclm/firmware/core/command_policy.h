@@ -5,7 +5,7 @@
 // [commands] key_file. Set-up code.
 
 #include "aclm/firmware/config/config.h"
-#include "aclm/firmware/telemetry.h"
+#include "aclm/firmware/core/telemetry.h"
 
 namespace aclm::firmware {
 

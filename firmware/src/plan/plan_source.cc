@@ -1,4 +1,4 @@
-#include "aclm/firmware/plan_source.h"
+#include "aclm/firmware/plan/plan_source.h"
 
 #include <algorithm>
 #include <cmath>
