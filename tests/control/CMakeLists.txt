@@ -14,7 +14,8 @@ aclm_gtest(NAME control_hqp_tests
   LIBS aclm_control nlohmann_json::nlohmann_json)
 target_compile_definitions(control_hqp_tests PRIVATE
   ACLM_CVXOPT_PYTHON="${aclm_cvxopt_python}"
-  ACLM_HQP_REFERENCE_SCRIPT="${CMAKE_CURRENT_SOURCE_DIR}/hqp_reference.py")
+  ACLM_HQP_REFERENCE_SCRIPT="${CMAKE_CURRENT_SOURCE_DIR}/hqp_reference.py"
+  ACLM_HQP_WBC_SEQUENCE="${CMAKE_CURRENT_SOURCE_DIR}/hqp_wbc_sequence.json")
 
 aclm_gtest(NAME control_model_tests
   SOURCES robot_model_test.cc
@@ -29,6 +30,12 @@ add_test(NAME control_bench_hqp_replay
   COMMAND $<TARGET_FILE:aclm> bench hqp --problem ${CMAKE_CURRENT_SOURCE_DIR}/hqp_example.json
           --json ${CMAKE_CURRENT_BINARY_DIR}/hqp_example_out.json)
 set_tests_properties(control_bench_hqp_replay PROPERTIES LABELS unit TIMEOUT 60)
+# ... and the recorded WBC sequence through `--sequence` (the tolerance check on x is
+# Hqp.ReplayedWbcProblemsGiveTheRecordedSolutions; this covers the CLI path).
+add_test(NAME control_bench_hqp_sequence_replay
+  COMMAND $<TARGET_FILE:aclm> bench hqp --sequence ${CMAKE_CURRENT_SOURCE_DIR}/hqp_wbc_sequence.json
+          --json ${CMAKE_CURRENT_BINARY_DIR}/hqp_wbc_sequence_out.json)
+set_tests_properties(control_bench_hqp_sequence_replay PROPERTIES LABELS unit TIMEOUT 60)
 
 if(ACLM_RELEASE_BUILD AND NOT ACLM_CROSS_SUBSET)
   add_test(NAME control_bench_wbc_smoke

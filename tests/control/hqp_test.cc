@@ -5,6 +5,7 @@
 
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cmath>
 #include <cstdio>
 #include <cstdlib>
@@ -330,6 +331,39 @@ TEST(Hqp, WarmStartAgreesWithColdAndDoesNotAllocate) {
       EXPECT_NEAR(warm.sol->ineq_slack(i), cold.sol->ineq_slack(i), 1e-7);
     if (cs.at("x_unique").get<bool>()) {
       for (int i = 0; i < warm.pb->n; ++i) EXPECT_NEAR(warm.sol->x(i), cold.sol->x(i), 1e-7);
+    }
+  }
+}
+
+// Logged WBC problems (aclm bench wbc --dump-problems: one robot trotting, 37 and 43
+// variables), replayed in order through one workspace as the WBC solves them (warm-started,
+// cold after a stance switch), give the x that the solver of 777bfc2 wrote into the file.
+// The problems' x is unique (the last level is full rank), so any change of the solver's path
+// (factorisation reuse, warm-started active sets) may only move x by round-off.
+TEST(Hqp, ReplayedWbcProblemsGiveTheRecordedSolutions) {
+  std::ifstream in(ACLM_HQP_WBC_SEQUENCE);
+  ASSERT_TRUE(in.good()) << ACLM_HQP_WBC_SEQUENCE;
+  const nlohmann::json seq = nlohmann::json::parse(in).at("sequence");
+  ASSERT_EQ(seq.size(), 8u);
+  Fixture f;
+  for (std::size_t i = 0; i < seq.size(); ++i) {
+    testing::ProblemFromJson(seq[i].at("problem"), f.pb.get());
+    if (seq[i].at("cold").get<bool>()) f.ws->ClearWarmStart();
+    f.sol->x.setConstant(std::nan(""));
+    HqpStatus st;
+    {
+      aclm::testing::AllocGuard guard;
+      st = SolveHqp(*f.pb, f.settings, f.ws.get(), f.sol.get());
+      EXPECT_EQ(guard.allocations(), 0);
+    }
+    ASSERT_EQ(st, HqpStatus::kOk) << "problem " << i;
+    const auto& x_ref = seq[i].at("x");
+    ASSERT_EQ(x_ref.size(), static_cast<std::size_t>(f.pb->n));
+    double scale = 1.0;
+    for (const auto& v : x_ref) scale = std::max(scale, std::abs(v.get<double>()));
+    for (int c = 0; c < f.pb->n; ++c) {
+      EXPECT_NEAR(f.sol->x(c), x_ref[static_cast<std::size_t>(c)].get<double>(), 1e-9 * scale)
+          << "problem " << i << " x " << c;
     }
   }
 }

@@ -1,4 +1,5 @@
-// aclm bench wbc [--json FILE] [--cycles N] [--warmup N]
+// aclm bench wbc [--json FILE] [--cycles N] [--warmup N] [--dump-problems FILE --dump-from C
+//                 --dump-count K]
 // Times one WBC cycle of a robot trotting in place in the MuJoCo scene "one-robot-flat",
 // closed loop (the simulator steps between cycles, untimed). Rows (DESIGN.md format, µs,
 // thread CPU time per stage): wbc_model (MuJoCo kinematics/dynamics/J̇v), wbc_build (task
@@ -6,9 +7,15 @@
 // wbc_total (the four; its wall time in the numbers wall_median/p90/p99/max). `allocations`:
 // the largest count of heap operations in one timed cycle, counted by the test suite's
 // allocation guard hooks linked into the binary (tests/support; absent without them).
+// --dump-problems writes the HQP problems of cycles C .. C+K−1 (warm-up included in the
+// count) as an HQP sequence (docs/wbc.md "Replay format"), after the timed part of each cycle,
+// for `aclm bench hqp --sequence` and the replay test.
 #include <algorithm>
+#include <cmath>
 #include <cstdio>
+#include <fstream>
 #include <memory>
+#include <nlohmann/json.hpp>
 #include <string>
 #include <vector>
 
@@ -32,7 +39,39 @@ struct Options {
   std::string json;
   int cycles = 3000;
   int warmup = 1000;
+  std::string dump;
+  int dump_from = 1000;
+  int dump_count = 100;
 };
+
+// One HQP problem in the replay format (docs/wbc.md): infinite bounds as null.
+nlohmann::ordered_json ProblemJson(const control::HqpProblem& pb) {
+  auto bound = [](double v) { return std::isfinite(v) ? nlohmann::ordered_json(v) : nlohmann::ordered_json(); };
+  nlohmann::ordered_json j;
+  j["n"] = pb.n;
+  nlohmann::ordered_json levels = nlohmann::ordered_json::array();
+  for (int k = 0; k < pb.levels; ++k) {
+    nlohmann::ordered_json A = nlohmann::ordered_json::array(), b = nlohmann::ordered_json::array();
+    nlohmann::ordered_json C = nlohmann::ordered_json::array(), l = nlohmann::ordered_json::array(),
+                           u = nlohmann::ordered_json::array();
+    for (int i = pb.eq_begin[static_cast<std::size_t>(k)]; i < pb.eq_begin[static_cast<std::size_t>(k + 1)]; ++i) {
+      std::vector<double> row(static_cast<std::size_t>(pb.n));
+      for (int c = 0; c < pb.n; ++c) row[static_cast<std::size_t>(c)] = pb.A(i, c);
+      A.push_back(row);
+      b.push_back(pb.b(i));
+    }
+    for (int i = pb.ineq_begin[static_cast<std::size_t>(k)]; i < pb.ineq_begin[static_cast<std::size_t>(k + 1)]; ++i) {
+      std::vector<double> row(static_cast<std::size_t>(pb.n));
+      for (int c = 0; c < pb.n; ++c) row[static_cast<std::size_t>(c)] = pb.C(i, c);
+      C.push_back(row);
+      l.push_back(bound(pb.l(i)));
+      u.push_back(bound(pb.u(i)));
+    }
+    levels.push_back({{"A", A}, {"b", b}, {"C", C}, {"l", l}, {"u", u}});
+  }
+  j["levels"] = std::move(levels);
+  return j;
+}
 
 using aclm::firmware::BaseFromTruth;
 
@@ -101,6 +140,7 @@ int RunBenchWbc(const Options& o) {
   std::vector<double> wall_total;
   wall_total.reserve(static_cast<std::size_t>(o.cycles));
   std::int64_t allocs = 0;
+  nlohmann::ordered_json dumped = nlohmann::ordered_json::array();
 #if defined(ACLM_HAVE_ALLOC_COUNTER)
   aclm::testing::CountThisThread(true);
 #endif
@@ -134,6 +174,12 @@ int RunBenchWbc(const Options& o) {
     int mask = 0;
     for (int ft = 0; ft < hal::kFeet; ++ft) mask |= ref.stance[static_cast<std::size_t>(ft)] ? (1 << ft) : 0;
     if (mask != previous_stance) ++stance_changes;
+    if (!o.dump.empty() && c >= o.dump_from && c < o.dump_from + o.dump_count && built) {
+      // The WBC drops its warm start when the stance set changes; the first dumped problem
+      // starts cold as well (its history is not in the file).
+      dumped.push_back({{"cold", mask != previous_stance || dumped.empty()},
+                        {"problem", ProblemJson(wbc->problem())}});
+    }
     previous_stance = mask;
     if (c >= o.warmup) {
       t_model.push_back(static_cast<double>(b - a) * 1e-3);
@@ -192,6 +238,15 @@ int RunBenchWbc(const Options& o) {
   std::printf("failed cycles (fallback): %lld of %d; stance switches: %lld\n",
               static_cast<long long>(failures), o.cycles, static_cast<long long>(stance_changes));
   if (!o.json.empty()) report.WriteJson(o.json);
+  if (!o.dump.empty()) {
+    std::ofstream out(o.dump);
+    if (!out) {
+      std::fprintf(stderr, "aclm bench wbc: cannot write --dump-problems '%s'\n", o.dump.c_str());
+      return 1;
+    }
+    out << nlohmann::ordered_json{{"sequence", dumped}}.dump() << "\n";
+    std::printf("aclm bench wbc: %zu HQP problems written to %s\n", dumped.size(), o.dump.c_str());
+  }
   return 0;
 }
 
@@ -200,6 +255,9 @@ aclm::firmware::RunFn SetupBenchWbc(CLI::App& cmd) {
   cmd.add_option("--json", o->json, "write results (DESIGN.md format)");
   cmd.add_option("--cycles", o->cycles, "timed WBC cycles")->capture_default_str();
   cmd.add_option("--warmup", o->warmup, "untimed cycles first (stand-up, first steps)")->capture_default_str();
+  cmd.add_option("--dump-problems", o->dump, "write the HQP problems of some cycles as a sequence (docs/wbc.md)");
+  cmd.add_option("--dump-from", o->dump_from, "first dumped cycle (warm-up included)")->capture_default_str();
+  cmd.add_option("--dump-count", o->dump_count, "number of dumped cycles")->capture_default_str();
   return [o] { return RunBenchWbc(*o); };
 }
 
