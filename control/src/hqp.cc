@@ -16,6 +16,8 @@ constexpr double kInf = std::numeric_limits<double>::infinity();
 using Square = HqpWorkspace::Square;
 using Vec = HqpWorkspace::Vec;
 using RefMat = Eigen::Ref<Eigen::MatrixXd>;
+// SolveEqualityLevel's cap on the level's rows (its conditioning estimate is O(m³)).
+constexpr int kDirectMaxRows = 16;
 
 // Sequential Householder QR of the rows of `rows` (count × nz, given by row) taken as columns:
 // rowsᵀ(kept) = Q1 R. Rows whose part orthogonal to the rows kept so far is below
@@ -64,7 +66,14 @@ int RowQr(const Rows& rows, int count, int nz, double tol, Square* Q, Square* R,
   return rank;
 }
 
-bool AllFinite(const Eigen::Ref<const Eigen::MatrixXd>& m) noexcept { return m.allFinite(); }
+// x · 0 is 0 for a finite x and NaN for ±inf and NaN, so the sum is exactly 0 iff every entry
+// is finite. Unlike Eigen's allFinite() (a comparison per entry with an early exit) this
+// vectorises; it was 8 % of a WBC solve.
+bool AllFinite(const Eigen::Ref<const Eigen::MatrixXd>& m) noexcept {
+  double acc = 0.0;
+  for (Eigen::Index c = 0; c < m.cols(); ++c) acc += (m.col(c).array() * 0.0).sum();
+  return acc == 0.0;
+}
 
 // Z (n × nz) ← Z H_0 H_1 … H_{rank−1}, then its last nz − rank columns moved to the front:
 // the new null-space basis Z Q2 without forming Q (4·n·nz·rank flops).
@@ -270,6 +279,62 @@ double LineSearch(double alpha_max, double a_task, double b_task, int ms,
   return alpha_max;
 }
 
+// A level with equality rows only and no hard rows above it (the WBC's level 0, the
+// floating-base equations of motion): its optimum is the minimum-norm least-squares v, which
+// the active-set path reaches as the limit of its proximal passes. Here it comes straight from
+// the rank-revealing QR that freezes the level anyway (A_k Z)ᵀ = Q1 R: with every row kept,
+// A_k Z v = r is consistent and v = Q1 R^{-T} r. Only taken where it agrees with the passes to
+// round-off: every row kept, and the bias factor ρ = ε / (σ_min² + ε) of the Tikhonov term
+// after refinements + 1 passes below 1e-14 (σ_min bounded below by 1 / ‖R^{-1}‖_F). Otherwise
+// returns false with nothing changed but scratch. On success V, β of the QR are in ws->Znew,
+// ws->tmp2 for ShrinkNullSpace and ws->eqp_rank holds the rank.
+bool SolveEqualityLevel(const HqpProblem& pb, int k, bool z_identity, int nz,
+                        const HqpSettings& settings, HqpWorkspace* ws) noexcept {
+  const int n = pb.n;
+  const int e0 = pb.eq_begin[static_cast<std::size_t>(k)];
+  const int me = pb.EqRows(k);
+  if (me > nz || me > kDirectMaxRows) return false;
+  if (z_identity) {
+    ws->At.topLeftCorner(me, nz) = pb.A.block(e0, 0, me, nz);
+  } else {
+    ws->At.topLeftCorner(me, nz).noalias() = pb.A.block(e0, 0, me, n) * ws->Z.topLeftCorner(n, nz);
+  }
+  const int rank = RowQr(ws->At, me, nz, settings.rank_tolerance, &ws->Q, &ws->R, &ws->Znew,
+                         &ws->tmp2, &ws->tmp, ws->kept.data(), /*form_q=*/false);
+  if (rank < me) return false;
+  double scale = 1.0;
+  for (int i = 0; i < nz; ++i) scale = std::max(scale, ws->At.col(i).head(me).squaredNorm());
+  const double eps = settings.regularization * scale;
+  if (eps > 0.0) {
+    // ‖R^{-1}‖_F² column by column of R^{-T} (lower triangular solves of unit vectors).
+    double inv_f2 = 0.0;
+    for (int j = 0; j < me; ++j) {
+      ws->y.head(me).setZero();
+      ws->y(j) = 1.0;
+      ws->R.topLeftCorner(me, me).transpose().triangularView<Eigen::Lower>().solveInPlace(
+          ws->y.head(me));
+      inv_f2 += ws->y.head(me).squaredNorm();
+    }
+    if (!(inv_f2 > 0.0) || !std::isfinite(inv_f2)) return false;
+    const double sigma2 = 1.0 / inv_f2;
+    const double rho = eps / (sigma2 + eps);
+    if (std::pow(rho, settings.refinements + 1) > 1e-14) return false;
+  }
+  // r = b − A x; w = R^{-T} r; v = H_0 … H_{rank−1} [w; 0].
+  ws->r.head(me) = pb.b.segment(e0, me);
+  ws->r.head(me).noalias() -= pb.A.block(e0, 0, me, n) * ws->x.head(n);
+  ws->v.head(nz).setZero();
+  ws->v.head(me) = ws->r.head(me);
+  ws->R.topLeftCorner(me, me).transpose().triangularView<Eigen::Lower>().solveInPlace(ws->v.head(me));
+  for (int j = rank - 1; j >= 0; --j) {
+    const int len = nz - j;
+    const double d = ws->Znew.col(j).segment(j, len).dot(ws->v.segment(j, len));
+    ws->v.segment(j, len).noalias() -= (ws->tmp2(j) * d) * ws->Znew.col(j).segment(j, len);
+  }
+  ws->eqp_rank = rank;
+  return true;
+}
+
 }  // namespace
 
 HqpStatus SolveHqp(const HqpProblem& pb, const HqpSettings& settings, HqpWorkspace* ws,
@@ -312,6 +377,7 @@ HqpStatus SolveHqp(const HqpProblem& pb, const HqpSettings& settings, HqpWorkspa
   ws->x.head(n).setZero();
   ws->Z.topLeftCorner(n, n).setIdentity();
   int nz = n;
+  bool z_identity = true;  // Z = I (no level has frozen anything yet)
   HqpStatus status = HqpStatus::kOk;
 
   for (int k = 0; k < pb.levels; ++k) {
@@ -324,7 +390,18 @@ HqpStatus SolveHqp(const HqpProblem& pb, const HqpSettings& settings, HqpWorkspa
     info.free_dims = nz;
     ws->w_count = 0;
 
-    if (nz > 0 && (me > 0 || ms > 0) && status == HqpStatus::kOk) {
+    bool frozen = false;  // A_k Z factorised already (SolveEqualityLevel)
+    bool solved_iteratively = false;  // the active-set path ran (ws->regime is this level's)
+    if (nz > 0 && me > 0 && ms == 0 && mh == 0 && status == HqpStatus::kOk &&
+        sol->iterations < settings.max_iterations &&
+        SolveEqualityLevel(pb, k, z_identity, nz, settings, ws)) {
+      // Counted as one iteration: the cap and the diagnostics see the level was solved.
+      ++sol->iterations;
+      ++info.iterations;
+      ws->x.head(n).noalias() += ws->Z.topLeftCorner(n, nz) * ws->v.head(nz);
+      frozen = true;
+    } else if (nz > 0 && (me > 0 || ms > 0) && status == HqpStatus::kOk) {
+      solved_iteratively = true;
       // Level data in null-space coordinates.
       ws->At.topLeftCorner(me, nz).noalias() = pb.A.block(e0, 0, me, n) * ws->Z.topLeftCorner(n, nz);
       ws->r.head(me) = pb.b.segment(e0, me);
@@ -352,10 +429,13 @@ HqpStatus SolveHqp(const HqpProblem& pb, const HqpSettings& settings, HqpWorkspa
       ws->c_task.head(nz).noalias() = -(ws->At.topLeftCorner(me, nz).transpose() * ws->r.head(me));
       const double tol_feas = settings.feasibility_tolerance;
 
-      // Start point: towards the previous solution as far as the hard rows allow.
+      // Start point: towards the previous solve's x after this level, as far as the hard
+      // rows allow. (Not its final x: the lower levels move x along this level's flat
+      // directions, away from the point this level's ε term picks, the one nearest to
+      // x_{k−1}; starting there cost long steps back across the soft rows' kinks.)
       ws->v.head(nz).setZero();
       if (warm) {
-        ws->tmp.head(n) = ws->x_prev.head(n) - ws->x.head(n);
+        ws->tmp.head(n) = ws->x_level_prev.col(k).head(n) - ws->x.head(n);
         ws->p.head(nz).noalias() = ws->Z.topLeftCorner(n, nz).transpose() * ws->tmp.head(n);
         double alpha = 1.0;
         if (mh > 0) {
@@ -404,6 +484,7 @@ HqpStatus SolveHqp(const HqpProblem& pb, const HqpSettings& settings, HqpWorkspa
       // decreases it (exact line search) and the method terminates.
       ws->vc.head(nz).setZero();
       bool refactor = true;
+      bool guess_regime = warm && ms > 0 && ws->prev_ms[static_cast<std::size_t>(k)] == ms;
       for (int pass = 0; pass <= settings.refinements && status == HqpStatus::kOk; ++pass) {
         if (pass > 0) ws->vc.head(nz) = ws->v.head(nz);
         int stalls = 0;
@@ -420,6 +501,12 @@ HqpStatus SolveHqp(const HqpProblem& pb, const HqpSettings& settings, HqpWorkspa
           // the model then carries the row, and its gradient equals the true one).
           bool regime_changed = false;
           int nr = 0;
+          // The warm start's regime guess (first iteration only): rows that ended the
+          // previous solve in the model join it now, instead of one per iteration as the
+          // steps reach them.
+          const bool guessing = guess_regime;
+          guess_regime = false;
+          bool guessed = false;
           for (int i = 0; i < ms; ++i) {
             const double tol_i = 1e-12 * (1.0 + std::abs(ws->s_val(i)));
             std::int8_t side = 0;
@@ -427,6 +514,11 @@ HqpStatus SolveHqp(const HqpProblem& pb, const HqpSettings& settings, HqpWorkspa
               side = 1;
             } else if (ws->s_val(i) <= ws->s_lo(i) + tol_i) {
               side = -1;
+            } else if (guessing) {
+              const std::int8_t g = ws->prev_regime[static_cast<std::size_t>(k)][static_cast<std::size_t>(i)];
+              if (g > 0 && std::isfinite(ws->s_hi(i))) side = 1;
+              if (g < 0 && std::isfinite(ws->s_lo(i))) side = -1;
+              if (side != 0) guessed = true;
             }
             if (ws->regime[static_cast<std::size_t>(i)] != side) regime_changed = true;
             ws->regime[static_cast<std::size_t>(i)] = side;
@@ -478,6 +570,12 @@ HqpStatus SolveHqp(const HqpProblem& pb, const HqpSettings& settings, HqpWorkspa
           const double pnorm = ws->p.head(nz).lpNorm<Eigen::Infinity>();
           const double vscale = 1.0 + ws->vhat.head(nz).lpNorm<Eigen::Infinity>();
           bool stationary = !(pnorm > 1e-13 * vscale);
+          if (guessed && stationary) {
+            // v is optimal for the guessed model, whose extra rows are not active at v: the
+            // true regime decides (next iteration).
+            refactor = true;
+            continue;
+          }
           double a_task = 0.0, b_task = 0.0;
           if (!stationary) {
             ws->tmp.head(nz).noalias() = ws->H_task.topLeftCorner(nz, nz) * ws->p.head(nz);
@@ -486,6 +584,11 @@ HqpStatus SolveHqp(const HqpProblem& pb, const HqpSettings& settings, HqpWorkspa
                      (ws->c_task.head(nz) - eps * ws->vc.head(nz)).dot(ws->p.head(nz));
             ws->s_dir.head(ms).noalias() = ws->S.topLeftCorner(ms, nz) * ws->p.head(nz);
             const double d0 = LineDerivative(0.0, a_task, b_task, ms, *ws);
+            if (!(d0 < 0.0) && guessed) {
+              // The guessed model's step does not descend: drop the guess.
+              refactor = true;
+              continue;
+            }
             if (!(d0 < 0.0)) {
               // Not a descent direction: working-set entries not yet active at v (warm
               // start) pull the wrong way; drop them. Otherwise p is round-off.
@@ -588,7 +691,15 @@ HqpStatus SolveHqp(const HqpProblem& pb, const HqpSettings& settings, HqpWorkspa
       // x ← x + Z v.
       ws->x.head(n).noalias() += ws->Z.topLeftCorner(n, nz) * ws->v.head(nz);
     }
+    ws->x_level_prev.col(k).head(n) = ws->x.head(n);
     info.active_hard = ws->w_count;
+    // The soft rows' final regime, the next solve's guess (only where this level was solved).
+    ws->prev_ms[static_cast<std::size_t>(k)] = -1;
+    if (solved_iteratively && status == HqpStatus::kOk) {
+      ws->prev_ms[static_cast<std::size_t>(k)] = ms;
+      std::copy(ws->regime.begin(), ws->regime.begin() + ms,
+                ws->prev_regime[static_cast<std::size_t>(k)].begin());
+    }
     ws->prev_w_count[static_cast<std::size_t>(k)] = std::min(ws->w_count, kHqpMaxVars);
     for (int i = 0; i < ws->prev_w_count[static_cast<std::size_t>(k)]; ++i) {
       ws->prev_w_row[static_cast<std::size_t>(k)][static_cast<std::size_t>(i)] =
@@ -620,14 +731,18 @@ HqpStatus SolveHqp(const HqpProblem& pb, const HqpSettings& settings, HqpWorkspa
 
     // Freeze A_k x: the remaining freedom is the null space of A_k Z.
     if (nz > 0 && me > 0) {
-      if (status != HqpStatus::kOk) {
-        // Not solved: At is stale only if the level was skipped; recompute it.
-        ws->At.topLeftCorner(me, nz).noalias() = pb.A.block(e0, 0, me, n) * ws->Z.topLeftCorner(n, nz);
+      int rank = ws->eqp_rank;
+      if (!frozen) {
+        if (status != HqpStatus::kOk) {
+          // Not solved: At is stale only if the level was skipped; recompute it.
+          ws->At.topLeftCorner(me, nz).noalias() = pb.A.block(e0, 0, me, n) * ws->Z.topLeftCorner(n, nz);
+        }
+        rank = RowQr(ws->At, me, nz, settings.rank_tolerance, &ws->Q, &ws->R, &ws->Znew,
+                     &ws->tmp2, &ws->tmp, ws->kept.data(), /*form_q=*/false);
       }
-      const int rank = RowQr(ws->At, me, nz, settings.rank_tolerance, &ws->Q, &ws->R, &ws->Znew,
-                             &ws->tmp2, &ws->tmp, ws->kept.data(), /*form_q=*/false);
       info.rank = rank;
       ShrinkNullSpace(n, nz, rank, ws->Znew, ws->tmp2, &ws->Z, &ws->tmp);
+      if (rank > 0) z_identity = false;
       nz -= rank;
     }
   }

@@ -159,11 +159,16 @@ struct HqpWorkspace {
   // Warm start.
   bool have_previous = false;
   int previous_n = 0;
-  Vec x_prev;
+  Vec x_prev;  // final x of the previous solve
+  Eigen::Matrix<double, kHqpMaxVars, kHqpMaxLevels> x_level_prev;  // (n × levels) its x after each level
   // Per level: problem inequality row and side of each working-set entry at the end.
   std::array<std::array<int, kHqpMaxVars>, kHqpMaxLevels> prev_w_row{};
   std::array<std::array<int, kHqpMaxVars>, kHqpMaxLevels> prev_w_side{};
   std::array<int, kHqpMaxLevels> prev_w_count{};
+  // Per level: the soft rows' regime at the end (the first iteration's model guess), valid
+  // where prev_ms[k] equals the level's row count.
+  std::array<std::array<std::int8_t, kHqpMaxIneqRows>, kHqpMaxLevels> prev_regime{};
+  std::array<int, kHqpMaxLevels> prev_ms{};
 
   void ClearWarmStart() noexcept { have_previous = false; }
 };
