@@ -6,6 +6,8 @@
 #include <Eigen/Cholesky>
 #include <algorithm>
 #include <cmath>
+#include <cstdint>
+#include <cstring>
 #include <limits>
 
 namespace aclm::control {
@@ -66,25 +68,104 @@ int RowQr(const Rows& rows, int count, int nz, double tol, Square* Q, Square* R,
   return rank;
 }
 
-// x · 0 is 0 for a finite x and NaN for ±inf and NaN, so the sum is exactly 0 iff every entry
-// is finite. Unlike Eigen's allFinite() (a comparison per entry with an early exit) this
-// vectorises; it was 8 % of a WBC solve.
-bool AllFinite(const Eigen::Ref<const Eigen::MatrixXd>& m) noexcept {
-  double acc = 0.0;
-  for (Eigen::Index c = 0; c < m.cols(); ++c) acc += (m.col(c).array() * 0.0).sum();
-  return acc == 0.0;
+// Whether every entry of the m × n block at `data` (column-major, leading dimension ld) is
+// finite, by the exponent bits (an integer test: it vectorises, where Eigen's allFinite() with
+// its early exit was 8 % of a WBC solve).
+bool AllFinite(const double* data, int m, int n, int ld) noexcept {
+  constexpr std::uint64_t kExponent = 0x7ff0000000000000ULL;
+  std::uint64_t bad = 0;
+  for (int c = 0; c < n; ++c) {
+    const double* col = data + static_cast<std::ptrdiff_t>(c) * ld;
+    for (int i = 0; i < m; ++i) {
+      std::uint64_t bits;
+      std::memcpy(&bits, col + i, sizeof bits);
+      bad |= static_cast<std::uint64_t>((bits & kExponent) == kExponent);
+    }
+  }
+  return bad == 0;
 }
 
-// Z (n × nz) ← Z H_0 H_1 … H_{rank−1}, then its last nz − rank columns moved to the front:
-// the new null-space basis Z Q2 without forming Q (4·n·nz·rank flops).
+// Nonzero column range [lo, hi) of each of the m rows of an m × n block (hi = lo = 0: a zero
+// row), found from both ends of the row: cheap for the dense rows, at most n reads for the
+// sparse ones.
+template <typename Mat>
+void RowRanges(const Mat& M, int m, int n, std::int16_t* lo, std::int16_t* hi) noexcept {
+  for (int i = 0; i < m; ++i) {
+    int a = 0;
+    while (a < n && M(i, a) == 0.0) ++a;
+    int b = n;
+    if (a < n) {
+      while (M(i, b - 1) == 0.0) --b;
+    } else {
+      a = b = 0;
+    }
+    lo[i] = static_cast<std::int16_t>(a);
+    hi[i] = static_cast<std::int16_t>(b);
+  }
+}
+
+// out (m × nz) ← rows r0 … r0+m−1 of M (their columns 0 … n−1) times Z (n × nz). Rows whose
+// nonzero range spans at most half the columns are multiplied on that range alone (the WBC's
+// friction, wrench-box, joint-limit, trunk and regularisation rows: 1–9 nonzeros), runs of the
+// other rows as one matrix product. Zero entries contribute exact zeros, so only the order of
+// the sums differs from the full product.
+template <typename Mat, typename Out>
+void ProjectRows(const Mat& M, int r0, int m, const std::int16_t* lo, const std::int16_t* hi,
+                 int n, const Square& Z, int nz, Out* out) noexcept {
+  int i = 0;
+  while (i < m) {
+    const int len = hi[r0 + i] - lo[r0 + i];
+    if (2 * len > n) {
+      int j = i + 1;
+      while (j < m && 2 * (hi[r0 + j] - lo[r0 + j]) > n) ++j;
+      out->block(i, 0, j - i, nz).noalias() = M.block(r0 + i, 0, j - i, n) * Z.topLeftCorner(n, nz);
+      i = j;
+    } else {
+      if (len == 0) {
+        out->row(i).head(nz).setZero();
+      } else if (len == 1) {
+        out->row(i).head(nz) = M(r0 + i, lo[r0 + i]) * Z.row(lo[r0 + i]).head(nz);
+      } else {
+        out->row(i).head(nz).noalias() =
+            M.row(r0 + i).segment(lo[r0 + i], len) * Z.block(lo[r0 + i], 0, len, nz);
+      }
+      ++i;
+    }
+  }
+}
+
+// Z (n × nz) ← its basis of what the level's QR leaves free: Z Q2, Q = H_0 H_1 … H_{rank−1},
+// Q2 its last nz − rank columns, written to Z's first columns. Two ways, whichever needs fewer
+// flops: the reflectors applied to Z in place (4·n·nz·rank), or Q2 formed explicitly
+// (4·nz·(nz−rank)·rank) and one product Z Q2 (2·n·nz·(nz−rank)); the second wins where few
+// columns are left (the WBC's task level: 19 → 1). W and P are scratch.
 void ShrinkNullSpace(int n, int nz, int rank, const Square& V, const Vec& beta, Square* Z,
-                     Vec* tmp) noexcept {
+                     Square* W, Square* P, Vec* tmp) noexcept {
+  const int keep = nz - rank;
+  if (rank == 0 || keep == 0) return;  // nothing changes / nothing is left to keep
+  double in_place = 0.0, explicit_q2 = 2.0 * n * nz * keep;
+  for (int j = 0; j < rank; ++j) {
+    in_place += 4.0 * n * (nz - j);
+    explicit_q2 += 4.0 * (nz - j) * keep;
+  }
+  if (explicit_q2 < in_place) {
+    W->topLeftCorner(nz, keep).setZero();
+    for (int c = 0; c < keep; ++c) (*W)(rank + c, c) = 1.0;
+    for (int j = rank - 1; j >= 0; --j) {
+      const int len = nz - j;
+      tmp->head(keep).noalias() = W->block(j, 0, len, keep).transpose() * V.col(j).segment(j, len);
+      W->block(j, 0, len, keep).noalias() -= (beta(j) * V.col(j).segment(j, len)) * tmp->head(keep).transpose();
+    }
+    P->topLeftCorner(n, keep).noalias() = Z->topLeftCorner(n, nz) * W->topLeftCorner(nz, keep);
+    Z->topLeftCorner(n, keep) = P->topLeftCorner(n, keep);
+    return;
+  }
   for (int j = 0; j < rank; ++j) {
     const int len = nz - j;
     tmp->head(n).noalias() = Z->block(0, j, n, len) * V.col(j).segment(j, len);
     Z->block(0, j, n, len).noalias() -= (beta(j) * tmp->head(n)) * V.col(j).segment(j, len).transpose();
   }
-  for (int c = 0; c < nz - rank; ++c) Z->col(c).head(n) = Z->col(rank + c).head(n);
+  for (int c = 0; c < keep; ++c) Z->col(c).head(n) = Z->col(rank + c).head(n);
 }
 
 }  // namespace
@@ -297,7 +378,7 @@ bool SolveEqualityLevel(const HqpProblem& pb, int k, bool z_identity, int nz,
   if (z_identity) {
     ws->At.topLeftCorner(me, nz) = pb.A.block(e0, 0, me, nz);
   } else {
-    ws->At.topLeftCorner(me, nz).noalias() = pb.A.block(e0, 0, me, n) * ws->Z.topLeftCorner(n, nz);
+    ProjectRows(pb.A, e0, me, ws->a_lo.data(), ws->a_hi.data(), n, ws->Z, nz, &ws->At);
   }
   const int rank = RowQr(ws->At, me, nz, settings.rank_tolerance, &ws->Q, &ws->R, &ws->Znew,
                          &ws->tmp2, &ws->tmp, ws->kept.data(), /*form_q=*/false);
@@ -360,8 +441,8 @@ HqpStatus SolveHqp(const HqpProblem& pb, const HqpSettings& settings, HqpWorkspa
   }
   const int me_all = pb.TotalEqRows();
   const int mi_all = pb.TotalIneqRows();
-  if (!AllFinite(pb.A.topLeftCorner(me_all, n)) || !AllFinite(pb.b.head(me_all)) ||
-      !AllFinite(pb.C.topLeftCorner(mi_all, n))) {
+  if (!AllFinite(pb.A.data(), me_all, n, kHqpMaxEqRows) || !AllFinite(pb.b.data(), me_all, 1, kHqpMaxEqRows) ||
+      !AllFinite(pb.C.data(), mi_all, n, kHqpMaxIneqRows)) {
     sol->status = HqpStatus::kNonFinite;
     return sol->status;
   }
@@ -372,6 +453,9 @@ HqpStatus SolveHqp(const HqpProblem& pb, const HqpSettings& settings, HqpWorkspa
       return sol->status;
     }
   }
+
+  RowRanges(pb.A, me_all, n, ws->a_lo.data(), ws->a_hi.data());
+  RowRanges(pb.C, mi_all, n, ws->c_lo.data(), ws->c_hi.data());
 
   const bool warm = settings.warm_start && ws->have_previous && ws->previous_n == n;
   ws->x.head(n).setZero();
@@ -403,15 +487,15 @@ HqpStatus SolveHqp(const HqpProblem& pb, const HqpSettings& settings, HqpWorkspa
     } else if (nz > 0 && (me > 0 || ms > 0) && status == HqpStatus::kOk) {
       solved_iteratively = true;
       // Level data in null-space coordinates.
-      ws->At.topLeftCorner(me, nz).noalias() = pb.A.block(e0, 0, me, n) * ws->Z.topLeftCorner(n, nz);
+      ProjectRows(pb.A, e0, me, ws->a_lo.data(), ws->a_hi.data(), n, ws->Z, nz, &ws->At);
       ws->r.head(me) = pb.b.segment(e0, me);
       ws->r.head(me).noalias() -= pb.A.block(e0, 0, me, n) * ws->x.head(n);
-      ws->S.topLeftCorner(ms, nz).noalias() = pb.C.block(i0, 0, ms, n) * ws->Z.topLeftCorner(n, nz);
+      ProjectRows(pb.C, i0, ms, ws->c_lo.data(), ws->c_hi.data(), n, ws->Z, nz, &ws->S);
       ws->s_val.head(ms).noalias() = pb.C.block(i0, 0, ms, n) * ws->x.head(n);
       ws->s_lo.head(ms) = pb.l.segment(i0, ms) - ws->s_val.head(ms);
       ws->s_hi.head(ms) = pb.u.segment(i0, ms) - ws->s_val.head(ms);
       if (mh > 0) {
-        ws->G.topLeftCorner(mh, nz).noalias() = pb.C.topLeftCorner(mh, n) * ws->Z.topLeftCorner(n, nz);
+        ProjectRows(pb.C, 0, mh, ws->c_lo.data(), ws->c_hi.data(), n, ws->Z, nz, &ws->G);
         ws->g_val.head(mh).noalias() = pb.C.topLeftCorner(mh, n) * ws->x.head(n);
         for (int j = 0; j < mh; ++j) {
           // v = 0 is feasible by construction; clamp round-off so that it stays so.
@@ -741,7 +825,7 @@ HqpStatus SolveHqp(const HqpProblem& pb, const HqpSettings& settings, HqpWorkspa
                      &ws->tmp2, &ws->tmp, ws->kept.data(), /*form_q=*/false);
       }
       info.rank = rank;
-      ShrinkNullSpace(n, nz, rank, ws->Znew, ws->tmp2, &ws->Z, &ws->tmp);
+      ShrinkNullSpace(n, nz, rank, ws->Znew, ws->tmp2, &ws->Z, &ws->HQ2, &ws->H, &ws->tmp);
       if (rank > 0) z_identity = false;
       nz -= rank;
     }

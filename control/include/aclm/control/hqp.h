@@ -155,6 +155,10 @@ struct HqpWorkspace {
   std::array<int, kHqpMaxIneqRows> w_side{};
   int w_count = 0;
   std::array<int, kHqpMaxVars> kept{};  // working-set entries kept by the QR
+  // Nonzero column range [lo, hi) of each problem row of A and C (sparse rows are projected
+  // on their range alone).
+  std::array<std::int16_t, kHqpMaxEqRows> a_lo{}, a_hi{};
+  std::array<std::int16_t, kHqpMaxIneqRows> c_lo{}, c_hi{};
 
   // Warm start.
   bool have_previous = false;
