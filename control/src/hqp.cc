@@ -134,38 +134,66 @@ void ProjectRows(const Mat& M, int r0, int m, const std::int16_t* lo, const std:
   }
 }
 
-// Z (n × nz) ← its basis of what the level's QR leaves free: Z Q2, Q = H_0 H_1 … H_{rank−1},
-// Q2 its last nz − rank columns, written to Z's first columns. Two ways, whichever needs fewer
-// flops: the reflectors applied to Z in place (4·n·nz·rank), or Q2 formed explicitly
-// (4·nz·(nz−rank)·rank) and one product Z Q2 (2·n·nz·(nz−rank)); the second wins where few
-// columns are left (the WBC's task level: 19 → 1). W and P are scratch.
-void ShrinkNullSpace(int n, int nz, int rank, const Square& V, const Vec& beta, Square* Z,
-                     Square* W, Square* P, Vec* tmp) noexcept {
+// Z (n × nz) ← its basis of what the level's QR leaves free: Z Q2, Q = H_0 H_1 … H_{rank−1}
+// (reflectors V, β of RowQr), Q2 its last nz − rank columns, written to Z's first columns.
+// Two ways, whichever needs fewer flops: Q2 formed explicitly by the reflectors
+// (4·nz·(nz−rank)·rank) and one product Z Q2 (2·n·nz·(nz−rank)), which wins where few columns
+// are left (the WBC's task level: 19 → 1); or the compact WY form Q = I − V T Vᵀ (T upper
+// triangular, LAPACK's dlarft), Z Q2 = Z_{:,rank:} − ((Z V) T) V_{rank:,:}ᵀ: matrix products
+// instead of one matrix–vector pass over Z per reflector. With Z = I (nothing frozen yet),
+// Z V = V. Scratch: ws->HQ2, Hred, Q, H, R.
+void ShrinkNullSpace(int n, int nz, int rank, bool z_identity, HqpWorkspace* ws) noexcept {
+  const Square& V = ws->Znew;
+  const Vec& beta = ws->tmp2;
+  Square& Z = ws->Z;
   const int keep = nz - rank;
   if (rank == 0 || keep == 0) return;  // nothing changes / nothing is left to keep
-  double in_place = 0.0, explicit_q2 = 2.0 * n * nz * keep;
-  for (int j = 0; j < rank; ++j) {
-    in_place += 4.0 * n * (nz - j);
-    explicit_q2 += 4.0 * (nz - j) * keep;
-  }
-  if (explicit_q2 < in_place) {
-    W->topLeftCorner(nz, keep).setZero();
-    for (int c = 0; c < keep; ++c) (*W)(rank + c, c) = 1.0;
+  double wy = 2.0 * n * rank * (nz + keep) + 1.0 * n * rank * rank, explicit_q2 = 2.0 * n * nz * keep;
+  for (int j = 0; j < rank; ++j) explicit_q2 += 4.0 * (nz - j) * keep;
+  if (z_identity) wy -= 2.0 * n * nz * rank;
+  if (explicit_q2 < wy) {
+    Square& W = ws->HQ2;
+    W.topLeftCorner(nz, keep).setZero();
+    for (int c = 0; c < keep; ++c) W(rank + c, c) = 1.0;
     for (int j = rank - 1; j >= 0; --j) {
       const int len = nz - j;
-      tmp->head(keep).noalias() = W->block(j, 0, len, keep).transpose() * V.col(j).segment(j, len);
-      W->block(j, 0, len, keep).noalias() -= (beta(j) * V.col(j).segment(j, len)) * tmp->head(keep).transpose();
+      ws->tmp.head(keep).noalias() = W.block(j, 0, len, keep).transpose() * V.col(j).segment(j, len);
+      W.block(j, 0, len, keep).noalias() -= (beta(j) * V.col(j).segment(j, len)) * ws->tmp.head(keep).transpose();
     }
-    P->topLeftCorner(n, keep).noalias() = Z->topLeftCorner(n, nz) * W->topLeftCorner(nz, keep);
-    Z->topLeftCorner(n, keep) = P->topLeftCorner(n, keep);
+    if (z_identity) {
+      Z.topLeftCorner(n, keep) = W.topLeftCorner(nz, keep);
+    } else {
+      ws->H.topLeftCorner(n, keep).noalias() = Z.topLeftCorner(n, nz) * W.topLeftCorner(nz, keep);
+      Z.topLeftCorner(n, keep) = ws->H.topLeftCorner(n, keep);
+    }
     return;
   }
+  // Vc (nz × rank): the reflectors with their zeros above the diagonal (V's are stale there).
+  Square& Vc = ws->HQ2;
+  Vc.topLeftCorner(nz, rank) = V.topLeftCorner(nz, rank).triangularView<Eigen::Lower>();
+  Square& T = ws->R;
   for (int j = 0; j < rank; ++j) {
-    const int len = nz - j;
-    tmp->head(n).noalias() = Z->block(0, j, n, len) * V.col(j).segment(j, len);
-    Z->block(0, j, n, len).noalias() -= (beta(j) * tmp->head(n)) * V.col(j).segment(j, len).transpose();
+    if (j > 0) {
+      ws->tmp.head(j).noalias() = Vc.block(0, 0, nz, j).transpose() * Vc.col(j).head(nz);
+      T.col(j).head(j).noalias() = T.topLeftCorner(j, j).triangularView<Eigen::Upper>() * ws->tmp.head(j);
+      T.col(j).head(j) *= -beta(j);
+    }
+    T(j, j) = beta(j);
   }
-  for (int c = 0; c < keep; ++c) Z->col(c).head(n) = Z->col(rank + c).head(n);
+  Square& M1 = ws->Hred;
+  Square& M2 = ws->Q;
+  Square& P = ws->H;
+  if (z_identity) {
+    M2.topLeftCorner(n, rank).noalias() = Vc.topLeftCorner(nz, rank) * T.topLeftCorner(rank, rank).triangularView<Eigen::Upper>();
+    P.topLeftCorner(n, keep).setZero();
+    for (int c = 0; c < keep; ++c) P(rank + c, c) = 1.0;
+  } else {
+    M1.topLeftCorner(n, rank).noalias() = Z.topLeftCorner(n, nz) * Vc.topLeftCorner(nz, rank);
+    M2.topLeftCorner(n, rank).noalias() = M1.topLeftCorner(n, rank) * T.topLeftCorner(rank, rank).triangularView<Eigen::Upper>();
+    P.topLeftCorner(n, keep) = Z.block(0, rank, n, keep);
+  }
+  P.topLeftCorner(n, keep).noalias() -= M2.topLeftCorner(n, rank) * Vc.block(rank, 0, keep, rank).transpose();
+  Z.topLeftCorner(n, keep) = P.topLeftCorner(n, keep);
 }
 
 }  // namespace
@@ -418,6 +446,64 @@ bool SolveEqualityLevel(const HqpProblem& pb, int k, bool z_identity, int nz,
 
 }  // namespace
 
+void HqpWorkspace::RemapWarmStart(const HqpProblem& pb, const int* var_from,
+                                  const int* ineq_from) noexcept {
+  if (!have_previous || pb.levels != prev_levels || pb.n <= 0 || pb.n > kHqpMaxVars) {
+    have_previous = false;
+    return;
+  }
+  const int n_old = previous_n;
+  // Variables: x_prev and every level's x, through scratch (tmp).
+  auto remap = [&](auto&& col) {
+    tmp.head(n_old) = col.head(n_old);
+    for (int j = 0; j < pb.n; ++j) {
+      const int from = var_from[j];
+      col(j) = from >= 0 && from < n_old ? tmp(from) : std::numeric_limits<double>::quiet_NaN();
+    }
+  };
+  remap(x_prev);
+  for (int k = 0; k < pb.levels; ++k) remap(x_level_prev.col(k));
+  // Rows: old → new (−1: gone).
+  std::array<int, kHqpMaxIneqRows> to_new;
+  to_new.fill(-1);
+  const int mi_new = pb.TotalIneqRows();
+  const int mi_old = prev_ineq_begin[static_cast<std::size_t>(prev_levels)];
+  for (int i = 0; i < mi_new; ++i) {
+    const int from = ineq_from[i];
+    if (from >= 0 && from < mi_old) to_new[static_cast<std::size_t>(from)] = i;
+  }
+  for (int k = 0; k < pb.levels; ++k) {
+    const std::size_t ks = static_cast<std::size_t>(k);
+    int keep = 0;
+    for (int i = 0; i < prev_w_count[ks]; ++i) {
+      const int row = prev_w_row[ks][static_cast<std::size_t>(i)];
+      const int mapped = row >= 0 && row < mi_old ? to_new[static_cast<std::size_t>(row)] : -1;
+      if (mapped < 0) continue;
+      prev_w_row[ks][static_cast<std::size_t>(keep)] = mapped;
+      prev_w_side[ks][static_cast<std::size_t>(keep)] = prev_w_side[ks][static_cast<std::size_t>(i)];
+      ++keep;
+    }
+    prev_w_count[ks] = keep;
+    // Regime guesses, level-local indices; rows of another level do not carry over.
+    const int old_begin = prev_ineq_begin[ks], old_end = prev_ineq_begin[ks + 1];
+    const int new_begin = pb.ineq_begin[ks], ms_new = pb.IneqRows(k);
+    if (prev_ms[ks] != old_end - old_begin) {
+      prev_ms[ks] = -1;
+      continue;
+    }
+    std::array<std::int8_t, kHqpMaxIneqRows>& guess = prev_regime[ks];
+    std::array<std::int8_t, kHqpMaxIneqRows> old_guess = guess;
+    for (int i = 0; i < ms_new; ++i) {
+      const int from = ineq_from[new_begin + i];
+      guess[static_cast<std::size_t>(i)] =
+          from >= old_begin && from < old_end ? old_guess[static_cast<std::size_t>(from - old_begin)] : std::int8_t{0};
+    }
+    prev_ms[ks] = ms_new;
+  }
+  for (int k = 0; k <= pb.levels; ++k) prev_ineq_begin[static_cast<std::size_t>(k)] = pb.ineq_begin[static_cast<std::size_t>(k)];
+  previous_n = pb.n;
+}
+
 HqpStatus SolveHqp(const HqpProblem& pb, const HqpSettings& settings, HqpWorkspace* ws,
                    HqpSolution* sol) noexcept {
   const int n = pb.n;
@@ -496,6 +582,8 @@ HqpStatus SolveHqp(const HqpProblem& pb, const HqpSettings& settings, HqpWorkspa
       ws->s_hi.head(ms) = pb.u.segment(i0, ms) - ws->s_val.head(ms);
       if (mh > 0) {
         ProjectRows(pb.C, 0, mh, ws->c_lo.data(), ws->c_hi.data(), n, ws->Z, nz, &ws->G);
+        // Row scales for the ratio test (fixed during the level).
+        ws->g_norm.head(mh) = ws->G.topLeftCorner(mh, nz).cwiseAbs().rowwise().maxCoeff();
         ws->g_val.head(mh).noalias() = pb.C.topLeftCorner(mh, n) * ws->x.head(n);
         for (int j = 0; j < mh; ++j) {
           // v = 0 is feasible by construction; clamp round-off so that it stays so.
@@ -519,7 +607,11 @@ HqpStatus SolveHqp(const HqpProblem& pb, const HqpSettings& settings, HqpWorkspa
       // x_{k−1}; starting there cost long steps back across the soft rows' kinks.)
       ws->v.head(nz).setZero();
       if (warm) {
-        ws->tmp.head(n) = ws->x_level_prev.col(k).head(n) - ws->x.head(n);
+        for (int j = 0; j < n; ++j) {
+          // NaN: a variable new since the previous solve (RemapWarmStart) stays where it is.
+          const double target = ws->x_level_prev(j, k);
+          ws->tmp(j) = std::isnan(target) ? 0.0 : target - ws->x(j);
+        }
         ws->p.head(nz).noalias() = ws->Z.topLeftCorner(n, nz).transpose() * ws->tmp.head(n);
         double alpha = 1.0;
         if (mh > 0) {
@@ -723,7 +815,7 @@ HqpStatus SolveHqp(const HqpProblem& pb, const HqpSettings& settings, HqpWorkspa
               // implied by the kept ones.
               if (ws->g_hi(j) - ws->g_lo(j) <= tol_feas) continue;
               const double gd = ws->g_dir(j);
-              const double gscale = 1e-13 * ws->G.row(j).head(nz).lpNorm<Eigen::Infinity>() * pnorm;
+              const double gscale = 1e-13 * ws->g_norm(j) * pnorm;
               if (gd > gscale) {
                 const double t = std::max(0.0, (ws->g_hi(j) - ws->g_val(j)) / gd);
                 if (t < alpha_block) {
@@ -779,6 +871,8 @@ HqpStatus SolveHqp(const HqpProblem& pb, const HqpSettings& settings, HqpWorkspa
     info.active_hard = ws->w_count;
     // The soft rows' final regime, the next solve's guess (only where this level was solved).
     ws->prev_ms[static_cast<std::size_t>(k)] = -1;
+    ws->prev_ineq_begin[static_cast<std::size_t>(k)] = i0;
+    ws->prev_ineq_begin[static_cast<std::size_t>(k + 1)] = i0 + ms;
     if (solved_iteratively && status == HqpStatus::kOk) {
       ws->prev_ms[static_cast<std::size_t>(k)] = ms;
       std::copy(ws->regime.begin(), ws->regime.begin() + ms,
@@ -795,9 +889,11 @@ HqpStatus SolveHqp(const HqpProblem& pb, const HqpSettings& settings, HqpWorkspa
     // Slacks of this level at x, and its rows become hard with relaxed bounds.
     sol->eq_slack.segment(e0, me).noalias() = pb.A.block(e0, 0, me, n) * ws->x.head(n);
     sol->eq_slack.segment(e0, me) -= pb.b.segment(e0, me);
+    // C_k x in one product (row by row it was strided reads of C).
+    ws->s_dir.head(ms).noalias() = pb.C.block(i0, 0, ms, n) * ws->x.head(n);
     for (int i = 0; i < ms; ++i) {
       const int row = i0 + i;
-      const double cx = pb.C.row(row).head(n).dot(ws->x.head(n));
+      const double cx = ws->s_dir(i);
       const double w = cx - std::clamp(cx, pb.l(row), pb.u(row));
       sol->ineq_slack(row) = w;
       if (std::abs(w) > settings.feasibility_tolerance) {
@@ -825,7 +921,7 @@ HqpStatus SolveHqp(const HqpProblem& pb, const HqpSettings& settings, HqpWorkspa
                      &ws->tmp2, &ws->tmp, ws->kept.data(), /*form_q=*/false);
       }
       info.rank = rank;
-      ShrinkNullSpace(n, nz, rank, ws->Znew, ws->tmp2, &ws->Z, &ws->HQ2, &ws->H, &ws->tmp);
+      ShrinkNullSpace(n, nz, rank, z_identity, ws);
       if (rank > 0) z_identity = false;
       nz -= rank;
     }
@@ -834,6 +930,7 @@ HqpStatus SolveHqp(const HqpProblem& pb, const HqpSettings& settings, HqpWorkspa
   sol->x.head(n) = ws->x.head(n);
   if (status == HqpStatus::kOk && !sol->x.head(n).allFinite()) status = HqpStatus::kNonFinite;
   sol->status = status;
+  ws->prev_levels = pb.levels;
   if (status == HqpStatus::kOk) {
     ws->x_prev.head(n) = ws->x.head(n);
     ws->have_previous = true;

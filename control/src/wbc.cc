@@ -83,10 +83,8 @@ bool Wbc::BuildProblem(const WbcReference& ref) noexcept {
   }
   hand_col_ = kNv + 3 * ns;
   n_ = hand_col_ + 6;
-  if (mask != previous_stance_mask_) {
-    workspace_->ClearWarmStart();  // the variables changed meaning
-    previous_stance_mask_ = mask;
-  }
+  const int old_mask = previous_stance_mask_;
+  previous_stance_mask_ = mask;
   diag_.num_vars = n_;
   diag_.stance_feet = ns;
   HqpProblem& pb = *problem_;
@@ -242,7 +240,55 @@ bool Wbc::BuildProblem(const WbcReference& ref) noexcept {
                                s.kd_arm_posture * qvel_(d));
     }
   }
+  if (mask != old_mask) CarryWarmStartOver(old_mask, mask);
   return true;
+}
+
+// The stance set changed: force columns and friction rows came or went. The HQP's warm start
+// (previous x per level, working sets, regime guesses) is carried over to the new layout rather
+// than dropped: a cold solve after every switch was the WBC's p99 (1 % of a trot's cycles).
+// Layout (BuildProblem): variables [q̈ (kNv); 3 per stance foot in foot order; hand (6)];
+// inequality rows [torque (kJoints); 5 per stance foot; hand box (6) | joint limits].
+void Wbc::CarryWarmStartOver(int old_mask, int new_mask) noexcept {
+  if (old_mask < 0) {
+    workspace_->ClearWarmStart();
+    return;
+  }
+  std::array<int, hal::kFeet> old_index{}, new_index{};  // rank among the stance feet, or −1
+  int ns_old = 0, ns_new = 0;
+  for (int f = 0; f < hal::kFeet; ++f) {
+    const std::size_t fi = static_cast<std::size_t>(f);
+    old_index[fi] = (old_mask >> f) & 1 ? ns_old++ : -1;
+    new_index[fi] = (new_mask >> f) & 1 ? ns_new++ : -1;
+  }
+  std::array<int, kHqpMaxVars> var_from;
+  var_from.fill(-1);
+  for (int j = 0; j < kNv; ++j) var_from[static_cast<std::size_t>(j)] = j;
+  for (int f = 0; f < hal::kFeet; ++f) {
+    const std::size_t fi = static_cast<std::size_t>(f);
+    if (new_index[fi] < 0 || old_index[fi] < 0) continue;
+    for (int i = 0; i < 3; ++i) {
+      var_from[static_cast<std::size_t>(kNv + 3 * new_index[fi] + i)] = kNv + 3 * old_index[fi] + i;
+    }
+  }
+  for (int i = 0; i < 6; ++i) var_from[static_cast<std::size_t>(hand_col_ + i)] = kNv + 3 * ns_old + i;
+  std::array<int, kHqpMaxIneqRows> ineq_from;
+  ineq_from.fill(-1);
+  constexpr int kTorque = hal::kJoints;
+  for (int i = 0; i < kTorque; ++i) ineq_from[static_cast<std::size_t>(i)] = i;
+  for (int f = 0; f < hal::kFeet; ++f) {
+    const std::size_t fi = static_cast<std::size_t>(f);
+    if (new_index[fi] < 0 || old_index[fi] < 0) continue;
+    for (int i = 0; i < 5; ++i) {
+      ineq_from[static_cast<std::size_t>(kTorque + 5 * new_index[fi] + i)] = kTorque + 5 * old_index[fi] + i;
+    }
+  }
+  // The hand box and the joint-limit rows after it keep their order.
+  const int tail_new = kTorque + 5 * ns_new, tail_old = kTorque + 5 * ns_old;
+  for (int i = tail_new; i < problem_->TotalIneqRows(); ++i) {
+    ineq_from[static_cast<std::size_t>(i)] = tail_old + (i - tail_new);
+  }
+  workspace_->RemapWarmStart(*problem_, var_from.data(), ineq_from.data());
 }
 
 HqpStatus Wbc::SolveProblem() noexcept {

@@ -177,7 +177,13 @@ int RunBenchWbc(const Options& o) {
     if (!o.dump.empty() && c >= o.dump_from && c < o.dump_from + o.dump_count && built) {
       // The WBC drops its warm start when the stance set changes; the first dumped problem
       // starts cold as well (its history is not in the file).
+      std::vector<int> level_iterations;
+      for (int k = 0; k < wbc->problem().levels; ++k) {
+        level_iterations.push_back(wbc->solution().level[static_cast<std::size_t>(k)].iterations);
+      }
       dumped.push_back({{"cold", mask != previous_stance || dumped.empty()},
+                        {"wbc_iterations", level_iterations},
+                        {"wbc_hqp_us", static_cast<double>(d - c1) * 1e-3},
                         {"problem", ProblemJson(wbc->problem())}});
     }
     previous_stance = mask;

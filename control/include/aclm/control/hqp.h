@@ -134,6 +134,7 @@ struct HqpWorkspace {
   Eigen::Matrix<double, kHqpMaxIneqRows, 1> s_lo, s_hi, s_val, s_dir;  // soft rows
   Eigen::Matrix<double, kHqpMaxIneqRows, 1> g_lo, g_hi, g_val, g_dir;  // hard rows
   Eigen::Matrix<double, kHqpMaxIneqRows, 1> hard_lo, hard_hi;  // relaxed bounds in x-space
+  Eigen::Matrix<double, kHqpMaxIneqRows, 1> g_norm;  // (m_hard) ‖G_j‖∞ of the level
   Eigen::Matrix<double, kHqpMaxIneqRows, 1> e;                  // (|W|) working-set rhs
   Eigen::Matrix<double, 2 * kHqpMaxIneqRows, 1> breaks;         // line-search breakpoints
   HqpIneqMatrix Sr;  // (n_regime × nz) soft rows in the least-squares model
@@ -173,8 +174,19 @@ struct HqpWorkspace {
   // where prev_ms[k] equals the level's row count.
   std::array<std::array<std::int8_t, kHqpMaxIneqRows>, kHqpMaxLevels> prev_regime{};
   std::array<int, kHqpMaxLevels> prev_ms{};
+  std::array<int, kHqpMaxLevels + 1> prev_ineq_begin{};  // the previous problem's row offsets
+  int prev_levels = 0;
 
   void ClearWarmStart() noexcept { have_previous = false; }
+  // Carries the warm start over to a problem whose variables and inequality rows are a
+  // re-arrangement of the previous one's (the WBC's stance switches, which add or remove a
+  // foot's force columns and friction rows): new variable j was the previous variable
+  // var_from[j] (−1: none; the next solve starts it where the level above leaves it), new inequality row i was the previous row
+  // ineq_from[i] (−1: none), in the same level. Working-set entries and regime guesses of rows
+  // without a counterpart are dropped. `problem` is the new problem (built: its n and row
+  // offsets are read). The answer of the next solve does not depend on this, only its path.
+  // No-op without a warm start. Allocation-free.
+  void RemapWarmStart(const HqpProblem& problem, const int* var_from, const int* ineq_from) noexcept;
 };
 
 // Solves `problem`. No allocation, no exceptions. `solution` is fully written.

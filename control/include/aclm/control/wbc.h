@@ -181,6 +181,8 @@ class Wbc {
   void Synthesize(const WbcReference& ref, hal::RobotCommand* command) noexcept;  // IK + PD
 
  private:
+  void CarryWarmStartOver(int old_mask, int new_mask) noexcept;
+
   std::shared_ptr<const RobotModel> model_;
   std::unique_ptr<RobotModelData> data_;
   WbcSettings settings_;
