@@ -6,6 +6,7 @@
 #include <gtest/gtest.h>
 
 #include <algorithm>
+#include <array>
 #include <cmath>
 #include <cstdio>
 #include <cstdlib>
@@ -333,6 +334,71 @@ TEST(Hqp, WarmStartAgreesWithColdAndDoesNotAllocate) {
       for (int i = 0; i < warm.pb->n; ++i) EXPECT_NEAR(warm.sol->x(i), cold.sol->x(i), 1e-7);
     }
   }
+}
+
+// The WBC's stance switches re-arrange the variables and inequality rows, and RemapWarmStart
+// carries the warm start over to the new layout. Here: every variable and every level's
+// inequality rows in reverse order, the first variable and first inequality row declared new
+// (no counterpart), and b perturbed. The remapped warm solve gives the cold answer (the start
+// changes only the path) and, with the remap, allocates nothing.
+TEST(Hqp, RemappedWarmStartAgreesWithColdAndDoesNotAllocate) {
+  const nlohmann::json cases = LoadReference(5, 12);
+  ASSERT_EQ(cases.size(), 12u);
+  Fixture first, warm, cold;
+  std::mt19937 rng(4);
+  std::normal_distribution<double> noise(0.0, 1e-3);
+  int remapped_rows = 0;
+  for (const auto& cs : cases) {
+    testing::ProblemFromJson(cs.at("problem"), first.pb.get());
+    warm.ws->ClearWarmStart();
+    ASSERT_EQ(SolveHqp(*first.pb, warm.settings, warm.ws.get(), warm.sol.get()), HqpStatus::kOk);
+    const HqpProblem& a = *first.pb;
+    HqpProblem& b = *warm.pb;
+    const int n = a.n;
+    b.Reset(n);
+    std::array<int, kHqpMaxVars> var_from{};
+    std::array<int, kHqpMaxIneqRows> ineq_from{};
+    for (int j = 0; j < n; ++j) var_from[static_cast<std::size_t>(j)] = n - 1 - j;
+    var_from[0] = -1;
+    for (int k = 0; k < a.levels; ++k) {
+      ASSERT_TRUE(b.BeginLevel());
+      const int me = a.EqRows(k), mi = a.IneqRows(k);
+      const int re = b.AddEqRows(me);
+      for (int i = 0; i < me; ++i) {
+        for (int j = 0; j < n; ++j) b.A(re + i, j) = a.A(a.eq_begin[k] + i, n - 1 - j);
+        b.b(re + i) = a.b(a.eq_begin[k] + i) + noise(rng);
+      }
+      const int ri = b.AddIneqRows(mi);
+      for (int i = 0; i < mi; ++i) {
+        const int from = a.ineq_begin[k] + mi - 1 - i;
+        for (int j = 0; j < n; ++j) b.C(ri + i, j) = a.C(from, n - 1 - j);
+        b.l(ri + i) = a.l(from);
+        b.u(ri + i) = a.u(from);
+        ineq_from[static_cast<std::size_t>(ri + i)] = from;
+        ++remapped_rows;
+      }
+    }
+    if (b.TotalIneqRows() > 0) ineq_from[0] = -1;
+    *cold.pb = b;
+    cold.ws->ClearWarmStart();
+    ASSERT_EQ(SolveHqp(*cold.pb, cold.settings, cold.ws.get(), cold.sol.get()), HqpStatus::kOk);
+    HqpStatus st;
+    {
+      aclm::testing::AllocGuard guard;
+      warm.ws->RemapWarmStart(b, var_from.data(), ineq_from.data());
+      st = SolveHqp(b, warm.settings, warm.ws.get(), warm.sol.get());
+      EXPECT_EQ(guard.allocations(), 0);
+    }
+    ASSERT_EQ(st, HqpStatus::kOk);
+    for (int i = 0; i < b.TotalEqRows(); ++i)
+      EXPECT_NEAR(warm.sol->eq_slack(i), cold.sol->eq_slack(i), 1e-7);
+    for (int i = 0; i < b.TotalIneqRows(); ++i)
+      EXPECT_NEAR(warm.sol->ineq_slack(i), cold.sol->ineq_slack(i), 1e-7);
+    if (cs.at("x_unique").get<bool>()) {
+      for (int i = 0; i < n; ++i) EXPECT_NEAR(warm.sol->x(i), cold.sol->x(i), 1e-7);
+    }
+  }
+  EXPECT_GT(remapped_rows, 20);
 }
 
 // Logged WBC problems (aclm bench wbc --dump-problems: one robot trotting, 37 and 43

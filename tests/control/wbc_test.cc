@@ -5,6 +5,7 @@
 
 #include <gtest/gtest.h>
 
+#include <cmath>
 #include <cstdlib>
 #include <string>
 
@@ -169,6 +170,35 @@ TEST(Wbc, CycleDoesNotAllocate) {
   EXPECT_EQ(st, WbcStatus::kOk);
   EXPECT_GT(s.wbc->diagnostics().hqp_iterations, 0);
   EXPECT_LE(s.wbc->diagnostics().eom_residual, 1e-8);
+}
+
+// A stance switch (four feet → trot → four feet) carries the HQP's warm start over to the new
+// variables and rows (Wbc::CarryWarmStartOver) instead of dropping it: allocation-free, and the
+// answer is the one a WBC solving that cycle cold gives.
+TEST(Wbc, StanceSwitchCarriesTheWarmStartOverWithoutAllocating) {
+  Scene s = MakeStanding();
+  ASSERT_EQ(s.wbc->Step(s.joints, s.base, s.ref, &s.cmd), WbcStatus::kOk);
+  s.joints.joints[2].dq = 0.3;
+  s.base.v_WB.x() = 0.05;
+  WbcReference trot = s.ref;
+  trot.stance = {false, true, true, false};
+  trot.p_foot[0].z() += 0.05;
+  trot.p_foot[3].z() += 0.05;
+  for (const WbcReference* ref : {&trot, &s.ref}) {
+    WbcStatus st;
+    {
+      aclm::testing::AllocGuard guard;
+      st = s.wbc->Step(s.joints, s.base, *ref, &s.cmd);
+      EXPECT_EQ(guard.allocations(), 0);
+    }
+    ASSERT_EQ(st, WbcStatus::kOk);
+    Scene cold = MakeStanding();
+    ASSERT_EQ(cold.wbc->Step(s.joints, s.base, *ref, &cold.cmd), WbcStatus::kOk);
+    for (int j = 0; j < hal::kJoints; ++j) {
+      const double t = cold.wbc->tau()(j);
+      EXPECT_NEAR(s.wbc->tau()(j), t, 1e-6 * (1.0 + std::abs(t))) << "joint " << j;
+    }
+  }
 }
 
 TEST(Wbc, NonFiniteStateFallsBackToASendableCommand) {
