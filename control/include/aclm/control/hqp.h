@@ -114,8 +114,9 @@ struct HqpSolution {
   HqpStatus status = HqpStatus::kOk;
 };
 
-// Mutable workspace (≈ 0.3 MB): create once at start-up (heap or static), reuse every solve.
-// Holds the warm start: the previous solution and each level's final working set.
+// Mutable workspace (≈ 0.4 MB): create once at start-up (heap or static), reuse every solve.
+// Holds the warm start: the previous solve's x after each level, each level's final working
+// set and its soft rows' final regime (docs/wbc.md "HQP speed").
 struct HqpWorkspace {
   using Square = Eigen::Matrix<double, kHqpMaxVars, kHqpMaxVars>;
   using Vec = Eigen::Matrix<double, kHqpMaxVars, 1>;
