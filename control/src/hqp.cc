@@ -6,6 +6,8 @@
 #include <Eigen/Cholesky>
 #include <algorithm>
 #include <cmath>
+#include <cstdint>
+#include <cstring>
 #include <limits>
 
 namespace aclm::control {
@@ -16,6 +18,8 @@ constexpr double kInf = std::numeric_limits<double>::infinity();
 using Square = HqpWorkspace::Square;
 using Vec = HqpWorkspace::Vec;
 using RefMat = Eigen::Ref<Eigen::MatrixXd>;
+// SolveEqualityLevel's cap on the level's rows (its conditioning estimate is O(m³)).
+constexpr int kDirectMaxRows = 16;
 
 // Sequential Householder QR of the rows of `rows` (count × nz, given by row) taken as columns:
 // rowsᵀ(kept) = Q1 R. Rows whose part orthogonal to the rows kept so far is below
@@ -64,18 +68,132 @@ int RowQr(const Rows& rows, int count, int nz, double tol, Square* Q, Square* R,
   return rank;
 }
 
-bool AllFinite(const Eigen::Ref<const Eigen::MatrixXd>& m) noexcept { return m.allFinite(); }
-
-// Z (n × nz) ← Z H_0 H_1 … H_{rank−1}, then its last nz − rank columns moved to the front:
-// the new null-space basis Z Q2 without forming Q (4·n·nz·rank flops).
-void ShrinkNullSpace(int n, int nz, int rank, const Square& V, const Vec& beta, Square* Z,
-                     Vec* tmp) noexcept {
-  for (int j = 0; j < rank; ++j) {
-    const int len = nz - j;
-    tmp->head(n).noalias() = Z->block(0, j, n, len) * V.col(j).segment(j, len);
-    Z->block(0, j, n, len).noalias() -= (beta(j) * tmp->head(n)) * V.col(j).segment(j, len).transpose();
+// Whether every entry of the m × n block at `data` (column-major, leading dimension ld) is
+// finite, by the exponent bits (an integer test: it vectorises, where Eigen's allFinite() with
+// its early exit was 8 % of a WBC solve).
+bool AllFinite(const double* data, int m, int n, int ld) noexcept {
+  constexpr std::uint64_t kExponent = 0x7ff0000000000000ULL;
+  std::uint64_t bad = 0;
+  for (int c = 0; c < n; ++c) {
+    const double* col = data + static_cast<std::ptrdiff_t>(c) * ld;
+    for (int i = 0; i < m; ++i) {
+      std::uint64_t bits;
+      std::memcpy(&bits, col + i, sizeof bits);
+      bad |= static_cast<std::uint64_t>((bits & kExponent) == kExponent);
+    }
   }
-  for (int c = 0; c < nz - rank; ++c) Z->col(c).head(n) = Z->col(rank + c).head(n);
+  return bad == 0;
+}
+
+// Nonzero column range [lo, hi) of each of the m rows of an m × n block (hi = lo = 0: a zero
+// row), found from both ends of the row: cheap for the dense rows, at most n reads for the
+// sparse ones.
+template <typename Mat>
+void RowRanges(const Mat& M, int m, int n, std::int16_t* lo, std::int16_t* hi) noexcept {
+  for (int i = 0; i < m; ++i) {
+    int a = 0;
+    while (a < n && M(i, a) == 0.0) ++a;
+    int b = n;
+    if (a < n) {
+      while (M(i, b - 1) == 0.0) --b;
+    } else {
+      a = b = 0;
+    }
+    lo[i] = static_cast<std::int16_t>(a);
+    hi[i] = static_cast<std::int16_t>(b);
+  }
+}
+
+// out (m × nz) ← rows r0 … r0+m−1 of M (their columns 0 … n−1) times Z (n × nz). Rows whose
+// nonzero range spans at most half the columns are multiplied on that range alone (the WBC's
+// friction, wrench-box, joint-limit, trunk and regularisation rows: 1–9 nonzeros), runs of the
+// other rows as one matrix product. Zero entries contribute exact zeros, so only the order of
+// the sums differs from the full product.
+template <typename Mat, typename Out>
+void ProjectRows(const Mat& M, int r0, int m, const std::int16_t* lo, const std::int16_t* hi,
+                 int n, const Square& Z, int nz, Out* out) noexcept {
+  int i = 0;
+  while (i < m) {
+    const int len = hi[r0 + i] - lo[r0 + i];
+    if (2 * len > n) {
+      int j = i + 1;
+      while (j < m && 2 * (hi[r0 + j] - lo[r0 + j]) > n) ++j;
+      out->block(i, 0, j - i, nz).noalias() = M.block(r0 + i, 0, j - i, n) * Z.topLeftCorner(n, nz);
+      i = j;
+    } else {
+      if (len == 0) {
+        out->row(i).head(nz).setZero();
+      } else if (len == 1) {
+        out->row(i).head(nz) = M(r0 + i, lo[r0 + i]) * Z.row(lo[r0 + i]).head(nz);
+      } else {
+        out->row(i).head(nz).noalias() =
+            M.row(r0 + i).segment(lo[r0 + i], len) * Z.block(lo[r0 + i], 0, len, nz);
+      }
+      ++i;
+    }
+  }
+}
+
+// Z (n × nz) ← its basis of what the level's QR leaves free: Z Q2, Q = H_0 H_1 … H_{rank−1}
+// (reflectors V, β of RowQr), Q2 its last nz − rank columns, written to Z's first columns.
+// Two ways, whichever needs fewer flops: Q2 formed explicitly by the reflectors
+// (4·nz·(nz−rank)·rank) and one product Z Q2 (2·n·nz·(nz−rank)), which wins where few columns
+// are left (the WBC's task level: 19 → 1); or the compact WY form Q = I − V T Vᵀ (T upper
+// triangular, LAPACK's dlarft), Z Q2 = Z_{:,rank:} − ((Z V) T) V_{rank:,:}ᵀ: matrix products
+// instead of one matrix–vector pass over Z per reflector. With Z = I (nothing frozen yet),
+// Z V = V. Scratch: ws->HQ2, Hred, Q, H, R.
+void ShrinkNullSpace(int n, int nz, int rank, bool z_identity, HqpWorkspace* ws) noexcept {
+  const Square& V = ws->Znew;
+  const Vec& beta = ws->tmp2;
+  Square& Z = ws->Z;
+  const int keep = nz - rank;
+  if (rank == 0 || keep == 0) return;  // nothing changes / nothing is left to keep
+  double wy = 2.0 * n * rank * (nz + keep) + 1.0 * n * rank * rank, explicit_q2 = 2.0 * n * nz * keep;
+  for (int j = 0; j < rank; ++j) explicit_q2 += 4.0 * (nz - j) * keep;
+  if (z_identity) wy -= 2.0 * n * nz * rank;
+  if (explicit_q2 < wy) {
+    Square& W = ws->HQ2;
+    W.topLeftCorner(nz, keep).setZero();
+    for (int c = 0; c < keep; ++c) W(rank + c, c) = 1.0;
+    for (int j = rank - 1; j >= 0; --j) {
+      const int len = nz - j;
+      ws->tmp.head(keep).noalias() = W.block(j, 0, len, keep).transpose() * V.col(j).segment(j, len);
+      W.block(j, 0, len, keep).noalias() -= (beta(j) * V.col(j).segment(j, len)) * ws->tmp.head(keep).transpose();
+    }
+    if (z_identity) {
+      Z.topLeftCorner(n, keep) = W.topLeftCorner(nz, keep);
+    } else {
+      ws->H.topLeftCorner(n, keep).noalias() = Z.topLeftCorner(n, nz) * W.topLeftCorner(nz, keep);
+      Z.topLeftCorner(n, keep) = ws->H.topLeftCorner(n, keep);
+    }
+    return;
+  }
+  // Vc (nz × rank): the reflectors with their zeros above the diagonal (V's are stale there).
+  Square& Vc = ws->HQ2;
+  Vc.topLeftCorner(nz, rank) = V.topLeftCorner(nz, rank).triangularView<Eigen::Lower>();
+  Square& T = ws->R;
+  for (int j = 0; j < rank; ++j) {
+    if (j > 0) {
+      ws->tmp.head(j).noalias() = Vc.block(0, 0, nz, j).transpose() * Vc.col(j).head(nz);
+      T.col(j).head(j).noalias() = T.topLeftCorner(j, j).triangularView<Eigen::Upper>() * ws->tmp.head(j);
+      T.col(j).head(j) *= -beta(j);
+    }
+    T(j, j) = beta(j);
+  }
+  Square& M1 = ws->Hred;
+  Square& M2 = ws->Q;
+  Square& P = ws->H;
+  if (z_identity) {
+    M2.topLeftCorner(n, rank).noalias() = Vc.topLeftCorner(nz, rank) * T.topLeftCorner(rank, rank).triangularView<Eigen::Upper>();
+    P.topLeftCorner(n, keep).setZero();
+    for (int c = 0; c < keep; ++c) P(rank + c, c) = 1.0;
+  } else {
+    M1.topLeftCorner(n, rank).noalias() = Z.topLeftCorner(n, nz) * Vc.topLeftCorner(nz, rank);
+    M2.topLeftCorner(n, rank).noalias() = M1.topLeftCorner(n, rank) * T.topLeftCorner(rank, rank).triangularView<Eigen::Upper>();
+    P.topLeftCorner(n, keep) = Z.block(0, rank, n, keep);
+  }
+  P.topLeftCorner(n, keep).noalias() -= M2.topLeftCorner(n, rank) * Vc.block(rank, 0, keep, rank).transpose();
+  Z.topLeftCorner(n, keep) = P.topLeftCorner(n, keep);
 }
 
 }  // namespace
@@ -270,7 +388,121 @@ double LineSearch(double alpha_max, double a_task, double b_task, int ms,
   return alpha_max;
 }
 
+// A level with equality rows only and no hard rows above it (the WBC's level 0, the
+// floating-base equations of motion): its optimum is the minimum-norm least-squares v, which
+// the active-set path reaches as the limit of its proximal passes. Here it comes straight from
+// the rank-revealing QR that freezes the level anyway (A_k Z)ᵀ = Q1 R: with every row kept,
+// A_k Z v = r is consistent and v = Q1 R^{-T} r. Only taken where it agrees with the passes to
+// round-off: every row kept, and the bias factor ρ = ε / (σ_min² + ε) of the Tikhonov term
+// after refinements + 1 passes below 1e-14 (σ_min bounded below by 1 / ‖R^{-1}‖_F). Otherwise
+// returns false with nothing changed but scratch. On success V, β of the QR are in ws->Znew,
+// ws->tmp2 for ShrinkNullSpace and ws->eqp_rank holds the rank.
+bool SolveEqualityLevel(const HqpProblem& pb, int k, bool z_identity, int nz,
+                        const HqpSettings& settings, HqpWorkspace* ws) noexcept {
+  const int n = pb.n;
+  const int e0 = pb.eq_begin[static_cast<std::size_t>(k)];
+  const int me = pb.EqRows(k);
+  if (me > nz || me > kDirectMaxRows) return false;
+  if (z_identity) {
+    ws->At.topLeftCorner(me, nz) = pb.A.block(e0, 0, me, nz);
+  } else {
+    ProjectRows(pb.A, e0, me, ws->a_lo.data(), ws->a_hi.data(), n, ws->Z, nz, &ws->At);
+  }
+  const int rank = RowQr(ws->At, me, nz, settings.rank_tolerance, &ws->Q, &ws->R, &ws->Znew,
+                         &ws->tmp2, &ws->tmp, ws->kept.data(), /*form_q=*/false);
+  if (rank < me) return false;
+  double scale = 1.0;
+  for (int i = 0; i < nz; ++i) scale = std::max(scale, ws->At.col(i).head(me).squaredNorm());
+  const double eps = settings.regularization * scale;
+  if (eps > 0.0) {
+    // ‖R^{-1}‖_F² column by column of R^{-T} (lower triangular solves of unit vectors).
+    double inv_f2 = 0.0;
+    for (int j = 0; j < me; ++j) {
+      ws->y.head(me).setZero();
+      ws->y(j) = 1.0;
+      ws->R.topLeftCorner(me, me).transpose().triangularView<Eigen::Lower>().solveInPlace(
+          ws->y.head(me));
+      inv_f2 += ws->y.head(me).squaredNorm();
+    }
+    if (!(inv_f2 > 0.0) || !std::isfinite(inv_f2)) return false;
+    const double sigma2 = 1.0 / inv_f2;
+    const double rho = eps / (sigma2 + eps);
+    if (std::pow(rho, settings.refinements + 1) > 1e-14) return false;
+  }
+  // r = b − A x; w = R^{-T} r; v = H_0 … H_{rank−1} [w; 0].
+  ws->r.head(me) = pb.b.segment(e0, me);
+  ws->r.head(me).noalias() -= pb.A.block(e0, 0, me, n) * ws->x.head(n);
+  ws->v.head(nz).setZero();
+  ws->v.head(me) = ws->r.head(me);
+  ws->R.topLeftCorner(me, me).transpose().triangularView<Eigen::Lower>().solveInPlace(ws->v.head(me));
+  for (int j = rank - 1; j >= 0; --j) {
+    const int len = nz - j;
+    const double d = ws->Znew.col(j).segment(j, len).dot(ws->v.segment(j, len));
+    ws->v.segment(j, len).noalias() -= (ws->tmp2(j) * d) * ws->Znew.col(j).segment(j, len);
+  }
+  ws->eqp_rank = rank;
+  return true;
+}
+
 }  // namespace
+
+void HqpWorkspace::RemapWarmStart(const HqpProblem& pb, const int* var_from,
+                                  const int* ineq_from) noexcept {
+  if (!have_previous || pb.levels != prev_levels || pb.n <= 0 || pb.n > kHqpMaxVars) {
+    have_previous = false;
+    return;
+  }
+  const int n_old = previous_n;
+  // Variables: x_prev and every level's x, through scratch (tmp).
+  auto remap = [&](auto&& col) {
+    tmp.head(n_old) = col.head(n_old);
+    for (int j = 0; j < pb.n; ++j) {
+      const int from = var_from[j];
+      col(j) = from >= 0 && from < n_old ? tmp(from) : std::numeric_limits<double>::quiet_NaN();
+    }
+  };
+  remap(x_prev);
+  for (int k = 0; k < pb.levels; ++k) remap(x_level_prev.col(k));
+  // Rows: old → new (−1: gone).
+  std::array<int, kHqpMaxIneqRows> to_new;
+  to_new.fill(-1);
+  const int mi_new = pb.TotalIneqRows();
+  const int mi_old = prev_ineq_begin[static_cast<std::size_t>(prev_levels)];
+  for (int i = 0; i < mi_new; ++i) {
+    const int from = ineq_from[i];
+    if (from >= 0 && from < mi_old) to_new[static_cast<std::size_t>(from)] = i;
+  }
+  for (int k = 0; k < pb.levels; ++k) {
+    const std::size_t ks = static_cast<std::size_t>(k);
+    int keep = 0;
+    for (int i = 0; i < prev_w_count[ks]; ++i) {
+      const int row = prev_w_row[ks][static_cast<std::size_t>(i)];
+      const int mapped = row >= 0 && row < mi_old ? to_new[static_cast<std::size_t>(row)] : -1;
+      if (mapped < 0) continue;
+      prev_w_row[ks][static_cast<std::size_t>(keep)] = mapped;
+      prev_w_side[ks][static_cast<std::size_t>(keep)] = prev_w_side[ks][static_cast<std::size_t>(i)];
+      ++keep;
+    }
+    prev_w_count[ks] = keep;
+    // Regime guesses, level-local indices; rows of another level do not carry over.
+    const int old_begin = prev_ineq_begin[ks], old_end = prev_ineq_begin[ks + 1];
+    const int new_begin = pb.ineq_begin[ks], ms_new = pb.IneqRows(k);
+    if (prev_ms[ks] != old_end - old_begin) {
+      prev_ms[ks] = -1;
+      continue;
+    }
+    std::array<std::int8_t, kHqpMaxIneqRows>& guess = prev_regime[ks];
+    std::array<std::int8_t, kHqpMaxIneqRows> old_guess = guess;
+    for (int i = 0; i < ms_new; ++i) {
+      const int from = ineq_from[new_begin + i];
+      guess[static_cast<std::size_t>(i)] =
+          from >= old_begin && from < old_end ? old_guess[static_cast<std::size_t>(from - old_begin)] : std::int8_t{0};
+    }
+    prev_ms[ks] = ms_new;
+  }
+  for (int k = 0; k <= pb.levels; ++k) prev_ineq_begin[static_cast<std::size_t>(k)] = pb.ineq_begin[static_cast<std::size_t>(k)];
+  previous_n = pb.n;
+}
 
 HqpStatus SolveHqp(const HqpProblem& pb, const HqpSettings& settings, HqpWorkspace* ws,
                    HqpSolution* sol) noexcept {
@@ -295,8 +527,8 @@ HqpStatus SolveHqp(const HqpProblem& pb, const HqpSettings& settings, HqpWorkspa
   }
   const int me_all = pb.TotalEqRows();
   const int mi_all = pb.TotalIneqRows();
-  if (!AllFinite(pb.A.topLeftCorner(me_all, n)) || !AllFinite(pb.b.head(me_all)) ||
-      !AllFinite(pb.C.topLeftCorner(mi_all, n))) {
+  if (!AllFinite(pb.A.data(), me_all, n, kHqpMaxEqRows) || !AllFinite(pb.b.data(), me_all, 1, kHqpMaxEqRows) ||
+      !AllFinite(pb.C.data(), mi_all, n, kHqpMaxIneqRows)) {
     sol->status = HqpStatus::kNonFinite;
     return sol->status;
   }
@@ -308,10 +540,14 @@ HqpStatus SolveHqp(const HqpProblem& pb, const HqpSettings& settings, HqpWorkspa
     }
   }
 
+  RowRanges(pb.A, me_all, n, ws->a_lo.data(), ws->a_hi.data());
+  RowRanges(pb.C, mi_all, n, ws->c_lo.data(), ws->c_hi.data());
+
   const bool warm = settings.warm_start && ws->have_previous && ws->previous_n == n;
   ws->x.head(n).setZero();
   ws->Z.topLeftCorner(n, n).setIdentity();
   int nz = n;
+  bool z_identity = true;  // Z = I (no level has frozen anything yet)
   HqpStatus status = HqpStatus::kOk;
 
   for (int k = 0; k < pb.levels; ++k) {
@@ -324,17 +560,30 @@ HqpStatus SolveHqp(const HqpProblem& pb, const HqpSettings& settings, HqpWorkspa
     info.free_dims = nz;
     ws->w_count = 0;
 
-    if (nz > 0 && (me > 0 || ms > 0) && status == HqpStatus::kOk) {
+    bool frozen = false;  // A_k Z factorised already (SolveEqualityLevel)
+    bool solved_iteratively = false;  // the active-set path ran (ws->regime is this level's)
+    if (nz > 0 && me > 0 && ms == 0 && mh == 0 && status == HqpStatus::kOk &&
+        sol->iterations < settings.max_iterations &&
+        SolveEqualityLevel(pb, k, z_identity, nz, settings, ws)) {
+      // Counted as one iteration: the cap and the diagnostics see the level was solved.
+      ++sol->iterations;
+      ++info.iterations;
+      ws->x.head(n).noalias() += ws->Z.topLeftCorner(n, nz) * ws->v.head(nz);
+      frozen = true;
+    } else if (nz > 0 && (me > 0 || ms > 0) && status == HqpStatus::kOk) {
+      solved_iteratively = true;
       // Level data in null-space coordinates.
-      ws->At.topLeftCorner(me, nz).noalias() = pb.A.block(e0, 0, me, n) * ws->Z.topLeftCorner(n, nz);
+      ProjectRows(pb.A, e0, me, ws->a_lo.data(), ws->a_hi.data(), n, ws->Z, nz, &ws->At);
       ws->r.head(me) = pb.b.segment(e0, me);
       ws->r.head(me).noalias() -= pb.A.block(e0, 0, me, n) * ws->x.head(n);
-      ws->S.topLeftCorner(ms, nz).noalias() = pb.C.block(i0, 0, ms, n) * ws->Z.topLeftCorner(n, nz);
+      ProjectRows(pb.C, i0, ms, ws->c_lo.data(), ws->c_hi.data(), n, ws->Z, nz, &ws->S);
       ws->s_val.head(ms).noalias() = pb.C.block(i0, 0, ms, n) * ws->x.head(n);
       ws->s_lo.head(ms) = pb.l.segment(i0, ms) - ws->s_val.head(ms);
       ws->s_hi.head(ms) = pb.u.segment(i0, ms) - ws->s_val.head(ms);
       if (mh > 0) {
-        ws->G.topLeftCorner(mh, nz).noalias() = pb.C.topLeftCorner(mh, n) * ws->Z.topLeftCorner(n, nz);
+        ProjectRows(pb.C, 0, mh, ws->c_lo.data(), ws->c_hi.data(), n, ws->Z, nz, &ws->G);
+        // Row scales for the ratio test (fixed during the level).
+        ws->g_norm.head(mh) = ws->G.topLeftCorner(mh, nz).cwiseAbs().rowwise().maxCoeff();
         ws->g_val.head(mh).noalias() = pb.C.topLeftCorner(mh, n) * ws->x.head(n);
         for (int j = 0; j < mh; ++j) {
           // v = 0 is feasible by construction; clamp round-off so that it stays so.
@@ -352,10 +601,17 @@ HqpStatus SolveHqp(const HqpProblem& pb, const HqpSettings& settings, HqpWorkspa
       ws->c_task.head(nz).noalias() = -(ws->At.topLeftCorner(me, nz).transpose() * ws->r.head(me));
       const double tol_feas = settings.feasibility_tolerance;
 
-      // Start point: towards the previous solution as far as the hard rows allow.
+      // Start point: towards the previous solve's x after this level, as far as the hard
+      // rows allow. (Not its final x: the lower levels move x along this level's flat
+      // directions, away from the point this level's ε term picks, the one nearest to
+      // x_{k−1}; starting there cost long steps back across the soft rows' kinks.)
       ws->v.head(nz).setZero();
       if (warm) {
-        ws->tmp.head(n) = ws->x_prev.head(n) - ws->x.head(n);
+        for (int j = 0; j < n; ++j) {
+          // NaN: a variable new since the previous solve (RemapWarmStart) stays where it is.
+          const double target = ws->x_level_prev(j, k);
+          ws->tmp(j) = std::isnan(target) ? 0.0 : target - ws->x(j);
+        }
         ws->p.head(nz).noalias() = ws->Z.topLeftCorner(n, nz).transpose() * ws->tmp.head(n);
         double alpha = 1.0;
         if (mh > 0) {
@@ -404,6 +660,7 @@ HqpStatus SolveHqp(const HqpProblem& pb, const HqpSettings& settings, HqpWorkspa
       // decreases it (exact line search) and the method terminates.
       ws->vc.head(nz).setZero();
       bool refactor = true;
+      bool guess_regime = warm && ms > 0 && ws->prev_ms[static_cast<std::size_t>(k)] == ms;
       for (int pass = 0; pass <= settings.refinements && status == HqpStatus::kOk; ++pass) {
         if (pass > 0) ws->vc.head(nz) = ws->v.head(nz);
         int stalls = 0;
@@ -420,6 +677,12 @@ HqpStatus SolveHqp(const HqpProblem& pb, const HqpSettings& settings, HqpWorkspa
           // the model then carries the row, and its gradient equals the true one).
           bool regime_changed = false;
           int nr = 0;
+          // The warm start's regime guess (first iteration only): rows that ended the
+          // previous solve in the model join it now, instead of one per iteration as the
+          // steps reach them.
+          const bool guessing = guess_regime;
+          guess_regime = false;
+          bool guessed = false;
           for (int i = 0; i < ms; ++i) {
             const double tol_i = 1e-12 * (1.0 + std::abs(ws->s_val(i)));
             std::int8_t side = 0;
@@ -427,6 +690,11 @@ HqpStatus SolveHqp(const HqpProblem& pb, const HqpSettings& settings, HqpWorkspa
               side = 1;
             } else if (ws->s_val(i) <= ws->s_lo(i) + tol_i) {
               side = -1;
+            } else if (guessing) {
+              const std::int8_t g = ws->prev_regime[static_cast<std::size_t>(k)][static_cast<std::size_t>(i)];
+              if (g > 0 && std::isfinite(ws->s_hi(i))) side = 1;
+              if (g < 0 && std::isfinite(ws->s_lo(i))) side = -1;
+              if (side != 0) guessed = true;
             }
             if (ws->regime[static_cast<std::size_t>(i)] != side) regime_changed = true;
             ws->regime[static_cast<std::size_t>(i)] = side;
@@ -478,6 +746,12 @@ HqpStatus SolveHqp(const HqpProblem& pb, const HqpSettings& settings, HqpWorkspa
           const double pnorm = ws->p.head(nz).lpNorm<Eigen::Infinity>();
           const double vscale = 1.0 + ws->vhat.head(nz).lpNorm<Eigen::Infinity>();
           bool stationary = !(pnorm > 1e-13 * vscale);
+          if (guessed && stationary) {
+            // v is optimal for the guessed model, whose extra rows are not active at v: the
+            // true regime decides (next iteration).
+            refactor = true;
+            continue;
+          }
           double a_task = 0.0, b_task = 0.0;
           if (!stationary) {
             ws->tmp.head(nz).noalias() = ws->H_task.topLeftCorner(nz, nz) * ws->p.head(nz);
@@ -486,6 +760,11 @@ HqpStatus SolveHqp(const HqpProblem& pb, const HqpSettings& settings, HqpWorkspa
                      (ws->c_task.head(nz) - eps * ws->vc.head(nz)).dot(ws->p.head(nz));
             ws->s_dir.head(ms).noalias() = ws->S.topLeftCorner(ms, nz) * ws->p.head(nz);
             const double d0 = LineDerivative(0.0, a_task, b_task, ms, *ws);
+            if (!(d0 < 0.0) && guessed) {
+              // The guessed model's step does not descend: drop the guess.
+              refactor = true;
+              continue;
+            }
             if (!(d0 < 0.0)) {
               // Not a descent direction: working-set entries not yet active at v (warm
               // start) pull the wrong way; drop them. Otherwise p is round-off.
@@ -536,7 +815,7 @@ HqpStatus SolveHqp(const HqpProblem& pb, const HqpSettings& settings, HqpWorkspa
               // implied by the kept ones.
               if (ws->g_hi(j) - ws->g_lo(j) <= tol_feas) continue;
               const double gd = ws->g_dir(j);
-              const double gscale = 1e-13 * ws->G.row(j).head(nz).lpNorm<Eigen::Infinity>() * pnorm;
+              const double gscale = 1e-13 * ws->g_norm(j) * pnorm;
               if (gd > gscale) {
                 const double t = std::max(0.0, (ws->g_hi(j) - ws->g_val(j)) / gd);
                 if (t < alpha_block) {
@@ -588,7 +867,17 @@ HqpStatus SolveHqp(const HqpProblem& pb, const HqpSettings& settings, HqpWorkspa
       // x ← x + Z v.
       ws->x.head(n).noalias() += ws->Z.topLeftCorner(n, nz) * ws->v.head(nz);
     }
+    ws->x_level_prev.col(k).head(n) = ws->x.head(n);
     info.active_hard = ws->w_count;
+    // The soft rows' final regime, the next solve's guess (only where this level was solved).
+    ws->prev_ms[static_cast<std::size_t>(k)] = -1;
+    ws->prev_ineq_begin[static_cast<std::size_t>(k)] = i0;
+    ws->prev_ineq_begin[static_cast<std::size_t>(k + 1)] = i0 + ms;
+    if (solved_iteratively && status == HqpStatus::kOk) {
+      ws->prev_ms[static_cast<std::size_t>(k)] = ms;
+      std::copy(ws->regime.begin(), ws->regime.begin() + ms,
+                ws->prev_regime[static_cast<std::size_t>(k)].begin());
+    }
     ws->prev_w_count[static_cast<std::size_t>(k)] = std::min(ws->w_count, kHqpMaxVars);
     for (int i = 0; i < ws->prev_w_count[static_cast<std::size_t>(k)]; ++i) {
       ws->prev_w_row[static_cast<std::size_t>(k)][static_cast<std::size_t>(i)] =
@@ -600,9 +889,11 @@ HqpStatus SolveHqp(const HqpProblem& pb, const HqpSettings& settings, HqpWorkspa
     // Slacks of this level at x, and its rows become hard with relaxed bounds.
     sol->eq_slack.segment(e0, me).noalias() = pb.A.block(e0, 0, me, n) * ws->x.head(n);
     sol->eq_slack.segment(e0, me) -= pb.b.segment(e0, me);
+    // C_k x in one product (row by row it was strided reads of C).
+    ws->s_dir.head(ms).noalias() = pb.C.block(i0, 0, ms, n) * ws->x.head(n);
     for (int i = 0; i < ms; ++i) {
       const int row = i0 + i;
-      const double cx = pb.C.row(row).head(n).dot(ws->x.head(n));
+      const double cx = ws->s_dir(i);
       const double w = cx - std::clamp(cx, pb.l(row), pb.u(row));
       sol->ineq_slack(row) = w;
       if (std::abs(w) > settings.feasibility_tolerance) {
@@ -620,14 +911,18 @@ HqpStatus SolveHqp(const HqpProblem& pb, const HqpSettings& settings, HqpWorkspa
 
     // Freeze A_k x: the remaining freedom is the null space of A_k Z.
     if (nz > 0 && me > 0) {
-      if (status != HqpStatus::kOk) {
-        // Not solved: At is stale only if the level was skipped; recompute it.
-        ws->At.topLeftCorner(me, nz).noalias() = pb.A.block(e0, 0, me, n) * ws->Z.topLeftCorner(n, nz);
+      int rank = ws->eqp_rank;
+      if (!frozen) {
+        if (status != HqpStatus::kOk) {
+          // Not solved: At is stale only if the level was skipped; recompute it.
+          ws->At.topLeftCorner(me, nz).noalias() = pb.A.block(e0, 0, me, n) * ws->Z.topLeftCorner(n, nz);
+        }
+        rank = RowQr(ws->At, me, nz, settings.rank_tolerance, &ws->Q, &ws->R, &ws->Znew,
+                     &ws->tmp2, &ws->tmp, ws->kept.data(), /*form_q=*/false);
       }
-      const int rank = RowQr(ws->At, me, nz, settings.rank_tolerance, &ws->Q, &ws->R, &ws->Znew,
-                             &ws->tmp2, &ws->tmp, ws->kept.data(), /*form_q=*/false);
       info.rank = rank;
-      ShrinkNullSpace(n, nz, rank, ws->Znew, ws->tmp2, &ws->Z, &ws->tmp);
+      ShrinkNullSpace(n, nz, rank, z_identity, ws);
+      if (rank > 0) z_identity = false;
       nz -= rank;
     }
   }
@@ -635,6 +930,7 @@ HqpStatus SolveHqp(const HqpProblem& pb, const HqpSettings& settings, HqpWorkspa
   sol->x.head(n) = ws->x.head(n);
   if (status == HqpStatus::kOk && !sol->x.head(n).allFinite()) status = HqpStatus::kNonFinite;
   sol->status = status;
+  ws->prev_levels = pb.levels;
   if (status == HqpStatus::kOk) {
     ws->x_prev.head(n) = ws->x.head(n);
     ws->have_previous = true;

@@ -5,6 +5,8 @@
 
 #include <gtest/gtest.h>
 
+#include <algorithm>
+#include <array>
 #include <cmath>
 #include <cstdio>
 #include <cstdlib>
@@ -330,6 +332,104 @@ TEST(Hqp, WarmStartAgreesWithColdAndDoesNotAllocate) {
       EXPECT_NEAR(warm.sol->ineq_slack(i), cold.sol->ineq_slack(i), 1e-7);
     if (cs.at("x_unique").get<bool>()) {
       for (int i = 0; i < warm.pb->n; ++i) EXPECT_NEAR(warm.sol->x(i), cold.sol->x(i), 1e-7);
+    }
+  }
+}
+
+// The WBC's stance switches re-arrange the variables and inequality rows, and RemapWarmStart
+// carries the warm start over to the new layout. Here: every variable and every level's
+// inequality rows in reverse order, the first variable and first inequality row declared new
+// (no counterpart), and b perturbed. The remapped warm solve gives the cold answer (the start
+// changes only the path) and, with the remap, allocates nothing.
+TEST(Hqp, RemappedWarmStartAgreesWithColdAndDoesNotAllocate) {
+  const nlohmann::json cases = LoadReference(5, 12);
+  ASSERT_EQ(cases.size(), 12u);
+  Fixture first, warm, cold;
+  std::mt19937 rng(4);
+  std::normal_distribution<double> noise(0.0, 1e-3);
+  int remapped_rows = 0;
+  for (const auto& cs : cases) {
+    testing::ProblemFromJson(cs.at("problem"), first.pb.get());
+    warm.ws->ClearWarmStart();
+    ASSERT_EQ(SolveHqp(*first.pb, warm.settings, warm.ws.get(), warm.sol.get()), HqpStatus::kOk);
+    const HqpProblem& a = *first.pb;
+    HqpProblem& b = *warm.pb;
+    const int n = a.n;
+    b.Reset(n);
+    std::array<int, kHqpMaxVars> var_from{};
+    std::array<int, kHqpMaxIneqRows> ineq_from{};
+    for (int j = 0; j < n; ++j) var_from[static_cast<std::size_t>(j)] = n - 1 - j;
+    var_from[0] = -1;
+    for (int k = 0; k < a.levels; ++k) {
+      ASSERT_TRUE(b.BeginLevel());
+      const int me = a.EqRows(k), mi = a.IneqRows(k);
+      const int re = b.AddEqRows(me);
+      for (int i = 0; i < me; ++i) {
+        for (int j = 0; j < n; ++j) b.A(re + i, j) = a.A(a.eq_begin[k] + i, n - 1 - j);
+        b.b(re + i) = a.b(a.eq_begin[k] + i) + noise(rng);
+      }
+      const int ri = b.AddIneqRows(mi);
+      for (int i = 0; i < mi; ++i) {
+        const int from = a.ineq_begin[k] + mi - 1 - i;
+        for (int j = 0; j < n; ++j) b.C(ri + i, j) = a.C(from, n - 1 - j);
+        b.l(ri + i) = a.l(from);
+        b.u(ri + i) = a.u(from);
+        ineq_from[static_cast<std::size_t>(ri + i)] = from;
+        ++remapped_rows;
+      }
+    }
+    if (b.TotalIneqRows() > 0) ineq_from[0] = -1;
+    *cold.pb = b;
+    cold.ws->ClearWarmStart();
+    ASSERT_EQ(SolveHqp(*cold.pb, cold.settings, cold.ws.get(), cold.sol.get()), HqpStatus::kOk);
+    HqpStatus st;
+    {
+      aclm::testing::AllocGuard guard;
+      warm.ws->RemapWarmStart(b, var_from.data(), ineq_from.data());
+      st = SolveHqp(b, warm.settings, warm.ws.get(), warm.sol.get());
+      EXPECT_EQ(guard.allocations(), 0);
+    }
+    ASSERT_EQ(st, HqpStatus::kOk);
+    for (int i = 0; i < b.TotalEqRows(); ++i)
+      EXPECT_NEAR(warm.sol->eq_slack(i), cold.sol->eq_slack(i), 1e-7);
+    for (int i = 0; i < b.TotalIneqRows(); ++i)
+      EXPECT_NEAR(warm.sol->ineq_slack(i), cold.sol->ineq_slack(i), 1e-7);
+    if (cs.at("x_unique").get<bool>()) {
+      for (int i = 0; i < n; ++i) EXPECT_NEAR(warm.sol->x(i), cold.sol->x(i), 1e-7);
+    }
+  }
+  EXPECT_GT(remapped_rows, 20);
+}
+
+// Logged WBC problems (aclm bench wbc --dump-problems: one robot trotting, 37 and 43
+// variables), replayed in order through one workspace as the WBC solves them (warm-started,
+// cold after a stance switch), give the x that the solver of 777bfc2 wrote into the file.
+// The problems' x is unique (the last level is full rank), so any change of the solver's path
+// (factorisation reuse, warm-started active sets) may only move x by round-off.
+TEST(Hqp, ReplayedWbcProblemsGiveTheRecordedSolutions) {
+  std::ifstream in(ACLM_HQP_WBC_SEQUENCE);
+  ASSERT_TRUE(in.good()) << ACLM_HQP_WBC_SEQUENCE;
+  const nlohmann::json seq = nlohmann::json::parse(in).at("sequence");
+  ASSERT_EQ(seq.size(), 8u);
+  Fixture f;
+  for (std::size_t i = 0; i < seq.size(); ++i) {
+    testing::ProblemFromJson(seq[i].at("problem"), f.pb.get());
+    if (seq[i].at("cold").get<bool>()) f.ws->ClearWarmStart();
+    f.sol->x.setConstant(std::nan(""));
+    HqpStatus st;
+    {
+      aclm::testing::AllocGuard guard;
+      st = SolveHqp(*f.pb, f.settings, f.ws.get(), f.sol.get());
+      EXPECT_EQ(guard.allocations(), 0);
+    }
+    ASSERT_EQ(st, HqpStatus::kOk) << "problem " << i;
+    const auto& x_ref = seq[i].at("x");
+    ASSERT_EQ(x_ref.size(), static_cast<std::size_t>(f.pb->n));
+    double scale = 1.0;
+    for (const auto& v : x_ref) scale = std::max(scale, std::abs(v.get<double>()));
+    for (int c = 0; c < f.pb->n; ++c) {
+      EXPECT_NEAR(f.sol->x(c), x_ref[static_cast<std::size_t>(c)].get<double>(), 1e-9 * scale)
+          << "problem " << i << " x " << c;
     }
   }
 }
