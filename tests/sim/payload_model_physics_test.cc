@@ -141,6 +141,14 @@ TEST(PayloadIdentification, FiftyPercentMassErrorIsSurvivedWithItAndTheMassConve
   EXPECT_LT(q.identified_t, 1.0);
   EXPECT_GT(q.applied, 0);
   EXPECT_EQ(q.refused, 0);
+  // The input itself: each hand's force from its arm's joint torques against the force the
+  // grasp weld transmits in MuJoCo (measured on the 30 s run at +100 %: mean 0.75-0.85 N on a
+  // 44 N share, transients to 14 N).
+  for (int i = 0; i < r.robots; ++i) {
+    const RobotSummary& s = r.robot[static_cast<std::size_t>(i)];
+    EXPECT_GT(s.hand_force_samples, 5000) << "robot " << i;
+    EXPECT_LT(s.hand_force_err_mean, 2.0) << "robot " << i;
+  }
 }
 
 // The payload's largest tilt sqrt(roll² + pitch²) (rad) in the run's CSV log.

@@ -426,6 +426,13 @@ void RunRobotCycle(RobotLoop* L) noexcept {
                                         std::abs(WrapPi(L->estimate.ypr(0) - truth_pose[5]))));
     L->summary.est_pos_err_max = std::max(L->summary.est_pos_err_max, ep);
     L->summary.est_att_err_max = std::max(L->summary.est_att_err_max, ea);
+    if (wrench_valid && m == Mode::kCarry) {  // the hand force estimate against the weld's
+      const Eigen::Vector3d f_weld(L->truth.f_handle_W[0], L->truth.f_handle_W[1], L->truth.f_handle_W[2]);
+      const double ef = (wrench.head<3>() - f_weld).norm();
+      L->summary.hand_force_err_max = std::max(L->summary.hand_force_err_max, ef);
+      L->hand_force_err_sum += ef;
+      ++L->summary.hand_force_samples;
+    }
   } else {
     truth_pose.fill(std::nan(""));
   }

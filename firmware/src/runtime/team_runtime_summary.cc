@@ -39,6 +39,8 @@ void TeamRuntime::Summarize(RunResult* r) {
   for (auto& L : robot_) {
     RobotSummary s = L->summary;
     s.base_err_mean = L->base_err_n > 0 ? L->base_err_sum / static_cast<double>(L->base_err_n) : 0.0;
+    s.hand_force_err_mean =
+        s.hand_force_samples > 0 ? L->hand_force_err_sum / static_cast<double>(s.hand_force_samples) : 0.0;
     s.final_mode = supervisor_->safety().mode(L->config.index);
     if (can_team_) s.can = can_team_->Summary(L->config.index);
     for (const Transition& tr : run_log_.transitions()) {
@@ -186,6 +188,11 @@ void TeamRuntime::Summarize(RunResult* r) {
                 i, ToString(s.final_mode), s.base_err_mean, s.base_err_max, s.foot_err_max, s.hand_err_max,
                 s.est_pos_err_max, s.est_att_err_max, static_cast<long long>(s.wbc_fallbacks),
                 static_cast<long long>(s.estimator_faults), static_cast<long long>(s.nan_commands));
+    if (s.hand_force_samples > 0) {
+      std::printf("  robot %d: hand force from the arm torques vs the grasp weld's: mean error %.2f N, max %.2f N "
+                  "(%lld carry cycles)\n",
+                  i, s.hand_force_err_mean, s.hand_force_err_max, static_cast<long long>(s.hand_force_samples));
+    }
     if (!s.last_fault.empty()) std::printf("  robot %d: fault: %s\n", i, s.last_fault.c_str());
   }
   for (int i = 0; i < robots_; ++i) {

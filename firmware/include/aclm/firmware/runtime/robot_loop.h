@@ -144,6 +144,7 @@ struct RobotLoop {
   CanFaultTotals can_fault_totals{};    // its counters' totals at the last count
   double base_err_sum = 0.0;
   std::int64_t base_err_n = 0;
+  double hand_force_err_sum = 0.0;  // RobotSummary::hand_force_err_mean's sum
   base::ThreadGrant grant{};
   int cpu = -1;
 };

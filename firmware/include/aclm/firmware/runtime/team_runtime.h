@@ -186,6 +186,10 @@ struct RobotSummary {
   double base_err_max = 0, base_err_mean = 0;     // m (trunk vs reference), commanded modes
   double foot_err_max = 0, hand_err_max = 0;      // m
   double est_pos_err_max = 0, est_att_err_max = 0;  // estimate vs truth (sim), m / rad
+  // Payload identification (sim): the hand force estimated from the arm's torques against the
+  // grasp weld's force, N, over the carry's cycles with a valid estimate.
+  double hand_force_err_mean = 0, hand_force_err_max = 0;
+  std::int64_t hand_force_samples = 0;
   Mode final_mode = Mode::kBoot;
   // The reason of the robot's last transition into fault or damping (Transition::reason;
   // "" if none), printed in the run summary.
