@@ -100,7 +100,6 @@ class TeamMpc final : public TeamPlanner {
     s.payload_model.payload.inertia_B = inertia_B;
     return true;
   }
-  double payload_mass() const noexcept override { return s_->team.payload.mass; }
   void Reset() noexcept override { started_ = false; }
 
   const TeamPlanStats& stats() const noexcept override { return stats_; }

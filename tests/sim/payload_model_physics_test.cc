@@ -61,6 +61,21 @@ constexpr double kTrackPosMax = 0.03;              // m
 constexpr double kTrackAngMax = 2.0 * M_PI / 180;  // rad
 constexpr double kMass = 9.0;                      // kg: the heaviest of the study that the team carries
 
+// A 14 s run of the task carried through the first leg and the corner: no fault, every robot
+// still carrying without a WBC fallback, the payload most of the way to the corner (3.25, 0),
+// which the reference reaches at about 13 s, and tracking inside the terrain tests' bounds.
+void ExpectCarriedThroughTheCorner(const RunResult& r) {
+  std::string why;
+  EXPECT_FALSE(Faulted(r, &why)) << why;
+  for (int i = 0; i < r.robots; ++i) {
+    EXPECT_EQ(r.robot[static_cast<std::size_t>(i)].final_mode, Mode::kCarry) << "robot " << i;
+    EXPECT_EQ(r.robot[static_cast<std::size_t>(i)].wbc_fallbacks, 0) << "robot " << i;
+  }
+  EXPECT_GE(r.payload_final[0], 2.8) << "payload at (" << r.payload_final[0] << ", " << r.payload_final[1] << ")";
+  EXPECT_LE(r.payload_track_pos_max, kTrackPosMax);
+  EXPECT_LE(r.payload_track_ang_max, kTrackAngMax);
+}
+
 // 9 kg, model 30 % heavy, through the first leg and the corner (14 s). Measured (seed 1, the
 // whole 30 s run in aclm experiment robustness): no fault, tracking well inside the bounds.
 TEST(PayloadModelError, ThirtyPercentMassErrorIsSurvived) {
@@ -69,16 +84,7 @@ TEST(PayloadModelError, ThirtyPercentMassErrorIsSurvived) {
   o.model_error_mass = 0.3;
   RunResult r;
   ASSERT_EQ(RunTeam(o, &r), kExitOk);
-  std::string why;
-  EXPECT_FALSE(Faulted(r, &why)) << why;
-  for (int i = 0; i < r.robots; ++i) {
-    EXPECT_EQ(r.robot[static_cast<std::size_t>(i)].final_mode, Mode::kCarry) << "robot " << i;
-    EXPECT_EQ(r.robot[static_cast<std::size_t>(i)].wbc_fallbacks, 0) << "robot " << i;
-  }
-  // The reference reaches the corner (3.25, 0) at about 13 s: the payload is most of the way.
-  EXPECT_GE(r.payload_final[0], 2.8) << "payload at (" << r.payload_final[0] << ", " << r.payload_final[1] << ")";
-  EXPECT_LE(r.payload_track_pos_max, kTrackPosMax);
-  EXPECT_LE(r.payload_track_ang_max, kTrackAngMax);
+  ExpectCarriedThroughTheCorner(r);
 }
 
 // The negative control: the same payload with the model 100 % heavy faults within 3 s
@@ -118,15 +124,7 @@ TEST(PayloadIdentification, FiftyPercentMassErrorIsSurvivedWithItAndTheMassConve
   o.identify_payload = true;
   RunResult r;
   ASSERT_EQ(RunTeam(o, &r), kExitOk);
-  std::string why;
-  EXPECT_FALSE(Faulted(r, &why)) << why;
-  for (int i = 0; i < r.robots; ++i) {
-    EXPECT_EQ(r.robot[static_cast<std::size_t>(i)].final_mode, Mode::kCarry) << "robot " << i;
-    EXPECT_EQ(r.robot[static_cast<std::size_t>(i)].wbc_fallbacks, 0) << "robot " << i;
-  }
-  EXPECT_GE(r.payload_final[0], 2.8) << "payload at (" << r.payload_final[0] << ", " << r.payload_final[1] << ")";
-  EXPECT_LE(r.payload_track_pos_max, kTrackPosMax);
-  EXPECT_LE(r.payload_track_ang_max, kTrackAngMax);
+  ExpectCarriedThroughTheCorner(r);
   const PayloadIdReport& q = r.identification;
   ASSERT_TRUE(q.enabled);
   EXPECT_DOUBLE_EQ(q.model_mass, 1.5 * kMass);

@@ -87,6 +87,18 @@ double FirstFailureError(const std::vector<RobustnessCell>& cells, double mass_k
   return first;
 }
 
+namespace {
+// The (mass, kind) pairs of `cells`, in their order of appearance.
+std::vector<std::pair<double, ModelErrorKind>> MassKindGroups(const std::vector<RobustnessCell>& cells) {
+  std::vector<std::pair<double, ModelErrorKind>> groups;
+  for (const RobustnessCell& c : cells) {
+    const std::pair<double, ModelErrorKind> g{c.mass_kg, c.kind};
+    if (std::find(groups.begin(), groups.end(), g) == groups.end()) groups.push_back(g);
+  }
+  return groups;
+}
+}  // namespace
+
 std::string RobustnessJson(const BenchMeta& meta, const std::vector<RobustnessCell>& cells) {
   BenchReport report(meta);
   for (const RobustnessCell& c : cells) {
@@ -129,11 +141,7 @@ std::string RobustnessJson(const BenchMeta& meta, const std::vector<RobustnessCe
     }
   }
   // One first-failure row per (mass, kind), in the cells' order of appearance.
-  std::vector<std::pair<double, ModelErrorKind>> groups;
-  for (const RobustnessCell& c : cells) {
-    const std::pair<double, ModelErrorKind> g{c.mass_kg, c.kind};
-    if (std::find(groups.begin(), groups.end(), g) == groups.end()) groups.push_back(g);
-  }
+  const std::vector<std::pair<double, ModelErrorKind>> groups = MassKindGroups(cells);
   for (const auto& [mass, kind] : groups) {
     const double first = FirstFailureError(cells, mass, kind);
     BenchResult b;
@@ -232,11 +240,7 @@ void PrintRobustnessTable(std::FILE* out, const std::vector<RobustnessCell>& cel
     std::fprintf(out, "%8.2f %-8s %6.2f %3d/%-3d  %-33s  %-33s %s\n", c.mass_kg, ToString(c.kind), c.error,
                  c.successes, c.trials, pos, ang, why.c_str());
   }
-  std::vector<std::pair<double, ModelErrorKind>> groups;
-  for (const RobustnessCell& c : cells) {
-    const std::pair<double, ModelErrorKind> g{c.mass_kg, c.kind};
-    if (std::find(groups.begin(), groups.end(), g) == groups.end()) groups.push_back(g);
-  }
+  const std::vector<std::pair<double, ModelErrorKind>> groups = MassKindGroups(cells);
   for (const auto& [mass, kind] : groups) {
     const double first = FirstFailureError(cells, mass, kind);
     if (std::isnan(first)) {

@@ -269,6 +269,8 @@ void RunRobotCycle(RobotLoop* L) noexcept {
   L->ref.arm_posture = L->arm_posture;
   control::WbcStatus ws = control::WbcStatus::kOk;
   const bool state_finite = AllFinite(L->state) && BaseFinite(L->base);
+  // The modes the WBC commands (and in which the robot holds the payload).
+  const bool commanded = m == Mode::kStandUp || m == Mode::kReady || m == Mode::kCarry;
   bool wrench_valid = false, wbc_stepped = false;
   Eigen::Matrix<double, 6, 1> wrench = Eigen::Matrix<double, 6, 1>::Zero();
   if (!SafetyCommand(m, L->config.damping_kd, &L->cmd)) {
@@ -279,11 +281,10 @@ void RunRobotCycle(RobotLoop* L) noexcept {
       // The payload's wrench on the hand from this reading's arm torques, at the state the
       // WBC's model was just evaluated at (held modes only: the robot grasps the payload).
       if (L->config.estimate_hand_wrench) {
-        const bool holding = m == Mode::kStandUp || m == Mode::kReady || m == Mode::kCarry;
         const est::HandWrenchStatus hw =
             L->hand_wrench.Update(L->wbc->kinematics(), L->wbc->qvel(), L->state,
                                   static_cast<double>(L->config.period_ns) * 1e-9, &wrench);
-        wrench_valid = holding && ws == control::WbcStatus::kOk && hw == est::HandWrenchStatus::kOk;
+        wrench_valid = commanded && ws == control::WbcStatus::kOk && hw == est::HandWrenchStatus::kOk;
       }
     } else {
       L->cmd = hal::DampingCommand(L->config.damping_kd);
@@ -407,7 +408,6 @@ void RunRobotCycle(RobotLoop* L) noexcept {
   L->hist[kStageCycle].Record(c4 - c0);
 
   // Tracking statistics, telemetry and the log row.
-  const bool commanded = m == Mode::kStandUp || m == Mode::kReady || m == Mode::kCarry;
   const control::WbcDiagnostics& d = L->wbc->diagnostics();
   if (commanded) {
     RobotSummary& s = L->summary;

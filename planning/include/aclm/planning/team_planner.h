@@ -84,7 +84,6 @@ class TeamPlanner {
   // references (online identification, docs/estimation.md). Call between solves (the mpc
   // thread). RT-safe; a non-positive mass or a non-finite inertia is ignored (false).
   virtual bool SetPayloadModel(double mass, const Mat3& inertia_B) noexcept = 0;
-  virtual double payload_mass() const noexcept = 0;
   virtual void Reset() noexcept = 0;
 
   virtual const TeamPlanStats& stats() const noexcept = 0;
