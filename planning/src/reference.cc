@@ -91,6 +91,31 @@ void WaypointReference::Eval(double t, PayloadPose* pose, Vec3* velocity, double
   *yaw_rate *= rate;
 }
 
+double ReferenceGovernor::Update(double t, const Vec3& payload_position, WaypointReference* ref) {
+  if (!(lag_ > 0.0)) return 0.0;
+  double delay = 0.0;
+  if (have_t_ && t > t_prev_) {
+    PayloadPose pose;
+    Vec3 vel;
+    double yaw_rate = 0.0;
+    ref->Eval(t, &pose, &vel, &yaw_rate);
+    const double speed = vel.head<2>().norm();
+    last_lag_ = 0.0;
+    if (speed > 1e-6) {
+      last_lag_ = (pose.position - payload_position).head<2>().dot(vel.head<2>()) / speed;
+      const double rate = std::clamp(2.0 - last_lag_ / lag_, 0.0, 1.0);
+      delay = (t - t_prev_) * (1.0 - rate);
+      if (delay > 0.0) {
+        ref->ShiftTime(delay);
+        total_delay_ += delay;
+      }
+    }
+  }
+  t_prev_ = t;
+  have_t_ = true;
+  return delay;
+}
+
 Vec3 TeamGeometry::RobotOffset(int i) const {
   const Vec3 o = formation.robot_offset_P[static_cast<std::size_t>(i)];
   return Vec3(o.x(), o.y(), robot.com_height - payload.com_height);
@@ -298,7 +323,6 @@ void InitRobotModel(const TeamGeometry& team, int i, RobotOcpModel* m) {
 
 void InitPayloadModel(const TeamGeometry& team, PayloadOcpModel* m) {
   m->payload = team.payload;
-  m->robot_collision_radius = team.robot.collision_radius;
   for (int i = 0; i < team.robots; ++i) {
     m->arm_nominal_B[static_cast<std::size_t>(i)] = team.ArmNominal(i);
     const Vec3 off = team.RobotOffset(i);

@@ -317,6 +317,11 @@ TEST(Config, ScenarioNameMustBeAPlainIdentifierAndSpeedPositive) {
   ExpectError(Replace(base, "duration = 5", "duration = 5\nspeed_ramp = -0.5"), ParseScenario, {"speed_ramp", "0"});
   EXPECT_DOUBLE_EQ(ParseScenario(TomlDocument::Parse(Replace(base, "duration = 5", "duration = 5\nspeed_ramp = 2"),
                                                      "test.toml").Root()).speed_ramp, 2.0);
+  // reference_lag: off unless asked for, metres, not negative.
+  EXPECT_EQ(ParseScenario(TomlDocument::Parse(base, "test.toml").Root()).reference_lag, 0.0);
+  ExpectError(Replace(base, "duration = 5", "duration = 5\nreference_lag = -0.1"), ParseScenario, {"reference_lag", "0"});
+  EXPECT_DOUBLE_EQ(ParseScenario(TomlDocument::Parse(Replace(base, "duration = 5", "duration = 5\nreference_lag = 0.3"),
+                                                     "test.toml").Root()).reference_lag, 0.3);
   TomlDocument ok = TomlDocument::Parse(Replace(base, "name = \"s\"", "name = \"two-robots_v1.2\""), "test.toml");
   EXPECT_EQ(ParseScenario(ok.Root()).name, "two-robots_v1.2");
 }

@@ -105,5 +105,38 @@ TEST(Reference, RampScalesTheYawRateAlongAMultiWaypointPath) {
   EXPECT_EQ(w, 0.0);
 }
 
+// The governor: a payload on schedule leaves the reference alone; a payload held at the
+// start lets it run 2L ahead and no further; a payload that catches up starts it again;
+// sideways deviation is not lag; L = 0 is off.
+TEST(ReferenceGovernor, WaitsForAHeldUpTeamAndNotForOneOnScheduleOrSteeringAside) {
+  const double L = 0.3, h = 0.01;
+  {
+    WaypointReference ref = Straight(6.0, 0.0, 0.0);
+    ReferenceGovernor g(L);
+    for (double t = 0.0; t < 10.0; t += h) g.Update(t, Vec3(XAt(ref, t), 0.8, 0.0), &ref);  // on schedule, 0.8 m aside
+    EXPECT_EQ(g.total_delay(), 0.0);
+  }
+  WaypointReference ref = Straight(6.0, 0.0, 0.0);
+  ReferenceGovernor g(L);
+  double t = 0.0;
+  for (; t < 10.0; t += h) g.Update(t, Vec3::Zero(), &ref);  // held at the start
+  EXPECT_GT(XAt(ref, t), L);
+  EXPECT_LE(XAt(ref, t), 2.0 * L + 1e-9);
+  EXPECT_NEAR(g.last_lag(), XAt(ref, t), 0.3 * h);  // measured before its last step
+  EXPECT_NEAR(g.total_delay(), t - XAt(ref, t) / 0.3, 1e-6);  // the clock it lost, and no more
+  // Caught up: the reference runs on at full speed again.
+  const double x0 = XAt(ref, t);
+  const double d0 = g.total_delay();
+  for (double t1 = t + 1.0; t < t1; t += h) g.Update(t, Vec3(XAt(ref, t), 0.0, 0.0), &ref);
+  EXPECT_NEAR(g.total_delay(), d0, 1e-9);
+  EXPECT_NEAR(XAt(ref, t) - x0, 0.3, 0.3 * h + 1e-9);
+  // Off.
+  WaypointReference off = Straight(6.0, 0.0, 0.0);
+  ReferenceGovernor none;
+  EXPECT_FALSE(none.enabled());
+  for (double t2 = 0.0; t2 < 5.0; t2 += h) EXPECT_EQ(none.Update(t2, Vec3::Zero(), &off), 0.0);
+  EXPECT_NEAR(XAt(off, 5.0), 1.5, 1e-9);
+}
+
 }  // namespace
 }  // namespace aclm::planning

@@ -99,6 +99,39 @@ TEST(ObstacleCourse, TwoRobotsPassTheWallsWithoutContact) {
   EXPECT_GT(r.payload_track_pos_max, 0.0) << "no tracking samples";
 }
 
+// The whole course to the goal, 2.5 m past the last cylinder: the team leaves the pocket
+// behind the diagonal gap through the 0.9 m exit only because the reference waits for it
+// (reference_lag, docs/planning.md "Reference"); with a reference that runs on, every seed
+// faulted there (docs/results/obstacles.md). Asserted: no fault, the goal reached, and no
+// body deeper than kGrazeMax into an obstacle. The target is no contact at all: the
+// rear robot's thigh still grazes the last cylinder by < 1 mm for ~0.25 s in seeds 1-3, so
+// this bound holds today's state and fails on anything worse.
+constexpr double kGrazeMax = 0.005;  // m
+constexpr double kGoalPosTol = 0.05;  // m, as the terrain experiment's success
+constexpr double kGoalYawTol = 2.0 * M_PI / 180;
+
+TEST(ObstacleCourse, TwoRobotsFinishTheWholeCourseWithoutAFault) {
+  const RunOptions o = Options(kScenario, 65.0, {SourceDir() + "/firmware/config"});
+  RunResult r;
+  ASSERT_EQ(RunTeam(o, &r), kExitOk);
+  for (const Transition& t : r.transitions) {
+    EXPECT_NE(t.to, Mode::kFault) << "robot " << int(t.robot) << " at " << t.t_ns * 1e-9 << " s: " << ToString(t.why);
+  }
+  for (int i = 0; i < r.robots; ++i) EXPECT_EQ(r.robot[static_cast<std::size_t>(i)].final_mode, Mode::kCarry) << i;
+  EXPECT_LE(r.goal_pos_err, kGoalPosTol);
+  EXPECT_LE(r.goal_yaw_err, kGoalYawTol);
+  const ObstacleReport& q = r.obstacles;
+  ASSERT_TRUE(q.monitored);
+  for (std::size_t b = 0; b < q.clearance.size(); ++b) {
+    for (std::size_t k = 0; k < q.clearance[b].size(); ++k) {
+      EXPECT_GT(q.clearance[b][k], -kGrazeMax) << "body " << b << " obstacle " << k << " at " << q.clearance_t[b][k]
+                                               << " s (" << q.clearance_geom[b][k] << ")";
+    }
+  }
+  std::printf("goal error %.3f m, %.2f deg; tracking max %.4f m, %.3f deg\n", r.goal_pos_err,
+              r.goal_yaw_err * 180 / M_PI, r.payload_track_pos_max, r.payload_track_ang_max * 180 / M_PI);
+}
+
 // The negative control: the same course with the CBF barriers' μ at 1e-6 (off in effect). The
 // straight reference runs into the first wall: the monitor must see the contact.
 TEST(ObstacleCourse, WithoutTheCbfsTheTeamHitsTheWall) {

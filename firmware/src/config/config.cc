@@ -170,6 +170,7 @@ ScenarioConfig ParseScenario(TomlTable root) {
   s.speed = root.Number("speed", 0.01, 2.0, 0.3);
   s.yaw_rate = root.Number("yaw_rate", 0.0, 2.0, 0.3);
   s.speed_ramp = root.Number("speed_ramp", 0.0, 10.0, 0.5);
+  s.reference_lag = root.Number("reference_lag", 0.0, 10.0, 0.0);
 
   TomlTable start = root.Table("start");
   s.start_position = start.Vector<3>("position", -100.0, 100.0);

@@ -54,6 +54,7 @@ std::string WriteScenario(const ScenarioConfig& s) {
   Line(&o, "speed", TomlNumber(s.speed));
   Line(&o, "yaw_rate", TomlNumber(s.yaw_rate));
   Line(&o, "speed_ramp", TomlNumber(s.speed_ramp));
+  if (s.reference_lag > 0.0) Line(&o, "reference_lag", TomlNumber(s.reference_lag));
 
   o += "\n[start]\n";
   Line(&o, "position", Array(s.start_position));

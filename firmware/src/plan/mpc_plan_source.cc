@@ -25,6 +25,7 @@ class MpcPlanSource final : public PlanSource {
     inertia_B_ = scene_.setup.team.payload.inertia_B;
     ref_now_ = base_reference_;
     speeds_ = scene_.speeds;
+    governor_ = planning::ReferenceGovernor(scene_.reference_lag);
   }
 
   const char* name() const noexcept override { return "distributed-mpc"; }
@@ -67,6 +68,7 @@ class MpcPlanSource final : public PlanSource {
     }
     EstimatePayload(obs, team, &m.payload);
     if (!m.payload.allFinite()) return Fail(info);
+    GovernReference(obs.t, m.payload.segment<3>(0));
     const planning::AdmmStatus st = planner_->Solve(m);
     const planning::TeamPlanStats& ps = planner_->stats();
     info->payload_ns = ps.admm.payload_ns;
@@ -186,6 +188,14 @@ class MpcPlanSource final : public PlanSource {
     return PlanSourceStatus::kFailed;
   }
 
+  // The reference waits for a held-up team (PlannerScene::reference_lag, planning::
+  // ReferenceGovernor): a time-indexed reference that runs on while obstacles hold the team
+  // up pulls the payload toward its far-away point through them, and the tracking cost
+  // outgrows the relaxed barriers (docs/results/obstacles.md).
+  void GovernReference(double t, const planning::Vec3& r_payload) noexcept {
+    if (governor_.Update(t, r_payload, &ref_now_) > 0.0) planner_->SetReference(ref_now_);
+  }
+
   // Every waypoint time moved by `dt` (the reference is rebuilt, allocation-free).
   void ShiftReference(double dt) noexcept {
     planning::WaypointReference ref = base_reference_;
@@ -289,6 +299,7 @@ class MpcPlanSource final : public PlanSource {
   planning::TeamMeasurement m_;
   bool started_ = false;
   bool have_prev_ = false;
+  planning::ReferenceGovernor governor_;
   double t_prev_ = 0.0, yaw_prev_ = 0.0;
   planning::Vec3 r_prev_ = planning::Vec3::Zero(), v_ = planning::Vec3::Zero(), w_ = planning::Vec3::Zero();
   planning::Mat3 R_prev_ = planning::Mat3::Identity(), R0_start_ = planning::Mat3::Identity();

@@ -118,7 +118,6 @@ struct PayloadOcpModel {
   double rho = 1.0;
   std::array<Vec3, kMaxRobots> arm_nominal_B{};        // per robot (robot body frame)
   std::array<Vec3, kMaxRobots> formation_offset_P{};   // per robot (payload frame)
-  double robot_collision_radius = 0.45;
   const Terrain* terrain = nullptr;
 };
 

@@ -45,6 +45,31 @@ class WaypointReference {
   double ramp_ = 0.0;  // speed ramp at each end [s] (≤ the constant-speed duration)
 };
 
+// A reference that waits for a held-up team. With the payload's lag ℓ behind the reference
+// along the path's direction, the reference's clock runs at clamp(2 − ℓ/L, 0, 1) between
+// updates: on schedule while ℓ ≤ L, slower beyond, stopped from 2L; it starts again as soon
+// as the team catches up. Sideways deviation is not lag (a team steering around an obstacle
+// is not slowed); a turn in place (no path speed) is never slowed. L = 0: off. Update() moves
+// the reference's waypoint times (WaypointReference::ShiftTime); allocation-free.
+class ReferenceGovernor {
+ public:
+  explicit ReferenceGovernor(double lag = 0.0) : lag_(lag) {}
+  bool enabled() const { return lag_ > 0.0; }
+  double lag() const { return lag_; }
+  // At time t with the payload's measured position: delays *ref by the time it must wait
+  // since the previous update; returns that delay [s] (0: unchanged).
+  double Update(double t, const Vec3& payload_position, WaypointReference* ref);
+  double total_delay() const { return total_delay_; }  // s, since construction
+  double last_lag() const { return last_lag_; }         // m, at the last update (0 without path speed)
+
+ private:
+  double lag_ = 0.0;
+  bool have_t_ = false;
+  double t_prev_ = 0.0;
+  double total_delay_ = 0.0;
+  double last_lag_ = 0.0;
+};
+
 // Team description for the references.
 struct TeamGeometry {
   int robots = 2;

@@ -164,6 +164,10 @@ struct ScenarioConfig {
   double speed = 0.3;      // m/s command speed
   double yaw_rate = 0.3;   // rad/s
   double speed_ramp = 0.5;  // s: the reference's speed ramps from and to rest (planning::ReferenceParams::ramp_time)
+  // m: the reference waits for a held-up team. 0: off (the reference runs on its schedule).
+  // > 0: when the payload lags the reference by more than this along the path, the reference
+  // slows, and it stops at twice this lag (docs/planning.md "Reference").
+  double reference_lag = 0.0;
   MpcConfig mpc;
   planning::GaitParams gait;
   SafetyConfig safety;
