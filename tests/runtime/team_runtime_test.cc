@@ -190,7 +190,6 @@ TEST(TeamRuntime, ObstacleMonitorChangesNothingAndAllocatesNothingOnRtThreads) {
   ASSERT_TRUE(testing::HooksInstalled());
   RunOptions o = SimOptions(3.0);
   o.scenario = "two-robots-obstacle-course-box";
-  o.config_dirs = ConfigSearchPath::WithExperimental(o.config_dirs);  // the course's tier
   o.noise = 1.0;
   o.seed = 5;
   RunResult plain;
@@ -212,6 +211,13 @@ TEST(TeamRuntime, ObstacleMonitorChangesNothingAndAllocatesNothingOnRtThreads) {
   EXPECT_EQ(q.physics_steps, 2 * r.stepper_steps);  // two physics steps per 2-ms period
   EXPECT_GE(static_cast<std::int64_t>(q.t.size()), r.stepper_steps - 1);
   EXPECT_EQ(q.cbf_solves, r.mpc_solves - r.mpc_failures);
+  // The plans' CBF series: one row per counted solve, per robot too, finite.
+  EXPECT_EQ(static_cast<std::int64_t>(q.plan_cbf_t.size()), q.cbf_solves);
+  ASSERT_EQ(q.plan_cbf_robot.size(), static_cast<std::size_t>(r.robots));
+  for (const std::vector<double>& each : q.plan_cbf_robot) {
+    ASSERT_EQ(each.size(), q.plan_cbf_t.size());
+    for (double b : each) EXPECT_TRUE(std::isfinite(b));
+  }
   for (std::size_t b = 0; b < q.clearance.size(); ++b) {
     for (double c : q.clearance[b]) EXPECT_TRUE(std::isfinite(c) && c > 0.0) << "body " << b;
   }

@@ -15,8 +15,9 @@ aclm_gtest(NAME terrain_physics_tests
   TIMEOUT 900)
 
 # The obstacle course in physics (issue 12 part 1): the passage between the walls without
-# contact, and the negative control without CBFs. Label physics; each case ≤ 2 min on the CI
-# machine. The whole course: `aclm experiment obstacles` (docs/results/obstacles.md).
+# contact, the whole course to the goal without contact, and the negative control without
+# CBFs. Label physics; each case ≤ 2 min on the CI machine. All seeds: `aclm experiment
+# obstacles` (docs/results/obstacles.md).
 aclm_gtest(NAME obstacle_course_physics_tests
   SOURCES obstacle_course_test.cc
   LIBS aclm_firmware

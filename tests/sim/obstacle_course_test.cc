@@ -7,8 +7,8 @@
 // past the walls, and the tracking bounds of the terrain tests. A second case turns the CBF
 // barriers off (μ = 1e-6) and asserts the contact the first case must not see: the monitor
 // sees it, and the first case fails without the CBFs. The whole course runs in `aclm
-// experiment obstacles` (docs/results/obstacles.md). Each case stays under two minutes on the
-// 2-core CI machine.
+// experiment obstacles` (docs/results/obstacles.md); a third runs it to the goal. Each case
+// stays under two minutes on the 2-core CI machine.
 #include <gtest/gtest.h>
 
 #include <cmath>
@@ -38,7 +38,7 @@ RunOptions Options(const std::string& scenario, double duration, const std::vect
   o.clock = "sim";
   o.scenario = scenario;
   o.duration = duration;
-  o.config_dirs = ConfigSearchPath::WithExperimental(dirs);  // the course's tier
+  o.config_dirs = dirs;
   o.telemetry = false;
   o.quiet = true;
   o.noise = 1.0;  // the documented sensor noise (docs/simulation.md)
@@ -102,15 +102,14 @@ TEST(ObstacleCourse, TwoRobotsPassTheWallsWithoutContact) {
 // The whole course to the goal, 2.5 m past the last cylinder: the team leaves the pocket
 // behind the diagonal gap through the 0.9 m exit only because the reference waits for it
 // (reference_lag, docs/planning.md "Reference"); with a reference that runs on, every seed
-// faulted there (docs/results/obstacles.md). Asserted: no fault, the goal reached, and no
-// body deeper than kGrazeMax into an obstacle. The target is no contact at all: the
-// rear robot's thigh still grazes the last cylinder by < 1 mm for ~0.25 s in seeds 1-3, so
-// this bound holds today's state and fails on anything worse.
-constexpr double kGrazeMax = 0.005;  // m
+// faulted there. And it rounds the last cylinder without touching it only with bodies whose
+// CBF spheres cover them with margin (three per robot and per box, docs/results/obstacles.md
+// cause 3): with two, the rear robot's knee grazed the cylinder. Asserted: no fault, the goal
+// reached, no obstacle contact and positive clearance of every body to every obstacle.
 constexpr double kGoalPosTol = 0.05;  // m, as the terrain experiment's success
 constexpr double kGoalYawTol = 2.0 * M_PI / 180;
 
-TEST(ObstacleCourse, TwoRobotsFinishTheWholeCourseWithoutAFault) {
+TEST(ObstacleCourse, TwoRobotsFinishTheWholeCourseWithoutContact) {
   const RunOptions o = Options(kScenario, 65.0, {SourceDir() + "/firmware/config"});
   RunResult r;
   ASSERT_EQ(RunTeam(o, &r), kExitOk);
@@ -123,9 +122,10 @@ TEST(ObstacleCourse, TwoRobotsFinishTheWholeCourseWithoutAFault) {
   const ObstacleReport& q = r.obstacles;
   ASSERT_TRUE(q.monitored);
   for (std::size_t b = 0; b < q.clearance.size(); ++b) {
+    EXPECT_EQ(q.contact_steps[b], 0) << "body " << b << " first contact at " << q.first_contact_t[b] << " s";
     for (std::size_t k = 0; k < q.clearance[b].size(); ++k) {
-      EXPECT_GT(q.clearance[b][k], -kGrazeMax) << "body " << b << " obstacle " << k << " at " << q.clearance_t[b][k]
-                                               << " s (" << q.clearance_geom[b][k] << ")";
+      EXPECT_GT(q.clearance[b][k], 0.0) << "body " << b << " obstacle " << k << " at " << q.clearance_t[b][k]
+                                        << " s (" << q.clearance_geom[b][k] << ")";
     }
   }
   std::printf("goal error %.3f m, %.2f deg; tracking max %.4f m, %.3f deg\n", r.goal_pos_err,
@@ -137,7 +137,7 @@ TEST(ObstacleCourse, TwoRobotsFinishTheWholeCourseWithoutAFault) {
 TEST(ObstacleCourse, WithoutTheCbfsTheTeamHitsTheWall) {
   const std::filesystem::path dir = std::filesystem::temp_directory_path() / "aclm-obstacle-course-no-cbf";
   std::filesystem::create_directories(dir / "scenarios");
-  std::ifstream in(SourceDir() + "/firmware/config/experimental/scenarios/" + kScenario + ".toml");
+  std::ifstream in(SourceDir() + "/firmware/config/scenarios/" + kScenario + ".toml");
   ASSERT_TRUE(in) << "scenario file";
   std::stringstream text;
   text << in.rdbuf();

@@ -65,8 +65,8 @@ std::string Reference(const ScenarioConfig& sc) {
 }
 
 int RunObstacles(const ObstacleOptions& options) {
-  // The course is in the experimental tier of the configuration (it does not yet work in
-  // physics as a whole: docs/results/obstacles.md); every child run gets the same path.
+  // The shipped course, and courses under development in the configuration's experimental
+  // tier (docs/configuration.md); every child run gets the same path.
   ObstacleOptions o = options;
   o.config_dirs = ConfigSearchPath::WithExperimental(o.config_dirs);
   if (o.seeds.empty()) {
@@ -106,11 +106,14 @@ int RunObstacles(const ObstacleOptions& options) {
     ObstacleRun run = EvaluateObstacleRun(std::move(tr), result);
     const std::string series = (dir / (stem + "-series.csv")).string();
     const std::string clearance = (dir / (stem + "-clearance.csv")).string();
+    const std::string plan_cbf = (dir / (stem + "-plan-cbf.csv")).string();
     try {
       WriteSeriesCsv(series, result.series);
       run.run.series_csv = series;
       WriteClearanceCsv(clearance, result.obstacles);
       run.clearance_csv = clearance;
+      WritePlanCbfCsv(plan_cbf, result.obstacles);
+      run.plan_cbf_csv = plan_cbf;
     } catch (const std::exception& e) {
       std::fprintf(stderr, "aclm experiment obstacles: %s\n", e.what());
     }

@@ -178,6 +178,7 @@ std::string ObstacleJson(const BenchMeta& meta, const std::vector<ObstacleRun>& 
     j["csv"] = o.run.csv;
     j["series_csv"] = o.run.series_csv;
     j["clearance_csv"] = o.clearance_csv;
+    j["plan_cbf_csv"] = o.plan_cbf_csv;
     j["render"] = o.run.render;
   }
   return doc.dump(2);
@@ -216,6 +217,21 @@ void WriteClearanceCsv(const std::string& path, const ObstacleReport& q) {
   std::fprintf(f, "t,clearance_robots_m,clearance_payload_m\n");
   for (std::size_t k = 0; k < q.t.size(); ++k) {
     std::fprintf(f, "%.4f,%.5f,%.5f\n", q.t[k], q.robots_min[k], q.payload_min[k]);
+  }
+  const bool ok = std::ferror(f) == 0;
+  if (std::fclose(f) != 0 || !ok) throw std::runtime_error("failed writing '" + path + "'");
+}
+
+void WritePlanCbfCsv(const std::string& path, const ObstacleReport& q) {
+  std::FILE* f = std::fopen(path.c_str(), "w");
+  if (!f) throw std::runtime_error("cannot open '" + path + "' for writing");
+  std::fprintf(f, "t,cbf_payload");
+  for (std::size_t i = 0; i < q.plan_cbf_robot.size(); ++i) std::fprintf(f, ",cbf_robot%zu", i);
+  std::fprintf(f, "\n");
+  for (std::size_t k = 0; k < q.plan_cbf_t.size(); ++k) {
+    std::fprintf(f, "%.3f,%.5f", q.plan_cbf_t[k], q.plan_cbf_payload[k]);
+    for (const std::vector<double>& r : q.plan_cbf_robot) std::fprintf(f, ",%.5f", r[k]);
+    std::fprintf(f, "\n");
   }
   const bool ok = std::ferror(f) == 0;
   if (std::fclose(f) != 0 || !ok) throw std::runtime_error("failed writing '" + path + "'");

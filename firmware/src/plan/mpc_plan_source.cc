@@ -155,6 +155,7 @@ class MpcPlanSource final : public PlanSource {
   // planner's own radii and α), every node of the horizon.
   void CalcCbfMinimum(PlanSolveInfo* info) const noexcept {
     info->cbf_min_robot = info->cbf_min_payload = std::numeric_limits<double>::infinity();
+    info->cbf_min_each_robot.fill(std::numeric_limits<double>::infinity());
     const planning::Terrain* terrain = scene_.setup.terrain;
     if (terrain == nullptr) return;
     const planning::TeamGeometry& team = scene_.setup.team;
@@ -169,6 +170,8 @@ class MpcPlanSource final : public PlanSource {
                 ob, x.segment<3>(RobotDims::kR), x.segment<3>(RobotDims::kV), x(RobotDims::kTheta),
                 team.robot.collision_offset_B[static_cast<std::size_t>(s)], team.robot.collision_radius, alpha);
             info->cbf_min_robot = std::min(info->cbf_min_robot, cb.b);
+            double& each = info->cbf_min_each_robot[static_cast<std::size_t>(i)];
+            each = std::min(each, cb.b);
           }
         }
         const PayloadState& x0 = planner_->PayloadX(k);

@@ -174,6 +174,14 @@ void MpcSolveOnce(MpcLoop* L) noexcept {
     L->cbf_active_payload += payload ? 1 : 0;
     L->cbf_min_robot = std::min(L->cbf_min_robot, L->info.cbf_min_robot);
     L->cbf_min_payload = std::min(L->cbf_min_payload, L->info.cbf_min_payload);
+    if (L->cbf_series_rows < L->cbf_series.size()) {
+      auto& row = L->cbf_series[L->cbf_series_rows++];
+      row[0] = static_cast<double>(L->obs.stamp_ns) * 1e-9;
+      row[1] = L->info.cbf_min_payload;
+      for (int i = 0; i < L->config.robots; ++i) {
+        row[static_cast<std::size_t>(2 + i)] = L->info.cbf_min_each_robot[static_cast<std::size_t>(i)];
+      }
+    }
   }
   ++L->solves;
   if (st != PlanSourceStatus::kOk) ++L->failures;

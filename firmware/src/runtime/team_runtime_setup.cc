@@ -243,6 +243,9 @@ int TeamRuntime::Setup() {
   mpc_->config.plan_nan_drill_at = o_.plan_nan_drill_at;
   mpc_->config.stall_after_s = o_.hooks.stall_mpc_after_s;
   mpc_->config.lockstep_timeout_s = o_.lockstep_timeout_s;
+  if (o_.monitor_obstacles) {  // one row per solve (ObstacleReport::plan_cbf)
+    mpc_->cbf_series.resize(static_cast<std::size_t>(duration / mpc_->period_s) + 16);
+  }
   for (auto& L : robot_) {
     mpc_->links.observed_in[static_cast<std::size_t>(L->config.index)] = &L->observed_out;
     mpc_->links.plan_out[static_cast<std::size_t>(L->config.index)] = &L->plan_in;

@@ -128,6 +128,13 @@ void TeamRuntime::Summarize(RunResult* r) {
     q.cbf_min_robot = mpc_->cbf_min_robot;
     q.cbf_min_payload = mpc_->cbf_min_payload;
     q.cbf_active_argument = kCbfActiveArgument;
+    q.plan_cbf_robot.assign(static_cast<std::size_t>(robots_), {});
+    for (std::size_t k = 0; k < mpc_->cbf_series_rows; ++k) {
+      const auto& row = mpc_->cbf_series[k];
+      q.plan_cbf_t.push_back(row[0]);
+      q.plan_cbf_payload.push_back(row[1]);
+      for (int i = 0; i < robots_; ++i) q.plan_cbf_robot[static_cast<std::size_t>(i)].push_back(row[static_cast<std::size_t>(2 + i)]);
+    }
   }
   if (telemetry_) {
     r->telemetry_published = static_cast<std::int64_t>(telemetry_->counters().published.load());

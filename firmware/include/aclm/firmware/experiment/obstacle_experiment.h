@@ -53,6 +53,7 @@ struct ObstacleRun {
   bool success = false;    // the terrain success, no obstacle contact, positive clearance
   std::string failure;
   std::string clearance_csv;
+  std::string plan_cbf_csv;
 };
 
 ObstacleRun EvaluateObstacleRun(TerrainRun run, const RunResult& r);
@@ -61,5 +62,8 @@ std::string ObstacleJson(const BenchMeta& meta, const std::vector<ObstacleRun>& 
 void PrintObstacleTable(std::FILE* out, const std::vector<ObstacleRun>& runs);
 // t, clearance_robots_m, clearance_payload_m (per control period). Throws on failure.
 void WriteClearanceCsv(const std::string& path, const ObstacleReport& q);
+// t, cbf_payload, cbf_robot0, … (per evaluated MPC solve: the smallest CBF argument over the
+// solved horizon, m²/s; ObstacleReport::plan_cbf_*). Throws on failure.
+void WritePlanCbfCsv(const std::string& path, const ObstacleReport& q);
 
 }  // namespace aclm::firmware

@@ -62,6 +62,7 @@ struct PlanSolveInfo {
   // when one is below kCbfActiveArgument (mpc_loop.h).
   double cbf_min_robot = std::numeric_limits<double>::infinity();
   double cbf_min_payload = std::numeric_limits<double>::infinity();
+  std::array<double, hal::kMaxRobots> cbf_min_each_robot{};  // per robot (cbf_min_robot is their minimum)
 };
 
 enum class [[nodiscard]] PlanSourceStatus : std::int32_t {

@@ -19,6 +19,7 @@
 #include <limits>
 #include <cstdint>
 #include <memory>
+#include <vector>
 
 #include "aclm/base/thread_setup.h"
 #include "aclm/base/triple_buffer.h"
@@ -95,6 +96,10 @@ struct MpcLoop {
   std::int64_t cbf_solves = 0, cbf_active = 0, cbf_active_robot = 0, cbf_active_payload = 0;
   double cbf_min_robot = std::numeric_limits<double>::infinity();
   double cbf_min_payload = std::numeric_limits<double>::infinity();
+  // Per CBF-evaluated solve, when the run monitors obstacles: [t, payload's minimum, robot 0's,
+  // robot 1's, …] (m²/s). Sized at set-up; the mpc thread fills rows up to its size.
+  std::vector<std::array<double, 2 + hal::kMaxRobots>> cbf_series;
+  std::size_t cbf_series_rows = 0;
   bool publishable = false;     // the last solve's plan may be published (set by SolveOnce)
   FaultTelemetry fault_counters{};  // failed / rejected / overrun solves, the last cause
   std::atomic<int> consecutive_overruns{0};

@@ -30,6 +30,10 @@ struct ObstacleReport {
   double cbf_min_robot = std::numeric_limits<double>::infinity();
   double cbf_min_payload = std::numeric_limits<double>::infinity();
   double cbf_active_argument = 0.0;  // the threshold used (m²/s)
+  // Per evaluated solve: its time (s), and the smallest CBF argument (m²/s) over the solved
+  // horizon of the payload's rows and of each robot's ([robot][solve]).
+  std::vector<double> plan_cbf_t, plan_cbf_payload;
+  std::vector<std::vector<double>> plan_cbf_robot;
 };
 
 }  // namespace aclm::firmware
