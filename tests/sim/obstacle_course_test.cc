@@ -108,6 +108,11 @@ TEST(ObstacleCourse, TwoRobotsPassTheWallsWithoutContact) {
 // reached, no obstacle contact and positive clearance of every body to every obstacle.
 constexpr double kGoalPosTol = 0.05;  // m, as the terrain experiment's success
 constexpr double kGoalYawTol = 2.0 * M_PI / 180;
+// The paper's maxima on its course. Against the plan in the plan's own frame (the estimator's
+// drift left out, RunResult::payload_track_pos_est_frame_max; the truth-vs-plan error carries
+// ≈ 0.02 m of drift by the end of the course, docs/results/obstacles.md).
+constexpr double kPaperTrackPosMax = 0.018;              // m
+constexpr double kPaperTrackAngMax = 1.64 * M_PI / 180;  // rad
 
 TEST(ObstacleCourse, TwoRobotsFinishTheWholeCourseWithoutContact) {
   const RunOptions o = Options(kScenario, 65.0, {SourceDir() + "/firmware/config"});
@@ -128,8 +133,12 @@ TEST(ObstacleCourse, TwoRobotsFinishTheWholeCourseWithoutContact) {
                                         << " s (" << q.clearance_geom[b][k] << ")";
     }
   }
-  std::printf("goal error %.3f m, %.2f deg; tracking max %.4f m, %.3f deg\n", r.goal_pos_err,
-              r.goal_yaw_err * 180 / M_PI, r.payload_track_pos_max, r.payload_track_ang_max * 180 / M_PI);
+  EXPECT_LE(r.payload_track_pos_est_frame_max, kPaperTrackPosMax);
+  EXPECT_GT(r.payload_track_pos_est_frame_max, 0.0) << "no tracking samples";
+  EXPECT_LE(r.payload_track_ang_max, kPaperTrackAngMax);
+  std::printf("goal error %.3f m, %.2f deg; tracking max %.4f m (%.4f m without the estimator's drift), %.3f deg\n",
+              r.goal_pos_err, r.goal_yaw_err * 180 / M_PI, r.payload_track_pos_max, r.payload_track_pos_est_frame_max,
+              r.payload_track_ang_max * 180 / M_PI);
 }
 
 // The negative control: the same course with the CBF barriers' μ at 1e-6 (off in effect). The

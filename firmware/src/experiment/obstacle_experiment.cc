@@ -204,10 +204,10 @@ void PrintObstacleTable(std::FILE* out, const std::vector<ObstacleRun>& runs) {
   for (const ObstacleRun& o : runs) {
     std::fprintf(out, "  seed %llu:", static_cast<unsigned long long>(o.run.seed));
     for (std::size_t b = 0; b < o.body.size(); ++b) {
-      std::fprintf(out, " %s %.3f m (obstacle %d, %s, %.1f s)%s", o.body[b].c_str(), o.clearance_m[b],
-                   o.clearance_obstacle[b], o.clearance_part[b].c_str(), o.clearance_t[b],
-                   b + 1 < o.body.size() ? ";" : "\n");
+      std::fprintf(out, " %s %.3f m (obstacle %d, %s, %.1f s);", o.body[b].c_str(), o.clearance_m[b],
+                   o.clearance_obstacle[b], o.clearance_part[b].c_str(), o.clearance_t[b]);
     }
+    std::fprintf(out, " payload vs plan without the estimator's drift: max %.4f m\n", o.run.track_pos_est_frame_max_m);
   }
 }
 

@@ -262,6 +262,7 @@ TerrainRun EvaluateRun(const std::string& scenario, const std::string& terrain, 
     run.goal_err_m = r.goal_pos_err;
     run.goal_err_deg = r.goal_yaw_err * kRadToDeg;
     run.track_pos_max_m = r.payload_track_pos_max;
+    run.track_pos_est_frame_max_m = r.payload_track_pos_est_frame_max;
     run.track_pos_p95_m = run.track_pos.p95;
     run.track_ang_max_deg = r.payload_track_ang_max * kRadToDeg;
     run.track_ang_p95_deg = yaw.p95;
@@ -269,6 +270,7 @@ TerrainRun EvaluateRun(const std::string& scenario, const std::string& terrain, 
   } else {
     run.goal_err_m = run.goal_err_deg = kNaN;
     run.track_pos_max_m = run.track_pos_p95_m = run.track_ang_max_deg = run.track_ang_p95_deg = kNaN;
+    run.track_pos_est_frame_max_m = kNaN;
     run.time_to_goal = kNaN;
   }
   run.margin = MinJointMargin(s);
@@ -315,6 +317,7 @@ BenchResult ToBenchResult(const TerrainRun& run) {
   b.numbers["goal_err_m"] = run.goal_err_m;
   b.numbers["goal_err_deg"] = run.goal_err_deg;
   b.numbers["track_pos_max_m"] = run.track_pos_max_m;
+  b.numbers["track_pos_est_frame_max_m"] = run.track_pos_est_frame_max_m;
   b.numbers["track_pos_p95_m"] = run.track_pos_p95_m;
   b.numbers["track_ang_max_deg"] = run.track_ang_max_deg;
   b.numbers["track_ang_p95_deg"] = run.track_ang_p95_deg;

@@ -98,6 +98,21 @@ void RunLog::Drain() {
       const Eigen::Matrix3d R_sim = control::YawPitchRollToRotation(Eigen::Vector3d(prow.pose[5], prow.pose[4], prow.pose[3]));
       track_ang = control::RotationLog(R_plan.transpose() * R_sim).norm();
       stats_.payload_track_pos_max = std::max(stats_.payload_track_pos_max, track_pos);
+      double drift[3] = {0.0, 0.0, 0.0};
+      bool drift_finite = true;
+      for (int i = 0; i < config_.robots; ++i) {
+        const RobotLogRow& r = rows[static_cast<std::size_t>(i)];
+        for (int a = 0; a < 3; ++a) {
+          const double e = r.estimate[static_cast<std::size_t>(a)] - r.truth[static_cast<std::size_t>(a)];
+          drift_finite = drift_finite && std::isfinite(e);
+          drift[a] += e / config_.robots;
+        }
+      }
+      if (drift_finite) {
+        const double ex = dx + drift[0], ey = dy + drift[1], ez = dz + drift[2];
+        stats_.payload_track_pos_est_frame_max =
+            std::max(stats_.payload_track_pos_est_frame_max, std::sqrt(ex * ex + ey * ey + ez * ez));
+      }
       stats_.payload_track_ang_max = std::max(stats_.payload_track_ang_max, track_ang);
     }
     for (int i = 0; i < config_.robots; ++i) {

@@ -62,6 +62,7 @@ void TeamRuntime::Summarize(RunResult* r) {
   r->payload_track_pos_max = run_log_.stats().payload_track_pos_max;
   if (o_.record_series) r->series = run_log_.TakeSeries();
   r->payload_track_ang_max = run_log_.stats().payload_track_ang_max;
+  r->payload_track_pos_est_frame_max = run_log_.stats().payload_track_pos_est_frame_max;
   r->joint_margin_min = run_log_.stats().joint_margin_min;
   r->payload_final = stepper_->payload_final;
   if (payload_id_) {
@@ -165,8 +166,8 @@ void TeamRuntime::Summarize(RunResult* r) {
     std::printf("  goal: payload at (%.3f, %.3f, %.3f) yaw %.3f; goal error %.3f m, %.2f deg\n", stepper_->payload_final[0],
                 stepper_->payload_final[1], stepper_->payload_final[2], stepper_->payload_final[5], r->goal_pos_err, r->goal_yaw_err * 180.0 / M_PI);
     if (!o_.log.empty()) {
-      std::printf("  payload tracking vs plan: max %.3f m, %.2f deg\n", r->payload_track_pos_max,
-                  r->payload_track_ang_max * 180.0 / M_PI);
+      std::printf("  payload tracking vs plan: max %.3f m, %.2f deg; %.3f m without the estimator's drift\n",
+                  r->payload_track_pos_max, r->payload_track_ang_max * 180.0 / M_PI, r->payload_track_pos_est_frame_max);
     }
   }
   if (r->identification.enabled) {

@@ -58,6 +58,7 @@ struct TerrainRun {
   double time_to_goal = 0.0;    // s, TimeToGoal of a success; NaN otherwise
   double goal_err_m = 0.0, goal_err_deg = 0.0;
   double track_pos_max_m = 0.0, track_pos_p95_m = 0.0;
+  double track_pos_est_frame_max_m = 0.0;  // RunResult::payload_track_pos_est_frame_max
   double track_ang_max_deg = 0.0, track_ang_p95_deg = 0.0;
   SeriesStats track_pos;        // m
   JointMarginMin margin;

@@ -74,6 +74,10 @@ struct RunLogConfig {
 // What the rows gave (main-thread owned; read after the last Drain).
 struct RunLogStats {
   double payload_track_pos_max = 0.0, payload_track_ang_max = 0.0;  // m, rad (whole rotation) vs the plan
+  // m: the same position error in the plan's own frame, the estimate's. The robots' mean
+  // estimator position error (estimate − truth) is added to the payload's true position,
+  // so the estimator's drift, which the plan inherits, is left out (sim).
+  double payload_track_pos_est_frame_max = 0.0;
   double joint_margin_min = std::numeric_limits<double>::infinity();  // rad, over carry rows
 };
 

@@ -239,6 +239,7 @@ struct RunResult {
   std::array<double, 3> goal{};               // the goal those errors are measured against
   double goal_yaw = 0.0;                      // rad
   double payload_track_pos_max = 0, payload_track_ang_max = 0;  // vs planned pose (sim)
+  double payload_track_pos_est_frame_max = 0;  // m, without the estimator's drift (RunStats)
   std::array<double, 6> payload_final{};      // x y z roll pitch yaw at the end (sim)
   double joint_margin_min = 0;                // rad to the nearest joint limit over carry (< 0: beyond)
   std::vector<LoopProfile> loops;
