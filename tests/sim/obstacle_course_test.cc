@@ -47,6 +47,26 @@ RunOptions Options(const std::string& scenario, double duration, const std::vect
   return o;
 }
 
+// No robot faulted, and every robot still carries at the end.
+void ExpectNoFaultAndStillCarrying(const RunResult& r) {
+  for (const Transition& t : r.transitions) {
+    EXPECT_NE(t.to, Mode::kFault) << "robot " << int(t.robot) << " at " << t.t_ns * 1e-9 << " s: " << ToString(t.why);
+  }
+  for (int i = 0; i < r.robots; ++i) EXPECT_EQ(r.robot[static_cast<std::size_t>(i)].final_mode, Mode::kCarry) << i;
+}
+
+// No MuJoCo contact of any monitored body with an obstacle, and every body's clearance to
+// every obstacle positive.
+void ExpectNoObstacleContact(const ObstacleReport& q) {
+  for (std::size_t b = 0; b < q.clearance.size(); ++b) {
+    EXPECT_EQ(q.contact_steps[b], 0) << "body " << b << " first contact at " << q.first_contact_t[b] << " s";
+    for (std::size_t k = 0; k < q.clearance[b].size(); ++k) {
+      EXPECT_GT(q.clearance[b][k], 0.0) << "body " << b << " obstacle " << k << " at " << q.clearance_t[b][k]
+                                        << " s (" << q.clearance_geom[b][k] << ")";
+    }
+  }
+}
+
 // Bounds (numbers of this test): the terrain tests' tracking bounds against the plan; the
 // CBF shares are half of what this run showed (robots 0.80, payload 0.44 of 2400 solves by
 // 24 s, seed 1), so that a course the CBFs no longer shape fails.
@@ -62,22 +82,13 @@ TEST(ObstacleCourse, TwoRobotsPassTheWallsWithoutContact) {
   const RunOptions o = Options(kScenario, 24.0, {SourceDir() + "/firmware/config"});
   RunResult r;
   ASSERT_EQ(RunTeam(o, &r), kExitOk);
-  for (const Transition& t : r.transitions) {
-    EXPECT_NE(t.to, Mode::kFault) << "robot " << int(t.robot) << " at " << t.t_ns * 1e-9 << " s: " << ToString(t.why);
-  }
-  for (int i = 0; i < r.robots; ++i) EXPECT_EQ(r.robot[static_cast<std::size_t>(i)].final_mode, Mode::kCarry) << i;
+  ExpectNoFaultAndStillCarrying(r);
   const ObstacleReport& q = r.obstacles;
   ASSERT_TRUE(q.monitored);
   ASSERT_EQ(q.obstacles.size(), 5u);
   ASSERT_EQ(q.clearance.size(), static_cast<std::size_t>(r.robots) + 1);  // robots and the payload
   EXPECT_GT(q.physics_steps, 20000);  // the monitor ran every physics step
-  for (std::size_t b = 0; b < q.clearance.size(); ++b) {
-    EXPECT_EQ(q.contact_steps[b], 0) << "body " << b << " first contact at " << q.first_contact_t[b] << " s";
-    for (std::size_t k = 0; k < q.clearance[b].size(); ++k) {
-      EXPECT_GT(q.clearance[b][k], 0.0) << "body " << b << " obstacle " << k << " at " << q.clearance_t[b][k]
-                                        << " s (" << q.clearance_geom[b][k] << ")";
-    }
-  }
+  ExpectNoObstacleContact(q);
   // Every body went through the passage, not around a wall: its clearances to the two walls
   // add up to less than the passage's 1.3 m (around a wall, the other is > 2.6 m away).
   constexpr double kPassageWidth = 1.3;  // m, between the walls' surfaces at y = 2
@@ -118,21 +129,12 @@ TEST(ObstacleCourse, TwoRobotsFinishTheWholeCourseWithoutContact) {
   const RunOptions o = Options(kScenario, 65.0, {SourceDir() + "/firmware/config"});
   RunResult r;
   ASSERT_EQ(RunTeam(o, &r), kExitOk);
-  for (const Transition& t : r.transitions) {
-    EXPECT_NE(t.to, Mode::kFault) << "robot " << int(t.robot) << " at " << t.t_ns * 1e-9 << " s: " << ToString(t.why);
-  }
-  for (int i = 0; i < r.robots; ++i) EXPECT_EQ(r.robot[static_cast<std::size_t>(i)].final_mode, Mode::kCarry) << i;
+  ExpectNoFaultAndStillCarrying(r);
   EXPECT_LE(r.goal_pos_err, kGoalPosTol);
   EXPECT_LE(r.goal_yaw_err, kGoalYawTol);
   const ObstacleReport& q = r.obstacles;
   ASSERT_TRUE(q.monitored);
-  for (std::size_t b = 0; b < q.clearance.size(); ++b) {
-    EXPECT_EQ(q.contact_steps[b], 0) << "body " << b << " first contact at " << q.first_contact_t[b] << " s";
-    for (std::size_t k = 0; k < q.clearance[b].size(); ++k) {
-      EXPECT_GT(q.clearance[b][k], 0.0) << "body " << b << " obstacle " << k << " at " << q.clearance_t[b][k]
-                                        << " s (" << q.clearance_geom[b][k] << ")";
-    }
-  }
+  ExpectNoObstacleContact(q);
   EXPECT_LE(r.payload_track_pos_est_frame_max, kPaperTrackPosMax);
   EXPECT_GT(r.payload_track_pos_est_frame_max, 0.0) << "no tracking samples";
   EXPECT_LE(r.payload_track_ang_max, kPaperTrackAngMax);

@@ -169,7 +169,6 @@ class MpcPlanSource final : public PlanSource {
             const planning::CbfRow cb = planning::CalcCbf(
                 ob, x.segment<3>(RobotDims::kR), x.segment<3>(RobotDims::kV), x(RobotDims::kTheta),
                 team.robot.collision_offset_B[static_cast<std::size_t>(s)], team.robot.collision_radius, alpha);
-            info->cbf_min_robot = std::min(info->cbf_min_robot, cb.b);
             double& each = info->cbf_min_each_robot[static_cast<std::size_t>(i)];
             each = std::min(each, cb.b);
           }
@@ -183,6 +182,9 @@ class MpcPlanSource final : public PlanSource {
           info->cbf_min_payload = std::min(info->cbf_min_payload, cb.b);
         }
       }
+    }
+    for (int i = 0; i < robots_; ++i) {
+      info->cbf_min_robot = std::min(info->cbf_min_robot, info->cbf_min_each_robot[static_cast<std::size_t>(i)]);
     }
   }
 
