@@ -117,10 +117,11 @@ TEST(Central, CoupledLinearizationMatchesFiniteDifferencesOfTheImplicitStep) {
   EXPECT_LT(a_err, 1e-6 * (1.0 + a_fd.lpNorm<Eigen::Infinity>()));
   // B: perturb each free input through the stacked packing.
   Eigen::MatrixXd b_fd = Eigen::MatrixXd::Zero(D::kNx, Problem::kNu);
-  int off = 0;
+  int total = 0;
   for (int i = 0; i < R; ++i) {
     const InputMap& map = t->robots[static_cast<std::size_t>(i)].ctx[k].map;
-    EXPECT_EQ(prob.FreeOffset(k, i), off);
+    const int off = Problem::FreeOffset(i);
+    EXPECT_EQ(off, 18 * i);  // fixed slots
     for (int fr = 0; fr < map.n_free; ++fr) {
       const int full = D::RobotInputRow(i) + map.full_of_free[static_cast<std::size_t>(fr)];
       Problem::Input up = uk, um = uk;
@@ -128,22 +129,26 @@ TEST(Central, CoupledLinearizationMatchesFiniteDifferencesOfTheImplicitStep) {
       um(full) -= eps;
       b_fd.col(off + fr) = (ImplicitStep(*t, xk, up) - ImplicitStep(*t, xk, um)) / (2.0 * eps);
     }
-    off += map.n_free;
+    total += map.n_free;
   }
-  EXPECT_EQ(lq->nu, off);
+  EXPECT_EQ(lq->nu, total);
   const double b_err = (b_fd - Eigen::MatrixXd(lq->B)).lpNorm<Eigen::Infinity>();
   EXPECT_LT(b_err, 1e-6 * (1.0 + b_fd.lpNorm<Eigen::Infinity>()));
-  // Padding inert.
-  for (int c = off; c < Problem::kNu; ++c) {
-    EXPECT_EQ(lq->B.col(c).lpNorm<Eigen::Infinity>(), 0.0);
-    EXPECT_EQ(lq->S.row(c).lpNorm<Eigen::Infinity>(), 0.0);
-    EXPECT_EQ(lq->r(c), 0.0);
-    EXPECT_EQ(lq->R(c, c), 1.0);
+  // Each slot's padding inert.
+  for (int i = 0; i < R; ++i) {
+    const int n_free = t->robots[static_cast<std::size_t>(i)].ctx[k].map.n_free;
+    for (int c = Problem::FreeOffset(i) + n_free; c < Problem::FreeOffset(i + 1); ++c) {
+      EXPECT_EQ(lq->B.col(c).lpNorm<Eigen::Infinity>(), 0.0);
+      EXPECT_EQ(lq->S.row(c).lpNorm<Eigen::Infinity>(), 0.0);
+      EXPECT_EQ(lq->r(c), 0.0);
+      EXPECT_EQ(lq->R(c, c), 1.0);
+    }
   }
+  EXPECT_TRUE(HasCentralStructure<R>(*lq)) << "the structured sweep's block pattern";
   // The coupling is really exercised: the robots' rows depend on the payload state and on
   // the other robot's handle wrench (through the payload), far above the tolerance.
   const double coupling_a = a_fd.block(D::RobotRow(0), 0, 24, 12).lpNorm<Eigen::Infinity>();
-  const double coupling_b = b_fd.block(D::RobotRow(0), prob.FreeOffset(k, 1), 24, 6).lpNorm<Eigen::Infinity>();
+  const double coupling_b = b_fd.block(D::RobotRow(0), Problem::FreeOffset(1), 24, 6).lpNorm<Eigen::Infinity>();
   std::printf("coupled linearization: |A - A_fd| %.2e, |B - B_fd| %.2e, coupling |dx1/dx0| %.3e, "
               "|dx1/du_h2| %.3e\n", a_err, b_err, coupling_a, coupling_b);
   EXPECT_GT(coupling_a, 1e-3);
@@ -327,6 +332,65 @@ TEST(Central, SetupMatchesTheAdmmTeam) {
 // Riccati throughput, central (dense RiccatiBackward on the stack) vs the robot's
 // (structured). Printed only (no timing assertion in a unit test); the numbers that count
 // come from a Release build (docs/centralized-baseline.md).
+// The structured sweep (riccati_central.h) equals the dense recursion on real stacked
+// linearizations of a trotting team: every stage has the block pattern it assumes, the same
+// cost-to-go and the same step, with fewer flops.
+template <int R>
+void CentralStructuredSweepEqualsDense() {
+  constexpr int N = 50;
+  constexpr int nx = CentralDims<R>::kNx, nu = CentralDims<R>::kNu;
+  Fixture f(1.0);
+  auto t = MakeFlatCentral<R, N>(&f.terrain, f.ref, f.gp, 0.02);
+  t->payload_init.template segment<3>(0) += Vec3(0.02, -0.01, 0.01);  // a nonzero initial-state step
+  for (int it = 0; it < 2; ++it) (void)t->Solve();
+  const auto prob = t->MakeProblem();
+  ASSERT_EQ(t->sqp.Linearize(prob), RiccatiStatus::kOk);
+  auto lq = std::make_unique<std::array<LqStage<nx, nu>, N + 1>>(t->sqp.lq());
+  int sparse = 0;
+  for (int k = 0; k < N; ++k) {
+    ASSERT_TRUE(HasCentralStructure<R>((*lq)[static_cast<std::size_t>(k)])) << k;
+    sparse += CentralSparseFeetEntries<R>((*lq)[static_cast<std::size_t>(k)]);
+  }
+  EXPECT_GT(sparse, 0);  // swing feet: the sparse entries are exercised
+  auto dense = std::make_unique<std::array<RiccatiStage<nx, nu>, N + 1>>();
+  auto fast = std::make_unique<std::array<RiccatiStage<nx, nu>, N + 1>>();
+  const double reg = SqpSettings{}.hessian_regularization;
+  ASSERT_EQ((RiccatiBackward<nx, nu>(lq->data(), dense->data(), N, reg)), RiccatiStatus::kOk);
+  ASSERT_EQ(RiccatiBackwardCentral<R>(lq->data(), fast->data(), N, reg), RiccatiStatus::kOk);
+  for (int k : {0, 13, 37, 49}) {
+    const auto uk = static_cast<std::size_t>(k);
+    const auto& a = (*dense)[uk];
+    const auto& b = (*fast)[uk];
+    EXPECT_LT((a.P - b.P).cwiseAbs().maxCoeff(), 1e-10 * a.P.cwiseAbs().maxCoeff()) << k;
+    EXPECT_EQ((b.P - b.P.transpose()).cwiseAbs().maxCoeff(), 0.0) << k;
+    EXPECT_LT((a.Y - b.Y).cwiseAbs().maxCoeff(), 1e-8 * (1 + a.Y.cwiseAbs().maxCoeff())) << k;
+    EXPECT_LT((a.p - b.p).cwiseAbs().maxCoeff(), 1e-9 * (1 + a.p.cwiseAbs().maxCoeff())) << k;
+  }
+  const typename CentralProblem<R>::State dx0 = prob.InitialState() - t->sqp.x[0];
+  auto dx_a = std::make_unique<std::array<typename CentralProblem<R>::State, N + 1>>();
+  auto dx_b = std::make_unique<std::array<typename CentralProblem<R>::State, N + 1>>();
+  auto du_a = std::make_unique<std::array<Eigen::Matrix<double, nu, 1>, N>>();
+  auto du_b = std::make_unique<std::array<Eigen::Matrix<double, nu, 1>, N>>();
+  ASSERT_EQ((RiccatiForward<nx, nu>(lq->data(), dense->data(), N, dx0, dx_a->data(), du_a->data())), RiccatiStatus::kOk);
+  ASSERT_EQ((RiccatiForward<nx, nu>(lq->data(), fast->data(), N, dx0, dx_b->data(), du_b->data())), RiccatiStatus::kOk);
+  double du_max = 0.0, du_err = 0.0, dx_err = 0.0;
+  for (int k = 0; k < N; ++k) {
+    const auto uk = static_cast<std::size_t>(k);
+    du_max = std::max(du_max, (*du_a)[uk].cwiseAbs().maxCoeff());
+    du_err = std::max(du_err, ((*du_a)[uk] - (*du_b)[uk]).cwiseAbs().maxCoeff());
+    dx_err = std::max(dx_err, ((*dx_a)[uk + 1] - (*dx_b)[uk + 1]).cwiseAbs().maxCoeff());
+  }
+  std::printf("R = %d: structured vs dense sweep: |du| %.3e, |du diff| %.2e, |dx diff| %.2e\n", R, du_max, du_err, dx_err);
+  EXPECT_GT(du_max, 1e-6);  // a real step, not zeros
+  EXPECT_LT(du_err, 1e-9 * (1 + du_max));
+  EXPECT_LT(dx_err, 1e-10);
+  double dense_flops = 0.0;
+  for (int k = 0; k < N; ++k) dense_flops += RiccatiStageFlops(nx, (*lq)[static_cast<std::size_t>(k)].nu);
+  EXPECT_LT(t->sqp.RiccatiFlops(), 0.5 * dense_flops);
+}
+TEST(Riccati, CentralStructuredSweepEqualsDenseTwoRobots) { CentralStructuredSweepEqualsDense<2>(); }
+TEST(Riccati, CentralStructuredSweepEqualsDenseThreeRobots) { CentralStructuredSweepEqualsDense<3>(); }
+
 template <int R, int N>
 double CentralGflops(double dt, int reps) {
   Fixture f(1.0);

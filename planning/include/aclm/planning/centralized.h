@@ -1,14 +1,16 @@
 #pragma once
 // Centralized baseline (DESIGN.md "Core math", issue 4): the standard multiple-shooting SQP
-// with ONE dense Riccati on the stacked team, with the exact coupled dynamics — no payload
+// with ONE Riccati on the stacked team (P dense; A and B by their blocks, riccati_central.h), with the exact coupled dynamics — no payload
 // input u0 and no state copies — built from the same kernel templates as the subproblems
 // (SqpSolver, RiccatiBackward/RiccatiForward, the robot and payload stage linearizations),
 // one warm-started SQP iteration per solve: the analogue of the paper's OCS2 baseline.
 //
 // Stacked state  X = [x0 (12); x_1 (24); …; x_R (24)]   (12 + 24R)
 // Full input     U = [u_1 (30); …; u_R (30)]            (30R)
-// Free input     robot i's free inputs (its node's InputMap order) packed after robot
-//                i−1's; capacity 18R, the rest is inert padding (B = 0, S = 0, r = 0, R = I).
+// Free input     robot i's free inputs (its node's InputMap order: handle wrench first) in
+//                the fixed slot [18i, 18i + 18); the slot's unused columns are inert padding
+//                (B = 0, S = 0, r = 0, R = I). Fixed slots give every stage the same block
+//                pattern, which the structured sweep (riccati_central.h) exploits.
 // The payload's wrench copies are exact: ū_i = −u_h,i (u_h,i = robot i's full inputs 24..29,
 // the wrench ON the robot; ū ON the payload, DESIGN.md "Conventions").
 // Cost: Σ robot stage costs + payload stage cost at ū = −u_h (no AL term on either side;
@@ -114,12 +116,12 @@ class CentralProblem {
     }
   }
 
-  // Offset of robot i's free inputs in the stacked free vector at node k.
-  int FreeOffset(int k, int i) const {
-    int off = 0;
-    for (int j = 0; j < i; ++j) off += rc_[Uz(j)][k].map.n_free;
-    return off;
-  }
+  // The SQP runs the structured sweep of riccati_central.h on this problem's stages.
+  static constexpr bool kCentralStructure = true;
+  static constexpr int kRobots = R;
+
+  // Offset of robot i's free inputs in the stacked free vector (the same at every node).
+  static constexpr int FreeOffset(int i) { return RobotDims::kNu * i; }
 
   double LinearizeStage(int k, const State& x_k, const Input& u_k, const State& x_k1, Lq* lq, double* defect) const {
     const PayloadState x0k = x_k.template head<12>();
@@ -148,7 +150,7 @@ class CentralProblem {
     std::array<int, R> off{};
     int total = 0;
     for (int i = 0; i < R; ++i) {
-      off[Uz(i)] = total;
+      off[Uz(i)] = FreeOffset(i);
       total += rc_[Uz(i)][k].map.n_free;
     }
     // δū = T δu with T(6i + c, off_i + c) = −1 (f_h, τ_h are robot i's free inputs 0..5):
@@ -202,7 +204,8 @@ class CentralProblem {
       lq->B.template middleRows<24>(row).noalias() += g * lq->B.template topRows<12>();
       lq->b.template segment<24>(row).noalias() += g * l0.b;
     }
-    for (int c = total; c < kNu; ++c) lq->R(c, c) = 1.0;  // inert padding
+    for (int i = 0; i < R; ++i)  // inert padding
+      for (int c = off[Uz(i)] + rc_[Uz(i)][k].map.n_free; c < off[Uz(i)] + RobotDims::kNu; ++c) lq->R(c, c) = 1.0;
     lq->nu = total;
     return merit;
   }
@@ -258,16 +261,15 @@ class CentralProblem {
   }
 
   void ApplyStep(int k, const State& x_k_new, const FreeInput& du, double alpha, Input* u_k) const {
-    int off = 0;
     for (int i = 0; i < R; ++i) {
       const RobotNodeContext& c = rc_[Uz(i)][k];
       const int ur = Dims::RobotInputRow(i);
+      const int off = FreeOffset(i);
       RobotOcpInput ui = u_k->template segment<30>(ur);
       for (int f = 0; f < c.map.n_free; ++f) ui(c.map.full_of_free[Uz(f)]) += alpha * du(off + f);
       ApplyRobotElimination(c.mode, c.swing, rm_[Uz(i)]->gait.swing_feedback_kz,
                             x_k_new.template segment<24>(Dims::RobotRow(i)), &ui);
       u_k->template segment<30>(ur) = ui;
-      off += c.map.n_free;
     }
   }
 

@@ -15,7 +15,8 @@
 //                  double alpha, Input* u_k) const   // u_k += α T_u du, then the elimination
 //   const State& InitialState() const
 // and optionally one structure tag that picks the Riccati kernel: kRobotStructure
-// (riccati_robot.h) or kScaledIdentityInputs (S = 0, R = c·I: riccati_payload.h); without a
+// (riccati_robot.h), kCentralStructure with kRobots (the stacked team: riccati_central.h) or
+// kScaledIdentityInputs (S = 0, R = c·I: riccati_payload.h); without a
 // tag the dense recursion of riccati.h runs. All give the same step up to rounding.
 // The workspace (one per subproblem) is created once at start-up on the heap: never as a
 // stack temporary (it holds megabytes at N = 100).
@@ -30,6 +31,7 @@
 #include "aclm/base/periodic_timer.h"
 #include "aclm/planning/params.h"
 #include "aclm/planning/riccati.h"
+#include "aclm/planning/riccati_central.h"
 #include "aclm/planning/riccati_payload.h"
 #include "aclm/planning/riccati_robot.h"
 
@@ -111,6 +113,8 @@ class SqpSolver {
       RiccatiStatus s;
       if constexpr (requires { Problem::kRobotStructure; }) {
         s = RiccatiBackwardRobot(lq_.data(), rs_.data(), N, reg);
+      } else if constexpr (requires { Problem::kCentralStructure; }) {
+        s = RiccatiBackwardCentral<Problem::kRobots>(lq_.data(), rs_.data(), N, reg);
       } else {
         s = RiccatiBackward<kNx, kNu>(lq_.data(), rs_.data(), N, reg);
       }
@@ -223,6 +227,8 @@ class SqpSolver {
         for (int c = 0; c < kNu; ++c)
           for (int r = 12; r < kNx; ++r) sparse += s.B(r, c) != 0.0 ? 1 : 0;
         f += RobotRiccatiStageFlops(s.nu, sparse);
+      } else if constexpr (requires { Problem::kCentralStructure; }) {
+        f += CentralRiccatiStageFlops(Problem::kRobots, s.nu, CentralSparseFeetEntries<Problem::kRobots>(s));
       } else {
         f += RiccatiStageFlops(kNx, s.nu);
       }
