@@ -8,6 +8,7 @@
 #include <memory>
 #include <type_traits>
 
+#include "aclm/base/periodic_timer.h"
 #include "aclm/planning/team_planner.h"
 
 namespace aclm::planning {
@@ -57,6 +58,9 @@ class TeamMpc final : public TeamPlanner {
   AdmmStatus Solve(const TeamMeasurement& m) noexcept override {
     Solver& s = *s_;
     const double dt = setup_.dt;
+    const std::int64_t wall0 = base::MonotonicNowNs();
+    const std::int64_t cpu0 = base::ThreadCpuNowNs();
+    std::int64_t robot_fill_sum = 0, robot_fill_max = 0;
     if (started_) s.ShiftWarmStart(m.t - t0_);
     FillPayloadContexts<R>(s.team, setup_.reference, *setup_.terrain, m.t, dt, N, s.payload_ctx.data());
     // The robots' handle positions come from the payload's latest (shifted) trajectory, or
@@ -64,8 +68,12 @@ class TeamMpc final : public TeamPlanner {
     for (int k = 0; k <= N; ++k) px_[Uz(k)] = started_ ? s.PayloadX(k) : s.payload_ctx[Uz(k)].x_ref;
     for (int i = 0; i < R; ++i) {
       auto& r = s.robots[Uz(i)];
+      const std::int64_t f0 = base::ThreadCpuNowNs();
       FillRobotContexts(s.team, i, gait_, *setup_.terrain, setup_.reference, setup_.constraints.perceptive, m.t, dt, N,
                         px_.data(), r.ctx.data(), &m.robot[Uz(i)]);
+      const std::int64_t fill = base::ThreadCpuNowNs() - f0;
+      robot_fill_sum += fill;
+      robot_fill_max = std::max(robot_fill_max, fill);
       r.x_init = m.robot[Uz(i)];
     }
     s.payload_init = m.payload;
@@ -76,6 +84,7 @@ class TeamMpc final : public TeamPlanner {
       started_ = true;
     }
     t0_ = m.t;
+    stats_.contexts_ns = base::ThreadCpuNowNs() - cpu0;
     stats_.status = s.Solve();
     if constexpr (std::is_same_v<std::decay_t<decltype(s.stats)>, AdmmStats>) {
       stats_.admm = s.stats;
@@ -86,6 +95,10 @@ class TeamMpc final : public TeamPlanner {
       stats_.admm.critical_path_ns = s.stats.critical_path_ns;
       stats_.admm.subproblem_failures = s.stats.subproblem_failures;
     }
+    stats_.wall_ns = base::MonotonicNowNs() - wall0;
+    const bool parallel_robots = kind_ == SolverKind::kDistributed;
+    stats_.critical_path_ns = stats_.admm.critical_path_ns + stats_.contexts_ns -
+                              (parallel_robots ? robot_fill_sum - robot_fill_max : 0);
     ++stats_.solves;
     return stats_.status;
   }

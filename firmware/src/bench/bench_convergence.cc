@@ -51,8 +51,8 @@ int BenchConvergence(const Options& o) {
     std::uniform_real_distribution<double> uxy(-1.0, 1.0), uyaw(-0.5 * M_PI, 0.5 * M_PI);
     std::vector<std::array<double, 3>> goals(static_cast<std::size_t>(o.trials));
     for (auto& g : goals) g = {uxy(rng), uxy(rng), uyaw(rng)};
-    std::printf("%-6s %10s %12s %14s %14s %16s\n", "ADMMxSQP", "trials", "within tol", "first 0.5 s ms", "after ms",
-                "3 s track err m");
+    std::printf("%-6s %10s %12s %12s %14s %14s %16s\n", "ADMMxSQP", "trials", "tol (paper)", "tol (rss)",
+                "first 0.5 s ms", "after ms", "3 s track err m");
     for (const Setting& set : kSettings) {
       ResolvedScenario s = base;
       s.scenario.mpc.admm.max_iterations = set.admm;
@@ -60,7 +60,7 @@ int BenchConvergence(const Options& o) {
       PlannerScene scene = MakePlannerScene(s, aclm::planning::SolverKind::kDistributed);
       const int bins = static_cast<int>(std::ceil(o.duration / kBin - 1e-9));
       std::vector<std::vector<double>> curve(static_cast<std::size_t>(bins));
-      std::vector<double> first, after, within, goal_err;
+      std::vector<double> first, after, within, within_rss, goal_err;
       for (int trial = 0; trial < o.trials; ++trial) {
         const auto& g = goals[static_cast<std::size_t>(trial)];
         // From the start to the goal at the scenario's speeds, leaving at t = 0.
@@ -88,7 +88,8 @@ int BenchConvergence(const Options& o) {
           (r.solve_t[k] < 0.5 ? first : after).push_back(r.critical_path_ms[k]);
         }
         for (int b = 0; b < bins; ++b) curve[static_cast<std::size_t>(b)].push_back(bin_max[static_cast<std::size_t>(b)]);
-        within.push_back(ResidualWithinTolerance(r, 0.5));
+        within.push_back(ResidualWithinTolerance(r, r.residual_paper, 0.5));
+        within_rss.push_back(ResidualWithinTolerance(r, r.residual_rss, 0.5));
         goal_err.push_back(r.max_tracking_error);
       }
       const std::string tag = std::to_string(set.admm) + "x" + std::to_string(set.sqp);
@@ -109,14 +110,16 @@ int BenchConvergence(const Options& o) {
       bf.tags["setting"] = tag;
       bf.tags["metric"] = "critical_path";
       const Summary w = Summarize(within);
-      bf.numbers["residual_within_tol"] = w.mean;
+      bf.numbers["residual_within_tol"] = w.mean;  // the paper's dt·Σ‖s‖
+      bf.numbers["residual_within_tol_rss"] = Summarize(within_rss).mean;  // √(dt·Σ‖s‖²)
       report.Add(bf);
       BenchResult ba = bf;
       ba.name = "convergence_compute_after_0.5s";
       ba.stats = Summarize(after);
       report.Add(ba);
-      std::printf("%-8s %8d %11.1f%% %14.2f %14.2f %16.3f\n", tag.c_str(), o.trials, 100.0 * w.mean,
-                  Summarize(first).median, Summarize(after).median, Summarize(goal_err).median);
+      std::printf("%-8s %8d %11.1f%% %11.1f%% %14.2f %14.2f %16.3f\n", tag.c_str(), o.trials, 100.0 * w.mean,
+                  100.0 * Summarize(within_rss).mean, Summarize(first).median, Summarize(after).median,
+                  Summarize(goal_err).median);
       std::fflush(stdout);
     }
   } catch (const ConfigError& e) {

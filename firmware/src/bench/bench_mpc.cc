@@ -1,11 +1,16 @@
 // `aclm bench mpc --robots 2,3,4 --terrain flat,gap-slope [--solvers distributed,centralized]
 // [--duration S] --json FILE`: the paper's scalability study on the kinematic simulator
 // (docs/distributed-mpc.md, docs/benchmarks.md). Per (robots, terrain, solver): the solve's
-// wall time (coordinator, median over the run) and critical-path time (payload + slowest
-// robot + consensus per ADMM iteration, thread CPU time: what a team with one computer per
-// robot would see; for the centralized solver its thread CPU time), the Riccati GFLOP/s of
-// the robot subproblem and of the stacked team (the baseline's fairness check), and the
-// speed-ups next to the paper's.
+// wall time (coordinator, median over the run) and critical-path time (the node-context
+// refill, then payload + slowest robot + consensus per ADMM iteration, thread CPU time: what
+// a team with one computer per robot would see; for the centralized solver its thread CPU
+// time), both including the refill of the node contexts, the Riccati GFLOP/s and MFLOP of the
+// robot subproblem and of the stacked team (the baseline's fairness check), the consensus
+// residual under both metrics, and the speed-ups by critical path and by wall time next to
+// the paper's, with the machine's core count.
+#include <sched.h>
+
+#include <algorithm>
 #include <cstdio>
 #include <map>
 #include <memory>
@@ -50,6 +55,20 @@ struct PaperRow {
 constexpr PaperRow kPaper[] = {{2, "flat", 6.73, 3.6},       {3, "flat", -1, 7.1},         {4, "flat", 11.63, 11.4},
                                {2, "gap-slope", 18.01, 1.7}, {3, "gap-slope", 16.39, 5.0}, {4, "gap-slope", 23.03, 7.3}};
 
+std::string Fixed(double v, int digits) {
+  char buf[64];
+  std::snprintf(buf, sizeof buf, "%.*f", digits, v);
+  return buf;
+}
+
+// CPUs this process may run on (its affinity mask), the cores its threads can spread over.
+int OnlineCores() {
+  cpu_set_t set;
+  CPU_ZERO(&set);
+  if (sched_getaffinity(0, sizeof set, &set) != 0) return 1;
+  return std::max(1, CPU_COUNT(&set));
+}
+
 const PaperRow* Paper(int robots, const std::string& terrain) {
   for (const PaperRow& p : kPaper)
     if (p.robots == robots && terrain == p.terrain) return &p;
@@ -79,9 +98,13 @@ int BenchMpc(const Options& o) {
   BenchMeta meta;
   meta.clock = "sim (kinematic simulator; solve times are thread CPU time / coordinator wall time)";
   meta.threads = 0;
+  // The distributed solve gets one core per robot only where the machine has them: the
+  // wall-time speed-up is the deployment number there, the critical path elsewhere.
+  const int cores = OnlineCores();
+  meta.extra["cores"] = std::to_string(cores);
   BenchReport report(meta);
-  // (robots, terrain, solver) → critical-path median, for the speed-up table.
-  std::map<std::string, double> crit_median;
+  // (robots, terrain, solver) → critical-path and wall medians, for the speed-up table.
+  std::map<std::string, double> crit_median, wall_median;
   try {
     const ConfigSearchPath search = ConfigSearchPath::ForThisProcess(o.config_dirs);
     for (const std::string& terrain : Split(o.terrains)) {
@@ -114,8 +137,14 @@ int BenchMpc(const Options& o) {
             b.numbers["mpc_hz"] = 1.0 / scene.mpc_period;
             b.numbers["goal_error_m"] = res.goal_position_error;
             b.numbers["subproblem_failures"] = res.failures;
-            if (solver == SolverKind::kDistributed) b.numbers["residual_within_tol"] = ResidualWithinTolerance(res, 0.5);
-            if (std::string(metric) == "critical_path") crit_median[key] = b.stats.median;
+            b.numbers["contexts_ms_median"] = Summarize(res.contexts_ms).median;
+            b.numbers["cores"] = cores;
+            if (solver == SolverKind::kDistributed) {
+              b.numbers["residual_within_tol"] = ResidualWithinTolerance(res, 0.5);  // the stopping metric
+              b.numbers["residual_within_tol_paper"] = ResidualWithinTolerance(res, res.residual_paper, 0.5);
+              b.numbers["residual_within_tol_rss"] = ResidualWithinTolerance(res, res.residual_rss, 0.5);
+            }
+            (std::string(metric) == "critical_path" ? crit_median : wall_median)[key] = b.stats.median;
             report.Add(b);
           }
           BenchResult g;
@@ -126,6 +155,7 @@ int BenchMpc(const Options& o) {
           g.tags["robots"] = std::to_string(r);
           g.tags["terrain"] = terrain;
           g.tags["solver"] = aclm::planning::ToString(solver);
+          g.numbers["mflop_per_sweep"] = res.riccati_mflop;
           report.Add(g);
         }
       }
@@ -135,22 +165,26 @@ int BenchMpc(const Options& o) {
     return 1;
   }
   report.PrintTable();
-  std::printf("\nspeed-up of the distributed critical path over the centralized solve (medians)\n");
-  std::printf("%-10s %6s %14s %14s %9s %15s %14s\n", "terrain", "robots", "distributed ms", "centralized ms", "speed-up",
-              "paper distr. ms", "paper speed-up");
+  std::printf("\nspeed-up over the centralized solve (medians; both include the node-context refill; %d cores:"
+              " the distributed wall time has one core per robot only up to %d robots)\n",
+              cores, std::max(cores - 1, 1));
+  std::printf("%-10s %6s %12s %12s %12s %12s %10s %10s %15s %14s\n", "terrain", "robots", "distr. crit", "distr. wall",
+              "central crit", "central wall", "crit x", "wall x", "paper distr. ms", "paper speed-up");
   for (const std::string& terrain : Split(o.terrains)) {
     for (int r : robots) {
       const std::string kd = std::to_string(r) + "/" + terrain + "/distributed";
       const std::string kc = std::to_string(r) + "/" + terrain + "/centralized";
       if (!crit_median.count(kd)) continue;
       const PaperRow* p = Paper(r, terrain);
-      const double d = crit_median[kd];
-      const double c = crit_median.count(kc) ? crit_median[kc] : 0.0;
-      std::printf("%-10s %6d %14.2f %14s %9s %15s %14s\n", terrain.c_str(), r, d,
-                  c > 0 ? std::to_string(c).substr(0, 7).c_str() : "-",
-                  c > 0 ? (std::to_string(c / d).substr(0, 5) + "x").c_str() : "-",
-                  p && p->distributed_ms > 0 ? std::to_string(p->distributed_ms).substr(0, 5).c_str() : "-",
-                  p ? (std::to_string(p->speedup).substr(0, 4) + "x").c_str() : "-");
+      const double dc = crit_median[kd], dw = wall_median[kd];
+      const double cc = crit_median.count(kc) ? crit_median[kc] : 0.0;
+      const double cw = wall_median.count(kc) ? wall_median[kc] : 0.0;
+      auto ms = [](double v) { return v > 0 ? Fixed(v, 2) : std::string("-"); };
+      auto ratio = [](double num, double den) { return num > 0 && den > 0 ? Fixed(num / den, 2) + "x" : std::string("-"); };
+      std::printf("%-10s %6d %12s %12s %12s %12s %10s %10s %15s %14s\n", terrain.c_str(), r, ms(dc).c_str(),
+                  ms(dw).c_str(), ms(cc).c_str(), ms(cw).c_str(), ratio(cc, dc).c_str(), ratio(cw, dw).c_str(),
+                  p && p->distributed_ms > 0 ? Fixed(p->distributed_ms, 2).c_str() : "-",
+                  p ? (Fixed(p->speedup, 1) + "x").c_str() : "-");
     }
   }
   if (!o.json.empty()) {

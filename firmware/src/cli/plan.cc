@@ -85,8 +85,14 @@ int Plan(const Options& o) {
                 r.goal_yaw_error * 180.0 / 3.14159265358979323846, r.max_tracking_error);
     std::printf("  residual: median %.2e, p99 %.2e, max %.2e; within eps = %.0e in %.1f %% of solves after 0.5 s\n",
                 res.median, res.p99, res.max, r.tolerance, 100.0 * ResidualWithinTolerance(r, 0.5));
-    std::printf("  solve (wall): median %.2f ms, p99 %.2f ms, max %.2f ms; critical path: median %.2f ms, p99 %.2f ms\n",
-                wall.median, wall.p99, wall.max, crit.median, crit.p99);
+    const Summary rss = Summarize(r.residual_rss);
+    std::printf("  residual by metric, within eps after 0.5 s: paper dt*sum|s| %.1f %%, "
+                "sqrt(dt*sum|s|^2) %.1f %% (median %.2e)\n",
+                100.0 * ResidualWithinTolerance(r, r.residual_paper, 0.5),
+                100.0 * ResidualWithinTolerance(r, r.residual_rss, 0.5), rss.median);
+    std::printf("  solve (wall): median %.2f ms, p99 %.2f ms, max %.2f ms; critical path: median %.2f ms, p99 %.2f ms "
+                "(both include the node-context refill: median %.2f ms)\n",
+                wall.median, wall.p99, wall.max, crit.median, crit.p99, Summarize(r.contexts_ms).median);
     std::printf("  %d solves, %d subproblem failures, %d over the MPC period\n", r.solves, r.failures, r.overruns);
     if (!o.log.empty()) std::printf("  log: %s\n", o.log.c_str());
     return r.failures > 0 ? 3 : 0;

@@ -97,7 +97,10 @@ PlanRunResult RunPlan(const PlannerScene& scene, const PlanRunOptions& o) {
   res.solve_t.reserve(static_cast<std::size_t>(periods));
   res.wall_ms.reserve(static_cast<std::size_t>(periods));
   res.critical_path_ms.reserve(static_cast<std::size_t>(periods));
+  res.contexts_ms.reserve(static_cast<std::size_t>(periods));
   res.residual.reserve(static_cast<std::size_t>(periods));
+  res.residual_paper.reserve(static_cast<std::size_t>(periods));
+  res.residual_rss.reserve(static_cast<std::size_t>(periods));
   res.admm_iterations.reserve(static_cast<std::size_t>(periods));
   res.riccati_gflops.reserve(static_cast<std::size_t>(periods));
   if (o.log != nullptr) std::fprintf(o.log, "%s\n", PlanCsvHeader(R).c_str());
@@ -111,17 +114,22 @@ PlanRunResult RunPlan(const PlannerScene& scene, const PlanRunOptions& o) {
     for (int i = 0; i < R; ++i) m.robot[static_cast<std::size_t>(i)] = sim.robot(i);
     const planning::AdmmStatus status = planner->Solve(m);
     ++solve_index;
-    const planning::AdmmStats& as = planner->stats().admm;
+    const planning::TeamPlanStats& ps = planner->stats();
+    const planning::AdmmStats& as = ps.admm;
     res.solve_t.push_back(m.t);
-    res.wall_ms.push_back(static_cast<double>(as.wall_ns) * 1e-6);
-    res.critical_path_ms.push_back(static_cast<double>(as.critical_path_ns) * 1e-6);
+    res.wall_ms.push_back(static_cast<double>(ps.wall_ns) * 1e-6);
+    res.critical_path_ms.push_back(static_cast<double>(ps.critical_path_ns) * 1e-6);
+    res.contexts_ms.push_back(static_cast<double>(ps.contexts_ns) * 1e-6);
     res.residual.push_back(as.residual);
+    res.residual_paper.push_back(as.residual_paper);
+    res.residual_rss.push_back(as.residual_root_sum_squares);
     res.admm_iterations.push_back(as.iterations);
     if (status == planning::AdmmStatus::kSubproblemFailed) ++res.failures;
     const planning::RiccatiReport rr = planner->RobotRiccati();
     if (rr.ns > 0) res.riccati_gflops.push_back(rr.flops / static_cast<double>(rr.ns));
+    res.riccati_mflop = rr.flops * 1e-6;
     for (int i = 0; i < R; ++i) next[static_cast<std::size_t>(i)] = planner->RobotU(i, 0);
-    double latency = o.wall_clock ? static_cast<double>(as.wall_ns) * 1e-9 : scene.latency;
+    double latency = o.wall_clock ? static_cast<double>(ps.wall_ns) * 1e-9 : scene.latency;
     if (latency > period) {
       ++res.overruns;
       latency = period;
@@ -158,7 +166,7 @@ PlanRunResult RunPlan(const PlannerScene& scene, const PlanRunOptions& o) {
           }
         }
         std::fprintf(f, ",%.6e,%d,%.4f,%.4f,%.6f,%.6f,%.6f\n", as.residual, as.iterations,
-                     static_cast<double>(as.wall_ns) * 1e-6, static_cast<double>(as.critical_path_ns) * 1e-6,
+                     static_cast<double>(ps.wall_ns) * 1e-6, static_cast<double>(ps.critical_path_ns) * 1e-6,
                      ref(0), ref(1), ref(2));
       }
     }
@@ -168,7 +176,7 @@ PlanRunResult RunPlan(const PlannerScene& scene, const PlanRunOptions& o) {
       std::printf("t = %5.1f s  payload (%6.3f, %6.3f, %5.3f) m yaw %6.1f deg  residual %.2e  solve %.2f ms "
                   "(critical path %.2f ms)\n",
                   sim.time(), x0(0), x0(1), x0(2), x0(6) * 180.0 / 3.14159265358979323846, as.residual,
-                  static_cast<double>(as.wall_ns) * 1e-6, static_cast<double>(as.critical_path_ns) * 1e-6);
+                  static_cast<double>(ps.wall_ns) * 1e-6, static_cast<double>(ps.critical_path_ns) * 1e-6);
       std::fflush(stdout);
     }
   }
@@ -195,14 +203,18 @@ ResolvedScenario FindScenario(const ConfigSearchPath& search, int robots, const 
   return found.front();
 }
 
-double ResidualWithinTolerance(const PlanRunResult& r, double skip_s) {
+double ResidualWithinTolerance(const PlanRunResult& r, const std::vector<double>& residual, double skip_s) {
   int n = 0, ok = 0;
-  for (std::size_t k = 0; k < r.residual.size(); ++k) {
+  for (std::size_t k = 0; k < residual.size() && k < r.solve_t.size(); ++k) {
     if (r.solve_t[k] < skip_s) continue;
     ++n;
-    ok += r.residual[k] < r.tolerance ? 1 : 0;
+    ok += residual[k] < r.tolerance ? 1 : 0;
   }
   return n > 0 ? static_cast<double>(ok) / n : 0.0;
+}
+
+double ResidualWithinTolerance(const PlanRunResult& r, double skip_s) {
+  return ResidualWithinTolerance(r, r.residual, skip_s);
 }
 
 }  // namespace aclm::firmware

@@ -36,14 +36,19 @@ struct PlanRunResult {
   double goal_yaw_error = 0.0;       // rad
   double max_tracking_error = 0.0;   // m, payload CoM vs its reference over the run (x-y-z)
   std::vector<double> solve_t;           // gait time of each solve, s
-  std::vector<double> wall_ms;           // per solve
-  std::vector<double> critical_path_ms;  // per solve
-  std::vector<double> residual;          // per solve
+  // Per solve, each including the node-context refill before the solver (TeamPlanStats).
+  std::vector<double> wall_ms;           // monotonic clock on the calling thread
+  std::vector<double> critical_path_ms;  // thread CPU: refill (slowest robot's) + payload + slowest robot + consensus
+  std::vector<double> contexts_ms;       // the refill alone, thread CPU
+  std::vector<double> residual;          // per solve, the stopping metric's value
+  std::vector<double> residual_paper;    // dt·Σ‖s_k‖ (the paper's formula)
+  std::vector<double> residual_rss;      // √(dt·Σ‖s_k‖²) (the authors' released code)
   std::vector<int> admm_iterations;      // per solve
   double tolerance = 0.0;
   // Riccati throughput per solve (robot 0's last sweep for distributed, the stacked team's
   // for centralized), GFLOP/s.
   std::vector<double> riccati_gflops;
+  double riccati_mflop = 0.0;  // counted model flops of the last solve's sweep, MFLOP
 };
 
 // The CSV header of `aclm plan --log` for a team of R robots (docs/distributed-mpc.md).
@@ -57,7 +62,9 @@ PlanRunResult RunPlan(const PlannerScene& scene, const PlanRunOptions& options);
 // when several match); ConfigError naming both when there is none.
 ResolvedScenario FindScenario(const ConfigSearchPath& search, int robots, const std::string& terrain);
 
-// Fraction of solves after `skip_s` whose residual is below the tolerance.
+// Fraction of solves after `skip_s` whose residual is below the tolerance: the stopping
+// metric's (r.residual), or the given series (r.residual_paper, r.residual_rss).
 double ResidualWithinTolerance(const PlanRunResult& r, double skip_s);
+double ResidualWithinTolerance(const PlanRunResult& r, const std::vector<double>& residual, double skip_s);
 
 }  // namespace aclm::firmware
