@@ -165,9 +165,10 @@ int BenchMpc(const Options& o) {
     return 1;
   }
   report.PrintTable();
-  std::printf("\nspeed-up over the centralized solve (medians; both include the node-context refill; %d cores:"
-              " the distributed wall time has one core per robot only up to %d robots)\n",
-              cores, std::max(cores - 1, 1));
+  std::printf("\nspeed-up over the centralized solve (medians; both include the node-context refill). %d cores: the"
+              " distributed wall time has one core per robot for teams of up to %d robots, beyond that the robot"
+              " workers share cores and the critical path is what a team with one computer per robot sees\n",
+              cores, cores);
   std::printf("%-10s %6s %12s %12s %12s %12s %10s %10s %15s %14s\n", "terrain", "robots", "distr. crit", "distr. wall",
               "central crit", "central wall", "crit x", "wall x", "paper distr. ms", "paper speed-up");
   for (const std::string& terrain : Split(o.terrains)) {
