@@ -10,6 +10,9 @@ aclm_gtest(NAME runtime_tests
 # The SIGTERM test runs the binary.
 add_dependencies(runtime_tests aclm)
 
+# The reference plan source's programs (`aclm run --motion`; plan/reference_motion.h).
+aclm_gtest(NAME reference_motion_tests SOURCES reference_motion_test.cc LIBS aclm_firmware)
+
 # The terrain experiment's result and statistics code on synthetic series (fast), and
 # `aclm experiment terrains` through the binary on a short flat walk (a physics run: label sim).
 aclm_gtest(NAME experiment_tests SOURCES terrain_experiment_test.cc robustness_experiment_test.cc LIBS aclm_firmware)

@@ -500,6 +500,14 @@ TEST(TeamRuntime, RejectsBadOptions) {
   o = SimOptions(0.1);
   o.scenario = "no-such-scenario";
   EXPECT_EQ(RunTeam(o), kExitFailure);
+  // --motion: a name it does not know, and a program for the reference source where the
+  // distributed MPC plans (the default scenario has a payload).
+  o = SimOptions(0.1);
+  o.motion = "hop";
+  EXPECT_EQ(RunTeam(o), kExitUsage);
+  o = SimOptions(0.1);
+  o.motion = "walk";
+  EXPECT_EQ(RunTeam(o), kExitUsage);
   // Issue 13: a duration that does not fit the run's int64 ns clock is refused (1e10 s used
   // to wrap and end the run after one period with exit 0).
   o = SimOptions(1e10);

@@ -1,6 +1,5 @@
 // aclm run: the whole team in one process on the simulated or the CAN HAL, with the
 // real RT threads (firmware/include/aclm/firmware/runtime/team_runtime.h, docs/firmware.md).
-// `aclm run` will point here once the team runtime replaces the single-loop runner.
 #include <cstdio>
 #include <exception>
 #include <memory>
@@ -45,6 +44,12 @@ aclm::firmware::RunFn SetupRunTeam(CLI::App& cmd) {
       ->check(CLI::NonNegativeNumber);
   cmd.add_option("--planner", o->planner, "plan source: mpc (the distributed MPC) | reference (simple walk reference)")
       ->check(CLI::IsMember({"mpc", "reference"}))
+      ->capture_default_str();
+  cmd.add_option("--motion", o->motion,
+                 "reference plan source's program: auto (the scenario's: trot in place 1 s, walk to the goal) | "
+                 "stand | trot (in place until the end) | walk (trot in place 2 s, walk to the goal); "
+                 "only auto where the MPC plans")
+      ->check(CLI::IsMember({"auto", "stand", "trot", "walk"}))
       ->capture_default_str();
   cmd.add_option("--clock", o->clock, "sim (lockstep, deterministic; with --hal can the period is simulated, the frames real) | wall (real time)")
       ->check(CLI::IsMember({"sim", "wall"}))

@@ -418,8 +418,10 @@ void RunRobotCycle(RobotLoop* L) noexcept {
     s.hand_err_max = std::max(s.hand_err_max, d.hand_pos_error);
   }
   std::array<double, 6> truth_pose{};
+  std::array<double, 3> truth_v{};
   if (L->config.sim) {
     truth_pose = PoseOf(L->truth.p_WB, YprOfQuat(L->truth.quat_WB));
+    truth_v = L->truth.v_WB;
     const double ep = std::sqrt((L->estimate.p_WB - Eigen::Vector3d(truth_pose[0], truth_pose[1], truth_pose[2])).squaredNorm());
     const double ea = std::max(std::abs(WrapPi(L->estimate.ypr(2) - truth_pose[3])),
                                std::max(std::abs(WrapPi(L->estimate.ypr(1) - truth_pose[4])),
@@ -435,6 +437,7 @@ void RunRobotCycle(RobotLoop* L) noexcept {
     }
   } else {
     truth_pose.fill(std::nan(""));
+    truth_v.fill(std::nan(""));
   }
   RobotTelemetry& rt = L->links.telemetry->robot[static_cast<std::size_t>(L->config.index)].WriteSlot();
   rt.t_ns = now_ns;
@@ -457,6 +460,7 @@ void RunRobotCycle(RobotLoop* L) noexcept {
     row.cycle = L->iterations;
     row.t = static_cast<double>(now_ns) * 1e-9;
     row.truth = truth_pose;
+    row.truth_v = truth_v;
     const Eigen::Vector3d& e = L->estimate.ypr;
     row.estimate = {L->estimate.p_WB.x(), L->estimate.p_WB.y(), L->estimate.p_WB.z(), e(2), e(1), e(0)};
     row.mode = static_cast<std::int32_t>(m);
@@ -466,6 +470,7 @@ void RunRobotCycle(RobotLoop* L) noexcept {
     row.base_rot_err = d.base_rot_error;
     row.foot_err = d.foot_error;
     row.hand_err = d.hand_pos_error;
+    row.ref_v = {L->ref.dr.x(), L->ref.dr.y(), L->ref.dr.z()};
     row.wrench_plan = {L->ref.f_hand.x(), L->ref.f_hand.y(), L->ref.f_hand.z(),
                        L->ref.tau_hand.x(), L->ref.tau_hand.y(), L->ref.tau_hand.z()};
     row.wrench_act = {L->truth.f_handle_W[0], L->truth.f_handle_W[1], L->truth.f_handle_W[2],

@@ -18,15 +18,17 @@ void WriteCsvHeader(std::FILE* f, int robots, bool payload) {
   for (int i = 0; i < robots; ++i) {
     std::fprintf(f,
                  ",r%d_true_x,r%d_true_y,r%d_true_z,r%d_true_roll,r%d_true_pitch,r%d_true_yaw"
+                 ",r%d_true_vx,r%d_true_vy,r%d_true_vz"
                  ",r%d_est_x,r%d_est_y,r%d_est_z,r%d_est_roll,r%d_est_pitch,r%d_est_yaw"
                  ",r%d_mode,r%d_wbc_status,r%d_est_status,r%d_base_err,r%d_base_rot_err",
-                 i, i, i, i, i, i, i, i, i, i, i, i, i, i, i, i, i);
+                 i, i, i, i, i, i, i, i, i, i, i, i, i, i, i, i, i, i, i, i);
     for (int f2 = 0; f2 < hal::kFeet; ++f2) std::fprintf(f, ",r%d_foot%d_err", i, f2);
+    std::fprintf(f, ",r%d_hand_err,r%d_ref_vx,r%d_ref_vy,r%d_ref_vz", i, i, i, i);
     std::fprintf(f,
-                 ",r%d_hand_err,r%d_f_plan_x,r%d_f_plan_y,r%d_f_plan_z,r%d_tau_plan_x,r%d_tau_plan_y"
+                 ",r%d_f_plan_x,r%d_f_plan_y,r%d_f_plan_z,r%d_tau_plan_x,r%d_tau_plan_y"
                  ",r%d_tau_plan_z,r%d_f_act_x,r%d_f_act_y,r%d_f_act_z,r%d_tau_act_x,r%d_tau_act_y"
                  ",r%d_tau_act_z,r%d_overruns",
-                 i, i, i, i, i, i, i, i, i, i, i, i, i, i);
+                 i, i, i, i, i, i, i, i, i, i, i, i, i);
     for (int f2 = 0; f2 < hal::kFeet; ++f2) {
       std::fprintf(f, ",r%d_foot%d_x,r%d_foot%d_y,r%d_foot%d_z,r%d_foot%d_ref_z,r%d_foot%d_stance", i, f2, i, f2, i,
                    f2, i, f2, i, f2);
@@ -124,11 +126,13 @@ void RunLog::Drain() {
     for (int i = 0; i < config_.robots; ++i) {
       const RobotLogRow& r = rows[static_cast<std::size_t>(i)];
       for (double v : r.truth) std::fprintf(csv_, ",%.5f", v);
+      for (double v : r.truth_v) std::fprintf(csv_, ",%.5f", v);
       for (double v : r.estimate) std::fprintf(csv_, ",%.5f", v);
       std::fprintf(csv_, ",%s,%d,%d,%.5f,%.5f", ToString(static_cast<Mode>(r.mode)), r.wbc_status,
                    r.est_status, r.base_err, r.base_rot_err);
       for (double v : r.foot_err) std::fprintf(csv_, ",%.5f", v);
       std::fprintf(csv_, ",%.5f", r.hand_err);
+      for (double v : r.ref_v) std::fprintf(csv_, ",%.5f", v);
       for (double v : r.wrench_plan) std::fprintf(csv_, ",%.3f", v);
       for (double v : r.wrench_act) std::fprintf(csv_, ",%.3f", v);
       std::fprintf(csv_, ",%lld", static_cast<long long>(r.overruns));

@@ -270,10 +270,12 @@ int TeamRuntime::Run(RunResult* result) {
   slots_->goal_state.store(o_.planner == "mpc" && !scenario_.payload.name.empty() ? TelemetrySlots::kGoalsNotYet
                                                                                   : TelemetrySlots::kGoalsUnsupported);
   if (!o_.quiet) {
-    std::printf("aclm: scenario %s, %d robot(s), hal %s, clock %s, %.1f s, WBC %.0f Hz, MPC %.0f Hz (%s)%s\n",
+    std::printf("aclm: scenario %s, %d robot(s), hal %s, clock %s, %.1f s, WBC %.0f Hz, MPC %.0f Hz (%s%s%s)%s\n",
                 scenario_.scenario.name.c_str(), robots_, o_.hal.c_str(), o_.clock.c_str(),
                 static_cast<double>(end_ns_) * 1e-9, 1e9 / static_cast<double>(period_ns_),
                 1e9 / static_cast<double>(mpc_period_ns_), mpc_->source->name(),
+                motion_ != ReferenceMotion::kAuto ? ", motion " : "",
+                motion_ != ReferenceMotion::kAuto ? ToString(motion_) : "",
                 o_.ground_truth ? ", ground-truth base state" : "");
     std::fflush(stdout);
   }

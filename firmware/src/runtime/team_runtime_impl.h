@@ -40,6 +40,7 @@
 #include "aclm/firmware/core/operator_requests.h"
 #include "aclm/firmware/core/output_path.h"
 #include "aclm/firmware/plan/plan_source.h"
+#include "aclm/firmware/plan/reference_motion.h"
 #include "aclm/firmware/config/planner_setup.h"
 #include "aclm/firmware/runtime/black_box.h"
 #include "aclm/firmware/runtime/can_team.h"
@@ -145,6 +146,7 @@ class TeamRuntime {
   std::unique_ptr<planning::Terrain> ground_;
   std::array<double, 3> goal_{};  // the scenario's goal (set-up); MpcLoop::goal is the live one
   double goal_yaw_ = 0.0;
+  ReferenceMotion motion_ = ReferenceMotion::kAuto;  // --motion (the reference source's program)
   bool has_payload_ = false;
 
   std::unique_ptr<TelemetrySlots> slots_;

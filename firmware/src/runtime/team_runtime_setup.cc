@@ -101,6 +101,17 @@ int TeamRuntime::Setup() {
     goal_ = sc.start_position;
     goal_yaw_ = sc.start_yaw;
   }
+  // --motion programs the reference source; the distributed MPC (a scenario with a payload
+  // and --planner mpc) plans its own motion.
+  if (!ParseReferenceMotion(o_.motion, &motion_)) {
+    std::fprintf(stderr, "aclm: --motion must be auto, stand, trot or walk, got '%s'\n", o_.motion.c_str());
+    return kExitUsage;
+  }
+  if (motion_ != ReferenceMotion::kAuto && o_.planner == "mpc" && !scenario_.payload.name.empty()) {
+    std::fprintf(stderr, "aclm: --motion %s needs --planner reference (the MPC plans the motion of scenario '%s')\n",
+                 o_.motion.c_str(), sc.name.c_str());
+    return kExitUsage;
+  }
 
   std::string error;
   if (sim_) {

@@ -113,6 +113,7 @@ int TeamRuntime::MakeSource() {
     rs.reference.enable_walk = d.norm() > 1e-3;
     rs.reference.enable_trot = sc.gait.type == planning::GaitType::kTrot;
     if (d.norm() > 1e-3) rs.reference.walk_direction = d.normalized();
+    ApplyReferenceMotion(motion_, static_cast<double>(end_ns_) * 1e-9, &rs.reference);
     rs.payload_start = sc.start_position;
     rs.payload_yaw = sc.start_yaw;
     if (o_.planner == "mpc" && !scenario_.payload.name.empty()) {

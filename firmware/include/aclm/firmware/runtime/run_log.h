@@ -31,6 +31,7 @@ struct RobotLogRow {
   std::int64_t cycle = 0;
   double t = 0.0;
   std::array<double, 6> truth{};     // x y z roll pitch yaw (sim; NaN on CAN)
+  std::array<double, 3> truth_v{};   // trunk origin velocity, world (sim; NaN on CAN)
   std::array<double, 6> estimate{};  // x y z roll pitch yaw
   std::int32_t mode = 0;
   std::int32_t wbc_status = 0;
@@ -38,6 +39,7 @@ struct RobotLogRow {
   double base_err = 0, base_rot_err = 0;
   std::array<double, hal::kFeet> foot_err{};
   double hand_err = 0;
+  std::array<double, 3> ref_v{};        // CoM velocity of the WBC's reference (the plan's, sampled at t)
   std::array<double, 6> wrench_plan{};  // f, τ ON the robot (reference)
   std::array<double, 6> wrench_act{};   // achieved (weld, sim)
   std::int64_t overruns = 0;

@@ -72,6 +72,9 @@ struct RunOptions {
   std::vector<std::string> config_dirs;           // searched before the default places
   double duration = 0.0;                          // s; 0: the scenario's duration
   std::string planner = "mpc";                    // mpc (distributed ADMM) | reference (simple, no payload model)
+  // The reference plan source's program: auto (the scenario's) | stand | trot | walk
+  // (plan/reference_motion.h); only "auto" where the distributed MPC plans.
+  std::string motion = "auto";
   std::string clock = "sim";                      // sim | wall
   bool rt = false;                                // SCHED_FIFO for the RT threads
   std::string cpus;                               // CPU list, assigned in the --cpus order
