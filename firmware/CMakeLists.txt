@@ -92,7 +92,7 @@ if(aclm_legacy_command_sources)
 endif()
 # Commands register in static-initialisation order, which follows the link order: sorted by
 # file name across the folders, `aclm --help` lists them as before the move (bench, doctor,
-# experiment, plan, profile, run-wbc, run).
+# experiment, plan, profile, run).
 set(aclm_keyed_sources "")
 foreach(f IN LISTS aclm_command_sources aclm_legacy_command_sources)
   get_filename_component(n ${f} NAME)

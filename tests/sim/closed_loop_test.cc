@@ -1,7 +1,10 @@
-// Closed loop on MuJoCo through the `aclm run-wbc` command (the single-loop WBC runner): one robot runs the reference program
-// (stand-up, stand, trot in place, walk 2 m) and must trot ≥ 10 s without falling (trunk
-// below 0.25 m or |roll|, |pitch| > 0.8 rad), lift every swing foot ≥ 5 cm and track the
-// commanded walking speed within 20 %; two robots carry the box 2 m.
+// Closed loop on MuJoCo through `aclm run --planner reference --motion walk --ground-truth`
+// (the team runtime with the simple reference source; the simulator's base state, so that the
+// test sees the WBC and not the estimator): one robot runs the reference program (stand-up,
+// stand, trot in place 2 s, walk 2 m) and must trot ≥ 10 s without falling (trunk below
+// 0.25 m or |roll|, |pitch| > 0.8 rad), lift every swing foot ≥ 5 cm and track the commanded
+// walking speed (the reference's CoM velocity) within 20 %; two robots carry the box to the
+// goal (disabled).
 #include <gtest/gtest.h>
 
 #include <algorithm>
@@ -55,8 +58,15 @@ std::string BinaryDir() {
   return b ? b : ".";
 }
 
+// The scenarios of the source tree (ctest sets ACLM_SOURCE_DIR); else the binary's own.
+std::string ConfigDirOption() {
+  const char* s = std::getenv("ACLM_SOURCE_DIR");
+  return s ? std::string(" --config-dir ") + s + "/firmware/config" : std::string();
+}
+
 int RunAclm(const std::string& args) {
-  const std::string cmd = BinaryDir() + "/aclm run-wbc --hal sim --clock sim --quiet " + args;
+  const std::string cmd = BinaryDir() + "/aclm run --hal sim --clock sim --planner reference --motion walk" +
+                          " --ground-truth --no-telemetry --quiet" + ConfigDirOption() + " " + args;
   return std::system(cmd.c_str());
 }
 
@@ -64,16 +74,17 @@ constexpr double kFootRadius = 0.04;  // foot sphere (sim_hal/models/b1_z1.xml)
 
 TEST(ClosedLoop, OneRobotTrotsAndWalksTwoMeters) {
   const std::string log = BinaryDir() + "/sim_one_robot.csv";
-  ASSERT_EQ(RunAclm("--scenario one-robot-flat --log " + log), 0) << "the run failed or the robot fell";
+  // 13.5 s: the program's end (walk done at 11.2 s, one more trot cycle, 1 s of stand).
+  ASSERT_EQ(RunAclm("--scenario one-robot-flat --duration 13.5 --log " + log), 0) << "the run failed or the robot faulted";
   const Csv csv = ReadCsv(log);
   ASSERT_GT(csv.rows.size(), 5000u);
   // No fall anywhere.
   double trot_time = 0.0;
   const double dt = csv.at(1, "t") - csv.at(0, "t");
   for (std::size_t r = 0; r < csv.rows.size(); ++r) {
-    ASSERT_GT(csv.at(r, "r0_z"), 0.25) << "t = " << csv.at(r, "t");
-    ASSERT_LT(std::abs(csv.at(r, "r0_roll")), 0.8) << "t = " << csv.at(r, "t");
-    ASSERT_LT(std::abs(csv.at(r, "r0_pitch")), 0.8) << "t = " << csv.at(r, "t");
+    ASSERT_GT(csv.at(r, "r0_true_z"), 0.25) << "t = " << csv.at(r, "t");
+    ASSERT_LT(std::abs(csv.at(r, "r0_true_roll")), 0.8) << "t = " << csv.at(r, "t");
+    ASSERT_LT(std::abs(csv.at(r, "r0_true_pitch")), 0.8) << "t = " << csv.at(r, "t");
     bool any_swing = false;
     for (int f = 0; f < 4; ++f) any_swing = any_swing || csv.at(r, "r0_foot" + std::to_string(f) + "_stance") == 0.0;
     if (any_swing) trot_time += dt;
@@ -96,46 +107,49 @@ TEST(ClosedLoop, OneRobotTrotsAndWalksTwoMeters) {
     }
   }
   EXPECT_GE(swings, 40);
-  // Velocity: mean trunk speed over the cruise phase within 20 % of the command.
+  // Velocity: mean trunk speed over the cruise phase (the reference's CoM velocity at its
+  // maximum, printed to 1e-5 m/s) within 20 % of the command.
   double cmd_max = 0.0;
-  for (std::size_t r = 0; r < csv.rows.size(); ++r) cmd_max = std::max(cmd_max, csv.at(r, "speed_cmd"));
+  for (std::size_t r = 0; r < csv.rows.size(); ++r) cmd_max = std::max(cmd_max, csv.at(r, "r0_ref_vx"));
   ASSERT_GT(cmd_max, 0.1);
   double sum = 0.0;
   int n = 0;
   for (std::size_t r = 0; r < csv.rows.size(); ++r) {
-    if (csv.at(r, "speed_cmd") >= cmd_max - 1e-9) {
-      sum += csv.at(r, "r0_vx");
+    if (csv.at(r, "r0_ref_vx") >= cmd_max - 1e-9) {
+      sum += csv.at(r, "r0_true_vx");
       ++n;
     }
   }
   ASSERT_GT(n, 500);
   EXPECT_NEAR(sum / n, cmd_max, 0.2 * cmd_max);
   // Distance: 2 m commanded.
-  const double dx = csv.at(csv.rows.size() - 1, "r0_x") - csv.at(0, "r0_x");
+  const double dx = csv.at(csv.rows.size() - 1, "r0_true_x") - csv.at(0, "r0_true_x");
   EXPECT_NEAR(dx, 2.0, 0.4);
 }
 
 // Disabled: with the simple reference (no balance planning, no knowledge of the weld's
 // force), teams are marginal. With the HQP before its anti-cycling fix, 3 and 4 robots
-// (`aclm run-wbc --scenario three-robots-flat-table`, `four-robots-flat-stretcher`) already
-// fell; 2 robots passed. With the fix (0 fallbacks instead of 31) the 2-robot run takes
-// another path: the same lateral sway (vy RMS 0.18 vs 0.19 m/s, roll RMS 0.034 vs 0.033 rad)
-// and a fall 0.5 s after it stands. The team carries on the distributed MPC
+// (the single-loop runner of then, on three-robots-flat-table and four-robots-flat-stretcher)
+// already fell; 2 robots passed. With the fix (0 fallbacks instead of 31) the 2-robot run
+// takes another path: the same lateral sway (vy RMS 0.18 vs 0.19 m/s, roll RMS 0.034 vs
+// 0.033 rad) and a fall 0.5 s after it stands. The team carries on the distributed MPC
 // (`aclm run`, tests/sim/terrain_physics_test.cc, cli tests); docs/wbc.md "Known issues".
-TEST(ClosedLoop, DISABLED_TwoRobotsCarryTheBoxTwoMeters) {
+// The scenario's goal is 5 m ahead (the built-in scene of the single-loop runner walked 2 m).
+TEST(ClosedLoop, DISABLED_TwoRobotsCarryTheBoxToTheGoal) {
   const std::string log = BinaryDir() + "/sim_two_robots.csv";
-  ASSERT_EQ(RunAclm("--scenario two-robots-flat-box --log " + log), 0) << "the run failed or a robot fell";
+  ASSERT_EQ(RunAclm("--scenario two-robots-flat-box --log " + log), 0) << "the run failed or a robot faulted";
   const Csv csv = ReadCsv(log);
   ASSERT_GT(csv.rows.size(), 3000u);
   const std::size_t last = csv.rows.size() - 1;
   for (std::size_t r = 0; r < csv.rows.size(); ++r) {
-    for (int i = 0; i < 2; ++i) ASSERT_GT(csv.at(r, "r" + std::to_string(i) + "_z"), 0.25);
+    for (int i = 0; i < 2; ++i) ASSERT_GT(csv.at(r, "r" + std::to_string(i) + "_true_z"), 0.25);
     ASSERT_GT(csv.at(r, "payload_z"), 0.4) << "the box dropped at t = " << csv.at(r, "t");
   }
-  EXPECT_NEAR(csv.at(last, "payload_x") - csv.at(0, "payload_x"), 2.0, 0.4);
+  constexpr double kGoalDistance = 5.0;  // firmware/config/scenarios/two-robots-flat-box.toml
+  EXPECT_NEAR(csv.at(last, "payload_x") - csv.at(0, "payload_x"), kGoalDistance, 0.4);
   for (int i = 0; i < 2; ++i) {
-    const std::string x = "r" + std::to_string(i) + "_x";
-    EXPECT_NEAR(csv.at(last, x) - csv.at(0, x), 2.0, 0.4) << "robot " << i;
+    const std::string x = "r" + std::to_string(i) + "_true_x";
+    EXPECT_NEAR(csv.at(last, x) - csv.at(0, x), kGoalDistance, 0.4) << "robot " << i;
   }
 }
 

@@ -1,6 +1,6 @@
 #pragma once
-// The simulator's trunk state as the WBC's base state (`--ground-truth`, the benches and the
-// single-loop runner): position, orientation, world velocity, body-frame angular velocity.
+// The simulator's trunk state as the WBC's base state (`aclm run --ground-truth`, the WBC
+// bench): position, orientation, world velocity, body-frame angular velocity.
 // Allocation-free.
 
 #include <Eigen/Core>
