@@ -4,7 +4,7 @@
 // stand, trot in place 2 s, walk 2 m) and must trot ≥ 10 s without falling (trunk below
 // 0.25 m or |roll|, |pitch| > 0.8 rad), lift every swing foot ≥ 5 cm and track the commanded
 // walking speed (the reference's CoM velocity) within 20 %; two robots carry the box to the
-// goal (disabled).
+// scenario's goal.
 #include <gtest/gtest.h>
 
 #include <algorithm>
@@ -127,15 +127,15 @@ TEST(ClosedLoop, OneRobotTrotsAndWalksTwoMeters) {
   EXPECT_NEAR(dx, 2.0, 0.4);
 }
 
-// Disabled: with the simple reference (no balance planning, no knowledge of the weld's
-// force), teams are marginal. With the HQP before its anti-cycling fix, 3 and 4 robots
-// (the single-loop runner of then, on three-robots-flat-table and four-robots-flat-stretcher)
-// already fell; 2 robots passed. With the fix (0 fallbacks instead of 31) the 2-robot run
-// takes another path: the same lateral sway (vy RMS 0.18 vs 0.19 m/s, roll RMS 0.034 vs
-// 0.033 rad) and a fall 0.5 s after it stands. The team carries on the distributed MPC
-// (`aclm run`, tests/sim/terrain_physics_test.cc, cli tests); docs/wbc.md "Known issues".
-// The scenario's goal is 5 m ahead (the built-in scene of the single-loop runner walked 2 m).
-TEST(ClosedLoop, DISABLED_TwoRobotsCarryTheBoxToTheGoal) {
+// Two robots carry the box to the scenario's goal, 5 m ahead, on the simple reference. This
+// test was disabled while it ran on the single-loop runner (aclm run-wbc, now gone) and its
+// built-in two-robot scene: there, with the HQP's anti-cycling fix, the team swayed sideways
+// (vy RMS 0.18 m/s, roll RMS 0.034 rad) and fell 0.5 s after standing. In the runtime — the
+// scenario's formation and payload model, the stand-up and ready modes before carry — the
+// same program carries it: trunks above 0.46 m, |roll| ≤ 0.14 rad, the box 5.00 m on. Three
+// and four robots on the reference still fall (docs/wbc.md "Known issues"); teams of any
+// size carry on the distributed MPC (tests/sim/terrain_physics_test.cc).
+TEST(ClosedLoop, TwoRobotsCarryTheBoxToTheGoal) {
   const std::string log = BinaryDir() + "/sim_two_robots.csv";
   ASSERT_EQ(RunAclm("--scenario two-robots-flat-box --log " + log), 0) << "the run failed or a robot faulted";
   const Csv csv = ReadCsv(log);
