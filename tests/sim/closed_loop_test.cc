@@ -128,7 +128,7 @@ TEST(ClosedLoop, OneRobotTrotsAndWalksTwoMeters) {
 }
 
 // Two robots carry the box to the scenario's goal, 5 m ahead, on the simple reference. This
-// test was disabled while it ran on the single-loop runner (aclm run-wbc, now gone) and its
+// test was disabled while it ran on the single-loop runner (a separate command, now gone) and its
 // built-in two-robot scene: there, with the HQP's anti-cycling fix, the team swayed sideways
 // (vy RMS 0.18 m/s, roll RMS 0.034 rad) and fell 0.5 s after standing. In the runtime — the
 // scenario's formation and payload model, the stand-up and ready modes before carry — the
