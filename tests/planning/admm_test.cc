@@ -38,6 +38,8 @@ struct TeamFixture {
 TEST(Admm, DualUpdateAndResidualMatchThePaper) {
   TeamFixture f(0.0);
   auto t = MakeFlatTeam<2, 10>(&f.terrain, f.ref, f.gp, 0.05);
+  EXPECT_EQ(t->settings.stopping_metric, ResidualMetric::kBoth);  // the default: the stricter of the two
+  t->settings.stopping_metric = ResidualMetric::kPaper;           // the paper's formula first
   // At the references the copies balance: f_h = −m0 g/2 e_z, f̄ = +m0 g/2 e_z.
   EXPECT_NEAR(t->UpdateDuals(), 0.0, 1e-12);
   // Node 3: robot 0's handle force off by (1, 0, 2) N, robot 1's torque by (0, 0.5, 0) N·m.
@@ -60,13 +62,15 @@ TEST(Admm, DualUpdateAndResidualMatchThePaper) {
   // Both metrics (issue 14): the paper's dt·Σ‖s‖ and the authors' √(dt·Σ‖s‖²); with a second
   // violated node they differ in more than a factor. The stopping metric is a setting.
   t->robots[1].sqp.u[7].segment<3>(24) += Vec3(0.0, 3.0, 0.0);
-  EXPECT_EQ(t->settings.stopping_metric, ResidualMetric::kPaper);  // today's default
   const double paper = t->UpdateDuals();
   EXPECT_NEAR(paper, 0.05 * (std::sqrt(5.25) + 3.0), 1e-12);
   EXPECT_NEAR(t->stats.residual_paper, paper, 1e-15);
   EXPECT_NEAR(t->stats.residual_root_sum_squares, std::sqrt(0.05 * (5.25 + 9.0)), 1e-12);
+  // Each call adds s to the duals but leaves s itself (the iterates) unchanged.
   t->settings.stopping_metric = ResidualMetric::kRootSumSquares;
   EXPECT_NEAR(t->UpdateDuals(), std::sqrt(0.05 * (5.25 + 9.0)), 1e-12);
+  t->settings.stopping_metric = ResidualMetric::kBoth;
+  EXPECT_NEAR(t->UpdateDuals(), std::max(paper, std::sqrt(0.05 * (5.25 + 9.0))), 1e-12);
 }
 
 TEST(Admm, WarmStartShiftIsExactForMultiplesOfDt) {

@@ -77,6 +77,7 @@ std::string WriteScenario(const ScenarioConfig& s) {
   Line(&o, "sqp_iterations", std::to_string(s.mpc.admm.sqp.max_iterations));
   Line(&o, "rho", TomlNumber(s.mpc.admm.rho));
   Line(&o, "tolerance", TomlNumber(s.mpc.admm.tolerance));
+  Line(&o, "stopping_metric", Quoted(planning::ToString(s.mpc.admm.stopping_metric)));
   Line(&o, "latency", TomlNumber(s.mpc.latency));
 
   o += "\n[gait]\n";

@@ -167,18 +167,22 @@ struct SqpSettings {
 };
 
 // ADMM settings (admm.h). Which residual the stopping rule compares with ε (DESIGN.md "Residual", issue 14).
+// kBoth (the default) stops only when both are below ε, so every claim holds under either.
+// Over a horizon T = N·dt, Cauchy–Schwarz gives paper ≤ √(T/1 s)·root-sum-squares: for the
+// shipped 1-s horizons kBoth is the root-sum-squares rule, for longer horizons it is not.
 enum class ResidualMetric : std::int32_t {
   kPaper = 0,           // dt·Σ_k ‖s[k]‖₂ (the paper's formula)
   kRootSumSquares = 1,  // √(dt·Σ_k ‖s[k]‖₂²) (the authors' released code)
+  kBoth = 2,            // the larger of the two
 };
 constexpr const char* ToString(ResidualMetric m) {
-  return m == ResidualMetric::kPaper ? "paper" : "root_sum_squares";
+  return m == ResidualMetric::kPaper ? "paper" : m == ResidualMetric::kRootSumSquares ? "root_sum_squares" : "both";
 }
 
 struct AdmmSettings {
   double rho = 1.0;
   double tolerance = 5e-3;  // ε on the residual
-  ResidualMetric stopping_metric = ResidualMetric::kPaper;
+  ResidualMetric stopping_metric = ResidualMetric::kBoth;
   int max_iterations = 2;   // ADMM iterations per solve
   SqpSettings sqp{};        // sqp.max_iterations SQP iterations per subproblem and ADMM iteration
 };
