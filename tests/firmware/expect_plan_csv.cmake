@@ -16,7 +16,8 @@ endif()
 list(GET lines 0 header)
 string(REPLACE "," ";" cols "${header}")
 foreach(c t solve_index p0_x p0_roll p0_yaw v0_z l0_z r1_x r2_yaw fh1_x th2_z fbar1_z tbar2_x
-          foot11_x foot24_z f13_y contact21 residual admm_iters solve_ms critical_path_ms ref_x ref_y ref_z)
+          foot11_x foot24_z f13_y contact21 residual admm_iters solve_ms critical_path_ms ref_x ref_y ref_z
+          residual_paper residual_rss residual_peak_node residual_peak)
   list(FIND cols ${c} idx)
   if(idx EQUAL -1)
     message(FATAL_ERROR "${CSV}: column '${c}' missing from the header:\n${header}")

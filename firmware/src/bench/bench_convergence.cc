@@ -1,10 +1,13 @@
-// `aclm bench convergence [--trials 60] [--duration 3] [--seed N] --json FILE`: the paper's
-// convergence study (FACTS.md) on the kinematic simulator — the gap terrain, goals offset
-// uniformly by ±1 m in x-y and ±90° in yaw from the start, the reference leaving for the goal
-// at t = 0 at the scenario's speeds, trials of 3 s, ADMM × SQP settings 1×1, 2×1, 5×1, 1×2, 2×2.
-// Per setting: the consensus residual over time (distribution over the trials per 0.1 s
-// bin), the per-solve compute time (critical path) of the first 0.5 s, and the fraction of
-// solves within tolerance after 0.5 s (docs/distributed-mpc.md, docs/benchmarks.md).
+// `aclm bench convergence [--trials 60] [--duration S] [--seed N] --json FILE`: the paper's
+// convergence study (FACTS.md, paper sec. "Scalability and Convergence Analysis") on the
+// kinematic simulator — the gap terrain, each trial's waypoint sent across the gap (the
+// scenario's goal) with random offsets of ±1 m in x-y and ±90° in yaw, the reference leaving
+// for it at t = 0 at the scenario's speeds, trials of the scenario's duration (or --duration),
+// ADMM × SQP settings 1×1, 2×1, 5×1, 1×2, 2×2. Per setting: the consensus residual over time
+// (the stopping rule's value; distribution over the trials per 0.1 s bin), the per-solve
+// compute time (critical path) of the first 0.5 s and after, and the fraction of solves
+// within tolerance after 0.5 s under both residual metrics (docs/distributed-mpc.md,
+// docs/benchmarks.md).
 #include <cmath>
 #include <cstdio>
 #include <map>
@@ -23,7 +26,7 @@ using namespace aclm::firmware;
 
 struct Options {
   int trials = 60;
-  double duration = 3.0;
+  double duration = 0.0;  // 0: the scenario's
   std::uint64_t seed = 1;
   std::string scenario = "two-robots-gap-box";
   std::string json;
@@ -51,14 +54,16 @@ int BenchConvergence(const Options& o) {
     std::uniform_real_distribution<double> uxy(-1.0, 1.0), uyaw(-0.5 * M_PI, 0.5 * M_PI);
     std::vector<std::array<double, 3>> goals(static_cast<std::size_t>(o.trials));
     for (auto& g : goals) g = {uxy(rng), uxy(rng), uyaw(rng)};
+    if (base.scenario.waypoints.empty()) throw ConfigError("scenario '" + o.scenario + "' has no waypoint to send");
+    const double duration = o.duration > 0.0 ? o.duration : base.scenario.duration;
     std::printf("%-6s %10s %12s %12s %14s %14s %16s\n", "ADMMxSQP", "trials", "tol (paper)", "tol (rss)",
-                "first 0.5 s ms", "after ms", "3 s track err m");
+                "first 0.5 s ms", "after ms", "track err m");
     for (const Setting& set : kSettings) {
       ResolvedScenario s = base;
       s.scenario.mpc.admm.max_iterations = set.admm;
       s.scenario.mpc.admm.sqp.max_iterations = set.sqp;
       PlannerScene scene = MakePlannerScene(s, aclm::planning::SolverKind::kDistributed);
-      const int bins = static_cast<int>(std::ceil(o.duration / kBin - 1e-9));
+      const int bins = static_cast<int>(std::ceil(duration / kBin - 1e-9));
       std::vector<std::vector<double>> curve(static_cast<std::size_t>(bins));
       std::vector<double> first, after, within, within_rss, goal_err;
       for (int trial = 0; trial < o.trials; ++trial) {
@@ -68,8 +73,9 @@ int BenchConvergence(const Options& o) {
         wps[0].position = aclm::planning::Vec3(s.scenario.start_position[0], s.scenario.start_position[1],
                                                s.scenario.start_position[2]);
         wps[0].yaw = s.scenario.start_yaw;
-        wps[1].position = wps[0].position + aclm::planning::Vec3(g[0], g[1], 0.0);
-        wps[1].yaw = wps[0].yaw + g[2];
+        const WaypointConfig& across = s.scenario.waypoints.back();
+        wps[1].position = aclm::planning::Vec3(across.position[0] + g[0], across.position[1] + g[1], across.position[2]);
+        wps[1].yaw = across.yaw + g[2];
         aclm::planning::ReferenceParams rp;
         rp.linear_speed = s.scenario.speed;
         rp.angular_speed = s.scenario.yaw_rate;
@@ -79,7 +85,7 @@ int BenchConvergence(const Options& o) {
         scene.goal.position.z() =
             scene.terrain->Height(wp.position.x(), wp.position.y()) + scene.setup.team.payload.com_height;
         PlanRunOptions ro;
-        ro.duration = o.duration;
+        ro.duration = duration;
         const PlanRunResult r = RunPlan(scene, ro);
         std::vector<double> bin_max(static_cast<std::size_t>(bins), 0.0);
         for (std::size_t k = 0; k < r.residual.size(); ++k) {
@@ -141,7 +147,8 @@ int BenchConvergence(const Options& o) {
 RunFn SetupBenchConvergence(CLI::App& cmd) {
   auto o = std::make_shared<Options>();
   cmd.add_option("--trials", o->trials, "random goals per setting")->check(CLI::Range(1, 1000))->capture_default_str();
-  cmd.add_option("--duration", o->duration, "seconds per trial")->check(CLI::PositiveNumber)->capture_default_str();
+  cmd.add_option("--duration", o->duration, "seconds per trial (default: the scenario's duration)")
+      ->check(CLI::PositiveNumber);
   cmd.add_option("--seed", o->seed, "goal sampling seed")->capture_default_str();
   cmd.add_option("--scenario", o->scenario, "the terrain and team (default: the gap)")->capture_default_str();
   cmd.add_option("--json", o->json, "write the results (DESIGN.md benchmark format)");

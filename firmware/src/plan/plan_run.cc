@@ -47,7 +47,8 @@ std::string PlanCsvHeader(int robots) {
       Append(&h, "contact" + ij);
     }
   }
-  for (const char* c : {"residual", "admm_iters", "solve_ms", "critical_path_ms", "ref_x", "ref_y", "ref_z"})
+  for (const char* c : {"residual", "admm_iters", "solve_ms", "critical_path_ms", "ref_x", "ref_y", "ref_z",
+                        "residual_paper", "residual_rss", "residual_peak_node", "residual_peak"})
     Append(&h, c);
   return h;
 }
@@ -165,9 +166,10 @@ PlanRunResult RunPlan(const PlannerScene& scene, const PlanRunOptions& o) {
                          u(iff + 2), planning::InStance(planned, j) ? 1 : 0);
           }
         }
-        std::fprintf(f, ",%.6e,%d,%.4f,%.4f,%.6f,%.6f,%.6f\n", as.residual, as.iterations,
+        std::fprintf(f, ",%.6e,%d,%.4f,%.4f,%.6f,%.6f,%.6f,%.6e,%.6e,%d,%.6e\n", as.residual, as.iterations,
                      static_cast<double>(ps.wall_ns) * 1e-6, static_cast<double>(ps.critical_path_ns) * 1e-6,
-                     ref(0), ref(1), ref(2));
+                     ref(0), ref(1), ref(2), as.residual_paper, as.residual_root_sum_squares, as.residual_peak_node,
+                     as.residual_peak);
       }
     }
     if (o.progress && sim.time() + 1e-9 >= next_progress) {

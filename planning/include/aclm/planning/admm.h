@@ -38,6 +38,8 @@ struct AdmmStats {
   double residual = 0.0;                   // the stopping metric's value (settings.stopping_metric)
   double residual_paper = 0.0;             // dt·Σ_k ‖s[k]‖₂
   double residual_root_sum_squares = 0.0;  // √(dt·Σ_k ‖s[k]‖₂²)
+  int residual_peak_node = 0;              // k of the largest ‖s[k]‖₂ (where consensus is worst)
+  double residual_peak = 0.0;              // that ‖s[k]‖₂ [N, N·m]
   std::int64_t wall_ns = 0;           // coordinator, whole solve
   std::int64_t critical_path_ns = 0;  // Σ_m (payload + slowest robot + consensus), thread CPU time
   std::int64_t payload_ns = 0;        // Σ_m payload subproblem (thread CPU time)
@@ -182,7 +184,7 @@ class AdmmTeam {
   // Scaled dual update and both residual metrics (after the update, DESIGN.md
   // "Conventions"); returns the stopping metric's value.
   double UpdateDuals() {
-    double res = 0.0, res_sq = 0.0;
+    double res = 0.0, res_sq = 0.0, peak_sq = -1.0;
     for (int k = 0; k < N; ++k) {
       double s2 = 0.0;
       for (int i = 0; i < R; ++i) {
@@ -193,7 +195,12 @@ class AdmmTeam {
       }
       res += std::sqrt(s2);
       res_sq += s2;
+      if (s2 > peak_sq) {
+        peak_sq = s2;
+        stats.residual_peak_node = k;
+      }
     }
+    stats.residual_peak = std::sqrt(std::max(peak_sq, 0.0));
     stats.residual_paper = payload_model.dt * res;
     stats.residual_root_sum_squares = std::sqrt(payload_model.dt * res_sq);
     switch (settings.stopping_metric) {
