@@ -317,13 +317,13 @@ TEST(Config, ScenarioNameMustBeAPlainIdentifierAndSpeedPositive) {
   ExpectError(Replace(base, "duration = 5", "duration = 5\nspeed_ramp = -0.5"), ParseScenario, {"speed_ramp", "0"});
   EXPECT_DOUBLE_EQ(ParseScenario(TomlDocument::Parse(Replace(base, "duration = 5", "duration = 5\nspeed_ramp = 2"),
                                                      "test.toml").Root()).speed_ramp, 2.0);
-  // mpc.stopping_metric: both metrics by default, one of three names, a clear error otherwise.
+  // mpc.stopping_metric: the paper's by default, one of three names, a clear error otherwise.
   EXPECT_EQ(ParseScenario(TomlDocument::Parse(base, "test.toml").Root()).mpc.admm.stopping_metric,
-            planning::ResidualMetric::kBoth);
-  const std::string mpc = Replace(base, "duration = 5", "duration = 5\n[mpc]\nstopping_metric = \"paper\"");
-  EXPECT_EQ(ParseScenario(TomlDocument::Parse(mpc, "test.toml").Root()).mpc.admm.stopping_metric,
             planning::ResidualMetric::kPaper);
-  ExpectError(Replace(mpc, "\"paper\"", "\"strict\""), ParseScenario, {"stopping_metric", "strict", "root_sum_squares"});
+  const std::string mpc = Replace(base, "duration = 5", "duration = 5\n[mpc]\nstopping_metric = \"both\"");
+  EXPECT_EQ(ParseScenario(TomlDocument::Parse(mpc, "test.toml").Root()).mpc.admm.stopping_metric,
+            planning::ResidualMetric::kBoth);
+  ExpectError(Replace(mpc, "\"both\"", "\"strict\""), ParseScenario, {"stopping_metric", "strict", "root_sum_squares"});
   // reference_lag: off unless asked for, metres, not negative.
   EXPECT_EQ(ParseScenario(TomlDocument::Parse(base, "test.toml").Root()).reference_lag, 0.0);
   ExpectError(Replace(base, "duration = 5", "duration = 5\nreference_lag = -0.1"), ParseScenario, {"reference_lag", "0"});

@@ -38,8 +38,7 @@ struct TeamFixture {
 TEST(Admm, DualUpdateAndResidualMatchThePaper) {
   TeamFixture f(0.0);
   auto t = MakeFlatTeam<2, 10>(&f.terrain, f.ref, f.gp, 0.05);
-  EXPECT_EQ(t->settings.stopping_metric, ResidualMetric::kBoth);  // the default: the stricter of the two
-  t->settings.stopping_metric = ResidualMetric::kPaper;           // the paper's formula first
+  EXPECT_EQ(t->settings.stopping_metric, ResidualMetric::kPaper);  // the default (docs/distributed-mpc.md)
   // At the references the copies balance: f_h = −m0 g/2 e_z, f̄ = +m0 g/2 e_z.
   EXPECT_NEAR(t->UpdateDuals(), 0.0, 1e-12);
   // Node 3: robot 0's handle force off by (1, 0, 2) N, robot 1's torque by (0, 0.5, 0) N·m.

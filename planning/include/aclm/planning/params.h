@@ -167,9 +167,11 @@ struct SqpSettings {
 };
 
 // ADMM settings (admm.h). Which residual the stopping rule compares with ε (DESIGN.md "Residual", issue 14).
-// kBoth (the default) stops only when both are below ε, so every claim holds under either.
-// Over a horizon T = N·dt, Cauchy–Schwarz gives paper ≤ √(T/1 s)·root-sum-squares: for the
-// shipped 1-s horizons kBoth is the root-sum-squares rule, for longer horizons it is not.
+// kBoth stops only when both are below ε. Over a horizon T = N·dt, Cauchy–Schwarz gives
+// paper ≤ √(T/1 s)·root-sum-squares: for the shipped 1-s horizons kBoth is the
+// root-sum-squares rule. The default stays the paper's: stopping on the stricter rule faults
+// the narrow turn in physics (docs/distributed-mpc.md "Residual: which rule stops").
+
 enum class ResidualMetric : std::int32_t {
   kPaper = 0,           // dt·Σ_k ‖s[k]‖₂ (the paper's formula)
   kRootSumSquares = 1,  // √(dt·Σ_k ‖s[k]‖₂²) (the authors' released code)
@@ -182,7 +184,7 @@ constexpr const char* ToString(ResidualMetric m) {
 struct AdmmSettings {
   double rho = 1.0;
   double tolerance = 5e-3;  // ε on the residual
-  ResidualMetric stopping_metric = ResidualMetric::kBoth;
+  ResidualMetric stopping_metric = ResidualMetric::kPaper;
   int max_iterations = 2;   // ADMM iterations per solve
   SqpSettings sqp{};        // sqp.max_iterations SQP iterations per subproblem and ADMM iteration
 };
