@@ -43,14 +43,41 @@ struct RobotRiccatiScratch {
   Eigen::Matrix<double, 24, 6> at;    // (24, 6) A[6:12, :]ᵀ: the dense rows, transposed
   Eigen::Matrix<double, 18, 12> bt;   // (18, 12) B[0:12, :]ᵀ
   Eigen::Matrix<double, 24, 18> yt;   // (24, 18) Gᵀ, then Yᵀ = Gᵀ L⁻ᵀ
-  Eigen::Matrix<double, 18, 18> h;    // (18, 18) H, then its Cholesky factor
   Eigen::Matrix<double, 24, 1> g;     // (24) p' + P' b
   Eigen::Matrix<double, 24, 1> atg;   // (24) Aᵀ g
+  Eigen::Matrix<double, 12, 1> a_feet;  // (12) A's diagonal on the feet rows 12..23
   // B's nonzero feet-row entries (swing ṗ_xy: at most 4 feet × 2).
   std::array<std::int8_t, 12> sparse_row{}, sparse_col{};
   std::array<double, 12> sparse_val{};
   int sparse = 0;
 };
+
+// C(24×N) += the structured rows of Aᵀ·X for X (24×N), column by column: rows 0..5 take
+// X's rows 0..5 (D = 1), rows 3..5 then dt·X's rows 0..2 (the dt·I block), the feet rows
+// A(r,r)·X(r,:) (a_feet = A's diagonal from row 12). The dense rows 6..11 (A[6:12, :]ᵀ·X) are
+// the caller's GEMM. The multiply-adds are fused where the ISA has FMA.
+template <int N>
+inline void AddRobotATransposePattern(const double* a_feet, double dt, const double* x, int ldx, double* c,
+                                      int ldc) {
+  using blas::Packet;
+  using Eigen::internal::ploadu;
+  using Eigen::internal::pmadd;
+  using Eigen::internal::pstoreu;
+  constexpr int kFeetPackets = 12 / blas::kPacket;
+  Packet d[kFeetPackets];
+  for (int v = 0; v < kFeetPackets; ++v) d[v] = ploadu<Packet>(a_feet + v * blas::kPacket);
+  for (int j = 0; j < N; ++j) {
+    const double* xj = x + j * ldx;
+    double* cj = c + j * ldc;
+    for (int r = 0; r < 6; ++r) cj[r] += xj[r];
+    for (int r = 3; r < 6; ++r) cj[r] = blas::MulAdd(dt, xj[r - 3], cj[r]);
+    for (int v = 0; v < kFeetPackets; ++v) {
+      const int r = 12 + v * blas::kPacket;
+      pstoreu(cj + r, pmadd(d[v], ploadu<Packet>(xj + r), ploadu<Packet>(cj + r)));
+    }
+    for (int r = 12 + kFeetPackets * blas::kPacket; r < 24; ++r) cj[r] = blas::MulAdd(a_feet[r - 12], xj[r], cj[r]);
+  }
+}
 
 // x ← Aᵀv for the robot's A pattern, with at = A[6:12, :]ᵀ.
 inline void RobotATransposeTimes(const Eigen::Matrix<double, 24, 24>& a, const Eigen::Matrix<double, 24, 6>& at,
@@ -76,10 +103,11 @@ inline RiccatiStatus RiccatiBackwardRobot(LqStage<24, 18>* stages, RiccatiStage<
     const auto& A = s.A;
     const auto& B = s.B;
     const double dt = A(0, 3);
-    w.at = A.middleRows<6>(6).transpose();
-    w.bt = B.topRows<12>().transpose();
+    blas::Transpose<6, 24>(A.data() + 6, 24, w.at.data(), 24);
+    blas::Transpose<12, 18>(B.data(), 24, w.bt.data(), 18);
     w.sparse = 0;
     for (int c = 0; c < 18; ++c) {
+      if (blas::AllZero<12>(B.data() + 12 + 24 * c)) continue;  // most columns: no feet-row entry
       for (int r = 12; r < 24; ++r) {
         if (B(r, c) != 0.0 && w.sparse < 12) {
           const auto i = static_cast<std::size_t>(w.sparse++);
@@ -89,37 +117,38 @@ inline RiccatiStatus RiccatiBackwardRobot(LqStage<24, 18>* stages, RiccatiStage<
         }
       }
     }
+    w.a_feet = A.diagonal().tail<12>();
     // PA = P·D + dt·P[:, r] into the v columns + P[:, 6:12]·A[6:12, :].
     blas::GemmNN(P.middleCols<6>(6), A.middleRows<6>(6), w.pa);
-    for (int c = 0; c < 6; ++c) w.pa.col(c) += P.col(c);
+    w.pa.leftCols<6>() += P.leftCols<6>();
     for (int c = 12; c < 24; ++c) w.pa.col(c) += A(c, c) * P.col(c);
     w.pa.middleCols<3>(3) += dt * P.leftCols<3>();
-    // Aᵀ(PA) with the same pattern on the left.
+    // Aᵀ(PA) with the same pattern on the left (the pattern's rows as column-wise blocks),
+    // then P = Q + Aᵀ(PA) (− YᵀY below).
     blas::GemmNN(w.at, w.pa.middleRows<6>(6), w.apa);
-    for (int r = 0; r < 6; ++r) w.apa.row(r) += w.pa.row(r);
-    for (int r = 12; r < 24; ++r) w.apa.row(r) += A(r, r) * w.pa.row(r);
-    w.apa.middleRows<3>(3) += dt * w.pa.topRows<3>();
+    AddRobotATransposePattern<24>(w.a_feet.data(), dt, w.pa.data(), 24, w.apa.data(), 24);
+    cur.P = s.Q + w.apa;
     // PB = P[:, 0:12]·B[0:12, :] + sparse feet rows.
     blas::GemmNN(P.leftCols<12>(), B.topRows<12>(), w.pb);
     for (int e = 0; e < w.sparse; ++e) {
       const auto i = static_cast<std::size_t>(e);
       w.pb.col(w.sparse_col[i]) += w.sparse_val[i] * P.col(w.sparse_row[i]);
     }
-    // H = R + BᵀPB.
-    w.h = s.R;
-    blas::GemmNN<false, true>(w.bt, w.pb.topRows<12>(), w.h);
+    // H = R + BᵀPB, factored in place in the node's L: its serial sqrt/divide chain starts
+    // here and overlaps with Gᵀ and the vectors, which do not need it.
+    cur.L = s.R;
+    blas::GemmNN<false, true>(w.bt, w.pb.topRows<12>(), cur.L);
     for (int e = 0; e < w.sparse; ++e) {
       const auto i = static_cast<std::size_t>(e);
-      w.h.row(w.sparse_col[i]) += w.sparse_val[i] * w.pb.row(w.sparse_row[i]);
+      cur.L.row(w.sparse_col[i]) += w.sparse_val[i] * w.pb.row(w.sparse_row[i]);
     }
-    w.h.diagonal().array() += reg;
+    cur.L.diagonal().array() += reg;
+    if (!blas::CholeskyLower(&cur.L)) return RiccatiStatus::kNotPositiveDefinite;
     // Gᵀ = Sᵀ + Aᵀ(PB) with A's pattern.
-    w.yt = s.S.transpose();
+    blas::Transpose<18, 24>(s.S.data(), 18, w.yt.data(), 24);
     blas::GemmNN<false, true>(w.at, w.pb.middleRows<6>(6), w.yt);
-    for (int r = 0; r < 6; ++r) w.yt.row(r) += w.pb.row(r);
-    for (int r = 12; r < 24; ++r) w.yt.row(r) += A(r, r) * w.pb.row(r);
-    w.yt.middleRows<3>(3) += dt * w.pb.topRows<3>();
-    // Vectors: g = p' + P'b, y = r + Bᵀg.
+    AddRobotATransposePattern<18>(w.a_feet.data(), dt, w.pb.data(), 24, w.yt.data(), 24);
+    // Vectors: g = p' + P'b, y = r + Bᵀg, p = q + Aᵀg (− Yᵀy below).
     w.g = nx1.p;
     blas::GemmNN<false, true>(P, s.b, w.g);
     cur.y = s.r;
@@ -128,20 +157,15 @@ inline RiccatiStatus RiccatiBackwardRobot(LqStage<24, 18>* stages, RiccatiStage<
       const auto i = static_cast<std::size_t>(e);
       cur.y(w.sparse_col[i]) += w.sparse_val[i] * w.g(w.sparse_row[i]);
     }
-    if (!blas::CholeskyLower(&w.h)) return RiccatiStatus::kNotPositiveDefinite;
-    cur.L = w.h;
+    RobotATransposeTimes(A, w.at, w.g, &w.atg);
+    cur.p = s.q + w.atg;
+    // Yᵀ = Gᵀ L⁻ᵀ, y ← L⁻¹y; the node keeps Y (the forward pass reads it).
     blas::SolveRightLowerTransposed(cur.L, &w.yt);
-    cur.Y = w.yt.transpose();
+    blas::Transpose<24, 18>(w.yt.data(), 24, cur.Y.data(), 18);
     blas::SolveLower(cur.L, &cur.y);
-    // P = Q + Aᵀ(PA) − YᵀY, symmetrized in place.
-    cur.P = s.Q;
-    cur.P += w.apa;
+    // P −= YᵀY, symmetrized in place; p −= Yᵀy.
     blas::GemmNT<true, true>(w.yt, w.yt, cur.P);
     blas::Symmetrize(&cur.P);
-    // p = q + Aᵀg − Yᵀy.
-    RobotATransposeTimes(A, w.at, w.g, &w.atg);
-    cur.p = s.q;
-    cur.p += w.atg;
     blas::GemmNN<true, true>(w.yt, cur.y, cur.p);
   }
   if (!std::isfinite(rs[0].P(0, 0)) || !std::isfinite(rs[0].p.sum())) return RiccatiStatus::kNan;
