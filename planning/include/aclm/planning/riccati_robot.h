@@ -103,6 +103,10 @@ inline RiccatiStatus RiccatiBackwardRobot(LqStage<24, 18>* stages, RiccatiStage<
     const auto& A = s.A;
     const auto& B = s.B;
     const double dt = A(0, 3);
+    // Free inputs: columns from nu on are inert padding (B = 0, S = 0, r = 0, R = I, as
+    // riccati.h requires), so Yᵀ is zero there and the solve and YᵀY skip them exactly.
+    const int nu = s.nu;
+    ACLM_ASSERT(nu >= 0 && nu <= 18);
     blas::Transpose<6, 24>(A.data() + 6, 24, w.at.data(), 24);
     blas::Transpose<12, 18>(B.data(), 24, w.bt.data(), 18);
     w.sparse = 0;
@@ -134,20 +138,24 @@ inline RiccatiStatus RiccatiBackwardRobot(LqStage<24, 18>* stages, RiccatiStage<
       const auto i = static_cast<std::size_t>(e);
       w.pb.col(w.sparse_col[i]) += w.sparse_val[i] * P.col(w.sparse_row[i]);
     }
-    // H = R + BᵀPB, factored in place in the node's L: its serial sqrt/divide chain starts
-    // here and overlaps with Gᵀ and the vectors, which do not need it.
+    // H = R + BᵀPB in the node's L, factored there; only its lower triangle is formed (the
+    // factorization reads nothing else).
     cur.L = s.R;
-    blas::GemmNN<false, true>(w.bt, w.pb.topRows<12>(), cur.L);
+    blas::GemmLower<18, 12, false, false, true>(w.bt.data(), 18, w.pb.data(), 24, cur.L.data(), 18);
     for (int e = 0; e < w.sparse; ++e) {
       const auto i = static_cast<std::size_t>(e);
       cur.L.row(w.sparse_col[i]) += w.sparse_val[i] * w.pb.row(w.sparse_row[i]);
     }
     cur.L.diagonal().array() += reg;
-    if (!blas::CholeskyLower(&cur.L)) return RiccatiStatus::kNotPositiveDefinite;
-    // Gᵀ = Sᵀ + Aᵀ(PB) with A's pattern.
+    // Gᵀ = Sᵀ + Aᵀ(PB) with A's pattern, one column per Cholesky step: it does not need L,
+    // and placed between the steps it runs while the pivot's sqrt/divide chain is in flight.
     blas::Transpose<18, 24>(s.S.data(), 18, w.yt.data(), 24);
-    blas::GemmNN<false, true>(w.at, w.pb.middleRows<6>(6), w.yt);
-    AddRobotATransposePattern<18>(w.a_feet.data(), dt, w.pb.data(), 24, w.yt.data(), 24);
+    const auto gt_column = [&](int c) {
+      blas::Gemm<24, 1, 6, false, false, true>(w.at.data(), 24, w.pb.data() + 6 + 24 * c, 24, w.yt.data() + 24 * c,
+                                               24);
+      AddRobotATransposePattern<1>(w.a_feet.data(), dt, w.pb.data() + 24 * c, 24, w.yt.data() + 24 * c, 24);
+    };
+    if (!blas::CholeskyLower(&cur.L, gt_column)) return RiccatiStatus::kNotPositiveDefinite;
     // Vectors: g = p' + P'b, y = r + Bᵀg, p = q + Aᵀg (− Yᵀy below).
     w.g = nx1.p;
     blas::GemmNN<false, true>(P, s.b, w.g);
@@ -160,11 +168,12 @@ inline RiccatiStatus RiccatiBackwardRobot(LqStage<24, 18>* stages, RiccatiStage<
     RobotATransposeTimes(A, w.at, w.g, &w.atg);
     cur.p = s.q + w.atg;
     // Yᵀ = Gᵀ L⁻ᵀ, y ← L⁻¹y; the node keeps Y (the forward pass reads it).
-    blas::SolveRightLowerTransposed(cur.L, &w.yt);
+    ACLM_ASSERT((w.yt.rightCols(18 - nu).array() == 0.0).all());  // inert padding columns
+    blas::SolveRightLowerTransposed(cur.L, &w.yt, nu);
     blas::Transpose<24, 18>(w.yt.data(), 24, cur.Y.data(), 18);
     blas::SolveLower(cur.L, &cur.y);
     // P −= YᵀY, symmetrized in place; p −= Yᵀy.
-    blas::GemmNT<true, true>(w.yt, w.yt, cur.P);
+    blas::GemmNT<true, true>(w.yt, w.yt, cur.P, nu);
     blas::Symmetrize(&cur.P);
     blas::GemmNN<true, true>(w.yt, cur.y, cur.p);
   }

@@ -26,6 +26,13 @@ inline constexpr int kHalfPacket = static_cast<int>(sizeof(HalfPacket) / sizeof(
 // six packets plus the broadcasts and one operand fit the 16 vector registers of x86-64
 // (at SSE width a 24-row column is twelve packets and would spill: it is split in two).
 inline constexpr int kBlockPackets = 6;
+// kPacket packets, for Eigen's in-register transpose (ptranspose). The pragma silences GCC's
+// note that the vector type's alignment attribute does not take part in the template
+// argument (harmless: the block is a local of that type).
+#pragma GCC diagnostic push
+#pragma GCC diagnostic ignored "-Wignored-attributes"
+using PacketBlock = Eigen::internal::PacketBlock<Packet, kPacket>;
+#pragma GCC diagnostic pop
 
 // c + a·b with one rounding where the ISA has FMA, two at SSE2: the scalar counterpart of
 // pmadd, so that scalar tails round as the packets do (the compiler's own contraction of
@@ -45,7 +52,7 @@ namespace detail {
 // element is one multiply-add chain over k in order, each step fused where the ISA has FMA
 // (pmadd, MulAdd), so results do not depend on how rows are blocked.
 template <int Vb, int Hb, int Tb, int Nb, int K, bool kTransB, bool kSubtract, bool kAccumulate>
-inline void GemmBlock(const double* a, int lda, const double* b, int ldb, double* c, int ldc, int j) {
+inline void GemmBlock(const double* a, int lda, const double* b, int ldb, double* c, int ldc, int j, int kc) {
   using Eigen::internal::ploadu;
   using Eigen::internal::pmadd;
   using Eigen::internal::pset1;
@@ -62,7 +69,7 @@ inline void GemmBlock(const double* a, int lda, const double* b, int ldb, double
     if constexpr (Hb > 0) h[n] = kAccumulate ? ploadu<HalfPacket>(cn + kH0) : pset1<HalfPacket>(0.0);
     for (int r = 0; r < Tb; ++r) t[n][r] = kAccumulate ? cn[kT0 + r] : 0.0;
   }
-  for (int k = 0; k < K; ++k) {
+  for (int k = 0; k < kc; ++k) {
     const double* ak = a + k * lda;
     double s[Nb];
     for (int n = 0; n < Nb; ++n) s[n] = sign * (kTransB ? b[(j + n) + k * ldb] : b[k + (j + n) * ldb]);
@@ -87,10 +94,12 @@ inline void GemmBlock(const double* a, int lda, const double* b, int ldb, double
 
 // One row block (Vb packets and the given tails) over all N columns, two at a time.
 template <int Vb, int Hb, int Tb, int N, int K, bool kTransB, bool kSubtract, bool kAccumulate>
-inline void GemmRows(const double* a, int lda, const double* b, int ldb, double* c, int ldc) {
+inline void GemmRows(const double* a, int lda, const double* b, int ldb, double* c, int ldc, int kc) {
   int j = 0;
-  for (; j + 1 < N; j += 2) GemmBlock<Vb, Hb, Tb, 2, K, kTransB, kSubtract, kAccumulate>(a, lda, b, ldb, c, ldc, j);
-  if constexpr (N % 2 == 1) GemmBlock<Vb, Hb, Tb, 1, K, kTransB, kSubtract, kAccumulate>(a, lda, b, ldb, c, ldc, j);
+  for (; j + 1 < N; j += 2) GemmBlock<Vb, Hb, Tb, 2, K, kTransB, kSubtract, kAccumulate>(a, lda, b, ldb, c, ldc, j, kc);
+  if constexpr (N % 2 == 1) {
+    GemmBlock<Vb, Hb, Tb, 1, K, kTransB, kSubtract, kAccumulate>(a, lda, b, ldb, c, ldc, j, kc);
+  }
 }
 
 }  // namespace detail
@@ -98,9 +107,10 @@ inline void GemmRows(const double* a, int lda, const double* b, int ldb, double*
 // C(M×N) = [C +] s·A·op(B), A (M×K) column-major with leading dimension lda; op(B) = B
 // (K×N, ldb) or, with kTransB, Bᵀ for B stored N×K (ldb). s = −1 with kSubtract.
 // Rows go in register blocks of at most kBlockPackets packets; the last block takes the
-// tail rows (a half packet where one fits, then scalars).
+// tail rows (a half packet where one fits, then scalars). kc ≤ K: only the first kc terms
+// of the inner dimension (the caller's others are zero).
 template <int M, int N, int K, bool kTransB, bool kSubtract, bool kAccumulate>
-inline void Gemm(const double* a, int lda, const double* b, int ldb, double* c, int ldc) {
+inline void Gemm(const double* a, int lda, const double* b, int ldb, double* c, int ldc, int kc = K) {
   constexpr int kV = M / kPacket;  // full packets per column
   constexpr int kT = M % kPacket;  // tail rows
   constexpr int kH = (kHalfPacket < kPacket && kT >= kHalfPacket) ? kHalfPacket : 0;
@@ -109,11 +119,32 @@ inline void Gemm(const double* a, int lda, const double* b, int ldb, double* c, 
   constexpr int kR0 = (kBlocks - 1) * kVb * kPacket;  // first row of the last block
   [&]<int... I>(std::integer_sequence<int, I...>) {
     (detail::GemmRows<kVb, 0, 0, N, K, kTransB, kSubtract, kAccumulate>(a + I * kVb * kPacket, lda, b, ldb,
-                                                                          c + I * kVb * kPacket, ldc),
+                                                                          c + I * kVb * kPacket, ldc, kc),
      ...);
   }(std::make_integer_sequence<int, kBlocks - 1>{});
   detail::GemmRows<kV - (kBlocks - 1) * kVb, kH, kT - kH, N, K, kTransB, kSubtract, kAccumulate>(a + kR0, lda, b, ldb,
-                                                                                                 c + kR0, ldc);
+                                                                                                 c + kR0, ldc, kc);
+}
+
+// The lower triangle of C(M×M) = [C +] s·A·op(B), at packet granularity: column j gets the
+// rows from the packet that holds row j down (the few rows above j in that packet are
+// computed too; the rest of the upper triangle is left as it was). For a product of which
+// only the lower triangle is read (the input Hessian before its Cholesky). Each element
+// rounds as in Gemm. Column pairs are unrolled at compile time (every block a fixed size).
+template <int M, int K, bool kTransB, bool kSubtract, bool kAccumulate>
+inline void GemmLower(const double* a, int lda, const double* b, int ldb, double* c, int ldc) {
+  [&]<int... J>(std::integer_sequence<int, J...>) {
+    const auto pair = [&]<int j>(std::integral_constant<int, j>) {
+      constexpr int r0 = j / kPacket * kPacket;  // first row computed in columns j, j + 1
+      constexpr int rows = M - r0;
+      constexpr int kV = rows / kPacket, kT = rows % kPacket;
+      constexpr int kH = (kHalfPacket < kPacket && kT >= kHalfPacket) ? kHalfPacket : 0;
+      constexpr int kCols = (j + 1 < M) ? 2 : 1;
+      detail::GemmBlock<kV, kH, kT - kH, kCols, K, kTransB, kSubtract, kAccumulate>(a + r0, lda, b, ldb, c + r0, ldc,
+                                                                                    j, K);
+    };
+    (pair(std::integral_constant<int, 2 * J>{}), ...);
+  }(std::make_integer_sequence<int, (M + 1) / 2>{});
 }
 
 // Eigen-typed front ends (any fixed-size block with a compile-time shape).
@@ -126,15 +157,16 @@ inline void GemmNN(const Eigen::MatrixBase<DA>& a, const Eigen::MatrixBase<DB>& 
                                               b.derived().data(), static_cast<int>(b.outerStride()),
                                               cc.derived().data(), static_cast<int>(cc.outerStride()));
 }
-// C = [C ±] A·Bᵀ with B stored N×K.
+// C = [C ±] A·Bᵀ with B stored N×K (only the first kc columns of A and B).
 template <bool kSubtract = false, bool kAccumulate = false, class DA, class DB, class DC>
-inline void GemmNT(const Eigen::MatrixBase<DA>& a, const Eigen::MatrixBase<DB>& b, Eigen::MatrixBase<DC> const& c) {
+inline void GemmNT(const Eigen::MatrixBase<DA>& a, const Eigen::MatrixBase<DB>& b, Eigen::MatrixBase<DC> const& c,
+                   int kc = DA::ColsAtCompileTime) {
   constexpr int M = DA::RowsAtCompileTime, K = DA::ColsAtCompileTime, N = DB::RowsAtCompileTime;
   static_assert(DB::ColsAtCompileTime == K && DC::RowsAtCompileTime == M && DC::ColsAtCompileTime == N);
   auto& cc = const_cast<Eigen::MatrixBase<DC>&>(c);
   Gemm<M, N, K, true, kSubtract, kAccumulate>(a.derived().data(), static_cast<int>(a.outerStride()),
                                              b.derived().data(), static_cast<int>(b.outerStride()),
-                                             cc.derived().data(), static_cast<int>(cc.outerStride()));
+                                             cc.derived().data(), static_cast<int>(cc.outerStride()), kc);
 }
 
 // True when x[0, n) are all zero (±0); NaN counts as nonzero, as in `x != 0.0`.
@@ -158,7 +190,7 @@ inline void Transpose(const double* src, int lds, double* dst, int ldd) {
   constexpr int kRb = R / kPacket * kPacket, kCb = C / kPacket * kPacket;
   for (int c = 0; c < kCb; c += kPacket) {
     for (int r = 0; r < kRb; r += kPacket) {
-      Eigen::internal::PacketBlock<Packet, kPacket> blk;
+      PacketBlock blk;
       for (int i = 0; i < kPacket; ++i) blk.packet[i] = ploadu<Packet>(src + r + (c + i) * lds);
       Eigen::internal::ptranspose(blk);  // packet i: row r + i of src, columns c…
       for (int i = 0; i < kPacket; ++i) pstoreu(dst + c + (r + i) * ldd, blk.packet[i]);
@@ -202,8 +234,8 @@ inline void Axpy(double* x, const double* y, double s) {
 
 // Step K of the right-looking Cholesky: column K's pivot, its scaling, and its update of
 // every later column J (rows J…Nn−1). Every loop bound is a template constant.
-template <int Nn, int K>
-inline bool CholeskyStep(double* m) {
+template <int Nn, int K, class Between>
+inline bool CholeskyStep(double* m, Between& between) {
   double* ck = m + K * Nn;
   const double d = ck[K];
   if (!(d > 0.0)) return false;
@@ -211,6 +243,7 @@ inline bool CholeskyStep(double* m) {
   const double inv = 1.0 / s;
   ck[K] = s;
   Axpy<Nn - K - 1, true>(ck + K + 1, nullptr, inv);
+  between(K);
   [&]<int... J>(std::integer_sequence<int, J...>) {
     (Axpy<Nn - (K + 1 + J), false>(m + (K + 1 + J) * (Nn + 1), ck + K + 1 + J, ck[K + 1 + J]), ...);
   }(std::make_integer_sequence<int, Nn - K - 1>{});
@@ -224,24 +257,34 @@ inline bool CholeskyStep(double* m) {
 // Right-looking and unrolled: once column k is final it updates every later column (packets
 // down each column, all lengths compile-time), so the updates of different columns overlap
 // instead of waiting on one column's chain; each L(i,j) still sees its updates in the order
-// k = 0, 1, …, j − 1, each a multiply then a subtraction, as in the scalar loop.
-template <int Nn>
-inline bool CholeskyLower(Eigen::Matrix<double, Nn, Nn>* h) {
+// k = 0, 1, …, j − 1, fused where the ISA has FMA, as in the former scalar loop.
+// `between(k)` runs after column k is final and before its updates: the caller's work that
+// does not depend on the factor, placed there so that it executes while the pivot's
+// sqrt/divide chain is in flight (it must not touch h).
+template <int Nn, class Between>
+inline bool CholeskyLower(Eigen::Matrix<double, Nn, Nn>* h, Between&& between) {
   double* m = h->data();
   const bool ok = [&]<int... K>(std::integer_sequence<int, K...>) {
-    return (detail::CholeskyStep<Nn, K>(m) && ...);
+    return (detail::CholeskyStep<Nn, K>(m, between) && ...);
   }(std::make_integer_sequence<int, Nn>{});
   if (!ok) return false;
   for (int j = 1; j < Nn; ++j)
     for (int i = 0; i < j; ++i) m[i + j * Nn] = 0.0;
   return true;
 }
+template <int Nn>
+inline bool CholeskyLower(Eigen::Matrix<double, Nn, Nn>* h) {
+  return CholeskyLower(h, [](int) {});
+}
 
 // Xt ← Xt·L⁻ᵀ for Xt (M×Nn) column-major and L (Nn×Nn) lower: the transpose of L⁻¹X,
 // column by column; column j stays in registers while the earlier columns are subtracted
-// from it (M-long multiply-subtracts), then is scaled by 1/L(j,j).
+// from it (M-long multiply-adds), then is scaled by 1/L(j,j). Only the first `cols` columns
+// are solved: the caller's columns from `cols` on are zero and L is diagonal there (inert
+// padding), where the solve would leave them +0.
 template <int M, int Nn>
-inline void SolveRightLowerTransposed(const Eigen::Matrix<double, Nn, Nn>& l, Eigen::Matrix<double, M, Nn>* xt) {
+inline void SolveRightLowerTransposed(const Eigen::Matrix<double, Nn, Nn>& l, Eigen::Matrix<double, M, Nn>* xt,
+                                      int cols = Nn) {
   using Eigen::internal::ploadu;
   using Eigen::internal::pmadd;
   using Eigen::internal::pmul;
@@ -249,7 +292,7 @@ inline void SolveRightLowerTransposed(const Eigen::Matrix<double, Nn, Nn>& l, Ei
   using Eigen::internal::pstoreu;
   constexpr int kV = M / kPacket, kT = M % kPacket;
   double* x = xt->data();
-  for (int j = 0; j < Nn; ++j) {
+  for (int j = 0; j < cols; ++j) {
     double* xj = x + j * M;
     Packet acc[kV > 0 ? kV : 1];
     double t[kT > 0 ? kT : 1];
@@ -351,7 +394,7 @@ inline void Symmetrize(Eigen::Matrix<double, Nn, Nn>* mat) {
       using Eigen::internal::pstoreu;
       double* lo = m.data() + i0 + j0 * Nn;  // rows i0…, columns j0…
       double* up = m.data() + j0 + i0 * Nn;  // rows j0…, columns i0…
-      Eigen::internal::PacketBlock<Packet, kPacket> l, u;
+      PacketBlock l, u;
       for (int c = 0; c < kPacket; ++c) {
         l.packet[c] = ploadu<Packet>(lo + c * Nn);
         u.packet[c] = ploadu<Packet>(up + c * Nn);
