@@ -94,6 +94,33 @@ TEST(Riccati, RobotStructuredSweepEqualsDense) {
   EXPECT_LT(s.sqp->RiccatiFlops(), 50 * RiccatiStageFlops(24, 18));
 }
 
+// The structured sweep skips the padded inputs (columns from nu on): what it stores for them
+// is exactly what the full recursion gives, Y = 0, y = 0 and L = diag(√(R + reg)) there.
+TEST(Riccati, RobotSweepLeavesPaddedInputsInert) {
+  RobotSetup<50> s(GaitType::kTrot, 0.02, 1.0, true);
+  const RobotProblem rp = s.problem();
+  ASSERT_EQ(s.sqp->Linearize(rp), RiccatiStatus::kOk);
+  auto lq = std::make_unique<std::array<LqStage<24, 18>, 51>>(s.sqp->lq());
+  auto b = std::make_unique<std::array<RiccatiStage<24, 18>, 51>>();
+  constexpr double kReg = 1e-8;
+  ASSERT_EQ(RiccatiBackwardRobot(lq->data(), b->data(), 50, kReg), RiccatiStatus::kOk);
+  int padded_stages = 0;
+  for (int k = 0; k < 50; ++k) {
+    const auto uk = static_cast<std::size_t>(k);
+    const int nu = (*lq)[uk].nu;
+    const auto& r = (*b)[uk];
+    if (nu < 18) ++padded_stages;
+    for (int i = nu; i < 18; ++i) {
+      EXPECT_EQ(r.L(i, i), std::sqrt((*lq)[uk].R(i, i) + kReg)) << k << " " << i;
+      EXPECT_EQ(r.y(i), 0.0) << k;
+      EXPECT_TRUE((r.Y.row(i).array() == 0.0).all()) << k << " " << i;
+      for (int j = 0; j < i; ++j) EXPECT_EQ(r.L(i, j), 0.0) << k << " " << i << "," << j;
+    }
+    EXPECT_GT(r.Y.topRows(nu).cwiseAbs().maxCoeff(), 0.0) << k;  // the free inputs' rows were solved
+  }
+  EXPECT_GT(padded_stages, 10);  // the trot has swing phases (16 free inputs)
+}
+
 // The payload's push-through sweep (riccati_payload.h) equals the dense recursion on a real
 // linearization: same cost-to-go, same step, for 2 and 4 robots.
 template <int R>

@@ -17,13 +17,14 @@
 
 namespace aclm::planning {
 
-// Flops of one stage of the structured sweep at nu active inputs and s sparse B entries.
+// Flops of one stage of the structured sweep at nu active inputs and s sparse B entries:
+// what it computes (BᵀPB on its lower triangle, the solve and YᵀY over the nu free inputs).
 inline double RobotRiccatiStageFlops(int nu, int sparse_b) {
   const double u = nu;
   const double pa = 2.0 * 24 * 6 * 24 + 24 * 24 + 3 * 24;     // P·A
   const double apa = 2.0 * 24 * 6 * 24 + 24 * 24 + 3 * 24;    // Aᵀ(PA)
   const double pb = 2.0 * 24 * 12 * u + 2.0 * 24 * sparse_b;  // P·B
-  const double bpb = 2.0 * u * 12 * u + 2.0 * u * sparse_b;   // BᵀPB
+  const double bpb = 12.0 * u * (u + 1) + 2.0 * u * sparse_b;  // BᵀPB, lower triangle
   const double g = 2.0 * u * 6 * 24 + u * 24 + 3 * u;         // S + (PB)ᵀA
   const double chol = u * u * u / 3.0;
   const double solves = u * u * 24 + u * u;
