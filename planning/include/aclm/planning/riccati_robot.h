@@ -33,7 +33,7 @@ inline double RobotRiccatiStageFlops(int nu, int sparse_b) {
   return pa + apa + pb + bpb + g + chol + solves + yty + vecs;
 }
 
-// Per-stage scratch of the structured sweep (one per sweep, on the caller's stack: 30 kB;
+// Per-stage scratch of the structured sweep (one per sweep, on the caller's stack: 20 kB;
 // the solver threads pre-fault 256 kB). PA and PB live here rather than in the per-node
 // RiccatiStage: nothing after the sweep reads them, and not storing them per node halves
 // the sweep's memory traffic.
