@@ -25,7 +25,8 @@ foreach(c t solve_index p0_x p0_roll p0_yaw v0_z l0_z r1_x r2_yaw fh1_x th2_z fb
 endforeach()
 list(LENGTH cols ncols)
 # 2 + 12 payload + 2 × (6 + 12 wrench + 4 × 7 feet) + 4 + the payload reference ref_x/y/z
-if(NOT ncols EQUAL 113)
-  message(FATAL_ERROR "${CSV}: ${ncols} columns, expected 113")
+# + the two residual metrics and the worst node with its norm
+if(NOT ncols EQUAL 117)
+  message(FATAL_ERROR "${CSV}: ${ncols} columns, expected 117")
 endif()
 message(STATUS "plan CSV: ${n} lines, ${ncols} columns")
