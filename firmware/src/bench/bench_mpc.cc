@@ -8,9 +8,6 @@
 // robot subproblem and of the stacked team (the baseline's fairness check), the consensus
 // residual under both metrics, and the speed-ups by critical path and by wall time next to
 // the paper's, with the machine's core count.
-#include <sched.h>
-
-#include <algorithm>
 #include <cstdio>
 #include <map>
 #include <memory>
@@ -61,14 +58,6 @@ std::string Fixed(double v, int digits) {
   return buf;
 }
 
-// CPUs this process may run on (its affinity mask), the cores its threads can spread over.
-int OnlineCores() {
-  cpu_set_t set;
-  CPU_ZERO(&set);
-  if (sched_getaffinity(0, sizeof set, &set) != 0) return 1;
-  return std::max(1, CPU_COUNT(&set));
-}
-
 const PaperRow* Paper(int robots, const std::string& terrain) {
   for (const PaperRow& p : kPaper)
     if (p.robots == robots && terrain == p.terrain) return &p;
@@ -99,9 +88,9 @@ int BenchMpc(const Options& o) {
   meta.clock = "sim (kinematic simulator; solve times are thread CPU time / coordinator wall time)";
   meta.threads = 0;
   // The distributed solve gets one core per robot only where the machine has them: the
-  // wall-time speed-up is the deployment number there, the critical path elsewhere.
-  const int cores = OnlineCores();
-  meta.extra["cores"] = std::to_string(cores);
+  // wall-time speed-up is the deployment number there, the critical path elsewhere. The
+  // report's meta carries the same count (`cores`).
+  const int cores = CoreCount();
   BenchReport report(meta);
   // (robots, terrain, solver) → critical-path and wall medians, for the speed-up table.
   std::map<std::string, double> crit_median, wall_median;
@@ -124,10 +113,11 @@ int BenchMpc(const Options& o) {
           const PlanRunResult res = RunPlan(scene, ro);
           const std::string key = std::to_string(r) + "/" + terrain + "/" + aclm::planning::ToString(solver);
           for (const char* metric : {"wall", "critical_path"}) {
+            const bool wall = std::string(metric) == "wall";
             BenchResult b;
             b.name = "mpc_solve";
             b.unit = "ms";
-            b.stats = Summarize(std::string(metric) == "wall" ? res.wall_ms : res.critical_path_ms);
+            b.stats = Summarize(wall ? res.wall_ms : res.critical_path_ms);
             b.tags["robots"] = std::to_string(r);
             b.tags["terrain"] = terrain;
             b.tags["solver"] = aclm::planning::ToString(solver);
@@ -144,7 +134,7 @@ int BenchMpc(const Options& o) {
               b.numbers["residual_within_tol_paper"] = ResidualWithinTolerance(res, res.residual_paper, 0.5);
               b.numbers["residual_within_tol_rss"] = ResidualWithinTolerance(res, res.residual_rss, 0.5);
             }
-            (std::string(metric) == "critical_path" ? crit_median : wall_median)[key] = b.stats.median;
+            (wall ? wall_median : crit_median)[key] = b.stats.median;
             report.Add(b);
           }
           BenchResult g;

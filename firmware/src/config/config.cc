@@ -201,11 +201,12 @@ ScenarioConfig ParseScenario(TomlTable root) {
     admm.sqp.max_iterations = static_cast<int>(m.Integer("sqp_iterations", 1, 100, admm.sqp.max_iterations));
     admm.rho = m.Number("rho", 1e-6, 1e6, admm.rho);
     admm.tolerance = m.Number("tolerance", 1e-9, 1.0, admm.tolerance);
-    const std::string metric =
-        m.String("stopping_metric", planning::ToString(admm.stopping_metric), {"paper", "root_sum_squares", "both"});
-    admm.stopping_metric = metric == "paper"              ? planning::ResidualMetric::kPaper
-                           : metric == "root_sum_squares" ? planning::ResidualMetric::kRootSumSquares
-                                                          : planning::ResidualMetric::kBoth;
+    const std::string metric = m.String("stopping_metric", planning::ToString(admm.stopping_metric),
+                                        {planning::ToString(planning::ResidualMetric::kPaper),
+                                         planning::ToString(planning::ResidualMetric::kRootSumSquares),
+                                         planning::ToString(planning::ResidualMetric::kBoth)});
+    for (const planning::ResidualMetric r : planning::kResidualMetrics)
+      if (metric == planning::ToString(r)) admm.stopping_metric = r;
     s.mpc.latency = m.Number("latency", 0.0, 1.0, s.mpc.latency);
     const double nodes = s.mpc.horizon / s.mpc.dt;
     if (std::abs(nodes - std::round(nodes)) > 1e-6) {

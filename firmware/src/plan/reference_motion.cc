@@ -4,18 +4,14 @@
 namespace aclm::firmware {
 
 bool ParseReferenceMotion(const std::string& name, ReferenceMotion* out) {
-  if (name == "auto") {
-    *out = ReferenceMotion::kAuto;
-  } else if (name == "stand") {
-    *out = ReferenceMotion::kStand;
-  } else if (name == "trot") {
-    *out = ReferenceMotion::kTrot;
-  } else if (name == "walk") {
-    *out = ReferenceMotion::kWalk;
-  } else {
-    return false;
+  for (const ReferenceMotion m :
+       {ReferenceMotion::kAuto, ReferenceMotion::kStand, ReferenceMotion::kTrot, ReferenceMotion::kWalk}) {
+    if (name == ToString(m)) {
+      *out = m;
+      return true;
+    }
   }
-  return true;
+  return false;
 }
 
 const char* ToString(ReferenceMotion motion) noexcept {

@@ -267,8 +267,7 @@ int TeamRuntime::Run(RunResult* result) {
   if (!sim_) CanStart(false);
 
   // Goals: the MPC follows them once it has a plan; the reference source never does.
-  slots_->goal_state.store(o_.planner == "mpc" && !scenario_.payload.name.empty() ? TelemetrySlots::kGoalsNotYet
-                                                                                  : TelemetrySlots::kGoalsUnsupported);
+  slots_->goal_state.store(MpcPlans() ? TelemetrySlots::kGoalsNotYet : TelemetrySlots::kGoalsUnsupported);
   if (!o_.quiet) {
     std::printf("aclm: scenario %s, %d robot(s), hal %s, clock %s, %.1f s, WBC %.0f Hz, MPC %.0f Hz (%s%s%s)%s\n",
                 scenario_.scenario.name.c_str(), robots_, o_.hal.c_str(), o_.clock.c_str(),

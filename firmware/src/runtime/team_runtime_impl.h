@@ -92,6 +92,9 @@ class TeamRuntime {
   int OpenCanBuses();
   void CanStart(bool poll);
   int MakeSource();
+  // The distributed MPC plans (--planner mpc and a payload to carry); otherwise the
+  // simple reference source does.
+  bool MpcPlans() const { return o_.planner == "mpc" && !scenario_.payload.name.empty(); }
   int ActivateMotors();
   int StartPayloadId();
   void Monitor();

@@ -107,7 +107,7 @@ int TeamRuntime::Setup() {
     std::fprintf(stderr, "aclm: --motion must be auto, stand, trot or walk, got '%s'\n", o_.motion.c_str());
     return kExitUsage;
   }
-  if (motion_ != ReferenceMotion::kAuto && o_.planner == "mpc" && !scenario_.payload.name.empty()) {
+  if (motion_ != ReferenceMotion::kAuto && MpcPlans()) {
     std::fprintf(stderr, "aclm: --motion %s needs --planner reference (the MPC plans the motion of scenario '%s')\n",
                  o_.motion.c_str(), sc.name.c_str());
     return kExitUsage;

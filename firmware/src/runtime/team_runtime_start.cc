@@ -116,7 +116,7 @@ int TeamRuntime::MakeSource() {
     ApplyReferenceMotion(motion_, static_cast<double>(end_ns_) * 1e-9, &rs.reference);
     rs.payload_start = sc.start_position;
     rs.payload_yaw = sc.start_yaw;
-    if (o_.planner == "mpc" && !scenario_.payload.name.empty()) {
+    if (MpcPlans()) {
       PlannerScene scene;
       std::string error;
       try {

@@ -6,8 +6,8 @@
 // update) with s[k] the stacked consensus violations, in two metrics: the paper's
 // dt·Σ_k ‖s[k]‖₂ and the authors' released code's √(dt·Σ_k ‖s[k]‖₂²); both are computed every
 // iteration, AdmmSettings::stopping_metric picks the one compared with ε (default: the
-// paper's; or the other, or both). Stop below ε or at the cap. Inter-system terms use the other side's latest
-// iterate as constants.
+// paper's; or the other, or both). Stop below ε or at the cap. Inter-system terms use the
+// other side's latest iterate as constants.
 // One AdmmTeam is created at start-up on the heap (it holds every workspace); Solve is
 // allocation-free.
 

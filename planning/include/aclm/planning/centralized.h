@@ -49,12 +49,13 @@
 
 namespace aclm::planning {
 
+// kNx, kNu (free-input capacity: a fixed slot per robot), Row(i), Col(i): riccati_central.h.
 template <int R>
-struct CentralDims {
-  static constexpr int kNx = PayloadDims::kNx + RobotDims::kNx * R;
+struct CentralDims : CentralRiccatiLayout<R> {
+  using Layout = CentralRiccatiLayout<R>;
+  static_assert(Layout::kNx == PayloadDims::kNx + RobotDims::kNx * R && Layout::kNu == RobotDims::kNu * R);
   static constexpr int kNuFull = RobotDims::kNuFull * R;
-  static constexpr int kNu = RobotDims::kNu * R;  // free-input capacity
-  static constexpr int RobotRow(int i) { return PayloadDims::kNx + RobotDims::kNx * i; }
+  static constexpr int RobotRow(int i) { return Layout::Row(i); }
   static constexpr int RobotInputRow(int i) { return RobotDims::kNuFull * i; }
 };
 
@@ -121,7 +122,7 @@ class CentralProblem {
   static constexpr int kRobots = R;
 
   // Offset of robot i's free inputs in the stacked free vector (the same at every node).
-  static constexpr int FreeOffset(int i) { return RobotDims::kNu * i; }
+  static constexpr int FreeOffset(int i) { return Dims::Col(i); }
 
   double LinearizeStage(int k, const State& x_k, const Input& u_k, const State& x_k1, Lq* lq, double* defect) const {
     const PayloadState x0k = x_k.template head<12>();

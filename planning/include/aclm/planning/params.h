@@ -171,15 +171,21 @@ struct SqpSettings {
 // paper ≤ √(T/1 s)·root-sum-squares: for the shipped 1-s horizons kBoth is the
 // root-sum-squares rule. The default stays the paper's: stopping on the stricter rule faults
 // the narrow turn in physics (docs/distributed-mpc.md "Residual: which rule stops").
-
 enum class ResidualMetric : std::int32_t {
   kPaper = 0,           // dt·Σ_k ‖s[k]‖₂ (the paper's formula)
   kRootSumSquares = 1,  // √(dt·Σ_k ‖s[k]‖₂²) (the authors' released code)
   kBoth = 2,            // the larger of the two
 };
 constexpr const char* ToString(ResidualMetric m) {
-  return m == ResidualMetric::kPaper ? "paper" : m == ResidualMetric::kRootSumSquares ? "root_sum_squares" : "both";
+  switch (m) {
+    case ResidualMetric::kPaper: return "paper";
+    case ResidualMetric::kRootSumSquares: return "root_sum_squares";
+    case ResidualMetric::kBoth: return "both";
+  }
+  return "?";
 }
+inline constexpr ResidualMetric kResidualMetrics[] = {ResidualMetric::kPaper, ResidualMetric::kRootSumSquares,
+                                                      ResidualMetric::kBoth};
 
 struct AdmmSettings {
   double rho = 1.0;

@@ -37,14 +37,18 @@
 
 namespace aclm::planning {
 
+// The stacked team's layout, the one definition (CentralDims in centralized.h builds on it).
 template <int R>
 struct CentralRiccatiLayout {
   static constexpr int kNx = 12 + 24 * R;
   static constexpr int kNu = 18 * R;
-  static constexpr int kSlot = 18;
   static constexpr int Row(int i) { return 12 + 24 * i; }  // robot i's first state row
   static constexpr int Col(int i) { return 18 * i; }       // robot i's first input column
 };
+template <int R>
+using CentralLq = LqStage<CentralRiccatiLayout<R>::kNx, CentralRiccatiLayout<R>::kNu>;
+template <int R>
+using CentralRiccatiStage = RiccatiStage<CentralRiccatiLayout<R>::kNx, CentralRiccatiLayout<R>::kNu>;
 
 // Flops of one stage of the structured sweep at nu active inputs (6 handle inputs per robot,
 // the rest feet) and `sparse` nonzero entries in the feet rows of B. Counted as the products
@@ -102,7 +106,7 @@ inline void GemmTall(const double* a, int lda, const double* b, int ldb, double*
 
 // out (nx × Nc, leading dimension nx) += Aᵀ M for M (nx × Nc, leading dimension nx).
 template <int R, int Nc>
-inline void CentralATransposeTimes(const CentralRiccatiScratch<R>& w, const Eigen::Matrix<double, 12 + 24 * R, 12 + 24 * R>& a,
+inline void CentralATransposeTimes(const CentralRiccatiScratch<R>& w, const Eigen::Matrix<double, CentralRiccatiLayout<R>::kNx, CentralRiccatiLayout<R>::kNx>& a,
                                    const double* m, double* out) {
   using L = CentralRiccatiLayout<R>;
   constexpr int nx = L::kNx;
@@ -146,7 +150,7 @@ inline void CentralBTransposeTimes(const CentralRiccatiScratch<R>& w, const doub
 }
 
 template <int R>
-inline void FillCentralRiccatiScratch(const LqStage<12 + 24 * R, 18 * R>& s, CentralRiccatiScratch<R>* w) {
+inline void FillCentralRiccatiScratch(const CentralLq<R>& s, CentralRiccatiScratch<R>* w) {
   using L = CentralRiccatiLayout<R>;
   const auto& A = s.A;
   const auto& B = s.B;
@@ -175,20 +179,26 @@ inline void FillCentralRiccatiScratch(const LqStage<12 + 24 * R, 18 * R>& s, Cen
   }
 }
 
-// Number of nonzero feet-row entries of B (for the flop count).
+// Number of nonzero entries in robot i's feet rows of B (its feet columns), and over the team
+// (for the flop count).
 template <int R>
-inline int CentralSparseFeetEntries(const LqStage<12 + 24 * R, 18 * R>& s) {
+inline int CentralSparseFeetEntries(const CentralLq<R>& s, int i) {
   using L = CentralRiccatiLayout<R>;
   int n = 0;
-  for (int i = 0; i < R; ++i)
-    for (int c = L::Col(i) + 6; c < L::Col(i) + 18; ++c)
-      for (int r = L::Row(i) + 12; r < L::Row(i) + 24; ++r) n += s.B(r, c) != 0.0 ? 1 : 0;
+  for (int c = L::Col(i) + 6; c < L::Col(i) + 18; ++c)
+    for (int r = L::Row(i) + 12; r < L::Row(i) + 24; ++r) n += s.B(r, c) != 0.0 ? 1 : 0;
+  return n;
+}
+template <int R>
+inline int CentralSparseFeetEntries(const CentralLq<R>& s) {
+  int n = 0;
+  for (int i = 0; i < R; ++i) n += CentralSparseFeetEntries<R>(s, i);
   return n;
 }
 
 // True when stage s has the block pattern above (tests; exact zeros outside the blocks).
 template <int R>
-inline bool HasCentralStructure(const LqStage<12 + 24 * R, 18 * R>& s) {
+inline bool HasCentralStructure(const CentralLq<R>& s) {
   using L = CentralRiccatiLayout<R>;
   const auto& A = s.A;
   const auto& B = s.B;
@@ -213,18 +223,13 @@ inline bool HasCentralStructure(const LqStage<12 + 24 * R, 18 * R>& s) {
       if (j != i && B.template block<24, 12>(L::Row(j), c0 + 6).cwiseAbs().maxCoeff() != 0.0) return false;
     }
   }
-  for (int i = 0; i < R; ++i) {
-    int n = 0;
-    for (int c = L::Col(i) + 6; c < L::Col(i) + 18; ++c)
-      for (int r = L::Row(i) + 12; r < L::Row(i) + 24; ++r) n += B(r, c) != 0.0 ? 1 : 0;
-    if (n > 12) return false;  // the scratch holds 12 per robot
-  }
+  for (int i = 0; i < R; ++i)
+    if (CentralSparseFeetEntries<R>(s, i) > 12) return false;  // the scratch holds 12 per robot
   return true;
 }
 
 template <int R>
-inline RiccatiStatus RiccatiBackwardCentral(LqStage<12 + 24 * R, 18 * R>* stages, RiccatiStage<12 + 24 * R, 18 * R>* rs,
-                                            int n, double reg) {
+inline RiccatiStatus RiccatiBackwardCentral(CentralLq<R>* stages, CentralRiccatiStage<R>* rs, int n, double reg) {
   using L = CentralRiccatiLayout<R>;
   constexpr int nx = L::kNx, nu = L::kNu;
   using central_detail::GemmTall;
