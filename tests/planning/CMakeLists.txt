@@ -2,7 +2,7 @@
 # qemu-aarch64-static, so the whole binary stays well under a minute natively).
 aclm_gtest(NAME planning_tests
   SOURCES math_test.cc gait_test.cc terrain_test.cc robot_model_test.cc payload_model_test.cc
-          constraints_test.cc sqp_test.cc small_blas_test.cc admm_test.cc centralized_test.cc
+          constraints_test.cc sqp_test.cc small_blas_test.cc admm_test.cc admm_link_test.cc centralized_test.cc
           reference_test.cc
   LIBS aclm_planning Eigen3::Eigen
   TIMEOUT 120)

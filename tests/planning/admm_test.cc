@@ -40,11 +40,13 @@ TEST(Admm, DualUpdateAndResidualMatchThePaper) {
   auto t = MakeFlatTeam<2, 10>(&f.terrain, f.ref, f.gp, 0.05);
   EXPECT_EQ(t->settings.stopping_metric, ResidualMetric::kPaper);  // the default (docs/distributed-mpc.md)
   // At the references the copies balance: f_h = −m0 g/2 e_z, f̄ = +m0 g/2 e_z.
+  t->IteratesInPlace();
   EXPECT_NEAR(t->UpdateDuals(), 0.0, 1e-12);
   // Node 3: robot 0's handle force off by (1, 0, 2) N, robot 1's torque by (0, 0.5, 0) N·m.
   t->robots[0].sqp.u[3].segment<3>(24) += Vec3(1.0, 0.0, 2.0);
   t->robots[1].sqp.u[3].segment<3>(27) += Vec3(0.0, 0.5, 0.0);
   t->robots[0].w[3] << 0.1, 0, 0, 0, 0, 0;
+  t->IteratesInPlace();
   const double res = t->UpdateDuals();
   // s[3] = [1, 0, 2, 0, 0, 0 | 0, 0, 0, 0, 0.5, 0]: ‖s‖ = √(1 + 4 + 0.25) = 2.2913; ×dt.
   EXPECT_NEAR(res, 0.05 * std::sqrt(5.25), 1e-12);
@@ -52,7 +54,7 @@ TEST(Admm, DualUpdateAndResidualMatchThePaper) {
   EXPECT_NEAR(t->robots[0].w[3](2), 2.0, 1e-12);
   EXPECT_NEAR(t->robots[1].w[3](4), 0.5, 1e-12);
   // The robot's AL target is −(ū + w) (so ρ/2‖u_h − target‖² = ρ/2‖A u + B u0 + w‖²).
-  t->UpdateRobotCoupling(0);
+  t->CouplingInPlace(0);
   const Eigen::Matrix<double, 6, 1> expect = -(t->payload_sqp.u[3].segment<6>(0) + t->robots[0].w[3]);
   EXPECT_LT((t->robots[0].ctx[3].al_target - expect).norm(), 1e-12);
   t->UpdatePayloadCoupling();
@@ -61,6 +63,7 @@ TEST(Admm, DualUpdateAndResidualMatchThePaper) {
   // Both metrics (issue 14): the paper's dt·Σ‖s‖ and the authors' √(dt·Σ‖s‖²); with a second
   // violated node they differ in more than a factor. The stopping metric is a setting.
   t->robots[1].sqp.u[7].segment<3>(24) += Vec3(0.0, 3.0, 0.0);
+  t->IteratesInPlace();
   const double paper = t->UpdateDuals();
   EXPECT_NEAR(paper, 0.05 * (std::sqrt(5.25) + 3.0), 1e-12);
   EXPECT_NEAR(t->stats.residual_paper, paper, 1e-15);

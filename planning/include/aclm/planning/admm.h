@@ -19,6 +19,7 @@
 #include <memory>
 
 #include "aclm/base/periodic_timer.h"
+#include "aclm/planning/admm_link.h"
 #include "aclm/planning/reference.h"
 #include "aclm/planning/sqp.h"
 #include "aclm/planning/worker_pool.h"
@@ -46,6 +47,11 @@ struct AdmmStats {
   std::int64_t robots_ns = 0;         // Σ_m slowest robot subproblem (thread CPU time)
   std::int64_t consensus_ns = 0;      // Σ_m dual update and residual (thread CPU time)
   int subproblem_failures = 0;
+  // With a link (admm_link.h), the messages of this solve that did not arrive in time and
+  // were replaced by the sender's previous one: couplings a robot missed, robot iterates
+  // (warm start included) the coordinator missed. Always 0 without a link.
+  int couplings_missed = 0;
+  int iterates_missed = 0;
 };
 
 // Time-shift warm start of one trajectory (paper sec. "Warm-Start for Distributed MPC"):
@@ -80,9 +86,16 @@ class AdmmTeam {
     std::array<RobotNodeContext, N + 1> ctx;
     RobotOcpState x_init;
     SqpSolver<RobotProblem, N> sqp;
-    std::array<Wrench, N> w;  // scaled duals
+    std::array<Wrench, N> w;  // scaled duals (the coordinator's)
     SqpStatus status = SqpStatus::kMaxIterations;
     std::int64_t cpu_ns = 0;
+    // The messages (admm_link.h). The robot's side: the coupling it sends from and the one it
+    // received (has_coupling: one ever arrived); the coordinator's side: the coupling it
+    // sends, and its copy of the robot's latest iterate (what consensus and the payload read).
+    std::array<double, kCouplingValues<N>> coupling_tx{}, coupling_rx{};
+    std::array<double, kIterateValues<N>> iterate_tx{}, iterate_rx{};
+    bool has_coupling = false;
+    bool missed_coupling = false;  // this iteration's coupling did not arrive (robot's worker)
   };
 
   TeamGeometry team;
@@ -93,6 +106,8 @@ class AdmmTeam {
   std::array<RobotSlot, R> robots;
   AdmmSettings settings;
   AdmmStats stats;
+  // The transport of the iterates (admm_link.h); null: copied in place (one process).
+  AdmmLink* link = nullptr;
 
   static constexpr int kRobots = R;
   static constexpr int kNodes = N;
@@ -150,31 +165,79 @@ class AdmmTeam {
     }
   }
 
-  // Coupling data of robot i's contexts from the payload's latest iterate and the duals.
-  void UpdateRobotCoupling(int i) {
+  // Coordinator: robot i's coupling from the payload's latest iterate and the duals.
+  void PackCoupling(int i) {
     RobotSlot& r = robots[Uz(i)];
+    double* v = r.coupling_tx.data();
     for (int k = 0; k <= N; ++k) {
-      const PayloadState& x0 = payload_sqp.x[Uz(k)];
+      Eigen::Map<PayloadState>(v + 12 * k) = payload_sqp.x[Uz(k)];
+    }
+    double* target = v + kCouplingTargetOffset<N>;
+    for (int k = 0; k < N; ++k) {
+      Eigen::Map<Wrench>(target + 6 * k) = -(payload_sqp.u[Uz(k)].template segment<6>(6 * i) + r.w[Uz(k)]);
+    }
+  }
+
+  // Robot i: its contexts' coupling data from the coupling it received.
+  void ApplyCoupling(int i) {
+    RobotSlot& r = robots[Uz(i)];
+    const double* v = r.coupling_rx.data();
+    const double* target = v + kCouplingTargetOffset<N>;
+    for (int k = 0; k <= N; ++k) {
+      const Eigen::Map<const PayloadState> x0(v + 12 * k);
       RobotNodeContext& c = r.ctx[Uz(k)];
       c.p_handle = HandlePosition(team.payload, x0, i);
       c.R_handle = HandleFrame(team.payload, x0, i);
       c.r0 = x0.template segment<3>(0);
       c.R0 = RotationFromZyx(x0.template segment<3>(6));
       c.al_active = k < N;
-      if (k < N) c.al_target = -(payload_sqp.u[Uz(k)].template segment<6>(6 * i) + r.w[Uz(k)]);
+      if (k < N) c.al_target = Eigen::Map<const Wrench>(target + 6 * k);
     }
     r.model.rho = settings.rho;
   }
 
-  // Coupling data of the payload's contexts from the robots' latest iterates and the duals.
+  // Robot i: its iterate as the coordinator needs it.
+  void PackIterate(int i) {
+    RobotSlot& r = robots[Uz(i)];
+    double* v = r.iterate_tx.data();
+    for (int k = 0; k <= N; ++k) {
+      const RobotOcpState& x = r.sqp.x[Uz(k)];
+      Eigen::Map<Vec3>(v + 6 * k) = x.template segment<3>(0);
+      Eigen::Map<Vec3>(v + 6 * k + 3) = x.template segment<3>(6);
+    }
+    double* wrench = v + kIterateWrenchOffset<N>;
+    for (int k = 0; k < N; ++k) Eigen::Map<Wrench>(wrench + 6 * k) = r.sqp.u[Uz(k)].template segment<6>(24);
+    v[kIterateStatusOffset<N>] = static_cast<double>(static_cast<std::int32_t>(r.status));
+  }
+
+  // Both directions in place, as one process without a link does (tests): robot i's contexts
+  // from the payload's latest iterate, the coordinator's copy of every robot's iterate.
+  void CouplingInPlace(int i) {
+    PackCoupling(i);
+    robots[Uz(i)].coupling_rx = robots[Uz(i)].coupling_tx;
+    ApplyCoupling(i);
+  }
+  void IteratesInPlace() {
+    for (int i = 0; i < R; ++i) {
+      PackIterate(i);
+      robots[Uz(i)].iterate_rx = robots[Uz(i)].iterate_tx;
+    }
+  }
+
+  // Coupling data of the payload's contexts from the robots' latest iterates (as received)
+  // and the duals.
   void UpdatePayloadCoupling() {
     for (int k = 0; k <= N; ++k) {
       PayloadNodeContext<R>& c = payload_ctx[Uz(k)];
       for (int i = 0; i < R; ++i) {
         const RobotSlot& r = robots[Uz(i)];
-        c.robot_r[Uz(i)] = r.sqp.x[Uz(k)].template segment<3>(0);
-        c.robot_R[Uz(i)] = RotationFromZyx(r.sqp.x[Uz(k)].template segment<3>(6));
-        if (k < N) c.al_target.template segment<6>(6 * i) = -(r.sqp.u[Uz(k)].template segment<6>(24) + r.w[Uz(k)]);
+        const double* v = r.iterate_rx.data();
+        c.robot_r[Uz(i)] = Eigen::Map<const Vec3>(v + 6 * k);
+        c.robot_R[Uz(i)] = RotationFromZyx(Eigen::Map<const Vec3>(v + 6 * k + 3));
+        if (k < N) {
+          c.al_target.template segment<6>(6 * i) =
+              -(Eigen::Map<const Wrench>(v + kIterateWrenchOffset<N> + 6 * k) + r.w[Uz(k)]);
+        }
       }
       c.al_active = k < N;
     }
@@ -189,7 +252,8 @@ class AdmmTeam {
       double s2 = 0.0;
       for (int i = 0; i < R; ++i) {
         RobotSlot& r = robots[Uz(i)];
-        const Wrench s = r.sqp.u[Uz(k)].template segment<6>(24) + payload_sqp.u[Uz(k)].template segment<6>(6 * i);
+        const Wrench s = Eigen::Map<const Wrench>(r.iterate_rx.data() + kIterateWrenchOffset<N> + 6 * k) +
+                         payload_sqp.u[Uz(k)].template segment<6>(6 * i);
         r.w[Uz(k)] += s;
         s2 += s.squaredNorm();
       }
@@ -218,6 +282,14 @@ class AdmmTeam {
     stats.payload_ns = 0;
     stats.robots_ns = 0;
     stats.consensus_ns = 0;
+    stats.couplings_missed = 0;
+    stats.iterates_missed = 0;
+    ++solve_index_;
+    // The robots' warm starts reach the coordinator (iteration −1).
+    for (int i = 0; i < R; ++i) {
+      PackIterate(i);
+      CarryIterate(i, -1);
+    }
     AdmmStatus status = AdmmStatus::kMaxIterations;
     for (int m = 0; m < settings.max_iterations; ++m) {
       // (a) payload with the robots' previous iterate.
@@ -227,12 +299,23 @@ class AdmmTeam {
       const SqpStatus ps = payload_sqp.Solve(pp, settings.sqp);
       const std::int64_t payload_ns = base::ThreadCpuNowNs() - c0;
       // (b) robots in parallel with the new payload iterate.
+      iteration_ = m;
+      for (int i = 0; i < R; ++i) {
+        PackCoupling(i);
+        if (link != nullptr) link->Send(LinkDirection::kToRobot, Stamp(i, m), robots[Uz(i)].coupling_tx.data(), kCouplingValues<N>);
+      }
       pool_.Run(&AdmmTeam::RobotJob, this, R);
       std::int64_t slowest = 0;
       bool ok = SqpUsable(ps) || ps == SqpStatus::kLineSearchFailed;
       for (int i = 0; i < R; ++i) {
-        slowest = std::max(slowest, robots[Uz(i)].cpu_ns);
-        const SqpStatus rs = robots[Uz(i)].status;
+        CarryIterate(i, m);
+        RobotSlot& r = robots[Uz(i)];
+        if (r.missed_coupling) {
+          ++stats.couplings_missed;
+          r.missed_coupling = false;
+        }
+        slowest = std::max(slowest, r.cpu_ns);
+        const auto rs = static_cast<SqpStatus>(static_cast<std::int32_t>(r.iterate_rx[Uz(kIterateStatusOffset<N>)]));
         if (!(SqpUsable(rs) || rs == SqpStatus::kLineSearchFailed)) ok = false;
       }
       // (c) dual update, residual.
@@ -260,15 +343,45 @@ class AdmmTeam {
 
  private:
   static constexpr std::size_t Uz(int k) { return static_cast<std::size_t>(k); }
+  IterateStamp Stamp(int i, int m) const { return IterateStamp{solve_index_, m, i}; }
+  // Robot i's iterate (tx) to the coordinator's copy (rx): in place, or over the link (a
+  // miss keeps the previous copy). Coordinator's thread; the robot's Send precedes it.
+  void CarryIterate(int i, int m) {
+    RobotSlot& r = robots[Uz(i)];
+    if (link == nullptr) {
+      r.iterate_rx = r.iterate_tx;
+      return;
+    }
+    if (m < 0) link->Send(LinkDirection::kToCoordinator, Stamp(i, m), r.iterate_tx.data(), kIterateValues<N>);
+    if (!link->Receive(LinkDirection::kToCoordinator, Stamp(i, m), r.iterate_rx.data(), kIterateValues<N>)) {
+      ++stats.iterates_missed;
+    }
+  }
+  // Robot i's side of an iteration (its worker): receive the coupling, solve, send the iterate.
   static void RobotJob(void* self, int i) {
     auto* t = static_cast<AdmmTeam*>(self);
     const std::int64_t c0 = base::ThreadCpuNowNs();
-    t->UpdateRobotCoupling(i);
     RobotSlot& r = t->robots[Uz(i)];
-    const RobotProblem prob(&r.model, r.ctx.data(), N, &r.x_init);
-    r.status = r.sqp.Solve(prob, t->settings.sqp);
+    const int m = t->iteration_;
+    if (t->link == nullptr) {
+      r.coupling_rx = r.coupling_tx;
+      r.has_coupling = true;
+    } else if (t->link->Receive(LinkDirection::kToRobot, t->Stamp(i, m), r.coupling_rx.data(), kCouplingValues<N>)) {
+      r.has_coupling = true;
+    } else {
+      r.missed_coupling = true;  // counted by the coordinator after the join
+    }
+    if (r.has_coupling) {
+      t->ApplyCoupling(i);
+      const RobotProblem prob(&r.model, r.ctx.data(), N, &r.x_init);
+      r.status = r.sqp.Solve(prob, t->settings.sqp);
+    }
+    t->PackIterate(i);
+    if (t->link != nullptr) t->link->Send(LinkDirection::kToCoordinator, t->Stamp(i, m), r.iterate_tx.data(), kIterateValues<N>);
     r.cpu_ns = base::ThreadCpuNowNs() - c0;
   }
+  std::int64_t solve_index_ = 0;
+  int iteration_ = 0;
   WorkerPool pool_;
 };
 

@@ -1,0 +1,137 @@
+// The ADMM iterates through a link (admm_link.h): a lossless link changes nothing, a lossy one
+// substitutes the sender's previous message and counts it.
+#include "aclm/planning/admm_link.h"
+
+#include <gtest/gtest.h>
+
+#include <array>
+#include <cstring>
+
+#include "aclm/planning/admm.h"
+#include "aclm/planning/standard_problems.h"
+
+namespace aclm::planning {
+namespace {
+
+// A link with one mailbox per (direction, robot), dropping the messages `drop` says to.
+class TestLink final : public AdmmLink {
+ public:
+  static constexpr int kMax = 4096;
+  bool (*drop)(LinkDirection, const IterateStamp&) = [](LinkDirection, const IterateStamp&) { return false; };
+  int sent = 0, received = 0, refused = 0;
+  void Send(LinkDirection d, const IterateStamp& s, const double* v, int n) noexcept override {
+    ++sent;
+    Box& b = box_[static_cast<std::size_t>(d)][static_cast<std::size_t>(s.robot)];
+    b.full = !drop(d, s);
+    b.stamp = s;
+    std::memcpy(b.values.data(), v, sizeof(double) * static_cast<std::size_t>(n));
+  }
+  bool Receive(LinkDirection d, const IterateStamp& s, double* v, int n) noexcept override {
+    Box& b = box_[static_cast<std::size_t>(d)][static_cast<std::size_t>(s.robot)];
+    const bool ok = b.full && b.stamp.solve == s.solve && b.stamp.iteration == s.iteration;
+    b.full = false;
+    if (!ok) {
+      ++refused;
+      return false;
+    }
+    ++received;
+    std::memcpy(v, b.values.data(), sizeof(double) * static_cast<std::size_t>(n));
+    return true;
+  }
+
+ private:
+  struct Box {
+    bool full = false;
+    IterateStamp stamp;
+    std::array<double, kMax> values{};
+  };
+  std::array<std::array<Box, kMaxRobots>, 2> box_{};
+};
+
+struct Team {
+  Terrain terrain = StandardFlatTerrain();
+  WaypointReference ref;
+  GaitParams gp;
+  Team() {
+    PayloadPose wp[2];
+    wp[1].position = Vec3(1.0, 0, 0);
+    ref.Set(wp, 2, 0.0, ReferenceParams{});
+  }
+};
+
+static_assert(kCouplingValues<50> <= TestLink::kMax && kIterateValues<50> <= TestLink::kMax);
+
+TEST(AdmmLink, LosslessLinkGivesTheSamePlanBitForBit) {
+  Team f;
+  auto a = MakeFlatTeam<2, 50>(&f.terrain, f.ref, f.gp, 0.02);
+  auto b = MakeFlatTeam<2, 50>(&f.terrain, f.ref, f.gp, 0.02);
+  TestLink link;
+  b->link = &link;
+  for (int solve = 0; solve < 3; ++solve) {
+    ASSERT_EQ(a->Solve(), b->Solve());
+    for (int k = 0; k <= 50; ++k) ASSERT_EQ(a->PayloadX(k), b->PayloadX(k)) << "solve " << solve << " node " << k;
+    for (int i = 0; i < 2; ++i) {
+      for (int k = 0; k < 50; ++k) ASSERT_EQ(a->RobotU(i, k), b->RobotU(i, k)) << i << " " << k;
+    }
+    EXPECT_EQ(a->stats.residual, b->stats.residual);
+    a->ShiftWarmStart(0.02);
+    b->ShiftWarmStart(0.02);
+    a->ProjectInputs();
+    b->ProjectInputs();
+  }
+  // Per solve: R warm starts, then per iteration R couplings and R iterates.
+  EXPECT_EQ(link.sent, 3 * (2 + 2 * 2 * a->settings.max_iterations));
+  EXPECT_EQ(link.received, link.sent);
+  EXPECT_EQ(b->stats.couplings_missed + b->stats.iterates_missed, 0);
+}
+
+TEST(AdmmLink, ALostIterateIsReplacedByThePreviousOneAndCounted) {
+  Team f;
+  auto a = MakeFlatTeam<2, 50>(&f.terrain, f.ref, f.gp, 0.02);
+  TestLink link;
+  a->link = &link;
+  a->settings.max_iterations = 4;
+  a->settings.tolerance = 0.0;
+  // Robot 1's iterate of iteration 2 and robot 0's coupling of iteration 1 never arrive.
+  link.drop = [](LinkDirection d, const IterateStamp& s) {
+    return (d == LinkDirection::kToCoordinator && s.robot == 1 && s.iteration == 2) ||
+           (d == LinkDirection::kToRobot && s.robot == 0 && s.iteration == 1);
+  };
+  (void)a->Solve();
+  EXPECT_EQ(a->stats.iterates_missed, 1);
+  EXPECT_EQ(a->stats.couplings_missed, 1);
+  EXPECT_EQ(a->stats.iterations, 4);
+  EXPECT_TRUE(std::isfinite(a->stats.residual));
+  // The same solve with everything delivered: robot 0 solved iteration 1 with the coupling
+  // of iteration 0 above, so the plans differ.
+  auto full = MakeFlatTeam<2, 50>(&f.terrain, f.ref, f.gp, 0.02);
+  full->settings = a->settings;
+  (void)full->Solve();
+  EXPECT_NE(full->RobotU(0, 10), a->RobotU(0, 10));
+  for (int i = 0; i < 2; ++i) {
+    for (int k = 0; k < 50; ++k) EXPECT_TRUE(a->RobotU(i, k).allFinite()) << i << " " << k;
+  }
+}
+
+TEST(AdmmLink, ARobotThatNeverHeardTheCoordinatorKeepsItsWarmStart) {
+  Team f;
+  auto a = MakeFlatTeam<2, 50>(&f.terrain, f.ref, f.gp, 0.02);
+  TestLink link;
+  a->link = &link;
+  link.drop = [](LinkDirection d, const IterateStamp& s) { return d == LinkDirection::kToRobot && s.robot == 1; };
+  const RobotOcpInput u_before = a->RobotU(1, 10);
+  (void)a->Solve();
+  EXPECT_EQ(a->stats.couplings_missed, a->stats.iterations);
+  EXPECT_EQ(a->RobotU(1, 10), u_before);      // no coupling ever: nothing to solve against
+  EXPECT_NE(a->RobotU(0, 10), u_before);      // robot 0 heard and solved (its own plan moved)
+}
+
+TEST(AdmmLink, MessageSizesPerHorizon) {
+  // The flat layouts: what an LCM message must carry per iteration and robot.
+  EXPECT_EQ(kCouplingValues<100>, 12 * 101 + 6 * 100);
+  EXPECT_EQ(kIterateValues<100>, 6 * 101 + 6 * 100 + 1);
+  EXPECT_EQ(kIterateStatusOffset<50>, kIterateValues<50> - 1);
+}
+
+}  // namespace
+}  // namespace aclm::planning
