@@ -56,6 +56,7 @@ endif()
 # the zero a value-initialised message held before decode (seen: a decoded signed goal with
 # position 0, 0, 0). The files that decode LCM messages are compiled without that assumption.
 set_source_files_properties(src/core/signed_command.cc src/core/telemetry.cc src/core/fault_listener.cc
+                            src/plan/network_link.cc
                             PROPERTIES COMPILE_OPTIONS -fno-strict-aliasing)
 set_property(SOURCE src/core/bench_report.cc APPEND PROPERTY COMPILE_DEFINITIONS
   ACLM_BUILD_TYPE="${CMAKE_BUILD_TYPE}" ACLM_MARCH="${ACLM_MARCH}")

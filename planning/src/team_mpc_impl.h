@@ -48,6 +48,7 @@ class TeamMpc final : public TeamPlanner {
       s.settings.sqp = setup.admm.sqp;
     }
     if constexpr (requires { s.PrepareModels(); }) s.PrepareModels();
+    if constexpr (requires { s.link; }) s.link = setup.link;
   }
 
   SolverKind solver() const noexcept override { return kind_; }

@@ -88,6 +88,20 @@ aclm::firmware::RunFn SetupRunTeam(CLI::App& cmd) {
   cmd.add_flag("--identify-payload", o->identify_payload,
                "identify the payload's mass, CoM and inertia online from the hands' wrenches and plan with the "
                "estimate (sets [identification] enabled; docs/estimation.md)");
+  cmd.add_option("--link", o->link_transport,
+                 "how the ADMM iterates travel: in_process (read in place) | lcm (each one encoded as its LCM "
+                 "message over a simulated network; overrides [link] transport; docs/deployment.md)")
+      ->check(CLI::IsMember({"in_process", "lcm"}));
+  cmd.add_option("--link-loss", o->link_loss, "--link lcm: probability that an ADMM message is lost (0..1)");
+  cmd.add_option("--link-delay-ms", o->link_delay_ms,
+                 "--link lcm: every message's delay, uniform in [0, MAX] or [MIN, MAX] ms (MAX or MIN:MAX)");
+  cmd.add_option("--link-deadline-ms", o->link_deadline_ms,
+                 "--link lcm: a message later than this misses its ADMM iteration (default 2 ms)");
+  cmd.add_option("--link-duplicate", o->link_duplicate, "--link lcm: probability that a message arrives twice");
+  cmd.add_option("--link-partition", o->link_partition,
+                 "--link lcm: robot ROBOT unreachable from FROM to TO s of run time (ROBOT:FROM:TO); silent "
+                 "longer than [link] silence_after, it holds the team");
+  cmd.add_option("--link-seed", o->link_seed, "--link lcm: seed of the link's faults");
   cmd.add_option("--seed", o->seed, "simulator sensor-noise seed")->capture_default_str();
   cmd.add_option("--noise", o->noise, "sensor-noise scale (0: none, 1: the documented levels)")
       ->check(CLI::NonNegativeNumber);

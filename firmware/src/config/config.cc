@@ -273,6 +273,24 @@ ScenarioConfig ParseScenario(TomlTable root) {
     p.inertia_identified_std = t.Number("inertia_identified_std", 1e-4, 10.0, p.inertia_identified_std);
     t.Finish();
   }
+  if (root.Has("link")) {
+    TomlTable t = root.Table("link");
+    LinkConfig& l = s.link;
+    l.lcm = t.String("transport", l.lcm ? "lcm" : "in_process", {"in_process", "lcm"}) == "lcm";
+    l.loss = t.Number("loss", 0.0, 1.0, l.loss);
+    l.delay_min = t.Number("delay_min", 0.0, 1.0, l.delay_min);
+    l.delay_max = t.Number("delay_max", 0.0, 1.0, l.delay_max);
+    l.deadline = t.Number("deadline", 1e-5, 1.0, l.deadline);
+    l.duplicate = t.Number("duplicate", 0.0, 1.0, l.duplicate);
+    l.seed = static_cast<std::uint64_t>(t.Integer("seed", 0, std::int64_t{1} << 53, static_cast<std::int64_t>(l.seed)));
+    l.partition_robot = static_cast<int>(t.Integer("partition_robot", -1, kMaxRobots - 1, l.partition_robot));
+    l.partition_from = t.Number("partition_from", 0.0, 1e6, l.partition_from);
+    l.partition_to = t.Number("partition_to", 0.0, 1e6, l.partition_to);
+    l.silence_after = t.Number("silence_after", 0.01, 10.0, l.silence_after);
+    const std::string err = LinkConfigError(l, s.robots);
+    if (!err.empty()) t.Fail("transport", err);
+    t.Finish();
+  }
   if (root.Has("wrench")) {
     TomlTable w = root.Table("wrench");
     const std::string mode = w.String("mode", ToString(s.wrench_mode), {"full", "force", "torque_x"});
@@ -433,6 +451,23 @@ PayloadConfig ModelledPayload(const ResolvedScenario& s) {
     }
   }
   return p;
+}
+
+std::string LinkConfigError(const LinkConfig& l, int robots) {
+  if (l.delay_min > l.delay_max) {
+    return "[link] delay_min " + ShortNumber(l.delay_min) + " s exceeds delay_max " + ShortNumber(l.delay_max) + " s";
+  }
+  if (l.partition_robot >= robots) {
+    return "[link] partition_robot " + std::to_string(l.partition_robot) + " is not a robot of this team of " +
+           std::to_string(robots);
+  }
+  if (l.partition_robot >= 0 && !(l.partition_from < l.partition_to)) {
+    return "[link] partition_from " + ShortNumber(l.partition_from) + " s must be before partition_to " +
+           ShortNumber(l.partition_to) + " s";
+  }
+  const bool faults = l.loss > 0.0 || l.delay_max > 0.0 || l.duplicate > 0.0 || l.partition_robot >= 0;
+  if (faults && !l.lcm) return "[link] faults need transport = \"lcm\" (in_process copies every iterate)";
+  return "";
 }
 
 }  // namespace aclm::firmware

@@ -118,6 +118,7 @@ PlannerScene MakePlannerScene(const ResolvedScenario& s, planning::SolverKind so
   (void)st.reference.Set(wp.data(), count, out.walk_start, refp);
   out.speeds = refp;
   out.reference_lag = sc.reference_lag;
+  out.link = sc.link;
   out.goal = wp[static_cast<std::size_t>(count - 1)];
   out.goal.position.z() = terrain.Height(out.goal.position.x(), out.goal.position.y()) + pp.com_height;
   // Gait.

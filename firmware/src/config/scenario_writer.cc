@@ -89,6 +89,19 @@ std::string WriteScenario(const ScenarioConfig& s) {
   Line(&o, "plan_stale_after", TomlNumber(s.safety.plan_stale_after));
   Line(&o, "mpc_overrun_limit", std::to_string(s.safety.mpc_overrun_limit));
 
+  o += "\n[link]\n";
+  Line(&o, "transport", Quoted(s.link.lcm ? "lcm" : "in_process"));
+  Line(&o, "loss", TomlNumber(s.link.loss));
+  Line(&o, "delay_min", TomlNumber(s.link.delay_min));
+  Line(&o, "delay_max", TomlNumber(s.link.delay_max));
+  Line(&o, "deadline", TomlNumber(s.link.deadline));
+  Line(&o, "duplicate", TomlNumber(s.link.duplicate));
+  Line(&o, "seed", std::to_string(s.link.seed));
+  Line(&o, "partition_robot", std::to_string(s.link.partition_robot));
+  Line(&o, "partition_from", TomlNumber(s.link.partition_from));
+  Line(&o, "partition_to", TomlNumber(s.link.partition_to));
+  Line(&o, "silence_after", TomlNumber(s.link.silence_after));
+
   o += "\n[model_error]\n";
   Line(&o, "payload_mass", TomlNumber(s.model_error.payload_mass));
   Line(&o, "payload_inertia", TomlNumber(s.model_error.payload_inertia));

@@ -37,6 +37,7 @@ const char* ToString(Trigger t) noexcept {
     case Trigger::kCanFault: return "CAN fault ladder";
     case Trigger::kHalFault: return "HAL fault";
     case Trigger::kTeammateFault: return "teammate fault";
+    case Trigger::kLinkSilent: return "link silent";
   }
   return "unknown";
 }
@@ -111,6 +112,10 @@ void FormatReason(Trigger why, int robot, const RobotSafetyInputs& in, const Tea
     case Trigger::kMpcOverruns:
       std::snprintf(out, n, "%s: %d consecutive, limit %d", name, team.mpc_consecutive_overruns,
                     cfg.mpc_overrun_limit);
+      break;
+    case Trigger::kLinkSilent:
+      std::snprintf(out, n, "%s: robot %d not heard for %.3f s, limit %.3f s", name, team.link_silent_robot,
+                    team.link_silent_s, team.link_silence_limit);
       break;
     default:
       std::snprintf(out, n, "%s", name);
@@ -189,16 +194,18 @@ void TeamSafety::Step(std::int64_t t, const TeamSafetyInputs& team,
   // 4. Team-level carry / hold.
   const bool plan_fresh = team.plan_valid && team.plan_age <= config_.plan_stale_after;
   const bool overrun = team.mpc_consecutive_overruns >= config_.mpc_overrun_limit;
+  const bool silent = team.link_silent_robot >= 0;
   if (AllIn(Mode::kCarry)) {
     Trigger hold = Trigger::kNone;
     if (!plan_fresh) hold = Trigger::kStalePlan;
     else if (overrun) hold = Trigger::kMpcOverruns;
+    else if (silent) hold = Trigger::kLinkSilent;
     else if (team.request == OperatorRequest::kHold) hold = Trigger::kOperatorHold;
     if (hold != Trigger::kNone) {
       for (int i = 0; i < robots_; ++i) Set(t, i, Mode::kReady, hold, in[static_cast<std::size_t>(i)], team);
     }
   } else if (team.request == OperatorRequest::kCarry && AllIn(Mode::kReady) && plan_fresh &&
-             !overrun && !any_fault) {
+             !overrun && !silent && !any_fault) {
     for (int i = 0; i < robots_; ++i) Set(t, i, Mode::kCarry, Trigger::kOperatorCarry, in[static_cast<std::size_t>(i)], team);
   }
 

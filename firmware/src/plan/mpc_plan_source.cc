@@ -6,6 +6,7 @@
 #include <cmath>
 #include <limits>
 
+#include "aclm/firmware/plan/network_link.h"
 #include "aclm/planning/cbf.h"
 
 namespace aclm::firmware {
@@ -17,9 +18,9 @@ using planning::RobotOcpState;
 
 class MpcPlanSource final : public PlanSource {
  public:
-  MpcPlanSource(PlannerScene scene, const MpcSourceSettings& s, std::unique_ptr<planning::TeamPlanner> planner,
-                const control::RobotNominal* robots, int count)
-      : scene_(std::move(scene)), s_(s), planner_(std::move(planner)), robots_(count) {
+  MpcPlanSource(PlannerScene scene, const MpcSourceSettings& s, std::unique_ptr<NetworkLink> link,
+                std::unique_ptr<planning::TeamPlanner> planner, const control::RobotNominal* robots, int count)
+      : scene_(std::move(scene)), s_(s), link_(std::move(link)), planner_(std::move(planner)), robots_(count) {
     for (int i = 0; i < count; ++i) nominal_[static_cast<std::size_t>(i)] = robots[i];
     base_reference_ = scene_.setup.reference;
     inertia_B_ = scene_.setup.team.payload.inertia_B;
@@ -69,8 +70,15 @@ class MpcPlanSource final : public PlanSource {
     EstimatePayload(obs, team, &m.payload);
     if (!m.payload.allFinite()) return Fail(info);
     GovernReference(obs.t, m.payload.segment<3>(0));
+    if (link_) link_->SetNow(obs.stamp_ns);
     const planning::AdmmStatus st = planner_->Solve(m);
     const planning::TeamPlanStats& ps = planner_->stats();
+    info->couplings_missed = ps.admm.couplings_missed;
+    info->iterates_missed = ps.admm.iterates_missed;
+    if (link_) {
+      info->link_delay_ns = link_->TakeSolveDelayNs();
+      info->link_silent_robot = link_->SilentRobot(&info->link_silent_s);
+    }
     info->payload_ns = ps.admm.payload_ns;
     info->robots_ns = ps.admm.robots_ns;
     info->consensus_ns = ps.admm.consensus_ns;
@@ -116,6 +124,7 @@ class MpcPlanSource final : public PlanSource {
     return PlanSourceStatus::kOk;
   }
 
+  const NetworkLink* link() const noexcept override { return link_.get(); }
   int WorkerGrants(base::ThreadGrant* out, int capacity) const noexcept override {
     return planner_->WorkerGrants(out, capacity);
   }
@@ -295,6 +304,7 @@ class MpcPlanSource final : public PlanSource {
 
   PlannerScene scene_;
   MpcSourceSettings s_;
+  std::unique_ptr<NetworkLink> link_;  // before planner_: the planner holds a pointer to it
   std::unique_ptr<planning::TeamPlanner> planner_;
   int robots_;
   std::array<control::RobotNominal, hal::kMaxRobots> nominal_{};
@@ -320,9 +330,23 @@ std::unique_ptr<PlanSource> MakeMpcPlanSource(PlannerScene scene, const MpcSourc
     *error = "the team has " + std::to_string(count) + " robots, the planner " + std::to_string(scene.setup.team.robots);
     return nullptr;
   }
+  std::unique_ptr<NetworkLink> link;
+  if (scene.link.lcm) {
+    if (scene.setup.solver != planning::SolverKind::kDistributed) {
+      *error = "[link] transport = \"lcm\" needs the distributed solver";
+      return nullptr;
+    }
+    const std::string bad = LinkConfigError(scene.link, count);
+    if (!bad.empty()) {
+      *error = bad;
+      return nullptr;
+    }
+    link = std::make_unique<NetworkLink>(scene.link, count, scene.setup.nodes);
+    scene.setup.link = link.get();
+  }
   auto planner = planning::MakeTeamPlanner(scene.setup, error);
   if (!planner) return nullptr;
-  return std::make_unique<MpcPlanSource>(std::move(scene), settings, std::move(planner), robots, count);
+  return std::make_unique<MpcPlanSource>(std::move(scene), settings, std::move(link), std::move(planner), robots, count);
 }
 
 }  // namespace aclm::firmware

@@ -160,6 +160,11 @@ void MpcSolveOnce(MpcLoop* L) noexcept {
     ++L->rejected_plans;
   }
   L->solve_stamp_ns = L->obs.stamp_ns;
+  L->couplings_missed += L->info.couplings_missed;
+  L->iterates_missed += L->info.iterates_missed;
+  L->link_delay_max_ns = std::max(L->link_delay_max_ns, L->info.link_delay_ns);
+  L->link_silent_ns.store(static_cast<std::int64_t>(L->info.link_silent_s * 1e9), std::memory_order_relaxed);
+  L->link_silent_robot.store(L->info.link_silent_robot, std::memory_order_release);
   L->hist[kMpcSolve].Record(c1 - c0);
   if (L->info.payload_ns > 0) L->hist[kMpcPayload].Record(L->info.payload_ns);
   if (L->info.robots_ns > 0) L->hist[kMpcRobots].Record(L->info.robots_ns);
@@ -295,15 +300,22 @@ void LockstepMpcTick(MpcLoop* L, std::int64_t t_ns, LockstepMpcState* s) noexcep
       ACLM_DEMAND(L->observed.Wait(&dl) == base::RtStatus::kOk,
                   "lockstep wait timed out: the stepper waited too long for the mpc thread's observation");
       s->pending = true;
+      s->solved = false;
       s->release_ns = t_ns + L->config.latency_ns;
     }
   }
   if (s->pending && t_ns + L->config.control_period_ns >= s->release_ns) {
-    const timespec dl = LockstepDeadline(L->config.lockstep_timeout_s);
-    ACLM_DEMAND(L->done.Wait(&dl) == base::RtStatus::kOk,
-                "lockstep wait timed out: the stepper waited too long for the MPC solve");
-    MpcPublishPlan(L);
-    s->pending = false;
+    if (!s->solved) {
+      const timespec dl = LockstepDeadline(L->config.lockstep_timeout_s);
+      ACLM_DEMAND(L->done.Wait(&dl) == base::RtStatus::kOk,
+                  "lockstep wait timed out: the stepper waited too long for the MPC solve");
+      s->solved = true;
+      s->release_ns += L->info.link_delay_ns;  // the exchanges' network time (0: in place)
+    }
+    if (t_ns + L->config.control_period_ns >= s->release_ns) {
+      MpcPublishPlan(L);
+      s->pending = false;
+    }
   }
 }
 

@@ -32,6 +32,81 @@ void ApplyPayloadOverrides(const RunOptions& o, ResolvedScenario* s) {
   if (!o.wrench_mode.empty() && !ParseHandleWrenchMode(o.wrench_mode, &s->scenario.wrench_mode)) {
     throw ConfigError("--wrench-mode '" + o.wrench_mode + "' is not full, force or torque_x");
   }
+  ApplyLinkOverrides(o, s);
+}
+
+namespace {
+std::string G(double v) {
+  char buf[32];
+  std::snprintf(buf, sizeof(buf), "%g", v);
+  return buf;
+}
+// "a:b:c" into up to `n` numbers; false unless exactly n finite numbers.
+bool ParseNumbers(const std::string& text, int n, double* out) {
+  std::size_t pos = 0;
+  for (int i = 0; i < n; ++i) {
+    const std::size_t end = i + 1 < n ? text.find(':', pos) : text.size();
+    if (end == std::string::npos) return false;
+    const std::string part = text.substr(pos, end - pos);
+    char* stop = nullptr;
+    out[i] = std::strtod(part.c_str(), &stop);
+    if (part.empty() || stop != part.c_str() + part.size() || !std::isfinite(out[i])) return false;
+    pos = end + 1;
+  }
+  return true;
+}
+}  // namespace
+
+void ApplyLinkOverrides(const RunOptions& o, ResolvedScenario* s) {
+  LinkConfig& l = s->scenario.link;
+  auto check = [](const char* option, double v, double lo, double hi) {
+    if (std::isnan(v)) return false;
+    if (!(v >= lo && v <= hi)) {
+      throw ConfigError(std::string(option) + " " + G(v) + " is out of range [" + G(lo) + ", " + G(hi) + "]");
+    }
+    return true;
+  };
+  bool faults = false;
+  if (check("--link-loss", o.link_loss, 0.0, 1.0)) l.loss = o.link_loss, faults = true;
+  if (check("--link-duplicate", o.link_duplicate, 0.0, 1.0)) l.duplicate = o.link_duplicate, faults = true;
+  if (check("--link-deadline-ms", o.link_deadline_ms, 0.01, 1000.0)) l.deadline = o.link_deadline_ms * 1e-3;
+  if (!o.link_delay_ms.empty()) {
+    double v[2];
+    if (ParseNumbers(o.link_delay_ms, 2, v)) {
+      l.delay_min = v[0] * 1e-3;
+      l.delay_max = v[1] * 1e-3;
+    } else if (ParseNumbers(o.link_delay_ms, 1, v)) {
+      l.delay_min = 0.0;
+      l.delay_max = v[0] * 1e-3;
+    } else {
+      throw ConfigError("--link-delay-ms '" + o.link_delay_ms + "' is not MAX or MIN:MAX (milliseconds)");
+    }
+    if (!(l.delay_min >= 0.0 && l.delay_max <= 1.0)) {
+      throw ConfigError("--link-delay-ms '" + o.link_delay_ms + "' must be within [0, 1000] ms");
+    }
+    faults = true;
+  }
+  if (!o.link_partition.empty()) {
+    double v[3];
+    if (!ParseNumbers(o.link_partition, 3, v) || v[0] != std::floor(v[0]) || v[0] < 0.0 || v[1] < 0.0) {
+      throw ConfigError("--link-partition '" + o.link_partition + "' is not ROBOT:FROM:TO (a robot index, seconds)");
+    }
+    l.partition_robot = static_cast<int>(v[0]);
+    l.partition_from = v[1];
+    l.partition_to = v[2];
+    faults = true;
+  }
+  if (o.link_seed >= 0) l.seed = static_cast<std::uint64_t>(o.link_seed);
+  if (!o.link_transport.empty()) {
+    if (o.link_transport != "lcm" && o.link_transport != "in_process") {
+      throw ConfigError("--link '" + o.link_transport + "' is not in_process or lcm");
+    }
+    l.lcm = o.link_transport == "lcm";
+  } else if (faults) {
+    l.lcm = true;
+  }
+  const std::string err = LinkConfigError(l, s->scenario.robots);
+  if (!err.empty()) throw ConfigError("--link options: " + err);
 }
 
 }  // namespace aclm::firmware
@@ -298,6 +373,9 @@ int TeamRuntime::Setup() {
   }
   links.plan_stamp_ns = &mpc_->plan_stamp_ns;
   links.mpc_consecutive_overruns = &mpc_->consecutive_overruns;
+  links.link_silent_robot = &mpc_->link_silent_robot;
+  links.link_silent_ns = &mpc_->link_silent_ns;
+  links.link_silence_limit = sc.link.silence_after;
   links.slots = slots_.get();
   links.stop_signal = &g_signal;
   links.release_signal = &g_release;

@@ -152,6 +152,20 @@ void TeamRuntime::Summarize(RunResult* r) {
     r->loops.push_back(Profile("stepper", static_cast<double>(period_ns_) * 1e-9, stepper_->steps, stepper_->overruns,
                                stepper_->hist, kStepStageNames));
   }
+  if (const NetworkLink* link = mpc_->source ? mpc_->source->link() : nullptr) {
+    LinkReport& l = r->link;
+    l.enabled = true;
+    for (int i = 0; i < link->robots(); ++i) {
+      l.to_robots.Add(link->counts(planning::LinkDirection::kToRobot, i));
+      l.to_coordinator.Add(link->counts(planning::LinkDirection::kToCoordinator, i));
+    }
+    l.couplings_missed = mpc_->couplings_missed;
+    l.iterates_missed = mpc_->iterates_missed;
+    l.delay_max_ms = static_cast<double>(mpc_->link_delay_max_ns) * 1e-6;
+    l.coupling_bytes = AdmmWire::EncodedBytes(planning::LinkDirection::kToRobot);
+    l.iterate_bytes = AdmmWire::EncodedBytes(planning::LinkDirection::kToCoordinator);
+    for (const Transition& tr : r->transitions) l.holds += tr.why == Trigger::kLinkSilent && tr.robot == 0 ? 1 : 0;
+  }
   r->exit_code = kExitOk;
   if (stepper_->sim_status != sim_hal::SimStatus::kOk) r->exit_code = kExitFailure;
   else if (any_fault) r->exit_code = kExitRobotFault;
@@ -239,6 +253,24 @@ void TeamRuntime::Summarize(RunResult* r) {
       std::printf("%s:\n", lp.name.c_str());
       for (const StageProfile& sp : lp.stages) sp.hist.Print(stdout, sp.name.c_str());
     }
+  }
+  if (r->link.enabled) {
+    const LinkReport& l = r->link;
+    auto line = [](const char* what, const LinkCounts& c) {
+      std::printf("    %s: %lld sent (%.1f MB), %lld lost, %lld cut off, %lld late, %lld duplicated; accepted %lld, "
+                  "refused %lld stale, %lld duplicate, %lld malformed; %lld overflow\n",
+                  what, static_cast<long long>(c.sent), static_cast<double>(c.bytes) * 1e-6, static_cast<long long>(c.lost),
+                  static_cast<long long>(c.partitioned), static_cast<long long>(c.late), static_cast<long long>(c.duplicated),
+                  static_cast<long long>(c.accepted), static_cast<long long>(c.refused_stale),
+                  static_cast<long long>(c.refused_duplicate), static_cast<long long>(c.refused_malformed),
+                  static_cast<long long>(c.overflow));
+    };
+    std::printf("  admm link (lcm, %d + %d bytes per robot and iteration): %lld couplings and %lld iterates replaced by the "
+                "previous one; network time per solve up to %.2f ms; %d holds for a silent robot\n",
+                l.coupling_bytes, l.iterate_bytes, static_cast<long long>(l.couplings_missed),
+                static_cast<long long>(l.iterates_missed), l.delay_max_ms, l.holds);
+    line("to robots", l.to_robots);
+    line("to coordinator", l.to_coordinator);
   }
   if (telemetry_) {
     std::printf("  telemetry: %lld messages published, %lld failures\n", static_cast<long long>(r->telemetry_published),

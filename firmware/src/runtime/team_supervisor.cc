@@ -19,6 +19,11 @@ void TeamSupervisor::Step(std::int64_t now_ns) noexcept {
   team.plan_valid = plan_stamp >= 0;
   team.plan_age = team.plan_valid ? static_cast<double>(now_ns - plan_stamp) * 1e-9 : 1e9;
   team.mpc_consecutive_overruns = links_.mpc_consecutive_overruns->load(std::memory_order_relaxed);
+  if (links_.link_silent_robot != nullptr) {
+    team.link_silent_robot = links_.link_silent_robot->load(std::memory_order_acquire);
+    team.link_silent_s = static_cast<double>(links_.link_silent_ns->load(std::memory_order_relaxed)) * 1e-9;
+    team.link_silence_limit = links_.link_silence_limit;
+  }
 
   // Operator requests: the stop sequence, then LCM mode requests, then the autonomous
   // sequencer (boot → passive → damping → stand-up → ready → carry).

@@ -16,6 +16,7 @@
 
 #include "aclm/base/thread_setup.h"
 #include "aclm/planning/admm.h"
+#include "aclm/planning/admm_link.h"
 #include "aclm/planning/reference.h"
 
 namespace aclm::planning {
@@ -39,6 +40,9 @@ struct TeamSetup {
   std::array<int, kMaxRobots> cpus{-1, -1, -1, -1, -1, -1, -1, -1};  // mpc-robot-<i> pinning
   bool worker_fifo = false;  // SCHED_FIFO for mpc-robot-<i> (aclm run --rt)
   int worker_priority = 60;
+  // The distributed solver's transport of the iterates (admm_link.h); null: in place. Must
+  // outlive the planner.
+  AdmmLink* link = nullptr;
 };
 
 // Team sizes and horizons compiled into the binary.

@@ -9,6 +9,7 @@
 #include <vector>
 
 #include "aclm/control/estimation/payload_identifier.h"
+#include "aclm/firmware/config/link_config.h"
 #include "aclm/firmware/config/safety_config.h"
 #include "aclm/firmware/config/telemetry_config.h"
 #include "aclm/firmware/config/toml_reader.h"
@@ -177,7 +178,12 @@ struct ScenarioConfig {
   ModelErrorConfig model_error;  // [model_error]
   HandleWrenchMode wrench_mode = HandleWrenchMode::kFull;  // [wrench] mode
   IdentificationConfig identification;  // [identification]
+  LinkConfig link;                      // [link]: how the ADMM iterates travel (link_config.h)
 };
+
+// What is wrong with a [link] table for a team of `robots` ("" if nothing): the delay range,
+// the partition's robot and window.
+std::string LinkConfigError(const LinkConfig& link, int robots);
 
 // Where configuration files are found, in order: the directories given with --config-dir,
 // then `config/` next to the aclm binary, then the site's directory (/etc/aclm for a binary

@@ -23,6 +23,7 @@ struct PlannerScene {
   double walk_start = 0.5;    // the reference leaves the start pose at this gait time
   planning::ReferenceParams speeds;  // the scenario's commanded speeds
   double reference_lag = 0.0;        // m: ScenarioConfig::reference_lag (0: off)
+  LinkConfig link;                   // [link]: the ADMM iterates' transport (the distributed solver)
 };
 
 // Height-map resolution of the planner's terrain [m].

@@ -6,6 +6,8 @@
 //                                              │ stop (any state)          carry   │ │ hold, stale plan,
 //                                              │                                   ▼ │ MPC overruns
 //   fault ◄── NaN, joint limit, base tilt, CAN fault ladder, HAL fault ───────── carry
+//                                                                (hold also: a robot silent
+//                                                                 on the ADMM link)
 //     └──reset (causes cleared)──► damping
 //
 // Team rules: `carry` is entered by every robot together and only when every robot is
@@ -56,6 +58,7 @@ enum class Trigger : std::uint8_t {
   kCanFault = 14,
   kHalFault = 15,
   kTeammateFault = 16,
+  kLinkSilent = 17,  // a robot not heard over the ADMM link for longer than [link] silence_after
 };
 const char* ToString(Trigger t) noexcept;
 
@@ -93,6 +96,11 @@ struct TeamSafetyInputs {
   double plan_age = 0.0;          // s since the state the newest plan was computed from
   bool plan_valid = false;        // a plan has been received at all
   int mpc_consecutive_overruns = 0;
+  // The ADMM link (plan/network_link.h): the robot silent longer than the limit (−1: none),
+  // its silence and the limit (s), for the reason text.
+  int link_silent_robot = -1;
+  double link_silent_s = 0.0;
+  double link_silence_limit = 0.0;
   OperatorRequest request = OperatorRequest::kNone;
 };
 

@@ -63,7 +63,17 @@ struct PlanSolveInfo {
   double cbf_min_robot = std::numeric_limits<double>::infinity();
   double cbf_min_payload = std::numeric_limits<double>::infinity();
   std::array<double, hal::kMaxRobots> cbf_min_each_robot{};  // per robot (cbf_min_robot is their minimum)
+  // With [link] transport = "lcm" (plan/network_link.h): the solve's messages replaced by the
+  // sender's previous one (couplings a robot missed, iterates the coordinator missed), the
+  // modelled network time of its exchanges (added to the solve's latency under --clock sim),
+  // and the robot silent for longer than [link] silence_after (−1: none) with its silence.
+  int couplings_missed = 0, iterates_missed = 0;
+  std::int64_t link_delay_ns = 0;
+  int link_silent_robot = -1;
+  double link_silent_s = 0.0;
 };
+
+class NetworkLink;
 
 enum class [[nodiscard]] PlanSourceStatus : std::int32_t {
   kOk = 0,
@@ -109,6 +119,8 @@ class PlanSource {
     (void)capacity;
     return 0;
   }
+  // The network link the source's iterates travel over (null: none, in place).
+  virtual const NetworkLink* link() const noexcept { return nullptr; }
   // Planning horizon in nodes and node spacing (for meta data).
   virtual int nodes() const noexcept = 0;
   virtual double node_dt() const noexcept = 0;

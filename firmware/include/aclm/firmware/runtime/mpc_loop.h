@@ -114,6 +114,12 @@ struct MpcLoop {
   // and how many plans were published.
   std::atomic<std::int64_t> plan_stamp_ns{-1};
   std::atomic<std::int64_t> plans_published{0};
+  // The ADMM link ([link] transport = "lcm"): the robot silent longer than its limit (−1:
+  // none) and its silence, for the supervisor's hold; the run's substituted messages and the
+  // largest modelled network time of a solve (mpc thread; read after the join).
+  std::atomic<int> link_silent_robot{-1};
+  std::atomic<std::int64_t> link_silent_ns{0};
+  std::int64_t couplings_missed = 0, iterates_missed = 0, link_delay_max_ns = 0;
   // Payload identification (links.payload_id): a sample of the last solve awaits processing
   // (lockstep), how many identified models the source took, and the last one's mass.
   bool id_pending = false;
@@ -127,6 +133,7 @@ struct MpcLoop {
 struct LockstepMpcState {
   std::int64_t next_mpc_ns = 0;
   bool pending = false;
+  bool solved = false;  // the pending solve is done (its link delay is in release_ns)
   std::int64_t release_ns = 0;
 };
 
@@ -143,7 +150,8 @@ void MpcPublishPlan(MpcLoop* L) noexcept;
 void RunMpcLockstep(MpcLoop* L, std::uint32_t gen0, const std::atomic<bool>& stop) noexcept;
 void RunMpcPeriodic(MpcLoop* L, const std::atomic<bool>& stop) noexcept;
 // The stepper's side of the lockstep MPC at run time t_ns: observe at t_k, publish at
-// t_k + latency (waits for the solve if it is not done: simulated time stops).
+// t_k + latency + the solve's modelled network time (PlanSolveInfo::link_delay_ns; 0 without
+// a link) — waits for the solve if it is not done: simulated time stops.
 void LockstepMpcTick(MpcLoop* L, std::int64_t t_ns, LockstepMpcState* s) noexcept;
 
 }  // namespace aclm::firmware

@@ -28,6 +28,7 @@
 #include <string>
 #include <vector>
 
+#include "aclm/firmware/plan/network_link.h"
 #include "aclm/firmware/runtime/latency_histogram.h"
 #include "aclm/firmware/runtime/obstacle_report.h"
 #include "aclm/firmware/runtime/run_series.h"
@@ -144,15 +145,25 @@ struct RunOptions {
   // aclm run --identify-payload: identify the payload online and plan with the estimate
   // (sets the scenario's [identification] enabled; docs/estimation.md).
   bool identify_payload = false;
+  // aclm run --link, --link-*: overrides of the scenario's [link] table (config/link_config.h;
+  // "", NaN, −1: the scenario's). A fault option without --link selects transport "lcm".
+  std::string link_transport;    // in_process | lcm
+  double link_loss = std::numeric_limits<double>::quiet_NaN();
+  double link_duplicate = std::numeric_limits<double>::quiet_NaN();
+  double link_deadline_ms = std::numeric_limits<double>::quiet_NaN();
+  std::string link_delay_ms;     // "MAX" or "MIN:MAX", ms
+  std::string link_partition;    // "ROBOT:FROM:TO", s of run time
+  std::int64_t link_seed = -1;
   RuntimeHooks hooks;
 };
 
-// Applies RunOptions' payload and wrench-mode overrides to a resolved scenario (RunTeam and
-// --print-config call it after ResolveScenario). Throws ConfigError naming the option on a
+// Applies RunOptions' payload, wrench-mode and link overrides to a resolved scenario (RunTeam
+// and --print-config call it after ResolveScenario). Throws ConfigError naming the option on a
 // value out of range (payload mass (0, 500] kg, errors [−0.9, 4], the ranges of the files'
-// keys) or an unknown wrench mode.
+// keys), an unknown wrench mode or transport, or a malformed delay range or partition.
 struct ResolvedScenario;
 void ApplyPayloadOverrides(const RunOptions& o, ResolvedScenario* s);
+void ApplyLinkOverrides(const RunOptions& o, ResolvedScenario* s);  // the --link* part (called by the above)
 
 struct StageProfile {
   std::string name;        // "read", "estimate", "wbc", "write", "cycle", "wake", ...
@@ -219,6 +230,17 @@ struct PayloadIdReport {
   std::int64_t update_ns_max = 0;
 };
 
+// The ADMM link of a run with [link] transport = "lcm" (plan/network_link.h).
+struct LinkReport {
+  bool enabled = false;
+  LinkCounts to_robots, to_coordinator;  // every channel of a direction, summed
+  std::int64_t couplings_missed = 0;     // replaced by the coordinator's previous one
+  std::int64_t iterates_missed = 0;      // replaced by the robot's previous one
+  double delay_max_ms = 0.0;             // the largest modelled network time of a solve
+  int coupling_bytes = 0, iterate_bytes = 0;  // one encoded message of each
+  int holds = 0;                          // transitions to ready because a robot was silent
+};
+
 struct RunResult {
   int exit_code = kExitOk;
   int black_box_dumps = 0;                    // black-box files written (RunOptions::black_box)
@@ -250,6 +272,7 @@ struct RunResult {
   RunSeries series;                           // with RunOptions::record_series (and --log)
   ObstacleReport obstacles;                   // with RunOptions::monitor_obstacles
   PayloadIdReport identification;             // with [identification] enabled (--identify-payload)
+  LinkReport link;                            // with [link] transport = "lcm"
 };
 
 // Runs the team; returns one of the exit codes above. Prints progress and a summary unless

@@ -49,6 +49,11 @@ struct SupervisorLinks {
   std::array<SupervisorRobotLink, hal::kMaxRobots> robot{};
   const std::atomic<std::int64_t>* plan_stamp_ns = nullptr;
   const std::atomic<int>* mpc_consecutive_overruns = nullptr;
+  // mpc → supervisor: the robot silent on the ADMM link (−1: none) and for how long (ns);
+  // null without a link.
+  const std::atomic<int>* link_silent_robot = nullptr;
+  const std::atomic<std::int64_t>* link_silent_ns = nullptr;
+  double link_silence_limit = 0.0;  // s, for the reason text
   TelemetrySlots* slots = nullptr;
   const std::atomic<int>* stop_signal = nullptr;  // ≠ 0: SIGINT/SIGTERM seen
   std::atomic<int>* release_signal = nullptr;     // ≠ 0: SIGUSR1 (consumed here)

@@ -1,0 +1,40 @@
+#pragma once
+// [link] of a scenario file: how the ADMM iterates travel between the coordinator and the
+// robots (docs/deployment.md "ADMM between computers"). Header-only, no dependencies.
+//
+//   transport = "in_process"  the iterates are read in place (one process; the default)
+//               "lcm"         every iterate is encoded as its LCM message (lcmt_admm_coupling,
+//                             lcmt_admm_iterate), carried by a simulated network with the
+//                             faults below, decoded and checked (stamp, sequence) on arrival
+// With transport "lcm" and no faults the plans are bit-identical to "in_process".
+
+#include <cstdint>
+
+namespace aclm::firmware {
+
+inline constexpr const char* kLinkTransports[] = {"in_process", "lcm"};
+
+struct LinkConfig {
+  bool lcm = false;            // transport = "lcm"
+  double loss = 0.0;           // probability that a message is lost, [0, 1]
+  double delay_min = 0.0;      // s: every message's delay is uniform in [delay_min, delay_max]
+  double delay_max = 0.0;
+  // s: the receiver waits this long after the send (an ADMM iteration's exchange); a message
+  // later than that misses its iteration (the receiver keeps the sender's previous one) and
+  // is refused as stale when it lands.
+  double deadline = 0.002;
+  double duplicate = 0.0;      // probability that a message arrives twice (the copy late)
+  std::uint64_t seed = 1;      // the faults' random stream
+  // A partition: robot `partition_robot` unreachable both ways in [partition_from,
+  // partition_to) of run time (−1: none).
+  int partition_robot = -1;
+  double partition_from = 0.0;
+  double partition_to = 0.0;
+  // s: a robot the coordinator has not heard from (or that has not heard the coordinator)
+  // for longer than this holds the team (every robot in ready: stance, payload held). The
+  // default is [safety] plan_stale_after's: planning against a robot's iterate older than a
+  // plan may be is planning against a stale plan.
+  double silence_after = 0.1;
+};
+
+}  // namespace aclm::firmware
