@@ -128,7 +128,7 @@ TEST(AdmmLink, ARobotThatNeverHeardTheCoordinatorKeepsItsWarmStart) {
 
 TEST(AdmmLink, MessageSizesPerHorizon) {
   // The flat layouts: what an LCM message must carry per iteration and robot.
-  EXPECT_EQ(kCouplingValues<100>, 12 * 101 + 6 * 100);
+  EXPECT_EQ(kCouplingValues<100>, 6 * 101 + 6 * 100);
   EXPECT_EQ(kIterateValues<100>, 6 * 101 + 6 * 100 + 1);
   EXPECT_EQ(kIterateStatusOffset<50>, kIterateValues<50> - 1);
 }

@@ -102,3 +102,9 @@ add_test(NAME cli.run_black_box_on_fault
                  -DOUT_DIR=${CMAKE_CURRENT_BINARY_DIR}/run_black_box_on_fault
                  -P ${CMAKE_CURRENT_SOURCE_DIR}/expect_black_box.cmake)
 set_tests_properties(cli.run_black_box_on_fault PROPERTIES LABELS sim TIMEOUT 300)
+
+# The ADMM iterates' LCM wire format and the simulated network with its faults (unit), and
+# physics runs with the iterates over it (sim): lossless gives the in-process state hash,
+# loss and delay still reach the goal, a partitioned robot holds the team.
+aclm_gtest(NAME network_link_tests SOURCES network_link_test.cc LIBS aclm_firmware)
+aclm_gtest(NAME link_run_tests SOURCES link_run_test.cc LIBS aclm_firmware LABELS sim TIMEOUT 900)

@@ -25,8 +25,8 @@ constexpr std::size_t Uz(int v) { return static_cast<std::size_t>(v); }
 // Nodes of a flat layout of `count` values (admm_link.h), −1 if no horizon fits.
 int NodesOf(LinkDirection d, int count) {
   if (d == LinkDirection::kToRobot) {
-    const int n = (count - 12) / 18;  // 12 (N + 1) + 6 N
-    return n >= 1 && 18 * n + 12 == count ? n : -1;
+    const int n = (count - 6) / 12;  // 6 (N + 1) + 6 N
+    return n >= 1 && 12 * n + 6 == count ? n : -1;
   }
   const int n = (count - 7) / 12;  // 6 (N + 1) + 6 N + 1
   return n >= 1 && 12 * n + 7 == count ? n : -1;
@@ -84,9 +84,9 @@ int AdmmWire::Encode(LinkDirection d, const AdmmWireHeader& h, const double* v, 
     aclmlcm::lcmt_admm_coupling& m = m_->coupling;
     FillHeader(h, &m);
     for (int k = 0; k <= kAdmmWireMaxNodes; ++k) {
-      for (int j = 0; j < 12; ++j) m.payload_x[k][j] = k <= n ? v[12 * k + j] : 0.0;
+      for (int j = 0; j < 6; ++j) m.payload_pose[k][j] = k <= n ? v[6 * k + j] : 0.0;
     }
-    const double* target = v + 12 * (n + 1);
+    const double* target = v + 6 * (n + 1);
     for (int k = 0; k < kAdmmWireMaxNodes; ++k) {
       for (int j = 0; j < 6; ++j) m.target[k][j] = k < n ? target[6 * k + j] : 0.0;
     }
@@ -113,8 +113,8 @@ bool AdmmWire::Decode(LinkDirection d, const std::uint8_t* in, int length, AdmmW
     aclmlcm::lcmt_admm_coupling& m = m_->coupling;
     if (m.decode(in, 0, length) != length || m.nodes != n) return false;
     for (int k = 0; k <= n; ++k) {
-      for (int j = 0; j < 12; ++j) {
-        if (!std::isfinite(m.payload_x[k][j])) return false;
+      for (int j = 0; j < 6; ++j) {
+        if (!std::isfinite(m.payload_pose[k][j])) return false;
       }
     }
     for (int k = 0; k < n; ++k) {
@@ -123,8 +123,8 @@ bool AdmmWire::Decode(LinkDirection d, const std::uint8_t* in, int length, AdmmW
       }
     }
     ReadHeader(m, h);
-    for (int k = 0; k <= n; ++k) std::memcpy(v + 12 * k, m.payload_x[k], sizeof(m.payload_x[k]));
-    for (int k = 0; k < n; ++k) std::memcpy(v + 12 * (n + 1) + 6 * k, m.target[k], sizeof(m.target[k]));
+    for (int k = 0; k <= n; ++k) std::memcpy(v + 6 * k, m.payload_pose[k], sizeof(m.payload_pose[k]));
+    for (int k = 0; k < n; ++k) std::memcpy(v + 6 * (n + 1) + 6 * k, m.target[k], sizeof(m.target[k]));
     return true;
   }
   aclmlcm::lcmt_admm_iterate& m = m_->iterate;
@@ -300,13 +300,14 @@ bool NetworkLink::Receive(LinkDirection d, const IterateStamp& s, double* values
       ++c.counts.refused_malformed;
       continue;
     }
-    const bool expected = h.stamp.solve == s.solve && h.stamp.iteration == s.iteration && h.stamp.robot == s.robot;
-    if (!expected) {
-      ++c.counts.refused_stale;
+    // A copy of what was already accepted is a duplicate; any other stamp than the one
+    // expected is stale (late, reordered).
+    if (h.stamp.solve == c.last_accepted.solve && h.stamp.iteration == c.last_accepted.iteration) {
+      ++c.counts.refused_duplicate;
       continue;
     }
-    if (got || (c.last_accepted.solve == s.solve && c.last_accepted.iteration == s.iteration)) {
-      ++c.counts.refused_duplicate;
+    if (h.stamp.solve != s.solve || h.stamp.iteration != s.iteration || h.stamp.robot != s.robot) {
+      ++c.counts.refused_stale;
       continue;
     }
     std::memcpy(values, c.scratch.get(), sizeof(double) * Uz(count));

@@ -170,7 +170,9 @@ class AdmmTeam {
     RobotSlot& r = robots[Uz(i)];
     double* v = r.coupling_tx.data();
     for (int k = 0; k <= N; ++k) {
-      Eigen::Map<PayloadState>(v + 12 * k) = payload_sqp.x[Uz(k)];
+      const PayloadState& x0 = payload_sqp.x[Uz(k)];
+      Eigen::Map<Vec3>(v + 6 * k) = x0.template segment<3>(0);
+      Eigen::Map<Vec3>(v + 6 * k + 3) = x0.template segment<3>(6);
     }
     double* target = v + kCouplingTargetOffset<N>;
     for (int k = 0; k < N; ++k) {
@@ -183,8 +185,10 @@ class AdmmTeam {
     RobotSlot& r = robots[Uz(i)];
     const double* v = r.coupling_rx.data();
     const double* target = v + kCouplingTargetOffset<N>;
+    PayloadState x0 = PayloadState::Zero();  // the pose is all the handle geometry reads
     for (int k = 0; k <= N; ++k) {
-      const Eigen::Map<const PayloadState> x0(v + 12 * k);
+      x0.template segment<3>(0) = Eigen::Map<const Vec3>(v + 6 * k);
+      x0.template segment<3>(6) = Eigen::Map<const Vec3>(v + 6 * k + 3);
       RobotNodeContext& c = r.ctx[Uz(k)];
       c.p_handle = HandlePosition(team.payload, x0, i);
       c.R_handle = HandleFrame(team.payload, x0, i);

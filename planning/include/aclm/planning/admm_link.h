@@ -3,8 +3,9 @@
 // iteration two messages cross between the coordinator (payload subproblem, consensus, duals)
 // and every robot i:
 //
-//   coordinator → robot i   the coupling: the payload's iterate x0[k] (k = 0..N) — the handle
-//                           poses robot i tracks — and the target −(ū_i[k] + w_i[k]) (k < N)
+//   coordinator → robot i   the coupling: the payload's iterate as poses (position, ZYX angles;
+//                           k = 0..N) — all robot i reads of it: its handle poses — and the
+//                           target −(ū_i[k] + w_i[k]) (k < N)
 //   robot i → coordinator   robot i's iterate: base position and ZYX angles (k = 0..N), the
 //                           wrench on its handle u_h[k] (k < N) and its SQP status
 //
@@ -34,12 +35,12 @@ constexpr const char* ToString(LinkDirection d) {
 
 // Values per message for a horizon of N nodes.
 template <int N>
-inline constexpr int kCouplingValues = 12 * (N + 1) + 6 * N;
+inline constexpr int kCouplingValues = 6 * (N + 1) + 6 * N;
 template <int N>
 inline constexpr int kIterateValues = 6 * (N + 1) + 6 * N + 1;
 // Offsets inside them.
 template <int N>
-inline constexpr int kCouplingTargetOffset = 12 * (N + 1);
+inline constexpr int kCouplingTargetOffset = 6 * (N + 1);
 template <int N>
 inline constexpr int kIterateWrenchOffset = 6 * (N + 1);
 template <int N>
