@@ -224,6 +224,40 @@ TEST(Config, ModelErrorTableParsesAndBadValuesNameFileLineKeyAndRange) {
   EXPECT_DOUBLE_EQ(r.model_error.payload_inertia, -0.3);
 }
 
+// [link] (issue 15 part 2): in place by default; the LCM transport and its faults read; a bad
+// value or an inconsistent table names file:line and the key; printed back.
+TEST(Config, LinkTableParsesAndBadTablesNameTheKey) {
+  TomlDocument doc0 = TomlDocument::Parse(kMinimalScenario, "s.toml");
+  const ScenarioConfig d = ParseScenario(doc0.Root());
+  EXPECT_FALSE(d.link.lcm);
+  EXPECT_DOUBLE_EQ(d.link.silence_after, d.safety.plan_stale_after);
+  const std::string base = kMinimalScenario;
+  TomlDocument doc = TomlDocument::Parse(
+      base + "[link]\ntransport = \"lcm\"\nloss = 0.05\ndelay_max = 0.003\nseed = 9\npartition_robot = 0\n"
+             "partition_from = 2\npartition_to = 3\n",
+      "s.toml");
+  const ScenarioConfig s = ParseScenario(doc.Root());
+  EXPECT_TRUE(s.link.lcm);
+  EXPECT_DOUBLE_EQ(s.link.loss, 0.05);
+  EXPECT_DOUBLE_EQ(s.link.delay_max, 0.003);
+  EXPECT_EQ(s.link.seed, 9u);
+  EXPECT_EQ(s.link.partition_robot, 0);
+  ExpectError(base + "[link]\ntransport = \"udp\"\n", ParseScenario, {"test.toml:11", "link.transport", "lcm"});
+  ExpectError(base + "[link]\nloss = 1.5\n", ParseScenario, {"test.toml:11", "link.loss", "out of range [0, 1]"});
+  ExpectError(base + "[link]\ntransport = \"lcm\"\ndelay_min = 0.004\ndelay_max = 0.001\n", ParseScenario,
+              {"link.delay_min", "exceeds delay_max"});
+  ExpectError(base + "[link]\ntransport = \"lcm\"\npartition_robot = 1\npartition_from = 1\npartition_to = 2\n",
+              ParseScenario, {"link.partition_robot", "not a robot of this team of 1"});
+  ExpectError(base + "[link]\nloss = 0.1\n", ParseScenario, {"link.transport", "faults need transport"});
+  const std::string written = WriteScenario(s);
+  TomlDocument back = TomlDocument::Parse(written, "printed.toml");
+  const ScenarioConfig r = ParseScenario(back.Root());
+  EXPECT_TRUE(r.link.lcm);
+  EXPECT_DOUBLE_EQ(r.link.loss, 0.05);
+  EXPECT_EQ(r.link.partition_robot, 0);
+  EXPECT_DOUBLE_EQ(r.link.partition_to, 3.0);
+}
+
 // [identification] (issue 12 part 4): off by default with the identifier's defaults; enabled and
 // its knobs read; a bad value names file:line, the key and its range; printed back.
 TEST(Config, IdentificationTableParsesAndBadValuesNameFileLineKeyAndRange) {

@@ -64,8 +64,17 @@ add_test(NAME cli.run_model_error_out_of_range COMMAND ${CMAKE_COMMAND}
          -DCMD=$<TARGET_FILE:aclm>$<SEMICOLON>run$<SEMICOLON>--model-error-mass$<SEMICOLON>5
          -DEXPECT_RC_NONZERO=1 "-DEXPECT_OUTPUT=--model-error-mass"
          -P ${PROJECT_SOURCE_DIR}/tests/firmware/expect_failure.cmake)
+add_test(NAME cli.run_link_partition_malformed COMMAND ${CMAKE_COMMAND}
+         -DCMD=$<TARGET_FILE:aclm>$<SEMICOLON>run$<SEMICOLON>--link-partition$<SEMICOLON>1:x:2
+         -DEXPECT_RC_NONZERO=1 "-DEXPECT_OUTPUT=--link-partition '1:x:2' is not ROBOT:FROM:TO"
+         -P ${PROJECT_SOURCE_DIR}/tests/firmware/expect_failure.cmake)
+add_test(NAME cli.run_link_partition_no_such_robot COMMAND ${CMAKE_COMMAND}
+         -DCMD=$<TARGET_FILE:aclm>$<SEMICOLON>run$<SEMICOLON>--link-partition$<SEMICOLON>5:1:2
+         -DEXPECT_RC_NONZERO=1 "-DEXPECT_OUTPUT=partition_robot 5 is not a robot of this team of 2"
+         -P ${PROJECT_SOURCE_DIR}/tests/firmware/expect_failure.cmake)
 set_tests_properties(cli.experiment_robustness_bad_error cli.experiment_robustness_bad_kind
-                     cli.experiment_ablation_bad_mode cli.run_model_error_out_of_range PROPERTIES LABELS unit)
+                     cli.experiment_ablation_bad_mode cli.run_model_error_out_of_range
+                     cli.run_link_partition_malformed cli.run_link_partition_no_such_robot PROPERTIES LABELS unit)
 
 # Smoke run of the latency profiler (Release only: timing commands refuse other builds).
 # Reports numbers; passes on a clean exit and a written JSON, never on timing.

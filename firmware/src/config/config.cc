@@ -287,8 +287,9 @@ ScenarioConfig ParseScenario(TomlTable root) {
     l.partition_from = t.Number("partition_from", 0.0, 1e6, l.partition_from);
     l.partition_to = t.Number("partition_to", 0.0, 1e6, l.partition_to);
     l.silence_after = t.Number("silence_after", 0.01, 10.0, l.silence_after);
-    const std::string err = LinkConfigError(l, s.robots);
-    if (!err.empty()) t.Fail("transport", err);
+    const char* bad_key = "transport";
+    const std::string err = LinkConfigError(l, s.robots, &bad_key);
+    if (!err.empty()) t.Fail(bad_key, err);
     t.Finish();
   }
   if (root.Has("wrench")) {
@@ -453,18 +454,24 @@ PayloadConfig ModelledPayload(const ResolvedScenario& s) {
   return p;
 }
 
-std::string LinkConfigError(const LinkConfig& l, int robots) {
+std::string LinkConfigError(const LinkConfig& l, int robots, const char** key) {
+  const char* unused = nullptr;
+  const char*& k = key != nullptr ? *key : unused;
+  k = "delay_min";
   if (l.delay_min > l.delay_max) {
     return "[link] delay_min " + ShortNumber(l.delay_min) + " s exceeds delay_max " + ShortNumber(l.delay_max) + " s";
   }
+  k = "partition_robot";
   if (l.partition_robot >= robots) {
     return "[link] partition_robot " + std::to_string(l.partition_robot) + " is not a robot of this team of " +
            std::to_string(robots);
   }
+  k = "partition_from";
   if (l.partition_robot >= 0 && !(l.partition_from < l.partition_to)) {
     return "[link] partition_from " + ShortNumber(l.partition_from) + " s must be before partition_to " +
            ShortNumber(l.partition_to) + " s";
   }
+  k = "transport";
   const bool faults = l.loss > 0.0 || l.delay_max > 0.0 || l.duplicate > 0.0 || l.partition_robot >= 0;
   if (faults && !l.lcm) return "[link] faults need transport = \"lcm\" (in_process copies every iterate)";
   return "";

@@ -183,7 +183,8 @@ struct ScenarioConfig {
 
 // What is wrong with a [link] table for a team of `robots` ("" if nothing): the delay range,
 // the partition's robot and window.
-std::string LinkConfigError(const LinkConfig& link, int robots);
+// `key` (optional) receives the [link] key the error is about.
+std::string LinkConfigError(const LinkConfig& link, int robots, const char** key = nullptr);
 
 // Where configuration files are found, in order: the directories given with --config-dir,
 // then `config/` next to the aclm binary, then the site's directory (/etc/aclm for a binary
