@@ -18,12 +18,13 @@ row() {  # label, then aclm run options
   goal=$(sed -n 's/.*goal error \([0-9.]*\) m, \([0-9.]*\) deg.*/\1 \2/p' "$tmp/out.txt")
   track=$(sed -n 's/.*payload tracking vs plan: max \([0-9.]*\) m, \([0-9.]*\) deg.*/\1 \2/p' "$tmp/out.txt")
   faults=$(grep -c -e '-> fault' -e 'teammate fault' "$tmp/out.txt" || true)
-  holds=$(grep -c -e 'carry -> ready (link silent' "$tmp/out.txt" || true)
+  holds=$(grep -c -e 'carry -> ready (link' "$tmp/out.txt" || true)
+  carried=$(grep -c -e 'ready -> carry' "$tmp/out.txt" || true)
   missed=$(sed -n 's/.*: \([0-9]*\) couplings and \([0-9]*\) iterates replaced.*up to \([0-9.]*\) ms.*/\1 \2 \3/p' "$tmp/out.txt")
   [ -n "$missed" ] || missed="- - -"
-  echo "$label ${goal:-- -} ${track:-- -} $faults $holds $missed"
+  echo "$label ${goal:-- -} ${track:-- -} $faults $carried $holds $missed"
 }
-echo "# seed transport loss delay_ms goal_m goal_deg track_max_m track_max_deg faults holds couplings_missed iterates_missed net_ms_max"
+echo "# seed transport loss delay_ms goal_m goal_deg track_max_m track_max_deg faults carry_entries holds couplings_missed iterates_missed net_ms_max"
 for seed in $SEEDS; do
   row "$seed in_process - -" --seed "$seed"
   for loss in $LOSSES; do

@@ -126,6 +126,25 @@ TEST(AdmmLink, ARobotThatNeverHeardTheCoordinatorKeepsItsWarmStart) {
   EXPECT_NE(a->RobotU(0, 10), u_before);      // robot 0 heard and solved (its own plan moved)
 }
 
+TEST(AdmmLink, ACoordinatorThatNeverHeardARobotKeepsThePayloadAndFailsTheSolve) {
+  Team f;
+  auto a = MakeFlatTeam<2, 50>(&f.terrain, f.ref, f.gp, 0.02);
+  TestLink link;
+  a->link = &link;
+  // Robot 1's iterates never arrive: the coordinator's copy of it is no iterate at all, so
+  // the payload must not be planned against it (it would be a robot at the origin pulling
+  // with zero force).
+  link.drop = [](LinkDirection d, const IterateStamp& s) { return d == LinkDirection::kToCoordinator && s.robot == 1; };
+  const PayloadState x_before = a->PayloadX(20);
+  EXPECT_EQ(a->Solve(), AdmmStatus::kSubproblemFailed);
+  EXPECT_EQ(a->PayloadX(20), x_before);
+  EXPECT_EQ(a->stats.iterates_missed, 1 + a->stats.iterations);
+  // Once it is heard (here: from the next solve on), the team plans again.
+  link.drop = [](LinkDirection, const IterateStamp&) { return false; };
+  EXPECT_NE(a->Solve(), AdmmStatus::kSubproblemFailed);
+  EXPECT_NE(a->PayloadX(20), x_before);
+}
+
 TEST(AdmmLink, MessageSizesPerHorizon) {
   // The flat layouts: what an LCM message must carry per iteration and robot.
   EXPECT_EQ(kCouplingValues<100>, 6 * 101 + 6 * 100);

@@ -96,5 +96,20 @@ TEST(LinkRun, APartitionedRobotHoldsTheTeamUntilItIsBackAndNothingFalls) {
   EXPECT_LT(r.goal_pos_err, 0.05);
 }
 
+TEST(LinkRun, ALinkThatMissesMostMessagesKeepsTheTeamStandingInsteadOfToppling) {
+  // 0–5 ms delays against the 2 ms deadline: about 60 % of the messages miss their iteration
+  // (late), which topples the team within 0.3 s of carrying when nothing guards it
+  // (docs/deployment.md). The miss share is over the limit before the team would carry.
+  RunOptions o = Options(4.0);
+  o.seed = 1;
+  o.link_delay_ms = "0:5";
+  RunResult r;
+  ASSERT_EQ(RunTeam(o, &r), kExitOk);
+  EXPECT_FALSE(AnyFault(r));
+  EXPECT_GT(r.link.to_coordinator.late, r.link.to_coordinator.sent / 2);
+  for (const Transition& t : r.transitions) EXPECT_NE(t.to, Mode::kCarry) << t.reason.data();
+  for (int i = 0; i < 2; ++i) EXPECT_EQ(r.robot[static_cast<std::size_t>(i)].final_mode, Mode::kReady) << i;
+}
+
 }  // namespace
 }  // namespace aclm::firmware

@@ -221,6 +221,46 @@ TEST(NetworkLink, APartitionCutsOneRobotOffAndItsSilenceGrows) {
   EXPECT_EQ(link.SilentRobot(&silent), -1);
 }
 
+TEST(NetworkLink, ALinkThatMissesTooOftenIsDegradedUntilWellBelowTheLimit) {
+  LinkConfig c;
+  c.lcm = true;
+  c.partition_robot = 0;  // every message missed in [1, 2) s
+  c.partition_from = 1.0;
+  c.partition_to = 2.0;
+  c.miss_limit = 0.3;
+  NetworkLink link(c, 1, kN);
+  const std::vector<double> up = Values(kUp, 12.0);
+  std::vector<double> out(static_cast<std::size_t>(kUp));
+  double share = -1.0;
+  std::int64_t index = 0;
+  auto exchange = [&](std::int64_t t_ns) {
+    link.SetNow(t_ns);
+    ++index;
+    link.Send(LinkDirection::kToCoordinator, {index, 0, 0}, up.data(), kUp);
+    (void)link.Receive(LinkDirection::kToCoordinator, {index, 0, 0}, out.data(), kUp);
+    return link.DegradedRobot(&share);
+  };
+  EXPECT_EQ(exchange(500'000'000), -1);
+  EXPECT_EQ(share, 0.0);
+  // Cut off: the share climbs by 1/32 of what is left per missed message; 12 misses pass 0.3.
+  int first_degraded = -1;
+  for (int m = 0; m < 40; ++m) {
+    if (exchange(1'000'000'000 + m * 10'000'000) == 0 && first_degraded < 0) first_degraded = m;
+  }
+  EXPECT_EQ(first_degraded, 11);  // 1 − (31/32)^12 = 0.317
+  EXPECT_GT(share, 0.3);
+  // Back: degraded until the share falls below half the limit, not just below the limit.
+  int below_limit = -1, recovered = -1;
+  for (int m = 0; m < 200 && recovered < 0; ++m) {
+    const int d = exchange(2'000'000'000 + m * 10'000'000);
+    if (below_limit < 0 && share < 0.3) below_limit = m;
+    if (d < 0) recovered = m;
+  }
+  ASSERT_GE(below_limit, 0);
+  EXPECT_GT(recovered, below_limit + 10);
+  EXPECT_LT(share, 0.15);
+}
+
 TEST(NetworkLink, RefusesHorizonsTheMessagesCannotHold) {
   LinkConfig c;
   EXPECT_THROW(NetworkLink(c, 2, 101), std::invalid_argument);

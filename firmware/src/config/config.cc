@@ -287,6 +287,7 @@ ScenarioConfig ParseScenario(TomlTable root) {
     l.partition_from = t.Number("partition_from", 0.0, 1e6, l.partition_from);
     l.partition_to = t.Number("partition_to", 0.0, 1e6, l.partition_to);
     l.silence_after = t.Number("silence_after", 0.01, 10.0, l.silence_after);
+    l.miss_limit = t.Number("miss_limit", 0.01, 1.0, l.miss_limit);
     const char* bad_key = "transport";
     const std::string err = LinkConfigError(l, s.robots, &bad_key);
     if (!err.empty()) t.Fail(bad_key, err);

@@ -101,6 +101,7 @@ std::string WriteScenario(const ScenarioConfig& s) {
   Line(&o, "partition_from", TomlNumber(s.link.partition_from));
   Line(&o, "partition_to", TomlNumber(s.link.partition_to));
   Line(&o, "silence_after", TomlNumber(s.link.silence_after));
+  Line(&o, "miss_limit", TomlNumber(s.link.miss_limit));
 
   o += "\n[model_error]\n";
   Line(&o, "payload_mass", TomlNumber(s.model_error.payload_mass));

@@ -38,6 +38,7 @@ const char* ToString(Trigger t) noexcept {
     case Trigger::kHalFault: return "HAL fault";
     case Trigger::kTeammateFault: return "teammate fault";
     case Trigger::kLinkSilent: return "link silent";
+    case Trigger::kLinkDegraded: return "link degraded";
   }
   return "unknown";
 }
@@ -117,6 +118,10 @@ void FormatReason(Trigger why, int robot, const RobotSafetyInputs& in, const Tea
       std::snprintf(out, n, "%s: robot %d not heard for %.3f s, limit %.3f s", name, team.link_silent_robot,
                     team.link_silent_s, team.link_silence_limit);
       break;
+    case Trigger::kLinkDegraded:
+      std::snprintf(out, n, "%s: robot %d's messages miss their iteration %.0f %% of the time, limit %.0f %%", name,
+                    team.link_degraded_robot, team.link_miss_share * 100.0, team.link_miss_limit * 100.0);
+      break;
     default:
       std::snprintf(out, n, "%s", name);
       break;
@@ -195,17 +200,19 @@ void TeamSafety::Step(std::int64_t t, const TeamSafetyInputs& team,
   const bool plan_fresh = team.plan_valid && team.plan_age <= config_.plan_stale_after;
   const bool overrun = team.mpc_consecutive_overruns >= config_.mpc_overrun_limit;
   const bool silent = team.link_silent_robot >= 0;
+  const bool degraded = team.link_degraded_robot >= 0;
   if (AllIn(Mode::kCarry)) {
     Trigger hold = Trigger::kNone;
     if (!plan_fresh) hold = Trigger::kStalePlan;
     else if (overrun) hold = Trigger::kMpcOverruns;
     else if (silent) hold = Trigger::kLinkSilent;
+    else if (degraded) hold = Trigger::kLinkDegraded;
     else if (team.request == OperatorRequest::kHold) hold = Trigger::kOperatorHold;
     if (hold != Trigger::kNone) {
       for (int i = 0; i < robots_; ++i) Set(t, i, Mode::kReady, hold, in[static_cast<std::size_t>(i)], team);
     }
   } else if (team.request == OperatorRequest::kCarry && AllIn(Mode::kReady) && plan_fresh &&
-             !overrun && !silent && !any_fault) {
+             !overrun && !silent && !degraded && !any_fault) {
     for (int i = 0; i < robots_; ++i) Set(t, i, Mode::kCarry, Trigger::kOperatorCarry, in[static_cast<std::size_t>(i)], team);
   }
 

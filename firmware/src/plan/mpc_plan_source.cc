@@ -78,6 +78,7 @@ class MpcPlanSource final : public PlanSource {
     if (link_) {
       info->link_delay_ns = link_->TakeSolveDelayNs();
       info->link_silent_robot = link_->SilentRobot(&info->link_silent_s);
+      info->link_degraded_robot = link_->DegradedRobot(&info->link_miss_share);
     }
     info->payload_ns = ps.admm.payload_ns;
     info->robots_ns = ps.admm.robots_ns;

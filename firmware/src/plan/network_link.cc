@@ -18,7 +18,8 @@ using planning::LinkDirection;
 namespace {
 
 constexpr int kDirections = 2;
-constexpr int kQueue = 4;  // messages in flight per channel (the current one, a late one, a duplicate)
+constexpr int kQueue = 4;
+constexpr double kMissAlpha = 1.0 / 32.0;  // the miss share's averaging weight per Receive  // messages in flight per channel (the current one, a late one, a duplicate)
 
 constexpr std::size_t Uz(int v) { return static_cast<std::size_t>(v); }
 
@@ -173,6 +174,7 @@ struct NetworkLink::Channel {
   std::int64_t seq = 0, receives = 0, enqueued = 0;
   std::int64_t last_delay_ns = 0;   // the last message's one-way time, capped at the deadline
   std::int64_t last_accept_ns = 0;  // run time of the last accepted message
+  double miss_share = 0.0;          // exponential average of misses per Receive
   IterateStamp last_accepted{-1, 0, 0};
   LinkCounts counts;
 };
@@ -317,6 +319,7 @@ bool NetworkLink::Receive(LinkDirection d, const IterateStamp& s, double* values
     ++c.counts.accepted;
   }
   if (!got) ++c.counts.missed;
+  c.miss_share += kMissAlpha * ((got ? 0.0 : 1.0) - c.miss_share);
   if (d == LinkDirection::kToCoordinator) {
     if (s.solve != solve_) {
       exchange_ns_.fill(0);
@@ -336,6 +339,23 @@ std::int64_t NetworkLink::TakeSolveDelayNs() noexcept {
   for (const std::int64_t e : exchange_ns_) sum += e;
   exchange_ns_.fill(0);
   return sum;
+}
+
+int NetworkLink::DegradedRobot(double* share) noexcept {
+  int worst = -1;
+  double worst_share = 0.0;
+  for (int i = 0; i < robots_; ++i) {
+    const double s = std::max(channels_[Uz(i)].miss_share, channels_[Uz(robots_ + i)].miss_share);
+    bool& d = degraded_[Uz(i)];
+    if (s > config_.miss_limit) d = true;
+    if (s < 0.5 * config_.miss_limit) d = false;  // hysteresis: carry on well below the limit
+    if (d && (worst < 0 || s > worst_share)) {
+      worst = i;
+      worst_share = s;
+    }
+  }
+  if (share != nullptr) *share = worst_share;
+  return worst;
 }
 
 int NetworkLink::SilentRobot(double* silent_s) const noexcept {

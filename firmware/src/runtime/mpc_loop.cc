@@ -165,6 +165,8 @@ void MpcSolveOnce(MpcLoop* L) noexcept {
   L->link_delay_max_ns = std::max(L->link_delay_max_ns, L->info.link_delay_ns);
   L->link_silent_ns.store(static_cast<std::int64_t>(L->info.link_silent_s * 1e9), std::memory_order_relaxed);
   L->link_silent_robot.store(L->info.link_silent_robot, std::memory_order_release);
+  L->link_miss_permille.store(static_cast<int>(std::lround(L->info.link_miss_share * 1000.0)), std::memory_order_relaxed);
+  L->link_degraded_robot.store(L->info.link_degraded_robot, std::memory_order_release);
   L->hist[kMpcSolve].Record(c1 - c0);
   if (L->info.payload_ns > 0) L->hist[kMpcPayload].Record(L->info.payload_ns);
   if (L->info.robots_ns > 0) L->hist[kMpcRobots].Record(L->info.robots_ns);

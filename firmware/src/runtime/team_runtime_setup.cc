@@ -376,6 +376,9 @@ int TeamRuntime::Setup() {
   links.link_silent_robot = &mpc_->link_silent_robot;
   links.link_silent_ns = &mpc_->link_silent_ns;
   links.link_silence_limit = sc.link.silence_after;
+  links.link_degraded_robot = &mpc_->link_degraded_robot;
+  links.link_miss_permille = &mpc_->link_miss_permille;
+  links.link_miss_limit = sc.link.miss_limit;
   links.slots = slots_.get();
   links.stop_signal = &g_signal;
   links.release_signal = &g_release;

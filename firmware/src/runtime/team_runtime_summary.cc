@@ -164,7 +164,10 @@ void TeamRuntime::Summarize(RunResult* r) {
     l.delay_max_ms = static_cast<double>(mpc_->link_delay_max_ns) * 1e-6;
     l.coupling_bytes = AdmmWire::EncodedBytes(planning::LinkDirection::kToRobot);
     l.iterate_bytes = AdmmWire::EncodedBytes(planning::LinkDirection::kToCoordinator);
-    for (const Transition& tr : r->transitions) l.holds += tr.why == Trigger::kLinkSilent && tr.robot == 0 ? 1 : 0;
+    for (const Transition& tr : r->transitions) {
+      l.holds += tr.why == Trigger::kLinkSilent && tr.robot == 0 ? 1 : 0;
+      l.degraded_holds += tr.why == Trigger::kLinkDegraded && tr.robot == 0 ? 1 : 0;
+    }
   }
   r->exit_code = kExitOk;
   if (stepper_->sim_status != sim_hal::SimStatus::kOk) r->exit_code = kExitFailure;
@@ -266,9 +269,9 @@ void TeamRuntime::Summarize(RunResult* r) {
                   static_cast<long long>(c.overflow));
     };
     std::printf("  admm link (lcm, %d + %d bytes per robot and iteration): %lld couplings and %lld iterates replaced by the "
-                "previous one; network time per solve up to %.2f ms; %d holds for a silent robot\n",
+                "previous one; network time per solve up to %.2f ms; %d holds for a silent robot, %d for a degraded link\n",
                 l.coupling_bytes, l.iterate_bytes, static_cast<long long>(l.couplings_missed),
-                static_cast<long long>(l.iterates_missed), l.delay_max_ms, l.holds);
+                static_cast<long long>(l.iterates_missed), l.delay_max_ms, l.holds, l.degraded_holds);
     line("to robots", l.to_robots);
     line("to coordinator", l.to_coordinator);
   }

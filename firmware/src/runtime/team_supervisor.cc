@@ -24,6 +24,11 @@ void TeamSupervisor::Step(std::int64_t now_ns) noexcept {
     team.link_silent_s = static_cast<double>(links_.link_silent_ns->load(std::memory_order_relaxed)) * 1e-9;
     team.link_silence_limit = links_.link_silence_limit;
   }
+  if (links_.link_degraded_robot != nullptr) {
+    team.link_degraded_robot = links_.link_degraded_robot->load(std::memory_order_acquire);
+    team.link_miss_share = static_cast<double>(links_.link_miss_permille->load(std::memory_order_relaxed)) * 1e-3;
+    team.link_miss_limit = links_.link_miss_limit;
+  }
 
   // Operator requests: the stop sequence, then LCM mode requests, then the autonomous
   // sequencer (boot → passive → damping → stand-up → ready → carry).

@@ -96,6 +96,7 @@ class AdmmTeam {
     std::array<double, kIterateValues<N>> iterate_tx{}, iterate_rx{};
     bool has_coupling = false;
     bool missed_coupling = false;  // this iteration's coupling did not arrive (robot's worker)
+    bool has_iterate = false;      // the coordinator has received one of the robot's iterates
   };
 
   TeamGeometry team;
@@ -225,6 +226,7 @@ class AdmmTeam {
     for (int i = 0; i < R; ++i) {
       PackIterate(i);
       robots[Uz(i)].iterate_rx = robots[Uz(i)].iterate_tx;
+      robots[Uz(i)].has_iterate = true;
     }
   }
 
@@ -296,11 +298,16 @@ class AdmmTeam {
     }
     AdmmStatus status = AdmmStatus::kMaxIterations;
     for (int m = 0; m < settings.max_iterations; ++m) {
-      // (a) payload with the robots' previous iterate.
+      // (a) payload with the robots' previous iterate — only once every robot has been heard
+      // (before that the coordinator's copy of a robot is no iterate at all; the payload keeps
+      // its warm start, the couplings still go out so that the robots can answer).
       const std::int64_t c0 = base::ThreadCpuNowNs();
-      UpdatePayloadCoupling();
-      const Payload pp(&payload_model, payload_ctx.data(), N, &payload_init);
-      const SqpStatus ps = payload_sqp.Solve(pp, settings.sqp);
+      SqpStatus ps = SqpStatus::kMaxIterations;
+      if (AllRobotsHeard()) {
+        UpdatePayloadCoupling();
+        const Payload pp(&payload_model, payload_ctx.data(), N, &payload_init);
+        ps = payload_sqp.Solve(pp, settings.sqp);
+      }
       const std::int64_t payload_ns = base::ThreadCpuNowNs() - c0;
       // (b) robots in parallel with the new payload iterate.
       iteration_ = m;
@@ -341,8 +348,19 @@ class AdmmTeam {
         break;
       }
     }
+    // A solve that never heard some robot has no consensus to offer: not usable.
+    if (status != AdmmStatus::kSubproblemFailed && !AllRobotsHeard()) {
+      ++stats.subproblem_failures;
+      status = AdmmStatus::kSubproblemFailed;
+    }
     stats.wall_ns = base::MonotonicNowNs() - t0;
     return status;
+  }
+  bool AllRobotsHeard() const {
+    for (const RobotSlot& r : robots) {
+      if (!r.has_iterate) return false;
+    }
+    return true;
   }
 
  private:
@@ -354,10 +372,13 @@ class AdmmTeam {
     RobotSlot& r = robots[Uz(i)];
     if (link == nullptr) {
       r.iterate_rx = r.iterate_tx;
+      r.has_iterate = true;
       return;
     }
     if (m < 0) link->Send(LinkDirection::kToCoordinator, Stamp(i, m), r.iterate_tx.data(), kIterateValues<N>);
-    if (!link->Receive(LinkDirection::kToCoordinator, Stamp(i, m), r.iterate_rx.data(), kIterateValues<N>)) {
+    if (link->Receive(LinkDirection::kToCoordinator, Stamp(i, m), r.iterate_rx.data(), kIterateValues<N>)) {
+      r.has_iterate = true;
+    } else {
       ++stats.iterates_missed;
     }
   }

@@ -35,6 +35,13 @@ struct LinkConfig {
   // default is [safety] plan_stale_after's: planning against a robot's iterate older than a
   // plan may be is planning against a stale plan.
   double silence_after = 0.1;
+  // A robot whose recent messages (either way) miss their iteration more often than this
+  // share holds the team too: a link that still delivers now and then, but too little for
+  // consensus. Measured (docs/deployment.md "Loss and delay"): up to 50 % random loss still
+  // carries the box, 60 % topples the team within 0.3 s. At 0.4 the share of a 20 %-loss link
+  // (σ ≈ 0.05) stays 4σ below the limit. The team carries on below half of it. The share is an
+  // exponential average over about the last 32 messages of each channel (≈ 0.1–0.15 s).
+  double miss_limit = 0.4;
 };
 
 }  // namespace aclm::firmware

@@ -58,7 +58,8 @@ enum class Trigger : std::uint8_t {
   kCanFault = 14,
   kHalFault = 15,
   kTeammateFault = 16,
-  kLinkSilent = 17,  // a robot not heard over the ADMM link for longer than [link] silence_after
+  kLinkSilent = 17,    // a robot not heard over the ADMM link for longer than [link] silence_after
+  kLinkDegraded = 18,  // a robot's ADMM messages miss their iteration more often than [link] miss_limit
 };
 const char* ToString(Trigger t) noexcept;
 
@@ -101,6 +102,9 @@ struct TeamSafetyInputs {
   int link_silent_robot = -1;
   double link_silent_s = 0.0;
   double link_silence_limit = 0.0;
+  int link_degraded_robot = -1;  // the robot whose link is degraded (−1: none), its miss share and the limit
+  double link_miss_share = 0.0;
+  double link_miss_limit = 0.0;
   OperatorRequest request = OperatorRequest::kNone;
 };
 

@@ -98,6 +98,11 @@ class NetworkLink final : public planning::AdmmLink {
   // accepted its iterate, or it has not accepted a coupling, for that long), −1 if none;
   // *silent_s its silence.
   int SilentRobot(double* silent_s) const noexcept;
+  // The robot whose link is degraded — the share of its messages (the worse direction) that
+  // missed their iteration rose above miss_limit and has not yet fallen below half of it —
+  // with the largest share, −1 if none; *share that share (0–1). Coordinator's thread,
+  // between solves.
+  int DegradedRobot(double* share) noexcept;
 
   const LinkCounts& counts(planning::LinkDirection d, int robot) const noexcept;
   LinkCounts Total() const noexcept;
@@ -118,6 +123,7 @@ class NetworkLink final : public planning::AdmmLink {
   static constexpr int kMaxExchanges = 64;
   std::array<std::int64_t, kMaxExchanges> exchange_ns_{};
   std::int64_t solve_ = -1;
+  std::array<bool, kMaxRobots> degraded_{};
 };
 
 }  // namespace aclm::firmware

@@ -71,6 +71,10 @@ struct PlanSolveInfo {
   std::int64_t link_delay_ns = 0;
   int link_silent_robot = -1;
   double link_silent_s = 0.0;
+  // The robot whose link is degraded (NetworkLink::DegradedRobot; −1: none) and its share of
+  // missed messages.
+  int link_degraded_robot = -1;
+  double link_miss_share = 0.0;
 };
 
 class NetworkLink;

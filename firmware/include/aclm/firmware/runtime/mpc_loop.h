@@ -119,6 +119,8 @@ struct MpcLoop {
   // largest modelled network time of a solve (mpc thread; read after the join).
   std::atomic<int> link_silent_robot{-1};
   std::atomic<std::int64_t> link_silent_ns{0};
+  std::atomic<int> link_degraded_robot{-1};
+  std::atomic<int> link_miss_permille{0};
   std::int64_t couplings_missed = 0, iterates_missed = 0, link_delay_max_ns = 0;
   // Payload identification (links.payload_id): a sample of the last solve awaits processing
   // (lockstep), how many identified models the source took, and the last one's mass.

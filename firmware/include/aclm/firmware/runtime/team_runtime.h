@@ -239,6 +239,7 @@ struct LinkReport {
   double delay_max_ms = 0.0;             // the largest modelled network time of a solve
   int coupling_bytes = 0, iterate_bytes = 0;  // one encoded message of each
   int holds = 0;                          // transitions to ready because a robot was silent
+  int degraded_holds = 0;                 // … because a robot's link was degraded
 };
 
 struct RunResult {

@@ -54,6 +54,10 @@ struct SupervisorLinks {
   const std::atomic<int>* link_silent_robot = nullptr;
   const std::atomic<std::int64_t>* link_silent_ns = nullptr;
   double link_silence_limit = 0.0;  // s, for the reason text
+  // mpc → supervisor: the robot whose link is degraded (−1: none), its miss share (‰).
+  const std::atomic<int>* link_degraded_robot = nullptr;
+  const std::atomic<int>* link_miss_permille = nullptr;
+  double link_miss_limit = 0.0;  // for the reason text
   TelemetrySlots* slots = nullptr;
   const std::atomic<int>* stop_signal = nullptr;  // ≠ 0: SIGINT/SIGTERM seen
   std::atomic<int>* release_signal = nullptr;     // ≠ 0: SIGUSR1 (consumed here)
