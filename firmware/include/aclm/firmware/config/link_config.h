@@ -37,11 +37,12 @@ struct LinkConfig {
   double silence_after = 0.1;
   // A robot whose recent messages (either way) miss their iteration more often than this
   // share holds the team too: a link that still delivers now and then, but too little for
-  // consensus. Measured (docs/deployment.md "Loss and delay"): up to 50 % random loss still
-  // carries the box, 60 % topples the team within 0.3 s. At 0.4 the share of a 20 %-loss link
-  // (σ ≈ 0.05) stays 4σ below the limit. The team carries on below half of it. The share is an
+  // consensus. Measured (docs/deployment.md "Loss and delay"): up to 50 % of the messages
+  // missed (random loss) still carries the box, 60 % (loss, or late messages) topples the team
+  // within 0.3 s. At 0.4 a 20 %-loss link held the team twice in 25 s (a run of misses lifts
+  // the average); at 0.5 it does not. The team carries on below half of it. The share is an
   // exponential average over about the last 32 messages of each channel (≈ 0.1–0.15 s).
-  double miss_limit = 0.4;
+  double miss_limit = 0.5;
 };
 
 }  // namespace aclm::firmware
