@@ -32,7 +32,12 @@ using PayloadInput = Eigen::Matrix<double, 6 * R, 1>;
 template <int R>
 PayloadState PayloadFlow(const PayloadParams& p, const PayloadState& x, const PayloadInput<R>& u) {
   PayloadState dx;
-  const Mat3 rot = RotationFromZyx(x.segment<3>(6));
+  // One set of sines and cosines for the closed-form R (torques) and the product-form R of
+  // the Euler rates (the two differ in the last bit; each is kept where it was used).
+  const ZyxTrig trig = CalcZyxTrig(x.segment<3>(6));
+  const Mat3 rot = RotationFromZyx(trig);
+  RotationZyx rot_product;
+  CalcRotationZyxProduct(trig, &rot_product.R);
   Vec3 f = Vec3::Zero(), t = Vec3::Zero();
   for (int i = 0; i < R; ++i) {
     const Vec3 fi = u.template segment<3>(6 * i);
@@ -41,8 +46,8 @@ PayloadState PayloadFlow(const PayloadParams& p, const PayloadState& x, const Pa
   }
   dx.segment<3>(0) = x.segment<3>(3);
   dx.segment<3>(3) = f / p.mass + Vec3(0, 0, -kGravity);
-  dx.segment<3>(6) = CalcEulerRatesFromMomentum(x.segment<3>(6), x.segment<3>(9), p.inertia_B.inverse(), nullptr,
-                                                nullptr);
+  dx.segment<3>(6) =
+      CalcEulerRatesFromMomentum(rot_product, trig, x.segment<3>(9), p.inertia_B.inverse(), nullptr, nullptr);
   dx.segment<3>(9) = t;
   return dx;
 }
@@ -58,18 +63,22 @@ inline Mat3 HandleFrame(const PayloadParams& p, const PayloadState& x, int i) {
 template <int R>
 double LinearizePayloadStep(const PayloadParams& p, double dt, const PayloadState& x_k, const PayloadInput<R>& u,
                             const PayloadState& x1, LqStage<12, 6 * R>* lq) {
+  // R(θ1), its derivatives and the Euler-rate maps from one set of sines and cosines, and
+  // each handle's lever arm R o_i formed once (torque and B below).
+  const ZyxTrig trig = CalcZyxTrig(x1.segment<3>(6));
   RotationZyx rot;
-  const Vec3 theta = x1.segment<3>(6);
-  CalcRotationZyx(theta, &rot);
+  CalcRotationZyx(trig, &rot);
   Mat3 t_theta, t_l;
-  const Vec3 theta_dot = CalcEulerRatesFromMomentum(theta, x1.segment<3>(9), p.inertia_B.inverse(), &t_theta, &t_l);
+  const Vec3 theta_dot = CalcEulerRatesFromMomentum(rot, trig, x1.segment<3>(9), p.inertia_B.inverse(), &t_theta, &t_l);
   Vec3 f = Vec3::Zero(), t = Vec3::Zero();
   Mat3 l_theta = Mat3::Zero();
+  std::array<Vec3, R> arms;  // R(θ1) o_i
   for (int i = 0; i < R; ++i) {
     const auto ui = static_cast<std::size_t>(i);
     const Vec3 fi = u.template segment<3>(6 * i);
+    arms[ui] = rot.R * p.handle_B[ui];
     f += fi;
-    t += (rot.R * p.handle_B[ui]).cross(fi) + u.template segment<3>(6 * i + 3);
+    t += arms[ui].cross(fi) + u.template segment<3>(6 * i + 3);
     for (int b = 0; b < 3; ++b) l_theta.col(b) += (rot.dR[b] * p.handle_B[ui]).cross(fi);
   }
   PayloadState flow;
@@ -90,7 +99,7 @@ double LinearizePayloadStep(const PayloadParams& p, double dt, const PayloadStat
   Eigen::Matrix<double, 3, 6 * R> yl;
   yl.setZero();
   for (int i = 0; i < R; ++i) {
-    const Vec3 arm = rot.R * p.handle_B[static_cast<std::size_t>(i)];
+    const Vec3& arm = arms[static_cast<std::size_t>(i)];
     for (int a = 0; a < 3; ++a) {
       B(3 + a, 6 * i + a) = dtm;
       B(a, 6 * i + a) = dt * dtm;
@@ -148,8 +157,26 @@ class PayloadProblem {
   PayloadProblem(const PayloadOcpModel* m, const PayloadNodeContext<R>* c, int n, const State* x_init)
       : m_(m), c_(c), n_(n), x_init_(x_init) {}
 
+  // Every barrier term of node state x, in a fixed order: OwnBarriers, then (inter_system)
+  // InterSystemBarriers. Sinks take SparseRow and PatternRow gradients.
   template <class Sink>
   void Barriers(const PayloadNodeContext<R>& c, const State& x, Sink& sink) const {
+    OwnBarriers(c, x, sink);
+    if (!m_->constraints.inter_system) return;
+    // Only the value sinks' R is needed without gradients (the product form, as with them).
+    const ZyxTrig trig = CalcZyxTrig(x.segment<3>(6));
+    RotationZyx rot;
+    if constexpr (Sink::kNeedsGradient) {
+      CalcRotationZyx(trig, &rot);
+    } else {
+      CalcRotationZyxProduct(trig, &rot.R);
+    }
+    InterSystemBarriers(c, x, rot, sink);
+  }
+
+  // Height, tilt and obstacle (CBF) rows of the payload itself.
+  template <class Sink>
+  void OwnBarriers(const PayloadNodeContext<R>& c, const State& x, Sink& sink) const {
     const ConstraintParams& cp = m_->constraints;
     SparseRow row;
     const double hz = x(2) - c.terrain_height;
@@ -184,22 +211,36 @@ class PayloadProblem {
         }
       }
     }
-    if (!cp.inter_system) return;
-    RotationZyx rot;
-    CalcRotationZyx(x.segment<3>(6), &rot);
+  }
+
+  // The state indices every inter-system row touches: r0 (0..2) and θ0 (6..8).
+  static constexpr std::array<int, 6> kPattern = {0, 1, 2, 6, 7, 8};
+  using PatternRow = Eigen::Matrix<double, 6, 1>;  // a gradient on kPattern
+
+  // Arm box and formation rows of each robot, in the order of the terms they replace; their
+  // gradients are PatternRows. `rot` holds R(θ0) and, for gradient sinks, its derivatives.
+  template <class Sink>
+  void InterSystemBarriers(const PayloadNodeContext<R>& c, const State& x, const RotationZyx& rot, Sink& sink) const {
+    const ConstraintParams& cp = m_->constraints;
+    const Vec3 r = x.segment<3>(0);
+    PatternRow g, row;
     for (int i = 0; i < R; ++i) {
       const auto ui = static_cast<std::size_t>(i);
       // Arm box with the robot's latest iterate constant: p_rel = R_iᵀ(r0 + R0 o_i − r_i) − nom.
       const Vec3 o = m_->payload.handle_B[ui];
       const Vec3 p_rel = c.robot_R[ui].transpose() * (r + rot.R * o - c.robot_r[ui]) - m_->arm_nominal_B[ui];
+      std::array<Vec3, 3> d_o;  // ∂(R0 o)/∂θ0
+      if constexpr (Sink::kNeedsGradient) {
+        for (int b = 0; b < 3; ++b) d_o[static_cast<std::size_t>(b)] = rot.dR[b] * o;
+      }
       for (int a = 0; a < 3; ++a) {
-        const Vec3 ra = c.robot_R[ui].col(a);
+        if constexpr (Sink::kNeedsGradient) {
+          // ∂p_rel(a)/∂(r0, θ0); the rows are −sgn times it (exact sign flips).
+          const Vec3 ra = c.robot_R[ui].col(a);
+          g << ra, ra.dot(d_o[0]), ra.dot(d_o[1]), ra.dot(d_o[2]);
+        }
         for (const double sgn : {-1.0, 1.0}) {
-          row.Clear();
-          if constexpr (Sink::kNeedsGradient) {
-            row.Add3(0, -sgn * ra);
-            row.Add3(6, Vec3(-sgn * ra.dot(rot.dR[0] * o), -sgn * ra.dot(rot.dR[1] * o), -sgn * ra.dot(rot.dR[2] * o)));
-          }
+          if constexpr (Sink::kNeedsGradient) row = -sgn * g;
           sink.Barrier(cp.arm_box_half(a) - sgn * p_rel(a), row, cp.arm_box);
         }
       }
@@ -207,19 +248,19 @@ class PayloadProblem {
       const Vec3 dr = c.robot_r[ui] - r;
       const Vec3 pf = rot.R.transpose() * dr - m_->formation_offset_P[ui];
       for (int a = 0; a < 2; ++a) {
+        if constexpr (Sink::kNeedsGradient) {
+          // −∂pf(a)/∂(r0, θ0); the rows are sgn times it.
+          g << rot.R.col(a), -rot.dR[0].col(a).dot(dr), -rot.dR[1].col(a).dot(dr), -rot.dR[2].col(a).dot(dr);
+        }
         for (const double sgn : {-1.0, 1.0}) {
-          row.Clear();
-          if constexpr (Sink::kNeedsGradient) {
-            row.Add3(0, sgn * rot.R.col(a));
-            row.Add3(6, Vec3(-sgn * rot.dR[0].col(a).dot(dr), -sgn * rot.dR[1].col(a).dot(dr),
-                             -sgn * rot.dR[2].col(a).dot(dr)));
-          }
+          if constexpr (Sink::kNeedsGradient) row = sgn * g;
           sink.Barrier(cp.formation_half - sgn * pf(a), row, cp.formation);
         }
       }
     }
   }
 
+  // Gauss–Newton model of scattered rows, added into the stage's Q and q.
   struct QuadSink {
     static constexpr bool kNeedsGradient = true;
     Lq* lq;
@@ -234,6 +275,40 @@ class PayloadProblem {
         lq->q(ri) += weight * b.d1 * vi;
         for (int j = 0; j < row.n; ++j)
           lq->Q(ri, row.idx[static_cast<std::size_t>(j)]) += weight * b.d2 * vi * row.val[static_cast<std::size_t>(j)];
+      }
+    }
+  };
+
+  // Gauss–Newton model of PatternRows: the kPattern block of Q (6×6) and segment of q are
+  // gathered once, each row is one dense rank-1 update (Q_p += (w d2 g) gᵀ, q_p += w d1 g,
+  // packet arithmetic instead of 42 indexed updates), and Scatter writes them back. Each entry
+  // receives the same products, added in the same order, as with QuadSink on the equivalent
+  // SparseRow: the result is bit-identical (tests/planning/payload_model_test.cc checks this).
+  struct PatternQuadSink {
+    static constexpr bool kNeedsGradient = true;
+    Eigen::Matrix<double, 6, 6> Q;  // (6, 6) Q at kPattern × kPattern
+    PatternRow q;                   // (6) q at kPattern
+    double weight;
+    double merit;
+    PatternQuadSink(const Lq& lq, double w, double merit0) : weight(w), merit(merit0) {
+      for (int j = 0; j < 6; ++j) {
+        const auto uj = static_cast<std::size_t>(j);
+        q(j) = lq.q(kPattern[uj]);
+        for (int i = 0; i < 6; ++i) Q(i, j) = lq.Q(kPattern[static_cast<std::size_t>(i)], kPattern[uj]);
+      }
+    }
+    void Barrier(double h, const PatternRow& g, const BarrierParams& bp) {
+      const BarrierValue b = RelaxedBarrier(h, bp);
+      merit += weight * b.value;
+      q += (weight * b.d1) * g;
+      const PatternRow wg = (weight * b.d2) * g;
+      for (int j = 0; j < 6; ++j) Q.col(j) += wg * g(j);
+    }
+    void Scatter(Lq* lq) const {
+      for (int j = 0; j < 6; ++j) {
+        const auto uj = static_cast<std::size_t>(j);
+        lq->q(kPattern[uj]) = q(j);
+        for (int i = 0; i < 6; ++i) lq->Q(kPattern[static_cast<std::size_t>(i)], kPattern[uj]) = Q(i, j);
       }
     }
   };
@@ -278,8 +353,18 @@ class PayloadProblem {
     lq->R.setZero();
     lq->R.diagonal().setConstant(dt * rw);
     QuadSink sink{lq, dt};
-    Barriers(c, x_k, sink);
-    return StageCost(k, x_k, u_k) + sink.merit;
+    OwnBarriers(c, x_k, sink);
+    double merit = sink.merit;
+    if (m_->constraints.inter_system) {
+      const ZyxTrig trig = CalcZyxTrig(x_k.template segment<3>(6));
+      RotationZyx rot;
+      CalcRotationZyx(trig, &rot);
+      PatternQuadSink ps(*lq, dt, merit);
+      InterSystemBarriers(c, x_k, rot, ps);
+      ps.Scatter(lq);
+      merit = ps.merit;
+    }
+    return StageCost(k, x_k, u_k) + merit;
   }
   double LinearizeTerminal(const State& x_n, Lq* lq) const {
     const auto qw = StateWeights();

@@ -32,7 +32,10 @@ struct ValueSink {
   double weight = 1.0;
   double merit = 0.0;
   static constexpr bool kNeedsGradient = false;
-  void Barrier(double h, const SparseRow&, const BarrierParams& bp) { merit += weight * RelaxedBarrierValue(h, bp); }
+  template <class Row>  // SparseRow or a dense row on a fixed pattern (payload_ocp.h)
+  void Barrier(double h, const Row&, const BarrierParams& bp) {
+    merit += weight * RelaxedBarrierValue(h, bp);
+  }
   void BarrierCurved(double h, const SparseRow& row, const BarrierParams& bp, int, const Mat3&) { Barrier(h, row, bp); }
 };
 
@@ -44,7 +47,8 @@ struct MarginSink {
   static constexpr bool kNeedsGradient = false;
   double min_margin = 1e300;
   int count = 0;
-  void Barrier(double h, const SparseRow&, const BarrierParams& bp) {
+  template <class Row>
+  void Barrier(double h, const Row&, const BarrierParams& bp) {
     min_margin = h - bp.delta < min_margin ? h - bp.delta : min_margin;
     ++count;
   }
