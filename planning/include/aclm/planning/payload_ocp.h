@@ -216,47 +216,72 @@ class PayloadProblem {
   // The state indices every inter-system row touches: r0 (0..2) and θ0 (6..8).
   static constexpr std::array<int, 6> kPattern = {0, 1, 2, 6, 7, 8};
   using PatternRow = Eigen::Matrix<double, 6, 1>;  // a gradient on kPattern
+  // A PatternRow times ±1 (exact), as the sinks see it: the ± terms of a box share g.
+  struct SignedPatternRow {
+    const PatternRow& g;
+    double sign;
+  };
 
-  // Arm box and formation rows of each robot, in the order of the terms they replace; their
-  // gradients are PatternRows. `rot` holds R(θ0) and, for gradient sinks, its derivatives.
-  template <class Sink>
-  void InterSystemBarriers(const PayloadNodeContext<R>& c, const State& x, const RotationZyx& rot, Sink& sink) const {
+  // The inter-system terms of one node, per robot i and in this order: arm box axis a = 0..2
+  // (terms 2a, 2a + 1) and formation axis a = 0, 1 (terms 6 + 2a, 7 + 2a); each axis is a pair
+  // h = half − sgn·p(a) for sgn = −1, +1, whose gradients are g and −g.
+  static constexpr int kTermsPerRobot = 10;
+  struct InterSystemTerms {
+    std::array<double, kTermsPerRobot * R> h;
+    std::array<PatternRow, kTermsPerRobot / 2 * R> g;  // (6) ∂h/∂(r0, θ0) of each pair's sgn = −1 term
+  };
+
+  // Arm box with the robot's latest iterate constant, p_rel = R_iᵀ(r0 + R0 o_i − r_i) − nom, and
+  // formation with the robot constant, pf = R0ᵀ(r_i − r0) − offset (x-y). All values (and,
+  // kGradient, gradients) are formed before any is used, so that the sinks' packet loads of g
+  // never wait on the scalar stores that wrote it. `rot` holds R(θ0) and, kGradient, dR.
+  template <bool kGradient>
+  void CalcInterSystemTerms(const PayloadNodeContext<R>& c, const State& x, const RotationZyx& rot,
+                            InterSystemTerms* t) const {
     const ConstraintParams& cp = m_->constraints;
     const Vec3 r = x.segment<3>(0);
-    PatternRow g, row;
     for (int i = 0; i < R; ++i) {
       const auto ui = static_cast<std::size_t>(i);
-      // Arm box with the robot's latest iterate constant: p_rel = R_iᵀ(r0 + R0 o_i − r_i) − nom.
+      double* h = t->h.data() + kTermsPerRobot * i;
+      PatternRow* g = t->g.data() + kTermsPerRobot / 2 * i;
       const Vec3 o = m_->payload.handle_B[ui];
       const Vec3 p_rel = c.robot_R[ui].transpose() * (r + rot.R * o - c.robot_r[ui]) - m_->arm_nominal_B[ui];
       std::array<Vec3, 3> d_o;  // ∂(R0 o)/∂θ0
-      if constexpr (Sink::kNeedsGradient) {
+      if constexpr (kGradient) {
         for (int b = 0; b < 3; ++b) d_o[static_cast<std::size_t>(b)] = rot.dR[b] * o;
       }
       for (int a = 0; a < 3; ++a) {
-        if constexpr (Sink::kNeedsGradient) {
-          // ∂p_rel(a)/∂(r0, θ0); the rows are −sgn times it (exact sign flips).
-          const Vec3 ra = c.robot_R[ui].col(a);
-          g << ra, ra.dot(d_o[0]), ra.dot(d_o[1]), ra.dot(d_o[2]);
-        }
-        for (const double sgn : {-1.0, 1.0}) {
-          if constexpr (Sink::kNeedsGradient) row = -sgn * g;
-          sink.Barrier(cp.arm_box_half(a) - sgn * p_rel(a), row, cp.arm_box);
+        h[2 * a] = cp.arm_box_half(a) + p_rel(a);  // sgn = −1 (−sgn·p is exact)
+        h[2 * a + 1] = cp.arm_box_half(a) - p_rel(a);
+        if constexpr (kGradient) {
+          const Vec3 ra = c.robot_R[ui].col(a);  // ∂p_rel(a)/∂r0
+          g[a] << ra, ra.dot(d_o[0]), ra.dot(d_o[1]), ra.dot(d_o[2]);
         }
       }
-      // Formation with the robot constant: p = R0ᵀ(r_i − r0) − offset (x-y).
       const Vec3 dr = c.robot_r[ui] - r;
       const Vec3 pf = rot.R.transpose() * dr - m_->formation_offset_P[ui];
       for (int a = 0; a < 2; ++a) {
-        if constexpr (Sink::kNeedsGradient) {
-          // −∂pf(a)/∂(r0, θ0); the rows are sgn times it.
-          g << rot.R.col(a), -rot.dR[0].col(a).dot(dr), -rot.dR[1].col(a).dot(dr), -rot.dR[2].col(a).dot(dr);
-        }
-        for (const double sgn : {-1.0, 1.0}) {
-          if constexpr (Sink::kNeedsGradient) row = sgn * g;
-          sink.Barrier(cp.formation_half - sgn * pf(a), row, cp.formation);
+        h[6 + 2 * a] = cp.formation_half + pf(a);
+        h[7 + 2 * a] = cp.formation_half - pf(a);
+        if constexpr (kGradient) {
+          // ∂pf(a)/∂(r0, θ0) = [−R0.col(a); ∂R0.col(a)/∂θ0 · dr].
+          g[3 + a] << -rot.R.col(a), rot.dR[0].col(a).dot(dr), rot.dR[1].col(a).dot(dr), rot.dR[2].col(a).dot(dr);
         }
       }
+    }
+  }
+
+  // The inter-system terms, as SignedPatternRows, in the order of InterSystemTerms.
+  template <class Sink>
+  void InterSystemBarriers(const PayloadNodeContext<R>& c, const State& x, const RotationZyx& rot, Sink& sink) const {
+    const ConstraintParams& cp = m_->constraints;
+    InterSystemTerms t;
+    CalcInterSystemTerms<Sink::kNeedsGradient>(c, x, rot, &t);
+    for (int p = 0; p < kTermsPerRobot / 2 * R; ++p) {
+      const BarrierParams& bp = p % (kTermsPerRobot / 2) < 3 ? cp.arm_box : cp.formation;
+      const PatternRow& g = t.g[static_cast<std::size_t>(p)];
+      sink.Barrier(t.h[static_cast<std::size_t>(2 * p)], SignedPatternRow{g, 1.0}, bp);
+      sink.Barrier(t.h[static_cast<std::size_t>(2 * p + 1)], SignedPatternRow{g, -1.0}, bp);
     }
   }
 
@@ -297,12 +322,13 @@ class PayloadProblem {
         for (int i = 0; i < 6; ++i) Q(i, j) = lq.Q(kPattern[static_cast<std::size_t>(i)], kPattern[uj]);
       }
     }
-    void Barrier(double h, const PatternRow& g, const BarrierParams& bp) {
+    void Barrier(double h, const SignedPatternRow& row, const BarrierParams& bp) {
       const BarrierValue b = RelaxedBarrier(h, bp);
       merit += weight * b.value;
-      q += (weight * b.d1) * g;
-      const PatternRow wg = (weight * b.d2) * g;
-      for (int j = 0; j < 6; ++j) Q.col(j) += wg * g(j);
+      // The row is v = ±g: (w d1)·v = (±(w d1))·g and (w d2 v_i) v_j = (w d2 g_i) g_j exactly.
+      q += (row.sign * (weight * b.d1)) * row.g;
+      const PatternRow wg = (weight * b.d2) * row.g;
+      for (int j = 0; j < 6; ++j) Q.col(j) += wg * row.g(j);
     }
     void Scatter(Lq* lq) const {
       for (int j = 0; j < 6; ++j) {
