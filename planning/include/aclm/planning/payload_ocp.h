@@ -304,40 +304,48 @@ class PayloadProblem {
     }
   };
 
-  // Gauss–Newton model of PatternRows: the kPattern block of Q (6×6) and segment of q are
-  // gathered once, each row is one dense rank-1 update (Q_p += (w d2 g) gᵀ, q_p += w d1 g,
-  // packet arithmetic instead of 42 indexed updates), and Scatter writes them back. Each entry
-  // receives the same products, added in the same order, as with QuadSink on the equivalent
-  // SparseRow: the result is bit-identical (tests/planning/payload_model_test.cc checks this).
-  struct PatternQuadSink {
-    static constexpr bool kNeedsGradient = true;
+  // Gauss–Newton model of the inter-system terms t (LinearizeStage's path): the kPattern block
+  // of Q (6×6) and segment of q are gathered once, every term's barrier value is formed
+  // first (the libm log calls out of the update loop), then each term is one dense rank-1
+  // update Q_p += (w d2 v) vᵀ, q_p += (w d1) v with v = ±g, packet arithmetic on a block that
+  // can stay in registers instead of 42 indexed updates, and the block is scattered back.
+  // Every entry receives the same products, added in the same order, as QuadSink's scattered
+  // update of the equivalent SparseRow, and `merit` the same sum (bit-identical without FMA
+  // contraction; tests/planning/payload_model_test.cc checks it against that dense update).
+  void AccumulateInterSystemQuad(const InterSystemTerms& t, double weight, double* merit, Lq* lq) const {
+    const ConstraintParams& cp = m_->constraints;
+    constexpr int kTerms = kTermsPerRobot * R;
+    std::array<BarrierValue, kTerms> bv;
+    for (int b = 0; b < kTerms; ++b) {
+      const BarrierParams& bp = b % kTermsPerRobot < 6 ? cp.arm_box : cp.formation;
+      bv[static_cast<std::size_t>(b)] = RelaxedBarrier(t.h[static_cast<std::size_t>(b)], bp);
+    }
     Eigen::Matrix<double, 6, 6> Q;  // (6, 6) Q at kPattern × kPattern
     PatternRow q;                   // (6) q at kPattern
-    double weight;
-    double merit;
-    PatternQuadSink(const Lq& lq, double w, double merit0) : weight(w), merit(merit0) {
-      for (int j = 0; j < 6; ++j) {
-        const auto uj = static_cast<std::size_t>(j);
-        q(j) = lq.q(kPattern[uj]);
-        for (int i = 0; i < 6; ++i) Q(i, j) = lq.Q(kPattern[static_cast<std::size_t>(i)], kPattern[uj]);
+    for (int j = 0; j < 6; ++j) {
+      const auto uj = static_cast<std::size_t>(j);
+      q(j) = lq->q(kPattern[uj]);
+      for (int i = 0; i < 6; ++i) Q(i, j) = lq->Q(kPattern[static_cast<std::size_t>(i)], kPattern[uj]);
+    }
+    double m = *merit;
+    for (int p = 0; p < kTerms / 2; ++p) {
+      const PatternRow& g = t.g[static_cast<std::size_t>(p)];
+      for (int e = 0; e < 2; ++e) {
+        const BarrierValue& b = bv[static_cast<std::size_t>(2 * p + e)];
+        m += weight * b.value;
+        // v = ±g: (w d1)·v = (±(w d1))·g and (w d2 v_i) v_j = (w d2 g_i) g_j exactly.
+        q += ((e == 0 ? 1.0 : -1.0) * (weight * b.d1)) * g;
+        const PatternRow wg = (weight * b.d2) * g;
+        for (int j = 0; j < 6; ++j) Q.col(j) += wg * g(j);
       }
     }
-    void Barrier(double h, const SignedPatternRow& row, const BarrierParams& bp) {
-      const BarrierValue b = RelaxedBarrier(h, bp);
-      merit += weight * b.value;
-      // The row is v = ±g: (w d1)·v = (±(w d1))·g and (w d2 v_i) v_j = (w d2 g_i) g_j exactly.
-      q += (row.sign * (weight * b.d1)) * row.g;
-      const PatternRow wg = (weight * b.d2) * row.g;
-      for (int j = 0; j < 6; ++j) Q.col(j) += wg * row.g(j);
+    *merit = m;
+    for (int j = 0; j < 6; ++j) {
+      const auto uj = static_cast<std::size_t>(j);
+      lq->q(kPattern[uj]) = q(j);
+      for (int i = 0; i < 6; ++i) lq->Q(kPattern[static_cast<std::size_t>(i)], kPattern[uj]) = Q(i, j);
     }
-    void Scatter(Lq* lq) const {
-      for (int j = 0; j < 6; ++j) {
-        const auto uj = static_cast<std::size_t>(j);
-        lq->q(kPattern[uj]) = q(j);
-        for (int i = 0; i < 6; ++i) lq->Q(kPattern[static_cast<std::size_t>(i)], kPattern[uj]) = Q(i, j);
-      }
-    }
-  };
+  }
 
   Eigen::Matrix<double, 12, 1> StateWeights() const {
     Eigen::Matrix<double, 12, 1> q;
@@ -385,10 +393,9 @@ class PayloadProblem {
       const ZyxTrig trig = CalcZyxTrig(x_k.template segment<3>(6));
       RotationZyx rot;
       CalcRotationZyx(trig, &rot);
-      PatternQuadSink ps(*lq, dt, merit);
-      InterSystemBarriers(c, x_k, rot, ps);
-      ps.Scatter(lq);
-      merit = ps.merit;
+      InterSystemTerms t;
+      CalcInterSystemTerms<true>(c, x_k, rot, &t);
+      AccumulateInterSystemQuad(t, dt, &merit, lq);
     }
     return StageCost(k, x_k, u_k) + merit;
   }
