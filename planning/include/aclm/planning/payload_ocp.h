@@ -311,7 +311,7 @@ class PayloadProblem {
   // can stay in registers instead of 42 indexed updates, and the block is scattered back.
   // Every entry receives the same products, added in the same order, as QuadSink's scattered
   // update of the equivalent SparseRow, and `merit` the same sum (bit-identical without FMA
-  // contraction; tests/planning/payload_model_test.cc checks it against that dense update).
+  // contraction; tests/planning/constraints_test.cc checks it against that dense update).
   void AccumulateInterSystemQuad(const InterSystemTerms& t, double weight, double* merit, Lq* lq) const {
     const ConstraintParams& cp = m_->constraints;
     constexpr int kTerms = kTermsPerRobot * R;
