@@ -32,7 +32,12 @@ using PayloadInput = Eigen::Matrix<double, 6 * R, 1>;
 template <int R>
 PayloadState PayloadFlow(const PayloadParams& p, const PayloadState& x, const PayloadInput<R>& u) {
   PayloadState dx;
-  const Mat3 rot = RotationFromZyx(x.segment<3>(6));
+  // One set of sines and cosines for the closed-form R (torques) and the product-form R of
+  // the Euler rates (the two differ in the last bit; each is kept where it was used).
+  const ZyxTrig trig = CalcZyxTrig(x.segment<3>(6));
+  const Mat3 rot = RotationFromZyx(trig);
+  RotationZyx rot_product;
+  CalcRotationZyxProduct(trig, &rot_product.R);
   Vec3 f = Vec3::Zero(), t = Vec3::Zero();
   for (int i = 0; i < R; ++i) {
     const Vec3 fi = u.template segment<3>(6 * i);
@@ -41,8 +46,8 @@ PayloadState PayloadFlow(const PayloadParams& p, const PayloadState& x, const Pa
   }
   dx.segment<3>(0) = x.segment<3>(3);
   dx.segment<3>(3) = f / p.mass + Vec3(0, 0, -kGravity);
-  dx.segment<3>(6) = CalcEulerRatesFromMomentum(x.segment<3>(6), x.segment<3>(9), p.inertia_B.inverse(), nullptr,
-                                                nullptr);
+  dx.segment<3>(6) =
+      CalcEulerRatesFromMomentum(rot_product, trig, x.segment<3>(9), p.inertia_B.inverse(), nullptr, nullptr);
   dx.segment<3>(9) = t;
   return dx;
 }
@@ -58,18 +63,22 @@ inline Mat3 HandleFrame(const PayloadParams& p, const PayloadState& x, int i) {
 template <int R>
 double LinearizePayloadStep(const PayloadParams& p, double dt, const PayloadState& x_k, const PayloadInput<R>& u,
                             const PayloadState& x1, LqStage<12, 6 * R>* lq) {
+  // R(θ1), its derivatives and the Euler-rate maps from one set of sines and cosines, and
+  // each handle's lever arm R o_i formed once (torque and B below).
+  const ZyxTrig trig = CalcZyxTrig(x1.segment<3>(6));
   RotationZyx rot;
-  const Vec3 theta = x1.segment<3>(6);
-  CalcRotationZyx(theta, &rot);
+  CalcRotationZyx(trig, &rot);
   Mat3 t_theta, t_l;
-  const Vec3 theta_dot = CalcEulerRatesFromMomentum(theta, x1.segment<3>(9), p.inertia_B.inverse(), &t_theta, &t_l);
+  const Vec3 theta_dot = CalcEulerRatesFromMomentum(rot, trig, x1.segment<3>(9), p.inertia_B.inverse(), &t_theta, &t_l);
   Vec3 f = Vec3::Zero(), t = Vec3::Zero();
   Mat3 l_theta = Mat3::Zero();
+  std::array<Vec3, R> arms;  // R(θ1) o_i
   for (int i = 0; i < R; ++i) {
     const auto ui = static_cast<std::size_t>(i);
     const Vec3 fi = u.template segment<3>(6 * i);
+    arms[ui] = rot.R * p.handle_B[ui];
     f += fi;
-    t += (rot.R * p.handle_B[ui]).cross(fi) + u.template segment<3>(6 * i + 3);
+    t += arms[ui].cross(fi) + u.template segment<3>(6 * i + 3);
     for (int b = 0; b < 3; ++b) l_theta.col(b) += (rot.dR[b] * p.handle_B[ui]).cross(fi);
   }
   PayloadState flow;
@@ -90,7 +99,7 @@ double LinearizePayloadStep(const PayloadParams& p, double dt, const PayloadStat
   Eigen::Matrix<double, 3, 6 * R> yl;
   yl.setZero();
   for (int i = 0; i < R; ++i) {
-    const Vec3 arm = rot.R * p.handle_B[static_cast<std::size_t>(i)];
+    const Vec3& arm = arms[static_cast<std::size_t>(i)];
     for (int a = 0; a < 3; ++a) {
       B(3 + a, 6 * i + a) = dtm;
       B(a, 6 * i + a) = dt * dtm;
@@ -148,8 +157,26 @@ class PayloadProblem {
   PayloadProblem(const PayloadOcpModel* m, const PayloadNodeContext<R>* c, int n, const State* x_init)
       : m_(m), c_(c), n_(n), x_init_(x_init) {}
 
+  // Every barrier term of node state x, in a fixed order: OwnBarriers, then (inter_system)
+  // InterSystemBarriers. Sinks take SparseRow and PatternRow gradients.
   template <class Sink>
   void Barriers(const PayloadNodeContext<R>& c, const State& x, Sink& sink) const {
+    OwnBarriers(c, x, sink);
+    if (!m_->constraints.inter_system) return;
+    // Only the value sinks' R is needed without gradients (the product form, as with them).
+    const ZyxTrig trig = CalcZyxTrig(x.segment<3>(6));
+    RotationZyx rot;
+    if constexpr (Sink::kNeedsGradient) {
+      CalcRotationZyx(trig, &rot);
+    } else {
+      CalcRotationZyxProduct(trig, &rot.R);
+    }
+    InterSystemBarriers(c, x, rot, sink);
+  }
+
+  // Height, tilt and obstacle (CBF) rows of the payload itself.
+  template <class Sink>
+  void OwnBarriers(const PayloadNodeContext<R>& c, const State& x, Sink& sink) const {
     const ConstraintParams& cp = m_->constraints;
     SparseRow row;
     const double hz = x(2) - c.terrain_height;
@@ -184,42 +211,81 @@ class PayloadProblem {
         }
       }
     }
-    if (!cp.inter_system) return;
-    RotationZyx rot;
-    CalcRotationZyx(x.segment<3>(6), &rot);
+  }
+
+  // The state indices every inter-system row touches: r0 (0..2) and θ0 (6..8).
+  static constexpr std::array<int, 6> kPattern = {0, 1, 2, 6, 7, 8};
+  using PatternRow = Eigen::Matrix<double, 6, 1>;  // a gradient on kPattern
+  // A PatternRow times ±1 (exact), as the sinks see it: the ± terms of a box share g.
+  struct SignedPatternRow {
+    const PatternRow& g;
+    double sign;
+  };
+
+  // The inter-system terms of one node, per robot i and in this order: arm box axis a = 0..2
+  // (terms 2a, 2a + 1) and formation axis a = 0, 1 (terms 6 + 2a, 7 + 2a); each axis is a pair
+  // h = half − sgn·p(a) for sgn = −1, +1, whose gradients are g and −g.
+  static constexpr int kTermsPerRobot = 10;
+  struct InterSystemTerms {
+    std::array<double, kTermsPerRobot * R> h;
+    std::array<PatternRow, kTermsPerRobot / 2 * R> g;  // (6) ∂h/∂(r0, θ0) of each pair's sgn = −1 term
+  };
+
+  // Arm box with the robot's latest iterate constant, p_rel = R_iᵀ(r0 + R0 o_i − r_i) − nom, and
+  // formation with the robot constant, pf = R0ᵀ(r_i − r0) − offset (x-y). All values (and,
+  // kGradient, gradients) are formed before any is used, so that the sinks' packet loads of g
+  // never wait on the scalar stores that wrote it. `rot` holds R(θ0) and, kGradient, dR.
+  template <bool kGradient>
+  void CalcInterSystemTerms(const PayloadNodeContext<R>& c, const State& x, const RotationZyx& rot,
+                            InterSystemTerms* t) const {
+    const ConstraintParams& cp = m_->constraints;
+    const Vec3 r = x.segment<3>(0);
     for (int i = 0; i < R; ++i) {
       const auto ui = static_cast<std::size_t>(i);
-      // Arm box with the robot's latest iterate constant: p_rel = R_iᵀ(r0 + R0 o_i − r_i) − nom.
+      double* h = t->h.data() + kTermsPerRobot * i;
+      PatternRow* g = t->g.data() + kTermsPerRobot / 2 * i;
       const Vec3 o = m_->payload.handle_B[ui];
       const Vec3 p_rel = c.robot_R[ui].transpose() * (r + rot.R * o - c.robot_r[ui]) - m_->arm_nominal_B[ui];
+      std::array<Vec3, 3> d_o;  // ∂(R0 o)/∂θ0
+      if constexpr (kGradient) {
+        for (int b = 0; b < 3; ++b) d_o[static_cast<std::size_t>(b)] = rot.dR[b] * o;
+      }
       for (int a = 0; a < 3; ++a) {
-        const Vec3 ra = c.robot_R[ui].col(a);
-        for (const double sgn : {-1.0, 1.0}) {
-          row.Clear();
-          if constexpr (Sink::kNeedsGradient) {
-            row.Add3(0, -sgn * ra);
-            row.Add3(6, Vec3(-sgn * ra.dot(rot.dR[0] * o), -sgn * ra.dot(rot.dR[1] * o), -sgn * ra.dot(rot.dR[2] * o)));
-          }
-          sink.Barrier(cp.arm_box_half(a) - sgn * p_rel(a), row, cp.arm_box);
+        h[2 * a] = cp.arm_box_half(a) + p_rel(a);  // sgn = −1 (−sgn·p is exact)
+        h[2 * a + 1] = cp.arm_box_half(a) - p_rel(a);
+        if constexpr (kGradient) {
+          const Vec3 ra = c.robot_R[ui].col(a);  // ∂p_rel(a)/∂r0
+          g[a] << ra, ra.dot(d_o[0]), ra.dot(d_o[1]), ra.dot(d_o[2]);
         }
       }
-      // Formation with the robot constant: p = R0ᵀ(r_i − r0) − offset (x-y).
       const Vec3 dr = c.robot_r[ui] - r;
       const Vec3 pf = rot.R.transpose() * dr - m_->formation_offset_P[ui];
       for (int a = 0; a < 2; ++a) {
-        for (const double sgn : {-1.0, 1.0}) {
-          row.Clear();
-          if constexpr (Sink::kNeedsGradient) {
-            row.Add3(0, sgn * rot.R.col(a));
-            row.Add3(6, Vec3(-sgn * rot.dR[0].col(a).dot(dr), -sgn * rot.dR[1].col(a).dot(dr),
-                             -sgn * rot.dR[2].col(a).dot(dr)));
-          }
-          sink.Barrier(cp.formation_half - sgn * pf(a), row, cp.formation);
+        h[6 + 2 * a] = cp.formation_half + pf(a);
+        h[7 + 2 * a] = cp.formation_half - pf(a);
+        if constexpr (kGradient) {
+          // ∂pf(a)/∂(r0, θ0) = [−R0.col(a); ∂R0.col(a)/∂θ0 · dr].
+          g[3 + a] << -rot.R.col(a), rot.dR[0].col(a).dot(dr), rot.dR[1].col(a).dot(dr), rot.dR[2].col(a).dot(dr);
         }
       }
     }
   }
 
+  // The inter-system terms, as SignedPatternRows, in the order of InterSystemTerms.
+  template <class Sink>
+  void InterSystemBarriers(const PayloadNodeContext<R>& c, const State& x, const RotationZyx& rot, Sink& sink) const {
+    const ConstraintParams& cp = m_->constraints;
+    InterSystemTerms t;
+    CalcInterSystemTerms<Sink::kNeedsGradient>(c, x, rot, &t);
+    for (int p = 0; p < kTermsPerRobot / 2 * R; ++p) {
+      const BarrierParams& bp = p % (kTermsPerRobot / 2) < 3 ? cp.arm_box : cp.formation;
+      const PatternRow& g = t.g[static_cast<std::size_t>(p)];
+      sink.Barrier(t.h[static_cast<std::size_t>(2 * p)], SignedPatternRow{g, 1.0}, bp);
+      sink.Barrier(t.h[static_cast<std::size_t>(2 * p + 1)], SignedPatternRow{g, -1.0}, bp);
+    }
+  }
+
+  // Gauss–Newton model of scattered rows, added into the stage's Q and q.
   struct QuadSink {
     static constexpr bool kNeedsGradient = true;
     Lq* lq;
@@ -237,6 +303,49 @@ class PayloadProblem {
       }
     }
   };
+
+  // Gauss–Newton model of the inter-system terms t (LinearizeStage's path): the kPattern block
+  // of Q (6×6) and segment of q are gathered once, every term's barrier value is formed
+  // first (the libm log calls out of the update loop), then each term is one dense rank-1
+  // update Q_p += (w d2 v) vᵀ, q_p += (w d1) v with v = ±g, packet arithmetic on a block that
+  // can stay in registers instead of 42 indexed updates, and the block is scattered back.
+  // Every entry receives the same products, added in the same order, as QuadSink's scattered
+  // update of the equivalent SparseRow, and `merit` the same sum (bit-identical without FMA
+  // contraction; tests/planning/constraints_test.cc checks it against that dense update).
+  void AccumulateInterSystemQuad(const InterSystemTerms& t, double weight, double* merit, Lq* lq) const {
+    const ConstraintParams& cp = m_->constraints;
+    constexpr int kTerms = kTermsPerRobot * R;
+    std::array<BarrierValue, kTerms> bv;
+    for (int b = 0; b < kTerms; ++b) {
+      const BarrierParams& bp = b % kTermsPerRobot < 6 ? cp.arm_box : cp.formation;
+      bv[static_cast<std::size_t>(b)] = RelaxedBarrier(t.h[static_cast<std::size_t>(b)], bp);
+    }
+    Eigen::Matrix<double, 6, 6> Q;  // (6, 6) Q at kPattern × kPattern
+    PatternRow q;                   // (6) q at kPattern
+    for (int j = 0; j < 6; ++j) {
+      const auto uj = static_cast<std::size_t>(j);
+      q(j) = lq->q(kPattern[uj]);
+      for (int i = 0; i < 6; ++i) Q(i, j) = lq->Q(kPattern[static_cast<std::size_t>(i)], kPattern[uj]);
+    }
+    double m = *merit;
+    for (int p = 0; p < kTerms / 2; ++p) {
+      const PatternRow& g = t.g[static_cast<std::size_t>(p)];
+      for (int e = 0; e < 2; ++e) {
+        const BarrierValue& b = bv[static_cast<std::size_t>(2 * p + e)];
+        m += weight * b.value;
+        // v = ±g: (w d1)·v = (±(w d1))·g and (w d2 v_i) v_j = (w d2 g_i) g_j exactly.
+        q += ((e == 0 ? 1.0 : -1.0) * (weight * b.d1)) * g;
+        const PatternRow wg = (weight * b.d2) * g;
+        for (int j = 0; j < 6; ++j) Q.col(j) += wg * g(j);
+      }
+    }
+    *merit = m;
+    for (int j = 0; j < 6; ++j) {
+      const auto uj = static_cast<std::size_t>(j);
+      lq->q(kPattern[uj]) = q(j);
+      for (int i = 0; i < 6; ++i) lq->Q(kPattern[static_cast<std::size_t>(i)], kPattern[uj]) = Q(i, j);
+    }
+  }
 
   Eigen::Matrix<double, 12, 1> StateWeights() const {
     Eigen::Matrix<double, 12, 1> q;
@@ -278,8 +387,17 @@ class PayloadProblem {
     lq->R.setZero();
     lq->R.diagonal().setConstant(dt * rw);
     QuadSink sink{lq, dt};
-    Barriers(c, x_k, sink);
-    return StageCost(k, x_k, u_k) + sink.merit;
+    OwnBarriers(c, x_k, sink);
+    double merit = sink.merit;
+    if (m_->constraints.inter_system) {
+      const ZyxTrig trig = CalcZyxTrig(x_k.template segment<3>(6));
+      RotationZyx rot;
+      CalcRotationZyx(trig, &rot);
+      InterSystemTerms t;
+      CalcInterSystemTerms<true>(c, x_k, rot, &t);
+      AccumulateInterSystemQuad(t, dt, &merit, lq);
+    }
+    return StageCost(k, x_k, u_k) + merit;
   }
   double LinearizeTerminal(const State& x_n, Lq* lq) const {
     const auto qw = StateWeights();
