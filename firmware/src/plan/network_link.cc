@@ -195,7 +195,8 @@ NetworkLink::NetworkLink(const LinkConfig& config, int robots, int nodes)
       c.rng = config.seed * 0x2545F4914F6CDD1Dull + static_cast<std::uint64_t>(d * kMaxRobots + i + 1);
       const int bytes = AdmmWire::EncodedBytes(c.direction);
       for (Channel::Slot& s : c.queue) s.data = std::make_unique<std::uint8_t[]>(Uz(bytes));
-      c.scratch = std::make_unique<double[]>(Uz(planning::kCouplingValues<kAdmmWireMaxNodes>));
+      c.scratch = std::make_unique<double[]>(Uz(std::max(planning::kCouplingValues<kAdmmWireMaxNodes>,
+                                                          planning::kIterateValues<kAdmmWireMaxNodes>)));
     }
   }
 }
