@@ -337,11 +337,6 @@ std::unique_ptr<PlanSource> MakeMpcPlanSource(PlannerScene scene, const MpcSourc
       *error = "[link] transport = \"lcm\" needs the distributed solver";
       return nullptr;
     }
-    const std::string bad = LinkConfigError(scene.link, count);
-    if (!bad.empty()) {
-      *error = bad;
-      return nullptr;
-    }
     link = std::make_unique<NetworkLink>(scene.link, count, scene.setup.nodes);
     scene.setup.link = link.get();
   }

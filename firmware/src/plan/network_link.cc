@@ -18,19 +18,42 @@ using planning::LinkDirection;
 namespace {
 
 constexpr int kDirections = 2;
-constexpr int kQueue = 4;
-constexpr double kMissAlpha = 1.0 / 32.0;  // the miss share's averaging weight per Receive  // messages in flight per channel (the current one, a late one, a duplicate)
+constexpr int kQueue = 4;  // messages in flight per channel (the current one, a late one, a duplicate)
+constexpr double kMissAlpha = 1.0 / 32.0;  // the miss share's averaging weight per Receive
 
 constexpr std::size_t Uz(int v) { return static_cast<std::size_t>(v); }
 
-// Nodes of a flat layout of `count` values (admm_link.h), −1 if no horizon fits.
+// Nodes of a flat layout of `count` values (admm_link.h): 6 (N + 1) + 6 N, and the iterate's
+// status; −1 if no horizon fits.
 int NodesOf(LinkDirection d, int count) {
-  if (d == LinkDirection::kToRobot) {
-    const int n = (count - 6) / 12;  // 6 (N + 1) + 6 N
-    return n >= 1 && 12 * n + 6 == count ? n : -1;
+  const int rows = count - 6 - (d == LinkDirection::kToCoordinator ? 1 : 0);
+  const int n = rows / 12;
+  return n >= 1 && 12 * n == rows ? n : -1;
+}
+
+// Both messages are two blocks of 6-wide rows: N + 1 poses, then N wrenches (the flat
+// layout's order); the fixed arrays' unused rows are zero.
+template <std::size_t P, std::size_t W>
+void ToRows(const double* v, int n, double (&poses)[P][6], double (&wrenches)[W][6]) {
+  for (int k = 0; k < static_cast<int>(P); ++k) {
+    for (int j = 0; j < 6; ++j) poses[k][j] = k <= n ? v[6 * k + j] : 0.0;
   }
-  const int n = (count - 7) / 12;  // 6 (N + 1) + 6 N + 1
-  return n >= 1 && 12 * n + 7 == count ? n : -1;
+  const double* w = v + 6 * (n + 1);
+  for (int k = 0; k < static_cast<int>(W); ++k) {
+    for (int j = 0; j < 6; ++j) wrenches[k][j] = k < n ? w[6 * k + j] : 0.0;
+  }
+}
+// The used rows back into the flat layout; false (v untouched) if one is not finite.
+template <std::size_t P, std::size_t W>
+bool FromRows(const double (&poses)[P][6], const double (&wrenches)[W][6], int n, double* v) {
+  for (int k = 0; k <= n; ++k) {
+    for (int j = 0; j < 6; ++j) {
+      if (!std::isfinite(poses[k][j]) || (k < n && !std::isfinite(wrenches[k][j]))) return false;
+    }
+  }
+  for (int k = 0; k <= n; ++k) std::memcpy(v + 6 * k, poses[k], sizeof(poses[k]));
+  for (int k = 0; k < n; ++k) std::memcpy(v + 6 * (n + 1) + 6 * k, wrenches[k], sizeof(wrenches[k]));
+  return true;
 }
 
 // splitmix64: a small, well-mixed stream per channel.
@@ -84,24 +107,12 @@ int AdmmWire::Encode(LinkDirection d, const AdmmWireHeader& h, const double* v, 
   if (d == LinkDirection::kToRobot) {
     aclmlcm::lcmt_admm_coupling& m = m_->coupling;
     FillHeader(h, &m);
-    for (int k = 0; k <= kAdmmWireMaxNodes; ++k) {
-      for (int j = 0; j < 6; ++j) m.payload_pose[k][j] = k <= n ? v[6 * k + j] : 0.0;
-    }
-    const double* target = v + 6 * (n + 1);
-    for (int k = 0; k < kAdmmWireMaxNodes; ++k) {
-      for (int j = 0; j < 6; ++j) m.target[k][j] = k < n ? target[6 * k + j] : 0.0;
-    }
+    ToRows(v, n, m.payload_pose, m.target);
     return m.encode(out, 0, capacity);
   }
   aclmlcm::lcmt_admm_iterate& m = m_->iterate;
   FillHeader(h, &m);
-  for (int k = 0; k <= kAdmmWireMaxNodes; ++k) {
-    for (int j = 0; j < 6; ++j) m.pose[k][j] = k <= n ? v[6 * k + j] : 0.0;
-  }
-  const double* wrench = v + 6 * (n + 1);
-  for (int k = 0; k < kAdmmWireMaxNodes; ++k) {
-    for (int j = 0; j < 6; ++j) m.wrench[k][j] = k < n ? wrench[6 * k + j] : 0.0;
-  }
+  ToRows(v, n, m.pose, m.wrench);
   m.sqp_status = static_cast<std::int8_t>(v[count - 1]);
   return m.encode(out, 0, capacity);
 }
@@ -112,32 +123,13 @@ bool AdmmWire::Decode(LinkDirection d, const std::uint8_t* in, int length, AdmmW
   if (n < 1 || n > kAdmmWireMaxNodes) return false;
   if (d == LinkDirection::kToRobot) {
     aclmlcm::lcmt_admm_coupling& m = m_->coupling;
-    if (m.decode(in, 0, length) != length || m.nodes != n) return false;
-    for (int k = 0; k <= n; ++k) {
-      for (int j = 0; j < 6; ++j) {
-        if (!std::isfinite(m.payload_pose[k][j])) return false;
-      }
-    }
-    for (int k = 0; k < n; ++k) {
-      for (int j = 0; j < 6; ++j) {
-        if (!std::isfinite(m.target[k][j])) return false;
-      }
-    }
+    if (m.decode(in, 0, length) != length || m.nodes != n || !FromRows(m.payload_pose, m.target, n, v)) return false;
     ReadHeader(m, h);
-    for (int k = 0; k <= n; ++k) std::memcpy(v + 6 * k, m.payload_pose[k], sizeof(m.payload_pose[k]));
-    for (int k = 0; k < n; ++k) std::memcpy(v + 6 * (n + 1) + 6 * k, m.target[k], sizeof(m.target[k]));
     return true;
   }
   aclmlcm::lcmt_admm_iterate& m = m_->iterate;
-  if (m.decode(in, 0, length) != length || m.nodes != n) return false;
-  for (int k = 0; k <= n; ++k) {
-    for (int j = 0; j < 6; ++j) {
-      if (!std::isfinite(m.pose[k][j]) || (k < n && !std::isfinite(m.wrench[k][j]))) return false;
-    }
-  }
+  if (m.decode(in, 0, length) != length || m.nodes != n || !FromRows(m.pose, m.wrench, n, v)) return false;
   ReadHeader(m, h);
-  for (int k = 0; k <= n; ++k) std::memcpy(v + 6 * k, m.pose[k], sizeof(m.pose[k]));
-  for (int k = 0; k < n; ++k) std::memcpy(v + 6 * (n + 1) + 6 * k, m.wrench[k], sizeof(m.wrench[k]));
   v[count - 1] = static_cast<double>(m.sqp_status);
   return true;
 }
@@ -207,9 +199,11 @@ NetworkLink::Channel& NetworkLink::At(LinkDirection d, int robot) noexcept {
   return channels_[Uz(static_cast<int>(d) * robots_ + robot)];
 }
 
-const LinkCounts& NetworkLink::counts(LinkDirection d, int robot) const noexcept {
-  return channels_[Uz(static_cast<int>(d) * robots_ + robot)].counts;
+const NetworkLink::Channel& NetworkLink::At(LinkDirection d, int robot) const noexcept {
+  return channels_[Uz(static_cast<int>(d) * robots_ + robot)];
 }
+
+const LinkCounts& NetworkLink::counts(LinkDirection d, int robot) const noexcept { return At(d, robot).counts; }
 
 LinkCounts NetworkLink::Total() const noexcept {
   LinkCounts t;
@@ -346,7 +340,7 @@ int NetworkLink::DegradedRobot(double* share) noexcept {
   int worst = -1;
   double worst_share = 0.0;
   for (int i = 0; i < robots_; ++i) {
-    const double s = std::max(channels_[Uz(i)].miss_share, channels_[Uz(robots_ + i)].miss_share);
+    const double s = std::max(At(LinkDirection::kToRobot, i).miss_share, At(LinkDirection::kToCoordinator, i).miss_share);
     bool& d = degraded_[Uz(i)];
     if (s > config_.miss_limit) d = true;
     if (s < 0.5 * config_.miss_limit) d = false;  // hysteresis: carry on well below the limit
@@ -363,7 +357,8 @@ int NetworkLink::SilentRobot(double* silent_s) const noexcept {
   int worst = -1;
   double worst_s = 0.0;
   for (int i = 0; i < robots_; ++i) {
-    const std::int64_t heard = std::min(channels_[Uz(i)].last_accept_ns, channels_[Uz(robots_ + i)].last_accept_ns);
+    const std::int64_t heard = std::min(At(LinkDirection::kToRobot, i).last_accept_ns,
+                                        At(LinkDirection::kToCoordinator, i).last_accept_ns);
     const double silent = static_cast<double>(now_ns_ - heard) * 1e-9;
     if (silent > config_.silence_after && silent > worst_s) {
       worst = i;

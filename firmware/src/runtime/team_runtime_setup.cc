@@ -5,16 +5,20 @@
 
 namespace aclm::firmware {
 
+namespace {
+// An option's value given (not NaN) and within its range; ConfigError naming it otherwise.
+bool OptionGiven(const char* option, double v, double lo, double hi, bool open_lo = false) {
+  if (std::isnan(v)) return false;
+  if (!(open_lo ? v > lo : v >= lo) || !(v <= hi)) {
+    throw ConfigError(std::string(option) + " " + std::to_string(v) + " is out of range " + (open_lo ? "(" : "[") +
+                      std::to_string(lo) + ", " + std::to_string(hi) + "]");
+  }
+  return true;
+}
+}  // namespace
+
 void ApplyPayloadOverrides(const RunOptions& o, ResolvedScenario* s) {
-  auto check = [](const char* option, double v, double lo, double hi, bool open_lo) {
-    if (std::isnan(v)) return false;
-    if (!(open_lo ? v > lo : v >= lo) || !(v <= hi)) {
-      throw ConfigError(std::string(option) + " " + std::to_string(v) + " is out of range " + (open_lo ? "(" : "[") +
-                        std::to_string(lo) + ", " + std::to_string(hi) + "]");
-    }
-    return true;
-  };
-  if (check("--payload-mass", o.payload_mass, 0.0, 500.0, true)) {
+  if (OptionGiven("--payload-mass", o.payload_mass, 0.0, 500.0, true)) {
     if (s->payload.name.empty()) throw ConfigError("--payload-mass: the scenario carries no payload");
     const double ratio = o.payload_mass / s->payload.mass;
     s->payload.mass = o.payload_mass;
@@ -23,10 +27,10 @@ void ApplyPayloadOverrides(const RunOptions& o, ResolvedScenario* s) {
     }
   }
   if (o.identify_payload) s->scenario.identification.enabled = true;
-  if (check("--model-error-mass", o.model_error_mass, -0.9, 4.0, false)) {
+  if (OptionGiven("--model-error-mass", o.model_error_mass, -0.9, 4.0, false)) {
     s->scenario.model_error.payload_mass = o.model_error_mass;
   }
-  if (check("--model-error-inertia", o.model_error_inertia, -0.9, 4.0, false)) {
+  if (OptionGiven("--model-error-inertia", o.model_error_inertia, -0.9, 4.0, false)) {
     s->scenario.model_error.payload_inertia = o.model_error_inertia;
   }
   if (!o.wrench_mode.empty() && !ParseHandleWrenchMode(o.wrench_mode, &s->scenario.wrench_mode)) {
@@ -36,11 +40,6 @@ void ApplyPayloadOverrides(const RunOptions& o, ResolvedScenario* s) {
 }
 
 namespace {
-std::string G(double v) {
-  char buf[32];
-  std::snprintf(buf, sizeof(buf), "%g", v);
-  return buf;
-}
 // "a:b:c" into up to `n` numbers; false unless exactly n finite numbers.
 bool ParseNumbers(const std::string& text, int n, double* out) {
   std::size_t pos = 0;
@@ -59,17 +58,10 @@ bool ParseNumbers(const std::string& text, int n, double* out) {
 
 void ApplyLinkOverrides(const RunOptions& o, ResolvedScenario* s) {
   LinkConfig& l = s->scenario.link;
-  auto check = [](const char* option, double v, double lo, double hi) {
-    if (std::isnan(v)) return false;
-    if (!(v >= lo && v <= hi)) {
-      throw ConfigError(std::string(option) + " " + G(v) + " is out of range [" + G(lo) + ", " + G(hi) + "]");
-    }
-    return true;
-  };
   bool faults = false;
-  if (check("--link-loss", o.link_loss, 0.0, 1.0)) l.loss = o.link_loss, faults = true;
-  if (check("--link-duplicate", o.link_duplicate, 0.0, 1.0)) l.duplicate = o.link_duplicate, faults = true;
-  if (check("--link-deadline-ms", o.link_deadline_ms, 0.01, 1000.0)) l.deadline = o.link_deadline_ms * 1e-3;
+  if (OptionGiven("--link-loss", o.link_loss, 0.0, 1.0)) l.loss = o.link_loss, faults = true;
+  if (OptionGiven("--link-duplicate", o.link_duplicate, 0.0, 1.0)) l.duplicate = o.link_duplicate, faults = true;
+  if (OptionGiven("--link-deadline-ms", o.link_deadline_ms, 0.01, 1000.0)) l.deadline = o.link_deadline_ms * 1e-3;
   if (!o.link_delay_ms.empty()) {
     double v[2];
     if (ParseNumbers(o.link_delay_ms, 2, v)) {

@@ -12,8 +12,6 @@
 
 namespace aclm::firmware {
 
-inline constexpr const char* kLinkTransports[] = {"in_process", "lcm"};
-
 struct LinkConfig {
   bool lcm = false;            // transport = "lcm"
   double loss = 0.0;           // probability that a message is lost, [0, 1]

@@ -112,6 +112,7 @@ class NetworkLink final : public planning::AdmmLink {
  private:
   struct Channel;
   Channel& At(planning::LinkDirection d, int robot) noexcept;
+  const Channel& At(planning::LinkDirection d, int robot) const noexcept;
   LinkConfig config_;
   int robots_;
   int nodes_;
