@@ -18,6 +18,10 @@ class TeamMpc final : public TeamPlanner {
  public:
   static constexpr int R = Solver::kRobots;
   static constexpr int N = Solver::kNodes;
+  // The distributed solver's robots open their own windows (admm_robot.h): they shift their
+  // warm starts and refill their contexts on their workers, from the payload poses the
+  // coordinator sends; the centralized baseline refills every context here.
+  static constexpr bool kRobotsOpenWindows = requires(Solver& s) { s.OpenWindow(0.0, WindowMode::kShift); };
 
   TeamMpc(const TeamSetup& setup, SolverKind kind) : setup_(setup), kind_(kind), gait_(setup.gait) {
     if constexpr (std::is_constructible_v<Solver, const int*, bool, int>) {
@@ -41,6 +45,7 @@ class TeamMpc final : public TeamPlanner {
       r.model.constraints = setup.constraints;
       r.model.weights = setup.robot_weights;
       InitRobotModel(s.team, i, &r.model);
+      if constexpr (kRobotsOpenWindows) r.reference = setup.reference;
     }
     if constexpr (requires { s.settings.rho; }) {
       s.settings = setup.admm;
@@ -61,29 +66,32 @@ class TeamMpc final : public TeamPlanner {
     const double dt = setup_.dt;
     const std::int64_t wall0 = base::MonotonicNowNs();
     const std::int64_t cpu0 = base::ThreadCpuNowNs();
-    std::int64_t robot_fill_sum = 0, robot_fill_max = 0;
-    if (started_) s.ShiftWarmStart(m.t - t0_);
-    FillPayloadContexts<R>(s.team, setup_.reference, *setup_.terrain, m.t, dt, N, s.payload_ctx.data());
-    // The robots' handle positions come from the payload's latest (shifted) trajectory, or
-    // its reference in the first window.
-    for (int k = 0; k <= N; ++k) px_[Uz(k)] = started_ ? s.PayloadX(k) : s.payload_ctx[Uz(k)].x_ref;
-    for (int i = 0; i < R; ++i) {
-      auto& r = s.robots[Uz(i)];
-      const std::int64_t f0 = base::ThreadCpuNowNs();
-      FillRobotContexts(s.team, i, gait_, *setup_.terrain, setup_.reference, setup_.constraints.perceptive, m.t, dt, N,
-                        px_.data(), r.ctx.data(), &m.robot[Uz(i)]);
-      const std::int64_t fill = base::ThreadCpuNowNs() - f0;
-      robot_fill_sum += fill;
-      robot_fill_max = std::max(robot_fill_max, fill);
-      r.x_init = m.robot[Uz(i)];
+    if constexpr (kRobotsOpenWindows) {
+      if (started_) s.ShiftCoordinator(m.t - t0_);
+      FillPayloadContexts<R>(s.team, setup_.reference, *setup_.terrain, m.t, dt, N, s.payload_ctx.data());
+      if (!started_) s.InitCoordinatorFromReference();
+      for (int i = 0; i < R; ++i) s.robots[Uz(i)].x_now = m.robot[Uz(i)];
+      s.OpenWindow(m.t, started_ ? WindowMode::kShift : WindowMode::kRestart);
+    } else {
+      if (started_) s.ShiftWarmStart(m.t - t0_);
+      FillPayloadContexts<R>(s.team, setup_.reference, *setup_.terrain, m.t, dt, N, s.payload_ctx.data());
+      // The robots' handle positions come from the payload's latest (shifted) trajectory, or
+      // its reference in the first window.
+      for (int k = 0; k <= N; ++k) px_[Uz(k)] = started_ ? s.PayloadX(k) : s.payload_ctx[Uz(k)].x_ref;
+      for (int i = 0; i < R; ++i) {
+        auto& r = s.robots[Uz(i)];
+        FillRobotContexts(s.team, i, gait_, *setup_.terrain, setup_.reference, setup_.constraints.perceptive, m.t, dt,
+                          N, px_.data(), r.ctx.data(), &m.robot[Uz(i)]);
+        r.x_init = m.robot[Uz(i)];
+      }
+      if (started_) {
+        s.ProjectInputs();
+      } else {
+        s.InitFromReference();
+      }
     }
     s.payload_init = m.payload;
-    if (started_) {
-      s.ProjectInputs();
-    } else {
-      s.InitFromReference();
-      started_ = true;
-    }
+    started_ = true;
     t0_ = m.t;
     stats_.contexts_ns = base::ThreadCpuNowNs() - cpu0;
     stats_.status = s.Solve();
@@ -97,14 +105,19 @@ class TeamMpc final : public TeamPlanner {
       stats_.admm.subproblem_failures = s.stats.subproblem_failures;
     }
     stats_.wall_ns = base::MonotonicNowNs() - wall0;
-    const bool parallel_robots = kind_ == SolverKind::kDistributed;
-    stats_.critical_path_ns = stats_.admm.critical_path_ns + stats_.contexts_ns -
-                              (parallel_robots ? robot_fill_sum - robot_fill_max : 0);
+    // The distributed robots' refills are in the solver's critical path (the slowest
+    // window); the centralized solver's are all in contexts_ns.
+    stats_.critical_path_ns = stats_.admm.critical_path_ns + stats_.contexts_ns;
     ++stats_.solves;
     return stats_.status;
   }
 
-  void SetReference(const WaypointReference& ref) noexcept override { setup_.reference = ref; }
+  void SetReference(const WaypointReference& ref) noexcept override {
+    setup_.reference = ref;
+    if constexpr (kRobotsOpenWindows) {
+      for (auto& r : s_->robots) r.reference = ref;
+    }
+  }
   bool SetPayloadModel(double mass, const Mat3& inertia_B) noexcept override {
     if (!(mass > 0.0) || !std::isfinite(mass) || !inertia_B.allFinite()) return false;
     Solver& s = *s_;

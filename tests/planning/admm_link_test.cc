@@ -8,6 +8,8 @@
 #include <cstring>
 
 #include "aclm/planning/admm.h"
+#include "aclm/planning/gait.h"
+#include "aclm/planning/reference.h"
 #include "aclm/planning/standard_problems.h"
 
 namespace aclm::planning {
@@ -79,8 +81,8 @@ TEST(AdmmLink, LosslessLinkGivesTheSamePlanBitForBit) {
     a->ProjectInputs();
     b->ProjectInputs();
   }
-  // Per solve: R warm starts, then per iteration R couplings and R iterates.
-  EXPECT_EQ(link.sent, 3 * (2 + 2 * 2 * a->settings.max_iterations));
+  // Per solve: R windows and R warm starts, then per iteration R couplings and R iterates.
+  EXPECT_EQ(link.sent, 3 * (2 * 2 + 2 * 2 * a->settings.max_iterations));
   EXPECT_EQ(link.received, link.sent);
   EXPECT_EQ(b->stats.couplings_missed + b->stats.iterates_missed, 0);
 }
@@ -121,7 +123,7 @@ TEST(AdmmLink, ARobotThatNeverHeardTheCoordinatorKeepsItsWarmStart) {
   link.drop = [](LinkDirection d, const IterateStamp& s) { return d == LinkDirection::kToRobot && s.robot == 1; };
   const RobotOcpInput u_before = a->RobotU(1, 10);
   (void)a->Solve();
-  EXPECT_EQ(a->stats.couplings_missed, a->stats.iterations);
+  EXPECT_EQ(a->stats.couplings_missed, 1 + a->stats.iterations);  // the window, every iteration
   EXPECT_EQ(a->RobotU(1, 10), u_before);      // no coupling ever: nothing to solve against
   EXPECT_NE(a->RobotU(0, 10), u_before);      // robot 0 heard and solved (its own plan moved)
 }
@@ -147,9 +149,70 @@ TEST(AdmmLink, ACoordinatorThatNeverHeardARobotKeepsThePayloadAndFailsTheSolve) 
 
 TEST(AdmmLink, MessageSizesPerHorizon) {
   // The flat layouts: what an LCM message must carry per iteration and robot.
-  EXPECT_EQ(kCouplingValues<100>, 6 * 101 + 6 * 100);
+  EXPECT_EQ(kCouplingValues<100>, 6 * 101 + 6 * 100 + 2);
+  EXPECT_EQ(kCouplingWindowOffset<50>, kCouplingValues<50> - 2);
   EXPECT_EQ(kIterateValues<100>, 6 * 101 + 6 * 100 + 1);
   EXPECT_EQ(kIterateStatusOffset<50>, kIterateValues<50> - 1);
+}
+
+// Both teams open a first window at t = 0 and a second at t = 0.02 s (what the MPC loop does,
+// team_planner.h), from the same measured robot states.
+void OpenWindow(AdmmTeam<2, 50>* t, double time) {
+  for (AdmmRobot<50>& r : t->robots) r.x_now = r.ctx[0].x_ref;
+  if (time > 0.0) t->ShiftCoordinator(0.02);
+  t->OpenWindow(time, time > 0.0 ? WindowMode::kShift : WindowMode::kRestart);
+}
+
+TEST(AdmmLink, ARobotRefillsItsOwnContextsFromTheWindowItReceived) {
+  Team f;
+  auto a = MakeFlatTeam<2, 50>(&f.terrain, f.ref, f.gp, 0.02);
+  OpenWindow(a.get(), 0.0);
+  (void)a->Solve();
+  OpenWindow(a.get(), 0.02);
+  (void)a->Solve();
+  // What the robot's window refill gave it equals a refill from the coordinator's own shifted
+  // payload trajectory (what the one-process MPC loop used to do for every robot).
+  auto b = MakeFlatTeam<2, 50>(&f.terrain, f.ref, f.gp, 0.02);
+  OpenWindow(b.get(), 0.0);
+  (void)b->Solve();
+  b->ShiftCoordinator(0.02);
+  std::array<PayloadState, 51> px;
+  for (int k = 0; k <= 50; ++k) px[static_cast<std::size_t>(k)] = b->PayloadX(k);
+  std::array<RobotNodeContext, 51> expect;
+  const RobotOcpState x_now = b->robots[1].ctx[0].x_ref;
+  FillRobotContexts(b->team, 1, GaitSchedule(f.gp), f.terrain, f.ref, false, 0.02, 0.02, 50, px.data(), expect.data(),
+                    &x_now);
+  const AdmmRobot<50>& r = a->robots[1];
+  EXPECT_EQ(r.window_solve, 2);
+  for (int k = 0; k <= 50; ++k) {
+    const auto uk = static_cast<std::size_t>(k);
+    ASSERT_EQ(r.ctx[uk].t, expect[uk].t) << k;
+    ASSERT_EQ(r.ctx[uk].mode, expect[uk].mode) << k;
+    ASSERT_EQ(r.ctx[uk].x_ref, expect[uk].x_ref) << k;
+    ASSERT_EQ(r.ctx[uk].swing.z, expect[uk].swing.z) << k;
+  }
+}
+
+TEST(AdmmLink, ARobotThatMissedTheWindowOpensItFromTheFirstCouplingOfTheSolve) {
+  Team f;
+  auto a = MakeFlatTeam<2, 50>(&f.terrain, f.ref, f.gp, 0.02);
+  TestLink link;
+  a->link = &link;
+  OpenWindow(a.get(), 0.0);
+  (void)a->Solve();
+  link.drop = [](LinkDirection d, const IterateStamp& s) {
+    return d == LinkDirection::kToRobot && s.robot == 1 && s.iteration == -1;
+  };
+  OpenWindow(a.get(), 0.02);
+  EXPECT_NE(a->Solve(), AdmmStatus::kSubproblemFailed);
+  // Robot 1 did not know that a solve had started, so its warm start never went up (the
+  // coordinator read its shifted copy), and it opened the window at iteration 0.
+  EXPECT_EQ(a->stats.couplings_missed, 1);
+  EXPECT_EQ(a->stats.iterates_missed, 1);
+  EXPECT_EQ(a->robots[1].window_solve, 2);
+  EXPECT_DOUBLE_EQ(a->robots[1].ctx[0].t, 0.02);
+  EXPECT_EQ(a->robots[1].x_init, a->robots[1].x_now);
+  for (int k = 0; k < 50; ++k) EXPECT_TRUE(a->RobotU(1, k).allFinite()) << k;
 }
 
 }  // namespace

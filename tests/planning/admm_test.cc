@@ -45,20 +45,20 @@ TEST(Admm, DualUpdateAndResidualMatchThePaper) {
   // Node 3: robot 0's handle force off by (1, 0, 2) N, robot 1's torque by (0, 0.5, 0) N·m.
   t->robots[0].sqp.u[3].segment<3>(24) += Vec3(1.0, 0.0, 2.0);
   t->robots[1].sqp.u[3].segment<3>(27) += Vec3(0.0, 0.5, 0.0);
-  t->robots[0].w[3] << 0.1, 0, 0, 0, 0, 0;
+  t->peers[0].w[3] << 0.1, 0, 0, 0, 0, 0;
   t->IteratesInPlace();
   const double res = t->UpdateDuals();
   // s[3] = [1, 0, 2, 0, 0, 0 | 0, 0, 0, 0, 0.5, 0]: ‖s‖ = √(1 + 4 + 0.25) = 2.2913; ×dt.
   EXPECT_NEAR(res, 0.05 * std::sqrt(5.25), 1e-12);
-  EXPECT_NEAR(t->robots[0].w[3](0), 1.1, 1e-12);
-  EXPECT_NEAR(t->robots[0].w[3](2), 2.0, 1e-12);
-  EXPECT_NEAR(t->robots[1].w[3](4), 0.5, 1e-12);
+  EXPECT_NEAR(t->peers[0].w[3](0), 1.1, 1e-12);
+  EXPECT_NEAR(t->peers[0].w[3](2), 2.0, 1e-12);
+  EXPECT_NEAR(t->peers[1].w[3](4), 0.5, 1e-12);
   // The robot's AL target is −(ū + w) (so ρ/2‖u_h − target‖² = ρ/2‖A u + B u0 + w‖²).
   t->CouplingInPlace(0);
-  const Eigen::Matrix<double, 6, 1> expect = -(t->payload_sqp.u[3].segment<6>(0) + t->robots[0].w[3]);
+  const Eigen::Matrix<double, 6, 1> expect = -(t->payload_sqp.u[3].segment<6>(0) + t->peers[0].w[3]);
   EXPECT_LT((t->robots[0].ctx[3].al_target - expect).norm(), 1e-12);
   t->UpdatePayloadCoupling();
-  const Eigen::Matrix<double, 6, 1> expect0 = -(t->robots[0].sqp.u[3].segment<6>(24) + t->robots[0].w[3]);
+  const Eigen::Matrix<double, 6, 1> expect0 = -(t->robots[0].sqp.u[3].segment<6>(24) + t->peers[0].w[3]);
   EXPECT_LT((t->payload_ctx[3].al_target.segment<6>(0) - expect0).norm(), 1e-12);
   // Both metrics (issue 14): the paper's dt·Σ‖s‖ and the authors' √(dt·Σ‖s‖²); with a second
   // violated node they differ in more than a factor. The stopping metric is a setting.
@@ -92,12 +92,12 @@ TEST(Admm, WarmStartShiftIsExactForMultiplesOfDt) {
   // On a team: a 3-node period moves the whole iterate and the duals by 3 nodes.
   TeamFixture f(1.0);
   auto t = MakeFlatTeam<2, 10>(&f.terrain, f.ref, f.gp, 0.05);
-  for (int k = 0; k < 10; ++k) t->robots[1].w[static_cast<std::size_t>(k)].setConstant(k);
+  for (int k = 0; k < 10; ++k) t->peers[1].w[static_cast<std::size_t>(k)].setConstant(k);
   const RobotOcpState x5 = t->robots[0].sqp.x[5];
   t->ShiftWarmStart(3 * 0.05);
   EXPECT_EQ(t->robots[0].sqp.x[2], x5);
-  EXPECT_EQ(t->robots[1].w[0](0), 3.0);
-  EXPECT_EQ(t->robots[1].w[9](0), 9.0);
+  EXPECT_EQ(t->peers[1].w[0](0), 3.0);
+  EXPECT_EQ(t->peers[1].w[9](0), 9.0);
 }
 
 TEST(Admm, FullDistributedSolveRunsBothIterationsWithoutAllocating) {

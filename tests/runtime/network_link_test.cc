@@ -25,6 +25,7 @@ constexpr int kUp = planning::kIterateValues<kN>;
 std::vector<double> Values(int count, double seed) {
   std::vector<double> v(static_cast<std::size_t>(count));
   for (int j = 0; j < count; ++j) v[static_cast<std::size_t>(j)] = std::sin(seed + 0.37 * j) * 1e3 / (1 + j % 7);
+  v[static_cast<std::size_t>(count - 1)] = 1.0;  // a small integer: the coupling's window mode, the iterate's SQP status
   return v;
 }
 
@@ -87,6 +88,19 @@ TEST(AdmmWire, ANonFiniteValueIsRefusedOnArrival) {
   std::vector<double> out(static_cast<std::size_t>(kUp), 0.0);
   EXPECT_FALSE(wire.Decode(LinkDirection::kToCoordinator, bytes.data(), n, &h, out.data(), kUp));
   EXPECT_EQ(out[100], 0.0);
+  // The coupling's window: a start that is not finite, or a mode no planner knows.
+  std::vector<std::uint8_t> down(static_cast<std::size_t>(AdmmWire::EncodedBytes(LinkDirection::kToRobot)));
+  std::vector<double> got(static_cast<std::size_t>(kDown), 0.0);
+  for (const auto& [start, mode] : {std::pair{std::numeric_limits<double>::infinity(), 1.0}, std::pair{0.5, 3.0},
+                                    std::pair{0.5, -1.0}}) {
+    std::vector<double> c = Values(kDown, 3.5);
+    c[static_cast<std::size_t>(kDown - 2)] = start;
+    c[static_cast<std::size_t>(kDown - 1)] = mode;
+    const int m = wire.Encode(LinkDirection::kToRobot, h, c.data(), kDown, down.data(), static_cast<int>(down.size()));
+    ASSERT_GT(m, 0);
+    EXPECT_FALSE(wire.Decode(LinkDirection::kToRobot, down.data(), m, &h, got.data(), kDown)) << start << " " << mode;
+    EXPECT_EQ(got[0], 0.0);
+  }
 }
 
 TEST(NetworkLink, LosslessDeliversEveryMessageExactlyWithoutAllocating) {

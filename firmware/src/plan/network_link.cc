@@ -23,10 +23,10 @@ constexpr double kMissAlpha = 1.0 / 32.0;  // the miss share's averaging weight 
 
 constexpr std::size_t Uz(int v) { return static_cast<std::size_t>(v); }
 
-// Nodes of a flat layout of `count` values (admm_link.h): 6 (N + 1) + 6 N, and the iterate's
-// status; −1 if no horizon fits.
+// Nodes of a flat layout of `count` values (admm_link.h): 6 (N + 1) + 6 N, and the coupling's
+// window (start, mode) or the iterate's status; −1 if no horizon fits.
 int NodesOf(LinkDirection d, int count) {
-  const int rows = count - 6 - (d == LinkDirection::kToCoordinator ? 1 : 0);
+  const int rows = count - 6 - (d == LinkDirection::kToCoordinator ? 1 : 2);
   const int n = rows / 12;
   return n >= 1 && 12 * n == rows ? n : -1;
 }
@@ -108,6 +108,8 @@ int AdmmWire::Encode(LinkDirection d, const AdmmWireHeader& h, const double* v, 
     aclmlcm::lcmt_admm_coupling& m = m_->coupling;
     FillHeader(h, &m);
     ToRows(v, n, m.payload_pose, m.target);
+    m.window_start = v[count - 2];
+    m.window_mode = static_cast<std::int8_t>(v[count - 1]);
     return m.encode(out, 0, capacity);
   }
   aclmlcm::lcmt_admm_iterate& m = m_->iterate;
@@ -123,8 +125,14 @@ bool AdmmWire::Decode(LinkDirection d, const std::uint8_t* in, int length, AdmmW
   if (n < 1 || n > kAdmmWireMaxNodes) return false;
   if (d == LinkDirection::kToRobot) {
     aclmlcm::lcmt_admm_coupling& m = m_->coupling;
-    if (m.decode(in, 0, length) != length || m.nodes != n || !FromRows(m.payload_pose, m.target, n, v)) return false;
+    if (m.decode(in, 0, length) != length || m.nodes != n || !std::isfinite(m.window_start) || m.window_mode < 0 ||
+        m.window_mode > static_cast<std::int8_t>(planning::WindowMode::kRestart) ||
+        !FromRows(m.payload_pose, m.target, n, v)) {
+      return false;
+    }
     ReadHeader(m, h);
+    v[count - 2] = m.window_start;
+    v[count - 1] = static_cast<double>(m.window_mode);
     return true;
   }
   aclmlcm::lcmt_admm_iterate& m = m_->iterate;

@@ -20,6 +20,7 @@
 
 #include "aclm/base/periodic_timer.h"
 #include "aclm/planning/admm_link.h"
+#include "aclm/planning/admm_robot.h"
 #include "aclm/planning/reference.h"
 #include "aclm/planning/sqp.h"
 #include "aclm/planning/worker_pool.h"
@@ -42,7 +43,10 @@ struct AdmmStats {
   int residual_peak_node = 0;              // k of the largest ‖s[k]‖₂ (where consensus is worst)
   double residual_peak = 0.0;              // that ‖s[k]‖₂ [N, N·m]
   std::int64_t wall_ns = 0;           // coordinator, whole solve
-  std::int64_t critical_path_ns = 0;  // Σ_m (payload + slowest robot + consensus), thread CPU time
+  // Thread CPU time: the slowest robot's window (opening it: shift, contexts, projection)
+  // plus Σ_m (payload + slowest robot + consensus).
+  std::int64_t critical_path_ns = 0;
+  std::int64_t window_ns = 0;         // the slowest robot's window
   std::int64_t payload_ns = 0;        // Σ_m payload subproblem (thread CPU time)
   std::int64_t robots_ns = 0;         // Σ_m slowest robot subproblem (thread CPU time)
   std::int64_t consensus_ns = 0;      // Σ_m dual update and residual (thread CPU time)
@@ -54,49 +58,19 @@ struct AdmmStats {
   int iterates_missed = 0;
 };
 
-// Time-shift warm start of one trajectory (paper sec. "Warm-Start for Distributed MPC"):
-// a[k] ← a(t_k + shift·dt), linearly interpolated when shift is not an integer (exact copy
-// when it is); beyond the end the last element repeats. Allocation-free (in place, forward).
-template <class T, std::size_t M>
-void ShiftTrajectory(std::array<T, M>* a, double shift_nodes) {
-  if (shift_nodes <= 0.0) return;
-  const int last = static_cast<int>(M) - 1;
-  const int s = static_cast<int>(std::floor(shift_nodes));
-  const double frac = shift_nodes - s;
-  for (int k = 0; k <= last; ++k) {
-    const int i0 = std::min(k + s, last);
-    const int i1 = std::min(k + s + 1, last);
-    if (frac == 0.0 || i0 == i1) {
-      (*a)[static_cast<std::size_t>(k)] = (*a)[static_cast<std::size_t>(i0)];
-    } else {
-      (*a)[static_cast<std::size_t>(k)] =
-          (1.0 - frac) * (*a)[static_cast<std::size_t>(i0)] + frac * (*a)[static_cast<std::size_t>(i1)];
-    }
-  }
-}
-
 template <int R, int N>
 class AdmmTeam {
  public:
   using Payload = PayloadProblem<R>;
   using Wrench = Eigen::Matrix<double, 6, 1>;
 
-  struct RobotSlot {
-    RobotOcpModel model;
-    std::array<RobotNodeContext, N + 1> ctx;
-    RobotOcpState x_init;
-    SqpSolver<RobotProblem, N> sqp;
-    std::array<Wrench, N> w;  // scaled duals (the coordinator's)
-    SqpStatus status = SqpStatus::kMaxIterations;
-    std::int64_t cpu_ns = 0;
-    // The messages (admm_link.h). The robot's side: the coupling it sends from and the one it
-    // received (has_coupling: one ever arrived); the coordinator's side: the coupling it
-    // sends, and its copy of the robot's latest iterate (what consensus and the payload read).
-    std::array<double, kCouplingValues<N>> coupling_tx{}, coupling_rx{};
-    std::array<double, kIterateValues<N>> iterate_tx{}, iterate_rx{};
-    bool has_coupling = false;
-    bool missed_coupling = false;  // this iteration's coupling did not arrive (robot's worker)
-    bool has_iterate = false;      // the coordinator has received one of the robot's iterates
+  // The coordinator's side of robot i: its duals, the coupling it sends, its copy of the
+  // robot's latest iterate as received (what consensus and the payload read).
+  struct RobotPeer {
+    std::array<Wrench, N> w;  // scaled duals
+    std::array<double, kCouplingValues<N>> coupling_tx{};
+    std::array<double, kIterateValues<N>> iterate_rx{};
+    bool has_iterate = false;  // one of the robot's iterates has been received
   };
 
   TeamGeometry team;
@@ -104,7 +78,8 @@ class AdmmTeam {
   std::array<PayloadNodeContext<R>, N + 1> payload_ctx;
   PayloadState payload_init;
   SqpSolver<Payload, N> payload_sqp;
-  std::array<RobotSlot, R> robots;
+  std::array<AdmmRobot<N>, R> robots;  // the robots' sides (admm_robot.h)
+  std::array<RobotPeer, R> peers;       // the coordinator's view of each
   AdmmSettings settings;
   AdmmStats stats;
   // The transport of the iterates (admm_link.h); null: copied in place (one process).
@@ -115,7 +90,14 @@ class AdmmTeam {
 
   // Start-up: creates R named workers "mpc-robot-<i>".
   explicit AdmmTeam(const int* cpus = nullptr, bool fifo = false, int priority = 0)
-      : pool_(R, "mpc-robot-", cpus, fifo, priority) {}
+      : pool_(R, "mpc-robot-", cpus, fifo, priority) {
+    for (int i = 0; i < R; ++i) {
+      robots[Uz(i)].team = &team;
+      robots[Uz(i)].index = i;
+    }
+  }
+  AdmmTeam(const AdmmTeam&) = delete;
+  AdmmTeam& operator=(const AdmmTeam&) = delete;
   const WorkerPool& pool() const { return pool_; }
 
   // The solution, the same accessors as CentralTeam (the MPC loop and the commands use
@@ -126,50 +108,57 @@ class AdmmTeam {
   const RobotOcpState& RobotX(int i, int k) const { return robots[Uz(i)].sqp.x[Uz(k)]; }
   const RobotOcpInput& RobotU(int i, int k) const { return robots[Uz(i)].sqp.u[Uz(k)]; }
 
-  // First window: zero duals, references as primal guess (contexts must be filled).
+  // First window, every side: zero duals, references as primal guess (contexts must be
+  // filled). The coordinator's share alone: InitCoordinatorFromReference.
   void InitFromReference() {
+    InitCoordinatorFromReference();
+    for (AdmmRobot<N>& r : robots) r.InitFromReference();
+  }
+  void InitCoordinatorFromReference() {
     for (int k = 0; k <= N; ++k) payload_sqp.x[Uz(k)] = payload_ctx[Uz(k)].x_ref;
     for (int k = 0; k < N; ++k) payload_sqp.u[Uz(k)] = payload_ctx[Uz(k)].u_ref;
-    for (int i = 0; i < R; ++i) {
-      RobotSlot& r = robots[Uz(i)];
-      const RobotProblem prob(&r.model, r.ctx.data(), N, &r.x_init);
-      for (int k = 0; k <= N; ++k) r.sqp.x[Uz(k)] = r.ctx[Uz(k)].x_ref;
-      for (int k = 0; k < N; ++k) {
-        r.sqp.u[Uz(k)] = r.ctx[Uz(k)].u_ref;
-        prob.Project(k, r.sqp.x[Uz(k)], &r.sqp.u[Uz(k)]);
-        r.w[Uz(k)].setZero();
-      }
+    for (RobotPeer& p : peers) {
+      for (Wrench& w : p.w) w.setZero();
     }
   }
 
-  // Across MPC periods: shift every primal and dual trajectory by the elapsed time. Call
-  // before refilling the contexts for the new window, then ProjectInputs() so that inputs the
-  // new modes eliminate are re-zeroed (DESIGN.md "Conventions").
+  // Across MPC periods with fixed contexts (tests): shift every side's primal and dual
+  // trajectories by the elapsed time, then refill the contexts and call ProjectInputs() so
+  // that inputs the new modes eliminate are re-zeroed (DESIGN.md "Conventions"). The MPC loop
+  // shifts the coordinator's side (ShiftCoordinator) and lets the robots open their windows
+  // (OpenWindow).
   void ShiftWarmStart(double elapsed_s) {
-    double s = elapsed_s / payload_model.dt;
-    // A period that is a multiple of dt (up to rounding) shifts exactly, without blending.
-    if (std::abs(s - std::round(s)) < 1e-9) s = std::round(s);
-    ShiftTrajectory(&payload_sqp.x, s);
-    ShiftTrajectory(&payload_sqp.u, s);
-    for (int i = 0; i < R; ++i) {
-      RobotSlot& r = robots[Uz(i)];
-      ShiftTrajectory(&r.sqp.x, s);
-      ShiftTrajectory(&r.sqp.u, s);
-      ShiftTrajectory(&r.w, s);
-    }
+    ShiftCoordinator(elapsed_s);
+    for (AdmmRobot<N>& r : robots) r.ShiftWarmStart(ShiftNodes(elapsed_s, payload_model.dt));
   }
   void ProjectInputs() {
-    for (int i = 0; i < R; ++i) {
-      RobotSlot& r = robots[Uz(i)];
-      const RobotProblem prob(&r.model, r.ctx.data(), N, &r.x_init);
-      for (int k = 0; k < N; ++k) prob.Project(k, r.sqp.x[Uz(k)], &r.sqp.u[Uz(k)]);
+    for (AdmmRobot<N>& r : robots) r.ProjectInputs();
+  }
+  // The coordinator's side: the payload's iterate, the duals and its copies of the robots'
+  // iterates (a robot that misses the next window is then read at the right times).
+  void ShiftCoordinator(double elapsed_s) {
+    const double s = ShiftNodes(elapsed_s, payload_model.dt);
+    ShiftTrajectory(&payload_sqp.x, s);
+    ShiftTrajectory(&payload_sqp.u, s);
+    for (RobotPeer& p : peers) {
+      ShiftTrajectory(&p.w, s);
+      ShiftRows6(p.iterate_rx.data(), N + 1, s);
+      ShiftRows6(p.iterate_rx.data() + kIterateWrenchOffset<N>, N, s);
     }
   }
+  // The next Solve opens a window starting at gait time t: the robots refill their own
+  // contexts (admm_robot.h) before they answer with their warm starts. Without it a Solve
+  // works on the contexts as they are (WindowMode::kFixed).
+  void OpenWindow(double t, WindowMode mode) {
+    window_t_ = t;
+    window_mode_ = mode;
+  }
 
-  // Coordinator: robot i's coupling from the payload's latest iterate and the duals.
+  // Coordinator: robot i's coupling from the payload's latest iterate and the duals, and
+  // the window the solve works in.
   void PackCoupling(int i) {
-    RobotSlot& r = robots[Uz(i)];
-    double* v = r.coupling_tx.data();
+    RobotPeer& p = peers[Uz(i)];
+    double* v = p.coupling_tx.data();
     for (int k = 0; k <= N; ++k) {
       const PayloadState& x0 = payload_sqp.x[Uz(k)];
       Eigen::Map<Vec3>(v + 6 * k) = x0.template segment<3>(0);
@@ -177,56 +166,24 @@ class AdmmTeam {
     }
     double* target = v + kCouplingTargetOffset<N>;
     for (int k = 0; k < N; ++k) {
-      Eigen::Map<Wrench>(target + 6 * k) = -(payload_sqp.u[Uz(k)].template segment<6>(6 * i) + r.w[Uz(k)]);
+      Eigen::Map<Wrench>(target + 6 * k) = -(payload_sqp.u[Uz(k)].template segment<6>(6 * i) + p.w[Uz(k)]);
     }
-  }
-
-  // Robot i: its contexts' coupling data from the coupling it received.
-  void ApplyCoupling(int i) {
-    RobotSlot& r = robots[Uz(i)];
-    const double* v = r.coupling_rx.data();
-    const double* target = v + kCouplingTargetOffset<N>;
-    PayloadState x0 = PayloadState::Zero();  // the pose is all the handle geometry reads
-    for (int k = 0; k <= N; ++k) {
-      x0.template segment<3>(0) = Eigen::Map<const Vec3>(v + 6 * k);
-      x0.template segment<3>(6) = Eigen::Map<const Vec3>(v + 6 * k + 3);
-      RobotNodeContext& c = r.ctx[Uz(k)];
-      c.p_handle = HandlePosition(team.payload, x0, i);
-      c.R_handle = HandleFrame(team.payload, x0, i);
-      c.r0 = x0.template segment<3>(0);
-      c.R0 = RotationFromZyx(x0.template segment<3>(6));
-      c.al_active = k < N;
-      if (k < N) c.al_target = Eigen::Map<const Wrench>(target + 6 * k);
-    }
-    r.model.rho = settings.rho;
-  }
-
-  // Robot i: its iterate as the coordinator needs it.
-  void PackIterate(int i) {
-    RobotSlot& r = robots[Uz(i)];
-    double* v = r.iterate_tx.data();
-    for (int k = 0; k <= N; ++k) {
-      const RobotOcpState& x = r.sqp.x[Uz(k)];
-      Eigen::Map<Vec3>(v + 6 * k) = x.template segment<3>(0);
-      Eigen::Map<Vec3>(v + 6 * k + 3) = x.template segment<3>(6);
-    }
-    double* wrench = v + kIterateWrenchOffset<N>;
-    for (int k = 0; k < N; ++k) Eigen::Map<Wrench>(wrench + 6 * k) = r.sqp.u[Uz(k)].template segment<6>(24);
-    v[kIterateStatusOffset<N>] = static_cast<double>(static_cast<std::int32_t>(r.status));
+    v[kCouplingWindowOffset<N>] = window_t_;
+    v[kCouplingWindowOffset<N> + 1] = static_cast<double>(static_cast<std::int32_t>(window_mode_));
   }
 
   // Both directions in place, as one process without a link does (tests): robot i's contexts
   // from the payload's latest iterate, the coordinator's copy of every robot's iterate.
   void CouplingInPlace(int i) {
     PackCoupling(i);
-    robots[Uz(i)].coupling_rx = robots[Uz(i)].coupling_tx;
-    ApplyCoupling(i);
+    robots[Uz(i)].coupling_rx = peers[Uz(i)].coupling_tx;
+    robots[Uz(i)].ApplyCoupling(settings.rho);
   }
   void IteratesInPlace() {
     for (int i = 0; i < R; ++i) {
-      PackIterate(i);
-      robots[Uz(i)].iterate_rx = robots[Uz(i)].iterate_tx;
-      robots[Uz(i)].has_iterate = true;
+      robots[Uz(i)].PackIterate();
+      peers[Uz(i)].iterate_rx = robots[Uz(i)].iterate_tx;
+      peers[Uz(i)].has_iterate = true;
     }
   }
 
@@ -236,7 +193,7 @@ class AdmmTeam {
     for (int k = 0; k <= N; ++k) {
       PayloadNodeContext<R>& c = payload_ctx[Uz(k)];
       for (int i = 0; i < R; ++i) {
-        const RobotSlot& r = robots[Uz(i)];
+        const RobotPeer& r = peers[Uz(i)];
         const double* v = r.iterate_rx.data();
         c.robot_r[Uz(i)] = Eigen::Map<const Vec3>(v + 6 * k);
         c.robot_R[Uz(i)] = RotationFromZyx(Eigen::Map<const Vec3>(v + 6 * k + 3));
@@ -257,7 +214,7 @@ class AdmmTeam {
     for (int k = 0; k < N; ++k) {
       double s2 = 0.0;
       for (int i = 0; i < R; ++i) {
-        RobotSlot& r = robots[Uz(i)];
+        RobotPeer& r = peers[Uz(i)];
         const Wrench s = Eigen::Map<const Wrench>(r.iterate_rx.data() + kIterateWrenchOffset<N> + 6 * k) +
                          payload_sqp.u[Uz(k)].template segment<6>(6 * i);
         r.w[Uz(k)] += s;
@@ -285,17 +242,22 @@ class AdmmTeam {
     const std::int64_t t0 = base::MonotonicNowNs();
     stats.iterations = 0;
     stats.critical_path_ns = 0;
+    stats.window_ns = 0;
     stats.payload_ns = 0;
     stats.robots_ns = 0;
     stats.consensus_ns = 0;
     stats.couplings_missed = 0;
     stats.iterates_missed = 0;
     ++solve_index_;
-    // The robots' warm starts reach the coordinator (iteration −1).
+    // Iteration −1: the window to every robot; they open it and answer with their warm starts.
+    iteration_ = -1;
     for (int i = 0; i < R; ++i) {
-      PackIterate(i);
-      CarryIterate(i, -1);
+      PackCoupling(i);
+      if (link != nullptr) link->Send(LinkDirection::kToRobot, Stamp(i, -1), peers[Uz(i)].coupling_tx.data(), kCouplingValues<N>);
     }
+    pool_.Run(&AdmmTeam::RobotJob, this, R);
+    stats.window_ns = CollectAnswers(-1);
+    stats.critical_path_ns = stats.window_ns;
     AdmmStatus status = AdmmStatus::kMaxIterations;
     for (int m = 0; m < settings.max_iterations; ++m) {
       // (a) payload with the robots' previous iterate — only once every robot has been heard
@@ -313,20 +275,13 @@ class AdmmTeam {
       iteration_ = m;
       for (int i = 0; i < R; ++i) {
         PackCoupling(i);
-        if (link != nullptr) link->Send(LinkDirection::kToRobot, Stamp(i, m), robots[Uz(i)].coupling_tx.data(), kCouplingValues<N>);
+        if (link != nullptr) link->Send(LinkDirection::kToRobot, Stamp(i, m), peers[Uz(i)].coupling_tx.data(), kCouplingValues<N>);
       }
       pool_.Run(&AdmmTeam::RobotJob, this, R);
-      std::int64_t slowest = 0;
+      const std::int64_t slowest = CollectAnswers(m);
       bool ok = SqpUsable(ps) || ps == SqpStatus::kLineSearchFailed;
       for (int i = 0; i < R; ++i) {
-        CarryIterate(i, m);
-        RobotSlot& r = robots[Uz(i)];
-        if (r.missed_coupling) {
-          ++stats.couplings_missed;
-          r.missed_coupling = false;
-        }
-        slowest = std::max(slowest, r.cpu_ns);
-        const auto rs = static_cast<SqpStatus>(static_cast<std::int32_t>(r.iterate_rx[Uz(kIterateStatusOffset<N>)]));
+        const auto rs = static_cast<SqpStatus>(static_cast<std::int32_t>(peers[Uz(i)].iterate_rx[Uz(kIterateStatusOffset<N>)]));
         if (!(SqpUsable(rs) || rs == SqpStatus::kLineSearchFailed)) ok = false;
       }
       // (c) dual update, residual.
@@ -353,12 +308,13 @@ class AdmmTeam {
       ++stats.subproblem_failures;
       status = AdmmStatus::kSubproblemFailed;
     }
+    window_mode_ = WindowMode::kFixed;  // the next solve works in this window unless opened
     stats.wall_ns = base::MonotonicNowNs() - t0;
     return status;
   }
   bool AllRobotsHeard() const {
-    for (const RobotSlot& r : robots) {
-      if (!r.has_iterate) return false;
+    for (const RobotPeer& p : peers) {
+      if (!p.has_iterate) return false;
     }
     return true;
   }
@@ -366,47 +322,46 @@ class AdmmTeam {
  private:
   static constexpr std::size_t Uz(int k) { return static_cast<std::size_t>(k); }
   IterateStamp Stamp(int i, int m) const { return IterateStamp{solve_index_, m, i}; }
-  // Robot i's iterate (tx) to the coordinator's copy (rx): in place, or over the link (a
-  // miss keeps the previous copy). Coordinator's thread; the robot's Send precedes it.
-  void CarryIterate(int i, int m) {
-    RobotSlot& r = robots[Uz(i)];
-    if (link == nullptr) {
-      r.iterate_rx = r.iterate_tx;
-      r.has_iterate = true;
-      return;
+  // After the robots' jobs of iteration m: every robot's iterate to the coordinator's copy
+  // (in place, or over the link: a miss keeps the previous copy and is counted), the robots'
+  // missed couplings counted. Returns the slowest robot's thread CPU time.
+  std::int64_t CollectAnswers(int m) {
+    std::int64_t slowest = 0;
+    for (int i = 0; i < R; ++i) {
+      AdmmRobot<N>& r = robots[Uz(i)];
+      RobotPeer& p = peers[Uz(i)];
+      if (link == nullptr) {
+        p.iterate_rx = r.iterate_tx;
+        p.has_iterate = true;
+      } else if (link->Receive(LinkDirection::kToCoordinator, Stamp(i, m), p.iterate_rx.data(), kIterateValues<N>)) {
+        p.has_iterate = true;
+      } else {
+        ++stats.iterates_missed;
+      }
+      if (r.missed_coupling) ++stats.couplings_missed;
+      slowest = std::max(slowest, r.cpu_ns);
     }
-    if (m < 0) link->Send(LinkDirection::kToCoordinator, Stamp(i, m), r.iterate_tx.data(), kIterateValues<N>);
-    if (link->Receive(LinkDirection::kToCoordinator, Stamp(i, m), r.iterate_rx.data(), kIterateValues<N>)) {
-      r.has_iterate = true;
-    } else {
-      ++stats.iterates_missed;
-    }
+    return slowest;
   }
-  // Robot i's side of an iteration (its worker): receive the coupling, solve, send the iterate.
+  // Robot i's side of an iteration (its worker): receive the coupling, answer it (open the
+  // window, or solve), send the iterate.
   static void RobotJob(void* self, int i) {
     auto* t = static_cast<AdmmTeam*>(self);
-    const std::int64_t c0 = base::ThreadCpuNowNs();
-    RobotSlot& r = t->robots[Uz(i)];
-    const int m = t->iteration_;
+    AdmmRobot<N>& r = t->robots[Uz(i)];
+    const IterateStamp s = t->Stamp(i, t->iteration_);
+    bool got = true;
     if (t->link == nullptr) {
-      r.coupling_rx = r.coupling_tx;
-      r.has_coupling = true;
-    } else if (t->link->Receive(LinkDirection::kToRobot, t->Stamp(i, m), r.coupling_rx.data(), kCouplingValues<N>)) {
-      r.has_coupling = true;
+      r.coupling_rx = t->peers[Uz(i)].coupling_tx;
     } else {
-      r.missed_coupling = true;  // counted by the coordinator after the join
+      got = t->link->Receive(LinkDirection::kToRobot, s, r.coupling_rx.data(), kCouplingValues<N>);
     }
-    if (r.has_coupling) {
-      t->ApplyCoupling(i);
-      const RobotProblem prob(&r.model, r.ctx.data(), N, &r.x_init);
-      r.status = r.sqp.Solve(prob, t->settings.sqp);
-    }
-    t->PackIterate(i);
-    if (t->link != nullptr) t->link->Send(LinkDirection::kToCoordinator, t->Stamp(i, m), r.iterate_tx.data(), kIterateValues<N>);
-    r.cpu_ns = base::ThreadCpuNowNs() - c0;
+    const bool answer = r.Answer(s, got, t->settings);
+    if (answer && t->link != nullptr) t->link->Send(LinkDirection::kToCoordinator, s, r.iterate_tx.data(), kIterateValues<N>);
   }
   std::int64_t solve_index_ = 0;
   int iteration_ = 0;
+  double window_t_ = 0.0;
+  WindowMode window_mode_ = WindowMode::kFixed;
   WorkerPool pool_;
 };
 
@@ -443,6 +398,7 @@ void FillFlatTeamSetup(Team* t, const Terrain* terrain, const WaypointReference&
     r.model.dt = dt;
     r.model.terrain = terrain;
     InitRobotModel(t->team, i, &r.model);
+    if constexpr (requires { r.reference; }) r.reference = ref;
     FillRobotContexts(t->team, i, gait, *terrain, ref, false, 0.0, dt, N, px.data(), r.ctx.data());
     r.x_init = r.ctx[0].x_ref;
   }

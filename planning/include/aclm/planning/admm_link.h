@@ -4,19 +4,24 @@
 // and every robot i:
 //
 //   coordinator → robot i   the coupling: the payload's iterate as poses (position, ZYX angles;
-//                           k = 0..N) — all robot i reads of it: its handle poses — and the
-//                           target −(ū_i[k] + w_i[k]) (k < N)
+//                           k = 0..N) — all robot i reads of it: its handle poses — the
+//                           target −(ū_i[k] + w_i[k]) (k < N), and the window: its start t
+//                           (gait clock) and how the robot opens it (WindowMode)
 //   robot i → coordinator   robot i's iterate: base position and ZYX angles (k = 0..N), the
 //                           wrench on its handle u_h[k] (k < N) and its SQP status
 //
-// and, at the start of a solve (iteration −1), robot i's warm-started iterate. Each side
-// reads only what it received; a message that does not arrive before the iteration's
-// deadline is replaced by the sender's previous one (the receiver keeps it). AdmmTeam without
+// A solve starts at iteration −1: the coordinator sends every robot the window (the coupling
+// of its warm-started payload iterate), the robot opens it — shifts its own warm start, refills
+// its own node contexts from the poses and its own measured state (admm_robot.h) — and answers
+// with its warm-started iterate. Each side reads only what it received; a message that does
+// not arrive before the iteration's deadline is replaced by the sender's previous one (the
+// receiver keeps it; a robot that missed the window opens it from the first coupling of the
+// solve that arrives). AdmmTeam without
 // a link copies every message in place (one process, nothing lost): that is the same code
 // path, so a lossless link gives bit-identical plans (tested).
 //
 // The layouts are flat arrays of doubles, so that planning/ knows no wire format; the
-// firmware's links (firmware/runtime/admm_link_sim.h) put them into LCM messages.
+// firmware's links (firmware/plan/network_link.h) put them into LCM messages.
 
 #include <cstdint>
 
@@ -33,14 +38,23 @@ constexpr const char* ToString(LinkDirection d) {
   return d == LinkDirection::kToRobot ? "to robot" : "to coordinator";
 }
 
+// How a robot opens the window a coupling announces (admm_robot.h).
+enum class WindowMode : std::int32_t {
+  kFixed = 0,    // the contexts are the caller's (tests, benches solving one fixed window)
+  kShift = 1,    // shift the warm start by the time since the last window, refill, project
+  kRestart = 2,  // refill, the references as primal guess (first window, after a reset)
+};
+
 // Values per message for a horizon of N nodes.
 template <int N>
-inline constexpr int kCouplingValues = 6 * (N + 1) + 6 * N;
+inline constexpr int kCouplingValues = 6 * (N + 1) + 6 * N + 2;
 template <int N>
 inline constexpr int kIterateValues = 6 * (N + 1) + 6 * N + 1;
 // Offsets inside them.
 template <int N>
 inline constexpr int kCouplingTargetOffset = 6 * (N + 1);
+template <int N>
+inline constexpr int kCouplingWindowOffset = 6 * (N + 1) + 6 * N;  // t, then WindowMode
 template <int N>
 inline constexpr int kIterateWrenchOffset = 6 * (N + 1);
 template <int N>

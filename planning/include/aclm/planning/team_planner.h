@@ -60,14 +60,15 @@ struct TeamPlanStats {
   AdmmStatus status = AdmmStatus::kMaxIterations;
   int solves = 0;
   AdmmStats admm{};  // the last solve (iterations, residual, the solver's own times)
-  // The whole MPC period's solve, the solver's times plus everything before it: the
-  // warm-start shift, the payload's and every robot's node contexts (reference, gait,
-  // footholds and their regions), the projection of the inputs.
+  // The whole MPC period's solve, the solver's times plus everything before it on the
+  // caller's thread: the warm-start shift and the node contexts (reference, gait, footholds
+  // and their regions) — the payload's alone for the distributed solver, whose robots open
+  // their own windows on their workers (admm_robot.h; AdmmStats::window_ns, the slowest),
+  // every one for the centralized solver — and the projection of the inputs.
   std::int64_t contexts_ns = 0;       // that preparation, thread CPU time (the caller's thread)
   std::int64_t wall_ns = 0;           // preparation + solve, monotonic clock
-  // Preparation + the solver's critical path; the distributed solver's robots would refill
-  // their own contexts in parallel, so only the slowest robot's refill counts there, the
-  // centralized solver counts every robot's.
+  // Preparation + the solver's critical path (for the distributed solver that includes the
+  // slowest robot's window).
   std::int64_t critical_path_ns = 0;
 };
 
