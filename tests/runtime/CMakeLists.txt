@@ -117,3 +117,5 @@ set_tests_properties(cli.run_black_box_on_fault PROPERTIES LABELS sim TIMEOUT 30
 # loss and delay still reach the goal, a partitioned robot holds the team.
 aclm_gtest(NAME network_link_tests SOURCES network_link_test.cc LIBS aclm_firmware)
 aclm_gtest(NAME link_run_tests SOURCES link_run_test.cc LIBS aclm_firmware LABELS sim TIMEOUT 900)
+# The same messages between processes over LCM UDP multicast on loopback (unit: a few seconds).
+aclm_gtest(NAME udp_link_tests SOURCES udp_link_test.cc LIBS aclm_firmware)

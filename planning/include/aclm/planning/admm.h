@@ -84,6 +84,9 @@ class AdmmTeam {
   AdmmStats stats;
   // The transport of the iterates (admm_link.h); null: copied in place (one process).
   AdmmLink* link = nullptr;
+  // Robots that answer from another process over the link (their AdmmRobot here stays
+  // unused: their plans are in their own processes; needs a link).
+  std::array<bool, R> remote{};
 
   static constexpr int kRobots = R;
   static constexpr int kNodes = N;
@@ -338,6 +341,7 @@ class AdmmTeam {
       } else {
         ++stats.iterates_missed;
       }
+      if (remote[Uz(i)]) continue;  // its misses and times are its own process's
       if (r.missed_coupling) ++stats.couplings_missed;
       slowest = std::max(slowest, r.cpu_ns);
     }
@@ -347,6 +351,7 @@ class AdmmTeam {
   // window, or solve), send the iterate.
   static void RobotJob(void* self, int i) {
     auto* t = static_cast<AdmmTeam*>(self);
+    if (t->remote[Uz(i)]) return;  // it answers from its own process
     AdmmRobot<N>& r = t->robots[Uz(i)];
     const IterateStamp s = t->Stamp(i, t->iteration_);
     bool got = true;

@@ -81,6 +81,10 @@ class AdmmRobot {
   // Robot i's measured state at the window start (its estimator's, written before the window
   // opens; in one process the team's measurement).
   RobotOcpState x_now = RobotOcpState::Zero();
+  // Optional: called as a window opens to write x_now for the window's start t (a robot
+  // process's estimator; tests). Null: x_now as written before.
+  void (*measure)(void* context, double t, RobotOcpState* x) = nullptr;
+  void* measure_context = nullptr;
 
   // The subproblem.
   std::array<RobotNodeContext, N + 1> ctx;
@@ -127,6 +131,7 @@ class AdmmRobot {
     const double t = v[kCouplingWindowOffset<N>];
     const auto mode = static_cast<WindowMode>(static_cast<std::int32_t>(v[kCouplingWindowOffset<N> + 1]));
     if (mode == WindowMode::kFixed) return;
+    if (measure != nullptr) measure(measure_context, t, &x_now);
     if (mode == WindowMode::kShift && started_) ShiftWarmStart(ShiftNodes(t - t0_, model.dt));
     // The handle geometry reads the payload's pose only.
     for (int k = 0; k <= N; ++k) {

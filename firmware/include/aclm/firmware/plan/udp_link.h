@@ -1,0 +1,102 @@
+#pragma once
+// The ADMM iterates between processes and computers (planning/admm_link.h; docs/deployment.md
+// "ADMM between computers"): every message is its LCM type (AdmmWire) in one LCM UDP
+// multicast datagram — the "LC02" short-message framing of LCM's udpm protocol: magic,
+// sequence number, channel name, payload — so that lcm-spy, lcm-logger and any LCM client on
+// the same group see and decode them. Channels: <prefix>_COUPLING_<i> (coordinator → robot
+// i) and <prefix>_ITERATE_<i> (robot i → coordinator). One 9.7 kB datagram per message: on
+// loopback one packet, on Ethernet the IP layer fragments it (7 frames at MTU 1500).
+//
+// One UdpLink per process, in one role: the coordinator's end reads the ITERATE channels,
+// robot i's end reads its COUPLING channel. Receive waits — in wall time, on the socket —
+// until the message stamped exactly `s` has arrived or the deadline has passed, counted from
+// this end's latest Send (the coordinator's couplings go out, then it waits for the answers).
+// Messages for other channels that arrive meanwhile are kept (the latest per channel).
+// WaitCoupling is the robot process's loop: the next coupling of a newer solve or iteration,
+// whatever its stamp, within a timeout.
+//
+// Send/Receive/WaitCoupling are RT entry points: no allocation, lock or throw (fixed buffers
+// from Open; sendto, poll and recv only). Not thread-safe: one thread per end, as in
+// admm_link.h.
+
+#include <netinet/in.h>
+
+#include <array>
+#include <cstdint>
+#include <memory>
+#include <string>
+
+#include "aclm/base/team_size.h"
+#include "aclm/firmware/plan/network_link.h"
+#include "aclm/planning/admm_link.h"
+
+namespace aclm::firmware {
+
+struct UdpLinkConfig {
+  std::string group = "239.255.76.67";  // IPv4 multicast group (LCM's default)
+  int port = 7667;
+  int ttl = 0;                          // 0: this host only; 1: the robots' subnet
+  std::string channel_prefix = "ACLM_ADMM";
+  double deadline = 0.002;              // s, per iteration: how long Receive waits
+};
+
+enum class UdpLinkRole { kCoordinator, kRobot };
+
+class UdpLink final : public planning::AdmmLink {
+ public:
+  // Start-up (allocates, opens and joins the socket). `robot`: which robot this end is
+  // (kRobot), ignored for the coordinator. Null and *error on a bad config or socket failure.
+  static std::unique_ptr<UdpLink> Open(const UdpLinkConfig& config, UdpLinkRole role, int robot, int robots,
+                                       int nodes, std::string* error);
+  ~UdpLink() override;
+  UdpLink(const UdpLink&) = delete;
+  UdpLink& operator=(const UdpLink&) = delete;
+
+  void Send(planning::LinkDirection d, const planning::IterateStamp& s, const double* values,
+            int count) noexcept override;
+  bool Receive(planning::LinkDirection d, const planning::IterateStamp& s, double* values,
+               int count) noexcept override;
+  // Robot end: the next coupling for this robot stamped after the last one returned (a later
+  // solve, or a later iteration of the same solve), within timeout_s. False on timeout.
+  bool WaitCoupling(double timeout_s, planning::IterateStamp* s, double* values, int count) noexcept;
+
+  // Every datagram this end read, per direction; sent per direction.
+  const LinkCounts& counts(planning::LinkDirection d) const noexcept;
+  // The channel name of a direction and robot (for lcm-spy, tests).
+  std::string Channel(planning::LinkDirection d, int robot) const;
+
+ private:
+  struct Mailbox;
+  static constexpr int kNameBytes = 64;  // LCM's channel names: at most 63 characters
+  UdpLink(const UdpLinkConfig& config, UdpLinkRole role, int robot, int robots, int nodes);
+  bool Listens(planning::LinkDirection d, int robot) const noexcept;
+  Mailbox& Mail(planning::LinkDirection d, int robot) noexcept;
+  // Reads datagrams until (d, robot)'s mailbox holds an undelivered message stamped exactly
+  // `s` (exact) or later than `s` (!exact), or until `until_ns` (monotonic). True if it does.
+  bool Pump(std::int64_t until_ns, planning::LinkDirection d, int robot, const planning::IterateStamp& s,
+            bool exact) noexcept;
+  // Reads every datagram waiting on the socket into the mailboxes.
+  void Drain() noexcept;
+  void Take(const char* datagram, int length) noexcept;
+
+  UdpLinkConfig config_;
+  UdpLinkRole role_;
+  int robot_;
+  int robots_;
+  int nodes_;
+  int fd_ = -1;
+  std::int64_t last_send_ns_ = 0;
+  planning::IterateStamp last_coupling_{0, -2, 0};  // the robot end's last WaitCoupling
+  std::uint32_t datagram_seq_ = 0;
+  std::array<std::int64_t, 2 * kMaxRobots> seq_{};
+  std::array<LinkCounts, 2> counts_{};
+  std::unique_ptr<Mailbox[]> mail_;  // per (direction, robot)
+  std::unique_ptr<double[]> scratch_;  // a decoded message before its stamp is checked
+  std::unique_ptr<std::uint8_t[]> tx_, rx_;
+  int tx_capacity_ = 0, rx_capacity_ = 0;
+  AdmmWire tx_wire_, rx_wire_;
+  sockaddr_in dest_{};
+  std::array<std::array<char, kNameBytes>, 2 * kMaxRobots> names_{};
+};
+
+}  // namespace aclm::firmware

@@ -1,0 +1,250 @@
+// The ADMM iterates between processes over LCM UDP multicast (firmware/plan/udp_link.h):
+// two robot processes answer a coordinator process bit for bit as one process does; LCM's
+// own client decodes the datagrams; an answer that never comes waits the deadline and is
+// counted; Send and Receive allocate nothing. Loopback only (ttl 0), a group and port of the
+// test's own, channels named after the test's process.
+#include "aclm/firmware/plan/udp_link.h"
+
+#include <gtest/gtest.h>
+#include <signal.h>
+#include <sys/wait.h>
+#include <unistd.h>
+
+#include <aclmlcm/lcmt_admm_coupling.hpp>
+#include <array>
+#include <lcm/lcm-cpp.hpp>
+#include <string>
+#include <vector>
+
+#include "aclm/base/periodic_timer.h"
+#include "aclm/planning/admm.h"
+#include "aclm/planning/standard_problems.h"
+#include "aclm/testing/alloc_guard.h"
+
+namespace aclm::firmware {
+namespace {
+
+using planning::AdmmRobot;
+using planning::AdmmTeam;
+using planning::IterateStamp;
+using planning::LinkDirection;
+using planning::WindowMode;
+constexpr int kN = 50;
+constexpr int kDown = planning::kCouplingValues<kN>;
+constexpr int kUp = planning::kIterateValues<kN>;
+
+UdpLinkConfig Config(double deadline) {
+  UdpLinkConfig c;
+  c.group = "239.255.76.71";
+  c.port = 7700 + static_cast<int>(::getpid() % 200);
+  c.channel_prefix = "ACLM_ADMM_TEST_" + std::to_string(::getpid());
+  c.deadline = deadline;
+  return c;
+}
+
+struct Scene {
+  planning::Terrain terrain = planning::StandardFlatTerrain();
+  planning::WaypointReference ref;
+  planning::GaitParams gp;
+  Scene() {
+    planning::PayloadPose wp[2];
+    wp[1].position = planning::Vec3(1.0, 0, 0);
+    ref.Set(wp, 2, 0.0, planning::ReferenceParams{});
+  }
+};
+
+// Every robot's "estimator" in these tests: its reference state at the window's start, the
+// same in every process.
+struct Measurer {
+  const AdmmTeam<2, kN>* team;
+  const Scene* scene;
+  int robot;
+  static void Measure(void* self, double t, planning::RobotOcpState* x) {
+    const auto* m = static_cast<const Measurer*>(self);
+    planning::RobotReferenceAt(m->team->team, m->robot, m->scene->ref, m->scene->terrain, t, x);
+  }
+};
+
+// Robot i's process: answers every coupling until none has come for a second. Exit 0 after
+// it answered at least one window; 2: the link did not open.
+[[noreturn]] void RobotProcess(int i, const UdpLinkConfig& config, int ready_fd) {
+  Scene scene;
+  auto team = planning::MakeFlatTeam<2, kN>(&scene.terrain, scene.ref, scene.gp, 0.02);
+  AdmmRobot<kN>& r = team->robots[static_cast<std::size_t>(i)];
+  Measurer m{team.get(), &scene, i};
+  r.measure = &Measurer::Measure;
+  r.measure_context = &m;
+  std::string error;
+  auto link = UdpLink::Open(config, UdpLinkRole::kRobot, i, 2, kN, &error);
+  const char byte = link ? 'y' : 'n';
+  (void)!::write(ready_fd, &byte, 1);
+  if (!link) ::_exit(2);
+  IterateStamp s;
+  int windows = 0;
+  while (link->WaitCoupling(1.0, &s, r.coupling_rx.data(), kDown)) {
+    if (s.iteration < 0) ++windows;
+    if (r.Answer(s, true, team->settings)) link->Send(LinkDirection::kToCoordinator, s, r.iterate_tx.data(), kUp);
+  }
+  ::_exit(windows > 0 ? 0 : 3);
+}
+
+TEST(UdpLink, TwoRobotProcessesGiveTheOneProcessPlanBitForBit) {
+  // The robots' processes first, before this process starts any thread.
+  const UdpLinkConfig config = Config(5.0);  // no miss on a loaded machine: Receive returns on arrival
+  std::array<pid_t, 2> pid{};
+  for (int i = 0; i < 2; ++i) {
+    int fds[2];
+    ASSERT_EQ(::pipe(fds), 0);
+    pid[static_cast<std::size_t>(i)] = ::fork();
+    ASSERT_GE(pid[static_cast<std::size_t>(i)], 0);
+    if (pid[static_cast<std::size_t>(i)] == 0) {
+      ::close(fds[0]);
+      RobotProcess(i, config, fds[1]);
+    }
+    ::close(fds[1]);
+    char byte = 0;
+    ASSERT_EQ(::read(fds[0], &byte, 1), 1);
+    ::close(fds[0]);
+    ASSERT_EQ(byte, 'y') << "robot " << i << "'s link did not open";
+  }
+  Scene scene;
+  // The coordinator here, both robots remote; and the same team in one process.
+  auto a = planning::MakeFlatTeam<2, kN>(&scene.terrain, scene.ref, scene.gp, 0.02);
+  auto b = planning::MakeFlatTeam<2, kN>(&scene.terrain, scene.ref, scene.gp, 0.02);
+  std::string error;
+  auto link = UdpLink::Open(config, UdpLinkRole::kCoordinator, 0, 2, kN, &error);
+  ASSERT_TRUE(link) << error;
+  a->link = link.get();
+  a->remote = {true, true};
+  std::array<Measurer, 2> mb{Measurer{b.get(), &scene, 0}, Measurer{b.get(), &scene, 1}};
+  for (int i = 0; i < 2; ++i) {
+    b->robots[static_cast<std::size_t>(i)].measure = &Measurer::Measure;
+    b->robots[static_cast<std::size_t>(i)].measure_context = &mb[static_cast<std::size_t>(i)];
+  }
+  for (int w = 0; w < 3; ++w) {
+    const double t = 0.02 * w;
+    for (AdmmTeam<2, kN>* team : {a.get(), b.get()}) {
+      if (w > 0) team->ShiftCoordinator(0.02);
+      team->OpenWindow(t, w > 0 ? WindowMode::kShift : WindowMode::kRestart);
+    }
+    const planning::AdmmStatus sa = a->Solve(), sb = b->Solve();
+    ASSERT_EQ(sa, sb) << "window " << w;
+    EXPECT_EQ(a->stats.iterates_missed, 0) << "window " << w;
+    EXPECT_EQ(a->stats.iterations, b->stats.iterations);
+    EXPECT_EQ(a->stats.residual, b->stats.residual) << "window " << w;
+    for (int k = 0; k <= kN; ++k) ASSERT_EQ(a->PayloadX(k), b->PayloadX(k)) << "window " << w << " node " << k;
+    for (int i = 0; i < 2; ++i) {
+      EXPECT_EQ(a->peers[static_cast<std::size_t>(i)].iterate_rx, b->peers[static_cast<std::size_t>(i)].iterate_rx)
+          << "window " << w << " robot " << i;
+    }
+  }
+  // Every coupling (windows included) was answered by one iterate, and nothing else came.
+  EXPECT_GT(link->counts(LinkDirection::kToRobot).sent, 3 * 2);
+  EXPECT_EQ(link->counts(LinkDirection::kToCoordinator).accepted, link->counts(LinkDirection::kToRobot).sent);
+  EXPECT_EQ(link->counts(LinkDirection::kToCoordinator).refused_malformed, 0);
+  for (pid_t p : pid) {
+    int status = 0;
+    ASSERT_EQ(::waitpid(p, &status, 0), p);
+    EXPECT_TRUE(WIFEXITED(status) && WEXITSTATUS(status) == 0) << "robot process status " << status;
+  }
+}
+
+TEST(UdpLink, ARobotEndAndACoordinatorEndExchangeWithoutAllocating) {
+  const UdpLinkConfig config = Config(1.0);
+  std::string error;
+  auto coordinator = UdpLink::Open(config, UdpLinkRole::kCoordinator, 0, 2, kN, &error);
+  ASSERT_TRUE(coordinator) << error;
+  auto robot = UdpLink::Open(config, UdpLinkRole::kRobot, 1, 2, kN, &error);
+  ASSERT_TRUE(robot) << error;
+  std::vector<double> down(kDown), up(kUp), got_down(kDown, 0.0), got_up(kUp, 0.0);
+  for (int j = 0; j < kDown; ++j) down[static_cast<std::size_t>(j)] = 0.25 * j - 7.0;
+  for (int j = 0; j < kUp; ++j) up[static_cast<std::size_t>(j)] = 3.0 - 0.5 * j;
+  down[kDown - 1] = 1.0;  // the window mode
+  up[kUp - 1] = 0.0;      // the SQP status
+  IterateStamp s{4, -1, 1}, got{};
+  {
+    aclm::testing::AllocGuard guard;
+    coordinator->Send(LinkDirection::kToRobot, s, down.data(), kDown);
+    ASSERT_TRUE(robot->WaitCoupling(1.0, &got, got_down.data(), kDown));
+    robot->Send(LinkDirection::kToCoordinator, got, up.data(), kUp);
+    ASSERT_TRUE(coordinator->Receive(LinkDirection::kToCoordinator, s, got_up.data(), kUp));
+    EXPECT_EQ(guard.allocations(), 0);
+  }
+  EXPECT_EQ(got.solve, 4);
+  EXPECT_EQ(got.iteration, -1);
+  EXPECT_EQ(got_down, down);
+  EXPECT_EQ(got_up, up);
+  // The coordinator does not read couplings (its own, looped back), nor robot 1 robot 0's.
+  EXPECT_EQ(coordinator->counts(LinkDirection::kToRobot).accepted, 0);
+  coordinator->Send(LinkDirection::kToRobot, IterateStamp{4, 0, 0}, down.data(), kDown);
+  EXPECT_FALSE(robot->WaitCoupling(0.05, &got, got_down.data(), kDown));
+}
+
+TEST(UdpLink, AnAnswerThatNeverComesWaitsTheDeadlineAndIsCounted) {
+  const UdpLinkConfig config = Config(0.02);
+  std::string error;
+  auto coordinator = UdpLink::Open(config, UdpLinkRole::kCoordinator, 0, 2, kN, &error);
+  ASSERT_TRUE(coordinator) << error;
+  std::vector<double> down(kDown, 0.0), up(kUp, 5.0);
+  const std::int64_t t0 = base::MonotonicNowNs();
+  coordinator->Send(LinkDirection::kToRobot, IterateStamp{1, 0, 0}, down.data(), kDown);
+  {
+    aclm::testing::AllocGuard guard;
+    EXPECT_FALSE(coordinator->Receive(LinkDirection::kToCoordinator, IterateStamp{1, 0, 0}, up.data(), kUp));
+    EXPECT_EQ(guard.allocations(), 0);
+  }
+  EXPECT_GE(base::MonotonicNowNs() - t0, 20'000'000);  // it waited the deadline (a lower bound)
+  EXPECT_EQ(up[0], 5.0);                               // untouched
+  EXPECT_EQ(coordinator->counts(LinkDirection::kToCoordinator).missed, 1);
+}
+
+TEST(UdpLink, LcmsOwnClientDecodesTheDatagrams) {
+  const UdpLinkConfig config = Config(0.5);
+  std::string error;
+  auto coordinator = UdpLink::Open(config, UdpLinkRole::kCoordinator, 0, 2, kN, &error);
+  ASSERT_TRUE(coordinator) << error;
+  lcm::LCM lcm("udpm://" + config.group + ":" + std::to_string(config.port) + "?ttl=0");
+  ASSERT_TRUE(lcm.good());
+  struct Sink {
+    int got = 0;
+    aclmlcm::lcmt_admm_coupling last{};
+    void On(const lcm::ReceiveBuffer*, const std::string&, const aclmlcm::lcmt_admm_coupling* m) {
+      ++got;
+      last = *m;
+    }
+  } sink;
+  lcm::Subscription* sub = lcm.subscribe(coordinator->Channel(LinkDirection::kToRobot, 1), &Sink::On, &sink);
+  std::vector<double> down(kDown, 0.5);
+  down[kDown - 2] = 1.25;  // the window start
+  down[kDown - 1] = 2.0;   // restart
+  coordinator->Send(LinkDirection::kToRobot, IterateStamp{9, -1, 1}, down.data(), kDown);
+  for (int k = 0; k < 20 && sink.got == 0; ++k) lcm.handleTimeout(100);
+  lcm.unsubscribe(sub);
+  ASSERT_EQ(sink.got, 1);
+  EXPECT_EQ(sink.last.solve, 9);
+  EXPECT_EQ(sink.last.iteration, -1);
+  EXPECT_EQ(sink.last.robot, 1);
+  EXPECT_EQ(sink.last.nodes, kN);
+  EXPECT_EQ(sink.last.window_start, 1.25);
+  EXPECT_EQ(sink.last.window_mode, 2);
+  EXPECT_EQ(sink.last.payload_pose[3][2], 0.5);
+  EXPECT_EQ(coordinator->Channel(LinkDirection::kToRobot, 1), config.channel_prefix + "_COUPLING_1");
+}
+
+TEST(UdpLink, BadSetUpIsRefusedWithTheReason) {
+  std::string error;
+  UdpLinkConfig c = Config(0.002);
+  c.group = "10.0.0.1";
+  EXPECT_FALSE(UdpLink::Open(c, UdpLinkRole::kCoordinator, 0, 2, kN, &error));
+  EXPECT_NE(error.find("not an IPv4 multicast address"), std::string::npos) << error;
+  EXPECT_FALSE(UdpLink::Open(Config(0.002), UdpLinkRole::kRobot, 2, 2, kN, &error));
+  EXPECT_NE(error.find("robot 2 is not in [0, 1]"), std::string::npos) << error;
+  EXPECT_FALSE(UdpLink::Open(Config(0.002), UdpLinkRole::kCoordinator, 0, 2, 101, &error));
+  EXPECT_NE(error.find("nodes = 101"), std::string::npos) << error;
+  c = Config(0.0);
+  EXPECT_FALSE(UdpLink::Open(c, UdpLinkRole::kCoordinator, 0, 2, kN, &error));
+  EXPECT_NE(error.find("deadline"), std::string::npos) << error;
+}
+
+}  // namespace
+}  // namespace aclm::firmware
