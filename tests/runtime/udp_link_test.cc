@@ -35,8 +35,8 @@ constexpr int kUp = planning::kIterateValues<kN>;
 
 UdpLinkConfig Config(double deadline) {
   UdpLinkConfig c;
-  c.group = "239.255.76.71";
-  c.port = 7700 + static_cast<int>(::getpid() % 200);
+  c.net.group = "239.255.76.71";
+  c.net.port = 7700 + static_cast<int>(::getpid() % 200);
   c.channel_prefix = "ACLM_ADMM_TEST_" + std::to_string(::getpid());
   c.deadline = deadline;
   return c;
@@ -203,7 +203,7 @@ TEST(UdpLink, LcmsOwnClientDecodesTheDatagrams) {
   std::string error;
   auto coordinator = UdpLink::Open(config, UdpLinkRole::kCoordinator, 0, 2, kN, &error);
   ASSERT_TRUE(coordinator) << error;
-  lcm::LCM lcm("udpm://" + config.group + ":" + std::to_string(config.port) + "?ttl=0");
+  lcm::LCM lcm("udpm://" + config.net.group + ":" + std::to_string(config.net.port) + "?ttl=0");
   ASSERT_TRUE(lcm.good());
   struct Sink {
     int got = 0;
@@ -234,7 +234,7 @@ TEST(UdpLink, LcmsOwnClientDecodesTheDatagrams) {
 TEST(UdpLink, BadSetUpIsRefusedWithTheReason) {
   std::string error;
   UdpLinkConfig c = Config(0.002);
-  c.group = "10.0.0.1";
+  c.net.group = "10.0.0.1";
   EXPECT_FALSE(UdpLink::Open(c, UdpLinkRole::kCoordinator, 0, 2, kN, &error));
   EXPECT_NE(error.find("not an IPv4 multicast address"), std::string::npos) << error;
   EXPECT_FALSE(UdpLink::Open(Config(0.002), UdpLinkRole::kRobot, 2, 2, kN, &error));

@@ -1,15 +1,8 @@
 #include "aclm/firmware/plan/udp_link.h"
 
-#include <arpa/inet.h>
-#include <poll.h>
-#include <sys/socket.h>
-#include <unistd.h>
-
 #include <algorithm>
-#include <cerrno>
 #include <cstdio>
 #include <cstring>
-#include <ctime>
 
 #include "aclm/base/periodic_timer.h"
 
@@ -20,8 +13,6 @@ using planning::LinkDirection;
 
 namespace {
 
-constexpr std::uint32_t kMagicShort = 0x4c433032;  // "LC02": one LCM message in one datagram
-constexpr int kHeaderBytes = 8;                     // magic, sequence number (big-endian)
 constexpr const char* kDirectionName[2] = {"COUPLING", "ITERATE"};
 
 std::size_t Uz(int k) { return static_cast<std::size_t>(k); }
@@ -55,60 +46,22 @@ std::unique_ptr<UdpLink> UdpLink::Open(const UdpLinkConfig& config, UdpLinkRole 
   if (role == UdpLinkRole::kRobot && (robot < 0 || robot >= robots)) {
     return fail("robot " + std::to_string(robot) + " is not in [0, " + std::to_string(robots - 1) + "]");
   }
-  in_addr group{};
-  if (inet_pton(AF_INET, config.group.c_str(), &group) != 1 || (ntohl(group.s_addr) >> 28) != 0xE) {
-    return fail("group '" + config.group + "' is not an IPv4 multicast address (224.0.0.0/4)");
-  }
-  if (config.port < 1 || config.port > 65535) return fail("port " + std::to_string(config.port) + " is not in [1, 65535]");
-  if (config.ttl < 0 || config.ttl > 255) return fail("ttl " + std::to_string(config.ttl) + " is not in [0, 255]");
   if (!(config.deadline > 0.0) || config.deadline > 10.0) return fail("deadline must be in (0, 10] s");
   const std::size_t longest = config.channel_prefix.size() + std::strlen("_COUPLING_") + 1;
   if (config.channel_prefix.empty() || longest >= static_cast<std::size_t>(kNameBytes)) {
     return fail("channel prefix '" + config.channel_prefix + "' must be 1 to 52 characters");
   }
+  const int payload = std::max(AdmmWire::EncodedBytes(LinkDirection::kToRobot),
+                               AdmmWire::EncodedBytes(LinkDirection::kToCoordinator));
+  auto socket = LcmUdpSocket::Open(config.net, payload, error);
+  if (!socket) return nullptr;
   std::unique_ptr<UdpLink> link(new UdpLink(config, role, robot, robots, nodes));
-  const int fd = ::socket(AF_INET, SOCK_DGRAM | SOCK_CLOEXEC, 0);
-  if (fd < 0) return fail(std::string("socket: ") + std::strerror(errno));
-  link->fd_ = fd;
-  const int one = 1;
-  const int rcvbuf = 4 << 20;  // a burst of every robot's iterates stays queued
-  const unsigned char ttl = static_cast<unsigned char>(config.ttl), loop = 1;
-  sockaddr_in any{};
-  any.sin_family = AF_INET;
-  any.sin_port = htons(static_cast<std::uint16_t>(config.port));
-  any.sin_addr.s_addr = htonl(INADDR_ANY);
-  ip_mreq join{};
-  join.imr_multiaddr = group;
-  join.imr_interface.s_addr = htonl(INADDR_ANY);
-  if (::setsockopt(fd, SOL_SOCKET, SO_REUSEADDR, &one, sizeof(one)) != 0 ||
-      ::setsockopt(fd, SOL_SOCKET, SO_REUSEPORT, &one, sizeof(one)) != 0) {
-    return fail(std::string("SO_REUSEADDR/SO_REUSEPORT: ") + std::strerror(errno));
-  }
-  (void)::setsockopt(fd, SOL_SOCKET, SO_RCVBUF, &rcvbuf, sizeof(rcvbuf));  // capped by the kernel: best effort
-  if (::bind(fd, reinterpret_cast<const sockaddr*>(&any), sizeof(any)) != 0) {
-    return fail("bind to port " + std::to_string(config.port) + ": " + std::strerror(errno));
-  }
-  if (::setsockopt(fd, IPPROTO_IP, IP_MULTICAST_TTL, &ttl, sizeof(ttl)) != 0 ||
-      ::setsockopt(fd, IPPROTO_IP, IP_MULTICAST_LOOP, &loop, sizeof(loop)) != 0) {
-    return fail(std::string("IP_MULTICAST_TTL/LOOP: ") + std::strerror(errno));
-  }
-  if (::setsockopt(fd, IPPROTO_IP, IP_ADD_MEMBERSHIP, &join, sizeof(join)) != 0) {
-    return fail("joining " + config.group + ": " + std::strerror(errno) +
-                " (no multicast route? `ip route add 224.0.0.0/4 dev lo` on a host without one)");
-  }
-  link->dest_.sin_family = AF_INET;
-  link->dest_.sin_port = any.sin_port;
-  link->dest_.sin_addr = group;
+  link->socket_ = std::move(socket);
   return link;
 }
 
 UdpLink::UdpLink(const UdpLinkConfig& config, UdpLinkRole role, int robot, int robots, int nodes)
     : config_(config), role_(role), robot_(robot), robots_(robots), nodes_(nodes) {
-  const int payload = std::max(AdmmWire::EncodedBytes(LinkDirection::kToRobot),
-                               AdmmWire::EncodedBytes(LinkDirection::kToCoordinator));
-  tx_capacity_ = rx_capacity_ = kHeaderBytes + kNameBytes + payload;
-  tx_ = std::make_unique<std::uint8_t[]>(Uz(tx_capacity_));
-  rx_ = std::make_unique<std::uint8_t[]>(Uz(rx_capacity_ + 1));  // one more: a datagram too long shows
   const int most = std::max(Values(LinkDirection::kToRobot, nodes), Values(LinkDirection::kToCoordinator, nodes));
   scratch_ = std::make_unique<double[]>(Uz(most));
   mail_ = std::make_unique<Mailbox[]>(Uz(2 * kMaxRobots));
@@ -122,9 +75,7 @@ UdpLink::UdpLink(const UdpLinkConfig& config, UdpLinkRole role, int robot, int r
   }
 }
 
-UdpLink::~UdpLink() {
-  if (fd_ >= 0) ::close(fd_);
-}
+UdpLink::~UdpLink() = default;
 
 std::string UdpLink::Channel(LinkDirection d, int robot) const { return names_[Uz(Index(d, robot))].data(); }
 
@@ -141,43 +92,25 @@ void UdpLink::Send(LinkDirection d, const IterateStamp& s, const double* values,
   if (s.robot < 0 || s.robot >= robots_ || count != Values(d, nodes_)) return;
   LinkCounts& c = counts_[Uz(static_cast<int>(d))];
   ++c.sent;
-  const char* name = names_[Uz(Index(d, s.robot))].data();
-  const int name_bytes = static_cast<int>(std::strlen(name)) + 1;
-  const std::uint32_t magic = htonl(kMagicShort), seq = htonl(++datagram_seq_);
-  std::memcpy(tx_.get(), &magic, 4);
-  std::memcpy(tx_.get() + 4, &seq, 4);
-  std::memcpy(tx_.get() + kHeaderBytes, name, Uz(name_bytes));
   AdmmWireHeader h;
   h.seq = ++seq_[Uz(Index(d, s.robot))];
   h.sender_ns = base::MonotonicNowNs();
   h.stamp = s;
   h.nodes = nodes_;
-  const int offset = kHeaderBytes + name_bytes;
-  const int n = tx_wire_.Encode(d, h, values, count, tx_.get() + offset, tx_capacity_ - offset);
+  const int n = tx_wire_.Encode(d, h, values, count, socket_->payload(), AdmmWire::EncodedBytes(d));
   if (n < 0) {
     ++c.refused_malformed;
     return;
   }
-  const ssize_t sent = ::sendto(fd_, tx_.get(), Uz(offset + n), 0, reinterpret_cast<const sockaddr*>(&dest_),
-                                sizeof(dest_));
-  if (sent == offset + n) {
-    c.bytes += sent;
+  if (socket_->Send(names_[Uz(Index(d, s.robot))].data(), n)) {
+    c.bytes += n;
   } else {
     ++c.lost;  // the local stack refused it (buffer full, no route): the receiver will miss it
   }
   last_send_ns_ = h.sender_ns;
 }
 
-void UdpLink::Take(const char* datagram, int length) noexcept {
-  if (length < kHeaderBytes + 2) return;
-  std::uint32_t magic = 0;
-  std::memcpy(&magic, datagram, 4);
-  if (ntohl(magic) != kMagicShort) return;  // another LCM framing (fragments) or not LCM: not ours
-  const char* name = datagram + kHeaderBytes;
-  const int room = std::min(kNameBytes, length - kHeaderBytes);
-  const void* end = std::memchr(name, '\0', Uz(room));
-  if (end == nullptr) return;
-  const int name_bytes = static_cast<int>(static_cast<const char*>(end) - name) + 1;
+void UdpLink::Take(const char* name, const std::uint8_t* payload, int bytes) noexcept {
   // Which of this team's channels: the names are few, compare them all.
   int which = -1;
   for (int d = 0; d < 2 && which < 0; ++d) {
@@ -195,9 +128,7 @@ void UdpLink::Take(const char* datagram, int length) noexcept {
   LinkCounts& c = counts_[Uz(static_cast<int>(d))];
   const int count = Values(d, nodes_);
   AdmmWireHeader h;
-  const auto* payload = reinterpret_cast<const std::uint8_t*>(datagram + kHeaderBytes + name_bytes);
-  if (!rx_wire_.Decode(d, payload, length - kHeaderBytes - name_bytes, &h, scratch_.get(), count) ||
-      h.stamp.robot != robot) {
+  if (!rx_wire_.Decode(d, payload, bytes, &h, scratch_.get(), count) || h.stamp.robot != robot) {
     ++c.refused_malformed;
     return;
   }
@@ -217,11 +148,10 @@ void UdpLink::Take(const char* datagram, int length) noexcept {
 }
 
 void UdpLink::Drain() noexcept {
-  for (;;) {
-    const ssize_t n = ::recv(fd_, rx_.get(), Uz(rx_capacity_ + 1), MSG_DONTWAIT);
-    if (n < 0) return;  // EAGAIN: nothing more (or an error: the caller's deadline decides)
-    if (n <= rx_capacity_) Take(reinterpret_cast<const char*>(rx_.get()), static_cast<int>(n));
-  }
+  const char* name = nullptr;
+  const std::uint8_t* payload = nullptr;
+  int bytes = 0;
+  while (socket_->Read(&name, &payload, &bytes)) Take(name, payload, bytes);
 }
 
 bool UdpLink::Pump(std::int64_t until_ns, LinkDirection d, int robot, const IterateStamp& s, bool exact) noexcept {
@@ -230,11 +160,10 @@ bool UdpLink::Pump(std::int64_t until_ns, LinkDirection d, int robot, const Iter
   for (;;) {
     Drain();
     if (ready()) return true;
-    const std::int64_t left = until_ns - base::MonotonicNowNs();
-    if (left <= 0) return false;
-    pollfd p{fd_, POLLIN, 0};
-    const timespec wait{static_cast<time_t>(left / 1'000'000'000), static_cast<long>(left % 1'000'000'000)};
-    if (::ppoll(&p, 1, &wait, nullptr) < 0 && errno != EINTR) return false;
+    if (!socket_->Wait(until_ns)) {
+      Drain();  // what came at the very end
+      return ready();
+    }
   }
 }
 

@@ -19,23 +19,20 @@
 // from Open; sendto, poll and recv only). Not thread-safe: one thread per end, as in
 // admm_link.h.
 
-#include <netinet/in.h>
-
 #include <array>
 #include <cstdint>
 #include <memory>
 #include <string>
 
 #include "aclm/base/team_size.h"
+#include "aclm/firmware/plan/lcm_udp_socket.h"
 #include "aclm/firmware/plan/network_link.h"
 #include "aclm/planning/admm_link.h"
 
 namespace aclm::firmware {
 
 struct UdpLinkConfig {
-  std::string group = "239.255.76.67";  // IPv4 multicast group (LCM's default)
-  int port = 7667;
-  int ttl = 0;                          // 0: this host only; 1: the robots' subnet
+  LcmUdpConfig net;                     // group, port, ttl
   std::string channel_prefix = "ACLM_ADMM";
   double deadline = 0.002;              // s, per iteration: how long Receive waits
 };
@@ -67,7 +64,7 @@ class UdpLink final : public planning::AdmmLink {
 
  private:
   struct Mailbox;
-  static constexpr int kNameBytes = 64;  // LCM's channel names: at most 63 characters
+  static constexpr int kNameBytes = LcmUdpSocket::kChannelBytes;
   UdpLink(const UdpLinkConfig& config, UdpLinkRole role, int robot, int robots, int nodes);
   bool Listens(planning::LinkDirection d, int robot) const noexcept;
   Mailbox& Mail(planning::LinkDirection d, int robot) noexcept;
@@ -77,14 +74,14 @@ class UdpLink final : public planning::AdmmLink {
             bool exact) noexcept;
   // Reads every datagram waiting on the socket into the mailboxes.
   void Drain() noexcept;
-  void Take(const char* datagram, int length) noexcept;
+  void Take(const char* channel, const std::uint8_t* payload, int bytes) noexcept;
 
   UdpLinkConfig config_;
   UdpLinkRole role_;
   int robot_;
   int robots_;
   int nodes_;
-  int fd_ = -1;
+  std::unique_ptr<LcmUdpSocket> socket_;
   std::int64_t last_send_ns_ = 0;
   planning::IterateStamp last_coupling_{0, -2, 0};  // the robot end's last WaitCoupling
   std::uint32_t datagram_seq_ = 0;
@@ -92,10 +89,7 @@ class UdpLink final : public planning::AdmmLink {
   std::array<LinkCounts, 2> counts_{};
   std::unique_ptr<Mailbox[]> mail_;  // per (direction, robot)
   std::unique_ptr<double[]> scratch_;  // a decoded message before its stamp is checked
-  std::unique_ptr<std::uint8_t[]> tx_, rx_;
-  int tx_capacity_ = 0, rx_capacity_ = 0;
   AdmmWire tx_wire_, rx_wire_;
-  sockaddr_in dest_{};
   std::array<std::array<char, kNameBytes>, 2 * kMaxRobots> names_{};
 };
 

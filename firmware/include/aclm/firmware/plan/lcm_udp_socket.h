@@ -1,0 +1,51 @@
+#pragma once
+// One LCM udpm endpoint without LCM's threads and queues: a UDP socket joined to an IPv4
+// multicast group, sending and reading LCM's short-message datagrams ("LC02": magic, sequence
+// number, channel name, payload; the framing lcm-spy and lcm-logger read). What UdpLink (the
+// ADMM iterates) and the team forming are built on. Send, Read and Wait allocate nothing,
+// lock nothing and do not throw (sendto, ppoll, recv into the buffers Open made).
+
+#include <netinet/in.h>
+
+#include <cstdint>
+#include <memory>
+#include <string>
+
+namespace aclm::firmware {
+
+struct LcmUdpConfig {
+  std::string group = "239.255.76.67";  // LCM's default group and port
+  int port = 7667;
+  int ttl = 0;  // 0: this host only; 1: the robots' subnet
+};
+
+class LcmUdpSocket {
+ public:
+  static constexpr int kChannelBytes = 64;  // LCM's channel names: at most 63 characters
+  // Start-up: opens, binds (shared with every other process on the port) and joins. Null and
+  // *error naming the setting or the call that failed.
+  static std::unique_ptr<LcmUdpSocket> Open(const LcmUdpConfig& config, int max_payload, std::string* error);
+  ~LcmUdpSocket();
+  LcmUdpSocket(const LcmUdpSocket&) = delete;
+  LcmUdpSocket& operator=(const LcmUdpSocket&) = delete;
+
+  // The buffer a message is encoded into before Send (max_payload bytes).
+  std::uint8_t* payload() noexcept;
+  // Sends the first `bytes` of payload() on `channel`. False when the stack refused it.
+  bool Send(const char* channel, int bytes) noexcept;
+  // One waiting datagram, without waiting: its channel and payload (valid until the next
+  // Read). False when none waits. Datagrams that are not LC02 or are too long are skipped.
+  bool Read(const char** channel, const std::uint8_t** payload, int* bytes) noexcept;
+  // Waits until a datagram is readable or until `until_ns` (monotonic clock). True if one is.
+  bool Wait(std::int64_t until_ns) noexcept;
+
+ private:
+  LcmUdpSocket(int fd, int max_payload, const sockaddr_in& dest);
+  int fd_;
+  int max_payload_;
+  sockaddr_in dest_;
+  std::uint32_t seq_ = 0;
+  std::unique_ptr<std::uint8_t[]> tx_, rx_;
+};
+
+}  // namespace aclm::firmware
