@@ -119,3 +119,6 @@ aclm_gtest(NAME network_link_tests SOURCES network_link_test.cc LIBS aclm_firmwa
 aclm_gtest(NAME link_run_tests SOURCES link_run_test.cc LIBS aclm_firmware LABELS sim TIMEOUT 900)
 # The same messages between processes over LCM UDP multicast on loopback (unit: a few seconds).
 aclm_gtest(NAME udp_link_tests SOURCES udp_link_test.cc LIBS aclm_firmware)
+# Team forming on the same group: every robot joined with the same team file, clock offsets,
+# refusals (unit: about 2 s).
+aclm_gtest(NAME team_forming_tests SOURCES team_forming_test.cc LIBS aclm_firmware)
