@@ -81,8 +81,8 @@ TEST(AdmmLink, LosslessLinkGivesTheSamePlanBitForBit) {
     a->ProjectInputs();
     b->ProjectInputs();
   }
-  // Per solve: R windows and R warm starts, then per iteration R couplings and R iterates.
-  EXPECT_EQ(link.sent, 3 * (2 * 2 + 2 * 2 * a->settings.max_iterations));
+  // Per solve: R warm starts, then per iteration R couplings and R iterates.
+  EXPECT_EQ(link.sent, 3 * (2 + 2 * 2 * a->settings.max_iterations));
   EXPECT_EQ(link.received, link.sent);
   EXPECT_EQ(b->stats.couplings_missed + b->stats.iterates_missed, 0);
 }
@@ -123,7 +123,7 @@ TEST(AdmmLink, ARobotThatNeverHeardTheCoordinatorKeepsItsWarmStart) {
   link.drop = [](LinkDirection d, const IterateStamp& s) { return d == LinkDirection::kToRobot && s.robot == 1; };
   const RobotOcpInput u_before = a->RobotU(1, 10);
   (void)a->Solve();
-  EXPECT_EQ(a->stats.couplings_missed, 1 + a->stats.iterations);  // the window, every iteration
+  EXPECT_EQ(a->stats.couplings_missed, a->stats.iterations);
   EXPECT_EQ(a->RobotU(1, 10), u_before);      // no coupling ever: nothing to solve against
   EXPECT_NE(a->RobotU(0, 10), u_before);      // robot 0 heard and solved (its own plan moved)
 }
@@ -163,15 +163,16 @@ void OpenWindow(AdmmTeam<2, 50>* t, double time) {
   t->OpenWindow(time, time > 0.0 ? WindowMode::kShift : WindowMode::kRestart);
 }
 
-TEST(AdmmLink, ARobotRefillsItsOwnContextsFromTheWindowItReceived) {
+TEST(AdmmLink, ARobotRefillsItsOwnContextsFromItsShiftedCoupling) {
   Team f;
   auto a = MakeFlatTeam<2, 50>(&f.terrain, f.ref, f.gp, 0.02);
   OpenWindow(a.get(), 0.0);
   (void)a->Solve();
   OpenWindow(a.get(), 0.02);
   (void)a->Solve();
-  // What the robot's window refill gave it equals a refill from the coordinator's own shifted
-  // payload trajectory (what the one-process MPC loop used to do for every robot).
+  // What the robot's own refill (from its latest coupling, shifted) gave it equals a refill
+  // from the coordinator's shifted payload trajectory (what the one-process MPC loop used to
+  // do for every robot).
   auto b = MakeFlatTeam<2, 50>(&f.terrain, f.ref, f.gp, 0.02);
   OpenWindow(b.get(), 0.0);
   (void)b->Solve();
@@ -193,7 +194,7 @@ TEST(AdmmLink, ARobotRefillsItsOwnContextsFromTheWindowItReceived) {
   }
 }
 
-TEST(AdmmLink, ARobotThatMissedTheWindowOpensItFromTheFirstCouplingOfTheSolve) {
+TEST(AdmmLink, ARobotThatMissedACouplingSolvesAgainstItsLatestShiftedToTheWindow) {
   Team f;
   auto a = MakeFlatTeam<2, 50>(&f.terrain, f.ref, f.gp, 0.02);
   TestLink link;
@@ -201,18 +202,42 @@ TEST(AdmmLink, ARobotThatMissedTheWindowOpensItFromTheFirstCouplingOfTheSolve) {
   OpenWindow(a.get(), 0.0);
   (void)a->Solve();
   link.drop = [](LinkDirection d, const IterateStamp& s) {
-    return d == LinkDirection::kToRobot && s.robot == 1 && s.iteration == -1;
+    return d == LinkDirection::kToRobot && s.robot == 1 && s.iteration == 0;
   };
   OpenWindow(a.get(), 0.02);
   EXPECT_NE(a->Solve(), AdmmStatus::kSubproblemFailed);
-  // Robot 1 did not know that a solve had started, so its warm start never went up (the
-  // coordinator read its shifted copy), and it opened the window at iteration 0.
   EXPECT_EQ(a->stats.couplings_missed, 1);
-  EXPECT_EQ(a->stats.iterates_missed, 1);
-  EXPECT_EQ(a->robots[1].window_solve, 2);
-  EXPECT_DOUBLE_EQ(a->robots[1].ctx[0].t, 0.02);
-  EXPECT_EQ(a->robots[1].x_init, a->robots[1].x_now);
+  EXPECT_EQ(a->stats.iterates_missed, 0);  // it answered anyway
+  const AdmmRobot<50>& r = a->robots[1];
+  EXPECT_EQ(r.window_solve, 2);
+  EXPECT_DOUBLE_EQ(r.ctx[0].t, 0.02);
+  EXPECT_EQ(r.x_init, r.x_now);
   for (int k = 0; k < 50; ++k) EXPECT_TRUE(a->RobotU(1, k).allFinite()) << k;
+  EXPECT_EQ(r.coupling_solve, 2);  // iteration 1's coupling arrived
+}
+
+TEST(AdmmLink, ARobotThatHearsNothingStillOpensItsWindowsOnItsOwnClock) {
+  Team f;
+  auto a = MakeFlatTeam<2, 50>(&f.terrain, f.ref, f.gp, 0.02);
+  TestLink link;
+  a->link = &link;
+  OpenWindow(a.get(), 0.0);
+  (void)a->Solve();
+  const RobotOcpState x5 = a->robots[1].sqp.x[5];
+  const std::array<double, kCouplingValues<50>> c = a->robots[1].coupling_rx;
+  link.drop = [](LinkDirection d, const IterateStamp& s) { return d == LinkDirection::kToRobot && s.robot == 1; };
+  OpenWindow(a.get(), 0.02);
+  (void)a->Solve();
+  // Its contexts and warm start are the new window's (t = 0.02 s, one node on), so the plan
+  // published for it at t0 = 0.02 s is consistent; it solved against its latest coupling,
+  // shifted one node too.
+  const AdmmRobot<50>& r = a->robots[1];
+  EXPECT_EQ(r.window_solve, 2);
+  EXPECT_DOUBLE_EQ(r.ctx[0].t, 0.02);
+  EXPECT_EQ(r.coupling_solve, 1);
+  for (int j = 0; j < 6; ++j) EXPECT_EQ(r.coupling_rx[static_cast<std::size_t>(j)], c[static_cast<std::size_t>(6 + j)]) << j;
+  EXPECT_NE(r.sqp.x[4], x5);  // it solved (against the shifted coupling)
+  EXPECT_EQ(a->stats.couplings_missed, a->stats.iterations);
 }
 
 }  // namespace

@@ -74,26 +74,24 @@ TEST(LinkRun, APartitionedRobotHoldsTheTeamUntilItIsBackAndNothingFalls) {
   ASSERT_EQ(RunTeam(o, &r), kExitOk);
   ASSERT_TRUE(r.link.enabled);
   EXPECT_FALSE(AnyFault(r));
-  // Every robot went to ready (hold) together because of robot 1, once its link's miss share
-  // crossed the limit or it had been silent for silence_after (whichever comes first: with
-  // nothing heard either way both follow within a few periods); then the team carried on.
-  // Robot 1 hears no window, so it does not answer: the cut is in the messages to it.
+  // Every robot went to ready (hold) together because robot 1 was silent, after the window
+  // opened and within silence_after plus a period or two; then the team carried on.
   int held = 0;
   std::int64_t hold_ns = -1, resume_ns = -1;
   for (const Transition& t : r.transitions) {
-    if ((t.why == Trigger::kLinkSilent || t.why == Trigger::kLinkDegraded) && t.to == Mode::kReady) {
+    if (t.why == Trigger::kLinkSilent && t.to == Mode::kReady) {
       ++held;
       if (hold_ns < 0) hold_ns = t.t_ns;
-      EXPECT_NE(std::string(t.reason.data()).find("robot 1"), std::string::npos) << t.reason.data();
+      EXPECT_NE(std::string(t.reason.data()).find("robot 1 not heard"), std::string::npos) << t.reason.data();
     }
     if (hold_ns >= 0 && resume_ns < 0 && t.to == Mode::kCarry) resume_ns = t.t_ns;
   }
   EXPECT_EQ(held, 2);
-  EXPECT_EQ(r.link.holds + r.link.degraded_holds, 1);
-  EXPECT_GT(hold_ns, 8'000'000'000);
+  EXPECT_EQ(r.link.holds, 1);
+  EXPECT_GT(hold_ns, 8'100'000'000);
   EXPECT_LT(hold_ns, 8'200'000'000);
   EXPECT_GT(resume_ns, 9'000'000'000);
-  EXPECT_GT(r.link.to_robots.partitioned, 0);
+  EXPECT_GT(r.link.to_coordinator.partitioned, 0);
   for (int i = 0; i < 2; ++i) EXPECT_EQ(r.robot[static_cast<std::size_t>(i)].final_mode, Mode::kCarry) << i;
   EXPECT_LT(r.goal_pos_err, 0.05);
 }

@@ -1,11 +1,13 @@
 // The ADMM iterates between processes over LCM UDP multicast (firmware/plan/udp_link.h):
-// two robot processes answer a coordinator process bit for bit as one process does; LCM's
+// two robot processes, each opening its own windows, answer a coordinator process bit for bit
+// as one process does; LCM's
 // own client decodes the datagrams; an answer that never comes waits the deadline and is
 // counted; Send and Receive allocate nothing. Loopback only (ttl 0), a group and port of the
 // test's own, channels named after the test's process.
 #include "aclm/firmware/plan/udp_link.h"
 
 #include <gtest/gtest.h>
+#include <poll.h>
 #include <signal.h>
 #include <sys/wait.h>
 #include <unistd.h>
@@ -37,7 +39,9 @@ UdpLinkConfig Config(double deadline) {
   UdpLinkConfig c;
   c.net.group = "239.255.76.71";
   c.net.port = 7700 + static_cast<int>(::getpid() % 200);
-  c.channel_prefix = "ACLM_ADMM_TEST_" + std::to_string(::getpid());
+  // Channels of this process and test alone (no other test's robot hears them).
+  static int test = 0;
+  c.channel_prefix = "ACLM_TEST_" + std::to_string(::getpid()) + "_" + std::to_string(++test);
   c.deadline = deadline;
   return c;
 }
@@ -65,9 +69,18 @@ struct Measurer {
   }
 };
 
-// Robot i's process: answers every coupling until none has come for a second. Exit 0 after
-// it answered at least one window; 2: the link did not open.
-[[noreturn]] void RobotProcess(int i, const UdpLinkConfig& config, int ready_fd) {
+// The team's clock in these tests: the window each period opens (what team time, or the
+// simulator's lockstep, tells every process in a deployment), written to each robot process.
+struct Tick {
+  double t;
+  std::int64_t solve;
+  WindowMode mode;
+};
+
+// Robot i's process: opens a window at every tick and sends its warm start, answers every
+// coupling; ends when the ticks end. Exit 0 after at least one window; 2: the link did not
+// open.
+[[noreturn]] void RobotProcess(int i, const UdpLinkConfig& config, int ready_fd, int tick_fd) {
   Scene scene;
   auto team = planning::MakeFlatTeam<2, kN>(&scene.terrain, scene.ref, scene.gp, 0.02);
   AdmmRobot<kN>& r = team->robots[static_cast<std::size_t>(i)];
@@ -79,11 +92,21 @@ struct Measurer {
   const char byte = link ? 'y' : 'n';
   (void)!::write(ready_fd, &byte, 1);
   if (!link) ::_exit(2);
-  IterateStamp s;
   int windows = 0;
-  while (link->WaitCoupling(1.0, &s, r.coupling_rx.data(), kDown)) {
-    if (s.iteration < 0) ++windows;
-    if (r.Answer(s, true, team->settings)) link->Send(LinkDirection::kToCoordinator, s, r.iterate_tx.data(), kUp);
+  for (;;) {
+    pollfd p{tick_fd, POLLIN, 0};
+    if (::poll(&p, 1, 0) > 0) {
+      Tick tick{};
+      if (::read(tick_fd, &tick, sizeof(tick)) != static_cast<ssize_t>(sizeof(tick))) break;  // the clock stopped
+      r.OpenWindow(tick.t, tick.mode, tick.solve);
+      link->Send(LinkDirection::kToCoordinator, IterateStamp{tick.solve, -1, i}, r.iterate_tx.data(), kUp);
+      ++windows;
+    }
+    IterateStamp s;
+    if (link->WaitCoupling(0.002, &s, r.coupling_rx.data(), kDown)) {
+      r.Answer(s, true, team->settings);
+      link->Send(LinkDirection::kToCoordinator, s, r.iterate_tx.data(), kUp);
+    }
   }
   ::_exit(windows > 0 ? 0 : 3);
 }
@@ -91,17 +114,41 @@ struct Measurer {
 TEST(UdpLink, TwoRobotProcessesGiveTheOneProcessPlanBitForBit) {
   // The robots' processes first, before this process starts any thread.
   const UdpLinkConfig config = Config(5.0);  // no miss on a loaded machine: Receive returns on arrival
-  std::array<pid_t, 2> pid{};
+  std::array<pid_t, 2> pid{-1, -1};
+  std::array<int, 2> tick_fd{-1, -1};
+  // Whatever happens below, the clock stops and the robot processes end with the test.
+  struct Reap {
+    std::array<pid_t, 2>* pid;
+    std::array<int, 2>* fd;
+    ~Reap() {
+      for (int& f : *fd) {
+        if (f >= 0) ::close(f);
+        f = -1;
+      }
+      for (pid_t& p : *pid) {
+        if (p > 0) {
+          ::kill(p, SIGKILL);
+          (void)::waitpid(p, nullptr, 0);
+        }
+        p = -1;
+      }
+    }
+  } reap{&pid, &tick_fd};
   for (int i = 0; i < 2; ++i) {
-    int fds[2];
+    int fds[2], ticks[2];
     ASSERT_EQ(::pipe(fds), 0);
+    ASSERT_EQ(::pipe(ticks), 0);
     pid[static_cast<std::size_t>(i)] = ::fork();
     ASSERT_GE(pid[static_cast<std::size_t>(i)], 0);
     if (pid[static_cast<std::size_t>(i)] == 0) {
       ::close(fds[0]);
-      RobotProcess(i, config, fds[1]);
+      ::close(ticks[1]);
+      for (int j = 0; j < i; ++j) ::close(tick_fd[static_cast<std::size_t>(j)]);  // the sibling's clock is not ours
+      RobotProcess(i, config, fds[1], ticks[0]);
     }
     ::close(fds[1]);
+    ::close(ticks[0]);
+    tick_fd[static_cast<std::size_t>(i)] = ticks[1];
     char byte = 0;
     ASSERT_EQ(::read(fds[0], &byte, 1), 1);
     ::close(fds[0]);
@@ -123,10 +170,13 @@ TEST(UdpLink, TwoRobotProcessesGiveTheOneProcessPlanBitForBit) {
   }
   for (int w = 0; w < 3; ++w) {
     const double t = 0.02 * w;
+    const WindowMode mode = w > 0 ? WindowMode::kShift : WindowMode::kRestart;
     for (AdmmTeam<2, kN>* team : {a.get(), b.get()}) {
       if (w > 0) team->ShiftCoordinator(0.02);
-      team->OpenWindow(t, w > 0 ? WindowMode::kShift : WindowMode::kRestart);
+      team->OpenWindow(t, mode);
     }
+    const Tick tick{t, w + 1, mode};
+    for (int fd : tick_fd) ASSERT_EQ(::write(fd, &tick, sizeof(tick)), static_cast<ssize_t>(sizeof(tick)));
     const planning::AdmmStatus sa = a->Solve(), sb = b->Solve();
     ASSERT_EQ(sa, sb) << "window " << w;
     EXPECT_EQ(a->stats.iterates_missed, 0) << "window " << w;
@@ -138,13 +188,18 @@ TEST(UdpLink, TwoRobotProcessesGiveTheOneProcessPlanBitForBit) {
           << "window " << w << " robot " << i;
     }
   }
-  // Every coupling (windows included) was answered by one iterate, and nothing else came.
+  // Per window R warm starts, then one answer per coupling; nothing else came.
   EXPECT_GT(link->counts(LinkDirection::kToRobot).sent, 3 * 2);
-  EXPECT_EQ(link->counts(LinkDirection::kToCoordinator).accepted, link->counts(LinkDirection::kToRobot).sent);
+  EXPECT_EQ(link->counts(LinkDirection::kToCoordinator).accepted, link->counts(LinkDirection::kToRobot).sent + 3 * 2);
   EXPECT_EQ(link->counts(LinkDirection::kToCoordinator).refused_malformed, 0);
-  for (pid_t p : pid) {
+  for (int& fd : tick_fd) {  // the clock stops: the robot processes end
+    ::close(fd);
+    fd = -1;
+  }
+  for (pid_t& p : pid) {
     int status = 0;
     ASSERT_EQ(::waitpid(p, &status, 0), p);
+    p = -1;
     EXPECT_TRUE(WIFEXITED(status) && WEXITSTATUS(status) == 0) << "robot process status " << status;
   }
 }

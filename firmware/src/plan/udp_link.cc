@@ -102,12 +102,12 @@ void UdpLink::Send(LinkDirection d, const IterateStamp& s, const double* values,
     ++c.refused_malformed;
     return;
   }
+  (void)Exchange(s);
   if (socket_->Send(names_[Uz(Index(d, s.robot))].data(), n)) {
     c.bytes += n;
   } else {
     ++c.lost;  // the local stack refused it (buffer full, no route): the receiver will miss it
   }
-  last_send_ns_ = h.sender_ns;
 }
 
 void UdpLink::Take(const char* name, const std::uint8_t* payload, int bytes) noexcept {
@@ -154,6 +154,14 @@ void UdpLink::Drain() noexcept {
   while (socket_->Read(&name, &payload, &bytes)) Take(name, payload, bytes);
 }
 
+std::int64_t UdpLink::Exchange(const IterateStamp& s) noexcept {
+  if (!Same(s, exchange_)) {
+    exchange_ = s;
+    exchange_start_ns_ = base::MonotonicNowNs();
+  }
+  return exchange_start_ns_;
+}
+
 bool UdpLink::Pump(std::int64_t until_ns, LinkDirection d, int robot, const IterateStamp& s, bool exact) noexcept {
   Mailbox& mb = Mail(d, robot);
   auto ready = [&] { return mb.full && !mb.delivered && (exact ? Same(mb.stamp, s) : Later(mb.stamp, s)); };
@@ -170,9 +178,8 @@ bool UdpLink::Pump(std::int64_t until_ns, LinkDirection d, int robot, const Iter
 bool UdpLink::Receive(LinkDirection d, const IterateStamp& s, double* values, int count) noexcept {
   if (s.robot < 0 || s.robot >= robots_ || count != Values(d, nodes_) || !Listens(d, s.robot)) return false;
   const auto deadline_ns = static_cast<std::int64_t>(config_.deadline * 1e9);
-  const std::int64_t start = std::max(last_send_ns_, std::int64_t{0});
   LinkCounts& c = counts_[Uz(static_cast<int>(d))];
-  if (!Pump(std::max(start + deadline_ns, base::MonotonicNowNs()), d, s.robot, s, true)) {
+  if (!Pump(Exchange(s) + deadline_ns, d, s.robot, s, true)) {
     ++c.missed;
     return false;
   }

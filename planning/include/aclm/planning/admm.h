@@ -149,9 +149,10 @@ class AdmmTeam {
       ShiftRows6(p.iterate_rx.data() + kIterateWrenchOffset<N>, N, s);
     }
   }
-  // The next Solve opens a window starting at gait time t: the robots refill their own
-  // contexts (admm_robot.h) before they answer with their warm starts. Without it a Solve
-  // works on the contexts as they are (WindowMode::kFixed).
+  // The next Solve's window starts at gait time t: the robots open it — shift, refill their
+  // own contexts (admm_robot.h) — before they send their warm starts. Without it a Solve
+  // works on the contexts as they are (WindowMode::kFixed). The couplings carry t and the
+  // mode, so that a robot that is behind can open the window they belong to.
   void OpenWindow(double t, WindowMode mode) {
     window_t_ = t;
     window_mode_ = mode;
@@ -252,12 +253,9 @@ class AdmmTeam {
     stats.couplings_missed = 0;
     stats.iterates_missed = 0;
     ++solve_index_;
-    // Iteration −1: the window to every robot; they open it and answer with their warm starts.
+    // Iteration −1: every robot opens its window (on its own clock: no message) and sends its
+    // warm start.
     iteration_ = -1;
-    for (int i = 0; i < R; ++i) {
-      PackCoupling(i);
-      if (link != nullptr) link->Send(LinkDirection::kToRobot, Stamp(i, -1), peers[Uz(i)].coupling_tx.data(), kCouplingValues<N>);
-    }
     pool_.Run(&AdmmTeam::RobotJob, this, R);
     stats.window_ns = CollectAnswers(-1);
     stats.critical_path_ns = stats.window_ns;
@@ -347,21 +345,25 @@ class AdmmTeam {
     }
     return slowest;
   }
-  // Robot i's side of an iteration (its worker): receive the coupling, answer it (open the
-  // window, or solve), send the iterate.
+  // Robot i's side of an iteration (its worker): open the window (iteration −1), or receive
+  // the coupling and answer it; send the iterate.
   static void RobotJob(void* self, int i) {
     auto* t = static_cast<AdmmTeam*>(self);
     if (t->remote[Uz(i)]) return;  // it answers from its own process
     AdmmRobot<N>& r = t->robots[Uz(i)];
     const IterateStamp s = t->Stamp(i, t->iteration_);
-    bool got = true;
-    if (t->link == nullptr) {
-      r.coupling_rx = t->peers[Uz(i)].coupling_tx;
+    if (s.iteration < 0) {
+      r.OpenWindowTimed(t->window_t_, t->window_mode_, s.solve);
     } else {
-      got = t->link->Receive(LinkDirection::kToRobot, s, r.coupling_rx.data(), kCouplingValues<N>);
+      bool got = true;
+      if (t->link == nullptr) {
+        r.coupling_rx = t->peers[Uz(i)].coupling_tx;
+      } else {
+        got = t->link->Receive(LinkDirection::kToRobot, s, r.coupling_rx.data(), kCouplingValues<N>);
+      }
+      r.Answer(s, got, t->settings);
     }
-    const bool answer = r.Answer(s, got, t->settings);
-    if (answer && t->link != nullptr) t->link->Send(LinkDirection::kToCoordinator, s, r.iterate_tx.data(), kIterateValues<N>);
+    if (t->link != nullptr) t->link->Send(LinkDirection::kToCoordinator, s, r.iterate_tx.data(), kIterateValues<N>);
   }
   std::int64_t solve_index_ = 0;
   int iteration_ = 0;

@@ -5,20 +5,19 @@
 //
 //   coordinator → robot i   the coupling: the payload's iterate as poses (position, ZYX angles;
 //                           k = 0..N) — all robot i reads of it: its handle poses — the
-//                           target −(ū_i[k] + w_i[k]) (k < N), and the window: its start t
-//                           (gait clock) and how the robot opens it (WindowMode)
+//                           target −(ū_i[k] + w_i[k]) (k < N), and the window it belongs to:
+//                           its start t (gait clock) and mode (WindowMode)
 //   robot i → coordinator   robot i's iterate: base position and ZYX angles (k = 0..N), the
 //                           wrench on its handle u_h[k] (k < N) and its SQP status
 //
-// A solve starts at iteration −1: the coordinator sends every robot the window (the coupling
-// of its warm-started payload iterate), the robot opens it — shifts its own warm start, refills
-// its own node contexts from the poses and its own measured state (admm_robot.h) — and answers
-// with its warm-started iterate. Each side reads only what it received; a message that does
+// A solve starts at iteration −1 with no message to the robots: at the period's start every
+// robot opens the window on its own clock (team time) — shifts its own warm start and latest
+// coupling, refills its own node contexts from its own measured state (admm_robot.h) — and
+// sends its warm-started iterate. Each side reads only what it received; a message that does
 // not arrive before the iteration's deadline is replaced by the sender's previous one (the
-// receiver keeps it; a robot that missed the window opens it from the first coupling of the
-// solve that arrives). AdmmTeam without
-// a link copies every message in place (one process, nothing lost): that is the same code
-// path, so a lossless link gives bit-identical plans (tested).
+// receiver keeps it, shifted with the windows since). AdmmTeam without a link copies every
+// message in place (one process, nothing lost): that is the same code path, so a lossless
+// link gives bit-identical plans (tested).
 //
 // The layouts are flat arrays of doubles, so that planning/ knows no wire format; the
 // firmware's links (firmware/plan/network_link.h) put them into LCM messages.

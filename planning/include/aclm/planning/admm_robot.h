@@ -1,13 +1,16 @@
 #pragma once
 // Robot i's side of consensus ADMM (admm.h): everything robot i's computer holds and does,
 // reading only the couplings it receives (admm_link.h). It owns its subproblem — model, node
-// contexts, SQP workspace and iterate — and opens every window itself: it shifts its own warm
-// start, refills its own contexts (reference, gait, footholds and their regions, handle poses
-// from the payload poses the coordinator sent) from its own measured state, and re-zeroes the
-// inputs the new contact modes eliminate. Per ADMM iteration it applies the coupling, solves
-// and packs its iterate. The coordinator's side (payload subproblem, duals, consensus) is
-// AdmmTeam; in one process AdmmTeam runs R of these on its worker pool, and on a robot's own
-// computer one of them answers the coordinator's messages.
+// contexts, SQP workspace and iterate — and opens every MPC window itself, at the period's
+// start on its own clock (team time), without waiting for a message: it shifts its own warm
+// start and its latest coupling by the time since its last window, refills its own contexts
+// (reference, gait, footholds and their regions, handle poses from that coupling's payload
+// poses, or the payload's reference in a first window) from its own measured state, and
+// re-zeroes the inputs the new contact modes eliminate; then its warm start goes to the
+// coordinator. Per ADMM iteration it applies the coupling, solves and answers. The
+// coordinator's side (payload subproblem, duals, consensus) is AdmmTeam; in one process
+// AdmmTeam runs R of these on its worker pool, and on a robot's own computer one of them
+// answers the coordinator's messages.
 //
 // Fixed-size, set up once; every member function after set-up is allocation-free.
 
@@ -93,13 +96,13 @@ class AdmmRobot {
   SqpStatus status = SqpStatus::kMaxIterations;
   std::int64_t cpu_ns = 0;  // thread CPU time of its last job (window or iteration)
 
-  // The messages: the coupling it received (the latest of the current solve once
-  // coupling_solve == that solve) and the iterate it sends.
+  // The messages: the latest coupling it received (shifted with every window it opens) and
+  // the iterate it sends.
   std::array<double, kCouplingValues<N>> coupling_rx{};
   std::array<double, kIterateValues<N>> iterate_tx{};
   std::int64_t coupling_solve = 0;  // solve index of coupling_rx (0: none yet)
   std::int64_t window_solve = 0;    // solve index of the window opened last
-  bool missed_coupling = false;     // its last job's coupling did not arrive
+  bool missed_coupling = false;     // its last iteration's coupling did not arrive
 
   RobotProblem Problem() const { return RobotProblem(&model, ctx.data(), N, &x_init); }
 
@@ -122,35 +125,48 @@ class AdmmRobot {
     for (int k = 0; k < N; ++k) prob.Project(k, sqp.x[Uz(k)], &sqp.u[Uz(k)]);
   }
 
-  // Opens the window the coupling `v` announces (its tail: start t, WindowMode): kShift
-  // shifts the warm start by the time since the last window, refills the contexts for
-  // [t, t + N·dt) from the payload poses in v and x_now, and projects the inputs; kRestart
-  // refills and starts from the references; kFixed leaves everything as the caller set it.
-  void OpenWindow(const double* v, std::int64_t solve) {
+  // Opens the window of solve `solve`, starting at gait time t (the period's start, team
+  // time): kShift shifts the warm start and the latest coupling by the time since the last
+  // window, refills the contexts for [t, t + N·dt) — handle poses from that coupling's
+  // payload poses (the payload's reference when it has none yet) — from x_now, and projects
+  // the inputs; kRestart refills from the payload's reference and starts from the references;
+  // kFixed leaves the contexts and the warm start as the caller set them. Then packs the warm
+  // start (the iterate of iteration −1).
+  void OpenWindow(double t, WindowMode mode, std::int64_t solve) {
     window_solve = solve;
-    const double t = v[kCouplingWindowOffset<N>];
-    const auto mode = static_cast<WindowMode>(static_cast<std::int32_t>(v[kCouplingWindowOffset<N> + 1]));
-    if (mode == WindowMode::kFixed) return;
-    if (measure != nullptr) measure(measure_context, t, &x_now);
-    if (mode == WindowMode::kShift && started_) ShiftWarmStart(ShiftNodes(t - t0_, model.dt));
-    // The handle geometry reads the payload's pose only.
-    for (int k = 0; k <= N; ++k) {
-      PayloadState& x0 = px_[Uz(k)];
-      x0.setZero();
-      x0.template segment<3>(0) = Eigen::Map<const Vec3>(v + 6 * k);
-      x0.template segment<3>(6) = Eigen::Map<const Vec3>(v + 6 * k + 3);
+    if (mode != WindowMode::kFixed) {
+      if (measure != nullptr) measure(measure_context, t, &x_now);
+      const bool shift = mode == WindowMode::kShift && started_;
+      if (shift) {
+        const double s = ShiftNodes(t - t0_, model.dt);
+        ShiftWarmStart(s);
+        ShiftRows6(coupling_rx.data(), N + 1, s);
+        ShiftRows6(coupling_rx.data() + kCouplingTargetOffset<N>, N, s);
+      }
+      // The handle geometry reads the payload's pose only.
+      for (int k = 0; k <= N; ++k) {
+        PayloadState& x0 = px_[Uz(k)];
+        if (shift && coupling_solve > 0) {
+          x0.setZero();
+          x0.template segment<3>(0) = Eigen::Map<const Vec3>(coupling_rx.data() + 6 * k);
+          x0.template segment<3>(6) = Eigen::Map<const Vec3>(coupling_rx.data() + 6 * k + 3);
+        } else {
+          PayloadReferenceAt(*team, reference, *model.terrain, t + k * model.dt, &x0);
+        }
+      }
+      const GaitSchedule gait(model.gait);
+      FillRobotContexts(*team, index, gait, *model.terrain, reference, model.constraints.perceptive, t, model.dt, N,
+                        px_.data(), ctx.data(), &x_now);
+      x_init = x_now;
+      if (shift) {
+        ProjectInputs();
+      } else {
+        InitFromReference();
+      }
+      started_ = true;
+      t0_ = t;
     }
-    const GaitSchedule gait(model.gait);
-    FillRobotContexts(*team, index, gait, *model.terrain, reference, model.constraints.perceptive, t, model.dt, N,
-                      px_.data(), ctx.data(), &x_now);
-    x_init = x_now;
-    if (mode == WindowMode::kShift && started_) {
-      ProjectInputs();
-    } else {
-      InitFromReference();
-    }
-    started_ = true;
-    t0_ = t;
+    PackIterate();
   }
 
   // Its contexts' coupling data from the coupling it received.
@@ -185,26 +201,34 @@ class AdmmRobot {
     v[kIterateStatusOffset<N>] = static_cast<double>(static_cast<std::int32_t>(status));
   }
 
-  // One message from the coordinator and the answer to it: `got` says whether the coupling
-  // stamped `s` arrived (then it is in coupling_rx). The window (iteration −1) is opened and
-  // answered with the warm start; an iteration's coupling is applied and solved against — a
-  // missed one is replaced by the latest of this solve, and a robot that has none of this
-  // solve does not solve (its iterate goes out unchanged). A first coupling of a solve whose
-  // window was missed opens that window first. Returns whether the iterate should be sent
-  // (not after a missed window: the robot does not know that a solve started).
-  bool Answer(const IterateStamp& s, bool got, const AdmmSettings& settings) {
+  // Iteration m's coupling (stamped `s`; `got`: it arrived and is in coupling_rx) and the
+  // answer: the coupling applied and solved against — a missed one is replaced by the latest
+  // received (shifted with the windows since); a robot that has never received one does not
+  // solve and answers with its warm start. A coupling of a window this robot has not opened
+  // (it is behind) opens it first, from the coupling's window start and mode.
+  void Answer(const IterateStamp& s, bool got, const AdmmSettings& settings) {
     const std::int64_t c0 = base::ThreadCpuNowNs();
     missed_coupling = !got;
-    if (got) coupling_solve = s.solve;
-    const bool current = coupling_solve == s.solve;
-    if (current && window_solve != s.solve) OpenWindow(coupling_rx.data(), s.solve);
-    if (s.iteration >= 0 && current) {
+    if (got) {
+      coupling_solve = s.solve;
+      if (window_solve != s.solve) {
+        const double* tail = coupling_rx.data() + kCouplingWindowOffset<N>;
+        OpenWindow(tail[0], static_cast<WindowMode>(static_cast<std::int32_t>(tail[1])), s.solve);
+      }
+    }
+    if (coupling_solve > 0) {
       ApplyCoupling(settings.rho);
       status = sqp.Solve(Problem(), settings.sqp);
     }
-    if (current) PackIterate();
+    PackIterate();
     cpu_ns = base::ThreadCpuNowNs() - c0;
-    return current;
+  }
+  // Its window as one job (thread CPU time in cpu_ns).
+  void OpenWindowTimed(double t, WindowMode mode, std::int64_t solve) {
+    const std::int64_t c0 = base::ThreadCpuNowNs();
+    missed_coupling = false;
+    OpenWindow(t, mode, solve);
+    cpu_ns = base::ThreadCpuNowNs() - c0;
   }
 
  private:

@@ -10,7 +10,8 @@
 // One UdpLink per process, in one role: the coordinator's end reads the ITERATE channels,
 // robot i's end reads its COUPLING channel. Receive waits — in wall time, on the socket —
 // until the message stamped exactly `s` has arrived or the deadline has passed, counted from
-// this end's latest Send (the coordinator's couplings go out, then it waits for the answers).
+// the start of that exchange: the first Send or Receive of its stamp (the coordinator's
+// couplings go out, then it waits for the answers, one deadline for all of them).
 // Messages for other channels that arrive meanwhile are kept (the latest per channel).
 // WaitCoupling is the robot process's loop: the next coupling of a newer solve or iteration,
 // whatever its stamp, within a timeout.
@@ -67,6 +68,7 @@ class UdpLink final : public planning::AdmmLink {
   static constexpr int kNameBytes = LcmUdpSocket::kChannelBytes;
   UdpLink(const UdpLinkConfig& config, UdpLinkRole role, int robot, int robots, int nodes);
   bool Listens(planning::LinkDirection d, int robot) const noexcept;
+  std::int64_t Exchange(const planning::IterateStamp& s) noexcept;
   Mailbox& Mail(planning::LinkDirection d, int robot) noexcept;
   // Reads datagrams until (d, robot)'s mailbox holds an undelivered message stamped exactly
   // `s` (exact) or later than `s` (!exact), or until `until_ns` (monotonic). True if it does.
@@ -82,7 +84,11 @@ class UdpLink final : public planning::AdmmLink {
   int robots_;
   int nodes_;
   std::unique_ptr<LcmUdpSocket> socket_;
-  std::int64_t last_send_ns_ = 0;
+  // The exchange (solve, iteration) under way and when it began: the first Send or Receive
+  // of a new stamp. Receive's deadline counts from there, so the answers of one iteration
+  // share one deadline.
+  planning::IterateStamp exchange_{0, -2, 0};
+  std::int64_t exchange_start_ns_ = 0;
   planning::IterateStamp last_coupling_{0, -2, 0};  // the robot end's last WaitCoupling
   std::uint32_t datagram_seq_ = 0;
   std::array<std::int64_t, 2 * kMaxRobots> seq_{};
