@@ -240,5 +240,22 @@ TEST(AdmmLink, ARobotThatHearsNothingStillOpensItsWindowsOnItsOwnClock) {
   EXPECT_EQ(a->stats.couplings_missed, a->stats.iterations);
 }
 
+TEST(AdmmLink, ACouplingOfAnOlderWindowIsNotAnswered) {
+  Team f;
+  auto a = MakeFlatTeam<2, 50>(&f.terrain, f.ref, f.gp, 0.02);
+  OpenWindow(a.get(), 0.0);
+  (void)a->Solve();
+  AdmmRobot<50>& r = a->robots[0];
+  r.OpenWindow(0.02, WindowMode::kShift, 2);  // robot 0's clock is ahead of the coordinator's
+  const RobotOcpState x3 = r.sqp.x[3];
+  const std::array<double, kCouplingValues<50>> latest = r.coupling_rx;
+  std::array<double, kCouplingValues<50>> late = latest;
+  late[0] += 1.0;
+  EXPECT_FALSE(r.Answer(IterateStamp{1, 1, 0}, late.data(), a->settings));  // solve 1's late coupling
+  EXPECT_EQ(r.window_solve, 2);
+  EXPECT_EQ(r.sqp.x[3], x3);           // not solved against it
+  EXPECT_EQ(r.coupling_rx, latest);    // nor kept
+}
+
 }  // namespace
 }  // namespace aclm::planning

@@ -103,9 +103,8 @@ struct Tick {
       ++windows;
     }
     IterateStamp s;
-    if (link->WaitCoupling(0.002, &s, r.coupling_rx.data(), kDown)) {
-      r.Answer(s, true, team->settings);
-      link->Send(LinkDirection::kToCoordinator, s, r.iterate_tx.data(), kUp);
+    if (link->WaitCoupling(0.002, &s, r.coupling_in.data(), kDown)) {
+      if (r.Answer(s, r.coupling_in.data(), team->settings)) link->Send(LinkDirection::kToCoordinator, s, r.iterate_tx.data(), kUp);
     }
   }
   ::_exit(windows > 0 ? 0 : 3);

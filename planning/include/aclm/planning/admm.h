@@ -355,13 +355,13 @@ class AdmmTeam {
     if (s.iteration < 0) {
       r.OpenWindowTimed(t->window_t_, t->window_mode_, s.solve);
     } else {
-      bool got = true;
-      if (t->link == nullptr) {
-        r.coupling_rx = t->peers[Uz(i)].coupling_tx;
-      } else {
-        got = t->link->Receive(LinkDirection::kToRobot, s, r.coupling_rx.data(), kCouplingValues<N>);
+      const double* coupling = t->peers[Uz(i)].coupling_tx.data();  // in place
+      if (t->link != nullptr) {
+        coupling = t->link->Receive(LinkDirection::kToRobot, s, r.coupling_in.data(), kCouplingValues<N>)
+                       ? r.coupling_in.data()
+                       : nullptr;
       }
-      r.Answer(s, got, t->settings);
+      if (!r.Answer(s, coupling, t->settings)) return;  // a stale coupling (cannot happen in one process)
     }
     if (t->link != nullptr) t->link->Send(LinkDirection::kToCoordinator, s, r.iterate_tx.data(), kIterateValues<N>);
   }

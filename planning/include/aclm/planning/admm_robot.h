@@ -15,6 +15,7 @@
 // Fixed-size, set up once; every member function after set-up is allocation-free.
 
 #include <Eigen/Core>
+#include <algorithm>
 #include <array>
 #include <cmath>
 #include <cstdint>
@@ -99,6 +100,7 @@ class AdmmRobot {
   // The messages: the latest coupling it received (shifted with every window it opens) and
   // the iterate it sends.
   std::array<double, kCouplingValues<N>> coupling_rx{};
+  std::array<double, kCouplingValues<N>> coupling_in{};  // where a transport receives into
   std::array<double, kIterateValues<N>> iterate_tx{};
   std::int64_t coupling_solve = 0;  // solve index of coupling_rx (0: none yet)
   std::int64_t window_solve = 0;    // solve index of the window opened last
@@ -201,20 +203,25 @@ class AdmmRobot {
     v[kIterateStatusOffset<N>] = static_cast<double>(static_cast<std::int32_t>(status));
   }
 
-  // Iteration m's coupling (stamped `s`; `got`: it arrived and is in coupling_rx) and the
-  // answer: the coupling applied and solved against — a missed one is replaced by the latest
-  // received (shifted with the windows since); a robot that has never received one does not
-  // solve and answers with its warm start. A coupling of a window this robot has not opened
-  // (it is behind) opens it first, from the coupling's window start and mode.
-  void Answer(const IterateStamp& s, bool got, const AdmmSettings& settings) {
+  // Iteration m's coupling (stamped `s`; `coupling`: what arrived, null when it did not) and
+  // the answer: the coupling applied and solved against — a missed one is replaced by the
+  // latest received (shifted with the windows since); a robot that has never received one
+  // does not solve and answers with its warm start. A coupling of a window this robot has not
+  // opened (it is behind) opens it first, from the coupling's window start and mode. A
+  // coupling of a window older than the one open (the coordinator is behind) is dropped and
+  // not answered: false.
+  bool Answer(const IterateStamp& s, const double* coupling, const AdmmSettings& settings) {
+    const bool got = coupling != nullptr;
+    if (got && s.solve < window_solve) return false;
     const std::int64_t c0 = base::ThreadCpuNowNs();
     missed_coupling = !got;
     if (got) {
-      coupling_solve = s.solve;
       if (window_solve != s.solve) {
-        const double* tail = coupling_rx.data() + kCouplingWindowOffset<N>;
+        const double* tail = coupling + kCouplingWindowOffset<N>;
         OpenWindow(tail[0], static_cast<WindowMode>(static_cast<std::int32_t>(tail[1])), s.solve);
       }
+      if (coupling != coupling_rx.data()) std::copy(coupling, coupling + kCouplingValues<N>, coupling_rx.begin());
+      coupling_solve = s.solve;
     }
     if (coupling_solve > 0) {
       ApplyCoupling(settings.rho);
@@ -222,6 +229,7 @@ class AdmmRobot {
     }
     PackIterate();
     cpu_ns = base::ThreadCpuNowNs() - c0;
+    return true;
   }
   // Its window as one job (thread CPU time in cpu_ns).
   void OpenWindowTimed(double t, WindowMode mode, std::int64_t solve) {
