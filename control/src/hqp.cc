@@ -109,16 +109,28 @@ void RowRanges(const Mat& M, int m, int n, std::int16_t* lo, std::int16_t* hi) n
 // friction, wrench-box, joint-limit, trunk and regularisation rows: 1–9 nonzeros), runs of the
 // other rows as one matrix product. Zero entries contribute exact zeros, so only the order of
 // the sums differs from the full product.
+// With ws->wy_rank = r > 0 (Z = I_{:, r:} − U Yᵀ, nz = n − r) the dense runs are
+// M_{:, r:} − (M U) Yᵀ: 2·m·r·(n + nz) flops instead of 2·m·n·nz.
 template <typename Mat, typename Out>
 void ProjectRows(const Mat& M, int r0, int m, const std::int16_t* lo, const std::int16_t* hi,
-                 int n, const Square& Z, int nz, Out* out) noexcept {
+                 int n, int nz, HqpWorkspace* ws, Out* out) noexcept {
+  const Square& Z = ws->Z;
+  const int r = ws->wy_rank;
+  const bool wy = r > 0 && nz == n - r;
   int i = 0;
   while (i < m) {
     const int len = hi[r0 + i] - lo[r0 + i];
     if (2 * len > n) {
       int j = i + 1;
       while (j < m && 2 * (hi[r0 + j] - lo[r0 + j]) > n) ++j;
-      out->block(i, 0, j - i, nz).noalias() = M.block(r0 + i, 0, j - i, n) * Z.topLeftCorner(n, nz);
+      if (wy) {
+        ws->MU.topLeftCorner(j - i, r).noalias() = M.block(r0 + i, 0, j - i, n) * ws->U_wy.topLeftCorner(n, r);
+        out->block(i, 0, j - i, nz) = M.block(r0 + i, r, j - i, nz);
+        out->block(i, 0, j - i, nz).noalias() -=
+            ws->MU.topLeftCorner(j - i, r) * ws->Y_wy.topLeftCorner(nz, r).transpose();
+      } else {
+        out->block(i, 0, j - i, nz).noalias() = M.block(r0 + i, 0, j - i, n) * Z.topLeftCorner(n, nz);
+      }
       i = j;
     } else {
       if (len == 0) {
@@ -136,22 +148,35 @@ void ProjectRows(const Mat& M, int r0, int m, const std::int16_t* lo, const std:
 
 // Z (n × nz) ← its basis of what the level's QR leaves free: Z Q2, Q = H_0 H_1 … H_{rank−1}
 // (reflectors V, β of RowQr), Q2 its last nz − rank columns, written to Z's first columns.
-// Two ways, whichever needs fewer flops: Q2 formed explicitly by the reflectors
+// Three ways, whichever needs fewest flops: Q2 formed explicitly by the reflectors
 // (4·nz·(nz−rank)·rank) and one product Z Q2 (2·n·nz·(nz−rank)), which wins where few columns
 // are left (the WBC's task level: 19 → 1); or the compact WY form Q = I − V T Vᵀ (T upper
 // triangular, LAPACK's dlarft), Z Q2 = Z_{:,rank:} − ((Z V) T) V_{rank:,:}ᵀ: matrix products
 // instead of one matrix–vector pass over Z per reflector. With Z = I (nothing frozen yet),
-// Z V = V. Scratch: ws->HQ2, Hred, Q, H, R.
+// Z V = V, and the result is kept in factored form too (ws->U_wy = V T, Y_wy = V_{rank:,:}):
+// the next update (the WBC's contact level, 37 → 19 in four-foot stance) then forms
+// Q2 = I_{:,rank:} − (V T) V_{rank:,:}ᵀ in the nz-space and Z Q2 = [0; Q2] − U_wy (Y_wyᵀ Q2)
+// without reading Z. Scratch: ws->HQ2, Hred, Q, H, R.
 void ShrinkNullSpace(int n, int nz, int rank, bool z_identity, HqpWorkspace* ws) noexcept {
   const Square& V = ws->Znew;
   const Vec& beta = ws->tmp2;
   Square& Z = ws->Z;
   const int keep = nz - rank;
-  if (rank == 0 || keep == 0) return;  // nothing changes / nothing is left to keep
+  if (rank == 0 || keep == 0) {
+    // Nothing changes / nothing is left to keep (then no later level reads Z).
+    if (keep == 0) ws->wy_rank = 0;
+    return;
+  }
+  const int r_wy = ws->wy_rank;
+  const bool factored = !z_identity && r_wy > 0 && nz == n - r_wy;
+  ws->wy_rank = 0;
   double wy = 2.0 * n * rank * (nz + keep) + 1.0 * n * rank * rank, explicit_q2 = 2.0 * n * nz * keep;
   for (int j = 0; j < rank; ++j) explicit_q2 += 4.0 * (nz - j) * keep;
   if (z_identity) wy -= 2.0 * n * nz * rank;
-  if (explicit_q2 < wy) {
+  const double wy_factored = factored ? 2.0 * nz * rank * keep + 1.0 * nz * rank * rank +
+                                            2.0 * r_wy * keep * (nz + n)
+                                      : std::numeric_limits<double>::infinity();
+  if (explicit_q2 < wy && explicit_q2 < wy_factored) {
     Square& W = ws->HQ2;
     W.topLeftCorner(nz, keep).setZero();
     for (int c = 0; c < keep; ++c) W(rank + c, c) = 1.0;
@@ -183,15 +208,29 @@ void ShrinkNullSpace(int n, int nz, int rank, bool z_identity, HqpWorkspace* ws)
   Square& M1 = ws->Hred;
   Square& M2 = ws->Q;
   Square& P = ws->H;
-  if (z_identity) {
-    M2.topLeftCorner(n, rank).noalias() = Vc.topLeftCorner(nz, rank) * T.topLeftCorner(rank, rank).triangularView<Eigen::Upper>();
-    P.topLeftCorner(n, keep).setZero();
+  if (z_identity || wy_factored <= wy) {
+    // Q2 itself (nz × keep), in P.
+    M2.topLeftCorner(nz, rank).noalias() = Vc.topLeftCorner(nz, rank) * T.topLeftCorner(rank, rank).triangularView<Eigen::Upper>();
+    P.topLeftCorner(nz, keep).setZero();
     for (int c = 0; c < keep; ++c) P(rank + c, c) = 1.0;
-  } else {
-    M1.topLeftCorner(n, rank).noalias() = Z.topLeftCorner(n, nz) * Vc.topLeftCorner(nz, rank);
-    M2.topLeftCorner(n, rank).noalias() = M1.topLeftCorner(n, rank) * T.topLeftCorner(rank, rank).triangularView<Eigen::Upper>();
-    P.topLeftCorner(n, keep) = Z.block(0, rank, n, keep);
+    P.topLeftCorner(nz, keep).noalias() -= M2.topLeftCorner(nz, rank) * Vc.block(rank, 0, keep, rank).transpose();
+    if (z_identity) {
+      Z.topLeftCorner(n, keep) = P.topLeftCorner(n, keep);
+      ws->U_wy.topLeftCorner(n, rank) = M2.topLeftCorner(n, rank);
+      ws->Y_wy.topLeftCorner(keep, rank) = Vc.block(rank, 0, keep, rank);
+      ws->wy_rank = rank;
+    } else {
+      // Z Q2 = [0; Q2] − U_wy (Y_wyᵀ Q2).
+      M1.topLeftCorner(r_wy, keep).noalias() = ws->Y_wy.topLeftCorner(nz, r_wy).transpose() * P.topLeftCorner(nz, keep);
+      Z.topLeftCorner(r_wy, keep).setZero();
+      Z.block(r_wy, 0, nz, keep) = P.topLeftCorner(nz, keep);
+      Z.topLeftCorner(n, keep).noalias() -= ws->U_wy.topLeftCorner(n, r_wy) * M1.topLeftCorner(r_wy, keep);
+    }
+    return;
   }
+  M1.topLeftCorner(n, rank).noalias() = Z.topLeftCorner(n, nz) * Vc.topLeftCorner(nz, rank);
+  M2.topLeftCorner(n, rank).noalias() = M1.topLeftCorner(n, rank) * T.topLeftCorner(rank, rank).triangularView<Eigen::Upper>();
+  P.topLeftCorner(n, keep) = Z.block(0, rank, n, keep);
   P.topLeftCorner(n, keep).noalias() -= M2.topLeftCorner(n, rank) * Vc.block(rank, 0, keep, rank).transpose();
   Z.topLeftCorner(n, keep) = P.topLeftCorner(n, keep);
 }
@@ -406,7 +445,7 @@ bool SolveEqualityLevel(const HqpProblem& pb, int k, bool z_identity, int nz,
   if (z_identity) {
     ws->At.topLeftCorner(me, nz) = pb.A.block(e0, 0, me, nz);
   } else {
-    ProjectRows(pb.A, e0, me, ws->a_lo.data(), ws->a_hi.data(), n, ws->Z, nz, &ws->At);
+    ProjectRows(pb.A, e0, me, ws->a_lo.data(), ws->a_hi.data(), n, nz, ws, &ws->At);
   }
   const int rank = RowQr(ws->At, me, nz, settings.rank_tolerance, &ws->Q, &ws->R, &ws->Znew,
                          &ws->tmp2, &ws->tmp, ws->kept.data(), /*form_q=*/false);
@@ -546,6 +585,7 @@ HqpStatus SolveHqp(const HqpProblem& pb, const HqpSettings& settings, HqpWorkspa
   const bool warm = settings.warm_start && ws->have_previous && ws->previous_n == n;
   ws->x.head(n).setZero();
   ws->Z.topLeftCorner(n, n).setIdentity();
+  ws->wy_rank = 0;
   int nz = n;
   bool z_identity = true;  // Z = I (no level has frozen anything yet)
   HqpStatus status = HqpStatus::kOk;
@@ -573,15 +613,15 @@ HqpStatus SolveHqp(const HqpProblem& pb, const HqpSettings& settings, HqpWorkspa
     } else if (nz > 0 && (me > 0 || ms > 0) && status == HqpStatus::kOk) {
       solved_iteratively = true;
       // Level data in null-space coordinates.
-      ProjectRows(pb.A, e0, me, ws->a_lo.data(), ws->a_hi.data(), n, ws->Z, nz, &ws->At);
+      ProjectRows(pb.A, e0, me, ws->a_lo.data(), ws->a_hi.data(), n, nz, ws, &ws->At);
       ws->r.head(me) = pb.b.segment(e0, me);
       ws->r.head(me).noalias() -= pb.A.block(e0, 0, me, n) * ws->x.head(n);
-      ProjectRows(pb.C, i0, ms, ws->c_lo.data(), ws->c_hi.data(), n, ws->Z, nz, &ws->S);
+      ProjectRows(pb.C, i0, ms, ws->c_lo.data(), ws->c_hi.data(), n, nz, ws, &ws->S);
       ws->s_val.head(ms).noalias() = pb.C.block(i0, 0, ms, n) * ws->x.head(n);
       ws->s_lo.head(ms) = pb.l.segment(i0, ms) - ws->s_val.head(ms);
       ws->s_hi.head(ms) = pb.u.segment(i0, ms) - ws->s_val.head(ms);
       if (mh > 0) {
-        ProjectRows(pb.C, 0, mh, ws->c_lo.data(), ws->c_hi.data(), n, ws->Z, nz, &ws->G);
+        ProjectRows(pb.C, 0, mh, ws->c_lo.data(), ws->c_hi.data(), n, nz, ws, &ws->G);
         // Row scales for the ratio test (fixed during the level).
         ws->g_norm.head(mh) = ws->G.topLeftCorner(mh, nz).cwiseAbs().rowwise().maxCoeff();
         ws->g_val.head(mh).noalias() = pb.C.topLeftCorner(mh, n) * ws->x.head(n);

@@ -161,6 +161,14 @@ struct HqpWorkspace {
   // on their range alone).
   std::array<std::int16_t, kHqpMaxEqRows> a_lo{}, a_hi{};
   std::array<std::int16_t, kHqpMaxIneqRows> c_lo{}, c_hi{};
+  // Z after the first null-space update from Z = I, in compact WY form as well:
+  // Z = I_{:, r:} − U_wy Y_wyᵀ, r = wy_rank (0: not available; Z has been updated since, or
+  // the update took the explicit path). While it holds, the dense rows' projections M Z and the
+  // next null-space update go through it: r = 6 columns instead of n − 6 (docs/wbc.md "HQP speed").
+  Square U_wy;       // (n × r) reflectors times their triangular factor, V T
+  Square Y_wy;       // (n − r × r) the reflectors' rows r … n−1
+  HqpIneqMatrix MU;  // (m × r) scratch: rows times U_wy
+  int wy_rank = 0;
 
   // Warm start.
   bool have_previous = false;
