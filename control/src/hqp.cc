@@ -380,6 +380,90 @@ bool SolveEqp(int nz, bool refactor, const HqpSettings& settings, HqpWorkspace* 
   return true;
 }
 
+// The EQP of a level without a working set (no hard rows above it),
+//   min_v ½‖B v − t‖² + ½ε‖v − v_c‖²,  B = [A_k Z; S_r] (m = me + nr rows: the level's
+//   equality rows and the soft rows of the current regime), t = [r; s_target],
+// in the range space of B: v̂ = v_c + Bᵀ K⁻¹ (t − B v_c), K = B Bᵀ + ε I (m × m). The same
+// v̂ as SolveEqp's null-space solve with H = Bᵀ B + ε I (push-through identity), from an m × m
+// Cholesky factor instead of an nz × nz one (the WBC's contact level: 12–18 rows against
+// 31–37 columns). With `refactor` false the factor of the previous call is reused (same
+// regime, new v_c: the proximal passes). Requires m < nz (≤ kHqpMaxVars). Allocation-free.
+//
+// Only for rows that are well independent: K's Cholesky pivots L_ii² are the squared parts of
+// row i orthogonal to the rows before it (plus ε); where one is below kRangeSpaceMinPivot ×
+// K_ii (a rank-deficient level: K's smallest eigenvalue is then ≈ ε and its inverse amplifies
+// round-off by 1/ε) the result is kIllConditioned and the caller takes the null-space path,
+// whose error does not grow that way. The WBC's contact level has min L_ii² / K_ii ≈ 0.54.
+enum class RangeSpaceResult { kSolved, kIllConditioned, kFailed };
+constexpr double kRangeSpaceMinPivot = 1e-4;
+
+RangeSpaceResult SolveRangeSpaceEqp(int nz, int me, int nr, bool refactor, double eps,
+                                    bool* kaa_ready, HqpWorkspace* ws) noexcept {
+  const int m = me + nr;
+  if (refactor) {
+    if (!*kaa_ready) {
+      ws->Kaa.topLeftCorner(me, me).noalias() =
+          ws->At.topLeftCorner(me, nz) * ws->At.topLeftCorner(me, nz).transpose();
+      ws->Kaa.topLeftCorner(me, me).diagonal().array() += eps;
+      *kaa_ready = true;
+    }
+    // Lower triangle only (the factorisation reads nothing else).
+    ws->K.topLeftCorner(me, me) = ws->Kaa.topLeftCorner(me, me);
+    // K's diagonal before the factorisation overwrites it (scratch: tmp).
+    ws->tmp.head(me) = ws->Kaa.diagonal().head(me);
+    if (nr > 0) {
+      ws->K.block(me, 0, nr, me).noalias() =
+          ws->Sr.topLeftCorner(nr, nz) * ws->At.topLeftCorner(me, nz).transpose();
+      ws->K.block(me, me, nr, nr).noalias() =
+          ws->Sr.topLeftCorner(nr, nz) * ws->Sr.topLeftCorner(nr, nz).transpose();
+      ws->K.block(me, me, nr, nr).diagonal().array() += eps;
+      ws->tmp.segment(me, nr) = ws->K.block(me, me, nr, nr).diagonal();
+    }
+    if (m > 0) {
+      RefMat km(ws->K.topLeftCorner(m, m));
+      Eigen::LLT<RefMat> llt(km);
+      if (llt.info() != Eigen::Success) return RangeSpaceResult::kIllConditioned;
+      for (int i = 0; i < m; ++i) {
+        if (!(ws->K(i, i) * ws->K(i, i) >= kRangeSpaceMinPivot * ws->tmp(i))) {
+          return RangeSpaceResult::kIllConditioned;
+        }
+      }
+    }
+  }
+  ws->eqp_rank = 0;
+  ws->vhat.head(nz) = ws->vc.head(nz);
+  if (m == 0) return RangeSpaceResult::kSolved;
+  // y = K⁻¹ (t − B v_c) through the factor L (lower triangle of K).
+  ws->y.head(me) = ws->r.head(me);
+  ws->y.head(me).noalias() -= ws->At.topLeftCorner(me, nz) * ws->vc.head(nz);
+  if (nr > 0) {
+    ws->y.segment(me, nr) = ws->sr_target.head(nr);
+    ws->y.segment(me, nr).noalias() -= ws->Sr.topLeftCorner(nr, nz) * ws->vc.head(nz);
+  }
+  ws->K.topLeftCorner(m, m).triangularView<Eigen::Lower>().solveInPlace(ws->y.head(m));
+  ws->K.topLeftCorner(m, m).transpose().triangularView<Eigen::Upper>().solveInPlace(ws->y.head(m));
+  ws->vhat.head(nz).noalias() += ws->At.topLeftCorner(me, nz).transpose() * ws->y.head(me);
+  if (nr > 0) ws->vhat.head(nz).noalias() += ws->Sr.topLeftCorner(nr, nz).transpose() * ws->y.segment(me, nr);
+  return RangeSpaceResult::kSolved;
+}
+
+// H = H_task + S_rᵀ S_r for the null-space path, H_task = (A_k Z)ᵀ A_k Z + ε I formed on
+// first use in the level.
+void BuildLevelHessian(int nz, int me, int nr, double eps, bool* h_task_ready,
+                       HqpWorkspace* ws) noexcept {
+  if (!*h_task_ready) {
+    ws->H_task.topLeftCorner(nz, nz).noalias() =
+        ws->At.topLeftCorner(me, nz).transpose() * ws->At.topLeftCorner(me, nz);
+    ws->H_task.topLeftCorner(nz, nz).diagonal().array() += eps;
+    *h_task_ready = true;
+  }
+  ws->H.topLeftCorner(nz, nz) = ws->H_task.topLeftCorner(nz, nz);
+  if (nr > 0) {
+    ws->H.topLeftCorner(nz, nz).noalias() +=
+        ws->Sr.topLeftCorner(nr, nz).transpose() * ws->Sr.topLeftCorner(nr, nz);
+  }
+}
+
 // φ'(α) of the level cost along p (convex piecewise linear in α).
 double LineDerivative(double alpha, double a_task, double b_task, int ms,
                       const HqpWorkspace& ws) noexcept {
@@ -631,13 +715,25 @@ HqpStatus SolveHqp(const HqpProblem& pb, const HqpSettings& settings, HqpWorkspa
           ws->g_hi(j) = std::max(ws->hard_hi(j) - ws->g_val(j), 0.0);
         }
       }
-      ws->H_task.topLeftCorner(nz, nz).noalias() =
-          ws->At.topLeftCorner(me, nz).transpose() * ws->At.topLeftCorner(me, nz);
+      // A level with no hard rows above it has no working set: its EQPs are solved in the
+      // range space of the level's rows while they are fewer than nz (SolveRangeSpaceEqp),
+      // and H_task is formed only if a regime needs the null-space path.
+      bool range_ok = mh == 0;
+      bool h_task_ready = false, kaa_ready = false, rs_mode = false;
       double scale = 1.0;
-      for (int i = 0; i < nz; ++i) scale = std::max(scale, ws->H_task(i, i));
+      if (range_ok) {
+        for (int i = 0; i < nz; ++i) scale = std::max(scale, ws->At.col(i).head(me).squaredNorm());
+      } else {
+        ws->H_task.topLeftCorner(nz, nz).noalias() =
+            ws->At.topLeftCorner(me, nz).transpose() * ws->At.topLeftCorner(me, nz);
+        for (int i = 0; i < nz; ++i) scale = std::max(scale, ws->H_task(i, i));
+      }
       for (int i = 0; i < nz; ++i) scale = std::max(scale, ws->S.col(i).head(ms).squaredNorm());
       const double eps = settings.regularization * scale;
-      ws->H_task.topLeftCorner(nz, nz).diagonal().array() += eps;
+      if (!range_ok) {
+        ws->H_task.topLeftCorner(nz, nz).diagonal().array() += eps;
+        h_task_ready = true;
+      }
       ws->c_task.head(nz).noalias() = -(ws->At.topLeftCorner(me, nz).transpose() * ws->r.head(me));
       const double tol_feas = settings.feasibility_tolerance;
 
@@ -741,7 +837,6 @@ HqpStatus SolveHqp(const HqpProblem& pb, const HqpSettings& settings, HqpWorkspa
             if (side != 0) ++nr;
           }
           if (regime_changed || refactor) {
-            ws->H.topLeftCorner(nz, nz) = ws->H_task.topLeftCorner(nz, nz);
             ws->c_soft.head(nz).setZero();
             int row = 0;
             for (int i = 0; i < ms; ++i) {
@@ -751,9 +846,9 @@ HqpStatus SolveHqp(const HqpProblem& pb, const HqpSettings& settings, HqpWorkspa
               ws->sr_target(row) = side > 0 ? ws->s_hi(i) : ws->s_lo(i);
               ++row;
             }
+            rs_mode = range_ok && me + nr < nz;
+            if (!rs_mode) BuildLevelHessian(nz, me, nr, eps, &h_task_ready, ws);
             if (nr > 0) {
-              ws->H.topLeftCorner(nz, nz).noalias() +=
-                  ws->Sr.topLeftCorner(nr, nz).transpose() * ws->Sr.topLeftCorner(nr, nz);
               ws->c_soft.head(nz).noalias() =
                   -(ws->Sr.topLeftCorner(nr, nz).transpose() * ws->sr_target.head(nr));
             }
@@ -768,7 +863,20 @@ HqpStatus SolveHqp(const HqpProblem& pb, const HqpSettings& settings, HqpWorkspa
           } else {
             ws->c.head(nz) = ws->c_task.head(nz) + ws->c_soft.head(nz) - eps * ws->vc.head(nz);
             const int w_before = ws->w_count;
-            if (!SolveEqp(nz, refactor, settings, ws)) {
+            bool solved = true;
+            if (rs_mode) {
+              const RangeSpaceResult rs = SolveRangeSpaceEqp(nz, me, nr, refactor, eps, &kaa_ready, ws);
+              if (rs == RangeSpaceResult::kIllConditioned) {
+                // Rows (nearly) dependent: the null-space path for the rest of the level.
+                range_ok = false;
+                rs_mode = false;
+                BuildLevelHessian(nz, me, nr, eps, &h_task_ready, ws);
+                refactor = true;
+              }
+              solved = rs != RangeSpaceResult::kFailed;
+            }
+            if (solved && !rs_mode) solved = SolveEqp(nz, refactor, settings, ws);
+            if (!solved) {
               status = HqpStatus::kNonFinite;
               break;
             }
@@ -794,10 +902,19 @@ HqpStatus SolveHqp(const HqpProblem& pb, const HqpSettings& settings, HqpWorkspa
           }
           double a_task = 0.0, b_task = 0.0;
           if (!stationary) {
-            ws->tmp.head(nz).noalias() = ws->H_task.topLeftCorner(nz, nz) * ws->p.head(nz);
-            b_task = ws->p.head(nz).dot(ws->tmp.head(nz));
-            a_task = ws->v.head(nz).dot(ws->tmp.head(nz)) +
-                     (ws->c_task.head(nz) - eps * ws->vc.head(nz)).dot(ws->p.head(nz));
+            if (!h_task_ready) {
+              // H_task = A_k Zᵀ A_k Z + ε I through A_k Z p and A_k Z v (me rows, not nz).
+              ws->r_p.head(me).noalias() = ws->At.topLeftCorner(me, nz) * ws->p.head(nz);
+              ws->r_v.head(me).noalias() = ws->At.topLeftCorner(me, nz) * ws->v.head(nz);
+              b_task = ws->r_p.head(me).squaredNorm() + eps * ws->p.head(nz).squaredNorm();
+              a_task = ws->r_v.head(me).dot(ws->r_p.head(me)) + eps * ws->v.head(nz).dot(ws->p.head(nz)) +
+                       (ws->c_task.head(nz) - eps * ws->vc.head(nz)).dot(ws->p.head(nz));
+            } else {
+              ws->tmp.head(nz).noalias() = ws->H_task.topLeftCorner(nz, nz) * ws->p.head(nz);
+              b_task = ws->p.head(nz).dot(ws->tmp.head(nz));
+              a_task = ws->v.head(nz).dot(ws->tmp.head(nz)) +
+                       (ws->c_task.head(nz) - eps * ws->vc.head(nz)).dot(ws->p.head(nz));
+            }
             ws->s_dir.head(ms).noalias() = ws->S.topLeftCorner(ms, nz) * ws->p.head(nz);
             const double d0 = LineDerivative(0.0, a_task, b_task, ms, *ws);
             if (!(d0 < 0.0) && guessed) {

@@ -127,11 +127,14 @@ struct HqpWorkspace {
   Square R;        // (r × r) upper triangular factor of the working set
   Square HQ2;      // (nz × nf)
   Square Hred;     // (nf × nf) reduced Hessian, then its Cholesky factor
+  Square Kaa;      // (m_eq × m_eq) A_k Z (A_k Z)ᵀ + ε I (range-space levels)
+  Square K;        // (m × m) B Bᵀ + ε I of the range-space EQP, then its Cholesky factor
   HqpRowMatrix At;  // (m_eq × nz) A_k Z
   HqpIneqMatrix S;  // (m_in × nz) C_k Z (soft rows of the level)
   HqpIneqMatrix G;  // (m_hard × nz) C_j Z for the hard rows (levels < k)
   HqpIneqMatrix E;  // (|W| × nz) working-set rows (scratch)
   Eigen::Matrix<double, kHqpMaxEqRows, 1> r;        // (m_eq) b − A x
+  Eigen::Matrix<double, kHqpMaxEqRows, 1> r_p, r_v;  // (m_eq) A_k Z p, A_k Z v (range-space levels)
   Eigen::Matrix<double, kHqpMaxIneqRows, 1> s_lo, s_hi, s_val, s_dir;  // soft rows
   Eigen::Matrix<double, kHqpMaxIneqRows, 1> g_lo, g_hi, g_val, g_dir;  // hard rows
   Eigen::Matrix<double, kHqpMaxIneqRows, 1> hard_lo, hard_hi;  // relaxed bounds in x-space
