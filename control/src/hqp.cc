@@ -567,6 +567,59 @@ bool SolveEqualityLevel(const HqpProblem& pb, int k, bool z_identity, int nz,
   return true;
 }
 
+// The 1-D level of SolveHqp (nz = 1, no soft rows): ws->G, g_lo, g_hi, At, c_task set up.
+// Writes ws->v(0), the working set (the bound's row where v ends on one) and the iteration
+// counts; returns false, with nothing written, where a pinned hard row has a nonzero
+// coefficient.
+bool SolveOneDimensionalLevel(int me, int mh, double eps, const HqpSettings& settings,
+                              int* total_iterations, int* level_iterations, HqpStatus* status,
+                              HqpWorkspace* ws) noexcept {
+  double lo = -kInf, hi = kInf;
+  int lo_row = -1, hi_row = -1, lo_side = 0, hi_side = 0;
+  for (int j = 0; j < mh; ++j) {
+    const double gj = ws->G(j, 0);
+    if (gj == 0.0) continue;
+    if (ws->g_hi(j) - ws->g_lo(j) <= settings.feasibility_tolerance) return false;
+    // g_lo ≤ G_j v ≤ g_hi, with g_lo ≤ 0 ≤ g_hi (v = 0 feasible).
+    const double a = (gj > 0.0 ? ws->g_lo(j) : ws->g_hi(j)) / gj;
+    const double b = (gj > 0.0 ? ws->g_hi(j) : ws->g_lo(j)) / gj;
+    if (a > lo) {
+      lo = a;
+      lo_row = j;
+      lo_side = gj > 0.0 ? -1 : +1;
+    }
+    if (b < hi) {
+      hi = b;
+      hi_row = j;
+      hi_side = gj > 0.0 ? +1 : -1;
+    }
+  }
+  const double h = ws->At.col(0).head(me).squaredNorm() + eps;
+  double v = 0.0, u = 0.0;
+  for (int pass = 0; pass <= settings.refinements; ++pass) {
+    if (*total_iterations >= settings.max_iterations) {
+      *status = HqpStatus::kIterationLimit;
+      break;
+    }
+    ++*total_iterations;
+    ++*level_iterations;
+    u = -(ws->c_task(0) - eps * v) / h;  // v_c = the previous pass's v (0 in pass 0)
+    v = std::clamp(u, std::min(lo, 0.0), std::max(hi, 0.0));
+  }
+  ws->v(0) = v;
+  ws->w_count = 0;
+  if (u > hi && hi_row >= 0) {
+    ws->w_row[0] = hi_row;
+    ws->w_side[0] = hi_side;
+    ws->w_count = 1;
+  } else if (u < lo && lo_row >= 0) {
+    ws->w_row[0] = lo_row;
+    ws->w_side[0] = lo_side;
+    ws->w_count = 1;
+  }
+  return true;
+}
+
 }  // namespace
 
 void HqpWorkspace::RemapWarmStart(const HqpProblem& pb, const int* var_from,
@@ -737,287 +790,299 @@ HqpStatus SolveHqp(const HqpProblem& pb, const HqpSettings& settings, HqpWorkspa
       ws->c_task.head(nz).noalias() = -(ws->At.topLeftCorner(me, nz).transpose() * ws->r.head(me));
       const double tol_feas = settings.feasibility_tolerance;
 
-      // Start point: towards the previous solve's x after this level, as far as the hard
-      // rows allow. (Not its final x: the lower levels move x along this level's flat
-      // directions, away from the point this level's ε term picks, the one nearest to
-      // x_{k−1}; starting there cost long steps back across the soft rows' kinks.)
-      ws->v.head(nz).setZero();
-      if (warm) {
-        for (int j = 0; j < n; ++j) {
-          // NaN: a variable new since the previous solve (RemapWarmStart) stays where it is.
-          const double target = ws->x_level_prev(j, k);
-          ws->tmp(j) = std::isnan(target) ? 0.0 : target - ws->x(j);
-        }
-        ws->p.head(nz).noalias() = ws->Z.topLeftCorner(n, nz).transpose() * ws->tmp.head(n);
-        double alpha = 1.0;
-        if (mh > 0) {
-          ws->g_dir.head(mh).noalias() = ws->G.topLeftCorner(mh, nz) * ws->p.head(nz);
-          for (int j = 0; j < mh; ++j) {
-            const double gd = ws->g_dir(j);
-            if (gd > 0.0) alpha = std::min(alpha, ws->g_hi(j) / gd);
-            if (gd < 0.0) alpha = std::min(alpha, ws->g_lo(j) / gd);
+      // One free dimension and no soft rows (the WBC's last level in a trot): each proximal
+      // pass minimises ½ h v² + (c_task − ε v_c) v, h = ‖A_k Z‖² + ε, over the interval the
+      // hard rows leave, so its minimiser is clamp(−(c_task − ε v_c) / h, lo, hi): the point the
+      // active-set passes reach, without their iterations (one counted per pass). Not taken
+      // where a pinned hard row constrains v (the active set then picks among bounds equal to
+      // within the feasibility tolerance, so this would not be the same answer).
+      const bool one_dimensional = nz == 1 && ms == 0 && SolveOneDimensionalLevel(
+          me, mh, eps, settings, &sol->iterations, &info.iterations, &status, ws);
+      info.one_dimensional = one_dimensional;
+      if (!one_dimensional) {
+        // Start point: towards the previous solve's x after this level, as far as the hard
+        // rows allow. (Not its final x: the lower levels move x along this level's flat
+        // directions, away from the point this level's ε term picks, the one nearest to
+        // x_{k−1}; starting there cost long steps back across the soft rows' kinks.)
+        ws->v.head(nz).setZero();
+        if (warm) {
+          for (int j = 0; j < n; ++j) {
+            // NaN: a variable new since the previous solve (RemapWarmStart) stays where it is.
+            const double target = ws->x_level_prev(j, k);
+            ws->tmp(j) = std::isnan(target) ? 0.0 : target - ws->x(j);
+          }
+          ws->p.head(nz).noalias() = ws->Z.topLeftCorner(n, nz).transpose() * ws->tmp.head(n);
+          double alpha = 1.0;
+          if (mh > 0) {
+            ws->g_dir.head(mh).noalias() = ws->G.topLeftCorner(mh, nz) * ws->p.head(nz);
+            for (int j = 0; j < mh; ++j) {
+              const double gd = ws->g_dir(j);
+              if (gd > 0.0) alpha = std::min(alpha, ws->g_hi(j) / gd);
+              if (gd < 0.0) alpha = std::min(alpha, ws->g_lo(j) / gd);
+            }
+          }
+          alpha = std::max(alpha, 0.0);
+          ws->v.head(nz) = alpha * ws->p.head(nz);
+          const int pc = ws->prev_w_count[static_cast<std::size_t>(k)];
+          for (int i = 0; i < pc && ws->w_count < nz; ++i) {
+            const int row = ws->prev_w_row[static_cast<std::size_t>(k)][static_cast<std::size_t>(i)];
+            if (row < 0 || row >= mh) continue;
+            ws->w_row[static_cast<std::size_t>(ws->w_count)] = row;
+            ws->w_side[static_cast<std::size_t>(ws->w_count)] =
+                ws->prev_w_side[static_cast<std::size_t>(k)][static_cast<std::size_t>(i)];
+            ++ws->w_count;
           }
         }
-        alpha = std::max(alpha, 0.0);
-        ws->v.head(nz) = alpha * ws->p.head(nz);
-        const int pc = ws->prev_w_count[static_cast<std::size_t>(k)];
-        for (int i = 0; i < pc && ws->w_count < nz; ++i) {
-          const int row = ws->prev_w_row[static_cast<std::size_t>(k)][static_cast<std::size_t>(i)];
-          if (row < 0 || row >= mh) continue;
-          ws->w_row[static_cast<std::size_t>(ws->w_count)] = row;
-          ws->w_side[static_cast<std::size_t>(ws->w_count)] =
-              ws->prev_w_side[static_cast<std::size_t>(k)][static_cast<std::size_t>(i)];
+        // Pinned hard rows (violated at their own level) join the working set as equalities
+        // (if not already there; RowQr drops the dependent ones).
+        for (int j = 0; j < mh && ws->w_count < kHqpMaxIneqRows; ++j) {
+          if (ws->hard_hi(j) - ws->hard_lo(j) > tol_feas) continue;
+          bool present = false;
+          for (int i = 0; i < ws->w_count; ++i) {
+            if (ws->w_row[static_cast<std::size_t>(i)] == j) present = true;
+          }
+          if (present) continue;
+          ws->w_row[static_cast<std::size_t>(ws->w_count)] = j;
+          ws->w_side[static_cast<std::size_t>(ws->w_count)] = 0;
           ++ws->w_count;
         }
-      }
-      // Pinned hard rows (violated at their own level) join the working set as equalities
-      // (if not already there; RowQr drops the dependent ones).
-      for (int j = 0; j < mh && ws->w_count < kHqpMaxIneqRows; ++j) {
-        if (ws->hard_hi(j) - ws->hard_lo(j) > tol_feas) continue;
-        bool present = false;
+        ws->s_val.head(ms).noalias() = ws->S.topLeftCorner(ms, nz) * ws->v.head(nz);
+        if (mh > 0) ws->g_val.head(mh).noalias() = ws->G.topLeftCorner(mh, nz) * ws->v.head(nz);
         for (int i = 0; i < ws->w_count; ++i) {
-          if (ws->w_row[static_cast<std::size_t>(i)] == j) present = true;
+          const int j = ws->w_row[static_cast<std::size_t>(i)];
+          if (ws->g_hi(j) - ws->g_lo(j) <= tol_feas) ws->w_side[static_cast<std::size_t>(i)] = 0;
         }
-        if (present) continue;
-        ws->w_row[static_cast<std::size_t>(ws->w_count)] = j;
-        ws->w_side[static_cast<std::size_t>(ws->w_count)] = 0;
-        ++ws->w_count;
-      }
-      ws->s_val.head(ms).noalias() = ws->S.topLeftCorner(ms, nz) * ws->v.head(nz);
-      if (mh > 0) ws->g_val.head(mh).noalias() = ws->G.topLeftCorner(mh, nz) * ws->v.head(nz);
-      for (int i = 0; i < ws->w_count; ++i) {
-        const int j = ws->w_row[static_cast<std::size_t>(i)];
-        if (ws->g_hi(j) - ws->g_lo(j) <= tol_feas) ws->w_side[static_cast<std::size_t>(i)] = 0;
-      }
 
-      // Proximal passes: pass 0 centres the Tikhonov term at v_c = 0 (the higher levels'
-      // solution), each further pass at the previous optimum, removing the ε bias. Within a
-      // pass the objective F(v) = f(v) + ½ε‖v − v_c‖² is fixed, so every accepted step
-      // decreases it (exact line search) and the method terminates.
-      ws->vc.head(nz).setZero();
-      bool refactor = true;
-      bool guess_regime = warm && ms > 0 && ws->prev_ms[static_cast<std::size_t>(k)] == ms;
-      for (int pass = 0; pass <= settings.refinements && status == HqpStatus::kOk; ++pass) {
-        if (pass > 0) ws->vc.head(nz) = ws->v.head(nz);
-        int stalls = 0;
-        bool full_step = false;  // the last step reached v̂ with nothing blocking
-        ClearImplied(mh, ws);
-        for (;;) {
-          if (sol->iterations >= settings.max_iterations) {
-            status = HqpStatus::kIterationLimit;
-            break;
-          }
-          ++sol->iterations;
-          ++info.iterations;
-          // Regime of the soft rows at v (rows on their bound count as violated: at a kink
-          // the model then carries the row, and its gradient equals the true one).
-          bool regime_changed = false;
-          int nr = 0;
-          // The warm start's regime guess (first iteration only): rows that ended the
-          // previous solve in the model join it now, instead of one per iteration as the
-          // steps reach them.
-          const bool guessing = guess_regime;
-          guess_regime = false;
-          bool guessed = false;
-          for (int i = 0; i < ms; ++i) {
-            const double tol_i = 1e-12 * (1.0 + std::abs(ws->s_val(i)));
-            std::int8_t side = 0;
-            if (ws->s_val(i) >= ws->s_hi(i) - tol_i) {
-              side = 1;
-            } else if (ws->s_val(i) <= ws->s_lo(i) + tol_i) {
-              side = -1;
-            } else if (guessing) {
-              const std::int8_t g = ws->prev_regime[static_cast<std::size_t>(k)][static_cast<std::size_t>(i)];
-              if (g > 0 && std::isfinite(ws->s_hi(i))) side = 1;
-              if (g < 0 && std::isfinite(ws->s_lo(i))) side = -1;
-              if (side != 0) guessed = true;
-            }
-            if (ws->regime[static_cast<std::size_t>(i)] != side) regime_changed = true;
-            ws->regime[static_cast<std::size_t>(i)] = side;
-            if (side != 0) ++nr;
-          }
-          if (regime_changed || refactor) {
-            ws->c_soft.head(nz).setZero();
-            int row = 0;
-            for (int i = 0; i < ms; ++i) {
-              const std::int8_t side = ws->regime[static_cast<std::size_t>(i)];
-              if (side == 0) continue;
-              ws->Sr.row(row).head(nz) = ws->S.row(i).head(nz);
-              ws->sr_target(row) = side > 0 ? ws->s_hi(i) : ws->s_lo(i);
-              ++row;
-            }
-            rs_mode = range_ok && me + nr < nz;
-            if (!rs_mode) BuildLevelHessian(nz, me, nr, eps, &h_task_ready, ws);
-            if (nr > 0) {
-              ws->c_soft.head(nz).noalias() =
-                  -(ws->Sr.topLeftCorner(nr, nz).transpose() * ws->sr_target.head(nr));
-            }
-            refactor = true;
-          }
-          // After a full step with the same regime and working set, v = v̂ is the EQP's
-          // solution already (and μ its multipliers): go straight to the KKT check.
-          const bool skip_solve = full_step && !regime_changed && !refactor;
-          full_step = false;
-          if (skip_solve) {
-            ws->p.head(nz).setZero();
-          } else {
-            ws->c.head(nz) = ws->c_task.head(nz) + ws->c_soft.head(nz) - eps * ws->vc.head(nz);
-            const int w_before = ws->w_count;
-            bool solved = true;
-            if (rs_mode) {
-              const RangeSpaceResult rs = SolveRangeSpaceEqp(nz, me, nr, refactor, eps, &kaa_ready, ws);
-              if (rs == RangeSpaceResult::kIllConditioned) {
-                // Rows (nearly) dependent: the null-space path for the rest of the level.
-                range_ok = false;
-                rs_mode = false;
-                BuildLevelHessian(nz, me, nr, eps, &h_task_ready, ws);
-                refactor = true;
-              }
-              solved = rs != RangeSpaceResult::kFailed;
-            }
-            if (solved && !rs_mode) solved = SolveEqp(nz, refactor, settings, ws);
-            if (!solved) {
-              status = HqpStatus::kNonFinite;
+        // Proximal passes: pass 0 centres the Tikhonov term at v_c = 0 (the higher levels'
+        // solution), each further pass at the previous optimum, removing the ε bias. Within a
+        // pass the objective F(v) = f(v) + ½ε‖v − v_c‖² is fixed, so every accepted step
+        // decreases it (exact line search) and the method terminates.
+        ws->vc.head(nz).setZero();
+        bool refactor = true;
+        bool guess_regime = warm && ms > 0 && ws->prev_ms[static_cast<std::size_t>(k)] == ms;
+        for (int pass = 0; pass <= settings.refinements && status == HqpStatus::kOk; ++pass) {
+          if (pass > 0) ws->vc.head(nz) = ws->v.head(nz);
+          int stalls = 0;
+          bool full_step = false;  // the last step reached v̂ with nothing blocking
+          ClearImplied(mh, ws);
+          for (;;) {
+            if (sol->iterations >= settings.max_iterations) {
+              status = HqpStatus::kIterationLimit;
               break;
             }
-            refactor = ws->w_count != w_before;  // dependent entries dropped: refactor next time
-            if (ws->last_added >= 0) {
-              bool kept_it = false;
-              for (int i = 0; i < ws->w_count; ++i) {
-                if (ws->w_row[static_cast<std::size_t>(i)] == ws->last_added) kept_it = true;
+            ++sol->iterations;
+            ++info.iterations;
+            // Regime of the soft rows at v (rows on their bound count as violated: at a kink
+            // the model then carries the row, and its gradient equals the true one).
+            bool regime_changed = false;
+            int nr = 0;
+            // The warm start's regime guess (first iteration only): rows that ended the
+            // previous solve in the model join it now, instead of one per iteration as the
+            // steps reach them.
+            const bool guessing = guess_regime;
+            guess_regime = false;
+            bool guessed = false;
+            for (int i = 0; i < ms; ++i) {
+              const double tol_i = 1e-12 * (1.0 + std::abs(ws->s_val(i)));
+              std::int8_t side = 0;
+              if (ws->s_val(i) >= ws->s_hi(i) - tol_i) {
+                side = 1;
+              } else if (ws->s_val(i) <= ws->s_lo(i) + tol_i) {
+                side = -1;
+              } else if (guessing) {
+                const std::int8_t g = ws->prev_regime[static_cast<std::size_t>(k)][static_cast<std::size_t>(i)];
+                if (g > 0 && std::isfinite(ws->s_hi(i))) side = 1;
+                if (g < 0 && std::isfinite(ws->s_lo(i))) side = -1;
+                if (side != 0) guessed = true;
               }
-              if (!kept_it) ws->implied[static_cast<std::size_t>(ws->last_added)] = 1;
-              ws->last_added = -1;
+              if (ws->regime[static_cast<std::size_t>(i)] != side) regime_changed = true;
+              ws->regime[static_cast<std::size_t>(i)] = side;
+              if (side != 0) ++nr;
             }
-            ws->p.head(nz) = ws->vhat.head(nz) - ws->v.head(nz);
-          }
-          const double pnorm = ws->p.head(nz).lpNorm<Eigen::Infinity>();
-          const double vscale = 1.0 + ws->vhat.head(nz).lpNorm<Eigen::Infinity>();
-          bool stationary = !(pnorm > 1e-13 * vscale);
-          if (guessed && stationary) {
-            // v is optimal for the guessed model, whose extra rows are not active at v: the
-            // true regime decides (next iteration).
-            refactor = true;
-            continue;
-          }
-          double a_task = 0.0, b_task = 0.0;
-          if (!stationary) {
-            if (!h_task_ready) {
-              // H_task = A_k Zᵀ A_k Z + ε I through A_k Z p and A_k Z v (me rows, not nz).
-              ws->r_p.head(me).noalias() = ws->At.topLeftCorner(me, nz) * ws->p.head(nz);
-              ws->r_v.head(me).noalias() = ws->At.topLeftCorner(me, nz) * ws->v.head(nz);
-              b_task = ws->r_p.head(me).squaredNorm() + eps * ws->p.head(nz).squaredNorm();
-              a_task = ws->r_v.head(me).dot(ws->r_p.head(me)) + eps * ws->v.head(nz).dot(ws->p.head(nz)) +
-                       (ws->c_task.head(nz) - eps * ws->vc.head(nz)).dot(ws->p.head(nz));
+            if (regime_changed || refactor) {
+              ws->c_soft.head(nz).setZero();
+              int row = 0;
+              for (int i = 0; i < ms; ++i) {
+                const std::int8_t side = ws->regime[static_cast<std::size_t>(i)];
+                if (side == 0) continue;
+                ws->Sr.row(row).head(nz) = ws->S.row(i).head(nz);
+                ws->sr_target(row) = side > 0 ? ws->s_hi(i) : ws->s_lo(i);
+                ++row;
+              }
+              rs_mode = range_ok && me + nr < nz;
+              if (!rs_mode) BuildLevelHessian(nz, me, nr, eps, &h_task_ready, ws);
+              if (nr > 0) {
+                ws->c_soft.head(nz).noalias() =
+                    -(ws->Sr.topLeftCorner(nr, nz).transpose() * ws->sr_target.head(nr));
+              }
+              refactor = true;
+            }
+            // After a full step with the same regime and working set, v = v̂ is the EQP's
+            // solution already (and μ its multipliers): go straight to the KKT check.
+            const bool skip_solve = full_step && !regime_changed && !refactor;
+            full_step = false;
+            if (skip_solve) {
+              ws->p.head(nz).setZero();
             } else {
-              ws->tmp.head(nz).noalias() = ws->H_task.topLeftCorner(nz, nz) * ws->p.head(nz);
-              b_task = ws->p.head(nz).dot(ws->tmp.head(nz));
-              a_task = ws->v.head(nz).dot(ws->tmp.head(nz)) +
-                       (ws->c_task.head(nz) - eps * ws->vc.head(nz)).dot(ws->p.head(nz));
+              ws->c.head(nz) = ws->c_task.head(nz) + ws->c_soft.head(nz) - eps * ws->vc.head(nz);
+              const int w_before = ws->w_count;
+              bool solved = true;
+              if (rs_mode) {
+                const RangeSpaceResult rs = SolveRangeSpaceEqp(nz, me, nr, refactor, eps, &kaa_ready, ws);
+                info.range_space = rs == RangeSpaceResult::kSolved;
+                if (rs == RangeSpaceResult::kIllConditioned) {
+                  // Rows (nearly) dependent: the null-space path for the rest of the level.
+                  range_ok = false;
+                  rs_mode = false;
+                  BuildLevelHessian(nz, me, nr, eps, &h_task_ready, ws);
+                  refactor = true;
+                }
+                solved = rs != RangeSpaceResult::kFailed;
+              }
+              if (solved && !rs_mode) solved = SolveEqp(nz, refactor, settings, ws);
+              if (!solved) {
+                status = HqpStatus::kNonFinite;
+                break;
+              }
+              refactor = ws->w_count != w_before;  // dependent entries dropped: refactor next time
+              if (ws->last_added >= 0) {
+                bool kept_it = false;
+                for (int i = 0; i < ws->w_count; ++i) {
+                  if (ws->w_row[static_cast<std::size_t>(i)] == ws->last_added) kept_it = true;
+                }
+                if (!kept_it) ws->implied[static_cast<std::size_t>(ws->last_added)] = 1;
+                ws->last_added = -1;
+              }
+              ws->p.head(nz) = ws->vhat.head(nz) - ws->v.head(nz);
             }
-            ws->s_dir.head(ms).noalias() = ws->S.topLeftCorner(ms, nz) * ws->p.head(nz);
-            const double d0 = LineDerivative(0.0, a_task, b_task, ms, *ws);
-            if (!(d0 < 0.0) && guessed) {
-              // The guessed model's step does not descend: drop the guess.
+            const double pnorm = ws->p.head(nz).lpNorm<Eigen::Infinity>();
+            const double vscale = 1.0 + ws->vhat.head(nz).lpNorm<Eigen::Infinity>();
+            bool stationary = !(pnorm > 1e-13 * vscale);
+            if (guessed && stationary) {
+              // v is optimal for the guessed model, whose extra rows are not active at v: the
+              // true regime decides (next iteration).
               refactor = true;
               continue;
             }
-            if (!(d0 < 0.0)) {
-              // Not a descent direction: working-set entries not yet active at v (warm
-              // start) pull the wrong way; drop them. Otherwise p is round-off.
-              if (KeepActiveWorkingSet(tol_feas, ws)) {
-                ClearImplied(mh, ws);
+            double a_task = 0.0, b_task = 0.0;
+            if (!stationary) {
+              if (!h_task_ready) {
+                // H_task = A_k Zᵀ A_k Z + ε I through A_k Z p and A_k Z v (me rows, not nz).
+                ws->r_p.head(me).noalias() = ws->At.topLeftCorner(me, nz) * ws->p.head(nz);
+                ws->r_v.head(me).noalias() = ws->At.topLeftCorner(me, nz) * ws->v.head(nz);
+                b_task = ws->r_p.head(me).squaredNorm() + eps * ws->p.head(nz).squaredNorm();
+                a_task = ws->r_v.head(me).dot(ws->r_p.head(me)) + eps * ws->v.head(nz).dot(ws->p.head(nz)) +
+                         (ws->c_task.head(nz) - eps * ws->vc.head(nz)).dot(ws->p.head(nz));
+              } else {
+                ws->tmp.head(nz).noalias() = ws->H_task.topLeftCorner(nz, nz) * ws->p.head(nz);
+                b_task = ws->p.head(nz).dot(ws->tmp.head(nz));
+                a_task = ws->v.head(nz).dot(ws->tmp.head(nz)) +
+                         (ws->c_task.head(nz) - eps * ws->vc.head(nz)).dot(ws->p.head(nz));
+              }
+              ws->s_dir.head(ms).noalias() = ws->S.topLeftCorner(ms, nz) * ws->p.head(nz);
+              const double d0 = LineDerivative(0.0, a_task, b_task, ms, *ws);
+              if (!(d0 < 0.0) && guessed) {
+                // The guessed model's step does not descend: drop the guess.
                 refactor = true;
                 continue;
               }
-              stationary = true;
-            }
-          }
-          if (stationary) {
-            // KKT point of the working set: check the multipliers' signs.
-            const double mtol =
-                settings.multiplier_tolerance * (1.0 + ws->c.head(nz).lpNorm<Eigen::Infinity>());
-            int worst = -1;
-            double worst_val = -mtol;
-            for (int i = 0; i < ws->w_count; ++i) {
-              const int side = ws->w_side[static_cast<std::size_t>(i)];
-              if (side == 0) continue;
-              const double signed_mu = side * ws->mu(i);
-              if (signed_mu < worst_val) {
-                worst_val = signed_mu;
-                worst = i;
+              if (!(d0 < 0.0)) {
+                // Not a descent direction: working-set entries not yet active at v (warm
+                // start) pull the wrong way; drop them. Otherwise p is round-off.
+                if (KeepActiveWorkingSet(tol_feas, ws)) {
+                  ClearImplied(mh, ws);
+                  refactor = true;
+                  continue;
+                }
+                stationary = true;
               }
             }
-            if (worst < 0) break;  // optimal for this pass
-            for (int i = worst; i + 1 < ws->w_count; ++i) {
-              ws->w_row[static_cast<std::size_t>(i)] = ws->w_row[static_cast<std::size_t>(i + 1)];
-              ws->w_side[static_cast<std::size_t>(i)] = ws->w_side[static_cast<std::size_t>(i + 1)];
-            }
-            --ws->w_count;
-            ClearImplied(mh, ws);
-            refactor = true;
-            continue;
-          }
-          // Ratio test over the hard rows outside the working set.
-          double alpha_block = kInf;
-          int block_row = -1, block_side = 0;
-          if (mh > 0) {
-            for (int j = 0; j < mh; ++j) ws->in_w[static_cast<std::size_t>(j)] = 0;
-            for (int i = 0; i < ws->w_count; ++i) ws->in_w[static_cast<std::size_t>(ws->w_row[static_cast<std::size_t>(i)])] = 1;
-            ws->g_dir.head(mh).noalias() = ws->G.topLeftCorner(mh, nz) * ws->p.head(nz);
-            for (int j = 0; j < mh; ++j) {
-              if (ws->in_w[static_cast<std::size_t>(j)] != 0) continue;
-              if (ws->implied[static_cast<std::size_t>(j)] != 0) continue;
-              // Pinned rows are all put in W at the level start; those the QR dropped are
-              // implied by the kept ones.
-              if (ws->g_hi(j) - ws->g_lo(j) <= tol_feas) continue;
-              const double gd = ws->g_dir(j);
-              const double gscale = 1e-13 * ws->g_norm(j) * pnorm;
-              if (gd > gscale) {
-                const double t = std::max(0.0, (ws->g_hi(j) - ws->g_val(j)) / gd);
-                if (t < alpha_block) {
-                  alpha_block = t;
-                  block_row = j;
-                  block_side = +1;
+            if (stationary) {
+              // KKT point of the working set: check the multipliers' signs.
+              const double mtol =
+                  settings.multiplier_tolerance * (1.0 + ws->c.head(nz).lpNorm<Eigen::Infinity>());
+              int worst = -1;
+              double worst_val = -mtol;
+              for (int i = 0; i < ws->w_count; ++i) {
+                const int side = ws->w_side[static_cast<std::size_t>(i)];
+                if (side == 0) continue;
+                const double signed_mu = side * ws->mu(i);
+                if (signed_mu < worst_val) {
+                  worst_val = signed_mu;
+                  worst = i;
                 }
-              } else if (gd < -gscale) {
-                const double t = std::max(0.0, (ws->g_lo(j) - ws->g_val(j)) / gd);
-                if (t < alpha_block) {
-                  alpha_block = t;
-                  block_row = j;
-                  block_side = -1;
+              }
+              if (worst < 0) break;  // optimal for this pass
+              for (int i = worst; i + 1 < ws->w_count; ++i) {
+                ws->w_row[static_cast<std::size_t>(i)] = ws->w_row[static_cast<std::size_t>(i + 1)];
+                ws->w_side[static_cast<std::size_t>(i)] = ws->w_side[static_cast<std::size_t>(i + 1)];
+              }
+              --ws->w_count;
+              ClearImplied(mh, ws);
+              refactor = true;
+              continue;
+            }
+            // Ratio test over the hard rows outside the working set.
+            double alpha_block = kInf;
+            int block_row = -1, block_side = 0;
+            if (mh > 0) {
+              for (int j = 0; j < mh; ++j) ws->in_w[static_cast<std::size_t>(j)] = 0;
+              for (int i = 0; i < ws->w_count; ++i) ws->in_w[static_cast<std::size_t>(ws->w_row[static_cast<std::size_t>(i)])] = 1;
+              ws->g_dir.head(mh).noalias() = ws->G.topLeftCorner(mh, nz) * ws->p.head(nz);
+              for (int j = 0; j < mh; ++j) {
+                if (ws->in_w[static_cast<std::size_t>(j)] != 0) continue;
+                if (ws->implied[static_cast<std::size_t>(j)] != 0) continue;
+                // Pinned rows are all put in W at the level start; those the QR dropped are
+                // implied by the kept ones.
+                if (ws->g_hi(j) - ws->g_lo(j) <= tol_feas) continue;
+                const double gd = ws->g_dir(j);
+                const double gscale = 1e-13 * ws->g_norm(j) * pnorm;
+                if (gd > gscale) {
+                  const double t = std::max(0.0, (ws->g_hi(j) - ws->g_val(j)) / gd);
+                  if (t < alpha_block) {
+                    alpha_block = t;
+                    block_row = j;
+                    block_side = +1;
+                  }
+                } else if (gd < -gscale) {
+                  const double t = std::max(0.0, (ws->g_lo(j) - ws->g_val(j)) / gd);
+                  if (t < alpha_block) {
+                    alpha_block = t;
+                    block_row = j;
+                    block_side = -1;
+                  }
                 }
               }
             }
-          }
-          const double alpha_max = std::min(1.0, alpha_block);
-          double alpha = LineSearch(alpha_max, a_task, b_task, ms, ws);
-          if (alpha_max == 1.0 && alpha > 1.0 - 1e-12) alpha = 1.0;
-          ws->v.head(nz).noalias() += alpha * ws->p.head(nz);
-          ws->s_val.head(ms).noalias() += alpha * ws->s_dir.head(ms);
-          if (mh > 0) ws->g_val.head(mh).noalias() += alpha * ws->g_dir.head(mh);
-          const bool blocked = block_row >= 0 && alpha >= alpha_block && alpha_block < 1.0;
-          // Before a blocking row joins, the warm start's guesses that are still inactive
-          // at v leave the working set: with them in it, p does not keep the working set's
-          // rows fixed, so a row in their span can block at α = 0, be dropped by the QR as
-          // dependent and block again, forever (seen in the WBC, docs/wbc.md).
-          if (blocked && KeepActiveWorkingSet(tol_feas, ws)) {
-            ClearImplied(mh, ws);
-            refactor = true;
-          }
-          if (blocked && ws->w_count < nz) {
-            const bool pinned = ws->g_hi(block_row) - ws->g_lo(block_row) <= tol_feas;
-            ws->last_added = block_row;
-            ws->w_row[static_cast<std::size_t>(ws->w_count)] = block_row;
-            ws->w_side[static_cast<std::size_t>(ws->w_count)] = pinned ? 0 : block_side;
-            ++ws->w_count;
-            refactor = true;
-          } else if (alpha == 1.0) {
-            full_step = true;
-          } else if (alpha * pnorm <= 1e-13 * vscale) {
-            // No progress (a kink of the soft cost right at v): after a few such steps the
-            // point is optimal to round-off.
-            if (++stalls >= 3) break;
+            const double alpha_max = std::min(1.0, alpha_block);
+            double alpha = LineSearch(alpha_max, a_task, b_task, ms, ws);
+            if (alpha_max == 1.0 && alpha > 1.0 - 1e-12) alpha = 1.0;
+            ws->v.head(nz).noalias() += alpha * ws->p.head(nz);
+            ws->s_val.head(ms).noalias() += alpha * ws->s_dir.head(ms);
+            if (mh > 0) ws->g_val.head(mh).noalias() += alpha * ws->g_dir.head(mh);
+            const bool blocked = block_row >= 0 && alpha >= alpha_block && alpha_block < 1.0;
+            // Before a blocking row joins, the warm start's guesses that are still inactive
+            // at v leave the working set: with them in it, p does not keep the working set's
+            // rows fixed, so a row in their span can block at α = 0, be dropped by the QR as
+            // dependent and block again, forever (seen in the WBC, docs/wbc.md).
+            if (blocked && KeepActiveWorkingSet(tol_feas, ws)) {
+              ClearImplied(mh, ws);
+              refactor = true;
+            }
+            if (blocked && ws->w_count < nz) {
+              const bool pinned = ws->g_hi(block_row) - ws->g_lo(block_row) <= tol_feas;
+              ws->last_added = block_row;
+              ws->w_row[static_cast<std::size_t>(ws->w_count)] = block_row;
+              ws->w_side[static_cast<std::size_t>(ws->w_count)] = pinned ? 0 : block_side;
+              ++ws->w_count;
+              refactor = true;
+            } else if (alpha == 1.0) {
+              full_step = true;
+            } else if (alpha * pnorm <= 1e-13 * vscale) {
+              // No progress (a kink of the soft cost right at v): after a few such steps the
+              // point is optimal to round-off.
+              if (++stalls >= 3) break;
+            }
           }
         }
       }

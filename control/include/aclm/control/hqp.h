@@ -101,6 +101,12 @@ struct HqpLevelInfo {
   int active_hard = 0;     // hard rows in the working set at the end
   double eq_residual = 0;  // ‖A_k x − b_k‖
   double ineq_violation = 0;  // ‖w_k‖
+  // Which solve the level's EQPs took (docs/wbc.md "HQP speed"): in the range space of its
+  // rows (no hard rows above it, rows well independent), or the 1-D closed form (nz = 1, no
+  // soft rows). Both false: the null-space active-set path (range_space is also false where
+  // the range-space factor was rejected as ill-conditioned and the level fell back).
+  bool range_space = false;
+  bool one_dimensional = false;
 };
 
 // The result of a solve.
