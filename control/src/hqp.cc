@@ -206,8 +206,9 @@ void ShrinkNullSpace(int n, int nz, int rank, bool z_identity, HqpWorkspace* ws)
     T(j, j) = beta(j);
   }
   Square& M1 = ws->Hred;
-  Square& M2 = ws->Q;
-  Square& P = ws->H;
+  // With Z = I, V T and Q2 are written where they are kept (U_wy, Z).
+  Square& M2 = z_identity ? ws->U_wy : ws->Q;
+  Square& P = z_identity ? ws->Z : ws->H;
   if (z_identity || wy_factored <= wy) {
     // Q2 itself (nz × keep), in P.
     M2.topLeftCorner(nz, rank).noalias() = Vc.topLeftCorner(nz, rank) * T.topLeftCorner(rank, rank).triangularView<Eigen::Upper>();
@@ -215,8 +216,6 @@ void ShrinkNullSpace(int n, int nz, int rank, bool z_identity, HqpWorkspace* ws)
     for (int c = 0; c < keep; ++c) P(rank + c, c) = 1.0;
     P.topLeftCorner(nz, keep).noalias() -= M2.topLeftCorner(nz, rank) * Vc.block(rank, 0, keep, rank).transpose();
     if (z_identity) {
-      Z.topLeftCorner(n, keep) = P.topLeftCorner(n, keep);
-      ws->U_wy.topLeftCorner(n, rank) = M2.topLeftCorner(n, rank);
       ws->Y_wy.topLeftCorner(keep, rank) = Vc.block(rank, 0, keep, rank);
       ws->wy_rank = rank;
     } else {
@@ -745,7 +744,11 @@ HqpStatus SolveHqp(const HqpProblem& pb, const HqpSettings& settings, HqpWorkspa
       // Counted as one iteration: the cap and the diagnostics see the level was solved.
       ++sol->iterations;
       ++info.iterations;
-      ws->x.head(n).noalias() += ws->Z.topLeftCorner(n, nz) * ws->v.head(nz);
+      if (z_identity) {
+        ws->x.head(n) += ws->v.head(n);  // Z = I
+      } else {
+        ws->x.head(n).noalias() += ws->Z.topLeftCorner(n, nz) * ws->v.head(nz);
+      }
       frozen = true;
     } else if (nz > 0 && (me > 0 || ms > 0) && status == HqpStatus::kOk) {
       solved_iteratively = true;
