@@ -288,12 +288,50 @@ bool KeepActiveWorkingSet(double tol_feas, HqpWorkspace* ws) noexcept {
   }
   const bool dropped = keep < ws->w_count;
   ws->w_count = keep;
+  if (dropped) ws->qr_count = -1;
   return dropped;
 }
 
 void ClearImplied(int mh, HqpWorkspace* ws) noexcept {
   std::fill(ws->implied.begin(), ws->implied.begin() + mh, std::int8_t{0});
   ws->last_added = -1;
+}
+
+// The working set's QR after one row joined it (appended last; Q, R factor the others):
+// q = Qᵀ e for the new row e, R gains the column [q_{0:r}; α], and one reflector on q's tail
+// (α e1) updates Q's last nz − r columns, Q ← Q diag(I, H) — what RowQr computes for that row
+// from scratch (Qᵀ e is the row after the earlier reflectors), at O(nz²) instead of a new
+// factorisation and Q. A row whose tail is below tol × its norm (dependent), or with no free
+// column left, is dropped, as RowQr drops it. Returns the new rank. Scratch: ws->tmp, tmp2.
+int AppendWorkingSetRow(int nz, double tol, HqpWorkspace* ws) noexcept {
+  const int r = ws->w_count - 1;
+  const int j = ws->w_row[static_cast<std::size_t>(r)];
+  Vec& e = ws->tmp;
+  Vec& q = ws->tmp2;
+  if (r == 0) ws->Q.topLeftCorner(nz, nz).setIdentity();  // no factorisation of an empty set
+  e.head(nz) = ws->G.row(j).head(nz).transpose();
+  const double row_norm = e.head(nz).norm();
+  q.head(nz).noalias() = ws->Q.topLeftCorner(nz, nz).transpose() * e.head(nz);
+  const int len = nz - r;
+  const double tail = len > 0 ? q.segment(r, len).norm() : 0.0;
+  if (!(row_norm > 0.0) || len == 0 || tail <= tol * row_norm) {
+    ws->w_count = r;
+    return r;
+  }
+  const double alpha = q(r) >= 0.0 ? -tail : tail;
+  ws->R.col(r).head(r) = q.head(r);
+  ws->R.col(r).segment(r, len).setZero();
+  ws->R(r, r) = alpha;
+  // Reflector v (in e's storage) with H q_tail = α e1, applied to Q's columns r … nz−1.
+  e.head(len) = q.segment(r, len);
+  e(0) -= alpha;
+  const double vnorm2 = e.head(len).squaredNorm();
+  if (vnorm2 > 0.0) {
+    const double beta = 2.0 / vnorm2;
+    q.head(nz).noalias() = ws->Q.block(0, r, nz, len) * e.head(len);
+    ws->Q.block(0, r, nz, len).noalias() -= (beta * q.head(nz)) * e.head(len).transpose();
+  }
+  return r + 1;
 }
 
 // One level's working-set QP: minimise the regime model ½vᵀHv + cᵀv subject to the working
@@ -306,7 +344,12 @@ bool SolveEqp(int nz, bool refactor, const HqpSettings& settings, HqpWorkspace* 
   if (refactor) {
     const int wc = ws->w_count;
     int rank = 0;
-    if (wc > 0) {
+    if (wc > 0 && ws->qr_count == wc) {
+      rank = wc;  // Q, R still factor the working set (only the regime changed)
+    } else if (wc > 0 && ws->qr_count == wc - 1 && settings.update_factors) {
+      rank = AppendWorkingSetRow(nz, settings.rank_tolerance, ws);
+      ++ws->qr_updates;
+    } else if (wc > 0) {
       for (int i = 0; i < wc; ++i) {
         const int j = ws->w_row[static_cast<std::size_t>(i)];
         ws->E.row(i).head(nz) = ws->G.row(j).head(nz);
@@ -322,6 +365,7 @@ bool SolveEqp(int nz, bool refactor, const HqpSettings& settings, HqpWorkspace* 
         ws->w_count = rank;
       }
     }
+    ws->qr_count = ws->w_count;
     ws->eqp_rank = rank;
     const int nf = nz - rank;
     if (rank == 0) {
@@ -735,6 +779,7 @@ HqpStatus SolveHqp(const HqpProblem& pb, const HqpSettings& settings, HqpWorkspa
     HqpLevelInfo& info = sol->level[static_cast<std::size_t>(k)];
     info.free_dims = nz;
     ws->w_count = 0;
+    ws->qr_count = -1;
 
     bool frozen = false;  // A_k Z factorised already (SolveEqualityLevel)
     bool solved_iteratively = false;  // the active-set path ran (ws->regime is this level's)
@@ -1016,7 +1061,8 @@ HqpStatus SolveHqp(const HqpProblem& pb, const HqpSettings& settings, HqpWorkspa
                 }
               }
               if (worst < 0) break;  // optimal for this pass
-              for (int i = worst; i + 1 < ws->w_count; ++i) {
+              ws->qr_count = -1;  // (the factors of a shorter working set are not kept)
+            for (int i = worst; i + 1 < ws->w_count; ++i) {
                 ws->w_row[static_cast<std::size_t>(i)] = ws->w_row[static_cast<std::size_t>(i + 1)];
                 ws->w_side[static_cast<std::size_t>(i)] = ws->w_side[static_cast<std::size_t>(i + 1)];
               }

@@ -15,6 +15,7 @@
 #include <memory>
 #include <random>
 #include <string>
+#include <vector>
 
 #include "aclm/testing/alloc_guard.h"
 #include "hqp_json.h"
@@ -500,6 +501,52 @@ TEST(Hqp, RangeSpaceAndOneDimensionalLevelsAgreeWithTheActiveSetPath) {
   }
   EXPECT_EQ(range_space_levels, static_cast<int>(seq.size()));
   EXPECT_GE(one_dimensional_levels, 1);  // the trot problems' last level
+}
+
+// The working set's QR updated when a row joins (AppendWorkingSetRow) against a
+// refactorisation at every change (settings.update_factors = false): the recorded WBC problems
+// (stance and touchdowns grow level 2's working set row by row) and 40 random hierarchies.
+// The factors agree to round-off, so x does (≤ 3e-11 relative where both take the same
+// iterations; up to 3e-10 where round-off changes the path by an iteration or two, the
+// solver's termination tolerance); the updates run under the allocation guard and must happen.
+TEST(Hqp, WorkingSetQrUpdatesAgreeWithRefactorisation) {
+  std::ifstream in(ACLM_HQP_WBC_SEQUENCE);
+  ASSERT_TRUE(in.good()) << ACLM_HQP_WBC_SEQUENCE;
+  const nlohmann::json seq = nlohmann::json::parse(in).at("sequence");
+  std::vector<nlohmann::json> problems;
+  for (const auto& e : seq) problems.push_back(e.at("problem"));
+  const nlohmann::json cases = LoadReference(12, 40);
+  for (const auto& c : cases) problems.push_back(c.at("problem"));
+  Fixture upd, ref;
+  ref.settings.update_factors = false;
+  upd.settings.max_iterations = ref.settings.max_iterations = 300;
+  double worst = 0.0;
+  int wbc_updates = 0;
+  for (std::size_t i = 0; i < problems.size(); ++i) {
+    testing::ProblemFromJson(problems[i], upd.pb.get());
+    testing::ProblemFromJson(problems[i], ref.pb.get());
+    upd.ws->ClearWarmStart();
+    ref.ws->ClearWarmStart();
+    const int updates_before = upd.ws->qr_updates;
+    HqpStatus st;
+    {
+      aclm::testing::AllocGuard guard;
+      st = SolveHqp(*upd.pb, upd.settings, upd.ws.get(), upd.sol.get());
+      EXPECT_EQ(guard.allocations(), 0);
+    }
+    ASSERT_EQ(st, HqpStatus::kOk) << "problem " << i;
+    ASSERT_EQ(SolveHqp(*ref.pb, ref.settings, ref.ws.get(), ref.sol.get()), HqpStatus::kOk) << "problem " << i;
+    EXPECT_EQ(ref.ws->qr_updates, 0);
+    if (i < seq.size()) wbc_updates += upd.ws->qr_updates - updates_before;
+    double scale = 1.0;
+    for (int c = 0; c < upd.pb->n; ++c) scale = std::max(scale, std::abs(ref.sol->x(c)));
+    for (int c = 0; c < upd.pb->n; ++c) {
+      worst = std::max(worst, std::abs(upd.sol->x(c) - ref.sol->x(c)) / scale);
+      EXPECT_NEAR(upd.sol->x(c), ref.sol->x(c), 1e-9 * scale) << "problem " << i << " x " << c;
+    }
+  }
+  EXPECT_GT(wbc_updates, 0);  // the stance and touchdown problems grow level 2's working set
+  std::printf("working-set QR updates against refactorisation: max |dx| / max(1, |x|) = %.3g\n", worst);
 }
 
 }  // namespace

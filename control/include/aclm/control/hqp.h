@@ -92,6 +92,9 @@ struct HqpSettings {
   double feasibility_tolerance = 1e-9;  // absolute, on a hard row's bound
   double multiplier_tolerance = 1e-10;  // relative to the gradient scale
   bool warm_start = true;
+  // Update the working set's QR when a row joins it instead of refactorising (the same
+  // factors up to round-off; false is for tests that compare the two).
+  bool update_factors = true;
 };
 
 struct HqpLevelInfo {
@@ -159,6 +162,11 @@ struct HqpWorkspace {
   std::array<std::int8_t, kHqpMaxIneqRows> implied{};
   int last_added = -1;  // hard row that joined the working set at the last step, or −1
   int eqp_rank = 0;                                    // rank of the factorised working set
+  // Working-set entries that Q, R factor (in order; −1: none). One less than w_count after a
+  // row joined: the next factorisation appends it (AppendWorkingSetRow) instead of
+  // refactorising. Dropping an entry resets it.
+  int qr_count = -1;
+  int qr_updates = 0;  // appends since construction (diagnostics, tests)
   std::array<int, kHqpMaxIneqRows> hard_row{};  // problem row of hard row j
   int hard_count = 0;
   // Working set: hard row index j and side (+1 upper, −1 lower, 0 pinned equality).
