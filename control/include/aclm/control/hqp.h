@@ -15,7 +15,9 @@
 // Each level is solved by a primal active-set method in the null-space coordinates v
 // (x = x_{k−1} + Z v); v = 0 is always feasible for the hard rows, so no phase 1 is needed.
 // A level with no freedom left (nz = 0) is "exhausted": its slacks are reported at the
-// current x and nothing else happens.
+// current x and nothing else happens. Two shortcuts reach the same points (docs/wbc.md "HQP
+// speed"): a level with no hard rows above it solves its EQPs in the range space of its rows,
+// and a level with one free dimension and no soft rows in closed form.
 //
 // A tiny Tikhonov term ½ε‖v‖² (ε = settings.regularization × scale) makes each level's
 // problem strictly convex; among a level's optimal points it picks the one closest to the
