@@ -125,7 +125,7 @@ struct HqpSolution {
   HqpStatus status = HqpStatus::kOk;
 };
 
-// Mutable workspace (≈ 0.4 MB): create once at start-up (heap or static), reuse every solve.
+// Mutable workspace (≈ 0.54 MB): create once at start-up (heap or static), reuse every solve.
 // Holds the warm start: the previous solve's x after each level, each level's final working
 // set and its soft rows' final regime (docs/wbc.md "HQP speed").
 struct HqpWorkspace {
