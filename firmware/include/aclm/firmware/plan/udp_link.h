@@ -2,8 +2,8 @@
 // The ADMM iterates between processes and computers (planning/admm_link.h; docs/deployment.md
 // "ADMM between computers"): every message is its LCM type (AdmmWire) in one LCM UDP
 // multicast datagram — the "LC02" short-message framing of LCM's udpm protocol: magic,
-// sequence number, channel name, payload — so that lcm-spy, lcm-logger and any LCM client on
-// the same group see and decode them. Channels: <prefix>_COUPLING_<i> (coordinator → robot
+// sequence number, channel name, payload — so that any LCM client on the same group can
+// decode them (LCM's C++ client is tested). Channels: <prefix>_COUPLING_<i> (coordinator → robot
 // i) and <prefix>_ITERATE_<i> (robot i → coordinator). One 9.7 kB datagram per message: on
 // loopback one packet, on Ethernet the IP layer fragments it (7 frames at MTU 1500).
 //
