@@ -6,6 +6,7 @@
 // test's own, channels named after the test's process.
 #include "aclm/firmware/plan/udp_link.h"
 
+#include <arpa/inet.h>
 #include <gtest/gtest.h>
 #include <poll.h>
 #include <signal.h>
@@ -257,7 +258,14 @@ TEST(UdpLink, LcmsOwnClientDecodesTheDatagrams) {
   std::string error;
   auto coordinator = UdpLink::Open(config, UdpLinkRole::kCoordinator, 0, 2, kN, &error);
   ASSERT_TRUE(coordinator) << error;
-  lcm::LCM lcm("udpm://" + config.net.group + ":" + std::to_string(config.net.port) + "?ttl=0");
+  // Robot 1's couplings go to the group + 2 (udp_link.h): an LCM client listening there.
+  in_addr base{};
+  ASSERT_EQ(inet_pton(AF_INET, config.net.group.c_str(), &base), 1);
+  in_addr robot1{};
+  robot1.s_addr = htonl(ntohl(base.s_addr) + 2);
+  char group[INET_ADDRSTRLEN] = {};
+  ASSERT_NE(inet_ntop(AF_INET, &robot1, group, sizeof(group)), nullptr);
+  lcm::LCM lcm("udpm://" + std::string(group) + ":" + std::to_string(config.net.port) + "?ttl=0");
   ASSERT_TRUE(lcm.good());
   struct Sink {
     int got = 0;
@@ -291,6 +299,9 @@ TEST(UdpLink, BadSetUpIsRefusedWithTheReason) {
   c.net.group = "10.0.0.1";
   EXPECT_FALSE(UdpLink::Open(c, UdpLinkRole::kCoordinator, 0, 2, kN, &error));
   EXPECT_NE(error.find("not an IPv4 multicast address"), std::string::npos) << error;
+  c.net.group = "239.255.255.250";  // no room for a group per robot after it
+  EXPECT_FALSE(UdpLink::Open(c, UdpLinkRole::kCoordinator, 0, 2, kN, &error));
+  EXPECT_NE(error.find("15 more after it"), std::string::npos) << error;
   EXPECT_FALSE(UdpLink::Open(Config(0.002), UdpLinkRole::kRobot, 2, 2, kN, &error));
   EXPECT_NE(error.find("robot 2 is not in [0, 1]"), std::string::npos) << error;
   EXPECT_FALSE(UdpLink::Open(Config(0.002), UdpLinkRole::kCoordinator, 0, 2, 101, &error));

@@ -21,15 +21,19 @@ std::size_t Uz(int k) { return static_cast<std::size_t>(k); }
 
 }  // namespace
 
-std::unique_ptr<LcmUdpSocket> LcmUdpSocket::Open(const LcmUdpConfig& config, int max_payload, std::string* error) {
+std::unique_ptr<LcmUdpSocket> LcmUdpSocket::Open(const LcmUdpConfig& config, int max_payload, std::string* error,
+                                                 int join_offset) {
   auto fail = [&](const std::string& why) -> std::unique_ptr<LcmUdpSocket> {
     if (error != nullptr) *error = why;
     return nullptr;
   };
   in_addr group{};
-  if (inet_pton(AF_INET, config.group.c_str(), &group) != 1 || (ntohl(group.s_addr) >> 28) != 0xE) {
-    return fail("group '" + config.group + "' is not an IPv4 multicast address (224.0.0.0/4)");
+  if (inet_pton(AF_INET, config.group.c_str(), &group) != 1 || (ntohl(group.s_addr) >> 28) != 0xE ||
+      ((ntohl(group.s_addr) + kGroupSpan - 1) >> 28) != 0xE) {
+    return fail("group '" + config.group + "' is not an IPv4 multicast address (224.0.0.0/4) with " +
+                std::to_string(kGroupSpan - 1) + " more after it");
   }
+  if (join_offset < 0 || join_offset >= kGroupSpan) return fail("group offset " + std::to_string(join_offset) + " is outside the span");
   if (config.port < 1 || config.port > 65535) return fail("port " + std::to_string(config.port) + " is not in [1, 65535]");
   if (config.ttl < 0 || config.ttl > 255) return fail("ttl " + std::to_string(config.ttl) + " is not in [0, 255]");
   if (max_payload < 1 || max_payload > 65000) return fail("a message of " + std::to_string(max_payload) + " bytes does not fit one datagram");
@@ -47,7 +51,7 @@ std::unique_ptr<LcmUdpSocket> LcmUdpSocket::Open(const LcmUdpConfig& config, int
   any.sin_port = htons(static_cast<std::uint16_t>(config.port));
   any.sin_addr.s_addr = htonl(INADDR_ANY);
   ip_mreq join{};
-  join.imr_multiaddr = group;
+  join.imr_multiaddr.s_addr = htonl(ntohl(group.s_addr) + static_cast<std::uint32_t>(join_offset));
   join.imr_interface.s_addr = htonl(INADDR_ANY);
   if (::setsockopt(fd, SOL_SOCKET, SO_REUSEADDR, &one, sizeof(one)) != 0 ||
       ::setsockopt(fd, SOL_SOCKET, SO_REUSEPORT, &one, sizeof(one)) != 0) {
@@ -62,7 +66,7 @@ std::unique_ptr<LcmUdpSocket> LcmUdpSocket::Open(const LcmUdpConfig& config, int
     return close_and_fail("IP_MULTICAST_TTL/LOOP");
   }
   if (::setsockopt(fd, IPPROTO_IP, IP_ADD_MEMBERSHIP, &join, sizeof(join)) != 0) {
-    return close_and_fail("joining " + config.group +
+    return close_and_fail("joining " + config.group + " + " + std::to_string(join_offset) +
                           " (no multicast route? `ip route add 224.0.0.0/4 dev lo` on a host without one)");
   }
   sockaddr_in dest{};
@@ -83,9 +87,12 @@ LcmUdpSocket::~LcmUdpSocket() { ::close(fd_); }
 
 std::uint8_t* LcmUdpSocket::payload() noexcept { return tx_.get() + kHeaderBytes + kChannelBytes; }
 
-bool LcmUdpSocket::Send(const char* channel, int bytes) noexcept {
+bool LcmUdpSocket::Send(const char* channel, int bytes, int group_offset) noexcept {
   const std::size_t name = ::strnlen(channel, kChannelBytes);
-  if (name == 0 || name >= static_cast<std::size_t>(kChannelBytes) || bytes < 0 || bytes > max_payload_) return false;
+  if (name == 0 || name >= static_cast<std::size_t>(kChannelBytes) || bytes < 0 || bytes > max_payload_ ||
+      group_offset < 0 || group_offset >= kGroupSpan) {
+    return false;
+  }
   // Header and name go right before the payload, so the datagram is contiguous.
   std::uint8_t* start = payload() - static_cast<int>(name + 1) - kHeaderBytes;
   const std::uint32_t magic = htonl(kMagicShort), seq = htonl(++seq_);
@@ -93,7 +100,9 @@ bool LcmUdpSocket::Send(const char* channel, int bytes) noexcept {
   std::memcpy(start + 4, &seq, 4);
   std::memcpy(start + kHeaderBytes, channel, name + 1);
   const std::size_t total = kHeaderBytes + name + 1 + Uz(bytes);
-  const ssize_t sent = ::sendto(fd_, start, total, 0, reinterpret_cast<const sockaddr*>(&dest_), sizeof(dest_));
+  sockaddr_in dest = dest_;
+  dest.sin_addr.s_addr = htonl(ntohl(dest_.sin_addr.s_addr) + static_cast<std::uint32_t>(group_offset));
+  const ssize_t sent = ::sendto(fd_, start, total, 0, reinterpret_cast<const sockaddr*>(&dest), sizeof(dest));
   return sent == static_cast<ssize_t>(total);
 }
 

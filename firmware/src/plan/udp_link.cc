@@ -17,6 +17,7 @@ constexpr const char* kDirectionName[2] = {"COUPLING", "ITERATE"};
 
 std::size_t Uz(int k) { return static_cast<std::size_t>(k); }
 int Index(LinkDirection d, int robot) { return static_cast<int>(d) * kMaxRobots + robot; }
+static_assert(1 + kMaxRobots <= LcmUdpSocket::kGroupSpan, "a group per robot and the coordinator's");
 int Values(LinkDirection d, int nodes) {
   return 12 * nodes + 6 + (d == LinkDirection::kToRobot ? 2 : 1);  // admm_link.h's layouts
 }
@@ -53,7 +54,9 @@ std::unique_ptr<UdpLink> UdpLink::Open(const UdpLinkConfig& config, UdpLinkRole 
   }
   const int payload = std::max(AdmmWire::EncodedBytes(LinkDirection::kToRobot),
                                AdmmWire::EncodedBytes(LinkDirection::kToCoordinator));
-  auto socket = LcmUdpSocket::Open(config.net, payload, error);
+  // The coordinator's end joins the base group (the iterates), robot i's end group + 1 + i
+  // (its couplings): a host receives only its own traffic.
+  auto socket = LcmUdpSocket::Open(config.net, payload, error, role == UdpLinkRole::kRobot ? 1 + robot : 0);
   if (!socket) return nullptr;
   std::unique_ptr<UdpLink> link(new UdpLink(config, role, robot, robots, nodes));
   link->socket_ = std::move(socket);
@@ -103,7 +106,7 @@ void UdpLink::Send(LinkDirection d, const IterateStamp& s, const double* values,
     return;
   }
   (void)Exchange(s);
-  if (socket_->Send(names_[Uz(Index(d, s.robot))].data(), n)) {
+  if (socket_->Send(names_[Uz(Index(d, s.robot))].data(), n, d == LinkDirection::kToRobot ? 1 + s.robot : 0)) {
     c.bytes += n;
   } else {
     ++c.lost;  // the local stack refused it (buffer full, no route): the receiver will miss it

@@ -22,17 +22,22 @@ struct LcmUdpConfig {
 class LcmUdpSocket {
  public:
   static constexpr int kChannelBytes = 64;  // LCM's channel names: at most 63 characters
-  // Start-up: opens, binds (shared with every other process on the port) and joins. Null and
-  // *error naming the setting or the call that failed.
-  static std::unique_ptr<LcmUdpSocket> Open(const LcmUdpConfig& config, int max_payload, std::string* error);
+  // The groups a socket may use: config.group + 0 … + kGroupSpan − 1 (consecutive addresses;
+  // UdpLink gives each robot its own, so that a host receives only its own traffic).
+  static constexpr int kGroupSpan = 16;
+  // Start-up: opens, binds (shared with every other process on the port) and joins group
+  // config.group + join_offset. Null and *error naming the setting or the call that failed.
+  static std::unique_ptr<LcmUdpSocket> Open(const LcmUdpConfig& config, int max_payload, std::string* error,
+                                            int join_offset = 0);
   ~LcmUdpSocket();
   LcmUdpSocket(const LcmUdpSocket&) = delete;
   LcmUdpSocket& operator=(const LcmUdpSocket&) = delete;
 
   // The buffer a message is encoded into before Send (max_payload bytes).
   std::uint8_t* payload() noexcept;
-  // Sends the first `bytes` of payload() on `channel`. False when the stack refused it.
-  bool Send(const char* channel, int bytes) noexcept;
+  // Sends the first `bytes` of payload() on `channel` to group config.group + group_offset.
+  // False when the stack refused it (or the offset is outside the span).
+  bool Send(const char* channel, int bytes, int group_offset = 0) noexcept;
   // One waiting datagram, without waiting: its channel and payload (valid until the next
   // Read). False when none waits. Datagrams that are not LC02 or are too long are skipped.
   bool Read(const char** channel, const std::uint8_t** payload, int* bytes) noexcept;
@@ -40,7 +45,7 @@ class LcmUdpSocket {
   bool Wait(std::int64_t until_ns) noexcept;
 
  private:
-  LcmUdpSocket(int fd, int max_payload, const sockaddr_in& dest);
+  LcmUdpSocket(int fd, int max_payload, const sockaddr_in& dest);  // dest: the base group
   int fd_;
   int max_payload_;
   sockaddr_in dest_;

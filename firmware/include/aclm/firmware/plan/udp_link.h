@@ -2,10 +2,12 @@
 // The ADMM iterates between processes and computers (planning/admm_link.h; docs/deployment.md
 // "ADMM between computers"): every message is its LCM type (AdmmWire) in one LCM UDP
 // multicast datagram — the "LC02" short-message framing of LCM's udpm protocol: magic,
-// sequence number, channel name, payload — so that any LCM client on the same group can
-// decode them (LCM's C++ client is tested). Channels: <prefix>_COUPLING_<i> (coordinator → robot
-// i) and <prefix>_ITERATE_<i> (robot i → coordinator). One 9.7 kB datagram per message: on
-// loopback one packet, on Ethernet the IP layer fragments it (7 frames at MTU 1500).
+// sequence number, channel name, payload — so that any LCM client on the group can decode
+// them (LCM's C++ client is tested). Channels: <prefix>_COUPLING_<i> (coordinator → robot i),
+// sent to group + 1 + i, and <prefix>_ITERATE_<i> (robot i → coordinator), sent to the group
+// itself: each host joins only the group of what it reads, so a robot's interface carries
+// its own couplings, not the team's. One 9.7 kB datagram per message: on loopback one packet,
+// on Ethernet the IP layer fragments it (7 frames at MTU 1500).
 //
 // One UdpLink per process, in one role: the coordinator's end reads the ITERATE channels,
 // robot i's end reads its COUPLING channel. Receive waits — in wall time, on the socket —
