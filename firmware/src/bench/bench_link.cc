@@ -36,12 +36,12 @@ using aclm::planning::LinkDirection;
 
 struct Options {
   std::string json;
-  std::string robots = "2,4,8";
+  std::vector<int> robots{2, 4, 8};
   int exchanges = 2000;
   int nodes = 100;
 };
 
-int Values(LinkDirection d, int nodes) { return 12 * nodes + 6 + (d == LinkDirection::kToRobot ? 2 : 1); }
+using aclm::firmware::AdmmWire;
 
 // Robot i: answers every coupling with an iterate of the same stamp until none comes for 2 s.
 [[noreturn]] void Robot(const UdpLinkConfig& c, int i, int robots, int nodes, int ready_fd) {
@@ -50,8 +50,8 @@ int Values(LinkDirection d, int nodes) { return 12 * nodes + 6 + (d == LinkDirec
   const char byte = link ? 'y' : 'n';
   (void)!::write(ready_fd, &byte, 1);
   if (!link) ::_exit(2);
-  std::vector<double> down(static_cast<std::size_t>(Values(LinkDirection::kToRobot, nodes)));
-  std::vector<double> up(static_cast<std::size_t>(Values(LinkDirection::kToCoordinator, nodes)), 0.5);
+  std::vector<double> down(static_cast<std::size_t>(AdmmWire::Values(LinkDirection::kToRobot, nodes)));
+  std::vector<double> up(static_cast<std::size_t>(AdmmWire::Values(LinkDirection::kToCoordinator, nodes)), 0.5);
   IterateStamp s;
   while (link->WaitCoupling(2.0, &s, down.data(), static_cast<int>(down.size()))) {
     link->Send(LinkDirection::kToCoordinator, s, up.data(), static_cast<int>(up.size()));
@@ -100,8 +100,8 @@ bool Measure(int robots, const Options& o, BenchReport* report) {
     reap();
     return false;
   }
-  std::vector<double> down(static_cast<std::size_t>(Values(LinkDirection::kToRobot, o.nodes)), 0.25);
-  std::vector<double> up(static_cast<std::size_t>(Values(LinkDirection::kToCoordinator, o.nodes)));
+  std::vector<double> down(static_cast<std::size_t>(AdmmWire::Values(LinkDirection::kToRobot, o.nodes)), 0.25);
+  std::vector<double> up(static_cast<std::size_t>(AdmmWire::Values(LinkDirection::kToCoordinator, o.nodes)));
   down.back() = 1.0;  // window mode: shift
   std::vector<double> exchange, send;
   exchange.reserve(static_cast<std::size_t>(o.exchanges));
@@ -122,8 +122,8 @@ bool Measure(int robots, const Options& o, BenchReport* report) {
     if (us > 2000.0) ++over;
   }
   reap();
-  const double bytes_down = aclm::firmware::AdmmWire::EncodedBytes(LinkDirection::kToRobot);
-  const double bytes_up = aclm::firmware::AdmmWire::EncodedBytes(LinkDirection::kToCoordinator);
+  const double bytes_down = AdmmWire::EncodedBytes(LinkDirection::kToRobot);
+  const double bytes_up = AdmmWire::EncodedBytes(LinkDirection::kToCoordinator);
   for (int r = 0; r < 2; ++r) {
     BenchResult res;
     res.name = r == 0 ? "link_exchange" : "link_send";
@@ -145,21 +145,6 @@ bool Measure(int robots, const Options& o, BenchReport* report) {
 
 int RunBenchLink(const Options& o) {
   if (!aclm::firmware::RequireReleaseBuild("link")) return 2;
-  std::vector<int> sizes;
-  std::size_t start = 0;
-  while (start <= o.robots.size()) {
-    const std::size_t comma = o.robots.find(',', start);
-    const std::string item = o.robots.substr(start, comma == std::string::npos ? std::string::npos : comma - start);
-    char* end = nullptr;
-    const long r = std::strtol(item.c_str(), &end, 10);
-    if (item.empty() || *end != '\0' || r < 1 || r > aclm::kMaxRobots) {
-      std::fprintf(stderr, "aclm bench link: --robots: '%s' is not a team size in [1, 8]\n", item.c_str());
-      return 2;
-    }
-    sizes.push_back(static_cast<int>(r));
-    if (comma == std::string::npos) break;
-    start = comma + 1;
-  }
   aclm::firmware::BenchMeta meta;
   meta.horizon_nodes = o.nodes;
   meta.threads = 1;
@@ -167,7 +152,7 @@ int RunBenchLink(const Options& o) {
   meta.extra["exchanges"] = std::to_string(o.exchanges);
   BenchReport report(meta);
   bool ok = true;
-  for (int r : sizes) ok = Measure(r, o, &report) && ok;
+  for (int r : o.robots) ok = Measure(r, o, &report) && ok;
   report.PrintTable();
   if (!o.json.empty()) report.WriteJson(o.json);
   if (!ok) std::fprintf(stderr, "aclm bench link: some answers did not arrive within 1 s\n");
@@ -177,7 +162,10 @@ int RunBenchLink(const Options& o) {
 aclm::firmware::RunFn SetupBenchLink(CLI::App& cmd) {
   auto opts = std::make_shared<Options>();
   cmd.add_option("--json", opts->json, "write results to FILE");
-  cmd.add_option("--robots", opts->robots, "team sizes, comma separated")->capture_default_str();
+  cmd.add_option("--robots", opts->robots, "team sizes, comma separated")
+      ->delimiter(',')
+      ->capture_default_str()
+      ->check(CLI::Range(1, aclm::kMaxRobots));
   cmd.add_option("--exchanges", opts->exchanges, "exchanges per team size")->capture_default_str()->check(CLI::Range(10, 1000000));
   cmd.add_option("--nodes", opts->nodes, "horizon N of the messages")->capture_default_str()->check(CLI::Range(1, 100));
   return [opts] { return RunBenchLink(*opts); };

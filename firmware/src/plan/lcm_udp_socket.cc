@@ -5,6 +5,7 @@
 #include <sys/socket.h>
 #include <unistd.h>
 
+#include <algorithm>
 #include <cerrno>
 #include <cstring>
 #include <ctime>
@@ -116,7 +117,7 @@ bool LcmUdpSocket::Read(const char** channel, const std::uint8_t** payload, int*
     std::memcpy(&magic, rx_.get(), 4);
     if (ntohl(magic) != kMagicShort) continue;  // LCM's fragments, or not LCM
     const char* name = reinterpret_cast<const char*>(rx_.get() + kHeaderBytes);
-    const int room = static_cast<int>(n) - kHeaderBytes < kChannelBytes ? static_cast<int>(n) - kHeaderBytes : kChannelBytes;
+    const int room = std::min(static_cast<int>(n) - kHeaderBytes, kChannelBytes);
     const void* end = std::memchr(name, '\0', Uz(room));
     if (end == nullptr) continue;
     const int name_bytes = static_cast<int>(static_cast<const char*>(end) - name) + 1;

@@ -23,12 +23,14 @@ constexpr double kMissAlpha = 1.0 / 32.0;  // the miss share's averaging weight 
 
 constexpr std::size_t Uz(int v) { return static_cast<std::size_t>(v); }
 
-// Nodes of a flat layout of `count` values (admm_link.h): 6 (N + 1) + 6 N, and the coupling's
-// window (start, mode) or the iterate's status; −1 if no horizon fits.
+static_assert(AdmmWire::Values(LinkDirection::kToRobot, kAdmmWireMaxNodes) == planning::kCouplingValues<kAdmmWireMaxNodes> &&
+              AdmmWire::Values(LinkDirection::kToCoordinator, kAdmmWireMaxNodes) ==
+                  planning::kIterateValues<kAdmmWireMaxNodes>);
+
+// Nodes of a flat layout of `count` values (AdmmWire::Values inverted); −1 if no horizon fits.
 int NodesOf(LinkDirection d, int count) {
-  const int rows = count - 6 - (d == LinkDirection::kToCoordinator ? 1 : 2);
-  const int n = rows / 12;
-  return n >= 1 && 12 * n == rows ? n : -1;
+  const int n = (count - AdmmWire::Values(d, 0)) / 12;
+  return n >= 1 && AdmmWire::Values(d, n) == count ? n : -1;
 }
 
 // Both messages are two blocks of 6-wide rows: N + 1 poses, then N wrenches (the flat

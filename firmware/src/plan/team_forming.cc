@@ -31,6 +31,16 @@ bool Valid(const TeamFormingConfig& c, std::string* error) {
   return true;
 }
 
+// A message of `kind` from robot `robot` (−1: the coordinator) of the team `c` describes.
+aclmlcm::lcmt_team_forming Message(Kind kind, int robot, const TeamFormingConfig& c) {
+  aclmlcm::lcmt_team_forming m{};
+  m.kind = kind;
+  m.robot = static_cast<std::int8_t>(robot);
+  m.robots = static_cast<std::int8_t>(c.robots);
+  m.team_hash = static_cast<std::int64_t>(c.team_hash);
+  return m;
+}
+
 bool Publish(LcmUdpSocket* s, const std::string& channel, const aclmlcm::lcmt_team_forming& m) {
   const int n = m.encode(s->payload(), 0, m.getEncodedSize());
   return n > 0 && s->Send(channel.c_str(), n);
@@ -96,21 +106,13 @@ bool TeamCaller::AllJoined() const {
 }
 
 void TeamCaller::Call() {
-  aclmlcm::lcmt_team_forming m{};
-  m.kind = kCall;
-  m.robot = -1;
-  m.robots = static_cast<std::int8_t>(config_.robots);
-  m.team_hash = static_cast<std::int64_t>(config_.team_hash);
+  aclmlcm::lcmt_team_forming m = Message(kCall, -1, config_);
   m.t1_us = Us(base::MonotonicNowNs());
   (void)Publish(socket_.get(), channel_, m);
 }
 
 void TeamCaller::Announce() {
-  aclmlcm::lcmt_team_forming m{};
-  m.kind = kFormed;
-  m.robot = -1;
-  m.robots = static_cast<std::int8_t>(config_.robots);
-  m.team_hash = static_cast<std::int64_t>(config_.team_hash);
+  aclmlcm::lcmt_team_forming m = Message(kFormed, -1, config_);
   for (int i = 0; i < config_.robots; ++i) {
     const RobotClock& c = clocks_[Uz(i)];
     m.nonces[i] = c.nonce;
@@ -121,11 +123,7 @@ void TeamCaller::Announce() {
 }
 
 void TeamCaller::Refuse(int robot, std::int64_t nonce, TeamRefusal why) {
-  aclmlcm::lcmt_team_forming m{};
-  m.kind = kRefused;
-  m.robot = static_cast<std::int8_t>(robot);
-  m.robots = static_cast<std::int8_t>(config_.robots);
-  m.team_hash = static_cast<std::int64_t>(config_.team_hash);
+  aclmlcm::lcmt_team_forming m = Message(kRefused, robot, config_);
   m.nonce = nonce;
   m.reason = static_cast<std::int8_t>(why);
   (void)Publish(socket_.get(), channel_, m);
@@ -237,11 +235,7 @@ bool TeamJoiner::Join(double timeout_s, std::string* why) {
   const std::int64_t until = base::MonotonicNowNs() + static_cast<std::int64_t>(timeout_s * 1e9);
   const auto period = static_cast<std::int64_t>(config_.call_period * 1e9);
   auto answer = [&](std::int64_t t1_us, std::int64_t t2_us) {
-    aclmlcm::lcmt_team_forming a{};
-    a.kind = kJoin;
-    a.robot = static_cast<std::int8_t>(robot_);
-    a.robots = static_cast<std::int8_t>(config_.robots);
-    a.team_hash = static_cast<std::int64_t>(config_.team_hash);
+    aclmlcm::lcmt_team_forming a = Message(kJoin, robot_, config_);
     a.nonce = nonce_;
     a.t1_us = t1_us;
     a.t2_us = t2_us;

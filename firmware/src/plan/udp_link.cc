@@ -18,9 +18,6 @@ constexpr const char* kDirectionName[2] = {"COUPLING", "ITERATE"};
 std::size_t Uz(int k) { return static_cast<std::size_t>(k); }
 int Index(LinkDirection d, int robot) { return static_cast<int>(d) * kMaxRobots + robot; }
 static_assert(1 + kMaxRobots <= LcmUdpSocket::kGroupSpan, "a group per robot and the coordinator's");
-int Values(LinkDirection d, int nodes) {
-  return 12 * nodes + 6 + (d == LinkDirection::kToRobot ? 2 : 1);  // admm_link.h's layouts
-}
 // Lexicographic (solve, iteration): is a later than b?
 bool Later(const IterateStamp& a, const IterateStamp& b) {
   return a.solve != b.solve ? a.solve > b.solve : a.iteration > b.iteration;
@@ -65,13 +62,13 @@ std::unique_ptr<UdpLink> UdpLink::Open(const UdpLinkConfig& config, UdpLinkRole 
 
 UdpLink::UdpLink(const UdpLinkConfig& config, UdpLinkRole role, int robot, int robots, int nodes)
     : config_(config), role_(role), robot_(robot), robots_(robots), nodes_(nodes) {
-  const int most = std::max(Values(LinkDirection::kToRobot, nodes), Values(LinkDirection::kToCoordinator, nodes));
+  const int most = std::max(AdmmWire::Values(LinkDirection::kToRobot, nodes), AdmmWire::Values(LinkDirection::kToCoordinator, nodes));
   scratch_ = std::make_unique<double[]>(Uz(most));
   mail_ = std::make_unique<Mailbox[]>(Uz(2 * kMaxRobots));
   for (int d = 0; d < 2; ++d) {
     for (int i = 0; i < robots; ++i) {
       const auto dir = static_cast<LinkDirection>(d);
-      mail_[Uz(Index(dir, i))].values = std::make_unique<double[]>(Uz(Values(dir, nodes)));
+      mail_[Uz(Index(dir, i))].values = std::make_unique<double[]>(Uz(AdmmWire::Values(dir, nodes)));
       std::snprintf(names_[Uz(Index(dir, i))].data(), kNameBytes, "%s_%s_%d", config.channel_prefix.c_str(),
                     kDirectionName[d], i);
     }
@@ -92,7 +89,7 @@ bool UdpLink::Listens(LinkDirection d, int robot) const noexcept {
 UdpLink::Mailbox& UdpLink::Mail(LinkDirection d, int robot) noexcept { return mail_[Uz(Index(d, robot))]; }
 
 void UdpLink::Send(LinkDirection d, const IterateStamp& s, const double* values, int count) noexcept {
-  if (s.robot < 0 || s.robot >= robots_ || count != Values(d, nodes_)) return;
+  if (s.robot < 0 || s.robot >= robots_ || count != AdmmWire::Values(d, nodes_)) return;
   LinkCounts& c = counts_[Uz(static_cast<int>(d))];
   ++c.sent;
   AdmmWireHeader h;
@@ -129,7 +126,7 @@ void UdpLink::Take(const char* name, const std::uint8_t* payload, int bytes) noe
   const int robot = which % kMaxRobots;
   if (!Listens(d, robot)) return;  // our own sends (multicast loopback), another robot's couplings
   LinkCounts& c = counts_[Uz(static_cast<int>(d))];
-  const int count = Values(d, nodes_);
+  const int count = AdmmWire::Values(d, nodes_);
   AdmmWireHeader h;
   if (!rx_wire_.Decode(d, payload, bytes, &h, scratch_.get(), count) || h.stamp.robot != robot) {
     ++c.refused_malformed;
@@ -179,7 +176,7 @@ bool UdpLink::Pump(std::int64_t until_ns, LinkDirection d, int robot, const Iter
 }
 
 bool UdpLink::Receive(LinkDirection d, const IterateStamp& s, double* values, int count) noexcept {
-  if (s.robot < 0 || s.robot >= robots_ || count != Values(d, nodes_) || !Listens(d, s.robot)) return false;
+  if (s.robot < 0 || s.robot >= robots_ || count != AdmmWire::Values(d, nodes_) || !Listens(d, s.robot)) return false;
   const auto deadline_ns = static_cast<std::int64_t>(config_.deadline * 1e9);
   LinkCounts& c = counts_[Uz(static_cast<int>(d))];
   if (!Pump(Exchange(s) + deadline_ns, d, s.robot, s, true)) {
@@ -194,7 +191,7 @@ bool UdpLink::Receive(LinkDirection d, const IterateStamp& s, double* values, in
 }
 
 bool UdpLink::WaitCoupling(double timeout_s, IterateStamp* s, double* values, int count) noexcept {
-  if (role_ != UdpLinkRole::kRobot || count != Values(LinkDirection::kToRobot, nodes_)) return false;
+  if (role_ != UdpLinkRole::kRobot || count != AdmmWire::Values(LinkDirection::kToRobot, nodes_)) return false;
   Mailbox& mb = Mail(LinkDirection::kToRobot, robot_);
   const std::int64_t until = base::MonotonicNowNs() + static_cast<std::int64_t>(timeout_s * 1e9);
   LinkCounts& c = counts_[Uz(static_cast<int>(LinkDirection::kToRobot))];

@@ -27,40 +27,42 @@
 
 namespace aclm::planning {
 
-// Time-shift warm start of one trajectory (paper sec. "Warm-Start for Distributed MPC"):
-// a[k] ← a(t_k + shift·dt), linearly interpolated when shift is not an integer (exact copy
-// when it is); beyond the end the last element repeats. Allocation-free (in place, forward).
-template <class T, std::size_t M>
-void ShiftTrajectory(std::array<T, M>* a, double shift_nodes) {
+// The time shift of a trajectory of `count` nodes by shift_nodes (paper sec. "Warm-Start for
+// Distributed MPC"): node k takes the value at t_k + shift·dt, op(k, i0, i1, frac) with
+// a[k] ← (1 − frac)·a[i0] + frac·a[i1], or a copy of a[i0] when i1 < 0 (an integer shift, or
+// the end); beyond the end the last node repeats. In place, forward (k ≤ i0).
+template <class Op>
+void ForEachShiftedNode(int count, double shift_nodes, Op op) {
   if (shift_nodes <= 0.0) return;
-  const int last = static_cast<int>(M) - 1;
+  const int last = count - 1;
   const int s = static_cast<int>(std::floor(shift_nodes));
   const double frac = shift_nodes - s;
   for (int k = 0; k <= last; ++k) {
     const int i0 = std::min(k + s, last);
     const int i1 = std::min(k + s + 1, last);
-    if (frac == 0.0 || i0 == i1) {
-      (*a)[static_cast<std::size_t>(k)] = (*a)[static_cast<std::size_t>(i0)];
-    } else {
-      (*a)[static_cast<std::size_t>(k)] =
-          (1.0 - frac) * (*a)[static_cast<std::size_t>(i0)] + frac * (*a)[static_cast<std::size_t>(i1)];
-    }
+    op(k, i0, (frac == 0.0 || i0 == i1) ? -1 : i1, frac);
   }
+}
+
+// That shift on an array of states, inputs or duals. Allocation-free.
+template <class T, std::size_t M>
+void ShiftTrajectory(std::array<T, M>* a, double shift_nodes) {
+  auto& v = *a;
+  ForEachShiftedNode(static_cast<int>(M), shift_nodes, [&v](int k, int i0, int i1, double frac) {
+    const auto uk = static_cast<std::size_t>(k), u0 = static_cast<std::size_t>(i0);
+    if (i1 < 0) {
+      v[uk] = v[u0];
+    } else {
+      v[uk] = (1.0 - frac) * v[u0] + frac * v[static_cast<std::size_t>(i1)];
+    }
+  });
 }
 
 // The same shift on `rows` rows of 6 doubles stored flat (the messages' layouts).
 inline void ShiftRows6(double* v, int rows, double shift_nodes) {
-  if (shift_nodes <= 0.0) return;
-  const int last = rows - 1;
-  const int s = static_cast<int>(std::floor(shift_nodes));
-  const double frac = shift_nodes - s;
-  for (int k = 0; k <= last; ++k) {
-    const int i0 = std::min(k + s, last);
-    const int i1 = std::min(k + s + 1, last);
-    for (int j = 0; j < 6; ++j) {
-      v[6 * k + j] = (frac == 0.0 || i0 == i1) ? v[6 * i0 + j] : (1.0 - frac) * v[6 * i0 + j] + frac * v[6 * i1 + j];
-    }
-  }
+  ForEachShiftedNode(rows, shift_nodes, [v](int k, int i0, int i1, double frac) {
+    for (int j = 0; j < 6; ++j) v[6 * k + j] = i1 < 0 ? v[6 * i0 + j] : (1.0 - frac) * v[6 * i0 + j] + frac * v[6 * i1 + j];
+  });
 }
 
 // Nodes elapsed between two window starts; a period that is a multiple of dt (up to

@@ -43,6 +43,11 @@ class AdmmWire {
   AdmmWire& operator=(const AdmmWire&) = delete;
   // Bytes of one encoded message (fixed per direction).
   static int EncodedBytes(planning::LinkDirection d) noexcept;
+  // Values of the flat layout (admm_link.h) for a horizon of `nodes` nodes, known at run time:
+  // planning::kCouplingValues<N> / kIterateValues<N>.
+  static constexpr int Values(planning::LinkDirection d, int nodes) noexcept {
+    return 12 * nodes + 6 + (d == planning::LinkDirection::kToRobot ? 2 : 1);
+  }
   // Encodes the flat layout of admm_link.h (`count` values for h.nodes nodes) into `out`.
   // Returns the bytes written, or −1 when `capacity` is too small or count and nodes disagree.
   int Encode(planning::LinkDirection d, const AdmmWireHeader& h, const double* values, int count,
