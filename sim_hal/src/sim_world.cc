@@ -87,7 +87,7 @@ std::unique_ptr<SimWorld> SimWorld::Create(const SceneSpec& spec, const SimParam
     for (int i = 0; i < w->robots(); ++i) (void)w->ActivateGrasp(i);
   }
   mj_forward(w->model_, w->data_);
-  w->arrivals_.Reset(static_cast<std::uint32_t>(w->robots()));
+  w->ports_->arrivals.Reset(static_cast<std::uint32_t>(w->robots()));
   w->PublishStates();
   return w;
 }
@@ -109,25 +109,37 @@ bool SimWorld::WriteSceneXml(const std::string& path, std::string* error) const 
 
 hal::Lifecycle SimWorld::lifecycle(int i) const noexcept {
   return static_cast<hal::Lifecycle>(
-      robot_[static_cast<size_t>(i)].lifecycle.load(std::memory_order_acquire));
+      ports_->robot[static_cast<size_t>(i)].lifecycle.load(std::memory_order_acquire));
 }
 
 void SimWorld::SetLifecycle(int i, hal::Lifecycle l) noexcept {
-  robot_[static_cast<size_t>(i)].lifecycle.store(static_cast<std::uint8_t>(l),
+  ports_->robot[static_cast<size_t>(i)].lifecycle.store(static_cast<std::uint8_t>(l),
                                                  std::memory_order_release);
 }
 
 void SimWorld::SubmitCommand(int i, const hal::RobotCommand& cmd) noexcept {
-  RobotSlot& r = robot_[static_cast<size_t>(i)];
-  r.command_in.Write(cmd);
-  arrivals_.Arrive();
+  ports_->robot[static_cast<size_t>(i)].command_in.Write(cmd);
+  ports_->arrivals.Arrive();
 }
 
 bool SimWorld::LatestState(int i, hal::RobotState* out) noexcept {
-  RobotSlot& r = robot_[static_cast<size_t>(i)];
-  const bool fresh = r.state_out.Update();
-  *out = r.state_out.Read();
+  SimRobotPort& p = ports_->robot[static_cast<size_t>(i)];
+  const bool fresh = p.state_out.Update();
+  *out = p.state_out.Read();
   return fresh;
+}
+
+void SimWorld::UsePorts(SimPorts* ports, bool publish) noexcept {
+  if (publish) {
+    for (int i = 0; i < robots(); ++i) {
+      SimRobotPort& from = ports_->robot[static_cast<size_t>(i)];
+      SimRobotPort& to = ports->robot[static_cast<size_t>(i)];
+      (void)from.state_out.Update();
+      to.state_out.Write(from.state_out.Read());
+    }
+    ports->arrivals.Reset(static_cast<std::uint32_t>(robots()));
+  }
+  ports_ = ports;
 }
 
 void SimWorld::ApplyMotorLaw() noexcept {
@@ -135,13 +147,14 @@ void SimWorld::ApplyMotorLaw() noexcept {
     RobotSlot& r = robot_[static_cast<size_t>(i)];
     const RobotIndex& ri = index_.robot[static_cast<size_t>(i)];
     // New command from the robot's thread: into the latency line.
-    if (r.command_in.Update()) {
+    SimRobotPort& port = ports_->robot[static_cast<size_t>(i)];
+    if (port.command_in.Update()) {
       if (r.queue_size == static_cast<int>(r.queue.size())) {  // full: drop the oldest
         r.queue_head = (r.queue_head + 1) % static_cast<int>(r.queue.size());
         --r.queue_size;
       }
       const int tail = (r.queue_head + r.queue_size) % static_cast<int>(r.queue.size());
-      r.queue[static_cast<size_t>(tail)].cmd = r.command_in.Read();
+      r.queue[static_cast<size_t>(tail)].cmd = port.command_in.Read();
       r.queue[static_cast<size_t>(tail)].effective_step = steps_ + params_.command_latency_steps;
       ++r.queue_size;
     }
@@ -226,8 +239,8 @@ SimStatus SimWorld::StepControlPeriod() noexcept {
     if (first == SimStatus::kOk) first = s;
   }
   PublishStates();
-  arrivals_.Reset(static_cast<std::uint32_t>(robots()));
-  tick_.Signal();
+  ports_->arrivals.Reset(static_cast<std::uint32_t>(robots()));
+  ports_->tick.Signal();
   return first;
 }
 
@@ -235,7 +248,8 @@ void SimWorld::PublishStates() noexcept {
   for (int i = 0; i < robots(); ++i) {
     RobotSlot& r = robot_[static_cast<size_t>(i)];
     const RobotIndex& ri = index_.robot[static_cast<size_t>(i)];
-    hal::RobotState& s = r.state_out.WriteSlot();
+    SimRobotPort& port = ports_->robot[static_cast<size_t>(i)];
+    hal::RobotState& s = port.state_out.WriteSlot();
     s.stamp_ns = time_ns();
     s.seq = ++r.state_seq;
     const std::uint32_t status =
@@ -263,7 +277,7 @@ void SimWorld::PublishStates() noexcept {
     }
     s.imu.seq = ++r.imu_seq;
     s.imu.valid = true;
-    r.state_out.Publish();
+    port.state_out.Publish();
   }
 }
 

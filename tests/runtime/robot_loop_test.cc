@@ -70,7 +70,7 @@ TEST(RobotLoop, StandsUpAloneWithoutAllocating) {
   ASSERT_EQ(L->estimator->Initialize(L->state, pl.x, pl.y, pl.ground_z + 0.04), est::EstimatorStatus::kOk);
   L->estimate = L->estimator->estimate();
   est::ToBaseState(L->estimate, &L->base);
-  L->truth_in.Write(L->truth);
+  L->io->truth_in.Write(L->truth);
   ComputeNominal(L.get());
   StandReference(*L, L->config.sample.mass, L->nominal.p_com, &L->hold);
   L->ref = L->hold;
@@ -81,20 +81,20 @@ TEST(RobotLoop, StandsUpAloneWithoutAllocating) {
   bool stood_up = false;
   for (int k = 0; k < kCycles; ++k) {
     const Mode m = k < 50 ? Mode::kDamping : Mode::kStandUp;
-    L->mode.store(static_cast<std::uint8_t>(m));
+    L->io->mode.store(static_cast<std::uint8_t>(m));
     {
       testing::AllocGuard guard;
       RunRobotCycle(L.get());
       allocations += guard.allocations();
     }
-    (void)L->safety_out.Update();
-    const RobotSafetyInputs& si = L->safety_out.Read();
+    (void)L->io->safety_out.Update();
+    const RobotSafetyInputs& si = L->io->safety_out.Read();
     EXPECT_TRUE(si.finite) << "cycle " << k;
     EXPECT_TRUE(si.hal_active) << "cycle " << k;
     stood_up = stood_up || si.stand_up_done;
     ASSERT_EQ(world->StepControlPeriod(), sim_hal::SimStatus::kOk) << "cycle " << k;
-    world->CalcRobotTruth(0, &L->truth_in.WriteSlot());
-    L->truth_in.Publish();
+    world->CalcRobotTruth(0, &L->io->truth_in.WriteSlot());
+    L->io->truth_in.Publish();
   }
   EXPECT_EQ(allocations, 0);
   EXPECT_EQ(L->iterations, kCycles);
@@ -123,9 +123,9 @@ TEST(RobotLoop, StandsUpAloneWithoutAllocating) {
   world->CalcRobotTruth(0, &L->truth);
   EXPECT_NEAR(L->truth.p_WB[2], L->estimate.p_WB.z(), 0.02);
   EXPECT_GT(L->truth.p_WB[2], 0.35);
-  (void)L->observed_out.Update();
-  EXPECT_EQ(L->observed_out.Read().stamp_ns, now_ns.load());
-  EXPECT_NEAR(L->observed_out.Read().p_WB[2], L->base.p_WB.z(), 1e-12);
+  (void)L->io->observed_out.Update();
+  EXPECT_EQ(L->io->observed_out.Read().stamp_ns, now_ns.load());
+  EXPECT_NEAR(L->io->observed_out.Read().p_WB[2], L->base.p_WB.z(), 1e-12);
 }
 
 }  // namespace

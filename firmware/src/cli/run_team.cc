@@ -32,8 +32,24 @@ int PrintConfig(const RunOptions& o) {
   }
 }
 
-aclm::firmware::RunFn SetupRunTeam(CLI::App& cmd) {
+// `aclm run` (the whole team, or with --robot I one robot of a team in several processes),
+// `aclm sim-serve` and `aclm coordinate` (the simulator's and the coordinator's parts): the
+// same options, since every part of a team must run the same scenario, seed, duration, ...
+aclm::firmware::RunFn SetupRun(CLI::App& cmd, aclm::firmware::RuntimeRole part) {
+  using aclm::firmware::RuntimeRole;
   auto o = std::make_shared<RunOptions>();
+  o->part = part;
+  if (part == RuntimeRole::kTeam) {
+    cmd.add_option("--robot", o->robot,
+                   "run only robot I's loop (HAL, estimator, WBC) as one part of a team in several processes "
+                   "(with --bus; aclm launch starts every part)")
+        ->check(CLI::Range(0, aclm::hal::kMaxRobots - 1));
+  }
+  cmd.add_option("--bus", o->bus,
+                 part == RuntimeRole::kTeam
+                     ? "with --robot: the team bus (shared memory /dev/shm/NAME) that aclm launch created"
+                     : "the team bus (shared memory /dev/shm/NAME) that aclm launch created")
+      ->required(part != RuntimeRole::kTeam);
   cmd.add_option("--hal", o->hal, "HAL backend: sim (MuJoCo) | can (SocketCAN)")
       ->check(CLI::IsMember({"sim", "can"}))
       ->capture_default_str();
@@ -158,7 +174,9 @@ aclm::firmware::RunFn SetupRunTeam(CLI::App& cmd) {
     }
     // The main job's outputs: with the simulated HAL and none of --log/--render/--plot given,
     // the CSV, the rendered final state and the plot go to the working directory.
-    if (o->hal == "sim" && !*no_outputs && o->log.empty() && o->render.empty() && o->plot.empty()) {
+    if (o->robot >= 0) o->part = aclm::firmware::RuntimeRole::kRobot;
+    const bool whole_team = o->part == aclm::firmware::RuntimeRole::kTeam;
+    if (whole_team && o->hal == "sim" && !*no_outputs && o->log.empty() && o->render.empty() && o->plot.empty()) {
       o->log = "aclm-run.csv";
       o->render = "aclm-run.png";
       o->plot = "aclm-run-plot.png";
@@ -185,9 +203,23 @@ aclm::firmware::RunFn SetupRunTeam(CLI::App& cmd) {
   };
 }
 
+aclm::firmware::RunFn SetupRunTeam(CLI::App& cmd) { return SetupRun(cmd, aclm::firmware::RuntimeRole::kTeam); }
+aclm::firmware::RunFn SetupSimServe(CLI::App& cmd) { return SetupRun(cmd, aclm::firmware::RuntimeRole::kSim); }
+aclm::firmware::RunFn SetupCoordinate(CLI::App& cmd) {
+  return SetupRun(cmd, aclm::firmware::RuntimeRole::kCoordinator);
+}
+
 ACLM_REGISTER_COMMAND("", "run",
                       "Run the whole team in one process: MPC and WBC in RT threads on the simulated "
-                      "or the CAN HAL",
+                      "or the CAN HAL (--robot I --bus NAME: one robot of a team in several processes)",
                       SetupRunTeam);
+ACLM_REGISTER_COMMAND("", "sim-serve",
+                      "The simulator's part of a team in several processes: the MuJoCo world, stepped in "
+                      "lockstep with the robots' and the coordinator's processes over a team bus (aclm launch)",
+                      SetupSimServe);
+ACLM_REGISTER_COMMAND("", "coordinate",
+                      "The coordinator's part of a team in several processes: the MPC (payload, consensus) "
+                      "and the team supervisor, over a team bus (aclm launch)",
+                      SetupCoordinate);
 
 }  // namespace

@@ -201,7 +201,7 @@ void RecordBlackBox(const RobotLoop& L, Mode m, control::WbcStatus ws, est::Esti
 
 void RunRobotCycle(RobotLoop* L) noexcept {
   const std::int64_t c0 = base::ThreadCpuNowNs();
-  if (L->hal_reset.exchange(false, std::memory_order_acq_rel)) {
+  if (L->io->hal_reset.exchange(false, std::memory_order_acq_rel)) {
     // The operator's reset of a HAL fault: clear it and hand the motors back (CAN: exit frames,
     // then the enter-motor-mode handshake — a few periods; the robot is in fault, damping).
     ++L->summary.hal_resets;
@@ -216,8 +216,8 @@ void RunRobotCycle(RobotLoop* L) noexcept {
   const std::int64_t c1 = base::ThreadCpuNowNs();
 
   // Plan: a fresh one replaces this robot's slice.
-  if (L->plan_in.Update()) {
-    const RobotPlanMsg& m = L->plan_in.Read();
+  if (L->io->plan_in.Update()) {
+    const RobotPlanMsg& m = L->io->plan_in.Read();
     control::Plan& p = *L->plan;
     p.stamp_ns = m.stamp_ns;
     p.t0 = m.t0;
@@ -230,13 +230,13 @@ void RunRobotCycle(RobotLoop* L) noexcept {
     L->have_plan = true;
   }
   if (L->config.sim) {
-    (void)L->truth_in.Update();
-    L->truth = L->truth_in.Read();
+    (void)L->io->truth_in.Update();
+    L->truth = L->io->truth_in.Read();
   }
 
   // Estimate (or the simulator's state with --ground-truth).
   est::GaitHint hint;
-  const Mode m = static_cast<Mode>(L->mode.load(std::memory_order_acquire));
+  const Mode m = static_cast<Mode>(L->io->mode.load(std::memory_order_acquire));
   if (m == Mode::kCarry && L->have_plan) {
     hint.valid = true;
     hint.planned_contact = L->ref.stance;
@@ -306,7 +306,7 @@ void RunRobotCycle(RobotLoop* L) noexcept {
 
   // Safety inputs and the observation, published before Write: in lockstep the stepper
   // reads them after every robot has written.
-  RobotSafetyInputs& si = L->safety_out.WriteSlot();
+  RobotSafetyInputs& si = L->io->safety_out.WriteSlot();
   si.hal_active = L->hal->lifecycle() == hal::Lifecycle::kActive;
   si.hal_fault = L->hal->lifecycle() == hal::Lifecycle::kFault;
   // The CAN fault ladder latched damping (the backend is in its fault state); the reason
@@ -358,9 +358,9 @@ void RunRobotCycle(RobotLoop* L) noexcept {
   fd.limit_bound = si.limit_bound;
   std::array<char, kHalDetailChars> hal_detail = si.hal_detail;
   fd.hal_detail = hal_detail.data();
-  L->safety_out.Publish();
+  L->io->safety_out.Publish();
 
-  ObservedRobot& ob = L->observed_out.WriteSlot();
+  ObservedRobot& ob = L->io->observed_out.WriteSlot();
   ob.stamp_ns = now_ns;
   const control::RobotKinematics& kin = L->wbc->kinematics();
   for (int a = 0; a < 3; ++a) {
@@ -376,7 +376,7 @@ void RunRobotCycle(RobotLoop* L) noexcept {
   }
   for (int a = 0; a < 6; ++a) ob.hand_wrench[static_cast<std::size_t>(a)] = wrench(a);
   ob.wrench_valid = wrench_valid;
-  L->observed_out.Publish();
+  L->io->observed_out.Publish();
 
   const hal::HalStatus ws_hal = L->hal->Write(L->cmd);
   if (ws_hal != hal::HalStatus::kOk && ws_hal != hal::HalStatus::kNotActive) {
@@ -516,8 +516,8 @@ void RunRobotCycle(RobotLoop* L) noexcept {
   lt.compute_us_max = static_cast<double>(L->hist[kStageCycle].max_ns()) * 1e-3;
   L->links.telemetry->loop[static_cast<std::size_t>(L->config.index)].Publish();
   ++L->iterations;
-  L->progress_x.store(L->estimate.p_WB.x(), std::memory_order_relaxed);
-  L->progress_z.store(L->estimate.p_WB.z(), std::memory_order_relaxed);
+  L->io->progress_x.store(L->estimate.p_WB.x(), std::memory_order_relaxed);
+  L->io->progress_z.store(L->estimate.p_WB.z(), std::memory_order_relaxed);
   L->links.now_ns->store(now_ns, std::memory_order_relaxed);
 }
 

@@ -11,9 +11,58 @@
 
 namespace aclm::firmware {
 
+void CoordinatePeriod(PeriodCoordinator* c, std::int64_t t_ns, PeriodVerdict* v) noexcept {
+  c->supervisor->Step(t_ns);
+  if (c->lockstep) LockstepMpcTick(c->mpc, t_ns, &c->mpc_state);
+  v->stop_at_ns = c->supervisor->stop_at_ns();
+  v->stop_requested = c->supervisor->stop_requested();
+}
+
+void RunCoordinatorPeriods(PeriodCoordinator* c, TeamBus* bus, std::uint32_t seen, double timeout_s) noexcept {
+  for (;;) {
+    const timespec dl = LockstepDeadline(2.0 * timeout_s);  // waits on the stepper: 2×
+    ACLM_DEMAND(bus->coordinate.WaitForChange(seen, &dl) == base::RtStatus::kOk,
+                "lockstep wait timed out: the coordinator waited too long for the simulator's period");
+    seen = bus->coordinate.generation();
+    if (bus->stop.load(std::memory_order_acquire)) break;
+    PeriodVerdict v;
+    CoordinatePeriod(c, bus->coordinate_t_ns.load(std::memory_order_acquire), &v);
+    bus->stop_at_ns.store(v.stop_at_ns, std::memory_order_release);
+    bus->stop_requested.store(v.stop_requested, std::memory_order_release);
+    bus->coordinated.Arrive();
+  }
+}
+
+namespace {
+// The period's decisions: here, or asked of the coordinator's process.
+void Coordinate(StepperLoop* S, std::int64_t t_ns, PeriodVerdict* v) noexcept {
+  TeamBus* bus = S->links.remote_coordinator;
+  if (bus == nullptr) {
+    CoordinatePeriod(S->links.coordinator, t_ns, v);
+    return;
+  }
+  bus->coordinated.Reset(1);
+  bus->coordinate_t_ns.store(t_ns, std::memory_order_release);
+  bus->coordinate.Signal();
+  const timespec dl = LockstepDeadline(S->config.lockstep_timeout_s);
+  ACLM_DEMAND(bus->coordinated.Wait(&dl) == base::RtStatus::kOk,
+              "lockstep wait timed out: the simulator waited too long for the coordinator's process");
+  v->stop_at_ns = bus->stop_at_ns.load(std::memory_order_acquire);
+  v->stop_requested = bus->stop_requested.load(std::memory_order_acquire);
+}
+
+// The end of the loops: the mpc thread (here) or the coordinator's process is released.
+void ReleaseCoordinator(StepperLoop* S) noexcept {
+  if (S->links.remote_coordinator != nullptr) {
+    S->links.remote_coordinator->coordinate.Signal();
+  } else if (S->config.lockstep) {
+    S->links.coordinator->mpc->start.Signal();
+  }
+}
+}  // namespace
+
 void RunSimStepper(StepperLoop* S) noexcept {
   sim_hal::SimWorld& w = *S->links.world;
-  LockstepMpcState mpc_state;
   base::PeriodicTimer timer(S->config.period_ns);
   if (!S->config.lockstep) timer.Start();
   if (S->config.payload) {
@@ -43,11 +92,10 @@ void RunSimStepper(StepperLoop* S) noexcept {
       S->hal_fault_drilled = true;
       w.SetLifecycle(0, hal::Lifecycle::kFault);  // drill: robot 0's drivers latch a fault
     }
-    S->links.supervisor->Step(t_ns);
-    if (S->config.lockstep) LockstepMpcTick(S->links.mpc, t_ns, &mpc_state);
+    PeriodVerdict v;
+    Coordinate(S, t_ns, &v);
     // End of the run: the duration, or the end of the stop sequence.
-    const std::int64_t stop_at = S->links.supervisor->stop_at_ns();
-    const bool last = (t_ns + S->config.period_ns >= S->config.end_ns && !S->links.supervisor->stop_requested()) || stop_at >= 0 ||
+    const bool last = (t_ns + S->config.period_ns >= S->config.end_ns && !v.stop_requested) || v.stop_at_ns >= 0 ||
                       S->sim_fault.load(std::memory_order_relaxed);
     const std::int64_t c0 = base::ThreadCpuNowNs();
     const sim_hal::SimStatus st = w.StepControlPeriod();
@@ -67,6 +115,9 @@ void RunSimStepper(StepperLoop* S) noexcept {
       w.CalcPayloadTruth(&pt);
       S->payload_final = PoseOf(pt.p_W0, YprOfQuat(pt.quat_W0));
       S->payload_x.store(S->payload_final[0], std::memory_order_relaxed);
+      if (S->links.remote_coordinator != nullptr) {
+        S->links.remote_coordinator->payload_x.store(S->payload_final[0], std::memory_order_relaxed);
+      }
       if (S->links.payload_log) {
         PayloadLogRow row;
         row.cycle = S->cycle + 1;
@@ -89,10 +140,7 @@ void RunSimStepper(StepperLoop* S) noexcept {
     if (S->config.lockstep) S->links.tick->Signal();
     if (last) break;
   }
-  if (S->config.lockstep) {
-    // Release the mpc thread.
-    S->links.mpc->start.Signal();
-  }
+  ReleaseCoordinator(S);
 }
 
 // --hal can --clock sim: the lockstep of real CAN I/O. Each period every wbc-i reads the
@@ -102,16 +150,14 @@ void RunSimStepper(StepperLoop* S) noexcept {
 // schedule, moves every robot's clock to the next period and releases the WBC threads. There
 // is no physics: the peer (motor drivers or the emulator) is whatever answers on the buses.
 void RunCanLockstepStepper(StepperLoop* S) noexcept {
-  LockstepMpcState mpc_state;
   std::int64_t t_ns = 0;  // run time of the ticks the robots have just sent
   for (;;) {
     const timespec dl = LockstepDeadline(S->config.lockstep_timeout_s);
     ACLM_DEMAND(S->links.cycle_done->Wait(&dl) == base::RtStatus::kOk,
                 "lockstep wait timed out: the CAN stepper waited too long for a wbc thread");
-    S->links.supervisor->Step(t_ns);
-    LockstepMpcTick(S->links.mpc, t_ns, &mpc_state);
-    const std::int64_t stop_at = S->links.supervisor->stop_at_ns();
-    const bool last = (t_ns + S->config.period_ns >= S->config.end_ns && !S->links.supervisor->stop_requested()) || stop_at >= 0;
+    PeriodVerdict v;
+    Coordinate(S, t_ns, &v);
+    const bool last = (t_ns + S->config.period_ns >= S->config.end_ns && !v.stop_requested) || v.stop_at_ns >= 0;
     t_ns += S->config.period_ns;
     S->links.can_team->AdvanceTo(S->config.origin_ns + t_ns);
     ++S->steps;
@@ -120,7 +166,7 @@ void RunCanLockstepStepper(StepperLoop* S) noexcept {
     S->links.tick->Signal();
     if (last) break;
   }
-  S->links.mpc->start.Signal();  // release the mpc thread
+  ReleaseCoordinator(S);
 }
 
 }  // namespace aclm::firmware

@@ -97,13 +97,20 @@ int TeamRuntime::StartThreads() {
   mpc_->cpu = cpu_of(robots_);
   stepper_->cpu = has_stepper_ ? cpu_of(robots_ + 1) : -1;
 
-  ready_.Reset(static_cast<std::uint32_t>(nthreads));
-  threads_.reserve(static_cast<std::size_t>(nthreads));
+  // The threads of the parts this process runs (all of them in one process).
+  int made = 0;
+  for (int i = 0; i < robots_; ++i) made += RunsRobot(i) ? 1 : 0;
+  made += RunsMpc() ? 1 : 0;
+  made += has_stepper_ && RunsSim() ? 1 : 0;
+  made += o_.part == RuntimeRole::kCoordinator ? 1 : 0;
+  ready_.Reset(static_cast<std::uint32_t>(made));
+  threads_.reserve(static_cast<std::size_t>(made));
   // A thread that cannot be created (std::system_error) ends the start-up cleanly: the
   // threads already made are released through the abort gate and joined by the caller —
   // never std::terminate. No motor is active yet.
   try {
     for (int i = 0; i < robots_; ++i) {
+      if (!RunsRobot(i)) continue;
       RobotLoop* L = robot_[static_cast<std::size_t>(i)].get();
       if (o_.hooks.fail_thread_creation == static_cast<int>(threads_.size())) {
         throw std::system_error(std::make_error_code(std::errc::resource_unavailable_try_again), "drill");
@@ -113,9 +120,10 @@ int TeamRuntime::StartThreads() {
     if (o_.hooks.fail_thread_creation == static_cast<int>(threads_.size())) {
       throw std::system_error(std::make_error_code(std::errc::resource_unavailable_try_again), "drill");
     }
-    threads_.emplace_back([this] { MpcThread(robots_); });
+    if (RunsMpc()) threads_.emplace_back([this] { MpcThread(robots_); });
+    if (o_.part == RuntimeRole::kCoordinator) threads_.emplace_back([this] { CoordinatorThread(robots_ + 1); });
     if (sim_) {
-      threads_.emplace_back([this] { StepperThread(robots_ + 1); });
+      if (RunsSim()) threads_.emplace_back([this] { StepperThread(robots_ + 1); });
     } else if (lockstep_) {
       cycle_done_.Reset(static_cast<std::uint32_t>(robots_));
       threads_.emplace_back([this] { CanStepperThread(robots_ + 1); });
@@ -135,8 +143,8 @@ void TeamRuntime::WbcThread(RobotLoop* L, int thread_index) {
   if (!WaitGate()) return;
   if (o_.hooks.rt_thread_started) o_.hooks.rt_thread_started(o_.hooks.ctx, thread_index);
   if (lockstep_) {
-    std::uint32_t seen = tick_.generation();
-    while (!stop_.load(std::memory_order_acquire)) {
+    std::uint32_t seen = bus_->tick.generation();
+    while (!bus_->stop.load(std::memory_order_acquire)) {
       if (o_.hooks.stall_wbc_after_s >= 0.0 && L->config.index == robots_ - 1 &&
           static_cast<double>(now_ns_.load(std::memory_order_relaxed)) * 1e-9 >= o_.hooks.stall_wbc_after_s) {
         for (;;) pause();  // drill: the cycle never ends (ends with the process)
@@ -144,17 +152,17 @@ void TeamRuntime::WbcThread(RobotLoop* L, int thread_index) {
       RunRobotCycle(L);
       if (!sim_) cycle_done_.Arrive();  // CAN: the commands are on the wire (the sim HAL counts its own)
       const timespec dl = LockstepDeadline(2.0);
-      ACLM_DEMAND(tick_.WaitForChange(seen, &dl) == base::RtStatus::kOk,
+      ACLM_DEMAND(bus_->tick.WaitForChange(seen, &dl) == base::RtStatus::kOk,
                   "lockstep wait timed out: a wbc thread waited too long for the stepper");
-      seen = tick_.generation();
+      seen = bus_->tick.generation();
     }
   } else {
     base::PeriodicTimer timer(period_ns_);
     timer.Start();
-    while (!stop_.load(std::memory_order_acquire)) {
+    while (!bus_->stop.load(std::memory_order_acquire)) {
       const base::RtStatus ws = timer.WaitNext();
       (void)ws;
-      if (stop_.load(std::memory_order_acquire)) break;
+      if (bus_->stop.load(std::memory_order_acquire)) break;
       L->hist[kStageWake].Record(timer.last_wake_latency_ns());
       RunRobotCycle(L);
       L->overruns = timer.overruns();
@@ -162,7 +170,7 @@ void TeamRuntime::WbcThread(RobotLoop* L, int thread_index) {
         const std::int64_t now = L->state.stamp_ns;
         supervisor_->Step(now);
         if (now >= end_ns_ && end_ns_ > 0) supervisor_->EndByDuration(now);
-        if (supervisor_->stop_at_ns() >= 0) stop_.store(true, std::memory_order_release);
+        if (supervisor_->stop_at_ns() >= 0) bus_->stop.store(true, std::memory_order_release);
       }
     }
   }
@@ -175,9 +183,9 @@ void TeamRuntime::MpcThread(int thread_index) {
   if (!WaitGate()) return;
   if (o_.hooks.rt_thread_started) o_.hooks.rt_thread_started(o_.hooks.ctx, thread_index);
   if (lockstep_) {
-    RunMpcLockstep(mpc_.get(), gen0, stop_);
+    RunMpcLockstep(mpc_.get(), gen0, bus_->stop);
   } else {
-    RunMpcPeriodic(mpc_.get(), stop_);
+    RunMpcPeriodic(mpc_.get(), bus_->stop);
   }
   Epilogue(thread_index);
 }
@@ -187,6 +195,17 @@ void TeamRuntime::StepperThread(int thread_index) {
   if (!WaitGate()) return;
   if (o_.hooks.rt_thread_started) o_.hooks.rt_thread_started(o_.hooks.ctx, thread_index);
   RunSimStepper(stepper_.get());
+  Epilogue(thread_index);
+}
+
+void TeamRuntime::CoordinatorThread(int thread_index) {
+  base::ThreadRequest req = requests_[static_cast<std::size_t>(thread_index)];
+  req.name = "coordinator";
+  Prologue(thread_index, req, &coordinator_grant_);
+  const std::uint32_t seen = bus_->coordinate.generation();
+  if (!WaitGate()) return;
+  if (o_.hooks.rt_thread_started) o_.hooks.rt_thread_started(o_.hooks.ctx, thread_index);
+  RunCoordinatorPeriods(&coordinator_, bus_, seen, o_.lockstep_timeout_s);
   Epilogue(thread_index);
 }
 
@@ -219,10 +238,13 @@ int TeamRuntime::Run(RunResult* result) {
     grant_lines_.emplace_back(line);
     all_granted_ = all_granted_ && g.all_granted();
   };
-  for (auto& L : robot_) add_grant(L->grant);
-  add_grant(mpc_->grant);
-  if (has_stepper_) add_grant(stepper_->grant);
-  if (!o_.quiet) {
+  for (auto& L : robot_) {
+    if (RunsRobot(L->config.index)) add_grant(L->grant);
+  }
+  if (RunsMpc()) add_grant(mpc_->grant);
+  if (o_.part == RuntimeRole::kCoordinator) add_grant(coordinator_grant_);
+  if (has_stepper_ && RunsSim()) add_grant(stepper_->grant);
+  if (!o_.quiet && RunsMpc()) {
     std::printf("aclm: threads (policy, priority, CPUs as granted):\n");
     for (const std::string& g : grant_lines_) std::printf("  %s\n", g.c_str());
     std::printf("  memory: %s\n", locked ? "mlockall granted, stacks pre-faulted"
@@ -240,7 +262,7 @@ int TeamRuntime::Run(RunResult* result) {
     return AbortStart(kExitRtRefused, /*deactivate=*/false);
   }
 
-  if ((rc = StartTelemetry()) != kExitOk) return rc;
+  if (RunsMpc() && (rc = StartTelemetry()) != kExitOk) return rc;
   if ((rc = OpenCanBuses()) != kExitOk) return rc;
   if (!sim_) CanStart(true);
   if ((rc = MakeSource()) != kExitOk) return rc;
@@ -268,7 +290,7 @@ int TeamRuntime::Run(RunResult* result) {
 
   // Goals: the MPC follows them once it has a plan; the reference source never does.
   slots_->goal_state.store(MpcPlans() ? TelemetrySlots::kGoalsNotYet : TelemetrySlots::kGoalsUnsupported);
-  if (!o_.quiet) {
+  if (!o_.quiet && RunsMpc()) {
     std::printf("aclm: scenario %s, %d robot(s), hal %s, clock %s, %.1f s, WBC %.0f Hz, MPC %.0f Hz (%s%s%s)%s\n",
                 scenario_.scenario.name.c_str(), robots_, o_.hal.c_str(), o_.clock.c_str(),
                 static_cast<double>(end_ns_) * 1e-9, 1e9 / static_cast<double>(period_ns_),
@@ -279,7 +301,8 @@ int TeamRuntime::Run(RunResult* result) {
     std::fflush(stdout);
   }
 
-  if ((rc = StartPayloadId()) != kExitOk) return rc;
+  if (RunsMpc() && (rc = StartPayloadId()) != kExitOk) return rc;
+  if (OnePart() && (rc = WaitForParts()) != kExitOk) return rc;
 
   // Go.
   if (o_.hooks.setup_step) o_.hooks.setup_step(o_.hooks.ctx, "go");
@@ -293,7 +316,7 @@ void TeamRuntime::Monitor() {
   std::int64_t next_progress_ns = 1'000'000'000;
   std::int64_t next_flush_ns = base::MonotonicNowNs() + 1'000'000'000;
   bool signal_dumped = false;
-  while (!stop_.load(std::memory_order_acquire)) {
+  while (!bus_->stop.load(std::memory_order_acquire)) {
     const timespec ts{0, 20'000'000};
     nanosleep(&ts, nullptr);
     // The CSV is flushed on every mode change and once a second (a killed run loses at most
@@ -320,15 +343,21 @@ void TeamRuntime::Monitor() {
       }
       DumpBlackBox(false);
     }
+    // The progress line: the whole team's process, or the coordinator's (it sees every
+    // robot's mode and position on the bus, the payload's from the simulator).
+    if (o_.part == RuntimeRole::kCoordinator) now_ns_.store(bus_->coordinate_t_ns.load(std::memory_order_relaxed));
     const std::int64_t now = now_ns_.load(std::memory_order_relaxed);
-    if (!o_.quiet && now >= next_progress_ns) {
+    if (!o_.quiet && RunsMpc() && now >= next_progress_ns) {
       next_progress_ns += 1'000'000'000;
       std::printf("  t = %5.1f s", static_cast<double>(now) * 1e-9);
       for (auto& L : robot_) {
-        std::printf("  r%d %s x %.2f z %.2f", L->config.index, ToString(static_cast<Mode>(L->mode.load())),
-                    L->progress_x.load(std::memory_order_relaxed), L->progress_z.load(std::memory_order_relaxed));
+        std::printf("  r%d %s x %.2f z %.2f", L->config.index, ToString(static_cast<Mode>(L->io->mode.load())),
+                    L->io->progress_x.load(std::memory_order_relaxed), L->io->progress_z.load(std::memory_order_relaxed));
       }
-      if (has_payload_) std::printf("  payload x %.2f", stepper_->payload_x.load(std::memory_order_relaxed));
+      if (has_payload_) {
+        std::printf("  payload x %.2f", OnePart() ? bus_->payload_x.load(std::memory_order_relaxed)
+                                                  : stepper_->payload_x.load(std::memory_order_relaxed));
+      }
       std::printf("\n");
       std::fflush(stdout);
     }
@@ -338,8 +367,9 @@ void TeamRuntime::Monitor() {
 // After the loops: join, logs, motors out of motor mode, outputs, the summary.
 int TeamRuntime::Finish(RunResult* result) {
   // The loops have ended: wake anything still waiting, join.
-  tick_.Signal();
+  bus_->tick.Signal();
   mpc_->start.Signal();
+  if (o_.part == RuntimeRole::kCoordinator) bus_->coordinate.Signal();
   for (std::thread& t : threads_) t.join();
   threads_.clear();
   if (payload_id_thread_.joinable()) {  // after the mpc thread: it may wait on this one
@@ -354,6 +384,7 @@ int TeamRuntime::Finish(RunResult* result) {
 
   // Motors: damping was commanded by the stop sequence; now leave motor mode.
   for (auto& L : robot_) {
+    if (!RunsRobot(L->config.index)) continue;
     const hal::HalStatus d = L->hal->Deactivate();
     if (!o_.quiet) {
       std::printf("aclm: robot %d: motors deactivated (exit motor mode): %s\n", L->config.index, hal::ToString(d));
@@ -379,6 +410,10 @@ int TeamRuntime::Finish(RunResult* result) {
   r->grants = grant_lines_;
   r->all_rt_granted = all_granted_;
   r->stopped_by_signal = supervisor_->stop_requested() && !supervisor_->stopped_on_fault();
+  if (OnePart()) {
+    SummarizePart(r);
+    return r->exit_code;
+  }
   Summarize(r);
   // A run that ends with a non-zero status leaves its black box (unless a dump was written).
   if (black_box_ && r->exit_code != kExitOk && black_box_->dumps() == 0) {

@@ -52,6 +52,7 @@
 #include "aclm/firmware/runtime/robot_loop.h"
 #include "aclm/firmware/runtime/run_log.h"
 #include "aclm/firmware/runtime/stepper.h"
+#include "aclm/firmware/runtime/team_bus.h"
 #include "aclm/firmware/runtime/team_supervisor.h"
 #include "aclm/firmware/config/scene_setup.h"
 #include "aclm/firmware/core/telemetry.h"
@@ -106,6 +107,17 @@ class TeamRuntime {
   void WbcThread(RobotLoop* L, int thread_index);
   void MpcThread(int thread_index);
   void StepperThread(int thread_index);
+  void CoordinatorThread(int thread_index);  // part kCoordinator: the simulator's period requests
+  // The parts of the team this process runs (RunOptions::part).
+  bool RunsRobot(int i) const noexcept {
+    return o_.part == RuntimeRole::kTeam || (o_.part == RuntimeRole::kRobot && o_.robot == i);
+  }
+  bool RunsMpc() const noexcept { return o_.part == RuntimeRole::kTeam || o_.part == RuntimeRole::kCoordinator; }
+  bool RunsSim() const noexcept { return o_.part == RuntimeRole::kTeam || o_.part == RuntimeRole::kSim; }
+  bool OnePart() const noexcept { return o_.part != RuntimeRole::kTeam; }
+  int SetupBus();       // the team bus: its own (kTeam) or the shared one (--bus)
+  int WaitForParts();   // part of a team in several processes: every part set up
+  void SummarizePart(RunResult* r);
   void CanStepperThread(int thread_index);
   void Prologue(int thread_index, const base::ThreadRequest& req, base::ThreadGrant* grant);
   bool WaitGate();
@@ -170,8 +182,14 @@ class TeamRuntime {
   base::CompletionCounter ready_;       // threads finished their set-up
   base::WakeEvent gate_;                // main → threads: go (or abort)
   std::atomic<bool> abort_{false};
-  std::atomic<bool> stop_{false};       // loops end
-  base::WakeEvent tick_;                // lockstep tick of the runtime (after truth, plan)
+  // The team bus (team_bus.h): the hand-offs between the parts — robot i's ports, the world's
+  // ports, the lockstep tick of the runtime (after truth, plan), the end of the loops. This
+  // process's own (one process), or the one shared with the team's other processes.
+  std::unique_ptr<TeamBus> own_bus_;
+  std::unique_ptr<TeamBusMapping> shared_bus_;
+  TeamBus* bus_ = nullptr;
+  PeriodCoordinator coordinator_;       // each period's supervisor step and MPC schedule
+  base::ThreadGrant coordinator_grant_{};
   std::atomic<std::int64_t> now_ns_{0};  // newest run time (for the monitor)
 };
 

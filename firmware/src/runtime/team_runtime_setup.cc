@@ -101,6 +101,58 @@ void ApplyLinkOverrides(const RunOptions& o, ResolvedScenario* s) {
   if (!err.empty()) throw ConfigError("--link options: " + err);
 }
 
+std::string CanonicalRunOptions(const RunOptions& o) {
+  std::string out;
+  auto add = [&](const char* key, const std::string& v) {
+    out += key;
+    out += '=';
+    out += v;
+    out += '\n';
+  };
+  auto num = [](double v) {
+    char b[40];
+    std::snprintf(b, sizeof(b), "%.17g", v);
+    return std::string(b);
+  };
+  add("hal", o.hal);
+  add("scenario", o.scenario);
+  add("config", o.config_file);
+  for (const std::string& d : o.config_dirs) add("config-dir", d);
+  add("duration", num(o.duration));
+  add("planner", o.planner);
+  add("motion", o.motion);
+  add("clock", o.clock);
+  add("ground-truth", o.ground_truth ? "1" : "0");
+  add("seed", std::to_string(o.seed));
+  add("noise", num(o.noise));
+  add("can-config", o.can_config);
+  add("can-interfaces", o.can_interfaces);
+  add("auto", o.auto_carry ? "1" : "0");
+  add("auto-rearm", o.auto_rearm ? "1" : "0");
+  add("mpc-stop-after", num(o.mpc_stop_after));
+  add("nan-drill-at", num(o.nan_drill_at));
+  add("drill-hal-fault-at", num(o.hal_fault_drill_at));
+  add("plan-nan-drill-at", num(o.plan_nan_drill_at));
+  add("observe-nan-drill-at", num(o.observe_nan_drill_at));
+  add("shutdown-damping", num(o.shutdown_damping_s));
+  add("record-series", o.record_series ? "1" : "0");
+  add("monitor-obstacles", o.monitor_obstacles ? "1" : "0");
+  add("stop-on-fault", o.stop_on_fault ? "1" : "0");
+  add("payload-mass", num(o.payload_mass));
+  add("model-error-mass", num(o.model_error_mass));
+  add("model-error-inertia", num(o.model_error_inertia));
+  add("wrench-mode", o.wrench_mode);
+  add("identify-payload", o.identify_payload ? "1" : "0");
+  add("link", o.link_transport);
+  add("link-loss", num(o.link_loss));
+  add("link-duplicate", num(o.link_duplicate));
+  add("link-deadline-ms", num(o.link_deadline_ms));
+  add("link-delay-ms", o.link_delay_ms);
+  add("link-partition", o.link_partition);
+  add("link-seed", std::to_string(o.link_seed));
+  return out;
+}
+
 }  // namespace aclm::firmware
 
 namespace aclm::firmware::team_runtime_detail {
@@ -147,6 +199,7 @@ int TeamRuntime::Setup() {
                  kMaxRunSeconds);
     return kExitUsage;
   }
+  if (int rc = SetupBus(); rc != kExitOk) return rc;
   if (!(o_.mpc_stop_after <= kMaxRunSeconds)) {
     std::fprintf(stderr, "aclm: --mpc-stop-after %g s cannot be represented (at most %g s)\n", o_.mpc_stop_after,
                  kMaxRunSeconds);
@@ -260,6 +313,7 @@ int TeamRuntime::Setup() {
     L->config.period_ns = period_ns_;
     L->config.ground = ground_.get();
     L->links.now_ns = &now_ns_;
+    L->io = &bus_->robot[static_cast<std::size_t>(i)];
     // One model per robot, shared read-only by its WBC and its estimator (each computes with
     // its own RobotModelData in its own thread).
     std::shared_ptr<const control::RobotModel> model = control::RobotModel::Load(model_path, &error);
@@ -306,7 +360,7 @@ int TeamRuntime::Setup() {
       } else {
         est::ToBaseState(L->estimate, &L->base);
       }
-      L->truth_in.Write(L->truth);
+      if (RunsSim()) L->io->truth_in.Write(L->truth);  // the truth's one writer
     }
   }
   mpc_ = std::make_unique<MpcLoop>();
@@ -325,8 +379,8 @@ int TeamRuntime::Setup() {
     mpc_->cbf_series.resize(static_cast<std::size_t>(duration / mpc_->period_s) + 16);
   }
   for (auto& L : robot_) {
-    mpc_->links.observed_in[static_cast<std::size_t>(L->config.index)] = &L->observed_out;
-    mpc_->links.plan_out[static_cast<std::size_t>(L->config.index)] = &L->plan_in;
+    mpc_->links.observed_in[static_cast<std::size_t>(L->config.index)] = &L->io->observed_out;
+    mpc_->links.plan_out[static_cast<std::size_t>(L->config.index)] = &L->io->plan_in;
   }
   mpc_->links.now_ns = &now_ns_;
   // Payload identification (off by default; [identification] enabled or --identify-payload):
@@ -361,7 +415,7 @@ int TeamRuntime::Setup() {
   sup.shutdown_damping_s = o_.shutdown_damping_s;
   SupervisorLinks links;
   for (auto& L : robot_) {
-    links.robot[static_cast<std::size_t>(L->config.index)] = SupervisorRobotLink{&L->safety_out, &L->mode, &L->hal_reset};
+    links.robot[static_cast<std::size_t>(L->config.index)] = SupervisorRobotLink{&L->io->safety_out, &L->io->mode, &L->io->hal_reset};
   }
   links.plan_stamp_ns = &mpc_->plan_stamp_ns;
   links.mpc_consecutive_overruns = &mpc_->consecutive_overruns;
@@ -427,15 +481,69 @@ int TeamRuntime::Setup() {
   StepperLinks& stl = stepper_->links;
   stl.world = world_.get();
   stl.can_team = can_team_.get();
-  stl.supervisor = supervisor_.get();
-  stl.mpc = mpc_.get();
-  for (auto& L : robot_) stl.truth_out[static_cast<std::size_t>(L->config.index)] = &L->truth_in;
+  coordinator_.supervisor = supervisor_.get();
+  coordinator_.mpc = mpc_.get();
+  coordinator_.lockstep = lockstep_;
+  stl.coordinator = &coordinator_;
+  stl.remote_coordinator = o_.part == RuntimeRole::kSim ? bus_ : nullptr;
+  for (auto& L : robot_) stl.truth_out[static_cast<std::size_t>(L->config.index)] = &L->io->truth_in;
   stl.payload_log = run_log_.payload_rows();
-  stl.backpressure = robot_[0]->links.log;
+  stl.backpressure = OnePart() ? nullptr : robot_[0]->links.log;  // robot 0's rows are written here
   stl.cycle_done = &cycle_done_;
-  stl.tick = &tick_;
-  stl.stop = &stop_;
+  stl.tick = &bus_->tick;
+  stl.stop = &bus_->stop;
   stl.obstacles = obstacles_.get();
+  // The robots' HALs reach the world through the bus (every part's copy of the world points
+  // there; the simulator's publishes its readings into it).
+  if (sim_) world_->UsePorts(&bus_->sim, RunsSim());
+  return kExitOk;
+}
+
+// The team bus: this process's own for the whole team, or the one `aclm launch` made for the
+// team's processes (checked: the same build, team size and run options).
+int TeamRuntime::SetupBus() {
+  if (!OnePart()) {
+    if (!o_.bus.empty()) {
+      std::fprintf(stderr, "aclm: --bus names the bus of a team in several processes; it needs a part "
+                           "(aclm sim-serve, aclm coordinate or aclm run --robot I)\n");
+      return kExitUsage;
+    }
+    own_bus_ = std::make_unique<TeamBus>();
+    own_bus_->robots = robots_;
+    bus_ = own_bus_.get();
+    return kExitOk;
+  }
+  const char* part = ToString(o_.part);
+  if (o_.bus.empty()) {
+    std::fprintf(stderr, "aclm: the %s part needs --bus NAME (the team bus aclm launch creates)\n", part);
+    return kExitUsage;
+  }
+  if (!sim_ || !lockstep_) {
+    std::fprintf(stderr, "aclm: the team in several processes runs on the simulated HAL in lockstep for now "
+                         "(--hal sim --clock sim), got --hal %s --clock %s\n", o_.hal.c_str(), o_.clock.c_str());
+    return kExitUsage;
+  }
+  if (o_.part == RuntimeRole::kRobot && (o_.robot < 0 || o_.robot >= robots_)) {
+    std::fprintf(stderr, "aclm: --robot %d: scenario '%s' has robots 0-%d\n", o_.robot,
+                 scenario_.scenario.name.c_str(), robots_ - 1);
+    return kExitUsage;
+  }
+  for (const auto& [flag, path] : {std::pair<const char*, const std::string*>{"--log", &o_.log},
+                                   {"--render", &o_.render}, {"--plot", &o_.plot}, {"--blackbox", &o_.black_box},
+                                   {"--json", &o_.json}}) {
+    if (!path->empty()) {
+      std::fprintf(stderr, "aclm: %s is not written by a part of a team in several processes yet (the %s part)\n",
+                   flag, part);
+      return kExitUsage;
+    }
+  }
+  std::string error;
+  shared_bus_ = TeamBusMapping::Open(o_.bus, robots_, TeamOptionsHash(CanonicalRunOptions(o_)), &error);
+  if (!shared_bus_) {
+    std::fprintf(stderr, "aclm: %s\n", error.c_str());
+    return kExitFailure;
+  }
+  bus_ = shared_bus_->bus();
   return kExitOk;
 }
 

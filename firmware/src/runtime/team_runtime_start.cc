@@ -11,7 +11,9 @@ int TeamRuntime::AbortStart(int rc, bool deactivate) {
   gate_.Signal();
   for (std::thread& t : threads_) t.join();
   if (deactivate) {
-    for (auto& R : robot_) (void)R->hal->Deactivate();
+    for (auto& R : robot_) {
+      if (RunsRobot(R->config.index)) (void)R->hal->Deactivate();
+    }
   }
   return rc;
 }
@@ -88,7 +90,8 @@ void TeamRuntime::CanStart(bool poll) {
 }
 
 int TeamRuntime::MakeSource() {
-  // Plan source (the one line that picks the MPC).
+  // Every robot's nominal pose and standing reference (its loop's), then the plan source
+  // (the one line that picks the MPC).
   std::vector<control::RobotNominal> nominal;
   for (auto& L : robot_) {
     ComputeNominal(L.get());
@@ -96,6 +99,7 @@ int TeamRuntime::MakeSource() {
     StandReference(*L, sample_.mass, L->nominal.p_com, &L->hold);
     L->ref = L->hold;
   }
+  if (!RunsMpc()) return kExitOk;  // a robot's or the simulator's process: the nominals only
   {
     ReferenceSourceSettings rs;
     const ScenarioConfig& sc = scenario_.scenario;
@@ -166,11 +170,27 @@ int TeamRuntime::ActivateMotors() {
   // The motors are activated only now, once the plan source exists: between the handshake
   // and the first loop tick nothing slow runs (the drivers' watchdog is ≈ 25 ms).
   for (auto& L : robot_) {
+    if (!RunsRobot(L->config.index)) continue;  // another process's robot
     const hal::HalStatus a = L->hal->Activate();
     if (a != hal::HalStatus::kOk) {
       std::fprintf(stderr, "aclm: robot %d: HAL activation failed: %s\n", L->config.index, hal::ToString(a));
       return AbortStart(kExitFailure, /*deactivate=*/true);
     }
+  }
+  return kExitOk;
+}
+
+// A part of a team in several processes: it has set up (threads, plan source, motors); the
+// loops start once every part has. A part that does not come is named by the time waited.
+int TeamRuntime::WaitForParts() {
+  bus_->ready.Arrive();
+  const timespec dl = LockstepDeadline();
+  if (bus_->ready.Wait(&dl) != base::RtStatus::kOk) {
+    std::fprintf(stderr,
+                 "aclm: the %s part waited %.0f s for the team's other parts on bus '%s' (%u not set up): "
+                 "start them with aclm launch\n",
+                 ToString(o_.part), o_.lockstep_timeout_s, o_.bus.c_str(), bus_->ready.remaining());
+    return AbortStart(kExitFailure, /*deactivate=*/true);
   }
   return kExitOk;
 }

@@ -282,4 +282,72 @@ void TeamRuntime::Summarize(RunResult* r) {
   std::fflush(stdout);
 }
 
+// One part of a team in several processes: what this process owns. The simulator gives the
+// state hash and the goal error (against the scenario's goal), the coordinator the plans and
+// every robot's final mode (it runs the supervisor), robot i its tracking. Every part reads
+// the robots' final modes from the bus, so each exits with kExitRobotFault after a fault.
+void TeamRuntime::SummarizePart(RunResult* r) {
+  r->robots = robots_;
+  r->sim_time = static_cast<double>(now_ns_.load()) * 1e-9;
+  bool any_fault = false;
+  for (auto& L : robot_) {
+    const Mode m = static_cast<Mode>(L->io->mode.load(std::memory_order_acquire));
+    any_fault = any_fault || m == Mode::kFault;
+    RobotSummary s = L->summary;
+    s.base_err_mean = L->base_err_n > 0 ? L->base_err_sum / static_cast<double>(L->base_err_n) : 0.0;
+    s.final_mode = m;
+    r->robot[static_cast<std::size_t>(L->config.index)] = s;
+    r->wbc_iterations[static_cast<std::size_t>(L->config.index)] = L->iterations;
+  }
+  r->exit_code = any_fault ? kExitRobotFault : kExitOk;
+  const char* part = ToString(o_.part);
+  if (o_.part == RuntimeRole::kSim) {
+    r->stepper_steps = stepper_->steps;
+    r->trace_hash = stepper_->hash;
+    r->sim_time = static_cast<double>(world_->time_ns()) * 1e-9;
+    r->payload_final = stepper_->payload_final;
+    if (has_payload_) {
+      const double dx = stepper_->payload_final[0] - goal_[0], dy = stepper_->payload_final[1] - goal_[1];
+      r->goal_pos_err = std::sqrt(dx * dx + dy * dy);
+      r->goal_yaw_err = std::abs(WrapPi(stepper_->payload_final[5] - goal_yaw_));
+    }
+    if (stepper_->sim_status != sim_hal::SimStatus::kOk) r->exit_code = kExitFailure;
+  }
+  if (o_.part == RuntimeRole::kCoordinator) {
+    r->mpc_solves = mpc_->solves;
+    r->mpc_failures = mpc_->failures;
+    r->plans_published = mpc_->plans_published.load();
+    r->transitions = run_log_.transitions();
+  }
+  if (o_.quiet) return;
+  if (o_.part == RuntimeRole::kSim) {
+    std::printf("aclm[sim]: %.2f s, %lld control periods; state hash: %016llx\n", r->sim_time,
+                static_cast<long long>(r->stepper_steps), static_cast<unsigned long long>(r->trace_hash));
+    if (stepper_->sim_status != sim_hal::SimStatus::kOk) {
+      std::printf("aclm[sim]: simulator fault: %s\n", sim_hal::ToString(stepper_->sim_status));
+    }
+    if (has_payload_) {
+      std::printf("aclm[sim]: goal: payload at (%.3f, %.3f, %.3f) yaw %.3f; goal error %.3f m, %.2f deg\n",
+                  r->payload_final[0], r->payload_final[1], r->payload_final[2], r->payload_final[5], r->goal_pos_err,
+                  r->goal_yaw_err * 180.0 / M_PI);
+    }
+  } else if (o_.part == RuntimeRole::kCoordinator) {
+    std::printf("aclm[coordinator]: %lld solves (%lld failed), %lld plans published, source %s; final modes",
+                static_cast<long long>(r->mpc_solves), static_cast<long long>(r->mpc_failures),
+                static_cast<long long>(r->plans_published), mpc_->source ? mpc_->source->name() : "-");
+    for (int i = 0; i < robots_; ++i) std::printf(" r%d %s", i, ToString(r->robot[static_cast<std::size_t>(i)].final_mode));
+    std::printf("\n");
+  } else {
+    const RobotSummary& s = r->robot[static_cast<std::size_t>(o_.robot)];
+    std::printf("aclm[robot %d]: %lld cycles, final mode %s; base err mean %.3f max %.3f m, foot max %.3f m, hand max "
+                "%.3f m; estimate err max %.3f m %.3f rad; WBC fallbacks %lld, NaN commands %lld\n",
+                o_.robot, static_cast<long long>(r->wbc_iterations[static_cast<std::size_t>(o_.robot)]),
+                ToString(s.final_mode), s.base_err_mean, s.base_err_max, s.foot_err_max, s.hand_err_max,
+                s.est_pos_err_max, s.est_att_err_max, static_cast<long long>(s.wbc_fallbacks),
+                static_cast<long long>(s.nan_commands));
+  }
+  (void)part;
+  std::fflush(stdout);
+}
+
 }  // namespace aclm::firmware::team_runtime_detail

@@ -11,8 +11,11 @@ namespace aclm::base {
 RtStatus FutexWait(std::atomic<std::uint32_t>* word, std::uint32_t expected,
                    const timespec* abs_deadline_monotonic) noexcept {
   // FUTEX_WAIT_BITSET takes an absolute CLOCK_MONOTONIC deadline (FUTEX_WAIT a relative one).
+  // Not FUTEX_PRIVATE_FLAG: the word may sit in a mapping shared between processes (the
+  // runtime's team bus, firmware/runtime/team_bus.h), where a private futex never wakes the
+  // other process. The shared form costs a page lookup per call, nothing measurable at 500 Hz.
   const long r = ::syscall(SYS_futex, reinterpret_cast<std::uint32_t*>(word),
-                           FUTEX_WAIT_BITSET | FUTEX_PRIVATE_FLAG, expected,
+                           FUTEX_WAIT_BITSET, expected,
                            abs_deadline_monotonic, nullptr, FUTEX_BITSET_MATCH_ANY);
   if (r == 0) return RtStatus::kOk;
   switch (errno) {
@@ -24,7 +27,7 @@ RtStatus FutexWait(std::atomic<std::uint32_t>* word, std::uint32_t expected,
 }
 
 void FutexWakeAll(std::atomic<std::uint32_t>* word) noexcept {
-  ::syscall(SYS_futex, reinterpret_cast<std::uint32_t*>(word), FUTEX_WAKE | FUTEX_PRIVATE_FLAG,
+  ::syscall(SYS_futex, reinterpret_cast<std::uint32_t*>(word), FUTEX_WAKE,
             0x7fffffff, nullptr, nullptr, 0);
 }
 

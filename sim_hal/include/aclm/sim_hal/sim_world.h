@@ -87,6 +87,23 @@ struct PayloadTruth {
   std::array<double, 3> w_W0{};  // world
 };
 
+// The robots' side of the world: what robot i's HAL (sim_robot_hal.h) exchanges with the
+// stepper — its commands in, its sensor readings out, its drivers' lifecycle — and the
+// lockstep's arrivals and tick. By default inside the world; SimWorld::UsePorts moves it
+// into memory the caller owns, such as a mapping shared with other processes
+// (firmware/runtime/team_bus.h): then a robot's HAL can run in another process, through that
+// process's copy of the world whose ports point to the same place.
+struct SimRobotPort {
+  base::TripleBuffer<hal::RobotCommand> command_in;  // robot → stepper
+  base::TripleBuffer<hal::RobotState> state_out;     // stepper → robot
+  std::atomic<std::uint8_t> lifecycle{static_cast<std::uint8_t>(hal::Lifecycle::kInactive)};
+};
+struct SimPorts {
+  std::array<SimRobotPort, hal::kMaxRobots> robot;
+  base::CompletionCounter arrivals;  // robots that have written this lockstep period
+  base::WakeEvent tick;              // the stepper finished a period
+};
+
 class SimWorld {
  public:
   // Builds, compiles and indexes the scene, places robots and arms, optionally welds the
@@ -111,7 +128,7 @@ class SimWorld {
                                            // and start the next lockstep tick
   // Lockstep: blocks until every robot has submitted a command since the last tick.
   base::RtStatus WaitForAllCommands(const timespec* abs_deadline = nullptr) noexcept {
-    return arrivals_.Wait(abs_deadline);
+    return ports_->arrivals.Wait(abs_deadline);
   }
 
   // Called after every physics step with the model and data (nullptr: none). Set before the
@@ -126,15 +143,22 @@ class SimWorld {
   void SubmitCommand(int i, const hal::RobotCommand& cmd) noexcept;
   // Counts robot i as arrived for this lockstep period without a new command (the drivers
   // keep executing the previous one).
-  void MarkArrived() noexcept { arrivals_.Arrive(); }
+  void MarkArrived() noexcept { ports_->arrivals.Arrive(); }
   // Newest published state; false if nothing new since the last call (still copied).
   bool LatestState(int i, hal::RobotState* out) noexcept;
-  std::uint32_t tick() const noexcept { return tick_.generation(); }
+  std::uint32_t tick() const noexcept { return ports_->tick.generation(); }
   base::RtStatus WaitForTick(std::uint32_t seen, const timespec* abs_deadline = nullptr) noexcept {
-    return tick_.WaitForChange(seen, abs_deadline);
+    return ports_->tick.WaitForChange(seen, abs_deadline);
   }
   hal::Lifecycle lifecycle(int i) const noexcept;
   void SetLifecycle(int i, hal::Lifecycle l) noexcept;
+
+  // Set-up, before any loop runs: the ports move to `ports` (not owned; it must outlive the
+  // world). `publish`: this world is the one that steps (the other processes' copies only
+  // carry their robots' HALs): the newest readings are copied there and the lockstep's
+  // arrivals reset, so that nothing is drawn from the noise generator again. The lifecycles
+  // are the new ports' own (inactive until a HAL activates, which may be another process's).
+  void UsePorts(SimPorts* ports, bool publish) noexcept;
 
   // ---- grasp (stepper thread) -----------------------------------------------------------
   // Writes the current gripper→payload relative pose into the weld's eq_data, then turns it
@@ -179,8 +203,6 @@ class SimWorld {
     std::int64_t effective_step = 0;
   };
   struct RobotSlot {
-    base::TripleBuffer<hal::RobotCommand> command_in;  // robot thread → stepper
-    base::TripleBuffer<hal::RobotState> state_out;     // stepper → robot thread
     std::array<TimedCommand, kMaxLatencySteps + 2> queue{};  // latency line
     int queue_head = 0, queue_size = 0;
     hal::RobotCommand active{};        // the command the drivers are executing
@@ -191,7 +213,6 @@ class SimWorld {
     std::array<double, hal::kJoints> tau_applied{};
     std::uint64_t state_seq = 0;
     std::uint32_t imu_seq = 0;
-    std::atomic<std::uint8_t> lifecycle{static_cast<std::uint8_t>(hal::Lifecycle::kInactive)};
   };
 
   void ApplyMotorLaw() noexcept;
@@ -219,8 +240,8 @@ class SimWorld {
   std::unique_ptr<double[]> qfrc_scratch_;  // (nv) their generalized force
   StepObserver observer_ = nullptr;
   void* observer_context_ = nullptr;
-  base::CompletionCounter arrivals_;
-  base::WakeEvent tick_;
+  SimPorts own_ports_;
+  SimPorts* ports_ = &own_ports_;
 };
 
 }  // namespace aclm::sim_hal

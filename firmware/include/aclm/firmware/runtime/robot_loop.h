@@ -51,6 +51,19 @@ struct RobotPlanMsg {
 };
 
 
+// What robot i's loop exchanges with the rest of the team (the other side named). Plain
+// triple buffers and atomics: they work the same in one process and in a mapping shared by
+// the team's processes (team_bus.h).
+struct RobotPorts {
+  base::TripleBuffer<RobotPlanMsg> plan_in;          // plan writer (mpc) → this loop
+  base::TripleBuffer<sim_hal::RobotTruth> truth_in;  // stepper → this loop (sim)
+  base::TripleBuffer<RobotSafetyInputs> safety_out;  // this loop → supervisor
+  base::TripleBuffer<ObservedRobot> observed_out;    // this loop → mpc
+  std::atomic<std::uint8_t> mode{static_cast<std::uint8_t>(Mode::kBoot)};  // supervisor → this loop
+  std::atomic<bool> hal_reset{false};  // supervisor → this loop: ResetFault + Activate
+  std::atomic<double> progress_x{0.0}, progress_z{0.0};  // this loop → the monitor's progress line
+};
+
 // Stages of the WBC cycle's latency histograms (RobotLoop::hist, the profile's stage names).
 enum WbcStage { kStageRead = 0, kStageEstimate, kStageWbc, kStageWrite, kStageCycle, kStageWake, kWbcStages };
 inline constexpr const char* kWbcStageNames[kWbcStages] = {"hal_read", "estimate", "wbc", "hal_write",
@@ -104,14 +117,10 @@ struct RobotLoop {
   std::unique_ptr<control::estimation::StateEstimator> estimator;
   control::estimation::HandWrenchEstimator hand_wrench;  // config.estimate_hand_wrench
 
-  // Hand-offs into and out of this loop (the other side named).
-  base::TripleBuffer<RobotPlanMsg> plan_in;               // plan writer → this loop
-  base::TripleBuffer<sim_hal::RobotTruth> truth_in;       // stepper → this loop (sim)
-  base::TripleBuffer<RobotSafetyInputs> safety_out;       // this loop → supervisor
-  base::TripleBuffer<ObservedRobot> observed_out;         // this loop → mpc
-  std::atomic<std::uint8_t> mode{static_cast<std::uint8_t>(Mode::kBoot)};
-  std::atomic<bool> hal_reset{false};  // supervisor → this loop: ResetFault + Activate
-  std::atomic<double> progress_x{0.0}, progress_z{0.0};  // for the monitor's progress line
+  // Hand-offs into and out of this loop: its own, or robot i's ports on a team bus shared
+  // with the other processes of the team (team_bus.h); set up before the loops start.
+  RobotPorts own_io;
+  RobotPorts* io = &own_io;
 
   // Thread-owned working state.
   std::unique_ptr<control::Plan> plan;  // this robot's slice at index config.index

@@ -3,7 +3,8 @@
 //
 //   RunSimStepper (simulated HAL): owns the MuJoCo scene. Each period (lockstep: once every
 //     robot has written its command; wall clock: on its own absolute-time period) it runs
-//     the supervisor and, in lockstep, the modelled MPC schedule, steps the physics one
+//     the supervisor and, in lockstep, the modelled MPC schedule (here, or in the
+//     coordinator's process: PeriodCoordinator), steps the physics one
 //     control period, publishes every robot's ground truth and the payload's pose, folds the
 //     state hash and releases the robot loops (the tick).
 //   RunCanLockstepStepper (--hal can --clock sim): no physics; once every robot has sent its
@@ -23,6 +24,7 @@
 #include "aclm/firmware/runtime/can_team.h"
 #include "aclm/firmware/runtime/mpc_loop.h"
 #include "aclm/firmware/runtime/run_log.h"
+#include "aclm/firmware/runtime/team_bus.h"
 #include "aclm/firmware/runtime/team_supervisor.h"
 
 namespace aclm::sim_hal {
@@ -59,11 +61,30 @@ struct StepperConfig {
   double hal_fault_drill_at = -1.0;
 };
 
+// The team's decisions of one control period, before its physics step: the supervisor's step
+// and the lockstep MPC schedule. In one process the stepper runs them itself; with the team in
+// several processes the coordinator's process does (RunCoordinatorPeriods), asked through the
+// team bus (team_bus.h). RT entry points.
+struct PeriodCoordinator {
+  TeamSupervisor* supervisor = nullptr;
+  MpcLoop* mpc = nullptr;
+  bool lockstep = true;     // the MPC schedule runs here (--clock sim)
+  LockstepMpcState mpc_state;
+};
+struct PeriodVerdict {
+  std::int64_t stop_at_ns = -1;  // the supervisor's end of the run (−1: not yet)
+  bool stop_requested = false;   // a stop sequence is under way
+};
+void CoordinatePeriod(PeriodCoordinator* c, std::int64_t t_ns, PeriodVerdict* v) noexcept;
+// The coordinator's process: answers the simulator's period requests on `bus` until the run
+// ends (TeamBus::stop). `seen`: the coordinate generation before the loops started.
+void RunCoordinatorPeriods(PeriodCoordinator* c, TeamBus* bus, std::uint32_t seen, double timeout_s) noexcept;
+
 struct StepperLinks {
   sim_hal::SimWorld* world = nullptr;       // sim: the scene (owned by the runtime)
   CanTeam* can_team = nullptr;              // CAN lockstep: the robots' clocks
-  TeamSupervisor* supervisor = nullptr;     // stepped here each period
-  MpcLoop* mpc = nullptr;                   // lockstep MPC schedule
+  PeriodCoordinator* coordinator = nullptr; // each period's supervisor step and MPC schedule, here
+  TeamBus* remote_coordinator = nullptr;    // or in the coordinator's process (team bus)
   std::array<base::TripleBuffer<sim_hal::RobotTruth>*, hal::kMaxRobots> truth_out{};  // stepper → robot i
   PayloadLogRing* payload_log = nullptr;    // stepper → run log
   const RobotLogRing* backpressure = nullptr;  // lockstep: pause while robot 0's log ring is half full

@@ -32,6 +32,7 @@
 #include "aclm/firmware/runtime/latency_histogram.h"
 #include "aclm/firmware/runtime/obstacle_report.h"
 #include "aclm/firmware/runtime/run_series.h"
+#include "aclm/firmware/runtime/runtime_role.h"
 #include "aclm/firmware/core/safety.h"
 #include "aclm/hal/types.h"
 
@@ -154,8 +155,20 @@ struct RunOptions {
   std::string link_delay_ms;     // "MAX" or "MIN:MAX", ms
   std::string link_partition;    // "ROBOT:FROM:TO", s of run time
   std::int64_t link_seed = -1;
+  // The team in several processes on one host (docs/runtime.md, team_bus.h): which part of
+  // the team this process runs (`aclm sim-serve`, `aclm coordinate`, `aclm run --robot I`,
+  // started together by `aclm launch`) and the name of the team bus they share. kTeam: the
+  // whole team in this process (aclm run), no bus name.
+  RuntimeRole part = RuntimeRole::kTeam;
+  int robot = -1;                // part kRobot: which robot
+  std::string bus;               // /dev/shm name of the team bus (aclm launch creates it)
   RuntimeHooks hooks;
 };
+
+// The options that shape a run, as one string (a part of a team in several processes must
+// run with the same ones as every other: TeamBus::options_hash). Leaves out what differs
+// per part (the part, the robot, the bus, outputs, telemetry, printing).
+std::string CanonicalRunOptions(const RunOptions& o);
 
 // Applies RunOptions' payload, wrench-mode and link overrides to a resolved scenario (RunTeam
 // and --print-config call it after ResolveScenario). Throws ConfigError naming the option on a

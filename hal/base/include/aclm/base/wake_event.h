@@ -1,7 +1,8 @@
 #pragma once
 // Blocking hand-off for idle workers on Linux futexes: no spinning, no locks, no
 // allocation. A worker that has nothing to do sleeps in the kernel until the coordinator
-// signals; so the pool behaves when workers outnumber cores.
+// signals; so the pool behaves when workers outnumber cores. The futexes are shared ones, so
+// these objects also work between processes when they live in a shared mapping.
 
 #include <atomic>
 #include <cstdint>

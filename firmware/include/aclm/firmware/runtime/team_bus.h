@@ -1,0 +1,88 @@
+#pragma once
+// The team bus (docs/runtime.md, "The team in several processes"): every hand-off between the
+// parts of the runtime that can run in separate processes on one host — the simulator (the
+// stepper and the MuJoCo world), the coordinator (the MPC loop and the team supervisor) and
+// each robot (its loop: HAL, estimator, WBC) — in one block of triple buffers, atomics and
+// futex words. `aclm run` keeps it on the heap; `aclm launch` puts it in a POSIX
+// shared-memory object that every part maps (TeamBusMapping). The parts then run exactly
+// the code they run in one process, in the same order (lockstep), so a run gives the same
+// state hash in one process and in several.
+//
+// Per control period in lockstep (--clock sim):
+//   robot i   waits for `tick`, runs its cycle, writes its command (sim.arrivals counts it);
+//   simulator once every robot has written: `coordinate` (run time t) →
+//   coordinator runs the supervisor and the MPC schedule for t, answers on `coordinated`
+//             (with the supervisor's stop decision) →
+//   simulator steps the physics, publishes the readings and every robot's truth, `tick`.
+
+#include <atomic>
+#include <cstdint>
+#include <memory>
+#include <string>
+
+#include "aclm/base/wake_event.h"
+#include "aclm/firmware/runtime/robot_loop.h"
+#include "aclm/firmware/runtime/runtime_role.h"
+#include "aclm/sim_hal/sim_world.h"
+
+namespace aclm::firmware {
+
+inline constexpr std::uint64_t kTeamBusMagic = 0x31535542'4d4c4341ull;  // "ACLMBUS1"
+
+struct TeamBus {
+  std::uint64_t magic = kTeamBusMagic;
+  std::uint64_t size = sizeof(TeamBus);  // the layout of this build (a part of another build refuses)
+  // TeamOptionsHash of the run every part must run: 0 until the first part opens the bus,
+  // which sets it; every later part must bring the same.
+  std::atomic<std::uint64_t> options_hash{0};
+  std::int32_t robots = 0;
+
+  std::array<RobotPorts, hal::kMaxRobots> robot;  // robot i ⇄ coordinator, simulator → robot i
+  sim_hal::SimPorts sim;                          // robot i's HAL ⇄ the world
+
+  base::WakeEvent tick;            // simulator → robots: the next period
+  std::atomic<bool> stop{false};   // simulator → every part: the run ends
+
+  // One period's coordination: simulator → coordinator (t), coordinator → simulator (done,
+  // with the supervisor's decision about the end of the run).
+  base::WakeEvent coordinate;
+  std::atomic<std::int64_t> coordinate_t_ns{0};
+  base::CompletionCounter coordinated;
+  std::atomic<std::int64_t> stop_at_ns{-1};
+  std::atomic<bool> stop_requested{false};
+
+  std::atomic<double> payload_x{0.0};  // simulator → the coordinator's progress line
+
+  // Start-up: each part arrives once it is set up (threads made, plan source made, motors
+  // active); the loops start when every part has arrived.
+  base::CompletionCounter ready;
+};
+
+// FNV-1a 64 of the options every part must share (the run's arguments without the role's).
+std::uint64_t TeamOptionsHash(const std::string& canonical_options) noexcept;
+
+// A team bus in a POSIX shared-memory object (/dev/shm/NAME).
+class TeamBusMapping {
+ public:
+  // Creates NAME (refused if it exists), constructs the bus for `robots` robots and `parts`
+  // processes: the creator (aclm launch) unlinks it in its destructor.
+  static std::unique_ptr<TeamBusMapping> Create(const std::string& name, int robots, int parts, std::string* error);
+  // Maps an existing bus: refused, naming why, when it is not one (magic), of another build
+  // (size), of another team size or of other options.
+  static std::unique_ptr<TeamBusMapping> Open(const std::string& name, int robots, std::uint64_t options_hash,
+                                              std::string* error);
+  ~TeamBusMapping();
+  TeamBusMapping(const TeamBusMapping&) = delete;
+  TeamBusMapping& operator=(const TeamBusMapping&) = delete;
+
+  TeamBus* bus() const noexcept { return bus_; }
+  const std::string& name() const noexcept { return name_; }
+
+ private:
+  TeamBusMapping() = default;
+  std::string name_;
+  TeamBus* bus_ = nullptr;
+  bool owner_ = false;
+};
+
+}  // namespace aclm::firmware

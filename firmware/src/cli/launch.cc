@@ -1,0 +1,207 @@
+// aclm launch: the team in several processes on this host (docs/runtime.md, "The team in
+// several processes"): a team bus in shared memory, then one `aclm sim-serve`, one
+// `aclm coordinate` and one `aclm run --robot I` per robot, all with the same run options,
+// supervised: one that fails ends the others, Ctrl-C (SIGINT/SIGTERM) goes to the coordinator,
+// whose supervisor runs the team's stop sequence.
+#include <signal.h>
+#include <sys/prctl.h>
+#include <sys/wait.h>
+#include <time.h>
+#include <unistd.h>
+
+#include <atomic>
+#include <cerrno>
+#include <cstdio>
+#include <cstring>
+#include <exception>
+#include <memory>
+#include <string>
+#include <vector>
+
+#include "aclm/firmware/cli/command_registry.h"
+#include "aclm/firmware/config/config.h"
+#include "aclm/firmware/runtime/team_bus.h"
+#include "aclm/firmware/runtime/team_runtime.h"
+
+namespace {
+
+using aclm::firmware::kExitFailure;
+using aclm::firmware::kExitUsage;
+
+std::atomic<int> g_launch_signal{0};
+extern "C" void OnLaunchSignal(int sig) { g_launch_signal.store(sig, std::memory_order_relaxed); }
+
+struct LaunchOptions {
+  std::string scenario = "two-robots-flat-box";
+  std::string config_file;
+  std::vector<std::string> config_dirs;
+  std::string bus;
+  std::vector<std::string> forwarded;  // every other option, to every part
+};
+
+struct Part {
+  std::string name;
+  std::vector<std::string> args;
+  pid_t pid = -1;
+  int status = 0;
+  bool done = false;
+};
+
+std::string Describe(int status) {
+  if (WIFEXITED(status)) return "exit " + std::to_string(WEXITSTATUS(status));
+  if (WIFSIGNALED(status)) return std::string("killed by ") + strsignal(WTERMSIG(status));
+  return "status " + std::to_string(status);
+}
+
+pid_t Spawn(const std::vector<std::string>& args) {
+  std::vector<char*> argv;
+  for (const std::string& a : args) argv.push_back(const_cast<char*>(a.c_str()));
+  argv.push_back(nullptr);
+  const pid_t parent = ::getpid();
+  const pid_t pid = ::fork();
+  if (pid != 0) return pid;
+  // The child: its own process group (a terminal's Ctrl-C reaches the launcher only, which
+  // hands it to the coordinator), and it dies with the launcher.
+  ::setpgid(0, 0);
+  ::prctl(PR_SET_PDEATHSIG, SIGKILL);
+  if (::getppid() != parent) ::_exit(127);
+  ::execv("/proc/self/exe", argv.data());
+  std::fprintf(stderr, "aclm launch: cannot run /proc/self/exe: %s\n", std::strerror(errno));
+  ::_exit(127);
+}
+
+int RunLaunch(const LaunchOptions& o) {
+  using namespace aclm::firmware;
+  int robots = 0;
+  try {
+    const ConfigSearchPath search = ConfigSearchPath::ForThisProcess(o.config_dirs);
+    const ResolvedScenario r = o.config_file.empty() ? ResolveScenario(search, o.scenario)
+                                                     : ResolveScenarioFile(search, o.config_file);
+    robots = r.scenario.robots;
+  } catch (const std::exception& e) {
+    std::fprintf(stderr, "aclm launch: %s\n", e.what());
+    return kExitFailure;
+  }
+  std::vector<std::string> common;
+  if (!o.config_file.empty()) {
+    common = {"--config", o.config_file};
+  } else {
+    common = {"--scenario", o.scenario};
+  }
+  for (const std::string& d : o.config_dirs) common.insert(common.end(), {"--config-dir", d});
+  common.insert(common.end(), o.forwarded.begin(), o.forwarded.end());
+  const std::string bus_name = o.bus.empty() ? "aclm-team-" + std::to_string(::getpid()) : o.bus;
+  common.insert(common.end(), {"--bus", bus_name});
+
+  std::string error;
+  auto bus = TeamBusMapping::Create(bus_name, robots, robots + 2, &error);
+  if (!bus) {
+    std::fprintf(stderr, "aclm launch: %s\n", error.c_str());
+    return kExitFailure;
+  }
+  std::vector<Part> parts;
+  auto add = [&](std::string name, std::vector<std::string> head) {
+    Part p;
+    p.name = std::move(name);
+    p.args = {"aclm"};
+    p.args.insert(p.args.end(), head.begin(), head.end());
+    p.args.insert(p.args.end(), common.begin(), common.end());
+    parts.push_back(std::move(p));
+  };
+  add("sim", {"sim-serve"});
+  add("coordinator", {"coordinate"});
+  for (int i = 0; i < robots; ++i) add("robot " + std::to_string(i), {"run", "--robot", std::to_string(i)});
+
+  struct sigaction sa {}, old_int {}, old_term {};
+  sa.sa_handler = OnLaunchSignal;
+  sigemptyset(&sa.sa_mask);
+  sigaction(SIGINT, &sa, &old_int);
+  sigaction(SIGTERM, &sa, &old_term);
+  std::printf("aclm launch: team bus /dev/shm/%s; %d parts: sim-serve, coordinate, %d x run --robot I\n",
+              bus_name.c_str(), robots + 2, robots);
+  std::fflush(stdout);
+  for (Part& p : parts) {
+    p.pid = Spawn(p.args);
+    if (p.pid < 0) {
+      std::fprintf(stderr, "aclm launch: cannot start the %s part: %s\n", p.name.c_str(), std::strerror(errno));
+      for (Part& q : parts) {
+        if (q.pid > 0) ::kill(q.pid, SIGKILL);
+      }
+      break;
+    }
+  }
+  bool forwarded = false, killing = false;
+  std::size_t running = 0;
+  for (const Part& p : parts) running += p.pid > 0 ? 1 : 0;
+  while (running > 0) {
+    if (g_launch_signal.load() != 0 && !forwarded) {
+      forwarded = true;
+      std::printf("aclm launch: %s: the coordinator stops the team\n", strsignal(g_launch_signal.load()));
+      std::fflush(stdout);
+      ::kill(parts[1].pid, SIGINT);
+    }
+    int status = 0;
+    const pid_t pid = ::waitpid(-1, &status, WNOHANG);
+    if (pid <= 0) {
+      const timespec ts{0, 20'000'000};
+      nanosleep(&ts, nullptr);
+      continue;
+    }
+    for (Part& p : parts) {
+      if (p.pid != pid || p.done) continue;
+      p.done = true;
+      p.status = status;
+      --running;
+      const bool failed = !WIFEXITED(status) || WEXITSTATUS(status) != 0;
+      if (failed && !killing && running > 0) {
+        // The others would wait in lockstep for it until their timeout: end them now.
+        killing = true;
+        std::fprintf(stderr, "aclm launch: the %s part ended (%s): stopping the other parts\n", p.name.c_str(),
+                     Describe(status).c_str());
+        for (Part& q : parts) {
+          if (!q.done && q.pid > 0) ::kill(q.pid, SIGKILL);
+        }
+      }
+    }
+  }
+  sigaction(SIGINT, &old_int, nullptr);
+  sigaction(SIGTERM, &old_term, nullptr);
+  int rc = 0;
+  std::string line;
+  for (const Part& p : parts) {
+    line += (line.empty() ? "" : ", ") + p.name + " " + (p.pid > 0 ? Describe(p.status) : "not started");
+    const int code = p.pid > 0 && WIFEXITED(p.status) ? WEXITSTATUS(p.status) : kExitFailure;
+    if (rc == 0 && code != 0) rc = code;
+  }
+  std::printf("aclm launch: %s\n", line.c_str());
+  std::fflush(stdout);
+  return rc;
+}
+
+aclm::firmware::RunFn SetupLaunch(CLI::App& cmd) {
+  auto o = std::make_shared<LaunchOptions>();
+  cmd.add_option("--scenario", o->scenario, "scenario name (as aclm run)")->capture_default_str();
+  cmd.add_option("--config", o->config_file, "scenario file instead of --scenario");
+  cmd.add_option("--config-dir", o->config_dirs, "extra configuration directory (searched first)");
+  cmd.add_option("--bus", o->bus, "name of the team bus in /dev/shm (default aclm-team-<pid>)");
+  cmd.allow_extras();
+  cmd.footer("Every other option is aclm run's and goes to every part (--duration, --seed, --noise, --hash, "
+             "--no-telemetry, ...). For now: --hal sim --clock sim, no --log/--render/--plot/--blackbox.");
+  return [o, &cmd] {
+    o->forwarded = cmd.remaining();
+    for (const std::string& a : o->forwarded) {
+      if (a == "--robot" || a.rfind("--robot=", 0) == 0 || a == "--bus" || a.rfind("--bus=", 0) == 0) {
+        std::fprintf(stderr, "aclm launch: %s is set by the launcher for each part\n", a.c_str());
+        return kExitUsage;
+      }
+    }
+    return RunLaunch(*o);
+  };
+}
+
+ACLM_REGISTER_COMMAND("", "launch",
+                      "Start the team in several processes on this host: aclm sim-serve, aclm coordinate and "
+                      "one aclm run --robot I per robot over a team bus, supervised (one Ctrl-C stops all)",
+                      SetupLaunch);
+
+}  // namespace
