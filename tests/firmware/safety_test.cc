@@ -240,7 +240,7 @@ TEST_F(SafetyTest, HoldAndNanReasonsSayWhat) {
   Step(OperatorRequest::kCarry);
   ASSERT_TRUE(safety_.AllIn(Mode::kCarry));
   robots_[1].finite = false;
-  robots_[1].nonfinite_what = "command";
+  SetNonfinite(&robots_[1], "command");
   Step();
   EXPECT_STREQ(safety_.last_reason(1), "NaN: robot 1 non-finite command");
 }

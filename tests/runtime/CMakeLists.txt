@@ -122,3 +122,14 @@ aclm_gtest(NAME udp_link_tests SOURCES udp_link_test.cc LIBS aclm_firmware)
 # Team forming on the same group: every robot joined with the same team file, clock offsets,
 # refusals (unit: about 2 s).
 aclm_gtest(NAME team_forming_tests SOURCES team_forming_test.cc LIBS aclm_firmware)
+# The team bus in shared memory: places, refusals, a futex across processes (unit, < 1 s).
+aclm_gtest(NAME team_bus_tests SOURCES team_bus_test.cc LIBS aclm_firmware)
+# aclm launch: the team in several processes on this host (docs/runtime.md). The state hashes
+# of the one-process run (hash: 3 s runs; goal: the default scenario to its end), a robot's
+# process SIGKILLed, a late part refused, SIGINT through the coordinator's stop sequence.
+find_package(Python3 REQUIRED COMPONENTS Interpreter)
+foreach(case IN ITEMS hash goal killed late sigint)
+  add_test(NAME cli.launch_${case}
+           COMMAND ${Python3_EXECUTABLE} ${CMAKE_CURRENT_SOURCE_DIR}/launch_test.py $<TARGET_FILE:aclm> ${case})
+  set_tests_properties(cli.launch_${case} PROPERTIES LABELS sim TIMEOUT 900 PASS_REGULAR_EXPRESSION "PASS")
+endforeach()

@@ -47,7 +47,7 @@ class TeamSupervisorTest : public ::testing::Test {
       in = RobotSafetyInputs{};
       in.hal_active = true;
       in.finite = !(i == 0 && nan_robot0_);
-      in.nonfinite_what = in.finite ? nullptr : "command";
+      SetNonfinite(&in, in.finite ? nullptr : "command");
       in.stand_up_done = static_cast<Mode>(mode_[k].load()) == Mode::kStandUp;
       safety_in_[k].Publish();
     }

@@ -90,8 +90,8 @@ void FormatReason(Trigger why, int robot, const RobotSafetyInputs& in, const Tea
       break;
     }
     case Trigger::kNaN: {
-      const char* what = in.nonfinite_what;
-      if (what == nullptr) what = !std::isfinite(in.roll) || !std::isfinite(in.pitch) ? "attitude" : "value";
+      const char* what = in.nonfinite_what.data();
+      if (what[0] == '\0') what = !std::isfinite(in.roll) || !std::isfinite(in.pitch) ? "attitude" : "value";
       std::snprintf(out, n, "%s: robot %d non-finite %s", name, robot, what);
       break;
     }

@@ -320,8 +320,8 @@ void RunRobotCycle(RobotLoop* L) noexcept {
   }
   const bool est_finite = L->estimate.p_WB.allFinite();
   si.finite = state_finite && cmd_ok && est_finite;
-  si.nonfinite_what = !AllFinite(L->state) ? "state" : !BaseFinite(L->base) ? "base state" : !cmd_ok ? "command"
-                      : !est_finite ? "estimate" : nullptr;
+  SetNonfinite(&si, !AllFinite(L->state) ? "state" : !BaseFinite(L->base) ? "base state" : !cmd_ok ? "command"
+                    : !est_finite ? "estimate" : nullptr);
   const control::JointLimits& lim = L->wbc->model().limits();
   constexpr double kLimitMargin = 0.1;  // rad past the model's range
   si.limit_joint = FirstJointBeyondLimits(L->state, lim.q_min.data(), lim.q_max.data(), kLimitMargin,

@@ -81,7 +81,7 @@ std::unique_ptr<TeamBusMapping> TeamBusMapping::Create(const std::string& name, 
 }
 
 std::unique_ptr<TeamBusMapping> TeamBusMapping::Open(const std::string& name, int robots, std::uint64_t options_hash,
-                                                     std::string* error) {
+                                                     RuntimeRole part, int robot, std::string* error) {
   if (!ValidName(name)) {
     *error = "team bus name '" + name + "' must be 1-200 characters of letters, digits, '-', '_' and '.'";
     return nullptr;
@@ -118,6 +118,13 @@ std::unique_ptr<TeamBusMapping> TeamBusMapping::Open(const std::string& name, in
         expected != options_hash) {
       why = "its other parts run with other options (scenario, seed, duration, noise, ...): every part must run the same";
     }
+  }
+  const std::uint32_t bit = PartBit(part, robot);
+  const std::string who = part == RuntimeRole::kRobot ? "robot " + std::to_string(robot) : ToString(part);
+  if (why.empty() && bit == 0) why = "the whole team in one process has no place on a bus";
+  if (why.empty() && bus->ready.remaining() == 0) why = "its team is formed and running: no part can join it now";
+  if (why.empty() && (bus->parts_joined.fetch_or(bit, std::memory_order_acq_rel) & bit) != 0) {
+    why = "the " + who + " part is already running on it";
   }
   if (!why.empty()) {
     ::munmap(p, sizeof(TeamBus));

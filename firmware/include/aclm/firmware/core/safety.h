@@ -89,9 +89,18 @@ struct RobotSafetyInputs {
   int limit_joint = -1;            // joint beyond its limit (hal::kJointNames), −1 none
   double limit_q = 0.0;            // rad, its measured position
   double limit_bound = 0.0;        // rad, the fault threshold it crossed
-  const char* nonfinite_what = nullptr;  // static string: "state", "estimate", "command"
+  // What was not finite ("state", "base state", "command", "estimate"; "" none): characters,
+  // not a pointer, since the inputs cross between processes (runtime/team_bus.h).
+  std::array<char, 16> nonfinite_what{};
   std::array<char, kHalDetailChars> hal_detail{};  // the HAL's account of its fault, "" none
 };
+
+inline void SetNonfinite(RobotSafetyInputs* in, const char* what) noexcept {
+  in->nonfinite_what.fill('\0');
+  for (std::size_t k = 0; what != nullptr && what[k] != '\0' && k + 1 < in->nonfinite_what.size(); ++k) {
+    in->nonfinite_what[k] = what[k];
+  }
+}
 
 struct TeamSafetyInputs {
   double plan_age = 0.0;          // s since the state the newest plan was computed from

@@ -19,6 +19,7 @@
 #include <cstdint>
 #include <memory>
 #include <string>
+#include <type_traits>
 
 #include "aclm/base/wake_event.h"
 #include "aclm/firmware/runtime/robot_loop.h"
@@ -53,10 +54,31 @@ struct TeamBus {
 
   std::atomic<double> payload_x{0.0};  // simulator → the coordinator's progress line
 
-  // Start-up: each part arrives once it is set up (threads made, plan source made, motors
-  // active); the loops start when every part has arrived.
+  // Start-up: each part takes its place (a bit per part: PartBit) when it opens the bus, and
+  // arrives once it is set up (threads made, plan source made, motors active); the loops
+  // start when every part has arrived. A place taken, or a team already formed, is refused.
+  std::atomic<std::uint32_t> parts_joined{0};
   base::CompletionCounter ready;
 };
+
+// What crosses the bus is read in another process: plain data, no pointers (a pointer into
+// one process's memory means nothing in another). The plan slice holds fixed-size Eigen
+// matrices, whose coefficients are stored inline (not trivially copyable to the compiler only
+// because Eigen writes its copy constructor).
+static_assert(std::is_trivially_copyable_v<ObservedRobot> && std::is_trivially_copyable_v<RobotSafetyInputs> &&
+              std::is_trivially_copyable_v<sim_hal::RobotTruth> && std::is_trivially_copyable_v<hal::RobotCommand> &&
+              std::is_trivially_copyable_v<hal::RobotState>);
+
+// A part's place on the bus: the simulator bit 0, the coordinator bit 1, robot i bit 2 + i.
+inline std::uint32_t PartBit(RuntimeRole part, int robot) noexcept {
+  switch (part) {
+    case RuntimeRole::kSim: return 1u;
+    case RuntimeRole::kCoordinator: return 2u;
+    case RuntimeRole::kRobot: return 4u << robot;
+    case RuntimeRole::kTeam: break;
+  }
+  return 0u;
+}
 
 // FNV-1a 64 of the options every part must share (the run's arguments without the role's).
 std::uint64_t TeamOptionsHash(const std::string& canonical_options) noexcept;
@@ -67,10 +89,11 @@ class TeamBusMapping {
   // Creates NAME (refused if it exists), constructs the bus for `robots` robots and `parts`
   // processes: the creator (aclm launch) unlinks it in its destructor.
   static std::unique_ptr<TeamBusMapping> Create(const std::string& name, int robots, int parts, std::string* error);
-  // Maps an existing bus: refused, naming why, when it is not one (magic), of another build
-  // (size), of another team size or of other options.
+  // Maps an existing bus and takes the place of `part` (robot: which one) on it: refused,
+  // naming why, when it is not one (magic), of another build (size), of another team size or
+  // of other options, when the place is taken or the team is already formed.
   static std::unique_ptr<TeamBusMapping> Open(const std::string& name, int robots, std::uint64_t options_hash,
-                                              std::string* error);
+                                              RuntimeRole part, int robot, std::string* error);
   ~TeamBusMapping();
   TeamBusMapping(const TeamBusMapping&) = delete;
   TeamBusMapping& operator=(const TeamBusMapping&) = delete;

@@ -1,0 +1,201 @@
+#!/usr/bin/env python3
+"""`aclm launch`: the team in several processes on one host (docs/runtime.md, "The team in
+several processes"). Each case runs the binary and checks what a user would see:
+
+  hash    the launched team gives the one-process run's state hash (two-robots-flat-box and
+          four-robots-steps-stretcher, 3 s, seed 3, sensor noise 1): the split changed nothing.
+  goal    the default scenario launched to its end reaches the goal as `aclm run` does, with
+          the same state hash.
+  killed  a robot's process killed with SIGKILL mid-carry: the launcher ends the other parts
+          at once (they would wait for it in lockstep), names the part, exits non-zero and
+          removes the team bus.
+  late    a part that tries to join a formed team is refused, naming why, and the team's run
+          is undisturbed (its hash equals the one-process run's).
+  sigint  SIGINT to the launcher goes to the coordinator, whose supervisor runs the team's stop
+          sequence; every part exits 0, long before the run's duration.
+
+Usage: launch_test.py ACLM CASE
+"""
+
+import os
+import re
+import signal
+import subprocess
+import sys
+import threading
+import time
+
+PROGRESS = re.compile(r"^\s*t =\s*([0-9.]+) s")
+HASH = re.compile(r"state_hash=([0-9a-f]{16})")
+GOAL = re.compile(r"goal error ([0-9.]+) m")
+COMMON = ["--no-telemetry", "--seed", "3", "--noise", "1", "--hash"]
+
+
+def fail(msg):
+    print("FAIL: " + msg)
+    sys.exit(1)
+
+
+def run(cmd, timeout=600):
+    print("$ " + " ".join(cmd), flush=True)
+    p = subprocess.run(cmd, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True, timeout=timeout)
+    return p.returncode, p.stdout
+
+
+def one_hash(out, what):
+    found = HASH.findall(out)
+    if len(found) != 1:
+        fail("%s printed %d state hashes, expected 1:\n%s" % (what, len(found), out))
+    return found[0]
+
+
+class Launch:
+    """An `aclm launch` in the background, its output read line by line."""
+
+    def __init__(self, aclm, args, bus):
+        self.bus = bus
+        self.cmd = [aclm, "launch", "--bus", bus] + args
+        print("$ " + " ".join(self.cmd), flush=True)
+        self.p = subprocess.Popen(self.cmd, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
+        self.lines = []
+        self.t_seen = -1.0
+        self.cv = threading.Condition()
+        threading.Thread(target=self._read, daemon=True).start()
+
+    def _read(self):
+        for line in self.p.stdout:
+            with self.cv:
+                self.lines.append(line)
+                m = PROGRESS.match(line)
+                if m:
+                    self.t_seen = float(m.group(1))
+                self.cv.notify_all()
+
+    def wait_for_time(self, t, timeout=240.0):
+        with self.cv:
+            if not self.cv.wait_for(lambda: self.t_seen >= t or self.p.poll() is not None, timeout):
+                fail("no progress line for t = %.1f s within %.0f s" % (t, timeout))
+            if self.t_seen < t:
+                fail("the launch ended before t = %.1f s:\n%s" % (t, "".join(self.lines)))
+
+    def wait(self, timeout):
+        rc = self.p.wait(timeout=timeout)
+        time.sleep(0.2)  # the reader thread takes the last lines
+        with self.cv:
+            return rc, "".join(self.lines)
+
+
+def part_pid(bus, robot):
+    """The pid of `aclm run --robot ROBOT --bus BUS`, from /proc."""
+    for d in os.listdir("/proc"):
+        if not d.isdigit():
+            continue
+        try:
+            with open("/proc/%s/cmdline" % d, "rb") as f:
+                argv = f.read().split(b"\0")
+        except OSError:
+            continue
+        if b"--bus" in argv and bus.encode() in argv and b"--robot" in argv:
+            i = argv.index(b"--robot")
+            if i + 1 < len(argv) and argv[i + 1] == str(robot).encode():
+                return int(d)
+    return None
+
+
+def case_hash(aclm):
+    for scenario in ["two-robots-flat-box", "four-robots-steps-stretcher"]:
+        args = ["--scenario", scenario, "--duration", "3"] + COMMON
+        rc1, out1 = run([aclm, "run", "--no-outputs", "--quiet"] + args)
+        rc2, out2 = run([aclm, "launch"] + args)
+        if rc1 != 0 or rc2 != 0:
+            fail("exit codes: run %d, launch %d\n%s\n%s" % (rc1, rc2, out1, out2))
+        h1, h2 = one_hash(out1, "aclm run"), one_hash(out2, "aclm launch")
+        print("%s: one process %s, launched %s" % (scenario, h1, h2))
+        if h1 != h2:
+            fail("%s: the launched team's state hash %s differs from the one-process run's %s" % (scenario, h2, h1))
+
+
+def case_goal(aclm):
+    rc1, out1 = run([aclm, "run", "--no-outputs"] + COMMON)
+    rc2, out2 = run([aclm, "launch"] + COMMON)
+    print(out2)
+    if rc1 != 0 or rc2 != 0:
+        fail("exit codes: run %d, launch %d" % (rc1, rc2))
+    g = GOAL.findall(out2)
+    if len(g) != 1:
+        fail("the launch printed %d goal errors" % len(g))
+    if float(g[0]) > 0.05:
+        fail("the launched team ended %s m from the goal (at most 0.05 m)" % g[0])
+    if one_hash(out1, "aclm run") != one_hash(out2, "aclm launch"):
+        fail("the launched team's state hash differs from the one-process run's")
+
+
+def case_killed(aclm):
+    bus = "aclm-test-killed-%d" % os.getpid()
+    la = Launch(aclm, ["--duration", "20"] + COMMON, bus)
+    la.wait_for_time(2.0)
+    pid = part_pid(bus, 1)
+    if pid is None:
+        fail("robot 1's part was not found in /proc")
+    os.kill(pid, signal.SIGKILL)
+    t0 = time.monotonic()
+    rc, out = la.wait(timeout=60)
+    print(out)
+    print("the launch ended %.1f s after the kill" % (time.monotonic() - t0))
+    if rc == 0:
+        fail("the launch exited 0 although robot 1's part was killed")
+    if "the robot 1 part ended (killed by" not in out:
+        fail("the launcher did not name the killed part")
+    if time.monotonic() - t0 > 20.0:
+        fail("the other parts were not ended at once (they waited for the lockstep timeout)")
+    if os.path.exists("/dev/shm/" + bus):
+        fail("the team bus /dev/shm/%s was left behind" % bus)
+
+
+def case_late(aclm):
+    bus = "aclm-test-late-%d" % os.getpid()
+    args = ["--duration", "4"] + COMMON
+    la = Launch(aclm, args, bus)
+    la.wait_for_time(1.0)
+    rc, out = run([aclm, "run", "--robot", "0", "--bus", bus] + args, timeout=60)
+    print(out)
+    if rc == 0 or "its team is formed and running" not in out:
+        fail("a late robot part was not refused as joining a formed team (exit %d)" % rc)
+    rc, out = run([aclm, "coordinate", "--bus", bus, "--seed", "4"] + args[:2], timeout=60)
+    print(out)
+    if rc == 0 or "refused" not in out:
+        fail("a coordinator with other options was not refused (exit %d)" % rc)
+    rc_l, out_l = la.wait(timeout=300)
+    rc1, out1 = run([aclm, "run", "--no-outputs", "--quiet"] + args)
+    if rc_l != 0 or rc1 != 0:
+        fail("exit codes: launch %d, run %d\n%s" % (rc_l, rc1, out_l))
+    if one_hash(out_l, "aclm launch") != one_hash(out1, "aclm run"):
+        fail("the team's run was disturbed by the refused parts (its state hash differs)")
+
+
+def case_sigint(aclm):
+    bus = "aclm-test-sigint-%d" % os.getpid()
+    la = Launch(aclm, ["--duration", "60"] + COMMON, bus)
+    la.wait_for_time(2.0)
+    t0 = time.monotonic()
+    la.p.send_signal(signal.SIGINT)
+    rc, out = la.wait(timeout=60)
+    print(out)
+    if rc != 0:
+        fail("the launch exited %d after SIGINT (the stop sequence ends every part with 0)" % rc)
+    if "the coordinator stops the team" not in out:
+        fail("the launcher did not hand the signal to the coordinator")
+    seen = max(float(m.group(1)) for m in map(PROGRESS.match, out.splitlines()) if m)
+    if seen > 20.0:
+        fail("the run went on to t = %.0f s after SIGINT at about 2 s" % seen)
+    print("stopped %.1f s after SIGINT, last progress line t = %.1f s" % (time.monotonic() - t0, seen))
+
+
+CASES = {"hash": case_hash, "goal": case_goal, "killed": case_killed, "late": case_late, "sigint": case_sigint}
+
+if __name__ == "__main__":
+    if len(sys.argv) != 3 or sys.argv[2] not in CASES:
+        print(__doc__)
+        sys.exit(2)
+    CASES[sys.argv[2]](sys.argv[1])
+    print("PASS")
