@@ -162,6 +162,62 @@ class TeamMpc final : public TeamPlanner {
     }
   }
 
+  bool SetRobotRemote(int i) noexcept override {
+    if constexpr (kRobotsOpenWindows) {
+      if (i < 0 || i >= R) return false;
+      s_->remote[Uz(i)] = true;
+      return true;
+    } else {
+      (void)i;
+      return false;
+    }
+  }
+  bool OpenRobotWindow(int i, double t, WindowMode mode, std::int64_t solve, const RobotOcpState& x_now) noexcept override {
+    if constexpr (kRobotsOpenWindows) {
+      if (i < 0 || i >= R) return false;
+      auto& r = s_->robots[Uz(i)];
+      r.x_now = x_now;
+      r.OpenWindowTimed(t, mode, solve);
+      return true;
+    } else {
+      (void)i, (void)t, (void)mode, (void)solve, (void)x_now;
+      return false;
+    }
+  }
+  bool AnswerRobot(int i, const IterateStamp& st, const double* coupling) noexcept override {
+    if constexpr (kRobotsOpenWindows) {
+      if (i < 0 || i >= R) return false;
+      return s_->robots[Uz(i)].Answer(st, coupling, s_->settings);
+    } else {
+      (void)i, (void)st, (void)coupling;
+      return false;
+    }
+  }
+  double* RobotCouplingIn(int i) noexcept override {
+    if constexpr (kRobotsOpenWindows) {
+      return i >= 0 && i < R ? s_->robots[Uz(i)].coupling_in.data() : nullptr;
+    } else {
+      (void)i;
+      return nullptr;
+    }
+  }
+  const double* RobotIterate(int i) const noexcept override {
+    if constexpr (kRobotsOpenWindows) {
+      return i >= 0 && i < R ? s_->robots[Uz(i)].iterate_tx.data() : nullptr;
+    } else {
+      (void)i;
+      return nullptr;
+    }
+  }
+  const double* RobotCoupling(int i) const noexcept override {
+    if constexpr (kRobotsOpenWindows) {
+      return i >= 0 && i < R ? s_->robots[Uz(i)].coupling_rx.data() : nullptr;
+    } else {
+      (void)i;
+      return nullptr;
+    }
+  }
+
   Solver& solver_impl() { return *s_; }
 
  private:

@@ -124,6 +124,9 @@ aclm_gtest(NAME udp_link_tests SOURCES udp_link_test.cc LIBS aclm_firmware)
 aclm_gtest(NAME team_forming_tests SOURCES team_forming_test.cc LIBS aclm_firmware)
 # The team bus in shared memory: places, refusals, a futex across processes (unit, < 1 s).
 aclm_gtest(NAME team_bus_tests SOURCES team_bus_test.cc LIBS aclm_firmware)
+# The robots' subproblems answering from their own loops over UDP: the in-place plans bit for
+# bit, no allocation on either side (unit: a few seconds).
+aclm_gtest(NAME remote_subproblem_tests SOURCES remote_subproblem_test.cc LIBS aclm_firmware)
 # aclm launch: the team in several processes on this host (docs/runtime.md). The state hashes
 # of the one-process run (hash: 3 s runs; goal: the default scenario to its end), a robot's
 # process SIGKILLed, a late part refused, SIGINT through the coordinator's stop sequence.

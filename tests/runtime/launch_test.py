@@ -79,7 +79,14 @@ class Launch:
                 fail("the launch ended before t = %.1f s:\n%s" % (t, "".join(self.lines)))
 
     def wait(self, timeout):
-        rc = self.p.wait(timeout=timeout)
+        try:
+            rc = self.p.wait(timeout=timeout)
+        except subprocess.TimeoutExpired:
+            self.p.kill()
+            self.p.wait()
+            time.sleep(0.2)
+            with self.cv:
+                fail("the launch did not end within %.0f s:\n%s" % (timeout, "".join(self.lines)))
         time.sleep(0.2)  # the reader thread takes the last lines
         with self.cv:
             return rc, "".join(self.lines)

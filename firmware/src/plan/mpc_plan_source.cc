@@ -16,12 +16,15 @@ using planning::PayloadState;
 using planning::RobotDims;
 using planning::RobotOcpState;
 
-class MpcPlanSource final : public PlanSource {
+class MpcPlanSource final : public PlanSource, public RobotSide {
  public:
   MpcPlanSource(PlannerScene scene, const MpcSourceSettings& s, std::unique_ptr<NetworkLink> link,
                 std::unique_ptr<planning::TeamPlanner> planner, const control::RobotNominal* robots, int count)
       : scene_(std::move(scene)), s_(s), link_(std::move(link)), planner_(std::move(planner)), robots_(count) {
     for (int i = 0; i < count; ++i) nominal_[static_cast<std::size_t>(i)] = robots[i];
+    for (int i = 0; i < count; ++i) {
+      if (s_.remote != nullptr && s_.remote->remote(i)) (void)planner_->SetRobotRemote(i);
+    }
     base_reference_ = scene_.setup.reference;
     inertia_B_ = scene_.setup.team.payload.inertia_B;
     ref_now_ = base_reference_;
@@ -71,6 +74,26 @@ class MpcPlanSource final : public PlanSource {
     if (!m.payload.allFinite()) return Fail(info);
     GovernReference(obs.t, m.payload.segment<3>(0));
     if (link_) link_->SetNow(obs.stamp_ns);
+    // The robots in their own processes open the window as the ones here do (on the
+    // planner's workers, from the same measured state, reference and payload model).
+    const std::int64_t solve = planner_->stats().solves + 1;
+    if (s_.remote != nullptr) {
+      RobotWindow& w = window_;
+      w.solve = solve;
+      w.stamp_ns = obs.stamp_ns;
+      w.t = obs.t;
+      w.mode = static_cast<std::int32_t>(planner_->stats().solves == 0 ? planning::WindowMode::kRestart
+                                                                       : planning::WindowMode::kShift);
+      w.reference = ref_now_;
+      w.payload_mass = team.payload.mass;
+      w.payload_inertia_B = team.payload.inertia_B;
+      w.R0_start = R0_start_;
+      for (int i = 0; i < robots_; ++i) {
+        if (!s_.remote->remote(i)) continue;
+        w.x_now = m.robot[static_cast<std::size_t>(i)];
+        s_.remote->OpenWindow(i, w);
+      }
+    }
     const planning::AdmmStatus st = planner_->Solve(m);
     const planning::TeamPlanStats& ps = planner_->stats();
     info->couplings_missed = ps.admm.couplings_missed;
@@ -97,23 +120,12 @@ class MpcPlanSource final : public PlanSource {
     const double dt = planner_->dt();
     for (int k = 0; k < n; ++k) plan->t[static_cast<std::size_t>(k)] = obs.t + k * dt;
     for (int i = 0; i < robots_; ++i) {
-      const auto ii = static_cast<std::size_t>(i);
-      control::RobotPlan& rp = plan->robot[ii];
-      rp.hand_task = true;
-      rp.q_gripper = nominal_[ii].q_gripper;
-      for (int k = 0; k < n; ++k) {
-        const auto kk = static_cast<std::size_t>(k);
-        rp.x[kk] = planner_->RobotX(i, k);
-        for (int f = 0; f < hal::kFeet; ++f) rp.x[kk](RobotDims::kP + 3 * f + 2) += s_.foot_radius;
-        rp.u[kk] = planner_->RobotU(i, k);
-        const planning::ContactMode mode = planner_->RobotMode(i, std::min(k, planner_->nodes() - 1));
-        for (int f = 0; f < hal::kFeet; ++f) rp.contact[kk][static_cast<std::size_t>(f)] = planning::InStance(mode, f);
-        const PayloadState& x0 = planner_->PayloadX(k);
-        rp.p_hand[kk] = planning::HandlePosition(team.payload, x0, i);
-        // The hand keeps its grasp orientation relative to the payload (the payload's full
-        // planned orientation, not its yaw alone: on a slope the payload tilts).
-        rp.R_hand[kk] = planning::RotationFromZyx(x0.segment<3>(6)) * R0_start_.transpose() * nominal_[ii].R_hand;
-        if (!rp.x[kk].allFinite() || !rp.u[kk].allFinite() || !rp.p_hand[kk].allFinite()) return Fail(info);
+      control::RobotPlan& rp = plan->robot[static_cast<std::size_t>(i)];
+      if (s_.remote != nullptr && s_.remote->remote(i)) {
+        // Its slice of the last iteration, from its process (its solution stays there).
+        if (!s_.remote->TakeSlice(i, solve, ps.admm.iterations - 1, &rp)) return Fail(info);
+      } else if (!FillSlice(i, [&](int k) -> const PayloadState& { return planner_->PayloadX(k); }, R0_start_, &rp)) {
+        return Fail(info);
       }
     }
     payload->nodes = n;
@@ -121,11 +133,46 @@ class MpcPlanSource final : public PlanSource {
       const PayloadState& x0 = planner_->PayloadX(k);
       payload->pose[static_cast<std::size_t>(k)] = {x0(0), x0(1), x0(2), x0(6), x0(7), x0(8)};
     }
-    CalcCbfMinimum(info);
+    CalcCbfMinimum(*plan, info);
     return PlanSourceStatus::kOk;
   }
 
   const NetworkLink* link() const noexcept override { return link_.get(); }
+  RobotSide* robot_side() noexcept override { return this; }
+
+  // ---- robot i's side, in its own process (remote_robots.h) ----
+  void OpenWindow(int i, const RobotWindow& w) noexcept override {
+    if (i < 0 || i >= robots_) return;
+    const planning::TeamGeometry& team = scene_.setup.team;
+    if (w.payload_mass != team.payload.mass || w.payload_inertia_B != team.payload.inertia_B) {
+      (void)planner_->SetPayloadModel(w.payload_mass, w.payload_inertia_B);
+    }
+    planner_->SetReference(w.reference);
+    R0_start_ = w.R0_start;
+    (void)planner_->OpenRobotWindow(i, w.t, static_cast<planning::WindowMode>(w.mode), w.solve, w.x_now);
+  }
+  bool Answer(int i, const planning::IterateStamp& st, const double* coupling) noexcept override {
+    return planner_->AnswerRobot(i, st, coupling);
+  }
+  double* CouplingIn(int i) noexcept override { return planner_->RobotCouplingIn(i); }
+  const double* Iterate(int i) const noexcept override { return planner_->RobotIterate(i); }
+  int coupling_values() const noexcept override { return 12 * planner_->nodes() + 8; }
+  int iterate_values() const noexcept override { return 12 * planner_->nodes() + 7; }
+  int message_nodes() const noexcept override { return planner_->nodes(); }
+  bool Slice(int i, control::RobotPlan* out) noexcept override {
+    const double* c = planner_->RobotCoupling(i);
+    if (c == nullptr) return false;
+    // The payload's poses of the coupling it answered: what its contexts' handles came from.
+    return FillSlice(i,
+                     [&](int k) -> const PayloadState& {
+                       PayloadState& x0 = slice_x0_;
+                       x0.setZero();
+                       x0.segment<3>(0) = Eigen::Map<const planning::Vec3>(c + 6 * k);
+                       x0.segment<3>(6) = Eigen::Map<const planning::Vec3>(c + 6 * k + 3);
+                       return x0;
+                     },
+                     R0_start_, out);
+  }
   int WorkerGrants(base::ThreadGrant* out, int capacity) const noexcept override {
     return planner_->WorkerGrants(out, capacity);
   }
@@ -162,8 +209,9 @@ class MpcPlanSource final : public PlanSource {
 
  private:
   // PlanSolveInfo::cbf_min_*: the CBF barrier arguments of the solved trajectories (the
-  // planner's own radii and α), every node of the horizon.
-  void CalcCbfMinimum(PlanSolveInfo* info) const noexcept {
+  // planner's own radii and α), every node of the horizon; the robots' from the plan's slices
+  // (a robot in its own process has its solution there only).
+  void CalcCbfMinimum(const control::Plan& plan, PlanSolveInfo* info) const noexcept {
     info->cbf_min_robot = info->cbf_min_payload = std::numeric_limits<double>::infinity();
     info->cbf_min_each_robot.fill(std::numeric_limits<double>::infinity());
     const planning::Terrain* terrain = scene_.setup.terrain;
@@ -172,9 +220,9 @@ class MpcPlanSource final : public PlanSource {
     const double alpha = scene_.setup.constraints.cbf_alpha;
     for (int o = 0; o < terrain->obstacle_count(); ++o) {
       const planning::Obstacle& ob = terrain->obstacle(o);
-      for (int k = 0; k < planner_->nodes(); ++k) {
+      for (int k = 0; k < plan.nodes; ++k) {
         for (int i = 0; i < robots_; ++i) {
-          const RobotOcpState& x = planner_->RobotX(i, k);
+          const RobotOcpState& x = plan.robot[static_cast<std::size_t>(i)].x[static_cast<std::size_t>(k)];
           for (int s = 0; s < team.robot.collision_spheres; ++s) {
             const planning::CbfRow cb = planning::CalcCbf(
                 ob, x.segment<3>(RobotDims::kR), x.segment<3>(RobotDims::kV), x(RobotDims::kTheta),
@@ -196,6 +244,32 @@ class MpcPlanSource final : public PlanSource {
     for (int i = 0; i < robots_; ++i) {
       info->cbf_min_robot = std::min(info->cbf_min_robot, info->cbf_min_each_robot[static_cast<std::size_t>(i)]);
     }
+  }
+
+  // Robot i's plan slice from its solution (the planner's robot i: here, or in its own
+  // process) and the payload's pose per node. False when a number is not finite.
+  template <class PoseAt>
+  bool FillSlice(int i, PoseAt payload_x, const planning::Mat3& R0_start, control::RobotPlan* rp) const noexcept {
+    const planning::TeamGeometry& team = scene_.setup.team;
+    const auto ii = static_cast<std::size_t>(i);
+    const int n = nodes();
+    rp->hand_task = true;
+    rp->q_gripper = nominal_[ii].q_gripper;
+    for (int k = 0; k < n; ++k) {
+      const auto kk = static_cast<std::size_t>(k);
+      rp->x[kk] = planner_->RobotX(i, k);
+      for (int f = 0; f < hal::kFeet; ++f) rp->x[kk](RobotDims::kP + 3 * f + 2) += s_.foot_radius;
+      rp->u[kk] = planner_->RobotU(i, k);
+      const planning::ContactMode mode = planner_->RobotMode(i, std::min(k, planner_->nodes() - 1));
+      for (int f = 0; f < hal::kFeet; ++f) rp->contact[kk][static_cast<std::size_t>(f)] = planning::InStance(mode, f);
+      const PayloadState& x0 = payload_x(k);
+      rp->p_hand[kk] = planning::HandlePosition(team.payload, x0, i);
+      // The hand keeps its grasp orientation relative to the payload (the payload's full
+      // planned orientation, not its yaw alone: on a slope the payload tilts).
+      rp->R_hand[kk] = planning::RotationFromZyx(x0.segment<3>(6)) * R0_start.transpose() * nominal_[ii].R_hand;
+      if (!rp->x[kk].allFinite() || !rp->u[kk].allFinite() || !rp->p_hand[kk].allFinite()) return false;
+    }
+    return true;
   }
 
   PlanSourceStatus Fail(PlanSolveInfo* info) noexcept {
@@ -313,6 +387,8 @@ class MpcPlanSource final : public PlanSource {
   planning::WaypointReference ref_now_;  // what the planner was last given
   planning::ReferenceParams speeds_;
   planning::TeamMeasurement m_;
+  RobotWindow window_;     // the window the robots in other processes are told (coordinator)
+  PayloadState slice_x0_ = PayloadState::Zero();  // scratch of Slice (robot side)
   bool started_ = false;
   bool have_prev_ = false;
   planning::ReferenceGovernor governor_;
@@ -332,7 +408,17 @@ std::unique_ptr<PlanSource> MakeMpcPlanSource(PlannerScene scene, const MpcSourc
     return nullptr;
   }
   std::unique_ptr<NetworkLink> link;
-  if (scene.link.lcm) {
+  if (settings.link != nullptr) {
+    if (scene.link.lcm) {
+      *error = "[link] transport = \"lcm\" (the simulated network) and robots in their own processes cannot be combined";
+      return nullptr;
+    }
+    if (scene.setup.solver != planning::SolverKind::kDistributed) {
+      *error = "robots in their own processes need the distributed solver";
+      return nullptr;
+    }
+    scene.setup.link = settings.link;
+  } else if (scene.link.lcm) {
     if (scene.setup.solver != planning::SolverKind::kDistributed) {
       *error = "[link] transport = \"lcm\" needs the distributed solver";
       return nullptr;

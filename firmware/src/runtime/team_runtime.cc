@@ -266,6 +266,7 @@ int TeamRuntime::Run(RunResult* result) {
   if ((rc = OpenCanBuses()) != kExitOk) return rc;
   if (!sim_) CanStart(true);
   if ((rc = MakeSource()) != kExitOk) return rc;
+  if ((rc = StartSubproblem()) != kExitOk) return rc;
   if (o_.hooks.setup_step) o_.hooks.setup_step(o_.hooks.ctx, "plan source");
   if ((rc = ActivateMotors()) != kExitOk) return rc;
   if (o_.hooks.setup_step) o_.hooks.setup_step(o_.hooks.ctx, "motors active");
@@ -371,6 +372,9 @@ int TeamRuntime::Finish(RunResult* result) {
   mpc_->start.Signal();
   if (o_.part == RuntimeRole::kCoordinator) bus_->coordinate.Signal();
   for (std::thread& t : threads_) t.join();
+  // The coordinator's solves are over (its mpc thread is joined): the robots' subproblems end.
+  if (o_.part == RuntimeRole::kCoordinator) bus_->coordinator_done.store(true, std::memory_order_release);
+  if (subproblem_thread_.joinable()) subproblem_thread_.join();  // it sees the coordinator's end within 1 ms
   threads_.clear();
   if (payload_id_thread_.joinable()) {  // after the mpc thread: it may wait on this one
     payload_id_->stop.store(true, std::memory_order_release);

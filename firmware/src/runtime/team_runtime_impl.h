@@ -52,6 +52,7 @@
 #include "aclm/firmware/runtime/robot_loop.h"
 #include "aclm/firmware/runtime/run_log.h"
 #include "aclm/firmware/runtime/stepper.h"
+#include "aclm/firmware/runtime/remote_subproblem.h"
 #include "aclm/firmware/runtime/team_bus.h"
 #include "aclm/firmware/runtime/team_supervisor.h"
 #include "aclm/firmware/config/scene_setup.h"
@@ -146,6 +147,14 @@ class TeamRuntime {
   std::unique_ptr<sim_hal::SimWorld> world_;
   std::unique_ptr<sim_hal::ObstacleMonitor> obstacles_;  // RunOptions::monitor_obstacles
   std::unique_ptr<CanTeam> can_team_;  // --hal can: every robot's buses and clocks
+  // The team in several processes: the ADMM messages' UDP end (the coordinator's or robot
+  // i's), the coordinator's view of the robots' subproblems, robot i's subproblem loop and
+  // its thread. Before mpc_: the plan source holds pointers to the first two.
+  std::unique_ptr<UdpLink> udp_link_;
+  std::unique_ptr<BusRemoteRobots> remote_robots_;
+  std::unique_ptr<RemoteSubproblemLoop> subproblem_;
+  std::thread subproblem_thread_;
+  int StartSubproblem();  // robot i's part: its subproblem's thread
   std::int64_t origin_ns_ = 0;  // run time = HAL stamp − origin (CAN: the newest first reading)
   base::CompletionCounter cycle_done_;  // CAN lockstep: every wbc-i has written → stepper
   std::vector<std::unique_ptr<RobotLoop>> robot_;

@@ -10,6 +10,7 @@ int TeamRuntime::AbortStart(int rc, bool deactivate) {
   abort_.store(true);
   gate_.Signal();
   for (std::thread& t : threads_) t.join();
+  if (subproblem_thread_.joinable()) subproblem_thread_.join();
   if (deactivate) {
     for (auto& R : robot_) {
       if (RunsRobot(R->config.index)) (void)R->hal->Deactivate();
@@ -99,7 +100,8 @@ int TeamRuntime::MakeSource() {
     StandReference(*L, sample_.mass, L->nominal.p_com, &L->hold);
     L->ref = L->hold;
   }
-  if (!RunsMpc()) return kExitOk;  // a robot's or the simulator's process: the nominals only
+  const bool robot_part = o_.part == RuntimeRole::kRobot;
+  if (!RunsMpc() && !(robot_part && MpcPlans())) return kExitOk;  // the nominals only
   {
     ReferenceSourceSettings rs;
     const ScenarioConfig& sc = scenario_.scenario;
@@ -137,9 +139,27 @@ int TeamRuntime::MakeSource() {
       }
       scene.setup.worker_fifo = o_.rt;
       scene.setup.worker_priority = 60;
+      // The team in several processes: the ADMM messages over UDP on this host, on a port of
+      // the bus's own (teams on other buses do not hear each other); every robot's
+      // subproblem in its own process. The coordinator waits for the robots' answers as long
+      // as for any lockstep partner (the run stays deterministic).
+      MpcSourceSettings ms;
+      if (OnePart() && error.empty()) {
+        UdpLinkConfig uc;
+        uc.net.port = 20000 + static_cast<int>(TeamOptionsHash(o_.bus) % 20000u);
+        uc.net.ttl = 0;
+        uc.deadline = std::min(o_.lockstep_timeout_s, 10.0);  // UdpLink takes at most 10 s
+        udp_link_ = UdpLink::Open(uc, robot_part ? UdpLinkRole::kRobot : UdpLinkRole::kCoordinator,
+                                  robot_part ? o_.robot : 0, robots_, scene.setup.nodes, &error);
+        if (udp_link_ && !robot_part) {
+          remote_robots_ = std::make_unique<BusRemoteRobots>(bus_, robots_, o_.lockstep_timeout_s);
+          ms.remote = remote_robots_.get();
+          ms.link = udp_link_.get();
+        }
+      }
       if (error.empty()) {
         try {  // its mpc-robot-<i> workers: a thread that cannot be created is an error here
-          mpc_->source = MakeMpcPlanSource(std::move(scene), MpcSourceSettings{}, nominal.data(), robots_, &error);
+          mpc_->source = MakeMpcPlanSource(std::move(scene), ms, nominal.data(), robots_, &error);
         } catch (const std::system_error& e) {
           error = std::string("cannot create the MPC worker threads: ") + e.what();
         }
@@ -154,7 +174,7 @@ int TeamRuntime::MakeSource() {
       for (int i = 0; i < n; ++i) {
         char line[160];
         base::FormatGrant(wg[static_cast<std::size_t>(i)], line, sizeof(line));
-        if (!o_.quiet) std::printf("  %s\n", line);
+        if (!o_.quiet && RunsMpc()) std::printf("  %s\n", line);
         grant_lines_.emplace_back(line);
         all_granted_ = all_granted_ && wg[static_cast<std::size_t>(i)].all_granted();
       }
@@ -176,6 +196,38 @@ int TeamRuntime::ActivateMotors() {
       std::fprintf(stderr, "aclm: robot %d: HAL activation failed: %s\n", L->config.index, hal::ToString(a));
       return AbortStart(kExitFailure, /*deactivate=*/true);
     }
+  }
+  return kExitOk;
+}
+
+// Robot i's part with the MPC: its subproblem's thread (not RT-pinned yet: default policy;
+// it waits on its socket and the bus). It starts now and idles until the coordinator opens
+// the first window, after every part is up.
+int TeamRuntime::StartSubproblem() {
+  if (o_.part != RuntimeRole::kRobot || !udp_link_ || !mpc_->source || mpc_->source->robot_side() == nullptr) {
+    return kExitOk;
+  }
+  subproblem_ = std::make_unique<RemoteSubproblemLoop>();
+  RemoteSubproblemLoop& L = *subproblem_;
+  L.bus = bus_;
+  L.robot = o_.robot;
+  L.side = mpc_->source->robot_side();
+  L.link = udp_link_.get();
+  L.stop = &bus_->coordinator_done;
+  L.abort = &abort_;
+  L.run_over = &bus_->stop;
+  L.idle_timeout_s = o_.lockstep_timeout_s;
+  L.window_seen = bus_->subproblem[static_cast<std::size_t>(o_.robot)].window_event.generation();
+  try {
+    subproblem_thread_ = std::thread([this] {
+      base::ThreadRequest req;
+      req.name = "subproblem";
+      subproblem_->grant = base::ApplyToCurrentThread(req);
+      RunRemoteSubproblem(subproblem_.get());
+    });
+  } catch (const std::system_error& e) {
+    std::fprintf(stderr, "aclm: cannot create the subproblem thread: %s\n", e.what());
+    return AbortStart(kExitFailure, /*deactivate=*/true);
   }
   return kExitOk;
 }

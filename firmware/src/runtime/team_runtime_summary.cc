@@ -345,6 +345,15 @@ void TeamRuntime::SummarizePart(RunResult* r) {
                 ToString(s.final_mode), s.base_err_mean, s.base_err_max, s.foot_err_max, s.hand_err_max,
                 s.est_pos_err_max, s.est_att_err_max, static_cast<long long>(s.wbc_fallbacks),
                 static_cast<long long>(s.nan_commands));
+    if (subproblem_) {
+      const LinkCounts& up = udp_link_->counts(planning::LinkDirection::kToRobot);
+      const LinkCounts& down = udp_link_->counts(planning::LinkDirection::kToCoordinator);
+      std::printf("aclm[robot %d]: its subproblem here: %lld windows, %lld couplings answered (%lld stale); over UDP "
+                  "%lld couplings accepted, %lld iterates sent\n",
+                  o_.robot, static_cast<long long>(subproblem_->windows), static_cast<long long>(subproblem_->answers),
+                  static_cast<long long>(subproblem_->stale), static_cast<long long>(up.accepted),
+                  static_cast<long long>(down.sent));
+    }
   }
   (void)part;
   std::fflush(stdout);

@@ -112,6 +112,37 @@ class TeamPlanner {
   virtual RiccatiReport RobotRiccati() const noexcept = 0;  // robot 0 (distributed) or the stacked team
   // What the OS granted the mpc-robot-<i> workers (none for the centralized solver).
   virtual int WorkerGrants(base::ThreadGrant* out, int capacity) const noexcept = 0;
+
+  // Robots in other processes (the distributed solver only; the centralized one returns
+  // false / null). The coordinator's side, at set-up: robot i answers from its own process
+  // over the link (AdmmTeam::remote). Robot i's process: its side of every solve — its window
+  // opens (admm_robot.h: from x_now, with the reference last set), it answers a coupling —
+  // and its messages: where a coupling is received into, the iterate it sends, the latest
+  // coupling it applied (the payload's poses, k = 0…N, its first 6(N + 1) values). RT-safe.
+  virtual bool SetRobotRemote(int i) noexcept {
+    (void)i;
+    return false;
+  }
+  virtual bool OpenRobotWindow(int i, double t, WindowMode mode, std::int64_t solve, const RobotOcpState& x_now) noexcept {
+    (void)i, (void)t, (void)mode, (void)solve, (void)x_now;
+    return false;
+  }
+  virtual bool AnswerRobot(int i, const IterateStamp& s, const double* coupling) noexcept {
+    (void)i, (void)s, (void)coupling;
+    return false;
+  }
+  virtual double* RobotCouplingIn(int i) noexcept {
+    (void)i;
+    return nullptr;
+  }
+  virtual const double* RobotIterate(int i) const noexcept {
+    (void)i;
+    return nullptr;
+  }
+  virtual const double* RobotCoupling(int i) const noexcept {
+    (void)i;
+    return nullptr;
+  }
 };
 
 // Start-up (allocates the workspaces, starts the mpc-robot-<i> workers). Returns nullptr and

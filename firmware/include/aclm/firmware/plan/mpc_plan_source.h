@@ -11,6 +11,7 @@
 
 #include "aclm/control/reference.h"
 #include "aclm/firmware/plan/plan_source.h"
+#include "aclm/firmware/plan/remote_robots.h"
 #include "aclm/firmware/config/planner_setup.h"
 
 namespace aclm::firmware {
@@ -18,6 +19,12 @@ namespace aclm::firmware {
 struct MpcSourceSettings {
   double foot_radius = 0.04;     // m: the WBC's foot points are sphere centres, the planner's on the ground
   double trot_in_place_s = 1.0;  // the reference leaves the start this long after the first solve
+  // The team in several processes (remote_robots.h): the robots whose subproblems run in
+  // their own processes (the coordinator tells them each window and takes their slices), and
+  // the link the ADMM messages travel over (it must outlive the source). Null: every robot
+  // here, the scenario's [link].
+  RemoteRobots* remote = nullptr;
+  planning::AdmmLink* link = nullptr;
 };
 
 // Start-up: `scene` is moved in (it owns the terrain); `robots` are the nominal poses

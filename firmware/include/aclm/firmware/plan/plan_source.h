@@ -78,6 +78,7 @@ struct PlanSolveInfo {
 };
 
 class NetworkLink;
+class RobotSide;
 
 enum class [[nodiscard]] PlanSourceStatus : std::int32_t {
   kOk = 0,
@@ -125,6 +126,8 @@ class PlanSource {
   }
   // The network link the source's iterates travel over (null: none, in place).
   virtual const NetworkLink* link() const noexcept { return nullptr; }
+  // A robot's side of the distributed MPC, for robot processes (remote_robots.h; null: none).
+  virtual RobotSide* robot_side() noexcept { return nullptr; }
   // Planning horizon in nodes and node spacing (for meta data).
   virtual int nodes() const noexcept = 0;
   virtual double node_dt() const noexcept = 0;

@@ -22,6 +22,7 @@
 #include <type_traits>
 
 #include "aclm/base/wake_event.h"
+#include "aclm/firmware/plan/remote_robots.h"
 #include "aclm/firmware/runtime/robot_loop.h"
 #include "aclm/firmware/runtime/runtime_role.h"
 #include "aclm/sim_hal/sim_world.h"
@@ -29,6 +30,16 @@
 namespace aclm::firmware {
 
 inline constexpr std::uint64_t kTeamBusMagic = 0x31535542'4d4c4341ull;  // "ACLMBUS1"
+
+// Robot i's subproblem in its own process (plan/remote_robots.h): the window the coordinator
+// opens, and robot i's plan slice after each of its answers. The ADMM messages themselves go
+// over UDP (plan/udp_link.h), as between computers.
+struct SubproblemPorts {
+  base::TripleBuffer<RobotWindow> window;  // coordinator (mpc) → robot i
+  base::WakeEvent window_event;
+  base::TripleBuffer<RobotSlice> slice;    // robot i → coordinator (mpc)
+  base::WakeEvent slice_event;
+};
 
 struct TeamBus {
   std::uint64_t magic = kTeamBusMagic;
@@ -40,9 +51,13 @@ struct TeamBus {
 
   std::array<RobotPorts, hal::kMaxRobots> robot;  // robot i ⇄ coordinator, simulator → robot i
   sim_hal::SimPorts sim;                          // robot i's HAL ⇄ the world
+  std::array<SubproblemPorts, hal::kMaxRobots> subproblem;  // robot i's subproblem ⇄ coordinator
 
   base::WakeEvent tick;            // simulator → robots: the next period
   std::atomic<bool> stop{false};   // simulator → every part: the run ends
+  // coordinator → robots' subproblems: its last solve is over (a solve under way when the run
+  // ends still needs the robots' answers, so they answer until then, not until `stop`).
+  std::atomic<bool> coordinator_done{false};
 
   // One period's coordination: simulator → coordinator (t), coordinator → simulator (done,
   // with the supervisor's decision about the end of the run).

@@ -1,0 +1,73 @@
+#pragma once
+// The robots' subproblems in the robots' own processes (docs/runtime.md, "The team in several
+// processes"; docs/deployment.md). The coordinator's MPC (MpcPlanSource) solves the payload
+// and the consensus; robot i's process solves robot i's subproblem, with the ADMM messages
+// over the link (firmware/plan/udp_link.h) as between computers. What the two sides exchange
+// besides those messages:
+//   coordinator → robot i  RobotWindow: a window opens — the solve's index, its start, the
+//                          mode, robot i's measured state on the reference's branch, the
+//                          reference and the payload model the robots plan against, the
+//                          payload's orientation at the first solve (the hand orientation is
+//                          kept relative to it);
+//   robot i → coordinator  RobotSlice: robot i's plan slice after each answer, built from its
+//                          own solution and the payload poses of the coupling it answered.
+// Both are plain data (fixed-size Eigen matrices hold their coefficients inline), handed over
+// the team bus in lockstep (runtime/team_bus.h).
+
+#include <cstdint>
+
+#include <Eigen/Core>
+
+#include "aclm/control/plan.h"
+#include "aclm/planning/admm_link.h"
+#include "aclm/planning/reference.h"
+#include "aclm/planning/robot_model.h"
+
+namespace aclm::firmware {
+
+struct RobotWindow {
+  std::int64_t solve = 0;     // the ADMM stamps' solve index (1, 2, …)
+  std::int64_t stamp_ns = 0;  // the observation's stamp
+  double t = 0.0;             // window start, gait time
+  std::int32_t mode = 0;      // planning::WindowMode
+  planning::RobotOcpState x_now = planning::RobotOcpState::Zero();
+  planning::WaypointReference reference;
+  double payload_mass = 0.0;
+  Eigen::Matrix3d payload_inertia_B = Eigen::Matrix3d::Identity();
+  Eigen::Matrix3d R0_start = Eigen::Matrix3d::Identity();
+};
+
+struct RobotSlice {
+  std::int64_t solve = 0;
+  std::int32_t iteration = -2;
+  bool finite = false;  // every number of the slice is finite
+  control::RobotPlan robot;
+};
+
+// The coordinator's side: tells robot i a window opens, takes its slice of an iteration
+// (waits for it: the lockstep; false when it does not come). RT entry points.
+class RemoteRobots {
+ public:
+  virtual ~RemoteRobots() = default;
+  virtual bool remote(int i) const noexcept = 0;
+  virtual void OpenWindow(int i, const RobotWindow& w) noexcept = 0;
+  virtual bool TakeSlice(int i, std::int64_t solve, int iteration, control::RobotPlan* out) noexcept = 0;
+};
+
+// Robot i's side, in its process (MpcPlanSource::robot_side()): its window, its answers, its
+// slice. RT entry points.
+class RobotSide {
+ public:
+  virtual ~RobotSide() = default;
+  virtual void OpenWindow(int i, const RobotWindow& w) noexcept = 0;
+  virtual bool Answer(int i, const planning::IterateStamp& s, const double* coupling) noexcept = 0;
+  virtual double* CouplingIn(int i) noexcept = 0;
+  virtual const double* Iterate(int i) const noexcept = 0;
+  virtual int coupling_values() const noexcept = 0;
+  virtual int iterate_values() const noexcept = 0;
+  virtual int message_nodes() const noexcept = 0;  // N of the messages
+  // Robot i's slice from its solution and the coupling it answered last. False if not finite.
+  virtual bool Slice(int i, control::RobotPlan* out) noexcept = 0;
+};
+
+}  // namespace aclm::firmware

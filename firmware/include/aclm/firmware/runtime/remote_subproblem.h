@@ -1,0 +1,54 @@
+#pragma once
+// The robots' subproblems in the robots' own processes (docs/runtime.md, "The team in several
+// processes"): the coordinator's side of the team bus (BusRemoteRobots: tells robot i each
+// window, takes its slices) and robot i's loop in its process (RunRemoteSubproblem: opens the
+// windows it is told, answers every coupling that arrives over UDP, publishes its slice).
+// RT entry points: no allocation, no lock (futex and socket waits with deadlines).
+
+#include <atomic>
+#include <cstdint>
+
+#include "aclm/base/thread_setup.h"
+#include "aclm/firmware/plan/remote_robots.h"
+#include "aclm/firmware/plan/udp_link.h"
+#include "aclm/firmware/runtime/team_bus.h"
+
+namespace aclm::firmware {
+
+class BusRemoteRobots final : public RemoteRobots {
+ public:
+  // Every robot of the team on `bus` is remote; a slice not there within timeout_s is not.
+  BusRemoteRobots(TeamBus* bus, int robots, double timeout_s) noexcept
+      : bus_(bus), robots_(robots), timeout_s_(timeout_s) {}
+  bool remote(int i) const noexcept override { return i >= 0 && i < robots_; }
+  void OpenWindow(int i, const RobotWindow& w) noexcept override;
+  bool TakeSlice(int i, std::int64_t solve, int iteration, control::RobotPlan* out) noexcept override;
+  std::int64_t slices_missed() const noexcept { return slices_missed_; }
+
+ private:
+  TeamBus* bus_;
+  int robots_;
+  double timeout_s_;
+  std::int64_t slices_missed_ = 0;
+};
+
+struct RemoteSubproblemLoop {
+  TeamBus* bus = nullptr;
+  int robot = 0;
+  RobotSide* side = nullptr;  // this process's plan source, robot `robot`'s side
+  UdpLink* link = nullptr;    // the robot end
+  const std::atomic<bool>* stop = nullptr;   // the coordinator's solves are over (TeamBus::coordinator_done)
+  const std::atomic<bool>* abort = nullptr;  // the start-up failed (this process's)
+  // The run is over (TeamBus::stop) and nothing came for this long: the coordinator is gone.
+  const std::atomic<bool>* run_over = nullptr;
+  double idle_timeout_s = 30.0;
+  std::uint32_t window_seen = 0;  // the window generation before the loops started
+  // Counters (the loop's thread; read after the join).
+  std::int64_t windows = 0, answers = 0, stale = 0;
+  base::ThreadGrant grant{};
+};
+
+// Robot i's subproblem until *stop.
+void RunRemoteSubproblem(RemoteSubproblemLoop* L) noexcept;
+
+}  // namespace aclm::firmware

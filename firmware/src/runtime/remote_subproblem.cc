@@ -1,0 +1,74 @@
+// The robots' subproblems in their own processes (runtime/remote_subproblem.h).
+#include "aclm/firmware/runtime/remote_subproblem.h"
+
+#include "aclm/base/periodic_timer.h"
+#include "aclm/firmware/runtime/lockstep.h"
+
+namespace aclm::firmware {
+
+void BusRemoteRobots::OpenWindow(int i, const RobotWindow& w) noexcept {
+  SubproblemPorts& p = bus_->subproblem[static_cast<std::size_t>(i)];
+  p.window.Write(w);
+  p.window_event.Signal();
+}
+
+bool BusRemoteRobots::TakeSlice(int i, std::int64_t solve, int iteration, control::RobotPlan* out) noexcept {
+  SubproblemPorts& p = bus_->subproblem[static_cast<std::size_t>(i)];
+  const timespec dl = LockstepDeadline(timeout_s_);
+  for (;;) {
+    const std::uint32_t seen = p.slice_event.generation();
+    (void)p.slice.Update();
+    const RobotSlice& s = p.slice.Read();
+    if (s.solve == solve && s.iteration == iteration) {
+      if (!s.finite) return false;
+      *out = s.robot;
+      return true;
+    }
+    if (p.slice_event.WaitForChange(seen, &dl) == base::RtStatus::kTimeout) {
+      ++slices_missed_;
+      return false;
+    }
+  }
+}
+
+void RunRemoteSubproblem(RemoteSubproblemLoop* L) noexcept {
+  const int i = L->robot;
+  SubproblemPorts& p = L->bus->subproblem[static_cast<std::size_t>(i)];
+  RobotSide& side = *L->side;
+  std::uint32_t seen = L->window_seen;
+  std::int64_t last_ns = base::MonotonicNowNs();
+  const auto idle_ns = static_cast<std::int64_t>(L->idle_timeout_s * 1e9);
+  while (!L->stop->load(std::memory_order_acquire) && !L->abort->load(std::memory_order_acquire)) {
+    if (L->run_over->load(std::memory_order_acquire) && base::MonotonicNowNs() - last_ns > idle_ns) break;
+    // A window opens (the coordinator's period, in lockstep): open it, send the warm start.
+    if (p.window_event.generation() != seen) {
+      seen = p.window_event.generation();
+      (void)p.window.Update();
+      const RobotWindow& w = p.window.Read();
+      side.OpenWindow(i, w);
+      L->link->Send(planning::LinkDirection::kToCoordinator, planning::IterateStamp{w.solve, -1, i}, side.Iterate(i),
+                    side.iterate_values());
+      ++L->windows;
+      last_ns = base::MonotonicNowNs();
+    }
+    // A coupling: the answer, the slice (published before the iterate goes out, so that the
+    // coordinator finds it once it has the iterate).
+    planning::IterateStamp s;
+    if (!L->link->WaitCoupling(0.001, &s, side.CouplingIn(i), side.coupling_values())) continue;
+    last_ns = base::MonotonicNowNs();
+    if (!side.Answer(i, s, side.CouplingIn(i))) {
+      ++L->stale;
+      continue;
+    }
+    RobotSlice& sl = p.slice.WriteSlot();
+    sl.solve = s.solve;
+    sl.iteration = s.iteration;
+    sl.finite = side.Slice(i, &sl.robot);
+    p.slice.Publish();
+    p.slice_event.Signal();
+    L->link->Send(planning::LinkDirection::kToCoordinator, s, side.Iterate(i), side.iterate_values());
+    ++L->answers;
+  }
+}
+
+}  // namespace aclm::firmware
