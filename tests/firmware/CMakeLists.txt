@@ -7,7 +7,7 @@ aclm_gtest(NAME firmware_tests
 set(aclm_bin $<TARGET_FILE:aclm>)
 add_test(NAME cli.help COMMAND ${aclm_bin} --help)
 set_tests_properties(cli.help PROPERTIES LABELS unit PASS_REGULAR_EXPRESSION "Subcommands:")
-foreach(sub IN ITEMS run plan bench profile doctor blackbox)
+foreach(sub IN ITEMS run plan bench profile doctor blackbox launch sim-serve coordinate)
   add_test(NAME cli.help_${sub} COMMAND ${aclm_bin} ${sub} --help)
   set_tests_properties(cli.help_${sub} PROPERTIES LABELS unit PASS_REGULAR_EXPRESSION "Usage: aclm ${sub}")
 endforeach()
@@ -22,6 +22,20 @@ set_tests_properties(cli.unknown_flag cli.no_command cli.unknown_command PROPERT
 add_test(NAME cli.version_names_the_built_revision COMMAND ${CMAKE_COMMAND} -DCMD=${aclm_bin}
          -DSRC=${PROJECT_SOURCE_DIR} -P ${CMAKE_CURRENT_SOURCE_DIR}/expect_version_revision.cmake)
 set_tests_properties(cli.version_names_the_built_revision PROPERTIES LABELS unit)
+
+# The team in several processes: a part without a team bus, a robot the scenario lacks, and
+# a launcher told which robot to be fail naming what is wrong.
+add_test(NAME cli.coordinate_missing_bus COMMAND ${CMAKE_COMMAND}
+         -DCMD=${aclm_bin}$<SEMICOLON>coordinate$<SEMICOLON>--bus$<SEMICOLON>aclm-no-such-bus$<SEMICOLON>--no-telemetry
+         -DEXPECT_RC_NONZERO=1 "-DEXPECT_OUTPUT=start the team with aclm launch" -P ${CMAKE_CURRENT_SOURCE_DIR}/expect_failure.cmake)
+add_test(NAME cli.run_robot_out_of_range COMMAND ${CMAKE_COMMAND}
+         -DCMD=${aclm_bin}$<SEMICOLON>run$<SEMICOLON>--robot$<SEMICOLON>5$<SEMICOLON>--bus$<SEMICOLON>x$<SEMICOLON>--no-telemetry
+         -DEXPECT_RC_NONZERO=1 "-DEXPECT_OUTPUT=--robot 5: scenario 'two-robots-flat-box' has robots 0-1"
+         -P ${CMAKE_CURRENT_SOURCE_DIR}/expect_failure.cmake)
+add_test(NAME cli.launch_refuses_robot COMMAND ${CMAKE_COMMAND}
+         -DCMD=${aclm_bin}$<SEMICOLON>launch$<SEMICOLON>--robot$<SEMICOLON>1
+         -DEXPECT_RC_NONZERO=1 "-DEXPECT_OUTPUT=--robot is set by the launcher" -P ${CMAKE_CURRENT_SOURCE_DIR}/expect_failure.cmake)
+set_tests_properties(cli.coordinate_missing_bus cli.run_robot_out_of_range cli.launch_refuses_robot PROPERTIES LABELS unit)
 
 # aclm doctor's FAIL paths through the binary: exit non-zero, the failing check named.
 add_test(NAME cli.doctor_can_missing_config COMMAND ${CMAKE_COMMAND}
