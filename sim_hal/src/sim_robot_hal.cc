@@ -48,11 +48,11 @@ HalStatus SimRobotHal::Write(const hal::RobotCommand& cmd) noexcept {
   if (robot_ < 0 || robot_ >= world_->robots()) return HalStatus::kInvalidRobot;
   const Lifecycle l = world_->lifecycle(robot_);
   if (l == Lifecycle::kFault) {
-    world_->MarkArrived();  // the drivers are in damping mode; still arrive in lockstep
+    world_->MarkArrived(robot_);  // the drivers are in damping mode; still arrive in lockstep
     return HalStatus::kFault;
   }
   if (!hal::IsSendable(cmd)) {
-    world_->MarkArrived();  // nothing sent: the previous command stays in force
+    world_->MarkArrived(robot_);  // nothing sent: the previous command stays in force
     return HalStatus::kInvalidCommand;
   }
   world_->SubmitCommand(robot_, cmd);

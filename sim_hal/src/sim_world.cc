@@ -119,7 +119,7 @@ void SimWorld::SetLifecycle(int i, hal::Lifecycle l) noexcept {
 
 void SimWorld::SubmitCommand(int i, const hal::RobotCommand& cmd) noexcept {
   ports_->robot[static_cast<size_t>(i)].command_in.Write(cmd);
-  ports_->arrivals.Arrive();
+  MarkArrived(i);
 }
 
 bool SimWorld::LatestState(int i, hal::RobotState* out) noexcept {

@@ -6,9 +6,10 @@ several processes"). Each case runs the binary and checks what a user would see:
           four-robots-steps-stretcher, 3 s, seed 3, sensor noise 1): the split changed nothing.
   goal    the default scenario launched to its end reaches the goal as `aclm run` does, with
           the same state hash.
-  killed  a robot's process killed with SIGKILL mid-carry: the launcher ends the other parts
-          at once (they would wait for it in lockstep), names the part, exits non-zero and
-          removes the team bus.
+  killed  a robot's process killed with SIGKILL mid-carry: the team goes on without it and
+          holds (the other robot stands in ready, never faults, the payload stays off the
+          ground), the run reaches its duration, the launcher names the part, exits non-zero
+          and removes the team bus.
   late    a part that tries to join a formed team is refused, naming why, and the team's run
           is undisturbed (its hash equals the one-process run's).
   sigint  SIGINT to the launcher goes to the coordinator, whose supervisor runs the team's stop
@@ -139,22 +140,39 @@ def case_goal(aclm):
 
 def case_killed(aclm):
     bus = "aclm-test-killed-%d" % os.getpid()
-    la = Launch(aclm, ["--duration", "20"] + COMMON, bus)
+    la = Launch(aclm, ["--duration", "8"] + COMMON, bus)
     la.wait_for_time(2.0)
     pid = part_pid(bus, 1)
     if pid is None:
         fail("robot 1's part was not found in /proc")
     os.kill(pid, signal.SIGKILL)
     t0 = time.monotonic()
-    rc, out = la.wait(timeout=60)
+    rc, out = la.wait(timeout=300)
     print(out)
     print("the launch ended %.1f s after the kill" % (time.monotonic() - t0))
     if rc == 0:
         fail("the launch exited 0 although robot 1's part was killed")
-    if "the robot 1 part ended (killed by" not in out:
-        fail("the launcher did not name the killed part")
-    if time.monotonic() - t0 > 20.0:
-        fail("the other parts were not ended at once (they waited for the lockstep timeout)")
+    if "the robot 1 part ended (killed by" not in out or "the team goes on without it" not in out:
+        fail("the launcher did not say that robot 1's part is gone and the team goes on")
+    # The team holds: robot 0 leaves carry for ready (it stands, holding its pose and the
+    # payload), never faults, and the run reaches its duration.
+    if not re.search(r"robot 0: carry -> ready \((stale plan|link silent)", out):
+        fail("robot 0 did not hold (carry -> ready on a stale plan or a silent link)")
+    m = re.search(r"aclm\[robot 0\]: \d+ cycles, final mode (\S+);", out)
+    if m is None or m.group(1) != "ready":
+        fail("robot 0's final mode is %s, expected ready" % (m.group(1) if m else "missing"))
+    if "fault" in re.sub(r"NaN commands|estimator faults", "", out.split("aclm[coordinator]")[-1].split("\n")[0]):
+        fail("a robot faulted")
+    m = re.search(r"aclm\[sim\]: ([0-9.]+) s, \d+ control periods", out)
+    if m is None or float(m.group(1)) < 7.99:
+        fail("the run did not reach its duration")
+    # Nothing falls: robot 1's drivers go to damping (their watchdog), it sits down; robot 0
+    # keeps the payload up on its side, the box stays off the ground (its centre 0.15 m above
+    # the ground when it rests there).
+    m = re.search(r"aclm\[sim\]: goal: payload at \(([-0-9.]+), ([-0-9.]+), ([-0-9.]+)\)", out)
+    if m is None or float(m.group(3)) < 0.3:
+        fail("the payload came down to %s m" % (m.group(3) if m else "?"))
+    print("payload centre at the end %.3f m above the ground" % float(m.group(3)))
     if os.path.exists("/dev/shm/" + bus):
         fail("the team bus /dev/shm/%s was left behind" % bus)
 

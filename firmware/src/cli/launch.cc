@@ -1,8 +1,10 @@
 // aclm launch: the team in several processes on this host (docs/runtime.md, "The team in
 // several processes"): a team bus in shared memory, then one `aclm sim-serve`, one
 // `aclm coordinate` and one `aclm run --robot I` per robot, all with the same run options,
-// supervised: one that fails ends the others, Ctrl-C (SIGINT/SIGTERM) goes to the coordinator,
-// whose supervisor runs the team's stop sequence.
+// supervised: a robot's process that ends with an error or a signal is lost to the team (the
+// simulator and the coordinator go on without it: the team holds), the simulator's or the
+// coordinator's ends every part; Ctrl-C (SIGINT/SIGTERM) goes to the coordinator, whose
+// supervisor runs the team's stop sequence.
 #include <signal.h>
 #include <sys/prctl.h>
 #include <sys/wait.h>
@@ -41,6 +43,7 @@ struct LaunchOptions {
 
 struct Part {
   std::string name;
+  int robot = -1;  // the robot part's robot
   std::vector<std::string> args;
   pid_t pid = -1;
   int status = 0;
@@ -100,9 +103,10 @@ int RunLaunch(const LaunchOptions& o) {
     return kExitFailure;
   }
   std::vector<Part> parts;
-  auto add = [&](std::string name, std::vector<std::string> head) {
+  auto add = [&](std::string name, std::vector<std::string> head, int robot = -1) {
     Part p;
     p.name = std::move(name);
+    p.robot = robot;
     p.args = {"aclm"};
     p.args.insert(p.args.end(), head.begin(), head.end());
     p.args.insert(p.args.end(), common.begin(), common.end());
@@ -110,7 +114,7 @@ int RunLaunch(const LaunchOptions& o) {
   };
   add("sim", {"sim-serve"});
   add("coordinator", {"coordinate"});
-  for (int i = 0; i < robots; ++i) add("robot " + std::to_string(i), {"run", "--robot", std::to_string(i)});
+  for (int i = 0; i < robots; ++i) add("robot " + std::to_string(i), {"run", "--robot", std::to_string(i)}, i);
 
   struct sigaction sa {}, old_int {}, old_term {};
   sa.sa_handler = OnLaunchSignal;
@@ -153,7 +157,16 @@ int RunLaunch(const LaunchOptions& o) {
       p.status = status;
       --running;
       const bool failed = !WIFEXITED(status) || WEXITSTATUS(status) != 0;
-      if (failed && !killing && running > 0) {
+      const bool robot = p.robot >= 0 && bus->bus()->ready.remaining() == 0;  // of a formed team
+      if (failed && robot && !killing && running > 0) {
+        // A robot's process is gone (its computer, on a team): the simulator runs its drivers
+        // on without commands (their watchdog: damping) and the coordinator stops waiting for
+        // its answers; the team holds (link silent), the others' processes go on.
+        bus->bus()->robot_lost[static_cast<std::size_t>(p.robot)].store(true, std::memory_order_release);
+        std::fprintf(stderr, "aclm launch: the %s part ended (%s) at run time %.3f s: the team goes on without it\n",
+                     p.name.c_str(), Describe(status).c_str(),
+                     static_cast<double>(bus->bus()->coordinate_t_ns.load()) * 1e-9);
+      } else if (failed && !killing && running > 0) {
         // The others would wait in lockstep for it until their timeout: end them now.
         killing = true;
         std::fprintf(stderr, "aclm launch: the %s part ended (%s): stopping the other parts\n", p.name.c_str(),

@@ -98,6 +98,7 @@ class MpcPlanSource final : public PlanSource, public RobotSide {
     const planning::TeamPlanStats& ps = planner_->stats();
     info->couplings_missed = ps.admm.couplings_missed;
     info->iterates_missed = ps.admm.iterates_missed;
+    if (s_.remote != nullptr) info->link_silent_robot = s_.remote->SilentRobot(obs.stamp_ns, &info->link_silent_s);
     if (link_) {
       info->link_delay_ns = link_->TakeSolveDelayNs();
       info->link_silent_robot = link_->SilentRobot(&info->link_silent_s);

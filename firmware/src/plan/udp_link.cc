@@ -179,7 +179,16 @@ bool UdpLink::Receive(LinkDirection d, const IterateStamp& s, double* values, in
   if (s.robot < 0 || s.robot >= robots_ || count != AdmmWire::Values(d, nodes_) || !Listens(d, s.robot)) return false;
   const auto deadline_ns = static_cast<std::int64_t>(config_.deadline * 1e9);
   LinkCounts& c = counts_[Uz(static_cast<int>(d))];
-  if (!Pump(Exchange(s) + deadline_ns, d, s.robot, s, true)) {
+  const std::int64_t until = Exchange(s) + deadline_ns;
+  bool got = false;
+  for (;;) {
+    const bool give_up = give_up_ != nullptr && give_up_(give_up_context_, s.robot);
+    // Given up: only what has arrived already.
+    const std::int64_t slice_end = give_up ? 0 : give_up_ != nullptr ? std::min(until, base::MonotonicNowNs() + 20'000'000) : until;
+    got = Pump(slice_end, d, s.robot, s, true);
+    if (got || give_up || slice_end >= until) break;
+  }
+  if (!got) {
     ++c.missed;
     return false;
   }

@@ -8,13 +8,15 @@ namespace aclm::firmware {
 
 void BusRemoteRobots::OpenWindow(int i, const RobotWindow& w) noexcept {
   SubproblemPorts& p = bus_->subproblem[static_cast<std::size_t>(i)];
+  if (heard_ns_[static_cast<std::size_t>(i)] == 0) heard_ns_[static_cast<std::size_t>(i)] = w.stamp_ns;
+  window_ns_ = w.stamp_ns;
   p.window.Write(w);
   p.window_event.Signal();
 }
 
 bool BusRemoteRobots::TakeSlice(int i, std::int64_t solve, int iteration, control::RobotPlan* out) noexcept {
   SubproblemPorts& p = bus_->subproblem[static_cast<std::size_t>(i)];
-  const timespec dl = LockstepDeadline(timeout_s_);
+  const std::int64_t until = base::MonotonicNowNs() + static_cast<std::int64_t>(timeout_s_ * 1e9);
   for (;;) {
     const std::uint32_t seen = p.slice_event.generation();
     (void)p.slice.Update();
@@ -22,13 +24,37 @@ bool BusRemoteRobots::TakeSlice(int i, std::int64_t solve, int iteration, contro
     if (s.solve == solve && s.iteration == iteration) {
       if (!s.finite) return false;
       *out = s.robot;
+      heard_ns_[static_cast<std::size_t>(i)] = window_ns_;
       return true;
     }
-    if (p.slice_event.WaitForChange(seen, &dl) == base::RtStatus::kTimeout) {
+    if (Lost(this, i)) {  // gone: not waited for
+      ++slices_missed_;
+      return false;
+    }
+    // In slices of 20 ms: a robot that is lost meanwhile is not waited for.
+    const timespec dl = LockstepDeadline(0.02);
+    if (p.slice_event.WaitForChange(seen, &dl) == base::RtStatus::kTimeout &&
+        (Lost(this, i) || base::MonotonicNowNs() >= until)) {
       ++slices_missed_;
       return false;
     }
   }
+}
+
+int BusRemoteRobots::SilentRobot(std::int64_t now_ns, double* silent_s) const noexcept {
+  int worst = -1;
+  double worst_s = 0.0;
+  for (int i = 0; i < robots_; ++i) {
+    const std::int64_t heard = heard_ns_[static_cast<std::size_t>(i)];
+    if (heard == 0) continue;  // no window yet
+    const double s = static_cast<double>(now_ns - heard) * 1e-9;
+    if (s > silence_after_s_ && s > worst_s) {
+      worst = i;
+      worst_s = s;
+    }
+  }
+  if (silent_s != nullptr) *silent_s = worst_s;
+  return worst;
 }
 
 void RunRemoteSubproblem(RemoteSubproblemLoop* L) noexcept {

@@ -61,6 +61,29 @@ void ReleaseCoordinator(StepperLoop* S) noexcept {
 }
 }  // namespace
 
+// Lockstep: until every robot has written its command for the period. A robot whose process
+// is gone (TeamBus::robot_lost, with the team in several processes) is counted by the
+// stepper itself, once per period: its drivers go on without commands (their watchdog).
+static void WaitForCommands(StepperLoop* S, sim_hal::SimWorld* w) noexcept {
+  const TeamBus* bus = S->links.remote_coordinator;
+  if (bus == nullptr) {
+    const timespec dl = LockstepDeadline(S->config.lockstep_timeout_s);
+    ACLM_DEMAND(w->WaitForAllCommands(&dl) == base::RtStatus::kOk,
+                "lockstep wait timed out: the stepper waited too long for a wbc thread's command");
+    return;
+  }
+  const std::int64_t until = base::MonotonicNowNs() + static_cast<std::int64_t>(S->config.lockstep_timeout_s * 1e9);
+  for (;;) {
+    for (int i = 0; i < S->config.robots; ++i) {
+      if (bus->robot_lost[static_cast<std::size_t>(i)].load(std::memory_order_acquire)) (void)w->ArriveFor(i);
+    }
+    const timespec dl = LockstepDeadline(0.02);  // a robot may be lost while this waits
+    if (w->WaitForAllCommands(&dl) == base::RtStatus::kOk) return;
+    ACLM_DEMAND(base::MonotonicNowNs() < until,
+                "lockstep wait timed out: the simulator waited too long for a robot's command");
+  }
+}
+
 void RunSimStepper(StepperLoop* S) noexcept {
   sim_hal::SimWorld& w = *S->links.world;
   base::PeriodicTimer timer(S->config.period_ns);
@@ -78,9 +101,7 @@ void RunSimStepper(StepperLoop* S) noexcept {
   }
   for (;;) {
     if (S->config.lockstep) {
-      const timespec dl = LockstepDeadline(S->config.lockstep_timeout_s);
-      ACLM_DEMAND(w.WaitForAllCommands(&dl) == base::RtStatus::kOk,
-                  "lockstep wait timed out: the stepper waited too long for a wbc thread's command");
+      WaitForCommands(S, &w);
     } else {
       (void)timer.WaitNext();
       S->hist[kStepWake].Record(timer.last_wake_latency_ns());

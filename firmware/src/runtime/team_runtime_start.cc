@@ -152,7 +152,9 @@ int TeamRuntime::MakeSource() {
         udp_link_ = UdpLink::Open(uc, robot_part ? UdpLinkRole::kRobot : UdpLinkRole::kCoordinator,
                                   robot_part ? o_.robot : 0, robots_, scene.setup.nodes, &error);
         if (udp_link_ && !robot_part) {
-          remote_robots_ = std::make_unique<BusRemoteRobots>(bus_, robots_, o_.lockstep_timeout_s);
+          remote_robots_ = std::make_unique<BusRemoteRobots>(bus_, robots_, o_.lockstep_timeout_s,
+                                                             scenario_.scenario.link.silence_after);
+          udp_link_->SetGiveUp(&BusRemoteRobots::Lost, remote_robots_.get());
           ms.remote = remote_robots_.get();
           ms.link = udp_link_.get();
         }

@@ -97,6 +97,9 @@ struct SimRobotPort {
   base::TripleBuffer<hal::RobotCommand> command_in;  // robot → stepper
   base::TripleBuffer<hal::RobotState> state_out;     // stepper → robot
   std::atomic<std::uint8_t> lifecycle{static_cast<std::uint8_t>(hal::Lifecycle::kInactive)};
+  // The tick generation of the period robot i last arrived in (lockstep): the stepper arrives
+  // for a robot whose process is gone only once per period (ArriveFor).
+  std::atomic<std::uint32_t> arrived_tick{0xffffffffu};
 };
 struct SimPorts {
   std::array<SimRobotPort, hal::kMaxRobots> robot;
@@ -143,7 +146,19 @@ class SimWorld {
   void SubmitCommand(int i, const hal::RobotCommand& cmd) noexcept;
   // Counts robot i as arrived for this lockstep period without a new command (the drivers
   // keep executing the previous one).
-  void MarkArrived() noexcept { ports_->arrivals.Arrive(); }
+  void MarkArrived(int i) noexcept {
+    ports_->arrivals.Arrive();
+    ports_->robot[static_cast<std::size_t>(i)].arrived_tick.store(ports_->tick.generation(), std::memory_order_release);
+  }
+  // Stepper, lockstep: counts robot i as arrived in this period unless it has (a robot whose
+  // process is gone: its drivers run on without commands). True if it counted it now.
+  bool ArriveFor(int i) noexcept {
+    if (ports_->robot[static_cast<std::size_t>(i)].arrived_tick.load(std::memory_order_acquire) == ports_->tick.generation()) {
+      return false;
+    }
+    MarkArrived(i);
+    return true;
+  }
   // Newest published state; false if nothing new since the last call (still copied).
   bool LatestState(int i, hal::RobotState* out) noexcept;
   std::uint32_t tick() const noexcept { return ports_->tick.generation(); }

@@ -52,6 +52,10 @@ class RemoteRobots {
   virtual bool remote(int i) const noexcept = 0;
   virtual void OpenWindow(int i, const RobotWindow& w) noexcept = 0;
   virtual bool TakeSlice(int i, std::int64_t solve, int iteration, control::RobotPlan* out) noexcept = 0;
+  // The robot whose slices have not come for the longest, longer than the link's silence
+  // limit, at run time now_ns (−1: none) and for how long (s): the team holds
+  // (PlanSolveInfo::link_silent_robot, as for the simulated network).
+  virtual int SilentRobot(std::int64_t now_ns, double* silent_s) const noexcept = 0;
 };
 
 // Robot i's side, in its process (MpcPlanSource::robot_side()): its window, its answers, its

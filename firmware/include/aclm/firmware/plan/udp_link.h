@@ -56,6 +56,12 @@ class UdpLink final : public planning::AdmmLink {
             int count) noexcept override;
   bool Receive(planning::LinkDirection d, const planning::IterateStamp& s, double* values,
                int count) noexcept override;
+  // Optional (set-up): asked every 20 ms while Receive waits for robot i's answer; true ends
+  // the wait as a miss (a robot known to be gone is not waited for until the deadline).
+  void SetGiveUp(bool (*give_up)(void* context, int robot), void* context) noexcept {
+    give_up_ = give_up;
+    give_up_context_ = context;
+  }
   // Robot end: the next coupling for this robot stamped after the last one returned (a later
   // solve, or a later iteration of the same solve), within timeout_s. False on timeout.
   bool WaitCoupling(double timeout_s, planning::IterateStamp* s, double* values, int count) noexcept;
@@ -86,6 +92,8 @@ class UdpLink final : public planning::AdmmLink {
   int robots_;
   int nodes_;
   std::unique_ptr<LcmUdpSocket> socket_;
+  bool (*give_up_)(void* context, int robot) = nullptr;
+  void* give_up_context_ = nullptr;
   // The exchange (solve, iteration) under way and when it began: the first Send or Receive
   // of a new stamp. Receive's deadline counts from there, so the answers of one iteration
   // share one deadline.

@@ -17,19 +17,30 @@ namespace aclm::firmware {
 
 class BusRemoteRobots final : public RemoteRobots {
  public:
-  // Every robot of the team on `bus` is remote; a slice not there within timeout_s is not.
-  BusRemoteRobots(TeamBus* bus, int robots, double timeout_s) noexcept
-      : bus_(bus), robots_(robots), timeout_s_(timeout_s) {}
+  // Every robot of the team on `bus` is remote; a slice not there within timeout_s is not,
+  // nor is one of a robot the bus says is lost; a robot whose slices have not come for
+  // silence_after_s is silent.
+  BusRemoteRobots(TeamBus* bus, int robots, double timeout_s, double silence_after_s = 0.1) noexcept
+      : bus_(bus), robots_(robots), timeout_s_(timeout_s), silence_after_s_(silence_after_s) {}
   bool remote(int i) const noexcept override { return i >= 0 && i < robots_; }
   void OpenWindow(int i, const RobotWindow& w) noexcept override;
   bool TakeSlice(int i, std::int64_t solve, int iteration, control::RobotPlan* out) noexcept override;
+  int SilentRobot(std::int64_t now_ns, double* silent_s) const noexcept override;
   std::int64_t slices_missed() const noexcept { return slices_missed_; }
+  // For UdpLink::SetGiveUp: robot i is lost (context: this).
+  static bool Lost(void* self, int robot) noexcept {
+    return static_cast<const BusRemoteRobots*>(self)->bus_->robot_lost[static_cast<std::size_t>(robot)].load(
+        std::memory_order_acquire);
+  }
 
  private:
   TeamBus* bus_;
   int robots_;
   double timeout_s_;
+  double silence_after_s_;
   std::int64_t slices_missed_ = 0;
+  std::int64_t window_ns_ = 0;  // the stamp of the window opened last
+  std::array<std::int64_t, hal::kMaxRobots> heard_ns_{};  // the window stamp of robot i's last slice
 };
 
 struct RemoteSubproblemLoop {

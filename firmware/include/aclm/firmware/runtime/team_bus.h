@@ -69,6 +69,11 @@ struct TeamBus {
 
   std::atomic<double> payload_x{0.0};  // simulator → the coordinator's progress line
 
+  // launcher → simulator, coordinator: robot i's process is gone. The simulator stops waiting
+  // for its commands (its drivers' watchdog takes over: damping, as on the robot), the
+  // coordinator stops waiting for its answers (the team holds: its slices stop coming).
+  std::array<std::atomic<bool>, hal::kMaxRobots> robot_lost{};
+
   // Start-up: each part takes its place (a bit per part: PartBit) when it opens the bus, and
   // arrives once it is set up (threads made, plan source made, motors active); the loops
   // start when every part has arrived. A place taken, or a team already formed, is refused.
