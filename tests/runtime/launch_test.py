@@ -12,6 +12,8 @@ several processes"). Each case runs the binary and checks what a user would see:
           and removes the team bus.
   late    a part that tries to join a formed team is refused, naming why, and the team's run
           is undisturbed (its hash equals the one-process run's).
+  loss    5 % of the ADMM messages between the processes lost: the goal is reached, and the
+          run repeats (the losses are seeded draws, marked to the receiver).
   sigint  SIGINT to the launcher goes to the coordinator, whose supervisor runs the team's stop
           sequence; every part exits 0, long before the run's duration.
 
@@ -216,7 +218,28 @@ def case_sigint(aclm):
     print("stopped %.1f s after SIGINT, last progress line t = %.1f s" % (time.monotonic() - t0, seen))
 
 
-CASES = {"hash": case_hash, "goal": case_goal, "killed": case_killed, "late": case_late, "sigint": case_sigint}
+def case_loss(aclm):
+    """5 % of the ADMM messages between the processes lost (a seeded draw per message, both
+    directions): the team reaches the goal, and the lossy run repeats (same state hash)."""
+    args = COMMON + ["--link-loss", "0.05"]
+    hashes = []
+    for attempt in range(2):
+        rc, out = run([aclm, "launch"] + args)
+        print(out)
+        if rc != 0:
+            fail("the launch with 5 %% loss exited %d" % rc)
+        g = GOAL.findall(out)
+        if len(g) != 1 or float(g[0]) > 0.05:
+            fail("with 5 %% loss the team ended %s m from the goal (at most 0.05 m)" % (g[0] if g else "?"))
+        lost = [int(x) for x in re.findall(r"couplings answered \(\d+ stale, (\d+) lost\)", out)]
+        if len(lost) != 2 or min(lost) == 0:
+            fail("the robots did not report lost couplings: %s" % lost)
+        hashes.append(one_hash(out, "aclm launch"))
+    if hashes[0] != hashes[1]:
+        fail("two lossy runs differ: %s, %s" % tuple(hashes))
+
+
+CASES = {"loss": case_loss, "hash": case_hash, "goal": case_goal, "killed": case_killed, "late": case_late, "sigint": case_sigint}
 
 if __name__ == "__main__":
     if len(sys.argv) != 3 or sys.argv[2] not in CASES:

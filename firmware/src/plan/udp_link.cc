@@ -29,6 +29,7 @@ bool Same(const IterateStamp& a, const IterateStamp& b) { return a.solve == b.so
 struct UdpLink::Mailbox {
   bool full = false;       // holds a message
   bool delivered = false;  // … already returned once
+  bool lost = false;       // … a loss marker: the stamp only
   IterateStamp stamp{};
   std::unique_ptr<double[]> values;
 };
@@ -71,11 +72,23 @@ UdpLink::UdpLink(const UdpLinkConfig& config, UdpLinkRole role, int robot, int r
       mail_[Uz(Index(dir, i))].values = std::make_unique<double[]>(Uz(AdmmWire::Values(dir, nodes)));
       std::snprintf(names_[Uz(Index(dir, i))].data(), kNameBytes, "%s_%s_%d", config.channel_prefix.c_str(),
                     kDirectionName[d], i);
+      std::snprintf(lost_names_[Uz(Index(dir, i))].data(), kNameBytes, "%s_%s_%d_LOST", config.channel_prefix.c_str(),
+                    kDirectionName[d], i);
     }
   }
+  loss_state_ = config.loss_seed * 0x9e3779b97f4a7c15ull + static_cast<std::uint64_t>(role == UdpLinkRole::kRobot ? 1 + robot : 0);
 }
 
 UdpLink::~UdpLink() = default;
+
+bool UdpLink::DrawLoss() noexcept {
+  if (!(config_.loss > 0.0)) return false;
+  std::uint64_t z = (loss_state_ += 0x9e3779b97f4a7c15ull);
+  z = (z ^ (z >> 30)) * 0xbf58476d1ce4e5b9ull;
+  z = (z ^ (z >> 27)) * 0x94d049bb133111ebull;
+  z ^= z >> 31;
+  return static_cast<double>(z >> 11) * 0x1.0p-53 < config_.loss;
+}
 
 std::string UdpLink::Channel(LinkDirection d, int robot) const { return names_[Uz(Index(d, robot))].data(); }
 
@@ -97,6 +110,17 @@ void UdpLink::Send(LinkDirection d, const IterateStamp& s, const double* values,
   h.sender_ns = base::MonotonicNowNs();
   h.stamp = s;
   h.nodes = nodes_;
+  if (DrawLoss()) {
+    // The marker: the stamp alone, on the channel's _LOST twin.
+    ++c.lost;
+    std::uint8_t* b = socket_->payload();
+    std::memcpy(b, &s.solve, sizeof(s.solve));
+    std::memcpy(b + 8, &s.iteration, sizeof(s.iteration));
+    std::memcpy(b + 12, &s.robot, sizeof(s.robot));
+    (void)Exchange(s);
+    (void)socket_->Send(lost_names_[Uz(Index(d, s.robot))].data(), 16, d == LinkDirection::kToRobot ? 1 + s.robot : 0);
+    return;
+  }
   const int n = tx_wire_.Encode(d, h, values, count, socket_->payload(), AdmmWire::EncodedBytes(d));
   if (n < 0) {
     ++c.refused_malformed;
@@ -113,10 +137,13 @@ void UdpLink::Send(LinkDirection d, const IterateStamp& s, const double* values,
 void UdpLink::Take(const char* name, const std::uint8_t* payload, int bytes) noexcept {
   // Which of this team's channels: the names are few, compare them all.
   int which = -1;
+  bool marker = false;
   for (int d = 0; d < 2 && which < 0; ++d) {
     for (int i = 0; i < robots_; ++i) {
-      if (std::strcmp(name, names_[Uz(Index(static_cast<LinkDirection>(d), i))].data()) == 0) {
-        which = Index(static_cast<LinkDirection>(d), i);
+      const int k = Index(static_cast<LinkDirection>(d), i);
+      if (std::strcmp(name, names_[Uz(k)].data()) == 0 || std::strcmp(name, lost_names_[Uz(k)].data()) == 0) {
+        which = k;
+        marker = std::strcmp(name, lost_names_[Uz(k)].data()) == 0;
         break;
       }
     }
@@ -128,7 +155,19 @@ void UdpLink::Take(const char* name, const std::uint8_t* payload, int bytes) noe
   LinkCounts& c = counts_[Uz(static_cast<int>(d))];
   const int count = AdmmWire::Values(d, nodes_);
   AdmmWireHeader h;
-  if (!rx_wire_.Decode(d, payload, bytes, &h, scratch_.get(), count) || h.stamp.robot != robot) {
+  if (marker) {
+    if (bytes != 16) {
+      ++c.refused_malformed;
+      return;
+    }
+    std::memcpy(&h.stamp.solve, payload, sizeof(h.stamp.solve));
+    std::memcpy(&h.stamp.iteration, payload + 8, sizeof(h.stamp.iteration));
+    std::memcpy(&h.stamp.robot, payload + 12, sizeof(h.stamp.robot));
+    if (h.stamp.robot != robot) {
+      ++c.refused_malformed;
+      return;
+    }
+  } else if (!rx_wire_.Decode(d, payload, bytes, &h, scratch_.get(), count) || h.stamp.robot != robot) {
     ++c.refused_malformed;
     return;
   }
@@ -141,10 +180,11 @@ void UdpLink::Take(const char* name, const std::uint8_t* payload, int bytes) noe
     ++c.refused_stale;  // older than what is held (reordered)
     return;
   }
-  std::memcpy(mb.values.get(), scratch_.get(), sizeof(double) * Uz(count));
+  if (!marker) std::memcpy(mb.values.get(), scratch_.get(), sizeof(double) * Uz(count));
   mb.stamp = h.stamp;
   mb.full = true;
   mb.delivered = false;
+  mb.lost = marker;
 }
 
 void UdpLink::Drain() noexcept {
@@ -188,18 +228,22 @@ bool UdpLink::Receive(LinkDirection d, const IterateStamp& s, double* values, in
     got = Pump(slice_end, d, s.robot, s, true);
     if (got || give_up || slice_end >= until) break;
   }
+  Mailbox& mb = Mail(d, s.robot);
+  if (got && mb.lost) {  // lost on the way (fault injection): missed, at once
+    mb.delivered = true;
+    got = false;
+  }
   if (!got) {
     ++c.missed;
     return false;
   }
-  Mailbox& mb = Mail(d, s.robot);
   std::memcpy(values, mb.values.get(), sizeof(double) * Uz(count));
   mb.delivered = true;
   ++c.accepted;
   return true;
 }
 
-bool UdpLink::WaitCoupling(double timeout_s, IterateStamp* s, double* values, int count) noexcept {
+bool UdpLink::WaitCoupling(double timeout_s, IterateStamp* s, double* values, int count, bool* lost) noexcept {
   if (role_ != UdpLinkRole::kRobot || count != AdmmWire::Values(LinkDirection::kToRobot, nodes_)) return false;
   Mailbox& mb = Mail(LinkDirection::kToRobot, robot_);
   const std::int64_t until = base::MonotonicNowNs() + static_cast<std::int64_t>(timeout_s * 1e9);
@@ -207,8 +251,13 @@ bool UdpLink::WaitCoupling(double timeout_s, IterateStamp* s, double* values, in
   if (!Pump(until, LinkDirection::kToRobot, robot_, last_coupling_, false)) return false;
   *s = mb.stamp;
   last_coupling_ = mb.stamp;
-  std::memcpy(values, mb.values.get(), sizeof(double) * Uz(count));
   mb.delivered = true;
+  if (lost != nullptr) *lost = mb.lost;
+  if (mb.lost) {
+    ++c.missed;
+    return true;
+  }
+  std::memcpy(values, mb.values.get(), sizeof(double) * Uz(count));
   ++c.accepted;
   return true;
 }

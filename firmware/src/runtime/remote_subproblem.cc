@@ -80,9 +80,12 @@ void RunRemoteSubproblem(RemoteSubproblemLoop* L) noexcept {
     // A coupling: the answer, the slice (published before the iterate goes out, so that the
     // coordinator finds it once it has the iterate).
     planning::IterateStamp s;
-    if (!L->link->WaitCoupling(0.001, &s, side.CouplingIn(i), side.coupling_values())) continue;
+    bool lost = false;
+    if (!L->link->WaitCoupling(0.001, &s, side.CouplingIn(i), side.coupling_values(), &lost)) continue;
     last_ns = base::MonotonicNowNs();
-    if (!side.Answer(i, s, side.CouplingIn(i))) {
+    // A lost coupling is answered against the latest one received, shifted (admm_robot.h).
+    if (lost) ++L->lost;
+    if (!side.Answer(i, s, lost ? nullptr : side.CouplingIn(i))) {
       ++L->stale;
       continue;
     }

@@ -145,12 +145,25 @@ int TeamRuntime::MakeSource() {
       // as for any lockstep partner (the run stays deterministic).
       MpcSourceSettings ms;
       if (OnePart() && error.empty()) {
+        // The [link] faults over UDP: loss only (a seeded draw per message, a marker instead
+        // of the message: the lockstep stays deterministic); the simulated network itself is
+        // replaced by the real one.
+        const LinkConfig& lc = scene.link;
+        if (lc.delay_max > 0.0 || lc.duplicate > 0.0 || lc.partition_robot >= 0) {
+          error = "the team in several processes injects only loss into its UDP link (--link-loss); "
+                  "delay, duplicates and partitions are the simulated network's (aclm run --link lcm)";
+        }
+        scene.link.lcm = false;
         UdpLinkConfig uc;
         uc.net.port = 20000 + static_cast<int>(TeamOptionsHash(o_.bus) % 20000u);
         uc.net.ttl = 0;
         uc.deadline = std::min(o_.lockstep_timeout_s, 10.0);  // UdpLink takes at most 10 s
-        udp_link_ = UdpLink::Open(uc, robot_part ? UdpLinkRole::kRobot : UdpLinkRole::kCoordinator,
-                                  robot_part ? o_.robot : 0, robots_, scene.setup.nodes, &error);
+        uc.loss = lc.loss;
+        uc.loss_seed = lc.seed;
+        if (error.empty()) {
+          udp_link_ = UdpLink::Open(uc, robot_part ? UdpLinkRole::kRobot : UdpLinkRole::kCoordinator,
+                                    robot_part ? o_.robot : 0, robots_, scene.setup.nodes, &error);
+        }
         if (udp_link_ && !robot_part) {
           remote_robots_ = std::make_unique<BusRemoteRobots>(bus_, robots_, o_.lockstep_timeout_s,
                                                              scenario_.scenario.link.silence_after);

@@ -348,11 +348,11 @@ void TeamRuntime::SummarizePart(RunResult* r) {
     if (subproblem_) {
       const LinkCounts& up = udp_link_->counts(planning::LinkDirection::kToRobot);
       const LinkCounts& down = udp_link_->counts(planning::LinkDirection::kToCoordinator);
-      std::printf("aclm[robot %d]: its subproblem here: %lld windows, %lld couplings answered (%lld stale); over UDP "
-                  "%lld couplings accepted, %lld iterates sent\n",
+      std::printf("aclm[robot %d]: its subproblem here: %lld windows, %lld couplings answered (%lld stale, %lld lost); "
+                  "over UDP %lld couplings accepted, %lld iterates sent (%lld lost)\n",
                   o_.robot, static_cast<long long>(subproblem_->windows), static_cast<long long>(subproblem_->answers),
-                  static_cast<long long>(subproblem_->stale), static_cast<long long>(up.accepted),
-                  static_cast<long long>(down.sent));
+                  static_cast<long long>(subproblem_->stale), static_cast<long long>(subproblem_->lost),
+                  static_cast<long long>(up.accepted), static_cast<long long>(down.sent), static_cast<long long>(down.lost));
     }
   }
   (void)part;

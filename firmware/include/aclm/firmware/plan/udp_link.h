@@ -38,6 +38,12 @@ struct UdpLinkConfig {
   LcmUdpConfig net;                     // group, port, ttl
   std::string channel_prefix = "ACLM_ADMM";
   double deadline = 0.002;              // s, per iteration: how long Receive waits
+  // Fault injection (tests, docs/runtime.md): each message this end sends is lost with this
+  // probability (a seeded draw per message, so a lockstep run repeats). A lost message goes out
+  // as a marker on the channel's `_LOST` twin, so that the receiver treats it as missed at
+  // once instead of waiting out its deadline: the run stays deterministic.
+  double loss = 0.0;
+  std::uint64_t loss_seed = 1;
 };
 
 enum class UdpLinkRole { kCoordinator, kRobot };
@@ -64,7 +70,8 @@ class UdpLink final : public planning::AdmmLink {
   }
   // Robot end: the next coupling for this robot stamped after the last one returned (a later
   // solve, or a later iteration of the same solve), within timeout_s. False on timeout.
-  bool WaitCoupling(double timeout_s, planning::IterateStamp* s, double* values, int count) noexcept;
+  // `lost` (optional): the coupling was lost on the way (fault injection); `values` untouched.
+  bool WaitCoupling(double timeout_s, planning::IterateStamp* s, double* values, int count, bool* lost = nullptr) noexcept;
 
   // Every datagram this end read, per direction; sent per direction.
   const LinkCounts& counts(planning::LinkDirection d) const noexcept;
@@ -107,6 +114,9 @@ class UdpLink final : public planning::AdmmLink {
   std::unique_ptr<double[]> scratch_;  // a decoded message before its stamp is checked
   AdmmWire tx_wire_, rx_wire_;
   std::array<std::array<char, kNameBytes>, 2 * kMaxRobots> names_{};
+  std::array<std::array<char, kNameBytes>, 2 * kMaxRobots> lost_names_{};  // the channels' _LOST twins
+  std::uint64_t loss_state_ = 0;  // the loss draws' generator (splitmix64)
+  bool DrawLoss() noexcept;
 };
 
 }  // namespace aclm::firmware

@@ -55,7 +55,7 @@ struct RemoteSubproblemLoop {
   double idle_timeout_s = 30.0;
   std::uint32_t window_seen = 0;  // the window generation before the loops started
   // Counters (the loop's thread; read after the join).
-  std::int64_t windows = 0, answers = 0, stale = 0;
+  std::int64_t windows = 0, answers = 0, stale = 0, lost = 0;
   base::ThreadGrant grant{};
 };
 
