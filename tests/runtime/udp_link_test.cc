@@ -14,6 +14,7 @@
 #include <unistd.h>
 
 #include <aclmlcm/lcmt_admm_coupling.hpp>
+#include <algorithm>
 #include <array>
 #include <lcm/lcm-cpp.hpp>
 #include <string>
@@ -251,6 +252,58 @@ TEST(UdpLink, AnAnswerThatNeverComesWaitsTheDeadlineAndIsCounted) {
   EXPECT_GE(base::MonotonicNowNs() - t0, 20'000'000);  // it waited the deadline (a lower bound)
   EXPECT_EQ(up[0], 5.0);                               // untouched
   EXPECT_EQ(coordinator->counts(LinkDirection::kToCoordinator).missed, 1);
+}
+
+TEST(UdpLink, ALostMessageIsMissedAtOnceAndTheDrawsRepeat) {
+  // Every message lost (loss 1): the receiver gets the markers and misses at once, not after
+  // its 5 s deadline; the robot end learns its coupling was lost. Then loss 0.5: the same
+  // seed loses the same messages.
+  UdpLinkConfig config = Config(5.0);
+  config.loss = 1.0;
+  std::string error;
+  auto coordinator = UdpLink::Open(config, UdpLinkRole::kCoordinator, 0, 2, kN, &error);
+  ASSERT_TRUE(coordinator) << error;
+  auto robot = UdpLink::Open(config, UdpLinkRole::kRobot, 1, 2, kN, &error);
+  ASSERT_TRUE(robot) << error;
+  std::vector<double> down(kDown, 1.0), up(kUp, 2.0), got_down(kDown, 0.0), got_up(kUp, 9.0);
+  down[kDown - 1] = 1.0;
+  up[kUp - 1] = 0.0;
+  const std::int64_t t0 = base::MonotonicNowNs();
+  IterateStamp s{3, 0, 1}, got{};
+  bool lost = false;
+  {
+    aclm::testing::AllocGuard guard;
+    coordinator->Send(LinkDirection::kToRobot, s, down.data(), kDown);
+    ASSERT_TRUE(robot->WaitCoupling(1.0, &got, got_down.data(), kDown, &lost));
+    robot->Send(LinkDirection::kToCoordinator, got, up.data(), kUp);
+    EXPECT_FALSE(coordinator->Receive(LinkDirection::kToCoordinator, s, got_up.data(), kUp));
+    EXPECT_EQ(guard.allocations(), 0);
+  }
+  EXPECT_LT(base::MonotonicNowNs() - t0, 2'000'000'000);  // at once, not the 5 s deadline
+  EXPECT_TRUE(lost);
+  EXPECT_EQ(got.solve, 3);
+  EXPECT_EQ(got.iteration, 0);
+  EXPECT_EQ(got_down[0], 0.0);  // untouched
+  EXPECT_EQ(got_up[0], 9.0);
+  EXPECT_EQ(coordinator->counts(LinkDirection::kToRobot).lost, 1);
+  EXPECT_EQ(robot->counts(LinkDirection::kToCoordinator).lost, 1);
+  EXPECT_EQ(coordinator->counts(LinkDirection::kToCoordinator).missed, 1);
+  // The draws: two ends with one seed lose the same messages of 200.
+  config.loss = 0.5;
+  std::array<std::vector<bool>, 2> seen;
+  for (auto& v : seen) {
+    auto c = UdpLink::Open(config, UdpLinkRole::kCoordinator, 0, 2, kN, &error);
+    ASSERT_TRUE(c) << error;
+    for (int k = 0; k < 200; ++k) {
+      const std::int64_t before = c->counts(LinkDirection::kToRobot).lost;
+      c->Send(LinkDirection::kToRobot, IterateStamp{10 + k, 0, 0}, down.data(), kDown);
+      v.push_back(c->counts(LinkDirection::kToRobot).lost != before);
+    }
+  }
+  EXPECT_EQ(seen[0], seen[1]);
+  const auto n = std::count(seen[0].begin(), seen[0].end(), true);
+  EXPECT_GT(n, 70);
+  EXPECT_LT(n, 130);
 }
 
 TEST(UdpLink, LcmsOwnClientDecodesTheDatagrams) {
