@@ -113,8 +113,13 @@ def part_pid(bus, robot):
 
 
 def case_hash(aclm):
-    for scenario in ["two-robots-flat-box", "four-robots-steps-stretcher"]:
-        args = ["--scenario", scenario, "--duration", "3"] + COMMON
+    # Two and four robots; the payload identified online (the identified model reaches the
+    # robots' processes in their windows); the simple reference source (no MPC); obstacles.
+    for scenario, extra in [("two-robots-flat-box", []), ("four-robots-steps-stretcher", []),
+                            ("two-robots-flat-box", ["--identify-payload"]),
+                            ("two-robots-flat-box", ["--planner", "reference"]),
+                            ("two-robots-obstacle-course-box", [])]:
+        args = ["--scenario", scenario, "--duration", "3"] + extra + COMMON
         rc1, out1 = run([aclm, "run", "--no-outputs", "--quiet"] + args)
         rc2, out2 = run([aclm, "launch"] + args)
         if rc1 != 0 or rc2 != 0:

@@ -27,6 +27,7 @@ class MpcPlanSource final : public PlanSource, public RobotSide {
     }
     base_reference_ = scene_.setup.reference;
     inertia_B_ = scene_.setup.team.payload.inertia_B;
+    mass_ = scene_.setup.team.payload.mass;
     ref_now_ = base_reference_;
     speeds_ = scene_.speeds;
     governor_ = planning::ReferenceGovernor(scene_.reference_lag);
@@ -85,8 +86,8 @@ class MpcPlanSource final : public PlanSource, public RobotSide {
       w.mode = static_cast<std::int32_t>(planner_->stats().solves == 0 ? planning::WindowMode::kRestart
                                                                        : planning::WindowMode::kShift);
       w.reference = ref_now_;
-      w.payload_mass = team.payload.mass;
-      w.payload_inertia_B = team.payload.inertia_B;
+      w.payload_mass = mass_;  // the planner's (identified, with --identify-payload)
+      w.payload_inertia_B = inertia_B_;
       w.R0_start = R0_start_;
       for (int i = 0; i < robots_; ++i) {
         if (!s_.remote->remote(i)) continue;
@@ -144,10 +145,7 @@ class MpcPlanSource final : public PlanSource, public RobotSide {
   // ---- robot i's side, in its own process (remote_robots.h) ----
   void OpenWindow(int i, const RobotWindow& w) noexcept override {
     if (i < 0 || i >= robots_) return;
-    const planning::TeamGeometry& team = scene_.setup.team;
-    if (w.payload_mass != team.payload.mass || w.payload_inertia_B != team.payload.inertia_B) {
-      (void)planner_->SetPayloadModel(w.payload_mass, w.payload_inertia_B);
-    }
+    if (w.payload_mass != mass_ || w.payload_inertia_B != inertia_B_) (void)SetPayloadModel(w.payload_mass, w.payload_inertia_B);
     planner_->SetReference(w.reference);
     R0_start_ = w.R0_start;
     (void)planner_->OpenRobotWindow(i, w.t, static_cast<planning::WindowMode>(w.mode), w.solve, w.x_now);
@@ -180,7 +178,8 @@ class MpcPlanSource final : public PlanSource, public RobotSide {
 
   bool SetPayloadModel(double mass, const Eigen::Matrix3d& inertia_B) noexcept override {
     if (!planner_->SetPayloadModel(mass, inertia_B)) return false;
-    inertia_B_ = inertia_B;  // the momentum estimate below
+    inertia_B_ = inertia_B;  // the momentum estimate below, the robots' windows
+    mass_ = mass;
     return true;
   }
 
@@ -397,6 +396,7 @@ class MpcPlanSource final : public PlanSource, public RobotSide {
   planning::Vec3 r_prev_ = planning::Vec3::Zero(), v_ = planning::Vec3::Zero(), w_ = planning::Vec3::Zero();
   planning::Mat3 R_prev_ = planning::Mat3::Identity(), R0_start_ = planning::Mat3::Identity();
   planning::Mat3 inertia_B_ = planning::Mat3::Identity();  // the planner's payload inertia (SetPayloadModel)
+  double mass_ = 0.0;                                       // and mass
   std::array<planning::Mat3, hal::kMaxRobots> hand_R0_{};
 };
 
