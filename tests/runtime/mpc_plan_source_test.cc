@@ -10,6 +10,7 @@
 #include <cstdlib>
 
 #include "aclm/testing/alloc_guard.h"
+#include "standing_team.h"
 
 namespace aclm::firmware {
 namespace {
@@ -27,26 +28,8 @@ struct Fixture {
     EXPECT_NE(src, nullptr) << "run through ctest (ACLM_SOURCE_DIR)";
     const ConfigSearchPath search({std::string(src != nullptr ? src : ".") + "/firmware/config"}, "");
     scene = MakePlannerScene(ResolveScenario(search, "two-robots-flat-box"), planning::SolverKind::kDistributed);
-    const planning::TeamSetup st = scene.setup;
     std::array<control::RobotNominal, 2> nominal{};
-    obs.robots = 2;
-    planning::PayloadState x0;
-    planning::PayloadReferenceAt(st.team, st.reference, *st.terrain, 0.0, &x0);
-    for (int i = 0; i < 2; ++i) {
-      planning::RobotOcpState x;
-      planning::RobotReferenceAt(st.team, i, st.reference, *st.terrain, 0.0, &x);
-      ObservedRobot& r = obs.robot[static_cast<std::size_t>(i)];
-      const planning::Vec3 hand = planning::HandlePosition(st.team.payload, x0, i);
-      for (int a = 0; a < 3; ++a) {
-        r.p_WCom[static_cast<std::size_t>(a)] = x(a);
-        r.ypr[static_cast<std::size_t>(a)] = x(6 + a);
-        r.p_WHand[static_cast<std::size_t>(a)] = hand(a);
-        for (int f = 0; f < 4; ++f)
-          r.p_WFoot[static_cast<std::size_t>(f)][static_cast<std::size_t>(a)] = x(12 + 3 * f + a) + (a == 2 ? 0.04 : 0.0);
-      }
-      nominal[static_cast<std::size_t>(i)].p_com = x.head<3>();
-      nominal[static_cast<std::size_t>(i)].p_hand = hand;
-    }
+    testing::StandingTeam(scene.setup, 2, &obs, nominal.data());
     std::string error;
     source = MakeMpcPlanSource(std::move(scene), MpcSourceSettings{}, nominal.data(), 2, &error);
     EXPECT_NE(source, nullptr) << error;

@@ -18,6 +18,7 @@
 #include "aclm/firmware/config/config.h"
 #include "aclm/firmware/plan/mpc_plan_source.h"
 #include "aclm/testing/alloc_guard.h"
+#include "standing_team.h"
 
 namespace aclm::firmware {
 namespace {
@@ -31,32 +32,13 @@ PlannerScene Scene() {
   return MakePlannerScene(ResolveScenario(search, "two-robots-flat-box"), planning::SolverKind::kDistributed);
 }
 
-// The team standing at its formation (the references at t = 0), as the robots observe it.
+// The team standing at its formation (standing_team.h).
 struct Team {
   PlanObservation obs;
   std::array<control::RobotNominal, kRobots> nominal{};
   Team() {
     const PlannerScene scene = Scene();
-    const planning::TeamSetup& st = scene.setup;
-    obs.robots = kRobots;
-    planning::PayloadState x0;
-    planning::PayloadReferenceAt(st.team, st.reference, *st.terrain, 0.0, &x0);
-    for (int i = 0; i < kRobots; ++i) {
-      planning::RobotOcpState x;
-      planning::RobotReferenceAt(st.team, i, st.reference, *st.terrain, 0.0, &x);
-      ObservedRobot& r = obs.robot[static_cast<std::size_t>(i)];
-      const planning::Vec3 hand = planning::HandlePosition(st.team.payload, x0, i);
-      for (int a = 0; a < 3; ++a) {
-        r.p_WCom[static_cast<std::size_t>(a)] = x(a);
-        r.ypr[static_cast<std::size_t>(a)] = x(6 + a);
-        r.p_WHand[static_cast<std::size_t>(a)] = hand(a);
-        for (int f = 0; f < 4; ++f) {
-          r.p_WFoot[static_cast<std::size_t>(f)][static_cast<std::size_t>(a)] = x(12 + 3 * f + a) + (a == 2 ? 0.04 : 0.0);
-        }
-      }
-      nominal[static_cast<std::size_t>(i)].p_com = x.head<3>();
-      nominal[static_cast<std::size_t>(i)].p_hand = hand;
-    }
+    testing::StandingTeam(scene.setup, kRobots, &obs, nominal.data());
   }
 };
 
