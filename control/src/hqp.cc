@@ -109,16 +109,28 @@ void RowRanges(const Mat& M, int m, int n, std::int16_t* lo, std::int16_t* hi) n
 // friction, wrench-box, joint-limit, trunk and regularisation rows: 1–9 nonzeros), runs of the
 // other rows as one matrix product. Zero entries contribute exact zeros, so only the order of
 // the sums differs from the full product.
+// With ws->wy_rank = r > 0 (Z = I_{:, r:} − U Yᵀ, nz = n − r) the dense runs are
+// M_{:, r:} − (M U) Yᵀ: 2·m·r·(n + nz) flops instead of 2·m·n·nz.
 template <typename Mat, typename Out>
 void ProjectRows(const Mat& M, int r0, int m, const std::int16_t* lo, const std::int16_t* hi,
-                 int n, const Square& Z, int nz, Out* out) noexcept {
+                 int n, int nz, HqpWorkspace* ws, Out* out) noexcept {
+  const Square& Z = ws->Z;
+  const int r = ws->wy_rank;
+  const bool wy = r > 0 && nz == n - r;
   int i = 0;
   while (i < m) {
     const int len = hi[r0 + i] - lo[r0 + i];
     if (2 * len > n) {
       int j = i + 1;
       while (j < m && 2 * (hi[r0 + j] - lo[r0 + j]) > n) ++j;
-      out->block(i, 0, j - i, nz).noalias() = M.block(r0 + i, 0, j - i, n) * Z.topLeftCorner(n, nz);
+      if (wy) {
+        ws->MU.topLeftCorner(j - i, r).noalias() = M.block(r0 + i, 0, j - i, n) * ws->U_wy.topLeftCorner(n, r);
+        out->block(i, 0, j - i, nz) = M.block(r0 + i, r, j - i, nz);
+        out->block(i, 0, j - i, nz).noalias() -=
+            ws->MU.topLeftCorner(j - i, r) * ws->Y_wy.topLeftCorner(nz, r).transpose();
+      } else {
+        out->block(i, 0, j - i, nz).noalias() = M.block(r0 + i, 0, j - i, n) * Z.topLeftCorner(n, nz);
+      }
       i = j;
     } else {
       if (len == 0) {
@@ -136,22 +148,35 @@ void ProjectRows(const Mat& M, int r0, int m, const std::int16_t* lo, const std:
 
 // Z (n × nz) ← its basis of what the level's QR leaves free: Z Q2, Q = H_0 H_1 … H_{rank−1}
 // (reflectors V, β of RowQr), Q2 its last nz − rank columns, written to Z's first columns.
-// Two ways, whichever needs fewer flops: Q2 formed explicitly by the reflectors
+// Three ways, whichever needs fewest flops: Q2 formed explicitly by the reflectors
 // (4·nz·(nz−rank)·rank) and one product Z Q2 (2·n·nz·(nz−rank)), which wins where few columns
 // are left (the WBC's task level: 19 → 1); or the compact WY form Q = I − V T Vᵀ (T upper
 // triangular, LAPACK's dlarft), Z Q2 = Z_{:,rank:} − ((Z V) T) V_{rank:,:}ᵀ: matrix products
 // instead of one matrix–vector pass over Z per reflector. With Z = I (nothing frozen yet),
-// Z V = V. Scratch: ws->HQ2, Hred, Q, H, R.
+// Z V = V, and the result is kept in factored form too (ws->U_wy = V T, Y_wy = V_{rank:,:}):
+// the next update (the WBC's contact level, 37 → 19 in four-foot stance) then forms
+// Q2 = I_{:,rank:} − (V T) V_{rank:,:}ᵀ in the nz-space and Z Q2 = [0; Q2] − U_wy (Y_wyᵀ Q2)
+// without reading Z. Scratch: ws->HQ2, Hred, Q, H, R.
 void ShrinkNullSpace(int n, int nz, int rank, bool z_identity, HqpWorkspace* ws) noexcept {
   const Square& V = ws->Znew;
   const Vec& beta = ws->tmp2;
   Square& Z = ws->Z;
   const int keep = nz - rank;
-  if (rank == 0 || keep == 0) return;  // nothing changes / nothing is left to keep
+  if (rank == 0 || keep == 0) {
+    // Nothing changes / nothing is left to keep (then no later level reads Z).
+    if (keep == 0) ws->wy_rank = 0;
+    return;
+  }
+  const int r_wy = ws->wy_rank;
+  const bool factored = !z_identity && r_wy > 0 && nz == n - r_wy;
+  ws->wy_rank = 0;
   double wy = 2.0 * n * rank * (nz + keep) + 1.0 * n * rank * rank, explicit_q2 = 2.0 * n * nz * keep;
   for (int j = 0; j < rank; ++j) explicit_q2 += 4.0 * (nz - j) * keep;
   if (z_identity) wy -= 2.0 * n * nz * rank;
-  if (explicit_q2 < wy) {
+  const double wy_factored = factored ? 2.0 * nz * rank * keep + 1.0 * nz * rank * rank +
+                                            2.0 * r_wy * keep * (nz + n)
+                                      : std::numeric_limits<double>::infinity();
+  if (explicit_q2 < wy && explicit_q2 < wy_factored) {
     Square& W = ws->HQ2;
     W.topLeftCorner(nz, keep).setZero();
     for (int c = 0; c < keep; ++c) W(rank + c, c) = 1.0;
@@ -181,17 +206,30 @@ void ShrinkNullSpace(int n, int nz, int rank, bool z_identity, HqpWorkspace* ws)
     T(j, j) = beta(j);
   }
   Square& M1 = ws->Hred;
-  Square& M2 = ws->Q;
-  Square& P = ws->H;
-  if (z_identity) {
-    M2.topLeftCorner(n, rank).noalias() = Vc.topLeftCorner(nz, rank) * T.topLeftCorner(rank, rank).triangularView<Eigen::Upper>();
-    P.topLeftCorner(n, keep).setZero();
+  // With Z = I, V T and Q2 are written where they are kept (U_wy, Z).
+  Square& M2 = z_identity ? ws->U_wy : ws->Q;
+  Square& P = z_identity ? ws->Z : ws->H;
+  if (z_identity || wy_factored <= wy) {
+    // Q2 itself (nz × keep), in P.
+    M2.topLeftCorner(nz, rank).noalias() = Vc.topLeftCorner(nz, rank) * T.topLeftCorner(rank, rank).triangularView<Eigen::Upper>();
+    P.topLeftCorner(nz, keep).setZero();
     for (int c = 0; c < keep; ++c) P(rank + c, c) = 1.0;
-  } else {
-    M1.topLeftCorner(n, rank).noalias() = Z.topLeftCorner(n, nz) * Vc.topLeftCorner(nz, rank);
-    M2.topLeftCorner(n, rank).noalias() = M1.topLeftCorner(n, rank) * T.topLeftCorner(rank, rank).triangularView<Eigen::Upper>();
-    P.topLeftCorner(n, keep) = Z.block(0, rank, n, keep);
+    P.topLeftCorner(nz, keep).noalias() -= M2.topLeftCorner(nz, rank) * Vc.block(rank, 0, keep, rank).transpose();
+    if (z_identity) {
+      ws->Y_wy.topLeftCorner(keep, rank) = Vc.block(rank, 0, keep, rank);
+      ws->wy_rank = rank;
+    } else {
+      // Z Q2 = [0; Q2] − U_wy (Y_wyᵀ Q2).
+      M1.topLeftCorner(r_wy, keep).noalias() = ws->Y_wy.topLeftCorner(nz, r_wy).transpose() * P.topLeftCorner(nz, keep);
+      Z.topLeftCorner(r_wy, keep).setZero();
+      Z.block(r_wy, 0, nz, keep) = P.topLeftCorner(nz, keep);
+      Z.topLeftCorner(n, keep).noalias() -= ws->U_wy.topLeftCorner(n, r_wy) * M1.topLeftCorner(r_wy, keep);
+    }
+    return;
   }
+  M1.topLeftCorner(n, rank).noalias() = Z.topLeftCorner(n, nz) * Vc.topLeftCorner(nz, rank);
+  M2.topLeftCorner(n, rank).noalias() = M1.topLeftCorner(n, rank) * T.topLeftCorner(rank, rank).triangularView<Eigen::Upper>();
+  P.topLeftCorner(n, keep) = Z.block(0, rank, n, keep);
   P.topLeftCorner(n, keep).noalias() -= M2.topLeftCorner(n, rank) * Vc.block(rank, 0, keep, rank).transpose();
   Z.topLeftCorner(n, keep) = P.topLeftCorner(n, keep);
 }
@@ -250,12 +288,50 @@ bool KeepActiveWorkingSet(double tol_feas, HqpWorkspace* ws) noexcept {
   }
   const bool dropped = keep < ws->w_count;
   ws->w_count = keep;
+  if (dropped) ws->qr_count = -1;
   return dropped;
 }
 
 void ClearImplied(int mh, HqpWorkspace* ws) noexcept {
   std::fill(ws->implied.begin(), ws->implied.begin() + mh, std::int8_t{0});
   ws->last_added = -1;
+}
+
+// The working set's QR after one row joined it (appended last; Q, R factor the others):
+// q = Qᵀ e for the new row e, R gains the column [q_{0:r}; α], and one reflector on q's tail
+// (α e1) updates Q's last nz − r columns, Q ← Q diag(I, H) — what RowQr computes for that row
+// from scratch (Qᵀ e is the row after the earlier reflectors), at O(nz²) instead of a new
+// factorisation and Q. A row whose tail is below tol × its norm (dependent), or with no free
+// column left, is dropped, as RowQr drops it. Returns the new rank. Scratch: ws->tmp, tmp2.
+int AppendWorkingSetRow(int nz, double tol, HqpWorkspace* ws) noexcept {
+  const int r = ws->w_count - 1;
+  const int j = ws->w_row[static_cast<std::size_t>(r)];
+  Vec& e = ws->tmp;
+  Vec& q = ws->tmp2;
+  if (r == 0) ws->Q.topLeftCorner(nz, nz).setIdentity();  // no factorisation of an empty set
+  e.head(nz) = ws->G.row(j).head(nz).transpose();
+  const double row_norm = e.head(nz).norm();
+  q.head(nz).noalias() = ws->Q.topLeftCorner(nz, nz).transpose() * e.head(nz);
+  const int len = nz - r;
+  const double tail = len > 0 ? q.segment(r, len).norm() : 0.0;
+  if (!(row_norm > 0.0) || len == 0 || tail <= tol * row_norm) {
+    ws->w_count = r;
+    return r;
+  }
+  const double alpha = q(r) >= 0.0 ? -tail : tail;
+  ws->R.col(r).head(r) = q.head(r);
+  ws->R.col(r).segment(r, len).setZero();
+  ws->R(r, r) = alpha;
+  // Reflector v (in e's storage) with H q_tail = α e1, applied to Q's columns r … nz−1.
+  e.head(len) = q.segment(r, len);
+  e(0) -= alpha;
+  const double vnorm2 = e.head(len).squaredNorm();
+  if (vnorm2 > 0.0) {
+    const double beta = 2.0 / vnorm2;
+    q.head(nz).noalias() = ws->Q.block(0, r, nz, len) * e.head(len);
+    ws->Q.block(0, r, nz, len).noalias() -= (beta * q.head(nz)) * e.head(len).transpose();
+  }
+  return r + 1;
 }
 
 // One level's working-set QP: minimise the regime model ½vᵀHv + cᵀv subject to the working
@@ -268,7 +344,12 @@ bool SolveEqp(int nz, bool refactor, const HqpSettings& settings, HqpWorkspace* 
   if (refactor) {
     const int wc = ws->w_count;
     int rank = 0;
-    if (wc > 0) {
+    if (wc > 0 && ws->qr_count == wc) {
+      rank = wc;  // Q, R still factor the working set (only the regime changed)
+    } else if (wc > 0 && ws->qr_count == wc - 1 && settings.update_factors) {
+      rank = AppendWorkingSetRow(nz, settings.rank_tolerance, ws);
+      ++ws->qr_updates;
+    } else if (wc > 0) {
       for (int i = 0; i < wc; ++i) {
         const int j = ws->w_row[static_cast<std::size_t>(i)];
         ws->E.row(i).head(nz) = ws->G.row(j).head(nz);
@@ -284,6 +365,7 @@ bool SolveEqp(int nz, bool refactor, const HqpSettings& settings, HqpWorkspace* 
         ws->w_count = rank;
       }
     }
+    ws->qr_count = ws->w_count;
     ws->eqp_rank = rank;
     const int nf = nz - rank;
     if (rank == 0) {
@@ -339,6 +421,90 @@ bool SolveEqp(int nz, bool refactor, const HqpSettings& settings, HqpWorkspace* 
     ws->R.topLeftCorner(rank, rank).triangularView<Eigen::Upper>().solveInPlace(ws->mu.head(rank));
   }
   return true;
+}
+
+// The EQP of a level without a working set (no hard rows above it),
+//   min_v ½‖B v − t‖² + ½ε‖v − v_c‖²,  B = [A_k Z; S_r] (m = me + nr rows: the level's
+//   equality rows and the soft rows of the current regime), t = [r; s_target],
+// in the range space of B: v̂ = v_c + Bᵀ K⁻¹ (t − B v_c), K = B Bᵀ + ε I (m × m). The same
+// v̂ as SolveEqp's null-space solve with H = Bᵀ B + ε I (push-through identity), from an m × m
+// Cholesky factor instead of an nz × nz one (the WBC's contact level: 12–18 rows against
+// 31–37 columns). With `refactor` false the factor of the previous call is reused (same
+// regime, new v_c: the proximal passes). Requires m < nz (≤ kHqpMaxVars). Allocation-free.
+//
+// Only for rows that are well independent: K's Cholesky pivots L_ii² are the squared parts of
+// row i orthogonal to the rows before it (plus ε); where one is below kRangeSpaceMinPivot ×
+// K_ii (a rank-deficient level: K's smallest eigenvalue is then ≈ ε and its inverse amplifies
+// round-off by 1/ε) the result is kIllConditioned and the caller takes the null-space path,
+// whose error does not grow that way. The WBC's contact level has min L_ii² / K_ii ≈ 0.54.
+enum class RangeSpaceResult { kSolved, kIllConditioned, kFailed };
+constexpr double kRangeSpaceMinPivot = 1e-4;
+
+RangeSpaceResult SolveRangeSpaceEqp(int nz, int me, int nr, bool refactor, double eps,
+                                    bool* kaa_ready, HqpWorkspace* ws) noexcept {
+  const int m = me + nr;
+  if (refactor) {
+    if (!*kaa_ready) {
+      ws->Kaa.topLeftCorner(me, me).noalias() =
+          ws->At.topLeftCorner(me, nz) * ws->At.topLeftCorner(me, nz).transpose();
+      ws->Kaa.topLeftCorner(me, me).diagonal().array() += eps;
+      *kaa_ready = true;
+    }
+    // Lower triangle only (the factorisation reads nothing else).
+    ws->K.topLeftCorner(me, me) = ws->Kaa.topLeftCorner(me, me);
+    // K's diagonal before the factorisation overwrites it (scratch: tmp).
+    ws->tmp.head(me) = ws->Kaa.diagonal().head(me);
+    if (nr > 0) {
+      ws->K.block(me, 0, nr, me).noalias() =
+          ws->Sr.topLeftCorner(nr, nz) * ws->At.topLeftCorner(me, nz).transpose();
+      ws->K.block(me, me, nr, nr).noalias() =
+          ws->Sr.topLeftCorner(nr, nz) * ws->Sr.topLeftCorner(nr, nz).transpose();
+      ws->K.block(me, me, nr, nr).diagonal().array() += eps;
+      ws->tmp.segment(me, nr) = ws->K.block(me, me, nr, nr).diagonal();
+    }
+    if (m > 0) {
+      RefMat km(ws->K.topLeftCorner(m, m));
+      Eigen::LLT<RefMat> llt(km);
+      if (llt.info() != Eigen::Success) return RangeSpaceResult::kIllConditioned;
+      for (int i = 0; i < m; ++i) {
+        if (!(ws->K(i, i) * ws->K(i, i) >= kRangeSpaceMinPivot * ws->tmp(i))) {
+          return RangeSpaceResult::kIllConditioned;
+        }
+      }
+    }
+  }
+  ws->eqp_rank = 0;
+  ws->vhat.head(nz) = ws->vc.head(nz);
+  if (m == 0) return RangeSpaceResult::kSolved;
+  // y = K⁻¹ (t − B v_c) through the factor L (lower triangle of K).
+  ws->y.head(me) = ws->r.head(me);
+  ws->y.head(me).noalias() -= ws->At.topLeftCorner(me, nz) * ws->vc.head(nz);
+  if (nr > 0) {
+    ws->y.segment(me, nr) = ws->sr_target.head(nr);
+    ws->y.segment(me, nr).noalias() -= ws->Sr.topLeftCorner(nr, nz) * ws->vc.head(nz);
+  }
+  ws->K.topLeftCorner(m, m).triangularView<Eigen::Lower>().solveInPlace(ws->y.head(m));
+  ws->K.topLeftCorner(m, m).transpose().triangularView<Eigen::Upper>().solveInPlace(ws->y.head(m));
+  ws->vhat.head(nz).noalias() += ws->At.topLeftCorner(me, nz).transpose() * ws->y.head(me);
+  if (nr > 0) ws->vhat.head(nz).noalias() += ws->Sr.topLeftCorner(nr, nz).transpose() * ws->y.segment(me, nr);
+  return RangeSpaceResult::kSolved;
+}
+
+// H = H_task + S_rᵀ S_r for the null-space path, H_task = (A_k Z)ᵀ A_k Z + ε I formed on
+// first use in the level.
+void BuildLevelHessian(int nz, int me, int nr, double eps, bool* h_task_ready,
+                       HqpWorkspace* ws) noexcept {
+  if (!*h_task_ready) {
+    ws->H_task.topLeftCorner(nz, nz).noalias() =
+        ws->At.topLeftCorner(me, nz).transpose() * ws->At.topLeftCorner(me, nz);
+    ws->H_task.topLeftCorner(nz, nz).diagonal().array() += eps;
+    *h_task_ready = true;
+  }
+  ws->H.topLeftCorner(nz, nz) = ws->H_task.topLeftCorner(nz, nz);
+  if (nr > 0) {
+    ws->H.topLeftCorner(nz, nz).noalias() +=
+        ws->Sr.topLeftCorner(nr, nz).transpose() * ws->Sr.topLeftCorner(nr, nz);
+  }
 }
 
 // φ'(α) of the level cost along p (convex piecewise linear in α).
@@ -406,7 +572,7 @@ bool SolveEqualityLevel(const HqpProblem& pb, int k, bool z_identity, int nz,
   if (z_identity) {
     ws->At.topLeftCorner(me, nz) = pb.A.block(e0, 0, me, nz);
   } else {
-    ProjectRows(pb.A, e0, me, ws->a_lo.data(), ws->a_hi.data(), n, ws->Z, nz, &ws->At);
+    ProjectRows(pb.A, e0, me, ws->a_lo.data(), ws->a_hi.data(), n, nz, ws, &ws->At);
   }
   const int rank = RowQr(ws->At, me, nz, settings.rank_tolerance, &ws->Q, &ws->R, &ws->Znew,
                          &ws->tmp2, &ws->tmp, ws->kept.data(), /*form_q=*/false);
@@ -441,6 +607,59 @@ bool SolveEqualityLevel(const HqpProblem& pb, int k, bool z_identity, int nz,
     ws->v.segment(j, len).noalias() -= (ws->tmp2(j) * d) * ws->Znew.col(j).segment(j, len);
   }
   ws->eqp_rank = rank;
+  return true;
+}
+
+// The 1-D level of SolveHqp (nz = 1, no soft rows): ws->G, g_lo, g_hi, At, c_task set up.
+// Writes ws->v(0), the working set (the bound's row where v ends on one) and the iteration
+// counts; returns false, with nothing written, where a pinned hard row has a nonzero
+// coefficient.
+bool SolveOneDimensionalLevel(int me, int mh, double eps, const HqpSettings& settings,
+                              int* total_iterations, int* level_iterations, HqpStatus* status,
+                              HqpWorkspace* ws) noexcept {
+  double lo = -kInf, hi = kInf;
+  int lo_row = -1, hi_row = -1, lo_side = 0, hi_side = 0;
+  for (int j = 0; j < mh; ++j) {
+    const double gj = ws->G(j, 0);
+    if (gj == 0.0) continue;
+    if (ws->g_hi(j) - ws->g_lo(j) <= settings.feasibility_tolerance) return false;
+    // g_lo ≤ G_j v ≤ g_hi, with g_lo ≤ 0 ≤ g_hi (v = 0 feasible).
+    const double a = (gj > 0.0 ? ws->g_lo(j) : ws->g_hi(j)) / gj;
+    const double b = (gj > 0.0 ? ws->g_hi(j) : ws->g_lo(j)) / gj;
+    if (a > lo) {
+      lo = a;
+      lo_row = j;
+      lo_side = gj > 0.0 ? -1 : +1;
+    }
+    if (b < hi) {
+      hi = b;
+      hi_row = j;
+      hi_side = gj > 0.0 ? +1 : -1;
+    }
+  }
+  const double h = ws->At.col(0).head(me).squaredNorm() + eps;
+  double v = 0.0, u = 0.0;
+  for (int pass = 0; pass <= settings.refinements; ++pass) {
+    if (*total_iterations >= settings.max_iterations) {
+      *status = HqpStatus::kIterationLimit;
+      break;
+    }
+    ++*total_iterations;
+    ++*level_iterations;
+    u = -(ws->c_task(0) - eps * v) / h;  // v_c = the previous pass's v (0 in pass 0)
+    v = std::clamp(u, std::min(lo, 0.0), std::max(hi, 0.0));
+  }
+  ws->v(0) = v;
+  ws->w_count = 0;
+  if (u > hi && hi_row >= 0) {
+    ws->w_row[0] = hi_row;
+    ws->w_side[0] = hi_side;
+    ws->w_count = 1;
+  } else if (u < lo && lo_row >= 0) {
+    ws->w_row[0] = lo_row;
+    ws->w_side[0] = lo_side;
+    ws->w_count = 1;
+  }
   return true;
 }
 
@@ -546,6 +765,7 @@ HqpStatus SolveHqp(const HqpProblem& pb, const HqpSettings& settings, HqpWorkspa
   const bool warm = settings.warm_start && ws->have_previous && ws->previous_n == n;
   ws->x.head(n).setZero();
   ws->Z.topLeftCorner(n, n).setIdentity();
+  ws->wy_rank = 0;
   int nz = n;
   bool z_identity = true;  // Z = I (no level has frozen anything yet)
   HqpStatus status = HqpStatus::kOk;
@@ -559,6 +779,7 @@ HqpStatus SolveHqp(const HqpProblem& pb, const HqpSettings& settings, HqpWorkspa
     HqpLevelInfo& info = sol->level[static_cast<std::size_t>(k)];
     info.free_dims = nz;
     ws->w_count = 0;
+    ws->qr_count = -1;
 
     bool frozen = false;  // A_k Z factorised already (SolveEqualityLevel)
     bool solved_iteratively = false;  // the active-set path ran (ws->regime is this level's)
@@ -568,20 +789,24 @@ HqpStatus SolveHqp(const HqpProblem& pb, const HqpSettings& settings, HqpWorkspa
       // Counted as one iteration: the cap and the diagnostics see the level was solved.
       ++sol->iterations;
       ++info.iterations;
-      ws->x.head(n).noalias() += ws->Z.topLeftCorner(n, nz) * ws->v.head(nz);
+      if (z_identity) {
+        ws->x.head(n) += ws->v.head(n);  // Z = I
+      } else {
+        ws->x.head(n).noalias() += ws->Z.topLeftCorner(n, nz) * ws->v.head(nz);
+      }
       frozen = true;
     } else if (nz > 0 && (me > 0 || ms > 0) && status == HqpStatus::kOk) {
       solved_iteratively = true;
       // Level data in null-space coordinates.
-      ProjectRows(pb.A, e0, me, ws->a_lo.data(), ws->a_hi.data(), n, ws->Z, nz, &ws->At);
+      ProjectRows(pb.A, e0, me, ws->a_lo.data(), ws->a_hi.data(), n, nz, ws, &ws->At);
       ws->r.head(me) = pb.b.segment(e0, me);
       ws->r.head(me).noalias() -= pb.A.block(e0, 0, me, n) * ws->x.head(n);
-      ProjectRows(pb.C, i0, ms, ws->c_lo.data(), ws->c_hi.data(), n, ws->Z, nz, &ws->S);
+      ProjectRows(pb.C, i0, ms, ws->c_lo.data(), ws->c_hi.data(), n, nz, ws, &ws->S);
       ws->s_val.head(ms).noalias() = pb.C.block(i0, 0, ms, n) * ws->x.head(n);
       ws->s_lo.head(ms) = pb.l.segment(i0, ms) - ws->s_val.head(ms);
       ws->s_hi.head(ms) = pb.u.segment(i0, ms) - ws->s_val.head(ms);
       if (mh > 0) {
-        ProjectRows(pb.C, 0, mh, ws->c_lo.data(), ws->c_hi.data(), n, ws->Z, nz, &ws->G);
+        ProjectRows(pb.C, 0, mh, ws->c_lo.data(), ws->c_hi.data(), n, nz, ws, &ws->G);
         // Row scales for the ratio test (fixed during the level).
         ws->g_norm.head(mh) = ws->G.topLeftCorner(mh, nz).cwiseAbs().rowwise().maxCoeff();
         ws->g_val.head(mh).noalias() = pb.C.topLeftCorner(mh, n) * ws->x.head(n);
@@ -591,276 +816,322 @@ HqpStatus SolveHqp(const HqpProblem& pb, const HqpSettings& settings, HqpWorkspa
           ws->g_hi(j) = std::max(ws->hard_hi(j) - ws->g_val(j), 0.0);
         }
       }
-      ws->H_task.topLeftCorner(nz, nz).noalias() =
-          ws->At.topLeftCorner(me, nz).transpose() * ws->At.topLeftCorner(me, nz);
+      // A level with no hard rows above it has no working set: its EQPs are solved in the
+      // range space of the level's rows while they are fewer than nz (SolveRangeSpaceEqp),
+      // and H_task is formed only if a regime needs the null-space path.
+      bool range_ok = mh == 0;
+      bool h_task_ready = false, kaa_ready = false, rs_mode = false;
       double scale = 1.0;
-      for (int i = 0; i < nz; ++i) scale = std::max(scale, ws->H_task(i, i));
+      if (range_ok) {
+        for (int i = 0; i < nz; ++i) scale = std::max(scale, ws->At.col(i).head(me).squaredNorm());
+      } else {
+        ws->H_task.topLeftCorner(nz, nz).noalias() =
+            ws->At.topLeftCorner(me, nz).transpose() * ws->At.topLeftCorner(me, nz);
+        for (int i = 0; i < nz; ++i) scale = std::max(scale, ws->H_task(i, i));
+      }
       for (int i = 0; i < nz; ++i) scale = std::max(scale, ws->S.col(i).head(ms).squaredNorm());
       const double eps = settings.regularization * scale;
-      ws->H_task.topLeftCorner(nz, nz).diagonal().array() += eps;
+      if (!range_ok) {
+        ws->H_task.topLeftCorner(nz, nz).diagonal().array() += eps;
+        h_task_ready = true;
+      }
       ws->c_task.head(nz).noalias() = -(ws->At.topLeftCorner(me, nz).transpose() * ws->r.head(me));
       const double tol_feas = settings.feasibility_tolerance;
 
-      // Start point: towards the previous solve's x after this level, as far as the hard
-      // rows allow. (Not its final x: the lower levels move x along this level's flat
-      // directions, away from the point this level's ε term picks, the one nearest to
-      // x_{k−1}; starting there cost long steps back across the soft rows' kinks.)
-      ws->v.head(nz).setZero();
-      if (warm) {
-        for (int j = 0; j < n; ++j) {
-          // NaN: a variable new since the previous solve (RemapWarmStart) stays where it is.
-          const double target = ws->x_level_prev(j, k);
-          ws->tmp(j) = std::isnan(target) ? 0.0 : target - ws->x(j);
-        }
-        ws->p.head(nz).noalias() = ws->Z.topLeftCorner(n, nz).transpose() * ws->tmp.head(n);
-        double alpha = 1.0;
-        if (mh > 0) {
-          ws->g_dir.head(mh).noalias() = ws->G.topLeftCorner(mh, nz) * ws->p.head(nz);
-          for (int j = 0; j < mh; ++j) {
-            const double gd = ws->g_dir(j);
-            if (gd > 0.0) alpha = std::min(alpha, ws->g_hi(j) / gd);
-            if (gd < 0.0) alpha = std::min(alpha, ws->g_lo(j) / gd);
+      // One free dimension and no soft rows (the WBC's last level in a trot): each proximal
+      // pass minimises ½ h v² + (c_task − ε v_c) v, h = ‖A_k Z‖² + ε, over the interval the
+      // hard rows leave, so its minimiser is clamp(−(c_task − ε v_c) / h, lo, hi): the point the
+      // active-set passes reach, without their iterations (one counted per pass). Not taken
+      // where a pinned hard row constrains v (the active set then picks among bounds equal to
+      // within the feasibility tolerance, so this would not be the same answer).
+      const bool one_dimensional = nz == 1 && ms == 0 && SolveOneDimensionalLevel(
+          me, mh, eps, settings, &sol->iterations, &info.iterations, &status, ws);
+      info.one_dimensional = one_dimensional;
+      if (!one_dimensional) {
+        // Start point: towards the previous solve's x after this level, as far as the hard
+        // rows allow. (Not its final x: the lower levels move x along this level's flat
+        // directions, away from the point this level's ε term picks, the one nearest to
+        // x_{k−1}; starting there cost long steps back across the soft rows' kinks.)
+        ws->v.head(nz).setZero();
+        if (warm) {
+          for (int j = 0; j < n; ++j) {
+            // NaN: a variable new since the previous solve (RemapWarmStart) stays where it is.
+            const double target = ws->x_level_prev(j, k);
+            ws->tmp(j) = std::isnan(target) ? 0.0 : target - ws->x(j);
+          }
+          ws->p.head(nz).noalias() = ws->Z.topLeftCorner(n, nz).transpose() * ws->tmp.head(n);
+          double alpha = 1.0;
+          if (mh > 0) {
+            ws->g_dir.head(mh).noalias() = ws->G.topLeftCorner(mh, nz) * ws->p.head(nz);
+            for (int j = 0; j < mh; ++j) {
+              const double gd = ws->g_dir(j);
+              if (gd > 0.0) alpha = std::min(alpha, ws->g_hi(j) / gd);
+              if (gd < 0.0) alpha = std::min(alpha, ws->g_lo(j) / gd);
+            }
+          }
+          alpha = std::max(alpha, 0.0);
+          ws->v.head(nz) = alpha * ws->p.head(nz);
+          const int pc = ws->prev_w_count[static_cast<std::size_t>(k)];
+          for (int i = 0; i < pc && ws->w_count < nz; ++i) {
+            const int row = ws->prev_w_row[static_cast<std::size_t>(k)][static_cast<std::size_t>(i)];
+            if (row < 0 || row >= mh) continue;
+            ws->w_row[static_cast<std::size_t>(ws->w_count)] = row;
+            ws->w_side[static_cast<std::size_t>(ws->w_count)] =
+                ws->prev_w_side[static_cast<std::size_t>(k)][static_cast<std::size_t>(i)];
+            ++ws->w_count;
           }
         }
-        alpha = std::max(alpha, 0.0);
-        ws->v.head(nz) = alpha * ws->p.head(nz);
-        const int pc = ws->prev_w_count[static_cast<std::size_t>(k)];
-        for (int i = 0; i < pc && ws->w_count < nz; ++i) {
-          const int row = ws->prev_w_row[static_cast<std::size_t>(k)][static_cast<std::size_t>(i)];
-          if (row < 0 || row >= mh) continue;
-          ws->w_row[static_cast<std::size_t>(ws->w_count)] = row;
-          ws->w_side[static_cast<std::size_t>(ws->w_count)] =
-              ws->prev_w_side[static_cast<std::size_t>(k)][static_cast<std::size_t>(i)];
+        // Pinned hard rows (violated at their own level) join the working set as equalities
+        // (if not already there; RowQr drops the dependent ones).
+        for (int j = 0; j < mh && ws->w_count < kHqpMaxIneqRows; ++j) {
+          if (ws->hard_hi(j) - ws->hard_lo(j) > tol_feas) continue;
+          bool present = false;
+          for (int i = 0; i < ws->w_count; ++i) {
+            if (ws->w_row[static_cast<std::size_t>(i)] == j) present = true;
+          }
+          if (present) continue;
+          ws->w_row[static_cast<std::size_t>(ws->w_count)] = j;
+          ws->w_side[static_cast<std::size_t>(ws->w_count)] = 0;
           ++ws->w_count;
         }
-      }
-      // Pinned hard rows (violated at their own level) join the working set as equalities
-      // (if not already there; RowQr drops the dependent ones).
-      for (int j = 0; j < mh && ws->w_count < kHqpMaxIneqRows; ++j) {
-        if (ws->hard_hi(j) - ws->hard_lo(j) > tol_feas) continue;
-        bool present = false;
+        ws->s_val.head(ms).noalias() = ws->S.topLeftCorner(ms, nz) * ws->v.head(nz);
+        if (mh > 0) ws->g_val.head(mh).noalias() = ws->G.topLeftCorner(mh, nz) * ws->v.head(nz);
         for (int i = 0; i < ws->w_count; ++i) {
-          if (ws->w_row[static_cast<std::size_t>(i)] == j) present = true;
+          const int j = ws->w_row[static_cast<std::size_t>(i)];
+          if (ws->g_hi(j) - ws->g_lo(j) <= tol_feas) ws->w_side[static_cast<std::size_t>(i)] = 0;
         }
-        if (present) continue;
-        ws->w_row[static_cast<std::size_t>(ws->w_count)] = j;
-        ws->w_side[static_cast<std::size_t>(ws->w_count)] = 0;
-        ++ws->w_count;
-      }
-      ws->s_val.head(ms).noalias() = ws->S.topLeftCorner(ms, nz) * ws->v.head(nz);
-      if (mh > 0) ws->g_val.head(mh).noalias() = ws->G.topLeftCorner(mh, nz) * ws->v.head(nz);
-      for (int i = 0; i < ws->w_count; ++i) {
-        const int j = ws->w_row[static_cast<std::size_t>(i)];
-        if (ws->g_hi(j) - ws->g_lo(j) <= tol_feas) ws->w_side[static_cast<std::size_t>(i)] = 0;
-      }
 
-      // Proximal passes: pass 0 centres the Tikhonov term at v_c = 0 (the higher levels'
-      // solution), each further pass at the previous optimum, removing the ε bias. Within a
-      // pass the objective F(v) = f(v) + ½ε‖v − v_c‖² is fixed, so every accepted step
-      // decreases it (exact line search) and the method terminates.
-      ws->vc.head(nz).setZero();
-      bool refactor = true;
-      bool guess_regime = warm && ms > 0 && ws->prev_ms[static_cast<std::size_t>(k)] == ms;
-      for (int pass = 0; pass <= settings.refinements && status == HqpStatus::kOk; ++pass) {
-        if (pass > 0) ws->vc.head(nz) = ws->v.head(nz);
-        int stalls = 0;
-        bool full_step = false;  // the last step reached v̂ with nothing blocking
-        ClearImplied(mh, ws);
-        for (;;) {
-          if (sol->iterations >= settings.max_iterations) {
-            status = HqpStatus::kIterationLimit;
-            break;
-          }
-          ++sol->iterations;
-          ++info.iterations;
-          // Regime of the soft rows at v (rows on their bound count as violated: at a kink
-          // the model then carries the row, and its gradient equals the true one).
-          bool regime_changed = false;
-          int nr = 0;
-          // The warm start's regime guess (first iteration only): rows that ended the
-          // previous solve in the model join it now, instead of one per iteration as the
-          // steps reach them.
-          const bool guessing = guess_regime;
-          guess_regime = false;
-          bool guessed = false;
-          for (int i = 0; i < ms; ++i) {
-            const double tol_i = 1e-12 * (1.0 + std::abs(ws->s_val(i)));
-            std::int8_t side = 0;
-            if (ws->s_val(i) >= ws->s_hi(i) - tol_i) {
-              side = 1;
-            } else if (ws->s_val(i) <= ws->s_lo(i) + tol_i) {
-              side = -1;
-            } else if (guessing) {
-              const std::int8_t g = ws->prev_regime[static_cast<std::size_t>(k)][static_cast<std::size_t>(i)];
-              if (g > 0 && std::isfinite(ws->s_hi(i))) side = 1;
-              if (g < 0 && std::isfinite(ws->s_lo(i))) side = -1;
-              if (side != 0) guessed = true;
-            }
-            if (ws->regime[static_cast<std::size_t>(i)] != side) regime_changed = true;
-            ws->regime[static_cast<std::size_t>(i)] = side;
-            if (side != 0) ++nr;
-          }
-          if (regime_changed || refactor) {
-            ws->H.topLeftCorner(nz, nz) = ws->H_task.topLeftCorner(nz, nz);
-            ws->c_soft.head(nz).setZero();
-            int row = 0;
-            for (int i = 0; i < ms; ++i) {
-              const std::int8_t side = ws->regime[static_cast<std::size_t>(i)];
-              if (side == 0) continue;
-              ws->Sr.row(row).head(nz) = ws->S.row(i).head(nz);
-              ws->sr_target(row) = side > 0 ? ws->s_hi(i) : ws->s_lo(i);
-              ++row;
-            }
-            if (nr > 0) {
-              ws->H.topLeftCorner(nz, nz).noalias() +=
-                  ws->Sr.topLeftCorner(nr, nz).transpose() * ws->Sr.topLeftCorner(nr, nz);
-              ws->c_soft.head(nz).noalias() =
-                  -(ws->Sr.topLeftCorner(nr, nz).transpose() * ws->sr_target.head(nr));
-            }
-            refactor = true;
-          }
-          // After a full step with the same regime and working set, v = v̂ is the EQP's
-          // solution already (and μ its multipliers): go straight to the KKT check.
-          const bool skip_solve = full_step && !regime_changed && !refactor;
-          full_step = false;
-          if (skip_solve) {
-            ws->p.head(nz).setZero();
-          } else {
-            ws->c.head(nz) = ws->c_task.head(nz) + ws->c_soft.head(nz) - eps * ws->vc.head(nz);
-            const int w_before = ws->w_count;
-            if (!SolveEqp(nz, refactor, settings, ws)) {
-              status = HqpStatus::kNonFinite;
+        // Proximal passes: pass 0 centres the Tikhonov term at v_c = 0 (the higher levels'
+        // solution), each further pass at the previous optimum, removing the ε bias. Within a
+        // pass the objective F(v) = f(v) + ½ε‖v − v_c‖² is fixed, so every accepted step
+        // decreases it (exact line search) and the method terminates.
+        ws->vc.head(nz).setZero();
+        bool refactor = true;
+        bool guess_regime = warm && ms > 0 && ws->prev_ms[static_cast<std::size_t>(k)] == ms;
+        for (int pass = 0; pass <= settings.refinements && status == HqpStatus::kOk; ++pass) {
+          if (pass > 0) ws->vc.head(nz) = ws->v.head(nz);
+          int stalls = 0;
+          bool full_step = false;  // the last step reached v̂ with nothing blocking
+          ClearImplied(mh, ws);
+          for (;;) {
+            if (sol->iterations >= settings.max_iterations) {
+              status = HqpStatus::kIterationLimit;
               break;
             }
-            refactor = ws->w_count != w_before;  // dependent entries dropped: refactor next time
-            if (ws->last_added >= 0) {
-              bool kept_it = false;
-              for (int i = 0; i < ws->w_count; ++i) {
-                if (ws->w_row[static_cast<std::size_t>(i)] == ws->last_added) kept_it = true;
+            ++sol->iterations;
+            ++info.iterations;
+            // Regime of the soft rows at v (rows on their bound count as violated: at a kink
+            // the model then carries the row, and its gradient equals the true one).
+            bool regime_changed = false;
+            int nr = 0;
+            // The warm start's regime guess (first iteration only): rows that ended the
+            // previous solve in the model join it now, instead of one per iteration as the
+            // steps reach them.
+            const bool guessing = guess_regime;
+            guess_regime = false;
+            bool guessed = false;
+            for (int i = 0; i < ms; ++i) {
+              const double tol_i = 1e-12 * (1.0 + std::abs(ws->s_val(i)));
+              std::int8_t side = 0;
+              if (ws->s_val(i) >= ws->s_hi(i) - tol_i) {
+                side = 1;
+              } else if (ws->s_val(i) <= ws->s_lo(i) + tol_i) {
+                side = -1;
+              } else if (guessing) {
+                const std::int8_t g = ws->prev_regime[static_cast<std::size_t>(k)][static_cast<std::size_t>(i)];
+                if (g > 0 && std::isfinite(ws->s_hi(i))) side = 1;
+                if (g < 0 && std::isfinite(ws->s_lo(i))) side = -1;
+                if (side != 0) guessed = true;
               }
-              if (!kept_it) ws->implied[static_cast<std::size_t>(ws->last_added)] = 1;
-              ws->last_added = -1;
+              if (ws->regime[static_cast<std::size_t>(i)] != side) regime_changed = true;
+              ws->regime[static_cast<std::size_t>(i)] = side;
+              if (side != 0) ++nr;
             }
-            ws->p.head(nz) = ws->vhat.head(nz) - ws->v.head(nz);
-          }
-          const double pnorm = ws->p.head(nz).lpNorm<Eigen::Infinity>();
-          const double vscale = 1.0 + ws->vhat.head(nz).lpNorm<Eigen::Infinity>();
-          bool stationary = !(pnorm > 1e-13 * vscale);
-          if (guessed && stationary) {
-            // v is optimal for the guessed model, whose extra rows are not active at v: the
-            // true regime decides (next iteration).
-            refactor = true;
-            continue;
-          }
-          double a_task = 0.0, b_task = 0.0;
-          if (!stationary) {
-            ws->tmp.head(nz).noalias() = ws->H_task.topLeftCorner(nz, nz) * ws->p.head(nz);
-            b_task = ws->p.head(nz).dot(ws->tmp.head(nz));
-            a_task = ws->v.head(nz).dot(ws->tmp.head(nz)) +
-                     (ws->c_task.head(nz) - eps * ws->vc.head(nz)).dot(ws->p.head(nz));
-            ws->s_dir.head(ms).noalias() = ws->S.topLeftCorner(ms, nz) * ws->p.head(nz);
-            const double d0 = LineDerivative(0.0, a_task, b_task, ms, *ws);
-            if (!(d0 < 0.0) && guessed) {
-              // The guessed model's step does not descend: drop the guess.
+            if (regime_changed || refactor) {
+              ws->c_soft.head(nz).setZero();
+              int row = 0;
+              for (int i = 0; i < ms; ++i) {
+                const std::int8_t side = ws->regime[static_cast<std::size_t>(i)];
+                if (side == 0) continue;
+                ws->Sr.row(row).head(nz) = ws->S.row(i).head(nz);
+                ws->sr_target(row) = side > 0 ? ws->s_hi(i) : ws->s_lo(i);
+                ++row;
+              }
+              rs_mode = range_ok && me + nr < nz;
+              if (!rs_mode) BuildLevelHessian(nz, me, nr, eps, &h_task_ready, ws);
+              if (nr > 0) {
+                ws->c_soft.head(nz).noalias() =
+                    -(ws->Sr.topLeftCorner(nr, nz).transpose() * ws->sr_target.head(nr));
+              }
+              refactor = true;
+            }
+            // After a full step with the same regime and working set, v = v̂ is the EQP's
+            // solution already (and μ its multipliers): go straight to the KKT check.
+            const bool skip_solve = full_step && !regime_changed && !refactor;
+            full_step = false;
+            if (skip_solve) {
+              ws->p.head(nz).setZero();
+            } else {
+              ws->c.head(nz) = ws->c_task.head(nz) + ws->c_soft.head(nz) - eps * ws->vc.head(nz);
+              const int w_before = ws->w_count;
+              bool solved = true;
+              if (rs_mode) {
+                const RangeSpaceResult rs = SolveRangeSpaceEqp(nz, me, nr, refactor, eps, &kaa_ready, ws);
+                info.range_space = rs == RangeSpaceResult::kSolved;
+                if (rs == RangeSpaceResult::kIllConditioned) {
+                  // Rows (nearly) dependent: the null-space path for the rest of the level.
+                  range_ok = false;
+                  rs_mode = false;
+                  BuildLevelHessian(nz, me, nr, eps, &h_task_ready, ws);
+                  refactor = true;
+                }
+                solved = rs != RangeSpaceResult::kFailed;
+              }
+              if (solved && !rs_mode) solved = SolveEqp(nz, refactor, settings, ws);
+              if (!solved) {
+                status = HqpStatus::kNonFinite;
+                break;
+              }
+              refactor = ws->w_count != w_before;  // dependent entries dropped: refactor next time
+              if (ws->last_added >= 0) {
+                bool kept_it = false;
+                for (int i = 0; i < ws->w_count; ++i) {
+                  if (ws->w_row[static_cast<std::size_t>(i)] == ws->last_added) kept_it = true;
+                }
+                if (!kept_it) ws->implied[static_cast<std::size_t>(ws->last_added)] = 1;
+                ws->last_added = -1;
+              }
+              ws->p.head(nz) = ws->vhat.head(nz) - ws->v.head(nz);
+            }
+            const double pnorm = ws->p.head(nz).lpNorm<Eigen::Infinity>();
+            const double vscale = 1.0 + ws->vhat.head(nz).lpNorm<Eigen::Infinity>();
+            bool stationary = !(pnorm > 1e-13 * vscale);
+            if (guessed && stationary) {
+              // v is optimal for the guessed model, whose extra rows are not active at v: the
+              // true regime decides (next iteration).
               refactor = true;
               continue;
             }
-            if (!(d0 < 0.0)) {
-              // Not a descent direction: working-set entries not yet active at v (warm
-              // start) pull the wrong way; drop them. Otherwise p is round-off.
-              if (KeepActiveWorkingSet(tol_feas, ws)) {
-                ClearImplied(mh, ws);
+            double a_task = 0.0, b_task = 0.0;
+            if (!stationary) {
+              if (!h_task_ready) {
+                // H_task = A_k Zᵀ A_k Z + ε I through A_k Z p and A_k Z v (me rows, not nz).
+                ws->r_p.head(me).noalias() = ws->At.topLeftCorner(me, nz) * ws->p.head(nz);
+                ws->r_v.head(me).noalias() = ws->At.topLeftCorner(me, nz) * ws->v.head(nz);
+                b_task = ws->r_p.head(me).squaredNorm() + eps * ws->p.head(nz).squaredNorm();
+                a_task = ws->r_v.head(me).dot(ws->r_p.head(me)) + eps * ws->v.head(nz).dot(ws->p.head(nz)) +
+                         (ws->c_task.head(nz) - eps * ws->vc.head(nz)).dot(ws->p.head(nz));
+              } else {
+                ws->tmp.head(nz).noalias() = ws->H_task.topLeftCorner(nz, nz) * ws->p.head(nz);
+                b_task = ws->p.head(nz).dot(ws->tmp.head(nz));
+                a_task = ws->v.head(nz).dot(ws->tmp.head(nz)) +
+                         (ws->c_task.head(nz) - eps * ws->vc.head(nz)).dot(ws->p.head(nz));
+              }
+              ws->s_dir.head(ms).noalias() = ws->S.topLeftCorner(ms, nz) * ws->p.head(nz);
+              const double d0 = LineDerivative(0.0, a_task, b_task, ms, *ws);
+              if (!(d0 < 0.0) && guessed) {
+                // The guessed model's step does not descend: drop the guess.
                 refactor = true;
                 continue;
               }
-              stationary = true;
-            }
-          }
-          if (stationary) {
-            // KKT point of the working set: check the multipliers' signs.
-            const double mtol =
-                settings.multiplier_tolerance * (1.0 + ws->c.head(nz).lpNorm<Eigen::Infinity>());
-            int worst = -1;
-            double worst_val = -mtol;
-            for (int i = 0; i < ws->w_count; ++i) {
-              const int side = ws->w_side[static_cast<std::size_t>(i)];
-              if (side == 0) continue;
-              const double signed_mu = side * ws->mu(i);
-              if (signed_mu < worst_val) {
-                worst_val = signed_mu;
-                worst = i;
+              if (!(d0 < 0.0)) {
+                // Not a descent direction: working-set entries not yet active at v (warm
+                // start) pull the wrong way; drop them. Otherwise p is round-off.
+                if (KeepActiveWorkingSet(tol_feas, ws)) {
+                  ClearImplied(mh, ws);
+                  refactor = true;
+                  continue;
+                }
+                stationary = true;
               }
             }
-            if (worst < 0) break;  // optimal for this pass
+            if (stationary) {
+              // KKT point of the working set: check the multipliers' signs.
+              const double mtol =
+                  settings.multiplier_tolerance * (1.0 + ws->c.head(nz).lpNorm<Eigen::Infinity>());
+              int worst = -1;
+              double worst_val = -mtol;
+              for (int i = 0; i < ws->w_count; ++i) {
+                const int side = ws->w_side[static_cast<std::size_t>(i)];
+                if (side == 0) continue;
+                const double signed_mu = side * ws->mu(i);
+                if (signed_mu < worst_val) {
+                  worst_val = signed_mu;
+                  worst = i;
+                }
+              }
+              if (worst < 0) break;  // optimal for this pass
+              ws->qr_count = -1;  // (the factors of a shorter working set are not kept)
             for (int i = worst; i + 1 < ws->w_count; ++i) {
-              ws->w_row[static_cast<std::size_t>(i)] = ws->w_row[static_cast<std::size_t>(i + 1)];
-              ws->w_side[static_cast<std::size_t>(i)] = ws->w_side[static_cast<std::size_t>(i + 1)];
+                ws->w_row[static_cast<std::size_t>(i)] = ws->w_row[static_cast<std::size_t>(i + 1)];
+                ws->w_side[static_cast<std::size_t>(i)] = ws->w_side[static_cast<std::size_t>(i + 1)];
+              }
+              --ws->w_count;
+              ClearImplied(mh, ws);
+              refactor = true;
+              continue;
             }
-            --ws->w_count;
-            ClearImplied(mh, ws);
-            refactor = true;
-            continue;
-          }
-          // Ratio test over the hard rows outside the working set.
-          double alpha_block = kInf;
-          int block_row = -1, block_side = 0;
-          if (mh > 0) {
-            for (int j = 0; j < mh; ++j) ws->in_w[static_cast<std::size_t>(j)] = 0;
-            for (int i = 0; i < ws->w_count; ++i) ws->in_w[static_cast<std::size_t>(ws->w_row[static_cast<std::size_t>(i)])] = 1;
-            ws->g_dir.head(mh).noalias() = ws->G.topLeftCorner(mh, nz) * ws->p.head(nz);
-            for (int j = 0; j < mh; ++j) {
-              if (ws->in_w[static_cast<std::size_t>(j)] != 0) continue;
-              if (ws->implied[static_cast<std::size_t>(j)] != 0) continue;
-              // Pinned rows are all put in W at the level start; those the QR dropped are
-              // implied by the kept ones.
-              if (ws->g_hi(j) - ws->g_lo(j) <= tol_feas) continue;
-              const double gd = ws->g_dir(j);
-              const double gscale = 1e-13 * ws->g_norm(j) * pnorm;
-              if (gd > gscale) {
-                const double t = std::max(0.0, (ws->g_hi(j) - ws->g_val(j)) / gd);
-                if (t < alpha_block) {
-                  alpha_block = t;
-                  block_row = j;
-                  block_side = +1;
-                }
-              } else if (gd < -gscale) {
-                const double t = std::max(0.0, (ws->g_lo(j) - ws->g_val(j)) / gd);
-                if (t < alpha_block) {
-                  alpha_block = t;
-                  block_row = j;
-                  block_side = -1;
+            // Ratio test over the hard rows outside the working set.
+            double alpha_block = kInf;
+            int block_row = -1, block_side = 0;
+            if (mh > 0) {
+              for (int j = 0; j < mh; ++j) ws->in_w[static_cast<std::size_t>(j)] = 0;
+              for (int i = 0; i < ws->w_count; ++i) ws->in_w[static_cast<std::size_t>(ws->w_row[static_cast<std::size_t>(i)])] = 1;
+              ws->g_dir.head(mh).noalias() = ws->G.topLeftCorner(mh, nz) * ws->p.head(nz);
+              for (int j = 0; j < mh; ++j) {
+                if (ws->in_w[static_cast<std::size_t>(j)] != 0) continue;
+                if (ws->implied[static_cast<std::size_t>(j)] != 0) continue;
+                // Pinned rows are all put in W at the level start; those the QR dropped are
+                // implied by the kept ones.
+                if (ws->g_hi(j) - ws->g_lo(j) <= tol_feas) continue;
+                const double gd = ws->g_dir(j);
+                const double gscale = 1e-13 * ws->g_norm(j) * pnorm;
+                if (gd > gscale) {
+                  const double t = std::max(0.0, (ws->g_hi(j) - ws->g_val(j)) / gd);
+                  if (t < alpha_block) {
+                    alpha_block = t;
+                    block_row = j;
+                    block_side = +1;
+                  }
+                } else if (gd < -gscale) {
+                  const double t = std::max(0.0, (ws->g_lo(j) - ws->g_val(j)) / gd);
+                  if (t < alpha_block) {
+                    alpha_block = t;
+                    block_row = j;
+                    block_side = -1;
+                  }
                 }
               }
             }
-          }
-          const double alpha_max = std::min(1.0, alpha_block);
-          double alpha = LineSearch(alpha_max, a_task, b_task, ms, ws);
-          if (alpha_max == 1.0 && alpha > 1.0 - 1e-12) alpha = 1.0;
-          ws->v.head(nz).noalias() += alpha * ws->p.head(nz);
-          ws->s_val.head(ms).noalias() += alpha * ws->s_dir.head(ms);
-          if (mh > 0) ws->g_val.head(mh).noalias() += alpha * ws->g_dir.head(mh);
-          const bool blocked = block_row >= 0 && alpha >= alpha_block && alpha_block < 1.0;
-          // Before a blocking row joins, the warm start's guesses that are still inactive
-          // at v leave the working set: with them in it, p does not keep the working set's
-          // rows fixed, so a row in their span can block at α = 0, be dropped by the QR as
-          // dependent and block again, forever (seen in the WBC, docs/wbc.md).
-          if (blocked && KeepActiveWorkingSet(tol_feas, ws)) {
-            ClearImplied(mh, ws);
-            refactor = true;
-          }
-          if (blocked && ws->w_count < nz) {
-            const bool pinned = ws->g_hi(block_row) - ws->g_lo(block_row) <= tol_feas;
-            ws->last_added = block_row;
-            ws->w_row[static_cast<std::size_t>(ws->w_count)] = block_row;
-            ws->w_side[static_cast<std::size_t>(ws->w_count)] = pinned ? 0 : block_side;
-            ++ws->w_count;
-            refactor = true;
-          } else if (alpha == 1.0) {
-            full_step = true;
-          } else if (alpha * pnorm <= 1e-13 * vscale) {
-            // No progress (a kink of the soft cost right at v): after a few such steps the
-            // point is optimal to round-off.
-            if (++stalls >= 3) break;
+            const double alpha_max = std::min(1.0, alpha_block);
+            double alpha = LineSearch(alpha_max, a_task, b_task, ms, ws);
+            if (alpha_max == 1.0 && alpha > 1.0 - 1e-12) alpha = 1.0;
+            ws->v.head(nz).noalias() += alpha * ws->p.head(nz);
+            ws->s_val.head(ms).noalias() += alpha * ws->s_dir.head(ms);
+            if (mh > 0) ws->g_val.head(mh).noalias() += alpha * ws->g_dir.head(mh);
+            const bool blocked = block_row >= 0 && alpha >= alpha_block && alpha_block < 1.0;
+            // Before a blocking row joins, the warm start's guesses that are still inactive
+            // at v leave the working set: with them in it, p does not keep the working set's
+            // rows fixed, so a row in their span can block at α = 0, be dropped by the QR as
+            // dependent and block again, forever (seen in the WBC, docs/wbc.md).
+            if (blocked && KeepActiveWorkingSet(tol_feas, ws)) {
+              ClearImplied(mh, ws);
+              refactor = true;
+            }
+            if (blocked && ws->w_count < nz) {
+              const bool pinned = ws->g_hi(block_row) - ws->g_lo(block_row) <= tol_feas;
+              ws->last_added = block_row;
+              ws->w_row[static_cast<std::size_t>(ws->w_count)] = block_row;
+              ws->w_side[static_cast<std::size_t>(ws->w_count)] = pinned ? 0 : block_side;
+              ++ws->w_count;
+              refactor = true;
+            } else if (alpha == 1.0) {
+              full_step = true;
+            } else if (alpha * pnorm <= 1e-13 * vscale) {
+              // No progress (a kink of the soft cost right at v): after a few such steps the
+              // point is optimal to round-off.
+              if (++stalls >= 3) break;
+            }
           }
         }
       }

@@ -15,6 +15,7 @@
 #include <memory>
 #include <random>
 #include <string>
+#include <vector>
 
 #include "aclm/testing/alloc_guard.h"
 #include "hqp_json.h"
@@ -258,6 +259,7 @@ TEST(Hqp, MatchesSequentialQpReferenceOnRandomHierarchies) {
   ASSERT_EQ(cases.size(), 60u);
   Fixture f;
   int infeasible_levels = 0, rank_deficient_levels = 0, active_rows = 0;
+  int range_space_levels = 0, range_space_fallbacks = 0;
   for (std::size_t c = 0; c < cases.size(); ++c) {
     const auto& cs = cases[c];
     testing::ProblemFromJson(cs.at("problem"), f.pb.get());
@@ -284,6 +286,13 @@ TEST(Hqp, MatchesSequentialQpReferenceOnRandomHierarchies) {
         ++rank_deficient_levels;
       }
       active_rows += f.sol->level[static_cast<std::size_t>(k)].active_hard;
+      if (f.pb->ineq_begin[k] == 0 && f.pb->IneqRows(k) > 0 && f.sol->level[static_cast<std::size_t>(k)].free_dims > 0) {
+        if (f.sol->level[static_cast<std::size_t>(k)].range_space) {
+          ++range_space_levels;
+        } else {
+          ++range_space_fallbacks;  // no hard rows above, but rows nearly dependent (or too many)
+        }
+      }
     }
     if (cs.at("x_unique").get<bool>()) {
       for (int i = 0; i < f.pb->n; ++i) {
@@ -296,6 +305,9 @@ TEST(Hqp, MatchesSequentialQpReferenceOnRandomHierarchies) {
   EXPECT_GT(infeasible_levels, 10);
   EXPECT_GT(rank_deficient_levels, 5);
   EXPECT_GT(active_rows, 10);
+  // Both sides of the range-space solve's conditioning check.
+  EXPECT_GT(range_space_levels, 5);
+  EXPECT_GT(range_space_fallbacks, 0);
 }
 
 // Warm start: re-solving a perturbed problem from the previous solution gives the cold
@@ -432,6 +444,109 @@ TEST(Hqp, ReplayedWbcProblemsGiveTheRecordedSolutions) {
           << "problem " << i << " x " << c;
     }
   }
+}
+
+// The two closed-form paths against the null-space active-set path on the recorded WBC
+// problems: the contact level (no hard rows above it) in the range space of its rows, and the
+// trot's last level (one free dimension, no soft rows) in closed form. The same problems with
+// one zero inequality row added to level 0 (a hard row for every later level that never
+// constrains anything) and one to the last level (a soft row that costs nothing) take the
+// active-set path on every later level; x must agree to round-off. The fast paths run under the
+// allocation guard.
+TEST(Hqp, RangeSpaceAndOneDimensionalLevelsAgreeWithTheActiveSetPath) {
+  std::ifstream in(ACLM_HQP_WBC_SEQUENCE);
+  ASSERT_TRUE(in.good()) << ACLM_HQP_WBC_SEQUENCE;
+  const nlohmann::json seq = nlohmann::json::parse(in).at("sequence");
+  Fixture fast, slow;
+  int range_space_levels = 0, one_dimensional_levels = 0;
+  for (std::size_t i = 0; i < seq.size(); ++i) {
+    const nlohmann::json& pj = seq[i].at("problem");
+    testing::ProblemFromJson(pj, fast.pb.get());
+    nlohmann::json padded = pj;
+    const int n = pj.at("n").get<int>();
+    auto& levels = padded.at("levels");
+    for (std::size_t k : {std::size_t{0}, levels.size() - 1}) {
+      levels[k]["C"].push_back(std::vector<double>(static_cast<std::size_t>(n), 0.0));
+      levels[k]["l"].push_back(-1.0);
+      levels[k]["u"].push_back(1.0);
+    }
+    testing::ProblemFromJson(padded, slow.pb.get());
+    fast.ws->ClearWarmStart();
+    slow.ws->ClearWarmStart();
+    fast.sol->x.setConstant(std::nan(""));
+    HqpStatus st;
+    {
+      aclm::testing::AllocGuard guard;
+      st = SolveHqp(*fast.pb, fast.settings, fast.ws.get(), fast.sol.get());
+      EXPECT_EQ(guard.allocations(), 0);
+    }
+    ASSERT_EQ(st, HqpStatus::kOk) << "problem " << i;
+    ASSERT_EQ(SolveHqp(*slow.pb, slow.settings, slow.ws.get(), slow.sol.get()), HqpStatus::kOk)
+        << "problem " << i;
+    for (int k = 0; k < fast.pb->levels; ++k) {
+      // (The padded level 0 itself has no hard rows above it: range space there.)
+      if (k > 0) {
+        EXPECT_FALSE(slow.sol->level[static_cast<std::size_t>(k)].range_space) << "problem " << i << " level " << k;
+      }
+      EXPECT_FALSE(slow.sol->level[static_cast<std::size_t>(k)].one_dimensional) << "problem " << i << " level " << k;
+      if (fast.sol->level[static_cast<std::size_t>(k)].range_space) ++range_space_levels;
+      if (fast.sol->level[static_cast<std::size_t>(k)].one_dimensional) ++one_dimensional_levels;
+    }
+    EXPECT_TRUE(fast.sol->level[1].range_space) << "problem " << i;
+    double scale = 1.0;
+    for (int c = 0; c < n; ++c) scale = std::max(scale, std::abs(slow.sol->x(c)));
+    for (int c = 0; c < n; ++c) {
+      EXPECT_NEAR(fast.sol->x(c), slow.sol->x(c), 1e-9 * scale) << "problem " << i << " x " << c;
+    }
+  }
+  EXPECT_EQ(range_space_levels, static_cast<int>(seq.size()));
+  EXPECT_GE(one_dimensional_levels, 1);  // the trot problems' last level
+}
+
+// The working set's QR updated when a row joins (AppendWorkingSetRow) against a
+// refactorisation at every change (settings.update_factors = false): the recorded WBC problems
+// (stance and touchdowns grow level 2's working set row by row) and 40 random hierarchies.
+// The factors agree to round-off, so x does (≤ 3e-11 relative where both take the same
+// iterations; up to 3e-10 where round-off changes the path by an iteration or two, the
+// solver's termination tolerance); the updates run under the allocation guard and must happen.
+TEST(Hqp, WorkingSetQrUpdatesAgreeWithRefactorisation) {
+  std::ifstream in(ACLM_HQP_WBC_SEQUENCE);
+  ASSERT_TRUE(in.good()) << ACLM_HQP_WBC_SEQUENCE;
+  const nlohmann::json seq = nlohmann::json::parse(in).at("sequence");
+  std::vector<nlohmann::json> problems;
+  for (const auto& e : seq) problems.push_back(e.at("problem"));
+  const nlohmann::json cases = LoadReference(12, 40);
+  for (const auto& c : cases) problems.push_back(c.at("problem"));
+  Fixture upd, ref;
+  ref.settings.update_factors = false;
+  upd.settings.max_iterations = ref.settings.max_iterations = 300;
+  double worst = 0.0;
+  int wbc_updates = 0;
+  for (std::size_t i = 0; i < problems.size(); ++i) {
+    testing::ProblemFromJson(problems[i], upd.pb.get());
+    testing::ProblemFromJson(problems[i], ref.pb.get());
+    upd.ws->ClearWarmStart();
+    ref.ws->ClearWarmStart();
+    const int updates_before = upd.ws->qr_updates;
+    HqpStatus st;
+    {
+      aclm::testing::AllocGuard guard;
+      st = SolveHqp(*upd.pb, upd.settings, upd.ws.get(), upd.sol.get());
+      EXPECT_EQ(guard.allocations(), 0);
+    }
+    ASSERT_EQ(st, HqpStatus::kOk) << "problem " << i;
+    ASSERT_EQ(SolveHqp(*ref.pb, ref.settings, ref.ws.get(), ref.sol.get()), HqpStatus::kOk) << "problem " << i;
+    EXPECT_EQ(ref.ws->qr_updates, 0);
+    if (i < seq.size()) wbc_updates += upd.ws->qr_updates - updates_before;
+    double scale = 1.0;
+    for (int c = 0; c < upd.pb->n; ++c) scale = std::max(scale, std::abs(ref.sol->x(c)));
+    for (int c = 0; c < upd.pb->n; ++c) {
+      worst = std::max(worst, std::abs(upd.sol->x(c) - ref.sol->x(c)) / scale);
+      EXPECT_NEAR(upd.sol->x(c), ref.sol->x(c), 1e-9 * scale) << "problem " << i << " x " << c;
+    }
+  }
+  EXPECT_GT(wbc_updates, 0);  // the stance and touchdown problems grow level 2's working set
+  std::printf("working-set QR updates against refactorisation: max |dx| / max(1, |x|) = %.3g\n", worst);
 }
 
 }  // namespace

@@ -15,7 +15,9 @@
 // Each level is solved by a primal active-set method in the null-space coordinates v
 // (x = x_{k−1} + Z v); v = 0 is always feasible for the hard rows, so no phase 1 is needed.
 // A level with no freedom left (nz = 0) is "exhausted": its slacks are reported at the
-// current x and nothing else happens.
+// current x and nothing else happens. Two shortcuts reach the same points (docs/wbc.md "HQP
+// speed"): a level with no hard rows above it solves its EQPs in the range space of its rows,
+// and a level with one free dimension and no soft rows in closed form.
 //
 // A tiny Tikhonov term ½ε‖v‖² (ε = settings.regularization × scale) makes each level's
 // problem strictly convex; among a level's optimal points it picks the one closest to the
@@ -92,6 +94,9 @@ struct HqpSettings {
   double feasibility_tolerance = 1e-9;  // absolute, on a hard row's bound
   double multiplier_tolerance = 1e-10;  // relative to the gradient scale
   bool warm_start = true;
+  // Update the working set's QR when a row joins it instead of refactorising (the same
+  // factors up to round-off; false is for tests that compare the two).
+  bool update_factors = true;
 };
 
 struct HqpLevelInfo {
@@ -101,6 +106,12 @@ struct HqpLevelInfo {
   int active_hard = 0;     // hard rows in the working set at the end
   double eq_residual = 0;  // ‖A_k x − b_k‖
   double ineq_violation = 0;  // ‖w_k‖
+  // Which solve the level's EQPs took (docs/wbc.md "HQP speed"): in the range space of its
+  // rows (no hard rows above it, rows well independent), or the 1-D closed form (nz = 1, no
+  // soft rows). Both false: the null-space active-set path (range_space is also false where
+  // the range-space factor was rejected as ill-conditioned and the level fell back).
+  bool range_space = false;
+  bool one_dimensional = false;
 };
 
 // The result of a solve.
@@ -114,7 +125,7 @@ struct HqpSolution {
   HqpStatus status = HqpStatus::kOk;
 };
 
-// Mutable workspace (≈ 0.4 MB): create once at start-up (heap or static), reuse every solve.
+// Mutable workspace (≈ 0.54 MB): create once at start-up (heap or static), reuse every solve.
 // Holds the warm start: the previous solve's x after each level, each level's final working
 // set and its soft rows' final regime (docs/wbc.md "HQP speed").
 struct HqpWorkspace {
@@ -127,11 +138,14 @@ struct HqpWorkspace {
   Square R;        // (r × r) upper triangular factor of the working set
   Square HQ2;      // (nz × nf)
   Square Hred;     // (nf × nf) reduced Hessian, then its Cholesky factor
+  Square Kaa;      // (m_eq × m_eq) A_k Z (A_k Z)ᵀ + ε I (range-space levels)
+  Square K;        // (m × m) B Bᵀ + ε I of the range-space EQP, then its Cholesky factor
   HqpRowMatrix At;  // (m_eq × nz) A_k Z
   HqpIneqMatrix S;  // (m_in × nz) C_k Z (soft rows of the level)
   HqpIneqMatrix G;  // (m_hard × nz) C_j Z for the hard rows (levels < k)
   HqpIneqMatrix E;  // (|W| × nz) working-set rows (scratch)
   Eigen::Matrix<double, kHqpMaxEqRows, 1> r;        // (m_eq) b − A x
+  Eigen::Matrix<double, kHqpMaxEqRows, 1> r_p, r_v;  // (m_eq) A_k Z p, A_k Z v (range-space levels)
   Eigen::Matrix<double, kHqpMaxIneqRows, 1> s_lo, s_hi, s_val, s_dir;  // soft rows
   Eigen::Matrix<double, kHqpMaxIneqRows, 1> g_lo, g_hi, g_val, g_dir;  // hard rows
   Eigen::Matrix<double, kHqpMaxIneqRows, 1> hard_lo, hard_hi;  // relaxed bounds in x-space
@@ -150,6 +164,11 @@ struct HqpWorkspace {
   std::array<std::int8_t, kHqpMaxIneqRows> implied{};
   int last_added = -1;  // hard row that joined the working set at the last step, or −1
   int eqp_rank = 0;                                    // rank of the factorised working set
+  // Working-set entries that Q, R factor (in order; −1: none). One less than w_count after a
+  // row joined: the next factorisation appends it (AppendWorkingSetRow) instead of
+  // refactorising. Dropping an entry resets it.
+  int qr_count = -1;
+  int qr_updates = 0;  // appends since construction (diagnostics, tests)
   std::array<int, kHqpMaxIneqRows> hard_row{};  // problem row of hard row j
   int hard_count = 0;
   // Working set: hard row index j and side (+1 upper, −1 lower, 0 pinned equality).
@@ -161,6 +180,14 @@ struct HqpWorkspace {
   // on their range alone).
   std::array<std::int16_t, kHqpMaxEqRows> a_lo{}, a_hi{};
   std::array<std::int16_t, kHqpMaxIneqRows> c_lo{}, c_hi{};
+  // Z after the first null-space update from Z = I, in compact WY form as well:
+  // Z = I_{:, r:} − U_wy Y_wyᵀ, r = wy_rank (0: not available; Z has been updated since, or
+  // the update took the explicit path). While it holds, the dense rows' projections M Z and the
+  // next null-space update go through it: r = 6 columns instead of n − 6 (docs/wbc.md "HQP speed").
+  Square U_wy;       // (n × r) reflectors times their triangular factor, V T
+  Square Y_wy;       // (n − r × r) the reflectors' rows r … n−1
+  HqpIneqMatrix MU;  // (m × r) scratch: rows times U_wy
+  int wy_rank = 0;
 
   // Warm start.
   bool have_previous = false;
