@@ -157,7 +157,7 @@ void ProjectRows(const Mat& M, int r0, int m, const std::int16_t* lo, const std:
 // the next update (the WBC's contact level, 37 → 19 in four-foot stance) then forms
 // Q2 = I_{:,rank:} − (V T) V_{rank:,:}ᵀ in the nz-space and Z Q2 = [0; Q2] − U_wy (Y_wyᵀ Q2)
 // without reading Z. Scratch: ws->HQ2, Hred, Q, H, R.
-void ShrinkNullSpace(int n, int nz, int rank, bool z_identity, HqpWorkspace* ws) noexcept {
+void ShrinkNullSpace(int n, int nz, int rank, bool z_identity, bool keep_wy, HqpWorkspace* ws) noexcept {
   const Square& V = ws->Znew;
   const Vec& beta = ws->tmp2;
   Square& Z = ws->Z;
@@ -217,7 +217,7 @@ void ShrinkNullSpace(int n, int nz, int rank, bool z_identity, HqpWorkspace* ws)
     P.topLeftCorner(nz, keep).noalias() -= M2.topLeftCorner(nz, rank) * Vc.block(rank, 0, keep, rank).transpose();
     if (z_identity) {
       ws->Y_wy.topLeftCorner(keep, rank) = Vc.block(rank, 0, keep, rank);
-      ws->wy_rank = rank;
+      ws->wy_rank = keep_wy ? rank : 0;
     } else {
       // Z Q2 = [0; Q2] − U_wy (Y_wyᵀ Q2).
       M1.topLeftCorner(r_wy, keep).noalias() = ws->Y_wy.topLeftCorner(nz, r_wy).transpose() * P.topLeftCorner(nz, keep);
@@ -819,7 +819,7 @@ HqpStatus SolveHqp(const HqpProblem& pb, const HqpSettings& settings, HqpWorkspa
       // A level with no hard rows above it has no working set: its EQPs are solved in the
       // range space of the level's rows while they are fewer than nz (SolveRangeSpaceEqp),
       // and H_task is formed only if a regime needs the null-space path.
-      bool range_ok = mh == 0;
+      bool range_ok = mh == 0 && settings.range_space;
       bool h_task_ready = false, kaa_ready = false, rs_mode = false;
       double scale = 1.0;
       if (range_ok) {
@@ -844,7 +844,7 @@ HqpStatus SolveHqp(const HqpProblem& pb, const HqpSettings& settings, HqpWorkspa
       // active-set passes reach, without their iterations (one counted per pass). Not taken
       // where a pinned hard row constrains v (the active set then picks among bounds equal to
       // within the feasibility tolerance, so this would not be the same answer).
-      const bool one_dimensional = nz == 1 && ms == 0 && SolveOneDimensionalLevel(
+      const bool one_dimensional = settings.one_dimensional && nz == 1 && ms == 0 && SolveOneDimensionalLevel(
           me, mh, eps, settings, &sol->iterations, &info.iterations, &status, ws);
       info.one_dimensional = one_dimensional;
       if (!one_dimensional) {
@@ -1192,7 +1192,7 @@ HqpStatus SolveHqp(const HqpProblem& pb, const HqpSettings& settings, HqpWorkspa
                      &ws->tmp2, &ws->tmp, ws->kept.data(), /*form_q=*/false);
       }
       info.rank = rank;
-      ShrinkNullSpace(n, nz, rank, z_identity, ws);
+      ShrinkNullSpace(n, nz, rank, z_identity, settings.compact_wy, ws);
       if (rank > 0) z_identity = false;
       nz -= rank;
     }

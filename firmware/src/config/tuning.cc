@@ -208,6 +208,16 @@ std::vector<TuningKey> MakeKeys() {
                   [](S& s) { return &s.tuning.wbc.hqp.multiplier_tolerance; }));
   k.push_back(Flag(h, "warm_start", "start from the previous cycle's working set",
                    [](S& s) { return &s.tuning.wbc.hqp.warm_start; }));
+  // The second round's shortcuts (docs/wbc.md "HQP speed"), each back to the null-space
+  // active-set path when false: for comparing the two in closed loop.
+  k.push_back(Flag(h, "update_factors", "update the working set's QR when a row joins (false: refactorise)",
+                   [](S& s) { return &s.tuning.wbc.hqp.update_factors; }));
+  k.push_back(Flag(h, "range_space", "solve a level without hard rows in the range space of its rows",
+                   [](S& s) { return &s.tuning.wbc.hqp.range_space; }));
+  k.push_back(Flag(h, "one_dimensional", "closed form for a level with one free dimension and no soft rows",
+                   [](S& s) { return &s.tuning.wbc.hqp.one_dimensional; }));
+  k.push_back(Flag(h, "compact_wy", "keep level 0's null space in compact WY form",
+                   [](S& s) { return &s.tuning.wbc.hqp.compact_wy; }));
   // [gait] (its `type` is read by the scenario parser): planning::GaitParams, for the planner
   // and the WBC's reference.
   const char* g = "gait";

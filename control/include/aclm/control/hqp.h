@@ -97,6 +97,15 @@ struct HqpSettings {
   // Update the working set's QR when a row joins it instead of refactorising (the same
   // factors up to round-off; false is for tests that compare the two).
   bool update_factors = true;
+  // The other shortcuts of docs/wbc.md "HQP speed" (second round), each switchable so that a
+  // replay can compare it with the null-space active-set path it replaces (false: the solver
+  // of 0e834ce on that part, operation for operation): the EQPs of a level without hard rows
+  // in the range space of its rows; the 1-D closed form of a level with one free dimension
+  // and no soft rows; level 0's null space kept in compact WY form for the next level's
+  // projections and null-space update.
+  bool range_space = true;
+  bool one_dimensional = true;
+  bool compact_wy = true;
 };
 
 struct HqpLevelInfo {
