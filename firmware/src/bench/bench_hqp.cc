@@ -38,6 +38,8 @@ struct Options {
   std::string sequence;
   std::string json;
   int repeat = 1;
+  bool compare = false;
+  int top = 10;
 };
 
 double Bound(const nlohmann::json& v, double inf_sign, const std::string& where) {
@@ -74,6 +76,10 @@ void LoadProblem(const nlohmann::json& j, const std::string& path, HqpProblem* p
     settings->max_iterations = s.value("max_iterations", settings->max_iterations);
     settings->regularization = s.value("regularization", settings->regularization);
     settings->refinements = s.value("refinements", settings->refinements);
+    settings->update_factors = s.value("update_factors", settings->update_factors);
+    settings->range_space = s.value("range_space", settings->range_space);
+    settings->one_dimensional = s.value("one_dimensional", settings->one_dimensional);
+    settings->compact_wy = s.value("compact_wy", settings->compact_wy);
   }
   pb->Reset(n);
   int k = 0;
@@ -221,8 +227,208 @@ int RunBenchHqpSequence(const Options& o) {
   return failed == 0 ? 0 : 1;
 }
 
+// --compare: the sequence through the solver with the second round's shortcuts all off (the
+// null-space active-set path of 0e834ce, operation for operation: the reference) and with
+// each of them alone and all together, every variant warm-started along the sequence in its
+// own workspace as the WBC would be. Per variant the largest |Δx| / max(1, ‖x_ref‖∞) and
+// where; for the `top` largest of all shortcuts together, level by level: the level's cost
+// ½‖A x − b‖² + ½‖w‖² under both, its rank, active hard rows, iterations and which path it
+// took. Also the reference against the file's recorded x (the closed loop's).
+struct Variant {
+  Variant(const char* n, const HqpSettings& s) : name(n), settings(s) {}
+  const char* name;
+  HqpSettings settings;
+  std::unique_ptr<HqpWorkspace> ws = std::make_unique<HqpWorkspace>();
+  std::vector<std::unique_ptr<HqpSolution>> sols;
+  std::vector<double> rel;
+};
+
+// Level k's cost ½‖A_k x − b_k‖² + ½ Σ dist(C_k x, [l_k, u_k])² at the final x.
+double LevelCost(const HqpProblem& pb, const HqpSolution& sol, int k) {
+  const std::size_t ks = static_cast<std::size_t>(k);
+  const int n = pb.n;
+  double c = 0.0;
+  for (int i = pb.eq_begin[ks]; i < pb.eq_begin[ks + 1]; ++i) {
+    const double e = pb.A.row(i).head(n).dot(sol.x.head(n)) - pb.b(i);
+    c += 0.5 * e * e;
+  }
+  for (int i = pb.ineq_begin[ks]; i < pb.ineq_begin[ks + 1]; ++i) {
+    const double cx = pb.C.row(i).head(n).dot(sol.x.head(n));
+    const double w = cx - std::clamp(cx, pb.l(i), pb.u(i));
+    c += 0.5 * w * w;
+  }
+  return c;
+}
+
+// Lexicographic comparison of b against a: the first level whose cost differs by more than
+// 1e-7 × (1 + cost) (−1: none); *sign −1 where b's is lower there (b is the better answer).
+int FirstDifferentLevel(const HqpProblem& pb, const HqpSolution& a, const HqpSolution& b, int* sign) {
+  for (int k = 0; k < pb.levels; ++k) {
+    const double ca = LevelCost(pb, a, k), cb = LevelCost(pb, b, k);
+    if (std::abs(ca - cb) > 1e-7 * (1.0 + std::max(ca, cb))) {
+      *sign = cb < ca ? -1 : 1;
+      return k;
+    }
+  }
+  *sign = 0;
+  return -1;
+}
+
+int RunBenchHqpCompare(const Options& o) {
+  const nlohmann::json j = ParseFile(o.sequence, "--sequence");
+  if (!j.contains("sequence") || !j["sequence"].is_array() || j["sequence"].empty()) {
+    throw std::runtime_error("'" + o.sequence + "': field 'sequence' (non-empty array) missing");
+  }
+  const auto& seq = j["sequence"];
+  const std::size_t count = seq.size();
+  std::vector<std::unique_ptr<HqpProblem>> problems;
+  std::vector<bool> cold(count);
+  std::vector<double> t(count, std::numeric_limits<double>::quiet_NaN());
+  HqpSettings base;
+  for (std::size_t i = 0; i < count; ++i) {
+    const std::string where = o.sequence + "': sequence[" + std::to_string(i) + "]";
+    if (!seq[i].contains("problem")) throw std::runtime_error("'" + where + ": field 'problem' missing");
+    problems.push_back(std::make_unique<HqpProblem>());
+    LoadProblem(seq[i]["problem"], where + ".problem", problems.back().get(), &base);
+    cold[i] = seq[i].value("cold", false);
+    if (seq[i].contains("t")) t[i] = seq[i]["t"].get<double>();
+  }
+  auto with = [&](bool uf, bool rs, bool od, bool wy) {
+    HqpSettings s = base;
+    s.update_factors = uf;
+    s.range_space = rs;
+    s.one_dimensional = od;
+    s.compact_wy = wy;
+    return s;
+  };
+  std::vector<Variant> v;
+  v.emplace_back("reference (all off)", with(false, false, false, false));
+  v.emplace_back("update_factors", with(true, false, false, false));
+  v.emplace_back("range_space", with(false, true, false, false));
+  v.emplace_back("one_dimensional", with(false, false, true, false));
+  v.emplace_back("compact_wy", with(false, false, false, true));
+  v.emplace_back("all on", with(true, true, true, true));
+  v.emplace_back("reference, cold", with(false, false, false, false));
+  v.emplace_back("all on, cold", with(true, true, true, true));
+  for (std::size_t vi = 0; vi < v.size(); ++vi) {
+    Variant& var = v[vi];
+    const bool always_cold = vi + 2 >= v.size();
+    for (std::size_t i = 0; i < count; ++i) {
+      if (cold[i] || always_cold) var.ws->ClearWarmStart();
+      var.sols.push_back(std::make_unique<HqpSolution>());
+      (void)aclm::control::SolveHqp(*problems[i], var.settings, var.ws.get(), var.sols.back().get());
+    }
+  }
+  auto rel_dx = [](const HqpSolution& a, const HqpSolution& b, int n) {
+    double scale = 1.0, d = 0.0;
+    for (int c = 0; c < n; ++c) scale = std::max(scale, std::abs(a.x(c)));
+    for (int c = 0; c < n; ++c) d = std::max(d, std::abs(a.x(c) - b.x(c)));
+    return d / scale;
+  };
+  nlohmann::ordered_json out;
+  out["problems"] = count;
+  // The reference against the closed loop's x.
+  double rec_max = 0.0;
+  std::size_t rec_at = 0;
+  int rec_n = 0;
+  for (std::size_t i = 0; i < count; ++i) {
+    if (!seq[i].contains("x")) continue;
+    const int n = problems[i]->n;
+    double scale = 1.0, d = 0.0;
+    for (int c = 0; c < n; ++c) scale = std::max(scale, std::abs(seq[i]["x"][static_cast<std::size_t>(c)].get<double>()));
+    for (int c = 0; c < n; ++c) {
+      d = std::max(d, std::abs(v[0].sols[i]->x(c) - seq[i]["x"][static_cast<std::size_t>(c)].get<double>()));
+    }
+    ++rec_n;
+    if (d / scale > rec_max) {
+      rec_max = d / scale;
+      rec_at = i;
+    }
+  }
+  if (rec_n > 0) {
+    std::printf("reference replay against the recorded x: %d problems, max |dx|/max(1,|x|) %.3g (entry %zu, t %.3f)\n",
+                rec_n, rec_max, rec_at, t[rec_at]);
+    out["recorded"] = {{"problems", rec_n}, {"max_rel_dx", rec_max}, {"at", rec_at}};
+  }
+  std::printf("%-22s %12s %12s %8s %8s %8s %8s  %s\n", "variant vs reference", "max rel dx", "median", "at", "t", ">1e-8",
+              ">1e-5", "lexicographic: better/worse at level 0,1,2,3..; same costs");
+  nlohmann::ordered_json variants = nlohmann::ordered_json::array();
+  for (std::size_t vi = 1; vi < v.size(); ++vi) {
+    Variant& var = v[vi];
+    var.rel.resize(count);
+    std::size_t at = 0;
+    int over8 = 0, over5 = 0;
+    for (std::size_t i = 0; i < count; ++i) {
+      var.rel[i] = rel_dx(*v[0].sols[i], *var.sols[i], problems[i]->n);
+      if (var.rel[i] > var.rel[at]) at = i;
+      over8 += var.rel[i] > 1e-8;
+      over5 += var.rel[i] > 1e-5;
+    }
+    std::vector<double> sorted = var.rel;
+    std::nth_element(sorted.begin(), sorted.begin() + static_cast<std::ptrdiff_t>(count / 2), sorted.end());
+    std::array<int, aclm::control::kHqpMaxLevels> better{}, worse{};
+    int same = 0;
+    for (std::size_t i = 0; i < count; ++i) {
+      if (!(var.rel[i] > 1e-8)) continue;
+      int sign = 0;
+      const int k = FirstDifferentLevel(*problems[i], *v[0].sols[i], *var.sols[i], &sign);
+      if (k < 0) {
+        ++same;
+      } else {
+        (sign < 0 ? better : worse)[static_cast<std::size_t>(k)]++;
+      }
+    }
+    std::printf("%-22s %12.3g %12.3g %8zu %8.3f %8d %8d  ", var.name, var.rel[at], sorted[count / 2], at, t[at], over8, over5);
+    for (int k = 0; k < 4; ++k) std::printf("%d/%d ", better[static_cast<std::size_t>(k)], worse[static_cast<std::size_t>(k)]);
+    std::printf("; %d\n", same);
+    variants.push_back({{"variant", var.name}, {"max_rel_dx", var.rel[at]}, {"at", at}, {"median_rel_dx", sorted[count / 2]},
+                        {"over_1e-8", over8}, {"over_1e-5", over5}, {"rel_dx", var.rel}});
+  }
+  out["variants"] = std::move(variants);
+  // The largest differences of all shortcuts together, level by level.
+  const Variant& all = v[5];
+  std::vector<std::size_t> order(count);
+  for (std::size_t i = 0; i < count; ++i) order[i] = i;
+  std::sort(order.begin(), order.end(), [&](std::size_t a, std::size_t b) { return all.rel[a] > all.rel[b]; });
+  nlohmann::ordered_json worst = nlohmann::ordered_json::array();
+  for (int r = 0; r < std::min<int>(o.top, static_cast<int>(count)); ++r) {
+    const std::size_t i = order[static_cast<std::size_t>(r)];
+    const HqpProblem& pb = *problems[i];
+    const HqpSolution& a = *v[0].sols[i];
+    const HqpSolution& b = *all.sols[i];
+    std::printf("\nentry %zu (t %.3f, n %d%s): rel dx %.3g; single shortcuts:", i, t[i], pb.n, cold[i] ? ", cold" : "", all.rel[i]);
+    for (std::size_t vi = 1; vi < v.size(); ++vi) {
+      if (vi != 5) std::printf(" %s %.2g", v[vi].name, v[vi].rel[i]);
+    }
+    std::printf("\n  level  cost_ref     cost_new     d_cost      rank  free  active  iters  path_new  status %s/%s\n",
+                aclm::control::ToString(a.status), aclm::control::ToString(b.status));
+    nlohmann::ordered_json lv = nlohmann::ordered_json::array();
+    for (int k = 0; k < pb.levels; ++k) {
+      const auto& la = a.level[static_cast<std::size_t>(k)];
+      const auto& lb = b.level[static_cast<std::size_t>(k)];
+      const double ca = LevelCost(pb, a, k), cb = LevelCost(pb, b, k);
+      const char* path = lb.one_dimensional ? "1-D" : lb.range_space ? "range" : "null";
+      std::printf("  %5d  %-11.5g  %-11.5g  %-10.3g  %d/%d  %d/%d  %d/%d  %d/%d  %s\n", k, ca, cb, cb - ca, la.rank, lb.rank,
+                  la.free_dims, lb.free_dims, la.active_hard, lb.active_hard, la.iterations, lb.iterations, path);
+      lv.push_back({{"cost_ref", ca}, {"cost_new", cb}, {"rank", {la.rank, lb.rank}}, {"free_dims", {la.free_dims, lb.free_dims}},
+                    {"active_hard", {la.active_hard, lb.active_hard}}, {"iterations", {la.iterations, lb.iterations}},
+                    {"path_new", path}});
+    }
+    std::vector<double> xa(a.x.data(), a.x.data() + pb.n), xb(b.x.data(), b.x.data() + pb.n);
+    worst.push_back({{"entry", i}, {"t", t[i]}, {"rel_dx", all.rel[i]}, {"levels", lv}, {"x_ref", xa}, {"x_new", xb}});
+  }
+  out["worst"] = std::move(worst);
+  if (!o.json.empty()) {
+    std::ofstream f(o.json);
+    if (!f) throw std::runtime_error("cannot write --json '" + o.json + "'");
+    f << out.dump() << "\n";
+    std::printf("aclm bench hqp: wrote %s\n", o.json.c_str());
+  }
+  return 0;
+}
+
 int RunBenchHqp(const Options& o) {
-  if (!o.sequence.empty()) return RunBenchHqpSequence(o);
+  if (!o.sequence.empty()) return o.compare ? RunBenchHqpCompare(o) : RunBenchHqpSequence(o);
   if (o.problem.empty()) {
     std::fprintf(stderr, "aclm bench hqp: --problem FILE.json or --sequence FILE.json is required (format: docs/wbc.md)\n");
     return 2;
@@ -275,6 +481,10 @@ aclm::firmware::RunFn SetupBenchHqp(CLI::App& cmd) {
   cmd.add_option("--sequence", o->sequence, "replay consecutive problems warm-started (aclm bench wbc --dump-problems)");
   cmd.add_option("--json", o->json, "write x and the slacks to FILE (default: stdout)");
   cmd.add_option("--repeat", o->repeat, "also time N cold and warm re-solves")->capture_default_str();
+  cmd.add_flag("--compare", o->compare,
+               "--sequence: solve it with the HQP's shortcuts (update_factors, range_space, one_dimensional, "
+               "compact_wy) off, each alone and all on; print the differences in x and, for the largest, level by level");
+  cmd.add_option("--top", o->top, "--compare: entries shown level by level")->capture_default_str();
   return [o] { return RunBenchHqp(*o); };
 }
 

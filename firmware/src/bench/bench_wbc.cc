@@ -26,6 +26,7 @@
 #include "aclm/firmware/core/bench_report.h"
 #include "aclm/firmware/cli/command_registry.h"
 #include "aclm/firmware/runtime/ground_truth.h"
+#include "aclm/firmware/runtime/wbc_problem_recorder.h"
 #include "aclm/sim_hal/scene_builder.h"
 #include "aclm/sim_hal/sim_robot_hal.h"
 #include "aclm/sim_hal/sim_world.h"
@@ -43,35 +44,6 @@ struct Options {
   int dump_from = 1000;
   int dump_count = 100;
 };
-
-// One HQP problem in the replay format (docs/wbc.md): infinite bounds as null.
-nlohmann::ordered_json ProblemJson(const control::HqpProblem& pb) {
-  auto bound = [](double v) { return std::isfinite(v) ? nlohmann::ordered_json(v) : nlohmann::ordered_json(); };
-  nlohmann::ordered_json j;
-  j["n"] = pb.n;
-  nlohmann::ordered_json levels = nlohmann::ordered_json::array();
-  for (int k = 0; k < pb.levels; ++k) {
-    nlohmann::ordered_json A = nlohmann::ordered_json::array(), b = nlohmann::ordered_json::array();
-    nlohmann::ordered_json C = nlohmann::ordered_json::array(), l = nlohmann::ordered_json::array(),
-                           u = nlohmann::ordered_json::array();
-    for (int i = pb.eq_begin[static_cast<std::size_t>(k)]; i < pb.eq_begin[static_cast<std::size_t>(k + 1)]; ++i) {
-      std::vector<double> row(static_cast<std::size_t>(pb.n));
-      for (int c = 0; c < pb.n; ++c) row[static_cast<std::size_t>(c)] = pb.A(i, c);
-      A.push_back(row);
-      b.push_back(pb.b(i));
-    }
-    for (int i = pb.ineq_begin[static_cast<std::size_t>(k)]; i < pb.ineq_begin[static_cast<std::size_t>(k + 1)]; ++i) {
-      std::vector<double> row(static_cast<std::size_t>(pb.n));
-      for (int c = 0; c < pb.n; ++c) row[static_cast<std::size_t>(c)] = pb.C(i, c);
-      C.push_back(row);
-      l.push_back(bound(pb.l(i)));
-      u.push_back(bound(pb.u(i)));
-    }
-    levels.push_back({{"A", A}, {"b", b}, {"C", C}, {"l", l}, {"u", u}});
-  }
-  j["levels"] = std::move(levels);
-  return j;
-}
 
 using aclm::firmware::BaseFromTruth;
 
@@ -184,7 +156,7 @@ int RunBenchWbc(const Options& o) {
       dumped.push_back({{"cold", mask != previous_stance || dumped.empty()},
                         {"wbc_iterations", level_iterations},
                         {"wbc_hqp_us", static_cast<double>(d - c1) * 1e-3},
-                        {"problem", ProblemJson(wbc->problem())}});
+                        {"problem", firmware::HqpProblemJson(wbc->problem())}});
     }
     previous_stance = mask;
     if (c >= o.warmup) {

@@ -134,6 +134,17 @@ aclm::firmware::RunFn SetupRunTeam(CLI::App& cmd) {
                  "--clock sim: a lockstep wait longer than S wall seconds is a hung loop (ACLM_DEMAND, the safe stop)")
       ->check(CLI::Range(0.001, 1e6))
       ->capture_default_str();
+  cmd.add_option("--dump-wbc-problems", o->dump_wbc_problems,
+                 "write one robot's HQP problems (and the solver's x) of a run-time window to FILE, as an `aclm "
+                 "bench hqp --sequence` file (docs/wbc.md \"Replay format\")");
+  cmd.add_option("--dump-robot", o->dump_robot, "--dump-wbc-problems: the robot (scenario order)")
+      ->check(CLI::NonNegativeNumber)
+      ->capture_default_str();
+  cmd.add_option("--dump-from", o->dump_from, "--dump-wbc-problems: first run time, s")
+      ->check(CLI::NonNegativeNumber)
+      ->capture_default_str();
+  cmd.add_option("--dump-to", o->dump_to, "--dump-wbc-problems: last run time, s (default: the run's end)")
+      ->check(CLI::NonNegativeNumber);
   cmd.add_flag("--histograms", o->print_histograms, "print latency histograms in the summary");
   cmd.add_flag("--quiet", o->quiet, "no progress or summary");
   auto hash = std::make_shared<bool>(false);

@@ -278,6 +278,12 @@ void RunRobotCycle(RobotLoop* L) noexcept {
       wbc_stepped = true;
       ws = L->wbc->Step(L->state, L->base, L->ref, &L->cmd);
       if (ws != control::WbcStatus::kOk) ++L->summary.wbc_fallbacks;
+      if (L->links.problems != nullptr) {
+        int mask = 0;
+        for (int f = 0; f < hal::kFeet; ++f) mask |= L->ref.stance[static_cast<std::size_t>(f)] ? (1 << f) : 0;
+        L->links.problems->Record(static_cast<double>(now_ns) * 1e-9, *L->wbc, ws,
+                                  ws != control::WbcStatus::kModelFault && ws != control::WbcStatus::kBuildError, mask);
+      }
       // The payload's wrench on the hand from this reading's arm torques, at the state the
       // WBC's model was just evaluated at (held modes only: the robot grasps the payload).
       if (L->config.estimate_hand_wrench) {

@@ -351,6 +351,16 @@ int TeamRuntime::Finish(RunResult* result) {
   run_log_.Drain();
   run_log_.Flush();
   if (black_box_) DumpBlackBox(true);
+  if (problems_) {
+    std::string error;
+    if (!problems_->Write(o_.dump_wbc_problems, &error)) {
+      std::fprintf(stderr, "aclm: %s\n", error.c_str());
+    } else {
+      // Always printed (also with --quiet): the file is what the option was for.
+      std::printf("aclm: %zu WBC problems of robot %d written to %s%s\n", problems_->recorded(), problems_->robot(),
+                  o_.dump_wbc_problems.c_str(), problems_->dropped() > 0 ? " (some periods did not fit)" : "");
+    }
+  }
 
   // Motors: damping was commanded by the stop sequence; now leave motor mode.
   for (auto& L : robot_) {

@@ -53,6 +53,7 @@
 #include "aclm/firmware/runtime/run_log.h"
 #include "aclm/firmware/runtime/stepper.h"
 #include "aclm/firmware/runtime/team_supervisor.h"
+#include "aclm/firmware/runtime/wbc_problem_recorder.h"
 #include "aclm/firmware/config/scene_setup.h"
 #include "aclm/firmware/core/telemetry.h"
 #include "aclm/hal/can/can_backend.h"
@@ -159,6 +160,7 @@ class TeamRuntime {
   RunLog run_log_;  // main-thread owned; the loops push into its rings
   std::unique_ptr<BlackBox> black_box_;  // the loops push; main (or the demand path) dumps
   std::string black_box_path_;
+  std::unique_ptr<WbcProblemRecorder> problems_;  // --dump-wbc-problems; written by Finish
   void DumpBlackBox(bool force);  // main thread: writes a pending dump (runtime/black_box.h) and says so
 
   // Threads and their hand-off.

@@ -415,6 +415,25 @@ int TeamRuntime::Setup() {
     return kExitFailure;
   }
   for (auto& L : robot_) L->links.log = run_log_.robot_rows(L->config.index);
+  if (!o_.dump_wbc_problems.empty()) {
+    if (o_.dump_robot < 0 || o_.dump_robot >= robots_) {
+      std::fprintf(stderr, "aclm: --dump-robot %d: the team has robots 0..%d\n", o_.dump_robot, robots_ - 1);
+      return kExitUsage;
+    }
+    if (!CheckOutputWritable("--dump-wbc-problems", o_.dump_wbc_problems, &error)) {
+      std::fprintf(stderr, "aclm: %s (refused before the motors are activated)\n", error.c_str());
+      return kExitFailure;
+    }
+    problems_ = std::make_unique<WbcProblemRecorder>();
+    const double to = o_.dump_to < 0.0 ? static_cast<double>(end_ns_) * 1e-9 : o_.dump_to;
+    RobotLoop& L = *robot_[static_cast<std::size_t>(o_.dump_robot)];
+    if (!problems_->Open(o_.dump_robot, o_.dump_from, to, static_cast<double>(period_ns_) * 1e-9,
+                         L.wbc->settings().hqp, &error)) {
+      std::fprintf(stderr, "aclm: %s\n", error.c_str());
+      return kExitUsage;
+    }
+    L.links.problems = problems_.get();
+  }
   // The stepper's configuration and hand-offs (every part exists now).
   StepperConfig& stc = stepper_->config;
   stc.robots = robots_;

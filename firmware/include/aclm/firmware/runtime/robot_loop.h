@@ -26,6 +26,7 @@
 #include "aclm/firmware/runtime/run_log.h"
 #include "aclm/firmware/core/safety.h"
 #include "aclm/firmware/runtime/team_runtime.h"
+#include "aclm/firmware/runtime/wbc_problem_recorder.h"
 #include "aclm/firmware/core/telemetry.h"
 #include "aclm/hal/can/can_backend.h"
 #include "aclm/hal/robot_hal.h"
@@ -90,6 +91,7 @@ struct RobotLoopLinks {
   std::atomic<std::int64_t>* now_ns = nullptr; // newest run time, for the monitor
   RobotLogRing* log = nullptr;                 // this loop → run log (RunLog owns the ring)
   BlackBoxRing<WbcRecord>* black_box = nullptr; // this loop → black box (BlackBox owns the ring)
+  WbcProblemRecorder* problems = nullptr;       // --dump-wbc-problems of this robot (TeamRuntime owns it)
 };
 
 struct RobotLoop {

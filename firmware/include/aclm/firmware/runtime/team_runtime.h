@@ -154,6 +154,13 @@ struct RunOptions {
   std::string link_delay_ms;     // "MAX" or "MIN:MAX", ms
   std::string link_partition;    // "ROBOT:FROM:TO", s of run time
   std::int64_t link_seed = -1;
+  // aclm run --dump-wbc-problems FILE --dump-robot I --dump-from T0 --dump-to T1: robot I's
+  // HQP problems of run time [T0, T1] (T1 < 0: the run's end) written to FILE after the run,
+  // as an `aclm bench hqp --sequence` file (runtime/wbc_problem_recorder.h). "": off.
+  std::string dump_wbc_problems;
+  int dump_robot = 0;
+  double dump_from = 0.0;
+  double dump_to = -1.0;
   RuntimeHooks hooks;
 };
 
