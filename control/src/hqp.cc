@@ -761,6 +761,10 @@ HqpStatus SolveHqp(const HqpProblem& pb, const HqpSettings& settings, HqpWorkspa
 
   RowRanges(pb.A, me_all, n, ws->a_lo.data(), ws->a_hi.data());
   RowRanges(pb.C, mi_all, n, ws->c_lo.data(), ws->c_hi.data());
+  for (int i = 0; i < mi_all; ++i) {
+    const int lo = ws->c_lo[static_cast<std::size_t>(i)], len = ws->c_hi[static_cast<std::size_t>(i)] - lo;
+    ws->c_norm(i) = len > 0 ? pb.C.row(i).segment(lo, len).cwiseAbs().maxCoeff() : 0.0;
+  }
 
   const bool warm = settings.warm_start && ws->have_previous && ws->previous_n == n;
   ws->x.head(n).setZero();
@@ -809,6 +813,19 @@ HqpStatus SolveHqp(const HqpProblem& pb, const HqpSettings& settings, HqpWorkspa
         ProjectRows(pb.C, 0, mh, ws->c_lo.data(), ws->c_hi.data(), n, nz, ws, &ws->G);
         // Row scales for the ratio test (fixed during the level).
         ws->g_norm.head(mh) = ws->G.topLeftCorner(mh, nz).cwiseAbs().rowwise().maxCoeff();
+        // A hard row whose part in the remaining freedom is round-off (‖C_j Z‖ ≤ rank_tolerance
+        // × ‖C_j‖: C_j lies in the span of the frozen rows, so the levels above fix its value)
+        // is exactly zero here: no v moves it. Kept at its round-off (1e-17 … 1e-16 in the WBC's
+        // last level, whose free dimension is the stance feet's internal force, for the joint
+        // acceleration rows) it was a working-set equality G_j v = g with a huge or arbitrary
+        // solution, which the path then declared optimal: the level's answer froze where the
+        // start point was (docs/wbc.md "Tried and reverted").
+        for (int j = 0; j < mh; ++j) {
+          if (ws->g_norm(j) <= settings.rank_tolerance * ws->c_norm(j)) {
+            ws->G.row(j).head(nz).setZero();
+            ws->g_norm(j) = 0.0;
+          }
+        }
         ws->g_val.head(mh).noalias() = pb.C.topLeftCorner(mh, n) * ws->x.head(n);
         for (int j = 0; j < mh; ++j) {
           // v = 0 is feasible by construction; clamp round-off so that it stays so.
@@ -874,17 +891,21 @@ HqpStatus SolveHqp(const HqpProblem& pb, const HqpSettings& settings, HqpWorkspa
           const int pc = ws->prev_w_count[static_cast<std::size_t>(k)];
           for (int i = 0; i < pc && ws->w_count < nz; ++i) {
             const int row = ws->prev_w_row[static_cast<std::size_t>(k)][static_cast<std::size_t>(i)];
-            if (row < 0 || row >= mh) continue;
+            if (row < 0 || row >= mh || ws->g_norm(row) == 0.0) continue;
+            const int side = ws->prev_w_side[static_cast<std::size_t>(k)][static_cast<std::size_t>(i)];
+            // A row pinned in the previous solve (side 0) but not in this one is no guess for
+            // either bound: as an equality at its upper bound it was never dropped (pinned
+            // entries have no multiplier test and count as active), however wrong.
+            if (side == 0 && ws->g_hi(row) - ws->g_lo(row) > tol_feas) continue;
             ws->w_row[static_cast<std::size_t>(ws->w_count)] = row;
-            ws->w_side[static_cast<std::size_t>(ws->w_count)] =
-                ws->prev_w_side[static_cast<std::size_t>(k)][static_cast<std::size_t>(i)];
+            ws->w_side[static_cast<std::size_t>(ws->w_count)] = side;
             ++ws->w_count;
           }
         }
         // Pinned hard rows (violated at their own level) join the working set as equalities
         // (if not already there; RowQr drops the dependent ones).
         for (int j = 0; j < mh && ws->w_count < kHqpMaxIneqRows; ++j) {
-          if (ws->hard_hi(j) - ws->hard_lo(j) > tol_feas) continue;
+          if (ws->hard_hi(j) - ws->hard_lo(j) > tol_feas || ws->g_norm(j) == 0.0) continue;
           bool present = false;
           for (int i = 0; i < ws->w_count; ++i) {
             if (ws->w_row[static_cast<std::size_t>(i)] == j) present = true;

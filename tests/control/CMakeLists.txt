@@ -15,7 +15,8 @@ aclm_gtest(NAME control_hqp_tests
 target_compile_definitions(control_hqp_tests PRIVATE
   ACLM_CVXOPT_PYTHON="${aclm_cvxopt_python}"
   ACLM_HQP_REFERENCE_SCRIPT="${CMAKE_CURRENT_SOURCE_DIR}/hqp_reference.py"
-  ACLM_HQP_WBC_SEQUENCE="${CMAKE_CURRENT_SOURCE_DIR}/hqp_wbc_sequence.json")
+  ACLM_HQP_WBC_SEQUENCE="${CMAKE_CURRENT_SOURCE_DIR}/hqp_wbc_sequence.json"
+  ACLM_HQP_NARROW_TURN_PAIR="${CMAKE_CURRENT_SOURCE_DIR}/hqp_narrow_turn_pair.json")
 
 aclm_gtest(NAME control_model_tests
   SOURCES robot_model_test.cc

@@ -226,6 +226,92 @@ TEST(Hqp, AnInactiveWarmStartGuessDoesNotCycle) {
   EXPECT_NEAR(f.sol->x(2), 1.0, 1e-9);
 }
 
+// A working-set entry the warm start carries over as pinned (side 0: the row was violated at
+// its own level in the previous solve) while the row is inside its bounds in this one. As an
+// equality at its upper bound it was never dropped (pinned entries have no multiplier test and
+// count as active), so the level ended on the bound: x0 = 1 instead of 0.2 (docs/wbc.md
+// "Tried and reverted").
+TEST(Hqp, AStalePinnedWarmStartGuessIsDropped) {
+  Fixture f;
+  auto build = [&](double sum) {
+    f.pb->Reset(3);
+    ASSERT_TRUE(f.pb->BeginLevel());
+    int r = f.pb->AddEqRows(1);
+    f.pb->A.row(r) << 1.0, 1.0, 0.0;  // x0 + x1 = sum
+    f.pb->b(r) = sum;
+    r = f.pb->AddIneqRows(2);
+    f.pb->C.row(r) << 1.0, 0.0, 0.0;  // x0 ≤ 1
+    f.pb->u(r) = 1.0;
+    f.pb->C.row(r + 1) << 0.0, 1.0, 0.0;  // x1 ≤ 1
+    f.pb->u(r + 1) = 1.0;
+    ASSERT_TRUE(f.pb->BeginLevel());
+    r = f.pb->AddEqRows(2);
+    f.pb->A.row(r) << 1.0, 0.0, 0.0;  // x0 = 0.2
+    f.pb->b(r) = 0.2;
+    f.pb->A.row(r + 1) << 0.0, 0.0, 1.0;  // x2 = 3
+    f.pb->b(r + 1) = 3.0;
+  };
+  for (const bool shortcuts : {true, false}) {
+    f.settings.update_factors = f.settings.range_space = f.settings.one_dimensional = f.settings.compact_wy = shortcuts;
+    f.ws->ClearWarmStart();
+    // x0 + x1 = 4 against both bounds: least-squares slacks, both rows pinned at 5/3.
+    build(4.0);
+    ASSERT_EQ(SolveHqp(*f.pb, f.settings, f.ws.get(), f.sol.get()), HqpStatus::kOk);
+    EXPECT_NEAR(f.sol->x(0), 5.0 / 3.0, 1e-9);
+    EXPECT_NEAR(f.sol->ineq_slack(0), 2.0 / 3.0, 1e-9);
+    EXPECT_EQ(f.sol->level[1].active_hard, 1);  // one pinned row (the other is dependent)
+    // x0 + x1 = 1: both rows inside their bounds; level 1 reaches x0 = 0.2 exactly.
+    build(1.0);
+    ASSERT_EQ(SolveHqp(*f.pb, f.settings, f.ws.get(), f.sol.get()), HqpStatus::kOk);
+    EXPECT_NEAR(f.sol->x(0), 0.2, 1e-9) << "shortcuts " << shortcuts;
+    EXPECT_NEAR(f.sol->x(1), 0.8, 1e-9) << "shortcuts " << shortcuts;
+    EXPECT_NEAR(f.sol->x(2), 3.0, 1e-9) << "shortcuts " << shortcuts;
+    EXPECT_EQ(f.sol->level[1].active_hard, 0) << "shortcuts " << shortcuts;
+  }
+}
+
+// Two of robot 1's problems in the narrow turn (two-robots-narrow-turn-box, seed 3, 16.894 and
+// 17.894 s; recorded by aclm run --dump-wbc-problems with main's solver of 0e834ce). In the
+// first a joint-acceleration row of level 2 (row 38) is violated and pinned; in the second it
+// is inside its bounds, and in the last level's one free dimension (the two stance feet's
+// internal force) its coefficient is round-off (6e-17). Warm-started from the first, the
+// null-space path kept the pinned guess as an equality with that coefficient, its solution
+// 3e17 was no descent, and the last level ended where it started: cost 49.66 instead of 45.91,
+// the feet's forces 33 N apart from the optimum; the 1-D closed form, which reads no working
+// set, found the optimum, so the two paths answered differently (docs/wbc.md "Tried and
+// reverted"). Every combination of the shortcuts must give the cold solve's answer.
+TEST(Hqp, NarrowTurnLastLevelIsSolvedWhateverThePath) {
+  std::ifstream in(ACLM_HQP_NARROW_TURN_PAIR);
+  ASSERT_TRUE(in.good()) << ACLM_HQP_NARROW_TURN_PAIR;
+  const nlohmann::json seq = nlohmann::json::parse(in).at("sequence");
+  ASSERT_EQ(seq.size(), 2u);
+  Fixture cold;
+  testing::ProblemFromJson(seq[1].at("problem"), cold.pb.get());
+  cold.settings.max_iterations = 300;  // the WBC's
+  ASSERT_EQ(SolveHqp(*cold.pb, cold.settings, cold.ws.get(), cold.sol.get()), HqpStatus::kOk);
+  const int n = cold.pb->n, last = cold.pb->levels - 1;
+  auto last_cost = [&](const HqpSolution& s) {
+    return 0.5 * s.eq_slack.segment(cold.pb->eq_begin[static_cast<std::size_t>(last)], cold.pb->EqRows(last)).squaredNorm();
+  };
+  EXPECT_NEAR(last_cost(*cold.sol), 45.9119121, 1e-6);
+  double scale = 1.0;
+  for (int c = 0; c < n; ++c) scale = std::max(scale, std::abs(cold.sol->x(c)));
+  for (int mask = 0; mask < 16; ++mask) {
+    Fixture f;
+    f.settings.max_iterations = 300;
+    f.settings.update_factors = (mask & 1) != 0;
+    f.settings.range_space = (mask & 2) != 0;
+    f.settings.one_dimensional = (mask & 4) != 0;
+    f.settings.compact_wy = (mask & 8) != 0;
+    for (std::size_t i = 0; i < seq.size(); ++i) {
+      testing::ProblemFromJson(seq[i].at("problem"), f.pb.get());
+      ASSERT_EQ(SolveHqp(*f.pb, f.settings, f.ws.get(), f.sol.get()), HqpStatus::kOk) << "mask " << mask;
+    }
+    EXPECT_NEAR(last_cost(*f.sol), last_cost(*cold.sol), 1e-6) << "mask " << mask;
+    for (int c = 0; c < n; ++c) EXPECT_NEAR(f.sol->x(c), cold.sol->x(c), 1e-9 * scale) << "mask " << mask << " x " << c;
+  }
+}
+
 struct Reference {
   nlohmann::json cases;
 };

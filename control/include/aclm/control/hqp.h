@@ -159,6 +159,7 @@ struct HqpWorkspace {
   Eigen::Matrix<double, kHqpMaxIneqRows, 1> g_lo, g_hi, g_val, g_dir;  // hard rows
   Eigen::Matrix<double, kHqpMaxIneqRows, 1> hard_lo, hard_hi;  // relaxed bounds in x-space
   Eigen::Matrix<double, kHqpMaxIneqRows, 1> g_norm;  // (m_hard) ‖G_j‖∞ of the level
+  Eigen::Matrix<double, kHqpMaxIneqRows, 1> c_norm;  // (m_in) ‖C_i‖∞ of each problem row (x-space)
   Eigen::Matrix<double, kHqpMaxIneqRows, 1> e;                  // (|W|) working-set rhs
   Eigen::Matrix<double, 2 * kHqpMaxIneqRows, 1> breaks;         // line-search breakpoints
   HqpIneqMatrix Sr;  // (n_regime × nz) soft rows in the least-squares model
