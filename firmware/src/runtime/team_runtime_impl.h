@@ -55,6 +55,7 @@
 #include "aclm/firmware/runtime/remote_subproblem.h"
 #include "aclm/firmware/runtime/team_bus.h"
 #include "aclm/firmware/runtime/team_supervisor.h"
+#include "aclm/firmware/runtime/wbc_problem_recorder.h"
 #include "aclm/firmware/config/scene_setup.h"
 #include "aclm/firmware/core/telemetry.h"
 #include "aclm/hal/can/can_backend.h"
@@ -180,6 +181,7 @@ class TeamRuntime {
   RunLog run_log_;  // main-thread owned; the loops push into its rings
   std::unique_ptr<BlackBox> black_box_;  // the loops push; main (or the demand path) dumps
   std::string black_box_path_;
+  std::unique_ptr<WbcProblemRecorder> problems_;  // --dump-wbc-problems; written by Finish
   void DumpBlackBox(bool force);  // main thread: writes a pending dump (runtime/black_box.h) and says so
 
   // Threads and their hand-off.

@@ -162,6 +162,13 @@ struct RunOptions {
   RuntimeRole part = RuntimeRole::kTeam;
   int robot = -1;                // part kRobot: which robot
   std::string bus;               // /dev/shm name of the team bus (aclm launch creates it)
+  // aclm run --dump-wbc-problems FILE --dump-robot I --dump-from T0 --dump-to T1: robot I's
+  // HQP problems of run time [T0, T1] (T1 < 0: the run's end) written to FILE after the run,
+  // as an `aclm bench hqp --sequence` file (runtime/wbc_problem_recorder.h). "": off.
+  std::string dump_wbc_problems;
+  int dump_robot = 0;
+  double dump_from = 0.0;
+  double dump_to = -1.0;
   RuntimeHooks hooks;
 };
 
