@@ -173,55 +173,48 @@ class TeamMpc final : public TeamPlanner {
     }
   }
   bool OpenRobotWindow(int i, double t, WindowMode mode, std::int64_t solve, const RobotOcpState& x_now) noexcept override {
-    if constexpr (kRobotsOpenWindows) {
-      if (i < 0 || i >= R) return false;
-      auto& r = s_->robots[Uz(i)];
-      r.x_now = x_now;
-      r.OpenWindowTimed(t, mode, solve);
-      return true;
-    } else {
-      (void)i, (void)t, (void)mode, (void)solve, (void)x_now;
-      return false;
-    }
+    auto* r = Robot(i);
+    if (r == nullptr) return false;
+    r->x_now = x_now;
+    r->OpenWindowTimed(t, mode, solve);
+    return true;
   }
   bool AnswerRobot(int i, const IterateStamp& st, const double* coupling) noexcept override {
     if constexpr (kRobotsOpenWindows) {
-      if (i < 0 || i >= R) return false;
-      return s_->robots[Uz(i)].Answer(st, coupling, s_->settings);
+      auto* r = Robot(i);
+      return r != nullptr && r->Answer(st, coupling, s_->settings);
     } else {
       (void)i, (void)st, (void)coupling;
       return false;
     }
   }
   double* RobotCouplingIn(int i) noexcept override {
-    if constexpr (kRobotsOpenWindows) {
-      return i >= 0 && i < R ? s_->robots[Uz(i)].coupling_in.data() : nullptr;
-    } else {
-      (void)i;
-      return nullptr;
-    }
+    auto* r = Robot(i);
+    return r != nullptr ? r->coupling_in.data() : nullptr;
   }
   const double* RobotIterate(int i) const noexcept override {
-    if constexpr (kRobotsOpenWindows) {
-      return i >= 0 && i < R ? s_->robots[Uz(i)].iterate_tx.data() : nullptr;
-    } else {
-      (void)i;
-      return nullptr;
-    }
+    const auto* r = Robot(i);
+    return r != nullptr ? r->iterate_tx.data() : nullptr;
   }
   const double* RobotCoupling(int i) const noexcept override {
-    if constexpr (kRobotsOpenWindows) {
-      return i >= 0 && i < R ? s_->robots[Uz(i)].coupling_rx.data() : nullptr;
-    } else {
-      (void)i;
-      return nullptr;
-    }
+    const auto* r = Robot(i);
+    return r != nullptr ? r->coupling_rx.data() : nullptr;
   }
 
   Solver& solver_impl() { return *s_; }
 
  private:
   static constexpr std::size_t Uz(int k) { return static_cast<std::size_t>(k); }
+  // Robot i's side of the distributed solver (null: the centralized one, or no such robot).
+  auto* Robot(int i) noexcept {
+    if constexpr (kRobotsOpenWindows) {
+      return i >= 0 && i < R ? &s_->robots[Uz(i)] : nullptr;
+    } else {
+      (void)i;
+      return static_cast<AdmmRobot<N>*>(nullptr);
+    }
+  }
+  const auto* Robot(int i) const noexcept { return const_cast<TeamMpc*>(this)->Robot(i); }
   TeamSetup setup_;
   SolverKind kind_;
   GaitSchedule gait_;

@@ -1,6 +1,7 @@
 // The team bus in shared memory (firmware/runtime/team_bus.h): who may open it, and that its
 // futex words wake a waiter in another process.
 #include "aclm/firmware/runtime/team_bus.h"
+#include "aclm/firmware/plan/team_forming.h"
 
 #include <fcntl.h>
 #include <sys/mman.h>
@@ -23,12 +24,12 @@ TEST(TeamBus, EachPartTakesItsPlaceOnceAndOtherOptionsAreRefused) {
   const std::string name = Name("places");
   auto owner = TeamBusMapping::Create(name, 2, 4, &error);
   ASSERT_TRUE(owner) << error;
-  const std::uint64_t h = TeamOptionsHash("scenario=a\n");
+  const std::uint64_t h = TeamFileHash("scenario=a\n");
   auto sim = TeamBusMapping::Open(name, 2, h, RuntimeRole::kSim, -1, &error);
   ASSERT_TRUE(sim) << error;
   EXPECT_FALSE(TeamBusMapping::Open(name, 2, h, RuntimeRole::kSim, -1, &error));
   EXPECT_NE(error.find("the sim part is already running on it"), std::string::npos) << error;
-  EXPECT_FALSE(TeamBusMapping::Open(name, 2, TeamOptionsHash("scenario=b\n"), RuntimeRole::kCoordinator, -1, &error));
+  EXPECT_FALSE(TeamBusMapping::Open(name, 2, TeamFileHash("scenario=b\n"), RuntimeRole::kCoordinator, -1, &error));
   EXPECT_NE(error.find("other options"), std::string::npos) << error;
   EXPECT_FALSE(TeamBusMapping::Open(name, 3, h, RuntimeRole::kCoordinator, -1, &error));
   EXPECT_NE(error.find("its team has 2 robots, this scenario 3"), std::string::npos) << error;
@@ -49,7 +50,7 @@ TEST(TeamBus, AFormedTeamTakesNoPart) {
   const std::string name = Name("formed");
   auto owner = TeamBusMapping::Create(name, 1, 3, &error);
   ASSERT_TRUE(owner) << error;
-  const std::uint64_t h = TeamOptionsHash("x");
+  const std::uint64_t h = TeamFileHash("x");
   auto sim = TeamBusMapping::Open(name, 1, h, RuntimeRole::kSim, -1, &error);
   ASSERT_TRUE(sim) << error;
   for (int k = 0; k < 3; ++k) owner->bus()->ready.Arrive();

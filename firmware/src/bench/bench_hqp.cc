@@ -138,23 +138,41 @@ nlohmann::ordered_json SolutionJson(const HqpProblem& pb, const HqpSolution& sol
   return out;
 }
 
-int RunBenchHqpSequence(const Options& o) {
-  const nlohmann::json j = ParseFile(o.sequence, "--sequence");
-  if (!j.contains("sequence") || !j["sequence"].is_array() || j["sequence"].empty()) {
-    throw std::runtime_error("'" + o.sequence + "': field 'sequence' (non-empty array) missing");
-  }
-  const auto& seq = j["sequence"];
-  const std::size_t count = seq.size();
+// A --sequence file: its entries' problems, "cold" flags and run times ("t", NaN when absent);
+// `settings` from the problems' own. Throws naming the entry that is malformed.
+struct Sequence {
+  nlohmann::json json;
   std::vector<std::unique_ptr<HqpProblem>> problems;
-  std::vector<bool> cold(count);
-  HqpSettings settings;
-  for (std::size_t i = 0; i < count; ++i) {
-    const std::string where = o.sequence + "': sequence[" + std::to_string(i) + "]";
-    if (!seq[i].contains("problem")) throw std::runtime_error("'" + where + ": field 'problem' missing");
-    problems.push_back(std::make_unique<HqpProblem>());
-    LoadProblem(seq[i]["problem"], where + ".problem", problems.back().get(), &settings);
-    cold[i] = seq[i].value("cold", false);
+  std::vector<bool> cold;
+  std::vector<double> t;
+};
+Sequence LoadSequence(const std::string& path, HqpSettings* settings) {
+  Sequence q;
+  q.json = ParseFile(path, "--sequence");
+  if (!q.json.contains("sequence") || !q.json["sequence"].is_array() || q.json["sequence"].empty()) {
+    throw std::runtime_error("'" + path + "': field 'sequence' (non-empty array) missing");
   }
+  const auto& seq = q.json["sequence"];
+  q.cold.assign(seq.size(), false);
+  q.t.assign(seq.size(), std::numeric_limits<double>::quiet_NaN());
+  for (std::size_t i = 0; i < seq.size(); ++i) {
+    const std::string where = path + "': sequence[" + std::to_string(i) + "]";
+    if (!seq[i].contains("problem")) throw std::runtime_error("'" + where + ": field 'problem' missing");
+    q.problems.push_back(std::make_unique<HqpProblem>());
+    LoadProblem(seq[i]["problem"], where + ".problem", q.problems.back().get(), settings);
+    q.cold[i] = seq[i].value("cold", false);
+    if (seq[i].contains("t")) q.t[i] = seq[i]["t"].get<double>();
+  }
+  return q;
+}
+
+int RunBenchHqpSequence(const Options& o) {
+  HqpSettings settings;
+  Sequence q = LoadSequence(o.sequence, &settings);
+  const auto& seq = q.json["sequence"];
+  const std::size_t count = seq.size();
+  const std::vector<std::unique_ptr<HqpProblem>>& problems = q.problems;
+  const std::vector<bool>& cold = q.cold;
   auto ws = std::make_unique<HqpWorkspace>();
   auto sol = std::make_unique<HqpSolution>();
   nlohmann::ordered_json out_seq = nlohmann::ordered_json::array();
@@ -275,24 +293,13 @@ int FirstDifferentLevel(const HqpProblem& pb, const HqpSolution& a, const HqpSol
 }
 
 int RunBenchHqpCompare(const Options& o) {
-  const nlohmann::json j = ParseFile(o.sequence, "--sequence");
-  if (!j.contains("sequence") || !j["sequence"].is_array() || j["sequence"].empty()) {
-    throw std::runtime_error("'" + o.sequence + "': field 'sequence' (non-empty array) missing");
-  }
-  const auto& seq = j["sequence"];
-  const std::size_t count = seq.size();
-  std::vector<std::unique_ptr<HqpProblem>> problems;
-  std::vector<bool> cold(count);
-  std::vector<double> t(count, std::numeric_limits<double>::quiet_NaN());
   HqpSettings base;
-  for (std::size_t i = 0; i < count; ++i) {
-    const std::string where = o.sequence + "': sequence[" + std::to_string(i) + "]";
-    if (!seq[i].contains("problem")) throw std::runtime_error("'" + where + ": field 'problem' missing");
-    problems.push_back(std::make_unique<HqpProblem>());
-    LoadProblem(seq[i]["problem"], where + ".problem", problems.back().get(), &base);
-    cold[i] = seq[i].value("cold", false);
-    if (seq[i].contains("t")) t[i] = seq[i]["t"].get<double>();
-  }
+  Sequence q = LoadSequence(o.sequence, &base);
+  const auto& seq = q.json["sequence"];
+  const std::size_t count = seq.size();
+  const std::vector<std::unique_ptr<HqpProblem>>& problems = q.problems;
+  const std::vector<bool>& cold = q.cold;
+  const std::vector<double>& t = q.t;
   auto with = [&](bool uf, bool rs, bool od, bool wy) {
     HqpSettings s = base;
     s.update_factors = uf;

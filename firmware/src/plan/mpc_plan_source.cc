@@ -155,8 +155,12 @@ class MpcPlanSource final : public PlanSource, public RobotSide {
   }
   double* CouplingIn(int i) noexcept override { return planner_->RobotCouplingIn(i); }
   const double* Iterate(int i) const noexcept override { return planner_->RobotIterate(i); }
-  int coupling_values() const noexcept override { return 12 * planner_->nodes() + 8; }
-  int iterate_values() const noexcept override { return 12 * planner_->nodes() + 7; }
+  int coupling_values() const noexcept override {
+    return AdmmWire::Values(planning::LinkDirection::kToRobot, planner_->nodes());
+  }
+  int iterate_values() const noexcept override {
+    return AdmmWire::Values(planning::LinkDirection::kToCoordinator, planner_->nodes());
+  }
   int message_nodes() const noexcept override { return planner_->nodes(); }
   bool Slice(int i, control::RobotPlan* out) noexcept override {
     const double* c = planner_->RobotCoupling(i);

@@ -221,10 +221,16 @@ bool UdpLink::Receive(LinkDirection d, const IterateStamp& s, double* values, in
   LinkCounts& c = counts_[Uz(static_cast<int>(d))];
   const std::int64_t until = Exchange(s) + deadline_ns;
   bool got = false;
+  // Without a give-up hook one wait to the deadline; with one, slices of 20 ms, the hook
+  // asked before each (given up: only what has arrived already).
   for (;;) {
+    std::int64_t slice_end = until;
     const bool give_up = give_up_ != nullptr && give_up_(give_up_context_, s.robot);
-    // Given up: only what has arrived already.
-    const std::int64_t slice_end = give_up ? 0 : give_up_ != nullptr ? std::min(until, base::MonotonicNowNs() + 20'000'000) : until;
+    if (give_up) {
+      slice_end = 0;
+    } else if (give_up_ != nullptr) {
+      slice_end = std::min(until, base::MonotonicNowNs() + 20'000'000);
+    }
     got = Pump(slice_end, d, s.robot, s, true);
     if (got || give_up || slice_end >= until) break;
   }

@@ -23,15 +23,6 @@ const char* ToString(RuntimeRole r) noexcept {
   return "?";
 }
 
-std::uint64_t TeamOptionsHash(const std::string& canonical_options) noexcept {
-  std::uint64_t h = 1469598103934665603ull;
-  for (const char c : canonical_options) {
-    h ^= static_cast<unsigned char>(c);
-    h *= 1099511628211ull;
-  }
-  return h;
-}
-
 namespace {
 std::string ShmName(const std::string& name) { return name.empty() || name[0] == '/' ? name : "/" + name; }
 bool ValidName(const std::string& name) {

@@ -53,6 +53,7 @@
 #include "aclm/firmware/runtime/run_log.h"
 #include "aclm/firmware/runtime/stepper.h"
 #include "aclm/firmware/runtime/remote_subproblem.h"
+#include "aclm/firmware/plan/team_forming.h"
 #include "aclm/firmware/runtime/team_bus.h"
 #include "aclm/firmware/runtime/team_supervisor.h"
 #include "aclm/firmware/runtime/wbc_problem_recorder.h"

@@ -557,7 +557,7 @@ int TeamRuntime::SetupBus() {
     }
   }
   std::string error;
-  shared_bus_ = TeamBusMapping::Open(o_.bus, robots_, TeamOptionsHash(CanonicalRunOptions(o_)), o_.part, o_.robot, &error);
+  shared_bus_ = TeamBusMapping::Open(o_.bus, robots_, TeamFileHash(CanonicalRunOptions(o_)), o_.part, o_.robot, &error);
   if (!shared_bus_) {
     std::fprintf(stderr, "aclm: %s\n", error.c_str());
     return kExitFailure;

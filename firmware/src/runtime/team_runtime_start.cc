@@ -155,7 +155,7 @@ int TeamRuntime::MakeSource() {
         }
         scene.link.lcm = false;
         UdpLinkConfig uc;
-        uc.net.port = 20000 + static_cast<int>(TeamOptionsHash(o_.bus) % 20000u);
+        uc.net.port = 20000 + static_cast<int>(TeamFileHash(o_.bus) % 20000u);
         uc.net.ttl = 0;
         uc.deadline = std::min(o_.lockstep_timeout_s, 10.0);  // UdpLink takes at most 10 s
         uc.loss = lc.loss;

@@ -300,7 +300,6 @@ void TeamRuntime::SummarizePart(RunResult* r) {
     r->wbc_iterations[static_cast<std::size_t>(L->config.index)] = L->iterations;
   }
   r->exit_code = any_fault ? kExitRobotFault : kExitOk;
-  const char* part = ToString(o_.part);
   if (o_.part == RuntimeRole::kSim) {
     r->stepper_steps = stepper_->steps;
     r->trace_hash = stepper_->hash;
@@ -355,7 +354,6 @@ void TeamRuntime::SummarizePart(RunResult* r) {
                   static_cast<long long>(up.accepted), static_cast<long long>(down.sent), static_cast<long long>(down.lost));
     }
   }
-  (void)part;
   std::fflush(stdout);
 }
 

@@ -44,7 +44,7 @@ struct SubproblemPorts {
 struct TeamBus {
   std::uint64_t magic = kTeamBusMagic;
   std::uint64_t size = sizeof(TeamBus);  // the layout of this build (a part of another build refuses)
-  // TeamOptionsHash of the run every part must run: 0 until the first part opens the bus,
+  // TeamFileHash (plan/team_forming.h) of the CanonicalRunOptions every part must run: 0 until the first part opens the bus,
   // which sets it; every later part must bring the same.
   std::atomic<std::uint64_t> options_hash{0};
   std::int32_t robots = 0;
@@ -100,8 +100,6 @@ inline std::uint32_t PartBit(RuntimeRole part, int robot) noexcept {
   return 0u;
 }
 
-// FNV-1a 64 of the options every part must share (the run's arguments without the role's).
-std::uint64_t TeamOptionsHash(const std::string& canonical_options) noexcept;
 
 // A team bus in a POSIX shared-memory object (/dev/shm/NAME).
 class TeamBusMapping {
