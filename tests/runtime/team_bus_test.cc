@@ -86,6 +86,37 @@ TEST(TeamBus, BadNamesMissingBusesAndStrangersAreRefusedWithTheReason) {
   EXPECT_FALSE(TeamBusMapping::Open(name, 2, 1, RuntimeRole::kSim, -1, &error));
 }
 
+// --hal can in lockstep: a robot counts once per period, whether it sent itself or the
+// stepper counted it for a process that is gone; a robot that sent is not counted again, and
+// the next period starts with every robot to count.
+TEST(TeamBus, ACanRobotIsCountedOncePerPeriodWhoeverCountsIt) {
+  std::string error;
+  const std::string name = Name("can");
+  auto owner = TeamBusMapping::Create(name, 3, 5, &error);
+  ASSERT_TRUE(owner) << error;
+  CanLockstepPorts& can = owner->bus()->can;
+  EXPECT_EQ(can.sent.remaining(), 3u);
+  EXPECT_EQ(can.started.remaining(), 3u);
+  const std::uint32_t tick = owner->bus()->tick.generation();  // period 1 (generation 0)
+  can.Sent(0, tick);
+  can.Sent(0, tick);  // the stepper's count for a lost robot 0 after it sent: no second count
+  EXPECT_EQ(can.sent.remaining(), 2u);
+  can.Sent(2, tick);  // robot 2 is lost: the stepper counts it,
+  can.Sent(2, tick);  // again on its next 20 ms slice
+  EXPECT_EQ(can.sent.remaining(), 1u);
+  can.Sent(1, tick);
+  EXPECT_EQ(can.sent.remaining(), 0u);
+  // The next period.
+  can.sent.Reset(3);
+  owner->bus()->tick.Signal();
+  const std::uint32_t next = owner->bus()->tick.generation();
+  ASSERT_NE(next, tick);
+  can.Sent(2, next);
+  can.Sent(0, next);
+  can.Sent(1, next);
+  EXPECT_EQ(can.sent.remaining(), 0u);
+}
+
 TEST(TeamBus, ItsFutexesWakeAWaiterInAnotherProcess) {
   std::string error;
   const std::string name = Name("futex");

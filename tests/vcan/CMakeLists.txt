@@ -63,6 +63,13 @@ if(TARGET aclm AND TARGET aclm-motor-emulator)
     COMMAND sh ${CMAKE_CURRENT_SOURCE_DIR}/scripts/run_can_sim.sh $<TARGET_FILE:aclm>
             $<TARGET_FILE:aclm-motor-emulator> ${PROJECT_SOURCE_DIR}/firmware/config 1 2
     FILES ${PROJECT_SOURCE_DIR}/firmware/config ${PROJECT_SOURCE_DIR}/sim_hal/models)
+  # Issue 15: the same team as `aclm launch --hal can --clock sim`: each robot's own process
+  # (aclm run --robot I) drives only its own 7 buses against its emulator, the simulator's part
+  # is the CAN lockstep's clock, the coordinator plans; the same protocol assertions per robot.
+  aclm_vcan_test(NAME run_can_launch ${aclm_run_can_sim_limits}
+    COMMAND sh ${CMAKE_CURRENT_SOURCE_DIR}/scripts/run_can_sim.sh $<TARGET_FILE:aclm>
+            $<TARGET_FILE:aclm-motor-emulator> ${PROJECT_SOURCE_DIR}/firmware/config 1 2 launch
+    FILES ${PROJECT_SOURCE_DIR}/firmware/config ${PROJECT_SOURCE_DIR}/sim_hal/models)
   # Issue 13: a failed ACLM_DEMAND in `aclm run --hal can` (a hung MPC under the lockstep
   # timeout) damps every motor before the process aborts (candump sees the damping frames).
   aclm_vcan_test(NAME run_can_safe_stop TIMEOUT 200

@@ -199,7 +199,9 @@ aclm::firmware::RunFn SetupLaunch(CLI::App& cmd) {
   cmd.add_option("--bus", o->bus, "name of the team bus in /dev/shm (default aclm-team-<pid>)");
   cmd.allow_extras();
   cmd.footer("Every other option is aclm run's and goes to every part (--duration, --seed, --noise, --hash, "
-             "--no-telemetry, ...). For now: --hal sim --clock sim, no --log/--render/--plot/--blackbox.");
+             "--no-telemetry, --hal can --can-interfaces ..., ...). For now: --clock sim (--hal sim, or --hal can: "
+             "each robot's part drives its own buses, the simulator's part is the CAN lockstep's clock), "
+             "no --log/--render/--plot/--blackbox.");
   return [o, &cmd] {
     o->forwarded = cmd.remaining();
     for (const std::string& a : o->forwarded) {

@@ -226,7 +226,8 @@ ACLM_REGISTER_COMMAND("", "run",
                       SetupRunTeam);
 ACLM_REGISTER_COMMAND("", "sim-serve",
                       "The simulator's part of a team in several processes: the MuJoCo world, stepped in "
-                      "lockstep with the robots' and the coordinator's processes over a team bus (aclm launch)",
+                      "lockstep with the robots' and the coordinator's processes over a team bus (aclm launch); "
+                      "with --hal can the CAN lockstep's clock (no physics)",
                       SetupSimServe);
 ACLM_REGISTER_COMMAND("", "coordinate",
                       "The coordinator's part of a team in several processes: the MPC (payload, consensus) "

@@ -102,8 +102,9 @@ CanTeam::CanTeam(std::vector<hal::can::CanBackendConfig> configs) : configs_(std
 
 CanTeam::~CanTeam() { ReleaseSafeStop(); }
 
-bool CanTeam::Open(bool lockstep, const CanLockstepSettings& settings, std::string* error) {
+bool CanTeam::Open(bool lockstep, const CanLockstepSettings& settings, std::string* error, int only) {
   for (std::size_t i = 0; i < configs_.size(); ++i) {
+    if (only >= 0 && static_cast<int>(i) != only) continue;
     hal::can::CanClock* clock = &wall_clock_;
     if (lockstep) {
       clocks_[i] = std::make_unique<hal::can::LockstepCanClock>(settings.start_ns, settings.grace_ns,

@@ -164,26 +164,44 @@ void RunSimStepper(StepperLoop* S) noexcept {
   ReleaseCoordinator(S);
 }
 
-// --hal can --clock sim: the lockstep of real CAN I/O. Each period every wbc-i reads the
-// state of its last tick, computes and writes (one CAN tick on the robot's LockstepCanClock:
-// frames out through the kernel, replies waited for in real time while simulated time stands
-// still). Once all have written, this thread runs the supervisor and the modelled MPC
-// schedule, moves every robot's clock to the next period and releases the WBC threads. There
-// is no physics: the peer (motor drivers or the emulator) is whatever answers on the buses.
+// --hal can --clock sim: the lockstep of real CAN I/O. Each period every wbc-i moves its
+// robot's LockstepCanClock to the period's run time (CanLockstepPorts::t_ns), reads the state
+// of its last tick, computes and writes (one CAN tick: frames out through the kernel, replies
+// waited for in real time while simulated time stands still) and counts itself sent. Once all
+// have sent, this thread runs the supervisor and the modelled MPC schedule, publishes the next
+// period's run time and releases the WBC threads. There is no physics: the peer (motor
+// drivers or the emulator) is whatever answers on the buses. Each robot's clock is its own
+// (in its own process with the team in several): the stepper owns only the period.
+static void WaitForSent(StepperLoop* S) noexcept {
+  CanLockstepPorts& can = *S->links.can;
+  const TeamBus* bus = S->links.remote_coordinator;
+  const std::int64_t until = base::MonotonicNowNs() + static_cast<std::int64_t>(S->config.lockstep_timeout_s * 1e9);
+  for (;;) {
+    // A robot whose process is gone is counted here, once per period (as WaitForCommands).
+    if (bus != nullptr) {
+      const std::uint32_t tick = S->links.tick->generation();
+      for (int i = 0; i < S->config.robots; ++i) {
+        if (bus->robot_lost[static_cast<std::size_t>(i)].load(std::memory_order_acquire)) can.Sent(i, tick);
+      }
+    }
+    const timespec dl = LockstepDeadline(bus != nullptr ? 0.02 : S->config.lockstep_timeout_s);
+    if (can.sent.Wait(&dl) == base::RtStatus::kOk) return;
+    ACLM_DEMAND(base::MonotonicNowNs() < until, "lockstep wait timed out: the CAN stepper waited too long for a robot");
+  }
+}
+
 void RunCanLockstepStepper(StepperLoop* S) noexcept {
   std::int64_t t_ns = 0;  // run time of the ticks the robots have just sent
   for (;;) {
-    const timespec dl = LockstepDeadline(S->config.lockstep_timeout_s);
-    ACLM_DEMAND(S->links.cycle_done->Wait(&dl) == base::RtStatus::kOk,
-                "lockstep wait timed out: the CAN stepper waited too long for a wbc thread");
+    WaitForSent(S);
     PeriodVerdict v;
     Coordinate(S, t_ns, &v);
     const bool last = (t_ns + S->config.period_ns >= S->config.end_ns && !v.stop_requested) || v.stop_at_ns >= 0;
     t_ns += S->config.period_ns;
-    S->links.can_team->AdvanceTo(S->config.origin_ns + t_ns);
+    S->links.can->t_ns.store(t_ns, std::memory_order_release);
     ++S->steps;
     if (last) S->links.stop->store(true, std::memory_order_release);
-    S->links.cycle_done->Reset(static_cast<std::uint32_t>(S->config.robots));
+    S->links.can->sent.Reset(static_cast<std::uint32_t>(S->config.robots));
     S->links.tick->Signal();
     if (last) break;
   }

@@ -68,6 +68,7 @@ std::unique_ptr<TeamBusMapping> TeamBusMapping::Create(const std::string& name, 
   m->bus_ = new (p) TeamBus();
   m->bus_->robots = robots;
   m->bus_->ready.Reset(static_cast<std::uint32_t>(parts));
+  m->bus_->can.Reset(robots);
   return m;
 }
 

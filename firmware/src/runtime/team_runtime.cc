@@ -124,8 +124,7 @@ int TeamRuntime::StartThreads() {
     if (o_.part == RuntimeRole::kCoordinator) threads_.emplace_back([this] { CoordinatorThread(robots_ + 1); });
     if (sim_) {
       if (RunsSim()) threads_.emplace_back([this] { StepperThread(robots_ + 1); });
-    } else if (lockstep_) {
-      cycle_done_.Reset(static_cast<std::uint32_t>(robots_));
+    } else if (lockstep_ && RunsSim()) {
       threads_.emplace_back([this] { CanStepperThread(robots_ + 1); });
     }
   } catch (const std::system_error& e) {
@@ -144,13 +143,16 @@ void TeamRuntime::WbcThread(RobotLoop* L, int thread_index) {
   if (o_.hooks.rt_thread_started) o_.hooks.rt_thread_started(o_.hooks.ctx, thread_index);
   if (lockstep_) {
     std::uint32_t seen = bus_->tick.generation();
+    hal::can::LockstepCanClock* can_clock = sim_ ? nullptr : can_team_->lockstep_clock(L->config.index);
     while (!bus_->stop.load(std::memory_order_acquire)) {
+      // CAN: this robot's clock to the period's run time (the stepper's; its own origin).
+      if (can_clock != nullptr) can_clock->AdvanceTo(L->config.origin_ns + bus_->can.t_ns.load(std::memory_order_acquire));
       if (o_.hooks.stall_wbc_after_s >= 0.0 && L->config.index == robots_ - 1 &&
           static_cast<double>(now_ns_.load(std::memory_order_relaxed)) * 1e-9 >= o_.hooks.stall_wbc_after_s) {
         for (;;) pause();  // drill: the cycle never ends (ends with the process)
       }
       RunRobotCycle(L);
-      if (!sim_) cycle_done_.Arrive();  // CAN: the commands are on the wire (the sim HAL counts its own)
+      if (!sim_) bus_->can.Sent(L->config.index, seen);  // CAN: the frames are on the wire (the sim HAL counts its own)
       const timespec dl = LockstepDeadline(2.0);
       ACLM_DEMAND(bus_->tick.WaitForChange(seen, &dl) == base::RtStatus::kOk,
                   "lockstep wait timed out: a wbc thread waited too long for the stepper");
@@ -264,10 +266,20 @@ int TeamRuntime::Run(RunResult* result) {
 
   if (RunsMpc() && (rc = StartTelemetry()) != kExitOk) return rc;
   if ((rc = OpenCanBuses()) != kExitOk) return rc;
-  if (!sim_) CanStart(true);
+  if (!sim_ && (rc = CanStart(true)) != kExitOk) return rc;
   if ((rc = MakeSource()) != kExitOk) return rc;
-  if ((rc = StartSubproblem()) != kExitOk) return rc;
+  if ((rc = StartSubproblem()) != kExitOk) {
+    if (result && rc == kExitRtRefused) result->rt_refused = true;
+    return rc;
+  }
+  if (result) {  // with robot i's subproblem thread's, in its process
+    result->grants = grant_lines_;
+    result->all_rt_granted = all_granted_;
+  }
   if (o_.hooks.setup_step) o_.hooks.setup_step(o_.hooks.ctx, "plan source");
+  // A part of a team in several processes: every part set up before any motor is activated
+  // (a robot's drivers are not left active, with their watchdog running, while it waits).
+  if (OnePart() && (rc = WaitForParts()) != kExitOk) return rc;
   if ((rc = ActivateMotors()) != kExitOk) return rc;
   if (o_.hooks.setup_step) o_.hooks.setup_step(o_.hooks.ctx, "motors active");
   // A failed ACLM_DEMAND from now on damps every CAN motor before the process ends (the
@@ -287,7 +299,7 @@ int TeamRuntime::Run(RunResult* result) {
     }
   } demand_recorder{black_box_.get()};
   if (black_box_) black_box_->InstallDemandRecorder();
-  if (!sim_) CanStart(false);
+  if (!sim_ && (rc = CanStart(false)) != kExitOk) return rc;
 
   // Goals: the MPC follows them once it has a plan; the reference source never does.
   slots_->goal_state.store(MpcPlans() ? TelemetrySlots::kGoalsNotYet : TelemetrySlots::kGoalsUnsupported);
@@ -303,7 +315,6 @@ int TeamRuntime::Run(RunResult* result) {
   }
 
   if (RunsMpc() && (rc = StartPayloadId()) != kExitOk) return rc;
-  if (OnePart() && (rc = WaitForParts()) != kExitOk) return rc;
 
   // Go.
   if (o_.hooks.setup_step) o_.hooks.setup_step(o_.hooks.ctx, "go");

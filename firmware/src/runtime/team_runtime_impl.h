@@ -94,7 +94,15 @@ class TeamRuntime {
   int AbortStart(int rc, bool deactivate);  // release and join the threads made (and deactivate)
   int StartTelemetry();
   int OpenCanBuses();
-  void CanStart(bool poll);
+  // The plan source's worker of robot i (mpc-robot-<i>; robot i's subproblem thread in its
+  // own process): its CPU follows wbc-0..R−1, mpc, stepper in the --cpus order (the list
+  // wraps), at the mpc thread's priority with --rt (it waits on them).
+  static constexpr int kWorkerPriority = 60;
+  int WorkerCpu(int i) const noexcept {
+    const int first = robots_ + 1 + (has_stepper_ ? 1 : 0);
+    return cpu_count_ > 0 ? cpu_list_[static_cast<std::size_t>((first + i) % cpu_count_)] : -1;
+  }
+  int CanStart(bool poll);  // CAN: the run's origin, the estimators from the first readings
   int MakeSource();
   // The distributed MPC plans (--planner mpc and a payload to carry); otherwise the
   // simple reference source does.
@@ -158,7 +166,6 @@ class TeamRuntime {
   std::thread subproblem_thread_;
   int StartSubproblem();  // robot i's part: its subproblem's thread
   std::int64_t origin_ns_ = 0;  // run time = HAL stamp − origin (CAN: the newest first reading)
-  base::CompletionCounter cycle_done_;  // CAN lockstep: every wbc-i has written → stepper
   std::vector<std::unique_ptr<RobotLoop>> robot_;
   std::unique_ptr<MpcLoop> mpc_;
   std::unique_ptr<PayloadIdLoop> payload_id_;  // [identification] enabled: the payload-id thread's loop

@@ -430,7 +430,9 @@ int TeamRuntime::Setup() {
   links.release_signal = &g_release;
   links.log_transitions = run_log_.transitions_ring();
   // The black box: its rings exist before any loop runs (a dump needs no allocation).
-  black_box_path_ = !o_.black_box.empty() ? o_.black_box : (sim_ ? std::string() : std::string("aclm-blackbox.bin"));
+  // (A part of a team in several processes writes none yet: SetupBus refuses --blackbox.)
+  black_box_path_ = !o_.black_box.empty() ? o_.black_box
+                                          : (sim_ || OnePart() ? std::string() : std::string("aclm-blackbox.bin"));
   if (!black_box_path_.empty()) {
     BlackBoxConfig bc;
     bc.robots = robots_;
@@ -499,7 +501,6 @@ int TeamRuntime::Setup() {
   stc.hal_fault_drill_at = sim_ ? o_.hal_fault_drill_at : -1.0;
   StepperLinks& stl = stepper_->links;
   stl.world = world_.get();
-  stl.can_team = can_team_.get();
   coordinator_.supervisor = supervisor_.get();
   coordinator_.mpc = mpc_.get();
   coordinator_.lockstep = lockstep_;
@@ -508,7 +509,7 @@ int TeamRuntime::Setup() {
   for (auto& L : robot_) stl.truth_out[static_cast<std::size_t>(L->config.index)] = &L->io->truth_in;
   stl.payload_log = run_log_.payload_rows();
   stl.backpressure = OnePart() ? nullptr : robot_[0]->links.log;  // robot 0's rows are written here
-  stl.cycle_done = &cycle_done_;
+  stl.can = &bus_->can;
   stl.tick = &bus_->tick;
   stl.stop = &bus_->stop;
   stl.obstacles = obstacles_.get();
@@ -529,6 +530,7 @@ int TeamRuntime::SetupBus() {
     }
     own_bus_ = std::make_unique<TeamBus>();
     own_bus_->robots = robots_;
+    own_bus_->can.Reset(robots_);
     bus_ = own_bus_.get();
     return kExitOk;
   }
@@ -537,9 +539,9 @@ int TeamRuntime::SetupBus() {
     std::fprintf(stderr, "aclm: the %s part needs --bus NAME (the team bus aclm launch creates)\n", part);
     return kExitUsage;
   }
-  if (!sim_ || !lockstep_) {
-    std::fprintf(stderr, "aclm: the team in several processes runs on the simulated HAL in lockstep for now "
-                         "(--hal sim --clock sim), got --hal %s --clock %s\n", o_.hal.c_str(), o_.clock.c_str());
+  if (!lockstep_) {
+    std::fprintf(stderr, "aclm: the team in several processes runs in lockstep for now (--clock sim, with "
+                         "--hal sim or --hal can), got --clock %s\n", o_.clock.c_str());
     return kExitUsage;
   }
   if (o_.part == RuntimeRole::kRobot && (o_.robot < 0 || o_.robot >= robots_)) {

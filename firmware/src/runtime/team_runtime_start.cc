@@ -50,15 +50,19 @@ int TeamRuntime::StartTelemetry() {
 }
 
 int TeamRuntime::OpenCanBuses() {
-  // CAN: open the buses and hand the motors over (motor mode) only now.
+  // CAN: open the buses and hand the motors over (motor mode) only now. A part of a team in
+  // several processes opens only its own robot's (the simulator's and the coordinator's
+  // parts none).
   if (sim_) return kExitOk;
+  if (OnePart() && o_.part != RuntimeRole::kRobot) return kExitOk;
   {
     std::string error;
-    if (!can_team_->Open(lockstep_, CanLockstepSettings{}, &error)) {
+    if (!can_team_->Open(lockstep_, CanLockstepSettings{}, &error, OnePart() ? o_.robot : -1)) {
       std::fprintf(stderr, "aclm: --hal can: %s\n", error.c_str());
       return AbortStart(kExitFailure, /*deactivate=*/false);
     }
     for (auto& L : robot_) {
+      if (!RunsRobot(L->config.index)) continue;
       L->can_hal = can_team_->hal(L->config.index);
       L->hal = L->can_hal;
     }
@@ -68,26 +72,51 @@ int TeamRuntime::OpenCanBuses() {
 
 // CAN: the common start, the newest reading (lockstep: every robot's clock moves there).
 // Taken twice: from a zero-gain poll before the motors are activated (the nominal pose the
-// plan source is made from), then from the activation handshake's replies.
-void TeamRuntime::CanStart(bool poll) {
+// plan source is made from), then from the activation handshake's replies. With the team in
+// several processes each robot's process takes its own robot's start (its clock is its own),
+// and the first readings cross the team bus: every part initialises every robot's estimator
+// from them, as one process does, for the nominal poses the plan source is made from.
+int TeamRuntime::CanStart(bool poll) {
   std::int64_t start = std::numeric_limits<std::int64_t>::min();
   for (auto& L : robot_) {
+    if (!RunsRobot(L->config.index)) continue;
     if (poll) (void)L->can_hal->Poll();
     (void)L->hal->Read(&L->state);
     start = std::max(start, L->state.stamp_ns);
     if (hal::can::LockstepCanClock* c = can_team_->lockstep_clock(L->config.index)) start = std::max(start, c->NowNs());
   }
+  if (start == std::numeric_limits<std::int64_t>::min()) start = 0;  // a part without robots
   origin_ns_ = start;
-  for (auto& L : robot_) L->config.origin_ns = start;
-  stepper_->config.origin_ns = start;
   for (auto& L : robot_) {
+    if (!RunsRobot(L->config.index)) continue;
+    L->config.origin_ns = start;
     if (hal::can::LockstepCanClock* c = can_team_->lockstep_clock(L->config.index)) c->AdvanceTo(start);
     L->state.stamp_ns = 0;
+    if (poll && OnePart()) {
+      bus_->can.start[static_cast<std::size_t>(L->config.index)] = L->state;
+      bus_->can.started.Arrive();
+    }
+  }
+  if (poll && OnePart()) {
+    const timespec dl = LockstepDeadline(o_.lockstep_timeout_s);
+    if (bus_->can.started.Wait(&dl) != base::RtStatus::kOk) {
+      std::fprintf(stderr, "aclm: the %s part waited %.0f s for the robots' first CAN readings on bus '%s' "
+                   "(%u robot(s) not started)\n", ToString(o_.part), o_.lockstep_timeout_s, o_.bus.c_str(),
+                   bus_->can.started.remaining());
+      return AbortStart(kExitFailure, /*deactivate=*/false);
+    }
+    for (auto& L : robot_) {
+      if (!RunsRobot(L->config.index)) L->state = bus_->can.start[static_cast<std::size_t>(L->config.index)];
+    }
+  }
+  for (auto& L : robot_) {
+    if (!poll && !RunsRobot(L->config.index)) continue;
     const sim_hal::RobotPlacement& pl = spec_.robots[static_cast<std::size_t>(L->config.index)];
     (void)L->estimator->Initialize(L->state, pl.x, pl.y, pl.ground_z + 0.04);
     L->estimate = L->estimator->estimate();
     est::ToBaseState(L->estimate, &L->base);
   }
+  return kExitOk;
 }
 
 int TeamRuntime::MakeSource() {
@@ -130,15 +159,10 @@ int TeamRuntime::MakeSource() {
       } catch (const ConfigError& e) {
         error = e.what();
       }
-      // mpc-robot-<i> follow wbc-0..R−1, mpc, stepper in the --cpus order (the list wraps);
-      // with --rt they run SCHED_FIFO at the mpc thread's priority (it waits on them).
-      const int first = robots_ + 1 + (has_stepper_ ? 1 : 0);
-      for (int i = 0; i < robots_; ++i) {
-        scene.setup.cpus[static_cast<std::size_t>(i)] =
-            cpu_count_ > 0 ? cpu_list_[static_cast<std::size_t>((first + i) % cpu_count_)] : -1;
-      }
+      // The mpc-robot-<i> workers (WorkerCpu, kWorkerPriority).
+      for (int i = 0; i < robots_; ++i) scene.setup.cpus[static_cast<std::size_t>(i)] = WorkerCpu(i);
       scene.setup.worker_fifo = o_.rt;
-      scene.setup.worker_priority = 60;
+      scene.setup.worker_priority = kWorkerPriority;
       // The team in several processes: the ADMM messages over UDP on this host, on a port of
       // the bus's own (teams on other buses do not hear each other); every robot's
       // subproblem in its own process. The coordinator waits for the robots' answers as long
@@ -233,16 +257,35 @@ int TeamRuntime::StartSubproblem() {
   L.run_over = &bus_->stop;
   L.idle_timeout_s = o_.lockstep_timeout_s;
   L.window_seen = bus_->subproblem[static_cast<std::size_t>(o_.robot)].window_event.generation();
+  // The thread of robot i's subproblem is its mpc-robot-<i> worker of one process: the same
+  // CPU of the --cpus order, SCHED_FIFO at the mpc thread's priority with --rt (the
+  // coordinator waits on it).
+  base::CompletionCounter applied;
+  applied.Reset(1);
   try {
-    subproblem_thread_ = std::thread([this] {
+    subproblem_thread_ = std::thread([this, &applied] {
       base::ThreadRequest req;
       req.name = "subproblem";
+      req.cpu = WorkerCpu(o_.robot);
+      req.fifo = o_.rt;
+      req.priority = kWorkerPriority;
       subproblem_->grant = base::ApplyToCurrentThread(req);
+      applied.Arrive();
       RunRemoteSubproblem(subproblem_.get());
     });
   } catch (const std::system_error& e) {
     std::fprintf(stderr, "aclm: cannot create the subproblem thread: %s\n", e.what());
-    return AbortStart(kExitFailure, /*deactivate=*/true);
+    return AbortStart(kExitFailure, /*deactivate=*/false);
+  }
+  (void)applied.Wait();
+  char line[160];
+  base::FormatGrant(subproblem_->grant, line, sizeof(line));
+  grant_lines_.emplace_back(line);
+  all_granted_ = all_granted_ && subproblem_->grant.all_granted();
+  if (!sim_ && !subproblem_->grant.all_granted() && !o_.allow_non_rt) {
+    std::fprintf(stderr, "aclm: refusing to drive motors: a requested real-time setting was not granted to the "
+                 "subproblem thread (%s); fix it (root, --cpus, ulimit -l) or pass --allow-non-rt\n", line);
+    return AbortStart(kExitRtRefused, /*deactivate=*/false);
   }
   return kExitOk;
 }
@@ -257,7 +300,7 @@ int TeamRuntime::WaitForParts() {
                  "aclm: the %s part waited %.0f s for the team's other parts on bus '%s' (%u not set up): "
                  "start them with aclm launch\n",
                  ToString(o_.part), o_.lockstep_timeout_s, o_.bus.c_str(), bus_->ready.remaining());
-    return AbortStart(kExitFailure, /*deactivate=*/true);
+    return AbortStart(kExitFailure, /*deactivate=*/false);
   }
   return kExitOk;
 }

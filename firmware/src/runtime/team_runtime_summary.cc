@@ -24,6 +24,29 @@ LoopProfile Profile(std::string name, double period_s, std::int64_t iterations, 
 
 }  // namespace
 
+// One robot's CAN counters, key=value on one line (tests/vcan/scripts/run_can_sim.sh and
+// run_can_launch.sh read it).
+static void PrintCanSummary(int i, const CanRobotSummary& c) {
+  if (!c.valid) return;
+  std::printf("  can robot %d: motors=%d buses=%d ticks=%llu tx=%llu tx_failures=%llu rx=%llu replies=%llu "
+              "missing=%llu late=%llu duplicate=%llu wrong_length=%llu unknown_id=%llu bad_frame=%llu "
+              "deadline_misses=%llu error_frames=%llu bus_off=%llu damping_entries=%llu handshakes=%llu "
+              "handshake_timeouts=%llu invalid_commands=%llu imu_samples=%llu imu_missing=%llu "
+              "grace_expiries=%llu fault_motor=%d fault_reason=%s\n",
+              i, c.motors, c.buses, static_cast<unsigned long long>(c.ticks),
+              static_cast<unsigned long long>(c.tx_frames), static_cast<unsigned long long>(c.tx_failures),
+              static_cast<unsigned long long>(c.rx_frames), static_cast<unsigned long long>(c.replies),
+              static_cast<unsigned long long>(c.missing), static_cast<unsigned long long>(c.late),
+              static_cast<unsigned long long>(c.duplicate), static_cast<unsigned long long>(c.wrong_length),
+              static_cast<unsigned long long>(c.unknown_id), static_cast<unsigned long long>(c.bad_frame),
+              static_cast<unsigned long long>(c.deadline_misses), static_cast<unsigned long long>(c.error_frames),
+              static_cast<unsigned long long>(c.bus_off), static_cast<unsigned long long>(c.damping_entries),
+              static_cast<unsigned long long>(c.handshakes), static_cast<unsigned long long>(c.handshake_timeouts),
+              static_cast<unsigned long long>(c.invalid_commands), static_cast<unsigned long long>(c.imu_samples),
+              static_cast<unsigned long long>(c.imu_missing), static_cast<unsigned long long>(c.grace_expiries),
+              c.fault_motor, c.fault_reason.empty() ? "none" : c.fault_reason.c_str());
+}
+
 void TeamRuntime::Summarize(RunResult* r) {
   r->robots = robots_;
   r->sim_time = static_cast<double>(now_ns_.load()) * 1e-9;
@@ -220,28 +243,7 @@ void TeamRuntime::Summarize(RunResult* r) {
     }
     if (!s.last_fault.empty()) std::printf("  robot %d: fault: %s\n", i, s.last_fault.c_str());
   }
-  for (int i = 0; i < robots_; ++i) {
-    const CanRobotSummary& c = r->robot[static_cast<std::size_t>(i)].can;
-    if (!c.valid) continue;
-    // key=value, one line per robot (tests/vcan/scripts/run_can_sim.sh reads it).
-    std::printf("  can robot %d: motors=%d buses=%d ticks=%llu tx=%llu tx_failures=%llu rx=%llu replies=%llu "
-                "missing=%llu late=%llu duplicate=%llu wrong_length=%llu unknown_id=%llu bad_frame=%llu "
-                "deadline_misses=%llu error_frames=%llu bus_off=%llu damping_entries=%llu handshakes=%llu "
-                "handshake_timeouts=%llu invalid_commands=%llu imu_samples=%llu imu_missing=%llu "
-                "grace_expiries=%llu fault_motor=%d fault_reason=%s\n",
-                i, c.motors, c.buses, static_cast<unsigned long long>(c.ticks),
-                static_cast<unsigned long long>(c.tx_frames), static_cast<unsigned long long>(c.tx_failures),
-                static_cast<unsigned long long>(c.rx_frames), static_cast<unsigned long long>(c.replies),
-                static_cast<unsigned long long>(c.missing), static_cast<unsigned long long>(c.late),
-                static_cast<unsigned long long>(c.duplicate), static_cast<unsigned long long>(c.wrong_length),
-                static_cast<unsigned long long>(c.unknown_id), static_cast<unsigned long long>(c.bad_frame),
-                static_cast<unsigned long long>(c.deadline_misses), static_cast<unsigned long long>(c.error_frames),
-                static_cast<unsigned long long>(c.bus_off), static_cast<unsigned long long>(c.damping_entries),
-                static_cast<unsigned long long>(c.handshakes), static_cast<unsigned long long>(c.handshake_timeouts),
-                static_cast<unsigned long long>(c.invalid_commands), static_cast<unsigned long long>(c.imu_samples),
-                static_cast<unsigned long long>(c.imu_missing), static_cast<unsigned long long>(c.grace_expiries),
-                c.fault_motor, c.fault_reason.empty() ? "none" : c.fault_reason.c_str());
-  }
+  for (int i = 0; i < robots_; ++i) PrintCanSummary(i, r->robot[static_cast<std::size_t>(i)].can);
   for (const LoopProfile& lp : r->loops) {
     std::printf("  %-8s %8lld iterations, %lld deadline misses", lp.name.c_str(), static_cast<long long>(lp.iterations),
                 static_cast<long long>(lp.overruns));
@@ -296,6 +298,7 @@ void TeamRuntime::SummarizePart(RunResult* r) {
     RobotSummary s = L->summary;
     s.base_err_mean = L->base_err_n > 0 ? L->base_err_sum / static_cast<double>(L->base_err_n) : 0.0;
     s.final_mode = m;
+    if (can_team_ && RunsRobot(L->config.index)) s.can = can_team_->Summary(L->config.index);
     r->robot[static_cast<std::size_t>(L->config.index)] = s;
     r->wbc_iterations[static_cast<std::size_t>(L->config.index)] = L->iterations;
   }
@@ -303,9 +306,10 @@ void TeamRuntime::SummarizePart(RunResult* r) {
   if (o_.part == RuntimeRole::kSim) {
     r->stepper_steps = stepper_->steps;
     r->trace_hash = stepper_->hash;
-    r->sim_time = static_cast<double>(world_->time_ns()) * 1e-9;
+    if (sim_) r->sim_time = static_cast<double>(world_->time_ns()) * 1e-9;
+    if (!sim_) r->sim_time = static_cast<double>(stepper_->steps * period_ns_) * 1e-9;
     r->payload_final = stepper_->payload_final;
-    if (has_payload_) {
+    if (has_payload_ && sim_) {
       const double dx = stepper_->payload_final[0] - goal_[0], dy = stepper_->payload_final[1] - goal_[1];
       r->goal_pos_err = std::sqrt(dx * dx + dy * dy);
       r->goal_yaw_err = std::abs(WrapPi(stepper_->payload_final[5] - goal_yaw_));
@@ -319,7 +323,10 @@ void TeamRuntime::SummarizePart(RunResult* r) {
     r->transitions = run_log_.transitions();
   }
   if (o_.quiet) return;
-  if (o_.part == RuntimeRole::kSim) {
+  if (o_.part == RuntimeRole::kSim && !sim_) {
+    std::printf("aclm[sim]: %.2f s, %lld control periods of the CAN lockstep (--hal can: no physics)\n", r->sim_time,
+                static_cast<long long>(r->stepper_steps));
+  } else if (o_.part == RuntimeRole::kSim) {
     std::printf("aclm[sim]: %.2f s, %lld control periods; state hash: %016llx\n", r->sim_time,
                 static_cast<long long>(r->stepper_steps), static_cast<unsigned long long>(r->trace_hash));
     if (stepper_->sim_status != sim_hal::SimStatus::kOk) {
@@ -353,6 +360,7 @@ void TeamRuntime::SummarizePart(RunResult* r) {
                   static_cast<long long>(subproblem_->stale), static_cast<long long>(subproblem_->lost),
                   static_cast<long long>(up.accepted), static_cast<long long>(down.sent), static_cast<long long>(down.lost));
     }
+    PrintCanSummary(o_.robot, s.can);
   }
   std::fflush(stdout);
 }

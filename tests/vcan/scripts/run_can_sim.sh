@@ -14,13 +14,19 @@
 #     length, no set-zero, no watchdog trip, and at the end no motor is in motor mode (the exit
 #     frames arrived).
 # POSIX sh (busybox ash in the VM). Nothing is timed.
+# With $6 = launch the same team runs as `aclm launch --hal can --clock sim`: the simulator's
+# part is the CAN lockstep's clock, the coordinator plans, and each robot's own process
+# (aclm run --robot I) drives only its own buses; the same assertions hold per robot, plus
+# every part's exit and the clock part's summary.
 #   $1 aclm   $2 aclm-motor-emulator   $3 firmware/config   $4 simulated seconds   $5 robots (1, 2)
+#   $6 run (one process, the default) | launch (one process per part)
 set -u
 ACLM=$1
 EMU=$2
 CONFIG=$3
 DURATION=${4:-2}
 ROBOTS=${5:-1}
+MODE=${6:-run}
 TMP=$(mktemp -d)
 EPIDS=""
 fail() {
@@ -71,7 +77,16 @@ while [ $r -lt "$ROBOTS" ]; do
   r=$((r + 1))
 done
 
-"$ACLM" run --hal can --clock sim --scenario "$SCENARIO" --config-dir "$CONFIG" --duration "$DURATION" \
+case $MODE in
+  run) ;;
+  launch)
+    # The robots' subproblems answer over UDP multicast on the loopback device (the VM has
+    # no other network).
+    ip link set dev lo multicast on 2>/dev/null
+    ip route add 224.0.0.0/4 dev lo 2>/dev/null ;;
+  *) fail "mode must be run or launch, got $MODE" ;;
+esac
+"$ACLM" "$MODE" --hal can --clock sim --scenario "$SCENARIO" --config-dir "$CONFIG" --duration "$DURATION" \
   --can-interfaces "$ALL" --lcm-url memq:// --allow-non-rt > "$TMP/aclm.log" 2>&1
 rc=$?
 ercs=""
@@ -91,6 +106,18 @@ expect "emulator exit statuses" "$ercs" "$zeros"
 A="$TMP/aclm.log"
 grep -q "robot(s), hal can, clock sim" "$A" || fail "no run header"
 expect "robots driven" "$(grep -c "motors deactivated" "$A")" "$ROBOTS"
+if [ "$MODE" = launch ]; then
+  grep -q "aclm\[sim\]: .* control periods of the CAN lockstep" "$A" || fail "no summary of the clock part"
+  echo "ok: the clock part's summary"
+  r=0
+  while [ $r -lt "$ROBOTS" ]; do
+    grep -q "aclm\[robot $r\]: its subproblem here" "$A" || fail "robot $r's process solved no subproblem"
+    echo "ok: robot $r's process solved its subproblem"
+    r=$((r + 1))
+  done
+  grep "^aclm launch: " "$A" | tail -n 1 | grep -q "exit [1-9]\|killed\|not started" && fail "a part did not exit 0"
+  echo "ok: every part exited 0"
+fi
 if grep -q -- "-> fault" "$A"; then fail "a robot went to fault"; fi
 echo "ok: no fault transition"
 # One period per 2 ms of simulated time, plus the handshake and the exit tick.

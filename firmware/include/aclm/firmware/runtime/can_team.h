@@ -63,9 +63,10 @@ class CanTeam {
   const hal::can::CanBackendConfig& config(int i) const { return configs_[static_cast<std::size_t>(i)]; }
 
   // Opens every robot's buses (lockstep: each on its own LockstepCanClock, else on one
-  // monotonic clock). False with `error` naming the robot; the robots opened before stay
-  // open until the team is destroyed.
-  bool Open(bool lockstep, const CanLockstepSettings& settings, std::string* error);
+  // monotonic clock), or only robot `only`'s (≥ 0: robot i's process of a team in several;
+  // hal(j) and lockstep_clock(j) of every other robot stay nullptr). False with `error`
+  // naming the robot; the robots opened before stay open until the team is destroyed.
+  bool Open(bool lockstep, const CanLockstepSettings& settings, std::string* error, int only = -1);
   hal::can::CanRobotHal* hal(int i) noexcept { return hals_[static_cast<std::size_t>(i)].get(); }
   const hal::can::CanRobotHal* hal(int i) const noexcept { return hals_[static_cast<std::size_t>(i)].get(); }
   hal::can::LockstepCanClock* lockstep_clock(int i) noexcept { return clocks_[static_cast<std::size_t>(i)].get(); }

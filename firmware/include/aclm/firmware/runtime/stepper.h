@@ -21,7 +21,6 @@
 #include "aclm/base/triple_buffer.h"
 #include "aclm/base/wake_event.h"
 #include "aclm/firmware/runtime/latency_histogram.h"
-#include "aclm/firmware/runtime/can_team.h"
 #include "aclm/firmware/runtime/mpc_loop.h"
 #include "aclm/firmware/runtime/run_log.h"
 #include "aclm/firmware/runtime/team_bus.h"
@@ -54,7 +53,6 @@ struct StepperConfig {
   bool payload = false;               // the scene has a payload (its pose is logged)
   std::int64_t period_ns = 2'000'000; // control period
   std::int64_t end_ns = 0;            // the run's duration
-  std::int64_t origin_ns = 0;         // CAN: HAL time of run time 0
   double lockstep_timeout_s = 30.0;   // a lockstep wait longer than this is a hung loop
   // Drill (sim HAL): robot 0's simulated drivers latch a fault at this run time, once, as the
   // CAN fault ladder latches damping (< 0: never). Cleared only by RobotHal::ResetFault.
@@ -82,13 +80,12 @@ void RunCoordinatorPeriods(PeriodCoordinator* c, TeamBus* bus, std::uint32_t see
 
 struct StepperLinks {
   sim_hal::SimWorld* world = nullptr;       // sim: the scene (owned by the runtime)
-  CanTeam* can_team = nullptr;              // CAN lockstep: the robots' clocks
   PeriodCoordinator* coordinator = nullptr; // each period's supervisor step and MPC schedule, here
   TeamBus* remote_coordinator = nullptr;    // or in the coordinator's process (team bus)
   std::array<base::TripleBuffer<sim_hal::RobotTruth>*, hal::kMaxRobots> truth_out{};  // stepper → robot i
   PayloadLogRing* payload_log = nullptr;    // stepper → run log
   const RobotLogRing* backpressure = nullptr;  // lockstep: pause while robot 0's log ring is half full
-  base::CompletionCounter* cycle_done = nullptr;  // CAN lockstep: every wbc-i has written
+  CanLockstepPorts* can = nullptr;          // CAN lockstep: the robots' ticks (team_bus.h)
   base::WakeEvent* tick = nullptr;          // stepper → robot loops: the next period
   std::atomic<bool>* stop = nullptr;        // stepper → every loop: the run ends
   sim_hal::ObstacleMonitor* obstacles = nullptr;  // sim: EndPeriod after each control period

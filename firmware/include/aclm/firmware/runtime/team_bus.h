@@ -14,6 +14,9 @@
 //   coordinator runs the supervisor and the MPC schedule for t, answers on `coordinated`
 //             (with the supervisor's stop decision) →
 //   simulator steps the physics, publishes the readings and every robot's truth, `tick`.
+// With --hal can (lockstep CAN clock, no physics) the simulator's place is the CAN stepper:
+//   robot i   waits for `tick`, moves its CAN clock to can.t_ns, sends its frames (can.sent);
+//   stepper   once every robot has sent: `coordinate` as above, then can.t_ns, `tick`.
 
 #include <atomic>
 #include <cstdint>
@@ -41,6 +44,34 @@ struct SubproblemPorts {
   base::WakeEvent slice_event;
 };
 
+// --hal can --clock sim (runtime/stepper.h RunCanLockstepStepper): the CAN lockstep across
+// the parts. Robot i's process owns its buses and its CAN clock; the stepper (the simulator's
+// part, with no physics) owns the period.
+struct CanLockstepPorts {
+  CanLockstepPorts() noexcept {
+    for (auto& t : sent_tick) t.store(0xffffffffu, std::memory_order_relaxed);
+  }
+  base::CompletionCounter sent;  // robots that have sent this period's frames
+  // The `tick` generation robot i last sent in: the stepper counts a robot whose process is
+  // gone once per period (its drivers' watchdog damps its motors).
+  std::array<std::atomic<std::uint32_t>, hal::kMaxRobots> sent_tick;
+  std::atomic<std::int64_t> t_ns{0};  // stepper → robots: run time of the period to send next
+  // Start-up: robot i's reading before its motors are activated (a zero-gain poll), from
+  // which every part computes the robots' nominal poses; `started` counts the robots.
+  std::array<hal::RobotState, hal::kMaxRobots> start{};
+  base::CompletionCounter started;
+
+  // Robot i has sent its frames of the period that `tick` generation `tick` started; counted
+  // once per period (the stepper may have counted it already, as lost). RT.
+  void Sent(int i, std::uint32_t tick) noexcept {
+    if (sent_tick[static_cast<std::size_t>(i)].exchange(tick, std::memory_order_acq_rel) != tick) sent.Arrive();
+  }
+  void Reset(int robots) noexcept {
+    sent.Reset(static_cast<std::uint32_t>(robots));
+    started.Reset(static_cast<std::uint32_t>(robots));
+  }
+};
+
 struct TeamBus {
   std::uint64_t magic = kTeamBusMagic;
   std::uint64_t size = sizeof(TeamBus);  // the layout of this build (a part of another build refuses)
@@ -52,6 +83,7 @@ struct TeamBus {
   std::array<RobotPorts, hal::kMaxRobots> robot;  // robot i ⇄ coordinator, simulator → robot i
   sim_hal::SimPorts sim;                          // robot i's HAL ⇄ the world
   std::array<SubproblemPorts, hal::kMaxRobots> subproblem;  // robot i's subproblem ⇄ coordinator
+  CanLockstepPorts can;                                    // --hal can: robot i's CAN ticks ⇄ stepper
 
   base::WakeEvent tick;            // simulator → robots: the next period
   std::atomic<bool> stop{false};   // simulator → every part: the run ends
@@ -75,8 +107,8 @@ struct TeamBus {
   std::array<std::atomic<bool>, hal::kMaxRobots> robot_lost{};
 
   // Start-up: each part takes its place (a bit per part: PartBit) when it opens the bus, and
-  // arrives once it is set up (threads made, plan source made, motors active); the loops
-  // start when every part has arrived. A place taken, or a team already formed, is refused.
+  // arrives once it is set up (threads made, plan source made); once every part has arrived,
+  // the robots' parts activate their motors and every part starts its loops. A place taken, or a team already formed, is refused.
   std::atomic<std::uint32_t> parts_joined{0};
   base::CompletionCounter ready;
 };
