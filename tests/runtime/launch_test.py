@@ -163,8 +163,10 @@ def case_killed(aclm):
         fail("the launcher did not say that robot 1's part is gone and the team goes on")
     # The team holds: robot 0 leaves carry for ready (it stands, holding its pose and the
     # payload), never faults, and the run reaches its duration.
-    if not re.search(r"robot 0: carry -> ready \((stale plan|link silent)", out):
-        fail("robot 0 did not hold (carry -> ready on a stale plan or a silent link)")
+    # Whichever of the link rules (degraded: its iterates miss; silent) or the stale plan
+    # sees the loss first.
+    if not re.search(r"robot 0: carry -> ready \((stale plan|link silent|link degraded: robot 1)", out):
+        fail("robot 0 did not hold (carry -> ready on a stale plan, a silent or a degraded link)")
     m = re.search(r"aclm\[robot 0\]: \d+ cycles, final mode (\S+);", out)
     if m is None or m.group(1) != "ready":
         fail("robot 0's final mode is %s, expected ready" % (m.group(1) if m else "missing"))

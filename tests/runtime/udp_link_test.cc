@@ -306,6 +306,57 @@ TEST(UdpLink, ALostMessageIsMissedAtOnceAndTheDrawsRepeat) {
   EXPECT_LT(n, 130);
 }
 
+// The degraded-link guard at the coordinator's end (MissGuard, as the simulated network's):
+// a robot whose iterates all miss is degraded once its share passes miss_limit (0.5: after 22
+// misses, 1 − (31/32)^22 = 0.503), stays degraded while it answers again until the share is
+// below half the limit (hysteresis), then clears; the other robot is never named.
+TEST(UdpLink, ARobotWhoseIteratesMissTooOftenIsDegradedUntilItsShareIsBelowHalfTheLimit) {
+  UdpLinkConfig config = Config(5.0);
+  config.miss_limit = 0.5;
+  std::string error;
+  auto coordinator = UdpLink::Open(config, UdpLinkRole::kCoordinator, 0, 2, kN, &error);
+  ASSERT_TRUE(coordinator) << error;
+  UdpLinkConfig lossy = config;
+  lossy.loss = 1.0;
+  auto dropping = UdpLink::Open(lossy, UdpLinkRole::kRobot, 1, 2, kN, &error);
+  ASSERT_TRUE(dropping) << error;
+  auto answering = UdpLink::Open(config, UdpLinkRole::kRobot, 1, 2, kN, &error);
+  ASSERT_TRUE(answering) << error;
+  std::vector<double> up(kUp, 1.0), got(kUp, 0.0);
+  std::int64_t solve = 1;
+  auto exchange = [&](UdpLink* from) {
+    const IterateStamp s{solve++, 0, 1};
+    from->Send(LinkDirection::kToCoordinator, s, up.data(), kUp);
+    return coordinator->Receive(LinkDirection::kToCoordinator, s, got.data(), kUp);
+  };
+  double share = -1.0;
+  int misses = 0;
+  while (coordinator->DegradedRobot(&share) < 0 && misses < 100) {
+    EXPECT_FALSE(exchange(dropping.get()));
+    ++misses;
+  }
+  EXPECT_EQ(misses, 22);
+  EXPECT_EQ(coordinator->DegradedRobot(&share), 1);
+  EXPECT_GT(share, 0.5);
+  EXPECT_LT(share, 0.51);
+  for (int k = 0; k < 10; ++k) EXPECT_TRUE(exchange(answering.get()));
+  EXPECT_EQ(coordinator->DegradedRobot(&share), 1);  // 0.37: below the limit, above half of it
+  EXPECT_LT(share, 0.4);
+  int answers = 10;
+  {
+    aclm::testing::AllocGuard guard;
+    while (coordinator->DegradedRobot(&share) == 1 && answers < 100) {
+      EXPECT_TRUE(exchange(answering.get()));
+      ++answers;
+    }
+    EXPECT_EQ(guard.allocations(), 0);
+  }
+  EXPECT_GE(answers, 21);  // 0.503 · (31/32)^m < 0.25 at m = 22 (rounding may make it 21 or 23)
+  EXPECT_LE(answers, 23);
+  EXPECT_EQ(coordinator->DegradedRobot(&share), -1);
+  EXPECT_EQ(share, 0.0);
+}
+
 TEST(UdpLink, LcmsOwnClientDecodesTheDatagrams) {
   const UdpLinkConfig config = Config(0.5);
   std::string error;

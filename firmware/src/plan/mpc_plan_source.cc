@@ -7,6 +7,7 @@
 #include <limits>
 
 #include "aclm/firmware/plan/network_link.h"
+#include "aclm/firmware/plan/udp_link.h"
 #include "aclm/planning/cbf.h"
 
 namespace aclm::firmware {
@@ -104,6 +105,8 @@ class MpcPlanSource final : public PlanSource, public RobotSide {
       info->link_delay_ns = link_->TakeSolveDelayNs();
       info->link_silent_robot = link_->SilentRobot(&info->link_silent_s);
       info->link_degraded_robot = link_->DegradedRobot(&info->link_miss_share);
+    } else if (s_.link != nullptr) {
+      info->link_degraded_robot = s_.link->DegradedRobot(&info->link_miss_share);
     }
     info->payload_ns = ps.admm.payload_ns;
     info->robots_ns = ps.admm.robots_ns;

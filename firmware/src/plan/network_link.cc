@@ -19,7 +19,6 @@ namespace {
 
 constexpr int kDirections = 2;
 constexpr int kQueue = 4;  // messages in flight per channel (the current one, a late one, a duplicate)
-constexpr double kMissAlpha = 1.0 / 32.0;  // the miss share's averaging weight per Receive
 
 constexpr std::size_t Uz(int v) { return static_cast<std::size_t>(v); }
 
@@ -324,7 +323,7 @@ bool NetworkLink::Receive(LinkDirection d, const IterateStamp& s, double* values
     ++c.counts.accepted;
   }
   if (!got) ++c.counts.missed;
-  c.miss_share += kMissAlpha * ((got ? 0.0 : 1.0) - c.miss_share);
+  MissGuard::Record(&c.miss_share, got);
   if (d == LinkDirection::kToCoordinator) {
     if (s.solve != solve_) {
       exchange_ns_.fill(0);
@@ -347,20 +346,11 @@ std::int64_t NetworkLink::TakeSolveDelayNs() noexcept {
 }
 
 int NetworkLink::DegradedRobot(double* share) noexcept {
-  int worst = -1;
-  double worst_share = 0.0;
+  std::array<double, kMaxRobots> worse{};  // each robot's worse direction
   for (int i = 0; i < robots_; ++i) {
-    const double s = std::max(At(LinkDirection::kToRobot, i).miss_share, At(LinkDirection::kToCoordinator, i).miss_share);
-    bool& d = degraded_[Uz(i)];
-    if (s > config_.miss_limit) d = true;
-    if (s < 0.5 * config_.miss_limit) d = false;  // hysteresis: carry on well below the limit
-    if (d && (worst < 0 || s > worst_share)) {
-      worst = i;
-      worst_share = s;
-    }
+    worse[Uz(i)] = std::max(At(LinkDirection::kToRobot, i).miss_share, At(LinkDirection::kToCoordinator, i).miss_share);
   }
-  if (share != nullptr) *share = worst_share;
-  return worst;
+  return miss_guard_.Degraded(worse.data(), robots_, config_.miss_limit, share);
 }
 
 int NetworkLink::SilentRobot(double* silent_s) const noexcept {

@@ -239,6 +239,7 @@ bool UdpLink::Receive(LinkDirection d, const IterateStamp& s, double* values, in
     mb.delivered = true;
     got = false;
   }
+  if (d == LinkDirection::kToCoordinator) MissGuard::Record(&miss_share_[Uz(s.robot)], got);
   if (!got) {
     ++c.missed;
     return false;

@@ -184,6 +184,7 @@ int TeamRuntime::MakeSource() {
         uc.deadline = std::min(o_.lockstep_timeout_s, 10.0);  // UdpLink takes at most 10 s
         uc.loss = lc.loss;
         uc.loss_seed = lc.seed;
+        uc.miss_limit = lc.miss_limit;
         if (error.empty()) {
           udp_link_ = UdpLink::Open(uc, robot_part ? UdpLinkRole::kRobot : UdpLinkRole::kCoordinator,
                                     robot_part ? o_.robot : 0, robots_, scene.setup.nodes, &error);

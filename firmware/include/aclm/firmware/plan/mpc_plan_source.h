@@ -16,6 +16,8 @@
 
 namespace aclm::firmware {
 
+class UdpLink;
+
 struct MpcSourceSettings {
   double foot_radius = 0.04;     // m: the WBC's foot points are sphere centres, the planner's on the ground
   double trot_in_place_s = 1.0;  // the reference leaves the start this long after the first solve
@@ -23,8 +25,9 @@ struct MpcSourceSettings {
   // their own processes (the coordinator tells them each window and takes their slices), and
   // the link the ADMM messages travel over (it must outlive the source). Null: every robot
   // here, the scenario's [link].
+  // After every solve the link's degraded-link guard is asked (UdpLink::DegradedRobot).
   RemoteRobots* remote = nullptr;
-  planning::AdmmLink* link = nullptr;
+  UdpLink* link = nullptr;
 };
 
 // Start-up: `scene` is moved in (it owns the terrain); `robots` are the nominal poses

@@ -80,6 +80,37 @@ struct LinkCounts {
   void Add(const LinkCounts& o) noexcept;
 };
 
+// The degraded-link guard's measure (docs/deployment.md), one for every transport: per robot
+// an exponential average of the share of its messages that missed their iteration (weight
+// 1/32 per expected message), the robot degraded once it rises above the limit and clear
+// again once it falls below half of it (hysteresis). Owned by the coordinator's thread.
+class MissGuard {
+ public:
+  static constexpr double kAlpha = 1.0 / 32.0;
+  // One expected message of robot i's: it came (got) or missed its iteration.
+  static void Record(double* share, bool got) noexcept { *share += kAlpha * ((got ? 0.0 : 1.0) - *share); }
+  // The degraded robot with the largest share (−1: none), *share that share (0–1), from each
+  // robot's share now (shares[0..robots)).
+  int Degraded(const double* shares, int robots, double limit, double* share) noexcept {
+    int worst = -1;
+    double worst_share = 0.0;
+    for (int i = 0; i < robots && i < kMaxRobots; ++i) {
+      bool& d = degraded_[static_cast<std::size_t>(i)];
+      if (shares[i] > limit) d = true;
+      if (shares[i] < 0.5 * limit) d = false;
+      if (d && (worst < 0 || shares[i] > worst_share)) {
+        worst = i;
+        worst_share = shares[i];
+      }
+    }
+    if (share != nullptr) *share = worst_share;
+    return worst;
+  }
+
+ private:
+  std::array<bool, kMaxRobots> degraded_{};
+};
+
 class NetworkLink final : public planning::AdmmLink {
  public:
   // Start-up (allocates). `config.loss` etc. as in LinkConfig; robots ≤ kMaxRobots; nodes ≤
@@ -129,7 +160,7 @@ class NetworkLink final : public planning::AdmmLink {
   static constexpr int kMaxExchanges = 64;
   std::array<std::int64_t, kMaxExchanges> exchange_ns_{};
   std::int64_t solve_ = -1;
-  std::array<bool, kMaxRobots> degraded_{};
+  MissGuard miss_guard_;  // DegradedRobot
 };
 
 }  // namespace aclm::firmware

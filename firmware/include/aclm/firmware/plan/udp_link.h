@@ -44,6 +44,9 @@ struct UdpLinkConfig {
   // once instead of waiting out its deadline: the run stays deterministic.
   double loss = 0.0;
   std::uint64_t loss_seed = 1;
+  // The degraded-link guard (MissGuard, the coordinator's end): a robot whose share of
+  // iterates that missed their iteration rises above this is degraded (LinkConfig::miss_limit).
+  double miss_limit = 0.5;
 };
 
 enum class UdpLinkRole { kCoordinator, kRobot };
@@ -72,6 +75,13 @@ class UdpLink final : public planning::AdmmLink {
   // solve, or a later iteration of the same solve), within timeout_s. False on timeout.
   // `lost` (optional): the coupling was lost on the way (fault injection); `values` untouched.
   bool WaitCoupling(double timeout_s, planning::IterateStamp* s, double* values, int count, bool* lost = nullptr) noexcept;
+
+  // The coordinator's end: the robot whose iterates miss their iteration too often
+  // (MissGuard over UdpLinkConfig::miss_limit), −1 if none; *share its share (0–1). The
+  // coordinator's thread, between solves (docs/deployment.md, the degraded-link guard).
+  int DegradedRobot(double* share) noexcept {
+    return miss_guard_.Degraded(miss_share_.data(), robots_, config_.miss_limit, share);
+  }
 
   // Every datagram this end read, per direction; sent per direction.
   const LinkCounts& counts(planning::LinkDirection d) const noexcept;
@@ -110,6 +120,8 @@ class UdpLink final : public planning::AdmmLink {
   std::uint32_t datagram_seq_ = 0;
   std::array<std::int64_t, 2 * kMaxRobots> seq_{};
   std::array<LinkCounts, 2> counts_{};
+  std::array<double, kMaxRobots> miss_share_{};  // per robot, its iterates (MissGuard::Record)
+  MissGuard miss_guard_;
   std::unique_ptr<Mailbox[]> mail_;  // per (direction, robot)
   std::unique_ptr<double[]> scratch_;  // a decoded message before its stamp is checked
   AdmmWire tx_wire_, rx_wire_;
