@@ -16,6 +16,9 @@ several processes"). Each case runs the binary and checks what a user would see:
           run repeats (the losses are seeded draws, marked to the receiver).
   sigint  SIGINT to the launcher goes to the coordinator, whose supervisor runs the team's stop
           sequence; every part exits 0, long before the run's duration.
+  outputs `--log` of the launched team (written by the coordinator's part from every part's
+          rows on the team bus) is byte for byte the one-process run's CSV; `--plot` (the
+          coordinator's) and `--render` (the simulator's) are written.
 
 Usage: launch_test.py ACLM CASE
 """
@@ -25,6 +28,7 @@ import re
 import signal
 import subprocess
 import sys
+import tempfile
 import threading
 import time
 
@@ -147,7 +151,8 @@ def case_goal(aclm):
 
 def case_killed(aclm):
     bus = "aclm-test-killed-%d" % os.getpid()
-    la = Launch(aclm, ["--duration", "8"] + COMMON, bus)
+    log = os.path.join(tempfile.mkdtemp(prefix="aclm-launch-killed-"), "run.csv")
+    la = Launch(aclm, ["--duration", "8", "--log", log] + COMMON, bus)
     la.wait_for_time(2.0)
     pid = part_pid(bus, 1)
     if pid is None:
@@ -182,6 +187,14 @@ def case_killed(aclm):
     if m is None or float(m.group(3)) < 0.3:
         fail("the payload came down to %s m" % (m.group(3) if m else "?"))
     print("payload centre at the end %.3f m above the ground" % float(m.group(3)))
+    # The log holds every period up to the loss (its merge then waits for robot 1's rows,
+    # which no longer come; the simulator does not wait for the log once a robot is lost).
+    with open(log) as f:
+        rows = f.read().splitlines()[1:]
+    last_t = float(rows[-1].split(",")[0]) if rows else -1.0
+    print("the log's last row at %.3f s (%d rows)" % (last_t, len(rows)))
+    if last_t < 1.9:
+        fail("the log ends at %.3f s, before the kill at ~2 s" % last_t)
     if os.path.exists("/dev/shm/" + bus):
         fail("the team bus /dev/shm/%s was left behind" % bus)
 
@@ -246,7 +259,34 @@ def case_loss(aclm):
         fail("two lossy runs differ: %s, %s" % tuple(hashes))
 
 
-CASES = {"loss": case_loss, "hash": case_hash, "goal": case_goal, "killed": case_killed, "late": case_late, "sigint": case_sigint}
+def case_outputs(aclm):
+    d = tempfile.mkdtemp(prefix="aclm-launch-outputs-")
+    one, launched = os.path.join(d, "one.csv"), os.path.join(d, "launched.csv")
+    plot, render = os.path.join(d, "launched-plot.png"), os.path.join(d, "launched.png")
+    args = ["--scenario", "two-robots-flat-box", "--duration", "3"] + COMMON
+    rc1, out1 = run([aclm, "run", "--quiet", "--log", one] + args)
+    rc2, out2 = run([aclm, "launch", "--log", launched, "--plot", plot, "--render", render] + args)
+    print(out2)
+    if rc1 != 0 or rc2 != 0:
+        fail("exit codes: run %d, launch %d" % (rc1, rc2))
+    with open(one, "rb") as f:
+        a = f.read()
+    with open(launched, "rb") as f:
+        b = f.read()
+    rows = a.count(b"\n") - 1
+    print("one process: %d bytes, %d rows; launched: %d bytes" % (len(a), rows, len(b)))
+    if rows < 1500:
+        fail("the one-process log has %d rows, expected 1500 (3 s at 500 Hz)" % rows)
+    if a != b:
+        fail("the launched team's log differs from the one-process run's")
+    for path in (plot, render):
+        with open(path, "rb") as f:
+            if f.read(8) != b"\x89PNG\r\n\x1a\n":
+                fail("%s is not a PNG" % path)
+    print("the log is the one-process run's, byte for byte; plot and render written")
+
+
+CASES = {"outputs": case_outputs, "loss": case_loss, "hash": case_hash, "goal": case_goal, "killed": case_killed, "late": case_late, "sigint": case_sigint}
 
 if __name__ == "__main__":
     if len(sys.argv) != 3 or sys.argv[2] not in CASES:

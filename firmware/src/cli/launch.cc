@@ -201,7 +201,7 @@ aclm::firmware::RunFn SetupLaunch(CLI::App& cmd) {
   cmd.footer("Every other option is aclm run's and goes to every part (--duration, --seed, --noise, --hash, "
              "--no-telemetry, --hal can --can-interfaces ..., ...). For now: --clock sim (--hal sim, or --hal can: "
              "each robot's part drives its own buses, the simulator's part is the CAN lockstep's clock), "
-             "no --log/--render/--plot/--blackbox.");
+             "--log and --plot are written by the coordinator's part, --render by the simulator's; no --blackbox/--json yet.");
   return [o, &cmd] {
     o->forwarded = cmd.remaining();
     for (const std::string& a : o->forwarded) {

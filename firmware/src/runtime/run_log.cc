@@ -47,11 +47,9 @@ RunLog::~RunLog() { CloseCsv(); }
 
 bool RunLog::Open(const RunLogConfig& config, std::string* error) {
   config_ = config;
-  robot_rows_.clear();
   // The per-cycle rows feed the run's statistics (payload tracking vs plan) with or without
   // a CSV log.
-  for (int i = 0; i < config_.robots; ++i) robot_rows_.push_back(std::make_unique<RobotLogRing>());
-  if (config_.payload_ring) payload_rows_ = std::make_unique<PayloadLogRing>();
+  if (config_.rows == nullptr) config_.robots = 0;
   if (config_.record_series) series_.Reserve(config_.series_periods);
   if (!config_.csv.empty()) {
     csv_ = std::fopen(config_.csv.c_str(), "w");
@@ -77,15 +75,20 @@ void RunLog::Flush() {
 
 void RunLog::Drain() {
   // Merge one row per robot (and the payload's) per cycle, in cycle order.
+  if (config_.robots <= 0) return;
+  RunLogPorts& in = *config_.rows;
+  const bool payload_rows = config_.payload && config_.payload_ring;
   for (;;) {
     bool all = true;
-    for (auto& ring : robot_rows_) all = all && ring->size() > 0;
-    if (config_.payload && payload_rows_) all = all && payload_rows_->size() > 0;
+    for (int i = 0; i < config_.robots; ++i) all = all && in.robot[static_cast<std::size_t>(i)].size() > 0;
+    if (payload_rows) all = all && in.payload.size() > 0;
     if (!all) break;
     std::array<RobotLogRow, hal::kMaxRobots> rows{};
-    for (std::size_t i = 0; i < robot_rows_.size(); ++i) (void)robot_rows_[i]->Pop(&rows[i]);
+    for (int i = 0; i < config_.robots; ++i) {
+      (void)in.robot[static_cast<std::size_t>(i)].Pop(&rows[static_cast<std::size_t>(i)]);
+    }
     PayloadLogRow prow;
-    if (config_.payload && payload_rows_) (void)payload_rows_->Pop(&prow);
+    if (payload_rows) (void)in.payload.Pop(&prow);
     // Payload tracking error against the plan (position, yaw).
     double track_pos = std::nan(""), track_ang = std::nan("");
     if (config_.payload && std::isfinite(rows[0].payload_plan[0])) {

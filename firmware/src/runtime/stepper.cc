@@ -61,6 +61,15 @@ void ReleaseCoordinator(StepperLoop* S) noexcept {
 }
 }  // namespace
 
+static bool AnyRobotLost(const StepperLoop* S) noexcept {
+  const TeamBus* bus = S->links.remote_coordinator;
+  if (bus == nullptr) return false;
+  for (int i = 0; i < S->config.robots; ++i) {
+    if (bus->robot_lost[static_cast<std::size_t>(i)].load(std::memory_order_acquire)) return true;
+  }
+  return false;
+}
+
 // Lockstep: until every robot has written its command for the period. A robot whose process
 // is gone (TeamBus::robot_lost, with the team in several processes) is counted by the
 // stepper itself, once per period: its drivers go on without commands (their watchdog).
@@ -151,8 +160,10 @@ void RunSimStepper(StepperLoop* S) noexcept {
     ++S->cycle;
     ++S->steps;
     if (last) S->links.stop->store(true, std::memory_order_release);
-    // Lockstep back-pressure on the CSV writer: never drop a row of a deterministic run.
-    if (S->config.lockstep && S->links.backpressure) {
+    // Lockstep back-pressure on the CSV writer: never drop a row of a deterministic run. (Not
+    // once a robot's process is gone: the log's merge waits for that robot's rows, which no
+    // longer come, and the log ends there.)
+    if (S->config.lockstep && S->links.backpressure && !AnyRobotLost(S)) {
       while (S->links.backpressure->size() > kLogRingCapacity / 2 && !last) {
         const timespec ts{0, 200'000};
         nanosleep(&ts, nullptr);

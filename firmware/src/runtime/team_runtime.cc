@@ -420,7 +420,7 @@ int TeamRuntime::Finish(RunResult* result) {
     telemetry_->Stop();
   }
   run_log_.CloseCsv();
-  if (!o_.render.empty() && sim_) {
+  if (!o_.render.empty() && sim_ && RunsSim()) {
     sim_hal::RenderOptions ro;
     std::string error;
     if (!sim_hal::RenderToPng(world_->model(), world_->data(), ro, o_.render, &error)) {
@@ -429,7 +429,7 @@ int TeamRuntime::Finish(RunResult* result) {
       std::printf("aclm: rendered %s\n", o_.render.c_str());
     }
   }
-  if (!o_.plot.empty() && !o_.log.empty()) WriteRunPlot(o_.log, o_.plot, o_.quiet);
+  if (!o_.plot.empty() && !o_.log.empty() && RunsMpc()) WriteRunPlot(o_.log, o_.plot, o_.quiet);
   RunResult local;
   RunResult* r = result ? result : &local;
   r->grants = grant_lines_;
@@ -488,9 +488,9 @@ std::vector<MemoryItem> MemoryBudget(int robots) {
   v.push_back({"MpcLoop (incl. histograms)", sizeof(MpcLoop), "heap, start-up"});
   v.push_back({"TeamSafety", sizeof(TeamSafety), "heap, start-up"});
   v.push_back({"TelemetrySlots", sizeof(TelemetrySlots), "heap, start-up"});
-  v.push_back({"CSV log ring (per robot, with --log)", r * sizeof(base::SpscRing<RobotLogRow, kLogRingCapacity>),
-               "heap, start-up"});
-  v.push_back({"CSV payload ring (with --log)", sizeof(base::SpscRing<PayloadLogRow, kLogRingCapacity>), "heap"});
+  v.push_back({"TeamBus (every hand-off between the parts)", sizeof(TeamBus),
+               "heap, start-up (aclm launch: /dev/shm); fixed size, for 8 robots"});
+  v.push_back({"  of which the run log's rings (8 robots)", sizeof(RunLogPorts), "the rows of about 8 s each"});
   v.push_back({"black-box rings (per robot, with --blackbox)",
                r * BlackBox::CapacityFor(2'000'000) * sizeof(BlackBoxSlot<WbcRecord>), "heap, start-up (10 s at 500 Hz)"});
   v.push_back({"black-box MPC ring (with --blackbox)", BlackBox::CapacityFor(10'000'000) * sizeof(BlackBoxSlot<MpcRecord>),

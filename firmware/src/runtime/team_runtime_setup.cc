@@ -449,9 +449,14 @@ int TeamRuntime::Setup() {
 
   // Outputs: refused now, before any thread starts or any motor is activated.
   // (--render is written only with the simulated HAL, --plot only from a --log.)
+  // With the team in several processes the coordinator's part writes the log and the plot,
+  // the simulator's the render.
   const std::string none;
-  for (const auto& [flag, path] : {std::pair<const char*, const std::string*>{"--render", sim_ ? &o_.render : &none},
-                                   {"--plot", o_.log.empty() ? &none : &o_.plot}, {"--json", &o_.json},
+  const bool writes_log = RunsMpc();
+  for (const auto& [flag, path] :
+       {std::pair<const char*, const std::string*>{"--render", sim_ && RunsSim() ? &o_.render : &none},
+        {"--log", writes_log ? &o_.log : &none},
+        {"--plot", o_.log.empty() || !writes_log ? &none : &o_.plot}, {"--json", &o_.json},
                                    {"--blackbox", &black_box_path_}}) {
     if (!CheckOutputWritable(flag, *path, &error)) {
       std::fprintf(stderr, "aclm: %s (refused before the motors are activated)\n", error.c_str());
@@ -459,10 +464,11 @@ int TeamRuntime::Setup() {
     }
   }
   RunLogConfig lc;
-  lc.robots = robots_;
+  lc.robots = writes_log ? robots_ : 0;  // the rows' one consumer (RunLogPorts)
+  lc.rows = writes_log ? &bus_->log : nullptr;
   lc.payload = has_payload_;
   lc.payload_ring = sim_;
-  lc.csv = o_.log;
+  lc.csv = writes_log ? o_.log : std::string();
   lc.record_series = o_.record_series;
   lc.series_periods = static_cast<std::size_t>(end_ns_ / period_ns_) + 2;
   lc.quiet = o_.quiet;
@@ -470,7 +476,7 @@ int TeamRuntime::Setup() {
     std::fprintf(stderr, "aclm: %s (refused before the motors are activated)\n", error.c_str());
     return kExitFailure;
   }
-  for (auto& L : robot_) L->links.log = run_log_.robot_rows(L->config.index);
+  for (auto& L : robot_) L->links.log = &bus_->log.robot[static_cast<std::size_t>(L->config.index)];
   if (!o_.dump_wbc_problems.empty()) {
     if (o_.dump_robot < 0 || o_.dump_robot >= robots_) {
       std::fprintf(stderr, "aclm: --dump-robot %d: the team has robots 0..%d\n", o_.dump_robot, robots_ - 1);
@@ -507,8 +513,8 @@ int TeamRuntime::Setup() {
   stl.coordinator = &coordinator_;
   stl.remote_coordinator = o_.part == RuntimeRole::kSim ? bus_ : nullptr;
   for (auto& L : robot_) stl.truth_out[static_cast<std::size_t>(L->config.index)] = &L->io->truth_in;
-  stl.payload_log = run_log_.payload_rows();
-  stl.backpressure = OnePart() ? nullptr : robot_[0]->links.log;  // robot 0's rows are written here
+  stl.payload_log = sim_ ? &bus_->log.payload : nullptr;
+  stl.backpressure = &bus_->log.robot[0];
   stl.can = &bus_->can;
   stl.tick = &bus_->tick;
   stl.stop = &bus_->stop;
@@ -549,8 +555,7 @@ int TeamRuntime::SetupBus() {
                  scenario_.scenario.name.c_str(), robots_ - 1);
     return kExitUsage;
   }
-  for (const auto& [flag, path] : {std::pair<const char*, const std::string*>{"--log", &o_.log},
-                                   {"--render", &o_.render}, {"--plot", &o_.plot}, {"--blackbox", &o_.black_box},
+  for (const auto& [flag, path] : {std::pair<const char*, const std::string*>{"--blackbox", &o_.black_box},
                                    {"--json", &o_.json}}) {
     if (!path->empty()) {
       std::fprintf(stderr, "aclm: %s is not written by a part of a team in several processes yet (the %s part)\n",

@@ -5,10 +5,11 @@
 // CSV (`--log`), the run statistics (payload tracking against the plan, joint margins), the
 // experiment series (RunOptions::record_series) and the printed transition lines.
 //
-// Hand-offs (named, single producer, single consumer): robot i's `wbc-i` pushes into
-// robot_rows(i); the stepper into payload_rows(); the supervisor into transitions(). The
-// main thread is the one consumer and owns everything else here (the FILE, the statistics,
-// the series). Push is RT-safe (no allocation, no lock); Drain allocates (the series) and
+// Hand-offs (named, single producer, single consumer): robot i's `wbc-i` pushes into its
+// ring and the stepper into the payload's (RunLogPorts, on the team bus: with the team in
+// several processes the producers are in the robots' and the simulator's processes and the
+// coordinator's is the consumer); the supervisor into transitions_ring(). The main thread
+// is the one consumer and owns everything else here (the FILE, the statistics, the series). Push is RT-safe (no allocation, no lock); Drain allocates (the series) and
 // writes with stdio (main thread only).
 
 #include <cstdint>
@@ -63,10 +64,17 @@ using RobotLogRing = base::SpscRing<RobotLogRow, kLogRingCapacity>;
 using PayloadLogRing = base::SpscRing<PayloadLogRow, kLogRingCapacity>;
 using TransitionLogRing = base::SpscRing<Transition, 1024>;
 
+// The rows' rings (one producer each, the run log their one consumer).
+struct RunLogPorts {
+  std::array<RobotLogRing, hal::kMaxRobots> robot;  // robot i's wbc-i → the run log
+  PayloadLogRing payload;                           // the stepper (sim HAL) → the run log
+};
+
 struct RunLogConfig {
-  int robots = 0;
+  int robots = 0;                // robot rows merged per cycle (0: this run log drains no rows)
   bool payload = false;          // the stepper logs the payload's pose (sim HAL with a payload)
-  bool payload_ring = false;     // a payload ring exists (sim HAL)
+  RunLogPorts* rows = nullptr;   // the rings (team bus); null with robots 0
+  bool payload_ring = false;     // the payload's ring is pushed (sim HAL)
   std::string csv;               // --log path; "" → no CSV (the statistics still run)
   bool record_series = false;    // fill the series (needs a CSV)
   std::size_t series_periods = 0;  // reserved up front
@@ -90,12 +98,10 @@ class RunLog {
   RunLog& operator=(const RunLog&) = delete;
   ~RunLog();
 
-  // Creates the rings and opens the CSV (its header written). False with `error` naming the
-  // path when it cannot be written.
+  // Opens the CSV (its header written). False with `error` naming the path when it cannot be
+  // written.
   bool Open(const RunLogConfig& config, std::string* error);
 
-  RobotLogRing* robot_rows(int i) noexcept { return robot_rows_[static_cast<std::size_t>(i)].get(); }
-  PayloadLogRing* payload_rows() noexcept { return payload_rows_.get(); }
   TransitionLogRing* transitions_ring() noexcept { return &transitions_ring_; }
 
   // Main thread: merges every complete cycle (one row per robot, and the payload's) into the
@@ -117,8 +123,6 @@ class RunLog {
                     double track_pos, double track_ang);
 
   RunLogConfig config_;
-  std::vector<std::unique_ptr<RobotLogRing>> robot_rows_;
-  std::unique_ptr<PayloadLogRing> payload_rows_;
   TransitionLogRing transitions_ring_;
   // The CSV's stdio buffer (kCsvBufferBytes, allocated in Open): large, so that the main thread
   // writes the rows in a few big blocks and the once-a-second Flush() (team_runtime.cc) is what

@@ -27,6 +27,7 @@
 #include "aclm/base/wake_event.h"
 #include "aclm/firmware/plan/remote_robots.h"
 #include "aclm/firmware/runtime/robot_loop.h"
+#include "aclm/firmware/runtime/run_log.h"
 #include "aclm/firmware/runtime/runtime_role.h"
 #include "aclm/sim_hal/sim_world.h"
 
@@ -84,6 +85,7 @@ struct TeamBus {
   sim_hal::SimPorts sim;                          // robot i's HAL ⇄ the world
   std::array<SubproblemPorts, hal::kMaxRobots> subproblem;  // robot i's subproblem ⇄ coordinator
   CanLockstepPorts can;                                    // --hal can: robot i's CAN ticks ⇄ stepper
+  RunLogPorts log;  // robot i's and the stepper's rows → the run log (one process's, or the coordinator's)
 
   base::WakeEvent tick;            // simulator → robots: the next period
   std::atomic<bool> stop{false};   // simulator → every part: the run ends
