@@ -128,6 +128,15 @@ def case_hash(aclm):
         rc2, out2 = run([aclm, "launch"] + args)
         if rc1 != 0 or rc2 != 0:
             fail("exit codes: run %d, launch %d\n%s\n%s" % (rc1, rc2, out1, out2))
+        # The team formed over UDP before its first solve (the MPC's parts: not with the
+        # reference source), every robot's clock measured.
+        if "--planner" not in extra:
+            m = re.search(r"aclm\[coordinator\]: team formed over UDP in [0-9.]+ s; clock offsets:(.*)", out2)
+            if m is None:
+                fail("%s: the coordinator did not form the team over UDP" % scenario)
+            robots = len(re.findall(r"aclm\[robot \d+\]: joined the team over UDP", out2))
+            if robots != m.group(1).count("robot ") or robots < 2:
+                fail("%s: %d robot parts joined, the coordinator measured %d clocks" % (scenario, robots, m.group(1).count("robot ")))
         h1, h2 = one_hash(out1, "aclm run"), one_hash(out2, "aclm launch")
         print("%s: one process %s, launched %s" % (scenario, h1, h2))
         if h1 != h2:

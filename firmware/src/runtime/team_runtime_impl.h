@@ -161,6 +161,11 @@ class TeamRuntime {
   // i's), the coordinator's view of the robots' subproblems, robot i's subproblem loop and
   // its thread. Before mpc_: the plan source holds pointers to the first two.
   std::unique_ptr<UdpLink> udp_link_;
+  // The team formed over the link (FormTeam): every robot's clock as the coordinator measured
+  // it (robot i's part: its own offset), and how long forming took.
+  bool FormTeam(const UdpLinkConfig& uc, std::string* error);
+  std::array<RobotClock, hal::kMaxRobots> team_clock_{};
+  double team_formed_s_ = -1.0;
   std::unique_ptr<BusRemoteRobots> remote_robots_;
   std::unique_ptr<RemoteSubproblemLoop> subproblem_;
   std::thread subproblem_thread_;

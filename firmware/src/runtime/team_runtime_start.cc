@@ -196,6 +196,7 @@ int TeamRuntime::MakeSource() {
           ms.remote = remote_robots_.get();
           ms.link = udp_link_.get();
         }
+        if (udp_link_ && !FormTeam(uc, &error)) error = "forming the team: " + error;
       }
       if (error.empty()) {
         try {  // its mpc-robot-<i> workers: a thread that cannot be created is an error here
@@ -293,6 +294,41 @@ int TeamRuntime::StartSubproblem() {
 
 // A part of a team in several processes: it has set up (threads, plan source, motors); the
 // loops start once every part has. A part that does not come is named by the time waited.
+// The team in several processes forms over the ADMM link's multicast group before its
+// first solve (plan/team_forming.h, docs/deployment.md "Forming a team"): the coordinator
+// calls until every robot's process has answered with the same run options (their hash, as
+// the team bus checks on one host), and measures each robot computer's clock offset; each
+// robot's process answers until the team is announced with it in it. Start-up, not RT.
+bool TeamRuntime::FormTeam(const UdpLinkConfig& uc, std::string* error) {
+  TeamFormingConfig tc;
+  tc.net = uc.net;
+  tc.channel_prefix = uc.channel_prefix;
+  tc.robots = robots_;
+  tc.team_hash = TeamFileHash(CanonicalRunOptions(o_));
+  const std::int64_t t0 = base::MonotonicNowNs();
+  if (o_.part == RuntimeRole::kCoordinator) {
+    std::unique_ptr<TeamCaller> caller = TeamCaller::Open(tc, error);
+    if (!caller || !caller->Form(o_.lockstep_timeout_s, error)) return false;
+    for (int i = 0; i < robots_; ++i) team_clock_[static_cast<std::size_t>(i)] = caller->robot(i);
+  } else {
+    std::unique_ptr<TeamJoiner> joiner = TeamJoiner::Open(tc, o_.robot, error);
+    if (!joiner || !joiner->Join(o_.lockstep_timeout_s, error)) return false;
+    team_clock_[static_cast<std::size_t>(o_.robot)].joined = true;
+    team_clock_[static_cast<std::size_t>(o_.robot)].offset_s = joiner->offset_s();
+  }
+  team_formed_s_ = static_cast<double>(base::MonotonicNowNs() - t0) * 1e-9;
+  if (o_.part == RuntimeRole::kCoordinator && !o_.quiet) {
+    std::printf("aclm[coordinator]: team formed over UDP in %.2f s; clock offsets:", team_formed_s_);
+    for (int i = 0; i < robots_; ++i) {
+      const RobotClock& c = team_clock_[static_cast<std::size_t>(i)];
+      std::printf(" robot %d %+.3f ms (round trip %.3f ms)", i, c.offset_s * 1e3, c.round_trip_s * 1e3);
+    }
+    std::printf("\n");
+    std::fflush(stdout);
+  }
+  return true;
+}
+
 int TeamRuntime::WaitForParts() {
   bus_->ready.Arrive();
   const timespec dl = LockstepDeadline();

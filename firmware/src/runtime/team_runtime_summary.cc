@@ -360,6 +360,10 @@ void TeamRuntime::SummarizePart(RunResult* r) {
                   static_cast<long long>(subproblem_->stale), static_cast<long long>(subproblem_->lost),
                   static_cast<long long>(up.accepted), static_cast<long long>(down.sent), static_cast<long long>(down.lost));
     }
+    if (team_formed_s_ >= 0.0) {
+      std::printf("aclm[robot %d]: joined the team over UDP in %.2f s; its clock offset %+.3f ms\n", o_.robot,
+                  team_formed_s_, team_clock_[static_cast<std::size_t>(o_.robot)].offset_s * 1e3);
+    }
     PrintCanSummary(o_.robot, s.can);
   }
   std::fflush(stdout);
