@@ -70,6 +70,12 @@ if(TARGET aclm AND TARGET aclm-motor-emulator)
     COMMAND sh ${CMAKE_CURRENT_SOURCE_DIR}/scripts/run_can_sim.sh $<TARGET_FILE:aclm>
             $<TARGET_FILE:aclm-motor-emulator> ${PROJECT_SOURCE_DIR}/firmware/config 1 2 launch
     FILES ${PROJECT_SOURCE_DIR}/firmware/config ${PROJECT_SOURCE_DIR}/sim_hal/models)
+  # Robot 1's process SIGKILLed once both carry (3 s simulated): the CAN stepper counts it from
+  # then on, the team holds, the run reaches its duration, robot 0's buses keep every check.
+  aclm_vcan_test(NAME run_can_launch_killed ${aclm_run_can_sim_limits}
+    COMMAND sh ${CMAKE_CURRENT_SOURCE_DIR}/scripts/run_can_sim.sh $<TARGET_FILE:aclm>
+            $<TARGET_FILE:aclm-motor-emulator> ${PROJECT_SOURCE_DIR}/firmware/config 3 2 killed
+    FILES ${PROJECT_SOURCE_DIR}/firmware/config ${PROJECT_SOURCE_DIR}/sim_hal/models)
   # Issue 13: a failed ACLM_DEMAND in `aclm run --hal can` (a hung MPC under the lockstep
   # timeout) damps every motor before the process aborts (candump sees the damping frames).
   aclm_vcan_test(NAME run_can_safe_stop TIMEOUT 200

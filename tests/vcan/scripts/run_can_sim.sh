@@ -19,7 +19,13 @@
 # (aclm run --robot I) drives only its own buses; the same assertions hold per robot, plus
 # every part's exit and the clock part's summary.
 #   $1 aclm   $2 aclm-motor-emulator   $3 firmware/config   $4 simulated seconds   $5 robots (1, 2)
-#   $6 run (one process, the default) | launch (one process per part)
+# With $6 = killed the launched team's robot 1 process is SIGKILLed once both robots carry
+# (its computer dies): the CAN stepper counts robot 1 itself from then on, the team holds
+# (robot 0 carry -> ready, never a fault), the run reaches its duration, the launcher names
+# the part and exits non-zero; robot 0's buses keep every assertion (its emulator's too), and
+# robot 1's emulator still answers (its watchdog, 60 s here, is the drivers' own reaction).
+#   $6 run (one process, the default) | launch (one process per part) | killed (launch, robot 1
+#      killed)
 set -u
 ACLM=$1
 EMU=$2
@@ -77,17 +83,41 @@ while [ $r -lt "$ROBOTS" ]; do
   r=$((r + 1))
 done
 
+CHECKED=$ROBOTS  # robots whose buses are checked
 case $MODE in
-  run) ;;
-  launch)
+  run) CMD=run ;;
+  launch|killed)
+    CMD=launch
     # The robots' subproblems answer over UDP multicast on the loopback device (the VM has
     # no other network).
     ip link set dev lo multicast on 2>/dev/null
     ip route add 224.0.0.0/4 dev lo 2>/dev/null ;;
-  *) fail "mode must be run or launch, got $MODE" ;;
+  *) fail "mode must be run, launch or killed, got $MODE" ;;
 esac
-"$ACLM" "$MODE" --hal can --clock sim --scenario "$SCENARIO" --config-dir "$CONFIG" --duration "$DURATION" \
-  --can-interfaces "$ALL" --lcm-url memq:// --allow-non-rt > "$TMP/aclm.log" 2>&1
+if [ "$MODE" = killed ]; then
+  [ "$ROBOTS" = 2 ] || fail "killed needs 2 robots"
+  CHECKED=1
+fi
+"$ACLM" "$CMD" --hal can --clock sim --scenario "$SCENARIO" --config-dir "$CONFIG" --duration "$DURATION" \
+  --can-interfaces "$ALL" --lcm-url memq:// --allow-non-rt > "$TMP/aclm.log" 2>&1 &
+APID=$!
+if [ "$MODE" = killed ]; then
+  i=0
+  until grep -q "robot 1: ready -> carry" "$TMP/aclm.log" 2>/dev/null; do
+    kill -0 "$APID" 2>/dev/null || fail "the launch ended before robot 1 carried"
+    i=$((i + 1)); [ $i -gt 6000 ] && fail "robot 1 did not carry within 300 s"
+    sleep 0.05
+  done
+  victim=""
+  for d in /proc/[0-9]*; do
+    c=$(tr '\000' ' ' < "$d/cmdline" 2>/dev/null)
+    case "$c" in *" run --robot 1 "*"--bus aclm-team-$APID "*) victim=${d#/proc/} ;; esac
+  done
+  [ -n "$victim" ] || fail "robot 1's process was not found in /proc"
+  kill -9 "$victim"
+  echo "ok: robot 1's process ($victim) killed with SIGKILL"
+fi
+wait "$APID"
 rc=$?
 ercs=""
 for p in $EPIDS; do
@@ -98,14 +128,28 @@ done
 EPIDS=""
 cat "$TMP/aclm.log"
 cat "$TMP"/emulator*.log
-expect "aclm exit status" "$rc" 0
+A="$TMP/aclm.log"
+if [ "$MODE" = killed ]; then
+  [ "$rc" -ne 0 ] || fail "the launch exited 0 although robot 1's process was killed"
+  echo "ok: the launch exited $rc (a part was killed)"
+  grep -q "the robot 1 part ended (killed by .*the team goes on without it" "$A" ||
+    fail "the launcher did not say that robot 1's part is gone and the team goes on"
+  echo "ok: the launcher named robot 1 and the team went on"
+  grep -q "robot 0: carry -> ready (" "$A" || fail "robot 0 did not hold (carry -> ready)"
+  echo "ok: robot 0 holds ($(grep "robot 0: carry -> ready (" "$A" | head -n 1 | sed 's/.*ready (//'))"
+  grep -q "aclm\[robot 0\]: .* final mode ready;" "$A" || fail "robot 0's final mode is not ready"
+  echo "ok: robot 0 ends in ready"
+  n=$(grep "aclm\[sim\]: .* control periods of the CAN lockstep" "$A" | sed 's/.* s, \([0-9]*\) control periods.*/\1/')
+  expect "the clock part's periods (the run reached its duration)" "$n" "$(awk "BEGIN { print int($DURATION * 500) }")"
+else
+  expect "aclm exit status" "$rc" 0
+fi
 zeros=""
 r=0
 while [ $r -lt "$ROBOTS" ]; do zeros="${zeros}0"; r=$((r + 1)); done
 expect "emulator exit statuses" "$ercs" "$zeros"
-A="$TMP/aclm.log"
 grep -q "robot(s), hal can, clock sim" "$A" || fail "no run header"
-expect "robots driven" "$(grep -c "motors deactivated" "$A")" "$ROBOTS"
+expect "robots driven" "$(grep -c "motors deactivated" "$A")" "$CHECKED"
 if [ "$MODE" = launch ]; then
   grep -q "aclm\[sim\]: .* control periods of the CAN lockstep" "$A" || fail "no summary of the clock part"
   echo "ok: the clock part's summary"
@@ -123,7 +167,7 @@ echo "ok: no fault transition"
 # One period per 2 ms of simulated time, plus the handshake and the exit tick.
 periods=$(awk "BEGIN { print int($DURATION * 500) }")
 r=0
-while [ $r -lt "$ROBOTS" ]; do
+while [ $r -lt "$CHECKED" ]; do
   grep -q "robot $r: ready -> carry" "$A" || fail "robot $r never reached carry"
   echo "ok: robot $r reached carry"
   K="can robot $r:"
