@@ -3,6 +3,8 @@
 #include <gtest/gtest.h>
 
 #include <Eigen/LU>
+#include <algorithm>
+#include <cstdlib>
 
 #include "aclm/planning/robot_model.h"
 
@@ -54,6 +56,29 @@ TEST(PayloadModel, LinearizationMatchesFiniteDifferences) {
   EXPECT_LT((lq.A - inv).cwiseAbs().maxCoeff(), 1e-7);
   EXPECT_LT((lq.B - (-inv * gu)).cwiseAbs().maxCoeff(), 1e-8);
   EXPECT_LT((lq.b - (-inv * G(x0, u, x1))).cwiseAbs().maxCoeff(), 1e-9);
+}
+
+// LinearizePayloadStep writes only A's and B's entries that can be nonzero (the rest stay
+// LqStage's initial zeros): a stage linearized at one point and then at another holds exactly
+// what a fresh stage linearized at the second point holds.
+TEST(PayloadModel, RelinearizationLeavesNothingOfThePreviousPoint) {
+  PayloadParams p;
+  const double dt = 0.01;
+  const PayloadState xa = SamplePayload();
+  PayloadState xb = xa;
+  xb.segment<3>(6) += Vec3(0.3, -0.1, 0.08);
+  xb.segment<3>(9) += Vec3(-0.2, 0.15, 0.05);
+  const PayloadInput<kR> ua = SampleWrench();
+  const PayloadInput<kR> ub = -0.7 * ua;
+  LqStage<12, 6 * kR> reused, fresh;
+  LinearizePayloadStep<kR>(p, dt, xa, ua, xa, &reused);
+  LinearizePayloadStep<kR>(p, dt, xb, ub, xb, &reused);
+  LinearizePayloadStep<kR>(p, dt, xb, ub, xb, &fresh);
+  EXPECT_TRUE(reused.A == fresh.A);
+  EXPECT_TRUE(reused.B == fresh.B);
+  EXPECT_TRUE(reused.b == fresh.b);
+  EXPECT_TRUE(fresh.S.isZero(0.0));
+  EXPECT_TRUE((fresh.A.topRightCorner<6, 6>().isZero(0.0)) && (fresh.A.bottomLeftCorner<6, 6>().isZero(0.0)));
 }
 
 // Coupled team dynamics written independently of the split models: payload driven by −f_ih,

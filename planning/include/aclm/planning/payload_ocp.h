@@ -87,14 +87,14 @@ double LinearizePayloadStep(const PayloadParams& p, double dt, const PayloadStat
   Eigen::Matrix<double, 6, 6> m6;
   m6 << Mat3::Identity() - dt * t_theta, -dt * t_l, -dt * l_theta, Mat3::Identity();
   const Eigen::Matrix<double, 6, 6> w = m6.inverse();
+  // A and B have a fixed zero pattern: their other entries are the zeros LqStage starts
+  // with (nothing else writes this stage's A or B), so only these blocks are written.
   auto& A = lq->A;
-  A.setZero();
   A.template block<3, 3>(0, 0).setIdentity();
   A.template block<3, 3>(0, 3) = dt * Mat3::Identity();
   A.template block<3, 3>(3, 3).setIdentity();
   A.template block<6, 6>(6, 6) = w;
   auto& B = lq->B;
-  B.setZero();
   const double dtm = dt / p.mass;
   Eigen::Matrix<double, 3, 6 * R> yl;
   yl.setZero();
@@ -377,14 +377,14 @@ class PayloadProblem {
     lq->Q.setZero();
     lq->Q.diagonal() = dt * qw;
     lq->q = dt * qw.cwiseProduct(x_k - c.x_ref);
-    lq->S.setZero();
     double rw = m_->weights.r_wrench;
     lq->r = dt * rw * (u_k - c.u_ref);
     if (c.al_active) {
       rw += m_->rho;
       lq->r += dt * m_->rho * (u_k - c.al_target);
     }
-    lq->R.setZero();
+    // S = 0 and R = c·I: S and R's off-diagonal stay the zeros LqStage starts with (≈ 7 kB
+    // per stage at R = 4 that re-zeroing streamed through the cache on every linearization).
     lq->R.diagonal().setConstant(dt * rw);
     QuadSink sink{lq, dt};
     OwnBarriers(c, x_k, sink);

@@ -24,17 +24,20 @@ enum class [[nodiscard]] RiccatiStatus : std::int32_t {
   kNan = 2,
 };
 
+// Every field starts at zero (at start-up, where the workspace is created), so that a
+// problem whose stages have a fixed zero pattern (the payload's A, B, S and R) writes only
+// the entries that can be nonzero on each linearization instead of re-zeroing the blocks.
 template <int Nx, int Nu>
 struct LqStage {
-  Eigen::Matrix<double, Nx, Nx> A;  // (nx, nx)
-  Eigen::Matrix<double, Nx, Nu> B;  // (nx, nu)
-  Eigen::Matrix<double, Nx, 1> b;   // (nx) affine term
-  Eigen::Matrix<double, Nx, Nx> Q;  // (nx, nx) symmetric
-  Eigen::Matrix<double, Nu, Nx> S;  // (nu, nx)
-  Eigen::Matrix<double, Nu, Nu> R;  // (nu, nu) symmetric
-  Eigen::Matrix<double, Nx, 1> q;   // (nx)
-  Eigen::Matrix<double, Nu, 1> r;   // (nu)
-  int nu = Nu;                      // active inputs (for flop counts; padding is inert)
+  Eigen::Matrix<double, Nx, Nx> A = Eigen::Matrix<double, Nx, Nx>::Zero();  // (nx, nx)
+  Eigen::Matrix<double, Nx, Nu> B = Eigen::Matrix<double, Nx, Nu>::Zero();  // (nx, nu)
+  Eigen::Matrix<double, Nx, 1> b = Eigen::Matrix<double, Nx, 1>::Zero();    // (nx) affine term
+  Eigen::Matrix<double, Nx, Nx> Q = Eigen::Matrix<double, Nx, Nx>::Zero();  // (nx, nx) symmetric
+  Eigen::Matrix<double, Nu, Nx> S = Eigen::Matrix<double, Nu, Nx>::Zero();  // (nu, nx)
+  Eigen::Matrix<double, Nu, Nu> R = Eigen::Matrix<double, Nu, Nu>::Zero();  // (nu, nu) symmetric
+  Eigen::Matrix<double, Nx, 1> q = Eigen::Matrix<double, Nx, 1>::Zero();    // (nx)
+  Eigen::Matrix<double, Nu, 1> r = Eigen::Matrix<double, Nu, 1>::Zero();    // (nu)
+  int nu = Nu;                                                              // active inputs (for flop counts; padding is inert)
 };
 
 template <int Nx, int Nu>
