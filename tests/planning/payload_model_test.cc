@@ -58,6 +58,31 @@ TEST(PayloadModel, LinearizationMatchesFiniteDifferences) {
   EXPECT_LT((lq.b - (-inv * G(x0, u, x1))).cwiseAbs().maxCoeff(), 1e-9);
 }
 
+// The Schur-complement inverse of the attitude block against Eigen's pivoted LU inverse of
+// the assembled 6×6 block: equal to rounding (relative 1e-14 of the largest entry; the two
+// differ by a few ulps), and M·M⁻¹ = I to 1e-14, over blocks of the real linearization's
+// magnitudes (T_θ, T_l ~ 1, L_θ ~ 10: forces of tens of newtons on arms of ~1 m) and dt.
+TEST(PayloadModel, AttitudeBlockSchurInverseEqualsTheLuInverseToRounding) {
+  std::srand(14);
+  double worst = 0.0;
+  for (const double dt : {0.005, 0.01, 0.02, 0.05}) {
+    for (int trial = 0; trial < 200; ++trial) {
+      const Mat3 t_theta = Mat3::Random();
+      const Mat3 t_l = 2.0 * Mat3::Random();
+      const Mat3 l_theta = 20.0 * Mat3::Random();
+      Eigen::Matrix<double, 6, 6> m6;
+      m6 << Mat3::Identity() - dt * t_theta, -dt * t_l, -dt * l_theta, Mat3::Identity();
+      const Eigen::Matrix<double, 6, 6> lu = m6.inverse();
+      const Eigen::Matrix<double, 6, 6> w = InvertPayloadAttitudeBlock(dt, t_theta, t_l, l_theta);
+      const double rel = (w - lu).cwiseAbs().maxCoeff() / lu.cwiseAbs().maxCoeff();
+      worst = std::max(worst, rel);
+      ASSERT_LT(rel, 1e-14) << "dt " << dt << " trial " << trial;
+      ASSERT_LT((m6 * w - Eigen::Matrix<double, 6, 6>::Identity()).cwiseAbs().maxCoeff(), 1e-14);
+    }
+  }
+  EXPECT_GT(worst, 0.0);  // the two do round differently (the test compares two computations)
+}
+
 // LinearizePayloadStep writes only A's and B's entries that can be nonzero (the rest stay
 // LqStage's initial zeros): a stage linearized at one point and then at another holds exactly
 // what a fresh stage linearized at the second point holds.

@@ -4,7 +4,7 @@
 // the payload at handle i (DESIGN.md "Conventions"; τ̄ inside the sum):
 //   r̈0 = Σ f̄_ih/m0 + g,  l̇0 = Σ [(p_ih − r0) × f̄_ih + τ̄_ih],  p_ih − r0 = R(θ0) o_i.
 // Backward Euler as for the robot; the 6×6 attitude/momentum block of (I − dt F_x) is
-// inverted per node. Header-only (templated on the team size R). Allocation-free.
+// inverted per node (by its Schur complement: InvertPayloadAttitudeBlock). Header-only (templated on the team size R). Allocation-free.
 
 #include <Eigen/Core>
 #include <Eigen/LU>
@@ -60,6 +60,32 @@ inline Mat3 HandleFrame(const PayloadParams& p, const PayloadState& x, int i) {
   return RotationFromZyx(x.segment<3>(6)) * RotZ(p.handle_yaw[static_cast<std::size_t>(i)]);
 }
 
+// Inverse of the attitude/momentum block of the backward-Euler step's I − dt·F_x,
+//   M = [I − dt T_θ, −dt T_l; −dt L_θ, I]  (6×6, T_θ = ∂θ̇/∂θ, T_l = ∂θ̇/∂l, L_θ = ∂l̇/∂θ),
+// by the Schur complement of its identity block, S = I − dt T_θ − dt² T_l L_θ (3×3):
+//   M⁻¹ = [S⁻¹, dt S⁻¹T_l; dt L_θ S⁻¹, I + dt² L_θ S⁻¹T_l].
+// One closed-form 3×3 inverse (S = I + O(dt)) and four 3×3 products instead of a pivoted
+// 6×6 LU and its triangular solves against the identity. Rounds differently from the LU
+// (tests/planning/payload_model_test.cc bounds the difference at rounding level).
+inline Eigen::Matrix<double, 6, 6> InvertPayloadAttitudeBlock(double dt, const Mat3& t_theta, const Mat3& t_l,
+                                                              const Mat3& l_theta) {
+  Mat3 tl_lt;
+  tl_lt.noalias() = t_l * l_theta;
+  const Mat3 s = Mat3::Identity() - dt * t_theta - (dt * dt) * tl_lt;
+  const Mat3 si = s.inverse();
+  Mat3 x, y, d;
+  x.noalias() = si * t_l;
+  x *= dt;  // dt S⁻¹T_l
+  y.noalias() = l_theta * si;
+  y *= dt;  // dt L_θ S⁻¹
+  d.noalias() = l_theta * x;
+  d *= dt;
+  d += Mat3::Identity();  // I + dt² L_θ S⁻¹T_l
+  Eigen::Matrix<double, 6, 6> w;
+  w << si, x, y, d;
+  return w;
+}
+
 template <int R>
 double LinearizePayloadStep(const PayloadParams& p, double dt, const PayloadState& x_k, const PayloadInput<R>& u,
                             const PayloadState& x1, LqStage<12, 6 * R>* lq) {
@@ -84,9 +110,7 @@ double LinearizePayloadStep(const PayloadParams& p, double dt, const PayloadStat
   PayloadState flow;
   flow << x1.segment<3>(3), f / p.mass + Vec3(0, 0, -kGravity), theta_dot, t;
   const PayloadState d = x1 - x_k - dt * flow;
-  Eigen::Matrix<double, 6, 6> m6;
-  m6 << Mat3::Identity() - dt * t_theta, -dt * t_l, -dt * l_theta, Mat3::Identity();
-  const Eigen::Matrix<double, 6, 6> w = m6.inverse();
+  const Eigen::Matrix<double, 6, 6> w = InvertPayloadAttitudeBlock(dt, t_theta, t_l, l_theta);
   // A and B have a fixed zero pattern: their other entries are the zeros LqStage starts
   // with (nothing else writes this stage's A or B), so only these blocks are written.
   auto& A = lq->A;

@@ -46,13 +46,13 @@ struct PayloadRiccatiScratch {
   Eigen::Matrix<int, Nx, 1> piv;          // (nx) LU row swaps
 };
 
-// Flops of one backward stage (counted as the products are formed): W 2nx²nu (dense
-// product), WP 2nx³, LU 2nx³/3, the solve for nx + 1 right-hand sides 2nx²(nx + 1), P'Z
+// Flops of one backward stage (counted as the products are formed): W nx(nx + 1)nu (its
+// lower triangle), WP 2nx³, LU 2nx³/3, the solve for nx + 1 right-hand sides 2nx²(nx + 1), P'Z
 // 2nx³, Aᵀ(P'Z) 2nx³, vectors (Br, Wp', P'z, Aᵀ(·)) 2nx·nu + 6nx² (documented in
 // docs/planning.md).
 inline double PayloadRiccatiStageFlops(int nx, int nu) {
   const double x = nx, u = nu;
-  return 2 * x * x * u + 2 * x * x * x + 2 * x * x * x / 3.0 + 2 * x * x * (x + 1) + 4 * x * x * x + 2 * x * u +
+  return x * (x + 1) * u + 2 * x * x * x + 2 * x * x * x / 3.0 + 2 * x * x * (x + 1) + 4 * x * x * x + 2 * x * u +
          6 * x * x;
 }
 
@@ -83,7 +83,12 @@ RiccatiStatus RiccatiBackwardPayload(const LqStage<Nx, Nu>* stages, PayloadRicca
     cur.c = s.R(0, 0) + reg;
     if (!(cur.c > 0.0)) return RiccatiStatus::kNotPositiveDefinite;
     const double inv_c = 1.0 / cur.c;
-    blas::GemmNT(s.B, s.B, w.W);
+    // W = BBᵀ/c is symmetric: the lower triangle is formed (each element the same
+    // multiply-add chain over the inputs as in the full product) and mirrored, which is
+    // exact (a·b = b·a, also fused), so W is bit for bit the full product's.
+    blas::GemmLower<Nx, Nu, true, false, false>(s.B.data(), Nx, s.B.data(), Nx, w.W.data(), Nx);
+    for (int j = 1; j < Nx; ++j)
+      for (int i = 0; i < j; ++i) w.W(i, j) = w.W(j, i);
     w.W *= inv_c;
     w.M.setIdentity();
     blas::GemmNN<false, true>(w.W, next.P, w.M);
