@@ -138,6 +138,23 @@ void PayloadSweepEqualsDense() {
   ASSERT_EQ((RiccatiBackward<12, 6 * R>(lq->data(), dense->data(), 50, st.hessian_regularization)), RiccatiStatus::kOk);
   ASSERT_EQ((RiccatiBackwardPayload<12, 6 * R>(lq->data(), fast->data(), 50, st.hessian_regularization)),
             RiccatiStatus::kOk);
+  // The sweep over A's nonzero blocks (the solver's, kPayloadTransition) gives exactly the
+  // dense-A push-through sweep's numbers (== also equates ±0: a skipped term adds ±0).
+  auto blocked = std::make_unique<std::array<PayloadRiccatiStage<12, 6 * R>, 51>>();
+  for (int k = 0; k < 50; ++k) ASSERT_TRUE(HasPayloadTransitionPattern((*lq)[static_cast<std::size_t>(k)])) << k;
+  ASSERT_EQ((RiccatiBackwardPayload<12, 6 * R, true>(lq->data(), blocked->data(), 50, st.hessian_regularization)),
+            RiccatiStatus::kOk);
+  for (int k = 0; k <= 50; ++k) {
+    const auto uk = static_cast<std::size_t>(k);
+    ASSERT_TRUE(((*blocked)[uk].P.array() == (*fast)[uk].P.array()).all()) << k;
+    ASSERT_TRUE(((*blocked)[uk].p.array() == (*fast)[uk].p.array()).all()) << k;
+    if (k == 50) continue;
+    ASSERT_TRUE(((*blocked)[uk].Z.array() == (*fast)[uk].Z.array()).all()) << k;
+    ASSERT_TRUE(((*blocked)[uk].z.array() == (*fast)[uk].z.array()).all()) << k;
+  }
+  auto not_payload = std::make_unique<LqStage<12, 6 * R>>((*lq)[7]);
+  not_payload->A(1, 8) = 1e-3;  // the position row coupled to the attitude: not the pattern
+  EXPECT_FALSE(HasPayloadTransitionPattern(*not_payload));
   for (int k : {0, 13, 37, 49}) {
     const auto uk = static_cast<std::size_t>(k);
     const double scale = (*dense)[uk].P.cwiseAbs().maxCoeff();

@@ -174,6 +174,9 @@ class PayloadProblem {
   // S = 0 and R = c·I at every stage (barriers act on the state only): SqpSolver uses the
   // push-through recursion of riccati_payload.h, whose cost grows with R only through BBᵀ.
   static constexpr bool kScaledIdentityInputs = true;
+  // A = [I dt·I 0; 0 I 0; 0 0 A_θl] at every stage (LinearizePayloadStep): the sweep's Aᵀ
+  // products run over its nonzero blocks (riccati_payload.h, HasPayloadTransitionPattern).
+  static constexpr bool kPayloadTransition = true;
   using State = PayloadState;
   using Input = PayloadInput<R>;
   using Lq = LqStage<kNx, kNu>;

@@ -39,6 +39,7 @@ struct PayloadRiccatiScratch {
   Eigen::Matrix<double, Nx, Nx> W;        // (nx, nx) B Bᵀ / c
   Eigen::Matrix<double, Nx, Nx> M;        // (nx, nx) I + W P_{k+1}, then its LU factors
   Eigen::Matrix<double, Nx, Nx> at;       // (nx, nx) Aᵀ
+  Eigen::Matrix<double, 6, 6> at6;        // (6, 6) Aᵀ's attitude block (kPayloadTransition)
   Eigen::Matrix<double, Nx, Nx> pz;       // (nx, nx) P_{k+1} Z
   Eigen::Matrix<double, Nx, Nx + 1> rhs;  // (nx, nx + 1) [A | b̃ − W p'], then [Z | z]
   Eigen::Matrix<double, Nu, 1> rc;        // (nu) r / c
@@ -67,9 +68,48 @@ bool HasScaledIdentityInputHessian(const LqStage<Nx, Nu>& s) {
   return s.S.isZero(0.0);
 }
 
+// True when A has the payload's transition pattern (payload_ocp.h, LinearizePayloadStep):
+//   A = [D₁ T 0; 0 D₂ 0; 0 0 A_θl]  (blocks of 3, 3 and 6 rows; D₁, D₂, T diagonal),
+// i.e. r⁺ depends on r and ṙ, ṙ⁺ on ṙ, the attitude and momentum rows only on themselves.
+// Checked in debug builds and by the tests.
+template <int Nx, int Nu>
+bool HasPayloadTransitionPattern(const LqStage<Nx, Nu>& s) {
+  static_assert(Nx == 12);
+  for (int j = 0; j < 12; ++j)
+    for (int i = 0; i < 12; ++i) {
+      const bool may = (i < 6 && j < 6) ? (i == j || (i < 3 && j == i + 3)) : (i >= 6 && j >= 6);
+      if (!may && s.A(i, j) != 0.0) return false;
+    }
+  return true;
+}
+
+namespace detail {
+
+// y ← y + Aᵀx for Ncols columns x (12×Ncols, leading dimension 12) and A of the payload's
+// transition pattern, through A's nonzero entries only: each y(i, j) receives the same
+// multiply-adds, in the same order (k increasing), as the dense chain Σ_k A(k, i) x(k, j)
+// minus its terms with A(k, i) = 0, which add ±0 (exact but for the sign of a zero sum).
+// `at` holds Aᵀ's lower-right 6×6 block (the transpose of A_θl), column-major.
+template <int Ncols>
+inline void AddPayloadTransitionTransposedTimes(const Eigen::Matrix<double, 12, 12>& a,
+                                                const Eigen::Matrix<double, 6, 6>& at, const double* x, double* y) {
+  for (int j = 0; j < Ncols; ++j) {
+    const double* xj = x + 12 * j;
+    double* yj = y + 12 * j;
+    for (int i = 0; i < 3; ++i) yj[i] = blas::MulAdd(a(i, i), xj[i], yj[i]);
+    for (int i = 3; i < 6; ++i) yj[i] = blas::MulAdd(a(i, i), xj[i], blas::MulAdd(a(i - 3, i), xj[i - 3], yj[i]));
+  }
+  blas::Gemm<6, Ncols, 6, false, false, true>(at.data(), 6, x + 6, 12, y + 6, 12);
+}
+
+}  // namespace detail
+
 // Backward sweep over stages[0..n) and terminal (Q_N, q_N) in stages[n]; `reg` is added to
 // the input Hessian's diagonal exactly as in RiccatiBackward. Products through small_blas.h.
-template <int Nx, int Nu>
+// kPayloadTransition: every stage's A has the payload's transition pattern
+// (HasPayloadTransitionPattern), and Aᵀ(P'Z), Aᵀ(P'z + p') run over its nonzero blocks only
+// (≈ 1/3 of the dense product's flops; the same result, see AddPayloadTransitionTransposedTimes).
+template <int Nx, int Nu, bool kPayloadTransition = false>
 RiccatiStatus RiccatiBackwardPayload(const LqStage<Nx, Nu>* stages, PayloadRiccatiStage<Nx, Nu>* rs, int n,
                                      double reg) {
   rs[n].P = stages[n].Q;
@@ -104,15 +144,23 @@ RiccatiStatus RiccatiBackwardPayload(const LqStage<Nx, Nu>* stages, PayloadRicca
     cur.Z = w.rhs.template leftCols<Nx>();
     cur.z = w.rhs.col(Nx);
     // P = Q + Aᵀ P' Z, p = q + Aᵀ(P' z + p').
-    w.at = s.A.transpose();
     blas::GemmNN(next.P, cur.Z, w.pz);
     cur.P = s.Q;
-    blas::GemmNN<false, true>(w.at, w.pz, cur.P);
-    blas::Symmetrize(&cur.P);
     w.g = next.p;
     blas::GemmNN<false, true>(next.P, cur.z, w.g);
     cur.p = s.q;
-    blas::GemmNN<false, true>(w.at, w.g, cur.p);
+    if constexpr (kPayloadTransition) {
+      static_assert(Nx == 12);
+      ACLM_ASSERT(HasPayloadTransitionPattern(s));
+      w.at6 = s.A.template bottomRightCorner<6, 6>().transpose();
+      detail::AddPayloadTransitionTransposedTimes<Nx>(s.A, w.at6, w.pz.data(), cur.P.data());
+      detail::AddPayloadTransitionTransposedTimes<1>(s.A, w.at6, w.g.data(), cur.p.data());
+    } else {
+      w.at = s.A.transpose();
+      blas::GemmNN<false, true>(w.at, w.pz, cur.P);
+      blas::GemmNN<false, true>(w.at, w.g, cur.p);
+    }
+    blas::Symmetrize(&cur.P);
   }
   if (!std::isfinite(rs[0].P(0, 0)) || !std::isfinite(rs[0].p.sum())) return RiccatiStatus::kNan;
   return RiccatiStatus::kOk;

@@ -16,7 +16,8 @@
 //   const State& InitialState() const
 // and optionally one structure tag that picks the Riccati kernel: kRobotStructure
 // (riccati_robot.h), kCentralStructure with kRobots (the stacked team: riccati_central.h) or
-// kScaledIdentityInputs (S = 0, R = c·I: riccati_payload.h); without a
+// kScaledIdentityInputs (S = 0, R = c·I: riccati_payload.h; with kPayloadTransition also
+// the payload's block pattern of A, HasPayloadTransitionPattern); without a
 // tag the dense recursion of riccati.h runs. All give the same step up to rounding.
 // The workspace (one per subproblem) is created once at start-up on the heap: never as a
 // stack temporary (it holds megabytes at N = 100).
@@ -106,7 +107,8 @@ class SqpSolver {
     const State dx0 = prob.InitialState() - x[0];
     const double reg = st.hessian_regularization;
     if constexpr (kScaledIdentity) {
-      const RiccatiStatus s = RiccatiBackwardPayload<kNx, kNu>(lq_.data(), rs_.data(), N, reg);
+      constexpr bool kTransition = requires { Problem::kPayloadTransition; };
+      const RiccatiStatus s = RiccatiBackwardPayload<kNx, kNu, kTransition>(lq_.data(), rs_.data(), N, reg);
       if (s != RiccatiStatus::kOk) return s;
       return RiccatiForwardPayload<kNx, kNu>(lq_.data(), rs_.data(), N, dx0, dx_.data(), du_.data());
     } else {
