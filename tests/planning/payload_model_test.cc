@@ -3,6 +3,8 @@
 #include <gtest/gtest.h>
 
 #include <Eigen/LU>
+#include <algorithm>
+#include <cstdlib>
 
 #include "aclm/planning/robot_model.h"
 
@@ -54,6 +56,54 @@ TEST(PayloadModel, LinearizationMatchesFiniteDifferences) {
   EXPECT_LT((lq.A - inv).cwiseAbs().maxCoeff(), 1e-7);
   EXPECT_LT((lq.B - (-inv * gu)).cwiseAbs().maxCoeff(), 1e-8);
   EXPECT_LT((lq.b - (-inv * G(x0, u, x1))).cwiseAbs().maxCoeff(), 1e-9);
+}
+
+// The Schur-complement inverse of the attitude block against Eigen's pivoted LU inverse of
+// the assembled 6×6 block: equal to rounding (relative 1e-14 of the largest entry; the two
+// differ by a few ulps), and M·M⁻¹ = I to 1e-14, over blocks of the real linearization's
+// magnitudes (T_θ, T_l ~ 1, L_θ ~ 10: forces of tens of newtons on arms of ~1 m) and dt.
+TEST(PayloadModel, AttitudeBlockSchurInverseEqualsTheLuInverseToRounding) {
+  std::srand(14);
+  double worst = 0.0;
+  for (const double dt : {0.005, 0.01, 0.02, 0.05}) {
+    for (int trial = 0; trial < 200; ++trial) {
+      const Mat3 t_theta = Mat3::Random();
+      const Mat3 t_l = 2.0 * Mat3::Random();
+      const Mat3 l_theta = 20.0 * Mat3::Random();
+      Eigen::Matrix<double, 6, 6> m6;
+      m6 << Mat3::Identity() - dt * t_theta, -dt * t_l, -dt * l_theta, Mat3::Identity();
+      const Eigen::Matrix<double, 6, 6> lu = m6.inverse();
+      const Eigen::Matrix<double, 6, 6> w = InvertPayloadAttitudeBlock(dt, t_theta, t_l, l_theta);
+      const double rel = (w - lu).cwiseAbs().maxCoeff() / lu.cwiseAbs().maxCoeff();
+      worst = std::max(worst, rel);
+      ASSERT_LT(rel, 1e-14) << "dt " << dt << " trial " << trial;
+      ASSERT_LT((m6 * w - Eigen::Matrix<double, 6, 6>::Identity()).cwiseAbs().maxCoeff(), 1e-14);
+    }
+  }
+  EXPECT_GT(worst, 0.0);  // the two do round differently (the test compares two computations)
+}
+
+// LinearizePayloadStep writes only A's and B's entries that can be nonzero (the rest stay
+// LqStage's initial zeros): a stage linearized at one point and then at another holds exactly
+// what a fresh stage linearized at the second point holds.
+TEST(PayloadModel, RelinearizationLeavesNothingOfThePreviousPoint) {
+  PayloadParams p;
+  const double dt = 0.01;
+  const PayloadState xa = SamplePayload();
+  PayloadState xb = xa;
+  xb.segment<3>(6) += Vec3(0.3, -0.1, 0.08);
+  xb.segment<3>(9) += Vec3(-0.2, 0.15, 0.05);
+  const PayloadInput<kR> ua = SampleWrench();
+  const PayloadInput<kR> ub = -0.7 * ua;
+  LqStage<12, 6 * kR> reused, fresh;
+  LinearizePayloadStep<kR>(p, dt, xa, ua, xa, &reused);
+  LinearizePayloadStep<kR>(p, dt, xb, ub, xb, &reused);
+  LinearizePayloadStep<kR>(p, dt, xb, ub, xb, &fresh);
+  EXPECT_TRUE(reused.A == fresh.A);
+  EXPECT_TRUE(reused.B == fresh.B);
+  EXPECT_TRUE(reused.b == fresh.b);
+  EXPECT_TRUE(fresh.S.isZero(0.0));
+  EXPECT_TRUE((fresh.A.topRightCorner<6, 6>().isZero(0.0)) && (fresh.A.bottomLeftCorner<6, 6>().isZero(0.0)));
 }
 
 // Coupled team dynamics written independently of the split models: payload driven by −f_ih,

@@ -4,7 +4,7 @@
 // the payload at handle i (DESIGN.md "Conventions"; τ̄ inside the sum):
 //   r̈0 = Σ f̄_ih/m0 + g,  l̇0 = Σ [(p_ih − r0) × f̄_ih + τ̄_ih],  p_ih − r0 = R(θ0) o_i.
 // Backward Euler as for the robot; the 6×6 attitude/momentum block of (I − dt F_x) is
-// inverted per node. Header-only (templated on the team size R). Allocation-free.
+// inverted per node (by its Schur complement: InvertPayloadAttitudeBlock). Header-only (templated on the team size R). Allocation-free.
 
 #include <Eigen/Core>
 #include <Eigen/LU>
@@ -60,6 +60,32 @@ inline Mat3 HandleFrame(const PayloadParams& p, const PayloadState& x, int i) {
   return RotationFromZyx(x.segment<3>(6)) * RotZ(p.handle_yaw[static_cast<std::size_t>(i)]);
 }
 
+// Inverse of the attitude/momentum block of the backward-Euler step's I − dt·F_x,
+//   M = [I − dt T_θ, −dt T_l; −dt L_θ, I]  (6×6, T_θ = ∂θ̇/∂θ, T_l = ∂θ̇/∂l, L_θ = ∂l̇/∂θ),
+// by the Schur complement of its identity block, S = I − dt T_θ − dt² T_l L_θ (3×3):
+//   M⁻¹ = [S⁻¹, dt S⁻¹T_l; dt L_θ S⁻¹, I + dt² L_θ S⁻¹T_l].
+// One closed-form 3×3 inverse (S = I + O(dt)) and four 3×3 products instead of a pivoted
+// 6×6 LU and its triangular solves against the identity. Rounds differently from the LU
+// (tests/planning/payload_model_test.cc bounds the difference at rounding level).
+inline Eigen::Matrix<double, 6, 6> InvertPayloadAttitudeBlock(double dt, const Mat3& t_theta, const Mat3& t_l,
+                                                              const Mat3& l_theta) {
+  Mat3 tl_lt;
+  tl_lt.noalias() = t_l * l_theta;
+  const Mat3 s = Mat3::Identity() - dt * t_theta - (dt * dt) * tl_lt;
+  const Mat3 si = s.inverse();
+  Mat3 x, y, d;
+  x.noalias() = si * t_l;
+  x *= dt;  // dt S⁻¹T_l
+  y.noalias() = l_theta * si;
+  y *= dt;  // dt L_θ S⁻¹
+  d.noalias() = l_theta * x;
+  d *= dt;
+  d += Mat3::Identity();  // I + dt² L_θ S⁻¹T_l
+  Eigen::Matrix<double, 6, 6> w;
+  w << si, x, y, d;
+  return w;
+}
+
 template <int R>
 double LinearizePayloadStep(const PayloadParams& p, double dt, const PayloadState& x_k, const PayloadInput<R>& u,
                             const PayloadState& x1, LqStage<12, 6 * R>* lq) {
@@ -84,17 +110,15 @@ double LinearizePayloadStep(const PayloadParams& p, double dt, const PayloadStat
   PayloadState flow;
   flow << x1.segment<3>(3), f / p.mass + Vec3(0, 0, -kGravity), theta_dot, t;
   const PayloadState d = x1 - x_k - dt * flow;
-  Eigen::Matrix<double, 6, 6> m6;
-  m6 << Mat3::Identity() - dt * t_theta, -dt * t_l, -dt * l_theta, Mat3::Identity();
-  const Eigen::Matrix<double, 6, 6> w = m6.inverse();
+  const Eigen::Matrix<double, 6, 6> w = InvertPayloadAttitudeBlock(dt, t_theta, t_l, l_theta);
+  // A and B have a fixed zero pattern: their other entries are the zeros LqStage starts
+  // with (nothing else writes this stage's A or B), so only these blocks are written.
   auto& A = lq->A;
-  A.setZero();
   A.template block<3, 3>(0, 0).setIdentity();
   A.template block<3, 3>(0, 3) = dt * Mat3::Identity();
   A.template block<3, 3>(3, 3).setIdentity();
   A.template block<6, 6>(6, 6) = w;
   auto& B = lq->B;
-  B.setZero();
   const double dtm = dt / p.mass;
   Eigen::Matrix<double, 3, 6 * R> yl;
   yl.setZero();
@@ -150,6 +174,9 @@ class PayloadProblem {
   // S = 0 and R = c·I at every stage (barriers act on the state only): SqpSolver uses the
   // push-through recursion of riccati_payload.h, whose cost grows with R only through BBᵀ.
   static constexpr bool kScaledIdentityInputs = true;
+  // A = [I dt·I 0; 0 I 0; 0 0 A_θl] at every stage (LinearizePayloadStep): the sweep's Aᵀ
+  // products run over its nonzero blocks (riccati_payload.h, HasPayloadTransitionPattern).
+  static constexpr bool kPayloadTransition = true;
   using State = PayloadState;
   using Input = PayloadInput<R>;
   using Lq = LqStage<kNx, kNu>;
@@ -377,14 +404,14 @@ class PayloadProblem {
     lq->Q.setZero();
     lq->Q.diagonal() = dt * qw;
     lq->q = dt * qw.cwiseProduct(x_k - c.x_ref);
-    lq->S.setZero();
     double rw = m_->weights.r_wrench;
     lq->r = dt * rw * (u_k - c.u_ref);
     if (c.al_active) {
       rw += m_->rho;
       lq->r += dt * m_->rho * (u_k - c.al_target);
     }
-    lq->R.setZero();
+    // S = 0 and R = c·I: S and R's off-diagonal stay the zeros LqStage starts with (≈ 7 kB
+    // per stage at R = 4 that re-zeroing streamed through the cache on every linearization).
     lq->R.diagonal().setConstant(dt * rw);
     QuadSink sink{lq, dt};
     OwnBarriers(c, x_k, sink);
