@@ -121,13 +121,12 @@ TEST(FaultRecordRun, CountedFaultReachesTheTelemetryWithItsCause) {
   o.lcm_url = url;
   std::map<int, FaultTelemetry> latest;
   std::atomic<bool> done{false};
+  // One subscription for the whole run and 0.5 s after it: the last counters, published as
+  // the run ends, arrive whatever the load (windows of their own each left a gap between
+  // them, and under a loaded ctest -j2 the mpc loop's final message once fell in one).
   std::thread listener([&] {
-    while (!done.load()) {
-      std::map<int, FaultTelemetry> m;
-      std::string e;
-      if (!ListenFaultCounters(url, 0.3, &m, &e)) return;
-      for (const auto& [k, v] : m) latest[k] = v;
-    }
+    std::string e;
+    (void)ListenFaultCountersUntil(url, done, 0.5, &latest, &e);
   });
   RunResult r;
   EXPECT_EQ(RunTeam(o, &r), kExitRobotFault);

@@ -35,8 +35,12 @@ struct FaultReceiver {
 
 }  // namespace
 
-bool ListenFaultCounters(const std::string& url, double seconds, std::map<int, FaultTelemetry>* latest,
-                         std::string* error) {
+namespace {
+// For `seconds`, or (stop) until *stop and tail_s longer, on one subscription.
+bool Listen(const std::string& url, double seconds, const std::atomic<bool>* stop, double tail_s,
+            std::map<int, FaultTelemetry>* latest, std::string* error) {
+  const auto tail_ns = static_cast<std::int64_t>(tail_s * 1e9);
+  std::int64_t tail_end = -1;
   lcm::LCM lcm(url);
   if (!lcm.good()) {
     *error = "LCM provider '" + url + "' did not start";
@@ -49,8 +53,22 @@ bool ListenFaultCounters(const std::string& url, double seconds, std::map<int, F
   for (std::int64_t now = base::MonotonicNowNs(); now < end; now = base::MonotonicNowNs()) {
     const int ms = static_cast<int>(std::min<std::int64_t>(100, (end - now) / 1'000'000 + 1));
     (void)lcm.handleTimeout(ms);
+    if (stop != nullptr && stop->load() && tail_end < 0) tail_end = base::MonotonicNowNs() + tail_ns;
+    if (tail_end >= 0 && base::MonotonicNowNs() >= tail_end) break;
   }
   return true;
+}
+
+}  // namespace
+
+bool ListenFaultCounters(const std::string& url, double seconds, std::map<int, FaultTelemetry>* latest,
+                         std::string* error) {
+  return Listen(url, seconds, nullptr, 0.0, latest, error);
+}
+
+bool ListenFaultCountersUntil(const std::string& url, const std::atomic<bool>& stop, double tail_s,
+                              std::map<int, FaultTelemetry>* latest, std::string* error) {
+  return Listen(url, 1e9, &stop, tail_s, latest, error);
 }
 
 }  // namespace aclm::firmware

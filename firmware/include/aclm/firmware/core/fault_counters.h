@@ -8,6 +8,7 @@
 // to the telemetry thread in TelemetrySlots::faults (lcmt_fault_counters).
 
 #include <array>
+#include <atomic>
 #include <cstdint>
 #include <cstdio>
 
@@ -99,5 +100,9 @@ void PrintFaultCounters(int loop_id, const FaultTelemetry& c, std::FILE* out);
 // and keeps each loop's newest counters (by loop id). False with `error` when LCM cannot start.
 bool ListenFaultCounters(const std::string& url, double seconds, std::map<int, FaultTelemetry>* latest,
                          std::string* error);
+// The same on one subscription until *stop is set, then `tail_s` longer (what was sent just
+// before the stop still arrives): no gap between listening windows in which a message is lost.
+bool ListenFaultCountersUntil(const std::string& url, const std::atomic<bool>& stop, double tail_s,
+                              std::map<int, FaultTelemetry>* latest, std::string* error);
 
 }  // namespace aclm::firmware
