@@ -136,6 +136,15 @@ int TeamRuntime::StartThreads() {
   return kExitOk;
 }
 
+// What the OS granted one thread: its line for the summary, and whether every RT setting was.
+const char* TeamRuntime::AddGrant(const base::ThreadGrant& g) {
+  char line[160];
+  base::FormatGrant(g, line, sizeof(line));
+  grant_lines_.emplace_back(line);
+  all_granted_ = all_granted_ && g.all_granted();
+  return grant_lines_.back().c_str();
+}
+
 // ---- threads -------------------------------------------------------------------------------
 void TeamRuntime::WbcThread(RobotLoop* L, int thread_index) {
   Prologue(thread_index, requests_[static_cast<std::size_t>(thread_index)], &L->grant);
@@ -234,18 +243,12 @@ int TeamRuntime::Run(RunResult* result) {
   // What the OS granted, per RT thread.
   all_granted_ = locked;
   grant_lines_.clear();
-  auto add_grant = [&](const base::ThreadGrant& g) {
-    char line[160];
-    base::FormatGrant(g, line, sizeof(line));
-    grant_lines_.emplace_back(line);
-    all_granted_ = all_granted_ && g.all_granted();
-  };
   for (auto& L : robot_) {
-    if (RunsRobot(L->config.index)) add_grant(L->grant);
+    if (RunsRobot(L->config.index)) (void)AddGrant(L->grant);
   }
-  if (RunsMpc()) add_grant(mpc_->grant);
-  if (o_.part == RuntimeRole::kCoordinator) add_grant(coordinator_grant_);
-  if (has_stepper_ && RunsSim()) add_grant(stepper_->grant);
+  if (RunsMpc()) (void)AddGrant(mpc_->grant);
+  if (o_.part == RuntimeRole::kCoordinator) (void)AddGrant(coordinator_grant_);
+  if (has_stepper_ && RunsSim()) (void)AddGrant(stepper_->grant);
   if (!o_.quiet && RunsMpc()) {
     std::printf("aclm: threads (policy, priority, CPUs as granted):\n");
     for (const std::string& g : grant_lines_) std::printf("  %s\n", g.c_str());
@@ -271,10 +274,6 @@ int TeamRuntime::Run(RunResult* result) {
   if ((rc = StartSubproblem()) != kExitOk) {
     if (result && rc == kExitRtRefused) result->rt_refused = true;
     return rc;
-  }
-  if (result) {  // with robot i's subproblem thread's, in its process
-    result->grants = grant_lines_;
-    result->all_rt_granted = all_granted_;
   }
   if (o_.hooks.setup_step) o_.hooks.setup_step(o_.hooks.ctx, "plan source");
   // A part of a team in several processes: every part set up before any motor is activated

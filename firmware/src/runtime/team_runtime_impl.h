@@ -102,7 +102,9 @@ class TeamRuntime {
     const int first = robots_ + 1 + (has_stepper_ ? 1 : 0);
     return cpu_count_ > 0 ? cpu_list_[static_cast<std::size_t>((first + i) % cpu_count_)] : -1;
   }
-  int CanStart(bool poll);  // CAN: the run's origin, the estimators from the first readings
+  int CanStart(bool poll);
+  // Records what the OS granted one thread (grant_lines_, all_granted_); returns its line.
+  const char* AddGrant(const base::ThreadGrant& g);  // CAN: the run's origin, the estimators from the first readings
   int MakeSource();
   // The distributed MPC plans (--planner mpc and a payload to carry); otherwise the
   // simple reference source does.

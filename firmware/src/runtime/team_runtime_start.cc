@@ -213,11 +213,8 @@ int TeamRuntime::MakeSource() {
       std::array<base::ThreadGrant, planning::kMaxRobots> wg{};
       const int n = mpc_->source->WorkerGrants(wg.data(), static_cast<int>(wg.size()));
       for (int i = 0; i < n; ++i) {
-        char line[160];
-        base::FormatGrant(wg[static_cast<std::size_t>(i)], line, sizeof(line));
+        const char* line = AddGrant(wg[static_cast<std::size_t>(i)]);
         if (!o_.quiet && RunsMpc()) std::printf("  %s\n", line);
-        grant_lines_.emplace_back(line);
-        all_granted_ = all_granted_ && wg[static_cast<std::size_t>(i)].all_granted();
       }
     } else {
       mpc_->source = MakeReferencePlanSource(rs, nominal.data(), robots_);
@@ -280,10 +277,7 @@ int TeamRuntime::StartSubproblem() {
     return AbortStart(kExitFailure, /*deactivate=*/false);
   }
   (void)applied.Wait();
-  char line[160];
-  base::FormatGrant(subproblem_->grant, line, sizeof(line));
-  grant_lines_.emplace_back(line);
-  all_granted_ = all_granted_ && subproblem_->grant.all_granted();
+  const char* line = AddGrant(subproblem_->grant);
   if (!sim_ && !subproblem_->grant.all_granted() && !o_.allow_non_rt) {
     std::fprintf(stderr, "aclm: refusing to drive motors: a requested real-time setting was not granted to the "
                  "subproblem thread (%s); fix it (root, --cpus, ulimit -l) or pass --allow-non-rt\n", line);

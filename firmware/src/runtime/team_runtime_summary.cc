@@ -306,8 +306,7 @@ void TeamRuntime::SummarizePart(RunResult* r) {
   if (o_.part == RuntimeRole::kSim) {
     r->stepper_steps = stepper_->steps;
     r->trace_hash = stepper_->hash;
-    if (sim_) r->sim_time = static_cast<double>(world_->time_ns()) * 1e-9;
-    if (!sim_) r->sim_time = static_cast<double>(stepper_->steps * period_ns_) * 1e-9;
+    r->sim_time = static_cast<double>(sim_ ? world_->time_ns() : stepper_->steps * period_ns_) * 1e-9;
     r->payload_final = stepper_->payload_final;
     if (has_payload_ && sim_) {
       const double dx = stepper_->payload_final[0] - goal_[0], dy = stepper_->payload_final[1] - goal_[1];
