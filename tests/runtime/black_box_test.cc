@@ -1,7 +1,8 @@
 // The black-box recorder (firmware/src/runtime/black_box.cc, black_box_file.cc): the ring
 // wraps around in order and keeps exactly the last 10 s, Push and the dump allocate nothing,
 // a dump reads back with its header, a torn slot is dropped, a wrong header field is named,
-// and a failed ACLM_DEMAND writes the box.
+// a part of a team records its own loops under its own name (and a version-1 file still
+// reads), and a failed ACLM_DEMAND writes the box.
 #include "aclm/firmware/runtime/black_box.h"
 
 #include <gtest/gtest.h>
@@ -9,18 +10,33 @@
 #include <cerrno>
 #include <cstddef>
 #include <cstdio>
+#include <cstdlib>
 #include <cstring>
 #include <string>
 #include <vector>
 
 #include "aclm/base/check.h"
+#include "aclm/firmware/core/output_path.h"
 #include "aclm/firmware/runtime/black_box_file.h"
+#include "aclm/firmware/runtime/runtime_role.h"
 #include "aclm/testing/alloc_guard.h"
 
 namespace aclm::firmware {
 namespace {
 
 constexpr std::int64_t kPeriod = 2'000'000;  // 500 Hz
+
+// The box's rings that the test's box has (a missing one ends the test binary).
+BlackBoxRing<WbcRecord>& Wbc(BlackBox& box, int robot) {
+  BlackBoxRing<WbcRecord>* r = box.wbc(robot);
+  if (r == nullptr) std::abort();
+  return *r;
+}
+BlackBoxRing<MpcRecord>& Mpc(BlackBox& box) {
+  BlackBoxRing<MpcRecord>* r = box.mpc();
+  if (r == nullptr) std::abort();
+  return *r;
+}
 
 WbcRecord Cycle(std::int64_t k) {
   WbcRecord r;
@@ -87,16 +103,16 @@ void WriteBytes(const std::string& path, const std::string& bytes) {
 void FillTwelveSeconds(BlackBox* box) {
   for (std::int64_t k = 0; k < 6000; ++k) {
     WbcRecord r = Cycle(k);
-    box->wbc(0)->Push(r);
+    Wbc(*box, 0).Push(r);
     r.faults = k >= 5500 ? kBbCommandNonFinite : 0u;
-    box->wbc(1)->Push(r);
+    Wbc(*box, 1).Push(r);
   }
   for (std::int64_t k = 0; k < 1200; ++k) {
     MpcRecord m;
     m.t_ns = k * 10'000'000;
     m.solve = k + 1;
     m.residual = 0.01 * static_cast<double>(k);
-    box->mpc()->Push(m);
+    Mpc(*box).Push(m);
   }
 }
 
@@ -165,7 +181,7 @@ TEST(BlackBox, DumpAllocatesNothingAndATornSlotIsDropped) {
   // Make robot 0's slot of cycle 5999 look half-written (its end number differs).
   std::string bytes = ReadBytes(c.path);
   const std::size_t slot = sizeof(BlackBoxSlot<WbcRecord>);
-  const std::size_t at = sizeof(BlackBoxHeader) + (5999 % box.wbc(0)->capacity()) * slot +
+  const std::size_t at = sizeof(BlackBoxHeader) + (5999 % Wbc(box, 0).capacity()) * slot +
                          offsetof(BlackBoxSlot<WbcRecord>, end);
   bytes[at] = static_cast<char>(bytes[at] ^ 0x1);
   WriteBytes(c.path, bytes);
@@ -184,7 +200,7 @@ TEST(BlackBox, AWrongHeaderFieldOrSizeIsNamed) {
   c.period_ns = kPeriod;
   c.path = TempPath("aclm_black_box_bad.bin");
   BlackBox box(c);
-  box.wbc(0)->Push(Cycle(0));
+  Wbc(box, 0).Push(Cycle(0));
   ASSERT_TRUE(box.DumpNow(BlackBoxReason::kExit, -1, 0, "exit"));
   const std::string good = ReadBytes(c.path);
   BlackBoxContents got;
@@ -212,6 +228,105 @@ TEST(BlackBox, AWrongHeaderFieldOrSizeIsNamed) {
   EXPECT_NE(error.find("cannot be read"), std::string::npos) << error;
 }
 
+// Robot 2's part of a team in several processes: its own ring only, under its robot's index
+// (the box, the file, the summary and the CSV), no MPC ring; the coordinator's trigger it
+// takes over carries the same reason, robot, time and cause.
+TEST(BlackBox, ARobotPartRecordsItsOwnRobotUnderItsIndexAndNoMpc) {
+  BlackBoxConfig c;
+  c.robots = 1;
+  c.first_robot = 2;
+  c.mpc = false;
+  c.part = static_cast<int>(RuntimeRole::kRobot);
+  c.period_ns = kPeriod;
+  c.path = TempPath("aclm_black_box_part.bin");
+  BlackBox box(c);
+  EXPECT_EQ(box.wbc(0), nullptr);
+  EXPECT_EQ(box.wbc(1), nullptr);
+  EXPECT_EQ(box.wbc(3), nullptr);
+  EXPECT_EQ(box.mpc(), nullptr);
+  BlackBoxRing<WbcRecord>* ring = box.wbc(2);
+  ASSERT_NE(ring, nullptr);
+  for (std::int64_t k = 0; k < 100; ++k) ring->Push(Cycle(k));
+  BlackBox coordinator(BlackBoxConfig{});
+  EXPECT_EQ(coordinator.pending_trigger().reason, static_cast<std::int32_t>(BlackBoxReason::kNone));
+  coordinator.Trigger(BlackBoxReason::kFault, 0, 150'000'000, "HAL fault: robot 0");
+  const BlackBoxTrigger t = coordinator.pending_trigger();
+  box.Trigger(static_cast<BlackBoxReason>(t.reason), t.robot, t.t_ns, t.cause);
+  std::string error;
+  ASSERT_EQ(box.DumpPending(0, true, &error), c.path) << error;
+
+  BlackBoxContents got;
+  ASSERT_TRUE(ReadBlackBox(c.path, &got, &error)) << error;
+  EXPECT_EQ(got.header.version, kBlackBoxVersion);
+  EXPECT_EQ(got.header.first_robot, 2);
+  EXPECT_EQ(got.header.part, static_cast<std::int32_t>(RuntimeRole::kRobot));
+  EXPECT_EQ(got.header.mpc_capacity, 0);
+  EXPECT_EQ(got.header.reason, static_cast<std::int32_t>(BlackBoxReason::kFault));
+  EXPECT_EQ(got.header.robot, 0);
+  EXPECT_EQ(got.header.trigger_t_ns, 150'000'000);
+  EXPECT_STREQ(got.header.cause, "HAL fault: robot 0");
+  ASSERT_EQ(got.wbc.size(), 1u);
+  EXPECT_EQ(got.wbc[0].size(), 100u);
+  EXPECT_TRUE(got.mpc.empty());
+  const std::string out = TempPath("aclm_black_box_part.txt");
+  std::FILE* f = std::fopen(out.c_str(), "w");
+  ASSERT_NE(f, nullptr);
+  PrintBlackBoxSummary(got, f);
+  std::fclose(f);
+  const std::string text = ReadBytes(out);
+  EXPECT_NE(text.find("written by the robot part"), std::string::npos) << text;
+  EXPECT_NE(text.find("robot 2: 100 cycles"), std::string::npos) << text;
+  EXPECT_EQ(text.find("robot 0:"), std::string::npos) << text;
+  EXPECT_NE(text.find("mpc: not recorded by this part"), std::string::npos) << text;
+  const std::string prefix = TempPath("aclm_black_box_part");
+  ASSERT_TRUE(WriteBlackBoxCsv(got, prefix, &error)) << error;
+  const std::string csv = ReadBytes(prefix + ".wbc.csv");
+  EXPECT_NE(csv.find("\n2,0.000000,0,"), std::string::npos) << csv.substr(0, 400);
+}
+
+// A file of version 1 (no first_robot, no part: a header 8 bytes shorter) still reads, as the
+// whole team's, with the same records.
+TEST(BlackBox, AVersionOneFileStillReads) {
+  BlackBoxConfig c;
+  c.robots = 2;
+  c.period_ns = kPeriod;
+  c.path = TempPath("aclm_black_box_v1.bin");
+  BlackBox box(c);
+  FillTwelveSeconds(&box);
+  ASSERT_TRUE(box.DumpNow(BlackBoxReason::kRequest, -1, 12'000'000'000, "operator"));
+  std::string bytes = ReadBytes(c.path);
+  BlackBoxHeader h;
+  std::memcpy(static_cast<void*>(&h), bytes.data(), sizeof(h));
+  h.version = 1;
+  h.header_bytes = kBlackBoxHeaderBytesV1;
+  std::string v1(reinterpret_cast<const char*>(&h), kBlackBoxHeaderBytesV1);
+  v1 += bytes.substr(sizeof(BlackBoxHeader));
+  WriteBytes(c.path, v1);
+  BlackBoxContents got;
+  std::string error;
+  ASSERT_TRUE(ReadBlackBox(c.path, &got, &error)) << error;
+  EXPECT_EQ(got.header.version, 1u);
+  EXPECT_EQ(got.header.first_robot, 0);
+  EXPECT_EQ(got.header.part, 0);
+  ASSERT_EQ(got.wbc.size(), 2u);
+  EXPECT_EQ(got.wbc[1].back().cycle, 5999);
+  EXPECT_EQ(got.mpc.size(), 1000u);
+  // A version-1 header with version 2's size is named.
+  const std::uint32_t v2_bytes = sizeof(BlackBoxHeader);
+  std::memcpy(&v1[offsetof(BlackBoxHeader, header_bytes)], &v2_bytes, sizeof(v2_bytes));
+  WriteBytes(c.path, v1);
+  EXPECT_FALSE(ReadBlackBox(c.path, &got, &error));
+  EXPECT_NE(error.find("header field header_bytes"), std::string::npos) << error;
+}
+
+TEST(PartOutputPath, ThePartsNameGoesBeforeTheExtensionOfTheFileName) {
+  EXPECT_EQ(PartOutputPath("aclm-blackbox.bin", "robot-1"), "aclm-blackbox.robot-1.bin");
+  EXPECT_EQ(PartOutputPath("out/box.bin", "coordinator"), "out/box.coordinator.bin");
+  EXPECT_EQ(PartOutputPath("out.d/box", "robot-0"), "out.d/box.robot-0");
+  EXPECT_EQ(PartOutputPath(".box", "robot-0"), ".box.robot-0");
+  EXPECT_EQ(PartOutputPath("a/b.c.bin", "robot-7"), "a/b.c.robot-7.bin");
+}
+
 TEST(BlackBoxDeathTest, FailedDemandWritesTheBlackBox) {
   BlackBoxConfig c;
   c.robots = 1;
@@ -221,7 +336,7 @@ TEST(BlackBoxDeathTest, FailedDemandWritesTheBlackBox) {
   EXPECT_DEATH(
       {
         BlackBox box(c);
-        for (int k = 0; k < 100; ++k) box.wbc(0)->Push(Cycle(k));
+        for (int k = 0; k < 100; ++k) Wbc(box, 0).Push(Cycle(k));
         box.InstallDemandRecorder();
         ACLM_DEMAND(box.dumps() < 0, "drill");
       },

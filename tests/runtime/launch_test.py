@@ -15,7 +15,12 @@ several processes"). Each case runs the binary and checks what a user would see:
   loss    5 % of the ADMM messages between the processes lost: the goal is reached, and the
           run repeats (the losses are seeded draws, marked to the receiver).
   sigint  SIGINT to the launcher goes to the coordinator, whose supervisor runs the team's stop
-          sequence; every part exits 0, long before the run's duration.
+          sequence; every part exits 0, long before the run's duration, and every part but
+          the simulator's writes its black box for the signal.
+  blackbox a fault drill (robot 0's drivers latch a fault at 2 s) with `--blackbox DIR/team.bin`:
+          the coordinator's part and each robot's part write their own box (team.coordinator.bin,
+          team.robot-I.bin; the simulator's none), all for the coordinator's fault trigger, and
+          each holds the one-process box's records of its loop, record for record.
   outputs `--log` of the launched team (written by the coordinator's part from every part's
           rows on the team bus) is byte for byte the one-process run's CSV; `--plot` (the
           coordinator's) and `--render` (the simulator's) are written.
@@ -231,7 +236,8 @@ def case_late(aclm):
 
 def case_sigint(aclm):
     bus = "aclm-test-sigint-%d" % os.getpid()
-    la = Launch(aclm, ["--duration", "60"] + COMMON, bus)
+    box = os.path.join(tempfile.mkdtemp(prefix="aclm-launch-sigint-"), "box.bin")
+    la = Launch(aclm, ["--duration", "60", "--blackbox", box] + COMMON, bus)
     la.wait_for_time(2.0)
     t0 = time.monotonic()
     la.p.send_signal(signal.SIGINT)
@@ -245,6 +251,12 @@ def case_sigint(aclm):
     if seen > 20.0:
         fail("the run went on to t = %.0f s after SIGINT at about 2 s" % seen)
     print("stopped %.1f s after SIGINT, last progress line t = %.1f s" % (time.monotonic() - t0, seen))
+    # The coordinator's box and, from its trigger, every robot's part's: reason signal.
+    for p in ("coordinator", "robot-0", "robot-1"):
+        path = box[:-len(".bin")] + ".%s.bin" % p
+        rc, summary = run([aclm, "blackbox", path])
+        if rc != 0 or "reason signal" not in summary:
+            fail("the %s part's black box %s is missing or not the signal's:\n%s" % (p, path, summary))
 
 
 def case_loss(aclm):
@@ -295,7 +307,68 @@ def case_outputs(aclm):
     print("the log is the one-process run's, byte for byte; plot and render written")
 
 
-CASES = {"outputs": case_outputs, "loss": case_loss, "hash": case_hash, "goal": case_goal, "killed": case_killed, "late": case_late, "sigint": case_sigint}
+def blackbox_rows(aclm, path, prefix, robot=None):
+    """The box's CSV rows (aclm blackbox --csv), robot ROBOT's only, or the MPC's; its summary."""
+    rc, out = run([aclm, "blackbox", path, "--csv", prefix])
+    if rc != 0:
+        fail("aclm blackbox %s exited %d:\n%s" % (path, rc, out))
+    rows = []
+    with open(prefix + (".wbc.csv" if robot is not None else ".mpc.csv")) as f:
+        for line in f:
+            if line.startswith("#") or line.startswith("robot,") or line.startswith("t,"):
+                continue
+            if robot is None:
+                rows.append(",".join(line.split(",")[:7]))  # not the solve times (wall clock)
+            elif line.startswith("%d," % robot):
+                rows.append(line)
+    return rows, out
+
+
+def case_blackbox(aclm):
+    d = tempfile.mkdtemp(prefix="aclm-launch-blackbox-")
+    one, team = os.path.join(d, "one.bin"), os.path.join(d, "team.bin")
+    args = ["--duration", "4", "--drill-hal-fault-at", "2.0"] + COMMON
+    rc1, out1 = run([aclm, "run", "--quiet", "--no-outputs", "--blackbox", one] + args)
+    rc2, out2 = run([aclm, "launch", "--blackbox", team] + args)
+    print(out2)
+    if rc1 == 0 or rc2 == 0:
+        fail("the fault drill exited 0 (run %d, launch %d): a robot's fault ends a run non-zero" % (rc1, rc2))
+    if one_hash(out1, "aclm run") != one_hash(out2, "aclm launch"):
+        fail("the launched team's state hash differs from the one-process run's")
+    robots = 2
+    parts = ["coordinator"] + ["robot-%d" % i for i in range(robots)]
+    for p in parts:
+        path = os.path.join(d, "team.%s.bin" % p)
+        if ("black box written: " + path) not in out2:
+            fail("the %s part did not say it wrote %s" % (p, path))
+    for stray in ("team.bin", "team.sim.bin"):
+        if os.path.exists(os.path.join(d, stray)):
+            fail("%s was written (the simulator's part records nothing, no part writes the bare name)" % stray)
+    mpc_one, _ = blackbox_rows(aclm, one, os.path.join(d, "one"))
+    mpc_team, summary = blackbox_rows(aclm, os.path.join(d, "team.coordinator.bin"), os.path.join(d, "co"))
+    if "reason fault, robot 0 at 2.0" not in summary or "0 robot(s)" not in summary:
+        fail("the coordinator's box does not name robot 0's fault, or records robots:\n" + summary)
+    n = min(len(mpc_one), len(mpc_team))
+    if n < 200 or mpc_one[:n] != mpc_team[:n]:
+        fail("the coordinator's MPC records differ from the one-process box's (%d and %d solves)" %
+             (len(mpc_one), len(mpc_team)))
+    print("coordinator: %d solves, the one-process box's" % n)
+    for i in range(robots):
+        wbc_one, _ = blackbox_rows(aclm, one, os.path.join(d, "one"), i)
+        wbc_team, summary = blackbox_rows(aclm, os.path.join(d, "team.robot-%d.bin" % i), os.path.join(d, "r%d" % i), i)
+        if "reason fault, robot 0 at 2.0" not in summary or "mpc: not recorded by this part" not in summary:
+            fail("robot %d's box does not name robot 0's fault, or claims MPC records:\n%s" % (i, summary))
+        if "robot %d: " % (1 - i) in summary:
+            fail("robot %d's box holds the other robot's cycles:\n%s" % (i, summary))
+        n = min(len(wbc_one), len(wbc_team))
+        # Both reach past the fault (2 s) and its half second.
+        if n < 1200 or wbc_one[:n] != wbc_team[:n]:
+            fail("robot %d's records differ from the one-process box's (%d and %d cycles)" %
+                 (i, len(wbc_one), len(wbc_team)))
+        print("robot %d: %d cycles, the one-process box's" % (i, n))
+
+
+CASES = {"blackbox": case_blackbox, "outputs": case_outputs, "loss": case_loss, "hash": case_hash, "goal": case_goal, "killed": case_killed, "late": case_late, "sigint": case_sigint}
 
 if __name__ == "__main__":
     if len(sys.argv) != 3 or sys.argv[2] not in CASES:

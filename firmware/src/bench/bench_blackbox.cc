@@ -59,6 +59,9 @@ int RunBenchBlackBox(const Options& o) {
   std::int64_t cycle = 0, allocs_push = 0, allocs_count = 0, allocs_dump = 0;
   firmware::FaultTelemetry counters;
   firmware::WbcFaultDetail detail;
+  firmware::BlackBoxRing<firmware::WbcRecord>* const rings[2] = {box.wbc(0), box.wbc(1)};
+  firmware::BlackBoxRing<firmware::MpcRecord>* const mpc_ring = box.mpc();
+  if (rings[0] == nullptr || rings[1] == nullptr || mpc_ring == nullptr) return 1;  // the box above has both
   for (int s = 0; s < o.samples; ++s) {
     const std::int64_t h0 = firmware::ThreadHeapOperations();
     const std::int64_t c0 = base::ThreadCpuNowNs();
@@ -67,7 +70,7 @@ int RunBenchBlackBox(const Options& o) {
       r.t_ns = cycle * bc.period_ns;
       r.cycle = cycle;
       firmware::FillWbcRecord(state, p, v, rpy, cmd, &r);
-      box.wbc(static_cast<int>(cycle % 2))->Push(r);
+      rings[cycle % 2]->Push(r);
     }
     const std::int64_t c1 = base::ThreadCpuNowNs();
     const std::int64_t h1 = firmware::ThreadHeapOperations();
@@ -102,8 +105,8 @@ int RunBenchBlackBox(const Options& o) {
   meta.dt = 0.002;
   meta.extra["dump_dir"] = dir;
   meta.extra["dump_bytes"] = std::to_string(sizeof(firmware::BlackBoxHeader) +
-                                            2 * box.wbc(0)->capacity() * sizeof(firmware::BlackBoxSlot<firmware::WbcRecord>) +
-                                            box.mpc()->capacity() * sizeof(firmware::BlackBoxSlot<firmware::MpcRecord>));
+                                            2 * rings[0]->capacity() * sizeof(firmware::BlackBoxSlot<firmware::WbcRecord>) +
+                                            mpc_ring->capacity() * sizeof(firmware::BlackBoxSlot<firmware::MpcRecord>));
   firmware::BenchReport report(meta);
   auto add = [&](const char* name, const char* unit, const char* metric, std::vector<double>& samples,
                  std::int64_t allocs) {

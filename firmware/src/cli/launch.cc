@@ -201,7 +201,9 @@ aclm::firmware::RunFn SetupLaunch(CLI::App& cmd) {
   cmd.footer("Every other option is aclm run's and goes to every part (--duration, --seed, --noise, --hash, "
              "--no-telemetry, --hal can --can-interfaces ..., ...). For now: --clock sim (--hal sim, or --hal can: "
              "each robot's part drives its own buses, the simulator's part is the CAN lockstep's clock), "
-             "--log and --plot are written by the coordinator's part, --render by the simulator's; no --blackbox/--json yet.");
+             "--log and --plot are written by the coordinator's part, --render by the simulator's; --blackbox PATH by "
+             "the coordinator's and every robot's part for itself (PATH's name + .coordinator, .robot-I before the "
+             "extension); no --json yet.");
   return [o, &cmd] {
     o->forwarded = cmd.remaining();
     for (const std::string& a : o->forwarded) {

@@ -27,4 +27,13 @@ bool CheckOutputWritable(const char* flag, const std::string& path, std::string*
   return true;
 }
 
+std::string PartOutputPath(const std::string& path, const std::string& part) {
+  const std::size_t slash = path.rfind('/');
+  const std::size_t name = slash == std::string::npos ? 0 : slash + 1;
+  const std::size_t dot = path.rfind('.');
+  // A leading dot (".box") names a hidden file, not an extension.
+  if (dot == std::string::npos || dot <= name) return path + "." + part;
+  return path.substr(0, dot) + "." + part + path.substr(dot);
+}
+
 }  // namespace aclm::firmware

@@ -66,7 +66,18 @@ BlackBox::BlackBox(const BlackBoxConfig& config) : config_(config) {
   for (int i = 0; i < config_.robots && i < hal::kMaxRobots; ++i) {
     wbc_[static_cast<std::size_t>(i)] = std::make_unique<BlackBoxRing<WbcRecord>>(wcap);
   }
-  mpc_ = std::make_unique<BlackBoxRing<MpcRecord>>(CapacityFor(config_.mpc_period_ns));
+  if (config_.mpc) mpc_ = std::make_unique<BlackBoxRing<MpcRecord>>(CapacityFor(config_.mpc_period_ns));
+}
+
+BlackBoxTrigger BlackBox::pending_trigger() const noexcept {
+  BlackBoxTrigger t;
+  if (!pending_.load(std::memory_order_acquire)) return t;
+  t.reason = static_cast<std::int32_t>(pending_reason_);
+  t.robot = pending_robot_;
+  t.t_ns = pending_t_ns_;
+  std::memcpy(t.cause, pending_cause_.data(), sizeof(t.cause));
+  t.cause[kBlackBoxCauseChars - 1] = '\0';
+  return t;
 }
 
 void BlackBox::Trigger(BlackBoxReason reason, int robot, std::int64_t t_ns, const char* cause) noexcept {
@@ -119,7 +130,9 @@ bool BlackBox::DumpNow(BlackBoxReason reason, int robot, std::int64_t t_ns, cons
   h.robot = robot;
   h.dump = k;
   h.wbc_capacity = config_.robots > 0 ? static_cast<std::int64_t>(wbc_[0]->capacity()) : 0;
-  h.mpc_capacity = static_cast<std::int64_t>(mpc_->capacity());
+  h.mpc_capacity = mpc_ ? static_cast<std::int64_t>(mpc_->capacity()) : 0;
+  h.first_robot = config_.first_robot;
+  h.part = config_.part;
   h.period_ns = config_.period_ns;
   h.mpc_period_ns = config_.mpc_period_ns;
   h.window_ns = kBlackBoxWindowNs;
@@ -132,7 +145,7 @@ bool BlackBox::DumpNow(BlackBoxReason reason, int robot, std::int64_t t_ns, cons
     const BlackBoxRing<WbcRecord>& r = *wbc_[static_cast<std::size_t>(i)];
     ok = WriteAll(fd, r.slots(), r.capacity() * sizeof(BlackBoxSlot<WbcRecord>));
   }
-  if (ok) ok = WriteAll(fd, mpc_->slots(), mpc_->capacity() * sizeof(BlackBoxSlot<MpcRecord>));
+  if (ok && mpc_) ok = WriteAll(fd, mpc_->slots(), mpc_->capacity() * sizeof(BlackBoxSlot<MpcRecord>));
   if (ok) ok = ::fsync(fd) == 0;
   const int err = errno;
   ok = ::close(fd) == 0 && ok;

@@ -7,6 +7,7 @@
 #include <cstring>
 
 #include "aclm/firmware/core/safety.h"
+#include "aclm/firmware/runtime/runtime_role.h"
 
 namespace aclm::firmware {
 
@@ -71,23 +72,35 @@ bool ReadBlackBox(const std::string& path, BlackBoxContents* out, std::string* e
     return false;
   }
   BlackBoxHeader& h = out->header;
-  if (bytes.size() < sizeof(BlackBoxHeader)) {
+  h = BlackBoxHeader{};
+  if (bytes.size() < kBlackBoxHeaderBytesV1) {
     *error = "black box '" + path + "': " + std::to_string(bytes.size()) + " bytes, shorter than its " +
-             std::to_string(sizeof(BlackBoxHeader)) + "-byte header";
+             std::to_string(kBlackBoxHeaderBytesV1) + "-byte header";
     return false;
   }
-  std::memcpy(&h, bytes.data(), sizeof(h));
+  // Version 1's header is version 2's without its last two fields (first_robot, part: 0,
+  // the whole team's process).
+  std::memcpy(static_cast<void*>(&h), bytes.data(), kBlackBoxHeaderBytesV1);
   if (std::memcmp(h.magic, kBlackBoxMagic, sizeof(h.magic)) != 0) {
     *error = "black box '" + path + "': not a black-box file (magic is not ACLMBBOX)";
     return false;
   }
-  if (h.version != kBlackBoxVersion) {
-    *error = Field(path, "version", h.version, "1 (this aclm reads version 1)");
+  if (h.version != 1 && h.version != kBlackBoxVersion) {
+    *error = Field(path, "version", h.version, "1 or 2 (this aclm reads versions 1 and 2)");
     return false;
   }
-  if (h.header_bytes != sizeof(BlackBoxHeader)) {
-    *error = Field(path, "header_bytes", h.header_bytes, std::to_string(sizeof(BlackBoxHeader)).c_str());
+  const std::uint32_t header_bytes = h.version == 1 ? kBlackBoxHeaderBytesV1 : sizeof(BlackBoxHeader);
+  if (h.header_bytes != header_bytes) {
+    *error = Field(path, "header_bytes", h.header_bytes, std::to_string(header_bytes).c_str());
     return false;
+  }
+  if (h.version >= 2) {
+    if (bytes.size() < sizeof(BlackBoxHeader)) {
+      *error = "black box '" + path + "': " + std::to_string(bytes.size()) + " bytes, shorter than its " +
+               std::to_string(sizeof(BlackBoxHeader)) + "-byte header";
+      return false;
+    }
+    std::memcpy(&h, bytes.data(), sizeof(BlackBoxHeader));
   }
   if (h.wbc_record_bytes != sizeof(WbcRecord)) {
     *error = Field(path, "wbc_record_bytes", h.wbc_record_bytes, std::to_string(sizeof(WbcRecord)).c_str());
@@ -99,6 +112,14 @@ bool ReadBlackBox(const std::string& path, BlackBoxContents* out, std::string* e
   }
   if (h.robots < 0 || h.robots > hal::kMaxRobots) {
     *error = Field(path, "robots", h.robots, "0..8");
+    return false;
+  }
+  if (h.first_robot < 0 || h.first_robot + h.robots > hal::kMaxRobots) {
+    *error = Field(path, "first_robot", h.first_robot, ("0.." + std::to_string(hal::kMaxRobots - h.robots)).c_str());
+    return false;
+  }
+  if (h.part < 0 || h.part > static_cast<int>(RuntimeRole::kRobot)) {
+    *error = Field(path, "part", h.part, "0..3");
     return false;
   }
   constexpr std::int64_t kMaxSlots = 100'000'000;
@@ -116,14 +137,14 @@ bool ReadBlackBox(const std::string& path, BlackBoxContents* out, std::string* e
   }
   const std::size_t wbc_bytes = static_cast<std::size_t>(h.wbc_capacity) * sizeof(BlackBoxSlot<WbcRecord>);
   const std::size_t mpc_bytes = static_cast<std::size_t>(h.mpc_capacity) * sizeof(BlackBoxSlot<MpcRecord>);
-  const std::size_t want = sizeof(BlackBoxHeader) + static_cast<std::size_t>(h.robots) * wbc_bytes + mpc_bytes;
+  const std::size_t want = header_bytes + static_cast<std::size_t>(h.robots) * wbc_bytes + mpc_bytes;
   if (bytes.size() != want) {
     *error = "black box '" + path + "': " + std::to_string(bytes.size()) + " bytes, the header describes " +
              std::to_string(want) + " (truncated or not this format)";
     return false;
   }
   h.cause[kBlackBoxCauseChars - 1] = '\0';
-  const char* p = bytes.data() + sizeof(BlackBoxHeader);
+  const char* p = bytes.data() + header_bytes;
   out->wbc.clear();
   out->torn = 0;
   for (int i = 0; i < h.robots; ++i) {
@@ -141,16 +162,21 @@ void PrintBlackBoxSummary(const BlackBoxContents& c, std::FILE* out) {
   if (h.robot >= 0) std::fprintf(out, ", robot %d", h.robot);
   if (h.trigger_t_ns >= 0) std::fprintf(out, " at %.3f s", static_cast<double>(h.trigger_t_ns) * 1e-9);
   std::fprintf(out, "\n  cause: %s\n", h.cause[0] != '\0' ? h.cause : "-");
+  if (h.part != 0) {
+    std::fprintf(out, "  written by the %s part of a team in several processes%s\n",
+                 ToString(static_cast<RuntimeRole>(h.part)), h.robots == 0 ? " (no robot's cycles)" : "");
+  }
   std::fprintf(out, "  %d robot(s), WBC period %.3f ms, MPC period %.3f ms, window %.1f s, %lld torn slot(s) dropped\n",
                h.robots, static_cast<double>(h.period_ns) * 1e-6, static_cast<double>(h.mpc_period_ns) * 1e-6,
                static_cast<double>(h.window_ns) * 1e-9, static_cast<long long>(c.torn));
   for (std::size_t i = 0; i < c.wbc.size(); ++i) {
     const std::vector<WbcRecord>& v = c.wbc[i];
     if (v.empty()) {
-      std::fprintf(out, "robot %zu: no cycles recorded\n", i);
+      std::fprintf(out, "robot %zu: no cycles recorded\n", i + static_cast<std::size_t>(h.first_robot));
       continue;
     }
-    std::fprintf(out, "robot %zu: %zu cycles, t %.3f .. %.3f s, final mode %s, plan stamp %.3f s\n", i, v.size(),
+    std::fprintf(out, "robot %zu: %zu cycles, t %.3f .. %.3f s, final mode %s, plan stamp %.3f s\n",
+                 i + static_cast<std::size_t>(h.first_robot), v.size(),
                  static_cast<double>(v.front().t_ns) * 1e-9, static_cast<double>(v.back().t_ns) * 1e-9,
                  ToString(static_cast<Mode>(v.back().mode)),
                  v.back().plan_stamp_ns >= 0 ? static_cast<double>(v.back().plan_stamp_ns) * 1e-9 : -1.0);
@@ -177,7 +203,7 @@ void PrintBlackBoxSummary(const BlackBoxContents& c, std::FILE* out) {
     }
   }
   if (c.mpc.empty()) {
-    std::fprintf(out, "mpc: no solves recorded\n");
+    std::fprintf(out, h.mpc_capacity == 0 ? "mpc: not recorded by this part\n" : "mpc: no solves recorded\n");
     return;
   }
   long long outcome[4] = {0, 0, 0, 0};
@@ -216,7 +242,8 @@ bool WriteBlackBoxCsv(const BlackBoxContents& c, const std::string& prefix, std:
   std::fprintf(w, "\n");
   for (std::size_t i = 0; i < c.wbc.size(); ++i) {
     for (const WbcRecord& r : c.wbc[i]) {
-      std::fprintf(w, "%zu,%.6f,%lld,%s,%u,%.6f,%d,%d,%d,%d", i, static_cast<double>(r.t_ns) * 1e-9,
+      std::fprintf(w, "%zu,%.6f,%lld,%s,%u,%.6f,%d,%d,%d,%d", i + static_cast<std::size_t>(c.header.first_robot),
+                   static_cast<double>(r.t_ns) * 1e-9,
                    static_cast<long long>(r.cycle), ToString(static_cast<Mode>(r.mode)), r.faults,
                    static_cast<double>(r.plan_stamp_ns) * 1e-9, r.wbc_status, r.est_status, r.hal_read, r.hal_write);
       for (float x : r.est_p) std::fprintf(w, ",%.6g", static_cast<double>(x));

@@ -352,6 +352,7 @@ void TeamRuntime::Monitor() {
         black_box_->Trigger(BlackBoxReason::kRequest, -1, now_ns_.load(std::memory_order_relaxed),
                             "operator request over LCM (lcmt_mode_request 7)");
       }
+      ShareBlackBoxTrigger();
       DumpBlackBox(false);
     }
     // The progress line: the whole team's process, or the coordinator's (it sees every
@@ -394,7 +395,10 @@ int TeamRuntime::Finish(RunResult* result) {
   run_log_.DrainTransitions();
   run_log_.Drain();
   run_log_.Flush();
-  if (black_box_) DumpBlackBox(true);
+  if (black_box_) {
+    ShareBlackBoxTrigger();  // a trigger of the run's last moments reaches the robots' parts still running
+    DumpBlackBox(true);
+  }
   if (problems_) {
     std::string error;
     if (!problems_->Write(o_.dump_wbc_problems, &error)) {
@@ -436,10 +440,11 @@ int TeamRuntime::Finish(RunResult* result) {
   r->stopped_by_signal = supervisor_->stop_requested() && !supervisor_->stopped_on_fault();
   if (OnePart()) {
     SummarizePart(r);
-    return r->exit_code;
+  } else {
+    Summarize(r);
   }
-  Summarize(r);
-  // A run that ends with a non-zero status leaves its black box (unless a dump was written).
+  // A run (or a part) that ends with a non-zero status leaves its black box (unless a dump was
+  // written).
   if (black_box_ && r->exit_code != kExitOk && black_box_->dumps() == 0) {
     char cause[96];
     std::snprintf(cause, sizeof(cause), "the run ended with exit status %d", r->exit_code);
@@ -448,6 +453,27 @@ int TeamRuntime::Finish(RunResult* result) {
   }
   if (black_box_) r->black_box_dumps = black_box_->dumps();
   return r->exit_code;
+}
+
+// A team in several processes: the coordinator's part hands its box's trigger (a fault, its
+// signal, an operator's request) to every robot's part once; robot I's part triggers its own
+// box from it. The robots' own causes (a failed ACLM_DEMAND, a non-zero exit) stay local.
+void TeamRuntime::ShareBlackBoxTrigger() {
+  if (o_.part == RuntimeRole::kCoordinator) {
+    if (!black_box_->pending()) {
+      trigger_shared_ = false;
+      return;
+    }
+    if (trigger_shared_) return;
+    trigger_shared_ = true;
+    const BlackBoxTrigger t = black_box_->pending_trigger();
+    for (int i = 0; i < robots_; ++i) bus_->black_box[static_cast<std::size_t>(i)].Write(t);
+  } else if (o_.part == RuntimeRole::kRobot) {
+    base::TripleBuffer<BlackBoxTrigger>& in = bus_->black_box[static_cast<std::size_t>(o_.robot)];
+    if (!in.Update()) return;
+    const BlackBoxTrigger& t = in.Read();
+    black_box_->Trigger(static_cast<BlackBoxReason>(t.reason), t.robot, t.t_ns, t.cause);
+  }
 }
 
 void TeamRuntime::DumpBlackBox(bool force) {

@@ -429,13 +429,26 @@ int TeamRuntime::Setup() {
   links.stop_signal = &g_signal;
   links.release_signal = &g_release;
   links.log_transitions = run_log_.transitions_ring();
-  // The black box: its rings exist before any loop runs (a dump needs no allocation).
-  // (A part of a team in several processes writes none yet: SetupBus refuses --blackbox.)
-  black_box_path_ = !o_.black_box.empty() ? o_.black_box
-                                          : (sim_ || OnePart() ? std::string() : std::string("aclm-blackbox.bin"));
+  // The black box: its rings exist before any loop runs (a dump needs no allocation). A
+  // part of a team in several processes records its own loops in its own file (robot I's
+  // part robot I's cycles, the coordinator's the MPC's; the simulator's part records none):
+  // PATH with the part's name before its extension (core/output_path.h).
+  const bool records = o_.part != RuntimeRole::kSim;
+  black_box_path_ = !records                ? std::string()
+                    : !o_.black_box.empty() ? o_.black_box
+                    : sim_                  ? std::string()
+                                            : std::string("aclm-blackbox.bin");
+  if (!black_box_path_.empty() && o_.part == RuntimeRole::kRobot) {
+    black_box_path_ = PartOutputPath(black_box_path_, "robot-" + std::to_string(o_.robot));
+  } else if (!black_box_path_.empty() && o_.part == RuntimeRole::kCoordinator) {
+    black_box_path_ = PartOutputPath(black_box_path_, "coordinator");
+  }
   if (!black_box_path_.empty()) {
     BlackBoxConfig bc;
-    bc.robots = robots_;
+    bc.robots = o_.part == RuntimeRole::kTeam ? robots_ : o_.part == RuntimeRole::kRobot ? 1 : 0;
+    bc.first_robot = o_.part == RuntimeRole::kRobot ? o_.robot : 0;
+    bc.mpc = RunsMpc();
+    bc.part = static_cast<int>(o_.part);
     bc.period_ns = period_ns_;
     bc.mpc_period_ns = mpc_period_ns_;
     bc.path = black_box_path_;
@@ -555,13 +568,10 @@ int TeamRuntime::SetupBus() {
                  scenario_.scenario.name.c_str(), robots_ - 1);
     return kExitUsage;
   }
-  for (const auto& [flag, path] : {std::pair<const char*, const std::string*>{"--blackbox", &o_.black_box},
-                                   {"--json", &o_.json}}) {
-    if (!path->empty()) {
-      std::fprintf(stderr, "aclm: %s is not written by a part of a team in several processes yet (the %s part)\n",
-                   flag, part);
-      return kExitUsage;
-    }
+  if (!o_.json.empty()) {
+    std::fprintf(stderr, "aclm: --json is not written by a part of a team in several processes yet (the %s part)\n",
+                 part);
+    return kExitUsage;
   }
   std::string error;
   shared_bus_ = TeamBusMapping::Open(o_.bus, robots_, TeamFileHash(CanonicalRunOptions(o_)), o_.part, o_.robot, &error);

@@ -13,4 +13,9 @@ namespace aclm::firmware {
 // "--log '/nonexistent/x.csv' cannot be written: No such file or directory".
 bool CheckOutputWritable(const char* flag, const std::string& path, std::string* error);
 
+// The file a part of a team in several processes writes for an output every part records
+// for itself (--blackbox): the part's name before the extension of the last path component,
+// e.g. "out/box.bin" → "out/box.robot-1.bin" (part "robot-1"), "box" → "box.coordinator".
+std::string PartOutputPath(const std::string& path, const std::string& part);
+
 }  // namespace aclm::firmware

@@ -25,7 +25,7 @@ namespace aclm::firmware {
 
 inline constexpr std::int64_t kBlackBoxWindowNs = 10'000'000'000;  // the last 10 s
 inline constexpr std::int64_t kBlackBoxAfterNs = 500'000'000;     // a dump waits 0.5 s past its trigger
-inline constexpr std::uint32_t kBlackBoxVersion = 1;
+inline constexpr std::uint32_t kBlackBoxVersion = 2;  // 2: first_robot, part (a part of a team)
 inline constexpr char kBlackBoxMagic[8] = {'A', 'C', 'L', 'M', 'B', 'B', 'O', 'X'};
 
 // WbcRecord::faults bits.
@@ -168,8 +168,11 @@ const char* ToString(BlackBoxReason r) noexcept;
 inline constexpr int kBlackBoxCauseChars = 192;
 
 // The file's header (little-endian, as in memory on x86-64 and aarch64). Followed by, per
-// robot, `wbc_capacity` slots of (u64 begin, WbcRecord, u64 end), then `mpc_capacity` slots
-// of (u64 begin, MpcRecord, u64 end).
+// robot (first_robot, first_robot + 1, …), `wbc_capacity` slots of (u64 begin, WbcRecord,
+// u64 end), then `mpc_capacity` slots of (u64 begin, MpcRecord, u64 end). A process of a team
+// in several parts records its own loops only: robot I's part robot I's ring and no MPC ring
+// (mpc_capacity 0), the coordinator's part the MPC ring and no robot (docs/reliability.md).
+// Version 1 (before 2026-12-25) had no first_robot and part: its header is 8 bytes shorter.
 struct BlackBoxHeader {
   char magic[8];                   // "ACLMBBOX"
   std::uint32_t version = kBlackBoxVersion;
@@ -187,11 +190,27 @@ struct BlackBoxHeader {
   std::int64_t window_ns = kBlackBoxWindowNs;
   std::int64_t trigger_t_ns = 0;   // run time of the trigger
   char cause[kBlackBoxCauseChars]; // NUL-terminated
+  std::int32_t first_robot = 0;    // the robot of the first ring (v2)
+  std::int32_t part = 0;           // RuntimeRole of the process that wrote it: 0 the whole team (v2)
 };
-static_assert(sizeof(BlackBoxHeader) == 8 + 4 * 8 + 8 * 6 + kBlackBoxCauseChars, "BlackBoxHeader has padding");
+static_assert(sizeof(BlackBoxHeader) == 8 + 4 * 8 + 8 * 6 + kBlackBoxCauseChars + 4 * 2, "BlackBoxHeader has padding");
+inline constexpr std::uint32_t kBlackBoxHeaderBytesV1 = sizeof(BlackBoxHeader) - 8;
+
+// A dump asked for by another part of the team (TeamBus::black_box): the coordinator's part
+// hands every robot's part the trigger of its own box (a fault, a signal, an operator's
+// request), so that each part's file covers the same moment. Plain data.
+struct BlackBoxTrigger {
+  std::int32_t reason = 0;  // BlackBoxReason
+  std::int32_t robot = -1;
+  std::int64_t t_ns = 0;
+  char cause[kBlackBoxCauseChars] = {};
+};
 
 struct BlackBoxConfig {
-  int robots = 0;
+  int robots = 0;       // rings for robots first_robot .. first_robot + robots − 1
+  int first_robot = 0;
+  bool mpc = true;      // an MPC ring (the process runs the MPC loop)
+  int part = 0;         // RuntimeRole, written into the header
   std::int64_t period_ns = 2'000'000;
   std::int64_t mpc_period_ns = 10'000'000;
   std::string path;  // the first dump; later ones <path>.2, <path>.3, … ("" → recorder off)
@@ -210,8 +229,14 @@ class BlackBox {
   // Slots per ring so that the window is covered with one period to spare.
   static std::size_t CapacityFor(std::int64_t period_ns) noexcept;
 
-  BlackBoxRing<WbcRecord>* wbc(int robot) noexcept { return wbc_[static_cast<std::size_t>(robot)].get(); }
-  BlackBoxRing<MpcRecord>* mpc() noexcept { return mpc_.get(); }
+  // Robot `robot`'s ring (scenario order), nullptr when this box does not record it.
+  BlackBoxRing<WbcRecord>* wbc(int robot) noexcept {
+    const int k = robot - config_.first_robot;
+    return k >= 0 && k < config_.robots && k < hal::kMaxRobots ? wbc_[static_cast<std::size_t>(k)].get() : nullptr;
+  }
+  BlackBoxRing<MpcRecord>* mpc() noexcept { return mpc_.get(); }  // nullptr without config.mpc
+  // The pending trigger (pending() true), for the other parts of a team.
+  BlackBoxTrigger pending_trigger() const noexcept;
   const BlackBoxConfig& config() const noexcept { return config_; }
 
   // Any thread, RT-safe: asks for a dump (the first request until the next dump wins; later

@@ -26,6 +26,7 @@
 
 #include "aclm/base/wake_event.h"
 #include "aclm/firmware/plan/remote_robots.h"
+#include "aclm/firmware/runtime/black_box.h"
 #include "aclm/firmware/runtime/robot_loop.h"
 #include "aclm/firmware/runtime/run_log.h"
 #include "aclm/firmware/runtime/runtime_role.h"
@@ -86,6 +87,9 @@ struct TeamBus {
   std::array<SubproblemPorts, hal::kMaxRobots> subproblem;  // robot i's subproblem ⇄ coordinator
   CanLockstepPorts can;                                    // --hal can: robot i's CAN ticks ⇄ stepper
   RunLogPorts log;  // robot i's and the stepper's rows → the run log (one process's, or the coordinator's)
+  // coordinator → robot i's part: its black box was triggered (a fault, a signal, an operator's
+  // request); robot i's part dumps its own box for the same moment (docs/reliability.md).
+  std::array<base::TripleBuffer<BlackBoxTrigger>, hal::kMaxRobots> black_box;
 
   base::WakeEvent tick;            // simulator → robots: the next period
   std::atomic<bool> stop{false};   // simulator → every part: the run ends
@@ -120,6 +124,7 @@ struct TeamBus {
 // matrices, whose coefficients are stored inline (not trivially copyable to the compiler only
 // because Eigen writes its copy constructor).
 static_assert(std::is_trivially_copyable_v<ObservedRobot> && std::is_trivially_copyable_v<RobotSafetyInputs> &&
+              std::is_trivially_copyable_v<BlackBoxTrigger> &&
               std::is_trivially_copyable_v<sim_hal::RobotTruth> && std::is_trivially_copyable_v<hal::RobotCommand> &&
               std::is_trivially_copyable_v<hal::RobotState>);
 
