@@ -154,6 +154,34 @@ TEST_F(TelemetryTest, CommandsAreValidatedAndAnswered) {
   EXPECT_EQ(slots_->goals.Pop(&g), base::RtStatus::kEmpty);
 }
 
+// Robot I's part of a team in several processes: it publishes what it owns and takes no
+// command (a goal sent to it is neither queued nor acked: the coordinator's service answers).
+TEST_F(TelemetryTest, APublishOnlyServicePublishesAndTakesNoCommand) {
+  config_.publish_only = true;
+  config_.commands.key_file = "/nonexistent/key";  // not opened: no command is verified here
+  TelemetryService service(config_, slots_.get());
+  slots_->goal_state.store(TelemetrySlots::kGoalsReady);
+  std::string error;
+  ASSERT_TRUE(service.Start(&error)) << error;
+  RobotTelemetry r;
+  r.t_ns = 1'000'000;
+  slots_->robot[0].Write(r);
+  lcm::LCM tx(TestUrl());
+  aclmlcm::lcmt_goal_command good{};
+  good.utime = WallMicros();
+  good.seq = 1;
+  good.position[0] = 5.0;
+  good.position[2] = 0.8;
+  ASSERT_EQ(tx.publish(kChannelGoal, &good), 0);
+  Drain(10);
+  service.Stop();
+  EXPECT_EQ(inbox_.states, 1);
+  EXPECT_TRUE(inbox_.acks.empty());
+  GoalCommand g;
+  EXPECT_EQ(slots_->goals.Pop(&g), base::RtStatus::kEmpty);
+  EXPECT_FALSE(service.HandleCommandBytes(kChannelGoal, &good, 0));  // no command handler
+}
+
 TEST(Telemetry, BadUrlIsAClearError) {
   TelemetrySlots slots;
   TelemetryServiceOptions config;

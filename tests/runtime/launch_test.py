@@ -21,6 +21,10 @@ several processes"). Each case runs the binary and checks what a user would see:
           the coordinator's part and each robot's part write their own box (team.coordinator.bin,
           team.robot-I.bin; the simulator's none), all for the coordinator's fault trigger, and
           each holds the one-process box's records of its loop, record for record.
+  telemetry with LCM on (a private multicast port): lcm-logger records the launched team; every
+          robot's state and its WBC loop's timing come from that robot's part (its summary
+          counts what it published), the plan and the MPC's timing from the coordinator's: every
+          channel the one-process run publishes.
   outputs `--log` of the launched team (written by the coordinator's part from every part's
           rows on the team bus) is byte for byte the one-process run's CSV; `--plot` (the
           coordinator's) and `--render` (the simulator's) are written.
@@ -368,7 +372,72 @@ def case_blackbox(aclm):
         print("robot %d: %d cycles, the one-process box's" % (i, n))
 
 
-CASES = {"blackbox": case_blackbox, "outputs": case_outputs, "loss": case_loss, "hash": case_hash, "goal": case_goal, "killed": case_killed, "late": case_late, "sigint": case_sigint}
+def lcm_channels(path):
+    """Messages per channel of an LCM log file (the format of lcm-logger: per event a 28-byte
+    big-endian header — magic, event number, timestamp, channel and data lengths)."""
+    import struct
+    with open(path, "rb") as f:
+        b = f.read()
+    counts, i = {}, 0
+    while i + 28 <= len(b):
+        magic, _, _, clen, dlen = struct.unpack(">IqqII", b[i:i + 28])
+        if magic != 0xEDA1DA01:
+            fail("%s is not an LCM log at byte %d" % (path, i))
+        ch = b[i + 28:i + 28 + clen].decode()
+        counts[ch] = counts.get(ch, 0) + 1
+        i += 28 + clen + dlen
+    return counts
+
+
+def logged_run(cmd, url, log):
+    logger = subprocess.Popen(["lcm-logger", "--lcm-url=" + url, "-q", "-f", log],
+                              stdout=subprocess.DEVNULL, stderr=subprocess.STDOUT)
+    time.sleep(0.5)  # subscribed before the run publishes
+    try:
+        rc, out = run(cmd)
+    finally:
+        time.sleep(0.5)
+        logger.send_signal(signal.SIGINT)
+        logger.wait(timeout=10)
+    return rc, out, lcm_channels(log)
+
+
+def case_telemetry(aclm):
+    d = tempfile.mkdtemp(prefix="aclm-launch-telemetry-")
+    url = "udpm://239.255.76.67:%d?ttl=0" % (20000 + os.getpid() % 20000)
+    args = ["--scenario", "two-robots-flat-box", "--duration", "3", "--lcm-url", url,
+            "--seed", "3", "--noise", "1", "--hash"]
+    rc1, out1, one = logged_run([aclm, "run", "--quiet", "--no-outputs"] + args, url, os.path.join(d, "one.lcmlog"))
+    rc2, out2, team = logged_run([aclm, "launch"] + args, url, os.path.join(d, "team.lcmlog"))
+    print(out2)
+    print("one process: %s" % sorted(one.items()))
+    print("launched:    %s" % sorted(team.items()))
+    if rc1 != 0 or rc2 != 0:
+        fail("exit codes: run %d, launch %d" % (rc1, rc2))
+    if one_hash(out1, "aclm run") != one_hash(out2, "aclm launch"):
+        fail("the launched team's state hash differs from the one-process run's")
+    for i in range(2):
+        m = re.search(r"aclm\[robot %d\]: telemetry: (\d+) messages published, 0 failures" % i, out2)
+        if m is None or int(m.group(1)) == 0:
+            fail("robot %d's part published no telemetry" % i)
+    if not re.search(r"aclm\[coordinator\]: telemetry: [1-9]\d* messages published, 0 failures", out2):
+        fail("the coordinator's part published no telemetry")
+    # Every channel of the one-process run, as many messages of each as a run of that wall
+    # time gives (the service publishes the newest value at its rate, in wall time).
+    for ch in sorted(one):
+        if ch == "LCM_SELF_TEST":
+            continue
+        if team.get(ch, 0) == 0:
+            fail("the launched team published no %s (one process: %d)" % (ch, one[ch]))
+    # Robot i's state and wbc-i's timing (loop i), the plan and the mpc's timing (loop 16).
+    for ch in ("ACLM_ROBOT_STATE_0", "ACLM_ROBOT_STATE_1", "ACLM_TIMING_0", "ACLM_TIMING_1", "ACLM_PLAN",
+               "ACLM_TIMING_16"):
+        if team.get(ch, 0) < 20:
+            fail("%s: %d messages from the launched team, expected a stream" % (ch, team.get(ch, 0)))
+    print("every robot's state and timing from its part, the plan from the coordinator's")
+
+
+CASES = {"telemetry": case_telemetry, "blackbox": case_blackbox, "outputs": case_outputs, "loss": case_loss, "hash": case_hash, "goal": case_goal, "killed": case_killed, "late": case_late, "sigint": case_sigint}
 
 if __name__ == "__main__":
     if len(sys.argv) != 3 or sys.argv[2] not in CASES:

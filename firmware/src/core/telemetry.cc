@@ -216,7 +216,7 @@ bool TelemetryService::Start(std::string* error) {
   if (!Open(error)) return false;
   running_.store(true);
   telemetry_thread_ = std::thread([this] { TelemetryLoop(); });
-  command_thread_ = std::thread([this] { CommandLoop(); });
+  if (lcm_sub_) command_thread_ = std::thread([this] { CommandLoop(); });
   return true;
 }
 
@@ -241,6 +241,16 @@ bool TelemetryService::HandleCommandBytes(const char* channel, const void* data,
 
 bool TelemetryService::Open(std::string* error) {
   if (handler_) return true;
+  if (config_.publish_only) {
+    if (lcm_pub_) return true;
+    lcm_pub_ = std::make_unique<lcm::LCM>(config_.telemetry.lcm_url);
+    if (!lcm_pub_->good()) {
+      *error = "cannot open LCM provider '" + config_.telemetry.lcm_url + "' (aclm doctor checks the route)";
+      lcm_pub_.reset();
+      return false;
+    }
+    return true;
+  }
   if (!config_.commands.key_file.empty()) {
     auth_ = std::make_unique<CommandAuthenticator>();
     const std::string seq_file = config_.commands.sequence_file.empty() ? config_.commands.key_file + ".seq" : config_.commands.sequence_file;

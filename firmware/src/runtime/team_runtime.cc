@@ -267,7 +267,7 @@ int TeamRuntime::Run(RunResult* result) {
     return AbortStart(kExitRtRefused, /*deactivate=*/false);
   }
 
-  if (RunsMpc() && (rc = StartTelemetry()) != kExitOk) return rc;
+  if ((RunsMpc() || o_.part == RuntimeRole::kRobot) && (rc = StartTelemetry()) != kExitOk) return rc;
   if ((rc = OpenCanBuses()) != kExitOk) return rc;
   if (!sim_ && (rc = CanStart(true)) != kExitOk) return rc;
   if ((rc = MakeSource()) != kExitOk) return rc;

@@ -22,8 +22,12 @@ int TeamRuntime::AbortStart(int rc, bool deactivate) {
 int TeamRuntime::StartTelemetry() {
   // Telemetry and commands (non-RT threads), before any motor is activated. With the
   // simulated HAL a failure only disables them; with --hal can the robots would run with no
-  // command channel (no remote stop), so it is refused.
+  // command channel (no remote stop), so it is refused. Robot I's part of a team in several
+  // processes publishes only (its robot's state, its loops' timing and fault counters): the
+  // commands, the plan and the transitions are the coordinator's part's; it has no command
+  // channel to lose (a stop reaches the coordinator), so a failure only disables it there.
   if (!o_.telemetry) return kExitOk;
+  const bool publish_only = o_.part == RuntimeRole::kRobot;
   {
     TelemetryServiceOptions tc;
     // --lcm-url wins over the scenario's [telemetry] lcm_url; the rate is the scenario's.
@@ -31,12 +35,13 @@ int TeamRuntime::StartTelemetry() {
     if (!o_.lcm_url.empty()) tc.telemetry.lcm_url = o_.lcm_url;
     tc.robots = robots_;  // the command validator's team size (a stop for robot R−1 is valid)
     tc.loops = static_cast<int>(kMpcLoopId) + 1;
-    ApplyCommandPolicy(scenario_.scenario.commands, !sim_, o_.insecure_commands, &tc);
+    if (!publish_only) ApplyCommandPolicy(scenario_.scenario.commands, !sim_, o_.insecure_commands, &tc);
+    tc.publish_only = publish_only;
     telemetry_ = std::make_unique<TelemetryService>(tc, slots_.get());
     std::string error;
     if (!telemetry_->Start(&error)) {
       telemetry_.reset();
-      if (!sim_) {
+      if (!sim_ && !publish_only) {
         std::fprintf(stderr, "aclm: --hal can: LCM failed to start (%s): refusing to drive motors without a "
                      "command channel (fix the route, see aclm doctor, or pass --no-telemetry deliberately)\n",
                      error.c_str());

@@ -365,6 +365,17 @@ void TeamRuntime::SummarizePart(RunResult* r) {
     }
     PrintCanSummary(o_.robot, s.can);
   }
+  if (telemetry_ && o_.part != RuntimeRole::kSim) {
+    char who[32];
+    if (o_.part == RuntimeRole::kRobot) {
+      std::snprintf(who, sizeof(who), "robot %d", o_.robot);
+    } else {
+      std::snprintf(who, sizeof(who), "%s", ToString(o_.part));
+    }
+    std::printf("aclm[%s]: telemetry: %lld messages published, %lld failures\n", who,
+                static_cast<long long>(telemetry_->counters().published.load()),
+                static_cast<long long>(telemetry_->counters().publish_failures.load()));
+  }
   std::fflush(stdout);
 }
 

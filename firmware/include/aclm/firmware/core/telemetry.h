@@ -139,6 +139,10 @@ struct TelemetryServiceOptions {
   // Movement commands (everything but stop) without a MAC are refused (--hal can, unless
   // --insecure-commands). A stop is accepted from anyone, signed or not.
   bool require_signed = false;
+  // Publish only: no command channels, no key (robot I's part of a team in several processes
+  // publishes its own robot's state, loop timing and fault counters; the team's one command
+  // endpoint is the coordinator's part).
+  bool publish_only = false;
 };
 
 // Owns the LCM instance and the two non-RT threads.
