@@ -132,9 +132,9 @@ aclm_gtest(NAME remote_subproblem_tests SOURCES remote_subproblem_test.cc LIBS a
 # process SIGKILLed, a late part refused, SIGINT through the coordinator's stop sequence,
 # 5 % of the ADMM messages lost, the outputs (the log byte for byte the one-process run's), each
 # part's own black box on a fault (the one-process box's records), every robot's telemetry from
-# its own part (lcm-logger on a private port).
+# its own part (lcm-logger on a private port), the parts on their own clocks (--clock wall).
 find_package(Python3 REQUIRED COMPONENTS Interpreter)
-foreach(case IN ITEMS hash goal loss killed late sigint outputs blackbox telemetry)
+foreach(case IN ITEMS hash goal loss killed late sigint outputs blackbox telemetry wall)
   add_test(NAME cli.launch_${case}
            COMMAND ${Python3_EXECUTABLE} ${CMAKE_CURRENT_SOURCE_DIR}/launch_test.py $<TARGET_FILE:aclm> ${case})
   set_tests_properties(cli.launch_${case} PROPERTIES LABELS sim TIMEOUT 900 PASS_REGULAR_EXPRESSION "PASS")

@@ -25,6 +25,10 @@ several processes"). Each case runs the binary and checks what a user would see:
           robot's state and its WBC loop's timing come from that robot's part (its summary
           counts what it published), the plan and the MPC's timing from the coordinator's: every
           channel the one-process run publishes.
+  wall    `--clock wall --rt`: every part runs on its own timer in real time (the run lasts its
+          duration in wall time, the simulator steps every period, each robot's loop runs its
+          own 500 Hz), the team stands up and carries, nothing faults, every part exits 0. The
+          deadline misses are printed, not asserted (the machine's load decides them).
   outputs `--log` of the launched team (written by the coordinator's part from every part's
           rows on the team bus) is byte for byte the one-process run's CSV; `--plot` (the
           coordinator's) and `--render` (the simulator's) are written.
@@ -437,7 +441,43 @@ def case_telemetry(aclm):
     print("every robot's state and timing from its part, the plan from the coordinator's")
 
 
-CASES = {"telemetry": case_telemetry, "blackbox": case_blackbox, "outputs": case_outputs, "loss": case_loss, "hash": case_hash, "goal": case_goal, "killed": case_killed, "late": case_late, "sigint": case_sigint}
+def case_wall(aclm):
+    duration = 6.0
+    t0 = time.monotonic()
+    rc, out = run([aclm, "launch", "--clock", "wall", "--rt", "--duration", "%g" % duration, "--no-telemetry",
+                   "--seed", "3", "--noise", "1"])
+    took = time.monotonic() - t0
+    print(out)
+    print("the launch took %.1f s of wall time" % took)
+    if rc != 0:
+        fail("the launch on the wall clock exited %d" % rc)
+    if "clock wall" not in out:
+        fail("the run header does not say clock wall")
+    if took < duration:
+        fail("the run took %.1f s of wall time, less than its %.0f s: not real time" % (took, duration))
+    periods = int(duration * 500)
+    if not re.search(r"aclm\[sim\]: %.2f s, %d control periods" % (duration, periods), out):
+        fail("the simulator did not step every period of the run")
+    for i in range(2):
+        m = re.search(r"aclm\[robot %d\]: wbc-%d (\d+) iterations, (\d+) deadline misses" % (i, i), out)
+        if m is None:
+            fail("robot %d's part printed no loop line" % i)
+        n = int(m.group(1))
+        if not 0.9 * periods <= n <= 1.5 * periods:
+            fail("robot %d's loop ran %d cycles in a %.0f s run (its own 500 Hz timer: about %d)" % (i, n, duration, periods))
+        for want in ("robot %d: stand-up -> ready (stand-up done)" % i, "robot %d: ready -> carry" % i):
+            if want not in out:
+                fail("missing transition '%s'" % want)
+    if "-> fault" in out or "teammate fault" in out:
+        fail("a robot faulted on the wall clock")
+    m = re.search(r"aclm\[coordinator\]: mpc (\d+) iterations, (\d+) deadline misses", out)
+    if m is None:
+        fail("the coordinator's part printed no mpc loop line")
+    granted = "REFUSED" not in out and "not granted" not in out
+    print("mpc: %s iterations, %s deadline misses (RT %s)" % (m.group(1), m.group(2), "granted" if granted else "refused"))
+
+
+CASES = {"wall": case_wall, "telemetry": case_telemetry, "blackbox": case_blackbox, "outputs": case_outputs, "loss": case_loss, "hash": case_hash, "goal": case_goal, "killed": case_killed, "late": case_late, "sigint": case_sigint}
 
 if __name__ == "__main__":
     if len(sys.argv) != 3 or sys.argv[2] not in CASES:

@@ -73,8 +73,25 @@ pid_t Spawn(const std::vector<std::string>& args) {
   ::_exit(127);
 }
 
+// The value of option `name` among the forwarded arguments (--name V or --name=V; the last
+// one wins, as CLI11 takes it), or `fallback`.
+std::string ForwardedValue(const std::vector<std::string>& args, const std::string& name, const std::string& fallback) {
+  std::string v = fallback;
+  for (std::size_t k = 0; k < args.size(); ++k) {
+    if (args[k] == name && k + 1 < args.size()) v = args[k + 1];
+    if (args[k].rfind(name + "=", 0) == 0) v = args[k].substr(name.size() + 1);
+  }
+  return v;
+}
+
 int RunLaunch(const LaunchOptions& o) {
   using namespace aclm::firmware;
+  // Refused here, once, before any part starts (each part would refuse it as well).
+  if (ForwardedValue(o.forwarded, "--hal", "sim") == "can" && ForwardedValue(o.forwarded, "--clock", "sim") == "wall") {
+    std::fprintf(stderr, "aclm launch: --hal can runs in lockstep only (--clock sim) for now; --clock wall needs "
+                         "--hal sim (docs/runtime.md)\n");
+    return kExitUsage;
+  }
   int robots = 0;
   try {
     const ConfigSearchPath search = ConfigSearchPath::ForThisProcess(o.config_dirs);
@@ -199,8 +216,9 @@ aclm::firmware::RunFn SetupLaunch(CLI::App& cmd) {
   cmd.add_option("--bus", o->bus, "name of the team bus in /dev/shm (default aclm-team-<pid>)");
   cmd.allow_extras();
   cmd.footer("Every other option is aclm run's and goes to every part (--duration, --seed, --noise, --hash, "
-             "--no-telemetry, --hal can --can-interfaces ..., ...). For now: --clock sim (--hal sim, or --hal can: "
-             "each robot's part drives its own buses, the simulator's part is the CAN lockstep's clock), "
+             "--no-telemetry, --hal can --can-interfaces ..., ...). --clock sim (lockstep: --hal sim, or --hal can: "
+             "each robot's part drives its own buses, the simulator's part is the CAN lockstep's clock) or --clock "
+             "wall (real time, each part on its own timer; --hal sim only, use --rt), "
              "--log and --plot are written by the coordinator's part, --render by the simulator's; --blackbox PATH by "
              "the coordinator's and every robot's part for itself (PATH's name + .coordinator, .robot-I before the "
              "extension); no --json yet.");

@@ -177,7 +177,10 @@ void TeamRuntime::WbcThread(RobotLoop* L, int thread_index) {
       L->hist[kStageWake].Record(timer.last_wake_latency_ns());
       RunRobotCycle(L);
       L->overruns = timer.overruns();
-      if (!sim_ && L->config.index == 0) {
+      // CAN in one process: robot 0's thread steps the supervisor (a team in several
+      // processes runs --clock wall only with the simulated HAL, whose stepper asks the
+      // coordinator's part).
+      if (!sim_ && L->config.index == 0 && !OnePart()) {
         const std::int64_t now = L->state.stamp_ns;
         supervisor_->Step(now);
         if (now >= end_ns_ && end_ns_ > 0) supervisor_->EndByDuration(now);

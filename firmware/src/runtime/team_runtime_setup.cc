@@ -558,9 +558,12 @@ int TeamRuntime::SetupBus() {
     std::fprintf(stderr, "aclm: the %s part needs --bus NAME (the team bus aclm launch creates)\n", part);
     return kExitUsage;
   }
-  if (!lockstep_) {
-    std::fprintf(stderr, "aclm: the team in several processes runs in lockstep for now (--clock sim, with "
-                         "--hal sim or --hal can), got --clock %s\n", o_.clock.c_str());
+  if (!lockstep_ && !sim_) {
+    // The coordinator's part would need its own clock for the supervisor (with the simulated
+    // HAL the simulator's stepper asks it each period), and that path has no test yet: the
+    // qemu tier cannot run 500 Hz in real time (docs/runtime.md).
+    std::fprintf(stderr, "aclm: the team in several processes runs --hal can only in lockstep for now (--clock "
+                         "sim); --clock wall in the parts needs --hal sim\n");
     return kExitUsage;
   }
   if (o_.part == RuntimeRole::kRobot && (o_.robot < 0 || o_.robot >= robots_)) {

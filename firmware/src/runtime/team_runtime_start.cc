@@ -195,7 +195,10 @@ int TeamRuntime::MakeSource() {
                                     robot_part ? o_.robot : 0, robots_, scene.setup.nodes, &error);
         }
         if (udp_link_ && !robot_part) {
-          remote_robots_ = std::make_unique<BusRemoteRobots>(bus_, robots_, o_.lockstep_timeout_s,
+          // A slice is waited for: in lockstep up to the lockstep timeout (a hung robot), on the
+          // wall clock up to one MPC period (a later one could not be used).
+          const double slice_timeout_s = lockstep_ ? o_.lockstep_timeout_s : static_cast<double>(mpc_period_ns_) * 1e-9;
+          remote_robots_ = std::make_unique<BusRemoteRobots>(bus_, robots_, slice_timeout_s,
                                                              scenario_.scenario.link.silence_after);
           udp_link_->SetGiveUp(&BusRemoteRobots::Lost, remote_robots_.get());
           ms.remote = remote_robots_.get();
