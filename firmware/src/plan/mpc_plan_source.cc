@@ -124,11 +124,17 @@ class MpcPlanSource final : public PlanSource, public RobotSide {
     plan->robots = robots_;
     const double dt = planner_->dt();
     for (int k = 0; k < n; ++k) plan->t[static_cast<std::size_t>(k)] = obs.t + k * dt;
+    info->own_slices = 0;
+    info->slice_solve = solve;
+    info->slice_iteration = ps.admm.iterations - 1;
     for (int i = 0; i < robots_; ++i) {
       control::RobotPlan& rp = plan->robot[static_cast<std::size_t>(i)];
       if (s_.remote != nullptr && s_.remote->remote(i)) {
-        // Its slice of the last iteration, from its process (its solution stays there).
-        if (!s_.remote->TakeSlice(i, solve, ps.admm.iterations - 1, &rp)) return Fail(info);
+        // Its slice of the last iteration stays in its process (its solution is there): the
+        // receipt says it has it, finite, and its CBF minimum.
+        RobotSliceReceipt& r = receipt_[static_cast<std::size_t>(i)];
+        if (!s_.remote->TakeReceipt(i, solve, ps.admm.iterations - 1, &r)) return Fail(info);
+        info->own_slices |= 1u << i;
       } else if (!FillSlice(i, [&](int k) -> const PayloadState& { return planner_->PayloadX(k); }, R0_start_, &rp)) {
         return Fail(info);
       }
@@ -165,6 +171,9 @@ class MpcPlanSource final : public PlanSource, public RobotSide {
     return AdmmWire::Values(planning::LinkDirection::kToCoordinator, planner_->nodes());
   }
   int message_nodes() const noexcept override { return planner_->nodes(); }
+  double SliceCbfMinimum(int i, const control::RobotPlan& slice) const noexcept override {
+    return RobotCbfMinimum(i, slice, nodes());
+  }
   bool Slice(int i, control::RobotPlan* out) noexcept override {
     const double* c = planner_->RobotCoupling(i);
     if (c == nullptr) return false;
@@ -225,19 +234,15 @@ class MpcPlanSource final : public PlanSource, public RobotSide {
     if (terrain == nullptr) return;
     const planning::TeamGeometry& team = scene_.setup.team;
     const double alpha = scene_.setup.constraints.cbf_alpha;
+    for (int i = 0; i < robots_; ++i) {
+      // A robot whose slice is in its own process computed its minimum there (the receipt).
+      info->cbf_min_each_robot[static_cast<std::size_t>(i)] =
+          (info->own_slices >> i) & 1u ? receipt_[static_cast<std::size_t>(i)].cbf_min
+                                       : RobotCbfMinimum(i, plan.robot[static_cast<std::size_t>(i)], plan.nodes);
+    }
     for (int o = 0; o < terrain->obstacle_count(); ++o) {
       const planning::Obstacle& ob = terrain->obstacle(o);
       for (int k = 0; k < plan.nodes; ++k) {
-        for (int i = 0; i < robots_; ++i) {
-          const RobotOcpState& x = plan.robot[static_cast<std::size_t>(i)].x[static_cast<std::size_t>(k)];
-          for (int s = 0; s < team.robot.collision_spheres; ++s) {
-            const planning::CbfRow cb = planning::CalcCbf(
-                ob, x.segment<3>(RobotDims::kR), x.segment<3>(RobotDims::kV), x(RobotDims::kTheta),
-                team.robot.collision_offset_B[static_cast<std::size_t>(s)], team.robot.collision_radius, alpha);
-            double& each = info->cbf_min_each_robot[static_cast<std::size_t>(i)];
-            each = std::min(each, cb.b);
-          }
-        }
         const PayloadState& x0 = planner_->PayloadX(k);
         for (int s = 0; s < team.payload.collision_spheres; ++s) {
           const planning::CbfRow cb =
@@ -251,6 +256,31 @@ class MpcPlanSource final : public PlanSource, public RobotSide {
     for (int i = 0; i < robots_; ++i) {
       info->cbf_min_robot = std::min(info->cbf_min_robot, info->cbf_min_each_robot[static_cast<std::size_t>(i)]);
     }
+  }
+
+  // The smallest CBF argument of robot i's collision spheres along `slice`, every node and
+  // obstacle (+inf without obstacles). The same multiply-adds wherever it runs (here, or in
+  // robot i's process for its own slice), so the minimum is the same number.
+  double RobotCbfMinimum(int i, const control::RobotPlan& slice, int nodes) const noexcept {
+    (void)i;
+    double m = std::numeric_limits<double>::infinity();
+    const planning::Terrain* terrain = scene_.setup.terrain;
+    if (terrain == nullptr) return m;
+    const planning::TeamGeometry& team = scene_.setup.team;
+    const double alpha = scene_.setup.constraints.cbf_alpha;
+    for (int o = 0; o < terrain->obstacle_count(); ++o) {
+      const planning::Obstacle& ob = terrain->obstacle(o);
+      for (int k = 0; k < nodes; ++k) {
+        const RobotOcpState& x = slice.x[static_cast<std::size_t>(k)];
+        for (int s = 0; s < team.robot.collision_spheres; ++s) {
+          const planning::CbfRow cb = planning::CalcCbf(
+              ob, x.segment<3>(RobotDims::kR), x.segment<3>(RobotDims::kV), x(RobotDims::kTheta),
+              team.robot.collision_offset_B[static_cast<std::size_t>(s)], team.robot.collision_radius, alpha);
+          m = std::min(m, cb.b);
+        }
+      }
+    }
+    return m;
   }
 
   // Robot i's plan slice from its solution (the planner's robot i: here, or in its own
@@ -385,6 +415,7 @@ class MpcPlanSource final : public PlanSource, public RobotSide {
   }
 
   PlannerScene scene_;
+  std::array<RobotSliceReceipt, hal::kMaxRobots> receipt_{};  // the last solve's, of the robots in their own processes
   MpcSourceSettings s_;
   std::unique_ptr<NetworkLink> link_;  // before planner_: the planner holds a pointer to it
   std::unique_ptr<planning::TeamPlanner> planner_;

@@ -65,21 +65,26 @@ bool Finite(const std::array<double, N>& a) noexcept {
 }
 }  // namespace
 
-bool PlanFinite(const control::Plan& plan, const PayloadPlan& payload) noexcept {
+bool RobotPlanFinite(const control::RobotPlan& r, int nodes) noexcept {
+  const int n = std::clamp(nodes, 0, control::kPlanMaxNodes);
+  for (int k = 0; k < n; ++k) {
+    const auto kk = static_cast<std::size_t>(k);
+    if (!r.x[kk].allFinite() || !r.u[kk].allFinite()) return false;
+    if (r.hand_task && (!r.p_hand[kk].allFinite() || !r.R_hand[kk].allFinite())) return false;
+  }
+  return std::isfinite(r.q_gripper);
+}
+
+bool PlanFinite(const control::Plan& plan, const PayloadPlan& payload, std::uint32_t skip) noexcept {
   if (!std::isfinite(plan.t0)) return false;
   const int nodes = std::clamp(plan.nodes, 0, control::kPlanMaxNodes);
   const int robots = std::clamp(plan.robots, 0, hal::kMaxRobots);
   for (int k = 0; k < nodes; ++k) {
-    const auto n = static_cast<std::size_t>(k);
-    if (!std::isfinite(plan.t[n])) return false;
-    for (int i = 0; i < robots; ++i) {
-      const control::RobotPlan& r = plan.robot[static_cast<std::size_t>(i)];
-      if (!r.x[n].allFinite() || !r.u[n].allFinite()) return false;
-      if (r.hand_task && (!r.p_hand[n].allFinite() || !r.R_hand[n].allFinite())) return false;
-    }
+    if (!std::isfinite(plan.t[static_cast<std::size_t>(k)])) return false;
   }
   for (int i = 0; i < robots; ++i) {
-    if (!std::isfinite(plan.robot[static_cast<std::size_t>(i)].q_gripper)) return false;
+    if ((skip >> i) & 1u) continue;
+    if (!RobotPlanFinite(plan.robot[static_cast<std::size_t>(i)], nodes)) return false;
   }
   const int pnodes = std::clamp(payload.nodes, 0, control::kPlanMaxNodes);
   for (int k = 0; k < pnodes; ++k) {

@@ -149,12 +149,21 @@ void MpcSolveOnce(MpcLoop* L) noexcept {
   PlanSourceStatus st = L->source->Compute(L->obs, L->plan.get(), &L->payload, &L->info);
   const std::int64_t c1 = base::ThreadCpuNowNs();
   HandPayloadSample(L);
+  // Robots whose slices stay in their own processes: their receipts said finite (Compute).
+  const std::uint32_t own = st == PlanSourceStatus::kOk ? L->info.own_slices : 0u;
+  bool drilled_nan = false;
   if (L->config.plan_nan_drill_at >= 0.0 && L->obs.t >= L->config.plan_nan_drill_at && L->plan->nodes > 1) {
-    L->plan->robot[0].x[1](0) = std::numeric_limits<double>::quiet_NaN();  // drill: a NaN mid-plan
+    // drill: a NaN mid-plan (in robot 0's slice; held by robot 0's process: as if its receipt
+    // had said so)
+    if ((own & 1u) != 0) {
+      drilled_nan = true;
+    } else {
+      L->plan->robot[0].x[1](0) = std::numeric_limits<double>::quiet_NaN();
+    }
   }
   // Published only when the solve succeeded and every number is finite: a plan whose stamp
   // was written before a NaN was found must not reset the stale-plan clock.
-  L->publishable = st == PlanSourceStatus::kOk && PlanFinite(*L->plan, L->payload);
+  L->publishable = st == PlanSourceStatus::kOk && PlanFinite(*L->plan, L->payload, own) && !drilled_nan;
   if (st == PlanSourceStatus::kOk && !L->publishable) {
     st = PlanSourceStatus::kFailed;
     ++L->rejected_plans;
@@ -217,7 +226,11 @@ void MpcPublishPlan(MpcLoop* L) noexcept {
     m.nodes = p.nodes;
     m.t = p.t;
     m.payload = L->payload;
-    m.robot = p.robot[static_cast<std::size_t>(i)];
+    // A robot whose slice is its own is told which one; the others get theirs (54 kB).
+    m.own_slice = ((L->info.own_slices >> i) & 1u) != 0;
+    m.slice_solve = L->info.slice_solve;
+    m.slice_iteration = L->info.slice_iteration;
+    if (!m.own_slice) m.robot = p.robot[static_cast<std::size_t>(i)];
     m.payload_share = std::isfinite(L->id_mass) ? L->id_mass * 9.81 / L->config.robots
                                                 : std::numeric_limits<double>::quiet_NaN();
     out.Publish();

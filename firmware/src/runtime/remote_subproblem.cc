@@ -1,6 +1,8 @@
 // The robots' subproblems in their own processes (runtime/remote_subproblem.h).
 #include "aclm/firmware/runtime/remote_subproblem.h"
 
+#include <algorithm>
+
 #include "aclm/base/periodic_timer.h"
 #include "aclm/firmware/runtime/lockstep.h"
 
@@ -14,16 +16,16 @@ void BusRemoteRobots::OpenWindow(int i, const RobotWindow& w) noexcept {
   p.window_event.Signal();
 }
 
-bool BusRemoteRobots::TakeSlice(int i, std::int64_t solve, int iteration, control::RobotPlan* out) noexcept {
+bool BusRemoteRobots::TakeReceipt(int i, std::int64_t solve, int iteration, RobotSliceReceipt* out) noexcept {
   SubproblemPorts& p = bus_->subproblem[static_cast<std::size_t>(i)];
   const std::int64_t until = base::MonotonicNowNs() + static_cast<std::int64_t>(timeout_s_ * 1e9);
   for (;;) {
-    const std::uint32_t seen = p.slice_event.generation();
-    (void)p.slice.Update();
-    const RobotSlice& s = p.slice.Read();
-    if (s.solve == solve && s.iteration == iteration) {
-      if (!s.finite) return false;
-      *out = s.robot;
+    const std::uint32_t seen = p.receipt_event.generation();
+    (void)p.receipt.Update();
+    const RobotSliceReceipt& r = p.receipt.Read();
+    if (r.solve == solve && r.iteration == iteration) {
+      if (!r.finite) return false;
+      *out = r;
       heard_ns_[static_cast<std::size_t>(i)] = window_ns_;
       return true;
     }
@@ -32,8 +34,8 @@ bool BusRemoteRobots::TakeSlice(int i, std::int64_t solve, int iteration, contro
       return false;
     }
     // In slices of 20 ms: a robot that is lost meanwhile is not waited for.
-    const timespec dl = LockstepDeadline(0.02);
-    if (p.slice_event.WaitForChange(seen, &dl) == base::RtStatus::kTimeout &&
+    const timespec dl = LockstepDeadline(std::min(0.02, timeout_s_));
+    if (p.receipt_event.WaitForChange(seen, &dl) == base::RtStatus::kTimeout &&
         (Lost(this, i) || base::MonotonicNowNs() >= until)) {
       ++slices_missed_;
       return false;
@@ -89,12 +91,18 @@ void RunRemoteSubproblem(RemoteSubproblemLoop* L) noexcept {
       ++L->stale;
       continue;
     }
-    RobotSlice& sl = p.slice.WriteSlot();
-    sl.solve = s.solve;
-    sl.iteration = s.iteration;
-    sl.finite = side.Slice(i, &sl.robot);
-    p.slice.Publish();
-    p.slice_event.Signal();
+    // The slice stays here (robot i's wbc thread takes it when the coordinator's plan names
+    // it); the coordinator gets its receipt.
+    control::RobotPlan& slice = L->slices->Reserve();
+    const bool finite = side.Slice(i, &slice) && RobotPlanFinite(slice, side.message_nodes());
+    L->slices->Publish(s.solve, s.iteration);
+    RobotSliceReceipt& r = p.receipt.WriteSlot();
+    r.solve = s.solve;
+    r.iteration = s.iteration;
+    r.finite = finite;
+    r.cbf_min = finite ? side.SliceCbfMinimum(i, slice) : 0.0;
+    p.receipt.Publish();
+    p.receipt_event.Signal();
     L->link->Send(planning::LinkDirection::kToCoordinator, s, side.Iterate(i), side.iterate_values());
     ++L->answers;
   }

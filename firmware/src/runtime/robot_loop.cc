@@ -216,18 +216,26 @@ void RunRobotCycle(RobotLoop* L) noexcept {
   const std::int64_t c1 = base::ThreadCpuNowNs();
 
   // Plan: a fresh one replaces this robot's slice.
+  // In a team of several processes this robot's slice is its own (RobotPlanMsg::own_slice):
+  // taken from its store, and a plan whose slice is not there is not taken (counted).
   if (L->io->plan_in.Update()) {
     const RobotPlanMsg& m = L->io->plan_in.Read();
     control::Plan& p = *L->plan;
-    p.stamp_ns = m.stamp_ns;
-    p.t0 = m.t0;
-    p.nodes = m.nodes;
-    p.t = m.t;
-    p.robots = L->config.robots;
-    p.robot[static_cast<std::size_t>(L->config.index)] = m.robot;
-    L->payload_plan = m.payload;
-    if (std::isfinite(m.payload_share)) L->payload_share = m.payload_share;
-    L->have_plan = true;
+    const bool slice = !m.own_slice || (L->links.own_slices != nullptr && L->slice_in != nullptr &&
+                                        L->links.own_slices->Take(m.slice_solve, m.slice_iteration, L->slice_in.get()));
+    if (slice) {
+      p.stamp_ns = m.stamp_ns;
+      p.t0 = m.t0;
+      p.nodes = m.nodes;
+      p.t = m.t;
+      p.robots = L->config.robots;
+      p.robot[static_cast<std::size_t>(L->config.index)] = m.own_slice ? *L->slice_in : m.robot;
+      L->payload_plan = m.payload;
+      if (std::isfinite(m.payload_share)) L->payload_share = m.payload_share;
+      L->have_plan = true;
+    } else {
+      ++L->summary.slices_missing;
+    }
   }
   if (L->config.sim) {
     (void)L->io->truth_in.Update();

@@ -196,7 +196,8 @@ class TeamRuntime {
   RunLog run_log_;  // main-thread owned; the loops push into its rings
   std::unique_ptr<BlackBox> black_box_;  // the loops push; main (or the demand path) dumps
   std::string black_box_path_;
-  bool trigger_shared_ = false;  // the coordinator's part: the pending trigger went to the robots' parts
+  bool trigger_shared_ = false;
+  std::unique_ptr<RobotSliceStore> own_slices_;  // robot I's part: its slices (subproblem thread → wbc-I)  // the coordinator's part: the pending trigger went to the robots' parts
   std::unique_ptr<WbcProblemRecorder> problems_;  // --dump-wbc-problems; written by Finish
   void DumpBlackBox(bool force);  // main thread: writes a pending dump (runtime/black_box.h) and says so
   void ShareBlackBoxTrigger();    // a team in several processes: the coordinator's trigger → the robots' parts

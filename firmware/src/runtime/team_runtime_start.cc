@@ -264,6 +264,15 @@ int TeamRuntime::StartSubproblem() {
   L.run_over = &bus_->stop;
   L.idle_timeout_s = o_.lockstep_timeout_s;
   L.window_seen = bus_->subproblem[static_cast<std::size_t>(o_.robot)].window_event.generation();
+  // Robot i's own slices: written by this thread, read by its wbc thread (the coordinator's
+  // plans name them; set before the gate opens the loops).
+  own_slices_ = std::make_unique<RobotSliceStore>();
+  L.slices = own_slices_.get();
+  for (auto& R : robot_) {
+    if (!RunsRobot(R->config.index)) continue;
+    R->slice_in = std::make_unique<control::RobotPlan>();
+    R->links.own_slices = own_slices_.get();
+  }
   // The thread of robot i's subproblem is its mpc-robot-<i> worker of one process: the same
   // CPU of the --cpus order, SCHED_FIFO at the mpc thread's priority with --rt (the
   // coordinator waits on it).

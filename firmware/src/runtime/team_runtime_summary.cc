@@ -358,6 +358,10 @@ void TeamRuntime::SummarizePart(RunResult* r) {
                   o_.robot, static_cast<long long>(subproblem_->windows), static_cast<long long>(subproblem_->answers),
                   static_cast<long long>(subproblem_->stale), static_cast<long long>(subproblem_->lost),
                   static_cast<long long>(up.accepted), static_cast<long long>(down.sent), static_cast<long long>(down.lost));
+      if (s.slices_missing > 0) {
+        std::printf("aclm[robot %d]: %lld plans not taken: their slice was not in this process's store\n", o_.robot,
+                    static_cast<long long>(s.slices_missing));
+      }
     }
     if (team_formed_s_ >= 0.0) {
       std::printf("aclm[robot %d]: joined the team over UDP in %.2f s; its clock offset %+.3f ms\n", o_.robot,

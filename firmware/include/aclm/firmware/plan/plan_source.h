@@ -75,6 +75,12 @@ struct PlanSolveInfo {
   // missed messages.
   int link_degraded_robot = -1;
   double link_miss_share = 0.0;
+  // Robots whose slice stays in their own process (bit i: robot i's subproblem runs there;
+  // plan/remote_robots.h): `plan->robot[i]` is not written, robot i follows its own slice of
+  // the ADMM stamp (slice_solve, slice_iteration), which it said is finite.
+  std::uint32_t own_slices = 0;
+  std::int64_t slice_solve = 0;
+  std::int32_t slice_iteration = -1;
 };
 
 class NetworkLink;
@@ -146,7 +152,10 @@ struct ReferenceSourceSettings {
 // inputs and hand targets over `plan.nodes`, the payload poses. The runtime publishes a plan
 // only when this holds (a NaN found mid-plan leaves the last good plan aging, so the
 // stale-plan hold triggers). RT-safe.
-bool PlanFinite(const control::Plan& plan, const PayloadPlan& payload) noexcept;
+// (Robots whose bit is set in `skip` are not looked at: their slices are elsewhere.)
+bool PlanFinite(const control::Plan& plan, const PayloadPlan& payload, std::uint32_t skip = 0) noexcept;
+// Every number of one robot's slice over `nodes` nodes is finite.
+bool RobotPlanFinite(const control::RobotPlan& r, int nodes) noexcept;
 
 // Every observed number is finite. The runtime does not hand a non-finite observation to the
 // plan source (it would poison the source's filters for every later solve). RT-safe.

@@ -9,10 +9,13 @@
 //                          reference and the payload model the robots plan against, the
 //                          payload's orientation at the first solve (the hand orientation is
 //                          kept relative to it);
-//   robot i → coordinator  RobotSlice: robot i's plan slice after each answer, built from its
-//                          own solution and the payload poses of the coupling it answered.
-// Both are plain data (fixed-size Eigen matrices hold their coefficients inline), handed over
-// the team bus in lockstep (runtime/team_bus.h).
+//   robot i → coordinator  RobotSliceReceipt: after each answer, that robot i has its plan
+//                          slice of that (solve, iteration) — built from its own solution and
+//                          the payload poses of the coupling it answered — whether every
+//                          number of it is finite, and its CBF minimum. The slice itself
+//                          stays in robot i's process (runtime/robot_slice_store.h): the
+//                          coordinator's plan names which solve and iteration robot i follows.
+// Both are plain data, handed over the team bus in lockstep (runtime/team_bus.h).
 
 #include <cstdint>
 
@@ -37,21 +40,22 @@ struct RobotWindow {
   Eigen::Matrix3d R0_start = Eigen::Matrix3d::Identity();
 };
 
-struct RobotSlice {
+struct RobotSliceReceipt {
   std::int64_t solve = 0;
   std::int32_t iteration = -2;
-  bool finite = false;  // every number of the slice is finite
-  control::RobotPlan robot;
+  bool finite = false;     // every number of the slice is finite (RobotPlanFinite)
+  double cbf_min = 0.0;    // the smallest CBF argument of its collision spheres over the horizon (+inf: no obstacle)
 };
 
-// The coordinator's side: tells robot i a window opens, takes its slice of an iteration
-// (waits for it: the lockstep; false when it does not come). RT entry points.
+// The coordinator's side: tells robot i a window opens, takes the receipt of its slice of an
+// iteration (waits for it: the lockstep; false when it does not come or is not finite). RT
+// entry points.
 class RemoteRobots {
  public:
   virtual ~RemoteRobots() = default;
   virtual bool remote(int i) const noexcept = 0;
   virtual void OpenWindow(int i, const RobotWindow& w) noexcept = 0;
-  virtual bool TakeSlice(int i, std::int64_t solve, int iteration, control::RobotPlan* out) noexcept = 0;
+  virtual bool TakeReceipt(int i, std::int64_t solve, int iteration, RobotSliceReceipt* out) noexcept = 0;
   // The robot whose slices have not come for the longest, longer than the link's silence
   // limit, at run time now_ns (−1: none) and for how long (s): the team holds
   // (PlanSolveInfo::link_silent_robot, as for the simulated network).
@@ -72,6 +76,9 @@ class RobotSide {
   virtual int message_nodes() const noexcept = 0;  // N of the messages
   // Robot i's slice from its solution and the coupling it answered last. False if not finite.
   virtual bool Slice(int i, control::RobotPlan* out) noexcept = 0;
+  // The smallest CBF argument of robot i's collision spheres along a slice of its (the
+  // planner's radii and α; +inf without obstacles).
+  virtual double SliceCbfMinimum(int i, const control::RobotPlan& slice) const noexcept = 0;
 };
 
 }  // namespace aclm::firmware

@@ -22,6 +22,7 @@
 #include "aclm/firmware/runtime/latency_histogram.h"
 #include "aclm/firmware/plan/plan_source.h"
 #include "aclm/firmware/runtime/black_box.h"
+#include "aclm/firmware/runtime/robot_slice_store.h"
 #include "aclm/firmware/core/fault_counters.h"
 #include "aclm/firmware/runtime/run_log.h"
 #include "aclm/firmware/core/safety.h"
@@ -44,6 +45,12 @@ struct RobotPlanMsg {
   int nodes = 0;
   std::array<double, control::kPlanMaxNodes> t{};
   PayloadPlan payload;
+  // This robot's slice: here, or — `own_slice` — its own, kept in its process from its answer
+  // to the ADMM stamp (slice_solve, slice_iteration) (runtime/robot_slice_store.h; the
+  // coordinator does not hold it, so `robot` is not written).
+  bool own_slice = false;
+  std::int64_t slice_solve = 0;
+  std::int32_t slice_iteration = -1;
   control::RobotPlan robot;
   // This robot's share of the payload weight (N) for the WBC's own references (stand-up,
   // ready): NaN keeps RobotLoopConfig::payload_share; with payload identification the share
@@ -105,6 +112,7 @@ struct RobotLoopLinks {
   RobotLogRing* log = nullptr;                 // this loop → run log (RunLog owns the ring)
   BlackBoxRing<WbcRecord>* black_box = nullptr; // this loop → black box (BlackBox owns the ring)
   WbcProblemRecorder* problems = nullptr;       // --dump-wbc-problems of this robot (TeamRuntime owns it)
+  const RobotSliceStore* own_slices = nullptr;  // robot I's part: its own slices (its subproblem thread writes them)
 };
 
 struct RobotLoop {
@@ -126,6 +134,7 @@ struct RobotLoop {
 
   // Thread-owned working state.
   std::unique_ptr<control::Plan> plan;  // this robot's slice at index config.index
+  std::unique_ptr<control::RobotPlan> slice_in;  // with links.own_slices: the slice taken from the store
   bool have_plan = false;
   PayloadPlan payload_plan;
   double payload_share = 0.0;  // N: config.payload_share, then the plans' (RobotPlanMsg::payload_share)

@@ -37,13 +37,14 @@ namespace aclm::firmware {
 inline constexpr std::uint64_t kTeamBusMagic = 0x31535542'4d4c4341ull;  // "ACLMBUS1"
 
 // Robot i's subproblem in its own process (plan/remote_robots.h): the window the coordinator
-// opens, and robot i's plan slice after each of its answers. The ADMM messages themselves go
-// over UDP (plan/udp_link.h), as between computers.
+// opens, and the receipt of robot i's plan slice after each of its answers (the slice stays in
+// robot i's process). The ADMM messages themselves go over UDP (plan/udp_link.h), as between
+// computers.
 struct SubproblemPorts {
-  base::TripleBuffer<RobotWindow> window;  // coordinator (mpc) → robot i
+  base::TripleBuffer<RobotWindow> window;          // coordinator (mpc) → robot i
   base::WakeEvent window_event;
-  base::TripleBuffer<RobotSlice> slice;    // robot i → coordinator (mpc)
-  base::WakeEvent slice_event;
+  base::TripleBuffer<RobotSliceReceipt> receipt;   // robot i → coordinator (mpc)
+  base::WakeEvent receipt_event;
 };
 
 // --hal can --clock sim (runtime/stepper.h RunCanLockstepStepper): the CAN lockstep across
