@@ -123,20 +123,17 @@ add_dependencies(aclm aclm_config_files)
 
 # The plot scripts travel next to the binary too (aclm run --plot, aclm experiment terrains / obstacles /
 # robustness / ablation, aclm blackbox --plot; firmware/src/experiment/tool_script.cc finds them there).
+# One list for the build tree (here) and the install (toolchain/cmake/AclmInstall.cmake).
+set(ACLM_TOOL_SCRIPTS firmware_run_plot.py terrains_plot.py obstacles_plot.py robustness_plot.py ablation_plot.py
+    blackbox_plot.py CACHE INTERNAL "plot scripts aclm runs (tool_script.cc)")
+set(aclm_tool_copies)
+foreach(script IN LISTS ACLM_TOOL_SCRIPTS)
+  list(APPEND aclm_tool_copies COMMAND ${CMAKE_COMMAND} -E copy ${PROJECT_SOURCE_DIR}/docs/results/${script}
+       ${PROJECT_BINARY_DIR}/tools/${script})
+endforeach()
 add_custom_target(aclm_tools ALL
   COMMAND ${CMAKE_COMMAND} -E make_directory ${PROJECT_BINARY_DIR}/tools
-  COMMAND ${CMAKE_COMMAND} -E copy ${PROJECT_SOURCE_DIR}/docs/results/firmware_run_plot.py
-          ${PROJECT_BINARY_DIR}/tools/firmware_run_plot.py
-  COMMAND ${CMAKE_COMMAND} -E copy ${PROJECT_SOURCE_DIR}/docs/results/terrains_plot.py
-          ${PROJECT_BINARY_DIR}/tools/terrains_plot.py
-  COMMAND ${CMAKE_COMMAND} -E copy ${PROJECT_SOURCE_DIR}/docs/results/obstacles_plot.py
-          ${PROJECT_BINARY_DIR}/tools/obstacles_plot.py
-  COMMAND ${CMAKE_COMMAND} -E copy ${PROJECT_SOURCE_DIR}/docs/results/robustness_plot.py
-          ${PROJECT_BINARY_DIR}/tools/robustness_plot.py
-  COMMAND ${CMAKE_COMMAND} -E copy ${PROJECT_SOURCE_DIR}/docs/results/ablation_plot.py
-          ${PROJECT_BINARY_DIR}/tools/ablation_plot.py
-  COMMAND ${CMAKE_COMMAND} -E copy ${PROJECT_SOURCE_DIR}/docs/results/blackbox_plot.py
-          ${PROJECT_BINARY_DIR}/tools/blackbox_plot.py
+  ${aclm_tool_copies}
   COMMENT "Copying the plot scripts next to the aclm binary")
 add_dependencies(aclm aclm_tools)
 

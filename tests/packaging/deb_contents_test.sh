@@ -35,7 +35,8 @@ grep -q "systemctl enable\|systemctl start" "$work/control/postinst" && fail "po
 dpkg-deb -x "$deb" "$work/root"
 for f in usr/bin/aclm usr/bin/aclm-motor-emulator usr/bin/aclm-sim-scene usr/bin/aclm-lcm-spy \
          usr/share/aclm/config/scenarios/two-robots-flat-box.toml usr/share/aclm/models/b1_z1.xml \
-         usr/share/aclm/tools/firmware_run_plot.py usr/share/aclm/lcm/lcmt_robot_state.lcm \
+         usr/share/aclm/tools/firmware_run_plot.py usr/share/aclm/tools/blackbox_plot.py \
+         usr/share/aclm/tools/robustness_plot.py usr/share/aclm/tools/ablation_plot.py usr/share/aclm/lcm/lcmt_robot_state.lcm \
          usr/share/java/aclm-lcmtypes.jar usr/libexec/aclm/aclm-can-links etc/aclm/aclm.env \
          usr/lib/systemd/system/aclm.service usr/lib/systemd/system/aclm-can.service; do
   [ -e "$work/root/$f" ] || fail "/$f not in the package"

@@ -17,7 +17,8 @@ cmake --install "$build" --prefix "$prefix" > "$work/install.log" || fail "cmake
 for f in bin/aclm bin/aclm-motor-emulator bin/aclm-sim-scene \
          share/aclm/config/scenarios/two-robots-flat-box.toml share/aclm/config/robots/b1-z1.toml \
          share/aclm/config/can/b1-z1.toml share/aclm/models/b1_z1.xml \
-         share/aclm/tools/firmware_run_plot.py share/aclm/lcm/lcmt_robot_state.lcm \
+         share/aclm/tools/firmware_run_plot.py share/aclm/tools/blackbox_plot.py share/aclm/tools/robustness_plot.py \
+         share/aclm/tools/ablation_plot.py share/aclm/lcm/lcmt_robot_state.lcm \
          lib/systemd/system/aclm.service lib/systemd/system/aclm-can.service \
          libexec/aclm/aclm-can-links etc/aclm/aclm.env; do
   [ -e "$prefix/$f" ] || fail "$prefix/$f not installed"

@@ -24,11 +24,13 @@ endforeach()
 install(DIRECTORY ${PROJECT_SOURCE_DIR}/firmware/config/ DESTINATION ${aclm_share_dir}/config
         FILES_MATCHING PATTERN "*.toml")
 install(FILES ${PROJECT_SOURCE_DIR}/sim_hal/models/b1_z1.xml DESTINATION ${aclm_share_dir}/models)
-install(FILES ${PROJECT_SOURCE_DIR}/docs/results/firmware_run_plot.py
-              ${PROJECT_SOURCE_DIR}/docs/results/firmware_profile_plot.py
-              ${PROJECT_SOURCE_DIR}/docs/results/terrains_plot.py
-              ${PROJECT_SOURCE_DIR}/docs/results/obstacles_plot.py
-        DESTINATION ${aclm_share_dir}/tools)
+# Every plot script the binary runs (firmware/CMakeLists.txt's ACLM_TOOL_SCRIPTS: the run's,
+# the experiments', the black box's), and the profile's (run by hand: aclm profile says how).
+set(aclm_tool_files ${PROJECT_SOURCE_DIR}/docs/results/firmware_profile_plot.py)
+foreach(script IN LISTS ACLM_TOOL_SCRIPTS)
+  list(APPEND aclm_tool_files ${PROJECT_SOURCE_DIR}/docs/results/${script})
+endforeach()
+install(FILES ${aclm_tool_files} DESTINATION ${aclm_share_dir}/tools)
 file(GLOB aclm_lcm_definitions CONFIGURE_DEPENDS ${PROJECT_SOURCE_DIR}/firmware/lcm/*.lcm)
 install(FILES ${aclm_lcm_definitions} DESTINATION ${aclm_share_dir}/lcm)
 if(TARGET aclm_lcm_java)
