@@ -9,7 +9,8 @@ several processes"). Each case runs the binary and checks what a user would see:
   killed  a robot's process killed with SIGKILL mid-carry: the team goes on without it and
           holds (the other robot stands in ready, never faults, the payload stays off the
           ground), the run reaches its duration, the launcher names the part, exits non-zero
-          and removes the team bus.
+          and removes the team bus; the log goes on to the end with the lost robot's columns
+          NaN and its mode "lost".
   late    a part that tries to join a formed team is refused, naming why, and the team's run
           is undisturbed (its hash equals the one-process run's).
   loss    5 % of the ADMM messages between the processes lost: the goal is reached, and the
@@ -209,14 +210,24 @@ def case_killed(aclm):
     if m is None or float(m.group(3)) < 0.3:
         fail("the payload came down to %s m" % (m.group(3) if m else "?"))
     print("payload centre at the end %.3f m above the ground" % float(m.group(3)))
-    # The log holds every period up to the loss (its merge then waits for robot 1's rows,
-    # which no longer come; the simulator does not wait for the log once a robot is lost).
+    # The log goes on to the end of the run: robot 1's columns from its loss on are NaN with
+    # the mode "lost" (the merge does not wait for rows that no longer come), robot 0's go on.
     with open(log) as f:
-        rows = f.read().splitlines()[1:]
-    last_t = float(rows[-1].split(",")[0]) if rows else -1.0
-    print("the log's last row at %.3f s (%d rows)" % (last_t, len(rows)))
-    if last_t < 1.9:
-        fail("the log ends at %.3f s, before the kill at ~2 s" % last_t)
+        lines = f.read().splitlines()
+    header, rows = lines[0].split(","), [r.split(",") for r in lines[1:]]
+    m0, m1 = header.index("r0_mode"), header.index("r1_mode")
+    last_t = float(rows[-1][0]) if rows else -1.0
+    lost = [float(r[0]) for r in rows if r[m1] == "lost"]
+    print("the log's last row at %.3f s (%d rows); robot 1 lost from %s s" %
+          (last_t, len(rows), "%.3f" % lost[0] if lost else "-"))
+    if last_t < 7.9:
+        fail("the log ends at %.3f s, before the run's end (8 s)" % last_t)
+    if not lost or lost[0] < 1.9 or len(lost) != sum(1 for r in rows if float(r[0]) >= lost[0]):
+        fail("robot 1's columns are not 'lost' from the kill at ~2 s to the end")
+    if any(r[m0] == "lost" for r in rows) or rows[-1][m0] != "ready":
+        fail("robot 0's rows do not go on to the end in ready")
+    if abs(len(rows) - 8.0 * 500) > 2:
+        fail("the log has %d rows, expected one per period of the 8 s run" % len(rows))
     if os.path.exists("/dev/shm/" + bus):
         fail("the team bus /dev/shm/%s was left behind" % bus)
 

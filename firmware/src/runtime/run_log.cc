@@ -5,6 +5,7 @@
 #include <cerrno>
 #include <cmath>
 #include <cstring>
+#include <limits>
 
 #include "aclm/firmware/runtime/pose.h"
 #include "aclm/firmware/experiment/tool_script.h"
@@ -73,19 +74,65 @@ void RunLog::Flush() {
   if (csv_) std::fflush(csv_);
 }
 
+namespace {
+// The row of a robot whose process is gone, for the cycle of `live` (another robot's row):
+// every value NaN (the step codes −1), its mode kLostRobotMode; the cycle, its time and the
+// payload's plan (the cycle's, not the robot's) from `live`.
+void LostRow(const RobotLogRow& live, RobotLogRow* out) noexcept {
+  const double nan = std::numeric_limits<double>::quiet_NaN();
+  RobotLogRow r;
+  r.cycle = live.cycle;
+  r.t = live.t;
+  r.payload_plan = live.payload_plan;
+  r.truth.fill(nan);
+  r.truth_v.fill(nan);
+  r.estimate.fill(nan);
+  r.mode = kLostRobotMode;
+  r.wbc_status = r.est_status = -1;
+  r.base_err = r.base_rot_err = r.hand_err = r.joint_margin = nan;
+  r.foot_err.fill(nan);
+  r.ref_v.fill(nan);
+  r.wrench_plan.fill(nan);
+  r.wrench_act.fill(nan);
+  r.overruns = -1;
+  for (auto& f : r.foot) f.fill(nan);
+  r.foot_ref_z.fill(nan);
+  r.est_weight.fill(nan);
+  r.stance.fill(-1);
+  r.touch.fill(-1);
+  r.margin_joint = -1;
+  *out = r;
+}
+}  // namespace
+
 void RunLog::Drain() {
   // Merge one row per robot (and the payload's) per cycle, in cycle order.
   if (config_.robots <= 0) return;
   RunLogPorts& in = *config_.rows;
   const bool payload_rows = config_.payload && config_.payload_ring;
+  const auto lost = [&](int i) {
+    return config_.lost != nullptr && config_.lost[static_cast<std::size_t>(i)].load(std::memory_order_acquire);
+  };
   for (;;) {
-    bool all = true;
-    for (int i = 0; i < config_.robots; ++i) all = all && in.robot[static_cast<std::size_t>(i)].size() > 0;
-    if (payload_rows) all = all && in.payload.size() > 0;
-    if (!all) break;
+    // Every robot's row of the next cycle; a robot whose process is gone has none once its
+    // last rows are merged, and is not waited for.
+    std::array<bool, hal::kMaxRobots> has{};
+    int ref = -1;  // the first robot with a row: the cycle's time and the payload's plan
+    bool missing = false;
+    for (int i = 0; i < config_.robots; ++i) {
+      const auto ii = static_cast<std::size_t>(i);
+      has[ii] = in.robot[ii].size() > 0;
+      if (has[ii] && ref < 0) ref = i;
+      if (!has[ii] && !lost(i)) missing = true;
+    }
+    if (missing || ref < 0) break;
+    if (payload_rows && in.payload.size() == 0) break;
     std::array<RobotLogRow, hal::kMaxRobots> rows{};
     for (int i = 0; i < config_.robots; ++i) {
-      (void)in.robot[static_cast<std::size_t>(i)].Pop(&rows[static_cast<std::size_t>(i)]);
+      if (has[static_cast<std::size_t>(i)]) (void)in.robot[static_cast<std::size_t>(i)].Pop(&rows[static_cast<std::size_t>(i)]);
+    }
+    for (int i = 0; i < config_.robots; ++i) {
+      if (!has[static_cast<std::size_t>(i)]) LostRow(rows[static_cast<std::size_t>(ref)], &rows[static_cast<std::size_t>(i)]);
     }
     PayloadLogRow prow;
     if (payload_rows) (void)in.payload.Pop(&prow);
@@ -105,12 +152,15 @@ void RunLog::Drain() {
       stats_.payload_track_pos_max = std::max(stats_.payload_track_pos_max, track_pos);
       double drift[3] = {0.0, 0.0, 0.0};
       bool drift_finite = true;
+      int live = 0;  // the robots whose processes still run
+      for (int i = 0; i < config_.robots; ++i) live += rows[static_cast<std::size_t>(i)].mode != kLostRobotMode ? 1 : 0;
       for (int i = 0; i < config_.robots; ++i) {
         const RobotLogRow& r = rows[static_cast<std::size_t>(i)];
+        if (r.mode == kLostRobotMode) continue;
         for (int a = 0; a < 3; ++a) {
           const double e = r.estimate[static_cast<std::size_t>(a)] - r.truth[static_cast<std::size_t>(a)];
           drift_finite = drift_finite && std::isfinite(e);
-          drift[a] += e / config_.robots;
+          drift[a] += e / live;
         }
       }
       if (drift_finite) {
@@ -131,7 +181,8 @@ void RunLog::Drain() {
       for (double v : r.truth) std::fprintf(csv_, ",%.5f", v);
       for (double v : r.truth_v) std::fprintf(csv_, ",%.5f", v);
       for (double v : r.estimate) std::fprintf(csv_, ",%.5f", v);
-      std::fprintf(csv_, ",%s,%d,%d,%.5f,%.5f", ToString(static_cast<Mode>(r.mode)), r.wbc_status,
+      std::fprintf(csv_, ",%s,%d,%d,%.5f,%.5f", r.mode == kLostRobotMode ? "lost" : ToString(static_cast<Mode>(r.mode)),
+                   r.wbc_status,
                    r.est_status, r.base_err, r.base_rot_err);
       for (double v : r.foot_err) std::fprintf(csv_, ",%.5f", v);
       std::fprintf(csv_, ",%.5f", r.hand_err);

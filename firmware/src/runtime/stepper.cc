@@ -61,13 +61,15 @@ void ReleaseCoordinator(StepperLoop* S) noexcept {
 }
 }  // namespace
 
-static bool AnyRobotLost(const StepperLoop* S) noexcept {
+// The log ring the back-pressure watches: the first robot's whose process still runs (a
+// lost robot's rows stop; the run log merges on without them). Null when none runs.
+static const RobotLogRing* BackpressureRing(const StepperLoop* S) noexcept {
   const TeamBus* bus = S->links.remote_coordinator;
-  if (bus == nullptr) return false;
   for (int i = 0; i < S->config.robots; ++i) {
-    if (bus->robot_lost[static_cast<std::size_t>(i)].load(std::memory_order_acquire)) return true;
+    if (bus != nullptr && bus->robot_lost[static_cast<std::size_t>(i)].load(std::memory_order_acquire)) continue;
+    return &S->links.backpressure->robot[static_cast<std::size_t>(i)];
   }
-  return false;
+  return nullptr;
 }
 
 // Lockstep: until every robot has written its command for the period. A robot whose process
@@ -160,11 +162,12 @@ void RunSimStepper(StepperLoop* S) noexcept {
     ++S->cycle;
     ++S->steps;
     if (last) S->links.stop->store(true, std::memory_order_release);
-    // Lockstep back-pressure on the CSV writer: never drop a row of a deterministic run. (Not
-    // once a robot's process is gone: the log's merge waits for that robot's rows, which no
-    // longer come, and the log ends there.)
-    if (S->config.lockstep && S->links.backpressure && !AnyRobotLost(S)) {
-      while (S->links.backpressure->size() > kLogRingCapacity / 2 && !last) {
+    // Lockstep back-pressure on the CSV writer: never drop a row of a deterministic run (once a
+    // robot's process is gone, on the first robot still running: the merge goes on without
+    // the lost one's rows).
+    const RobotLogRing* ring = S->config.lockstep && S->links.backpressure ? BackpressureRing(S) : nullptr;
+    if (ring != nullptr) {
+      while (ring->size() > kLogRingCapacity / 2 && !last) {
         const timespec ts{0, 200'000};
         nanosleep(&ts, nullptr);
       }

@@ -481,6 +481,7 @@ int TeamRuntime::Setup() {
   lc.rows = writes_log ? &bus_->log : nullptr;
   lc.payload = has_payload_;
   lc.payload_ring = sim_;
+  lc.lost = OnePart() ? bus_->robot_lost.data() : nullptr;  // a robot's process gone: its rows stop
   lc.csv = writes_log ? o_.log : std::string();
   lc.record_series = o_.record_series;
   lc.series_periods = static_cast<std::size_t>(end_ns_ / period_ns_) + 2;
@@ -527,7 +528,7 @@ int TeamRuntime::Setup() {
   stl.remote_coordinator = o_.part == RuntimeRole::kSim ? bus_ : nullptr;
   for (auto& L : robot_) stl.truth_out[static_cast<std::size_t>(L->config.index)] = &L->io->truth_in;
   stl.payload_log = sim_ ? &bus_->log.payload : nullptr;
-  stl.backpressure = &bus_->log.robot[0];
+  stl.backpressure = &bus_->log;
   stl.can = &bus_->can;
   stl.tick = &bus_->tick;
   stl.stop = &bus_->stop;

@@ -9,8 +9,8 @@
 #   - `aclm command reset` without a readable key sends nothing; with the team's key (named in
 #     the scenario's [commands] key_file; real UDP multicast on lo) it is acked as accepted;
 #   - the robot leaves fault for damping (operator reset), its backend re-activated (a second
-#     handshake in aclm's CAN counters), and it does not re-arm by itself (no --auto-rearm): the
-#     run ends in damping with exit 0.
+#     handshake in aclm's CAN counters), and it does not re-arm by itself (no --auto-rearm); the
+#     operator's SIGINT then ends the run through the stop sequence with exit 0.
 # The emulator runs with 0.5 N·m of stiction per joint: the MIT codec's τ = 0 is half an LSB
 # off, and without stiction that bias creeps the damped joints (no gravity, no ground) by
 # radians during the seconds of wall time the VM takes, past their ranges, and the safety
@@ -59,7 +59,9 @@ until grep -q ready "$TMP/emulator.log" 2>/dev/null; do
   sleep 0.05
 done
 
-"$ACLM" run --hal can --clock sim --config "$SCENARIO" --config-dir "$CONFIG" --duration 6 \
+# The run is long (60 s of simulated time) and ends by SIGINT once the reset has taken effect:
+# a short run (it was 6 s) could end before the reset reached it on a slow VM.
+"$ACLM" run --hal can --clock sim --config "$SCENARIO" --config-dir "$CONFIG" --duration 60 \
   --can-interfaces "$BUSES" --lcm-url "$URL" --allow-non-rt > "$TMP/aclm.log" 2>&1 &
 APID=$!
 PIDS="$PIDS $APID"
@@ -85,6 +87,21 @@ cat "$TMP/reset.log"
 grep -q "accepted" "$TMP/reset.log" || fail "the reset was not acked as accepted"
 echo "ok: the signed reset was acked as accepted"
 
+i=0
+until grep -q "robot 0: fault -> damping (operator reset)" "$TMP/aclm.log" 2>/dev/null; do
+  kill -0 "$APID" 2>/dev/null || break
+  i=$((i + 1)); [ $i -gt 2400 ] && fail "the reset took no effect within 120 s"
+  sleep 0.05
+done
+# At least a second of run time in damping (two progress lines after the reset: the no-re-arm
+# check below), then the operator's Ctrl-C.
+i=0
+until [ "$(sed -n '/robot 0: fault -> damping (operator reset)/,$p' "$TMP/aclm.log" | grep -c '^  t = ')" -ge 2 ]; do
+  kill -0 "$APID" 2>/dev/null || break
+  i=$((i + 1)); [ $i -gt 2400 ] && fail "no run time passed in damping within 120 s"
+  sleep 0.05
+done
+kill -INT "$APID" 2>/dev/null
 wait "$APID"
 rc=$?
 PIDS="$EPID"

@@ -65,6 +65,9 @@ using PayloadLogRing = base::SpscRing<PayloadLogRow, kLogRingCapacity>;
 using TransitionLogRing = base::SpscRing<Transition, 1024>;
 
 // The rows' rings (one producer each, the run log their one consumer).
+// RobotLogRow::mode of a robot whose process is gone (no Mode has this value).
+inline constexpr std::int32_t kLostRobotMode = -1;
+
 struct RunLogPorts {
   std::array<RobotLogRing, hal::kMaxRobots> robot;  // robot i's wbc-i → the run log
   PayloadLogRing payload;                           // the stepper (sim HAL) → the run log
@@ -75,6 +78,10 @@ struct RunLogConfig {
   bool payload = false;          // the stepper logs the payload's pose (sim HAL with a payload)
   RunLogPorts* rows = nullptr;   // the rings (team bus); null with robots 0
   bool payload_ring = false;     // the payload's ring is pushed (sim HAL)
+  // A team in several processes: robot i's process is gone (TeamBus::robot_lost, kMaxRobots
+  // flags; null in one process). Its rows stop; the merge goes on without waiting for them,
+  // writing its columns as NaN with the mode "lost" (kLostRobotMode).
+  const std::atomic<bool>* lost = nullptr;
   std::string csv;               // --log path; "" → no CSV (the statistics still run)
   bool record_series = false;    // fill the series (needs a CSV)
   std::size_t series_periods = 0;  // reserved up front

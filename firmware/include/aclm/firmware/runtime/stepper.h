@@ -84,7 +84,8 @@ struct StepperLinks {
   TeamBus* remote_coordinator = nullptr;    // or in the coordinator's process (team bus)
   std::array<base::TripleBuffer<sim_hal::RobotTruth>*, hal::kMaxRobots> truth_out{};  // stepper → robot i
   PayloadLogRing* payload_log = nullptr;    // stepper → run log
-  const RobotLogRing* backpressure = nullptr;  // lockstep: pause while robot 0's log ring is half full
+  // Lockstep: pause while the log ring of the first robot still running is half full.
+  const RunLogPorts* backpressure = nullptr;
   CanLockstepPorts* can = nullptr;          // CAN lockstep: the robots' ticks (team_bus.h)
   base::WakeEvent* tick = nullptr;          // stepper → robot loops: the next period
   std::atomic<bool>* stop = nullptr;        // stepper → every loop: the run ends
