@@ -99,6 +99,16 @@ void WriteBytes(const std::string& path, const std::string& bytes) {
   std::fclose(f);
 }
 
+// What `aclm blackbox` prints for `c` (through a file named `name` in the temp folder).
+std::string Summary(const BlackBoxContents& c, const char* name) {
+  const std::string out = TempPath(name);
+  std::FILE* f = std::fopen(out.c_str(), "w");
+  if (f == nullptr) return "cannot write " + out;
+  PrintBlackBoxSummary(c, f);
+  std::fclose(f);
+  return ReadBytes(out);
+}
+
 // 12 s of two robots and 10 ms solves, a fault of robot 1 at 11 s.
 void FillTwelveSeconds(BlackBox* box) {
   for (std::int64_t k = 0; k < 6000; ++k) {
@@ -152,12 +162,7 @@ TEST(BlackBox, FaultDumpWaitsHalfASecondAndReadsBack) {
   EXPECT_EQ(got.torn, 0);
 
   // The summary names the reason, the robot and the fault kind with its first time.
-  const std::string out = TempPath("aclm_black_box_summary.txt");
-  std::FILE* f = std::fopen(out.c_str(), "w");
-  ASSERT_NE(f, nullptr);
-  PrintBlackBoxSummary(got, f);
-  std::fclose(f);
-  const std::string text = ReadBytes(out);
+  const std::string text = Summary(got, "aclm_black_box_summary.txt");
   EXPECT_NE(text.find("reason fault, robot 1 at 11.000 s"), std::string::npos) << text;
   EXPECT_NE(text.find("fault command_nonfinite: 500 cycle(s), first 11.000 s"), std::string::npos) << text;
 }
@@ -268,12 +273,7 @@ TEST(BlackBox, ARobotPartRecordsItsOwnRobotUnderItsIndexAndNoMpc) {
   ASSERT_EQ(got.wbc.size(), 1u);
   EXPECT_EQ(got.wbc[0].size(), 100u);
   EXPECT_TRUE(got.mpc.empty());
-  const std::string out = TempPath("aclm_black_box_part.txt");
-  std::FILE* f = std::fopen(out.c_str(), "w");
-  ASSERT_NE(f, nullptr);
-  PrintBlackBoxSummary(got, f);
-  std::fclose(f);
-  const std::string text = ReadBytes(out);
+  const std::string text = Summary(got, "aclm_black_box_part.txt");
   EXPECT_NE(text.find("written by the robot part"), std::string::npos) << text;
   EXPECT_NE(text.find("robot 2: 100 cycles"), std::string::npos) << text;
   EXPECT_EQ(text.find("robot 0:"), std::string::npos) << text;
