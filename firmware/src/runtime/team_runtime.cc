@@ -192,8 +192,11 @@ void TeamRuntime::WbcThread(RobotLoop* L, int thread_index) {
 }
 
 void TeamRuntime::MpcThread(int thread_index) {
-  Prologue(thread_index, requests_[static_cast<std::size_t>(thread_index)], &mpc_->grant);
+  // The generation before Prologue says ready: once every thread is ready the gate opens and
+  // the stepper may signal `start` at once (read after, a first signal would be missed and
+  // the stepper would wait out its lockstep timeout: seen once under a loaded ctest -j2).
   const std::uint32_t gen0 = mpc_->start.generation();
+  Prologue(thread_index, requests_[static_cast<std::size_t>(thread_index)], &mpc_->grant);
   if (!WaitGate()) return;
   if (o_.hooks.rt_thread_started) o_.hooks.rt_thread_started(o_.hooks.ctx, thread_index);
   if (lockstep_) {
@@ -215,8 +218,10 @@ void TeamRuntime::StepperThread(int thread_index) {
 void TeamRuntime::CoordinatorThread(int thread_index) {
   base::ThreadRequest req = requests_[static_cast<std::size_t>(thread_index)];
   req.name = "coordinator";
-  Prologue(thread_index, req, &coordinator_grant_);
+  // Before Prologue says ready (as MpcThread's): the simulator's part may ask for the first
+  // period as soon as every part is set up, which needs this thread ready.
   const std::uint32_t seen = bus_->coordinate.generation();
+  Prologue(thread_index, req, &coordinator_grant_);
   if (!WaitGate()) return;
   if (o_.hooks.rt_thread_started) o_.hooks.rt_thread_started(o_.hooks.ctx, thread_index);
   RunCoordinatorPeriods(&coordinator_, bus_, seen, o_.lockstep_timeout_s);
