@@ -8,6 +8,7 @@
 #include <unistd.h>
 
 #include <gtest/gtest.h>
+#include <time.h>
 
 #include <algorithm>
 #include <array>
@@ -81,6 +82,25 @@ struct ThreadAllocs {
     }
   }
 };
+
+// A thread preempted right after it counted itself ready (here: the mpc thread, held 0.3 s
+// while the gate opens and the stepper asks for the first solve) still sees the first
+// `start`: it read the event's generation before it said ready. (Read after, it waited for a
+// second signal that never came and the stepper's lockstep wait ended the run.)
+TEST(TeamRuntime, AThreadSlowAfterItIsReadyMissesNoLockstepSignal) {
+  RunOptions o = SimOptions(1.0);
+  o.lockstep_timeout_s = 5.0;
+  o.hooks.rt_thread_ready = [](void*, int thread) {
+    if (thread == 2) {  // wbc-0, wbc-1, mpc
+      const timespec ts{0, 300'000'000};
+      nanosleep(&ts, nullptr);
+    }
+  };
+  RunResult r;
+  ASSERT_EQ(RunTeam(o, &r), kExitOk);
+  EXPECT_EQ(r.stepper_steps, 500);
+  EXPECT_GE(r.mpc_solves, 99);
+}
 
 TEST(TeamRuntime, FiveSecondLockstepRunAllocatesNothingOnRtThreads) {
   ASSERT_TRUE(testing::HooksInstalled());

@@ -52,8 +52,8 @@ namespace team_runtime_detail {
 void TeamRuntime::Prologue(int thread_index, const base::ThreadRequest& req, base::ThreadGrant* grant) {
   *grant = base::ApplyToCurrentThread(req);
   base::PrefaultStack(256 * 1024);
-  (void)thread_index;
   ready_.Arrive();
+  if (o_.hooks.rt_thread_ready) o_.hooks.rt_thread_ready(o_.hooks.ctx, thread_index);
 }
 
 bool TeamRuntime::WaitGate() {

@@ -51,6 +51,9 @@ inline constexpr int kExitRobotFault = 4;   // the run ended with a robot in the
 struct RuntimeHooks {
   void (*rt_thread_started)(void* ctx, int thread) = nullptr;
   void (*rt_thread_finished)(void* ctx, int thread) = nullptr;
+  // Called on every RT thread right after it counted itself ready (the gate may open, and the
+  // other threads run, while it is here): a test delays a thread there.
+  void (*rt_thread_ready)(void* ctx, int thread) = nullptr;
   void* ctx = nullptr;
   // Drill: creating RT thread number N (the order above) fails as std::thread does when the
   // system refuses a thread (std::system_error); −1: never.
