@@ -53,7 +53,11 @@ if(TARGET aclm AND TARGET aclm-motor-emulator)
   if(ACLM_SANITIZE)
     set(aclm_run_can_sim_limits TIMEOUT 1500 GROUP vcan_runs)
   else()
-    set(aclm_run_can_sim_limits TIMEOUT 400)
+    # 900 s: the qemu tier's TCG runs these about 100-250 times slower than real time, and
+    # in the whole suite (ctest -j2) the VM shares the two cores with the physics tests: the
+    # 1 s two-robot launch took 247 s in a fresh-clone CI, so the 3 s killed run needs more
+    # than the 400 s it had (it timed out there, 2026-12-25).
+    set(aclm_run_can_sim_limits TIMEOUT 900)
   endif()
   aclm_vcan_test(NAME run_can_sim ${aclm_run_can_sim_limits}
     COMMAND sh ${CMAKE_CURRENT_SOURCE_DIR}/scripts/run_can_sim.sh $<TARGET_FILE:aclm>
