@@ -1,5 +1,8 @@
 #include <gtest/gtest.h>
 
+#include <cstdlib>
+#include <limits>
+
 #include "aclm/testing/alloc_guard.h"
 #include "fixtures.h"
 
@@ -119,6 +122,83 @@ TEST(Riccati, RobotSweepLeavesPaddedInputsInert) {
     EXPECT_GT(r.Y.topRows(nu).cwiseAbs().maxCoeff(), 0.0) << k;  // the free inputs' rows were solved
   }
   EXPECT_GT(padded_stages, 10);  // the trot has swing phases (16 free inputs)
+}
+
+// The robot's forward pass (riccati_robot.h) on a real trot linearization with a nonzero
+// initial step: its transition b + A·δx + B·δu over the patterns is bit-identical to the dense
+// GEMVs of riccati.h's RiccatiForward, stage by stage; the whole pass equals RiccatiForward to
+// rounding (the back substitution rounds differently from Eigen's solve); padded inputs stay 0.
+TEST(Riccati, RobotForwardPassEqualsTheGenericForwardPass) {
+  RobotSetup<50> s(GaitType::kTrot, 0.02, 1.0, true);
+  s.x_init.segment<3>(0) += Vec3(-0.05, 0.03, 0.02);
+  s.x_init(6) += 0.05;
+  const RobotProblem rp = s.problem();
+  ASSERT_EQ(s.sqp->Linearize(rp), RiccatiStatus::kOk);
+  auto lq = std::make_unique<std::array<LqStage<24, 18>, 51>>(s.sqp->lq());
+  auto rs = std::make_unique<std::array<RiccatiStage<24, 18>, 51>>();
+  ASSERT_EQ(RiccatiBackwardRobot(lq->data(), rs->data(), 50, 1e-8), RiccatiStatus::kOk);
+  using Vx = Eigen::Matrix<double, 24, 1>;
+  using Vu = Eigen::Matrix<double, 18, 1>;
+  const Vx dx0 = s.x_init - s.sqp->x[0];
+  ASSERT_GT(dx0.cwiseAbs().maxCoeff(), 0.01);
+  std::array<Vx, 51> dx_dense, dx_robot;
+  std::array<Vu, 50> du_dense, du_robot;
+  ASSERT_EQ((RiccatiForward<24, 18>(lq->data(), rs->data(), 50, dx0, dx_dense.data(), du_dense.data())),
+            RiccatiStatus::kOk);
+  ASSERT_EQ(RiccatiForwardRobot(lq->data(), rs->data(), 50, dx0, dx_robot.data(), du_robot.data()), RiccatiStatus::kOk);
+  double du_max = 0.0;
+  int padded = 0;
+  for (int k = 0; k < 50; ++k) {
+    const auto uk = static_cast<std::size_t>(k);
+    const LqStage<24, 18>& st = (*lq)[uk];
+    // The transition from the dense pass's own (δx, δu): exactly the dense GEMVs.
+    Vx dense = st.b;
+    dense.noalias() += st.A * dx_dense[uk];
+    dense.noalias() += st.B * du_dense[uk];
+    Vx robot;
+    RobotTransition(st, dx_dense[uk].data(), du_dense[uk].data(), robot.data());
+    ASSERT_TRUE((dense.array() == robot.array()).all()) << k << "\n" << (dense - robot).transpose();
+    // The input step from the same δx: Eigen's solve to rounding.
+    Vu u;
+    RobotInputStep((*rs)[uk], st.nu, dx_dense[uk].data(), u.data());
+    const double scale = 1.0 + du_dense[uk].cwiseAbs().maxCoeff();
+    EXPECT_LT((u - du_dense[uk]).cwiseAbs().maxCoeff(), 1e-13 * scale) << k;
+    // The whole passes.
+    EXPECT_LT((du_robot[uk] - du_dense[uk]).cwiseAbs().maxCoeff(), 1e-12 * scale) << k;
+    EXPECT_LT((dx_robot[uk + 1] - dx_dense[uk + 1]).cwiseAbs().maxCoeff(),
+              1e-12 * (1.0 + dx_dense[uk + 1].cwiseAbs().maxCoeff()))
+        << k;
+    for (int i = st.nu; i < 18; ++i, ++padded) EXPECT_EQ(du_robot[uk](i), 0.0) << k << " " << i;
+    du_max = std::max(du_max, du_dense[uk].cwiseAbs().maxCoeff());
+  }
+  EXPECT_GT(du_max, 1e-3);  // a real step, not zeros
+  EXPECT_GT(padded, 10);    // swing phases: the padded inputs were exercised
+}
+
+// RobotInputStep's back substitution for every input count 1..18 (the unrolled contact-mode
+// sizes 14..18 and the loop for the others) against Eigen's triangular solve on a random
+// well-conditioned factor: δu = −L⁻ᵀ(y + Y·δx) to rounding, the padded entries exactly 0.
+TEST(Riccati, RobotInputStepSolvesEveryInputCount) {
+  std::srand(7);
+  for (int nu = 1; nu <= 18; ++nu) {
+    RiccatiStage<24, 18> r;
+    r.L.setIdentity();
+    r.Y.setZero();
+    r.y.setZero();
+    const Eigen::MatrixXd m = Eigen::MatrixXd::Random(nu, nu);
+    const Eigen::MatrixXd h = m * m.transpose() + nu * Eigen::MatrixXd::Identity(nu, nu);
+    r.L.topLeftCorner(nu, nu) = h.llt().matrixL();
+    r.Y.topRows(nu) = Eigen::MatrixXd::Random(nu, 24);
+    r.y.head(nu) = Eigen::VectorXd::Random(nu);
+    const Eigen::Matrix<double, 24, 1> dx = Eigen::Matrix<double, 24, 1>::Random();
+    Eigen::VectorXd expect = r.y.head(nu) + r.Y.topRows(nu) * dx;
+    r.L.topLeftCorner(nu, nu).transpose().triangularView<Eigen::Upper>().solveInPlace(expect);
+    Eigen::Matrix<double, 18, 1> u;
+    u.setConstant(std::numeric_limits<double>::quiet_NaN());
+    RobotInputStep(r, nu, dx.data(), u.data());
+    EXPECT_LT((u.head(nu) + expect).cwiseAbs().maxCoeff(), 1e-13 * (1.0 + expect.cwiseAbs().maxCoeff())) << nu;
+    for (int i = nu; i < 18; ++i) EXPECT_EQ(u(i), 0.0) << nu << " " << i;
+  }
 }
 
 // The payload's push-through sweep (riccati_payload.h) equals the dense recursion on a real

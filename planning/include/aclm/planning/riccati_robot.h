@@ -10,6 +10,7 @@
 
 #include <array>
 #include <cstdint>
+#include <utility>
 
 #include "aclm/base/check.h"
 #include "aclm/planning/riccati.h"
@@ -179,6 +180,99 @@ inline RiccatiStatus RiccatiBackwardRobot(LqStage<24, 18>* stages, RiccatiStage<
     blas::GemmNN<true, true>(w.yt, cur.y, cur.p);
   }
   if (!std::isfinite(rs[0].P(0, 0)) || !std::isfinite(rs[0].p.sum())) return RiccatiStatus::kNan;
+  return RiccatiStatus::kOk;
+}
+
+// The forward pass's two halves for the robot's pattern (RiccatiForwardRobot below).
+//
+// δu = −L⁻ᵀ(y + Y·δx): v = Y·δx as riccati.h's GEMV computes it, every element one
+// multiply-add chain over the 24 columns in order from 0, then + y (all 18 rows: the padded
+// ones give v = y + 0 = 0, δu = −0 as there); then Lᵀ back substitution over the nu free
+// inputs only: v_i = (v_i − Σ_{j>i} L(j,i)·v_j)·(1/L(i,i)), the sum taken from j = nu − 1
+// down (the order in which the v_j become known, so the chain waits only on the newest), the
+// reciprocals formed first, off the chain. Eigen's solve (blocked, a tree reduction per row,
+// a division) rounds differently: this is the one step of the forward pass that is not
+// bit-identical to RiccatiForward.
+namespace detail {
+// Row I of the back substitution Lᵀv = w over Nu unknowns (L column-major, leading
+// dimension Ld), every index a compile-time constant.
+template <int Nu, int Ld, int I>
+inline void BackSubstituteRow(const double* l, const double* inv, double* v) {
+  double acc = v[I];
+  [&]<int... J>(std::integer_sequence<int, J...>) {
+    ((acc = blas::MulAdd(-l[Ld * I + (Nu - 1 - J)], v[Nu - 1 - J], acc)), ...);
+  }(std::make_integer_sequence<int, Nu - 1 - I>{});
+  v[I] = acc * inv[I];
+}
+template <int Nu, int Ld>
+inline void BackSubstitute(const double* l, const double* inv, double* v) {
+  [&]<int... I>(std::integer_sequence<int, I...>) {
+    (BackSubstituteRow<Nu, Ld, Nu - 1 - I>(l, inv, v), ...);
+  }(std::make_integer_sequence<int, Nu>{});
+}
+}  // namespace detail
+
+inline void RobotInputStep(const RiccatiStage<24, 18>& r, int nu, const double* x, double* u) {
+  alignas(64) double v[18];
+  alignas(64) double inv[18];
+  const double* l = r.L.data();
+  for (int i = 0; i < nu; ++i) inv[i] = 1.0 / l[19 * i];
+  blas::Gemm<18, 1, 24, false, false, false>(r.Y.data(), 18, x, 24, v, 18);
+  for (int i = 0; i < 18; ++i) v[i] = v[i] + r.y(i);
+  // Unrolled for the contact modes' input counts (12 forces + 6 handle inputs, each swing
+  // foot trading its 3 forces for 2 velocities: 14..18); a loop for any other.
+  switch (nu) {
+    case 18: detail::BackSubstitute<18, 18>(l, inv, v); break;
+    case 17: detail::BackSubstitute<17, 18>(l, inv, v); break;
+    case 16: detail::BackSubstitute<16, 18>(l, inv, v); break;
+    case 15: detail::BackSubstitute<15, 18>(l, inv, v); break;
+    case 14: detail::BackSubstitute<14, 18>(l, inv, v); break;
+    default:
+      for (int i = nu - 1; i >= 0; --i) {
+        double acc = v[i];
+        for (int j = nu - 1; j > i; --j) acc = blas::MulAdd(-l[18 * i + j], v[j], acc);
+        v[i] = acc * inv[i];
+      }
+  }
+  for (int i = 0; i < 18; ++i) u[i] = -v[i];
+}
+
+// δx' = (b + A·δx) + B·δu with A's pattern (rows 0..2: D + the dt·I block, rows 3..5: D,
+// rows 6..11 dense, the feet rows diagonal) and B over the nu free columns: every element is
+// the dense GEMVs' multiply-add chain (from 0, columns in order) minus the terms that add ±0,
+// so bit-identical to riccati.h's `b; += A·δx; += B·δu` (Riccati.RobotForwardPass* checks
+// this). The diagonal products are written as multiply-adds onto 0 so that the compiler
+// cannot contract them with the + b that follows.
+inline void RobotTransition(const LqStage<24, 18>& s, const double* x, const double* u, double* x1) {
+  using Eigen::internal::padd;
+  using Eigen::internal::ploadu;
+  using Eigen::internal::pstoreu;
+  alignas(64) double t[24];
+  const auto& A = s.A;
+  for (int i = 0; i < 3; ++i) t[i] = blas::MulAdd(A(i, i + 3), x[i + 3], blas::MulAdd(A(i, i), x[i], 0.0));
+  for (int i = 3; i < 6; ++i) t[i] = blas::MulAdd(A(i, i), x[i], 0.0);
+  blas::Gemm<6, 1, 24, false, false, false>(A.data() + 6, 24, x, 24, t + 6, 24);
+  for (int i = 12; i < 24; ++i) t[i] = blas::MulAdd(A(i, i), x[i], 0.0);
+  for (int i = 0; i < 24; i += blas::kPacket)
+    pstoreu(x1 + i, padd(ploadu<blas::Packet>(t + i), ploadu<blas::Packet>(s.b.data() + i)));
+  blas::Gemm<24, 1, 18, false, false, false>(s.B.data(), 24, u, 18, t, 24, s.nu);
+  for (int i = 0; i < 24; i += blas::kPacket)
+    pstoreu(x1 + i, padd(ploadu<blas::Packet>(x1 + i), ploadu<blas::Packet>(t + i)));
+}
+
+// Forward pass from δx_0 for the robot's pattern: fills dx[0..n] and du[0..n). Equals
+// RiccatiForward up to the rounding of the triangular solve (RobotInputStep).
+inline RiccatiStatus RiccatiForwardRobot(const LqStage<24, 18>* stages, const RiccatiStage<24, 18>* rs, int n,
+                                         const Eigen::Matrix<double, 24, 1>& dx0, Eigen::Matrix<double, 24, 1>* dx,
+                                         Eigen::Matrix<double, 18, 1>* du) {
+  dx[0] = dx0;
+  for (int k = 0; k < n; ++k) {
+    const int nu = stages[k].nu;
+    ACLM_ASSERT(nu >= 0 && nu <= 18);
+    RobotInputStep(rs[k], nu, dx[k].data(), du[k].data());
+    RobotTransition(stages[k], dx[k].data(), du[k].data(), dx[k + 1].data());
+  }
+  if (!std::isfinite(dx[n].sum())) return RiccatiStatus::kNan;
   return RiccatiStatus::kOk;
 }
 

@@ -115,6 +115,8 @@ class SqpSolver {
       RiccatiStatus s;
       if constexpr (requires { Problem::kRobotStructure; }) {
         s = RiccatiBackwardRobot(lq_.data(), rs_.data(), N, reg);
+        if (s != RiccatiStatus::kOk) return s;
+        return RiccatiForwardRobot(lq_.data(), rs_.data(), N, dx0, dx_.data(), du_.data());
       } else if constexpr (requires { Problem::kCentralStructure; }) {
         s = RiccatiBackwardCentral<Problem::kRobots>(lq_.data(), rs_.data(), N, reg);
       } else {
