@@ -90,94 +90,135 @@ inline void RobotATransposeTimes(const Eigen::Matrix<double, 24, 24>& a, const E
   x->segment<3>(3) += a(0, 3) * v.head<3>();
 }
 
+namespace detail {
+// One stage of the structured sweep with the input columns processed up to Nc (nu ≤ Nc ≤ 18;
+// the columns from nu on are inert padding, and any of them below Nc is computed as zeros,
+// exactly as the full-width sweep computes them). Nc = nu for the common contact modes lets
+// every GEMM, the Hessian and its Cholesky run at the free inputs' size.
+template <int Nc>
+inline bool RobotBackwardStage(const LqStage<24, 18>& s, const RiccatiStage<24, 18>& nx1, RiccatiStage<24, 18>& cur,
+                               RobotRiccatiScratch& w, double reg) {
+  using blas::Packet;
+  using Eigen::internal::ploadu;
+  using Eigen::internal::pmadd;
+  using Eigen::internal::pset1;
+  using Eigen::internal::pstoreu;
+  constexpr int kColPackets = 24 / blas::kPacket;
+  const Eigen::Matrix<double, 24, 24>& P = nx1.P;
+  const auto& A = s.A;
+  const auto& B = s.B;
+  const double dt = A(0, 3);
+  // Free inputs: columns from nu on are inert padding (B = 0, S = 0, r = 0, R = I, as
+  // riccati.h requires), so Yᵀ is zero there and the solve and YᵀY skip them exactly.
+  const int nu = s.nu;
+  ACLM_ASSERT(nu >= 0 && nu <= Nc);
+  blas::Transpose<6, 24>(A.data() + 6, 24, w.at.data(), 24);
+  blas::Transpose<12, 18>(B.data(), 24, w.bt.data(), 18);
+  w.sparse = 0;
+  for (int c = 0; c < Nc; ++c) {
+    if (blas::AllZero<12>(B.data() + 12 + 24 * c)) continue;  // most columns: no feet-row entry
+    for (int r = 12; r < 24; ++r) {
+      if (B(r, c) != 0.0 && w.sparse < 12) {
+        const auto i = static_cast<std::size_t>(w.sparse++);
+        w.sparse_row[i] = static_cast<std::int8_t>(r);
+        w.sparse_col[i] = static_cast<std::int8_t>(c);
+        w.sparse_val[i] = B(r, c);
+      }
+    }
+  }
+  w.a_feet = A.diagonal().tail<12>();
+  // PA = P·D + dt·P[:, r] into the v columns + P[:, 6:12]·A[6:12, :].
+  blas::GemmNN(P.middleCols<6>(6), A.middleRows<6>(6), w.pa);
+  w.pa.leftCols<6>() += P.leftCols<6>();
+  for (int c = 12; c < 24; ++c) w.pa.col(c) += A(c, c) * P.col(c);
+  w.pa.middleCols<3>(3) += dt * P.leftCols<3>();
+  // Aᵀ(PA) with the same pattern on the left (the pattern's rows as column-wise blocks),
+  // then P = Q + Aᵀ(PA) (− YᵀY below).
+  blas::GemmNN(w.at, w.pa.middleRows<6>(6), w.apa);
+  AddRobotATransposePattern<24>(w.a_feet.data(), dt, w.pa.data(), 24, w.apa.data(), 24);
+  cur.P = s.Q + w.apa;
+  // PB = P[:, 0:12]·B[0:12, :] + sparse feet rows. B's rows 0..5 hold at most two entries
+  // per column (a force's dt²/m on r and dt/m on v): their terms first, in row order and
+  // chained from 0 as in the dense product, then rows 6..11 as a GEMM accumulating onto
+  // them — the dense product's multiply-adds minus those that add ±0.
+  for (int c = 0; c < Nc; ++c) {
+    const double* bc = B.data() + 24 * c;
+    Packet acc[kColPackets];
+    for (int v = 0; v < kColPackets; ++v) acc[v] = pset1<Packet>(0.0);
+    for (int k = 0; k < 6; ++k) {
+      if (bc[k] == 0.0) continue;
+      const Packet bk = pset1<Packet>(bc[k]);
+      for (int v = 0; v < kColPackets; ++v) acc[v] = pmadd(ploadu<Packet>(P.data() + 24 * k + v * blas::kPacket), bk, acc[v]);
+    }
+    for (int v = 0; v < kColPackets; ++v) pstoreu(w.pb.data() + 24 * c + v * blas::kPacket, acc[v]);
+  }
+  blas::Gemm<24, Nc, 6, false, false, true>(P.data() + 24 * 6, 24, B.data() + 6, 24, w.pb.data(), 24);
+  for (int e = 0; e < w.sparse; ++e) {
+    const auto i = static_cast<std::size_t>(e);
+    w.pb.col(w.sparse_col[i]) += w.sparse_val[i] * P.col(w.sparse_row[i]);
+  }
+  // H = R + BᵀPB in the node's L, factored there; only its lower triangle is formed (the
+  // factorization reads nothing else).
+  cur.L = s.R;
+  blas::GemmLower<Nc, 12, false, false, true>(w.bt.data(), 18, w.pb.data(), 24, cur.L.data(), 18);
+  for (int e = 0; e < w.sparse; ++e) {
+    const auto i = static_cast<std::size_t>(e);
+    cur.L.row(w.sparse_col[i]).template head<Nc>() += w.sparse_val[i] * w.pb.row(w.sparse_row[i]).template head<Nc>();
+  }
+  cur.L.diagonal().array() += reg;
+  // Gᵀ = Sᵀ + Aᵀ(PB) with A's pattern, one column per Cholesky step: it does not need L,
+  // and placed between the steps it runs while the pivot's sqrt/divide chain is in flight.
+  blas::Transpose<18, 24>(s.S.data(), 18, w.yt.data(), 24);
+  const auto gt_column = [&](int c) {
+    blas::Gemm<24, 1, 6, false, false, true>(w.at.data(), 24, w.pb.data() + 6 + 24 * c, 24, w.yt.data() + 24 * c,
+                                             24);
+    AddRobotATransposePattern<1>(w.a_feet.data(), dt, w.pb.data() + 24 * c, 24, w.yt.data() + 24 * c, 24);
+  };
+  if (!blas::CholeskyLowerBlock<Nc, 18>(cur.L.data(), gt_column)) return false;
+  // The padded inputs past Nc: L = √(R + reg) on the diagonal (what the full factorization
+  // gives there: their rows and columns of H are zero off the diagonal), 0 elsewhere.
+  for (int j = Nc; j < 18; ++j) {
+    const double d = cur.L(j, j);
+    if (!(d > 0.0)) return false;
+    cur.L.col(j).setZero();
+    cur.L(j, j) = std::sqrt(d);
+  }
+  // Vectors: g = p' + P'b, y = r + Bᵀg, p = q + Aᵀg (− Yᵀy below).
+  w.g = nx1.p;
+  blas::GemmNN<false, true>(P, s.b, w.g);
+  cur.y = s.r;
+  blas::GemmNN<false, true>(w.bt, w.g.head<12>(), cur.y);
+  for (int e = 0; e < w.sparse; ++e) {
+    const auto i = static_cast<std::size_t>(e);
+    cur.y(w.sparse_col[i]) += w.sparse_val[i] * w.g(w.sparse_row[i]);
+  }
+  RobotATransposeTimes(A, w.at, w.g, &w.atg);
+  cur.p = s.q + w.atg;
+  // Yᵀ = Gᵀ L⁻ᵀ, y ← L⁻¹y; the node keeps Y (the forward pass reads it).
+  ACLM_ASSERT((w.yt.rightCols(18 - nu).array() == 0.0).all());  // inert padding columns
+  blas::SolveRightLowerTransposed(cur.L, &w.yt, nu);
+  blas::Transpose<24, 18>(w.yt.data(), 24, cur.Y.data(), 18);
+  blas::SolveLower(cur.L, &cur.y);
+  // P −= YᵀY, symmetrized in place; p −= Yᵀy.
+  blas::GemmNT<true, true>(w.yt, w.yt, cur.P, nu);
+  blas::Symmetrize(&cur.P);
+  blas::GemmNN<true, true>(w.yt, cur.y, cur.p);
+  return true;
+}
+}  // namespace detail
+
 // Every product goes through the fixed-size kernels of small_blas.h with the left operand
 // column-major (the transposed factors Aᵀ, Bᵀ are copied once per stage), and G is formed
-// and solved as Gᵀ = Aᵀ(PB) so that L⁻¹G is a sequence of 24-long axpys.
+// and solved as Gᵀ = Aᵀ(PB) so that L⁻¹G is a sequence of 24-long axpys. Stages with 16
+// free inputs (two swing feet, the trot) run at that width; others at the full 18.
 inline RiccatiStatus RiccatiBackwardRobot(LqStage<24, 18>* stages, RiccatiStage<24, 18>* rs, int n, double reg) {
   rs[n].P = stages[n].Q;
   rs[n].p = stages[n].q;
   RobotRiccatiScratch w;
   for (int k = n - 1; k >= 0; --k) {
-    const LqStage<24, 18>& s = stages[k];
-    const RiccatiStage<24, 18>& nx1 = rs[k + 1];
-    RiccatiStage<24, 18>& cur = rs[k];
-    const Eigen::Matrix<double, 24, 24>& P = nx1.P;
-    const auto& A = s.A;
-    const auto& B = s.B;
-    const double dt = A(0, 3);
-    // Free inputs: columns from nu on are inert padding (B = 0, S = 0, r = 0, R = I, as
-    // riccati.h requires), so Yᵀ is zero there and the solve and YᵀY skip them exactly.
-    const int nu = s.nu;
-    ACLM_ASSERT(nu >= 0 && nu <= 18);
-    blas::Transpose<6, 24>(A.data() + 6, 24, w.at.data(), 24);
-    blas::Transpose<12, 18>(B.data(), 24, w.bt.data(), 18);
-    w.sparse = 0;
-    for (int c = 0; c < 18; ++c) {
-      if (blas::AllZero<12>(B.data() + 12 + 24 * c)) continue;  // most columns: no feet-row entry
-      for (int r = 12; r < 24; ++r) {
-        if (B(r, c) != 0.0 && w.sparse < 12) {
-          const auto i = static_cast<std::size_t>(w.sparse++);
-          w.sparse_row[i] = static_cast<std::int8_t>(r);
-          w.sparse_col[i] = static_cast<std::int8_t>(c);
-          w.sparse_val[i] = B(r, c);
-        }
-      }
-    }
-    w.a_feet = A.diagonal().tail<12>();
-    // PA = P·D + dt·P[:, r] into the v columns + P[:, 6:12]·A[6:12, :].
-    blas::GemmNN(P.middleCols<6>(6), A.middleRows<6>(6), w.pa);
-    w.pa.leftCols<6>() += P.leftCols<6>();
-    for (int c = 12; c < 24; ++c) w.pa.col(c) += A(c, c) * P.col(c);
-    w.pa.middleCols<3>(3) += dt * P.leftCols<3>();
-    // Aᵀ(PA) with the same pattern on the left (the pattern's rows as column-wise blocks),
-    // then P = Q + Aᵀ(PA) (− YᵀY below).
-    blas::GemmNN(w.at, w.pa.middleRows<6>(6), w.apa);
-    AddRobotATransposePattern<24>(w.a_feet.data(), dt, w.pa.data(), 24, w.apa.data(), 24);
-    cur.P = s.Q + w.apa;
-    // PB = P[:, 0:12]·B[0:12, :] + sparse feet rows.
-    blas::GemmNN(P.leftCols<12>(), B.topRows<12>(), w.pb);
-    for (int e = 0; e < w.sparse; ++e) {
-      const auto i = static_cast<std::size_t>(e);
-      w.pb.col(w.sparse_col[i]) += w.sparse_val[i] * P.col(w.sparse_row[i]);
-    }
-    // H = R + BᵀPB in the node's L, factored there; only its lower triangle is formed (the
-    // factorization reads nothing else).
-    cur.L = s.R;
-    blas::GemmLower<18, 12, false, false, true>(w.bt.data(), 18, w.pb.data(), 24, cur.L.data(), 18);
-    for (int e = 0; e < w.sparse; ++e) {
-      const auto i = static_cast<std::size_t>(e);
-      cur.L.row(w.sparse_col[i]) += w.sparse_val[i] * w.pb.row(w.sparse_row[i]);
-    }
-    cur.L.diagonal().array() += reg;
-    // Gᵀ = Sᵀ + Aᵀ(PB) with A's pattern, one column per Cholesky step: it does not need L,
-    // and placed between the steps it runs while the pivot's sqrt/divide chain is in flight.
-    blas::Transpose<18, 24>(s.S.data(), 18, w.yt.data(), 24);
-    const auto gt_column = [&](int c) {
-      blas::Gemm<24, 1, 6, false, false, true>(w.at.data(), 24, w.pb.data() + 6 + 24 * c, 24, w.yt.data() + 24 * c,
-                                               24);
-      AddRobotATransposePattern<1>(w.a_feet.data(), dt, w.pb.data() + 24 * c, 24, w.yt.data() + 24 * c, 24);
-    };
-    if (!blas::CholeskyLower(&cur.L, gt_column)) return RiccatiStatus::kNotPositiveDefinite;
-    // Vectors: g = p' + P'b, y = r + Bᵀg, p = q + Aᵀg (− Yᵀy below).
-    w.g = nx1.p;
-    blas::GemmNN<false, true>(P, s.b, w.g);
-    cur.y = s.r;
-    blas::GemmNN<false, true>(w.bt, w.g.head<12>(), cur.y);
-    for (int e = 0; e < w.sparse; ++e) {
-      const auto i = static_cast<std::size_t>(e);
-      cur.y(w.sparse_col[i]) += w.sparse_val[i] * w.g(w.sparse_row[i]);
-    }
-    RobotATransposeTimes(A, w.at, w.g, &w.atg);
-    cur.p = s.q + w.atg;
-    // Yᵀ = Gᵀ L⁻ᵀ, y ← L⁻¹y; the node keeps Y (the forward pass reads it).
-    ACLM_ASSERT((w.yt.rightCols(18 - nu).array() == 0.0).all());  // inert padding columns
-    blas::SolveRightLowerTransposed(cur.L, &w.yt, nu);
-    blas::Transpose<24, 18>(w.yt.data(), 24, cur.Y.data(), 18);
-    blas::SolveLower(cur.L, &cur.y);
-    // P −= YᵀY, symmetrized in place; p −= Yᵀy.
-    blas::GemmNT<true, true>(w.yt, w.yt, cur.P, nu);
-    blas::Symmetrize(&cur.P);
-    blas::GemmNN<true, true>(w.yt, cur.y, cur.p);
+    const bool ok = stages[k].nu == 16 ? detail::RobotBackwardStage<16>(stages[k], rs[k + 1], rs[k], w, reg)
+                                       : detail::RobotBackwardStage<18>(stages[k], rs[k + 1], rs[k], w, reg);
+    if (!ok) return RiccatiStatus::kNotPositiveDefinite;
   }
   if (!std::isfinite(rs[0].P(0, 0)) || !std::isfinite(rs[0].p.sum())) return RiccatiStatus::kNan;
   return RiccatiStatus::kOk;

@@ -234,9 +234,9 @@ inline void Axpy(double* x, const double* y, double s) {
 
 // Step K of the right-looking Cholesky: column K's pivot, its scaling, and its update of
 // every later column J (rows J…Nn−1). Every loop bound is a template constant.
-template <int Nn, int K, class Between>
+template <int Nn, int Ld, int K, class Between>
 inline bool CholeskyStep(double* m, Between& between) {
-  double* ck = m + K * Nn;
+  double* ck = m + K * Ld;
   const double d = ck[K];
   if (!(d > 0.0)) return false;
   const double s = std::sqrt(d);
@@ -245,7 +245,7 @@ inline bool CholeskyStep(double* m, Between& between) {
   Axpy<Nn - K - 1, true>(ck + K + 1, nullptr, inv);
   between(K);
   [&]<int... J>(std::integer_sequence<int, J...>) {
-    (Axpy<Nn - (K + 1 + J), false>(m + (K + 1 + J) * (Nn + 1), ck + K + 1 + J, ck[K + 1 + J]), ...);
+    (Axpy<Nn - (K + 1 + J), false>(m + (K + 1 + J) * (Ld + 1), ck + K + 1 + J, ck[K + 1 + J]), ...);
   }(std::make_integer_sequence<int, Nn - K - 1>{});
   return true;
 }
@@ -261,16 +261,21 @@ inline bool CholeskyStep(double* m, Between& between) {
 // `between(k)` runs after column k is final and before its updates: the caller's work that
 // does not depend on the factor, placed there so that it executes while the pivot's
 // sqrt/divide chain is in flight (it must not touch h).
-template <int Nn, class Between>
-inline bool CholeskyLower(Eigen::Matrix<double, Nn, Nn>* h, Between&& between) {
-  double* m = h->data();
+// The leading Nn×Nn block of a column-major matrix with leading dimension Ld ≥ Nn (the
+// rest is neither read nor written).
+template <int Nn, int Ld, class Between>
+inline bool CholeskyLowerBlock(double* m, Between&& between) {
   const bool ok = [&]<int... K>(std::integer_sequence<int, K...>) {
-    return (detail::CholeskyStep<Nn, K>(m, between) && ...);
+    return (detail::CholeskyStep<Nn, Ld, K>(m, between) && ...);
   }(std::make_integer_sequence<int, Nn>{});
   if (!ok) return false;
   for (int j = 1; j < Nn; ++j)
-    for (int i = 0; i < j; ++i) m[i + j * Nn] = 0.0;
+    for (int i = 0; i < j; ++i) m[i + j * Ld] = 0.0;
   return true;
+}
+template <int Nn, class Between>
+inline bool CholeskyLower(Eigen::Matrix<double, Nn, Nn>* h, Between&& between) {
+  return CholeskyLowerBlock<Nn, Nn>(h->data(), between);
 }
 template <int Nn>
 inline bool CholeskyLower(Eigen::Matrix<double, Nn, Nn>* h) {
