@@ -133,8 +133,9 @@ inline bool RobotBackwardStage(const LqStage<24, 18>& s, const RiccatiStage<24, 
   for (int c = 12; c < 24; ++c) w.pa.col(c) += A(c, c) * P.col(c);
   w.pa.middleCols<3>(3) += dt * P.leftCols<3>();
   // Aᵀ(PA) with the same pattern on the left (the pattern's rows as column-wise blocks),
-  // then P = Q + Aᵀ(PA) (− YᵀY below).
-  blas::GemmNN(w.at, w.pa.middleRows<6>(6), w.apa);
+  // then P = Q + Aᵀ(PA) (− YᵀY below). P is symmetric: only its lower triangle is formed
+  // (at packet granularity) and mirrored at the end.
+  blas::GemmLower<24, 6, false, false, false>(w.at.data(), 24, w.pa.data() + 6, 24, w.apa.data(), 24);
   AddRobotATransposePattern<24>(w.a_feet.data(), dt, w.pa.data(), 24, w.apa.data(), 24);
   cur.P = s.Q + w.apa;
   // PB = P[:, 0:12]·B[0:12, :] + sparse feet rows. B's rows 0..5 hold at most two entries
@@ -199,9 +200,9 @@ inline bool RobotBackwardStage(const LqStage<24, 18>& s, const RiccatiStage<24, 
   blas::SolveRightLowerTransposed(cur.L, &w.yt, nu);
   blas::Transpose<24, 18>(w.yt.data(), 24, cur.Y.data(), 18);
   blas::SolveLower(cur.L, &cur.y);
-  // P −= YᵀY, symmetrized in place; p −= Yᵀy.
-  blas::GemmNT<true, true>(w.yt, w.yt, cur.P, nu);
-  blas::Symmetrize(&cur.P);
+  // P −= YᵀY on the lower triangle, mirrored; p −= Yᵀy.
+  blas::GemmLower<24, 18, true, true, true>(w.yt.data(), 24, w.yt.data(), 24, cur.P.data(), 24, nu);
+  blas::MirrorLower(&cur.P);
   blas::GemmNN<true, true>(w.yt, cur.y, cur.p);
   return true;
 }

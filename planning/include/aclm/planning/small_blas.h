@@ -132,7 +132,7 @@ inline void Gemm(const double* a, int lda, const double* b, int ldb, double* c, 
 // only the lower triangle is read (the input Hessian before its Cholesky). Each element
 // rounds as in Gemm. Column pairs are unrolled at compile time (every block a fixed size).
 template <int M, int K, bool kTransB, bool kSubtract, bool kAccumulate>
-inline void GemmLower(const double* a, int lda, const double* b, int ldb, double* c, int ldc) {
+inline void GemmLower(const double* a, int lda, const double* b, int ldb, double* c, int ldc, int kc = K) {
   [&]<int... J>(std::integer_sequence<int, J...>) {
     const auto pair = [&]<int j>(std::integral_constant<int, j>) {
       constexpr int r0 = j / kPacket * kPacket;  // first row computed in columns j, j + 1
@@ -141,7 +141,7 @@ inline void GemmLower(const double* a, int lda, const double* b, int ldb, double
       constexpr int kH = (kHalfPacket < kPacket && kT >= kHalfPacket) ? kHalfPacket : 0;
       constexpr int kCols = (j + 1 < M) ? 2 : 1;
       detail::GemmBlock<kV, kH, kT - kH, kCols, K, kTransB, kSubtract, kAccumulate>(a + r0, lda, b, ldb, c + r0, ldc,
-                                                                                    j, K);
+                                                                                    j, kc);
     };
     (pair(std::integral_constant<int, 2 * J>{}), ...);
   }(std::make_integer_sequence<int, (M + 1) / 2>{});
@@ -380,6 +380,33 @@ inline void LuSolve(const Eigen::Matrix<double, Nn, Nn>& lu, const Eigen::Matrix
       x(k, c) = xk;
       for (int i = 0; i < k; ++i) x(i, c) -= lu(i, k) * xk;
     }
+  }
+}
+
+// m's strict upper triangle ← its strict lower triangle transposed (a product of which only
+// the lower triangle was formed, made whole). Blocks of kPacket columns go through
+// registers (ptranspose) where n is a multiple of the packet size.
+template <int Nn>
+inline void MirrorLower(Eigen::Matrix<double, Nn, Nn>* mat) {
+  Eigen::Matrix<double, Nn, Nn>& m = *mat;
+  constexpr int kBlocked = (kPacket > 1 && Nn % kPacket == 0) ? Nn : 0;
+  for (int j0 = 0; j0 < kBlocked; j0 += kPacket) {
+    for (int i0 = j0 + kPacket; i0 < kBlocked; i0 += kPacket) {
+      using Eigen::internal::ploadu;
+      using Eigen::internal::pstoreu;
+      const double* lo = m.data() + i0 + j0 * Nn;  // rows i0…, columns j0…
+      double* up = m.data() + j0 + i0 * Nn;        // rows j0…, columns i0…
+      PacketBlock l;
+      for (int c = 0; c < kPacket; ++c) l.packet[c] = ploadu<Packet>(lo + c * Nn);
+      Eigen::internal::ptranspose(l);
+      for (int c = 0; c < kPacket; ++c) pstoreu(up + c * Nn, l.packet[c]);
+    }
+    for (int j = j0; j < j0 + kPacket; ++j)  // inside the diagonal block
+      for (int i = j + 1; i < j0 + kPacket; ++i) m(j, i) = m(i, j);
+  }
+  if constexpr (kBlocked == 0) {
+    for (int j = 0; j < Nn; ++j)
+      for (int i = j + 1; i < Nn; ++i) m(j, i) = m(i, j);
   }
 }
 
