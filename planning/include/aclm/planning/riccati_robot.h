@@ -175,7 +175,25 @@ inline bool RobotBackwardStage(const LqStage<24, 18>& s, const RiccatiStage<24, 
                                              24);
     AddRobotATransposePattern<1>(w.a_feet.data(), dt, w.pb.data() + 24 * c, 24, w.yt.data() + 24 * c, 24);
   };
-  if (!blas::CholeskyLowerBlock<Nc, 18>(cur.L.data(), gt_column)) return false;
+  // Vectors: g = p' + P'b, y = r + Bᵀg, p = q + Aᵀg (− Yᵀy below); none needs L either,
+  // so they go between the first Cholesky steps too.
+  const auto vectors = [&] {
+    w.g = nx1.p;
+    blas::GemmNN<false, true>(P, s.b, w.g);
+    cur.y = s.r;
+    blas::GemmNN<false, true>(w.bt, w.g.head<12>(), cur.y);
+    for (int e = 0; e < w.sparse; ++e) {
+      const auto i = static_cast<std::size_t>(e);
+      cur.y(w.sparse_col[i]) += w.sparse_val[i] * w.g(w.sparse_row[i]);
+    }
+    RobotATransposeTimes(A, w.at, w.g, &w.atg);
+    cur.p = s.q + w.atg;
+  };
+  const auto between = [&](int c) {
+    gt_column(c);
+    if (c == 1) vectors();
+  };
+  if (!blas::CholeskyLowerBlock<Nc, 18>(cur.L.data(), between)) return false;
   // The padded inputs past Nc: L = √(R + reg) on the diagonal (what the full factorization
   // gives there: their rows and columns of H are zero off the diagonal), 0 elsewhere.
   for (int j = Nc; j < 18; ++j) {
@@ -184,17 +202,6 @@ inline bool RobotBackwardStage(const LqStage<24, 18>& s, const RiccatiStage<24, 
     cur.L.col(j).setZero();
     cur.L(j, j) = std::sqrt(d);
   }
-  // Vectors: g = p' + P'b, y = r + Bᵀg, p = q + Aᵀg (− Yᵀy below).
-  w.g = nx1.p;
-  blas::GemmNN<false, true>(P, s.b, w.g);
-  cur.y = s.r;
-  blas::GemmNN<false, true>(w.bt, w.g.head<12>(), cur.y);
-  for (int e = 0; e < w.sparse; ++e) {
-    const auto i = static_cast<std::size_t>(e);
-    cur.y(w.sparse_col[i]) += w.sparse_val[i] * w.g(w.sparse_row[i]);
-  }
-  RobotATransposeTimes(A, w.at, w.g, &w.atg);
-  cur.p = s.q + w.atg;
   // Yᵀ = Gᵀ L⁻ᵀ, y ← L⁻¹y; the node keeps Y (the forward pass reads it).
   ACLM_ASSERT((w.yt.rightCols(18 - nu).array() == 0.0).all());  // inert padding columns
   blas::SolveRightLowerTransposed(cur.L, &w.yt, nu);
