@@ -202,5 +202,20 @@ TEST(SmallBlas, PivotedLuSolvesLikeEigen) {
   EXPECT_FALSE(blas::LuFactor(&singular, &piv));
 }
 
+// MirrorLower copies the strict lower triangle onto the upper one and changes nothing else,
+// blocked (24, a multiple of every packet size) and scalar (7).
+template <int Nn>
+void CheckMirrorLower() {
+  const Eigen::Matrix<double, Nn, Nn> m = Eigen::Matrix<double, Nn, Nn>::Random();
+  Eigen::Matrix<double, Nn, Nn> c = m;
+  blas::MirrorLower(&c);
+  for (int j = 0; j < Nn; ++j)
+    for (int i = 0; i < Nn; ++i) EXPECT_EQ(c(i, j), i >= j ? m(i, j) : m(j, i)) << Nn << ": " << i << "," << j;
+}
+TEST(SmallBlas, MirrorLowerCopiesTheLowerTriangle) {
+  CheckMirrorLower<24>();
+  CheckMirrorLower<7>();
+}
+
 }  // namespace
 }  // namespace aclm::planning

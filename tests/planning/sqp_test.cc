@@ -124,6 +124,35 @@ TEST(Riccati, RobotSweepLeavesPaddedInputsInert) {
   EXPECT_GT(padded_stages, 10);  // the trot has swing phases (16 free inputs)
 }
 
+// A trot stage with 16 free inputs gives exactly the same node (P, p, L, Y, y) at its own
+// width as at the full width of 18 (the padding computed as zeros).
+TEST(Riccati, RobotSweepAtSixteenInputsEqualsTheFullWidthStage) {
+  RobotSetup<50> s(GaitType::kTrot, 0.02, 1.0, true);
+  const RobotProblem rp = s.problem();
+  ASSERT_EQ(s.sqp->Linearize(rp), RiccatiStatus::kOk);
+  auto lq = std::make_unique<std::array<LqStage<24, 18>, 51>>(s.sqp->lq());
+  auto rs = std::make_unique<std::array<RiccatiStage<24, 18>, 51>>();
+  ASSERT_EQ(RiccatiBackwardRobot(lq->data(), rs->data(), 50, 1e-8), RiccatiStatus::kOk);
+  auto w = std::make_unique<RobotRiccatiScratch>();
+  auto narrow = std::make_unique<RiccatiStage<24, 18>>();
+  auto wide = std::make_unique<RiccatiStage<24, 18>>();
+  int checked = 0;
+  for (int k = 0; k < 50; ++k) {
+    const auto uk = static_cast<std::size_t>(k);
+    if ((*lq)[uk].nu != 16) continue;
+    ASSERT_TRUE(detail::RobotBackwardStage<16>((*lq)[uk], (*rs)[uk + 1], *narrow, *w, 1e-8)) << k;
+    ASSERT_TRUE(detail::RobotBackwardStage<18>((*lq)[uk], (*rs)[uk + 1], *wide, *w, 1e-8)) << k;
+    EXPECT_TRUE((narrow->P.array() == wide->P.array()).all()) << k;
+    EXPECT_TRUE((narrow->p.array() == wide->p.array()).all()) << k;
+    EXPECT_TRUE((narrow->L.array() == wide->L.array()).all()) << k;
+    EXPECT_TRUE((narrow->Y.array() == wide->Y.array()).all()) << k;
+    EXPECT_TRUE((narrow->y.array() == wide->y.array()).all()) << k;
+    EXPECT_TRUE((narrow->P.array() == (*rs)[uk].P.array()).all()) << k;  // the sweep used the narrow one
+    ++checked;
+  }
+  EXPECT_GT(checked, 10);
+}
+
 // The robot's forward pass (riccati_robot.h) on a real trot linearization with a nonzero
 // initial step: its transition b + A·δx + B·δu over the patterns is bit-identical to the dense
 // GEMVs of riccati.h's RiccatiForward, stage by stage; the whole pass equals RiccatiForward to
