@@ -18,18 +18,21 @@
 
 namespace aclm::planning {
 
-// Flops of one stage of the structured sweep at nu active inputs and s sparse B entries:
-// what it computes (BᵀPB on its lower triangle, the solve and YᵀY over the nu free inputs).
-inline double RobotRiccatiStageFlops(int nu, int sparse_b) {
+// Flops of one stage of the structured sweep at nu active inputs, s sparse feet-row B
+// entries and t nonzero entries of B's rows 0..5: what it computes (P's products Aᵀ(PA) and
+// YᵀY on P's lower triangle, 300 of its 576 entries; BᵀPB on its lower triangle; the solve
+// and YᵀY over the nu free inputs).
+inline double RobotRiccatiStageFlops(int nu, int sparse_b, int top_b) {
   const double u = nu;
+  const double lower = 24.0 * 25 / 2;                       // P's lower triangle
   const double pa = 2.0 * 24 * 6 * 24 + 24 * 24 + 3 * 24;     // P·A
-  const double apa = 2.0 * 24 * 6 * 24 + 24 * 24 + 3 * 24;    // Aᵀ(PA)
-  const double pb = 2.0 * 24 * 12 * u + 2.0 * 24 * sparse_b;  // P·B
+  const double apa = 2.0 * 6 * lower + 24 * 24 + 3 * 24;      // Aᵀ(PA), lower triangle
+  const double pb = 2.0 * 24 * 6 * u + 2.0 * 24 * top_b + 2.0 * 24 * sparse_b;  // P·B
   const double bpb = 12.0 * u * (u + 1) + 2.0 * u * sparse_b;  // BᵀPB, lower triangle
   const double g = 2.0 * u * 6 * 24 + u * 24 + 3 * u;         // S + (PB)ᵀA
   const double chol = u * u * u / 3.0;
   const double solves = u * u * 24 + u * u;
-  const double yty = 2.0 * 24 * 24 * u;
+  const double yty = 2.0 * lower * u;                         // YᵀY, lower triangle
   const double vecs = 4.0 * 24 * 24 + 4.0 * 24 * u;
   return pa + apa + pb + bpb + g + chol + solves + yty + vecs;
 }

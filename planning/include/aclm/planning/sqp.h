@@ -227,10 +227,12 @@ class SqpSolver {
       if constexpr (kScaledIdentity) {
         f += PayloadRiccatiStageFlops(kNx, s.nu);
       } else if constexpr (requires { Problem::kRobotStructure; }) {
-        int sparse = 0;
-        for (int c = 0; c < kNu; ++c)
+        int sparse = 0, top = 0;
+        for (int c = 0; c < kNu; ++c) {
           for (int r = 12; r < kNx; ++r) sparse += s.B(r, c) != 0.0 ? 1 : 0;
-        f += RobotRiccatiStageFlops(s.nu, sparse);
+          for (int r = 0; r < 6; ++r) top += s.B(r, c) != 0.0 ? 1 : 0;
+        }
+        f += RobotRiccatiStageFlops(s.nu, sparse, top);
       } else if constexpr (requires { Problem::kCentralStructure; }) {
         f += CentralRiccatiStageFlops(Problem::kRobots, s.nu, CentralSparseFeetEntries<Problem::kRobots>(s));
       } else {
