@@ -115,6 +115,8 @@ class SqpSolver {
       RiccatiStatus s;
       if constexpr (requires { Problem::kRobotStructure; }) {
         s = RiccatiBackwardRobot(lq_.data(), rs_.data(), N, reg);
+        if (s != RiccatiStatus::kOk) return s;
+        return RiccatiForwardRobot(lq_.data(), rs_.data(), N, dx0, dx_.data(), du_.data());
       } else if constexpr (requires { Problem::kCentralStructure; }) {
         s = RiccatiBackwardCentral<Problem::kRobots>(lq_.data(), rs_.data(), N, reg);
       } else {
@@ -225,10 +227,12 @@ class SqpSolver {
       if constexpr (kScaledIdentity) {
         f += PayloadRiccatiStageFlops(kNx, s.nu);
       } else if constexpr (requires { Problem::kRobotStructure; }) {
-        int sparse = 0;
-        for (int c = 0; c < kNu; ++c)
+        int sparse = 0, top = 0;
+        for (int c = 0; c < kNu; ++c) {
           for (int r = 12; r < kNx; ++r) sparse += s.B(r, c) != 0.0 ? 1 : 0;
-        f += RobotRiccatiStageFlops(s.nu, sparse);
+          for (int r = 0; r < 6; ++r) top += s.B(r, c) != 0.0 ? 1 : 0;
+        }
+        f += RobotRiccatiStageFlops(s.nu, sparse, top);
       } else if constexpr (requires { Problem::kCentralStructure; }) {
         f += CentralRiccatiStageFlops(Problem::kRobots, s.nu, CentralSparseFeetEntries<Problem::kRobots>(s));
       } else {
