@@ -41,6 +41,16 @@ std::string TestUrl() {
   return "udpm://239.255.76.68:" + std::to_string(7700 + (::getpid() % 200)) + "?ttl=0";
 }
 
+// A goal to x (m), 0.8 m high, stamped now.
+aclmlcm::lcmt_goal_command Goal(std::int64_t seq, double x) {
+  aclmlcm::lcmt_goal_command g{};
+  g.utime = WallMicros();
+  g.seq = seq;
+  g.position[0] = x;
+  g.position[2] = 0.8;
+  return g;
+}
+
 struct Inbox {
   int states = 0;
   std::int64_t last_state_seq = 0;
@@ -120,18 +130,10 @@ TEST_F(TelemetryTest, CommandsAreValidatedAndAnswered) {
   std::string error;
   ASSERT_TRUE(service.Start(&error)) << error;
   lcm::LCM tx(TestUrl());
-  aclmlcm::lcmt_goal_command bad{};
-  bad.utime = WallMicros();
-  bad.seq = 1;
-  bad.position[0] = std::numeric_limits<double>::quiet_NaN();
-  bad.position[2] = 0.8;
+  const aclmlcm::lcmt_goal_command bad = Goal(1, std::numeric_limits<double>::quiet_NaN());
   ASSERT_EQ(tx.publish(kChannelGoal, &bad), 0);
   Drain(10);
-  aclmlcm::lcmt_goal_command good{};
-  good.utime = WallMicros();
-  good.seq = 2;
-  good.position[0] = 5.0;
-  good.position[2] = 0.8;
+  const aclmlcm::lcmt_goal_command good = Goal(2, 5.0);
   ASSERT_EQ(tx.publish(kChannelGoal, &good), 0);
   Drain(10);
   // Garbage on the goal channel: counted and answered, never a crash.
@@ -167,11 +169,7 @@ TEST_F(TelemetryTest, APublishOnlyServicePublishesAndTakesNoCommand) {
   r.t_ns = 1'000'000;
   slots_->robot[0].Write(r);
   lcm::LCM tx(TestUrl());
-  aclmlcm::lcmt_goal_command good{};
-  good.utime = WallMicros();
-  good.seq = 1;
-  good.position[0] = 5.0;
-  good.position[2] = 0.8;
+  const aclmlcm::lcmt_goal_command good = Goal(1, 5.0);
   ASSERT_EQ(tx.publish(kChannelGoal, &good), 0);
   Drain(10);
   service.Stop();
@@ -312,11 +310,7 @@ TEST_F(TelemetryTest, GoalThatNothingActsOnIsNotAckedAccepted) {
   std::string error;
   ASSERT_TRUE(service.Start(&error)) << error;
   lcm::LCM tx(TestUrl());
-  aclmlcm::lcmt_goal_command g{};
-  g.utime = WallMicros();
-  g.seq = 1;
-  g.position[0] = 1.0;
-  g.position[2] = 0.8;
+  aclmlcm::lcmt_goal_command g = Goal(1, 1.0);
   ASSERT_EQ(tx.publish(kChannelGoal, &g), 0);  // before the first plan
   Drain(10);
   slots_->goal_state.store(TelemetrySlots::kGoalsUnsupported);

@@ -109,6 +109,16 @@ std::string Summary(const BlackBoxContents& c, const char* name) {
   return ReadBytes(out);
 }
 
+// A box of two robots at 500 Hz and 100 Hz solves, dumped to `file` in the temp folder.
+BlackBoxConfig TwoRobots(const char* file) {
+  BlackBoxConfig c;
+  c.robots = 2;
+  c.period_ns = kPeriod;
+  c.mpc_period_ns = 10'000'000;
+  c.path = TempPath(file);
+  return c;
+}
+
 // 12 s of two robots and 10 ms solves, a fault of robot 1 at 11 s.
 void FillTwelveSeconds(BlackBox* box) {
   for (std::int64_t k = 0; k < 6000; ++k) {
@@ -127,11 +137,7 @@ void FillTwelveSeconds(BlackBox* box) {
 }
 
 TEST(BlackBox, FaultDumpWaitsHalfASecondAndReadsBack) {
-  BlackBoxConfig c;
-  c.robots = 2;
-  c.period_ns = kPeriod;
-  c.mpc_period_ns = 10'000'000;
-  c.path = TempPath("aclm_black_box_fault.bin");
+  const BlackBoxConfig c = TwoRobots("aclm_black_box_fault.bin");
   std::remove(c.path.c_str());
   BlackBox box(c);
   FillTwelveSeconds(&box);
@@ -168,10 +174,7 @@ TEST(BlackBox, FaultDumpWaitsHalfASecondAndReadsBack) {
 }
 
 TEST(BlackBox, DumpAllocatesNothingAndATornSlotIsDropped) {
-  BlackBoxConfig c;
-  c.robots = 2;
-  c.period_ns = kPeriod;
-  c.path = TempPath("aclm_black_box_torn.bin");
+  const BlackBoxConfig c = TwoRobots("aclm_black_box_torn.bin");
   BlackBox box(c);
   FillTwelveSeconds(&box);
   bool ok = false;
@@ -287,10 +290,7 @@ TEST(BlackBox, ARobotPartRecordsItsOwnRobotUnderItsIndexAndNoMpc) {
 // A file of version 1 (no first_robot, no part: a header 8 bytes shorter) still reads, as the
 // whole team's, with the same records.
 TEST(BlackBox, AVersionOneFileStillReads) {
-  BlackBoxConfig c;
-  c.robots = 2;
-  c.period_ns = kPeriod;
-  c.path = TempPath("aclm_black_box_v1.bin");
+  const BlackBoxConfig c = TwoRobots("aclm_black_box_v1.bin");
   BlackBox box(c);
   FillTwelveSeconds(&box);
   ASSERT_TRUE(box.DumpNow(BlackBoxReason::kRequest, -1, 12'000'000'000, "operator"));

@@ -171,8 +171,8 @@ class MpcPlanSource final : public PlanSource, public RobotSide {
     return AdmmWire::Values(planning::LinkDirection::kToCoordinator, planner_->nodes());
   }
   int message_nodes() const noexcept override { return planner_->nodes(); }
-  double SliceCbfMinimum(int i, const control::RobotPlan& slice) const noexcept override {
-    return RobotCbfMinimum(i, slice, nodes());
+  double SliceCbfMinimum(const control::RobotPlan& slice) const noexcept override {
+    return RobotCbfMinimum(slice, nodes());
   }
   bool Slice(int i, control::RobotPlan* out) noexcept override {
     const double* c = planner_->RobotCoupling(i);
@@ -238,7 +238,7 @@ class MpcPlanSource final : public PlanSource, public RobotSide {
       // A robot whose slice is in its own process computed its minimum there (the receipt).
       info->cbf_min_each_robot[static_cast<std::size_t>(i)] =
           (info->own_slices >> i) & 1u ? receipt_[static_cast<std::size_t>(i)].cbf_min
-                                       : RobotCbfMinimum(i, plan.robot[static_cast<std::size_t>(i)], plan.nodes);
+                                       : RobotCbfMinimum(plan.robot[static_cast<std::size_t>(i)], plan.nodes);
     }
     for (int o = 0; o < terrain->obstacle_count(); ++o) {
       const planning::Obstacle& ob = terrain->obstacle(o);
@@ -258,11 +258,10 @@ class MpcPlanSource final : public PlanSource, public RobotSide {
     }
   }
 
-  // The smallest CBF argument of robot i's collision spheres along `slice`, every node and
+  // The smallest CBF argument of a robot's collision spheres along `slice`, every node and
   // obstacle (+inf without obstacles). The same multiply-adds wherever it runs (here, or in
   // robot i's process for its own slice), so the minimum is the same number.
-  double RobotCbfMinimum(int i, const control::RobotPlan& slice, int nodes) const noexcept {
-    (void)i;
+  double RobotCbfMinimum(const control::RobotPlan& slice, int nodes) const noexcept {
     double m = std::numeric_limits<double>::infinity();
     const planning::Terrain* terrain = scene_.setup.terrain;
     if (terrain == nullptr) return m;

@@ -100,7 +100,7 @@ void RunRemoteSubproblem(RemoteSubproblemLoop* L) noexcept {
     r.solve = s.solve;
     r.iteration = s.iteration;
     r.finite = finite;
-    r.cbf_min = finite ? side.SliceCbfMinimum(i, slice) : 0.0;
+    r.cbf_min = finite ? side.SliceCbfMinimum(slice) : 0.0;
     p.receipt.Publish();
     p.receipt_event.Signal();
     L->link->Send(planning::LinkDirection::kToCoordinator, s, side.Iterate(i), side.iterate_values());

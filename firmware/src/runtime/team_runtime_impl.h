@@ -131,6 +131,7 @@ class TeamRuntime {
   int SetupBus();       // the team bus: its own (kTeam) or the shared one (--bus)
   int WaitForParts();   // part of a team in several processes: every part set up
   void SummarizePart(RunResult* r);
+  std::vector<LoopProfile> LoopProfiles() const;  // the loops this process runs (the summary's)
   void CanStepperThread(int thread_index);
   void Prologue(int thread_index, const base::ThreadRequest& req, base::ThreadGrant* grant);
   bool WaitGate();

@@ -22,6 +22,15 @@ LoopProfile Profile(std::string name, double period_s, std::int64_t iterations, 
   return lp;
 }
 
+// "; <stage> p50 <us> max <us> us" for every stage of a loop, then the line's end.
+void PrintStages(const LoopProfile& lp) {
+  for (const StageProfile& sp : lp.stages) {
+    const LatencyStats st = sp.hist.Stats();
+    std::printf("; %s p50 %.0f max %.0f us", sp.name.c_str(), st.p50_us, st.max_us);
+  }
+  std::printf("\n");
+}
+
 }  // namespace
 
 // One robot's CAN counters, key=value on one line (tests/vcan/scripts/run_can_sim.sh and
@@ -164,17 +173,7 @@ void TeamRuntime::Summarize(RunResult* r) {
     r->telemetry_published = static_cast<std::int64_t>(telemetry_->counters().published.load());
     r->telemetry_failures = static_cast<std::int64_t>(telemetry_->counters().publish_failures.load());
   }
-  // Loop profiles.
-  r->loops.clear();
-  for (auto& L : robot_) {
-    r->loops.push_back(Profile("wbc-" + std::to_string(L->config.index), static_cast<double>(period_ns_) * 1e-9,
-                               L->iterations, L->overruns, L->hist, kWbcStageNames));
-  }
-  r->loops.push_back(Profile("mpc", mpc_->period_s, mpc_->solves, mpc_->overruns, mpc_->hist, kMpcStageNames));
-  if (has_stepper_) {
-    r->loops.push_back(Profile("stepper", static_cast<double>(period_ns_) * 1e-9, stepper_->steps, stepper_->overruns,
-                               stepper_->hist, kStepStageNames));
-  }
+  r->loops = LoopProfiles();
   if (const NetworkLink* link = mpc_->source ? mpc_->source->link() : nullptr) {
     LinkReport& l = r->link;
     l.enabled = true;
@@ -247,11 +246,7 @@ void TeamRuntime::Summarize(RunResult* r) {
   for (const LoopProfile& lp : r->loops) {
     std::printf("  %-8s %8lld iterations, %lld deadline misses", lp.name.c_str(), static_cast<long long>(lp.iterations),
                 static_cast<long long>(lp.overruns));
-    for (const StageProfile& sp : lp.stages) {
-      const LatencyStats st = sp.hist.Stats();
-      std::printf("; %s p50 %.0f max %.0f us", sp.name.c_str(), st.p50_us, st.max_us);
-    }
-    std::printf("\n");
+    PrintStages(lp);
   }
   if (o_.print_histograms) {
     for (const LoopProfile& lp : r->loops) {
@@ -287,6 +282,22 @@ void TeamRuntime::Summarize(RunResult* r) {
 // One part of a team in several processes: what this process owns. The simulator gives the
 // state hash and the goal error (against the scenario's goal), the coordinator the plans and
 // every robot's final mode (it runs the supervisor), robot i its tracking. Every part reads
+// The profiles of the loops this process runs (all of them in one process), in the --cpus order.
+std::vector<LoopProfile> TeamRuntime::LoopProfiles() const {
+  std::vector<LoopProfile> loops;
+  for (const auto& L : robot_) {
+    if (!RunsRobot(L->config.index)) continue;
+    loops.push_back(Profile("wbc-" + std::to_string(L->config.index), static_cast<double>(period_ns_) * 1e-9,
+                            L->iterations, L->overruns, L->hist, kWbcStageNames));
+  }
+  if (RunsMpc()) loops.push_back(Profile("mpc", mpc_->period_s, mpc_->solves, mpc_->overruns, mpc_->hist, kMpcStageNames));
+  if (has_stepper_ && RunsSim()) {
+    loops.push_back(Profile("stepper", static_cast<double>(period_ns_) * 1e-9, stepper_->steps, stepper_->overruns,
+                            stepper_->hist, kStepStageNames));
+  }
+  return loops;
+}
+
 // the robots' final modes from the bus, so each exits with kExitRobotFault after a fault.
 void TeamRuntime::SummarizePart(RunResult* r) {
   r->robots = robots_;
@@ -376,25 +387,10 @@ void TeamRuntime::SummarizePart(RunResult* r) {
     std::snprintf(who, sizeof(who), "%s", ToString(o_.part));
   }
   // This part's loops: iterations, deadline misses (--clock wall), stage latencies.
-  std::vector<LoopProfile> loops;
-  for (auto& L : robot_) {
-    if (!RunsRobot(L->config.index)) continue;
-    loops.push_back(Profile("wbc-" + std::to_string(L->config.index), static_cast<double>(period_ns_) * 1e-9,
-                            L->iterations, L->overruns, L->hist, kWbcStageNames));
-  }
-  if (RunsMpc()) loops.push_back(Profile("mpc", mpc_->period_s, mpc_->solves, mpc_->overruns, mpc_->hist, kMpcStageNames));
-  if (has_stepper_ && RunsSim()) {
-    loops.push_back(Profile("stepper", static_cast<double>(period_ns_) * 1e-9, stepper_->steps, stepper_->overruns,
-                            stepper_->hist, kStepStageNames));
-  }
-  for (const LoopProfile& lp : loops) {
+  for (const LoopProfile& lp : LoopProfiles()) {
     std::printf("aclm[%s]: %s %lld iterations, %lld deadline misses", who, lp.name.c_str(),
                 static_cast<long long>(lp.iterations), static_cast<long long>(lp.overruns));
-    for (const StageProfile& sp : lp.stages) {
-      const LatencyStats st = sp.hist.Stats();
-      std::printf("; %s p50 %.0f max %.0f us", sp.name.c_str(), st.p50_us, st.max_us);
-    }
-    std::printf("\n");
+    PrintStages(lp);
   }
   if (telemetry_ && o_.part != RuntimeRole::kSim) {
     std::printf("aclm[%s]: telemetry: %lld messages published, %lld failures\n", who,

@@ -76,9 +76,9 @@ class RobotSide {
   virtual int message_nodes() const noexcept = 0;  // N of the messages
   // Robot i's slice from its solution and the coupling it answered last. False if not finite.
   virtual bool Slice(int i, control::RobotPlan* out) noexcept = 0;
-  // The smallest CBF argument of robot i's collision spheres along a slice of its (the
-  // planner's radii and α; +inf without obstacles).
-  virtual double SliceCbfMinimum(int i, const control::RobotPlan& slice) const noexcept = 0;
+  // The smallest CBF argument of a robot's collision spheres (the planner's radii and α, the
+  // same for every robot) along a slice; +inf without obstacles.
+  virtual double SliceCbfMinimum(const control::RobotPlan& slice) const noexcept = 0;
 };
 
 }  // namespace aclm::firmware
