@@ -358,6 +358,12 @@ TEST(Config, ScenarioNameMustBeAPlainIdentifierAndSpeedPositive) {
   EXPECT_EQ(ParseScenario(TomlDocument::Parse(mpc, "test.toml").Root()).mpc.admm.stopping_metric,
             planning::ResidualMetric::kBoth);
   ExpectError(Replace(mpc, "\"both\"", "\"strict\""), ParseScenario, {"stopping_metric", "strict", "root_sum_squares"});
+  // mpc.dual_tail_hold: 0 (the paper's shift) unless asked for, at most the horizon's nodes.
+  EXPECT_EQ(ParseScenario(TomlDocument::Parse(base, "test.toml").Root()).mpc.admm.dual_tail_hold, 0);
+  const std::string hold = Replace(base, "duration = 5", "duration = 5\n[mpc]\ndual_tail_hold = 8");
+  EXPECT_EQ(ParseScenario(TomlDocument::Parse(hold, "test.toml").Root()).mpc.admm.dual_tail_hold, 8);
+  ExpectError(Replace(hold, "= 8", "= 101"), ParseScenario, {"dual_tail_hold", "horizon"});
+  ExpectError(Replace(hold, "= 8", "= -1"), ParseScenario, {"dual_tail_hold"});
   // reference_lag: off unless asked for, metres, not negative.
   EXPECT_EQ(ParseScenario(TomlDocument::Parse(base, "test.toml").Root()).reference_lag, 0.0);
   ExpectError(Replace(base, "duration = 5", "duration = 5\nreference_lag = -0.1"), ParseScenario, {"reference_lag", "0"});

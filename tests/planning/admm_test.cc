@@ -100,6 +100,42 @@ TEST(Admm, WarmStartShiftIsExactForMultiplesOfDt) {
   EXPECT_EQ(t->peers[1].w[9](0), 9.0);
 }
 
+// mpc.dual_tail_hold (docs/distributed-mpc.md "The duals' tail"): the last L duals keep
+// their place at the horizon's end; the others shift as before, reading the held ones.
+TEST(Admm, DualTailHoldLeavesTheLastDualsInPlace) {
+  std::array<Eigen::Vector2d, 6> a;
+  for (int k = 0; k < 6; ++k) a[static_cast<std::size_t>(k)] = Eigen::Vector2d(k, 10.0 * k);
+  auto b = a;
+  ShiftTrajectory(&b, 2.0, 3);
+  EXPECT_EQ(b[0], a[2]);
+  EXPECT_EQ(b[1], a[3]);
+  EXPECT_EQ(b[2], a[4]);
+  for (int k = 3; k < 6; ++k) EXPECT_EQ(b[static_cast<std::size_t>(k)], a[static_cast<std::size_t>(k)]);
+  auto c = a;
+  ShiftTrajectory(&c, 1.5, 2);
+  EXPECT_NEAR(c[3](0), 4.5, 1e-15);  // blends old nodes 4 and 5, both still unwritten
+  EXPECT_EQ(c[4], a[4]);
+  EXPECT_EQ(c[5], a[5]);
+  // On a team: only the duals hold; the primal iterate shifts whole.
+  TeamFixture f(1.0);
+  auto t = MakeFlatTeam<2, 10>(&f.terrain, f.ref, f.gp, 0.05);
+  t->settings.dual_tail_hold = 4;
+  for (int k = 0; k < 10; ++k) t->peers[1].w[static_cast<std::size_t>(k)].setConstant(k);
+  const RobotOcpState x9 = t->robots[0].sqp.x[9];
+  const PayloadState p9 = t->payload_sqp.x[9];
+  t->ShiftWarmStart(3 * 0.05);
+  EXPECT_EQ(t->peers[1].w[0](0), 3.0);
+  EXPECT_EQ(t->peers[1].w[5](0), 8.0);
+  for (int k = 6; k < 10; ++k) EXPECT_EQ(t->peers[1].w[static_cast<std::size_t>(k)](0), k);
+  EXPECT_EQ(t->robots[0].sqp.x[6], x9);
+  EXPECT_EQ(t->payload_sqp.x[6], p9);
+  // A hold longer than the horizon holds every dual (the setting is clamped, not trusted).
+  t->settings.dual_tail_hold = 50;
+  const auto w = t->peers[1].w;
+  t->ShiftWarmStart(3 * 0.05);
+  for (int k = 0; k < 10; ++k) EXPECT_EQ(t->peers[1].w[static_cast<std::size_t>(k)], w[static_cast<std::size_t>(k)]);
+}
+
 TEST(Admm, FullDistributedSolveRunsBothIterationsWithoutAllocating) {
   TeamFixture f(1.0);
   auto t = MakeFlatTeam<2, 50>(&f.terrain, f.ref, f.gp, 0.02);

@@ -201,6 +201,7 @@ ScenarioConfig ParseScenario(TomlTable root) {
     admm.sqp.max_iterations = static_cast<int>(m.Integer("sqp_iterations", 1, 100, admm.sqp.max_iterations));
     admm.rho = m.Number("rho", 1e-6, 1e6, admm.rho);
     admm.tolerance = m.Number("tolerance", 1e-9, 1.0, admm.tolerance);
+    admm.dual_tail_hold = static_cast<int>(m.Integer("dual_tail_hold", 0, 1000, admm.dual_tail_hold));
     const std::string metric = m.String("stopping_metric", planning::ToString(admm.stopping_metric),
                                         {planning::ToString(planning::ResidualMetric::kPaper),
                                          planning::ToString(planning::ResidualMetric::kRootSumSquares),
@@ -211,6 +212,10 @@ ScenarioConfig ParseScenario(TomlTable root) {
     const double nodes = s.mpc.horizon / s.mpc.dt;
     if (std::abs(nodes - std::round(nodes)) > 1e-6) {
       m.Fail("dt", "horizon / dt must be a whole number of nodes");
+    }
+    if (admm.dual_tail_hold > static_cast<int>(std::round(nodes))) {
+      m.Fail("dual_tail_hold", "must not exceed the horizon's nodes (horizon / dt = " +
+                                   std::to_string(static_cast<int>(std::round(nodes))) + ")");
     }
     m.Finish();
   }

@@ -78,6 +78,7 @@ std::string WriteScenario(const ScenarioConfig& s) {
   Line(&o, "rho", TomlNumber(s.mpc.admm.rho));
   Line(&o, "tolerance", TomlNumber(s.mpc.admm.tolerance));
   Line(&o, "stopping_metric", Quoted(planning::ToString(s.mpc.admm.stopping_metric)));
+  Line(&o, "dual_tail_hold", std::to_string(s.mpc.admm.dual_tail_hold));
   Line(&o, "latency", TomlNumber(s.mpc.latency));
 
   o += "\n[gait]\n";

@@ -144,7 +144,7 @@ class AdmmTeam {
     ShiftTrajectory(&payload_sqp.x, s);
     ShiftTrajectory(&payload_sqp.u, s);
     for (RobotPeer& p : peers) {
-      ShiftTrajectory(&p.w, s);
+      ShiftTrajectory(&p.w, s, std::clamp(settings.dual_tail_hold, 0, N));
       ShiftRows6(p.iterate_rx.data(), N + 1, s);
       ShiftRows6(p.iterate_rx.data() + kIterateWrenchOffset<N>, N, s);
     }

@@ -192,6 +192,11 @@ struct AdmmSettings {
   double tolerance = 5e-3;  // ε on the residual
   ResidualMetric stopping_metric = ResidualMetric::kPaper;
   int max_iterations = 2;   // ADMM iterations per solve
+  // Nodes at the horizon's end whose duals the warm-start shift leaves in place instead of
+  // shifting (0: every dual shifts, the paper's warm start). The duals' tail is a boundary
+  // layer that belongs to the horizon's end, not to a time (docs/distributed-mpc.md "The
+  // duals' tail"); opt-in, off by default.
+  int dual_tail_hold = 0;
   SqpSettings sqp{};        // sqp.max_iterations SQP iterations per subproblem and ADMM iteration
 };
 }  // namespace aclm::planning
