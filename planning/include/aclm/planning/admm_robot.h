@@ -44,11 +44,14 @@ void ForEachShiftedNode(int count, double shift_nodes, Op op) {
   }
 }
 
-// That shift on an array of states, inputs or duals. Allocation-free.
+// That shift on an array of states, inputs or duals; the last `keep_last` entries keep their
+// values (they are read, not written: the shift runs forward in place). Allocation-free.
 template <class T, std::size_t M>
-void ShiftTrajectory(std::array<T, M>* a, double shift_nodes) {
+void ShiftTrajectory(std::array<T, M>* a, double shift_nodes, int keep_last = 0) {
   auto& v = *a;
-  ForEachShiftedNode(static_cast<int>(M), shift_nodes, [&v](int k, int i0, int i1, double frac) {
+  const int written = static_cast<int>(M) - keep_last;
+  ForEachShiftedNode(static_cast<int>(M), shift_nodes, [&v, written](int k, int i0, int i1, double frac) {
+    if (k >= written) return;
     const auto uk = static_cast<std::size_t>(k), u0 = static_cast<std::size_t>(i0);
     if (i1 < 0) {
       v[uk] = v[u0];
