@@ -351,19 +351,19 @@ TEST(Config, ScenarioNameMustBeAPlainIdentifierAndSpeedPositive) {
   ExpectError(Replace(base, "duration = 5", "duration = 5\nspeed_ramp = -0.5"), ParseScenario, {"speed_ramp", "0"});
   EXPECT_DOUBLE_EQ(ParseScenario(TomlDocument::Parse(Replace(base, "duration = 5", "duration = 5\nspeed_ramp = 2"),
                                                      "test.toml").Root()).speed_ramp, 2.0);
-  // mpc.stopping_metric: the paper's by default, one of three names, a clear error otherwise.
+  // mpc.stopping_metric: both metrics by default, one of three names, a clear error otherwise.
   EXPECT_EQ(ParseScenario(TomlDocument::Parse(base, "test.toml").Root()).mpc.admm.stopping_metric,
-            planning::ResidualMetric::kPaper);
-  const std::string mpc = Replace(base, "duration = 5", "duration = 5\n[mpc]\nstopping_metric = \"both\"");
-  EXPECT_EQ(ParseScenario(TomlDocument::Parse(mpc, "test.toml").Root()).mpc.admm.stopping_metric,
             planning::ResidualMetric::kBoth);
-  ExpectError(Replace(mpc, "\"both\"", "\"strict\""), ParseScenario, {"stopping_metric", "strict", "root_sum_squares"});
-  // mpc.dual_tail_hold: 0 (the paper's shift) unless asked for, at most the horizon's nodes.
-  EXPECT_EQ(ParseScenario(TomlDocument::Parse(base, "test.toml").Root()).mpc.admm.dual_tail_hold, 0);
-  const std::string hold = Replace(base, "duration = 5", "duration = 5\n[mpc]\ndual_tail_hold = 8");
-  EXPECT_EQ(ParseScenario(TomlDocument::Parse(hold, "test.toml").Root()).mpc.admm.dual_tail_hold, 8);
-  ExpectError(Replace(hold, "= 8", "= 101"), ParseScenario, {"dual_tail_hold", "horizon"});
-  ExpectError(Replace(hold, "= 8", "= -1"), ParseScenario, {"dual_tail_hold"});
+  const std::string mpc = Replace(base, "duration = 5", "duration = 5\n[mpc]\nstopping_metric = \"paper\"");
+  EXPECT_EQ(ParseScenario(TomlDocument::Parse(mpc, "test.toml").Root()).mpc.admm.stopping_metric,
+            planning::ResidualMetric::kPaper);
+  ExpectError(Replace(mpc, "\"paper\"", "\"strict\""), ParseScenario, {"stopping_metric", "strict", "root_sum_squares"});
+  // mpc.dual_tail_hold: 8 nodes unless asked for (0: the paper's shift), at most the horizon's nodes.
+  EXPECT_EQ(ParseScenario(TomlDocument::Parse(base, "test.toml").Root()).mpc.admm.dual_tail_hold, 8);
+  const std::string hold = Replace(base, "duration = 5", "duration = 5\n[mpc]\ndual_tail_hold = 3");
+  EXPECT_EQ(ParseScenario(TomlDocument::Parse(hold, "test.toml").Root()).mpc.admm.dual_tail_hold, 3);
+  ExpectError(Replace(hold, "= 3", "= 101"), ParseScenario, {"dual_tail_hold", "horizon"});
+  ExpectError(Replace(hold, "= 3", "= -1"), ParseScenario, {"dual_tail_hold"});
   // reference_lag: off unless asked for, metres, not negative.
   EXPECT_EQ(ParseScenario(TomlDocument::Parse(base, "test.toml").Root()).reference_lag, 0.0);
   ExpectError(Replace(base, "duration = 5", "duration = 5\nreference_lag = -0.1"), ParseScenario, {"reference_lag", "0"});

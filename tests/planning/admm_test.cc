@@ -38,7 +38,9 @@ struct TeamFixture {
 TEST(Admm, DualUpdateAndResidualMatchThePaper) {
   TeamFixture f(0.0);
   auto t = MakeFlatTeam<2, 10>(&f.terrain, f.ref, f.gp, 0.05);
-  EXPECT_EQ(t->settings.stopping_metric, ResidualMetric::kPaper);  // the default (docs/distributed-mpc.md)
+  EXPECT_EQ(t->settings.stopping_metric, ResidualMetric::kBoth);  // the default (docs/distributed-mpc.md)
+  EXPECT_EQ(t->settings.dual_tail_hold, 8);
+  t->settings.stopping_metric = ResidualMetric::kPaper;  // the paper's formula first
   // At the references the copies balance: f_h = −m0 g/2 e_z, f̄ = +m0 g/2 e_z.
   t->IteratesInPlace();
   EXPECT_NEAR(t->UpdateDuals(), 0.0, 1e-12);

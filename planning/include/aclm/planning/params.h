@@ -169,8 +169,10 @@ struct SqpSettings {
 // ADMM settings (admm.h). Which residual the stopping rule compares with ε (DESIGN.md "Residual", issue 14).
 // kBoth stops only when both are below ε. Over a horizon T = N·dt, Cauchy–Schwarz gives
 // paper ≤ √(T/1 s)·root-sum-squares: for the shipped 1-s horizons kBoth is the
-// root-sum-squares rule. The default stays the paper's: stopping on the stricter rule faults
-// the narrow turn in physics (docs/distributed-mpc.md "Residual: which rule stops").
+// root-sum-squares rule. The default is kBoth (issue 14: the claims hold under either metric);
+// with it the team passes every physics scenario that the paper's rule passes, the narrow
+// turn included since the 2026-12-25 code (docs/distributed-mpc.md "Residual: which rule
+// stops"). kPaper is DESIGN.md's rule as the paper states it.
 enum class ResidualMetric : std::int32_t {
   kPaper = 0,           // dt·Σ_k ‖s[k]‖₂ (the paper's formula)
   kRootSumSquares = 1,  // √(dt·Σ_k ‖s[k]‖₂²) (the authors' released code)
@@ -190,13 +192,13 @@ inline constexpr ResidualMetric kResidualMetrics[] = {ResidualMetric::kPaper, Re
 struct AdmmSettings {
   double rho = 1.0;
   double tolerance = 5e-3;  // ε on the residual
-  ResidualMetric stopping_metric = ResidualMetric::kPaper;
+  ResidualMetric stopping_metric = ResidualMetric::kBoth;
   int max_iterations = 2;   // ADMM iterations per solve
   // Nodes at the horizon's end whose duals the warm-start shift leaves in place instead of
   // shifting (0: every dual shifts, the paper's warm start). The duals' tail is a boundary
   // layer that belongs to the horizon's end, not to a time (docs/distributed-mpc.md "The
-  // duals' tail"); opt-in, off by default.
-  int dual_tail_hold = 0;
+  // duals' tail"). 8 nodes: the flat teams then meet ε under both metrics after one iteration.
+  int dual_tail_hold = 8;
   SqpSettings sqp{};        // sqp.max_iterations SQP iterations per subproblem and ADMM iteration
 };
 }  // namespace aclm::planning
