@@ -88,7 +88,7 @@ TEST(Constraints, PayloadStageGradientsMatchFiniteDifferences) {
   x.segment<3>(3) += Vec3(0.1, 0.0, 0.02);
   PayloadInput<3> u = s.sqp->u[k];
   u += PayloadInput<3>::LinSpaced(-1.0, 1.0);
-  LqStage<12, 18> lq;
+  PayloadProblem<3>::Lq lq;
   double defect;
   prob.LinearizeStage(k, x, u, s.sqp->x[k + 1], &lq, &defect);
   auto value = [&](const PayloadState& xx, const PayloadInput<3>& uu) {
@@ -156,7 +156,7 @@ TEST(Constraints, PayloadInterSystemBlockUpdateEqualsTheScatteredDenseUpdate) {
     x.segment<3>(0) += Vec3(0.05, -0.03, 0.02);
     x.segment<3>(6) += Vec3(0.1, 0.05, -0.04);
     const PayloadInput<3> u = s.sqp->u[static_cast<std::size_t>(k)] + PayloadInput<3>::LinSpaced(-1.0, 1.0);
-    LqStage<12, 18> lq, ref;
+    PayloadProblem<3>::Lq lq, ref;
     lq.Q.setConstant(std::nan(""));
     double defect;
     const double merit = prob.LinearizeStage(k, x, u, s.sqp->x[static_cast<std::size_t>(k + 1)], &lq, &defect);

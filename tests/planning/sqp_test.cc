@@ -1,5 +1,6 @@
 #include <gtest/gtest.h>
 
+#include <cstdio>
 #include <cstdlib>
 #include <limits>
 
@@ -240,7 +241,10 @@ void PayloadSweepEqualsDense() {
   ASSERT_EQ(s.sqp->Linearize(pp), RiccatiStatus::kOk);
   const SqpSettings st;
   ASSERT_EQ(s.sqp->SolveLq(pp, st), RiccatiStatus::kOk);  // the solver's own kernel (push-through)
-  auto lq = std::make_unique<std::array<LqStage<12, 6 * R>, 51>>(s.sqp->lq());
+  // The plain stages (the reference sweeps take LqStage arrays: copied, not a pointer cast
+  // of the solver's PayloadLqStage array, whose stride differs).
+  auto lq = std::make_unique<std::array<LqStage<12, 6 * R>, 51>>();
+  for (int k = 0; k <= 50; ++k) (*lq)[static_cast<std::size_t>(k)] = s.sqp->lq()[static_cast<std::size_t>(k)];
   for (int k = 0; k < 50; ++k) ASSERT_TRUE(HasScaledIdentityInputHessian((*lq)[static_cast<std::size_t>(k)])) << k;
   auto dense = std::make_unique<std::array<RiccatiStage<12, 6 * R>, 51>>();
   auto fast = std::make_unique<std::array<PayloadRiccatiStage<12, 6 * R>, 51>>();
@@ -289,11 +293,128 @@ void PayloadSweepEqualsDense() {
 TEST(Riccati, PayloadPushThroughSweepEqualsDenseTwoRobots) { PayloadSweepEqualsDense<2>(); }
 TEST(Riccati, PayloadPushThroughSweepEqualsDenseFourRobots) { PayloadSweepEqualsDense<4>(); }
 
+// The factored sweep (the solver's kernel: six virtual inputs through V̂V̂ᵀ = BBᵀ, a 6×6
+// Cholesky instead of the 12×12 LU) against the LU push-through sweep and the dense
+// recursion on a real linearization: the same cost-to-go and step to rounding. Every stage's
+// V̂ has its pattern and reproduces BBᵀ to rounding.
+template <int R>
+void PayloadFactoredSweepEqualsPushThrough() {
+  PayloadSetup<R, 50> s(0.02, 1.0, true);
+  s.x_init.template segment<3>(0) += Vec3(0.02, -0.02, 0.01);  // a nonzero initial-state step
+  const PayloadProblem<R> pp = s.problem();
+  ASSERT_EQ(s.sqp->Linearize(pp), RiccatiStatus::kOk);
+  const SqpSettings st;
+  ASSERT_EQ(s.sqp->SolveLq(pp, st), RiccatiStatus::kOk);  // the solver's kernel (factored)
+  auto full = std::make_unique<std::array<PayloadLqStage<12, 6 * R>, 51>>(s.sqp->lq());
+  auto lq = std::make_unique<std::array<LqStage<12, 6 * R>, 51>>();
+  for (int k = 0; k <= 50; ++k) (*lq)[static_cast<std::size_t>(k)] = (*full)[static_cast<std::size_t>(k)];
+  for (int k = 0; k < 50; ++k) {
+    const auto& f = (*full)[static_cast<std::size_t>(k)];
+    ASSERT_TRUE(HasPayloadInputFactorPattern(f)) << k;
+    const Eigen::Matrix<double, 12, 12> bbt = f.B * f.B.transpose();
+    const Eigen::Matrix<double, 12, 12> vvt = f.V * f.V.transpose();
+    EXPECT_LT((bbt - vvt).cwiseAbs().maxCoeff(), 1e-14 * bbt.cwiseAbs().maxCoeff()) << k;
+  }
+  auto lu = std::make_unique<std::array<PayloadRiccatiStage<12, 6 * R>, 51>>();
+  auto fac = std::make_unique<std::array<PayloadFactorStage<12, 6 * R>, 51>>();
+  auto dense = std::make_unique<std::array<RiccatiStage<12, 6 * R>, 51>>();
+  ASSERT_EQ((RiccatiBackwardPayload<12, 6 * R, true>(lq->data(), lu->data(), 50, st.hessian_regularization)),
+            RiccatiStatus::kOk);
+  ASSERT_EQ((RiccatiBackwardPayloadFactored<12, 6 * R>(full->data(), fac->data(), 50, st.hessian_regularization)),
+            RiccatiStatus::kOk);
+  ASSERT_EQ((RiccatiBackward<12, 6 * R>(lq->data(), dense->data(), 50, st.hessian_regularization)), RiccatiStatus::kOk);
+  double p_rel = 0.0, pv_rel = 0.0;
+  for (int k = 0; k <= 50; ++k) {
+    const auto uk = static_cast<std::size_t>(k);
+    const auto& a = (*lu)[uk];
+    const auto& b = (*fac)[uk];
+    ASSERT_TRUE((b.P.array() == b.P.transpose().array()).all()) << k;  // exactly symmetric
+    p_rel = std::max(p_rel, (a.P - b.P).cwiseAbs().maxCoeff() / a.P.cwiseAbs().maxCoeff());
+    pv_rel = std::max(pv_rel, (a.p - b.p).cwiseAbs().maxCoeff() / (1.0 + a.p.cwiseAbs().maxCoeff()));
+    EXPECT_LT(((*dense)[uk].P - b.P).cwiseAbs().maxCoeff(), 1e-10 * (*dense)[uk].P.cwiseAbs().maxCoeff()) << k;
+  }
+  EXPECT_LT(p_rel, 1e-13);
+  EXPECT_LT(pv_rel, 1e-13);
+  const PayloadState dx0 = s.x_init - s.sqp->x[0];
+  std::array<PayloadState, 51> dx_lu;
+  std::array<Eigen::Matrix<double, 6 * R, 1>, 50> du_lu;
+  ASSERT_EQ((RiccatiForwardPayload<12, 6 * R>(lq->data(), lu->data(), 50, dx0, dx_lu.data(), du_lu.data())),
+            RiccatiStatus::kOk);
+  double du_max = 0.0, du_diff = 0.0, dx_max = 0.0, dx_diff = 0.0;
+  for (int k = 0; k < 50; ++k) {
+    const auto uk = static_cast<std::size_t>(k);
+    du_max = std::max(du_max, du_lu[uk].cwiseAbs().maxCoeff());
+    du_diff = std::max(du_diff, (du_lu[uk] - s.sqp->step_u()[uk]).cwiseAbs().maxCoeff());
+    dx_max = std::max(dx_max, dx_lu[uk + 1].cwiseAbs().maxCoeff());
+    dx_diff = std::max(dx_diff, (dx_lu[uk + 1] - s.sqp->step_x()[uk + 1]).cwiseAbs().maxCoeff());
+  }
+  EXPECT_GT(du_max, 1e-6);  // a real step, not zeros
+  EXPECT_LT(du_diff, 1e-13 * du_max);
+  EXPECT_LT(dx_diff, 1e-13 * dx_max);
+  std::printf("R=%d factored vs LU: P %.2e p %.2e du %.2e dx %.2e (relative)\n", R, p_rel, pv_rel, du_diff / du_max,
+              dx_diff / dx_max);
+}
+TEST(Riccati, PayloadFactoredSweepEqualsPushThroughTwoRobots) { PayloadFactoredSweepEqualsPushThrough<2>(); }
+TEST(Riccati, PayloadFactoredSweepEqualsPushThroughFourRobots) { PayloadFactoredSweepEqualsPushThrough<4>(); }
+TEST(Riccati, PayloadFactoredSweepEqualsPushThroughEightRobots) { PayloadFactoredSweepEqualsPushThrough<8>(); }
+
+// CalcPayloadInputFactor on random lever arms and attitude blocks, every team size 1..8:
+// V̂V̂ᵀ = BBᵀ to rounding for the B that LinearizePayloadStep forms.
+template <int R>
+void InputFactorReproducesBBt() {
+  std::srand(11 + R);
+  for (int trial = 0; trial < 20; ++trial) {
+    std::array<Vec3, R> arms;
+    for (auto& a : arms) a = Vec3::Random();
+    const Eigen::Matrix<double, 6, 3> w_l = Eigen::Matrix<double, 6, 3>::Random();
+    const double dt = 0.005 + 0.01 * trial / 20.0, dtm = dt / 3.0;
+    Eigen::Matrix<double, 12, 6 * R> b = Eigen::Matrix<double, 12, 6 * R>::Zero();
+    Eigen::Matrix<double, 3, 6 * R> yl = Eigen::Matrix<double, 3, 6 * R>::Zero();
+    for (int i = 0; i < R; ++i) {
+      for (int a = 0; a < 3; ++a) {
+        b(3 + a, 6 * i + a) = dtm;
+        b(a, 6 * i + a) = dt * dtm;
+        yl.col(6 * i + a) = dt * arms[static_cast<std::size_t>(i)].cross(Vec3::Unit(a));
+        yl(a, 6 * i + 3 + a) = dt;
+      }
+    }
+    b.template bottomRows<6>() = w_l * yl;
+    Eigen::Matrix<double, 12, 6> v;
+    v.setConstant(std::numeric_limits<double>::quiet_NaN());
+    CalcPayloadInputFactor<R>(dt, dtm, arms, w_l, &v);
+    const Eigen::Matrix<double, 12, 12> bbt = b * b.transpose();
+    const Eigen::Matrix<double, 12, 12> vvt = v * v.transpose();
+    ASSERT_TRUE(v.allFinite()) << R;
+    EXPECT_LT((bbt - vvt).cwiseAbs().maxCoeff(), 1e-14 * bbt.cwiseAbs().maxCoeff()) << R << " " << trial;
+    EXPECT_GT(bbt.cwiseAbs().maxCoeff(), 0.0);
+  }
+}
+TEST(PayloadModel, InputFactorReproducesBBtForEveryTeamSize) {
+  InputFactorReproducesBBt<1>();
+  InputFactorReproducesBBt<2>();
+  InputFactorReproducesBBt<3>();
+  InputFactorReproducesBBt<4>();
+  InputFactorReproducesBBt<5>();
+  InputFactorReproducesBBt<8>();
+}
+
+TEST(Riccati, PayloadFactoredSweepRefusesANonPositiveInputHessian) {
+  PayloadSetup<2, 10> s(0.1, 1.0, true);
+  const PayloadProblem<2> pp = s.problem();
+  ASSERT_EQ(s.sqp->Linearize(pp), RiccatiStatus::kOk);
+  auto lq = std::make_unique<std::array<PayloadLqStage<12, 12>, 11>>(s.sqp->lq());
+  (*lq)[4].R.diagonal().setConstant(-1.0);
+  auto rs = std::make_unique<std::array<PayloadFactorStage<12, 12>, 11>>();
+  EXPECT_EQ((RiccatiBackwardPayloadFactored<12, 12>(lq->data(), rs->data(), 10, 1e-8)),
+            RiccatiStatus::kNotPositiveDefinite);
+}
+
 TEST(Riccati, PayloadSweepRefusesANonPositiveInputHessian) {
   PayloadSetup<2, 10> s(0.1, 1.0, true);
   const PayloadProblem<2> pp = s.problem();
   ASSERT_EQ(s.sqp->Linearize(pp), RiccatiStatus::kOk);
-  auto lq = std::make_unique<std::array<LqStage<12, 12>, 11>>(s.sqp->lq());
+  auto lq = std::make_unique<std::array<LqStage<12, 12>, 11>>();
+  for (int k = 0; k <= 10; ++k) (*lq)[static_cast<std::size_t>(k)] = s.sqp->lq()[static_cast<std::size_t>(k)];
   (*lq)[4].R = -Eigen::Matrix<double, 12, 12>::Identity();
   auto rs = std::make_unique<std::array<PayloadRiccatiStage<12, 12>, 11>>();
   EXPECT_EQ((RiccatiBackwardPayload<12, 12>(lq->data(), rs->data(), 10, 1e-8)), RiccatiStatus::kNotPositiveDefinite);

@@ -64,7 +64,7 @@ struct CentralDims : CentralRiccatiLayout<R> {
 template <int R>
 struct CentralScratch {
   std::array<LqStage<RobotDims::kNx, RobotDims::kNu>, R> robot_lq;  // each robot's own stage
-  LqStage<PayloadDims::kNx, 6 * R> payload_lq;                      // the payload's stage at ū = −u_h
+  PayloadLqStage<PayloadDims::kNx, 6 * R> payload_lq;                     // the payload's stage at ū = −u_h
   std::array<Eigen::Matrix<double, RobotDims::kNx, PayloadDims::kNx>, R> G;  // (24, 12) ∂x_{i,k+1}/∂x0_{k+1}
 };
 

@@ -14,6 +14,7 @@
 #include "aclm/planning/cbf.h"
 #include "aclm/planning/params.h"
 #include "aclm/planning/riccati.h"
+#include "aclm/planning/riccati_payload.h"
 #include "aclm/planning/sparse_row.h"
 #include "aclm/planning/terrain.h"
 
@@ -86,9 +87,55 @@ inline Eigen::Matrix<double, 6, 6> InvertPayloadAttitudeBlock(double dt, const M
   return w;
 }
 
+// V̂ (12×6) with V̂V̂ᵀ = BBᵀ for the payload's B = E·G (riccati_payload.h, the factored
+// sweep): E = [dt·dtm·I 0; dtm·I 0; 0 W_l], G = [F; Y_l], GGᵀ = [R·I, dt[s]×ᵀ; dt[s]×,
+// dt²(Σ[o_i]×[o_i]×ᵀ + R·I)] with o_i the lever arms and s = Σo_i. Its Cholesky factor is
+// L_G = [√R·I 0; dt[s]×/√R, dt·L₂₂] with L₂₂L₂₂ᵀ = Σ[d_i]×[d_i]×ᵀ + R·I, d_i = o_i − s/R
+// (the parallel-axis form of the Schur complement: positive definite for every team,
+// eigenvalues in [R, R + Σ|d_i|²]), so V̂ = E·L_G is formed in O(R) plus a 6×3·3×6 product.
+// `w_l` is W_l (6×3), the momentum columns of the attitude block's inverse.
+template <int R>
+void CalcPayloadInputFactor(double dt, double dtm, const std::array<Vec3, R>& arms,
+                            const Eigen::Matrix<double, 6, 3>& w_l, Eigen::Matrix<double, 12, 6>* v_hat) {
+  Vec3 s = Vec3::Zero();
+  for (const Vec3& a : arms) s += a;
+  const Vec3 mean = s / static_cast<double>(R);
+  Mat3 m = Mat3::Zero();  // Σ d dᵀ
+  double dd = static_cast<double>(R);
+  for (const Vec3& a : arms) {
+    const Vec3 d = a - mean;
+    m.noalias() += d * d.transpose();
+    dd += d.squaredNorm();
+  }
+  m = dd * Mat3::Identity() - m;  // Σ[d]×[d]×ᵀ + R·I = (R + Σ|d|²)I − Σ d dᵀ
+  // 3×3 Cholesky of m (positive definite, eigenvalues ≥ R).
+  Mat3 l = Mat3::Zero();
+  l(0, 0) = std::sqrt(m(0, 0));
+  l(1, 0) = m(1, 0) / l(0, 0);
+  l(2, 0) = m(2, 0) / l(0, 0);
+  l(1, 1) = std::sqrt(m(1, 1) - l(1, 0) * l(1, 0));
+  l(2, 1) = (m(2, 1) - l(2, 0) * l(1, 0)) / l(1, 1);
+  l(2, 2) = std::sqrt(m(2, 2) - l(2, 0) * l(2, 0) - l(2, 1) * l(2, 1));
+  const double sq = std::sqrt(static_cast<double>(R));
+  const double k = dt / sq;
+  Eigen::Matrix<double, 3, 6> lg;  // the lower 3 rows of L_G
+  lg << 0.0, -k * s(2), k * s(1), dt * l(0, 0), 0.0, 0.0,  //
+      k * s(2), 0.0, -k * s(0), dt * l(1, 0), dt * l(1, 1), 0.0,  //
+      -k * s(1), k * s(0), 0.0, dt * l(2, 0), dt * l(2, 1), dt * l(2, 2);
+  Eigen::Matrix<double, 12, 6>& v = *v_hat;
+  v.template topRows<6>().setZero();
+  for (int a = 0; a < 3; ++a) {
+    v(a, a) = dt * dtm * sq;
+    v(3 + a, a) = dtm * sq;
+  }
+  v.template bottomRows<6>().noalias() = w_l * lg;
+}
+
+// `v_hat`, where given, receives the factor of BBᵀ (CalcPayloadInputFactor).
 template <int R>
 double LinearizePayloadStep(const PayloadParams& p, double dt, const PayloadState& x_k, const PayloadInput<R>& u,
-                            const PayloadState& x1, LqStage<12, 6 * R>* lq) {
+                            const PayloadState& x1, LqStage<12, 6 * R>* lq,
+                            Eigen::Matrix<double, 12, 6>* v_hat = nullptr) {
   // R(θ1), its derivatives and the Euler-rate maps from one set of sines and cosines, and
   // each handle's lever arm R o_i formed once (torque and B below).
   const ZyxTrig trig = CalcZyxTrig(x1.segment<3>(6));
@@ -134,6 +181,7 @@ double LinearizePayloadStep(const PayloadParams& p, double dt, const PayloadStat
     }
   }
   B.template block<6, 6 * R>(6, 0).noalias() = w.template rightCols<3>() * yl;
+  if (v_hat != nullptr) CalcPayloadInputFactor<R>(dt, dtm, arms, w.template rightCols<3>(), v_hat);
   auto& b = lq->b;
   b = -d;
   b.template segment<3>(0) += dt * b.template segment<3>(3);
@@ -177,9 +225,13 @@ class PayloadProblem {
   // A = [I dt·I 0; 0 I 0; 0 0 A_θl] at every stage (LinearizePayloadStep): the sweep's Aᵀ
   // products run over its nonzero blocks (riccati_payload.h, HasPayloadTransitionPattern).
   static constexpr bool kPayloadTransition = true;
+  // Each stage's Lq carries V̂ with V̂V̂ᵀ = BBᵀ (rank 6 for every team size): SqpSolver runs
+  // the factored sweep (riccati_payload.h, RiccatiBackwardPayloadFactored).
+  static constexpr bool kPayloadInputFactor = true;
   using State = PayloadState;
   using Input = PayloadInput<R>;
-  using Lq = LqStage<kNx, kNu>;
+  // Stages carry the factor of BBᵀ (riccati_payload.h, the factored sweep SqpSolver runs).
+  using Lq = PayloadLqStage<kNx, kNu>;
 
   PayloadProblem(const PayloadOcpModel* m, const PayloadNodeContext<R>* c, int n, const State* x_init)
       : m_(m), c_(c), n_(n), x_init_(x_init) {}
@@ -399,7 +451,7 @@ class PayloadProblem {
   double LinearizeStage(int k, const State& x_k, const Input& u_k, const State& x_k1, Lq* lq, double* defect) const {
     const PayloadNodeContext<R>& c = c_[k];
     const double dt = m_->dt;
-    *defect = LinearizePayloadStep<R>(m_->payload, dt, x_k, u_k, x_k1, lq);
+    *defect = LinearizePayloadStep<R>(m_->payload, dt, x_k, u_k, x_k1, lq, &lq->V);
     const auto qw = StateWeights();
     lq->Q.setZero();
     lq->Q.diagonal() = dt * qw;

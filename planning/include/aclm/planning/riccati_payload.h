@@ -190,4 +190,189 @@ RiccatiStatus RiccatiForwardPayload(const LqStage<Nx, Nu>* stages, const Payload
   return RiccatiStatus::kOk;
 }
 
+
+// ---------------------------------------------------------------------------------------------
+// The factored sweep (the solver's kernel for PayloadProblem). The payload's B has rank ≤ 6
+// whatever the team size: B = E·G with E = [dt·dtm·I 0; dtm·I 0; 0 W_l] (12×6, dtm = dt/m0,
+// W_l the momentum columns of the attitude block's inverse) and G = [F; Y_l] (6×6R, F sums
+// the handle forces, Y_l = dt[[o₁]× I … [o_R]× I] the lever arms). So BBᵀ = V̂V̂ᵀ with
+// V̂ = E·L_G (12×6), L_G the Cholesky factor of GGᵀ, formed by the linearization in O(R)
+// (payload_ocp.h, CalcPayloadInputFactor). With V = V̂/√c the push-through system
+// (I + VVᵀP')x⁺ = A x + b̃ − VVᵀp' is the Riccati stage of six virtual inputs v = −Vᵀλ with
+// unit weight: H = I + VᵀP'V = LLᵀ (6×6, every eigenvalue ≥ 1), Y = L⁻¹VᵀP'A,
+// y = L⁻¹Vᵀg with g = p' + P'b̃, P = Q + AᵀP'A − YᵀY, p = q + Aᵀg − Yᵀy (the Y form of
+// riccati.h), so no 12×12 LU, no 12×6R product and nothing per stage grows with R but b̃'s
+// B·r. Forward: v = −L⁻ᵀ(Y δx + y), x⁺ = A δx + b̃ + V v, λ = P'x⁺ + p', δu = −(r + Bᵀλ)/c,
+// and δx⁺ recomputed as A δx + B δu + b as in RiccatiForwardPayload. The same LQ solution as
+// RiccatiBackwardPayload to rounding (tests/planning/sqp_test.cc).
+
+// A payload stage with the factor of BBᵀ (PayloadProblem's Lq).
+template <int Nx, int Nu>
+struct PayloadLqStage : LqStage<Nx, Nu> {
+  // (nx, 6) V̂ with V̂V̂ᵀ = BBᵀ, of the pattern V̂(a, a) = V̂(0, 0), V̂(3 + a, a) = V̂(3, 0) for
+  // a < 3, rows 6..11 dense, all else 0 (HasPayloadInputFactorPattern).
+  Eigen::Matrix<double, Nx, 6> V = Eigen::Matrix<double, Nx, 6>::Zero();
+};
+
+template <int Nx, int Nu>
+bool HasPayloadInputFactorPattern(const PayloadLqStage<Nx, Nu>& s) {
+  static_assert(Nx == 12);
+  for (int j = 0; j < 6; ++j)
+    for (int i = 0; i < 6; ++i) {
+      const double expect = (j < 3 && i == j) ? s.V(0, 0) : (j < 3 && i == j + 3) ? s.V(3, 0) : 0.0;
+      if (s.V(i, j) != expect) return false;
+    }
+  return true;
+}
+
+template <int Nx, int Nu>
+struct PayloadFactorStage {
+  Eigen::Matrix<double, Nx, Nx> P;  // (nx, nx) cost-to-go Hessian at this node
+  Eigen::Matrix<double, Nx, 1> p;   // (nx) cost-to-go gradient
+  Eigen::Matrix<double, 6, 6> L;    // (6, 6) Cholesky factor of I + VᵀP_{k+1}V (lower)
+  Eigen::Matrix<double, 6, Nx> Y;   // (6, nx) L⁻¹VᵀP_{k+1}A
+  Eigen::Matrix<double, 6, 1> y;    // (6) L⁻¹Vᵀ(p_{k+1} + P_{k+1} b̃)
+  Eigen::Matrix<double, Nx, 1> bt;  // (nx) b̃ = b − B r/c
+  double c = 1.0;                   // input Hessian R(0,0) + regularization
+  double s = 1.0;                   // 1/√c (V = s·V̂)
+};
+
+// Flops of one factored backward stage as computed (pattern zeros skipped): V = sV̂ 42,
+// U = P'V 2nx·6·6 + 4·3nx, H's lower triangle (6·7/2)·2nx, Cholesky 6³/3, B r/c 2nx·nu + nu,
+// g 2nx², P'A 2nx·6·6 + 3nx·3, AᵀU and Aᵀ(P'A) (the pattern's 45 entries) 2·45·(6 + nx),
+// Aᵀg 2·45, Yᵀ 6²nx, Vᵀg 2·6nx − 6·6 … counted as 2·6nx, y 6², YᵀY nx(nx + 1)·6,
+// Yᵀy 2·6nx (documented in docs/planning.md).
+inline double PayloadFactorStageFlops(int nx, int nu) {
+  const double x = nx, u = nu;
+  return 42 + 72 * x + 12 * x + 42 * 2 * x + 72 + 2 * x * u + u + 2 * x * x + 72 * x + 9 * x + 90 * (6 + x) + 90 +
+         36 * x + 12 * x + 36 + x * (x + 1) * 6 + 12 * x;
+}
+
+// Backward sweep over stages[0..n) (each with the payload's transition pattern and input
+// factor) and terminal (Q_N, q_N) in stages[n]; `reg` is added to R(0,0) as in
+// RiccatiBackwardPayload. Allocation-free; scratch on the stack (≈ 2 kB).
+template <int Nx, int Nu>
+RiccatiStatus RiccatiBackwardPayloadFactored(const PayloadLqStage<Nx, Nu>* stages, PayloadFactorStage<Nx, Nu>* rs,
+                                             int n, double reg) {
+  static_assert(Nx == 12);
+  rs[n].P = stages[n].Q;
+  rs[n].p = stages[n].q;
+  Eigen::Matrix<double, Nx, 6> v, u, xt;  // (nx, 6) V, P'V, AᵀP'V then Yᵀ
+  Eigen::Matrix<double, 6, Nx> vt;        // (6, nx) Vᵀ
+  Eigen::Matrix<double, 6, 6> at6;        // (6, 6) Aᵀ's attitude block
+  Eigen::Matrix<double, Nx, Nx> t;        // (nx, nx) P'A
+  Eigen::Matrix<double, Nx, 1> g;         // (nx) p' + P'b̃
+  Eigen::Matrix<double, Nu, 1> rc;        // (nu) r/c
+  Eigen::Matrix<double, 6, 1> vg;         // (6) Vᵀg
+  v.setZero();
+  for (int k = n - 1; k >= 0; --k) {
+    const PayloadLqStage<Nx, Nu>& st = stages[k];
+    const PayloadFactorStage<Nx, Nu>& next = rs[k + 1];
+    PayloadFactorStage<Nx, Nu>& cur = rs[k];
+    ACLM_ASSERT((HasScaledIdentityInputHessian<Nx, Nu>(st)));
+    ACLM_ASSERT((HasPayloadTransitionPattern<Nx, Nu>(st)));
+    ACLM_ASSERT(HasPayloadInputFactorPattern(st));
+    cur.c = st.R(0, 0) + reg;
+    if (!(cur.c > 0.0)) return RiccatiStatus::kNotPositiveDefinite;
+    const double inv_c = 1.0 / cur.c;
+    cur.s = std::sqrt(inv_c);
+    const double* pp = next.P.data();
+    // V = sV̂ on its pattern, and Vᵀ.
+    const double va = cur.s * st.V(0, 0), vb = cur.s * st.V(3, 0);
+    for (int a = 0; a < 3; ++a) {
+      v(a, a) = va;
+      v(3 + a, a) = vb;
+    }
+    v.template bottomRows<6>() = cur.s * st.V.template bottomRows<6>();
+    vt = v.transpose();
+    // U = P'V: P's columns 6..11 times V's dense rows, then the two diagonal entries of
+    // V's columns 0..2.
+    blas::Gemm<Nx, 6, 6, false, false, false>(pp + 6 * Nx, Nx, v.data() + 6, Nx, u.data(), Nx);
+    for (int a = 0; a < 3; ++a) {
+      double* ua = u.data() + a * Nx;
+      for (int i = 0; i < Nx; ++i) ua[i] = blas::MulAdd(va, pp[i + a * Nx], blas::MulAdd(vb, pp[i + (3 + a) * Nx], ua[i]));
+    }
+    // H = I + VᵀU (lower), factored in cur.L; the work that does not need L runs in the
+    // gaps of the pivots' sqrt/divide chain.
+    cur.L.setIdentity();
+    blas::GemmLower<6, Nx, false, false, true>(vt.data(), 6, u.data(), Nx, cur.L.data(), 6);
+    at6 = st.A.template bottomRightCorner<6, 6>().transpose();
+    const auto between = [&](int step) {
+      if (step == 0) {
+        // b̃ = b − B r/c, g = p' + P'b̃.
+        rc = inv_c * st.r;
+        cur.bt = st.b;
+        blas::GemmNN<true, true>(st.B, rc, cur.bt);
+        g = next.p;
+        blas::GemmNN<false, true>(next.P, cur.bt, g);
+      } else if (step == 1) {
+        // P'A over A's pattern: columns 0..2 D₁, 3..5 T and D₂, 6..11 A_θl.
+        for (int j = 0; j < 3; ++j)
+          for (int i = 0; i < Nx; ++i) t(i, j) = st.A(j, j) * next.P(i, j);
+        for (int j = 3; j < 6; ++j)
+          for (int i = 0; i < Nx; ++i)
+            t(i, j) = blas::MulAdd(st.A(j, j), next.P(i, j), st.A(j - 3, j) * next.P(i, j - 3));
+        blas::Gemm<Nx, 6, 6, false, false, false>(pp + 6 * Nx, Nx, st.A.data() + 6 + 6 * Nx, Nx, t.data() + 6 * Nx,
+                                                   Nx);
+      } else if (step == 2) {
+        cur.P = st.Q;
+        detail::AddPayloadTransitionTransposedTimes<Nx>(st.A, at6, t.data(), cur.P.data());
+      } else if (step == 3) {
+        xt.setZero();
+        detail::AddPayloadTransitionTransposedTimes<6>(st.A, at6, u.data(), xt.data());
+        cur.p = st.q;
+        detail::AddPayloadTransitionTransposedTimes<1>(st.A, at6, g.data(), cur.p.data());
+        blas::Gemm<6, 1, Nx, false, false, false>(vt.data(), 6, g.data(), Nx, vg.data(), 6);
+      }
+    };
+    if (!blas::CholeskyLower(&cur.L, between)) return RiccatiStatus::kNotPositiveDefinite;
+    // Yᵀ = AᵀU L⁻ᵀ, y = L⁻¹Vᵀg; P −= YᵀY (lower, mirrored), p −= Yᵀy.
+    blas::SolveRightLowerTransposed<Nx, 6>(cur.L, &xt);
+    cur.y = vg;
+    blas::SolveLower<6>(cur.L, &cur.y);
+    blas::GemmLower<Nx, 6, true, true, true>(xt.data(), Nx, xt.data(), Nx, cur.P.data(), Nx);
+    blas::MirrorLower(&cur.P);
+    blas::Gemm<Nx, 1, 6, false, true, true>(xt.data(), Nx, cur.y.data(), 6, cur.p.data(), Nx);
+    blas::Transpose<Nx, 6>(xt.data(), Nx, cur.Y.data(), 6);
+  }
+  if (!std::isfinite(rs[0].P(0, 0)) || !std::isfinite(rs[0].p.sum())) return RiccatiStatus::kNan;
+  return RiccatiStatus::kOk;
+}
+
+// Forward pass of the factored sweep from δx_0: fills dx[0..n] and du[0..n).
+template <int Nx, int Nu>
+RiccatiStatus RiccatiForwardPayloadFactored(const PayloadLqStage<Nx, Nu>* stages, const PayloadFactorStage<Nx, Nu>* rs,
+                                            int n, const Eigen::Matrix<double, Nx, 1>& dx0,
+                                            Eigen::Matrix<double, Nx, 1>* dx, Eigen::Matrix<double, Nu, 1>* du) {
+  dx[0] = dx0;
+  Eigen::Matrix<double, Nx, 1> ax, x1, lambda;
+  Eigen::Matrix<double, 6, 1> w;
+  for (int k = 0; k < n; ++k) {
+    const PayloadLqStage<Nx, Nu>& s = stages[k];
+    const PayloadFactorStage<Nx, Nu>& r = rs[k];
+    // v = −L⁻ᵀ(Y δx + y), scaled by s: V v = V̂ (s v).
+    w = r.y;
+    blas::Gemm<6, 1, Nx, false, false, true>(r.Y.data(), 6, dx[k].data(), Nx, w.data(), 6);
+    for (int i = 5; i >= 0; --i) {
+      double acc = -w(i);
+      for (int j = i + 1; j < 6; ++j) acc = blas::MulAdd(-r.L(j, i), w(j), acc);
+      w(i) = acc / r.L(i, i);
+    }
+    w *= r.s;
+    ax.setZero();
+    blas::GemmNN<false, true>(s.A, dx[k], ax);
+    x1 = r.bt + ax;
+    blas::GemmNN<false, true>(s.V, w, x1);
+    lambda = rs[k + 1].p;
+    blas::GemmNN<false, true>(rs[k + 1].P, x1, lambda);
+    du[k] = s.r;
+    du[k].noalias() += s.B.transpose() * lambda;
+    du[k] *= -1.0 / r.c;
+    dx[k + 1] = s.b + ax;
+    blas::GemmNN<false, true>(s.B, du[k], dx[k + 1]);
+  }
+  if (!std::isfinite(dx[n].sum())) return RiccatiStatus::kNan;
+  return RiccatiStatus::kOk;
+}
+
 }  // namespace aclm::planning

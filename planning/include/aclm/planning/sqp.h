@@ -17,8 +17,9 @@
 // and optionally one structure tag that picks the Riccati kernel: kRobotStructure
 // (riccati_robot.h), kCentralStructure with kRobots (the stacked team: riccati_central.h) or
 // kScaledIdentityInputs (S = 0, R = c·I: riccati_payload.h; with kPayloadTransition also
-// the payload's block pattern of A, HasPayloadTransitionPattern); without a
-// tag the dense recursion of riccati.h runs. All give the same step up to rounding.
+// the payload's block pattern of A, HasPayloadTransitionPattern, and with
+// kPayloadInputFactor, whose Problem::Lq is a PayloadLqStage, the factored sweep); without a
+// tag the dense recursion of riccati.h runs. Stages are Problem::Lq (an LqStage). All give the same step up to rounding.
 // The workspace (one per subproblem) is created once at start-up on the heap: never as a
 // stack temporary (it holds megabytes at N = 100).
 
@@ -79,8 +80,12 @@ class SqpSolver {
   using Input = typename Problem::Input;
   using FreeInput = Eigen::Matrix<double, kNu, 1>;
   static constexpr bool kScaledIdentity = requires { Problem::kScaledIdentityInputs; };
+  static constexpr bool kFactored = kScaledIdentity && requires { Problem::kPayloadInputFactor; };
+  using Lq = typename Problem::Lq;
   // Per-node Riccati storage of the kernel in use.
-  using Stage = std::conditional_t<kScaledIdentity, PayloadRiccatiStage<kNx, kNu>, RiccatiStage<kNx, kNu>>;
+  using Stage = std::conditional_t<
+      kFactored, PayloadFactorStage<kNx, kNu>,
+      std::conditional_t<kScaledIdentity, PayloadRiccatiStage<kNx, kNu>, RiccatiStage<kNx, kNu>>>;
 
   // The iterate (warm start: write it before Solve).
   std::array<State, N + 1> x;
@@ -106,7 +111,12 @@ class SqpSolver {
   RiccatiStatus SolveLq(const Problem& prob, const SqpSettings& st) {
     const State dx0 = prob.InitialState() - x[0];
     const double reg = st.hessian_regularization;
-    if constexpr (kScaledIdentity) {
+    if constexpr (kFactored) {
+      static_assert(requires { Problem::kPayloadTransition; });
+      const RiccatiStatus s = RiccatiBackwardPayloadFactored<kNx, kNu>(lq_.data(), rs_.data(), N, reg);
+      if (s != RiccatiStatus::kOk) return s;
+      return RiccatiForwardPayloadFactored<kNx, kNu>(lq_.data(), rs_.data(), N, dx0, dx_.data(), du_.data());
+    } else if constexpr (kScaledIdentity) {
       constexpr bool kTransition = requires { Problem::kPayloadTransition; };
       const RiccatiStatus s = RiccatiBackwardPayload<kNx, kNu, kTransition>(lq_.data(), rs_.data(), N, reg);
       if (s != RiccatiStatus::kOk) return s;
@@ -224,7 +234,9 @@ class SqpSolver {
     double f = 0.0;
     for (int k = 0; k < N; ++k) {
       const auto& s = lq_[Uz(k)];
-      if constexpr (kScaledIdentity) {
+      if constexpr (kFactored) {
+        f += PayloadFactorStageFlops(kNx, s.nu);
+      } else if constexpr (kScaledIdentity) {
         f += PayloadRiccatiStageFlops(kNx, s.nu);
       } else if constexpr (requires { Problem::kRobotStructure; }) {
         int sparse = 0, top = 0;
@@ -241,11 +253,11 @@ class SqpSolver {
     }
     return f;
   }
-  const std::array<LqStage<kNx, kNu>, N + 1>& lq() const { return lq_; }
+  const std::array<Lq, N + 1>& lq() const { return lq_; }
 
  private:
   static constexpr std::size_t Uz(int k) { return static_cast<std::size_t>(k); }
-  std::array<LqStage<kNx, kNu>, N + 1> lq_;
+  std::array<Lq, N + 1> lq_;
   std::array<Stage, N + 1> rs_;
   std::array<State, N + 1> dx_;
   std::array<FreeInput, N> du_;
