@@ -193,6 +193,16 @@ TEST(Riccati, RobotForwardPassEqualsTheGenericForwardPass) {
     RobotInputStep((*rs)[uk], st.nu, dx_dense[uk].data(), u.data());
     const double scale = 1.0 + du_dense[uk].cwiseAbs().maxCoeff();
     EXPECT_LT((u - du_dense[uk]).cwiseAbs().maxCoeff(), 1e-13 * scale) << k;
+    // The forward pass's fused step: the same δu bit for bit, δx' to rounding (B·δu summed
+    // from the last free input down).
+    Vu u_fused;
+    alignas(64) double bu[24];
+    RobotInputStepBu((*rs)[uk], st, dx_dense[uk].data(), u_fused.data(), bu);
+    ASSERT_TRUE((u_fused.array() == u.array()).all()) << k;
+    Vx x_ref, x_fused;
+    RobotTransition(st, dx_dense[uk].data(), u.data(), x_ref.data());
+    RobotTransitionBu(st, dx_dense[uk].data(), bu, x_fused.data());
+    EXPECT_LT((x_fused - x_ref).cwiseAbs().maxCoeff(), 1e-14 * (1.0 + x_ref.cwiseAbs().maxCoeff())) << k;
     // The whole passes.
     EXPECT_LT((du_robot[uk] - du_dense[uk]).cwiseAbs().maxCoeff(), 1e-12 * scale) << k;
     EXPECT_LT((dx_robot[uk + 1] - dx_dense[uk + 1]).cwiseAbs().maxCoeff(),
@@ -228,6 +238,17 @@ TEST(Riccati, RobotInputStepSolvesEveryInputCount) {
     RobotInputStep(r, nu, dx.data(), u.data());
     EXPECT_LT((u.head(nu) + expect).cwiseAbs().maxCoeff(), 1e-13 * (1.0 + expect.cwiseAbs().maxCoeff())) << nu;
     for (int i = nu; i < 18; ++i) EXPECT_EQ(u(i), 0.0) << nu << " " << i;
+    // The fused step (forward pass): the same δu, and B·δu to rounding.
+    LqStage<24, 18> st;
+    st.nu = nu;
+    st.B.leftCols(nu) = Eigen::MatrixXd::Random(24, nu);
+    Eigen::Matrix<double, 18, 1> u_fused;
+    Eigen::Matrix<double, 24, 1> bu;
+    RobotInputStepBu(r, st, dx.data(), u_fused.data(), bu.data());
+    ASSERT_TRUE((u_fused.array() == u.array()).all()) << nu;
+    const Eigen::Matrix<double, 24, 1> bu_ref = st.B * u;
+    EXPECT_LT((bu - bu_ref).cwiseAbs().maxCoeff(), 1e-14 * (1.0 + bu_ref.cwiseAbs().maxCoeff())) << nu;
+    EXPECT_GT(bu_ref.cwiseAbs().maxCoeff(), 0.0);
   }
 }
 

@@ -137,10 +137,17 @@ inline bool RobotBackwardStage(const LqStage<24, 18>& s, const RiccatiStage<24, 
   w.pa.middleCols<3>(3) += dt * P.leftCols<3>();
   // Aᵀ(PA) with the same pattern on the left (the pattern's rows as column-wise blocks),
   // then P = Q + Aᵀ(PA) (− YᵀY below). P is symmetric: only its lower triangle is formed
-  // (at packet granularity) and mirrored at the end.
-  blas::GemmLower<24, 6, false, false, false>(w.at.data(), 24, w.pa.data() + 6, 24, w.apa.data(), 24);
-  AddRobotATransposePattern<24>(w.a_feet.data(), dt, w.pa.data(), 24, w.apa.data(), 24);
-  cur.P = s.Q + w.apa;
+  // (at packet granularity: block b of four columns from row 4b down, as GemmLower would)
+  // and mirrored at the end. Nothing here needs L: the six column blocks run between the
+  // Cholesky's last steps (below), whose updates are short and whose pivots' sqrt/divide
+  // chain would otherwise leave the FMA units idle.
+  const auto p_block = [&]<int Bk>(std::integer_sequence<int, Bk>) {
+    constexpr int j0 = 4 * Bk;
+    blas::Gemm<24 - j0, 4, 6, false, false, false>(w.at.data() + j0, 24, w.pa.data() + 6 + 24 * j0, 24,
+                                                   w.apa.data() + j0 + 24 * j0, 24);
+    AddRobotATransposePattern<4>(w.a_feet.data(), dt, w.pa.data() + 24 * j0, 24, w.apa.data() + 24 * j0, 24);
+    cur.P.template middleCols<4>(j0) = s.Q.template middleCols<4>(j0) + w.apa.template middleCols<4>(j0);
+  };
   // PB = P[:, 0:12]·B[0:12, :] + sparse feet rows. B's rows 0..5 hold at most two entries
   // per column (a force's dt²/m on r and dt/m on v): their terms first, in row order and
   // chained from 0 as in the dense product, then rows 6..11 as a GEMM accumulating onto
@@ -195,6 +202,15 @@ inline bool RobotBackwardStage(const LqStage<24, 18>& s, const RiccatiStage<24, 
   const auto between = [&](int c) {
     gt_column(c);
     if (c == 1) vectors();
+    switch (c - (Nc - 7)) {
+      case 0: p_block(std::integer_sequence<int, 0>{}); break;
+      case 1: p_block(std::integer_sequence<int, 1>{}); break;
+      case 2: p_block(std::integer_sequence<int, 2>{}); break;
+      case 3: p_block(std::integer_sequence<int, 3>{}); break;
+      case 4: p_block(std::integer_sequence<int, 4>{}); break;
+      case 5: p_block(std::integer_sequence<int, 5>{}); break;
+      default: break;
+    }
   };
   if (!blas::CholeskyLowerBlock<Nc, 18>(cur.L.data(), between)) return false;
   // The padded inputs past Nc: L = √(R + reg) on the diagonal (what the full factorization
@@ -289,6 +305,81 @@ inline void RobotInputStep(const RiccatiStage<24, 18>& r, int nu, const double* 
   for (int i = 0; i < 18; ++i) u[i] = -v[i];
 }
 
+// RobotInputStep fused with B·δu (the forward pass's): each δu_i = −v_i, as the back
+// substitution finalizes it (i = nu − 1 down to 0), is multiplied into B's column i at once,
+// so those multiply-adds fill the substitution's serial chain instead of waiting for its end.
+// δu as RobotInputStep's (bit for bit); bu = B·δu summed from column nu − 1 down, which rounds
+// differently from RobotTransition's column order (Riccati.RobotFusedInputStepEqualsTheSteps).
+namespace detail {
+inline constexpr int kBuPackets = 24 / blas::kPacket;  // packets of one 24-row column
+template <int Nu, int Ld, int I>
+inline void BackSubstituteRowBu(const double* l, const double* inv, double* v, const double* b,
+                                blas::Packet (&acc)[kBuPackets]) {
+  BackSubstituteRow<Nu, Ld, I>(l, inv, v);
+  const blas::Packet ui = Eigen::internal::pset1<blas::Packet>(-v[I]);
+  for (int p = 0; p < 24 / blas::kPacket; ++p)
+    acc[p] = Eigen::internal::pmadd(Eigen::internal::ploadu<blas::Packet>(b + 24 * I + p * blas::kPacket), ui, acc[p]);
+}
+template <int Nu, int Ld>
+inline void BackSubstituteBu(const double* l, const double* inv, double* v, const double* b, blas::Packet (&acc)[kBuPackets]) {
+  [&]<int... I>(std::integer_sequence<int, I...>) {
+    (BackSubstituteRowBu<Nu, Ld, Nu - 1 - I>(l, inv, v, b, acc), ...);
+  }(std::make_integer_sequence<int, Nu>{});
+}
+}  // namespace detail
+
+inline void RobotInputStepBu(const RiccatiStage<24, 18>& r, const LqStage<24, 18>& s, const double* x, double* u,
+                             double* bu) {
+  using Eigen::internal::pmadd;
+  using Eigen::internal::pset1;
+  using Eigen::internal::pstoreu;
+  const int nu = s.nu;
+  alignas(64) double v[18];
+  alignas(64) double inv[18];
+  const double* l = r.L.data();
+  const double* b = s.B.data();
+  for (int i = 0; i < nu; ++i) inv[i] = 1.0 / l[19 * i];
+  blas::Gemm<18, 1, 24, false, false, false>(r.Y.data(), 18, x, 24, v, 18);
+  for (int i = 0; i < 18; ++i) v[i] = v[i] + r.y(i);
+  blas::Packet acc[detail::kBuPackets];
+  for (auto& a : acc) a = pset1<blas::Packet>(0.0);
+  switch (nu) {
+    case 18: detail::BackSubstituteBu<18, 18>(l, inv, v, b, acc); break;
+    case 17: detail::BackSubstituteBu<17, 18>(l, inv, v, b, acc); break;
+    case 16: detail::BackSubstituteBu<16, 18>(l, inv, v, b, acc); break;
+    case 15: detail::BackSubstituteBu<15, 18>(l, inv, v, b, acc); break;
+    case 14: detail::BackSubstituteBu<14, 18>(l, inv, v, b, acc); break;
+    default:
+      for (int i = nu - 1; i >= 0; --i) {
+        double a = v[i];
+        for (int j = nu - 1; j > i; --j) a = blas::MulAdd(-l[18 * i + j], v[j], a);
+        v[i] = a * inv[i];
+        const blas::Packet ui = pset1<blas::Packet>(-v[i]);
+        for (int p = 0; p < 24 / blas::kPacket; ++p)
+          acc[p] = pmadd(Eigen::internal::ploadu<blas::Packet>(b + 24 * i + p * blas::kPacket), ui, acc[p]);
+      }
+  }
+  for (int i = 0; i < 18; ++i) u[i] = -v[i];
+  for (int p = 0; p < 24 / blas::kPacket; ++p) pstoreu(bu + p * blas::kPacket, acc[p]);
+}
+
+// δx' = (b + A·δx) + bu for a precomputed bu = B·δu, with RobotTransition's A pattern and
+// order: RobotTransition with its B·δu product replaced.
+inline void RobotTransitionBu(const LqStage<24, 18>& s, const double* x, const double* bu, double* x1) {
+  using Eigen::internal::padd;
+  using Eigen::internal::ploadu;
+  using Eigen::internal::pstoreu;
+  alignas(64) double t[24];
+  const auto& A = s.A;
+  for (int i = 0; i < 3; ++i) t[i] = blas::MulAdd(A(i, i + 3), x[i + 3], blas::MulAdd(A(i, i), x[i], 0.0));
+  for (int i = 3; i < 6; ++i) t[i] = blas::MulAdd(A(i, i), x[i], 0.0);
+  blas::Gemm<6, 1, 24, false, false, false>(A.data() + 6, 24, x, 24, t + 6, 24);
+  for (int i = 12; i < 24; ++i) t[i] = blas::MulAdd(A(i, i), x[i], 0.0);
+  for (int i = 0; i < 24; i += blas::kPacket)
+    pstoreu(x1 + i,
+            padd(padd(ploadu<blas::Packet>(t + i), ploadu<blas::Packet>(s.b.data() + i)), ploadu<blas::Packet>(bu + i)));
+}
+
 // δx' = (b + A·δx) + B·δu with A's pattern (rows 0..2: D + the dt·I block, rows 3..5: D,
 // rows 6..11 dense, the feet rows diagonal) and B over the nu free columns: every element is
 // the dense GEMVs' multiply-add chain (from 0, columns in order) minus the terms that add ±0,
@@ -313,16 +404,17 @@ inline void RobotTransition(const LqStage<24, 18>& s, const double* x, const dou
 }
 
 // Forward pass from δx_0 for the robot's pattern: fills dx[0..n] and du[0..n). Equals
-// RiccatiForward up to the rounding of the triangular solve (RobotInputStep).
+// RiccatiForward up to the rounding of the triangular solve (RobotInputStep) and of B·δu's
+// order (RobotInputStepBu).
 inline RiccatiStatus RiccatiForwardRobot(const LqStage<24, 18>* stages, const RiccatiStage<24, 18>* rs, int n,
                                          const Eigen::Matrix<double, 24, 1>& dx0, Eigen::Matrix<double, 24, 1>* dx,
                                          Eigen::Matrix<double, 18, 1>* du) {
   dx[0] = dx0;
   for (int k = 0; k < n; ++k) {
-    const int nu = stages[k].nu;
-    ACLM_ASSERT(nu >= 0 && nu <= 18);
-    RobotInputStep(rs[k], nu, dx[k].data(), du[k].data());
-    RobotTransition(stages[k], dx[k].data(), du[k].data(), dx[k + 1].data());
+    ACLM_ASSERT(stages[k].nu >= 0 && stages[k].nu <= 18);
+    alignas(64) double bu[24];
+    RobotInputStepBu(rs[k], stages[k], dx[k].data(), du[k].data(), bu);
+    RobotTransitionBu(stages[k], dx[k].data(), bu, dx[k + 1].data());
   }
   if (!std::isfinite(dx[n].sum())) return RiccatiStatus::kNan;
   return RiccatiStatus::kOk;

@@ -232,6 +232,12 @@ inline void Axpy(double* x, const double* y, double s) {
   }
 }
 
+// x[0, Len) ← 0 at a compile-time length.
+template <int Len>
+inline void Zero(double* x) {
+  for (int i = 0; i < Len; ++i) x[i] = 0.0;
+}
+
 // Step K of the right-looking Cholesky: column K's pivot, its scaling, and its update of
 // every later column J (rows J…Nn−1). Every loop bound is a template constant.
 template <int Nn, int Ld, int K, class Between>
@@ -269,8 +275,11 @@ inline bool CholeskyLowerBlock(double* m, Between&& between) {
     return (detail::CholeskyStep<Nn, Ld, K>(m, between) && ...);
   }(std::make_integer_sequence<int, Nn>{});
   if (!ok) return false;
-  for (int j = 1; j < Nn; ++j)
-    for (int i = 0; i < j; ++i) m[i + j * Ld] = 0.0;
+  // The strict upper triangle, column j's j entries, each a compile-time length (with
+  // run-time lengths GCC emits a `rep stos` per column, whose start-up cost dominated).
+  [&]<int... J>(std::integer_sequence<int, J...>) {
+    (detail::Zero<J + 1>(m + (J + 1) * Ld), ...);
+  }(std::make_integer_sequence<int, Nn - 1>{});
   return true;
 }
 template <int Nn, class Between>
@@ -317,15 +326,20 @@ inline void SolveRightLowerTransposed(const Eigen::Matrix<double, Nn, Nn>& l, Ei
   }
 }
 
-// y ← L⁻¹y (forward substitution).
+// y ← L⁻¹y (forward substitution), column-oriented: once v(k) is final it is subtracted
+// from every later entry (packets down L's column k), so the critical path is one
+// multiply-add per entry instead of the row-oriented sum's i-long chain. Each v(i) still
+// receives v(i) − L(i,k)·v(k) for k = 0, 1, …, i − 1 in that order (fused where the ISA has
+// FMA), then the product with 1/L(i,i): the same operations as the row-oriented loop.
 template <int Nn>
 inline void SolveLower(const Eigen::Matrix<double, Nn, Nn>& l, Eigen::Matrix<double, Nn, 1>* y) {
-  Eigen::Matrix<double, Nn, 1>& v = *y;
-  for (int i = 0; i < Nn; ++i) {
-    double s = v(i);
-    for (int k = 0; k < i; ++k) s -= l(i, k) * v(k);
-    v(i) = s * (1.0 / l(i, i));  // the reciprocal is off the dependency chain
-  }
+  double* v = y->data();
+  const double* lc = l.data();
+  [&]<int... K>(std::integer_sequence<int, K...>) {
+    ((v[K] = v[K] * (1.0 / lc[K * (Nn + 1)]),
+      detail::Axpy<Nn - K - 1, false>(v + K + 1, lc + K * (Nn + 1) + 1, v[K])),
+     ...);
+  }(std::make_integer_sequence<int, Nn>{});
 }
 
 // In-place LU with partial pivoting of a general n×n matrix: on return m holds the unit
