@@ -237,16 +237,12 @@ struct PayloadFactorStage {
   double s = 1.0;                   // 1/√c (V = s·V̂)
 };
 
-// Flops of one factored backward stage as computed (pattern zeros skipped): V = sV̂ 42,
-// U = P'V 2nx·6·6 + 4·3nx, H's lower triangle (6·7/2)·2nx, Cholesky 6³/3, B r/c 2nx·nu + nu,
-// g 2nx², P'A 2nx·6·6 + 3nx·3, AᵀU and Aᵀ(P'A) (the pattern's 45 entries) 2·45·(6 + nx),
-// Aᵀg 2·45, Yᵀ 6²nx, Vᵀg 2·6nx − 6·6 … counted as 2·6nx, y 6², YᵀY nx(nx + 1)·6,
-// Yᵀy 2·6nx (documented in docs/planning.md).
-inline double PayloadFactorStageFlops(int nx, int nu) {
-  const double x = nx, u = nu;
-  return 42 + 72 * x + 12 * x + 42 * 2 * x + 72 + 2 * x * u + u + 2 * x * x + 72 * x + 9 * x + 90 * (6 + x) + 90 +
-         36 * x + 12 * x + 36 + x * (x + 1) * 6 + 12 * x;
-}
+// Flops of one factored backward stage (nx = 12) as computed, the pattern's zeros skipped:
+// V = sV̂ 38, U = P'V 864 + 144, H's lower triangle 504, Cholesky 72, b̃ = b − B r/c
+// 2·12·nu + nu, g 288, P'A 972, Aᵀ(P'A) 1080, AᵀU 540, Aᵀg 90, Vᵀg 144, Yᵀ = AᵀU L⁻ᵀ 432,
+// y 36, YᵀY's lower triangle 936, Yᵀy 144 (documented in docs/planning.md): 6284 + 25·nu,
+// of which only b̃ grows with the team size.
+inline double PayloadFactorStageFlops(int nu) { return 6284.0 + 25.0 * nu; }
 
 // Backward sweep over stages[0..n) (each with the payload's transition pattern and input
 // factor) and terminal (Q_N, q_N) in stages[n]; `reg` is added to R(0,0) as in

@@ -235,7 +235,7 @@ class SqpSolver {
     for (int k = 0; k < N; ++k) {
       const auto& s = lq_[Uz(k)];
       if constexpr (kFactored) {
-        f += PayloadFactorStageFlops(kNx, s.nu);
+        f += PayloadFactorStageFlops(s.nu);
       } else if constexpr (kScaledIdentity) {
         f += PayloadRiccatiStageFlops(kNx, s.nu);
       } else if constexpr (requires { Problem::kRobotStructure; }) {
