@@ -186,7 +186,7 @@ inline bool RobotBackwardStage(const LqStage<24, 18>& s, const RiccatiStage<24, 
     AddRobotATransposePattern<1>(w.a_feet.data(), dt, w.pb.data() + 24 * c, 24, w.yt.data() + 24 * c, 24);
   };
   // Vectors: g = p' + P'b, y = r + Bᵀg, p = q + Aᵀg (− Yᵀy below); none needs L either,
-  // so they go between the first Cholesky steps too.
+  // so they go between the first Cholesky steps too (at step 0: y's solve starts there).
   const auto vectors = [&] {
     w.g = nx1.p;
     blas::GemmNN<false, true>(P, s.b, w.g);
@@ -199,9 +199,18 @@ inline bool RobotBackwardStage(const LqStage<24, 18>& s, const RiccatiStage<24, 
     RobotATransposeTimes(A, w.at, w.g, &w.atg);
     cur.p = s.q + w.atg;
   };
+  // y ← L⁻¹y, step c (SolveLower's column-oriented step: y(c) final, then subtracted from
+  // the later entries) as soon as the Cholesky's column c is final, so that the solve no
+  // longer runs serially after the factorization; the same operations as SolveLower.
+  const auto y_step = [&](int c, int last) {
+    const double yc = cur.y(c) * (1.0 / cur.L(c, c));
+    cur.y(c) = yc;
+    for (int i = c + 1; i < last; ++i) cur.y(i) = blas::MulAdd(cur.L(i, c), -yc, cur.y(i));
+  };
   const auto between = [&](int c) {
+    if (c == 0) vectors();
     gt_column(c);
-    if (c == 1) vectors();
+    y_step(c, Nc);
     switch (c - (Nc - 7)) {
       case 0: p_block(std::integer_sequence<int, 0>{}); break;
       case 1: p_block(std::integer_sequence<int, 1>{}); break;
@@ -221,11 +230,14 @@ inline bool RobotBackwardStage(const LqStage<24, 18>& s, const RiccatiStage<24, 
     cur.L.col(j).setZero();
     cur.L(j, j) = std::sqrt(d);
   }
-  // Yᵀ = Gᵀ L⁻ᵀ, y ← L⁻¹y; the node keeps Y (the forward pass reads it).
+  // Yᵀ = Gᵀ L⁻ᵀ (y ← L⁻¹y ran in the Cholesky's gaps); the node keeps Y (the forward pass
+  // reads it).
   ACLM_ASSERT((w.yt.rightCols(18 - nu).array() == 0.0).all());  // inert padding columns
   blas::SolveRightLowerTransposed(cur.L, &w.yt, nu);
   blas::Transpose<24, 18>(w.yt.data(), 24, cur.Y.data(), 18);
-  blas::SolveLower(cur.L, &cur.y);
+  // The padded inputs' steps (their y is 0 and their rows of L are 0 off the diagonal; the
+  // Cholesky steps above skipped those rows, whose terms would add ±0).
+  for (int c = Nc; c < 18; ++c) y_step(c, 18);
   // P −= YᵀY on the lower triangle, mirrored; p −= Yᵀy.
   blas::GemmLower<24, 18, true, true, true>(w.yt.data(), 24, w.yt.data(), 24, cur.P.data(), 24, nu);
   blas::MirrorLower(&cur.P);
