@@ -252,6 +252,15 @@ TEST(Riccati, RobotInputStepSolvesEveryInputCount) {
   }
 }
 
+// The plain LqStage part of the solver's payload stages, for the reference sweeps that take
+// LqStage arrays: copied, not a pointer cast of the PayloadLqStage array (whose stride differs).
+template <int Nu, std::size_t M>
+std::unique_ptr<std::array<LqStage<12, Nu>, M>> PlainStages(const std::array<PayloadLqStage<12, Nu>, M>& stages) {
+  auto lq = std::make_unique<std::array<LqStage<12, Nu>, M>>();
+  for (std::size_t k = 0; k < M; ++k) (*lq)[k] = stages[k];
+  return lq;
+}
+
 // The payload's push-through sweep (riccati_payload.h) equals the dense recursion on a real
 // linearization: same cost-to-go, same step, for 2 and 4 robots.
 template <int R>
@@ -262,10 +271,7 @@ void PayloadSweepEqualsDense() {
   ASSERT_EQ(s.sqp->Linearize(pp), RiccatiStatus::kOk);
   const SqpSettings st;
   ASSERT_EQ(s.sqp->SolveLq(pp, st), RiccatiStatus::kOk);  // the solver's own kernel (push-through)
-  // The plain stages (the reference sweeps take LqStage arrays: copied, not a pointer cast
-  // of the solver's PayloadLqStage array, whose stride differs).
-  auto lq = std::make_unique<std::array<LqStage<12, 6 * R>, 51>>();
-  for (int k = 0; k <= 50; ++k) (*lq)[static_cast<std::size_t>(k)] = s.sqp->lq()[static_cast<std::size_t>(k)];
+  const auto lq = PlainStages(s.sqp->lq());
   for (int k = 0; k < 50; ++k) ASSERT_TRUE(HasScaledIdentityInputHessian((*lq)[static_cast<std::size_t>(k)])) << k;
   auto dense = std::make_unique<std::array<RiccatiStage<12, 6 * R>, 51>>();
   auto fast = std::make_unique<std::array<PayloadRiccatiStage<12, 6 * R>, 51>>();
@@ -327,8 +333,7 @@ void PayloadFactoredSweepEqualsPushThrough() {
   const SqpSettings st;
   ASSERT_EQ(s.sqp->SolveLq(pp, st), RiccatiStatus::kOk);  // the solver's kernel (factored)
   auto full = std::make_unique<std::array<PayloadLqStage<12, 6 * R>, 51>>(s.sqp->lq());
-  auto lq = std::make_unique<std::array<LqStage<12, 6 * R>, 51>>();
-  for (int k = 0; k <= 50; ++k) (*lq)[static_cast<std::size_t>(k)] = (*full)[static_cast<std::size_t>(k)];
+  const auto lq = PlainStages(*full);
   for (int k = 0; k < 50; ++k) {
     const auto& f = (*full)[static_cast<std::size_t>(k)];
     ASSERT_TRUE(HasPayloadInputFactorPattern(f)) << k;
@@ -434,8 +439,7 @@ TEST(Riccati, PayloadSweepRefusesANonPositiveInputHessian) {
   PayloadSetup<2, 10> s(0.1, 1.0, true);
   const PayloadProblem<2> pp = s.problem();
   ASSERT_EQ(s.sqp->Linearize(pp), RiccatiStatus::kOk);
-  auto lq = std::make_unique<std::array<LqStage<12, 12>, 11>>();
-  for (int k = 0; k <= 10; ++k) (*lq)[static_cast<std::size_t>(k)] = s.sqp->lq()[static_cast<std::size_t>(k)];
+  auto lq = PlainStages(s.sqp->lq());
   (*lq)[4].R = -Eigen::Matrix<double, 12, 12>::Identity();
   auto rs = std::make_unique<std::array<PayloadRiccatiStage<12, 12>, 11>>();
   EXPECT_EQ((RiccatiBackwardPayload<12, 12>(lq->data(), rs->data(), 10, 1e-8)), RiccatiStatus::kNotPositiveDefinite);

@@ -375,39 +375,41 @@ inline void RobotInputStepBu(const RiccatiStage<24, 18>& r, const LqStage<24, 18
   for (int p = 0; p < 24 / blas::kPacket; ++p) pstoreu(bu + p * blas::kPacket, acc[p]);
 }
 
-// δx' = (b + A·δx) + bu for a precomputed bu = B·δu, with RobotTransition's A pattern and
-// order: RobotTransition with its B·δu product replaced.
+// t = A·δx over A's pattern (rows 0..2: D + the dt·I block, rows 3..5: D, rows 6..11 dense,
+// the feet rows diagonal), each element the dense GEMV's multiply-add chain from 0 minus the
+// terms that add ±0. The diagonal products are written as multiply-adds onto 0 so that the
+// compiler cannot contract them with the + b that follows.
+inline void RobotStateProduct(const LqStage<24, 18>& s, const double* x, double* t) {
+  const auto& A = s.A;
+  for (int i = 0; i < 3; ++i) t[i] = blas::MulAdd(A(i, i + 3), x[i + 3], blas::MulAdd(A(i, i), x[i], 0.0));
+  for (int i = 3; i < 6; ++i) t[i] = blas::MulAdd(A(i, i), x[i], 0.0);
+  blas::Gemm<6, 1, 24, false, false, false>(A.data() + 6, 24, x, 24, t + 6, 24);
+  for (int i = 12; i < 24; ++i) t[i] = blas::MulAdd(A(i, i), x[i], 0.0);
+}
+
+// δx' = (b + A·δx) + bu for a precomputed bu = B·δu: RobotTransition with its B·δu product
+// replaced.
 inline void RobotTransitionBu(const LqStage<24, 18>& s, const double* x, const double* bu, double* x1) {
   using Eigen::internal::padd;
   using Eigen::internal::ploadu;
   using Eigen::internal::pstoreu;
   alignas(64) double t[24];
-  const auto& A = s.A;
-  for (int i = 0; i < 3; ++i) t[i] = blas::MulAdd(A(i, i + 3), x[i + 3], blas::MulAdd(A(i, i), x[i], 0.0));
-  for (int i = 3; i < 6; ++i) t[i] = blas::MulAdd(A(i, i), x[i], 0.0);
-  blas::Gemm<6, 1, 24, false, false, false>(A.data() + 6, 24, x, 24, t + 6, 24);
-  for (int i = 12; i < 24; ++i) t[i] = blas::MulAdd(A(i, i), x[i], 0.0);
+  RobotStateProduct(s, x, t);
   for (int i = 0; i < 24; i += blas::kPacket)
     pstoreu(x1 + i,
             padd(padd(ploadu<blas::Packet>(t + i), ploadu<blas::Packet>(s.b.data() + i)), ploadu<blas::Packet>(bu + i)));
 }
 
-// δx' = (b + A·δx) + B·δu with A's pattern (rows 0..2: D + the dt·I block, rows 3..5: D,
-// rows 6..11 dense, the feet rows diagonal) and B over the nu free columns: every element is
-// the dense GEMVs' multiply-add chain (from 0, columns in order) minus the terms that add ±0,
-// so bit-identical to riccati.h's `b; += A·δx; += B·δu` (Riccati.RobotForwardPass* checks
-// this). The diagonal products are written as multiply-adds onto 0 so that the compiler
-// cannot contract them with the + b that follows.
+// δx' = (b + A·δx) + B·δu with A's pattern (RobotStateProduct) and B over the nu free
+// columns: every element is the dense GEMVs' multiply-add chain (from 0, columns in order)
+// minus the terms that add ±0, so bit-identical to riccati.h's `b; += A·δx; += B·δu`
+// (Riccati.RobotForwardPass* checks this).
 inline void RobotTransition(const LqStage<24, 18>& s, const double* x, const double* u, double* x1) {
   using Eigen::internal::padd;
   using Eigen::internal::ploadu;
   using Eigen::internal::pstoreu;
   alignas(64) double t[24];
-  const auto& A = s.A;
-  for (int i = 0; i < 3; ++i) t[i] = blas::MulAdd(A(i, i + 3), x[i + 3], blas::MulAdd(A(i, i), x[i], 0.0));
-  for (int i = 3; i < 6; ++i) t[i] = blas::MulAdd(A(i, i), x[i], 0.0);
-  blas::Gemm<6, 1, 24, false, false, false>(A.data() + 6, 24, x, 24, t + 6, 24);
-  for (int i = 12; i < 24; ++i) t[i] = blas::MulAdd(A(i, i), x[i], 0.0);
+  RobotStateProduct(s, x, t);
   for (int i = 0; i < 24; i += blas::kPacket)
     pstoreu(x1 + i, padd(ploadu<blas::Packet>(t + i), ploadu<blas::Packet>(s.b.data() + i)));
   blas::Gemm<24, 1, 18, false, false, false>(s.B.data(), 24, u, 18, t, 24, s.nu);
