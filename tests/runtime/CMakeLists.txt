@@ -127,6 +127,10 @@ aclm_gtest(NAME team_bus_tests SOURCES team_bus_test.cc LIBS aclm_firmware)
 # The robots' subproblems answering from their own loops over UDP: the in-place plans bit for
 # bit, no allocation on either side (unit: a few seconds).
 aclm_gtest(NAME remote_subproblem_tests SOURCES remote_subproblem_test.cc LIBS aclm_firmware)
+# The team bus's crossing ports mirrored over UDP between two heap buses on loopback: byte for
+# byte, wake events, loss, duplicates, reordering, foreign datagrams, repeated modes, no
+# allocation in the publish or the pumps (unit: about a second).
+aclm_gtest(NAME port_mirror_tests SOURCES port_mirror_test.cc LIBS aclm_firmware)
 # aclm launch: the team in several processes on this host (docs/runtime.md). The state hashes
 # of the one-process run (hash: 3 s runs; goal: the default scenario to its end), a robot's
 # process SIGKILLed, a late part refused, SIGINT through the coordinator's stop sequence,

@@ -1,0 +1,634 @@
+// Port mirrors: the team bus's crossing ports over UDP multicast (runtime/port_mirror.h).
+#include "aclm/firmware/runtime/port_mirror.h"
+
+#include <pthread.h>
+
+#include <aclmlcm/lcmt_port_value.hpp>
+#include <cstddef>
+#include <cstdio>
+#include <cstring>
+#include <limits>
+#include <random>
+#include <system_error>
+
+#include "aclm/base/periodic_timer.h"
+#include "aclm/firmware/runtime/team_bus.h"
+
+namespace aclm::firmware {
+namespace {
+
+constexpr std::size_t Uz(int k) { return static_cast<std::size_t>(k); }
+
+// FNV-1a 64 over the 8 bytes of each value, least significant first.
+constexpr std::uint64_t kFnvOffset = 0xcbf29ce484222325ull, kFnvPrime = 0x100000001b3ull;
+constexpr std::uint64_t Fnv(std::uint64_t h, std::uint64_t v) {
+  for (int b = 0; b < 8; ++b) {
+    h ^= (v >> (8 * b)) & 0xffu;
+    h *= kFnvPrime;
+  }
+  return h;
+}
+constexpr std::uint64_t Fnv(std::uint64_t h, const char* s) {
+  for (; *s != '\0'; ++s) {
+    h ^= static_cast<unsigned char>(*s);
+    h *= kFnvPrime;
+  }
+  return h;
+}
+
+// Version of this protocol (the header's meaning); part of the layout hash.
+constexpr std::uint64_t kMirrorProtocol = 1;
+
+constexpr std::uint64_t ComputeLayoutHash() {
+  const std::uint64_t values[] = {
+      kMirrorProtocol, static_cast<std::uint64_t>(__BYTE_ORDER__), static_cast<std::uint64_t>(kMaxRobots),
+      static_cast<std::uint64_t>(control::kPlanMaxNodes), kTeamBusMagic, sizeof(TeamBus), alignof(TeamBus),
+      sizeof(RobotWindow), alignof(RobotWindow), offsetof(RobotWindow, mode), offsetof(RobotWindow, x_now),
+      offsetof(RobotWindow, reference), offsetof(RobotWindow, payload_mass), offsetof(RobotWindow, R0_start),
+      sizeof(planning::WaypointReference),
+      sizeof(RobotSliceReceipt), offsetof(RobotSliceReceipt, finite), offsetof(RobotSliceReceipt, cbf_min),
+      sizeof(RobotPlanMsg), alignof(RobotPlanMsg), offsetof(RobotPlanMsg, t), offsetof(RobotPlanMsg, payload),
+      offsetof(RobotPlanMsg, own_slice), offsetof(RobotPlanMsg, slice_solve), offsetof(RobotPlanMsg, slice_iteration),
+      offsetof(RobotPlanMsg, robot), offsetof(RobotPlanMsg, payload_share), sizeof(control::RobotPlan),
+      sizeof(PayloadPlan),
+      sizeof(ObservedRobot), offsetof(ObservedRobot, hand_wrench), offsetof(ObservedRobot, wrench_valid),
+      sizeof(RobotSafetyInputs), offsetof(RobotSafetyInputs, limit_joint), offsetof(RobotSafetyInputs, nonfinite_what),
+      offsetof(RobotSafetyInputs, hal_detail),
+      sizeof(BlackBoxTrigger), offsetof(BlackBoxTrigger, cause),
+      sizeof(Mode), static_cast<std::uint64_t>(Mode::kFault)};
+  std::uint64_t h = kFnvOffset;
+  for (std::uint64_t v : values) h = Fnv(h, v);
+  return Fnv(h, __VERSION__);  // the compiler: the same build, not only the same sizes
+}
+constexpr std::uint64_t kLayoutHash = ComputeLayoutHash();
+
+// The plan's header on the wire: everything before the slice, then payload_share.
+constexpr int kPlanHeadBytes = static_cast<int>(offsetof(RobotPlanMsg, robot));
+constexpr int kPlanHeaderBytes = kPlanHeadBytes + static_cast<int>(sizeof(double));
+constexpr int kPlanFullBytes = static_cast<int>(sizeof(RobotPlanMsg));
+static_assert(sizeof(RobotPlanMsg::payload_share) == sizeof(double));
+static_assert(sizeof(RobotPlanMsg::own_slice) == 1);
+// Every ported type is plain data: the mirror copies its bytes (team_bus.h says why the two
+// with Eigen members are, though the compiler does not call them trivially copyable).
+static_assert(std::is_standard_layout_v<RobotWindow> && std::is_standard_layout_v<RobotPlanMsg>);
+static_assert(std::is_trivially_copyable_v<RobotSliceReceipt>);
+static_assert(sizeof(std::atomic<std::uint8_t>) == 1);
+
+constexpr int kMaxValueBytes = kPlanFullBytes;
+constexpr int kMaxDatagramBytes = kPortHeaderBytes + kMaxValueBytes;
+static_assert(kMaxDatagramBytes + 8 + LcmUdpSocket::kChannelBytes < 65000, "a whole plan no longer fits one datagram");
+
+constexpr std::array<const char*, kMirrorPorts + 1> kNames = {"",        "WINDOW",  "PLAN",     "MODE",    "HAL_RESET",
+                                                             "BLACK_BOX", "RECEIPT", "OBSERVED", "SAFETY", "PROGRESS"};
+
+// The value's size on the wire (the plan: header or whole, decided by the value itself).
+int ValueBytes(MirrorPort p) noexcept {
+  switch (p) {
+    case MirrorPort::kWindow: return static_cast<int>(sizeof(RobotWindow));
+    case MirrorPort::kPlan: return kPlanHeaderBytes;
+    case MirrorPort::kMode: return 1;
+    case MirrorPort::kHalReset: return static_cast<int>(sizeof(std::uint64_t));
+    case MirrorPort::kBlackBox: return static_cast<int>(sizeof(BlackBoxTrigger));
+    case MirrorPort::kReceipt: return static_cast<int>(sizeof(RobotSliceReceipt));
+    case MirrorPort::kObserved: return static_cast<int>(sizeof(ObservedRobot));
+    case MirrorPort::kSafety: return static_cast<int>(sizeof(RobotSafetyInputs));
+    case MirrorPort::kProgress: return static_cast<int>(2 * sizeof(double));
+  }
+  return -1;
+}
+
+// Is `bytes` the right size for a value of port p? A plan's header only with own_slice set (a
+// plan that carries its slice must carry all of it, or the reader would follow a stale one).
+bool SizeFits(MirrorPort p, const std::uint8_t* v, int bytes) noexcept {
+  if (p != MirrorPort::kPlan) return bytes == ValueBytes(p);
+  if (bytes == kPlanFullBytes) return true;
+  return bytes == kPlanHeaderBytes && v[offsetof(RobotPlanMsg, own_slice)] != 0;
+}
+
+void PutBe(std::uint8_t* out, std::uint64_t v, int bytes) noexcept {
+  for (int b = 0; b < bytes; ++b) out[b] = static_cast<std::uint8_t>(v >> (8 * (bytes - 1 - b)));
+}
+std::uint64_t GetBe(const std::uint8_t* in, int bytes) noexcept {
+  std::uint64_t v = 0;
+  for (int b = 0; b < bytes; ++b) v = (v << 8) | in[b];
+  return v;
+}
+
+std::uint64_t Fingerprint() noexcept { return static_cast<std::uint64_t>(aclmlcm::lcmt_port_value::getHash()); }
+
+std::uint64_t SplitMix(std::uint64_t* s) noexcept {
+  std::uint64_t z = (*s += 0x9e3779b97f4a7c15ull);
+  z = (z ^ (z >> 30)) * 0xbf58476d1ce4e5b9ull;
+  z = (z ^ (z >> 27)) * 0x94d049bb133111ebull;
+  return z ^ (z >> 31);
+}
+
+std::uint64_t Bits(double d) noexcept {
+  std::uint64_t b = 0;
+  std::memcpy(&b, &d, sizeof(b));
+  return b;
+}
+
+void Bump(std::atomic<std::int64_t>* c, std::int64_t by = 1) noexcept { c->fetch_add(by, std::memory_order_relaxed); }
+
+}  // namespace
+
+const char* ToString(MirrorPort p) noexcept {
+  const int k = static_cast<int>(p);
+  return k >= kMirrorPortFirst && k <= kMirrorPorts ? kNames[Uz(k)] : "?";
+}
+
+bool MirrorPortToRobot(MirrorPort p) noexcept {
+  return p == MirrorPort::kWindow || p == MirrorPort::kPlan || p == MirrorPort::kMode || p == MirrorPort::kHalReset ||
+         p == MirrorPort::kBlackBox;
+}
+
+int EncodePortDatagram(const PortDatagramHeader& h, const void* value, std::uint8_t* out, int capacity) noexcept {
+  if (h.bytes < 0 || capacity < kPortHeaderBytes || h.bytes > capacity - kPortHeaderBytes) return -1;
+  PutBe(out, Fingerprint(), 8);
+  PutBe(out + 8, static_cast<std::uint64_t>(h.utime_us), 8);
+  PutBe(out + 16, h.layout_hash, 8);
+  PutBe(out + 24, h.sender, 8);
+  PutBe(out + 32, h.sequence, 8);
+  PutBe(out + 40, h.generation, 8);
+  out[48] = static_cast<std::uint8_t>(static_cast<std::int8_t>(h.port));
+  out[49] = static_cast<std::uint8_t>(static_cast<std::int8_t>(h.robot));
+  PutBe(out + 50, static_cast<std::uint32_t>(h.bytes), 4);
+  if (value != nullptr && h.bytes > 0) std::memcpy(out + kPortHeaderBytes, value, Uz(h.bytes));
+  return kPortHeaderBytes + h.bytes;
+}
+
+bool DecodePortDatagram(const std::uint8_t* in, int bytes, PortDatagramHeader* h, const std::uint8_t** value) noexcept {
+  if (bytes < kPortHeaderBytes || GetBe(in, 8) != Fingerprint()) return false;
+  h->utime_us = static_cast<std::int64_t>(GetBe(in + 8, 8));
+  h->layout_hash = GetBe(in + 16, 8);
+  h->sender = GetBe(in + 24, 8);
+  h->sequence = GetBe(in + 32, 8);
+  h->generation = GetBe(in + 40, 8);
+  h->port = static_cast<std::int8_t>(in[48]);
+  h->robot = static_cast<std::int8_t>(in[49]);
+  h->bytes = static_cast<std::int32_t>(static_cast<std::uint32_t>(GetBe(in + 50, 4)));
+  if (h->bytes < 0 || h->bytes != bytes - kPortHeaderBytes) return false;
+  *value = in + kPortHeaderBytes;
+  return true;
+}
+
+// One (port, robot): the sender's and the receiver's state, and its counts. A channel is only
+// ever sent on by mirror-tx or received on by mirror-rx, never both (an end writes or reads a
+// port, not both), so the plain fields have one thread each; the counts are read by others.
+struct PortMirror::ChannelState {
+  std::array<char, LcmUdpSocket::kChannelBytes> name{};
+  // Sender (mirror-tx).
+  bool has_value = false;
+  std::uint64_t sequence = 0;
+  std::uint64_t generation = 0;
+  std::int64_t last_send_ns = std::numeric_limits<std::int64_t>::min() / 2;
+  int repeats_left = 0;
+  std::array<std::uint64_t, 2> last_bits{};  // the state value last sent (mode, progress)
+  // Receiver (mirror-rx).
+  std::uint64_t locked_sender = 0;
+  std::uint64_t last_sequence = 0;
+  std::uint64_t applied_generation = 0;
+  struct {
+    std::atomic<std::int64_t> sent{0}, resent{0}, send_failed{0}, dropped{0}, bytes_sent{0}, accepted{0},
+        repeats{0}, duplicates{0}, stale{0}, wrong_size{0}, other_sender{0};
+  } n;
+};
+
+std::uint64_t PortMirror::LayoutHash() noexcept { return kLayoutHash; }
+int PortMirror::PlanHeaderBytes() noexcept { return kPlanHeaderBytes; }
+
+PortMirror::PortMirror(const PortMirrorConfig& config, TeamBus* bus, MirrorEnd end, int robot)
+    : config_(config),
+      bus_(bus),
+      end_(end),
+      robot_(end == MirrorEnd::kRobot ? robot : -1),
+      layout_(kLayoutHash),
+      plan_header_bytes_(kPlanHeaderBytes),
+      resend_ns_(static_cast<std::int64_t>(config.resend_period * 1e9)),
+      poll_ns_(static_cast<std::int64_t>(config.poll_period * 1e9)),
+      channels_(std::make_unique<ChannelState[]>(Uz(kMirrorPorts * kMaxRobots))),
+      held_(std::make_unique<std::uint8_t[]>(Uz(kMaxDatagramBytes))) {}
+
+std::unique_ptr<PortMirror> PortMirror::Open(const PortMirrorConfig& config, TeamBus* bus, MirrorEnd end, int robot,
+                                             std::string* error) {
+  auto fail = [&](const std::string& why) -> std::unique_ptr<PortMirror> {
+    if (error != nullptr) *error = "port mirror: " + why;
+    return nullptr;
+  };
+  if (bus == nullptr) return fail("no team bus");
+  if (config.robots < 1 || config.robots > kMaxRobots) {
+    return fail("robots " + std::to_string(config.robots) + " is not in [1, " + std::to_string(kMaxRobots) + "]");
+  }
+  if (end == MirrorEnd::kRobot && (robot < 0 || robot >= config.robots)) {
+    return fail("robot " + std::to_string(robot) + " is not in [0, " + std::to_string(config.robots - 1) + "]");
+  }
+  if (!(config.resend_period > 0.0 && config.resend_period <= 10.0)) {
+    return fail("resend_period " + std::to_string(config.resend_period) + " s is not in (0, 10]");
+  }
+  if (!(config.poll_period > 0.0 && config.poll_period <= 1.0)) {
+    return fail("poll_period " + std::to_string(config.poll_period) + " s is not in (0, 1]");
+  }
+  if (config.black_box_repeats < 1 || config.black_box_repeats > 1000) {
+    return fail("black_box_repeats " + std::to_string(config.black_box_repeats) + " is not in [1, 1000]");
+  }
+  const MirrorFaults& f = config.faults;
+  if (!(f.drop_share >= 0.0 && f.drop_share <= 1.0)) return fail("faults.drop_share " + std::to_string(f.drop_share) + " is not in [0, 1]");
+  if (f.drop_every < 0 || f.duplicate_every < 0 || f.reorder_every < 0) {
+    return fail("faults.drop_every, duplicate_every and reorder_every must be ≥ 0");
+  }
+  const std::size_t longest = std::strlen("_HAL_RESET_") + 1;  // the longest port name and one digit
+  if (config.channel_prefix.empty() || config.channel_prefix.size() + longest >= Uz(LcmUdpSocket::kChannelBytes)) {
+    return fail("channel_prefix '" + config.channel_prefix + "' must have 1 to " +
+                std::to_string(Uz(LcmUdpSocket::kChannelBytes) - longest - 1) + " characters");
+  }
+  std::unique_ptr<PortMirror> m(new PortMirror(config, bus, end, robot));
+  // The group this end reads: robot i's own (group + 1 + i), or the coordinator's (the group).
+  std::string why;
+  m->socket_ = LcmUdpSocket::Open(config.net, kMaxDatagramBytes, &why, end == MirrorEnd::kRobot ? 1 + robot : 0);
+  if (!m->socket_) return fail(why);
+  for (int p = kMirrorPortFirst; p <= kMirrorPorts; ++p) {
+    for (int r = 0; r < config.robots; ++r) {
+      const std::string name = config.channel_prefix + "_" + kNames[Uz(p)] + "_" + std::to_string(r);
+      std::memcpy(m->At(static_cast<MirrorPort>(p), r).name.data(), name.c_str(), name.size() + 1);
+    }
+  }
+  std::random_device rd;
+  do {
+    m->sender_ = (static_cast<std::uint64_t>(rd()) << 32) ^ rd() ^ static_cast<std::uint64_t>(base::MonotonicNowNs());
+  } while (m->sender_ == 0);
+  m->draw_state_ = f.seed;
+  return m;
+}
+
+PortMirror::~PortMirror() { Stop(); }
+
+bool PortMirror::Start(std::string* error) {
+  if (tx_.joinable() || rx_.joinable()) return true;
+  stop_.store(false, std::memory_order_release);
+  try {
+    tx_ = std::thread([this] {
+      pthread_setname_np(pthread_self(), "mirror-tx");
+      while (!stop_.load(std::memory_order_acquire)) {
+        const std::uint32_t seen = outbox_.generation();
+        const std::int64_t now = base::MonotonicNowNs();
+        (void)PumpSend(now);
+        const timespec until = base::FromNanos(now + poll_ns_);
+        (void)outbox_.WaitForChange(seen, &until);
+      }
+    });
+    rx_ = std::thread([this] {
+      pthread_setname_np(pthread_self(), "mirror-rx");
+      while (!stop_.load(std::memory_order_acquire)) (void)PumpReceive(base::MonotonicNowNs() + 50'000'000, 1);
+    });
+  } catch (const std::system_error& e) {
+    Stop();
+    if (error != nullptr) *error = std::string("port mirror: a thread did not start: ") + e.what();
+    return false;
+  }
+  return true;
+}
+
+void PortMirror::Stop() {
+  stop_.store(true, std::memory_order_release);
+  outbox_.Signal();
+  if (tx_.joinable()) tx_.join();
+  if (rx_.joinable()) rx_.join();
+}
+
+PortMirror::ChannelState& PortMirror::At(MirrorPort p, int robot) noexcept {
+  return channels_[Uz((static_cast<int>(p) - kMirrorPortFirst) * kMaxRobots + robot)];
+}
+const PortMirror::ChannelState& PortMirror::At(MirrorPort p, int robot) const noexcept {
+  return channels_[Uz((static_cast<int>(p) - kMirrorPortFirst) * kMaxRobots + robot)];
+}
+
+bool PortMirror::Writes(MirrorPort p, int robot) const noexcept {
+  if (robot < 0 || robot >= config_.robots) return false;
+  return end_ == MirrorEnd::kCoordinator ? MirrorPortToRobot(p) : (!MirrorPortToRobot(p) && robot == robot_);
+}
+bool PortMirror::Reads(MirrorPort p, int robot) const noexcept {
+  if (robot < 0 || robot >= config_.robots) return false;
+  return end_ == MirrorEnd::kCoordinator ? !MirrorPortToRobot(p) : (MirrorPortToRobot(p) && robot == robot_);
+}
+
+std::string PortMirror::Channel(MirrorPort p, int robot) const { return At(p, robot).name.data(); }
+
+bool PortMirror::Draw(double share) noexcept {
+  if (share <= 0.0) return false;
+  return static_cast<double>(SplitMix(&draw_state_) >> 11) * 0x1.0p-53 < share;
+}
+
+void PortMirror::Transmit(ChannelState& c, const char* name, int bytes, int group) noexcept {
+  const MirrorFaults& f = config_.faults;
+  ++datagrams_;
+  const auto every = [this](int k) { return k > 0 && datagrams_ % static_cast<std::uint64_t>(k) == 0; };
+  if (every(f.drop_every) || Draw(f.drop_share)) {
+    Bump(&c.n.dropped);
+    return;
+  }
+  const auto send = [&](const char* ch, int n, int g) {
+    if (socket_->Send(ch, n, g)) {
+      Bump(&c.n.sent);
+      Bump(&c.n.bytes_sent, 8 + static_cast<std::int64_t>(std::strlen(ch)) + 1 + n);
+    } else {
+      Bump(&c.n.send_failed);
+    }
+  };
+  const bool hold = every(f.reorder_every) && held_bytes_ == 0;
+  if (hold) {  // sent after the next datagram
+    std::memcpy(held_.get(), socket_->payload(), Uz(bytes));
+    std::memcpy(held_name_.data(), name, std::strlen(name) + 1);
+    held_bytes_ = bytes;
+    held_group_ = group;
+    return;
+  }
+  send(name, bytes, group);
+  if (every(f.duplicate_every)) send(name, bytes, group);
+  if (held_bytes_ > 0) {
+    std::memcpy(socket_->payload(), held_.get(), Uz(held_bytes_));
+    send(held_name_.data(), held_bytes_, held_group_);
+    held_bytes_ = 0;
+  }
+}
+
+void PortMirror::SendValue(ChannelState& c, MirrorPort p, int robot, const void* value, int bytes, bool fresh,
+                           std::int64_t now_ns) noexcept {
+  if (fresh) ++c.generation;
+  PortDatagramHeader h;
+  h.utime_us = now_ns / 1000;
+  h.layout_hash = layout_;
+  h.sender = sender_;
+  h.sequence = ++c.sequence;
+  h.generation = c.generation;
+  h.port = static_cast<int>(p);
+  h.robot = robot;
+  h.bytes = bytes;
+  std::uint8_t* out = socket_->payload();
+  const int n = EncodePortDatagram(h, nullptr, out, kMaxDatagramBytes);
+  if (n < 0) {
+    Bump(&c.n.send_failed);
+    return;
+  }
+  if (p == MirrorPort::kPlan && bytes == kPlanHeaderBytes) {  // the header: head, then payload_share
+    const auto* m = static_cast<const RobotPlanMsg*>(value);
+    std::memcpy(out + kPortHeaderBytes, static_cast<const void*>(m), Uz(kPlanHeadBytes));
+    std::memcpy(out + kPortHeaderBytes + kPlanHeadBytes, &m->payload_share, sizeof(double));
+  } else {
+    std::memcpy(out + kPortHeaderBytes, value, Uz(bytes));
+  }
+  c.has_value = true;
+  c.last_send_ns = now_ns;
+  if (!fresh) Bump(&c.n.resent);
+  Transmit(c, c.name.data(), n, MirrorPortToRobot(p) ? 1 + robot : 0);
+}
+
+int PortMirror::PumpSend(std::int64_t now_ns) noexcept {
+  const std::uint64_t before = datagrams_;
+  for (int r = 0; r < config_.robots; ++r) {
+    if (end_ == MirrorEnd::kRobot && r != robot_) continue;
+    auto due = [&](const ChannelState& c) { return now_ns - c.last_send_ns >= resend_ns_; };
+    if (end_ == MirrorEnd::kCoordinator) {
+      RobotPorts& rp = bus_->robot[Uz(r)];
+      SubproblemPorts& sp = bus_->subproblem[Uz(r)];
+      if (sp.window.Update()) {
+        SendValue(At(MirrorPort::kWindow, r), MirrorPort::kWindow, r, static_cast<const void*>(&sp.window.Read()),
+                  ValueBytes(MirrorPort::kWindow), true, now_ns);
+      }
+      if (rp.plan_in.Update()) {
+        const RobotPlanMsg& m = rp.plan_in.Read();
+        SendValue(At(MirrorPort::kPlan, r), MirrorPort::kPlan, r, static_cast<const void*>(&m),
+                  m.own_slice ? kPlanHeaderBytes : kPlanFullBytes, true, now_ns);
+      }
+      {
+        ChannelState& c = At(MirrorPort::kMode, r);
+        const std::uint8_t mode = rp.mode.load(std::memory_order_acquire);
+        const bool changed = !c.has_value || mode != c.last_bits[0];
+        if (changed || due(c)) {
+          c.last_bits[0] = mode;
+          SendValue(c, MirrorPort::kMode, r, &mode, 1, changed, now_ns);
+        }
+      }
+      {
+        // A request is consumed here (this bus's robot loop does not run) and counted: the
+        // count is the state, re-sent, and robot i's end resets once per new count.
+        ChannelState& c = At(MirrorPort::kHalReset, r);
+        const bool requested = rp.hal_reset.exchange(false, std::memory_order_acq_rel);
+        if (requested || (c.has_value && due(c))) {
+          const std::uint64_t count = c.generation + (requested ? 1 : 0);
+          SendValue(c, MirrorPort::kHalReset, r, &count, 8, requested, now_ns);
+        }
+      }
+      {
+        ChannelState& c = At(MirrorPort::kBlackBox, r);
+        base::TripleBuffer<BlackBoxTrigger>& bb = bus_->black_box[Uz(r)];
+        if (bb.Update()) {
+          c.repeats_left = config_.black_box_repeats - 1;
+          SendValue(c, MirrorPort::kBlackBox, r, &bb.Read(), ValueBytes(MirrorPort::kBlackBox), true, now_ns);
+        } else if (c.repeats_left > 0 && due(c)) {
+          --c.repeats_left;
+          SendValue(c, MirrorPort::kBlackBox, r, &bb.Read(), ValueBytes(MirrorPort::kBlackBox), false, now_ns);
+        }
+      }
+    } else {
+      RobotPorts& rp = bus_->robot[Uz(r)];
+      SubproblemPorts& sp = bus_->subproblem[Uz(r)];
+      if (sp.receipt.Update()) {
+        SendValue(At(MirrorPort::kReceipt, r), MirrorPort::kReceipt, r, &sp.receipt.Read(),
+                  ValueBytes(MirrorPort::kReceipt), true, now_ns);
+      }
+      if (rp.observed_out.Update()) {
+        SendValue(At(MirrorPort::kObserved, r), MirrorPort::kObserved, r, &rp.observed_out.Read(),
+                  ValueBytes(MirrorPort::kObserved), true, now_ns);
+      }
+      if (rp.safety_out.Update()) {
+        SendValue(At(MirrorPort::kSafety, r), MirrorPort::kSafety, r, &rp.safety_out.Read(),
+                  ValueBytes(MirrorPort::kSafety), true, now_ns);
+      }
+      {
+        // The progress line's numbers change every period: sent at the re-send period only.
+        ChannelState& c = At(MirrorPort::kProgress, r);
+        if (due(c)) {
+          const double xz[2] = {rp.progress_x.load(std::memory_order_relaxed), rp.progress_z.load(std::memory_order_relaxed)};
+          const bool changed = !c.has_value || Bits(xz[0]) != c.last_bits[0] || Bits(xz[1]) != c.last_bits[1];
+          c.last_bits = {Bits(xz[0]), Bits(xz[1])};
+          SendValue(c, MirrorPort::kProgress, r, xz, static_cast<int>(sizeof(xz)), changed, now_ns);
+        }
+      }
+    }
+  }
+  return static_cast<int>(datagrams_ - before);
+}
+
+void PortMirror::Refuse(std::atomic<std::int64_t>* counter, const char* what, const char* channel) noexcept {
+  Bump(counter);
+  std::snprintf(last_refusal_.data(), last_refusal_.size(), "%s on '%.48s'", what, channel);
+}
+
+void PortMirror::Handle(const char* channel, const std::uint8_t* payload, int bytes) noexcept {
+  const std::size_t prefix = config_.channel_prefix.size();
+  if (std::strncmp(channel, config_.channel_prefix.c_str(), prefix) != 0 || channel[prefix] != '_') {
+    Bump(&ignored_);  // another team's, or another kind of message on the group
+    return;
+  }
+  PortDatagramHeader h;
+  const std::uint8_t* value = nullptr;
+  if (!DecodePortDatagram(payload, bytes, &h, &value)) return Refuse(&malformed_, "not an lcmt_port_value", channel);
+  if (h.layout_hash != layout_) return Refuse(&other_layout_, "another build's layout", channel);
+  if (h.port < kMirrorPortFirst || h.port > kMirrorPorts || h.robot < 0 || h.robot >= config_.robots) {
+    return Refuse(&unknown_port_, "unknown port or robot", channel);
+  }
+  const auto p = static_cast<MirrorPort>(h.port);
+  ChannelState& c = At(p, h.robot);
+  if (std::strncmp(channel, c.name.data(), c.name.size()) != 0) {
+    return Refuse(&unknown_port_, "a channel name that is not its port's", channel);
+  }
+  if (!Reads(p, h.robot)) {
+    Bump(&ignored_);  // its own, looped back, or another robot's (a host hears every group joined on it)
+    return;
+  }
+  if (!SizeFits(p, value, h.bytes)) {
+    Bump(&c.n.wrong_size);
+    std::snprintf(last_refusal_.data(), last_refusal_.size(), "%d bytes on '%.48s'", h.bytes, channel);
+    return;
+  }
+  if (c.locked_sender == 0) c.locked_sender = h.sender;
+  if (h.sender != c.locked_sender) {
+    Bump(&c.n.other_sender);
+    return;
+  }
+  if (h.sequence == c.last_sequence) {
+    Bump(&c.n.duplicates);
+    return;
+  }
+  if (h.sequence < c.last_sequence) {
+    Bump(&c.n.stale);
+    return;
+  }
+  c.last_sequence = h.sequence;
+  if (h.generation <= c.applied_generation) {
+    Bump(&c.n.repeats);
+    return;
+  }
+  c.applied_generation = h.generation;
+  Apply(p, h.robot, value, h.bytes);
+  Bump(&c.n.accepted);
+}
+
+void PortMirror::Apply(MirrorPort p, int robot, const std::uint8_t* v, int bytes) noexcept {
+  RobotPorts& rp = bus_->robot[Uz(robot)];
+  SubproblemPorts& sp = bus_->subproblem[Uz(robot)];
+  switch (p) {
+    case MirrorPort::kWindow:
+      std::memcpy(static_cast<void*>(&sp.window.WriteSlot()), v, sizeof(RobotWindow));
+      sp.window.Publish();
+      sp.window_event.Signal();
+      return;
+    case MirrorPort::kPlan: {
+      RobotPlanMsg& m = rp.plan_in.WriteSlot();
+      if (bytes == kPlanFullBytes) {
+        std::memcpy(static_cast<void*>(&m), v, sizeof(RobotPlanMsg));
+      } else {  // the header: the slot's slice is not read (own_slice)
+        std::memcpy(static_cast<void*>(&m), v, Uz(kPlanHeadBytes));
+        std::memcpy(&m.payload_share, v + kPlanHeadBytes, sizeof(double));
+      }
+      rp.plan_in.Publish();
+      return;
+    }
+    case MirrorPort::kMode: rp.mode.store(v[0], std::memory_order_release); return;
+    case MirrorPort::kHalReset: rp.hal_reset.store(true, std::memory_order_release); return;
+    case MirrorPort::kBlackBox: {
+      std::memcpy(static_cast<void*>(&bus_->black_box[Uz(robot)].WriteSlot()), v, sizeof(BlackBoxTrigger));
+      bus_->black_box[Uz(robot)].Publish();
+      return;
+    }
+    case MirrorPort::kReceipt:
+      std::memcpy(static_cast<void*>(&sp.receipt.WriteSlot()), v, sizeof(RobotSliceReceipt));
+      sp.receipt.Publish();
+      sp.receipt_event.Signal();
+      return;
+    case MirrorPort::kObserved:
+      std::memcpy(static_cast<void*>(&rp.observed_out.WriteSlot()), v, sizeof(ObservedRobot));
+      rp.observed_out.Publish();
+      return;
+    case MirrorPort::kSafety:
+      std::memcpy(static_cast<void*>(&rp.safety_out.WriteSlot()), v, sizeof(RobotSafetyInputs));
+      rp.safety_out.Publish();
+      return;
+    case MirrorPort::kProgress: {
+      double xz[2];
+      std::memcpy(xz, v, sizeof(xz));
+      rp.progress_x.store(xz[0], std::memory_order_relaxed);
+      rp.progress_z.store(xz[1], std::memory_order_relaxed);
+      return;
+    }
+  }
+}
+
+int PortMirror::PumpReceive(std::int64_t until_ns, int want) noexcept {
+  int handled = 0;
+  for (;;) {
+    const char* channel = nullptr;
+    const std::uint8_t* payload = nullptr;
+    int bytes = 0;
+    while (socket_->Read(&channel, &payload, &bytes)) {
+      Handle(channel, payload, bytes);
+      ++handled;
+    }
+    if (handled >= want || !socket_->Wait(until_ns)) return handled;
+  }
+}
+
+MirrorChannelCounts PortMirror::counts(MirrorPort p, int robot) const noexcept {
+  MirrorChannelCounts out;
+  if (static_cast<int>(p) < kMirrorPortFirst || static_cast<int>(p) > kMirrorPorts || robot < 0 || robot >= kMaxRobots) {
+    return out;
+  }
+  const auto& n = At(p, robot).n;
+  const auto get = [](const std::atomic<std::int64_t>& a) { return a.load(std::memory_order_relaxed); };
+  out.sent = get(n.sent);
+  out.resent = get(n.resent);
+  out.send_failed = get(n.send_failed);
+  out.dropped = get(n.dropped);
+  out.bytes_sent = get(n.bytes_sent);
+  out.accepted = get(n.accepted);
+  out.repeats = get(n.repeats);
+  out.duplicates = get(n.duplicates);
+  out.stale = get(n.stale);
+  out.wrong_size = get(n.wrong_size);
+  out.other_sender = get(n.other_sender);
+  return out;
+}
+
+MirrorChannelCounts PortMirror::total() const noexcept {
+  MirrorChannelCounts t;
+  for (int p = kMirrorPortFirst; p <= kMirrorPorts; ++p) {
+    for (int r = 0; r < config_.robots; ++r) {
+      const MirrorChannelCounts c = counts(static_cast<MirrorPort>(p), r);
+      t.sent += c.sent;
+      t.resent += c.resent;
+      t.send_failed += c.send_failed;
+      t.dropped += c.dropped;
+      t.bytes_sent += c.bytes_sent;
+      t.accepted += c.accepted;
+      t.repeats += c.repeats;
+      t.duplicates += c.duplicates;
+      t.stale += c.stale;
+      t.wrong_size += c.wrong_size;
+      t.other_sender += c.other_sender;
+    }
+  }
+  return t;
+}
+
+MirrorRefusals PortMirror::refusals() const noexcept {
+  MirrorRefusals r;
+  r.malformed = malformed_.load(std::memory_order_relaxed);
+  r.other_layout = other_layout_.load(std::memory_order_relaxed);
+  r.unknown_port = unknown_port_.load(std::memory_order_relaxed);
+  r.ignored = ignored_.load(std::memory_order_relaxed);
+  r.last = last_refusal_;
+  return r;
+}
+
+}  // namespace aclm::firmware
