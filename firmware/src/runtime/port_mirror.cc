@@ -82,7 +82,7 @@ constexpr std::array<const char*, kMirrorPorts + 1> kNames = {"",        "WINDOW
                                                              "BLACK_BOX", "RECEIPT", "OBSERVED", "SAFETY", "PROGRESS"};
 
 // The value's size on the wire (the plan: header or whole, decided by the value itself).
-int ValueBytes(MirrorPort p) noexcept {
+int PortValueBytes(MirrorPort p) noexcept {
   switch (p) {
     case MirrorPort::kWindow: return static_cast<int>(sizeof(RobotWindow));
     case MirrorPort::kPlan: return kPlanHeaderBytes;
@@ -100,7 +100,7 @@ int ValueBytes(MirrorPort p) noexcept {
 // Is `bytes` the right size for a value of port p? A plan's header only with own_slice set (a
 // plan that carries its slice must carry all of it, or the reader would follow a stale one).
 bool SizeFits(MirrorPort p, const std::uint8_t* v, int bytes) noexcept {
-  if (p != MirrorPort::kPlan) return bytes == ValueBytes(p);
+  if (p != MirrorPort::kPlan) return bytes == PortValueBytes(p);
   if (bytes == kPlanFullBytes) return true;
   return bytes == kPlanHeaderBytes && v[offsetof(RobotPlanMsg, own_slice)] != 0;
 }
@@ -197,6 +197,7 @@ struct PortMirror::ChannelState {
 
 std::uint64_t PortMirror::LayoutHash() noexcept { return kLayoutHash; }
 int PortMirror::PlanHeaderBytes() noexcept { return kPlanHeaderBytes; }
+int PortMirror::ValueBytes(MirrorPort p) noexcept { return PortValueBytes(p); }
 
 PortMirror::PortMirror(const PortMirrorConfig& config, TeamBus* bus, MirrorEnd end, int robot)
     : config_(config),
@@ -314,6 +315,10 @@ bool PortMirror::Reads(MirrorPort p, int robot) const noexcept {
 
 std::string PortMirror::Channel(MirrorPort p, int robot) const { return At(p, robot).name.data(); }
 
+int PortMirror::DatagramBytes(MirrorPort p, int robot, int value_bytes) const noexcept {
+  return 8 + static_cast<int>(std::strlen(At(p, robot).name.data())) + 1 + kPortHeaderBytes + value_bytes;
+}
+
 bool PortMirror::Draw(double share) noexcept {
   if (share <= 0.0) return false;
   return static_cast<double>(SplitMix(&draw_state_) >> 11) * 0x1.0p-53 < share;
@@ -330,7 +335,7 @@ void PortMirror::Transmit(ChannelState& c, const char* name, int bytes, int grou
   const auto send = [&](const char* ch, int n, int g) {
     if (socket_->Send(ch, n, g)) {
       Bump(&c.n.sent);
-      Bump(&c.n.bytes_sent, 8 + static_cast<std::int64_t>(std::strlen(ch)) + 1 + n);
+      Bump(&c.n.bytes_sent, 8 + static_cast<std::int64_t>(std::strlen(ch)) + 1 + n);  // DatagramBytes
     } else {
       Bump(&c.n.send_failed);
     }
@@ -393,7 +398,7 @@ int PortMirror::PumpSend(std::int64_t now_ns) noexcept {
       SubproblemPorts& sp = bus_->subproblem[Uz(r)];
       if (sp.window.Update()) {
         SendValue(At(MirrorPort::kWindow, r), MirrorPort::kWindow, r, static_cast<const void*>(&sp.window.Read()),
-                  ValueBytes(MirrorPort::kWindow), true, now_ns);
+                  PortValueBytes(MirrorPort::kWindow), true, now_ns);
       }
       if (rp.plan_in.Update()) {
         const RobotPlanMsg& m = rp.plan_in.Read();
@@ -424,10 +429,10 @@ int PortMirror::PumpSend(std::int64_t now_ns) noexcept {
         base::TripleBuffer<BlackBoxTrigger>& bb = bus_->black_box[Uz(r)];
         if (bb.Update()) {
           c.repeats_left = config_.black_box_repeats - 1;
-          SendValue(c, MirrorPort::kBlackBox, r, &bb.Read(), ValueBytes(MirrorPort::kBlackBox), true, now_ns);
+          SendValue(c, MirrorPort::kBlackBox, r, &bb.Read(), PortValueBytes(MirrorPort::kBlackBox), true, now_ns);
         } else if (c.repeats_left > 0 && due(c)) {
           --c.repeats_left;
-          SendValue(c, MirrorPort::kBlackBox, r, &bb.Read(), ValueBytes(MirrorPort::kBlackBox), false, now_ns);
+          SendValue(c, MirrorPort::kBlackBox, r, &bb.Read(), PortValueBytes(MirrorPort::kBlackBox), false, now_ns);
         }
       }
     } else {
@@ -435,15 +440,15 @@ int PortMirror::PumpSend(std::int64_t now_ns) noexcept {
       SubproblemPorts& sp = bus_->subproblem[Uz(r)];
       if (sp.receipt.Update()) {
         SendValue(At(MirrorPort::kReceipt, r), MirrorPort::kReceipt, r, &sp.receipt.Read(),
-                  ValueBytes(MirrorPort::kReceipt), true, now_ns);
+                  PortValueBytes(MirrorPort::kReceipt), true, now_ns);
       }
       if (rp.observed_out.Update()) {
         SendValue(At(MirrorPort::kObserved, r), MirrorPort::kObserved, r, &rp.observed_out.Read(),
-                  ValueBytes(MirrorPort::kObserved), true, now_ns);
+                  PortValueBytes(MirrorPort::kObserved), true, now_ns);
       }
       if (rp.safety_out.Update()) {
         SendValue(At(MirrorPort::kSafety, r), MirrorPort::kSafety, r, &rp.safety_out.Read(),
-                  ValueBytes(MirrorPort::kSafety), true, now_ns);
+                  PortValueBytes(MirrorPort::kSafety), true, now_ns);
       }
       {
         // The progress line's numbers change every period: sent at the re-send period only.

@@ -136,6 +136,8 @@ class PortMirror {
   static std::uint64_t LayoutHash() noexcept;
   // The bytes of a plan's header on the wire (everything but the robot's slice).
   static int PlanHeaderBytes() noexcept;
+  // A port's value on the wire (the plan: its header; a plan with its slice is sizeof(RobotPlanMsg)).
+  static int ValueBytes(MirrorPort p) noexcept;
 
   // Start-up: checks the config, opens and joins the socket, names the channels. `robot`:
   // which robot this end is (kRobot); ignored for the coordinator. Null and *error naming the
@@ -171,6 +173,8 @@ class PortMirror {
   MirrorRefusals refusals() const noexcept;
   std::uint64_t sender_id() const noexcept { return sender_; }
   std::string Channel(MirrorPort p, int robot) const;
+  // One datagram's UDP payload on channel (p, robot): LCM's framing, the header, `value_bytes`.
+  int DatagramBytes(MirrorPort p, int robot, int value_bytes) const noexcept;
   MirrorEnd end() const noexcept { return end_; }
   int robot() const noexcept { return robot_; }
 
