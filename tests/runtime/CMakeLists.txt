@@ -136,9 +136,10 @@ aclm_gtest(NAME port_mirror_tests SOURCES port_mirror_test.cc LIBS aclm_firmware
 # process SIGKILLed, a late part refused, SIGINT through the coordinator's stop sequence,
 # 5 % of the ADMM messages lost, the outputs (the log byte for byte the one-process run's), each
 # part's own black box on a fault (the one-process box's records), every robot's telemetry from
-# its own part (lcm-logger on a private port), the parts on their own clocks (--clock wall).
+# its own part (lcm-logger on a private port), the parts on their own clocks (--clock wall), the
+# coordinator on its own bus with robot i's ports mirrored over UDP (--mirror-ports).
 find_package(Python3 REQUIRED COMPONENTS Interpreter)
-foreach(case IN ITEMS hash goal loss killed late sigint outputs blackbox telemetry wall)
+foreach(case IN ITEMS hash goal loss killed late sigint outputs blackbox telemetry wall mirror)
   add_test(NAME cli.launch_${case}
            COMMAND ${Python3_EXECUTABLE} ${CMAKE_CURRENT_SOURCE_DIR}/launch_test.py $<TARGET_FILE:aclm> ${case})
   set_tests_properties(cli.launch_${case} PROPERTIES LABELS sim TIMEOUT 900 PASS_REGULAR_EXPRESSION "PASS")

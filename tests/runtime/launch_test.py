@@ -30,6 +30,11 @@ several processes"). Each case runs the binary and checks what a user would see:
           duration in wall time, the simulator steps every period, each robot's loop runs its
           own 500 Hz), the team stands up and carries, nothing faults, every part exits 0. The
           deadline misses are printed, not asserted (the machine's load decides them).
+  mirror  `--clock wall --rt --mirror-ports`: the coordinator's part keeps robot i's ports on a bus
+          in its own heap, mirrored to each robot's part over UDP (docs/deployment.md, port
+          mirrors); the team stands up and carries, nothing faults, every part exits 0, each
+          mirror applied values and refused none, each robot's part opened windows it heard
+          only through its mirror. `--mirror-ports` in lockstep and in one process is refused.
   outputs `--log` of the launched team (written by the coordinator's part from every part's
           rows on the team bus) is byte for byte the one-process run's CSV; `--plot` (the
           coordinator's) and `--render` (the simulator's) are written.
@@ -488,7 +493,54 @@ def case_wall(aclm):
     print("mpc: %s iterations, %s deadline misses (RT %s)" % (m.group(1), m.group(2), "granted" if granted else "refused"))
 
 
-CASES = {"wall": case_wall, "telemetry": case_telemetry, "blackbox": case_blackbox, "outputs": case_outputs, "loss": case_loss, "hash": case_hash, "goal": case_goal, "killed": case_killed, "late": case_late, "sigint": case_sigint}
+def case_mirror(aclm):
+    # Refused where it cannot work: in lockstep, and in one process.
+    rc, out = run([aclm, "launch", "--duration", "1", "--no-telemetry", "--mirror-ports"])
+    print(out)
+    if rc == 0 or "--mirror-ports needs --clock wall" not in out:
+        fail("--mirror-ports in lockstep was not refused with the reason (exit %d)" % rc)
+    rc, out = run([aclm, "run", "--duration", "1", "--no-telemetry", "--mirror-ports"])
+    print(out)
+    if rc == 0 or "--mirror-ports mirrors the ports between the parts" not in out:
+        fail("--mirror-ports in one process was not refused with the reason (exit %d)" % rc)
+    duration = 6.0
+    rc, out = run([aclm, "launch", "--clock", "wall", "--rt", "--duration", "%g" % duration, "--no-telemetry",
+                   "--seed", "3", "--noise", "1", "--mirror-ports"])
+    print(out)
+    if rc != 0:
+        fail("the launch with mirrored ports exited %d" % rc)
+    for i in range(2):
+        for want in ("robot %d: stand-up -> ready (stand-up done)" % i, "robot %d: ready -> carry" % i):
+            if want not in out:
+                fail("missing transition '%s'" % want)
+    if "-> fault" in out or "teammate fault" in out:
+        fail("a robot faulted with mirrored ports")
+    mirror = re.compile(r"aclm\[(coordinator|robot \d)\]: port mirror: (\d+) datagrams sent .* (\d+) values applied, "
+                        r"(\d+) repeats, (\d+) duplicates, (\d+) stale; refused: (\d+) wrong size, (\d+) other sender, "
+                        r"(\d+) malformed, (\d+) other layout, (\d+) unknown port")
+    seen = {}
+    for m in mirror.finditer(out):
+        seen[m.group(1)] = m
+    for part in ("coordinator", "robot 0", "robot 1"):
+        m = seen.get(part)
+        if m is None:
+            fail("the %s part printed no port mirror line" % part)
+        if int(m.group(2)) == 0 or int(m.group(3)) == 0:
+            fail("the %s part's mirror sent %s datagrams and applied %s values" % (part, m.group(2), m.group(3)))
+        if any(int(m.group(k)) != 0 for k in range(7, 12)):
+            fail("the %s part's mirror refused datagrams: %s" % (part, m.group(0)))
+    # The coordinator heard every robot's receipts through its mirror, and each robot the windows.
+    m = re.search(r"aclm\[coordinator\]: (\d+) solves \((\d+) failed\)", out)
+    if m is None or int(m.group(1)) == 0:
+        fail("the coordinator solved nothing")
+    for i in range(2):
+        w = re.search(r"aclm\[robot %d\]: its subproblem here: (\d+) windows" % i, out)
+        if w is None or int(w.group(1)) == 0:
+            fail("robot %d's part opened no window" % i)
+    print("solves %s (%s failed); the deadline misses are the machine's" % (m.group(1), m.group(2)))
+
+
+CASES = {"mirror": case_mirror, "wall": case_wall, "telemetry": case_telemetry, "blackbox": case_blackbox, "outputs": case_outputs, "loss": case_loss, "hash": case_hash, "goal": case_goal, "killed": case_killed, "late": case_late, "sigint": case_sigint}
 
 if __name__ == "__main__":
     if len(sys.argv) != 3 or sys.argv[2] not in CASES:

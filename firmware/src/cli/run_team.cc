@@ -50,6 +50,10 @@ aclm::firmware::RunFn SetupRun(CLI::App& cmd, aclm::firmware::RuntimeRole part) 
                      ? "with --robot: the team bus (shared memory /dev/shm/NAME) that aclm launch created"
                      : "the team bus (shared memory /dev/shm/NAME) that aclm launch created")
       ->required(part != RuntimeRole::kTeam);
+  cmd.add_flag("--mirror-ports", o->mirror_ports,
+               "a part of a team in several processes, --clock wall: the coordinator keeps robot i's ports (window, "
+               "receipt, plan header, observation, safety inputs, mode, HAL reset, black-box trigger) on its own "
+               "bus and mirrors them over UDP multicast (docs/deployment.md, port mirrors)");
   cmd.add_option("--hal", o->hal, "HAL backend: sim (MuJoCo) | can (SocketCAN)")
       ->check(CLI::IsMember({"sim", "can"}))
       ->capture_default_str();

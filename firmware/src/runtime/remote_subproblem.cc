@@ -9,15 +9,16 @@
 namespace aclm::firmware {
 
 void BusRemoteRobots::OpenWindow(int i, const RobotWindow& w) noexcept {
-  SubproblemPorts& p = bus_->subproblem[static_cast<std::size_t>(i)];
+  SubproblemPorts& p = ports_->subproblem[static_cast<std::size_t>(i)];
   if (heard_ns_[static_cast<std::size_t>(i)] == 0) heard_ns_[static_cast<std::size_t>(i)] = w.stamp_ns;
   window_ns_ = w.stamp_ns;
   p.window.Write(w);
   p.window_event.Signal();
+  if (mirror_ != nullptr) mirror_->Notify();
 }
 
 bool BusRemoteRobots::TakeReceipt(int i, std::int64_t solve, int iteration, RobotSliceReceipt* out) noexcept {
-  SubproblemPorts& p = bus_->subproblem[static_cast<std::size_t>(i)];
+  SubproblemPorts& p = ports_->subproblem[static_cast<std::size_t>(i)];
   const std::int64_t until = base::MonotonicNowNs() + static_cast<std::int64_t>(timeout_s_ * 1e9);
   for (;;) {
     const std::uint32_t seen = p.receipt_event.generation();
@@ -103,6 +104,7 @@ void RunRemoteSubproblem(RemoteSubproblemLoop* L) noexcept {
     r.cbf_min = finite ? side.SliceCbfMinimum(slice) : 0.0;
     p.receipt.Publish();
     p.receipt_event.Signal();
+    if (L->mirror != nullptr) L->mirror->Notify();
     L->link->Send(planning::LinkDirection::kToCoordinator, s, side.Iterate(i), side.iterate_values());
     ++L->answers;
   }

@@ -1,6 +1,8 @@
 // The robot loop of the runtime (runtime/robot_loop.h, docs/runtime.md).
 #include "aclm/firmware/runtime/robot_loop.h"
 
+#include "aclm/firmware/runtime/port_mirror.h"
+
 #include <algorithm>
 #include <cmath>
 #include <cstdio>
@@ -391,6 +393,7 @@ void RunRobotCycle(RobotLoop* L) noexcept {
   for (int a = 0; a < 6; ++a) ob.hand_wrench[static_cast<std::size_t>(a)] = wrench(a);
   ob.wrench_valid = wrench_valid;
   L->io->observed_out.Publish();
+  if (L->links.mirror != nullptr) L->links.mirror->Notify();  // the safety inputs and the observation leave now
 
   const hal::HalStatus ws_hal = L->hal->Write(L->cmd);
   if (ws_hal != hal::HalStatus::kOk && ws_hal != hal::HalStatus::kNotActive) {

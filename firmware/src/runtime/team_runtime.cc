@@ -475,9 +475,10 @@ void TeamRuntime::ShareBlackBoxTrigger() {
     if (trigger_shared_) return;
     trigger_shared_ = true;
     const BlackBoxTrigger t = black_box_->pending_trigger();
-    for (int i = 0; i < robots_; ++i) bus_->black_box[static_cast<std::size_t>(i)].Write(t);
+    for (int i = 0; i < robots_; ++i) ports_->black_box[static_cast<std::size_t>(i)].Write(t);
+    if (port_mirror_) port_mirror_->Notify();
   } else if (o_.part == RuntimeRole::kRobot) {
-    base::TripleBuffer<BlackBoxTrigger>& in = bus_->black_box[static_cast<std::size_t>(o_.robot)];
+    base::TripleBuffer<BlackBoxTrigger>& in = ports_->black_box[static_cast<std::size_t>(o_.robot)];
     if (!in.Update()) return;
     const BlackBoxTrigger& t = in.Read();
     black_box_->Trigger(static_cast<BlackBoxReason>(t.reason), t.robot, t.t_ns, t.cause);

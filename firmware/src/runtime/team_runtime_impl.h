@@ -45,6 +45,7 @@
 #include "aclm/firmware/runtime/black_box.h"
 #include "aclm/firmware/runtime/can_team.h"
 #include "aclm/firmware/runtime/lockstep.h"
+#include "aclm/firmware/runtime/port_mirror.h"
 #include "aclm/sim_hal/obstacle_monitor.h"
 #include "aclm/firmware/runtime/mpc_loop.h"
 #include "aclm/firmware/runtime/payload_id_loop.h"
@@ -129,6 +130,7 @@ class TeamRuntime {
   bool RunsSim() const noexcept { return o_.part == RuntimeRole::kTeam || o_.part == RuntimeRole::kSim; }
   bool OnePart() const noexcept { return o_.part != RuntimeRole::kTeam; }
   int SetupBus();       // the team bus: its own (kTeam) or the shared one (--bus)
+  int SetupPortMirror();  // --mirror-ports: robot i's ports on this part's own bus, mirrored over UDP
   int WaitForParts();   // part of a team in several processes: every part set up
   void SummarizePart(RunResult* r);
   std::vector<LoopProfile> LoopProfiles() const;  // the loops this process runs (the summary's)
@@ -218,6 +220,12 @@ class TeamRuntime {
   std::unique_ptr<TeamBus> own_bus_;
   std::unique_ptr<TeamBusMapping> shared_bus_;
   TeamBus* bus_ = nullptr;
+  // Robot i's ports (RobotPorts, SubproblemPorts, the black-box trigger): on bus_, or with
+  // --mirror-ports in the coordinator's part on mirror_bus_, its own, mirrored to the robots'
+  // parts by port_mirror_ (runtime/port_mirror.h; robot i's part mirrors bus_'s).
+  TeamBus* ports_ = nullptr;
+  std::unique_ptr<TeamBus> mirror_bus_;
+  std::unique_ptr<PortMirror> port_mirror_;
   PeriodCoordinator coordinator_;       // each period's supervisor step and MPC schedule
   base::ThreadGrant coordinator_grant_{};
   std::atomic<std::int64_t> now_ns_{0};  // newest run time (for the monitor)

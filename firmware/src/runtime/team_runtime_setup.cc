@@ -150,6 +150,7 @@ std::string CanonicalRunOptions(const RunOptions& o) {
   add("link-delay-ms", o.link_delay_ms);
   add("link-partition", o.link_partition);
   add("link-seed", std::to_string(o.link_seed));
+  if (o.mirror_ports) add("mirror-ports", "1");  // only when set: the other runs' strings are unchanged
   return out;
 }
 
@@ -313,7 +314,8 @@ int TeamRuntime::Setup() {
     L->config.period_ns = period_ns_;
     L->config.ground = ground_.get();
     L->links.now_ns = &now_ns_;
-    L->io = &bus_->robot[static_cast<std::size_t>(i)];
+    if (RunsRobot(i)) L->links.mirror = port_mirror_.get();  // null without --mirror-ports
+    L->io = &ports_->robot[static_cast<std::size_t>(i)];  // the coordinator's own copy with --mirror-ports
     // One model per robot, shared read-only by its WBC and its estimator (each computes with
     // its own RobotModelData in its own thread).
     std::shared_ptr<const control::RobotModel> model = control::RobotModel::Load(model_path, &error);
@@ -548,10 +550,16 @@ int TeamRuntime::SetupBus() {
                            "(aclm sim-serve, aclm coordinate or aclm run --robot I)\n");
       return kExitUsage;
     }
+    if (o_.mirror_ports) {
+      std::fprintf(stderr, "aclm: --mirror-ports mirrors the ports between the parts of a team in several "
+                           "processes (aclm launch --clock wall)\n");
+      return kExitUsage;
+    }
     own_bus_ = std::make_unique<TeamBus>();
     own_bus_->robots = robots_;
     own_bus_->can.Reset(robots_);
     bus_ = own_bus_.get();
+    ports_ = bus_;
     return kExitOk;
   }
   const char* part = ToString(o_.part);
@@ -584,6 +592,38 @@ int TeamRuntime::SetupBus() {
     return kExitFailure;
   }
   bus_ = shared_bus_->bus();
+  ports_ = bus_;
+  return SetupPortMirror();
+}
+
+// --mirror-ports: the coordinator's part puts robot i's ports on a bus of its own and mirrors
+// them to robot i's part, whose mirror writes them into the shared mapping (and reads what
+// robot i writes there). The simulator's part has no mirrored port.
+int TeamRuntime::SetupPortMirror() {
+  if (!o_.mirror_ports || o_.part == RuntimeRole::kSim) return kExitOk;
+  if (lockstep_) {
+    std::fprintf(stderr, "aclm: --mirror-ports needs --clock wall: the mirrors carry latest values, and the lockstep "
+                         "needs each period's values in that period\n");
+    return kExitUsage;
+  }
+  if (o_.part == RuntimeRole::kCoordinator) {
+    mirror_bus_ = std::make_unique<TeamBus>();
+    mirror_bus_->robots = robots_;
+    ports_ = mirror_bus_.get();
+  }
+  PortMirrorConfig mc;
+  mc.net.ttl = 0;
+  // A port of the team's own, next to the ADMM link's (20000 + FNV-1a(bus) mod 20000).
+  mc.net.port = 20000 + static_cast<int>((TeamFileHash(o_.bus) + 1) % 20000u);
+  mc.robots = robots_;
+  std::string error;
+  port_mirror_ = PortMirror::Open(mc, ports_,
+                                  o_.part == RuntimeRole::kCoordinator ? MirrorEnd::kCoordinator : MirrorEnd::kRobot,
+                                  o_.robot, &error);
+  if (!port_mirror_ || !port_mirror_->Start(&error)) {
+    std::fprintf(stderr, "aclm: %s\n", error.c_str());
+    return kExitFailure;
+  }
   return kExitOk;
 }
 

@@ -333,6 +333,23 @@ void TeamRuntime::SummarizePart(RunResult* r) {
     r->transitions = run_log_.transitions();
   }
   if (o_.quiet) return;
+  if (port_mirror_) {
+    port_mirror_->Stop();  // the counts are final
+    const MirrorChannelCounts t = port_mirror_->total();
+    const MirrorRefusals f = port_mirror_->refusals();
+    const char* who = o_.part == RuntimeRole::kCoordinator ? "coordinator" : "robot";
+    std::printf("aclm[%s%s%s]: port mirror: %lld datagrams sent (%lld re-sent, %lld failed, %.1f kB), %lld values "
+                "applied, %lld repeats, %lld duplicates, %lld stale; refused: %lld wrong size, %lld other sender, "
+                "%lld malformed, %lld other layout, %lld unknown port%s%s\n",
+                who, o_.part == RuntimeRole::kRobot ? " " : "",
+                o_.part == RuntimeRole::kRobot ? std::to_string(o_.robot).c_str() : "", static_cast<long long>(t.sent),
+                static_cast<long long>(t.resent), static_cast<long long>(t.send_failed),
+                static_cast<double>(t.bytes_sent) * 1e-3, static_cast<long long>(t.accepted),
+                static_cast<long long>(t.repeats), static_cast<long long>(t.duplicates), static_cast<long long>(t.stale),
+                static_cast<long long>(t.wrong_size), static_cast<long long>(t.other_sender),
+                static_cast<long long>(f.malformed), static_cast<long long>(f.other_layout),
+                static_cast<long long>(f.unknown_port), f.last[0] != '\0' ? "; last: " : "", f.last.data());
+  }
   if (o_.part == RuntimeRole::kSim && !sim_) {
     std::printf("aclm[sim]: %.2f s, %lld control periods of the CAN lockstep (--hal can: no physics)\n", r->sim_time,
                 static_cast<long long>(r->stepper_steps));

@@ -13,6 +13,7 @@
 #include "aclm/firmware/plan/remote_robots.h"
 #include "aclm/firmware/plan/plan_source.h"
 #include "aclm/firmware/plan/udp_link.h"
+#include "aclm/firmware/runtime/port_mirror.h"
 #include "aclm/firmware/runtime/robot_slice_store.h"
 #include "aclm/firmware/runtime/team_bus.h"
 
@@ -23,8 +24,16 @@ class BusRemoteRobots final : public RemoteRobots {
   // Every robot of the team on `bus` is remote; a receipt not there within timeout_s is not,
   // nor is one of a robot the bus says is lost; a robot whose receipts have not come for
   // silence_after_s is silent.
-  BusRemoteRobots(TeamBus* bus, int robots, double timeout_s, double silence_after_s = 0.1) noexcept
-      : bus_(bus), robots_(robots), timeout_s_(timeout_s), silence_after_s_(silence_after_s) {}
+  // `ports` (default: bus): where robot i's subproblem ports are, the bus itself or, with port
+  // mirrors, the coordinator's own copy; `mirror` (optional) is told of each window at once.
+  BusRemoteRobots(TeamBus* bus, int robots, double timeout_s, double silence_after_s = 0.1, TeamBus* ports = nullptr,
+                  PortMirror* mirror = nullptr) noexcept
+      : bus_(bus),
+        ports_(ports != nullptr ? ports : bus),
+        mirror_(mirror),
+        robots_(robots),
+        timeout_s_(timeout_s),
+        silence_after_s_(silence_after_s) {}
   bool remote(int i) const noexcept override { return i >= 0 && i < robots_; }
   void OpenWindow(int i, const RobotWindow& w) noexcept override;
   bool TakeReceipt(int i, std::int64_t solve, int iteration, RobotSliceReceipt* out) noexcept override;
@@ -37,7 +46,9 @@ class BusRemoteRobots final : public RemoteRobots {
   }
 
  private:
-  TeamBus* bus_;
+  TeamBus* bus_;    // robot_lost
+  TeamBus* ports_;  // subproblem[i]
+  PortMirror* mirror_;
   int robots_;
   double timeout_s_;
   double silence_after_s_;
@@ -52,6 +63,7 @@ struct RemoteSubproblemLoop {
   RobotSide* side = nullptr;  // this process's plan source, robot `robot`'s side
   RobotSliceStore* slices = nullptr;  // robot `robot`'s own slices (its wbc thread reads them)
   UdpLink* link = nullptr;    // the robot end
+  PortMirror* mirror = nullptr;  // --mirror-ports: told of each receipt at once (optional)
   const std::atomic<bool>* stop = nullptr;   // the coordinator's solves are over (TeamBus::coordinator_done)
   const std::atomic<bool>* abort = nullptr;  // the start-up failed (this process's)
   // The run is over (TeamBus::stop) and nothing came for this long: the coordinator is gone.

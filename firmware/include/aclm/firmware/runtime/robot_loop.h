@@ -37,6 +37,8 @@
 
 namespace aclm::firmware {
 
+class PortMirror;
+
 // One robot's slice of a plan: what wbc-i needs, published by the plan writer.
 struct RobotPlanMsg {
   std::int64_t stamp_ns = 0;
@@ -113,6 +115,7 @@ struct RobotLoopLinks {
   BlackBoxRing<WbcRecord>* black_box = nullptr; // this loop → black box (BlackBox owns the ring)
   WbcProblemRecorder* problems = nullptr;       // --dump-wbc-problems of this robot (TeamRuntime owns it)
   const RobotSliceStore* own_slices = nullptr;  // robot I's part: its own slices (its subproblem thread writes them)
+  PortMirror* mirror = nullptr;  // --mirror-ports, robot I's part: told when the safety inputs and observation are out
 };
 
 struct RobotLoop {

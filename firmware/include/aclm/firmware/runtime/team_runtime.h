@@ -165,6 +165,11 @@ struct RunOptions {
   RuntimeRole part = RuntimeRole::kTeam;
   int robot = -1;                // part kRobot: which robot
   std::string bus;               // /dev/shm name of the team bus (aclm launch creates it)
+  // --mirror-ports (aclm launch, --clock wall): the coordinator's part keeps robot i's ports
+  // (runtime/port_mirror.h: window, receipt, plan header, observation, safety inputs, mode,
+  // HAL reset, black-box trigger, progress) on a bus in its own heap, mirrored to each robot's
+  // part over UDP multicast, instead of reading and writing them in the shared mapping.
+  bool mirror_ports = false;
   // aclm run --dump-wbc-problems FILE --dump-robot I --dump-from T0 --dump-to T1: robot I's
   // HQP problems of run time [T0, T1] (T1 < 0: the run's end) written to FILE after the run,
   // as an `aclm bench hqp --sequence` file (runtime/wbc_problem_recorder.h). "": off.
