@@ -620,6 +620,10 @@ TEST(PortMirror, BadSetUpIsRefusedWithTheReason) {
   bad.poll_period = -1.0;
   refused(bad, MirrorEnd::kCoordinator, 0, "poll_period");
   bad = c;
+  bad.fifo = true;
+  bad.priority = 0;
+  refused(bad, MirrorEnd::kCoordinator, 0, "priority 0");
+  bad = c;
   bad.black_box_repeats = 0;
   refused(bad, MirrorEnd::kCoordinator, 0, "black_box_repeats");
   bad = c;

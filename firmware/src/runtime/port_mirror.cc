@@ -227,6 +227,9 @@ std::unique_ptr<PortMirror> PortMirror::Open(const PortMirrorConfig& config, Tea
   if (!(config.resend_period > 0.0 && config.resend_period <= 10.0)) {
     return fail("resend_period " + std::to_string(config.resend_period) + " s is not in (0, 10]");
   }
+  if (config.fifo && (config.priority < 1 || config.priority > 99)) {
+    return fail("priority " + std::to_string(config.priority) + " is not in [1, 99] (fifo)");
+  }
   if (!(config.poll_period > 0.0 && config.poll_period <= 1.0)) {
     return fail("poll_period " + std::to_string(config.poll_period) + " s is not in (0, 1]");
   }
@@ -264,12 +267,20 @@ std::unique_ptr<PortMirror> PortMirror::Open(const PortMirrorConfig& config, Tea
 
 PortMirror::~PortMirror() { Stop(); }
 
+void PortMirror::Prologue(const char* name) noexcept {
+  base::ThreadRequest req;
+  req.name = name;
+  req.fifo = config_.fifo;
+  req.priority = config_.priority;
+  if (base::ApplyToCurrentThread(req).all_granted()) granted_.fetch_add(1, std::memory_order_acq_rel);
+}
+
 bool PortMirror::Start(std::string* error) {
   if (tx_.joinable() || rx_.joinable()) return true;
   stop_.store(false, std::memory_order_release);
   try {
     tx_ = std::thread([this] {
-      pthread_setname_np(pthread_self(), "mirror-tx");
+      Prologue("mirror-tx");
       while (!stop_.load(std::memory_order_acquire)) {
         const std::uint32_t seen = outbox_.generation();
         const std::int64_t now = base::MonotonicNowNs();
@@ -279,7 +290,7 @@ bool PortMirror::Start(std::string* error) {
       }
     });
     rx_ = std::thread([this] {
-      pthread_setname_np(pthread_self(), "mirror-rx");
+      Prologue("mirror-rx");
       while (!stop_.load(std::memory_order_acquire)) (void)PumpReceive(base::MonotonicNowNs() + 50'000'000, 1);
     });
   } catch (const std::system_error& e) {
@@ -332,28 +343,28 @@ void PortMirror::Transmit(ChannelState& c, const char* name, int bytes, int grou
     Bump(&c.n.dropped);
     return;
   }
-  const auto send = [&](const char* ch, int n, int g) {
+  const auto send = [this](ChannelState& on, const char* ch, int n, int g) {
     if (socket_->Send(ch, n, g)) {
-      Bump(&c.n.sent);
-      Bump(&c.n.bytes_sent, 8 + static_cast<std::int64_t>(std::strlen(ch)) + 1 + n);  // DatagramBytes
+      Bump(&on.n.sent);
+      Bump(&on.n.bytes_sent, 8 + static_cast<std::int64_t>(std::strlen(ch)) + 1 + n);  // DatagramBytes
     } else {
-      Bump(&c.n.send_failed);
+      Bump(&on.n.send_failed);
     }
   };
-  const bool hold = every(f.reorder_every) && held_bytes_ == 0;
+  const bool hold = every(f.reorder_every) && held_channel_ == nullptr;
   if (hold) {  // sent after the next datagram
     std::memcpy(held_.get(), socket_->payload(), Uz(bytes));
-    std::memcpy(held_name_.data(), name, std::strlen(name) + 1);
+    held_channel_ = &c;
     held_bytes_ = bytes;
     held_group_ = group;
     return;
   }
-  send(name, bytes, group);
-  if (every(f.duplicate_every)) send(name, bytes, group);
-  if (held_bytes_ > 0) {
+  send(c, name, bytes, group);
+  if (every(f.duplicate_every)) send(c, name, bytes, group);
+  if (held_channel_ != nullptr) {
     std::memcpy(socket_->payload(), held_.get(), Uz(held_bytes_));
-    send(held_name_.data(), held_bytes_, held_group_);
-    held_bytes_ = 0;
+    send(*held_channel_, held_channel_->name.data(), held_bytes_, held_group_);
+    held_channel_ = nullptr;
   }
 }
 

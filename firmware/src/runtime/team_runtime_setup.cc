@@ -616,6 +616,9 @@ int TeamRuntime::SetupPortMirror() {
   // A port of the team's own, next to the ADMM link's (20000 + FNV-1a(bus) mod 20000).
   mc.net.port = 20000 + static_cast<int>((TeamFileHash(o_.bus) + 1) % 20000u);
   mc.robots = robots_;
+  // It carries what the subproblems wait for (the window, the receipt): the workers' priority.
+  mc.fifo = o_.rt;
+  mc.priority = kWorkerPriority;
   std::string error;
   port_mirror_ = PortMirror::Open(mc, ports_,
                                   o_.part == RuntimeRole::kCoordinator ? MirrorEnd::kCoordinator : MirrorEnd::kRobot,

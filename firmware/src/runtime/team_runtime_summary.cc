@@ -349,6 +349,9 @@ void TeamRuntime::SummarizePart(RunResult* r) {
                 static_cast<long long>(t.wrong_size), static_cast<long long>(t.other_sender),
                 static_cast<long long>(f.malformed), static_cast<long long>(f.other_layout),
                 static_cast<long long>(f.unknown_port), f.last[0] != '\0' ? "; last: " : "", f.last.data());
+    if (o_.rt && !port_mirror_->threads_granted()) {
+      std::printf("aclm[%s]: port mirror threads: SCHED_FIFO refused (they ran SCHED_OTHER)\n", who);
+    }
   }
   if (o_.part == RuntimeRole::kSim && !sim_) {
     std::printf("aclm[sim]: %.2f s, %lld control periods of the CAN lockstep (--hal can: no physics)\n", r->sim_time,

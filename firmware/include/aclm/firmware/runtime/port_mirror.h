@@ -39,6 +39,7 @@
 #include <thread>
 
 #include "aclm/base/team_size.h"
+#include "aclm/base/thread_setup.h"
 #include "aclm/base/wake_event.h"
 #include "aclm/firmware/plan/lcm_udp_socket.h"
 
@@ -82,6 +83,11 @@ struct PortMirrorConfig {
   double resend_period = 0.02;              // s: state-like ports re-sent at this period (50 Hz)
   double poll_period = 0.001;               // s: the sender looks for fresh values it was not told of
   int black_box_repeats = 10;               // a black-box trigger is sent this many times
+  // The mirror's threads: SCHED_FIFO at this priority (1–99) when `fifo`, else SCHED_OTHER.
+  // Behind SCHED_FIFO loops a SCHED_OTHER mirror sends late, and a value is replaced before it
+  // leaves more often.
+  bool fifo = false;
+  int priority = 0;
   MirrorFaults faults;
 };
 
@@ -152,6 +158,8 @@ class PortMirror {
   bool Start(std::string* error);
   // Ends both threads (within about 50 ms) and joins them. Idempotent.
   void Stop();
+  // Whether both threads got what `fifo`/`priority` asked for (after Start).
+  bool threads_granted() const noexcept { return granted_.load(std::memory_order_acquire) == 2; }
 
   // RT, any thread: a port this end writes has a fresh value; the sender looks at once.
   void Notify() noexcept { outbox_.Signal(); }
@@ -168,8 +176,11 @@ class PortMirror {
   // Set-up or tests: the faults from now on.
   void set_faults(const MirrorFaults& f) noexcept { config_.faults = f; }
 
+  // The counts (relaxed atomics: any thread, any time).
   MirrorChannelCounts counts(MirrorPort p, int robot) const noexcept;
   MirrorChannelCounts total() const noexcept;  // every channel summed
+  // The refusals; `last` is written by mirror-rx, so it is whole only after Stop() (or on
+  // the thread that calls PumpReceive).
   MirrorRefusals refusals() const noexcept;
   std::uint64_t sender_id() const noexcept { return sender_; }
   std::string Channel(MirrorPort p, int robot) const;
@@ -193,6 +204,7 @@ class PortMirror {
   void Apply(MirrorPort p, int robot, const std::uint8_t* value, int bytes) noexcept;
   void Refuse(std::atomic<std::int64_t>* counter, const char* what, const char* channel) noexcept;
   bool Draw(double share) noexcept;
+  void Prologue(const char* name) noexcept;  // a thread's name and scheduling (Start)
 
   PortMirrorConfig config_;
   TeamBus* bus_;
@@ -209,14 +221,15 @@ class PortMirror {
   // Fault injection state (mirror-tx only).
   std::uint64_t datagrams_ = 0;
   std::uint64_t draw_state_ = 0;
-  std::unique_ptr<std::uint8_t[]> held_;  // a datagram held back (reorder_every)
+  std::unique_ptr<std::uint8_t[]> held_;  // a datagram held back (reorder_every), of held_channel_
+  ChannelState* held_channel_ = nullptr;
   int held_bytes_ = 0;
   int held_group_ = 0;
-  std::array<char, LcmUdpSocket::kChannelBytes> held_name_{};
   // Refusals (mirror-rx only writes them).
   std::atomic<std::int64_t> malformed_{0}, other_layout_{0}, unknown_port_{0}, ignored_{0};
   std::array<char, 96> last_refusal_{};
   std::atomic<bool> stop_{false};
+  std::atomic<int> granted_{0};
   std::thread tx_, rx_;
 };
 
