@@ -34,7 +34,9 @@ several processes"). Each case runs the binary and checks what a user would see:
           in its own heap, mirrored to each robot's part over UDP (docs/deployment.md, port
           mirrors); the team stands up and carries, nothing faults, every part exits 0, each
           mirror applied values and refused none, each robot's part opened windows it heard
-          only through its mirror. `--mirror-ports` in lockstep and in one process is refused.
+          only through its mirror; again with 5 % of every mirror's datagrams dropped
+          (`--mirror-loss 0.05`): the team still carries without a fault. `--mirror-ports` in
+          lockstep and in one process is refused.
   outputs `--log` of the launched team (written by the coordinator's part from every part's
           rows on the team bus) is byte for byte the one-process run's CSV; `--plot` (the
           coordinator's) and `--render` (the simulator's) are written.
@@ -501,7 +503,7 @@ def case_mirror(aclm):
         fail("--mirror-ports in lockstep was not refused with the reason (exit %d)" % rc)
     rc, out = run([aclm, "run", "--duration", "1", "--no-telemetry", "--mirror-ports"])
     print(out)
-    if rc == 0 or "--mirror-ports mirrors the ports between the parts" not in out:
+    if rc == 0 or "mirrors the ports between the parts" not in out:
         fail("--mirror-ports in one process was not refused with the reason (exit %d)" % rc)
     duration = 6.0
     rc, out = run([aclm, "launch", "--clock", "wall", "--rt", "--duration", "%g" % duration, "--no-telemetry",
@@ -515,7 +517,7 @@ def case_mirror(aclm):
                 fail("missing transition '%s'" % want)
     if "-> fault" in out or "teammate fault" in out:
         fail("a robot faulted with mirrored ports")
-    mirror = re.compile(r"aclm\[(coordinator|robot \d)\]: port mirror: (\d+) datagrams sent .* (\d+) values applied, "
+    mirror = re.compile(r"aclm\[(coordinator|robot \d)\]: port mirror: (\d+) datagrams sent .*, (\d+) values applied, "
                         r"(\d+) repeats, (\d+) duplicates, (\d+) stale; refused: (\d+) wrong size, (\d+) other sender, "
                         r"(\d+) malformed, (\d+) other layout, (\d+) unknown port")
     seen = {}
@@ -538,6 +540,21 @@ def case_mirror(aclm):
         if w is None or int(w.group(1)) == 0:
             fail("robot %d's part opened no window" % i)
     print("solves %s (%s failed); the deadline misses are the machine's" % (m.group(1), m.group(2)))
+    # 5 % of every mirror's datagrams dropped: a lost value is replaced by the next, a lost mode
+    # or window is repeated, and the team carries on without a fault.
+    rc, out = run([aclm, "launch", "--clock", "wall", "--rt", "--duration", "%g" % duration, "--no-telemetry",
+                   "--seed", "3", "--noise", "1", "--mirror-ports", "--mirror-loss", "0.05"])
+    print(out)
+    if rc != 0:
+        fail("the launch with 5 %% of the mirrored datagrams lost exited %d" % rc)
+    for i in range(2):
+        if "robot %d: ready -> carry" % i not in out:
+            fail("robot %d did not carry with 5 %% of the mirrored datagrams lost" % i)
+    if "-> fault" in out or "teammate fault" in out:
+        fail("a robot faulted with 5 % of the mirrored datagrams lost")
+    dropped = re.findall(r"port mirror: \d+ datagrams sent \(.*\), (\d+) dropped", out)
+    if len(dropped) != 3 or any(int(d) == 0 for d in dropped):
+        fail("every part's mirror should have dropped datagrams: %s" % dropped)
 
 
 CASES = {"mirror": case_mirror, "wall": case_wall, "telemetry": case_telemetry, "blackbox": case_blackbox, "outputs": case_outputs, "loss": case_loss, "hash": case_hash, "goal": case_goal, "killed": case_killed, "late": case_late, "sigint": case_sigint}

@@ -288,6 +288,37 @@ TEST(PortMirror, LostDatagramsLeaveTheLatestValueOnceTheNextOneArrives) {
   }
 }
 
+TEST(PortMirror, CopiesOfAWindowArriveOnceAndMakeUpForLostOnes) {
+  PortMirrorConfig c = Config();
+  c.copies = 2;
+  Ends e(&c);
+  ASSERT_TRUE(e.coordinator && e.robot);
+  std::int64_t now = 1'000'000'000;
+  (void)e.coordinator->PumpSend(now);  // the modes' first send, before the faults
+  MirrorFaults f;
+  f.drop_share = 0.3;
+  f.seed = 7;
+  e.coordinator->set_faults(f);
+  std::int64_t held = 0, arrived = 0, gone = 0;
+  for (std::int64_t solve = 1; solve <= 60; ++solve) {
+    now += 1'000'000;
+    if (SendWindow(&e, solve, now)) {  // at least one of its two copies went out
+      held = solve;
+      ++arrived;
+    } else {
+      ++gone;
+    }
+    EXPECT_EQ(RobotWindowSolve(&e), held) << "solve " << solve;
+  }
+  const MirrorChannelCounts sent = e.coordinator->counts(MirrorPort::kWindow, kRobot);
+  const MirrorChannelCounts got = e.robot->counts(MirrorPort::kWindow, kRobot);
+  EXPECT_EQ(sent.sent + sent.dropped, 2 * 60);  // two copies of each
+  EXPECT_EQ(got.accepted, arrived);             // each window that got through applied once
+  EXPECT_EQ(got.repeats, sent.sent - arrived);  // its other copy, a repeat
+  EXPECT_GT(sent.dropped, 20);
+  EXPECT_LT(gone, 15);  // both copies lost: about 0.3² of 60
+}
+
 TEST(PortMirror, DuplicatesAndReorderedDatagramsAreDroppedBySequence) {
   Ends e;
   ASSERT_TRUE(e.coordinator && e.robot);
@@ -623,6 +654,9 @@ TEST(PortMirror, BadSetUpIsRefusedWithTheReason) {
   bad.fifo = true;
   bad.priority = 0;
   refused(bad, MirrorEnd::kCoordinator, 0, "priority 0");
+  bad = c;
+  bad.copies = 5;
+  refused(bad, MirrorEnd::kCoordinator, 0, "copies 5");
   bad = c;
   bad.black_box_repeats = 0;
   refused(bad, MirrorEnd::kCoordinator, 0, "black_box_repeats");

@@ -1,7 +1,7 @@
 // aclm bench ports: what the port mirrors cost (docs/deployment.md "Port mirrors").
 //
 //   aclm bench ports [--json FILE] [--robots 2] [--seconds 3] [--solve-hz 100] [--control-hz 500]
-//                    [--iterations 2]
+//                    [--iterations 2] [--copies 2]
 //
 // First the sizes: per mirrored port, its value, its datagram (LCM framing + header + value,
 // the UDP payload), the IP fragments at MTU 1500 and the bytes on an Ethernet wire, and at the
@@ -50,6 +50,7 @@ struct Options {
   double solve_hz = 100.0;
   double control_hz = 500.0;
   int iterations = 2;  // ADMM iterations per solve: a receipt after each answer
+  int copies = 2;      // each window and receipt sent this many times (aclm launch --mirror-ports: 2)
 };
 
 constexpr int kMtu = 1500;
@@ -65,28 +66,36 @@ struct PortRate {
 };
 
 std::vector<PortRate> Rates(const Options& o, double resend_hz) {
-  return {{MirrorPort::kWindow, o.solve_hz},
+  return {{MirrorPort::kWindow, o.solve_hz * o.copies},
           {MirrorPort::kPlan, o.solve_hz},
           {MirrorPort::kMode, resend_hz},
           {MirrorPort::kHalReset, 0.0},
           {MirrorPort::kBlackBox, 0.0},
-          {MirrorPort::kReceipt, o.solve_hz * o.iterations},
+          {MirrorPort::kReceipt, o.solve_hz * o.iterations * o.copies},
           {MirrorPort::kObserved, o.control_hz},
           {MirrorPort::kSafety, o.control_hz},
           {MirrorPort::kProgress, resend_hz}};
 }
 
-void PrintSizes(const Options& o, const PortMirror& m, double resend_hz) {
+// One datagram's UDP payload on robot 0's channel of port p under the default channel prefix
+// (what aclm launch --mirror-ports sends; this bench's own channels have a longer prefix).
+int DefaultDatagramBytes(MirrorPort p, int value_bytes) {
+  const std::string name = PortMirrorConfig{}.channel_prefix + "_" + aclm::firmware::ToString(p) + "_0";
+  return 8 + static_cast<int>(name.size()) + 1 + aclm::firmware::kPortHeaderBytes + value_bytes;
+}
+
+void PrintSizes(const Options& o, double resend_hz) {
   std::printf("port mirror sizes (layout %016llx), per robot at solve %.0f Hz, control %.0f Hz, %d ADMM iterations,\n"
-              "re-send %.0f Hz; UDP payload = LCM framing + %d-byte header + value; wire = Ethernet, MTU %d:\n",
+              "re-send %.0f Hz, %d copies of each window and receipt; UDP payload = LCM framing + %d-byte header + "
+              "value; wire = Ethernet, MTU %d:\n",
               static_cast<unsigned long long>(PortMirror::LayoutHash()), o.solve_hz, o.control_hz, o.iterations,
-              resend_hz, aclm::firmware::kPortHeaderBytes, kMtu);
+              resend_hz, o.copies, aclm::firmware::kPortHeaderBytes, kMtu);
   std::printf("  %-10s %-12s %8s %9s %5s %9s %8s %12s\n", "port", "direction", "value B", "UDP B", "frag", "wire B",
               "per s", "wire B/s");
   double to_robot = 0.0, to_coordinator = 0.0, udp_to_robot = 0.0, udp_to_coordinator = 0.0;
   for (const PortRate& r : Rates(o, resend_hz)) {
     const int value = PortMirror::ValueBytes(r.port);
-    const int udp = m.DatagramBytes(r.port, 0, value);
+    const int udp = DefaultDatagramBytes(r.port, value);
     const double bps = r.hz * WireBytes(udp);
     (aclm::firmware::MirrorPortToRobot(r.port) ? to_robot : to_coordinator) += bps;
     (aclm::firmware::MirrorPortToRobot(r.port) ? udp_to_robot : udp_to_coordinator) += r.hz * udp;
@@ -94,13 +103,14 @@ void PrintSizes(const Options& o, const PortMirror& m, double resend_hz) {
                 aclm::firmware::MirrorPortToRobot(r.port) ? "to robot" : "to coord.", value, udp, Fragments(udp),
                 WireBytes(udp), r.hz, bps);
   }
-  const int full = m.DatagramBytes(MirrorPort::kPlan, 0, static_cast<int>(sizeof(aclm::firmware::RobotPlanMsg)));
+  const int full = DefaultDatagramBytes(MirrorPort::kPlan, static_cast<int>(sizeof(aclm::firmware::RobotPlanMsg)));
   std::printf("  (a plan with its slice, --planner reference: %d B UDP, %d fragments, %d B on the wire)\n", full,
               Fragments(full), WireBytes(full));
   std::printf("  per robot: to the robot %.1f kB/s (%.2f Mbit/s), to the coordinator %.1f kB/s (%.2f Mbit/s); "
               "the coordinator: %d x both\n",
               to_robot / 1e3, to_robot * 8 / 1e6, to_coordinator / 1e3, to_coordinator * 8 / 1e6, o.robots);
-  std::printf("  UDP payload per robot: to the robot %.1f kB/s, to the coordinator %.1f kB/s (what the run below counts)\n",
+  std::printf("  UDP payload per robot: to the robot %.1f kB/s, to the coordinator %.1f kB/s (the run below counts the same "
+              "with its longer channel names)\n",
               udp_to_robot / 1e3, udp_to_coordinator / 1e3);
 }
 
@@ -111,6 +121,7 @@ int RunBenchPorts(const Options& o) {
   c.net.port = 8700 + static_cast<int>(::getpid() % 100);
   c.channel_prefix = "ACLM_PORT_BENCH_" + std::to_string(::getpid());
   c.robots = o.robots;
+  c.copies = o.copies;
   const double resend_hz = 1.0 / c.resend_period;
   // The buses: 21 MB each, the coordinator's and one per robot (as on separate computers).
   std::vector<std::unique_ptr<TeamBus>> bus;
@@ -133,7 +144,7 @@ int RunBenchPorts(const Options& o) {
       return 1;
     }
   }
-  PrintSizes(o, *mirror[0], resend_hz);
+  PrintSizes(o, resend_hz);
 
   std::atomic<bool> stop{false};
   std::vector<std::vector<double>> window_us(static_cast<std::size_t>(o.robots));
@@ -265,6 +276,7 @@ int RunBenchPorts(const Options& o) {
   meta.extra["seconds"] = std::to_string(o.seconds);
   meta.extra["solve_hz"] = std::to_string(o.solve_hz);
   meta.extra["control_hz"] = std::to_string(o.control_hz);
+  meta.extra["copies"] = std::to_string(o.copies);
   aclm::firmware::BenchReport report(meta);
   std::vector<double> all_window;
   for (const auto& v : window_us) all_window.insert(all_window.end(), v.begin(), v.end());
@@ -297,6 +309,9 @@ aclm::firmware::RunFn SetupBenchPorts(CLI::App& cmd) {
   cmd.add_option("--iterations", opts->iterations, "ADMM iterations per solve (a receipt each)")
       ->capture_default_str()
       ->check(CLI::Range(1, 20));
+  cmd.add_option("--copies", opts->copies, "copies of each window and receipt (aclm launch --mirror-ports sends 2)")
+      ->capture_default_str()
+      ->check(CLI::Range(1, 4));
   return [opts] { return RunBenchPorts(*opts); };
 }
 

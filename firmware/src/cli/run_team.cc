@@ -54,6 +54,8 @@ aclm::firmware::RunFn SetupRun(CLI::App& cmd, aclm::firmware::RuntimeRole part) 
                "a part of a team in several processes, --clock wall: the coordinator keeps robot i's ports (window, "
                "receipt, plan header, observation, safety inputs, mode, HAL reset, black-box trigger) on its own "
                "bus and mirrors them over UDP multicast (docs/deployment.md, port mirrors)");
+  cmd.add_option("--mirror-loss", o->mirror_loss,
+                 "--mirror-ports: probability that each end drops a datagram it sends (fault injection, 0..1)");
   cmd.add_option("--hal", o->hal, "HAL backend: sim (MuJoCo) | can (SocketCAN)")
       ->check(CLI::IsMember({"sim", "can"}))
       ->capture_default_str();

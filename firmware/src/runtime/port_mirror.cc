@@ -233,6 +233,7 @@ std::unique_ptr<PortMirror> PortMirror::Open(const PortMirrorConfig& config, Tea
   if (!(config.poll_period > 0.0 && config.poll_period <= 1.0)) {
     return fail("poll_period " + std::to_string(config.poll_period) + " s is not in (0, 1]");
   }
+  if (config.copies < 1 || config.copies > 4) return fail("copies " + std::to_string(config.copies) + " is not in [1, 4]");
   if (config.black_box_repeats < 1 || config.black_box_repeats > 1000) {
     return fail("black_box_repeats " + std::to_string(config.black_box_repeats) + " is not in [1, 1000]");
   }
@@ -375,28 +376,34 @@ void PortMirror::SendValue(ChannelState& c, MirrorPort p, int robot, const void*
   h.utime_us = now_ns / 1000;
   h.layout_hash = layout_;
   h.sender = sender_;
-  h.sequence = ++c.sequence;
   h.generation = c.generation;
   h.port = static_cast<int>(p);
   h.robot = robot;
   h.bytes = bytes;
   std::uint8_t* out = socket_->payload();
-  const int n = EncodePortDatagram(h, nullptr, out, kMaxDatagramBytes);
-  if (n < 0) {
-    Bump(&c.n.send_failed);
-    return;
-  }
-  if (p == MirrorPort::kPlan && bytes == kPlanHeaderBytes) {  // the header: head, then payload_share
-    const auto* m = static_cast<const RobotPlanMsg*>(value);
-    std::memcpy(out + kPortHeaderBytes, static_cast<const void*>(m), Uz(kPlanHeadBytes));
-    std::memcpy(out + kPortHeaderBytes + kPlanHeadBytes, &m->payload_share, sizeof(double));
-  } else {
-    std::memcpy(out + kPortHeaderBytes, value, Uz(bytes));
-  }
+  // The window and the receipt go out `copies` times; every copy is encoded again (a datagram
+  // held back by the reorder fault may have taken the buffer meanwhile).
+  const int sends = fresh && (p == MirrorPort::kWindow || p == MirrorPort::kReceipt) ? config_.copies : 1;
+  const int group = MirrorPortToRobot(p) ? 1 + robot : 0;
   c.has_value = true;
   c.last_send_ns = now_ns;
-  if (!fresh) Bump(&c.n.resent);
-  Transmit(c, c.name.data(), n, MirrorPortToRobot(p) ? 1 + robot : 0);
+  for (int k = 0; k < sends; ++k) {
+    h.sequence = ++c.sequence;
+    const int n = EncodePortDatagram(h, nullptr, out, kMaxDatagramBytes);
+    if (n < 0) {
+      Bump(&c.n.send_failed);
+      return;
+    }
+    if (p == MirrorPort::kPlan && bytes == kPlanHeaderBytes) {  // the header: head, then payload_share
+      const auto* m = static_cast<const RobotPlanMsg*>(value);
+      std::memcpy(out + kPortHeaderBytes, static_cast<const void*>(m), Uz(kPlanHeadBytes));
+      std::memcpy(out + kPortHeaderBytes + kPlanHeadBytes, &m->payload_share, sizeof(double));
+    } else {
+      std::memcpy(out + kPortHeaderBytes, value, Uz(bytes));
+    }
+    if (!fresh || k > 0) Bump(&c.n.resent);
+    Transmit(c, c.name.data(), n, group);
+  }
 }
 
 int PortMirror::PumpSend(std::int64_t now_ns) noexcept {

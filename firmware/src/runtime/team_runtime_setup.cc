@@ -151,6 +151,7 @@ std::string CanonicalRunOptions(const RunOptions& o) {
   add("link-partition", o.link_partition);
   add("link-seed", std::to_string(o.link_seed));
   if (o.mirror_ports) add("mirror-ports", "1");  // only when set: the other runs' strings are unchanged
+  if (o.mirror_loss > 0.0) add("mirror-loss", num(o.mirror_loss));
   return out;
 }
 
@@ -550,8 +551,8 @@ int TeamRuntime::SetupBus() {
                            "(aclm sim-serve, aclm coordinate or aclm run --robot I)\n");
       return kExitUsage;
     }
-    if (o_.mirror_ports) {
-      std::fprintf(stderr, "aclm: --mirror-ports mirrors the ports between the parts of a team in several "
+    if (o_.mirror_ports || o_.mirror_loss != 0.0) {
+      std::fprintf(stderr, "aclm: --mirror-ports (and --mirror-loss) mirrors the ports between the parts of a team in several "
                            "processes (aclm launch --clock wall)\n");
       return kExitUsage;
     }
@@ -600,6 +601,14 @@ int TeamRuntime::SetupBus() {
 // them to robot i's part, whose mirror writes them into the shared mapping (and reads what
 // robot i writes there). The simulator's part has no mirrored port.
 int TeamRuntime::SetupPortMirror() {
+  if (!(o_.mirror_loss >= 0.0 && o_.mirror_loss <= 1.0)) {
+    std::fprintf(stderr, "aclm: --mirror-loss %g is not in [0, 1]\n", o_.mirror_loss);
+    return kExitUsage;
+  }
+  if (o_.mirror_loss > 0.0 && !o_.mirror_ports) {
+    std::fprintf(stderr, "aclm: --mirror-loss drops the port mirrors' datagrams: it needs --mirror-ports\n");
+    return kExitUsage;
+  }
   if (!o_.mirror_ports || o_.part == RuntimeRole::kSim) return kExitOk;
   if (lockstep_) {
     std::fprintf(stderr, "aclm: --mirror-ports needs --clock wall: the mirrors carry latest values, and the lockstep "
@@ -619,6 +628,9 @@ int TeamRuntime::SetupPortMirror() {
   // It carries what the subproblems wait for (the window, the receipt): the workers' priority.
   mc.fifo = o_.rt;
   mc.priority = kWorkerPriority;
+  mc.copies = 2;  // a lost window or receipt costs the solve: each goes out twice
+  mc.faults.drop_share = o_.mirror_loss;
+  mc.faults.seed = 0x6d6972726f72ull + static_cast<std::uint64_t>(o_.part == RuntimeRole::kCoordinator ? 0 : 1 + o_.robot);
   std::string error;
   port_mirror_ = PortMirror::Open(mc, ports_,
                                   o_.part == RuntimeRole::kCoordinator ? MirrorEnd::kCoordinator : MirrorEnd::kRobot,

@@ -187,6 +187,10 @@ int TeamRuntime::MakeSource() {
         uc.net.port = 20000 + static_cast<int>(TeamFileHash(o_.bus) % 20000u);
         uc.net.ttl = 0;
         uc.deadline = std::min(o_.lockstep_timeout_s, 10.0);  // UdpLink takes at most 10 s
+        // With mirrored ports (wall clock only) the window can be lost on the way: a robot that
+        // missed it sends no warm start, and the coordinator must not wait for one longer than
+        // the MPC period (the slice's bound below); it plans with the robot's previous iterate.
+        if (o_.mirror_ports) uc.deadline = static_cast<double>(mpc_period_ns_) * 1e-9;
         uc.loss = lc.loss;
         uc.loss_seed = lc.seed;
         uc.miss_limit = lc.miss_limit;

@@ -338,13 +338,13 @@ void TeamRuntime::SummarizePart(RunResult* r) {
     const MirrorChannelCounts t = port_mirror_->total();
     const MirrorRefusals f = port_mirror_->refusals();
     const char* who = o_.part == RuntimeRole::kCoordinator ? "coordinator" : "robot";
-    std::printf("aclm[%s%s%s]: port mirror: %lld datagrams sent (%lld re-sent, %lld failed, %.1f kB), %lld values "
+    std::printf("aclm[%s%s%s]: port mirror: %lld datagrams sent (%lld re-sent, %lld failed, %.1f kB), %lld dropped (--mirror-loss), %lld values "
                 "applied, %lld repeats, %lld duplicates, %lld stale; refused: %lld wrong size, %lld other sender, "
                 "%lld malformed, %lld other layout, %lld unknown port%s%s\n",
                 who, o_.part == RuntimeRole::kRobot ? " " : "",
                 o_.part == RuntimeRole::kRobot ? std::to_string(o_.robot).c_str() : "", static_cast<long long>(t.sent),
                 static_cast<long long>(t.resent), static_cast<long long>(t.send_failed),
-                static_cast<double>(t.bytes_sent) * 1e-3, static_cast<long long>(t.accepted),
+                static_cast<double>(t.bytes_sent) * 1e-3, static_cast<long long>(t.dropped), static_cast<long long>(t.accepted),
                 static_cast<long long>(t.repeats), static_cast<long long>(t.duplicates), static_cast<long long>(t.stale),
                 static_cast<long long>(t.wrong_size), static_cast<long long>(t.other_sender),
                 static_cast<long long>(f.malformed), static_cast<long long>(f.other_layout),

@@ -83,6 +83,10 @@ struct PortMirrorConfig {
   double resend_period = 0.02;              // s: state-like ports re-sent at this period (50 Hz)
   double poll_period = 0.001;               // s: the sender looks for fresh values it was not told of
   int black_box_repeats = 10;               // a black-box trigger is sent this many times
+  // The window and the receipt, which a part waits for (a lost one costs the solve): each fresh
+  // value is sent this many times back to back (1–4; a copy is a repeat on arrival). Against
+  // independent losses only: a burst takes every copy.
+  int copies = 1;
   // The mirror's threads: SCHED_FIFO at this priority (1–99) when `fifo`, else SCHED_OTHER.
   // Behind SCHED_FIFO loops a SCHED_OTHER mirror sends late, and a value is replaced before it
   // leaves more often.

@@ -170,6 +170,9 @@ struct RunOptions {
   // HAL reset, black-box trigger, progress) on a bus in its own heap, mirrored to each robot's
   // part over UDP multicast, instead of reading and writing them in the shared mapping.
   bool mirror_ports = false;
+  // --mirror-loss P (fault injection, tests): each end drops each datagram it sends with
+  // probability P (a seeded draw per end); needs --mirror-ports.
+  double mirror_loss = 0.0;
   // aclm run --dump-wbc-problems FILE --dump-robot I --dump-from T0 --dump-to T1: robot I's
   // HQP problems of run time [T0, T1] (T1 < 0: the run's end) written to FILE after the run,
   // as an `aclm bench hqp --sequence` file (runtime/wbc_problem_recorder.h). "": off.
