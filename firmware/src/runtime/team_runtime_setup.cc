@@ -150,6 +150,8 @@ std::string CanonicalRunOptions(const RunOptions& o) {
   add("link-delay-ms", o.link_delay_ms);
   add("link-partition", o.link_partition);
   add("link-seed", std::to_string(o.link_seed));
+  if (o.mirror_ports) add("mirror-ports", "1");  // only when set: the other runs' strings are unchanged
+  if (o.mirror_loss > 0.0) add("mirror-loss", num(o.mirror_loss));
   return out;
 }
 
@@ -313,7 +315,8 @@ int TeamRuntime::Setup() {
     L->config.period_ns = period_ns_;
     L->config.ground = ground_.get();
     L->links.now_ns = &now_ns_;
-    L->io = &bus_->robot[static_cast<std::size_t>(i)];
+    if (RunsRobot(i)) L->links.mirror = port_mirror_.get();  // null without --mirror-ports
+    L->io = &ports_->robot[static_cast<std::size_t>(i)];  // the coordinator's own copy with --mirror-ports
     // One model per robot, shared read-only by its WBC and its estimator (each computes with
     // its own RobotModelData in its own thread).
     std::shared_ptr<const control::RobotModel> model = control::RobotModel::Load(model_path, &error);
@@ -548,10 +551,16 @@ int TeamRuntime::SetupBus() {
                            "(aclm sim-serve, aclm coordinate or aclm run --robot I)\n");
       return kExitUsage;
     }
+    if (o_.mirror_ports || o_.mirror_loss != 0.0) {
+      std::fprintf(stderr, "aclm: --mirror-ports (and --mirror-loss) mirrors the ports between the parts of a team in several "
+                           "processes (aclm launch --clock wall)\n");
+      return kExitUsage;
+    }
     own_bus_ = std::make_unique<TeamBus>();
     own_bus_->robots = robots_;
     own_bus_->can.Reset(robots_);
     bus_ = own_bus_.get();
+    ports_ = bus_;
     return kExitOk;
   }
   const char* part = ToString(o_.part);
@@ -584,6 +593,52 @@ int TeamRuntime::SetupBus() {
     return kExitFailure;
   }
   bus_ = shared_bus_->bus();
+  ports_ = bus_;
+  return SetupPortMirror();
+}
+
+// --mirror-ports: the coordinator's part puts robot i's ports on a bus of its own and mirrors
+// them to robot i's part, whose mirror writes them into the shared mapping (and reads what
+// robot i writes there). The simulator's part has no mirrored port.
+int TeamRuntime::SetupPortMirror() {
+  if (!(o_.mirror_loss >= 0.0 && o_.mirror_loss <= 1.0)) {
+    std::fprintf(stderr, "aclm: --mirror-loss %g is not in [0, 1]\n", o_.mirror_loss);
+    return kExitUsage;
+  }
+  if (o_.mirror_loss > 0.0 && !o_.mirror_ports) {
+    std::fprintf(stderr, "aclm: --mirror-loss drops the port mirrors' datagrams: it needs --mirror-ports\n");
+    return kExitUsage;
+  }
+  if (!o_.mirror_ports || o_.part == RuntimeRole::kSim) return kExitOk;
+  if (lockstep_) {
+    std::fprintf(stderr, "aclm: --mirror-ports needs --clock wall: the mirrors carry latest values, and the lockstep "
+                         "needs each period's values in that period\n");
+    return kExitUsage;
+  }
+  if (o_.part == RuntimeRole::kCoordinator) {
+    mirror_bus_ = std::make_unique<TeamBus>();
+    mirror_bus_->robots = robots_;
+    ports_ = mirror_bus_.get();
+  }
+  PortMirrorConfig mc;
+  mc.net.ttl = 0;
+  // A port of the team's own, next to the ADMM link's (20000 + FNV-1a(bus) mod 20000).
+  mc.net.port = 20000 + static_cast<int>((TeamFileHash(o_.bus) + 1) % 20000u);
+  mc.robots = robots_;
+  // It carries what the subproblems wait for (the window, the receipt): the workers' priority.
+  mc.fifo = o_.rt;
+  mc.priority = kWorkerPriority;
+  mc.copies = 2;  // a lost window or receipt costs the solve: each goes out twice
+  mc.faults.drop_share = o_.mirror_loss;
+  mc.faults.seed = 0x6d6972726f72ull + static_cast<std::uint64_t>(o_.part == RuntimeRole::kCoordinator ? 0 : 1 + o_.robot);
+  std::string error;
+  port_mirror_ = PortMirror::Open(mc, ports_,
+                                  o_.part == RuntimeRole::kCoordinator ? MirrorEnd::kCoordinator : MirrorEnd::kRobot,
+                                  o_.robot, &error);
+  if (!port_mirror_ || !port_mirror_->Start(&error)) {
+    std::fprintf(stderr, "aclm: %s\n", error.c_str());
+    return kExitFailure;
+  }
   return kExitOk;
 }
 

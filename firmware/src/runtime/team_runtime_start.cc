@@ -187,6 +187,10 @@ int TeamRuntime::MakeSource() {
         uc.net.port = 20000 + static_cast<int>(TeamFileHash(o_.bus) % 20000u);
         uc.net.ttl = 0;
         uc.deadline = std::min(o_.lockstep_timeout_s, 10.0);  // UdpLink takes at most 10 s
+        // With mirrored ports (wall clock only) the window can be lost on the way: a robot that
+        // missed it sends no warm start, and the coordinator must not wait for one longer than
+        // the MPC period (the slice's bound below); it plans with the robot's previous iterate.
+        if (o_.mirror_ports) uc.deadline = static_cast<double>(mpc_period_ns_) * 1e-9;
         uc.loss = lc.loss;
         uc.loss_seed = lc.seed;
         uc.miss_limit = lc.miss_limit;
@@ -199,7 +203,8 @@ int TeamRuntime::MakeSource() {
           // wall clock up to one MPC period (a later one could not be used).
           const double slice_timeout_s = lockstep_ ? o_.lockstep_timeout_s : static_cast<double>(mpc_period_ns_) * 1e-9;
           remote_robots_ = std::make_unique<BusRemoteRobots>(bus_, robots_, slice_timeout_s,
-                                                             scenario_.scenario.link.silence_after);
+                                                             scenario_.scenario.link.silence_after, ports_,
+                                                             port_mirror_.get());
           udp_link_->SetGiveUp(&BusRemoteRobots::Lost, remote_robots_.get());
           ms.remote = remote_robots_.get();
           ms.link = udp_link_.get();
@@ -259,6 +264,7 @@ int TeamRuntime::StartSubproblem() {
   L.robot = o_.robot;
   L.side = mpc_->source->robot_side();
   L.link = udp_link_.get();
+  L.mirror = port_mirror_.get();
   L.stop = &bus_->coordinator_done;
   L.abort = &abort_;
   L.run_over = &bus_->stop;
