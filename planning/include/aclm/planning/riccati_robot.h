@@ -239,7 +239,7 @@ inline bool RobotBackwardStage(const LqStage<24, 18>& s, const RiccatiStage<24, 
   // Cholesky steps above skipped those rows, whose terms would add ±0).
   for (int c = Nc; c < 18; ++c) y_step(c, 18);
   // P −= YᵀY on the lower triangle, mirrored; p −= Yᵀy.
-  blas::GemmLower<24, 18, true, true, true>(w.yt.data(), 24, w.yt.data(), 24, cur.P.data(), 24, nu);
+  blas::GemmLowerTiled<24, 18, true, true, true>(w.yt.data(), 24, w.yt.data(), 24, cur.P.data(), 24, nu);
   blas::MirrorLower(&cur.P);
   blas::GemmNN<true, true>(w.yt, cur.y, cur.p);
   return true;

@@ -13,7 +13,11 @@
 #include <cmath>
 #include <cstdint>
 #include <cstring>
+#include <type_traits>
 #include <utility>
+#if defined(__AVX__)
+#include <immintrin.h>
+#endif
 
 namespace aclm::planning::blas {
 
@@ -45,6 +49,18 @@ inline double MulAdd(double a, double b, double c) {
 #endif
 }
 
+// c − a·b: one fused negated multiply-add where the ISA has FMA (vfnmadd), equal to
+// pmadd(a, −b, c) bit for bit (negation is exact), so that a subtracting product can
+// broadcast b straight from memory instead of negating it in a register first.
+template <class P>
+inline P NegMulAdd(const P& a, const P& b, const P& c) {
+  return Eigen::internal::pmadd(a, Eigen::internal::pnegate(b), c);
+}
+#if defined(__FMA__) && defined(__AVX__)
+inline __m256d NegMulAdd(__m256d a, __m256d b, __m256d c) { return _mm256_fnmadd_pd(a, b, c); }
+inline __m128d NegMulAdd(__m128d a, __m128d b, __m128d c) { return _mm_fnmadd_pd(a, b, c); }
+#endif
+
 namespace detail {
 
 // A block of rows of C = [C +] s·A·op(B): Vb full packets, then Hb rows as one half
@@ -71,18 +87,30 @@ inline void GemmBlock(const double* a, int lda, const double* b, int ldb, double
   }
   for (int k = 0; k < kc; ++k) {
     const double* ak = a + k * lda;
-    double s[Nb];
-    for (int n = 0; n < Nb; ++n) s[n] = sign * (kTransB ? b[(j + n) + k * ldb] : b[k + (j + n) * ldb]);
+    double s[Nb];  // op(B)(k, j + n), not negated: a subtraction is a negated multiply-add
+    for (int n = 0; n < Nb; ++n) s[n] = kTransB ? b[(j + n) + k * ldb] : b[k + (j + n) * ldb];
     for (int v = 0; v < Vb; ++v) {
       const Packet av = ploadu<Packet>(ak + v * kPacket);
-      for (int n = 0; n < Nb; ++n) p[n][v] = pmadd(av, pset1<Packet>(s[n]), p[n][v]);
+      for (int n = 0; n < Nb; ++n) {
+        if constexpr (kSubtract) {
+          p[n][v] = NegMulAdd(av, pset1<Packet>(s[n]), p[n][v]);
+        } else {
+          p[n][v] = pmadd(av, pset1<Packet>(s[n]), p[n][v]);
+        }
+      }
     }
     if constexpr (Hb > 0) {
       const HalfPacket av = ploadu<HalfPacket>(ak + kH0);
-      for (int n = 0; n < Nb; ++n) h[n] = pmadd(av, pset1<HalfPacket>(s[n]), h[n]);
+      for (int n = 0; n < Nb; ++n) {
+        if constexpr (kSubtract) {
+          h[n] = NegMulAdd(av, pset1<HalfPacket>(s[n]), h[n]);
+        } else {
+          h[n] = pmadd(av, pset1<HalfPacket>(s[n]), h[n]);
+        }
+      }
     }
     for (int r = 0; r < Tb; ++r)
-      for (int n = 0; n < Nb; ++n) t[n][r] = MulAdd(ak[kT0 + r], s[n], t[n][r]);
+      for (int n = 0; n < Nb; ++n) t[n][r] = MulAdd(ak[kT0 + r], sign * s[n], t[n][r]);
   }
   for (int n = 0; n < Nb; ++n) {
     double* cn = c + (j + n) * ldc;
@@ -145,6 +173,86 @@ inline void GemmLower(const double* a, int lda, const double* b, int ldb, double
     };
     (pair(std::integral_constant<int, 2 * J>{}), ...);
   }(std::make_integer_sequence<int, (M + 1) / 2>{});
+}
+
+namespace detail {
+// Columns C0 … C0 + Nc − 1 of C, rows R0 … M − 1 (R0 a multiple of the packet size): a
+// tile of GemmLowerTiled, its accumulators kept in registers over the whole inner loop.
+// Nc = 0: no tile.
+template <int M, int R0, int C0, int Nc>
+struct LowerTile {
+  static constexpr int kV = (M - R0) / kPacket;
+  Packet acc[Nc > 0 ? Nc : 1][kV > 0 ? kV : 1];
+  template <bool kAccumulate>
+  void Load(const double* c, int ldc) {
+    for (int n = 0; n < Nc; ++n)
+      for (int v = 0; v < kV; ++v)
+        acc[n][v] = kAccumulate ? Eigen::internal::ploadu<Packet>(c + R0 + v * kPacket + (C0 + n) * ldc)
+                                : Eigen::internal::pset1<Packet>(0.0);
+  }
+  // acc ± A(R0…, k)·op(B)(k, C0 + n) for one term k: ak is A's column k, op(B)(k, j) is
+  // bk[j·sb].
+  template <bool kSubtract>
+  void Step(const double* ak, const double* bk, int sb) {
+    for (int n = 0; n < Nc; ++n) {
+      const Packet bn = Eigen::internal::pset1<Packet>(bk[(C0 + n) * sb]);
+      for (int v = 0; v < kV; ++v) {
+        const Packet av = Eigen::internal::ploadu<Packet>(ak + R0 + v * kPacket);
+        if constexpr (kSubtract) {
+          acc[n][v] = NegMulAdd(av, bn, acc[n][v]);
+        } else {
+          acc[n][v] = Eigen::internal::pmadd(av, bn, acc[n][v]);
+        }
+      }
+    }
+  }
+  void Store(double* c, int ldc) const {
+    for (int n = 0; n < Nc; ++n)
+      for (int v = 0; v < kV; ++v) Eigen::internal::pstoreu(c + R0 + v * kPacket + (C0 + n) * ldc, acc[n][v]);
+  }
+};
+// Two tiles in one inner loop over k.
+template <class T1, class T2, bool kTransB, bool kSubtract, bool kAccumulate>
+inline void RunTiles(const double* a, int lda, const double* b, int ldb, double* c, int ldc, int kc) {
+  T1 t1;
+  T2 t2;
+  t1.template Load<kAccumulate>(c, ldc);
+  t2.template Load<kAccumulate>(c, ldc);
+  const int sb = kTransB ? 1 : ldb;
+  for (int k = 0; k < kc; ++k) {
+    const double* ak = a + k * lda;
+    const double* bk = kTransB ? b + k * ldb : b + k;
+    t1.template Step<kSubtract>(ak, bk, sb);
+    t2.template Step<kSubtract>(ak, bk, sb);
+  }
+  t1.Store(c, ldc);
+  t2.Store(c, ldc);
+}
+}  // namespace detail
+
+// GemmLower for M = 24 at four doubles per packet (AVX2), the same elements with the same
+// operations (each one multiply-add chain over k in order, from C): column pairs while
+// they hold ≥ 8 packets, then the triangle's last columns as wider tiles (12…15 from row
+// 12; 16…19 from row 16 with 20…23 from row 20 in one loop), so that every inner loop keeps
+// 8–12 independent accumulators in flight — GemmLower's column pairs there held 2–6, and
+// their chains' FMA latency, not the FMA units, bounded them.
+// Other sizes and packet widths: GemmLower.
+template <int M, int K, bool kTransB, bool kSubtract, bool kAccumulate>
+inline void GemmLowerTiled(const double* a, int lda, const double* b, int ldb, double* c, int ldc, int kc = K) {
+  if constexpr (M == 24 && kPacket == 4) {
+    using detail::LowerTile;
+    constexpr bool T = kTransB, S = kSubtract, A = kAccumulate;
+    detail::RunTiles<LowerTile<24, 0, 0, 2>, LowerTile<24, 0, 0, 0>, T, S, A>(a, lda, b, ldb, c, ldc, kc);
+    detail::RunTiles<LowerTile<24, 0, 2, 2>, LowerTile<24, 0, 0, 0>, T, S, A>(a, lda, b, ldb, c, ldc, kc);
+    detail::RunTiles<LowerTile<24, 4, 4, 2>, LowerTile<24, 0, 0, 0>, T, S, A>(a, lda, b, ldb, c, ldc, kc);
+    detail::RunTiles<LowerTile<24, 4, 6, 2>, LowerTile<24, 0, 0, 0>, T, S, A>(a, lda, b, ldb, c, ldc, kc);
+    detail::RunTiles<LowerTile<24, 8, 8, 2>, LowerTile<24, 0, 0, 0>, T, S, A>(a, lda, b, ldb, c, ldc, kc);
+    detail::RunTiles<LowerTile<24, 8, 10, 2>, LowerTile<24, 0, 0, 0>, T, S, A>(a, lda, b, ldb, c, ldc, kc);
+    detail::RunTiles<LowerTile<24, 12, 12, 4>, LowerTile<24, 0, 0, 0>, T, S, A>(a, lda, b, ldb, c, ldc, kc);
+    detail::RunTiles<LowerTile<24, 16, 16, 4>, LowerTile<24, 20, 20, 4>, T, S, A>(a, lda, b, ldb, c, ldc, kc);
+  } else {
+    GemmLower<M, K, kTransB, kSubtract, kAccumulate>(a, lda, b, ldb, c, ldc, kc);
+  }
 }
 
 // Eigen-typed front ends (any fixed-size block with a compile-time shape).
@@ -314,10 +422,9 @@ inline void SolveRightLowerTransposed(const Eigen::Matrix<double, Nn, Nn>& l, Ei
     for (int r = 0; r < kT; ++r) t[r] = xj[kV * kPacket + r];
     for (int i = 0; i < j; ++i) {
       const double* xi = x + i * M;
-      const double s = -l(j, i);
-      const Packet sp = pset1<Packet>(s);
-      for (int v = 0; v < kV; ++v) acc[v] = pmadd(ploadu<Packet>(xi + v * kPacket), sp, acc[v]);
-      for (int r = 0; r < kT; ++r) t[r] = MulAdd(xi[kV * kPacket + r], s, t[r]);
+      const Packet lp = pset1<Packet>(l(j, i));  // broadcast from memory; the FMA negates
+      for (int v = 0; v < kV; ++v) acc[v] = NegMulAdd(ploadu<Packet>(xi + v * kPacket), lp, acc[v]);
+      for (int r = 0; r < kT; ++r) t[r] = MulAdd(xi[kV * kPacket + r], -l(j, i), t[r]);
     }
     const double inv = 1.0 / l(j, j);
     const Packet ip = pset1<Packet>(inv);
