@@ -86,26 +86,27 @@ TEST(Riccati, RobotStructuredSweepEqualsDense) {
   ASSERT_EQ(s.sqp->Linearize(rp), RiccatiStatus::kOk);
   auto lq = std::make_unique<std::array<LqStage<24, 18>, 51>>(s.sqp->lq());
   auto a = std::make_unique<std::array<RiccatiStage<24, 18>, 51>>();
-  auto b = std::make_unique<std::array<RiccatiStage<24, 18>, 51>>();
+  auto b = std::make_unique<std::array<RobotRiccatiStage, 51>>();
   ASSERT_EQ((RiccatiBackward<24, 18>(lq->data(), a->data(), 50, 1e-8)), RiccatiStatus::kOk);
   ASSERT_EQ(RiccatiBackwardRobot(lq->data(), b->data(), 50, 1e-8), RiccatiStatus::kOk);
   for (int k : {0, 13, 37, 49}) {
     const double scale = (*a)[k].P.cwiseAbs().maxCoeff();
     EXPECT_LT(((*a)[k].P - (*b)[k].P).cwiseAbs().maxCoeff(), 1e-10 * scale) << k;
-    EXPECT_LT(((*a)[k].Y - (*b)[k].Y).cwiseAbs().maxCoeff(), 1e-8 * (1 + (*a)[k].Y.cwiseAbs().maxCoeff())) << k;
+    EXPECT_LT(((*a)[k].Y - (*b)[k].Yt.transpose()).cwiseAbs().maxCoeff(), 1e-8 * (1 + (*a)[k].Y.cwiseAbs().maxCoeff()))
+        << k;
     EXPECT_LT(((*a)[k].p - (*b)[k].p).cwiseAbs().maxCoeff(), 1e-9 * (1 + (*a)[k].p.cwiseAbs().maxCoeff())) << k;
   }
   EXPECT_LT(s.sqp->RiccatiFlops(), 50 * RiccatiStageFlops(24, 18));
 }
 
 // The structured sweep skips the padded inputs (columns from nu on): what it stores for them
-// is exactly what the full recursion gives, Y = 0, y = 0 and L = diag(√(R + reg)) there.
+// is exactly what the full recursion gives, Y = 0 (Yᵀ's columns), y = 0 and L = diag(√(R + reg)) there.
 TEST(Riccati, RobotSweepLeavesPaddedInputsInert) {
   RobotSetup<50> s(GaitType::kTrot, 0.02, 1.0, true);
   const RobotProblem rp = s.problem();
   ASSERT_EQ(s.sqp->Linearize(rp), RiccatiStatus::kOk);
   auto lq = std::make_unique<std::array<LqStage<24, 18>, 51>>(s.sqp->lq());
-  auto b = std::make_unique<std::array<RiccatiStage<24, 18>, 51>>();
+  auto b = std::make_unique<std::array<RobotRiccatiStage, 51>>();
   constexpr double kReg = 1e-8;
   ASSERT_EQ(RiccatiBackwardRobot(lq->data(), b->data(), 50, kReg), RiccatiStatus::kOk);
   int padded_stages = 0;
@@ -117,10 +118,10 @@ TEST(Riccati, RobotSweepLeavesPaddedInputsInert) {
     for (int i = nu; i < 18; ++i) {
       EXPECT_EQ(r.L(i, i), std::sqrt((*lq)[uk].R(i, i) + kReg)) << k << " " << i;
       EXPECT_EQ(r.y(i), 0.0) << k;
-      EXPECT_TRUE((r.Y.row(i).array() == 0.0).all()) << k << " " << i;
+      EXPECT_TRUE((r.Yt.col(i).array() == 0.0).all()) << k << " " << i;
       for (int j = 0; j < i; ++j) EXPECT_EQ(r.L(i, j), 0.0) << k << " " << i << "," << j;
     }
-    EXPECT_GT(r.Y.topRows(nu).cwiseAbs().maxCoeff(), 0.0) << k;  // the free inputs' rows were solved
+    EXPECT_GT(r.Yt.leftCols(nu).cwiseAbs().maxCoeff(), 0.0) << k;  // the free inputs' columns were solved
   }
   EXPECT_GT(padded_stages, 10);  // the trot has swing phases (16 free inputs)
 }
@@ -132,11 +133,11 @@ TEST(Riccati, RobotSweepAtSixteenInputsEqualsTheFullWidthStage) {
   const RobotProblem rp = s.problem();
   ASSERT_EQ(s.sqp->Linearize(rp), RiccatiStatus::kOk);
   auto lq = std::make_unique<std::array<LqStage<24, 18>, 51>>(s.sqp->lq());
-  auto rs = std::make_unique<std::array<RiccatiStage<24, 18>, 51>>();
+  auto rs = std::make_unique<std::array<RobotRiccatiStage, 51>>();
   ASSERT_EQ(RiccatiBackwardRobot(lq->data(), rs->data(), 50, 1e-8), RiccatiStatus::kOk);
   auto w = std::make_unique<RobotRiccatiScratch>();
-  auto narrow = std::make_unique<RiccatiStage<24, 18>>();
-  auto wide = std::make_unique<RiccatiStage<24, 18>>();
+  auto narrow = std::make_unique<RobotRiccatiStage>();
+  auto wide = std::make_unique<RobotRiccatiStage>();
   int checked = 0;
   for (int k = 0; k < 50; ++k) {
     const auto uk = static_cast<std::size_t>(k);
@@ -146,7 +147,7 @@ TEST(Riccati, RobotSweepAtSixteenInputsEqualsTheFullWidthStage) {
     EXPECT_TRUE((narrow->P.array() == wide->P.array()).all()) << k;
     EXPECT_TRUE((narrow->p.array() == wide->p.array()).all()) << k;
     EXPECT_TRUE((narrow->L.array() == wide->L.array()).all()) << k;
-    EXPECT_TRUE((narrow->Y.array() == wide->Y.array()).all()) << k;
+    EXPECT_TRUE((narrow->Yt.array() == wide->Yt.array()).all()) << k;
     EXPECT_TRUE((narrow->y.array() == wide->y.array()).all()) << k;
     EXPECT_TRUE((narrow->P.array() == (*rs)[uk].P.array()).all()) << k;  // the sweep used the narrow one
     ++checked;
@@ -165,15 +166,24 @@ TEST(Riccati, RobotForwardPassEqualsTheGenericForwardPass) {
   const RobotProblem rp = s.problem();
   ASSERT_EQ(s.sqp->Linearize(rp), RiccatiStatus::kOk);
   auto lq = std::make_unique<std::array<LqStage<24, 18>, 51>>(s.sqp->lq());
-  auto rs = std::make_unique<std::array<RiccatiStage<24, 18>, 51>>();
+  auto rs = std::make_unique<std::array<RobotRiccatiStage, 51>>();
   ASSERT_EQ(RiccatiBackwardRobot(lq->data(), rs->data(), 50, 1e-8), RiccatiStatus::kOk);
+  // The same nodes as riccati.h's RiccatiStage (Y = (Yᵀ)ᵀ) for the generic forward pass.
+  auto generic = std::make_unique<std::array<RiccatiStage<24, 18>, 51>>();
+  for (std::size_t k = 0; k < 51; ++k) {
+    (*generic)[k].P = (*rs)[k].P;
+    (*generic)[k].p = (*rs)[k].p;
+    (*generic)[k].L = (*rs)[k].L;
+    (*generic)[k].Y = (*rs)[k].Yt.transpose();
+    (*generic)[k].y = (*rs)[k].y;
+  }
   using Vx = Eigen::Matrix<double, 24, 1>;
   using Vu = Eigen::Matrix<double, 18, 1>;
   const Vx dx0 = s.x_init - s.sqp->x[0];
   ASSERT_GT(dx0.cwiseAbs().maxCoeff(), 0.01);
   std::array<Vx, 51> dx_dense, dx_robot;
   std::array<Vu, 50> du_dense, du_robot;
-  ASSERT_EQ((RiccatiForward<24, 18>(lq->data(), rs->data(), 50, dx0, dx_dense.data(), du_dense.data())),
+  ASSERT_EQ((RiccatiForward<24, 18>(lq->data(), generic->data(), 50, dx0, dx_dense.data(), du_dense.data())),
             RiccatiStatus::kOk);
   ASSERT_EQ(RiccatiForwardRobot(lq->data(), rs->data(), 50, dx0, dx_robot.data(), du_robot.data()), RiccatiStatus::kOk);
   double du_max = 0.0;
@@ -188,7 +198,7 @@ TEST(Riccati, RobotForwardPassEqualsTheGenericForwardPass) {
     Vx robot;
     RobotTransition(st, dx_dense[uk].data(), du_dense[uk].data(), robot.data());
     ASSERT_TRUE((dense.array() == robot.array()).all()) << k << "\n" << (dense - robot).transpose();
-    // The input step from the same δx: Eigen's solve to rounding.
+    // The input step from the same δx: Eigen's GEMV and solve to rounding.
     Vu u;
     RobotInputStep((*rs)[uk], st.nu, dx_dense[uk].data(), u.data());
     const double scale = 1.0 + du_dense[uk].cwiseAbs().maxCoeff();
@@ -221,17 +231,17 @@ TEST(Riccati, RobotForwardPassEqualsTheGenericForwardPass) {
 TEST(Riccati, RobotInputStepSolvesEveryInputCount) {
   std::srand(7);
   for (int nu = 1; nu <= 18; ++nu) {
-    RiccatiStage<24, 18> r;
+    RobotRiccatiStage r;
     r.L.setIdentity();
-    r.Y.setZero();
+    r.Yt.setZero();
     r.y.setZero();
     const Eigen::MatrixXd m = Eigen::MatrixXd::Random(nu, nu);
     const Eigen::MatrixXd h = m * m.transpose() + nu * Eigen::MatrixXd::Identity(nu, nu);
     r.L.topLeftCorner(nu, nu) = h.llt().matrixL();
-    r.Y.topRows(nu) = Eigen::MatrixXd::Random(nu, 24);
+    r.Yt.leftCols(nu) = Eigen::MatrixXd::Random(24, nu);
     r.y.head(nu) = Eigen::VectorXd::Random(nu);
     const Eigen::Matrix<double, 24, 1> dx = Eigen::Matrix<double, 24, 1>::Random();
-    Eigen::VectorXd expect = r.y.head(nu) + r.Y.topRows(nu) * dx;
+    Eigen::VectorXd expect = r.y.head(nu) + r.Yt.leftCols(nu).transpose() * dx;
     r.L.topLeftCorner(nu, nu).transpose().triangularView<Eigen::Upper>().solveInPlace(expect);
     Eigen::Matrix<double, 18, 1> u;
     u.setConstant(std::numeric_limits<double>::quiet_NaN());

@@ -37,6 +37,18 @@ inline double RobotRiccatiStageFlops(int nu, int sparse_b, int top_b) {
   return pa + apa + pb + bpb + g + chol + solves + yty + vecs;
 }
 
+// Per-node storage of the structured sweep: riccati.h's RiccatiStage without its scratch
+// (PA, PB: per sweep here, RobotRiccatiScratch) and with Y stored transposed, as the sweep
+// forms it (Gᵀ solved as Gᵀ L⁻ᵀ, read by YᵀY): no per-stage transpose into Y. The forward
+// pass reads Yᵀ's columns (RobotInputStep). 11 kB per node instead of riccati.h's 19 kB.
+struct RobotRiccatiStage {
+  Eigen::Matrix<double, 24, 24> P;   // (24, 24) cost-to-go Hessian
+  Eigen::Matrix<double, 24, 1> p;    // (24) cost-to-go gradient
+  Eigen::Matrix<double, 18, 18> L;   // (18, 18) Cholesky factor of H (lower)
+  Eigen::Matrix<double, 24, 18> Yt;  // (24, 18) Yᵀ = (L⁻¹G)ᵀ; columns from nu on are +0
+  Eigen::Matrix<double, 18, 1> y;    // (18) L⁻¹ h
+};
+
 // Per-stage scratch of the structured sweep (one per sweep, on the caller's stack: 20 kB;
 // the solver threads pre-fault 256 kB). PA and PB live here rather than in the per-node
 // RiccatiStage: nothing after the sweep reads them, and not storing them per node halves
@@ -47,7 +59,6 @@ struct RobotRiccatiScratch {
   Eigen::Matrix<double, 24, 18> pb;   // (24, 18) P B
   Eigen::Matrix<double, 24, 6> at;    // (24, 6) A[6:12, :]ᵀ: the dense rows, transposed
   Eigen::Matrix<double, 18, 12> bt;   // (18, 12) B[0:12, :]ᵀ
-  Eigen::Matrix<double, 24, 18> yt;   // (24, 18) Gᵀ, then Yᵀ = Gᵀ L⁻ᵀ
   Eigen::Matrix<double, 24, 1> g;     // (24) p' + P' b
   Eigen::Matrix<double, 24, 1> atg;   // (24) Aᵀ g
   Eigen::Matrix<double, 12, 1> a_feet;  // (12) A's diagonal on the feet rows 12..23
@@ -99,7 +110,7 @@ namespace detail {
 // exactly as the full-width sweep computes them). Nc = nu for the common contact modes lets
 // every GEMM, the Hessian and its Cholesky run at the free inputs' size.
 template <int Nc>
-inline bool RobotBackwardStage(const LqStage<24, 18>& s, const RiccatiStage<24, 18>& nx1, RiccatiStage<24, 18>& cur,
+inline bool RobotBackwardStage(const LqStage<24, 18>& s, const RobotRiccatiStage& nx1, RobotRiccatiStage& cur,
                                RobotRiccatiScratch& w, double reg) {
   using blas::Packet;
   using Eigen::internal::ploadu;
@@ -179,11 +190,11 @@ inline bool RobotBackwardStage(const LqStage<24, 18>& s, const RiccatiStage<24, 
   cur.L.diagonal().array() += reg;
   // Gᵀ = Sᵀ + Aᵀ(PB) with A's pattern, one column per Cholesky step: it does not need L,
   // and placed between the steps it runs while the pivot's sqrt/divide chain is in flight.
-  blas::Transpose<18, 24>(s.S.data(), 18, w.yt.data(), 24);
+  blas::Transpose<18, 24>(s.S.data(), 18, cur.Yt.data(), 24);
   const auto gt_column = [&](int c) {
-    blas::Gemm<24, 1, 6, false, false, true>(w.at.data(), 24, w.pb.data() + 6 + 24 * c, 24, w.yt.data() + 24 * c,
+    blas::Gemm<24, 1, 6, false, false, true>(w.at.data(), 24, w.pb.data() + 6 + 24 * c, 24, cur.Yt.data() + 24 * c,
                                              24);
-    AddRobotATransposePattern<1>(w.a_feet.data(), dt, w.pb.data() + 24 * c, 24, w.yt.data() + 24 * c, 24);
+    AddRobotATransposePattern<1>(w.a_feet.data(), dt, w.pb.data() + 24 * c, 24, cur.Yt.data() + 24 * c, 24);
   };
   // Vectors: g = p' + P'b, y = r + Bᵀg, p = q + Aᵀg (− Yᵀy below); none needs L either,
   // so they go between the first Cholesky steps too (at step 0: y's solve starts there).
@@ -230,18 +241,16 @@ inline bool RobotBackwardStage(const LqStage<24, 18>& s, const RiccatiStage<24, 
     cur.L.col(j).setZero();
     cur.L(j, j) = std::sqrt(d);
   }
-  // Yᵀ = Gᵀ L⁻ᵀ (y ← L⁻¹y ran in the Cholesky's gaps); the node keeps Y (the forward pass
-  // reads it).
-  ACLM_ASSERT((w.yt.rightCols(18 - nu).array() == 0.0).all());  // inert padding columns
-  blas::SolveRightLowerTransposed(cur.L, &w.yt, nu);
-  blas::Transpose<24, 18>(w.yt.data(), 24, cur.Y.data(), 18);
+  // Yᵀ = Gᵀ L⁻ᵀ in the node (y ← L⁻¹y ran in the Cholesky's gaps).
+  ACLM_ASSERT((cur.Yt.rightCols(18 - nu).array() == 0.0).all());  // inert padding columns
+  blas::SolveRightLowerTransposed(cur.L, &cur.Yt, nu);
   // The padded inputs' steps (their y is 0 and their rows of L are 0 off the diagonal; the
   // Cholesky steps above skipped those rows, whose terms would add ±0).
   for (int c = Nc; c < 18; ++c) y_step(c, 18);
   // P −= YᵀY on the lower triangle, mirrored; p −= Yᵀy.
-  blas::GemmLowerTiled<24, 18, true, true, true>(w.yt.data(), 24, w.yt.data(), 24, cur.P.data(), 24, nu);
+  blas::GemmLowerTiled<24, 18, true, true, true>(cur.Yt.data(), 24, cur.Yt.data(), 24, cur.P.data(), 24, nu);
   blas::MirrorLower(&cur.P);
-  blas::GemmNN<true, true>(w.yt, cur.y, cur.p);
+  blas::GemmNN<true, true>(cur.Yt, cur.y, cur.p);
   return true;
 }
 }  // namespace detail
@@ -250,7 +259,7 @@ inline bool RobotBackwardStage(const LqStage<24, 18>& s, const RiccatiStage<24, 
 // column-major (the transposed factors Aᵀ, Bᵀ are copied once per stage), and G is formed
 // and solved as Gᵀ = Aᵀ(PB) so that L⁻¹G is a sequence of 24-long axpys. Stages with 16
 // free inputs (two swing feet, the trot) run at that width; others at the full 18.
-inline RiccatiStatus RiccatiBackwardRobot(LqStage<24, 18>* stages, RiccatiStage<24, 18>* rs, int n, double reg) {
+inline RiccatiStatus RiccatiBackwardRobot(LqStage<24, 18>* stages, RobotRiccatiStage* rs, int n, double reg) {
   rs[n].P = stages[n].Q;
   rs[n].p = stages[n].q;
   RobotRiccatiScratch w;
@@ -265,15 +274,60 @@ inline RiccatiStatus RiccatiBackwardRobot(LqStage<24, 18>* stages, RiccatiStage<
 
 // The forward pass's two halves for the robot's pattern (RiccatiForwardRobot below).
 //
-// δu = −L⁻ᵀ(y + Y·δx): v = Y·δx as riccati.h's GEMV computes it, every element one
-// multiply-add chain over the 24 columns in order from 0, then + y (all 18 rows: the padded
-// ones give v = y + 0 = 0, δu = −0 as there); then Lᵀ back substitution over the nu free
-// inputs only: v_i = (v_i − Σ_{j>i} L(j,i)·v_j)·(1/L(i,i)), the sum taken from j = nu − 1
-// down (the order in which the v_j become known, so the chain waits only on the newest), the
-// reciprocals formed first, off the chain. Eigen's solve (blocked, a tree reduction per row,
-// a division) rounds differently: this is the one step of the forward pass that is not
+// δu = −L⁻ᵀ(y + Y·δx): v = y + Y·δx from the node's Yᵀ (RobotYTimes: dot products of its
+// columns, the padded ones giving v = y = 0, δu = −0 as in riccati.h); then Lᵀ back
+// substitution over the nu free inputs only: v_i = (v_i − Σ_{j>i} L(j,i)·v_j)·(1/L(i,i)), the
+// sum taken from j = nu − 1 down (the order in which the v_j become known, so the chain waits
+// only on the newest), the reciprocals formed first, off the chain. Eigen's GEMV (one chain
+// per row over the columns in order) and solve (blocked, a tree reduction per row, a
+// division) round differently: these are the steps of the forward pass that are not
 // bit-identical to RiccatiForward.
 namespace detail {
+// v = y + Y·δx from the node's Yᵀ: each v_i a dot product of Yᵀ's column i with δx in
+// packets (the 24 rows as 24/kPacket multiply-add chains, then the lanes summed: four columns
+// at a time through an in-register transpose at four doubles per packet), so it rounds
+// differently from riccati.h's GEMV over Y. Yᵀ's columns from nu on are +0: v_i = y_i (= 0)
+// there without the product, so a 16-input stage takes four groups and no single columns.
+inline void RobotYTimes(const RobotRiccatiStage& r, int nu, const double* x, double* v) {
+  using blas::Packet;
+  using Eigen::internal::padd;
+  using Eigen::internal::ploadu;
+  using Eigen::internal::pmadd;
+  using Eigen::internal::pmul;
+  using Eigen::internal::pstoreu;
+  constexpr int kV = 24 / blas::kPacket;
+  constexpr int kP = blas::kPacket;
+  Packet xv[kV];
+  for (int q = 0; q < kV; ++q) xv[q] = ploadu<Packet>(x + q * kP);
+  const double* yt = r.Yt.data();
+  // Columns in groups of kPacket: acc[c] = Σ_q Yᵀ(q-th packet, i + c) ∘ δx(q-th packet).
+  constexpr int kGroups = 18 / kP;
+  const int groups = std::min(kGroups, (nu + kP - 1) / kP);
+  for (int g = 0; g < groups; ++g) {
+    blas::PacketBlock blk;
+    for (int c = 0; c < kP; ++c) {
+      const double* col = yt + 24 * (g * kP + c);
+      Packet acc = pmul(ploadu<Packet>(col), xv[0]);
+      for (int q = 1; q < kV; ++q) acc = pmadd(ploadu<Packet>(col + q * kP), xv[q], acc);
+      blk.packet[c] = acc;
+    }
+    Eigen::internal::ptranspose(blk);  // packet l: lane l of every column's accumulator
+    Packet sum = blk.packet[0];
+    for (int l = 1; l < kP; ++l) sum = padd(sum, blk.packet[l]);
+    pstoreu(v + g * kP, padd(sum, ploadu<Packet>(r.y.data() + g * kP)));
+  }
+  for (int i = groups * kP; i < 18; ++i) {
+    if (i >= nu) {
+      v[i] = r.y(i);
+      continue;
+    }
+    const double* col = yt + 24 * i;
+    Packet acc = pmul(ploadu<Packet>(col), xv[0]);
+    for (int q = 1; q < kV; ++q) acc = pmadd(ploadu<Packet>(col + q * kP), xv[q], acc);
+    v[i] = Eigen::internal::predux(acc) + r.y(i);
+  }
+}
+
 // Row I of the back substitution Lᵀv = w over Nu unknowns (L column-major, leading
 // dimension Ld), every index a compile-time constant.
 template <int Nu, int Ld, int I>
@@ -292,13 +346,12 @@ inline void BackSubstitute(const double* l, const double* inv, double* v) {
 }
 }  // namespace detail
 
-inline void RobotInputStep(const RiccatiStage<24, 18>& r, int nu, const double* x, double* u) {
+inline void RobotInputStep(const RobotRiccatiStage& r, int nu, const double* x, double* u) {
   alignas(64) double v[18];
   alignas(64) double inv[18];
   const double* l = r.L.data();
   for (int i = 0; i < nu; ++i) inv[i] = 1.0 / l[19 * i];
-  blas::Gemm<18, 1, 24, false, false, false>(r.Y.data(), 18, x, 24, v, 18);
-  for (int i = 0; i < 18; ++i) v[i] = v[i] + r.y(i);
+  detail::RobotYTimes(r, nu, x, v);
   // Unrolled for the contact modes' input counts (12 forces + 6 handle inputs, each swing
   // foot trading its 3 forces for 2 velocities: 14..18); a loop for any other.
   switch (nu) {
@@ -340,7 +393,7 @@ inline void BackSubstituteBu(const double* l, const double* inv, double* v, cons
 }
 }  // namespace detail
 
-inline void RobotInputStepBu(const RiccatiStage<24, 18>& r, const LqStage<24, 18>& s, const double* x, double* u,
+inline void RobotInputStepBu(const RobotRiccatiStage& r, const LqStage<24, 18>& s, const double* x, double* u,
                              double* bu) {
   using Eigen::internal::pmadd;
   using Eigen::internal::pset1;
@@ -351,8 +404,7 @@ inline void RobotInputStepBu(const RiccatiStage<24, 18>& r, const LqStage<24, 18
   const double* l = r.L.data();
   const double* b = s.B.data();
   for (int i = 0; i < nu; ++i) inv[i] = 1.0 / l[19 * i];
-  blas::Gemm<18, 1, 24, false, false, false>(r.Y.data(), 18, x, 24, v, 18);
-  for (int i = 0; i < 18; ++i) v[i] = v[i] + r.y(i);
+  detail::RobotYTimes(r, nu, x, v);
   blas::Packet acc[detail::kBuPackets];
   for (auto& a : acc) a = pset1<blas::Packet>(0.0);
   switch (nu) {
@@ -420,7 +472,7 @@ inline void RobotTransition(const LqStage<24, 18>& s, const double* x, const dou
 // Forward pass from δx_0 for the robot's pattern: fills dx[0..n] and du[0..n). Equals
 // RiccatiForward up to the rounding of the triangular solve (RobotInputStep) and of B·δu's
 // order (RobotInputStepBu).
-inline RiccatiStatus RiccatiForwardRobot(const LqStage<24, 18>* stages, const RiccatiStage<24, 18>* rs, int n,
+inline RiccatiStatus RiccatiForwardRobot(const LqStage<24, 18>* stages, const RobotRiccatiStage* rs, int n,
                                          const Eigen::Matrix<double, 24, 1>& dx0, Eigen::Matrix<double, 24, 1>* dx,
                                          Eigen::Matrix<double, 18, 1>* du) {
   dx[0] = dx0;

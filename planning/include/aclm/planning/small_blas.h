@@ -313,7 +313,7 @@ inline void Transpose(const double* src, int lds, double* dst, int ldd) {
 namespace detail {
 // x[0, Len) ← x − y·s, or x ← x·s, at a compile-time length so that the packets and the
 // scalar rest unroll without branches. x − y·s is one fused multiply-add where the ISA has
-// FMA (pmadd and MulAdd with −s), as the compiler contracted the former scalar loop.
+// FMA (NegMulAdd and MulAdd with −s), as the compiler contracted the former scalar loop.
 template <int Len, bool kScaleOnly>
 inline void Axpy(double* x, const double* y, double s) {
   using Eigen::internal::ploadu;
@@ -322,13 +322,13 @@ inline void Axpy(double* x, const double* y, double s) {
   using Eigen::internal::pset1;
   using Eigen::internal::pstoreu;
   constexpr int kV = Len / kPacket;
-  const Packet sp = pset1<Packet>(kScaleOnly ? s : -s);
+  const Packet sp = pset1<Packet>(s);
   for (int v = 0; v < kV; ++v) {
     const Packet xv = ploadu<Packet>(x + v * kPacket);
     if constexpr (kScaleOnly) {
       pstoreu(x + v * kPacket, pmul(xv, sp));
     } else {
-      pstoreu(x + v * kPacket, pmadd(ploadu<Packet>(y + v * kPacket), sp, xv));
+      pstoreu(x + v * kPacket, NegMulAdd(ploadu<Packet>(y + v * kPacket), sp, xv));
     }
   }
   for (int i = kV * kPacket; i < Len; ++i) {

@@ -85,7 +85,9 @@ class SqpSolver {
   // Per-node Riccati storage of the kernel in use.
   using Stage = std::conditional_t<
       kFactored, PayloadFactorStage<kNx, kNu>,
-      std::conditional_t<kScaledIdentity, PayloadRiccatiStage<kNx, kNu>, RiccatiStage<kNx, kNu>>>;
+      std::conditional_t<kScaledIdentity, PayloadRiccatiStage<kNx, kNu>,
+                         std::conditional_t<requires { Problem::kRobotStructure; }, RobotRiccatiStage,
+                                            RiccatiStage<kNx, kNu>>>>;
 
   // The iterate (warm start: write it before Solve).
   std::array<State, N + 1> x;
@@ -121,13 +123,13 @@ class SqpSolver {
       const RiccatiStatus s = RiccatiBackwardPayload<kNx, kNu, kTransition>(lq_.data(), rs_.data(), N, reg);
       if (s != RiccatiStatus::kOk) return s;
       return RiccatiForwardPayload<kNx, kNu>(lq_.data(), rs_.data(), N, dx0, dx_.data(), du_.data());
+    } else if constexpr (requires { Problem::kRobotStructure; }) {
+      const RiccatiStatus s = RiccatiBackwardRobot(lq_.data(), rs_.data(), N, reg);
+      if (s != RiccatiStatus::kOk) return s;
+      return RiccatiForwardRobot(lq_.data(), rs_.data(), N, dx0, dx_.data(), du_.data());
     } else {
       RiccatiStatus s;
-      if constexpr (requires { Problem::kRobotStructure; }) {
-        s = RiccatiBackwardRobot(lq_.data(), rs_.data(), N, reg);
-        if (s != RiccatiStatus::kOk) return s;
-        return RiccatiForwardRobot(lq_.data(), rs_.data(), N, dx0, dx_.data(), du_.data());
-      } else if constexpr (requires { Problem::kCentralStructure; }) {
+      if constexpr (requires { Problem::kCentralStructure; }) {
         s = RiccatiBackwardCentral<Problem::kRobots>(lq_.data(), rs_.data(), N, reg);
       } else {
         s = RiccatiBackward<kNx, kNu>(lq_.data(), rs_.data(), N, reg);
