@@ -142,10 +142,43 @@ inline bool RobotBackwardStage(const LqStage<24, 18>& s, const RobotRiccatiStage
   }
   w.a_feet = A.diagonal().tail<12>();
   // PA = P·D + dt·P[:, r] into the v columns + P[:, 6:12]·A[6:12, :].
-  blas::GemmNN(P.middleCols<6>(6), A.middleRows<6>(6), w.pa);
-  w.pa.leftCols<6>() += P.leftCols<6>();
-  for (int c = 12; c < 24; ++c) w.pa.col(c) += A(c, c) * P.col(c);
-  w.pa.middleCols<3>(3) += dt * P.leftCols<3>();
+  // Column pairs in registers: the dense rows' chain over k = 6..11 from 0 (GemmNN's), then
+  // the pattern's terms in the order in which separate passes over PA added them (D's 1 on
+  // columns 0..5, then dt·P[:, j − 3] on columns 3..5; the feet's A(j,j)·P[:, j]): one pass
+  // over PA instead of four.
+  for (int j = 0; j < 24; j += 2) {
+    Packet acc[2][kColPackets];
+    for (int n = 0; n < 2; ++n)
+      for (int v = 0; v < kColPackets; ++v) acc[n][v] = pset1<Packet>(0.0);
+    for (int k = 6; k < 12; ++k) {
+      const double* pk = P.data() + 24 * k;
+      const Packet b0 = pset1<Packet>(A(k, j)), b1 = pset1<Packet>(A(k, j + 1));
+      for (int v = 0; v < kColPackets; ++v) {
+        const Packet pv = ploadu<Packet>(pk + v * blas::kPacket);
+        acc[0][v] = pmadd(pv, b0, acc[0][v]);
+        acc[1][v] = pmadd(pv, b1, acc[1][v]);
+      }
+    }
+    for (int n = 0; n < 2; ++n) {
+      const int c = j + n;
+      const double* pc = P.data() + 24 * c;
+      if (c < 6) {
+        for (int v = 0; v < kColPackets; ++v)
+          acc[n][v] = Eigen::internal::padd(acc[n][v], ploadu<Packet>(pc + v * blas::kPacket));
+      }
+      if (c >= 3 && c < 6) {
+        const Packet d = pset1<Packet>(dt);
+        for (int v = 0; v < kColPackets; ++v)
+          acc[n][v] = pmadd(d, ploadu<Packet>(P.data() + 24 * (c - 3) + v * blas::kPacket), acc[n][v]);
+      }
+      if (c >= 12) {
+        const Packet d = pset1<Packet>(A(c, c));
+        for (int v = 0; v < kColPackets; ++v)
+          acc[n][v] = pmadd(d, ploadu<Packet>(pc + v * blas::kPacket), acc[n][v]);
+      }
+      for (int v = 0; v < kColPackets; ++v) pstoreu(w.pa.data() + 24 * c + v * blas::kPacket, acc[n][v]);
+    }
+  }
   // Aᵀ(PA) with the same pattern on the left (the pattern's rows as column-wise blocks),
   // then P = Q + Aᵀ(PA) (− YᵀY below). P is symmetric: only its lower triangle is formed
   // (at packet granularity: block b of four columns from row 4b down, as GemmLower would)
@@ -157,12 +190,17 @@ inline bool RobotBackwardStage(const LqStage<24, 18>& s, const RobotRiccatiStage
     blas::Gemm<24 - j0, 4, 6, false, false, false>(w.at.data() + j0, 24, w.pa.data() + 6 + 24 * j0, 24,
                                                    w.apa.data() + j0 + 24 * j0, 24);
     AddRobotATransposePattern<4>(w.a_feet.data(), dt, w.pa.data() + 24 * j0, 24, w.apa.data() + 24 * j0, 24);
-    cur.P.template middleCols<4>(j0) = s.Q.template middleCols<4>(j0) + w.apa.template middleCols<4>(j0);
+    // P = Q + Aᵀ(PA) on the block's rows from j0 (the upper rest is mirrored at the end).
+    for (int c = j0; c < j0 + 4; ++c)
+      for (int r = j0; r < 24; r += blas::kPacket)
+        pstoreu(cur.P.data() + r + 24 * c, Eigen::internal::padd(ploadu<Packet>(s.Q.data() + r + 24 * c),
+                                                                 ploadu<Packet>(w.apa.data() + r + 24 * c)));
   };
   // PB = P[:, 0:12]·B[0:12, :] + sparse feet rows. B's rows 0..5 hold at most two entries
   // per column (a force's dt²/m on r and dt/m on v): their terms first, in row order and
-  // chained from 0 as in the dense product, then rows 6..11 as a GEMM accumulating onto
-  // them — the dense product's multiply-adds minus those that add ±0.
+  // chained from 0 as in the dense product, then rows 6..11 onto the same registers (the
+  // column stays in registers: one store) — the dense product's multiply-adds minus those
+  // that add ±0.
   for (int c = 0; c < Nc; ++c) {
     const double* bc = B.data() + 24 * c;
     Packet acc[kColPackets];
@@ -172,9 +210,13 @@ inline bool RobotBackwardStage(const LqStage<24, 18>& s, const RobotRiccatiStage
       const Packet bk = pset1<Packet>(bc[k]);
       for (int v = 0; v < kColPackets; ++v) acc[v] = pmadd(ploadu<Packet>(P.data() + 24 * k + v * blas::kPacket), bk, acc[v]);
     }
+    // Rows 6..11 onto the same registers (the GEMM's chain, accumulating), one store.
+    for (int k = 6; k < 12; ++k) {
+      const Packet bk = pset1<Packet>(bc[k]);
+      for (int v = 0; v < kColPackets; ++v) acc[v] = pmadd(ploadu<Packet>(P.data() + 24 * k + v * blas::kPacket), bk, acc[v]);
+    }
     for (int v = 0; v < kColPackets; ++v) pstoreu(w.pb.data() + 24 * c + v * blas::kPacket, acc[v]);
   }
-  blas::Gemm<24, Nc, 6, false, false, true>(P.data() + 24 * 6, 24, B.data() + 6, 24, w.pb.data(), 24);
   for (int e = 0; e < w.sparse; ++e) {
     const auto i = static_cast<std::size_t>(e);
     w.pb.col(w.sparse_col[i]) += w.sparse_val[i] * P.col(w.sparse_row[i]);
@@ -182,7 +224,7 @@ inline bool RobotBackwardStage(const LqStage<24, 18>& s, const RobotRiccatiStage
   // H = R + BᵀPB in the node's L, factored there; only its lower triangle is formed (the
   // factorization reads nothing else).
   cur.L = s.R;
-  blas::GemmLower<Nc, 12, false, false, true>(w.bt.data(), 18, w.pb.data(), 24, cur.L.data(), 18);
+  blas::GemmLowerTiled<Nc, 12, false, false, true>(w.bt.data(), 18, w.pb.data(), 24, cur.L.data(), 18);
   for (int e = 0; e < w.sparse; ++e) {
     const auto i = static_cast<std::size_t>(e);
     cur.L.row(w.sparse_col[i]).template head<Nc>() += w.sparse_val[i] * w.pb.row(w.sparse_row[i]).template head<Nc>();

@@ -235,7 +235,8 @@ inline void RunTiles(const double* a, int lda, const double* b, int ldb, double*
 // they hold ≥ 8 packets, then the triangle's last columns as wider tiles (12…15 from row
 // 12; 16…19 from row 16 with 20…23 from row 20 in one loop), so that every inner loop keeps
 // 8–12 independent accumulators in flight — GemmLower's column pairs there held 2–6, and
-// their chains' FMA latency, not the FMA units, bounded them.
+// their chains' FMA latency, not the FMA units, bounded them. M = 16 likewise (pairs 0…3,
+// then 4…7 from row 4, then 8…11 from row 8 with 12…15 from row 12 in one loop).
 // Other sizes and packet widths: GemmLower.
 template <int M, int K, bool kTransB, bool kSubtract, bool kAccumulate>
 inline void GemmLowerTiled(const double* a, int lda, const double* b, int ldb, double* c, int ldc, int kc = K) {
@@ -250,6 +251,13 @@ inline void GemmLowerTiled(const double* a, int lda, const double* b, int ldb, d
     detail::RunTiles<LowerTile<24, 8, 10, 2>, LowerTile<24, 0, 0, 0>, T, S, A>(a, lda, b, ldb, c, ldc, kc);
     detail::RunTiles<LowerTile<24, 12, 12, 4>, LowerTile<24, 0, 0, 0>, T, S, A>(a, lda, b, ldb, c, ldc, kc);
     detail::RunTiles<LowerTile<24, 16, 16, 4>, LowerTile<24, 20, 20, 4>, T, S, A>(a, lda, b, ldb, c, ldc, kc);
+  } else if constexpr (M == 16 && kPacket == 4) {
+    using detail::LowerTile;
+    constexpr bool T = kTransB, S = kSubtract, A = kAccumulate;
+    detail::RunTiles<LowerTile<16, 0, 0, 2>, LowerTile<16, 0, 0, 0>, T, S, A>(a, lda, b, ldb, c, ldc, kc);
+    detail::RunTiles<LowerTile<16, 0, 2, 2>, LowerTile<16, 0, 0, 0>, T, S, A>(a, lda, b, ldb, c, ldc, kc);
+    detail::RunTiles<LowerTile<16, 4, 4, 4>, LowerTile<16, 0, 0, 0>, T, S, A>(a, lda, b, ldb, c, ldc, kc);
+    detail::RunTiles<LowerTile<16, 8, 8, 4>, LowerTile<16, 12, 12, 4>, T, S, A>(a, lda, b, ldb, c, ldc, kc);
   } else {
     GemmLower<M, K, kTransB, kSubtract, kAccumulate>(a, lda, b, ldb, c, ldc, kc);
   }
