@@ -70,6 +70,50 @@ TEST(SmallBlas, GemmLowerFormsTheLowerTriangle) {
   EXPECT_EQ(c(1, 16), r(1, 16));
 }
 
+// GemmLowerTiled (YᵀY and BᵀPB of the robot sweep) writes exactly the elements GemmLower
+// writes, each with the same operations (bit for bit), for both transposition modes, with
+// and without accumulation and subtraction, and at a run-time inner count below K.
+template <int M, int K, bool kTransB, bool kSubtract, bool kAccumulate>
+void CheckGemmLowerTiled(int kc) {
+  const Eigen::Matrix<double, M + 2, K> a = Eigen::Matrix<double, M + 2, K>::Random();  // leading dimension M + 2
+  // op(B) = Bᵀ with B stored M×K, or B stored K×M.
+  const Eigen::Matrix<double, kTransB ? M : K, kTransB ? K : M> b =
+      Eigen::Matrix<double, kTransB ? M : K, kTransB ? K : M>::Random();
+  Eigen::Matrix<double, M, M> tiled = Eigen::Matrix<double, M, M>::Random();
+  tiled(0, M - 1) = std::numeric_limits<double>::quiet_NaN();  // above every computed packet
+  Eigen::Matrix<double, M, M> plain = tiled;
+  blas::GemmLowerTiled<M, K, kTransB, kSubtract, kAccumulate>(a.data(), M + 2, b.data(), static_cast<int>(b.rows()), tiled.data(), M, kc);
+  blas::GemmLower<M, K, kTransB, kSubtract, kAccumulate>(a.data(), M + 2, b.data(), static_cast<int>(b.rows()), plain.data(), M, kc);
+  for (int j = 0; j < M; ++j)
+    for (int i = 0; i < M; ++i)
+      if (!(std::isnan(plain(i, j)) && std::isnan(tiled(i, j)))) EXPECT_EQ(tiled(i, j), plain(i, j)) << i << "," << j;
+  EXPECT_TRUE(std::isnan(tiled(0, M - 1)));
+  // Without accumulation, the lower triangle against Eigen's product.
+  if constexpr (!kAccumulate) {
+    Eigen::MatrixXd opb;
+    if constexpr (kTransB) {
+      opb = b.leftCols(kc).transpose();
+    } else {
+      opb = b.topRows(kc);
+    }
+    const Eigen::MatrixXd ab = a.template topRows<M>().leftCols(kc) * opb;
+    const double scale = 1.0 + ab.cwiseAbs().maxCoeff();
+    for (int j = 0; j < M; ++j)
+      for (int i = j; i < M; ++i)
+        EXPECT_NEAR(tiled(i, j), kSubtract ? -ab(i, j) : ab(i, j), 1e-13 * scale) << i << "," << j;
+  }
+}
+
+TEST(SmallBlas, GemmLowerTiledEqualsGemmLower) {
+  std::srand(3);
+  CheckGemmLowerTiled<24, 18, true, true, true>(16);   // P −= YᵀY at 16 free inputs
+  CheckGemmLowerTiled<24, 18, true, true, true>(18);
+  CheckGemmLowerTiled<24, 18, true, false, false>(18);
+  CheckGemmLowerTiled<16, 12, false, false, true>(12);  // H = R + BᵀPB at 16 inputs
+  CheckGemmLowerTiled<16, 12, false, true, false>(7);
+  CheckGemmLowerTiled<18, 12, false, false, true>(12);  // other sizes: GemmLower itself
+}
+
 template <int R, int C>
 void CheckTranspose() {
   // A block of a larger matrix (leading dimension R + 3), into a block with its own stride.
