@@ -84,9 +84,13 @@ void CheckGemmLowerTiled(int kc) {
   Eigen::Matrix<double, M, M> plain = tiled;
   blas::GemmLowerTiled<M, K, kTransB, kSubtract, kAccumulate>(a.data(), M + 2, b.data(), static_cast<int>(b.rows()), tiled.data(), M, kc);
   blas::GemmLower<M, K, kTransB, kSubtract, kAccumulate>(a.data(), M + 2, b.data(), static_cast<int>(b.rows()), plain.data(), M, kc);
-  for (int j = 0; j < M; ++j)
-    for (int i = 0; i < M; ++i)
-      if (!(std::isnan(plain(i, j)) && std::isnan(tiled(i, j)))) EXPECT_EQ(tiled(i, j), plain(i, j)) << i << "," << j;
+  for (int j = 0; j < M; ++j) {
+    for (int i = 0; i < M; ++i) {
+      if (!(std::isnan(plain(i, j)) && std::isnan(tiled(i, j)))) {
+        EXPECT_EQ(tiled(i, j), plain(i, j)) << i << "," << j;
+      }
+    }
+  }
   EXPECT_TRUE(std::isnan(tiled(0, M - 1)));
   // Without accumulation, the lower triangle against Eigen's product.
   if constexpr (!kAccumulate) {
