@@ -146,37 +146,41 @@ inline bool RobotBackwardStage(const LqStage<24, 18>& s, const RobotRiccatiStage
   // the pattern's terms in the order in which separate passes over PA added them (D's 1 on
   // columns 0..5, then dt·P[:, j − 3] on columns 3..5; the feet's A(j,j)·P[:, j]): one pass
   // over PA instead of four.
+  // (Rows in blocks of ≤ kBlockPackets packets: the whole column at AVX2, two halves at SSE.)
+  constexpr int kRowPackets = std::min(kColPackets, blas::kBlockPackets);
+  static_assert(kColPackets % kRowPackets == 0);
   for (int j = 0; j < 24; j += 2) {
-    Packet acc[2][kColPackets];
-    for (int n = 0; n < 2; ++n)
-      for (int v = 0; v < kColPackets; ++v) acc[n][v] = pset1<Packet>(0.0);
-    for (int k = 6; k < 12; ++k) {
-      const double* pk = P.data() + 24 * k;
-      const Packet b0 = pset1<Packet>(A(k, j)), b1 = pset1<Packet>(A(k, j + 1));
-      for (int v = 0; v < kColPackets; ++v) {
-        const Packet pv = ploadu<Packet>(pk + v * blas::kPacket);
-        acc[0][v] = pmadd(pv, b0, acc[0][v]);
-        acc[1][v] = pmadd(pv, b1, acc[1][v]);
+    for (int r0 = 0; r0 < 24; r0 += kRowPackets * blas::kPacket) {
+      Packet acc[2][kRowPackets];
+      for (int n = 0; n < 2; ++n)
+        for (int v = 0; v < kRowPackets; ++v) acc[n][v] = pset1<Packet>(0.0);
+      for (int k = 6; k < 12; ++k) {
+        const double* pk = P.data() + 24 * k + r0;
+        const Packet b0 = pset1<Packet>(A(k, j)), b1 = pset1<Packet>(A(k, j + 1));
+        for (int v = 0; v < kRowPackets; ++v) {
+          const Packet pv = ploadu<Packet>(pk + v * blas::kPacket);
+          acc[0][v] = pmadd(pv, b0, acc[0][v]);
+          acc[1][v] = pmadd(pv, b1, acc[1][v]);
+        }
       }
-    }
-    for (int n = 0; n < 2; ++n) {
-      const int c = j + n;
-      const double* pc = P.data() + 24 * c;
-      if (c < 6) {
-        for (int v = 0; v < kColPackets; ++v)
-          acc[n][v] = Eigen::internal::padd(acc[n][v], ploadu<Packet>(pc + v * blas::kPacket));
+      for (int n = 0; n < 2; ++n) {
+        const int c = j + n;
+        const double* pc = P.data() + 24 * c + r0;
+        if (c < 6) {
+          for (int v = 0; v < kRowPackets; ++v)
+            acc[n][v] = Eigen::internal::padd(acc[n][v], ploadu<Packet>(pc + v * blas::kPacket));
+        }
+        if (c >= 3 && c < 6) {
+          const Packet d = pset1<Packet>(dt);
+          const double* pr = P.data() + 24 * (c - 3) + r0;
+          for (int v = 0; v < kRowPackets; ++v) acc[n][v] = pmadd(d, ploadu<Packet>(pr + v * blas::kPacket), acc[n][v]);
+        }
+        if (c >= 12) {
+          const Packet d = pset1<Packet>(A(c, c));
+          for (int v = 0; v < kRowPackets; ++v) acc[n][v] = pmadd(d, ploadu<Packet>(pc + v * blas::kPacket), acc[n][v]);
+        }
+        for (int v = 0; v < kRowPackets; ++v) pstoreu(w.pa.data() + 24 * c + r0 + v * blas::kPacket, acc[n][v]);
       }
-      if (c >= 3 && c < 6) {
-        const Packet d = pset1<Packet>(dt);
-        for (int v = 0; v < kColPackets; ++v)
-          acc[n][v] = pmadd(d, ploadu<Packet>(P.data() + 24 * (c - 3) + v * blas::kPacket), acc[n][v]);
-      }
-      if (c >= 12) {
-        const Packet d = pset1<Packet>(A(c, c));
-        for (int v = 0; v < kColPackets; ++v)
-          acc[n][v] = pmadd(d, ploadu<Packet>(pc + v * blas::kPacket), acc[n][v]);
-      }
-      for (int v = 0; v < kColPackets; ++v) pstoreu(w.pa.data() + 24 * c + v * blas::kPacket, acc[n][v]);
     }
   }
   // Aᵀ(PA) with the same pattern on the left (the pattern's rows as column-wise blocks),
