@@ -8,6 +8,7 @@
 // Preconditions: A and B have exactly that pattern (Riccati.RobotStructuredSweepEqualsDense
 // compares with the dense sweep on real trot linearizations).
 
+#include <algorithm>
 #include <array>
 #include <cstdint>
 #include <utility>
@@ -49,7 +50,7 @@ struct RobotRiccatiStage {
   Eigen::Matrix<double, 18, 1> y;    // (18) L⁻¹ h
 };
 
-// Per-stage scratch of the structured sweep (one per sweep, on the caller's stack: 20 kB;
+// Per-stage scratch of the structured sweep (one per sweep, on the caller's stack: 16 kB;
 // the solver threads pre-fault 256 kB). PA and PB live here rather than in the per-node
 // RiccatiStage: nothing after the sweep reads them, and not storing them per node halves
 // the sweep's memory traffic.
