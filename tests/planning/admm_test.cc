@@ -138,6 +138,38 @@ TEST(Admm, DualTailHoldLeavesTheLastDualsInPlace) {
   for (int k = 0; k < 10; ++k) EXPECT_EQ(t->peers[1].w[static_cast<std::size_t>(k)], w[static_cast<std::size_t>(k)]);
 }
 
+// A stance that begins at the horizon's end (AdmmRobot::SeedEnteringContactForces): the
+// nodes the shift filled with copies of the old last input start from their own mode's
+// gravity-sharing forces where their mode differs from the copied node's; every other node
+// and every other input keeps what the shift gave it.
+TEST(Admm, AContactModeEnteringTheTailStartsFromItsGravityForces) {
+  TeamFixture f(1.0);
+  auto t = MakeFlatTeam<2, 10>(&f.terrain, f.ref, f.gp, 0.05);
+  AdmmRobot<10>& r = t->robots[0];
+  constexpr ContactMode kTrot = 0x09;
+  for (int k = 0; k < 10; ++k) {
+    const auto uk = static_cast<std::size_t>(k);
+    r.sqp.u[uk].setConstant(7.0);
+    r.ctx[uk].mode = kTrot;
+    r.ctx[uk].u_ref.setConstant(100.0 + k);
+  }
+  r.ctx[7].mode = kAllStance;  // inside the old horizon: not a copy, left alone
+  r.ctx[9].mode = kAllStance;  // a copy whose mode differs
+  r.SeedEnteringContactForces(2.0, kTrot);
+  for (int k = 0; k < 9; ++k) EXPECT_EQ(r.sqp.u[static_cast<std::size_t>(k)], RobotOcpInput::Constant(7.0)) << k;
+  EXPECT_EQ(r.sqp.u[9].segment<12>(RobotDims::kF), r.ctx[9].u_ref.segment<12>(RobotDims::kF));
+  EXPECT_EQ(r.sqp.u[9].segment<18>(RobotDims::kPdot), RobotOcpInput::Constant(7.0).segment<18>(RobotDims::kPdot));
+  // 1.5 nodes: nodes 8 and 9 read past the old horizon's last input (copies), node 7 blends.
+  r.ctx[8].mode = kAllStance;
+  r.SeedEnteringContactForces(1.5, kTrot);
+  EXPECT_EQ(r.sqp.u[8].segment<12>(RobotDims::kF), r.ctx[8].u_ref.segment<12>(RobotDims::kF));
+  EXPECT_EQ(r.sqp.u[7], RobotOcpInput::Constant(7.0));
+  // A shift longer than the horizon: every node is a copy.
+  r.SeedEnteringContactForces(40.0, kTrot);
+  EXPECT_EQ(r.sqp.u[7].segment<12>(RobotDims::kF), r.ctx[7].u_ref.segment<12>(RobotDims::kF));
+  EXPECT_EQ(r.sqp.u[0], RobotOcpInput::Constant(7.0));  // its mode is the copied one
+}
+
 TEST(Admm, FullDistributedSolveRunsBothIterationsWithoutAllocating) {
   TeamFixture f(1.0);
   auto t = MakeFlatTeam<2, 50>(&f.terrain, f.ref, f.gp, 0.02);

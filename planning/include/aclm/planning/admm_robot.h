@@ -126,6 +126,19 @@ class AdmmRobot {
     ShiftTrajectory(&sqp.x, shift_nodes);
     ShiftTrajectory(&sqp.u, shift_nodes);
   }
+  // The shift fills the nodes past the old horizon with copies of its last input. Where a
+  // contact mode the copied node did not have enters there (a stance begins at the
+  // horizon's end), the copy's foot forces belong to the other mode: those nodes' forces
+  // start from their own mode's gravity-sharing forces (the reference input) instead.
+  // Before ProjectInputs, which zeroes the forces the modes eliminate.
+  void SeedEnteringContactForces(double shift_nodes, ContactMode copied_mode) {
+    const int first = std::max(0, static_cast<int>(std::floor(static_cast<double>(N - 1) - shift_nodes + 1e-9)) + 1);
+    for (int k = first; k < N; ++k) {
+      RobotNodeContext& c = ctx[Uz(k)];
+      if (c.mode == copied_mode) continue;
+      sqp.u[Uz(k)].template segment<3 * kFeet>(RobotDims::kF) = c.u_ref.template segment<3 * kFeet>(RobotDims::kF);
+    }
+  }
   // Re-zeroes the inputs the contexts' modes eliminate (DESIGN.md "Conventions").
   void ProjectInputs() {
     const RobotProblem prob = Problem();
@@ -144,8 +157,10 @@ class AdmmRobot {
     if (mode != WindowMode::kFixed) {
       if (measure != nullptr) measure(measure_context, t, &x_now);
       const bool shift = mode == WindowMode::kShift && started_;
+      double s = 0.0;
+      const ContactMode copied_mode = ctx[Uz(N - 1)].mode;  // the old horizon's last input node
       if (shift) {
-        const double s = ShiftNodes(t - t0_, model.dt);
+        s = ShiftNodes(t - t0_, model.dt);
         ShiftWarmStart(s);
         ShiftRows6(coupling_rx.data(), N + 1, s);
         ShiftRows6(coupling_rx.data() + kCouplingTargetOffset<N>, N, s);
@@ -166,6 +181,7 @@ class AdmmRobot {
                         px_.data(), ctx.data(), &x_now);
       x_init = x_now;
       if (shift) {
+        SeedEnteringContactForces(s, copied_mode);
         ProjectInputs();
       } else {
         InitFromReference();
