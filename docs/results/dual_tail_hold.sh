@@ -6,6 +6,7 @@
 # are deterministic (--clock sim); the critical-path times depend on the machine's load.
 #   sh docs/results/dual_tail_hold.sh build/release/aclm > docs/results/dual_tail_hold.txt
 set -eu
+. "$(dirname "$0")/plan_shares.sh"
 ACLM=${1:-build/release/aclm}
 HOLDS=${HOLDS:-"0 5 8 20"}
 METRICS=${METRICS:-"paper both"}
@@ -19,11 +20,7 @@ for s in $SCENARIOS; do
   for h in $HOLDS; do
     sed -e "s/^dual_tail_hold = .*/dual_tail_hold = $h/" -e "s/^stopping_metric = .*/stopping_metric = \"$metric\"/" \
       "$tmp/base.toml" > "$tmp/$s.toml"
-    out=$("$ACLM" plan --config "$tmp/$s.toml" --duration 6 2>&1)
-    shares=$(echo "$out" | sed -n 's/.*paper dt\*sum|s| \([0-9.]*\) %, sqrt(dt\*sum|s|^2) \([0-9.]*\) % (median \([0-9.e+-]*\)).*/\1 \2 \3/p')
-    crit=$(echo "$out" | sed -n 's/.*critical path: median \([0-9.]*\) ms.*/\1/p')
-    track=$(echo "$out" | sed -n 's/.*max payload tracking error \([0-9.]*\) m.*/\1/p')
-    echo "$s $metric $h ${shares:-- - -} ${crit:--} ${track:--}"
+    echo "$s $metric $h $(plan_shares "$ACLM" "$tmp/$s.toml")"
   done
   done
 done

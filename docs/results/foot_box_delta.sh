@@ -6,6 +6,7 @@
 # deterministic (--clock sim); the critical-path times depend on the machine's load.
 #   sh docs/results/foot_box_delta.sh build/release/aclm > docs/results/foot_box_delta.txt
 set -eu
+. "$(dirname "$0")/plan_shares.sh"
 ACLM=${1:-build/release/aclm}
 DELTAS=${DELTAS:-"0.001 0.1"}
 SCENARIOS=${SCENARIOS:-"two-robots-gap-slope-box three-robots-gap-slope-table four-robots-gap-slope-stretcher two-robots-gap-box two-robots-slope-box four-robots-steps-stretcher two-robots-annular-circle-box"}
@@ -16,10 +17,6 @@ for s in $SCENARIOS; do
   "$ACLM" run --scenario "$s" --print-config > "$tmp/base.toml"
   for d in $DELTAS; do
     sed -e "/^\[barrier.foot_box\]/,/^$/s/^delta = .*/delta = $d/" "$tmp/base.toml" > "$tmp/$s.toml"
-    out=$("$ACLM" plan --config "$tmp/$s.toml" --duration 6 2>&1)
-    shares=$(echo "$out" | sed -n 's/.*paper dt\*sum|s| \([0-9.]*\) %, sqrt(dt\*sum|s|^2) \([0-9.]*\) % (median \([0-9.e+-]*\)).*/\1 \2 \3/p')
-    crit=$(echo "$out" | sed -n 's/.*critical path: median \([0-9.]*\) ms.*/\1/p')
-    track=$(echo "$out" | sed -n 's/.*max payload tracking error \([0-9.]*\) m.*/\1/p')
-    echo "$s $d ${shares:-- - -} ${crit:--} ${track:--}"
+    echo "$s $d $(plan_shares "$ACLM" "$tmp/$s.toml")"
   done
 done

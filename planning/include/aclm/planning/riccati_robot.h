@@ -504,16 +504,9 @@ inline void RobotTransitionBu(const LqStage<24, 18>& s, const double* x, const d
 // minus the terms that add ±0, so bit-identical to riccati.h's `b; += A·δx; += B·δu`
 // (Riccati.RobotForwardPass* checks this).
 inline void RobotTransition(const LqStage<24, 18>& s, const double* x, const double* u, double* x1) {
-  using Eigen::internal::padd;
-  using Eigen::internal::ploadu;
-  using Eigen::internal::pstoreu;
-  alignas(64) double t[24];
-  RobotStateProduct(s, x, t);
-  for (int i = 0; i < 24; i += blas::kPacket)
-    pstoreu(x1 + i, padd(ploadu<blas::Packet>(t + i), ploadu<blas::Packet>(s.b.data() + i)));
-  blas::Gemm<24, 1, 18, false, false, false>(s.B.data(), 24, u, 18, t, 24, s.nu);
-  for (int i = 0; i < 24; i += blas::kPacket)
-    pstoreu(x1 + i, padd(ploadu<blas::Packet>(x1 + i), ploadu<blas::Packet>(t + i)));
+  alignas(64) double bu[24];
+  blas::Gemm<24, 1, 18, false, false, false>(s.B.data(), 24, u, 18, bu, 24, s.nu);
+  RobotTransitionBu(s, x, bu, x1);  // (b + A·δx) + B·δu: the same sums in the same order
 }
 
 // Forward pass from δx_0 for the robot's pattern: fills dx[0..n] and du[0..n). Equals
