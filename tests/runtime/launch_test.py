@@ -37,6 +37,11 @@ several processes"). Each case runs the binary and checks what a user would see:
           only through its mirror; again with 5 % of every mirror's datagrams dropped
           (`--mirror-loss 0.05`): the team still carries without a fault. `--mirror-ports` in
           lockstep and in one process is refused.
+  mirror_killed `--clock wall --rt --mirror-ports`: the coordinator's part maps no shared memory
+          (its /proc maps, against a robot's part that does), takes the team's start from the
+          robots' mirrors; robot 1's part SIGKILLed mid-carry is declared lost by the
+          coordinator from its mirror's silence, the team holds (robot 0 in ready, no fault, the
+          payload off the ground), the run reaches its duration.
   outputs `--log` of the launched team (written by the coordinator's part from every part's
           rows on the team bus) is byte for byte the one-process run's CSV; `--plot` (the
           coordinator's) and `--render` (the simulator's) are written.
@@ -135,6 +140,27 @@ def part_pid(bus, robot):
             if i + 1 < len(argv) and argv[i + 1] == str(robot).encode():
                 return int(d)
     return None
+
+
+def coordinator_pid(bus):
+    """The pid of `aclm coordinate --bus BUS`, from /proc."""
+    for d in os.listdir("/proc"):
+        if not d.isdigit():
+            continue
+        try:
+            with open("/proc/%s/cmdline" % d, "rb") as f:
+                argv = f.read().split(b"\0")
+        except OSError:
+            continue
+        if len(argv) > 1 and argv[1] == b"coordinate" and bus.encode() in argv:
+            return int(d)
+    return None
+
+
+def maps_bus(pid, bus):
+    """Whether process `pid` has the team bus /dev/shm/BUS mapped."""
+    with open("/proc/%d/maps" % pid) as f:
+        return any(line.rstrip().endswith("/dev/shm/" + bus) for line in f)
 
 
 def case_hash(aclm):
@@ -540,6 +566,10 @@ def case_mirror(aclm):
         if w is None or int(w.group(1)) == 0:
             fail("robot %d's part opened no window" % i)
     print("solves %s (%s failed); the deadline misses are the machine's" % (m.group(1), m.group(2)))
+    if not re.search(r"aclm\[coordinator\]: no team bus \(--mirror-ports\): every robot's start heard", out):
+        fail("the coordinator's part did not take the team's start from the robots' mirrors")
+    if "4 parts: sim-serve, coordinate (off the bus: port mirrors)" not in out:
+        fail("the launcher did not keep the coordinator's part off the team bus")
     # 5 % of every mirror's datagrams dropped: a lost value is replaced by the next, a lost mode
     # or window is repeated, and the team carries on without a fault.
     rc, out = run([aclm, "launch", "--clock", "wall", "--rt", "--duration", "%g" % duration, "--no-telemetry",
@@ -557,7 +587,55 @@ def case_mirror(aclm):
         fail("every part's mirror should have dropped datagrams: %s" % dropped)
 
 
-CASES = {"mirror": case_mirror, "wall": case_wall, "telemetry": case_telemetry, "blackbox": case_blackbox, "outputs": case_outputs, "loss": case_loss, "hash": case_hash, "goal": case_goal, "killed": case_killed, "late": case_late, "sigint": case_sigint}
+def case_mirror_killed(aclm):
+    # The coordinator's part off the team bus: it maps no shared memory (the robots' parts do),
+    # it hears the team's start, the robots and the end only through its port mirror. A robot's
+    # part killed mid-carry: the coordinator's mirror hears nothing from it for 10 x [link]
+    # silence_after and declares it lost; the team holds, nothing falls, the run reaches its
+    # duration.
+    bus = "aclm-test-mkilled-%d" % os.getpid()
+    duration = 8.0
+    la = Launch(aclm, ["--clock", "wall", "--rt", "--duration", "%g" % duration, "--mirror-ports",
+                       "--no-telemetry", "--seed", "3", "--noise", "1"], bus)
+    la.wait_for_time(2.0)
+    coordinator, robot0, robot1 = coordinator_pid(bus), part_pid(bus, 0), part_pid(bus, 1)
+    if coordinator is None or robot0 is None or robot1 is None:
+        fail("the coordinator's or a robot's part was not found in /proc")
+    if maps_bus(coordinator, bus):
+        fail("the coordinator's part maps the team bus /dev/shm/%s although --mirror-ports keeps it off" % bus)
+    if not maps_bus(robot0, bus):
+        fail("robot 0's part does not map /dev/shm/%s (the check would not see a mapping)" % bus)
+    os.kill(robot1, signal.SIGKILL)
+    rc, out = la.wait(timeout=300)
+    print(out)
+    if rc == 0:
+        fail("the launch exited 0 although robot 1's part was killed")
+    if not re.search(r"aclm\[coordinator\]: no team bus \(--mirror-ports\): every robot's start heard", out):
+        fail("the coordinator's part did not take the team's start from the robots' mirrors")
+    m = re.search(r"aclm\[coordinator\]: robot 1's part has sent nothing for ([0-9.]+) s \(port mirror\) at run "
+                  r"time ([0-9.]+) s: lost", out)
+    if m is None:
+        fail("the coordinator's part did not declare robot 1 lost from its mirror's silence")
+    print("robot 1 declared lost after %s s of silence, at run time %s s" % (m.group(1), m.group(2)))
+    if not re.search(r"robot 0: carry -> ready \((stale plan|link silent|link degraded: robot 1)", out):
+        fail("robot 0 did not hold (carry -> ready on a stale plan, a silent or a degraded link)")
+    m = re.search(r"aclm\[robot 0\]: \d+ cycles, final mode (\S+);", out)
+    if m is None or m.group(1) != "ready":
+        fail("robot 0's final mode is %s, expected ready" % (m.group(1) if m else "missing"))
+    if "-> fault" in out or "teammate fault" in out:
+        fail("a robot faulted")
+    m = re.search(r"aclm\[sim\]: ([0-9.]+) s, \d+ control periods", out)
+    if m is None or float(m.group(1)) < duration - 0.1:
+        fail("the run did not reach its duration")
+    m = re.search(r"aclm\[sim\]: goal: payload at \(([-0-9.]+), ([-0-9.]+), ([-0-9.]+)\)", out)
+    if m is None or float(m.group(3)) < 0.3:
+        fail("the payload came down to %s m" % (m.group(3) if m else "?"))
+    print("payload centre at the end %.3f m above the ground" % float(m.group(3)))
+    if not re.search(r"aclm launch: sim exit 0, coordinator exit 0, robot 0 exit 0, robot 1 killed", out):
+        fail("the other parts did not all exit 0")
+
+
+CASES = {"mirror_killed": case_mirror_killed, "mirror": case_mirror, "wall": case_wall, "telemetry": case_telemetry, "blackbox": case_blackbox, "outputs": case_outputs, "loss": case_loss, "hash": case_hash, "goal": case_goal, "killed": case_killed, "late": case_late, "sigint": case_sigint}
 
 if __name__ == "__main__":
     if len(sys.argv) != 3 or sys.argv[2] not in CASES:

@@ -137,15 +137,27 @@ TEST(PortMirror, ValuesWrittenOnOneSideAppearOnTheOtherByteForByte) {
   const std::vector<std::uint8_t> safety = PublishPattern(&rb.robot[kRobot].safety_out, 6);
   rb.robot[kRobot].progress_x.store(1.25);
   rb.robot[kRobot].progress_z.store(-0.5);
+  // The run's state (the coordinator's, the same for every robot) and robot 1's start.
+  cb.stop_at_ns.store(7'000'000'123);
+  cb.stop_requested.store(true);
+  cb.coordinator_done.store(true);
+  rb.run_origin_ns.store(987'654'321);
 
   const std::uint32_t window_gen = rb.subproblem[kRobot].window_event.generation();
   const std::uint32_t receipt_gen = cb.subproblem[kRobot].receipt_event.generation();
   const std::int64_t now = base::MonotonicNowNs();
-  // Robot 1's five and robot 0's mode (its state is sent whether or not anyone listens).
-  EXPECT_EQ(e.coordinator->PumpSend(now), 6);
-  EXPECT_EQ(e.robot->PumpSend(now), 4);
-  ASSERT_TRUE(ReceiveUntil(e.robot.get(), [&] { return e.robot->total().accepted == 5; }));
-  ASSERT_TRUE(ReceiveUntil(e.coordinator.get(), [&] { return e.coordinator->total().accepted == 4; }));
+  // Robot 1's six and robot 0's mode and run state (state is sent whether or not anyone listens).
+  EXPECT_EQ(e.coordinator->PumpSend(now), 8);
+  EXPECT_EQ(e.robot->PumpSend(now), 5);
+  ASSERT_TRUE(ReceiveUntil(e.robot.get(), [&] { return e.robot->total().accepted == 6; }));
+  ASSERT_TRUE(ReceiveUntil(e.coordinator.get(), [&] { return e.coordinator->total().accepted == 5; }));
+  EXPECT_EQ(rb.stop_at_ns.load(), 7'000'000'123);
+  EXPECT_TRUE(rb.stop_requested.load());
+  EXPECT_TRUE(rb.coordinator_done.load());
+  EXPECT_EQ(cb.robot_origin_ns[kRobot].load(), 987'654'321);
+  EXPECT_EQ(cb.robot_origin_ns[0].load(), 0);
+  EXPECT_GE(e.coordinator->last_heard_ns(kRobot), now);
+  EXPECT_EQ(e.coordinator->last_heard_ns(0), 0);
 
   ASSERT_TRUE(rb.subproblem[kRobot].window.Update());
   EXPECT_EQ(std::memcmp(Bytes(rb.subproblem[kRobot].window.Read()), window.data(), sizeof(RobotWindow)), 0);
@@ -478,13 +490,13 @@ TEST(PortMirror, TheModeAndTheHalResetAreRepeatedSoALostChangeArrives) {
   e.coordinator->set_faults(MirrorFaults{});
   EXPECT_EQ(e.coordinator->PumpSend(now + period / 2), 0);  // not due yet
   // Its re-send, one period later, carries it.
-  EXPECT_EQ(e.coordinator->PumpSend(now + period), 2);  // robot 0's and robot 1's
+  EXPECT_EQ(e.coordinator->PumpSend(now + period), 4);  // robot 0's and robot 1's mode and run state
   ASSERT_TRUE(ReceiveUntil(e.robot.get(), [&] { return mode_accepted() == 2; }));
   EXPECT_EQ(in.mode.load(), static_cast<std::uint8_t>(Mode::kCarry));
   EXPECT_EQ(e.coordinator->counts(MirrorPort::kMode, kRobot).resent, 1);
   // A further re-send of the same mode is a repeat.
   now += 2 * period;
-  EXPECT_EQ(e.coordinator->PumpSend(now), 2);
+  EXPECT_EQ(e.coordinator->PumpSend(now), 4);
   ASSERT_TRUE(ReceiveUntil(e.robot.get(), [&] { return mode_handled() == 3; }));
   EXPECT_EQ(e.robot->counts(MirrorPort::kMode, kRobot).repeats, 1);
   EXPECT_EQ(in.mode.load(), static_cast<std::uint8_t>(Mode::kCarry));
@@ -529,6 +541,79 @@ TEST(PortMirror, TheModeAndTheHalResetAreRepeatedSoALostChangeArrives) {
   ASSERT_TRUE(e.robot_bus->black_box[kRobot].Update());
   EXPECT_EQ(e.robot_bus->black_box[kRobot].Read().t_ns, 12345);
   EXPECT_FALSE(e.robot_bus->black_box[kRobot].Update());
+}
+
+// The run's end reaches robot i's end however its datagrams fare: a lost change arrives with
+// the next re-send, and a value overtaken on the way never clears what has latched. Robot i's
+// start is sent only once it is known, then re-sent.
+TEST(PortMirror, TheRunsEndAndTheRobotsStartAreRepeatedAndLatch) {
+  Ends e;
+  ASSERT_TRUE(e.coordinator && e.robot);
+  TeamBus& cb = *e.coordinator_bus;
+  TeamBus& rb = *e.robot_bus;
+  const std::int64_t period = 20'000'000;
+  std::int64_t now = 1'000'000'000;
+  const auto run_accepted = [&] { return e.robot->counts(MirrorPort::kRun, kRobot).accepted; };
+  const auto start_sent = [&] { return e.robot->counts(MirrorPort::kStart, kRobot).sent; };
+  // Running: nothing has ended.
+  (void)e.coordinator->PumpSend(now);
+  ASSERT_TRUE(ReceiveUntil(e.robot.get(), [&] { return run_accepted() == 1; }));
+  EXPECT_EQ(rb.stop_at_ns.load(), -1);
+  EXPECT_FALSE(rb.stop_requested.load());
+  EXPECT_FALSE(rb.coordinator_done.load());
+  // No start yet: robot 1 says nothing of it, even when its re-sends are due.
+  (void)e.robot->PumpSend(now);
+  (void)e.robot->PumpSend(now + 2 * period);
+  EXPECT_EQ(start_sent(), 0);
+
+  // The stop sequence begins; the change is lost and arrives with the re-send.
+  cb.stop_requested.store(true);
+  MirrorFaults all;
+  all.drop_every = 1;
+  e.coordinator->set_faults(all);
+  (void)e.coordinator->PumpSend(now += 1'000'000);
+  EXPECT_GE(e.coordinator->counts(MirrorPort::kRun, kRobot).dropped, 1);
+  e.coordinator->set_faults(MirrorFaults{});
+  EXPECT_FALSE(rb.stop_requested.load());
+  (void)e.coordinator->PumpSend(now += period);
+  ASSERT_TRUE(ReceiveUntil(e.robot.get(), [&] { return run_accepted() == 2; }));
+  EXPECT_TRUE(rb.stop_requested.load());
+  EXPECT_EQ(rb.stop_at_ns.load(), -1);
+
+  // The end and the last solve, sent with every 3rd datagram overtaken by the next.
+  MirrorFaults reorder;
+  reorder.reorder_every = 3;
+  e.coordinator->set_faults(reorder);
+  cb.stop_at_ns.store(9'000'000'000);
+  cb.coordinator_done.store(true);
+  for (int k = 0; k < 6; ++k) (void)e.coordinator->PumpSend(now += period);
+  e.coordinator->set_faults(MirrorFaults{});
+  (void)e.coordinator->PumpSend(now += period);  // sends what was held back
+  ASSERT_TRUE(ReceiveUntil(e.robot.get(), [&] { return run_accepted() == 3; }));
+  EXPECT_EQ(rb.stop_at_ns.load(), 9'000'000'000);
+  EXPECT_TRUE(rb.stop_requested.load());
+  EXPECT_TRUE(rb.coordinator_done.load());
+  // A later word that says less clears nothing: a run that has ended does not start again.
+  cb.stop_at_ns.store(-1);
+  cb.stop_requested.store(false);
+  cb.coordinator_done.store(false);
+  (void)e.coordinator->PumpSend(now += 1000);
+  ASSERT_TRUE(ReceiveUntil(e.robot.get(), [&] { return run_accepted() == 4; }));
+  EXPECT_EQ(rb.stop_at_ns.load(), 9'000'000'000);
+  EXPECT_TRUE(rb.stop_requested.load());
+  EXPECT_TRUE(rb.coordinator_done.load());
+
+  // Robot 1's start: sent once known, re-sent, applied once.
+  rb.run_origin_ns.store(123'456'789);
+  (void)e.robot->PumpSend(now);
+  EXPECT_EQ(start_sent(), 1);
+  for (int k = 1; k <= 3; ++k) (void)e.robot->PumpSend(now + k * period);
+  EXPECT_EQ(start_sent(), 4);
+  ASSERT_TRUE(ReceiveUntil(e.coordinator.get(),
+                           [&] { return Handled(e.coordinator->counts(MirrorPort::kStart, kRobot)) == 4; }));
+  EXPECT_EQ(e.coordinator->counts(MirrorPort::kStart, kRobot).accepted, 1);
+  EXPECT_EQ(e.coordinator->counts(MirrorPort::kStart, kRobot).repeats, 3);
+  EXPECT_EQ(cb.robot_origin_ns[kRobot].load(), 123'456'789);
 }
 
 TEST(PortMirror, ThePublishAndThePumpsAllocateNothing) {

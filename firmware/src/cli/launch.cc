@@ -84,6 +84,13 @@ std::string ForwardedValue(const std::vector<std::string>& args, const std::stri
   return v;
 }
 
+bool ForwardedFlag(const std::vector<std::string>& args, const std::string& name) {
+  for (const std::string& a : args) {
+    if (a == name) return true;
+  }
+  return false;
+}
+
 int RunLaunch(const LaunchOptions& o) {
   using namespace aclm::firmware;
   // Refused here, once, before any part starts (each part would refuse it as well).
@@ -114,7 +121,11 @@ int RunLaunch(const LaunchOptions& o) {
   common.insert(common.end(), {"--bus", bus_name});
 
   std::string error;
-  auto bus = TeamBusMapping::Create(bus_name, robots, robots + 2, &error);
+  // With --mirror-ports on the wall clock the coordinator's part maps no bus: the bus's parts
+  // are the simulator's and the robots'.
+  const bool coordinator_off_bus =
+      ForwardedFlag(o.forwarded, "--mirror-ports") && ForwardedValue(o.forwarded, "--clock", "sim") == "wall";
+  auto bus = TeamBusMapping::Create(bus_name, robots, robots + (coordinator_off_bus ? 1 : 2), &error);
   if (!bus) {
     std::fprintf(stderr, "aclm launch: %s\n", error.c_str());
     return kExitFailure;
@@ -138,8 +149,8 @@ int RunLaunch(const LaunchOptions& o) {
   sigemptyset(&sa.sa_mask);
   sigaction(SIGINT, &sa, &old_int);
   sigaction(SIGTERM, &sa, &old_term);
-  std::printf("aclm launch: team bus /dev/shm/%s; %d parts: sim-serve, coordinate, %d x run --robot I\n",
-              bus_name.c_str(), robots + 2, robots);
+  std::printf("aclm launch: team bus /dev/shm/%s; %d parts: sim-serve, coordinate%s, %d x run --robot I\n",
+              bus_name.c_str(), robots + 2, coordinator_off_bus ? " (off the bus: port mirrors)" : "", robots);
   std::fflush(stdout);
   for (Part& p : parts) {
     p.pid = Spawn(p.args);

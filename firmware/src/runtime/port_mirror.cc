@@ -37,7 +37,7 @@ constexpr std::uint64_t Fnv(std::uint64_t h, const char* s) {
 }
 
 // Version of this protocol (the header's meaning); part of the layout hash.
-constexpr std::uint64_t kMirrorProtocol = 1;
+constexpr std::uint64_t kMirrorProtocol = 2;  // 2: the RUN and START ports
 
 constexpr std::uint64_t ComputeLayoutHash() {
   const std::uint64_t values[] = {
@@ -55,7 +55,8 @@ constexpr std::uint64_t ComputeLayoutHash() {
       sizeof(RobotSafetyInputs), offsetof(RobotSafetyInputs, limit_joint), offsetof(RobotSafetyInputs, nonfinite_what),
       offsetof(RobotSafetyInputs, hal_detail),
       sizeof(BlackBoxTrigger), offsetof(BlackBoxTrigger, cause),
-      sizeof(Mode), static_cast<std::uint64_t>(Mode::kFault)};
+      sizeof(Mode), static_cast<std::uint64_t>(Mode::kFault), offsetof(TeamBus, stop_at_ns),
+      offsetof(TeamBus, run_origin_ns)};
   std::uint64_t h = kFnvOffset;
   for (std::uint64_t v : values) h = Fnv(h, v);
   return Fnv(h, __VERSION__);  // the compiler: the same build, not only the same sizes
@@ -78,8 +79,11 @@ constexpr int kMaxValueBytes = kPlanFullBytes;
 constexpr int kMaxDatagramBytes = kPortHeaderBytes + kMaxValueBytes;
 static_assert(kMaxDatagramBytes + 8 + LcmUdpSocket::kChannelBytes < 65000, "a whole plan no longer fits one datagram");
 
-constexpr std::array<const char*, kMirrorPorts + 1> kNames = {"",        "WINDOW",  "PLAN",     "MODE",    "HAL_RESET",
-                                                             "BLACK_BOX", "RECEIPT", "OBSERVED", "SAFETY", "PROGRESS"};
+constexpr std::array<const char*, kMirrorPorts + 1> kNames = {
+    "", "WINDOW", "PLAN", "MODE", "HAL_RESET", "BLACK_BOX", "RECEIPT", "OBSERVED", "SAFETY", "PROGRESS", "RUN", "START"};
+
+// The RUN word's flags.
+constexpr std::uint64_t kRunStopRequested = 1, kRunCoordinatorDone = 2;
 
 // The value's size on the wire (the plan: header or whole, decided by the value itself).
 int PortValueBytes(MirrorPort p) noexcept {
@@ -93,6 +97,8 @@ int PortValueBytes(MirrorPort p) noexcept {
     case MirrorPort::kObserved: return static_cast<int>(sizeof(ObservedRobot));
     case MirrorPort::kSafety: return static_cast<int>(sizeof(RobotSafetyInputs));
     case MirrorPort::kProgress: return static_cast<int>(2 * sizeof(double));
+    case MirrorPort::kRun: return static_cast<int>(2 * sizeof(std::int64_t));
+    case MirrorPort::kStart: return static_cast<int>(sizeof(std::int64_t));
   }
   return -1;
 }
@@ -140,7 +146,7 @@ const char* ToString(MirrorPort p) noexcept {
 
 bool MirrorPortToRobot(MirrorPort p) noexcept {
   return p == MirrorPort::kWindow || p == MirrorPort::kPlan || p == MirrorPort::kMode || p == MirrorPort::kHalReset ||
-         p == MirrorPort::kBlackBox;
+         p == MirrorPort::kBlackBox || p == MirrorPort::kRun;
 }
 
 int EncodePortDatagram(const PortDatagramHeader& h, const void* value, std::uint8_t* out, int capacity) noexcept {
@@ -453,6 +459,20 @@ int PortMirror::PumpSend(std::int64_t now_ns) noexcept {
           SendValue(c, MirrorPort::kBlackBox, r, &bb.Read(), PortValueBytes(MirrorPort::kBlackBox), false, now_ns);
         }
       }
+      {
+        // The run's state, the same for every robot: sent on a change, and re-sent.
+        ChannelState& c = At(MirrorPort::kRun, r);
+        const std::int64_t run[2] = {
+            bus_->stop_at_ns.load(std::memory_order_acquire),
+            static_cast<std::int64_t>((bus_->stop_requested.load(std::memory_order_acquire) ? kRunStopRequested : 0) |
+                                      (bus_->coordinator_done.load(std::memory_order_acquire) ? kRunCoordinatorDone : 0))};
+        const bool changed = !c.has_value || static_cast<std::uint64_t>(run[0]) != c.last_bits[0] ||
+                             static_cast<std::uint64_t>(run[1]) != c.last_bits[1];
+        if (changed || due(c)) {
+          c.last_bits = {static_cast<std::uint64_t>(run[0]), static_cast<std::uint64_t>(run[1])};
+          SendValue(c, MirrorPort::kRun, r, run, static_cast<int>(sizeof(run)), changed, now_ns);
+        }
+      }
     } else {
       RobotPorts& rp = bus_->robot[Uz(r)];
       SubproblemPorts& sp = bus_->subproblem[Uz(r)];
@@ -476,6 +496,16 @@ int PortMirror::PumpSend(std::int64_t now_ns) noexcept {
           const bool changed = !c.has_value || Bits(xz[0]) != c.last_bits[0] || Bits(xz[1]) != c.last_bits[1];
           c.last_bits = {Bits(xz[0]), Bits(xz[1])};
           SendValue(c, MirrorPort::kProgress, r, xz, static_cast<int>(sizeof(xz)), changed, now_ns);
+        }
+      }
+      {
+        // The run-time origin, once the simulator (or this robot's start) has set it.
+        ChannelState& c = At(MirrorPort::kStart, r);
+        const std::int64_t origin = bus_->run_origin_ns.load(std::memory_order_acquire);
+        const bool changed = origin != 0 && (!c.has_value || static_cast<std::uint64_t>(origin) != c.last_bits[0]);
+        if (changed || (c.has_value && due(c))) {
+          c.last_bits[0] = static_cast<std::uint64_t>(origin);
+          SendValue(c, MirrorPort::kStart, r, &origin, static_cast<int>(sizeof(origin)), changed, now_ns);
         }
       }
     }
@@ -529,6 +559,7 @@ void PortMirror::Handle(const char* channel, const std::uint8_t* payload, int by
     return;
   }
   c.last_sequence = h.sequence;
+  if (end_ == MirrorEnd::kCoordinator) heard_ns_[Uz(h.robot)].store(base::MonotonicNowNs(), std::memory_order_relaxed);
   if (h.generation <= c.applied_generation) {
     Bump(&c.n.repeats);
     return;
@@ -583,6 +614,23 @@ void PortMirror::Apply(MirrorPort p, int robot, const std::uint8_t* v, int bytes
       std::memcpy(xz, v, sizeof(xz));
       rp.progress_x.store(xz[0], std::memory_order_relaxed);
       rp.progress_z.store(xz[1], std::memory_order_relaxed);
+      return;
+    }
+    case MirrorPort::kRun: {
+      std::int64_t run[2];
+      std::memcpy(run, v, sizeof(run));
+      const auto flags = static_cast<std::uint64_t>(run[1]);
+      // Latches: a run that ends does not start again, so a value that arrives out of order
+      // (a re-send overtaken) never clears them.
+      if (run[0] >= 0) bus_->stop_at_ns.store(run[0], std::memory_order_release);
+      if ((flags & kRunStopRequested) != 0) bus_->stop_requested.store(true, std::memory_order_release);
+      if ((flags & kRunCoordinatorDone) != 0) bus_->coordinator_done.store(true, std::memory_order_release);
+      return;
+    }
+    case MirrorPort::kStart: {
+      std::int64_t origin = 0;
+      std::memcpy(&origin, v, sizeof(origin));
+      bus_->robot_origin_ns[Uz(robot)].store(origin, std::memory_order_release);
       return;
     }
   }

@@ -33,12 +33,37 @@ void RunCoordinatorPeriods(PeriodCoordinator* c, TeamBus* bus, std::uint32_t see
   }
 }
 
+void RunCoordinatorWall(PeriodCoordinator* c, TeamBus* bus, std::int64_t period_ns, std::int64_t origin_ns,
+                        std::int64_t end_ns) noexcept {
+  base::PeriodicTimer timer(period_ns);
+  timer.Start();
+  while (!bus->stop.load(std::memory_order_acquire)) {
+    (void)timer.WaitNext();
+    const std::int64_t now = base::MonotonicNowNs() - origin_ns;
+    if (now < 0) continue;  // the team's start is still ahead (an origin a little in the future)
+    bus->coordinate_t_ns.store(now, std::memory_order_release);
+    PeriodVerdict v;
+    CoordinatePeriod(c, now, &v);
+    if (end_ns > 0 && now + period_ns >= end_ns) c->supervisor->EndByDuration(now);
+    bus->stop_at_ns.store(c->supervisor->stop_at_ns(), std::memory_order_release);
+    bus->stop_requested.store(c->supervisor->stop_requested(), std::memory_order_release);
+    if (c->supervisor->stop_at_ns() >= 0) bus->stop.store(true, std::memory_order_release);
+  }
+}
+
 namespace {
-// The period's decisions: here, or asked of the coordinator's process.
+// The period's decisions: here, or asked of the coordinator's process (or, when that runs on
+// its own clock, read from what it last said).
 void Coordinate(StepperLoop* S, std::int64_t t_ns, PeriodVerdict* v) noexcept {
   TeamBus* bus = S->links.remote_coordinator;
   if (bus == nullptr) {
     CoordinatePeriod(S->links.coordinator, t_ns, v);
+    return;
+  }
+  if (S->config.coordinator_own_clock) {
+    bus->coordinate_t_ns.store(t_ns, std::memory_order_release);  // the launcher's run time
+    v->stop_at_ns = bus->stop_at_ns.load(std::memory_order_acquire);
+    v->stop_requested = bus->stop_requested.load(std::memory_order_acquire);
     return;
   }
   bus->coordinated.Reset(1);
@@ -53,6 +78,7 @@ void Coordinate(StepperLoop* S, std::int64_t t_ns, PeriodVerdict* v) noexcept {
 
 // The end of the loops: the mpc thread (here) or the coordinator's process is released.
 void ReleaseCoordinator(StepperLoop* S) noexcept {
+  if (S->config.coordinator_own_clock) return;  // it ends on its own
   if (S->links.remote_coordinator != nullptr) {
     S->links.remote_coordinator->coordinate.Signal();
   } else if (S->config.lockstep) {
@@ -98,7 +124,14 @@ static void WaitForCommands(StepperLoop* S, sim_hal::SimWorld* w) noexcept {
 void RunSimStepper(StepperLoop* S) noexcept {
   sim_hal::SimWorld& w = *S->links.world;
   base::PeriodicTimer timer(S->config.period_ns);
-  if (!S->config.lockstep) timer.Start();
+  if (!S->config.lockstep) {
+    timer.Start();
+    // World time 0 is the first deadline, one period from now.
+    if (S->links.remote_coordinator != nullptr) {
+      S->links.remote_coordinator->run_origin_ns.store(base::MonotonicNowNs() + S->config.period_ns,
+                                                       std::memory_order_release);
+    }
+  }
   if (S->config.payload) {
     // The payload's row for the initial state (cycle 0), beside the robots' first rows.
     sim_hal::PayloadTruth pt;

@@ -224,7 +224,11 @@ void TeamRuntime::CoordinatorThread(int thread_index) {
   Prologue(thread_index, req, &coordinator_grant_);
   if (!WaitGate()) return;
   if (o_.hooks.rt_thread_started) o_.hooks.rt_thread_started(o_.hooks.ctx, thread_index);
-  RunCoordinatorPeriods(&coordinator_, bus_, seen, o_.lockstep_timeout_s);
+  if (CoordinatorOffBus()) {
+    RunCoordinatorWall(&coordinator_, bus_, period_ns_, origin_ns_, end_ns_);  // its own clock
+  } else {
+    RunCoordinatorPeriods(&coordinator_, bus_, seen, o_.lockstep_timeout_s);  // the simulator's periods
+  }
   Epilogue(thread_index);
 }
 
@@ -286,7 +290,7 @@ int TeamRuntime::Run(RunResult* result) {
   if (o_.hooks.setup_step) o_.hooks.setup_step(o_.hooks.ctx, "plan source");
   // A part of a team in several processes: every part set up before any motor is activated
   // (a robot's drivers are not left active, with their watchdog running, while it waits).
-  if (OnePart() && (rc = WaitForParts()) != kExitOk) return rc;
+  if (OnePart() && (rc = CoordinatorOffBus() ? WaitForRobotStarts() : WaitForParts()) != kExitOk) return rc;
   if ((rc = ActivateMotors()) != kExitOk) return rc;
   if (o_.hooks.setup_step) o_.hooks.setup_step(o_.hooks.ctx, "motors active");
   // A failed ACLM_DEMAND from now on damps every CAN motor before the process ends (the
@@ -366,6 +370,7 @@ void TeamRuntime::Monitor() {
     // The progress line: the whole team's process, or the coordinator's (it sees every
     // robot's mode and position on the bus, the payload's from the simulator).
     if (o_.part == RuntimeRole::kCoordinator) now_ns_.store(bus_->coordinate_t_ns.load(std::memory_order_relaxed));
+    if (CoordinatorOffBus()) DeclareSilentRobotsLost();
     const std::int64_t now = now_ns_.load(std::memory_order_relaxed);
     if (!o_.quiet && RunsMpc() && now >= next_progress_ns) {
       next_progress_ns += 1'000'000'000;
@@ -374,7 +379,7 @@ void TeamRuntime::Monitor() {
         std::printf("  r%d %s x %.2f z %.2f", L->config.index, ToString(static_cast<Mode>(L->io->mode.load())),
                     L->io->progress_x.load(std::memory_order_relaxed), L->io->progress_z.load(std::memory_order_relaxed));
       }
-      if (has_payload_) {
+      if (has_payload_ && !CoordinatorOffBus()) {  // (off the bus the simulator's payload is not seen)
         std::printf("  payload x %.2f", OnePart() ? bus_->payload_x.load(std::memory_order_relaxed)
                                                   : stepper_->payload_x.load(std::memory_order_relaxed));
       }
@@ -393,6 +398,13 @@ int TeamRuntime::Finish(RunResult* result) {
   for (std::thread& t : threads_) t.join();
   // The coordinator's solves are over (its mpc thread is joined): the robots' subproblems end.
   if (o_.part == RuntimeRole::kCoordinator) bus_->coordinator_done.store(true, std::memory_order_release);
+  if (CoordinatorOffBus() && port_mirror_) {
+    // The robots' parts hear the end only through the mirror (the RUN word): sent now, then
+    // re-sent every 20 ms while this waits.
+    port_mirror_->Notify();
+    const timespec ts{0, 100'000'000};
+    nanosleep(&ts, nullptr);
+  }
   if (subproblem_thread_.joinable()) subproblem_thread_.join();  // it sees the coordinator's end within 1 ms
   threads_.clear();
   if (payload_id_thread_.joinable()) {  // after the mpc thread: it may wait on this one
@@ -461,6 +473,24 @@ int TeamRuntime::Finish(RunResult* result) {
   }
   if (black_box_) r->black_box_dumps = black_box_->dumps();
   return r->exit_code;
+}
+
+// The coordinator's part off the bus (--mirror-ports): a robot whose mirror has sent nothing
+// for 10 × [link] silence_after (1 s by default) is lost, for good, as the launcher says of a
+// process that ended on one host: the coordinator stops waiting for its answers, and the team
+// holds (the link-silence rule has already seen it after silence_after). Main thread.
+void TeamRuntime::DeclareSilentRobotsLost() {
+  const std::int64_t limit_ns = static_cast<std::int64_t>(10.0 * scenario_.scenario.link.silence_after * 1e9);
+  const std::int64_t now = base::MonotonicNowNs();
+  for (int i = 0; i < robots_; ++i) {
+    const std::int64_t heard = port_mirror_->last_heard_ns(i);
+    if (lost_by_silence_[static_cast<std::size_t>(i)] || heard == 0 || now - heard <= limit_ns) continue;
+    lost_by_silence_[static_cast<std::size_t>(i)] = true;
+    bus_->robot_lost[static_cast<std::size_t>(i)].store(true, std::memory_order_release);
+    std::fprintf(stderr, "aclm[coordinator]: robot %d's part has sent nothing for %.2f s (port mirror) at run time "
+                 "%.3f s: lost, the team goes on without it\n", i, static_cast<double>(now - heard) * 1e-9,
+                 static_cast<double>(now_ns_.load(std::memory_order_relaxed)) * 1e-9);
+  }
 }
 
 // A team in several processes: the coordinator's part hands its box's trigger (a fault, its

@@ -131,6 +131,10 @@ class TeamRuntime {
   bool OnePart() const noexcept { return o_.part != RuntimeRole::kTeam; }
   int SetupBus();       // the team bus: its own (kTeam) or the shared one (--bus)
   int SetupPortMirror();  // --mirror-ports: robot i's ports on this part's own bus, mirrored over UDP
+  // --mirror-ports (--clock wall): the coordinator's part has a bus of its own and maps none.
+  bool CoordinatorOffBus() const noexcept { return o_.part == RuntimeRole::kCoordinator && o_.mirror_ports; }
+  int WaitForRobotStarts();  // that part: the team's start from the robots' START ports (origin_ns_)
+  void DeclareSilentRobotsLost();  // that part's monitor: robot_lost from the mirror's silence
   int WaitForParts();   // part of a team in several processes: every part set up
   void SummarizePart(RunResult* r);
   std::vector<LoopProfile> LoopProfiles() const;  // the loops this process runs (the summary's)
@@ -220,12 +224,12 @@ class TeamRuntime {
   std::unique_ptr<TeamBus> own_bus_;
   std::unique_ptr<TeamBusMapping> shared_bus_;
   TeamBus* bus_ = nullptr;
-  // Robot i's ports (RobotPorts, SubproblemPorts, the black-box trigger): on bus_, or with
-  // --mirror-ports in the coordinator's part on mirror_bus_, its own, mirrored to the robots'
-  // parts by port_mirror_ (runtime/port_mirror.h; robot i's part mirrors bus_'s).
+  // Robot i's ports (RobotPorts, SubproblemPorts, the black-box trigger): on bus_ (with
+  // --mirror-ports the coordinator's part's bus_ is own_bus_, mirrored to the robots' parts by
+  // port_mirror_, runtime/port_mirror.h; robot i's part mirrors the shared bus's).
   TeamBus* ports_ = nullptr;
-  std::unique_ptr<TeamBus> mirror_bus_;
   std::unique_ptr<PortMirror> port_mirror_;
+  std::array<bool, hal::kMaxRobots> lost_by_silence_{};  // the coordinator off the bus: robots declared lost
   PeriodCoordinator coordinator_;       // each period's supervisor step and MPC schedule
   base::ThreadGrant coordinator_grant_{};
   std::atomic<std::int64_t> now_ns_{0};  // newest run time (for the monitor)

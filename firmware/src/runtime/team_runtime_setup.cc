@@ -522,6 +522,8 @@ int TeamRuntime::Setup() {
   stc.end_ns = end_ns_;
   stc.lockstep_timeout_s = o_.lockstep_timeout_s;
   stc.hal_fault_drill_at = sim_ ? o_.hal_fault_drill_at : -1.0;
+  // --mirror-ports: the coordinator's part runs on its own clock, off the bus.
+  stc.coordinator_own_clock = o_.part == RuntimeRole::kSim && o_.mirror_ports && !lockstep_;
   StepperLinks& stl = stepper_->links;
   stl.world = world_.get();
   coordinator_.supervisor = supervisor_.get();
@@ -586,6 +588,23 @@ int TeamRuntime::SetupBus() {
                  part);
     return kExitUsage;
   }
+  if (CoordinatorOffBus()) {
+    // --mirror-ports: the coordinator's part shares no memory with the others. Everything it
+    // exchanges with robot i crosses its port mirror; the team forms over UDP (which checks
+    // the run options, as the bus would); the run time is its own clock from the team's start
+    // (RunCoordinatorWall).
+    if (!o_.log.empty()) {
+      std::fprintf(stderr, "aclm: --log is written by the coordinator's part from the robots' rows on the team bus; "
+                           "with --mirror-ports it has no team bus (each part would write its own log: not yet)\n");
+      return kExitUsage;
+    }
+    own_bus_ = std::make_unique<TeamBus>();
+    own_bus_->robots = robots_;
+    own_bus_->can.Reset(robots_);
+    bus_ = own_bus_.get();
+    ports_ = bus_;
+    return SetupPortMirror();
+  }
   std::string error;
   shared_bus_ = TeamBusMapping::Open(o_.bus, robots_, TeamFileHash(CanonicalRunOptions(o_)), o_.part, o_.robot, &error);
   if (!shared_bus_) {
@@ -614,11 +633,6 @@ int TeamRuntime::SetupPortMirror() {
     std::fprintf(stderr, "aclm: --mirror-ports needs --clock wall: the mirrors carry latest values, and the lockstep "
                          "needs each period's values in that period\n");
     return kExitUsage;
-  }
-  if (o_.part == RuntimeRole::kCoordinator) {
-    mirror_bus_ = std::make_unique<TeamBus>();
-    mirror_bus_->robots = robots_;
-    ports_ = mirror_bus_.get();
   }
   PortMirrorConfig mc;
   mc.net.ttl = 0;

@@ -359,6 +359,47 @@ int TeamRuntime::WaitForParts() {
   return kExitOk;
 }
 
+// The coordinator's part off the bus (--mirror-ports): instead of the bus's `ready`, it waits
+// for every robot's START (its run-time origin on its own clock, which robot i's part sends
+// once its loops run: with the simulated HAL, the world's start). Each is moved to this host's
+// clock with the offset the forming measured (team time: robot clock − offset), and the team's
+// run time starts at the newest, as the CAN start's rule. Start-up, not RT.
+int TeamRuntime::WaitForRobotStarts() {
+  const std::int64_t until = base::MonotonicNowNs() + static_cast<std::int64_t>(o_.lockstep_timeout_s * 1e9);
+  for (;;) {
+    int missing = 0;
+    for (int i = 0; i < robots_; ++i) {
+      missing += bus_->robot_origin_ns[static_cast<std::size_t>(i)].load(std::memory_order_acquire) == 0 ? 1 : 0;
+    }
+    if (missing == 0) break;
+    if (base::MonotonicNowNs() >= until) {
+      std::fprintf(stderr, "aclm: the coordinator's part waited %.0f s for the robots' starts over the port mirror "
+                   "(%d robot(s) not heard): start them with aclm launch --mirror-ports\n", o_.lockstep_timeout_s,
+                   missing);
+      return AbortStart(kExitFailure, /*deactivate=*/false);
+    }
+    const timespec ts{0, 1'000'000};
+    nanosleep(&ts, nullptr);
+  }
+  std::int64_t origin = std::numeric_limits<std::int64_t>::min();
+  std::int64_t first = std::numeric_limits<std::int64_t>::max();
+  for (int i = 0; i < robots_; ++i) {
+    const double offset_s = team_clock_[static_cast<std::size_t>(i)].offset_s;
+    const std::int64_t o = bus_->robot_origin_ns[static_cast<std::size_t>(i)].load(std::memory_order_acquire) -
+                           static_cast<std::int64_t>(std::llround(offset_s * 1e9));
+    origin = std::max(origin, o);
+    first = std::min(first, o);
+  }
+  origin_ns_ = origin;
+  if (!o_.quiet) {
+    std::printf("aclm[coordinator]: no team bus (--mirror-ports): every robot's start heard; the team's run time is "
+                "%+.3f ms on this host's clock (the robots' starts, in team time, agree within %.3f ms)\n",
+                static_cast<double>(base::MonotonicNowNs() - origin) * 1e-6, static_cast<double>(origin - first) * 1e-6);
+    std::fflush(stdout);
+  }
+  return kExitOk;
+}
+
 int TeamRuntime::StartPayloadId() {
   // The payload-id thread (not RT: default policy, no CPU, never waited on by a loop except
   // through the lockstep hand-off of payload_id_loop.h).

@@ -19,10 +19,10 @@
 // of another build (layout hash), of the wrong size for its port, of an unknown port or robot,
 // or from a second writer of the same channel is refused and counted, never applied.
 //
-// Roles: the coordinator's end sends robot i's window, plan header, mode, HAL-reset requests
-// and black-box trigger (to group + 1 + i, as UdpLink's couplings) and reads every robot's
-// receipt, observation, safety inputs and progress (sent to the group itself); robot i's end
-// the other way round. Each end joins only the group it reads.
+// Roles: the coordinator's end sends robot i's window, plan header, mode, HAL-reset requests,
+// black-box trigger and the run's state (to group + 1 + i, as UdpLink's couplings) and reads
+// every robot's receipt, observation, safety inputs, progress and run-time origin (sent to the
+// group itself); robot i's end the other way round. Each end joins only the group it reads.
 //
 // Threads: writers on RT threads only publish into their bus as before, and may call Notify()
 // (a futex wake: no allocation, lock or throw) so that the value leaves at once instead of at
@@ -58,8 +58,16 @@ enum class MirrorPort : std::uint8_t {
   kObserved = 7,  // RobotPorts::observed_out                      robot i → coordinator, per control period
   kSafety = 8,    // RobotPorts::safety_out                        robot i → coordinator, per control period
   kProgress = 9,  // RobotPorts::progress_x, progress_z            robot i → coordinator, state (re-sent)
+  // The run's state from the coordinator: TeamBus::stop_at_ns, stop_requested and
+  // coordinator_done, as {stop_at_ns, flags} (bit 0 stop requested, bit 1 coordinator done);
+  // coordinator → robot i, state (re-sent). Robot i's end stores them on its bus, where the
+  // simulator's stepper and robot i's subproblem read them.
+  kRun = 10,
+  // Robot i's run-time origin on its own clock (TeamBus::run_origin_ns of its bus, once not 0);
+  // robot i → coordinator, state (re-sent), kept in TeamBus::robot_origin_ns[i].
+  kStart = 11,
 };
-inline constexpr int kMirrorPorts = 9;
+inline constexpr int kMirrorPorts = 11;
 inline constexpr int kMirrorPortFirst = 1;
 const char* ToString(MirrorPort p) noexcept;  // "WINDOW", "PLAN", … (the channel's middle)
 bool MirrorPortToRobot(MirrorPort p) noexcept;  // written by the coordinator, read by robot i
@@ -191,6 +199,12 @@ class PortMirror {
   // One datagram's UDP payload on channel (p, robot): LCM's framing, the header, `value_bytes`.
   int DatagramBytes(MirrorPort p, int robot, int value_bytes) const noexcept;
   MirrorEnd end() const noexcept { return end_; }
+  // The coordinator's end: when a datagram from robot i was last applied or repeated
+  // (CLOCK_MONOTONIC of this host; 0: never). Any thread.
+  std::int64_t last_heard_ns(int robot) const noexcept {
+    return robot >= 0 && robot < kMaxRobots ? heard_ns_[static_cast<std::size_t>(robot)].load(std::memory_order_relaxed)
+                                            : 0;
+  }
   int robot() const noexcept { return robot_; }
 
  private:
@@ -232,6 +246,7 @@ class PortMirror {
   // Refusals (mirror-rx only writes them).
   std::atomic<std::int64_t> malformed_{0}, other_layout_{0}, unknown_port_{0}, ignored_{0};
   std::array<char, 96> last_refusal_{};
+  std::array<std::atomic<std::int64_t>, kMaxRobots> heard_ns_{};  // mirror-rx writes
   std::atomic<bool> stop_{false};
   std::atomic<int> granted_{0};
   std::thread tx_, rx_;

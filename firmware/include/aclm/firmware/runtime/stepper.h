@@ -57,6 +57,11 @@ struct StepperConfig {
   // Drill (sim HAL): robot 0's simulated drivers latch a fault at this run time, once, as the
   // CAN fault ladder latches damping (< 0: never). Cleared only by RobotHal::ResetFault.
   double hal_fault_drill_at = -1.0;
+  // --clock wall with --mirror-ports: the coordinator's part runs on its own clock
+  // (RunCoordinatorWall) and is not asked for the periods; the stepper reads its decisions
+  // about the end of the run from the bus (TeamBus::stop_at_ns, stop_requested, which the
+  // robots' port mirrors write), and publishes the world's start (TeamBus::run_origin_ns).
+  bool coordinator_own_clock = false;
 };
 
 // The team's decisions of one control period, before its physics step: the supervisor's step
@@ -77,6 +82,14 @@ void CoordinatePeriod(PeriodCoordinator* c, std::int64_t t_ns, PeriodVerdict* v)
 // The coordinator's process: answers the simulator's period requests on `bus` until the run
 // ends (TeamBus::stop). `seen`: the coordinate generation before the loops started.
 void RunCoordinatorPeriods(PeriodCoordinator* c, TeamBus* bus, std::uint32_t seen, double timeout_s) noexcept;
+// The coordinator's process on its own clock (--clock wall, --mirror-ports: it shares no
+// memory with the other parts). Every `period_ns` it steps the supervisor at run time
+// MonotonicNowNs() − origin_ns (origin_ns: the team's start on this host's clock, team time),
+// publishes the time (TeamBus::coordinate_t_ns) and its decisions about the end of the run
+// (stop_at_ns, stop_requested: the port mirror's RUN word) on its own `bus`, ends the run at
+// end_ns, and stops its own loops (TeamBus::stop) once the supervisor has ended it. RT.
+void RunCoordinatorWall(PeriodCoordinator* c, TeamBus* bus, std::int64_t period_ns, std::int64_t origin_ns,
+                        std::int64_t end_ns) noexcept;
 
 struct StepperLinks {
   sim_hal::SimWorld* world = nullptr;       // sim: the scene (owned by the runtime)

@@ -108,6 +108,15 @@ struct TeamBus {
 
   std::atomic<double> payload_x{0.0};  // simulator → the coordinator's progress line
 
+  // The team's run time (--clock wall): the simulator's part writes its host's CLOCK_MONOTONIC
+  // at world time 0 (0 until its loop starts); each robot's part tells the coordinator's part
+  // that moment on its own clock (port mirror START), and the coordinator's part keeps robot
+  // i's value in robot_origin_ns[i] on its own bus (0 until it has arrived). The coordinator
+  // converts them to its clock with the forming's offsets (team time) and steps the supervisor
+  // from the newest.
+  std::atomic<std::int64_t> run_origin_ns{0};
+  std::array<std::atomic<std::int64_t>, hal::kMaxRobots> robot_origin_ns{};
+
   // launcher → simulator, coordinator: robot i's process is gone. The simulator stops waiting
   // for its commands (its drivers' watchdog takes over: damping, as on the robot), the
   // coordinator stops waiting for its answers (the team holds: its slices stop coming).
