@@ -42,6 +42,10 @@ several processes"). Each case runs the binary and checks what a user would see:
           robots' mirrors; robot 1's part SIGKILLed mid-carry is declared lost by the
           coordinator from its mirror's silence, the team holds (robot 0 in ready, no fault, the
           payload off the ground), the run reaches its duration.
+  mirror_coordinator_killed the same, the coordinator's part SIGKILLed mid-carry: no supervisor
+          is left, each robot's part holds on its own (carry -> ready once its plan is just over
+          2 x plan_stale_after old), the payload stays up (above 0.6 m), the simulator runs to
+          the end and every remaining part exits 0.
   outputs `--log` of the launched team (written by the coordinator's part from every part's
           rows on the team bus) is byte for byte the one-process run's CSV; `--plot` (the
           coordinator's) and `--render` (the simulator's) are written.
@@ -635,7 +639,50 @@ def case_mirror_killed(aclm):
         fail("the other parts did not all exit 0")
 
 
-CASES = {"mirror_killed": case_mirror_killed, "mirror": case_mirror, "wall": case_wall, "telemetry": case_telemetry, "blackbox": case_blackbox, "outputs": case_outputs, "loss": case_loss, "hash": case_hash, "goal": case_goal, "killed": case_killed, "late": case_late, "sigint": case_sigint}
+def case_mirror_coordinator_killed(aclm):
+    # The coordinator's part SIGKILLed mid-carry, off the bus: no supervisor is left to hold
+    # the team, so each robot's part holds on its own once its plan is 2 x plan_stale_after
+    # old; the payload stays up, the simulator runs to the end, the robots' parts end with it.
+    bus = "aclm-test-mckilled-%d" % os.getpid()
+    duration = 6.0
+    la = Launch(aclm, ["--clock", "wall", "--rt", "--duration", "%g" % duration, "--mirror-ports",
+                       "--no-telemetry", "--seed", "3", "--noise", "1"], bus)
+    la.wait_for_time(2.0)
+    coordinator = coordinator_pid(bus)
+    if coordinator is None:
+        fail("the coordinator's part was not found in /proc")
+    os.kill(coordinator, signal.SIGKILL)
+    t0 = time.monotonic()
+    rc, out = la.wait(timeout=300)
+    print(out)
+    print("the launch ended %.1f s after the kill" % (time.monotonic() - t0))
+    if rc == 0:
+        fail("the launch exited 0 although the coordinator's part was killed")
+    if "the robots hold on their last plans until the run's end" not in out:
+        fail("the launcher did not say that the robots hold on")
+    for i in range(2):
+        m = re.search(r"robot %d: carry -> ready \(its own hold: plan ([0-9.]+) s old" % i, out)
+        if m is None:
+            fail("robot %d did not hold on its own" % i)
+        if not 0.2 <= float(m.group(1)) < 0.3:
+            fail("robot %d held on a plan %s s old (expected just above 2 x 0.1 s)" % (i, m.group(1)))
+        m = re.search(r"aclm\[robot %d\]: \d+ cycles, final mode (\S+);" % i, out)
+        if m is None or m.group(1) != "ready":
+            fail("robot %d's final mode is %s, expected ready" % (i, m.group(1) if m else "missing"))
+    if "-> fault" in out or "teammate fault" in out:
+        fail("a robot faulted")
+    m = re.search(r"aclm\[sim\]: ([0-9.]+) s, \d+ control periods", out)
+    if m is None or float(m.group(1)) < duration - 0.1:
+        fail("the run did not reach its duration")
+    m = re.search(r"aclm\[sim\]: goal: payload at \(([-0-9.]+), ([-0-9.]+), ([-0-9.]+)\)", out)
+    if m is None or float(m.group(3)) < 0.6:
+        fail("the payload came down to %s m (it is carried at about 0.8 m)" % (m.group(3) if m else "?"))
+    print("payload centre at the end %.3f m above the ground" % float(m.group(3)))
+    if not re.search(r"aclm launch: sim exit 0, coordinator killed by \S+, robot 0 exit 0, robot 1 exit 0", out):
+        fail("the simulator's and the robots' parts did not all exit 0")
+
+
+CASES = {"mirror_coordinator_killed": case_mirror_coordinator_killed, "mirror_killed": case_mirror_killed, "mirror": case_mirror, "wall": case_wall, "telemetry": case_telemetry, "blackbox": case_blackbox, "outputs": case_outputs, "loss": case_loss, "hash": case_hash, "goal": case_goal, "killed": case_killed, "late": case_late, "sigint": case_sigint}
 
 if __name__ == "__main__":
     if len(sys.argv) != 3 or sys.argv[2] not in CASES:

@@ -27,7 +27,7 @@ std::string SourceDir() {
   return s ? s : ".";
 }
 
-TEST(RobotLoop, StandsUpAloneWithoutAllocating) {
+TEST(RobotLoop, StandsUpAndHoldsOnItsOwnWithoutAllocating) {
   const ConfigSearchPath search = ConfigSearchPath::ForThisProcess({SourceDir() + "/firmware/config"});
   const ResolvedScenario scenario = ResolveScenario(search, "one-robot-flat");
   const sim_hal::SceneSpec spec = MakeSceneSpec(scenario, 0.001);
@@ -126,6 +126,61 @@ TEST(RobotLoop, StandsUpAloneWithoutAllocating) {
   (void)L->io->observed_out.Update();
   EXPECT_EQ(L->io->observed_out.Read().stamp_ns, now_ns.load());
   EXPECT_NEAR(L->io->observed_out.Read().p_WB[2], L->base.p_WB.z(), 1e-12);
+
+  // Its own hold: told to carry, on one plan and then none (no supervisor here to hold the
+  // team). The plan has no nodes, so the loop keeps its stand reference either way; what
+  // changes is the mode it acts in: ready from the first cycle whose plan is more than
+  // own_hold_after_ns older than the state it was made from, until the mode it is told
+  // leaves carry.
+  const std::int64_t period = L->config.period_ns;
+  L->config.own_hold_after_ns = 200'000'000;
+  const std::int64_t plan_at = now_ns.load() + period;  // the next cycle's run time
+  {
+    RobotPlanMsg& pm = L->io->plan_in.WriteSlot();
+    pm.stamp_ns = plan_at;
+    pm.nodes = 0;
+    pm.own_slice = false;
+    L->io->plan_in.Publish();
+  }
+  int held_at = -1;
+  allocations = 0;
+  const auto cycle = [&](Mode m) {
+    L->io->mode.store(static_cast<std::uint8_t>(m));
+    {
+      testing::AllocGuard guard;
+      RunRobotCycle(L.get());
+      allocations += guard.allocations();
+    }
+    ASSERT_EQ(world->StepControlPeriod(), sim_hal::SimStatus::kOk);
+    world->CalcRobotTruth(0, &L->io->truth_in.WriteSlot());
+    L->io->truth_in.Publish();
+  };
+  for (int k = 0; k < 150; ++k) {
+    cycle(Mode::kCarry);
+    if (held_at < 0 && L->own_hold) held_at = k;
+  }
+  EXPECT_EQ(allocations, 0);
+  ASSERT_TRUE(L->have_plan);
+  EXPECT_EQ(held_at, 101);  // 101 periods of 2 ms: the first age above 0.2 s
+  EXPECT_EQ(L->summary.own_holds, 1);
+  EXPECT_EQ(L->own_hold_at_ns.load(), plan_at + 101 * period);
+  EXPECT_EQ(L->own_hold_age_ns.load(), 101 * period);
+  ASSERT_EQ(box.Snapshot(recs.data()), box.capacity() < 550 ? box.capacity() : static_cast<std::size_t>(550));
+  EXPECT_EQ(recs[400 + 100].mode, static_cast<std::int32_t>(Mode::kCarry));
+  EXPECT_EQ(recs[400 + 101].mode, static_cast<std::int32_t>(Mode::kReady));
+  EXPECT_EQ(recs[549].mode, static_cast<std::int32_t>(Mode::kReady));
+  // The mode it is told leaves carry (the supervisor's hold arrives): its own hold ends; told
+  // to carry again on the same stale plan, it holds again at once.
+  cycle(Mode::kReady);
+  EXPECT_FALSE(L->own_hold);
+  cycle(Mode::kCarry);
+  EXPECT_TRUE(L->own_hold);
+  EXPECT_EQ(L->summary.own_holds, 2);
+  EXPECT_EQ(L->summary.nan_commands, 0);
+  EXPECT_EQ(L->summary.wbc_fallbacks, 0);
+  // The robot still stands.
+  world->CalcRobotTruth(0, &L->truth);
+  EXPECT_GT(L->truth.p_WB[2], 0.35);
 }
 
 }  // namespace

@@ -74,7 +74,9 @@ std::vector<PortRate> Rates(const Options& o, double resend_hz) {
           {MirrorPort::kReceipt, o.solve_hz * o.iterations * o.copies},
           {MirrorPort::kObserved, o.control_hz},
           {MirrorPort::kSafety, o.control_hz},
-          {MirrorPort::kProgress, resend_hz}};
+          {MirrorPort::kProgress, resend_hz},
+          {MirrorPort::kRun, resend_hz},
+          {MirrorPort::kStart, resend_hz}};
 }
 
 // One datagram's UDP payload on robot 0's channel of port p under the default channel prefix

@@ -194,6 +194,13 @@ int RunLaunch(const LaunchOptions& o) {
         std::fprintf(stderr, "aclm launch: the %s part ended (%s) at run time %.3f s: the team goes on without it\n",
                      p.name.c_str(), Describe(status).c_str(),
                      static_cast<double>(bus->bus()->coordinate_t_ns.load()) * 1e-9);
+      } else if (failed && coordinator_off_bus && p.name == "coordinator" && !killing && running > 0) {
+        // Off the bus, no part waits for the coordinator's: the robots hold on their last plans
+        // (the stale-plan rule), the simulator runs to the run's end, and the robots' parts end
+        // with it. Nothing is cut off mid-step.
+        std::fprintf(stderr, "aclm launch: the coordinator part ended (%s) at run time %.3f s: the robots hold on their "
+                     "last plans until the run's end\n", Describe(status).c_str(),
+                     static_cast<double>(bus->bus()->coordinate_t_ns.load()) * 1e-9);
       } else if (failed && !killing && running > 0) {
         // The others would wait in lockstep for it until their timeout: end them now.
         killing = true;

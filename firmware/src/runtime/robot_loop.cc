@@ -246,7 +246,19 @@ void RunRobotCycle(RobotLoop* L) noexcept {
 
   // Estimate (or the simulator's state with --ground-truth).
   est::GaitHint hint;
-  const Mode m = static_cast<Mode>(L->io->mode.load(std::memory_order_acquire));
+  Mode m = static_cast<Mode>(L->io->mode.load(std::memory_order_acquire));
+  // Its own hold: carrying on a plan that no longer comes. The supervisor's stale-plan rule
+  // holds the whole team first; this is for when no supervisor is left to say so.
+  if (m != Mode::kCarry) {
+    L->own_hold = false;  // the supervisor's mode has replaced it
+  } else if (!L->own_hold && L->config.own_hold_after_ns > 0 && L->have_plan &&
+             now_ns - L->plan->stamp_ns > L->config.own_hold_after_ns) {
+    L->own_hold = true;
+    ++L->summary.own_holds;
+    L->own_hold_age_ns.store(now_ns - L->plan->stamp_ns, std::memory_order_relaxed);
+    L->own_hold_at_ns.store(now_ns, std::memory_order_release);
+  }
+  if (L->own_hold) m = Mode::kReady;
   if (m == Mode::kCarry && L->have_plan) {
     hint.valid = true;
     hint.planned_contact = L->ref.stance;

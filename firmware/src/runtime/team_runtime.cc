@@ -371,6 +371,17 @@ void TeamRuntime::Monitor() {
     // robot's mode and position on the bus, the payload's from the simulator).
     if (o_.part == RuntimeRole::kCoordinator) now_ns_.store(bus_->coordinate_t_ns.load(std::memory_order_relaxed));
     if (CoordinatorOffBus()) DeclareSilentRobotsLost();
+    // Robot I's part: it began holding on its own (no supervisor said so: robot_loop.h).
+    for (auto& L : robot_) {
+      if (!RunsRobot(L->config.index) || own_hold_said_) continue;
+      const std::int64_t at = L->own_hold_at_ns.load(std::memory_order_acquire);
+      if (at < 0) continue;
+      own_hold_said_ = true;
+      std::printf("  [%8.3f s] robot %d: carry -> ready (its own hold: plan %.3f s old, no supervisor's hold)\n",
+                  static_cast<double>(at) * 1e-9, L->config.index,
+                  static_cast<double>(L->own_hold_age_ns.load(std::memory_order_relaxed)) * 1e-9);
+      std::fflush(stdout);
+    }
     const std::int64_t now = now_ns_.load(std::memory_order_relaxed);
     if (!o_.quiet && RunsMpc() && now >= next_progress_ns) {
       next_progress_ns += 1'000'000'000;

@@ -229,7 +229,8 @@ class TeamRuntime {
   // port_mirror_, runtime/port_mirror.h; robot i's part mirrors the shared bus's).
   TeamBus* ports_ = nullptr;
   std::unique_ptr<PortMirror> port_mirror_;
-  std::array<bool, hal::kMaxRobots> lost_by_silence_{};  // the coordinator off the bus: robots declared lost
+  std::array<bool, hal::kMaxRobots> lost_by_silence_{};
+  bool own_hold_said_ = false;  // the monitor printed a robot's own hold (once per run)  // the coordinator off the bus: robots declared lost
   PeriodCoordinator coordinator_;       // each period's supervisor step and MPC schedule
   base::ThreadGrant coordinator_grant_{};
   std::atomic<std::int64_t> now_ns_{0};  // newest run time (for the monitor)

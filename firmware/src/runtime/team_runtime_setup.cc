@@ -313,6 +313,8 @@ int TeamRuntime::Setup() {
     L->config.nan_drill_at = o_.nan_drill_at;
     L->config.damping_kd = damping_kd_;
     L->config.period_ns = period_ns_;
+    L->config.own_hold_after_ns =
+        static_cast<std::int64_t>(std::llround(2.0 * scenario_.scenario.safety.plan_stale_after * 1e9));
     L->config.ground = ground_.get();
     L->links.now_ns = &now_ns_;
     if (RunsRobot(i)) L->links.mirror = port_mirror_.get();  // null without --mirror-ports

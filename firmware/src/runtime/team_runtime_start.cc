@@ -268,7 +268,10 @@ int TeamRuntime::StartSubproblem() {
   L.stop = &bus_->coordinator_done;
   L.abort = &abort_;
   L.run_over = &bus_->stop;
-  L.idle_timeout_s = o_.lockstep_timeout_s;
+  // Once the run is over, how long it waits for a coordinator that has said nothing: in
+  // lockstep a last solve may still need its answers (the lockstep's limit); on the wall clock
+  // a solve takes one MPC period, so 1 s of silence after the end is a coordinator that is gone.
+  L.idle_timeout_s = lockstep_ ? o_.lockstep_timeout_s : 1.0;
   L.window_seen = bus_->subproblem[static_cast<std::size_t>(o_.robot)].window_event.generation();
   // Robot i's own slices: written by this thread, read by its wbc thread (the coordinator's
   // plans name them; set before the gate opens the loops).

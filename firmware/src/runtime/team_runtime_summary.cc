@@ -308,7 +308,7 @@ void TeamRuntime::SummarizePart(RunResult* r) {
     any_fault = any_fault || m == Mode::kFault;
     RobotSummary s = L->summary;
     s.base_err_mean = L->base_err_n > 0 ? L->base_err_sum / static_cast<double>(L->base_err_n) : 0.0;
-    s.final_mode = m;
+    s.final_mode = m == Mode::kCarry && L->own_hold ? Mode::kReady : m;  // holding on its own
     if (can_team_ && RunsRobot(L->config.index)) s.can = can_team_->Summary(L->config.index);
     r->robot[static_cast<std::size_t>(L->config.index)] = s;
     r->wbc_iterations[static_cast<std::size_t>(L->config.index)] = L->iterations;
@@ -393,6 +393,12 @@ void TeamRuntime::SummarizePart(RunResult* r) {
         std::printf("aclm[robot %d]: %lld plans not taken: their slice was not in this process's store\n", o_.robot,
                     static_cast<long long>(s.slices_missing));
       }
+    }
+    if (s.own_holds > 0) {
+      const RobotLoop& L = *robot_[static_cast<std::size_t>(o_.robot)];
+      std::printf("aclm[robot %d]: held on its own %lld time(s), the first at run time %.3f s (its plan %.3f s old, "
+                  "limit 2 x [safety] plan_stale_after)\n", o_.robot, static_cast<long long>(s.own_holds),
+                  static_cast<double>(L.own_hold_at_ns.load()) * 1e-9, static_cast<double>(L.own_hold_age_ns.load()) * 1e-9);
     }
     if (team_formed_s_ >= 0.0) {
       std::printf("aclm[robot %d]: joined the team over UDP in %.2f s; its clock offset %+.3f ms\n", o_.robot,

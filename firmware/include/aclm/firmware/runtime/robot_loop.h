@@ -95,6 +95,11 @@ struct RobotLoopConfig {
   double damping_kd = 5.0;            // the state machine's damping command
   std::int64_t period_ns = 2'000'000; // control period
   std::int64_t origin_ns = 0;         // run time = HAL stamp − origin (CAN: the newest first reading)
+  // The robot's own hold: in carry on a plan this much older than the state it was made from
+  // (2 × [safety] plan_stale_after), it holds (ready) on its own, until the supervisor's mode
+  // leaves carry. The supervisor has acted after 1 × by then, unless it is gone (a team in
+  // several processes whose coordinator died). ≤ 0: never.
+  std::int64_t own_hold_after_ns = 0;
   control::PlanSampleSettings sample; // how the plan is sampled (mass: the robot model's)
   double payload_share = 0.0;         // N, this robot's share of the payload weight
   // [wrench] mode force: the WBC's wrench task asks for zero handle torque (the plan's torque,
@@ -151,6 +156,11 @@ struct RobotLoop {
   control::RobotNominal nominal{};
   Mode last_mode = Mode::kBoot;
   std::int64_t mode_since_ns = 0;
+  bool own_hold = false;  // RobotLoopConfig::own_hold_after_ns: holding on its own
+  // The run time it began holding on its own (−1: never), and the plan's age then (ns): for
+  // the part's monitor line and the summary.
+  std::atomic<std::int64_t> own_hold_at_ns{-1};
+  std::atomic<std::int64_t> own_hold_age_ns{0};
   Eigen::Vector3d standup_from{0, 0, 0};
   std::array<bool, hal::kFeet> hold_stance{true, true, true, true};
   // The arm's joint posture when the team first carries (the grasp the stand-up ended in):

@@ -229,6 +229,7 @@ struct RobotSummary {
   std::int64_t wbc_fallbacks = 0, estimator_faults = 0, nan_commands = 0, hal_errors = 0;
   std::int64_t hal_resets = 0;  // operator resets that reset the HAL (ResetFault + Activate)
   std::int64_t slices_missing = 0;  // robot I's part: plans whose slice its store did not hold (not taken)
+  std::int64_t own_holds = 0;       // times it held on its own (RobotLoopConfig::own_hold_after_ns)
   double base_err_max = 0, base_err_mean = 0;     // m (trunk vs reference), commanded modes
   double foot_err_max = 0, hand_err_max = 0;      // m
   double est_pos_err_max = 0, est_att_err_max = 0;  // estimate vs truth (sim), m / rad
