@@ -80,6 +80,20 @@ if(TARGET aclm AND TARGET aclm-motor-emulator)
     COMMAND sh ${CMAKE_CURRENT_SOURCE_DIR}/scripts/run_can_sim.sh $<TARGET_FILE:aclm>
             $<TARGET_FILE:aclm-motor-emulator> ${PROJECT_SOURCE_DIR}/firmware/config 3 2 killed
     FILES ${PROJECT_SOURCE_DIR}/firmware/config ${PROJECT_SOURCE_DIR}/sim_hal/models)
+  # The same four runs natively on unix buses (hal/can/transport.h: the same frames over
+  # AF_UNIX seqpacket sockets, no AF_CAN needed): the CAN HAL, the backend's protocol and the
+  # launched team's parts against the emulator on every host, in seconds instead of minutes.
+  foreach(spec IN ITEMS "run_can_sim|2 1 run" "run_can_sim_team|1 2 run" "run_can_launch|1 2 launch"
+                        "run_can_launch_killed|3 2 killed")
+    string(REPLACE "|" ";" parts "${spec}")
+    list(GET parts 0 name)
+    list(GET parts 1 args)
+    separate_arguments(args)
+    add_test(NAME can_unix.${name}
+      COMMAND sh ${CMAKE_CURRENT_SOURCE_DIR}/scripts/run_can_sim.sh $<TARGET_FILE:aclm>
+              $<TARGET_FILE:aclm-motor-emulator> ${PROJECT_SOURCE_DIR}/firmware/config ${args} unix)
+    set_tests_properties(can_unix.${name} PROPERTIES LABELS sim TIMEOUT 300 PASS_REGULAR_EXPRESSION "PASS")
+  endforeach()
   # Issue 13: a failed ACLM_DEMAND in `aclm run --hal can` (a hung MPC under the lockstep
   # timeout) damps every motor before the process aborts (candump sees the damping frames).
   aclm_vcan_test(NAME run_can_safe_stop TIMEOUT 200

@@ -3,10 +3,13 @@
 #include <fcntl.h>
 #include <linux/can/raw.h>
 #include <net/if.h>
+#include <poll.h>
 #include <sys/socket.h>
+#include <sys/un.h>
 #include <unistd.h>
 
 #include <cerrno>
+#include <cstddef>
 #include <cstring>
 #include <ctime>
 #include <vector>
@@ -31,6 +34,19 @@ TransportStatus FromErrno(int e) noexcept {
 
 std::string Errno(const char* what, const std::string& iface) {
   return std::string(what) + " (" + iface + "): " + std::strerror(errno);
+}
+
+// The abstract address of unix bus `interface` ("unix:NAME" → "\0aclm-can:NAME").
+socklen_t UnixCanAddress(const std::string& interface, sockaddr_un* a) noexcept {
+  *a = sockaddr_un{};
+  a->sun_family = AF_UNIX;
+  const std::string path = std::string("aclm-can:") + interface.substr(sizeof(kUnixCanPrefix) - 1);
+  std::memcpy(a->sun_path + 1, path.data(), path.size());  // sun_path[0] = 0: abstract
+  return static_cast<socklen_t>(offsetof(sockaddr_un, sun_path) + 1 + path.size());
+}
+
+bool UnixCanNameValid(const std::string& interface) noexcept {
+  return IsUnixCanName(interface) && interface.size() > sizeof(kUnixCanPrefix) - 1 && interface.size() < IFNAMSIZ;
 }
 
 }  // namespace
@@ -95,6 +111,54 @@ TransportStatus FdCanTransport::Receive(can_frame* frame, std::int64_t* kernel_s
   return TransportStatus::kOk;
 }
 
+bool IsUnixCanName(const std::string& interface) noexcept {
+  return interface.compare(0, sizeof(kUnixCanPrefix) - 1, kUnixCanPrefix) == 0;
+}
+
+std::unique_ptr<UnixCanListener> UnixCanListener::Listen(const std::string& interface, std::string* error) {
+  auto fail = [&](std::string msg, int fd) -> std::unique_ptr<UnixCanListener> {
+    if (fd >= 0) close(fd);
+    if (error != nullptr) *error = std::move(msg);
+    return nullptr;
+  };
+  if (!UnixCanNameValid(interface)) {
+    return fail("bad unix bus name '" + interface + "' (unix:NAME, at most " + std::to_string(IFNAMSIZ - 1) +
+                " characters)", -1);
+  }
+  const int fd = socket(AF_UNIX, SOCK_SEQPACKET | SOCK_CLOEXEC, 0);
+  if (fd < 0) return fail(Errno("socket(AF_UNIX, SOCK_SEQPACKET)", interface), -1);
+  sockaddr_un a;
+  const socklen_t n = UnixCanAddress(interface, &a);
+  if (bind(fd, reinterpret_cast<sockaddr*>(&a), n) != 0) {
+    return fail(Errno("bind", interface) + (errno == EADDRINUSE ? " (another emulator listens on it)" : ""), fd);
+  }
+  if (listen(fd, 1) != 0) return fail(Errno("listen", interface), fd);
+  return std::unique_ptr<UnixCanListener>(new UnixCanListener(fd, interface));
+}
+
+UnixCanListener::~UnixCanListener() {
+  if (fd_ >= 0) close(fd_);
+}
+
+std::unique_ptr<FdCanTransport> UnixCanListener::Accept(double timeout_s, std::string* error) {
+  pollfd p{fd_, POLLIN, 0};
+  const int ms = timeout_s <= 0.0 ? 0 : static_cast<int>(timeout_s * 1e3);
+  const int r = poll(&p, 1, ms);
+  if (r <= 0) {
+    if (error != nullptr) {
+      *error = r == 0 ? name_ + ": no peer connected within " + std::to_string(timeout_s) + " s"
+                      : Errno("poll", name_);
+    }
+    return nullptr;
+  }
+  const int c = accept4(fd_, nullptr, nullptr, SOCK_CLOEXEC);
+  if (c < 0) {
+    if (error != nullptr) *error = Errno("accept", name_);
+    return nullptr;
+  }
+  return std::make_unique<FdCanTransport>(c);
+}
+
 bool SocketCanAvailable(std::string* why) {
   const int s = socket(PF_CAN, SOCK_RAW, CAN_RAW);
   if (s < 0) {
@@ -112,6 +176,20 @@ std::unique_ptr<FdCanTransport> OpenSocketCan(const std::string& interface, cons
     if (error != nullptr) *error = std::move(msg);
     return nullptr;
   };
+  if (IsUnixCanName(interface)) {
+    if (!UnixCanNameValid(interface)) {
+      return fail("bad unix bus name '" + interface + "' (unix:NAME, at most " + std::to_string(IFNAMSIZ - 1) +
+                  " characters)", -1);
+    }
+    const int ufd = socket(AF_UNIX, SOCK_SEQPACKET | SOCK_CLOEXEC, 0);
+    if (ufd < 0) return fail(Errno("socket(AF_UNIX, SOCK_SEQPACKET)", interface), -1);
+    sockaddr_un a;
+    const socklen_t n = UnixCanAddress(interface, &a);
+    if (connect(ufd, reinterpret_cast<sockaddr*>(&a), n) != 0) {
+      return fail(Errno("connect", interface) + " (is aclm-motor-emulator listening on it? start it first)", ufd);
+    }
+    return std::make_unique<FdCanTransport>(ufd);  // non-blocking from here (its constructor)
+  }
   if (interface.empty() || interface.size() >= IFNAMSIZ) return fail("bad interface name '" + interface + "'", -1);
   const int fd = socket(PF_CAN, SOCK_RAW | SOCK_NONBLOCK | SOCK_CLOEXEC, CAN_RAW);
   if (fd < 0) return fail(Errno("socket(AF_CAN)", interface), -1);

@@ -7,7 +7,9 @@
 //                       [--silent-after-ms 3000 --silent-for-ms 50 --silent-bus 2]
 //                       [--silent-after-frames 20000 --silent-for-frames 400 --silent-bus 2]
 //                       [--dual-skew 0.05] [--seed 1] [--duration-s 10] [--watchdog-ms 25]
-//                       [--q0 a,b,...] [--position-servo] [--stiction 0.5]
+//                       [--q0 a,b,...] [--position-servo] [--stiction 0.5] [--accept-timeout-s 120]
+//   --bus unix:NAME,... instead of interfaces: AF_UNIX buses (hal/can/transport.h), for hosts
+//   without AF_CAN; every one listens, "ready" is printed, then each waits for aclm to connect.
 //
 // Prints "aclm-motor-emulator: ready ..." on stdout once every socket is bound, runs until
 // SIGTERM/SIGINT or --duration-s, then prints its counters on stderr.
@@ -56,6 +58,7 @@ struct Options {
   double dual_skew = 0.0;
   std::uint64_t seed = 1;
   double duration_s = 0.0;
+  double accept_timeout_s = 120.0;  // unix buses: how long each waits for aclm to connect
   double watchdog_ms = 25.0;
   std::string q0;               // 19 initial joint angles, rad, in hal::kJointNames order
   bool position_servo = false;  // ideal position servo (EmulatorConfig::position_servo)
@@ -116,7 +119,39 @@ int Run(const Options& o) {
   }
   std::vector<std::unique_ptr<hcan::FdCanTransport>> owned;
   std::vector<hcan::CanTransport*> raw;
-  for (std::size_t b = 0; b < cfg.map.buses.size(); ++b) {
+  // Unix buses (hal/can/transport.h): all of them listen first, then "ready", then each
+  // waits for aclm to connect (it opens its buses in order, at its start-up).
+  bool unix_buses = false;
+  for (const hcan::BusConfig& bc : cfg.map.buses) unix_buses = unix_buses || hcan::IsUnixCanName(bc.interface);
+  if (unix_buses) {
+    std::vector<std::unique_ptr<hcan::UnixCanListener>> listeners;
+    for (const hcan::BusConfig& bc : cfg.map.buses) {
+      std::string err;
+      if (!hcan::IsUnixCanName(bc.interface)) {
+        std::fprintf(stderr, "aclm-motor-emulator: --bus: '%s' beside unix buses (all or none)\n", bc.interface.c_str());
+        return 1;
+      }
+      auto l = hcan::UnixCanListener::Listen(bc.interface, &err);
+      if (l == nullptr) {
+        std::fprintf(stderr, "aclm-motor-emulator: %s\n", err.c_str());
+        return 1;
+      }
+      listeners.push_back(std::move(l));
+    }
+    std::printf("aclm-motor-emulator: ready on %s: listening, waiting for aclm to connect\n", o.buses.c_str());
+    std::fflush(stdout);
+    for (auto& l : listeners) {
+      std::string err;
+      auto t = l->Accept(o.accept_timeout_s, &err);
+      if (t == nullptr) {
+        std::fprintf(stderr, "aclm-motor-emulator: %s\n", err.c_str());
+        return 1;
+      }
+      raw.push_back(t.get());
+      owned.push_back(std::move(t));
+    }
+  }
+  for (std::size_t b = 0; b < cfg.map.buses.size() && !unix_buses; ++b) {
     std::vector<std::uint32_t> ids;
     for (const hcan::MotorConfig& m : cfg.map.motors) {
       if (m.bus == static_cast<int>(b)) ids.push_back(m.can_id);
@@ -264,6 +299,9 @@ int main(int argc, char** argv) {
   app.add_option("--dual-skew", o.dual_skew, "rad added to the second motor of a dual-motor joint");
   app.add_option("--seed", o.seed, "seed of the drop PRNG")->capture_default_str();
   app.add_option("--duration-s", o.duration_s, "stop after this long (0: until SIGTERM)");
+  app.add_option("--accept-timeout-s", o.accept_timeout_s,
+                 "unix buses (--bus unix:NAME,...): how long each waits for aclm to connect")
+      ->check(CLI::Range(0.001, 3600.0));
   app.add_option("--watchdog-ms", o.watchdog_ms, "driver watchdog: rest mode after this long without a frame")
       ->capture_default_str()->check(CLI::Range(1.0, 60000.0));
   app.add_option("--q0", o.q0, "initial joint angles, rad, 19 values in joint order (default: all 0)");

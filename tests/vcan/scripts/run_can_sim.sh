@@ -26,6 +26,9 @@
 # robot 1's emulator still answers (its watchdog, 60 s here, is the drivers' own reaction).
 #   $6 run (one process, the default) | launch (one process per part) | killed (launch, robot 1
 #      killed)
+#   $7 vcan (the default: vcan interfaces, the qemu tier) | unix (unix buses, hal/can/transport.h:
+#      the same frames over AF_UNIX seqpacket sockets, natively on a host without AF_CAN; the
+#      bus names carry this script's pid, so two runs never share one)
 set -u
 ACLM=$1
 EMU=$2
@@ -33,6 +36,9 @@ CONFIG=$3
 DURATION=${4:-2}
 ROBOTS=${5:-1}
 MODE=${6:-run}
+TRANSPORT=${7:-vcan}
+case $TRANSPORT in vcan|unix) ;; *) echo "FAIL: transport must be vcan or unix, got $TRANSPORT"; exit 1 ;; esac
+TOKEN=$(($$ % 10000))
 TMP=$(mktemp -d)
 EPIDS=""
 fail() {
@@ -64,10 +70,14 @@ while [ $r -lt "$ROBOTS" ]; do
   b=0
   while [ $b -lt 7 ]; do
     n=$((r * 7 + b))
-    if [ ! -e /sys/class/net/vcan$n ]; then
-      ip link add dev vcan$n type vcan && ip link set up vcan$n || fail "cannot create vcan$n"
+    if [ "$TRANSPORT" = unix ]; then
+      BUSES="$BUSES${BUSES:+,}unix:${TOKEN}r${r}b${b}"
+    else
+      if [ ! -e /sys/class/net/vcan$n ]; then
+        ip link add dev vcan$n type vcan && ip link set up vcan$n || fail "cannot create vcan$n"
+      fi
+      BUSES="$BUSES${BUSES:+,}vcan$n"
     fi
-    BUSES="$BUSES${BUSES:+,}vcan$n"
     b=$((b + 1))
   done
   ALL="$ALL${ALL:+,}$BUSES"
@@ -89,9 +99,11 @@ case $MODE in
   launch|killed)
     CMD=launch
     # The robots' subproblems answer over UDP multicast on the loopback device (the VM has
-    # no other network).
-    ip link set dev lo multicast on 2>/dev/null
-    ip route add 224.0.0.0/4 dev lo 2>/dev/null ;;
+    # no other network; natively the host's route is used).
+    if [ "$TRANSPORT" = vcan ]; then
+      ip link set dev lo multicast on 2>/dev/null
+      ip route add 224.0.0.0/4 dev lo 2>/dev/null
+    fi ;;
   *) fail "mode must be run, launch or killed, got $MODE" ;;
 esac
 if [ "$MODE" = killed ]; then

@@ -83,13 +83,39 @@ class FdCanTransport final : public CanTransport {
 // True if this kernel offers AF_CAN raw sockets; else false with the reason in *why.
 bool SocketCanAvailable(std::string* why);
 
-// Opens a raw CAN socket bound to `interface`. `rx_ids`/`rx_count`: standard ids to accept
+// Opens a raw CAN socket bound to `interface` (a "unix:NAME" bus: connects to its listener,
+// whose absence is an error naming it; the filters do not apply there). `rx_ids`/`rx_count`: standard ids to accept
 // (CAN_RAW_FILTER; rx_count 0 accepts everything). `err_mask`: CAN_RAW_ERR_FILTER mask
 // (e.g. CAN_ERR_BUSOFF | CAN_ERR_CRTL | CAN_ERR_RESTARTED; 0 = no error frames).
 // nullptr with *error set on failure.
 std::unique_ptr<FdCanTransport> OpenSocketCan(const std::string& interface,
                                               const std::uint32_t* rx_ids, int rx_count,
                                               std::uint32_t err_mask, std::string* error);
+
+// "unix:NAME" in place of an interface name (at most IFNAMSIZ − 1 characters in all): a bus
+// that is an AF_UNIX SOCK_SEQPACKET connection to the motor emulator listening on the abstract
+// address "\0aclm-can:NAME" (UnixCanListener) — the same 16-byte frames as a raw CAN socket,
+// in real time, without the kernel's CAN layer: no filter (the backend's own id checks apply),
+// no error frames, one peer. For machines without AF_CAN (docs/can.md, "Unix buses").
+inline constexpr const char kUnixCanPrefix[] = "unix:";
+bool IsUnixCanName(const std::string& interface) noexcept;
+
+// The emulator's end of a unix bus: binds and listens at start-up; Accept waits for the one
+// peer (the backend's OpenSocketCan connects) and returns the connected transport.
+class UnixCanListener {
+ public:
+  static std::unique_ptr<UnixCanListener> Listen(const std::string& interface, std::string* error);
+  ~UnixCanListener();
+  UnixCanListener(const UnixCanListener&) = delete;
+  UnixCanListener& operator=(const UnixCanListener&) = delete;
+  // Waits up to timeout_s for the peer; nullptr and *error when none came.
+  std::unique_ptr<FdCanTransport> Accept(double timeout_s, std::string* error);
+
+ private:
+  UnixCanListener(int fd, std::string name) : fd_(fd), name_(std::move(name)) {}
+  int fd_ = -1;
+  std::string name_;
+};
 
 // A connected pair: what one end sends, the other receives.
 bool MakeSeqpacketPair(std::unique_ptr<FdCanTransport>* a, std::unique_ptr<FdCanTransport>* b,
