@@ -3,6 +3,8 @@
 
 #include <time.h>
 
+#include <algorithm>
+
 #include "aclm/base/check.h"
 #include "aclm/base/periodic_timer.h"
 #include "aclm/firmware/runtime/lockstep.h"
@@ -30,6 +32,21 @@ void RunCoordinatorPeriods(PeriodCoordinator* c, TeamBus* bus, std::uint32_t see
     bus->stop_at_ns.store(v.stop_at_ns, std::memory_order_release);
     bus->stop_requested.store(v.stop_requested, std::memory_order_release);
     bus->coordinated.Arrive();
+  }
+}
+
+void RunCoordinatorWall(PeriodCoordinator* c, TeamBus* bus, std::int64_t period_ns, std::int64_t origin_ns,
+                        std::int64_t end_ns) noexcept {
+  base::PeriodicTimer timer(period_ns);
+  timer.Start();
+  while (!bus->stop.load(std::memory_order_acquire)) {
+    (void)timer.WaitNext();
+    const std::int64_t now = std::max<std::int64_t>(0, base::MonotonicNowNs() - origin_ns);
+    bus->coordinate_t_ns.store(now, std::memory_order_release);  // the progress line's run time
+    PeriodVerdict v;
+    CoordinatePeriod(c, now, &v);
+    if (now >= end_ns && end_ns > 0) c->supervisor->EndByDuration(now);
+    if (c->supervisor->stop_at_ns() >= 0) bus->stop.store(true, std::memory_order_release);
   }
 }
 

@@ -79,12 +79,15 @@ int TeamRuntime::StartThreads() {
       return kExitUsage;
     }
   }
-  const int nthreads = robots_ + 1 + (has_stepper_ ? 1 : 0);
+  // The period's thread: the stepper, or in the coordinator's part its coordinator thread
+  // (the simulator's periods, or with --hal can --clock wall its own clock) in the same slot.
+  const bool period_thread = has_stepper_ || o_.part == RuntimeRole::kCoordinator;
+  const int nthreads = robots_ + 1 + (period_thread ? 1 : 0);
   auto cpu_of = [&](int t) { return ncpu > 0 ? cpus[static_cast<std::size_t>(t % ncpu)] : -1; };
   thread_names_.clear();
   for (int i = 0; i < robots_; ++i) thread_names_.push_back("wbc-" + std::to_string(i));
   thread_names_.push_back("mpc");
-  if (has_stepper_) thread_names_.push_back("stepper");
+  if (period_thread) thread_names_.push_back(has_stepper_ ? "stepper" : "coordinator");
   requests_.assign(static_cast<std::size_t>(nthreads), base::ThreadRequest{});
   for (int t = 0; t < nthreads; ++t) {
     base::ThreadRequest& r = requests_[static_cast<std::size_t>(t)];
@@ -177,7 +180,9 @@ void TeamRuntime::WbcThread(RobotLoop* L, int thread_index) {
       L->hist[kStageWake].Record(timer.last_wake_latency_ns());
       RunRobotCycle(L);
       L->overruns = timer.overruns();
-      if (!sim_ && L->config.index == 0) {
+      // CAN in one process: robot 0's thread steps the supervisor (in several processes the
+      // coordinator's part does, on its own clock: RunCoordinatorWall).
+      if (!sim_ && L->config.index == 0 && !OnePart()) {
         const std::int64_t now = L->state.stamp_ns;
         supervisor_->Step(now);
         if (now >= end_ns_ && end_ns_ > 0) supervisor_->EndByDuration(now);
@@ -216,7 +221,11 @@ void TeamRuntime::CoordinatorThread(int thread_index) {
   const std::uint32_t seen = bus_->coordinate.generation();
   if (!WaitGate()) return;
   if (o_.hooks.rt_thread_started) o_.hooks.rt_thread_started(o_.hooks.ctx, thread_index);
-  RunCoordinatorPeriods(&coordinator_, bus_, seen, o_.lockstep_timeout_s);
+  if (lockstep_ || sim_) {
+    RunCoordinatorPeriods(&coordinator_, bus_, seen, o_.lockstep_timeout_s);  // the simulator's periods
+  } else {
+    RunCoordinatorWall(&coordinator_, bus_, period_ns_, origin_ns_, end_ns_);  // --hal can --clock wall
+  }
   Epilogue(thread_index);
 }
 

@@ -558,11 +558,6 @@ int TeamRuntime::SetupBus() {
     std::fprintf(stderr, "aclm: the %s part needs --bus NAME (the team bus aclm launch creates)\n", part);
     return kExitUsage;
   }
-  if (!lockstep_) {
-    std::fprintf(stderr, "aclm: the team in several processes runs in lockstep for now (--clock sim, with "
-                         "--hal sim or --hal can), got --clock %s\n", o_.clock.c_str());
-    return kExitUsage;
-  }
   if (o_.part == RuntimeRole::kRobot && (o_.robot < 0 || o_.robot >= robots_)) {
     std::fprintf(stderr, "aclm: --robot %d: scenario '%s' has robots 0-%d\n", o_.robot,
                  scenario_.scenario.name.c_str(), robots_ - 1);

@@ -91,6 +91,25 @@ int TeamRuntime::CanStart(bool poll) {
     if (hal::can::LockstepCanClock* c = can_team_->lockstep_clock(L->config.index)) start = std::max(start, c->NowNs());
   }
   if (start == std::numeric_limits<std::int64_t>::min()) start = 0;  // a part without robots
+  if (!poll && OnePart() && !lockstep_) {
+    // --clock wall in several processes: one run time for the team. Each robot's part puts
+    // its first reading since its motors are active on the bus; every part starts the run at
+    // the newest (the one process's rule), on this host's clock.
+    for (auto& L : robot_) {
+      if (!RunsRobot(L->config.index)) continue;
+      bus_->can.active_ns[static_cast<std::size_t>(L->config.index)] = L->state.stamp_ns;
+      bus_->can.activated.Arrive();
+    }
+    const timespec dl = LockstepDeadline(o_.lockstep_timeout_s);
+    if (bus_->can.activated.Wait(&dl) != base::RtStatus::kOk) {
+      std::fprintf(stderr, "aclm: the %s part waited %.0f s for the robots' first readings with their motors "
+                   "active on bus '%s' (%u robot(s) not started)\n", ToString(o_.part), o_.lockstep_timeout_s,
+                   o_.bus.c_str(), bus_->can.activated.remaining());
+      return AbortStart(kExitFailure, /*deactivate=*/true);
+    }
+    start = std::numeric_limits<std::int64_t>::min();
+    for (int i = 0; i < robots_; ++i) start = std::max(start, bus_->can.active_ns[static_cast<std::size_t>(i)]);
+  }
   origin_ns_ = start;
   for (auto& L : robot_) {
     if (!RunsRobot(L->config.index)) continue;
@@ -195,7 +214,10 @@ int TeamRuntime::MakeSource() {
                                     robot_part ? o_.robot : 0, robots_, scene.setup.nodes, &error);
         }
         if (udp_link_ && !robot_part) {
-          remote_robots_ = std::make_unique<BusRemoteRobots>(bus_, robots_, o_.lockstep_timeout_s,
+          // A slice is waited for: in lockstep up to the lockstep timeout (a hung robot), on the
+          // wall clock up to one MPC period (a later one could not be used).
+          const double slice_timeout_s = lockstep_ ? o_.lockstep_timeout_s : static_cast<double>(mpc_period_ns_) * 1e-9;
+          remote_robots_ = std::make_unique<BusRemoteRobots>(bus_, robots_, slice_timeout_s,
                                                              scenario_.scenario.link.silence_after);
           udp_link_->SetGiveUp(&BusRemoteRobots::Lost, remote_robots_.get());
           ms.remote = remote_robots_.get();

@@ -322,7 +322,9 @@ void TeamRuntime::SummarizePart(RunResult* r) {
     r->transitions = run_log_.transitions();
   }
   if (o_.quiet) return;
-  if (o_.part == RuntimeRole::kSim && !sim_) {
+  if (o_.part == RuntimeRole::kSim && !sim_ && !lockstep_) {
+    std::printf("aclm[sim]: --hal can --clock wall: nothing to step (every part runs on its own clock)\n");
+  } else if (o_.part == RuntimeRole::kSim && !sim_) {
     std::printf("aclm[sim]: %.2f s, %lld control periods of the CAN lockstep (--hal can: no physics)\n", r->sim_time,
                 static_cast<long long>(r->stepper_steps));
   } else if (o_.part == RuntimeRole::kSim) {
@@ -365,13 +367,34 @@ void TeamRuntime::SummarizePart(RunResult* r) {
     }
     PrintCanSummary(o_.robot, s.can);
   }
-  if (telemetry_ && o_.part != RuntimeRole::kSim) {
-    char who[32];
-    if (o_.part == RuntimeRole::kRobot) {
-      std::snprintf(who, sizeof(who), "robot %d", o_.robot);
-    } else {
-      std::snprintf(who, sizeof(who), "%s", ToString(o_.part));
+  char who[32];
+  if (o_.part == RuntimeRole::kRobot) {
+    std::snprintf(who, sizeof(who), "robot %d", o_.robot);
+  } else {
+    std::snprintf(who, sizeof(who), "%s", ToString(o_.part));
+  }
+  // This part's loops: iterations, deadline misses (--clock wall), stage latencies.
+  std::vector<LoopProfile> loops;
+  for (auto& L : robot_) {
+    if (!RunsRobot(L->config.index)) continue;
+    loops.push_back(Profile("wbc-" + std::to_string(L->config.index), static_cast<double>(period_ns_) * 1e-9,
+                            L->iterations, L->overruns, L->hist, kWbcStageNames));
+  }
+  if (RunsMpc()) loops.push_back(Profile("mpc", mpc_->period_s, mpc_->solves, mpc_->overruns, mpc_->hist, kMpcStageNames));
+  if (has_stepper_ && RunsSim()) {
+    loops.push_back(Profile("stepper", static_cast<double>(period_ns_) * 1e-9, stepper_->steps, stepper_->overruns,
+                            stepper_->hist, kStepStageNames));
+  }
+  for (const LoopProfile& lp : loops) {
+    std::printf("aclm[%s]: %s %lld iterations, %lld deadline misses", who, lp.name.c_str(),
+                static_cast<long long>(lp.iterations), static_cast<long long>(lp.overruns));
+    for (const StageProfile& sp : lp.stages) {
+      const LatencyStats st = sp.hist.Stats();
+      std::printf("; %s p50 %.0f max %.0f us", sp.name.c_str(), st.p50_us, st.max_us);
     }
+    std::printf("\n");
+  }
+  if (telemetry_ && o_.part != RuntimeRole::kSim) {
     std::printf("aclm[%s]: telemetry: %lld messages published, %lld failures\n", who,
                 static_cast<long long>(telemetry_->counters().published.load()),
                 static_cast<long long>(telemetry_->counters().publish_failures.load()));

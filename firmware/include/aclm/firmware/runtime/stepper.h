@@ -77,6 +77,13 @@ void CoordinatePeriod(PeriodCoordinator* c, std::int64_t t_ns, PeriodVerdict* v)
 // The coordinator's process: answers the simulator's period requests on `bus` until the run
 // ends (TeamBus::stop). `seen`: the coordinate generation before the loops started.
 void RunCoordinatorPeriods(PeriodCoordinator* c, TeamBus* bus, std::uint32_t seen, double timeout_s) noexcept;
+// The coordinator's process with --hal can --clock wall (no simulator: nothing asks for the
+// periods): the supervisor on its own periodic timer, at run time MonotonicNowNs() −
+// origin_ns (the team's start: the newest of the robots' first CAN readings, on the clock of
+// this host), the run ended at end_ns or by the stop sequence (TeamBus::stop). What robot 0's
+// wbc thread does in one process.
+void RunCoordinatorWall(PeriodCoordinator* c, TeamBus* bus, std::int64_t period_ns, std::int64_t origin_ns,
+                        std::int64_t end_ns) noexcept;
 
 struct StepperLinks {
   sim_hal::SimWorld* world = nullptr;       // sim: the scene (owned by the runtime)

@@ -62,6 +62,11 @@ struct CanLockstepPorts {
   // which every part computes the robots' nominal poses; `started` counts the robots.
   std::array<hal::RobotState, hal::kMaxRobots> start{};
   base::CompletionCounter started;
+  // --clock wall: robot i's first reading once its motors are active, on this host's clock
+  // (CLOCK_MONOTONIC); the team's run time starts at the newest of them (every part computes
+  // the same origin: CanStart), `activated` counts the robots.
+  std::array<std::int64_t, hal::kMaxRobots> active_ns{};
+  base::CompletionCounter activated;
 
   // Robot i has sent its frames of the period that `tick` generation `tick` started; counted
   // once per period (the stepper may have counted it already, as lost). RT.
@@ -71,6 +76,7 @@ struct CanLockstepPorts {
   void Reset(int robots) noexcept {
     sent.Reset(static_cast<std::uint32_t>(robots));
     started.Reset(static_cast<std::uint32_t>(robots));
+    activated.Reset(static_cast<std::uint32_t>(robots));
   }
 };
 
