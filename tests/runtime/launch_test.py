@@ -9,7 +9,8 @@ several processes"). Each case runs the binary and checks what a user would see:
   killed  a robot's process killed with SIGKILL mid-carry: the team goes on without it and
           holds (the other robot stands in ready, never faults, the payload stays off the
           ground), the run reaches its duration, the launcher names the part, exits non-zero
-          and removes the team bus.
+          and removes the team bus; the log goes on to the end with the lost robot's columns
+          NaN and its mode "lost".
   late    a part that tries to join a formed team is refused, naming why, and the team's run
           is undisturbed (its hash equals the one-process run's).
   loss    5 % of the ADMM messages between the processes lost: the goal is reached, and the
@@ -25,6 +26,10 @@ several processes"). Each case runs the binary and checks what a user would see:
           robot's state and its WBC loop's timing come from that robot's part (its summary
           counts what it published), the plan and the MPC's timing from the coordinator's: every
           channel the one-process run publishes.
+  wall    `--clock wall --rt`: every part runs on its own timer in real time (the run lasts its
+          duration in wall time, the simulator steps every period, each robot's loop runs its
+          own 500 Hz), the team stands up and carries, nothing faults, every part exits 0. The
+          deadline misses are printed, not asserted (the machine's load decides them).
   outputs `--log` of the launched team (written by the coordinator's part from every part's
           rows on the team bus) is byte for byte the one-process run's CSV; `--plot` (the
           coordinator's) and `--render` (the simulator's) are written.
@@ -205,14 +210,24 @@ def case_killed(aclm):
     if m is None or float(m.group(3)) < 0.3:
         fail("the payload came down to %s m" % (m.group(3) if m else "?"))
     print("payload centre at the end %.3f m above the ground" % float(m.group(3)))
-    # The log holds every period up to the loss (its merge then waits for robot 1's rows,
-    # which no longer come; the simulator does not wait for the log once a robot is lost).
+    # The log goes on to the end of the run: robot 1's columns from its loss on are NaN with
+    # the mode "lost" (the merge does not wait for rows that no longer come), robot 0's go on.
     with open(log) as f:
-        rows = f.read().splitlines()[1:]
-    last_t = float(rows[-1].split(",")[0]) if rows else -1.0
-    print("the log's last row at %.3f s (%d rows)" % (last_t, len(rows)))
-    if last_t < 1.9:
-        fail("the log ends at %.3f s, before the kill at ~2 s" % last_t)
+        lines = f.read().splitlines()
+    header, rows = lines[0].split(","), [r.split(",") for r in lines[1:]]
+    m0, m1 = header.index("r0_mode"), header.index("r1_mode")
+    last_t = float(rows[-1][0]) if rows else -1.0
+    lost = [float(r[0]) for r in rows if r[m1] == "lost"]
+    print("the log's last row at %.3f s (%d rows); robot 1 lost from %s s" %
+          (last_t, len(rows), "%.3f" % lost[0] if lost else "-"))
+    if last_t < 7.9:
+        fail("the log ends at %.3f s, before the run's end (8 s)" % last_t)
+    if not lost or lost[0] < 1.9 or len(lost) != sum(1 for r in rows if float(r[0]) >= lost[0]):
+        fail("robot 1's columns are not 'lost' from the kill at ~2 s to the end")
+    if any(r[m0] == "lost" for r in rows) or rows[-1][m0] != "ready":
+        fail("robot 0's rows do not go on to the end in ready")
+    if abs(len(rows) - 8.0 * 500) > 2:
+        fail("the log has %d rows, expected one per period of the 8 s run" % len(rows))
     if os.path.exists("/dev/shm/" + bus):
         fail("the team bus /dev/shm/%s was left behind" % bus)
 
@@ -437,7 +452,43 @@ def case_telemetry(aclm):
     print("every robot's state and timing from its part, the plan from the coordinator's")
 
 
-CASES = {"telemetry": case_telemetry, "blackbox": case_blackbox, "outputs": case_outputs, "loss": case_loss, "hash": case_hash, "goal": case_goal, "killed": case_killed, "late": case_late, "sigint": case_sigint}
+def case_wall(aclm):
+    duration = 6.0
+    t0 = time.monotonic()
+    rc, out = run([aclm, "launch", "--clock", "wall", "--rt", "--duration", "%g" % duration, "--no-telemetry",
+                   "--seed", "3", "--noise", "1"])
+    took = time.monotonic() - t0
+    print(out)
+    print("the launch took %.1f s of wall time" % took)
+    if rc != 0:
+        fail("the launch on the wall clock exited %d" % rc)
+    if "clock wall" not in out:
+        fail("the run header does not say clock wall")
+    if took < duration:
+        fail("the run took %.1f s of wall time, less than its %.0f s: not real time" % (took, duration))
+    periods = int(duration * 500)
+    if not re.search(r"aclm\[sim\]: %.2f s, %d control periods" % (duration, periods), out):
+        fail("the simulator did not step every period of the run")
+    for i in range(2):
+        m = re.search(r"aclm\[robot %d\]: wbc-%d (\d+) iterations, (\d+) deadline misses" % (i, i), out)
+        if m is None:
+            fail("robot %d's part printed no loop line" % i)
+        n = int(m.group(1))
+        if not 0.9 * periods <= n <= 1.5 * periods:
+            fail("robot %d's loop ran %d cycles in a %.0f s run (its own 500 Hz timer: about %d)" % (i, n, duration, periods))
+        for want in ("robot %d: stand-up -> ready (stand-up done)" % i, "robot %d: ready -> carry" % i):
+            if want not in out:
+                fail("missing transition '%s'" % want)
+    if "-> fault" in out or "teammate fault" in out:
+        fail("a robot faulted on the wall clock")
+    m = re.search(r"aclm\[coordinator\]: mpc (\d+) iterations, (\d+) deadline misses", out)
+    if m is None:
+        fail("the coordinator's part printed no mpc loop line")
+    granted = "REFUSED" not in out and "not granted" not in out
+    print("mpc: %s iterations, %s deadline misses (RT %s)" % (m.group(1), m.group(2), "granted" if granted else "refused"))
+
+
+CASES = {"wall": case_wall, "telemetry": case_telemetry, "blackbox": case_blackbox, "outputs": case_outputs, "loss": case_loss, "hash": case_hash, "goal": case_goal, "killed": case_killed, "late": case_late, "sigint": case_sigint}
 
 if __name__ == "__main__":
     if len(sys.argv) != 3 or sys.argv[2] not in CASES:

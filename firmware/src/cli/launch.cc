@@ -199,8 +199,9 @@ aclm::firmware::RunFn SetupLaunch(CLI::App& cmd) {
   cmd.add_option("--bus", o->bus, "name of the team bus in /dev/shm (default aclm-team-<pid>)");
   cmd.allow_extras();
   cmd.footer("Every other option is aclm run's and goes to every part (--duration, --seed, --noise, --hash, "
-             "--no-telemetry, --hal can --can-interfaces ..., ...). For now: --clock sim (--hal sim, or --hal can: "
-             "each robot's part drives its own buses, the simulator's part is the CAN lockstep's clock), "
+             "--no-telemetry, --hal can --can-interfaces ..., ...). --clock sim (lockstep: --hal sim, or --hal can: "
+             "each robot's part drives its own buses, the simulator's part is the CAN lockstep's clock) or --clock "
+             "wall (real time, each part on its own timer; --hal sim only, use --rt), "
              "--log and --plot are written by the coordinator's part, --render by the simulator's; --blackbox PATH by "
              "the coordinator's and every robot's part for itself (PATH's name + .coordinator, .robot-I before the "
              "extension); no --json yet.");

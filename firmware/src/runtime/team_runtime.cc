@@ -52,8 +52,8 @@ namespace team_runtime_detail {
 void TeamRuntime::Prologue(int thread_index, const base::ThreadRequest& req, base::ThreadGrant* grant) {
   *grant = base::ApplyToCurrentThread(req);
   base::PrefaultStack(256 * 1024);
-  (void)thread_index;
   ready_.Arrive();
+  if (o_.hooks.rt_thread_ready) o_.hooks.rt_thread_ready(o_.hooks.ctx, thread_index);
 }
 
 bool TeamRuntime::WaitGate() {
@@ -194,8 +194,11 @@ void TeamRuntime::WbcThread(RobotLoop* L, int thread_index) {
 }
 
 void TeamRuntime::MpcThread(int thread_index) {
-  Prologue(thread_index, requests_[static_cast<std::size_t>(thread_index)], &mpc_->grant);
+  // The generation before Prologue says ready: once every thread is ready the gate opens and
+  // the stepper may signal `start` at once (read after, a first signal would be missed and
+  // the stepper would wait out its lockstep timeout: seen once under a loaded ctest -j2).
   const std::uint32_t gen0 = mpc_->start.generation();
+  Prologue(thread_index, requests_[static_cast<std::size_t>(thread_index)], &mpc_->grant);
   if (!WaitGate()) return;
   if (o_.hooks.rt_thread_started) o_.hooks.rt_thread_started(o_.hooks.ctx, thread_index);
   if (lockstep_) {
@@ -217,8 +220,10 @@ void TeamRuntime::StepperThread(int thread_index) {
 void TeamRuntime::CoordinatorThread(int thread_index) {
   base::ThreadRequest req = requests_[static_cast<std::size_t>(thread_index)];
   req.name = "coordinator";
-  Prologue(thread_index, req, &coordinator_grant_);
+  // Before Prologue says ready (as MpcThread's): the simulator's part may ask for the first
+  // period as soon as every part is set up, which needs this thread ready.
   const std::uint32_t seen = bus_->coordinate.generation();
+  Prologue(thread_index, req, &coordinator_grant_);
   if (!WaitGate()) return;
   if (o_.hooks.rt_thread_started) o_.hooks.rt_thread_started(o_.hooks.ctx, thread_index);
   if (lockstep_ || sim_) {

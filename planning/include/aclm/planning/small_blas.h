@@ -132,7 +132,7 @@ inline void Gemm(const double* a, int lda, const double* b, int ldb, double* c, 
 // only the lower triangle is read (the input Hessian before its Cholesky). Each element
 // rounds as in Gemm. Column pairs are unrolled at compile time (every block a fixed size).
 template <int M, int K, bool kTransB, bool kSubtract, bool kAccumulate>
-inline void GemmLower(const double* a, int lda, const double* b, int ldb, double* c, int ldc) {
+inline void GemmLower(const double* a, int lda, const double* b, int ldb, double* c, int ldc, int kc = K) {
   [&]<int... J>(std::integer_sequence<int, J...>) {
     const auto pair = [&]<int j>(std::integral_constant<int, j>) {
       constexpr int r0 = j / kPacket * kPacket;  // first row computed in columns j, j + 1
@@ -141,7 +141,7 @@ inline void GemmLower(const double* a, int lda, const double* b, int ldb, double
       constexpr int kH = (kHalfPacket < kPacket && kT >= kHalfPacket) ? kHalfPacket : 0;
       constexpr int kCols = (j + 1 < M) ? 2 : 1;
       detail::GemmBlock<kV, kH, kT - kH, kCols, K, kTransB, kSubtract, kAccumulate>(a + r0, lda, b, ldb, c + r0, ldc,
-                                                                                    j, K);
+                                                                                    j, kc);
     };
     (pair(std::integral_constant<int, 2 * J>{}), ...);
   }(std::make_integer_sequence<int, (M + 1) / 2>{});
@@ -234,9 +234,9 @@ inline void Axpy(double* x, const double* y, double s) {
 
 // Step K of the right-looking Cholesky: column K's pivot, its scaling, and its update of
 // every later column J (rows J…Nn−1). Every loop bound is a template constant.
-template <int Nn, int K, class Between>
+template <int Nn, int Ld, int K, class Between>
 inline bool CholeskyStep(double* m, Between& between) {
-  double* ck = m + K * Nn;
+  double* ck = m + K * Ld;
   const double d = ck[K];
   if (!(d > 0.0)) return false;
   const double s = std::sqrt(d);
@@ -245,7 +245,7 @@ inline bool CholeskyStep(double* m, Between& between) {
   Axpy<Nn - K - 1, true>(ck + K + 1, nullptr, inv);
   between(K);
   [&]<int... J>(std::integer_sequence<int, J...>) {
-    (Axpy<Nn - (K + 1 + J), false>(m + (K + 1 + J) * (Nn + 1), ck + K + 1 + J, ck[K + 1 + J]), ...);
+    (Axpy<Nn - (K + 1 + J), false>(m + (K + 1 + J) * (Ld + 1), ck + K + 1 + J, ck[K + 1 + J]), ...);
   }(std::make_integer_sequence<int, Nn - K - 1>{});
   return true;
 }
@@ -261,16 +261,21 @@ inline bool CholeskyStep(double* m, Between& between) {
 // `between(k)` runs after column k is final and before its updates: the caller's work that
 // does not depend on the factor, placed there so that it executes while the pivot's
 // sqrt/divide chain is in flight (it must not touch h).
-template <int Nn, class Between>
-inline bool CholeskyLower(Eigen::Matrix<double, Nn, Nn>* h, Between&& between) {
-  double* m = h->data();
+// The leading Nn×Nn block of a column-major matrix with leading dimension Ld ≥ Nn (the
+// rest is neither read nor written).
+template <int Nn, int Ld, class Between>
+inline bool CholeskyLowerBlock(double* m, Between&& between) {
   const bool ok = [&]<int... K>(std::integer_sequence<int, K...>) {
-    return (detail::CholeskyStep<Nn, K>(m, between) && ...);
+    return (detail::CholeskyStep<Nn, Ld, K>(m, between) && ...);
   }(std::make_integer_sequence<int, Nn>{});
   if (!ok) return false;
   for (int j = 1; j < Nn; ++j)
-    for (int i = 0; i < j; ++i) m[i + j * Nn] = 0.0;
+    for (int i = 0; i < j; ++i) m[i + j * Ld] = 0.0;
   return true;
+}
+template <int Nn, class Between>
+inline bool CholeskyLower(Eigen::Matrix<double, Nn, Nn>* h, Between&& between) {
+  return CholeskyLowerBlock<Nn, Nn>(h->data(), between);
 }
 template <int Nn>
 inline bool CholeskyLower(Eigen::Matrix<double, Nn, Nn>* h) {
@@ -375,6 +380,33 @@ inline void LuSolve(const Eigen::Matrix<double, Nn, Nn>& lu, const Eigen::Matrix
       x(k, c) = xk;
       for (int i = 0; i < k; ++i) x(i, c) -= lu(i, k) * xk;
     }
+  }
+}
+
+// m's strict upper triangle ← its strict lower triangle transposed (a product of which only
+// the lower triangle was formed, made whole). Blocks of kPacket columns go through
+// registers (ptranspose) where n is a multiple of the packet size.
+template <int Nn>
+inline void MirrorLower(Eigen::Matrix<double, Nn, Nn>* mat) {
+  Eigen::Matrix<double, Nn, Nn>& m = *mat;
+  constexpr int kBlocked = (kPacket > 1 && Nn % kPacket == 0) ? Nn : 0;
+  for (int j0 = 0; j0 < kBlocked; j0 += kPacket) {
+    for (int i0 = j0 + kPacket; i0 < kBlocked; i0 += kPacket) {
+      using Eigen::internal::ploadu;
+      using Eigen::internal::pstoreu;
+      const double* lo = m.data() + i0 + j0 * Nn;  // rows i0…, columns j0…
+      double* up = m.data() + j0 + i0 * Nn;        // rows j0…, columns i0…
+      PacketBlock l;
+      for (int c = 0; c < kPacket; ++c) l.packet[c] = ploadu<Packet>(lo + c * Nn);
+      Eigen::internal::ptranspose(l);
+      for (int c = 0; c < kPacket; ++c) pstoreu(up + c * Nn, l.packet[c]);
+    }
+    for (int j = j0; j < j0 + kPacket; ++j)  // inside the diagonal block
+      for (int i = j + 1; i < j0 + kPacket; ++i) m(j, i) = m(i, j);
+  }
+  if constexpr (kBlocked == 0) {
+    for (int j = 0; j < Nn; ++j)
+      for (int i = j + 1; i < Nn; ++i) m(j, i) = m(i, j);
   }
 }
 

@@ -51,6 +51,9 @@ inline constexpr int kExitRobotFault = 4;   // the run ended with a robot in the
 struct RuntimeHooks {
   void (*rt_thread_started)(void* ctx, int thread) = nullptr;
   void (*rt_thread_finished)(void* ctx, int thread) = nullptr;
+  // Called on every RT thread right after it counted itself ready (the gate may open, and the
+  // other threads run, while it is here): a test delays a thread there.
+  void (*rt_thread_ready)(void* ctx, int thread) = nullptr;
   void* ctx = nullptr;
   // Drill: creating RT thread number N (the order above) fails as std::thread does when the
   // system refuses a thread (std::system_error); −1: never.
@@ -217,6 +220,7 @@ struct CanRobotSummary {
 struct RobotSummary {
   std::int64_t wbc_fallbacks = 0, estimator_faults = 0, nan_commands = 0, hal_errors = 0;
   std::int64_t hal_resets = 0;  // operator resets that reset the HAL (ResetFault + Activate)
+  std::int64_t slices_missing = 0;  // robot I's part: plans whose slice its store did not hold (not taken)
   double base_err_max = 0, base_err_mean = 0;     // m (trunk vs reference), commanded modes
   double foot_err_max = 0, hand_err_max = 0;      // m
   double est_pos_err_max = 0, est_att_err_max = 0;  // estimate vs truth (sim), m / rad
