@@ -94,6 +94,15 @@ if(TARGET aclm AND TARGET aclm-motor-emulator)
               $<TARGET_FILE:aclm-motor-emulator> ${PROJECT_SOURCE_DIR}/firmware/config ${args} unix)
     set_tests_properties(can_unix.${name} PROPERTIES LABELS sim TIMEOUT 300 PASS_REGULAR_EXPRESSION "PASS")
   endforeach()
+  # Issue 15: the launched team on the wall clock with the CAN HAL (each robot's part on its own
+  # 500 Hz timer, the coordinator's part stepping the supervisor on its own clock), 4 s in real
+  # time. Alone (RUN_SERIAL): beside another test the host's two cores would miss CAN replies
+  # and the fault ladder would rightly damp the robots; its real-time counts are printed only.
+  add_test(NAME can_unix.run_can_launch_wall
+    COMMAND sh ${CMAKE_CURRENT_SOURCE_DIR}/scripts/run_can_sim.sh $<TARGET_FILE:aclm>
+            $<TARGET_FILE:aclm-motor-emulator> ${PROJECT_SOURCE_DIR}/firmware/config 4 2 wall unix)
+  set_tests_properties(can_unix.run_can_launch_wall PROPERTIES LABELS sim TIMEOUT 300 RUN_SERIAL TRUE
+                       PASS_REGULAR_EXPRESSION "PASS")
   # Issue 13: a failed ACLM_DEMAND in `aclm run --hal can` (a hung MPC under the lockstep
   # timeout) damps every motor before the process aborts (candump sees the damping frames).
   aclm_vcan_test(NAME run_can_safe_stop TIMEOUT 200

@@ -93,12 +93,6 @@ bool ForwardedFlag(const std::vector<std::string>& args, const std::string& name
 
 int RunLaunch(const LaunchOptions& o) {
   using namespace aclm::firmware;
-  // Refused here, once, before any part starts (each part would refuse it as well).
-  if (ForwardedValue(o.forwarded, "--hal", "sim") == "can" && ForwardedValue(o.forwarded, "--clock", "sim") == "wall") {
-    std::fprintf(stderr, "aclm launch: --hal can runs in lockstep only (--clock sim) for now; --clock wall needs "
-                         "--hal sim (docs/runtime.md)\n");
-    return kExitUsage;
-  }
   int robots = 0;
   try {
     const ConfigSearchPath search = ConfigSearchPath::ForThisProcess(o.config_dirs);

@@ -3,6 +3,8 @@
 
 #include <time.h>
 
+#include <algorithm>
+
 #include "aclm/base/check.h"
 #include "aclm/base/periodic_timer.h"
 #include "aclm/firmware/runtime/lockstep.h"

@@ -79,12 +79,15 @@ int TeamRuntime::StartThreads() {
       return kExitUsage;
     }
   }
-  const int nthreads = robots_ + 1 + (has_stepper_ ? 1 : 0);
+  // The period's thread: the stepper, or in the coordinator's part its coordinator thread
+  // (the simulator's periods, or with --hal can --clock wall its own clock) in the same slot.
+  const bool period_thread = has_stepper_ || o_.part == RuntimeRole::kCoordinator;
+  const int nthreads = robots_ + 1 + (period_thread ? 1 : 0);
   auto cpu_of = [&](int t) { return ncpu > 0 ? cpus[static_cast<std::size_t>(t % ncpu)] : -1; };
   thread_names_.clear();
   for (int i = 0; i < robots_; ++i) thread_names_.push_back("wbc-" + std::to_string(i));
   thread_names_.push_back("mpc");
-  if (has_stepper_) thread_names_.push_back("stepper");
+  if (period_thread) thread_names_.push_back(has_stepper_ ? "stepper" : "coordinator");
   requests_.assign(static_cast<std::size_t>(nthreads), base::ThreadRequest{});
   for (int t = 0; t < nthreads; ++t) {
     base::ThreadRequest& r = requests_[static_cast<std::size_t>(t)];
@@ -177,9 +180,8 @@ void TeamRuntime::WbcThread(RobotLoop* L, int thread_index) {
       L->hist[kStageWake].Record(timer.last_wake_latency_ns());
       RunRobotCycle(L);
       L->overruns = timer.overruns();
-      // CAN in one process: robot 0's thread steps the supervisor (a team in several
-      // processes runs --clock wall only with the simulated HAL, whose stepper asks the
-      // coordinator's part).
+      // CAN in one process: robot 0's thread steps the supervisor (in several processes the
+      // coordinator's part does, on its own clock: RunCoordinatorWall).
       if (!sim_ && L->config.index == 0 && !OnePart()) {
         const std::int64_t now = L->state.stamp_ns;
         supervisor_->Step(now);
@@ -224,8 +226,9 @@ void TeamRuntime::CoordinatorThread(int thread_index) {
   Prologue(thread_index, req, &coordinator_grant_);
   if (!WaitGate()) return;
   if (o_.hooks.rt_thread_started) o_.hooks.rt_thread_started(o_.hooks.ctx, thread_index);
-  if (CoordinatorOffBus()) {
-    RunCoordinatorWall(&coordinator_, bus_, period_ns_, origin_ns_, end_ns_);  // its own clock
+  if (CoordinatorOffBus() || (!lockstep_ && !sim_)) {
+    // Its own clock: off the bus (--mirror-ports), or with --hal can --clock wall (no simulator).
+    RunCoordinatorWall(&coordinator_, bus_, period_ns_, origin_ns_, end_ns_);
   } else {
     RunCoordinatorPeriods(&coordinator_, bus_, seen, o_.lockstep_timeout_s);  // the simulator's periods
   }

@@ -572,14 +572,6 @@ int TeamRuntime::SetupBus() {
     std::fprintf(stderr, "aclm: the %s part needs --bus NAME (the team bus aclm launch creates)\n", part);
     return kExitUsage;
   }
-  if (!lockstep_ && !sim_) {
-    // The coordinator's part would need its own clock for the supervisor (with the simulated
-    // HAL the simulator's stepper asks it each period), and that path has no test yet: the
-    // qemu tier cannot run 500 Hz in real time (docs/runtime.md).
-    std::fprintf(stderr, "aclm: the team in several processes runs --hal can only in lockstep for now (--clock "
-                         "sim); --clock wall in the parts needs --hal sim\n");
-    return kExitUsage;
-  }
   if (o_.part == RuntimeRole::kRobot && (o_.robot < 0 || o_.robot >= robots_)) {
     std::fprintf(stderr, "aclm: --robot %d: scenario '%s' has robots 0-%d\n", o_.robot,
                  scenario_.scenario.name.c_str(), robots_ - 1);
@@ -624,6 +616,13 @@ int TeamRuntime::SetupBus() {
 int TeamRuntime::SetupPortMirror() {
   if (!(o_.mirror_loss >= 0.0 && o_.mirror_loss <= 1.0)) {
     std::fprintf(stderr, "aclm: --mirror-loss %g is not in [0, 1]\n", o_.mirror_loss);
+    return kExitUsage;
+  }
+  if (o_.mirror_ports && !sim_) {
+    std::fprintf(stderr, "aclm: --mirror-ports with --hal can is not built yet: the robots' first CAN readings, from "
+                         "which the coordinator computes their nominal poses, and their common start cross on the team "
+                         "bus (use --hal can --clock wall without it: the coordinator's part then runs on its own clock "
+                         "on the bus)\n");
     return kExitUsage;
   }
   if (o_.mirror_loss > 0.0 && !o_.mirror_ports) {

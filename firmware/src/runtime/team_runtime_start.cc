@@ -91,6 +91,25 @@ int TeamRuntime::CanStart(bool poll) {
     if (hal::can::LockstepCanClock* c = can_team_->lockstep_clock(L->config.index)) start = std::max(start, c->NowNs());
   }
   if (start == std::numeric_limits<std::int64_t>::min()) start = 0;  // a part without robots
+  if (!poll && OnePart() && !lockstep_) {
+    // --clock wall in several processes: one run time for the team. Each robot's part puts
+    // its first reading since its motors are active on the bus; every part starts the run at
+    // the newest (the one process's rule), on this host's clock.
+    for (auto& L : robot_) {
+      if (!RunsRobot(L->config.index)) continue;
+      bus_->can.active_ns[static_cast<std::size_t>(L->config.index)] = L->state.stamp_ns;
+      bus_->can.activated.Arrive();
+    }
+    const timespec dl = LockstepDeadline(o_.lockstep_timeout_s);
+    if (bus_->can.activated.Wait(&dl) != base::RtStatus::kOk) {
+      std::fprintf(stderr, "aclm: the %s part waited %.0f s for the robots' first readings with their motors "
+                   "active on bus '%s' (%u robot(s) not started)\n", ToString(o_.part), o_.lockstep_timeout_s,
+                   o_.bus.c_str(), bus_->can.activated.remaining());
+      return AbortStart(kExitFailure, /*deactivate=*/true);
+    }
+    start = std::numeric_limits<std::int64_t>::min();
+    for (int i = 0; i < robots_; ++i) start = std::max(start, bus_->can.active_ns[static_cast<std::size_t>(i)]);
+  }
   origin_ns_ = start;
   for (auto& L : robot_) {
     if (!RunsRobot(L->config.index)) continue;

@@ -353,7 +353,9 @@ void TeamRuntime::SummarizePart(RunResult* r) {
       std::printf("aclm[%s]: port mirror threads: SCHED_FIFO refused (they ran SCHED_OTHER)\n", who);
     }
   }
-  if (o_.part == RuntimeRole::kSim && !sim_) {
+  if (o_.part == RuntimeRole::kSim && !sim_ && !lockstep_) {
+    std::printf("aclm[sim]: --hal can --clock wall: nothing to step (every part runs on its own clock)\n");
+  } else if (o_.part == RuntimeRole::kSim && !sim_) {
     std::printf("aclm[sim]: %.2f s, %lld control periods of the CAN lockstep (--hal can: no physics)\n", r->sim_time,
                 static_cast<long long>(r->stepper_steps));
   } else if (o_.part == RuntimeRole::kSim) {

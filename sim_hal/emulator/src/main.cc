@@ -207,9 +207,24 @@ int Run(const Options& o) {
                                       ? silent_at + static_cast<std::int64_t>(o.silent_for_ms * 1e6)
                                       : std::numeric_limits<std::int64_t>::max();
   bool bus_off_done = false;
+  // Unix buses: aclm closing its end is the end of the run (a closed socket stays readable,
+  // so the loop would spin on it).
+  std::vector<pollfd> peers;
+  if (unix_buses) {
+    for (hcan::CanTransport* t : raw) peers.push_back(pollfd{t->fd(), POLLIN, 0});
+  }
+  bool peer_closed = false;
   while (!hcan::ShutdownRequested()) {
     const std::int64_t now = MonoNs();
     if (now >= end) break;
+    if (!peers.empty() && poll(peers.data(), static_cast<nfds_t>(peers.size()), 0) > 0) {
+      for (const pollfd& p : peers) peer_closed = peer_closed || (p.revents & (POLLHUP | POLLERR)) != 0;
+      if (peer_closed) {
+        (void)emu.Pump(now);  // what it sent last (the exit frames) is still queued: answered first
+        std::fprintf(stderr, "aclm-motor-emulator: aclm closed its end of a unix bus: the run is over\n");
+        break;
+      }
+    }
     if (bus_off_at >= 0 && !bus_off_done && now >= bus_off_at) {
       emu.InjectBusOff(o.bus_off_bus, now, static_cast<std::int64_t>(o.bus_off_ms * 1e6));
       bus_off_done = true;

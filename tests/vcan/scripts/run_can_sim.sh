@@ -26,6 +26,15 @@
 # robot 1's emulator still answers (its watchdog, 60 s here, is the drivers' own reaction).
 #   $6 run (one process, the default) | launch (one process per part) | killed (launch, robot 1
 #      killed)
+# With $6 = wall the launched team runs on the wall clock (`aclm launch --hal can --clock wall
+# --rt`): no lockstep, each robot's part on its own 500 Hz timer against its emulator in real
+# time, the coordinator's part stepping the supervisor on its own clock from the robots' common
+# start (unix buses only: the qemu tier's TCG is about 100 times slower than real time). The
+# emulators run SCHED_FIFO 90 where allowed: they stand in for the drivers' own
+# microcontrollers, which the host's load never delays. Real time on a shared host misses some
+# replies: the reply, tick and IMU counts are printed, not asserted; every other check holds
+# (the frames the emulator received are exactly those aclm sent, no fault-ladder step, no fault,
+# every part exits 0, the exit frames arrived).
 #   $7 vcan (the default: vcan interfaces, the qemu tier) | unix (unix buses, hal/can/transport.h:
 #      the same frames over AF_UNIX seqpacket sockets, natively on a host without AF_CAN; the
 #      bus names carry this script's pid, so two runs never share one)
@@ -82,7 +91,9 @@ while [ $r -lt "$ROBOTS" ]; do
   done
   ALL="$ALL${ALL:+,}$BUSES"
   # The VM's scheduling gaps exceed the drivers' 25 ms watchdog in wall time.
-  "$EMU" --bus "$BUSES" --robot "$CONFIG/can/b1-z1.toml" --watchdog-ms 60000 --q0 "$Q0" --position-servo \
+  PRIO=""
+  if [ "$MODE" = wall ] && chrt -f 90 true 2>/dev/null; then PRIO="chrt -f 90"; fi
+  $PRIO "$EMU" --bus "$BUSES" --robot "$CONFIG/can/b1-z1.toml" --watchdog-ms 60000 --q0 "$Q0" --position-servo \
     > "$TMP/emulator$r.log" 2>&1 &
   EPIDS="$EPIDS $!"
   i=0
@@ -104,13 +115,19 @@ case $MODE in
       ip link set dev lo multicast on 2>/dev/null
       ip route add 224.0.0.0/4 dev lo 2>/dev/null
     fi ;;
-  *) fail "mode must be run, launch or killed, got $MODE" ;;
+  wall)
+    [ "$TRANSPORT" = unix ] || fail "wall needs unix buses (the qemu tier cannot run in real time)"
+    CMD=launch ;;
+  *) fail "mode must be run, launch, killed or wall, got $MODE" ;;
 esac
 if [ "$MODE" = killed ]; then
   [ "$ROBOTS" = 2 ] || fail "killed needs 2 robots"
   CHECKED=1
 fi
-"$ACLM" "$CMD" --hal can --clock sim --scenario "$SCENARIO" --config-dir "$CONFIG" --duration "$DURATION" \
+CLOCK=sim
+[ "$MODE" = wall ] && CLOCK="wall --rt"
+# shellcheck disable=SC2086  # CLOCK is two words in wall mode
+"$ACLM" "$CMD" --hal can --clock $CLOCK --scenario "$SCENARIO" --config-dir "$CONFIG" --duration "$DURATION" \
   --can-interfaces "$ALL" --lcm-url memq:// --allow-non-rt > "$TMP/aclm.log" 2>&1 &
 APID=$!
 if [ "$MODE" = killed ]; then
@@ -160,11 +177,16 @@ zeros=""
 r=0
 while [ $r -lt "$ROBOTS" ]; do zeros="${zeros}0"; r=$((r + 1)); done
 expect "emulator exit statuses" "$ercs" "$zeros"
-grep -q "robot(s), hal can, clock sim" "$A" || fail "no run header"
+grep -q "robot(s), hal can, clock ${CLOCK%% *}" "$A" || fail "no run header"
 expect "robots driven" "$(grep -c "motors deactivated" "$A")" "$CHECKED"
-if [ "$MODE" = launch ]; then
-  grep -q "aclm\[sim\]: .* control periods of the CAN lockstep" "$A" || fail "no summary of the clock part"
-  echo "ok: the clock part's summary"
+if [ "$MODE" = launch ] || [ "$MODE" = wall ]; then
+  if [ "$MODE" = wall ]; then
+    grep -q "aclm\[sim\]: --hal can --clock wall: nothing to step" "$A" || fail "the simulator's part stepped something"
+    echo "ok: no part steps the others (each on its own clock)"
+  else
+    grep -q "aclm\[sim\]: .* control periods of the CAN lockstep" "$A" || fail "no summary of the clock part"
+    echo "ok: the clock part's summary"
+  fi
   r=0
   while [ $r -lt "$ROBOTS" ]; do
     grep -q "aclm\[robot $r\]: its subproblem here" "$A" || fail "robot $r's process solved no subproblem"
@@ -183,9 +205,14 @@ while [ $r -lt "$CHECKED" ]; do
   grep -q "robot $r: ready -> carry" "$A" || fail "robot $r never reached carry"
   echo "ok: robot $r reached carry"
   K="can robot $r:"
+  TIMED="missing late duplicate deadline_misses imu_missing"  # real time: printed, not asserted
+  [ "$MODE" = wall ] || TIMED=""
   for k in missing late duplicate wrong_length unknown_id bad_frame tx_failures deadline_misses error_frames \
            bus_off damping_entries handshake_timeouts invalid_commands imu_missing; do
-    expect "robot $r aclm $k" "$(value "$A" "$K" $k)" 0
+    case " $TIMED " in
+      *" $k "*) echo "robot $r aclm $k = $(value "$A" "$K" $k) (real time: not asserted)" ;;
+      *) expect "robot $r aclm $k" "$(value "$A" "$K" $k)" 0 ;;
+    esac
   done
   expect "robot $r aclm handshakes" "$(value "$A" "$K" handshakes)" 1
   motors=$(value "$A" "$K" motors)
@@ -193,10 +220,18 @@ while [ $r -lt "$CHECKED" ]; do
   tx=$(value "$A" "$K" tx)
   replies=$(value "$A" "$K" replies)
   expect "robot $r aclm motors (19 joints, arm_2 on two)" "$motors" 20
-  [ "$ticks" -ge "$periods" ] || fail "robot $r: aclm ticks $ticks < $periods periods"
+  # On the wall clock a robot's loop starts a few periods before or after the team's common
+  # start and ends when the coordinator's stop reaches it: 50 ms either way.
+  need=$periods
+  [ "$MODE" = wall ] && need=$((periods - 25))
+  [ "$ticks" -ge "$need" ] || fail "robot $r: aclm ticks $ticks < $need (periods $periods)"
   echo "ok: robot $r: $ticks ticks for $periods periods"
-  expect "robot $r aclm replies (every motor, every tick)" "$replies" $((motors * ticks))
-  expect "robot $r aclm imu samples (every tick)" "$(value "$A" "$K" imu_samples)" "$ticks"
+  if [ "$MODE" = wall ]; then
+    echo "robot $r aclm replies $replies of $((motors * ticks)), imu samples $(value "$A" "$K" imu_samples) of $ticks (real time: not asserted)"
+  else
+    expect "robot $r aclm replies (every motor, every tick)" "$replies" $((motors * ticks))
+    expect "robot $r aclm imu samples (every tick)" "$(value "$A" "$K" imu_samples)" "$ticks"
+  fi
 
   E="$TMP/emulator$r.log"
   S="summary"
@@ -211,7 +246,12 @@ while [ $r -lt "$CHECKED" ]; do
   eimu=$(value "$E" "$S" imu_requests)
   expect "robot $r emulator frames received = aclm frames sent" $((ecmd + eent + eexit + eimu)) "$tx"
   erep=$(grep "motor frames" "$E" | sed 's/.*replies \([0-9]*\),.*/\1/')
-  expect "robot $r emulator replies = aclm replies" "$erep" "$replies"
+  if [ "$MODE" = wall ]; then
+    [ "$erep" -ge "$replies" ] || fail "robot $r: aclm counted $replies replies, the emulator sent $erep"
+    echo "ok: robot $r emulator sent $erep replies, aclm took $replies in time ($(value "$A" "$K" late) late)"
+  else
+    expect "robot $r emulator replies = aclm replies" "$erep" "$replies"
+  fi
   [ "$eexit" -ge 20 ] || fail "robot $r: exit frames $eexit < 20"
   r=$((r + 1))
 done

@@ -82,12 +82,14 @@ void CoordinatePeriod(PeriodCoordinator* c, std::int64_t t_ns, PeriodVerdict* v)
 // The coordinator's process: answers the simulator's period requests on `bus` until the run
 // ends (TeamBus::stop). `seen`: the coordinate generation before the loops started.
 void RunCoordinatorPeriods(PeriodCoordinator* c, TeamBus* bus, std::uint32_t seen, double timeout_s) noexcept;
-// The coordinator's process on its own clock (--clock wall, --mirror-ports: it shares no
-// memory with the other parts). Every `period_ns` it steps the supervisor at run time
-// MonotonicNowNs() − origin_ns (origin_ns: the team's start on this host's clock, team time),
-// publishes the time (TeamBus::coordinate_t_ns) and its decisions about the end of the run
-// (stop_at_ns, stop_requested: the port mirror's RUN word) on its own `bus`, ends the run at
-// end_ns, and stops its own loops (TeamBus::stop) once the supervisor has ended it. RT.
+// The coordinator's process on its own clock: with --mirror-ports (it shares no memory with
+// the other parts), or with --hal can --clock wall (no simulator asks it for the periods).
+// Every `period_ns` it steps the supervisor at run time MonotonicNowNs() − origin_ns (origin_ns:
+// the team's start on this host's clock, team time), publishes the time
+// (TeamBus::coordinate_t_ns) and its decisions about the end of the run (stop_at_ns,
+// stop_requested: the port mirror's RUN word) on `bus`, ends the run at end_ns, and stops the
+// loops on `bus` (TeamBus::stop) once the supervisor has ended it. What robot 0's wbc thread
+// does in one process with the CAN HAL. RT.
 void RunCoordinatorWall(PeriodCoordinator* c, TeamBus* bus, std::int64_t period_ns, std::int64_t origin_ns,
                         std::int64_t end_ns) noexcept;
 
