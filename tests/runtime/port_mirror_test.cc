@@ -142,15 +142,24 @@ TEST(PortMirror, ValuesWrittenOnOneSideAppearOnTheOtherByteForByte) {
   cb.stop_requested.store(true);
   cb.coordinator_done.store(true);
   rb.run_origin_ns.store(987'654'321);
+  // --hal can: robot 1's first reading (the coordinator counts it on its `started`).
+  Pattern(&rb.can.start[kRobot], 7);
+  const std::vector<std::uint8_t> initial(Bytes(rb.can.start[kRobot]), Bytes(rb.can.start[kRobot]) + sizeof(hal::RobotState));
+  rb.can.start_ready[kRobot].store(true);
+  cb.can.Reset(2);
 
   const std::uint32_t window_gen = rb.subproblem[kRobot].window_event.generation();
   const std::uint32_t receipt_gen = cb.subproblem[kRobot].receipt_event.generation();
   const std::int64_t now = base::MonotonicNowNs();
   // Robot 1's six and robot 0's mode and run state (state is sent whether or not anyone listens).
   EXPECT_EQ(e.coordinator->PumpSend(now), 8);
-  EXPECT_EQ(e.robot->PumpSend(now), 5);
+  EXPECT_EQ(e.robot->PumpSend(now), 6);
   ASSERT_TRUE(ReceiveUntil(e.robot.get(), [&] { return e.robot->total().accepted == 6; }));
-  ASSERT_TRUE(ReceiveUntil(e.coordinator.get(), [&] { return e.coordinator->total().accepted == 5; }));
+  ASSERT_TRUE(ReceiveUntil(e.coordinator.get(), [&] { return e.coordinator->total().accepted == 6; }));
+  EXPECT_EQ(std::memcmp(Bytes(cb.can.start[kRobot]), initial.data(), sizeof(hal::RobotState)), 0);
+  EXPECT_TRUE(cb.can.start_ready[kRobot].load());
+  EXPECT_FALSE(cb.can.start_ready[0].load());
+  EXPECT_EQ(cb.can.started.remaining(), 1u);  // robot 1 arrived, robot 0 not
   EXPECT_EQ(rb.stop_at_ns.load(), 7'000'000'123);
   EXPECT_TRUE(rb.stop_requested.load());
   EXPECT_TRUE(rb.coordinator_done.load());

@@ -76,7 +76,8 @@ std::vector<PortRate> Rates(const Options& o, double resend_hz) {
           {MirrorPort::kSafety, o.control_hz},
           {MirrorPort::kProgress, resend_hz},
           {MirrorPort::kRun, resend_hz},
-          {MirrorPort::kStart, resend_hz}};
+          {MirrorPort::kStart, resend_hz},
+          {MirrorPort::kInitial, 0.0}};
 }
 
 // One datagram's UDP payload on robot 0's channel of port p under the default channel prefix

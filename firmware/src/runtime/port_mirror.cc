@@ -37,7 +37,7 @@ constexpr std::uint64_t Fnv(std::uint64_t h, const char* s) {
 }
 
 // Version of this protocol (the header's meaning); part of the layout hash.
-constexpr std::uint64_t kMirrorProtocol = 2;  // 2: the RUN and START ports
+constexpr std::uint64_t kMirrorProtocol = 3;  // 2: the RUN and START ports; 3: INITIAL
 
 constexpr std::uint64_t ComputeLayoutHash() {
   const std::uint64_t values[] = {
@@ -56,7 +56,7 @@ constexpr std::uint64_t ComputeLayoutHash() {
       offsetof(RobotSafetyInputs, hal_detail),
       sizeof(BlackBoxTrigger), offsetof(BlackBoxTrigger, cause),
       sizeof(Mode), static_cast<std::uint64_t>(Mode::kFault), offsetof(TeamBus, stop_at_ns),
-      offsetof(TeamBus, run_origin_ns)};
+      offsetof(TeamBus, run_origin_ns), sizeof(hal::RobotState), offsetof(TeamBus, can)};
   std::uint64_t h = kFnvOffset;
   for (std::uint64_t v : values) h = Fnv(h, v);
   return Fnv(h, __VERSION__);  // the compiler: the same build, not only the same sizes
@@ -80,7 +80,8 @@ constexpr int kMaxDatagramBytes = kPortHeaderBytes + kMaxValueBytes;
 static_assert(kMaxDatagramBytes + 8 + LcmUdpSocket::kChannelBytes < 65000, "a whole plan no longer fits one datagram");
 
 constexpr std::array<const char*, kMirrorPorts + 1> kNames = {
-    "", "WINDOW", "PLAN", "MODE", "HAL_RESET", "BLACK_BOX", "RECEIPT", "OBSERVED", "SAFETY", "PROGRESS", "RUN", "START"};
+    "",         "WINDOW", "PLAN", "MODE", "HAL_RESET", "BLACK_BOX", "RECEIPT", "OBSERVED", "SAFETY", "PROGRESS",
+    "RUN",      "START",  "INITIAL"};
 
 // The RUN word's flags.
 constexpr std::uint64_t kRunStopRequested = 1, kRunCoordinatorDone = 2;
@@ -99,6 +100,7 @@ int PortValueBytes(MirrorPort p) noexcept {
     case MirrorPort::kProgress: return static_cast<int>(2 * sizeof(double));
     case MirrorPort::kRun: return static_cast<int>(2 * sizeof(std::int64_t));
     case MirrorPort::kStart: return static_cast<int>(sizeof(std::int64_t));
+    case MirrorPort::kInitial: return static_cast<int>(sizeof(hal::RobotState));
   }
   return -1;
 }
@@ -508,6 +510,18 @@ int PortMirror::PumpSend(std::int64_t now_ns) noexcept {
           SendValue(c, MirrorPort::kStart, r, &origin, static_cast<int>(sizeof(origin)), changed, now_ns);
         }
       }
+      {
+        // The start reading (--hal can), once it is on the bus: a few times, then no more.
+        ChannelState& c = At(MirrorPort::kInitial, r);
+        const hal::RobotState& st = bus_->can.start[Uz(r)];
+        if (!c.has_value && bus_->can.start_ready[Uz(r)].load(std::memory_order_acquire)) {
+          c.repeats_left = config_.black_box_repeats - 1;
+          SendValue(c, MirrorPort::kInitial, r, &st, PortValueBytes(MirrorPort::kInitial), true, now_ns);
+        } else if (c.repeats_left > 0 && due(c)) {
+          --c.repeats_left;
+          SendValue(c, MirrorPort::kInitial, r, &st, PortValueBytes(MirrorPort::kInitial), false, now_ns);
+        }
+      }
     }
   }
   return static_cast<int>(datagrams_ - before);
@@ -627,6 +641,11 @@ void PortMirror::Apply(MirrorPort p, int robot, const std::uint8_t* v, int bytes
       if ((flags & kRunCoordinatorDone) != 0) bus_->coordinator_done.store(true, std::memory_order_release);
       return;
     }
+    case MirrorPort::kInitial:
+      std::memcpy(static_cast<void*>(&bus_->can.start[Uz(robot)]), v, sizeof(hal::RobotState));
+      bus_->can.start_ready[Uz(robot)].store(true, std::memory_order_release);
+      bus_->can.started.Arrive();  // once: a repeat is not applied again
+      return;
     case MirrorPort::kStart: {
       std::int64_t origin = 0;
       std::memcpy(&origin, v, sizeof(origin));

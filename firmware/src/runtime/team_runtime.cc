@@ -374,6 +374,12 @@ void TeamRuntime::Monitor() {
     // robot's mode and position on the bus, the payload's from the simulator).
     if (o_.part == RuntimeRole::kCoordinator) now_ns_.store(bus_->coordinate_t_ns.load(std::memory_order_relaxed));
     if (CoordinatorOffBus()) DeclareSilentRobotsLost();
+    // --hal can with the coordinator off the bus: no simulator ends the run on the robots'
+    // bus; the coordinator's end (its RUN word, which this part's mirror stores) does.
+    if (o_.part == RuntimeRole::kRobot && !sim_ && o_.mirror_ports &&
+        bus_->stop_at_ns.load(std::memory_order_acquire) >= 0) {
+      bus_->stop.store(true, std::memory_order_release);
+    }
     // Robot I's part: it began holding on its own (no supervisor said so: robot_loop.h).
     for (auto& L : robot_) {
       if (!RunsRobot(L->config.index) || own_hold_said_) continue;

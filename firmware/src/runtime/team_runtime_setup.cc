@@ -618,13 +618,6 @@ int TeamRuntime::SetupPortMirror() {
     std::fprintf(stderr, "aclm: --mirror-loss %g is not in [0, 1]\n", o_.mirror_loss);
     return kExitUsage;
   }
-  if (o_.mirror_ports && !sim_) {
-    std::fprintf(stderr, "aclm: --mirror-ports with --hal can is not built yet: the robots' first CAN readings, from "
-                         "which the coordinator computes their nominal poses, and their common start cross on the team "
-                         "bus (use --hal can --clock wall without it: the coordinator's part then runs on its own clock "
-                         "on the bus)\n");
-    return kExitUsage;
-  }
   if (o_.mirror_loss > 0.0 && !o_.mirror_ports) {
     std::fprintf(stderr, "aclm: --mirror-loss drops the port mirrors' datagrams: it needs --mirror-ports\n");
     return kExitUsage;

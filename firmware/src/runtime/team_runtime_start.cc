@@ -82,6 +82,9 @@ int TeamRuntime::OpenCanBuses() {
 // and the first readings cross the team bus: every part initialises every robot's estimator
 // from them, as one process does, for the nominal poses the plan source is made from.
 int TeamRuntime::CanStart(bool poll) {
+  // The coordinator's part off the bus drives no motor: its run time starts from the robots'
+  // START ports (WaitForRobotStarts), and it takes their first readings from their INITIAL.
+  if (CoordinatorOffBus() && !poll) return kExitOk;
   std::int64_t start = std::numeric_limits<std::int64_t>::min();
   for (auto& L : robot_) {
     if (!RunsRobot(L->config.index)) continue;
@@ -91,7 +94,7 @@ int TeamRuntime::CanStart(bool poll) {
     if (hal::can::LockstepCanClock* c = can_team_->lockstep_clock(L->config.index)) start = std::max(start, c->NowNs());
   }
   if (start == std::numeric_limits<std::int64_t>::min()) start = 0;  // a part without robots
-  if (!poll && OnePart() && !lockstep_) {
+  if (!poll && OnePart() && !lockstep_ && !CoordinatorOffBus()) {
     // --clock wall in several processes: one run time for the team. Each robot's part puts
     // its first reading since its motors are active on the bus; every part starts the run at
     // the newest (the one process's rule), on this host's clock.
@@ -111,6 +114,9 @@ int TeamRuntime::CanStart(bool poll) {
     for (int i = 0; i < robots_; ++i) start = std::max(start, bus_->can.active_ns[static_cast<std::size_t>(i)]);
   }
   origin_ns_ = start;
+  // Robot i's part with the coordinator off the bus: its run time 0, on this host's clock (the
+  // CAN HAL's stamps), for its mirror's START (with the simulated HAL the simulator writes it).
+  if (!poll && o_.part == RuntimeRole::kRobot && o_.mirror_ports) bus_->run_origin_ns.store(start, std::memory_order_release);
   for (auto& L : robot_) {
     if (!RunsRobot(L->config.index)) continue;
     L->config.origin_ns = start;
@@ -118,6 +124,7 @@ int TeamRuntime::CanStart(bool poll) {
     L->state.stamp_ns = 0;
     if (poll && OnePart()) {
       bus_->can.start[static_cast<std::size_t>(L->config.index)] = L->state;
+      bus_->can.start_ready[static_cast<std::size_t>(L->config.index)].store(true, std::memory_order_release);
       bus_->can.started.Arrive();
     }
   }

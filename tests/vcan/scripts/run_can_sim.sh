@@ -34,7 +34,9 @@
 # microcontrollers, which the host's load never delays. Real time on a shared host misses some
 # replies: the reply, tick and IMU counts are printed, not asserted; every other check holds
 # (the frames the emulator received are exactly those aclm sent, no fault-ladder step, no fault,
-# every part exits 0, the exit frames arrived).
+# every part exits 0, the exit frames arrived). With $6 = wall-mirror the same with
+# --mirror-ports: the coordinator's part maps no shared memory (the robots' first readings, their
+# start and the run's end cross as mirrored ports).
 #   $7 vcan (the default: vcan interfaces, the qemu tier) | unix (unix buses, hal/can/transport.h:
 #      the same frames over AF_UNIX seqpacket sockets, natively on a host without AF_CAN; the
 #      bus names carry this script's pid, so two runs never share one)
@@ -46,6 +48,8 @@ DURATION=${4:-2}
 ROBOTS=${5:-1}
 MODE=${6:-run}
 TRANSPORT=${7:-vcan}
+WALL=0
+case $MODE in wall|wall-mirror) WALL=1 ;; esac
 case $TRANSPORT in vcan|unix) ;; *) echo "FAIL: transport must be vcan or unix, got $TRANSPORT"; exit 1 ;; esac
 TOKEN=$(($$ % 10000))
 TMP=$(mktemp -d)
@@ -92,7 +96,7 @@ while [ $r -lt "$ROBOTS" ]; do
   ALL="$ALL${ALL:+,}$BUSES"
   # The VM's scheduling gaps exceed the drivers' 25 ms watchdog in wall time.
   PRIO=""
-  if [ "$MODE" = wall ] && chrt -f 90 true 2>/dev/null; then PRIO="chrt -f 90"; fi
+  if [ $WALL = 1 ] && chrt -f 90 true 2>/dev/null; then PRIO="chrt -f 90"; fi
   $PRIO "$EMU" --bus "$BUSES" --robot "$CONFIG/can/b1-z1.toml" --watchdog-ms 60000 --q0 "$Q0" --position-servo \
     > "$TMP/emulator$r.log" 2>&1 &
   EPIDS="$EPIDS $!"
@@ -115,17 +119,18 @@ case $MODE in
       ip link set dev lo multicast on 2>/dev/null
       ip route add 224.0.0.0/4 dev lo 2>/dev/null
     fi ;;
-  wall)
+  wall|wall-mirror)
     [ "$TRANSPORT" = unix ] || fail "wall needs unix buses (the qemu tier cannot run in real time)"
     CMD=launch ;;
-  *) fail "mode must be run, launch, killed or wall, got $MODE" ;;
+  *) fail "mode must be run, launch, killed, wall or wall-mirror, got $MODE" ;;
 esac
 if [ "$MODE" = killed ]; then
   [ "$ROBOTS" = 2 ] || fail "killed needs 2 robots"
   CHECKED=1
 fi
 CLOCK=sim
-[ "$MODE" = wall ] && CLOCK="wall --rt"
+[ $WALL = 1 ] && CLOCK="wall --rt"
+[ "$MODE" = wall-mirror ] && CLOCK="wall --rt --mirror-ports"
 # shellcheck disable=SC2086  # CLOCK is two words in wall mode
 "$ACLM" "$CMD" --hal can --clock $CLOCK --scenario "$SCENARIO" --config-dir "$CONFIG" --duration "$DURATION" \
   --can-interfaces "$ALL" --lcm-url memq:// --allow-non-rt > "$TMP/aclm.log" 2>&1 &
@@ -179,8 +184,13 @@ while [ $r -lt "$ROBOTS" ]; do zeros="${zeros}0"; r=$((r + 1)); done
 expect "emulator exit statuses" "$ercs" "$zeros"
 grep -q "robot(s), hal can, clock ${CLOCK%% *}" "$A" || fail "no run header"
 expect "robots driven" "$(grep -c "motors deactivated" "$A")" "$CHECKED"
-if [ "$MODE" = launch ] || [ "$MODE" = wall ]; then
-  if [ "$MODE" = wall ]; then
+if [ "$MODE" = launch ] || [ $WALL = 1 ]; then
+  if [ "$MODE" = wall-mirror ]; then
+    grep -q "aclm\[coordinator\]: no team bus (--mirror-ports): every robot's start heard" "$A" ||
+      fail "the coordinator's part did not take the team's start from the robots' mirrors"
+    echo "ok: the coordinator's part is off the bus (its start from the robots' mirrors)"
+  fi
+  if [ $WALL = 1 ]; then
     grep -q "aclm\[sim\]: --hal can --clock wall: nothing to step" "$A" || fail "the simulator's part stepped something"
     echo "ok: no part steps the others (each on its own clock)"
   else
@@ -206,7 +216,7 @@ while [ $r -lt "$CHECKED" ]; do
   echo "ok: robot $r reached carry"
   K="can robot $r:"
   TIMED="missing late duplicate deadline_misses imu_missing"  # real time: printed, not asserted
-  [ "$MODE" = wall ] || TIMED=""
+  [ $WALL = 1 ] || TIMED=""
   for k in missing late duplicate wrong_length unknown_id bad_frame tx_failures deadline_misses error_frames \
            bus_off damping_entries handshake_timeouts invalid_commands imu_missing; do
     case " $TIMED " in
@@ -223,10 +233,10 @@ while [ $r -lt "$CHECKED" ]; do
   # On the wall clock a robot's loop starts a few periods before or after the team's common
   # start and ends when the coordinator's stop reaches it: 50 ms either way.
   need=$periods
-  [ "$MODE" = wall ] && need=$((periods - 25))
+  [ $WALL = 1 ] && need=$((periods - 25))
   [ "$ticks" -ge "$need" ] || fail "robot $r: aclm ticks $ticks < $need (periods $periods)"
   echo "ok: robot $r: $ticks ticks for $periods periods"
-  if [ "$MODE" = wall ]; then
+  if [ $WALL = 1 ]; then
     echo "robot $r aclm replies $replies of $((motors * ticks)), imu samples $(value "$A" "$K" imu_samples) of $ticks (real time: not asserted)"
   else
     expect "robot $r aclm replies (every motor, every tick)" "$replies" $((motors * ticks))
@@ -246,7 +256,7 @@ while [ $r -lt "$CHECKED" ]; do
   eimu=$(value "$E" "$S" imu_requests)
   expect "robot $r emulator frames received = aclm frames sent" $((ecmd + eent + eexit + eimu)) "$tx"
   erep=$(grep "motor frames" "$E" | sed 's/.*replies \([0-9]*\),.*/\1/')
-  if [ "$MODE" = wall ]; then
+  if [ $WALL = 1 ]; then
     [ "$erep" -ge "$replies" ] || fail "robot $r: aclm counted $replies replies, the emulator sent $erep"
     echo "ok: robot $r emulator sent $erep replies, aclm took $replies in time ($(value "$A" "$K" late) late)"
   else

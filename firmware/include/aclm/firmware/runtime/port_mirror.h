@@ -66,8 +66,13 @@ enum class MirrorPort : std::uint8_t {
   // Robot i's run-time origin on its own clock (TeamBus::run_origin_ns of its bus, once not 0);
   // robot i → coordinator, state (re-sent), kept in TeamBus::robot_origin_ns[i].
   kStart = 11,
+  // --hal can: robot i's zero-gain reading before its motors are activated
+  // (CanLockstepPorts::start[i], once start_ready[i]), from which the coordinator's part
+  // computes the robots' nominal poses; robot i → coordinator, sent black_box_repeats times,
+  // applied once (it arrives on the coordinator's CanLockstepPorts::started).
+  kInitial = 12,
 };
-inline constexpr int kMirrorPorts = 11;
+inline constexpr int kMirrorPorts = 12;
 inline constexpr int kMirrorPortFirst = 1;
 const char* ToString(MirrorPort p) noexcept;  // "WINDOW", "PLAN", … (the channel's middle)
 bool MirrorPortToRobot(MirrorPort p) noexcept;  // written by the coordinator, read by robot i

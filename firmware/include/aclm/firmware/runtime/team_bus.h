@@ -63,6 +63,9 @@ struct CanLockstepPorts {
   // which every part computes the robots' nominal poses; `started` counts the robots.
   std::array<hal::RobotState, hal::kMaxRobots> start{};
   base::CompletionCounter started;
+  // Robot i's start reading is in start[i] (set before it arrives on `started`): what robot
+  // i's port mirror waits for to send it to a coordinator's part off the bus (INITIAL).
+  std::array<std::atomic<bool>, hal::kMaxRobots> start_ready{};
   // --clock wall: robot i's first reading once its motors are active, on this host's clock
   // (CLOCK_MONOTONIC); the team's run time starts at the newest of them (every part computes
   // the same origin: CanStart), `activated` counts the robots.
