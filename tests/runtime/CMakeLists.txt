@@ -139,7 +139,7 @@ aclm_gtest(NAME port_mirror_tests SOURCES port_mirror_test.cc LIBS aclm_firmware
 # its own part (lcm-logger on a private port), the parts on their own clocks (--clock wall), the
 # coordinator on its own bus with robot i's ports mirrored over UDP (--mirror-ports).
 find_package(Python3 REQUIRED COMPONENTS Interpreter)
-foreach(case IN ITEMS hash goal loss killed late sigint outputs blackbox telemetry wall mirror mirror_killed mirror_coordinator_killed)
+foreach(case IN ITEMS hash goal loss killed late sigint outputs blackbox telemetry wall mirror mirror_killed mirror_coordinator_killed robot_sigterm)
   add_test(NAME cli.launch_${case}
            COMMAND ${Python3_EXECUTABLE} ${CMAKE_CURRENT_SOURCE_DIR}/launch_test.py $<TARGET_FILE:aclm> ${case})
   set_tests_properties(cli.launch_${case} PROPERTIES LABELS sim TIMEOUT 900 PASS_REGULAR_EXPRESSION "PASS")

@@ -44,8 +44,13 @@ several processes"). Each case runs the binary and checks what a user would see:
           payload off the ground), the run reaches its duration.
   mirror_coordinator_killed the same, the coordinator's part SIGKILLed mid-carry: no supervisor
           is left, each robot's part holds on its own (carry -> ready once its plan is just over
-          2 x plan_stale_after old), the payload stays up (above 0.6 m), the simulator runs to
-          the end and every remaining part exits 0.
+          2 x plan_stale_after old). Then robot 1's part gets SIGTERM: it asks for the team's
+          stop, nobody answers, 2 s later it damps on its own and ends early; robot 0 holds on
+          in ready, the payload stays off the ground, the simulator runs to the end and every
+          remaining part exits 0.
+  robot_sigterm `--mirror-ports`: robot 1's part SIGTERMed mid-carry asks the coordinator's
+          part for the team's stop sequence: both robots go carry -> damping (operator stop),
+          the run ends early, every part exits 0.
   outputs `--log` of the launched team (written by the coordinator's part from every part's
           rows on the team bus) is byte for byte the one-process run's CSV; `--plot` (the
           coordinator's) and `--render` (the simulator's) are written.
@@ -653,6 +658,13 @@ def case_mirror_coordinator_killed(aclm):
         fail("the coordinator's part was not found in /proc")
     os.kill(coordinator, signal.SIGKILL)
     t0 = time.monotonic()
+    # Robot 1's computer is then told to stop (SIGTERM): no coordinator runs the team's stop
+    # sequence, so 2 s later its part damps on its own and ends; robot 0 holds on.
+    time.sleep(1.0)
+    robot1 = part_pid(bus, 1)
+    if robot1 is None:
+        fail("robot 1's part was not found in /proc")
+    os.kill(robot1, signal.SIGTERM)
     rc, out = la.wait(timeout=300)
     print(out)
     print("the launch ended %.1f s after the kill" % (time.monotonic() - t0))
@@ -660,29 +672,69 @@ def case_mirror_coordinator_killed(aclm):
         fail("the launch exited 0 although the coordinator's part was killed")
     if "the robots hold on their last plans until the run's end" not in out:
         fail("the launcher did not say that the robots hold on")
+    if "aclm[robot 1]: SIGTERM: the team is asked to stop" not in out or \
+            "aclm[robot 1]: no stop sequence 2 s after the signal: damping on its own" not in out:
+        fail("robot 1's part did not ask for the team's stop and then damp on its own")
+    m1 = re.search(r"aclm\[robot 1\]: (\d+) cycles, final mode (\S+);", out)
+    m0 = re.search(r"aclm\[robot 0\]: (\d+) cycles, final mode (\S+);", out)
+    if m0 is None or m1 is None or m1.group(2) != "damping" or int(m1.group(1)) >= int(m0.group(1)) - 250:
+        fail("robot 1 should end early in damping (robot 0: %s, robot 1: %s)" % (m0 and m0.groups(), m1 and m1.groups()))
     for i in range(2):
         m = re.search(r"robot %d: carry -> ready \(its own hold: plan ([0-9.]+) s old" % i, out)
         if m is None:
             fail("robot %d did not hold on its own" % i)
         if not 0.2 <= float(m.group(1)) < 0.3:
             fail("robot %d held on a plan %s s old (expected just above 2 x 0.1 s)" % (i, m.group(1)))
-        m = re.search(r"aclm\[robot %d\]: \d+ cycles, final mode (\S+);" % i, out)
-        if m is None or m.group(1) != "ready":
-            fail("robot %d's final mode is %s, expected ready" % (i, m.group(1) if m else "missing"))
+    m = re.search(r"aclm\[robot 0\]: \d+ cycles, final mode (\S+);", out)
+    if m is None or m.group(1) != "ready":
+        fail("robot 0's final mode is %s, expected ready" % (m.group(1) if m else "missing"))
     if "-> fault" in out or "teammate fault" in out:
         fail("a robot faulted")
     m = re.search(r"aclm\[sim\]: ([0-9.]+) s, \d+ control periods", out)
     if m is None or float(m.group(1)) < duration - 0.1:
         fail("the run did not reach its duration")
+    # Held by both until robot 1's part damped (about 3 s after the kill): the box stayed off
+    # the ground (its centre 0.15 m above it when it rests there), robot 0 holding its end.
     m = re.search(r"aclm\[sim\]: goal: payload at \(([-0-9.]+), ([-0-9.]+), ([-0-9.]+)\)", out)
-    if m is None or float(m.group(3)) < 0.6:
-        fail("the payload came down to %s m (it is carried at about 0.8 m)" % (m.group(3) if m else "?"))
+    if m is None or float(m.group(3)) < 0.3:
+        fail("the payload came down to %s m" % (m.group(3) if m else "?"))
     print("payload centre at the end %.3f m above the ground" % float(m.group(3)))
     if not re.search(r"aclm launch: sim exit 0, coordinator killed by \S+, robot 0 exit 0, robot 1 exit 0", out):
         fail("the simulator's and the robots' parts did not all exit 0")
 
 
-CASES = {"mirror_coordinator_killed": case_mirror_coordinator_killed, "mirror_killed": case_mirror_killed, "mirror": case_mirror, "wall": case_wall, "telemetry": case_telemetry, "blackbox": case_blackbox, "outputs": case_outputs, "loss": case_loss, "hash": case_hash, "goal": case_goal, "killed": case_killed, "late": case_late, "sigint": case_sigint}
+def case_robot_sigterm(aclm):
+    bus = "aclm-test-rsigterm-%d" % os.getpid()
+    duration = 20.0
+    la = Launch(aclm, ["--clock", "wall", "--rt", "--duration", "%g" % duration, "--mirror-ports",
+                       "--no-telemetry", "--seed", "3", "--noise", "1"], bus)
+    la.wait_for_time(2.0)
+    robot1 = part_pid(bus, 1)
+    if robot1 is None:
+        fail("robot 1's part was not found in /proc")
+    os.kill(robot1, signal.SIGTERM)
+    rc, out = la.wait(timeout=120)
+    print(out)
+    if rc != 0:
+        fail("the launch exited %d after robot 1's part was asked to stop" % rc)
+    if "aclm[robot 1]: SIGTERM: the team is asked to stop" not in out:
+        fail("robot 1's part did not ask for the team's stop")
+    if "aclm[coordinator]: robot 1's part was asked to stop: the team stops" not in out:
+        fail("the coordinator's part did not stop the team for robot 1")
+    for i in range(2):
+        if "robot %d: carry -> damping (operator stop)" % i not in out:
+            fail("robot %d did not go carry -> damping in the team's stop sequence" % i)
+    if "damping on its own" in out:
+        fail("robot 1 damped on its own although the coordinator answered")
+    m = re.search(r"aclm\[sim\]: ([0-9.]+) s, \d+ control periods", out)
+    if m is None or float(m.group(1)) > duration - 5.0:
+        fail("the run did not end early (%s s of %g)" % (m.group(1) if m else "?", duration))
+    print("the run ended at %s s of %g" % (m.group(1), duration))
+    if "-> fault" in out:
+        fail("a robot faulted")
+
+
+CASES = {"robot_sigterm": case_robot_sigterm, "mirror_coordinator_killed": case_mirror_coordinator_killed, "mirror_killed": case_mirror_killed, "mirror": case_mirror, "wall": case_wall, "telemetry": case_telemetry, "blackbox": case_blackbox, "outputs": case_outputs, "loss": case_loss, "hash": case_hash, "goal": case_goal, "killed": case_killed, "late": case_late, "sigint": case_sigint}
 
 if __name__ == "__main__":
     if len(sys.argv) != 3 or sys.argv[2] not in CASES:

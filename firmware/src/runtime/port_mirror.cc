@@ -37,7 +37,7 @@ constexpr std::uint64_t Fnv(std::uint64_t h, const char* s) {
 }
 
 // Version of this protocol (the header's meaning); part of the layout hash.
-constexpr std::uint64_t kMirrorProtocol = 3;  // 2: the RUN and START ports; 3: INITIAL
+constexpr std::uint64_t kMirrorProtocol = 4;  // 2: the RUN and START ports; 3: INITIAL; 4: START's stop flag
 
 constexpr std::uint64_t ComputeLayoutHash() {
   const std::uint64_t values[] = {
@@ -99,7 +99,7 @@ int PortValueBytes(MirrorPort p) noexcept {
     case MirrorPort::kSafety: return static_cast<int>(sizeof(RobotSafetyInputs));
     case MirrorPort::kProgress: return static_cast<int>(2 * sizeof(double));
     case MirrorPort::kRun: return static_cast<int>(2 * sizeof(std::int64_t));
-    case MirrorPort::kStart: return static_cast<int>(sizeof(std::int64_t));
+    case MirrorPort::kStart: return static_cast<int>(2 * sizeof(std::int64_t));
     case MirrorPort::kInitial: return static_cast<int>(sizeof(hal::RobotState));
   }
   return -1;
@@ -501,13 +501,17 @@ int PortMirror::PumpSend(std::int64_t now_ns) noexcept {
         }
       }
       {
-        // The run-time origin, once the simulator (or this robot's start) has set it.
+        // The run-time origin, once the simulator (or this robot's start) has set it, and the
+        // stop this part was asked for.
         ChannelState& c = At(MirrorPort::kStart, r);
-        const std::int64_t origin = bus_->run_origin_ns.load(std::memory_order_acquire);
-        const bool changed = origin != 0 && (!c.has_value || static_cast<std::uint64_t>(origin) != c.last_bits[0]);
+        const std::int64_t start[2] = {bus_->run_origin_ns.load(std::memory_order_acquire),
+                                       bus_->robot_stop_asked[Uz(r)].load(std::memory_order_acquire) ? 1 : 0};
+        const bool known = start[0] != 0 || start[1] != 0;
+        const bool changed = known && (!c.has_value || static_cast<std::uint64_t>(start[0]) != c.last_bits[0] ||
+                                       static_cast<std::uint64_t>(start[1]) != c.last_bits[1]);
         if (changed || (c.has_value && due(c))) {
-          c.last_bits[0] = static_cast<std::uint64_t>(origin);
-          SendValue(c, MirrorPort::kStart, r, &origin, static_cast<int>(sizeof(origin)), changed, now_ns);
+          c.last_bits = {static_cast<std::uint64_t>(start[0]), static_cast<std::uint64_t>(start[1])};
+          SendValue(c, MirrorPort::kStart, r, start, static_cast<int>(sizeof(start)), changed, now_ns);
         }
       }
       {
@@ -647,9 +651,10 @@ void PortMirror::Apply(MirrorPort p, int robot, const std::uint8_t* v, int bytes
       bus_->can.started.Arrive();  // once: a repeat is not applied again
       return;
     case MirrorPort::kStart: {
-      std::int64_t origin = 0;
-      std::memcpy(&origin, v, sizeof(origin));
-      bus_->robot_origin_ns[Uz(robot)].store(origin, std::memory_order_release);
+      std::int64_t start[2];
+      std::memcpy(start, v, sizeof(start));
+      if (start[0] != 0) bus_->robot_origin_ns[Uz(robot)].store(start[0], std::memory_order_release);
+      if (start[1] != 0) bus_->robot_stop_asked[Uz(robot)].store(true, std::memory_order_release);
       return;
     }
   }

@@ -259,6 +259,9 @@ void RunRobotCycle(RobotLoop* L) noexcept {
     L->own_hold_at_ns.store(now_ns, std::memory_order_release);
   }
   if (L->own_hold) m = Mode::kReady;
+  if (const std::uint8_t f = L->forced_mode.load(std::memory_order_acquire); f != RobotLoop::kNoForcedMode) {
+    m = static_cast<Mode>(f);
+  }
   if (m == Mode::kCarry && L->have_plan) {
     hint.valid = true;
     hint.planned_contact = L->ref.stance;

@@ -173,10 +173,10 @@ void TeamRuntime::WbcThread(RobotLoop* L, int thread_index) {
   } else {
     base::PeriodicTimer timer(period_ns_);
     timer.Start();
-    while (!bus_->stop.load(std::memory_order_acquire)) {
+    while (!bus_->stop.load(std::memory_order_acquire) && !local_stop_.load(std::memory_order_acquire)) {
       const base::RtStatus ws = timer.WaitNext();
       (void)ws;
-      if (bus_->stop.load(std::memory_order_acquire)) break;
+      if (bus_->stop.load(std::memory_order_acquire) || local_stop_.load(std::memory_order_acquire)) break;
       L->hist[kStageWake].Record(timer.last_wake_latency_ns());
       RunRobotCycle(L);
       L->overruns = timer.overruns();
@@ -342,9 +342,10 @@ void TeamRuntime::Monitor() {
   std::int64_t next_progress_ns = 1'000'000'000;
   std::int64_t next_flush_ns = base::MonotonicNowNs() + 1'000'000'000;
   bool signal_dumped = false;
-  while (!bus_->stop.load(std::memory_order_acquire)) {
+  while (!bus_->stop.load(std::memory_order_acquire) && !local_stop_.load(std::memory_order_acquire)) {
     const timespec ts{0, 20'000'000};
     nanosleep(&ts, nullptr);
+    StopAskedOfThePart();
     // The CSV is flushed on every mode change and once a second (a killed run loses at most
     // its last second); a printed transition reaches a piped stdout at once (an operator's
     // script waits for it: tests/vcan/scripts/run_can_reset.sh).
@@ -493,6 +494,53 @@ int TeamRuntime::Finish(RunResult* result) {
   }
   if (black_box_) r->black_box_dumps = black_box_->dumps();
   return r->exit_code;
+}
+
+// A part of a team asked to stop. Robot I's part (SIGINT, SIGTERM: its computer's operator or
+// systemd) asks the coordinator's part (TeamBus::robot_stop_asked, on the bus or through its
+// mirror's START), which runs the team's stop sequence as for its own signal: every robot damps,
+// then the run ends. If the run has not ended 2 s later (no coordinator is left), robot I's
+// part damps its own motors for the shutdown damping (--shutdown-damping) and ends its own loops. The
+// coordinator's part forwards each robot's ask once. Main thread (Monitor).
+void TeamRuntime::StopAskedOfThePart() {
+  const std::int64_t now = base::MonotonicNowNs();
+  if (o_.part == RuntimeRole::kRobot) {
+    if (stop_asked_ns_ < 0 && g_signal.load(std::memory_order_relaxed) != 0) {
+      stop_asked_ns_ = now;
+      bus_->robot_stop_asked[static_cast<std::size_t>(o_.robot)].store(true, std::memory_order_release);
+      if (port_mirror_) port_mirror_->Notify();
+      std::printf("aclm[robot %d]: %s: the team is asked to stop (the coordinator's stop sequence)\n", o_.robot,
+                  g_signal.load() == SIGINT ? "SIGINT" : "SIGTERM");
+      std::fflush(stdout);
+    }
+    if (stop_asked_ns_ >= 0 && own_damping_ns_ < 0 && now - stop_asked_ns_ > 2'000'000'000) {
+      own_damping_ns_ = now;
+      for (auto& L : robot_) {
+        if (RunsRobot(L->config.index)) L->forced_mode.store(static_cast<std::uint8_t>(Mode::kDamping));
+      }
+      std::printf("aclm[robot %d]: no stop sequence 2 s after the signal: damping on its own, then it ends\n",
+                  o_.robot);
+      std::fflush(stdout);
+    }
+    const auto damping_ns = static_cast<std::int64_t>(o_.shutdown_damping_s * 1e9);
+    if (own_damping_ns_ >= 0 && now - own_damping_ns_ >= damping_ns) {
+      local_stop_.store(true, std::memory_order_release);
+      abort_.store(true, std::memory_order_release);  // its subproblem's thread ends too
+    }
+    return;
+  }
+  if (o_.part != RuntimeRole::kCoordinator) return;
+  for (int i = 0; i < robots_; ++i) {
+    if (stop_forwarded_[static_cast<std::size_t>(i)] ||
+        !bus_->robot_stop_asked[static_cast<std::size_t>(i)].load(std::memory_order_acquire)) {
+      continue;
+    }
+    stop_forwarded_[static_cast<std::size_t>(i)] = true;
+    int none = 0;
+    (void)g_signal.compare_exchange_strong(none, SIGTERM);  // as if this part had the signal
+    std::printf("aclm[coordinator]: robot %d's part was asked to stop: the team stops\n", i);
+    std::fflush(stdout);
+  }
 }
 
 // The coordinator's part off the bus (--mirror-ports): a robot whose mirror has sent nothing

@@ -309,6 +309,7 @@ void TeamRuntime::SummarizePart(RunResult* r) {
     RobotSummary s = L->summary;
     s.base_err_mean = L->base_err_n > 0 ? L->base_err_sum / static_cast<double>(L->base_err_n) : 0.0;
     s.final_mode = m == Mode::kCarry && L->own_hold ? Mode::kReady : m;  // holding on its own
+    if (const std::uint8_t f = L->forced_mode.load(); f != RobotLoop::kNoForcedMode) s.final_mode = static_cast<Mode>(f);
     if (can_team_ && RunsRobot(L->config.index)) s.can = can_team_->Summary(L->config.index);
     r->robot[static_cast<std::size_t>(L->config.index)] = s;
     r->wbc_iterations[static_cast<std::size_t>(L->config.index)] = L->iterations;

@@ -63,8 +63,10 @@ enum class MirrorPort : std::uint8_t {
   // coordinator → robot i, state (re-sent). Robot i's end stores them on its bus, where the
   // simulator's stepper and robot i's subproblem read them.
   kRun = 10,
-  // Robot i's run-time origin on its own clock (TeamBus::run_origin_ns of its bus, once not 0);
-  // robot i → coordinator, state (re-sent), kept in TeamBus::robot_origin_ns[i].
+  // Robot i's run-time origin on its own clock (TeamBus::run_origin_ns of its bus, once not 0)
+  // and whether its part was asked to stop (TeamBus::robot_stop_asked[i]), as {origin, flags};
+  // robot i → coordinator, state (re-sent once either is set), kept in robot_origin_ns[i] and
+  // robot_stop_asked[i] (a latch).
   kStart = 11,
   // --hal can: robot i's zero-gain reading before its motors are activated
   // (CanLockstepPorts::start[i], once start_ready[i]), from which the coordinator's part

@@ -161,6 +161,10 @@ struct RobotLoop {
   // the part's monitor line and the summary.
   std::atomic<std::int64_t> own_hold_at_ns{-1};
   std::atomic<std::int64_t> own_hold_age_ns{0};
+  // main → this loop: a mode it acts in whatever it is told (kNoForcedMode: none). Robot I's
+  // part damps its motors so when it was asked to stop and no supervisor ended the run.
+  static constexpr std::uint8_t kNoForcedMode = 0xff;
+  std::atomic<std::uint8_t> forced_mode{kNoForcedMode};
   Eigen::Vector3d standup_from{0, 0, 0};
   std::array<bool, hal::kFeet> hold_stance{true, true, true, true};
   // The arm's joint posture when the team first carries (the grasp the stand-up ended in):

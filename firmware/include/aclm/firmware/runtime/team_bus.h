@@ -125,6 +125,10 @@ struct TeamBus {
   // from the newest.
   std::atomic<std::int64_t> run_origin_ns{0};
   std::array<std::atomic<std::int64_t>, hal::kMaxRobots> robot_origin_ns{};
+  // Robot i's part was asked to stop (SIGINT, SIGTERM: its computer's operator, systemd): the
+  // coordinator's part runs the team's stop sequence for it, as for its own signal. On the bus,
+  // or carried by robot i's port mirror (START's flag). A latch.
+  std::array<std::atomic<bool>, hal::kMaxRobots> robot_stop_asked{};
 
   // launcher → simulator, coordinator: robot i's process is gone. The simulator stops waiting
   // for its commands (its drivers' watchdog takes over: damping, as on the robot), the
