@@ -501,9 +501,12 @@ int TeamRuntime::Finish(RunResult* result) {
 // mirror's START), which runs the team's stop sequence as for its own signal: every robot damps,
 // then the run ends. If the run has not ended 2 s later (no coordinator is left), robot I's
 // part damps its own motors for the shutdown damping (--shutdown-damping) and ends its own loops. The
-// coordinator's part forwards each robot's ask once. Main thread (Monitor).
+// coordinator's part forwards each robot's ask once. The 2 s and the damping are run time.
+// Main thread (Monitor).
 void TeamRuntime::StopAskedOfThePart() {
-  const std::int64_t now = base::MonotonicNowNs();
+  // Run time (the robot's loop's newest): in lockstep a stop sequence takes run time, however
+  // slowly the periods pass.
+  const std::int64_t now = now_ns_.load(std::memory_order_relaxed);
   if (o_.part == RuntimeRole::kRobot) {
     if (stop_asked_ns_ < 0 && g_signal.load(std::memory_order_relaxed) != 0) {
       stop_asked_ns_ = now;

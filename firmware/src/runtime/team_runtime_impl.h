@@ -234,8 +234,8 @@ class TeamRuntime {
   // A part of a team asked to stop (team_runtime.cc, StopAskedOfThePart): robot I's part tells
   // the coordinator's, which stops the team; with no answer it damps on its own, then ends.
   void StopAskedOfThePart();
-  std::int64_t stop_asked_ns_ = -1;    // robot I's part: when its signal came (monotonic)
-  std::int64_t own_damping_ns_ = -1;   // robot I's part: when it began damping on its own
+  std::int64_t stop_asked_ns_ = -1;    // robot I's part: the run time its signal came at
+  std::int64_t own_damping_ns_ = -1;   // robot I's part: the run time it began damping on its own
   std::atomic<bool> local_stop_{false};  // robot I's part: its own loops end (not the team's)
   std::array<bool, hal::kMaxRobots> stop_forwarded_{};  // the coordinator's part: per robot  // the coordinator off the bus: robots declared lost
   PeriodCoordinator coordinator_;       // each period's supervisor step and MPC schedule
