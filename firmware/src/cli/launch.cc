@@ -119,7 +119,11 @@ int RunLaunch(const LaunchOptions& o) {
   // are the simulator's and the robots'.
   const bool coordinator_off_bus =
       ForwardedFlag(o.forwarded, "--mirror-ports") && ForwardedValue(o.forwarded, "--clock", "sim") == "wall";
-  auto bus = TeamBusMapping::Create(bus_name, robots, robots + (coordinator_off_bus ? 1 : 2), &error);
+  // With the CAN HAL as well, no part maps it (nothing of a world to share: every robot's part
+  // has its own bus, and there is no simulator's part); the launcher keeps it for its own words.
+  const bool robots_off_bus = coordinator_off_bus && ForwardedValue(o.forwarded, "--hal", "sim") == "can";
+  auto bus = TeamBusMapping::Create(bus_name, robots, robots_off_bus ? 0 : robots + (coordinator_off_bus ? 1 : 2),
+                                    &error);
   if (!bus) {
     std::fprintf(stderr, "aclm launch: %s\n", error.c_str());
     return kExitFailure;
@@ -134,7 +138,7 @@ int RunLaunch(const LaunchOptions& o) {
     p.args.insert(p.args.end(), common.begin(), common.end());
     parts.push_back(std::move(p));
   };
-  add("sim", {"sim-serve"});
+  if (!robots_off_bus) add("sim", {"sim-serve"});
   add("coordinator", {"coordinate"});
   for (int i = 0; i < robots; ++i) add("robot " + std::to_string(i), {"run", "--robot", std::to_string(i)}, i);
 
@@ -143,8 +147,13 @@ int RunLaunch(const LaunchOptions& o) {
   sigemptyset(&sa.sa_mask);
   sigaction(SIGINT, &sa, &old_int);
   sigaction(SIGTERM, &sa, &old_term);
-  std::printf("aclm launch: team bus /dev/shm/%s; %d parts: sim-serve, coordinate%s, %d x run --robot I\n",
-              bus_name.c_str(), robots + 2, coordinator_off_bus ? " (off the bus: port mirrors)" : "", robots);
+  if (robots_off_bus) {
+    std::printf("aclm launch: %d parts, none on a shared bus (port mirrors): coordinate, %d x run --robot I\n",
+                robots + 1, robots);
+  } else {
+    std::printf("aclm launch: team bus /dev/shm/%s; %d parts: sim-serve, coordinate%s, %d x run --robot I\n",
+                bus_name.c_str(), robots + 2, coordinator_off_bus ? " (off the bus: port mirrors)" : "", robots);
+  }
   std::fflush(stdout);
   for (Part& p : parts) {
     p.pid = Spawn(p.args);
@@ -164,7 +173,9 @@ int RunLaunch(const LaunchOptions& o) {
       forwarded = true;
       std::printf("aclm launch: %s: the coordinator stops the team\n", strsignal(g_launch_signal.load()));
       std::fflush(stdout);
-      ::kill(parts[1].pid, SIGINT);
+      for (const Part& q : parts) {
+        if (q.name == "coordinator" && q.pid > 0) ::kill(q.pid, SIGINT);
+      }
     }
     int status = 0;
     const pid_t pid = ::waitpid(-1, &status, WNOHANG);

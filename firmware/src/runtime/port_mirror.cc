@@ -37,7 +37,8 @@ constexpr std::uint64_t Fnv(std::uint64_t h, const char* s) {
 }
 
 // Version of this protocol (the header's meaning); part of the layout hash.
-constexpr std::uint64_t kMirrorProtocol = 4;  // 2: the RUN and START ports; 3: INITIAL; 4: START's stop flag
+// 2: the RUN and START ports; 3: INITIAL; 4: START's stop flag; 5: the start-up words, TEAM_INITIAL.
+constexpr std::uint64_t kMirrorProtocol = 5;
 
 constexpr std::uint64_t ComputeLayoutHash() {
   const std::uint64_t values[] = {
@@ -81,10 +82,12 @@ static_assert(kMaxDatagramBytes + 8 + LcmUdpSocket::kChannelBytes < 65000, "a wh
 
 constexpr std::array<const char*, kMirrorPorts + 1> kNames = {
     "",         "WINDOW", "PLAN", "MODE", "HAL_RESET", "BLACK_BOX", "RECEIPT", "OBSERVED", "SAFETY", "PROGRESS",
-    "RUN",      "START",  "INITIAL"};
+    "RUN",      "START",  "INITIAL", "TEAM_INITIAL"};
 
-// The RUN word's flags.
-constexpr std::uint64_t kRunStopRequested = 1, kRunCoordinatorDone = 2;
+// The RUN word's flags, and START's.
+constexpr std::uint64_t kRunStopRequested = 1, kRunCoordinatorDone = 2, kRunGo = 4;
+constexpr std::uint64_t kStartStopAsked = 1, kStartSetUp = 2;
+using TeamStarts = std::array<hal::RobotState, kMaxRobots>;
 
 // The value's size on the wire (the plan: header or whole, decided by the value itself).
 int PortValueBytes(MirrorPort p) noexcept {
@@ -98,9 +101,10 @@ int PortValueBytes(MirrorPort p) noexcept {
     case MirrorPort::kObserved: return static_cast<int>(sizeof(ObservedRobot));
     case MirrorPort::kSafety: return static_cast<int>(sizeof(RobotSafetyInputs));
     case MirrorPort::kProgress: return static_cast<int>(2 * sizeof(double));
-    case MirrorPort::kRun: return static_cast<int>(2 * sizeof(std::int64_t));
+    case MirrorPort::kRun: return static_cast<int>(3 * sizeof(std::int64_t));
     case MirrorPort::kStart: return static_cast<int>(2 * sizeof(std::int64_t));
     case MirrorPort::kInitial: return static_cast<int>(sizeof(hal::RobotState));
+    case MirrorPort::kTeamInitial: return static_cast<int>(sizeof(TeamStarts));
   }
   return -1;
 }
@@ -148,7 +152,7 @@ const char* ToString(MirrorPort p) noexcept {
 
 bool MirrorPortToRobot(MirrorPort p) noexcept {
   return p == MirrorPort::kWindow || p == MirrorPort::kPlan || p == MirrorPort::kMode || p == MirrorPort::kHalReset ||
-         p == MirrorPort::kBlackBox || p == MirrorPort::kRun;
+         p == MirrorPort::kBlackBox || p == MirrorPort::kRun || p == MirrorPort::kTeamInitial;
 }
 
 int EncodePortDatagram(const PortDatagramHeader& h, const void* value, std::uint8_t* out, int capacity) noexcept {
@@ -464,15 +468,33 @@ int PortMirror::PumpSend(std::int64_t now_ns) noexcept {
       {
         // The run's state, the same for every robot: sent on a change, and re-sent.
         ChannelState& c = At(MirrorPort::kRun, r);
-        const std::int64_t run[2] = {
+        const std::int64_t run[3] = {
             bus_->stop_at_ns.load(std::memory_order_acquire),
             static_cast<std::int64_t>((bus_->stop_requested.load(std::memory_order_acquire) ? kRunStopRequested : 0) |
-                                      (bus_->coordinator_done.load(std::memory_order_acquire) ? kRunCoordinatorDone : 0))};
-        const bool changed = !c.has_value || static_cast<std::uint64_t>(run[0]) != c.last_bits[0] ||
-                             static_cast<std::uint64_t>(run[1]) != c.last_bits[1];
+                                      (bus_->coordinator_done.load(std::memory_order_acquire) ? kRunCoordinatorDone : 0) |
+                                      (bus_->team_go.load(std::memory_order_acquire) ? kRunGo : 0)),
+            bus_->team_origin_ns.load(std::memory_order_acquire)};
+        // The start's word folded into the second compared word: a change of any field is sent at once.
+        const std::uint64_t w1 = static_cast<std::uint64_t>(run[1]) ^ (static_cast<std::uint64_t>(run[2]) << 3);
+        const bool changed = !c.has_value || static_cast<std::uint64_t>(run[0]) != c.last_bits[0] || w1 != c.last_bits[1];
         if (changed || due(c)) {
-          c.last_bits = {static_cast<std::uint64_t>(run[0]), static_cast<std::uint64_t>(run[1])};
+          c.last_bits = {static_cast<std::uint64_t>(run[0]), w1};
           SendValue(c, MirrorPort::kRun, r, run, static_cast<int>(sizeof(run)), changed, now_ns);
+        }
+      }
+      {
+        // Every robot's start reading, once all have come (--hal can): a few times, then no more.
+        ChannelState& c = At(MirrorPort::kTeamInitial, r);
+        bool all = true;
+        for (int j = 0; j < config_.robots; ++j) all = all && bus_->can.start_ready[Uz(j)].load(std::memory_order_acquire);
+        if (!c.has_value && all) {
+          c.repeats_left = config_.black_box_repeats - 1;
+          SendValue(c, MirrorPort::kTeamInitial, r, bus_->can.start.data(), PortValueBytes(MirrorPort::kTeamInitial), true,
+                    now_ns);
+        } else if (c.repeats_left > 0 && due(c)) {
+          --c.repeats_left;
+          SendValue(c, MirrorPort::kTeamInitial, r, bus_->can.start.data(), PortValueBytes(MirrorPort::kTeamInitial), false,
+                    now_ns);
         }
       }
     } else {
@@ -504,8 +526,10 @@ int PortMirror::PumpSend(std::int64_t now_ns) noexcept {
         // The run-time origin, once the simulator (or this robot's start) has set it, and the
         // stop this part was asked for.
         ChannelState& c = At(MirrorPort::kStart, r);
-        const std::int64_t start[2] = {bus_->run_origin_ns.load(std::memory_order_acquire),
-                                       bus_->robot_stop_asked[Uz(r)].load(std::memory_order_acquire) ? 1 : 0};
+        const std::int64_t start[2] = {
+            bus_->run_origin_ns.load(std::memory_order_acquire),
+            static_cast<std::int64_t>((bus_->robot_stop_asked[Uz(r)].load(std::memory_order_acquire) ? kStartStopAsked : 0) |
+                                      (bus_->robot_set_up[Uz(r)].load(std::memory_order_acquire) ? kStartSetUp : 0))};
         const bool known = start[0] != 0 || start[1] != 0;
         const bool changed = known && (!c.has_value || static_cast<std::uint64_t>(start[0]) != c.last_bits[0] ||
                                        static_cast<std::uint64_t>(start[1]) != c.last_bits[1]);
@@ -635,7 +659,7 @@ void PortMirror::Apply(MirrorPort p, int robot, const std::uint8_t* v, int bytes
       return;
     }
     case MirrorPort::kRun: {
-      std::int64_t run[2];
+      std::int64_t run[3];
       std::memcpy(run, v, sizeof(run));
       const auto flags = static_cast<std::uint64_t>(run[1]);
       // Latches: a run that ends does not start again, so a value that arrives out of order
@@ -643,6 +667,8 @@ void PortMirror::Apply(MirrorPort p, int robot, const std::uint8_t* v, int bytes
       if (run[0] >= 0) bus_->stop_at_ns.store(run[0], std::memory_order_release);
       if ((flags & kRunStopRequested) != 0) bus_->stop_requested.store(true, std::memory_order_release);
       if ((flags & kRunCoordinatorDone) != 0) bus_->coordinator_done.store(true, std::memory_order_release);
+      if ((flags & kRunGo) != 0) bus_->team_go.store(true, std::memory_order_release);
+      if (run[2] != 0) bus_->team_origin_ns.store(run[2], std::memory_order_release);
       return;
     }
     case MirrorPort::kInitial:
@@ -654,7 +680,20 @@ void PortMirror::Apply(MirrorPort p, int robot, const std::uint8_t* v, int bytes
       std::int64_t start[2];
       std::memcpy(start, v, sizeof(start));
       if (start[0] != 0) bus_->robot_origin_ns[Uz(robot)].store(start[0], std::memory_order_release);
-      if (start[1] != 0) bus_->robot_stop_asked[Uz(robot)].store(true, std::memory_order_release);
+      const auto flags = static_cast<std::uint64_t>(start[1]);
+      if ((flags & kStartStopAsked) != 0) bus_->robot_stop_asked[Uz(robot)].store(true, std::memory_order_release);
+      if ((flags & kStartSetUp) != 0) bus_->robot_set_up[Uz(robot)].store(true, std::memory_order_release);
+      return;
+    }
+    case MirrorPort::kTeamInitial: {
+      // The others' readings (its own is its own): each arrives once on this bus's `started`.
+      for (int j = 0; j < config_.robots; ++j) {
+        if (j == robot_ || bus_->can.start_ready[Uz(j)].load(std::memory_order_acquire)) continue;
+        std::memcpy(static_cast<void*>(&bus_->can.start[Uz(j)]), v + Uz(j) * sizeof(hal::RobotState),
+                    sizeof(hal::RobotState));
+        bus_->can.start_ready[Uz(j)].store(true, std::memory_order_release);
+        bus_->can.started.Arrive();
+      }
       return;
     }
   }

@@ -293,7 +293,10 @@ int TeamRuntime::Run(RunResult* result) {
   if (o_.hooks.setup_step) o_.hooks.setup_step(o_.hooks.ctx, "plan source");
   // A part of a team in several processes: every part set up before any motor is activated
   // (a robot's drivers are not left active, with their watchdog running, while it waits).
-  if (OnePart() && (rc = CoordinatorOffBus() ? WaitForRobotStarts() : WaitForParts()) != kExitOk) return rc;
+  if (OnePart() && (rc = CoordinatorOffBus() ? WaitForRobotStarts() : RobotOffBus() ? WaitForGo() : WaitForParts()) !=
+                       kExitOk) {
+    return rc;
+  }
   if ((rc = ActivateMotors()) != kExitOk) return rc;
   if (o_.hooks.setup_step) o_.hooks.setup_step(o_.hooks.ctx, "motors active");
   // A failed ACLM_DEMAND from now on damps every CAN motor before the process ends (the

@@ -133,6 +133,10 @@ class TeamRuntime {
   int SetupPortMirror();  // --mirror-ports: robot i's ports on this part's own bus, mirrored over UDP
   // --mirror-ports (--clock wall): the coordinator's part has a bus of its own and maps none.
   bool CoordinatorOffBus() const noexcept { return o_.part == RuntimeRole::kCoordinator && o_.mirror_ports; }
+  // --mirror-ports with the CAN HAL: robot i's part has a bus of its own too (nothing of the
+  // world to share); it forms, starts and ends with the team over UDP only.
+  bool RobotOffBus() const noexcept { return o_.part == RuntimeRole::kRobot && o_.mirror_ports && !sim_; }
+  int WaitForGo();  // robot i's part off the bus: set up; waits for the coordinator's go
   int WaitForRobotStarts();  // that part: the team's start from the robots' START ports (origin_ns_)
   void DeclareSilentRobotsLost();  // that part's monitor: robot_lost from the mirror's silence
   int WaitForParts();   // part of a team in several processes: every part set up

@@ -582,7 +582,7 @@ int TeamRuntime::SetupBus() {
                  part);
     return kExitUsage;
   }
-  if (CoordinatorOffBus()) {
+  if (CoordinatorOffBus() || RobotOffBus()) {
     // --mirror-ports: the coordinator's part shares no memory with the others. Everything it
     // exchanges with robot i crosses its port mirror; the team forms over UDP (which checks
     // the run options, as the bus would); the run time is its own clock from the team's start

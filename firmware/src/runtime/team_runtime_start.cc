@@ -94,7 +94,7 @@ int TeamRuntime::CanStart(bool poll) {
     if (hal::can::LockstepCanClock* c = can_team_->lockstep_clock(L->config.index)) start = std::max(start, c->NowNs());
   }
   if (start == std::numeric_limits<std::int64_t>::min()) start = 0;  // a part without robots
-  if (!poll && OnePart() && !lockstep_ && !CoordinatorOffBus()) {
+  if (!poll && OnePart() && !lockstep_ && !CoordinatorOffBus() && !RobotOffBus()) {
     // --clock wall in several processes: one run time for the team. Each robot's part puts
     // its first reading since its motors are active on the bus; every part starts the run at
     // the newest (the one process's rule), on this host's clock.
@@ -113,10 +113,33 @@ int TeamRuntime::CanStart(bool poll) {
     start = std::numeric_limits<std::int64_t>::min();
     for (int i = 0; i < robots_; ++i) start = std::max(start, bus_->can.active_ns[static_cast<std::size_t>(i)]);
   }
-  origin_ns_ = start;
   // Robot i's part with the coordinator off the bus: its run time 0, on this host's clock (the
   // CAN HAL's stamps), for its mirror's START (with the simulated HAL the simulator writes it).
   if (!poll && o_.part == RuntimeRole::kRobot && o_.mirror_ports) bus_->run_origin_ns.store(start, std::memory_order_release);
+  if (!poll && RobotOffBus()) {
+    // Off the bus the robots share no start: the coordinator's part takes the newest of theirs
+    // in team time and says it (RUN); robot i's run time starts there, on its own clock.
+    if (port_mirror_) port_mirror_->Notify();
+    const std::int64_t until = base::MonotonicNowNs() + static_cast<std::int64_t>(o_.lockstep_timeout_s * 1e9);
+    std::int64_t team = 0;
+    while ((team = bus_->team_origin_ns.load(std::memory_order_acquire)) == 0) {
+      if (base::MonotonicNowNs() >= until) {
+        std::fprintf(stderr, "aclm: robot %d's part waited %.0f s for the team's start from the coordinator's part\n",
+                     o_.robot, o_.lockstep_timeout_s);
+        return AbortStart(kExitFailure, /*deactivate=*/true);
+      }
+      const timespec ts{0, 200'000};
+      nanosleep(&ts, nullptr);
+    }
+    const double offset_s = team_clock_[static_cast<std::size_t>(o_.robot)].offset_s;
+    start = team + static_cast<std::int64_t>(std::llround(offset_s * 1e9));  // coordinator clock → this one
+    if (!o_.quiet) {
+      std::printf("aclm[robot %d]: the team's start, in team time: %+.3f ms from its own\n", o_.robot,
+                  static_cast<double>(start - bus_->run_origin_ns.load()) * 1e-6);
+      std::fflush(stdout);
+    }
+  }
+  origin_ns_ = start;
   for (auto& L : robot_) {
     if (!RunsRobot(L->config.index)) continue;
     L->config.origin_ns = start;
@@ -395,6 +418,29 @@ int TeamRuntime::WaitForParts() {
 // run time starts at the newest, as the CAN start's rule. Start-up, not RT.
 int TeamRuntime::WaitForRobotStarts() {
   const std::int64_t until = base::MonotonicNowNs() + static_cast<std::int64_t>(o_.lockstep_timeout_s * 1e9);
+  // First the go: once every robot's part is set up (off the bus: START's flag) or has started
+  // (on a bus it shares with the simulator, whose start it sends), the robots off the bus
+  // activate their motors (the bus's `ready` does that on one host).
+  for (;;) {
+    int waiting = 0;
+    for (int i = 0; i < robots_; ++i) {
+      const auto k = static_cast<std::size_t>(i);
+      waiting += bus_->robot_set_up[k].load(std::memory_order_acquire) ||
+                         bus_->robot_origin_ns[k].load(std::memory_order_acquire) != 0
+                     ? 0
+                     : 1;
+    }
+    if (waiting == 0) break;
+    if (base::MonotonicNowNs() >= until) {
+      std::fprintf(stderr, "aclm: the coordinator's part waited %.0f s for the robots' parts to be set up over the port "
+                   "mirror (%d robot(s) not heard)\n", o_.lockstep_timeout_s, waiting);
+      return AbortStart(kExitFailure, /*deactivate=*/false);
+    }
+    const timespec ts{0, 1'000'000};
+    nanosleep(&ts, nullptr);
+  }
+  bus_->team_go.store(true, std::memory_order_release);
+  if (port_mirror_) port_mirror_->Notify();
   for (;;) {
     int missing = 0;
     for (int i = 0; i < robots_; ++i) {
@@ -420,11 +466,31 @@ int TeamRuntime::WaitForRobotStarts() {
     first = std::min(first, o);
   }
   origin_ns_ = origin;
+  bus_->team_origin_ns.store(origin, std::memory_order_release);  // robots off the bus start there (RUN)
+  if (port_mirror_) port_mirror_->Notify();
   if (!o_.quiet) {
     std::printf("aclm[coordinator]: no team bus (--mirror-ports): every robot's start heard; the team's run time is "
                 "%+.3f ms on this host's clock (the robots' starts, in team time, agree within %.3f ms)\n",
                 static_cast<double>(base::MonotonicNowNs() - origin) * 1e-6, static_cast<double>(origin - first) * 1e-6);
     std::fflush(stdout);
+  }
+  return kExitOk;
+}
+
+// Robot i's part off the bus: it is set up (its mirror's START says so) and waits for the
+// coordinator's go before its motors are activated, as the bus's `ready` would make it wait.
+int TeamRuntime::WaitForGo() {
+  bus_->robot_set_up[static_cast<std::size_t>(o_.robot)].store(true, std::memory_order_release);
+  if (port_mirror_) port_mirror_->Notify();
+  const std::int64_t until = base::MonotonicNowNs() + static_cast<std::int64_t>(o_.lockstep_timeout_s * 1e9);
+  while (!bus_->team_go.load(std::memory_order_acquire)) {
+    if (base::MonotonicNowNs() >= until) {
+      std::fprintf(stderr, "aclm: robot %d's part waited %.0f s for the coordinator's go over the port mirror\n", o_.robot,
+                   o_.lockstep_timeout_s);
+      return AbortStart(kExitFailure, /*deactivate=*/false);
+    }
+    const timespec ts{0, 500'000};
+    nanosleep(&ts, nullptr);
   }
   return kExitOk;
 }

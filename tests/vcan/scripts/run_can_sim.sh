@@ -35,8 +35,9 @@
 # replies: the reply, tick and IMU counts are printed, not asserted; every other check holds
 # (the frames the emulator received are exactly those aclm sent, no fault-ladder step, no fault,
 # every part exits 0, the exit frames arrived). With $6 = wall-mirror the same with
-# --mirror-ports: the coordinator's part maps no shared memory (the robots' first readings, their
-# start and the run's end cross as mirrored ports).
+# --mirror-ports: no part maps shared memory (checked in /proc while the team carries) and no
+# simulator's part is started; the robots' first readings, the go, their starts, the team's
+# start in team time and the run's end cross as mirrored ports, as between computers.
 #   $7 vcan (the default: vcan interfaces, the qemu tier) | unix (unix buses, hal/can/transport.h:
 #      the same frames over AF_UNIX seqpacket sockets, natively on a host without AF_CAN; the
 #      bus names carry this script's pid, so two runs never share one)
@@ -135,6 +136,25 @@ CLOCK=sim
 "$ACLM" "$CMD" --hal can --clock $CLOCK --scenario "$SCENARIO" --config-dir "$CONFIG" --duration "$DURATION" \
   --can-interfaces "$ALL" --lcm-url memq:// --allow-non-rt > "$TMP/aclm.log" 2>&1 &
 APID=$!
+if [ "$MODE" = wall-mirror ]; then
+  # Once the team carries, no part maps shared memory (the coordinator's nor the robots').
+  i=0
+  until grep -q "robot 1: ready -> carry" "$TMP/aclm.log" 2>/dev/null; do
+    kill -0 "$APID" 2>/dev/null || fail "the launch ended before robot 1 carried"
+    i=$((i + 1)); [ $i -gt 6000 ] && fail "robot 1 did not carry within 300 s"
+    sleep 0.05
+  done
+  nparts=0
+  for d in /proc/[0-9]*; do
+    c=$(tr '\000' ' ' < "$d/cmdline" 2>/dev/null)
+    case "$c" in
+      *" run --robot "*"--bus aclm-team-$APID "*|*" coordinate "*"--bus aclm-team-$APID "*)
+        nparts=$((nparts + 1))
+        if grep -q "/dev/shm/" "$d/maps" 2>/dev/null; then fail "a part maps shared memory: $c"; fi ;;
+    esac
+  done
+  expect "parts found in /proc, none mapping shared memory" "$nparts" $((ROBOTS + 1))
+fi
 if [ "$MODE" = killed ]; then
   i=0
   until grep -q "robot 1: ready -> carry" "$TMP/aclm.log" 2>/dev/null; do
@@ -189,8 +209,14 @@ if [ "$MODE" = launch ] || [ $WALL = 1 ]; then
     grep -q "aclm\[coordinator\]: no team bus (--mirror-ports): every robot's start heard" "$A" ||
       fail "the coordinator's part did not take the team's start from the robots' mirrors"
     echo "ok: the coordinator's part is off the bus (its start from the robots' mirrors)"
-  fi
-  if [ $WALL = 1 ]; then
+    grep -q "none on a shared bus (port mirrors)" "$A" || fail "the launcher started parts on a shared bus"
+    r=0
+    while [ $r -lt "$ROBOTS" ]; do
+      grep -q "aclm\[robot $r\]: the team's start, in team time" "$A" || fail "robot $r did not take the team's start"
+      r=$((r + 1))
+    done
+    echo "ok: every robot's part started its run time at the team's start (team time)"
+  elif [ $WALL = 1 ]; then
     grep -q "aclm\[sim\]: --hal can --clock wall: nothing to step" "$A" || fail "the simulator's part stepped something"
     echo "ok: no part steps the others (each on its own clock)"
   else

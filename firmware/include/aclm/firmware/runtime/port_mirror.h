@@ -73,8 +73,12 @@ enum class MirrorPort : std::uint8_t {
   // computes the robots' nominal poses; robot i → coordinator, sent black_box_repeats times,
   // applied once (it arrives on the coordinator's CanLockstepPorts::started).
   kInitial = 12,
+  // --hal can, robots off the bus: every robot's start reading (CanLockstepPorts::start, the
+  // coordinator's, once all have come), so that robot i's part computes every robot's nominal
+  // pose as one process does; coordinator → robot i, sent black_box_repeats times, applied once.
+  kTeamInitial = 13,
 };
-inline constexpr int kMirrorPorts = 12;
+inline constexpr int kMirrorPorts = 13;
 inline constexpr int kMirrorPortFirst = 1;
 const char* ToString(MirrorPort p) noexcept;  // "WINDOW", "PLAN", … (the channel's middle)
 bool MirrorPortToRobot(MirrorPort p) noexcept;  // written by the coordinator, read by robot i

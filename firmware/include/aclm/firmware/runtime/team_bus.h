@@ -129,6 +129,15 @@ struct TeamBus {
   // coordinator's part runs the team's stop sequence for it, as for its own signal. On the bus,
   // or carried by robot i's port mirror (START's flag). A latch.
   std::array<std::atomic<bool>, hal::kMaxRobots> robot_stop_asked{};
+  // The start-up of parts that share no bus (--mirror-ports; with the CAN HAL the robots' parts
+  // too): robot i's part is set up and waits for the team's go (START's flag, robot_set_up[i]);
+  // the coordinator's part says go once every robot is set up or started (RUN's flag, team_go),
+  // then the team's start on its own clock once every robot's start has come (RUN's
+  // team_origin_ns, 0 until then): robot i starts its run time there, moved to its clock by its
+  // offset (team time).
+  std::array<std::atomic<bool>, hal::kMaxRobots> robot_set_up{};
+  std::atomic<bool> team_go{false};
+  std::atomic<std::int64_t> team_origin_ns{0};
 
   // launcher → simulator, coordinator: robot i's process is gone. The simulator stops waiting
   // for its commands (its drivers' watchdog takes over: damping, as on the robot), the
