@@ -54,6 +54,11 @@ aclm::firmware::RunFn SetupRun(CLI::App& cmd, aclm::firmware::RuntimeRole part) 
                "a part of a team in several processes, --clock wall: the coordinator keeps robot i's ports (window, "
                "receipt, plan header, observation, safety inputs, mode, HAL reset, black-box trigger) on its own "
                "bus and mirrors them over UDP multicast (docs/deployment.md, port mirrors)");
+  cmd.add_option("--team-ttl", o->team_ttl,
+                 "a part of a team in several processes: multicast TTL of the team's UDP traffic (0: this host, "
+                 "as aclm launch; 1: the robots' subnet, one aclm per computer)")
+      ->check(CLI::Range(0, 32))
+      ->capture_default_str();
   cmd.add_option("--mirror-loss", o->mirror_loss,
                  "--mirror-ports: probability that each end drops a datagram it sends (fault injection, 0..1)");
   cmd.add_option("--hal", o->hal, "HAL backend: sim (MuJoCo) | can (SocketCAN)")

@@ -629,7 +629,7 @@ int TeamRuntime::SetupPortMirror() {
     return kExitUsage;
   }
   PortMirrorConfig mc;
-  mc.net.ttl = 0;
+  mc.net.ttl = o_.team_ttl;
   // A port of the team's own, next to the ADMM link's (20000 + FNV-1a(bus) mod 20000).
   mc.net.port = 20000 + static_cast<int>((TeamFileHash(o_.bus) + 1) % 20000u);
   mc.robots = robots_;

@@ -234,7 +234,7 @@ int TeamRuntime::MakeSource() {
         scene.link.lcm = false;
         UdpLinkConfig uc;
         uc.net.port = 20000 + static_cast<int>(TeamFileHash(o_.bus) % 20000u);
-        uc.net.ttl = 0;
+        uc.net.ttl = o_.team_ttl;
         uc.deadline = std::min(o_.lockstep_timeout_s, 10.0);  // UdpLink takes at most 10 s
         // With mirrored ports (wall clock only) the window can be lost on the way: a robot that
         // missed it sends no warm start, and the coordinator must not wait for one longer than

@@ -170,6 +170,10 @@ struct RunOptions {
   // HAL reset, black-box trigger, progress) on a bus in its own heap, mirrored to each robot's
   // part over UDP multicast, instead of reading and writing them in the shared mapping.
   bool mirror_ports = false;
+  // --team-ttl N: the multicast TTL of the team's UDP traffic (the ADMM link, the forming, the
+  // port mirrors): 0 keeps it on this host (aclm launch), 1 reaches the robots' subnet (one
+  // aclm per computer). Not part of the run options the parts must share.
+  int team_ttl = 0;
   // --mirror-loss P (fault injection, tests): each end drops each datagram it sends with
   // probability P (a seeded draw per end); needs --mirror-ports.
   double mirror_loss = 0.0;
