@@ -582,7 +582,7 @@ int TeamRuntime::SetupBus() {
                  part);
     return kExitUsage;
   }
-  if (CoordinatorOffBus()) {
+  if (CoordinatorOffBus() || RobotOffBus()) {
     // --mirror-ports: the coordinator's part shares no memory with the others. Everything it
     // exchanges with robot i crosses its port mirror; the team forms over UDP (which checks
     // the run options, as the bus would); the run time is its own clock from the team's start
@@ -629,7 +629,7 @@ int TeamRuntime::SetupPortMirror() {
     return kExitUsage;
   }
   PortMirrorConfig mc;
-  mc.net.ttl = 0;
+  mc.net.ttl = o_.team_ttl;
   // A port of the team's own, next to the ADMM link's (20000 + FNV-1a(bus) mod 20000).
   mc.net.port = 20000 + static_cast<int>((TeamFileHash(o_.bus) + 1) % 20000u);
   mc.robots = robots_;
