@@ -378,6 +378,16 @@ void TeamRuntime::Monitor() {
     // robot's mode and position on the bus, the payload's from the simulator).
     if (o_.part == RuntimeRole::kCoordinator) now_ns_.store(bus_->coordinate_t_ns.load(std::memory_order_relaxed));
     if (CoordinatorOffBus()) DeclareSilentRobotsLost();
+    if (team_caller_) {
+      // A process that asks to join the formed team (a restarted robot, a second robot I) is
+      // refused, naming why (it says so and exits); the team goes on.
+      const int n = team_caller_->Serve(0.0);
+      if (n > 0 && late_refusals_ == 0) {
+        std::printf("aclm[coordinator]: a process asked to join the formed team: refused (the team goes on)\n");
+        std::fflush(stdout);
+      }
+      late_refusals_ += n;
+    }
     // --hal can with the coordinator off the bus: no simulator ends the run on the robots'
     // bus; the coordinator's end (its RUN word, which this part's mirror stores) does.
     if (o_.part == RuntimeRole::kRobot && !sim_ && o_.mirror_ports &&

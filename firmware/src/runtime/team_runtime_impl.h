@@ -178,6 +178,10 @@ class TeamRuntime {
   // it (robot i's part: its own offset), and how long forming took.
   bool FormTeam(const UdpLinkConfig& uc, std::string* error);
   std::array<RobotClock, hal::kMaxRobots> team_clock_{};
+  // The coordinator's part: the forming's caller, kept after the team formed so that its
+  // monitor refuses every later process that asks to join (TeamCaller::Serve), naming why.
+  std::unique_ptr<TeamCaller> team_caller_;
+  int late_refusals_ = 0;
   double team_formed_s_ = -1.0;
   std::unique_ptr<BusRemoteRobots> remote_robots_;
   std::unique_ptr<RemoteSubproblemLoop> subproblem_;

@@ -103,7 +103,7 @@ int TeamRuntime::CanStart(bool poll) {
       bus_->can.active_ns[static_cast<std::size_t>(L->config.index)] = L->state.stamp_ns;
       bus_->can.activated.Arrive();
     }
-    const timespec dl = LockstepDeadline(o_.lockstep_timeout_s);
+    const timespec dl = LockstepDeadline();  // the lockstep timeout (it was that times itself)
     if (bus_->can.activated.Wait(&dl) != base::RtStatus::kOk) {
       std::fprintf(stderr, "aclm: the %s part waited %.0f s for the robots' first readings with their motors "
                    "active on bus '%s' (%u robot(s) not started)\n", ToString(o_.part), o_.lockstep_timeout_s,
@@ -152,7 +152,7 @@ int TeamRuntime::CanStart(bool poll) {
     }
   }
   if (poll && OnePart()) {
-    const timespec dl = LockstepDeadline(o_.lockstep_timeout_s);
+    const timespec dl = LockstepDeadline();  // the lockstep timeout (it was that times itself)
     if (bus_->can.started.Wait(&dl) != base::RtStatus::kOk) {
       std::fprintf(stderr, "aclm: the %s part waited %.0f s for the robots' first CAN readings on bus '%s' "
                    "(%u robot(s) not started)\n", ToString(o_.part), o_.lockstep_timeout_s, o_.bus.c_str(),
@@ -379,6 +379,7 @@ bool TeamRuntime::FormTeam(const UdpLinkConfig& uc, std::string* error) {
     std::unique_ptr<TeamCaller> caller = TeamCaller::Open(tc, error);
     if (!caller || !caller->Form(o_.lockstep_timeout_s, error)) return false;
     for (int i = 0; i < robots_; ++i) team_clock_[static_cast<std::size_t>(i)] = caller->robot(i);
+    team_caller_ = std::move(caller);
   } else {
     std::unique_ptr<TeamJoiner> joiner = TeamJoiner::Open(tc, o_.robot, error);
     if (!joiner || !joiner->Join(o_.lockstep_timeout_s, error)) return false;

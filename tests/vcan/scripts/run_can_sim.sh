@@ -144,13 +144,14 @@ if [ "$MODE" = wall-mirror ]; then
     i=$((i + 1)); [ $i -gt 6000 ] && fail "robot 1 did not carry within 300 s"
     sleep 0.05
   done
+  # The launcher's children (a scan of all of /proc takes seconds on a busy host).
   nparts=0
-  for d in /proc/[0-9]*; do
-    c=$(tr '\000' ' ' < "$d/cmdline" 2>/dev/null)
+  for p in $(cat /proc/"$APID"/task/*/children 2>/dev/null); do
+    c=$(tr '\000' ' ' < "/proc/$p/cmdline" 2>/dev/null)
     case "$c" in
-      *" run --robot "*"--bus aclm-team-$APID "*|*" coordinate "*"--bus aclm-team-$APID "*)
+      *" run --robot "*|*" coordinate "*)
         nparts=$((nparts + 1))
-        if grep -q "/dev/shm/" "$d/maps" 2>/dev/null; then fail "a part maps shared memory: $c"; fi ;;
+        if grep -q "/dev/shm/" "/proc/$p/maps" 2>/dev/null; then fail "a part maps shared memory: $c"; fi ;;
     esac
   done
   expect "parts found in /proc, none mapping shared memory" "$nparts" $((ROBOTS + 1))
