@@ -196,7 +196,7 @@ struct PortMirror::ChannelState {
   std::uint64_t generation = 0;
   std::int64_t last_send_ns = std::numeric_limits<std::int64_t>::min() / 2;
   int repeats_left = 0;
-  std::array<std::uint64_t, 2> last_bits{};  // the state value last sent (mode, progress)
+  std::array<std::uint64_t, 3> last_bits{};  // the state value last sent (mode, progress, run, start)
   // Receiver (mirror-rx).
   std::uint64_t locked_sender = 0;
   std::uint64_t last_sequence = 0;
@@ -474,11 +474,11 @@ int PortMirror::PumpSend(std::int64_t now_ns) noexcept {
                                       (bus_->coordinator_done.load(std::memory_order_acquire) ? kRunCoordinatorDone : 0) |
                                       (bus_->team_go.load(std::memory_order_acquire) ? kRunGo : 0)),
             bus_->team_origin_ns.load(std::memory_order_acquire)};
-        // The start's word folded into the second compared word: a change of any field is sent at once.
-        const std::uint64_t w1 = static_cast<std::uint64_t>(run[1]) ^ (static_cast<std::uint64_t>(run[2]) << 3);
-        const bool changed = !c.has_value || static_cast<std::uint64_t>(run[0]) != c.last_bits[0] || w1 != c.last_bits[1];
+        const std::array<std::uint64_t, 3> bits = {static_cast<std::uint64_t>(run[0]), static_cast<std::uint64_t>(run[1]),
+                                                   static_cast<std::uint64_t>(run[2])};
+        const bool changed = !c.has_value || bits != c.last_bits;
         if (changed || due(c)) {
-          c.last_bits = {static_cast<std::uint64_t>(run[0]), w1};
+          c.last_bits = bits;
           SendValue(c, MirrorPort::kRun, r, run, static_cast<int>(sizeof(run)), changed, now_ns);
         }
       }
