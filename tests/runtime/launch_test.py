@@ -134,8 +134,8 @@ class Launch:
             return rc, "".join(self.lines)
 
 
-def part_pid(bus, robot):
-    """The pid of `aclm run --robot ROBOT --bus BUS`, from /proc."""
+def find_pid(bus, match):
+    """The pid of the process whose argv holds `--bus BUS` and passes match(argv), from /proc."""
     for d in os.listdir("/proc"):
         if not d.isdigit():
             continue
@@ -144,26 +144,22 @@ def part_pid(bus, robot):
                 argv = f.read().split(b"\0")
         except OSError:
             continue
-        if b"--bus" in argv and bus.encode() in argv and b"--robot" in argv:
-            i = argv.index(b"--robot")
-            if i + 1 < len(argv) and argv[i + 1] == str(robot).encode():
-                return int(d)
+        if b"--bus" in argv and bus.encode() in argv and match(argv):
+            return int(d)
     return None
+
+
+def part_pid(bus, robot):
+    """The pid of `aclm run --robot ROBOT --bus BUS`."""
+    def match(argv):
+        return b"--robot" in argv and argv.index(b"--robot") + 1 < len(argv) and \
+            argv[argv.index(b"--robot") + 1] == str(robot).encode()
+    return find_pid(bus, match)
 
 
 def coordinator_pid(bus):
-    """The pid of `aclm coordinate --bus BUS`, from /proc."""
-    for d in os.listdir("/proc"):
-        if not d.isdigit():
-            continue
-        try:
-            with open("/proc/%s/cmdline" % d, "rb") as f:
-                argv = f.read().split(b"\0")
-        except OSError:
-            continue
-        if len(argv) > 1 and argv[1] == b"coordinate" and bus.encode() in argv:
-            return int(d)
-    return None
+    """The pid of `aclm coordinate --bus BUS`."""
+    return find_pid(bus, lambda argv: len(argv) > 1 and argv[1] == b"coordinate")
 
 
 def maps_bus(pid, bus):
@@ -596,6 +592,23 @@ def case_mirror(aclm):
         fail("every part's mirror should have dropped datagrams: %s" % dropped)
 
 
+def check_robot0_held_to_the_end(out, duration):
+    """Robot 0 ends in ready, nothing faulted, the run reached its duration and the payload
+    stayed off the ground (its centre 0.15 m above it when it rests there)."""
+    m = re.search(r"aclm\[robot 0\]: \d+ cycles, final mode (\S+);", out)
+    if m is None or m.group(1) != "ready":
+        fail("robot 0's final mode is %s, expected ready" % (m.group(1) if m else "missing"))
+    if "-> fault" in out or "teammate fault" in out:
+        fail("a robot faulted")
+    m = re.search(r"aclm\[sim\]: ([0-9.]+) s, \d+ control periods", out)
+    if m is None or float(m.group(1)) < duration - 0.1:
+        fail("the run did not reach its duration")
+    m = re.search(r"aclm\[sim\]: goal: payload at \(([-0-9.]+), ([-0-9.]+), ([-0-9.]+)\)", out)
+    if m is None or float(m.group(3)) < 0.3:
+        fail("the payload came down to %s m" % (m.group(3) if m else "?"))
+    print("payload centre at the end %.3f m above the ground" % float(m.group(3)))
+
+
 def case_mirror_killed(aclm):
     # The coordinator's part off the team bus: it maps no shared memory (the robots' parts do),
     # it hears the team's start, the robots and the end only through its port mirror. A robot's
@@ -628,18 +641,7 @@ def case_mirror_killed(aclm):
     print("robot 1 declared lost after %s s of silence, at run time %s s" % (m.group(1), m.group(2)))
     if not re.search(r"robot 0: carry -> ready \((stale plan|link silent|link degraded: robot 1)", out):
         fail("robot 0 did not hold (carry -> ready on a stale plan, a silent or a degraded link)")
-    m = re.search(r"aclm\[robot 0\]: \d+ cycles, final mode (\S+);", out)
-    if m is None or m.group(1) != "ready":
-        fail("robot 0's final mode is %s, expected ready" % (m.group(1) if m else "missing"))
-    if "-> fault" in out or "teammate fault" in out:
-        fail("a robot faulted")
-    m = re.search(r"aclm\[sim\]: ([0-9.]+) s, \d+ control periods", out)
-    if m is None or float(m.group(1)) < duration - 0.1:
-        fail("the run did not reach its duration")
-    m = re.search(r"aclm\[sim\]: goal: payload at \(([-0-9.]+), ([-0-9.]+), ([-0-9.]+)\)", out)
-    if m is None or float(m.group(3)) < 0.3:
-        fail("the payload came down to %s m" % (m.group(3) if m else "?"))
-    print("payload centre at the end %.3f m above the ground" % float(m.group(3)))
+    check_robot0_held_to_the_end(out, duration)
     if not re.search(r"aclm launch: sim exit 0, coordinator exit 0, robot 0 exit 0, robot 1 killed", out):
         fail("the other parts did not all exit 0")
 
@@ -685,20 +687,8 @@ def case_mirror_coordinator_killed(aclm):
             fail("robot %d did not hold on its own" % i)
         if not 0.2 <= float(m.group(1)) < 0.3:
             fail("robot %d held on a plan %s s old (expected just above 2 x 0.1 s)" % (i, m.group(1)))
-    m = re.search(r"aclm\[robot 0\]: \d+ cycles, final mode (\S+);", out)
-    if m is None or m.group(1) != "ready":
-        fail("robot 0's final mode is %s, expected ready" % (m.group(1) if m else "missing"))
-    if "-> fault" in out or "teammate fault" in out:
-        fail("a robot faulted")
-    m = re.search(r"aclm\[sim\]: ([0-9.]+) s, \d+ control periods", out)
-    if m is None or float(m.group(1)) < duration - 0.1:
-        fail("the run did not reach its duration")
-    # Held by both until robot 1's part damped (about 3 s after the kill): the box stayed off
-    # the ground (its centre 0.15 m above it when it rests there), robot 0 holding its end.
-    m = re.search(r"aclm\[sim\]: goal: payload at \(([-0-9.]+), ([-0-9.]+), ([-0-9.]+)\)", out)
-    if m is None or float(m.group(3)) < 0.3:
-        fail("the payload came down to %s m" % (m.group(3) if m else "?"))
-    print("payload centre at the end %.3f m above the ground" % float(m.group(3)))
+    # Held by both until robot 1's part damped (about 3 s after the kill), then by robot 0.
+    check_robot0_held_to_the_end(out, duration)
     if not re.search(r"aclm launch: sim exit 0, coordinator killed by \S+, robot 0 exit 0, robot 1 exit 0", out):
         fail("the simulator's and the robots' parts did not all exit 0")
 

@@ -423,6 +423,29 @@ int PortMirror::PumpSend(std::int64_t now_ns) noexcept {
   for (int r = 0; r < config_.robots; ++r) {
     if (end_ == MirrorEnd::kRobot && r != robot_) continue;
     auto due = [&](const ChannelState& c) { return now_ns - c.last_send_ns >= resend_ns_; };
+    // A state-like port (mode, run, start): sent when it changes (once `known`), and re-sent
+    // every resend_period; `bits` is the value as it is compared.
+    auto state = [&](MirrorPort p, const void* value, int bytes, const std::array<std::uint64_t, 3>& bits,
+                     bool known = true) {
+      ChannelState& c = At(p, r);
+      const bool changed = known && (!c.has_value || bits != c.last_bits);
+      if (changed || (c.has_value && due(c))) {
+        c.last_bits = bits;
+        SendValue(c, p, r, value, bytes, changed, now_ns);
+      }
+    };
+    // A one-off value (a black-box trigger, the start readings): sent when `fresh`, then
+    // black_box_repeats − 1 times more at the re-send period.
+    auto repeated = [&](MirrorPort p, const void* value, bool fresh) {
+      ChannelState& c = At(p, r);
+      if (fresh) {
+        c.repeats_left = config_.black_box_repeats - 1;
+        SendValue(c, p, r, value, PortValueBytes(p), true, now_ns);
+      } else if (c.repeats_left > 0 && due(c)) {
+        --c.repeats_left;
+        SendValue(c, p, r, value, PortValueBytes(p), false, now_ns);
+      }
+    };
     if (end_ == MirrorEnd::kCoordinator) {
       RobotPorts& rp = bus_->robot[Uz(r)];
       SubproblemPorts& sp = bus_->subproblem[Uz(r)];
@@ -436,13 +459,8 @@ int PortMirror::PumpSend(std::int64_t now_ns) noexcept {
                   m.own_slice ? kPlanHeaderBytes : kPlanFullBytes, true, now_ns);
       }
       {
-        ChannelState& c = At(MirrorPort::kMode, r);
         const std::uint8_t mode = rp.mode.load(std::memory_order_acquire);
-        const bool changed = !c.has_value || mode != c.last_bits[0];
-        if (changed || due(c)) {
-          c.last_bits[0] = mode;
-          SendValue(c, MirrorPort::kMode, r, &mode, 1, changed, now_ns);
-        }
+        state(MirrorPort::kMode, &mode, 1, {mode, 0, 0});
       }
       {
         // A request is consumed here (this bus's robot loop does not run) and counted: the
@@ -455,47 +473,26 @@ int PortMirror::PumpSend(std::int64_t now_ns) noexcept {
         }
       }
       {
-        ChannelState& c = At(MirrorPort::kBlackBox, r);
         base::TripleBuffer<BlackBoxTrigger>& bb = bus_->black_box[Uz(r)];
-        if (bb.Update()) {
-          c.repeats_left = config_.black_box_repeats - 1;
-          SendValue(c, MirrorPort::kBlackBox, r, &bb.Read(), PortValueBytes(MirrorPort::kBlackBox), true, now_ns);
-        } else if (c.repeats_left > 0 && due(c)) {
-          --c.repeats_left;
-          SendValue(c, MirrorPort::kBlackBox, r, &bb.Read(), PortValueBytes(MirrorPort::kBlackBox), false, now_ns);
-        }
+        const bool fresh = bb.Update();
+        repeated(MirrorPort::kBlackBox, &bb.Read(), fresh);
       }
       {
         // The run's state, the same for every robot: sent on a change, and re-sent.
-        ChannelState& c = At(MirrorPort::kRun, r);
         const std::int64_t run[3] = {
             bus_->stop_at_ns.load(std::memory_order_acquire),
             static_cast<std::int64_t>((bus_->stop_requested.load(std::memory_order_acquire) ? kRunStopRequested : 0) |
                                       (bus_->coordinator_done.load(std::memory_order_acquire) ? kRunCoordinatorDone : 0) |
                                       (bus_->team_go.load(std::memory_order_acquire) ? kRunGo : 0)),
             bus_->team_origin_ns.load(std::memory_order_acquire)};
-        const std::array<std::uint64_t, 3> bits = {static_cast<std::uint64_t>(run[0]), static_cast<std::uint64_t>(run[1]),
-                                                   static_cast<std::uint64_t>(run[2])};
-        const bool changed = !c.has_value || bits != c.last_bits;
-        if (changed || due(c)) {
-          c.last_bits = bits;
-          SendValue(c, MirrorPort::kRun, r, run, static_cast<int>(sizeof(run)), changed, now_ns);
-        }
+        state(MirrorPort::kRun, run, static_cast<int>(sizeof(run)),
+              {static_cast<std::uint64_t>(run[0]), static_cast<std::uint64_t>(run[1]), static_cast<std::uint64_t>(run[2])});
       }
       {
         // Every robot's start reading, once all have come (--hal can): a few times, then no more.
-        ChannelState& c = At(MirrorPort::kTeamInitial, r);
         bool all = true;
         for (int j = 0; j < config_.robots; ++j) all = all && bus_->can.start_ready[Uz(j)].load(std::memory_order_acquire);
-        if (!c.has_value && all) {
-          c.repeats_left = config_.black_box_repeats - 1;
-          SendValue(c, MirrorPort::kTeamInitial, r, bus_->can.start.data(), PortValueBytes(MirrorPort::kTeamInitial), true,
-                    now_ns);
-        } else if (c.repeats_left > 0 && due(c)) {
-          --c.repeats_left;
-          SendValue(c, MirrorPort::kTeamInitial, r, bus_->can.start.data(), PortValueBytes(MirrorPort::kTeamInitial), false,
-                    now_ns);
-        }
+        repeated(MirrorPort::kTeamInitial, bus_->can.start.data(), !At(MirrorPort::kTeamInitial, r).has_value && all);
       }
     } else {
       RobotPorts& rp = bus_->robot[Uz(r)];
@@ -525,30 +522,18 @@ int PortMirror::PumpSend(std::int64_t now_ns) noexcept {
       {
         // The run-time origin, once the simulator (or this robot's start) has set it, and the
         // stop this part was asked for.
-        ChannelState& c = At(MirrorPort::kStart, r);
         const std::int64_t start[2] = {
             bus_->run_origin_ns.load(std::memory_order_acquire),
             static_cast<std::int64_t>((bus_->robot_stop_asked[Uz(r)].load(std::memory_order_acquire) ? kStartStopAsked : 0) |
                                       (bus_->robot_set_up[Uz(r)].load(std::memory_order_acquire) ? kStartSetUp : 0))};
-        const bool known = start[0] != 0 || start[1] != 0;
-        const bool changed = known && (!c.has_value || static_cast<std::uint64_t>(start[0]) != c.last_bits[0] ||
-                                       static_cast<std::uint64_t>(start[1]) != c.last_bits[1]);
-        if (changed || (c.has_value && due(c))) {
-          c.last_bits = {static_cast<std::uint64_t>(start[0]), static_cast<std::uint64_t>(start[1])};
-          SendValue(c, MirrorPort::kStart, r, start, static_cast<int>(sizeof(start)), changed, now_ns);
-        }
+        state(MirrorPort::kStart, start, static_cast<int>(sizeof(start)),
+              {static_cast<std::uint64_t>(start[0]), static_cast<std::uint64_t>(start[1]), 0},
+              start[0] != 0 || start[1] != 0);
       }
       {
         // The start reading (--hal can), once it is on the bus: a few times, then no more.
-        ChannelState& c = At(MirrorPort::kInitial, r);
-        const hal::RobotState& st = bus_->can.start[Uz(r)];
-        if (!c.has_value && bus_->can.start_ready[Uz(r)].load(std::memory_order_acquire)) {
-          c.repeats_left = config_.black_box_repeats - 1;
-          SendValue(c, MirrorPort::kInitial, r, &st, PortValueBytes(MirrorPort::kInitial), true, now_ns);
-        } else if (c.repeats_left > 0 && due(c)) {
-          --c.repeats_left;
-          SendValue(c, MirrorPort::kInitial, r, &st, PortValueBytes(MirrorPort::kInitial), false, now_ns);
-        }
+        repeated(MirrorPort::kInitial, &bus_->can.start[Uz(r)],
+                 !At(MirrorPort::kInitial, r).has_value && bus_->can.start_ready[Uz(r)].load(std::memory_order_acquire));
       }
     }
   }

@@ -568,9 +568,9 @@ void TeamRuntime::DeclareSilentRobotsLost() {
   const std::int64_t now = base::MonotonicNowNs();
   for (int i = 0; i < robots_; ++i) {
     const std::int64_t heard = port_mirror_->last_heard_ns(i);
-    if (lost_by_silence_[static_cast<std::size_t>(i)] || heard == 0 || now - heard <= limit_ns) continue;
-    lost_by_silence_[static_cast<std::size_t>(i)] = true;
-    bus_->robot_lost[static_cast<std::size_t>(i)].store(true, std::memory_order_release);
+    std::atomic<bool>& lost = bus_->robot_lost[static_cast<std::size_t>(i)];  // its own bus: only this sets it
+    if (lost.load(std::memory_order_relaxed) || heard == 0 || now - heard <= limit_ns) continue;
+    lost.store(true, std::memory_order_release);
     std::fprintf(stderr, "aclm[coordinator]: robot %d's part has sent nothing for %.2f s (port mirror) at run time "
                  "%.3f s: lost, the team goes on without it\n", i, static_cast<double>(now - heard) * 1e-9,
                  static_cast<double>(now_ns_.load(std::memory_order_relaxed)) * 1e-9);
@@ -589,10 +589,10 @@ void TeamRuntime::ShareBlackBoxTrigger() {
     if (trigger_shared_) return;
     trigger_shared_ = true;
     const BlackBoxTrigger t = black_box_->pending_trigger();
-    for (int i = 0; i < robots_; ++i) ports_->black_box[static_cast<std::size_t>(i)].Write(t);
+    for (int i = 0; i < robots_; ++i) bus_->black_box[static_cast<std::size_t>(i)].Write(t);
     if (port_mirror_) port_mirror_->Notify();
   } else if (o_.part == RuntimeRole::kRobot) {
-    base::TripleBuffer<BlackBoxTrigger>& in = ports_->black_box[static_cast<std::size_t>(o_.robot)];
+    base::TripleBuffer<BlackBoxTrigger>& in = bus_->black_box[static_cast<std::size_t>(o_.robot)];
     if (!in.Update()) return;
     const BlackBoxTrigger& t = in.Read();
     black_box_->Trigger(static_cast<BlackBoxReason>(t.reason), t.robot, t.t_ns, t.cause);

@@ -130,6 +130,7 @@ class TeamRuntime {
   bool RunsSim() const noexcept { return o_.part == RuntimeRole::kTeam || o_.part == RuntimeRole::kSim; }
   bool OnePart() const noexcept { return o_.part != RuntimeRole::kTeam; }
   int SetupBus();       // the team bus: its own (kTeam) or the shared one (--bus)
+  void UseOwnBus();     // bus_ = a heap bus of this process's own
   int SetupPortMirror();  // --mirror-ports: robot i's ports on this part's own bus, mirrored over UDP
   // --mirror-ports (--clock wall): the coordinator's part has a bus of its own and maps none.
   bool CoordinatorOffBus() const noexcept { return o_.part == RuntimeRole::kCoordinator && o_.mirror_ports; }
@@ -232,12 +233,9 @@ class TeamRuntime {
   std::unique_ptr<TeamBus> own_bus_;
   std::unique_ptr<TeamBusMapping> shared_bus_;
   TeamBus* bus_ = nullptr;
-  // Robot i's ports (RobotPorts, SubproblemPorts, the black-box trigger): on bus_ (with
-  // --mirror-ports the coordinator's part's bus_ is own_bus_, mirrored to the robots' parts by
-  // port_mirror_, runtime/port_mirror.h; robot i's part mirrors the shared bus's).
-  TeamBus* ports_ = nullptr;
+  // --mirror-ports: robot i's ports on bus_ (the part's own, or the shared mapping) mirrored
+  // to and from the other parts (runtime/port_mirror.h).
   std::unique_ptr<PortMirror> port_mirror_;
-  std::array<bool, hal::kMaxRobots> lost_by_silence_{};
   bool own_hold_said_ = false;  // the monitor printed a robot's own hold (once per run)
   // A part of a team asked to stop (team_runtime.cc, StopAskedOfThePart): robot I's part tells
   // the coordinator's, which stops the team; with no answer it damps on its own, then ends.

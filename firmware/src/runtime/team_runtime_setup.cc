@@ -318,7 +318,7 @@ int TeamRuntime::Setup() {
     L->config.ground = ground_.get();
     L->links.now_ns = &now_ns_;
     if (RunsRobot(i)) L->links.mirror = port_mirror_.get();  // null without --mirror-ports
-    L->io = &ports_->robot[static_cast<std::size_t>(i)];  // the coordinator's own copy with --mirror-ports
+    L->io = &bus_->robot[static_cast<std::size_t>(i)];  // the coordinator's own copy with --mirror-ports
     // One model per robot, shared read-only by its WBC and its estimator (each computes with
     // its own RobotModelData in its own thread).
     std::shared_ptr<const control::RobotModel> model = control::RobotModel::Load(model_path, &error);
@@ -560,11 +560,7 @@ int TeamRuntime::SetupBus() {
                            "processes (aclm launch --clock wall)\n");
       return kExitUsage;
     }
-    own_bus_ = std::make_unique<TeamBus>();
-    own_bus_->robots = robots_;
-    own_bus_->can.Reset(robots_);
-    bus_ = own_bus_.get();
-    ports_ = bus_;
+    UseOwnBus();
     return kExitOk;
   }
   const char* part = ToString(o_.part);
@@ -583,20 +579,15 @@ int TeamRuntime::SetupBus() {
     return kExitUsage;
   }
   if (CoordinatorOffBus() || RobotOffBus()) {
-    // --mirror-ports: the coordinator's part shares no memory with the others. Everything it
-    // exchanges with robot i crosses its port mirror; the team forms over UDP (which checks
-    // the run options, as the bus would); the run time is its own clock from the team's start
-    // (RunCoordinatorWall).
+    // --mirror-ports: the coordinator's part (and with the CAN HAL each robot's) shares no
+    // memory with the others. Everything it exchanges crosses its port mirror; the team forms
+    // over UDP (which checks the run options, as the bus would); run time is team time.
     if (!o_.log.empty()) {
       std::fprintf(stderr, "aclm: --log is written by the coordinator's part from the robots' rows on the team bus; "
                            "with --mirror-ports it has no team bus (each part would write its own log: not yet)\n");
       return kExitUsage;
     }
-    own_bus_ = std::make_unique<TeamBus>();
-    own_bus_->robots = robots_;
-    own_bus_->can.Reset(robots_);
-    bus_ = own_bus_.get();
-    ports_ = bus_;
+    UseOwnBus();
     return SetupPortMirror();
   }
   std::string error;
@@ -606,13 +597,20 @@ int TeamRuntime::SetupBus() {
     return kExitFailure;
   }
   bus_ = shared_bus_->bus();
-  ports_ = bus_;
   return SetupPortMirror();
 }
 
+// A bus of this process's own, on the heap: one process's team, or a part off the bus.
+void TeamRuntime::UseOwnBus() {
+  own_bus_ = std::make_unique<TeamBus>();
+  own_bus_->robots = robots_;
+  own_bus_->can.Reset(robots_);
+  bus_ = own_bus_.get();
+}
+
 // --mirror-ports: the coordinator's part puts robot i's ports on a bus of its own and mirrors
-// them to robot i's part, whose mirror writes them into the shared mapping (and reads what
-// robot i writes there). The simulator's part has no mirrored port.
+// them to robot i's part, whose mirror writes them into its bus (and reads what robot i writes
+// there). The simulator's part has no mirrored port.
 int TeamRuntime::SetupPortMirror() {
   if (!(o_.mirror_loss >= 0.0 && o_.mirror_loss <= 1.0)) {
     std::fprintf(stderr, "aclm: --mirror-loss %g is not in [0, 1]\n", o_.mirror_loss);
@@ -640,7 +638,7 @@ int TeamRuntime::SetupPortMirror() {
   mc.faults.drop_share = o_.mirror_loss;
   mc.faults.seed = 0x6d6972726f72ull + static_cast<std::uint64_t>(o_.part == RuntimeRole::kCoordinator ? 0 : 1 + o_.robot);
   std::string error;
-  port_mirror_ = PortMirror::Open(mc, ports_,
+  port_mirror_ = PortMirror::Open(mc, bus_,
                                   o_.part == RuntimeRole::kCoordinator ? MirrorEnd::kCoordinator : MirrorEnd::kRobot,
                                   o_.robot, &error);
   if (!port_mirror_ || !port_mirror_->Start(&error)) {

@@ -252,7 +252,7 @@ int TeamRuntime::MakeSource() {
           // wall clock up to one MPC period (a later one could not be used).
           const double slice_timeout_s = lockstep_ ? o_.lockstep_timeout_s : static_cast<double>(mpc_period_ns_) * 1e-9;
           remote_robots_ = std::make_unique<BusRemoteRobots>(bus_, robots_, slice_timeout_s,
-                                                             scenario_.scenario.link.silence_after, ports_,
+                                                             scenario_.scenario.link.silence_after, bus_,
                                                              port_mirror_.get());
           udp_link_->SetGiveUp(&BusRemoteRobots::Lost, remote_robots_.get());
           ms.remote = remote_robots_.get();

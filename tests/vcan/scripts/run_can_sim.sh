@@ -136,14 +136,18 @@ CLOCK=sim
 "$ACLM" "$CMD" --hal can --clock $CLOCK --scenario "$SCENARIO" --config-dir "$CONFIG" --duration "$DURATION" \
   --can-interfaces "$ALL" --lcm-url memq:// --allow-non-rt > "$TMP/aclm.log" 2>&1 &
 APID=$!
-if [ "$MODE" = wall-mirror ]; then
-  # Once the team carries, no part maps shared memory (the coordinator's nor the robots').
+# Until robot 1 carries (or the launch ends first: a failure).
+wait_for_carry() {
   i=0
   until grep -q "robot 1: ready -> carry" "$TMP/aclm.log" 2>/dev/null; do
     kill -0 "$APID" 2>/dev/null || fail "the launch ended before robot 1 carried"
     i=$((i + 1)); [ $i -gt 6000 ] && fail "robot 1 did not carry within 300 s"
     sleep 0.05
   done
+}
+if [ "$MODE" = wall-mirror ]; then
+  # Once the team carries, no part maps shared memory (the coordinator's nor the robots').
+  wait_for_carry
   # The launcher's children (a scan of all of /proc takes seconds on a busy host).
   nparts=0
   for p in $(cat /proc/"$APID"/task/*/children 2>/dev/null); do
@@ -157,12 +161,7 @@ if [ "$MODE" = wall-mirror ]; then
   expect "parts found in /proc, none mapping shared memory" "$nparts" $((ROBOTS + 1))
 fi
 if [ "$MODE" = killed ]; then
-  i=0
-  until grep -q "robot 1: ready -> carry" "$TMP/aclm.log" 2>/dev/null; do
-    kill -0 "$APID" 2>/dev/null || fail "the launch ended before robot 1 carried"
-    i=$((i + 1)); [ $i -gt 6000 ] && fail "robot 1 did not carry within 300 s"
-    sleep 0.05
-  done
+  wait_for_carry
   victim=""
   for d in /proc/[0-9]*; do
     c=$(tr '\000' ' ' < "$d/cmdline" 2>/dev/null)
