@@ -5,6 +5,7 @@
 #include "aclm/firmware/plan/team_forming.h"
 
 #include <gtest/gtest.h>
+#include <time.h>
 #include <unistd.h>
 
 #include <cmath>
@@ -119,6 +120,32 @@ TEST(TeamForming, ALateJoinerIsRefusedOnceTheTeamIsFormed) {
   EXPECT_FALSE(stranger.ok);
   EXPECT_NE(stranger.why.find("no robot of that index"), std::string::npos) << stranger.why;
   EXPECT_TRUE(caller->formed());
+}
+
+// The coordinator's monitor polls: Serve(0.0) every 20 ms handles what waits and returns at
+// once (a zero wait once handled nothing: the late process waited out its own timeout).
+TEST(TeamForming, APollingServeRefusesALateJoiner) {
+  const TeamFormingConfig c = Config(1, "[team]\nrobots = 1\n");
+  std::string error;
+  auto caller = TeamCaller::Open(c, &error);
+  ASSERT_TRUE(caller) << error;
+  Joined first, late;
+  std::thread t0 = Join(c, 0, 0, 3.0, &first);
+  std::string why;
+  ASSERT_TRUE(caller->Form(3.0, &why)) << why;
+  t0.join();
+  ASSERT_TRUE(first.ok) << first.why;
+  std::thread t1 = Join(c, 0, 0, 2.0, &late);
+  int refused = 0;
+  for (int i = 0; i < 100 && refused == 0; ++i) {  // up to 2 s of the monitor's 20 ms polls
+    refused += caller->Serve(0.0);
+    const timespec ts{0, 20'000'000};
+    nanosleep(&ts, nullptr);
+  }
+  t1.join();
+  EXPECT_EQ(refused, 1);
+  EXPECT_FALSE(late.ok);
+  EXPECT_NE(late.why.find("already formed"), std::string::npos) << late.why;
 }
 
 TEST(TeamForming, TheHashIsOfTheText) {

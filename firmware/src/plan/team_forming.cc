@@ -204,6 +204,7 @@ bool TeamCaller::Form(double timeout_s, std::string* why) {
 int TeamCaller::Serve(double wait_s) {
   const int before = refusals_;
   const std::int64_t until = base::MonotonicNowNs() + static_cast<std::int64_t>(wait_s * 1e9);
+  Handle();  // what waits now (Wait returns false at once on a zero wait: the monitor polls so)
   while (socket_->Wait(until)) Handle();
   return refusals_ - before;
 }

@@ -178,6 +178,8 @@ class TeamRuntime {
   // The team formed over the link (FormTeam): every robot's clock as the coordinator measured
   // it (robot i's part: its own offset), and how long forming took.
   bool FormTeam(const UdpLinkConfig& uc, std::string* error);
+  int FormTeamFirst();                    // FormTeam before the buses open (Run's order)
+  UdpLinkConfig TeamLinkConfig() const;  // the link's group, port and TTL
   std::array<RobotClock, hal::kMaxRobots> team_clock_{};
   // The coordinator's part: the forming's caller, kept after the team formed so that its
   // monitor refuses every later process that asks to join (TeamCaller::Serve), naming why.

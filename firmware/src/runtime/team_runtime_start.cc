@@ -232,9 +232,7 @@ int TeamRuntime::MakeSource() {
                   "delay, duplicates and partitions are the simulated network's (aclm run --link lcm)";
         }
         scene.link.lcm = false;
-        UdpLinkConfig uc;
-        uc.net.port = 20000 + static_cast<int>(TeamFileHash(o_.bus) % 20000u);
-        uc.net.ttl = o_.team_ttl;
+        UdpLinkConfig uc = TeamLinkConfig();
         uc.deadline = std::min(o_.lockstep_timeout_s, 10.0);  // UdpLink takes at most 10 s
         // With mirrored ports (wall clock only) the window can be lost on the way: a robot that
         // missed it sends no warm start, and the coordinator must not wait for one longer than
@@ -258,7 +256,6 @@ int TeamRuntime::MakeSource() {
           ms.remote = remote_robots_.get();
           ms.link = udp_link_.get();
         }
-        if (udp_link_ && !FormTeam(uc, &error)) error = "forming the team: " + error;
       }
       if (error.empty()) {
         try {  // its mpc-robot-<i> workers: a thread that cannot be created is an error here
@@ -357,6 +354,28 @@ int TeamRuntime::StartSubproblem() {
     std::fprintf(stderr, "aclm: refusing to drive motors: a requested real-time setting was not granted to the "
                  "subproblem thread (%s); fix it (root, --cpus, ulimit -l) or pass --allow-non-rt\n", line);
     return AbortStart(kExitRtRefused, /*deactivate=*/false);
+  }
+  return kExitOk;
+}
+
+// The ADMM link's group and port: the bus's own (teams on other buses do not hear each
+// other), the team's TTL (--team-ttl). The forming and the iterates share them.
+UdpLinkConfig TeamRuntime::TeamLinkConfig() const {
+  UdpLinkConfig uc;
+  uc.net.port = 20000 + static_cast<int>(TeamFileHash(o_.bus) % 20000u);
+  uc.net.ttl = o_.team_ttl;
+  return uc;
+}
+
+// The coordinator's and the robots' parts of a team that plans with the MPC form the team
+// first, before any CAN bus is opened: a process the formed team refuses (a restarted robot,
+// a second robot I) is told so at once and ends without touching its drivers.
+int TeamRuntime::FormTeamFirst() {
+  if (!OnePart() || o_.part == RuntimeRole::kSim || !MpcPlans()) return kExitOk;
+  std::string error;
+  if (!FormTeam(TeamLinkConfig(), &error)) {
+    std::fprintf(stderr, "aclm: forming the team: %s\n", error.c_str());
+    return AbortStart(kExitFailure, /*deactivate=*/false);
   }
   return kExitOk;
 }

@@ -159,6 +159,27 @@ if [ "$MODE" = wall-mirror ]; then
     esac
   done
   expect "parts found in /proc, none mapping shared memory" "$nparts" $((ROBOTS + 1))
+  # A late robot 0 (robot 0's part's own command line, run again: a restarted process) is
+  # refused by the formed team at once, before it opens a bus; the team goes on (the checks
+  # below: no fault, every part exits 0).
+  late_cmd=""
+  for p in $(cat /proc/"$APID"/task/*/children 2>/dev/null); do
+    case "$(tr '\000' ' ' < "/proc/$p/cmdline" 2>/dev/null)" in *" run --robot 0 "*) late_cmd=/proc/$p/cmdline ;; esac
+  done
+  [ -n "$late_cmd" ] || fail "robot 0's part was not found in /proc"
+  # (its argv[0] is the launcher's name for it: the binary is this test's)
+  tr '\000' '\n' < "$late_cmd" | tail -n +2 > "$TMP/late.args"
+  late_rc=0
+  # shellcheck disable=SC2046  # one word per line of the saved command line
+  (IFS='
+'; exec timeout 60 "$ACLM" $(cat "$TMP/late.args")) > "$TMP/late.log" 2>&1 || late_rc=$?
+  cat "$TMP/late.log"
+  [ "$late_rc" -ne 0 ] || fail "a late robot 0 process exited 0 (it was not refused)"
+  [ "$late_rc" -ne 124 ] || fail "a late robot 0 process was not refused within 60 s"
+  grep -q "forming the team: refused by the coordinator: " "$TMP/late.log" ||
+    fail "a late robot 0 process was not refused by the formed team"
+  if grep -q "motors active\|CAN readings\|activat" "$TMP/late.log"; then fail "the late process reached its buses"; fi
+  echo "ok: a late robot 0 process was refused by the formed team (exit $late_rc), its buses untouched"
 fi
 if [ "$MODE" = killed ]; then
   wait_for_carry
