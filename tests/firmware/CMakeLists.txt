@@ -35,7 +35,14 @@ add_test(NAME cli.run_robot_out_of_range COMMAND ${CMAKE_COMMAND}
 add_test(NAME cli.launch_refuses_robot COMMAND ${CMAKE_COMMAND}
          -DCMD=${aclm_bin}$<SEMICOLON>launch$<SEMICOLON>--robot$<SEMICOLON>1
          -DEXPECT_RC_NONZERO=1 "-DEXPECT_OUTPUT=--robot is set by the launcher" -P ${CMAKE_CURRENT_SOURCE_DIR}/expect_failure.cmake)
-set_tests_properties(cli.coordinate_missing_bus cli.run_robot_out_of_range cli.launch_refuses_robot PROPERTIES LABELS unit)
+# --clock-drift-ppm (fault injection) drifts a robot part's clock off the bus: refused, naming
+# what it needs, in a one-process run.
+add_test(NAME cli.run_refuses_clock_drift COMMAND ${CMAKE_COMMAND}
+         -DCMD=${aclm_bin}$<SEMICOLON>run$<SEMICOLON>--clock-drift-ppm$<SEMICOLON>100$<SEMICOLON>--duration$<SEMICOLON>0.1
+         -DEXPECT_RC_NONZERO=1 "-DEXPECT_OUTPUT=--clock-drift-ppm drifts the clock of a robot's part off the bus"
+         -P ${CMAKE_CURRENT_SOURCE_DIR}/expect_failure.cmake)
+set_tests_properties(cli.coordinate_missing_bus cli.run_robot_out_of_range cli.launch_refuses_robot
+                     cli.run_refuses_clock_drift PROPERTIES LABELS unit)
 
 # aclm doctor's FAIL paths through the binary: exit non-zero, the failing check named.
 add_test(NAME cli.doctor_can_missing_config COMMAND ${CMAKE_COMMAND}

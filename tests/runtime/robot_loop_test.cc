@@ -7,6 +7,7 @@
 
 #include <gtest/gtest.h>
 
+#include <atomic>
 #include <cstdlib>
 #include <memory>
 #include <string>
@@ -178,6 +179,15 @@ TEST(RobotLoop, StandsUpAndHoldsOnItsOwnWithoutAllocating) {
   EXPECT_EQ(L->summary.own_holds, 2);
   EXPECT_EQ(L->summary.nan_commands, 0);
   EXPECT_EQ(L->summary.wbc_fallbacks, 0);
+  // Team time (a part off the bus): the run time is the HAL's stamp less the origin and the
+  // shift its monitor slews; under the allocation guard, one period on less the shift.
+  std::atomic<std::int64_t> shift{0};
+  L->links.time_shift_ns = &shift;
+  const std::int64_t before = now_ns.load();
+  shift.store(300'000);  // 0.3 ms: this computer's clock moved ahead of the coordinator's
+  cycle(Mode::kReady);
+  EXPECT_EQ(now_ns.load(), before + period - 300'000);
+  EXPECT_EQ(allocations, 0);
   // The robot still stands.
   world->CalcRobotTruth(0, &L->truth);
   EXPECT_GT(L->truth.p_WB[2], 0.35);

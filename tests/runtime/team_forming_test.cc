@@ -8,9 +8,13 @@
 #include <time.h>
 #include <unistd.h>
 
+#include <array>
 #include <cmath>
+#include <memory>
 #include <string>
 #include <thread>
+
+#include "aclm/base/periodic_timer.h"
 
 namespace aclm::firmware {
 namespace {
@@ -143,9 +147,54 @@ TEST(TeamForming, APollingServeRefusesALateJoiner) {
     nanosleep(&ts, nullptr);
   }
   t1.join();
-  EXPECT_EQ(refused, 1);
+  EXPECT_GE(refused, 1);  // (its answers to the team's clock probes are refused as well)
   EXPECT_FALSE(late.ok);
   EXPECT_NE(late.why.find("already formed"), std::string::npos) << late.why;
+}
+
+// Once formed, the coordinator's probes follow each member's clock: a robot whose clock gains
+// 2000 µs/s (fault injection) is seen, and sees itself, moving away by about that; a robot
+// with a steady clock is not.
+TEST(TeamForming, TheFormedTeamFollowsADriftingClock) {
+  TeamFormingConfig c = Config(2, "[team]\nrobots = 2\n");
+  c.track_period = 0.02;
+  std::string error;
+  auto caller = TeamCaller::Open(c, &error);
+  ASSERT_TRUE(caller) << error;
+  std::array<std::unique_ptr<TeamJoiner>, 2> j;
+  std::array<Joined, 2> joined;
+  std::array<std::thread, 2> t;
+  for (int i = 0; i < 2; ++i) {
+    j[static_cast<std::size_t>(i)] = TeamJoiner::Open(c, i, &error);
+    ASSERT_TRUE(j[static_cast<std::size_t>(i)]) << error;
+    TeamJoiner* p = j[static_cast<std::size_t>(i)].get();
+    Joined* out = &joined[static_cast<std::size_t>(i)];
+    t[static_cast<std::size_t>(i)] = std::thread([p, out] { out->ok = p->Join(3.0, &out->why); });
+  }
+  std::string why;
+  ASSERT_TRUE(caller->Form(3.0, &why)) << why;
+  for (auto& th : t) th.join();
+  ASSERT_TRUE(joined[0].ok && joined[1].ok) << joined[0].why << joined[1].why;
+  const double start0 = j[0]->offset_s(), start1 = j[1]->offset_s();
+  const std::int64_t from = base::MonotonicNowNs();
+  j[1]->drift_ppm = 2000.0;
+  j[1]->drift_from_ns = from;
+  // 1.5 s of the parts' monitors: the coordinator's and both robots', 5 ms apart.
+  while (base::MonotonicNowNs() - from < 1'500'000'000) {
+    (void)caller->Serve(0.0);
+    (void)j[0]->Follow();
+    (void)j[1]->Follow();
+    const timespec ts{0, 5'000'000};
+    nanosleep(&ts, nullptr);
+  }
+  const double gained = 2000e-6 * static_cast<double>(base::MonotonicNowNs() - from) * 1e-9;  // ≈ 3 ms
+  EXPECT_GT(caller->track(1).count, 30);
+  // The filter keeps the best of the last 8 probes (160 ms here): at most 0.32 ms behind.
+  EXPECT_NEAR(caller->track(1).offset_s - caller->robot(1).offset_s, gained, 0.5e-3);
+  EXPECT_NEAR(j[1]->offset_s() - start1, gained, 0.6e-3);  // one more announcement behind
+  EXPECT_GT(j[1]->updates(), 10);
+  EXPECT_NEAR(j[0]->offset_s() - start0, 0.0, 0.3e-3);
+  EXPECT_NEAR(caller->track(0).offset_s - caller->robot(0).offset_s, 0.0, 0.3e-3);
 }
 
 TEST(TeamForming, TheHashIsOfTheText) {

@@ -110,6 +110,13 @@ if(TARGET aclm AND TARGET aclm-motor-emulator)
             $<TARGET_FILE:aclm-motor-emulator> ${PROJECT_SOURCE_DIR}/firmware/config 4 2 wall-mirror unix)
   set_tests_properties(can_unix.run_can_launch_wall_mirror PROPERTIES LABELS sim TIMEOUT 300 RUN_SERIAL TRUE
                        PASS_REGULAR_EXPRESSION "PASS")
+  # The same with every robot's clock drifting 400 µs/s: team time follows it (6 s: a gain of
+  # about 2.4 ms against the 0.5 ms the check leaves).
+  add_test(NAME can_unix.run_can_launch_wall_drift
+    COMMAND sh ${CMAKE_CURRENT_SOURCE_DIR}/scripts/run_can_sim.sh $<TARGET_FILE:aclm>
+            $<TARGET_FILE:aclm-motor-emulator> ${PROJECT_SOURCE_DIR}/firmware/config 6 2 wall-drift unix)
+  set_tests_properties(can_unix.run_can_launch_wall_drift PROPERTIES LABELS sim TIMEOUT 300 RUN_SERIAL TRUE
+                       PASS_REGULAR_EXPRESSION "PASS")
   # Issue 13: a failed ACLM_DEMAND in `aclm run --hal can` (a hung MPC under the lockstep
   # timeout) damps every motor before the process aborts (candump sees the damping frames).
   aclm_vcan_test(NAME run_can_safe_stop TIMEOUT 200

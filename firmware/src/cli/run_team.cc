@@ -61,6 +61,10 @@ aclm::firmware::RunFn SetupRun(CLI::App& cmd, aclm::firmware::RuntimeRole part) 
       ->capture_default_str();
   cmd.add_option("--mirror-loss", o->mirror_loss,
                  "--mirror-ports: probability that each end drops a datagram it sends (fault injection, 0..1)");
+  cmd.add_option("--clock-drift-ppm", o->clock_drift_ppm,
+                 "--mirror-ports --hal can, robot I's part: its clock gains X us per second from the run's start "
+                 "(fault injection: a drifting crystal; team time follows it, docs/deployment.md)")
+      ->check(CLI::Range(-500.0, 500.0));
   cmd.add_option("--hal", o->hal, "HAL backend: sim (MuJoCo) | can (SocketCAN)")
       ->check(CLI::IsMember({"sim", "can"}))
       ->capture_default_str();

@@ -59,6 +59,7 @@ std::unique_ptr<LcmUdpSocket> LcmUdpSocket::Open(const LcmUdpConfig& config, int
     return close_and_fail("SO_REUSEADDR/SO_REUSEPORT");
   }
   (void)::setsockopt(fd, SOL_SOCKET, SO_RCVBUF, &rcvbuf, sizeof(rcvbuf));  // capped by the kernel: best effort
+  (void)::setsockopt(fd, SOL_SOCKET, SO_TIMESTAMPNS, &one, sizeof(one));   // arrival_ns (else: when read)
   if (::bind(fd, reinterpret_cast<const sockaddr*>(&any), sizeof(any)) != 0) {
     return close_and_fail("bind to port " + std::to_string(config.port));
   }
@@ -110,8 +111,27 @@ bool LcmUdpSocket::Send(const char* channel, int bytes, int group_offset) noexce
 bool LcmUdpSocket::Read(const char** channel, const std::uint8_t** payload, int* bytes) noexcept {
   const int capacity = kHeaderBytes + kChannelBytes + max_payload_;
   for (;;) {
-    const ssize_t n = ::recv(fd_, rx_.get(), Uz(capacity + 1), MSG_DONTWAIT);
+    iovec iov{rx_.get(), Uz(capacity + 1)};
+    alignas(cmsghdr) char control[CMSG_SPACE(sizeof(timespec))];
+    msghdr msg{};
+    msg.msg_iov = &iov;
+    msg.msg_iovlen = 1;
+    msg.msg_control = control;
+    msg.msg_controllen = sizeof(control);
+    const ssize_t n = ::recvmsg(fd_, &msg, MSG_DONTWAIT);
     if (n < 0) return false;  // EAGAIN: nothing waits (or an error: the caller's deadline decides)
+    arrival_ns_ = base::MonotonicNowNs();
+    for (cmsghdr* c = CMSG_FIRSTHDR(&msg); c != nullptr; c = CMSG_NXTHDR(&msg, c)) {
+      if (c->cmsg_level != SOL_SOCKET || c->cmsg_type != SCM_TIMESTAMPNS) continue;
+      timespec stamp{}, real{};
+      std::memcpy(&stamp, CMSG_DATA(c), sizeof(stamp));
+      ::clock_gettime(CLOCK_REALTIME, &real);
+      // The stamp is on the real-time clock: moved by the two clocks' difference now (a step of
+      // the real-time clock between the arrival and this read would show: it is not after it).
+      const std::int64_t age = (static_cast<std::int64_t>(real.tv_sec) - stamp.tv_sec) * 1'000'000'000 +
+                               (real.tv_nsec - stamp.tv_nsec);
+      if (age >= 0 && age < 10'000'000'000) arrival_ns_ -= age;
+    }
     if (n > capacity || n < kHeaderBytes + 2) continue;
     std::uint32_t magic = 0;
     std::memcpy(&magic, rx_.get(), 4);

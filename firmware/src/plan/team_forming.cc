@@ -4,6 +4,7 @@
 
 #include <aclmlcm/lcmt_team_forming.hpp>
 #include <algorithm>
+#include <cmath>
 #include <cstdio>
 #include <cstring>
 #include <random>
@@ -114,10 +115,12 @@ void TeamCaller::Call() {
 void TeamCaller::Announce() {
   aclmlcm::lcmt_team_forming m = Message(kFormed, -1, config_);
   for (int i = 0; i < config_.robots; ++i) {
+    // Formed: the followed offsets (the forming's until the first probe after it).
     const RobotClock& c = clocks_[Uz(i)];
+    const ClockTrack& t = tracks_[Uz(i)];
     m.nonces[i] = c.nonce;
-    m.offset_us[i] = static_cast<std::int64_t>(c.offset_s * 1e6);
-    m.round_trip_us[i] = static_cast<std::int64_t>(c.round_trip_s * 1e6);
+    m.offset_us[i] = std::llround((formed_ ? t.offset_s : c.offset_s) * 1e6);
+    m.round_trip_us[i] = std::llround((formed_ ? t.round_trip_s : c.round_trip_s) * 1e6);
   }
   (void)Publish(socket_.get(), channel_, m);
 }
@@ -131,6 +134,30 @@ void TeamCaller::Refuse(int robot, std::int64_t nonce, TeamRefusal why) {
   log_ += "; refused a process as robot " + std::to_string(robot) + ": " + ToString(why);
 }
 
+void ClockTrack::Add(double offset, double round_trip) {
+  last[static_cast<std::size_t>(count % kTrackProbes)] = Probe{offset, round_trip};
+  ++count;
+  const int n = std::min(count, kTrackProbes);
+  double smallest = last[0].round_trip_s;
+  for (int k = 1; k < n; ++k) smallest = std::min(smallest, last[static_cast<std::size_t>(k)].round_trip_s);
+  for (int age = 0; age < n; ++age) {  // newest first
+    const Probe& p = last[static_cast<std::size_t>((count - 1 - age) % kTrackProbes)];
+    if (p.round_trip_s <= smallest + kRoundTripSlack) {
+      offset_s = p.offset_s;
+      round_trip_s = p.round_trip_s;
+      return;
+    }
+  }
+}
+
+void TeamCaller::ProbeOf(std::int64_t t1_us, std::int64_t t2_us, std::int64_t t3_us, std::int64_t t4_us,
+                         double* offset, double* round_trip) {
+  const double t1 = static_cast<double>(t1_us) * 1e-6, t2 = static_cast<double>(t2_us) * 1e-6;
+  const double t3 = static_cast<double>(t3_us) * 1e-6, t4 = static_cast<double>(t4_us) * 1e-6;
+  *round_trip = (t4 - t1) - (t3 - t2);
+  *offset = ((t2 - t1) + (t3 - t4)) / 2.0;
+}
+
 void TeamCaller::Handle() {
   aclmlcm::lcmt_team_forming m{};
   while (Next(socket_.get(), channel_, &m)) {
@@ -142,7 +169,11 @@ void TeamCaller::Handle() {
     }
     RobotClock& c = clocks_[Uz(i)];
     if (formed_) {
-      if (m.nonce == c.nonce) {
+      if (m.nonce == c.nonce && m.t1_us > 0) {  // a member's answer to a probe
+        double offset = 0.0, round_trip = 0.0;
+        ProbeOf(m.t1_us, m.t2_us, m.t3_us, Us(socket_->arrival_ns()), &offset, &round_trip);
+        tracks_[Uz(i)].Add(offset, round_trip);
+      } else if (m.nonce == c.nonce) {
         Announce();  // a member that missed the announcement
       } else {
         Refuse(i, m.nonce, TeamRefusal::kAlreadyFormed);
@@ -159,12 +190,10 @@ void TeamCaller::Handle() {
       continue;
     }
     if (m.t1_us <= 0) continue;  // a hello, not an answer to a call: no probe
-    // The probe: t1, t4 on this clock, t2, t3 on the robot's.
-    const double t1 = static_cast<double>(m.t1_us) * 1e-6, t2 = static_cast<double>(m.t2_us) * 1e-6;
-    const double t3 = static_cast<double>(m.t3_us) * 1e-6, t4 = static_cast<double>(Us(base::MonotonicNowNs())) * 1e-6;
-    const double round_trip = (t4 - t1) - (t3 - t2);
+    double offset = 0.0, round_trip = 0.0;
+    ProbeOf(m.t1_us, m.t2_us, m.t3_us, Us(socket_->arrival_ns()), &offset, &round_trip);
     if (!c.joined || round_trip < c.round_trip_s) {
-      c.offset_s = ((t2 - t1) + (t3 - t4)) / 2.0;
+      c.offset_s = offset;
       c.round_trip_s = round_trip;
     }
     c.joined = true;
@@ -187,6 +216,10 @@ bool TeamCaller::Form(double timeout_s, std::string* why) {
     }
     if (socket_->Wait(std::min(next_call, until))) Handle();
     if (AllJoined()) {
+      for (int i = 0; i < config_.robots; ++i) {  // followed from the forming's offsets on
+        tracks_[Uz(i)].offset_s = clocks_[Uz(i)].offset_s;
+        tracks_[Uz(i)].round_trip_s = clocks_[Uz(i)].round_trip_s;
+      }
       formed_ = true;
       Announce();
     }
@@ -204,8 +237,17 @@ bool TeamCaller::Form(double timeout_s, std::string* why) {
 int TeamCaller::Serve(double wait_s) {
   const int before = refusals_;
   const std::int64_t until = base::MonotonicNowNs() + static_cast<std::int64_t>(wait_s * 1e9);
-  Handle();  // what waits now (Wait returns false at once on a zero wait: the monitor polls so)
-  while (socket_->Wait(until)) Handle();
+  for (;;) {
+    Handle();  // what waits now (Wait returns false at once on a zero wait: the monitor polls so)
+    const std::int64_t now = base::MonotonicNowNs();
+    if (formed_ && config_.track_period > 0.0 && now >= next_probe_ns_) {
+      // The offsets filtered from the answers to the probes so far, then the next probe.
+      if (next_probe_ns_ != 0) Announce();
+      Call();
+      next_probe_ns_ = now + static_cast<std::int64_t>(config_.track_period * 1e9);
+    }
+    if (!socket_->Wait(until)) break;
+  }
   return refusals_ - before;
 }
 
@@ -228,6 +270,39 @@ TeamJoiner::TeamJoiner(const TeamFormingConfig& config, int robot, std::unique_p
 }
 TeamJoiner::~TeamJoiner() = default;
 
+std::int64_t TeamJoiner::Now() const { return At(base::MonotonicNowNs()); }
+
+std::int64_t TeamJoiner::At(std::int64_t raw) const {
+  const std::int64_t drifted =
+      drift_from_ns > 0 && raw > drift_from_ns ? std::llround(static_cast<double>(raw - drift_from_ns) * drift_ppm * 1e-6) : 0;
+  return raw + clock_offset_ns + drifted;
+}
+
+bool TeamJoiner::Follow() {
+  aclmlcm::lcmt_team_forming m{};
+  bool changed = false;
+  while (Next(socket_.get(), channel_, &m)) {
+    const std::int64_t arrived = At(socket_->arrival_ns());
+    if (m.kind == kCall) {
+      aclmlcm::lcmt_team_forming a = Message(kJoin, robot_, config_);
+      a.nonce = nonce_;
+      a.t1_us = m.t1_us;
+      a.t2_us = Us(arrived);
+      a.t3_us = Us(Now());
+      (void)Publish(socket_.get(), channel_, a);
+    } else if (m.kind == kFormed && robot_ >= 0 && robot_ < m.robots && robot_ < kMaxRobots &&
+               m.nonces[robot_] == nonce_) {
+      const double offset = static_cast<double>(m.offset_us[robot_]) * 1e-6;
+      if (offset != offset_s_) {
+        offset_s_ = offset;
+        ++updates_;
+        changed = true;
+      }
+    }
+  }
+  return changed;
+}
+
 bool TeamJoiner::Join(double timeout_s, std::string* why) {
   auto fail = [&](const std::string& reason) {
     if (why != nullptr) *why = reason;
@@ -240,7 +315,7 @@ bool TeamJoiner::Join(double timeout_s, std::string* why) {
     a.nonce = nonce_;
     a.t1_us = t1_us;
     a.t2_us = t2_us;
-    a.t3_us = Us(base::MonotonicNowNs() + clock_offset_ns);
+    a.t3_us = Us(Now());
     (void)Publish(socket_.get(), channel_, a);
   };
   // A hello (t1 = 0) now and every call period: a coordinator that has stopped calling (the
@@ -256,12 +331,15 @@ bool TeamJoiner::Join(double timeout_s, std::string* why) {
     }
     if (!socket_->Wait(std::min(next_hello, until))) continue;
     while (Next(socket_.get(), channel_, &m)) {
-      const std::int64_t arrived = base::MonotonicNowNs() + clock_offset_ns;
+      const std::int64_t arrived = At(socket_->arrival_ns());
       if (m.kind == kCall) {
         answer(m.t1_us, Us(arrived));
         next_hello = base::MonotonicNowNs() + period;
       } else if (m.kind == kFormed && robot_ >= 0 && robot_ < m.robots && robot_ < kMaxRobots) {
-        if (m.nonces[robot_] != nonce_) return fail("refused: the team was formed with another process as robot " + std::to_string(robot_));
+        if (m.nonces[robot_] != nonce_) {
+          return fail(std::string("refused by the coordinator: ") + ToString(TeamRefusal::kAlreadyFormed) +
+                      " (another process is robot " + std::to_string(robot_) + ")");
+        }
         offset_s_ = static_cast<double>(m.offset_us[robot_]) * 1e-6;
         return true;
       } else if (m.kind == kRefused && m.nonce == nonce_) {

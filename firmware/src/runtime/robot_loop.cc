@@ -213,7 +213,8 @@ void RunRobotCycle(RobotLoop* L) noexcept {
   const hal::HalStatus hs = L->hal->Read(&L->state);
   if (hs != hal::HalStatus::kOk && hs != hal::HalStatus::kStale) ++L->summary.hal_errors;
   // CAN: a reading older than the common start (a robot's last handshake tick) counts as 0.
-  L->state.stamp_ns = std::max<std::int64_t>(0, L->state.stamp_ns - L->config.origin_ns);
+  const std::int64_t shift = L->links.time_shift_ns != nullptr ? L->links.time_shift_ns->load(std::memory_order_relaxed) : 0;
+  L->state.stamp_ns = std::max<std::int64_t>(0, L->state.stamp_ns - L->config.origin_ns - shift);
   const std::int64_t now_ns = L->state.stamp_ns;
   const std::int64_t c1 = base::ThreadCpuNowNs();
 

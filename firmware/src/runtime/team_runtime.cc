@@ -341,6 +341,30 @@ int TeamRuntime::Run(RunResult* result) {
   return Finish(result);
 }
 
+// Robot i's part: answers the coordinator's clock probes and takes its offset from its
+// announcements (plan/team_forming.h). Off the bus its run time is its own computer's clock:
+// the shift the robot loop subtracts moves toward the offset's change since the forming by at
+// most kMaxTeamTimeSlew per second (the run time never steps: at 1000 ppm a 2 ms period is
+// 2 µs longer or shorter), minus --clock-drift-ppm's injected gain. Monitor thread, not RT.
+void TeamRuntime::FollowTeamClock() {
+  if (!team_joiner_) return;
+  (void)team_joiner_->Follow();
+  if (!RobotOffBus() || team_joiner_->drift_from_ns == 0) return;  // on a shared bus: the simulator's clock
+  const std::int64_t now = base::MonotonicNowNs();
+  const std::int64_t target =
+      std::llround((team_joiner_->offset_s() - team_clock_[static_cast<std::size_t>(o_.robot)].offset_s) * 1e9);
+  if (team_time_followed_at_ns_ != 0) {
+    const std::int64_t step =
+        std::max<std::int64_t>(1, std::llround(static_cast<double>(now - team_time_followed_at_ns_) * kMaxTeamTimeSlew));
+    team_time_correction_ns_ += std::clamp(target - team_time_correction_ns_, -step, step);
+  }
+  team_time_followed_at_ns_ = now;
+  const std::int64_t from = team_joiner_->drift_from_ns;
+  team_time_injected_ns_ =
+      now > from ? std::llround(static_cast<double>(now - from) * o_.clock_drift_ppm * 1e-6) : 0;
+  team_time_shift_ns_.store(team_time_correction_ns_ - team_time_injected_ns_, std::memory_order_relaxed);
+}
+
 // The main thread while the loops run: logs, black-box dumps, progress lines.
 void TeamRuntime::Monitor() {
   std::int64_t next_progress_ns = 1'000'000'000;
@@ -350,6 +374,7 @@ void TeamRuntime::Monitor() {
     const timespec ts{0, 20'000'000};
     nanosleep(&ts, nullptr);
     StopAskedOfThePart();
+    FollowTeamClock();
     // The CSV is flushed on every mode change and once a second (a killed run loses at most
     // its last second); a printed transition reaches a piped stdout at once (an operator's
     // script waits for it: tests/vcan/scripts/run_can_reset.sh).

@@ -184,6 +184,18 @@ class TeamRuntime {
   // The coordinator's part: the forming's caller, kept after the team formed so that its
   // monitor refuses every later process that asks to join (TeamCaller::Serve), naming why.
   std::unique_ptr<TeamCaller> team_caller_;
+  // Robot i's part: the forming's joiner, kept to answer the coordinator's clock probes and take
+  // its offset from them (FollowTeamClock, the monitor). Off the bus, the run time follows it:
+  // team_time_shift_ns_ (the robot loop's links.time_shift_ns) moves toward the offset's change
+  // since the forming by at most kMaxTeamTimeSlew; with --clock-drift-ppm it also takes the
+  // injected drift.
+  std::unique_ptr<TeamJoiner> team_joiner_;
+  static constexpr double kMaxTeamTimeSlew = 1e-3;  // s per s (1000 ppm: 20× a free crystal's drift)
+  std::atomic<std::int64_t> team_time_shift_ns_{0};
+  std::int64_t team_time_correction_ns_ = 0;  // the slewed part of the shift
+  std::int64_t team_time_followed_at_ns_ = 0;
+  std::int64_t team_time_injected_ns_ = 0;    // --clock-drift-ppm's, at the last follow
+  void FollowTeamClock();
   int late_refusals_ = 0;
   double team_formed_s_ = -1.0;
   std::unique_ptr<BusRemoteRobots> remote_robots_;

@@ -170,6 +170,11 @@ int TeamRuntime::Setup() {
     return kExitUsage;
   }
   sim_ = o_.hal == "sim";
+  if (o_.clock_drift_ppm != 0.0 && !(o_.mirror_ports && !sim_ && OnePart())) {
+    std::fprintf(stderr, "aclm: --clock-drift-ppm drifts the clock of a robot's part off the bus: it needs a part with "
+                         "--mirror-ports and --hal can (on a shared bus the simulator's clock is every robot's)\n");
+    return kExitUsage;
+  }
   if (!sim_ && o_.ground_truth) {
     std::fprintf(stderr, "aclm: --ground-truth needs --hal sim\n");
     return kExitUsage;

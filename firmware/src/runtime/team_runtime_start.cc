@@ -133,6 +133,12 @@ int TeamRuntime::CanStart(bool poll) {
     }
     const double offset_s = team_clock_[static_cast<std::size_t>(o_.robot)].offset_s;
     start = team + static_cast<std::int64_t>(std::llround(offset_s * 1e9));  // coordinator clock → this one
+    // From now on the run time follows the coordinator's clock (team time): the monitor slews
+    // it by the offset's change since the forming (FollowTeamClock).
+    for (auto& L : robot_) {
+      if (RunsRobot(L->config.index)) L->links.time_shift_ns = &team_time_shift_ns_;
+    }
+    if (team_joiner_) team_joiner_->drift_from_ns = start;
     if (!o_.quiet) {
       std::printf("aclm[robot %d]: the team's start, in team time: %+.3f ms from its own\n", o_.robot,
                   static_cast<double>(start - bus_->run_origin_ns.load()) * 1e-6);
@@ -401,9 +407,11 @@ bool TeamRuntime::FormTeam(const UdpLinkConfig& uc, std::string* error) {
     team_caller_ = std::move(caller);
   } else {
     std::unique_ptr<TeamJoiner> joiner = TeamJoiner::Open(tc, o_.robot, error);
+    if (joiner) joiner->drift_ppm = o_.clock_drift_ppm;  // from the run's start on (CanStart)
     if (!joiner || !joiner->Join(o_.lockstep_timeout_s, error)) return false;
     team_clock_[static_cast<std::size_t>(o_.robot)].joined = true;
     team_clock_[static_cast<std::size_t>(o_.robot)].offset_s = joiner->offset_s();
+    team_joiner_ = std::move(joiner);
   }
   team_formed_s_ = static_cast<double>(base::MonotonicNowNs() - t0) * 1e-9;
   if (o_.part == RuntimeRole::kCoordinator && !o_.quiet) {

@@ -376,6 +376,16 @@ void TeamRuntime::SummarizePart(RunResult* r) {
                 static_cast<long long>(r->plans_published), mpc_->source ? mpc_->source->name() : "-");
     for (int i = 0; i < robots_; ++i) std::printf(" r%d %s", i, ToString(r->robot[static_cast<std::size_t>(i)].final_mode));
     std::printf("\n");
+    if (team_caller_ && team_caller_->formed()) {
+      // Team time: each robot's clock as the probes since the forming followed it.
+      std::printf("aclm[coordinator]: team time: since the forming");
+      for (int i = 0; i < robots_; ++i) {
+        const ClockTrack& t = team_caller_->track(i);
+        std::printf("%s robot %d's clock moved %+.3f ms (%d probes, round trip %.3f ms)", i == 0 ? "" : ";", i,
+                    (t.offset_s - team_caller_->robot(i).offset_s) * 1e3, t.count, t.round_trip_s * 1e3);
+      }
+      std::printf("\n");
+    }
   } else {
     const RobotSummary& s = r->robot[static_cast<std::size_t>(o_.robot)];
     std::printf("aclm[robot %d]: %lld cycles, final mode %s; base err mean %.3f max %.3f m, foot max %.3f m, hand max "
@@ -406,6 +416,20 @@ void TeamRuntime::SummarizePart(RunResult* r) {
     if (team_formed_s_ >= 0.0) {
       std::printf("aclm[robot %d]: joined the team over UDP in %.2f s; its clock offset %+.3f ms\n", o_.robot,
                   team_formed_s_, team_clock_[static_cast<std::size_t>(o_.robot)].offset_s * 1e3);
+    }
+    if (team_joiner_ && RobotOffBus() && team_joiner_->drift_from_ns != 0) {
+      // Team time (FollowTeamClock): how far its clock moved from the coordinator's, and how
+      // far its run time was slewed to follow; with --clock-drift-ppm, what is left of the gain.
+      const double moved_ms = (team_joiner_->offset_s() - team_clock_[static_cast<std::size_t>(o_.robot)].offset_s) * 1e3;
+      std::printf("aclm[robot %d]: team time: its clock moved %+.3f ms from the coordinator's since the forming "
+                  "(%d offsets announced); its run time slewed %+.3f ms to follow", o_.robot, moved_ms,
+                  team_joiner_->updates(), static_cast<double>(team_time_correction_ns_) * 1e-6);
+      if (o_.clock_drift_ppm != 0.0) {
+        std::printf("; injected drift %+.0f ppm gained %+.3f ms, left %+.3f ms", o_.clock_drift_ppm,
+                    static_cast<double>(team_time_injected_ns_) * 1e-6,
+                    static_cast<double>(team_time_injected_ns_ - team_time_correction_ns_) * 1e-6);
+      }
+      std::printf("\n");
     }
     PrintCanSummary(o_.robot, s.can);
   }

@@ -37,7 +37,10 @@
 # every part exits 0, the exit frames arrived). With $6 = wall-mirror the same with
 # --mirror-ports: no part maps shared memory (checked in /proc while the team carries) and no
 # simulator's part is started; the robots' first readings, the go, their starts, the team's
-# start in team time and the run's end cross as mirrored ports, as between computers.
+# start in team time and the run's end cross as mirrored ports, as between computers; a late
+# robot 0 process is refused by the formed team. With $6 = wall-drift the same with every
+# robot's clock gaining 400 µs/s (--clock-drift-ppm): the coordinator's probes see it, each
+# robot's run time is slewed to follow it, and less than 0.5 ms of the gain is left.
 #   $7 vcan (the default: vcan interfaces, the qemu tier) | unix (unix buses, hal/can/transport.h:
 #      the same frames over AF_UNIX seqpacket sockets, natively on a host without AF_CAN; the
 #      bus names carry this script's pid, so two runs never share one)
@@ -50,7 +53,8 @@ ROBOTS=${5:-1}
 MODE=${6:-run}
 TRANSPORT=${7:-vcan}
 WALL=0
-case $MODE in wall|wall-mirror) WALL=1 ;; esac
+MIRROR=0
+case $MODE in wall) WALL=1 ;; wall-mirror|wall-drift) WALL=1; MIRROR=1 ;; esac
 case $TRANSPORT in vcan|unix) ;; *) echo "FAIL: transport must be vcan or unix, got $TRANSPORT"; exit 1 ;; esac
 TOKEN=$(($$ % 10000))
 TMP=$(mktemp -d)
@@ -120,10 +124,10 @@ case $MODE in
       ip link set dev lo multicast on 2>/dev/null
       ip route add 224.0.0.0/4 dev lo 2>/dev/null
     fi ;;
-  wall|wall-mirror)
+  wall|wall-mirror|wall-drift)
     [ "$TRANSPORT" = unix ] || fail "wall needs unix buses (the qemu tier cannot run in real time)"
     CMD=launch ;;
-  *) fail "mode must be run, launch, killed, wall or wall-mirror, got $MODE" ;;
+  *) fail "mode must be run, launch, killed, wall, wall-mirror or wall-drift, got $MODE" ;;
 esac
 if [ "$MODE" = killed ]; then
   [ "$ROBOTS" = 2 ] || fail "killed needs 2 robots"
@@ -131,7 +135,11 @@ if [ "$MODE" = killed ]; then
 fi
 CLOCK=sim
 [ $WALL = 1 ] && CLOCK="wall --rt"
-[ "$MODE" = wall-mirror ] && CLOCK="wall --rt --mirror-ports"
+[ $MIRROR = 1 ] && CLOCK="wall --rt --mirror-ports"
+# wall-drift: every robot's computer clock gains 400 µs/s from the run's start (fault
+# injection), 4× a poor free-running crystal; team time must follow it.
+DRIFT_PPM=400
+[ "$MODE" = wall-drift ] && CLOCK="$CLOCK --clock-drift-ppm $DRIFT_PPM"
 # shellcheck disable=SC2086  # CLOCK is two words in wall mode
 "$ACLM" "$CMD" --hal can --clock $CLOCK --scenario "$SCENARIO" --config-dir "$CONFIG" --duration "$DURATION" \
   --can-interfaces "$ALL" --lcm-url memq:// --allow-non-rt > "$TMP/aclm.log" 2>&1 &
@@ -145,7 +153,7 @@ wait_for_carry() {
     sleep 0.05
   done
 }
-if [ "$MODE" = wall-mirror ]; then
+if [ $MIRROR = 1 ]; then
   # Once the team carries, no part maps shared memory (the coordinator's nor the robots').
   wait_for_carry
   # The launcher's children (a scan of all of /proc takes seconds on a busy host).
@@ -226,7 +234,7 @@ expect "emulator exit statuses" "$ercs" "$zeros"
 grep -q "robot(s), hal can, clock ${CLOCK%% *}" "$A" || fail "no run header"
 expect "robots driven" "$(grep -c "motors deactivated" "$A")" "$CHECKED"
 if [ "$MODE" = launch ] || [ $WALL = 1 ]; then
-  if [ "$MODE" = wall-mirror ]; then
+  if [ $MIRROR = 1 ]; then
     grep -q "aclm\[coordinator\]: no team bus (--mirror-ports): every robot's start heard" "$A" ||
       fail "the coordinator's part did not take the team's start from the robots' mirrors"
     echo "ok: the coordinator's part is off the bus (its start from the robots' mirrors)"
@@ -237,6 +245,29 @@ if [ "$MODE" = launch ] || [ $WALL = 1 ]; then
       r=$((r + 1))
     done
     echo "ok: every robot's part started its run time at the team's start (team time)"
+    if [ "$MODE" = wall-drift ]; then
+      # Team time follows the drifting clocks: the gain is seen by the coordinator's probes,
+      # the robots' run times are slewed by it, and less than 0.5 ms of it is left.
+      coord=$(grep "aclm\[coordinator\]: team time: since the forming" "$A") || fail "no team-time line of the coordinator"
+      echo "$coord"
+      r=0
+      while [ $r -lt "$ROBOTS" ]; do
+        line=$(grep "aclm\[robot $r\]: team time: " "$A") || fail "no team-time line of robot $r"
+        echo "$line"
+        gained=$(echo "$line" | sed -n 's/.*injected drift +[0-9]* ppm gained \([-+0-9.]*\) ms, left \([-+0-9.]*\) ms.*/\1/p')
+        left=$(echo "$line" | sed -n 's/.*, left \([-+0-9.]*\) ms.*/\1/p')
+        seen=$(echo "$coord" | sed -n "s/.*robot $r's clock moved \([-+0-9.]*\) ms.*/\1/p")
+        [ -n "$gained" ] && [ -n "$left" ] && [ -n "$seen" ] || fail "robot $r's team-time numbers were not found"
+        # The gain is about DRIFT_PPM × the run (the run's start to its end): at least half of it.
+        awk "BEGIN { exit !($gained >= 0.5 * $DRIFT_PPM * 1e-3 * $DURATION) }" ||
+          fail "robot $r's clock gained only $gained ms"
+        awk "BEGIN { d = $left; exit !(d < 0.5 && d > -0.5) }" || fail "robot $r's run time is $left ms off team time"
+        awk "BEGIN { d = $seen - $gained; exit !(d < 0.5 && d > -0.5) }" ||
+          fail "the coordinator saw robot $r's clock move $seen ms, it gained $gained ms"
+        echo "ok: robot $r's clock gained $gained ms, the coordinator saw $seen ms, $left ms left after the slew"
+        r=$((r + 1))
+      done
+    fi
   elif [ $WALL = 1 ]; then
     grep -q "aclm\[sim\]: --hal can --clock wall: nothing to step" "$A" || fail "the simulator's part stepped something"
     echo "ok: no part steps the others (each on its own clock)"

@@ -41,6 +41,10 @@ class LcmUdpSocket {
   // One waiting datagram, without waiting: its channel and payload (valid until the next
   // Read). False when none waits. Datagrams that are not LC02 or are too long are skipped.
   bool Read(const char** channel, const std::uint8_t** payload, int* bytes) noexcept;
+  // When the datagram the last Read returned arrived, on the monotonic clock: the kernel's
+  // receive stamp (SO_TIMESTAMPNS, moved from the real-time clock), not when it was read (a
+  // clock probe read by a polling thread would otherwise carry the poll's wait).
+  std::int64_t arrival_ns() const noexcept { return arrival_ns_; }
   // Waits until a datagram is readable or until `until_ns` (monotonic clock). True if one is.
   bool Wait(std::int64_t until_ns) noexcept;
 
@@ -50,6 +54,7 @@ class LcmUdpSocket {
   int max_payload_;
   sockaddr_in dest_;
   std::uint32_t seq_ = 0;
+  std::int64_t arrival_ns_ = 0;
   std::unique_ptr<std::uint8_t[]> tx_, rx_;
 };
 

@@ -121,6 +121,10 @@ struct RobotLoopLinks {
   WbcProblemRecorder* problems = nullptr;       // --dump-wbc-problems of this robot (TeamRuntime owns it)
   const RobotSliceStore* own_slices = nullptr;  // robot I's part: its own slices (its subproblem thread writes them)
   PortMirror* mirror = nullptr;  // --mirror-ports, robot I's part: told when the safety inputs and observation are out
+  // Robot I's part off the bus (--mirror-ports, --hal can): team time. The part's monitor
+  // writes how far this computer's clock has moved from the coordinator's since the forming
+  // (slewed, docs/deployment.md "Team time"); run time = HAL stamp − origin − this.
+  const std::atomic<std::int64_t>* time_shift_ns = nullptr;
 };
 
 struct RobotLoop {

@@ -177,6 +177,11 @@ struct RunOptions {
   // --mirror-loss P (fault injection, tests): each end drops each datagram it sends with
   // probability P (a seeded draw per end); needs --mirror-ports.
   double mirror_loss = 0.0;
+  // --clock-drift-ppm X (fault injection, tests): robot I's part off the bus (--mirror-ports,
+  // --hal can) runs on a clock that gains X µs per second from its run's start on, as a
+  // computer with a drifting crystal: its run time and its answers to the coordinator's clock
+  // probes. Not part of the run options the parts must share.
+  double clock_drift_ppm = 0.0;
   // aclm run --dump-wbc-problems FILE --dump-robot I --dump-from T0 --dump-to T1: robot I's
   // HQP problems of run time [T0, T1] (T1 < 0: the run's end) written to FILE after the run,
   // as an `aclm bench hqp --sequence` file (runtime/wbc_problem_recorder.h). "": off.
