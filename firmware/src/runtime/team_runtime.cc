@@ -284,6 +284,7 @@ int TeamRuntime::Run(RunResult* result) {
 
   if ((RunsMpc() || o_.part == RuntimeRole::kRobot) && (rc = StartTelemetry()) != kExitOk) return rc;
   if ((rc = FormTeamFirst()) != kExitOk) return rc;
+  if ((rc = StartPortMirror()) != kExitOk) return rc;
   if ((rc = OpenCanBuses()) != kExitOk) return rc;
   if (!sim_ && (rc = CanStart(true)) != kExitOk) return rc;
   if ((rc = MakeSource()) != kExitOk) return rc;

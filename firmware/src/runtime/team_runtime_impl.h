@@ -179,6 +179,7 @@ class TeamRuntime {
   // it (robot i's part: its own offset), and how long forming took.
   bool FormTeam(const UdpLinkConfig& uc, std::string* error);
   int FormTeamFirst();                    // FormTeam before the buses open (Run's order)
+  int StartPortMirror();                  // its threads, once formed
   UdpLinkConfig TeamLinkConfig() const;  // the link's group, port and TTL
   std::array<RobotClock, hal::kMaxRobots> team_clock_{};
   // The coordinator's part: the forming's caller, kept after the team formed so that its

@@ -646,11 +646,11 @@ int TeamRuntime::SetupPortMirror() {
   port_mirror_ = PortMirror::Open(mc, bus_,
                                   o_.part == RuntimeRole::kCoordinator ? MirrorEnd::kCoordinator : MirrorEnd::kRobot,
                                   o_.robot, &error);
-  if (!port_mirror_ || !port_mirror_->Start(&error)) {
+  if (!port_mirror_) {
     std::fprintf(stderr, "aclm: %s\n", error.c_str());
     return kExitFailure;
   }
-  return kExitOk;
+  return kExitOk;  // its threads start once the team is formed (StartPortMirror)
 }
 
 }  // namespace aclm::firmware::team_runtime_detail

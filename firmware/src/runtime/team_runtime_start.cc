@@ -386,6 +386,18 @@ int TeamRuntime::FormTeamFirst() {
   return kExitOk;
 }
 
+// The port mirror's threads, once the team is formed: a process the team refused never sends
+// on the team's ports (the coordinator's mirror takes each port from its first sender).
+int TeamRuntime::StartPortMirror() {
+  if (!port_mirror_) return kExitOk;
+  std::string error;
+  if (!port_mirror_->Start(&error)) {
+    std::fprintf(stderr, "aclm: %s\n", error.c_str());
+    return AbortStart(kExitFailure, /*deactivate=*/false);
+  }
+  return kExitOk;
+}
+
 // A part of a team in several processes: it has set up (threads, plan source, motors); the
 // loops start once every part has. A part that does not come is named by the time waited.
 // The team in several processes forms over the ADMM link's multicast group before its

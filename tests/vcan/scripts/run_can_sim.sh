@@ -245,6 +245,10 @@ if [ "$MODE" = launch ] || [ $WALL = 1 ]; then
       r=$((r + 1))
     done
     echo "ok: every robot's part started its run time at the team's start (team time)"
+    # The refused late process never sent on the team's ports (its mirror starts once formed).
+    grep -q "aclm\[coordinator\]: port mirror: .* 0 other sender" "$A" ||
+      fail "the coordinator's mirror heard another sender on a robot's port (the late process)"
+    echo "ok: no other sender on the robots' ports"
     if [ "$MODE" = wall-drift ]; then
       # Team time follows the drifting clocks: the gain is seen by the coordinator's probes,
       # the robots' run times are slewed by it, and less than 0.5 ms of it is left.
