@@ -537,11 +537,26 @@ def case_mirror(aclm):
     if rc == 0 or "mirrors the ports between the parts" not in out:
         fail("--mirror-ports in one process was not refused with the reason (exit %d)" % rc)
     duration = 6.0
+    log = os.path.join(tempfile.mkdtemp(prefix="aclm-launch-mirror-"), "run.csv")
     rc, out = run([aclm, "launch", "--clock", "wall", "--rt", "--duration", "%g" % duration, "--no-telemetry",
-                   "--seed", "3", "--noise", "1", "--mirror-ports"])
+                   "--seed", "3", "--noise", "1", "--mirror-ports", "--log", log])
     print(out)
     if rc != 0:
         fail("the launch with mirrored ports exited %d" % rc)
+    # --log: the simulator's part writes it (the robots' rows are on the bus it shares with
+    # them): every robot's columns and the payload's, a row per control period, carry in it.
+    with open(log) as f:
+        header = f.readline().rstrip("\n").split(",")
+        rows = [line.rstrip("\n").split(",") for line in f]
+    for col in ("r0_mode", "r1_mode", "payload_x"):
+        if col not in header:
+            fail("the mirrored launch's --log has no column %s" % col)
+    if abs(len(rows) - duration * 500) > 25:
+        fail("the mirrored launch's --log has %d rows for %g s at 500 Hz" % (len(rows), duration))
+    modes = {r[header.index("r1_mode")] for r in rows}
+    if "carry" not in modes:
+        fail("robot 1 never carries in the mirrored launch's --log (modes %s)" % sorted(modes))
+    print("--log: %d rows, columns %d, robot 1's modes %s" % (len(rows), len(header), sorted(modes)))
     for i in range(2):
         for want in ("robot %d: stand-up -> ready (stand-up done)" % i, "robot %d: ready -> carry" % i):
             if want not in out:

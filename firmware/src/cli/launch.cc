@@ -242,7 +242,8 @@ aclm::firmware::RunFn SetupLaunch(CLI::App& cmd) {
              "--no-telemetry, --hal can --can-interfaces ..., ...). --clock sim (lockstep: --hal sim, or --hal can: "
              "each robot's part drives its own buses, the simulator's part is the CAN lockstep's clock) or --clock "
              "wall (real time, each part on its own timer; --hal sim only, use --rt), "
-             "--log and --plot are written by the coordinator's part, --render by the simulator's; --blackbox PATH by "
+             "--log and --plot are written by the coordinator's part (--mirror-ports: the simulator's; with --hal can "
+             "each robot's part, PATH.robot-I), --render by the simulator's; --blackbox PATH by "
              "the coordinator's and every robot's part for itself (PATH's name + .coordinator, .robot-I before the "
              "extension); no --json yet.");
   return [o, &cmd] {

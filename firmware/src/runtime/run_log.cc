@@ -14,9 +14,9 @@ namespace aclm::firmware {
 
 namespace {
 
-void WriteCsvHeader(std::FILE* f, int robots, bool payload) {
+void WriteCsvHeader(std::FILE* f, int first, int robots, bool payload) {
   std::fprintf(f, "t");
-  for (int i = 0; i < robots; ++i) {
+  for (int i = first; i < first + robots; ++i) {
     std::fprintf(f,
                  ",r%d_true_x,r%d_true_y,r%d_true_z,r%d_true_roll,r%d_true_pitch,r%d_true_yaw"
                  ",r%d_true_vx,r%d_true_vy,r%d_true_vz"
@@ -51,6 +51,11 @@ bool RunLog::Open(const RunLogConfig& config, std::string* error) {
   // The per-cycle rows feed the run's statistics (payload tracking vs plan) with or without
   // a CSV log.
   if (config_.rows == nullptr) config_.robots = 0;
+  if (config_.first_robot < 0 || config_.first_robot + config_.robots > hal::kMaxRobots) {
+    *error = "run log: robots " + std::to_string(config_.first_robot) + "+" + std::to_string(config_.robots) +
+             " outside the team's " + std::to_string(hal::kMaxRobots);
+    return false;
+  }
   if (config_.record_series) series_.Reserve(config_.series_periods);
   if (!config_.csv.empty()) {
     csv_ = std::fopen(config_.csv.c_str(), "w");
@@ -60,7 +65,7 @@ bool RunLog::Open(const RunLogConfig& config, std::string* error) {
     }
     csv_buffer_ = std::make_unique<char[]>(kCsvBufferBytes);
     (void)std::setvbuf(csv_, csv_buffer_.get(), _IOFBF, kCsvBufferBytes);
-    WriteCsvHeader(csv_, config_.robots, config_.payload);
+    WriteCsvHeader(csv_, config_.first_robot, config_.robots, config_.payload);
   }
   return true;
 }
@@ -110,8 +115,11 @@ void RunLog::Drain() {
   if (config_.robots <= 0) return;
   RunLogPorts& in = *config_.rows;
   const bool payload_rows = config_.payload && config_.payload_ring;
-  const auto lost = [&](int i) {
-    return config_.lost != nullptr && config_.lost[static_cast<std::size_t>(i)].load(std::memory_order_acquire);
+  // Row k of a cycle is robot first_robot + k's.
+  const auto ring = [&](int k) -> RobotLogRing& { return in.robot[static_cast<std::size_t>(config_.first_robot + k)]; };
+  const auto lost = [&](int k) {
+    return config_.lost != nullptr &&
+           config_.lost[static_cast<std::size_t>(config_.first_robot + k)].load(std::memory_order_acquire);
   };
   for (;;) {
     // Every robot's row of the next cycle; a robot whose process is gone has none once its
@@ -121,7 +129,7 @@ void RunLog::Drain() {
     bool missing = false;
     for (int i = 0; i < config_.robots; ++i) {
       const auto ii = static_cast<std::size_t>(i);
-      has[ii] = in.robot[ii].size() > 0;
+      has[ii] = ring(i).size() > 0;
       if (has[ii] && ref < 0) ref = i;
       if (!has[ii] && !lost(i)) missing = true;
     }
@@ -129,7 +137,7 @@ void RunLog::Drain() {
     if (payload_rows && in.payload.size() == 0) break;
     std::array<RobotLogRow, hal::kMaxRobots> rows{};
     for (int i = 0; i < config_.robots; ++i) {
-      if (has[static_cast<std::size_t>(i)]) (void)in.robot[static_cast<std::size_t>(i)].Pop(&rows[static_cast<std::size_t>(i)]);
+      if (has[static_cast<std::size_t>(i)]) (void)ring(i).Pop(&rows[static_cast<std::size_t>(i)]);
     }
     for (int i = 0; i < config_.robots; ++i) {
       if (!has[static_cast<std::size_t>(i)]) LostRow(rows[static_cast<std::size_t>(ref)], &rows[static_cast<std::size_t>(i)]);
@@ -226,7 +234,7 @@ void RunLog::AppendSeries(const std::array<RobotLogRow, hal::kMaxRobots>& rows, 
     if (m != Mode::kReady && m != Mode::kCarry) continue;
     if (r.margin_joint < 0 || !(std::isnan(margin) || r.joint_margin < margin)) continue;
     margin = r.joint_margin;
-    robot = static_cast<std::int8_t>(i);
+    robot = static_cast<std::int8_t>(config_.first_robot + i);
     joint = static_cast<std::int8_t>(r.margin_joint);
   }
   s.joint_margin.push_back(margin);

@@ -285,6 +285,7 @@ int TeamRuntime::Run(RunResult* result) {
   if ((RunsMpc() || o_.part == RuntimeRole::kRobot) && (rc = StartTelemetry()) != kExitOk) return rc;
   if ((rc = FormTeamFirst()) != kExitOk) return rc;
   if ((rc = StartPortMirror()) != kExitOk) return rc;
+  if ((rc = OpenRunLog()) != kExitOk) return rc;
   if ((rc = OpenCanBuses()) != kExitOk) return rc;
   if (!sim_ && (rc = CanStart(true)) != kExitOk) return rc;
   if ((rc = MakeSource()) != kExitOk) return rc;
@@ -513,7 +514,7 @@ int TeamRuntime::Finish(RunResult* result) {
       std::printf("aclm: rendered %s\n", o_.render.c_str());
     }
   }
-  if (!o_.plot.empty() && !o_.log.empty() && RunsMpc()) WriteRunPlot(o_.log, o_.plot, o_.quiet);
+  if (!plot_path_.empty()) WriteRunPlot(log_path_, plot_path_, o_.quiet);
   RunResult local;
   RunResult* r = result ? result : &local;
   r->grants = grant_lines_;

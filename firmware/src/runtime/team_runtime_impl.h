@@ -180,6 +180,8 @@ class TeamRuntime {
   bool FormTeam(const UdpLinkConfig& uc, std::string* error);
   int FormTeamFirst();                    // FormTeam before the buses open (Run's order)
   int StartPortMirror();                  // its threads, once formed
+  int OpenRunLog();                       // run_log_config_'s CSV, once formed
+  RunLogConfig run_log_config_;           // Setup's
   UdpLinkConfig TeamLinkConfig() const;  // the link's group, port and TTL
   std::array<RobotClock, hal::kMaxRobots> team_clock_{};
   // The coordinator's part: the forming's caller, kept after the team formed so that its
@@ -191,6 +193,8 @@ class TeamRuntime {
   // since the forming by at most kMaxTeamTimeSlew; with --clock-drift-ppm it also takes the
   // injected drift.
   std::unique_ptr<TeamJoiner> team_joiner_;
+  // --log and --plot as this part writes them ("": it writes none; Setup's outputs).
+  std::string log_path_, plot_path_;
   static constexpr double kMaxTeamTimeSlew = 1e-3;  // s per s (1000 ppm: 20× a free crystal's drift)
   std::atomic<std::int64_t> team_time_shift_ns_{0};
   std::int64_t team_time_correction_ns_ = 0;  // the slewed part of the shift

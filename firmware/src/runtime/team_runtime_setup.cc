@@ -472,34 +472,40 @@ int TeamRuntime::Setup() {
 
   // Outputs: refused now, before any thread starts or any motor is activated.
   // (--render is written only with the simulated HAL, --plot only from a --log.)
-  // With the team in several processes the coordinator's part writes the log and the plot,
-  // the simulator's the render.
+  // With the team in several processes the part that sees every robot's rows writes the log
+  // and the plot: the coordinator's on the team bus; with --mirror-ports the simulator's (the
+  // robots' rows stay on the bus it shares with them), and with the CAN HAL as well each
+  // robot's part its own robot's rows (PATH with "robot-I" before the extension, as its black
+  // box). The simulator's part writes the render.
   const std::string none;
-  const bool writes_log = RunsMpc();
+  bool writes_log = RunsMpc();  // the one process, or the coordinator's part on the team bus
+  if (o_.mirror_ports) writes_log = RobotOffBus() || o_.part == RuntimeRole::kSim;
+  const bool own_rows_only = RobotOffBus();
+  log_path_ = !writes_log || o_.log.empty() ? std::string()
+              : own_rows_only               ? PartOutputPath(o_.log, "robot-" + std::to_string(o_.robot))
+                                            : o_.log;
+  plot_path_ = log_path_.empty() || o_.plot.empty() ? std::string()
+               : own_rows_only                      ? PartOutputPath(o_.plot, "robot-" + std::to_string(o_.robot))
+                                                    : o_.plot;
   for (const auto& [flag, path] :
        {std::pair<const char*, const std::string*>{"--render", sim_ && RunsSim() ? &o_.render : &none},
-        {"--log", writes_log ? &o_.log : &none},
-        {"--plot", o_.log.empty() || !writes_log ? &none : &o_.plot}, {"--json", &o_.json},
-                                   {"--blackbox", &black_box_path_}}) {
+        {"--log", &log_path_}, {"--plot", &plot_path_}, {"--json", &o_.json}, {"--blackbox", &black_box_path_}}) {
     if (!CheckOutputWritable(flag, *path, &error)) {
       std::fprintf(stderr, "aclm: %s (refused before the motors are activated)\n", error.c_str());
       return kExitFailure;
     }
   }
-  RunLogConfig lc;
-  lc.robots = writes_log ? robots_ : 0;  // the rows' one consumer (RunLogPorts)
+  RunLogConfig& lc = run_log_config_;  // opened once the team is formed (OpenRunLog)
+  lc.robots = !writes_log ? 0 : own_rows_only ? 1 : robots_;  // the rows' one consumer (RunLogPorts)
+  lc.first_robot = own_rows_only ? o_.robot : 0;
   lc.rows = writes_log ? &bus_->log : nullptr;
-  lc.payload = has_payload_;
+  lc.payload = has_payload_ && !own_rows_only;  // (a robot's part off the bus sees no payload)
   lc.payload_ring = sim_;
   lc.lost = OnePart() ? bus_->robot_lost.data() : nullptr;  // a robot's process gone: its rows stop
-  lc.csv = writes_log ? o_.log : std::string();
+  lc.csv = log_path_;
   lc.record_series = o_.record_series;
   lc.series_periods = static_cast<std::size_t>(end_ns_ / period_ns_) + 2;
   lc.quiet = o_.quiet;
-  if (!run_log_.Open(lc, &error)) {
-    std::fprintf(stderr, "aclm: %s (refused before the motors are activated)\n", error.c_str());
-    return kExitFailure;
-  }
   for (auto& L : robot_) L->links.log = &bus_->log.robot[static_cast<std::size_t>(L->config.index)];
   if (!o_.dump_wbc_problems.empty()) {
     if (o_.dump_robot < 0 || o_.dump_robot >= robots_) {
@@ -587,11 +593,6 @@ int TeamRuntime::SetupBus() {
     // --mirror-ports: the coordinator's part (and with the CAN HAL each robot's) shares no
     // memory with the others. Everything it exchanges crosses its port mirror; the team forms
     // over UDP (which checks the run options, as the bus would); run time is team time.
-    if (!o_.log.empty()) {
-      std::fprintf(stderr, "aclm: --log is written by the coordinator's part from the robots' rows on the team bus; "
-                           "with --mirror-ports it has no team bus (each part would write its own log: not yet)\n");
-      return kExitUsage;
-    }
     UseOwnBus();
     return SetupPortMirror();
   }

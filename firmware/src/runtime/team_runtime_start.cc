@@ -386,6 +386,17 @@ int TeamRuntime::FormTeamFirst() {
   return kExitOk;
 }
 
+// The run log, once the team is formed: a process the team refused never truncates the CSV its
+// robot's live part writes (the same --log; the path was checked writable in set-up).
+int TeamRuntime::OpenRunLog() {
+  std::string error;
+  if (!run_log_.Open(run_log_config_, &error)) {
+    std::fprintf(stderr, "aclm: %s (refused before the motors are activated)\n", error.c_str());
+    return AbortStart(kExitFailure, /*deactivate=*/false);
+  }
+  return kExitOk;
+}
+
 // The port mirror's threads, once the team is formed: a process the team refused never sends
 // on the team's ports (the coordinator's mirror takes each port from its first sender).
 int TeamRuntime::StartPortMirror() {

@@ -135,7 +135,7 @@ if [ "$MODE" = killed ]; then
 fi
 CLOCK=sim
 [ $WALL = 1 ] && CLOCK="wall --rt"
-[ $MIRROR = 1 ] && CLOCK="wall --rt --mirror-ports"
+[ $MIRROR = 1 ] && CLOCK="wall --rt --mirror-ports --log $TMP/run.csv"
 # wall-drift: every robot's computer clock gains 400 µs/s from the run's start (fault
 # injection), 4× a poor free-running crystal; team time must follow it.
 DRIFT_PPM=400
@@ -245,6 +245,21 @@ if [ "$MODE" = launch ] || [ $WALL = 1 ]; then
       r=$((r + 1))
     done
     echo "ok: every robot's part started its run time at the team's start (team time)"
+    # --log: each robot's part writes its own robot's rows (PATH.robot-I.csv), one per period.
+    r=0
+    while [ $r -lt "$ROBOTS" ]; do
+      f="$TMP/run.robot-$r.csv"
+      [ -f "$f" ] || fail "robot $r's part wrote no --log ($f)"
+      head -n 1 "$f" | grep -q "^t,r${r}_true_x," || fail "robot $r's --log is not its own robot's: $(head -c 80 "$f")"
+      n=$(($(wc -l < "$f") - 1))
+      [ "$n" -ge $((DURATION * 500 - 25)) ] || fail "robot $r's --log has $n rows for $DURATION s"
+      col=$(head -n 1 "$f" | tr ',' '\n' | grep -n "^r${r}_mode$" | cut -d: -f1)
+      cut -d, -f"$col" "$f" | grep -q "^carry$" || fail "robot $r never carries in its --log"
+      # (the refused late robot 0 ran with the same --log: truncating it would leave NULs)
+      tr -d '\000' < "$f" | cmp -s - "$f" || fail "robot $r's --log has NUL bytes (truncated by another process?)"
+      echo "ok: robot $r's part wrote its own --log ($n rows, carry in it)"
+      r=$((r + 1))
+    done
     # The refused late process never sent on the team's ports (its mirror starts once formed).
     grep -q "aclm\[coordinator\]: port mirror: .* 0 other sender" "$A" ||
       fail "the coordinator's mirror heard another sender on a robot's port (the late process)"

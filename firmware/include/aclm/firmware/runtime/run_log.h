@@ -75,6 +75,7 @@ struct RunLogPorts {
 
 struct RunLogConfig {
   int robots = 0;                // robot rows merged per cycle (0: this run log drains no rows)
+  int first_robot = 0;           // they are robots first_robot … first_robot + robots − 1 (robot I's part: I, 1)
   bool payload = false;          // the stepper logs the payload's pose (sim HAL with a payload)
   RunLogPorts* rows = nullptr;   // the rings (team bus); null with robots 0
   bool payload_ring = false;     // the payload's ring is pushed (sim HAL)
