@@ -101,17 +101,27 @@ TEST(TeamForming, ARobotWithAnotherTeamFileIsRefusedAndTheTeamDoesNotForm) {
   EXPECT_FALSE(j0.ok);  // no team was announced
 }
 
-TEST(TeamForming, ALateJoinerIsRefusedOnceTheTeamIsFormed) {
-  const TeamFormingConfig c = Config(1, "[team]\nrobots = 1\n");
+// A team of one robot, formed: its caller (null and a failure if it did not form).
+std::unique_ptr<TeamCaller> FormedTeamOfOne(const TeamFormingConfig& c) {
   std::string error;
   auto caller = TeamCaller::Open(c, &error);
-  ASSERT_TRUE(caller) << error;
-  Joined first, late, stranger;
+  EXPECT_TRUE(caller) << error;
+  if (!caller) return nullptr;
+  Joined first;
   std::thread t0 = Join(c, 0, 0, 3.0, &first);
   std::string why;
-  ASSERT_TRUE(caller->Form(3.0, &why)) << why;
+  const bool formed = caller->Form(3.0, &why);
   t0.join();
-  ASSERT_TRUE(first.ok) << first.why;
+  EXPECT_TRUE(formed) << why;
+  EXPECT_TRUE(first.ok) << first.why;
+  return formed && first.ok ? std::move(caller) : nullptr;
+}
+
+TEST(TeamForming, ALateJoinerIsRefusedOnceTheTeamIsFormed) {
+  const TeamFormingConfig c = Config(1, "[team]\nrobots = 1\n");
+  auto caller = FormedTeamOfOne(c);
+  ASSERT_TRUE(caller);
+  Joined late, stranger;
   // A second process claiming robot 0 (a restarted one), and one claiming a robot the team
   // does not have: both refused while the team runs.
   std::thread t1 = Join(c, 0, 0, 2.0, &late);
@@ -130,15 +140,9 @@ TEST(TeamForming, ALateJoinerIsRefusedOnceTheTeamIsFormed) {
 // once (a zero wait once handled nothing: the late process waited out its own timeout).
 TEST(TeamForming, APollingServeRefusesALateJoiner) {
   const TeamFormingConfig c = Config(1, "[team]\nrobots = 1\n");
-  std::string error;
-  auto caller = TeamCaller::Open(c, &error);
-  ASSERT_TRUE(caller) << error;
-  Joined first, late;
-  std::thread t0 = Join(c, 0, 0, 3.0, &first);
-  std::string why;
-  ASSERT_TRUE(caller->Form(3.0, &why)) << why;
-  t0.join();
-  ASSERT_TRUE(first.ok) << first.why;
+  auto caller = FormedTeamOfOne(c);
+  ASSERT_TRUE(caller);
+  Joined late;
   std::thread t1 = Join(c, 0, 0, 2.0, &late);
   int refused = 0;
   for (int i = 0; i < 100 && refused == 0; ++i) {  // up to 2 s of the monitor's 20 ms polls
