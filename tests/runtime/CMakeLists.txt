@@ -144,3 +144,10 @@ foreach(case IN ITEMS hash goal loss killed late sigint outputs blackbox telemet
            COMMAND ${Python3_EXECUTABLE} ${CMAKE_CURRENT_SOURCE_DIR}/launch_test.py $<TARGET_FILE:aclm> ${case})
   set_tests_properties(cli.launch_${case} PROPERTIES LABELS sim TIMEOUT 900 PASS_REGULAR_EXPRESSION "PASS")
 endforeach()
+# The cases in real time (--clock wall --rt: every part's loops SCHED_FIFO on this host's cores)
+# run alone, as the CAN wall-clock runs do: two such teams on the two cores of CI's machine
+# starve each other's FIFO threads (seen 2026-12-25: cli.launch_mirror beside
+# cli.launch_mirror_killed, the MPC over its deadline 5 periods in a row, the team held and
+# resumed nine times, robot 0 tipped at 0.8 rad). Their assertions are unchanged.
+set_tests_properties(cli.launch_wall cli.launch_mirror cli.launch_mirror_killed cli.launch_mirror_coordinator_killed
+                     cli.launch_robot_sigterm PROPERTIES RUN_SERIAL TRUE)
