@@ -137,5 +137,49 @@ TEST_F(ArbiterTest, DecideAllocatesNothing) {
   EXPECT_TRUE(arbiter_.stop_latched());
 }
 
+// A team that keeps being held (here: its plan goes stale) is resumed at most resume_limit
+// times within the window; then it stays in ready until the operator's carry, which resumes
+// it and starts a fresh count. After the window has passed the sequencer resumes again.
+TEST_F(ArbiterTest, TheSequencerStopsResumingATeamThatKeepsBeingHeld) {
+  RunPeriods(8);
+  ASSERT_TRUE(safety_.AllIn(Mode::kCarry));
+  const auto hold_and_release = [&] {
+    team_.plan_valid = false;
+    RunPeriods(2);
+    EXPECT_TRUE(safety_.AllIn(Mode::kReady));
+    team_.plan_valid = true;
+    RunPeriods(3);
+  };
+  for (int k = 0; k < 3; ++k) {
+    hold_and_release();
+    EXPECT_TRUE(safety_.AllIn(Mode::kCarry)) << "resume " << k + 1;
+  }
+  EXPECT_EQ(arbiter_.resumes(), 3);
+  EXPECT_EQ(arbiter_.resumes_refused(), 0);
+  hold_and_release();  // the fourth within 10 s: not resumed
+  EXPECT_TRUE(safety_.AllIn(Mode::kReady));
+  RunPeriods(100);
+  EXPECT_TRUE(safety_.AllIn(Mode::kReady));
+  EXPECT_EQ(arbiter_.resumes_refused(), 1);
+  // The operator's carry resumes, and is not counted as the sequencer's.
+  EXPECT_EQ(Period(OperatorRequest::kCarry), OperatorRequest::kCarry);
+  RunPeriods(2);
+  EXPECT_TRUE(safety_.AllIn(Mode::kCarry));
+  EXPECT_EQ(arbiter_.resumes(), 3);
+  for (int k = 0; k < 3; ++k) hold_and_release();  // a fresh count: three more
+  EXPECT_TRUE(safety_.AllIn(Mode::kCarry));
+  EXPECT_EQ(arbiter_.resumes(), 6);
+  // Once the window has passed since the oldest of the last three, it resumes again.
+  RunPeriods(5000);
+  hold_and_release();
+  EXPECT_TRUE(safety_.AllIn(Mode::kCarry));
+  EXPECT_EQ(arbiter_.resumes(), 7);
+  EXPECT_EQ(arbiter_.resumes_refused(), 1);
+  // Decide stays an RT entry point.
+  testing::AllocGuard guard;
+  hold_and_release();
+  EXPECT_EQ(guard.allocations(), 0);
+}
+
 }  // namespace
 }  // namespace aclm::firmware

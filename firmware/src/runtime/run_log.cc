@@ -1,12 +1,15 @@
 // The run log of the runtime (runtime/run_log.h, docs/runtime.md).
 #include "aclm/firmware/runtime/run_log.h"
 
+#include <time.h>
+
 #include <algorithm>
 #include <cerrno>
 #include <cmath>
 #include <cstring>
 #include <limits>
 
+#include "aclm/base/periodic_timer.h"
 #include "aclm/firmware/runtime/pose.h"
 #include "aclm/firmware/experiment/tool_script.h"
 
@@ -212,6 +215,17 @@ void RunLog::Drain() {
     }
     std::fprintf(csv_, "\n");
     if (config_.record_series) AppendSeries(rows, prow, track_pos, track_ang);
+  }
+}
+
+void RunLog::DrainAll(std::int64_t timeout_ns) {
+  const std::int64_t until = base::MonotonicNowNs() + timeout_ns;
+  for (;;) {
+    Drain();
+    const bool waits = config_.robots > 0 && config_.payload && config_.payload_ring && config_.rows->payload.size() > 0;
+    if (!waits || base::MonotonicNowNs() >= until) return;
+    const timespec ts{0, 2'000'000};
+    nanosleep(&ts, nullptr);
   }
 }
 

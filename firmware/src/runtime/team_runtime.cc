@@ -475,7 +475,9 @@ int TeamRuntime::Finish(RunResult* result) {
     payload_id_thread_.join();
   }
   run_log_.DrainTransitions();
-  run_log_.Drain();
+  // A part that logs other processes' rows waits up to 1 s for their last ones (a robot's part
+  // on its own clock may push them after this one's end).
+  run_log_.DrainAll(OnePart() ? 1'000'000'000 : 0);
   run_log_.Flush();
   if (black_box_) {
     ShareBlackBoxTrigger();  // a trigger of the run's last moments reaches the robots' parts still running

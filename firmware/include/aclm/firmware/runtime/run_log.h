@@ -115,6 +115,10 @@ class RunLog {
   // Main thread: merges every complete cycle (one row per robot, and the payload's) into the
   // CSV, the statistics and the series; prints and keeps the transitions.
   void Drain();
+  // The run's last Drain: with the payload's rows (the simulator's), until each has been merged
+  // with every live robot's row of its cycle, or `timeout_ns` passes. The simulator's part of a
+  // team on the wall clock ends before the robots' parts push their last rows.
+  void DrainAll(std::int64_t timeout_ns);
   void DrainTransitions();
   void CloseCsv();
   void Flush();  // the CSV's buffered rows to the file (main thread)

@@ -83,6 +83,7 @@ class TeamSupervisor {
   bool stop_requested() const noexcept { return stop_requested_ns_ >= 0; }
   bool stopped_on_fault() const noexcept { return stopped_on_fault_; }
   const TeamSafety& safety() const noexcept { return safety_; }
+  const RequestArbiter& requests() const noexcept { return arbiter_; }  // its counters: any thread
   // Any thread: the run time at which the loops end (−1: not yet).
   std::int64_t stop_at_ns() const noexcept { return stop_at_ns_.load(std::memory_order_acquire); }
   // Any thread: the stop sequence began (signal, stop on fault).
