@@ -544,14 +544,16 @@ def case_mirror(aclm):
     if rc != 0:
         fail("the launch with mirrored ports exited %d" % rc)
     # --log: the simulator's part writes it (the robots' rows are on the bus it shares with
-    # them): every robot's columns and the payload's, a row per control period, carry in it.
+    # them): every robot's columns and the payload's, carry in it, a row per period for which
+    # every loop wrote one (each loop on its own timer: a robot loop's missed periods have no
+    # row; at least 95 % of the periods).
     with open(log) as f:
         header = f.readline().rstrip("\n").split(",")
         rows = [line.rstrip("\n").split(",") for line in f]
     for col in ("r0_mode", "r1_mode", "payload_x"):
         if col not in header:
             fail("the mirrored launch's --log has no column %s" % col)
-    if abs(len(rows) - duration * 500) > 25:
+    if not 0.95 * duration * 500 <= len(rows) <= duration * 500:
         fail("the mirrored launch's --log has %d rows for %g s at 500 Hz" % (len(rows), duration))
     modes = {r[header.index("r1_mode")] for r in rows}
     if "carry" not in modes:
