@@ -422,6 +422,20 @@ void TeamRuntime::Monitor() {
         bus_->stop_at_ns.load(std::memory_order_acquire) >= 0) {
       bus_->stop.store(true, std::memory_order_release);
     }
+    // The sequencer stopped resuming carry after holds (operator_requests.h): no transition
+    // says so, so the monitor does, once per refusal.
+    if (supervisor_ && RunsMpc() && !o_.quiet) {
+      const RequestArbiter& a = supervisor_->requests();
+      const int refused = a.resumes_refused();
+      if (refused > resume_refusals_said_) {
+        resume_refusals_said_ = refused;
+        std::printf("  [%8.3f s] sequencer: not resuming carry: %d resumes after holds within %.0f s; the team holds "
+                    "in ready until an operator's carry\n",
+                    static_cast<double>(now_ns_.load(std::memory_order_relaxed)) * 1e-9, a.settings().resume_limit,
+                    static_cast<double>(a.settings().resume_window_periods) * static_cast<double>(period_ns_) * 1e-9);
+        std::fflush(stdout);
+      }
+    }
     // Robot I's part: it began holding on its own (no supervisor said so: robot_loop.h).
     for (auto& L : robot_) {
       if (!RunsRobot(L->config.index) || own_hold_said_) continue;

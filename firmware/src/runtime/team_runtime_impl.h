@@ -258,6 +258,7 @@ class TeamRuntime {
   // to and from the other parts (runtime/port_mirror.h).
   std::unique_ptr<PortMirror> port_mirror_;
   bool own_hold_said_ = false;  // the monitor printed a robot's own hold (once per run)
+  int resume_refusals_said_ = 0;  // the sequencer's refusals to resume the monitor printed
   // A part of a team asked to stop (team_runtime.cc, StopAskedOfThePart): robot I's part tells
   // the coordinator's, which stops the team; with no answer it damps on its own, then ends.
   void StopAskedOfThePart();
