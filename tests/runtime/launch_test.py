@@ -162,6 +162,19 @@ def coordinator_pid(bus):
     return find_pid(bus, lambda argv: len(argv) > 1 and argv[1] == b"coordinate")
 
 
+def signal_part(pid, what, sig):
+    """Sends `sig` to the part found as `pid` (None: it was not found, a failure)."""
+    if pid is None:
+        fail("%s was not found in /proc" % what)
+    os.kill(pid, sig)
+
+
+def wall_mirror_args(duration):
+    """A launch in real time with the ports mirrored, seed 3, noise 1, no telemetry."""
+    return ["--clock", "wall", "--rt", "--duration", "%g" % duration, "--mirror-ports", "--no-telemetry",
+            "--seed", "3", "--noise", "1"]
+
+
 def maps_bus(pid, bus):
     """Whether process `pid` has the team bus /dev/shm/BUS mapped."""
     with open("/proc/%d/maps" % pid) as f:
@@ -215,10 +228,7 @@ def case_killed(aclm):
     log = os.path.join(tempfile.mkdtemp(prefix="aclm-launch-killed-"), "run.csv")
     la = Launch(aclm, ["--duration", "8", "--log", log] + COMMON, bus)
     la.wait_for_time(2.0)
-    pid = part_pid(bus, 1)
-    if pid is None:
-        fail("robot 1's part was not found in /proc")
-    os.kill(pid, signal.SIGKILL)
+    signal_part(part_pid(bus, 1), "robot 1's part", signal.SIGKILL)
     t0 = time.monotonic()
     rc, out = la.wait(timeout=300)
     print(out)
@@ -538,8 +548,7 @@ def case_mirror(aclm):
         fail("--mirror-ports in one process was not refused with the reason (exit %d)" % rc)
     duration = 6.0
     log = os.path.join(tempfile.mkdtemp(prefix="aclm-launch-mirror-"), "run.csv")
-    rc, out = run([aclm, "launch", "--clock", "wall", "--rt", "--duration", "%g" % duration, "--no-telemetry",
-                   "--seed", "3", "--noise", "1", "--mirror-ports", "--log", log])
+    rc, out = run([aclm, "launch"] + wall_mirror_args(duration) + ["--log", log])
     print(out)
     if rc != 0:
         fail("the launch with mirrored ports exited %d" % rc)
@@ -594,8 +603,7 @@ def case_mirror(aclm):
         fail("the launcher did not keep the coordinator's part off the team bus")
     # 5 % of every mirror's datagrams dropped: a lost value is replaced by the next, a lost mode
     # or window is repeated, and the team carries on without a fault.
-    rc, out = run([aclm, "launch", "--clock", "wall", "--rt", "--duration", "%g" % duration, "--no-telemetry",
-                   "--seed", "3", "--noise", "1", "--mirror-ports", "--mirror-loss", "0.05"])
+    rc, out = run([aclm, "launch"] + wall_mirror_args(duration) + ["--mirror-loss", "0.05"])
     print(out)
     if rc != 0:
         fail("the launch with 5 %% of the mirrored datagrams lost exited %d" % rc)
@@ -634,8 +642,7 @@ def case_mirror_killed(aclm):
     # duration.
     bus = "aclm-test-mkilled-%d" % os.getpid()
     duration = 8.0
-    la = Launch(aclm, ["--clock", "wall", "--rt", "--duration", "%g" % duration, "--mirror-ports",
-                       "--no-telemetry", "--seed", "3", "--noise", "1"], bus)
+    la = Launch(aclm, wall_mirror_args(duration), bus)
     la.wait_for_time(2.0)
     coordinator, robot0, robot1 = coordinator_pid(bus), part_pid(bus, 0), part_pid(bus, 1)
     if coordinator is None or robot0 is None or robot1 is None:
@@ -669,21 +676,14 @@ def case_mirror_coordinator_killed(aclm):
     # old; the payload stays up, the simulator runs to the end, the robots' parts end with it.
     bus = "aclm-test-mckilled-%d" % os.getpid()
     duration = 6.0
-    la = Launch(aclm, ["--clock", "wall", "--rt", "--duration", "%g" % duration, "--mirror-ports",
-                       "--no-telemetry", "--seed", "3", "--noise", "1"], bus)
+    la = Launch(aclm, wall_mirror_args(duration), bus)
     la.wait_for_time(2.0)
-    coordinator = coordinator_pid(bus)
-    if coordinator is None:
-        fail("the coordinator's part was not found in /proc")
-    os.kill(coordinator, signal.SIGKILL)
+    signal_part(coordinator_pid(bus), "the coordinator's part", signal.SIGKILL)
     t0 = time.monotonic()
     # Robot 1's computer is then told to stop (SIGTERM): no coordinator runs the team's stop
     # sequence, so 2 s later its part damps on its own and ends; robot 0 holds on.
     time.sleep(1.0)
-    robot1 = part_pid(bus, 1)
-    if robot1 is None:
-        fail("robot 1's part was not found in /proc")
-    os.kill(robot1, signal.SIGTERM)
+    signal_part(part_pid(bus, 1), "robot 1's part", signal.SIGTERM)
     rc, out = la.wait(timeout=300)
     print(out)
     print("the launch ended %.1f s after the kill" % (time.monotonic() - t0))
@@ -713,13 +713,9 @@ def case_mirror_coordinator_killed(aclm):
 def case_robot_sigterm(aclm):
     bus = "aclm-test-rsigterm-%d" % os.getpid()
     duration = 20.0
-    la = Launch(aclm, ["--clock", "wall", "--rt", "--duration", "%g" % duration, "--mirror-ports",
-                       "--no-telemetry", "--seed", "3", "--noise", "1"], bus)
+    la = Launch(aclm, wall_mirror_args(duration), bus)
     la.wait_for_time(2.0)
-    robot1 = part_pid(bus, 1)
-    if robot1 is None:
-        fail("robot 1's part was not found in /proc")
-    os.kill(robot1, signal.SIGTERM)
+    signal_part(part_pid(bus, 1), "robot 1's part", signal.SIGTERM)
     rc, out = la.wait(timeout=120)
     print(out)
     if rc != 0:

@@ -115,12 +115,11 @@ void TeamCaller::Call() {
 void TeamCaller::Announce() {
   aclmlcm::lcmt_team_forming m = Message(kFormed, -1, config_);
   for (int i = 0; i < config_.robots; ++i) {
-    // Formed: the followed offsets (the forming's until the first probe after it).
-    const RobotClock& c = clocks_[Uz(i)];
+    // The followed offsets (the forming's until the first probe after it: Form sets them).
     const ClockTrack& t = tracks_[Uz(i)];
-    m.nonces[i] = c.nonce;
-    m.offset_us[i] = std::llround((formed_ ? t.offset_s : c.offset_s) * 1e6);
-    m.round_trip_us[i] = std::llround((formed_ ? t.round_trip_s : c.round_trip_s) * 1e6);
+    m.nonces[i] = clocks_[Uz(i)].nonce;
+    m.offset_us[i] = std::llround(t.offset_s * 1e6);
+    m.round_trip_us[i] = std::llround(t.round_trip_s * 1e6);
   }
   (void)Publish(socket_.get(), channel_, m);
 }
@@ -278,18 +277,24 @@ std::int64_t TeamJoiner::At(std::int64_t raw) const {
   return raw + clock_offset_ns + drifted;
 }
 
+// A join: this process as robot `robot_`, answering the call sent at t1 (0: a hello) that
+// arrived at t2, sent now (t3), on this end's clock.
+void TeamJoiner::Answer(std::int64_t t1_us, std::int64_t t2_us) {
+  aclmlcm::lcmt_team_forming a = Message(kJoin, robot_, config_);
+  a.nonce = nonce_;
+  a.t1_us = t1_us;
+  a.t2_us = t2_us;
+  a.t3_us = Us(Now());
+  (void)Publish(socket_.get(), channel_, a);
+}
+
 bool TeamJoiner::Follow() {
   aclmlcm::lcmt_team_forming m{};
   bool changed = false;
   while (Next(socket_.get(), channel_, &m)) {
     const std::int64_t arrived = At(socket_->arrival_ns());
     if (m.kind == kCall) {
-      aclmlcm::lcmt_team_forming a = Message(kJoin, robot_, config_);
-      a.nonce = nonce_;
-      a.t1_us = m.t1_us;
-      a.t2_us = Us(arrived);
-      a.t3_us = Us(Now());
-      (void)Publish(socket_.get(), channel_, a);
+      Answer(m.t1_us, Us(arrived));
     } else if (m.kind == kFormed && robot_ >= 0 && robot_ < m.robots && robot_ < kMaxRobots &&
                m.nonces[robot_] == nonce_) {
       const double offset = static_cast<double>(m.offset_us[robot_]) * 1e-6;
@@ -310,14 +315,6 @@ bool TeamJoiner::Join(double timeout_s, std::string* why) {
   };
   const std::int64_t until = base::MonotonicNowNs() + static_cast<std::int64_t>(timeout_s * 1e9);
   const auto period = static_cast<std::int64_t>(config_.call_period * 1e9);
-  auto answer = [&](std::int64_t t1_us, std::int64_t t2_us) {
-    aclmlcm::lcmt_team_forming a = Message(kJoin, robot_, config_);
-    a.nonce = nonce_;
-    a.t1_us = t1_us;
-    a.t2_us = t2_us;
-    a.t3_us = Us(Now());
-    (void)Publish(socket_.get(), channel_, a);
-  };
   // A hello (t1 = 0) now and every call period: a coordinator that has stopped calling (the
   // team is formed) still hears this process, and refuses it.
   std::int64_t next_hello = base::MonotonicNowNs();
@@ -326,14 +323,14 @@ bool TeamJoiner::Join(double timeout_s, std::string* why) {
     const std::int64_t now = base::MonotonicNowNs();
     if (now >= until) break;
     if (now >= next_hello) {
-      answer(0, 0);
+      Answer(0, 0);
       next_hello = now + period;
     }
     if (!socket_->Wait(std::min(next_hello, until))) continue;
     while (Next(socket_.get(), channel_, &m)) {
       const std::int64_t arrived = At(socket_->arrival_ns());
       if (m.kind == kCall) {
-        answer(m.t1_us, Us(arrived));
+        Answer(m.t1_us, Us(arrived));
         next_hello = base::MonotonicNowNs() + period;
       } else if (m.kind == kFormed && robot_ >= 0 && robot_ < m.robots && robot_ < kMaxRobots) {
         if (m.nonces[robot_] != nonce_) {

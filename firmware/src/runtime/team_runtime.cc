@@ -429,10 +429,9 @@ void TeamRuntime::Monitor() {
       const int refused = a.resumes_refused();
       if (refused > resume_refusals_said_) {
         resume_refusals_said_ = refused;
-        std::printf("  [%8.3f s] sequencer: not resuming carry: %d resumes after holds within %.0f s; the team holds "
-                    "in ready until an operator's carry\n",
-                    static_cast<double>(now_ns_.load(std::memory_order_relaxed)) * 1e-9, a.settings().resume_limit,
-                    static_cast<double>(a.settings().resume_window_periods) * static_cast<double>(period_ns_) * 1e-9);
+        std::printf("  [%8.3f s] sequencer: not resuming carry: %s after holds; the team holds in ready until an "
+                    "operator's carry\n", static_cast<double>(now_ns_.load(std::memory_order_relaxed)) * 1e-9,
+                    ResumeLimitText().c_str());
         std::fflush(stdout);
       }
     }

@@ -181,8 +181,8 @@ class TeamRuntime {
   int FormTeamFirst();                    // FormTeam before the buses open (Run's order)
   int StartPortMirror();                  // its threads, once formed
   int OpenRunLog();                       // run_log_config_'s CSV, once formed
-  const char* SequencerLine();            // the summary's line on the sequencer's resumes
-  std::array<char, 160> sequencer_line_{};
+  std::string SequencerLine() const;      // the summary's line on the sequencer's resumes
+  std::string ResumeLimitText() const;    // "3 resumes within 10 s"
   RunLogConfig run_log_config_;           // Setup's
   UdpLinkConfig TeamLinkConfig() const;  // the link's group, port and TTL
   std::array<RobotClock, hal::kMaxRobots> team_clock_{};

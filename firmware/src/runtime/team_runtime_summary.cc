@@ -5,21 +5,26 @@
 namespace aclm::firmware::team_runtime_detail {
 
 // The automatic sequencer's resumes of carry after holds, and those the resume limit refused
-// ("" when there were none; the supervisor's part only).
-const char* TeamRuntime::SequencerLine() {
-  sequencer_line_[0] = '\0';
-  if (!supervisor_ || !RunsMpc()) return sequencer_line_.data();
+// ("" when there were none; the supervisor's part only). After the run: not RT.
+std::string TeamRuntime::SequencerLine() const {
+  if (!supervisor_ || !RunsMpc()) return {};
   const RequestArbiter& a = supervisor_->requests();
-  if (a.resumes() == 0 && a.resumes_refused() == 0) return sequencer_line_.data();
-  const int n = std::snprintf(sequencer_line_.data(), sequencer_line_.size(), "sequencer: resumed carry %d time(s) after a hold",
-                              a.resumes());
-  if (a.resumes_refused() > 0 && n > 0 && static_cast<std::size_t>(n) < sequencer_line_.size()) {
-    std::snprintf(sequencer_line_.data() + n, sequencer_line_.size() - static_cast<std::size_t>(n),
-                  "; then held in ready %d time(s): %d resumes within %.0f s (an operator's carry resumes)",
-                  a.resumes_refused(), a.settings().resume_limit,
-                  static_cast<double>(a.settings().resume_window_periods) * static_cast<double>(period_ns_) * 1e-9);
+  if (a.resumes() == 0 && a.resumes_refused() == 0) return {};
+  std::string line = "sequencer: resumed carry " + std::to_string(a.resumes()) + " time(s) after a hold";
+  if (a.resumes_refused() > 0) {
+    line += "; then held in ready " + std::to_string(a.resumes_refused()) + " time(s): " + ResumeLimitText() +
+            " (an operator's carry resumes)";
   }
-  return sequencer_line_.data();
+  return line;
+}
+
+// The resume limit in words: "3 resumes within 10 s".
+std::string TeamRuntime::ResumeLimitText() const {
+  const RequestArbiterSettings& rs = supervisor_->requests().settings();
+  char text[64];
+  std::snprintf(text, sizeof(text), "%d resumes within %.0f s", rs.resume_limit,
+                static_cast<double>(rs.resume_window_periods) * static_cast<double>(period_ns_) * 1e-9);
+  return text;
 }
 
 namespace {
@@ -261,8 +266,8 @@ void TeamRuntime::Summarize(RunResult* r) {
     if (!s.last_fault.empty()) std::printf("  robot %d: fault: %s\n", i, s.last_fault.c_str());
   }
   {
-    const char* line = SequencerLine();
-    if (line[0] != '\0') std::printf("  %s\n", line);
+    const std::string line = SequencerLine();
+    if (!line.empty()) std::printf("  %s\n", line.c_str());
   }
   for (int i = 0; i < robots_; ++i) PrintCanSummary(i, r->robot[static_cast<std::size_t>(i)].can);
   for (const LoopProfile& lp : r->loops) {
@@ -398,7 +403,7 @@ void TeamRuntime::SummarizePart(RunResult* r) {
                 static_cast<long long>(r->plans_published), mpc_->source ? mpc_->source->name() : "-");
     for (int i = 0; i < robots_; ++i) std::printf(" r%d %s", i, ToString(r->robot[static_cast<std::size_t>(i)].final_mode));
     std::printf("\n");
-    if (SequencerLine()[0] != '\0') std::printf("aclm[coordinator]: %s\n", SequencerLine());
+    if (const std::string line = SequencerLine(); !line.empty()) std::printf("aclm[coordinator]: %s\n", line.c_str());
     if (team_caller_ && team_caller_->formed()) {
       // Team time: each robot's clock as the probes since the forming followed it.
       std::printf("aclm[coordinator]: team time: since the forming");

@@ -158,6 +158,7 @@ if [ $MIRROR = 1 ]; then
   wait_for_carry
   # The launcher's children (a scan of all of /proc takes seconds on a busy host).
   nparts=0
+  late_cmd=""
   for p in $(cat /proc/"$APID"/task/*/children 2>/dev/null); do
     c=$(tr '\000' ' ' < "/proc/$p/cmdline" 2>/dev/null)
     case "$c" in
@@ -165,15 +166,12 @@ if [ $MIRROR = 1 ]; then
         nparts=$((nparts + 1))
         if grep -q "/dev/shm/" "/proc/$p/maps" 2>/dev/null; then fail "a part maps shared memory: $c"; fi ;;
     esac
+    case "$c" in *" run --robot 0 "*) late_cmd=/proc/$p/cmdline ;; esac
   done
   expect "parts found in /proc, none mapping shared memory" "$nparts" $((ROBOTS + 1))
   # A late robot 0 (robot 0's part's own command line, run again: a restarted process) is
   # refused by the formed team at once, before it opens a bus; the team goes on (the checks
   # below: no fault, every part exits 0).
-  late_cmd=""
-  for p in $(cat /proc/"$APID"/task/*/children 2>/dev/null); do
-    case "$(tr '\000' ' ' < "/proc/$p/cmdline" 2>/dev/null)" in *" run --robot 0 "*) late_cmd=/proc/$p/cmdline ;; esac
-  done
   [ -n "$late_cmd" ] || fail "robot 0's part was not found in /proc"
   # (its argv[0] is the launcher's name for it: the binary is this test's)
   tr '\000' '\n' < "$late_cmd" | tail -n +2 > "$TMP/late.args"

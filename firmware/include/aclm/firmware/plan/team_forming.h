@@ -137,6 +137,7 @@ class TeamJoiner {
 
  private:
   TeamJoiner(const TeamFormingConfig& config, int robot, std::unique_ptr<LcmUdpSocket> socket);
+  void Answer(std::int64_t t1_us, std::int64_t t2_us);
   TeamFormingConfig config_;
   int robot_;
   std::unique_ptr<LcmUdpSocket> socket_;
